@@ -115,3 +115,117 @@ impl DhRobot {
         frames
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::jacobian::wrap_to_pi;
+    use crate::test_support::{angles, planar_robot_with_angles, robot_with_angles};
+    use crate::TaskKind;
+    use proptest::prelude::*;
+    use std::f64::consts::PI;
+
+    /// Rounding tolerance for positions, per metre of reach.
+    const TOL: f64 = 1e-12;
+
+    #[test]
+    fn two_link_planar_forward_matches_closed_form() {
+        let (l1, l2, t1, t2) = (0.7, 0.4, 0.3, -1.1);
+        let pose = DhRobot::planar(&[l1, l2]).forward(&[t1, t2]);
+        let p = pose.translation.vector;
+        let expected = Vector3::new(
+            l1 * t1.cos() + l2 * (t1 + t2).cos(),
+            l1 * t1.sin() + l2 * (t1 + t2).sin(),
+            0.0,
+        );
+        assert!((p - expected).norm() < TOL, "{p} vs {expected}");
+        assert!((pose.rotation.angle() - (t1 + t2).abs()).abs() < TOL);
+    }
+
+    #[test]
+    fn stretched_planar_arm_attains_reach() {
+        let robot = DhRobot::planar(&[0.5, 0.3, 0.2]);
+        let p = robot.forward(&[0.0; 3]).translation.vector;
+        assert!((p.norm() - robot.reach()).abs() < TOL);
+    }
+
+    #[test]
+    fn single_joint_transform_follows_dh_convention() {
+        // Rz(theta) Tz(d) Tx(l) Rx(alpha) applied to the origin and the axes.
+        let joint = DhJoint {
+            alpha: 0.4,
+            l: 0.6,
+            d: -0.3,
+        };
+        let theta = 1.2f64;
+        let t = joint.transform(theta);
+        let (s, c) = theta.sin_cos();
+        let (sa, ca) = joint.alpha.sin_cos();
+        assert!((t.translation.vector - Vector3::new(0.6 * c, 0.6 * s, -0.3)).norm() < TOL);
+        assert!((t.rotation * Vector3::x() - Vector3::new(c, s, 0.0)).norm() < TOL);
+        let z = Vector3::new(s * sa, -c * sa, ca);
+        assert!((t.rotation * Vector3::z() - z).norm() < TOL);
+    }
+
+    proptest! {
+        #[test]
+        fn frames_start_at_base_and_end_at_forward((robot, theta) in robot_with_angles(3..=8)) {
+            let frames = robot.frames(&theta);
+            prop_assert_eq!(frames.len(), robot.dof() + 1);
+            prop_assert_eq!(frames[0], Isometry3::identity());
+            prop_assert_eq!(frames[robot.dof()], robot.forward(&theta));
+        }
+
+        #[test]
+        fn rotation_about_joint1_rotates_end_effector(
+            (robot, theta) in robot_with_angles(3..=8),
+            beta in -PI..PI,
+        ) {
+            let mut shifted = theta.clone();
+            shifted[0] += beta;
+            let rz = Isometry3::rotation(Vector3::z() * beta);
+            let expected = rz * robot.forward(&theta);
+            let actual = robot.forward(&shifted);
+            let dp = (actual.translation.vector - expected.translation.vector).norm();
+            prop_assert!(dp < TOL * (1.0 + robot.reach()), "position off by {dp}");
+            let dr = actual.rotation.angle_to(&expected.rotation);
+            prop_assert!(dr < 1e-9, "orientation off by {dr}");
+        }
+
+        #[test]
+        fn planar_robot_stays_in_plane_and_turns_by_joint_sum(
+            (robot, theta) in planar_robot_with_angles(1..=8),
+        ) {
+            let pose = robot.forward(&theta);
+            prop_assert!(pose.translation.vector.z.abs() < TOL * (1.0 + robot.reach()));
+            let sum: f64 = theta.iter().sum();
+            let expected = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), sum);
+            prop_assert!(pose.rotation.angle_to(&expected) < 1e-9);
+            let phi = robot.task_point(TaskKind::PlanarPose, &theta)[2];
+            prop_assert!(-PI < phi && phi <= PI);
+            prop_assert!(wrap_to_pi(phi - sum).abs() < 1e-9, "phi {phi}, sum {sum}");
+        }
+
+        #[test]
+        fn end_effector_distance_is_at_most_reach((robot, theta) in robot_with_angles(1..=8)) {
+            let distance = robot.forward(&theta).translation.vector.norm();
+            prop_assert!(distance <= robot.reach() * (1.0 + TOL), "{distance} > {}", robot.reach());
+        }
+
+        #[test]
+        fn forward_is_periodic_in_every_joint(
+            (robot, theta) in robot_with_angles(3..=8),
+            turns in angles(8),
+        ) {
+            // Shift each joint by a whole number of turns (-1, 0 or 1).
+            let shifted: Vec<f64> = theta
+                .iter()
+                .zip(&turns)
+                .map(|(q, t)| q + (t / (2.0 * PI)).round() * 2.0 * PI)
+                .collect();
+            let (a, b) = (robot.forward(&theta), robot.forward(&shifted));
+            prop_assert!((a.translation.vector - b.translation.vector).norm() < 1e-9 * (1.0 + robot.reach()));
+            prop_assert!(a.rotation.angle_to(&b.rotation) < 1e-9);
+        }
+    }
+}

@@ -12,10 +12,25 @@
 //!
 //! It knows nothing of joint limits or failures: those belong to `ftw-workspace`.
 //! Everything here is a pure function of plain data.
+//!
+//! Key decision: every task Jacobian is a row selection of the one geometric
+//! Jacobian `[v; omega]` ([`DhRobot::task_jacobian`]), so the orientation rows are
+//! angular velocities rather than derivatives of an orientation parameterization.
+//! A configuration change is then a self-motion exactly when it is in the null
+//! space, with no singularities introduced by the parameterization (e.g. of the
+//! rotation vector at angle pi). The cost: for spatial-pose the Jacobian is not the
+//! derivative of [`DhRobot::task_point`]'s rotation vector.
 #![deny(missing_docs)]
 
 mod dh;
+mod jacobian;
+mod null_space;
 mod task;
+#[cfg(test)]
+mod test_support;
 
 pub use dh::{DhJoint, DhRobot};
+pub use null_space::{
+    is_singular, manipulability, null_space_basis, null_vector, unit_null_vector,
+};
 pub use task::TaskKind;
