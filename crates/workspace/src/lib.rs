@@ -1,1 +1,37 @@
+//! The failure-tolerant workspace `W_F` of a redundant serial robot and the
+//! sizes `S_F` and `S_0max` (DESIGN.md sections 2 and 3).
+//!
+//! # The key decision: only the base rotation is swept
+//!
+//! Rotating a task point `x` about the axis of joint 1 by `beta` shifts `theta_1`
+//! by `beta` in every configuration of the pre-image `f^-1(x)` and changes
+//! nothing else. So the estimator computes pre-images only on a half-plane
+//! (spatial) or a ray (planar) of cell centres `c`, and for each derives the
+//! set `B(c)` of rotations `beta` for which the rotated point is in `W_F`:
+//!
+//! - condition C2 for every failure-prone joint `i >= 2` does not depend on
+//!   `beta`: it holds for the whole ring of the cell or for none of it;
+//! - condition C1 and C2 for joint 1 are arcs in `beta`, computed exactly as
+//!   Minkowski differences of arc sets ([`ArcSet`]).
+//!
+//! A cell then contributes `r g^2 |B(c)|` (spatial) or `r g |B(c)|` (planar),
+//! the exact volume of its ring. Every membership decision comes from exact
+//! interval end points: closed-form projections for planar arms
+//! ([`planar`]) and bisection-refined events along self-motion manifolds
+//! ([`sweep`]), never from samples of the locked joint.
+//!
+//! What this crate does not do: parse files, talk to a network, or pick designs.
+#![deny(missing_docs)]
 
+pub mod arc;
+pub mod conditions;
+pub mod estimator;
+pub mod planar;
+pub mod robot;
+pub mod sweep;
+
+pub use arc::{Arc, ArcSet};
+pub use conditions::{beta_set, TaskPreimage};
+pub use estimator::{estimate, workspace_map, EstimatorError, EstimatorSettings, PointResult, WorkspaceEstimate, WorkspaceMap};
+pub use planar::{PlanarPreimage, PlanarSolver};
+pub use robot::{Robot, RobotError};

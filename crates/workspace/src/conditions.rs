@@ -1,0 +1,62 @@
+//! Conditions C1 and C2 and the base-rotation set `B(c)` of a task point.
+
+use crate::arc::{Arc, ArcSet};
+
+/// The pre-image `f^-1(x)` of one task point in the ray frame, as the
+/// conditions query it. Implementations answer lazily: `beta_set` asks only
+/// what it needs, cheapest first.
+pub trait TaskPreimage {
+    /// `f^-1(x)` is not empty (all joints free): the point counts for `S_0max`.
+    fn reachable(&self) -> bool;
+
+    /// `P_i[f^-1(x)]`: the projection of the whole pre-image (every
+    /// self-motion manifold) onto joint `i` (0-based), joints unrestricted.
+    fn projection(&self, joint: usize) -> ArcSet;
+
+    /// `T = {theta_1 : theta in f^-1(x), theta_j in A_j for j >= 2}`: the base
+    /// angles of the configurations whose other joints lie inside their limits.
+    /// With `need_range` false only emptiness matters (an implementation may
+    /// return the full circle for a non-empty `T`).
+    fn base_angles_within_limits(&self, need_range: bool) -> ArcSet;
+}
+
+/// The set `B(c)` of base rotations `beta` for which the point rotated by
+/// `beta` about joint 1 lies in the failure-tolerant workspace (DESIGN.md
+/// section 3):
+///
+/// - C2 for each failure-prone joint `i >= 2`: `A_i subset of P_i`, all or
+///   nothing for the cell, since rotating about joint 1 leaves `P_i` unchanged;
+/// - C2 for joint 1 (if failure prone): `{beta : A_1 subset of P_1 + beta}`;
+/// - C1: `{beta : theta_1 + beta in A_1 for some theta_1 in T} = A_1 - T`.
+///
+/// An unreachable point gives the empty set.
+pub fn beta_set(pre: &impl TaskPreimage, limits: &[Arc], failure_prone: &[usize]) -> ArcSet {
+    if !pre.reachable() {
+        return ArcSet::empty();
+    }
+    for &i in failure_prone.iter().filter(|&&i| i != 0) {
+        if !pre.projection(i).contains_arc(limits[i]) {
+            return ArcSet::empty();
+        }
+    }
+    let a1 = limits[0];
+    let c2_base = if failure_prone.first() == Some(&0) {
+        let b = pre.projection(0).shifts_containing(a1);
+        if b.is_empty() {
+            return b;
+        }
+        b
+    } else {
+        ArcSet::full()
+    };
+    let t = pre.base_angles_within_limits(!a1.is_full());
+    if t.is_empty() {
+        return t;
+    }
+    let c1 = if a1.is_full() {
+        ArcSet::full()
+    } else {
+        t.subtracted_from(a1)
+    };
+    c2_base.intersection(&c1)
+}

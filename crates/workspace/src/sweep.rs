@@ -1,0 +1,297 @@
+//! Exact one-parameter sweeps along a self-motion manifold.
+//!
+//! A branch of a self-motion manifold is parametrised by one swept joint angle
+//! `s` over its limit arc; a closed-form inverse kinematics gives the rest of the
+//! configuration, in particular the base angle `theta_1(s)`. The branch is
+//! *feasible* at `s` where the closed form has a solution and every solved joint
+//! lies inside its limits, i.e. where the feasibility margin `F(s) >= 0`
+//! (`F` = minimum of the existence margin and the signed limit margins, all
+//! continuous in `s`).
+//!
+//! Samples alone decide nothing here: they only bracket the events. Every end of
+//! a feasible interval is a root of `F`, located by bisection to machine
+//! precision; a thin feasible window between two samples is found from the local
+//! maxima of `F`; and the range of `theta_1` over a feasible interval is taken at
+//! its ends and at its interior critical points (`d theta_1 / ds = 0`, the
+//! critical points of DESIGN.md section 2), each refined by golden-section search.
+
+use crate::arc::{Arc, ArcSet};
+use std::f64::consts::{PI, TAU};
+
+/// Bisection steps: shrink a bracket of at most `2 pi / samples` below 1e-13.
+const BISECTION_STEPS: usize = 44;
+/// Golden-section steps for an extremum inside two sample steps.
+const GOLDEN_STEPS: usize = 48;
+
+/// What a branch evaluates to at a swept angle.
+#[derive(Debug, Clone, Copy)]
+pub struct BranchSample {
+    /// Feasibility margin `F(s)`: `>= 0` iff the branch exists at `s` and every
+    /// solved joint is inside its limits.
+    pub margin: f64,
+    /// Base angle `theta_1(s)` (radians, any branch of the angle).
+    pub theta1: f64,
+}
+
+/// Uniform samples of an arc: `s_t = start + t * width / steps`, `t = 0..=steps`.
+#[derive(Debug, Clone, Copy)]
+pub struct SweepGrid {
+    start: f64,
+    step: f64,
+    steps: usize,
+}
+
+impl SweepGrid {
+    /// Samples of `arc` with about `per_turn` steps per full turn (at least one
+    /// step; a zero-width arc is its single angle).
+    pub fn over(arc: Arc, per_turn: usize) -> SweepGrid {
+        if arc.width() == 0.0 {
+            return SweepGrid {
+                start: arc.start(),
+                step: 0.0,
+                steps: 0,
+            };
+        }
+        let steps = ((arc.width() / TAU * per_turn as f64).ceil() as usize).max(1);
+        SweepGrid {
+            start: arc.start(),
+            step: arc.width() / steps as f64,
+            steps,
+        }
+    }
+
+    /// The `t`-th sample.
+    pub fn at(&self, t: usize) -> f64 {
+        self.start + self.step * t as f64
+    }
+
+    /// Number of samples (`steps + 1`).
+    pub fn len(&self) -> usize {
+        self.steps + 1
+    }
+
+    /// Always false: a grid has at least one sample.
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+}
+
+/// The root of `f` in `[a, b]` where `f(a) >= 0 > f(b)` or the reverse, by
+/// bisection; returns the end of the bracket on the feasible side (`f >= 0`).
+fn feasible_edge(f: &impl Fn(f64) -> f64, mut inside: f64, mut outside: f64) -> f64 {
+    for _ in 0..BISECTION_STEPS {
+        let mid = 0.5 * (inside + outside);
+        if f(mid) >= 0.0 {
+            inside = mid;
+        } else {
+            outside = mid;
+        }
+    }
+    inside
+}
+
+/// Argmax of `f` on `[a, b]` by golden-section search (for unimodal `f`).
+fn golden_max(f: &impl Fn(f64) -> f64, mut a: f64, mut b: f64) -> (f64, f64) {
+    const INV_PHI: f64 = 0.618_033_988_749_894_8;
+    let mut x1 = b - INV_PHI * (b - a);
+    let mut x2 = a + INV_PHI * (b - a);
+    let (mut f1, mut f2) = (f(x1), f(x2));
+    for _ in 0..GOLDEN_STEPS {
+        if f1 < f2 {
+            a = x1;
+            x1 = x2;
+            f1 = f2;
+            x2 = a + INV_PHI * (b - a);
+            f2 = f(x2);
+        } else {
+            b = x2;
+            x2 = x1;
+            f2 = f1;
+            x1 = b - INV_PHI * (b - a);
+            f1 = f(x1);
+        }
+    }
+    if f1 >= f2 {
+        (x1, f1)
+    } else {
+        (x2, f2)
+    }
+}
+
+/// `t - reference` wrapped into `(-pi, pi]`, added back to `reference`: the
+/// branch of angle `t` closest to `reference` (unwrapping along a curve).
+fn unwrap_near(t: f64, reference: f64) -> f64 {
+    let mut d = (t - reference).rem_euclid(TAU);
+    if d > PI {
+        d -= TAU;
+    }
+    reference + d
+}
+
+/// Feasible intervals `[s_a, s_b]` of one branch over a sweep grid, exact up to
+/// bisection precision. Samples with `F >= 0` that are isolated (a zero-width
+/// grid) give degenerate intervals `[s, s]`.
+pub fn feasible_intervals(
+    branch: &impl Fn(f64) -> BranchSample,
+    grid: &SweepGrid,
+    first_only: bool,
+) -> Vec<(f64, f64)> {
+    let f = |s: f64| branch(s).margin;
+    let margins: Vec<f64> = (0..grid.len()).map(|t| f(grid.at(t))).collect();
+    let mut out = Vec::new();
+    let mut open: Option<f64> = None;
+    for t in 0..grid.len() {
+        let s = grid.at(t);
+        let m = margins[t];
+        if m >= 0.0 {
+            if open.is_none() {
+                open = Some(if t == 0 {
+                    s
+                } else {
+                    feasible_edge(&f, s, grid.at(t - 1))
+                });
+            }
+        } else {
+            if let Some(a) = open.take() {
+                out.push((a, feasible_edge(&f, grid.at(t - 1), s)));
+                if first_only {
+                    return out;
+                }
+            } else if t > 0 && t + 1 < grid.len() && margins[t - 1] < m && margins[t + 1] < m {
+                // A local maximum of F below zero at a sample: the true maximum
+                // between the neighbours may still reach zero (a thin window).
+                let (s_star, f_star) = golden_max(&f, grid.at(t - 1), grid.at(t + 1));
+                if f_star >= 0.0 {
+                    out.push((
+                        feasible_edge(&f, s_star, grid.at(t - 1)),
+                        feasible_edge(&f, s_star, grid.at(t + 1)),
+                    ));
+                    if first_only {
+                        return out;
+                    }
+                }
+            }
+        }
+    }
+    if let Some(a) = open {
+        out.push((a, grid.at(grid.len() - 1)));
+    }
+    out
+}
+
+/// The arc of base angles `{theta_1(s) : s in [s_a, s_b]}` of a continuous
+/// branch: the range of the unwrapped angle over the interval ends and its
+/// interior critical points (`d theta_1 / ds = 0`).
+pub fn theta1_range(branch: &impl Fn(f64) -> BranchSample, grid: &SweepGrid, sa: f64, sb: f64) -> Arc {
+    let th = |s: f64| branch(s).theta1;
+    if sb <= sa {
+        return Arc::point(th(sa));
+    }
+    // Sample positions: the ends and the grid samples strictly inside.
+    let mut ss = vec![sa];
+    for t in 0..grid.len() {
+        let s = grid.at(t);
+        if s > sa && s < sb {
+            ss.push(s);
+        }
+    }
+    ss.push(sb);
+    if ss.len() == 2 {
+        ss.insert(1, 0.5 * (sa + sb));
+    }
+    let mut vals = Vec::with_capacity(ss.len());
+    let mut prev = th(ss[0]);
+    vals.push(prev);
+    for &s in &ss[1..] {
+        prev = unwrap_near(th(s), prev);
+        vals.push(prev);
+    }
+    let (mut lo, mut hi) = (vals[0], vals[0]);
+    for k in 0..vals.len() {
+        lo = lo.min(vals[k]);
+        hi = hi.max(vals[k]);
+        if k == 0 || k + 1 == vals.len() {
+            continue;
+        }
+        let reference = vals[k];
+        let unwrapped = |s: f64| unwrap_near(th(s), reference);
+        if vals[k] >= vals[k - 1] && vals[k] >= vals[k + 1] {
+            let (_, v) = golden_max(&unwrapped, ss[k - 1], ss[k + 1]);
+            hi = hi.max(v);
+        }
+        if vals[k] <= vals[k - 1] && vals[k] <= vals[k + 1] {
+            let (_, v) = golden_max(&|s| -unwrapped(s), ss[k - 1], ss[k + 1]);
+            lo = lo.min(-v);
+        }
+    }
+    Arc::from_start_width(lo, hi - lo)
+}
+
+/// Base angles of the feasible part of one branch, added to `out`. With
+/// `need_range` false only non-emptiness matters: the first feasible point
+/// makes `out` the full circle.
+///
+/// Returns true when the branch has a feasible point.
+pub fn sweep_branch(
+    branch: &impl Fn(f64) -> BranchSample,
+    grid: &SweepGrid,
+    need_range: bool,
+    out: &mut ArcSet,
+) -> bool {
+    let intervals = feasible_intervals(branch, grid, !need_range);
+    if intervals.is_empty() {
+        return false;
+    }
+    if !need_range {
+        *out = ArcSet::full();
+        return true;
+    }
+    for (sa, sb) in intervals {
+        out.insert(theta1_range(branch, grid, sa, sb));
+    }
+    true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn thin_window_between_samples_is_found() {
+        // F(s) = 1e-4 - (s - 0.3)^2 is feasible only on |s - 0.3| <= 0.01,
+        // far narrower than the sample step.
+        let branch = |s: f64| BranchSample {
+            margin: 1e-4 - (s - 0.3).powi(2),
+            theta1: s,
+        };
+        let grid = SweepGrid::over(Arc::new(0.0, 3.0), 12);
+        let iv = feasible_intervals(&branch, &grid, false);
+        assert_eq!(iv.len(), 1);
+        assert!((iv[0].0 - 0.29).abs() < 1e-9 && (iv[0].1 - 0.31).abs() < 1e-9);
+    }
+
+    #[test]
+    fn theta1_range_finds_interior_extremum() {
+        // theta1(s) = sin(s) on [0, 3]: the maximum 1 lies between samples.
+        let branch = |s: f64| BranchSample {
+            margin: 1.0,
+            theta1: s.sin(),
+        };
+        let grid = SweepGrid::over(Arc::new(0.0, 3.0), 7);
+        let a = theta1_range(&branch, &grid, 0.0, 3.0);
+        assert!((a.start() - 0.0).abs() < 1e-12);
+        assert!((a.width() - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn theta1_range_unwraps_across_pi() {
+        let branch = |s: f64| BranchSample {
+            margin: 1.0,
+            theta1: crate::arc::wrap_signed(PI - 0.5 + s),
+        };
+        let grid = SweepGrid::over(Arc::new(0.0, 1.0), 64);
+        let a = theta1_range(&branch, &grid, 0.0, 1.0);
+        assert!((a.width() - 1.0).abs() < 1e-12);
+        assert!((a.start() - (PI - 0.5)).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,70 @@
+//! The validation robots of DESIGN.md section 8.
+#![allow(dead_code)]
+
+use ftw_kinematics::{DhRobot, TaskKind};
+use ftw_workspace::{Arc, Robot};
+
+/// Degrees to radians.
+pub fn deg(d: f64) -> f64 {
+    d.to_radians()
+}
+
+/// A limit arc from degrees; `None` is unrestricted.
+pub fn limit(range: Option<(f64, f64)>) -> Arc {
+    match range {
+        None => Arc::FULL,
+        Some((lo, hi)) => Arc::new(deg(lo), deg(hi)),
+    }
+}
+
+/// A planar robot with every joint failure prone.
+pub fn planar(task: TaskKind, lengths: &[f64], limits: &[Option<(f64, f64)>]) -> Robot {
+    Robot::new(
+        DhRobot::planar(lengths),
+        task,
+        limits.iter().map(|&l| limit(l)).collect(),
+        Robot::all_joints(lengths.len()),
+    )
+    .expect("valid robot")
+}
+
+/// P3b: W_F is the annulus 1 <= r <= 2, S_F = 3 pi.
+pub fn p3b() -> Robot {
+    planar(
+        TaskKind::PlanarPosition,
+        &[0.5, 1.25, 1.25],
+        &[None, Some((-53.1301, 126.8699)), Some((106.2602, 106.2602))],
+    )
+}
+
+/// P3eq: S_F = pi/9 (1 - (sqrt 3 - 1)^2).
+pub fn p3eq() -> Robot {
+    let t = 1.0 / 3.0;
+    planar(
+        TaskKind::PlanarPosition,
+        &[t, t, t],
+        &[None, Some((60.0, 120.0)), Some((60.0, 120.0))],
+    )
+}
+
+/// P3a: S_F between 3.56 and 3.58 (two independent fine-grid methods).
+pub fn p3a() -> Robot {
+    planar(
+        TaskKind::PlanarPosition,
+        &[1.0, 1.0, 1.0],
+        &[
+            Some((-18.2074, 18.2074)),
+            Some((-111.3415, 111.3415)),
+            Some((-111.3415, 111.3415)),
+        ],
+    )
+}
+
+/// P4: S_F = 2 pi^2 (1.04^2 - 0.5444^2).
+pub fn p4() -> Robot {
+    planar(
+        TaskKind::PlanarPose,
+        &[1.14, 1.24, 1.14, 0.48],
+        &[None, Some((90.0, 143.0)), Some((90.0, 143.0)), None],
+    )
+}

@@ -1,0 +1,60 @@
+//! The validation cases of DESIGN.md section 8.
+
+mod common;
+
+use common::*;
+use ftw_workspace::{estimate, EstimatorSettings, Robot};
+use std::f64::consts::PI;
+
+fn run(robot: &Robot, grid: f64, orientations: usize) -> (f64, f64) {
+    let settings = EstimatorSettings {
+        grid,
+        orientations,
+        ..EstimatorSettings::for_task(robot.task())
+    };
+    let e = estimate(robot, &settings).expect("estimate");
+    (e.s_f, e.s_0max)
+}
+
+fn assert_rel(got: f64, want: f64, tol: f64, what: &str) {
+    let rel = (got - want).abs() / want.abs();
+    assert!(rel <= tol, "{what}: got {got}, want {want} (rel. error {rel:.2e} > {tol:.1e})");
+}
+
+#[test]
+fn p3b_midpoint_sums_are_exact() {
+    assert_rel(run(&p3b(), 0.04, 1).0, 10.1788, 1e-3, "P3b grid 0.04");
+    assert_rel(run(&p3b(), 0.01, 1).0, 9.6133, 1e-3, "P3b grid 0.01");
+}
+
+#[test]
+fn p3eq_midpoint_sums_are_exact() {
+    assert_rel(run(&p3eq(), 0.04, 1).0, 0.14074, 1e-3, "P3eq grid 0.04");
+    assert_rel(run(&p3eq(), 0.005, 1).0, 0.16399, 1e-3, "P3eq grid 0.005");
+}
+
+#[test]
+fn p4_midpoint_sums_are_exact() {
+    assert_rel(run(&p4(), 0.04, 25).0, 15.8267, 1e-3, "P4 grid 0.04");
+    assert_rel(run(&p4(), 0.01, 25).0, 15.7156, 1e-3, "P4 grid 0.01");
+}
+
+#[test]
+fn p3b_ratio_is_one_third() {
+    let (s_f, s_0) = run(&p3b(), 0.001, 1);
+    assert_rel(s_f, 3.0 * PI, 5e-3, "P3b S_F");
+    assert_rel(s_0, 9.0 * PI, 5e-3, "P3b S_0max");
+}
+
+#[test]
+fn p3eq_converges_to_closed_form() {
+    let exact = PI / 9.0 * (1.0 - (3f64.sqrt() - 1.0).powi(2));
+    assert_rel(run(&p3eq(), 0.001, 1).0, exact, 5e-3, "P3eq S_F");
+}
+
+#[test]
+fn p4_converges_to_closed_form() {
+    let (s_f, s_0) = run(&p4(), 0.0025, 100);
+    assert_rel(s_f, 2.0 * PI * PI * (1.04f64.powi(2) - 0.5444f64.powi(2)), 5e-3, "P4 S_F");
+    assert_rel(s_0, 244.58, 5e-3, "P4 S_0max");
+}
