@@ -249,11 +249,7 @@ impl ArcSet {
                 let wraps = iv.len() > 1 && first.0 <= ANGLE_EPS && last.1 >= TAU - ANGLE_EPS;
                 let mut out = Vec::with_capacity(iv.len());
                 let inner = if wraps { &iv[1..iv.len() - 1] } else { &iv[..] };
-                out.extend(
-                    inner
-                        .iter()
-                        .map(|&(a, b)| Arc::from_start_width(a, b - a)),
-                );
+                out.extend(inner.iter().map(|&(a, b)| Arc::from_start_width(a, b - a)));
                 if wraps {
                     out.push(Arc::from_start_width(last.0, TAU - last.0 + first.1));
                 }
@@ -344,9 +340,11 @@ impl ArcSet {
     /// Condition C1 for the base joint: the rotations `beta` that bring a base
     /// angle `t` of the pre-image into the limit arc `A_1` are `A_1 - T`.
     pub fn subtracted_from(&self, arc: Arc) -> ArcSet {
-        ArcSet::from_arcs(self.arcs().into_iter().map(|t| {
-            Arc::from_start_width(arc.start - t.end(), arc.width + t.width)
-        }))
+        ArcSet::from_arcs(
+            self.arcs()
+                .into_iter()
+                .map(|t| Arc::from_start_width(arc.start - t.end(), arc.width + t.width)),
+        )
     }
 
     /// The rotations `beta` for which `arc ⊂ self + beta`, i.e.
@@ -380,7 +378,8 @@ mod tests {
     }
 
     fn arc_strategy() -> impl Strategy<Value = Arc> {
-        (-10.0..10.0f64, prop_oneof![Just(0.0), Just(TAU), 0.0..TAU]).prop_map(|(s, w)| Arc::from_start_width(s, w))
+        (-10.0..10.0f64, prop_oneof![Just(0.0), Just(TAU), 0.0..TAU])
+            .prop_map(|(s, w)| Arc::from_start_width(s, w))
     }
 
     /// Sample angles away from every arc end, where membership is unambiguous.
@@ -388,9 +387,8 @@ mod tests {
         (0..720)
             .map(|k| (k as f64 + 0.37) * TAU / 720.0)
             .filter(|&t| {
-                arcs.iter().all(|a| {
-                    a.is_full() || (a.margin(t).abs() > 1e-9)
-                })
+                arcs.iter()
+                    .all(|a| a.is_full() || (a.margin(t).abs() > 1e-9))
             })
             .collect()
     }

@@ -116,14 +116,14 @@ pub struct WorkspaceMap {
 }
 
 /// A planar grid: cells on the ray and orientation samples.
-struct PlanarGrid {
-    cell_side: f64,
-    cells: usize,
-    phis: Vec<f64>,
+pub(crate) struct PlanarGrid {
+    pub(crate) cell_side: f64,
+    pub(crate) cells: usize,
+    pub(crate) phis: Vec<f64>,
 }
 
 impl PlanarGrid {
-    fn new(robot: &Robot, settings: &EstimatorSettings) -> PlanarGrid {
+    pub(crate) fn new(robot: &Robot, settings: &EstimatorSettings) -> PlanarGrid {
         let cell_side = settings.grid * robot.reach();
         // Cells cover r in [0, R]; the last may stick out past R.
         let cells = (1.0 / settings.grid - 1e-9).ceil() as usize;
@@ -139,7 +139,7 @@ impl PlanarGrid {
         }
     }
 
-    fn r(&self, cell: usize) -> f64 {
+    pub(crate) fn r(&self, cell: usize) -> f64 {
         (cell as f64 + 0.5) * self.cell_side
     }
 }
@@ -147,20 +147,54 @@ impl PlanarGrid {
 /// `S_F`, `S_0max` and their ratio for a robot (DESIGN.md section 3), computed
 /// in parallel over the task points; bit-identical for any number of threads
 /// (the sums run in a fixed order).
-pub fn estimate(robot: &Robot, settings: &EstimatorSettings) -> Result<WorkspaceEstimate, EstimatorError> {
+pub fn estimate(
+    robot: &Robot,
+    settings: &EstimatorSettings,
+) -> Result<WorkspaceEstimate, EstimatorError> {
     evaluate(robot, settings, false).map(|m| m.estimate)
 }
 
 /// As [`estimate`], keeping every task point's `B(c)`.
-pub fn workspace_map(robot: &Robot, settings: &EstimatorSettings) -> Result<WorkspaceMap, EstimatorError> {
+pub fn workspace_map(
+    robot: &Robot,
+    settings: &EstimatorSettings,
+) -> Result<WorkspaceMap, EstimatorError> {
     evaluate(robot, settings, true)
 }
 
-fn evaluate(robot: &Robot, settings: &EstimatorSettings, keep: bool) -> Result<WorkspaceMap, EstimatorError> {
+/// Unrestricted reachability and `B(c)` of one planar task point (ray frame).
+pub(crate) fn classify_point(
+    solver: &PlanarSolver,
+    robot: &Robot,
+    r: f64,
+    phi: f64,
+) -> (bool, ArcSet) {
+    let pre = solver.at(r, phi);
+    if pre.reachable() {
+        (true, beta_set(&pre, robot.limits(), robot.failure_prone()))
+    } else {
+        (false, ArcSet::empty())
+    }
+}
+
+/// Checks the settings and that the task is one this estimator handles.
+pub(crate) fn check_supported(
+    robot: &Robot,
+    settings: &EstimatorSettings,
+) -> Result<(), EstimatorError> {
     settings.validate()?;
     if !robot.task().is_planar() {
         return Err(EstimatorError::Unsupported(robot.task()));
     }
+    Ok(())
+}
+
+fn evaluate(
+    robot: &Robot,
+    settings: &EstimatorSettings,
+    keep: bool,
+) -> Result<WorkspaceMap, EstimatorError> {
+    check_supported(robot, settings)?;
     let grid = PlanarGrid::new(robot, settings);
     let solver = PlanarSolver::new(robot);
     let n_phi = grid.phis.len();
@@ -171,13 +205,7 @@ fn evaluate(robot: &Robot, settings: &EstimatorSettings, keep: bool) -> Result<W
             let (cell, k) = (idx / n_phi, idx % n_phi);
             let r = grid.r(cell);
             let phi = grid.phis[k];
-            let pre = solver.at(r, phi);
-            let reachable = pre.reachable();
-            let beta = if reachable {
-                beta_set(&pre, robot.limits(), robot.failure_prone())
-            } else {
-                ArcSet::empty()
-            };
+            let (reachable, beta) = classify_point(&solver, robot, r, phi);
             PointResult {
                 cell,
                 r,

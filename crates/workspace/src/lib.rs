@@ -27,11 +27,16 @@ pub mod arc;
 pub mod conditions;
 pub mod estimator;
 pub mod planar;
+pub mod refined;
 pub mod robot;
 pub mod sweep;
 
 pub use arc::{Arc, ArcSet};
 pub use conditions::{beta_set, TaskPreimage};
-pub use estimator::{estimate, workspace_map, EstimatorError, EstimatorSettings, PointResult, WorkspaceEstimate, WorkspaceMap};
+pub use estimator::{
+    estimate, workspace_map, EstimatorError, EstimatorSettings, PointResult, WorkspaceEstimate,
+    WorkspaceMap,
+};
 pub use planar::{PlanarPreimage, PlanarSolver};
+pub use refined::{estimate_refined, RefinedEstimate};
 pub use robot::{Robot, RobotError};

@@ -156,13 +156,23 @@ impl PlanarSolver {
         let n = robot.dof();
         let limits = robot.limits().to_vec();
         let mut order: Vec<usize> = (1..n).collect();
-        order.sort_by(|&a, &b| limits[a].width().total_cmp(&limits[b].width()).then(a.cmp(&b)));
+        order.sort_by(|&a, &b| {
+            limits[a]
+                .width()
+                .total_cmp(&limits[b].width())
+                .then(a.cmp(&b))
+        });
         let dor = robot.degree_of_redundancy();
         let mut swept: Vec<usize> = order[..dor].to_vec();
         let mut solved: Vec<usize> = order[dor..].to_vec();
         solved.sort_unstable();
         // The exactly swept joint is the widest of the swept ones.
-        swept.sort_by(|&a, &b| limits[a].width().total_cmp(&limits[b].width()).then(a.cmp(&b)));
+        swept.sort_by(|&a, &b| {
+            limits[a]
+                .width()
+                .total_cmp(&limits[b].width())
+                .then(a.cmp(&b))
+        });
         let inner = swept.pop().expect("DOR >= 1");
         let mut roles = vec![Role::Solved; n];
         roles[inner] = Role::Inner;
@@ -212,7 +222,11 @@ impl PlanarSolver {
         let l = &self.lengths;
         // Partial sums of the chain with theta_1 and the solved joints at zero,
         // split at the solved joints.
-        let cut_j = if self.pose { self.solved[0] } else { usize::MAX };
+        let cut_j = if self.pose {
+            self.solved[0]
+        } else {
+            usize::MAX
+        };
         let cut_k = *self.solved.last().expect("one solved joint");
         let zero = Complex::new(0.0, 0.0);
         let (mut a, mut b, mut c) = (zero, zero, zero);
@@ -311,7 +325,13 @@ impl TaskPreimage for PlanarPreimage<'_> {
             // |.|^2 = |w|^2 + l^2 - 2 |w| l cos(q - (phi - arg w)).
             let n1 = chain.len() - 1;
             let (lo, hi) = chain_annulus(&chain[..n1]);
-            return distance_band(self.wrist.norm(), chain[n1], self.phi - self.wrist.arg(), lo, hi);
+            return distance_band(
+                self.wrist.norm(),
+                chain[n1],
+                self.phi - self.wrist.arg(),
+                lo,
+                hi,
+            );
         }
         position_projection(chain, self.wrist, joint)
     }

@@ -182,7 +182,12 @@ pub fn feasible_intervals(
 /// The arc of base angles `{theta_1(s) : s in [s_a, s_b]}` of a continuous
 /// branch: the range of the unwrapped angle over the interval ends and its
 /// interior critical points (`d theta_1 / ds = 0`).
-pub fn theta1_range(branch: &impl Fn(f64) -> BranchSample, grid: &SweepGrid, sa: f64, sb: f64) -> Arc {
+pub fn theta1_range(
+    branch: &impl Fn(f64) -> BranchSample,
+    grid: &SweepGrid,
+    sa: f64,
+    sb: f64,
+) -> Arc {
     let th = |s: f64| branch(s).theta1;
     if sb <= sa {
         return Arc::point(th(sa));

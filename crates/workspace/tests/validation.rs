@@ -18,7 +18,10 @@ fn run(robot: &Robot, grid: f64, orientations: usize) -> (f64, f64) {
 
 fn assert_rel(got: f64, want: f64, tol: f64, what: &str) {
     let rel = (got - want).abs() / want.abs();
-    assert!(rel <= tol, "{what}: got {got}, want {want} (rel. error {rel:.2e} > {tol:.1e})");
+    assert!(
+        rel <= tol,
+        "{what}: got {got}, want {want} (rel. error {rel:.2e} > {tol:.1e})"
+    );
 }
 
 #[test]
@@ -55,6 +58,39 @@ fn p3eq_converges_to_closed_form() {
 #[test]
 fn p4_converges_to_closed_form() {
     let (s_f, s_0) = run(&p4(), 0.0025, 100);
-    assert_rel(s_f, 2.0 * PI * PI * (1.04f64.powi(2) - 0.5444f64.powi(2)), 5e-3, "P4 S_F");
+    assert_rel(
+        s_f,
+        2.0 * PI * PI * (1.04f64.powi(2) - 0.5444f64.powi(2)),
+        5e-3,
+        "P4 S_F",
+    );
     assert_rel(s_0, 244.58, 5e-3, "P4 S_0max");
+}
+
+fn refined(robot: &Robot, grid: f64, orientations: usize) -> (f64, f64) {
+    let settings = EstimatorSettings {
+        grid,
+        orientations,
+        ..EstimatorSettings::for_task(robot.task())
+    };
+    let e = ftw_workspace::estimate_refined(robot, &settings).expect("estimate");
+    (e.s_f, e.s_0max)
+}
+
+#[test]
+fn boundary_located_quadrature_is_within_one_percent_at_default_grid() {
+    let p3eq_exact = PI / 9.0 * (1.0 - (3f64.sqrt() - 1.0).powi(2));
+    let p4_exact = 2.0 * PI * PI * (1.04f64.powi(2) - 0.5444f64.powi(2));
+    assert_rel(refined(&p3b(), 0.04, 1).0, 3.0 * PI, 1e-2, "P3b refined");
+    assert_rel(
+        refined(&p3eq(), 0.04, 1).0,
+        p3eq_exact,
+        1e-2,
+        "P3eq refined",
+    );
+    let (s_f, s_0) = refined(&p4(), 0.04, 25);
+    assert_rel(s_f, p4_exact, 1e-2, "P4 refined S_F");
+    assert_rel(s_0, 244.58, 1e-2, "P4 refined S_0max");
+    // P3a: the independent Cartesian-grid reference 3.562.
+    assert_rel(refined(&p3a(), 0.04, 1).0, 3.562, 1e-2, "P3a refined");
 }
