@@ -4,6 +4,7 @@ use crate::arc::ArcSet;
 use crate::conditions::{beta_set, TaskPreimage};
 use crate::planar::{planar_orientation_samples, PlanarSolver};
 use crate::robot::Robot;
+use crate::spatial::SpatialSolver;
 use ftw_kinematics::TaskKind;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -62,8 +63,11 @@ pub enum EstimatorError {
     /// Orientation count outside its range.
     #[error("orientations: must be in [{lo}, {hi}], got {0}", lo = ORIENTATION_RANGE.0, hi = ORIENTATION_RANGE.1)]
     Orientations(usize),
+    /// Kinematics the pre-image solver cannot handle.
+    #[error("{0}")]
+    Kinematics(String),
     /// A task kind this estimator does not handle yet.
-    #[error("task: {0} is not supported by this estimator yet (supported: planar-position, planar-pose)")]
+    #[error("task: {0} is not supported by this estimator yet (supported: planar-position, planar-pose, spatial-position)")]
     Unsupported(TaskKind),
 }
 
@@ -93,10 +97,13 @@ pub struct WorkspaceEstimate {
 /// One task point of the grid and its base-rotation set.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PointResult {
-    /// Cell index along the ray (`r = (i + 0.5) g`).
+    /// Cell index: along the ray (`r = (i + 0.5) g`) for planar tasks,
+    /// `i n_z + j` for spatial ones (`z = -R + (j + 0.5) g`).
     pub cell: usize,
     /// Distance from the joint-1 axis, metres.
     pub r: f64,
+    /// Height along the joint-1 axis (spatial tasks), metres.
+    pub z: f64,
     /// Orientation sample relative to the ray (planar pose), radians.
     pub phi: f64,
     /// Reachable with every joint free.
@@ -125,8 +132,6 @@ pub(crate) struct PlanarGrid {
 impl PlanarGrid {
     pub(crate) fn new(robot: &Robot, settings: &EstimatorSettings) -> PlanarGrid {
         let cell_side = settings.grid * robot.reach();
-        // Cells cover r in [0, R]; the last may stick out past R.
-        let cells = (1.0 / settings.grid - 1e-9).ceil() as usize;
         let phis = if robot.task().has_orientation() {
             planar_orientation_samples(settings.orientations)
         } else {
@@ -134,13 +139,149 @@ impl PlanarGrid {
         };
         PlanarGrid {
             cell_side,
-            cells,
+            cells: cells_along_reach(settings.grid),
             phis,
         }
     }
 
     pub(crate) fn r(&self, cell: usize) -> f64 {
         (cell as f64 + 0.5) * self.cell_side
+    }
+}
+
+/// Cells of side `rho R` that cover `[0, R]` (the last may stick out past `R`).
+fn cells_along_reach(rho: f64) -> usize {
+    (1.0 / rho - 1e-9).ceil() as usize
+}
+
+/// The estimator's view of a robot: the pre-image solver of its task kind.
+enum Solver {
+    Planar(PlanarSolver),
+    Spatial(SpatialSolver),
+}
+
+impl Solver {
+    fn new(robot: &Robot) -> Result<Solver, EstimatorError> {
+        match robot.task() {
+            TaskKind::PlanarPosition | TaskKind::PlanarPose => {
+                Ok(Solver::Planar(PlanarSolver::new(robot)))
+            }
+            TaskKind::SpatialPosition => SpatialSolver::new(robot)
+                .map(Solver::Spatial)
+                .map_err(|e| EstimatorError::Kinematics(e.to_string())),
+            other => Err(EstimatorError::Unsupported(other)),
+        }
+    }
+}
+
+/// Unrestricted reachability and `B(c)` of one pre-image.
+fn classify(pre: &impl TaskPreimage, robot: &Robot) -> (bool, ArcSet) {
+    if pre.reachable() {
+        (true, beta_set(pre, robot.limits(), robot.failure_prone()))
+    } else {
+        (false, ArcSet::empty())
+    }
+}
+
+/// Unrestricted reachability and `B(c)` of one planar task point (ray frame).
+pub(crate) fn classify_point(
+    solver: &PlanarSolver,
+    robot: &Robot,
+    r: f64,
+    phi: f64,
+) -> (bool, ArcSet) {
+    classify(&solver.at(r, phi), robot)
+}
+
+/// Checks the settings and that the task is planar (for the planar-only paths).
+pub(crate) fn check_planar(
+    robot: &Robot,
+    settings: &EstimatorSettings,
+) -> Result<(), EstimatorError> {
+    settings.validate()?;
+    if !robot.task().is_planar() {
+        return Err(EstimatorError::Unsupported(robot.task()));
+    }
+    Ok(())
+}
+
+/// One task point of a grid: cell index, `r`, `z`, `phi`, and the weight of
+/// its element per radian of `B` (DESIGN.md section 3).
+#[derive(Debug, Clone, Copy)]
+struct GridPoint {
+    cell: usize,
+    r: f64,
+    z: f64,
+    phi: f64,
+    weight: f64,
+}
+
+/// The task points of a grid in a fixed order (cells in `r`-major order, then
+/// orientations).
+struct GridPoints {
+    points: Vec<GridPoint>,
+    cells: usize,
+    orientations: usize,
+    cell_side: f64,
+}
+
+impl GridPoints {
+    fn new(robot: &Robot, settings: &EstimatorSettings) -> GridPoints {
+        let g = settings.grid * robot.reach();
+        let n_r = cells_along_reach(settings.grid);
+        let mut points = Vec::new();
+        if robot.task().is_planar() {
+            let phis = if robot.task().has_orientation() {
+                planar_orientation_samples(settings.orientations)
+            } else {
+                vec![0.0]
+            };
+            // Element r g |B| (position) or r g |B_k| 2 pi / N_o (pose).
+            let w_phi = if robot.task().has_orientation() {
+                TAU / phis.len() as f64
+            } else {
+                1.0
+            };
+            for cell in 0..n_r {
+                let r = (cell as f64 + 0.5) * g;
+                for &phi in &phis {
+                    points.push(GridPoint {
+                        cell,
+                        r,
+                        z: 0.0,
+                        phi,
+                        weight: r * g * w_phi,
+                    });
+                }
+            }
+            return GridPoints {
+                points,
+                cells: n_r,
+                orientations: phis.len(),
+                cell_side: g,
+            };
+        }
+        // Half-plane cells r in [0, R], z in [-R, R]; element r g^2 |B|.
+        let n_z = 2 * n_r;
+        let reach = robot.reach();
+        for i in 0..n_r {
+            let r = (i as f64 + 0.5) * g;
+            for j in 0..n_z {
+                points.push(GridPoint {
+                    cell: i * n_z + j,
+                    r,
+                    z: -reach + (j as f64 + 0.5) * g,
+                    phi: 0.0,
+                    weight: r * g * g,
+                });
+            }
+        }
+        GridPoints {
+            points,
+            cells: n_r * n_z,
+            orientations: 1,
+            cell_side: g,
+        }
     }
 }
 
@@ -162,72 +303,38 @@ pub fn workspace_map(
     evaluate(robot, settings, true)
 }
 
-/// Unrestricted reachability and `B(c)` of one planar task point (ray frame).
-pub(crate) fn classify_point(
-    solver: &PlanarSolver,
-    robot: &Robot,
-    r: f64,
-    phi: f64,
-) -> (bool, ArcSet) {
-    let pre = solver.at(r, phi);
-    if pre.reachable() {
-        (true, beta_set(&pre, robot.limits(), robot.failure_prone()))
-    } else {
-        (false, ArcSet::empty())
-    }
-}
-
-/// Checks the settings and that the task is one this estimator handles.
-pub(crate) fn check_supported(
-    robot: &Robot,
-    settings: &EstimatorSettings,
-) -> Result<(), EstimatorError> {
-    settings.validate()?;
-    if !robot.task().is_planar() {
-        return Err(EstimatorError::Unsupported(robot.task()));
-    }
-    Ok(())
-}
-
 fn evaluate(
     robot: &Robot,
     settings: &EstimatorSettings,
     keep: bool,
 ) -> Result<WorkspaceMap, EstimatorError> {
-    check_supported(robot, settings)?;
-    let grid = PlanarGrid::new(robot, settings);
-    let solver = PlanarSolver::new(robot);
-    let n_phi = grid.phis.len();
-    let total = grid.cells * n_phi;
-    let points: Vec<PointResult> = (0..total)
-        .into_par_iter()
-        .map(|idx| {
-            let (cell, k) = (idx / n_phi, idx % n_phi);
-            let r = grid.r(cell);
-            let phi = grid.phis[k];
-            let (reachable, beta) = classify_point(&solver, robot, r, phi);
+    settings.validate()?;
+    let solver = Solver::new(robot)?;
+    let grid = GridPoints::new(robot, settings);
+    let points: Vec<PointResult> = grid
+        .points
+        .par_iter()
+        .map(|p| {
+            let (reachable, beta) = match &solver {
+                Solver::Planar(s) => classify(&s.at(p.r, p.phi), robot),
+                Solver::Spatial(s) => classify(&s.at(p.r, p.z), robot),
+            };
             PointResult {
-                cell,
-                r,
-                phi,
+                cell: p.cell,
+                r: p.r,
+                z: p.z,
+                phi: p.phi,
                 reachable,
                 beta,
             }
         })
         .collect();
-    // Element r g |B| (position) or r g |B_k| 2 pi / N_o (pose), summed in order.
-    let g = grid.cell_side;
-    let orientation_weight = if robot.task().has_orientation() {
-        TAU / n_phi as f64
-    } else {
-        1.0
-    };
+    // Summed in the grid's order: bit-identical for any thread count.
     let (mut s_f, mut s_0max) = (0.0, 0.0);
-    for p in &points {
-        let w = p.r * g * orientation_weight;
-        s_f += w * p.beta.measure();
+    for (p, g) in points.iter().zip(&grid.points) {
+        s_f += g.weight * p.beta.measure();
         if p.reachable {
-            s_0max += w * TAU;
+            s_0max += g.weight * TAU;
         }
     }
     let estimate = WorkspaceEstimate {
@@ -236,10 +343,10 @@ fn evaluate(
         ratio: if s_0max > 0.0 { s_f / s_0max } else { 0.0 },
         units: robot.task().size_units().to_string(),
         grid: settings.grid,
-        cell_side: g,
+        cell_side: grid.cell_side,
         cells: grid.cells,
-        orientations: n_phi,
-        task_points: total,
+        orientations: grid.orientations,
+        task_points: points.len(),
     };
     Ok(WorkspaceMap {
         estimate,

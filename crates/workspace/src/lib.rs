@@ -29,7 +29,9 @@ pub mod estimator;
 pub mod planar;
 pub mod refined;
 pub mod robot;
+pub mod spatial;
 pub mod sweep;
+pub mod trig;
 
 pub use arc::{Arc, ArcSet};
 pub use conditions::{beta_set, TaskPreimage};

@@ -18,7 +18,7 @@
 //! designer's fitness uses the plain sum that DESIGN.md fixes.
 
 use crate::estimator::{
-    check_supported, classify_point, EstimatorError, EstimatorSettings, PlanarGrid,
+    check_planar, classify_point, EstimatorError, EstimatorSettings, PlanarGrid,
 };
 use crate::planar::PlanarSolver;
 use crate::robot::Robot;
@@ -54,7 +54,7 @@ pub fn estimate_refined(
     robot: &Robot,
     settings: &EstimatorSettings,
 ) -> Result<RefinedEstimate, EstimatorError> {
-    check_supported(robot, settings)?;
+    check_planar(robot, settings)?;
     let grid = PlanarGrid::new(robot, settings);
     let solver = PlanarSolver::new(robot);
     let n_phi = grid.phis.len();

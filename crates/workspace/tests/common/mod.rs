@@ -68,3 +68,31 @@ pub fn p4() -> Robot {
         &[None, Some((90.0, 143.0)), Some((90.0, 143.0)), None],
     )
 }
+
+/// T1: the 4-joint spatial positioning robot of DESIGN.md section 8.
+pub fn t1() -> Robot {
+    use ftw_kinematics::DhJoint;
+    let rows = [
+        (85.0, 0.50, -0.29, -146.0, 146.0),
+        (-53.0, 0.48, 0.0, -234.0, 10.0),
+        (-89.0, 0.76, 0.05, -115.0, 132.0),
+        (68.0, 0.95, 1.0, -101.0, 118.0),
+    ];
+    Robot::new(
+        DhRobot::new(
+            rows.iter()
+                .map(|&(a, l, d, _, _)| DhJoint {
+                    alpha: deg(a),
+                    l,
+                    d,
+                })
+                .collect(),
+        ),
+        TaskKind::SpatialPosition,
+        rows.iter()
+            .map(|&(_, _, _, lo, hi)| limit(Some((lo, hi))))
+            .collect(),
+        Robot::all_joints(4),
+    )
+    .expect("valid robot")
+}

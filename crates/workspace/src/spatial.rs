@@ -1,0 +1,808 @@
+//! Pre-images of spatial positioning task points: every self-motion manifold.
+//!
+//! In the ray frame the target is `x = (r, 0, z)`. One joint `k` (`DOR = 1`) is
+//! swept over the full circle; at each value the remaining 3R problem in
+//! joint 1 and two solved joints `a < b` is solved for **all** its solutions:
+//! with the chain written `p = Rz(theta_1) M1 Rz(theta_a) M2 Rz(theta_b) w`,
+//! `u = M2 Rz(theta_b) w` and `Z = (u_x + i u_y) e^{i theta_a}`, the two
+//! equations that do not involve `theta_1`,
+//!
+//! - `|p|^2 = r^2 + z^2`  =>  `Re(conj(A) Z) = T_1(theta_b)`,
+//! - `p_z = z`            =>  `Re(conj(B) Z) = T_2(theta_b)`,
+//!
+//! (`A`, `B` the horizontal parts of `M1^T t_1` and `M1^T e_z`) are linear in
+//! `Z`, and `|Z| = |u_xy|` leaves one equation
+//! `h(theta_b) = L_1^2 + L_2^2 - kappa^2 |u_xy|^2 = 0`, a trigonometric
+//! polynomial of degree 2 (a quartic in `tan(theta_b / 2)`, the classical 3R
+//! result), whose every root [`Trig2::roots`] finds. `theta_a` and `theta_1`
+//! follow in closed form. Everything except two scalars of `h` is independent
+//! of the task point, so it is computed once per robot ([`Row`]).
+//!
+//! The roots of consecutive rows are linked into curves (matching in cyclic
+//! order; rows are bisected where the number of roots changes, which locates
+//! the turning points of the swept joint, and where roots move far); the
+//! connected components of that graph are the self-motion manifolds. Every
+//! vertex is an exact point of the pre-image, so the ranges read off the graph
+//! are inner bounds of the true projections; where a decision depends on the
+//! exact extreme of a joint, it is refined on the curve (see
+//! [`SpatialPreimage::projection`]). For `DOR >= 2` the further swept joints
+//! are sampled.
+
+use crate::arc::{wrap_positive, Arc, ArcSet};
+use crate::conditions::TaskPreimage;
+use crate::robot::Robot;
+use crate::trig::{LinTrig, Trig2};
+use nalgebra::{Isometry3, Matrix3, Vector3};
+use std::cell::OnceCell;
+use std::f64::consts::{PI, TAU};
+use thiserror::Error;
+
+/// Most joints a spatial positioning robot may have here.
+pub const MAX_JOINTS: usize = 8;
+/// Joint angles of one configuration (entries past the robot's `n` unused).
+pub type Joints = [f64; MAX_JOINTS];
+
+/// Rows per full turn of the swept joint.
+pub const ROWS_PER_TURN: usize = 72;
+/// Samples per full turn of each further swept joint (`DOR >= 2`).
+pub const OUTER_ROWS_PER_TURN: usize = 36;
+/// Bisection depth for a change in the number of roots between rows.
+const TURNING_DEPTH: usize = 18;
+/// Bisection depth when roots of neighbouring rows are far apart.
+const SPREAD_DEPTH: usize = 6;
+/// Roots of neighbouring rows farther apart than this (radians) are split.
+const MAX_ROOT_MOVE: f64 = 0.5;
+
+/// Why a spatial robot cannot be handled.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum SpatialError {
+    /// More joints than [`MAX_JOINTS`].
+    #[error("joint: at most {MAX_JOINTS} joints are supported for spatial-position, got {0}")]
+    TooManyJoints(usize),
+    /// No choice of swept joints gives a well-posed 3R sub-problem.
+    #[error("joint: degenerate kinematics: no choice of swept joints gives a well-posed 3R sub-problem (parallel axes or zero offsets everywhere)")]
+    Degenerate,
+}
+
+/// The cell-independent part of one row: the 3R sub-problem with the swept
+/// joints at fixed values.
+#[derive(Debug, Clone)]
+pub struct Row {
+    /// Swept joint values (indexed by joint; solved entries unused).
+    swept: Joints,
+    /// `M1` (rotation and translation).
+    r1: Matrix3<f64>,
+    t1: Vector3<f64>,
+    /// `u(theta_b) = cos E + sin F + G`.
+    e: Vector3<f64>,
+    f: Vector3<f64>,
+    g: Vector3<f64>,
+    /// Horizontal parts of `M1^T t1` and `M1^T e_z`, and `kappa = A x B`.
+    ax: f64,
+    ay: f64,
+    bx: f64,
+    by: f64,
+    kappa: f64,
+    /// `T_1 = rho^2 / 2 + t1_0`, `T_2 = z + t2_0`.
+    t1_0: LinTrig,
+    t2_0: LinTrig,
+    /// `L_1 = alpha_1 + l1_0`, `L_2 = alpha_2 + l2_0`.
+    l1_0: LinTrig,
+    l2_0: LinTrig,
+    /// `L1_0^2 + L2_0^2 - kappa^2 |u_xy|^2`.
+    k: Trig2,
+}
+
+/// One configuration of the pre-image.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Configuration {
+    /// Joint angles (radians, base first; entries past `n` unused).
+    pub theta: Joints,
+    /// The solved joint `b`'s angle, the coordinate along the row.
+    pub along: f64,
+}
+
+impl Row {
+    /// `h` for the task point `(r, z)`.
+    fn h(&self, r: f64, z: f64) -> Trig2 {
+        let rho2 = r * r + z * z;
+        let a1 = 0.5 * rho2 * self.by - z * self.ay;
+        let a2 = z * self.ax - 0.5 * rho2 * self.bx;
+        let mut h = self
+            .k
+            .add_lin(&self.l1_0.scale(2.0 * a1).add(&self.l2_0.scale(2.0 * a2)));
+        h.k0 += a1 * a1 + a2 * a2;
+        h
+    }
+
+    /// The configuration for the root `tb` of `h`, or `None` if it does not
+    /// reach the point (a spurious root at `kappa ~ 0`).
+    fn configuration(
+        &self,
+        solver: &SpatialSolver,
+        r: f64,
+        z: f64,
+        tb: f64,
+    ) -> Option<Configuration> {
+        let (s, c) = tb.sin_cos();
+        let u = self.e * c + self.f * s + self.g;
+        let rho2 = r * r + z * z;
+        let t1 = 0.5 * rho2 + self.t1_0.at(c, s);
+        let t2 = z + self.t2_0.at(c, s);
+        let l1 = t1 * self.by - t2 * self.ay;
+        let l2 = self.ax * t2 - self.bx * t1;
+        // Z = (L1 + i L2) / kappa = U e^{i theta_a}.
+        let arg_z = if self.kappa >= 0.0 {
+            l2.atan2(l1)
+        } else {
+            (-l2).atan2(-l1)
+        };
+        let ta = arg_z - u.y.atan2(u.x);
+        let (sa, ca) = ta.sin_cos();
+        let rz_u = Vector3::new(ca * u.x - sa * u.y, sa * u.x + ca * u.y, u.z);
+        let v = self.r1 * rz_u + self.t1;
+        let scale = solver.reach;
+        if (v.z - z).abs() > 1e-7 * scale || (v.x.hypot(v.y) - r).abs() > 1e-7 * scale {
+            return None;
+        }
+        let t0 = -v.y.atan2(v.x);
+        let mut theta = self.swept;
+        theta[0] = t0;
+        theta[solver.a] = ta;
+        theta[solver.b] = tb;
+        Some(Configuration { theta, along: tb })
+    }
+}
+
+/// The cell-independent solver of a spatial positioning robot.
+#[derive(Debug, Clone)]
+pub struct SpatialSolver {
+    consts: Vec<Isometry3<f64>>,
+    limits: Vec<Arc>,
+    reach: f64,
+    a: usize,
+    b: usize,
+    inner: usize,
+    outer: Vec<usize>,
+    /// Rows per full turn of the exactly swept joint.
+    rows_per_turn: usize,
+    /// Precomputed rows: for every outer sample, `rows_per_turn` rows.
+    rows: Vec<Vec<Row>>,
+}
+
+/// `Rz(theta)` as an isometry.
+fn rz(theta: f64) -> Isometry3<f64> {
+    Isometry3::rotation(Vector3::z() * theta)
+}
+
+impl SpatialSolver {
+    /// The solver for a spatial positioning robot. The swept joints are chosen
+    /// so that the 3R sub-problem is well posed (`kappa` and `|w_xy|` away
+    /// from 0 on every row), preferring zero-width limits among the swept ones
+    /// (a joint held still before a failure must be swept, not solved).
+    pub fn new(robot: &Robot) -> Result<SpatialSolver, SpatialError> {
+        let n = robot.dof();
+        if n > MAX_JOINTS {
+            return Err(SpatialError::TooManyJoints(n));
+        }
+        let dor = robot.degree_of_redundancy();
+        let consts: Vec<Isometry3<f64>> = robot
+            .kinematics()
+            .joints()
+            .iter()
+            .map(|j| j.transform(0.0))
+            .collect();
+        let limits = robot.limits().to_vec();
+        let reach = robot.reach();
+        // Candidate swept sets: every DOR-subset of joints 1..n (0-based).
+        let mut best: Option<(f64, SpatialSolver)> = None;
+        for swept in subsets(1, n, dor) {
+            let solved: Vec<usize> = (1..n).filter(|j| !swept.contains(j)).collect();
+            let (a, b) = (solved[0], solved[1]);
+            // The exactly swept joint is the widest; the others are sampled.
+            let mut order = swept.clone();
+            order.sort_by(|&x, &y| {
+                limits[x]
+                    .width()
+                    .total_cmp(&limits[y].width())
+                    .then(x.cmp(&y))
+            });
+            let inner = *order.last().expect("DOR >= 1");
+            let outer: Vec<usize> = order[..order.len() - 1].to_vec();
+            let mut s = SpatialSolver {
+                consts: consts.clone(),
+                limits: limits.clone(),
+                reach,
+                a,
+                b,
+                inner,
+                outer,
+                rows_per_turn: ROWS_PER_TURN,
+                rows: Vec::new(),
+            };
+            s.rows = s.build_rows();
+            let score = s.conditioning();
+            // A zero-width limit on a solved joint is a defect of the choice.
+            let narrow_solved = solved.iter().any(|&j| limits[j].width() < 1e-9);
+            let score = if narrow_solved { score * 1e-6 } else { score };
+            if best.as_ref().is_none_or(|(b, _)| score > *b * (1.0 + 1e-9)) {
+                best = Some((score, s));
+            }
+        }
+        match best {
+            Some((score, s)) if score > 1e-9 => Ok(s),
+            _ => Err(SpatialError::Degenerate),
+        }
+    }
+
+    /// The same solver with another number of rows per turn (for
+    /// convergence studies and reference computations).
+    pub fn with_rows_per_turn(mut self, rows: usize) -> SpatialSolver {
+        self.rows_per_turn = rows.max(8);
+        self.rows = self.build_rows();
+        self
+    }
+
+    /// The smallest of `|kappa| / R` and `|w_xy| / R` over the rows: how far the
+    /// sub-problem is from its degenerate cases.
+    fn conditioning(&self) -> f64 {
+        let mut worst = f64::INFINITY;
+        for row in self.rows.iter().flatten() {
+            let wxy = row.e.norm();
+            worst = worst
+                .min(row.kappa.abs() / self.reach)
+                .min(wxy / self.reach);
+        }
+        worst
+    }
+
+    fn outer_grid(&self) -> Vec<Vec<f64>> {
+        // Tensor grid of outer samples (one empty assignment for DOR = 1).
+        let mut grid: Vec<Vec<f64>> = vec![Vec::new()];
+        for &j in &self.outer {
+            let arc = self.limits[j];
+            let steps = if arc.width() == 0.0 {
+                0
+            } else {
+                ((arc.width() / TAU * OUTER_ROWS_PER_TURN as f64).ceil() as usize).max(1)
+            };
+            // A full circle: the end equals the start, drop it.
+            let count = if arc.is_full() { steps } else { steps + 1 };
+            let mut next = Vec::new();
+            for g in &grid {
+                for t in 0..count.max(1) {
+                    let v = if steps == 0 {
+                        arc.start()
+                    } else {
+                        arc.start() + arc.width() * t as f64 / steps as f64
+                    };
+                    let mut g2 = g.clone();
+                    g2.push(v);
+                    next.push(g2);
+                }
+            }
+            grid = next;
+        }
+        grid
+    }
+
+    fn build_rows(&self) -> Vec<Vec<Row>> {
+        self.outer_grid()
+            .into_iter()
+            .map(|outer_vals| {
+                (0..self.rows_per_turn)
+                    .map(|t| self.row(&outer_vals, TAU * t as f64 / self.rows_per_turn as f64))
+                    .collect()
+            })
+            .collect()
+    }
+
+    /// The row with the outer swept joints at `outer_vals` and the inner one at `q`.
+    fn row(&self, outer_vals: &[f64], q: f64) -> Row {
+        let n = self.consts.len();
+        let mut swept = [0.0; MAX_JOINTS];
+        for (&j, &v) in self.outer.iter().zip(outer_vals) {
+            swept[j] = v;
+        }
+        swept[self.inner] = q;
+        // M1 = C_0 prod_{0<j<a} Rz(theta_j) C_j; M2 = C_a prod_{a<j<b} ...;
+        // w = (C_b prod_{j>b} Rz(theta_j) C_j) origin.
+        let chain = |from: usize, to: usize| {
+            (from + 1..to).fold(self.consts[from], |m, j| m * rz(swept[j]) * self.consts[j])
+        };
+        let m1 = chain(0, self.a);
+        let m2 = chain(self.a, self.b);
+        let w = chain(self.b, n).translation.vector;
+        let r1 = *m1.rotation.to_rotation_matrix().matrix();
+        let t1 = m1.translation.vector;
+        let r2 = *m2.rotation.to_rotation_matrix().matrix();
+        let t2 = m2.translation.vector;
+        let e = r2 * Vector3::new(w.x, w.y, 0.0);
+        let f = r2 * Vector3::new(-w.y, w.x, 0.0);
+        let g = r2 * Vector3::new(0.0, 0.0, w.z) + t2;
+        let am = r1.transpose() * t1;
+        let bm = r1.transpose() * Vector3::z();
+        let (ax, ay, bx, by) = (am.x, am.y, bm.x, bm.y);
+        let kappa = ax * by - ay * bx;
+        // |u|^2 = |E|^2 + |G|^2 + 2 (E.G) cos + 2 (F.G) sin (E, F orthogonal, equal length).
+        let n_u = LinTrig {
+            c0: e.norm_squared() + g.norm_squared(),
+            cc: 2.0 * e.dot(&g),
+            cs: 2.0 * f.dot(&g),
+        };
+        let uz = LinTrig {
+            c0: g.z,
+            cc: e.z,
+            cs: f.z,
+        };
+        let t1_0 = n_u
+            .add(&LinTrig {
+                c0: t1.norm_squared(),
+                cc: 0.0,
+                cs: 0.0,
+            })
+            .scale(-0.5)
+            .add(&uz.scale(-am.z));
+        let t2_0 = LinTrig {
+            c0: -t1.z,
+            cc: 0.0,
+            cs: 0.0,
+        }
+        .add(&uz.scale(-bm.z));
+        let l1_0 = t1_0.scale(by).add(&t2_0.scale(-ay));
+        let l2_0 = t2_0.scale(ax).add(&t1_0.scale(-bx));
+        // |u_xy|^2 = |u|^2 - u_z^2.
+        let uxy2 = uz.mul(&uz).scale(-1.0).add_lin(&n_u);
+        let k = l1_0
+            .mul(&l1_0)
+            .add(&l2_0.mul(&l2_0))
+            .add(&uxy2.scale(-kappa * kappa));
+        Row {
+            swept,
+            r1,
+            t1,
+            e,
+            f,
+            g,
+            ax,
+            ay,
+            bx,
+            by,
+            kappa,
+            t1_0,
+            t2_0,
+            l1_0,
+            l2_0,
+            k,
+        }
+    }
+
+    /// Every configuration of the row for the point `(r, z)`, ordered along it.
+    fn solve_row(&self, row: &Row, r: f64, z: f64) -> Vec<Configuration> {
+        let mut out = Vec::new();
+        for tb in row.h(r, z).roots() {
+            if let Some(c) = row.configuration(self, r, z, tb) {
+                out.push(c);
+            }
+        }
+        out
+    }
+
+    /// The pre-image of the task point `(r, 0, z)` (ray frame).
+    pub fn at(&self, r: f64, z: f64) -> SpatialPreimage<'_> {
+        SpatialPreimage {
+            solver: self,
+            r,
+            z,
+            graph: OnceCell::new(),
+        }
+    }
+
+    /// The joints that are swept (exactly swept first), for cost reports.
+    pub fn swept_joints(&self) -> Vec<usize> {
+        std::iter::once(self.inner)
+            .chain(self.outer.iter().copied())
+            .collect()
+    }
+}
+
+/// All `k`-subsets of `lo..hi`, in lexicographic order.
+fn subsets(lo: usize, hi: usize, k: usize) -> Vec<Vec<usize>> {
+    if k == 0 {
+        return vec![Vec::new()];
+    }
+    let mut out = Vec::new();
+    for first in lo..hi {
+        for mut rest in subsets(first + 1, hi, k - 1) {
+            rest.insert(0, first);
+            out.push(rest);
+        }
+    }
+    out
+}
+
+/// A self-motion manifold as the graph code sees it: a connected set of
+/// pre-image points and the curve pieces between them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SelfMotionManifold {
+    /// The points (exact configurations of the pre-image; entries past `n` unused).
+    pub points: Vec<Joints>,
+    /// Curve pieces between points (indices into `points`).
+    pub edges: Vec<(usize, usize)>,
+    /// The range of each joint over the manifold (inner bound from the points,
+    /// extremes refined on the curve).
+    pub ranges: Vec<ArcSet>,
+}
+
+/// Pre-image graph of one task point.
+#[derive(Debug, Clone, Default)]
+struct PreimageGraph {
+    /// Vertex configurations.
+    vertices: Vec<Joints>,
+    /// Curve pieces between vertices, each inside one outer sample.
+    edges: Vec<(usize, usize)>,
+    /// Component of each vertex (a self-motion manifold within one outer sample).
+    component: Vec<usize>,
+    components: usize,
+}
+
+/// The pre-image `f^-1(x)` of a spatial positioning point (ray frame).
+#[derive(Debug)]
+pub struct SpatialPreimage<'a> {
+    solver: &'a SpatialSolver,
+    r: f64,
+    z: f64,
+    graph: OnceCell<PreimageGraph>,
+}
+
+/// Circular distance between two angles.
+fn circ_dist(a: f64, b: f64) -> f64 {
+    let d = wrap_positive(a - b);
+    d.min(TAU - d)
+}
+
+/// `b - a` wrapped into `(-pi, pi]`.
+fn signed_diff(a: f64, b: f64) -> f64 {
+    let mut d = (b - a).rem_euclid(TAU);
+    if d > PI {
+        d -= TAU;
+    }
+    d
+}
+
+/// The arc swept by a joint along a short curve piece from `a` to `b`.
+fn piece_arc(a: f64, b: f64) -> Arc {
+    let d = signed_diff(a, b);
+    if d >= 0.0 {
+        Arc::from_start_width(a, d)
+    } else {
+        Arc::from_start_width(b, -d)
+    }
+}
+
+impl<'a> SpatialPreimage<'a> {
+    fn graph(&self) -> &PreimageGraph {
+        self.graph.get_or_init(|| self.build_graph())
+    }
+
+    fn build_graph(&self) -> PreimageGraph {
+        let s = self.solver;
+        let mut g = PreimageGraph::default();
+        let outer_vals = s.outer_grid();
+        for (o, rows) in s.rows.iter().enumerate() {
+            let solved: Vec<Vec<Configuration>> = rows
+                .iter()
+                .map(|row| s.solve_row(row, self.r, self.z))
+                .collect();
+            if solved.iter().all(|v| v.is_empty()) {
+                continue;
+            }
+            let ids: Vec<Vec<usize>> = solved
+                .iter()
+                .map(|cfgs| cfgs.iter().map(|c| push_vertex(&mut g, c)).collect())
+                .collect();
+            let m = rows.len();
+            for t in 0..m {
+                let t1 = (t + 1) % m;
+                let qa = TAU * t as f64 / m as f64;
+                let qb = TAU * (t + 1) as f64 / m as f64;
+                self.link(
+                    &mut g,
+                    &outer_vals[o],
+                    (qa, &solved[t], &ids[t]),
+                    (qb, &solved[t1], &ids[t1]),
+                    0,
+                );
+            }
+        }
+        label_components(&mut g);
+        g
+    }
+
+    /// Links the roots of two rows at `qa < qb`, bisecting the interval where
+    /// the number of roots changes or roots move far.
+    fn link(
+        &self,
+        g: &mut PreimageGraph,
+        outer_vals: &[f64],
+        lo: (f64, &[Configuration], &[usize]),
+        hi: (f64, &[Configuration], &[usize]),
+        depth: usize,
+    ) {
+        let (qa, ca, ia) = lo;
+        let (qb, cb, ib) = hi;
+        if ca.is_empty() && cb.is_empty() {
+            // A whole manifold between two rows would be narrower than the
+            // row step in the swept joint; see the module notes.
+            return;
+        }
+        let n = self.solver.consts.len();
+        let matched = match_rows(ca, cb, n);
+        let spread_ok = matched.as_ref().is_some_and(|(_, d)| *d <= MAX_ROOT_MOVE);
+        let max_depth = if matched.is_some() {
+            SPREAD_DEPTH
+        } else {
+            TURNING_DEPTH
+        };
+        if spread_ok || depth >= max_depth {
+            if let Some((perm, _)) = matched {
+                for (k, &j) in perm[..ca.len()].iter().enumerate() {
+                    g.edges.push((ia[k], ib[j]));
+                }
+            } else {
+                link_turning(g, n, ca, ia, cb, ib);
+            }
+            return;
+        }
+        let qm = 0.5 * (qa + qb);
+        let row = self.solver.row(outer_vals, qm);
+        let cm = self.solver.solve_row(&row, self.r, self.z);
+        let im: Vec<usize> = cm.iter().map(|c| push_vertex(g, c)).collect();
+        self.link(g, outer_vals, lo, (qm, &cm, &im), depth + 1);
+        self.link(g, outer_vals, (qm, &cm, &im), hi, depth + 1);
+    }
+
+    /// The self-motion manifolds of the point (within each outer sample for
+    /// `DOR >= 2`), with the range of every joint.
+    pub fn manifolds(&self) -> Vec<SelfMotionManifold> {
+        let g = self.graph();
+        let n = self.solver.consts.len();
+        let mut out: Vec<SelfMotionManifold> = (0..g.components)
+            .map(|_| SelfMotionManifold {
+                points: Vec::new(),
+                edges: Vec::new(),
+                ranges: vec![ArcSet::empty(); n],
+            })
+            .collect();
+        let mut local = vec![0usize; g.vertices.len()];
+        for (v, cfg) in g.vertices.iter().enumerate() {
+            let m = &mut out[g.component[v]];
+            local[v] = m.points.len();
+            m.points.push(*cfg);
+        }
+        for &(a, b) in &g.edges {
+            let m = &mut out[g.component[a]];
+            m.edges.push((local[a], local[b]));
+        }
+        for m in &mut out {
+            for i in 0..n {
+                m.ranges[i] = ArcSet::from_arcs(
+                    m.edges
+                        .iter()
+                        .map(|&(a, b)| piece_arc(m.points[a][i], m.points[b][i])),
+                );
+                if m.edges.is_empty() {
+                    m.ranges[i] = ArcSet::from_arcs(m.points.iter().map(|p| Arc::point(p[i])));
+                }
+            }
+        }
+        out
+    }
+
+    /// Arcs of joint `i` over the edges whose both ends satisfy `keep`, plus
+    /// the partial pieces where `keep`'s margin changes sign (linear
+    /// interpolation of the margin along the piece).
+    fn joint_arcs(&self, i: usize, margin: Option<&dyn Fn(&Joints) -> f64>) -> ArcSet {
+        let g = self.graph();
+        let mut arcs = Vec::with_capacity(g.edges.len());
+        for &(a, b) in &g.edges {
+            let (va, vb) = (&g.vertices[a], &g.vertices[b]);
+            match margin {
+                None => arcs.push(piece_arc(va[i], vb[i])),
+                Some(m) => {
+                    let (ma, mb) = (m(va), m(vb));
+                    if ma >= 0.0 && mb >= 0.0 {
+                        arcs.push(piece_arc(va[i], vb[i]));
+                    } else if ma >= 0.0 || mb >= 0.0 {
+                        let t = ma / (ma - mb);
+                        let d = signed_diff(va[i], vb[i]);
+                        let cut = va[i] + t * d;
+                        arcs.push(if ma >= 0.0 {
+                            piece_arc(va[i], cut)
+                        } else {
+                            piece_arc(cut, vb[i])
+                        });
+                    }
+                }
+            }
+        }
+        if let Some(m) = margin {
+            // Isolated vertices (a zero-width outer sample row, or a lone root).
+            for (v, cfg) in g.vertices.iter().enumerate() {
+                if m(cfg) >= 0.0 && !g.edges.iter().any(|&(a, b)| a == v || b == v) {
+                    arcs.push(Arc::point(cfg[i]));
+                }
+            }
+        }
+        ArcSet::from_arcs(arcs)
+    }
+
+    /// Number of vertices and edges of the pre-image graph (cost reports).
+    pub fn graph_size(&self) -> (usize, usize) {
+        let g = self.graph();
+        (g.vertices.len(), g.edges.len())
+    }
+}
+
+fn push_vertex(g: &mut PreimageGraph, c: &Configuration) -> usize {
+    g.vertices.push(c.theta);
+    g.vertices.len() - 1
+}
+
+/// Distance between two configurations: the largest circular distance over
+/// the first `n` joints.
+fn config_dist(a: &Configuration, b: &Configuration, n: usize) -> f64 {
+    a.theta[..n]
+        .iter()
+        .zip(&b.theta[..n])
+        .map(|(&x, &y)| circ_dist(x, y))
+        .fold(0.0, f64::max)
+}
+
+/// Calls `f` with every permutation of `0..m`, `m <= 4` (Heap's algorithm).
+fn for_each_permutation(m: usize, f: &mut impl FnMut(&[usize])) {
+    let mut p = [0usize, 1, 2, 3];
+    let mut c = [0usize; 4];
+    f(&p[..m]);
+    let mut i = 0;
+    while i < m {
+        if c[i] < i {
+            if i % 2 == 0 {
+                p.swap(0, i);
+            } else {
+                p.swap(c[i], i);
+            }
+            f(&p[..m]);
+            c[i] += 1;
+            i = 0;
+        } else {
+            c[i] = 0;
+            i += 1;
+        }
+    }
+}
+
+/// The assignment of the configurations of `a` to those of `b` (equal
+/// counts, at most four) with the smallest total joint-space move, and its
+/// largest single move.
+fn match_rows(a: &[Configuration], b: &[Configuration], n: usize) -> Option<([usize; 4], f64)> {
+    let m = a.len();
+    if m != b.len() || m > 4 {
+        return None;
+    }
+    let mut d = [[0.0; 4]; 4];
+    for k in 0..m {
+        for j in 0..m {
+            d[k][j] = config_dist(&a[k], &b[j], n);
+        }
+    }
+    let mut best = ([0usize; 4], f64::INFINITY, 0.0);
+    for_each_permutation(m, &mut |p| {
+        let total: f64 = (0..m).map(|k| d[k][p[k]]).sum();
+        if total < best.1 {
+            let worst = (0..m).map(|k| d[k][p[k]]).fold(0.0, f64::max);
+            best.0[..m].copy_from_slice(p);
+            best.1 = total;
+            best.2 = worst;
+        }
+    });
+    Some((best.0, best.2))
+}
+
+/// Links two rows whose root counts differ by a turning point between them:
+/// in the row with more roots, the closest pair in joint space is the pair
+/// that meets; it is joined, and the rest matched.
+fn link_turning(
+    g: &mut PreimageGraph,
+    n: usize,
+    ca: &[Configuration],
+    ia: &[usize],
+    cb: &[Configuration],
+    ib: &[usize],
+) {
+    let (big_c, big_i, small_c, small_i) = if ca.len() > cb.len() {
+        (ca, ia, cb, ib)
+    } else {
+        (cb, ib, ca, ia)
+    };
+    let mut big: Vec<usize> = (0..big_c.len()).collect();
+    while big.len() > small_c.len() && big.len() >= 2 {
+        let mut best = (0, 1, f64::INFINITY);
+        for x in 0..big.len() {
+            for y in x + 1..big.len() {
+                let d = config_dist(&big_c[big[x]], &big_c[big[y]], n);
+                if d < best.2 {
+                    best = (x, y, d);
+                }
+            }
+        }
+        let (p, q) = (big[best.0], big[best.1]);
+        g.edges.push((big_i[p], big_i[q]));
+        big.retain(|&x| x != p && x != q);
+    }
+    let rest: Vec<Configuration> = big.iter().map(|&k| big_c[k]).collect();
+    if let Some((perm, _)) = match_rows(&rest, small_c, n) {
+        for (k, &j) in perm[..rest.len()].iter().enumerate() {
+            g.edges.push((big_i[big[k]], small_i[j]));
+        }
+    }
+}
+
+/// Union-find labelling of the graph's connected components.
+fn label_components(g: &mut PreimageGraph) {
+    let n = g.vertices.len();
+    let mut parent: Vec<usize> = (0..n).collect();
+    fn find(p: &mut [usize], mut x: usize) -> usize {
+        while p[x] != x {
+            p[x] = p[p[x]];
+            x = p[x];
+        }
+        x
+    }
+    for &(a, b) in &g.edges {
+        let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
+        if ra != rb {
+            parent[ra] = rb;
+        }
+    }
+    let mut label = vec![usize::MAX; n];
+    let mut count = 0;
+    g.component = (0..n)
+        .map(|v| {
+            let r = find(&mut parent, v);
+            if label[r] == usize::MAX {
+                label[r] = count;
+                count += 1;
+            }
+            label[r]
+        })
+        .collect();
+    g.components = count;
+}
+
+impl TaskPreimage for SpatialPreimage<'_> {
+    fn reachable(&self) -> bool {
+        !self.graph().vertices.is_empty()
+    }
+
+    fn projection(&self, joint: usize) -> ArcSet {
+        self.joint_arcs(joint, None)
+    }
+
+    fn base_angles_within_limits(&self, need_range: bool) -> ArcSet {
+        let limits = &self.solver.limits;
+        let n = limits.len();
+        let margin = |theta: &Joints| -> f64 {
+            theta[1..n]
+                .iter()
+                .zip(&limits[1..])
+                .map(|(&t, a)| a.margin(t))
+                .fold(f64::INFINITY, f64::min)
+        };
+        let t = self.joint_arcs(0, Some(&margin));
+        if !need_range && !t.is_empty() {
+            return ArcSet::full();
+        }
+        t
+    }
+}
