@@ -1,1 +1,205 @@
-fn main() {}
+//! `ftw`: the command line of FTW.
+//!
+//! This crate is thin on purpose: it parses arguments, calls `ftw-spec` (robot
+//! files) and `ftw-workspace` (the estimator), and prints. It does no numerics
+//! of its own apart from binning an estimator's workspace map into pixels for
+//! `--plot`. The contract it keeps (DESIGN.md section 7):
+//!
+//! - `ftw evaluate ROBOT.toml [--grid G] [--orientations N] [--json] [--plot FILE.svg] [--threads N]`
+//!   prints `S_F`, `S_0max` and their ratio; `--json` prints one JSON object
+//!   with at least `s_f`, `s_0max`, `ratio`, `units`, `grid`, `orientations`,
+//!   `cells`, `seconds`.
+//! - `ftw convergence ROBOT.toml [--grids 0.04,0.02,...] [--orientations N] [--reference S]`
+//!   prints a Markdown table of the estimate over a sequence of grids.
+//! - Exit status 0 on success, 2 on any error, with exactly one line
+//!   `error: ...` on stderr. Logs go to stderr, filtered by `RUST_LOG`
+//!   (default `warn`).
+
+mod convergence;
+mod evaluate;
+mod plot;
+
+use clap::{Args, Parser, Subcommand};
+use std::io::{IsTerminal, Write};
+use std::path::Path;
+use std::process::ExitCode;
+
+/// Failure-tolerant workspaces of redundant robot arms.
+#[derive(Debug, Parser)]
+#[command(name = "ftw", version, about, propagate_version = true)]
+#[command(
+    after_help = "Exit status: 0 on success, 2 on any error (one line `error: ...` on stderr).\nLogs: RUST_LOG=info (default warn), on stderr."
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Estimate S_F, S_0max and their ratio for a robot file.
+    Evaluate(evaluate::EvaluateArgs),
+    /// Tabulate the estimate over a sequence of grids (Markdown).
+    Convergence(convergence::ConvergenceArgs),
+}
+
+/// Options shared by the commands that run the estimator.
+#[derive(Debug, Args)]
+struct EstimatorArgs {
+    /// Orientation samples per cell for pose tasks (default: the robot file's
+    /// `[estimator]` value, else 25 planar / 200 spatial).
+    #[arg(long, value_name = "N")]
+    orientations: Option<usize>,
+    /// Worker threads (default: one per core).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..))]
+    threads: Option<u16>,
+}
+
+fn main() -> ExitCode {
+    init_logging();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => return clap_error(e),
+    };
+    let result = match cli.command {
+        Command::Evaluate(args) => evaluate::run(&args),
+        Command::Convergence(args) => convergence::run(&args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) if is_broken_pipe(&e) => ExitCode::SUCCESS,
+        Err(e) => fail(&format!("{e:#}")),
+    }
+}
+
+/// Prints `error: <message>` as one line and returns exit status 2.
+fn fail(message: &str) -> ExitCode {
+    let line = message
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect::<Vec<_>>()
+        .join("; ");
+    let _ = writeln!(std::io::stderr(), "error: {line}");
+    ExitCode::from(2)
+}
+
+/// Help and version go to stdout as clap formats them; a usage error becomes
+/// one `error:` line (clap's message without the usage block), status 2.
+fn clap_error(e: clap::Error) -> ExitCode {
+    use clap::error::ErrorKind;
+    if matches!(
+        e.kind(),
+        ErrorKind::DisplayHelp
+            | ErrorKind::DisplayVersion
+            | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+    ) {
+        let _ = e.print();
+        return if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
+            ExitCode::from(2)
+        } else {
+            ExitCode::SUCCESS
+        };
+    }
+    let text = e.render().to_string();
+    let message: Vec<&str> = text
+        .lines()
+        .map(str::trim)
+        .take_while(|l| !l.starts_with("Usage:") && !l.starts_with("For more information"))
+        .filter(|l| !l.is_empty())
+        .collect();
+    let message = message.join(" ");
+    let message = message.strip_prefix("error: ").unwrap_or(&message);
+    fail(&format!("{message} (see `ftw --help`)"))
+}
+
+fn is_broken_pipe(e: &anyhow::Error) -> bool {
+    e.chain()
+        .filter_map(|c| c.downcast_ref::<std::io::Error>())
+        .any(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+}
+
+/// Logs on stderr, filtered by `RUST_LOG` (default `warn`; an unparsable
+/// value falls back to the default rather than failing).
+fn init_logging() {
+    use tracing_subscriber::EnvFilter;
+    let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("warn"));
+    tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_ansi(std::io::stderr().is_terminal())
+        .init();
+}
+
+/// Runs `f` on a pool of `threads` workers, or on rayon's global pool.
+fn with_threads<T: Send>(threads: Option<u16>, f: impl FnOnce() -> T + Send) -> anyhow::Result<T> {
+    match threads {
+        None => Ok(f()),
+        Some(n) => {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(usize::from(n))
+                .build()
+                .map_err(|e| anyhow::anyhow!("--threads: cannot start {n} threads: {e}"))?;
+            Ok(pool.install(f))
+        }
+    }
+}
+
+/// A robot file path as the user wrote it, for messages.
+fn shown(path: &Path) -> String {
+    path.display().to_string()
+}
+
+/// Loads and validates a robot file; the error names the file and the field.
+fn load(path: &Path) -> anyhow::Result<ftw_spec::RobotSpec> {
+    let spec = ftw_spec::load(path)?;
+    tracing::info!(
+        file = %shown(path),
+        task = %spec.robot.task(),
+        joints = spec.robot.dof(),
+        reach = spec.robot.reach(),
+        "loaded robot"
+    );
+    Ok(spec)
+}
+
+/// `x` with `digits` significant digits, trailing zeros kept (for tables).
+fn sig(x: f64, digits: usize) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let magnitude = x.abs().log10().floor() as i32;
+    let decimals = (digits as i32 - 1 - magnitude).max(0) as usize;
+    format!("{x:.decimals$}")
+}
+
+/// `x` rounded to `digits` significant digits, trailing zeros dropped.
+fn short(x: f64, digits: usize) -> String {
+    let s = sig(x, digits);
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn significant_digits() {
+        assert_eq!(sig(10.178812, 6), "10.1788");
+        assert_eq!(sig(0.1407401, 6), "0.140740");
+        assert_eq!(sig(244.5812, 6), "244.581");
+        assert_eq!(short(0.12000001, 6), "0.12");
+        assert_eq!(short(3.0, 6), "3");
+        assert_eq!(short(123456.7, 3), "123457");
+    }
+
+    #[test]
+    fn cli_definition_is_consistent() {
+        use clap::CommandFactory;
+        Cli::command().debug_assert();
+    }
+}

@@ -50,6 +50,9 @@ pub const OUTER_ROWS_PER_TURN: usize = 36;
 const TURNING_DEPTH: usize = 18;
 /// Bisection depth when roots of neighbouring rows are far apart.
 const SPREAD_DEPTH: usize = 6;
+/// A limit arc whose uncovered part by the graph's projection is narrower
+/// than this (radians) makes the projection's extremes be refined.
+const REFINE_GAP: f64 = 0.2;
 /// Roots of neighbouring rows farther apart than this (radians) are split.
 const MAX_ROOT_MOVE: f64 = 0.5;
 
@@ -441,6 +444,8 @@ struct PreimageGraph {
     vertices: Vec<Joints>,
     /// Curve pieces between vertices, each inside one outer sample.
     edges: Vec<(usize, usize)>,
+    /// Outer sample of each vertex (index into the solver's outer grid).
+    outer: Vec<usize>,
     /// Component of each vertex (a self-motion manifold within one outer sample).
     component: Vec<usize>,
     components: usize,
@@ -499,7 +504,7 @@ impl<'a> SpatialPreimage<'a> {
             }
             let ids: Vec<Vec<usize>> = solved
                 .iter()
-                .map(|cfgs| cfgs.iter().map(|c| push_vertex(&mut g, c)).collect())
+                .map(|cfgs| cfgs.iter().map(|c| push_vertex(&mut g, c, o)).collect())
                 .collect();
             let m = rows.len();
             for t in 0..m {
@@ -508,6 +513,7 @@ impl<'a> SpatialPreimage<'a> {
                 let qb = TAU * (t + 1) as f64 / m as f64;
                 self.link(
                     &mut g,
+                    o,
                     &outer_vals[o],
                     (qa, &solved[t], &ids[t]),
                     (qb, &solved[t1], &ids[t1]),
@@ -521,9 +527,11 @@ impl<'a> SpatialPreimage<'a> {
 
     /// Links the roots of two rows at `qa < qb`, bisecting the interval where
     /// the number of roots changes or roots move far.
+    #[allow(clippy::too_many_arguments)]
     fn link(
         &self,
         g: &mut PreimageGraph,
+        o: usize,
         outer_vals: &[f64],
         lo: (f64, &[Configuration], &[usize]),
         hi: (f64, &[Configuration], &[usize]),
@@ -557,9 +565,9 @@ impl<'a> SpatialPreimage<'a> {
         let qm = 0.5 * (qa + qb);
         let row = self.solver.row(outer_vals, qm);
         let cm = self.solver.solve_row(&row, self.r, self.z);
-        let im: Vec<usize> = cm.iter().map(|c| push_vertex(g, c)).collect();
-        self.link(g, outer_vals, lo, (qm, &cm, &im), depth + 1);
-        self.link(g, outer_vals, (qm, &cm, &im), hi, depth + 1);
+        let im: Vec<usize> = cm.iter().map(|c| push_vertex(g, c, o)).collect();
+        self.link(g, o, outer_vals, lo, (qm, &cm, &im), depth + 1);
+        self.link(g, o, outer_vals, (qm, &cm, &im), hi, depth + 1);
     }
 
     /// The self-motion manifolds of the point (within each outer sample for
@@ -628,13 +636,120 @@ impl<'a> SpatialPreimage<'a> {
         }
         if let Some(m) = margin {
             // Isolated vertices (a zero-width outer sample row, or a lone root).
+            let mut degree = vec![0usize; g.vertices.len()];
+            for &(a, b) in &g.edges {
+                degree[a] += 1;
+                degree[b] += 1;
+            }
             for (v, cfg) in g.vertices.iter().enumerate() {
-                if m(cfg) >= 0.0 && !g.edges.iter().any(|&(a, b)| a == v || b == v) {
+                if degree[v] == 0 && m(cfg) >= 0.0 {
                     arcs.push(Arc::point(cfg[i]));
                 }
             }
         }
         ArcSet::from_arcs(arcs)
+    }
+
+    /// The extreme values of joint `i` refined on the curve: at every vertex
+    /// where `theta_i` has a local extremum along the graph (both neighbours
+    /// on the same side), and where the swept joint runs monotonically through
+    /// the three vertices, successive parabolic interpolation in the swept
+    /// angle locates the critical point (`n_i = 0`, DESIGN.md section 2) on
+    /// the manifold; the arc from the vertex to it is returned. With `margin`
+    /// only vertices whose three points are feasible take part.
+    fn refined_extremes(&self, i: usize, margin: Option<&dyn Fn(&Joints) -> f64>) -> Vec<Arc> {
+        let g = self.graph();
+        let s = self.solver;
+        let nv = g.vertices.len();
+        let mut adj = vec![[usize::MAX; 2]; nv];
+        let mut deg = vec![0usize; nv];
+        for &(a, b) in &g.edges {
+            for (x, y) in [(a, b), (b, a)] {
+                if deg[x] < 2 {
+                    adj[x][deg[x]] = y;
+                }
+                deg[x] += 1;
+            }
+        }
+        let outer_vals = s.outer_grid();
+        let n = s.consts.len();
+        let mut out = Vec::new();
+        for v in 0..nv {
+            if deg[v] != 2 {
+                continue;
+            }
+            let (u, w) = (adj[v][0], adj[v][1]);
+            let (pu, pv, pw) = (&g.vertices[u], &g.vertices[v], &g.vertices[w]);
+            let (du, dw) = (signed_diff(pv[i], pu[i]), signed_diff(pv[i], pw[i]));
+            let is_max = du < 0.0 && dw < 0.0;
+            let is_min = du > 0.0 && dw > 0.0;
+            if !(is_max || is_min) {
+                continue;
+            }
+            if let Some(m) = margin {
+                if m(pu) < 0.0 || m(pv) < 0.0 || m(pw) < 0.0 {
+                    continue;
+                }
+            }
+            let k = s.inner;
+            let (qu, qw) = (
+                pv[k] + signed_diff(pv[k], pu[k]),
+                pv[k] + signed_diff(pv[k], pw[k]),
+            );
+            if !((qu < pv[k] && pv[k] < qw) || (qw < pv[k] && pv[k] < qu)) {
+                continue;
+            }
+            // Points (q, theta_i) unwrapped about the vertex; maximise
+            // sign * theta_i.
+            let sign = if is_max { 1.0 } else { -1.0 };
+            let mut pts = [(qu, pv[i] + du), (pv[k], pv[i]), (qw, pv[i] + dw)];
+            let (lo, hi) = (qu.min(qw), qu.max(qw));
+            let mut best = pv[i];
+            let mut reference = Configuration {
+                theta: *pv,
+                along: pv[s.b],
+            };
+            for _ in 0..5 {
+                let [(x0, y0), (x1, y1), (x2, y2)] = pts;
+                let den = (x1 - x0) * (y1 - y2) - (x1 - x2) * (y1 - y0);
+                if den.abs() < 1e-300 {
+                    break;
+                }
+                let num = (x1 - x0).powi(2) * (y1 - y2) - (x1 - x2).powi(2) * (y1 - y0);
+                let xs = (x1 - 0.5 * num / den).clamp(lo, hi);
+                let row = s.row(&outer_vals[g.outer[v]], xs);
+                let cfgs = s.solve_row(&row, self.r, self.z);
+                let Some(c) = cfgs.iter().min_by(|a, b| {
+                    config_dist(a, &reference, n).total_cmp(&config_dist(b, &reference, n))
+                }) else {
+                    break;
+                };
+                if config_dist(c, &reference, n) > MAX_ROOT_MOVE {
+                    break;
+                }
+                if margin.is_some_and(|m| m(&c.theta) < 0.0) {
+                    break;
+                }
+                let ys = pv[i] + signed_diff(pv[i], c.theta[i]);
+                if sign * ys > sign * best {
+                    best = ys;
+                    reference = *c;
+                }
+                // Keep the three best points.
+                let worst = (0..3)
+                    .min_by(|&a, &b| (sign * pts[a].1).total_cmp(&(sign * pts[b].1)))
+                    .expect("three points");
+                if sign * ys <= sign * pts[worst].1 {
+                    break;
+                }
+                pts[worst] = (xs, ys);
+                pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+            }
+            if best != pv[i] {
+                out.push(piece_arc(pv[i], best));
+            }
+        }
+        out
     }
 
     /// Number of vertices and edges of the pre-image graph (cost reports).
@@ -644,8 +759,9 @@ impl<'a> SpatialPreimage<'a> {
     }
 }
 
-fn push_vertex(g: &mut PreimageGraph, c: &Configuration) -> usize {
+fn push_vertex(g: &mut PreimageGraph, c: &Configuration, outer: usize) -> usize {
     g.vertices.push(c.theta);
+    g.outer.push(outer);
     g.vertices.len() - 1
 }
 
@@ -786,7 +902,24 @@ impl TaskPreimage for SpatialPreimage<'_> {
     }
 
     fn projection(&self, joint: usize) -> ArcSet {
-        self.joint_arcs(joint, None)
+        let coarse = self.joint_arcs(joint, None);
+        // The graph gives an inner bound. Refine the extremes where that can
+        // change a decision: for joint 1 always (its arcs enter B), for the
+        // others when the limits are not yet covered but nearly are.
+        let limit = self.solver.limits[joint];
+        let needs = joint == 0 || {
+            !coarse.contains_arc(limit)
+                && limit.width() - coarse.intersection(&ArcSet::from_arc(limit)).measure()
+                    < REFINE_GAP
+        };
+        if !needs {
+            return coarse;
+        }
+        let mut p = coarse;
+        for a in self.refined_extremes(joint, None) {
+            p.insert(a);
+        }
+        p
     }
 
     fn base_angles_within_limits(&self, need_range: bool) -> ArcSet {
@@ -799,9 +932,12 @@ impl TaskPreimage for SpatialPreimage<'_> {
                 .map(|(&t, a)| a.margin(t))
                 .fold(f64::INFINITY, f64::min)
         };
-        let t = self.joint_arcs(0, Some(&margin));
+        let mut t = self.joint_arcs(0, Some(&margin));
         if !need_range && !t.is_empty() {
             return ArcSet::full();
+        }
+        for a in self.refined_extremes(0, Some(&margin)) {
+            t.insert(a);
         }
         t
     }

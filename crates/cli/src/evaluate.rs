@@ -1,0 +1,190 @@
+//! `ftw evaluate`: one estimate of `S_F`, `S_0max` and their ratio.
+
+use crate::{load, short, shown, sig, with_threads, EstimatorArgs};
+use anyhow::Context;
+use ftw_spec::{check_settings, RobotSpec, SpecError};
+use ftw_workspace::{EstimatorSettings, WorkspaceEstimate};
+use serde::Serialize;
+use std::io::Write;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Arguments of `ftw evaluate`.
+#[derive(Debug, clap::Args)]
+pub struct EvaluateArgs {
+    /// The robot file (TOML, or JSON by extension or content).
+    #[arg(value_name = "ROBOT.toml")]
+    robot: PathBuf,
+    /// Cell side as a fraction of the reach (default: the robot file's
+    /// `[estimator]` value, else 0.04).
+    #[arg(long, value_name = "G")]
+    grid: Option<f64>,
+    #[command(flatten)]
+    estimator: EstimatorArgs,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    json: bool,
+    /// Also draw the workspaces (planar robots) to this SVG file.
+    #[arg(long, value_name = "FILE.svg")]
+    plot: Option<PathBuf>,
+}
+
+/// The `--json` output: the estimate with everything needed to reproduce it.
+#[derive(Debug, Serialize)]
+struct Report<'a> {
+    ftw_version: &'static str,
+    robot: String,
+    name: Option<&'a str>,
+    task: &'static str,
+    joints: usize,
+    reach: f64,
+    s_f: f64,
+    s_0max: f64,
+    ratio: f64,
+    units: &'a str,
+    grid: f64,
+    cell_side: f64,
+    cells: usize,
+    orientations: usize,
+    task_points: usize,
+    seconds: f64,
+    threads: usize,
+    estimator: EstimatorSettings,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    plot: Option<String>,
+}
+
+/// The robot file's settings with the command-line flags on top, checked.
+pub fn settings(
+    spec: &RobotSpec,
+    grid: Option<f64>,
+    orientations: Option<usize>,
+) -> Result<EstimatorSettings, SpecError> {
+    let mut s = spec.settings;
+    if let Some(g) = grid {
+        s.grid = g;
+    }
+    if let Some(o) = orientations {
+        s.orientations = o;
+    }
+    check_settings(&s, "--")?;
+    Ok(s)
+}
+
+/// Runs `ftw evaluate`.
+pub fn run(args: &EvaluateArgs) -> anyhow::Result<()> {
+    let spec = load(&args.robot)?;
+    let settings = settings(&spec, args.grid, args.estimator.orientations)?;
+    let file = shown(&args.robot);
+    if let Some(path) = &args.plot {
+        // Fail before the computation, not after it.
+        crate::plot::check_plottable(&spec, path)?;
+    }
+    let keep_map = args.plot.is_some();
+    let start = Instant::now();
+    let (result, threads) = with_threads(args.estimator.threads, || {
+        let result = if keep_map {
+            ftw_workspace::workspace_map(&spec.robot, &settings)
+                .map(|m| (m.estimate.clone(), Some(m)))
+        } else {
+            ftw_workspace::estimate(&spec.robot, &settings).map(|e| (e, None))
+        };
+        (result, rayon::current_num_threads())
+    })?;
+    let (estimate, map) = result.with_context(|| file.clone())?;
+    let seconds = start.elapsed().as_secs_f64();
+    tracing::info!(
+        seconds,
+        s_f = estimate.s_f,
+        s_0max = estimate.s_0max,
+        "estimate done"
+    );
+
+    if let (Some(path), Some(map)) = (&args.plot, &map) {
+        crate::plot::write_svg(path, &spec, map)
+            .with_context(|| format!("--plot: {}", path.display()))?;
+        tracing::info!(file = %path.display(), "plot written");
+    }
+
+    let mut out = std::io::stdout().lock();
+    if args.json {
+        let report = Report {
+            ftw_version: env!("CARGO_PKG_VERSION"),
+            robot: file,
+            name: spec.name.as_deref(),
+            task: spec.robot.task().name(),
+            joints: spec.robot.dof(),
+            reach: spec.robot.reach(),
+            s_f: estimate.s_f,
+            s_0max: estimate.s_0max,
+            ratio: estimate.ratio,
+            units: &estimate.units,
+            grid: estimate.grid,
+            cell_side: estimate.cell_side,
+            cells: estimate.cells,
+            orientations: estimate.orientations,
+            task_points: estimate.task_points,
+            seconds,
+            threads,
+            estimator: settings,
+            plot: args.plot.as_ref().map(|p| p.display().to_string()),
+        };
+        serde_json::to_writer_pretty(&mut out, &report)?;
+        writeln!(out)?;
+    } else {
+        print_text(&mut out, &file, &spec, &estimate, seconds, threads)?;
+        if let Some(path) = &args.plot {
+            writeln!(out, "{:<13}{}", "plot", path.display())?;
+        }
+    }
+    out.flush()?;
+    Ok(())
+}
+
+fn print_text(
+    out: &mut impl Write,
+    file: &str,
+    spec: &RobotSpec,
+    e: &WorkspaceEstimate,
+    seconds: f64,
+    threads: usize,
+) -> std::io::Result<()> {
+    let robot = &spec.robot;
+    let name = spec
+        .name
+        .as_deref()
+        .map(|n| format!("{n} ({file})"))
+        .unwrap_or_else(|| file.to_string());
+    writeln!(
+        out,
+        "{name}: {task}, {n} joints, DOR {dor}, reach {reach} m",
+        task = robot.task(),
+        n = robot.dof(),
+        dor = robot.degree_of_redundancy(),
+        reach = short(robot.reach(), 6),
+    )?;
+    writeln!(out, "{:<13}{} {}", "S_F", sig(e.s_f, 6), e.units)?;
+    writeln!(out, "{:<13}{} {}", "S_0max", sig(e.s_0max, 6), e.units)?;
+    writeln!(out, "{:<13}{:.2} %", "ratio", 100.0 * e.ratio)?;
+    writeln!(
+        out,
+        "{:<13}{} of the reach (cell side {} m), {} cells",
+        "grid",
+        e.grid,
+        short(e.cell_side, 6),
+        e.cells
+    )?;
+    writeln!(
+        out,
+        "{:<13}{} per cell ({} task points)",
+        "orientations", e.orientations, e.task_points
+    )?;
+    writeln!(
+        out,
+        "{:<13}{} s on {} threads",
+        "time",
+        short(seconds, 2),
+        threads
+    )?;
+    Ok(())
+}

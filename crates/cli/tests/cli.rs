@@ -1,0 +1,353 @@
+//! The `ftw` binary against the command-line contract of DESIGN.md section 7.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn ftw(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_ftw"))
+        .args(args)
+        .env_remove("RUST_LOG")
+        .output()
+        .expect("run ftw")
+}
+
+fn example(name: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../examples")
+        .join(name)
+        .display()
+        .to_string()
+}
+
+/// A fresh scratch directory for one test.
+fn scratch(test: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("ftw-cli-{}-{test}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8(o.stdout.clone()).unwrap()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8(o.stderr.clone()).unwrap()
+}
+
+/// Exit status 2 and exactly one stderr line `error: ...` that contains `needle`.
+fn assert_one_line_error(o: &Output, needle: &str) {
+    let err = stderr(o);
+    assert_eq!(o.status.code(), Some(2), "stderr: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+    let lines: Vec<&str> = err.lines().collect();
+    assert_eq!(lines.len(), 1, "expected one line, got {err:?}");
+    assert!(lines[0].starts_with("error: "), "{err}");
+    assert!(
+        lines[0].contains(needle),
+        "{:?} does not name {needle:?}",
+        lines[0]
+    );
+    assert!(o.stdout.is_empty(), "nothing on stdout on error");
+}
+
+/// A planar-position 3R robot file with `joint3` appended to the third joint.
+fn planar3(top: &str, joint3: &str) -> String {
+    format!("task = \"planar-position\"\n{top}\n[[joint]]\nl = 1.0\n[[joint]]\nl = 1.0\n[[joint]]\nl = 1.0\n{joint3}\n")
+}
+
+#[test]
+fn evaluate_p3b_json_gives_the_midpoint_value() {
+    let o = ftw(&["evaluate", &example("p3b.toml"), "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(o.stderr.is_empty(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
+    for key in [
+        "s_f",
+        "s_0max",
+        "ratio",
+        "units",
+        "grid",
+        "orientations",
+        "cells",
+        "seconds",
+        "cell_side",
+        "task",
+        "task_points",
+        "ftw_version",
+        "estimator",
+    ] {
+        assert!(v.get(key).is_some(), "missing key {key}");
+    }
+    // DESIGN.md section 8: the midpoint sum over the exact W_F at grid 0.04.
+    let s_f = v["s_f"].as_f64().unwrap();
+    assert!((s_f - 10.1788).abs() <= 1e-3 * 10.1788, "s_f = {s_f}");
+    let s_0max = v["s_0max"].as_f64().unwrap();
+    assert!((v["ratio"].as_f64().unwrap() - s_f / s_0max).abs() < 1e-12);
+    assert_eq!(v["units"], "m^2");
+    assert_eq!(v["grid"], 0.04);
+    assert_eq!(v["cells"], 25);
+    assert_eq!(v["task"], "planar-position");
+    assert_eq!(v["ftw_version"], env!("CARGO_PKG_VERSION"));
+    assert_eq!(v["estimator"]["grid"], 0.04);
+}
+
+#[test]
+fn evaluate_prints_sizes_units_and_settings() {
+    let o = ftw(&[
+        "evaluate",
+        &example("p4.toml"),
+        "--grid",
+        "0.05",
+        "--orientations",
+        "10",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    for needle in [
+        "S_F ",
+        "S_0max ",
+        "m^2 rad",
+        "ratio ",
+        " %",
+        "grid ",
+        "0.05",
+        "cell side 0.2 m",
+        "20 cells",
+        "10 per cell",
+        " s on ",
+    ] {
+        assert!(out.contains(needle), "{needle:?} missing in\n{out}");
+    }
+}
+
+#[test]
+fn threads_flag_gives_the_same_result() {
+    let one = ftw(&[
+        "evaluate",
+        &example("p3eq.toml"),
+        "--json",
+        "--threads",
+        "1",
+    ]);
+    let two = ftw(&[
+        "evaluate",
+        &example("p3eq.toml"),
+        "--json",
+        "--threads",
+        "2",
+    ]);
+    let (a, b): (serde_json::Value, serde_json::Value) = (
+        serde_json::from_slice(&one.stdout).unwrap(),
+        serde_json::from_slice(&two.stdout).unwrap(),
+    );
+    assert_eq!(a["threads"], 1);
+    assert_eq!(a["s_f"], b["s_f"]);
+    assert_one_line_error(
+        &ftw(&["evaluate", &example("p3eq.toml"), "--threads", "0"]),
+        "--threads",
+    );
+}
+
+#[test]
+fn every_example_loads() {
+    for name in [
+        "p3b.toml",
+        "p3eq.toml",
+        "p3a.toml",
+        "p4.toml",
+        "planar4.toml",
+    ] {
+        let o = ftw(&["evaluate", &example(name), "--json", "--grid", "0.1"]);
+        assert!(o.status.success(), "{name}: {}", stderr(&o));
+    }
+}
+
+#[test]
+fn unsupported_task_is_reported() {
+    // A 7R spatial-pose arm (DOR 1): valid input, but no estimator for its task yet.
+    let dir = scratch("unsupported");
+    let path = dir.join("spatial-pose.toml");
+    let joint = "[[joint]]\nalpha = 90.0\nl = 0.3\nd = 0.1\n";
+    std::fs::write(
+        &path,
+        format!("task = \"spatial-pose\"\n{}", joint.repeat(7)),
+    )
+    .unwrap();
+    let o = ftw(&["evaluate", path.to_str().unwrap(), "--orientations", "2"]);
+    assert_one_line_error(&o, "task: spatial-pose is not supported");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn bad_robot_files_give_one_line_naming_the_field() {
+    let dir = scratch("bad");
+    let cases: [(&str, String, &str); 9] = [
+        ("missing-field", "task = \"planar-position\"\n[[joint]]\nl = 1.0\n[[joint]]\nd = 0.0\n[[joint]]\nl = 1.0\n".into(), "joint[2].l"),
+        ("missing-task", "[[joint]]\nl = 1.0\n".into(), "task"),
+        ("nan", planar3("", "").replacen("l = 1.0", "l = nan", 1), "joint[1].l: must be a finite number in [0, 10] m, got NaN"),
+        ("wide-limit", planar3("", "limits = [-200.0, 200.0]"), "joint[3].limits: hi - lo must be in [0, 360] degrees, got 400"),
+        ("few-joints", "task = \"planar-pose\"\n[[joint]]\nl = 1.0\n[[joint]]\nl = 1.0\n[[joint]]\nl = 1.0\n".into(), "joint: a planar-pose robot needs at least 4 joints"),
+        ("unknown-task", planar3("", "").replace("planar-position", "foo"), "task: unknown task kind \"foo\"; allowed: planar-position"),
+        ("malformed", "task = \"planar-position\"\n[[joint]\nl = 1.0\n".into(), "malformed.toml:2:"),
+        ("unknown-field", planar3("", "lenght = 2.0"), "joint[3].lenght: unknown field; allowed: alpha, l, d, limits"),
+        ("failure-prone", planar3("failure_prone = [4]", ""), "failure_prone[1]: joint numbers are 1-based and must be in [1, 3], got 4"),
+    ];
+    for (name, text, needle) in cases {
+        let path = dir.join(format!("{name}.toml"));
+        std::fs::write(&path, text).unwrap();
+        assert_one_line_error(&ftw(&["evaluate", path.to_str().unwrap()]), needle);
+        assert_one_line_error(
+            &ftw(&["convergence", path.to_str().unwrap(), "--grids", "0.1"]),
+            needle,
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn unreadable_inputs_give_one_line() {
+    let dir = scratch("unreadable");
+    let missing = dir.join("missing.toml");
+    assert_one_line_error(
+        &ftw(&["evaluate", missing.to_str().unwrap()]),
+        "missing.toml: cannot read the robot file",
+    );
+    assert_one_line_error(
+        &ftw(&["evaluate", dir.to_str().unwrap()]),
+        "cannot read the robot file",
+    );
+    let binary = dir.join("binary.toml");
+    std::fs::write(&binary, [0xff, 0xfe, 0x00, 0x01]).unwrap();
+    assert_one_line_error(&ftw(&["evaluate", binary.to_str().unwrap()]), "binary.toml");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn bad_flags_give_one_line() {
+    let p3b = example("p3b.toml");
+    assert_one_line_error(
+        &ftw(&["evaluate", &p3b, "--grid", "0.9"]),
+        "--grid: must be a finite number in [0.0001, 0.5]",
+    );
+    assert_one_line_error(&ftw(&["evaluate", &p3b, "--grid", "abc"]), "--grid");
+    assert_one_line_error(
+        &ftw(&["evaluate", &p3b, "--orientations", "0"]),
+        "--orientations",
+    );
+    assert_one_line_error(&ftw(&["evaluate"]), "ROBOT");
+    assert_one_line_error(&ftw(&["evaluate", &p3b, "--bogus"]), "--bogus");
+    assert_one_line_error(
+        &ftw(&["convergence", &p3b, "--grids", "0.04,0"]),
+        "--grids: must be a finite number in [0.0001, 0.5] (cell side as a fraction of the reach), got 0",
+    );
+    assert_one_line_error(
+        &ftw(&["convergence", &p3b, "--reference", "nan"]),
+        "--reference",
+    );
+}
+
+#[test]
+fn json_robot_files_are_accepted() {
+    let dir = scratch("json");
+    let path = dir.join("robot.json");
+    std::fs::write(
+        &path,
+        r#"{"task": "planar-position", "joint": [{"l": 0.5}, {"l": 1.25, "limits": [-53.1301, 126.8699]}, {"l": 1.25, "limits": [106.2602, 106.2602]}]}"#,
+    )
+    .unwrap();
+    let o = ftw(&["evaluate", path.to_str().unwrap(), "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!((v["s_f"].as_f64().unwrap() - 10.1788).abs() < 1e-2);
+    std::fs::write(&path, "{\"task\": }").unwrap();
+    assert_one_line_error(
+        &ftw(&["evaluate", path.to_str().unwrap()]),
+        "robot.json:1:10: malformed JSON",
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn plot_writes_an_svg() {
+    let dir = scratch("plot");
+    for (robot, file) in [("p3b.toml", "p3b.svg"), ("p4.toml", "p4.svg")] {
+        let svg = dir.join(file);
+        let o = ftw(&["evaluate", &example(robot), "--plot", svg.to_str().unwrap()]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let text = std::fs::read_to_string(&svg).unwrap();
+        assert!(text.len() > 1000 && text.contains("<svg"), "{robot}");
+        assert!(
+            text.contains("Failure-tolerant workspace") && text.contains("<polygon"),
+            "{robot}"
+        );
+    }
+    let o = ftw(&[
+        "evaluate",
+        &example("t1.toml"),
+        "--plot",
+        dir.join("t1.svg").to_str().unwrap(),
+    ]);
+    assert_one_line_error(&o, "--plot: only planar robots");
+    let o = ftw(&[
+        "evaluate",
+        &example("p3b.toml"),
+        "--plot",
+        dir.join("no/such/dir.svg").to_str().unwrap(),
+    ]);
+    assert_one_line_error(&o, "--plot:");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn convergence_prints_a_markdown_table() {
+    let o = ftw(&[
+        "convergence",
+        &example("p3b.toml"),
+        "--grids",
+        "0.04,0.01",
+        "--reference",
+        "9.42478",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    let table: Vec<&str> = out.lines().filter(|l| l.starts_with('|')).collect();
+    assert_eq!(table.len(), 4, "{out}");
+    for column in [
+        "grid",
+        "cell side (m)",
+        "cells",
+        "S_F (m^2)",
+        "S_0max (m^2)",
+        "ratio",
+        "error vs 9.42478",
+        "seconds",
+    ] {
+        assert!(
+            table[0].contains(column),
+            "{column} missing in {}",
+            table[0]
+        );
+    }
+    assert!(table[1].chars().all(|c| "|-: ".contains(c)));
+    // Midpoint sums 10.1788 at 0.04 and 9.6133 at 0.01 (DESIGN.md section 8):
+    // +8% and +2% off the exact 3 pi.
+    let cells = |row: &str| {
+        row.split('|')
+            .map(str::trim)
+            .filter(|c| !c.is_empty())
+            .map(String::from)
+            .collect::<Vec<_>>()
+    };
+    for (row, expected, error) in [(table[2], 10.1788, "+8.00%"), (table[3], 9.6133, "+2.00%")] {
+        let c = cells(row);
+        let s_f: f64 = c[3].parse().unwrap();
+        assert!((s_f - expected).abs() <= 1e-3 * expected, "{row}");
+        assert_eq!(c[6], error, "{row}");
+    }
+    let widths: Vec<usize> = table.iter().map(|l| l.len()).collect();
+    assert!(
+        widths.windows(2).all(|w| w[0] == w[1]),
+        "columns are padded: {out}"
+    );
+}

@@ -1,0 +1,311 @@
+//! Reading a robot file's text: TOML or JSON, with one-line errors that name
+//! the file, the line and the field path.
+
+use crate::error::{one_line, SpecError};
+use crate::file::RobotFile;
+use serde_path_to_error::Segment;
+use std::fmt;
+use std::path::Path;
+
+/// The syntax of a robot file. Both carry the same fields.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Format {
+    /// TOML, the default.
+    Toml,
+    /// JSON.
+    Json,
+}
+
+impl Format {
+    /// JSON for a `.json` extension or, for any other name, text whose first
+    /// non-blank character is `{` (never valid TOML); TOML otherwise.
+    pub fn detect(path: &Path, text: &str) -> Format {
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase);
+        match ext.as_deref() {
+            Some("json") => Format::Json,
+            Some("toml") => Format::Toml,
+            _ if text.trim_start().starts_with('{') => Format::Json,
+            _ => Format::Toml,
+        }
+    }
+}
+
+impl fmt::Display for Format {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Format::Toml => "TOML",
+            Format::Json => "JSON",
+        })
+    }
+}
+
+/// The name used in errors for text that did not come from a file.
+pub(crate) const NO_FILE: &str = "<input>";
+
+/// Parses the text of a robot file into its fields (shape only: known fields
+/// and types). Syntax errors come first, as [`SpecError::Syntax`]; then
+/// missing, unknown and mistyped fields as [`SpecError::Field`] with the line.
+pub fn parse_str(text: &str, format: Format) -> Result<RobotFile, SpecError> {
+    match format {
+        Format::Toml => parse_toml(text),
+        Format::Json => parse_json(text),
+    }
+}
+
+fn parse_toml(text: &str) -> Result<RobotFile, SpecError> {
+    // Syntax first, so that a typo is reported as such and not as a missing field.
+    let table = text.parse::<toml::Table>().map_err(|e| {
+        let (line, column) = e.span().map_or((1, 1), |s| line_column(text, s.start));
+        SpecError::Syntax {
+            file: NO_FILE.to_string(),
+            format: Format::Toml,
+            line,
+            column,
+            reason: one_line(e.message()),
+        }
+    })?;
+    let kind = |v: &toml::Value| (!v.is_table()).then(|| v.type_str());
+    check_tables(
+        table
+            .get("joint")
+            .and_then(|j| j.as_array())
+            .map(|a| a.iter().map(kind).collect()),
+        table.get("estimator").and_then(kind),
+    )?;
+    serde_path_to_error::deserialize(toml::Deserializer::new(text)).map_err(|e| {
+        let segments: Vec<Segment> = e.path().iter().cloned().collect();
+        let inner = e.into_inner();
+        let line = inner.span().map(|s| line_column(text, s.start).0);
+        shape_error(&segments, inner.message(), line)
+    })
+}
+
+fn parse_json(text: &str) -> Result<RobotFile, SpecError> {
+    let value = match serde_json::from_str::<serde_json::Value>(text) {
+        Ok(value) => value,
+        Err(e) => {
+            return Err(SpecError::Syntax {
+                file: NO_FILE.to_string(),
+                format: Format::Json,
+                line: e.line().max(1),
+                column: e.column().max(1),
+                reason: json_message(&e),
+            })
+        }
+    };
+    let Some(object) = value.as_object() else {
+        return Err(SpecError::field(
+            "(top level)",
+            format!("a robot file is a JSON object, got {}", json_kind(&value)),
+        ));
+    };
+    let kind = |v: &serde_json::Value| (!v.is_object()).then(|| json_kind(v));
+    check_tables(
+        object
+            .get("joint")
+            .and_then(|j| j.as_array())
+            .map(|a| a.iter().map(kind).collect()),
+        object.get("estimator").and_then(kind),
+    )?;
+    let mut de = serde_json::Deserializer::from_str(text);
+    serde_path_to_error::deserialize(&mut de).map_err(|e| {
+        let segments: Vec<Segment> = e.path().iter().cloned().collect();
+        let inner = e.into_inner();
+        let line = (inner.line() > 0).then_some(inner.line());
+        shape_error(&segments, &json_message(&inner), line)
+    })
+}
+
+/// The tables of a robot file must be tables: the `joint` entries (each given
+/// as the kind of a non-table entry, `None` for a table) and `estimator`.
+/// serde would also read a struct from an array, by position; a robot file
+/// has named fields only.
+fn check_tables(
+    joints: Option<Vec<Option<&str>>>,
+    estimator: Option<&str>,
+) -> Result<(), SpecError> {
+    for (k, kind) in joints.unwrap_or_default().into_iter().enumerate() {
+        if let Some(kind) = kind {
+            return Err(SpecError::field(
+                format!("joint[{}]", k + 1),
+                format!("must be a table of named fields (a [[joint]] table), got {kind}"),
+            ));
+        }
+    }
+    if let Some(kind) = estimator {
+        return Err(SpecError::field(
+            "estimator",
+            format!("must be a table of named fields (an [estimator] table), got {kind}"),
+        ));
+    }
+    Ok(())
+}
+
+/// The JSON kind of a value, for messages.
+fn json_kind(v: &serde_json::Value) -> &'static str {
+    match v {
+        serde_json::Value::Null => "null",
+        serde_json::Value::Bool(_) => "a boolean",
+        serde_json::Value::Number(_) => "a number",
+        serde_json::Value::String(_) => "a string",
+        serde_json::Value::Array(_) => "an array",
+        serde_json::Value::Object(_) => "an object",
+    }
+}
+
+/// serde_json's message without its " at line L column C" suffix (the
+/// location is reported separately).
+fn json_message(e: &serde_json::Error) -> String {
+    let full = e.to_string();
+    let suffix = format!(" at line {} column {}", e.line(), e.column());
+    one_line(full.strip_suffix(&suffix).unwrap_or(&full))
+}
+
+/// 1-based line and column of a byte offset.
+fn line_column(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, column)
+}
+
+/// The field path of the file: `joint[2].limits`, positions 1-based.
+fn render_path(segments: &[Segment]) -> String {
+    let mut out = String::new();
+    for s in segments {
+        match s {
+            Segment::Seq { index } => out.push_str(&format!("[{}]", index + 1)),
+            Segment::Map { key } | Segment::Enum { variant: key } => {
+                if !out.is_empty() {
+                    out.push('.');
+                }
+                out.push_str(key);
+            }
+            Segment::Unknown => out.push_str(if out.is_empty() { "?" } else { ".?" }),
+        }
+    }
+    out
+}
+
+/// A deserializer message turned into a field error. serde reports a missing
+/// or unknown field at the enclosing table; the field's own path is more
+/// useful, so it is appended here.
+fn shape_error(segments: &[Segment], message: &str, line: Option<usize>) -> SpecError {
+    let path = render_path(segments);
+    let join = |name: &str| {
+        if path.is_empty() {
+            name.to_string()
+        } else {
+            format!("{path}.{name}")
+        }
+    };
+    let message = plain_types(&one_line(message));
+    let (field, reason) = if let Some(name) = backticked(&message, "missing field ") {
+        let reason = match required_hint(name) {
+            Some(hint) => format!("required field is missing ({hint})"),
+            None => "required field is missing".to_string(),
+        };
+        (join(name), reason)
+    } else if let Some(name) = backticked(&message, "unknown field ") {
+        let allowed = message
+            .split_once(", expected ")
+            .map(|(_, rest)| rest.replace('`', "").replace("one of ", ""))
+            .unwrap_or_else(|| "none".to_string());
+        // Some deserializers have already entered the unknown key.
+        let field = match segments.last() {
+            Some(Segment::Map { key }) if key == name => path.clone(),
+            _ => join(name),
+        };
+        (field, format!("unknown field; allowed: {allowed}"))
+    } else {
+        let field = if path.is_empty() {
+            "(top level)".to_string()
+        } else {
+            path
+        };
+        (field, message)
+    };
+    SpecError::Field {
+        file: None,
+        line,
+        field,
+        reason,
+    }
+}
+
+/// serde's Rust type names in the words of the file format.
+fn plain_types(message: &str) -> String {
+    message
+        .replace("expected f64", "expected a number")
+        .replace("expected usize", "expected a non-negative integer")
+        .replace("expected u64", "expected a non-negative integer")
+        .replace(
+            "expected struct RobotFile",
+            "expected a table of robot-file fields",
+        )
+        .replace("expected struct JointEntry", "expected a [[joint]] table")
+        .replace(
+            "expected struct EstimatorEntry",
+            "expected an [estimator] table",
+        )
+}
+
+/// The name in "`prefix`name`...".
+fn backticked<'a>(message: &'a str, prefix: &str) -> Option<&'a str> {
+    let rest = message.strip_prefix(prefix)?.strip_prefix('`')?;
+    rest.split('`').next()
+}
+
+/// What a required field holds, for the "missing" message.
+fn required_hint(name: &str) -> Option<&'static str> {
+    match name {
+        "task" => Some("one of planar-position, planar-pose, spatial-position, spatial-pose"),
+        "joint" => Some("one [[joint]] table per joint, base first"),
+        "l" => Some("the link length in metres"),
+        _ => None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn line_column_counts_from_one() {
+        let text = "a = 1\nbc = 2\n";
+        assert_eq!(line_column(text, 0), (1, 1));
+        assert_eq!(line_column(text, 6), (2, 1));
+        assert_eq!(line_column(text, 8), (2, 3));
+    }
+
+    #[test]
+    fn paths_are_one_based() {
+        let segments = [
+            Segment::Map {
+                key: "joint".into(),
+            },
+            Segment::Seq { index: 1 },
+            Segment::Map {
+                key: "limits".into(),
+            },
+        ];
+        assert_eq!(render_path(&segments), "joint[2].limits");
+    }
+
+    #[test]
+    fn detect_uses_extension_then_content() {
+        assert_eq!(
+            Format::detect(Path::new("r.json"), "task = 1"),
+            Format::Json
+        );
+        assert_eq!(Format::detect(Path::new("r.toml"), "{}"), Format::Toml);
+        assert_eq!(
+            Format::detect(Path::new("robot"), "  {\"task\": 1}"),
+            Format::Json
+        );
+        assert_eq!(Format::detect(Path::new("robot"), "task = 1"), Format::Toml);
+    }
+}
