@@ -28,12 +28,18 @@ pub struct ConvergenceArgs {
     /// The exact or reference S_F: adds a column with the relative error.
     #[arg(long, value_name = "VALUE")]
     reference: Option<f64>,
+    /// Adds the boundary-located quadrature (planar tasks): S_F with the
+    /// W_F boundary found inside the cells it crosses, and its time.
+    #[arg(long)]
+    refined: bool,
 }
 
 /// One row of the table.
 struct Row {
     estimate: WorkspaceEstimate,
     seconds: f64,
+    /// Boundary-located S_F and its time, with `--refined`.
+    refined: Option<(f64, f64)>,
 }
 
 /// Runs `ftw convergence`.
@@ -60,7 +66,21 @@ pub fn run(args: &ConvergenceArgs) -> anyhow::Result<()> {
         .with_context(|| file.clone())?;
         let seconds = start.elapsed().as_secs_f64();
         tracing::info!(grid, seconds, s_f = estimate.s_f, "grid done");
-        rows.push(Row { estimate, seconds });
+        let refined = if args.refined {
+            let start = Instant::now();
+            let r = with_threads(args.estimator.threads, || {
+                ftw_workspace::estimate_refined(&spec.robot, &s)
+            })?
+            .with_context(|| format!("{file}: --refined"))?;
+            Some((r.s_f, start.elapsed().as_secs_f64()))
+        } else {
+            None
+        };
+        rows.push(Row {
+            estimate,
+            seconds,
+            refined,
+        });
     }
 
     let units = spec.robot.task().size_units();
@@ -76,6 +96,13 @@ pub fn run(args: &ConvergenceArgs) -> anyhow::Result<()> {
         header.push(format!("error vs {}", short(r, 6)));
     }
     header.push("seconds".to_string());
+    if args.refined {
+        header.push(format!("S_F located ({units})"));
+        if let Some(r) = args.reference {
+            header.push(format!("located error vs {}", short(r, 6)));
+        }
+        header.push("located seconds".to_string());
+    }
     let body: Vec<Vec<String>> = rows
         .iter()
         .map(|row| {
@@ -92,6 +119,13 @@ pub fn run(args: &ConvergenceArgs) -> anyhow::Result<()> {
                 cells.push(format!("{:+.2}%", 100.0 * (e.s_f - r) / r));
             }
             cells.push(short(row.seconds, 2));
+            if let Some((s_f, seconds)) = row.refined {
+                cells.push(sig(s_f, 6));
+                if let Some(r) = args.reference {
+                    cells.push(format!("{:+.2}%", 100.0 * (s_f - r) / r));
+                }
+                cells.push(short(seconds, 2));
+            }
             cells
         })
         .collect();

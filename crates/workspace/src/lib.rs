@@ -15,10 +15,18 @@
 //!   Minkowski differences of arc sets ([`ArcSet`]).
 //!
 //! A cell then contributes `r g^2 |B(c)|` (spatial) or `r g |B(c)|` (planar),
-//! the exact volume of its ring. Every membership decision comes from exact
-//! interval end points: closed-form projections for planar arms
-//! ([`planar`]) and bisection-refined events along self-motion manifolds
-//! ([`sweep`]), never from samples of the locked joint.
+//! the exact volume of its ring. Membership decisions come from interval end
+//! points, never from samples of the locked joint: closed-form projections for
+//! planar arms ([`planar`]), bisection-refined events along the self-motion
+//! manifolds ([`sweep`]) and refined critical points on the manifolds of
+//! spatial arms ([`spatial`]).
+//!
+//! Where this is not exact, and by how much (measured in `tests/` and
+//! docs/validation.md): for `DOR >= 2` the swept joints beyond the first are
+//! sampled, so the base-angle set of C1 is an inner approximation (S_F low by
+//! up to 0.7% at grid 0.1 on the planar test robots); spatial projections are
+//! read off manifolds traced at 72 rows per turn, with the extremes refined
+//! where a decision depends on them.
 //!
 //! What this crate does not do: parse files, talk to a network, or pick designs.
 #![deny(missing_docs)]

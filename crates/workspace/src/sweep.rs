@@ -128,6 +128,20 @@ fn unwrap_near(t: f64, reference: f64) -> f64 {
     reference + d
 }
 
+/// The sample bracket `[a, b]` around sample `t` when `t` is a discrete local
+/// maximum of `values` (an end sample counts when it exceeds its one
+/// neighbour), else `None`.
+fn window_around(values: &[f64], t: usize) -> Option<(usize, usize)> {
+    let last = values.len() - 1;
+    if last == 0 {
+        return None;
+    }
+    let v = values[t];
+    let left_ok = t == 0 || values[t - 1] < v;
+    let right_ok = t == last || values[t + 1] < v;
+    (left_ok && right_ok).then(|| (t.saturating_sub(1), (t + 1).min(last)))
+}
+
 /// Feasible intervals `[s_a, s_b]` of one branch over a sweep grid, exact up to
 /// bisection precision. Samples with `F >= 0` that are isolated (a zero-width
 /// grid) give degenerate intervals `[s, s]`.
@@ -157,15 +171,24 @@ pub fn feasible_intervals(
                 if first_only {
                     return out;
                 }
-            } else if t > 0 && t + 1 < grid.len() && margins[t - 1] < m && margins[t + 1] < m {
+            } else if let Some((a, b)) = window_around(&margins, t) {
                 // A local maximum of F below zero at a sample: the true maximum
-                // between the neighbours may still reach zero (a thin window).
-                let (s_star, f_star) = golden_max(&f, grid.at(t - 1), grid.at(t + 1));
+                // between its neighbours (or, at an end of the grid, between the
+                // end and its one neighbour) may still reach zero: a thin window.
+                let (sa, sb) = (grid.at(a), grid.at(b));
+                let (s_star, f_star) = golden_max(&f, sa, sb);
                 if f_star >= 0.0 {
-                    out.push((
-                        feasible_edge(&f, s_star, grid.at(t - 1)),
-                        feasible_edge(&f, s_star, grid.at(t + 1)),
-                    ));
+                    let lo = if f(sa) >= 0.0 {
+                        sa
+                    } else {
+                        feasible_edge(&f, s_star, sa)
+                    };
+                    let hi = if f(sb) >= 0.0 {
+                        sb
+                    } else {
+                        feasible_edge(&f, s_star, sb)
+                    };
+                    out.push((lo, hi));
                     if first_only {
                         return out;
                     }
@@ -212,20 +235,21 @@ pub fn theta1_range(
         vals.push(prev);
     }
     let (mut lo, mut hi) = (vals[0], vals[0]);
+    let negated: Vec<f64> = vals.iter().map(|v| -v).collect();
     for k in 0..vals.len() {
         lo = lo.min(vals[k]);
         hi = hi.max(vals[k]);
-        if k == 0 || k + 1 == vals.len() {
-            continue;
-        }
+        // A discrete extremum (an end sample included: the critical point may
+        // lie between the interval's end and the next sample, as next to a
+        // fold of the manifold) is refined between its neighbours.
         let reference = vals[k];
         let unwrapped = |s: f64| unwrap_near(th(s), reference);
-        if vals[k] >= vals[k - 1] && vals[k] >= vals[k + 1] {
-            let (_, v) = golden_max(&unwrapped, ss[k - 1], ss[k + 1]);
+        if let Some((a, b)) = window_around(&vals, k) {
+            let (_, v) = golden_max(&unwrapped, ss[a], ss[b]);
             hi = hi.max(v);
         }
-        if vals[k] <= vals[k - 1] && vals[k] <= vals[k + 1] {
-            let (_, v) = golden_max(&|s| -unwrapped(s), ss[k - 1], ss[k + 1]);
+        if let Some((a, b)) = window_around(&negated, k) {
+            let (_, v) = golden_max(&|s| -unwrapped(s), ss[a], ss[b]);
             lo = lo.min(-v);
         }
     }
