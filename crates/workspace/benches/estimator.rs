@@ -4,7 +4,7 @@
 //! `cargo bench -p ftw-workspace --bench estimator`
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use ftw_kinematics::{DhRobot, TaskKind};
+use ftw_kinematics::{DhJoint, DhRobot, TaskKind};
 use ftw_workspace::{estimate, estimate_refined, Arc, EstimatorSettings, Robot};
 
 fn planar(task: TaskKind, lengths: &[f64], limits: &[Option<(f64, f64)>]) -> Robot {
@@ -23,8 +23,36 @@ fn planar(task: TaskKind, lengths: &[f64], limits: &[Option<(f64, f64)>]) -> Rob
     .expect("valid robot")
 }
 
+/// T1 of DESIGN.md section 8 (rows: alpha deg, l, d, lo deg, hi deg).
+fn t1() -> Robot {
+    let rows = [
+        (85.0, 0.50, -0.29, -146.0, 146.0),
+        (-53.0, 0.48, 0.0, -234.0, 10.0),
+        (-89.0, 0.76, 0.05, -115.0, 132.0),
+        (68.0, 0.95, 1.0, -101.0, 118.0),
+    ];
+    Robot::new(
+        DhRobot::new(
+            rows.iter()
+                .map(|&(a, l, d, _, _)| DhJoint {
+                    alpha: f64::to_radians(a),
+                    l,
+                    d,
+                })
+                .collect(),
+        ),
+        TaskKind::SpatialPosition,
+        rows.iter()
+            .map(|&(_, _, _, lo, hi)| Arc::new(f64::to_radians(lo), f64::to_radians(hi)))
+            .collect(),
+        Robot::all_joints(4),
+    )
+    .expect("valid robot")
+}
+
 fn cases() -> Vec<(&'static str, Robot)> {
     vec![
+        ("t1", t1()),
         (
             "p4",
             planar(
@@ -101,7 +129,11 @@ fn bench_refined(c: &mut Criterion) {
         .num_threads(1)
         .build()
         .expect("pool");
-    for (name, robot) in cases().into_iter().take(2) {
+    for (name, robot) in cases()
+        .into_iter()
+        .filter(|(_, r)| r.task().is_planar())
+        .take(2)
+    {
         let settings = EstimatorSettings::for_task(robot.task());
         group.bench_with_input(BenchmarkId::new(name, "1-threads"), &robot, |b, r| {
             b.iter(|| pool.install(|| estimate_refined(r, &settings).expect("estimate")))

@@ -231,6 +231,47 @@ impl Trig2 {
         x
     }
 
+    /// Whether `h` can reach zero inside an interval of width `w` with end
+    /// values `f0`, `f1` of one sign and end slopes `d0`, `d1`: the extreme of
+    /// the cubic Hermite interpolant, widened by its error bound `bound4`,
+    /// must reach zero.
+    fn may_cross_zero(&self, w: f64, f0: f64, f1: f64, d0: f64, d1: f64, bound4: f64) -> bool {
+        let sign = if f0 > 0.0 { 1.0 } else { -1.0 };
+        let (p0, p1, m0, m1) = (sign * f0, sign * f1, sign * d0 * w, sign * d1 * w);
+        // p(u) = (2u^3 - 3u^2 + 1) p0 + (u^3 - 2u^2 + u) m0 + (-2u^3 + 3u^2) p1 + (u^3 - u^2) m1,
+        // p'(u) = a u^2 + b u + c.
+        let a = 6.0 * p0 + 3.0 * m0 - 6.0 * p1 + 3.0 * m1;
+        let b = -6.0 * p0 - 4.0 * m0 + 6.0 * p1 - 2.0 * m1;
+        let c = m0;
+        let p = |u: f64| {
+            let (u2, u3) = (u * u, u * u * u);
+            (2.0 * u3 - 3.0 * u2 + 1.0) * p0
+                + (u3 - 2.0 * u2 + u) * m0
+                + (-2.0 * u3 + 3.0 * u2) * p1
+                + (u3 - u2) * m1
+        };
+        let mut min = p0.min(p1);
+        if a.abs() < 1e-300 {
+            if b != 0.0 {
+                let u = -c / b;
+                if u > 0.0 && u < 1.0 {
+                    min = min.min(p(u));
+                }
+            }
+        } else {
+            let disc = b * b - 4.0 * a * c;
+            if disc >= 0.0 {
+                let sq = disc.sqrt();
+                for u in [(-b - sq) / (2.0 * a), (-b + sq) / (2.0 * a)] {
+                    if u > 0.0 && u < 1.0 {
+                        min = min.min(p(u));
+                    }
+                }
+            }
+        }
+        min <= bound4 * 1.01 + 1e-15 * self.magnitude()
+    }
+
     /// Every real root in `[0, 2 pi)`, ascending. A double root (a turning
     /// point of the curve it comes from) is reported once per branch, i.e.
     /// twice; an identically zero polynomial has no isolated roots and gives
@@ -251,6 +292,12 @@ impl Trig2 {
             *d = -self.k1c * s + self.k1s * c - 2.0 * self.k2c * s2 + 2.0 * self.k2s * c2;
         }
         let step = TAU / RING as f64;
+        let w = step;
+        // The fourth derivative is at most |k1| + 16 |k2|, so the cubic Hermite
+        // interpolant on a ring interval is within bound4 = max|h4| w^4 / 384 of h.
+        let bound4 = ((self.k1c.abs() + self.k1s.abs()) + 16.0 * (self.k2c.abs() + self.k2s.abs()))
+            * w.powi(4)
+            / 384.0;
         for j in 0..RING {
             let (f0, f1) = (vals[j], vals[(j + 1) % RING]);
             let (d0, d1) = (ders[j], ders[(j + 1) % RING]);
@@ -267,7 +314,7 @@ impl Trig2 {
             // needs an extremum of h inside, pointing towards zero.
             let towards_zero_at_a = if f0 > 0.0 { d0 < 0.0 } else { d0 > 0.0 };
             let away_at_b = if f1 > 0.0 { d1 > 0.0 } else { d1 < 0.0 };
-            if towards_zero_at_a && away_at_b {
+            if towards_zero_at_a && away_at_b && self.may_cross_zero(w, f0, f1, d0, d1, bound4) {
                 let xm = self.extremum(a, b, a + (b - a) * d0 / (d0 - d1));
                 let fm = self.eval(xm);
                 if fm.abs() <= tiny {
