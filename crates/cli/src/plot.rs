@@ -1,18 +1,27 @@
-//! `--plot`: top views of a planar robot's failure-tolerant and unrestricted
-//! workspaces, side by side, as SVG.
+//! `--plot`: the failure-tolerant and the unrestricted workspace of a robot,
+//! side by side, as SVG.
 //!
-//! The estimator's map holds, for every cell of the ray and every orientation
-//! sample `k`, the set `B_k` of base rotations for which the rotated point is
-//! failure tolerant. Rotating the ray by `beta` sweeps the plane, so the top view
-//! is a polar raster: cell `i` (radii `[i g, (i + 1) g]`) times `BINS` angle
-//! bins. A bin's value is the share of orientation samples whose `B_k` covers it
-//! (the covered fraction of the bin, so arc ends are anti-aliased); in the
-//! unrestricted panel it is the share of reachable samples. Runs of equal value
-//! are drawn as annular-sector polygons, merged across cells where they repeat.
+//! Planar robots get top views. The estimator's map holds, for every cell of
+//! the ray and every orientation sample `k`, the set `B_k` of base rotations for
+//! which the rotated point is failure tolerant. Rotating the ray by `beta` sweeps
+//! the plane, so the top view is a polar raster: cell `i` (radii
+//! `[i g, (i + 1) g]`) times `BINS` angle bins. A bin's value is the share of
+//! orientation samples whose `B_k` covers it (the covered fraction of the bin, so
+//! arc ends are anti-aliased); in the unrestricted panel it is the share of
+//! reachable samples. Runs of equal value are drawn as annular-sector polygons,
+//! merged across cells where they repeat.
+//!
+//! Spatial robots get cross-sections of the `(r, z)` half-plane through the
+//! joint-1 axis, which is all the estimator samples (DESIGN.md section 3). A
+//! cell's colour is, averaged over its orientation samples (one for position
+//! tasks), the share `|B_k| / 2 pi` of the full turn about joint 1 that is
+//! failure tolerant (left), and the share of samples that are reachable
+//! (right; position tasks: 100% or nothing). Runs of equal value along `z` are
+//! drawn as one rectangle.
 
 use anyhow::{bail, Context};
 use ftw_spec::RobotSpec;
-use ftw_workspace::WorkspaceMap;
+use ftw_workspace::{WorkspaceEstimate, WorkspaceMap};
 use plotters::coord::Shift;
 use plotters::element::DashedPathElement;
 use plotters::prelude::*;
@@ -44,14 +53,10 @@ fn ipx(v: i32) -> i32 {
     v * SCALE as i32
 }
 
-/// Fails early for robots this module cannot draw.
-pub fn check_plottable(spec: &RobotSpec, path: &Path) -> anyhow::Result<()> {
-    if !spec.robot.task().is_planar() {
-        bail!(
-            "--plot: only planar robots can be plotted, this one is {}",
-            spec.robot.task()
-        );
-    }
+/// Fails early, before the computation, for a plot that cannot be written.
+/// Every task kind can be drawn (planar: top views, spatial: half-plane
+/// cross-sections), so only the file name is checked.
+pub fn check_plottable(_spec: &RobotSpec, path: &Path) -> anyhow::Result<()> {
     if path.as_os_str().is_empty() {
         bail!("--plot: the file name is empty");
     }
@@ -227,15 +232,24 @@ fn colour(share: f64, pose: bool) -> RGBColor {
     }
 }
 
-/// Writes the two-panel SVG.
+/// Writes the two-panel SVG: top views (planar robots) or half-plane
+/// cross-sections (spatial robots).
 pub fn write_svg(path: &Path, spec: &RobotSpec, map: &WorkspaceMap) -> anyhow::Result<()> {
-    let raster = Raster::new(map);
     let mut svg = String::new();
-    draw(&mut svg, spec, map, &raster).map_err(|e| anyhow::anyhow!("drawing failed: {e}"))?;
-    // Display at DISPLAY; the viewBox keeps the drawing units.
+    let (size, display) = if spec.robot.task().is_planar() {
+        let raster = Raster::new(map);
+        draw(&mut svg, spec, map, &raster).map_err(|e| anyhow::anyhow!("drawing failed: {e}"))?;
+        (SIZE, DISPLAY)
+    } else {
+        let plane = HalfPlane::new(map);
+        draw_half_plane(&mut svg, spec, map, &plane)
+            .map_err(|e| anyhow::anyhow!("drawing failed: {e}"))?;
+        (HALF_PLANE_SIZE, HALF_PLANE_DISPLAY)
+    };
+    // Display at `display`; the viewBox keeps the drawing units.
     let (from, to) = (
-        format!("width=\"{}\" height=\"{}\"", SIZE.0, SIZE.1),
-        format!("width=\"{}\" height=\"{}\"", DISPLAY.0, DISPLAY.1),
+        format!("width=\"{}\" height=\"{}\"", size.0, size.1),
+        format!("width=\"{}\" height=\"{}\"", display.0, display.1),
     );
     let svg = svg.replacen(&from, &to, 1);
     std::fs::write(path, svg).with_context(|| "cannot write the file".to_string())?;
@@ -245,11 +259,14 @@ pub fn write_svg(path: &Path, spec: &RobotSpec, map: &WorkspaceMap) -> anyhow::R
 type Area<'a> = DrawingArea<SVGBackend<'a>, Shift>;
 type DrawResult = Result<(), Box<dyn std::error::Error>>;
 
-fn draw(svg: &mut String, spec: &RobotSpec, map: &WorkspaceMap, raster: &Raster) -> DrawResult {
-    let e = &map.estimate;
-    let pose = spec.robot.task().has_orientation();
-    let root = SVGBackend::with_string(svg, SIZE).into_drawing_area();
-    root.fill(&WHITE)?;
+/// The title (robot name and sizes) and the subtitle (robot and grid, then
+/// `cells`, which follows the cell count), both centred above the panels.
+fn titled<'a>(
+    root: Area<'a>,
+    spec: &RobotSpec,
+    e: &WorkspaceEstimate,
+    cells: &str,
+) -> Result<Area<'a>, Box<dyn std::error::Error>> {
     let name = spec.name.as_deref().unwrap_or("robot");
     let title = format!(
         "{name}: S_F = {} {u}, S_0max = {} {u}, ratio {:.2}%",
@@ -260,7 +277,7 @@ fn draw(svg: &mut String, spec: &RobotSpec, map: &WorkspaceMap, raster: &Raster)
     );
     let root = root.titled(&title, ("sans-serif", px(30)).into_font().color(&BLACK))?;
     let mut subtitle = format!(
-        "{}, {} joints, reach {} m; grid {} (cell side {} m, {} cells)",
+        "{}, {} joints, reach {} m; grid {} (cell side {} m, {} cells{cells})",
         spec.robot.task(),
         spec.robot.dof(),
         crate::short(spec.robot.reach(), 6),
@@ -268,7 +285,7 @@ fn draw(svg: &mut String, spec: &RobotSpec, map: &WorkspaceMap, raster: &Raster)
         crate::short(e.cell_side, 4),
         e.cells
     );
-    if pose {
+    if spec.robot.task().has_orientation() {
         subtitle.push_str(&format!(", {} orientations per cell", e.orientations));
     }
     let root = root.titled(
@@ -277,6 +294,15 @@ fn draw(svg: &mut String, spec: &RobotSpec, map: &WorkspaceMap, raster: &Raster)
             .into_font()
             .color(&RGBColor(90, 90, 90)),
     )?;
+    Ok(root)
+}
+
+fn draw(svg: &mut String, spec: &RobotSpec, map: &WorkspaceMap, raster: &Raster) -> DrawResult {
+    let e = &map.estimate;
+    let pose = spec.robot.task().has_orientation();
+    let root = SVGBackend::with_string(svg, SIZE).into_drawing_area();
+    root.fill(&WHITE)?;
+    let root = titled(root, spec, e, "")?;
 
     let (panels, legend) = root.split_horizontally(SIZE.0 - LEGEND_WIDTH);
     let (left, right) = panels.split_horizontally((SIZE.0 - LEGEND_WIDTH) / 2);
@@ -378,6 +404,44 @@ fn panel(area: &Area, caption: &str, reach: f64, sectors: &[Sector], pose: bool)
     Ok(())
 }
 
+/// A vertical colour bar of the share ramp, 0% to 100%, with `caption` lines
+/// above it and `notes` below.
+fn colour_bar(area: &Area, caption: &[&str], notes: &[&str]) -> DrawResult {
+    let h = area.dim_in_pixel().1 as i32;
+    let text = |size: i32| ("sans-serif", ipx(size)).into_font().color(&BLACK);
+    let outline = BLACK.stroke_width(px(1));
+    let (x0, x1) = (ipx(30), ipx(62));
+    let lines = caption.len() as i32;
+    let (top, bottom) = (ipx(50 + 20 * lines), h - ipx(110));
+    for (k, line) in caption.iter().enumerate() {
+        // The last line 38 px above the bar, the others 20 px apart above it.
+        let y = top - ipx(18 + 20 * (lines - k as i32));
+        area.draw_text(line, &text(16), (x0 - ipx(6), y))?;
+    }
+    let steps = 100;
+    let y = |t: f64| bottom - ((bottom - top) as f64 * t).round() as i32;
+    for k in 0..steps {
+        let (t0, t1) = (k as f64 / steps as f64, (k + 1) as f64 / steps as f64);
+        let c = colour((k as f64 + 0.5) / steps as f64, true);
+        // One unit taller than its share, so that no background shows between steps.
+        area.draw(&Rectangle::new([(x0, y(t1) - 1), (x1, y(t0))], c.filled()))?;
+    }
+    area.draw(&Rectangle::new([(x0, top), (x1, bottom)], outline))?;
+    for pct in [0, 25, 50, 75, 100] {
+        let yp = y(f64::from(pct) / 100.0);
+        area.draw(&PathElement::new(
+            vec![(x1, yp), (x1 + ipx(6), yp)],
+            outline,
+        ))?;
+        area.draw_text(&format!("{pct}%"), &text(15), (x1 + ipx(10), yp - ipx(7)))?;
+    }
+    for (k, line) in notes.iter().enumerate() {
+        let y = bottom + ipx(24) + ipx(20 * k as i32);
+        area.draw_text(line, &text(14), (x0 - ipx(6), y))?;
+    }
+    Ok(())
+}
+
 /// The colour bar (pose tasks: share of orientation samples) or a swatch
 /// (position tasks: in or out).
 fn draw_legend(area: &Area, pose: bool) -> DrawResult {
@@ -385,28 +449,7 @@ fn draw_legend(area: &Area, pose: bool) -> DrawResult {
     let text = |size: i32| ("sans-serif", ipx(size)).into_font().color(&BLACK);
     let outline = BLACK.stroke_width(px(1));
     if pose {
-        let (x0, x1) = (ipx(30), ipx(62));
-        let (top, bottom) = (ipx(90), h - ipx(110));
-        area.draw_text("share of", &text(16), (x0 - ipx(6), top - ipx(58)))?;
-        area.draw_text("orientations", &text(16), (x0 - ipx(6), top - ipx(38)))?;
-        let steps = 100;
-        let y = |t: f64| bottom - ((bottom - top) as f64 * t).round() as i32;
-        for k in 0..steps {
-            let (t0, t1) = (k as f64 / steps as f64, (k + 1) as f64 / steps as f64);
-            let c = colour((k as f64 + 0.5) / steps as f64, true);
-            // One unit taller than its share, so that no background shows between steps.
-            area.draw(&Rectangle::new([(x0, y(t1) - 1), (x1, y(t0))], c.filled()))?;
-        }
-        area.draw(&Rectangle::new([(x0, top), (x1, bottom)], outline))?;
-        for pct in [0, 25, 50, 75, 100] {
-            let yp = y(f64::from(pct) / 100.0);
-            area.draw(&PathElement::new(
-                vec![(x1, yp), (x1 + ipx(6), yp)],
-                outline,
-            ))?;
-            area.draw_text(&format!("{pct}%"), &text(15), (x1 + ipx(10), yp - ipx(7)))?;
-        }
-        area.draw_text("white: none", &text(14), (x0 - ipx(6), bottom + ipx(24)))?;
+        colour_bar(area, &["share of", "orientations"], &["white: none"])?;
     } else {
         let (x0, y0) = (ipx(24), h / 2 - ipx(40));
         let (sw, sh) = (ipx(28), ipx(20));
@@ -423,9 +466,287 @@ fn draw_legend(area: &Area, pose: bool) -> DrawResult {
     Ok(())
 }
 
+// Spatial robots: cross-sections of the (r, z) half-plane.
+
+/// Displayed size of a spatial figure (each half-plane is twice as tall as wide).
+const HALF_PLANE_DISPLAY: (u32, u32) = (1200, 900);
+/// [`HALF_PLANE_DISPLAY`] in drawing units.
+const HALF_PLANE_SIZE: (u32, u32) = (HALF_PLANE_DISPLAY.0 * SCALE, HALF_PLANE_DISPLAY.1 * SCALE);
+/// Width of the colour-bar column of a spatial figure, drawing units.
+const HALF_PLANE_LEGEND_WIDTH: u32 = 240 * SCALE;
+
+/// One cell of the half-plane with its shares, averaged over the cell's
+/// orientation samples.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct CellShare {
+    /// Column, along `r`: the cell spans `[col g, (col + 1) g]`.
+    col: usize,
+    /// Row, along `z`: the cell spans `z_lo + [row g, (row + 1) g]`.
+    row: usize,
+    /// Mean over the samples of `|B_k| / 2 pi`, the failure-tolerant share of
+    /// the turn about joint 1.
+    tolerant: f64,
+    /// Share of the samples that are reachable with every joint free.
+    reachable: f64,
+}
+
+/// The half-plane raster of a spatial workspace map.
+#[derive(Debug, Clone, PartialEq)]
+struct HalfPlane {
+    cell_side: f64,
+    /// Lower `z` edge of row 0.
+    z_lo: f64,
+    columns: usize,
+    rows: usize,
+    /// Every cell that has task points, ordered by column then row.
+    cells: Vec<CellShare>,
+}
+
+impl HalfPlane {
+    fn new(map: &WorkspaceMap) -> HalfPlane {
+        let e = &map.estimate;
+        let g = e.cell_side;
+        /// Running sums of one cell: centre, tolerant shares, reachable samples, samples.
+        #[derive(Clone, Copy)]
+        struct Sums {
+            r: f64,
+            z: f64,
+            tolerant: f64,
+            reachable: f64,
+            samples: usize,
+        }
+        let mut sums: Vec<Option<Sums>> = vec![None; e.cells];
+        for p in map.points.iter().filter(|p| p.cell < e.cells) {
+            let s = sums[p.cell].get_or_insert(Sums {
+                r: p.r,
+                z: p.z,
+                tolerant: 0.0,
+                reachable: 0.0,
+                samples: 0,
+            });
+            s.tolerant += p.beta.measure() / TAU;
+            if p.reachable {
+                s.reachable += 1.0;
+            }
+            s.samples += 1;
+        }
+        let sums: Vec<Sums> = sums.into_iter().flatten().collect();
+        let z_min = sums.iter().map(|s| s.z).fold(f64::INFINITY, f64::min);
+        let z_lo = if z_min.is_finite() {
+            z_min - 0.5 * g
+        } else {
+            0.0
+        };
+        let mut cells: Vec<CellShare> = sums
+            .iter()
+            .map(|s| CellShare {
+                col: (s.r / g - 0.5).round().max(0.0) as usize,
+                row: ((s.z - z_lo) / g - 0.5).round().max(0.0) as usize,
+                tolerant: s.tolerant / s.samples as f64,
+                reachable: s.reachable / s.samples as f64,
+            })
+            .collect();
+        cells.sort_by_key(|c| (c.col, c.row));
+        HalfPlane {
+            cell_side: g,
+            z_lo,
+            columns: cells.iter().map(|c| c.col + 1).max().unwrap_or(0),
+            rows: cells.iter().map(|c| c.row + 1).max().unwrap_or(0),
+            cells,
+        }
+    }
+
+    /// Rectangles of equal level: runs of cells along `z` within a column.
+    /// Ordered by column, then `z`.
+    fn rects(&self, value: impl Fn(&CellShare) -> f64) -> Vec<Rect> {
+        let g = self.cell_side;
+        let mut rects: Vec<Rect> = Vec::new();
+        // The cell that ended the last rectangle, while it can still grow.
+        let mut last: Option<(usize, usize)> = None;
+        for c in &self.cells {
+            let q = level(value(c));
+            if q == 0 {
+                last = None;
+                continue;
+            }
+            let z1 = self.z_lo + (c.row + 1) as f64 * g;
+            match rects.last_mut() {
+                Some(r) if last == Some((c.col, c.row.wrapping_sub(1))) && r.level == q => {
+                    r.z1 = z1;
+                }
+                _ => rects.push(Rect {
+                    r0: c.col as f64 * g,
+                    r1: (c.col + 1) as f64 * g,
+                    z0: z1 - g,
+                    z1,
+                    level: q,
+                }),
+            }
+            last = Some((c.col, c.row));
+        }
+        rects
+    }
+}
+
+/// A rectangle `[r0, r1] x [z0, z1]` of the half-plane of one colour level.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Rect {
+    r0: f64,
+    r1: f64,
+    z0: f64,
+    z1: f64,
+    level: u32,
+}
+
+fn draw_half_plane(
+    svg: &mut String,
+    spec: &RobotSpec,
+    map: &WorkspaceMap,
+    plane: &HalfPlane,
+) -> DrawResult {
+    let e = &map.estimate;
+    let pose = spec.robot.task().has_orientation();
+    let root = SVGBackend::with_string(svg, HALF_PLANE_SIZE).into_drawing_area();
+    root.fill(&WHITE)?;
+    let cells = format!(
+        ": {} in r x {} in z, half-plane through the joint-1 axis",
+        plane.columns, plane.rows
+    );
+    let root = titled(root, spec, e, &cells)?;
+    let width = HALF_PLANE_SIZE.0 - HALF_PLANE_LEGEND_WIDTH;
+    let (panels, legend) = root.split_horizontally(width);
+    let (left, right) = panels.split_horizontally(width / 2);
+    let reach = spec.robot.reach();
+    let tolerant = plane.rects(|c| c.tolerant);
+    let reachable = plane.rects(|c| c.reachable);
+    half_plane_panel(&left, "Failure-tolerant workspace W_F", reach, &tolerant)?;
+    half_plane_panel(&right, "Unrestricted workspace W_0", reach, &reachable)?;
+    if pose {
+        colour_bar(
+            &legend,
+            &[
+                "W_F: mean share of",
+                "the turn about joint 1",
+                "that is failure tolerant",
+                "W_0: share of",
+                "orientations reached",
+            ],
+            &["white: none"],
+        )?;
+    } else {
+        colour_bar(
+            &legend,
+            &[
+                "share of the full turn",
+                "about joint 1 that is",
+                "failure tolerant",
+            ],
+            &["white: none", "W_0: a reachable cell", "has the full turn"],
+        )?;
+    }
+    root.present()?;
+    Ok(())
+}
+
+/// One cross-section: cells, reach semicircle, joint-1 axis, base origin.
+fn half_plane_panel(area: &Area, caption: &str, reach: f64, rects: &[Rect]) -> DrawResult {
+    let area = area.titled(caption, ("sans-serif", px(22)))?;
+    let (margin, x_label, y_label) = (px(14), px(44), px(64));
+    let (w, h) = area.dim_in_pixel();
+    let plot_w = w.saturating_sub(2 * margin + y_label).max(1) as f64;
+    let plot_h = h.saturating_sub(2 * margin + x_label).max(1) as f64;
+    // At least r in [-pad, R + pad], z in [-R - pad, R + pad], at equal scales:
+    // the spare width goes to the right (r < 0 is not in the half-plane), the
+    // spare height to both ends.
+    let pad = 0.06 * reach;
+    let (r_lo, mut r_hi) = (-pad, reach + pad);
+    let (mut z_lo, mut z_hi) = (-reach - pad, reach + pad);
+    let per_metre = (plot_w / (r_hi - r_lo)).min(plot_h / (z_hi - z_lo));
+    r_hi = r_lo + plot_w / per_metre;
+    let spare = plot_h / per_metre - (z_hi - z_lo);
+    z_lo -= 0.5 * spare;
+    z_hi += 0.5 * spare;
+    let mut chart = ChartBuilder::on(&area)
+        .margin(margin)
+        .x_label_area_size(x_label)
+        .y_label_area_size(y_label)
+        .build_cartesian_2d(r_lo..r_hi, z_lo..z_hi)?;
+    chart
+        .configure_mesh()
+        .x_desc("r (m)")
+        .y_desc("z (m)")
+        .label_style(("sans-serif", px(15)))
+        .axis_desc_style(("sans-serif", px(17)))
+        .light_line_style(RGBColor(245, 245, 245))
+        .bold_line_style(RGBColor(225, 225, 225))
+        .x_label_formatter(&|v| crate::short(*v, 3))
+        .y_label_formatter(&|v| crate::short(*v, 3))
+        .draw()?;
+    // Each rectangle reaches 0.75 px past its upper and outer edges, into the
+    // neighbours drawn after it, so anti-aliasing leaves no hairline between them.
+    let overlap = f64::from(px(1)) * 0.75 / per_metre;
+    chart.draw_series(rects.iter().map(|s| {
+        let share = s.level as f64 / LEVELS;
+        Rectangle::new(
+            [(s.r0, s.z0), (s.r1 + overlap, s.z1 + overlap)],
+            colour(share, true).filled(),
+        )
+    }))?;
+    let grey = RGBColor(120, 120, 120);
+    let semicircle: Vec<(f64, f64)> = (0..=180)
+        .map(|k| {
+            let a = (k as f64 / 180.0 - 0.5) * std::f64::consts::PI;
+            (reach * a.cos(), reach * a.sin())
+        })
+        .collect();
+    chart
+        .draw_series(std::iter::once(DashedPathElement::new(
+            semicircle,
+            px(6),
+            px(4),
+            grey.stroke_width(px(1)),
+        )))?
+        .label(format!("reach R = {} m", crate::short(reach, 4)))
+        .legend(move |(x, y)| {
+            PathElement::new(vec![(x, y), (x + ipx(20), y)], grey.stroke_width(px(1)))
+        });
+    let axis = RGBColor(200, 30, 30);
+    chart
+        .draw_series(std::iter::once(DashedPathElement::new(
+            vec![(0.0, z_lo), (0.0, z_hi)],
+            px(10),
+            px(4),
+            axis.stroke_width(px(1) + 1),
+        )))?
+        .label("joint-1 axis (r = 0)")
+        .legend(move |(x, y)| {
+            PathElement::new(vec![(x, y), (x + ipx(20), y)], axis.stroke_width(px(1) + 1))
+        });
+    chart
+        .draw_series(std::iter::once(Circle::new(
+            (0.0, 0.0),
+            px(4),
+            BLACK.filled(),
+        )))?
+        .label("base origin")
+        .legend(|(x, y)| Circle::new((x + ipx(10), y), px(4), BLACK.filled()));
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(RGBColor(200, 200, 200))
+        .legend_area_size(px(28))
+        .margin(px(8))
+        .label_font(("sans-serif", px(14)))
+        .draw()?;
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use ftw_workspace::{Arc, ArcSet, PointResult};
+    use std::f64::consts::PI;
 
     #[test]
     fn uniform_annulus_is_one_sector() {
@@ -441,6 +762,88 @@ mod tests {
         let s = sectors(1, 1.0, |_, j| if j < 90 { 0.5 } else { 0.0 });
         assert_eq!(s.len(), 1);
         assert_eq!((s[0].bin0, s[0].bin1), (0, 90));
+    }
+
+    /// A half-plane map of `cols x rows` cells, `samples` task points each,
+    /// `point(col, row, k)` giving reachability and `B_k`.
+    fn half_plane_map(
+        cols: usize,
+        rows: usize,
+        samples: usize,
+        point: impl Fn(usize, usize, usize) -> (bool, ArcSet),
+    ) -> WorkspaceMap {
+        let g = 0.5;
+        let mut points = Vec::new();
+        for i in 0..cols {
+            for j in 0..rows {
+                for k in 0..samples {
+                    let (reachable, beta) = point(i, j, k);
+                    points.push(PointResult {
+                        cell: i * rows + j,
+                        r: (i as f64 + 0.5) * g,
+                        z: -1.0 + (j as f64 + 0.5) * g,
+                        phi: 0.0,
+                        reachable,
+                        beta,
+                    });
+                }
+            }
+        }
+        WorkspaceMap {
+            estimate: WorkspaceEstimate {
+                s_f: 0.0,
+                s_0max: 0.0,
+                ratio: 0.0,
+                units: "m^3".into(),
+                grid: 0.5,
+                cell_side: g,
+                cells: cols * rows,
+                orientations: samples,
+                task_points: cols * rows * samples,
+            },
+            points,
+        }
+    }
+
+    #[test]
+    fn half_plane_cells_average_their_samples() {
+        // Cell (1, 2): sample 0 tolerant over a quarter turn, sample 1 over half
+        // a turn, sample 2 unreachable; every other cell reachable, not tolerant.
+        let map = half_plane_map(2, 4, 3, |i, j, k| match (i, j, k) {
+            (1, 2, 0) => (true, ArcSet::from_arc(Arc::new(-0.25 * PI, 0.25 * PI))),
+            (1, 2, 1) => (true, ArcSet::from_arc(Arc::new(0.0, PI))),
+            (1, 2, 2) => (false, ArcSet::empty()),
+            _ => (true, ArcSet::empty()),
+        });
+        let plane = HalfPlane::new(&map);
+        assert_eq!((plane.columns, plane.rows, plane.cells.len()), (2, 4, 8));
+        assert!((plane.z_lo + 1.0).abs() < 1e-12);
+        let c = plane
+            .cells
+            .iter()
+            .find(|c| (c.col, c.row) == (1, 2))
+            .unwrap();
+        assert!((c.tolerant - 0.25).abs() < 1e-12, "{c:?}");
+        assert!((c.reachable - 2.0 / 3.0).abs() < 1e-12, "{c:?}");
+        let tolerant = plane.rects(|c| c.tolerant);
+        assert_eq!(tolerant.len(), 1);
+        let t = tolerant[0];
+        assert_eq!(t.level, (0.25 * LEVELS) as u32);
+        assert!((t.r0 - 0.5).abs() < 1e-12 && (t.r1 - 1.0).abs() < 1e-12);
+        assert!(t.z0.abs() < 1e-12 && (t.z1 - 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn half_plane_runs_merge_along_z_within_a_column() {
+        // Column 0 reachable in rows 0..3 and 4..6, column 1 in rows 0..6.
+        let map = half_plane_map(2, 6, 1, |i, j, _| (i == 1 || j != 3, ArcSet::empty()));
+        let rects = HalfPlane::new(&map).rects(|c| c.reachable);
+        let spans: Vec<(usize, f64, f64)> = rects
+            .iter()
+            .map(|r| ((r.r0 / 0.5).round() as usize, r.z0, r.z1))
+            .collect();
+        assert_eq!(spans, vec![(0, -1.0, 0.5), (0, 1.0, 2.0), (1, -1.0, 2.0)]);
+        assert!(rects.iter().all(|r| r.level == LEVELS as u32));
     }
 
     #[test]

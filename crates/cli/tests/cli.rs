@@ -284,18 +284,152 @@ fn plot_writes_an_svg() {
     }
     let o = ftw(&[
         "evaluate",
-        &example("t1.toml"),
-        "--plot",
-        dir.join("t1.svg").to_str().unwrap(),
-    ]);
-    assert_one_line_error(&o, "--plot: only planar robots");
-    let o = ftw(&[
-        "evaluate",
         &example("p3b.toml"),
         "--plot",
         dir.join("no/such/dir.svg").to_str().unwrap(),
     ]);
     assert_one_line_error(&o, "--plot:");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Checks that `text` is well-formed XML (every element closed in order,
+/// attribute values quoted, no stray `<` or `&` in text) and returns the
+/// names of its elements in document order.
+fn xml_elements(text: &str) -> Vec<String> {
+    let mut open: Vec<String> = Vec::new();
+    let mut names = Vec::new();
+    let mut rest = text.trim_start();
+    if let Some(after) = rest.strip_prefix("<?xml") {
+        rest = &after[after.find("?>").expect("unterminated XML declaration") + 2..];
+    }
+    let check_text = |t: &str| {
+        for (k, _) in t.match_indices('&') {
+            let entity = &t[k..t[k..].find(';').map_or(t.len(), |e| k + e + 1)];
+            assert!(
+                ["&amp;", "&lt;", "&gt;", "&quot;", "&apos;"].contains(&entity)
+                    || entity.starts_with("&#"),
+                "stray & in {t:?}"
+            );
+        }
+    };
+    while let Some(start) = rest.find('<') {
+        let outside = &rest[..start];
+        if open.is_empty() {
+            assert!(
+                outside.trim().is_empty(),
+                "text outside the root: {outside:?}"
+            );
+        }
+        check_text(outside);
+        rest = &rest[start..];
+        if let Some(after) = rest.strip_prefix("<!--") {
+            rest = &after[after.find("-->").expect("unterminated comment") + 3..];
+            continue;
+        }
+        // The tag ends at the first '>' outside quotes.
+        let mut quote = None;
+        let end = rest
+            .char_indices()
+            .find(|&(_, c)| match quote {
+                Some(q) if c == q => {
+                    quote = None;
+                    false
+                }
+                Some(_) => false,
+                None if c == '"' || c == '\'' => {
+                    quote = Some(c);
+                    false
+                }
+                None => c == '>',
+            })
+            .map(|(k, _)| k)
+            .expect("unterminated tag");
+        let tag = &rest[1..end];
+        rest = &rest[end + 1..];
+        assert!(!tag.contains('<'), "'<' inside a tag: {tag:?}");
+        if let Some(name) = tag.strip_prefix('/') {
+            let name = name.trim();
+            assert_eq!(open.pop().as_deref(), Some(name), "mismatched </{name}>");
+            if open.is_empty() {
+                break;
+            }
+            continue;
+        }
+        let name: String = tag
+            .chars()
+            .take_while(|c| !c.is_whitespace() && *c != '/')
+            .collect();
+        assert!(!name.is_empty(), "tag without a name: {tag:?}");
+        names.push(name.clone());
+        if !tag.ends_with('/') {
+            open.push(name);
+        }
+    }
+    assert!(open.is_empty(), "unclosed elements: {open:?}");
+    assert!(rest.trim().is_empty(), "content after the root: {rest:?}");
+    names
+}
+
+#[test]
+fn xml_check_accepts_good_and_rejects_broken_documents() {
+    let good =
+        "<?xml version=\"1.0\"?>\n<svg a=\"x>y\"><g><rect/><text>a &amp; b</text></g></svg>\n";
+    assert_eq!(xml_elements(good), ["svg", "g", "rect", "text"]);
+    for bad in [
+        "<svg><g></svg>",
+        "<svg><rect></svg>",
+        "<svg></svg><svg></svg>",
+        "<svg><text>a & b</text></svg>",
+        "<svg a=\"1></svg>",
+    ] {
+        let caught = std::panic::catch_unwind(|| xml_elements(bad));
+        assert!(caught.is_err(), "{bad:?} accepted");
+    }
+}
+
+#[test]
+fn plot_of_a_spatial_robot_shows_both_half_plane_panels() {
+    let dir = scratch("plot-spatial");
+    let svg = dir.join("t1.svg");
+    let o = ftw(&[
+        "evaluate",
+        &example("t1.toml"),
+        "--plot",
+        svg.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(o.stderr.is_empty(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("plot "), "{}", stdout(&o));
+    let text = std::fs::read_to_string(&svg).expect("the plot is written");
+    let elements = xml_elements(&text);
+    assert_eq!(elements.first().map(String::as_str), Some("svg"));
+    assert!(elements.iter().any(|e| e == "rect"), "no cells drawn");
+    assert!(elements.iter().any(|e| e == "text"), "no text");
+    let root = &text[text.find("<svg").unwrap()..];
+    let root = &root[..root.find('>').unwrap()];
+    for attribute in [
+        "xmlns=\"http://www.w3.org/2000/svg\"",
+        "viewBox=",
+        "width=",
+        "height=",
+    ] {
+        assert!(root.contains(attribute), "{attribute} missing in {root}");
+    }
+    for needle in [
+        "Failure-tolerant workspace W_F",
+        "Unrestricted workspace W_0",
+        "T1: S_F = ",
+        "S_0max = ",
+        "ratio ",
+        "r (m)",
+        "z (m)",
+        "joint-1 axis",
+        "reach R = ",
+        "share of the full turn",
+        "cells: 25 in r x 50 in z",
+    ] {
+        assert!(text.contains(needle), "{needle:?} missing in the SVG");
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -398,6 +398,7 @@ impl SpatialSolver {
             r,
             z,
             graph: OnceCell::new(),
+            extra_rows: std::cell::Cell::new(0),
         }
     }
 
@@ -422,6 +423,19 @@ fn subsets(lo: usize, hi: usize, k: usize) -> Vec<Vec<usize>> {
         }
     }
     out
+}
+
+/// Work done for one task point (see [`SpatialPreimage::cost`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct PointCost {
+    /// Precomputed rows whose 3R sub-problem was solved.
+    pub rows: usize,
+    /// Rows built and solved on the fly (turning points, spread, refinement).
+    pub extra_rows: usize,
+    /// Configurations in the pre-image graph.
+    pub vertices: usize,
+    /// Self-motion manifolds found.
+    pub manifolds: usize,
 }
 
 /// A self-motion manifold as the graph code sees it: a connected set of
@@ -458,6 +472,8 @@ pub struct SpatialPreimage<'a> {
     r: f64,
     z: f64,
     graph: OnceCell<PreimageGraph>,
+    /// Rows built for this point beyond the precomputed ones (cost reports).
+    extra_rows: std::cell::Cell<usize>,
 }
 
 /// Circular distance between two angles.
@@ -564,6 +580,7 @@ impl<'a> SpatialPreimage<'a> {
         }
         let qm = 0.5 * (qa + qb);
         let row = self.solver.row(outer_vals, qm);
+        self.extra_rows.set(self.extra_rows.get() + 1);
         let cm = self.solver.solve_row(&row, self.r, self.z);
         let im: Vec<usize> = cm.iter().map(|c| push_vertex(g, c, o)).collect();
         self.link(g, o, outer_vals, lo, (qm, &cm, &im), depth + 1);
@@ -718,6 +735,7 @@ impl<'a> SpatialPreimage<'a> {
                 let num = (x1 - x0).powi(2) * (y1 - y2) - (x1 - x2).powi(2) * (y1 - y0);
                 let xs = (x1 - 0.5 * num / den).clamp(lo, hi);
                 let row = s.row(&outer_vals[g.outer[v]], xs);
+                self.extra_rows.set(self.extra_rows.get() + 1);
                 let cfgs = s.solve_row(&row, self.r, self.z);
                 let Some(c) = cfgs.iter().min_by(|a, b| {
                     config_dist(a, &reference, n).total_cmp(&config_dist(b, &reference, n))
@@ -752,10 +770,16 @@ impl<'a> SpatialPreimage<'a> {
         out
     }
 
-    /// Number of vertices and edges of the pre-image graph (cost reports).
-    pub fn graph_size(&self) -> (usize, usize) {
+    /// Cost of this point so far: precomputed rows solved, rows built on the
+    /// fly (bisections and refinements), vertices and manifolds of the graph.
+    pub fn cost(&self) -> PointCost {
         let g = self.graph();
-        (g.vertices.len(), g.edges.len())
+        PointCost {
+            rows: self.solver.rows.iter().map(Vec::len).sum(),
+            extra_rows: self.extra_rows.get(),
+            vertices: g.vertices.len(),
+            manifolds: g.components,
+        }
     }
 }
 

@@ -75,7 +75,7 @@ pub struct Trig2 {
 }
 
 /// Samples of the root-bracketing ring.
-const RING: usize = 24;
+const RING: usize = 12;
 
 /// `(cos t, sin t, cos 2t, sin 2t)` on the sample ring, computed once.
 fn ring() -> &'static [(f64, f64, f64, f64); RING] {
@@ -231,18 +231,76 @@ impl Trig2 {
         x
     }
 
-    /// Whether `h` can reach zero inside an interval of width `w` with end
-    /// values `f0`, `f1` of one sign and end slopes `d0`, `d1`: the extreme of
-    /// the cubic Hermite interpolant, widened by its error bound `bound4`,
-    /// must reach zero.
-    fn may_cross_zero(&self, w: f64, f0: f64, f1: f64, d0: f64, d1: f64, bound4: f64) -> bool {
-        let sign = if f0 > 0.0 { 1.0 } else { -1.0 };
-        let (p0, p1, m0, m1) = (sign * f0, sign * f1, sign * d0 * w, sign * d1 * w);
-        // p(u) = (2u^3 - 3u^2 + 1) p0 + (u^3 - 2u^2 + u) m0 + (-2u^3 + 3u^2) p1 + (u^3 - u^2) m1,
-        // p'(u) = a u^2 + b u + c.
-        let a = 6.0 * p0 + 3.0 * m0 - 6.0 * p1 + 3.0 * m1;
-        let b = -6.0 * p0 - 4.0 * m0 + 6.0 * p1 - 2.0 * m1;
-        let c = m0;
+    /// Every real root in `[0, 2 pi)`, ascending. A double root (a turning
+    /// point of the curve it comes from) is reported once per branch, i.e.
+    /// twice; an identically zero polynomial has no isolated roots and gives
+    /// none.
+    ///
+    /// Method: on each interval of a fixed ring of samples, the cubic Hermite
+    /// interpolant `p` of `h` (from the values and slopes at the ends) is
+    /// within `|h|_max w^4 / 384` of `h`, with `|h| <= |k1| + 16 |k2|`.
+    /// Where every extremum of `p` is farther than that from zero, `h` and `p`
+    /// change sign on the same sub-brackets, each holding one root, found by
+    /// safeguarded Newton. Where an extremum is closer, the interval is halved
+    /// (the bound shrinks 16 times) until it is decided; at the last level the
+    /// extremum of `h` itself is located, which also resolves double roots.
+    pub fn roots(&self) -> Vec<f64> {
+        let mag = self.magnitude();
+        let mut out = Vec::with_capacity(4);
+        if mag == 0.0 || !mag.is_finite() {
+            return out;
+        }
+        let ring = ring();
+        let mut vals = [0.0; RING];
+        let mut ders = [0.0; RING];
+        for ((v, d), &(c, s, c2, s2)) in vals.iter_mut().zip(ders.iter_mut()).zip(ring.iter()) {
+            *v = self.k0 + self.k1c * c + self.k1s * s + self.k2c * c2 + self.k2s * s2;
+            *d = -self.k1c * s + self.k1s * c - 2.0 * self.k2c * s2 + 2.0 * self.k2s * c2;
+        }
+        let h4 = (self.k1c.abs() + self.k1s.abs()) + 16.0 * (self.k2c.abs() + self.k2s.abs());
+        let step = TAU / RING as f64;
+        for j in 0..RING {
+            let k = (j + 1) % RING;
+            if vals[j] == 0.0 {
+                out.push(step * j as f64);
+            }
+            self.scan(
+                step * j as f64,
+                step * (j + 1) as f64,
+                [vals[j], vals[k], ders[j], ders[k]],
+                h4,
+                0,
+                &mut out,
+            );
+        }
+        for r in out.iter_mut() {
+            *r = r.rem_euclid(TAU);
+        }
+        out.sort_by(f64::total_cmp);
+        out
+    }
+
+    /// The roots strictly inside `(a, b)`, given `[h(a), h(b), h'(a), h'(b)]`.
+    ///
+    /// With `p` the cubic Hermite interpolant on the interval and
+    /// `M4 >= |h''''|`, `|h - p| <= M4 w^4 / 384` and `|h' - p'| <= M4 w^3 / 96`.
+    /// So the interval has no root where `|p|` stays above the first bound,
+    /// and exactly one root iff the ends differ in sign where `|p'|` stays
+    /// above the second (h is then monotone). Otherwise it is halved; at the
+    /// last level the extremum of `h` itself decides (a double root, a close
+    /// pair or none).
+    fn scan(&self, a: f64, b: f64, ends: [f64; 4], h4: f64, depth: usize, out: &mut Vec<f64>) {
+        const MAX_DEPTH: usize = 6;
+        let [f0, f1, d0, d1] = ends;
+        let w = b - a;
+        let eps = 1e-14 * self.magnitude();
+        let bound0 = h4 * w.powi(4) / 384.0 + eps;
+        let bound1 = h4 * w.powi(3) / 96.0 + eps;
+        let (p0, p1, m0, m1) = (f0, f1, d0 * w, d1 * w);
+        // p'(u) = qa u^2 + qb u + qc (per unit u; divide by w for per radian).
+        let qa = 6.0 * p0 + 3.0 * m0 - 6.0 * p1 + 3.0 * m1;
+        let qb = -6.0 * p0 - 4.0 * m0 + 6.0 * p1 - 2.0 * m1;
+        let qc = m0;
         let p = |u: f64| {
             let (u2, u3) = (u * u, u * u * u);
             (2.0 * u3 - 3.0 * u2 + 1.0) * p0
@@ -250,87 +308,97 @@ impl Trig2 {
                 + (-2.0 * u3 + 3.0 * u2) * p1
                 + (u3 - u2) * m1
         };
-        let mut min = p0.min(p1);
-        if a.abs() < 1e-300 {
-            if b != 0.0 {
-                let u = -c / b;
+        // Interior critical points of p.
+        let mut crit = [0.0f64; 2];
+        let mut n_crit = 0;
+        if qa.abs() <= 1e-300 {
+            if qb != 0.0 {
+                let u = -qc / qb;
                 if u > 0.0 && u < 1.0 {
-                    min = min.min(p(u));
+                    crit[0] = u;
+                    n_crit = 1;
                 }
             }
         } else {
-            let disc = b * b - 4.0 * a * c;
+            let disc = qb * qb - 4.0 * qa * qc;
             if disc >= 0.0 {
                 let sq = disc.sqrt();
-                for u in [(-b - sq) / (2.0 * a), (-b + sq) / (2.0 * a)] {
+                let (u1, u2) = ((-qb - sq) / (2.0 * qa), (-qb + sq) / (2.0 * qa));
+                for u in [u1.min(u2), u1.max(u2)] {
                     if u > 0.0 && u < 1.0 {
-                        min = min.min(p(u));
+                        crit[n_crit] = u;
+                        n_crit += 1;
                     }
                 }
             }
         }
-        min <= bound4 * 1.01 + 1e-15 * self.magnitude()
-    }
-
-    /// Every real root in `[0, 2 pi)`, ascending. A double root (a turning
-    /// point of the curve it comes from) is reported once per branch, i.e.
-    /// twice; an identically zero polynomial has no isolated roots and gives
-    /// none.
-    pub fn roots(&self) -> Vec<f64> {
-        let mag = self.magnitude();
-        let mut out = Vec::with_capacity(4);
-        if mag == 0.0 || !mag.is_finite() {
-            return out;
-        }
-        let tiny = 1e-13 * mag;
-        let ring = ring();
-        // Values and derivatives on the ring, from the table.
-        let mut vals = [0.0; RING];
-        let mut ders = [0.0; RING];
-        for ((v, d), &(c, s, c2, s2)) in vals.iter_mut().zip(ders.iter_mut()).zip(ring.iter()) {
-            *v = self.k0 + self.k1c * c + self.k1s * s + self.k2c * c2 + self.k2s * s2;
-            *d = -self.k1c * s + self.k1s * c - 2.0 * self.k2c * s2 + 2.0 * self.k2s * c2;
-        }
-        let step = TAU / RING as f64;
-        let w = step;
-        // The fourth derivative is at most |k1| + 16 |k2|, so the cubic Hermite
-        // interpolant on a ring interval is within bound4 = max|h4| w^4 / 384 of h.
-        let bound4 = ((self.k1c.abs() + self.k1s.abs()) + 16.0 * (self.k2c.abs() + self.k2s.abs()))
-            * w.powi(4)
-            / 384.0;
-        for j in 0..RING {
-            let (f0, f1) = (vals[j], vals[(j + 1) % RING]);
-            let (d0, d1) = (ders[j], ders[(j + 1) % RING]);
-            let (a, b) = (step * j as f64, step * (j + 1) as f64);
-            if f0 == 0.0 {
-                out.push(a);
-                continue;
-            }
-            if (f0 < 0.0) != (f1 < 0.0) && f1 != 0.0 {
-                out.push(self.bracketed_root(a, b, [f0, f1, d0, d1]));
-                continue;
-            }
-            // No sign change on [a, b]: a pair of roots may hide inside. It
-            // needs an extremum of h inside, pointing towards zero.
-            let towards_zero_at_a = if f0 > 0.0 { d0 < 0.0 } else { d0 > 0.0 };
-            let away_at_b = if f1 > 0.0 { d1 > 0.0 } else { d1 < 0.0 };
-            if towards_zero_at_a && away_at_b && self.may_cross_zero(w, f0, f1, d0, d1, bound4) {
-                let xm = self.extremum(a, b, a + (b - a) * d0 / (d0 - d1));
-                let fm = self.eval(xm);
-                if fm.abs() <= tiny {
-                    out.push(xm);
-                    out.push(xm);
-                } else if (fm < 0.0) != (f0 < 0.0) {
-                    out.push(self.bracketed_root(a, xm, [f0, fm, d0, 0.0]));
-                    out.push(self.bracketed_root(xm, b, [fm, f1, 0.0, d1]));
-                }
+        // min |p| on [0, 1].
+        let sign_change = f0 * f1 < 0.0;
+        let mut min_p = f0.abs().min(f1.abs());
+        for &u in &crit[..n_crit] {
+            let v = p(u);
+            min_p = min_p.min(v.abs());
+            if v * f0 < 0.0 {
+                min_p = 0.0;
             }
         }
-        for r in out.iter_mut() {
-            *r = r.rem_euclid(TAU);
+        if sign_change {
+            min_p = 0.0;
         }
-        out.sort_by(f64::total_cmp);
-        out
+        if min_p > bound0 {
+            return;
+        }
+        // min |p'| per radian on [0, 1]: p' is a quadratic in u.
+        let dp = |u: f64| (qa * u * u + qb * u + qc) / w;
+        let mut min_dp = dp(0.0).abs().min(dp(1.0).abs());
+        if n_crit > 0 {
+            min_dp = 0.0;
+        } else if qa.abs() > 1e-300 {
+            let uv = -qb / (2.0 * qa);
+            if uv > 0.0 && uv < 1.0 {
+                min_dp = min_dp.min(dp(uv).abs());
+            }
+        }
+        if min_dp > bound1 {
+            if sign_change {
+                out.push(self.bracketed_root(a, b, ends));
+            }
+            return;
+        }
+        if depth < MAX_DEPTH {
+            let m = 0.5 * (a + b);
+            let (fm, dm, _) = self.eval3(m);
+            if fm == 0.0 {
+                out.push(m);
+            }
+            self.scan(a, m, [f0, fm, d0, dm], h4, depth + 1, out);
+            self.scan(m, b, [fm, f1, dm, d1], h4, depth + 1, out);
+            return;
+        }
+        // Last level: the extremum of h inside (if its slope changes sign or
+        // p has a critical point), else h is taken monotone.
+        if d0 * d1 < 0.0 || n_crit > 0 {
+            let guess = if n_crit > 0 {
+                a + crit[0] * w
+            } else {
+                a + w * d0 / (d0 - d1)
+            };
+            let x = self.extremum(a, b, guess);
+            let hv = self.eval(x);
+            if hv.abs() <= 1e-13 * self.magnitude() {
+                out.push(x);
+                out.push(x);
+                return;
+            }
+            if f0 * hv < 0.0 {
+                out.push(self.bracketed_root(a, x, [f0, hv, d0, 0.0]));
+            }
+            if hv * f1 < 0.0 {
+                out.push(self.bracketed_root(x, b, [hv, f1, 0.0, d1]));
+            }
+        } else if sign_change {
+            out.push(self.bracketed_root(a, b, ends));
+        }
     }
 }
 
@@ -371,7 +439,72 @@ mod tests {
         assert!((roots[0] - 1.0).abs() < 1e-7 && (roots[1] - 1.0001).abs() < 1e-7);
     }
 
+    /// Reference: every root from a dense ring of sign changes, plus the pairs
+    /// hidden between ring samples found from the local minima of |h|
+    /// (golden-section refined). Returns None when a local minimum of |h| is
+    /// too close to zero to tell a touching root from a near miss.
+    fn dense_roots(p: &Trig2) -> Option<usize> {
+        let n = 4096;
+        let vals: Vec<f64> = (0..n).map(|j| p.eval(TAU * j as f64 / n as f64)).collect();
+        let mut count = 0;
+        for j in 0..n {
+            let (a, b, c) = (vals[(j + n - 1) % n], vals[j], vals[(j + 1) % n]);
+            if (b < 0.0) != (c < 0.0) {
+                count += 1;
+            }
+            if b.abs() < a.abs()
+                && b.abs() <= c.abs()
+                && (a < 0.0) == (b < 0.0)
+                && (b < 0.0) == (c < 0.0)
+            {
+                // Local minimum of |h| at a sample: refine it.
+                let (mut lo, mut hi) = (
+                    TAU * (j as f64 - 1.0) / n as f64,
+                    TAU * (j as f64 + 1.0) / n as f64,
+                );
+                for _ in 0..100 {
+                    let m1 = lo + (hi - lo) / 3.0;
+                    let m2 = hi - (hi - lo) / 3.0;
+                    if p.eval(m1).abs() < p.eval(m2).abs() {
+                        hi = m2
+                    } else {
+                        lo = m1
+                    }
+                }
+                let m = p.eval(0.5 * (lo + hi));
+                if m.abs() < 1e-9 * p.magnitude() {
+                    return None;
+                }
+                if (m < 0.0) != (b < 0.0) {
+                    count += 2;
+                }
+            }
+        }
+        Some(count)
+    }
+
+    fn lin_with_roots(a: f64, b: f64) -> LinTrig {
+        let m = 0.5 * (a + b);
+        LinTrig {
+            c0: (0.5 * (b - a)).cos(),
+            cc: -m.cos(),
+            cs: -m.sin(),
+        }
+    }
+
     proptest! {
+        #[test]
+        fn roots_match_dense_reference_near_double_roots(
+            r0 in 0.0..TAU, gap in 1e-6..0.5f64, r2 in 0.0..TAU, gap2 in 1e-6..3.0f64,
+            eps in -1e-3..1e-3f64, scale in 1e-3..1e3f64,
+        ) {
+            let mut p = lin_with_roots(r0, r0 + gap).mul(&lin_with_roots(r2, r2 + gap2)).scale(scale);
+            p.k0 += eps * scale;
+            if let Some(want) = dense_roots(&p) {
+                prop_assert_eq!(p.roots().len(), want, "{:?}", p);
+            }
+        }
+
         #[test]
         fn roots_are_roots_and_none_missed(k in prop::array::uniform5(-1.0..1.0f64)) {
             let p = Trig2 { k0: k[0], k1c: k[1], k1s: k[2], k2c: k[3], k2s: k[4] };
