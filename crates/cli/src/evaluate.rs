@@ -24,7 +24,7 @@ pub struct EvaluateArgs {
     /// Print one JSON object instead of text.
     #[arg(long)]
     json: bool,
-    /// Also draw the workspaces (planar robots) to this SVG file.
+    /// Also draw the workspaces (planar: top views; spatial: r-z cross-sections) to this SVG file.
     #[arg(long, value_name = "FILE.svg")]
     plot: Option<PathBuf>,
 }

@@ -47,7 +47,7 @@ pub const ROWS_PER_TURN: usize = 72;
 /// Samples per full turn of each further swept joint (`DOR >= 2`).
 pub const OUTER_ROWS_PER_TURN: usize = 36;
 /// Bisection depth for a change in the number of roots between rows.
-const TURNING_DEPTH: usize = 18;
+const TURNING_DEPTH: usize = 12;
 /// Bisection depth when roots of neighbouring rows are far apart.
 const SPREAD_DEPTH: usize = 6;
 /// A limit arc whose uncovered part by the graph's projection is narrower
@@ -509,6 +509,10 @@ impl<'a> SpatialPreimage<'a> {
     fn build_graph(&self) -> PreimageGraph {
         let s = self.solver;
         let mut g = PreimageGraph::default();
+        // Beyond the reach R = sum sqrt(l^2 + d^2) nothing is reachable.
+        if self.r * self.r + self.z * self.z > s.reach * s.reach {
+            return g;
+        }
         let outer_vals = s.outer_grid();
         for (o, rows) in s.rows.iter().enumerate() {
             let solved: Vec<Vec<Configuration>> = rows
@@ -774,8 +778,14 @@ impl<'a> SpatialPreimage<'a> {
     /// fly (bisections and refinements), vertices and manifolds of the graph.
     pub fn cost(&self) -> PointCost {
         let g = self.graph();
+        let within_reach =
+            self.r * self.r + self.z * self.z <= self.solver.reach * self.solver.reach;
         PointCost {
-            rows: self.solver.rows.iter().map(Vec::len).sum(),
+            rows: if within_reach {
+                self.solver.rows.iter().map(Vec::len).sum()
+            } else {
+                0
+            },
             extra_rows: self.extra_rows.get(),
             vertices: g.vertices.len(),
             manifolds: g.components,
@@ -876,8 +886,19 @@ fn link_turning(
                 }
             }
         }
+        // The pair meets between the rows, a bisection step away: the fold
+        // vertex is the mean of the two (off the curve by O(d^2), d their
+        // distance, which is O(sqrt(step)) at a fold).
         let (p, q) = (big[best.0], big[best.1]);
-        g.edges.push((big_i[p], big_i[q]));
+        let (cp, cq) = (&big_c[p], &big_c[q]);
+        let mut fold = *cp;
+        for (k, t) in fold.theta[..n].iter_mut().enumerate() {
+            *t = cp.theta[k] + 0.5 * signed_diff(cp.theta[k], cq.theta[k]);
+        }
+        let outer = g.outer[big_i[p]];
+        let f = push_vertex(g, &fold, outer);
+        g.edges.push((big_i[p], f));
+        g.edges.push((f, big_i[q]));
         big.retain(|&x| x != p && x != q);
     }
     let rest: Vec<Configuration> = big.iter().map(|&k| big_c[k]).collect();
