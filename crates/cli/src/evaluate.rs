@@ -27,6 +27,10 @@ pub struct EvaluateArgs {
     /// Also draw the workspaces (planar: top views; spatial: r-z cross-sections) to this SVG file.
     #[arg(long, value_name = "FILE.svg")]
     plot: Option<PathBuf>,
+    /// Also report where the time goes (spatial tasks): cells, manifolds,
+    /// rows solved, time in pre-images and in the conditions, on one thread.
+    #[arg(long)]
+    cost: bool,
 }
 
 /// The `--json` output: the estimate with everything needed to reproduce it.
@@ -52,6 +56,8 @@ struct Report<'a> {
     estimator: EstimatorSettings,
     #[serde(skip_serializing_if = "Option::is_none")]
     plot: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    cost: Option<ftw_workspace::CostBreakdown>,
 }
 
 /// The robot file's settings with the command-line flags on top, checked.
@@ -106,6 +112,15 @@ pub fn run(args: &EvaluateArgs) -> anyhow::Result<()> {
         tracing::info!(file = %path.display(), "plot written");
     }
 
+    let cost = if args.cost {
+        Some(
+            ftw_workspace::cost_breakdown(&spec.robot, &settings)
+                .with_context(|| format!("{file}: --cost"))?,
+        )
+    } else {
+        None
+    };
+
     let mut out = std::io::stdout().lock();
     if args.json {
         let report = Report {
@@ -128,6 +143,7 @@ pub fn run(args: &EvaluateArgs) -> anyhow::Result<()> {
             threads,
             estimator: settings,
             plot: args.plot.as_ref().map(|p| p.display().to_string()),
+            cost,
         };
         serde_json::to_writer_pretty(&mut out, &report)?;
         writeln!(out)?;
@@ -135,6 +151,27 @@ pub fn run(args: &EvaluateArgs) -> anyhow::Result<()> {
         print_text(&mut out, &file, &spec, &estimate, seconds, threads)?;
         if let Some(path) = &args.plot {
             writeln!(out, "{:<13}{}", "plot", path.display())?;
+        }
+        if let Some(c) = &cost {
+            let total = c.seconds_preimages + c.seconds_conditions;
+            writeln!(
+                out,
+                "{:<13}{} task points, {} within reach, {} reachable, {} failure tolerant",
+                "cost", c.task_points, c.within_reach, c.reachable, c.tolerant
+            )?;
+            writeln!(
+                out,
+                "{:<13}{} manifolds, {} rows solved + {} built on the fly, {} configurations",
+                "", c.manifolds, c.rows_solved, c.extra_rows, c.vertices
+            )?;
+            writeln!(
+                out,
+                "{:<13}{:.4} s on one thread: pre-images {:.0}%, conditions {:.0}%",
+                "",
+                total,
+                100.0 * c.seconds_preimages / total.max(1e-300),
+                100.0 * c.seconds_conditions / total.max(1e-300)
+            )?;
         }
     }
     out.flush()?;

@@ -353,3 +353,66 @@ fn evaluate(
         points: if keep { points } else { Vec::new() },
     })
 }
+
+/// Where the time of one evaluation goes (spatial tasks): counts over the
+/// grid and the time of the two phases, measured on one thread.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct CostBreakdown {
+    /// Task points of the grid.
+    pub task_points: usize,
+    /// Points within the reach bound `|x| <= R` (the others cost nothing).
+    pub within_reach: usize,
+    /// Reachable points.
+    pub reachable: usize,
+    /// Points with a non-empty `B` (inside `W_F` for some rotation).
+    pub tolerant: usize,
+    /// Self-motion manifolds found, over all points.
+    pub manifolds: usize,
+    /// Precomputed rows whose 3R sub-problem was solved.
+    pub rows_solved: usize,
+    /// Rows built and solved on the fly (turning points, spread, refinement).
+    pub extra_rows: usize,
+    /// Configurations of the pre-image graphs.
+    pub vertices: usize,
+    /// Seconds building pre-images (rows, roots, linking).
+    pub seconds_preimages: f64,
+    /// Seconds deciding C1/C2 and the beta sets (projections, refinements).
+    pub seconds_conditions: f64,
+}
+
+/// The cost breakdown of one evaluation of a spatial-position robot, on the
+/// calling thread.
+pub fn cost_breakdown(
+    robot: &Robot,
+    settings: &EstimatorSettings,
+) -> Result<CostBreakdown, EstimatorError> {
+    settings.validate()?;
+    let Solver::Spatial(solver) = Solver::new(robot)? else {
+        return Err(EstimatorError::Unsupported(robot.task()));
+    };
+    let grid = GridPoints::new(robot, settings);
+    let mut c = CostBreakdown {
+        task_points: grid.points.len(),
+        ..CostBreakdown::default()
+    };
+    let reach2 = robot.reach() * robot.reach();
+    for p in &grid.points {
+        let start = std::time::Instant::now();
+        let pre = solver.at(p.r, p.z);
+        let reachable = pre.reachable();
+        let mid = std::time::Instant::now();
+        c.seconds_preimages += (mid - start).as_secs_f64();
+        if reachable && !beta_set(&pre, robot.limits(), robot.failure_prone()).is_empty() {
+            c.tolerant += 1;
+        }
+        c.seconds_conditions += mid.elapsed().as_secs_f64();
+        let cost = pre.cost();
+        c.within_reach += usize::from(p.r * p.r + p.z * p.z <= reach2);
+        c.reachable += usize::from(reachable);
+        c.manifolds += cost.manifolds;
+        c.rows_solved += cost.rows;
+        c.extra_rows += cost.extra_rows;
+        c.vertices += cost.vertices;
+    }
+    Ok(c)
+}

@@ -44,8 +44,8 @@ pub mod trig;
 pub use arc::{Arc, ArcSet};
 pub use conditions::{beta_set, TaskPreimage};
 pub use estimator::{
-    estimate, workspace_map, EstimatorError, EstimatorSettings, PointResult, WorkspaceEstimate,
-    WorkspaceMap,
+    cost_breakdown, estimate, workspace_map, CostBreakdown, EstimatorError, EstimatorSettings,
+    PointResult, WorkspaceEstimate, WorkspaceMap,
 };
 pub use planar::{PlanarPreimage, PlanarSolver};
 pub use refined::{estimate_refined, RefinedEstimate};
