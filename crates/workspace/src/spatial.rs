@@ -259,26 +259,53 @@ impl SpatialSolver {
         worst
     }
 
+    /// Samples of each outer swept joint, in cyclic order around the circle:
+    /// the limit arc at `OUTER_ROWS_PER_TURN` per turn with both ends (for
+    /// C1), and the rest of the circle at the same density (the projections
+    /// range over the whole pre-image, limits or not).
+    fn outer_samples(&self) -> Vec<Vec<f64>> {
+        self.outer
+            .iter()
+            .map(|&j| {
+                let arc = self.limits[j];
+                let per = OUTER_ROWS_PER_TURN as f64 / TAU;
+                let inside = if arc.width() == 0.0 {
+                    0
+                } else {
+                    ((arc.width() * per).ceil() as usize).max(1)
+                };
+                let mut v: Vec<f64> = if arc.is_full() {
+                    (0..inside)
+                        .map(|t| arc.start() + TAU * t as f64 / inside as f64)
+                        .collect()
+                } else {
+                    (0..=inside)
+                        .map(|t| arc.start() + arc.width() * t as f64 / inside.max(1) as f64)
+                        .collect()
+                };
+                if !arc.is_full() {
+                    let gap = TAU - arc.width();
+                    let outside = ((gap * per).ceil() as usize).max(1);
+                    v.extend((1..outside).map(|t| arc.end() + gap * t as f64 / outside as f64));
+                }
+                if arc.width() == 0.0 {
+                    v.truncate(1);
+                    let outside = OUTER_ROWS_PER_TURN;
+                    v.extend((1..outside).map(|t| arc.start() + TAU * t as f64 / outside as f64));
+                }
+                v
+            })
+            .collect()
+    }
+
+    /// Tensor grid of outer samples (one empty assignment for DOR = 1); the
+    /// last outer joint varies fastest.
     fn outer_grid(&self) -> Vec<Vec<f64>> {
-        // Tensor grid of outer samples (one empty assignment for DOR = 1).
         let mut grid: Vec<Vec<f64>> = vec![Vec::new()];
-        for &j in &self.outer {
-            let arc = self.limits[j];
-            let steps = if arc.width() == 0.0 {
-                0
-            } else {
-                ((arc.width() / TAU * OUTER_ROWS_PER_TURN as f64).ceil() as usize).max(1)
-            };
-            // A full circle: the end equals the start, drop it.
-            let count = if arc.is_full() { steps } else { steps + 1 };
-            let mut next = Vec::new();
+        for values in self.outer_samples() {
+            let mut next = Vec::with_capacity(grid.len() * values.len());
             for g in &grid {
-                for t in 0..count.max(1) {
-                    let v = if steps == 0 {
-                        arc.start()
-                    } else {
-                        arc.start() + arc.width() * t as f64 / steps as f64
-                    };
+                for &v in &values {
                     let mut g2 = g.clone();
                     g2.push(v);
                     next.push(g2);
@@ -671,6 +698,37 @@ impl<'a> SpatialPreimage<'a> {
         ArcSet::from_arcs(arcs)
     }
 
+    /// The projection onto the outer swept joint of dimension `d`: the arcs
+    /// between cyclically neighbouring samples that both have a non-empty
+    /// pre-image (a sampled approximation: a pre-image that vanishes and comes
+    /// back between two samples is not seen).
+    fn outer_projection(&self, d: usize) -> ArcSet {
+        let g = self.graph();
+        let samples = self.solver.outer_samples();
+        let counts: Vec<usize> = samples.iter().map(Vec::len).collect();
+        let total: usize = counts.iter().product();
+        let stride: usize = counts[d + 1..].iter().product();
+        let mut nonempty = vec![false; total];
+        for &o in &g.outer {
+            nonempty[o] = true;
+        }
+        let mut arcs = Vec::new();
+        for o in 0..total {
+            if !nonempty[o] {
+                continue;
+            }
+            let k = (o / stride) % counts[d];
+            let next = o - k * stride + ((k + 1) % counts[d]) * stride;
+            let v = samples[d][k];
+            if nonempty[next] && counts[d] > 1 {
+                arcs.push(piece_arc(v, samples[d][(k + 1) % counts[d]]));
+            } else {
+                arcs.push(Arc::point(v));
+            }
+        }
+        ArcSet::from_arcs(arcs)
+    }
+
     /// The extreme values of joint `i` refined on the curve: at every vertex
     /// where `theta_i` has a local extremum along the graph (both neighbours
     /// on the same side), and where the swept joint runs monotonically through
@@ -947,6 +1005,9 @@ impl TaskPreimage for SpatialPreimage<'_> {
     }
 
     fn projection(&self, joint: usize) -> ArcSet {
+        if let Some(d) = self.solver.outer.iter().position(|&j| j == joint) {
+            return self.outer_projection(d);
+        }
         let coarse = self.joint_arcs(joint, None);
         // The graph gives an inner bound. Refine the extremes where that can
         // change a decision: for joint 1 always (its arcs enter B), for the

@@ -293,6 +293,15 @@ impl Trig2 {
         const MAX_DEPTH: usize = 6;
         let [f0, f1, d0, d1] = ends;
         let w = b - a;
+        // Quick rejection: |h'| <= |k1| + 2 |k2|, so h keeps the sign of its
+        // ends on the interval when both are farther from zero than that
+        // slope allows.
+        if f0 * f1 > 0.0 {
+            let m1 = (self.k1c.abs() + self.k1s.abs()) + 2.0 * (self.k2c.abs() + self.k2s.abs());
+            if f0.abs().min(f1.abs()) > 0.5 * m1 * w {
+                return;
+            }
+        }
         let eps = 1e-14 * self.magnitude();
         let bound0 = h4 * w.powi(4) / 384.0 + eps;
         let bound1 = h4 * w.powi(3) / 96.0 + eps;
