@@ -249,6 +249,7 @@ impl PlanarSolver {
         let infeasible = BranchSample {
             margin: -1.0,
             theta1: 0.0,
+            exist: -1.0,
         };
         if self.pose {
             // x = e^{i t1}(a + e^{i tj} b) + e^{i psi} c, psi = t1 + tj + tk = phi - sigma.
@@ -269,7 +270,11 @@ impl PlanarSolver {
             let margin = exist
                 .min(self.limits[j].margin(tj))
                 .min(self.limits[k].margin(tk));
-            BranchSample { margin, theta1: t1 }
+            BranchSample {
+                margin,
+                theta1: t1,
+                exist,
+            }
         } else {
             // x = e^{i t1}(a + e^{i tk} c).
             let (aa, cc) = (a.norm(), c.norm());
@@ -283,7 +288,11 @@ impl PlanarSolver {
             let g = a + cis(tk) * c;
             let t1 = x.arg() - g.arg();
             let margin = exist.min(self.limits[cut_k].margin(tk));
-            BranchSample { margin, theta1: t1 }
+            BranchSample {
+                margin,
+                theta1: t1,
+                exist,
+            }
         }
     }
 }
@@ -352,9 +361,11 @@ impl TaskPreimage for PlanarPreimage<'_> {
             for (d, &j) in s.outer.iter().enumerate() {
                 theta[j] = outer_grids[d].at(idx[d]);
             }
+            let mut grid = inner_grid.clone();
+            grid.refine_near_folds(|v| s.branch(self.x, self.phi, &theta, v, 1.0).exist);
             for sign in [1.0, -1.0] {
                 let branch = |v: f64| s.branch(self.x, self.phi, &theta, v, sign);
-                if sweep_branch(&branch, &inner_grid, need_range, &mut out) && !need_range {
+                if sweep_branch(&branch, &grid, need_range, &mut out) && !need_range {
                     return out;
                 }
             }

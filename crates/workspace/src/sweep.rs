@@ -23,6 +23,12 @@ const BISECTION_STEPS: usize = 44;
 /// Golden-section steps for an extremum inside two sample steps.
 const GOLDEN_STEPS: usize = 48;
 
+/// Largest change of `theta_1` between neighbouring samples of a feasible
+/// interval before the gap is halved (radians).
+const MAX_THETA1_STEP: f64 = 0.3;
+/// Bound on the samples inserted into one feasible interval.
+const MAX_INSERTED: usize = 4096;
+
 /// What a branch evaluates to at a swept angle.
 #[derive(Debug, Clone, Copy)]
 pub struct BranchSample {
@@ -31,15 +37,20 @@ pub struct BranchSample {
     pub margin: f64,
     /// Base angle `theta_1(s)` (radians, any branch of the angle).
     pub theta1: f64,
+    /// Existence margin: `>= 0` where the closed-form solve has solutions
+    /// (the same for both branches of a pair).
+    pub exist: f64,
 }
 
-/// Uniform samples of an arc: `s_t = start + t * width / steps`, `t = 0..=steps`.
-#[derive(Debug, Clone, Copy)]
+/// Sample positions of a sweep, ascending: uniform over an arc, plus samples
+/// that close in on every fold of the branch pair (see [`SweepGrid::refine_near_folds`]).
+#[derive(Debug, Clone)]
 pub struct SweepGrid {
-    start: f64,
-    step: f64,
-    steps: usize,
+    positions: Vec<f64>,
 }
+
+/// Samples added on each side of a fold, at distances `step / 2^k`.
+const FOLD_SAMPLES: usize = 12;
 
 impl SweepGrid {
     /// Samples of `arc` with about `per_turn` steps per full turn (at least one
@@ -47,32 +58,70 @@ impl SweepGrid {
     pub fn over(arc: Arc, per_turn: usize) -> SweepGrid {
         if arc.width() == 0.0 {
             return SweepGrid {
-                start: arc.start(),
-                step: 0.0,
-                steps: 0,
+                positions: vec![arc.start()],
             };
         }
         let steps = ((arc.width() / TAU * per_turn as f64).ceil() as usize).max(1);
+        let step = arc.width() / steps as f64;
         SweepGrid {
-            start: arc.start(),
-            step: arc.width() / steps as f64,
-            steps,
+            positions: (0..=steps).map(|t| arc.start() + step * t as f64).collect(),
         }
+    }
+
+    /// Adds samples near every fold: where the existence margin `exist(s)`
+    /// (`>= 0` where the closed-form solve has solutions) changes sign between
+    /// two samples, the fold is located by bisection and samples are placed on
+    /// its solvable side at distances `step / 2^k`. Near a fold the solved
+    /// joints move like `sqrt(s - s_fold)`, so uniform samples in `s` are far
+    /// apart on the manifold there; these keep them close.
+    pub fn refine_near_folds(&mut self, exist: impl Fn(f64) -> f64) {
+        if self.positions.len() < 2 {
+            return;
+        }
+        let e: Vec<f64> = self.positions.iter().map(|&s| exist(s)).collect();
+        let mut extra = Vec::new();
+        for t in 0..self.positions.len() - 1 {
+            if (e[t] >= 0.0) == (e[t + 1] >= 0.0) {
+                continue;
+            }
+            let (a, b) = (self.positions[t], self.positions[t + 1]);
+            let (mut inside, mut outside) = if e[t] >= 0.0 { (a, b) } else { (b, a) };
+            for _ in 0..BISECTION_STEPS {
+                let mid = 0.5 * (inside + outside);
+                if exist(mid) >= 0.0 {
+                    inside = mid;
+                } else {
+                    outside = mid;
+                }
+            }
+            let dir = if inside < outside { -1.0 } else { 1.0 };
+            let span = (b - a).abs();
+            extra.push(inside);
+            for k in 1..=FOLD_SAMPLES {
+                extra.push(inside + dir * span / (1u64 << k) as f64);
+            }
+        }
+        if extra.is_empty() {
+            return;
+        }
+        self.positions.extend(extra);
+        self.positions.sort_by(f64::total_cmp);
+        self.positions.dedup();
     }
 
     /// The `t`-th sample.
     pub fn at(&self, t: usize) -> f64 {
-        self.start + self.step * t as f64
+        self.positions[t]
     }
 
-    /// Number of samples (`steps + 1`).
+    /// Number of samples.
     pub fn len(&self) -> usize {
-        self.steps + 1
+        self.positions.len()
     }
 
     /// Always false: a grid has at least one sample.
     pub fn is_empty(&self) -> bool {
-        false
+        self.positions.is_empty()
     }
 }
 
@@ -227,11 +276,28 @@ pub fn theta1_range(
     if ss.len() == 2 {
         ss.insert(1, 0.5 * (sa + sb));
     }
+    // Near a singular configuration theta_1 can turn fast; where neighbours
+    // differ by more than MAX_THETA1_STEP the gap is halved (bounded), so that
+    // unwrapping follows the branch and extrema are bracketed.
+    let mut raw: Vec<f64> = ss.iter().map(|&s| th(s)).collect();
+    let mut k = 0;
+    let mut inserted = 0;
+    while k + 1 < ss.len() {
+        let jump = unwrap_near(raw[k + 1], raw[k]) - raw[k];
+        if jump.abs() > MAX_THETA1_STEP && ss[k + 1] - ss[k] > 1e-12 && inserted < MAX_INSERTED {
+            let m = 0.5 * (ss[k] + ss[k + 1]);
+            ss.insert(k + 1, m);
+            raw.insert(k + 1, th(m));
+            inserted += 1;
+        } else {
+            k += 1;
+        }
+    }
     let mut vals = Vec::with_capacity(ss.len());
-    let mut prev = th(ss[0]);
+    let mut prev = raw[0];
     vals.push(prev);
-    for &s in &ss[1..] {
-        prev = unwrap_near(th(s), prev);
+    for &t in &raw[1..] {
+        prev = unwrap_near(t, prev);
         vals.push(prev);
     }
     let (mut lo, mut hi) = (vals[0], vals[0]);
@@ -292,6 +358,7 @@ mod tests {
         let branch = |s: f64| BranchSample {
             margin: 1e-4 - (s - 0.3).powi(2),
             theta1: s,
+            exist: 1.0,
         };
         let grid = SweepGrid::over(Arc::new(0.0, 3.0), 12);
         let iv = feasible_intervals(&branch, &grid, false);
@@ -305,6 +372,7 @@ mod tests {
         let branch = |s: f64| BranchSample {
             margin: 1.0,
             theta1: s.sin(),
+            exist: 1.0,
         };
         let grid = SweepGrid::over(Arc::new(0.0, 3.0), 7);
         let a = theta1_range(&branch, &grid, 0.0, 3.0);
@@ -317,6 +385,7 @@ mod tests {
         let branch = |s: f64| BranchSample {
             margin: 1.0,
             theta1: crate::arc::wrap_signed(PI - 0.5 + s),
+            exist: 1.0,
         };
         let grid = SweepGrid::over(Arc::new(0.0, 1.0), 64);
         let a = theta1_range(&branch, &grid, 0.0, 1.0);
