@@ -47,7 +47,7 @@ pub const ROWS_PER_TURN: usize = 72;
 /// Samples per full turn of each further swept joint (`DOR >= 2`).
 pub const OUTER_ROWS_PER_TURN: usize = 36;
 /// Bisection depth for a change in the number of roots between rows.
-const TURNING_DEPTH: usize = 12;
+const TURNING_DEPTH: usize = 10;
 /// Bisection depth when roots of neighbouring rows are far apart.
 const SPREAD_DEPTH: usize = 6;
 /// A limit arc whose uncovered part by the graph's projection is narrower
@@ -605,7 +605,15 @@ impl<'a> SpatialPreimage<'a> {
                     g.edges.push((ia[k], ib[j]));
                 }
             } else {
-                link_turning(g, n, ca, ia, cb, ib);
+                let (q_big, q_small) = if ca.len() > cb.len() {
+                    (qa, qb)
+                } else {
+                    (qb, qa)
+                };
+                let fold = |p: &Configuration, q: &Configuration| {
+                    self.exact_fold(outer_vals, q_big, q_small, p, q)
+                };
+                link_turning(g, n, o, ca, ia, cb, ib, &fold);
             }
             return;
         }
@@ -616,6 +624,61 @@ impl<'a> SpatialPreimage<'a> {
         let im: Vec<usize> = cm.iter().map(|c| push_vertex(g, c, o)).collect();
         self.link(g, o, outer_vals, lo, (qm, &cm, &im), depth + 1);
         self.link(g, o, outer_vals, (qm, &cm, &im), hi, depth + 1);
+    }
+
+    /// The fold between two rows where the pair `p`, `q` of the row at
+    /// `q_big` meets: the swept angle where the extremum of `h` between the
+    /// pair touches zero (Illinois iterations on that extremum value, which
+    /// changes sign between `q_big` and `q_small`), and the configuration of
+    /// that double root, an exact point of the pre-image. `None` if the
+    /// iteration does not bracket or the point does not verify.
+    fn exact_fold(
+        &self,
+        outer_vals: &[f64],
+        q_big: f64,
+        q_small: f64,
+        p: &Configuration,
+        q: &Configuration,
+    ) -> Option<Configuration> {
+        let s = self.solver;
+        let half = (0.5 * circ_dist(p.along, q.along)).max(1e-3) * 4.0;
+        let mut guess = p.along + 0.5 * signed_diff(p.along, q.along);
+        let at = |qq: f64, guess: f64| {
+            let row = s.row(outer_vals, qq);
+            self.extra_rows.set(self.extra_rows.get() + 1);
+            let h = row.h(self.r, self.z);
+            let x = h.extremum(guess - half, guess + half, guess);
+            (h.eval(x), x, row)
+        };
+        let (mut a, mut b) = (q_big, q_small);
+        let (mut fa, x, _) = at(a, guess);
+        guess = x;
+        let (mut fb, x, mut row) = at(b, guess);
+        guess = x;
+        if fa * fb > 0.0 {
+            return None;
+        }
+        for _ in 0..8 {
+            if (b - a).abs() <= 1e-13 || fb == 0.0 {
+                break;
+            }
+            let c = b - fb * (b - a) / (fb - fa);
+            if (c - b).abs() <= 1e-11 {
+                break;
+            }
+            let (fc, x, rc) = at(c, guess);
+            guess = x;
+            if fc * fb < 0.0 {
+                a = b;
+                fa = fb;
+            } else {
+                fa *= 0.5;
+            }
+            b = c;
+            fb = fc;
+            row = rc;
+        }
+        row.configuration(s, self.r, self.z, guess)
     }
 
     /// The self-motion manifolds of the point (within each outer sample for
@@ -799,14 +862,48 @@ impl<'a> SpatialPreimage<'a> {
                 let row = s.row(&outer_vals[g.outer[v]], xs);
                 self.extra_rows.set(self.extra_rows.get() + 1);
                 let cfgs = s.solve_row(&row, self.r, self.z);
-                let Some(c) = cfgs.iter().min_by(|a, b| {
-                    config_dist(a, &reference, n).total_cmp(&config_dist(b, &reference, n))
-                }) else {
+                // The point of this branch at xs is the root nearest the chord
+                // between the bracketing vertices, and near it: within half the
+                // chord's length (the curve leaves the chord by O(h^2)), and
+                // clearly nearer than any other root (another branch passing
+                // close, near a singular point, is not taken).
+                let (from, to, t) =
+                    if (xs - qu) * (pv[k] - qu) > 0.0 && (xs - pv[k]) * (qu - pv[k]) >= 0.0 {
+                        (pu, pv, (xs - qu) / (pv[k] - qu))
+                    } else {
+                        (pv, pw, (xs - pv[k]) / (qw - pv[k]))
+                    };
+                let mut chord = Configuration {
+                    theta: *from,
+                    along: from[s.b],
+                };
+                for j in 0..n {
+                    chord.theta[j] = from[j] + t * signed_diff(from[j], to[j]);
+                }
+                let chord_len = config_dist(
+                    &Configuration {
+                        theta: *from,
+                        along: 0.0,
+                    },
+                    &Configuration {
+                        theta: *to,
+                        along: 0.0,
+                    },
+                    n,
+                );
+                let mut by_dist: Vec<(f64, &Configuration)> = cfgs
+                    .iter()
+                    .map(|c| (config_dist(c, &chord, n), c))
+                    .collect();
+                by_dist.sort_by(|a, b| a.0.total_cmp(&b.0));
+                let Some(&(d0, c)) = by_dist.first() else {
                     break;
                 };
-                if config_dist(c, &reference, n) > MAX_ROOT_MOVE {
+                let runner_up = by_dist.get(1).map_or(f64::INFINITY, |x| x.0);
+                if d0 > 0.5 * chord_len + 1e-9 || runner_up < 4.0 * d0 + 1e-9 {
                     break;
                 }
+                let _ = &reference;
                 if margin.is_some_and(|m| m(&c.theta) < 0.0) {
                     break;
                 }
@@ -920,13 +1017,16 @@ fn match_rows(a: &[Configuration], b: &[Configuration], n: usize) -> Option<([us
 /// Links two rows whose root counts differ by a turning point between them:
 /// in the row with more roots, the closest pair in joint space is the pair
 /// that meets; it is joined, and the rest matched.
+#[allow(clippy::too_many_arguments)]
 fn link_turning(
     g: &mut PreimageGraph,
     n: usize,
+    o: usize,
     ca: &[Configuration],
     ia: &[usize],
     cb: &[Configuration],
     ib: &[usize],
+    fold: &dyn Fn(&Configuration, &Configuration) -> Option<Configuration>,
 ) {
     let (big_c, big_i, small_c, small_i) = if ca.len() > cb.len() {
         (ca, ia, cb, ib)
@@ -944,19 +1044,17 @@ fn link_turning(
                 }
             }
         }
-        // The pair meets between the rows, a bisection step away: the fold
-        // vertex is the mean of the two (off the curve by O(d^2), d their
-        // distance, which is O(sqrt(step)) at a fold).
+        // The pair meets between the rows: join it through the exact fold
+        // point when it can be located, else directly.
         let (p, q) = (big[best.0], big[best.1]);
-        let (cp, cq) = (&big_c[p], &big_c[q]);
-        let mut fold = *cp;
-        for (k, t) in fold.theta[..n].iter_mut().enumerate() {
-            *t = cp.theta[k] + 0.5 * signed_diff(cp.theta[k], cq.theta[k]);
+        match fold(&big_c[p], &big_c[q]) {
+            Some(f) if config_dist(&f, &big_c[p], n) <= 2.0 * best.2 + 1e-9 => {
+                let fv = push_vertex(g, &f, o);
+                g.edges.push((big_i[p], fv));
+                g.edges.push((fv, big_i[q]));
+            }
+            _ => g.edges.push((big_i[p], big_i[q])),
         }
-        let outer = g.outer[big_i[p]];
-        let f = push_vertex(g, &fold, outer);
-        g.edges.push((big_i[p], f));
-        g.edges.push((f, big_i[q]));
         big.retain(|&x| x != p && x != q);
     }
     let rest: Vec<Configuration> = big.iter().map(|&k| big_c[k]).collect();

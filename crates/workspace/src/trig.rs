@@ -212,7 +212,7 @@ impl Trig2 {
 
     /// The extremum of `h` in `(a, b)` near `x0`, by Newton on `h'` kept inside
     /// the interval.
-    fn extremum(&self, a: f64, b: f64, x0: f64) -> f64 {
+    pub(crate) fn extremum(&self, a: f64, b: f64, x0: f64) -> f64 {
         let mut x = x0;
         for _ in 0..40 {
             let (_, d1, d2) = self.eval3(x);

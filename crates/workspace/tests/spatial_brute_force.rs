@@ -1566,9 +1566,6 @@ fn fixed_size_kinematics_match_dh_robot() {
 }
 
 #[test]
-#[ignore = "estimator bug: since 010ff70 a fold vertex is the mean of the two roots that meet (link_turning), \
-            off the pre-image (4.8e-6 m on T1, 4.6e-4 m on random arms), against the documented invariant that every vertex is an \
-            exact configuration of the pre-image"]
 fn t1_manifold_vertices_reach_the_point() {
     // Every vertex of every self-motion manifold is an exact point of the
     // pre-image: f(theta) = (r, 0, z) to 1e-8 m, by DhRobot::forward.
