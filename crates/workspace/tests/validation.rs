@@ -94,3 +94,21 @@ fn boundary_located_quadrature_is_within_one_percent_at_default_grid() {
     // P3a: the independent Cartesian-grid reference 3.562.
     assert_rel(refined(&p3a(), 0.04, 1).0, 3.562, 1e-2, "P3a refined");
 }
+
+#[test]
+fn t1_unrestricted_volume_matches_reference() {
+    let (_, s_0) = run(&t1(), 0.04, 1);
+    assert_rel(s_0, 96.1, 1e-2, "T1 S_0max grid 0.04");
+    let (s_f, s_0) = run(&t1(), 0.01, 1);
+    assert_rel(s_0, 96.3, 1e-2, "T1 S_0max grid 0.01");
+    // Independent reference 15.70 at grid 0.01 (DESIGN.md section 8).
+    assert_rel(s_f, 15.70, 2e-2, "T1 S_F grid 0.01");
+}
+
+#[test]
+fn t1_failure_tolerant_volume_matches_reference_at_default_grid() {
+    // Independent reference 15.67 at grid 0.04; the published 18.69 does not
+    // reproduce under the definitions (docs/validation.md).
+    let (s_f, _) = run(&t1(), 0.04, 1);
+    assert_rel(s_f, 15.67, 2e-2, "T1 S_F grid 0.04");
+}
