@@ -25,7 +25,7 @@
 //! docs/validation.md): for `DOR >= 2` the swept joints beyond the first are
 //! sampled, so the base-angle set of C1 is an inner approximation (S_F low by
 //! up to 0.7% at grid 0.1 on the planar test robots); spatial projections are
-//! read off manifolds traced at 72 rows per turn, with the extremes refined
+//! read off manifolds traced at 48 rows per turn, with the extremes refined
 //! where a decision depends on them.
 //!
 //! What this crate does not do: parse files, talk to a network, or pick designs.

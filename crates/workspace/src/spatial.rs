@@ -43,7 +43,7 @@ pub const MAX_JOINTS: usize = 8;
 pub type Joints = [f64; MAX_JOINTS];
 
 /// Rows per full turn of the swept joint.
-pub const ROWS_PER_TURN: usize = 72;
+pub const ROWS_PER_TURN: usize = 48;
 /// Samples per full turn of each further swept joint (`DOR >= 2`).
 pub const OUTER_ROWS_PER_TURN: usize = 36;
 /// Bisection depth for a change in the number of roots between rows.

@@ -74,6 +74,15 @@ pub struct Trig2 {
     pub k2s: f64,
 }
 
+/// Bounds used by the root scan: the first derivative of `h` is at most
+/// `h1` and the fourth at most `h4` in magnitude (amplitudes of the harmonics
+/// times powers of their order), and `eps` is the scale of zero.
+struct Bounds {
+    h1: f64,
+    h4: f64,
+    eps: f64,
+}
+
 /// Samples of the root-bracketing ring.
 const RING: usize = 12;
 
@@ -250,6 +259,12 @@ impl Trig2 {
         if mag == 0.0 || !mag.is_finite() {
             return out;
         }
+        // |h - k0| <= |k1| + |k2| (amplitudes): no root when k0 dominates.
+        let amp1 = self.k1c.hypot(self.k1s);
+        let amp2 = self.k2c.hypot(self.k2s);
+        if self.k0.abs() > (amp1 + amp2) * (1.0 + 1e-12) {
+            return out;
+        }
         let ring = ring();
         let mut vals = [0.0; RING];
         let mut ders = [0.0; RING];
@@ -257,7 +272,11 @@ impl Trig2 {
             *v = self.k0 + self.k1c * c + self.k1s * s + self.k2c * c2 + self.k2s * s2;
             *d = -self.k1c * s + self.k1s * c - 2.0 * self.k2c * s2 + 2.0 * self.k2s * c2;
         }
-        let h4 = (self.k1c.abs() + self.k1s.abs()) + 16.0 * (self.k2c.abs() + self.k2s.abs());
+        let bounds = Bounds {
+            h1: amp1 + 2.0 * amp2,
+            h4: amp1 + 16.0 * amp2,
+            eps: 1e-14 * mag,
+        };
         let step = TAU / RING as f64;
         for j in 0..RING {
             let k = (j + 1) % RING;
@@ -268,7 +287,7 @@ impl Trig2 {
                 step * j as f64,
                 step * (j + 1) as f64,
                 [vals[j], vals[k], ders[j], ders[k]],
-                h4,
+                &bounds,
                 0,
                 &mut out,
             );
@@ -289,20 +308,26 @@ impl Trig2 {
     /// above the second (h is then monotone). Otherwise it is halved; at the
     /// last level the extremum of `h` itself decides (a double root, a close
     /// pair or none).
-    fn scan(&self, a: f64, b: f64, ends: [f64; 4], h4: f64, depth: usize, out: &mut Vec<f64>) {
+    fn scan(
+        &self,
+        a: f64,
+        b: f64,
+        ends: [f64; 4],
+        bounds: &Bounds,
+        depth: usize,
+        out: &mut Vec<f64>,
+    ) {
         const MAX_DEPTH: usize = 6;
         let [f0, f1, d0, d1] = ends;
         let w = b - a;
         // Quick rejection: |h'| <= |k1| + 2 |k2|, so h keeps the sign of its
         // ends on the interval when both are farther from zero than that
         // slope allows.
-        if f0 * f1 > 0.0 {
-            let m1 = (self.k1c.abs() + self.k1s.abs()) + 2.0 * (self.k2c.abs() + self.k2s.abs());
-            if f0.abs().min(f1.abs()) > 0.5 * m1 * w {
-                return;
-            }
+        if f0 * f1 > 0.0 && f0.abs().min(f1.abs()) > 0.5 * bounds.h1 * w {
+            return;
         }
-        let eps = 1e-14 * self.magnitude();
+        let h4 = bounds.h4;
+        let eps = bounds.eps;
         let bound0 = h4 * w.powi(4) / 384.0 + eps;
         let bound1 = h4 * w.powi(3) / 96.0 + eps;
         let (p0, p1, m0, m1) = (f0, f1, d0 * w, d1 * w);
@@ -380,8 +405,8 @@ impl Trig2 {
             if fm == 0.0 {
                 out.push(m);
             }
-            self.scan(a, m, [f0, fm, d0, dm], h4, depth + 1, out);
-            self.scan(m, b, [fm, f1, dm, d1], h4, depth + 1, out);
+            self.scan(a, m, [f0, fm, d0, dm], bounds, depth + 1, out);
+            self.scan(m, b, [fm, f1, dm, d1], bounds, depth + 1, out);
             return;
         }
         // Last level: the extremum of h inside (if its slope changes sign or
