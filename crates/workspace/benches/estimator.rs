@@ -3,76 +3,19 @@
 //!
 //! `cargo bench -p ftw-workspace --bench estimator`
 
+#[path = "../tests/common/mod.rs"]
+mod common;
+
+use common::{p3a, p4, planar, s5, t1};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use ftw_kinematics::{DhJoint, DhRobot, TaskKind};
-use ftw_workspace::{estimate, estimate_refined, Arc, EstimatorSettings, Robot};
-
-fn planar(task: TaskKind, lengths: &[f64], limits: &[Option<(f64, f64)>]) -> Robot {
-    Robot::new(
-        DhRobot::planar(lengths),
-        task,
-        limits
-            .iter()
-            .map(|l| match l {
-                None => Arc::FULL,
-                Some((lo, hi)) => Arc::new(lo.to_radians(), hi.to_radians()),
-            })
-            .collect(),
-        Robot::all_joints(lengths.len()),
-    )
-    .expect("valid robot")
-}
-
-/// T1 of DESIGN.md section 8 (rows: alpha deg, l, d, lo deg, hi deg).
-fn t1() -> Robot {
-    let rows = [
-        (85.0, 0.50, -0.29, -146.0, 146.0),
-        (-53.0, 0.48, 0.0, -234.0, 10.0),
-        (-89.0, 0.76, 0.05, -115.0, 132.0),
-        (68.0, 0.95, 1.0, -101.0, 118.0),
-    ];
-    Robot::new(
-        DhRobot::new(
-            rows.iter()
-                .map(|&(a, l, d, _, _)| DhJoint {
-                    alpha: f64::to_radians(a),
-                    l,
-                    d,
-                })
-                .collect(),
-        ),
-        TaskKind::SpatialPosition,
-        rows.iter()
-            .map(|&(_, _, _, lo, hi)| Arc::new(f64::to_radians(lo), f64::to_radians(hi)))
-            .collect(),
-        Robot::all_joints(4),
-    )
-    .expect("valid robot")
-}
+use ftw_kinematics::TaskKind;
+use ftw_workspace::{estimate, estimate_refined, EstimatorSettings, Robot};
 
 fn cases() -> Vec<(&'static str, Robot)> {
     vec![
         ("t1", t1()),
-        (
-            "p4",
-            planar(
-                TaskKind::PlanarPose,
-                &[1.14, 1.24, 1.14, 0.48],
-                &[None, Some((90.0, 143.0)), Some((90.0, 143.0)), None],
-            ),
-        ),
-        (
-            "p3a",
-            planar(
-                TaskKind::PlanarPosition,
-                &[1.0, 1.0, 1.0],
-                &[
-                    Some((-18.2074, 18.2074)),
-                    Some((-111.3415, 111.3415)),
-                    Some((-111.3415, 111.3415)),
-                ],
-            ),
-        ),
+        ("p4", p4()),
+        ("p3a", p3a()),
         (
             "planar4-dor2",
             planar(
@@ -142,5 +85,18 @@ fn bench_refined(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_default_grid, bench_refined);
+/// The 5-joint spatial arm (DOR 2): seconds per evaluation, so few samples.
+fn bench_spatial_dor2(c: &mut Criterion) {
+    let mut group = c.benchmark_group("evaluate-default-grid-dor2");
+    group.sample_size(10);
+    let robot = s5();
+    let settings = EstimatorSettings::for_task(robot.task());
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("pool");
+    group.bench_function("s5/1-threads", |b| {
+        b.iter(|| pool.install(|| estimate(&robot, &settings).expect("estimate")))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench_default_grid, bench_refined, bench_spatial_dor2);
 criterion_main!(benches);
