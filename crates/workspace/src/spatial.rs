@@ -171,6 +171,8 @@ pub struct SpatialSolver {
     rows_per_turn: usize,
     /// Precomputed rows: for every outer sample, `rows_per_turn` rows.
     rows: Vec<Vec<Row>>,
+    /// The outer samples (tensor grid), one assignment per row set.
+    outer_values: Vec<Vec<f64>>,
 }
 
 /// `Rz(theta)` as an isometry.
@@ -222,7 +224,9 @@ impl SpatialSolver {
                 outer,
                 rows_per_turn: ROWS_PER_TURN,
                 rows: Vec::new(),
+                outer_values: Vec::new(),
             };
+            s.outer_values = s.outer_grid();
             s.rows = s.build_rows();
             let score = s.conditioning();
             // A zero-width limit on a solved joint is a defect of the choice.
@@ -540,7 +544,7 @@ impl<'a> SpatialPreimage<'a> {
         if self.r * self.r + self.z * self.z > s.reach * s.reach {
             return g;
         }
-        let outer_vals = s.outer_grid();
+        let outer_vals = &s.outer_values;
         for (o, rows) in s.rows.iter().enumerate() {
             let solved: Vec<Vec<Configuration>> = rows
                 .iter()
@@ -734,8 +738,7 @@ impl<'a> SpatialPreimage<'a> {
                         arcs.push(piece_arc(va[i], vb[i]));
                     } else if ma >= 0.0 || mb >= 0.0 {
                         let t = ma / (ma - mb);
-                        let d = signed_diff(va[i], vb[i]);
-                        let cut = va[i] + t * d;
+                        let cut = va[i] + t * signed_diff(va[i], vb[i]);
                         arcs.push(if ma >= 0.0 {
                             piece_arc(va[i], cut)
                         } else {
@@ -783,13 +786,38 @@ impl<'a> SpatialPreimage<'a> {
             let k = (o / stride) % counts[d];
             let next = o - k * stride + ((k + 1) % counts[d]) * stride;
             let v = samples[d][k];
-            if nonempty[next] && counts[d] > 1 {
-                arcs.push(piece_arc(v, samples[d][(k + 1) % counts[d]]));
+            let w = samples[d][(k + 1) % counts[d]];
+            let piece = piece_arc(v, w);
+            // Where the bridged piece can decide C2 (it meets the joint's
+            // limits), the pre-image must also exist halfway: a pre-image
+            // that vanishes between the samples is not bridged there.
+            let limit = ArcSet::from_arc(self.solver.limits[self.solver.outer[d]]);
+            let meets_limits = !ArcSet::from_arc(piece).intersection(&limit).is_empty();
+            let bridged = nonempty[next]
+                && counts[d] > 1
+                && (!meets_limits || {
+                    let mut mid = self.solver.outer_values[o].clone();
+                    mid[d] = v + 0.5 * signed_diff(v, w);
+                    self.reachable_at(&mid)
+                });
+            if bridged {
+                arcs.push(piece);
             } else {
                 arcs.push(Arc::point(v));
             }
         }
         ArcSet::from_arcs(arcs)
+    }
+
+    /// Whether the pre-image has a point with the outer swept joints at
+    /// `outer_vals` (stops at the first row with a solution).
+    fn reachable_at(&self, outer_vals: &[f64]) -> bool {
+        let s = self.solver;
+        (0..s.rows_per_turn).any(|t| {
+            let row = s.row(outer_vals, TAU * t as f64 / s.rows_per_turn as f64);
+            self.extra_rows.set(self.extra_rows.get() + 1);
+            !s.solve_row(&row, self.r, self.z).is_empty()
+        })
     }
 
     /// The extreme values of joint `i` refined on the curve: at every vertex
@@ -813,7 +841,7 @@ impl<'a> SpatialPreimage<'a> {
                 deg[x] += 1;
             }
         }
-        let outer_vals = s.outer_grid();
+        let outer_vals = &s.outer_values;
         let n = s.consts.len();
         let mut out = Vec::new();
         for v in 0..nv {

@@ -1518,8 +1518,8 @@ fn dor2_run() -> &'static MembershipRun {
 }
 
 #[test]
-#[ignore = "estimator bug: 97.0% agreement, all misses: 13 of 15 from the sampled swept joint \
-            (OUTER_ROWS_PER_TURN), 2 from C1 windows missed on the exact slice (t1_thin_c1_window_is_found)"]
+#[ignore = "estimator bug: 96.8% agreement, all misses conservative: from the sampled swept joint \
+            (OUTER_ROWS_PER_TURN) and C1 windows between graph vertices"]
 fn dor2_membership_matches_brute_force() {
     let run = dor2_run();
     assert_agreement(&run.tally, 500, 0.99, 0.2);
@@ -1782,9 +1782,6 @@ fn dor2_projection_of_the_sampled_joint_is_an_arc() {
 // Reproducers of estimator defects found by the oracle.
 
 #[test]
-#[ignore = "estimator bug: a C1 window on a manifold that falls between two graph vertices is missed \
-            (base_angles_within_limits interpolates the margin along an edge only where it changes sign), \
-            so T and B come out empty"]
 fn t1_thin_c1_window_is_found() {
     let robot = common::t1();
     let (r, z) = (0.9362013303040608, -0.9214665679959471);
@@ -1812,8 +1809,6 @@ fn t1_thin_c1_window_is_found() {
 }
 
 #[test]
-#[ignore = "estimator bug: the refined extremes of P_1 jump between two branches that pass within \
-            MAX_ROOT_MOVE of each other and bridge a 3e-3 rad gap of the true projection (near-singular point)"]
 fn t1_gap_in_the_theta1_projection_is_kept() {
     let robot = common::t1();
     let (r, z) = (1.4797651718373612, -0.3704386014340752);

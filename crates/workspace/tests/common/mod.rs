@@ -110,11 +110,17 @@ pub fn s5() -> Robot {
     Robot::new(
         DhRobot::new(
             rows.iter()
-                .map(|&(a, l, d, _, _)| DhJoint { alpha: deg(a), l, d })
+                .map(|&(a, l, d, _, _)| DhJoint {
+                    alpha: deg(a),
+                    l,
+                    d,
+                })
                 .collect(),
         ),
         TaskKind::SpatialPosition,
-        rows.iter().map(|&(_, _, _, lo, hi)| limit(Some((lo, hi)))).collect(),
+        rows.iter()
+            .map(|&(_, _, _, lo, hi)| limit(Some((lo, hi))))
+            .collect(),
         Robot::all_joints(5),
     )
     .expect("valid robot")
