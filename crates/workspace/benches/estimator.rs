@@ -91,12 +91,20 @@ fn bench_spatial_dor2(c: &mut Criterion) {
     group.sample_size(10);
     let robot = s5();
     let settings = EstimatorSettings::for_task(robot.task());
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("pool");
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("pool");
     group.bench_function("s5/1-threads", |b| {
         b.iter(|| pool.install(|| estimate(&robot, &settings).expect("estimate")))
     });
     group.finish();
 }
 
-criterion_group!(benches, bench_default_grid, bench_refined, bench_spatial_dor2);
+criterion_group!(
+    benches,
+    bench_default_grid,
+    bench_refined,
+    bench_spatial_dor2
+);
 criterion_main!(benches);

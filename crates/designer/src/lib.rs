@@ -1,0 +1,62 @@
+//! The genetic-algorithm designer of DESIGN.md section 4: it searches robot
+//! parameters and artificial joint limits for the largest fitness
+//! `S_F / S_0max`.
+//!
+//! What it provides: the gene space of a robot template ([`GeneSpace`]), the
+//! job settings ([`GaSettings`]), the operators (elitism, stochastic universal
+//! sampling, two-point crossover, uniform mutation, repair), the initial
+//! population with a pluggable [`Seeder`], the [`Evaluator`] boundary with an
+//! in-process [`RayonEvaluator`] and a [`FitnessCache`], the generation loop
+//! with its stall rule ([`Designer`]) and the final coordinate-ascent
+//! refinement. What it does not do: read job files, talk to a network, or
+//! store anything; those live in the crates that drive it.
+//!
+//! # The key decision: a generation is a pure function
+//!
+//! The next population depends only on (population, fitnesses, job seed,
+//! generation number); every random number comes from a `ChaCha20Rng` whose
+//! seed is derived from (job seed, generation, purpose) by a fixed function
+//! ([`rng::stream`]). No global generator, no clock, no dependence on the order
+//! in which evaluations finish. Three things follow:
+//!
+//! - a run is reproducible bit for bit, on any number of threads or workers;
+//! - a run is resumable: a persisted [`GenerationState`] (serde) is all a
+//!   coordinator needs to continue after a restart, and the continued run equals
+//!   the uninterrupted one; there is no generator state to save;
+//! - the evaluator can be anything (rayon here, a gRPC farm elsewhere) as long
+//!   as it returns the same fitness for the same chromosome; results are matched
+//!   by a stable [`EvalKey`], never by arrival order.
+//!
+//! The price: operators must not draw "a few more" numbers from a shared stream
+//! depending on data-dependent control flow across purposes; each purpose
+//! (selection, crossover, mutation, initial population) owns its own stream so
+//! that changing one operator leaves the others' draws unchanged.
+//!
+//! Seeding: [`UniformSeeder`] draws chromosomes uniformly from the gene ranges.
+//! The self-motion-manifold seeder of DESIGN.md section 4 (limits spanning the
+//! widest self-motion manifold of a reachable point) is a separate type
+//! implementing [`Seeder`], to be added alongside this one; the designer needs
+//! no change for it.
+#![deny(missing_docs)]
+
+pub mod chromosome;
+pub mod designer;
+pub mod evaluator;
+pub mod genes;
+pub mod operators;
+pub mod refine;
+pub mod rng;
+pub mod seeding;
+pub mod settings;
+
+pub use chromosome::{Chromosome, EvalKey};
+pub use designer::{
+    DesignError, DesignResult, Designer, GenerationState, GenerationStats, Scored, StopReason,
+};
+pub use evaluator::{
+    fitness_of, EvalError, Evaluation, Evaluator, FitnessCache, FitnessRecord, RayonEvaluator,
+};
+pub use genes::{Gene, GeneError, GeneRole, GeneSpace};
+pub use operators::next_generation;
+pub use seeding::{initial_population, Seeder, UniformSeeder};
+pub use settings::{GaSettings, SettingsError};

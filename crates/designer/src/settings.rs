@@ -1,0 +1,189 @@
+//! The GA settings of a job, with the defaults of DESIGN.md section 4.
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// Every number of the GA; [`GaSettings::default`] is DESIGN.md section 4.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct GaSettings {
+    /// Population size; `None` means 20 x the number of free genes.
+    pub population: Option<usize>,
+    /// Fraction of the initial population made by the [`crate::Seeder`] (0.75);
+    /// the rest is uniformly random.
+    pub seeded_fraction: f64,
+    /// Fraction of each generation passed on unchanged, best first (0.05;
+    /// at least one chromosome when positive).
+    pub elite_fraction: f64,
+    /// Fraction of the children picked for mutation (0.15).
+    pub mutation_fraction: f64,
+    /// Probability that a gene of a picked child is replaced by a uniform
+    /// value from its range (0.01).
+    pub gene_mutation_probability: f64,
+    /// Generations evaluated at most, the initial one included (100).
+    pub max_generations: usize,
+    /// Stop when the best fitness has not improved for this many generations (20).
+    pub stall_generations: usize,
+    /// Refinement: first coordinate step as a fraction of the gene's range (0.05).
+    pub refine_initial_step: f64,
+    /// Refinement: stop once the step fraction is below this (0.002).
+    pub refine_min_step: f64,
+    /// Refinement: evaluations at most (200; 0 disables refinement).
+    pub refine_max_evaluations: usize,
+}
+
+impl Default for GaSettings {
+    fn default() -> GaSettings {
+        GaSettings {
+            population: None,
+            seeded_fraction: 0.75,
+            elite_fraction: 0.05,
+            mutation_fraction: 0.15,
+            gene_mutation_probability: 0.01,
+            max_generations: 100,
+            stall_generations: 20,
+            refine_initial_step: 0.05,
+            refine_min_step: 0.002,
+            refine_max_evaluations: 200,
+        }
+    }
+}
+
+/// Why GA settings are invalid; the message names the field and the range.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum SettingsError {
+    /// A count below its minimum.
+    #[error("ga.{field}: must be at least {min}, got {got}")]
+    TooSmall {
+        /// Field name.
+        field: &'static str,
+        /// Smallest allowed value.
+        min: usize,
+        /// The value.
+        got: usize,
+    },
+    /// A fraction or probability outside `[0, 1]`, or a step outside `(0, 1]`.
+    #[error("ga.{field}: must be in {range}, got {got}")]
+    Fraction {
+        /// Field name.
+        field: &'static str,
+        /// The allowed range, as text.
+        range: &'static str,
+        /// The value.
+        got: f64,
+    },
+}
+
+impl GaSettings {
+    /// The population size for a space with `free_genes` free genes.
+    pub fn population_size(&self, free_genes: usize) -> usize {
+        self.population.unwrap_or(20 * free_genes)
+    }
+
+    /// Number of elites in a population of `n`.
+    pub fn elite_count(&self, n: usize) -> usize {
+        let e = (self.elite_fraction * n as f64).round() as usize;
+        if self.elite_fraction > 0.0 {
+            e.clamp(1, n)
+        } else {
+            0
+        }
+    }
+
+    /// Checks every field for a space with `free_genes` free genes.
+    pub fn validate(&self, free_genes: usize) -> Result<(), SettingsError> {
+        let n = self.population_size(free_genes);
+        if n < 2 {
+            return Err(SettingsError::TooSmall {
+                field: "population",
+                min: 2,
+                got: n,
+            });
+        }
+        if self.max_generations < 1 {
+            return Err(SettingsError::TooSmall {
+                field: "max_generations",
+                min: 1,
+                got: self.max_generations,
+            });
+        }
+        if self.stall_generations < 1 {
+            return Err(SettingsError::TooSmall {
+                field: "stall_generations",
+                min: 1,
+                got: self.stall_generations,
+            });
+        }
+        for (field, v) in [
+            ("seeded_fraction", self.seeded_fraction),
+            ("elite_fraction", self.elite_fraction),
+            ("mutation_fraction", self.mutation_fraction),
+            ("gene_mutation_probability", self.gene_mutation_probability),
+        ] {
+            if !(0.0..=1.0).contains(&v) {
+                return Err(SettingsError::Fraction {
+                    field,
+                    range: "[0, 1]",
+                    got: v,
+                });
+            }
+        }
+        if self.elite_count(n) >= n {
+            return Err(SettingsError::Fraction {
+                field: "elite_fraction",
+                range: "[0, 1) leaving at least one child",
+                got: self.elite_fraction,
+            });
+        }
+        for (field, v) in [
+            ("refine_initial_step", self.refine_initial_step),
+            ("refine_min_step", self.refine_min_step),
+        ] {
+            if !(v > 0.0 && v <= 1.0) {
+                return Err(SettingsError::Fraction {
+                    field,
+                    range: "(0, 1]",
+                    got: v,
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_follow_design_section_4() {
+        let s = GaSettings::default();
+        assert_eq!(s.population_size(19), 380);
+        assert_eq!(s.elite_count(380), 19);
+        assert_eq!(s.seeded_fraction, 0.75);
+        assert_eq!(s.mutation_fraction, 0.15);
+        assert_eq!(s.gene_mutation_probability, 0.01);
+        assert!(s.validate(19).is_ok());
+    }
+
+    #[test]
+    fn invalid_settings_name_the_field() {
+        let s = GaSettings {
+            population: Some(1),
+            ..GaSettings::default()
+        };
+        assert_eq!(
+            s.validate(5).unwrap_err().to_string(),
+            "ga.population: must be at least 2, got 1"
+        );
+        let s = GaSettings {
+            mutation_fraction: 1.5,
+            ..GaSettings::default()
+        };
+        assert!(s
+            .validate(5)
+            .unwrap_err()
+            .to_string()
+            .starts_with("ga.mutation_fraction"));
+    }
+}

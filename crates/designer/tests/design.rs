@@ -1,0 +1,174 @@
+//! End-to-end properties of the designer on small planar jobs at a coarse grid.
+
+use ftw_designer::{
+    DesignResult, Designer, GaSettings, GeneSpace, GenerationState, RayonEvaluator,
+};
+use ftw_kinematics::{DhRobot, TaskKind};
+use ftw_workspace::{Arc, EstimatorSettings, Robot};
+use std::ops::ControlFlow;
+
+fn coarse() -> EstimatorSettings {
+    EstimatorSettings {
+        grid: 0.1,
+        orientations: 1,
+        orientation_seed: 0,
+    }
+}
+
+/// Limits of the fixed planar robot L = [1, 1, 1] (5 free genes).
+fn limits_job() -> GeneSpace {
+    let robot = Robot::new(
+        DhRobot::planar(&[1.0, 1.0, 1.0]),
+        TaskKind::PlanarPosition,
+        vec![Arc::FULL; 3],
+        Robot::all_joints(3),
+    )
+    .unwrap();
+    GeneSpace::for_limits_of(&robot).unwrap()
+}
+
+/// Lengths (total 3) and limits of a planar 3-link arm (8 genes).
+fn lengths_job() -> GeneSpace {
+    GeneSpace::new(3, TaskKind::PlanarPosition)
+        .unwrap()
+        .with_total_length(3.0)
+        .unwrap()
+}
+
+fn small(max_generations: usize) -> GaSettings {
+    GaSettings {
+        population: Some(30),
+        max_generations,
+        stall_generations: 50,
+        refine_max_evaluations: 40,
+        ..GaSettings::default()
+    }
+}
+
+fn run(space: &GeneSpace, settings: GaSettings, seed: u64) -> DesignResult {
+    let designer = Designer::new(space.clone(), settings, seed).unwrap();
+    designer.run(&RayonEvaluator::new(space.clone(), coarse()), |_| {
+        ControlFlow::Continue(())
+    })
+}
+
+fn bits(r: &DesignResult) -> Vec<u64> {
+    let mut v: Vec<u64> = r
+        .best
+        .chromosome
+        .genes
+        .iter()
+        .map(|g| g.to_bits())
+        .collect();
+    v.push(r.best.fitness.to_bits());
+    for h in &r.history {
+        v.push(h.best.to_bits());
+        v.push(h.mean.to_bits());
+    }
+    for c in &r.last.population {
+        v.extend(c.genes.iter().map(|g| g.to_bits()));
+    }
+    v
+}
+
+#[test]
+fn same_seed_gives_bit_identical_results() {
+    let space = limits_job();
+    let a = run(&space, small(4), 42);
+    let b = run(&space, small(4), 42);
+    assert_eq!(bits(&a), bits(&b));
+    assert_eq!(a, b);
+    let c = run(&space, small(4), 43);
+    assert_ne!(bits(&a), bits(&c));
+}
+
+#[test]
+fn one_and_two_rayon_threads_give_identical_results() {
+    let space = limits_job();
+    let in_pool = |threads| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| run(&space, small(4), 7))
+    };
+    assert_eq!(bits(&in_pool(1)), bits(&in_pool(2)));
+}
+
+#[test]
+fn resume_from_saved_state_equals_uninterrupted_run() {
+    let space = limits_job();
+    let settings = small(5);
+    let full = run(&space, settings, 5);
+
+    // Interrupt after generation 2, persist the state as JSON, resume in a new designer.
+    let mut saved: Option<String> = None;
+    let interrupted = Designer::new(space.clone(), settings, 5).unwrap().run(
+        &RayonEvaluator::new(space.clone(), coarse()),
+        |s: &GenerationState| {
+            if s.generation == 2 {
+                saved = Some(serde_json::to_string(s).unwrap());
+                ControlFlow::Break(())
+            } else {
+                ControlFlow::Continue(())
+            }
+        },
+    );
+    assert_eq!(interrupted.stop, ftw_designer::StopReason::Cancelled);
+    let state: GenerationState = serde_json::from_str(&saved.unwrap()).unwrap();
+    let resumed = Designer::new(space.clone(), settings, 5)
+        .unwrap()
+        .resume(state)
+        .unwrap()
+        .run(&RayonEvaluator::new(space.clone(), coarse()), |_| {
+            ControlFlow::Continue(())
+        });
+    assert_eq!(bits(&resumed), bits(&full));
+    assert_eq!(resumed.history, full.history);
+    assert_eq!(resumed.best, full.best);
+}
+
+#[test]
+fn limits_of_fixed_planar_robot_improve_over_generations() {
+    let space = limits_job();
+    let r = run(&space, small(6), 1);
+    let first = r.history[0].best;
+    let last = r.history.last().unwrap().best;
+    assert_eq!(r.history.len(), 6);
+    assert!(last > first, "best {first} -> {last}");
+    assert!(
+        r.history.windows(2).all(|w| w[1].best >= w[0].best),
+        "elitism keeps the best"
+    );
+    assert!(r.best.fitness >= r.ga_best.fitness);
+    assert!(r.best.fitness > 0.0 && r.best.fitness <= 1.0);
+    let record = r.best.record.unwrap();
+    assert!((record.ratio - r.best.fitness).abs() < 1e-15);
+}
+
+#[test]
+fn lengths_with_fixed_total_improve_and_keep_the_total() {
+    let space = lengths_job();
+    let r = run(&space, small(6), 3);
+    let first = r.history[0].best;
+    let last = r.history.last().unwrap().best;
+    assert!(last > first, "best {first} -> {last}");
+    let robot = space.decode(&r.best.chromosome.genes).unwrap();
+    let total: f64 = robot.kinematics().lengths().iter().sum();
+    assert!((total - 3.0).abs() < 1e-9, "total length {total}");
+}
+
+#[test]
+fn stall_rule_stops_the_run() {
+    let space = limits_job();
+    let settings = GaSettings {
+        stall_generations: 1,
+        max_generations: 50,
+        refine_max_evaluations: 0,
+        ..small(50)
+    };
+    let r = run(&space, settings, 9);
+    assert_eq!(r.stop, ftw_designer::StopReason::Stalled);
+    assert!(r.history.len() < 50);
+    assert_eq!(r.last.stall, 1);
+}
