@@ -875,10 +875,6 @@ impl<'a> SpatialPreimage<'a> {
             let mut pts = [(qu, pv[i] + du), (pv[k], pv[i]), (qw, pv[i] + dw)];
             let (lo, hi) = (qu.min(qw), qu.max(qw));
             let mut best = pv[i];
-            let mut reference = Configuration {
-                theta: *pv,
-                along: pv[s.b],
-            };
             for _ in 0..5 {
                 let [(x0, y0), (x1, y1), (x2, y2)] = pts;
                 let den = (x1 - x0) * (y1 - y2) - (x1 - x2) * (y1 - y0);
@@ -908,17 +904,7 @@ impl<'a> SpatialPreimage<'a> {
                 for j in 0..n {
                     chord.theta[j] = from[j] + t * signed_diff(from[j], to[j]);
                 }
-                let chord_len = config_dist(
-                    &Configuration {
-                        theta: *from,
-                        along: 0.0,
-                    },
-                    &Configuration {
-                        theta: *to,
-                        along: 0.0,
-                    },
-                    n,
-                );
+                let chord_len = joints_dist(from, to, n);
                 let mut by_dist: Vec<(f64, &Configuration)> = cfgs
                     .iter()
                     .map(|c| (config_dist(c, &chord, n), c))
@@ -931,14 +917,12 @@ impl<'a> SpatialPreimage<'a> {
                 if d0 > 0.5 * chord_len + 1e-9 || runner_up < 4.0 * d0 + 1e-9 {
                     break;
                 }
-                let _ = &reference;
                 if margin.is_some_and(|m| m(&c.theta) < 0.0) {
                     break;
                 }
                 let ys = pv[i] + signed_diff(pv[i], c.theta[i]);
                 if sign * ys > sign * best {
                     best = ys;
-                    reference = *c;
                 }
                 // Keep the three best points.
                 let worst = (0..3)
@@ -982,14 +966,19 @@ fn push_vertex(g: &mut PreimageGraph, c: &Configuration, outer: usize) -> usize 
     g.vertices.len() - 1
 }
 
-/// Distance between two configurations: the largest circular distance over
-/// the first `n` joints.
-fn config_dist(a: &Configuration, b: &Configuration, n: usize) -> f64 {
-    a.theta[..n]
+/// Distance between two joint vectors: the largest circular distance over the
+/// first `n` joints.
+fn joints_dist(a: &Joints, b: &Joints, n: usize) -> f64 {
+    a[..n]
         .iter()
-        .zip(&b.theta[..n])
+        .zip(&b[..n])
         .map(|(&x, &y)| circ_dist(x, y))
         .fold(0.0, f64::max)
+}
+
+/// [`joints_dist`] of two configurations.
+fn config_dist(a: &Configuration, b: &Configuration, n: usize) -> f64 {
+    joints_dist(&a.theta, &b.theta, n)
 }
 
 /// Calls `f` with every permutation of `0..m`, `m <= 4` (Heap's algorithm).
