@@ -191,12 +191,6 @@ impl PlanarSolver {
         }
     }
 
-    /// The same solver with another sweep resolution (for convergence studies).
-    pub fn with_samples_per_turn(mut self, per_turn: usize) -> PlanarSolver {
-        self.per_turn = per_turn.max(4);
-        self
-    }
-
     /// The pre-image of a task point in the ray frame: end effector at `(r, 0)`,
     /// orientation `phi` for pose tasks.
     pub fn at(&self, r: f64, phi: f64) -> PlanarPreimage<'_> {

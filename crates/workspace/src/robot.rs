@@ -3,7 +3,6 @@
 
 use crate::arc::Arc;
 use ftw_kinematics::{DhRobot, TaskKind};
-use std::f64::consts::TAU;
 use thiserror::Error;
 
 /// A serial robot with artificial joint limits and a failure-prone set: the
@@ -186,10 +185,5 @@ impl Robot {
     /// Reach `R = sum_i sqrt(l_i^2 + d_i^2)`.
     pub fn reach(&self) -> f64 {
         self.kinematics.reach()
-    }
-
-    /// Total width of the artificial limits, radians (a quick size indicator).
-    pub fn total_limit_width(&self) -> f64 {
-        self.limits.iter().map(|a| a.width().min(TAU)).sum()
     }
 }
