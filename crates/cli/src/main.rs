@@ -11,11 +11,15 @@
 //!   `cells`, `seconds`.
 //! - `ftw convergence ROBOT.toml [--grids 0.04,0.02,...] [--orientations N] [--reference S]`
 //!   prints a Markdown table of the estimate over a sequence of grids.
+//! - `ftw design JOB.toml --out DIR [--threads N]` runs the GA designer and
+//!   writes `DIR/result.json` (deterministic), `DIR/best.toml`,
+//!   `DIR/convergence.svg` and `DIR/run.json` (timings).
 //! - Exit status 0 on success, 2 on any error, with exactly one line
 //!   `error: ...` on stderr. Logs go to stderr, filtered by `RUST_LOG`
 //!   (default `warn`).
 
 mod convergence;
+mod design;
 mod evaluate;
 mod plot;
 
@@ -41,6 +45,9 @@ enum Command {
     Evaluate(evaluate::EvaluateArgs),
     /// Tabulate the estimate over a sequence of grids (Markdown).
     Convergence(convergence::ConvergenceArgs),
+    /// Run the genetic-algorithm designer on a job file; writes DIR/result.json,
+    /// DIR/best.toml, DIR/convergence.svg and DIR/run.json.
+    Design(design::DesignArgs),
 }
 
 /// Options shared by the commands that run the estimator.
@@ -64,6 +71,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Evaluate(args) => evaluate::run(&args),
         Command::Convergence(args) => convergence::run(&args),
+        Command::Design(args) => design::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

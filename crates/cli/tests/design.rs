@@ -1,0 +1,170 @@
+//! `ftw design` against the contract of DESIGN.md section 7: deterministic
+//! results, a best design that `ftw evaluate` reproduces, one-line errors.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::OnceLock;
+
+fn ftw(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_ftw"))
+        .args(args)
+        .env_remove("RUST_LOG")
+        .output()
+        .expect("run ftw")
+}
+
+fn quick_job() -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../examples/jobs/planar3-limits.toml")
+        .display()
+        .to_string()
+}
+
+/// A fresh scratch directory for one test.
+fn scratch(test: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("ftw-design-{}-{test}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Runs the quick job into `dir` with optional `--threads`.
+fn design(dir: &Path, threads: Option<&str>) -> Output {
+    let job = quick_job();
+    let out = dir.display().to_string();
+    let mut args = vec!["design", job.as_str(), "--out", out.as_str()];
+    if let Some(t) = threads {
+        args.extend(["--threads", t]);
+    }
+    let o = ftw(&args);
+    assert!(
+        o.status.success(),
+        "ftw design failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    o
+}
+
+/// One shared run of the quick job (default threads).
+fn shared_run() -> &'static Path {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let dir = scratch("shared");
+        design(&dir, None);
+        dir
+    })
+}
+
+fn read(dir: &Path, name: &str) -> Vec<u8> {
+    std::fs::read(dir.join(name)).unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+#[test]
+fn quick_job_result_is_byte_identical_across_runs_and_threads() {
+    let a = scratch("t1");
+    let b = scratch("t2");
+    let c = scratch("t2-again");
+    design(&a, Some("1"));
+    design(&b, Some("2"));
+    design(&c, Some("2"));
+    let base = shared_run();
+    for name in ["result.json", "best.toml", "convergence.svg"] {
+        let x = read(&a, name);
+        assert_eq!(x, read(&b, name), "{name}: --threads 1 vs 2");
+        assert_eq!(x, read(&c, name), "{name}: two runs");
+        assert_eq!(x, read(base, name), "{name}: default threads");
+    }
+    let run: serde_json::Value = serde_json::from_slice(&read(&a, "run.json")).unwrap();
+    assert_eq!(run["threads"], 1);
+    assert!(run["seconds"].as_f64().unwrap() >= 0.0);
+}
+
+#[test]
+fn result_json_has_the_contract_fields() {
+    let r: serde_json::Value = serde_json::from_slice(&read(shared_run(), "result.json")).unwrap();
+    for key in [
+        "ftw_version",
+        "seed",
+        "task",
+        "joint",
+        "estimator",
+        "s_f",
+        "s_0max",
+        "ratio",
+        "history",
+    ] {
+        assert!(r.get(key).is_some(), "result.json lacks {key}: {r}");
+    }
+    assert_eq!(r["seed"], 1);
+    assert_eq!(r["estimator"]["grid"], 0.1);
+    assert!(r.get("seconds").is_none(), "no timings in result.json");
+    let history = r["history"].as_array().unwrap();
+    assert!(!history.is_empty() && history.len() <= 10);
+    for (i, h) in history.iter().enumerate() {
+        assert_eq!(h["generation"], i as u64);
+        assert!(h["best"].as_f64().unwrap() >= h["mean"].as_f64().unwrap());
+    }
+    // Lengths were fixed at 1; the limits were optimised into a positive ratio.
+    for j in r["joint"].as_array().unwrap() {
+        assert_eq!(j["l"], 1.0);
+    }
+    let ratio = r["ratio"].as_f64().unwrap();
+    assert!(ratio > 0.0 && ratio <= 1.0, "ratio {ratio}");
+    let svg = String::from_utf8(read(shared_run(), "convergence.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("generation"));
+}
+
+#[test]
+fn best_toml_evaluates_to_the_recorded_ratio() {
+    let dir = shared_run();
+    let r: serde_json::Value = serde_json::from_slice(&read(dir, "result.json")).unwrap();
+    let best = dir.join("best.toml").display().to_string();
+    let o = ftw(&["evaluate", &best, "--json"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let e: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(e["grid"], r["estimator"]["grid"]);
+    for key in ["ratio", "s_f", "s_0max"] {
+        assert_eq!(e[key], r[key], "{key}");
+    }
+}
+
+/// Writes `text` as a job file and runs `ftw design` on it.
+fn bad_job(test: &str, text: &str) -> String {
+    let dir = scratch(test);
+    let job = dir.join("job.toml");
+    std::fs::write(&job, text).unwrap();
+    let o = ftw(&[
+        "design",
+        &job.display().to_string(),
+        "--out",
+        &dir.join("out").display().to_string(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{test}: exit status");
+    assert!(o.stdout.is_empty());
+    let err = String::from_utf8(o.stderr).unwrap();
+    assert_eq!(err.lines().count(), 1, "{test}: one line: {err}");
+    assert!(err.starts_with("error: "), "{err}");
+    assert!(!dir.join("out").join("result.json").exists());
+    err
+}
+
+const P3: &str = "task = \"planar-position\"\nseed = 1\n\
+    [[joint]]\nl = 1.0\n[[joint]]\nl = 1.0\n[[joint]]\nl = 1.0\n";
+
+#[test]
+fn bad_job_files_exit_2_with_one_line_naming_the_field() {
+    let e = bad_job("population", &format!("{P3}[ga]\npopulation = 0\n"));
+    assert!(e.contains("ga.population: must be >= 2, got 0"), "{e}");
+
+    let t = "task = \"planar-position\"\nseed = 1\n\
+        [[joint]]\nl = 1.0\n[[joint]]\nl = [0.9, 0.5]\n[[joint]]\nl = 1.0\n";
+    let e = bad_job("range", t);
+    assert!(e.contains("joint[2].l: range lo 0.9 above hi 0.5"), "{e}");
+
+    let e = bad_job("unknown", &format!("{P3}[ga]\npopulaton = 40\n"));
+    assert!(e.contains("ga.populaton: unknown field"), "{e}");
+    assert!(e.contains("population"), "lists the allowed fields: {e}");
+
+    let e = bad_job("seed", &P3.replace("seed = 1\n", ""));
+    assert!(e.contains("seed: required field is missing"), "{e}");
+}

@@ -1,0 +1,606 @@
+//! Job files for the designer (DESIGN.md section 7): a robot file's fields as
+//! fixed values or `[lo, hi]` ranges, plus `seed`, `[ga]` and `[estimator]`.
+//!
+//! ```toml
+//! task = "planar-position"
+//! seed = 7
+//! [[joint]]
+//! l = 1.0            # fixed (metres)
+//! [[joint]]
+//! l = [0.2, 1.0]     # optimised in this range
+//! limits = [-90, 90] # fixed (degrees); omitted = optimised
+//! [[joint]]
+//! l = 1.0
+//! [ga]
+//! population = 40
+//! max_generations = 10
+//! [estimator]
+//! grid = 0.1
+//! ```
+//!
+//! `joints = N` instead of `[[joint]]` tables optimises every gene of an
+//! `N`-joint arm. Every error names the field (`ga.population`,
+//! `joint[2].l`, 1-based) and the allowed range, on one line.
+
+use crate::error::{one_line, SpecError};
+use crate::file::EstimatorEntry;
+use crate::format::Format;
+use crate::validate::{check_settings, ALPHA_RANGE, D_RANGE, LIMIT_RANGE, LIMIT_WIDTH, L_RANGE};
+use ftw_designer::{GaSettings, GeneSpace};
+use ftw_kinematics::TaskKind;
+use ftw_workspace::EstimatorSettings;
+use serde::de::{self, Deserializer, SeqAccess, Visitor};
+use serde::{Deserialize, Serialize};
+use serde_path_to_error::Segment;
+use std::fmt;
+use std::path::Path;
+
+/// A job file, field for field (shape only; [`JobFile::validate`] checks values).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JobFile {
+    /// A short name, copied to the result.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    /// Free text.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub description: Option<String>,
+    /// `planar-position`, `planar-pose`, `spatial-position` or `spatial-pose`.
+    pub task: String,
+    /// Number of joints when no `[[joint]]` tables are given (every gene free).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub joints: Option<usize>,
+    /// Joints that may fail, 1-based; omitted: every joint.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub failure_prone: Option<Vec<usize>>,
+    /// Fixed total link length (planar tasks), metres.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub total_length: Option<f64>,
+    /// The job seed: the whole run is a function of it.
+    pub seed: u64,
+    /// One table per joint, base first.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub joint: Vec<JobJoint>,
+    /// GA settings; omitted fields take DESIGN.md section 4 defaults.
+    #[serde(default)]
+    pub ga: GaEntry,
+    /// Estimator settings; omitted fields take the task's defaults.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub estimator: Option<EstimatorEntry>,
+}
+
+/// A number that is either fixed or optimised within `[lo, hi]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum Param {
+    /// A fixed value.
+    Fixed(f64),
+    /// A range to optimise in.
+    Range([f64; 2]),
+}
+
+impl<'de> Deserialize<'de> for Param {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Param, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = Param;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("a number (fixed) or a [lo, hi] range (optimised)")
+            }
+            fn visit_f64<E: de::Error>(self, v: f64) -> Result<Param, E> {
+                Ok(Param::Fixed(v))
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<Param, E> {
+                Ok(Param::Fixed(v as f64))
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<Param, E> {
+                Ok(Param::Fixed(v as f64))
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Param, A::Error> {
+                let err = || de::Error::custom("a range is [lo, hi]: exactly two numbers");
+                let lo: f64 = seq.next_element()?.ok_or_else(err)?;
+                let hi: f64 = seq.next_element()?.ok_or_else(err)?;
+                if seq.next_element::<f64>()?.is_some() {
+                    return Err(err());
+                }
+                Ok(Param::Range([lo, hi]))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// One `[[joint]]` table of a job: each field fixed, a range, or omitted
+/// (optimised over its default range; planar arms have no alpha and d).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JobJoint {
+    /// Link twist, degrees.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub alpha: Option<Param>,
+    /// Link length, metres.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub l: Option<Param>,
+    /// Link offset, metres.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub d: Option<Param>,
+    /// Fixed limits `[lo, hi]`, degrees; omitted: optimised.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub limits: Option<[f64; 2]>,
+}
+
+/// The `[ga]` table (DESIGN.md section 4 defaults when omitted).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GaEntry {
+    /// Population size (default 20 x free genes).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub population: Option<usize>,
+    /// Seeded share of the initial population (0.75).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seeded_fraction: Option<f64>,
+    /// Elite share (0.05).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub elite_fraction: Option<f64>,
+    /// Share of children mutated (0.15).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mutated_fraction: Option<f64>,
+    /// Per-gene mutation probability (0.01).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gene_mutation_probability: Option<f64>,
+    /// Generations at most, the initial one included (100).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_generations: Option<usize>,
+    /// Stop after this many generations without improvement (20).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stall_generations: Option<usize>,
+    /// Refinement evaluations at most (200; 0 disables refinement).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub refine_max_evaluations: Option<usize>,
+}
+
+/// A validated job: what the designer needs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DesignJob {
+    /// The job's `name`.
+    pub name: Option<String>,
+    /// The job's `description`.
+    pub description: Option<String>,
+    /// The genes: fixed values, ranges, failure-prone set, total length.
+    pub space: GeneSpace,
+    /// GA settings over the defaults.
+    pub ga: GaSettings,
+    /// Estimator settings over the task's defaults.
+    pub estimator: EstimatorSettings,
+    /// The job seed.
+    pub seed: u64,
+}
+
+/// Reads, parses and validates the job file at `path` (TOML, or JSON by
+/// extension or content); errors start with the path.
+pub fn load_job(path: &Path) -> Result<DesignJob, SpecError> {
+    let name = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| SpecError::Read {
+        file: name.clone(),
+        reason: e.to_string(),
+    })?;
+    parse_job(&text, Format::detect(path, &text))
+        .and_then(|j| j.validate())
+        .map_err(|e| e.in_file(&name))
+}
+
+/// Parses job-file text (shape only).
+pub fn parse_job(text: &str, format: Format) -> Result<JobFile, SpecError> {
+    match format {
+        Format::Toml => {
+            if let Err(e) = text.parse::<toml::Table>() {
+                let line = e.span().map(|s| text[..s.start].matches('\n').count() + 1);
+                return Err(SpecError::Syntax {
+                    file: "<input>".into(),
+                    format,
+                    line: line.unwrap_or(1),
+                    column: 1,
+                    reason: one_line(e.message()),
+                });
+            }
+            serde_path_to_error::deserialize(toml::Deserializer::new(text)).map_err(|e| {
+                let segs: Vec<Segment> = e.path().iter().cloned().collect();
+                let inner = e.into_inner();
+                let line = inner
+                    .span()
+                    .map(|s| text[..s.start].matches('\n').count() + 1);
+                shape_error(&segs, inner.message(), line)
+            })
+        }
+        Format::Json => {
+            let mut de = serde_json::Deserializer::from_str(text);
+            serde_path_to_error::deserialize(&mut de).map_err(|e| {
+                let segs: Vec<Segment> = e.path().iter().cloned().collect();
+                let inner = e.into_inner();
+                let line = (inner.line() > 0).then_some(inner.line());
+                let msg = inner.to_string();
+                let msg = msg.split(" at line ").next().unwrap_or(&msg).to_string();
+                shape_error(&segs, &msg, line)
+            })
+        }
+    }
+}
+
+fn shape_error(segs: &[Segment], message: &str, line: Option<usize>) -> SpecError {
+    let mut path = String::new();
+    for s in segs {
+        match s {
+            Segment::Seq { index } => path.push_str(&format!("[{}]", index + 1)),
+            Segment::Map { key } | Segment::Enum { variant: key } => {
+                if !path.is_empty() {
+                    path.push('.');
+                }
+                path.push_str(key);
+            }
+            Segment::Unknown => {}
+        }
+    }
+    let join = |name: &str| {
+        if path.is_empty() {
+            name.to_string()
+        } else {
+            format!("{path}.{name}")
+        }
+    };
+    let message = one_line(message)
+        .replace("expected f64", "expected a number")
+        .replace("expected usize", "expected a non-negative integer")
+        .replace("expected u64", "expected a non-negative integer");
+    let tick = |prefix: &str| -> Option<String> {
+        let rest = message.strip_prefix(prefix)?.strip_prefix('`')?;
+        rest.split('`').next().map(str::to_string)
+    };
+    let (field, reason) = if let Some(name) = tick("missing field ") {
+        let hint = match name.as_str() {
+            "seed" => " (the job seed, a non-negative integer)",
+            "task" => " (planar-position, planar-pose, spatial-position or spatial-pose)",
+            _ => "",
+        };
+        (join(&name), format!("required field is missing{hint}"))
+    } else if let Some(name) = tick("unknown field ") {
+        let allowed = message
+            .split_once(", expected ")
+            .map(|(_, r)| r.replace('`', "").replace("one of ", ""))
+            .unwrap_or_else(|| "none".into());
+        let field = match segs.last() {
+            Some(Segment::Map { key }) if *key == name => path.clone(),
+            _ => join(&name),
+        };
+        (field, format!("unknown field; allowed: {allowed}"))
+    } else {
+        let f = if path.is_empty() {
+            "(top level)".to_string()
+        } else {
+            path.clone()
+        };
+        (f, message)
+    };
+    SpecError::Field {
+        file: None,
+        line,
+        field,
+        reason,
+    }
+}
+
+fn err(field: impl Into<String>, reason: impl Into<String>) -> SpecError {
+    SpecError::field(field, reason)
+}
+
+/// Checks a fixed value or a range against `allowed`; returns the range.
+fn check_param(
+    field: &str,
+    p: Param,
+    (min, max): (f64, f64),
+    unit: &str,
+) -> Result<(f64, f64), SpecError> {
+    let ok = |v: f64| v.is_finite() && v >= min && v <= max;
+    match p {
+        Param::Fixed(v) if ok(v) => Ok((v, v)),
+        Param::Fixed(v) => Err(err(
+            field,
+            format!("must be a finite number in [{min}, {max}] {unit}, got {v}"),
+        )),
+        Param::Range([lo, hi]) if !(ok(lo) && ok(hi)) => Err(err(
+            field,
+            format!("range ends must be finite numbers in [{min}, {max}] {unit}, got [{lo}, {hi}]"),
+        )),
+        Param::Range([lo, hi]) if lo > hi => {
+            Err(err(field, format!("range lo {lo} above hi {hi}")))
+        }
+        Param::Range([lo, hi]) => Ok((lo, hi)),
+    }
+}
+
+impl JobFile {
+    /// Checks every value and builds the gene space, GA and estimator settings.
+    pub fn validate(&self) -> Result<DesignJob, SpecError> {
+        let task: TaskKind = self.task.parse().map_err(|e| err("task", format!("{e}")))?;
+        let n = match (self.joints, self.joint.len()) {
+            (None, 0) => {
+                return Err(err(
+                    "joints",
+                    "required: `joints = N` or one [[joint]] table per joint",
+                ))
+            }
+            (Some(n), 0) => n,
+            (None, k) => k,
+            (Some(n), k) if n == k => n,
+            (Some(n), k) => {
+                return Err(err(
+                    "joints",
+                    format!("{n} does not match the {k} [[joint]] tables (give one or the other)"),
+                ))
+            }
+        };
+        let min = task.dimension() + 1;
+        if n < min || n > crate::MAX_JOINTS {
+            return Err(err(
+                "joints",
+                format!(
+                    "a {task} arm needs between {min} and {} joints, got {n}",
+                    crate::MAX_JOINTS
+                ),
+            ));
+        }
+        let gene = |e: ftw_designer::GeneError| {
+            let s = e.to_string();
+            match s.split_once(": ") {
+                Some((f, r)) => err(f, r),
+                None => err("job", s),
+            }
+        };
+        let mut space = GeneSpace::new(n, task).map_err(gene)?;
+        if let Some(total) = self.total_length {
+            if !task.is_planar() {
+                return Err(err(
+                    "total_length",
+                    format!("only planar arms can fix the total length (task is {task})"),
+                ));
+            }
+            if !(total.is_finite() && total > 0.0 && total <= L_RANGE.1 * n as f64) {
+                return Err(err(
+                    "total_length",
+                    format!(
+                        "must be a finite number in (0, {}] m, got {total}",
+                        L_RANGE.1 * n as f64
+                    ),
+                ));
+            }
+            space = space.with_total_length(total).map_err(gene)?;
+        }
+        if let Some(list) = &self.failure_prone {
+            let mut seen = vec![false; n];
+            for (pos, &k) in list.iter().enumerate() {
+                let field = format!("failure_prone[{}]", pos + 1);
+                if k < 1 || k > n {
+                    return Err(err(
+                        field,
+                        format!("joint numbers are 1-based and must be in [1, {n}], got {k}"),
+                    ));
+                }
+                if std::mem::replace(&mut seen[k - 1], true) {
+                    return Err(err(field, format!("joint {k} is listed twice")));
+                }
+            }
+            space = space
+                .with_failure_prone(list.iter().map(|k| k - 1).collect())
+                .map_err(gene)?;
+        }
+        for (i, j) in self.joint.iter().enumerate() {
+            let k = i + 1;
+            let path = |f: &str| format!("joint[{k}].{f}");
+            let gname = |f: &str| format!("joint[{k}].{f}");
+            for (field, p, allowed, unit, deg) in [
+                ("alpha", j.alpha, ALPHA_RANGE, "degrees", true),
+                ("l", j.l, L_RANGE, "m", false),
+                ("d", j.d, D_RANGE, "m", false),
+            ] {
+                let Some(p) = p else { continue };
+                let (lo, hi) = check_param(&path(field), p, allowed, unit)?;
+                if task.is_planar() && field != "l" {
+                    if (lo, hi) == (0.0, 0.0) {
+                        continue;
+                    }
+                    return Err(err(
+                        path(field),
+                        format!("a {task} arm has no {field} (omit alpha and d)"),
+                    ));
+                }
+                let conv = |v: f64| if deg { v.to_radians() } else { v };
+                space = if lo == hi {
+                    space.fix(&gname(field), conv(lo))
+                } else {
+                    space.set_bounds(&gname(field), conv(lo), conv(hi))
+                }
+                .map_err(|e| err(path(field), one_line(&e.to_string())))?;
+            }
+            if let Some([lo, hi]) = j.limits {
+                let field = path("limits");
+                let (min, max) = LIMIT_RANGE;
+                let ok = |v: f64| v.is_finite() && v >= min && v <= max;
+                if !ok(lo) || !ok(hi) {
+                    return Err(err(
+                        field,
+                        format!("lo and hi must be finite numbers in [{min}, {max}] degrees, got [{lo}, {hi}]"),
+                    ));
+                }
+                let (wmin, wmax) = LIMIT_WIDTH;
+                if !(wmin..=wmax).contains(&(hi - lo)) {
+                    return Err(err(
+                        field,
+                        format!("hi - lo must be in [{wmin}, {wmax}] degrees, got {} (limits [{lo}, {hi}])", hi - lo),
+                    ));
+                }
+                let tau = std::f64::consts::TAU;
+                let rad = |v: f64| v.to_radians().clamp(-tau, tau);
+                let res = if k == 1 {
+                    // S_F does not depend on a shift of theta_1: keep the width.
+                    space.fix(
+                        "joint[1].hi",
+                        (0.5 * rad(hi - lo)).min(std::f64::consts::PI),
+                    )
+                } else {
+                    space
+                        .fix(&gname("lo"), rad(lo))
+                        .and_then(|s| s.fix(&gname("hi"), rad(hi)))
+                };
+                space = res.map_err(|e| err(field, one_line(&e.to_string())))?;
+            }
+        }
+        let ga = self.ga_settings(space.free_count())?;
+        let mut estimator = EstimatorSettings::for_task(task);
+        if let Some(e) = &self.estimator {
+            estimator.grid = e.grid.unwrap_or(estimator.grid);
+            estimator.orientations = e.orientations.unwrap_or(estimator.orientations);
+            estimator.orientation_seed = e.orientation_seed.unwrap_or(estimator.orientation_seed);
+        }
+        check_settings(&estimator, "estimator.")?;
+        Ok(DesignJob {
+            name: self.name.clone(),
+            description: self.description.clone(),
+            space,
+            ga,
+            estimator,
+            seed: self.seed,
+        })
+    }
+
+    fn ga_settings(&self, free: usize) -> Result<GaSettings, SpecError> {
+        if free == 0 {
+            return Err(err(
+                "joint",
+                "every gene is fixed: nothing to optimise (give a range or omit a field)",
+            ));
+        }
+        let g = &self.ga;
+        let mut s = GaSettings::default();
+        if let Some(p) = g.population {
+            if p < 2 {
+                return Err(err("ga.population", format!("must be >= 2, got {p}")));
+            }
+            s.population = Some(p);
+        }
+        for (field, v, slot) in [
+            ("seeded_fraction", g.seeded_fraction, &mut s.seeded_fraction),
+            ("elite_fraction", g.elite_fraction, &mut s.elite_fraction),
+            (
+                "mutated_fraction",
+                g.mutated_fraction,
+                &mut s.mutation_fraction,
+            ),
+            (
+                "gene_mutation_probability",
+                g.gene_mutation_probability,
+                &mut s.gene_mutation_probability,
+            ),
+        ] {
+            if let Some(v) = v {
+                if !(0.0..=1.0).contains(&v) {
+                    return Err(err(
+                        format!("ga.{field}"),
+                        format!("must be in [0, 1], got {v}"),
+                    ));
+                }
+                *slot = v;
+            }
+        }
+        for (field, v, slot) in [
+            ("max_generations", g.max_generations, &mut s.max_generations),
+            (
+                "stall_generations",
+                g.stall_generations,
+                &mut s.stall_generations,
+            ),
+        ] {
+            if let Some(v) = v {
+                if v < 1 {
+                    return Err(err(format!("ga.{field}"), format!("must be >= 1, got {v}")));
+                }
+                *slot = v;
+            }
+        }
+        if let Some(v) = g.refine_max_evaluations {
+            s.refine_max_evaluations = v;
+        }
+        s.validate(free).map_err(|e| {
+            let t = e
+                .to_string()
+                .replace("ga.mutation_fraction", "ga.mutated_fraction");
+            match t.split_once(": ") {
+                Some((f, r)) => err(f, r),
+                None => err("ga", t),
+            }
+        })?;
+        Ok(s)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn job(text: &str) -> Result<DesignJob, SpecError> {
+        parse_job(text, Format::Toml)?.validate()
+    }
+
+    const P3: &str = "task = \"planar-position\"\nseed = 1\n\
+        [[joint]]\nl = 1.0\n[[joint]]\nl = 1.0\n[[joint]]\nl = 1.0\n";
+
+    #[test]
+    fn fixed_lengths_leave_only_limits_free() {
+        let j = job(P3).unwrap();
+        assert_eq!(j.space.len(), 8);
+        assert_eq!(j.space.free_count(), 5);
+        assert_eq!(j.ga, GaSettings::default());
+        assert_eq!(j.estimator.grid, 0.04);
+    }
+
+    #[test]
+    fn joints_count_frees_every_gene() {
+        let j = job("task = \"spatial-position\"\nseed = 3\njoints = 4\n[ga]\npopulation = 10\n")
+            .unwrap();
+        assert_eq!(j.space.free_count(), 19);
+        assert_eq!(j.ga.population, Some(10));
+    }
+
+    #[test]
+    fn ranges_and_fixed_limits_map_to_genes() {
+        let text = "task = \"planar-position\"\nseed = 1\n\
+            [[joint]]\nl = [0.5, 1.5]\nlimits = [-30, 50]\n[[joint]]\nl = 1\nlimits = [10, 20]\n[[joint]]\nl = 1.0\n";
+        let j = job(text).unwrap();
+        let g = &j.space.genes()[j.space.index_of("joint[1].l").unwrap()];
+        assert_eq!((g.lo, g.hi, g.fixed), (0.5, 1.5, None));
+        let hi1 = &j.space.genes()[j.space.index_of("joint[1].hi").unwrap()];
+        assert!((hi1.fixed.unwrap() - 40f64.to_radians()).abs() < 1e-15);
+        let lo2 = &j.space.genes()[j.space.index_of("joint[2].lo").unwrap()];
+        assert_eq!(lo2.fixed, Some(10f64.to_radians()));
+        assert_eq!(j.space.free_count(), 3);
+    }
+
+    #[test]
+    fn errors_name_the_field() {
+        let e = |t: &str| job(t).unwrap_err().to_string();
+        assert_eq!(
+            e(&format!("{P3}[ga]\npopulation = 0\n")),
+            "ga.population: must be >= 2, got 0"
+        );
+        let t =
+            P3.replacen("l = 1.0", "l = [0.9, 0.5]", 2)
+                .replacen("l = [0.9, 0.5]", "l = 1.0", 1);
+        assert_eq!(e(&t), "joint[2].l: range lo 0.9 above hi 0.5");
+        assert!(e(&format!("{P3}[ga]\nfoo = 1\n")).contains("ga.foo: unknown field"));
+        assert!(e(&P3.replace("seed = 1\n", "")).contains("seed: required field is missing"));
+        assert!(e(&format!("{P3}[estimator]\ngrid = 0\n")).starts_with("estimator.grid"));
+        assert!(
+            e(&P3.replace("seed = 1", "seed = 1\ntotal_length = -1")).starts_with("total_length")
+        );
+        assert!(e(&format!("{P3}[ga]\nmutated_fraction = 2\n"))
+            .starts_with("ga.mutated_fraction: must be in [0, 1]"));
+    }
+}
