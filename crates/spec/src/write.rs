@@ -93,7 +93,11 @@ fn degrees(radians: f64) -> f64 {
 
 /// Degrees rounded to 14 significant digits: removes the noise of the trip
 /// through radians (`-101` stays `-101`, not `-101.00000000000001`) and moves
-/// an angle below 1000 degrees by at most `5e-11` degrees.
+/// an angle below 1000 degrees by at most `5e-11` degrees. Angles within
+/// `1e-9` degrees of zero (the rounding noise of a computed zero) are zero.
 fn round_degrees(deg: f64) -> f64 {
+    if deg.abs() < 1e-9 {
+        return 0.0;
+    }
     format!("{deg:.13e}").parse().unwrap_or(deg)
 }
