@@ -69,15 +69,10 @@ pub fn p4() -> Robot {
     )
 }
 
-/// T1: the 4-joint spatial positioning robot of DESIGN.md section 8.
-pub fn t1() -> Robot {
+/// A spatial positioning robot from DH rows `(alpha deg, l, d, lo deg, hi deg)`,
+/// every joint failure prone.
+pub fn spatial(rows: &[(f64, f64, f64, f64, f64)]) -> Robot {
     use ftw_kinematics::DhJoint;
-    let rows = [
-        (85.0, 0.50, -0.29, -146.0, 146.0),
-        (-53.0, 0.48, 0.0, -234.0, 10.0),
-        (-89.0, 0.76, 0.05, -115.0, 132.0),
-        (68.0, 0.95, 1.0, -101.0, 118.0),
-    ];
     Robot::new(
         DhRobot::new(
             rows.iter()
@@ -92,36 +87,28 @@ pub fn t1() -> Robot {
         rows.iter()
             .map(|&(_, _, _, lo, hi)| limit(Some((lo, hi))))
             .collect(),
-        Robot::all_joints(4),
+        Robot::all_joints(rows.len()),
     )
     .expect("valid robot")
 }
 
+/// T1: the 4-joint spatial positioning robot of DESIGN.md section 8.
+pub fn t1() -> Robot {
+    spatial(&[
+        (85.0, 0.50, -0.29, -146.0, 146.0),
+        (-53.0, 0.48, 0.0, -234.0, 10.0),
+        (-89.0, 0.76, 0.05, -115.0, 132.0),
+        (68.0, 0.95, 1.0, -101.0, 118.0),
+    ])
+}
+
 /// S5: a 5-joint spatial positioning arm (DOR 2), `examples/spatial5.toml`.
 pub fn s5() -> Robot {
-    use ftw_kinematics::DhJoint;
-    let rows = [
+    spatial(&[
         (85.0, 0.50, -0.29, -146.0, 146.0),
         (-53.0, 0.48, 0.0, -234.0, 10.0),
         (-89.0, 0.76, 0.05, -115.0, 132.0),
         (68.0, 0.55, 0.5, -101.0, 118.0),
         (45.0, 0.40, 0.5, -120.0, 120.0),
-    ];
-    Robot::new(
-        DhRobot::new(
-            rows.iter()
-                .map(|&(a, l, d, _, _)| DhJoint {
-                    alpha: deg(a),
-                    l,
-                    d,
-                })
-                .collect(),
-        ),
-        TaskKind::SpatialPosition,
-        rows.iter()
-            .map(|&(_, _, _, lo, hi)| limit(Some((lo, hi))))
-            .collect(),
-        Robot::all_joints(5),
-    )
-    .expect("valid robot")
+    ])
 }
