@@ -112,8 +112,11 @@ pub fn run(args: &DesignArgs) -> anyhow::Result<()> {
     );
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("--out: cannot create {}", args.out.display()))?;
-    let designer =
-        Designer::new(job.space.clone(), job.ga, job.seed).with_context(|| file.clone())?;
+    // Seeding from self-motion manifolds (DESIGN.md section 4); planar spaces
+    // fall back to uniform samples inside the seeder.
+    let designer = Designer::new(job.space.clone(), job.ga, job.seed)
+        .with_context(|| file.clone())?
+        .with_seeder(Box::new(ftw_designer::ManifoldSeeder));
     let rayon_eval = RayonEvaluator::new(job.space.clone(), job.estimator);
     let evaluator = Counting {
         inner: &rayon_eval,

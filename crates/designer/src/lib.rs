@@ -32,17 +32,17 @@
 //! (selection, crossover, mutation, initial population) owns its own stream so
 //! that changing one operator leaves the others' draws unchanged.
 //!
-//! Seeding: [`UniformSeeder`] draws chromosomes uniformly from the gene ranges.
-//! The self-motion-manifold seeder of DESIGN.md section 4 (limits spanning the
-//! widest self-motion manifold of a reachable point) is a separate type
-//! implementing [`Seeder`], to be added alongside this one; the designer needs
-//! no change for it.
+//! Seeding: [`UniformSeeder`] draws chromosomes uniformly from the gene ranges;
+//! [`ManifoldSeeder`] is the self-motion-manifold seeder of DESIGN.md section 4
+//! (limits spanning the widest self-motion manifold of a reachable point), for
+//! spatial positioning robots so far.
 #![deny(missing_docs)]
 
 pub mod chromosome;
 pub mod designer;
 pub mod evaluator;
 pub mod genes;
+pub mod manifold_seeder;
 pub mod operators;
 pub mod refine;
 pub mod rng;
@@ -57,6 +57,7 @@ pub use evaluator::{
     fitness_of, EvalError, Evaluation, Evaluator, FitnessCache, FitnessRecord, RayonEvaluator,
 };
 pub use genes::{Gene, GeneError, GeneRole, GeneSpace};
+pub use manifold_seeder::ManifoldSeeder;
 pub use operators::next_generation;
 pub use seeding::{initial_population, Seeder, UniformSeeder};
 pub use settings::{GaSettings, SettingsError};
