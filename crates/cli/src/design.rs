@@ -27,11 +27,16 @@ use std::time::Instant;
 #[derive(Debug, clap::Args)]
 pub struct DesignArgs {
     /// The job file (TOML, or JSON by extension or content).
-    #[arg(value_name = "JOB.toml")]
-    job: PathBuf,
+    #[arg(value_name = "JOB.toml", required_unless_present = "resume")]
+    job: Option<PathBuf>,
     /// Output directory (created if missing).
-    #[arg(long, value_name = "DIR")]
-    out: PathBuf,
+    #[arg(long, value_name = "DIR", required_unless_present = "resume")]
+    out: Option<PathBuf>,
+    /// Continue the interrupted run in DIR from its last finished generation
+    /// (DIR/state.json, with the job copied to DIR at the start); the result
+    /// equals that of an uninterrupted run.
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["job", "out"])]
+    resume: Option<PathBuf>,
     /// Worker threads (default: one per core). The result does not depend on it.
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..))]
     threads: Option<u16>,
@@ -74,7 +79,6 @@ struct ResultFile<'a> {
     genes: Vec<GeneValue<'a>>,
     stop: StopReason,
     generations: usize,
-    evaluations: usize,
     refinement_candidates: usize,
     ga: GaEntry,
     history: &'a [GenerationStats],
@@ -98,10 +102,53 @@ struct RunFile {
     evaluations_per_second: f64,
 }
 
+/// The job's copy in the output directory (the original extension kept).
+fn job_copy(dir: &Path, original: &Path) -> PathBuf {
+    let ext = original
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("toml");
+    dir.join(format!("job.{ext}"))
+}
+
+/// The job copy found in a run directory, for `--resume`.
+fn find_job_copy(dir: &Path) -> anyhow::Result<PathBuf> {
+    ["job.toml", "job.json"]
+        .iter()
+        .map(|n| dir.join(n))
+        .find(|p| p.is_file())
+        .with_context(|| {
+            format!(
+                "--resume: {} has no job.toml or job.json (not a ftw design output directory)",
+                dir.display()
+            )
+        })
+}
+
+/// Writes `text` to `path` through a temporary file and a rename, so a kill
+/// never leaves a half-written file.
+fn write_atomically(path: &Path, text: &str) -> anyhow::Result<()> {
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, text).with_context(|| format!("cannot write {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))
+}
+
 /// Runs `ftw design`.
 pub fn run(args: &DesignArgs) -> anyhow::Result<()> {
-    let job = ftw_spec::load_job(&args.job)?;
-    let file = shown(&args.job);
+    let (job_path, out, resume) = match &args.resume {
+        Some(dir) => (find_job_copy(dir)?, dir.clone(), true),
+        None => (
+            args.job
+                .clone()
+                .expect("clap requires JOB without --resume"),
+            args.out
+                .clone()
+                .expect("clap requires --out without --resume"),
+            false,
+        ),
+    };
+    let job = ftw_spec::load_job(&job_path)?;
+    let file = shown(&job_path);
     tracing::info!(
         job = %file,
         task = %job.space.task(),
@@ -110,13 +157,36 @@ pub fn run(args: &DesignArgs) -> anyhow::Result<()> {
         seed = job.seed,
         "loaded job"
     );
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("--out: cannot create {}", args.out.display()))?;
+    std::fs::create_dir_all(&out)
+        .with_context(|| format!("--out: cannot create {}", out.display()))?;
     // Seeding from self-motion manifolds (DESIGN.md section 4); planar spaces
     // fall back to uniform samples inside the seeder.
-    let designer = Designer::new(job.space.clone(), job.ga, job.seed)
+    let mut designer = Designer::new(job.space.clone(), job.ga, job.seed)
         .with_context(|| file.clone())?
         .with_seeder(Box::new(ftw_designer::ManifoldSeeder));
+    let state_path = out.join("state.json");
+    if resume {
+        let text = std::fs::read_to_string(&state_path).with_context(|| {
+            format!(
+                "--resume: cannot read {} (no generation finished yet?)",
+                state_path.display()
+            )
+        })?;
+        let state: ftw_designer::GenerationState =
+            serde_json::from_str(&text).with_context(|| {
+                format!(
+                    "--resume: {} is not a generation state",
+                    state_path.display()
+                )
+            })?;
+        tracing::info!(generation = state.generation, "resuming");
+        designer = designer.resume(state).context("--resume")?;
+    } else {
+        let copy = job_copy(&out, &job_path);
+        let bytes = std::fs::read(&job_path).with_context(|| format!("cannot read {file}"))?;
+        std::fs::write(&copy, bytes).with_context(|| format!("cannot write {}", copy.display()))?;
+        let _ = std::fs::remove_file(&state_path);
+    }
     let rayon_eval = RayonEvaluator::new(job.space.clone(), job.estimator);
     let evaluator = Counting {
         inner: &rayon_eval,
@@ -152,6 +222,16 @@ pub fn run(args: &DesignArgs) -> anyhow::Result<()> {
             if state.stall + 1 >= job.ga.stall_generations || state.generation + 1 >= generations {
                 bar.set_message(format!("best {:.5}: refining", state.best.fitness));
             }
+            // Every finished generation is persisted before the next starts
+            // (serde_json writes each f64 in its shortest exact form).
+            match serde_json::to_string(state) {
+                Ok(text) => {
+                    if let Err(e) = write_atomically(&state_path, &text) {
+                        tracing::warn!(error = %e, "generation state not saved");
+                    }
+                }
+                Err(e) => tracing::warn!(error = %e, "generation state not serialised"),
+            }
             ControlFlow::Continue(())
         });
         (result, rayon::current_num_threads())
@@ -166,7 +246,7 @@ pub fn run(args: &DesignArgs) -> anyhow::Result<()> {
         stop = ?result.stop,
         "design done"
     );
-    write_outputs(args, &job, &file, &result)?;
+    write_outputs(&out, &job, &file, &result)?;
     let run = RunFile {
         ftw_version: env!("CARGO_PKG_VERSION"),
         job: file,
@@ -176,7 +256,7 @@ pub fn run(args: &DesignArgs) -> anyhow::Result<()> {
         evaluations_per_second: evaluations as f64 / seconds.max(1e-9),
     };
     write(
-        &args.out.join("run.json"),
+        &out.join("run.json"),
         serde_json::to_string_pretty(&run)? + "\n",
     )?;
     Ok(())
@@ -204,7 +284,7 @@ fn write(path: &Path, text: String) -> anyhow::Result<()> {
 }
 
 fn write_outputs(
-    args: &DesignArgs,
+    out: &Path,
     job: &DesignJob,
     file: &str,
     result: &DesignResult,
@@ -215,14 +295,11 @@ fn write_outputs(
         .with_context(|| format!("{file}: the best design does not decode"))?;
     let mut best = RobotFile::from_robot(&robot).with_estimator(&job.estimator);
     best.name = job.name.clone();
-    // The job's file name, not its path: result.json must not depend on the
-    // directory the job is run from.
-    let job_name = args
-        .job
-        .file_name()
-        .map_or_else(|| file.to_string(), |n| n.to_string_lossy().into_owned());
+    // The job's name, not its path: result.json must not depend on where the
+    // job file lies (nor on a resume reading the job's copy in the output).
     best.description = Some(format!(
-        "Best design of {job_name} (seed {}), ftw design {}",
+        "Best design of job {} (seed {}), ftw design {}",
+        job.name.as_deref().unwrap_or("(unnamed)"),
         job.seed,
         env!("CARGO_PKG_VERSION")
     ));
@@ -232,7 +309,7 @@ fn write_outputs(
         .with_context(|| format!("{file}: best.toml does not read back"))?;
     let estimate = ftw_workspace::estimate(&spec.robot, &spec.settings)
         .with_context(|| format!("{file}: the best design cannot be estimated"))?;
-    write(&args.out.join("best.toml"), toml)?;
+    write(&out.join("best.toml"), toml)?;
 
     let ga = GaEntry {
         population: Some(job.ga.population_size(job.space.free_count())),
@@ -255,7 +332,7 @@ fn write_outputs(
             fixed: !g.is_free(),
         })
         .collect();
-    let out = ResultFile {
+    let result_file = ResultFile {
         ftw_version: env!("CARGO_PKG_VERSION"),
         seed: job.seed,
         robot: &best,
@@ -267,14 +344,13 @@ fn write_outputs(
         genes,
         stop: result.stop,
         generations: result.history.len(),
-        evaluations: result.evaluations,
         refinement_candidates: result.refinement_candidates,
         ga,
         history: &result.history,
     };
     write(
-        &args.out.join("result.json"),
-        serde_json::to_string_pretty(&out)? + "\n",
+        &out.join("result.json"),
+        serde_json::to_string_pretty(&result_file)? + "\n",
     )?;
     let title = format!(
         "{}: best {:.4}, seed {}",
@@ -284,7 +360,7 @@ fn write_outputs(
     );
     let svg = convergence_svg(&title, &result.history)
         .map_err(|e| anyhow::anyhow!("convergence.svg: drawing failed: {e}"))?;
-    write(&args.out.join("convergence.svg"), svg)?;
+    write(&out.join("convergence.svg"), svg)?;
     Ok(())
 }
 

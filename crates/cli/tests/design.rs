@@ -168,3 +168,55 @@ fn bad_job_files_exit_2_with_one_line_naming_the_field() {
     let e = bad_job("seed", &P3.replace("seed = 1\n", ""));
     assert!(e.contains("seed: required field is missing"), "{e}");
 }
+
+#[test]
+fn resume_after_an_interruption_gives_the_uninterrupted_result() {
+    // A run stopped after generation 3 leaves state.json exactly as the full
+    // run had it then (a generation is a pure function of the previous one,
+    // and max_generations only decides when to stop). Resuming it with the
+    // full job must give the full run's files byte for byte.
+    let full = shared_run();
+    let job = std::fs::read_to_string(quick_job()).unwrap();
+    assert!(
+        job.contains("max_generations = 10"),
+        "the quick job changed"
+    );
+    let short = job.replace("max_generations = 10", "max_generations = 4");
+    let dir = scratch("resume");
+    let short_path = dir.join("short.toml");
+    std::fs::write(&short_path, short).unwrap();
+    let run_dir = dir.join("run");
+    let (job_arg, out_arg) = (
+        short_path.display().to_string(),
+        run_dir.display().to_string(),
+    );
+    let o = ftw(&["design", &job_arg, "--out", &out_arg]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let state: serde_json::Value =
+        serde_json::from_slice(&read(&run_dir, "state.json")).expect("state.json");
+    assert_eq!(state["generation"], 3);
+    // "Interrupted" here: put the full job back and resume.
+    std::fs::write(run_dir.join("job.toml"), job).unwrap();
+    let o = ftw(&["design", "--resume", &out_arg]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for name in ["result.json", "best.toml", "convergence.svg"] {
+        assert_eq!(
+            read(&run_dir, name),
+            read(full, name),
+            "{name} differs after resume"
+        );
+    }
+}
+
+#[test]
+fn resume_of_a_directory_without_a_run_is_a_clear_error() {
+    let dir = scratch("resume-empty");
+    let o = ftw(&["design", "--resume", &dir.display().to_string()]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(
+        err.starts_with("error:") && err.contains("--resume"),
+        "{err}"
+    );
+}
