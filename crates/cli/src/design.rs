@@ -2,7 +2,8 @@
 //! the whole GA in this process, fitness by rayon.
 //!
 //! Writes `DIR/result.json` (deterministic: a function of the job file only),
-//! `DIR/best.toml` (a robot file for `ftw evaluate`), `DIR/convergence.svg`
+//! `DIR/best.toml` (a robot file for `ftw evaluate`), `DIR/best.urdf` (the
+//! arm with its limits, for robotics tools), `DIR/convergence.svg`
 //! and `DIR/run.json` (timings and threads: everything that is not
 //! reproducible).
 
@@ -310,6 +311,11 @@ fn write_outputs(
     let estimate = ftw_workspace::estimate(&spec.robot, &spec.settings)
         .with_context(|| format!("{file}: the best design cannot be estimated"))?;
     write(&out.join("best.toml"), toml)?;
+    let urdf_name = job.name.as_deref().unwrap_or("ftw_design");
+    write(
+        &out.join("best.urdf"),
+        ftw_spec::to_urdf(&spec.robot, urdf_name),
+    )?;
 
     let ga = GaEntry {
         population: Some(job.ga.population_size(job.space.free_count())),

@@ -54,6 +54,7 @@ mod error;
 mod file;
 mod format;
 mod job;
+mod urdf;
 mod validate;
 mod write;
 
@@ -61,6 +62,7 @@ pub use error::SpecError;
 pub use file::{EstimatorEntry, JointEntry, RobotFile};
 pub use format::{parse_str, Format};
 pub use job::{load_job, parse_job, DesignJob, GaEntry, JobFile, JobJoint, Param};
+pub use urdf::to_urdf;
 pub use validate::{
     check_settings, RobotSpec, ALPHA_RANGE, D_RANGE, LIMIT_RANGE, LIMIT_WIDTH, L_RANGE, MAX_JOINTS,
 };
