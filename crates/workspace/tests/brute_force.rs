@@ -29,6 +29,8 @@
 
 mod common;
 
+use common::{wrap, Param};
+
 use ftw_kinematics::{null_space_basis, DhRobot, TaskKind};
 use ftw_workspace::{
     beta_set, estimate, workspace_map, Arc, ArcSet, EstimatorSettings, PlanarSolver, PointResult,
@@ -75,69 +77,7 @@ const THOROUGH: Effort = Effort {
     c2_step: PI / 1800.0,
 };
 
-/// `theta mod 2 pi` in `(-pi, pi]`.
-fn wrap(t: f64) -> f64 {
-    let w = t.rem_euclid(TAU);
-    if w > PI {
-        w - TAU
-    } else {
-        w
-    }
-}
-
 /// How one joint angle is parametrised by an unconstrained variable `u`.
-#[derive(Debug, Clone, Copy)]
-enum Param {
-    /// `theta = u`: the joint is free over the full circle.
-    Free,
-    /// `theta = q`: the joint is locked (a failed joint or a zero-width limit).
-    Fixed(f64),
-    /// `theta = mid + half sin(u)`: the joint stays inside `[mid - half, mid + half]`.
-    Within { mid: f64, half: f64 },
-}
-
-impl Param {
-    /// The parametrisation that keeps a joint inside its limit arc.
-    fn inside(limit: Arc) -> Param {
-        if limit.is_full() {
-            Param::Free
-        } else if limit.width() == 0.0 {
-            Param::Fixed(limit.start())
-        } else {
-            Param::Within {
-                mid: limit.start() + 0.5 * limit.width(),
-                half: 0.5 * limit.width(),
-            }
-        }
-    }
-
-    fn theta(self, u: f64) -> f64 {
-        match self {
-            Param::Free => u,
-            Param::Fixed(q) => q,
-            Param::Within { mid, half } => mid + half * u.sin(),
-        }
-    }
-
-    fn dtheta(self, u: f64) -> f64 {
-        match self {
-            Param::Free => 1.0,
-            Param::Fixed(_) => 0.0,
-            Param::Within { half, .. } => half * u.cos(),
-        }
-    }
-
-    /// A variable for the joint angle `theta` (inverse of [`Param::theta`],
-    /// clamped onto the arc).
-    fn variable_for(self, theta: f64) -> f64 {
-        match self {
-            Param::Free => theta,
-            Param::Fixed(_) => 0.0,
-            Param::Within { mid, half } => (wrap(theta - mid) / half).clamp(-1.0, 1.0).asin(),
-        }
-    }
-}
-
 /// Numerical inverse kinematics towards one task point.
 struct Ik<'a> {
     kin: &'a DhRobot,

@@ -3,6 +3,7 @@
 
 use ftw_kinematics::{DhRobot, TaskKind};
 use ftw_workspace::{Arc, Robot};
+use std::f64::consts::{PI, TAU};
 
 /// Degrees to radians.
 pub fn deg(d: f64) -> f64 {
@@ -111,4 +112,68 @@ pub fn s5() -> Robot {
         (68.0, 0.55, 0.5, -101.0, 118.0),
         (45.0, 0.40, 0.5, -120.0, 120.0),
     ])
+}
+
+/// How the brute-force oracles parametrise one joint (shared by
+/// `brute_force.rs` and `spatial_brute_force.rs`).
+#[derive(Debug, Clone, Copy)]
+pub enum Param {
+    /// `theta = u`: the joint is free over the full circle.
+    Free,
+    /// `theta = q`: the joint is locked (a failed joint or a zero-width limit).
+    Fixed(f64),
+    /// `theta = mid + half sin(u)`: the joint stays inside `[mid - half, mid + half]`.
+    Within { mid: f64, half: f64 },
+}
+
+impl Param {
+    /// The parametrisation that keeps a joint inside its limit arc.
+    pub fn inside(limit: Arc) -> Param {
+        if limit.is_full() {
+            Param::Free
+        } else if limit.width() == 0.0 {
+            Param::Fixed(limit.start())
+        } else {
+            Param::Within {
+                mid: limit.start() + 0.5 * limit.width(),
+                half: 0.5 * limit.width(),
+            }
+        }
+    }
+
+    pub fn theta(self, u: f64) -> f64 {
+        match self {
+            Param::Free => u,
+            Param::Fixed(q) => q,
+            Param::Within { mid, half } => mid + half * u.sin(),
+        }
+    }
+
+    pub fn dtheta(self, u: f64) -> f64 {
+        match self {
+            Param::Free => 1.0,
+            Param::Fixed(_) => 0.0,
+            Param::Within { half, .. } => half * u.cos(),
+        }
+    }
+
+    /// A variable for the joint angle `theta` (inverse of [`Param::theta`],
+    /// clamped onto the arc).
+    pub fn variable_for(self, theta: f64) -> f64 {
+        match self {
+            Param::Free => theta,
+            Param::Fixed(_) => 0.0,
+            Param::Within { mid, half } => (wrap(theta - mid) / half).clamp(-1.0, 1.0).asin(),
+        }
+    }
+}
+
+/// `theta mod 2 pi` in `(-pi, pi]`.
+pub fn wrap(t: f64) -> f64 {
+    let w = t.rem_euclid(TAU);
+    if w > PI {
+        w - TAU
+    } else {
+        w
+    }
 }
