@@ -1,0 +1,107 @@
+# The coordinator: one replica (it owns the job store) with its data on a
+# PersistentVolumeClaim, so a rescheduled pod resumes every unfinished job.
+# Optional settings, both read only when they exist:
+#   Secret    ftw-secret  key FTW_TOKEN           (kubectl -n ftw create secret generic ftw-secret --from-literal=FTW_TOKEN=...)
+#   ConfigMap ftw-env     keys FTW_TLS_CERT, FTW_TLS_KEY, FTW_TLS_CA, RUST_LOG
+#   Secret    ftw-tls     files mounted at /etc/ftw/tls (kubectl -n ftw create secret generic ftw-tls --from-file=deploy/tls/)
+apiVersion: v1
+kind: Service
+metadata:
+  name: ftw-coordinator
+  labels: {app.kubernetes.io/name: ftw, app.kubernetes.io/component: coordinator}
+spec:
+  type: ClusterIP
+  selector: {app.kubernetes.io/name: ftw, app.kubernetes.io/component: coordinator}
+  ports:
+    - {name: grpc, port: 50051, targetPort: grpc}
+    - {name: metrics, port: 9090, targetPort: metrics}
+---
+# Governing (headless) service of the StatefulSet: ftw-coordinator-0.ftw-coordinator-headless.
+apiVersion: v1
+kind: Service
+metadata:
+  name: ftw-coordinator-headless
+  labels: {app.kubernetes.io/name: ftw, app.kubernetes.io/component: coordinator}
+spec:
+  clusterIP: None
+  selector: {app.kubernetes.io/name: ftw, app.kubernetes.io/component: coordinator}
+  ports:
+    - {name: grpc, port: 50051, targetPort: grpc}
+---
+apiVersion: apps/v1
+kind: StatefulSet
+metadata:
+  name: ftw-coordinator
+  labels: {app.kubernetes.io/name: ftw, app.kubernetes.io/component: coordinator}
+spec:
+  serviceName: ftw-coordinator-headless
+  replicas: 1            # never more: one coordinator per job store
+  selector:
+    matchLabels: {app.kubernetes.io/name: ftw, app.kubernetes.io/component: coordinator}
+  template:
+    metadata:
+      labels: {app.kubernetes.io/name: ftw, app.kubernetes.io/component: coordinator}
+      annotations:
+        prometheus.io/scrape: "true"
+        prometheus.io/port: "9090"
+        prometheus.io/path: /metrics
+    spec:
+      terminationGracePeriodSeconds: 30
+      securityContext:
+        runAsNonRoot: true
+        runAsUser: 10001
+        runAsGroup: 10001
+        fsGroup: 10001          # the PVC is writable by the ftw user
+        seccompProfile: {type: RuntimeDefault}
+      containers:
+        - name: coordinator
+          image: ftw
+          imagePullPolicy: IfNotPresent
+          args: ["coordinator", "--listen", "0.0.0.0:50051", "--data", "/data", "--metrics", "0.0.0.0:9090"]
+          env:
+            - {name: RUST_LOG, value: info}
+          envFrom:
+            - configMapRef: {name: ftw-env, optional: true}
+            - secretRef: {name: ftw-secret, optional: true}
+          ports:
+            - {name: grpc, containerPort: 50051}
+            - {name: metrics, containerPort: 9090}
+          # The image has no shell: exec the binary's own gRPC health client (it
+          # presents FTW_TOKEN and trusts FTW_TLS_CA like any client). With TLS on,
+          # use https://localhost:50051 (the certificate from deploy/gen-tls.sh names it).
+          startupProbe:
+            exec: {command: ["ftw", "health", "--coordinator", "http://127.0.0.1:50051"]}
+            periodSeconds: 2
+            failureThreshold: 60
+          readinessProbe:
+            exec: {command: ["ftw", "health", "--coordinator", "http://127.0.0.1:50051"]}
+            periodSeconds: 5
+            timeoutSeconds: 3
+          livenessProbe:
+            exec: {command: ["ftw", "health", "--coordinator", "http://127.0.0.1:50051"]}
+            periodSeconds: 10
+            timeoutSeconds: 3
+            failureThreshold: 6
+          resources:
+            requests: {cpu: 250m, memory: 128Mi}
+            limits: {memory: 1Gi}
+          securityContext:
+            allowPrivilegeEscalation: false
+            readOnlyRootFilesystem: true
+            capabilities: {drop: ["ALL"]}
+          volumeMounts:
+            - {name: data, mountPath: /data}
+            - {name: tmp, mountPath: /tmp}
+            - {name: tls, mountPath: /etc/ftw/tls, readOnly: true}
+      volumes:
+        - name: tmp
+          emptyDir: {}
+        - name: tls
+          secret: {secretName: ftw-tls, optional: true, defaultMode: 0440}
+  volumeClaimTemplates:
+    - metadata:
+        name: data
+      spec:
+        accessModes: ["ReadWriteOnce"]
+        resources:
+          requests: {storage: 1Gi}
