@@ -11,12 +11,10 @@ use crate::{shown, with_threads};
 use anyhow::Context;
 use ftw_designer::{
     Chromosome, DesignResult, Designer, Evaluation, Evaluator, GenerationStats, RayonEvaluator,
-    StopReason,
 };
-use ftw_spec::{DesignJob, GaEntry, RobotFile};
+use ftw_spec::DesignJob;
 use ftw_workspace::EstimatorSettings;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use plotters::prelude::*;
 use serde::Serialize;
 use std::io::IsTerminal;
 use std::ops::ControlFlow;
@@ -59,37 +57,6 @@ impl Evaluator for Counting<'_> {
         self.count.fetch_add(batch.len(), Ordering::Relaxed);
         out
     }
-}
-
-/// `result.json`: the best design as robot-file fields plus its sizes and the
-/// run's history. No timings, paths or thread counts: byte-identical for the
-/// same job file.
-#[derive(Serialize)]
-struct ResultFile<'a> {
-    ftw_version: &'static str,
-    seed: u64,
-    #[serde(flatten)]
-    robot: &'a RobotFile,
-    s_f: f64,
-    s_0max: f64,
-    ratio: f64,
-    /// The GA fitness of the best chromosome (equal to `ratio` unless writing
-    /// the design as a file moved it by rounding).
-    fitness: f64,
-    ga_best_fitness: f64,
-    genes: Vec<GeneValue<'a>>,
-    stop: StopReason,
-    generations: usize,
-    refinement_candidates: usize,
-    ga: GaEntry,
-    history: &'a [GenerationStats],
-}
-
-#[derive(Serialize)]
-struct GeneValue<'a> {
-    name: &'a str,
-    value: f64,
-    fixed: bool,
 }
 
 /// `run.json`: what varies between runs.
@@ -290,134 +257,11 @@ fn write_outputs(
     file: &str,
     result: &DesignResult,
 ) -> anyhow::Result<()> {
-    let robot = job
-        .space
-        .decode(&result.best.chromosome.genes)
-        .with_context(|| format!("{file}: the best design does not decode"))?;
-    let mut best = RobotFile::from_robot(&robot).with_estimator(&job.estimator);
-    best.name = job.name.clone();
-    // The job's name, not its path: result.json must not depend on where the
-    // job file lies (nor on a resume reading the job's copy in the output).
-    best.description = Some(format!(
-        "Best design of job {} (seed {}), ftw design {}",
-        job.name.as_deref().unwrap_or("(unnamed)"),
-        job.seed,
-        env!("CARGO_PKG_VERSION")
-    ));
-    let toml = best.to_toml();
-    // The sizes of the design exactly as written: what `ftw evaluate best.toml` gives.
-    let spec = ftw_spec::parse_spec(&toml, ftw_spec::Format::Toml)
-        .with_context(|| format!("{file}: best.toml does not read back"))?;
-    let estimate = ftw_workspace::estimate(&spec.robot, &spec.settings)
-        .with_context(|| format!("{file}: the best design cannot be estimated"))?;
-    write(&out.join("best.toml"), toml)?;
-    let urdf_name = job.name.as_deref().unwrap_or("ftw_design");
-    write(
-        &out.join("best.urdf"),
-        ftw_spec::to_urdf(&spec.robot, urdf_name),
-    )?;
-
-    let ga = GaEntry {
-        population: Some(job.ga.population_size(job.space.free_count())),
-        seeded_fraction: Some(job.ga.seeded_fraction),
-        elite_fraction: Some(job.ga.elite_fraction),
-        mutated_fraction: Some(job.ga.mutation_fraction),
-        gene_mutation_probability: Some(job.ga.gene_mutation_probability),
-        max_generations: Some(job.ga.max_generations),
-        stall_generations: Some(job.ga.stall_generations),
-        refine_max_evaluations: Some(job.ga.refine_max_evaluations),
-    };
-    let genes = job
-        .space
-        .genes()
-        .iter()
-        .zip(&result.best.chromosome.genes)
-        .map(|(g, &value)| GeneValue {
-            name: &g.name,
-            value,
-            fixed: !g.is_free(),
-        })
-        .collect();
-    let result_file = ResultFile {
-        ftw_version: env!("CARGO_PKG_VERSION"),
-        seed: job.seed,
-        robot: &best,
-        s_f: estimate.s_f,
-        s_0max: estimate.s_0max,
-        ratio: estimate.ratio,
-        fitness: result.best.fitness,
-        ga_best_fitness: result.ga_best.fitness,
-        genes,
-        stop: result.stop,
-        generations: result.history.len(),
-        refinement_candidates: result.refinement_candidates,
-        ga,
-        history: &result.history,
-    };
-    write(
-        &out.join("result.json"),
-        serde_json::to_string_pretty(&result_file)? + "\n",
-    )?;
-    let title = format!(
-        "{}: best {:.4}, seed {}",
-        job.name.as_deref().unwrap_or(file),
-        result.best.fitness,
-        job.seed
-    );
-    let svg = convergence_svg(&title, &result.history)
-        .map_err(|e| anyhow::anyhow!("convergence.svg: drawing failed: {e}"))?;
-    write(&out.join("convergence.svg"), svg)?;
-    Ok(())
-}
-
-/// Best and mean fitness per generation, as SVG text.
-fn convergence_svg(
-    title: &str,
-    history: &[GenerationStats],
-) -> Result<String, Box<dyn std::error::Error>> {
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, (900, 560)).into_drawing_area();
-        root.fill(&WHITE)?;
-        let last = history.last().map_or(1, |s| s.generation.max(1));
-        let top = history
-            .iter()
-            .map(|s| s.best)
-            .fold(0.0f64, f64::max)
-            .max(1e-6)
-            * 1.1;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(title, ("sans-serif", 22))
-            .margin(16)
-            .x_label_area_size(40)
-            .y_label_area_size(64)
-            .build_cartesian_2d(0u64..last, 0.0..top)?;
-        chart
-            .configure_mesh()
-            .x_desc("generation")
-            .y_desc("fitness S_F / S_0max")
-            .draw()?;
-        chart
-            .draw_series(LineSeries::new(
-                history.iter().map(|s| (s.generation, s.best)),
-                BLUE.stroke_width(2),
-            ))?
-            .label("best")
-            .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLUE.stroke_width(2)));
-        chart
-            .draw_series(LineSeries::new(
-                history.iter().map(|s| (s.generation, s.mean)),
-                RED.stroke_width(2),
-            ))?
-            .label("mean")
-            .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], RED.stroke_width(2)));
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()?;
-        root.present()?;
-    }
-    Ok(svg)
+    let files = ftw_report::render_design(job, result, &mut |robot, settings| {
+        ftw_designer::evaluate_robot(robot, settings).map_err(|e| e.to_string())
+    })
+    .with_context(|| file.to_string())?;
+    files
+        .write_to(out)
+        .with_context(|| format!("cannot write the results into {}", out.display()))
 }

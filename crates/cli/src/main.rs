@@ -14,6 +14,12 @@
 //! - `ftw design JOB.toml --out DIR [--threads N]` runs the GA designer and
 //!   writes `DIR/result.json` (deterministic), `DIR/best.toml`,
 //!   `DIR/convergence.svg` and `DIR/run.json` (timings).
+//! - `ftw coordinator --listen ADDR --data DIR [--metrics ADDR]`, `ftw worker
+//!   --coordinator URL [--capacity N]`, `ftw health`, and the clients `ftw
+//!   submit JOB.toml` (prints the job id), `ftw watch ID`, `ftw result ID --out
+//!   DIR` (the files of `ftw design`), `ftw cancel ID`, `ftw jobs`; the farm
+//!   reads FTW_COORDINATOR, FTW_TOKEN, FTW_TLS_CERT/FTW_TLS_KEY (coordinator)
+//!   and FTW_TLS_CA (clients, workers).
 //! - Exit status 0 on success, 2 on any error, with exactly one line
 //!   `error: ...` on stderr. Logs go to stderr, filtered by `RUST_LOG`
 //!   (default `warn`).
@@ -21,6 +27,7 @@
 mod convergence;
 mod design;
 mod evaluate;
+mod farm;
 mod plot;
 
 use clap::{Args, Parser, Subcommand};
@@ -48,6 +55,23 @@ enum Command {
     /// Run the genetic-algorithm designer on a job file; writes DIR/result.json,
     /// DIR/best.toml, DIR/convergence.svg and DIR/run.json.
     Design(design::DesignArgs),
+    /// Run the farm's coordinator: the GA loop of every submitted job, a
+    /// durable job store, fitness tasks leased to workers over gRPC.
+    Coordinator(farm::CoordinatorArgs),
+    /// Run a stateless farm worker that evaluates tasks for a coordinator.
+    Worker(farm::WorkerArgs),
+    /// Exit 0 when the coordinator's gRPC health reports SERVING, else 1.
+    Health(farm::HealthArgs),
+    /// Submit a job file to the coordinator; prints the job id.
+    Submit(farm::SubmitArgs),
+    /// Follow a job's generations until it ends (exit 0 when it succeeded).
+    Watch(farm::JobIdArgs),
+    /// Fetch a succeeded job's files (result.json, best.toml, best.urdf, convergence.svg).
+    Result(farm::ResultArgs),
+    /// Cancel a queued or running job.
+    Cancel(farm::JobIdArgs),
+    /// List the coordinator's jobs, newest first.
+    Jobs(farm::JobsArgs),
 }
 
 /// Options shared by the commands that run the estimator.
@@ -72,6 +96,17 @@ fn main() -> ExitCode {
         Command::Evaluate(args) => evaluate::run(&args),
         Command::Convergence(args) => convergence::run(&args),
         Command::Design(args) => design::run(&args),
+        Command::Coordinator(args) => farm::coordinator(&args),
+        Command::Worker(args) => farm::worker(&args),
+        Command::Health(args) => match farm::health(&args) {
+            Ok(code) => return code,
+            Err(e) => Err(e),
+        },
+        Command::Submit(args) => farm::submit(&args),
+        Command::Watch(args) => farm::watch(&args),
+        Command::Result(args) => farm::result(&args),
+        Command::Cancel(args) => farm::cancel(&args),
+        Command::Jobs(args) => farm::jobs(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -22,7 +22,7 @@
 
 use crate::chromosome::{Chromosome, EvalKey};
 use crate::genes::GeneSpace;
-use ftw_workspace::{estimate, EstimatorSettings};
+use ftw_workspace::{estimate, EstimatorSettings, Robot};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
@@ -103,29 +103,37 @@ impl RayonEvaluator {
     }
 
     /// One chromosome, never panicking on bad input: decode and estimator
-    /// errors become [`EvalError`]s, and so does a panic inside the estimator
-    /// (one pathological design must not end a long job).
+    /// errors become [`EvalError`]s (see [`evaluate_robot`]).
     pub fn evaluate_one(&self, c: &Chromosome) -> Evaluation {
         let robot = self
             .space
             .decode(&c.genes)
             .map_err(|e| EvalError::Decode(e.to_string()))?;
-        let est = std::panic::catch_unwind(AssertUnwindSafe(|| estimate(&robot, &self.settings)))
-            .map_err(|p| {
-                let msg = p
-                    .downcast_ref::<&str>()
-                    .map(|s| s.to_string())
-                    .or_else(|| p.downcast_ref::<String>().cloned())
-                    .unwrap_or_else(|| "panic".to_string());
-                EvalError::Estimate(format!("estimator panicked: {msg}"))
-            })?
-            .map_err(|e| EvalError::Estimate(e.to_string()))?;
-        Ok(FitnessRecord {
-            s_f: est.s_f,
-            s_0max: est.s_0max,
-            ratio: est.ratio,
-        })
+        evaluate_robot(&robot, &self.settings)
     }
+}
+
+/// The sizes of one robot: [`ftw_workspace::estimate`] with its errors, and
+/// a panic inside the estimator, turned into [`EvalError::Estimate`] (one
+/// pathological design must not end a long job). The one function every
+/// evaluator (in process, or a farm worker) calls, so that they agree bit for
+/// bit.
+pub fn evaluate_robot(robot: &Robot, settings: &EstimatorSettings) -> Evaluation {
+    let est = std::panic::catch_unwind(AssertUnwindSafe(|| estimate(robot, settings)))
+        .map_err(|p| {
+            let msg = p
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| p.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "panic".to_string());
+            EvalError::Estimate(format!("estimator panicked: {msg}"))
+        })?
+        .map_err(|e| EvalError::Estimate(e.to_string()))?;
+    Ok(FitnessRecord {
+        s_f: est.s_f,
+        s_0max: est.s_0max,
+        ratio: est.ratio,
+    })
 }
 
 impl Evaluator for RayonEvaluator {

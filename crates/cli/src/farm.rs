@@ -1,0 +1,416 @@
+//! The farm commands: `ftw coordinator`, `ftw worker`, `ftw health` and the
+//! clients `ftw submit | watch | result | cancel | jobs` (DESIGN.md
+//! section 5). The work is in `ftw-farm`; this file parses arguments,
+//! prints, and maps job outcomes to exit statuses.
+
+use anyhow::Context;
+use ftw_farm::client::ClientConfig;
+use ftw_farm::proto;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::io::IsTerminal;
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::time::Duration;
+
+/// `--coordinator URL` (else `FTW_COORDINATOR`, else http://127.0.0.1:50051).
+#[derive(Debug, clap::Args)]
+pub struct Target {
+    /// The coordinator, http://HOST:PORT or https://HOST:PORT (env
+    /// FTW_COORDINATOR; default http://127.0.0.1:50051). FTW_TOKEN and
+    /// FTW_TLS_CA are read from the environment.
+    #[arg(long, value_name = "URL")]
+    coordinator: Option<String>,
+}
+
+impl Target {
+    fn config(&self) -> ClientConfig {
+        ClientConfig::from_env(self.coordinator.clone())
+    }
+}
+
+/// Arguments of `ftw coordinator`.
+#[derive(Debug, clap::Args)]
+pub struct CoordinatorArgs {
+    /// Address for gRPC (the job and worker services, health, reflection).
+    #[arg(long, value_name = "ADDR", default_value = "127.0.0.1:50051")]
+    listen: SocketAddr,
+    /// Data directory (the durable job store); created if missing.
+    #[arg(long, value_name = "DIR")]
+    data: PathBuf,
+    /// Address for Prometheus metrics over HTTP (GET /metrics).
+    #[arg(long, value_name = "ADDR")]
+    metrics: Option<SocketAddr>,
+    /// A lease not renewed by the worker's heartbeats for this many seconds
+    /// is taken back and the task leased again.
+    #[arg(long, value_name = "SECONDS", default_value_t = 15, value_parser = clap::value_parser!(u64).range(1..=3600))]
+    lease_seconds: u64,
+}
+
+/// Arguments of `ftw worker`.
+#[derive(Debug, clap::Args)]
+pub struct WorkerArgs {
+    #[command(flatten)]
+    target: Target,
+    /// Tasks evaluated at once (default: the number of cores).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=4096))]
+    capacity: Option<u32>,
+    /// The name the coordinator logs for this worker (default: the host name).
+    #[arg(long, value_name = "NAME")]
+    name: Option<String>,
+}
+
+/// Arguments of `ftw health`.
+#[derive(Debug, clap::Args)]
+pub struct HealthArgs {
+    #[command(flatten)]
+    target: Target,
+}
+
+/// Arguments of `ftw submit`.
+#[derive(Debug, clap::Args)]
+pub struct SubmitArgs {
+    /// The job file (TOML, or JSON by extension or content).
+    #[arg(value_name = "JOB.toml")]
+    job: PathBuf,
+    #[command(flatten)]
+    target: Target,
+}
+
+/// Arguments of the commands that name a job.
+#[derive(Debug, clap::Args)]
+pub struct JobIdArgs {
+    /// The job id printed by `ftw submit` (see `ftw jobs`).
+    #[arg(value_name = "ID")]
+    id: String,
+    #[command(flatten)]
+    target: Target,
+}
+
+/// Arguments of `ftw result`.
+#[derive(Debug, clap::Args)]
+pub struct ResultArgs {
+    /// The job id.
+    #[arg(value_name = "ID")]
+    id: String,
+    /// Output directory (created if missing): result.json, best.toml,
+    /// best.urdf, convergence.svg, as `ftw design` writes them.
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+    #[command(flatten)]
+    target: Target,
+}
+
+/// Arguments of `ftw jobs`.
+#[derive(Debug, clap::Args)]
+pub struct JobsArgs {
+    #[command(flatten)]
+    target: Target,
+}
+
+fn runtime() -> anyhow::Result<tokio::runtime::Runtime> {
+    tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .context("cannot start the async runtime")
+}
+
+fn status(s: tonic::Status) -> anyhow::Error {
+    let code = match s.code() {
+        tonic::Code::InvalidArgument => "invalid argument",
+        tonic::Code::NotFound => "not found",
+        tonic::Code::Unauthenticated => "unauthenticated",
+        tonic::Code::FailedPrecondition => "failed precondition",
+        tonic::Code::Unavailable => "coordinator unavailable",
+        _ => "error",
+    };
+    anyhow::anyhow!("{code}: {}", s.message())
+}
+
+async fn terminate() {
+    #[cfg(unix)]
+    {
+        use tokio::signal::unix::{signal, SignalKind};
+        match signal(SignalKind::terminate()) {
+            Ok(mut term) => {
+                tokio::select! {
+                    _ = term.recv() => {}
+                    _ = tokio::signal::ctrl_c() => {}
+                }
+            }
+            Err(_) => {
+                let _ = tokio::signal::ctrl_c().await;
+            }
+        }
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = tokio::signal::ctrl_c().await;
+    }
+}
+
+fn env_path(key: &str) -> Option<PathBuf> {
+    std::env::var_os(key)
+        .filter(|v| !v.is_empty())
+        .map(PathBuf::from)
+}
+
+/// Runs `ftw coordinator`.
+pub fn coordinator(args: &CoordinatorArgs) -> anyhow::Result<()> {
+    let tls = match (env_path("FTW_TLS_CERT"), env_path("FTW_TLS_KEY")) {
+        (Some(c), Some(k)) => Some((c, k)),
+        (None, None) => None,
+        _ => anyhow::bail!("FTW_TLS_CERT and FTW_TLS_KEY: set both (PEM files) or neither"),
+    };
+    let mut config = ftw_farm::coordinator::CoordinatorConfig::new(args.data.clone());
+    config.metrics = args.metrics;
+    config.token = std::env::var("FTW_TOKEN").ok().filter(|t| !t.is_empty());
+    config.tls = tls;
+    config.lease = Duration::from_secs(args.lease_seconds);
+    runtime()?.block_on(async {
+        let listener = tokio::net::TcpListener::bind(args.listen)
+            .await
+            .with_context(|| format!("--listen: cannot bind {}", args.listen))?;
+        ftw_farm::coordinator::serve(config, listener, terminate()).await
+    })
+}
+
+fn host_name() -> String {
+    std::env::var("HOSTNAME")
+        .ok()
+        .filter(|h| !h.is_empty())
+        .or_else(|| {
+            std::fs::read_to_string("/etc/hostname")
+                .ok()
+                .map(|h| h.trim().to_string())
+        })
+        .unwrap_or_else(|| format!("worker-{}", std::process::id()))
+}
+
+/// Runs `ftw worker`.
+pub fn worker(args: &WorkerArgs) -> anyhow::Result<()> {
+    let capacity = args.capacity.map_or_else(
+        || std::thread::available_parallelism().map_or(1, |n| n.get()),
+        |c| c as usize,
+    );
+    let config = ftw_farm::worker::WorkerConfig {
+        client: args.target.config(),
+        capacity,
+        name: args.name.clone().unwrap_or_else(host_name),
+    };
+    runtime()?.block_on(ftw_farm::worker::run(config, terminate()))
+}
+
+/// Runs `ftw health`: exit 0 when SERVING, 1 otherwise (no output on success).
+pub fn health(args: &HealthArgs) -> anyhow::Result<std::process::ExitCode> {
+    let config = args.target.config();
+    let healthy = runtime()?.block_on(async {
+        tokio::time::timeout(Duration::from_secs(5), config.healthy())
+            .await
+            .unwrap_or_else(|_| Err(anyhow::anyhow!("no answer within 5 s")))
+    });
+    match healthy {
+        Ok(true) => Ok(std::process::ExitCode::SUCCESS),
+        Ok(false) => {
+            eprintln!("not serving: {}", config.coordinator);
+            Ok(std::process::ExitCode::from(1))
+        }
+        Err(e) => {
+            eprintln!("unhealthy: {e:#}");
+            Ok(std::process::ExitCode::from(1))
+        }
+    }
+}
+
+/// Runs `ftw submit`: prints the job id.
+pub fn submit(args: &SubmitArgs) -> anyhow::Result<()> {
+    let file = crate::shown(&args.job);
+    let text = std::fs::read_to_string(&args.job).with_context(|| format!("cannot read {file}"))?;
+    let format = match ftw_spec::Format::detect(&args.job, &text) {
+        ftw_spec::Format::Json => proto::SpecFormat::Json,
+        _ => proto::SpecFormat::Toml,
+    };
+    let config = args.target.config();
+    let job = runtime()?.block_on(async {
+        let mut jobs = config.jobs().await?;
+        jobs.submit_job(proto::SubmitJobRequest {
+            spec: text,
+            format: format as i32,
+        })
+        .await
+        .map(|r| r.into_inner())
+        .map_err(|s| status(s).context(file.clone()))
+    })?;
+    println!("{}", job.id);
+    Ok(())
+}
+
+fn state_name(state: i32) -> &'static str {
+    match proto::JobState::try_from(state).unwrap_or(proto::JobState::Unspecified) {
+        proto::JobState::Queued => "queued",
+        proto::JobState::Running => "running",
+        proto::JobState::Succeeded => "succeeded",
+        proto::JobState::Failed => "failed",
+        proto::JobState::Cancelled => "cancelled",
+        proto::JobState::Unspecified => "unknown",
+    }
+}
+
+/// Runs `ftw watch`: a progress bar per generation; Ok when the job
+/// succeeded, an error when it failed or was cancelled.
+pub fn watch(args: &JobIdArgs) -> anyhow::Result<()> {
+    let config = args.target.config();
+    let job = runtime()?.block_on(async {
+        let mut jobs = config.jobs().await?;
+        let first = jobs
+            .get_job(proto::GetJobRequest {
+                id: args.id.clone(),
+            })
+            .await
+            .map_err(status)?
+            .into_inner();
+        let bar = bar(first.max_generations);
+        let mut stream = jobs
+            .watch_job(proto::WatchJobRequest {
+                id: args.id.clone(),
+            })
+            .await
+            .map_err(status)?
+            .into_inner();
+        let mut last = first;
+        while let Some(event) = stream.message().await.map_err(status)? {
+            match event.event {
+                Some(proto::job_event::Event::Generation(g)) => {
+                    bar.set_position(g.generation + 1);
+                    bar.set_message(format!(
+                        "best {:.5} (run {:.5}) mean {:.5}",
+                        g.best, g.run_best, g.mean
+                    ));
+                    bar.suspend(|| {
+                        tracing::info!(
+                            job = %args.id,
+                            generation = g.generation,
+                            best = g.best,
+                            mean = g.mean,
+                            run_best = g.run_best,
+                            "generation"
+                        )
+                    });
+                }
+                Some(proto::job_event::Event::Refining(_)) => bar.set_message("refining"),
+                Some(proto::job_event::Event::Finished(j)) => {
+                    last = j;
+                    break;
+                }
+                None => {}
+            }
+        }
+        bar.finish_and_clear();
+        anyhow::Ok(last)
+    })?;
+    let state = state_name(job.state);
+    println!(
+        "{} {state}: best {:.6} after {} generations",
+        job.id, job.best_fitness, job.generations_done
+    );
+    match proto::JobState::try_from(job.state) {
+        Ok(proto::JobState::Succeeded) => Ok(()),
+        Ok(proto::JobState::Failed) => anyhow::bail!("job {} failed: {}", job.id, job.error),
+        _ => anyhow::bail!("job {} ended {state}", job.id),
+    }
+}
+
+fn bar(generations: u64) -> ProgressBar {
+    let target = if std::io::stderr().is_terminal() {
+        ProgressDrawTarget::stderr()
+    } else {
+        ProgressDrawTarget::hidden()
+    };
+    let bar = ProgressBar::with_draw_target(Some(generations.max(1)), target);
+    bar.set_style(
+        ProgressStyle::with_template(
+            "generation {pos}/{len} [{bar:30}] {msg} | ETA {eta} (at most)",
+        )
+        .expect("a valid template")
+        .progress_chars("=> "),
+    );
+    bar
+}
+
+/// Runs `ftw result`: writes the job's files into DIR.
+pub fn result(args: &ResultArgs) -> anyhow::Result<()> {
+    let config = args.target.config();
+    let result = runtime()?.block_on(async {
+        let mut jobs = config.jobs().await?;
+        jobs.get_result(proto::GetResultRequest {
+            id: args.id.clone(),
+        })
+        .await
+        .map(|r| r.into_inner())
+        .map_err(status)
+    })?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("--out: cannot create {}", args.out.display()))?;
+    for f in &result.files {
+        if f.name.contains('/') || f.name.contains('\\') || f.name.starts_with('.') {
+            anyhow::bail!(
+                "the coordinator sent a file with an unsafe name {:?}",
+                f.name
+            );
+        }
+        let path = args.out.join(&f.name);
+        std::fs::write(&path, &f.content)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    println!(
+        "{}: {} files in {}",
+        args.id,
+        result.files.len(),
+        args.out.display()
+    );
+    Ok(())
+}
+
+/// Runs `ftw cancel`.
+pub fn cancel(args: &JobIdArgs) -> anyhow::Result<()> {
+    let config = args.target.config();
+    let job = runtime()?.block_on(async {
+        let mut jobs = config.jobs().await?;
+        jobs.cancel_job(proto::CancelJobRequest {
+            id: args.id.clone(),
+        })
+        .await
+        .map(|r| r.into_inner())
+        .map_err(status)
+    })?;
+    println!("{} {}", job.id, state_name(job.state));
+    Ok(())
+}
+
+/// Runs `ftw jobs`: one line per job, newest first.
+pub fn jobs(args: &JobsArgs) -> anyhow::Result<()> {
+    let config = args.target.config();
+    let list = runtime()?.block_on(async {
+        let mut jobs = config.jobs().await?;
+        jobs.list_jobs(proto::ListJobsRequest {})
+            .await
+            .map(|r| r.into_inner())
+            .map_err(status)
+    })?;
+    println!(
+        "{:<10} {:<10} {:>11} {:>10} {:>11}  name",
+        "id", "state", "generations", "best", "evaluations"
+    );
+    for j in list.jobs {
+        println!(
+            "{:<10} {:<10} {:>5}/{:<5} {:>10.6} {:>11}  {}",
+            j.id,
+            state_name(j.state),
+            j.generations_done,
+            j.max_generations,
+            j.best_fitness,
+            j.evaluations,
+            j.name
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,111 @@
+//! The shared token (`FTW_TOKEN`): when the coordinator has one, every call
+//! of the job and worker services (and reflection) must carry
+//! `authorization: Bearer <token>`, else it fails with UNAUTHENTICATED. The
+//! health service stays open for probes.
+
+use std::sync::Arc;
+use tonic::metadata::MetadataValue;
+use tonic::{Request, Status};
+
+/// The server-side check.
+#[derive(Clone, Default)]
+pub struct TokenCheck {
+    token: Option<Arc<str>>,
+}
+
+impl TokenCheck {
+    /// Checks against `token`, or lets everything through when `None`.
+    pub fn new(token: Option<String>) -> TokenCheck {
+        TokenCheck {
+            token: token.filter(|t| !t.is_empty()).map(Arc::from),
+        }
+    }
+
+    /// True when a token is required.
+    pub fn is_enabled(&self) -> bool {
+        self.token.is_some()
+    }
+}
+
+/// Equality in time independent of where the inputs differ.
+fn same(a: &[u8], b: &[u8]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).fold(0u8, |acc, (x, y)| acc | (x ^ y)) == 0
+}
+
+impl tonic::service::Interceptor for TokenCheck {
+    fn call(&mut self, request: Request<()>) -> Result<Request<()>, Status> {
+        let Some(token) = &self.token else {
+            return Ok(request);
+        };
+        let given = request
+            .metadata()
+            .get("authorization")
+            .and_then(|v| v.to_str().ok())
+            .and_then(|v| v.strip_prefix("Bearer "));
+        match given {
+            Some(g) if same(g.as_bytes(), token.as_bytes()) => Ok(request),
+            Some(_) => Err(Status::unauthenticated("wrong token (FTW_TOKEN)")),
+            None => Err(Status::unauthenticated(
+                "this coordinator requires a token: set FTW_TOKEN (metadata `authorization: Bearer <token>`)",
+            )),
+        }
+    }
+}
+
+/// The client side: adds the token to every call when one is set.
+#[derive(Clone, Default)]
+pub struct AddToken {
+    header: Option<MetadataValue<tonic::metadata::Ascii>>,
+}
+
+impl AddToken {
+    /// Adds `token` (if any); the error names `FTW_TOKEN` when it is not
+    /// valid header text.
+    pub fn new(token: Option<&str>) -> Result<AddToken, String> {
+        let header = match token.filter(|t| !t.is_empty()) {
+            None => None,
+            Some(t) => Some(
+                format!("Bearer {t}")
+                    .parse()
+                    .map_err(|_| "FTW_TOKEN: must be printable ASCII".to_string())?,
+            ),
+        };
+        Ok(AddToken { header })
+    }
+}
+
+impl tonic::service::Interceptor for AddToken {
+    fn call(&mut self, mut request: Request<()>) -> Result<Request<()>, Status> {
+        if let Some(h) = &self.header {
+            request.metadata_mut().insert("authorization", h.clone());
+        }
+        Ok(request)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tonic::service::Interceptor;
+
+    #[test]
+    fn tokens_are_checked_exactly() {
+        let mut check = TokenCheck::new(Some("s3cret".into()));
+        let mut good = AddToken::new(Some("s3cret")).unwrap();
+        let mut bad = AddToken::new(Some("s3cre")).unwrap();
+        let ok = good.call(Request::new(())).unwrap();
+        assert!(check.call(ok).is_ok());
+        let wrong = bad.call(Request::new(())).unwrap();
+        assert_eq!(
+            check.call(wrong).unwrap_err().code(),
+            tonic::Code::Unauthenticated
+        );
+        assert_eq!(
+            check.call(Request::new(())).unwrap_err().code(),
+            tonic::Code::Unauthenticated
+        );
+        let mut open = TokenCheck::new(None);
+        assert!(open.call(Request::new(())).is_ok());
+        assert!(!TokenCheck::new(Some(String::new())).is_enabled());
+    }
+}

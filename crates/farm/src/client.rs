@@ -1,0 +1,108 @@
+//! The client side of the farm: connecting to a coordinator (with the
+//! token and TLS settings), for the `ftw` client commands and the workers.
+
+use crate::auth::AddToken;
+use crate::proto::job_service_client::JobServiceClient;
+use std::path::PathBuf;
+use std::time::Duration;
+use tonic::service::interceptor::InterceptedService;
+use tonic::transport::{Channel, ClientTlsConfig, Endpoint};
+
+/// Where the coordinator is and how to talk to it.
+#[derive(Debug, Clone)]
+pub struct ClientConfig {
+    /// `http://host:port` or `https://host:port`.
+    pub coordinator: String,
+    /// The shared token (`FTW_TOKEN`), if the coordinator requires one.
+    pub token: Option<String>,
+    /// A CA certificate (PEM) to trust for an `https` coordinator (`FTW_TLS_CA`).
+    pub tls_ca: Option<PathBuf>,
+}
+
+/// The default coordinator address.
+pub const DEFAULT_COORDINATOR: &str = "http://127.0.0.1:50051";
+
+impl ClientConfig {
+    /// The settings from `--coordinator` (else `FTW_COORDINATOR`, else the
+    /// default), `FTW_TOKEN` and `FTW_TLS_CA`.
+    pub fn from_env(coordinator: Option<String>) -> ClientConfig {
+        let env = |k: &str| std::env::var(k).ok().filter(|v| !v.is_empty());
+        ClientConfig {
+            coordinator: coordinator
+                .or_else(|| env("FTW_COORDINATOR"))
+                .unwrap_or_else(|| DEFAULT_COORDINATOR.to_string()),
+            token: env("FTW_TOKEN"),
+            tls_ca: env("FTW_TLS_CA").map(PathBuf::from),
+        }
+    }
+
+    /// The endpoint (not yet connected); errors name the setting.
+    pub fn endpoint(&self) -> anyhow::Result<Endpoint> {
+        let url = &self.coordinator;
+        if !(url.starts_with("http://") || url.starts_with("https://")) {
+            anyhow::bail!(
+                "--coordinator: must be http://HOST:PORT or https://HOST:PORT, got {url:?}"
+            );
+        }
+        let mut endpoint = Endpoint::from_shared(url.clone())
+            .map_err(|e| anyhow::anyhow!("--coordinator: {url:?}: {e}"))?
+            .connect_timeout(Duration::from_secs(5))
+            .tcp_nodelay(true)
+            .http2_keep_alive_interval(Duration::from_secs(10))
+            .keep_alive_timeout(Duration::from_secs(20));
+        if url.starts_with("https://") {
+            let ca = self.tls_ca.as_ref().ok_or_else(|| {
+                anyhow::anyhow!(
+                    "FTW_TLS_CA: an https coordinator needs the CA certificate (PEM) to trust"
+                )
+            })?;
+            let pem = std::fs::read(ca)
+                .map_err(|e| anyhow::anyhow!("FTW_TLS_CA: {}: {e}", ca.display()))?;
+            endpoint = endpoint
+                .tls_config(
+                    ClientTlsConfig::new()
+                        .ca_certificate(tonic::transport::Certificate::from_pem(pem)),
+                )
+                .map_err(|e| anyhow::anyhow!("FTW_TLS_CA: {e}"))?;
+        }
+        Ok(endpoint)
+    }
+
+    /// A connected channel.
+    pub async fn channel(&self) -> anyhow::Result<Channel> {
+        let endpoint = self.endpoint()?;
+        endpoint.connect().await.map_err(|e| {
+            anyhow::anyhow!("cannot reach the coordinator at {}: {e}", self.coordinator)
+        })
+    }
+
+    /// The token interceptor.
+    pub fn interceptor(&self) -> anyhow::Result<AddToken> {
+        AddToken::new(self.token.as_deref()).map_err(|e| anyhow::anyhow!(e))
+    }
+
+    /// A `JobService` client.
+    pub async fn jobs(&self) -> anyhow::Result<JobClient> {
+        let channel = self.channel().await?;
+        Ok(
+            JobServiceClient::with_interceptor(channel, self.interceptor()?)
+                .max_decoding_message_size(crate::MAX_MESSAGE_BYTES),
+        )
+    }
+
+    /// True when the coordinator's gRPC health service reports SERVING.
+    pub async fn healthy(&self) -> anyhow::Result<bool> {
+        let channel = self.channel().await?;
+        let mut health = tonic_health::pb::health_client::HealthClient::new(channel);
+        let reply = health
+            .check(tonic_health::pb::HealthCheckRequest {
+                service: String::new(),
+            })
+            .await?;
+        Ok(reply.into_inner().status
+            == tonic_health::pb::health_check_response::ServingStatus::Serving as i32)
+    }
+}
+
+/// A `JobService` client with the token interceptor.
+pub type JobClient = JobServiceClient<InterceptedService<Channel, AddToken>>;

@@ -1,0 +1,179 @@
+//! Conversions between the estimator's types and their wire form. Every
+//! `f64` crosses the wire as its exact bits, so a worker rebuilds the very
+//! robot the coordinator decoded.
+
+use crate::proto;
+use ftw_kinematics::{DhJoint, DhRobot, TaskKind};
+use ftw_workspace::{Arc, EstimatorSettings, Robot};
+
+/// The wire form of a task kind.
+pub fn task_to_proto(task: TaskKind) -> proto::TaskKind {
+    match task {
+        TaskKind::PlanarPosition => proto::TaskKind::PlanarPosition,
+        TaskKind::PlanarPose => proto::TaskKind::PlanarPose,
+        TaskKind::SpatialPosition => proto::TaskKind::SpatialPosition,
+        TaskKind::SpatialPose => proto::TaskKind::SpatialPose,
+    }
+}
+
+/// The task kind of its wire form (`None` for an unknown or unset value).
+pub fn task_from_proto(value: i32) -> Option<TaskKind> {
+    match proto::TaskKind::try_from(value).ok()? {
+        proto::TaskKind::PlanarPosition => Some(TaskKind::PlanarPosition),
+        proto::TaskKind::PlanarPose => Some(TaskKind::PlanarPose),
+        proto::TaskKind::SpatialPosition => Some(TaskKind::SpatialPosition),
+        proto::TaskKind::SpatialPose => Some(TaskKind::SpatialPose),
+        proto::TaskKind::Unspecified => None,
+    }
+}
+
+/// The wire form of a robot.
+pub fn robot_to_proto(robot: &Robot) -> proto::Robot {
+    let joints = robot
+        .kinematics()
+        .joints()
+        .iter()
+        .zip(robot.limits())
+        .map(|(j, a)| proto::Joint {
+            alpha: j.alpha,
+            l: j.l,
+            d: j.d,
+            limit_start: a.start(),
+            limit_width: a.width(),
+        })
+        .collect();
+    proto::Robot {
+        task: task_to_proto(robot.task()) as i32,
+        joints,
+        failure_prone: robot.failure_prone().iter().map(|&i| i as u32).collect(),
+    }
+}
+
+/// The robot of its wire form; the error names the offending field.
+pub fn robot_from_proto(robot: &proto::Robot) -> Result<Robot, String> {
+    let task = task_from_proto(robot.task).ok_or_else(|| {
+        format!(
+            "robot.task: must be one of 1..=4 (a task kind), got {}",
+            robot.task
+        )
+    })?;
+    let mut dh = Vec::with_capacity(robot.joints.len());
+    let mut limits = Vec::with_capacity(robot.joints.len());
+    for (i, j) in robot.joints.iter().enumerate() {
+        let (s, w) = (j.limit_start, j.limit_width);
+        if !(s.is_finite() && (0.0..std::f64::consts::TAU).contains(&s)) {
+            return Err(format!(
+                "robot.joints[{i}].limit_start: must be in [0, 2 pi), got {s}"
+            ));
+        }
+        if !(w.is_finite() && (0.0..=std::f64::consts::TAU).contains(&w)) {
+            return Err(format!(
+                "robot.joints[{i}].limit_width: must be in [0, 2 pi], got {w}"
+            ));
+        }
+        dh.push(DhJoint {
+            alpha: j.alpha,
+            l: j.l,
+            d: j.d,
+        });
+        limits.push(Arc::from_start_width(s, w));
+    }
+    let failure_prone = robot.failure_prone.iter().map(|&i| i as usize).collect();
+    Robot::new(DhRobot::new(dh), task, limits, failure_prone).map_err(|e| format!("robot: {e}"))
+}
+
+/// The wire form of estimator settings.
+pub fn settings_to_proto(s: &EstimatorSettings) -> proto::EstimatorSettings {
+    proto::EstimatorSettings {
+        grid: s.grid,
+        orientations: s.orientations as u64,
+        orientation_seed: s.orientation_seed,
+    }
+}
+
+/// Estimator settings of their wire form, validated (the error names the field).
+pub fn settings_from_proto(s: &proto::EstimatorSettings) -> Result<EstimatorSettings, String> {
+    let settings = EstimatorSettings {
+        grid: s.grid,
+        orientations: usize::try_from(s.orientations)
+            .map_err(|_| format!("settings.orientations: too large: {}", s.orientations))?,
+        orientation_seed: s.orientation_seed,
+    };
+    settings.validate().map_err(|e| format!("settings: {e}"))?;
+    Ok(settings)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+
+    #[test]
+    fn a_robot_survives_the_wire_bit_for_bit() {
+        let dh = DhRobot::new(vec![
+            DhJoint {
+                alpha: 85f64.to_radians(),
+                l: 0.5,
+                d: -0.29,
+            },
+            DhJoint {
+                alpha: -53f64.to_radians(),
+                l: 0.48,
+                d: 0.0,
+            },
+            DhJoint {
+                alpha: -89f64.to_radians(),
+                l: 0.76,
+                d: 0.05,
+            },
+            DhJoint {
+                alpha: 68f64.to_radians(),
+                l: 0.95,
+                d: 1.0,
+            },
+        ]);
+        let limits = vec![
+            Arc::new(-2.5, 2.5),
+            Arc::new(-4.08, 0.17),
+            Arc::FULL,
+            Arc::new(0.3, 0.3),
+        ];
+        let robot = Robot::new(dh, TaskKind::SpatialPosition, limits, vec![1, 2]).unwrap();
+        let back = robot_from_proto(&robot_to_proto(&robot)).unwrap();
+        assert_eq!(back, robot);
+        for (a, b) in back.limits().iter().zip(robot.limits()) {
+            assert_eq!(a.start().to_bits(), b.start().to_bits());
+            assert_eq!(a.width().to_bits(), b.width().to_bits());
+        }
+    }
+
+    #[test]
+    fn bad_wire_robots_name_the_field() {
+        let mut r = proto::Robot {
+            task: 0,
+            joints: vec![],
+            failure_prone: vec![],
+        };
+        assert!(robot_from_proto(&r).unwrap_err().starts_with("robot.task"));
+        r.task = proto::TaskKind::PlanarPosition as i32;
+        r.joints = vec![
+            proto::Joint {
+                alpha: 0.0,
+                l: 1.0,
+                d: 0.0,
+                limit_start: 0.0,
+                limit_width: 7.0
+            };
+            3
+        ];
+        assert!(robot_from_proto(&r)
+            .unwrap_err()
+            .starts_with("robot.joints[0].limit_width"));
+        r.joints[0].limit_width = PI;
+        r.joints[1].limit_width = PI;
+        r.joints[2].limit_width = PI;
+        assert!(robot_from_proto(&r).is_ok());
+        r.failure_prone = vec![7];
+        assert!(robot_from_proto(&r).unwrap_err().contains("failure_prone"));
+    }
+}

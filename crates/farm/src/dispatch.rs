@@ -1,0 +1,566 @@
+//! Task dispatch: the queue of fitness tasks, the connected workers, leases.
+//!
+//! The rules (DESIGN.md section 5):
+//! - a task is leased to one worker at a time, with a deadline that the
+//!   worker's heartbeats renew; on an expired lease or a lost stream it goes
+//!   back to the front of its job's queue;
+//! - a worker holds at most its announced capacity; a draining worker is
+//!   leased nothing new;
+//! - jobs share the workers round-robin, one task at a time;
+//! - a result is accepted only from the worker that holds the task's lease;
+//!   any other (a duplicate after a re-lease, a stray or malformed result)
+//!   is dropped and counted, never delivered twice;
+//! - cancelling a job withdraws its queued tasks and tells the workers that
+//!   hold its leased ones to drop them.
+//!
+//! The dispatcher is synchronous (one mutex) so that both the job threads
+//! and the async gRPC handlers can call it; sending to a worker is a
+//! non-blocking push onto the worker's outbound channel.
+
+use crate::proto::{self, coordinator_message::Message as Out};
+use ftw_designer::{EvalError, Evaluation, FitnessRecord};
+use std::collections::{BTreeMap, HashMap, HashSet, VecDeque};
+use std::sync::mpsc;
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+use tokio::sync::mpsc::UnboundedSender;
+
+/// What a job thread gets back for each task it submitted: its tag and
+/// result.
+pub type Reply = mpsc::Sender<(usize, Evaluation)>;
+
+/// The outbound channel of a worker's stream.
+pub type WorkerChannel = UnboundedSender<Result<proto::CoordinatorMessage, tonic::Status>>;
+
+/// One task to evaluate: a robot under estimator settings.
+#[derive(Debug, Clone)]
+pub struct TaskSpec {
+    /// The submitter's tag, returned with the result.
+    pub tag: usize,
+    /// The robot.
+    pub robot: proto::Robot,
+}
+
+struct TaskEntry {
+    job_id: String,
+    generation: u64,
+    tag: usize,
+    robot: proto::Robot,
+    settings: proto::EstimatorSettings,
+    reply: Reply,
+    lease: Option<(u64, Instant)>,
+    attempts: u32,
+}
+
+struct WorkerEntry {
+    name: String,
+    capacity: usize,
+    holding: HashSet<u64>,
+    channel: WorkerChannel,
+    draining: bool,
+}
+
+#[derive(Default)]
+struct State {
+    next_task: u64,
+    next_worker: u64,
+    tasks: HashMap<u64, TaskEntry>,
+    queues: BTreeMap<String, VecDeque<u64>>,
+    cursor: Option<String>,
+    workers: BTreeMap<u64, WorkerEntry>,
+    completed: u64,
+    rejected: u64,
+    reissued: u64,
+}
+
+/// Why a worker's result was not accepted.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Rejection {
+    /// No such task is outstanding (finished already, or cancelled).
+    UnknownTask(u64),
+    /// The task is leased to another worker (or to none).
+    NotHolder(u64),
+    /// The result carries no outcome.
+    Malformed(u64),
+}
+
+impl std::fmt::Display for Rejection {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Rejection::UnknownTask(t) => write!(f, "task {t} is not outstanding"),
+            Rejection::NotHolder(t) => write!(f, "task {t} is not leased to this worker"),
+            Rejection::Malformed(t) => write!(f, "result for task {t} has no outcome"),
+        }
+    }
+}
+
+/// Counters for metrics and tests.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct DispatchStats {
+    /// Tasks waiting for a worker.
+    pub queued: usize,
+    /// Tasks leased to a worker.
+    pub in_flight: usize,
+    /// Connected workers.
+    pub workers: usize,
+    /// Results accepted since start.
+    pub completed: u64,
+    /// Results rejected since start.
+    pub rejected: u64,
+    /// Leases taken back (expired or lost stream) since start.
+    pub reissued: u64,
+}
+
+/// The dispatcher.
+pub struct Dispatcher {
+    state: Mutex<State>,
+    lease: Duration,
+}
+
+impl Dispatcher {
+    /// A dispatcher whose leases last `lease` without a heartbeat.
+    pub fn new(lease: Duration) -> Dispatcher {
+        Dispatcher {
+            state: Mutex::new(State::default()),
+            lease,
+        }
+    }
+
+    /// The lease duration.
+    pub fn lease(&self) -> Duration {
+        self.lease
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, State> {
+        self.state.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// Queues tasks of a job; each result comes back on `reply` with its tag.
+    pub fn submit(
+        &self,
+        job_id: &str,
+        generation: u64,
+        settings: proto::EstimatorSettings,
+        tasks: Vec<TaskSpec>,
+        reply: Reply,
+    ) {
+        let mut s = self.lock();
+        for t in tasks {
+            s.next_task += 1;
+            let id = s.next_task;
+            s.tasks.insert(
+                id,
+                TaskEntry {
+                    job_id: job_id.to_string(),
+                    generation,
+                    tag: t.tag,
+                    robot: t.robot,
+                    settings,
+                    reply: reply.clone(),
+                    lease: None,
+                    attempts: 0,
+                },
+            );
+            s.queues
+                .entry(job_id.to_string())
+                .or_default()
+                .push_back(id);
+        }
+        self.pump(&mut s);
+    }
+
+    /// Registers a connected worker; returns its id.
+    pub fn add_worker(&self, name: &str, capacity: usize, channel: WorkerChannel) -> u64 {
+        let mut s = self.lock();
+        s.next_worker += 1;
+        let id = s.next_worker;
+        s.workers.insert(
+            id,
+            WorkerEntry {
+                name: name.to_string(),
+                capacity: capacity.max(1),
+                holding: HashSet::new(),
+                channel,
+                draining: false,
+            },
+        );
+        tracing::info!(worker = id, name, capacity, "worker joined");
+        self.pump(&mut s);
+        id
+    }
+
+    /// Forgets a worker whose stream ended; its leases go back to the queue.
+    pub fn remove_worker(&self, worker: u64) {
+        let mut s = self.lock();
+        if let Some(w) = s.workers.remove(&worker) {
+            let n = w.holding.len();
+            for t in w.holding {
+                Self::requeue(&mut s, t);
+            }
+            tracing::info!(worker, name = %w.name, requeued = n, "worker left");
+        }
+        self.pump(&mut s);
+    }
+
+    /// The worker takes nothing new (it finishes what it holds).
+    pub fn set_draining(&self, worker: u64) {
+        let mut s = self.lock();
+        if let Some(w) = s.workers.get_mut(&worker) {
+            w.draining = true;
+            tracing::info!(worker, name = %w.name, holding = w.holding.len(), "worker draining");
+        }
+    }
+
+    /// Renews the leases of the listed tasks that `worker` holds.
+    pub fn renew(&self, worker: u64, task_ids: &[u64]) {
+        let deadline = Instant::now() + self.lease;
+        let mut s = self.lock();
+        for t in task_ids {
+            if let Some(e) = s.tasks.get_mut(t) {
+                if matches!(e.lease, Some((w, _)) if w == worker) {
+                    e.lease = Some((worker, deadline));
+                }
+            }
+        }
+    }
+
+    /// A result from `worker`; delivered to the job if the worker holds the task.
+    pub fn complete(&self, worker: u64, result: proto::TaskResult) -> Result<(), Rejection> {
+        let id = result.task_id;
+        let mut s = self.lock();
+        let outcome = match result.outcome {
+            Some(o) => o,
+            None => {
+                s.rejected += 1;
+                return Err(Rejection::Malformed(id));
+            }
+        };
+        let holder = match s.tasks.get(&id) {
+            None => {
+                s.rejected += 1;
+                return Err(Rejection::UnknownTask(id));
+            }
+            Some(e) => e.lease.map(|(w, _)| w),
+        };
+        if holder != Some(worker) {
+            s.rejected += 1;
+            return Err(Rejection::NotHolder(id));
+        }
+        let entry = s.tasks.remove(&id).expect("checked above");
+        if let Some(w) = s.workers.get_mut(&worker) {
+            w.holding.remove(&id);
+        }
+        s.completed += 1;
+        let evaluation = match outcome {
+            proto::task_result::Outcome::Sizes(z) => Ok(FitnessRecord {
+                s_f: z.s_f,
+                s_0max: z.s_0max,
+                ratio: z.ratio,
+            }),
+            proto::task_result::Outcome::EstimateError(e) => Err(EvalError::Estimate(e)),
+        };
+        // The job may have stopped waiting (cancelled): nothing to deliver to.
+        let _ = entry.reply.send((entry.tag, evaluation));
+        self.pump(&mut s);
+        Ok(())
+    }
+
+    /// Takes back every lease whose deadline passed (the holder is told to
+    /// drop the task); returns how many.
+    pub fn expire(&self, now: Instant) -> usize {
+        let mut s = self.lock();
+        let expired: Vec<(u64, u64)> = s
+            .tasks
+            .iter()
+            .filter_map(|(&id, e)| match e.lease {
+                Some((w, d)) if d <= now => Some((id, w)),
+                _ => None,
+            })
+            .collect();
+        for &(id, w) in &expired {
+            if let Some(worker) = s.workers.get_mut(&w) {
+                worker.holding.remove(&id);
+                let _ = worker.channel.send(Ok(cancel_message(id)));
+                tracing::warn!(task = id, worker = w, name = %worker.name, "lease expired");
+            }
+            Self::requeue(&mut s, id);
+        }
+        if !expired.is_empty() {
+            self.pump(&mut s);
+        }
+        expired.len()
+    }
+
+    /// Withdraws every task of a job; returns how many were outstanding.
+    pub fn cancel_job(&self, job_id: &str) -> usize {
+        let mut s = self.lock();
+        s.queues.remove(job_id);
+        let ids: Vec<u64> = s
+            .tasks
+            .iter()
+            .filter(|(_, e)| e.job_id == job_id)
+            .map(|(&id, _)| id)
+            .collect();
+        for id in &ids {
+            if let Some(e) = s.tasks.remove(id) {
+                if let Some((w, _)) = e.lease {
+                    if let Some(worker) = s.workers.get_mut(&w) {
+                        worker.holding.remove(id);
+                        let _ = worker.channel.send(Ok(cancel_message(*id)));
+                    }
+                }
+            }
+        }
+        self.pump(&mut s);
+        ids.len()
+    }
+
+    /// Current counters.
+    pub fn stats(&self) -> DispatchStats {
+        let s = self.lock();
+        let in_flight = s.tasks.values().filter(|e| e.lease.is_some()).count();
+        DispatchStats {
+            queued: s.tasks.len() - in_flight,
+            in_flight,
+            workers: s.workers.len(),
+            completed: s.completed,
+            rejected: s.rejected,
+            reissued: s.reissued,
+        }
+    }
+
+    fn requeue(s: &mut State, id: u64) {
+        if let Some(e) = s.tasks.get_mut(&id) {
+            e.lease = None;
+            let job = e.job_id.clone();
+            s.reissued += 1;
+            s.queues.entry(job).or_default().push_front(id);
+        }
+    }
+
+    /// The next queued task, round-robin over jobs.
+    fn next_task(s: &mut State) -> Option<u64> {
+        let after = s.cursor.clone();
+        let pick = {
+            let mut later = s
+                .queues
+                .iter()
+                .filter(|(j, q)| !q.is_empty() && after.as_ref().is_none_or(|a| *j > a));
+            let mut any = s.queues.iter().filter(|(_, q)| !q.is_empty());
+            later.next().or_else(|| any.next()).map(|(j, _)| j.clone())
+        }?;
+        let id = s.queues.get_mut(&pick)?.pop_front();
+        if s.queues.get(&pick).is_some_and(|q| q.is_empty()) {
+            s.queues.remove(&pick);
+        }
+        s.cursor = Some(pick);
+        id
+    }
+
+    /// Leases queued tasks to workers with free capacity, the least loaded first.
+    fn pump(&self, s: &mut State) {
+        let deadline = Instant::now() + self.lease;
+        while let Some(worker) = s
+            .workers
+            .iter()
+            .filter(|(_, w)| !w.draining && w.holding.len() < w.capacity)
+            .max_by_key(|(&id, w)| (w.capacity - w.holding.len(), std::cmp::Reverse(id)))
+            .map(|(&id, _)| id)
+        {
+            let Some(task) = Self::next_task(s) else {
+                break;
+            };
+            let entry = s.tasks.get_mut(&task).expect("queued tasks exist");
+            entry.lease = Some((worker, deadline));
+            entry.attempts += 1;
+            let message = proto::CoordinatorMessage {
+                message: Some(Out::Task(proto::Task {
+                    task_id: task,
+                    job_id: entry.job_id.clone(),
+                    generation: entry.generation,
+                    robot: Some(entry.robot.clone()),
+                    settings: Some(entry.settings),
+                })),
+            };
+            let w = s.workers.get_mut(&worker).expect("picked above");
+            if w.channel.send(Ok(message)).is_err() {
+                // The stream is gone; its reader will remove the worker. Give
+                // the task back and stop leasing to it.
+                w.draining = true;
+                Self::requeue(s, task);
+                continue;
+            }
+            w.holding.insert(task);
+        }
+    }
+}
+
+fn cancel_message(task_id: u64) -> proto::CoordinatorMessage {
+    proto::CoordinatorMessage {
+        message: Some(Out::Cancel(proto::CancelTask { task_id })),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tokio::sync::mpsc::unbounded_channel;
+
+    fn robot() -> proto::Robot {
+        proto::Robot {
+            task: proto::TaskKind::PlanarPosition as i32,
+            joints: vec![],
+            failure_prone: vec![],
+        }
+    }
+
+    fn settings() -> proto::EstimatorSettings {
+        proto::EstimatorSettings {
+            grid: 0.1,
+            orientations: 1,
+            orientation_seed: 0,
+        }
+    }
+
+    fn tasks(n: usize) -> Vec<TaskSpec> {
+        (0..n)
+            .map(|tag| TaskSpec {
+                tag,
+                robot: robot(),
+            })
+            .collect()
+    }
+
+    fn leased(
+        rx: &mut tokio::sync::mpsc::UnboundedReceiver<
+            Result<proto::CoordinatorMessage, tonic::Status>,
+        >,
+    ) -> Vec<proto::Task> {
+        let mut out = Vec::new();
+        while let Ok(Ok(m)) = rx.try_recv() {
+            if let Some(Out::Task(t)) = m.message {
+                out.push(t);
+            }
+        }
+        out
+    }
+
+    fn sizes(task_id: u64, r: f64) -> proto::TaskResult {
+        proto::TaskResult {
+            task_id,
+            outcome: Some(proto::task_result::Outcome::Sizes(proto::Sizes {
+                s_f: r,
+                s_0max: 1.0,
+                ratio: r,
+            })),
+            seconds: 0.0,
+        }
+    }
+
+    #[test]
+    fn capacity_bounds_what_a_worker_holds() {
+        let d = Dispatcher::new(Duration::from_secs(10));
+        let (tx, mut rx) = unbounded_channel();
+        let w = d.add_worker("w", 2, tx);
+        let (reply, results) = mpsc::channel();
+        d.submit("job-1", 0, settings(), tasks(5), reply);
+        let first = leased(&mut rx);
+        assert_eq!(first.len(), 2);
+        assert_eq!(d.stats().queued, 3);
+        d.complete(w, sizes(first[0].task_id, 0.5)).unwrap();
+        assert_eq!(leased(&mut rx).len(), 1, "one slot freed, one task leased");
+        assert_eq!(results.try_recv().unwrap().0, 0);
+    }
+
+    #[test]
+    fn a_lost_worker_s_tasks_go_to_another_and_late_results_are_rejected() {
+        let d = Dispatcher::new(Duration::from_secs(10));
+        let (tx1, mut rx1) = unbounded_channel();
+        let w1 = d.add_worker("w1", 4, tx1);
+        let (reply, results) = mpsc::channel();
+        d.submit("job-1", 0, settings(), tasks(3), reply);
+        let held = leased(&mut rx1);
+        assert_eq!(held.len(), 3);
+        d.remove_worker(w1);
+        assert_eq!(d.stats().queued, 3);
+        let (tx2, mut rx2) = unbounded_channel();
+        let w2 = d.add_worker("w2", 4, tx2);
+        let again = leased(&mut rx2);
+        assert_eq!(again.len(), 3);
+        // The first worker's result arrives late: not delivered.
+        assert_eq!(
+            d.complete(w1, sizes(held[0].task_id, 0.9)),
+            Err(Rejection::NotHolder(held[0].task_id))
+        );
+        for t in &again {
+            d.complete(w2, sizes(t.task_id, 0.25)).unwrap();
+        }
+        // Duplicates after completion are rejected too.
+        assert_eq!(
+            d.complete(w2, sizes(again[0].task_id, 0.25)),
+            Err(Rejection::UnknownTask(again[0].task_id))
+        );
+        let got: Vec<_> = results.try_iter().collect();
+        assert_eq!(got.len(), 3);
+        assert!(got.iter().all(|(_, e)| e.as_ref().unwrap().ratio == 0.25));
+        assert_eq!(d.stats().rejected, 2);
+    }
+
+    #[test]
+    fn expired_leases_are_reissued_and_renewed_ones_are_not() {
+        let d = Dispatcher::new(Duration::from_millis(50));
+        let (tx, mut rx) = unbounded_channel();
+        let w = d.add_worker("w", 2, tx);
+        let (reply, _results) = mpsc::channel();
+        d.submit("job-1", 0, settings(), tasks(2), reply);
+        let held = leased(&mut rx);
+        // Both leases end 50 ms after t0. At t0 + 30 ms the first is renewed
+        // to t0 + 80 ms; at t0 + 55 ms only the second has expired.
+        assert_eq!(d.expire(Instant::now()), 0);
+        std::thread::sleep(Duration::from_millis(30));
+        d.renew(w, &[held[0].task_id]);
+        assert_eq!(d.expire(Instant::now() + Duration::from_millis(25)), 1);
+        // The worker was told to drop it and was given it again (free slot).
+        let mut cancels = 0;
+        let mut tasks = 0;
+        while let Ok(Ok(m)) = rx.try_recv() {
+            match m.message {
+                Some(Out::Cancel(_)) => cancels += 1,
+                Some(Out::Task(_)) => tasks += 1,
+                _ => {}
+            }
+        }
+        assert_eq!((cancels, tasks), (1, 1));
+    }
+
+    #[test]
+    fn jobs_share_workers_round_robin_and_cancel_withdraws() {
+        let d = Dispatcher::new(Duration::from_secs(10));
+        let (reply_a, _ra) = mpsc::channel();
+        let (reply_b, _rb) = mpsc::channel();
+        d.submit("job-1", 0, settings(), tasks(10), reply_a);
+        d.submit("job-2", 0, settings(), tasks(10), reply_b);
+        let (tx, mut rx) = unbounded_channel();
+        let _w = d.add_worker("w", 6, tx);
+        let got = leased(&mut rx);
+        let a = got.iter().filter(|t| t.job_id == "job-1").count();
+        assert_eq!((a, got.len() - a), (3, 3));
+        assert_eq!(d.cancel_job("job-1"), 10);
+        let after = leased(&mut rx);
+        assert_eq!(after.len(), 3, "the freed slots go to the other job");
+        assert!(after.iter().all(|t| t.job_id == "job-2"));
+    }
+
+    #[test]
+    fn malformed_results_are_rejected() {
+        let d = Dispatcher::new(Duration::from_secs(10));
+        let (tx, _rx) = unbounded_channel();
+        let w = d.add_worker("w", 1, tx);
+        let r = proto::TaskResult {
+            task_id: 1,
+            outcome: None,
+            seconds: 0.0,
+        };
+        assert_eq!(d.complete(w, r), Err(Rejection::Malformed(1)));
+    }
+}

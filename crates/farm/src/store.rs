@@ -1,0 +1,505 @@
+//! The coordinator's durable store: SQLite (bundled) in WAL mode with
+//! `synchronous = FULL`, so a write that returned survives a SIGKILL or a
+//! power cut.
+//!
+//! Tables:
+//! - `jobs`: one row per submitted job (its spec text, state, progress);
+//! - `generations`: every finished generation of every job, as the exact
+//!   JSON of a [`GenerationState`] (shortest round-trip floats);
+//! - `evaluations`: every permanent evaluation result of a job, keyed by the
+//!   chromosome's exact gene bits, so that a resumed job re-evaluates nothing;
+//! - `results`: the files of a succeeded job.
+
+use ftw_designer::{Evaluation, GenerationState};
+use rusqlite::{params, Connection, OptionalExtension};
+use std::path::Path;
+use std::sync::Mutex;
+use thiserror::Error;
+
+/// The lifecycle of a job (the wire's `JobState`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum JobState {
+    /// Stored, not started.
+    Queued,
+    /// Its GA loop is running (or will resume after a restart).
+    Running,
+    /// Finished; its result files are stored.
+    Succeeded,
+    /// Ended with an error.
+    Failed,
+    /// Cancelled by a client.
+    Cancelled,
+}
+
+impl JobState {
+    fn code(self) -> i64 {
+        match self {
+            JobState::Queued => 1,
+            JobState::Running => 2,
+            JobState::Succeeded => 3,
+            JobState::Failed => 4,
+            JobState::Cancelled => 5,
+        }
+    }
+
+    fn from_code(c: i64) -> JobState {
+        match c {
+            1 => JobState::Queued,
+            2 => JobState::Running,
+            3 => JobState::Succeeded,
+            5 => JobState::Cancelled,
+            _ => JobState::Failed,
+        }
+    }
+
+    /// True for the states a job never leaves.
+    pub fn is_final(self) -> bool {
+        matches!(
+            self,
+            JobState::Succeeded | JobState::Failed | JobState::Cancelled
+        )
+    }
+}
+
+/// One job's row.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JobRow {
+    /// The job id (`job-N`).
+    pub id: String,
+    /// The job's name (from its spec), or empty.
+    pub name: String,
+    /// The spec text as submitted.
+    pub spec: String,
+    /// `toml` or `json`.
+    pub format: String,
+    /// Its state.
+    pub state: JobState,
+    /// The job seed.
+    pub seed: u64,
+    /// Finished generations.
+    pub generations_done: u64,
+    /// The configured maximum number of generations.
+    pub max_generations: u64,
+    /// Best fitness so far.
+    pub best_fitness: f64,
+    /// The error of a failed job.
+    pub error: String,
+    /// Unix seconds.
+    pub created: i64,
+    /// Unix seconds.
+    pub updated: i64,
+}
+
+/// A store failure (disk, corruption): the coordinator cannot go on safely.
+#[derive(Debug, Error)]
+pub enum StoreError {
+    /// SQLite failed.
+    #[error("job store: {0}")]
+    Sqlite(#[from] rusqlite::Error),
+    /// A stored value does not parse.
+    #[error("job store: corrupt {what}: {reason}")]
+    Corrupt {
+        /// What was being read.
+        what: &'static str,
+        /// Why it does not parse.
+        reason: String,
+    },
+}
+
+/// The store; all methods are safe to call from any thread.
+pub struct Store {
+    conn: Mutex<Connection>,
+}
+
+fn now() -> i64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs() as i64)
+}
+
+/// The stable key of a chromosome inside a job: its genes' exact bits in hex.
+pub fn gene_key(genes: &[f64]) -> String {
+    genes
+        .iter()
+        .map(|g| format!("{:016x}", g.to_bits()))
+        .collect()
+}
+
+impl Store {
+    /// Opens (creating if needed) the store in directory `dir`.
+    pub fn open(dir: &Path) -> Result<Store, StoreError> {
+        std::fs::create_dir_all(dir).map_err(|e| StoreError::Corrupt {
+            what: "data directory",
+            reason: format!("{}: {e}", dir.display()),
+        })?;
+        let conn = Connection::open(dir.join("ftw.sqlite3"))?;
+        conn.pragma_update(None, "journal_mode", "WAL")?;
+        conn.pragma_update(None, "synchronous", "FULL")?;
+        conn.busy_timeout(std::time::Duration::from_secs(10))?;
+        conn.execute_batch(
+            "CREATE TABLE IF NOT EXISTS jobs (
+                 seq INTEGER PRIMARY KEY AUTOINCREMENT,
+                 id TEXT NOT NULL UNIQUE,
+                 name TEXT NOT NULL,
+                 spec TEXT NOT NULL,
+                 format TEXT NOT NULL,
+                 state INTEGER NOT NULL,
+                 seed INTEGER NOT NULL,
+                 generations_done INTEGER NOT NULL DEFAULT 0,
+                 max_generations INTEGER NOT NULL,
+                 best_fitness REAL NOT NULL DEFAULT 0,
+                 error TEXT NOT NULL DEFAULT '',
+                 created INTEGER NOT NULL,
+                 updated INTEGER NOT NULL
+             );
+             CREATE TABLE IF NOT EXISTS generations (
+                 job_id TEXT NOT NULL,
+                 generation INTEGER NOT NULL,
+                 state TEXT NOT NULL,
+                 PRIMARY KEY (job_id, generation)
+             );
+             CREATE TABLE IF NOT EXISTS evaluations (
+                 job_id TEXT NOT NULL,
+                 key TEXT NOT NULL,
+                 result TEXT NOT NULL,
+                 PRIMARY KEY (job_id, key)
+             );
+             CREATE TABLE IF NOT EXISTS results (
+                 job_id TEXT NOT NULL,
+                 name TEXT NOT NULL,
+                 content BLOB NOT NULL,
+                 PRIMARY KEY (job_id, name)
+             );",
+        )?;
+        Ok(Store {
+            conn: Mutex::new(conn),
+        })
+    }
+
+    fn conn(&self) -> std::sync::MutexGuard<'_, Connection> {
+        // A panic while holding the lock leaves SQLite consistent (every write
+        // is a statement or a transaction), so a poisoned lock is usable.
+        self.conn.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// Stores a new job and returns its row.
+    pub fn insert_job(
+        &self,
+        name: &str,
+        spec: &str,
+        format: &str,
+        seed: u64,
+        max_generations: u64,
+    ) -> Result<JobRow, StoreError> {
+        let conn = self.conn();
+        let t = now();
+        let tx = conn.unchecked_transaction()?;
+        tx.execute(
+            "INSERT INTO jobs (id, name, spec, format, state, seed, max_generations, created, updated)
+             VALUES ('', ?1, ?2, ?3, ?4, ?5, ?6, ?7, ?7)",
+            params![name, spec, format, JobState::Queued.code(), seed as i64, max_generations as i64, t],
+        )?;
+        let seq = tx.last_insert_rowid();
+        let id = format!("job-{seq}");
+        tx.execute("UPDATE jobs SET id = ?1 WHERE seq = ?2", params![id, seq])?;
+        tx.commit()?;
+        drop(conn);
+        self.job(&id)?.ok_or(StoreError::Corrupt {
+            what: "jobs",
+            reason: "inserted job vanished".into(),
+        })
+    }
+
+    fn row(r: &rusqlite::Row<'_>) -> rusqlite::Result<JobRow> {
+        Ok(JobRow {
+            id: r.get(0)?,
+            name: r.get(1)?,
+            spec: r.get(2)?,
+            format: r.get(3)?,
+            state: JobState::from_code(r.get(4)?),
+            seed: r.get::<_, i64>(5)? as u64,
+            generations_done: r.get::<_, i64>(6)? as u64,
+            max_generations: r.get::<_, i64>(7)? as u64,
+            best_fitness: r.get(8)?,
+            error: r.get(9)?,
+            created: r.get(10)?,
+            updated: r.get(11)?,
+        })
+    }
+
+    const COLUMNS: &'static str = "id, name, spec, format, state, seed, generations_done, \
+         max_generations, best_fitness, error, created, updated";
+
+    /// One job.
+    pub fn job(&self, id: &str) -> Result<Option<JobRow>, StoreError> {
+        let conn = self.conn();
+        let sql = format!("SELECT {} FROM jobs WHERE id = ?1", Self::COLUMNS);
+        Ok(conn.query_row(&sql, params![id], Self::row).optional()?)
+    }
+
+    /// Every job, newest first.
+    pub fn jobs(&self) -> Result<Vec<JobRow>, StoreError> {
+        let conn = self.conn();
+        let sql = format!("SELECT {} FROM jobs ORDER BY seq DESC", Self::COLUMNS);
+        let mut stmt = conn.prepare(&sql)?;
+        let rows = stmt.query_map([], Self::row)?;
+        Ok(rows.collect::<Result<_, _>>()?)
+    }
+
+    /// Every job that has not ended, oldest first (resumed on start).
+    pub fn unfinished_jobs(&self) -> Result<Vec<JobRow>, StoreError> {
+        Ok(self
+            .jobs()?
+            .into_iter()
+            .rev()
+            .filter(|j| !j.state.is_final())
+            .collect())
+    }
+
+    /// Sets a job's state (and error text).
+    pub fn set_state(&self, id: &str, state: JobState, error: &str) -> Result<(), StoreError> {
+        self.conn().execute(
+            "UPDATE jobs SET state = ?1, error = ?2, updated = ?3 WHERE id = ?4",
+            params![state.code(), error, now(), id],
+        )?;
+        Ok(())
+    }
+
+    /// Stores a finished generation and the job's progress, atomically.
+    pub fn save_generation(&self, id: &str, state: &GenerationState) -> Result<(), StoreError> {
+        let text = serde_json::to_string(state).map_err(|e| StoreError::Corrupt {
+            what: "generation",
+            reason: e.to_string(),
+        })?;
+        let conn = self.conn();
+        let tx = conn.unchecked_transaction()?;
+        tx.execute(
+            "INSERT OR REPLACE INTO generations (job_id, generation, state) VALUES (?1, ?2, ?3)",
+            params![id, state.generation as i64, text],
+        )?;
+        tx.execute(
+            "UPDATE jobs SET state = ?1, generations_done = ?2, best_fitness = ?3, updated = ?4
+             WHERE id = ?5",
+            params![
+                JobState::Running.code(),
+                state.generation as i64 + 1,
+                state.best.fitness,
+                now(),
+                id
+            ],
+        )?;
+        tx.commit()?;
+        Ok(())
+    }
+
+    /// The last finished generation of a job.
+    pub fn last_generation(&self, id: &str) -> Result<Option<GenerationState>, StoreError> {
+        let text: Option<String> = self
+            .conn()
+            .query_row(
+                "SELECT state FROM generations WHERE job_id = ?1
+                 ORDER BY generation DESC LIMIT 1",
+                params![id],
+                |r| r.get(0),
+            )
+            .optional()?;
+        text.map(|t| {
+            serde_json::from_str(&t).map_err(|e| StoreError::Corrupt {
+                what: "generation",
+                reason: e.to_string(),
+            })
+        })
+        .transpose()
+    }
+
+    /// Every finished generation's (number, best, mean, run best), in order.
+    pub fn history(&self, id: &str) -> Result<Vec<ftw_designer::GenerationStats>, StoreError> {
+        Ok(self
+            .last_generation(id)?
+            .map(|s| s.history)
+            .unwrap_or_default())
+    }
+
+    /// Stores permanent evaluation results of a job (transient ones are not
+    /// results and are skipped).
+    pub fn save_evaluations(
+        &self,
+        id: &str,
+        results: &[(String, Evaluation)],
+    ) -> Result<(), StoreError> {
+        let conn = self.conn();
+        let tx = conn.unchecked_transaction()?;
+        {
+            let mut stmt = tx.prepare(
+                "INSERT OR IGNORE INTO evaluations (job_id, key, result) VALUES (?1, ?2, ?3)",
+            )?;
+            for (key, e) in results {
+                if e.as_ref().err().is_some_and(|e| !e.is_permanent()) {
+                    continue;
+                }
+                let text = serde_json::to_string(e).map_err(|e| StoreError::Corrupt {
+                    what: "evaluation",
+                    reason: e.to_string(),
+                })?;
+                stmt.execute(params![id, key, text])?;
+            }
+        }
+        tx.commit()?;
+        Ok(())
+    }
+
+    /// Every stored evaluation of a job, by gene key.
+    pub fn evaluations(
+        &self,
+        id: &str,
+    ) -> Result<std::collections::HashMap<String, Evaluation>, StoreError> {
+        let conn = self.conn();
+        let mut stmt = conn.prepare("SELECT key, result FROM evaluations WHERE job_id = ?1")?;
+        let rows = stmt.query_map(params![id], |r| {
+            Ok((r.get::<_, String>(0)?, r.get::<_, String>(1)?))
+        })?;
+        let mut out = std::collections::HashMap::new();
+        for row in rows {
+            let (k, t) = row?;
+            let e: Evaluation = serde_json::from_str(&t).map_err(|e| StoreError::Corrupt {
+                what: "evaluation",
+                reason: e.to_string(),
+            })?;
+            out.insert(k, e);
+        }
+        Ok(out)
+    }
+
+    /// The number of stored evaluations of a job.
+    pub fn evaluation_count(&self, id: &str) -> Result<u64, StoreError> {
+        Ok(self.conn().query_row(
+            "SELECT COUNT(*) FROM evaluations WHERE job_id = ?1",
+            params![id],
+            |r| r.get::<_, i64>(0),
+        )? as u64)
+    }
+
+    /// Stores the result files and marks the job succeeded, atomically.
+    pub fn finish_job(&self, id: &str, files: &[(String, String)]) -> Result<(), StoreError> {
+        let conn = self.conn();
+        let tx = conn.unchecked_transaction()?;
+        for (name, content) in files {
+            tx.execute(
+                "INSERT OR REPLACE INTO results (job_id, name, content) VALUES (?1, ?2, ?3)",
+                params![id, name, content.as_bytes()],
+            )?;
+        }
+        tx.execute(
+            "UPDATE jobs SET state = ?1, updated = ?2 WHERE id = ?3",
+            params![JobState::Succeeded.code(), now(), id],
+        )?;
+        tx.commit()?;
+        Ok(())
+    }
+
+    /// The result files of a job, in the order they were stored.
+    pub fn results(&self, id: &str) -> Result<Vec<(String, Vec<u8>)>, StoreError> {
+        let conn = self.conn();
+        let mut stmt =
+            conn.prepare("SELECT name, content FROM results WHERE job_id = ?1 ORDER BY rowid")?;
+        let rows = stmt.query_map(params![id], |r| Ok((r.get(0)?, r.get(1)?)))?;
+        Ok(rows.collect::<Result<_, _>>()?)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ftw_designer::{Chromosome, EvalError, FitnessRecord, GenerationStats, Scored};
+
+    fn state(generation: u64) -> GenerationState {
+        let c = Chromosome::new(vec![0.1 + 0.2, std::f64::consts::PI, -1e-300]);
+        GenerationState {
+            generation,
+            population: vec![c.clone(), c.clone()],
+            fitnesses: vec![1.0 / 3.0, 0.0],
+            best: Scored {
+                chromosome: c,
+                fitness: 1.0 / 3.0,
+                record: Some(FitnessRecord {
+                    s_f: 3.0 * std::f64::consts::PI,
+                    s_0max: 9.0 * std::f64::consts::PI,
+                    ratio: 1.0 / 3.0,
+                }),
+            },
+            stall: 0,
+            history: (0..=generation)
+                .map(|g| GenerationStats {
+                    generation: g,
+                    best: 1.0 / 3.0,
+                    mean: 1.0 / 6.0,
+                })
+                .collect(),
+        }
+    }
+
+    #[test]
+    fn jobs_generations_and_evaluations_survive_reopening_exactly() {
+        let dir = tempfile::tempdir().unwrap();
+        let id = {
+            let store = Store::open(dir.path()).unwrap();
+            let job = store.insert_job("t", "seed = 1", "toml", 7, 10).unwrap();
+            assert_eq!(job.state, JobState::Queued);
+            store.save_generation(&job.id, &state(0)).unwrap();
+            store.save_generation(&job.id, &state(1)).unwrap();
+            let rec = Ok(FitnessRecord {
+                s_f: 0.1,
+                s_0max: 0.7,
+                ratio: 0.1 / 0.7,
+            });
+            store
+                .save_evaluations(
+                    &job.id,
+                    &[
+                        ("a".into(), rec.clone()),
+                        (
+                            "a".into(),
+                            Ok(FitnessRecord {
+                                s_f: 9.0,
+                                s_0max: 9.0,
+                                ratio: 1.0,
+                            }),
+                        ),
+                        ("b".into(), Err(EvalError::Unavailable("lost".into()))),
+                        ("c".into(), Err(EvalError::Decode("bad".into()))),
+                    ],
+                )
+                .unwrap();
+            job.id
+        };
+        let store = Store::open(dir.path()).unwrap();
+        let job = store.job(&id).unwrap().unwrap();
+        assert_eq!(job.state, JobState::Running);
+        assert_eq!(job.generations_done, 2);
+        assert_eq!(store.last_generation(&id).unwrap().unwrap(), state(1));
+        let evals = store.evaluations(&id).unwrap();
+        assert_eq!(evals.len(), 2, "the transient error is not a result");
+        assert_eq!(
+            evals["a"].as_ref().unwrap().ratio,
+            0.1 / 0.7,
+            "first result kept"
+        );
+        assert_eq!(store.unfinished_jobs().unwrap().len(), 1);
+        store
+            .finish_job(&id, &[("result.json".into(), "{}\n".into())])
+            .unwrap();
+        assert!(store.unfinished_jobs().unwrap().is_empty());
+        assert_eq!(
+            store.results(&id).unwrap(),
+            vec![("result.json".into(), b"{}\n".to_vec())]
+        );
+    }
+
+    #[test]
+    fn gene_keys_tell_apart_neighbouring_floats() {
+        let a = 1.0f64;
+        let b = f64::from_bits(a.to_bits() + 1);
+        assert_ne!(gene_key(&[a]), gene_key(&[b]));
+        assert_eq!(gene_key(&[a, b]).len(), 32);
+    }
+}
