@@ -1,0 +1,548 @@
+//! End-to-end tests of the farm: real `ftw coordinator` and `ftw worker`
+//! processes on 127.0.0.1, driven by the `ftw` client and by gRPC. Every wait
+//! is bounded; every process is killed when its guard drops (also when a
+//! test fails). The tests take a lock so that their timings do not compete
+//! for the machine's cores.
+//!
+//! What they show (issue: the farm):
+//! - the same job gives a byte-identical result.json embedded, on 1 worker
+//!   and on 3 workers;
+//! - a worker killed with SIGKILL in the middle of a generation changes
+//!   nothing (its leases are taken back and re-leased);
+//! - the coordinator killed with SIGKILL in the middle of a job and restarted
+//!   on the same data directory resumes the job to the identical result, and
+//!   a job queued before the kill is not lost;
+//! - two jobs progress at once; a cancelled job stops and the worker goes
+//!   back to the other; a wrong token is refused with UNAUTHENTICATED and a
+//!   bad spec with INVALID_ARGUMENT naming the field.
+
+use ftw_farm::client::ClientConfig;
+use ftw_farm::proto;
+use std::net::TcpListener;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::{Mutex, OnceLock};
+use std::time::{Duration, Instant};
+
+const FTW: &str = env!("CARGO_BIN_EXE_ftw");
+
+fn job_file() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/jobs/farm.toml")
+}
+
+fn quick_job_file() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/jobs/planar3-limits.toml")
+}
+
+/// One farm test at a time (their kill timings need the cores).
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    static LOCK: Mutex<()> = Mutex::new(());
+    LOCK.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+/// A child process killed (SIGKILL) when dropped.
+struct Proc {
+    child: Child,
+    what: String,
+}
+
+impl Proc {
+    fn kill(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        self.kill();
+    }
+}
+
+fn free_port() -> u16 {
+    TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+fn log_file(dir: &Path, name: &str) -> std::fs::File {
+    std::fs::File::create(dir.join(format!("{name}.log"))).unwrap()
+}
+
+struct Farm {
+    dir: tempfile::TempDir,
+    port: u16,
+    metrics: u16,
+    token: Option<String>,
+    coordinator: Option<Proc>,
+    workers: Vec<Proc>,
+    starts: usize,
+}
+
+impl Farm {
+    fn new(token: Option<&str>) -> Farm {
+        Farm {
+            dir: tempfile::tempdir().unwrap(),
+            port: free_port(),
+            metrics: free_port(),
+            token: token.map(str::to_string),
+            coordinator: None,
+            workers: Vec::new(),
+            starts: 0,
+        }
+    }
+
+    fn url(&self) -> String {
+        format!("http://127.0.0.1:{}", self.port)
+    }
+
+    fn command(&self, args: &[&str]) -> Command {
+        let mut c = Command::new(FTW);
+        c.args(args).env("RUST_LOG", "info").env_remove("FTW_TOKEN");
+        c.env_remove("FTW_COORDINATOR");
+        if let Some(t) = &self.token {
+            c.env("FTW_TOKEN", t);
+        }
+        c
+    }
+
+    /// Starts (or restarts) the coordinator on the same data directory and
+    /// waits until it is healthy (at most 20 s).
+    fn start_coordinator(&mut self) {
+        self.starts += 1;
+        let listen = format!("127.0.0.1:{}", self.port);
+        let metrics = format!("127.0.0.1:{}", self.metrics);
+        let data = self.dir.path().join("data");
+        let log = log_file(self.dir.path(), &format!("coordinator-{}", self.starts));
+        let child = self
+            .command(&[
+                "coordinator",
+                "--listen",
+                &listen,
+                "--data",
+                data.to_str().unwrap(),
+                "--metrics",
+                &metrics,
+                "--lease-seconds",
+                "5",
+            ])
+            .stdout(Stdio::null())
+            .stderr(log)
+            .spawn()
+            .unwrap();
+        self.coordinator = Some(Proc {
+            child,
+            what: "coordinator".into(),
+        });
+        let deadline = Instant::now() + Duration::from_secs(20);
+        loop {
+            let ok = self
+                .command(&["health", "--coordinator", &self.url()])
+                .stderr(Stdio::null())
+                .status()
+                .unwrap()
+                .success();
+            if ok {
+                return;
+            }
+            assert!(Instant::now() < deadline, "coordinator not healthy in 20 s");
+            std::thread::sleep(Duration::from_millis(100));
+        }
+    }
+
+    fn kill_coordinator(&mut self) {
+        if let Some(mut c) = self.coordinator.take() {
+            c.kill();
+        }
+    }
+
+    fn start_worker(&mut self, capacity: usize) -> usize {
+        let n = self.workers.len();
+        let log = log_file(self.dir.path(), &format!("worker-{n}"));
+        let child = self
+            .command(&[
+                "worker",
+                "--coordinator",
+                &self.url(),
+                "--capacity",
+                &capacity.to_string(),
+                "--name",
+                &format!("w{n}"),
+            ])
+            .stdout(Stdio::null())
+            .stderr(log)
+            .spawn()
+            .unwrap();
+        self.workers.push(Proc {
+            child,
+            what: format!("worker {n}"),
+        });
+        n
+    }
+
+    fn submit(&self, job: &Path) -> String {
+        let out = self
+            .command(&[
+                "submit",
+                job.to_str().unwrap(),
+                "--coordinator",
+                &self.url(),
+            ])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "submit failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8(out.stdout).unwrap().trim().to_string()
+    }
+
+    fn client(&self) -> ClientConfig {
+        ClientConfig {
+            coordinator: self.url(),
+            token: self.token.clone(),
+            tls_ca: None,
+        }
+    }
+
+    fn job(&self, id: &str) -> proto::Job {
+        let config = self.client();
+        rt().block_on(async {
+            config
+                .jobs()
+                .await
+                .unwrap()
+                .get_job(proto::GetJobRequest { id: id.into() })
+                .await
+                .unwrap()
+                .into_inner()
+        })
+    }
+
+    /// Waits (at most `secs`) until `pred` holds for the job.
+    fn wait_for(
+        &self,
+        id: &str,
+        secs: u64,
+        what: &str,
+        pred: impl Fn(&proto::Job) -> bool,
+    ) -> proto::Job {
+        let deadline = Instant::now() + Duration::from_secs(secs);
+        loop {
+            let j = self.job(id);
+            if pred(&j) {
+                return j;
+            }
+            assert!(
+                Instant::now() < deadline,
+                "{id}: not {what} within {secs} s (last: {j:?}); logs in {}",
+                self.dir.path().display()
+            );
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+
+    fn wait_succeeded(&self, id: &str, secs: u64) {
+        let j = self.wait_for(id, secs, "ended", |j| {
+            j.state >= proto::JobState::Succeeded as i32
+        });
+        assert_eq!(
+            j.state,
+            proto::JobState::Succeeded as i32,
+            "{id} did not succeed: {j:?}"
+        );
+    }
+
+    /// `ftw result ID --out DIR`, returning result.json's bytes.
+    fn result_json(&self, id: &str) -> Vec<u8> {
+        let out = self.dir.path().join(format!("result-{id}-{}", self.starts));
+        let st = self
+            .command(&[
+                "result",
+                id,
+                "--out",
+                out.to_str().unwrap(),
+                "--coordinator",
+                &self.url(),
+            ])
+            .stdout(Stdio::null())
+            .status()
+            .unwrap();
+        assert!(st.success());
+        for f in ["best.toml", "best.urdf", "convergence.svg"] {
+            assert!(out.join(f).is_file(), "ftw result wrote no {f}");
+        }
+        std::fs::read(out.join("result.json")).unwrap()
+    }
+
+    /// A Prometheus gauge's value from the coordinator's /metrics.
+    fn metric(&self, name: &str) -> Option<f64> {
+        use std::io::{Read, Write};
+        let mut s = std::net::TcpStream::connect(("127.0.0.1", self.metrics)).ok()?;
+        s.set_read_timeout(Some(Duration::from_secs(5))).ok()?;
+        write!(s, "GET /metrics HTTP/1.0\r\nHost: 127.0.0.1\r\n\r\n").ok()?;
+        let mut text = String::new();
+        s.read_to_string(&mut text).ok()?;
+        text.lines()
+            .find(|l| l.starts_with(name) && l[name.len()..].starts_with(' '))
+            .and_then(|l| l.split_whitespace().nth(1)?.parse().ok())
+    }
+}
+
+impl Drop for Farm {
+    fn drop(&mut self) {
+        for w in &mut self.workers {
+            w.kill();
+        }
+        self.kill_coordinator();
+        if std::thread::panicking() {
+            // Keep the logs of a failed test.
+            let dir = std::mem::replace(&mut self.dir, tempfile::tempdir().unwrap());
+            eprintln!("farm logs kept in {}", dir.keep().display());
+        }
+    }
+}
+
+fn rt() -> tokio::runtime::Runtime {
+    tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .unwrap()
+}
+
+/// result.json of the embedded run (`ftw design`), computed once.
+fn embedded(job: &Path) -> Vec<u8> {
+    static CACHE: OnceLock<Mutex<Vec<(PathBuf, Vec<u8>)>>> = OnceLock::new();
+    let cache = CACHE.get_or_init(|| Mutex::new(Vec::new()));
+    if let Some((_, r)) = cache.lock().unwrap().iter().find(|(p, _)| p == job) {
+        return r.clone();
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let st = Command::new(FTW)
+        .args(["design", job.to_str().unwrap(), "--out"])
+        .arg(dir.path())
+        .stderr(Stdio::null())
+        .status()
+        .unwrap();
+    assert!(st.success(), "ftw design failed");
+    let r = std::fs::read(dir.path().join("result.json")).unwrap();
+    cache.lock().unwrap().push((job.to_path_buf(), r.clone()));
+    r
+}
+
+#[test]
+fn the_result_is_byte_identical_embedded_on_one_worker_and_on_three() {
+    let _serial = serial();
+    let job = job_file();
+    let reference = embedded(&job);
+    for workers in [1, 3] {
+        let mut farm = Farm::new(None);
+        farm.start_coordinator();
+        for _ in 0..workers {
+            farm.start_worker(if workers == 1 { 2 } else { 1 });
+        }
+        let id = farm.submit(&job);
+        farm.wait_succeeded(&id, 240);
+        assert!(
+            farm.result_json(&id) == reference,
+            "{workers} worker(s): result.json differs from the embedded run"
+        );
+    }
+}
+
+#[test]
+fn a_worker_killed_mid_generation_changes_nothing() {
+    let _serial = serial();
+    let job = job_file();
+    let reference = embedded(&job);
+    let mut farm = Farm::new(None);
+    farm.start_coordinator();
+    farm.start_worker(1);
+    farm.start_worker(1);
+    let id = farm.submit(&job);
+    // In the middle of generation 2: both workers hold a task.
+    farm.wait_for(&id, 120, "at generation 2", |j| j.generations_done >= 2);
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while farm.metric("ftw_tasks_in_flight").unwrap_or(0.0) < 2.0 {
+        assert!(
+            Instant::now() < deadline,
+            "no two tasks in flight within 30 s"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let victim = &mut farm.workers[0];
+    eprintln!("killing {}", victim.what);
+    victim.kill();
+    farm.wait_succeeded(&id, 240);
+    assert!(
+        farm.metric("ftw_tasks_reissued").unwrap_or(0.0) >= 1.0,
+        "the killed worker's task was never leased again"
+    );
+    assert!(
+        farm.result_json(&id) == reference,
+        "result.json differs after a worker was killed"
+    );
+}
+
+#[test]
+fn a_coordinator_killed_mid_job_resumes_to_the_identical_result_and_loses_no_job() {
+    let _serial = serial();
+    let job = job_file();
+    let reference = embedded(&job);
+    let quick_reference = embedded(&quick_job_file());
+    let mut farm = Farm::new(None);
+    farm.start_coordinator();
+    farm.start_worker(2);
+    let id = farm.submit(&job);
+    let queued = farm.submit(&quick_job_file());
+    farm.wait_for(&id, 120, "at generation 3", |j| j.generations_done >= 3);
+    let before = farm.job(&id).generations_done;
+    eprintln!("killing the coordinator at generation {before} of {id}");
+    farm.kill_coordinator();
+    farm.start_coordinator();
+    let resumed = farm.job(&id);
+    assert!(
+        resumed.generations_done >= before,
+        "a finished generation was lost: {before} before, {} after",
+        resumed.generations_done
+    );
+    // The worker reconnects by itself (backoff at most 5 s).
+    farm.wait_succeeded(&id, 240);
+    farm.wait_succeeded(&queued, 120);
+    assert!(
+        farm.result_json(&id) == reference,
+        "result.json differs after a coordinator restart"
+    );
+    assert!(
+        farm.result_json(&queued) == quick_reference,
+        "the queued job's result differs"
+    );
+    let log = std::fs::read_to_string(farm.dir.path().join("coordinator-2.log")).unwrap();
+    assert!(
+        log.contains("resuming job"),
+        "the restarted coordinator did not resume: {log}"
+    );
+}
+
+#[test]
+fn two_jobs_progress_at_once_and_a_cancelled_job_frees_its_worker() {
+    let _serial = serial();
+    let job = job_file();
+    let mut farm = Farm::new(None);
+    farm.start_coordinator();
+    farm.start_worker(2);
+    let a = farm.submit(&job);
+    let b = farm.submit(&job);
+    farm.wait_for(&a, 120, "progressing", |j| j.generations_done >= 1);
+    farm.wait_for(&b, 120, "progressing", |j| j.generations_done >= 1);
+    let st = farm
+        .command(&["cancel", &a, "--coordinator", &farm.url()])
+        .stdout(Stdio::null())
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let cancelled = farm.job(&a);
+    assert_eq!(cancelled.state, proto::JobState::Cancelled as i32);
+    farm.wait_succeeded(&b, 240);
+    let later = farm.job(&a);
+    assert_eq!(later.state, proto::JobState::Cancelled as i32);
+    assert!(
+        later.generations_done <= cancelled.generations_done + 1,
+        "the cancelled job went on: {} then {}",
+        cancelled.generations_done,
+        later.generations_done
+    );
+    // Cancelling again, or fetching its result, is a failed precondition.
+    let config = farm.client();
+    rt().block_on(async {
+        let mut jobs = config.jobs().await.unwrap();
+        let e = jobs
+            .cancel_job(proto::CancelJobRequest { id: a.clone() })
+            .await
+            .unwrap_err();
+        assert_eq!(e.code(), tonic::Code::FailedPrecondition);
+        let e = jobs
+            .get_result(proto::GetResultRequest { id: a.clone() })
+            .await
+            .unwrap_err();
+        assert_eq!(e.code(), tonic::Code::FailedPrecondition);
+        let e = jobs
+            .get_job(proto::GetJobRequest {
+                id: "job-999".into(),
+            })
+            .await
+            .unwrap_err();
+        assert_eq!(e.code(), tonic::Code::NotFound);
+    });
+    // `ftw watch` of the cancelled job exits non-zero, of the other zero.
+    let watch = |id: &str| {
+        farm.command(&["watch", id, "--coordinator", &farm.url()])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .status()
+            .unwrap()
+            .success()
+    };
+    assert!(!watch(&a));
+    assert!(watch(&b));
+}
+
+#[test]
+fn tokens_and_specs_are_checked_with_the_right_status_codes() {
+    let _serial = serial();
+    let mut farm = Farm::new(Some("s3cret"));
+    farm.start_coordinator();
+    farm.start_worker(2);
+    let spec = std::fs::read_to_string(quick_job_file()).unwrap();
+    let submit = |token: Option<&str>, spec: &str| {
+        let config = ClientConfig {
+            coordinator: farm.url(),
+            token: token.map(str::to_string),
+            tls_ca: None,
+        };
+        let spec = spec.to_string();
+        rt().block_on(async move {
+            config
+                .jobs()
+                .await
+                .unwrap()
+                .submit_job(proto::SubmitJobRequest {
+                    spec,
+                    format: proto::SpecFormat::Toml as i32,
+                })
+                .await
+        })
+    };
+    let e = submit(None, &spec).unwrap_err();
+    assert_eq!(e.code(), tonic::Code::Unauthenticated);
+    let e = submit(Some("wrong"), &spec).unwrap_err();
+    assert_eq!(e.code(), tonic::Code::Unauthenticated);
+    let bad = spec.replace("population = 40", "population = 0");
+    let e = submit(Some("s3cret"), &bad).unwrap_err();
+    assert_eq!(e.code(), tonic::Code::InvalidArgument);
+    assert!(e.message().contains("ga.population"), "{}", e.message());
+    let e = submit(
+        Some("s3cret"),
+        "task = \"planar-position\"\nseed = 1\nbogus = 3\n",
+    )
+    .unwrap_err();
+    assert_eq!(e.code(), tonic::Code::InvalidArgument);
+    assert!(e.message().contains("bogus"), "{}", e.message());
+    let huge = "#".repeat(ftw_farm::MAX_SPEC_BYTES + 1);
+    let e = submit(Some("s3cret"), &huge).unwrap_err();
+    assert_eq!(e.code(), tonic::Code::InvalidArgument);
+    // The right token works end to end, workers included.
+    let id = submit(Some("s3cret"), &spec).unwrap().into_inner().id;
+    farm.wait_succeeded(&id, 120);
+    assert!(farm.result_json(&id) == embedded(&quick_job_file()));
+    // The health service stays open to probes without a token.
+    let st = Command::new(FTW)
+        .args(["health", "--coordinator", &farm.url()])
+        .env_remove("FTW_TOKEN")
+        .status()
+        .unwrap();
+    assert!(st.success());
+}
