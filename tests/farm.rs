@@ -315,7 +315,8 @@ fn rt() -> tokio::runtime::Runtime {
 
 /// result.json of the embedded run (`ftw design`), computed once.
 fn embedded(job: &Path) -> Vec<u8> {
-    static CACHE: OnceLock<Mutex<Vec<(PathBuf, Vec<u8>)>>> = OnceLock::new();
+    type Results = Vec<(PathBuf, Vec<u8>)>;
+    static CACHE: OnceLock<Mutex<Results>> = OnceLock::new();
     let cache = CACHE.get_or_init(|| Mutex::new(Vec::new()));
     if let Some((_, r)) = cache.lock().unwrap().iter().find(|(p, _)| p == job) {
         return r.clone();
