@@ -41,6 +41,10 @@ services:
     stop_grace_period: 30s
     read_only: true
     deploy:
+      # DNS round-robin instead of a virtual IP: the coordinator is one task, and the
+      # VIP needs IPVS in the kernel, which some hosts lack (the test machine does:
+      # workers saw "transport error" through the VIP, none through DNS).
+      endpoint_mode: dnsrr
       replicas: 1
       # The job store is a local volume: keep the coordinator on one node (the manager
       # here; label a node and constrain on node.labels.* to choose another).
