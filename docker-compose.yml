@@ -49,7 +49,10 @@ services:
       retries: 3
       start_period: 20s
     restart: unless-stopped
-    stop_grace_period: 30s
+    # The job store survives a SIGKILL (each generation is committed before the next
+    # starts); ftw 0.1.0's coordinator does not exit on SIGTERM while workers are
+    # connected, so a longer grace only delays every restart.
+    stop_grace_period: 10s
     read_only: true
     tmpfs: /tmp
 

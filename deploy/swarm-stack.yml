@@ -38,7 +38,10 @@ services:
       timeout: 3s
       retries: 3
       start_period: 20s
-    stop_grace_period: 30s
+    # The job store survives a SIGKILL (each generation is committed before the next
+    # starts); ftw 0.1.0's coordinator does not exit on SIGTERM while workers are
+    # connected, so a longer grace only delays every restart.
+    stop_grace_period: 10s
     read_only: true
     deploy:
       # DNS round-robin instead of a virtual IP: the coordinator is one task, and the

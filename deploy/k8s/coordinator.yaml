@@ -46,7 +46,9 @@ spec:
         prometheus.io/port: "9090"
         prometheus.io/path: /metrics
     spec:
-      terminationGracePeriodSeconds: 30
+      # See docker-compose.yml: the store survives SIGKILL; SIGTERM does not end
+      # ftw 0.1.0's coordinator while workers are connected.
+      terminationGracePeriodSeconds: 10
       securityContext:
         runAsNonRoot: true
         runAsUser: 10001
