@@ -13,17 +13,12 @@
 #   FTW_PORT          host port of the gRPC API (default 50051)
 #   FTW_METRICS_PORT  host port of the Prometheus metrics (default 9090)
 #   FTW_TOKEN         shared token; when set, clients and workers must present it
-#   FTW_TLS_DIR       host directory mounted read-only at /etc/ftw/tls (default deploy/tls)
-#   FTW_TLS_CERT, FTW_TLS_KEY  PEM paths inside the container (/etc/ftw/tls/...):
-#                     the coordinator serves TLS when both are set
-#   FTW_TLS_CA        CA the workers (and the health check) trust for https
-#   FTW_COORDINATOR_URL  URL workers and the health check use (default
-#                     http://coordinator:50051; https://coordinator:50051 with TLS)
-#   FTW_HEALTH_URL    URL of the health check inside the coordinator container
-#                     (default http://127.0.0.1:50051; https://localhost:50051 with TLS)
+#                     (passed only when set, so unset means "no token")
+#   COMPOSE_FILE=docker-compose.yml:deploy/compose.tls.yml   turns TLS on, with the
+#                     files of deploy/gen-tls.sh in FTW_TLS_DIR (default deploy/tls)
 #   RUST_LOG          log filter (default info)
-# Variables listed without a value below are passed only when set on the host,
-# so an unset FTW_TOKEN means "no token", not an empty one.
+# The host's own FTW_TLS_CA / FTW_COORDINATOR (for the ftw client on the host) are
+# not passed in: they name host paths and addresses.
 
 services:
   coordinator:
@@ -32,18 +27,14 @@ services:
     environment:
       - RUST_LOG=${RUST_LOG:-info}
       - FTW_TOKEN
-      - FTW_TLS_CERT
-      - FTW_TLS_KEY
-      - FTW_TLS_CA
     ports:
       - "${FTW_BIND:-127.0.0.1}:${FTW_PORT:-50051}:50051"
       - "${FTW_BIND:-127.0.0.1}:${FTW_METRICS_PORT:-9090}:9090"
     volumes:
       - coordinator-data:/data
-      - ${FTW_TLS_DIR:-./deploy/tls}:/etc/ftw/tls:ro
     # scratch has no shell: the exec form runs the binary itself.
     healthcheck:
-      test: ["CMD", "ftw", "health", "--coordinator", "${FTW_HEALTH_URL:-http://127.0.0.1:50051}"]
+      test: ["CMD", "ftw", "health", "--coordinator", "http://127.0.0.1:50051"]
       interval: 5s
       timeout: 3s
       retries: 3
@@ -58,13 +49,10 @@ services:
 
   worker:
     image: ${FTW_IMAGE:-ftw:latest}
-    command: ["worker", "--coordinator", "${FTW_COORDINATOR_URL:-http://coordinator:50051}"]
+    command: ["worker", "--coordinator", "http://coordinator:50051"]
     environment:
       - RUST_LOG=${RUST_LOG:-info}
       - FTW_TOKEN
-      - FTW_TLS_CA
-    volumes:
-      - ${FTW_TLS_DIR:-./deploy/tls}:/etc/ftw/tls:ro
     depends_on:
       coordinator:
         condition: service_healthy
