@@ -13,8 +13,8 @@
 # swarm can use the attachable network:
 #   docker run --rm --network ftw_ftw ftw:latest jobs --coordinator http://coordinator:50051
 # Environment at deploy time: FTW_IMAGE, FTW_WORKERS (initial replicas, default 2),
-# FTW_TOKEN, FTW_TLS_CERT/FTW_TLS_KEY/FTW_TLS_CA (paths inside the containers; ship the
-# files as swarm secrets or configs), FTW_COORDINATOR_URL, FTW_HEALTH_URL, RUST_LOG.
+# FTW_TOKEN (passed only when set), RUST_LOG. TLS: add -c deploy/swarm-tls.yml (the
+# certificate and key of deploy/gen-tls.sh as swarm secrets).
 version: "3.8"
 
 services:
@@ -26,14 +26,15 @@ services:
     environment:
       - RUST_LOG=${RUST_LOG:-info}
       - FTW_TOKEN
-      - FTW_TLS_CERT
-      - FTW_TLS_KEY
-      - FTW_TLS_CA
+      # Read by the health check below (deploy/swarm-tls.yml makes it https).
+      - FTW_COORDINATOR=http://127.0.0.1:50051
     volumes:
       - coordinator-data:/data
     networks: [ftw]
     healthcheck:
-      test: ["CMD", "ftw", "health", "--coordinator", "${FTW_HEALTH_URL:-http://127.0.0.1:50051}"]
+      # The URL comes from FTW_COORDINATOR: `docker stack deploy` appends, rather than
+      # replaces, a healthcheck test list given again in an override file.
+      test: ["CMD", "ftw", "health"]
       interval: 5s
       timeout: 3s
       retries: 3
@@ -62,11 +63,10 @@ services:
 
   worker:
     image: ${FTW_IMAGE:-ftw:latest}
-    command: ["worker", "--coordinator", "${FTW_COORDINATOR_URL:-http://coordinator:50051}"]
+    command: ["worker", "--coordinator", "http://coordinator:50051"]
     environment:
       - RUST_LOG=${RUST_LOG:-info}
       - FTW_TOKEN
-      - FTW_TLS_CA
     networks: [ftw]
     # SIGTERM drains: a scaled-down worker finishes or hands back its tasks.
     stop_grace_period: 60s

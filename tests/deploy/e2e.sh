@@ -8,7 +8,8 @@
 #     network (another machine) join the running coordinator and do a whole job.
 #     `docker compose down -v` then leaves no container, network or volume behind.
 #  C. swarm: a single-node swarm (--advertise-addr 127.0.0.1), the stack deployed with
-#     one worker, scaled to 3 during the job; identical result again. Left on exit.
+#     token and TLS (deploy/swarm-tls.yml) and one worker, scaled to 3 during the job;
+#     identical result again. The swarm is left on exit.
 #
 # Network rules: ports are published on 127.0.0.1 only (free ports picked per run) and
 # the host talks to 127.0.0.1; containers talk only inside networks this test creates.
@@ -298,8 +299,11 @@ if has_phase swarm; then
     t0=$(date +%s)
     docker swarm init --advertise-addr 127.0.0.1 >/dev/null
     swarm_ours=1
-    FTW_IMAGE="$image" FTW_WORKERS=1 \
-        docker stack deploy --resolve-image never -c deploy/swarm-stack.yml "$stack" >/dev/null
+    # The multi-host route: token and TLS (deploy/gen-tls.sh, as swarm secrets).
+    deploy/gen-tls.sh "$work/tls" >/dev/null
+    FTW_IMAGE="$image" FTW_WORKERS=1 FTW_TLS_DIR="$work/tls" \
+        docker stack deploy --resolve-image never -c deploy/swarm-stack.yml \
+        -c deploy/swarm-tls.yml "$stack" >/dev/null
     service_containers() {
         docker ps -q --filter "label=com.docker.swarm.service.name=${stack}_$1" --filter status=running
     }
@@ -311,13 +315,17 @@ if has_phase swarm; then
     swarm_workers() { [ "$(service_containers worker | wc -l)" -eq "$1" ]; }
     wait_until 120 "swarm coordinator healthy" swarm_coord_healthy
     wait_until 60 "1 swarm worker" swarm_workers 1
-    log "swarm stack up in $(($(date +%s) - t0)) s"
+    log "swarm stack up (token, TLS from secrets) in $(($(date +%s) - t0)) s"
+    if sclient jobs --coordinator http://coordinator:50051 >/dev/null 2>&1; then
+        fail "swarm: the coordinator answered plain HTTP with TLS on"
+    fi
     mkdir -p "$work/swarm"
     chmod 0777 "$work/swarm"
     # The client runs in a container on the stack's attachable overlay network.
     sclient() {
         bounded docker run --rm --label "ftw-e2e=$run_id" --network "${stack}_ftw" --read-only \
-            -e FTW_TOKEN -e FTW_COORDINATOR=http://coordinator:50051 \
+            -e FTW_TOKEN -e FTW_COORDINATOR=https://coordinator:50051 -e FTW_TLS_CA=/tls/ca.crt \
+            -v "$work/tls/ca.crt:/tls/ca.crt:ro" \
             -v "$repo/examples/jobs:/jobs:ro" -v "$work/swarm:/out" "$image" "$@"
     }
     jobs_cmd=sclient
