@@ -8,19 +8,23 @@ cd "$(dirname "$0")/../.."
 
 if docker compose version >/dev/null 2>&1; then compose=(docker compose); else compose=(docker-compose); fi
 "${compose[@]}" -f docker-compose.yml config -q
-echo "ok: docker-compose.yml (${compose[*]} config)"
+"${compose[@]}" -f docker-compose.yml -f deploy/compose.tls.yml config -q
+echo "ok: docker-compose.yml, with deploy/compose.tls.yml (${compose[*]} config)"
 docker stack config -c deploy/swarm-stack.yml >/dev/null
 docker stack config -c deploy/swarm-stack.yml -c deploy/swarm-publish.yml >/dev/null
-echo "ok: deploy/swarm-stack.yml, deploy/swarm-publish.yml (docker stack config)"
+FTW_TLS_DIR=/nonexistent docker stack config -c deploy/swarm-stack.yml -c deploy/swarm-tls.yml >/dev/null
+echo "ok: deploy/swarm-stack.yml with swarm-publish.yml, swarm-tls.yml (docker stack config)"
 
 if ! command -v kubectl >/dev/null 2>&1; then
     echo "skip: kubectl not installed, deploy/k8s not rendered"
     exit 0
 fi
 rendered=$(mktemp /tmp/ftw-k8s.XXXXXX.yaml)
-trap 'rm -f "$rendered"' EXIT
+rendered_tls=$(mktemp /tmp/ftw-k8s-tls.XXXXXX.yaml)
+trap 'rm -f "$rendered" "$rendered_tls"' EXIT
 kubectl kustomize deploy/k8s >"$rendered"
-echo "ok: deploy/k8s renders ($(grep -c '^kind:' "$rendered") objects)"
+kubectl kustomize deploy/k8s/tls >"$rendered_tls"
+echo "ok: deploy/k8s and deploy/k8s/tls render ($(grep -c '^kind:' "$rendered") objects)"
 venv=target/deploy-venv
 if [ ! -x "$venv/bin/kubernetes-validate" ]; then
     if ! { python3 -m venv "$venv" && "$venv/bin/pip" install -q kubernetes-validate; } >/dev/null 2>&1; then
@@ -29,6 +33,6 @@ if [ ! -x "$venv/bin/kubernetes-validate" ]; then
     fi
 fi
 for v in 1.29.0 1.37.0; do
-    "$venv/bin/kubernetes-validate" --strict --quiet -k "$v" "$rendered"
+    "$venv/bin/kubernetes-validate" --strict --quiet -k "$v" "$rendered" "$rendered_tls"
 done
-echo "ok: deploy/k8s valid against the Kubernetes 1.29 and 1.37 schemas (strict)"
+echo "ok: deploy/k8s and deploy/k8s/tls valid against the Kubernetes 1.29 and 1.37 schemas (strict)"

@@ -1,9 +1,8 @@
 # The coordinator: one replica (it owns the job store) with its data on a
 # PersistentVolumeClaim, so a rescheduled pod resumes every unfinished job.
-# Optional settings, both read only when they exist:
-#   Secret    ftw-secret  key FTW_TOKEN           (kubectl -n ftw create secret generic ftw-secret --from-literal=FTW_TOKEN=...)
-#   ConfigMap ftw-env     keys FTW_TLS_CERT, FTW_TLS_KEY, FTW_TLS_CA, RUST_LOG
-#   Secret    ftw-tls     files mounted at /etc/ftw/tls (kubectl -n ftw create secret generic ftw-tls --from-file=deploy/tls/)
+# Optional, read only when it exists:
+#   Secret ftw-secret, key FTW_TOKEN: kubectl -n ftw create secret generic ftw-secret --from-literal=FTW_TOKEN=...
+# TLS: the overlay deploy/k8s/tls (kubectl apply -k deploy/k8s/tls) with the Secret ftw-tls.
 apiVersion: v1
 kind: Service
 metadata:
@@ -63,24 +62,23 @@ spec:
           env:
             - {name: RUST_LOG, value: info}
           envFrom:
-            - configMapRef: {name: ftw-env, optional: true}
             - secretRef: {name: ftw-secret, optional: true}
           ports:
             - {name: grpc, containerPort: 50051}
             - {name: metrics, containerPort: 9090}
-          # The image has no shell: exec the binary's own gRPC health client (it
-          # presents FTW_TOKEN and trusts FTW_TLS_CA like any client). With TLS on,
-          # use https://localhost:50051 (the certificate from deploy/gen-tls.sh names it).
+          # The image has no shell: exec the binary's own gRPC health client. It asks
+          # FTW_COORDINATOR (default http://127.0.0.1:50051; the TLS overlay sets
+          # https://localhost:50051) and presents FTW_TOKEN like any client.
           startupProbe:
-            exec: {command: ["ftw", "health", "--coordinator", "http://127.0.0.1:50051"]}
+            exec: {command: ["ftw", "health"]}
             periodSeconds: 2
             failureThreshold: 60
           readinessProbe:
-            exec: {command: ["ftw", "health", "--coordinator", "http://127.0.0.1:50051"]}
+            exec: {command: ["ftw", "health"]}
             periodSeconds: 5
             timeoutSeconds: 3
           livenessProbe:
-            exec: {command: ["ftw", "health", "--coordinator", "http://127.0.0.1:50051"]}
+            exec: {command: ["ftw", "health"]}
             periodSeconds: 10
             timeoutSeconds: 3
             failureThreshold: 6

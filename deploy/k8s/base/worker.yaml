@@ -21,6 +21,7 @@ spec:
         runAsNonRoot: true
         runAsUser: 10001
         runAsGroup: 10001
+        fsGroup: 10001          # the TLS Secret's files are readable by the ftw user
         seccompProfile: {type: RuntimeDefault}
       # Spread workers over the nodes.
       topologySpreadConstraints:
@@ -33,12 +34,11 @@ spec:
         - name: worker
           image: ftw
           imagePullPolicy: IfNotPresent
-          # https://ftw-coordinator:50051 with TLS (and FTW_TLS_CA in the ftw-env ConfigMap).
+          # https://ftw-coordinator:50051 with the TLS overlay (deploy/k8s/tls).
           args: ["worker", "--coordinator", "http://ftw-coordinator:50051"]
           env:
             - {name: RUST_LOG, value: info}
           envFrom:
-            - configMapRef: {name: ftw-env, optional: true}
             - secretRef: {name: ftw-secret, optional: true}
           resources:
             requests: {cpu: "1", memory: 128Mi}
