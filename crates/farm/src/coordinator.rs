@@ -490,13 +490,25 @@ async fn housekeeping(c: Arc<Coordinator>) {
     }
 }
 
-/// Serves the coordinator on `listener` until `shutdown` completes.
+/// Starts the coordinator (store, resumed jobs) and serves it on `listener`
+/// until `shutdown` completes.
 pub async fn serve(
     config: CoordinatorConfig,
     listener: tokio::net::TcpListener,
     shutdown: impl std::future::Future<Output = ()> + Send,
 ) -> anyhow::Result<()> {
     let coordinator = Coordinator::start(&config)?;
+    serve_started(coordinator, config, listener, shutdown).await
+}
+
+/// Serves an already started coordinator (see [`Coordinator::start`]) on
+/// `listener` until `shutdown` completes.
+pub async fn serve_started(
+    coordinator: Arc<Coordinator>,
+    config: CoordinatorConfig,
+    listener: tokio::net::TcpListener,
+    shutdown: impl std::future::Future<Output = ()> + Send,
+) -> anyhow::Result<()> {
     if let Some(addr) = config.metrics {
         metrics_exporter_prometheus::PrometheusBuilder::new()
             .with_http_listener(addr)

@@ -1,0 +1,301 @@
+//! Farm benchmarks (results in BENCHMARKS.md):
+//!
+//! ```sh
+//! cargo bench -p ftw --bench farm                 # all three
+//! cargo bench -p ftw --bench farm -- overhead     # farm with 1 worker vs embedded
+//! cargo bench -p ftw --bench farm -- scaling      # 1 vs 2 one-core workers
+//! cargo bench -p ftw --bench farm -- round-trips  # coordinator task rate, 8 workers
+//! ```
+//!
+//! Real processes (`ftw design`, `ftw coordinator`, `ftw worker`) on
+//! 127.0.0.1; the round-trip benchmark runs the coordinator in this process
+//! so that it can feed the dispatcher directly, with 8 `ftw worker`
+//! processes evaluating trivial tasks (a planar 3R at the coarsest grid).
+
+use ftw_farm::client::ClientConfig;
+use ftw_farm::proto;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+const FTW: &str = env!("CARGO_BIN_EXE_ftw");
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+struct Proc(Child);
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn rt() -> tokio::runtime::Runtime {
+    tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .unwrap()
+}
+
+fn embedded_seconds(job: &Path) -> f64 {
+    let dir = tempfile::tempdir().unwrap();
+    let t = Instant::now();
+    let st = Command::new(FTW)
+        .args(["design", job.to_str().unwrap(), "--out"])
+        .arg(dir.path())
+        .stderr(Stdio::null())
+        .status()
+        .unwrap();
+    assert!(st.success());
+    t.elapsed().as_secs_f64()
+}
+
+fn wait_healthy(url: &str) {
+    for _ in 0..200 {
+        let ok = Command::new(FTW)
+            .args(["health", "--coordinator", url])
+            .stderr(Stdio::null())
+            .status()
+            .unwrap()
+            .success();
+        if ok {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    panic!("coordinator at {url} not healthy");
+}
+
+/// Seconds from submission to success of `job` on a fresh farm with the
+/// given workers (`(capacity, rayon threads)` each).
+fn farm_seconds(job: &Path, workers: &[(usize, Option<usize>)]) -> f64 {
+    let dir = tempfile::tempdir().unwrap();
+    let port = free_port();
+    let url = format!("http://127.0.0.1:{port}");
+    let _coordinator = Proc(
+        Command::new(FTW)
+            .args([
+                "coordinator",
+                "--listen",
+                &format!("127.0.0.1:{port}"),
+                "--data",
+            ])
+            .arg(dir.path())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    wait_healthy(&url);
+    let _workers: Vec<Proc> = workers
+        .iter()
+        .map(|&(capacity, threads)| {
+            let mut c = Command::new(FTW);
+            c.args([
+                "worker",
+                "--coordinator",
+                &url,
+                "--capacity",
+                &capacity.to_string(),
+            ])
+            .stderr(Stdio::null());
+            if let Some(t) = threads {
+                c.env("RAYON_NUM_THREADS", t.to_string());
+            }
+            Proc(c.spawn().unwrap())
+        })
+        .collect();
+    // Let the workers connect before the clock starts.
+    std::thread::sleep(Duration::from_millis(500));
+    let config = ClientConfig {
+        coordinator: url,
+        token: None,
+        tls_ca: None,
+    };
+    let spec = std::fs::read_to_string(job).unwrap();
+    rt().block_on(async {
+        let mut jobs = config.jobs().await.unwrap();
+        let t = Instant::now();
+        let id = jobs
+            .submit_job(proto::SubmitJobRequest {
+                spec,
+                format: proto::SpecFormat::Toml as i32,
+            })
+            .await
+            .unwrap()
+            .into_inner()
+            .id;
+        loop {
+            let j = jobs
+                .get_job(proto::GetJobRequest { id: id.clone() })
+                .await
+                .unwrap()
+                .into_inner();
+            if j.state == proto::JobState::Succeeded as i32 {
+                return t.elapsed().as_secs_f64();
+            }
+            assert!(
+                j.state < proto::JobState::Succeeded as i32,
+                "job ended {j:?}"
+            );
+            tokio::time::sleep(Duration::from_millis(5)).await;
+        }
+    })
+}
+
+fn overhead() {
+    let job = root().join("tests/jobs/farm.toml");
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let runs = 3;
+    let embedded: Vec<f64> = (0..runs).map(|_| embedded_seconds(&job)).collect();
+    let farm: Vec<f64> = (0..runs)
+        .map(|_| farm_seconds(&job, &[(cores, None)]))
+        .collect();
+    let (e, f) = (median(embedded.clone()), median(farm.clone()));
+    println!("overhead: job tests/jobs/farm.toml, {runs} runs each");
+    println!("  embedded `ftw design`: median {e:.2} s {embedded:.2?}");
+    println!("  farm, 1 worker (capacity {cores}): median {f:.2} s {farm:.2?}");
+    println!(
+        "  farm / embedded = {:.3} ({:+.1}%)",
+        f / e,
+        100.0 * (f / e - 1.0)
+    );
+}
+
+fn scaling() {
+    let job = root().join("crates/cli/benches/jobs/scaling.toml");
+    let runs = 3;
+    let one: Vec<f64> = (0..runs)
+        .map(|_| farm_seconds(&job, &[(1, Some(1))]))
+        .collect();
+    let two: Vec<f64> = (0..runs)
+        .map(|_| farm_seconds(&job, &[(1, Some(1)), (1, Some(1))]))
+        .collect();
+    let (a, b) = (median(one.clone()), median(two.clone()));
+    println!("scaling: job crates/cli/benches/jobs/scaling.toml, workers of capacity 1 on one rayon thread each, {runs} runs");
+    println!("  1 worker: median {a:.2} s {one:.2?}");
+    println!("  2 workers: median {b:.2} s {two:.2?}");
+    println!("  speed-up {:.2}x", a / b);
+}
+
+fn trivial_robot() -> proto::Robot {
+    let spec = ftw_spec::parse_spec(
+        "task = \"planar-position\"\n[[joint]]\nl = 1.0\n[[joint]]\nl = 1.0\n[[joint]]\nl = 1.0\n",
+        ftw_spec::Format::Toml,
+    )
+    .unwrap();
+    ftw_farm::convert::robot_to_proto(&spec.robot)
+}
+
+fn round_trips() {
+    let tasks = 200_000usize;
+    let workers = 8;
+    let dir = tempfile::tempdir().unwrap();
+    let rt = rt();
+    let port = free_port();
+    let url = format!("http://127.0.0.1:{port}");
+    let config = ftw_farm::coordinator::CoordinatorConfig::new(dir.path().to_path_buf());
+    let coordinator = ftw_farm::coordinator::Coordinator::start(&config).unwrap();
+    let serving = coordinator.clone();
+    rt.spawn(async move {
+        let listener = tokio::net::TcpListener::bind(("127.0.0.1", port))
+            .await
+            .unwrap();
+        ftw_farm::coordinator::serve_started(serving, config, listener, std::future::pending())
+            .await
+            .unwrap();
+    });
+    wait_healthy(&url);
+    let _workers: Vec<Proc> = (0..workers)
+        .map(|_| {
+            Proc(
+                Command::new(FTW)
+                    .args(["worker", "--coordinator", &url, "--capacity", "64"])
+                    .env("RAYON_NUM_THREADS", "1")
+                    .stderr(Stdio::null())
+                    .spawn()
+                    .unwrap(),
+            )
+        })
+        .collect();
+    let dispatcher = coordinator.dispatcher().clone();
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while dispatcher.stats().workers < workers {
+        assert!(Instant::now() < deadline, "workers did not connect");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let settings = proto::EstimatorSettings {
+        grid: 0.5,
+        orientations: 1,
+        orientation_seed: 0,
+    };
+    let robot = trivial_robot();
+    let (tx, rx) = std::sync::mpsc::channel();
+    let t = Instant::now();
+    let batch = 2_000;
+    for b in 0..tasks / batch {
+        let specs = (0..batch)
+            .map(|i| ftw_farm::dispatch::TaskSpec {
+                tag: b * batch + i,
+                robot: robot.clone(),
+            })
+            .collect();
+        dispatcher.submit("bench", 0, settings, specs, tx.clone());
+    }
+    drop(tx);
+    let mut got = 0usize;
+    let mut errors = 0usize;
+    while let Ok((_, e)) = rx.recv_timeout(Duration::from_secs(60)) {
+        got += 1;
+        errors += usize::from(e.is_err());
+        if got == tasks {
+            break;
+        }
+    }
+    let s = t.elapsed().as_secs_f64();
+    assert_eq!(got, tasks, "not every task came back");
+    assert_eq!(errors, 0);
+    let stats = dispatcher.stats();
+    println!(
+        "round trips: {tasks} trivial tasks (planar 3R, grid 0.5) through one coordinator to {workers} workers (capacity 64, 1 rayon thread each)"
+    );
+    println!(
+        "  {s:.2} s: {:.0} task round trips per second (rejected {}, re-leased {})",
+        tasks as f64 / s,
+        stats.rejected,
+        stats.reissued
+    );
+}
+
+fn main() {
+    // `cargo bench` passes `--bench`; the first other argument picks one.
+    let which: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| !a.starts_with("--"))
+        .collect();
+    let run = |name: &str| which.is_empty() || which.iter().any(|w| w == name);
+    if run("overhead") {
+        overhead();
+    }
+    if run("scaling") {
+        scaling();
+    }
+    if run("round-trips") {
+        round_trips();
+    }
+}
