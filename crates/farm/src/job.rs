@@ -345,6 +345,16 @@ fn drive(ctx: &JobContext, handle: &JobHandle, row: &JobRow) -> Result<bool, Str
             "generation done"
         );
         let _ = handle.events.send(event_generation(state, max));
+        let last = state.generation + 1 >= max || state.stall >= job.ga.stall_generations;
+        if last && job.ga.refine_max_evaluations > 0 {
+            if let Ok(Some(row)) = ctx.store.job(&row.id) {
+                let _ = handle.events.send(proto::JobEvent {
+                    event: Some(proto::job_event::Event::Refining(job_to_proto(
+                        &ctx.store, &row,
+                    ))),
+                });
+            }
+        }
         ControlFlow::Continue(())
     });
     if let Some(e) = store_error {
