@@ -547,3 +547,48 @@ fn tokens_and_specs_are_checked_with_the_right_status_codes() {
         .unwrap();
     assert!(st.success());
 }
+
+fn sigterm(p: &Proc) {
+    let st = Command::new("kill")
+        .args(["-TERM", &p.child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(st.success());
+}
+
+/// Waits at most `secs` for the process to exit; its exit status.
+fn exited_within(p: &mut Proc, secs: u64) -> Option<std::process::ExitStatus> {
+    let deadline = Instant::now() + Duration::from_secs(secs);
+    while Instant::now() < deadline {
+        if let Some(st) = p.child.try_wait().unwrap() {
+            return Some(st);
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    None
+}
+
+#[test]
+fn sigterm_drains_a_worker_and_stops_the_coordinator() {
+    let _serial = serial();
+    let job = job_file();
+    let reference = embedded(&job);
+    let mut farm = Farm::new(None);
+    farm.start_coordinator();
+    farm.start_worker(1);
+    farm.start_worker(1);
+    let id = farm.submit(&job);
+    farm.wait_for(&id, 120, "at generation 2", |j| j.generations_done >= 2);
+    sigterm(&farm.workers[0]);
+    let st = exited_within(&mut farm.workers[0], 60).expect("a draining worker exits");
+    assert!(st.success(), "the drained worker exited with {st}");
+    farm.wait_succeeded(&id, 240);
+    assert!(farm.result_json(&id) == reference);
+    let log = std::fs::read_to_string(farm.dir.path().join("worker-0.log")).unwrap();
+    assert!(log.contains("draining"), "{log}");
+    let coordinator = farm.coordinator.as_mut().unwrap();
+    sigterm(coordinator);
+    let st = exited_within(coordinator, 20)
+        .expect("the coordinator exits on SIGTERM with a worker connected");
+    assert!(st.success(), "the coordinator exited with {st}");
+}

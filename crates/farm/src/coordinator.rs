@@ -552,7 +552,20 @@ pub async fn serve_started(
         data = %config.data.display(),
         "coordinator serving"
     );
-    builder
+    // On shutdown, end the workers' streams (they would hold the graceful
+    // shutdown open forever) and give the other calls a few seconds.
+    let stopping = Arc::new(tokio::sync::Notify::new());
+    let signal = {
+        let stopping = stopping.clone();
+        let dispatcher = coordinator.ctx.dispatcher.clone();
+        async move {
+            shutdown.await;
+            tracing::info!("shutting down");
+            dispatcher.disconnect_all();
+            stopping.notify_one();
+        }
+    };
+    let server = builder
         .add_service(health_service)
         .add_service(tonic::service::interceptor::InterceptedService::new(
             reflection,
@@ -565,7 +578,13 @@ pub async fn serve_started(
         .add_service(tonic::service::interceptor::InterceptedService::new(
             workers, check,
         ))
-        .serve_with_incoming_shutdown(TcpListenerStream::new(listener), shutdown)
-        .await?;
+        .serve_with_incoming_shutdown(TcpListenerStream::new(listener), signal);
+    tokio::select! {
+        r = server => r?,
+        _ = async {
+            stopping.notified().await;
+            tokio::time::sleep(Duration::from_secs(5)).await;
+        } => tracing::warn!("calls still open after 5 s; stopping anyway"),
+    }
     Ok(())
 }

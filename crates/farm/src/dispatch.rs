@@ -202,6 +202,21 @@ impl Dispatcher {
         self.pump(&mut s);
     }
 
+    /// Closes every worker's stream (the coordinator is stopping): their
+    /// outbound channels are dropped, so their sessions end and they
+    /// reconnect to whichever coordinator comes up next.
+    pub fn disconnect_all(&self) {
+        let mut s = self.lock();
+        let ids: Vec<u64> = s.workers.keys().copied().collect();
+        for id in ids {
+            if let Some(w) = s.workers.remove(&id) {
+                for t in w.holding {
+                    Self::requeue(&mut s, t);
+                }
+            }
+        }
+    }
+
     /// The worker takes nothing new (it finishes what it holds).
     pub fn set_draining(&self, worker: u64) {
         let mut s = self.lock();
