@@ -539,6 +539,54 @@ fn tokens_and_specs_are_checked_with_the_right_status_codes() {
     let id = submit(Some("s3cret"), &spec).unwrap().into_inner().id;
     farm.wait_succeeded(&id, 120);
     assert!(farm.result_json(&id) == embedded(&quick_job_file()));
+    // Server reflection lists the services (with the token; without, refused).
+    let services = |token: Option<&str>| {
+        use tonic_reflection::pb::v1::{
+            server_reflection_client::ServerReflectionClient,
+            server_reflection_request::MessageRequest, server_reflection_response::MessageResponse,
+            ServerReflectionRequest,
+        };
+        let config = ClientConfig {
+            coordinator: farm.url(),
+            token: token.map(str::to_string),
+            tls_ca: None,
+        };
+        rt().block_on(async move {
+            let channel = config.channel().await.unwrap();
+            let mut client =
+                ServerReflectionClient::with_interceptor(channel, config.interceptor().unwrap());
+            let request = ServerReflectionRequest {
+                host: String::new(),
+                message_request: Some(MessageRequest::ListServices(String::new())),
+            };
+            let mut replies = client
+                .server_reflection_info(tokio_stream::iter([request]))
+                .await?
+                .into_inner();
+            let mut names = Vec::new();
+            while let Some(r) = replies.message().await? {
+                if let Some(MessageResponse::ListServicesResponse(l)) = r.message_response {
+                    names.extend(l.service.into_iter().map(|s| s.name));
+                }
+            }
+            Ok::<_, tonic::Status>(names)
+        })
+    };
+    let names = services(Some("s3cret")).unwrap();
+    for s in [
+        "ftw.v1.JobService",
+        "ftw.v1.WorkerService",
+        "grpc.health.v1.Health",
+    ] {
+        assert!(
+            names.iter().any(|n| n == s),
+            "reflection lists no {s}: {names:?}"
+        );
+    }
+    assert_eq!(
+        services(None).unwrap_err().code(),
+        tonic::Code::Unauthenticated
+    );
     // The health service stays open to probes without a token.
     let st = Command::new(FTW)
         .args(["health", "--coordinator", &farm.url()])

@@ -281,7 +281,17 @@ fn event_generation(state: &GenerationState, max: u64) -> proto::JobEvent {
 /// the result files, the final state in the store and the final event.
 pub fn run_job(ctx: &JobContext, handle: &JobHandle, row: &JobRow) {
     let id = row.id.clone();
-    let outcome = drive(ctx, handle, row);
+    // A bug must fail the job, not leave it running forever.
+    let outcome =
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| drive(ctx, handle, row)))
+            .unwrap_or_else(|p| {
+                let msg = p
+                    .downcast_ref::<&str>()
+                    .map(|s| s.to_string())
+                    .or_else(|| p.downcast_ref::<String>().cloned())
+                    .unwrap_or_else(|| "panic".into());
+                Err(format!("internal error: {msg}"))
+            });
     let state = match &outcome {
         Ok(true) => None,
         Ok(false) => Some((JobState::Cancelled, String::new())),
