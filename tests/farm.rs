@@ -76,6 +76,8 @@ struct Farm {
     port: u16,
     metrics: u16,
     token: Option<String>,
+    /// (certificate, key, CA) PEM paths when the farm runs TLS.
+    tls: Option<(PathBuf, PathBuf, PathBuf)>,
     coordinator: Option<Proc>,
     workers: Vec<Proc>,
     starts: usize,
@@ -88,6 +90,7 @@ impl Farm {
             port: free_port(),
             metrics: free_port(),
             token: token.map(str::to_string),
+            tls: None,
             coordinator: None,
             workers: Vec::new(),
             starts: 0,
@@ -95,7 +98,8 @@ impl Farm {
     }
 
     fn url(&self) -> String {
-        format!("http://127.0.0.1:{}", self.port)
+        let scheme = if self.tls.is_some() { "https" } else { "http" };
+        format!("{scheme}://127.0.0.1:{}", self.port)
     }
 
     fn command(&self, args: &[&str]) -> Command {
@@ -104,6 +108,14 @@ impl Farm {
         c.env_remove("FTW_COORDINATOR");
         if let Some(t) = &self.token {
             c.env("FTW_TOKEN", t);
+        }
+        for k in ["FTW_TLS_CERT", "FTW_TLS_KEY", "FTW_TLS_CA"] {
+            c.env_remove(k);
+        }
+        if let Some((cert, key, ca)) = &self.tls {
+            c.env("FTW_TLS_CERT", cert)
+                .env("FTW_TLS_KEY", key)
+                .env("FTW_TLS_CA", ca);
         }
         c
     }
@@ -204,7 +216,7 @@ impl Farm {
         ClientConfig {
             coordinator: self.url(),
             token: self.token.clone(),
-            tls_ca: None,
+            tls_ca: self.tls.as_ref().map(|t| t.2.clone()),
         }
     }
 
@@ -639,4 +651,56 @@ fn sigterm_drains_a_worker_and_stops_the_coordinator() {
     let st = exited_within(coordinator, 20)
         .expect("the coordinator exits on SIGTERM with a worker connected");
     assert!(st.success(), "the coordinator exited with {st}");
+}
+
+/// A private CA and a certificate for 127.0.0.1 signed by it, as PEM files
+/// in `dir`: (certificate, key, CA certificate).
+fn private_ca(dir: &Path) -> (PathBuf, PathBuf, PathBuf) {
+    use rcgen::{BasicConstraints, CertificateParams, IsCa, Issuer, KeyPair};
+    let ca_key = KeyPair::generate().unwrap();
+    let mut ca_params = CertificateParams::new(Vec::<String>::new()).unwrap();
+    ca_params.is_ca = IsCa::Ca(BasicConstraints::Unconstrained);
+    ca_params
+        .distinguished_name
+        .push(rcgen::DnType::CommonName, "ftw test CA");
+    let ca_cert = ca_params.self_signed(&ca_key).unwrap();
+    let issuer = Issuer::new(ca_params, ca_key);
+    let key = KeyPair::generate().unwrap();
+    let params =
+        CertificateParams::new(vec!["127.0.0.1".to_string(), "localhost".to_string()]).unwrap();
+    let cert = params.signed_by(&key, &issuer).unwrap();
+    let paths = (
+        dir.join("cert.pem"),
+        dir.join("key.pem"),
+        dir.join("ca.pem"),
+    );
+    std::fs::write(&paths.0, cert.pem()).unwrap();
+    std::fs::write(&paths.1, key.serialize_pem()).unwrap();
+    std::fs::write(&paths.2, ca_cert.pem()).unwrap();
+    paths
+}
+
+#[test]
+fn tls_carries_the_whole_farm_and_plaintext_is_refused() {
+    let _serial = serial();
+    let mut farm = Farm::new(Some("s3cret"));
+    farm.tls = Some(private_ca(farm.dir.path()));
+    farm.start_coordinator();
+    farm.start_worker(2);
+    let id = farm.submit(&quick_job_file());
+    farm.wait_succeeded(&id, 120);
+    assert!(farm.result_json(&id) == embedded(&quick_job_file()));
+    // A plaintext client does not get through.
+    let plain = ClientConfig {
+        coordinator: format!("http://127.0.0.1:{}", farm.port),
+        token: Some("s3cret".into()),
+        tls_ca: None,
+    };
+    let reached = rt().block_on(async {
+        match plain.jobs().await {
+            Err(_) => false,
+            Ok(mut c) => c.list_jobs(proto::ListJobsRequest {}).await.is_ok(),
+        }
+    });
+    assert!(!reached, "a plaintext call reached a TLS coordinator");
 }
