@@ -6,11 +6,12 @@ use crate::dispatch::Dispatcher;
 use crate::job::{
     format_name, history_events, job_to_proto, parse_job, spawn_job, JobContext, JobHandle,
 };
+use crate::proto;
 use crate::proto::job_service_server::{JobService, JobServiceServer};
-use crate::proto::worker_service_server::{WorkerService, WorkerServiceServer};
-use crate::proto::{self, worker_message::Message as In};
+use crate::proto::worker_service_server::WorkerServiceServer;
 use crate::store::{JobState, Store};
-use crate::{MAX_MESSAGE_BYTES, MAX_SPEC_BYTES, VERSION};
+use crate::worker_stream::Workers;
+use crate::{MAX_MESSAGE_BYTES, MAX_SPEC_BYTES};
 use ftw_spec::Format;
 use std::collections::HashMap;
 use std::net::SocketAddr;
@@ -18,8 +19,8 @@ use std::path::PathBuf;
 use std::pin::Pin;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
-use tokio_stream::wrappers::{TcpListenerStream, UnboundedReceiverStream};
-use tokio_stream::{Stream, StreamExt};
+use tokio_stream::wrappers::TcpListenerStream;
+use tokio_stream::Stream;
 use tonic::{Request, Response, Status};
 
 /// How the coordinator runs.
@@ -55,9 +56,9 @@ impl CoordinatorConfig {
 
 /// The services' shared state.
 pub struct Coordinator {
-    ctx: Arc<JobContext>,
+    pub(crate) ctx: Arc<JobContext>,
     jobs: Mutex<HashMap<String, Arc<JobHandle>>>,
-    heartbeat: Duration,
+    pub(crate) heartbeat: Duration,
 }
 
 fn internal(e: impl std::fmt::Display) -> Status {
@@ -356,99 +357,6 @@ impl JobService for Jobs {
                 "no worker answered within 600 s (are workers connected?)",
             )),
         }
-    }
-}
-
-/// The `WorkerService` over a shared [`Coordinator`].
-#[derive(Clone)]
-pub struct Workers(pub Arc<Coordinator>);
-
-type CoordinatorStream =
-    Pin<Box<dyn Stream<Item = Result<proto::CoordinatorMessage, Status>> + Send>>;
-
-#[tonic::async_trait]
-impl WorkerService for Workers {
-    type SessionStream = CoordinatorStream;
-
-    async fn session(
-        &self,
-        request: Request<tonic::Streaming<proto::WorkerMessage>>,
-    ) -> Result<Response<CoordinatorStream>, Status> {
-        let peer = request
-            .remote_addr()
-            .map_or_else(|| "?".to_string(), |a| a.to_string());
-        let mut inbound = request.into_inner();
-        let hello = match inbound.message().await? {
-            Some(proto::WorkerMessage {
-                message: Some(In::Hello(h)),
-            }) => h,
-            _ => {
-                return Err(Status::invalid_argument(
-                    "the first message of a worker must be a Hello",
-                ))
-            }
-        };
-        if hello.version != VERSION {
-            return Err(Status::failed_precondition(format!(
-                "version: this coordinator runs ftw {VERSION}, the worker {} (results must be bit-identical)",
-                hello.version
-            )));
-        }
-        if hello.capacity == 0 || hello.capacity > 4096 {
-            return Err(Status::invalid_argument(format!(
-                "capacity: must be in 1..=4096, got {}",
-                hello.capacity
-            )));
-        }
-        let c = self.0.clone();
-        let (tx, rx) = tokio::sync::mpsc::unbounded_channel();
-        let name = if hello.name.is_empty() {
-            peer.clone()
-        } else {
-            hello.name.clone()
-        };
-        let welcome = proto::CoordinatorMessage {
-            message: Some(proto::coordinator_message::Message::Welcome(
-                proto::Welcome {
-                    worker_id: String::new(),
-                    heartbeat_millis: c.heartbeat.as_millis() as u32,
-                    lease_millis: c.ctx.dispatcher.lease().as_millis() as u32,
-                },
-            )),
-        };
-        let _ = tx.send(Ok(welcome));
-        let id = c
-            .ctx
-            .dispatcher
-            .add_worker(&name, hello.capacity as usize, tx);
-        tokio::spawn(async move {
-            let dispatcher = c.ctx.dispatcher.clone();
-            loop {
-                match inbound.next().await {
-                    Some(Ok(m)) => match m.message {
-                        Some(In::Result(r)) => {
-                            metrics::counter!("ftw_task_results_total").increment(1);
-                            if let Err(e) = dispatcher.complete(id, r) {
-                                metrics::counter!("ftw_task_results_rejected_total").increment(1);
-                                tracing::warn!(worker = id, name = %name, reason = %e, "result rejected");
-                            }
-                        }
-                        Some(In::Heartbeat(h)) => dispatcher.renew(id, &h.task_ids),
-                        Some(In::Draining(_)) => dispatcher.set_draining(id),
-                        Some(In::Hello(_)) | None => {
-                            tracing::warn!(worker = id, name = %name, "unexpected worker message dropped");
-                        }
-                    },
-                    Some(Err(e)) => {
-                        tracing::info!(worker = id, name = %name, error = %e, "worker stream broke");
-                        break;
-                    }
-                    None => break,
-                }
-            }
-            dispatcher.remove_worker(id);
-        });
-        Ok(Response::new(Box::pin(UnboundedReceiverStream::new(rx))))
     }
 }
 

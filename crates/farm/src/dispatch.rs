@@ -13,6 +13,22 @@
 //! - cancelling a job withdraws its queued tasks and tells the workers that
 //!   hold its leased ones to drop them.
 //!
+//! The life of a task, in one place:
+//!
+//! ```text
+//!            submit                 lease (pump: a worker with a free slot,
+//!   ─────────────────▶ QUEUED ─────────▶ LEASED(worker, deadline)   jobs round-robin)
+//!                        ▲                 │   │  │
+//!                        │  deadline passed│   │  │ heartbeat naming the task:
+//!                        │  or stream lost │   │  └──▶ deadline = now + lease
+//!                        └─────────────────┘   │
+//!                           (holder is told    │ result from the holder
+//!                            to drop it)       ▼
+//!                                            DONE: delivered once to the job;
+//!   cancel_job: QUEUED or LEASED ──▶ gone    any later result for the task
+//!   (the holder is told to drop it)          (duplicate, late, stray) is rejected
+//! ```
+//!
 //! The dispatcher is synchronous (one mutex) so that both the job threads
 //! and the async gRPC handlers can call it; sending to a worker is a
 //! non-blocking push onto the worker's outbound channel.

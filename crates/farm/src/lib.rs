@@ -23,8 +23,9 @@
 //!   only on the job seed and the generation, and the estimator is
 //!   deterministic, the result is bit-for-bit that of `ftw design` however
 //!   many workers join, leave or die.
-//! - [`coordinator`] serves the `JobService` (clients) and `WorkerService`
-//!   (workers), gRPC health and reflection, Prometheus metrics.
+//! - [`coordinator`] serves the `JobService` (clients), the `WorkerService`
+//!   ([`worker_stream`], one session per worker), gRPC health and
+//!   reflection, Prometheus metrics, and a clean shutdown on SIGTERM.
 //! - [`worker`] is the worker loop; [`client`] is what the `ftw` client
 //!   commands call.
 #![deny(missing_docs)]
@@ -37,6 +38,7 @@ pub mod dispatch;
 pub mod job;
 pub mod store;
 pub mod worker;
+pub mod worker_stream;
 
 /// The generated protobuf and gRPC code of package `ftw.v1`.
 #[allow(missing_docs, clippy::all)]
