@@ -704,3 +704,44 @@ fn tls_carries_the_whole_farm_and_plaintext_is_refused() {
     });
     assert!(!reached, "a plaintext call reached a TLS coordinator");
 }
+
+#[test]
+fn evaluate_on_the_farm_equals_ftw_evaluate_and_bad_robots_are_invalid_arguments() {
+    let _serial = serial();
+    let mut farm = Farm::new(None);
+    farm.start_coordinator();
+    farm.start_worker(2);
+    let robot = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/p4.toml");
+    let out = Command::new(FTW)
+        .args(["evaluate", robot.to_str().unwrap(), "--json"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let local: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let config = farm.client();
+    let spec = std::fs::read_to_string(&robot).unwrap();
+    let (remote, bad) = rt().block_on(async move {
+        let mut jobs = config.jobs().await.unwrap();
+        let remote = jobs
+            .evaluate(proto::EvaluateRequest {
+                spec: spec.clone(),
+                format: proto::SpecFormat::Toml as i32,
+            })
+            .await
+            .unwrap()
+            .into_inner();
+        let bad = jobs
+            .evaluate(proto::EvaluateRequest {
+                spec: spec.replace("l = 1.14", "l = -1.14"),
+                format: proto::SpecFormat::Toml as i32,
+            })
+            .await
+            .unwrap_err();
+        (remote, bad)
+    });
+    assert_eq!(remote.s_f, local["s_f"].as_f64().unwrap());
+    assert_eq!(remote.s_0max, local["s_0max"].as_f64().unwrap());
+    assert_eq!(remote.units, local["units"].as_str().unwrap());
+    assert_eq!(bad.code(), tonic::Code::InvalidArgument);
+    assert!(bad.message().contains("joint[1].l"), "{}", bad.message());
+}
