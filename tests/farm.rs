@@ -76,6 +76,8 @@ struct Farm {
     port: u16,
     metrics: u16,
     token: Option<String>,
+    /// (certificate, key, CA) PEM paths when the farm runs TLS.
+    tls: Option<(PathBuf, PathBuf, PathBuf)>,
     coordinator: Option<Proc>,
     workers: Vec<Proc>,
     starts: usize,
@@ -88,6 +90,7 @@ impl Farm {
             port: free_port(),
             metrics: free_port(),
             token: token.map(str::to_string),
+            tls: None,
             coordinator: None,
             workers: Vec::new(),
             starts: 0,
@@ -95,7 +98,8 @@ impl Farm {
     }
 
     fn url(&self) -> String {
-        format!("http://127.0.0.1:{}", self.port)
+        let scheme = if self.tls.is_some() { "https" } else { "http" };
+        format!("{scheme}://127.0.0.1:{}", self.port)
     }
 
     fn command(&self, args: &[&str]) -> Command {
@@ -104,6 +108,14 @@ impl Farm {
         c.env_remove("FTW_COORDINATOR");
         if let Some(t) = &self.token {
             c.env("FTW_TOKEN", t);
+        }
+        for k in ["FTW_TLS_CERT", "FTW_TLS_KEY", "FTW_TLS_CA"] {
+            c.env_remove(k);
+        }
+        if let Some((cert, key, ca)) = &self.tls {
+            c.env("FTW_TLS_CERT", cert)
+                .env("FTW_TLS_KEY", key)
+                .env("FTW_TLS_CA", ca);
         }
         c
     }
@@ -204,7 +216,7 @@ impl Farm {
         ClientConfig {
             coordinator: self.url(),
             token: self.token.clone(),
-            tls_ca: None,
+            tls_ca: self.tls.as_ref().map(|t| t.2.clone()),
         }
     }
 
@@ -539,6 +551,54 @@ fn tokens_and_specs_are_checked_with_the_right_status_codes() {
     let id = submit(Some("s3cret"), &spec).unwrap().into_inner().id;
     farm.wait_succeeded(&id, 120);
     assert!(farm.result_json(&id) == embedded(&quick_job_file()));
+    // Server reflection lists the services (with the token; without, refused).
+    let services = |token: Option<&str>| {
+        use tonic_reflection::pb::v1::{
+            server_reflection_client::ServerReflectionClient,
+            server_reflection_request::MessageRequest, server_reflection_response::MessageResponse,
+            ServerReflectionRequest,
+        };
+        let config = ClientConfig {
+            coordinator: farm.url(),
+            token: token.map(str::to_string),
+            tls_ca: None,
+        };
+        rt().block_on(async move {
+            let channel = config.channel().await.unwrap();
+            let mut client =
+                ServerReflectionClient::with_interceptor(channel, config.interceptor().unwrap());
+            let request = ServerReflectionRequest {
+                host: String::new(),
+                message_request: Some(MessageRequest::ListServices(String::new())),
+            };
+            let mut replies = client
+                .server_reflection_info(tokio_stream::iter([request]))
+                .await?
+                .into_inner();
+            let mut names = Vec::new();
+            while let Some(r) = replies.message().await? {
+                if let Some(MessageResponse::ListServicesResponse(l)) = r.message_response {
+                    names.extend(l.service.into_iter().map(|s| s.name));
+                }
+            }
+            Ok::<_, tonic::Status>(names)
+        })
+    };
+    let names = services(Some("s3cret")).unwrap();
+    for s in [
+        "ftw.v1.JobService",
+        "ftw.v1.WorkerService",
+        "grpc.health.v1.Health",
+    ] {
+        assert!(
+            names.iter().any(|n| n == s),
+            "reflection lists no {s}: {names:?}"
+        );
+    }
+    assert_eq!(
+        services(None).unwrap_err().code(),
+        tonic::Code::Unauthenticated
+    );
     // The health service stays open to probes without a token.
     let st = Command::new(FTW)
         .args(["health", "--coordinator", &farm.url()])
@@ -546,4 +606,142 @@ fn tokens_and_specs_are_checked_with_the_right_status_codes() {
         .status()
         .unwrap();
     assert!(st.success());
+}
+
+fn sigterm(p: &Proc) {
+    let st = Command::new("kill")
+        .args(["-TERM", &p.child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(st.success());
+}
+
+/// Waits at most `secs` for the process to exit; its exit status.
+fn exited_within(p: &mut Proc, secs: u64) -> Option<std::process::ExitStatus> {
+    let deadline = Instant::now() + Duration::from_secs(secs);
+    while Instant::now() < deadline {
+        if let Some(st) = p.child.try_wait().unwrap() {
+            return Some(st);
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    None
+}
+
+#[test]
+fn sigterm_drains_a_worker_and_stops_the_coordinator() {
+    let _serial = serial();
+    let job = job_file();
+    let reference = embedded(&job);
+    let mut farm = Farm::new(None);
+    farm.start_coordinator();
+    farm.start_worker(1);
+    farm.start_worker(1);
+    let id = farm.submit(&job);
+    farm.wait_for(&id, 120, "at generation 2", |j| j.generations_done >= 2);
+    sigterm(&farm.workers[0]);
+    let st = exited_within(&mut farm.workers[0], 60).expect("a draining worker exits");
+    assert!(st.success(), "the drained worker exited with {st}");
+    farm.wait_succeeded(&id, 240);
+    assert!(farm.result_json(&id) == reference);
+    let log = std::fs::read_to_string(farm.dir.path().join("worker-0.log")).unwrap();
+    assert!(log.contains("draining"), "{log}");
+    let coordinator = farm.coordinator.as_mut().unwrap();
+    sigterm(coordinator);
+    let st = exited_within(coordinator, 20)
+        .expect("the coordinator exits on SIGTERM with a worker connected");
+    assert!(st.success(), "the coordinator exited with {st}");
+}
+
+/// A private CA and a certificate for 127.0.0.1 signed by it, as PEM files
+/// in `dir`: (certificate, key, CA certificate).
+fn private_ca(dir: &Path) -> (PathBuf, PathBuf, PathBuf) {
+    use rcgen::{BasicConstraints, CertificateParams, IsCa, Issuer, KeyPair};
+    let ca_key = KeyPair::generate().unwrap();
+    let mut ca_params = CertificateParams::new(Vec::<String>::new()).unwrap();
+    ca_params.is_ca = IsCa::Ca(BasicConstraints::Unconstrained);
+    ca_params
+        .distinguished_name
+        .push(rcgen::DnType::CommonName, "ftw test CA");
+    let ca_cert = ca_params.self_signed(&ca_key).unwrap();
+    let issuer = Issuer::new(ca_params, ca_key);
+    let key = KeyPair::generate().unwrap();
+    let params =
+        CertificateParams::new(vec!["127.0.0.1".to_string(), "localhost".to_string()]).unwrap();
+    let cert = params.signed_by(&key, &issuer).unwrap();
+    let paths = (
+        dir.join("cert.pem"),
+        dir.join("key.pem"),
+        dir.join("ca.pem"),
+    );
+    std::fs::write(&paths.0, cert.pem()).unwrap();
+    std::fs::write(&paths.1, key.serialize_pem()).unwrap();
+    std::fs::write(&paths.2, ca_cert.pem()).unwrap();
+    paths
+}
+
+#[test]
+fn tls_carries_the_whole_farm_and_plaintext_is_refused() {
+    let _serial = serial();
+    let mut farm = Farm::new(Some("s3cret"));
+    farm.tls = Some(private_ca(farm.dir.path()));
+    farm.start_coordinator();
+    farm.start_worker(2);
+    let id = farm.submit(&quick_job_file());
+    farm.wait_succeeded(&id, 120);
+    assert!(farm.result_json(&id) == embedded(&quick_job_file()));
+    // A plaintext client does not get through.
+    let plain = ClientConfig {
+        coordinator: format!("http://127.0.0.1:{}", farm.port),
+        token: Some("s3cret".into()),
+        tls_ca: None,
+    };
+    let reached = rt().block_on(async {
+        match plain.jobs().await {
+            Err(_) => false,
+            Ok(mut c) => c.list_jobs(proto::ListJobsRequest {}).await.is_ok(),
+        }
+    });
+    assert!(!reached, "a plaintext call reached a TLS coordinator");
+}
+
+#[test]
+fn evaluate_on_the_farm_equals_ftw_evaluate_and_bad_robots_are_invalid_arguments() {
+    let _serial = serial();
+    let mut farm = Farm::new(None);
+    farm.start_coordinator();
+    farm.start_worker(2);
+    let robot = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/p4.toml");
+    let out = Command::new(FTW)
+        .args(["evaluate", robot.to_str().unwrap(), "--json"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let local: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let config = farm.client();
+    let spec = std::fs::read_to_string(&robot).unwrap();
+    let (remote, bad) = rt().block_on(async move {
+        let mut jobs = config.jobs().await.unwrap();
+        let remote = jobs
+            .evaluate(proto::EvaluateRequest {
+                spec: spec.clone(),
+                format: proto::SpecFormat::Toml as i32,
+            })
+            .await
+            .unwrap()
+            .into_inner();
+        let bad = jobs
+            .evaluate(proto::EvaluateRequest {
+                spec: spec.replace("l = 1.14", "l = -1.14"),
+                format: proto::SpecFormat::Toml as i32,
+            })
+            .await
+            .unwrap_err();
+        (remote, bad)
+    });
+    assert_eq!(remote.s_f, local["s_f"].as_f64().unwrap());
+    assert_eq!(remote.s_0max, local["s_0max"].as_f64().unwrap());
+    assert_eq!(remote.units, local["units"].as_str().unwrap());
+    assert_eq!(bad.code(), tonic::Code::InvalidArgument);
+    assert!(bad.message().contains("joint[1].l"), "{}", bad.message());
 }

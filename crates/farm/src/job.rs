@@ -281,7 +281,17 @@ fn event_generation(state: &GenerationState, max: u64) -> proto::JobEvent {
 /// the result files, the final state in the store and the final event.
 pub fn run_job(ctx: &JobContext, handle: &JobHandle, row: &JobRow) {
     let id = row.id.clone();
-    let outcome = drive(ctx, handle, row);
+    // A bug must fail the job, not leave it running forever.
+    let outcome =
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| drive(ctx, handle, row)))
+            .unwrap_or_else(|p| {
+                let msg = p
+                    .downcast_ref::<&str>()
+                    .map(|s| s.to_string())
+                    .or_else(|| p.downcast_ref::<String>().cloned())
+                    .unwrap_or_else(|| "panic".into());
+                Err(format!("internal error: {msg}"))
+            });
     let state = match &outcome {
         Ok(true) => None,
         Ok(false) => Some((JobState::Cancelled, String::new())),
@@ -345,6 +355,16 @@ fn drive(ctx: &JobContext, handle: &JobHandle, row: &JobRow) -> Result<bool, Str
             "generation done"
         );
         let _ = handle.events.send(event_generation(state, max));
+        let last = state.generation + 1 >= max || state.stall >= job.ga.stall_generations;
+        if last && job.ga.refine_max_evaluations > 0 {
+            if let Ok(Some(row)) = ctx.store.job(&row.id) {
+                let _ = handle.events.send(proto::JobEvent {
+                    event: Some(proto::job_event::Event::Refining(job_to_proto(
+                        &ctx.store, &row,
+                    ))),
+                });
+            }
+        }
         ControlFlow::Continue(())
     });
     if let Some(e) = store_error {
