@@ -39,9 +39,8 @@ services:
       timeout: 3s
       retries: 3
       start_period: 20s
-    # The job store survives a SIGKILL (each generation is committed before the next
-    # starts); ftw 0.1.0's coordinator does not exit on SIGTERM while workers are
-    # connected, so a longer grace only delays every restart.
+    # SIGTERM stops the coordinator within a second; should it hang, SIGKILL after 10 s
+    # is safe too (each generation is committed before the next starts).
     stop_grace_period: 10s
     read_only: true
     deploy:

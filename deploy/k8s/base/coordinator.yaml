@@ -45,8 +45,8 @@ spec:
         prometheus.io/port: "9090"
         prometheus.io/path: /metrics
     spec:
-      # See docker-compose.yml: the store survives SIGKILL; SIGTERM does not end
-      # ftw 0.1.0's coordinator while workers are connected.
+      # SIGTERM stops the coordinator within a second; SIGKILL is safe too (each
+      # generation is committed before the next starts).
       terminationGracePeriodSeconds: 10
       securityContext:
         runAsNonRoot: true
