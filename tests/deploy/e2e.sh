@@ -13,8 +13,9 @@
 #
 # Network rules: ports are published on 127.0.0.1 only (free ports picked per run) and
 # the host talks to 127.0.0.1; containers talk only inside networks this test creates.
-# Every wait is bounded; the whole run is bounded by FTW_E2E_BUDGET seconds (default
-# 1200); everything it made is removed on exit, failure or interrupt (trap).
+# Every wait is bounded; the image build by FTW_E2E_BUILD_BUDGET seconds (default 1500),
+# everything after it by FTW_E2E_BUDGET (default 600; a run takes about 150); all it
+# made is removed on exit, failure or interrupt (trap).
 # Needs: docker (engine running), docker compose or docker-compose, cargo, python3.
 # Env: FTW_E2E_PHASES (default "compose lan swarm"), FTW_E2E_KEEP_IMAGE=1.
 set -euo pipefail
@@ -22,8 +23,11 @@ cd "$(dirname "$0")/../.."
 repo=$PWD
 
 start=$(date +%s)
-budget=${FTW_E2E_BUDGET:-1200}
-deadline=$((start + budget))
+# The image build (a cold release build takes minutes) has its own bound; the run's
+# budget counts from when the image is ready.
+build_budget=${FTW_E2E_BUILD_BUDGET:-1500}
+budget=${FTW_E2E_BUDGET:-600}
+deadline=$((start + build_budget + budget))
 phases=${FTW_E2E_PHASES:-compose lan swarm}
 run_id="$(date +%H%M%S)-$$"
 project="ftw-e2e-$run_id"          # compose project and swarm stack name
@@ -183,11 +187,13 @@ compare_results() { # DIR_A DIR_B LABEL
 }
 
 # ---------------------------------------------------------------------------------
-log "run $run_id: phases [$phases], budget ${budget}s, ${compose[*]}, work dir $work"
+log "run $run_id: phases [$phases], budget ${build_budget}s build + ${budget}s run, ${compose[*]}, work dir $work"
 export FTW_TOKEN="e2e-$run_id-$RANDOM$RANDOM"
 unset FTW_TLS_CERT FTW_TLS_KEY FTW_TLS_CA FTW_COORDINATOR_URL FTW_HEALTH_URL
 t0=$(date +%s)
-deploy/build-images.sh "$image"
+timeout --kill-after=10 "$build_budget" deploy/build-images.sh "$image" ||
+    fail "deploy/build-images.sh failed or took over ${build_budget}s"
+deadline=$(($(date +%s) + budget))
 log "image built in $(($(date +%s) - t0)) s"
 [ "$(docker image inspect -f '{{.Config.User}}' "$image")" = "10001:10001" ] || fail "image does not run as 10001"
 
@@ -247,7 +253,7 @@ if has_phase compose; then
     farm_s=$(($(date +%s) - t0))
     client result "$jid" --out "$work/compose" >/dev/null
     compare_results "$work/embedded" "$work/compose" "compose (3 workers, one killed, coordinator restarted)"
-    log "compose job took ${farm_s} s (embedded ${embedded_s} s)"
+    log "compose job took ${farm_s} s (embedded ${embedded_s} s); killed worker now $(docker inspect -f '{{.State.Status}} (restarts {{.RestartCount}})' "$victim")"
 fi
 
 if has_phase lan; then
