@@ -160,8 +160,9 @@ pub fn run(args: &DesignArgs) -> anyhow::Result<()> {
     );
     std::fs::create_dir_all(&out)
         .with_context(|| format!("--out: cannot create {}", out.display()))?;
-    // Seeding from self-motion manifolds (DESIGN.md section 4); planar spaces
-    // fall back to uniform samples inside the seeder.
+    // Seeding from self-motion manifolds (DESIGN.md section 4); spaces the
+    // seeder does not support (planar DOR >= 2, spatial pose) get uniform
+    // samples inside the seeder.
     let mut designer = Designer::new(job.space.clone(), job.ga, job.seed)
         .with_context(|| file.clone())?
         .with_seeder(Box::new(ftw_designer::ManifoldSeeder));

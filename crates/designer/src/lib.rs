@@ -35,7 +35,7 @@
 //! Seeding: [`UniformSeeder`] draws chromosomes uniformly from the gene ranges;
 //! [`ManifoldSeeder`] is the self-motion-manifold seeder of DESIGN.md section 4
 //! (limits spanning the widest self-motion manifold of a reachable point), for
-//! spatial positioning robots so far.
+//! spatial positioning robots and planar robots with one degree of redundancy.
 #![deny(missing_docs)]
 
 pub mod chromosome;

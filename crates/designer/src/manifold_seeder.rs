@@ -1,5 +1,5 @@
 //! The self-motion-manifold seeder of DESIGN.md section 4, for spatial
-//! positioning robots.
+//! positioning robots and planar robots with one degree of redundancy.
 //!
 //! A seeded chromosome starts from random feasible kinematics (axes not
 //! nearly parallel: `|alpha_i| >= MIN_TWIST`; links not tiny:
@@ -12,17 +12,23 @@
 //! range sits). The chosen point then satisfies C1 and C2, so seeded designs
 //! have a non-empty failure-tolerant workspace in practice.
 //!
-//! Planar robots are not handled here yet (their pre-image solver does not
-//! expose the manifolds); [`ManifoldSeeder::seed`] falls back to uniform
-//! samples for them and says so in its documentation.
+//! Planar robots (positioning and pose, `DOR = 1`) take the same steps with
+//! the planar pre-image: kinematics with no tiny links (a fixed total length
+//! is restored by the repair), a configuration whose task Jacobian is well
+//! conditioned, and the manifolds traced by [`PlanarPreimage::manifolds`].
+//! Planar arms with `DOR >= 2` (manifolds are surfaces) and spatial pose
+//! tasks get uniform samples.
 
 use crate::chromosome::Chromosome;
 use crate::genes::{GeneRole, GeneSpace};
 use crate::rng::uniform;
 use crate::seeding::Seeder;
 use ftw_kinematics::TaskKind;
+use ftw_workspace::arc::wrap_signed;
 use ftw_workspace::spatial::SpatialSolver;
-use ftw_workspace::{Arc, Robot, TaskPreimage};
+use ftw_workspace::{
+    Arc, ArcSet, PlanarManifold, PlanarPreimage, PlanarSolver, Robot, TaskPreimage,
+};
 use nalgebra::DMatrix;
 use rand_chacha::ChaCha20Rng;
 use std::f64::consts::{PI, TAU};
@@ -43,13 +49,14 @@ pub const ATTEMPTS: usize = 50;
 pub struct ManifoldSeeder;
 
 impl Seeder for ManifoldSeeder {
-    /// For spatial-position spaces, chromosomes whose limits span the widest
-    /// self-motion manifold of a random reachable point; for other task kinds
-    /// (and after [`ATTEMPTS`] failed attempts) uniform samples.
+    /// For spatial-position spaces and planar spaces with one degree of
+    /// redundancy, chromosomes whose limits span the widest self-motion
+    /// manifold of a random reachable point; for other spaces (and after
+    /// [`ATTEMPTS`] failed attempts) uniform samples.
     fn seed(&self, space: &GeneSpace, count: usize, rng: &mut ChaCha20Rng) -> Vec<Chromosome> {
         (0..count)
             .map(|_| {
-                if space.task() == TaskKind::SpatialPosition {
+                if ManifoldSeeder::supports(space) {
                     for _ in 0..ATTEMPTS {
                         if let Some(c) = seed_one(space, rng) {
                             return c;
@@ -59,6 +66,21 @@ impl Seeder for ManifoldSeeder {
                 space.sample_uniform(rng)
             })
             .collect()
+    }
+}
+
+impl ManifoldSeeder {
+    /// True when [`ManifoldSeeder::seed`] seeds `space` from manifolds (and
+    /// does not fall back to uniform samples): spatial positioning, and planar
+    /// tasks with one degree of redundancy.
+    pub fn supports(space: &GeneSpace) -> bool {
+        match space.task() {
+            TaskKind::SpatialPosition => true,
+            TaskKind::PlanarPosition | TaskKind::PlanarPose => {
+                space.joints() == space.task().dimension() + 1
+            }
+            TaskKind::SpatialPose => false,
+        }
     }
 }
 
@@ -97,7 +119,7 @@ fn seed_one(space: &GeneSpace, rng: &mut ChaCha20Rng) -> Option<Chromosome> {
     let n = free.dof();
     let theta: Vec<f64> = (0..n).map(|_| uniform(rng, -PI, PI)).collect();
     let kin = free.kinematics();
-    let jac = kin.task_jacobian(TaskKind::SpatialPosition, &theta);
+    let jac = kin.task_jacobian(space.task(), &theta);
     let svd = DMatrix::from(jac).svd(false, false);
     let sigma_min = svd
         .singular_values
@@ -108,25 +130,32 @@ fn seed_one(space: &GeneSpace, rng: &mut ChaCha20Rng) -> Option<Chromosome> {
         return None;
     }
     let p = kin.forward(&theta).translation.vector;
-    let solver = SpatialSolver::new(&free).ok()?;
-    let pre = solver.at(p.x.hypot(p.y), p.z);
-    let manifolds = pre.manifolds();
-    let widest = manifolds.iter().max_by(|a, b| {
-        let wa: f64 = a.ranges.iter().map(|r| r.measure()).sum();
-        let wb: f64 = b.ranges.iter().map(|r| r.measure()).sum();
-        wa.total_cmp(&wb)
-    })?;
-    if !pre.reachable() {
-        return None;
-    }
-    // Limits from the manifold's ranges (the largest arc of each).
-    let range_of = |j: usize| -> Arc {
-        widest.ranges[j]
+    // The largest arc of each joint's range on a manifold.
+    let largest = |ranges: &[ArcSet], j: usize| -> Arc {
+        ranges[j]
             .arcs()
             .into_iter()
             .max_by(|a, b| a.width().total_cmp(&b.width()))
             .unwrap_or(Arc::point(theta[j]))
     };
+    let limits: Vec<Arc> = if space.task().is_planar() {
+        let m = planar_widest_manifold(&free, &theta)?;
+        let full: Vec<Arc> = (0..n).map(|j| largest(&m.ranges, j)).collect();
+        interior_limits(&full, &m.points)?
+    } else {
+        let solver = SpatialSolver::new(&free).ok()?;
+        let pre = solver.at(p.x.hypot(p.y), p.z);
+        if !pre.reachable() {
+            return None;
+        }
+        let ranges = pre
+            .manifolds()
+            .into_iter()
+            .map(|m| m.ranges)
+            .max_by(|a, b| total_width(a).total_cmp(&total_width(b)))?;
+        (0..n).map(|j| largest(&ranges, j)).collect()
+    };
+    let range_of = |j: usize| limits[j];
     for (g, v) in space.genes().iter().zip(c.genes.iter_mut()) {
         if !g.is_free() {
             continue;
@@ -147,6 +176,61 @@ fn seed_one(space: &GeneSpace, rng: &mut ChaCha20Rng) -> Option<Chromosome> {
     Some(c)
 }
 
+/// The sum of the joints' range widths: what "the manifold with the largest
+/// joint ranges" compares.
+fn total_width(ranges: &[ArcSet]) -> f64 {
+    ranges.iter().map(ArcSet::measure).sum()
+}
+
+/// The widest self-motion manifold of the task point of `theta` (planar arm,
+/// `DOR = 1`), in the ray frame of the point.
+fn planar_widest_manifold(free: &Robot, theta: &[f64]) -> Option<PlanarManifold> {
+    let p = free.kinematics().forward(theta).translation.vector;
+    let heading = p.y.atan2(p.x);
+    // The orientation relative to the ray (ignored by positioning tasks).
+    let phi = wrap_signed(theta.iter().sum::<f64>() - heading);
+    let solver = PlanarSolver::new(free);
+    let pre: PlanarPreimage<'_> = solver.at(p.x.hypot(p.y), phi);
+    if !pre.reachable() {
+        return None;
+    }
+    pre.manifolds()?
+        .into_iter()
+        .max_by(|a, b| total_width(&a.ranges).total_cmp(&total_width(&b.ranges)))
+}
+
+/// Shares of a manifold's joint ranges tried as planar limits, largest first.
+///
+/// Limits equal to the whole ranges (DESIGN.md section 4 as written) put the
+/// chosen point on the boundary of W_F: each range ends where the joint's
+/// projection ends, and for planar arms the conditions that end tightens in
+/// opposite directions often meet at that point only (measured: 29 of 40
+/// seeded 3R designs and 21 of 40 4R pose designs with S_F > 0 at grid 0.04,
+/// none of the others above 1e-4 even at grid 0.005). Limits shrunk about
+/// the range's centre leave C2 with slack; with a manifold configuration
+/// strictly inside every shrunk limit, C1 has slack too, so a neighbourhood
+/// of the point is in W_F.
+pub const PLANAR_SHRINK: [f64; 3] = [0.9, 0.75, 0.5];
+
+/// The first limits of [`PLANAR_SHRINK`] with a configuration of `points`
+/// strictly inside the limits of joints 2..n (joint 1 only needs its width:
+/// a rotation of the point shifts `theta_1`); `None` if no share has one.
+fn interior_limits(full: &[Arc], points: &[Vec<f64>]) -> Option<Vec<Arc>> {
+    PLANAR_SHRINK.iter().find_map(|&share| {
+        let limits: Vec<Arc> = full
+            .iter()
+            .map(|a| {
+                let w = share * a.width();
+                Arc::from_start_width(a.start() + 0.5 * (a.width() - w), w)
+            })
+            .collect();
+        points
+            .iter()
+            .any(|q| (1..q.len()).all(|i| limits[i].margin(q[i]) > 0.0))
+            .then_some(limits)
+    })
+}
+
 /// `[lo, hi]` inside `[-2 pi, 2 pi]` for an arc: `lo` in `[-pi, pi)`, shifted
 /// down a turn when the arc would end past `2 pi`.
 fn limit_pair(a: Arc) -> (f64, f64) {
@@ -163,6 +247,7 @@ fn limit_pair(a: Arc) -> (f64, f64) {
 mod tests {
     use super::*;
     use crate::rng::{stream, Purpose};
+    use crate::seeding::UniformSeeder;
     use ftw_workspace::{estimate, EstimatorSettings};
 
     #[test]
@@ -189,6 +274,58 @@ mod tests {
             positive >= 10,
             "{positive} of 12 seeded designs have S_F > 0"
         );
+    }
+
+    /// Seeded designs of a planar space with S_F > 0 at grid 0.04, out of `count`.
+    fn planar_positive(space: &GeneSpace, count: usize) -> usize {
+        assert!(ManifoldSeeder::supports(space));
+        let mut rng = stream(7, 0, Purpose::Seeding);
+        let seeds = ManifoldSeeder.seed(space, count, &mut rng);
+        let settings = EstimatorSettings::for_task(space.task());
+        seeds
+            .iter()
+            .filter(|c| {
+                let robot = space.decode(&c.genes).unwrap();
+                estimate(&robot, &settings).is_ok_and(|e| e.s_f > 0.0)
+            })
+            .count()
+    }
+
+    #[test]
+    fn seeded_planar_position_designs_have_positive_fitness() {
+        // Case 1 of DESIGN.md section 8: 3R, total length 3.
+        let space = GeneSpace::new(3, TaskKind::PlanarPosition)
+            .unwrap()
+            .with_total_length(3.0)
+            .unwrap();
+        let positive = planar_positive(&space, 40);
+        println!("{positive} of 40 seeded planar 3R designs have S_F > 0 at grid 0.04");
+        // 37 of 40 measured; the others have S_F > 0 only below the cell size.
+        assert!(positive >= 34, "{positive} of 40");
+    }
+
+    #[test]
+    fn seeded_planar_pose_designs_have_positive_fitness() {
+        // Case 4 of DESIGN.md section 8: 4R pose, total length 4.
+        let space = GeneSpace::new(4, TaskKind::PlanarPose)
+            .unwrap()
+            .with_total_length(4.0)
+            .unwrap();
+        let positive = planar_positive(&space, 40);
+        println!("{positive} of 40 seeded planar 4R pose designs have S_F > 0 at grid 0.04");
+        // 33 of 40 measured; the others have S_F > 0 only below the cell size.
+        assert!(positive >= 30, "{positive} of 40");
+    }
+
+    #[test]
+    fn planar_dor2_and_spatial_pose_fall_back_to_uniform() {
+        for (n, task) in [(4, TaskKind::PlanarPosition), (7, TaskKind::SpatialPose)] {
+            let space = GeneSpace::new(n, task).unwrap();
+            assert!(!ManifoldSeeder::supports(&space));
+            let a = ManifoldSeeder.seed(&space, 3, &mut stream(1, 0, Purpose::Seeding));
+            let b = UniformSeeder.seed(&space, 3, &mut stream(1, 0, Purpose::Seeding));
+            assert_eq!(a, b);
+        }
     }
 
     #[test]

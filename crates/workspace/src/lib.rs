@@ -47,6 +47,6 @@ pub use estimator::{
     cost_breakdown, estimate, workspace_map, CostBreakdown, EstimatorError, EstimatorSettings,
     PointResult, WorkspaceEstimate, WorkspaceMap,
 };
-pub use planar::{PlanarPreimage, PlanarSolver};
+pub use planar::{PlanarManifold, PlanarPreimage, PlanarSolver};
 pub use refined::{estimate_refined, RefinedEstimate};
 pub use robot::{Robot, RobotError};

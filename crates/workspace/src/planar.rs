@@ -21,7 +21,7 @@
 //! `DOR >= 2` the further swept joints are sampled and the last one is swept
 //! exactly.
 
-use crate::arc::{Arc, ArcSet};
+use crate::arc::{wrap_signed, Arc, ArcSet};
 use crate::conditions::TaskPreimage;
 use crate::robot::Robot;
 use crate::sweep::{sweep_branch, BranchSample, SweepGrid};
@@ -213,6 +213,37 @@ impl PlanarSolver {
     /// swept joints at `outer` (angles indexed by joint; other entries ignored)
     /// and the exactly swept joint at `s`: feasibility margin and `theta_1`.
     fn branch(&self, x: Complex<f64>, phi: f64, outer: &[f64], s: f64, sign: f64) -> BranchSample {
+        let Some(b) = self.branch_angles(x, phi, outer, s, sign) else {
+            return BranchSample {
+                margin: -1.0,
+                theta1: 0.0,
+                exist: -1.0,
+            };
+        };
+        let mut margin = b.exist.min(self.limits[b.k].margin(b.tk));
+        if let Some(j) = b.j {
+            margin = margin.min(self.limits[j].margin(b.tj));
+        }
+        BranchSample {
+            margin,
+            theta1: b.t1,
+            exist: b.exist,
+        }
+    }
+
+    /// The closed-form solve behind [`PlanarSolver::branch`]: the existence
+    /// margin `1 - |cos|` of the 2R sub-problem and the solved angles (clamped
+    /// to the nearest fold where the sub-problem has no solution). `None`
+    /// where the sub-chain degenerates to a point.
+    #[inline]
+    fn branch_angles(
+        &self,
+        x: Complex<f64>,
+        phi: f64,
+        outer: &[f64],
+        s: f64,
+        sign: f64,
+    ) -> Option<BranchAngles> {
         let l = &self.lengths;
         // Partial sums of the chain with theta_1 and the solved joints at zero,
         // split at the solved joints.
@@ -240,11 +271,6 @@ impl PlanarSolver {
                 a += v;
             }
         }
-        let infeasible = BranchSample {
-            margin: -1.0,
-            theta1: 0.0,
-            exist: -1.0,
-        };
         if self.pose {
             // x = e^{i t1}(a + e^{i tj} b) + e^{i psi} c, psi = t1 + tj + tk = phi - sigma.
             let psi = phi - phi_acc;
@@ -252,7 +278,7 @@ impl PlanarSolver {
             let (aa, bb) = (a.norm(), b.norm());
             let denom = 2.0 * aa * bb;
             if denom <= 1e-300 {
-                return infeasible;
+                return None;
             }
             let cval = (w.norm_sqr() - aa * aa - bb * bb) / denom;
             let exist = 1.0 - cval.abs();
@@ -260,35 +286,121 @@ impl PlanarSolver {
             let h = a + cis(tj) * b;
             let t1 = w.arg() - h.arg();
             let tk = psi - t1 - tj;
-            let (j, k) = (self.solved[0], self.solved[1]);
-            let margin = exist
-                .min(self.limits[j].margin(tj))
-                .min(self.limits[k].margin(tk));
-            BranchSample {
-                margin,
-                theta1: t1,
+            Some(BranchAngles {
                 exist,
-            }
+                t1,
+                j: Some(self.solved[0]),
+                tj,
+                k: self.solved[1],
+                tk,
+            })
         } else {
             // x = e^{i t1}(a + e^{i tk} c).
             let (aa, cc) = (a.norm(), c.norm());
             let denom = 2.0 * aa * cc;
             if denom <= 1e-300 {
-                return infeasible;
+                return None;
             }
             let cval = (x.norm_sqr() - aa * aa - cc * cc) / denom;
             let exist = 1.0 - cval.abs();
             let tk = a.arg() - c.arg() + sign * cval.clamp(-1.0, 1.0).acos();
             let g = a + cis(tk) * c;
             let t1 = x.arg() - g.arg();
-            let margin = exist.min(self.limits[cut_k].margin(tk));
-            BranchSample {
-                margin,
-                theta1: t1,
+            Some(BranchAngles {
                 exist,
-            }
+                t1,
+                j: None,
+                tj: 0.0,
+                k: cut_k,
+                tk,
+            })
         }
     }
+
+    /// The whole configuration on branch `sign` with the swept joints at
+    /// `outer` and `s` (clamped to the fold where the branch does not exist),
+    /// and the existence margin.
+    fn configuration(
+        &self,
+        x: Complex<f64>,
+        phi: f64,
+        outer: &[f64],
+        s: f64,
+        sign: f64,
+    ) -> Option<(f64, Vec<f64>)> {
+        let b = self.branch_angles(x, phi, outer, s, sign)?;
+        let mut theta: Vec<f64> = (0..self.lengths.len())
+            .map(|m| match self.roles[m] {
+                Role::Inner => s,
+                Role::Outer => outer[m],
+                Role::Solved => 0.0,
+            })
+            .collect();
+        theta[0] = b.t1;
+        theta[b.k] = b.tk;
+        if let Some(j) = b.j {
+            theta[j] = b.tj;
+        }
+        Some((b.exist, theta.into_iter().map(wrap_signed).collect()))
+    }
+}
+
+/// The angles of one closed-form solve (joint indices 0-based).
+#[derive(Debug, Clone, Copy)]
+struct BranchAngles {
+    /// `1 - |cos|` of the 2R sub-problem: negative where it has no solution.
+    exist: f64,
+    /// `theta_1`.
+    t1: f64,
+    /// The first solved joint of a pose task.
+    j: Option<usize>,
+    /// Its angle.
+    tj: f64,
+    /// The last solved joint.
+    k: usize,
+    /// Its angle.
+    tk: f64,
+}
+
+/// A self-motion manifold of a planar arm with one degree of redundancy: a
+/// closed curve in joint space, sampled in order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanarManifold {
+    /// Configurations along the curve (radians, in `[-pi, pi)`); the last
+    /// one connects back to the first.
+    pub points: Vec<Vec<f64>>,
+    /// The range of each joint over the curve: the union of the arcs each
+    /// joint sweeps between consecutive points. An inner bound of the true
+    /// range (the curve between two samples may overshoot at an extremum),
+    /// which approaches it as the sampling is refined.
+    pub ranges: Vec<ArcSet>,
+}
+
+/// Samples per full turn of the swept joint when tracing manifolds
+/// ([`PlanarPreimage::manifolds`]).
+pub const MANIFOLD_SAMPLES_PER_TURN: usize = 720;
+
+/// The arc swept by a joint along a short curve piece from `a` to `b` (the
+/// shorter way round).
+fn piece_arc(a: f64, b: f64) -> Arc {
+    let d = wrap_signed(b - a);
+    if d >= 0.0 {
+        Arc::from_start_width(a, d)
+    } else {
+        Arc::from_start_width(b, -d)
+    }
+}
+
+/// The ranges of each joint along a closed sampled curve.
+fn closed_curve_ranges(points: &[Vec<f64>], joints: usize) -> Vec<ArcSet> {
+    (0..joints)
+        .map(|i| {
+            ArcSet::from_arcs((0..points.len()).map(|p| {
+                let q = (p + 1) % points.len();
+                piece_arc(points[p][i], points[q][i])
+            }))
+        })
+        .collect()
 }
 
 /// The pre-image `f^-1(x)` of one planar task point (ray frame), queried lazily.
@@ -310,6 +422,109 @@ impl PlanarPreimage<'_> {
         } else {
             l
         }
+    }
+}
+
+impl PlanarPreimage<'_> {
+    /// The self-motion manifolds of this point (DESIGN.md section 2), for an
+    /// arm with one degree of redundancy; `None` for `DOR >= 2` (their
+    /// manifolds are surfaces, not traced here). Empty when the point is
+    /// unreachable. The limits of the robot play no part.
+    ///
+    /// The swept joint `s` runs over the full circle at
+    /// [`MANIFOLD_SAMPLES_PER_TURN`] samples; the closed-form 2R solve gives
+    /// two branches wherever it has a solution. Where it has one for every
+    /// `s`, each branch is a closed curve of its own; otherwise every interval
+    /// of `s` with a solution gives one curve, the `+` branch out and the `-`
+    /// branch back, joined at the two folds (located by bisection) where the
+    /// branches meet.
+    pub fn manifolds(&self) -> Option<Vec<PlanarManifold>> {
+        let solver = self.solver;
+        if !solver.outer.is_empty() {
+            return None;
+        }
+        let n = solver.lengths.len();
+        let none = vec![0.0; n];
+        let count = MANIFOLD_SAMPLES_PER_TURN;
+        let at = |k: usize| TAU * k as f64 / count as f64 - std::f64::consts::PI;
+        let exist = |s: f64| {
+            solver
+                .branch_angles(self.x, self.phi, &none, s, 1.0)
+                .map_or(-1.0, |b| b.exist)
+        };
+        let config = |s: f64, sign: f64| {
+            solver
+                .configuration(self.x, self.phi, &none, s, sign)
+                .map(|(_, t)| t)
+        };
+        let inside: Vec<bool> = (0..count).map(|k| exist(at(k)) >= 0.0).collect();
+        let curve = |points: Vec<Vec<f64>>| PlanarManifold {
+            ranges: closed_curve_ranges(&points, n),
+            points,
+        };
+        if inside.iter().all(|&b| b) {
+            return Some(
+                [1.0, -1.0]
+                    .iter()
+                    .filter_map(|&sign| {
+                        let pts: Option<Vec<_>> = (0..count).map(|k| config(at(k), sign)).collect();
+                        pts.map(curve)
+                    })
+                    .collect(),
+            );
+        }
+        // The fold between an outside sample and an inside one, by bisection
+        // on the existence margin (the inside end is kept).
+        let fold = |out_s: f64, in_s: f64| {
+            let (mut o, mut i) = (out_s, in_s);
+            for _ in 0..60 {
+                let m = 0.5 * (o + i);
+                if exist(m) >= 0.0 {
+                    i = m;
+                } else {
+                    o = m;
+                }
+            }
+            i
+        };
+        let mut out = Vec::new();
+        // Start after an outside sample so that no run wraps past the start.
+        let first_out = inside
+            .iter()
+            .position(|&b| !b)
+            .expect("some sample outside");
+        let mut k = 0;
+        while k < count {
+            let idx = (first_out + k) % count;
+            if !inside[idx] {
+                k += 1;
+                continue;
+            }
+            let start = k;
+            while k < count && inside[(first_out + k) % count] {
+                k += 1;
+            }
+            // Samples start..k (offsets from first_out) are inside; the
+            // neighbours start - 1 and k are outside. Unwrapped angles keep
+            // the bisection intervals short.
+            let s_of = |off: usize| at(first_out) + TAU * off as f64 / count as f64;
+            let s0 = fold(s_of(start - 1), s_of(start));
+            let s1 = fold(s_of(k), s_of(k - 1));
+            let mut ss = vec![s0];
+            ss.extend((start..k).map(s_of));
+            ss.push(s1);
+            let mut pts: Vec<Vec<f64>> = Vec::with_capacity(2 * ss.len());
+            for &s in &ss {
+                pts.extend(config(s, 1.0));
+            }
+            for &s in ss.iter().rev().skip(1).take(ss.len().saturating_sub(2)) {
+                pts.extend(config(s, -1.0));
+            }
+            if !pts.is_empty() {
+                out.push(curve(pts));
+            }
+        }
+        Some(out)
     }
 }
 
@@ -389,4 +604,94 @@ pub fn planar_orientation_samples(count: usize) -> Vec<f64> {
     (0..count)
         .map(|k| -std::f64::consts::PI + TAU * k as f64 / count as f64)
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ftw_kinematics::{DhRobot, TaskKind};
+    use rand::{Rng, SeedableRng};
+    use std::f64::consts::PI;
+
+    fn free_robot(task: TaskKind, lengths: &[f64]) -> Robot {
+        let n = lengths.len();
+        Robot::new(
+            DhRobot::planar(lengths),
+            task,
+            vec![Arc::FULL; n],
+            Robot::all_joints(n),
+        )
+        .unwrap()
+    }
+
+    /// Random DOR-1 planar arms and reachable points (ray frame): every
+    /// traced configuration reaches the point, and the manifolds' ranges
+    /// together cover the closed-form projection of each joint up to the
+    /// sampling (and never exceed it).
+    fn check_manifolds(task: TaskKind, n: usize, seed: u64) {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let mut traced = 0;
+        for _ in 0..40 {
+            let lengths: Vec<f64> = (0..n).map(|_| rng.gen_range(0.1..1.0)).collect();
+            let robot = free_robot(task, &lengths);
+            let theta: Vec<f64> = (0..n).map(|_| rng.gen_range(-PI..PI)).collect();
+            let p = robot.kinematics().forward(&theta).translation.vector;
+            let (r, heading) = (p.x.hypot(p.y), p.y.atan2(p.x));
+            let phi = wrap_signed(theta.iter().sum::<f64>() - heading);
+            let solver = PlanarSolver::new(&robot);
+            let pre = solver.at(r, phi);
+            let manifolds = pre.manifolds().expect("DOR 1");
+            assert!(!manifolds.is_empty(), "a reached point has a manifold");
+            for m in &manifolds {
+                for q in &m.points {
+                    let x = robot.kinematics().forward(q).translation.vector;
+                    assert!(
+                        (x.x - r).abs() < 1e-9 && x.y.abs() < 1e-9,
+                        "{x:?} vs ({r}, 0)"
+                    );
+                    if task == TaskKind::PlanarPose {
+                        let d = wrap_signed(q.iter().sum::<f64>() - phi);
+                        assert!(d.abs() < 1e-9, "orientation off by {d}");
+                    }
+                }
+            }
+            for i in 0..n {
+                let union = manifolds
+                    .iter()
+                    .fold(ArcSet::empty(), |u, m| u.union(&m.ranges[i]));
+                let exact = pre.projection(i);
+                let gap = exact.measure() - union.measure();
+                assert!(
+                    (-1e-9..0.02).contains(&gap),
+                    "joint {i}: projection {} vs traced {}",
+                    exact.measure(),
+                    union.measure()
+                );
+                traced += 1;
+            }
+        }
+        assert_eq!(traced, 40 * n);
+    }
+
+    #[test]
+    fn planar_position_manifolds_reach_the_point_and_cover_the_projections() {
+        check_manifolds(TaskKind::PlanarPosition, 3, 1);
+    }
+
+    #[test]
+    fn planar_pose_manifolds_reach_the_point_and_cover_the_projections() {
+        check_manifolds(TaskKind::PlanarPose, 4, 2);
+    }
+
+    #[test]
+    fn equal_links_near_full_reach_have_one_manifold_and_dor2_has_none() {
+        // L = [1, 1, 1] at r = 2.9: the elbow-up and elbow-down branches meet
+        // at two folds, so the pre-image is one closed curve.
+        let robot = free_robot(TaskKind::PlanarPosition, &[1.0, 1.0, 1.0]);
+        let solver = PlanarSolver::new(&robot);
+        assert_eq!(solver.at(2.9, 0.0).manifolds().unwrap().len(), 1);
+        assert!(solver.at(3.1, 0.0).manifolds().unwrap().is_empty());
+        let four = free_robot(TaskKind::PlanarPosition, &[1.0; 4]);
+        assert!(PlanarSolver::new(&four).at(1.0, 0.0).manifolds().is_none());
+    }
 }
