@@ -14,6 +14,9 @@
 //! - `ftw design JOB.toml --out DIR [--threads N]` runs the GA designer and
 //!   writes `DIR/result.json` (deterministic), `DIR/best.toml`,
 //!   `DIR/convergence.svg` and `DIR/run.json` (timings).
+//! - `ftw seed-study JOB.toml [--samples 1000] --out DIR [--generations N]`
+//!   compares random and manifold-seeded initial populations and writes
+//!   `DIR/histogram.svg`, `DIR/convergence.svg` and `DIR/summary.json`.
 //! - Exit status 0 on success, 2 on any error, with exactly one line
 //!   `error: ...` on stderr. Logs go to stderr, filtered by `RUST_LOG`
 //!   (default `warn`).
@@ -22,6 +25,7 @@ mod convergence;
 mod design;
 mod evaluate;
 mod plot;
+mod seed_study;
 
 use clap::{Args, Parser, Subcommand};
 use std::io::{IsTerminal, Write};
@@ -48,6 +52,10 @@ enum Command {
     /// Run the genetic-algorithm designer on a job file; writes DIR/result.json,
     /// DIR/best.toml, DIR/convergence.svg and DIR/run.json.
     Design(design::DesignArgs),
+    /// Compare the initial fitness of random and manifold-seeded chromosomes
+    /// and a GA run from each; writes DIR/histogram.svg, DIR/convergence.svg
+    /// and DIR/summary.json.
+    SeedStudy(seed_study::SeedStudyArgs),
 }
 
 /// Options shared by the commands that run the estimator.
@@ -72,6 +80,7 @@ fn main() -> ExitCode {
         Command::Evaluate(args) => evaluate::run(&args),
         Command::Convergence(args) => convergence::run(&args),
         Command::Design(args) => design::run(&args),
+        Command::SeedStudy(args) => seed_study::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
