@@ -64,14 +64,17 @@ fn quick_job_result_is_byte_identical_across_runs_and_threads() {
     let a = scratch("t1");
     let b = scratch("t2");
     let c = scratch("t2-again");
+    let d = scratch("t4");
     design(&a, Some("1"));
     design(&b, Some("2"));
     design(&c, Some("2"));
+    design(&d, Some("4"));
     let base = shared_run();
     for name in ["result.json", "best.toml", "convergence.svg"] {
         let x = read(&a, name);
         assert_eq!(x, read(&b, name), "{name}: --threads 1 vs 2");
         assert_eq!(x, read(&c, name), "{name}: two runs");
+        assert_eq!(x, read(&d, name), "{name}: --threads 1 vs 4");
         assert_eq!(x, read(base, name), "{name}: default threads");
     }
     let run: serde_json::Value = serde_json::from_slice(&read(&a, "run.json")).unwrap();
@@ -204,6 +207,94 @@ fn resume_after_an_interruption_gives_the_uninterrupted_result() {
             read(&run_dir, name),
             read(full, name),
             "{name} differs after resume"
+        );
+    }
+}
+
+/// A job long enough to be killed in the middle (a few seconds) and short
+/// enough for CI: the quick job on a finer grid with more generations.
+fn killable_job() -> String {
+    std::fs::read_to_string(quick_job())
+        .unwrap()
+        .replace(
+            "max_generations = 10",
+            "max_generations = 40\nstall_generations = 40",
+        )
+        .replace("grid = 0.1", "grid = 0.02")
+}
+
+/// The generation saved in `dir/state.json`, if any.
+fn saved_generation(dir: &Path) -> Option<u64> {
+    let text = std::fs::read(dir.join("state.json")).ok()?;
+    let state: serde_json::Value = serde_json::from_slice(&text).ok()?;
+    state["generation"].as_u64()
+}
+
+#[test]
+fn resume_after_sigkill_gives_the_uninterrupted_result_byte_for_byte() {
+    use std::time::{Duration, Instant};
+    let dir = scratch("kill");
+    let job = dir.join("job.toml");
+    let text = killable_job();
+    assert!(text.contains("max_generations = 40") && text.contains("grid = 0.02"));
+    std::fs::write(&job, text).unwrap();
+    let job_arg = job.display().to_string();
+
+    let full = dir.join("full");
+    let full_arg = full.display().to_string();
+    let o = ftw(&["design", &job_arg, "--out", &full_arg]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let generations = serde_json::from_slice::<serde_json::Value>(&read(&full, "result.json"))
+        .unwrap()["generations"]
+        .as_u64()
+        .unwrap();
+    assert!(
+        generations >= 10,
+        "the job must run long enough to be killed: {generations}"
+    );
+
+    let killed = dir.join("killed");
+    let killed_arg = killed.display().to_string();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_ftw"))
+        .args(["design", &job_arg, "--out", &killed_arg])
+        .env_remove("RUST_LOG")
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("start ftw design");
+    // Kill (SIGKILL: no chance to clean up) once a few generations are saved.
+    let deadline = Instant::now() + Duration::from_secs(120);
+    let at_kill = loop {
+        if let Some(g) = saved_generation(&killed).filter(|&g| g >= 3) {
+            break g;
+        }
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "ftw design finished before it could be killed"
+        );
+        assert!(
+            Instant::now() < deadline,
+            "no generation saved within 120 s"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    child.kill().expect("SIGKILL");
+    let status = child.wait().unwrap();
+    assert!(!status.success(), "killed, not finished: {status:?}");
+    assert!(
+        !killed.join("result.json").exists(),
+        "killed at generation {at_kill} of {generations}, before the end"
+    );
+    let saved = saved_generation(&killed).expect("state.json survives the kill");
+    assert!(saved >= at_kill && saved + 1 < generations, "saved {saved}");
+
+    let o = ftw(&["design", "--resume", &killed_arg]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for name in ["result.json", "best.toml", "convergence.svg"] {
+        assert_eq!(
+            read(&killed, name),
+            read(&full, name),
+            "{name} differs after kill at generation {saved} and resume"
         );
     }
 }
