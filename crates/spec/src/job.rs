@@ -584,6 +584,46 @@ mod tests {
     }
 
     #[test]
+    fn total_length_is_fixed_for_planar_jobs_and_checked() {
+        let e = |t: &str| job(t).unwrap_err().to_string();
+        let case1 = "task = \"planar-position\"\nseed = 1\njoints = 3\ntotal_length = 3.0\n";
+        let j = job(case1).unwrap();
+        assert_eq!(j.space.total_length(), Some(3.0));
+        for g in j.space.genes().iter().filter(|g| g.name.ends_with(".l")) {
+            assert_eq!((g.lo, g.hi, g.fixed), (0.0, 3.0, None), "{}", g.name);
+        }
+        // Every decoded design meets the total.
+        let genes: Vec<f64> = j
+            .space
+            .genes()
+            .iter()
+            .map(|g| 0.5 * (g.lo + g.hi))
+            .collect();
+        let robot = j.space.decode(&genes).unwrap();
+        let total: f64 = robot.kinematics().lengths().iter().sum();
+        assert!((total - 3.0).abs() < 1e-12, "{total}");
+        assert_eq!(
+            e(&case1
+                .replace("planar-position", "spatial-position")
+                .replace("joints = 3", "joints = 4")),
+            "total_length: only planar arms can fix the total length (task is spatial-position)"
+        );
+        assert!(e(&case1.replace("3.0", "0"))
+            .starts_with("total_length: must be a finite number in (0, "));
+        assert!(e(&case1.replace("3.0", "1e9")).starts_with("total_length: must be"));
+        assert!(e(&case1.replace("3.0", "nan")).starts_with("total_length: must be"));
+        // Fixed lengths that already exceed the total: the error names the
+        // length that broke it and the total.
+        let fixed = "task = \"planar-position\"\nseed = 1\ntotal_length = 1.5\n\
+            [[joint]]\nl = 1.0\n[[joint]]\nl = 1.0\n[[joint]]\nl = [0.1, 1.0]\n";
+        assert!(
+            e(fixed).starts_with("joint[2].l: total_length: 1.5 must be positive and in [2, "),
+            "{}",
+            e(fixed)
+        );
+    }
+
+    #[test]
     fn errors_name_the_field() {
         let e = |t: &str| job(t).unwrap_err().to_string();
         assert_eq!(
