@@ -21,7 +21,7 @@ use serde::Serialize;
 use std::io::IsTerminal;
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::time::Instant;
 
 /// Arguments of `ftw design`.
@@ -43,10 +43,13 @@ pub struct DesignArgs {
     threads: Option<u16>,
 }
 
-/// An evaluator that counts the chromosomes it evaluates.
+/// An evaluator that counts the chromosomes it evaluates and the wall time
+/// spent inside the estimator (for run.json: the rest of a run is the GA's
+/// own cost).
 struct Counting<'a> {
     inner: &'a RayonEvaluator,
     count: AtomicUsize,
+    nanos: AtomicU64,
 }
 
 impl Evaluator for Counting<'_> {
@@ -55,7 +58,10 @@ impl Evaluator for Counting<'_> {
     }
 
     fn evaluate(&self, batch: &[Chromosome]) -> Vec<Evaluation> {
+        let t = Instant::now();
         let out = self.inner.evaluate(batch);
+        let nanos = u64::try_from(t.elapsed().as_nanos()).unwrap_or(u64::MAX);
+        self.nanos.fetch_add(nanos, Ordering::Relaxed);
         self.count.fetch_add(batch.len(), Ordering::Relaxed);
         out
     }
@@ -98,9 +104,15 @@ struct RunFile {
     ftw_version: &'static str,
     job: String,
     threads: usize,
+    /// Wall time of the GA and the refinement (writing the outputs excluded).
     seconds: f64,
     evaluations: usize,
     evaluations_per_second: f64,
+    /// Wall time inside the estimator's batches (the parallel evaluation).
+    estimator_seconds: f64,
+    /// `1 - estimator_seconds / seconds`: selection, crossover, mutation,
+    /// repair, the cache, saving state.json and the progress display.
+    outside_estimator_share: f64,
 }
 
 /// The job's copy in the output directory (the original extension kept).
@@ -193,6 +205,7 @@ pub fn run(args: &DesignArgs) -> anyhow::Result<()> {
     let evaluator = Counting {
         inner: &rayon_eval,
         count: AtomicUsize::new(0),
+        nanos: AtomicU64::new(0),
     };
     let generations = job.ga.max_generations as u64;
     let bar = progress_bar(generations);
@@ -241,6 +254,7 @@ pub fn run(args: &DesignArgs) -> anyhow::Result<()> {
     bar.finish_and_clear();
     let seconds = start.elapsed().as_secs_f64();
     let evaluations = evaluator.count.load(Ordering::Relaxed);
+    let estimator_seconds = evaluator.nanos.load(Ordering::Relaxed) as f64 * 1e-9;
     tracing::info!(
         seconds,
         evaluations,
@@ -256,6 +270,8 @@ pub fn run(args: &DesignArgs) -> anyhow::Result<()> {
         seconds,
         evaluations,
         evaluations_per_second: evaluations as f64 / seconds.max(1e-9),
+        estimator_seconds,
+        outside_estimator_share: 1.0 - estimator_seconds / seconds.max(1e-9),
     };
     write(
         &out.join("run.json"),

@@ -79,7 +79,11 @@ fn quick_job_result_is_byte_identical_across_runs_and_threads() {
     }
     let run: serde_json::Value = serde_json::from_slice(&read(&a, "run.json")).unwrap();
     assert_eq!(run["threads"], 1);
-    assert!(run["seconds"].as_f64().unwrap() >= 0.0);
+    let seconds = run["seconds"].as_f64().unwrap();
+    let inside = run["estimator_seconds"].as_f64().unwrap();
+    assert!(inside > 0.0 && inside <= seconds, "{run}");
+    let share = run["outside_estimator_share"].as_f64().unwrap();
+    assert!((share - (1.0 - inside / seconds)).abs() < 1e-12, "{run}");
 }
 
 #[test]
