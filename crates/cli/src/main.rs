@@ -20,6 +20,9 @@
 //!   DIR` (the files of `ftw design`), `ftw cancel ID`, `ftw jobs`; the farm
 //!   reads FTW_COORDINATOR, FTW_TOKEN, FTW_TLS_CERT/FTW_TLS_KEY (coordinator)
 //!   and FTW_TLS_CA (clients, workers).
+//! - `ftw seed-study JOB.toml [--samples 1000] --out DIR [--generations N]`
+//!   compares random and manifold-seeded initial populations and writes
+//!   `DIR/histogram.svg`, `DIR/convergence.svg` and `DIR/summary.json`.
 //! - Exit status 0 on success, 2 on any error, with exactly one line
 //!   `error: ...` on stderr. Logs go to stderr, filtered by `RUST_LOG`
 //!   (default `warn`).
@@ -29,6 +32,7 @@ mod design;
 mod evaluate;
 mod farm;
 mod plot;
+mod seed_study;
 
 use clap::{Args, Parser, Subcommand};
 use std::io::{IsTerminal, Write};
@@ -72,6 +76,10 @@ enum Command {
     Cancel(farm::JobIdArgs),
     /// List the coordinator's jobs, newest first.
     Jobs(farm::JobsArgs),
+    /// Compare the initial fitness of random and manifold-seeded chromosomes
+    /// and a GA run from each; writes DIR/histogram.svg, DIR/convergence.svg
+    /// and DIR/summary.json.
+    SeedStudy(seed_study::SeedStudyArgs),
 }
 
 /// Options shared by the commands that run the estimator.
@@ -107,6 +115,7 @@ fn main() -> ExitCode {
         Command::Result(args) => farm::result(&args),
         Command::Cancel(args) => farm::cancel(&args),
         Command::Jobs(args) => farm::jobs(&args),
+        Command::SeedStudy(args) => seed_study::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
