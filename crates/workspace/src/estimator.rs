@@ -3,12 +3,14 @@
 use crate::arc::ArcSet;
 use crate::conditions::{beta_set, TaskPreimage};
 use crate::planar::{planar_orientation_samples, PlanarSolver};
+use crate::pose::{orientation_samples, PoseSolver};
 use crate::robot::Robot;
 use crate::spatial::SpatialSolver;
 use ftw_kinematics::TaskKind;
+use nalgebra::UnitQuaternion;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use std::f64::consts::TAU;
+use std::f64::consts::{PI, TAU};
 use thiserror::Error;
 
 /// The user's estimator settings.
@@ -67,7 +69,7 @@ pub enum EstimatorError {
     #[error("{0}")]
     Kinematics(String),
     /// A task kind this estimator does not handle yet.
-    #[error("task: {0} is not supported by this estimator yet (supported: planar-position, planar-pose, spatial-position)")]
+    #[error("task: {0} is not supported by this estimator yet (supported: planar-position, planar-pose, spatial-position, spatial-pose)")]
     Unsupported(TaskKind),
 }
 
@@ -158,6 +160,7 @@ fn cells_along_reach(rho: f64) -> usize {
 enum Solver {
     Planar(PlanarSolver),
     Spatial(SpatialSolver),
+    Pose(Box<PoseSolver>),
 }
 
 impl Solver {
@@ -169,7 +172,9 @@ impl Solver {
             TaskKind::SpatialPosition => SpatialSolver::new(robot)
                 .map(Solver::Spatial)
                 .map_err(|e| EstimatorError::Kinematics(e.to_string())),
-            other => Err(EstimatorError::Unsupported(other)),
+            TaskKind::SpatialPose => PoseSolver::new(robot)
+                .map(|s| Solver::Pose(Box::new(s)))
+                .map_err(|e| EstimatorError::Kinematics(e.to_string())),
         }
     }
 }
@@ -213,6 +218,8 @@ struct GridPoint {
     r: f64,
     z: f64,
     phi: f64,
+    /// Orientation relative to the half-plane frame (spatial pose).
+    rotation: UnitQuaternion<f64>,
     weight: f64,
 }
 
@@ -250,6 +257,7 @@ impl GridPoints {
                         r,
                         z: 0.0,
                         phi,
+                        rotation: UnitQuaternion::identity(),
                         weight: r * g * w_phi,
                     });
                 }
@@ -261,25 +269,38 @@ impl GridPoints {
                 cell_side: g,
             };
         }
-        // Half-plane cells r in [0, R], z in [-R, R]; element r g^2 |B|.
+        // Half-plane cells r in [0, R], z in [-R, R]; element r g^2 |B|
+        // (position) or r g^2 |B_k| pi^2 / N_o (pose, SO(3) has volume pi^2).
         let n_z = 2 * n_r;
         let reach = robot.reach();
+        let pose = robot.task().has_orientation();
+        let n_o = if pose { settings.orientations } else { 1 };
+        let w_o = if pose { PI * PI / n_o as f64 } else { 1.0 };
         for i in 0..n_r {
             let r = (i as f64 + 0.5) * g;
             for j in 0..n_z {
-                points.push(GridPoint {
-                    cell: i * n_z + j,
-                    r,
-                    z: -reach + (j as f64 + 0.5) * g,
-                    phi: 0.0,
-                    weight: r * g * g,
-                });
+                let cell = i * n_z + j;
+                let rotations = if pose {
+                    orientation_samples(settings.orientation_seed, cell, n_o)
+                } else {
+                    vec![UnitQuaternion::identity()]
+                };
+                for rotation in rotations {
+                    points.push(GridPoint {
+                        cell,
+                        r,
+                        z: -reach + (j as f64 + 0.5) * g,
+                        phi: 0.0,
+                        rotation,
+                        weight: r * g * g * w_o,
+                    });
+                }
             }
         }
         GridPoints {
             points,
             cells: n_r * n_z,
-            orientations: 1,
+            orientations: n_o,
             cell_side: g,
         }
     }
@@ -318,6 +339,7 @@ fn evaluate(
             let (reachable, beta) = match &solver {
                 Solver::Planar(s) => classify(&s.at(p.r, p.phi), robot),
                 Solver::Spatial(s) => classify(&s.at(p.r, p.z), robot),
+                Solver::Pose(s) => classify(&s.at(p.r, p.z, &p.rotation), robot),
             };
             PointResult {
                 cell: p.cell,
@@ -380,16 +402,17 @@ pub struct CostBreakdown {
     pub seconds_conditions: f64,
 }
 
-/// The cost breakdown of one evaluation of a spatial-position robot, on the
-/// calling thread.
+/// The cost breakdown of one evaluation of a spatial robot (position or
+/// pose), on the calling thread.
 pub fn cost_breakdown(
     robot: &Robot,
     settings: &EstimatorSettings,
 ) -> Result<CostBreakdown, EstimatorError> {
     settings.validate()?;
-    let Solver::Spatial(solver) = Solver::new(robot)? else {
+    let solver = Solver::new(robot)?;
+    if matches!(solver, Solver::Planar(_)) {
         return Err(EstimatorError::Unsupported(robot.task()));
-    };
+    }
     let grid = GridPoints::new(robot, settings);
     let mut c = CostBreakdown {
         task_points: grid.points.len(),
@@ -397,22 +420,42 @@ pub fn cost_breakdown(
     };
     let reach2 = robot.reach() * robot.reach();
     for p in &grid.points {
-        let start = std::time::Instant::now();
-        let pre = solver.at(p.r, p.z);
-        let reachable = pre.reachable();
-        let mid = std::time::Instant::now();
-        c.seconds_preimages += (mid - start).as_secs_f64();
-        if reachable && !beta_set(&pre, robot.limits(), robot.failure_prone()).is_empty() {
-            c.tolerant += 1;
-        }
-        c.seconds_conditions += mid.elapsed().as_secs_f64();
-        let cost = pre.cost();
-        c.within_reach += usize::from(p.r * p.r + p.z * p.z <= reach2);
-        c.reachable += usize::from(reachable);
+        let within = p.r * p.r + p.z * p.z <= reach2;
+        let cost = match &solver {
+            Solver::Spatial(s) => time_point(&s.at(p.r, p.z), robot, within, &mut c, |q| q.cost()),
+            Solver::Pose(s) => {
+                time_point(&s.at(p.r, p.z, &p.rotation), robot, within, &mut c, |q| {
+                    q.cost()
+                })
+            }
+            Solver::Planar(_) => unreachable!("rejected above"),
+        };
         c.manifolds += cost.manifolds;
         c.rows_solved += cost.rows;
         c.extra_rows += cost.extra_rows;
         c.vertices += cost.vertices;
     }
     Ok(c)
+}
+
+/// Times the pre-image (reachability) and the conditions of one point into
+/// `c` and returns its cost counts.
+fn time_point<P: TaskPreimage>(
+    pre: &P,
+    robot: &Robot,
+    within_reach: bool,
+    c: &mut CostBreakdown,
+    cost: impl Fn(&P) -> crate::spatial::PointCost,
+) -> crate::spatial::PointCost {
+    let start = std::time::Instant::now();
+    let reachable = pre.reachable();
+    let mid = std::time::Instant::now();
+    c.seconds_preimages += (mid - start).as_secs_f64();
+    if reachable && !beta_set(pre, robot.limits(), robot.failure_prone()).is_empty() {
+        c.tolerant += 1;
+    }
+    c.seconds_conditions += mid.elapsed().as_secs_f64();
+    c.within_reach += usize::from(within_reach);
+    c.reachable += usize::from(reachable);
+    cost(pre)
 }

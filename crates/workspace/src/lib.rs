@@ -35,6 +35,7 @@ pub mod arc;
 pub mod conditions;
 pub mod estimator;
 pub mod planar;
+pub mod pose;
 pub mod refined;
 pub mod robot;
 pub mod spatial;
@@ -48,5 +49,6 @@ pub use estimator::{
     PointResult, WorkspaceEstimate, WorkspaceMap,
 };
 pub use planar::{PlanarPreimage, PlanarSolver};
+pub use pose::{PoseError, PosePreimage, PoseSolver};
 pub use refined::{estimate_refined, RefinedEstimate};
 pub use robot::{Robot, RobotError};

@@ -941,6 +941,15 @@ impl<'a> SpatialPreimage<'a> {
         out
     }
 
+    /// The pre-image graph as plain data: vertex configurations, curve pieces
+    /// between them and the component (self-motion manifold) of each vertex,
+    /// with the number of components. For solvers that build on this one
+    /// (the spatial-pose wrist decomposition, [`crate::pose`]).
+    pub(crate) fn graph_parts(&self) -> (&[Joints], &[(usize, usize)], &[usize], usize) {
+        let g = self.graph();
+        (&g.vertices, &g.edges, &g.component, g.components)
+    }
+
     /// Cost of this point so far: precomputed rows solved, rows built on the
     /// fly (bisections and refinements), vertices and manifolds of the graph.
     pub fn cost(&self) -> PointCost {

@@ -1,0 +1,577 @@
+//! Pre-images of spatial-pose (6D) task points for arms with a spherical wrist.
+//!
+//! # The route, and the class of arms it covers
+//!
+//! The last three joints `w = n-2, n-1, n` (1-based) form an **orthogonal
+//! spherical wrist** when `l_w = l_{w+1} = d_{w+1} = 0` and
+//! `alpha_w, alpha_{w+1} = +-90 deg`: their axes then meet in one point, the
+//! wrist centre `c = o_{w-1} + d_w z_{w-1}`. For such an arm the 6D problem
+//! splits exactly (the classical Pieper decomposition):
+//!
+//! - **position**: the tool offset of the last row is fixed in frame `n`, so
+//!   `c = p - R (l_n, d_n sin alpha_n, d_n cos alpha_n)` is known from the pose
+//!   `(R, p)`; `c` is reached by the `n - 3` joints ahead of the wrist, a
+//!   spatial positioning arm of `DOR = n - 6` whose last row carries the wrist
+//!   offset: in frame `w-2` the centre is `Rz(theta_{w-1}) (l, -sin(alpha) d_w,
+//!   d + cos(alpha) d_w)` (row `w-1`'s `alpha, l, d`), a standard DH row with
+//!   `l' = hypot(l, sin(alpha) d_w)`, `d' = d + cos(alpha) d_w` and the angle
+//!   offset `psi = atan2(-sin(alpha) d_w, l)`. Its pre-image, every self-motion
+//!   manifold, comes from [`SpatialSolver`];
+//! - **orientation**: with `R_{w-1}` the orientation of frame `w-1` on that
+//!   pre-image, `Q = R_{w-1}^T R Rx(-alpha_n) = Rz(t_w) Rx(alpha_w) Rz(t_{w+1})
+//!   Rx(alpha_{w+1}) Rz(t_n)` has exactly two solutions for every `Q`
+//!   ([`wrist_angles`]), one with `sin t_{w+1} > 0` and one with `< 0`.
+//!
+//! So every self-motion manifold of the positioning arm carries two manifolds
+//! of the full arm, one per wrist branch, and the branches meet only where
+//! `z_{w-1}` is parallel to `z_{w+1}` (`sin t_{w+1} = 0`), a codimension-2
+//! condition a generic pose's curves do not meet. The projections onto the
+//! positioning joints are those of the positioning arm (refined extremes, see
+//! [`crate::spatial`]); the wrist joints' projections and the base angles of
+//! condition C1 are read off the graph's curve pieces (inner bounds, linear in
+//! the joint angles between exact vertices).
+//!
+//! Other arms (general 6R sub-chains, offset wrists) are rejected with
+//! [`PoseError::NotSphericalWrist`], never estimated approximately.
+//!
+//! # Orientation samples
+//!
+//! [`orientation_samples`] draws `N_o` rotations uniform on SO(3) (uniform unit
+//! quaternions, Shoemake's method) from a ChaCha8 stream keyed by the
+//! orientation seed and the cell index: independent across cells, and the same
+//! for every robot evaluated with the same settings.
+
+use crate::arc::{Arc, ArcSet};
+use crate::conditions::TaskPreimage;
+use crate::robot::Robot;
+use crate::spatial::{Joints, PointCost, SpatialError, SpatialPreimage, SpatialSolver, MAX_JOINTS};
+use ftw_kinematics::{DhJoint, DhRobot, TaskKind};
+use nalgebra::{Matrix3, Quaternion, Rotation3, UnitQuaternion, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::cell::OnceCell;
+use std::f64::consts::{PI, TAU};
+use thiserror::Error;
+
+/// Fewest joints of a spatial-pose arm (`m = 6`, `DOR >= 1`).
+pub const MIN_JOINTS: usize = 7;
+/// Most joints: three wrist joints after the positioning solver's maximum.
+pub const MAX_POSE_JOINTS: usize = MAX_JOINTS + 3;
+/// Tolerance (metres, radians) of the spherical-wrist conditions.
+pub const WRIST_TOL: f64 = 1e-9;
+
+/// Why a spatial-pose arm cannot be handled.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum PoseError {
+    /// Fewer than [`MIN_JOINTS`] or more than [`MAX_POSE_JOINTS`] joints.
+    #[error("joint: the spatial-pose estimator handles {MIN_JOINTS} to {MAX_POSE_JOINTS} joints, got {0}")]
+    JointCount(usize),
+    /// The last three joints do not form an orthogonal spherical wrist.
+    #[error("joint[{joint}].{field}: the spatial-pose estimator handles arms whose last three joints form an orthogonal spherical wrist (l_{w} = l_{w1} = d_{w1} = 0, alpha_{w} = alpha_{w1} = +-90 deg), so that the 6D pre-image splits exactly into a positioning problem and a two-solution wrist; got {field} = {value}")]
+    NotSphericalWrist {
+        /// 1-based joint number of the offending row.
+        joint: usize,
+        /// `l`, `d` or `alpha` (degrees).
+        field: &'static str,
+        /// The value (metres or degrees).
+        value: f64,
+        /// 1-based number of the first wrist joint.
+        w: usize,
+        /// `w + 1`.
+        w1: usize,
+    },
+    /// The positioning arm ahead of the wrist is degenerate.
+    #[error("{0} (in the positioning arm ahead of the spherical wrist)")]
+    Position(SpatialError),
+}
+
+/// `N_o` rotations uniform on SO(3) for one cell: unit quaternions
+/// `q = (sqrt(1-u1) sin 2pi u2, sqrt(1-u1) cos 2pi u2, sqrt(u1) sin 2pi u3,
+/// sqrt(u1) cos 2pi u3)` with `u1, u2, u3` uniform in `[0, 1)` (Shoemake), from
+/// the ChaCha8 stream `cell` of the generator seeded by `seed`.
+pub fn orientation_samples(seed: u64, cell: usize, count: usize) -> Vec<UnitQuaternion<f64>> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(cell as u64);
+    (0..count)
+        .map(|_| {
+            let (u1, u2, u3): (f64, f64, f64) = (rng.gen(), rng.gen(), rng.gen());
+            let (a, b) = ((1.0 - u1).sqrt(), u1.sqrt());
+            let (s2, c2) = (TAU * u2).sin_cos();
+            let (s3, c3) = (TAU * u3).sin_cos();
+            UnitQuaternion::new_unchecked(Quaternion::new(b * c3, a * s2, a * c2, b * s3))
+        })
+        .collect()
+}
+
+/// One solution of the orthogonal spherical wrist
+/// `Q = Rz(t5) Rx(alpha5) Rz(t6) Rx(alpha6) Rz(t7)` with `sin alpha5 = s5`,
+/// `sin alpha6 = s6` (each `+-1`), on the branch `sigma = sign(sin t6)`:
+/// the third column of `Q` is `(cos t5 s6 sin t6, sin t5 s6 sin t6,
+/// -s5 s6 cos t6)` and its third row `(s5 sin t6 cos t7, -s5 sin t6 sin t7, .)`,
+/// so `cos t6 = -s5 s6 Q_22`, `t6 = sigma acos(.)`,
+/// `t5 = atan2(sigma s6 Q_12, sigma s6 Q_02)`, `t7 = atan2(-sigma s5 Q_21,
+/// sigma s5 Q_20)`.
+pub fn wrist_angles(q: &Matrix3<f64>, s5: f64, s6: f64, sigma: f64) -> [f64; 3] {
+    let c6 = (-s5 * s6 * q[(2, 2)]).clamp(-1.0, 1.0);
+    let t6 = sigma * c6.acos();
+    let k5 = sigma * s6;
+    let t5 = (k5 * q[(1, 2)]).atan2(k5 * q[(0, 2)]);
+    let k7 = sigma * s5;
+    let t7 = (-k7 * q[(2, 1)]).atan2(k7 * q[(2, 0)]);
+    [t5, t6, t7]
+}
+
+/// The cell-independent solver of a spatial-pose arm with an orthogonal
+/// spherical wrist.
+#[derive(Debug, Clone)]
+pub struct PoseSolver {
+    position: SpatialSolver,
+    rows: Vec<DhJoint>,
+    /// Artificial limits of the full arm.
+    limits: Vec<Arc>,
+    /// Index (0-based) of the first wrist joint, `n - 3`.
+    w: usize,
+    /// Angle offset of the last positioning joint: `theta' = theta + psi`.
+    psi: f64,
+    /// Tool offset in frame `n`: `c = p - R tool`.
+    tool: Vector3<f64>,
+    /// `Rx(-alpha_n)`.
+    rx_last_inv: Matrix3<f64>,
+    /// Signs of `sin alpha_w` and `sin alpha_{w+1}`.
+    s5: f64,
+    s6: f64,
+}
+
+/// `Rz(theta) Rx(alpha)`, the rotation of one DH row.
+fn row_rotation(theta: f64, alpha: f64) -> Matrix3<f64> {
+    let (st, ct) = theta.sin_cos();
+    let (sa, ca) = alpha.sin_cos();
+    Matrix3::new(ct, -st * ca, st * sa, st, ct * ca, -ct * sa, 0.0, sa, ca)
+}
+
+impl PoseSolver {
+    /// The solver for a spatial-pose robot, or why its kinematics are outside
+    /// the class this estimator handles (module notes).
+    pub fn new(robot: &Robot) -> Result<PoseSolver, PoseError> {
+        let n = robot.dof();
+        if !(MIN_JOINTS..=MAX_POSE_JOINTS).contains(&n) {
+            return Err(PoseError::JointCount(n));
+        }
+        let rows = robot.kinematics().joints().to_vec();
+        let w = n - 3;
+        let bad = |joint: usize, field: &'static str, value: f64| PoseError::NotSphericalWrist {
+            joint: joint + 1,
+            field,
+            value,
+            w: w + 1,
+            w1: w + 2,
+        };
+        for (joint, field, value) in [
+            (w, "l", rows[w].l),
+            (w + 1, "l", rows[w + 1].l),
+            (w + 1, "d", rows[w + 1].d),
+        ] {
+            if value.abs() > WRIST_TOL {
+                return Err(bad(joint, field, value));
+            }
+        }
+        for joint in [w, w + 1] {
+            if (rows[joint].alpha.sin().abs() - 1.0).abs() > WRIST_TOL {
+                return Err(bad(joint, "alpha", rows[joint].alpha.to_degrees()));
+            }
+        }
+        // The positioning arm: rows 0..w, the last carrying the wrist offset d_w.
+        let last = rows[w - 1];
+        let dw = rows[w].d;
+        let (sa, ca) = last.alpha.sin_cos();
+        let psi = (-sa * dw).atan2(last.l);
+        let mut pos_rows: Vec<DhJoint> = rows[..w].to_vec();
+        pos_rows[w - 1] = DhJoint {
+            alpha: last.alpha,
+            l: last.l.hypot(sa * dw),
+            d: last.d + ca * dw,
+        };
+        let mut limits: Vec<Arc> = robot.limits()[..w].to_vec();
+        let a = limits[w - 1];
+        if !a.is_full() {
+            limits[w - 1] = Arc::from_start_width(a.start() + psi, a.width());
+        }
+        let pos_robot = Robot::new(
+            DhRobot::new(pos_rows),
+            TaskKind::SpatialPosition,
+            limits,
+            Robot::all_joints(w),
+        )
+        .map_err(|_| PoseError::Position(SpatialError::Degenerate))?;
+        let position = SpatialSolver::new(&pos_robot).map_err(PoseError::Position)?;
+        let tail = rows[n - 1];
+        let (st, ct) = tail.alpha.sin_cos();
+        Ok(PoseSolver {
+            position,
+            rows: rows.clone(),
+            limits: robot.limits().to_vec(),
+            w,
+            psi,
+            tool: Vector3::new(tail.l, tail.d * st, tail.d * ct),
+            rx_last_inv: *Rotation3::from_axis_angle(&Vector3::x_axis(), -tail.alpha).matrix(),
+            s5: rows[w].alpha.sin().signum(),
+            s6: rows[w + 1].alpha.sin().signum(),
+        })
+    }
+
+    /// Number of joints `n`.
+    pub fn dof(&self) -> usize {
+        self.rows.len()
+    }
+
+    /// The pre-image of the pose `(r, 0, z)` with orientation `rot` (ray frame).
+    pub fn at(&self, r: f64, z: f64, rot: &UnitQuaternion<f64>) -> PosePreimage<'_> {
+        let target = *rot.to_rotation_matrix().matrix();
+        let c = Vector3::new(r, 0.0, z) - target * self.tool;
+        let rc = c.x.hypot(c.y);
+        let phi = c.y.atan2(c.x);
+        PosePreimage {
+            solver: self,
+            position: self.position.at(rc, c.z),
+            phi,
+            target: target * self.rx_last_inv,
+            graph: OnceCell::new(),
+        }
+    }
+
+    /// The full configuration of a positioning configuration `p` (ray frame of
+    /// the wrist centre, azimuth `phi`) on wrist branch `sigma`, for the
+    /// orientation `target = R Rx(-alpha_n)`.
+    fn configuration(&self, p: &Joints, phi: f64, target: &Matrix3<f64>, sigma: f64) -> Joints {
+        let w = self.w;
+        let mut theta = *p;
+        theta[0] += phi;
+        theta[w - 1] -= self.psi;
+        let r_w = (0..w).fold(Matrix3::identity(), |m, j| {
+            m * row_rotation(theta[j], self.rows[j].alpha)
+        });
+        let q = r_w.transpose() * target;
+        let t = wrist_angles(&q, self.s5, self.s6, sigma);
+        theta[w..w + 3].copy_from_slice(&t);
+        theta
+    }
+}
+
+/// The pre-image graph of one pose: both wrist branches over the positioning
+/// arm's graph (vertex `v` of branch `b` is `b * nv + v`).
+#[derive(Debug, Clone, Default)]
+struct PoseGraph {
+    vertices: Vec<Joints>,
+    edges: Vec<(usize, usize)>,
+    components: usize,
+}
+
+/// The pre-image `f^-1(x)` of one spatial pose (ray frame).
+#[derive(Debug)]
+pub struct PosePreimage<'a> {
+    solver: &'a PoseSolver,
+    position: SpatialPreimage<'a>,
+    /// Azimuth of the wrist centre: `theta_1 = theta_1' + phi`.
+    phi: f64,
+    /// `R Rx(-alpha_n)`.
+    target: Matrix3<f64>,
+    graph: OnceCell<PoseGraph>,
+}
+
+/// `b - a` wrapped into `(-pi, pi]`.
+fn signed_diff(a: f64, b: f64) -> f64 {
+    let mut d = (b - a).rem_euclid(TAU);
+    if d > PI {
+        d -= TAU;
+    }
+    d
+}
+
+/// The arc swept by a joint along a short curve piece from `a` to `b`.
+fn piece_arc(a: f64, b: f64) -> Arc {
+    let d = signed_diff(a, b);
+    if d >= 0.0 {
+        Arc::from_start_width(a, d)
+    } else {
+        Arc::from_start_width(b, -d)
+    }
+}
+
+impl PosePreimage<'_> {
+    fn graph(&self) -> &PoseGraph {
+        self.graph.get_or_init(|| {
+            let s = self.solver;
+            let (verts, edges, _, comps) = self.position.graph_parts();
+            let nv = verts.len();
+            let mut g = PoseGraph {
+                vertices: Vec::with_capacity(2 * nv),
+                edges: Vec::with_capacity(2 * edges.len()),
+                components: 2 * comps,
+            };
+            for sigma in [1.0, -1.0] {
+                g.vertices.extend(
+                    verts
+                        .iter()
+                        .map(|p| s.configuration(p, self.phi, &self.target, sigma)),
+                );
+            }
+            for b in 0..2 {
+                g.edges
+                    .extend(edges.iter().map(|&(x, y)| (b * nv + x, b * nv + y)));
+            }
+            g
+        })
+    }
+
+    /// The self-motion manifolds as joint-space point sets (every vertex of
+    /// the graph, grouped by manifold): the positioning arm's manifolds, each
+    /// on both wrist branches.
+    pub fn manifolds(&self) -> Vec<Vec<Joints>> {
+        let g = self.graph();
+        let (_, _, comp, comps) = self.position.graph_parts();
+        let nv = comp.len();
+        let mut out = vec![Vec::new(); 2 * comps];
+        for (v, cfg) in g.vertices.iter().enumerate() {
+            let branch = v / nv.max(1);
+            out[branch * comps + comp[v % nv.max(1)]].push(*cfg);
+        }
+        out
+    }
+
+    /// Number of self-motion manifolds.
+    pub fn manifold_count(&self) -> usize {
+        self.graph().components
+    }
+
+    /// Cost of this point: the positioning arm's rows, and the manifolds of
+    /// the full arm.
+    pub fn cost(&self) -> PointCost {
+        let g = self.graph();
+        let mut c = self.position.cost();
+        c.vertices = g.vertices.len();
+        c.manifolds = g.components;
+        c
+    }
+
+    /// Arcs of joint `i` over the curve pieces whose ends satisfy `margin >= 0`,
+    /// with the partial pieces where the margin changes sign (linear
+    /// interpolation along the piece), and isolated feasible vertices.
+    fn joint_arcs(&self, i: usize, margin: Option<&dyn Fn(&Joints) -> f64>) -> ArcSet {
+        let g = self.graph();
+        let mut arcs = Vec::with_capacity(g.edges.len());
+        let mut degree = vec![0usize; g.vertices.len()];
+        for &(a, b) in &g.edges {
+            degree[a] += 1;
+            degree[b] += 1;
+            let (va, vb) = (&g.vertices[a], &g.vertices[b]);
+            let (ma, mb) = margin.map_or((1.0, 1.0), |m| (m(va), m(vb)));
+            if ma >= 0.0 && mb >= 0.0 {
+                arcs.push(piece_arc(va[i], vb[i]));
+            } else if ma >= 0.0 || mb >= 0.0 {
+                let t = ma / (ma - mb);
+                let cut = va[i] + t * signed_diff(va[i], vb[i]);
+                arcs.push(if ma >= 0.0 {
+                    piece_arc(va[i], cut)
+                } else {
+                    piece_arc(cut, vb[i])
+                });
+            }
+        }
+        for (v, cfg) in g.vertices.iter().enumerate() {
+            if degree[v] == 0 && margin.is_none_or(|m| m(cfg) >= 0.0) {
+                arcs.push(Arc::point(cfg[i]));
+            }
+        }
+        ArcSet::from_arcs(arcs)
+    }
+}
+
+impl TaskPreimage for PosePreimage<'_> {
+    fn reachable(&self) -> bool {
+        self.position.reachable()
+    }
+
+    /// Positioning joints: the positioning arm's projection (refined extremes),
+    /// shifted by the wrist centre's azimuth (joint 1) or the offset `psi`
+    /// (the last positioning joint). Wrist joints: the graph's curve pieces on
+    /// both branches.
+    fn projection(&self, joint: usize) -> ArcSet {
+        let w = self.solver.w;
+        if joint < w {
+            let p = self.position.projection(joint);
+            if joint == 0 {
+                p.rotated(self.phi)
+            } else if joint == w - 1 {
+                p.rotated(-self.solver.psi)
+            } else {
+                p
+            }
+        } else {
+            self.joint_arcs(joint, None)
+        }
+    }
+
+    fn base_angles_within_limits(&self, need_range: bool) -> ArcSet {
+        let limits = &self.solver.limits;
+        let margin = |theta: &Joints| -> f64 {
+            theta[1..limits.len()]
+                .iter()
+                .zip(&limits[1..])
+                .map(|(&t, a)| a.margin(t))
+                .fold(f64::INFINITY, f64::min)
+        };
+        let t = self.joint_arcs(0, Some(&margin));
+        if !need_range && !t.is_empty() {
+            return ArcSet::full();
+        }
+        t
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ftw_kinematics::DhRobot;
+
+    /// A 7R arm with an orthogonal spherical wrist, a wrist offset `d_5` and a
+    /// tool offset.
+    fn arm(limits: Vec<Arc>) -> Robot {
+        let rows = [
+            (85.0, 0.50, -0.29),
+            (-53.0, 0.48, 0.0),
+            (-89.0, 0.76, 0.05),
+            (68.0, 0.55, 0.3),
+            (90.0, 0.0, 0.4),
+            (-90.0, 0.0, 0.0),
+            (30.0, 0.05, 0.15),
+        ];
+        Robot::new(
+            DhRobot::new(
+                rows.iter()
+                    .map(|&(a, l, d): &(f64, f64, f64)| DhJoint {
+                        alpha: a.to_radians(),
+                        l,
+                        d,
+                    })
+                    .collect(),
+            ),
+            TaskKind::SpatialPose,
+            limits,
+            Robot::all_joints(7),
+        )
+        .expect("valid robot")
+    }
+
+    #[test]
+    fn wrist_angles_reproduce_the_wrist_rotation_on_both_branches() {
+        for (k, (s5, s6)) in [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)]
+            .into_iter()
+            .enumerate()
+        {
+            for t in 0..20 {
+                let x = 0.37 * t as f64 + 0.1 * k as f64;
+                let t5 = 2.9 * x.sin();
+                let t6 = 0.1 + 2.9 * (0.5 + 0.5 * (1.7 * x).cos());
+                let t7 = 3.0 * (2.3 * x).cos();
+                let q = row_rotation(t5, s5 * PI / 2.0)
+                    * row_rotation(t6, s6 * PI / 2.0)
+                    * row_rotation(t7, 0.0);
+                for sigma in [1.0, -1.0] {
+                    let [a, b, c] = wrist_angles(&q, s5, s6, sigma);
+                    let back = row_rotation(a, s5 * PI / 2.0)
+                        * row_rotation(b, s6 * PI / 2.0)
+                        * row_rotation(c, 0.0);
+                    assert!((back - q).norm() < 1e-12, "sigma {sigma}: {back} vs {q}");
+                    assert!(sigma * b.sin() >= 0.0);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn every_vertex_reaches_the_pose() {
+        let robot = arm(vec![Arc::FULL; 7]);
+        let solver = PoseSolver::new(&robot).expect("spherical wrist");
+        let kin = robot.kinematics();
+        let mut found = 0;
+        for k in 0..20 {
+            let x = k as f64;
+            let theta: Vec<f64> = (0..7)
+                .map(|j| 3.0 * (1.3 * x + 0.7 * j as f64).sin())
+                .collect();
+            let t = kin.forward(&theta);
+            // Into the ray frame of the end effector: rotate by -beta.
+            let beta = t.translation.y.atan2(t.translation.x);
+            let back = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -beta);
+            let rot = back * t.rotation;
+            let p = back * t.translation.vector;
+            let pre = solver.at(p.x, p.z, &rot);
+            assert!(pre.reachable(), "f(theta) is reachable");
+            let g = pre.graph();
+            assert_eq!(pre.manifold_count() % 2, 0);
+            for v in &g.vertices {
+                let f = kin.forward(&v[..7]);
+                assert!((f.translation.vector - p).norm() < 1e-7, "position");
+                assert!(f.rotation.angle_to(&rot) < 1e-7, "orientation");
+            }
+            found += g.vertices.len();
+            // The generating configuration's base angle, shifted into the ray
+            // frame, lies in the projection of joint 1.
+            assert!(pre.projection(0).contains(theta[0] - beta));
+        }
+        assert!(found > 0);
+    }
+
+    #[test]
+    fn orientation_samples_are_unit_deterministic_and_per_cell() {
+        let a = orientation_samples(7, 3, 200);
+        assert_eq!(a, orientation_samples(7, 3, 200));
+        assert_ne!(a, orientation_samples(7, 4, 200));
+        assert_ne!(a, orientation_samples(8, 3, 200));
+        assert!(a.iter().all(|q| (q.norm() - 1.0).abs() < 1e-12));
+        // Uniform on SO(3): the mean rotation matrix vanishes (E[R] = 0);
+        // with 20000 samples each entry is within 4 standard errors 4/sqrt(3 N).
+        let many = orientation_samples(1, 0, 20_000);
+        let mean = many
+            .iter()
+            .fold(Matrix3::zeros(), |m, q| m + q.to_rotation_matrix().matrix())
+            / many.len() as f64;
+        assert!(mean.amax() < 4.0 / (3.0 * 20_000f64).sqrt(), "{mean}");
+    }
+
+    #[test]
+    fn arms_without_a_spherical_wrist_are_rejected_by_name() {
+        let mut rows = arm(vec![Arc::FULL; 7]).kinematics().joints().to_vec();
+        rows[5].l = 0.1;
+        let robot = Robot::new(
+            DhRobot::new(rows),
+            TaskKind::SpatialPose,
+            vec![Arc::FULL; 7],
+            Robot::all_joints(7),
+        )
+        .unwrap();
+        let e = PoseSolver::new(&robot).unwrap_err();
+        assert!(matches!(
+            e,
+            PoseError::NotSphericalWrist {
+                joint: 6,
+                field: "l",
+                ..
+            }
+        ));
+        assert!(e.to_string().starts_with("joint[6].l: "), "{e}");
+        let mut rows = arm(vec![Arc::FULL; 7]).kinematics().joints().to_vec();
+        rows[4].alpha = 0.5;
+        let robot = Robot::new(
+            DhRobot::new(rows),
+            TaskKind::SpatialPose,
+            vec![Arc::FULL; 7],
+            Robot::all_joints(7),
+        )
+        .unwrap();
+        assert!(PoseSolver::new(&robot)
+            .unwrap_err()
+            .to_string()
+            .starts_with("joint[5].alpha: "));
+    }
+}
