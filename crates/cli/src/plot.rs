@@ -625,9 +625,10 @@ fn draw_half_plane(
         colour_bar(
             &legend,
             &[
-                "W_F: mean share of",
-                "the turn about joint 1",
-                "that is failure tolerant",
+                "W_F: share of the",
+                "orientations (and turns",
+                "about joint 1) that are",
+                "failure tolerant",
                 "W_0: share of",
                 "orientations reached",
             ],

@@ -164,8 +164,9 @@ fn every_example_loads() {
 }
 
 #[test]
-fn unsupported_task_is_reported() {
-    // A 7R spatial-pose arm (DOR 1): valid input, but no estimator for its task yet.
+fn spatial_pose_without_a_spherical_wrist_is_reported() {
+    // A 7R spatial-pose arm (DOR 1) whose last three axes do not meet: valid
+    // input, outside the class the spatial-pose estimator handles.
     let dir = scratch("unsupported");
     let path = dir.join("spatial-pose.toml");
     let joint = "[[joint]]\nalpha = 90.0\nl = 0.3\nd = 0.1\n";
@@ -175,7 +176,33 @@ fn unsupported_task_is_reported() {
     )
     .unwrap();
     let o = ftw(&["evaluate", path.to_str().unwrap(), "--orientations", "2"]);
-    assert_one_line_error(&o, "task: spatial-pose is not supported");
+    assert_one_line_error(&o, "joint[5].l: the spatial-pose estimator handles arms whose last three joints form an orthogonal spherical wrist");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn spatial_pose_example_evaluates_end_to_end() {
+    let dir = scratch("arm7");
+    let plot = dir.join("arm7.svg");
+    let o = ftw(&[
+        "evaluate",
+        &example("arm7.toml"),
+        "--json",
+        "--grid",
+        "0.2",
+        "--orientations",
+        "20",
+        "--plot",
+        plot.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["task"], "spatial-pose");
+    assert_eq!(v["units"], "m^3 rad^3");
+    assert_eq!(v["orientations"], 20);
+    assert!(v["s_0max"].as_f64().unwrap() > 0.0);
+    assert!(v["s_f"].as_f64().unwrap() > 0.0);
+    assert!(std::fs::read_to_string(&plot).unwrap().contains("<svg"));
     let _ = std::fs::remove_dir_all(&dir);
 }
 

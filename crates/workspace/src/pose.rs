@@ -57,6 +57,11 @@ use thiserror::Error;
 pub const MIN_JOINTS: usize = 7;
 /// Most joints: three wrist joints after the positioning solver's maximum.
 pub const MAX_POSE_JOINTS: usize = MAX_JOINTS + 3;
+/// Rows per turn of the positioning arm's swept joint. Twice the positioning
+/// default ([`crate::spatial::ROWS_PER_TURN`]): the wrist angles move faster
+/// along the curves than the positioning joints, and the wrist joints' limits
+/// and projections enter C1 and C2 (measured in `tests/pose_brute_force.rs`).
+pub const POSE_ROWS_PER_TURN: usize = 96;
 /// Tolerance (metres, radians) of the spherical-wrist conditions.
 pub const WRIST_TOL: f64 = 1e-9;
 
@@ -203,7 +208,9 @@ impl PoseSolver {
             Robot::all_joints(w),
         )
         .map_err(|_| PoseError::Position(SpatialError::Degenerate))?;
-        let position = SpatialSolver::new(&pos_robot).map_err(PoseError::Position)?;
+        let position = SpatialSolver::new(&pos_robot)
+            .map_err(PoseError::Position)?
+            .with_rows_per_turn(POSE_ROWS_PER_TURN);
         let tail = rows[n - 1];
         let (st, ct) = tail.alpha.sin_cos();
         Ok(PoseSolver {
@@ -353,6 +360,50 @@ impl PosePreimage<'_> {
         c
     }
 
+    /// `P_i` of a wrist joint: the graph's curve pieces on both branches, with
+    /// every local extremum of the wrist angle refined on the curve
+    /// (successive parabolic interpolation in the swept joint, exact points).
+    fn wrist_projection(&self, joint: usize) -> ArcSet {
+        let s = self.solver;
+        let mut p = self.joint_arcs(joint, None);
+        for sigma in [1.0, -1.0] {
+            let full = |q: &Joints| s.configuration(q, self.phi, &self.target, sigma);
+            if joint == s.w + 1 {
+                // t6 = sigma acos(c) has a cusp where c -> +-1 (the wrist
+                // singularity); its extremes are those of the smooth c = cos t6.
+                let value = |q: &Joints| full(q)[joint].cos();
+                for e in self.position.refined_extremes_by(&value, None) {
+                    p.insert(piece_arc(full(&e.vertex)[joint], full(&e.best)[joint]));
+                }
+            } else {
+                let value = |q: &Joints| full(q)[joint];
+                for e in self.position.refined_extremes_by(&value, None) {
+                    p.insert(e.arc);
+                }
+            }
+        }
+        p
+    }
+
+    /// `P_i` with every extreme refined on the curve (the projection of
+    /// [`TaskPreimage::projection`] refines positioning joints only where a
+    /// decision can depend on them); for comparisons with an oracle.
+    pub fn refined_projection(&self, joint: usize) -> ArcSet {
+        let w = self.solver.w;
+        if joint < w {
+            let p = self.position.refined_projection(joint);
+            if joint == 0 {
+                p.rotated(self.phi)
+            } else if joint == w - 1 {
+                p.rotated(-self.solver.psi)
+            } else {
+                p
+            }
+        } else {
+            self.wrist_projection(joint)
+        }
+    }
+
     /// Arcs of joint `i` over the curve pieces whose ends satisfy `margin >= 0`,
     /// with the partial pieces where the margin changes sign (linear
     /// interpolation along the piece), and isolated feasible vertices.
@@ -407,7 +458,7 @@ impl TaskPreimage for PosePreimage<'_> {
                 p
             }
         } else {
-            self.joint_arcs(joint, None)
+            self.wrist_projection(joint)
         }
     }
 
@@ -420,9 +471,29 @@ impl TaskPreimage for PosePreimage<'_> {
                 .map(|(&t, a)| a.margin(t))
                 .fold(f64::INFINITY, f64::min)
         };
-        let t = self.joint_arcs(0, Some(&margin));
+        let mut t = self.joint_arcs(0, Some(&margin));
         if !need_range && !t.is_empty() {
             return ArcSet::full();
+        }
+        // The extremes of theta_1 on the feasible pieces, refined on the curve.
+        let s = self.solver;
+        for sigma in [1.0, -1.0] {
+            let full = |p: &Joints| s.configuration(p, self.phi, &self.target, sigma);
+            let value = |p: &Joints| p[0] + self.phi;
+            let m = |p: &Joints| margin(&full(p));
+            for e in self.position.refined_extremes_by(&value, Some(&m)) {
+                t.insert(e.arc);
+            }
+            // A feasible stretch between two infeasible vertices: where the
+            // margin has a local maximum just below 0 on the graph, its
+            // maximum on the curve is located; a non-negative one adds its
+            // base angle.
+            let lifted = |p: &Joints| margin(&full(p)).min(PI);
+            for e in self.position.refined_extremes_by(&lifted, None) {
+                if lifted(&e.best) >= 0.0 && lifted(&e.vertex) < 0.0 {
+                    t.insert(Arc::point(e.best[0] + self.phi));
+                }
+            }
         }
         t
     }

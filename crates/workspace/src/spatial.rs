@@ -469,6 +469,16 @@ pub struct PointCost {
     pub manifolds: usize,
 }
 
+/// One refined extreme of a value along the pre-image graph: the arc from the
+/// vertex's value to the extreme, the vertex and the configuration at the
+/// extreme (an exact point of the pre-image).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct RefinedExtreme {
+    pub(crate) arc: Arc,
+    pub(crate) vertex: Joints,
+    pub(crate) best: Joints,
+}
+
 /// A self-motion manifold as the graph code sees it: a connected set of
 /// pre-image points and the curve pieces between them.
 #[derive(Debug, Clone, PartialEq)]
@@ -828,6 +838,20 @@ impl<'a> SpatialPreimage<'a> {
     /// the manifold; the arc from the vertex to it is returned. With `margin`
     /// only vertices whose three points are feasible take part.
     fn refined_extremes(&self, i: usize, margin: Option<&dyn Fn(&Joints) -> f64>) -> Vec<Arc> {
+        self.refined_extremes_by(&|p: &Joints| p[i], margin)
+            .into_iter()
+            .map(|e| e.arc)
+            .collect()
+    }
+
+    /// [`Self::refined_extremes`] of any angle `value(theta)` that is a smooth
+    /// function of the configuration along the curve (a joint, or a wrist
+    /// angle computed from the configuration, [`crate::pose`]).
+    pub(crate) fn refined_extremes_by(
+        &self,
+        value: &dyn Fn(&Joints) -> f64,
+        margin: Option<&dyn Fn(&Joints) -> f64>,
+    ) -> Vec<RefinedExtreme> {
         let g = self.graph();
         let s = self.solver;
         let nv = g.vertices.len();
@@ -850,7 +874,8 @@ impl<'a> SpatialPreimage<'a> {
             }
             let (u, w) = (adj[v][0], adj[v][1]);
             let (pu, pv, pw) = (&g.vertices[u], &g.vertices[v], &g.vertices[w]);
-            let (du, dw) = (signed_diff(pv[i], pu[i]), signed_diff(pv[i], pw[i]));
+            let (yu, yv, yw) = (value(pu), value(pv), value(pw));
+            let (du, dw) = (signed_diff(yv, yu), signed_diff(yv, yw));
             let is_max = du < 0.0 && dw < 0.0;
             let is_min = du > 0.0 && dw > 0.0;
             if !(is_max || is_min) {
@@ -872,9 +897,10 @@ impl<'a> SpatialPreimage<'a> {
             // Points (q, theta_i) unwrapped about the vertex; maximise
             // sign * theta_i.
             let sign = if is_max { 1.0 } else { -1.0 };
-            let mut pts = [(qu, pv[i] + du), (pv[k], pv[i]), (qw, pv[i] + dw)];
+            let mut pts = [(qu, yv + du), (pv[k], yv), (qw, yv + dw)];
             let (lo, hi) = (qu.min(qw), qu.max(qw));
-            let mut best = pv[i];
+            let mut best = yv;
+            let mut best_cfg = *pv;
             for _ in 0..5 {
                 let [(x0, y0), (x1, y1), (x2, y2)] = pts;
                 let den = (x1 - x0) * (y1 - y2) - (x1 - x2) * (y1 - y0);
@@ -920,9 +946,10 @@ impl<'a> SpatialPreimage<'a> {
                 if margin.is_some_and(|m| m(&c.theta) < 0.0) {
                     break;
                 }
-                let ys = pv[i] + signed_diff(pv[i], c.theta[i]);
+                let ys = yv + signed_diff(yv, value(&c.theta));
                 if sign * ys > sign * best {
                     best = ys;
+                    best_cfg = c.theta;
                 }
                 // Keep the three best points.
                 let worst = (0..3)
@@ -934,11 +961,29 @@ impl<'a> SpatialPreimage<'a> {
                 pts[worst] = (xs, ys);
                 pts.sort_by(|a, b| a.0.total_cmp(&b.0));
             }
-            if best != pv[i] {
-                out.push(piece_arc(pv[i], best));
+            if best != yv {
+                out.push(RefinedExtreme {
+                    arc: piece_arc(yv, best),
+                    vertex: *pv,
+                    best: best_cfg,
+                });
             }
         }
         out
+    }
+
+    /// `P_i` with the extremes always refined on the curve (the projection
+    /// [`TaskPreimage::projection`] refines only where a decision can depend
+    /// on them); for comparisons with an oracle.
+    pub fn refined_projection(&self, joint: usize) -> ArcSet {
+        if let Some(d) = self.solver.outer.iter().position(|&j| j == joint) {
+            return self.outer_projection(d);
+        }
+        let mut p = self.joint_arcs(joint, None);
+        for a in self.refined_extremes(joint, None) {
+            p.insert(a);
+        }
+        p
     }
 
     /// The pre-image graph as plain data: vertex configurations, curve pieces

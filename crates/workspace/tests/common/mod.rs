@@ -177,3 +177,35 @@ pub fn wrap(t: f64) -> f64 {
         w
     }
 }
+
+/// arm7: the 7-joint spatial-pose arm of `examples/arm7.toml` (orthogonal
+/// spherical wrist, wrist offset d_5 = 0.4, tool offset l_7 = 0.05, d_7 = 0.15).
+pub fn arm7() -> Robot {
+    use ftw_kinematics::DhJoint;
+    let rows: [(f64, f64, f64, f64, f64); 7] = [
+        (85.0, 0.50, -0.29, -146.0, 146.0),
+        (-53.0, 0.48, 0.0, -234.0, 10.0),
+        (-89.0, 0.76, 0.05, -115.0, 132.0),
+        (68.0, 0.55, 0.3, -101.0, 118.0),
+        (90.0, 0.0, 0.4, -150.0, 150.0),
+        (-90.0, 0.0, 0.0, 30.0, 120.0),
+        (0.0, 0.05, 0.15, -170.0, 170.0),
+    ];
+    Robot::new(
+        DhRobot::new(
+            rows.iter()
+                .map(|&(a, l, d, _, _)| DhJoint {
+                    alpha: deg(a),
+                    l,
+                    d,
+                })
+                .collect(),
+        ),
+        TaskKind::SpatialPose,
+        rows.iter()
+            .map(|&(_, _, _, lo, hi)| limit(Some((lo, hi))))
+            .collect(),
+        Robot::all_joints(7),
+    )
+    .expect("valid robot")
+}
