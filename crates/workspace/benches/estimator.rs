@@ -6,7 +6,7 @@
 #[path = "../tests/common/mod.rs"]
 mod common;
 
-use common::{p3a, p4, planar, s5, t1};
+use common::{arm7, p3a, p4, planar, s5, t1};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use ftw_kinematics::TaskKind;
 use ftw_workspace::{estimate, estimate_refined, EstimatorSettings, Robot};
@@ -101,10 +101,33 @@ fn bench_spatial_dor2(c: &mut Criterion) {
     group.finish();
 }
 
+/// The 7-joint spatial-pose arm (`examples/arm7.toml`) at grid 0.04 and
+/// `N_o` = 200: tens of seconds per evaluation, so the fewest samples
+/// criterion allows. Alone: `cargo bench -p ftw-workspace --bench estimator --
+/// evaluate-default-grid-pose`.
+fn bench_spatial_pose(c: &mut Criterion) {
+    let mut group = c.benchmark_group("evaluate-default-grid-pose");
+    group.sample_size(10);
+    let robot = arm7();
+    let settings = EstimatorSettings::for_task(robot.task());
+    let threads_all = std::thread::available_parallelism().map_or(1, |n| n.get());
+    for threads in [threads_all, 1] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("pool");
+        group.bench_function(format!("arm7/{threads}-threads"), |b| {
+            b.iter(|| pool.install(|| estimate(&robot, &settings).expect("estimate")))
+        });
+    }
+    group.finish();
+}
+
 criterion_group!(
     benches,
     bench_default_grid,
     bench_refined,
-    bench_spatial_dor2
+    bench_spatial_dor2,
+    bench_spatial_pose
 );
 criterion_main!(benches);

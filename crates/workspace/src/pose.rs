@@ -308,7 +308,8 @@ impl PosePreimage<'_> {
     fn graph(&self) -> &PoseGraph {
         self.graph.get_or_init(|| {
             let s = self.solver;
-            let (verts, edges, _, comps) = self.position.graph_parts();
+            let parts = self.position.graph_parts();
+            let (verts, edges, comps) = (parts.vertices, parts.edges, parts.components);
             let nv = verts.len();
             let mut g = PoseGraph {
                 vertices: Vec::with_capacity(2 * nv),
@@ -335,7 +336,8 @@ impl PosePreimage<'_> {
     /// on both wrist branches.
     pub fn manifolds(&self) -> Vec<Vec<Joints>> {
         let g = self.graph();
-        let (_, _, comp, comps) = self.position.graph_parts();
+        let parts = self.position.graph_parts();
+        let (comp, comps) = (parts.component, parts.components);
         let nv = comp.len();
         let mut out = vec![Vec::new(); 2 * comps];
         for (v, cfg) in g.vertices.iter().enumerate() {

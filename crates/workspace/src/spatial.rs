@@ -469,6 +469,19 @@ pub struct PointCost {
     pub manifolds: usize,
 }
 
+/// A borrowed view of a pre-image graph (see [`SpatialPreimage::graph_parts`]).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct GraphParts<'a> {
+    /// Vertex configurations.
+    pub(crate) vertices: &'a [Joints],
+    /// Curve pieces between vertices.
+    pub(crate) edges: &'a [(usize, usize)],
+    /// Component (self-motion manifold) of each vertex.
+    pub(crate) component: &'a [usize],
+    /// Number of components.
+    pub(crate) components: usize,
+}
+
 /// One refined extreme of a value along the pre-image graph: the arc from the
 /// vertex's value to the extreme, the vertex and the configuration at the
 /// extreme (an exact point of the pre-image).
@@ -990,9 +1003,14 @@ impl<'a> SpatialPreimage<'a> {
     /// between them and the component (self-motion manifold) of each vertex,
     /// with the number of components. For solvers that build on this one
     /// (the spatial-pose wrist decomposition, [`crate::pose`]).
-    pub(crate) fn graph_parts(&self) -> (&[Joints], &[(usize, usize)], &[usize], usize) {
+    pub(crate) fn graph_parts(&self) -> GraphParts<'_> {
         let g = self.graph();
-        (&g.vertices, &g.edges, &g.component, g.components)
+        GraphParts {
+            vertices: &g.vertices,
+            edges: &g.edges,
+            component: &g.component,
+            components: g.components,
+        }
     }
 
     /// Cost of this point so far: precomputed rows solved, rows built on the

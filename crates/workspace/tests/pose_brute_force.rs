@@ -119,7 +119,7 @@ fn null_vector(j: &SMatrix<f64, 6, N>) -> [f64; N] {
         for (c, col) in (0..N).filter(|&c| c != k).enumerate() {
             m.set_column(c, &j.column(col));
         }
-        *nk = if k % 2 == 0 { 1.0 } else { -1.0 } * m.determinant();
+        *nk = if k & 1 == 0 { 1.0 } else { -1.0 } * m.determinant();
     }
     n
 }
@@ -362,7 +362,7 @@ fn compare(
 fn random_pose(robot: &Robot, rng: &mut ChaCha8Rng, k: usize) -> Isometry3<f64> {
     let q: Q = std::array::from_fn(|i| {
         let a = robot.limits()[i];
-        if k % 2 == 0 {
+        if k & 1 == 0 {
             a.start() + rng.gen_range(0.0..=1.0) * a.width()
         } else {
             rng.gen_range(-PI..PI)

@@ -162,19 +162,20 @@ fn mean_sd(v: &[f64]) -> (f64, f64) {
 }
 
 #[test]
-#[ignore = "about 4 minutes in release: the spread table of docs/validation.md"]
+#[ignore = "minutes in release: the spread table of docs/validation.md"]
 fn arm7_orientation_sampling_spread() {
     let arm = arm7();
     println!("| grid | N_o | seeds | S_F mean | S_F sd | S_F sd / mean | S_0max mean | S_0max sd | S_0max sd / mean | ratio mean | ratio sd |");
     println!("| ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |");
-    let cases = [
-        (0.08, 25),
-        (0.08, 50),
-        (0.08, 100),
-        (0.08, 200),
-        (0.08, 400),
-        (0.04, 200),
-    ];
+    // FTW_SPREAD_CASES="grid:N_o,..." picks other cases.
+    let cases: Vec<(f64, usize)> = std::env::var("FTW_SPREAD_CASES")
+        .unwrap_or_else(|_| "0.08:25,0.08:50,0.08:100,0.08:200".to_string())
+        .split(',')
+        .map(|c| {
+            let (g, n) = c.split_once(':').expect("grid:N_o");
+            (g.parse().expect("grid"), n.parse().expect("N_o"))
+        })
+        .collect();
     for (grid, n_o) in cases {
         let (mut sf, mut s0, mut ratio) = (Vec::new(), Vec::new(), Vec::new());
         for seed in 0..10 {

@@ -1,0 +1,83 @@
+//! Invariants of the spatial-pose pre-images (proptest).
+
+mod common;
+
+use common::{arm7, wrap};
+use ftw_workspace::{ArcSet, PoseSolver, TaskPreimage};
+use nalgebra::{Isometry3, UnitQuaternion, Vector3};
+use proptest::prelude::*;
+use std::f64::consts::PI;
+
+/// How far (radians) `t` lies outside `set` (0 inside).
+fn outside(set: &ArcSet, t: f64) -> f64 {
+    if set.contains(t) {
+        return 0.0;
+    }
+    set.arcs()
+        .iter()
+        .map(|a| wrap(t - a.start()).abs().min(wrap(t - a.end()).abs()))
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// The pose `f(theta)` in the ray frame, and the rotation `beta` that took it there.
+fn ray_pose(theta: &[f64]) -> (Isometry3<f64>, f64) {
+    let t = arm7().kinematics().forward(theta);
+    let beta = t.translation.y.atan2(t.translation.x);
+    let back = Isometry3::from_parts(
+        Default::default(),
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -beta),
+    );
+    (back * t, beta)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    /// A configuration lies in every projection of its own pose (up to the
+    /// inner-bound error of the graph between refined extremes), and the
+    /// manifolds come in pairs (one per wrist branch).
+    #[test]
+    fn configuration_lies_in_every_projection_of_its_pose(
+        theta in proptest::collection::vec(-PI..PI, 7)
+    ) {
+        let robot = arm7();
+        let solver = PoseSolver::new(&robot).expect("spherical wrist");
+        let (t, beta) = ray_pose(&theta);
+        let pre = solver.at(t.translation.x, t.translation.z, &t.rotation);
+        prop_assert!(pre.reachable());
+        prop_assert_eq!(pre.manifold_count() % 2, 0);
+        for (i, &q) in theta.iter().enumerate() {
+            let q = if i == 0 { q - beta } else { q };
+            let d = outside(&pre.projection(i), q);
+            prop_assert!(d < 0.01, "joint {}: {} outside by {}", i + 1, q, d);
+        }
+    }
+
+    /// C1 holds at a pose reached from inside every limit: the base angles
+    /// of the configurations within limits come close to that `theta_1`.
+    #[test]
+    fn pose_reached_inside_the_limits_satisfies_c1(
+        u in proptest::collection::vec(0.0..1.0f64, 7)
+    ) {
+        let robot = arm7();
+        let theta: Vec<f64> = robot
+            .limits()
+            .iter()
+            .zip(&u)
+            .map(|(a, &x)| a.start() + x * a.width())
+            .collect();
+        let solver = PoseSolver::new(&robot).expect("spherical wrist");
+        let (t, beta) = ray_pose(&theta);
+        let pre = solver.at(t.translation.x, t.translation.z, &t.rotation);
+        let base = pre.base_angles_within_limits(true);
+        let d = outside(&base, theta[0] - beta);
+        // theta lies on a curve whose feasible piece is an inner bound; near
+        // a limit the cut is linear between vertices.
+        let near_limit = theta
+            .iter()
+            .zip(robot.limits())
+            .skip(1)
+            .any(|(&q, a)| a.margin(q) < 0.02);
+        prop_assert!(d < 0.01 || near_limit, "theta_1 outside by {}", d);
+    }
+}
