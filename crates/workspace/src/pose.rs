@@ -374,12 +374,12 @@ impl PosePreimage<'_> {
                 // t6 = sigma acos(c) has a cusp where c -> +-1 (the wrist
                 // singularity); its extremes are those of the smooth c = cos t6.
                 let value = |q: &Joints| full(q)[joint].cos();
-                for e in self.position.refined_extremes_by(&value, None) {
+                for e in self.position.refined_extremes_by(&value, None, true) {
                     p.insert(piece_arc(full(&e.vertex)[joint], full(&e.best)[joint]));
                 }
             } else {
                 let value = |q: &Joints| full(q)[joint];
-                for e in self.position.refined_extremes_by(&value, None) {
+                for e in self.position.refined_extremes_by(&value, None, true) {
                     p.insert(e.arc);
                 }
             }
@@ -483,7 +483,7 @@ impl TaskPreimage for PosePreimage<'_> {
             let full = |p: &Joints| s.configuration(p, self.phi, &self.target, sigma);
             let value = |p: &Joints| p[0] + self.phi;
             let m = |p: &Joints| margin(&full(p));
-            for e in self.position.refined_extremes_by(&value, Some(&m)) {
+            for e in self.position.refined_extremes_by(&value, Some(&m), true) {
                 t.insert(e.arc);
             }
             // A feasible stretch between two infeasible vertices: where the
@@ -491,7 +491,7 @@ impl TaskPreimage for PosePreimage<'_> {
             // maximum on the curve is located; a non-negative one adds its
             // base angle.
             let lifted = |p: &Joints| margin(&full(p)).min(PI);
-            for e in self.position.refined_extremes_by(&lifted, None) {
+            for e in self.position.refined_extremes_by(&lifted, None, true) {
                 if lifted(&e.best) >= 0.0 && lifted(&e.vertex) < 0.0 {
                     t.insert(Arc::point(e.best[0] + self.phi));
                 }

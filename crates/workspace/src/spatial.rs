@@ -53,6 +53,9 @@ const SPREAD_DEPTH: usize = 6;
 /// A limit arc whose uncovered part by the graph's projection is narrower
 /// than this (radians) makes the projection's extremes be refined.
 const REFINE_GAP: f64 = 0.2;
+/// Golden-section steps of a robust extreme search (the bracket of two row
+/// steps shrinks by 0.618 per step).
+pub(crate) const GOLDEN_STEPS: usize = 24;
 /// Roots of neighbouring rows farther apart than this (radians) are split.
 const MAX_ROOT_MOVE: f64 = 0.5;
 
@@ -851,7 +854,7 @@ impl<'a> SpatialPreimage<'a> {
     /// the manifold; the arc from the vertex to it is returned. With `margin`
     /// only vertices whose three points are feasible take part.
     fn refined_extremes(&self, i: usize, margin: Option<&dyn Fn(&Joints) -> f64>) -> Vec<Arc> {
-        self.refined_extremes_by(&|p: &Joints| p[i], margin)
+        self.refined_extremes_by(&|p: &Joints| p[i], margin, false)
             .into_iter()
             .map(|e| e.arc)
             .collect()
@@ -859,11 +862,16 @@ impl<'a> SpatialPreimage<'a> {
 
     /// [`Self::refined_extremes`] of any angle `value(theta)` that is a smooth
     /// function of the configuration along the curve (a joint, or a wrist
-    /// angle computed from the configuration, [`crate::pose`]).
+    /// angle computed from the configuration, [`crate::pose`]). With `golden`
+    /// the extreme is located by [`GOLDEN_STEPS`] steps of golden-section
+    /// search between the neighbouring vertices instead of successive
+    /// parabolic interpolation: slower, and robust where the extreme is sharp
+    /// against the row step (a wrist angle near the wrist singularity).
     pub(crate) fn refined_extremes_by(
         &self,
         value: &dyn Fn(&Joints) -> f64,
         margin: Option<&dyn Fn(&Joints) -> f64>,
+        golden: bool,
     ) -> Vec<RefinedExtreme> {
         let g = self.graph();
         let s = self.solver;
@@ -914,22 +922,15 @@ impl<'a> SpatialPreimage<'a> {
             let (lo, hi) = (qu.min(qw), qu.max(qw));
             let mut best = yv;
             let mut best_cfg = *pv;
-            for _ in 0..5 {
-                let [(x0, y0), (x1, y1), (x2, y2)] = pts;
-                let den = (x1 - x0) * (y1 - y2) - (x1 - x2) * (y1 - y0);
-                if den.abs() < 1e-300 {
-                    break;
-                }
-                let num = (x1 - x0).powi(2) * (y1 - y2) - (x1 - x2).powi(2) * (y1 - y0);
-                let xs = (x1 - 0.5 * num / den).clamp(lo, hi);
+            // The point of this branch at xs is the root nearest the chord
+            // between the bracketing vertices, and near it: within half the
+            // chord's length (the curve leaves the chord by O(h^2)), and
+            // clearly nearer than any other root (another branch passing
+            // close, near a singular point, is not taken).
+            let point_at = |xs: f64| -> Option<Configuration> {
                 let row = s.row(&outer_vals[g.outer[v]], xs);
                 self.extra_rows.set(self.extra_rows.get() + 1);
                 let cfgs = s.solve_row(&row, self.r, self.z);
-                // The point of this branch at xs is the root nearest the chord
-                // between the bracketing vertices, and near it: within half the
-                // chord's length (the curve leaves the chord by O(h^2)), and
-                // clearly nearer than any other root (another branch passing
-                // close, near a singular point, is not taken).
                 let (from, to, t) =
                     if (xs - qu) * (pv[k] - qu) > 0.0 && (xs - pv[k]) * (qu - pv[k]) >= 0.0 {
                         (pu, pv, (xs - qu) / (pv[k] - qu))
@@ -949,30 +950,81 @@ impl<'a> SpatialPreimage<'a> {
                     .map(|c| (config_dist(c, &chord, n), c))
                     .collect();
                 by_dist.sort_by(|a, b| a.0.total_cmp(&b.0));
-                let Some(&(d0, c)) = by_dist.first() else {
-                    break;
-                };
+                let &(d0, c) = by_dist.first()?;
                 let runner_up = by_dist.get(1).map_or(f64::INFINITY, |x| x.0);
                 if d0 > 0.5 * chord_len + 1e-9 || runner_up < 4.0 * d0 + 1e-9 {
-                    break;
+                    return None;
                 }
-                if margin.is_some_and(|m| m(&c.theta) < 0.0) {
-                    break;
+                Some(*c)
+            };
+            if golden {
+                // Golden-section search of sign * value over [lo, hi]: robust
+                // where the extreme is sharp against the row step.
+                const INV_PHI: f64 = 0.618_033_988_749_894_9;
+                let eval = |x: f64| -> (f64, Option<Configuration>) {
+                    match point_at(x) {
+                        Some(c) if margin.is_none_or(|m| m(&c.theta) >= 0.0) => {
+                            (sign * (yv + signed_diff(yv, value(&c.theta))), Some(c))
+                        }
+                        _ => (f64::NEG_INFINITY, None),
+                    }
+                };
+                let (mut a, mut b) = (lo, hi);
+                let mut x1 = b - INV_PHI * (b - a);
+                let mut x2 = a + INV_PHI * (b - a);
+                let (mut f1, mut c1) = eval(x1);
+                let (mut f2, mut c2) = eval(x2);
+                for _ in 0..GOLDEN_STEPS {
+                    if f1 >= f2 {
+                        b = x2;
+                        (x2, f2, c2) = (x1, f1, c1);
+                        x1 = b - INV_PHI * (b - a);
+                        (f1, c1) = eval(x1);
+                    } else {
+                        a = x1;
+                        (x1, f1, c1) = (x2, f2, c2);
+                        x2 = a + INV_PHI * (b - a);
+                        (f2, c2) = eval(x2);
+                    }
                 }
-                let ys = yv + signed_diff(yv, value(&c.theta));
-                if sign * ys > sign * best {
-                    best = ys;
-                    best_cfg = c.theta;
+                for (f, c) in [(f1, c1), (f2, c2)] {
+                    if let Some(c) = c {
+                        if f > sign * best {
+                            best = sign * f;
+                            best_cfg = c.theta;
+                        }
+                    }
                 }
-                // Keep the three best points.
-                let worst = (0..3)
-                    .min_by(|&a, &b| (sign * pts[a].1).total_cmp(&(sign * pts[b].1)))
-                    .expect("three points");
-                if sign * ys <= sign * pts[worst].1 {
-                    break;
+            } else {
+                for _ in 0..5 {
+                    let [(x0, y0), (x1, y1), (x2, y2)] = pts;
+                    let den = (x1 - x0) * (y1 - y2) - (x1 - x2) * (y1 - y0);
+                    if den.abs() < 1e-300 {
+                        break;
+                    }
+                    let num = (x1 - x0).powi(2) * (y1 - y2) - (x1 - x2).powi(2) * (y1 - y0);
+                    let xs = (x1 - 0.5 * num / den).clamp(lo, hi);
+                    let Some(c) = point_at(xs) else {
+                        break;
+                    };
+                    if margin.is_some_and(|m| m(&c.theta) < 0.0) {
+                        break;
+                    }
+                    let ys = yv + signed_diff(yv, value(&c.theta));
+                    if sign * ys > sign * best {
+                        best = ys;
+                        best_cfg = c.theta;
+                    }
+                    // Keep the three best points.
+                    let worst = (0..3)
+                        .min_by(|&a, &b| (sign * pts[a].1).total_cmp(&(sign * pts[b].1)))
+                        .expect("three points");
+                    if sign * ys <= sign * pts[worst].1 {
+                        break;
+                    }
+                    pts[worst] = (xs, ys);
+                    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
                 }
-                pts[worst] = (xs, ys);
-                pts.sort_by(|a, b| a.0.total_cmp(&b.0));
             }
             if best != yv {
                 out.push(RefinedExtreme {

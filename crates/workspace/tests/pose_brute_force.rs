@@ -26,7 +26,8 @@ const N: usize = 7;
 type Q = [f64; N];
 /// Pose residual below which the iteration counts as converged.
 const IK_TOL: f64 = 1e-11;
-/// Continuation step (radians, joint-space Euclidean norm).
+/// Continuation step (radians, joint-space Euclidean norm) of the quick pass;
+/// the thorough pass takes a fifth of it.
 const STEP: f64 = 0.01;
 /// An IK solution closer than this (radians) to a traced curve is on it.
 const ON_CURVE: f64 = 0.05;
@@ -136,12 +137,12 @@ fn dist(a: &Q, b: &Q) -> f64 {
 /// The self-motion manifold through `start`: predictor along the null
 /// vector, corrector by Newton steps, until the curve closes. `None` if the
 /// continuation fails (a singular point) or does not close.
-fn trace(rows: &[DhJoint], start: Q, target: &Isometry3<f64>) -> Option<Vec<Q>> {
+fn trace(rows: &[DhJoint], start: Q, target: &Isometry3<f64>, step: f64) -> Option<Vec<Q>> {
     let mut pts = vec![start];
     let mut q = start;
     let mut prev_dir: Option<[f64; N]> = None;
     let mut left = false;
-    for _ in 0..200_000 {
+    for _ in 0..1_000_000 {
         let (_, j) = error_and_jacobian(rows, &q, target);
         let mut n = null_vector(&j);
         let norm = n.iter().map(|x| x * x).sum::<f64>().sqrt();
@@ -155,15 +156,15 @@ fn trace(rows: &[DhJoint], start: Q, target: &Isometry3<f64>) -> Option<Vec<Q>> 
         }
         let mut next = q;
         for i in 0..N {
-            next[i] += STEP * n[i];
+            next[i] += step * n[i];
         }
         q = correct(rows, next, target)?;
         prev_dir = Some(n);
         let d = dist(&q, &start);
-        if d > 5.0 * STEP {
+        if d > 5.0 * step {
             left = true;
         }
-        if left && d < 1.5 * STEP {
+        if left && d < 1.5 * step {
             return Some(pts);
         }
         pts.push(q);
@@ -177,6 +178,7 @@ fn oracle(
     rows: &[DhJoint],
     target: &Isometry3<f64>,
     starts: usize,
+    step: f64,
     seed: u64,
 ) -> (Vec<Vec<Q>>, bool) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -193,7 +195,7 @@ fn oracle(
         {
             continue;
         }
-        match trace(rows, q, target) {
+        match trace(rows, q, target, step) {
             Some(c) => curves.push(c),
             None => ok = false,
         }
@@ -302,13 +304,14 @@ fn compare(
     solver: &PoseSolver,
     target: &Isometry3<f64>,
     starts: usize,
+    step: f64,
     seed: u64,
 ) -> (Outcome, String) {
     let rows = robot.kinematics().joints();
     let p = target.translation.vector;
     assert!(p.y.abs() < 1e-12, "ray frame");
     let pre = solver.at(p.x, p.z, &target.rotation);
-    let (curves, closed) = oracle(rows, target, starts, seed);
+    let (curves, closed) = oracle(rows, target, starts, step, seed);
     let mut o = Outcome {
         count: pre.manifold_count() == curves.len(),
         projections: true,
@@ -391,10 +394,13 @@ fn run(arms: u64, poses: usize) -> (usize, usize, [usize; 4]) {
         for k in 0..poses {
             let target = random_pose(&robot, &mut rng, k);
             let seed = 1000 * a + k as u64;
-            let (mut o, mut report) = compare(&robot, &solver, &target, 30, seed);
+            let (mut o, mut report) = compare(&robot, &solver, &target, 30, STEP, seed);
             if !o.all() {
-                // Settle with ten times the starts: more starts only add curves.
-                (o, report) = compare(&robot, &solver, &target, 300, seed + 1);
+                // Settle with ten times the starts and a fifth of the step:
+                // more starts only add curves, a finer step only finds the
+                // narrow windows (of C1, of a projection's end) the quick
+                // pass stepped over.
+                (o, report) = compare(&robot, &solver, &target, 300, STEP / 5.0, seed + 1);
             }
             total += 1;
             for (n, ok) in [o.count, o.projections, o.c2, o.c1].into_iter().enumerate() {

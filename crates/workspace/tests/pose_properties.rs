@@ -35,11 +35,17 @@ proptest! {
 
     /// A configuration lies in every projection of its own pose (up to the
     /// inner-bound error of the graph between refined extremes), and the
-    /// manifolds come in pairs (one per wrist branch).
+    /// manifolds come in pairs (one per wrist branch). Away from the wrist
+    /// singularity `sin theta_6 = 0`, where the two branches meet (a
+    /// measure-zero set of poses; near it `theta_6 = acos(c)` amplifies the
+    /// error of the located extreme of `c`, see docs/validation.md section 6).
     #[test]
     fn configuration_lies_in_every_projection_of_its_pose(
-        theta in proptest::collection::vec(-PI..PI, 7)
+        mut theta in proptest::collection::vec(-PI..PI, 7),
+        t6 in 0.1..PI - 0.1,
+        branch in proptest::bool::ANY,
     ) {
+        theta[5] = if branch { t6 } else { -t6 };
         let robot = arm7();
         let solver = PoseSolver::new(&robot).expect("spherical wrist");
         let (t, beta) = ray_pose(&theta);
