@@ -62,6 +62,14 @@ pub const MAX_POSE_JOINTS: usize = MAX_JOINTS + 3;
 /// along the curves than the positioning joints, and the wrist joints' limits
 /// and projections enter C1 and C2 (measured in `tests/pose_brute_force.rs`).
 pub const POSE_ROWS_PER_TURN: usize = 96;
+/// A wrist joint's projection is refined on the curve when the part of its
+/// limit arc that the graph's pieces leave uncovered is narrower than this
+/// (radians). Wider than the positioning solver's gap: near the wrist
+/// singularity the pieces miss up to 0.28 rad of `t6` (measured).
+pub const WRIST_REFINE_GAP: f64 = 0.5;
+/// C1 windows between infeasible vertices are looked for where the smallest
+/// limit margin has a local maximum within this (radians) below 0.
+pub const C1_WINDOW_MARGIN: f64 = 0.1;
 /// Tolerance (metres, radians) of the spherical-wrist conditions.
 pub const WRIST_TOL: f64 = 1e-9;
 
@@ -374,12 +382,12 @@ impl PosePreimage<'_> {
                 // t6 = sigma acos(c) has a cusp where c -> +-1 (the wrist
                 // singularity); its extremes are those of the smooth c = cos t6.
                 let value = |q: &Joints| full(q)[joint].cos();
-                for e in self.position.refined_extremes_by(&value, None, true) {
+                for e in self.position.refined_extremes_by(&value, None, true, false) {
                     p.insert(piece_arc(full(&e.vertex)[joint], full(&e.best)[joint]));
                 }
             } else {
                 let value = |q: &Joints| full(q)[joint];
-                for e in self.position.refined_extremes_by(&value, None, true) {
+                for e in self.position.refined_extremes_by(&value, None, true, false) {
                     p.insert(e.arc);
                 }
             }
@@ -460,7 +468,16 @@ impl TaskPreimage for PosePreimage<'_> {
                 p
             }
         } else {
-            self.wrist_projection(joint)
+            // The curve pieces are an inner bound; refine where that can
+            // change C2: the limit is not covered, but nearly.
+            let coarse = self.joint_arcs(joint, None);
+            let limit = self.solver.limits[joint];
+            let uncovered = limit.width() - coarse.intersection(&ArcSet::from_arc(limit)).measure();
+            if coarse.contains_arc(limit) || uncovered >= WRIST_REFINE_GAP {
+                coarse
+            } else {
+                self.wrist_projection(joint)
+            }
         }
     }
 
@@ -483,15 +500,19 @@ impl TaskPreimage for PosePreimage<'_> {
             let full = |p: &Joints| s.configuration(p, self.phi, &self.target, sigma);
             let value = |p: &Joints| p[0] + self.phi;
             let m = |p: &Joints| margin(&full(p));
-            for e in self.position.refined_extremes_by(&value, Some(&m), true) {
+            for e in self
+                .position
+                .refined_extremes_by(&value, Some(&m), true, false)
+            {
                 t.insert(e.arc);
             }
             // A feasible stretch between two infeasible vertices: where the
             // margin has a local maximum just below 0 on the graph, its
             // maximum on the curve is located; a non-negative one adds its
             // base angle.
-            let lifted = |p: &Joints| margin(&full(p)).min(PI);
-            for e in self.position.refined_extremes_by(&lifted, None, true) {
+            // Clamped to [-C1_WINDOW_MARGIN, 0]: only near-feasible maxima count.
+            let lifted = |p: &Joints| margin(&full(p)).clamp(-C1_WINDOW_MARGIN, 0.0);
+            for e in self.position.refined_extremes_by(&lifted, None, true, true) {
                 if lifted(&e.best) >= 0.0 && lifted(&e.vertex) < 0.0 {
                     t.insert(Arc::point(e.best[0] + self.phi));
                 }

@@ -55,7 +55,7 @@ const SPREAD_DEPTH: usize = 6;
 const REFINE_GAP: f64 = 0.2;
 /// Golden-section steps of a robust extreme search (the bracket of two row
 /// steps shrinks by 0.618 per step).
-pub(crate) const GOLDEN_STEPS: usize = 24;
+pub(crate) const GOLDEN_STEPS: usize = 16;
 /// Roots of neighbouring rows farther apart than this (radians) are split.
 const MAX_ROOT_MOVE: f64 = 0.5;
 
@@ -854,7 +854,7 @@ impl<'a> SpatialPreimage<'a> {
     /// the manifold; the arc from the vertex to it is returned. With `margin`
     /// only vertices whose three points are feasible take part.
     fn refined_extremes(&self, i: usize, margin: Option<&dyn Fn(&Joints) -> f64>) -> Vec<Arc> {
-        self.refined_extremes_by(&|p: &Joints| p[i], margin, false)
+        self.refined_extremes_by(&|p: &Joints| p[i], margin, false, false)
             .into_iter()
             .map(|e| e.arc)
             .collect()
@@ -866,12 +866,14 @@ impl<'a> SpatialPreimage<'a> {
     /// the extreme is located by [`GOLDEN_STEPS`] steps of golden-section
     /// search between the neighbouring vertices instead of successive
     /// parabolic interpolation: slower, and robust where the extreme is sharp
-    /// against the row step (a wrist angle near the wrist singularity).
+    /// against the row step (a wrist angle near the wrist singularity). With
+    /// `maxima_only` the minima are skipped.
     pub(crate) fn refined_extremes_by(
         &self,
         value: &dyn Fn(&Joints) -> f64,
         margin: Option<&dyn Fn(&Joints) -> f64>,
         golden: bool,
+        maxima_only: bool,
     ) -> Vec<RefinedExtreme> {
         let g = self.graph();
         let s = self.solver;
@@ -898,7 +900,7 @@ impl<'a> SpatialPreimage<'a> {
             let (yu, yv, yw) = (value(pu), value(pv), value(pw));
             let (du, dw) = (signed_diff(yv, yu), signed_diff(yv, yw));
             let is_max = du < 0.0 && dw < 0.0;
-            let is_min = du > 0.0 && dw > 0.0;
+            let is_min = du > 0.0 && dw > 0.0 && !maxima_only;
             if !(is_max || is_min) {
                 continue;
             }
