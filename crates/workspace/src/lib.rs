@@ -26,7 +26,11 @@
 //! sampled, so the base-angle set of C1 is an inner approximation (S_F low by
 //! up to 0.7% at grid 0.1 on the planar test robots); spatial projections are
 //! read off manifolds traced at 48 rows per turn, with the extremes refined
-//! where a decision depends on them.
+//! where a decision depends on them. Spatial pose ([`pose`]) is handled for
+//! arms whose last three joints form an orthogonal spherical wrist (exact
+//! split into the wrist centre's positioning problem and a two-solution
+//! wrist), over `N_o` uniform random orientations per cell; other arms are
+//! rejected.
 //!
 //! What this crate does not do: parse files, talk to a network, or pick designs.
 #![deny(missing_docs)]

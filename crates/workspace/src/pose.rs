@@ -29,7 +29,15 @@
 //! positioning joints are those of the positioning arm (refined extremes, see
 //! [`crate::spatial`]); the wrist joints' projections and the base angles of
 //! condition C1 are read off the graph's curve pieces (inner bounds, linear in
-//! the joint angles between exact vertices).
+//! the joint angles between exact vertices), with every extreme that can
+//! decide a condition located on the curve by golden-section search over exact
+//! points ([`WRIST_REFINE_GAP`], [`C1_WINDOW_MARGIN`]).
+//!
+//! With more than 7 joints the positioning arm has `DOR >= 2` and its further
+//! swept joints are sampled ([`crate::spatial`]); the vertices are exact
+//! points of the pre-image (tested), but only 7-joint arms are validated
+//! against brute force, and [`PosePreimage::manifold_count`] then counts the
+//! curves within each sample of the outer joints, not the manifolds.
 //!
 //! Other arms (general 6R sub-chains, offset wrists) are rejected with
 //! [`PoseError::NotSphericalWrist`], never estimated approximately.
@@ -55,8 +63,9 @@ use thiserror::Error;
 
 /// Fewest joints of a spatial-pose arm (`m = 6`, `DOR >= 1`).
 pub const MIN_JOINTS: usize = 7;
-/// Most joints: three wrist joints after the positioning solver's maximum.
-pub const MAX_POSE_JOINTS: usize = MAX_JOINTS + 3;
+/// Most joints: a configuration is held in [`Joints`] (positioning joints and
+/// the three wrist joints).
+pub const MAX_POSE_JOINTS: usize = MAX_JOINTS;
 /// Rows per turn of the positioning arm's swept joint. Twice the positioning
 /// default ([`crate::spatial::ROWS_PER_TURN`]): the wrist angles move faster
 /// along the curves than the positioning joints, and the wrist joints' limits
@@ -614,6 +623,66 @@ mod tests {
             assert!(pre.projection(0).contains(theta[0] - beta));
         }
         assert!(found > 0);
+    }
+
+    #[test]
+    fn too_many_joints_are_rejected_not_a_panic() {
+        let rows = vec![
+            DhJoint {
+                alpha: 0.5,
+                l: 0.3,
+                d: 0.1
+            };
+            MAX_POSE_JOINTS + 1
+        ];
+        let n = rows.len();
+        let robot = Robot::new(
+            DhRobot::new(rows),
+            TaskKind::SpatialPose,
+            vec![Arc::FULL; n],
+            Robot::all_joints(n),
+        )
+        .expect("valid robot");
+        assert_eq!(
+            PoseSolver::new(&robot).unwrap_err(),
+            PoseError::JointCount(n)
+        );
+    }
+
+    #[test]
+    fn eight_joint_vertices_reach_the_pose() {
+        let mut rows = arm(vec![Arc::FULL; 7]).kinematics().joints().to_vec();
+        rows.insert(
+            2,
+            DhJoint {
+                alpha: 0.7,
+                l: 0.3,
+                d: 0.1,
+            },
+        );
+        let robot = Robot::new(
+            DhRobot::new(rows),
+            TaskKind::SpatialPose,
+            vec![Arc::FULL; 8],
+            Robot::all_joints(8),
+        )
+        .expect("valid robot");
+        let solver = PoseSolver::new(&robot).expect("spherical wrist");
+        let kin = robot.kinematics();
+        let theta: Vec<f64> = (0..8).map(|j| 2.0 * (0.9 * j as f64 + 0.3).sin()).collect();
+        let t = kin.forward(&theta);
+        let beta = t.translation.y.atan2(t.translation.x);
+        let back = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -beta);
+        let (rot, p) = (back * t.rotation, back * t.translation.vector);
+        let pre = solver.at(p.x, p.z, &rot);
+        assert!(pre.reachable());
+        let g = pre.graph();
+        assert!(!g.vertices.is_empty());
+        for v in &g.vertices {
+            let f = kin.forward(&v[..8]);
+            assert!((f.translation.vector - p).norm() < 1e-7, "position");
+            assert!(f.rotation.angle_to(&rot) < 1e-7, "orientation");
+        }
     }
 
     #[test]
