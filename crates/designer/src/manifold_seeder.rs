@@ -15,7 +15,9 @@
 //! Planar robots (positioning and pose, `DOR = 1`) take the same steps with
 //! the planar pre-image: kinematics with no tiny links (a fixed total length
 //! is restored by the repair), a configuration whose task Jacobian is well
-//! conditioned, and the manifolds traced by [`PlanarPreimage::manifolds`].
+//! conditioned, and the manifolds traced by [`PlanarPreimage::manifolds`];
+//! their limits are then shrunk about the range's centre ([`PLANAR_SHRINK`])
+//! so that the point is inside W_F rather than on its boundary.
 //! Planar arms with `DOR >= 2` (manifolds are surfaces) and spatial pose
 //! tasks get uniform samples.
 
