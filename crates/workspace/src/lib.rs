@@ -26,7 +26,11 @@
 //! sampled, so the base-angle set of C1 is an inner approximation (S_F low by
 //! up to 0.7% at grid 0.1 on the planar test robots); spatial projections are
 //! read off manifolds traced at 48 rows per turn, with the extremes refined
-//! where a decision depends on them.
+//! where a decision depends on them. Spatial pose ([`pose`]) is handled for
+//! arms whose last three joints form an orthogonal spherical wrist (exact
+//! split into the wrist centre's positioning problem and a two-solution
+//! wrist), over `N_o` uniform random orientations per cell; other arms are
+//! rejected.
 //!
 //! What this crate does not do: parse files, talk to a network, or pick designs.
 #![deny(missing_docs)]
@@ -35,6 +39,7 @@ pub mod arc;
 pub mod conditions;
 pub mod estimator;
 pub mod planar;
+pub mod pose;
 pub mod refined;
 pub mod robot;
 pub mod spatial;
@@ -47,6 +52,7 @@ pub use estimator::{
     cost_breakdown, estimate, workspace_map, CostBreakdown, EstimatorError, EstimatorSettings,
     PointResult, WorkspaceEstimate, WorkspaceMap,
 };
-pub use planar::{PlanarPreimage, PlanarSolver};
+pub use planar::{PlanarManifold, PlanarPreimage, PlanarSolver};
+pub use pose::{PoseError, PosePreimage, PoseSolver};
 pub use refined::{estimate_refined, RefinedEstimate};
 pub use robot::{Robot, RobotError};
