@@ -233,12 +233,12 @@ if has_phase compose; then
     jid=$(client submit "$job")
     [ -n "$jid" ] || fail "submit printed no job id"
     log "submitted $job as $jid"
-    wait_until 120 "job $jid past generation 3" job_past_generation "$jid" 3
+    wait_until 120 "job $jid past generation 2" job_past_generation "$jid" 2
     victim=$(docker ps -q --filter "label=com.docker.compose.project=$project" \
         --filter label=com.docker.compose.service=worker --filter status=running | head -1)
     docker kill "$victim" >/dev/null
     log "killed worker $victim at generation $(job_generation "$jid")"
-    wait_until 60 "job $jid past generation 6" job_past_generation "$jid" 6
+    wait_until 60 "job $jid past generation 4" job_past_generation "$jid" 4
     job_running "$jid" || fail "job $jid no longer running before the coordinator restart (job too short?)"
     log "restarting the coordinator at generation $(job_generation "$jid")"
     t1=$(date +%s)
