@@ -177,9 +177,127 @@ fn overhead() {
     );
 }
 
+/// An in-process coordinator on a free port; returns it, its URL and the
+/// runtime that serves it.
+fn in_process_coordinator(
+    dir: &Path,
+) -> (
+    std::sync::Arc<ftw_farm::coordinator::Coordinator>,
+    String,
+    tokio::runtime::Runtime,
+) {
+    let rt = rt();
+    let port = free_port();
+    let url = format!("http://127.0.0.1:{port}");
+    let config = ftw_farm::coordinator::CoordinatorConfig::new(dir.to_path_buf());
+    let coordinator = ftw_farm::coordinator::Coordinator::start(&config).unwrap();
+    let serving = coordinator.clone();
+    rt.spawn(async move {
+        let listener = tokio::net::TcpListener::bind(("127.0.0.1", port))
+            .await
+            .unwrap();
+        ftw_farm::coordinator::serve_started(serving, config, listener, std::future::pending())
+            .await
+            .unwrap();
+    });
+    wait_healthy(&url);
+    (coordinator, url, rt)
+}
+
+/// Starts `n` worker processes and waits until they are connected.
+fn workers(
+    coordinator: &ftw_farm::coordinator::Coordinator,
+    url: &str,
+    n: usize,
+    capacity: usize,
+) -> Vec<Proc> {
+    let procs = (0..n)
+        .map(|_| {
+            Proc(
+                Command::new(FTW)
+                    .args([
+                        "worker",
+                        "--coordinator",
+                        url,
+                        "--capacity",
+                        &capacity.to_string(),
+                    ])
+                    .env("RAYON_NUM_THREADS", "1")
+                    .stderr(Stdio::null())
+                    .spawn()
+                    .unwrap(),
+            )
+        })
+        .collect();
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while coordinator.dispatcher().stats().workers < n {
+        assert!(Instant::now() < deadline, "workers did not connect");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    procs
+}
+
+/// Seconds for `tasks` evaluations of `robot` through the coordinator.
+fn batch_seconds(
+    coordinator: &ftw_farm::coordinator::Coordinator,
+    robot: &proto::Robot,
+    settings: proto::EstimatorSettings,
+    tasks: usize,
+) -> f64 {
+    let dispatcher = coordinator.dispatcher();
+    let (tx, rx) = std::sync::mpsc::channel();
+    let t = Instant::now();
+    let specs = (0..tasks)
+        .map(|tag| ftw_farm::dispatch::TaskSpec {
+            tag,
+            robot: robot.clone(),
+        })
+        .collect();
+    dispatcher.submit("bench", 0, settings, specs, tx);
+    for _ in 0..tasks {
+        let (_, e) = rx.recv_timeout(Duration::from_secs(600)).unwrap();
+        assert!(e.is_ok(), "{e:?}");
+    }
+    t.elapsed().as_secs_f64()
+}
+
 fn scaling() {
-    let job = root().join("crates/cli/benches/jobs/scaling.toml");
+    // Task throughput: T1 at grid 0.04 (about 80 ms per evaluation on one
+    // core), workers of capacity 1 on one rayon thread each.
+    let spec = ftw_spec::load(&root().join("examples/t1.toml")).unwrap();
+    let robot = ftw_farm::convert::robot_to_proto(&spec.robot);
+    let settings = ftw_farm::convert::settings_to_proto(&spec.settings);
+    let tasks = 60;
     let runs = 3;
+    let mut rows = Vec::new();
+    for n in [1, 2] {
+        let dir = tempfile::tempdir().unwrap();
+        let (coordinator, url, _rt) = in_process_coordinator(dir.path());
+        let _w = workers(&coordinator, &url, n, 1);
+        let t: Vec<f64> = (0..runs)
+            .map(|_| batch_seconds(&coordinator, &robot, settings, tasks))
+            .collect();
+        rows.push(t);
+    }
+    let (a, b) = (median(rows[0].clone()), median(rows[1].clone()));
+    println!(
+        "scaling, tasks: {tasks} evaluations of examples/t1.toml (grid 0.04) through the coordinator, workers of capacity 1 on one rayon thread each, {runs} runs"
+    );
+    println!(
+        "  1 worker: median {a:.2} s {:.2?} ({:.1} evaluations/s)",
+        rows[0],
+        tasks as f64 / a
+    );
+    println!(
+        "  2 workers: median {b:.2} s {:.2?} ({:.1} evaluations/s)",
+        rows[1],
+        tasks as f64 / b
+    );
+    println!("  speed-up {:.2}x", a / b);
+
+    // A whole job, which also has serial parts on the coordinator (the
+    // seeded initial population, the final estimates of the best design).
+    let job = root().join("crates/cli/benches/jobs/scaling.toml");
     let one: Vec<f64> = (0..runs)
         .map(|_| farm_seconds(&job, &[(1, Some(1))]))
         .collect();
@@ -187,7 +305,7 @@ fn scaling() {
         .map(|_| farm_seconds(&job, &[(1, Some(1)), (1, Some(1))]))
         .collect();
     let (a, b) = (median(one.clone()), median(two.clone()));
-    println!("scaling: job crates/cli/benches/jobs/scaling.toml, workers of capacity 1 on one rayon thread each, {runs} runs");
+    println!("scaling, whole job: crates/cli/benches/jobs/scaling.toml, same workers, {runs} runs");
     println!("  1 worker: median {a:.2} s {one:.2?}");
     println!("  2 workers: median {b:.2} s {two:.2?}");
     println!("  speed-up {:.2}x", a / b);
@@ -204,41 +322,11 @@ fn trivial_robot() -> proto::Robot {
 
 fn round_trips() {
     let tasks = 200_000usize;
-    let workers = 8;
+    let n = 8;
     let dir = tempfile::tempdir().unwrap();
-    let rt = rt();
-    let port = free_port();
-    let url = format!("http://127.0.0.1:{port}");
-    let config = ftw_farm::coordinator::CoordinatorConfig::new(dir.path().to_path_buf());
-    let coordinator = ftw_farm::coordinator::Coordinator::start(&config).unwrap();
-    let serving = coordinator.clone();
-    rt.spawn(async move {
-        let listener = tokio::net::TcpListener::bind(("127.0.0.1", port))
-            .await
-            .unwrap();
-        ftw_farm::coordinator::serve_started(serving, config, listener, std::future::pending())
-            .await
-            .unwrap();
-    });
-    wait_healthy(&url);
-    let _workers: Vec<Proc> = (0..workers)
-        .map(|_| {
-            Proc(
-                Command::new(FTW)
-                    .args(["worker", "--coordinator", &url, "--capacity", "64"])
-                    .env("RAYON_NUM_THREADS", "1")
-                    .stderr(Stdio::null())
-                    .spawn()
-                    .unwrap(),
-            )
-        })
-        .collect();
+    let (coordinator, url, _rt) = in_process_coordinator(dir.path());
+    let _workers = workers(&coordinator, &url, n, 64);
     let dispatcher = coordinator.dispatcher().clone();
-    let deadline = Instant::now() + Duration::from_secs(30);
-    while dispatcher.stats().workers < workers {
-        assert!(Instant::now() < deadline, "workers did not connect");
-        std::thread::sleep(Duration::from_millis(20));
-    }
     let settings = proto::EstimatorSettings {
         grid: 0.5,
         orientations: 1,
@@ -272,7 +360,7 @@ fn round_trips() {
     assert_eq!(errors, 0);
     let stats = dispatcher.stats();
     println!(
-        "round trips: {tasks} trivial tasks (planar 3R, grid 0.5) through one coordinator to {workers} workers (capacity 64, 1 rayon thread each)"
+        "round trips: {tasks} trivial tasks (planar 3R, grid 0.5) through one coordinator to {n} workers (capacity 64, 1 rayon thread each)"
     );
     println!(
         "  {s:.2} s: {:.0} task round trips per second (rejected {}, re-leased {})",
