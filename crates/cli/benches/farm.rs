@@ -159,15 +159,18 @@ fn farm_seconds(job: &Path, workers: &[(usize, Option<usize>)]) -> f64 {
 }
 
 fn overhead() {
-    let job = root().join("tests/jobs/farm.toml");
+    let job = root().join("crates/cli/benches/jobs/overhead.toml");
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let runs = 3;
-    let embedded: Vec<f64> = (0..runs).map(|_| embedded_seconds(&job)).collect();
-    let farm: Vec<f64> = (0..runs)
-        .map(|_| farm_seconds(&job, &[(cores, None)]))
-        .collect();
+    let runs = 5;
+    // Interleaved, so that a drift of the machine's load hits both alike.
+    let mut embedded = Vec::new();
+    let mut farm = Vec::new();
+    for _ in 0..runs {
+        embedded.push(embedded_seconds(&job));
+        farm.push(farm_seconds(&job, &[(cores, None)]));
+    }
     let (e, f) = (median(embedded.clone()), median(farm.clone()));
-    println!("overhead: job tests/jobs/farm.toml, {runs} runs each");
+    println!("overhead: job crates/cli/benches/jobs/overhead.toml, {runs} runs each, interleaved");
     println!("  embedded `ftw design`: median {e:.2} s {embedded:.2?}");
     println!("  farm, 1 worker (capacity {cores}): median {f:.2} s {farm:.2?}");
     println!(
