@@ -213,9 +213,14 @@ impl Farm {
     }
 
     fn client(&self) -> ClientConfig {
+        self.client_as(self.token.as_deref())
+    }
+
+    /// A client presenting `token` (or none).
+    fn client_as(&self, token: Option<&str>) -> ClientConfig {
         ClientConfig {
             coordinator: self.url(),
-            token: self.token.clone(),
+            token: token.map(str::to_string),
             tls_ca: self.tls.as_ref().map(|t| t.2.clone()),
         }
     }
@@ -511,11 +516,7 @@ fn tokens_and_specs_are_checked_with_the_right_status_codes() {
     farm.start_worker(2);
     let spec = std::fs::read_to_string(quick_job_file()).unwrap();
     let submit = |token: Option<&str>, spec: &str| {
-        let config = ClientConfig {
-            coordinator: farm.url(),
-            token: token.map(str::to_string),
-            tls_ca: None,
-        };
+        let config = farm.client_as(token);
         let spec = spec.to_string();
         rt().block_on(async move {
             config
@@ -558,11 +559,7 @@ fn tokens_and_specs_are_checked_with_the_right_status_codes() {
             server_reflection_request::MessageRequest, server_reflection_response::MessageResponse,
             ServerReflectionRequest,
         };
-        let config = ClientConfig {
-            coordinator: farm.url(),
-            token: token.map(str::to_string),
-            tls_ca: None,
-        };
+        let config = farm.client_as(token);
         rt().block_on(async move {
             let channel = config.channel().await.unwrap();
             let mut client =

@@ -482,63 +482,22 @@ fn histogram_svg(
 
 /// Best and mean fitness per generation of the seeded and the random run.
 fn convergence_svg(title: &str, runs: &Runs) -> Result<String, Box<dyn std::error::Error>> {
-    let last = runs
-        .seeded
-        .history
-        .iter()
-        .chain(&runs.random.history)
-        .map(|s| s.generation)
-        .max()
-        .unwrap_or(1)
-        .max(1);
-    let top = runs.seeded.best.max(runs.random.best).max(1e-6) * 1.1;
     let caption = format!(
         "{title}: GA from a seeded vs a random population ({})",
         runs.population
     );
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, (900, 560)).into_drawing_area();
-        root.fill(&WHITE)?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(caption, ("sans-serif", 20))
-            .margin(16)
-            .x_label_area_size(40)
-            .y_label_area_size(64)
-            .build_cartesian_2d(0u64..last, 0.0..top)?;
-        chart
-            .configure_mesh()
-            .x_desc("generation")
-            .y_desc("fitness S_F / S_0max")
-            .draw()?;
-        for (run, color, name) in [
-            (&runs.seeded, BLUE, "seeded"),
-            (&runs.random, RED, "random"),
-        ] {
-            chart
-                .draw_series(LineSeries::new(
-                    run.history.iter().map(|s| (s.generation, s.best)),
-                    color.stroke_width(2),
-                ))?
-                .label(format!("{name}: best ({:.4})", run.best))
-                .legend(move |(x, y)| {
-                    PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2))
-                });
-            chart
-                .draw_series(LineSeries::new(
-                    run.history.iter().map(|s| (s.generation, s.mean)),
-                    color.mix(0.5).stroke_width(1),
-                ))?
-                .label(format!("{name}: mean"))
-                .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color.mix(0.5)));
+    fn series<'a>(run: &'a RunStats, name: &str) -> ftw_report::Series<'a> {
+        ftw_report::Series {
+            best_label: format!("{name}: best ({:.4})", run.best),
+            mean_label: format!("{name}: mean"),
+            history: &run.history,
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()?;
-        root.present()?;
     }
-    Ok(svg)
+    ftw_report::convergence_chart(
+        &caption,
+        &[
+            series(&runs.seeded, "seeded"),
+            series(&runs.random, "random"),
+        ],
+    )
 }

@@ -65,7 +65,6 @@ struct TaskEntry {
     settings: proto::EstimatorSettings,
     reply: Reply,
     lease: Option<(u64, Instant)>,
-    attempts: u32,
 }
 
 struct WorkerEntry {
@@ -174,7 +173,6 @@ impl Dispatcher {
                     settings,
                     reply: reply.clone(),
                     lease: None,
-                    attempts: 0,
                 },
             );
             s.queues
@@ -403,7 +401,6 @@ impl Dispatcher {
             };
             let entry = s.tasks.get_mut(&task).expect("queued tasks exist");
             entry.lease = Some((worker, deadline));
-            entry.attempts += 1;
             let message = proto::CoordinatorMessage {
                 message: Some(Out::Task(proto::Task {
                     task_id: task,

@@ -312,14 +312,6 @@ impl Store {
         .transpose()
     }
 
-    /// Every finished generation's (number, best, mean, run best), in order.
-    pub fn history(&self, id: &str) -> Result<Vec<ftw_designer::GenerationStats>, StoreError> {
-        Ok(self
-            .last_generation(id)?
-            .map(|s| s.history)
-            .unwrap_or_default())
-    }
-
     /// Stores permanent evaluation results of a job (transient ones are not
     /// results and are skipped).
     pub fn save_evaluations(

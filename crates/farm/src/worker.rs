@@ -11,7 +11,7 @@ use crate::convert::{robot_from_proto, settings_from_proto};
 use crate::proto::worker_service_client::WorkerServiceClient;
 use crate::proto::{self, coordinator_message::Message as Out, worker_message::Message as In};
 use crate::VERSION;
-use std::collections::{HashMap, HashSet};
+use std::collections::HashSet;
 use std::time::{Duration, Instant};
 use tokio::sync::{mpsc, watch};
 use tokio_stream::wrappers::ReceiverStream;
@@ -130,7 +130,7 @@ async fn session(
     };
     tracing::info!(coordinator = %config.client.coordinator, capacity = config.capacity, "connected");
     let (done_tx, mut done_rx) = mpsc::unbounded_channel::<proto::TaskResult>();
-    let mut held: HashMap<u64, Instant> = HashMap::new();
+    let mut held: HashSet<u64> = HashSet::new();
     let mut dropped: HashSet<u64> = HashSet::new();
     let mut tick = tokio::time::interval(heartbeat);
     let mut draining = *drain.borrow();
@@ -142,7 +142,7 @@ async fn session(
         tokio::select! {
             m = inbound.message() => match m {
                 Ok(Some(proto::CoordinatorMessage { message: Some(Out::Task(task)) })) => {
-                    held.insert(task.task_id, Instant::now());
+                    held.insert(task.task_id);
                     let done = done_tx.clone();
                     tokio::task::spawn_blocking(move || {
                         let t = Instant::now();
@@ -155,7 +155,7 @@ async fn session(
                     });
                 }
                 Ok(Some(proto::CoordinatorMessage { message: Some(Out::Cancel(c)) })) => {
-                    if held.contains_key(&c.task_id) {
+                    if held.contains(&c.task_id) {
                         dropped.insert(c.task_id);
                     }
                 }
@@ -175,7 +175,7 @@ async fn session(
                 }
             }
             _ = tick.tick() => {
-                let ids: Vec<u64> = held.keys().copied().collect();
+                let ids: Vec<u64> = held.iter().copied().collect();
                 if out.send(message(In::Heartbeat(proto::Heartbeat { task_ids: ids }))).await.is_err() {
                     return Ok(SessionEnd::Lost("outbound stream closed".into()));
                 }
