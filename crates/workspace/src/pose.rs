@@ -391,12 +391,18 @@ impl PosePreimage<'_> {
                 // t6 = sigma acos(c) has a cusp where c -> +-1 (the wrist
                 // singularity); its extremes are those of the smooth c = cos t6.
                 let value = |q: &Joints| full(q)[joint].cos();
-                for e in self.position.refined_extremes_by(&value, None, true, false) {
+                for e in self
+                    .position
+                    .refined_extremes_by(&value, None, true, false, false)
+                {
                     p.insert(piece_arc(full(&e.vertex)[joint], full(&e.best)[joint]));
                 }
             } else {
                 let value = |q: &Joints| full(q)[joint];
-                for e in self.position.refined_extremes_by(&value, None, true, false) {
+                for e in self
+                    .position
+                    .refined_extremes_by(&value, None, true, false, false)
+                {
                     p.insert(e.arc);
                 }
             }
@@ -511,7 +517,7 @@ impl TaskPreimage for PosePreimage<'_> {
             let m = |p: &Joints| margin(&full(p));
             for e in self
                 .position
-                .refined_extremes_by(&value, Some(&m), true, false)
+                .refined_extremes_by(&value, Some(&m), true, false, false)
             {
                 t.insert(e.arc);
             }
@@ -521,9 +527,16 @@ impl TaskPreimage for PosePreimage<'_> {
             // base angle.
             // Clamped to [-C1_WINDOW_MARGIN, 0]: only near-feasible maxima count.
             let lifted = |p: &Joints| margin(&full(p)).clamp(-C1_WINDOW_MARGIN, 0.0);
-            for e in self.position.refined_extremes_by(&lifted, None, true, true) {
+            for e in self
+                .position
+                .refined_extremes_by(&lifted, None, true, true, true)
+            {
                 if lifted(&e.best) >= 0.0 && lifted(&e.vertex) < 0.0 {
-                    t.insert(Arc::point(e.best[0] + self.phi));
+                    // The window's base angles, from one end through the
+                    // best point to the other (one stretch of the curve).
+                    let (a, b) = e.window_ends.unwrap_or((e.best, e.best));
+                    t.insert(piece_arc(a[0] + self.phi, e.best[0] + self.phi));
+                    t.insert(piece_arc(e.best[0] + self.phi, b[0] + self.phi));
                 }
             }
         }

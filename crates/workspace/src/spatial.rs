@@ -26,7 +26,12 @@
 //! are inner bounds of the true projections; where a decision depends on the
 //! exact extreme of a joint, it is refined on the curve (see
 //! [`SpatialPreimage::projection`]). For `DOR >= 2` the further swept joints
-//! are sampled.
+//! are sampled ([`OUTER_ROWS_PER_TURN`]); where an extreme between the
+//! samples decides a condition (a gap edge of `P_i` within `A_i` or of
+//! `P_1`, an end of the base angles `T` of C1, a feasible patch of C1 that
+//! the samples step over), it is climbed to on the pre-image surface by
+//! line searches along the swept coordinates, through exact points only
+//! (see the block of [`SpatialPreimage::climb`]).
 
 use crate::arc::{wrap_positive, Arc, ArcSet};
 use crate::conditions::TaskPreimage;
@@ -44,15 +49,29 @@ pub type Joints = [f64; MAX_JOINTS];
 
 /// Rows per full turn of the swept joint.
 pub const ROWS_PER_TURN: usize = 48;
-/// Samples per full turn of each further swept joint (`DOR >= 2`).
+/// Samples per full turn of each further swept joint (`DOR >= 2`). With the
+/// climbs between samples, 30 gives S5's S_F within 0.5% of its value at 72
+/// (and 500/500 on the DOR-2 brute-force membership test).
 pub const OUTER_ROWS_PER_TURN: usize = 36;
 /// Bisection depth for a change in the number of roots between rows.
 const TURNING_DEPTH: usize = 10;
+/// Depth from which a change in the number of roots is linked through its
+/// exact turning point without further bisection, when that is unambiguous
+/// ([`SpatialPreimage::link_clean_turning`]).
+const CLEAN_TURNING_DEPTH: usize = 4;
+/// The meeting pair of a clean turning point is this many times closer (in
+/// joint space) than any other pair of its row.
+const CLEAN_PAIR_RATIO: f64 = 4.0;
+/// Largest move (radians) of the other roots across a clean turning point.
+const CLEAN_MOVE: f64 = 0.1;
 /// Bisection depth when roots of neighbouring rows are far apart.
 const SPREAD_DEPTH: usize = 6;
 /// A limit arc whose uncovered part by the graph's projection is narrower
 /// than this (radians) makes the projection's extremes be refined.
 const REFINE_GAP: f64 = 0.2;
+/// Bisection steps locating each end of a feasible window (the bracket of a
+/// row step shrinks below 1e-5 of it).
+const WINDOW_BISECTIONS: usize = 16;
 /// Golden-section steps of a robust extreme search (the bracket of two row
 /// steps shrinks by 0.618 per step).
 pub(crate) const GOLDEN_STEPS: usize = 16;
@@ -493,6 +512,9 @@ pub(crate) struct RefinedExtreme {
     pub(crate) arc: Arc,
     pub(crate) vertex: Joints,
     pub(crate) best: Joints,
+    /// With `window` searches: the outermost points on either side of `best`
+    /// where the value is still `>= 0` (the ends of a feasible window).
+    pub(crate) window_ends: Option<(Joints, Joints)>,
 }
 
 /// A self-motion manifold as the graph code sees it: a connected set of
@@ -629,6 +651,13 @@ impl<'a> SpatialPreimage<'a> {
         } else {
             TURNING_DEPTH
         };
+        if matched.is_none()
+            && depth >= CLEAN_TURNING_DEPTH
+            && depth < max_depth
+            && self.link_clean_turning(g, o, outer_vals, lo, hi)
+        {
+            return;
+        }
         if spread_ok || depth >= max_depth {
             if let Some((perm, _)) = matched {
                 for (k, &j) in perm[..ca.len()].iter().enumerate() {
@@ -654,6 +683,68 @@ impl<'a> SpatialPreimage<'a> {
         let im: Vec<usize> = cm.iter().map(|c| push_vertex(g, c, o)).collect();
         self.link(g, o, outer_vals, lo, (qm, &cm, &im), depth + 1);
         self.link(g, o, outer_vals, (qm, &cm, &im), hi, depth + 1);
+    }
+
+    /// Links two rows whose root counts differ by two through one clean
+    /// turning point, if there is one: the closest pair of the row with more
+    /// roots is at least [`CLEAN_PAIR_RATIO`] times closer than any other
+    /// pair, its exact fold point lies between them, and the other roots move
+    /// at most [`CLEAN_MOVE`] to the other row. Otherwise nothing is linked
+    /// and `false` returned (the interval is bisected further).
+    fn link_clean_turning(
+        &self,
+        g: &mut PreimageGraph,
+        o: usize,
+        outer_vals: &[f64],
+        lo: (f64, &[Configuration], &[usize]),
+        hi: (f64, &[Configuration], &[usize]),
+    ) -> bool {
+        let n = self.solver.consts.len();
+        let (big, small) = if lo.1.len() > hi.1.len() {
+            (lo, hi)
+        } else {
+            (hi, lo)
+        };
+        let (q_big, big_c, big_i) = big;
+        let (q_small, small_c, small_i) = small;
+        if big_c.len() != small_c.len() + 2 {
+            return false;
+        }
+        let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
+        for x in 0..big_c.len() {
+            for y in x + 1..big_c.len() {
+                pairs.push((config_dist(&big_c[x], &big_c[y], n), x, y));
+            }
+        }
+        pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let (d, p, q) = pairs[0];
+        if pairs
+            .get(1)
+            .is_some_and(|next| next.0 < CLEAN_PAIR_RATIO * d)
+        {
+            return false;
+        }
+        let Some(f) = self.exact_fold(outer_vals, q_big, q_small, &big_c[p], &big_c[q]) else {
+            return false;
+        };
+        if config_dist(&f, &big_c[p], n) > d + 1e-9 || config_dist(&f, &big_c[q], n) > d + 1e-9 {
+            return false;
+        }
+        let rest: Vec<usize> = (0..big_c.len()).filter(|&k| k != p && k != q).collect();
+        let rest_c: Vec<Configuration> = rest.iter().map(|&k| big_c[k]).collect();
+        let Some((perm, worst)) = match_rows(&rest_c, small_c, n) else {
+            return false;
+        };
+        if worst > CLEAN_MOVE {
+            return false;
+        }
+        let fv = push_vertex(g, &f, o);
+        g.edges.push((big_i[p], fv));
+        g.edges.push((fv, big_i[q]));
+        for (k, &j) in perm[..rest.len()].iter().enumerate() {
+            g.edges.push((big_i[rest[k]], small_i[j]));
+        }
+        true
     }
 
     /// The fold between two rows where the pair `p`, `q` of the row at
@@ -854,7 +945,7 @@ impl<'a> SpatialPreimage<'a> {
     /// the manifold; the arc from the vertex to it is returned. With `margin`
     /// only vertices whose three points are feasible take part.
     fn refined_extremes(&self, i: usize, margin: Option<&dyn Fn(&Joints) -> f64>) -> Vec<Arc> {
-        self.refined_extremes_by(&|p: &Joints| p[i], margin, false, false)
+        self.refined_extremes_by(&|p: &Joints| p[i], margin, false, false, false)
             .into_iter()
             .map(|e| e.arc)
             .collect()
@@ -867,13 +958,17 @@ impl<'a> SpatialPreimage<'a> {
     /// search between the neighbouring vertices instead of successive
     /// parabolic interpolation: slower, and robust where the extreme is sharp
     /// against the row step (a wrist angle near the wrist singularity). With
-    /// `maxima_only` the minima are skipped.
+    /// `maxima_only` the minima are skipped. With `window` (golden searches
+    /// only), where the best value is `>= 0` the ends of the stretch around
+    /// it where the value stays `>= 0` are located by bisection towards both
+    /// neighbours ([`RefinedExtreme::window_ends`]).
     pub(crate) fn refined_extremes_by(
         &self,
         value: &dyn Fn(&Joints) -> f64,
         margin: Option<&dyn Fn(&Joints) -> f64>,
         golden: bool,
         maxima_only: bool,
+        window: bool,
     ) -> Vec<RefinedExtreme> {
         let g = self.graph();
         let s = self.solver;
@@ -915,6 +1010,60 @@ impl<'a> SpatialPreimage<'a> {
                 pv[k] + signed_diff(pv[k], pw[k]),
             );
             if !((qu < pv[k] && pv[k] < qw) || (qw < pv[k] && pv[k] < qu)) {
+                // `v` is a turning point of the swept joint (or next to one):
+                // the extreme lies on one of its two pieces, each a graph over
+                // the swept joint; each is searched on its own.
+                let sign = if is_max { 1.0 } else { -1.0 };
+                let (mut best, mut best_cfg) = (yv, *pv);
+                for (from, to, qf, qt) in [(pu, pv, qu, pv[k]), (pv, pw, pv[k], qw)] {
+                    if (qt - qf).abs() < 1e-12 {
+                        continue;
+                    }
+                    let eval = |xs: f64| -> (f64, Option<Joints>) {
+                        let row = s.row(&outer_vals[g.outer[v]], xs);
+                        self.extra_rows.set(self.extra_rows.get() + 1);
+                        let cfgs = s.solve_row(&row, self.r, self.z);
+                        let t = (xs - qf) / (qt - qf);
+                        let mut chord = *from;
+                        for j in 0..n {
+                            chord[j] = from[j] + t * signed_diff(from[j], to[j]);
+                        }
+                        let chord_len = joints_dist(from, to, n);
+                        let mut by_dist: Vec<(f64, &Configuration)> = cfgs
+                            .iter()
+                            .map(|c| (joints_dist(&c.theta, &chord, n), c))
+                            .collect();
+                        by_dist.sort_by(|a, b| a.0.total_cmp(&b.0));
+                        let Some(&(d0, c)) = by_dist.first() else {
+                            return (f64::NEG_INFINITY, None);
+                        };
+                        let runner_up = by_dist.get(1).map_or(f64::INFINITY, |x| x.0);
+                        if d0 > 0.5 * chord_len + 1e-9
+                            || runner_up < 4.0 * d0 + 1e-9
+                            || margin.is_some_and(|m| m(&c.theta) < 0.0)
+                        {
+                            return (f64::NEG_INFINITY, None);
+                        }
+                        (
+                            sign * (yv + signed_diff(yv, value(&c.theta))),
+                            Some(c.theta),
+                        )
+                    };
+                    if let (f, Some(c)) = golden_max(qf.min(qt), qf.max(qt), eval) {
+                        if f > sign * best {
+                            best = sign * f;
+                            best_cfg = c;
+                        }
+                    }
+                }
+                if best != yv {
+                    out.push(RefinedExtreme {
+                        arc: piece_arc(yv, best),
+                        vertex: *pv,
+                        best: best_cfg,
+                        window_ends: None,
+                    });
+                }
                 continue;
             }
             // Points (q, theta_i) unwrapped about the vertex; maximise
@@ -924,6 +1073,7 @@ impl<'a> SpatialPreimage<'a> {
             let (lo, hi) = (qu.min(qw), qu.max(qw));
             let mut best = yv;
             let mut best_cfg = *pv;
+            let mut window_ends = None;
             // The point of this branch at xs is the root nearest the chord
             // between the bracketing vertices, and near it: within half the
             // chord's length (the curve leaves the chord by O(h^2)), and
@@ -989,13 +1139,34 @@ impl<'a> SpatialPreimage<'a> {
                         (f2, c2) = eval(x2);
                     }
                 }
-                for (f, c) in [(f1, c1), (f2, c2)] {
+                let mut best_x = None;
+                for (f, c, x) in [(f1, c1, x1), (f2, c2, x2)] {
                     if let Some(c) = c {
                         if f > sign * best {
                             best = sign * f;
                             best_cfg = c.theta;
+                            best_x = Some(x);
                         }
                     }
+                }
+                if let Some(xb) = best_x.filter(|_| window && value(&best_cfg) >= 0.0) {
+                    // Bisect for the last point with value >= 0 towards each end.
+                    let inside = |x: f64| point_at(x).filter(|c| value(&c.theta) >= 0.0);
+                    let mut ends = [best_cfg; 2];
+                    for (k, end) in [lo, hi].into_iter().enumerate() {
+                        let (mut good, mut bad) = (xb, end);
+                        for _ in 0..WINDOW_BISECTIONS {
+                            let mid = 0.5 * (good + bad);
+                            match inside(mid) {
+                                Some(c) => {
+                                    good = mid;
+                                    ends[k] = c.theta;
+                                }
+                                None => bad = mid,
+                            }
+                        }
+                    }
+                    window_ends = Some((ends[0], ends[1]));
                 }
             } else {
                 for _ in 0..5 {
@@ -1028,11 +1199,12 @@ impl<'a> SpatialPreimage<'a> {
                     pts.sort_by(|a, b| a.0.total_cmp(&b.0));
                 }
             }
-            if best != yv {
+            if best != yv || window_ends.is_some() {
                 out.push(RefinedExtreme {
                     arc: piece_arc(yv, best),
                     vertex: *pv,
                     best: best_cfg,
+                    window_ends,
                 });
             }
         }
@@ -1084,6 +1256,369 @@ impl<'a> SpatialPreimage<'a> {
             manifolds: g.components,
         }
     }
+}
+
+/// Steps of each golden-section line search of a climb on the pre-image
+/// surface (`DOR >= 2`, [`SpatialPreimage::climb`]).
+const CLIMB_GOLDEN_STEPS: usize = 8;
+/// Sweeps over the swept coordinates of one climb (it stops earlier once a
+/// sweep gains nothing).
+const CLIMB_SWEEPS: usize = 4;
+/// Candidates for a feasible window of condition C1 (`DOR >= 2`): the
+/// vertices of highest limit margin, at most this many, each at least
+/// `-C1_WINDOW_MARGIN` (radians).
+const C1_WINDOW_CANDIDATES: usize = 4;
+/// Margin (radians) below 0 within which an infeasible vertex may sit next to
+/// a feasible window that the samples of the swept joints step over.
+const C1_WINDOW_MARGIN: f64 = 0.1;
+/// Points of a projection's arcs within this (radians) of a gap edge start a
+/// climb towards it.
+const CLIMB_REACH: f64 = 0.3;
+/// Infeasible vertices whose base angle is this near (radians) the known
+/// base angles are not climbed for a window (they sit at its edge).
+const CLIMB_KNOWN: f64 = 0.05;
+/// Slack (radians) for a start point at an edge.
+const ANGLE_TOL: f64 = 1e-9;
+
+/// Outer-joint refinement for `DOR >= 2`.
+///
+/// The graph holds curves at sampled values of the outer swept joints, so its
+/// projections and base angles are unions over slices of the pre-image
+/// surface: inner bounds whose extremes are off by up to `O(h^2)` in the
+/// outer step `h`, and which miss a feasible patch narrower than `h`. Where
+/// such an extreme decides a condition it is climbed to on the surface: the
+/// surface is parametrised near a point by the swept coordinates (the exactly
+/// swept joint and the outer ones), a point at given coordinates is the root
+/// of that row nearest the current point, and golden-section line searches
+/// along each coordinate in turn maximise the score. Every accepted point is
+/// an exact point of the pre-image and the path between accepted points stays
+/// on one sheet, so what a climb adds is still an inner bound.
+impl SpatialPreimage<'_> {
+    /// The roots of the row with the swept joints at `reference`'s values,
+    /// except joint `j` at `x`.
+    fn roots_at(&self, reference: &Joints, j: usize, x: f64) -> Vec<Configuration> {
+        let s = self.solver;
+        let mut outer_vals: Vec<f64> = s.outer.iter().map(|&k| reference[k]).collect();
+        let mut q = reference[s.inner];
+        if j == s.inner {
+            q = x;
+        } else if let Some(d) = s.outer.iter().position(|&k| k == j) {
+            outer_vals[d] = x;
+        }
+        let row = s.row(&outer_vals, q);
+        self.extra_rows.set(self.extra_rows.get() + 1);
+        s.solve_row(&row, self.r, self.z)
+    }
+
+    /// The root nearest `near` among `roots`, if it is clearly nearer than
+    /// any other (at most half the runner-up's distance), with its distance.
+    fn nearest_root(&self, roots: &[Configuration], near: &Joints) -> Option<(f64, Joints)> {
+        let n = self.solver.consts.len();
+        let mut by_dist: Vec<(f64, Joints)> = roots
+            .iter()
+            .map(|c| (joints_dist(&c.theta, near, n), c.theta))
+            .collect();
+        by_dist.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let &(d0, theta) = by_dist.first()?;
+        let runner_up = by_dist.get(1).map_or(f64::INFINITY, |x| x.0);
+        (runner_up >= 2.0 * d0 + 1e-12).then_some((d0, theta))
+    }
+
+    /// The pre-image point with the swept joints at `reference`'s values,
+    /// except joint `j` at `x`, on the sheet of `reference`: the row's nearest
+    /// root, if it is within [`MAX_ROOT_MOVE`] and clearly nearer than any
+    /// other.
+    fn surface_point(&self, reference: &Joints, j: usize, x: f64) -> Option<(f64, Joints)> {
+        let (d0, theta) = self.nearest_root(&self.roots_at(reference, j, x), reference)?;
+        (d0 <= MAX_ROOT_MOVE).then_some((d0, theta))
+    }
+
+    /// Whether halfway between `reference` and `theta` (a move of `d0` in
+    /// joint space with joint `j` from `reference[j]` to `x`) the surface
+    /// stays near the chord, within a quarter of the move: a root of another
+    /// sheet, taken where the reference's sheet folds back, fails this test.
+    fn stays_on_sheet(
+        &self,
+        reference: &Joints,
+        theta: &Joints,
+        d0: f64,
+        j: usize,
+        x: f64,
+    ) -> bool {
+        let n = self.solver.consts.len();
+        let mut chord = *reference;
+        for k in 0..n {
+            chord[k] = reference[k] + 0.5 * signed_diff(reference[k], theta[k]);
+        }
+        let mid = 0.5 * (reference[j] + x);
+        self.nearest_root(&self.roots_at(reference, j, mid), &chord)
+            .is_some_and(|(dm, _)| dm <= 0.25 * d0 + 1e-9)
+    }
+
+    /// Maximises `score` over the pre-image surface from `start` (see the
+    /// notes of this block); returns the best point found (`start` if none
+    /// beats it). A score of `-inf` marks points that do not count.
+    fn climb(&self, start: &Joints, score: &dyn Fn(&Joints) -> f64) -> (f64, Joints) {
+        const INV_PHI: f64 = 0.618_033_988_749_894_9;
+        let s = self.solver;
+        let mut best = (score(start), *start);
+        if !best.0.is_finite() {
+            return best;
+        }
+        let inner_step = TAU / s.rows_per_turn as f64;
+        let outer_step = TAU / OUTER_ROWS_PER_TURN as f64;
+        let coords: Vec<(usize, f64)> = std::iter::once((s.inner, inner_step))
+            .chain(s.outer.iter().map(|&j| (j, outer_step)))
+            .collect();
+        for _ in 0..CLIMB_SWEEPS {
+            let before = best.0;
+            for &(j, h) in &coords {
+                let reference = best.1;
+                // A point that would improve on the best is checked to be on
+                // the reference's sheet (one more row); others need not be.
+                let eval = |x: f64, best: f64| -> (f64, Option<Joints>) {
+                    match self.surface_point(&reference, j, x) {
+                        Some((d0, t)) => {
+                            let f = score(&t);
+                            if f <= best || self.stays_on_sheet(&reference, &t, d0, j, x) {
+                                (f, Some(t))
+                            } else {
+                                (f64::NEG_INFINITY, None)
+                            }
+                        }
+                        None => (f64::NEG_INFINITY, None),
+                    }
+                };
+                let (mut a, mut b) = (reference[j] - h, reference[j] + h);
+                let mut x1 = b - INV_PHI * (b - a);
+                let mut x2 = a + INV_PHI * (b - a);
+                let (mut f1, mut c1) = eval(x1, best.0);
+                let (mut f2, mut c2) = eval(x2, best.0);
+                let keep = |f: f64, c: Option<Joints>, best: &mut (f64, Joints)| {
+                    if let Some(c) = c {
+                        if f > best.0 {
+                            *best = (f, c);
+                        }
+                    }
+                };
+                keep(f1, c1, &mut best);
+                keep(f2, c2, &mut best);
+                for _ in 0..CLIMB_GOLDEN_STEPS {
+                    if f1 >= f2 {
+                        b = x2;
+                        (x2, f2) = (x1, f1);
+                        x1 = b - INV_PHI * (b - a);
+                        (f1, c1) = eval(x1, best.0);
+                        keep(f1, c1, &mut best);
+                    } else {
+                        a = x1;
+                        (x1, f1) = (x2, f2);
+                        x2 = a + INV_PHI * (b - a);
+                        (f2, c2) = eval(x2, best.0);
+                        keep(f2, c2, &mut best);
+                    }
+                }
+            }
+            if best.0 <= before + 1e-12 {
+                break;
+            }
+        }
+        best
+    }
+
+    /// Candidate starts of climbs: the graph's vertices and the refined
+    /// extremes' points.
+    fn climb_candidates<'s>(
+        &'s self,
+        extremes: &'s [RefinedExtreme],
+    ) -> impl Iterator<Item = &'s Joints> {
+        self.graph()
+            .vertices
+            .iter()
+            .chain(extremes.iter().map(|e| &e.best))
+    }
+
+    /// Climbs at both edges of every gap of `p`, the projection onto `joint`
+    /// (within `limit` if given): from the point of `p`'s arcs nearest each
+    /// edge, towards the edge and into the gap; the arc from the start's angle
+    /// to the best is added to `p`.
+    fn climb_gap_edges(
+        &self,
+        joint: usize,
+        p: &mut ArcSet,
+        extremes: &[RefinedExtreme],
+        limit: Option<Arc>,
+    ) {
+        let mut gaps = complement_of(p);
+        if let Some(l) = limit {
+            gaps = gaps.intersection(&ArcSet::from_arc(l));
+        }
+        for gap in gaps.arcs() {
+            let (g0, g1) = (gap.start(), gap.end());
+            // Upward from below g0, downward from above g1.
+            for up in [true, false] {
+                let reach = |t: &Joints| {
+                    if up {
+                        signed_diff(g0, t[joint])
+                    } else {
+                        signed_diff(t[joint], g1)
+                    }
+                };
+                let start = self
+                    .climb_candidates(extremes)
+                    .filter(|t| (-CLIMB_REACH..=ANGLE_TOL).contains(&reach(t)))
+                    .max_by(|a, b| reach(a).total_cmp(&reach(b)));
+                let Some(start) = start else { continue };
+                let score = |t: &Joints| {
+                    let d = reach(t);
+                    if d < -CLIMB_REACH - MAX_ROOT_MOVE {
+                        f64::NEG_INFINITY
+                    } else {
+                        d
+                    }
+                };
+                let (_, best) = self.climb(start, &score);
+                p.insert(piece_arc(start[joint], best[joint]));
+            }
+        }
+    }
+
+    /// Outer-joint refinement of the base angles `t` of condition C1: when
+    /// `t` is empty, the near-feasible vertices are climbed on the limit
+    /// margin (a feasible patch between the samples); with `need_range`, each
+    /// end of `t`'s arcs is climbed on `theta_1` among feasible points.
+    fn climb_base_angles(
+        &self,
+        t: &mut ArcSet,
+        extremes: &[RefinedExtreme],
+        margin: &dyn Fn(&Joints) -> f64,
+        need_range: bool,
+    ) {
+        let mut windows: Vec<Joints> = Vec::new();
+        if t.is_empty() || need_range {
+            // Local maxima of the margin along the curves, off the known
+            // base angles.
+            let g = self.graph();
+            let m: Vec<f64> = g.vertices.iter().map(margin).collect();
+            let mut top = vec![true; m.len()];
+            for &(a, b) in &g.edges {
+                if m[b] > m[a] {
+                    top[a] = false;
+                } else if m[a] > m[b] {
+                    top[b] = false;
+                }
+            }
+            let known = |x: f64| {
+                t.contains(x) || t.contains(x + CLIMB_KNOWN) || t.contains(x - CLIMB_KNOWN)
+            };
+            let mut near: Vec<(f64, &Joints)> = g
+                .vertices
+                .iter()
+                .enumerate()
+                .filter(|&(v, p)| {
+                    top[v] && (-C1_WINDOW_MARGIN..-ANGLE_TOL).contains(&m[v]) && !known(p[0])
+                })
+                .map(|(v, p)| (m[v], p))
+                .collect();
+            near.sort_by(|a, b| b.0.total_cmp(&a.0));
+            for &(_, v) in near.iter().take(C1_WINDOW_CANDIDATES) {
+                if t.contains(v[0]) {
+                    continue;
+                }
+                let (m, best) = self.climb(v, &|p: &Joints| margin(p));
+                if m >= 0.0 {
+                    t.insert(Arc::point(best[0]));
+                    windows.push(best);
+                    if !need_range {
+                        return;
+                    }
+                }
+            }
+        }
+        if !need_range || t.is_empty() || t.is_full() {
+            return;
+        }
+        for arc in t.arcs() {
+            for up in [true, false] {
+                let e = if up { arc.end() } else { arc.start() };
+                let reach = |p: &Joints| {
+                    if up {
+                        signed_diff(e, p[0])
+                    } else {
+                        signed_diff(p[0], e)
+                    }
+                };
+                let start = self
+                    .climb_candidates(extremes)
+                    .chain(&windows)
+                    .filter(|p| margin(p) >= 0.0 && (-CLIMB_REACH..=ANGLE_TOL).contains(&reach(p)))
+                    .max_by(|a, b| reach(a).total_cmp(&reach(b)));
+                let Some(start) = start else { continue };
+                let score = |p: &Joints| {
+                    if margin(p) >= 0.0 {
+                        reach(p)
+                    } else {
+                        f64::NEG_INFINITY
+                    }
+                };
+                let (_, best) = self.climb(start, &score);
+                t.insert(piece_arc(start[0], best[0]));
+            }
+        }
+    }
+}
+
+/// The complement of an arc set on the circle.
+fn complement_of(set: &ArcSet) -> ArcSet {
+    let mut arcs = Vec::new();
+    let mut prev = 0.0;
+    for &(a, b) in set.intervals() {
+        if a > prev {
+            arcs.push(Arc::new(prev, a));
+        }
+        prev = b;
+    }
+    if prev < TAU {
+        arcs.push(Arc::new(prev, TAU));
+    }
+    ArcSet::from_arcs(arcs)
+}
+
+/// Golden-section search for the maximum of `f` over `[a, b]`
+/// ([`GOLDEN_STEPS`] steps): the best value seen and its point.
+fn golden_max(
+    a: f64,
+    b: f64,
+    mut f: impl FnMut(f64) -> (f64, Option<Joints>),
+) -> (f64, Option<Joints>) {
+    const INV_PHI: f64 = 0.618_033_988_749_894_9;
+    let (mut a, mut b) = (a, b);
+    let mut x1 = b - INV_PHI * (b - a);
+    let mut x2 = a + INV_PHI * (b - a);
+    let (mut f1, c1) = f(x1);
+    let (mut f2, c2) = f(x2);
+    let mut best = if f1 >= f2 { (f1, c1) } else { (f2, c2) };
+    for _ in 0..GOLDEN_STEPS {
+        let (fx, cx) = if f1 >= f2 {
+            b = x2;
+            (x2, f2) = (x1, f1);
+            x1 = b - INV_PHI * (b - a);
+            let r = f(x1);
+            f1 = r.0;
+            r
+        } else {
+            a = x1;
+            (x1, f1) = (x2, f2);
+            x2 = a + INV_PHI * (b - a);
+            let r = f(x2);
+            f2 = r.0;
+            r
+        };
+        if cx.is_some() && fx > best.0 {
+            best = (fx, cx);
+        }
+    }
+    best
 }
 
 fn push_vertex(g: &mut PreimageGraph, c: &Configuration, outer: usize) -> usize {
@@ -1263,8 +1798,13 @@ impl TaskPreimage for SpatialPreimage<'_> {
             return coarse;
         }
         let mut p = coarse;
-        for a in self.refined_extremes(joint, None) {
-            p.insert(a);
+        let extremes = self.refined_extremes_by(&|q: &Joints| q[joint], None, false, false, false);
+        for e in &extremes {
+            p.insert(e.arc);
+        }
+        let covered = joint != 0 && p.contains_arc(limit);
+        if !self.solver.outer.is_empty() && !covered {
+            self.climb_gap_edges(joint, &mut p, &extremes, (joint != 0).then_some(limit));
         }
         p
     }
@@ -1283,8 +1823,13 @@ impl TaskPreimage for SpatialPreimage<'_> {
         if !need_range && !t.is_empty() {
             return ArcSet::full();
         }
-        for a in self.refined_extremes(0, Some(&margin)) {
-            t.insert(a);
+        let extremes =
+            self.refined_extremes_by(&|q: &Joints| q[0], Some(&margin), false, false, false);
+        for e in &extremes {
+            t.insert(e.arc);
+        }
+        if !self.solver.outer.is_empty() {
+            self.climb_base_angles(&mut t, &extremes, &margin, need_range);
         }
         t
     }

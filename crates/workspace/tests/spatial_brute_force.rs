@@ -1458,8 +1458,6 @@ fn dor2_run() -> &'static MembershipRun {
 }
 
 #[test]
-#[ignore = "estimator bug: 96.8% agreement, all misses conservative: from the sampled swept joint \
-            (OUTER_ROWS_PER_TURN) and C1 windows between graph vertices"]
 fn dor2_membership_matches_brute_force() {
     let run = dor2_run();
     assert_agreement(&run.tally, 500, 0.99, 0.2);
@@ -1780,7 +1778,7 @@ fn t1_gap_in_the_theta1_projection_is_kept() {
 
 #[test]
 #[ignore = "estimator bug: a theta_1 extreme next to a turning point of the swept joint is not refined \
-            to the critical point: the upper end of P_1 is short by 8.0e-3 rad"]
+            to the critical point: the upper end of P_1 is short by 5.2e-3 rad"]
 fn theta1_extreme_next_to_a_fold_of_the_swept_joint_is_refined() {
     let rows = [
         (1.085586873276504, 0.7509880642728084, -0.1609644784194646),
