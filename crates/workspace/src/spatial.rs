@@ -52,7 +52,7 @@ pub const ROWS_PER_TURN: usize = 48;
 /// Samples per full turn of each further swept joint (`DOR >= 2`). With the
 /// climbs between samples, 30 gives S5's S_F within 0.5% of its value at 72
 /// (and 500/500 on the DOR-2 brute-force membership test).
-pub const OUTER_ROWS_PER_TURN: usize = 36;
+pub const OUTER_ROWS_PER_TURN: usize = 30;
 /// Bisection depth for a change in the number of roots between rows.
 const TURNING_DEPTH: usize = 10;
 /// Depth from which a change in the number of roots is linked through its
