@@ -23,6 +23,7 @@
 #![deny(missing_docs)]
 
 mod dh;
+mod ik6r;
 mod jacobian;
 mod null_space;
 mod task;
@@ -30,6 +31,7 @@ mod task;
 mod test_support;
 
 pub use dh::{DhJoint, DhRobot};
+pub use ik6r::{SixRChain, SixRError};
 pub use null_space::{
     is_singular, manipulability, null_space_basis, null_vector, unit_null_vector,
 };

@@ -1,0 +1,1076 @@
+//! Inverse kinematics of a general 6R chain: every real solution (at most 16).
+//!
+//! # Model
+//!
+//! A [`SixRChain`] is the product form
+//! `T(theta) = L_0 Rz(theta_1) L_1 Rz(theta_2) ... Rz(theta_6) L_6` with constant rigid
+//! transforms `L_i`. Closing the chain on a target `T` gives the loop
+//!
+//! ```text
+//! Rz(theta_1) L_1 Rz(theta_2) L_2 ... Rz(theta_6) E = I,    E = L_6 T^-1 L_0,
+//! ```
+//!
+//! in which the pose enters through the single link `E` between joints 6 and 1.
+//!
+//! # Equations (Raghavan-Roth, as refined by Manocha-Canny 1994)
+//!
+//! Pick a *dropped* joint `j` and read the loop from the joint after it:
+//! `Rz(a) L_a Rz(b) L_b Rz(c) L_c Rz(j) Y = I` with `Y = L_j Rz(e) L_e Rz(f) L_f`
+//! (`a, b, c, e, f` the other five joints in loop order). Applied to the axis of
+//! joint `j` (the line through the origin along `z`, which `Rz(theta_j)` fixes):
+//!
+//! ```text
+//! X(a, b, c) (z, 0) = Y(e, f)^-1 (z, 0),    X = Rz(a) L_a Rz(b) L_b Rz(c) L_c,
+//! ```
+//!
+//! both sides being the line `(l, p)` of joint `j` in the frame of joint `a`. From it
+//! the 14 Raghavan-Roth equations: `l`, `p`, `l.p`, `p.p`, `l x p` and
+//! `(p.p) l - 2 (l.p) p`. Because the frame sits on the axis of `a` (rotation
+//! invariance of dot and cross products), each side is a trigonometric polynomial of
+//! degree at most one in each of its angles:
+//!
+//! ```text
+//! F [1, c_a, s_a] (x) [1, c_b, s_b] (x) [1, c_c, s_c] = G [1, c_e, s_e] (x) [1, c_f, s_f],
+//! ```
+//!
+//! `F` (14 x 27) depends on the geometry only, `G` (14 x 9) also on the pose. The
+//! coefficients are obtained by *exact* trigonometric interpolation of the loop on the
+//! 3-point grids `{0, 2 pi/3, 4 pi/3}` (a degree-one trigonometric polynomial is fixed
+//! by three samples), which is equivalent to the closed-form expansion in DH
+//! parameters: an arbitrary link is a DH link up to constant rotations about the
+//! adjacent joint axes, i.e. up to constant offsets on the angles, and the
+//! interpolation absorbs them. `F` is computed in [`SixRChain::new`].
+//!
+//! Elimination, per pose: the 8 non-constant columns `Q` of `G` are removed by the
+//! Householder QR `Q = H [R; 0]`: the last 6 rows of `H^T F'` (`F'` = `F` with the
+//! constant column of `G` moved over) are 6 equations in `(a, b, c)` alone. With the
+//! half-angle substitution `x_b = tan(b/2)`, `x_c = tan(c/2)` (multiplying by
+//! `(1 + x_b^2)(1 + x_c^2)`), they are linear in the 9 monomials `x_b^i x_c^j`,
+//! `i, j <= 2`; together with the same 6 multiplied by `x_b` they form the square
+//! system `M(a) v = 0` in the 12 monomials `x_b^i x_c^j` (`i <= 3, j <= 2`), with
+//! `M(a) = M_1 + cos(a) M_c + sin(a) M_s`. Its determinant is Manocha-Canny's degree-24
+//! polynomial in `x_a = tan(a/2)` divided by `(1 + x_a^2)^12`; the factor
+//! `(1 + x_a^2)^4` of their polynomial (the spurious eigenvalues `x_a = +-i` of the
+//! 24 x 24 linearization) makes it the trigonometric polynomial of degree 8
+//!
+//! ```text
+//! det M(a) = a_0 + sum_{k=1..8} (a_k cos k a + b_k sin k a).
+//! ```
+//!
+//! Root finding: the Fourier coefficients come from 18 equally spaced samples of the
+//! determinant (a unitary transform: no conditioning is lost), then with a shift
+//! `a = delta + 2 atan(x)` the real polynomial `(1 + x^2)^8 det M` of degree 16 is
+//! solved as the eigenvalue problem of its 16 x 16 companion matrix. This is the
+//! Manocha-Canny eigenproblem with the 8 spurious eigenvalues removed exactly, and
+//! `delta` is chosen per pose as the sample of largest `|det M|`, so the leading
+//! coefficient (`det M(delta + pi)`) is as large as it can be: no solution sits at
+//! infinity (`theta = pi`) and none needs a generalized eigensolver.
+//!
+//! Back substitution for each real root `a`: the null vector of `M(a)` (two steps of
+//! inverse iteration) gives `x_b`, `x_c` as ratios of its monomials; `R psi = (H^T F')_8
+//! phi(a, b, c)` gives `cos e, sin e, cos f, sin f`; the dropped joint follows from the
+//! rotation of `X^-1 Y^-1 = Rz(theta_j)`. Every candidate is then polished by damped
+//! Newton steps on the 6D residual (position, rotation vector) and kept only if forward
+//! kinematics reproduces the target within `1e-9 * scale` and `1e-9` rad.
+//!
+//! # Formulations and degenerate cases
+//!
+//! `F` must not depend on the pose, so `E` may not lie inside `X`: the usable dropped
+//! joints are 4, 5, 6 of the chain and 4, 5, 6 of the inverse chain
+//! `T^-1 = L_6^-1 Rz(-theta_6) ... Rz(-theta_1) L_0^-1` (i.e. joints 3, 2, 1): six
+//! formulations, in which the eliminated variable `a` is joint 3, 2, 1, 4, 5 or 6.
+//! [`SixRChain::new`] scores each on three fixed test configurations (forward
+//! kinematics, then the elimination) and keeps the best conditioned one that recovers
+//! all three:
+//!
+//! - *`Q` rank deficient* (the two eliminated joints cannot be recovered, e.g. their
+//!   axes intersect the dropped one): score `sigma_min / sigma_max` of `Q` is small;
+//! - *singular leading coefficient / solutions at `theta = pi`*: no special case, the
+//!   shift `delta` above;
+//! - *`det M` identically zero* (the elimination loses rank for this geometry): the
+//!   samples are at rounding level relative to the Hadamard bound;
+//! - *multiple roots in `a`*: several solutions share the eliminated angle, e.g. a
+//!   spherical wrist (PUMA-like arms, 8 solutions) makes the wrist flip share joints
+//!   1-3, so eliminating joint 3 yields double roots and rank-2 null spaces; the score
+//!   `|d det M / da|` at the test root (relative to `8 max |det M|`) is then near zero
+//!   and a formulation that eliminates a wrist joint wins;
+//! - if no formulation is well posed, [`SixRError::IllPosed`]; coincident consecutive
+//!   axes and all-parallel axes are reported by name before that
+//!   ([`SixRError::CoincidentAxes`], [`SixRError::AllAxesParallel`]).
+//!
+//! Lengths are divided by the chain's scale (the sum of the link translations) so that
+//! the 14 equations, which mix powers of length, are balanced.
+
+use std::f64::consts::{PI, TAU};
+use std::sync::OnceLock;
+
+use nalgebra::{
+    DMatrix, Isometry3, Matrix6, SMatrix, Translation3, UnitQuaternion, Vector3, Vector6,
+};
+
+use crate::jacobian::wrap_to_pi;
+
+/// Number of Raghavan-Roth equations.
+const NEQ: usize = 14;
+/// Samples of `det M(a)` (modes 0..=8 exactly, mode 9 as an aliasing check).
+const NSAMPLES: usize = 18;
+/// Degree of `det M(a)` as a trigonometric polynomial.
+const DEGREE: usize = 8;
+/// Relative tolerance of the verification, on position (times scale) and rotation (rad).
+const VERIFY_TOL: f64 = 1e-9;
+/// Solutions closer than this in every joint are one.
+const DUPLICATE_TOL: f64 = 1e-7;
+/// Newton iterations at most per candidate.
+const MAX_NEWTON: usize = 24;
+/// A formulation whose score is below this is not well posed.
+const MIN_SCORE: f64 = 1e-7;
+/// Maximum imaginary part (in angle) of an eigenvalue taken as a real root.
+const MAX_IMAG_ANGLE: f64 = 2e-3;
+
+type Mat12 = SMatrix<f64, 12, 12>;
+type Vec12 = SMatrix<f64, 12, 1>;
+
+/// Why a chain has no well-posed inverse kinematics.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SixRError {
+    /// A link transform has a NaN or infinite entry.
+    #[error("link {index} is not a finite rigid transform")]
+    NonFiniteLink {
+        /// Index into `links` (0..=6).
+        index: usize,
+    },
+    /// Two consecutive joint axes are the same line: the two joints are one degree of
+    /// freedom and the chain is not a 6R chain.
+    #[error("the axes of joints {first} and {second} coincide (twist 0, common normal 0)")]
+    CoincidentAxes {
+        /// The first joint (1-based).
+        first: usize,
+        /// The second joint (1-based).
+        second: usize,
+    },
+    /// All six joint axes are parallel: the chain only reaches a 3-dimensional set of
+    /// orientations about that direction.
+    #[error("all six joint axes are parallel")]
+    AllAxesParallel,
+    /// No elimination order is well posed for this geometry: every formulation (the
+    /// chain or its inverse, eliminating each of the six joints) loses rank or has
+    /// multiple roots.
+    #[error(
+        "no Raghavan-Roth formulation is well posed (best conditioning score {best:.2e}, \
+         need {MIN_SCORE:.0e}): special geometry not supported"
+    )]
+    IllPosed {
+        /// The best score found (see the module documentation).
+        best: f64,
+    },
+}
+
+/// A 6R chain in product form
+/// `T(theta) = L_0 Rz(theta_1) L_1 Rz(theta_2) ... Rz(theta_6) L_6`,
+/// with the pose-independent data of its inverse kinematics (module documentation).
+#[derive(Debug, Clone)]
+pub struct SixRChain {
+    /// The links `L_0..L_6` as given.
+    links: [Isometry3<f64>; 7],
+    /// The links with translations divided by `scale`.
+    scaled: [Isometry3<f64>; 7],
+    /// Characteristic length: the sum of the link translations (1 if all are zero).
+    scale: f64,
+    /// The elimination order chosen in `new`.
+    form: Formulation,
+}
+
+/// One elimination order: a chain (the given one or its inverse), the dropped joint
+/// and the pose-independent coefficients `F`.
+#[derive(Debug, Clone)]
+struct Formulation {
+    /// True for the inverse chain: `theta'_k = -theta_{5-k}`, target `T^-1`.
+    reversed: bool,
+    /// The dropped joint `j` (0-based, 3..=5) in this chain.
+    drop: usize,
+    /// The scaled links of this chain.
+    links: [Isometry3<f64>; 7],
+    /// `F`: row per equation, column `9 k_a + 3 k_b + k_c` with `k` in `{1, cos, sin}`.
+    lhs: SMatrix<f64, NEQ, 27>,
+}
+
+/// The pose-dependent result of the elimination.
+struct Elimination {
+    /// `M_1`, `M_c`, `M_s`.
+    m: [Mat12; 3],
+    /// The first 8 rows of `H^T F'`.
+    top: SMatrix<f64, 8, 27>,
+    /// `R` of `Q = H [R; 0]`.
+    r: SMatrix<f64, 8, 8>,
+    /// The loop link `E = L_6 T^-1 L_0`.
+    e: Isometry3<f64>,
+    /// Singular-value ratio of `Q` (only computed on request).
+    q_cond: f64,
+}
+
+/// Interpolation nodes `{0, 2 pi/3, 4 pi/3}`.
+const NODES: [f64; 3] = [0.0, TAU / 3.0, 2.0 * TAU / 3.0];
+
+/// Weights taking the samples of `A + B cos(t) + C sin(t)` at [`NODES`] to `(A, B, C)`.
+fn interp_weights() -> [[f64; 3]; 3] {
+    let s = 1.0 / 3f64.sqrt();
+    [
+        [1.0 / 3.0, 1.0 / 3.0, 1.0 / 3.0],
+        [2.0 / 3.0, -1.0 / 3.0, -1.0 / 3.0],
+        [0.0, s, -s],
+    ]
+}
+
+/// Half-angle form of the basis `{1, cos, sin}` times `(1 + x^2)`: `1 + x^2`,
+/// `1 - x^2`, `2x`, as coefficients of `x^0, x^1, x^2`.
+const HALF_ANGLE: [[f64; 3]; 3] = [[1.0, 0.0, 1.0], [1.0, 0.0, -1.0], [0.0, 2.0, 0.0]];
+
+fn rz(theta: f64) -> Isometry3<f64> {
+    Isometry3::rotation(Vector3::z() * theta)
+}
+
+/// The 14 Raghavan-Roth quantities of the line `(l, p)`:
+/// `l, p, l.p, p.p, l x p, (p.p) l - 2 (l.p) p`.
+fn rr14(iso: &Isometry3<f64>) -> [f64; NEQ] {
+    let l = iso.rotation * Vector3::z();
+    let p = iso.translation.vector;
+    let lp = l.dot(&p);
+    let pp = p.dot(&p);
+    let lxp = l.cross(&p);
+    let q = l * pp - p * (2.0 * lp);
+    [
+        l.x, l.y, l.z, p.x, p.y, p.z, lp, pp, lxp.x, lxp.y, lxp.z, q.x, q.y, q.z,
+    ]
+}
+
+/// `[1, cos t, sin t]`.
+fn trig(t: f64) -> [f64; 3] {
+    let (s, c) = t.sin_cos();
+    [1.0, c, s]
+}
+
+fn scaled_iso(iso: &Isometry3<f64>, scale: f64) -> Isometry3<f64> {
+    Isometry3::from_parts(
+        Translation3::from(iso.translation.vector / scale),
+        iso.rotation,
+    )
+}
+
+impl Formulation {
+    /// `(a, b, c, j, e, f)`: the loop read from the joint after the dropped one.
+    fn order(&self) -> [usize; 6] {
+        let j = self.drop;
+        [j - 3, j - 2, j - 1, j, (j + 1) % 6, (j + 2) % 6]
+    }
+
+    /// The link after joint `i` in the loop (`E` after joint 6).
+    fn link_after(&self, i: usize, e: &Isometry3<f64>) -> Isometry3<f64> {
+        if i == 5 {
+            *e
+        } else {
+            self.links[i + 1]
+        }
+    }
+
+    fn new(reversed: bool, drop: usize, scaled: &[Isometry3<f64>; 7]) -> Formulation {
+        let links = if reversed {
+            std::array::from_fn(|k| scaled[6 - k].inverse())
+        } else {
+            *scaled
+        };
+        let mut form = Formulation {
+            reversed,
+            drop,
+            links,
+            lhs: SMatrix::zeros(),
+        };
+        let [a, b, c, ..] = form.order();
+        let (la, lb, lc) = (links[a + 1], links[b + 1], links[c + 1]);
+        let w = interp_weights();
+        let mut samples = [[0.0; NEQ]; 27];
+        for (ma, &ta) in NODES.iter().enumerate() {
+            for (mb, &tb) in NODES.iter().enumerate() {
+                for (mc, &tc) in NODES.iter().enumerate() {
+                    let x = rz(ta) * la * rz(tb) * lb * rz(tc) * lc;
+                    samples[9 * ma + 3 * mb + mc] = rr14(&x);
+                }
+            }
+        }
+        for ka in 0..3 {
+            for kb in 0..3 {
+                for kc in 0..3 {
+                    for ma in 0..3 {
+                        for mb in 0..3 {
+                            for mc in 0..3 {
+                                let wt = w[ka][ma] * w[kb][mb] * w[kc][mc];
+                                let s = &samples[9 * ma + 3 * mb + mc];
+                                for (k, v) in s.iter().enumerate() {
+                                    form.lhs[(k, 9 * ka + 3 * kb + kc)] += wt * v;
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        form
+    }
+
+    /// This formulation's target for the scaled target of the given chain.
+    fn target(&self, target: &Isometry3<f64>) -> Isometry3<f64> {
+        if self.reversed {
+            target.inverse()
+        } else {
+            *target
+        }
+    }
+
+    /// Steps 1-2 of the module documentation for the formulation's target `t`.
+    fn eliminate(&self, t: &Isometry3<f64>, with_cond: bool) -> Elimination {
+        let e = self.links[6] * t.inverse() * self.links[0];
+        let [_, _, _, j, ei, fi] = self.order();
+        let lj_inv = self.link_after(j, &e).inverse();
+        let le_inv = self.link_after(ei, &e).inverse();
+        let lf_inv = self.link_after(fi, &e).inverse();
+        let mut samples = [[0.0; NEQ]; 9];
+        for (me, &te) in NODES.iter().enumerate() {
+            let inner = le_inv * rz(-te) * lj_inv;
+            for (mf, &tf) in NODES.iter().enumerate() {
+                samples[3 * me + mf] = rr14(&(lf_inv * rz(-tf) * inner));
+            }
+        }
+        let w = interp_weights();
+        let mut g = SMatrix::<f64, NEQ, 9>::zeros();
+        for ke in 0..3 {
+            for kf in 0..3 {
+                for me in 0..3 {
+                    for mf in 0..3 {
+                        let wt = w[ke][me] * w[kf][mf];
+                        for (k, v) in samples[3 * me + mf].iter().enumerate() {
+                            g[(k, 3 * ke + kf)] += wt * v;
+                        }
+                    }
+                }
+            }
+        }
+        let mut fm = self.lhs;
+        for k in 0..NEQ {
+            fm[(k, 0)] -= g[(k, 0)];
+        }
+        let q: SMatrix<f64, NEQ, 8> = g.fixed_columns::<8>(1).into_owned();
+        let q_cond = if with_cond {
+            let sv = DMatrix::from_column_slice(NEQ, 8, q.as_slice())
+                .svd(false, false)
+                .singular_values;
+            let max = sv.max();
+            if max > 0.0 {
+                sv.min() / max
+            } else {
+                0.0
+            }
+        } else {
+            f64::NAN
+        };
+        let qr = q.qr();
+        qr.q_tr_mul(&mut fm);
+        let r = qr.r();
+        let top = fm.fixed_rows::<8>(0).into_owned();
+        let mut m = [Mat12::zeros(); 3];
+        for (ka, mk) in m.iter_mut().enumerate() {
+            for row in 0..6 {
+                let mut poly = [[0.0; 3]; 3];
+                for kb in 0..3 {
+                    for kc in 0..3 {
+                        let s = fm[(8 + row, 9 * ka + 3 * kb + kc)];
+                        if s == 0.0 {
+                            continue;
+                        }
+                        for ib in 0..3 {
+                            for ic in 0..3 {
+                                poly[ib][ic] += s * HALF_ANGLE[kb][ib] * HALF_ANGLE[kc][ic];
+                            }
+                        }
+                    }
+                }
+                for ib in 0..3 {
+                    for ic in 0..3 {
+                        mk[(row, 3 * ib + ic)] = poly[ib][ic];
+                        mk[(row + 6, 3 * (ib + 1) + ic)] = poly[ib][ic];
+                    }
+                }
+            }
+        }
+        Elimination {
+            m,
+            top,
+            r,
+            e,
+            q_cond,
+        }
+    }
+}
+
+impl Elimination {
+    /// `M(a) = M_1 + cos(a) M_c + sin(a) M_s`.
+    fn matrix(&self, a: f64) -> Mat12 {
+        let (s, c) = a.sin_cos();
+        self.m[0] + self.m[1] * c + self.m[2] * s
+    }
+
+    /// Samples `det M(2 pi n / 18)`.
+    fn det_samples(&self) -> [f64; NSAMPLES] {
+        std::array::from_fn(|n| Lu12::new(self.matrix(TAU * n as f64 / NSAMPLES as f64)).det())
+    }
+}
+
+/// Fourier coefficients `(a_k, b_k)`, `k = 0..=8`, of the samples, and the mode-9
+/// (aliasing) coefficient.
+fn fourier(samples: &[f64; NSAMPLES]) -> ([f64; DEGREE + 1], [f64; DEGREE + 1], f64) {
+    let mut a = [0.0; DEGREE + 1];
+    let mut b = [0.0; DEGREE + 1];
+    let n = NSAMPLES as f64;
+    for (i, &f) in samples.iter().enumerate() {
+        let t = TAU * i as f64 / n;
+        for k in 0..=DEGREE {
+            let (s, c) = (k as f64 * t).sin_cos();
+            a[k] += f * c;
+            b[k] += f * s;
+        }
+    }
+    a[0] /= n;
+    for k in 1..=DEGREE {
+        a[k] *= 2.0 / n;
+        b[k] *= 2.0 / n;
+    }
+    let nyquist = samples
+        .iter()
+        .enumerate()
+        .map(|(i, f)| if i % 2 == 0 { *f } else { -*f })
+        .sum::<f64>()
+        / n;
+    (a, b, nyquist)
+}
+
+/// `cos(k phi) (1 + x^2)^8` and `sin(k phi) (1 + x^2)^8` as polynomials in
+/// `x = tan(phi / 2)` (coefficients of `x^0..x^16`), `k = 0..=8`:
+/// `e^{i k phi} (1 + x^2)^8 = (1 + i x)^{2k} (1 + x^2)^{8-k}`.
+#[allow(clippy::type_complexity)]
+fn half_angle_table() -> &'static ([[f64; 17]; 9], [[f64; 17]; 9]) {
+    static TABLE: OnceLock<([[f64; 17]; 9], [[f64; 17]; 9])> = OnceLock::new();
+    TABLE.get_or_init(|| {
+        let mut cos_t = [[0.0; 17]; 9];
+        let mut sin_t = [[0.0; 17]; 9];
+        for k in 0..=DEGREE {
+            // (1 + i x)^{2k}: real and imaginary coefficients.
+            let n = 2 * k;
+            let mut re = [0.0; 17];
+            let mut im = [0.0; 17];
+            let mut binom = 1.0;
+            for m in 0..=n {
+                if m > 0 {
+                    binom = binom * (n + 1 - m) as f64 / m as f64;
+                }
+                match m % 4 {
+                    0 => re[m] = binom,
+                    1 => im[m] = binom,
+                    2 => re[m] = -binom,
+                    _ => im[m] = -binom,
+                }
+            }
+            // (1 + x^2)^{8-k}.
+            let p = DEGREE - k;
+            let mut w = [0.0; 17];
+            let mut binom = 1.0;
+            for q in 0..=p {
+                if q > 0 {
+                    binom = binom * (p + 1 - q) as f64 / q as f64;
+                }
+                w[2 * q] = binom;
+            }
+            for i in 0..=n {
+                for q in 0..=2 * p {
+                    cos_t[k][i + q] += re[i] * w[q];
+                    sin_t[k][i + q] += im[i] * w[q];
+                }
+            }
+        }
+        (cos_t, sin_t)
+    })
+}
+
+/// The real roots `theta` of the trigonometric polynomial with coefficients `(a, b)`,
+/// with `delta + pi` the angle of its largest sample (module documentation).
+fn trig_roots(a: &[f64; DEGREE + 1], b: &[f64; DEGREE + 1], delta: f64) -> Vec<f64> {
+    let (cos_t, sin_t) = half_angle_table();
+    // Coefficients of f(delta + phi) in cos(k phi), sin(k phi).
+    let mut g = [0.0; 17];
+    for k in 0..=DEGREE {
+        let (s, c) = (k as f64 * delta).sin_cos();
+        let ak = a[k] * c + b[k] * s;
+        let bk = b[k] * c - a[k] * s;
+        for m in 0..17 {
+            g[m] += ak * cos_t[k][m] + bk * sin_t[k][m];
+        }
+    }
+    let lead = g[16];
+    if lead == 0.0 || !lead.is_finite() {
+        return Vec::new();
+    }
+    // Scale x = rho y so that the monic coefficients are at most one (Fujiwara).
+    let mut rho: f64 = 0.0;
+    for (m, gm) in g.iter().enumerate().take(16) {
+        rho = rho.max((gm / lead).abs().powf(1.0 / (16 - m) as f64));
+    }
+    if rho == 0.0 || !rho.is_finite() {
+        rho = 1.0;
+    }
+    let mut companion = SMatrix::<f64, 16, 16>::zeros();
+    for i in 1..16 {
+        companion[(i, i - 1)] = 1.0;
+    }
+    for m in 0..16 {
+        companion[(m, 15)] = -g[m] / lead * rho.powi(m as i32 - 16);
+    }
+    let eig = companion.complex_eigenvalues();
+    let mut roots = Vec::with_capacity(16);
+    for z in eig.iter() {
+        let (xr, xi) = (z.re * rho, z.im * rho);
+        // d theta = 2 dx / (1 + x^2).
+        if 2.0 * xi.abs() / (1.0 + xr * xr) <= MAX_IMAG_ANGLE {
+            roots.push(delta + 2.0 * xr.atan());
+        }
+    }
+    roots
+}
+
+/// Gaussian elimination with partial pivoting of a 12 x 12 matrix.
+struct Lu12 {
+    lu: Mat12,
+    perm: [usize; 12],
+    sign: f64,
+}
+
+impl Lu12 {
+    fn new(mut lu: Mat12) -> Lu12 {
+        let mut perm: [usize; 12] = std::array::from_fn(|i| i);
+        let mut sign = 1.0;
+        for k in 0..12 {
+            let mut p = k;
+            let mut best = lu[(k, k)].abs();
+            for i in k + 1..12 {
+                let v = lu[(i, k)].abs();
+                if v > best {
+                    best = v;
+                    p = i;
+                }
+            }
+            if p != k {
+                lu.swap_rows(k, p);
+                perm.swap(k, p);
+                sign = -sign;
+            }
+            let pivot = lu[(k, k)];
+            if pivot == 0.0 {
+                continue;
+            }
+            for i in k + 1..12 {
+                let f = lu[(i, k)] / pivot;
+                lu[(i, k)] = f;
+                if f != 0.0 {
+                    for col in k + 1..12 {
+                        lu[(i, col)] -= f * lu[(k, col)];
+                    }
+                }
+            }
+        }
+        Lu12 { lu, perm, sign }
+    }
+
+    fn det(&self) -> f64 {
+        (0..12).map(|k| self.lu[(k, k)]).product::<f64>() * self.sign
+    }
+
+    /// Solves `M x = b`, replacing zero pivots by a tiny one (inverse iteration only
+    /// needs the direction).
+    fn solve(&self, b: &Vec12) -> Vec12 {
+        let tiny = 1e-300_f64.max(self.lu.amax() * 1e-17);
+        let mut x = Vec12::from_fn(|i, _| b[self.perm[i]]);
+        for i in 0..12 {
+            for k in 0..i {
+                x[i] -= self.lu[(i, k)] * x[k];
+            }
+        }
+        for i in (0..12).rev() {
+            for k in i + 1..12 {
+                x[i] -= self.lu[(i, k)] * x[k];
+            }
+            let p = self.lu[(i, i)];
+            x[i] /= if p.abs() < tiny { tiny } else { p };
+        }
+        x
+    }
+}
+
+/// Null vector of a (nearly) singular `M` by two steps of inverse iteration.
+fn null_vector(m: &Mat12) -> Vec12 {
+    let lu = Lu12::new(*m);
+    let mut v = Vec12::from_fn(|i, _| 1.0 + 0.1 * i as f64);
+    for _ in 0..2 {
+        v = lu.solve(&v);
+        let n = v.norm();
+        if !(n.is_finite() && n > 0.0) {
+            break;
+        }
+        v /= n;
+    }
+    v
+}
+
+/// Angle `t` with `tan(t/2) = num/den` read from the best-scaled consecutive pair of
+/// monomials `(den, num)` of `v`.
+fn ratio_angle(v: &Vec12, pairs: impl Iterator<Item = (usize, usize)>) -> f64 {
+    let mut best = (0.0, 0.0, -1.0);
+    for (den, num) in pairs {
+        let w = v[den] * v[den] + v[num] * v[num];
+        if w > best.2 {
+            best = (v[num], v[den], w);
+        }
+    }
+    2.0 * best.0.atan2(best.1)
+}
+
+/// Forward kinematics of a product-form chain and its geometric Jacobian `[v; omega]`.
+fn fk_jacobian(links: &[Isometry3<f64>; 7], theta: &[f64; 6]) -> (Isometry3<f64>, Matrix6<f64>) {
+    let mut frame = links[0];
+    let mut axes = [(Vector3::zeros(), Vector3::zeros()); 6];
+    for i in 0..6 {
+        axes[i] = (frame.translation.vector, frame.rotation * Vector3::z());
+        frame = frame * rz(theta[i]) * links[i + 1];
+    }
+    let p = frame.translation.vector;
+    let mut jac = Matrix6::zeros();
+    for (i, (o, z)) in axes.iter().enumerate() {
+        let v = z.cross(&(p - o));
+        jac.fixed_view_mut::<3, 1>(0, i).copy_from(&v);
+        jac.fixed_view_mut::<3, 1>(3, i).copy_from(z);
+    }
+    (frame, jac)
+}
+
+fn forward_links(links: &[Isometry3<f64>; 7], theta: &[f64; 6]) -> Isometry3<f64> {
+    let mut frame = links[0];
+    for i in 0..6 {
+        frame = frame * rz(theta[i]) * links[i + 1];
+    }
+    frame
+}
+
+/// The 6D residual `[p_t - p; rotation vector of R_t R^T]`.
+fn residual(target: &Isometry3<f64>, pose: &Isometry3<f64>) -> Vector6<f64> {
+    let dp = target.translation.vector - pose.translation.vector;
+    let dw = (target.rotation * pose.rotation.inverse()).scaled_axis();
+    Vector6::new(dp.x, dp.y, dp.z, dw.x, dw.y, dw.z)
+}
+
+/// Damped Newton on the 6D residual; the polished angles if they verify.
+fn polish(
+    links: &[Isometry3<f64>; 7],
+    target: &Isometry3<f64>,
+    mut theta: [f64; 6],
+) -> Option<[f64; 6]> {
+    let mut converged = false;
+    for _ in 0..MAX_NEWTON {
+        let (pose, jac) = fk_jacobian(links, &theta);
+        let r = residual(target, &pose);
+        let (ep, ew) = (r.fixed_rows::<3>(0).norm(), r.fixed_rows::<3>(3).norm());
+        if !(ep.is_finite() && ew.is_finite()) {
+            return None;
+        }
+        if ep <= 1e-13 && ew <= 1e-13 {
+            converged = true;
+            break;
+        }
+        let step = match jac.lu().solve(&r) {
+            Some(s) if s.iter().all(|v| v.is_finite()) && s.norm() < 1.0 => s,
+            _ => {
+                // Levenberg-Marquardt step near a singularity, at most 0.5 rad.
+                let jt = jac.transpose();
+                let lambda = 1e-6 * (1.0 + r.norm());
+                let a = jt * jac + Matrix6::identity() * lambda;
+                let s = a.cholesky()?.solve(&(jt * r));
+                let n = s.norm();
+                if n > 0.5 {
+                    s * (0.5 / n)
+                } else {
+                    s
+                }
+            }
+        };
+        for i in 0..6 {
+            theta[i] += step[i];
+        }
+    }
+    if !converged {
+        let r = residual(target, &forward_links(links, &theta));
+        if r.fixed_rows::<3>(0).norm() > VERIFY_TOL || r.fixed_rows::<3>(3).norm() > VERIFY_TOL {
+            return None;
+        }
+    }
+    Some(theta.map(wrap_to_pi))
+}
+
+fn same_solution(a: &[f64; 6], b: &[f64; 6], tol: f64) -> bool {
+    a.iter().zip(b).all(|(x, y)| wrap_to_pi(x - y).abs() <= tol)
+}
+
+/// Distance between two axes given as lines `(point, unit direction)`, and the angle
+/// between them (`[0, pi/2]`, undirected).
+fn line_geometry(p1: &Vector3<f64>, z1: &Vector3<f64>, p2: &Vector3<f64>, z2: &Vector3<f64>) -> (f64, f64) {
+    let n = z1.cross(z2);
+    let sin = n.norm();
+    let cos = z1.dot(z2).abs();
+    let angle = sin.atan2(cos);
+    let d = p2 - p1;
+    let dist = if sin > 1e-9 {
+        (d.dot(&n) / sin).abs()
+    } else {
+        (d - z1 * d.dot(z1)).norm()
+    };
+    (dist, angle)
+}
+
+/// Joint configurations on which `new` scores the formulations (generic, fixed).
+const TEST_CONFIGS: [[f64; 6]; 3] = [
+    [0.71, -1.27, 2.13, 0.43, -2.61, 1.89],
+    [-2.37, 0.93, -0.51, 2.77, 1.17, -0.29],
+    [1.53, 2.41, 0.87, -1.61, 0.37, -2.83],
+];
+
+impl SixRChain {
+    /// Checks the chain, divides lengths by the scale `sum_i |t(L_i)|` and chooses the
+    /// elimination order (module documentation): the forward or inverse chain with
+    /// dropped joint 4, 5 or 6, the best conditioned that recovers three test
+    /// configurations. Computes `F` (the 14 x 27 Raghavan-Roth coefficients of the
+    /// pose-independent side) for it.
+    pub fn new(links: [Isometry3<f64>; 7]) -> Result<SixRChain, SixRError> {
+        for (index, l) in links.iter().enumerate() {
+            let finite = l.translation.vector.iter().all(|v| v.is_finite())
+                && l.rotation.coords.iter().all(|v| v.is_finite());
+            if !finite {
+                return Err(SixRError::NonFiniteLink { index });
+            }
+        }
+        let scale_sum: f64 = links.iter().map(|l| l.translation.vector.norm()).sum();
+        let scale = if scale_sum > 0.0 { scale_sum } else { 1.0 };
+        let scaled: [Isometry3<f64>; 7] = std::array::from_fn(|i| scaled_iso(&links[i], scale));
+
+        // Axes at theta = 0 (their relative geometry does not depend on theta for
+        // consecutive joints: axis i+1 is fixed in the frame of joint i).
+        let mut frame = scaled[0];
+        let mut axes = [(Vector3::zeros(), Vector3::zeros()); 6];
+        for (i, axis) in axes.iter_mut().enumerate() {
+            *axis = (frame.translation.vector, frame.rotation * Vector3::z());
+            frame = frame * scaled[i + 1];
+        }
+        let mut all_parallel = true;
+        for i in 0..5 {
+            let (dist, angle) = line_geometry(&axes[i].0, &axes[i].1, &axes[i + 1].0, &axes[i + 1].1);
+            if dist < 1e-9 && angle < 1e-9 {
+                return Err(SixRError::CoincidentAxes {
+                    first: i + 1,
+                    second: i + 2,
+                });
+            }
+            all_parallel &= angle < 1e-9;
+        }
+        if all_parallel {
+            return Err(SixRError::AllAxesParallel);
+        }
+
+        let mut scored = Vec::with_capacity(6);
+        for reversed in [false, true] {
+            for drop in [5, 4, 3] {
+                let form = Formulation::new(reversed, drop, &scaled);
+                let score = score(&form, &scaled);
+                scored.push((score, form));
+            }
+        }
+        scored.sort_by(|x, y| y.0.total_cmp(&x.0));
+        let best = scored[0].0;
+        for (score, form) in scored {
+            if !(score >= MIN_SCORE) {
+                break;
+            }
+            let chain = SixRChain {
+                links,
+                scaled,
+                scale,
+                form,
+            };
+            let recovers = TEST_CONFIGS.iter().all(|theta| {
+                let target = forward_links(&scaled, theta);
+                let wrapped = theta.map(wrap_to_pi);
+                chain
+                    .solve_scaled(&target)
+                    .iter()
+                    .any(|s| same_solution(s, &wrapped, 1e-6))
+            });
+            if recovers {
+                return Ok(chain);
+            }
+        }
+        Err(SixRError::IllPosed {
+            best: if best.is_finite() { best } else { 0.0 },
+        })
+    }
+
+    /// `T(theta) = L_0 Rz(theta_1) L_1 ... Rz(theta_6) L_6`.
+    pub fn forward(&self, theta: &[f64; 6]) -> Isometry3<f64> {
+        forward_links(&self.links, theta)
+    }
+
+    /// Every real solution of `T(theta) = target` (module documentation): roots of
+    /// `det M(a) = 0` for the eliminated joint, back substitution, damped Newton
+    /// polishing on the 6D residual, verification by forward kinematics (position
+    /// within `1e-9 * scale`, rotation within `1e-9` rad); angles in `(-pi, pi]`,
+    /// duplicates within `1e-7` rad in every joint removed. Empty for an unreachable
+    /// (or non-finite) target.
+    pub fn solve(&self, target: &Isometry3<f64>) -> Vec<[f64; 6]> {
+        let finite = target.translation.vector.iter().all(|v| v.is_finite())
+            && target.rotation.coords.iter().all(|v| v.is_finite());
+        if !finite {
+            return Vec::new();
+        }
+        self.solve_scaled(&scaled_iso(target, self.scale))
+    }
+
+    fn solve_scaled(&self, target: &Isometry3<f64>) -> Vec<[f64; 6]> {
+        let form = &self.form;
+        let t = form.target(target);
+        let elim = form.eliminate(&t, false);
+        let samples = elim.det_samples();
+        if !samples.iter().all(|f| f.is_finite()) {
+            return Vec::new();
+        }
+        let (a, b, _) = fourier(&samples);
+        let (imax, _) = samples
+            .iter()
+            .enumerate()
+            .fold((0, -1.0), |acc, (i, f)| if f.abs() > acc.1 { (i, f.abs()) } else { acc });
+        let delta = TAU * imax as f64 / NSAMPLES as f64 - PI;
+        let roots = trig_roots(&a, &b, delta);
+
+        let order = form.order();
+        let mut out: Vec<[f64; 6]> = Vec::with_capacity(16);
+        for ta in roots {
+            let v = null_vector(&elim.matrix(ta));
+            // Monomial x_b^i x_c^j at 3 i + j.
+            let tb = ratio_angle(&v, (0..3).flat_map(|i| (0..3).map(move |j| (3 * i + j, 3 * (i + 1) + j))));
+            let tc = ratio_angle(&v, (0..4).flat_map(|i| (0..2).map(move |j| (3 * i + j, 3 * i + j + 1))));
+            let (ca, cb, cc) = (trig(ta), trig(tb), trig(tc));
+            let mut phi = SMatrix::<f64, 27, 1>::zeros();
+            for ka in 0..3 {
+                for kb in 0..3 {
+                    for kc in 0..3 {
+                        phi[9 * ka + 3 * kb + kc] = ca[ka] * cb[kb] * cc[kc];
+                    }
+                }
+            }
+            let rhs = elim.top * phi;
+            let Some(psi) = elim.r.solve_upper_triangular(&rhs) else {
+                continue;
+            };
+            let te = psi[5].atan2(psi[2]);
+            let tf = psi[1].atan2(psi[0]);
+            let [ia, ib, ic, ij, ie, if_] = order;
+            let x = rz(ta)
+                * form.links[ia + 1]
+                * rz(tb)
+                * form.links[ib + 1]
+                * rz(tc)
+                * form.links[ic + 1];
+            let y = form.link_after(ij, &elim.e)
+                * rz(te)
+                * form.link_after(ie, &elim.e)
+                * rz(tf)
+                * form.link_after(if_, &elim.e);
+            let zj = (x.inverse() * y.inverse()).rotation.to_rotation_matrix();
+            let tj = zj[(1, 0)].atan2(zj[(0, 0)]);
+            let mut theta_f = [0.0; 6];
+            theta_f[ia] = ta;
+            theta_f[ib] = tb;
+            theta_f[ic] = tc;
+            theta_f[ij] = tj;
+            theta_f[ie] = te;
+            theta_f[if_] = tf;
+            let theta: [f64; 6] = if form.reversed {
+                std::array::from_fn(|k| -theta_f[5 - k])
+            } else {
+                theta_f
+            };
+            if let Some(s) = polish(&self.scaled, target, theta) {
+                if !out.iter().any(|o| same_solution(o, &s, DUPLICATE_TOL)) {
+                    out.push(s);
+                }
+            }
+        }
+        out.sort_by(|x, y| x.iter().zip(y).map(|(a, b)| a.total_cmp(b)).find(|o| o.is_ne()).unwrap_or(std::cmp::Ordering::Equal));
+        out
+    }
+}
+
+/// The conditioning score of a formulation (module documentation): the minimum over
+/// the test configurations of `sigma_min(Q) / sigma_max(Q)` and of
+/// `|d det M / da|` at the test root over `8 max |det M|`; zero if `det M` is at
+/// rounding level relative to its Hadamard bound.
+fn score(form: &Formulation, scaled: &[Isometry3<f64>; 7]) -> f64 {
+    let mut score = f64::INFINITY;
+    for theta in &TEST_CONFIGS {
+        let t = form.target(&forward_links(scaled, theta));
+        let elim = form.eliminate(&t, true);
+        let samples = elim.det_samples();
+        let max = samples.iter().fold(0.0_f64, |m, f| m.max(f.abs()));
+        let hadamard = (0..NSAMPLES)
+            .map(|n| {
+                let m = elim.matrix(TAU * n as f64 / NSAMPLES as f64);
+                (0..12).map(|r| m.row(r).norm()).product::<f64>()
+            })
+            .fold(0.0_f64, f64::max);
+        if !(max.is_finite() && hadamard > 0.0 && max > 1e-11 * hadamard) {
+            return 0.0;
+        }
+        let (a, b, _) = fourier(&samples);
+        let theta_f: [f64; 6] = if form.reversed {
+            std::array::from_fn(|k| -theta[5 - k])
+        } else {
+            *theta
+        };
+        let ta = theta_f[form.order()[0]];
+        let deriv: f64 = (1..=DEGREE)
+            .map(|k| {
+                let (s, c) = (k as f64 * ta).sin_cos();
+                k as f64 * (b[k] * c - a[k] * s)
+            })
+            .sum();
+        let root_ratio = deriv.abs() / (DEGREE as f64 * max);
+        score = score.min(elim.q_cond).min(root_ratio);
+    }
+    if score.is_finite() {
+        score
+    } else {
+        0.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn random_links(seed: u64) -> [Isometry3<f64>; 7] {
+        let mut s = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        let mut r = move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        std::array::from_fn(|_| {
+            Isometry3::new(
+                Vector3::new(r(), r(), r()),
+                Vector3::new(r() * 3.0, r() * 3.0, r() * 3.0),
+            )
+        })
+    }
+
+    /// The 14 equations of each side are trigonometric polynomials of degree one in
+    /// each angle: the interpolated `F` reproduces the loop at random angles.
+    #[test]
+    fn lhs_interpolation_is_exact() {
+        let links = random_links(3);
+        let scaled: [Isometry3<f64>; 7] = std::array::from_fn(|i| scaled_iso(&links[i], 5.0));
+        for drop in [3, 4, 5] {
+            let form = Formulation::new(false, drop, &scaled);
+            let [a, b, c, ..] = form.order();
+            for (ta, tb, tc) in [(0.3, -1.1, 2.5), (2.9, 0.4, -0.7)] {
+                let x = rz(ta) * scaled[a + 1] * rz(tb) * scaled[b + 1] * rz(tc) * scaled[c + 1];
+                let exact = rr14(&x);
+                let (ca, cb, cc) = (trig(ta), trig(tb), trig(tc));
+                for (k, e) in exact.iter().enumerate() {
+                    let mut v = 0.0;
+                    for ka in 0..3 {
+                        for kb in 0..3 {
+                            for kc in 0..3 {
+                                v += form.lhs[(k, 9 * ka + 3 * kb + kc)] * ca[ka] * cb[kb] * cc[kc];
+                            }
+                        }
+                    }
+                    assert!((v - e).abs() < 1e-12, "drop {drop} eq {k}: {v} vs {e}");
+                }
+            }
+        }
+    }
+
+    /// `det M(a)` is a trigonometric polynomial of degree 8 (not 12): the spurious
+    /// factor `(1 + x^2)^4` of Manocha-Canny. Checked with 32 samples.
+    #[test]
+    fn det_has_degree_eight() {
+        let links = random_links(7);
+        let scaled: [Isometry3<f64>; 7] = std::array::from_fn(|i| scaled_iso(&links[i], 6.0));
+        let form = Formulation::new(false, 5, &scaled);
+        let t = forward_links(&scaled, &TEST_CONFIGS[0]);
+        let elim = form.eliminate(&t, false);
+        let n = 32;
+        let f: Vec<f64> = (0..n)
+            .map(|i| Lu12::new(elim.matrix(TAU * i as f64 / n as f64)).det())
+            .collect();
+        let max = f.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        for k in 9..=12 {
+            let (mut c, mut s) = (0.0, 0.0);
+            for (i, v) in f.iter().enumerate() {
+                let t = TAU * (k * i) as f64 / n as f64;
+                c += v * t.cos();
+                s += v * t.sin();
+            }
+            let mag = c.hypot(s) * 2.0 / n as f64;
+            assert!(mag < 1e-9 * max, "mode {k}: {mag} vs max {max}");
+        }
+    }
+}
+#[cfg(test)]
+mod debug_tests {
+    use super::*;
+    #[test]
+    fn debug_pipeline() {
+        let links = tests_links(3);
+        let scaled: [Isometry3<f64>; 7] = std::array::from_fn(|i| scaled_iso(&links[i], 5.0));
+        let theta = TEST_CONFIGS[1];
+        let target = forward_links(&scaled, &theta);
+        for reversed in [false, true] {
+        for drop in [3, 4, 5] {
+            let form = Formulation::new(reversed, drop, &scaled);
+            let t = form.target(&target);
+            let elim = form.eliminate(&t, true);
+            let theta_f: [f64; 6] = if reversed { std::array::from_fn(|k| -theta[5 - k]) } else { theta };
+            let [a, b, c, ..] = form.order();
+            let m = elim.matrix(theta_f[a]);
+            let sv = DMatrix::from_column_slice(12, 12, m.as_slice()).svd(false, false).singular_values;
+            let samples = elim.det_samples();
+            let (fa, fb, ny) = fourier(&samples);
+            let v = null_vector(&m);
+            let tb = ratio_angle(&v, (0..3).flat_map(|i| (0..3).map(move |j| (3 * i + j, 3 * (i + 1) + j))));
+            let tc = ratio_angle(&v, (0..4).flat_map(|i| (0..2).map(move |j| (3 * i + j, 3 * i + j + 1))));
+            eprintln!("rev {reversed} drop {drop}: qcond {:.2e} sv {:.2e} {:.2e} {:.2e} ny {:.2e} max {:.2e}; tb {} vs {}, tc {} vs {}", elim.q_cond, sv[0], sv[10], sv[11], ny, fa[0].abs().max(fb[1].abs()), tb, theta_f[b], tc, theta_f[c]);
+            eprintln!("  score {}", score(&form, &scaled));
+            let chain = SixRChain { links, scaled, scale: 5.0, form: form.clone() };
+            let sols = chain.solve_scaled(&target);
+            let roots = { let (imax, _) = samples.iter().enumerate().fold((0, -1.0), |acc, (i, f)| if f.abs() > acc.1 { (i, f.abs()) } else { acc });
+              trig_roots(&fa, &fb, TAU * imax as f64 / NSAMPLES as f64 - PI) };
+            eprintln!("  {} roots {:?} true {}; {} sols {:?}", roots.len(), roots.iter().map(|r| wrap_to_pi(*r)).collect::<Vec<_>>(), theta_f[a], sols.len(), sols);
+        }}
+    }
+    fn tests_links(seed: u64) -> [Isometry3<f64>; 7] {
+        let mut s = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        let mut r = move || { s ^= s << 13; s ^= s >> 7; s ^= s << 17; (s >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0 };
+        std::array::from_fn(|_| Isometry3::new(Vector3::new(r(), r(), r()), Vector3::new(r() * 3.0, r() * 3.0, r() * 3.0)))
+    }
+}
