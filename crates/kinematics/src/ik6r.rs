@@ -105,7 +105,7 @@ use std::f64::consts::{PI, TAU};
 use std::sync::OnceLock;
 
 use nalgebra::{
-    DMatrix, Isometry3, Matrix6, SMatrix, Translation3, UnitQuaternion, Vector3, Vector6,
+    Complex, DMatrix, Isometry3, Matrix6, SMatrix, Translation3, UnitQuaternion, Vector3, Vector6,
 };
 
 use crate::jacobian::wrap_to_pi;
@@ -126,6 +126,8 @@ const MAX_NEWTON: usize = 24;
 const MIN_SCORE: f64 = 1e-7;
 /// Maximum imaginary part (in angle) of an eigenvalue taken as a real root.
 const MAX_IMAG_ANGLE: f64 = 2e-3;
+/// Aberth-Ehrlich iterations at most.
+const ABERTH_ITERATIONS: usize = 100;
 
 type Mat12 = SMatrix<f64, 12, 12>;
 type Vec12 = SMatrix<f64, 12, 1>;
@@ -524,14 +526,12 @@ fn trig_roots(a: &[f64; DEGREE + 1], b: &[f64; DEGREE + 1], delta: f64) -> Vec<f
     if rho == 0.0 || !rho.is_finite() {
         rho = 1.0;
     }
-    let mut companion = SMatrix::<f64, 16, 16>::zeros();
-    for i in 1..16 {
-        companion[(i, i - 1)] = 1.0;
-    }
+    let mut monic = [0.0; 17];
     for m in 0..16 {
-        companion[(m, 15)] = -g[m] / lead * rho.powi(m as i32 - 16);
+        monic[m] = g[m] / lead * rho.powi(m as i32 - 16);
     }
-    let eig = companion.complex_eigenvalues();
+    monic[16] = 1.0;
+    let eig = aberth(&monic);
     let mut roots = Vec::with_capacity(16);
     for z in eig.iter() {
         let (xr, xi) = (z.re * rho, z.im * rho);
@@ -541,6 +541,59 @@ fn trig_roots(a: &[f64; DEGREE + 1], b: &[f64; DEGREE + 1], delta: f64) -> Vec<f
         }
     }
     roots
+}
+
+/// All 16 complex roots of the monic polynomial `sum_m c_m y^m` (`|c_m| <= 1`) by the
+/// Aberth-Ehrlich simultaneous iteration: `y_k -= w / (1 - w sum_{j != k} 1/(y_k -
+/// y_j))`, `w = p(y_k) / p'(y_k)`. Unlike Newton from the companion eigenvalues, it
+/// keeps close pairs of real roots apart (the repulsion term), and with the backward
+/// stable Horner evaluation its roots are exact roots of a nearby polynomial.
+fn aberth(c: &[f64; 17]) -> [Complex<f64>; 16] {
+    let radius = c[0].abs().powf(1.0 / 16.0).clamp(1e-6, 2.0);
+    let mut y: [Complex<f64>; 16] =
+        std::array::from_fn(|k| Complex::from_polar(radius, TAU * k as f64 / 16.0 + 0.4));
+    let mut done = [false; 16];
+    for _ in 0..ABERTH_ITERATIONS {
+        let mut all_done = true;
+        for k in 0..16 {
+            if done[k] {
+                continue;
+            }
+            let z = y[k];
+            let mut p = Complex::new(c[16], 0.0);
+            let mut dp = Complex::new(0.0, 0.0);
+            for m in (0..16).rev() {
+                dp = dp * z + p;
+                p = p * z + c[m];
+            }
+            if p.norm() == 0.0 {
+                done[k] = true;
+                continue;
+            }
+            let ratio = p / dp;
+            let mut sum = Complex::new(0.0, 0.0);
+            for (j, yj) in y.iter().enumerate() {
+                if j != k {
+                    sum += (z - yj).inv();
+                }
+            }
+            let w = ratio / (Complex::new(1.0, 0.0) - ratio * sum);
+            if !(w.re.is_finite() && w.im.is_finite()) {
+                done[k] = true;
+                continue;
+            }
+            y[k] = z - w;
+            if w.norm() <= 1e-15 * (z.norm() + 1e-300) {
+                done[k] = true;
+            } else {
+                all_done = false;
+            }
+        }
+        if all_done {
+            break;
+        }
+    }
+    y
 }
 
 /// Gaussian elimination with partial pivoting of a 12 x 12 matrix.
@@ -1072,5 +1125,39 @@ mod debug_tests {
         let mut s = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
         let mut r = move || { s ^= s << 13; s ^= s >> 7; s ^= s << 17; (s >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0 };
         std::array::from_fn(|_| Isometry3::new(Vector3::new(r(), r(), r()), Vector3::new(r() * 3.0, r() * 3.0, r() * 3.0)))
+    }
+}
+#[cfg(test)]
+mod debug_puma {
+    use super::*;
+    use std::f64::consts::FRAC_PI_2;
+    fn dh(alpha: f64, a: f64, d: f64) -> Isometry3<f64> {
+        Isometry3::translation(0.0, 0.0, d) * Isometry3::from_parts(Translation3::new(a, 0.0, 0.0), UnitQuaternion::from_axis_angle(&Vector3::x_axis(), alpha))
+    }
+    #[test]
+    fn debug_puma_forms() {
+        let rows = [(FRAC_PI_2, 0.0, 0.0), (0.0, 0.4318, 0.0), (-FRAC_PI_2, 0.0203, 0.15005), (FRAC_PI_2, 0.0, 0.4318), (-FRAC_PI_2, 0.0, 0.0), (0.0, 0.0, 0.0)];
+        let mut links = [Isometry3::identity(); 7];
+        for i in 0..6 { links[i + 1] = dh(rows[i].0, rows[i].1, rows[i].2); }
+        let scale: f64 = links.iter().map(|l| l.translation.vector.norm()).sum();
+        let scaled: [Isometry3<f64>; 7] = std::array::from_fn(|i| scaled_iso(&links[i], scale));
+        let theta = [2.5596405151988044, -1.9970735248503169, 2.09057992978408, 1.7559475794097645, 2.177178789407109, 0.9181809424928655];
+        let target = forward_links(&scaled, &theta);
+        for reversed in [false, true] { for drop in [3, 4, 5] {
+            let form = Formulation::new(reversed, drop, &scaled);
+            let sc = score(&form, &scaled);
+            let chain = SixRChain { links, scaled, scale, form: form.clone() };
+            let sols = chain.solve_scaled(&target);
+            let t = form.target(&target);
+            let elim = form.eliminate(&t, true);
+            let samples = elim.det_samples();
+            let (fa, fb, ny) = fourier(&samples);
+            let (imax, _) = samples.iter().enumerate().fold((0, -1.0), |acc, (i, f)| if f.abs() > acc.1 { (i, f.abs()) } else { acc });
+            let roots = trig_roots(&fa, &fb, TAU * imax as f64 / NSAMPLES as f64 - PI);
+            let ev = |t: f64| -> f64 { (0..=DEGREE).map(|k| fa[k] * (k as f64 * t).cos() + fb[k] * (k as f64 * t).sin()).sum() };
+            eprintln!("f at {:?}", [2.14, 2.157, 2.167, 2.177, 2.19, 0.0, 0.01, 0.05].map(|t| (ev(t), Lu12::new(elim.matrix(t)).det())));
+            eprintln!("rev {reversed} drop {drop}: score {sc:.2e} qcond {:.2e} ny {ny:.1e} max {:.1e} {} roots {:?} -> {} sols", elim.q_cond, samples.iter().fold(0.0f64, |m, f| m.max(f.abs())), roots.len(), roots.iter().map(|r| wrap_to_pi(*r)).collect::<Vec<_>>(), sols.len());
+        }}
+        eprintln!("{:?}", SixRChain::new(links).map(|c| (c.form.reversed, c.form.drop)));
     }
 }

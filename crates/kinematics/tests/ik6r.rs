@@ -120,3 +120,200 @@ fn round_trip_general_chains() {
     eprintln!("solution counts: {counts:?}");
     assert_eq!(failures, 0);
 }
+
+/// Geometric Jacobian `[v; omega]` of a product-form chain (test oracle, independent
+/// of the crate's own).
+fn jacobian(links: &[Isometry3<f64>; 7], theta: &[f64; 6]) -> (Isometry3<f64>, Matrix6<f64>) {
+    let mut frame = links[0];
+    let mut axes = Vec::with_capacity(6);
+    for i in 0..6 {
+        axes.push((frame.translation.vector, frame.rotation * Vector3::z()));
+        frame = frame * rz(theta[i]) * links[i + 1];
+    }
+    let p = frame.translation.vector;
+    let mut jac = Matrix6::zeros();
+    for (i, (o, z)) in axes.iter().enumerate() {
+        let v = z.cross(&(p - o));
+        for r in 0..3 {
+            jac[(r, i)] = v[r];
+            jac[(r + 3, i)] = z[r];
+        }
+    }
+    (frame, jac)
+}
+
+/// Many-start damped-least-squares IK: the distinct solutions (within `1e-6` rad)
+/// reached from `starts` random starts.
+fn brute_force(
+    links: &[Isometry3<f64>; 7],
+    target: &Isometry3<f64>,
+    starts: usize,
+    rng: &mut ChaCha8Rng,
+) -> Vec<[f64; 6]> {
+    let tol = 1e-10 * scale(links).max(1.0);
+    let mut found: Vec<[f64; 6]> = Vec::new();
+    for _ in 0..starts {
+        let mut theta = random_theta(rng);
+        let mut lambda = 1e-2;
+        let mut err = f64::INFINITY;
+        for _ in 0..200 {
+            let (pose, jac) = jacobian(links, &theta);
+            let dp = target.translation.vector - pose.translation.vector;
+            let dw = (target.rotation * pose.rotation.inverse()).scaled_axis();
+            let r = Vector6::new(dp.x, dp.y, dp.z, dw.x, dw.y, dw.z);
+            err = r.norm();
+            if err < tol {
+                break;
+            }
+            let jt = jac.transpose();
+            let a = jt * jac + Matrix6::identity() * lambda;
+            let Some(step) = a.cholesky().map(|c| c.solve(&(jt * r))) else {
+                break;
+            };
+            let n = step.norm();
+            let step = if n > 0.3 { step * (0.3 / n) } else { step };
+            let mut trial = theta;
+            for i in 0..6 {
+                trial[i] += step[i];
+            }
+            let pose2 = jacobian(links, &trial).0;
+            let dp2 = target.translation.vector - pose2.translation.vector;
+            let dw2 = (target.rotation * pose2.rotation.inverse()).scaled_axis();
+            if (dp2.norm_squared() + dw2.norm_squared()).sqrt() < err {
+                theta = trial;
+                lambda = (lambda * 0.3).max(1e-12);
+            } else {
+                lambda *= 10.0;
+                if lambda > 1e6 {
+                    break;
+                }
+            }
+        }
+        if err < tol {
+            let theta = theta.map(wrap);
+            if !contains(&found, &theta, 1e-6) {
+                found.push(theta);
+            }
+        }
+    }
+    found
+}
+
+/// Compares the solver with the many-start oracle on `pairs` random (chain, pose)
+/// pairs; returns the number of disagreements, printing each.
+fn completeness(pairs: usize, starts: usize, seed: u64) -> usize {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut disagreements = 0;
+    let mut counts = [0usize; 17];
+    for case in 0..pairs {
+        let links = random_chain(&mut rng);
+        let chain = SixRChain::new(links).expect("general chain");
+        let theta = random_theta(&mut rng);
+        let target = chain.forward(&theta);
+        let sols = chain.solve(&target);
+        assert!(sols.len() <= 16);
+        counts[sols.len()] += 1;
+        let oracle = brute_force(&links, &target, starts, &mut rng);
+        let missing: Vec<_> = oracle.iter().filter(|o| !contains(&sols, o, 1e-6)).collect();
+        let extra: Vec<_> = sols.iter().filter(|s| !contains(&oracle, s, 1e-6)).collect();
+        if !missing.is_empty() || !extra.is_empty() || sols.len() % 2 != 0 {
+            disagreements += 1;
+            eprintln!(
+                "case {case}: solver {} solutions, oracle {}; missed by the solver {missing:?}, \
+                 missed by the oracle {extra:?}",
+                sols.len(),
+                oracle.len()
+            );
+        }
+    }
+    eprintln!(
+        "completeness: {} of {pairs} pairs agree ({:.1}%); solution counts {counts:?}",
+        pairs - disagreements,
+        100.0 * (pairs - disagreements) as f64 / pairs as f64
+    );
+    disagreements
+}
+
+/// 20 (chain, pose) pairs against 2000 starts: all agree, counts even.
+#[test]
+fn complete_against_many_start_ik() {
+    assert_eq!(completeness(20, 2000, 11), 0);
+}
+
+/// 200 pairs against 2000 starts: at least 99% agree.
+/// `cargo test -p ftw-kinematics --test ik6r -- --ignored --nocapture`
+#[test]
+#[ignore]
+fn complete_against_many_start_ik_200() {
+    let pairs = 200;
+    let disagreements = completeness(pairs, 2000, 12);
+    assert!(disagreements * 100 <= pairs, "{disagreements} disagreements");
+}
+
+/// PUMA-560 DH rows `(alpha, a, d, offset)` (spherical wrist).
+fn puma() -> [Isometry3<f64>; 7] {
+    let rows = [
+        (FRAC_PI_2, 0.0, 0.0, 0.0),
+        (0.0, 0.4318, 0.0, 0.0),
+        (-FRAC_PI_2, 0.0203, 0.15005, 0.0),
+        (FRAC_PI_2, 0.0, 0.4318, 0.0),
+        (-FRAC_PI_2, 0.0, 0.0, 0.0),
+        (0.0, 0.0, 0.0, 0.0),
+    ];
+    dh_chain(&rows, Isometry3::identity(), Isometry3::identity())
+}
+
+#[test]
+fn puma_has_eight_solutions() {
+    let chain = SixRChain::new(puma()).expect("PUMA is supported");
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    for _ in 0..50 {
+        let theta = random_theta(&mut rng);
+        let target = chain.forward(&theta);
+        let sols = chain.solve(&target);
+        assert_eq!(sols.len(), 8, "theta {theta:?}: {sols:?}");
+        assert!(contains(&sols, &theta.map(wrap), 1e-6));
+        let oracle = brute_force(&puma(), &target, 300, &mut rng);
+        for o in &oracle {
+            assert!(contains(&sols, o, 1e-6), "missed {o:?}");
+        }
+    }
+}
+
+#[test]
+fn unreachable_pose_has_no_solution() {
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    for _ in 0..20 {
+        let links = random_chain(&mut rng);
+        let chain = SixRChain::new(links).unwrap();
+        let far = Isometry3::translation(10.0 * scale(&links), 0.0, 0.0);
+        assert!(chain.solve(&far).is_empty());
+    }
+    let chain = SixRChain::new(puma()).unwrap();
+    assert!(chain.solve(&Isometry3::translation(2.0, 0.0, 0.0)).is_empty());
+}
+
+#[test]
+fn all_parallel_axes_are_an_error() {
+    let rows: [(f64, f64, f64, f64); 6] = std::array::from_fn(|i| (0.0, 0.3 + 0.1 * i as f64, 0.1, 0.2));
+    let links = dh_chain(&rows, Isometry3::identity(), Isometry3::identity());
+    assert_eq!(SixRChain::new(links).unwrap_err(), SixRError::AllAxesParallel);
+}
+
+#[test]
+fn coincident_axes_are_an_error() {
+    let mut rows: [(f64, f64, f64, f64); 6] = std::array::from_fn(|i| (1.0, 0.3, 0.1 * i as f64, 0.2));
+    rows[2] = (0.0, 0.0, 0.4, 0.0);
+    let links = dh_chain(&rows, Isometry3::identity(), Isometry3::identity());
+    assert_eq!(
+        SixRChain::new(links).unwrap_err(),
+        SixRError::CoincidentAxes { first: 3, second: 4 }
+    );
+}
+
+#[test]
+fn non_finite_link_is_an_error() {
+    let mut links = puma();
+    links[4].translation.vector.y = f64::NAN;
+    assert_eq!(SixRChain::new(links).unwrap_err(), SixRError::NonFiniteLink { index: 4 });
+}
