@@ -1,1 +1,97 @@
-fn main() {}
+//! Speed of [`SixRChain::solve`] (one target pose, all solutions) and of
+//! [`SixRChain::new`], on one thread.
+//!
+//! `cargo bench -p ftw-kinematics --bench ik6r`
+
+use std::f64::consts::{FRAC_PI_2, PI};
+
+use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use ftw_kinematics::SixRChain;
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+fn dh_link(alpha: f64, a: f64, d: f64, next_offset: f64) -> Isometry3<f64> {
+    Isometry3::from_parts(Translation3::new(0.0, 0.0, d), UnitQuaternion::identity())
+        * Isometry3::from_parts(
+            Translation3::new(a, 0.0, 0.0),
+            UnitQuaternion::from_axis_angle(&Vector3::x_axis(), alpha),
+        )
+        * Isometry3::rotation(Vector3::z() * next_offset)
+}
+
+/// A general chain: random DH rows, offsets, base and tool.
+fn general(rng: &mut ChaCha8Rng) -> [Isometry3<f64>; 7] {
+    let mut r = |lo: f64, hi: f64| rng.gen_range(lo..hi);
+    let mut links = [Isometry3::identity(); 7];
+    links[0] = Isometry3::new(
+        Vector3::new(r(-1.0, 1.0), r(-1.0, 1.0), r(-1.0, 1.0)),
+        Vector3::new(r(-PI, PI), r(-PI, PI), r(-PI, PI)),
+    );
+    for link in links.iter_mut().skip(1) {
+        *link = dh_link(r(-PI, PI), r(0.0, 1.0), r(-1.0, 1.0), r(-PI, PI));
+    }
+    links
+}
+
+fn puma() -> [Isometry3<f64>; 7] {
+    let rows = [
+        (FRAC_PI_2, 0.0, 0.0),
+        (0.0, 0.4318, 0.0),
+        (-FRAC_PI_2, 0.0203, 0.15005),
+        (FRAC_PI_2, 0.0, 0.4318),
+        (-FRAC_PI_2, 0.0, 0.0),
+        (0.0, 0.0, 0.0),
+    ];
+    let mut links = [Isometry3::identity(); 7];
+    for (i, (alpha, a, d)) in rows.into_iter().enumerate() {
+        links[i + 1] = dh_link(alpha, a, d, 0.0);
+    }
+    links
+}
+
+fn bench(c: &mut Criterion) {
+    let mut rng = ChaCha8Rng::seed_from_u64(42);
+    let chains: Vec<SixRChain> = (0..16)
+        .map(|_| SixRChain::new(general(&mut rng)).expect("general chain"))
+        .collect();
+    let targets: Vec<Isometry3<f64>> = chains
+        .iter()
+        .map(|chain| {
+            let theta: [f64; 6] = std::array::from_fn(|_| rng.gen_range(-PI..PI));
+            chain.forward(&theta)
+        })
+        .collect();
+    let mut i = 0;
+    c.bench_function("solve/general", |b| {
+        b.iter(|| {
+            i = (i + 1) % chains.len();
+            black_box(chains[i].solve(black_box(&targets[i])))
+        })
+    });
+    let puma_chain = SixRChain::new(puma()).expect("PUMA");
+    let puma_targets: Vec<Isometry3<f64>> = (0..16)
+        .map(|_| {
+            let theta: [f64; 6] = std::array::from_fn(|_| rng.gen_range(-PI..PI));
+            puma_chain.forward(&theta)
+        })
+        .collect();
+    let mut k = 0;
+    c.bench_function("solve/puma", |b| {
+        b.iter(|| {
+            k = (k + 1) % puma_targets.len();
+            black_box(puma_chain.solve(black_box(&puma_targets[k])))
+        })
+    });
+    let links: Vec<[Isometry3<f64>; 7]> = (0..16).map(|_| general(&mut rng)).collect();
+    let mut j = 0;
+    c.bench_function("new/general", |b| {
+        b.iter(|| {
+            j = (j + 1) % links.len();
+            black_box(SixRChain::new(black_box(links[j])))
+        })
+    });
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -88,7 +88,8 @@
 //! - *singular leading coefficient / solutions at `theta = pi`*: no special case, the
 //!   shift `delta` above;
 //! - *`det M` identically zero* (the elimination loses rank for this geometry): the
-//!   samples are at rounding level relative to the Hadamard bound;
+//!   samples are rounding noise, which shows in their mode 9 (a degree-8 polynomial
+//!   has none): score zero;
 //! - *multiple roots in `a`*: several solutions share the eliminated angle, e.g. a
 //!   spherical wrist (PUMA-like arms, 8 solutions) makes the wrist flip share joints
 //!   1-3, so eliminating joint 3 yields double roots and rank-2 null spaces; the score
@@ -104,9 +105,7 @@
 use std::f64::consts::{PI, TAU};
 use std::sync::OnceLock;
 
-use nalgebra::{
-    Complex, DMatrix, Isometry3, Matrix6, SMatrix, Translation3, UnitQuaternion, Vector3, Vector6,
-};
+use nalgebra::{Complex, DMatrix, Isometry3, Matrix6, SMatrix, Translation3, Vector3, Vector6};
 
 use crate::jacobian::wrap_to_pi;
 
@@ -124,6 +123,9 @@ const DUPLICATE_TOL: f64 = 1e-7;
 const MAX_NEWTON: usize = 24;
 /// A formulation whose score is below this is not well posed.
 const MIN_SCORE: f64 = 1e-7;
+/// Largest mode-9 coefficient of `det M` (relative to its largest sample) for which
+/// the samples are taken as a degree-8 polynomial rather than rounding noise.
+const NOISE_LIMIT: f64 = 1e-6;
 /// Maximum imaginary part (in angle) of an eigenvalue taken as a real root.
 const MAX_IMAG_ANGLE: f64 = 2e-3;
 /// Aberth-Ehrlich iterations at most.
@@ -243,6 +245,13 @@ fn rr14(iso: &Isometry3<f64>) -> [f64; NEQ] {
     [
         l.x, l.y, l.z, p.x, p.y, p.z, lp, pp, lxp.x, lxp.y, lxp.z, q.x, q.y, q.z,
     ]
+}
+
+/// `phi(a, b, c) = [1, c_a, s_a] (x) [1, c_b, s_b] (x) [1, c_c, s_c]`, entry
+/// `9 k_a + 3 k_b + k_c`.
+fn trig3(ta: f64, tb: f64, tc: f64) -> SMatrix<f64, 27, 1> {
+    let (ca, cb, cc) = (trig(ta), trig(tb), trig(tc));
+    SMatrix::<f64, 27, 1>::from_fn(|i, _| ca[i / 9] * cb[(i / 3) % 3] * cc[i % 3])
 }
 
 /// `[1, cos t, sin t]`.
@@ -778,7 +787,12 @@ fn same_solution(a: &[f64; 6], b: &[f64; 6], tol: f64) -> bool {
 
 /// Distance between two axes given as lines `(point, unit direction)`, and the angle
 /// between them (`[0, pi/2]`, undirected).
-fn line_geometry(p1: &Vector3<f64>, z1: &Vector3<f64>, p2: &Vector3<f64>, z2: &Vector3<f64>) -> (f64, f64) {
+fn line_geometry(
+    p1: &Vector3<f64>,
+    z1: &Vector3<f64>,
+    p2: &Vector3<f64>,
+    z2: &Vector3<f64>,
+) -> (f64, f64) {
     let n = z1.cross(z2);
     let sin = n.norm();
     let cos = z1.dot(z2).abs();
@@ -823,11 +837,12 @@ impl SixRChain {
         let mut axes = [(Vector3::zeros(), Vector3::zeros()); 6];
         for (i, axis) in axes.iter_mut().enumerate() {
             *axis = (frame.translation.vector, frame.rotation * Vector3::z());
-            frame = frame * scaled[i + 1];
+            frame *= scaled[i + 1];
         }
         let mut all_parallel = true;
         for i in 0..5 {
-            let (dist, angle) = line_geometry(&axes[i].0, &axes[i].1, &axes[i + 1].0, &axes[i + 1].1);
+            let (dist, angle) =
+                line_geometry(&axes[i].0, &axes[i].1, &axes[i + 1].0, &axes[i + 1].1);
             if dist < 1e-9 && angle < 1e-9 {
                 return Err(SixRError::CoincidentAxes {
                     first: i + 1,
@@ -851,7 +866,7 @@ impl SixRChain {
         scored.sort_by(|x, y| y.0.total_cmp(&x.0));
         let best = scored[0].0;
         for (score, form) in scored {
-            if !(score >= MIN_SCORE) {
+            if score.is_nan() || score < MIN_SCORE {
                 break;
             }
             let chain = SixRChain {
@@ -906,10 +921,13 @@ impl SixRChain {
             return Vec::new();
         }
         let (a, b, _) = fourier(&samples);
-        let (imax, _) = samples
-            .iter()
-            .enumerate()
-            .fold((0, -1.0), |acc, (i, f)| if f.abs() > acc.1 { (i, f.abs()) } else { acc });
+        let (imax, _) = samples.iter().enumerate().fold((0, -1.0), |acc, (i, f)| {
+            if f.abs() > acc.1 {
+                (i, f.abs())
+            } else {
+                acc
+            }
+        });
         let delta = TAU * imax as f64 / NSAMPLES as f64 - PI;
         let roots = trig_roots(&a, &b, delta);
 
@@ -918,18 +936,15 @@ impl SixRChain {
         for ta in roots {
             let v = null_vector(&elim.matrix(ta));
             // Monomial x_b^i x_c^j at 3 i + j.
-            let tb = ratio_angle(&v, (0..3).flat_map(|i| (0..3).map(move |j| (3 * i + j, 3 * (i + 1) + j))));
-            let tc = ratio_angle(&v, (0..4).flat_map(|i| (0..2).map(move |j| (3 * i + j, 3 * i + j + 1))));
-            let (ca, cb, cc) = (trig(ta), trig(tb), trig(tc));
-            let mut phi = SMatrix::<f64, 27, 1>::zeros();
-            for ka in 0..3 {
-                for kb in 0..3 {
-                    for kc in 0..3 {
-                        phi[9 * ka + 3 * kb + kc] = ca[ka] * cb[kb] * cc[kc];
-                    }
-                }
-            }
-            let rhs = elim.top * phi;
+            let tb = ratio_angle(
+                &v,
+                (0..3).flat_map(|i| (0..3).map(move |j| (3 * i + j, 3 * (i + 1) + j))),
+            );
+            let tc = ratio_angle(
+                &v,
+                (0..4).flat_map(|i| (0..2).map(move |j| (3 * i + j, 3 * i + j + 1))),
+            );
+            let rhs = elim.top * trig3(ta, tb, tc);
             let Some(psi) = elim.r.solve_upper_triangular(&rhs) else {
                 continue;
             };
@@ -967,15 +982,21 @@ impl SixRChain {
                 }
             }
         }
-        out.sort_by(|x, y| x.iter().zip(y).map(|(a, b)| a.total_cmp(b)).find(|o| o.is_ne()).unwrap_or(std::cmp::Ordering::Equal));
+        out.sort_by(|x, y| {
+            x.iter()
+                .zip(y)
+                .map(|(a, b)| a.total_cmp(b))
+                .find(|o| o.is_ne())
+                .unwrap_or(std::cmp::Ordering::Equal)
+        });
         out
     }
 }
 
 /// The conditioning score of a formulation (module documentation): the minimum over
 /// the test configurations of `sigma_min(Q) / sigma_max(Q)` and of
-/// `|d det M / da|` at the test root over `8 max |det M|`; zero if `det M` is at
-/// rounding level relative to its Hadamard bound.
+/// `|d det M / da|` at the test root over `8 max |det M|`; zero if the samples of
+/// `det M` are rounding noise (their mode 9 is not negligible).
 fn score(form: &Formulation, scaled: &[Isometry3<f64>; 7]) -> f64 {
     let mut score = f64::INFINITY;
     for theta in &TEST_CONFIGS {
@@ -983,16 +1004,12 @@ fn score(form: &Formulation, scaled: &[Isometry3<f64>; 7]) -> f64 {
         let elim = form.eliminate(&t, true);
         let samples = elim.det_samples();
         let max = samples.iter().fold(0.0_f64, |m, f| m.max(f.abs()));
-        let hadamard = (0..NSAMPLES)
-            .map(|n| {
-                let m = elim.matrix(TAU * n as f64 / NSAMPLES as f64);
-                (0..12).map(|r| m.row(r).norm()).product::<f64>()
-            })
-            .fold(0.0_f64, f64::max);
-        if !(max.is_finite() && hadamard > 0.0 && max > 1e-11 * hadamard) {
+        // An identically singular M gives samples that are rounding noise, which
+        // shows in the mode that a degree-8 polynomial cannot have.
+        let (a, b, nyquist) = fourier(&samples);
+        if !(max.is_finite() && max > 0.0 && nyquist.abs() <= NOISE_LIMIT * max) {
             return 0.0;
         }
-        let (a, b, _) = fourier(&samples);
         let theta_f: [f64; 6] = if form.reversed {
             std::array::from_fn(|k| -theta[5 - k])
         } else {
@@ -1020,7 +1037,9 @@ mod tests {
     use super::*;
 
     fn random_links(seed: u64) -> [Isometry3<f64>; 7] {
-        let mut s = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        let mut s = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         let mut r = move || {
             s ^= s << 13;
             s ^= s >> 7;
@@ -1047,16 +1066,9 @@ mod tests {
             for (ta, tb, tc) in [(0.3, -1.1, 2.5), (2.9, 0.4, -0.7)] {
                 let x = rz(ta) * scaled[a + 1] * rz(tb) * scaled[b + 1] * rz(tc) * scaled[c + 1];
                 let exact = rr14(&x);
-                let (ca, cb, cc) = (trig(ta), trig(tb), trig(tc));
+                let phi = trig3(ta, tb, tc);
                 for (k, e) in exact.iter().enumerate() {
-                    let mut v = 0.0;
-                    for ka in 0..3 {
-                        for kb in 0..3 {
-                            for kc in 0..3 {
-                                v += form.lhs[(k, 9 * ka + 3 * kb + kc)] * ca[ka] * cb[kb] * cc[kc];
-                            }
-                        }
-                    }
+                    let v = form.lhs.row(k).dot(&phi.transpose());
                     assert!((v - e).abs() < 1e-12, "drop {drop} eq {k}: {v} vs {e}");
                 }
             }
@@ -1087,77 +1099,5 @@ mod tests {
             let mag = c.hypot(s) * 2.0 / n as f64;
             assert!(mag < 1e-9 * max, "mode {k}: {mag} vs max {max}");
         }
-    }
-}
-#[cfg(test)]
-mod debug_tests {
-    use super::*;
-    #[test]
-    fn debug_pipeline() {
-        let links = tests_links(3);
-        let scaled: [Isometry3<f64>; 7] = std::array::from_fn(|i| scaled_iso(&links[i], 5.0));
-        let theta = TEST_CONFIGS[1];
-        let target = forward_links(&scaled, &theta);
-        for reversed in [false, true] {
-        for drop in [3, 4, 5] {
-            let form = Formulation::new(reversed, drop, &scaled);
-            let t = form.target(&target);
-            let elim = form.eliminate(&t, true);
-            let theta_f: [f64; 6] = if reversed { std::array::from_fn(|k| -theta[5 - k]) } else { theta };
-            let [a, b, c, ..] = form.order();
-            let m = elim.matrix(theta_f[a]);
-            let sv = DMatrix::from_column_slice(12, 12, m.as_slice()).svd(false, false).singular_values;
-            let samples = elim.det_samples();
-            let (fa, fb, ny) = fourier(&samples);
-            let v = null_vector(&m);
-            let tb = ratio_angle(&v, (0..3).flat_map(|i| (0..3).map(move |j| (3 * i + j, 3 * (i + 1) + j))));
-            let tc = ratio_angle(&v, (0..4).flat_map(|i| (0..2).map(move |j| (3 * i + j, 3 * i + j + 1))));
-            eprintln!("rev {reversed} drop {drop}: qcond {:.2e} sv {:.2e} {:.2e} {:.2e} ny {:.2e} max {:.2e}; tb {} vs {}, tc {} vs {}", elim.q_cond, sv[0], sv[10], sv[11], ny, fa[0].abs().max(fb[1].abs()), tb, theta_f[b], tc, theta_f[c]);
-            eprintln!("  score {}", score(&form, &scaled));
-            let chain = SixRChain { links, scaled, scale: 5.0, form: form.clone() };
-            let sols = chain.solve_scaled(&target);
-            let roots = { let (imax, _) = samples.iter().enumerate().fold((0, -1.0), |acc, (i, f)| if f.abs() > acc.1 { (i, f.abs()) } else { acc });
-              trig_roots(&fa, &fb, TAU * imax as f64 / NSAMPLES as f64 - PI) };
-            eprintln!("  {} roots {:?} true {}; {} sols {:?}", roots.len(), roots.iter().map(|r| wrap_to_pi(*r)).collect::<Vec<_>>(), theta_f[a], sols.len(), sols);
-        }}
-    }
-    fn tests_links(seed: u64) -> [Isometry3<f64>; 7] {
-        let mut s = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        let mut r = move || { s ^= s << 13; s ^= s >> 7; s ^= s << 17; (s >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0 };
-        std::array::from_fn(|_| Isometry3::new(Vector3::new(r(), r(), r()), Vector3::new(r() * 3.0, r() * 3.0, r() * 3.0)))
-    }
-}
-#[cfg(test)]
-mod debug_puma {
-    use super::*;
-    use std::f64::consts::FRAC_PI_2;
-    fn dh(alpha: f64, a: f64, d: f64) -> Isometry3<f64> {
-        Isometry3::translation(0.0, 0.0, d) * Isometry3::from_parts(Translation3::new(a, 0.0, 0.0), UnitQuaternion::from_axis_angle(&Vector3::x_axis(), alpha))
-    }
-    #[test]
-    fn debug_puma_forms() {
-        let rows = [(FRAC_PI_2, 0.0, 0.0), (0.0, 0.4318, 0.0), (-FRAC_PI_2, 0.0203, 0.15005), (FRAC_PI_2, 0.0, 0.4318), (-FRAC_PI_2, 0.0, 0.0), (0.0, 0.0, 0.0)];
-        let mut links = [Isometry3::identity(); 7];
-        for i in 0..6 { links[i + 1] = dh(rows[i].0, rows[i].1, rows[i].2); }
-        let scale: f64 = links.iter().map(|l| l.translation.vector.norm()).sum();
-        let scaled: [Isometry3<f64>; 7] = std::array::from_fn(|i| scaled_iso(&links[i], scale));
-        let theta = [2.5596405151988044, -1.9970735248503169, 2.09057992978408, 1.7559475794097645, 2.177178789407109, 0.9181809424928655];
-        let target = forward_links(&scaled, &theta);
-        for reversed in [false, true] { for drop in [3, 4, 5] {
-            let form = Formulation::new(reversed, drop, &scaled);
-            let sc = score(&form, &scaled);
-            let chain = SixRChain { links, scaled, scale, form: form.clone() };
-            let sols = chain.solve_scaled(&target);
-            let t = form.target(&target);
-            let elim = form.eliminate(&t, true);
-            let samples = elim.det_samples();
-            let (fa, fb, ny) = fourier(&samples);
-            let (imax, _) = samples.iter().enumerate().fold((0, -1.0), |acc, (i, f)| if f.abs() > acc.1 { (i, f.abs()) } else { acc });
-            let roots = trig_roots(&fa, &fb, TAU * imax as f64 / NSAMPLES as f64 - PI);
-            let ev = |t: f64| -> f64 { (0..=DEGREE).map(|k| fa[k] * (k as f64 * t).cos() + fb[k] * (k as f64 * t).sin()).sum() };
-            eprintln!("f at {:?}", [2.14, 2.157, 2.167, 2.177, 2.19, 0.0, 0.01, 0.05].map(|t| (ev(t), Lu12::new(elim.matrix(t)).det())));
-            eprintln!("rev {reversed} drop {drop}: score {sc:.2e} qcond {:.2e} ny {ny:.1e} max {:.1e} {} roots {:?} -> {} sols", elim.q_cond, samples.iter().fold(0.0f64, |m, f| m.max(f.abs())), roots.len(), roots.iter().map(|r| wrap_to_pi(*r)).collect::<Vec<_>>(), sols.len());
-        }}
-        eprintln!("{:?}", SixRChain::new(links).map(|c| (c.form.reversed, c.form.drop)));
     }
 }

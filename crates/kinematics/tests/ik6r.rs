@@ -39,7 +39,11 @@ fn dh_chain(
 }
 
 fn random_pose(rng: &mut ChaCha8Rng, reach: f64) -> Isometry3<f64> {
-    let axis = Vector3::new(rng.gen_range(-PI..PI), rng.gen_range(-PI..PI), rng.gen_range(-PI..PI));
+    let axis = Vector3::new(
+        rng.gen_range(-PI..PI),
+        rng.gen_range(-PI..PI),
+        rng.gen_range(-PI..PI),
+    );
     let t = Vector3::new(
         rng.gen_range(-reach..reach),
         rng.gen_range(-reach..reach),
@@ -78,7 +82,10 @@ fn wrap(t: f64) -> f64 {
 }
 
 fn angle_distance(a: &[f64; 6], b: &[f64; 6]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| wrap(x - y).abs()).fold(0.0, f64::max)
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| wrap(x - y).abs())
+        .fold(0.0, f64::max)
 }
 
 fn contains(set: &[[f64; 6]], theta: &[f64; 6], tol: f64) -> bool {
@@ -109,12 +116,18 @@ fn round_trip_general_chains() {
         let sols = chain.solve(&target);
         for s in &sols {
             let (dp, dr) = pose_error(&chain.forward(s), &target);
-            assert!(dp <= 1e-9 * scale(&links) && dr <= 1e-9, "case {case}: {dp} {dr}");
+            assert!(
+                dp <= 1e-9 * scale(&links) && dr <= 1e-9,
+                "case {case}: {dp} {dr}"
+            );
         }
         counts[sols.len().min(16)] += 1;
         if !contains(&sols, &theta.map(wrap), 1e-6) {
             failures += 1;
-            eprintln!("case {case}: theta {theta:?} not among {} solutions", sols.len());
+            eprintln!(
+                "case {case}: theta {theta:?} not among {} solutions",
+                sols.len()
+            );
         }
     }
     eprintln!("solution counts: {counts:?}");
@@ -207,16 +220,23 @@ fn completeness(pairs: usize, starts: usize, seed: u64) -> usize {
     let mut counts = [0usize; 17];
     for case in 0..pairs {
         let links = random_chain(&mut rng);
-        let chain = SixRChain::new(links).expect("general chain");
+        let chain = SixRChain::new(links)
+            .unwrap_or_else(|e| panic!("case {case}: {e} for the general chain {links:?}"));
         let theta = random_theta(&mut rng);
         let target = chain.forward(&theta);
         let sols = chain.solve(&target);
         assert!(sols.len() <= 16);
         counts[sols.len()] += 1;
         let oracle = brute_force(&links, &target, starts, &mut rng);
-        let missing: Vec<_> = oracle.iter().filter(|o| !contains(&sols, o, 1e-6)).collect();
-        let extra: Vec<_> = sols.iter().filter(|s| !contains(&oracle, s, 1e-6)).collect();
-        if !missing.is_empty() || !extra.is_empty() || sols.len() % 2 != 0 {
+        let missing: Vec<_> = oracle
+            .iter()
+            .filter(|o| !contains(&sols, o, 1e-6))
+            .collect();
+        let extra: Vec<_> = sols
+            .iter()
+            .filter(|s| !contains(&oracle, s, 1e-6))
+            .collect();
+        if !missing.is_empty() || !extra.is_empty() || !sols.len().is_multiple_of(2) {
             disagreements += 1;
             eprintln!(
                 "case {case}: solver {} solutions, oracle {}; missed by the solver {missing:?}, \
@@ -247,7 +267,10 @@ fn complete_against_many_start_ik() {
 fn complete_against_many_start_ik_200() {
     let pairs = 200;
     let disagreements = completeness(pairs, 2000, 12);
-    assert!(disagreements * 100 <= pairs, "{disagreements} disagreements");
+    assert!(
+        disagreements * 100 <= pairs,
+        "{disagreements} disagreements"
+    );
 }
 
 /// PUMA-560 DH rows `(alpha, a, d, offset)` (spherical wrist).
@@ -290,24 +313,34 @@ fn unreachable_pose_has_no_solution() {
         assert!(chain.solve(&far).is_empty());
     }
     let chain = SixRChain::new(puma()).unwrap();
-    assert!(chain.solve(&Isometry3::translation(2.0, 0.0, 0.0)).is_empty());
+    assert!(chain
+        .solve(&Isometry3::translation(2.0, 0.0, 0.0))
+        .is_empty());
 }
 
 #[test]
 fn all_parallel_axes_are_an_error() {
-    let rows: [(f64, f64, f64, f64); 6] = std::array::from_fn(|i| (0.0, 0.3 + 0.1 * i as f64, 0.1, 0.2));
+    let rows: [(f64, f64, f64, f64); 6] =
+        std::array::from_fn(|i| (0.0, 0.3 + 0.1 * i as f64, 0.1, 0.2));
     let links = dh_chain(&rows, Isometry3::identity(), Isometry3::identity());
-    assert_eq!(SixRChain::new(links).unwrap_err(), SixRError::AllAxesParallel);
+    assert_eq!(
+        SixRChain::new(links).unwrap_err(),
+        SixRError::AllAxesParallel
+    );
 }
 
 #[test]
 fn coincident_axes_are_an_error() {
-    let mut rows: [(f64, f64, f64, f64); 6] = std::array::from_fn(|i| (1.0, 0.3, 0.1 * i as f64, 0.2));
+    let mut rows: [(f64, f64, f64, f64); 6] =
+        std::array::from_fn(|i| (1.0, 0.3, 0.1 * i as f64, 0.2));
     rows[2] = (0.0, 0.0, 0.4, 0.0);
     let links = dh_chain(&rows, Isometry3::identity(), Isometry3::identity());
     assert_eq!(
         SixRChain::new(links).unwrap_err(),
-        SixRError::CoincidentAxes { first: 3, second: 4 }
+        SixRError::CoincidentAxes {
+            first: 3,
+            second: 4
+        }
     );
 }
 
@@ -315,5 +348,198 @@ fn coincident_axes_are_an_error() {
 fn non_finite_link_is_an_error() {
     let mut links = puma();
     links[4].translation.vector.y = f64::NAN;
-    assert_eq!(SixRChain::new(links).unwrap_err(), SixRError::NonFiniteLink { index: 4 });
+    assert_eq!(
+        SixRChain::new(links).unwrap_err(),
+        SixRError::NonFiniteLink { index: 4 }
+    );
+}
+
+/// Search for a (chain, pose) with 16 real solutions; prints the first found.
+/// `cargo test -p ftw-kinematics --test ik6r search_sixteen -- --ignored --nocapture`
+#[test]
+#[ignore]
+fn search_sixteen() {
+    let mut rng = ChaCha8Rng::seed_from_u64(16);
+    for chain_index in 0..20000 {
+        let rows: [(f64, f64, f64, f64); 6] = std::array::from_fn(|_| {
+            (
+                rng.gen_range(-PI..PI),
+                rng.gen_range(0.0..1.0),
+                rng.gen_range(-1.0..1.0),
+                0.0,
+            )
+        });
+        let links = dh_chain(&rows, Isometry3::identity(), Isometry3::identity());
+        let Ok(chain) = SixRChain::new(links) else {
+            continue;
+        };
+        for _ in 0..50 {
+            let theta = random_theta(&mut rng);
+            let sols = chain.solve(&chain.forward(&theta));
+            if sols.len() >= 16 {
+                eprintln!(
+                    "chain {chain_index}: rows {rows:?} theta {theta:?}: {} solutions",
+                    sols.len()
+                );
+                return;
+            }
+        }
+    }
+    panic!("none found");
+}
+
+/// A chain and pose with 16 real solutions, found by [`search_sixteen`] (chain 13964
+/// of seed 16) and kept as a regression: all 16 verify, and the many-start oracle
+/// finds no other.
+#[test]
+fn sixteen_real_solutions() {
+    let rows = [
+        (
+            1.728087023384619,
+            0.07539272487586035,
+            0.8589220890438956,
+            0.0,
+        ),
+        (
+            -1.0497901190641623,
+            0.8031925755059459,
+            -0.8359447365673711,
+            0.0,
+        ),
+        (
+            -1.7595288380625373,
+            0.06258960536327107,
+            0.033150919946574486,
+            0.0,
+        ),
+        (
+            1.2597682639170866,
+            0.16209818254288733,
+            0.38077078620486926,
+            0.0,
+        ),
+        (
+            -1.7129309901583873,
+            0.061035476172866865,
+            -0.4746171366636638,
+            0.0,
+        ),
+        (
+            -0.8577405171257695,
+            0.669268235882033,
+            -0.004763671769782096,
+            0.0,
+        ),
+    ];
+    let theta = [
+        2.8638822181804606,
+        2.318881627487765,
+        1.5709287731078216,
+        -1.807844827995654,
+        0.2929679213337435,
+        2.3374488550467163,
+    ];
+    let links = dh_chain(&rows, Isometry3::identity(), Isometry3::identity());
+    let chain = SixRChain::new(links).unwrap();
+    let target = chain.forward(&theta);
+    let sols = chain.solve(&target);
+    assert_eq!(sols.len(), 16, "{sols:?}");
+    assert!(contains(&sols, &theta, 1e-6));
+    for s in &sols {
+        let (dp, dr) = pose_error(&chain.forward(s), &target);
+        assert!(dp <= 1e-9 * scale(&links) && dr <= 1e-9);
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let oracle = brute_force(&links, &target, 2000, &mut rng);
+    eprintln!("oracle found {} of the 16", oracle.len());
+    for o in &oracle {
+        assert!(contains(&sols, o, 1e-6), "missed {o:?}");
+    }
+}
+
+/// A general chain once rejected as ill posed: its `det M` is 1e-14 of the Hadamard
+/// bound of `M` (a first noise test compared with that bound). Regression.
+#[test]
+fn small_determinant_chain_is_accepted() {
+    use nalgebra::{Quaternion, Vector4};
+    let raw: [([f64; 4], [f64; 3]); 7] = [
+        (
+            [
+                0.25045677952258005,
+                0.7676165806008127,
+                0.01282727177072962,
+                0.5898064495042536,
+            ],
+            [0.3907646658346158, 0.06265859615079039, -0.6765762551816326],
+        ),
+        (
+            [
+                -0.9883212616439092,
+                -0.15200950157210807,
+                -0.0016244991396830225,
+                0.010562017654596172,
+            ],
+            [0.13543436134196218, 0.0, -0.6017648997642229],
+        ),
+        (
+            [
+                -0.6183169090931873,
+                0.30668377941654273,
+                0.3215364558044314,
+                0.648261958594639,
+            ],
+            [0.13056607163877065, 0.0, -0.21478961981205247],
+        ),
+        (
+            [
+                0.5738002384401532,
+                -0.6887754087431855,
+                0.3404459880686126,
+                0.283616381552031,
+            ],
+            [0.38220112557826535, 0.0, -0.2974593295491994],
+        ),
+        (
+            [
+                0.029514925375980296,
+                0.04333278611096078,
+                -0.8253582186689253,
+                0.5621698584089782,
+            ],
+            [0.33828575503970293, 0.0, -0.578729980832124],
+        ),
+        (
+            [
+                0.08105339318016302,
+                -0.11658187330306999,
+                0.8127416425260839,
+                0.5650575517371059,
+            ],
+            [0.6465505734832606, 0.0, -0.649152216770768],
+        ),
+        (
+            [
+                -0.2079072527063832,
+                0.32751812084666654,
+                0.5369977085981094,
+                0.7490927284051905,
+            ],
+            [1.3376703785809323, 0.042955382661784836, 0.3493510942114082],
+        ),
+    ];
+    let links: [Isometry3<f64>; 7] = std::array::from_fn(|i| {
+        Isometry3::from_parts(
+            Translation3::from(Vector3::from(raw[i].1)),
+            UnitQuaternion::new_normalize(Quaternion::from(Vector4::from(raw[i].0))),
+        )
+    });
+    let chain = SixRChain::new(links).expect("general chain");
+    let mut rng = ChaCha8Rng::seed_from_u64(158);
+    for _ in 0..20 {
+        let theta = random_theta(&mut rng);
+        let sols = chain.solve(&chain.forward(&theta));
+        assert!(contains(&sols, &theta, 1e-6));
+        let oracle = brute_force(&links, &chain.forward(&theta), 300, &mut rng);
+        assert!(oracle.iter().all(|o| contains(&sols, o, 1e-6)));
+    }
 }
