@@ -128,6 +128,19 @@ const MIN_SCORE: f64 = 1e-7;
 const NOISE_LIMIT: f64 = 1e-6;
 /// Maximum imaginary part (in angle) of an eigenvalue taken as a real root.
 const MAX_IMAG_ANGLE: f64 = 2e-3;
+/// A back-substituted candidate whose residual (scaled position plus rotation) is
+/// larger than this is spurious: a root's back substitution is accurate to the root's
+/// error times the chain's lever arms (at most the scale, 1 after scaling).
+const MAX_START_RESIDUAL: f64 = 0.5;
+/// Newton iterations after which a candidate with a residual above
+/// [`ABANDON_RESIDUAL`] is given up.
+const ABANDON_AFTER: usize = 6;
+/// See [`ABANDON_AFTER`].
+const ABANDON_RESIDUAL: f64 = 1e-3;
+/// Grid on which sign changes of `det M` seed the root finder.
+const SEED_GRID: usize = 64;
+/// Aberth-Ehrlich iterations after which a root at the rounding level is final.
+const ABERTH_NOISE_AFTER: usize = 20;
 /// Aberth-Ehrlich iterations at most.
 const ABERTH_ITERATIONS: usize = 100;
 
@@ -515,10 +528,12 @@ fn trig_roots(a: &[f64; DEGREE + 1], b: &[f64; DEGREE + 1], delta: f64) -> Vec<f
     let (cos_t, sin_t) = half_angle_table();
     // Coefficients of f(delta + phi) in cos(k phi), sin(k phi).
     let mut g = [0.0; 17];
+    let mut shifted = [(0.0, 0.0); DEGREE + 1];
     for k in 0..=DEGREE {
         let (s, c) = (k as f64 * delta).sin_cos();
         let ak = a[k] * c + b[k] * s;
         let bk = b[k] * c - a[k] * s;
+        shifted[k] = (ak, bk);
         for m in 0..17 {
             g[m] += ak * cos_t[k][m] + bk * sin_t[k][m];
         }
@@ -540,7 +555,27 @@ fn trig_roots(a: &[f64; DEGREE + 1], b: &[f64; DEGREE + 1], delta: f64) -> Vec<f
         monic[m] = g[m] / lead * rho.powi(m as i32 - 16);
     }
     monic[16] = 1.0;
-    let eig = aberth(&monic);
+    // Seeds: the sign changes of f(delta + phi) on a grid of phi in (-pi, pi).
+    let mut seeds = [0.0; 16];
+    let mut nseeds = 0;
+    let mut previous = (0.0, 0.0);
+    for i in 0..SEED_GRID {
+        let phi = -PI + TAU * (i as f64 + 0.5) / SEED_GRID as f64;
+        let (s1, c1) = phi.sin_cos();
+        let (mut ck, mut sk) = (1.0, 0.0);
+        let mut f = 0.0;
+        for &(ak, bk) in &shifted {
+            f += ak * ck + bk * sk;
+            (ck, sk) = (ck * c1 - sk * s1, sk * c1 + ck * s1);
+        }
+        if i > 0 && nseeds < 16 && (f < 0.0) != (previous.1 < 0.0) {
+            let root = previous.0 + (phi - previous.0) * previous.1 / (previous.1 - f);
+            seeds[nseeds] = (root / 2.0).tan() / rho;
+            nseeds += 1;
+        }
+        previous = (phi, f);
+    }
+    let eig = aberth(&monic, &seeds[..nseeds]);
     let mut roots = Vec::with_capacity(16);
     for z in eig.iter() {
         let (xr, xi) = (z.re * rho, z.im * rho);
@@ -557,12 +592,75 @@ fn trig_roots(a: &[f64; DEGREE + 1], b: &[f64; DEGREE + 1], delta: f64) -> Vec<f
 /// y_j))`, `w = p(y_k) / p'(y_k)`. Unlike Newton from the companion eigenvalues, it
 /// keeps close pairs of real roots apart (the repulsion term), and with the backward
 /// stable Horner evaluation its roots are exact roots of a nearby polynomial.
-fn aberth(c: &[f64; 17]) -> [Complex<f64>; 16] {
-    let radius = c[0].abs().powf(1.0 / 16.0).clamp(1e-6, 2.0);
-    let mut y: [Complex<f64>; 16] =
-        std::array::from_fn(|k| Complex::from_polar(radius, TAU * k as f64 / 16.0 + 0.4));
+///
+/// `seeds` are real starting points (the sign changes of the polynomial); the other
+/// iterates start on a circle.
+fn aberth(c: &[f64; 17], seeds: &[f64]) -> [Complex<f64>; 16] {
+    // Starting points on the circles of the Newton polygon (upper convex hull of
+    // (m, log |c_m|)): a segment from i to j holds j - i roots of modulus
+    // (|c_i| / |c_j|)^(1 / (j - i)).
+    let logc: [f64; 17] = std::array::from_fn(|m| {
+        if c[m] == 0.0 {
+            f64::NEG_INFINITY
+        } else {
+            c[m].abs().ln()
+        }
+    });
+    let mut hull = [0usize; 17];
+    let mut nh = 0;
+    for m in 0..17 {
+        if logc[m] == f64::NEG_INFINITY {
+            continue;
+        }
+        while nh >= 2 {
+            let (i, j) = (hull[nh - 2], hull[nh - 1]);
+            // Remove j if it lies on or below the segment from i to m.
+            let cross = (logc[j] - logc[i]) * (m - i) as f64 - (logc[m] - logc[i]) * (j - i) as f64;
+            if cross <= 0.0 {
+                nh -= 1;
+            } else {
+                break;
+            }
+        }
+        hull[nh] = m;
+        nh += 1;
+    }
+    let mut y = [Complex::new(0.0, 0.0); 16];
+    let mut filled = 0;
+    for w in hull[..nh].windows(2) {
+        let (i, j) = (w[0], w[1]);
+        let radius = ((logc[i] - logc[j]) / (j - i) as f64)
+            .exp()
+            .clamp(1e-12, 1e12);
+        for k in 0..j - i {
+            if filled < 16 {
+                let angle = TAU * k as f64 / (j - i) as f64 + 0.4 + 0.1 * filled as f64;
+                y[filled] = Complex::from_polar(radius, angle);
+                filled += 1;
+            }
+        }
+    }
+    for (k, yk) in y.iter_mut().enumerate().skip(filled) {
+        *yk = Complex::from_polar(1.0, TAU * k as f64 / 16.0 + 0.4);
+    }
+    // Each real seed replaces the nearest starting point not yet replaced.
+    let mut replaced = [false; 16];
+    for &x in seeds {
+        let seed = Complex::new(x, 0.0);
+        let mut best = (usize::MAX, f64::INFINITY);
+        for (k, yk) in y.iter().enumerate() {
+            let d = (yk - seed).norm();
+            if !replaced[k] && d < best.1 {
+                best = (k, d);
+            }
+        }
+        if best.0 < 16 {
+            y[best.0] = seed;
+            replaced[best.0] = true;
+        }
+    }
     let mut done = [false; 16];
-    for _ in 0..ABERTH_ITERATIONS {
+    for iteration in 0..ABERTH_ITERATIONS {
         let mut all_done = true;
         for k in 0..16 {
             if done[k] {
@@ -571,11 +669,20 @@ fn aberth(c: &[f64; 17]) -> [Complex<f64>; 16] {
             let z = y[k];
             let mut p = Complex::new(c[16], 0.0);
             let mut dp = Complex::new(0.0, 0.0);
+            let mut bound = c[16].abs();
+            let zn = z.norm();
             for m in (0..16).rev() {
                 dp = dp * z + p;
                 p = p * z + c[m];
+                bound = bound * zn + c[m].abs();
             }
-            if p.norm() == 0.0 {
+            // At the rounding level of Horner's rule no step can improve the root
+            // (this also stops the slow, linear convergence on multiple roots); not
+            // in the first iterations, in which an iterate may cross a cluster of
+            // roots on its way to a root beside it.
+            if p.norm() == 0.0
+                || (iteration >= ABERTH_NOISE_AFTER && p.norm() <= 1024.0 * f64::EPSILON * bound)
+            {
                 done[k] = true;
                 continue;
             }
@@ -605,42 +712,50 @@ fn aberth(c: &[f64; 17]) -> [Complex<f64>; 16] {
     y
 }
 
-/// Gaussian elimination with partial pivoting of a 12 x 12 matrix.
+/// Gaussian elimination with partial pivoting of a 12 x 12 matrix (row-major arrays:
+/// this runs 18 times per pose, so it avoids bounds-checked matrix indexing).
 struct Lu12 {
-    lu: Mat12,
+    lu: [[f64; 12]; 12],
     perm: [usize; 12],
     sign: f64,
 }
 
 impl Lu12 {
-    fn new(mut lu: Mat12) -> Lu12 {
+    fn new(m: Mat12) -> Lu12 {
+        let mut lu = [[0.0; 12]; 12];
+        for (c, col) in m.column_iter().enumerate() {
+            for (r, v) in col.iter().enumerate() {
+                lu[r][c] = *v;
+            }
+        }
         let mut perm: [usize; 12] = std::array::from_fn(|i| i);
         let mut sign = 1.0;
         for k in 0..12 {
             let mut p = k;
-            let mut best = lu[(k, k)].abs();
-            for i in k + 1..12 {
-                let v = lu[(i, k)].abs();
-                if v > best {
-                    best = v;
+            let mut best = lu[k][k].abs();
+            for (i, row) in lu.iter().enumerate().skip(k + 1) {
+                if row[k].abs() > best {
+                    best = row[k].abs();
                     p = i;
                 }
             }
             if p != k {
-                lu.swap_rows(k, p);
+                lu.swap(k, p);
                 perm.swap(k, p);
                 sign = -sign;
             }
-            let pivot = lu[(k, k)];
+            let pivot = lu[k][k];
             if pivot == 0.0 {
                 continue;
             }
-            for i in k + 1..12 {
-                let f = lu[(i, k)] / pivot;
-                lu[(i, k)] = f;
+            let (upper, lower) = lu.split_at_mut(k + 1);
+            let pivot_row = &upper[k];
+            for row in lower.iter_mut() {
+                let f = row[k] / pivot;
+                row[k] = f;
                 if f != 0.0 {
-                    for col in k + 1..12 {
-                        lu[(i, col)] -= f * lu[(k, col)];
+                    for (x, y) in row[k + 1..].iter_mut().zip(&pivot_row[k + 1..]) {
+                        *x -= f * y;
                     }
                 }
             }
@@ -649,27 +764,33 @@ impl Lu12 {
     }
 
     fn det(&self) -> f64 {
-        (0..12).map(|k| self.lu[(k, k)]).product::<f64>() * self.sign
+        (0..12).map(|k| self.lu[k][k]).product::<f64>() * self.sign
     }
 
     /// Solves `M x = b`, replacing zero pivots by a tiny one (inverse iteration only
     /// needs the direction).
     fn solve(&self, b: &Vec12) -> Vec12 {
-        let tiny = 1e-300_f64.max(self.lu.amax() * 1e-17);
-        let mut x = Vec12::from_fn(|i, _| b[self.perm[i]]);
+        let amax = self
+            .lu
+            .iter()
+            .flatten()
+            .fold(0.0_f64, |m, v| m.max(v.abs()));
+        let tiny = 1e-300_f64.max(amax * 1e-17);
+        let mut x = [0.0; 12];
         for i in 0..12 {
+            x[i] = b[self.perm[i]];
             for k in 0..i {
-                x[i] -= self.lu[(i, k)] * x[k];
+                x[i] -= self.lu[i][k] * x[k];
             }
         }
         for i in (0..12).rev() {
             for k in i + 1..12 {
-                x[i] -= self.lu[(i, k)] * x[k];
+                x[i] -= self.lu[i][k] * x[k];
             }
-            let p = self.lu[(i, i)];
+            let p = self.lu[i][i];
             x[i] /= if p.abs() < tiny { tiny } else { p };
         }
-        x
+        Vec12::from_column_slice(&x)
     }
 }
 
@@ -741,16 +862,21 @@ fn polish(
     mut theta: [f64; 6],
 ) -> Option<[f64; 6]> {
     let mut converged = false;
-    for _ in 0..MAX_NEWTON {
+    for iteration in 0..MAX_NEWTON {
         let (pose, jac) = fk_jacobian(links, &theta);
         let r = residual(target, &pose);
         let (ep, ew) = (r.fixed_rows::<3>(0).norm(), r.fixed_rows::<3>(3).norm());
-        if !(ep.is_finite() && ew.is_finite()) {
+        if !(ep.is_finite() && ew.is_finite()) || (iteration == 0 && ep + ew > MAX_START_RESIDUAL) {
             return None;
         }
         if ep <= 1e-13 && ew <= 1e-13 {
             converged = true;
             break;
+        }
+        // Newton converges quadratically from a root's back substitution; a
+        // candidate still far after a few steps is spurious.
+        if iteration >= ABANDON_AFTER && ep + ew > ABANDON_RESIDUAL {
+            return None;
         }
         let step = match jac.lu().solve(&r) {
             Some(s) if s.iter().all(|v| v.is_finite()) && s.norm() < 1.0 => s,
@@ -933,6 +1059,7 @@ impl SixRChain {
 
         let order = form.order();
         let mut out: Vec<[f64; 6]> = Vec::with_capacity(16);
+        let mut starts: Vec<[f64; 6]> = Vec::with_capacity(16);
         for ta in roots {
             let v = null_vector(&elim.matrix(ta));
             // Monomial x_b^i x_c^j at 3 i + j.
@@ -976,6 +1103,11 @@ impl SixRChain {
             } else {
                 theta_f
             };
+            // A multiple root repeats its candidate: polish it once.
+            if starts.iter().any(|o| same_solution(o, &theta, 1e-12)) {
+                continue;
+            }
+            starts.push(theta);
             if let Some(s) = polish(&self.scaled, target, theta) {
                 if !out.iter().any(|o| same_solution(o, &s, DUPLICATE_TOL)) {
                     out.push(s);
