@@ -58,13 +58,22 @@
 //! ```
 //!
 //! Root finding: the Fourier coefficients come from 18 equally spaced samples of the
-//! determinant (a unitary transform: no conditioning is lost), then with a shift
-//! `a = delta + 2 atan(x)` the real polynomial `(1 + x^2)^8 det M` of degree 16 is
-//! solved as the eigenvalue problem of its 16 x 16 companion matrix. This is the
-//! Manocha-Canny eigenproblem with the 8 spurious eigenvalues removed exactly, and
-//! `delta` is chosen per pose as the sample of largest `|det M|`, so the leading
-//! coefficient (`det M(delta + pi)`) is as large as it can be: no solution sits at
-//! infinity (`theta = pi`) and none needs a generalized eigensolver.
+//! determinant (a unitary transform: no conditioning is lost; the mode-9 coefficient,
+//! zero in exact arithmetic, measures the rounding noise). With a shift
+//! `a = delta + 2 atan(x)` the real polynomial `g(x) = (1 + x^2)^8 det M` of degree 16
+//! has as roots exactly the 16 non-spurious eigenvalues of Manocha-Canny's 24 x 24
+//! linearization `[0 I; -M_0 -M_1] - x [I 0; 0 M_2]`: the 8 spurious ones (`+-i`) are
+//! removed exactly rather than computed and discarded. `delta` is chosen per pose as
+//! the sample of largest `|det M|`, so the leading coefficient (`det M(delta + pi)`) is
+//! as large as it can be: no root sits at infinity (a singular leading matrix, i.e.
+//! solutions at `theta = pi`, needs no generalized eigensolver). The 16 roots are found
+//! by the Aberth-Ehrlich iteration (seeded by the sign changes of `det M` on a
+//! 64-point grid and by the circles of the Newton polygon), which was chosen over
+//! eigenvalues: nalgebra's 24 x 24 unsymmetric eigensolver alone costs about 60 us,
+//! and its 16 x 16 companion eigenvalues (no balancing) merged a close pair of real
+//! roots of the PUMA into a complex pair (backward error 3e-4). Roots whose imaginary
+//! part is below `2e-3` rad are candidates (close real pairs can come out as
+//! near-real complex pairs; spurious candidates are rejected later).
 //!
 //! Back substitution for each real root `a`: the null vector of `M(a)` (two steps of
 //! inverse iteration) gives `x_b`, `x_c` as ratios of its monomials; `R psi = (H^T F')_8
@@ -94,10 +103,28 @@
 //!   spherical wrist (PUMA-like arms, 8 solutions) makes the wrist flip share joints
 //!   1-3, so eliminating joint 3 yields double roots and rank-2 null spaces; the score
 //!   `|d det M / da|` at the test root (relative to `8 max |det M|`) is then near zero
-//!   and a formulation that eliminates a wrist joint wins;
+//!   and a formulation that eliminates a wrist joint wins (for the PUMA-560 only the
+//!   inverse chain eliminating joint 5 is well posed; for the UR5, three parallel
+//!   axes, only the chain eliminating joint 2; both are tested complete against a
+//!   many-start numerical IK);
 //! - if no formulation is well posed, [`SixRError::IllPosed`]; coincident consecutive
 //!   axes and all-parallel axes are reported by name before that
 //!   ([`SixRError::CoincidentAxes`], [`SixRError::AllAxesParallel`]).
+//!
+//! - *structural roots*: a geometry can add roots of `det M` that are no solution, e.g.
+//!   the PUMA's formulation that eliminates joint 5 has 4-fold roots at `theta_5 = 0`
+//!   and `pi` (the wrist singularity, where joints 4 and 6 align). Their candidates
+//!   repeat (polished once) or start with a residual above `0.5` (rejected), and a
+//!   candidate still above `1e-3` after 6 Newton steps is abandoned. True roots beside
+//!   such a cluster lose accuracy (`|theta_5| = 0.02` came out `3e-3` rad off) and are
+//!   recovered by Newton; closer to the wrist singularity than that, solutions may be
+//!   missed (a configuration at the singularity itself has a continuum of solutions).
+//!
+//! On the DH re-expression: the elimination does not need the chain in DH form
+//! (`alpha, a, d` and angle offsets from the common normals), because the
+//! interpolation above gives the same coefficients for any product form. [`SixRChain::new`]
+//! computes the DH geometry of consecutive axes (twist and common-normal length) only
+//! to name the degenerate chains it rejects.
 //!
 //! Lengths are divided by the chain's scale (the sum of the link translations) so that
 //! the 14 equations, which mix powers of length, are balanced.

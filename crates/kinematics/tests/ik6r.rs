@@ -543,3 +543,38 @@ fn small_determinant_chain_is_accepted() {
         assert!(oracle.iter().all(|o| contains(&sols, o, 1e-6)));
     }
 }
+
+/// UR5 DH rows (three parallel axes 2, 3, 4; no spherical wrist): at most 8
+/// solutions, all of them found (against 2000 starts), the generating one among them.
+#[test]
+fn ur5_is_complete() {
+    let rows = [
+        (FRAC_PI_2, 0.0, 0.089159, 0.0),
+        (0.0, -0.425, 0.0, 0.0),
+        (0.0, -0.39225, 0.0, 0.0),
+        (FRAC_PI_2, 0.0, 0.10915, 0.0),
+        (-FRAC_PI_2, 0.0, 0.09465, 0.0),
+        (0.0, 0.0, 0.0823, 0.0),
+    ];
+    let links = dh_chain(&rows, Isometry3::identity(), Isometry3::identity());
+    let chain = SixRChain::new(links).expect("UR5 is supported");
+    let mut rng = ChaCha8Rng::seed_from_u64(6);
+    let mut counts = [0usize; 17];
+    for _ in 0..30 {
+        let theta = random_theta(&mut rng);
+        let target = chain.forward(&theta);
+        let sols = chain.solve(&target);
+        assert!(sols.len() <= 8 && sols.len().is_multiple_of(2), "{sols:?}");
+        counts[sols.len()] += 1;
+        assert!(contains(&sols, &theta.map(wrap), 1e-6));
+        let oracle = brute_force(&links, &target, 2000, &mut rng);
+        for o in &oracle {
+            assert!(
+                contains(&sols, o, 1e-6),
+                "theta {theta:?}: missed {o:?} (found {sols:?})"
+            );
+        }
+        assert_eq!(oracle.len(), sols.len(), "theta {theta:?}");
+    }
+    eprintln!("UR5 solution counts {counts:?}");
+}
