@@ -8,7 +8,9 @@
 //! - [`TaskKind`]: the four task spaces (planar position, planar pose, spatial
 //!   position, spatial pose) and their dimension `m`;
 //! - forward kinematics, the geometric Jacobian, the task Jacobian, its null
-//!   vector (degree of redundancy 1) and a null-space basis (any degree).
+//!   vector (degree of redundancy 1) and a null-space basis (any degree);
+//! - [`SixRChain`]: every real inverse-kinematics solution (at most 16) of a general
+//!   6R chain, by Raghavan-Roth / Manocha-Canny elimination (module `ik6r`).
 //!
 //! It knows nothing of joint limits or failures: those belong to `ftw-workspace`.
 //! Everything here is a pure function of plain data.

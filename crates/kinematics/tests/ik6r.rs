@@ -121,7 +121,12 @@ fn round_trip_general_chains() {
                 "case {case}: {dp} {dr}"
             );
         }
-        counts[sols.len().min(16)] += 1;
+        assert!(
+            sols.len() <= 16 && sols.len().is_multiple_of(2),
+            "case {case}: {}",
+            sols.len()
+        );
+        counts[sols.len()] += 1;
         if !contains(&sols, &theta.map(wrap), 1e-6) {
             failures += 1;
             eprintln!(
@@ -577,4 +582,76 @@ fn ur5_is_complete() {
         assert_eq!(oracle.len(), sols.len(), "theta {theta:?}");
     }
     eprintln!("UR5 solution counts {counts:?}");
+}
+
+/// Survey of special geometries (random chains of each class): how many `new`
+/// accepts, and for those how many (pose) cases agree with a 1000-start oracle.
+/// `cargo test -p ftw-kinematics --test ik6r special_geometry_survey -- --ignored --nocapture`
+#[test]
+#[ignore]
+fn special_geometry_survey() {
+    type Rows = [(f64, f64, f64, f64); 6];
+    type Class = (&'static str, fn(&mut Rows));
+    let classes: [Class; 6] = [
+        ("alpha_2 = 0 (axes 2, 3 parallel)", |r| r[1].0 = 0.0),
+        ("a_3 = 0 (axes 3, 4 intersect)", |r| r[2].1 = 0.0),
+        ("spherical wrist (a_4 = a_5 = d_5 = 0)", |r| {
+            r[3].1 = 0.0;
+            r[4].1 = 0.0;
+            r[4].2 = 0.0;
+        }),
+        ("three parallel axes 2, 3, 4", |r| {
+            r[1].0 = 0.0;
+            r[2].0 = 0.0;
+        }),
+        ("all a_i = 0 (consecutive axes intersect)", |r| {
+            for row in r.iter_mut() {
+                row.1 = 0.0;
+            }
+        }),
+        ("twists in {0, +-pi/2}", |r| {
+            for (i, row) in r.iter_mut().enumerate() {
+                row.0 = [FRAC_PI_2, 0.0, -FRAC_PI_2][i % 3];
+            }
+        }),
+    ];
+    let mut rng = ChaCha8Rng::seed_from_u64(77);
+    for (name, special) in classes {
+        let (mut accepted, mut errors, mut agree, mut cases) = (0, 0, 0, 0);
+        for _ in 0..10 {
+            let mut rows: Rows = std::array::from_fn(|_| {
+                (
+                    rng.gen_range(-PI..PI),
+                    rng.gen_range(0.0..1.0),
+                    rng.gen_range(-1.0..1.0),
+                    rng.gen_range(-PI..PI),
+                )
+            });
+            special(&mut rows);
+            let links = dh_chain(
+                &rows,
+                random_pose(&mut rng, 1.0),
+                random_pose(&mut rng, 0.5),
+            );
+            let Ok(chain) = SixRChain::new(links) else {
+                errors += 1;
+                continue;
+            };
+            accepted += 1;
+            for _ in 0..3 {
+                let theta = random_theta(&mut rng);
+                let target = chain.forward(&theta);
+                let sols = chain.solve(&target);
+                let oracle = brute_force(&links, &target, 1000, &mut rng);
+                cases += 1;
+                let same = oracle.len() == sols.len()
+                    && oracle.iter().all(|o| contains(&sols, o, 1e-6))
+                    && contains(&sols, &theta.map(wrap), 1e-6);
+                if same {
+                    agree += 1;
+                }
+            }
+        }
+        eprintln!("{name}: accepted {accepted}/10 (IllPosed {errors}); agree {agree}/{cases}");
+    }
 }
