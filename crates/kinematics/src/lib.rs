@@ -8,7 +8,9 @@
 //! - [`TaskKind`]: the four task spaces (planar position, planar pose, spatial
 //!   position, spatial pose) and their dimension `m`;
 //! - forward kinematics, the geometric Jacobian, the task Jacobian, its null
-//!   vector (degree of redundancy 1) and a null-space basis (any degree).
+//!   vector (degree of redundancy 1) and a null-space basis (any degree);
+//! - [`SixRChain`]: every real inverse-kinematics solution (at most 16) of a general
+//!   6R chain, by Raghavan-Roth / Manocha-Canny elimination (module `ik6r`).
 //!
 //! It knows nothing of joint limits or failures: those belong to `ftw-workspace`.
 //! Everything here is a pure function of plain data.
@@ -23,6 +25,7 @@
 #![deny(missing_docs)]
 
 mod dh;
+mod ik6r;
 mod jacobian;
 mod null_space;
 mod task;
@@ -30,6 +33,7 @@ mod task;
 mod test_support;
 
 pub use dh::{DhJoint, DhRobot};
+pub use ik6r::{SixRChain, SixRError};
 pub use null_space::{
     is_singular, manipulability, null_space_basis, null_vector, unit_null_vector,
 };

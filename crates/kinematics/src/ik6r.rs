@@ -1,0 +1,1262 @@
+//! Inverse kinematics of a general 6R chain: every real solution (at most 16).
+//!
+//! # Model
+//!
+//! A [`SixRChain`] is the product form
+//! `T(theta) = L_0 Rz(theta_1) L_1 Rz(theta_2) ... Rz(theta_6) L_6` with constant rigid
+//! transforms `L_i`. Closing the chain on a target `T` gives the loop
+//!
+//! ```text
+//! Rz(theta_1) L_1 Rz(theta_2) L_2 ... Rz(theta_6) E = I,    E = L_6 T^-1 L_0,
+//! ```
+//!
+//! in which the pose enters through the single link `E` between joints 6 and 1.
+//!
+//! # Equations (Raghavan-Roth, as refined by Manocha-Canny 1994)
+//!
+//! Pick a *dropped* joint `j` and read the loop from the joint after it:
+//! `Rz(a) L_a Rz(b) L_b Rz(c) L_c Rz(j) Y = I` with `Y = L_j Rz(e) L_e Rz(f) L_f`
+//! (`a, b, c, e, f` the other five joints in loop order). Applied to the axis of
+//! joint `j` (the line through the origin along `z`, which `Rz(theta_j)` fixes):
+//!
+//! ```text
+//! X(a, b, c) (z, 0) = Y(e, f)^-1 (z, 0),    X = Rz(a) L_a Rz(b) L_b Rz(c) L_c,
+//! ```
+//!
+//! both sides being the line `(l, p)` of joint `j` in the frame of joint `a`. From it
+//! the 14 Raghavan-Roth equations: `l`, `p`, `l.p`, `p.p`, `l x p` and
+//! `(p.p) l - 2 (l.p) p`. Because the frame sits on the axis of `a` (rotation
+//! invariance of dot and cross products), each side is a trigonometric polynomial of
+//! degree at most one in each of its angles:
+//!
+//! ```text
+//! F [1, c_a, s_a] (x) [1, c_b, s_b] (x) [1, c_c, s_c] = G [1, c_e, s_e] (x) [1, c_f, s_f],
+//! ```
+//!
+//! `F` (14 x 27) depends on the geometry only, `G` (14 x 9) also on the pose. The
+//! coefficients are obtained by *exact* trigonometric interpolation of the loop on the
+//! 3-point grids `{0, 2 pi/3, 4 pi/3}` (a degree-one trigonometric polynomial is fixed
+//! by three samples), which is equivalent to the closed-form expansion in DH
+//! parameters: an arbitrary link is a DH link up to constant rotations about the
+//! adjacent joint axes, i.e. up to constant offsets on the angles, and the
+//! interpolation absorbs them. `F` is computed in [`SixRChain::new`].
+//!
+//! Elimination, per pose: the 8 non-constant columns `Q` of `G` are removed by the
+//! Householder QR `Q = H [R; 0]`: the last 6 rows of `H^T F'` (`F'` = `F` with the
+//! constant column of `G` moved over) are 6 equations in `(a, b, c)` alone. With the
+//! half-angle substitution `x_b = tan(b/2)`, `x_c = tan(c/2)` (multiplying by
+//! `(1 + x_b^2)(1 + x_c^2)`), they are linear in the 9 monomials `x_b^i x_c^j`,
+//! `i, j <= 2`; together with the same 6 multiplied by `x_b` they form the square
+//! system `M(a) v = 0` in the 12 monomials `x_b^i x_c^j` (`i <= 3, j <= 2`), with
+//! `M(a) = M_1 + cos(a) M_c + sin(a) M_s`. Its determinant is Manocha-Canny's degree-24
+//! polynomial in `x_a = tan(a/2)` divided by `(1 + x_a^2)^12`; the factor
+//! `(1 + x_a^2)^4` of their polynomial (the spurious eigenvalues `x_a = +-i` of the
+//! 24 x 24 linearization) makes it the trigonometric polynomial of degree 8
+//!
+//! ```text
+//! det M(a) = a_0 + sum_{k=1..8} (a_k cos k a + b_k sin k a).
+//! ```
+//!
+//! Root finding: the Fourier coefficients come from 18 equally spaced samples of the
+//! determinant (a unitary transform: no conditioning is lost; the mode-9 coefficient,
+//! zero in exact arithmetic, measures the rounding noise). With a shift
+//! `a = delta + 2 atan(x)` the real polynomial `g(x) = (1 + x^2)^8 det M` of degree 16
+//! has as roots exactly the 16 non-spurious eigenvalues of Manocha-Canny's 24 x 24
+//! linearization `[0 I; -M_0 -M_1] - x [I 0; 0 M_2]`: the 8 spurious ones (`+-i`) are
+//! removed exactly rather than computed and discarded. `delta` is chosen per pose as
+//! the sample of largest `|det M|`, so the leading coefficient (`det M(delta + pi)`) is
+//! as large as it can be: no root sits at infinity (a singular leading matrix, i.e.
+//! solutions at `theta = pi`, needs no generalized eigensolver). The 16 roots are found
+//! by the Aberth-Ehrlich iteration (seeded by the sign changes of `det M` on a
+//! 64-point grid and by the circles of the Newton polygon), which was chosen over
+//! eigenvalues: nalgebra's 24 x 24 unsymmetric eigensolver alone costs about 60 us,
+//! and its 16 x 16 companion eigenvalues (no balancing) merged a close pair of real
+//! roots of the PUMA into a complex pair (backward error 3e-4). Roots whose imaginary
+//! part is below `2e-3` rad are candidates (close real pairs can come out as
+//! near-real complex pairs; spurious candidates are rejected later).
+//!
+//! Back substitution for each real root `a`: the null vector of `M(a)` (two steps of
+//! inverse iteration) gives `x_b`, `x_c` as ratios of its monomials; `R psi = (H^T F')_8
+//! phi(a, b, c)` gives `cos e, sin e, cos f, sin f`; the dropped joint follows from the
+//! rotation of `X^-1 Y^-1 = Rz(theta_j)`. Every candidate is then polished by damped
+//! Newton steps on the 6D residual (position, rotation vector) and kept only if forward
+//! kinematics reproduces the target within `1e-9 * scale` and `1e-9` rad.
+//!
+//! # Formulations and degenerate cases
+//!
+//! `F` must not depend on the pose, so `E` may not lie inside `X`: the usable dropped
+//! joints are 4, 5, 6 of the chain and 4, 5, 6 of the inverse chain
+//! `T^-1 = L_6^-1 Rz(-theta_6) ... Rz(-theta_1) L_0^-1` (i.e. joints 3, 2, 1): six
+//! formulations, in which the eliminated variable `a` is joint 3, 2, 1, 4, 5 or 6.
+//! [`SixRChain::new`] scores each on three fixed test configurations (forward
+//! kinematics, then the elimination) and keeps the best conditioned one that recovers
+//! all three:
+//!
+//! - *`Q` rank deficient* (the two eliminated joints cannot be recovered, e.g. their
+//!   axes intersect the dropped one): score `sigma_min / sigma_max` of `Q` is small;
+//! - *singular leading coefficient / solutions at `theta = pi`*: no special case, the
+//!   shift `delta` above;
+//! - *`det M` identically zero* (the elimination loses rank for this geometry): the
+//!   samples are rounding noise, which shows in their mode 9 (a degree-8 polynomial
+//!   has none): score zero;
+//! - *multiple roots in `a`*: several solutions share the eliminated angle, e.g. a
+//!   spherical wrist (PUMA-like arms, 8 solutions) makes the wrist flip share joints
+//!   1-3, so eliminating joint 3 yields double roots and rank-2 null spaces; the score
+//!   `|d det M / da|` at the test root (relative to `8 max |det M|`) is then near zero
+//!   and a formulation that eliminates a wrist joint wins (for the PUMA-560 only the
+//!   inverse chain eliminating joint 5 is well posed; for the UR5, three parallel
+//!   axes, only the chain eliminating joint 2; both are tested complete against a
+//!   many-start numerical IK);
+//! - if no formulation is well posed, [`SixRError::IllPosed`]; coincident consecutive
+//!   axes and all-parallel axes are reported by name before that
+//!   ([`SixRError::CoincidentAxes`], [`SixRError::AllAxesParallel`]).
+//!
+//! - *structural roots*: a geometry can add roots of `det M` that are no solution, e.g.
+//!   the PUMA's formulation that eliminates joint 5 has 4-fold roots at `theta_5 = 0`
+//!   and `pi` (the wrist singularity, where joints 4 and 6 align). Their candidates
+//!   repeat (polished once) or start with a residual above `0.5` (rejected), and a
+//!   candidate still above `1e-3` after 6 Newton steps is abandoned. True roots beside
+//!   such a cluster lose accuracy (`|theta_5| = 0.02` came out `3e-3` rad off) and are
+//!   recovered by Newton; closer to the wrist singularity than that, solutions may be
+//!   missed (a configuration at the singularity itself has a continuum of solutions).
+//!
+//! On the DH re-expression: the elimination does not need the chain in DH form
+//! (`alpha, a, d` and angle offsets from the common normals), because the
+//! interpolation above gives the same coefficients for any product form. [`SixRChain::new`]
+//! computes the DH geometry of consecutive axes (twist and common-normal length) only
+//! to name the degenerate chains it rejects.
+//!
+//! Lengths are divided by the chain's scale (the sum of the link translations) so that
+//! the 14 equations, which mix powers of length, are balanced.
+
+use std::f64::consts::{PI, TAU};
+use std::sync::OnceLock;
+
+use nalgebra::{Complex, DMatrix, Isometry3, Matrix6, SMatrix, Translation3, Vector3, Vector6};
+
+use crate::jacobian::wrap_to_pi;
+
+/// Number of Raghavan-Roth equations.
+const NEQ: usize = 14;
+/// Samples of `det M(a)` (modes 0..=8 exactly, mode 9 as an aliasing check).
+const NSAMPLES: usize = 18;
+/// Degree of `det M(a)` as a trigonometric polynomial.
+const DEGREE: usize = 8;
+/// Relative tolerance of the verification, on position (times scale) and rotation (rad).
+const VERIFY_TOL: f64 = 1e-9;
+/// Solutions closer than this in every joint are one.
+const DUPLICATE_TOL: f64 = 1e-7;
+/// Newton iterations at most per candidate.
+const MAX_NEWTON: usize = 24;
+/// A formulation whose score is below this is not well posed.
+const MIN_SCORE: f64 = 1e-7;
+/// Largest mode-9 coefficient of `det M` (relative to its largest sample) for which
+/// the samples are taken as a degree-8 polynomial rather than rounding noise.
+const NOISE_LIMIT: f64 = 1e-6;
+/// Maximum imaginary part (in angle) of an eigenvalue taken as a real root.
+const MAX_IMAG_ANGLE: f64 = 2e-3;
+/// A back-substituted candidate whose residual (scaled position plus rotation) is
+/// larger than this is spurious: a root's back substitution is accurate to the root's
+/// error times the chain's lever arms (at most the scale, 1 after scaling).
+const MAX_START_RESIDUAL: f64 = 0.5;
+/// Newton iterations after which a candidate with a residual above
+/// [`ABANDON_RESIDUAL`] is given up.
+const ABANDON_AFTER: usize = 6;
+/// See [`ABANDON_AFTER`].
+const ABANDON_RESIDUAL: f64 = 1e-3;
+/// Grid on which sign changes of `det M` seed the root finder.
+const SEED_GRID: usize = 64;
+/// Aberth-Ehrlich iterations after which a root at the rounding level is final.
+const ABERTH_NOISE_AFTER: usize = 20;
+/// Aberth-Ehrlich iterations at most.
+const ABERTH_ITERATIONS: usize = 100;
+
+type Mat12 = SMatrix<f64, 12, 12>;
+type Vec12 = SMatrix<f64, 12, 1>;
+
+/// Why a chain has no well-posed inverse kinematics.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SixRError {
+    /// A link transform has a NaN or infinite entry.
+    #[error("link {index} is not a finite rigid transform")]
+    NonFiniteLink {
+        /// Index into `links` (0..=6).
+        index: usize,
+    },
+    /// Two consecutive joint axes are the same line: the two joints are one degree of
+    /// freedom and the chain is not a 6R chain.
+    #[error("the axes of joints {first} and {second} coincide (twist 0, common normal 0)")]
+    CoincidentAxes {
+        /// The first joint (1-based).
+        first: usize,
+        /// The second joint (1-based).
+        second: usize,
+    },
+    /// All six joint axes are parallel: the chain only reaches a 3-dimensional set of
+    /// orientations about that direction.
+    #[error("all six joint axes are parallel")]
+    AllAxesParallel,
+    /// No elimination order is well posed for this geometry: every formulation (the
+    /// chain or its inverse, eliminating each of the six joints) loses rank or has
+    /// multiple roots.
+    #[error(
+        "no Raghavan-Roth formulation is well posed (best conditioning score {best:.2e}, \
+         need {MIN_SCORE:.0e}): special geometry not supported"
+    )]
+    IllPosed {
+        /// The best score found (see the module documentation).
+        best: f64,
+    },
+}
+
+/// A 6R chain in product form
+/// `T(theta) = L_0 Rz(theta_1) L_1 Rz(theta_2) ... Rz(theta_6) L_6`,
+/// with the pose-independent data of its inverse kinematics (module documentation).
+#[derive(Debug, Clone)]
+pub struct SixRChain {
+    /// The links `L_0..L_6` as given.
+    links: [Isometry3<f64>; 7],
+    /// The links with translations divided by `scale`.
+    scaled: [Isometry3<f64>; 7],
+    /// Characteristic length: the sum of the link translations (1 if all are zero).
+    scale: f64,
+    /// The elimination order chosen in `new`.
+    form: Formulation,
+}
+
+/// One elimination order: a chain (the given one or its inverse), the dropped joint
+/// and the pose-independent coefficients `F`.
+#[derive(Debug, Clone)]
+struct Formulation {
+    /// True for the inverse chain: `theta'_k = -theta_{5-k}`, target `T^-1`.
+    reversed: bool,
+    /// The dropped joint `j` (0-based, 3..=5) in this chain.
+    drop: usize,
+    /// The scaled links of this chain.
+    links: [Isometry3<f64>; 7],
+    /// `F`: row per equation, column `9 k_a + 3 k_b + k_c` with `k` in `{1, cos, sin}`.
+    lhs: SMatrix<f64, NEQ, 27>,
+}
+
+/// The pose-dependent result of the elimination.
+struct Elimination {
+    /// `M_1`, `M_c`, `M_s`.
+    m: [Mat12; 3],
+    /// The first 8 rows of `H^T F'`.
+    top: SMatrix<f64, 8, 27>,
+    /// `R` of `Q = H [R; 0]`.
+    r: SMatrix<f64, 8, 8>,
+    /// The loop link `E = L_6 T^-1 L_0`.
+    e: Isometry3<f64>,
+    /// Singular-value ratio of `Q` (only computed on request).
+    q_cond: f64,
+}
+
+/// Interpolation nodes `{0, 2 pi/3, 4 pi/3}`.
+const NODES: [f64; 3] = [0.0, TAU / 3.0, 2.0 * TAU / 3.0];
+
+/// Weights taking the samples of `A + B cos(t) + C sin(t)` at [`NODES`] to `(A, B, C)`.
+fn interp_weights() -> [[f64; 3]; 3] {
+    let s = 1.0 / 3f64.sqrt();
+    [
+        [1.0 / 3.0, 1.0 / 3.0, 1.0 / 3.0],
+        [2.0 / 3.0, -1.0 / 3.0, -1.0 / 3.0],
+        [0.0, s, -s],
+    ]
+}
+
+/// Half-angle form of the basis `{1, cos, sin}` times `(1 + x^2)`: `1 + x^2`,
+/// `1 - x^2`, `2x`, as coefficients of `x^0, x^1, x^2`.
+const HALF_ANGLE: [[f64; 3]; 3] = [[1.0, 0.0, 1.0], [1.0, 0.0, -1.0], [0.0, 2.0, 0.0]];
+
+fn rz(theta: f64) -> Isometry3<f64> {
+    Isometry3::rotation(Vector3::z() * theta)
+}
+
+/// The 14 Raghavan-Roth quantities of the line `(l, p)`:
+/// `l, p, l.p, p.p, l x p, (p.p) l - 2 (l.p) p`.
+fn rr14(iso: &Isometry3<f64>) -> [f64; NEQ] {
+    let l = iso.rotation * Vector3::z();
+    let p = iso.translation.vector;
+    let lp = l.dot(&p);
+    let pp = p.dot(&p);
+    let lxp = l.cross(&p);
+    let q = l * pp - p * (2.0 * lp);
+    [
+        l.x, l.y, l.z, p.x, p.y, p.z, lp, pp, lxp.x, lxp.y, lxp.z, q.x, q.y, q.z,
+    ]
+}
+
+/// `phi(a, b, c) = [1, c_a, s_a] (x) [1, c_b, s_b] (x) [1, c_c, s_c]`, entry
+/// `9 k_a + 3 k_b + k_c`.
+fn trig3(ta: f64, tb: f64, tc: f64) -> SMatrix<f64, 27, 1> {
+    let (ca, cb, cc) = (trig(ta), trig(tb), trig(tc));
+    SMatrix::<f64, 27, 1>::from_fn(|i, _| ca[i / 9] * cb[(i / 3) % 3] * cc[i % 3])
+}
+
+/// `[1, cos t, sin t]`.
+fn trig(t: f64) -> [f64; 3] {
+    let (s, c) = t.sin_cos();
+    [1.0, c, s]
+}
+
+fn scaled_iso(iso: &Isometry3<f64>, scale: f64) -> Isometry3<f64> {
+    Isometry3::from_parts(
+        Translation3::from(iso.translation.vector / scale),
+        iso.rotation,
+    )
+}
+
+impl Formulation {
+    /// `(a, b, c, j, e, f)`: the loop read from the joint after the dropped one.
+    fn order(&self) -> [usize; 6] {
+        let j = self.drop;
+        [j - 3, j - 2, j - 1, j, (j + 1) % 6, (j + 2) % 6]
+    }
+
+    /// The link after joint `i` in the loop (`E` after joint 6).
+    fn link_after(&self, i: usize, e: &Isometry3<f64>) -> Isometry3<f64> {
+        if i == 5 {
+            *e
+        } else {
+            self.links[i + 1]
+        }
+    }
+
+    fn new(reversed: bool, drop: usize, scaled: &[Isometry3<f64>; 7]) -> Formulation {
+        let links = if reversed {
+            std::array::from_fn(|k| scaled[6 - k].inverse())
+        } else {
+            *scaled
+        };
+        let mut form = Formulation {
+            reversed,
+            drop,
+            links,
+            lhs: SMatrix::zeros(),
+        };
+        let [a, b, c, ..] = form.order();
+        let (la, lb, lc) = (links[a + 1], links[b + 1], links[c + 1]);
+        let w = interp_weights();
+        let mut samples = [[0.0; NEQ]; 27];
+        for (ma, &ta) in NODES.iter().enumerate() {
+            for (mb, &tb) in NODES.iter().enumerate() {
+                for (mc, &tc) in NODES.iter().enumerate() {
+                    let x = rz(ta) * la * rz(tb) * lb * rz(tc) * lc;
+                    samples[9 * ma + 3 * mb + mc] = rr14(&x);
+                }
+            }
+        }
+        for ka in 0..3 {
+            for kb in 0..3 {
+                for kc in 0..3 {
+                    for ma in 0..3 {
+                        for mb in 0..3 {
+                            for mc in 0..3 {
+                                let wt = w[ka][ma] * w[kb][mb] * w[kc][mc];
+                                let s = &samples[9 * ma + 3 * mb + mc];
+                                for (k, v) in s.iter().enumerate() {
+                                    form.lhs[(k, 9 * ka + 3 * kb + kc)] += wt * v;
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        form
+    }
+
+    /// This formulation's target for the scaled target of the given chain.
+    fn target(&self, target: &Isometry3<f64>) -> Isometry3<f64> {
+        if self.reversed {
+            target.inverse()
+        } else {
+            *target
+        }
+    }
+
+    /// Steps 1-2 of the module documentation for the formulation's target `t`.
+    fn eliminate(&self, t: &Isometry3<f64>, with_cond: bool) -> Elimination {
+        let e = self.links[6] * t.inverse() * self.links[0];
+        let [_, _, _, j, ei, fi] = self.order();
+        let lj_inv = self.link_after(j, &e).inverse();
+        let le_inv = self.link_after(ei, &e).inverse();
+        let lf_inv = self.link_after(fi, &e).inverse();
+        let mut samples = [[0.0; NEQ]; 9];
+        for (me, &te) in NODES.iter().enumerate() {
+            let inner = le_inv * rz(-te) * lj_inv;
+            for (mf, &tf) in NODES.iter().enumerate() {
+                samples[3 * me + mf] = rr14(&(lf_inv * rz(-tf) * inner));
+            }
+        }
+        let w = interp_weights();
+        let mut g = SMatrix::<f64, NEQ, 9>::zeros();
+        for ke in 0..3 {
+            for kf in 0..3 {
+                for me in 0..3 {
+                    for mf in 0..3 {
+                        let wt = w[ke][me] * w[kf][mf];
+                        for (k, v) in samples[3 * me + mf].iter().enumerate() {
+                            g[(k, 3 * ke + kf)] += wt * v;
+                        }
+                    }
+                }
+            }
+        }
+        let mut fm = self.lhs;
+        for k in 0..NEQ {
+            fm[(k, 0)] -= g[(k, 0)];
+        }
+        let q: SMatrix<f64, NEQ, 8> = g.fixed_columns::<8>(1).into_owned();
+        let q_cond = if with_cond {
+            let sv = DMatrix::from_column_slice(NEQ, 8, q.as_slice())
+                .svd(false, false)
+                .singular_values;
+            let max = sv.max();
+            if max > 0.0 {
+                sv.min() / max
+            } else {
+                0.0
+            }
+        } else {
+            f64::NAN
+        };
+        let qr = q.qr();
+        qr.q_tr_mul(&mut fm);
+        let r = qr.r();
+        let top = fm.fixed_rows::<8>(0).into_owned();
+        let mut m = [Mat12::zeros(); 3];
+        for (ka, mk) in m.iter_mut().enumerate() {
+            for row in 0..6 {
+                let mut poly = [[0.0; 3]; 3];
+                for kb in 0..3 {
+                    for kc in 0..3 {
+                        let s = fm[(8 + row, 9 * ka + 3 * kb + kc)];
+                        if s == 0.0 {
+                            continue;
+                        }
+                        for ib in 0..3 {
+                            for ic in 0..3 {
+                                poly[ib][ic] += s * HALF_ANGLE[kb][ib] * HALF_ANGLE[kc][ic];
+                            }
+                        }
+                    }
+                }
+                for ib in 0..3 {
+                    for ic in 0..3 {
+                        mk[(row, 3 * ib + ic)] = poly[ib][ic];
+                        mk[(row + 6, 3 * (ib + 1) + ic)] = poly[ib][ic];
+                    }
+                }
+            }
+        }
+        Elimination {
+            m,
+            top,
+            r,
+            e,
+            q_cond,
+        }
+    }
+}
+
+impl Elimination {
+    /// `M(a) = M_1 + cos(a) M_c + sin(a) M_s`.
+    fn matrix(&self, a: f64) -> Mat12 {
+        let (s, c) = a.sin_cos();
+        self.m[0] + self.m[1] * c + self.m[2] * s
+    }
+
+    /// Samples `det M(2 pi n / 18)`.
+    fn det_samples(&self) -> [f64; NSAMPLES] {
+        std::array::from_fn(|n| Lu12::new(self.matrix(TAU * n as f64 / NSAMPLES as f64)).det())
+    }
+}
+
+/// Fourier coefficients `(a_k, b_k)`, `k = 0..=8`, of the samples, and the mode-9
+/// (aliasing) coefficient.
+fn fourier(samples: &[f64; NSAMPLES]) -> ([f64; DEGREE + 1], [f64; DEGREE + 1], f64) {
+    let mut a = [0.0; DEGREE + 1];
+    let mut b = [0.0; DEGREE + 1];
+    let n = NSAMPLES as f64;
+    for (i, &f) in samples.iter().enumerate() {
+        let t = TAU * i as f64 / n;
+        for k in 0..=DEGREE {
+            let (s, c) = (k as f64 * t).sin_cos();
+            a[k] += f * c;
+            b[k] += f * s;
+        }
+    }
+    a[0] /= n;
+    for k in 1..=DEGREE {
+        a[k] *= 2.0 / n;
+        b[k] *= 2.0 / n;
+    }
+    let nyquist = samples
+        .iter()
+        .enumerate()
+        .map(|(i, f)| if i % 2 == 0 { *f } else { -*f })
+        .sum::<f64>()
+        / n;
+    (a, b, nyquist)
+}
+
+/// `cos(k phi) (1 + x^2)^8` and `sin(k phi) (1 + x^2)^8` as polynomials in
+/// `x = tan(phi / 2)` (coefficients of `x^0..x^16`), `k = 0..=8`:
+/// `e^{i k phi} (1 + x^2)^8 = (1 + i x)^{2k} (1 + x^2)^{8-k}`.
+#[allow(clippy::type_complexity)]
+fn half_angle_table() -> &'static ([[f64; 17]; 9], [[f64; 17]; 9]) {
+    static TABLE: OnceLock<([[f64; 17]; 9], [[f64; 17]; 9])> = OnceLock::new();
+    TABLE.get_or_init(|| {
+        let mut cos_t = [[0.0; 17]; 9];
+        let mut sin_t = [[0.0; 17]; 9];
+        for k in 0..=DEGREE {
+            // (1 + i x)^{2k}: real and imaginary coefficients.
+            let n = 2 * k;
+            let mut re = [0.0; 17];
+            let mut im = [0.0; 17];
+            let mut binom = 1.0;
+            for m in 0..=n {
+                if m > 0 {
+                    binom = binom * (n + 1 - m) as f64 / m as f64;
+                }
+                match m % 4 {
+                    0 => re[m] = binom,
+                    1 => im[m] = binom,
+                    2 => re[m] = -binom,
+                    _ => im[m] = -binom,
+                }
+            }
+            // (1 + x^2)^{8-k}.
+            let p = DEGREE - k;
+            let mut w = [0.0; 17];
+            let mut binom = 1.0;
+            for q in 0..=p {
+                if q > 0 {
+                    binom = binom * (p + 1 - q) as f64 / q as f64;
+                }
+                w[2 * q] = binom;
+            }
+            for i in 0..=n {
+                for q in 0..=2 * p {
+                    cos_t[k][i + q] += re[i] * w[q];
+                    sin_t[k][i + q] += im[i] * w[q];
+                }
+            }
+        }
+        (cos_t, sin_t)
+    })
+}
+
+/// The real roots `theta` of the trigonometric polynomial with coefficients `(a, b)`,
+/// with `delta + pi` the angle of its largest sample (module documentation).
+fn trig_roots(a: &[f64; DEGREE + 1], b: &[f64; DEGREE + 1], delta: f64) -> Vec<f64> {
+    let (cos_t, sin_t) = half_angle_table();
+    // Coefficients of f(delta + phi) in cos(k phi), sin(k phi).
+    let mut g = [0.0; 17];
+    let mut shifted = [(0.0, 0.0); DEGREE + 1];
+    for k in 0..=DEGREE {
+        let (s, c) = (k as f64 * delta).sin_cos();
+        let ak = a[k] * c + b[k] * s;
+        let bk = b[k] * c - a[k] * s;
+        shifted[k] = (ak, bk);
+        for m in 0..17 {
+            g[m] += ak * cos_t[k][m] + bk * sin_t[k][m];
+        }
+    }
+    let lead = g[16];
+    if lead == 0.0 || !lead.is_finite() {
+        return Vec::new();
+    }
+    // Scale x = rho y so that the monic coefficients are at most one (Fujiwara).
+    let mut rho: f64 = 0.0;
+    for (m, gm) in g.iter().enumerate().take(16) {
+        rho = rho.max((gm / lead).abs().powf(1.0 / (16 - m) as f64));
+    }
+    if rho == 0.0 || !rho.is_finite() {
+        rho = 1.0;
+    }
+    let mut monic = [0.0; 17];
+    for m in 0..16 {
+        monic[m] = g[m] / lead * rho.powi(m as i32 - 16);
+    }
+    monic[16] = 1.0;
+    // Seeds: the sign changes of f(delta + phi) on a grid of phi in (-pi, pi).
+    let mut seeds = [0.0; 16];
+    let mut nseeds = 0;
+    let mut previous = (0.0, 0.0);
+    for i in 0..SEED_GRID {
+        let phi = -PI + TAU * (i as f64 + 0.5) / SEED_GRID as f64;
+        let (s1, c1) = phi.sin_cos();
+        let (mut ck, mut sk) = (1.0, 0.0);
+        let mut f = 0.0;
+        for &(ak, bk) in &shifted {
+            f += ak * ck + bk * sk;
+            (ck, sk) = (ck * c1 - sk * s1, sk * c1 + ck * s1);
+        }
+        if i > 0 && nseeds < 16 && (f < 0.0) != (previous.1 < 0.0) {
+            let root = previous.0 + (phi - previous.0) * previous.1 / (previous.1 - f);
+            seeds[nseeds] = (root / 2.0).tan() / rho;
+            nseeds += 1;
+        }
+        previous = (phi, f);
+    }
+    let eig = aberth(&monic, &seeds[..nseeds]);
+    let mut roots = Vec::with_capacity(16);
+    for z in eig.iter() {
+        let (xr, xi) = (z.re * rho, z.im * rho);
+        // d theta = 2 dx / (1 + x^2).
+        if 2.0 * xi.abs() / (1.0 + xr * xr) <= MAX_IMAG_ANGLE {
+            roots.push(delta + 2.0 * xr.atan());
+        }
+    }
+    roots
+}
+
+/// All 16 complex roots of the monic polynomial `sum_m c_m y^m` (`|c_m| <= 1`) by the
+/// Aberth-Ehrlich simultaneous iteration: `y_k -= w / (1 - w sum_{j != k} 1/(y_k -
+/// y_j))`, `w = p(y_k) / p'(y_k)`. Unlike Newton from the companion eigenvalues, it
+/// keeps close pairs of real roots apart (the repulsion term), and with the backward
+/// stable Horner evaluation its roots are exact roots of a nearby polynomial.
+///
+/// `seeds` are real starting points (the sign changes of the polynomial); the other
+/// iterates start on a circle.
+fn aberth(c: &[f64; 17], seeds: &[f64]) -> [Complex<f64>; 16] {
+    // Starting points on the circles of the Newton polygon (upper convex hull of
+    // (m, log |c_m|)): a segment from i to j holds j - i roots of modulus
+    // (|c_i| / |c_j|)^(1 / (j - i)).
+    let logc: [f64; 17] = std::array::from_fn(|m| {
+        if c[m] == 0.0 {
+            f64::NEG_INFINITY
+        } else {
+            c[m].abs().ln()
+        }
+    });
+    let mut hull = [0usize; 17];
+    let mut nh = 0;
+    for m in 0..17 {
+        if logc[m] == f64::NEG_INFINITY {
+            continue;
+        }
+        while nh >= 2 {
+            let (i, j) = (hull[nh - 2], hull[nh - 1]);
+            // Remove j if it lies on or below the segment from i to m.
+            let cross = (logc[j] - logc[i]) * (m - i) as f64 - (logc[m] - logc[i]) * (j - i) as f64;
+            if cross <= 0.0 {
+                nh -= 1;
+            } else {
+                break;
+            }
+        }
+        hull[nh] = m;
+        nh += 1;
+    }
+    let mut y = [Complex::new(0.0, 0.0); 16];
+    let mut filled = 0;
+    for w in hull[..nh].windows(2) {
+        let (i, j) = (w[0], w[1]);
+        let radius = ((logc[i] - logc[j]) / (j - i) as f64)
+            .exp()
+            .clamp(1e-12, 1e12);
+        for k in 0..j - i {
+            if filled < 16 {
+                let angle = TAU * k as f64 / (j - i) as f64 + 0.4 + 0.1 * filled as f64;
+                y[filled] = Complex::from_polar(radius, angle);
+                filled += 1;
+            }
+        }
+    }
+    for (k, yk) in y.iter_mut().enumerate().skip(filled) {
+        *yk = Complex::from_polar(1.0, TAU * k as f64 / 16.0 + 0.4);
+    }
+    // Each real seed replaces the nearest starting point not yet replaced.
+    let mut replaced = [false; 16];
+    for &x in seeds {
+        let seed = Complex::new(x, 0.0);
+        let mut best = (usize::MAX, f64::INFINITY);
+        for (k, yk) in y.iter().enumerate() {
+            let d = (yk - seed).norm();
+            if !replaced[k] && d < best.1 {
+                best = (k, d);
+            }
+        }
+        if best.0 < 16 {
+            y[best.0] = seed;
+            replaced[best.0] = true;
+        }
+    }
+    let mut done = [false; 16];
+    for iteration in 0..ABERTH_ITERATIONS {
+        let mut all_done = true;
+        for k in 0..16 {
+            if done[k] {
+                continue;
+            }
+            let z = y[k];
+            let mut p = Complex::new(c[16], 0.0);
+            let mut dp = Complex::new(0.0, 0.0);
+            let mut bound = c[16].abs();
+            let zn = z.norm();
+            for m in (0..16).rev() {
+                dp = dp * z + p;
+                p = p * z + c[m];
+                bound = bound * zn + c[m].abs();
+            }
+            // At the rounding level of Horner's rule no step can improve the root
+            // (this also stops the slow, linear convergence on multiple roots); not
+            // in the first iterations, in which an iterate may cross a cluster of
+            // roots on its way to a root beside it.
+            if p.norm() == 0.0
+                || (iteration >= ABERTH_NOISE_AFTER && p.norm() <= 1024.0 * f64::EPSILON * bound)
+            {
+                done[k] = true;
+                continue;
+            }
+            let ratio = p / dp;
+            let mut sum = Complex::new(0.0, 0.0);
+            for (j, yj) in y.iter().enumerate() {
+                if j != k {
+                    sum += (z - yj).inv();
+                }
+            }
+            let w = ratio / (Complex::new(1.0, 0.0) - ratio * sum);
+            if !(w.re.is_finite() && w.im.is_finite()) {
+                done[k] = true;
+                continue;
+            }
+            y[k] = z - w;
+            if w.norm() <= 1e-15 * (z.norm() + 1e-300) {
+                done[k] = true;
+            } else {
+                all_done = false;
+            }
+        }
+        if all_done {
+            break;
+        }
+    }
+    y
+}
+
+/// Gaussian elimination with partial pivoting of a 12 x 12 matrix (row-major arrays:
+/// this runs 18 times per pose, so it avoids bounds-checked matrix indexing).
+struct Lu12 {
+    lu: [[f64; 12]; 12],
+    perm: [usize; 12],
+    sign: f64,
+}
+
+impl Lu12 {
+    fn new(m: Mat12) -> Lu12 {
+        let mut lu = [[0.0; 12]; 12];
+        for (c, col) in m.column_iter().enumerate() {
+            for (r, v) in col.iter().enumerate() {
+                lu[r][c] = *v;
+            }
+        }
+        let mut perm: [usize; 12] = std::array::from_fn(|i| i);
+        let mut sign = 1.0;
+        for k in 0..12 {
+            let mut p = k;
+            let mut best = lu[k][k].abs();
+            for (i, row) in lu.iter().enumerate().skip(k + 1) {
+                if row[k].abs() > best {
+                    best = row[k].abs();
+                    p = i;
+                }
+            }
+            if p != k {
+                lu.swap(k, p);
+                perm.swap(k, p);
+                sign = -sign;
+            }
+            let pivot = lu[k][k];
+            if pivot == 0.0 {
+                continue;
+            }
+            let (upper, lower) = lu.split_at_mut(k + 1);
+            let pivot_row = &upper[k];
+            for row in lower.iter_mut() {
+                let f = row[k] / pivot;
+                row[k] = f;
+                if f != 0.0 {
+                    for (x, y) in row[k + 1..].iter_mut().zip(&pivot_row[k + 1..]) {
+                        *x -= f * y;
+                    }
+                }
+            }
+        }
+        Lu12 { lu, perm, sign }
+    }
+
+    fn det(&self) -> f64 {
+        (0..12).map(|k| self.lu[k][k]).product::<f64>() * self.sign
+    }
+
+    /// Solves `M x = b`, replacing zero pivots by a tiny one (inverse iteration only
+    /// needs the direction).
+    fn solve(&self, b: &Vec12) -> Vec12 {
+        let amax = self
+            .lu
+            .iter()
+            .flatten()
+            .fold(0.0_f64, |m, v| m.max(v.abs()));
+        let tiny = 1e-300_f64.max(amax * 1e-17);
+        let mut x = [0.0; 12];
+        for i in 0..12 {
+            x[i] = b[self.perm[i]];
+            for k in 0..i {
+                x[i] -= self.lu[i][k] * x[k];
+            }
+        }
+        for i in (0..12).rev() {
+            for k in i + 1..12 {
+                x[i] -= self.lu[i][k] * x[k];
+            }
+            let p = self.lu[i][i];
+            x[i] /= if p.abs() < tiny { tiny } else { p };
+        }
+        Vec12::from_column_slice(&x)
+    }
+}
+
+/// Null vector of a (nearly) singular `M` by two steps of inverse iteration.
+fn null_vector(m: &Mat12) -> Vec12 {
+    let lu = Lu12::new(*m);
+    let mut v = Vec12::from_fn(|i, _| 1.0 + 0.1 * i as f64);
+    for _ in 0..2 {
+        v = lu.solve(&v);
+        let n = v.norm();
+        if !(n.is_finite() && n > 0.0) {
+            break;
+        }
+        v /= n;
+    }
+    v
+}
+
+/// Angle `t` with `tan(t/2) = num/den` read from the best-scaled consecutive pair of
+/// monomials `(den, num)` of `v`.
+fn ratio_angle(v: &Vec12, pairs: impl Iterator<Item = (usize, usize)>) -> f64 {
+    let mut best = (0.0, 0.0, -1.0);
+    for (den, num) in pairs {
+        let w = v[den] * v[den] + v[num] * v[num];
+        if w > best.2 {
+            best = (v[num], v[den], w);
+        }
+    }
+    2.0 * best.0.atan2(best.1)
+}
+
+/// Forward kinematics of a product-form chain and its geometric Jacobian `[v; omega]`.
+fn fk_jacobian(links: &[Isometry3<f64>; 7], theta: &[f64; 6]) -> (Isometry3<f64>, Matrix6<f64>) {
+    let mut frame = links[0];
+    let mut axes = [(Vector3::zeros(), Vector3::zeros()); 6];
+    for i in 0..6 {
+        axes[i] = (frame.translation.vector, frame.rotation * Vector3::z());
+        frame = frame * rz(theta[i]) * links[i + 1];
+    }
+    let p = frame.translation.vector;
+    let mut jac = Matrix6::zeros();
+    for (i, (o, z)) in axes.iter().enumerate() {
+        let v = z.cross(&(p - o));
+        jac.fixed_view_mut::<3, 1>(0, i).copy_from(&v);
+        jac.fixed_view_mut::<3, 1>(3, i).copy_from(z);
+    }
+    (frame, jac)
+}
+
+fn forward_links(links: &[Isometry3<f64>; 7], theta: &[f64; 6]) -> Isometry3<f64> {
+    let mut frame = links[0];
+    for i in 0..6 {
+        frame = frame * rz(theta[i]) * links[i + 1];
+    }
+    frame
+}
+
+/// The 6D residual `[p_t - p; rotation vector of R_t R^T]`.
+fn residual(target: &Isometry3<f64>, pose: &Isometry3<f64>) -> Vector6<f64> {
+    let dp = target.translation.vector - pose.translation.vector;
+    let dw = (target.rotation * pose.rotation.inverse()).scaled_axis();
+    Vector6::new(dp.x, dp.y, dp.z, dw.x, dw.y, dw.z)
+}
+
+/// Damped Newton on the 6D residual; the polished angles if they verify.
+fn polish(
+    links: &[Isometry3<f64>; 7],
+    target: &Isometry3<f64>,
+    mut theta: [f64; 6],
+) -> Option<[f64; 6]> {
+    let mut converged = false;
+    for iteration in 0..MAX_NEWTON {
+        let (pose, jac) = fk_jacobian(links, &theta);
+        let r = residual(target, &pose);
+        let (ep, ew) = (r.fixed_rows::<3>(0).norm(), r.fixed_rows::<3>(3).norm());
+        if !(ep.is_finite() && ew.is_finite()) || (iteration == 0 && ep + ew > MAX_START_RESIDUAL) {
+            return None;
+        }
+        if ep <= 1e-13 && ew <= 1e-13 {
+            converged = true;
+            break;
+        }
+        // Newton converges quadratically from a root's back substitution; a
+        // candidate still far after a few steps is spurious.
+        if iteration >= ABANDON_AFTER && ep + ew > ABANDON_RESIDUAL {
+            return None;
+        }
+        let step = match jac.lu().solve(&r) {
+            Some(s) if s.iter().all(|v| v.is_finite()) && s.norm() < 1.0 => s,
+            _ => {
+                // Levenberg-Marquardt step near a singularity, at most 0.5 rad.
+                let jt = jac.transpose();
+                let lambda = 1e-6 * (1.0 + r.norm());
+                let a = jt * jac + Matrix6::identity() * lambda;
+                let s = a.cholesky()?.solve(&(jt * r));
+                let n = s.norm();
+                if n > 0.5 {
+                    s * (0.5 / n)
+                } else {
+                    s
+                }
+            }
+        };
+        for i in 0..6 {
+            theta[i] += step[i];
+        }
+    }
+    if !converged {
+        let r = residual(target, &forward_links(links, &theta));
+        if r.fixed_rows::<3>(0).norm() > VERIFY_TOL || r.fixed_rows::<3>(3).norm() > VERIFY_TOL {
+            return None;
+        }
+    }
+    Some(theta.map(wrap_to_pi))
+}
+
+fn same_solution(a: &[f64; 6], b: &[f64; 6], tol: f64) -> bool {
+    a.iter().zip(b).all(|(x, y)| wrap_to_pi(x - y).abs() <= tol)
+}
+
+/// Distance between two axes given as lines `(point, unit direction)`, and the angle
+/// between them (`[0, pi/2]`, undirected).
+fn line_geometry(
+    p1: &Vector3<f64>,
+    z1: &Vector3<f64>,
+    p2: &Vector3<f64>,
+    z2: &Vector3<f64>,
+) -> (f64, f64) {
+    let n = z1.cross(z2);
+    let sin = n.norm();
+    let cos = z1.dot(z2).abs();
+    let angle = sin.atan2(cos);
+    let d = p2 - p1;
+    let dist = if sin > 1e-9 {
+        (d.dot(&n) / sin).abs()
+    } else {
+        (d - z1 * d.dot(z1)).norm()
+    };
+    (dist, angle)
+}
+
+/// Joint configurations on which `new` scores the formulations (generic, fixed).
+const TEST_CONFIGS: [[f64; 6]; 3] = [
+    [0.71, -1.27, 2.13, 0.43, -2.61, 1.89],
+    [-2.37, 0.93, -0.51, 2.77, 1.17, -0.29],
+    [1.53, 2.41, 0.87, -1.61, 0.37, -2.83],
+];
+
+impl SixRChain {
+    /// Checks the chain, divides lengths by the scale `sum_i |t(L_i)|` and chooses the
+    /// elimination order (module documentation): the forward or inverse chain with
+    /// dropped joint 4, 5 or 6, the best conditioned that recovers three test
+    /// configurations. Computes `F` (the 14 x 27 Raghavan-Roth coefficients of the
+    /// pose-independent side) for it.
+    pub fn new(links: [Isometry3<f64>; 7]) -> Result<SixRChain, SixRError> {
+        for (index, l) in links.iter().enumerate() {
+            let finite = l.translation.vector.iter().all(|v| v.is_finite())
+                && l.rotation.coords.iter().all(|v| v.is_finite());
+            if !finite {
+                return Err(SixRError::NonFiniteLink { index });
+            }
+        }
+        let scale_sum: f64 = links.iter().map(|l| l.translation.vector.norm()).sum();
+        let scale = if scale_sum > 0.0 { scale_sum } else { 1.0 };
+        let scaled: [Isometry3<f64>; 7] = std::array::from_fn(|i| scaled_iso(&links[i], scale));
+
+        // Axes at theta = 0 (their relative geometry does not depend on theta for
+        // consecutive joints: axis i+1 is fixed in the frame of joint i).
+        let mut frame = scaled[0];
+        let mut axes = [(Vector3::zeros(), Vector3::zeros()); 6];
+        for (i, axis) in axes.iter_mut().enumerate() {
+            *axis = (frame.translation.vector, frame.rotation * Vector3::z());
+            frame *= scaled[i + 1];
+        }
+        let mut all_parallel = true;
+        for i in 0..5 {
+            let (dist, angle) =
+                line_geometry(&axes[i].0, &axes[i].1, &axes[i + 1].0, &axes[i + 1].1);
+            if dist < 1e-9 && angle < 1e-9 {
+                return Err(SixRError::CoincidentAxes {
+                    first: i + 1,
+                    second: i + 2,
+                });
+            }
+            all_parallel &= angle < 1e-9;
+        }
+        if all_parallel {
+            return Err(SixRError::AllAxesParallel);
+        }
+
+        let mut scored = Vec::with_capacity(6);
+        for reversed in [false, true] {
+            for drop in [5, 4, 3] {
+                let form = Formulation::new(reversed, drop, &scaled);
+                let score = score(&form, &scaled);
+                scored.push((score, form));
+            }
+        }
+        scored.sort_by(|x, y| y.0.total_cmp(&x.0));
+        let best = scored[0].0;
+        for (score, form) in scored {
+            if score.is_nan() || score < MIN_SCORE {
+                break;
+            }
+            let chain = SixRChain {
+                links,
+                scaled,
+                scale,
+                form,
+            };
+            let recovers = TEST_CONFIGS.iter().all(|theta| {
+                let target = forward_links(&scaled, theta);
+                let wrapped = theta.map(wrap_to_pi);
+                chain
+                    .solve_scaled(&target)
+                    .iter()
+                    .any(|s| same_solution(s, &wrapped, 1e-6))
+            });
+            if recovers {
+                return Ok(chain);
+            }
+        }
+        Err(SixRError::IllPosed {
+            best: if best.is_finite() { best } else { 0.0 },
+        })
+    }
+
+    /// `T(theta) = L_0 Rz(theta_1) L_1 ... Rz(theta_6) L_6`.
+    pub fn forward(&self, theta: &[f64; 6]) -> Isometry3<f64> {
+        forward_links(&self.links, theta)
+    }
+
+    /// Every real solution of `T(theta) = target` (module documentation): roots of
+    /// `det M(a) = 0` for the eliminated joint, back substitution, damped Newton
+    /// polishing on the 6D residual, verification by forward kinematics (position
+    /// within `1e-9 * scale`, rotation within `1e-9` rad); angles in `(-pi, pi]`,
+    /// duplicates within `1e-7` rad in every joint removed. Empty for an unreachable
+    /// (or non-finite) target.
+    pub fn solve(&self, target: &Isometry3<f64>) -> Vec<[f64; 6]> {
+        let finite = target.translation.vector.iter().all(|v| v.is_finite())
+            && target.rotation.coords.iter().all(|v| v.is_finite());
+        if !finite {
+            return Vec::new();
+        }
+        self.solve_scaled(&scaled_iso(target, self.scale))
+    }
+
+    fn solve_scaled(&self, target: &Isometry3<f64>) -> Vec<[f64; 6]> {
+        let form = &self.form;
+        let t = form.target(target);
+        let elim = form.eliminate(&t, false);
+        let samples = elim.det_samples();
+        if !samples.iter().all(|f| f.is_finite()) {
+            return Vec::new();
+        }
+        let (a, b, _) = fourier(&samples);
+        let (imax, _) = samples.iter().enumerate().fold((0, -1.0), |acc, (i, f)| {
+            if f.abs() > acc.1 {
+                (i, f.abs())
+            } else {
+                acc
+            }
+        });
+        let delta = TAU * imax as f64 / NSAMPLES as f64 - PI;
+        let roots = trig_roots(&a, &b, delta);
+
+        let order = form.order();
+        let mut out: Vec<[f64; 6]> = Vec::with_capacity(16);
+        let mut starts: Vec<[f64; 6]> = Vec::with_capacity(16);
+        for ta in roots {
+            let v = null_vector(&elim.matrix(ta));
+            // Monomial x_b^i x_c^j at 3 i + j.
+            let tb = ratio_angle(
+                &v,
+                (0..3).flat_map(|i| (0..3).map(move |j| (3 * i + j, 3 * (i + 1) + j))),
+            );
+            let tc = ratio_angle(
+                &v,
+                (0..4).flat_map(|i| (0..2).map(move |j| (3 * i + j, 3 * i + j + 1))),
+            );
+            let rhs = elim.top * trig3(ta, tb, tc);
+            let Some(psi) = elim.r.solve_upper_triangular(&rhs) else {
+                continue;
+            };
+            let te = psi[5].atan2(psi[2]);
+            let tf = psi[1].atan2(psi[0]);
+            let [ia, ib, ic, ij, ie, if_] = order;
+            let x = rz(ta)
+                * form.links[ia + 1]
+                * rz(tb)
+                * form.links[ib + 1]
+                * rz(tc)
+                * form.links[ic + 1];
+            let y = form.link_after(ij, &elim.e)
+                * rz(te)
+                * form.link_after(ie, &elim.e)
+                * rz(tf)
+                * form.link_after(if_, &elim.e);
+            let zj = (x.inverse() * y.inverse()).rotation.to_rotation_matrix();
+            let tj = zj[(1, 0)].atan2(zj[(0, 0)]);
+            let mut theta_f = [0.0; 6];
+            theta_f[ia] = ta;
+            theta_f[ib] = tb;
+            theta_f[ic] = tc;
+            theta_f[ij] = tj;
+            theta_f[ie] = te;
+            theta_f[if_] = tf;
+            let theta: [f64; 6] = if form.reversed {
+                std::array::from_fn(|k| -theta_f[5 - k])
+            } else {
+                theta_f
+            };
+            // A multiple root repeats its candidate: polish it once.
+            if starts.iter().any(|o| same_solution(o, &theta, 1e-12)) {
+                continue;
+            }
+            starts.push(theta);
+            if let Some(s) = polish(&self.scaled, target, theta) {
+                if !out.iter().any(|o| same_solution(o, &s, DUPLICATE_TOL)) {
+                    out.push(s);
+                }
+            }
+        }
+        out.sort_by(|x, y| {
+            x.iter()
+                .zip(y)
+                .map(|(a, b)| a.total_cmp(b))
+                .find(|o| o.is_ne())
+                .unwrap_or(std::cmp::Ordering::Equal)
+        });
+        out
+    }
+}
+
+/// The conditioning score of a formulation (module documentation): the minimum over
+/// the test configurations of `sigma_min(Q) / sigma_max(Q)` and of
+/// `|d det M / da|` at the test root over `8 max |det M|`; zero if the samples of
+/// `det M` are rounding noise (their mode 9 is not negligible).
+fn score(form: &Formulation, scaled: &[Isometry3<f64>; 7]) -> f64 {
+    let mut score = f64::INFINITY;
+    for theta in &TEST_CONFIGS {
+        let t = form.target(&forward_links(scaled, theta));
+        let elim = form.eliminate(&t, true);
+        let samples = elim.det_samples();
+        let max = samples.iter().fold(0.0_f64, |m, f| m.max(f.abs()));
+        // An identically singular M gives samples that are rounding noise, which
+        // shows in the mode that a degree-8 polynomial cannot have.
+        let (a, b, nyquist) = fourier(&samples);
+        if !(max.is_finite() && max > 0.0 && nyquist.abs() <= NOISE_LIMIT * max) {
+            return 0.0;
+        }
+        let theta_f: [f64; 6] = if form.reversed {
+            std::array::from_fn(|k| -theta[5 - k])
+        } else {
+            *theta
+        };
+        let ta = theta_f[form.order()[0]];
+        let deriv: f64 = (1..=DEGREE)
+            .map(|k| {
+                let (s, c) = (k as f64 * ta).sin_cos();
+                k as f64 * (b[k] * c - a[k] * s)
+            })
+            .sum();
+        let root_ratio = deriv.abs() / (DEGREE as f64 * max);
+        score = score.min(elim.q_cond).min(root_ratio);
+    }
+    if score.is_finite() {
+        score
+    } else {
+        0.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn random_links(seed: u64) -> [Isometry3<f64>; 7] {
+        let mut s = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        let mut r = move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        std::array::from_fn(|_| {
+            Isometry3::new(
+                Vector3::new(r(), r(), r()),
+                Vector3::new(r() * 3.0, r() * 3.0, r() * 3.0),
+            )
+        })
+    }
+
+    /// The 14 equations of each side are trigonometric polynomials of degree one in
+    /// each angle: the interpolated `F` reproduces the loop at random angles.
+    #[test]
+    fn lhs_interpolation_is_exact() {
+        let links = random_links(3);
+        let scaled: [Isometry3<f64>; 7] = std::array::from_fn(|i| scaled_iso(&links[i], 5.0));
+        for drop in [3, 4, 5] {
+            let form = Formulation::new(false, drop, &scaled);
+            let [a, b, c, ..] = form.order();
+            for (ta, tb, tc) in [(0.3, -1.1, 2.5), (2.9, 0.4, -0.7)] {
+                let x = rz(ta) * scaled[a + 1] * rz(tb) * scaled[b + 1] * rz(tc) * scaled[c + 1];
+                let exact = rr14(&x);
+                let phi = trig3(ta, tb, tc);
+                for (k, e) in exact.iter().enumerate() {
+                    let v = form.lhs.row(k).dot(&phi.transpose());
+                    assert!((v - e).abs() < 1e-12, "drop {drop} eq {k}: {v} vs {e}");
+                }
+            }
+        }
+    }
+
+    /// `det M(a)` is a trigonometric polynomial of degree 8 (not 12): the spurious
+    /// factor `(1 + x^2)^4` of Manocha-Canny. Checked with 32 samples.
+    #[test]
+    fn det_has_degree_eight() {
+        let links = random_links(7);
+        let scaled: [Isometry3<f64>; 7] = std::array::from_fn(|i| scaled_iso(&links[i], 6.0));
+        let form = Formulation::new(false, 5, &scaled);
+        let t = forward_links(&scaled, &TEST_CONFIGS[0]);
+        let elim = form.eliminate(&t, false);
+        let n = 32;
+        let f: Vec<f64> = (0..n)
+            .map(|i| Lu12::new(elim.matrix(TAU * i as f64 / n as f64)).det())
+            .collect();
+        let max = f.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        for k in 9..=12 {
+            let (mut c, mut s) = (0.0, 0.0);
+            for (i, v) in f.iter().enumerate() {
+                let t = TAU * (k * i) as f64 / n as f64;
+                c += v * t.cos();
+                s += v * t.sin();
+            }
+            let mag = c.hypot(s) * 2.0 / n as f64;
+            assert!(mag < 1e-9 * max, "mode {k}: {mag} vs max {max}");
+        }
+    }
+}
