@@ -40,6 +40,7 @@ pub mod conditions;
 pub mod estimator;
 pub mod planar;
 pub mod pose;
+pub mod pose_general;
 pub mod refined;
 pub mod robot;
 pub mod spatial;

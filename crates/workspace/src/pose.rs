@@ -105,6 +105,14 @@ pub enum PoseError {
     /// The positioning arm ahead of the wrist is degenerate.
     #[error("{0} (in the positioning arm ahead of the spherical wrist)")]
     Position(SpatialError),
+    /// No spherical wrist, and not 7 joints: the general route
+    /// ([`crate::pose_general`]) covers 7-joint arms (DOR = 1) only.
+    #[error("joint: without an orthogonal spherical wrist the spatial-pose estimator's general route covers 7 joints (DOR = 1), got {0}; an {0}-joint arm needs an orthogonal spherical wrist in its last three joints")]
+    GeneralRouteJoints(usize),
+    /// Every choice of the swept joint leaves a 6R chain that the 6R solver
+    /// rejects as degenerate (e.g. coincident axes).
+    #[error("joint: degenerate kinematics: for every choice of the swept joint the remaining 6R chain is degenerate (coincident or otherwise dependent axes)")]
+    DegenerateSixR,
 }
 
 /// `N_o` rotations uniform on SO(3) for one cell: unit quaternions
