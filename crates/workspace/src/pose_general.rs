@@ -60,8 +60,11 @@ const N: usize = GENERAL_JOINTS;
 /// Bisection depth for a change in the number of roots between rows: brackets
 /// the turning point of the swept joint to `2 pi / (96 * 2^7) = 5e-4` rad.
 pub const TURNING_DEPTH: usize = 7;
-/// Bisection depth when roots of neighbouring rows are far apart.
-pub const SPREAD_DEPTH: usize = 5;
+/// Bisection depth when roots of neighbouring rows are far apart. Deep: near
+/// a singular configuration a joint turns fast (by up to pi within 2e-3 rad
+/// of the swept joint, measured), and two manifolds pass close; the
+/// assignment only separates them once the step resolves the turn.
+pub const SPREAD_DEPTH: usize = 10;
 /// Roots of neighbouring rows farther apart than this (radians, largest
 /// joint difference) make the row interval be bisected.
 pub const MAX_ROOT_MOVE: f64 = 0.5;

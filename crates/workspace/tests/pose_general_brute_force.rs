@@ -564,16 +564,36 @@ fn general_preimages_match_brute_force_330() {
 #[test]
 #[ignore]
 fn debug_rows() {
-    let a = 2u64;
+    let a: u64 = std::env::var("DBG_ARM").map_or(0, |v| v.parse().unwrap());
+    let pose: usize = std::env::var("DBG_POSE").map_or(0, |v| v.parse().unwrap());
     let robot = random_general_arm(300 + a);
     let solver = Solver::new(&robot).expect("general 7R");
     let k = solver.swept_joint();
     let mut rng = ChaCha8Rng::seed_from_u64(17 + a);
     let mut target = random_pose(&robot, &mut rng, 0);
-    for p in 1..=1 {
+    for p in 1..=pose {
         target = random_pose(&robot, &mut rng, p);
     }
+    let pre = solver.at(target.translation.x, target.translation.z, &target.rotation);
+    for (m, pts) in pre.manifolds().iter().enumerate() {
+        let lo: Vec<String> = (0..7)
+            .map(|j| format!("{:.2}", pts.iter().map(|p| wrap(p[j])).fold(9.0, f64::min)))
+            .collect();
+        let hi: Vec<String> = (0..7)
+            .map(|j| format!("{:.2}", pts.iter().map(|p| wrap(p[j])).fold(-9.0, f64::max)))
+            .collect();
+        println!("est manifold {m}: {} pts, lo {lo:?} hi {hi:?}", pts.len());
+    }
     let (curves, _) = oracle(robot.kinematics().joints(), &target, 300, STEP / 5.0, 5);
+    for (m, pts) in curves.iter().enumerate() {
+        let lo: Vec<String> = (0..7)
+            .map(|j| format!("{:.2}", pts.iter().map(|p| wrap(p[j])).fold(9.0, f64::min)))
+            .collect();
+        let hi: Vec<String> = (0..7)
+            .map(|j| format!("{:.2}", pts.iter().map(|p| wrap(p[j])).fold(-9.0, f64::max)))
+            .collect();
+        println!("oracle curve {m}: {} pts, lo {lo:?} hi {hi:?}", pts.len());
+    }
     let rows = robot.kinematics().joints();
     let consts: Vec<Isometry3<f64>> = rows.iter().map(|j| j.transform(0.0)).collect();
     let q0 = robot.limits()[k].start();
@@ -603,4 +623,54 @@ fn debug_rows() {
             println!("row {t}: stand-in {n}, oracle crossings {crossings}");
         }
     }
+}
+
+/// The spherical-wrist route and the general route on spherical-wrist arms:
+/// the same manifold count and the same `B(c)` (symmetric difference below
+/// [`MEASURE_TOL`]) at poses `f(theta)`.
+fn spherical_agreement(arms: u64, poses: usize) -> (usize, usize) {
+    let (mut agree, mut total) = (0, 0);
+    for a in 0..arms {
+        let robot = random_spherical_arm(100 + a);
+        let wrist = PoseSolver::new(&robot).expect("spherical wrist");
+        let general = Solver::new(&robot).expect("general 7R");
+        let mut rng = ChaCha8Rng::seed_from_u64(70 + a);
+        for k in 0..poses {
+            let t = random_pose(&robot, &mut rng, k);
+            let (p, rot) = (t.translation.vector, t.rotation);
+            let (w, g) = (wrist.at(p.x, p.z, &rot), general.at(p.x, p.z, &rot));
+            let (bw, bg) = (
+                beta_set(&w, robot.limits(), robot.failure_prone()),
+                beta_set(&g, robot.limits(), robot.failure_prone()),
+            );
+            let sd = symmetric_difference(&bw, &bg);
+            total += 1;
+            if sd <= MEASURE_TOL && w.manifold_count() == g.manifold_count() {
+                agree += 1;
+            } else {
+                println!(
+                    "spherical arm {a} pose {k}: |B| {:.4} (wrist) vs {:.4} (general), symmetric difference {sd:.4}; manifolds {} vs {}",
+                    bw.measure(),
+                    bg.measure(),
+                    w.manifold_count(),
+                    g.manifold_count()
+                );
+            }
+        }
+    }
+    println!("spherical arms: general route agrees with the wrist route at {agree}/{total} poses");
+    (agree, total)
+}
+
+#[test]
+fn general_route_matches_wrist_route_on_spherical_arms() {
+    let (agree, total) = spherical_agreement(2, 3);
+    assert_eq!(agree, total);
+}
+
+#[test]
+#[ignore = "2 x 50 poses, release build"]
+fn general_route_matches_wrist_route_on_spherical_arms_100() {
+    let (agree, total) = spherical_agreement(2, 50);
+    assert!(agree as f64 >= 0.98 * total as f64, "{agree}/{total}");
 }
