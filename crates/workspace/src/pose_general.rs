@@ -873,3 +873,117 @@ impl<C: RowSolver> TaskPreimage for GeneralPosePreimage<'_, C> {
         t
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ftw_kinematics::{DhJoint, DhRobot, TaskKind};
+
+    fn arm() -> Robot {
+        let rows = [
+            (85.0, 0.50, -0.29),
+            (-53.0, 0.48, 0.0),
+            (-89.0, 0.76, 0.05),
+            (68.0, 0.55, 0.3),
+            (75.0, 0.08, 0.4),
+            (-60.0, 0.06, 0.1),
+            (30.0, 0.05, 0.15),
+        ];
+        Robot::new(
+            DhRobot::new(
+                rows.iter()
+                    .map(|&(a, l, d): &(f64, f64, f64)| DhJoint {
+                        alpha: a.to_radians(),
+                        l,
+                        d,
+                    })
+                    .collect(),
+            ),
+            TaskKind::SpatialPose,
+            vec![Arc::FULL; 7],
+            Robot::all_joints(7),
+        )
+        .expect("valid robot")
+    }
+
+    #[test]
+    fn folded_chain_reproduces_the_arm_for_every_swept_joint() {
+        let robot = arm();
+        let consts: [Isometry3<f64>; N] =
+            std::array::from_fn(|i| robot.kinematics().joints()[i].transform(0.0));
+        let theta: Vec<f64> = (0..N).map(|j| 2.5 * (1.3 * j as f64 + 0.4).sin()).collect();
+        let full = robot.kinematics().forward(&theta);
+        for k in 1..N {
+            let l = links(&consts, k, theta[k]);
+            let free = free_joints(k);
+            let chain = (0..6).fold(l[0], |t, i| t * rz(theta[free[i]]) * l[i + 1]);
+            assert!(
+                (chain.to_homogeneous() - full.to_homogeneous()).norm() < 1e-12,
+                "swept joint {k}"
+            );
+        }
+    }
+
+    #[test]
+    fn hungarian_assignment_is_optimal() {
+        // Against every permutation of small square and rectangular matrices.
+        fn best(cost: &[Vec<f64>], row: usize, used: &mut Vec<bool>) -> f64 {
+            if row == cost.len() {
+                return 0.0;
+            }
+            let mut b = f64::INFINITY;
+            for j in 0..cost[0].len() {
+                if !used[j] {
+                    used[j] = true;
+                    b = b.min(cost[row][j] + best(cost, row + 1, used));
+                    used[j] = false;
+                }
+            }
+            b
+        }
+        for seed in 0..40u32 {
+            let (r, c) = (
+                1 + (seed % 5) as usize,
+                1 + (seed % 5) as usize + (seed % 3) as usize,
+            );
+            let cost: Vec<Vec<f64>> = (0..r)
+                .map(|i| {
+                    (0..c)
+                        .map(|j| {
+                            (1.0 + (seed as f64 * 0.77 + i as f64 * 1.3 + j as f64 * 2.1).sin())
+                        })
+                        .collect()
+                })
+                .collect();
+            let a = assignment(&cost);
+            let mut cols = a.clone();
+            cols.sort_unstable();
+            cols.dedup();
+            assert_eq!(cols.len(), r, "distinct columns");
+            let total: f64 = a.iter().enumerate().map(|(i, &j)| cost[i][j]).sum();
+            let opt = best(&cost, 0, &mut vec![false; c]);
+            assert!((total - opt).abs() < 1e-12, "{total} vs {opt}");
+        }
+    }
+
+    #[test]
+    fn conditioning_prefers_well_posed_chains_and_sees_coincident_axes() {
+        let robot = arm();
+        let consts: [Isometry3<f64>; N] =
+            std::array::from_fn(|i| robot.kinematics().joints()[i].transform(0.0));
+        for k in 1..N {
+            assert!(conditioning(&consts, k, robot.reach()) > 1e-6, "joint {k}");
+        }
+        // Joints 3 and 4 on one axis (alpha = l = d = 0 in row 3): sweeping
+        // joint 2 leaves both in the 6R chain, which loses a degree of freedom.
+        let mut rows = robot.kinematics().joints().to_vec();
+        rows[2] = DhJoint {
+            alpha: 0.0,
+            l: 0.0,
+            d: 0.0,
+        };
+        let consts: [Isometry3<f64>; N] = std::array::from_fn(|i| rows[i].transform(0.0));
+        assert!(conditioning(&consts, 1, robot.reach()) < 1e-12);
+        assert!(conditioning(&consts, 2, robot.reach()) > 1e-6);
+    }
+}

@@ -674,3 +674,110 @@ fn general_route_matches_wrist_route_on_spherical_arms_100() {
     let (agree, total) = spherical_agreement(2, 50);
     assert!(agree as f64 >= 0.98 * total as f64, "{agree}/{total}");
 }
+
+/// The general arm of `examples/arm7-general.toml` (an offset, non-orthogonal
+/// wrist), unrestricted joints for `S_0max`.
+fn example_arm() -> Robot {
+    let rows = [
+        (85.0, 0.50, -0.29),
+        (-53.0, 0.48, 0.0),
+        (-89.0, 0.76, 0.05),
+        (68.0, 0.55, 0.3),
+        (75.0, 0.08, 0.4),
+        (-60.0, 0.06, 0.1),
+        (30.0, 0.05, 0.15),
+    ];
+    let limits = [
+        (-146.0, 146.0),
+        (-234.0, 10.0),
+        (-115.0, 132.0),
+        (-101.0, 118.0),
+        (-150.0, 150.0),
+        (-100.0, 100.0),
+        (-170.0, 170.0),
+    ];
+    Robot::new(
+        DhRobot::new(
+            rows.iter()
+                .map(|&(a, l, d): &(f64, f64, f64)| DhJoint {
+                    alpha: a.to_radians(),
+                    l,
+                    d,
+                })
+                .collect(),
+        ),
+        TaskKind::SpatialPose,
+        limits
+            .iter()
+            .map(|&(lo, hi): &(f64, f64)| Arc::new(lo.to_radians(), hi.to_radians()))
+            .collect(),
+        Robot::all_joints(N),
+    )
+    .expect("valid arm")
+}
+
+/// Whether the numerical oracle reaches `target` from one of `starts` starts.
+fn reachable_by_ik(
+    rows: &[DhJoint],
+    target: &Isometry3<f64>,
+    starts: usize,
+    rng: &mut ChaCha8Rng,
+) -> bool {
+    (0..starts).any(|_| {
+        let q0: Q = std::array::from_fn(|_| rng.gen_range(-PI..PI));
+        solve_ik(rows, q0, target).is_some()
+    })
+}
+
+#[test]
+fn general_arm_estimate_has_s_f_within_s_0max() {
+    let robot = example_arm();
+    let settings = ftw_workspace::EstimatorSettings {
+        grid: 0.25,
+        orientations: 4,
+        orientation_seed: 0,
+    };
+    let e = ftw_workspace::estimate(&robot, &settings).expect("general route");
+    println!("grid 0.25, N_o 4: S_F {:.4}, S_0max {:.4}", e.s_f, e.s_0max);
+    assert!(e.s_0max > 0.0);
+    assert!(e.s_f >= 0.0 && e.s_f <= e.s_0max);
+}
+
+/// `S_0max` of the estimator (grid 0.08, `N_o` 25) against Monte Carlo over
+/// the cylinder `r <= R, |z| <= R` (density `r`) times SO(3): `S_0max =
+/// 2 pi (R^2 / 2) (2 R) pi^2 P(reachable)`, reachability by the numerical
+/// oracle (40 starts).
+#[test]
+#[ignore = "about a minute in release"]
+fn general_arm_s_0max_matches_monte_carlo() {
+    let robot = example_arm().unrestricted();
+    let settings = ftw_workspace::EstimatorSettings {
+        grid: 0.08,
+        orientations: 25,
+        orientation_seed: 0,
+    };
+    let e = ftw_workspace::estimate(&robot, &settings).expect("general route");
+    let reach = robot.reach();
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let samples = 6000;
+    let mut hits = 0usize;
+    for _ in 0..samples {
+        let r = reach * rng.gen_range(0.0f64..1.0).sqrt();
+        let z = rng.gen_range(-reach..reach);
+        let rot = ftw_workspace::pose::orientation_samples(rng.gen(), 0, 1)[0];
+        let target = Isometry3::from_parts(Vector3::new(r, 0.0, z).into(), rot);
+        if reachable_by_ik(robot.kinematics().joints(), &target, 40, &mut rng) {
+            hits += 1;
+        }
+    }
+    let p = hits as f64 / samples as f64;
+    let volume = TAU * 0.5 * reach * reach * 2.0 * reach * PI * PI;
+    let mc = volume * p;
+    let se = volume * (p * (1.0 - p) / samples as f64).sqrt();
+    println!(
+        "S_0max: estimator {:.3} (grid 0.08, N_o 25), Monte Carlo {mc:.3} +- {se:.3} ({hits}/{samples}); relative difference {:.2}%",
+        e.s_0max,
+        100.0 * (e.s_0max - mc) / mc
+    );
+    assert!((e.s_0max - mc).abs() <= 0.05 * mc + 2.0 * se);
+}
