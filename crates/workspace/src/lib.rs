@@ -29,8 +29,10 @@
 //! where a decision depends on them. Spatial pose ([`pose`]) is handled for
 //! arms whose last three joints form an orthogonal spherical wrist (exact
 //! split into the wrist centre's positioning problem and a two-solution
-//! wrist), over `N_o` uniform random orientations per cell; other arms are
-//! rejected.
+//! wrist), and for any other 7-joint arm by the general route
+//! ([`pose_general`]: one swept joint, every row a general 6R inverse
+//! kinematics), over `N_o` uniform random orientations per cell; other arms
+//! are rejected.
 //!
 //! What this crate does not do: parse files, talk to a network, or pick designs.
 #![deny(missing_docs)]
@@ -55,5 +57,6 @@ pub use estimator::{
 };
 pub use planar::{PlanarManifold, PlanarPreimage, PlanarSolver};
 pub use pose::{PoseError, PosePreimage, PoseSolver};
+pub use pose_general::{GeneralPosePreimage, GeneralPoseSolver};
 pub use refined::{estimate_refined, RefinedEstimate};
 pub use robot::{Robot, RobotError};

@@ -1,4 +1,5 @@
-//! Pre-images of spatial-pose (6D) task points for arms with a spherical wrist.
+//! Pre-images of spatial-pose (6D) task points: the spherical-wrist route,
+//! and the choice between it and the general route.
 //!
 //! # The route, and the class of arms it covers
 //!
@@ -39,8 +40,11 @@
 //! against brute force, and [`PosePreimage::manifold_count`] then counts the
 //! curves within each sample of the outer joints, not the manifolds.
 //!
-//! Other arms (general 6R sub-chains, offset wrists) are rejected with
-//! [`PoseError::NotSphericalWrist`], never estimated approximately.
+//! Other 7-joint arms (offset or non-orthogonal wrists, any geometry) take
+//! the general route of [`crate::pose_general`]: one joint swept, each row a
+//! general 6R inverse-kinematics problem ([`PoseSolver`] chooses the route).
+//! Other arms with more joints are rejected with
+//! [`PoseError::GeneralRouteJoints`], never estimated approximately.
 //!
 //! # Orientation samples
 //!
@@ -51,6 +55,7 @@
 
 use crate::arc::{Arc, ArcSet};
 use crate::conditions::TaskPreimage;
+use crate::pose_general::{GeneralPosePreimage, GeneralPoseSolver, GENERAL_JOINTS};
 use crate::robot::Robot;
 use crate::spatial::{Joints, PointCost, SpatialError, SpatialPreimage, SpatialSolver, MAX_JOINTS};
 use ftw_kinematics::{DhJoint, DhRobot, TaskKind};
@@ -105,14 +110,29 @@ pub enum PoseError {
     /// The positioning arm ahead of the wrist is degenerate.
     #[error("{0} (in the positioning arm ahead of the spherical wrist)")]
     Position(SpatialError),
-    /// No spherical wrist, and not 7 joints: the general route
+    /// No orthogonal spherical wrist, and not 7 joints: the general route
     /// ([`crate::pose_general`]) covers 7-joint arms (DOR = 1) only.
-    #[error("joint: without an orthogonal spherical wrist the spatial-pose estimator's general route covers 7 joints (DOR = 1), got {0}; an {0}-joint arm needs an orthogonal spherical wrist in its last three joints")]
-    GeneralRouteJoints(usize),
+    #[error("{}", general_route_message(*.joints, .wrist.as_deref()))]
+    GeneralRouteJoints {
+        /// Number of joints.
+        joints: usize,
+        /// Why the spherical-wrist route does not apply, when it was asked.
+        wrist: Option<Box<PoseError>>,
+    },
     /// Every choice of the swept joint leaves a 6R chain that the 6R solver
     /// rejects as degenerate (e.g. coincident axes).
     #[error("joint: degenerate kinematics: for every choice of the swept joint the remaining 6R chain is degenerate (coincident or otherwise dependent axes)")]
     DegenerateSixR,
+}
+
+/// The message of [`PoseError::GeneralRouteJoints`]: the wrist reason first
+/// (it names the field), then the general route's limit.
+fn general_route_message(joints: usize, wrist: Option<&PoseError>) -> String {
+    let limit = format!("the general route for arms without an orthogonal spherical wrist covers {GENERAL_JOINTS} joints (DOR = 1), got {joints}");
+    match wrist {
+        Some(w) => format!("{w}; {limit}"),
+        None => format!("joint: {limit}"),
+    }
 }
 
 /// `N_o` rotations uniform on SO(3) for one cell: unit quaternions
@@ -151,10 +171,148 @@ pub fn wrist_angles(q: &Matrix3<f64>, s5: f64, s6: f64, sigma: f64) -> [f64; 3] 
     [t5, t6, t7]
 }
 
-/// The cell-independent solver of a spatial-pose arm with an orthogonal
-/// spherical wrist.
+/// The cell-independent solver of a spatial-pose arm: the spherical-wrist
+/// route ([`WristSolver`]) when the last three joints form an orthogonal
+/// spherical wrist, else, for 7 joints, the general route
+/// ([`GeneralPoseSolver`], a swept joint and a 6R row solver).
 #[derive(Debug, Clone)]
 pub struct PoseSolver {
+    route: Route,
+}
+
+#[derive(Debug, Clone)]
+enum Route {
+    Wrist(WristSolver),
+    General(GeneralPoseSolver),
+}
+
+impl PoseSolver {
+    /// The solver for a spatial-pose robot, or why its kinematics are outside
+    /// the classes this estimator handles (module notes): the spherical-wrist
+    /// route where it applies (unchanged), the general route for any other
+    /// 7-joint arm, [`PoseError::GeneralRouteJoints`] for other arms with
+    /// more joints.
+    pub fn new(robot: &Robot) -> Result<PoseSolver, PoseError> {
+        let n = robot.dof();
+        match WristSolver::new(robot) {
+            Ok(s) => Ok(PoseSolver {
+                route: Route::Wrist(s),
+            }),
+            Err(e @ PoseError::NotSphericalWrist { .. }) => {
+                if n == GENERAL_JOINTS {
+                    Ok(PoseSolver {
+                        route: Route::General(GeneralPoseSolver::new(robot)?),
+                    })
+                } else {
+                    Err(PoseError::GeneralRouteJoints {
+                        joints: n,
+                        wrist: Some(Box::new(e)),
+                    })
+                }
+            }
+            Err(e) => Err(e),
+        }
+    }
+
+    /// The general route for any 7-joint arm, spherical wrist or not (for
+    /// comparisons of the two routes).
+    pub fn general(robot: &Robot) -> Result<PoseSolver, PoseError> {
+        Ok(PoseSolver {
+            route: Route::General(GeneralPoseSolver::new(robot)?),
+        })
+    }
+
+    /// True when the general route is taken.
+    pub fn is_general(&self) -> bool {
+        matches!(self.route, Route::General(_))
+    }
+
+    /// The pre-image of the pose `(r, 0, z)` with orientation `rot` (ray frame).
+    pub fn at(&self, r: f64, z: f64, rot: &UnitQuaternion<f64>) -> PosePreimage<'_> {
+        PosePreimage {
+            route: match &self.route {
+                Route::Wrist(s) => PreimageRoute::Wrist(s.at(r, z, rot)),
+                Route::General(s) => PreimageRoute::General(s.at(r, z, rot)),
+            },
+        }
+    }
+}
+
+/// The pre-image `f^-1(x)` of one spatial pose (ray frame), on the route of
+/// its [`PoseSolver`].
+#[derive(Debug)]
+pub struct PosePreimage<'a> {
+    route: PreimageRoute<'a>,
+}
+
+#[derive(Debug)]
+enum PreimageRoute<'a> {
+    Wrist(WristPreimage<'a>),
+    General(GeneralPosePreimage<'a>),
+}
+
+impl PosePreimage<'_> {
+    /// The self-motion manifolds as joint-space point sets (every vertex of
+    /// the pre-image graph, grouped by manifold).
+    pub fn manifolds(&self) -> Vec<Vec<Joints>> {
+        match &self.route {
+            PreimageRoute::Wrist(p) => p.manifolds(),
+            PreimageRoute::General(p) => p.manifolds(),
+        }
+    }
+
+    /// Number of self-motion manifolds.
+    pub fn manifold_count(&self) -> usize {
+        match &self.route {
+            PreimageRoute::Wrist(p) => p.manifold_count(),
+            PreimageRoute::General(p) => p.manifold_count(),
+        }
+    }
+
+    /// Cost of this point (rows, extra rows, vertices, manifolds).
+    pub fn cost(&self) -> PointCost {
+        match &self.route {
+            PreimageRoute::Wrist(p) => p.cost(),
+            PreimageRoute::General(p) => p.cost(),
+        }
+    }
+
+    /// `P_i` with every extreme refined on the curve; for comparisons with
+    /// an oracle.
+    pub fn refined_projection(&self, joint: usize) -> ArcSet {
+        match &self.route {
+            PreimageRoute::Wrist(p) => p.refined_projection(joint),
+            PreimageRoute::General(p) => p.refined_projection(joint),
+        }
+    }
+}
+
+impl TaskPreimage for PosePreimage<'_> {
+    fn reachable(&self) -> bool {
+        match &self.route {
+            PreimageRoute::Wrist(p) => p.reachable(),
+            PreimageRoute::General(p) => p.reachable(),
+        }
+    }
+
+    fn projection(&self, joint: usize) -> ArcSet {
+        match &self.route {
+            PreimageRoute::Wrist(p) => p.projection(joint),
+            PreimageRoute::General(p) => p.projection(joint),
+        }
+    }
+
+    fn base_angles_within_limits(&self, need_range: bool) -> ArcSet {
+        match &self.route {
+            PreimageRoute::Wrist(p) => p.base_angles_within_limits(need_range),
+            PreimageRoute::General(p) => p.base_angles_within_limits(need_range),
+        }
+    }
+}
+
+/// The cell-independent solver of the spherical-wrist route.
+#[derive(Debug, Clone)]
+pub struct WristSolver {
     position: SpatialSolver,
     rows: Vec<DhJoint>,
     /// Artificial limits of the full arm.
@@ -179,10 +337,10 @@ fn row_rotation(theta: f64, alpha: f64) -> Matrix3<f64> {
     Matrix3::new(ct, -st * ca, st * sa, st, ct * ca, -ct * sa, 0.0, sa, ca)
 }
 
-impl PoseSolver {
+impl WristSolver {
     /// The solver for a spatial-pose robot, or why its kinematics are outside
     /// the class this estimator handles (module notes).
-    pub fn new(robot: &Robot) -> Result<PoseSolver, PoseError> {
+    pub fn new(robot: &Robot) -> Result<WristSolver, PoseError> {
         let n = robot.dof();
         if !(MIN_JOINTS..=MAX_POSE_JOINTS).contains(&n) {
             return Err(PoseError::JointCount(n));
@@ -238,7 +396,7 @@ impl PoseSolver {
             .with_rows_per_turn(POSE_ROWS_PER_TURN);
         let tail = rows[n - 1];
         let (st, ct) = tail.alpha.sin_cos();
-        Ok(PoseSolver {
+        Ok(WristSolver {
             position,
             rows: rows.clone(),
             limits: robot.limits().to_vec(),
@@ -257,12 +415,12 @@ impl PoseSolver {
     }
 
     /// The pre-image of the pose `(r, 0, z)` with orientation `rot` (ray frame).
-    pub fn at(&self, r: f64, z: f64, rot: &UnitQuaternion<f64>) -> PosePreimage<'_> {
+    pub fn at(&self, r: f64, z: f64, rot: &UnitQuaternion<f64>) -> WristPreimage<'_> {
         let target = *rot.to_rotation_matrix().matrix();
         let c = Vector3::new(r, 0.0, z) - target * self.tool;
         let rc = c.x.hypot(c.y);
         let phi = c.y.atan2(c.x);
-        PosePreimage {
+        WristPreimage {
             solver: self,
             position: self.position.at(rc, c.z),
             phi,
@@ -298,10 +456,11 @@ struct PoseGraph {
     components: usize,
 }
 
-/// The pre-image `f^-1(x)` of one spatial pose (ray frame).
+/// The pre-image `f^-1(x)` of one spatial pose on the spherical-wrist route
+/// (ray frame).
 #[derive(Debug)]
-pub struct PosePreimage<'a> {
-    solver: &'a PoseSolver,
+pub struct WristPreimage<'a> {
+    solver: &'a WristSolver,
     position: SpatialPreimage<'a>,
     /// Azimuth of the wrist centre: `theta_1 = theta_1' + phi`.
     phi: f64,
@@ -329,7 +488,7 @@ fn piece_arc(a: f64, b: f64) -> Arc {
     }
 }
 
-impl PosePreimage<'_> {
+impl WristPreimage<'_> {
     fn graph(&self) -> &PoseGraph {
         self.graph.get_or_init(|| {
             let s = self.solver;
@@ -464,7 +623,7 @@ impl PosePreimage<'_> {
     }
 }
 
-impl TaskPreimage for PosePreimage<'_> {
+impl TaskPreimage for WristPreimage<'_> {
     fn reachable(&self) -> bool {
         self.position.reachable()
     }
@@ -602,7 +761,7 @@ mod tests {
     #[test]
     fn every_vertex_reaches_the_pose() {
         let robot = arm(vec![Arc::FULL; 7]);
-        let solver = PoseSolver::new(&robot).expect("spherical wrist");
+        let solver = WristSolver::new(&robot).expect("spherical wrist");
         let kin = robot.kinematics();
         let mut found = 0;
         for k in 0..20 {
@@ -675,7 +834,7 @@ mod tests {
             Robot::all_joints(8),
         )
         .expect("valid robot");
-        let solver = PoseSolver::new(&robot).expect("spherical wrist");
+        let solver = WristSolver::new(&robot).expect("spherical wrist");
         let kin = robot.kinematics();
         let theta: Vec<f64> = (0..8).map(|j| 2.0 * (0.9 * j as f64 + 0.3).sin()).collect();
         let t = kin.forward(&theta);
@@ -711,38 +870,57 @@ mod tests {
     }
 
     #[test]
-    fn arms_without_a_spherical_wrist_are_rejected_by_name() {
+    fn seven_joint_arms_without_a_spherical_wrist_take_the_general_route() {
+        let wrist = PoseSolver::new(&arm(vec![Arc::FULL; 7])).expect("spherical wrist");
+        assert!(!wrist.is_general());
+        for (row, field) in [(5, "l"), (4, "alpha")] {
+            let mut rows = arm(vec![Arc::FULL; 7]).kinematics().joints().to_vec();
+            if field == "l" {
+                rows[row].l = 0.1;
+            } else {
+                rows[row].alpha = 0.5;
+            }
+            let robot = Robot::new(
+                DhRobot::new(rows),
+                TaskKind::SpatialPose,
+                vec![Arc::FULL; 7],
+                Robot::all_joints(7),
+            )
+            .unwrap();
+            // The wrist route still names the defect; the pose solver routes.
+            let e = WristSolver::new(&robot).unwrap_err();
+            assert!(
+                e.to_string()
+                    .starts_with(&format!("joint[{}].{field}: ", row + 1)),
+                "{e}"
+            );
+            assert!(PoseSolver::new(&robot).expect("general route").is_general());
+        }
+    }
+
+    #[test]
+    fn eight_joint_arms_without_a_spherical_wrist_are_rejected_by_name() {
         let mut rows = arm(vec![Arc::FULL; 7]).kinematics().joints().to_vec();
-        rows[5].l = 0.1;
+        rows.insert(
+            2,
+            DhJoint {
+                alpha: 0.7,
+                l: 0.3,
+                d: 0.1,
+            },
+        );
+        rows[6].l = 0.1;
         let robot = Robot::new(
             DhRobot::new(rows),
             TaskKind::SpatialPose,
-            vec![Arc::FULL; 7],
-            Robot::all_joints(7),
+            vec![Arc::FULL; 8],
+            Robot::all_joints(8),
         )
         .unwrap();
         let e = PoseSolver::new(&robot).unwrap_err();
-        assert!(matches!(
-            e,
-            PoseError::NotSphericalWrist {
-                joint: 6,
-                field: "l",
-                ..
-            }
-        ));
-        assert!(e.to_string().starts_with("joint[6].l: "), "{e}");
-        let mut rows = arm(vec![Arc::FULL; 7]).kinematics().joints().to_vec();
-        rows[4].alpha = 0.5;
-        let robot = Robot::new(
-            DhRobot::new(rows),
-            TaskKind::SpatialPose,
-            vec![Arc::FULL; 7],
-            Robot::all_joints(7),
-        )
-        .unwrap();
-        assert!(PoseSolver::new(&robot)
-            .unwrap_err()
-            .to_string()
-            .starts_with("joint[5].alpha: "));
+        assert!(matches!(e, PoseError::GeneralRouteJoints { joints: 8, .. }));
+        let msg = e.to_string();
+        assert!(msg.starts_with("joint[7].l: "), "{msg}");
+        assert!(msg.contains("covers 7 joints"), "{msg}");
     }
 }

@@ -49,6 +49,7 @@ use crate::conditions::TaskPreimage;
 use crate::pose::{PoseError, C1_WINDOW_MARGIN, POSE_ROWS_PER_TURN, WRIST_REFINE_GAP};
 use crate::robot::Robot;
 use crate::spatial::{Joints, PointCost, RefinedExtreme, GOLDEN_STEPS, MAX_JOINTS};
+use ftw_kinematics::SixRChain;
 use nalgebra::{Isometry3, Matrix6, SMatrix, UnitQuaternion, Vector3, Vector6};
 use std::cell::{Cell, OnceCell};
 use std::f64::consts::{PI, TAU};
@@ -76,7 +77,7 @@ const NEWTON_STEPS: usize = 12;
 
 /// The row solver of the general route: every real solution of a 6R chain
 /// `T(theta) = L_0 Rz(theta_1) L_1 ... Rz(theta_6) L_6`. The only dependency of
-/// this module on the 6R inverse kinematics; `SixRChain` implements it.
+/// this module on the 6R inverse kinematics; [`SixRChain`] implements it.
 pub trait RowSolver: Sized + Sync {
     /// The pose-independent precomputation of a chain, `None` when the chain
     /// is degenerate (no finite set of solutions for a generic pose).
@@ -85,7 +86,15 @@ pub trait RowSolver: Sized + Sync {
     fn solve(&self, target: &Isometry3<f64>) -> Vec<[f64; 6]>;
 }
 
-// MERGE-IK6R: impl RowSolver for SixRChain
+impl RowSolver for SixRChain {
+    fn build(links: [Isometry3<f64>; 7]) -> Option<Self> {
+        SixRChain::new(links).ok()
+    }
+
+    fn solve(&self, target: &Isometry3<f64>) -> Vec<[f64; 6]> {
+        SixRChain::solve(self, target)
+    }
+}
 
 /// `Rz(theta)` as an isometry.
 fn rz(theta: f64) -> Isometry3<f64> {
@@ -266,7 +275,7 @@ fn match_rows(a: &[Joints], b: &[Joints]) -> (Vec<(usize, usize)>, f64) {
 
 /// The cell-independent solver of a 7R spatial-pose arm of any geometry.
 #[derive(Debug, Clone)]
-pub struct GeneralPoseSolver<C> {
+pub struct GeneralPoseSolver<C = SixRChain> {
     /// `C_i = DhJoint::transform(0)` of every row.
     consts: [Isometry3<f64>; N],
     limits: Vec<Arc>,
@@ -289,7 +298,10 @@ impl<C: RowSolver> GeneralPoseSolver<C> {
     pub fn new(robot: &Robot) -> Result<Self, PoseError> {
         let n = robot.dof();
         if n != N {
-            return Err(PoseError::GeneralRouteJoints(n));
+            return Err(PoseError::GeneralRouteJoints {
+                joints: n,
+                wrist: None,
+            });
         }
         let consts: [Isometry3<f64>; N] =
             std::array::from_fn(|i| robot.kinematics().joints()[i].transform(0.0));
@@ -474,7 +486,7 @@ type RowView<'r> = (f64, &'r [Joints], &'r [usize]);
 
 /// The pre-image `f^-1(x)` of one spatial pose of a general 7R arm (ray frame).
 #[derive(Debug)]
-pub struct GeneralPosePreimage<'a, C> {
+pub struct GeneralPosePreimage<'a, C = SixRChain> {
     solver: &'a GeneralPoseSolver<C>,
     target: Isometry3<f64>,
     graph: OnceCell<Graph>,
@@ -949,9 +961,7 @@ mod tests {
             let cost: Vec<Vec<f64>> = (0..r)
                 .map(|i| {
                     (0..c)
-                        .map(|j| {
-                            (1.0 + (seed as f64 * 0.77 + i as f64 * 1.3 + j as f64 * 2.1).sin())
-                        })
+                        .map(|j| 1.0 + (seed as f64 * 0.77 + i as f64 * 1.3 + j as f64 * 2.1).sin())
                         .collect()
                 })
                 .collect();
@@ -985,5 +995,66 @@ mod tests {
         let consts: [Isometry3<f64>; N] = std::array::from_fn(|i| rows[i].transform(0.0));
         assert!(conditioning(&consts, 1, robot.reach()) < 1e-12);
         assert!(conditioning(&consts, 2, robot.reach()) > 1e-6);
+    }
+
+    #[test]
+    fn arm_degenerate_for_every_swept_joint_is_rejected_by_name() {
+        // Axes 2 = 3 and 5 = 6 coincide (rows 2 and 5 are the identity): any
+        // one swept joint leaves a coincident pair in the 6R chain.
+        let mut rows = arm().kinematics().joints().to_vec();
+        for r in [1, 4] {
+            rows[r] = DhJoint {
+                alpha: 0.0,
+                l: 0.0,
+                d: 0.0,
+            };
+        }
+        let robot = Robot::new(
+            DhRobot::new(rows),
+            TaskKind::SpatialPose,
+            vec![Arc::FULL; 7],
+            Robot::all_joints(7),
+        )
+        .unwrap();
+        let e = GeneralPoseSolver::<SixRChain>::new(&robot).unwrap_err();
+        assert_eq!(e, PoseError::DegenerateSixR);
+        assert!(e.to_string().starts_with("joint: degenerate"), "{e}");
+        assert_eq!(
+            crate::pose::PoseSolver::new(&robot).unwrap_err(),
+            PoseError::DegenerateSixR
+        );
+    }
+
+    #[test]
+    fn general_vertices_reach_the_pose() {
+        let robot = arm();
+        let solver = GeneralPoseSolver::<SixRChain>::new(&robot).expect("general 7R");
+        let kin = robot.kinematics();
+        for k in 0..5 {
+            let theta: Vec<f64> = (0..N)
+                .map(|j| 3.0 * (1.3 * k as f64 + 0.7 * j as f64).sin())
+                .collect();
+            let t = kin.forward(&theta);
+            let beta = t.translation.y.atan2(t.translation.x);
+            let back = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -beta);
+            let (rot, p) = (back * t.rotation, back * t.translation.vector);
+            let pre = solver.at(p.x, p.z, &rot);
+            assert!(pre.reachable());
+            for v in &pre.graph().vertices {
+                let f = kin.forward(&v[..N]);
+                assert!((f.translation.vector - p).norm() < 1e-7, "position");
+                assert!(f.rotation.angle_to(&rot) < 1e-7, "orientation");
+            }
+            // The generating configuration lies in every projection.
+            for (i, &q) in theta.iter().enumerate() {
+                let q = if i == 0 { q - beta } else { q };
+                let p = pre.refined_projection(i);
+                let inside = p.contains(q)
+                    || p.arcs()
+                        .iter()
+                        .any(|a| circ_dist(a.start(), q).min(circ_dist(a.end(), q)) < 0.01);
+                assert!(inside, "joint {}: {q} outside {p:?}", i + 1);
+            }
+        }
     }
 }

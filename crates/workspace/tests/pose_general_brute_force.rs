@@ -17,8 +17,8 @@
 mod common;
 
 use common::wrap;
-use ftw_kinematics::{DhJoint, DhRobot, TaskKind};
-use ftw_workspace::pose_general::{GeneralPoseSolver, RowSolver};
+use ftw_kinematics::{DhJoint, DhRobot, SixRChain, TaskKind};
+use ftw_workspace::pose_general::GeneralPoseSolver;
 use ftw_workspace::{beta_set, Arc, ArcSet, PoseSolver, Robot, TaskPreimage};
 use nalgebra::{Isometry3, Matrix6, SMatrix, UnitQuaternion, Vector3, Vector6};
 use rand::{Rng, SeedableRng};
@@ -39,92 +39,8 @@ const ON_CURVE: f64 = 0.05;
 /// Projections agree when their symmetric difference is below this (radians).
 const MEASURE_TOL: f64 = 0.02;
 
-/// The row solver under test.
-type Rows = StandIn;
-type Solver = GeneralPoseSolver<Rows>;
-
-/// A stand-in row solver until the closed-form 6R solver is merged: damped
-/// least squares from 256 fixed starts, solutions merged within 1e-6.
-struct StandIn {
-    links: [Isometry3<f64>; 7],
-}
-
-impl StandIn {
-    fn err_jac(&self, t: &[f64; 6], target: &Isometry3<f64>) -> (Vector6<f64>, Matrix6<f64>) {
-        let rz = |q: f64| Isometry3::rotation(Vector3::z() * q);
-        let mut f = self.links[0];
-        let mut axes = [(Vector3::zeros(), Vector3::zeros()); 6];
-        for i in 0..6 {
-            axes[i] = (f.rotation * Vector3::z(), f.translation.vector);
-            f = f * rz(t[i]) * self.links[i + 1];
-        }
-        let p = f.translation.vector;
-        let mut j = Matrix6::zeros();
-        for (i, (z, o)) in axes.iter().enumerate() {
-            let v = z.cross(&(p - o));
-            for r in 0..3 {
-                j[(r, i)] = v[r];
-                j[(r + 3, i)] = z[r];
-            }
-        }
-        let dp = target.translation.vector - p;
-        let dr = (target.rotation * f.rotation.inverse()).scaled_axis();
-        (Vector6::new(dp.x, dp.y, dp.z, dr.x, dr.y, dr.z), j)
-    }
-}
-
-impl RowSolver for StandIn {
-    fn build(links: [Isometry3<f64>; 7]) -> Option<Self> {
-        Some(StandIn { links })
-    }
-
-    fn solve(&self, target: &Isometry3<f64>) -> Vec<[f64; 6]> {
-        let mut out: Vec<[f64; 6]> = Vec::new();
-        for s in 0..256 {
-            let mut t: [f64; 6] = std::array::from_fn(|i| {
-                3.1 * (2.3 * s as f64 + 1.1 * i as f64 + 0.37 * (s * i) as f64).sin()
-            });
-            let mut lambda = 0.1;
-            let (mut e, mut j) = self.err_jac(&t, target);
-            let mut ok = false;
-            for _ in 0..200 {
-                if e.norm() < 1e-12 {
-                    ok = true;
-                    break;
-                }
-                let a = j * j.transpose() + Matrix6::identity() * (lambda * lambda);
-                let Some(x) = a.lu().solve(&e) else { break };
-                let step = j.transpose() * x;
-                let trial: [f64; 6] = std::array::from_fn(|i| t[i] + step[i]);
-                let (e2, j2) = self.err_jac(&trial, target);
-                if e2.norm() < e.norm() {
-                    (t, e, j) = (trial, e2, j2);
-                    lambda = (lambda * 0.3).max(1e-12);
-                } else {
-                    lambda = (lambda * 4.0).min(1e3);
-                }
-            }
-            if !ok {
-                continue;
-            }
-            let t = t.map(|x| {
-                let w = wrap(x);
-                if w <= -PI {
-                    w + TAU
-                } else {
-                    w
-                }
-            });
-            if !out
-                .iter()
-                .any(|u| u.iter().zip(&t).all(|(a, b)| wrap(a - b).abs() < 1e-6))
-            {
-                out.push(t);
-            }
-        }
-        out
-    }
-}
+/// The general route on the closed-form 6R row solver.
+type Solver = GeneralPoseSolver<SixRChain>;
 
 /// The pose of frame 7 (built on [`DhJoint::transform`], independent of the
 /// estimator's decomposition).
@@ -559,70 +475,6 @@ fn general_preimages_match_brute_force_330() {
     let (agree, total) = run(3, 110);
     assert!(total >= 300);
     assert!(agree as f64 >= 0.99 * total as f64, "{agree}/{total}");
-}
-
-#[test]
-#[ignore]
-fn debug_rows() {
-    let a: u64 = std::env::var("DBG_ARM").map_or(0, |v| v.parse().unwrap());
-    let pose: usize = std::env::var("DBG_POSE").map_or(0, |v| v.parse().unwrap());
-    let robot = random_general_arm(300 + a);
-    let solver = Solver::new(&robot).expect("general 7R");
-    let k = solver.swept_joint();
-    let mut rng = ChaCha8Rng::seed_from_u64(17 + a);
-    let mut target = random_pose(&robot, &mut rng, 0);
-    for p in 1..=pose {
-        target = random_pose(&robot, &mut rng, p);
-    }
-    let pre = solver.at(target.translation.x, target.translation.z, &target.rotation);
-    for (m, pts) in pre.manifolds().iter().enumerate() {
-        let lo: Vec<String> = (0..7)
-            .map(|j| format!("{:.2}", pts.iter().map(|p| wrap(p[j])).fold(9.0, f64::min)))
-            .collect();
-        let hi: Vec<String> = (0..7)
-            .map(|j| format!("{:.2}", pts.iter().map(|p| wrap(p[j])).fold(-9.0, f64::max)))
-            .collect();
-        println!("est manifold {m}: {} pts, lo {lo:?} hi {hi:?}", pts.len());
-    }
-    let (curves, _) = oracle(robot.kinematics().joints(), &target, 300, STEP / 5.0, 5);
-    for (m, pts) in curves.iter().enumerate() {
-        let lo: Vec<String> = (0..7)
-            .map(|j| format!("{:.2}", pts.iter().map(|p| wrap(p[j])).fold(9.0, f64::min)))
-            .collect();
-        let hi: Vec<String> = (0..7)
-            .map(|j| format!("{:.2}", pts.iter().map(|p| wrap(p[j])).fold(-9.0, f64::max)))
-            .collect();
-        println!("oracle curve {m}: {} pts, lo {lo:?} hi {hi:?}", pts.len());
-    }
-    let rows = robot.kinematics().joints();
-    let consts: Vec<Isometry3<f64>> = rows.iter().map(|j| j.transform(0.0)).collect();
-    let q0 = robot.limits()[k].start();
-    for t in 0..96 {
-        let q = q0 + TAU * t as f64 / 96.0;
-        let mut crossings = 0;
-        for c in &curves {
-            for i in 0..c.len() {
-                let (x, y) = (wrap(c[i][k] - q), wrap(c[(i + 1) % c.len()][k] - q));
-                if x * y <= 0.0 && (x - y).abs() < 1.0 {
-                    crossings += 1;
-                }
-            }
-        }
-        let free: Vec<usize> = (0..7).filter(|&j| j != k).collect();
-        let rz = |q: f64| Isometry3::rotation(Vector3::z() * q);
-        let mut l = [Isometry3::identity(); 7];
-        for (i, &j) in free.iter().enumerate() {
-            l[i + 1] = if j + 1 == k {
-                consts[j] * rz(q) * consts[k]
-            } else {
-                consts[j]
-            };
-        }
-        let n = StandIn::build(l).unwrap().solve(&target).len();
-        if n != crossings {
-            println!("row {t}: stand-in {n}, oracle crossings {crossings}");
-        }
-    }
 }
 
 /// The spherical-wrist route and the general route on spherical-wrist arms:
