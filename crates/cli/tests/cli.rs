@@ -165,18 +165,46 @@ fn every_example_loads() {
 
 #[test]
 fn spatial_pose_without_a_spherical_wrist_is_reported() {
-    // A 7R spatial-pose arm (DOR 1) whose last three axes do not meet: valid
-    // input, outside the class the spatial-pose estimator handles.
+    // An 8R spatial-pose arm (DOR 2) whose last three axes do not meet: valid
+    // input, outside the classes the spatial-pose estimator handles (the
+    // general route covers 7 joints).
     let dir = scratch("unsupported");
     let path = dir.join("spatial-pose.toml");
     let joint = "[[joint]]\nalpha = 90.0\nl = 0.3\nd = 0.1\n";
     std::fs::write(
         &path,
-        format!("task = \"spatial-pose\"\n{}", joint.repeat(7)),
+        format!("task = \"spatial-pose\"\n{}", joint.repeat(8)),
     )
     .unwrap();
     let o = ftw(&["evaluate", path.to_str().unwrap(), "--orientations", "2"]);
-    assert_one_line_error(&o, "joint[5].l: the spatial-pose estimator handles arms whose last three joints form an orthogonal spherical wrist");
+    assert_one_line_error(&o, "joint[6].l: the spatial-pose estimator handles arms whose last three joints form an orthogonal spherical wrist");
+    assert!(stderr(&o).contains("the general route for arms without an orthogonal spherical wrist covers 7 joints"), "{}", stderr(&o));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn general_spatial_pose_example_evaluates_end_to_end() {
+    // No spherical wrist: the general route (a swept joint, 6R rows).
+    let dir = scratch("arm7-general");
+    let plot = dir.join("arm7-general.svg");
+    let o = ftw(&[
+        "evaluate",
+        &example("arm7-general.toml"),
+        "--json",
+        "--grid",
+        "0.25",
+        "--orientations",
+        "4",
+        "--cost",
+        "--plot",
+        plot.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["task"], "spatial-pose");
+    let (s_f, s_0max) = (v["s_f"].as_f64().unwrap(), v["s_0max"].as_f64().unwrap());
+    assert!(s_0max > 0.0 && s_f >= 0.0 && s_f <= s_0max, "{s_f} {s_0max}");
+    assert!(std::fs::read_to_string(&plot).unwrap().contains("<svg"));
     let _ = std::fs::remove_dir_all(&dir);
 }
 
