@@ -178,7 +178,13 @@ fn spatial_pose_without_a_spherical_wrist_is_reported() {
     .unwrap();
     let o = ftw(&["evaluate", path.to_str().unwrap(), "--orientations", "2"]);
     assert_one_line_error(&o, "joint[6].l: the spatial-pose estimator handles arms whose last three joints form an orthogonal spherical wrist");
-    assert!(stderr(&o).contains("the general route for arms without an orthogonal spherical wrist covers 7 joints"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains(
+            "the general route for arms without an orthogonal spherical wrist covers 7 joints"
+        ),
+        "{}",
+        stderr(&o)
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -203,7 +209,10 @@ fn general_spatial_pose_example_evaluates_end_to_end() {
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["task"], "spatial-pose");
     let (s_f, s_0max) = (v["s_f"].as_f64().unwrap(), v["s_0max"].as_f64().unwrap());
-    assert!(s_0max > 0.0 && s_f >= 0.0 && s_f <= s_0max, "{s_f} {s_0max}");
+    assert!(
+        s_0max > 0.0 && s_f >= 0.0 && s_f <= s_0max,
+        "{s_f} {s_0max}"
+    );
     assert!(std::fs::read_to_string(&plot).unwrap().contains("<svg"));
     let _ = std::fs::remove_dir_all(&dir);
 }
