@@ -182,8 +182,8 @@ pub struct PoseSolver {
 
 #[derive(Debug, Clone)]
 enum Route {
-    Wrist(WristSolver),
-    General(GeneralPoseSolver),
+    Wrist(Box<WristSolver>),
+    General(Box<GeneralPoseSolver>),
 }
 
 impl PoseSolver {
@@ -196,12 +196,12 @@ impl PoseSolver {
         let n = robot.dof();
         match WristSolver::new(robot) {
             Ok(s) => Ok(PoseSolver {
-                route: Route::Wrist(s),
+                route: Route::Wrist(Box::new(s)),
             }),
             Err(e @ PoseError::NotSphericalWrist { .. }) => {
                 if n == GENERAL_JOINTS {
                     Ok(PoseSolver {
-                        route: Route::General(GeneralPoseSolver::new(robot)?),
+                        route: Route::General(Box::new(GeneralPoseSolver::new(robot)?)),
                     })
                 } else {
                     Err(PoseError::GeneralRouteJoints {
@@ -218,7 +218,7 @@ impl PoseSolver {
     /// comparisons of the two routes).
     pub fn general(robot: &Robot) -> Result<PoseSolver, PoseError> {
         Ok(PoseSolver {
-            route: Route::General(GeneralPoseSolver::new(robot)?),
+            route: Route::General(Box::new(GeneralPoseSolver::new(robot)?)),
         })
     }
 

@@ -53,6 +53,7 @@ use ftw_kinematics::SixRChain;
 use nalgebra::{Isometry3, Matrix6, SMatrix, UnitQuaternion, Vector3, Vector6};
 use std::cell::{Cell, OnceCell};
 use std::f64::consts::{PI, TAU};
+use std::sync::OnceLock;
 
 /// Joints of the arms of the general route (DOR = 1 for a 6D task).
 pub const GENERAL_JOINTS: usize = 7;
@@ -78,7 +79,7 @@ const NEWTON_STEPS: usize = 12;
 /// The row solver of the general route: every real solution of a 6R chain
 /// `T(theta) = L_0 Rz(theta_1) L_1 ... Rz(theta_6) L_6`. The only dependency of
 /// this module on the 6R inverse kinematics; [`SixRChain`] implements it.
-pub trait RowSolver: Sized + Sync {
+pub trait RowSolver: Sized + Send + Sync {
     /// The pose-independent precomputation of a chain, `None` when the chain
     /// is degenerate (no finite set of solutions for a generic pose).
     fn build(links: [Isometry3<f64>; 7]) -> Option<Self>;
@@ -289,6 +290,10 @@ pub struct GeneralPoseSolver<C = SixRChain> {
     rows_per_turn: usize,
     /// One chain per row, at `q0 + 2 pi t / rows_per_turn`.
     rows: Vec<C>,
+    /// Chains of the bisection rows, built on first use and shared by every
+    /// pose: slot `s` holds the row at `q0 + 2 pi s / (rows_per_turn
+    /// 2^TURNING_DEPTH)` (building a chain costs about ten solves).
+    bisection_rows: Vec<OnceLock<Option<C>>>,
 }
 
 impl<C: RowSolver> GeneralPoseSolver<C> {
@@ -329,9 +334,11 @@ impl<C: RowSolver> GeneralPoseSolver<C> {
                 q0: limits[k].start(),
                 rows_per_turn: POSE_ROWS_PER_TURN,
                 rows: Vec::new(),
+                bisection_rows: Vec::new(),
             };
             if let Some(rows) = s.build_rows() {
                 s.rows = rows;
+                s.bisection_rows = s.empty_bisection_rows();
                 return Ok(s);
             }
         }
@@ -343,6 +350,7 @@ impl<C: RowSolver> GeneralPoseSolver<C> {
     pub fn with_rows_per_turn(mut self, rows: usize) -> Option<Self> {
         self.rows_per_turn = rows.max(8);
         self.rows = self.build_rows()?;
+        self.bisection_rows = self.empty_bisection_rows();
         Some(self)
     }
 
@@ -361,9 +369,28 @@ impl<C: RowSolver> GeneralPoseSolver<C> {
             .collect()
     }
 
-    /// The chain of the row at swept angle `q`.
-    fn chain_at(&self, q: f64) -> Option<C> {
-        C::build(links(&self.consts, self.swept, q))
+    fn empty_bisection_rows(&self) -> Vec<OnceLock<Option<C>>> {
+        (0..self.rows_per_turn << TURNING_DEPTH)
+            .map(|_| OnceLock::new())
+            .collect()
+    }
+
+    /// Calls `f` with the chain of the row at swept angle `q` (a bisection
+    /// row): from the shared slots when `q` lies on their grid, else built.
+    /// The slot's chain is the one built from the same `q` (bisection
+    /// midpoints are computed the same way for every pose), so results do
+    /// not depend on which pose built it first.
+    fn with_chain_at<T>(&self, q: f64, f: impl FnOnce(Option<&C>) -> T) -> T {
+        let slots = self.bisection_rows.len();
+        let pos = (q - self.q0) / TAU * slots as f64;
+        let slot = pos.round();
+        if (pos - slot).abs() < 1e-6 && slot >= 0.0 && (slot as usize) < slots {
+            let c = self.bisection_rows[slot as usize]
+                .get_or_init(|| C::build(links(&self.consts, self.swept, q)));
+            f(c.as_ref())
+        } else {
+            f(C::build(links(&self.consts, self.swept, q)).as_ref())
+        }
     }
 
     /// Every configuration of the row `chain` at swept angle `q`.
@@ -550,8 +577,10 @@ impl<C: RowSolver> GeneralPosePreimage<'_, C> {
         if !(equal && worst <= MAX_ROOT_MOVE) && depth < max_depth {
             let qm = 0.5 * (qa + qb);
             self.extra_rows.set(self.extra_rows.get() + 1);
-            if let Some(chain) = self.solver.chain_at(qm) {
-                let cm = self.solver.solve(&chain, qm, &self.target);
+            let solved = self
+                .solver
+                .with_chain_at(qm, |c| c.map(|c| self.solver.solve(c, qm, &self.target)));
+            if let Some(cm) = solved {
                 let im: Vec<usize> = cm.iter().map(|c| g.push(c)).collect();
                 self.link(g, lo, (qm, &cm, &im), depth + 1);
                 self.link(g, (qm, &cm, &im), hi, depth + 1);
@@ -601,9 +630,10 @@ impl<C: RowSolver> GeneralPosePreimage<'_, C> {
         self.graph().components
     }
 
-    /// Cost of this point: precomputed rows solved, 6R rows built and solved
-    /// on the fly (bisections; the Newton points of refinements are not
-    /// counted), vertices and manifolds.
+    /// Cost of this point: precomputed rows solved, bisection rows solved
+    /// (their chains shared across poses up to [`TURNING_DEPTH`], built on
+    /// the fly deeper; the Newton points of refinements are not counted),
+    /// vertices and manifolds.
     pub fn cost(&self) -> PointCost {
         let g = self.graph();
         PointCost {
