@@ -802,6 +802,7 @@ impl<C: RowSolver> GeneralPosePreimage<'_, C> {
                     arc: piece_arc(yv, best),
                     vertex: *pv,
                     best: best_cfg,
+                    window_ends: None,
                 });
             }
         }
