@@ -48,7 +48,9 @@ use crate::arc::{Arc, ArcSet};
 use crate::conditions::TaskPreimage;
 use crate::pose::{PoseError, C1_WINDOW_MARGIN, POSE_ROWS_PER_TURN, WRIST_REFINE_GAP};
 use crate::robot::Robot;
-use crate::spatial::{Joints, PointCost, RefinedExtreme, GOLDEN_STEPS, MAX_JOINTS};
+use crate::spatial::{
+    Joints, PointCost, RefinedExtreme, GOLDEN_STEPS, MAX_JOINTS, WINDOW_BISECTIONS,
+};
 use ftw_kinematics::SixRChain;
 use nalgebra::{Isometry3, Matrix6, SMatrix, UnitQuaternion, Vector3, Vector6};
 use std::cell::{Cell, OnceCell};
@@ -709,11 +711,16 @@ impl<C: RowSolver> GeneralPosePreimage<'_, C> {
     /// arc from the vertex's value to the extreme. With `margin` only
     /// vertices whose three points are feasible (and feasible points) count;
     /// with `maxima_only` the minima are skipped.
+    ///
+    /// With `window`, where the best value is `>= 0` the ends of the stretch
+    /// around it where the value stays `>= 0` are located by bisection towards
+    /// both neighbours ([`RefinedExtreme::window_ends`]).
     fn refined_extremes_by(
         &self,
         value: &dyn Fn(&Joints) -> f64,
         margin: Option<&dyn Fn(&Joints) -> f64>,
         maxima_only: bool,
+        window: bool,
     ) -> Vec<RefinedExtreme> {
         let g = self.graph();
         let k = self.solver.swept;
@@ -788,21 +795,41 @@ impl<C: RowSolver> GeneralPosePreimage<'_, C> {
                     (f2, c2) = eval(x2);
                 }
             }
-            let (mut best, mut best_cfg) = (yv, *pv);
-            for (f, c) in [(f1, c1), (f2, c2)] {
+            let (mut best, mut best_cfg, mut best_x) = (yv, *pv, None);
+            for (f, c, x) in [(f1, c1, x1), (f2, c2, x2)] {
                 if let Some(c) = c {
                     if f > sign * best {
                         best = sign * f;
                         best_cfg = c;
+                        best_x = Some(x);
                     }
                 }
             }
-            if best != yv {
+            let mut window_ends = None;
+            if let Some(xb) = best_x.filter(|_| window && value(&best_cfg) >= 0.0) {
+                // The last point with value >= 0 towards each neighbour.
+                let mut ends = [best_cfg; 2];
+                for (e, end) in [qu, qw].into_iter().enumerate() {
+                    let (mut good, mut bad) = (xb, end);
+                    for _ in 0..WINDOW_BISECTIONS {
+                        let mid = 0.5 * (good + bad);
+                        match eval(mid).1.filter(|c| value(c) >= 0.0) {
+                            Some(c) => {
+                                good = mid;
+                                ends[e] = c;
+                            }
+                            None => bad = mid,
+                        }
+                    }
+                }
+                window_ends = Some((ends[0], ends[1]));
+            }
+            if best != yv || window_ends.is_some() {
                 out.push(RefinedExtreme {
                     arc: piece_arc(yv, best),
                     vertex: *pv,
                     best: best_cfg,
-                    window_ends: None,
+                    window_ends,
                 });
             }
         }
@@ -815,7 +842,7 @@ impl<C: RowSolver> GeneralPosePreimage<'_, C> {
     pub fn refined_projection(&self, joint: usize) -> ArcSet {
         let mut p = self.joint_arcs(joint, None);
         if joint != self.solver.swept {
-            for e in self.refined_extremes_by(&|q: &Joints| q[joint], None, false) {
+            for e in self.refined_extremes_by(&|q: &Joints| q[joint], None, false, false) {
                 p.insert(e.arc);
             }
         }
@@ -880,7 +907,7 @@ impl<C: RowSolver> TaskPreimage for GeneralPosePreimage<'_, C> {
             return coarse;
         }
         let mut p = coarse;
-        for e in self.refined_extremes_by(&|q: &Joints| q[joint], None, false) {
+        for e in self.refined_extremes_by(&|q: &Joints| q[joint], None, false, false) {
             p.insert(e.arc);
         }
         p
@@ -900,7 +927,7 @@ impl<C: RowSolver> TaskPreimage for GeneralPosePreimage<'_, C> {
             return ArcSet::full();
         }
         // The extremes of theta_1 on the feasible pieces, refined on the curve.
-        for e in self.refined_extremes_by(&|p: &Joints| p[0], Some(&margin), false) {
+        for e in self.refined_extremes_by(&|p: &Joints| p[0], Some(&margin), false, false) {
             t.insert(e.arc);
         }
         // A feasible stretch between two infeasible vertices: where the margin
@@ -908,9 +935,13 @@ impl<C: RowSolver> TaskPreimage for GeneralPosePreimage<'_, C> {
         // [-C1_WINDOW_MARGIN, 0]: only near-feasible maxima count), its maximum
         // on the curve is located; a non-negative one adds its base angle.
         let lifted = |p: &Joints| margin(p).clamp(-C1_WINDOW_MARGIN, 0.0);
-        for e in self.refined_extremes_by(&lifted, None, true) {
+        for e in self.refined_extremes_by(&lifted, None, true, true) {
             if lifted(&e.best) >= 0.0 && lifted(&e.vertex) < 0.0 {
-                t.insert(Arc::point(e.best[0]));
+                // The window's base angles, from one end through the best
+                // point to the other (one stretch of the curve).
+                let (a, b) = e.window_ends.unwrap_or((e.best, e.best));
+                t.insert(piece_arc(a[0], e.best[0]));
+                t.insert(piece_arc(e.best[0], b[0]));
             }
         }
         t

@@ -71,7 +71,7 @@ const SPREAD_DEPTH: usize = 6;
 const REFINE_GAP: f64 = 0.2;
 /// Bisection steps locating each end of a feasible window (the bracket of a
 /// row step shrinks below 1e-5 of it).
-const WINDOW_BISECTIONS: usize = 16;
+pub(crate) const WINDOW_BISECTIONS: usize = 16;
 /// Golden-section steps of a robust extreme search (the bracket of two row
 /// steps shrinks by 0.618 per step).
 pub(crate) const GOLDEN_STEPS: usize = 16;

@@ -2,7 +2,8 @@
 
 mod common;
 
-use common::{arm7, wrap};
+use common::{arm7, arm7_general, wrap};
+use ftw_workspace::Robot;
 use ftw_workspace::{ArcSet, PoseSolver, TaskPreimage};
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use proptest::prelude::*;
@@ -21,7 +22,12 @@ fn outside(set: &ArcSet, t: f64) -> f64 {
 
 /// The pose `f(theta)` in the ray frame, and the rotation `beta` that took it there.
 fn ray_pose(theta: &[f64]) -> (Isometry3<f64>, f64) {
-    let t = arm7().kinematics().forward(theta);
+    ray_pose_of(&arm7(), theta)
+}
+
+/// [`ray_pose`] for any arm.
+fn ray_pose_of(robot: &Robot, theta: &[f64]) -> (Isometry3<f64>, f64) {
+    let t = robot.kinematics().forward(theta);
     let beta = t.translation.y.atan2(t.translation.x);
     let back = Isometry3::from_parts(
         Default::default(),
@@ -88,6 +94,59 @@ proptest! {
         let d = outside(&base, theta[0] - beta);
         // theta lies on a curve whose feasible piece is an inner bound; near
         // a limit the cut is linear between vertices.
+        let near_limit = theta
+            .iter()
+            .zip(robot.limits())
+            .skip(1)
+            .any(|(&q, a)| a.margin(q) < 0.02);
+        prop_assert!(d < 0.01 || near_limit, "theta_1 outside by {}", d);
+    }
+}
+
+proptest! {
+    // The general 7R route (no spherical wrist), on fewer cases: a pose costs
+    // about 100 6R solves. Fixed seed as above.
+    #![proptest_config(ProptestConfig {
+        cases: 24,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(20_261_215),
+        ..ProptestConfig::default()
+    })]
+
+    /// A configuration lies in every projection of its own pose (every
+    /// extreme refined).
+    #[test]
+    fn general_arm_configuration_lies_in_every_projection(
+        theta in proptest::collection::vec(-PI..PI, 7),
+    ) {
+        let robot = arm7_general();
+        let solver = PoseSolver::new(&robot).expect("general route");
+        let (t, beta) = ray_pose_of(&robot, &theta);
+        let pre = solver.at(t.translation.x, t.translation.z, &t.rotation);
+        prop_assert!(pre.reachable());
+        for (i, &q) in theta.iter().enumerate() {
+            let q = if i == 0 { q - beta } else { q };
+            let d = outside(&pre.refined_projection(i), q);
+            prop_assert!(d < 0.01, "joint {}: {} outside by {}", i + 1, q, d);
+        }
+    }
+
+    /// C1 holds at a pose reached from inside every limit.
+    #[test]
+    fn general_arm_pose_reached_inside_the_limits_satisfies_c1(
+        u in proptest::collection::vec(0.0..1.0f64, 7)
+    ) {
+        let robot = arm7_general();
+        let theta: Vec<f64> = robot
+            .limits()
+            .iter()
+            .zip(&u)
+            .map(|(a, &x)| a.start() + x * a.width())
+            .collect();
+        let solver = PoseSolver::new(&robot).expect("general route");
+        let (t, beta) = ray_pose_of(&robot, &theta);
+        let pre = solver.at(t.translation.x, t.translation.z, &t.rotation);
+        let base = pre.base_angles_within_limits(true);
+        let d = outside(&base, theta[0] - beta);
         let near_limit = theta
             .iter()
             .zip(robot.limits())

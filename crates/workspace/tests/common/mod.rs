@@ -181,8 +181,7 @@ pub fn wrap(t: f64) -> f64 {
 /// arm7: the 7-joint spatial-pose arm of `examples/arm7.toml` (orthogonal
 /// spherical wrist, wrist offset d_5 = 0.4, tool offset l_7 = 0.05, d_7 = 0.15).
 pub fn arm7() -> Robot {
-    use ftw_kinematics::DhJoint;
-    let rows: [(f64, f64, f64, f64, f64); 7] = [
+    pose_arm(&[
         (85.0, 0.50, -0.29, -146.0, 146.0),
         (-53.0, 0.48, 0.0, -234.0, 10.0),
         (-89.0, 0.76, 0.05, -115.0, 132.0),
@@ -190,7 +189,26 @@ pub fn arm7() -> Robot {
         (90.0, 0.0, 0.4, -150.0, 150.0),
         (-90.0, 0.0, 0.0, 30.0, 120.0),
         (0.0, 0.05, 0.15, -170.0, 170.0),
-    ];
+    ])
+}
+
+/// arm7-general: `examples/arm7-general.toml`, arm7 with an offset,
+/// non-orthogonal wrist (the general 7R route).
+pub fn arm7_general() -> Robot {
+    pose_arm(&[
+        (85.0, 0.50, -0.29, -146.0, 146.0),
+        (-53.0, 0.48, 0.0, -234.0, 10.0),
+        (-89.0, 0.76, 0.05, -115.0, 132.0),
+        (68.0, 0.55, 0.3, -101.0, 118.0),
+        (75.0, 0.08, 0.4, -150.0, 150.0),
+        (-60.0, 0.06, 0.1, -100.0, 100.0),
+        (30.0, 0.05, 0.15, -170.0, 170.0),
+    ])
+}
+
+/// A 7-joint spatial-pose arm from rows `(alpha deg, l, d, lo deg, hi deg)`.
+pub fn pose_arm(rows: &[(f64, f64, f64, f64, f64); 7]) -> Robot {
+    use ftw_kinematics::DhJoint;
     Robot::new(
         DhRobot::new(
             rows.iter()
