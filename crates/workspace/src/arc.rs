@@ -18,9 +18,26 @@ use std::f64::consts::{PI, TAU};
 /// estimator works at, far above the rounding of the angle arithmetic.
 pub const ANGLE_EPS: f64 = 1e-12;
 
+/// `theta.rem_euclid(2 pi)`, bit for bit, without the `fmod` call for
+/// `theta` in `(-2 pi, 4 pi)` (the range of joint angles and their
+/// differences here): there one addition or subtraction of `2 pi` is exact
+/// (Sterbenz) or is the same operation `rem_euclid` performs.
+#[inline]
+pub fn rem_tau(theta: f64) -> f64 {
+    if (0.0..TAU).contains(&theta) {
+        theta
+    } else if theta > -TAU && theta < 0.0 {
+        theta + TAU
+    } else if (TAU..2.0 * TAU).contains(&theta) {
+        theta - TAU
+    } else {
+        theta.rem_euclid(TAU)
+    }
+}
+
 /// `theta mod 2 pi`, in `[0, 2 pi)`.
 pub fn wrap_positive(theta: f64) -> f64 {
-    let w = theta.rem_euclid(TAU);
+    let w = rem_tau(theta);
     if w >= TAU {
         0.0
     } else {
@@ -369,6 +386,31 @@ impl ArcSet {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn rem_tau_is_rem_euclid_bit_for_bit() {
+        let mut x = -20.0f64;
+        let mut values = vec![
+            -TAU,
+            0.0,
+            -0.0,
+            TAU,
+            2.0 * TAU,
+            -1e-300,
+            TAU - 1e-15,
+            4.0 * TAU,
+        ];
+        while x < 20.0 {
+            values.push(x);
+            x += 0.000_731;
+        }
+        for v in values {
+            for w in [v, v.next_up(), v.next_down()] {
+                assert_eq!(rem_tau(w).to_bits(), w.rem_euclid(TAU).to_bits(), "{w}");
+            }
+        }
+    }
+
     use super::*;
     use proptest::prelude::*;
 

@@ -563,7 +563,7 @@ fn circ_dist(a: f64, b: f64) -> f64 {
 
 /// `b - a` wrapped into `(-pi, pi]`.
 fn signed_diff(a: f64, b: f64) -> f64 {
-    let mut d = (b - a).rem_euclid(TAU);
+    let mut d = crate::arc::rem_tau(b - a);
     if d > PI {
         d -= TAU;
     }
