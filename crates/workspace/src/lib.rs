@@ -39,6 +39,7 @@
 
 pub mod arc;
 pub mod conditions;
+mod curve;
 pub mod estimator;
 pub mod planar;
 pub mod pose;

@@ -55,6 +55,7 @@
 
 use crate::arc::{Arc, ArcSet};
 use crate::conditions::TaskPreimage;
+use crate::curve::{joint_arcs, piece_arc};
 use crate::pose_general::{GeneralPosePreimage, GeneralPoseSolver, GENERAL_JOINTS};
 use crate::robot::Robot;
 use crate::spatial::{Joints, PointCost, SpatialError, SpatialPreimage, SpatialSolver, MAX_JOINTS};
@@ -63,7 +64,7 @@ use nalgebra::{Matrix3, Quaternion, Rotation3, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::cell::OnceCell;
-use std::f64::consts::{PI, TAU};
+use std::f64::consts::TAU;
 use thiserror::Error;
 
 /// Fewest joints of a spatial-pose arm (`m = 6`, `DOR >= 1`).
@@ -469,25 +470,6 @@ pub struct WristPreimage<'a> {
     graph: OnceCell<PoseGraph>,
 }
 
-/// `b - a` wrapped into `(-pi, pi]`.
-fn signed_diff(a: f64, b: f64) -> f64 {
-    let mut d = crate::arc::rem_tau(b - a);
-    if d > PI {
-        d -= TAU;
-    }
-    d
-}
-
-/// The arc swept by a joint along a short curve piece from `a` to `b`.
-fn piece_arc(a: f64, b: f64) -> Arc {
-    let d = signed_diff(a, b);
-    if d >= 0.0 {
-        Arc::from_start_width(a, d)
-    } else {
-        Arc::from_start_width(b, -d)
-    }
-}
-
 impl WristPreimage<'_> {
     fn graph(&self) -> &PoseGraph {
         self.graph.get_or_init(|| {
@@ -596,36 +578,10 @@ impl WristPreimage<'_> {
         }
     }
 
-    /// Arcs of joint `i` over the curve pieces whose ends satisfy `margin >= 0`,
-    /// with the partial pieces where the margin changes sign (linear
-    /// interpolation along the piece), and isolated feasible vertices.
+    /// [`joint_arcs`] over both wrist branches of the graph.
     fn joint_arcs(&self, i: usize, margin: Option<&dyn Fn(&Joints) -> f64>) -> ArcSet {
         let g = self.graph();
-        let mut arcs = Vec::with_capacity(g.edges.len());
-        let mut degree = vec![0usize; g.vertices.len()];
-        for &(a, b) in &g.edges {
-            degree[a] += 1;
-            degree[b] += 1;
-            let (va, vb) = (&g.vertices[a], &g.vertices[b]);
-            let (ma, mb) = margin.map_or((1.0, 1.0), |m| (m(va), m(vb)));
-            if ma >= 0.0 && mb >= 0.0 {
-                arcs.push(piece_arc(va[i], vb[i]));
-            } else if ma >= 0.0 || mb >= 0.0 {
-                let t = ma / (ma - mb);
-                let cut = va[i] + t * signed_diff(va[i], vb[i]);
-                arcs.push(if ma >= 0.0 {
-                    piece_arc(va[i], cut)
-                } else {
-                    piece_arc(cut, vb[i])
-                });
-            }
-        }
-        for (v, cfg) in g.vertices.iter().enumerate() {
-            if degree[v] == 0 && margin.is_none_or(|m| m(cfg) >= 0.0) {
-                arcs.push(Arc::point(cfg[i]));
-            }
-        }
-        ArcSet::from_arcs(arcs)
+        joint_arcs(&g.vertices, &g.edges, i, margin)
     }
 }
 
@@ -714,6 +670,7 @@ impl TaskPreimage for WristPreimage<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::f64::consts::PI;
     use ftw_kinematics::DhRobot;
 
     /// A 7R arm with an orthogonal spherical wrist, a wrist offset `d_5` and a

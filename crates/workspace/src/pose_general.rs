@@ -46,6 +46,7 @@
 
 use crate::arc::{Arc, ArcSet};
 use crate::conditions::TaskPreimage;
+use crate::curve::{circ_dist, connected_components, joint_arcs, piece_arc, signed_diff};
 use crate::pose::{PoseError, C1_WINDOW_MARGIN, POSE_ROWS_PER_TURN, WRIST_REFINE_GAP};
 use crate::robot::Robot;
 use crate::spatial::{
@@ -54,7 +55,7 @@ use crate::spatial::{
 use ftw_kinematics::SixRChain;
 use nalgebra::{Isometry3, Matrix6, SMatrix, UnitQuaternion, Vector3, Vector6};
 use std::cell::{Cell, OnceCell};
-use std::f64::consts::{PI, TAU};
+use std::f64::consts::TAU;
 use std::sync::OnceLock;
 
 /// Joints of the arms of the general route (DOR = 1 for a 6D task).
@@ -102,30 +103,6 @@ impl RowSolver for SixRChain {
 /// `Rz(theta)` as an isometry.
 fn rz(theta: f64) -> Isometry3<f64> {
     Isometry3::rotation(Vector3::z() * theta)
-}
-
-/// Circular distance between two angles.
-fn circ_dist(a: f64, b: f64) -> f64 {
-    signed_diff(a, b).abs()
-}
-
-/// `b - a` wrapped into `(-pi, pi]`.
-fn signed_diff(a: f64, b: f64) -> f64 {
-    let mut d = crate::arc::rem_tau(b - a);
-    if d > PI {
-        d -= TAU;
-    }
-    d
-}
-
-/// The arc swept by a joint along a short curve piece from `a` to `b`.
-fn piece_arc(a: f64, b: f64) -> Arc {
-    let d = signed_diff(a, b);
-    if d >= 0.0 {
-        Arc::from_start_width(a, d)
-    } else {
-        Arc::from_start_width(b, -d)
-    }
 }
 
 /// Distance of two configurations: the largest circular joint difference.
@@ -560,7 +537,7 @@ impl<C: RowSolver> GeneralPosePreimage<'_, C> {
                 0,
             );
         }
-        label_components(&mut g);
+        (g.component, g.components) = connected_components(g.vertices.len(), &g.edges);
         g
     }
 
@@ -650,36 +627,10 @@ impl<C: RowSolver> GeneralPosePreimage<'_, C> {
         }
     }
 
-    /// Arcs of joint `i` over the curve pieces whose ends satisfy `margin >= 0`,
-    /// with the partial pieces where the margin changes sign (linear
-    /// interpolation along the piece), and isolated feasible vertices.
+    /// [`joint_arcs`] over this pose's graph.
     fn joint_arcs(&self, i: usize, margin: Option<&dyn Fn(&Joints) -> f64>) -> ArcSet {
         let g = self.graph();
-        let mut arcs = Vec::with_capacity(g.edges.len());
-        let mut degree = vec![0usize; g.vertices.len()];
-        for &(a, b) in &g.edges {
-            degree[a] += 1;
-            degree[b] += 1;
-            let (va, vb) = (&g.vertices[a], &g.vertices[b]);
-            let (ma, mb) = margin.map_or((1.0, 1.0), |m| (m(va), m(vb)));
-            if ma >= 0.0 && mb >= 0.0 {
-                arcs.push(piece_arc(va[i], vb[i]));
-            } else if ma >= 0.0 || mb >= 0.0 {
-                let t = ma / (ma - mb);
-                let cut = va[i] + t * signed_diff(va[i], vb[i]);
-                arcs.push(if ma >= 0.0 {
-                    piece_arc(va[i], cut)
-                } else {
-                    piece_arc(cut, vb[i])
-                });
-            }
-        }
-        for (v, cfg) in g.vertices.iter().enumerate() {
-            if degree[v] == 0 && margin.is_none_or(|m| m(cfg) >= 0.0) {
-                arcs.push(Arc::point(cfg[i]));
-            }
-        }
-        ArcSet::from_arcs(arcs)
+        joint_arcs(&g.vertices, &g.edges, i, margin)
     }
 
     /// The exact point of the curve between the vertices `from` and `to`
@@ -848,38 +799,6 @@ impl<C: RowSolver> GeneralPosePreimage<'_, C> {
         }
         p
     }
-}
-
-/// Union-find labelling of the graph's connected components.
-fn label_components(g: &mut Graph) {
-    let n = g.vertices.len();
-    let mut parent: Vec<usize> = (0..n).collect();
-    fn find(p: &mut [usize], mut x: usize) -> usize {
-        while p[x] != x {
-            p[x] = p[p[x]];
-            x = p[x];
-        }
-        x
-    }
-    for &(a, b) in &g.edges {
-        let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
-        if ra != rb {
-            parent[ra] = rb;
-        }
-    }
-    let mut label = vec![usize::MAX; n];
-    let mut count = 0;
-    g.component = (0..n)
-        .map(|v| {
-            let r = find(&mut parent, v);
-            if label[r] == usize::MAX {
-                label[r] = count;
-                count += 1;
-            }
-            label[r]
-        })
-        .collect();
-    g.components = count;
 }
 
 impl<C: RowSolver> TaskPreimage for GeneralPosePreimage<'_, C> {

@@ -33,13 +33,14 @@
 //! line searches along the swept coordinates, through exact points only
 //! (see the block of [`SpatialPreimage::climb`]).
 
-use crate::arc::{wrap_positive, Arc, ArcSet};
+use crate::arc::{Arc, ArcSet};
 use crate::conditions::TaskPreimage;
+use crate::curve::{circ_dist, connected_components, joint_arcs, piece_arc, signed_diff};
 use crate::robot::Robot;
 use crate::trig::{LinTrig, Trig2};
 use nalgebra::{Isometry3, Matrix3, Vector3};
 use std::cell::OnceCell;
-use std::f64::consts::{PI, TAU};
+use std::f64::consts::TAU;
 use thiserror::Error;
 
 /// Most joints a spatial positioning robot may have here.
@@ -555,31 +556,6 @@ pub struct SpatialPreimage<'a> {
     extra_rows: std::cell::Cell<usize>,
 }
 
-/// Circular distance between two angles.
-fn circ_dist(a: f64, b: f64) -> f64 {
-    let d = wrap_positive(a - b);
-    d.min(TAU - d)
-}
-
-/// `b - a` wrapped into `(-pi, pi]`.
-fn signed_diff(a: f64, b: f64) -> f64 {
-    let mut d = crate::arc::rem_tau(b - a);
-    if d > PI {
-        d -= TAU;
-    }
-    d
-}
-
-/// The arc swept by a joint along a short curve piece from `a` to `b`.
-fn piece_arc(a: f64, b: f64) -> Arc {
-    let d = signed_diff(a, b);
-    if d >= 0.0 {
-        Arc::from_start_width(a, d)
-    } else {
-        Arc::from_start_width(b, -d)
-    }
-}
-
 impl<'a> SpatialPreimage<'a> {
     fn graph(&self) -> &PreimageGraph {
         self.graph.get_or_init(|| self.build_graph())
@@ -620,7 +596,7 @@ impl<'a> SpatialPreimage<'a> {
                 );
             }
         }
-        label_components(&mut g);
+        (g.component, g.components) = connected_components(g.vertices.len(), &g.edges);
         g
     }
 
@@ -839,46 +815,10 @@ impl<'a> SpatialPreimage<'a> {
         out
     }
 
-    /// Arcs of joint `i` over the edges whose both ends satisfy `keep`, plus
-    /// the partial pieces where `keep`'s margin changes sign (linear
-    /// interpolation of the margin along the piece).
-    fn joint_arcs(&self, i: usize, margin: Option<&dyn Fn(&Joints) -> f64>) -> ArcSet {
+    /// [`joint_arcs`] over this point's graph.
+    fn arcs_of(&self, i: usize, margin: Option<&dyn Fn(&Joints) -> f64>) -> ArcSet {
         let g = self.graph();
-        let mut arcs = Vec::with_capacity(g.edges.len());
-        for &(a, b) in &g.edges {
-            let (va, vb) = (&g.vertices[a], &g.vertices[b]);
-            match margin {
-                None => arcs.push(piece_arc(va[i], vb[i])),
-                Some(m) => {
-                    let (ma, mb) = (m(va), m(vb));
-                    if ma >= 0.0 && mb >= 0.0 {
-                        arcs.push(piece_arc(va[i], vb[i]));
-                    } else if ma >= 0.0 || mb >= 0.0 {
-                        let t = ma / (ma - mb);
-                        let cut = va[i] + t * signed_diff(va[i], vb[i]);
-                        arcs.push(if ma >= 0.0 {
-                            piece_arc(va[i], cut)
-                        } else {
-                            piece_arc(cut, vb[i])
-                        });
-                    }
-                }
-            }
-        }
-        if let Some(m) = margin {
-            // Isolated vertices (a zero-width outer sample row, or a lone root).
-            let mut degree = vec![0usize; g.vertices.len()];
-            for &(a, b) in &g.edges {
-                degree[a] += 1;
-                degree[b] += 1;
-            }
-            for (v, cfg) in g.vertices.iter().enumerate() {
-                if degree[v] == 0 && m(cfg) >= 0.0 {
-                    arcs.push(Arc::point(cfg[i]));
-                }
-            }
-        }
-        ArcSet::from_arcs(arcs)
+        joint_arcs(&g.vertices, &g.edges, i, margin)
     }
 
     /// The projection onto the outer swept joint of dimension `d`: the arcs
@@ -1218,7 +1158,7 @@ impl<'a> SpatialPreimage<'a> {
         if let Some(d) = self.solver.outer.iter().position(|&j| j == joint) {
             return self.outer_projection(d);
         }
-        let mut p = self.joint_arcs(joint, None);
+        let mut p = self.arcs_of(joint, None);
         for a in self.refined_extremes(joint, None) {
             p.insert(a);
         }
@@ -1743,38 +1683,6 @@ fn link_turning(
     }
 }
 
-/// Union-find labelling of the graph's connected components.
-fn label_components(g: &mut PreimageGraph) {
-    let n = g.vertices.len();
-    let mut parent: Vec<usize> = (0..n).collect();
-    fn find(p: &mut [usize], mut x: usize) -> usize {
-        while p[x] != x {
-            p[x] = p[p[x]];
-            x = p[x];
-        }
-        x
-    }
-    for &(a, b) in &g.edges {
-        let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
-        if ra != rb {
-            parent[ra] = rb;
-        }
-    }
-    let mut label = vec![usize::MAX; n];
-    let mut count = 0;
-    g.component = (0..n)
-        .map(|v| {
-            let r = find(&mut parent, v);
-            if label[r] == usize::MAX {
-                label[r] = count;
-                count += 1;
-            }
-            label[r]
-        })
-        .collect();
-    g.components = count;
-}
-
 impl TaskPreimage for SpatialPreimage<'_> {
     fn reachable(&self) -> bool {
         !self.graph().vertices.is_empty()
@@ -1784,7 +1692,7 @@ impl TaskPreimage for SpatialPreimage<'_> {
         if let Some(d) = self.solver.outer.iter().position(|&j| j == joint) {
             return self.outer_projection(d);
         }
-        let coarse = self.joint_arcs(joint, None);
+        let coarse = self.arcs_of(joint, None);
         // The graph gives an inner bound. Refine the extremes where that can
         // change a decision: for joint 1 always (its arcs enter B), for the
         // others when the limits are not yet covered but nearly are.
@@ -1819,7 +1727,7 @@ impl TaskPreimage for SpatialPreimage<'_> {
                 .map(|(&t, a)| a.margin(t))
                 .fold(f64::INFINITY, f64::min)
         };
-        let mut t = self.joint_arcs(0, Some(&margin));
+        let mut t = self.arcs_of(0, Some(&margin));
         if !need_range && !t.is_empty() {
             return ArcSet::full();
         }
