@@ -228,6 +228,15 @@ impl PoseSolver {
         matches!(self.route, Route::General(_))
     }
 
+    /// The swept joint (0-based) of the general route; `None` on the wrist
+    /// route.
+    pub fn swept_joint(&self) -> Option<usize> {
+        match &self.route {
+            Route::General(g) => Some(g.swept_joint()),
+            Route::Wrist(_) => None,
+        }
+    }
+
     /// The pre-image of the pose `(r, 0, z)` with orientation `rot` (ray frame).
     pub fn at(&self, r: f64, z: f64, rot: &UnitQuaternion<f64>) -> PosePreimage<'_> {
         PosePreimage {
@@ -670,8 +679,8 @@ impl TaskPreimage for WristPreimage<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::f64::consts::PI;
     use ftw_kinematics::DhRobot;
+    use std::f64::consts::PI;
 
     /// A 7R arm with an orthogonal spherical wrist, a wrist offset `d_5` and a
     /// tool offset.
