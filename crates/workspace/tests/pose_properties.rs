@@ -20,12 +20,8 @@ fn outside(set: &ArcSet, t: f64) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
-/// The pose `f(theta)` in the ray frame, and the rotation `beta` that took it there.
-fn ray_pose(theta: &[f64]) -> (Isometry3<f64>, f64) {
-    ray_pose_of(&arm7(), theta)
-}
-
-/// [`ray_pose`] for any arm.
+/// The pose `f(theta)` of `robot` in the ray frame, and the rotation `beta`
+/// that took it there.
 fn ray_pose_of(robot: &Robot, theta: &[f64]) -> (Isometry3<f64>, f64) {
     let t = robot.kinematics().forward(theta);
     let beta = t.translation.y.atan2(t.translation.x);
@@ -34,6 +30,48 @@ fn ray_pose_of(robot: &Robot, theta: &[f64]) -> (Isometry3<f64>, f64) {
         UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -beta),
     );
     (back * t, beta)
+}
+
+/// Every joint of `theta` lies in the refined projection of its own pose
+/// (within 0.01 rad); checks the manifold count's parity on the wrist route.
+fn check_projections(robot: &Robot, theta: &[f64]) -> Result<(), TestCaseError> {
+    let solver = PoseSolver::new(robot).expect("a 7-joint arm");
+    let (t, beta) = ray_pose_of(robot, theta);
+    let pre = solver.at(t.translation.x, t.translation.z, &t.rotation);
+    prop_assert!(pre.reachable());
+    if !solver.is_general() {
+        prop_assert_eq!(pre.manifold_count() % 2, 0);
+    }
+    for (i, &q) in theta.iter().enumerate() {
+        let q = if i == 0 { q - beta } else { q };
+        let d = outside(&pre.refined_projection(i), q);
+        prop_assert!(d < 0.01, "joint {}: {} outside by {}", i + 1, q, d);
+    }
+    Ok(())
+}
+
+/// C1 at the pose reached from `u` (fractions of every limit arc): the base
+/// angles of the configurations within limits come within 0.01 rad of that
+/// `theta_1`, unless a joint is within 0.02 rad of a limit (the feasible
+/// piece is an inner bound there, cut linearly between vertices).
+fn check_c1(robot: &Robot, u: &[f64]) -> Result<(), TestCaseError> {
+    let theta: Vec<f64> = robot
+        .limits()
+        .iter()
+        .zip(u)
+        .map(|(a, &x)| a.start() + x * a.width())
+        .collect();
+    let solver = PoseSolver::new(robot).expect("a 7-joint arm");
+    let (t, beta) = ray_pose_of(robot, &theta);
+    let pre = solver.at(t.translation.x, t.translation.z, &t.rotation);
+    let d = outside(&pre.base_angles_within_limits(true), theta[0] - beta);
+    let near_limit = theta
+        .iter()
+        .zip(robot.limits())
+        .skip(1)
+        .any(|(&q, a)| a.margin(q) < 0.02);
+    prop_assert!(d < 0.01 || near_limit, "theta_1 outside by {}", d);
+    Ok(())
 }
 
 proptest! {
@@ -61,17 +99,7 @@ proptest! {
         branch in proptest::bool::ANY,
     ) {
         theta[5] = if branch { t6 } else { -t6 };
-        let robot = arm7();
-        let solver = PoseSolver::new(&robot).expect("spherical wrist");
-        let (t, beta) = ray_pose(&theta);
-        let pre = solver.at(t.translation.x, t.translation.z, &t.rotation);
-        prop_assert!(pre.reachable());
-        prop_assert_eq!(pre.manifold_count() % 2, 0);
-        for (i, &q) in theta.iter().enumerate() {
-            let q = if i == 0 { q - beta } else { q };
-            let d = outside(&pre.refined_projection(i), q);
-            prop_assert!(d < 0.01, "joint {}: {} outside by {}", i + 1, q, d);
-        }
+        check_projections(&arm7(), &theta)?;
     }
 
     /// C1 holds at a pose reached from inside every limit: the base angles
@@ -80,26 +108,7 @@ proptest! {
     fn pose_reached_inside_the_limits_satisfies_c1(
         u in proptest::collection::vec(0.0..1.0f64, 7)
     ) {
-        let robot = arm7();
-        let theta: Vec<f64> = robot
-            .limits()
-            .iter()
-            .zip(&u)
-            .map(|(a, &x)| a.start() + x * a.width())
-            .collect();
-        let solver = PoseSolver::new(&robot).expect("spherical wrist");
-        let (t, beta) = ray_pose(&theta);
-        let pre = solver.at(t.translation.x, t.translation.z, &t.rotation);
-        let base = pre.base_angles_within_limits(true);
-        let d = outside(&base, theta[0] - beta);
-        // theta lies on a curve whose feasible piece is an inner bound; near
-        // a limit the cut is linear between vertices.
-        let near_limit = theta
-            .iter()
-            .zip(robot.limits())
-            .skip(1)
-            .any(|(&q, a)| a.margin(q) < 0.02);
-        prop_assert!(d < 0.01 || near_limit, "theta_1 outside by {}", d);
+        check_c1(&arm7(), &u)?;
     }
 }
 
@@ -118,16 +127,7 @@ proptest! {
     fn general_arm_configuration_lies_in_every_projection(
         theta in proptest::collection::vec(-PI..PI, 7),
     ) {
-        let robot = arm7_general();
-        let solver = PoseSolver::new(&robot).expect("general route");
-        let (t, beta) = ray_pose_of(&robot, &theta);
-        let pre = solver.at(t.translation.x, t.translation.z, &t.rotation);
-        prop_assert!(pre.reachable());
-        for (i, &q) in theta.iter().enumerate() {
-            let q = if i == 0 { q - beta } else { q };
-            let d = outside(&pre.refined_projection(i), q);
-            prop_assert!(d < 0.01, "joint {}: {} outside by {}", i + 1, q, d);
-        }
+        check_projections(&arm7_general(), &theta)?;
     }
 
     /// C1 holds at a pose reached from inside every limit.
@@ -135,24 +135,7 @@ proptest! {
     fn general_arm_pose_reached_inside_the_limits_satisfies_c1(
         u in proptest::collection::vec(0.0..1.0f64, 7)
     ) {
-        let robot = arm7_general();
-        let theta: Vec<f64> = robot
-            .limits()
-            .iter()
-            .zip(&u)
-            .map(|(a, &x)| a.start() + x * a.width())
-            .collect();
-        let solver = PoseSolver::new(&robot).expect("general route");
-        let (t, beta) = ray_pose_of(&robot, &theta);
-        let pre = solver.at(t.translation.x, t.translation.z, &t.rotation);
-        let base = pre.base_angles_within_limits(true);
-        let d = outside(&base, theta[0] - beta);
-        let near_limit = theta
-            .iter()
-            .zip(robot.limits())
-            .skip(1)
-            .any(|(&q, a)| a.margin(q) < 0.02);
-        prop_assert!(d < 0.01 || near_limit, "theta_1 outside by {}", d);
+        check_c1(&arm7_general(), &u)?;
     }
 }
 
@@ -173,7 +156,7 @@ fn t6_extreme_next_to_the_wrist_singularity_is_refined() {
     ];
     let robot = arm7();
     let solver = PoseSolver::new(&robot).expect("spherical wrist");
-    let (t, _) = ray_pose(&theta);
+    let (t, _) = ray_pose_of(&robot, &theta);
     let pre = solver.at(t.translation.x, t.translation.z, &t.rotation);
     let d = outside(&pre.refined_projection(5), theta[5]);
     assert!(d < 0.01, "theta_6 = {} outside P_6 by {d}", theta[5]);
