@@ -989,7 +989,7 @@ impl<'a> SpatialPreimage<'a> {
                             Some(c.theta),
                         )
                     };
-                    if let (f, Some(c)) = golden_max(qf.min(qt), qf.max(qt), eval) {
+                    if let (f, Some(c)) = golden_max(qf.min(qt), qf.max(qt), GOLDEN_STEPS, eval) {
                         if f > sign * best {
                             best = sign * f;
                             best_cfg = c;
@@ -1299,7 +1299,6 @@ impl SpatialPreimage<'_> {
     /// notes of this block); returns the best point found (`start` if none
     /// beats it). A score of `-inf` marks points that do not count.
     fn climb(&self, start: &Joints, score: &dyn Fn(&Joints) -> f64) -> (f64, Joints) {
-        const INV_PHI: f64 = 0.618_033_988_749_894_9;
         let s = self.solver;
         let mut best = (score(start), *start);
         if !best.0.is_finite() {
@@ -1329,34 +1328,21 @@ impl SpatialPreimage<'_> {
                         None => (f64::NEG_INFINITY, None),
                     }
                 };
-                let (mut a, mut b) = (reference[j] - h, reference[j] + h);
-                let mut x1 = b - INV_PHI * (b - a);
-                let mut x2 = a + INV_PHI * (b - a);
-                let (mut f1, mut c1) = eval(x1, best.0);
-                let (mut f2, mut c2) = eval(x2, best.0);
-                let keep = |f: f64, c: Option<Joints>, best: &mut (f64, Joints)| {
-                    if let Some(c) = c {
-                        if f > best.0 {
-                            *best = (f, c);
+                let mut running = best.0;
+                let (f, c) = golden_max(
+                    reference[j] - h,
+                    reference[j] + h,
+                    CLIMB_GOLDEN_STEPS,
+                    |x| {
+                        let r = eval(x, running);
+                        if r.1.is_some() && r.0 > running {
+                            running = r.0;
                         }
-                    }
-                };
-                keep(f1, c1, &mut best);
-                keep(f2, c2, &mut best);
-                for _ in 0..CLIMB_GOLDEN_STEPS {
-                    if f1 >= f2 {
-                        b = x2;
-                        (x2, f2) = (x1, f1);
-                        x1 = b - INV_PHI * (b - a);
-                        (f1, c1) = eval(x1, best.0);
-                        keep(f1, c1, &mut best);
-                    } else {
-                        a = x1;
-                        (x1, f1) = (x2, f2);
-                        x2 = a + INV_PHI * (b - a);
-                        (f2, c2) = eval(x2, best.0);
-                        keep(f2, c2, &mut best);
-                    }
+                        r
+                    },
+                );
+                if let Some(c) = c.filter(|_| f > best.0) {
+                    best = (f, c);
                 }
             }
             if best.0 <= before + 1e-12 {
@@ -1524,11 +1510,12 @@ fn complement_of(set: &ArcSet) -> ArcSet {
     ArcSet::from_arcs(arcs)
 }
 
-/// Golden-section search for the maximum of `f` over `[a, b]`
-/// ([`GOLDEN_STEPS`] steps): the best value seen and its point.
+/// Golden-section search for the maximum of `f` over `[a, b]` in `steps`
+/// steps: the best value seen and its point.
 fn golden_max(
     a: f64,
     b: f64,
+    steps: usize,
     mut f: impl FnMut(f64) -> (f64, Option<Joints>),
 ) -> (f64, Option<Joints>) {
     const INV_PHI: f64 = 0.618_033_988_749_894_9;
@@ -1538,7 +1525,7 @@ fn golden_max(
     let (mut f1, c1) = f(x1);
     let (mut f2, c2) = f(x2);
     let mut best = if f1 >= f2 { (f1, c1) } else { (f2, c2) };
-    for _ in 0..GOLDEN_STEPS {
+    for _ in 0..steps {
         let (fx, cx) = if f1 >= f2 {
             b = x2;
             (x2, f2) = (x1, f1);
