@@ -18,6 +18,16 @@ pub trait TaskPreimage {
     /// With `need_range` false only emptiness matters (an implementation may
     /// return the full circle for a non-empty `T`).
     fn base_angles_within_limits(&self, need_range: bool) -> ArcSet;
+
+    /// A cheap proof that C2 fails for some failure-prone joint `i >= 2`
+    /// (`A_i` not a subset of `P_i`), asked before any projection: `true`
+    /// only when the full [`TaskPreimage::projection`] of that joint would not
+    /// contain its limit either, so [`beta_set`] gives the same answer.
+    /// `false` means "not known".
+    fn misses_a_limit(&self, limits: &[Arc], failure_prone: &[usize]) -> bool {
+        let _ = (limits, failure_prone);
+        false
+    }
 }
 
 /// The set `B(c)` of base rotations `beta` for which the point rotated by
@@ -32,6 +42,9 @@ pub trait TaskPreimage {
 /// An unreachable point gives the empty set.
 pub fn beta_set(pre: &impl TaskPreimage, limits: &[Arc], failure_prone: &[usize]) -> ArcSet {
     if !pre.reachable() {
+        return ArcSet::empty();
+    }
+    if pre.misses_a_limit(limits, failure_prone) {
         return ArcSet::empty();
     }
     for &i in failure_prone.iter().filter(|&&i| i != 0) {

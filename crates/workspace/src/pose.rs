@@ -318,6 +318,13 @@ impl TaskPreimage for PosePreimage<'_> {
             PreimageRoute::General(p) => p.base_angles_within_limits(need_range),
         }
     }
+
+    fn misses_a_limit(&self, limits: &[Arc], failure_prone: &[usize]) -> bool {
+        match &self.route {
+            PreimageRoute::Wrist(p) => p.misses_a_limit(limits, failure_prone),
+            PreimageRoute::General(p) => p.misses_a_limit(limits, failure_prone),
+        }
+    }
 }
 
 /// The cell-independent solver of the spherical-wrist route.

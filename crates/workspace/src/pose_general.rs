@@ -269,6 +269,14 @@ pub struct GeneralPoseSolver<C = SixRChain> {
     rows_per_turn: usize,
     /// One chain per row, at `q0 + 2 pi t / rows_per_turn`.
     rows: Vec<C>,
+    /// Held-joint probes `(joint, angle, chain)`: the 6R chain of the other
+    /// joints with `joint` held at `angle` inside its limit ([`held_probes`]).
+    held: Vec<(usize, f64, C)>,
+    /// A necessary condition of reachability, checked before any row.
+    reach_bound: ReachBound,
+    /// The rows in the order a pose asks them while only reachability and
+    /// the swept joint's condition C2 are in question ([`probe_order`]).
+    probe_order: Vec<usize>,
     /// Chains of the bisection rows, built on first use and shared by every
     /// pose: slot `s` holds the row at `q0 + 2 pi s / (rows_per_turn
     /// 2^TURNING_DEPTH)` (building a chain costs about ten solves).
@@ -313,10 +321,14 @@ impl<C: RowSolver> GeneralPoseSolver<C> {
                 q0: limits[k].start(),
                 rows_per_turn: POSE_ROWS_PER_TURN,
                 rows: Vec::new(),
+                probe_order: probe_order(POSE_ROWS_PER_TURN),
+                held: Vec::new(),
+                reach_bound: ReachBound::new(&consts),
                 bisection_rows: Vec::new(),
             };
             if let Some(rows) = s.build_rows() {
                 s.rows = rows;
+                s.held = s.build_held_probes();
                 s.bisection_rows = s.empty_bisection_rows();
                 return Ok(s);
             }
@@ -329,6 +341,7 @@ impl<C: RowSolver> GeneralPoseSolver<C> {
     pub fn with_rows_per_turn(mut self, rows: usize) -> Option<Self> {
         self.rows_per_turn = rows.max(8);
         self.rows = self.build_rows()?;
+        self.probe_order = probe_order(self.rows_per_turn);
         self.bisection_rows = self.empty_bisection_rows();
         Some(self)
     }
@@ -345,6 +358,17 @@ impl<C: RowSolver> GeneralPoseSolver<C> {
     fn build_rows(&self) -> Option<Vec<C>> {
         (0..self.rows_per_turn)
             .map(|t| C::build(links(&self.consts, self.swept, self.row_angle(t))))
+            .collect()
+    }
+
+    /// The held-joint probes of every joint but the base and the swept one,
+    /// at the angles of [`held_probes`]; a probe whose chain is degenerate is
+    /// left out (it only ever proves a failure).
+    fn build_held_probes(&self) -> Vec<(usize, f64, C)> {
+        (1..N)
+            .filter(|&i| i != self.swept)
+            .flat_map(|i| held_probes(self.limits[i]).into_iter().map(move |q| (i, q)))
+            .filter_map(|(i, q)| C::build(links(&self.consts, i, q)).map(|c| (i, q, c)))
             .collect()
     }
 
@@ -416,9 +440,138 @@ impl<C: RowSolver> GeneralPoseSolver<C> {
         GeneralPosePreimage {
             solver: self,
             target: Isometry3::from_parts(Vector3::new(r, 0.0, z).into(), *rot),
+            solved: (0..self.rows.len()).map(|_| OnceCell::new()).collect(),
             graph: OnceCell::new(),
             extra_rows: Cell::new(0),
         }
+    }
+}
+
+/// How far inside its limit's ends a held-joint probe lies (radians, at most
+/// a quarter of the limit's width).
+pub const HELD_PROBE_OFFSET: f64 = 1e-3;
+
+/// The angles at which a joint is held to prove that C2 fails for it: a
+/// pose none of whose configurations has joint `i` at `q` has `q` outside
+/// `P_i`, so `A_i subset of P_i` fails for any `q` in `A_i`. The limit's ends
+/// (where a projection usually falls short), moved inside by
+/// [`HELD_PROBE_OFFSET`], and its middle; four angles for a full circle.
+fn held_probes(limit: Arc) -> Vec<f64> {
+    if limit.is_full() {
+        return (0..4).map(|k| TAU * k as f64 / 4.0).collect();
+    }
+    let w = limit.width();
+    if w < 1e-9 {
+        return vec![limit.start()];
+    }
+    let d = HELD_PROBE_OFFSET.min(0.25 * w);
+    vec![limit.start() + d, limit.end() - d, limit.start() + 0.5 * w]
+}
+
+/// Samples of joint 7 in [`ReachBound::excludes`].
+const REACH_BOUND_SAMPLES: usize = 32;
+
+/// A necessary condition for a pose `T` to be reachable at all, from the
+/// distances between joint origins (no inverse kinematics).
+///
+/// With `T_i` the frame after row `i` and `o_i` its origin (`o_0 = 0`): `T_6 =
+/// T C_7^{-1} Rz(-theta_7)`, so `o_6 = T C_7^{-1} 0` is fixed by the pose, and
+/// `T_5 Rz(theta_6) = T_6 C_6^{-1}`, so `o_5(theta_7) = T C_7^{-1} Rz(-theta_7)
+/// c`, `c = C_6^{-1} 0`, runs on a circle fixed by the pose. From the base,
+/// `o_1(theta_1) = Rz(theta_1) (l_1, 0, d_1)` runs on a circle about the base
+/// axis. The rows between `o_j` and `o_k` give `o_k - o_j = sum_{i=j+1}^k
+/// R_{i-1} Rz(theta_i) (l_i, 0, d_i)`, a sum of vectors of lengths `rho_i =
+/// sqrt(l_i^2 + d_i^2)`, so `|o_k - o_j|` lies in `[d_min, d_max]` with `d_max
+/// = sum rho_i` and `d_min = max(0, 2 max rho_i - sum rho_i)`. For a point `x`
+/// at distance `rho_x` from the base axis the distances to the circle of
+/// radius `a` at height `h` about it span `[hypot(rho_x - a, z_x - h),
+/// hypot(rho_x + a, z_x - h)]`. The bound checks the four pairs `j in {0, 1}`,
+/// `k in {5, 6}`.
+#[derive(Debug, Clone)]
+struct ReachBound {
+    /// `C_7^{-1}`.
+    tool_inv: Isometry3<f64>,
+    /// `c = C_6^{-1} 0`.
+    c: Vector3<f64>,
+    /// Radius and height of the circles of `o_0` (a point) and `o_1`.
+    base: [(f64, f64); 2],
+    /// `[d_min, d_max]` of `|o_k - o_j|` at `[j][k - 5]`.
+    span: [[(f64, f64); 2]; 2],
+}
+
+impl ReachBound {
+    fn new(consts: &[Isometry3<f64>; N]) -> ReachBound {
+        let rho: Vec<f64> = consts.iter().map(|c| c.translation.vector.norm()).collect();
+        // Rows j+1..=k (1-based) are consts[j..k].
+        let span = |j: usize, k: usize| {
+            let links = &rho[j..k];
+            let sum: f64 = links.iter().sum();
+            let max = links.iter().copied().fold(0.0, f64::max);
+            ((2.0 * max - sum).max(0.0), sum)
+        };
+        let b = consts[0].translation.vector;
+        ReachBound {
+            tool_inv: consts[6].inverse(),
+            c: consts[5].inverse().translation.vector,
+            base: [(0.0, 0.0), (b.x.hypot(b.y), b.z)],
+            span: [[span(0, 5), span(0, 6)], [span(1, 5), span(1, 6)]],
+        }
+    }
+
+    /// True when some pair of origins cannot be as far apart as the rows
+    /// between them allow: the pose is unreachable. The circle of `o_5` is
+    /// sampled at [`REACH_BOUND_SAMPLES`] points; the distances are
+    /// 1-Lipschitz in the point, which moves at most `r pi / samples` to the
+    /// nearest sample (`r` the circle's radius), so that is the margin.
+    fn excludes(&self, target: &Isometry3<f64>) -> bool {
+        let f = target * self.tool_inv;
+        let tol = 1e-9 * (1.0 + self.span[0][1].1);
+        // Some base circle is out of range of the end point x.
+        let apart = |x: &nalgebra::Point3<f64>, k: usize, margin: f64| {
+            let rho = x.x.hypot(x.y);
+            self.base.iter().zip(&self.span).any(|(&(a, h), span)| {
+                let (d_min, d_max) = span[k];
+                let near = (rho - a).hypot(x.z - h);
+                let far = (rho + a).hypot(x.z - h);
+                near > d_max + margin || far < d_min - margin
+            })
+        };
+        if apart(&(f * nalgebra::Point3::origin()), 1, tol) {
+            return true;
+        }
+        let r = self.c.x.hypot(self.c.y);
+        let margin = r * std::f64::consts::PI / REACH_BOUND_SAMPLES as f64 + tol;
+        (0..REACH_BOUND_SAMPLES).all(|s| {
+            let phi = TAU * s as f64 / REACH_BOUND_SAMPLES as f64;
+            let x = f * nalgebra::Point3::new(r * phi.cos(), r * phi.sin(), self.c.z);
+            apart(&x, 0, margin)
+        })
+    }
+}
+
+/// The rows `0..m` coarse to fine: every `2^p`-th row for the largest `2^p <
+/// m`, then the rows halfway between, and so on. Reachability and a gap in
+/// the swept joint's projection inside its limit are found after a few rows
+/// when they are found at all, and the order is fixed, so the result does not
+/// depend on it.
+fn probe_order(m: usize) -> Vec<usize> {
+    let mut stride = 1;
+    while 2 * stride < m {
+        stride *= 2;
+    }
+    let mut seen = vec![false; m];
+    let mut order = Vec::with_capacity(m);
+    loop {
+        for t in (0..m).step_by(stride) {
+            if !seen[t] {
+                seen[t] = true;
+                order.push(t);
+            }
+        }
+        if stride == 1 {
+            return order;
+        }
+        stride /= 2;
     }
 }
 
@@ -495,6 +648,8 @@ type RowView<'r> = (f64, &'r [Joints], &'r [usize]);
 pub struct GeneralPosePreimage<'a, C = SixRChain> {
     solver: &'a GeneralPoseSolver<C>,
     target: Isometry3<f64>,
+    /// The configurations of each precomputed row, solved on first use.
+    solved: Vec<OnceCell<Vec<Joints>>>,
     graph: OnceCell<Graph>,
     /// 6R rows built and solved for this point beyond the precomputed ones.
     extra_rows: Cell<usize>,
@@ -505,8 +660,17 @@ impl<C: RowSolver> GeneralPosePreimage<'_, C> {
         self.graph.get_or_init(|| self.build_graph())
     }
 
+    /// Within the reach `R = sum sqrt(l^2 + d^2)` and not excluded by the
+    /// joint-origin distances ([`ReachBound`]): beyond, nothing is reachable.
     fn within_reach(&self) -> bool {
         self.target.translation.vector.norm() <= self.solver.reach
+            && !self.solver.reach_bound.excludes(&self.target)
+    }
+
+    /// Every configuration of precomputed row `t` (solved once).
+    fn row(&self, t: usize) -> &[Joints] {
+        let s = self.solver;
+        self.solved[t].get_or_init(|| s.solve(&s.rows[t], s.row_angle(t), &self.target))
     }
 
     fn build_graph(&self) -> Graph {
@@ -517,10 +681,8 @@ impl<C: RowSolver> GeneralPosePreimage<'_, C> {
             return g;
         }
         let m = s.rows.len();
-        let solved: Vec<Vec<Joints>> = (0..m)
-            .map(|t| s.solve(&s.rows[t], s.row_angle(t), &self.target))
-            .collect();
-        if solved.iter().all(Vec::is_empty) {
+        let solved: Vec<&[Joints]> = (0..m).map(|t| self.row(t)).collect();
+        if solved.iter().all(|r| r.is_empty()) {
             return g;
         }
         let ids: Vec<Vec<usize>> = solved
@@ -532,8 +694,8 @@ impl<C: RowSolver> GeneralPosePreimage<'_, C> {
             let (qa, qb) = (s.row_angle(t), s.row_angle(t + 1));
             self.link(
                 &mut g,
-                (qa, &solved[t], &ids[t]),
-                (qb, &solved[t1], &ids[t1]),
+                (qa, solved[t], &ids[t]),
+                (qb, solved[t1], &ids[t1]),
                 0,
             );
         }
@@ -609,19 +771,19 @@ impl<C: RowSolver> GeneralPosePreimage<'_, C> {
         self.graph().components
     }
 
-    /// Cost of this point: precomputed rows solved, bisection rows solved
-    /// (their chains shared across poses up to [`TURNING_DEPTH`], built on
-    /// the fly deeper; the Newton points of refinements are not counted),
-    /// vertices and manifolds.
+    /// Cost of this point so far: precomputed rows solved (only those asked:
+    /// a pose ruled out early solves few) and bisection rows solved (their
+    /// chains shared across poses up to [`TURNING_DEPTH`], built on the fly
+    /// deeper; the Newton points of refinements are not counted), counted
+    /// before the graph is completed; then the vertices and manifolds of the
+    /// whole graph (built here if the conditions did not need it).
     pub fn cost(&self) -> PointCost {
+        let rows = self.solved.iter().filter(|r| r.get().is_some()).count();
+        let extra_rows = self.extra_rows.get();
         let g = self.graph();
         PointCost {
-            rows: if self.within_reach() {
-                self.solver.rows.len()
-            } else {
-                0
-            },
-            extra_rows: self.extra_rows.get(),
+            rows,
+            extra_rows,
             vertices: g.vertices.len(),
             manifolds: g.components,
         }
@@ -802,8 +964,36 @@ impl<C: RowSolver> GeneralPosePreimage<'_, C> {
 }
 
 impl<C: RowSolver> TaskPreimage for GeneralPosePreimage<'_, C> {
+    /// Some precomputed row has a configuration (the graph's vertices are not
+    /// empty exactly then), asked coarse to fine ([`probe_order`]).
     fn reachable(&self) -> bool {
-        !self.graph().vertices.is_empty()
+        self.within_reach()
+            && self
+                .solver
+                .probe_order
+                .iter()
+                .any(|&t| !self.row(t).is_empty())
+    }
+
+    /// For the swept joint `k`: a precomputed row inside `A_k` (strictly, no
+    /// tolerance) with no configuration. Its angle is then outside `P_k`, and
+    /// so outside the graph's projection too, whose pieces end at turning
+    /// points bracketed before that row.
+    ///
+    /// For another failure-prone joint `i >= 2`: a held-joint probe
+    /// ([`HELD_PROBE_OFFSET`]) inside `A_i` whose 6R chain has no solution for
+    /// this pose. Asked first, one 6R solve each; the swept joint's rows last,
+    /// since a pose that passes needs them all anyway.
+    fn misses_a_limit(&self, limits: &[Arc], failure_prone: &[usize]) -> bool {
+        let s = self.solver;
+        let prone = |i: usize| i != 0 && failure_prone.contains(&i);
+        let held = s.held.iter().any(|(i, q, chain)| {
+            prone(*i) && limits[*i].margin(*q) >= 0.0 && chain.solve(&self.target).is_empty()
+        });
+        held || (prone(s.swept)
+            && s.probe_order
+                .iter()
+                .any(|&t| limits[s.swept].margin(s.row_angle(t)) >= 0.0 && self.row(t).is_empty()))
     }
 
     /// The graph's curve pieces (an inner bound), with the extremes refined

@@ -1,0 +1,133 @@
+//! The general route's shortcuts change no answer: the joint-origin reach
+//! bound, the coarse-to-fine reachability probe, and the early proofs that
+//! C2 fails (held-joint probes, empty rows inside the swept joint's limit)
+//! give the same reachability and the same `B` as the full pre-image graph.
+
+mod common;
+
+use common::arm7_general;
+use ftw_workspace::{beta_set, Arc, ArcSet, PosePreimage, PoseSolver, TaskPreimage};
+use nalgebra::{Isometry3, UnitQuaternion, Vector3};
+
+/// A pre-image with every shortcut of [`TaskPreimage::misses_a_limit`] off:
+/// C2 is decided on the full projections.
+struct Full<'a>(&'a PosePreimage<'a>);
+
+impl TaskPreimage for Full<'_> {
+    fn reachable(&self) -> bool {
+        self.0.reachable()
+    }
+    fn projection(&self, joint: usize) -> ArcSet {
+        self.0.projection(joint)
+    }
+    fn base_angles_within_limits(&self, need_range: bool) -> ArcSet {
+        self.0.base_angles_within_limits(need_range)
+    }
+}
+
+/// A deterministic low-discrepancy value in `[0, 1)` (golden-ratio sequence).
+fn seq(k: usize, salt: f64) -> f64 {
+    (k as f64 * 0.618_033_988_749_895 + salt).fract()
+}
+
+/// Poses in the ray frame: half of them from configurations inside every
+/// limit (reachable, often failure tolerant), half spread over the half-plane
+/// and SO(3) (often unreachable, often failing C2).
+fn poses(robot: &ftw_workspace::Robot, count: usize) -> Vec<(f64, f64, UnitQuaternion<f64>)> {
+    let reach = robot.reach();
+    (0..count)
+        .map(|k| {
+            if k % 2 == 0 {
+                let theta: Vec<f64> = robot
+                    .limits()
+                    .iter()
+                    .enumerate()
+                    .map(|(i, a)| a.start() + a.width() * seq(k, 0.1 + 0.13 * i as f64))
+                    .collect();
+                let t = robot.kinematics().forward(&theta);
+                let beta = t.translation.y.atan2(t.translation.x);
+                let back = Isometry3::from_parts(
+                    Default::default(),
+                    UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -beta),
+                );
+                let t = back * t;
+                (t.translation.x, t.translation.z, t.rotation)
+            } else {
+                let r = reach * seq(k, 0.3);
+                let z = reach * (2.0 * seq(k, 0.7) - 1.0);
+                let rot = UnitQuaternion::from_euler_angles(
+                    std::f64::consts::TAU * seq(k, 0.2),
+                    std::f64::consts::PI * (seq(k, 0.5) - 0.5),
+                    std::f64::consts::TAU * seq(k, 0.9),
+                );
+                (r, z, rot)
+            }
+        })
+        .collect()
+}
+
+#[test]
+fn shortcuts_give_the_full_answers_on_a_general_arm() {
+    let robot = arm7_general();
+    let solver = PoseSolver::new(&robot).expect("general route");
+    assert!(solver.is_general());
+    let (mut reachable, mut rejected, mut tolerant) = (0, 0, 0);
+    for (r, z, rot) in poses(&robot, 400) {
+        let pre = solver.at(r, z, &rot);
+        let reach = pre.reachable();
+        // Reachable exactly when the full graph has a manifold.
+        assert_eq!(reach, pre.manifold_count() > 0, "pose r {r} z {z}");
+        if !reach {
+            continue;
+        }
+        reachable += 1;
+        let fast = beta_set(&pre, robot.limits(), robot.failure_prone());
+        let early = pre.misses_a_limit(robot.limits(), robot.failure_prone());
+        let full = beta_set(&Full(&pre), robot.limits(), robot.failure_prone());
+        assert_eq!(fast, full, "pose r {r} z {z}: B differs");
+        if early {
+            rejected += 1;
+            assert!(full.is_empty());
+            let c2 = robot
+                .failure_prone()
+                .iter()
+                .filter(|&&i| i != 0)
+                .all(|&i| pre.projection(i).contains_arc(robot.limits()[i]));
+            assert!(
+                !c2,
+                "pose r {r} z {z}: an early C2 failure the projections do not show"
+            );
+        }
+        tolerant += usize::from(!full.is_empty());
+    }
+    eprintln!(
+        "400 poses: {reachable} reachable, {rejected} rejected early, {tolerant} failure tolerant"
+    );
+    // The test exercises both outcomes.
+    assert!(reachable >= 200, "{reachable} reachable");
+    assert!(rejected >= 50, "{rejected} rejected early");
+    assert!(tolerant >= 5, "{tolerant} failure tolerant");
+}
+
+#[test]
+fn reach_bound_keeps_every_pose_of_the_arm() {
+    // Configurations anywhere on the torus (no limits): every pose they reach
+    // is reachable, so the joint-origin bound never rules it out.
+    let robot = arm7_general();
+    let solver = PoseSolver::new(&robot).expect("general route");
+    let full = Arc::FULL;
+    for k in 0..300 {
+        let theta: Vec<f64> = (0..7)
+            .map(|i| full.width() * seq(k, 0.05 + 0.11 * i as f64))
+            .collect();
+        let t = robot.kinematics().forward(&theta);
+        let beta = t.translation.y.atan2(t.translation.x);
+        let back = Isometry3::from_parts(
+            Default::default(),
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -beta),
+        );
+        let t = back * t;
+        let pre = solver.at(t.translation.x, t.translation.z, &t.rotation);
+        assert!(pre.reachable(), "configuration {theta:?} not reachable");
+    }
+}
