@@ -47,6 +47,7 @@
 use crate::arc::{Arc, ArcSet};
 use crate::conditions::TaskPreimage;
 use crate::curve::{circ_dist, connected_components, joint_arcs, piece_arc, signed_diff};
+use crate::origin_bound::JointOriginBound;
 use crate::pose::{PoseError, C1_WINDOW_MARGIN, POSE_ROWS_PER_TURN, WRIST_REFINE_GAP};
 use crate::robot::Robot;
 use crate::spatial::{
@@ -273,7 +274,7 @@ pub struct GeneralPoseSolver<C = SixRChain> {
     /// joints with `joint` held at `angle` inside its limit ([`held_probes`]).
     held: Vec<(usize, f64, C)>,
     /// A necessary condition of reachability, checked before any row.
-    reach_bound: ReachBound,
+    reach_bound: JointOriginBound,
     /// The rows in the order a pose asks them while only reachability and
     /// the swept joint's condition C2 are in question ([`probe_order`]).
     probe_order: Vec<usize>,
@@ -323,7 +324,7 @@ impl<C: RowSolver> GeneralPoseSolver<C> {
                 rows: Vec::new(),
                 probe_order: probe_order(POSE_ROWS_PER_TURN),
                 held: Vec::new(),
-                reach_bound: ReachBound::new(&consts),
+                reach_bound: JointOriginBound::new(&consts),
                 bisection_rows: Vec::new(),
             };
             if let Some(rows) = s.build_rows() {
@@ -468,87 +469,6 @@ fn held_probes(limit: Arc) -> Vec<f64> {
     vec![limit.start() + d, limit.end() - d, limit.start() + 0.5 * w]
 }
 
-/// Samples of joint 7 in [`ReachBound::excludes`].
-const REACH_BOUND_SAMPLES: usize = 32;
-
-/// A necessary condition for a pose `T` to be reachable at all, from the
-/// distances between joint origins (no inverse kinematics).
-///
-/// With `T_i` the frame after row `i` and `o_i` its origin (`o_0 = 0`): `T_6 =
-/// T C_7^{-1} Rz(-theta_7)`, so `o_6 = T C_7^{-1} 0` is fixed by the pose, and
-/// `T_5 Rz(theta_6) = T_6 C_6^{-1}`, so `o_5(theta_7) = T C_7^{-1} Rz(-theta_7)
-/// c`, `c = C_6^{-1} 0`, runs on a circle fixed by the pose. From the base,
-/// `o_1(theta_1) = Rz(theta_1) (l_1, 0, d_1)` runs on a circle about the base
-/// axis. The rows between `o_j` and `o_k` give `o_k - o_j = sum_{i=j+1}^k
-/// R_{i-1} Rz(theta_i) (l_i, 0, d_i)`, a sum of vectors of lengths `rho_i =
-/// sqrt(l_i^2 + d_i^2)`, so `|o_k - o_j|` lies in `[d_min, d_max]` with `d_max
-/// = sum rho_i` and `d_min = max(0, 2 max rho_i - sum rho_i)`. For a point `x`
-/// at distance `rho_x` from the base axis the distances to the circle of
-/// radius `a` at height `h` about it span `[hypot(rho_x - a, z_x - h),
-/// hypot(rho_x + a, z_x - h)]`. The bound checks the four pairs `j in {0, 1}`,
-/// `k in {5, 6}`.
-#[derive(Debug, Clone)]
-struct ReachBound {
-    /// `C_7^{-1}`.
-    tool_inv: Isometry3<f64>,
-    /// `c = C_6^{-1} 0`.
-    c: Vector3<f64>,
-    /// Radius and height of the circles of `o_0` (a point) and `o_1`.
-    base: [(f64, f64); 2],
-    /// `[d_min, d_max]` of `|o_k - o_j|` at `[j][k - 5]`.
-    span: [[(f64, f64); 2]; 2],
-}
-
-impl ReachBound {
-    fn new(consts: &[Isometry3<f64>; N]) -> ReachBound {
-        let rho: Vec<f64> = consts.iter().map(|c| c.translation.vector.norm()).collect();
-        // Rows j+1..=k (1-based) are consts[j..k].
-        let span = |j: usize, k: usize| {
-            let links = &rho[j..k];
-            let sum: f64 = links.iter().sum();
-            let max = links.iter().copied().fold(0.0, f64::max);
-            ((2.0 * max - sum).max(0.0), sum)
-        };
-        let b = consts[0].translation.vector;
-        ReachBound {
-            tool_inv: consts[6].inverse(),
-            c: consts[5].inverse().translation.vector,
-            base: [(0.0, 0.0), (b.x.hypot(b.y), b.z)],
-            span: [[span(0, 5), span(0, 6)], [span(1, 5), span(1, 6)]],
-        }
-    }
-
-    /// True when some pair of origins cannot be as far apart as the rows
-    /// between them allow: the pose is unreachable. The circle of `o_5` is
-    /// sampled at [`REACH_BOUND_SAMPLES`] points; the distances are
-    /// 1-Lipschitz in the point, which moves at most `r pi / samples` to the
-    /// nearest sample (`r` the circle's radius), so that is the margin.
-    fn excludes(&self, target: &Isometry3<f64>) -> bool {
-        let f = target * self.tool_inv;
-        let tol = 1e-9 * (1.0 + self.span[0][1].1);
-        // Some base circle is out of range of the end point x.
-        let apart = |x: &nalgebra::Point3<f64>, k: usize, margin: f64| {
-            let rho = x.x.hypot(x.y);
-            self.base.iter().zip(&self.span).any(|(&(a, h), span)| {
-                let (d_min, d_max) = span[k];
-                let near = (rho - a).hypot(x.z - h);
-                let far = (rho + a).hypot(x.z - h);
-                near > d_max + margin || far < d_min - margin
-            })
-        };
-        if apart(&(f * nalgebra::Point3::origin()), 1, tol) {
-            return true;
-        }
-        let r = self.c.x.hypot(self.c.y);
-        let margin = r * std::f64::consts::PI / REACH_BOUND_SAMPLES as f64 + tol;
-        (0..REACH_BOUND_SAMPLES).all(|s| {
-            let phi = TAU * s as f64 / REACH_BOUND_SAMPLES as f64;
-            let x = f * nalgebra::Point3::new(r * phi.cos(), r * phi.sin(), self.c.z);
-            apart(&x, 0, margin)
-        })
-    }
-}
-
 /// The rows `0..m` coarse to fine: every `2^p`-th row for the largest `2^p <
 /// m`, then the rows halfway between, and so on. Reachability and a gap in
 /// the swept joint's projection inside its limit are found after a few rows
@@ -661,7 +581,7 @@ impl<C: RowSolver> GeneralPosePreimage<'_, C> {
     }
 
     /// Within the reach `R = sum sqrt(l^2 + d^2)` and not excluded by the
-    /// joint-origin distances ([`ReachBound`]): beyond, nothing is reachable.
+    /// joint-origin distances ([`JointOriginBound`]): beyond, nothing is reachable.
     fn within_reach(&self) -> bool {
         self.target.translation.vector.norm() <= self.solver.reach
             && !self.solver.reach_bound.excludes(&self.target)
