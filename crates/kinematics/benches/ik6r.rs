@@ -69,6 +69,29 @@ fn bench(c: &mut Criterion) {
             black_box(chains[i].solve(black_box(&targets[i])))
         })
     });
+    // Unreachable targets (the common case of a 7R workspace estimator): random poses
+    // within the chains' reach for which the solver finds no solution.
+    let mut unreachable: Vec<(usize, Isometry3<f64>)> = Vec::new();
+    while unreachable.len() < 16 {
+        let n = unreachable.len();
+        let reach = chains[n].forward(&[0.0; 6]).translation.vector.norm() + 1.0;
+        let mut r = |lo: f64, hi: f64| rng.gen_range(lo..hi);
+        let target = Isometry3::new(
+            Vector3::new(r(-1.0, 1.0), r(-1.0, 1.0), r(-1.0, 1.0)) * reach,
+            Vector3::new(r(-PI, PI), r(-PI, PI), r(-PI, PI)),
+        );
+        if chains[n].solve(&target).is_empty() {
+            unreachable.push((n, target));
+        }
+    }
+    let mut u = 0;
+    c.bench_function("solve/unreachable", |b| {
+        b.iter(|| {
+            u = (u + 1) % unreachable.len();
+            let (n, target) = &unreachable[u];
+            black_box(chains[*n].solve(black_box(target)))
+        })
+    });
     let puma_chain = SixRChain::new(puma()).expect("PUMA");
     let puma_targets: Vec<Isometry3<f64>> = (0..16)
         .map(|_| {
