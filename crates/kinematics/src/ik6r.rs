@@ -172,6 +172,8 @@ const ABERTH_NOISE_AFTER: usize = 20;
 const ABERTH_ITERATIONS: usize = 100;
 
 type Mat12 = SMatrix<f64, 12, 12>;
+/// A 6 x 9 block, row-major.
+type Block = [[f64; 9]; 6];
 type Vec12 = SMatrix<f64, 12, 1>;
 
 /// Why a chain has no well-posed inverse kinematics.
@@ -240,8 +242,10 @@ struct Formulation {
 
 /// The pose-dependent result of the elimination.
 struct Elimination {
-    /// `M_1`, `M_c`, `M_s`.
-    m: [Mat12; 3],
+    /// The 6 x 9 blocks `P_1`, `P_c`, `P_s` of `M_1`, `M_c`, `M_s`: the 6 equations in
+    /// the monomials `x_b^i x_c^j` (`i, j <= 2`, column `3 i + j`). `M` is
+    /// `[P 0; 0 P]` with the lower copy shifted by 3 columns (multiplied by `x_b`).
+    p: [Block; 3],
     /// The first 8 rows of `H^T F'`.
     top: SMatrix<f64, 8, 27>,
     /// `R` of `Q = H [R; 0]`.
@@ -426,8 +430,8 @@ impl Formulation {
         qr.q_tr_mul(&mut fm);
         let r = qr.r();
         let top = fm.fixed_rows::<8>(0).into_owned();
-        let mut m = [Mat12::zeros(); 3];
-        for (ka, mk) in m.iter_mut().enumerate() {
+        let mut p = [[[0.0; 9]; 6]; 3];
+        for (ka, pk) in p.iter_mut().enumerate() {
             for row in 0..6 {
                 let mut poly = [[0.0; 3]; 3];
                 for kb in 0..3 {
@@ -445,14 +449,13 @@ impl Formulation {
                 }
                 for ib in 0..3 {
                     for ic in 0..3 {
-                        mk[(row, 3 * ib + ic)] = poly[ib][ic];
-                        mk[(row + 6, 3 * (ib + 1) + ic)] = poly[ib][ic];
+                        pk[row][3 * ib + ic] = poly[ib][ic];
                     }
                 }
             }
         }
         Elimination {
-            m,
+            p,
             top,
             r,
             e,
@@ -462,16 +465,100 @@ impl Formulation {
 }
 
 impl Elimination {
-    /// `M(a) = M_1 + cos(a) M_c + sin(a) M_s`.
-    fn matrix(&self, a: f64) -> Mat12 {
+    /// `P(a) = P_1 + cos(a) P_c + sin(a) P_s`.
+    fn block(&self, a: f64) -> Block {
         let (s, c) = a.sin_cos();
-        self.m[0] + self.m[1] * c + self.m[2] * s
+        let [p1, pc, ps] = &self.p;
+        std::array::from_fn(|r| std::array::from_fn(|j| p1[r][j] + c * pc[r][j] + s * ps[r][j]))
     }
 
-    /// Samples `det M(2 pi n / 18)`.
+    /// `M(a) = M_1 + cos(a) M_c + sin(a) M_s = [P(a) 0; 0 P(a)]` (lower copy shifted by
+    /// 3 columns).
+    fn matrix(&self, a: f64) -> Mat12 {
+        let p = self.block(a);
+        let mut m = Mat12::zeros();
+        for (r, row) in p.iter().enumerate() {
+            for (j, v) in row.iter().enumerate() {
+                m[(r, j)] = *v;
+                m[(r + 6, j + 3)] = *v;
+            }
+        }
+        m
+    }
+
+    /// Samples `det M(2 pi n / 18)` ([`det_block`]).
     fn det_samples(&self) -> [f64; NSAMPLES] {
+        std::array::from_fn(|n| det_block(&self.block(TAU * n as f64 / NSAMPLES as f64)))
+    }
+
+    /// Samples `det M(2 pi n / 18)` by the dense LU of the 12 x 12 matrix: the
+    /// reference for [`Elimination::det_samples`].
+    #[cfg(test)]
+    fn det_samples_dense(&self) -> [f64; NSAMPLES] {
         std::array::from_fn(|n| Lu12::new(self.matrix(TAU * n as f64 / NSAMPLES as f64)).det())
     }
+}
+
+/// `det [P 0; 0 P]` (the lower copy shifted by 3 columns) for `P = [A_0 A_1 A_2]`
+/// (6 x 3 blocks): columns 0..3 of `M` are nonzero only in the upper rows, columns
+/// 9..12 only in the lower ones. Gaussian elimination with partial pivoting of the
+/// upper rows on `A_0` and of the lower rows on `A_2` leaves the 3 x 6 Schur complements
+/// `S_u`, `S_l` on the shared columns 3..9, and
+///
+/// ```text
+/// det M = -det(pivots on A_0) det(pivots on A_2) det [S_u; S_l]
+/// ```
+///
+/// (the sign: moving the 3 lower pivot rows before the 3 remaining upper rows). This is
+/// Gaussian elimination with partial pivoting of `M` with columns ordered
+/// `0..3, 9..12, 3..9`, i.e. as stable as the dense LU, at about half the work.
+fn det_block(p: &Block) -> f64 {
+    let mut upper = *p;
+    let mut lower: Block = std::array::from_fn(|r| std::array::from_fn(|j| p[r][(j + 6) % 9]));
+    let du = gepp(&mut upper, 3);
+    let dl = gepp(&mut lower, 3);
+    if du == 0.0 || dl == 0.0 {
+        return 0.0;
+    }
+    let mut s: [[f64; 6]; 6] = std::array::from_fn(|r| {
+        let row = if r < 3 { &upper[r + 3] } else { &lower[r] };
+        std::array::from_fn(|j| row[j + 3])
+    });
+    -du * dl * gepp(&mut s, 6)
+}
+
+/// `steps` steps of Gaussian elimination with partial pivoting on the 6 rows of `a`:
+/// returns the signed product of the pivots (the determinant of the leading
+/// `steps x steps` block of the row-permuted matrix); rows `steps..6`, columns
+/// `steps..N` then hold the Schur complement. Zero at the first zero pivot column.
+fn gepp<const N: usize>(a: &mut [[f64; N]; 6], steps: usize) -> f64 {
+    let mut det = 1.0;
+    for k in 0..steps {
+        let mut p = k;
+        for i in k + 1..6 {
+            if a[i][k].abs() > a[p][k].abs() {
+                p = i;
+            }
+        }
+        if p != k {
+            a.swap(k, p);
+            det = -det;
+        }
+        let pivot = a[k][k];
+        if pivot == 0.0 {
+            return 0.0;
+        }
+        det *= pivot;
+        let inv = 1.0 / pivot;
+        let pivot_row = a[k];
+        for row in a.iter_mut().skip(k + 1) {
+            let f = row[k] * inv;
+            for j in k + 1..N {
+                row[j] -= f * pivot_row[j];
+            }
+        }
+    }
+    det
 }
 
 /// Fourier coefficients `(a_k, b_k)`, `k = 0..=8`, of the samples, and the mode-9
@@ -739,11 +826,14 @@ fn aberth(c: &[f64; 17], seeds: &[f64]) -> [Complex<f64>; 16] {
     y
 }
 
-/// Gaussian elimination with partial pivoting of a 12 x 12 matrix (row-major arrays:
-/// this runs 18 times per pose, so it avoids bounds-checked matrix indexing).
+/// Gaussian elimination with partial pivoting of a 12 x 12 matrix (row-major arrays),
+/// for the null vector of `M(a)` at each root ([`null_vector`]); the determinant
+/// samples use the block structure instead ([`det_block`]).
 struct Lu12 {
     lu: [[f64; 12]; 12],
     perm: [usize; 12],
+    /// The permutation's sign (for the determinant of the dense reference in tests).
+    #[cfg_attr(not(test), allow(dead_code))]
     sign: f64,
 }
 
@@ -790,6 +880,7 @@ impl Lu12 {
         Lu12 { lu, perm, sign }
     }
 
+    #[cfg(test)]
     fn det(&self) -> f64 {
         (0..12).map(|k| self.lu[k][k]).product::<f64>() * self.sign
     }
@@ -1236,6 +1327,23 @@ mod tests {
 
     /// `det M(a)` is a trigonometric polynomial of degree 8 (not 12): the spurious
     /// factor `(1 + x^2)^4` of Manocha-Canny. Checked with 32 samples.
+    #[test]
+    fn block_determinant_matches_dense_lu() {
+        for seed in 0..20 {
+            let links = random_links(seed);
+            let scaled: [Isometry3<f64>; 7] = std::array::from_fn(|i| scaled_iso(&links[i], 6.0));
+            let form = Formulation::new(seed % 2 == 0, 3 + (seed as usize % 3), &scaled);
+            let t = forward_links(&scaled, &TEST_CONFIGS[seed as usize % 3]);
+            let elim = form.eliminate(&form.target(&t), false);
+            let fast = elim.det_samples();
+            let dense = elim.det_samples_dense();
+            let max = dense.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+            for (f, d) in fast.iter().zip(&dense) {
+                assert!((f - d).abs() <= 1e-12 * max, "seed {seed}: {f} vs {d}");
+            }
+        }
+    }
+
     #[test]
     fn det_has_degree_eight() {
         let links = random_links(7);
