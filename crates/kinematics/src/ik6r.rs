@@ -155,6 +155,9 @@ const MIN_SCORE: f64 = 1e-7;
 const NOISE_LIMIT: f64 = 1e-6;
 /// Maximum imaginary part (in angle) of an eigenvalue taken as a real root.
 const MAX_IMAG_ANGLE: f64 = 2e-3;
+/// Imaginary part (in angle) above which a candidate root also starts the back
+/// substitution at `Re + Im` (see [`trig_roots`]).
+const NEAR_REAL_PAIR: f64 = 1e-12;
 /// A back-substituted candidate whose residual (scaled position plus rotation) is
 /// larger than this is spurious: a root's back substitution is accurate to the root's
 /// error times the chain's lever arms (at most the scale, 1 after scaling).
@@ -254,6 +257,17 @@ struct Elimination {
     e: Isometry3<f64>,
     /// Singular-value ratio of `Q` (only computed on request).
     q_cond: f64,
+}
+
+/// How [`SixRChain::solve`] computes the determinant samples and their roots.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Path {
+    /// The production path: [`det_block`], [`aberth`].
+    Fast,
+    /// The straightforward path, the reference of the tests: the dense 12 x 12 LU
+    /// ([`Elimination::det_samples_dense`]) and [`aberth_reference`].
+    #[cfg(test)]
+    Reference,
 }
 
 /// Interpolation nodes `{0, 2 pi/3, 4 pi/3}`.
@@ -465,9 +479,8 @@ impl Formulation {
 }
 
 impl Elimination {
-    /// `P(a) = P_1 + cos(a) P_c + sin(a) P_s`.
-    fn block(&self, a: f64) -> Block {
-        let (s, c) = a.sin_cos();
+    /// `P(a) = P_1 + cos(a) P_c + sin(a) P_s` from `(cos a, sin a)`.
+    fn block(&self, (c, s): (f64, f64)) -> Block {
         let [p1, pc, ps] = &self.p;
         std::array::from_fn(|r| std::array::from_fn(|j| p1[r][j] + c * pc[r][j] + s * ps[r][j]))
     }
@@ -475,7 +488,8 @@ impl Elimination {
     /// `M(a) = M_1 + cos(a) M_c + sin(a) M_s = [P(a) 0; 0 P(a)]` (lower copy shifted by
     /// 3 columns).
     fn matrix(&self, a: f64) -> Mat12 {
-        let p = self.block(a);
+        let (s, c) = a.sin_cos();
+        let p = self.block((c, s));
         let mut m = Mat12::zeros();
         for (r, row) in p.iter().enumerate() {
             for (j, v) in row.iter().enumerate() {
@@ -488,7 +502,8 @@ impl Elimination {
 
     /// Samples `det M(2 pi n / 18)` ([`det_block`]).
     fn det_samples(&self) -> [f64; NSAMPLES] {
-        std::array::from_fn(|n| det_block(&self.block(TAU * n as f64 / NSAMPLES as f64)))
+        let circle = sample_circle();
+        std::array::from_fn(|n| det_block(&self.block(circle[n])))
     }
 
     /// Samples `det M(2 pi n / 18)` by the dense LU of the 12 x 12 matrix: the
@@ -561,16 +576,61 @@ fn gepp<const N: usize>(a: &mut [[f64; N]; 6], steps: usize) -> f64 {
     det
 }
 
+/// `(cos, sin)` of the sample angles `2 pi m / 18`, `m = 0..18`.
+fn sample_circle() -> &'static [(f64, f64); NSAMPLES] {
+    static TABLE: OnceLock<[(f64, f64); NSAMPLES]> = OnceLock::new();
+    TABLE.get_or_init(|| {
+        std::array::from_fn(|m| {
+            let (s, c) = (TAU * m as f64 / NSAMPLES as f64).sin_cos();
+            (c, s)
+        })
+    })
+}
+
+/// `(cos, sin)` of the seed grid angles `-pi + 2 pi (i + 1/2) / 64`.
+fn seed_circle() -> &'static [(f64, f64); SEED_GRID] {
+    static TABLE: OnceLock<[(f64, f64); SEED_GRID]> = OnceLock::new();
+    TABLE.get_or_init(|| {
+        std::array::from_fn(|i| {
+            let (s, c) = seed_angle(i).sin_cos();
+            (c, s)
+        })
+    })
+}
+
+/// The seed grid angle `-pi + 2 pi (i + 1/2) / 64`.
+fn seed_angle(i: usize) -> f64 {
+    -PI + TAU * (i as f64 + 0.5) / SEED_GRID as f64
+}
+
+/// `(cos, sin)` of `k t_i`, `t_i = 2 pi i / 18`, at `[i][k]`, `k = 0..=8` (computed as
+/// `k * t_i`, not reduced mod 18: the Fourier coefficients are bit for bit those of the
+/// direct evaluation).
+#[allow(clippy::type_complexity)]
+fn fourier_table() -> &'static [[(f64, f64); DEGREE + 1]; NSAMPLES] {
+    static TABLE: OnceLock<[[(f64, f64); DEGREE + 1]; NSAMPLES]> = OnceLock::new();
+    TABLE.get_or_init(|| {
+        std::array::from_fn(|i| {
+            let t = TAU * i as f64 / NSAMPLES as f64;
+            std::array::from_fn(|k| {
+                let (s, c) = (k as f64 * t).sin_cos();
+                (c, s)
+            })
+        })
+    })
+}
+
 /// Fourier coefficients `(a_k, b_k)`, `k = 0..=8`, of the samples, and the mode-9
-/// (aliasing) coefficient.
+/// (aliasing) coefficient: `a_k = 2/18 sum_i f_i cos(2 pi k i / 18)` (`1/18` for
+/// `k = 0`), `b_k` likewise with `sin` (the angles from [`fourier_table`]).
 fn fourier(samples: &[f64; NSAMPLES]) -> ([f64; DEGREE + 1], [f64; DEGREE + 1], f64) {
     let mut a = [0.0; DEGREE + 1];
     let mut b = [0.0; DEGREE + 1];
     let n = NSAMPLES as f64;
+    let table = fourier_table();
     for (i, &f) in samples.iter().enumerate() {
-        let t = TAU * i as f64 / n;
         for k in 0..=DEGREE {
-            let (s, c) = (k as f64 * t).sin_cos();
+            let (c, s) = table[i][k];
             a[k] += f * c;
             b[k] += f * s;
         }
@@ -638,7 +698,7 @@ fn half_angle_table() -> &'static ([[f64; 17]; 9], [[f64; 17]; 9]) {
 
 /// The real roots `theta` of the trigonometric polynomial with coefficients `(a, b)`,
 /// with `delta + pi` the angle of its largest sample (module documentation).
-fn trig_roots(a: &[f64; DEGREE + 1], b: &[f64; DEGREE + 1], delta: f64) -> Vec<f64> {
+fn trig_roots(a: &[f64; DEGREE + 1], b: &[f64; DEGREE + 1], delta: f64, path: Path) -> Vec<f64> {
     let (cos_t, sin_t) = half_angle_table();
     // Coefficients of f(delta + phi) in cos(k phi), sin(k phi).
     let mut g = [0.0; 17];
@@ -673,9 +733,8 @@ fn trig_roots(a: &[f64; DEGREE + 1], b: &[f64; DEGREE + 1], delta: f64) -> Vec<f
     let mut seeds = [0.0; 16];
     let mut nseeds = 0;
     let mut previous = (0.0, 0.0);
-    for i in 0..SEED_GRID {
-        let phi = -PI + TAU * (i as f64 + 0.5) / SEED_GRID as f64;
-        let (s1, c1) = phi.sin_cos();
+    for (i, &(c1, s1)) in seed_circle().iter().enumerate() {
+        let phi = seed_angle(i);
         let (mut ck, mut sk) = (1.0, 0.0);
         let mut f = 0.0;
         for &(ak, bk) in &shifted {
@@ -689,13 +748,27 @@ fn trig_roots(a: &[f64; DEGREE + 1], b: &[f64; DEGREE + 1], delta: f64) -> Vec<f
         }
         previous = (phi, f);
     }
-    let eig = aberth(&monic, &seeds[..nseeds]);
+    let eig = match path {
+        Path::Fast => aberth(&monic, &seeds[..nseeds]),
+        #[cfg(test)]
+        Path::Reference => aberth_reference(&monic, &seeds[..nseeds]),
+    };
     let mut roots = Vec::with_capacity(16);
     for z in eig.iter() {
         let (xr, xi) = (z.re * rho, z.im * rho);
         // d theta = 2 dx / (1 + x^2).
-        if 2.0 * xi.abs() / (1.0 + xr * xr) <= MAX_IMAG_ANGLE {
-            roots.push(delta + 2.0 * xr.atan());
+        let imag = 2.0 * xi / (1.0 + xr * xr);
+        if imag.abs() <= MAX_IMAG_ANGLE {
+            let re = delta + 2.0 * xr.atan();
+            roots.push(re);
+            // A near-real complex pair `re +- i imag` may be a close pair of real
+            // roots `re +- d` turned complex by the rounding of the determinant (both
+            // `d` and `imag` of the order of the square root of that error): the pair
+            // also starts the back substitution at `re + imag` and `re - imag`, one on
+            // each side of the midpoint, so that Newton can reach both solutions.
+            if imag.abs() > NEAR_REAL_PAIR {
+                roots.push(re + imag);
+            }
         }
     }
     roots
@@ -709,7 +782,143 @@ fn trig_roots(a: &[f64; DEGREE + 1], b: &[f64; DEGREE + 1], delta: f64) -> Vec<f
 ///
 /// `seeds` are real starting points (the sign changes of the polynomial); the other
 /// iterates start on a circle.
+///
+/// Moduli are `sqrt(|z|^2)` rather than `hypot` (the scaling puts the roots in
+/// `|y| <= 2`; an iterate far enough out for `|z|^2` to overflow overflows `p(z)`
+/// anyway), and `1 / d = conj(d) / |d|^2` with
+/// one division: the same iteration as [`aberth_reference`] to rounding, at a fraction
+/// of the cost.
 fn aberth(c: &[f64; 17], seeds: &[f64]) -> [Complex<f64>; 16] {
+    // Starting points on the circles of the Newton polygon (upper convex hull of
+    // (m, log |c_m|)): a segment from i to j holds j - i roots of modulus
+    // (|c_i| / |c_j|)^(1 / (j - i)).
+    let logc: [f64; 17] = std::array::from_fn(|m| {
+        if c[m] == 0.0 {
+            f64::NEG_INFINITY
+        } else {
+            c[m].abs().ln()
+        }
+    });
+    let mut hull = [0usize; 17];
+    let mut nh = 0;
+    for m in 0..17 {
+        if logc[m] == f64::NEG_INFINITY {
+            continue;
+        }
+        while nh >= 2 {
+            let (i, j) = (hull[nh - 2], hull[nh - 1]);
+            // Remove j if it lies on or below the segment from i to m.
+            let cross = (logc[j] - logc[i]) * (m - i) as f64 - (logc[m] - logc[i]) * (j - i) as f64;
+            if cross <= 0.0 {
+                nh -= 1;
+            } else {
+                break;
+            }
+        }
+        hull[nh] = m;
+        nh += 1;
+    }
+    let mut y = [Complex::new(0.0, 0.0); 16];
+    let mut filled = 0;
+    for w in hull[..nh].windows(2) {
+        let (i, j) = (w[0], w[1]);
+        let radius = ((logc[i] - logc[j]) / (j - i) as f64)
+            .exp()
+            .clamp(1e-12, 1e12);
+        for k in 0..j - i {
+            if filled < 16 {
+                let angle = TAU * k as f64 / (j - i) as f64 + 0.4 + 0.1 * filled as f64;
+                y[filled] = Complex::from_polar(radius, angle);
+                filled += 1;
+            }
+        }
+    }
+    for (k, yk) in y.iter_mut().enumerate().skip(filled) {
+        *yk = Complex::from_polar(1.0, TAU * k as f64 / 16.0 + 0.4);
+    }
+    // Each real seed replaces the nearest starting point not yet replaced.
+    let mut replaced = [false; 16];
+    for &x in seeds {
+        let seed = Complex::new(x, 0.0);
+        let mut best = (usize::MAX, f64::INFINITY);
+        for (k, yk) in y.iter().enumerate() {
+            let d = (yk - seed).norm_sqr();
+            if !replaced[k] && d < best.1 {
+                best = (k, d);
+            }
+        }
+        if best.0 < 16 {
+            y[best.0] = seed;
+            replaced[best.0] = true;
+        }
+    }
+    let mut done = [false; 16];
+    for iteration in 0..ABERTH_ITERATIONS {
+        let mut all_done = true;
+        for k in 0..16 {
+            if done[k] {
+                continue;
+            }
+            let z = y[k];
+            let mut p = Complex::new(c[16], 0.0);
+            let mut dp = Complex::new(0.0, 0.0);
+            let mut bound = c[16].abs();
+            let zn = z.norm_sqr().sqrt();
+            for m in (0..16).rev() {
+                dp = dp * z + p;
+                p = p * z + c[m];
+                bound = bound * zn + c[m].abs();
+            }
+            // At the rounding level of Horner's rule no step can improve the root
+            // (this also stops the slow, linear convergence on multiple roots); not
+            // in the first iterations, in which an iterate may cross a cluster of
+            // roots on its way to a root beside it.
+            let pn = p.norm_sqr().sqrt();
+            if pn == 0.0 || (iteration >= ABERTH_NOISE_AFTER && pn <= 1024.0 * f64::EPSILON * bound)
+            {
+                done[k] = true;
+                continue;
+            }
+            let ratio = p / dp;
+            let mut sum = Complex::new(0.0, 0.0);
+            for (j, yj) in y.iter().enumerate() {
+                if j != k {
+                    // 1 / d = conj(d) / |d|^2, one division.
+                    let d = z - yj;
+                    let inv = 1.0 / d.norm_sqr();
+                    sum += Complex::new(d.re * inv, -d.im * inv);
+                }
+            }
+            let w = ratio / (Complex::new(1.0, 0.0) - ratio * sum);
+            if !(w.re.is_finite() && w.im.is_finite()) {
+                done[k] = true;
+                continue;
+            }
+            y[k] = z - w;
+            if w.norm_sqr().sqrt() <= 1e-15 * (z.norm_sqr().sqrt() + 1e-300) {
+                done[k] = true;
+            } else {
+                all_done = false;
+            }
+        }
+        if all_done {
+            break;
+        }
+    }
+    y
+}
+
+/// The straightforward [`aberth`] (complex moduli by `hypot`), kept as the test
+/// reference: all 16 complex roots of the monic polynomial `sum_m c_m y^m` (`|c_m| <= 1`) by the
+/// Aberth-Ehrlich simultaneous iteration: `y_k -= w / (1 - w sum_{j != k} 1/(y_k -
+/// y_j))`, `w = p(y_k) / p'(y_k)`. Unlike Newton from the companion eigenvalues, it
+/// keeps close pairs of real roots apart (the repulsion term), and with the backward
+/// stable Horner evaluation its roots are exact roots of a nearby polynomial.
+///
+/// `seeds` are real starting points (the sign changes of the polynomial); the other
+/// iterates start on a circle.
+#[cfg(test)]
+fn aberth_reference(c: &[f64; 17], seeds: &[f64]) -> [Complex<f64>; 16] {
     // Starting points on the circles of the Newton polygon (upper convex hull of
     // (m, log |c_m|)): a segment from i to j holds j - i roots of modulus
     // (|c_i| / |c_j|)^(1 / (j - i)).
@@ -1157,10 +1366,18 @@ impl SixRChain {
     }
 
     fn solve_scaled(&self, target: &Isometry3<f64>) -> Vec<[f64; 6]> {
+        self.solve_scaled_with(target, Path::Fast)
+    }
+
+    fn solve_scaled_with(&self, target: &Isometry3<f64>, path: Path) -> Vec<[f64; 6]> {
         let form = &self.form;
         let t = form.target(target);
         let elim = form.eliminate(&t, false);
-        let samples = elim.det_samples();
+        let samples = match path {
+            Path::Fast => elim.det_samples(),
+            #[cfg(test)]
+            Path::Reference => elim.det_samples_dense(),
+        };
         if !samples.iter().all(|f| f.is_finite()) {
             return Vec::new();
         }
@@ -1173,7 +1390,7 @@ impl SixRChain {
             }
         });
         let delta = TAU * imax as f64 / NSAMPLES as f64 - PI;
-        let roots = trig_roots(&a, &b, delta);
+        let roots = trig_roots(&a, &b, delta, path);
 
         let order = form.order();
         let mut out: Vec<[f64; 6]> = Vec::with_capacity(16);
@@ -1341,6 +1558,221 @@ mod tests {
             for (f, d) in fast.iter().zip(&dense) {
                 assert!((f - d).abs() <= 1e-12 * max, "seed {seed}: {f} vs {d}");
             }
+        }
+    }
+
+    /// The PUMA-560 in DH form (`alpha, a, d` per joint).
+    fn puma_links() -> [Isometry3<f64>; 7] {
+        let rows = [
+            (PI / 2.0, 0.0, 0.0),
+            (0.0, 0.4318, 0.0),
+            (-PI / 2.0, 0.0203, 0.15005),
+            (PI / 2.0, 0.0, 0.4318),
+            (-PI / 2.0, 0.0, 0.0),
+            (0.0, 0.0, 0.0),
+        ];
+        let mut links = [Isometry3::identity(); 7];
+        for (i, (alpha, a, d)) in rows.into_iter().enumerate() {
+            links[i + 1] = Isometry3::translation(0.0, 0.0, d)
+                * Isometry3::translation(a, 0.0, 0.0)
+                * Isometry3::rotation(Vector3::x() * alpha);
+        }
+        links
+    }
+
+    /// Uniform numbers in `[-1, 1)` (xorshift).
+    fn uniform(seed: u64) -> impl FnMut() -> f64 {
+        let mut s = seed;
+        move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        }
+    }
+
+    /// A configuration of `links` at which the 6R Jacobian is singular (a sign change
+    /// of `det J` along joint `k` from `theta`, bisected), if the scan finds one.
+    fn singular_config(links: &[Isometry3<f64>; 7], theta: [f64; 6], k: usize) -> Option<[f64; 6]> {
+        let det = |t: f64| {
+            let mut th = theta;
+            th[k] = t;
+            fk_jacobian(links, &th).1.determinant()
+        };
+        let n = 64;
+        let mut prev = (-PI, det(-PI));
+        for i in 1..=n {
+            let t = -PI + TAU * i as f64 / n as f64;
+            let f = det(t);
+            if (f < 0.0) != (prev.1 < 0.0) {
+                let (mut lo, mut hi, flo) = (prev.0, t, prev.1);
+                for _ in 0..80 {
+                    let mid = 0.5 * (lo + hi);
+                    if (det(mid) < 0.0) == (flo < 0.0) {
+                        lo = mid;
+                    } else {
+                        hi = mid;
+                    }
+                }
+                let mut th = theta;
+                th[k] = 0.5 * (lo + hi);
+                return Some(th);
+            }
+            prev = (t, f);
+        }
+        None
+    }
+
+    /// Targets near the workspace boundary: the pose of a singular configuration moved
+    /// by `eps` along the left null vector `u` of the Jacobian (position by
+    /// `eps u_p`, rotation by `exp(eps u_w)`), for `eps = +-1e-3 .. +-1e-8`: on one
+    /// side two real solutions `~sqrt(eps)` apart (a turning point of a 7R arm's
+    /// self-motion), on the other a near-real complex pair. Not closer than `1e-8`: a
+    /// target within the verification tolerance (`1e-9`) outside the boundary has
+    /// approximate solutions that pass it.
+    fn near_boundary(links: &[Isometry3<f64>; 7], sing: &[f64; 6]) -> Vec<(f64, Isometry3<f64>)> {
+        let (pose, jac) = fk_jacobian(links, sing);
+        let svd = jac.svd(true, false);
+        let (imin, _) = svd.singular_values.argmin();
+        let u = svd.u.expect("U").column(imin).into_owned();
+        [1e-3, 1e-5, 1e-6, 1e-7, 1e-8]
+            .into_iter()
+            .flat_map(|e| [e, -e])
+            .map(|eps| {
+                let t = Translation3::from(pose.translation.vector + u.fixed_rows::<3>(0) * eps);
+                let w = nalgebra::UnitQuaternion::from_scaled_axis(u.fixed_rows::<3>(3) * eps);
+                (eps, Isometry3::from_parts(t, w * pose.rotation))
+            })
+            .collect()
+    }
+
+    /// `fast` and `reference` are the same set of solutions: every solution of one is
+    /// within `max(1e-9, 1e-13 / sigma_min(J))` of one of the other (a solution near a
+    /// singularity is only determined to the polishing residual, 1e-13, over the
+    /// smallest singular value of the Jacobian).
+    fn assert_same_solutions(
+        links: &[Isometry3<f64>; 7],
+        fast: &[[f64; 6]],
+        reference: &[[f64; 6]],
+        what: &str,
+    ) {
+        assert_eq!(
+            fast.len(),
+            reference.len(),
+            "{what}: {fast:?} vs {reference:?}"
+        );
+        for (set, other) in [(fast, reference), (reference, fast)] {
+            for f in set {
+                let smin = fk_jacobian(links, f).1.singular_values().min();
+                let tol = 1e-9_f64.max(1e-13 / smin);
+                assert!(
+                    other.iter().any(|g| same_solution(f, g, tol)),
+                    "{what}: {f:?} not in {other:?} (tol {tol:e})"
+                );
+            }
+        }
+    }
+
+    /// The fast path (block determinant, `aberth`) returns the same solutions as the
+    /// straightforward reference path (dense LU, `aberth_reference`): random chains
+    /// with reachable targets, random (mostly unreachable) targets and targets near
+    /// the workspace boundary ([`near_boundary`]); the PUMA-560 (structural 4-fold
+    /// roots at `theta_5 = 0, pi`) with reachable and random targets. Not the PUMA near
+    /// its boundary: there the reference itself changes its solution count under a
+    /// `1e-14` perturbation of the target as often as it differs from the fast path
+    /// (`rounding_sensitivity_survey`).
+    #[test]
+    fn fast_path_matches_reference() {
+        let mut r = uniform(12345);
+        let (mut cases, mut empty, mut near) = (0, 0, 0);
+        let seeds: u64 = std::env::var("FAST_PATH_SEEDS").map_or(40, |v| v.parse().unwrap());
+        for seed in 100..100 + seeds + 10 {
+            let puma = seed >= 100 + seeds;
+            let links = if puma {
+                puma_links()
+            } else {
+                random_links(seed)
+            };
+            let Ok(chain) = SixRChain::new(links) else {
+                continue;
+            };
+            let links = chain.scaled;
+            let mut targets = Vec::new();
+            for _ in 0..3 {
+                let th: [f64; 6] = std::array::from_fn(|_| r() * PI);
+                targets.push((0.0, forward_links(&links, &th)));
+            }
+            for _ in 0..4 {
+                let p = Vector3::new(r(), r(), r()) * 0.6;
+                let w = Vector3::new(r(), r(), r()) * 3.0;
+                targets.push((1.0, Isometry3::new(p, w)));
+            }
+            let th: [f64; 6] = std::array::from_fn(|_| r() * PI);
+            let k = ((r() + 1.0) * 3.0) as usize % 6;
+            if let Some(sing) = singular_config(&links, th, k).filter(|_| !puma) {
+                let b = near_boundary(&links, &sing);
+                near += b.len();
+                targets.extend(b);
+            }
+            for (eps, target) in &targets {
+                let fast = chain.solve_scaled_with(target, Path::Fast);
+                let reference = chain.solve_scaled_with(target, Path::Reference);
+                let what = format!("seed {seed} eps {eps:e} target {target:?}");
+                assert_same_solutions(&links, &fast, &reference, &what);
+                cases += 1;
+                empty += usize::from(fast.is_empty());
+            }
+        }
+        eprintln!("{cases} targets ({empty} without solution, {near} near the boundary)");
+        assert!(cases > 400 && empty > 100 && near > 200);
+    }
+
+    /// How often the solution count changes under a `1e-14` perturbation of the target
+    /// (reference path) and between the fast and reference paths, for targets near
+    /// the workspace boundary of random chains and of the PUMA-560 (not at its wrist
+    /// singularity, a continuum of solutions). With 300 of each: random chains 0 and
+    /// 0 of 2070; PUMA 5 and 5 of 1350 (a double root beside the structural cluster at
+    /// `theta_5 = pi` whose computed imaginary part straddles `MAX_IMAG_ANGLE`).
+    #[test]
+    #[ignore]
+    fn rounding_sensitivity_survey() {
+        let mut r = uniform(999);
+        for puma in [true, false] {
+            let (mut n, mut fast_ref, mut ref_ref) = (0, 0, 0);
+            for seed in 0..300u64 {
+                let links = if puma {
+                    puma_links()
+                } else {
+                    random_links(5000 + seed)
+                };
+                let Ok(chain) = SixRChain::new(links) else {
+                    continue;
+                };
+                let links = chain.scaled;
+                let th: [f64; 6] = std::array::from_fn(|_| r() * PI);
+                let k = ((r() + 1.0) * 3.0) as usize % 6;
+                let mut targets = vec![forward_links(&links, &th)];
+                let sing =
+                    singular_config(&links, th, k).filter(|t| !puma || t[4].sin().abs() > 0.05);
+                if let Some(sing) = sing {
+                    targets.extend(near_boundary(&links, &sing).into_iter().map(|(_, t)| t));
+                }
+                for t in &targets {
+                    let mut moved = *t;
+                    moved.translation.vector.x += 1e-14;
+                    let f = chain.solve_scaled_with(t, Path::Fast).len();
+                    let g = chain.solve_scaled_with(t, Path::Reference).len();
+                    let g2 = chain.solve_scaled_with(&moved, Path::Reference).len();
+                    n += 1;
+                    fast_ref += usize::from(f != g);
+                    ref_ref += usize::from(g != g2);
+                }
+            }
+            eprintln!(
+                "{}: {n} targets, count differs: fast vs reference {fast_ref}, reference vs \
+                 reference of the moved target {ref_ref}",
+                if puma { "PUMA" } else { "random chains" }
+            );
         }
     }
 
