@@ -155,8 +155,8 @@ const MIN_SCORE: f64 = 1e-7;
 const NOISE_LIMIT: f64 = 1e-6;
 /// Maximum imaginary part (in angle) of an eigenvalue taken as a real root.
 const MAX_IMAG_ANGLE: f64 = 2e-3;
-/// Imaginary part (in angle) above which a candidate root also starts the back
-/// substitution at `Re + Im` (see [`trig_roots`]).
+/// Imaginary part (in angle) above which a candidate root whose real part polishes into
+/// a solution also starts the back substitution at `Re + Im` (see [`trig_roots`]).
 const NEAR_REAL_PAIR: f64 = 1e-12;
 /// A back-substituted candidate whose residual (scaled position plus rotation) is
 /// larger than this is spurious: a root's back substitution is accurate to the root's
@@ -383,6 +383,49 @@ impl Formulation {
             }
         }
         form
+    }
+
+    /// Back substitution for a root `a` of `det M` (module documentation): `x_b`,
+    /// `x_c` from the null vector of `M(a)`, `cos e, sin e, cos f, sin f` from
+    /// `R psi = (H^T F')_8 phi(a, b, c)`, the dropped joint from `Rz(theta_j) = X^-1
+    /// Y^-1`; the angles of the given chain (`None` if `R` is singular).
+    fn back_substitute(&self, elim: &Elimination, ta: f64) -> Option<[f64; 6]> {
+        let v = null_vector(&elim.matrix(ta));
+        // Monomial x_b^i x_c^j at 3 i + j.
+        let tb = ratio_angle(
+            &v,
+            (0..3).flat_map(|i| (0..3).map(move |j| (3 * i + j, 3 * (i + 1) + j))),
+        );
+        let tc = ratio_angle(
+            &v,
+            (0..4).flat_map(|i| (0..2).map(move |j| (3 * i + j, 3 * i + j + 1))),
+        );
+        let rhs = elim.top * trig3(ta, tb, tc);
+        let psi = elim.r.solve_upper_triangular(&rhs)?;
+        let te = psi[5].atan2(psi[2]);
+        let tf = psi[1].atan2(psi[0]);
+        let [ia, ib, ic, ij, ie, if_] = self.order();
+        let x =
+            rz(ta) * self.links[ia + 1] * rz(tb) * self.links[ib + 1] * rz(tc) * self.links[ic + 1];
+        let y = self.link_after(ij, &elim.e)
+            * rz(te)
+            * self.link_after(ie, &elim.e)
+            * rz(tf)
+            * self.link_after(if_, &elim.e);
+        let zj = (x.inverse() * y.inverse()).rotation.to_rotation_matrix();
+        let tj = zj[(1, 0)].atan2(zj[(0, 0)]);
+        let mut theta_f = [0.0; 6];
+        theta_f[ia] = ta;
+        theta_f[ib] = tb;
+        theta_f[ic] = tc;
+        theta_f[ij] = tj;
+        theta_f[ie] = te;
+        theta_f[if_] = tf;
+        Some(if self.reversed {
+            std::array::from_fn(|k| -theta_f[5 - k])
+        } else {
+            theta_f
+        })
     }
 
     /// This formulation's target for the scaled target of the given chain.
@@ -696,9 +739,18 @@ fn half_angle_table() -> &'static ([[f64; 17]; 9], [[f64; 17]; 9]) {
     })
 }
 
-/// The real roots `theta` of the trigonometric polynomial with coefficients `(a, b)`,
-/// with `delta + pi` the angle of its largest sample (module documentation).
-fn trig_roots(a: &[f64; DEGREE + 1], b: &[f64; DEGREE + 1], delta: f64, path: Path) -> Vec<f64> {
+/// The real and near-real roots `theta` of the trigonometric polynomial with
+/// coefficients `(a, b)`, with `delta + pi` the angle of its largest sample (module
+/// documentation), as `(Re theta, Im theta)` to first order, `|Im theta| <=
+/// MAX_IMAG_ANGLE`. A near-real complex pair `re +- i imag` may be a close pair of real
+/// roots `re +- d` turned complex by the rounding of the determinant (`d` and `imag`
+/// both of the order of the square root of that error).
+fn trig_roots(
+    a: &[f64; DEGREE + 1],
+    b: &[f64; DEGREE + 1],
+    delta: f64,
+    path: Path,
+) -> Vec<(f64, f64)> {
     let (cos_t, sin_t) = half_angle_table();
     // Coefficients of f(delta + phi) in cos(k phi), sin(k phi).
     let mut g = [0.0; 17];
@@ -759,16 +811,7 @@ fn trig_roots(a: &[f64; DEGREE + 1], b: &[f64; DEGREE + 1], delta: f64, path: Pa
         // d theta = 2 dx / (1 + x^2).
         let imag = 2.0 * xi / (1.0 + xr * xr);
         if imag.abs() <= MAX_IMAG_ANGLE {
-            let re = delta + 2.0 * xr.atan();
-            roots.push(re);
-            // A near-real complex pair `re +- i imag` may be a close pair of real
-            // roots `re +- d` turned complex by the rounding of the determinant (both
-            // `d` and `imag` of the order of the square root of that error): the pair
-            // also starts the back substitution at `re + imag` and `re - imag`, one on
-            // each side of the midpoint, so that Newton can reach both solutions.
-            if imag.abs() > NEAR_REAL_PAIR {
-                roots.push(re + imag);
-            }
+            roots.push((delta + 2.0 * xr.atan(), imag));
         }
     }
     roots
@@ -1392,61 +1435,35 @@ impl SixRChain {
         let delta = TAU * imax as f64 / NSAMPLES as f64 - PI;
         let roots = trig_roots(&a, &b, delta, path);
 
-        let order = form.order();
         let mut out: Vec<[f64; 6]> = Vec::with_capacity(16);
-        let mut starts: Vec<[f64; 6]> = Vec::with_capacity(16);
-        for ta in roots {
-            let v = null_vector(&elim.matrix(ta));
-            // Monomial x_b^i x_c^j at 3 i + j.
-            let tb = ratio_angle(
-                &v,
-                (0..3).flat_map(|i| (0..3).map(move |j| (3 * i + j, 3 * (i + 1) + j))),
-            );
-            let tc = ratio_angle(
-                &v,
-                (0..4).flat_map(|i| (0..2).map(move |j| (3 * i + j, 3 * i + j + 1))),
-            );
-            let rhs = elim.top * trig3(ta, tb, tc);
-            let Some(psi) = elim.r.solve_upper_triangular(&rhs) else {
-                continue;
-            };
-            let te = psi[5].atan2(psi[2]);
-            let tf = psi[1].atan2(psi[0]);
-            let [ia, ib, ic, ij, ie, if_] = order;
-            let x = rz(ta)
-                * form.links[ia + 1]
-                * rz(tb)
-                * form.links[ib + 1]
-                * rz(tc)
-                * form.links[ic + 1];
-            let y = form.link_after(ij, &elim.e)
-                * rz(te)
-                * form.link_after(ie, &elim.e)
-                * rz(tf)
-                * form.link_after(if_, &elim.e);
-            let zj = (x.inverse() * y.inverse()).rotation.to_rotation_matrix();
-            let tj = zj[(1, 0)].atan2(zj[(0, 0)]);
-            let mut theta_f = [0.0; 6];
-            theta_f[ia] = ta;
-            theta_f[ib] = tb;
-            theta_f[ic] = tc;
-            theta_f[ij] = tj;
-            theta_f[ie] = te;
-            theta_f[if_] = tf;
-            let theta: [f64; 6] = if form.reversed {
-                std::array::from_fn(|k| -theta_f[5 - k])
-            } else {
-                theta_f
+        // Back-substituted starts and whether they polished into a solution.
+        let mut starts: Vec<([f64; 6], bool)> = Vec::with_capacity(16);
+        let mut try_start = |ta: f64| -> bool {
+            let Some(theta) = form.back_substitute(&elim, ta) else {
+                return false;
             };
             // A multiple root repeats its candidate: polish it once.
-            if starts.iter().any(|o| same_solution(o, &theta, 1e-12)) {
-                continue;
+            if let Some((_, found)) = starts.iter().find(|(o, _)| same_solution(o, &theta, 1e-12)) {
+                return *found;
             }
-            starts.push(theta);
-            if let Some(s) = polish(&self.scaled, target, theta) {
-                if !out.iter().any(|o| same_solution(o, &s, DUPLICATE_TOL)) {
-                    out.push(s);
+            let solution = polish(&self.scaled, target, theta);
+            starts.push((theta, solution.is_some()));
+            match solution {
+                Some(s) => {
+                    if !out.iter().any(|o| same_solution(o, &s, DUPLICATE_TOL)) {
+                        out.push(s);
+                    }
+                    true
                 }
+                None => false,
+            }
+        };
+        for (re, imag) in roots {
+            // A near-real complex pair may be a close pair of real roots turned
+            // complex by rounding ([`trig_roots`]): if its real part reaches one
+            // solution, `re + imag` (for the conjugate `re - imag`) may reach the other.
+            if try_start(re) && imag.abs() > NEAR_REAL_PAIR {
+                try_start(re + imag);
             }
         }
         out.sort_by(|x, y| {
