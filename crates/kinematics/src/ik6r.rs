@@ -73,7 +73,11 @@
 //! and its 16 x 16 companion eigenvalues (no balancing) merged a close pair of real
 //! roots of the PUMA into a complex pair (backward error 3e-4). Roots whose imaginary
 //! part is below `2e-3` rad are candidates (close real pairs can come out as
-//! near-real complex pairs; spurious candidates are rejected later).
+//! near-real complex pairs, which therefore also start at `Re +- Im`; spurious
+//! candidates are rejected later). Before the root finder, a certified bound (the grid
+//! minimum against the interpolation error and the growth of `|f|` off the real axis)
+//! proves for most clearly unreachable targets that no root lies within `4e-3` of the
+//! real axis: no candidate, no root finding.
 //!
 //! Back substitution for each real root `a`: the null vector of `M(a)` (two steps of
 //! inverse iteration) gives `x_b`, `x_c` as ratios of its monomials; `R psi = (H^T F')_8
@@ -785,6 +789,7 @@ fn trig_roots(
     let mut seeds = [0.0; 16];
     let mut nseeds = 0;
     let mut previous = (0.0, 0.0);
+    let (mut fmin, mut fmax) = (f64::INFINITY, f64::NEG_INFINITY);
     for (i, &(c1, s1)) in seed_circle().iter().enumerate() {
         let phi = seed_angle(i);
         let (mut ck, mut sk) = (1.0, 0.0);
@@ -799,6 +804,13 @@ fn trig_roots(
             nseeds += 1;
         }
         previous = (phi, f);
+        fmin = fmin.min(f);
+        fmax = fmax.max(f);
+    }
+    // The common case of an unreachable target: no candidate, proved without the
+    // root finder (not in the reference path).
+    if path == Path::Fast && no_root_near_real_axis(&shifted, fmin, fmax) {
+        return Vec::new();
     }
     let eig = match path {
         Path::Fast => aberth(&monic, &seeds[..nseeds]),
@@ -815,6 +827,44 @@ fn trig_roots(
         }
     }
     roots
+}
+
+/// Strip half-width (in angle) in which [`no_root_near_real_axis`] excludes roots:
+/// twice [`MAX_IMAG_ANGLE`] (whose roots have `|Im theta| <= atanh(2e-3) < 2.0001e-3`),
+/// the margin covering the rounding of the root finder's polynomial.
+const CERTIFIED_STRIP: f64 = 2.0 * MAX_IMAG_ANGLE;
+
+/// A proof that `f(theta) = sum_k (a_k cos k theta + b_k sin k theta)` has no root with
+/// `|Im theta| <= CERTIFIED_STRIP` (so that [`trig_roots`] has no candidate), from its
+/// minimum `fmin` and maximum `fmax` on the 64-point seed grid (spacing `h`):
+///
+/// - on the real line, between two grid points `f >= min(f_i, f_i+1) - h^2/8 max |f''|`
+///   (linear interpolation error), `max |f''| <= sum_k k^2 |c_k|`, `|c_k| =
+///   sqrt(a_k^2 + b_k^2)`;
+/// - off it, `|f(t + i y) - f(t)| <= sum_k |c_k| sinh(k |y|)` (`|cos(u + i v) - cos u|
+///   <= sinh |v|`).
+///
+/// So if the grid values have one sign and `min |f_i| > h^2/8 sum k^2 |c_k| + sum |c_k|
+/// sinh(k eta) + rounding`, then `|f| > 0` on the strip `|Im theta| <= eta`.
+fn no_root_near_real_axis(c: &[(f64, f64); DEGREE + 1], fmin: f64, fmax: f64) -> bool {
+    let low = if fmin > 0.0 {
+        fmin
+    } else if fmax < 0.0 {
+        -fmax
+    } else {
+        return false;
+    };
+    let h = TAU / SEED_GRID as f64;
+    let (mut curvature, mut strip, mut total) = (0.0, 0.0, c[0].0.abs());
+    for (k, &(ak, bk)) in c.iter().enumerate().skip(1) {
+        let ck = (ak * ak + bk * bk).sqrt();
+        let kf = k as f64;
+        curvature += kf * kf * ck;
+        strip += ck * (kf * CERTIFIED_STRIP).sinh();
+        total += ck;
+    }
+    let bound = h * h / 8.0 * curvature + strip + 1e-12 * total;
+    low > bound
 }
 
 /// All 16 complex roots of the monic polynomial `sum_m c_m y^m` (`|c_m| <= 1`) by the
@@ -1791,6 +1841,53 @@ mod tests {
                 if puma { "PUMA" } else { "random chains" }
             );
         }
+    }
+
+    /// `no_root_near_real_axis` never claims a polynomial root-free when it has a root
+    /// in the strip, and does prove it for polynomials whose roots are all far from
+    /// the real axis. `f(theta) = prod_j (cosh y_j - cos(theta - x_j))` has the roots
+    /// `x_j +- i y_j`.
+    #[test]
+    fn no_root_certificate() {
+        let mut r = uniform(77);
+        let mut proved = 0;
+        for case in 0..2000 {
+            let near = case % 2 == 0;
+            let roots: [(f64, f64); DEGREE] = std::array::from_fn(|j| {
+                let y = if near && j == 0 {
+                    CERTIFIED_STRIP * (r() + 1.0) / 2.0
+                } else {
+                    0.05 + 1.5 * (r() + 1.0)
+                };
+                (r() * PI, y)
+            });
+            let scale = 10f64.powf(3.0 * r());
+            let f = |t: f64| -> f64 {
+                scale
+                    * roots
+                        .iter()
+                        .map(|(x, y)| y.cosh() - (t - x).cos())
+                        .product::<f64>()
+            };
+            let samples: [f64; NSAMPLES] =
+                std::array::from_fn(|i| f(TAU * i as f64 / NSAMPLES as f64));
+            let (a, b, _) = fourier(&samples);
+            let c: [(f64, f64); DEGREE + 1] = std::array::from_fn(|k| (a[k], b[k]));
+            let grid = (0..SEED_GRID).map(|i| {
+                let t = seed_angle(i);
+                c.iter()
+                    .enumerate()
+                    .map(|(k, (ak, bk))| ak * (k as f64 * t).cos() + bk * (k as f64 * t).sin())
+                    .sum::<f64>()
+            });
+            let (fmin, fmax) = grid.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+                (lo.min(v), hi.max(v))
+            });
+            let certified = no_root_near_real_axis(&c, fmin, fmax);
+            assert!(!(near && certified), "case {case}: roots {roots:?}");
+            proved += usize::from(certified);
+        }
+        assert!(proved > 300, "proved {proved} of 1000");
     }
 
     #[test]
