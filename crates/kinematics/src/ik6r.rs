@@ -59,7 +59,10 @@
 //!
 //! Root finding: the Fourier coefficients come from 18 equally spaced samples of the
 //! determinant (a unitary transform: no conditioning is lost; the mode-9 coefficient,
-//! zero in exact arithmetic, measures the rounding noise). With a shift
+//! zero in exact arithmetic, measures the rounding noise). Each sample is the
+//! determinant of `M(a) = [P(a) 0; 0 P(a)]` (`P` the 6 x 9 block, the lower copy
+//! shifted by 3 columns) by block Gaussian elimination: two 3-step eliminations of
+//! 6 x 9 blocks and a 6 x 6 LU instead of a dense 12 x 12 LU. With a shift
 //! `a = delta + 2 atan(x)` the real polynomial `g(x) = (1 + x^2)^8 det M` of degree 16
 //! has as roots exactly the 16 non-spurious eigenvalues of Manocha-Canny's 24 x 24
 //! linearization `[0 I; -M_0 -M_1] - x [I 0; 0 M_2]`: the 8 spurious ones (`+-i`) are
@@ -878,9 +881,8 @@ fn no_root_near_real_axis(c: &[(f64, f64); DEGREE + 1], fmin: f64, fmax: f64) ->
 ///
 /// Moduli are `sqrt(|z|^2)` rather than `hypot` (the scaling puts the roots in
 /// `|y| <= 2`; an iterate far enough out for `|z|^2` to overflow overflows `p(z)`
-/// anyway), and `1 / d = conj(d) / |d|^2` with
-/// one division: the same iteration as [`aberth_reference`] to rounding, at a fraction
-/// of the cost.
+/// anyway), and `1 / d = conj(d) / |d|^2` with one division: the same iteration as
+/// `aberth_reference` (the test reference) to rounding, at a fraction of the cost.
 fn aberth(c: &[f64; 17], seeds: &[f64]) -> [Complex<f64>; 16] {
     // Starting points on the circles of the Newton polygon (upper convex hull of
     // (m, log |c_m|)): a segment from i to j holds j - i roots of modulus
