@@ -142,6 +142,7 @@ use std::sync::OnceLock;
 use nalgebra::{Complex, DMatrix, Isometry3, Matrix6, SMatrix, Translation3, Vector3, Vector6};
 
 use crate::jacobian::wrap_to_pi;
+use crate::origin_bound::JointOriginBound;
 
 /// Number of Raghavan-Roth equations.
 const NEQ: usize = 14;
@@ -234,6 +235,10 @@ pub struct SixRChain {
     scale: f64,
     /// The elimination order chosen in `new`.
     form: Formulation,
+    /// `L_0^{-1}` and the joint-origin bound of `Rz(t_1) L_1 ... Rz(t_6) L_6`
+    /// ([`JointOriginBound`]): a target it excludes has no solution, without
+    /// the elimination.
+    origin_bound: (Isometry3<f64>, JointOriginBound),
 }
 
 /// One elimination order: a chain (the given one or its inverse), the dropped joint
@@ -1422,6 +1427,10 @@ impl SixRChain {
                 scaled,
                 scale,
                 form,
+                origin_bound: (
+                    links[0].inverse(),
+                    JointOriginBound::new(&links[1..]).expect("six joints"),
+                ),
             };
             let recovers = TEST_CONFIGS.iter().all(|theta| {
                 let target = forward_links(&scaled, theta);
@@ -1455,6 +1464,10 @@ impl SixRChain {
         let finite = target.translation.vector.iter().all(|v| v.is_finite())
             && target.rotation.coords.iter().all(|v| v.is_finite());
         if !finite {
+            return Vec::new();
+        }
+        let (l0_inv, bound) = &self.origin_bound;
+        if bound.excludes(&(l0_inv * target)) {
             return Vec::new();
         }
         self.solve_scaled(&scaled_iso(target, self.scale))

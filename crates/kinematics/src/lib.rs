@@ -28,6 +28,7 @@ mod dh;
 mod ik6r;
 mod jacobian;
 mod null_space;
+mod origin_bound;
 mod task;
 #[cfg(test)]
 mod test_support;
@@ -37,4 +38,5 @@ pub use ik6r::{SixRChain, SixRError};
 pub use null_space::{
     is_singular, manipulability, null_space_basis, null_vector, unit_null_vector,
 };
+pub use origin_bound::{JointOriginBound, ORIGIN_BOUND_SAMPLES};
 pub use task::TaskKind;

@@ -6,7 +6,7 @@
 #[path = "../tests/common/mod.rs"]
 mod common;
 
-use common::{arm7, p3a, p4, planar, s5, t1};
+use common::{arm7, arm7_general, p3a, p4, planar, s5, t1};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use ftw_kinematics::TaskKind;
 use ftw_workspace::{estimate, estimate_refined, EstimatorSettings, Robot};
@@ -101,24 +101,29 @@ fn bench_spatial_dor2(c: &mut Criterion) {
     group.finish();
 }
 
-/// The 7-joint spatial-pose arm (`examples/arm7.toml`) at grid 0.04 and
-/// `N_o` = 200: tens of seconds per evaluation, so the fewest samples
-/// criterion allows. Alone: `cargo bench -p ftw-workspace --bench estimator --
-/// evaluate-default-grid-pose`.
+/// The 7-joint spatial-pose arms at grid 0.04 and `N_o` = 200: tens of
+/// seconds per evaluation, so the fewest samples criterion allows.
+/// `examples/arm7.toml` (spherical wrist) on all cores and on one thread,
+/// `examples/arm7-general.toml` (the general 7R route) on all cores. Alone:
+/// `cargo bench -p ftw-workspace --bench estimator -- evaluate-default-grid-pose`.
 fn bench_spatial_pose(c: &mut Criterion) {
     let mut group = c.benchmark_group("evaluate-default-grid-pose");
     group.sample_size(10);
-    let robot = arm7();
-    let settings = EstimatorSettings::for_task(robot.task());
     let threads_all = std::thread::available_parallelism().map_or(1, |n| n.get());
-    for threads in [threads_all, 1] {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .expect("pool");
-        group.bench_function(format!("arm7/{threads}-threads"), |b| {
-            b.iter(|| pool.install(|| estimate(&robot, &settings).expect("estimate")))
-        });
+    for (name, robot, threads) in [
+        ("arm7", arm7(), vec![threads_all, 1]),
+        ("arm7-general", arm7_general(), vec![threads_all]),
+    ] {
+        let settings = EstimatorSettings::for_task(robot.task());
+        for threads in threads {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .expect("pool");
+            group.bench_function(format!("{name}/{threads}-threads"), |b| {
+                b.iter(|| pool.install(|| estimate(&robot, &settings).expect("estimate")))
+            });
+        }
     }
     group.finish();
 }

@@ -41,7 +41,6 @@ pub mod arc;
 pub mod conditions;
 mod curve;
 pub mod estimator;
-pub mod origin_bound;
 pub mod planar;
 pub mod pose;
 pub mod pose_general;

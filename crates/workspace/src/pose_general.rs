@@ -47,13 +47,12 @@
 use crate::arc::{Arc, ArcSet};
 use crate::conditions::TaskPreimage;
 use crate::curve::{circ_dist, connected_components, joint_arcs, piece_arc, signed_diff};
-use crate::origin_bound::JointOriginBound;
 use crate::pose::{PoseError, C1_WINDOW_MARGIN, POSE_ROWS_PER_TURN, WRIST_REFINE_GAP};
 use crate::robot::Robot;
 use crate::spatial::{
     Joints, PointCost, RefinedExtreme, GOLDEN_STEPS, MAX_JOINTS, WINDOW_BISECTIONS,
 };
-use ftw_kinematics::SixRChain;
+use ftw_kinematics::{JointOriginBound, SixRChain};
 use nalgebra::{Isometry3, Matrix6, SMatrix, UnitQuaternion, Vector3, Vector6};
 use std::cell::{Cell, OnceCell};
 use std::f64::consts::TAU;
@@ -324,7 +323,7 @@ impl<C: RowSolver> GeneralPoseSolver<C> {
                 rows: Vec::new(),
                 probe_order: probe_order(POSE_ROWS_PER_TURN),
                 held: Vec::new(),
-                reach_bound: JointOriginBound::new(&consts),
+                reach_bound: JointOriginBound::new(&consts).expect("7 joints"),
                 bisection_rows: Vec::new(),
             };
             if let Some(rows) = s.build_rows() {
@@ -978,11 +977,12 @@ impl<C: RowSolver> TaskPreimage for GeneralPosePreimage<'_, C> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use ftw_kinematics::{DhJoint, DhRobot, TaskKind};
 
-    fn arm() -> Robot {
+    /// The arm of `examples/arm7-general.toml`.
+    pub(crate) fn arm() -> Robot {
         let rows = [
             (85.0, 0.50, -0.29),
             (-53.0, 0.48, 0.0),

@@ -30,6 +30,19 @@ fn seq(k: usize, salt: f64) -> f64 {
     (k as f64 * 0.618_033_988_749_895 + salt).fract()
 }
 
+/// The pose `f(theta)` rotated about the base axis into the ray frame:
+/// `(r, z, orientation)`.
+fn ray_pose(robot: &ftw_workspace::Robot, theta: &[f64]) -> (f64, f64, UnitQuaternion<f64>) {
+    let t = robot.kinematics().forward(theta);
+    let beta = t.translation.y.atan2(t.translation.x);
+    let back = Isometry3::from_parts(
+        Default::default(),
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -beta),
+    );
+    let t = back * t;
+    (t.translation.x, t.translation.z, t.rotation)
+}
+
 /// Poses in the ray frame: half of them from configurations inside every
 /// limit (reachable, often failure tolerant), half spread over the half-plane
 /// and SO(3) (often unreachable, often failing C2).
@@ -44,14 +57,7 @@ fn poses(robot: &ftw_workspace::Robot, count: usize) -> Vec<(f64, f64, UnitQuate
                     .enumerate()
                     .map(|(i, a)| a.start() + a.width() * seq(k, 0.1 + 0.13 * i as f64))
                     .collect();
-                let t = robot.kinematics().forward(&theta);
-                let beta = t.translation.y.atan2(t.translation.x);
-                let back = Isometry3::from_parts(
-                    Default::default(),
-                    UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -beta),
-                );
-                let t = back * t;
-                (t.translation.x, t.translation.z, t.rotation)
+                ray_pose(robot, &theta)
             } else {
                 let r = reach * seq(k, 0.3);
                 let z = reach * (2.0 * seq(k, 0.7) - 1.0);
@@ -120,14 +126,8 @@ fn reach_bound_keeps_every_pose_of_the_arm() {
         let theta: Vec<f64> = (0..7)
             .map(|i| full.width() * seq(k, 0.05 + 0.11 * i as f64))
             .collect();
-        let t = robot.kinematics().forward(&theta);
-        let beta = t.translation.y.atan2(t.translation.x);
-        let back = Isometry3::from_parts(
-            Default::default(),
-            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -beta),
-        );
-        let t = back * t;
-        let pre = solver.at(t.translation.x, t.translation.z, &t.rotation);
+        let (r, z, rot) = ray_pose(&robot, &theta);
+        let pre = solver.at(r, z, &rot);
         assert!(pre.reachable(), "configuration {theta:?} not reachable");
     }
 }
