@@ -41,6 +41,24 @@
 //! still before a failure must be swept; the rows start at its limit, so one
 //! row holds it exactly).
 //!
+//! # Deciding before the graph
+//!
+//! Most poses are decided from a few 6R solves, each step a proof, so `B(c)`
+//! is that of the full graph (`tests/pose_shortcuts.rs`):
+//!
+//! - a pose the [`JointOriginBound`] excludes is unreachable (no solve; the
+//!   same bound runs inside every row's [`SixRChain::solve`]);
+//! - reachability asks the rows coarse to fine (every 64th, 32nd, ...) and stops at
+//!   the first with a configuration;
+//! - C2 fails for joint `i` when the 6R chain with joint `i` held at an angle
+//!   of `A_i` (1e-3 rad inside each end and the middle, [`HELD_PROBE_OFFSET`];
+//!   chains built once per robot) has no solution,
+//!   or, for the swept joint, when a row inside its limit is empty
+//!   ([`TaskPreimage::misses_a_limit`]).
+//!
+//! Only the poses left (3.9% at grid 0.04 on `examples/arm7-general.toml`)
+//! solve every row and build the graph.
+//!
 //! What is not covered: a whole manifold between two rows (narrower than a
 //! row step in the swept joint) is not seen, as in [`crate::spatial`].
 
