@@ -1028,6 +1028,34 @@ pub(crate) mod tests {
     }
 
     #[test]
+    fn probe_order_is_a_coarse_to_fine_permutation() {
+        for m in [8, 48, 96, 100] {
+            let order = probe_order(m);
+            let mut sorted = order.clone();
+            sorted.sort_unstable();
+            assert_eq!(sorted, (0..m).collect::<Vec<_>>(), "m = {m}");
+            assert_eq!(order[0], 0);
+        }
+        assert_eq!(&probe_order(96)[..6], &[0, 64, 32, 16, 48, 80]);
+    }
+
+    #[test]
+    fn held_probes_lie_inside_their_limit() {
+        for limit in [
+            Arc::new(-2.0, 2.5),
+            Arc::new(1.0, 1.002),
+            Arc::point(0.3),
+            Arc::FULL,
+        ] {
+            let probes = held_probes(limit);
+            assert!(!probes.is_empty());
+            for q in probes {
+                assert!(limit.margin(q) >= 0.0, "{q} outside {limit:?}");
+            }
+        }
+    }
+
+    #[test]
     fn folded_chain_reproduces_the_arm_for_every_swept_joint() {
         let robot = arm();
         let consts: [Isometry3<f64>; N] =
