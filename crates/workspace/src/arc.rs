@@ -352,6 +352,23 @@ impl ArcSet {
         )
     }
 
+    /// The complement on the circle, `[0, 2 pi] \ self` (closed arcs: the
+    /// shared ends stay in both).
+    pub fn complement(&self) -> ArcSet {
+        let mut arcs = Vec::new();
+        let mut prev = 0.0;
+        for &(a, b) in &self.intervals {
+            if a > prev {
+                arcs.push(Arc::new(prev, a));
+            }
+            prev = b;
+        }
+        if prev < TAU {
+            arcs.push(Arc::new(prev, TAU));
+        }
+        ArcSet::from_arcs(arcs)
+    }
+
     /// Minkowski difference `{a - t : a in arc, t in self}`.
     ///
     /// Condition C1 for the base joint: the rotations `beta` that bring a base
@@ -386,6 +403,19 @@ impl ArcSet {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn complement_covers_the_rest_of_the_circle() {
+        let set =
+            ArcSet::from_arc(Arc::new(-0.5, 0.25)).union(&ArcSet::from_arc(Arc::new(1.0, 2.0)));
+        let rest = set.complement();
+        assert!((set.measure() + rest.measure() - TAU).abs() < 1e-12);
+        assert!(
+            rest.contains(0.5) && rest.contains(3.0) && !rest.contains(0.0) && !rest.contains(1.5)
+        );
+        assert!(ArcSet::full().complement().is_empty());
+        assert!(ArcSet::empty().complement().is_full());
+    }
 
     #[test]
     fn rem_tau_is_rem_euclid_bit_for_bit() {

@@ -1375,7 +1375,7 @@ impl SpatialPreimage<'_> {
         extremes: &[RefinedExtreme],
         limit: Option<Arc>,
     ) {
-        let mut gaps = complement_of(p);
+        let mut gaps = p.complement();
         if let Some(l) = limit {
             gaps = gaps.intersection(&ArcSet::from_arc(l));
         }
@@ -1492,22 +1492,6 @@ impl SpatialPreimage<'_> {
             }
         }
     }
-}
-
-/// The complement of an arc set on the circle.
-fn complement_of(set: &ArcSet) -> ArcSet {
-    let mut arcs = Vec::new();
-    let mut prev = 0.0;
-    for &(a, b) in set.intervals() {
-        if a > prev {
-            arcs.push(Arc::new(prev, a));
-        }
-        prev = b;
-    }
-    if prev < TAU {
-        arcs.push(Arc::new(prev, TAU));
-    }
-    ArcSet::from_arcs(arcs)
 }
 
 /// Golden-section search for the maximum of `f` over `[a, b]` in `steps`

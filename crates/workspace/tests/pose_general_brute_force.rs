@@ -17,6 +17,7 @@
 mod common;
 mod pose_oracle;
 
+use common::arm7_general;
 use ftw_kinematics::{DhJoint, DhRobot, TaskKind};
 use ftw_workspace::{beta_set, Arc, PoseSolver, Robot};
 use nalgebra::{Isometry3, Vector3};
@@ -212,47 +213,6 @@ fn general_route_matches_wrist_route_on_spherical_arms_100() {
     assert!(agree as f64 >= 0.98 * total as f64, "{agree}/{total}");
 }
 
-/// The general arm of `examples/arm7-general.toml` (an offset, non-orthogonal
-/// wrist), unrestricted joints for `S_0max`.
-fn example_arm() -> Robot {
-    let rows = [
-        (85.0, 0.50, -0.29),
-        (-53.0, 0.48, 0.0),
-        (-89.0, 0.76, 0.05),
-        (68.0, 0.55, 0.3),
-        (75.0, 0.08, 0.4),
-        (-60.0, 0.06, 0.1),
-        (30.0, 0.05, 0.15),
-    ];
-    let limits = [
-        (-146.0, 146.0),
-        (-234.0, 10.0),
-        (-115.0, 132.0),
-        (-101.0, 118.0),
-        (-150.0, 150.0),
-        (-100.0, 100.0),
-        (-170.0, 170.0),
-    ];
-    Robot::new(
-        DhRobot::new(
-            rows.iter()
-                .map(|&(a, l, d): &(f64, f64, f64)| DhJoint {
-                    alpha: a.to_radians(),
-                    l,
-                    d,
-                })
-                .collect(),
-        ),
-        TaskKind::SpatialPose,
-        limits
-            .iter()
-            .map(|&(lo, hi): &(f64, f64)| Arc::new(lo.to_radians(), hi.to_radians()))
-            .collect(),
-        Robot::all_joints(N),
-    )
-    .expect("valid arm")
-}
-
 /// Whether the numerical oracle reaches `target` from one of `starts` starts.
 fn reachable_by_ik(
     rows: &[DhJoint],
@@ -268,7 +228,7 @@ fn reachable_by_ik(
 
 #[test]
 fn general_arm_estimate_has_s_f_within_s_0max() {
-    let robot = example_arm();
+    let robot = arm7_general();
     let settings = ftw_workspace::EstimatorSettings {
         grid: 0.25,
         orientations: 4,
@@ -287,7 +247,7 @@ fn general_arm_estimate_has_s_f_within_s_0max() {
 #[test]
 #[ignore = "about a minute in release"]
 fn general_arm_s_0max_matches_monte_carlo() {
-    let robot = example_arm().unrestricted();
+    let robot = arm7_general().unrestricted();
     let settings = ftw_workspace::EstimatorSettings {
         grid: 0.08,
         orientations: 25,

@@ -1264,25 +1264,10 @@ fn dor2_arm() -> (Robot, Vec<f64>) {
     smm_robot(5, 0)
 }
 
-/// The complement of an arc set on the circle.
-fn complement(set: &ArcSet) -> ArcSet {
-    let mut arcs = Vec::new();
-    let mut prev = 0.0;
-    for &(a, b) in set.intervals() {
-        if a > prev {
-            arcs.push(Arc::new(prev, a));
-        }
-        prev = b;
-    }
-    if prev < TAU {
-        arcs.push(Arc::new(prev, TAU));
-    }
-    ArcSet::from_arcs(arcs)
-}
-
 /// Up to three angles of `limit` outside `set`: the middles of the widest gaps.
 fn uncovered_samples(limit: Arc, set: &ArcSet) -> Vec<f64> {
-    let mut gaps = complement(set)
+    let mut gaps = set
+        .complement()
         .intersection(&ArcSet::from_arc(limit))
         .arcs();
     gaps.sort_by(|a, b| b.width().total_cmp(&a.width()));
@@ -1755,7 +1740,7 @@ fn t1_gap_in_the_theta1_projection_is_kept() {
     let (curves, failures) = brute_preimage(&arm, r, z, THOROUGH_TRACE, &mut rng);
     assert_eq!((curves.len(), failures), (1, 0));
     let truth = ArcSet::from_arcs(curves.iter().map(|c| c.ranges[0]));
-    let gaps = complement(&truth).arcs();
+    let gaps = truth.complement().arcs();
     assert_eq!(gaps.len(), 1, "oracle P_1 = {:?}", truth.arcs());
     let q = gaps[0].start() + 0.5 * gaps[0].width();
     // No configuration with theta_1 locked in the gap reaches the point.
