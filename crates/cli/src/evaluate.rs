@@ -161,8 +161,8 @@ pub fn run(args: &EvaluateArgs) -> anyhow::Result<()> {
             )?;
             writeln!(
                 out,
-                "{:<13}{} manifolds, {} rows solved + {} built on the fly, {} configurations",
-                "", c.manifolds, c.rows_solved, c.extra_rows, c.vertices
+                "{:<13}{} manifolds, {} rows solved + {} built on the fly, {} configurations, {} full graphs",
+                "", c.manifolds, c.rows_solved, c.extra_rows, c.vertices, c.graphs
             )?;
             writeln!(
                 out,

@@ -396,6 +396,8 @@ pub struct CostBreakdown {
     pub extra_rows: usize,
     /// Configurations of the pre-image graphs.
     pub vertices: usize,
+    /// Points whose decision built the whole pre-image graph.
+    pub graphs: usize,
     /// Seconds building pre-images (rows, roots, linking).
     pub seconds_preimages: f64,
     /// Seconds deciding C1/C2 and the beta sets (projections, refinements).
@@ -434,6 +436,7 @@ pub fn cost_breakdown(
         c.rows_solved += cost.rows;
         c.extra_rows += cost.extra_rows;
         c.vertices += cost.vertices;
+        c.graphs += cost.graphs;
     }
     Ok(c)
 }

@@ -537,8 +537,10 @@ impl WristPreimage<'_> {
     /// Cost of this point: the positioning arm's rows, and the manifolds of
     /// the full arm.
     pub fn cost(&self) -> PointCost {
+        let built = self.graph.get().is_some();
         let g = self.graph();
         let mut c = self.position.cost();
+        c.graphs = usize::from(built);
         c.vertices = g.vertices.len();
         c.manifolds = g.components;
         c

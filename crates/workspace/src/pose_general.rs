@@ -713,16 +713,19 @@ impl<C: RowSolver> GeneralPosePreimage<'_, C> {
     /// chains shared across poses up to [`TURNING_DEPTH`], built on the fly
     /// deeper; the Newton points of refinements are not counted), counted
     /// before the graph is completed; then the vertices and manifolds of the
-    /// whole graph (built here if the conditions did not need it).
+    /// whole graph (built here if the conditions did not need it; `graphs`
+    /// says whether they did).
     pub fn cost(&self) -> PointCost {
         let rows = self.solved.iter().filter(|r| r.get().is_some()).count();
         let extra_rows = self.extra_rows.get();
+        let built = self.graph.get().is_some();
         let g = self.graph();
         PointCost {
             rows,
             extra_rows,
             vertices: g.vertices.len(),
             manifolds: g.components,
+            graphs: usize::from(built),
         }
     }
 

@@ -490,6 +490,10 @@ pub struct PointCost {
     pub vertices: usize,
     /// Self-motion manifolds found.
     pub manifolds: usize,
+    /// 1 when deciding the point built its whole pre-image graph (the
+    /// general 7R route decides most points from a few rows; the other
+    /// routes build the graph of every point within reach).
+    pub graphs: usize,
 }
 
 /// A borrowed view of a pre-image graph (see [`SpatialPreimage::graph_parts`]).
@@ -1194,6 +1198,7 @@ impl<'a> SpatialPreimage<'a> {
             extra_rows: self.extra_rows.get(),
             vertices: g.vertices.len(),
             manifolds: g.components,
+            graphs: usize::from(within_reach),
         }
     }
 }
