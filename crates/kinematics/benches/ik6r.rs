@@ -62,12 +62,9 @@ fn bench(c: &mut Criterion) {
             chain.forward(&theta)
         })
         .collect();
-    let mut i = 0;
-    c.bench_function("solve/general", |b| {
-        b.iter(|| {
-            i = (i + 1) % chains.len();
-            black_box(chains[i].solve(black_box(&targets[i])))
-        })
+    let reachable: Vec<(&SixRChain, Isometry3<f64>)> = chains.iter().zip(targets).collect();
+    bench_in_turn(c, "solve/general", &reachable, |(chain, target)| {
+        chain.solve(black_box(target))
     });
     // Unreachable targets (the common case of a 7R workspace estimator): random poses
     // within the chains' reach for which the solver finds no solution.
@@ -84,13 +81,8 @@ fn bench(c: &mut Criterion) {
             unreachable.push((n, target));
         }
     }
-    let mut u = 0;
-    c.bench_function("solve/unreachable", |b| {
-        b.iter(|| {
-            u = (u + 1) % unreachable.len();
-            let (n, target) = &unreachable[u];
-            black_box(chains[*n].solve(black_box(target)))
-        })
+    bench_in_turn(c, "solve/unreachable", &unreachable, |(n, target)| {
+        chains[*n].solve(black_box(target))
     });
     let puma_chain = SixRChain::new(puma()).expect("PUMA");
     let puma_targets: Vec<Isometry3<f64>> = (0..16)
@@ -99,19 +91,23 @@ fn bench(c: &mut Criterion) {
             puma_chain.forward(&theta)
         })
         .collect();
-    let mut k = 0;
-    c.bench_function("solve/puma", |b| {
-        b.iter(|| {
-            k = (k + 1) % puma_targets.len();
-            black_box(puma_chain.solve(black_box(&puma_targets[k])))
-        })
+    bench_in_turn(c, "solve/puma", &puma_targets, |target| {
+        puma_chain.solve(black_box(target))
     });
     let links: Vec<[Isometry3<f64>; 7]> = (0..16).map(|_| general(&mut rng)).collect();
-    let mut j = 0;
-    c.bench_function("new/general", |b| {
+    bench_in_turn(c, "new/general", &links, |links| {
+        SixRChain::new(black_box(*links))
+    });
+}
+
+/// Benchmarks `f` on `items`, one item per iteration, in turn (so that no single
+/// case, and no cache state of one case, dominates the figure).
+fn bench_in_turn<T, R>(c: &mut Criterion, name: &str, items: &[T], mut f: impl FnMut(&T) -> R) {
+    let mut i = 0;
+    c.bench_function(name, |b| {
         b.iter(|| {
-            j = (j + 1) % links.len();
-            black_box(SixRChain::new(black_box(links[j])))
+            i = (i + 1) % items.len();
+            black_box(f(&items[i]))
         })
     });
 }
