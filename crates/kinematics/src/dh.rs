@@ -119,7 +119,7 @@ impl DhRobot {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::jacobian::wrap_to_pi;
+    use crate::angle::wrap_to_pi;
     use crate::test_support::{angles, planar_robot_with_angles, robot_with_angles};
     use crate::TaskKind;
     use proptest::prelude::*;

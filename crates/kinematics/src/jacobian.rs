@@ -1,10 +1,9 @@
 //! Differential kinematics: the geometric Jacobian and the task map `x = f(theta)`
 //! with its Jacobian for each [`TaskKind`].
 
-use std::f64::consts::PI;
-
 use nalgebra::{DMatrix, DVector, Matrix6xX, Vector3};
 
+use crate::angle::wrap_to_pi;
 use crate::{DhRobot, TaskKind};
 
 impl DhRobot {
@@ -98,18 +97,10 @@ fn task_rows(task: TaskKind) -> &'static [usize] {
     }
 }
 
-/// The representative of `angle` (mod 2 pi) in `(-pi, pi]`.
-pub(crate) fn wrap_to_pi(angle: f64) -> f64 {
-    let wrapped = angle.rem_euclid(2.0 * PI);
-    if wrapped > PI {
-        wrapped - 2.0 * PI
-    } else {
-        wrapped
-    }
-}
-
 #[cfg(test)]
 mod tests {
+    use std::f64::consts::PI;
+
     use super::*;
     use crate::test_support::{
         close, finite_difference_jacobian, finite_difference_task_jacobian, max_abs_diff,

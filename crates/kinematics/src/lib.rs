@@ -24,6 +24,7 @@
 //! derivative of [`DhRobot::task_point`]'s rotation vector.
 #![deny(missing_docs)]
 
+mod angle;
 mod dh;
 mod ik6r;
 mod jacobian;

@@ -9,7 +9,7 @@ use proptest::collection::vec;
 use proptest::prelude::*;
 use proptest::sample::select;
 
-use crate::jacobian::wrap_to_pi;
+use crate::angle::wrap_to_pi;
 use crate::{DhJoint, DhRobot, TaskKind};
 
 /// Central-difference step in radians.

@@ -20,7 +20,7 @@ use super::product_form::{forward_links, scaled_iso};
 use super::roots::trig_roots;
 use super::score::{score, MIN_SCORE, TEST_CONFIGS};
 use super::Path;
-use crate::jacobian::wrap_to_pi;
+use crate::angle::wrap_to_pi;
 use crate::origin_bound::JointOriginBound;
 
 /// Solutions closer than this in every joint are one.

@@ -10,7 +10,7 @@
 use nalgebra::{Isometry3, Matrix6, Vector6};
 
 use super::product_form::{fk_jacobian, forward_links};
-use crate::jacobian::wrap_to_pi;
+use crate::angle::wrap_to_pi;
 
 /// Relative tolerance of the verification, on position (times scale) and rotation (rad).
 const VERIFY_TOL: f64 = 1e-9;
