@@ -1,4 +1,14 @@
 //! The DH robot model and its forward kinematics.
+//!
+//! A [`DhJoint`] is one row `(alpha, l, d)` of the standard convention
+//! `T_{i-1,i}(theta) = Rz(theta) Tz(d) Tx(l) Rx(alpha)` (DESIGN.md section 1); a
+//! [`DhRobot`] is the rows, base first, with [`DhRobot::forward`] and
+//! [`DhRobot::frames`] as the products of their transforms. Plain data (serde), read
+//! from robot files; a planar arm is the special case `alpha = d = 0`.
+//!
+//! Key decision: revolute joints only, and no joint-angle offsets or limits in the
+//! model. An angle offset is a shift of `theta`, and limits and failures belong to
+//! `ftw-workspace`, so the model stays the few numbers every other crate agrees on.
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};

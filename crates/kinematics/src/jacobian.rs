@@ -1,5 +1,12 @@
 //! Differential kinematics: the geometric Jacobian and the task map `x = f(theta)`
 //! with its Jacobian for each [`TaskKind`].
+//!
+//! [`DhRobot::geometric_jacobian`] is the `6 x n` twist Jacobian `[v; omega]` from
+//! the joint frames; [`DhRobot::task_jacobian`] selects its rows for a task, and
+//! [`DhRobot::task_point`] is the task map itself. Key decision (crate documentation):
+//! the orientation rows are angular velocities, not derivatives of the rotation vector
+//! of `task_point`, so the null space is the self-motion with no singularity of the
+//! parameterization.
 
 use nalgebra::{DMatrix, DVector, Matrix6xX, Vector3};
 

@@ -1,4 +1,10 @@
-//! The task spaces of DESIGN.md section 1.
+//! The task spaces of DESIGN.md section 1: [`TaskKind`], what the end effector must
+//! do, with its dimension `m`, its name in robot and job files (`FromStr` and
+//! `Display` are inverse) and the units of a workspace size.
+//!
+//! The four kinds are a closed enum rather than a trait: the crates match on them
+//! (rows of the Jacobian, the workspace estimator, the units of a size), and a new
+//! kind must be seen by each of those matches.
 
 use serde::{Deserialize, Serialize};
 use std::fmt;
