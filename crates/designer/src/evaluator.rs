@@ -113,6 +113,17 @@ impl RayonEvaluator {
     }
 }
 
+/// The message of a caught panic (its `&str` or `String` payload, else
+/// `"panic"`), for the places that turn a panic into an error: the
+/// estimator here, a farm job's thread in `ftw-farm`.
+pub fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
+    payload
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| payload.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "panic".to_string())
+}
+
 /// The sizes of one robot: [`ftw_workspace::estimate`] with its errors, and
 /// a panic inside the estimator, turned into [`EvalError::Estimate`] (one
 /// pathological design must not end a long job). The one function every
@@ -120,14 +131,7 @@ impl RayonEvaluator {
 /// bit.
 pub fn evaluate_robot(robot: &Robot, settings: &EstimatorSettings) -> Evaluation {
     let est = std::panic::catch_unwind(AssertUnwindSafe(|| estimate(robot, settings)))
-        .map_err(|p| {
-            let msg = p
-                .downcast_ref::<&str>()
-                .map(|s| s.to_string())
-                .or_else(|| p.downcast_ref::<String>().cloned())
-                .unwrap_or_else(|| "panic".to_string());
-            EvalError::Estimate(format!("estimator panicked: {msg}"))
-        })?
+        .map_err(|p| EvalError::Estimate(format!("estimator panicked: {}", panic_message(&*p))))?
         .map_err(|e| EvalError::Estimate(e.to_string()))?;
     Ok(FitnessRecord {
         s_f: est.s_f,

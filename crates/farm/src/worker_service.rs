@@ -1,0 +1,124 @@
+//! A worker's session: the `WorkerService` stream. The first message must be
+//! a `Hello` (same FTW version, capacity in 1..=4096); the coordinator
+//! answers `Welcome` with the heartbeat period and the lease, registers the
+//! worker with the dispatcher (which pushes `Task`s and `CancelTask`s onto
+//! the session's outbound channel), and reads results, heartbeats and
+//! `Draining` until the stream ends or the coordinator shuts down, when the
+//! worker's leases go back to the queue.
+//!
+//! A result is handed to the dispatcher as it is; whether it is accepted
+//! (only from the worker that holds the task) is the dispatcher's rule, see
+//! the task's life in `dispatch.rs`.
+
+use crate::proto::worker_service_server::WorkerService;
+use crate::proto::{self, worker_message::Message as In};
+use crate::shutdown::Shutdown;
+use crate::state::Coordinator;
+use crate::VERSION;
+use std::pin::Pin;
+use std::sync::Arc;
+use tokio_stream::wrappers::UnboundedReceiverStream;
+use tokio_stream::{Stream, StreamExt};
+use tonic::{Request, Response, Status};
+
+/// The `WorkerService` over the shared [`Coordinator`].
+#[derive(Clone)]
+pub(crate) struct Workers {
+    /// The shared state (the dispatcher, the heartbeat period).
+    pub(crate) state: Arc<Coordinator>,
+    /// Every session's reader listens to it.
+    pub(crate) shutdown: Shutdown,
+}
+
+type CoordinatorStream =
+    Pin<Box<dyn Stream<Item = Result<proto::CoordinatorMessage, Status>> + Send>>;
+
+#[tonic::async_trait]
+impl WorkerService for Workers {
+    type SessionStream = CoordinatorStream;
+
+    async fn session(
+        &self,
+        request: Request<tonic::Streaming<proto::WorkerMessage>>,
+    ) -> Result<Response<CoordinatorStream>, Status> {
+        let peer = request
+            .remote_addr()
+            .map_or_else(|| "?".to_string(), |a| a.to_string());
+        let mut inbound = request.into_inner();
+        let hello = match inbound.message().await? {
+            Some(proto::WorkerMessage {
+                message: Some(In::Hello(h)),
+            }) => h,
+            _ => {
+                return Err(Status::invalid_argument(
+                    "the first message of a worker must be a Hello",
+                ))
+            }
+        };
+        if hello.version != VERSION {
+            return Err(Status::failed_precondition(format!(
+                "version: this coordinator runs ftw {VERSION}, the worker {} (results must be bit-identical)",
+                hello.version
+            )));
+        }
+        if hello.capacity == 0 || hello.capacity > 4096 {
+            return Err(Status::invalid_argument(format!(
+                "capacity: must be in 1..=4096, got {}",
+                hello.capacity
+            )));
+        }
+        let c = self.state.clone();
+        let mut shutdown = self.shutdown.clone();
+        let (tx, rx) = tokio::sync::mpsc::unbounded_channel();
+        let name = if hello.name.is_empty() {
+            peer.clone()
+        } else {
+            hello.name.clone()
+        };
+        let welcome = proto::CoordinatorMessage {
+            message: Some(proto::coordinator_message::Message::Welcome(
+                proto::Welcome {
+                    worker_id: String::new(),
+                    heartbeat_millis: c.heartbeat().as_millis() as u32,
+                    lease_millis: c.dispatcher().lease().as_millis() as u32,
+                },
+            )),
+        };
+        let _ = tx.send(Ok(welcome));
+        let id = c.dispatcher().add_worker(&name, hello.capacity as usize, tx);
+        tokio::spawn(async move {
+            let dispatcher = c.dispatcher().clone();
+            loop {
+                let next = tokio::select! {
+                    next = inbound.next() => next,
+                    // The dispatcher has dropped this worker already
+                    // (`disconnect_all`); nothing it sends now can count.
+                    _ = shutdown.recv() => break,
+                };
+                match next {
+                    Some(Ok(m)) => match m.message {
+                        Some(In::Result(r)) => {
+                            metrics::counter!("ftw_task_results_total").increment(1);
+                            if let Err(e) = dispatcher.complete(id, r) {
+                                metrics::counter!("ftw_task_results_rejected_total").increment(1);
+                                tracing::warn!(worker = id, name = %name, reason = %e, "result rejected");
+                            }
+                        }
+                        Some(In::Heartbeat(h)) => dispatcher.renew(id, &h.task_ids),
+                        Some(In::Draining(_)) => dispatcher.set_draining(id),
+                        Some(In::Hello(_)) | None => {
+                            tracing::warn!(worker = id, name = %name, "unexpected worker message dropped");
+                        }
+                    },
+                    Some(Err(e)) => {
+                        tracing::info!(worker = id, name = %name, error = %e, "worker stream broke");
+                        break;
+                    }
+                    None => break,
+                }
+            }
+            dispatcher.remove_worker(id);
+        });
+        Ok(Response::new(Box::pin(UnboundedReceiverStream::new(rx))))
+    }
+}
