@@ -16,15 +16,16 @@
 //!   back to the other; a wrong token is refused with UNAUTHENTICATED and a
 //!   bad spec with INVALID_ARGUMENT naming the field.
 
-use ftw_farm::client::ClientConfig;
+#[path = "farm/support.rs"]
+mod support;
+
 use ftw_farm::proto;
-use std::net::TcpListener;
+use ftw_farm::ClientConfig;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::{Mutex, OnceLock};
 use std::time::{Duration, Instant};
-
-const FTW: &str = env!("CARGO_BIN_EXE_ftw");
+use support::{design, free_port, FTW};
 
 fn job_file() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/jobs/farm.toml")
@@ -57,14 +58,6 @@ impl Drop for Proc {
     fn drop(&mut self) {
         self.kill();
     }
-}
-
-fn free_port() -> u16 {
-    TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
 }
 
 fn log_file(dir: &Path, name: &str) -> std::fs::File {
@@ -295,6 +288,12 @@ impl Farm {
         std::fs::read(out.join("result.json")).unwrap()
     }
 
+    /// Asserts that the job's result.json (as `ftw result` writes it) is
+    /// `reference`, byte for byte.
+    fn assert_result(&self, id: &str, reference: &[u8], what: &str) {
+        assert!(self.result_json(id) == reference, "{what}");
+    }
+
     /// A Prometheus gauge's value from the coordinator's /metrics.
     fn metric(&self, name: &str) -> Option<f64> {
         use std::io::{Read, Write};
@@ -339,12 +338,7 @@ fn embedded(job: &Path) -> Vec<u8> {
         return r.clone();
     }
     let dir = tempfile::tempdir().unwrap();
-    let st = Command::new(FTW)
-        .args(["design", job.to_str().unwrap(), "--out"])
-        .arg(dir.path())
-        .stderr(Stdio::null())
-        .status()
-        .unwrap();
+    let st = design(job, dir.path());
     assert!(st.success(), "ftw design failed");
     let r = std::fs::read(dir.path().join("result.json")).unwrap();
     cache.lock().unwrap().push((job.to_path_buf(), r.clone()));
@@ -364,9 +358,10 @@ fn the_result_is_byte_identical_embedded_on_one_worker_and_on_three() {
         }
         let id = farm.submit(&job);
         farm.wait_succeeded(&id, 240);
-        assert!(
-            farm.result_json(&id) == reference,
-            "{workers} worker(s): result.json differs from the embedded run"
+        farm.assert_result(
+            &id,
+            &reference,
+            &format!("{workers} worker(s): result.json differs from the embedded run"),
         );
     }
 }
@@ -399,9 +394,10 @@ fn a_worker_killed_mid_generation_changes_nothing() {
         farm.metric("ftw_tasks_reissued").unwrap_or(0.0) >= 1.0,
         "the killed worker's task was never leased again"
     );
-    assert!(
-        farm.result_json(&id) == reference,
-        "result.json differs after a worker was killed"
+    farm.assert_result(
+        &id,
+        &reference,
+        "result.json differs after a worker was killed",
     );
 }
 
@@ -430,14 +426,12 @@ fn a_coordinator_killed_mid_job_resumes_to_the_identical_result_and_loses_no_job
     // The worker reconnects by itself (backoff at most 5 s).
     farm.wait_succeeded(&id, 240);
     farm.wait_succeeded(&queued, 120);
-    assert!(
-        farm.result_json(&id) == reference,
-        "result.json differs after a coordinator restart"
+    farm.assert_result(
+        &id,
+        &reference,
+        "result.json differs after a coordinator restart",
     );
-    assert!(
-        farm.result_json(&queued) == quick_reference,
-        "the queued job's result differs"
-    );
+    farm.assert_result(&queued, &quick_reference, "the queued job's result differs");
     let log = std::fs::read_to_string(farm.dir.path().join("coordinator-2.log")).unwrap();
     assert!(
         log.contains("resuming job"),
@@ -551,7 +545,11 @@ fn tokens_and_specs_are_checked_with_the_right_status_codes() {
     // The right token works end to end, workers included.
     let id = submit(Some("s3cret"), &spec).unwrap().into_inner().id;
     farm.wait_succeeded(&id, 120);
-    assert!(farm.result_json(&id) == embedded(&quick_job_file()));
+    farm.assert_result(
+        &id,
+        &embedded(&quick_job_file()),
+        "result.json differs from the embedded run",
+    );
     // Server reflection lists the services (with the token; without, refused).
     let services = |token: Option<&str>| {
         use tonic_reflection::pb::v1::{
@@ -640,7 +638,7 @@ fn sigterm_drains_a_worker_and_stops_the_coordinator() {
     let st = exited_within(&mut farm.workers[0], 60).expect("a draining worker exits");
     assert!(st.success(), "the drained worker exited with {st}");
     farm.wait_succeeded(&id, 240);
-    assert!(farm.result_json(&id) == reference);
+    farm.assert_result(&id, &reference, "result.json differs from the embedded run");
     let log = std::fs::read_to_string(farm.dir.path().join("worker-0.log")).unwrap();
     assert!(log.contains("draining"), "{log}");
     let coordinator = farm.coordinator.as_mut().unwrap();
@@ -686,7 +684,11 @@ fn tls_carries_the_whole_farm_and_plaintext_is_refused() {
     farm.start_worker(2);
     let id = farm.submit(&quick_job_file());
     farm.wait_succeeded(&id, 120);
-    assert!(farm.result_json(&id) == embedded(&quick_job_file()));
+    farm.assert_result(
+        &id,
+        &embedded(&quick_job_file()),
+        "result.json differs from the embedded run",
+    );
     // A plaintext client does not get through.
     let plain = ClientConfig {
         coordinator: format!("http://127.0.0.1:{}", farm.port),

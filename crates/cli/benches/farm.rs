@@ -12,13 +12,15 @@
 //! so that it can feed the dispatcher directly, with 8 `ftw worker`
 //! processes evaluating trivial tasks (a planar 3R at the coarsest grid).
 
-use ftw_farm::client::ClientConfig;
-use ftw_farm::proto;
+#[path = "../../../tests/farm/support.rs"]
+mod support;
+
+use ftw_farm::internals::{Coordinator, TaskSpec};
+use ftw_farm::{proto, ClientConfig};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
-
-const FTW: &str = env!("CARGO_BIN_EXE_ftw");
+use support::{design, free_port, FTW};
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -31,14 +33,6 @@ impl Drop for Proc {
         let _ = self.0.kill();
         let _ = self.0.wait();
     }
-}
-
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -56,12 +50,7 @@ fn rt() -> tokio::runtime::Runtime {
 fn embedded_seconds(job: &Path) -> f64 {
     let dir = tempfile::tempdir().unwrap();
     let t = Instant::now();
-    let st = Command::new(FTW)
-        .args(["design", job.to_str().unwrap(), "--out"])
-        .arg(dir.path())
-        .stderr(Stdio::null())
-        .status()
-        .unwrap();
+    let st = design(job, dir.path());
     assert!(st.success());
     t.elapsed().as_secs_f64()
 }
@@ -184,22 +173,18 @@ fn overhead() {
 /// runtime that serves it.
 fn in_process_coordinator(
     dir: &Path,
-) -> (
-    std::sync::Arc<ftw_farm::coordinator::Coordinator>,
-    String,
-    tokio::runtime::Runtime,
-) {
+) -> (std::sync::Arc<Coordinator>, String, tokio::runtime::Runtime) {
     let rt = rt();
     let port = free_port();
     let url = format!("http://127.0.0.1:{port}");
-    let config = ftw_farm::coordinator::CoordinatorConfig::new(dir.to_path_buf());
-    let coordinator = ftw_farm::coordinator::Coordinator::start(&config).unwrap();
+    let config = ftw_farm::CoordinatorConfig::new(dir.to_path_buf());
+    let coordinator = Coordinator::start(&config).unwrap();
     let serving = coordinator.clone();
     rt.spawn(async move {
         let listener = tokio::net::TcpListener::bind(("127.0.0.1", port))
             .await
             .unwrap();
-        ftw_farm::coordinator::serve_started(serving, config, listener, std::future::pending())
+        ftw_farm::internals::serve_started(serving, config, listener, std::future::pending())
             .await
             .unwrap();
     });
@@ -208,12 +193,7 @@ fn in_process_coordinator(
 }
 
 /// Starts `n` worker processes and waits until they are connected.
-fn workers(
-    coordinator: &ftw_farm::coordinator::Coordinator,
-    url: &str,
-    n: usize,
-    capacity: usize,
-) -> Vec<Proc> {
+fn workers(coordinator: &Coordinator, url: &str, n: usize, capacity: usize) -> Vec<Proc> {
     let procs = (0..n)
         .map(|_| {
             Proc(
@@ -242,7 +222,7 @@ fn workers(
 
 /// Seconds for `tasks` evaluations of `robot` through the coordinator.
 fn batch_seconds(
-    coordinator: &ftw_farm::coordinator::Coordinator,
+    coordinator: &Coordinator,
     robot: &proto::Robot,
     settings: proto::EstimatorSettings,
     tasks: usize,
@@ -251,7 +231,7 @@ fn batch_seconds(
     let (tx, rx) = std::sync::mpsc::channel();
     let t = Instant::now();
     let specs = (0..tasks)
-        .map(|tag| ftw_farm::dispatch::TaskSpec {
+        .map(|tag| TaskSpec {
             tag,
             robot: robot.clone(),
         })
@@ -268,8 +248,8 @@ fn scaling() {
     // Task throughput: T1 at grid 0.04 (about 80 ms per evaluation on one
     // core), workers of capacity 1 on one rayon thread each.
     let spec = ftw_spec::load(&root().join("examples/t1.toml")).unwrap();
-    let robot = ftw_farm::convert::robot_to_proto(&spec.robot);
-    let settings = ftw_farm::convert::settings_to_proto(&spec.settings);
+    let robot = ftw_farm::internals::robot_to_proto(&spec.robot);
+    let settings = ftw_farm::internals::settings_to_proto(&spec.settings);
     let tasks = 60;
     let runs = 3;
     let mut rows = Vec::new();
@@ -320,7 +300,7 @@ fn trivial_robot() -> proto::Robot {
         ftw_spec::Format::Toml,
     )
     .unwrap();
-    ftw_farm::convert::robot_to_proto(&spec.robot)
+    ftw_farm::internals::robot_to_proto(&spec.robot)
 }
 
 fn round_trips() {
@@ -341,7 +321,7 @@ fn round_trips() {
     let batch = 2_000;
     for b in 0..tasks / batch {
         let specs = (0..batch)
-            .map(|i| ftw_farm::dispatch::TaskSpec {
+            .map(|i| TaskSpec {
                 tag: b * batch + i,
                 robot: robot.clone(),
             })

@@ -4,8 +4,8 @@
 //! prints, and maps job outcomes to exit statuses.
 
 use anyhow::Context;
-use ftw_farm::client::ClientConfig;
 use ftw_farm::proto;
+use ftw_farm::ClientConfig;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
 use std::net::SocketAddr;
@@ -126,28 +126,6 @@ fn status(s: tonic::Status) -> anyhow::Error {
     anyhow::anyhow!("{code}: {}", s.message())
 }
 
-async fn terminate() {
-    #[cfg(unix)]
-    {
-        use tokio::signal::unix::{signal, SignalKind};
-        match signal(SignalKind::terminate()) {
-            Ok(mut term) => {
-                tokio::select! {
-                    _ = term.recv() => {}
-                    _ = tokio::signal::ctrl_c() => {}
-                }
-            }
-            Err(_) => {
-                let _ = tokio::signal::ctrl_c().await;
-            }
-        }
-    }
-    #[cfg(not(unix))]
-    {
-        let _ = tokio::signal::ctrl_c().await;
-    }
-}
-
 fn env_path(key: &str) -> Option<PathBuf> {
     std::env::var_os(key)
         .filter(|v| !v.is_empty())
@@ -161,7 +139,7 @@ pub fn coordinator(args: &CoordinatorArgs) -> anyhow::Result<()> {
         (None, None) => None,
         _ => anyhow::bail!("FTW_TLS_CERT and FTW_TLS_KEY: set both (PEM files) or neither"),
     };
-    let mut config = ftw_farm::coordinator::CoordinatorConfig::new(args.data.clone());
+    let mut config = ftw_farm::CoordinatorConfig::new(args.data.clone());
     config.metrics = args.metrics;
     config.token = std::env::var("FTW_TOKEN").ok().filter(|t| !t.is_empty());
     config.tls = tls;
@@ -170,7 +148,7 @@ pub fn coordinator(args: &CoordinatorArgs) -> anyhow::Result<()> {
         let listener = tokio::net::TcpListener::bind(args.listen)
             .await
             .with_context(|| format!("--listen: cannot bind {}", args.listen))?;
-        ftw_farm::coordinator::serve(config, listener, terminate()).await
+        Ok(ftw_farm::serve(config, listener, ftw_farm::terminate()).await?)
     })
 }
 
@@ -192,21 +170,22 @@ pub fn worker(args: &WorkerArgs) -> anyhow::Result<()> {
         || std::thread::available_parallelism().map_or(1, |n| n.get()),
         |c| c as usize,
     );
-    let config = ftw_farm::worker::WorkerConfig {
+    let config = ftw_farm::WorkerConfig {
         client: args.target.config(),
         capacity,
         name: args.name.clone().unwrap_or_else(host_name),
     };
-    runtime()?.block_on(ftw_farm::worker::run(config, terminate()))
+    Ok(runtime()?.block_on(ftw_farm::run_worker(config, ftw_farm::terminate()))?)
 }
 
 /// Runs `ftw health`: exit 0 when SERVING, 1 otherwise (no output on success).
 pub fn health(args: &HealthArgs) -> anyhow::Result<std::process::ExitCode> {
     let config = args.target.config();
     let healthy = runtime()?.block_on(async {
-        tokio::time::timeout(Duration::from_secs(5), config.healthy())
-            .await
-            .unwrap_or_else(|_| Err(anyhow::anyhow!("no answer within 5 s")))
+        match tokio::time::timeout(Duration::from_secs(5), config.healthy()).await {
+            Ok(answer) => answer.map_err(anyhow::Error::from),
+            Err(_) => Err(anyhow::anyhow!("no answer within 5 s")),
+        }
     });
     match healthy {
         Ok(true) => Ok(std::process::ExitCode::SUCCESS),

@@ -4,25 +4,31 @@
 //! health service stays open for probes.
 
 use std::sync::Arc;
+use thiserror::Error;
 use tonic::metadata::MetadataValue;
 use tonic::{Request, Status};
 
+/// A token that cannot be sent as a header.
+#[derive(Debug, Clone, PartialEq, Eq, Error)]
+#[error("FTW_TOKEN: must be printable ASCII")]
+pub struct TokenError;
+
 /// The server-side check.
 #[derive(Clone, Default)]
-pub struct TokenCheck {
+pub(crate) struct TokenCheck {
     token: Option<Arc<str>>,
 }
 
 impl TokenCheck {
     /// Checks against `token`, or lets everything through when `None`.
-    pub fn new(token: Option<String>) -> TokenCheck {
+    pub(crate) fn new(token: Option<String>) -> TokenCheck {
         TokenCheck {
             token: token.filter(|t| !t.is_empty()).map(Arc::from),
         }
     }
 
     /// True when a token is required.
-    pub fn is_enabled(&self) -> bool {
+    pub(crate) fn is_enabled(&self) -> bool {
         self.token.is_some()
     }
 }
@@ -61,14 +67,10 @@ pub struct AddToken {
 impl AddToken {
     /// Adds `token` (if any); the error names `FTW_TOKEN` when it is not
     /// valid header text.
-    pub fn new(token: Option<&str>) -> Result<AddToken, String> {
+    pub fn new(token: Option<&str>) -> Result<AddToken, TokenError> {
         let header = match token.filter(|t| !t.is_empty()) {
             None => None,
-            Some(t) => Some(
-                format!("Bearer {t}")
-                    .parse()
-                    .map_err(|_| "FTW_TOKEN: must be printable ASCII".to_string())?,
-            ),
+            Some(t) => Some(format!("Bearer {t}").parse().map_err(|_| TokenError)?),
         };
         Ok(AddToken { header })
     }

@@ -1,12 +1,65 @@
 //! The client side of the farm: connecting to a coordinator (with the
 //! token and TLS settings), for the `ftw` client commands and the workers.
+//!
+//! Every failure is a [`ClientError`] whose message names the setting to
+//! fix (`--coordinator`, `FTW_TLS_CA`, `FTW_TOKEN`); the binary prints it as
+//! it is.
 
-use crate::auth::AddToken;
+use crate::auth::{AddToken, TokenError};
 use crate::proto::job_service_client::JobServiceClient;
 use std::path::PathBuf;
 use std::time::Duration;
+use thiserror::Error;
 use tonic::service::interceptor::InterceptedService;
 use tonic::transport::{Channel, ClientTlsConfig, Endpoint};
+
+/// Why the client cannot talk to the coordinator.
+///
+/// The variants that carry another error print it in their message and do
+/// not report it as their source, so a chain printed with `{:#}` names it
+/// once.
+#[derive(Debug, Error)]
+pub enum ClientError {
+    /// The address is not `http://` or `https://`.
+    #[error("--coordinator: must be http://HOST:PORT or https://HOST:PORT, got {0:?}")]
+    Scheme(String),
+    /// The address does not parse.
+    #[error("--coordinator: {url:?}: {error}")]
+    Address {
+        /// The address as given.
+        url: String,
+        /// What the parser said.
+        error: tonic::transport::Error,
+    },
+    /// An `https` coordinator without `FTW_TLS_CA`.
+    #[error("FTW_TLS_CA: an https coordinator needs the CA certificate (PEM) to trust")]
+    NoCa,
+    /// The CA file cannot be read.
+    #[error("FTW_TLS_CA: {}: {error}", .path.display())]
+    ReadCa {
+        /// The file.
+        path: PathBuf,
+        /// What the system said.
+        error: std::io::Error,
+    },
+    /// The TLS settings are refused.
+    #[error("FTW_TLS_CA: {0}")]
+    Tls(tonic::transport::Error),
+    /// The connection failed.
+    #[error("cannot reach the coordinator at {coordinator}: {error}")]
+    Unreachable {
+        /// The address.
+        coordinator: String,
+        /// Why.
+        error: tonic::transport::Error,
+    },
+    /// The token is not valid header text.
+    #[error(transparent)]
+    Token(#[from] TokenError),
+    /// The coordinator answered a call with an error status.
+    #[error(transparent)]
+    Status(#[from] tonic::Status),
+}
 
 /// Where the coordinator is and how to talk to it.
 #[derive(Debug, Clone)]
@@ -37,52 +90,55 @@ impl ClientConfig {
     }
 
     /// The endpoint (not yet connected); errors name the setting.
-    pub fn endpoint(&self) -> anyhow::Result<Endpoint> {
+    pub fn endpoint(&self) -> Result<Endpoint, ClientError> {
         let url = &self.coordinator;
         if !(url.starts_with("http://") || url.starts_with("https://")) {
-            anyhow::bail!(
-                "--coordinator: must be http://HOST:PORT or https://HOST:PORT, got {url:?}"
-            );
+            return Err(ClientError::Scheme(url.clone()));
         }
         let mut endpoint = Endpoint::from_shared(url.clone())
-            .map_err(|e| anyhow::anyhow!("--coordinator: {url:?}: {e}"))?
+            .map_err(|error| ClientError::Address {
+                url: url.clone(),
+                error,
+            })?
             .connect_timeout(Duration::from_secs(5))
             .tcp_nodelay(true)
             .http2_keep_alive_interval(Duration::from_secs(10))
             .keep_alive_timeout(Duration::from_secs(20));
         if url.starts_with("https://") {
-            let ca = self.tls_ca.as_ref().ok_or_else(|| {
-                anyhow::anyhow!(
-                    "FTW_TLS_CA: an https coordinator needs the CA certificate (PEM) to trust"
-                )
+            let ca = self.tls_ca.as_ref().ok_or(ClientError::NoCa)?;
+            let pem = std::fs::read(ca).map_err(|error| ClientError::ReadCa {
+                path: ca.clone(),
+                error,
             })?;
-            let pem = std::fs::read(ca)
-                .map_err(|e| anyhow::anyhow!("FTW_TLS_CA: {}: {e}", ca.display()))?;
             endpoint = endpoint
                 .tls_config(
                     ClientTlsConfig::new()
                         .ca_certificate(tonic::transport::Certificate::from_pem(pem)),
                 )
-                .map_err(|e| anyhow::anyhow!("FTW_TLS_CA: {e}"))?;
+                .map_err(ClientError::Tls)?;
         }
         Ok(endpoint)
     }
 
     /// A connected channel.
-    pub async fn channel(&self) -> anyhow::Result<Channel> {
+    pub async fn channel(&self) -> Result<Channel, ClientError> {
         let endpoint = self.endpoint()?;
-        endpoint.connect().await.map_err(|e| {
-            anyhow::anyhow!("cannot reach the coordinator at {}: {e}", self.coordinator)
-        })
+        endpoint
+            .connect()
+            .await
+            .map_err(|error| ClientError::Unreachable {
+                coordinator: self.coordinator.clone(),
+                error,
+            })
     }
 
     /// The token interceptor.
-    pub fn interceptor(&self) -> anyhow::Result<AddToken> {
-        AddToken::new(self.token.as_deref()).map_err(|e| anyhow::anyhow!(e))
+    pub fn interceptor(&self) -> Result<AddToken, ClientError> {
+        Ok(AddToken::new(self.token.as_deref())?)
     }
 
     /// A `JobService` client.
-    pub async fn jobs(&self) -> anyhow::Result<JobClient> {
+    pub async fn jobs(&self) -> Result<JobClient, ClientError> {
         let channel = self.channel().await?;
         Ok(
             JobServiceClient::with_interceptor(channel, self.interceptor()?)
@@ -91,7 +147,7 @@ impl ClientConfig {
     }
 
     /// True when the coordinator's gRPC health service reports SERVING.
-    pub async fn healthy(&self) -> anyhow::Result<bool> {
+    pub async fn healthy(&self) -> Result<bool, ClientError> {
         let channel = self.channel().await?;
         let mut health = tonic_health::pb::health_client::HealthClient::new(channel);
         let reply = health

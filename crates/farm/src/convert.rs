@@ -4,10 +4,50 @@
 
 use crate::proto;
 use ftw_kinematics::{DhJoint, DhRobot, TaskKind};
-use ftw_workspace::{Arc, EstimatorSettings, Robot};
+use ftw_workspace::{Arc, EstimatorError, EstimatorSettings, Robot, RobotError};
+use thiserror::Error;
+
+/// Why a wire robot or wire settings are not valid estimator input; every
+/// message names the offending field. A worker sends it back to the
+/// coordinator as the task's estimate error, so its text is part of the
+/// wire behaviour.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub(crate) enum WireError {
+    /// A message field that must be present is not.
+    #[error("task.{0}: missing")]
+    Missing(&'static str),
+    /// `robot.task` is not a task kind.
+    #[error("robot.task: must be one of 1..=4 (a task kind), got {0}")]
+    TaskKind(i32),
+    /// A joint limit starts outside `[0, 2 pi)`.
+    #[error("robot.joints[{joint}].limit_start: must be in [0, 2 pi), got {value}")]
+    LimitStart {
+        /// The 0-based joint index.
+        joint: usize,
+        /// The value sent.
+        value: f64,
+    },
+    /// A joint limit's width is outside `[0, 2 pi]`.
+    #[error("robot.joints[{joint}].limit_width: must be in [0, 2 pi], got {value}")]
+    LimitWidth {
+        /// The 0-based joint index.
+        joint: usize,
+        /// The value sent.
+        value: f64,
+    },
+    /// The joints and limits do not make a robot.
+    #[error("robot: {0}")]
+    Robot(RobotError),
+    /// More orientations than this machine can count.
+    #[error("settings.orientations: too large: {0}")]
+    Orientations(u64),
+    /// The settings are out of range.
+    #[error("settings: {0}")]
+    Settings(EstimatorError),
+}
 
 /// The wire form of a task kind.
-pub fn task_to_proto(task: TaskKind) -> proto::TaskKind {
+pub(crate) fn task_to_proto(task: TaskKind) -> proto::TaskKind {
     match task {
         TaskKind::PlanarPosition => proto::TaskKind::PlanarPosition,
         TaskKind::PlanarPose => proto::TaskKind::PlanarPose,
@@ -17,7 +57,7 @@ pub fn task_to_proto(task: TaskKind) -> proto::TaskKind {
 }
 
 /// The task kind of its wire form (`None` for an unknown or unset value).
-pub fn task_from_proto(value: i32) -> Option<TaskKind> {
+pub(crate) fn task_from_proto(value: i32) -> Option<TaskKind> {
     match proto::TaskKind::try_from(value).ok()? {
         proto::TaskKind::PlanarPosition => Some(TaskKind::PlanarPosition),
         proto::TaskKind::PlanarPose => Some(TaskKind::PlanarPose),
@@ -50,26 +90,17 @@ pub fn robot_to_proto(robot: &Robot) -> proto::Robot {
 }
 
 /// The robot of its wire form; the error names the offending field.
-pub fn robot_from_proto(robot: &proto::Robot) -> Result<Robot, String> {
-    let task = task_from_proto(robot.task).ok_or_else(|| {
-        format!(
-            "robot.task: must be one of 1..=4 (a task kind), got {}",
-            robot.task
-        )
-    })?;
+pub(crate) fn robot_from_proto(robot: &proto::Robot) -> Result<Robot, WireError> {
+    let task = task_from_proto(robot.task).ok_or(WireError::TaskKind(robot.task))?;
     let mut dh = Vec::with_capacity(robot.joints.len());
     let mut limits = Vec::with_capacity(robot.joints.len());
     for (i, j) in robot.joints.iter().enumerate() {
         let (s, w) = (j.limit_start, j.limit_width);
         if !(s.is_finite() && (0.0..std::f64::consts::TAU).contains(&s)) {
-            return Err(format!(
-                "robot.joints[{i}].limit_start: must be in [0, 2 pi), got {s}"
-            ));
+            return Err(WireError::LimitStart { joint: i, value: s });
         }
         if !(w.is_finite() && (0.0..=std::f64::consts::TAU).contains(&w)) {
-            return Err(format!(
-                "robot.joints[{i}].limit_width: must be in [0, 2 pi], got {w}"
-            ));
+            return Err(WireError::LimitWidth { joint: i, value: w });
         }
         dh.push(DhJoint {
             alpha: j.alpha,
@@ -79,7 +110,7 @@ pub fn robot_from_proto(robot: &proto::Robot) -> Result<Robot, String> {
         limits.push(Arc::from_start_width(s, w));
     }
     let failure_prone = robot.failure_prone.iter().map(|&i| i as usize).collect();
-    Robot::new(DhRobot::new(dh), task, limits, failure_prone).map_err(|e| format!("robot: {e}"))
+    Robot::new(DhRobot::new(dh), task, limits, failure_prone).map_err(WireError::Robot)
 }
 
 /// The wire form of estimator settings.
@@ -92,14 +123,16 @@ pub fn settings_to_proto(s: &EstimatorSettings) -> proto::EstimatorSettings {
 }
 
 /// Estimator settings of their wire form, validated (the error names the field).
-pub fn settings_from_proto(s: &proto::EstimatorSettings) -> Result<EstimatorSettings, String> {
+pub(crate) fn settings_from_proto(
+    s: &proto::EstimatorSettings,
+) -> Result<EstimatorSettings, WireError> {
     let settings = EstimatorSettings {
         grid: s.grid,
         orientations: usize::try_from(s.orientations)
-            .map_err(|_| format!("settings.orientations: too large: {}", s.orientations))?,
+            .map_err(|_| WireError::Orientations(s.orientations))?,
         orientation_seed: s.orientation_seed,
     };
-    settings.validate().map_err(|e| format!("settings: {e}"))?;
+    settings.validate().map_err(WireError::Settings)?;
     Ok(settings)
 }
 
@@ -154,7 +187,10 @@ mod tests {
             joints: vec![],
             failure_prone: vec![],
         };
-        assert!(robot_from_proto(&r).unwrap_err().starts_with("robot.task"));
+        assert!(robot_from_proto(&r)
+            .unwrap_err()
+            .to_string()
+            .starts_with("robot.task"));
         r.task = proto::TaskKind::PlanarPosition as i32;
         r.joints = vec![
             proto::Joint {
@@ -168,12 +204,16 @@ mod tests {
         ];
         assert!(robot_from_proto(&r)
             .unwrap_err()
+            .to_string()
             .starts_with("robot.joints[0].limit_width"));
         r.joints[0].limit_width = PI;
         r.joints[1].limit_width = PI;
         r.joints[2].limit_width = PI;
         assert!(robot_from_proto(&r).is_ok());
         r.failure_prone = vec![7];
-        assert!(robot_from_proto(&r).unwrap_err().contains("failure_prone"));
+        assert!(robot_from_proto(&r)
+            .unwrap_err()
+            .to_string()
+            .contains("failure_prone"));
     }
 }

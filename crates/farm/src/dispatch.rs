@@ -13,7 +13,25 @@
 //! - cancelling a job withdraws its queued tasks and tells the workers that
 //!   hold its leased ones to drop them.
 //!
-//! The life of a task, in one place:
+//! The life of a task, in one place. A task is in one of three states, and
+//! a lease can expire:
+//!
+//! - QUEUED: in its job's queue, held by no worker;
+//! - LEASED(worker, deadline): sent to one worker, which holds it until it
+//!   answers; every heartbeat that names the task moves the deadline on;
+//! - EXPIRED: the deadline passed (`expire`, from housekeeping) or the
+//!   holder's stream ended (`remove_worker`, `disconnect_all`). This is a
+//!   step, not a resting state: the holder is told to drop the task, and the
+//!   task goes back to the front of its job's queue, QUEUED again;
+//! - DONE: the holder's result was delivered to the job, once; the task is
+//!   forgotten.
+//!
+//! The rule for duplicates: a result counts only if it comes from the
+//! current holder of a LEASED task. A result for a task that is DONE or
+//! withdrawn (`UnknownTask`), from a worker that no longer holds it after
+//! an expiry and a re-lease (`NotHolder`), or with no outcome (`Malformed`)
+//! is rejected and counted, so a task is delivered at most once, and
+//! exactly once as long as some worker finishes it.
 //!
 //! ```text
 //!            submit                 lease (pump: a worker with a free slot,
@@ -459,11 +477,7 @@ mod tests {
             .collect()
     }
 
-    fn leased(
-        rx: &mut tokio::sync::mpsc::UnboundedReceiver<
-            Result<proto::CoordinatorMessage, tonic::Status>,
-        >,
-    ) -> Vec<proto::Task> {
+    fn leased(rx: &mut Outbound) -> Vec<proto::Task> {
         let mut out = Vec::new();
         while let Ok(Ok(m)) = rx.try_recv() {
             if let Some(Out::Task(t)) = m.message {
@@ -471,6 +485,15 @@ mod tests {
             }
         }
         out
+    }
+
+    type Outbound =
+        tokio::sync::mpsc::UnboundedReceiver<Result<proto::CoordinatorMessage, tonic::Status>>;
+
+    /// A connected worker of `capacity`: its id and what it is sent.
+    fn worker(d: &Dispatcher, name: &str, capacity: usize) -> (u64, Outbound) {
+        let (tx, rx) = unbounded_channel();
+        (d.add_worker(name, capacity, tx), rx)
     }
 
     fn sizes(task_id: u64, r: f64) -> proto::TaskResult {
@@ -488,8 +511,7 @@ mod tests {
     #[test]
     fn capacity_bounds_what_a_worker_holds() {
         let d = Dispatcher::new(Duration::from_secs(10));
-        let (tx, mut rx) = unbounded_channel();
-        let w = d.add_worker("w", 2, tx);
+        let (w, mut rx) = worker(&d, "w", 2);
         let (reply, results) = mpsc::channel();
         d.submit("job-1", 0, settings(), tasks(5), reply);
         let first = leased(&mut rx);
@@ -503,16 +525,14 @@ mod tests {
     #[test]
     fn a_lost_worker_s_tasks_go_to_another_and_late_results_are_rejected() {
         let d = Dispatcher::new(Duration::from_secs(10));
-        let (tx1, mut rx1) = unbounded_channel();
-        let w1 = d.add_worker("w1", 4, tx1);
+        let (w1, mut rx1) = worker(&d, "w1", 4);
         let (reply, results) = mpsc::channel();
         d.submit("job-1", 0, settings(), tasks(3), reply);
         let held = leased(&mut rx1);
         assert_eq!(held.len(), 3);
         d.remove_worker(w1);
         assert_eq!(d.stats().queued, 3);
-        let (tx2, mut rx2) = unbounded_channel();
-        let w2 = d.add_worker("w2", 4, tx2);
+        let (w2, mut rx2) = worker(&d, "w2", 4);
         let again = leased(&mut rx2);
         assert_eq!(again.len(), 3);
         // The first worker's result arrives late: not delivered.
@@ -537,8 +557,7 @@ mod tests {
     #[test]
     fn expired_leases_are_reissued_and_renewed_ones_are_not() {
         let d = Dispatcher::new(Duration::from_millis(50));
-        let (tx, mut rx) = unbounded_channel();
-        let w = d.add_worker("w", 2, tx);
+        let (w, mut rx) = worker(&d, "w", 2);
         let (reply, _results) = mpsc::channel();
         d.submit("job-1", 0, settings(), tasks(2), reply);
         let held = leased(&mut rx);
@@ -568,8 +587,7 @@ mod tests {
         let (reply_b, _rb) = mpsc::channel();
         d.submit("job-1", 0, settings(), tasks(10), reply_a);
         d.submit("job-2", 0, settings(), tasks(10), reply_b);
-        let (tx, mut rx) = unbounded_channel();
-        let _w = d.add_worker("w", 6, tx);
+        let (_w, mut rx) = worker(&d, "w", 6);
         let got = leased(&mut rx);
         let a = got.iter().filter(|t| t.job_id == "job-1").count();
         assert_eq!((a, got.len() - a), (3, 3));
@@ -582,8 +600,7 @@ mod tests {
     #[test]
     fn malformed_results_are_rejected() {
         let d = Dispatcher::new(Duration::from_secs(10));
-        let (tx, _rx) = unbounded_channel();
-        let w = d.add_worker("w", 1, tx);
+        let (w, _rx) = worker(&d, "w", 1);
         let r = proto::TaskResult {
             task_id: 1,
             outcome: None,

@@ -18,7 +18,7 @@ use thiserror::Error;
 
 /// The lifecycle of a job (the wire's `JobState`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum JobState {
+pub(crate) enum JobState {
     /// Stored, not started.
     Queued,
     /// Its GA loop is running (or will resume after a restart).
@@ -53,7 +53,7 @@ impl JobState {
     }
 
     /// True for the states a job never leaves.
-    pub fn is_final(self) -> bool {
+    pub(crate) fn is_final(self) -> bool {
         matches!(
             self,
             JobState::Succeeded | JobState::Failed | JobState::Cancelled
@@ -63,31 +63,31 @@ impl JobState {
 
 /// One job's row.
 #[derive(Debug, Clone, PartialEq)]
-pub struct JobRow {
+pub(crate) struct JobRow {
     /// The job id (`job-N`).
-    pub id: String,
+    pub(crate) id: String,
     /// The job's name (from its spec), or empty.
-    pub name: String,
+    pub(crate) name: String,
     /// The spec text as submitted.
-    pub spec: String,
+    pub(crate) spec: String,
     /// `toml` or `json`.
-    pub format: String,
+    pub(crate) format: String,
     /// Its state.
-    pub state: JobState,
+    pub(crate) state: JobState,
     /// The job seed.
-    pub seed: u64,
+    pub(crate) seed: u64,
     /// Finished generations.
-    pub generations_done: u64,
+    pub(crate) generations_done: u64,
     /// The configured maximum number of generations.
-    pub max_generations: u64,
+    pub(crate) max_generations: u64,
     /// Best fitness so far.
-    pub best_fitness: f64,
+    pub(crate) best_fitness: f64,
     /// The error of a failed job.
-    pub error: String,
+    pub(crate) error: String,
     /// Unix seconds.
-    pub created: i64,
+    pub(crate) created: i64,
     /// Unix seconds.
-    pub updated: i64,
+    pub(crate) updated: i64,
 }
 
 /// A store failure (disk, corruption): the coordinator cannot go on safely.
@@ -107,7 +107,7 @@ pub enum StoreError {
 }
 
 /// The store; all methods are safe to call from any thread.
-pub struct Store {
+pub(crate) struct Store {
     conn: Mutex<Connection>,
 }
 
@@ -118,7 +118,7 @@ fn now() -> i64 {
 }
 
 /// The stable key of a chromosome inside a job: its genes' exact bits in hex.
-pub fn gene_key(genes: &[f64]) -> String {
+pub(crate) fn gene_key(genes: &[f64]) -> String {
     genes
         .iter()
         .map(|g| format!("{:016x}", g.to_bits()))
@@ -127,7 +127,7 @@ pub fn gene_key(genes: &[f64]) -> String {
 
 impl Store {
     /// Opens (creating if needed) the store in directory `dir`.
-    pub fn open(dir: &Path) -> Result<Store, StoreError> {
+    pub(crate) fn open(dir: &Path) -> Result<Store, StoreError> {
         std::fs::create_dir_all(dir).map_err(|e| StoreError::Corrupt {
             what: "data directory",
             reason: format!("{}: {e}", dir.display()),
@@ -183,7 +183,7 @@ impl Store {
     }
 
     /// Stores a new job and returns its row.
-    pub fn insert_job(
+    pub(crate) fn insert_job(
         &self,
         name: &str,
         spec: &str,
@@ -231,14 +231,14 @@ impl Store {
          max_generations, best_fitness, error, created, updated";
 
     /// One job.
-    pub fn job(&self, id: &str) -> Result<Option<JobRow>, StoreError> {
+    pub(crate) fn job(&self, id: &str) -> Result<Option<JobRow>, StoreError> {
         let conn = self.conn();
         let sql = format!("SELECT {} FROM jobs WHERE id = ?1", Self::COLUMNS);
         Ok(conn.query_row(&sql, params![id], Self::row).optional()?)
     }
 
     /// Every job, newest first.
-    pub fn jobs(&self) -> Result<Vec<JobRow>, StoreError> {
+    pub(crate) fn jobs(&self) -> Result<Vec<JobRow>, StoreError> {
         let conn = self.conn();
         let sql = format!("SELECT {} FROM jobs ORDER BY seq DESC", Self::COLUMNS);
         let mut stmt = conn.prepare(&sql)?;
@@ -247,7 +247,7 @@ impl Store {
     }
 
     /// Every job that has not ended, oldest first (resumed on start).
-    pub fn unfinished_jobs(&self) -> Result<Vec<JobRow>, StoreError> {
+    pub(crate) fn unfinished_jobs(&self) -> Result<Vec<JobRow>, StoreError> {
         Ok(self
             .jobs()?
             .into_iter()
@@ -257,7 +257,12 @@ impl Store {
     }
 
     /// Sets a job's state (and error text).
-    pub fn set_state(&self, id: &str, state: JobState, error: &str) -> Result<(), StoreError> {
+    pub(crate) fn set_state(
+        &self,
+        id: &str,
+        state: JobState,
+        error: &str,
+    ) -> Result<(), StoreError> {
         self.conn().execute(
             "UPDATE jobs SET state = ?1, error = ?2, updated = ?3 WHERE id = ?4",
             params![state.code(), error, now(), id],
@@ -266,7 +271,11 @@ impl Store {
     }
 
     /// Stores a finished generation and the job's progress, atomically.
-    pub fn save_generation(&self, id: &str, state: &GenerationState) -> Result<(), StoreError> {
+    pub(crate) fn save_generation(
+        &self,
+        id: &str,
+        state: &GenerationState,
+    ) -> Result<(), StoreError> {
         let text = serde_json::to_string(state).map_err(|e| StoreError::Corrupt {
             what: "generation",
             reason: e.to_string(),
@@ -293,7 +302,7 @@ impl Store {
     }
 
     /// The last finished generation of a job.
-    pub fn last_generation(&self, id: &str) -> Result<Option<GenerationState>, StoreError> {
+    pub(crate) fn last_generation(&self, id: &str) -> Result<Option<GenerationState>, StoreError> {
         let text: Option<String> = self
             .conn()
             .query_row(
@@ -314,7 +323,7 @@ impl Store {
 
     /// Stores permanent evaluation results of a job (transient ones are not
     /// results and are skipped).
-    pub fn save_evaluations(
+    pub(crate) fn save_evaluations(
         &self,
         id: &str,
         results: &[(String, Evaluation)],
@@ -341,7 +350,7 @@ impl Store {
     }
 
     /// Every stored evaluation of a job, by gene key.
-    pub fn evaluations(
+    pub(crate) fn evaluations(
         &self,
         id: &str,
     ) -> Result<std::collections::HashMap<String, Evaluation>, StoreError> {
@@ -363,7 +372,7 @@ impl Store {
     }
 
     /// The number of stored evaluations of a job.
-    pub fn evaluation_count(&self, id: &str) -> Result<u64, StoreError> {
+    pub(crate) fn evaluation_count(&self, id: &str) -> Result<u64, StoreError> {
         Ok(self.conn().query_row(
             "SELECT COUNT(*) FROM evaluations WHERE job_id = ?1",
             params![id],
@@ -372,7 +381,11 @@ impl Store {
     }
 
     /// Stores the result files and marks the job succeeded, atomically.
-    pub fn finish_job(&self, id: &str, files: &[(String, String)]) -> Result<(), StoreError> {
+    pub(crate) fn finish_job(
+        &self,
+        id: &str,
+        files: &[(String, String)],
+    ) -> Result<(), StoreError> {
         let conn = self.conn();
         let tx = conn.unchecked_transaction()?;
         for (name, content) in files {
@@ -390,7 +403,7 @@ impl Store {
     }
 
     /// The result files of a job, in the order they were stored.
-    pub fn results(&self, id: &str) -> Result<Vec<(String, Vec<u8>)>, StoreError> {
+    pub(crate) fn results(&self, id: &str) -> Result<Vec<(String, Vec<u8>)>, StoreError> {
         let conn = self.conn();
         let mut stmt =
             conn.prepare("SELECT name, content FROM results WHERE job_id = ?1 ORDER BY rowid")?;

@@ -85,7 +85,9 @@ impl WorkerService for Workers {
             )),
         };
         let _ = tx.send(Ok(welcome));
-        let id = c.dispatcher().add_worker(&name, hello.capacity as usize, tx);
+        let id = c
+            .dispatcher()
+            .add_worker(&name, hello.capacity as usize, tx);
         tokio::spawn(async move {
             let dispatcher = c.dispatcher().clone();
             loop {

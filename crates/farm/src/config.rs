@@ -1,0 +1,39 @@
+//! How a coordinator runs: its data directory, lease and heartbeat, and the
+//! optional metrics address, token and TLS files. Filled in by `ftw
+//! coordinator` from its flags and environment; read by the shared state
+//! (`state.rs`) and the server (`coordinator.rs`).
+
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::time::Duration;
+
+/// How the coordinator runs.
+#[derive(Debug, Clone)]
+pub struct CoordinatorConfig {
+    /// The data directory (the SQLite store).
+    pub data: PathBuf,
+    /// Where to serve Prometheus metrics over HTTP (`/metrics`), if anywhere.
+    pub metrics: Option<SocketAddr>,
+    /// The shared token, if any.
+    pub token: Option<String>,
+    /// TLS certificate and key (PEM), if any.
+    pub tls: Option<(PathBuf, PathBuf)>,
+    /// A lease not renewed for this long is taken back.
+    pub lease: Duration,
+    /// How often workers are asked to send heartbeats.
+    pub heartbeat: Duration,
+}
+
+impl CoordinatorConfig {
+    /// Defaults: lease 15 s, heartbeat 2 s, no metrics, token or TLS.
+    pub fn new(data: PathBuf) -> CoordinatorConfig {
+        CoordinatorConfig {
+            data,
+            metrics: None,
+            token: None,
+            tls: None,
+            lease: Duration::from_secs(15),
+            heartbeat: Duration::from_secs(2),
+        }
+    }
+}

@@ -1,0 +1,52 @@
+//! Housekeeping: the coordinator's clock. Every 250 ms it takes back the
+//! leases whose deadline passed (see the task's life in `dispatch.rs`) and
+//! sets the Prometheus gauges (tasks queued and in flight, workers, leases
+//! taken back, evaluations per second); every 2 s the job counts by state.
+//! It runs as one task from `serve_started` and returns at shutdown.
+
+use crate::shutdown::Shutdown;
+use crate::state::Coordinator;
+use crate::store::JobState;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// Keeps leases honest and the gauges fresh, until shutdown.
+pub(crate) async fn housekeeping(c: Arc<Coordinator>, mut shutdown: Shutdown) {
+    let mut tick = tokio::time::interval(Duration::from_millis(250));
+    let mut last = (Instant::now(), 0u64);
+    let mut since_jobs = Duration::ZERO;
+    loop {
+        tokio::select! {
+            _ = tick.tick() => {}
+            _ = shutdown.recv() => return,
+        }
+        c.dispatcher().expire(Instant::now());
+        let s = c.dispatcher().stats();
+        metrics::gauge!("ftw_tasks_queued").set(s.queued as f64);
+        metrics::gauge!("ftw_tasks_in_flight").set(s.in_flight as f64);
+        metrics::gauge!("ftw_workers").set(s.workers as f64);
+        metrics::gauge!("ftw_tasks_reissued").set(s.reissued as f64);
+        let now = Instant::now();
+        let dt = now.duration_since(last.0).as_secs_f64();
+        if dt >= 2.0 {
+            metrics::gauge!("ftw_evaluations_per_second").set((s.completed - last.1) as f64 / dt);
+            last = (now, s.completed);
+        }
+        since_jobs += Duration::from_millis(250);
+        if since_jobs >= Duration::from_secs(2) {
+            since_jobs = Duration::ZERO;
+            if let Ok(rows) = c.store().jobs() {
+                for (state, label) in [
+                    (JobState::Queued, "queued"),
+                    (JobState::Running, "running"),
+                    (JobState::Succeeded, "succeeded"),
+                    (JobState::Failed, "failed"),
+                    (JobState::Cancelled, "cancelled"),
+                ] {
+                    let n = rows.iter().filter(|r| r.state == state).count();
+                    metrics::gauge!("ftw_jobs", "state" => label).set(n as f64);
+                }
+            }
+        }
+    }
+}

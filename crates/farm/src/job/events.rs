@@ -1,0 +1,77 @@
+//! A job's wire form ([`job_to_proto`]) and its events: one per finished
+//! generation, `Refining` before the final estimates, `Finished` at the
+//! end. A watcher that comes late gets the stored history first
+//! ([`history_events`]), rebuilt from the last stored generation, so live
+//! and replayed events agree.
+
+use crate::proto;
+use crate::store::{JobRow, JobState, Store};
+use ftw_designer::GenerationState;
+
+fn job_message(row: &JobRow, evaluations: u64) -> proto::Job {
+    proto::Job {
+        id: row.id.clone(),
+        name: row.name.clone(),
+        state: match row.state {
+            JobState::Queued => proto::JobState::Queued,
+            JobState::Running => proto::JobState::Running,
+            JobState::Succeeded => proto::JobState::Succeeded,
+            JobState::Failed => proto::JobState::Failed,
+            JobState::Cancelled => proto::JobState::Cancelled,
+        } as i32,
+        seed: row.seed,
+        generations_done: row.generations_done,
+        max_generations: row.max_generations,
+        best_fitness: row.best_fitness,
+        error: row.error.clone(),
+        created_unix: row.created,
+        updated_unix: row.updated,
+        evaluations,
+    }
+}
+
+/// The wire form of a stored job.
+pub(crate) fn job_to_proto(store: &Store, row: &JobRow) -> proto::Job {
+    let evaluations = store.evaluation_count(&row.id).unwrap_or(0);
+    job_message(row, evaluations)
+}
+
+pub(super) fn event_generation(state: &GenerationState, max: u64) -> proto::JobEvent {
+    let last = state.history.last();
+    proto::JobEvent {
+        event: Some(proto::job_event::Event::Generation(
+            proto::GenerationEvent {
+                generation: state.generation,
+                best: last.map_or(0.0, |s| s.best),
+                mean: last.map_or(0.0, |s| s.mean),
+                run_best: state.best.fitness,
+                max_generations: max,
+            },
+        )),
+    }
+}
+
+/// The events that replay a job's stored history (for a late watcher).
+pub(crate) fn history_events(store: &Store, row: &JobRow) -> Vec<proto::JobEvent> {
+    let Ok(Some(last)) = store.last_generation(&row.id) else {
+        return Vec::new();
+    };
+    let mut run_best = 0.0f64;
+    last.history
+        .iter()
+        .map(|s| {
+            run_best = run_best.max(s.best);
+            proto::JobEvent {
+                event: Some(proto::job_event::Event::Generation(
+                    proto::GenerationEvent {
+                        generation: s.generation,
+                        best: s.best,
+                        mean: s.mean,
+                        run_best,
+                        max_generations: row.max_generations,
+                    },
+                )),
+            }
+        })
+        .collect()
+}

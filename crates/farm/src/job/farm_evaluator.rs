@@ -1,0 +1,177 @@
+//! The GA's fitness on the farm: [`evaluate_on_farm`] sends robots to the
+//! dispatcher and waits until every one has a permanent result, and
+//! [`FarmEvaluator`] is the `ftw-designer` evaluator built on it, with the
+//! job's stored evaluations as a cache. Because every result is the exact
+//! output of `evaluate_robot` on a worker, and a lost task is sent again
+//! until it has one, the GA sees the same fitnesses as `ftw design`.
+
+use super::{JobContext, JobHandle};
+use crate::convert::{robot_to_proto, settings_to_proto};
+use crate::dispatch::{Dispatcher, TaskSpec};
+use crate::proto;
+use crate::store::{gene_key, StoreError};
+use ftw_designer::{Chromosome, EvalError, Evaluation, Evaluator, GeneSpace};
+use ftw_spec::DesignJob;
+use ftw_workspace::EstimatorSettings;
+use std::collections::HashMap;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{mpsc, Mutex};
+use std::time::{Duration, Instant};
+
+/// Evaluates tasks on the farm until every one has a result; `None` when the
+/// wait was cancelled. Tasks whose reply was lost (they were withdrawn) are
+/// sent again, so the answer never depends on which worker died.
+pub(crate) fn evaluate_on_farm(
+    dispatcher: &Dispatcher,
+    job_id: &str,
+    generation: u64,
+    settings: &EstimatorSettings,
+    robots: Vec<(usize, proto::Robot)>,
+    cancel: &dyn Fn() -> bool,
+    on_result: &mut dyn FnMut(usize, &Evaluation),
+) -> Option<HashMap<usize, Evaluation>> {
+    let mut pending: HashMap<usize, proto::Robot> = robots.into_iter().collect();
+    let mut done = HashMap::new();
+    while !pending.is_empty() {
+        if cancel() {
+            return None;
+        }
+        let (tx, rx) = mpsc::channel();
+        let tasks = pending
+            .iter()
+            .map(|(&tag, r)| TaskSpec {
+                tag,
+                robot: r.clone(),
+            })
+            .collect();
+        dispatcher.submit(job_id, generation, settings_to_proto(settings), tasks, tx);
+        loop {
+            if cancel() {
+                dispatcher.cancel_job(job_id);
+                return None;
+            }
+            match rx.recv_timeout(Duration::from_millis(200)) {
+                Ok((tag, e)) => {
+                    if pending.remove(&tag).is_some() {
+                        on_result(tag, &e);
+                        done.insert(tag, e);
+                    }
+                    if pending.is_empty() {
+                        break;
+                    }
+                }
+                Err(mpsc::RecvTimeoutError::Timeout) => {}
+                // Every task entry is gone without an answer (withdrawn):
+                // submit the rest again.
+                Err(mpsc::RecvTimeoutError::Disconnected) => break,
+            }
+        }
+    }
+    Some(done)
+}
+
+/// The GA's evaluator on the farm: answers from the job's stored
+/// evaluations first, decodes the rest and sends them to the workers, and
+/// waits for all of them (a lost worker's tasks are re-leased by the
+/// dispatcher). Results are stored as they arrive, so a restarted
+/// coordinator re-evaluates nothing it had.
+pub(crate) struct FarmEvaluator<'a> {
+    job_id: String,
+    space: GeneSpace,
+    settings: EstimatorSettings,
+    ctx: &'a JobContext,
+    handle: &'a JobHandle,
+    cache: Mutex<HashMap<String, Evaluation>>,
+    generation: AtomicU64,
+}
+
+impl<'a> FarmEvaluator<'a> {
+    /// The evaluator of job `job_id`, with its stored evaluations loaded.
+    pub(crate) fn new(
+        job_id: &str,
+        job: &DesignJob,
+        ctx: &'a JobContext,
+        handle: &'a JobHandle,
+    ) -> Result<FarmEvaluator<'a>, StoreError> {
+        let cache = ctx.store.evaluations(job_id)?;
+        Ok(FarmEvaluator {
+            job_id: job_id.to_string(),
+            space: job.space.clone(),
+            settings: job.estimator,
+            ctx,
+            handle,
+            cache: Mutex::new(cache),
+            generation: AtomicU64::new(0),
+        })
+    }
+
+    /// The generation the next batch belongs to (its tasks carry it).
+    pub(crate) fn set_generation(&self, generation: u64) {
+        self.generation.store(generation, Ordering::Relaxed);
+    }
+
+    fn save(&self, fresh: &[(String, Evaluation)]) {
+        if let Err(e) = self.ctx.store.save_evaluations(&self.job_id, fresh) {
+            tracing::error!(job = %self.job_id, error = %e, "evaluations not stored");
+        }
+    }
+}
+
+impl Evaluator for FarmEvaluator<'_> {
+    fn settings(&self) -> EstimatorSettings {
+        self.settings
+    }
+
+    fn evaluate(&self, batch: &[Chromosome]) -> Vec<Evaluation> {
+        let keys: Vec<String> = batch.iter().map(|c| gene_key(&c.genes)).collect();
+        let mut out: Vec<Option<Evaluation>> = vec![None; batch.len()];
+        let mut send = Vec::new();
+        let mut fresh = Vec::new();
+        {
+            let cache = self.cache.lock().unwrap_or_else(|p| p.into_inner());
+            for (i, c) in batch.iter().enumerate() {
+                if let Some(e) = cache.get(&keys[i]) {
+                    out[i] = Some(e.clone());
+                    continue;
+                }
+                match self.space.decode(&c.genes) {
+                    Ok(robot) => send.push((i, robot_to_proto(&robot))),
+                    Err(e) => {
+                        let e = Err(EvalError::Decode(e.to_string()));
+                        fresh.push((keys[i].clone(), e.clone()));
+                        out[i] = Some(e);
+                    }
+                }
+            }
+        }
+        let generation = self.generation.load(Ordering::Relaxed);
+        let mut last_save = Instant::now();
+        let answered = evaluate_on_farm(
+            &self.ctx.dispatcher,
+            &self.job_id,
+            generation,
+            &self.settings,
+            send,
+            &|| self.handle.cancelled(),
+            &mut |i, e| {
+                fresh.push((keys[i].clone(), e.clone()));
+                if last_save.elapsed() > Duration::from_secs(1) {
+                    self.save(&fresh);
+                    fresh.clear();
+                    last_save = Instant::now();
+                }
+            },
+        );
+        self.save(&fresh);
+        let mut cache = self.cache.lock().unwrap_or_else(|p| p.into_inner());
+        if let Some(answered) = answered {
+            for (i, e) in answered {
+                cache.insert(keys[i].clone(), e.clone());
+                out[i] = Some(e);
+            }
+        }
+        out.into_iter()
+            .map(|e| e.unwrap_or_else(|| Err(EvalError::Unavailable("job cancelled".into()))))
+            .collect()
+    }
+}

@@ -1,0 +1,126 @@
+//! The driver of one job: the GA loop with the farm's evaluator, each
+//! finished generation stored before the next starts, the result files at
+//! the end, the final state and the `Finished` event. A job resumed after a
+//! restart starts from its last stored generation; since the GA's random
+//! streams depend only on the job seed and the generation, it ends exactly
+//! where an uninterrupted run would.
+
+use super::events::{event_generation, job_to_proto};
+use super::farm_evaluator::{evaluate_on_farm, FarmEvaluator};
+use super::{format_of, parse_job, JobContext, JobError, JobHandle};
+use crate::convert::robot_to_proto;
+use crate::proto;
+use crate::store::{JobRow, JobState};
+use ftw_designer::{panic_message, Designer, FitnessRecord, ManifoldSeeder};
+use ftw_workspace::{EstimatorSettings, Robot};
+use std::ops::ControlFlow;
+
+/// Runs (or resumes) a job to its end on the calling thread: the GA loop,
+/// the result files, the final state in the store and the final event.
+pub(super) fn run_job(ctx: &JobContext, handle: &JobHandle, row: &JobRow) {
+    let id = row.id.clone();
+    // A bug must fail the job, not leave it running forever.
+    let outcome =
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| drive(ctx, handle, row)))
+            .unwrap_or_else(|p| Err(JobError::Panic(panic_message(&*p))));
+    let state = match &outcome {
+        Ok(true) => None,
+        Ok(false) => Some((JobState::Cancelled, String::new())),
+        Err(e) => Some((JobState::Failed, e.to_string())),
+    };
+    if let Some((state, error)) = &state {
+        if *state == JobState::Failed {
+            tracing::error!(job = %id, error = %error, "job failed");
+        }
+        if let Err(e) = ctx.store.set_state(&id, *state, error) {
+            tracing::error!(job = %id, error = %e, "job state not stored");
+        }
+    }
+    if let Ok(Some(row)) = ctx.store.job(&id) {
+        let _ = handle.events.send(proto::JobEvent {
+            event: Some(proto::job_event::Event::Finished(job_to_proto(
+                &ctx.store, &row,
+            ))),
+        });
+    }
+}
+
+/// `Ok(true)` when the job succeeded, `Ok(false)` when it was cancelled.
+fn drive(ctx: &JobContext, handle: &JobHandle, row: &JobRow) -> Result<bool, JobError> {
+    let job = parse_job(&row.spec, format_of(&row.format))?;
+    let mut designer =
+        Designer::new(job.space.clone(), job.ga, job.seed)?.with_seeder(Box::new(ManifoldSeeder));
+    let resumed = ctx.store.last_generation(&row.id)?;
+    if let Some(state) = resumed {
+        tracing::info!(job = %row.id, generation = state.generation, "resuming job");
+        designer = designer.resume(state)?;
+    } else {
+        tracing::info!(job = %row.id, "starting job");
+    }
+    ctx.store.set_state(&row.id, JobState::Running, "")?;
+    let evaluator = FarmEvaluator::new(&row.id, &job, ctx, handle)?;
+    let max = job.ga.max_generations as u64;
+    let mut store_error = None;
+    let result = designer.run(&evaluator, |state| {
+        if handle.cancelled() {
+            return ControlFlow::Break(());
+        }
+        if let Err(e) = ctx.store.save_generation(&row.id, state) {
+            store_error = Some(e);
+            return ControlFlow::Break(());
+        }
+        evaluator.set_generation(state.generation + 1);
+        tracing::info!(
+            job = %row.id,
+            generation = state.generation,
+            best = state.history.last().map_or(0.0, |s| s.best),
+            run_best = state.best.fitness,
+            "generation done"
+        );
+        let _ = handle.events.send(event_generation(state, max));
+        let last = state.generation + 1 >= max || state.stall >= job.ga.stall_generations;
+        if last && job.ga.refine_max_evaluations > 0 {
+            if let Ok(Some(row)) = ctx.store.job(&row.id) {
+                let _ = handle.events.send(proto::JobEvent {
+                    event: Some(proto::job_event::Event::Refining(job_to_proto(
+                        &ctx.store, &row,
+                    ))),
+                });
+            }
+        }
+        ControlFlow::Continue(())
+    });
+    if let Some(e) = store_error {
+        return Err(e.into());
+    }
+    if handle.cancelled() {
+        return Ok(false);
+    }
+    // The files, with the two final estimates (as written, and verified at
+    // a finer grid) on the workers too. The estimate's error is a `String`
+    // because that is what `ftw_report::render_design` takes.
+    let mut evaluate = |robot: &Robot, settings: &EstimatorSettings| {
+        let answer = evaluate_on_farm(
+            &ctx.dispatcher,
+            &row.id,
+            max,
+            settings,
+            vec![(0, robot_to_proto(robot))],
+            &|| handle.cancelled(),
+            &mut |_, _| {},
+        );
+        match answer.and_then(|mut a| a.remove(&0)) {
+            Some(Ok(r)) => Ok::<FitnessRecord, String>(r),
+            Some(Err(e)) => Err(e.to_string()),
+            None => Err("job cancelled".to_string()),
+        }
+    };
+    let files = ftw_report::render_design(&job, &result, &mut evaluate);
+    if handle.cancelled() {
+        return Ok(false);
+    }
+    let files = files?;
+    ctx.store.finish_job(&row.id, &files.files)?;
+    tracing::info!(job = %row.id, best = result.best.fitness, "job succeeded");
+    Ok(true)
+}

@@ -1,0 +1,276 @@
+//! The `JobService`: what clients call (submit, get, list, watch, cancel,
+//! result, evaluate). Every call works on the shared [`Coordinator`] state;
+//! a spec is checked (size, format, validation) before anything is stored,
+//! and an invalid one is INVALID_ARGUMENT with a message that names the
+//! field.
+//!
+//! A `WatchJob` stream is a task of its own that ends with the job (or when
+//! the client goes away); at shutdown it is one of the calls the grace
+//! period of `serve_started` waits for.
+
+use crate::convert::robot_to_proto;
+use crate::job::{evaluate_on_farm, format_name, history_events, job_to_proto, parse_job};
+use crate::proto;
+use crate::proto::job_service_server::JobService;
+use crate::state::Coordinator;
+use crate::store::{JobRow, JobState};
+use crate::MAX_SPEC_BYTES;
+use ftw_spec::Format;
+use std::pin::Pin;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+use tokio_stream::Stream;
+use tonic::{Request, Response, Status};
+
+fn internal(e: impl std::fmt::Display) -> Status {
+    Status::internal(e.to_string())
+}
+
+/// The format of a submitted spec, after the checks every submitted spec
+/// passes (not too large, not empty): the one the client named, else
+/// detected from the text.
+fn spec_format(spec: &str, format: i32) -> Result<Format, Status> {
+    if spec.len() > MAX_SPEC_BYTES {
+        return Err(Status::invalid_argument(format!(
+            "spec: at most {MAX_SPEC_BYTES} bytes, got {}",
+            spec.len()
+        )));
+    }
+    if spec.trim().is_empty() {
+        return Err(Status::invalid_argument("spec: empty"));
+    }
+    Ok(match proto::SpecFormat::try_from(format) {
+        Ok(proto::SpecFormat::Json) => Format::Json,
+        Ok(proto::SpecFormat::Toml) => Format::Toml,
+        _ => Format::detect(std::path::Path::new(""), spec),
+    })
+}
+
+/// A stored job, or NOT_FOUND naming the id.
+fn stored_job(c: &Coordinator, id: &str) -> Result<JobRow, Status> {
+    c.store()
+        .job(id)
+        .map_err(internal)?
+        .ok_or_else(|| Status::not_found(format!("id: no job {id:?}")))
+}
+
+/// The `JobService` over the shared [`Coordinator`].
+#[derive(Clone)]
+pub(crate) struct Jobs(pub(crate) Arc<Coordinator>);
+
+type EventStream = Pin<Box<dyn Stream<Item = Result<proto::JobEvent, Status>> + Send>>;
+
+#[tonic::async_trait]
+impl JobService for Jobs {
+    async fn submit_job(
+        &self,
+        request: Request<proto::SubmitJobRequest>,
+    ) -> Result<Response<proto::Job>, Status> {
+        let r = request.into_inner();
+        let format = spec_format(&r.spec, r.format)?;
+        let job =
+            parse_job(&r.spec, format).map_err(|e| Status::invalid_argument(e.to_string()))?;
+        let c = &self.0;
+        let row = c
+            .store()
+            .insert_job(
+                job.name.as_deref().unwrap_or(""),
+                &r.spec,
+                format_name(format),
+                job.seed,
+                job.ga.max_generations as u64,
+            )
+            .map_err(internal)?;
+        tracing::info!(job = %row.id, name = %row.name, seed = row.seed, "job submitted");
+        // The reply is taken before the job's thread can move the job on.
+        let reply = job_to_proto(c.store(), &row);
+        c.run(row);
+        Ok(Response::new(reply))
+    }
+
+    async fn get_job(
+        &self,
+        request: Request<proto::GetJobRequest>,
+    ) -> Result<Response<proto::Job>, Status> {
+        let row = stored_job(&self.0, &request.into_inner().id)?;
+        Ok(Response::new(job_to_proto(self.0.store(), &row)))
+    }
+
+    async fn list_jobs(
+        &self,
+        _request: Request<proto::ListJobsRequest>,
+    ) -> Result<Response<proto::ListJobsResponse>, Status> {
+        let store = self.0.store();
+        let jobs = store
+            .jobs()
+            .map_err(internal)?
+            .iter()
+            .map(|r| job_to_proto(store, r))
+            .collect();
+        Ok(Response::new(proto::ListJobsResponse { jobs }))
+    }
+
+    type WatchJobStream = EventStream;
+
+    async fn watch_job(
+        &self,
+        request: Request<proto::WatchJobRequest>,
+    ) -> Result<Response<EventStream>, Status> {
+        let id = request.into_inner().id;
+        let c = self.0.clone();
+        // Subscribe before reading the history, so no event falls between.
+        let live = c.handle(&id).map(|h| h.events.subscribe());
+        let row = stored_job(&c, &id)?;
+        let history = history_events(c.store(), &row);
+        let last = history.last().and_then(|e| match &e.event {
+            Some(proto::job_event::Event::Generation(g)) => Some(g.generation),
+            _ => None,
+        });
+        let (tx, rx) = tokio::sync::mpsc::channel(256);
+        tokio::spawn(async move {
+            for e in history {
+                if tx.send(Ok(e)).await.is_err() {
+                    return;
+                }
+            }
+            let finished = |c: &Coordinator| -> Option<proto::JobEvent> {
+                let row = c.store().job(&id).ok().flatten()?;
+                row.state.is_final().then(|| proto::JobEvent {
+                    event: Some(proto::job_event::Event::Finished(job_to_proto(
+                        c.store(),
+                        &row,
+                    ))),
+                })
+            };
+            if let Some(done) = finished(&c) {
+                let _ = tx.send(Ok(done)).await;
+                return;
+            }
+            let Some(mut live) = live else {
+                return;
+            };
+            loop {
+                match live.recv().await {
+                    Ok(e) => {
+                        let fin = matches!(e.event, Some(proto::job_event::Event::Finished(_)));
+                        if let Some(proto::job_event::Event::Generation(g)) = &e.event {
+                            if last.is_some_and(|l| g.generation <= l) {
+                                continue;
+                            }
+                        }
+                        if tx.send(Ok(e)).await.is_err() || fin {
+                            return;
+                        }
+                    }
+                    Err(tokio::sync::broadcast::error::RecvError::Lagged(_)) => continue,
+                    Err(tokio::sync::broadcast::error::RecvError::Closed) => {
+                        if let Some(done) = finished(&c) {
+                            let _ = tx.send(Ok(done)).await;
+                        }
+                        return;
+                    }
+                }
+            }
+        });
+        Ok(Response::new(Box::pin(
+            tokio_stream::wrappers::ReceiverStream::new(rx),
+        )))
+    }
+
+    async fn cancel_job(
+        &self,
+        request: Request<proto::CancelJobRequest>,
+    ) -> Result<Response<proto::Job>, Status> {
+        let id = request.into_inner().id;
+        let c = &self.0;
+        let row = stored_job(c, &id)?;
+        if row.state.is_final() {
+            return Err(Status::failed_precondition(format!(
+                "id: job {id} already ended ({:?})",
+                row.state
+            )));
+        }
+        if let Some(h) = c.handle(&id) {
+            h.cancel();
+        }
+        let withdrawn = c.dispatcher().cancel_job(&id);
+        c.store()
+            .set_state(&id, JobState::Cancelled, "")
+            .map_err(internal)?;
+        tracing::info!(job = %id, withdrawn, "job cancelled");
+        let row = stored_job(c, &id)?;
+        Ok(Response::new(job_to_proto(c.store(), &row)))
+    }
+
+    async fn get_result(
+        &self,
+        request: Request<proto::GetResultRequest>,
+    ) -> Result<Response<proto::JobResult>, Status> {
+        let id = request.into_inner().id;
+        let c = &self.0;
+        let row = stored_job(c, &id)?;
+        if row.state != JobState::Succeeded {
+            return Err(Status::failed_precondition(format!(
+                "id: job {id} has no result ({:?})",
+                row.state
+            )));
+        }
+        let files = c
+            .store()
+            .results(&id)
+            .map_err(internal)?
+            .into_iter()
+            .map(|(name, content)| proto::ResultFile { name, content })
+            .collect();
+        Ok(Response::new(proto::JobResult {
+            job: Some(job_to_proto(c.store(), &row)),
+            files,
+        }))
+    }
+
+    async fn evaluate(
+        &self,
+        request: Request<proto::EvaluateRequest>,
+    ) -> Result<Response<proto::EvaluateResponse>, Status> {
+        let r = request.into_inner();
+        let format = spec_format(&r.spec, r.format)?;
+        let spec = ftw_spec::parse_spec(&r.spec, format)
+            .map_err(|e| Status::invalid_argument(e.to_string()))?;
+        let dispatcher = self.0.dispatcher().clone();
+        let robot = spec.robot.clone();
+        let settings = spec.settings;
+        let deadline = Instant::now() + Duration::from_secs(600);
+        let answer = tokio::task::spawn_blocking(move || {
+            static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+            let id = format!(
+                "evaluate-{}",
+                NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
+            );
+            evaluate_on_farm(
+                &dispatcher,
+                &id,
+                0,
+                &settings,
+                vec![(0, robot_to_proto(&robot))],
+                &|| Instant::now() > deadline,
+                &mut |_, _| {},
+            )
+        })
+        .await
+        .map_err(internal)?;
+        match answer.and_then(|mut a| a.remove(&0)) {
+            Some(Ok(s)) => Ok(Response::new(proto::EvaluateResponse {
+                s_f: s.s_f,
+                s_0max: s.s_0max,
+                ratio: s.ratio,
+                units: spec.robot.task().size_units().to_string(),
+                grid: settings.grid,
+                orientations: settings.orientations as u64,
+            })),
+            Some(Err(e)) => Err(Status::invalid_argument(e.to_string())),
+            None => Err(Status::deadline_exceeded(
+                "no worker answered within 600 s (are workers connected?)",
+            )),
+        }
+    }
+}

@@ -1,0 +1,80 @@
+//! The coordinator's shared state: what the job service, the worker
+//! service, housekeeping and the job threads all see. One [`Coordinator`]
+//! per process, behind an `Arc`.
+//!
+//! It holds the durable store and the dispatcher (as the [`JobContext`] the
+//! job threads get a clone of), the handles of the jobs started in this
+//! process (for `CancelJob` and `WatchJob`), and the heartbeat period the
+//! worker sessions announce. The services only call its methods; none of
+//! them reaches into another's fields.
+
+use crate::config::CoordinatorConfig;
+use crate::dispatch::Dispatcher;
+use crate::job::{resume_unfinished, spawn_job, JobContext, JobHandle};
+use crate::store::{JobRow, Store, StoreError};
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+/// The started coordinator: the store, the dispatcher and the running jobs.
+pub struct Coordinator {
+    /// The store and the dispatcher, shared with the job threads.
+    ctx: Arc<JobContext>,
+    /// The controls of every job started or resumed by this process.
+    jobs: Mutex<HashMap<String, Arc<JobHandle>>>,
+    /// How often workers are asked to send heartbeats.
+    heartbeat: Duration,
+}
+
+impl Coordinator {
+    /// Opens the store, resumes every unfinished job, and returns the state
+    /// the services share.
+    pub fn start(config: &CoordinatorConfig) -> Result<Arc<Coordinator>, StoreError> {
+        let store = Arc::new(Store::open(&config.data)?);
+        let dispatcher = Arc::new(Dispatcher::new(config.lease));
+        let ctx = Arc::new(JobContext { store, dispatcher });
+        let resumed = resume_unfinished(&ctx)?;
+        if !resumed.is_empty() {
+            tracing::info!(jobs = resumed.len(), "resumed unfinished jobs");
+        }
+        Ok(Arc::new(Coordinator {
+            ctx,
+            jobs: Mutex::new(resumed.into_iter().collect()),
+            heartbeat: config.heartbeat,
+        }))
+    }
+
+    /// The dispatcher.
+    pub fn dispatcher(&self) -> &Arc<Dispatcher> {
+        &self.ctx.dispatcher
+    }
+
+    /// The store.
+    pub(crate) fn store(&self) -> &Store {
+        &self.ctx.store
+    }
+
+    /// The heartbeat period announced to workers.
+    pub(crate) fn heartbeat(&self) -> Duration {
+        self.heartbeat
+    }
+
+    /// The controls of a job started by this process.
+    pub(crate) fn handle(&self, id: &str) -> Option<Arc<JobHandle>> {
+        self.jobs
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .get(id)
+            .cloned()
+    }
+
+    /// Registers a newly stored job and starts its thread.
+    pub(crate) fn run(&self, row: JobRow) {
+        let handle = Arc::new(JobHandle::new());
+        self.jobs
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .insert(row.id.clone(), handle.clone());
+        spawn_job(self.ctx.clone(), handle, row);
+    }
+}
