@@ -3,12 +3,17 @@
 //! answers `Welcome` with the heartbeat period and the lease, registers the
 //! worker with the dispatcher (which pushes `Task`s and `CancelTask`s onto
 //! the session's outbound channel), and reads results, heartbeats and
-//! `Draining` until the stream ends, when the worker's leases go back to
-//! the queue.
+//! `Draining` until the stream ends or the coordinator shuts down, when the
+//! worker's leases go back to the queue.
+//!
+//! A result is handed to the dispatcher as it is; whether it is accepted
+//! (only from the worker that holds the task) is the dispatcher's rule, see
+//! the task's life in `dispatch.rs`.
 
-use crate::coordinator::Coordinator;
 use crate::proto::worker_service_server::WorkerService;
 use crate::proto::{self, worker_message::Message as In};
+use crate::shutdown::Shutdown;
+use crate::state::Coordinator;
 use crate::VERSION;
 use std::pin::Pin;
 use std::sync::Arc;
@@ -16,9 +21,14 @@ use tokio_stream::wrappers::UnboundedReceiverStream;
 use tokio_stream::{Stream, StreamExt};
 use tonic::{Request, Response, Status};
 
-/// The `WorkerService` over a shared [`Coordinator`].
+/// The `WorkerService` over the shared [`Coordinator`].
 #[derive(Clone)]
-pub struct Workers(pub Arc<Coordinator>);
+pub(crate) struct Workers {
+    /// The shared state (the dispatcher, the heartbeat period).
+    pub(crate) state: Arc<Coordinator>,
+    /// Every session's reader listens to it.
+    pub(crate) shutdown: Shutdown,
+}
 
 type CoordinatorStream =
     Pin<Box<dyn Stream<Item = Result<proto::CoordinatorMessage, Status>> + Send>>;
@@ -57,7 +67,8 @@ impl WorkerService for Workers {
                 hello.capacity
             )));
         }
-        let c = self.0.clone();
+        let c = self.state.clone();
+        let mut shutdown = self.shutdown.clone();
         let (tx, rx) = tokio::sync::mpsc::unbounded_channel();
         let name = if hello.name.is_empty() {
             peer.clone()
@@ -68,20 +79,25 @@ impl WorkerService for Workers {
             message: Some(proto::coordinator_message::Message::Welcome(
                 proto::Welcome {
                     worker_id: String::new(),
-                    heartbeat_millis: c.heartbeat.as_millis() as u32,
-                    lease_millis: c.ctx.dispatcher.lease().as_millis() as u32,
+                    heartbeat_millis: c.heartbeat().as_millis() as u32,
+                    lease_millis: c.dispatcher().lease().as_millis() as u32,
                 },
             )),
         };
         let _ = tx.send(Ok(welcome));
         let id = c
-            .ctx
-            .dispatcher
+            .dispatcher()
             .add_worker(&name, hello.capacity as usize, tx);
         tokio::spawn(async move {
-            let dispatcher = c.ctx.dispatcher.clone();
+            let dispatcher = c.dispatcher().clone();
             loop {
-                match inbound.next().await {
+                let next = tokio::select! {
+                    next = inbound.next() => next,
+                    // The dispatcher has dropped this worker already
+                    // (`disconnect_all`); nothing it sends now can count.
+                    _ = shutdown.recv() => break,
+                };
+                match next {
                     Some(Ok(m)) => match m.message {
                         Some(In::Result(r)) => {
                             metrics::counter!("ftw_task_results_total").increment(1);
