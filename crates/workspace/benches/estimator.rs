@@ -3,13 +3,13 @@
 //!
 //! `cargo bench -p ftw-workspace --bench estimator`
 
-#[path = "../tests/common/mod.rs"]
-mod common;
+#[path = "../tests/robots.rs"]
+mod robots;
 
-use common::{arm7, arm7_general, p3a, p4, planar, s5, t1};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use ftw_kinematics::TaskKind;
 use ftw_workspace::{estimate, estimate_refined, EstimatorSettings, Robot};
+use robots::{arm7, arm7_general, p3a, p4, planar, s5, t1};
 
 fn cases() -> Vec<(&'static str, Robot)> {
     vec![

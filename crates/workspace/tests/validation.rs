@@ -1,8 +1,6 @@
 //! The validation cases of DESIGN.md section 8.
 
-mod common;
-
-use common::*;
+use crate::robots::{p3a, p3b, p3eq, p4, t1};
 use ftw_workspace::{estimate, EstimatorSettings, Robot};
 use std::f64::consts::PI;
 

@@ -2,6 +2,10 @@
 //! random planar robots: 3 to 5 links, limits that may be empty-width, full or
 //! anything between, and random failure-prone sets.
 
+use super::sampled_outer_joint;
+use crate::oracle::arcs::distance_outside;
+use crate::oracle::param::wrap;
+use crate::oracle::planar::ray_frame;
 use ftw_kinematics::{DhRobot, TaskKind};
 use ftw_workspace::planar::OUTER_SAMPLES_PER_TURN;
 use ftw_workspace::{
@@ -11,16 +15,6 @@ use proptest::prelude::*;
 use proptest::test_runner::{Config, FileFailurePersistence, TestRunner};
 use std::cell::Cell;
 use std::f64::consts::{PI, TAU};
-
-/// `theta mod 2 pi` in `(-pi, pi]`.
-fn wrap(t: f64) -> f64 {
-    let w = t.rem_euclid(TAU);
-    if w > PI {
-        w - TAU
-    } else {
-        w
-    }
-}
 
 /// `cases` cases; failures are kept next to this file
 /// (`properties.proptest-regressions`) and replayed first.
@@ -33,14 +27,6 @@ fn config(cases: u32) -> Config {
         ))),
         ..Config::default()
     }
-}
-
-/// How far (radians) `t` lies outside the set: 0 inside, `+inf` for the empty set.
-fn distance_outside(set: &ArcSet, t: f64) -> f64 {
-    set.arcs()
-        .iter()
-        .map(|a| (-a.margin(t)).max(0.0))
-        .fold(f64::INFINITY, f64::min)
 }
 
 /// Slack of a membership at a singular configuration: an end of `P_i` or `T`
@@ -111,19 +97,6 @@ fn robot_and_configuration() -> impl Strategy<Value = (Robot, Vec<f64>)> {
         })
 }
 
-/// The ray-frame coordinates `(r, phi, beta)` of the task point `f(theta)`:
-/// the point is the ray-frame point `(r, 0, phi)` rotated by `beta`.
-fn ray_frame(robot: &Robot, theta: &[f64]) -> (f64, f64, f64) {
-    let x = robot.kinematics().task_point(robot.task(), theta);
-    let beta = x[1].atan2(x[0]);
-    let phi = if robot.task().has_orientation() {
-        wrap(x[2] - beta)
-    } else {
-        0.0
-    };
-    (x[0].hypot(x[1]), phi, beta)
-}
-
 /// The C1 part of `B` alone: `A_1 - T` (DESIGN.md section 3), or the full
 /// circle when `A_1` is full and `T` is not empty.
 fn c1_set(pre: &impl TaskPreimage, a1: Arc) -> ArcSet {
@@ -176,14 +149,7 @@ fn outer_joint_samples(robot: &Robot) -> Option<(usize, Vec<f64>)> {
         return None;
     }
     let limits = robot.limits();
-    let j = (1..robot.dof())
-        .min_by(|&a, &b| {
-            limits[a]
-                .width()
-                .total_cmp(&limits[b].width())
-                .then(a.cmp(&b))
-        })
-        .expect("n >= 2");
+    let j = sampled_outer_joint(robot);
     let a = limits[j];
     if a.width() == 0.0 {
         return Some((j, vec![a.start()]));
@@ -332,6 +298,8 @@ proptest! {
         }
     }
 }
+
+// Regressions: estimator defects the properties found.
 
 /// Regression (found by the property above): a fold of the self-motion
 /// manifold (the 2R solve at `cos = 1`, a singular configuration) ends a

@@ -1,11 +1,16 @@
-//! The brute-force oracle of the spatial-pose tests (`pose_brute_force.rs`,
-//! `pose_general_brute_force.rs`): many-start numerical inverse kinematics
+//! The brute-force oracle of the spatial-pose tests (`pose::brute_force`,
+//! `pose::general_brute_force`): many-start numerical inverse kinematics
 //! on the full 7-joint pose map, then continuation along the one-dimensional
 //! null space of the 6x7 Jacobian until each self-motion manifold closes; and
 //! the comparison of its manifolds, projections, C2 and C1 with the estimator.
-#![allow(dead_code)]
+//!
+//! It knows nothing of the wrist decomposition or of the general route's rows,
+//! so the one oracle checks both routes. Its damped least squares works on
+//! the whole pose error (position and `log(R* R^T)`) with a fixed-size 6x7
+//! Jacobian; the planar and spatial oracles' iterations differ from it and
+//! from each other, so it keeps its own.
 
-use crate::common::wrap;
+use super::param::wrap;
 use ftw_kinematics::DhJoint;
 use ftw_workspace::{Arc, ArcSet, PoseSolver, Robot, TaskPreimage};
 use nalgebra::{Isometry3, Matrix6, SMatrix, UnitQuaternion, Vector3, Vector6};
@@ -14,22 +19,22 @@ use rand_chacha::ChaCha8Rng;
 use std::f64::consts::PI;
 
 /// Joints of the arms tested.
-pub const N: usize = 7;
+pub(crate) const N: usize = 7;
 /// A configuration.
-pub type Q = [f64; N];
+pub(crate) type Q = [f64; N];
 /// Pose residual below which the iteration counts as converged.
-pub const IK_TOL: f64 = 1e-11;
+pub(crate) const IK_TOL: f64 = 1e-11;
 /// Continuation step (radians, joint-space Euclidean norm) of the quick pass;
 /// the thorough pass takes a fifth of it.
-pub const STEP: f64 = 0.01;
+pub(crate) const STEP: f64 = 0.01;
 /// An IK solution closer than this (radians) to a traced curve is on it.
-pub const ON_CURVE: f64 = 0.05;
+pub(crate) const ON_CURVE: f64 = 0.05;
 /// Projections agree when their symmetric difference is below this (radians).
-pub const MEASURE_TOL: f64 = 0.02;
+pub(crate) const MEASURE_TOL: f64 = 0.02;
 
 /// The pose of frame 7 (built on [`DhJoint::transform`], independent of the
 /// estimator's decomposition).
-pub fn forward(rows: &[DhJoint], q: &Q) -> Isometry3<f64> {
+pub(crate) fn forward(rows: &[DhJoint], q: &Q) -> Isometry3<f64> {
     rows.iter()
         .zip(q)
         .fold(Isometry3::identity(), |t, (j, &a)| t * j.transform(a))
@@ -37,7 +42,7 @@ pub fn forward(rows: &[DhJoint], q: &Q) -> Isometry3<f64> {
 
 /// Pose error `(p* - p, log(R* R^T))` and the geometric Jacobian (columns
 /// `(z_{i-1} x (p - o_{i-1}), z_{i-1})`).
-pub fn error_and_jacobian(
+pub(crate) fn error_and_jacobian(
     rows: &[DhJoint],
     q: &Q,
     target: &Isometry3<f64>,
@@ -63,7 +68,7 @@ pub fn error_and_jacobian(
 }
 
 /// Damped least squares towards `target` from `q`; `Some` if it converges.
-pub fn solve_ik(rows: &[DhJoint], mut q: Q, target: &Isometry3<f64>) -> Option<Q> {
+pub(crate) fn solve_ik(rows: &[DhJoint], mut q: Q, target: &Isometry3<f64>) -> Option<Q> {
     let mut lambda = 0.1;
     let (mut e, mut j) = error_and_jacobian(rows, &q, target);
     for _ in 0..400 {
@@ -90,7 +95,7 @@ pub fn solve_ik(rows: &[DhJoint], mut q: Q, target: &Isometry3<f64>) -> Option<Q
 }
 
 /// Newton correction back onto the pre-image (minimum-norm steps).
-pub fn correct(rows: &[DhJoint], mut q: Q, target: &Isometry3<f64>) -> Option<Q> {
+pub(crate) fn correct(rows: &[DhJoint], mut q: Q, target: &Isometry3<f64>) -> Option<Q> {
     for _ in 0..20 {
         let (e, j) = error_and_jacobian(rows, &q, target);
         if e.norm() < 1e-12 {
@@ -106,7 +111,7 @@ pub fn correct(rows: &[DhJoint], mut q: Q, target: &Isometry3<f64>) -> Option<Q>
 
 /// The null vector of a 6x7 Jacobian by cofactors: `n_k = (-1)^k det(J
 /// without column k)`, continuous along the curve.
-pub fn null_vector(j: &SMatrix<f64, 6, N>) -> [f64; N] {
+pub(crate) fn null_vector(j: &SMatrix<f64, 6, N>) -> [f64; N] {
     let mut n = [0.0; N];
     for (k, nk) in n.iter_mut().enumerate() {
         let mut m = Matrix6::zeros();
@@ -119,7 +124,7 @@ pub fn null_vector(j: &SMatrix<f64, 6, N>) -> [f64; N] {
 }
 
 /// Euclidean joint-space distance with every difference wrapped.
-pub fn dist(a: &Q, b: &Q) -> f64 {
+pub(crate) fn dist(a: &Q, b: &Q) -> f64 {
     a.iter()
         .zip(b)
         .map(|(x, y)| wrap(x - y).powi(2))
@@ -130,7 +135,12 @@ pub fn dist(a: &Q, b: &Q) -> f64 {
 /// The self-motion manifold through `start`: predictor along the null
 /// vector, corrector by Newton steps, until the curve closes. `None` if the
 /// continuation fails (a singular point) or does not close.
-pub fn trace(rows: &[DhJoint], start: Q, target: &Isometry3<f64>, step: f64) -> Option<Vec<Q>> {
+pub(crate) fn trace(
+    rows: &[DhJoint],
+    start: Q,
+    target: &Isometry3<f64>,
+    step: f64,
+) -> Option<Vec<Q>> {
     let mut pts = vec![start];
     let mut q = start;
     let mut prev_dir: Option<[f64; N]> = None;
@@ -167,7 +177,7 @@ pub fn trace(rows: &[DhJoint], start: Q, target: &Isometry3<f64>, step: f64) -> 
 
 /// The oracle's pre-image: every closed curve found from `starts` random IK
 /// starts, and whether every trace closed.
-pub fn oracle(
+pub(crate) fn oracle(
     rows: &[DhJoint],
     target: &Isometry3<f64>,
     starts: usize,
@@ -197,7 +207,7 @@ pub fn oracle(
 }
 
 /// The arc a joint sweeps between two close curve points.
-pub fn piece(a: f64, b: f64) -> Arc {
+pub(crate) fn piece(a: f64, b: f64) -> Arc {
     let d = wrap(b - a);
     if d >= 0.0 {
         Arc::from_start_width(a, d)
@@ -207,7 +217,7 @@ pub fn piece(a: f64, b: f64) -> Arc {
 }
 
 /// The oracle's projection onto joint `i`: the union of the curve pieces.
-pub fn projection(curves: &[Vec<Q>], i: usize) -> ArcSet {
+pub(crate) fn projection(curves: &[Vec<Q>], i: usize) -> ArcSet {
     ArcSet::from_arcs(
         curves
             .iter()
@@ -215,29 +225,32 @@ pub fn projection(curves: &[Vec<Q>], i: usize) -> ArcSet {
     )
 }
 
-/// Measure of the symmetric difference of two arc sets.
-pub fn symmetric_difference(a: &ArcSet, b: &ArcSet) -> f64 {
+/// Measure of the symmetric difference of two arc sets, as
+/// `|a| + |b| - 2 |a n b|`. Not the spatial tests'
+/// [`crate::oracle::arcs::symmetric_difference`] (`|a u b| - |a n b|`, clamped at
+/// 0): the two round differently, so each comparison keeps its own.
+pub(crate) fn symmetric_difference(a: &ArcSet, b: &ArcSet) -> f64 {
     a.measure() + b.measure() - 2.0 * a.intersection(b).measure()
 }
 
 /// The outcome of one comparison.
 #[derive(Debug, Default, Clone, Copy)]
-pub struct Outcome {
-    pub count: bool,
-    pub projections: bool,
-    pub c2: bool,
-    pub c1: bool,
+pub(crate) struct Outcome {
+    pub(crate) count: bool,
+    pub(crate) projections: bool,
+    pub(crate) c2: bool,
+    pub(crate) c1: bool,
 }
 
 impl Outcome {
-    pub fn all(&self) -> bool {
+    pub(crate) fn all(&self) -> bool {
         self.count && self.projections && self.c2 && self.c1
     }
 }
 
 /// Compares estimator and oracle at the ray-frame pose `target`
 /// (`(r, 0, z)`, rotation).
-pub fn compare(
+pub(crate) fn compare(
     robot: &Robot,
     solver: &PoseSolver,
     target: &Isometry3<f64>,
@@ -297,10 +310,63 @@ pub fn compare(
     (o, report)
 }
 
+/// The agreement of estimator and oracle over many poses, by kind of check.
+#[derive(Debug, Default)]
+pub(crate) struct Agreement {
+    pub(crate) agree: usize,
+    pub(crate) total: usize,
+    /// Agreements on the manifold count, the projections, C2 and C1.
+    pub(crate) by_kind: [usize; 4],
+}
+
+impl Agreement {
+    /// Compares estimator and oracle at `target` (30 starts, [`STEP`]) and
+    /// counts the outcome; the report of a disagreement is returned.
+    pub(crate) fn add(
+        &mut self,
+        robot: &Robot,
+        solver: &PoseSolver,
+        target: &Isometry3<f64>,
+        seed: u64,
+    ) -> Option<String> {
+        let (mut o, mut report) = compare(robot, solver, target, 30, STEP, seed);
+        if !o.all() {
+            // Settle with ten times the starts and a fifth of the step:
+            // more starts only add curves, a finer step only finds the
+            // narrow windows (of C1, of a projection's end) the quick
+            // pass stepped over.
+            (o, report) = compare(robot, solver, target, 300, STEP / 5.0, seed + 1);
+        }
+        self.total += 1;
+        for (n, ok) in [o.count, o.projections, o.c2, o.c1].into_iter().enumerate() {
+            self.by_kind[n] += usize::from(ok);
+        }
+        if o.all() {
+            self.agree += 1;
+            None
+        } else {
+            Some(report)
+        }
+    }
+
+    /// Prints the totals.
+    pub(crate) fn print(&self) {
+        println!(
+            "agreement {}/{}; count {}, projections {}, C2 {}, C1 {}",
+            self.agree,
+            self.total,
+            self.by_kind[0],
+            self.by_kind[1],
+            self.by_kind[2],
+            self.by_kind[3]
+        );
+    }
+}
+
 /// A reachable ray-frame pose: `f(theta)` for a random `theta` (inside the
 /// limit box for every other pose, so that C1 is decided both ways), rotated
 /// about joint 1 into the half-plane.
-pub fn random_pose(robot: &Robot, rng: &mut ChaCha8Rng, k: usize) -> Isometry3<f64> {
+pub(crate) fn random_pose(robot: &Robot, rng: &mut ChaCha8Rng, k: usize) -> Isometry3<f64> {
     let q: Q = std::array::from_fn(|i| {
         let a = robot.limits()[i];
         if k & 1 == 0 {
@@ -314,13 +380,25 @@ pub fn random_pose(robot: &Robot, rng: &mut ChaCha8Rng, k: usize) -> Isometry3<f
 }
 
 /// A pose rotated about joint 1 into the half-plane `y = 0, x >= 0`.
-pub fn ray_frame(t: &Isometry3<f64>) -> Isometry3<f64> {
+pub(crate) fn ray_frame(t: &Isometry3<f64>) -> Isometry3<f64> {
+    let (mut t, _) = into_ray_frame(t);
+    t.translation.y = 0.0;
+    t
+}
+
+/// The pose `f(theta)` of `robot` in the ray frame, and the rotation `beta`
+/// that took it there.
+pub(crate) fn ray_pose_of(robot: &Robot, theta: &[f64]) -> (Isometry3<f64>, f64) {
+    into_ray_frame(&robot.kinematics().forward(theta))
+}
+
+/// The pose `t` rotated about joint 1 by `-beta` into the half-plane
+/// `y = 0, x >= 0` (`y` to rounding), and `beta`.
+fn into_ray_frame(t: &Isometry3<f64>) -> (Isometry3<f64>, f64) {
     let beta = t.translation.y.atan2(t.translation.x);
     let back = Isometry3::from_parts(
         Default::default(),
         UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -beta),
     );
-    let mut t = back * t;
-    t.translation.y = 0.0;
-    t
+    (back * t, beta)
 }

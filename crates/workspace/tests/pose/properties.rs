@@ -1,15 +1,16 @@
 //! Invariants of the spatial-pose pre-images (proptest).
 
-mod common;
-
-use common::{arm7, arm7_general, wrap};
+use crate::oracle::param::wrap;
+use crate::oracle::pose::ray_pose_of;
+use crate::robots::{arm7, arm7_general};
 use ftw_workspace::Robot;
 use ftw_workspace::{ArcSet, PoseSolver, TaskPreimage};
-use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use proptest::prelude::*;
 use std::f64::consts::PI;
 
-/// How far (radians) `t` lies outside `set` (0 inside).
+/// How far (radians) `t` lies outside `set` (0 inside): the distance to the
+/// nearest arc end, not [`crate::oracle::arcs::distance_outside`] (the margin
+/// to the arc), so the two are kept apart.
 fn outside(set: &ArcSet, t: f64) -> f64 {
     if set.contains(t) {
         return 0.0;
@@ -18,18 +19,6 @@ fn outside(set: &ArcSet, t: f64) -> f64 {
         .iter()
         .map(|a| wrap(t - a.start()).abs().min(wrap(t - a.end()).abs()))
         .fold(f64::INFINITY, f64::min)
-}
-
-/// The pose `f(theta)` of `robot` in the ray frame, and the rotation `beta`
-/// that took it there.
-fn ray_pose_of(robot: &Robot, theta: &[f64]) -> (Isometry3<f64>, f64) {
-    let t = robot.kinematics().forward(theta);
-    let beta = t.translation.y.atan2(t.translation.x);
-    let back = Isometry3::from_parts(
-        Default::default(),
-        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -beta),
-    );
-    (back * t, beta)
 }
 
 /// Every joint of `theta` lies in the refined projection of its own pose
@@ -139,7 +128,8 @@ proptest! {
     }
 }
 
-// Reproducers of estimator defects found by the property tests.
+// Regressions: estimator defects the property tests found (ignored while not
+// fixed).
 
 #[test]
 #[ignore = "estimator bug: near the wrist singularity (sin theta_6 = 0.1) the extreme of theta_6 is \

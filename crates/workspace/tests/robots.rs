@@ -1,17 +1,20 @@
-//! The validation robots of DESIGN.md section 8.
+//! The validation robots of DESIGN.md section 8 and the example arms, built
+//! from degrees as the robot files give them.
+//!
+//! Shared with the estimator bench (`benches/estimator.rs` includes this file
+//! by path), which uses a different subset: hence the `allow(dead_code)`.
 #![allow(dead_code)]
 
-use ftw_kinematics::{DhRobot, TaskKind};
+use ftw_kinematics::{DhJoint, DhRobot, TaskKind};
 use ftw_workspace::{Arc, Robot};
-use std::f64::consts::{PI, TAU};
 
 /// Degrees to radians.
-pub fn deg(d: f64) -> f64 {
+pub(crate) fn deg(d: f64) -> f64 {
     d.to_radians()
 }
 
 /// A limit arc from degrees; `None` is unrestricted.
-pub fn limit(range: Option<(f64, f64)>) -> Arc {
+pub(crate) fn limit(range: Option<(f64, f64)>) -> Arc {
     match range {
         None => Arc::FULL,
         Some((lo, hi)) => Arc::new(deg(lo), deg(hi)),
@@ -19,7 +22,7 @@ pub fn limit(range: Option<(f64, f64)>) -> Arc {
 }
 
 /// A planar robot with every joint failure prone.
-pub fn planar(task: TaskKind, lengths: &[f64], limits: &[Option<(f64, f64)>]) -> Robot {
+pub(crate) fn planar(task: TaskKind, lengths: &[f64], limits: &[Option<(f64, f64)>]) -> Robot {
     Robot::new(
         DhRobot::planar(lengths),
         task,
@@ -30,7 +33,7 @@ pub fn planar(task: TaskKind, lengths: &[f64], limits: &[Option<(f64, f64)>]) ->
 }
 
 /// P3b: W_F is the annulus 1 <= r <= 2, S_F = 3 pi.
-pub fn p3b() -> Robot {
+pub(crate) fn p3b() -> Robot {
     planar(
         TaskKind::PlanarPosition,
         &[0.5, 1.25, 1.25],
@@ -39,7 +42,7 @@ pub fn p3b() -> Robot {
 }
 
 /// P3eq: S_F = pi/9 (1 - (sqrt 3 - 1)^2).
-pub fn p3eq() -> Robot {
+pub(crate) fn p3eq() -> Robot {
     let t = 1.0 / 3.0;
     planar(
         TaskKind::PlanarPosition,
@@ -49,7 +52,7 @@ pub fn p3eq() -> Robot {
 }
 
 /// P3a: S_F between 3.56 and 3.58 (two independent fine-grid methods).
-pub fn p3a() -> Robot {
+pub(crate) fn p3a() -> Robot {
     planar(
         TaskKind::PlanarPosition,
         &[1.0, 1.0, 1.0],
@@ -62,7 +65,7 @@ pub fn p3a() -> Robot {
 }
 
 /// P4: S_F = 2 pi^2 (1.04^2 - 0.5444^2).
-pub fn p4() -> Robot {
+pub(crate) fn p4() -> Robot {
     planar(
         TaskKind::PlanarPose,
         &[1.14, 1.24, 1.14, 0.48],
@@ -72,8 +75,13 @@ pub fn p4() -> Robot {
 
 /// A spatial positioning robot from DH rows `(alpha deg, l, d, lo deg, hi deg)`,
 /// every joint failure prone.
-pub fn spatial(rows: &[(f64, f64, f64, f64, f64)]) -> Robot {
-    use ftw_kinematics::DhJoint;
+pub(crate) fn spatial(rows: &[(f64, f64, f64, f64, f64)]) -> Robot {
+    dh_robot(TaskKind::SpatialPosition, rows)
+}
+
+/// A robot for `task` from DH rows `(alpha deg, l, d, lo deg, hi deg)`, every
+/// joint failure prone.
+fn dh_robot(task: TaskKind, rows: &[(f64, f64, f64, f64, f64)]) -> Robot {
     Robot::new(
         DhRobot::new(
             rows.iter()
@@ -84,7 +92,7 @@ pub fn spatial(rows: &[(f64, f64, f64, f64, f64)]) -> Robot {
                 })
                 .collect(),
         ),
-        TaskKind::SpatialPosition,
+        task,
         rows.iter()
             .map(|&(_, _, _, lo, hi)| limit(Some((lo, hi))))
             .collect(),
@@ -94,7 +102,7 @@ pub fn spatial(rows: &[(f64, f64, f64, f64, f64)]) -> Robot {
 }
 
 /// T1: the 4-joint spatial positioning robot of DESIGN.md section 8.
-pub fn t1() -> Robot {
+pub(crate) fn t1() -> Robot {
     spatial(&[
         (85.0, 0.50, -0.29, -146.0, 146.0),
         (-53.0, 0.48, 0.0, -234.0, 10.0),
@@ -104,7 +112,7 @@ pub fn t1() -> Robot {
 }
 
 /// S5: a 5-joint spatial positioning arm (DOR 2), `examples/spatial5.toml`.
-pub fn s5() -> Robot {
+pub(crate) fn s5() -> Robot {
     spatial(&[
         (85.0, 0.50, -0.29, -146.0, 146.0),
         (-53.0, 0.48, 0.0, -234.0, 10.0),
@@ -114,73 +122,9 @@ pub fn s5() -> Robot {
     ])
 }
 
-/// How the brute-force oracles parametrise one joint (shared by
-/// `brute_force.rs` and `spatial_brute_force.rs`).
-#[derive(Debug, Clone, Copy)]
-pub enum Param {
-    /// `theta = u`: the joint is free over the full circle.
-    Free,
-    /// `theta = q`: the joint is locked (a failed joint or a zero-width limit).
-    Fixed(f64),
-    /// `theta = mid + half sin(u)`: the joint stays inside `[mid - half, mid + half]`.
-    Within { mid: f64, half: f64 },
-}
-
-impl Param {
-    /// The parametrisation that keeps a joint inside its limit arc.
-    pub fn inside(limit: Arc) -> Param {
-        if limit.is_full() {
-            Param::Free
-        } else if limit.width() == 0.0 {
-            Param::Fixed(limit.start())
-        } else {
-            Param::Within {
-                mid: limit.start() + 0.5 * limit.width(),
-                half: 0.5 * limit.width(),
-            }
-        }
-    }
-
-    pub fn theta(self, u: f64) -> f64 {
-        match self {
-            Param::Free => u,
-            Param::Fixed(q) => q,
-            Param::Within { mid, half } => mid + half * u.sin(),
-        }
-    }
-
-    pub fn dtheta(self, u: f64) -> f64 {
-        match self {
-            Param::Free => 1.0,
-            Param::Fixed(_) => 0.0,
-            Param::Within { half, .. } => half * u.cos(),
-        }
-    }
-
-    /// A variable for the joint angle `theta` (inverse of [`Param::theta`],
-    /// clamped onto the arc).
-    pub fn variable_for(self, theta: f64) -> f64 {
-        match self {
-            Param::Free => theta,
-            Param::Fixed(_) => 0.0,
-            Param::Within { mid, half } => (wrap(theta - mid) / half).clamp(-1.0, 1.0).asin(),
-        }
-    }
-}
-
-/// `theta mod 2 pi` in `(-pi, pi]`.
-pub fn wrap(t: f64) -> f64 {
-    let w = t.rem_euclid(TAU);
-    if w > PI {
-        w - TAU
-    } else {
-        w
-    }
-}
-
 /// arm7: the 7-joint spatial-pose arm of `examples/arm7.toml` (orthogonal
 /// spherical wrist, wrist offset d_5 = 0.4, tool offset l_7 = 0.05, d_7 = 0.15).
-pub fn arm7() -> Robot {
+pub(crate) fn arm7() -> Robot {
     pose_arm(&[
         (85.0, 0.50, -0.29, -146.0, 146.0),
         (-53.0, 0.48, 0.0, -234.0, 10.0),
@@ -194,7 +138,7 @@ pub fn arm7() -> Robot {
 
 /// arm7-general: `examples/arm7-general.toml`, arm7 with an offset,
 /// non-orthogonal wrist (the general 7R route).
-pub fn arm7_general() -> Robot {
+pub(crate) fn arm7_general() -> Robot {
     pose_arm(&[
         (85.0, 0.50, -0.29, -146.0, 146.0),
         (-53.0, 0.48, 0.0, -234.0, 10.0),
@@ -207,23 +151,6 @@ pub fn arm7_general() -> Robot {
 }
 
 /// A 7-joint spatial-pose arm from rows `(alpha deg, l, d, lo deg, hi deg)`.
-pub fn pose_arm(rows: &[(f64, f64, f64, f64, f64); 7]) -> Robot {
-    use ftw_kinematics::DhJoint;
-    Robot::new(
-        DhRobot::new(
-            rows.iter()
-                .map(|&(a, l, d, _, _)| DhJoint {
-                    alpha: deg(a),
-                    l,
-                    d,
-                })
-                .collect(),
-        ),
-        TaskKind::SpatialPose,
-        rows.iter()
-            .map(|&(_, _, _, lo, hi)| limit(Some((lo, hi))))
-            .collect(),
-        Robot::all_joints(7),
-    )
-    .expect("valid robot")
+pub(crate) fn pose_arm(rows: &[(f64, f64, f64, f64, f64); 7]) -> Robot {
+    dh_robot(TaskKind::SpatialPose, rows)
 }

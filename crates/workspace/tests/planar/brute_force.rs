@@ -1,6 +1,5 @@
-//! An independent brute-force oracle for membership in `W_F` (DESIGN.md
-//! section 2) of planar robots, and its comparison with the exact planar
-//! estimator.
+//! The planar estimator against the brute-force membership oracle
+//! ([`crate::oracle::planar`]) of membership in `W_F` (DESIGN.md section 2).
 //!
 //! The oracle knows nothing of the estimator's closed forms, sweeps or the beta
 //! decomposition. It decides both conditions at the actual task point (the
@@ -25,263 +24,25 @@
 //! Test robots get their limits from a self-motion manifold through a random
 //! configuration (the designer's seeding), so `W_F` is not empty, and half of
 //! the test points are drawn near where the estimator's `W_F` lies, so about
-//! 40-65% of them are inside.
+//! 40-65% of them are inside. The last section holds the regression cases of
+//! the estimator defects these comparisons found.
 
-mod common;
-
-use common::{wrap, Param};
-
-use ftw_kinematics::{null_space_basis, DhRobot, TaskKind};
+use super::sampled_outer_joint;
+use crate::oracle::membership::{Verdict, QUICK, THOROUGH};
+use crate::oracle::param::wrap;
+use crate::oracle::planar::{brute_member, oracle, ray_frame, rotated_target, Ik};
+use crate::oracle::self_motion::limits_along_self_motion;
+use crate::oracle::tally::{assert_agreement, Tally};
+use crate::robots;
+use ftw_kinematics::{DhRobot, TaskKind};
 use ftw_workspace::{
     beta_set, estimate, workspace_map, Arc, ArcSet, EstimatorSettings, PlanarSolver, PointResult,
     Robot, TaskPreimage,
 };
-use nalgebra::{DMatrix, DVector};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::f64::consts::{PI, TAU};
 use std::time::Instant;
-
-/// Residual below which the Levenberg-Marquardt iteration stops (converged).
-const IK_TOL: f64 = 1e-11;
-/// Residual (metres, radians) below which a task point counts as reached.
-const REACH_TOL: f64 = 1e-8;
-/// Iteration cap of one solve.
-const MAX_ITERS: usize = 300;
-
-/// How hard the oracle tries before it declares a point unreached.
-#[derive(Debug, Clone, Copy)]
-struct Effort {
-    /// Random starts of the constrained C1 solve.
-    c1_starts: usize,
-    /// Random restarts of a locked-joint solve whose continuation failed.
-    c2_restarts: usize,
-    /// Step of the locked joint value along `A_i` (radians).
-    c2_step: f64,
-}
-
-/// The oracle's first pass: 40 C1 starts, 24 restarts, `q` every 0.5 degrees.
-const QUICK: Effort = Effort {
-    c1_starts: 40,
-    c2_restarts: 24,
-    c2_step: PI / 360.0,
-};
-
-/// The pass that settles a disagreement with the estimator: ten times the
-/// starts, `q` every 0.1 degrees. A found configuration is a certificate, so
-/// more effort can only turn a wrong "unreached" into "reached", and a finer
-/// `q` step only finds a gap in a projection the quick pass stepped over.
-const THOROUGH: Effort = Effort {
-    c1_starts: 400,
-    c2_restarts: 100,
-    c2_step: PI / 1800.0,
-};
-
-/// How one joint angle is parametrised by an unconstrained variable `u`.
-/// Numerical inverse kinematics towards one task point.
-struct Ik<'a> {
-    kin: &'a DhRobot,
-    task: TaskKind,
-    /// `(x, y)` or `(x, y, phi)`.
-    target: DVector<f64>,
-}
-
-impl Ik<'_> {
-    fn thetas(params: &[Param], u: &[f64]) -> Vec<f64> {
-        params.iter().zip(u).map(|(p, &v)| p.theta(v)).collect()
-    }
-
-    fn residual(&self, theta: &[f64]) -> DVector<f64> {
-        let mut e = self.kin.task_point(self.task, theta) - &self.target;
-        if self.task == TaskKind::PlanarPose {
-            e[2] = wrap(e[2]);
-        }
-        e
-    }
-
-    /// Levenberg-Marquardt from `u` (updated in place); returns the final
-    /// residual norm.
-    fn solve(&self, params: &[Param], u: &mut [f64]) -> f64 {
-        let n = u.len();
-        let m = self.target.len();
-        let mut theta = Self::thetas(params, u);
-        let mut e = self.residual(&theta);
-        let mut cost = e.norm_squared();
-        let mut lambda = 1e-6;
-        let mut cost_at_check = cost;
-        for it in 0..MAX_ITERS {
-            if cost.sqrt() < IK_TOL {
-                break;
-            }
-            // Stalled: 30 iterations without a tenfold drop (a local minimum).
-            if it % 30 == 29 {
-                if cost > 0.1 * cost_at_check {
-                    break;
-                }
-                cost_at_check = cost;
-            }
-            let mut j = self.kin.task_jacobian(self.task, &theta);
-            for k in 0..n {
-                let s = params[k].dtheta(u[k]);
-                j.column_mut(k).scale_mut(s);
-            }
-            let jjt = &j * j.transpose();
-            let mut accepted = false;
-            while lambda < 1e6 {
-                let a = &jjt + DMatrix::<f64>::identity(m, m) * lambda;
-                let Some(y) = a.lu().solve(&e) else {
-                    lambda *= 10.0;
-                    continue;
-                };
-                let du = j.transpose() * y;
-                let u_new: Vec<f64> = u.iter().zip(du.iter()).map(|(a, d)| a - d).collect();
-                let theta_new = Self::thetas(params, &u_new);
-                let e_new = self.residual(&theta_new);
-                let c_new = e_new.norm_squared();
-                if c_new < cost {
-                    u.copy_from_slice(&u_new);
-                    theta = theta_new;
-                    e = e_new;
-                    cost = c_new;
-                    lambda = (lambda * 0.2).max(1e-12);
-                    accepted = true;
-                    break;
-                }
-                lambda *= 8.0;
-            }
-            if !accepted {
-                break;
-            }
-        }
-        cost.sqrt()
-    }
-
-    /// A configuration reaching the target with joint `k` given by `params[k]`,
-    /// from `starts` random starts (after the optional warm start), or `None`.
-    fn find(
-        &self,
-        params: &[Param],
-        warm: Option<&[f64]>,
-        starts: usize,
-        rng: &mut ChaCha8Rng,
-    ) -> Option<Vec<f64>> {
-        if let Some(theta) = warm {
-            let mut u: Vec<f64> = params
-                .iter()
-                .zip(theta)
-                .map(|(p, &t)| p.variable_for(t))
-                .collect();
-            if self.solve(params, &mut u) < REACH_TOL {
-                return Some(Ik::thetas(params, &u));
-            }
-        }
-        for _ in 0..starts {
-            let mut u: Vec<f64> = (0..params.len()).map(|_| rng.gen_range(-PI..PI)).collect();
-            if self.solve(params, &mut u) < REACH_TOL {
-                return Some(Ik::thetas(params, &u));
-            }
-        }
-        None
-    }
-}
-
-/// The brute-force verdict at one task point.
-#[derive(Debug, Clone)]
-struct Verdict {
-    /// A configuration with every joint inside its limits reaching the point
-    /// (the certificate of C1), if one was found.
-    c1_theta: Option<Vec<f64>>,
-    /// The first joint and locked value found for which the point is not reached.
-    c2_failure: Option<(usize, f64)>,
-}
-
-impl Verdict {
-    fn c1(&self) -> bool {
-        self.c1_theta.is_some()
-    }
-
-    fn member(&self) -> bool {
-        self.c1() && self.c2_failure.is_none()
-    }
-}
-
-/// Locked values `q` sampled over `A_i` every `step`, both ends included.
-fn locked_samples(limit: Arc, step: f64) -> Vec<f64> {
-    if limit.width() == 0.0 {
-        return vec![limit.start()];
-    }
-    let steps = (limit.width() / step).ceil().max(1.0) as usize;
-    let full = limit.is_full();
-    (0..=steps)
-        .filter(|&k| !(full && k == steps))
-        .map(|k| limit.start() + limit.width() * k as f64 / steps as f64)
-        .collect()
-}
-
-/// The oracle's verdict: a quick pass, settled by a thorough one where it
-/// disagrees with `expected` (the estimator). Returns the final verdict and
-/// whether the thorough pass was needed.
-fn oracle(robot: &Robot, target: &[f64], expected: bool, rng: &mut ChaCha8Rng) -> (Verdict, bool) {
-    let quick = brute_member(robot, target, QUICK, false, rng);
-    if quick.member() == expected {
-        return (quick, false);
-    }
-    (brute_member(robot, target, THOROUGH, true, rng), true)
-}
-
-/// Brute-force membership of the task point `target` (`(x, y)` or `(x, y, phi)`,
-/// base frame) in `W_F`. With `complete` false it stops at the first failed
-/// condition.
-fn brute_member(
-    robot: &Robot,
-    target: &[f64],
-    effort: Effort,
-    complete: bool,
-    rng: &mut ChaCha8Rng,
-) -> Verdict {
-    let n = robot.dof();
-    let ik = Ik {
-        kin: robot.kinematics(),
-        task: robot.task(),
-        target: DVector::from_column_slice(target),
-    };
-    // C1: a configuration with every joint inside its limits.
-    let inside: Vec<Param> = robot.limits().iter().map(|&a| Param::inside(a)).collect();
-    let c1_theta = ik.find(&inside, None, effort.c1_starts, rng);
-    let mut verdict = Verdict {
-        c1_theta: c1_theta.clone(),
-        c2_failure: None,
-    };
-    if !verdict.c1() && !complete {
-        return verdict;
-    }
-    // C2: every failure-prone joint locked anywhere in its limits.
-    let mut warm = c1_theta;
-    for &i in robot.failure_prone() {
-        let mut params = vec![Param::Free; n];
-        for q in locked_samples(robot.limits()[i], effort.c2_step) {
-            params[i] = Param::Fixed(q);
-            match ik.find(&params, warm.as_deref(), effort.c2_restarts, rng) {
-                Some(theta) => warm = Some(theta),
-                None => {
-                    verdict.c2_failure = Some((i, q));
-                    return verdict;
-                }
-            }
-        }
-    }
-    verdict
-}
-
-/// The task point `(r, 0, phi)` of the ray frame rotated by `beta` about joint 1.
-fn rotated_target(task: TaskKind, r: f64, phi: f64, beta: f64) -> Vec<f64> {
-    let (s, c) = beta.sin_cos();
-    if task.has_orientation() {
-        vec![r * c, r * s, wrap(phi + beta)]
-    } else {
-        vec![r * c, r * s]
-    }
-}
 
 /// The estimator's verdict: `beta in B` of the ray-frame point `(r, phi)`.
 fn estimator_member(robot: &Robot, solver: &PlanarSolver, r: f64, phi: f64, beta: f64) -> bool {
@@ -299,18 +60,8 @@ struct TestPoint {
 
 /// The ray-frame coordinates of the task point `f(theta)`.
 fn point_of(robot: &Robot, theta: &[f64]) -> TestPoint {
-    let x = robot.kinematics().task_point(robot.task(), theta);
-    let beta = x[1].atan2(x[0]);
-    let phi = if robot.task().has_orientation() {
-        wrap(x[2] - beta)
-    } else {
-        0.0
-    };
-    TestPoint {
-        r: x[0].hypot(x[1]),
-        phi,
-        beta,
-    }
+    let (r, phi, beta) = ray_frame(robot, theta);
+    TestPoint { r, phi, beta }
 }
 
 /// A random planar robot whose limits come from a self-motion manifold through
@@ -323,9 +74,6 @@ fn smm_robot(task: TaskKind, n: usize, seed: u64) -> (Robot, Vec<f64>) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let lengths: Vec<f64> = (0..n).map(|_| rng.gen_range(0.3..1.0)).collect();
     let kin = DhRobot::planar(&lengths);
-    let m = task.dimension();
-    let dor = n - m;
-    let (min_w, max_w) = (60f64.to_radians(), 200f64.to_radians());
     let star: Vec<f64> = (0..n).map(|_| rng.gen_range(-PI..PI)).collect();
     let target = kin.task_point(task, &star);
     let ik = Ik {
@@ -333,65 +81,7 @@ fn smm_robot(task: TaskKind, n: usize, seed: u64) -> (Robot, Vec<f64>) {
         task,
         target: target.clone(),
     };
-    let free = vec![Param::Free; n];
-    let (mut lo, mut hi) = (star.clone(), star.clone());
-    let mut theta = star.clone();
-    let mut dir = DVector::<f64>::from_fn(n, |_, _| rng.gen_range(-1.0..1.0));
-    // Walk until every joint has swept `min_w` (or for at most 1500 steps).
-    let extra = rng.gen_range(0..60);
-    let mut after = None;
-    for step in 0..1500 {
-        if after.is_none() && (0..n).all(|k| hi[k] - lo[k] >= min_w) {
-            after = Some(step + extra);
-        }
-        if after == Some(step) {
-            break;
-        }
-        let j = kin.task_jacobian(task, &theta);
-        let basis = null_space_basis(&j, 1e-9);
-        if basis.ncols() != dor {
-            break;
-        }
-        // Keep heading the same way, with a little noise for DOR >= 2.
-        let noise = DVector::<f64>::from_fn(n, |_, _| rng.gen_range(-0.3..0.3));
-        let mut d = &basis * (basis.transpose() * (&dir + noise * (dor as f64 - 1.0)));
-        if d.norm() < 1e-9 {
-            break;
-        }
-        d.normalize_mut();
-        let mut next: Vec<f64> = theta
-            .iter()
-            .zip(d.iter())
-            .map(|(t, s)| t + 0.04 * s)
-            .collect();
-        if ik.solve(&free, &mut next) > REACH_TOL {
-            break;
-        }
-        // Keep the walk's angles continuous (the solve adds increments only).
-        theta = next;
-        dir = d;
-        for k in 0..n {
-            lo[k] = lo[k].min(theta[k]);
-            hi[k] = hi[k].max(theta[k]);
-        }
-    }
-    let limits = (0..n)
-        .map(|k| {
-            let (mut a, mut b) = (lo[k], hi[k]);
-            if b - a > max_w {
-                // A window of width max_w inside [a, b] holding theta*_k.
-                let start = (star[k] - 0.5 * max_w).clamp(a, b - max_w);
-                a = start;
-                b = start + max_w;
-            }
-            if b - a < min_w {
-                let c = 0.5 * (a + b);
-                a = c - 0.5 * min_w;
-                b = c + 0.5 * min_w;
-            }
-            Arc::new(a, b)
-        })
-        .collect();
+    let limits = limits_along_self_motion(&kin, task, &star, &ik, &mut rng);
     let robot = Robot::new(kin, task, limits, Robot::all_joints(n)).expect("valid robot");
     (robot, star)
 }
@@ -500,53 +190,6 @@ fn boundary_distance(robot: &Robot, solver: &PlanarSolver, p: TestPoint) -> (f64
     (d_beta, d_r, d_phi)
 }
 
-/// Agreement statistics of one comparison.
-#[derive(Debug, Default)]
-struct Tally {
-    points: usize,
-    agree: usize,
-    /// Points the oracle puts inside `W_F`.
-    inside: usize,
-    /// Disagreements with the estimator saying "in", the oracle "out".
-    estimator_only: usize,
-    /// Disagreements with the oracle saying "in", the estimator "out".
-    oracle_only: usize,
-    /// Points where the quick pass disagreed and the thorough one was run.
-    settled: usize,
-}
-
-impl Tally {
-    fn add(&mut self, exact: bool, verdict: &Verdict, thorough: bool) {
-        self.points += 1;
-        self.inside += usize::from(verdict.member());
-        self.settled += usize::from(thorough);
-        match (exact, verdict.member()) {
-            (true, false) => self.estimator_only += 1,
-            (false, true) => self.oracle_only += 1,
-            _ => self.agree += 1,
-        }
-    }
-
-    fn rate(&self) -> f64 {
-        self.agree as f64 / self.points.max(1) as f64
-    }
-
-    fn summary(&self, label: &str, seconds: f64) {
-        println!(
-            "{label}: {}/{} agree ({:.2}%): {} inside W_F, {} outside (oracle); disagreements: {} estimator-only, \
-             {} oracle-only; {} settled by the thorough pass; {seconds:.1} s",
-            self.agree,
-            self.points,
-            100.0 * self.rate(),
-            self.inside,
-            self.points - self.inside,
-            self.estimator_only,
-            self.oracle_only,
-            self.settled,
-        );
-    }
-}
-
 /// Prints one disagreement: the estimator's conditions, the oracle's verdict
 /// (with its C1 certificate and whether the certificate's base angle lies in
 /// the estimator's `T`), and the distances to the estimator's boundary.
@@ -557,7 +200,7 @@ fn report_disagreement(
     solver: &PlanarSolver,
     p: TestPoint,
     exact: bool,
-    v: &Verdict,
+    v: &Verdict<Vec<f64>>,
 ) {
     let pre = solver.at(p.r, p.phi);
     let limits = robot.limits();
@@ -743,20 +386,6 @@ fn compare_at_arc_ends(
     tally
 }
 
-fn assert_agreement(t: &Tally, min_points: usize, min_rate: f64, min_inside: f64) {
-    assert!(t.points >= min_points, "{} points < {min_points}", t.points);
-    assert!(
-        t.rate() >= min_rate,
-        "agreement {:.4} < {min_rate}",
-        t.rate()
-    );
-    let share = t.inside as f64 / t.points as f64;
-    assert!(
-        share >= min_inside,
-        "only {share:.3} of the points are inside W_F"
-    );
-}
-
 /// The test robots: limits from a self-motion manifold, seeds chosen (once,
 /// by their `S_F / S_0max` at the default grid) so that `W_F` is not tiny.
 fn robots(task: TaskKind, n: usize, seeds: &[u64]) -> Vec<(Robot, Vec<f64>)> {
@@ -783,7 +412,7 @@ fn dor2_pose() -> Vec<(Robot, Vec<f64>)> {
 fn oracle_reproduces_p3b_annulus() {
     // W_F of P3b is the annulus 1 <= r <= 2 for every base rotation; joint 3
     // has a zero-width limit.
-    let robot = common::p3b();
+    let robot = robots::p3b();
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     for k in 0..40 {
         let r = 0.05 + 2.9 * (k as f64 + 0.5) / 40.0;
@@ -888,14 +517,7 @@ fn beta_from_parts(robot: &Robot, pre: &impl TaskPreimage, t: &ArcSet) -> ArcSet
 /// joints). Same cells, orientations and weights as [`estimate`].
 fn s_f_with_refined_outer_joint(robot: &Robot, settings: &EstimatorSettings, factor: usize) -> f64 {
     let limits = robot.limits();
-    let outer = (1..robot.dof())
-        .min_by(|&a, &b| {
-            limits[a]
-                .width()
-                .total_cmp(&limits[b].width())
-                .then(a.cmp(&b))
-        })
-        .expect("n >= 2");
+    let outer = sampled_outer_joint(robot);
     let a = limits[outer];
     let steps = ((a.width() / TAU * ftw_workspace::planar::OUTER_SAMPLES_PER_TURN as f64).ceil()
         as usize)
@@ -980,12 +602,16 @@ fn dor2_outer_sampling_bias_of_s_f() {
     println!("{:.1} s", started.elapsed().as_secs_f64());
 }
 
+// ---------------------------------------------------------------------------
+// Regressions: estimator defects the comparisons above found.
+
 /// Regression for a C1 window of a DOR-1 branch that lies wholly inside the
 /// last sample interval of the sweep grid (joint 2 within 1.6 degrees of its
 /// upper limit): `sweep::feasible_intervals` looks for thin windows only
 /// around interior local maxima of the feasibility margin, so a maximum at the
 /// grid's end sample is skipped and `T` comes out empty (it is
-/// `[5.4299, 5.4747]` rad with 1000 samples per turn).
+/// `[5.4299, 5.4747]` rad with 1000 samples per turn). Found by the oracle's
+/// comparisons (commit 5853ab4).
 #[test]
 fn thin_c1_window_in_last_sweep_interval_is_found() {
     let limits = [

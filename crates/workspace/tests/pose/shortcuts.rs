@@ -3,11 +3,10 @@
 //! C2 fails (held-joint probes, empty rows inside the swept joint's limit)
 //! give the same reachability and the same `B` as the full pre-image graph.
 
-mod common;
-
-use common::arm7_general;
+use crate::oracle::pose::ray_pose_of;
+use crate::robots::arm7_general;
 use ftw_workspace::{beta_set, Arc, ArcSet, PosePreimage, PoseSolver, TaskPreimage};
-use nalgebra::{Isometry3, UnitQuaternion, Vector3};
+use nalgebra::UnitQuaternion;
 
 /// A pre-image with every shortcut of [`TaskPreimage::misses_a_limit`] off:
 /// C2 is decided on the full projections.
@@ -33,13 +32,7 @@ fn seq(k: usize, salt: f64) -> f64 {
 /// The pose `f(theta)` rotated about the base axis into the ray frame:
 /// `(r, z, orientation)`.
 fn ray_pose(robot: &ftw_workspace::Robot, theta: &[f64]) -> (f64, f64, UnitQuaternion<f64>) {
-    let t = robot.kinematics().forward(theta);
-    let beta = t.translation.y.atan2(t.translation.x);
-    let back = Isometry3::from_parts(
-        Default::default(),
-        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -beta),
-    );
-    let t = back * t;
+    let (t, _) = ray_pose_of(robot, theta);
     (t.translation.x, t.translation.z, t.rotation)
 }
 
@@ -131,6 +124,8 @@ fn reach_bound_keeps_every_pose_of_the_arm() {
         assert!(pre.reachable(), "configuration {theta:?} not reachable");
     }
 }
+
+// Regressions: estimator defects found by probes (ignored while not fixed).
 
 /// Known defect (ignored): the graph's projection onto joint 5 covers an
 /// angle that no configuration of this pose reaches. Both rows around it have

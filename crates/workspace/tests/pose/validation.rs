@@ -15,9 +15,7 @@
 //!   DESIGN.md section 8); the estimate differs by the grid's discretisation
 //!   error and the orientation sampling error.
 
-mod common;
-
-use common::*;
+use crate::robots::{arm7, t1};
 use ftw_kinematics::{DhJoint, DhRobot, TaskKind};
 use ftw_workspace::pose::POSE_ROWS_PER_TURN;
 use ftw_workspace::spatial::SpatialSolver;

@@ -1,140 +1,41 @@
-//! The general spatial-pose route ([`ftw_workspace::pose_general`]: a swept
+//! The general spatial-pose route ([`ftw_workspace::GeneralPoseSolver`]: a swept
 //! joint and a 6R row solver, for 7R arms without a spherical wrist) against
 //! a brute-force oracle that knows nothing of the rows: many-start numerical
 //! inverse kinematics on the full 7-joint pose map, then continuation along
 //! the one-dimensional null space of the 6x7 Jacobian until each self-motion
-//! manifold closes (the oracle of `tests/pose_brute_force.rs`).
+//! manifold closes (the oracle of [`crate::oracle::pose`], shared with
+//! `pose::brute_force`).
 //!
 //! For every (arm, pose) pair the estimator and the oracle are compared on
 //! the manifold count, every joint's projection `P_i` (symmetric difference),
 //! condition C2 joint by joint (`A_i subset of P_i`) and condition C1 at the
 //! pose itself (some configuration inside every limit). The suite runs 3 arms
 //! x 3 poses; the 3 x 110 run is
-//! `cargo test --release -p ftw-workspace --test pose_general_brute_force -- --ignored --nocapture`.
+//! `cargo test --release -p ftw-workspace --test workspace pose::general_brute_force:: -- --ignored --nocapture`.
 //! Also: the general route on spherical-wrist arms against the wrist route
 //! (beta sets), and `S_0max` against a Monte-Carlo estimate.
 
-mod common;
-mod pose_oracle;
-
-use common::arm7_general;
-use ftw_kinematics::{DhJoint, DhRobot, TaskKind};
-use ftw_workspace::{beta_set, Arc, PoseSolver, Robot};
+use super::arms::{random_general_arm, random_spherical_arm};
+use crate::oracle::pose::{random_pose, solve_ik, symmetric_difference, Agreement, MEASURE_TOL, Q};
+use crate::robots::arm7_general;
+use ftw_kinematics::DhJoint;
+use ftw_workspace::{beta_set, PoseSolver};
 use nalgebra::{Isometry3, Vector3};
-use pose_oracle::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::f64::consts::{PI, TAU};
 
-/// A random general 7R arm: every `|alpha|` in `[15, 90]` degrees, `l` in
-/// `[0.05, 0.8]`, `d` in `[-0.5, 0.5]`, so no three consecutive axes meet
-/// (no spherical wrist). Limits: random arcs of width 120-330 degrees.
-fn random_general_arm(seed: u64) -> Robot {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let rows: Vec<DhJoint> = (0..N)
-        .map(|_| {
-            let sign = if rng.gen_bool(0.5) { 1.0 } else { -1.0 };
-            DhJoint {
-                alpha: sign * rng.gen_range(15f64..90.0).to_radians(),
-                l: rng.gen_range(0.05..0.8),
-                d: rng.gen_range(-0.5..0.5),
-            }
-        })
-        .collect();
-    let limits = (0..N)
-        .map(|_| {
-            let w = rng.gen_range(120f64..330.0).to_radians();
-            let c = rng.gen_range(-PI..PI);
-            Arc::new(c - 0.5 * w, c + 0.5 * w)
-        })
-        .collect();
-    Robot::new(
-        DhRobot::new(rows),
-        TaskKind::SpatialPose,
-        limits,
-        Robot::all_joints(N),
-    )
-    .expect("valid arm")
-}
-
-/// A random 7R arm with an orthogonal spherical wrist (the arms of
-/// `tests/pose_brute_force.rs`).
-fn random_spherical_arm(seed: u64) -> Robot {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut rows = Vec::new();
-    for _ in 0..4 {
-        let sign = if rng.gen_bool(0.5) { 1.0 } else { -1.0 };
-        rows.push(DhJoint {
-            alpha: sign * rng.gen_range(20f64..90.0).to_radians(),
-            l: rng.gen_range(0.1..1.0),
-            d: rng.gen_range(-0.5..0.5),
-        });
-    }
-    let s5 = if rng.gen_bool(0.5) { 1.0 } else { -1.0 };
-    let s6 = if rng.gen_bool(0.5) { 1.0 } else { -1.0 };
-    rows.push(DhJoint {
-        alpha: s5 * PI / 2.0,
-        l: 0.0,
-        d: rng.gen_range(-0.5..0.5),
-    });
-    rows.push(DhJoint {
-        alpha: s6 * PI / 2.0,
-        l: 0.0,
-        d: 0.0,
-    });
-    rows.push(DhJoint {
-        alpha: rng.gen_range(-PI / 2.0..PI / 2.0),
-        l: rng.gen_range(0.0..0.2),
-        d: rng.gen_range(0.0..0.3),
-    });
-    let limits = (0..N)
-        .map(|i| {
-            if i == 5 {
-                let lo = rng.gen_range(5f64..40.0).to_radians();
-                let hi = rng.gen_range(100f64..175.0).to_radians();
-                Arc::new(lo, hi)
-            } else {
-                let w = rng.gen_range(120f64..330.0).to_radians();
-                let c = rng.gen_range(-PI..PI);
-                Arc::new(c - 0.5 * w, c + 0.5 * w)
-            }
-        })
-        .collect();
-    Robot::new(
-        DhRobot::new(rows),
-        TaskKind::SpatialPose,
-        limits,
-        Robot::all_joints(N),
-    )
-    .expect("valid arm")
-}
-
 /// Runs `poses` poses on each of `arms` general arms; returns (agreements,
 /// total) and prints each disagreement.
 fn run(arms: u64, poses: usize) -> (usize, usize) {
-    let (mut agree, mut total) = (0, 0);
-    let mut by_kind = [0usize; 4];
+    let mut tally = Agreement::default();
     for a in 0..arms {
         let robot = random_general_arm(300 + a);
         let solver = PoseSolver::general(&robot).expect("general 7R");
         let mut rng = ChaCha8Rng::seed_from_u64(17 + a);
         for k in 0..poses {
             let target = random_pose(&robot, &mut rng, k);
-            let seed = 1000 * a + k as u64;
-            let (mut o, mut report) = compare(&robot, &solver, &target, 30, STEP, seed);
-            if !o.all() {
-                // Settle with ten times the starts and a fifth of the step:
-                // more starts only add curves, a finer step only finds the
-                // narrow windows the quick pass stepped over.
-                (o, report) = compare(&robot, &solver, &target, 300, STEP / 5.0, seed + 1);
-            }
-            total += 1;
-            for (n, ok) in [o.count, o.projections, o.c2, o.c1].into_iter().enumerate() {
-                by_kind[n] += usize::from(ok);
-            }
-            if o.all() {
-                agree += 1;
-            } else {
+            if let Some(report) = tally.add(&robot, &solver, &target, 1000 * a + k as u64) {
                 println!(
                     "arm {a} (swept joint {}) pose {k}: {report}",
                     solver.swept_joint().map_or(0, |j| j + 1)
@@ -142,11 +43,8 @@ fn run(arms: u64, poses: usize) -> (usize, usize) {
             }
         }
     }
-    println!(
-        "agreement {agree}/{total}; count {}, projections {}, C2 {}, C1 {}",
-        by_kind[0], by_kind[1], by_kind[2], by_kind[3]
-    );
-    (agree, total)
+    tally.print();
+    (tally.agree, tally.total)
 }
 
 #[test]

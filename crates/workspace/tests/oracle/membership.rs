@@ -1,0 +1,140 @@
+//! Membership in `W_F` by brute force (DESIGN.md section 2), for any task and
+//! any degree of redundancy: the method shared by the planar and the spatial
+//! oracles, driven by their [`ManyStartIk`].
+//!
+//! - C1: a solve in which every limited joint is parametrised inside its arc
+//!   ([`Param::inside`]), so any zero of the residual is a configuration with
+//!   every joint in `A_i`;
+//! - C2: for every failure-prone joint `i` and densely sampled locked values
+//!   `q` in `A_i`, ends included, a solve over the other joints (the full
+//!   circle), continued from the solution at the previous `q` and restarted at
+//!   random where the continuation fails.
+//!
+//! The oracle can therefore only be wrong within about [`REACH_TOL`] of a
+//! boundary, where a locked projection has a gap narrower than the `q` step, or
+//! where its random starts miss a configuration. Wherever the quick pass
+//! disagrees with the estimator a thorough pass (more starts, finer `q`)
+//! decides ([`oracle`]).
+//!
+//! [`REACH_TOL`]: super::ik::REACH_TOL
+
+use super::ik::ManyStartIk;
+use super::param::Param;
+use ftw_workspace::{Arc, Robot};
+use rand_chacha::ChaCha8Rng;
+use std::f64::consts::PI;
+
+/// How hard the oracle tries before it declares a point unreached.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Effort {
+    /// Random starts of the constrained C1 solve.
+    c1_starts: usize,
+    /// Random restarts of a locked-joint solve whose continuation failed.
+    c2_restarts: usize,
+    /// Step of the locked joint value along `A_i` (radians).
+    c2_step: f64,
+}
+
+/// The oracle's first pass: 40 C1 starts, 24 restarts, `q` every 0.5 degrees.
+pub(crate) const QUICK: Effort = Effort {
+    c1_starts: 40,
+    c2_restarts: 24,
+    c2_step: PI / 360.0,
+};
+
+/// The pass that settles a disagreement with the estimator: ten times the
+/// starts, `q` every 0.1 degrees. A found configuration is a certificate, so
+/// more effort can only turn a wrong "unreached" into "reached", and a finer
+/// `q` step only finds a gap in a projection the quick pass stepped over.
+pub(crate) const THOROUGH: Effort = Effort {
+    c1_starts: 400,
+    c2_restarts: 100,
+    c2_step: PI / 1800.0,
+};
+
+/// The brute-force verdict at one task point, with configurations of type `C`.
+#[derive(Debug, Clone)]
+pub(crate) struct Verdict<C> {
+    /// A configuration with every joint inside its limits reaching the point
+    /// (the certificate of C1), if one was found.
+    pub(crate) c1_theta: Option<C>,
+    /// The first joint and locked value found for which the point is not reached.
+    pub(crate) c2_failure: Option<(usize, f64)>,
+}
+
+impl<C> Verdict<C> {
+    pub(crate) fn c1(&self) -> bool {
+        self.c1_theta.is_some()
+    }
+
+    pub(crate) fn member(&self) -> bool {
+        self.c1() && self.c2_failure.is_none()
+    }
+}
+
+/// Locked values `q` sampled over `A_i` every `step`, both ends included.
+fn locked_samples(limit: Arc, step: f64) -> Vec<f64> {
+    if limit.width() == 0.0 {
+        return vec![limit.start()];
+    }
+    let steps = (limit.width() / step).ceil().max(1.0) as usize;
+    let full = limit.is_full();
+    (0..=steps)
+        .filter(|&k| !(full && k == steps))
+        .map(|k| limit.start() + limit.width() * k as f64 / steps as f64)
+        .collect()
+}
+
+/// Brute-force membership in `W_F` of the task point `ik` solves towards
+/// (base frame). With `complete` false it stops at the first failed condition.
+pub(crate) fn brute_member<I: ManyStartIk>(
+    robot: &Robot,
+    ik: &I,
+    effort: Effort,
+    complete: bool,
+    rng: &mut ChaCha8Rng,
+) -> Verdict<I::Config> {
+    let n = robot.dof();
+    // C1: a configuration with every joint inside its limits.
+    let inside: Vec<Param> = robot.limits().iter().map(|&a| Param::inside(a)).collect();
+    let c1_theta = ik.find(&inside, None, effort.c1_starts, rng);
+    let mut verdict = Verdict {
+        c1_theta: c1_theta.clone(),
+        c2_failure: None,
+    };
+    if !verdict.c1() && !complete {
+        return verdict;
+    }
+    // C2: every failure-prone joint locked anywhere in its limits.
+    let mut warm = c1_theta;
+    for &i in robot.failure_prone() {
+        let mut params = vec![Param::Free; n];
+        for q in locked_samples(robot.limits()[i], effort.c2_step) {
+            params[i] = Param::Fixed(q);
+            match ik.find(&params, warm.as_ref(), effort.c2_restarts, rng) {
+                Some(theta) => warm = Some(theta),
+                None => {
+                    verdict.c2_failure = Some((i, q));
+                    return verdict;
+                }
+            }
+        }
+    }
+    verdict
+}
+
+/// The oracle's verdict: a quick pass, settled by a thorough one where it
+/// disagrees with `expected` (the estimator). Returns the final verdict and
+/// whether the thorough pass was needed.
+pub(crate) fn oracle<I: ManyStartIk>(
+    robot: &Robot,
+    ik: &I,
+    expected: bool,
+    rng: &mut ChaCha8Rng,
+) -> (Verdict<I::Config>, bool) {
+    let quick = brute_member(robot, ik, QUICK, false, rng);
+    if quick.member() == expected {
+        return (quick, false);
+    }
+    (brute_member(robot, ik, THOROUGH, true, rng), true)
+}

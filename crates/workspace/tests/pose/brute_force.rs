@@ -1,0 +1,67 @@
+//! The spatial-pose (6D) pre-images against a brute-force oracle that knows
+//! nothing of the wrist decomposition: many-start numerical inverse kinematics
+//! on the full 7-joint pose map, then continuation along the one-dimensional
+//! null space of the 6x7 Jacobian until each self-motion manifold closes.
+//!
+//! For every (arm, pose) pair the estimator and the oracle are compared on
+//! the manifold count, every joint's projection `P_i` (symmetric difference),
+//! condition C2 joint by joint (`A_i subset of P_i`) and condition C1 at the
+//! pose itself (some configuration inside every limit). The suite runs 3 arms
+//! x 20 poses; the 3 x 110 run of docs/validation.md is
+//! `cargo test --release -p ftw-workspace --test workspace pose::brute_force:: -- --ignored --nocapture`.
+
+use super::arms::random_spherical_arm;
+use crate::oracle::pose::{error_and_jacobian, forward, null_vector, random_pose, Agreement, N, Q};
+use ftw_workspace::PoseSolver;
+use nalgebra::SMatrix;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use std::f64::consts::TAU;
+
+/// Runs `poses` poses on each of `arms` arms; returns (agreements, total) and
+/// prints each disagreement.
+fn run(arms: u64, poses: usize) -> (usize, usize, [usize; 4]) {
+    let mut tally = Agreement::default();
+    for a in 0..arms {
+        let robot = random_spherical_arm(100 + a);
+        let solver = PoseSolver::new(&robot).expect("spherical wrist");
+        let mut rng = ChaCha8Rng::seed_from_u64(7 + a);
+        for k in 0..poses {
+            let target = random_pose(&robot, &mut rng, k);
+            if let Some(report) = tally.add(&robot, &solver, &target, 1000 * a + k as u64) {
+                println!("arm {a} pose {k}: {report}");
+            }
+        }
+    }
+    tally.print();
+    (tally.agree, tally.total, tally.by_kind)
+}
+
+#[test]
+fn oracle_kinematics_match_dh_robot() {
+    let robot = random_spherical_arm(1);
+    let q: Q = std::array::from_fn(|i| 0.3 * i as f64 - 1.0);
+    let a = forward(robot.kinematics().joints(), &q);
+    let b = robot.kinematics().forward(&q);
+    assert!((a.to_homogeneous() - b.to_homogeneous()).norm() < 1e-12);
+    // The null vector is in the Jacobian's kernel.
+    let (_, j) = error_and_jacobian(robot.kinematics().joints(), &q, &a);
+    let n = null_vector(&j);
+    let v = j * SMatrix::<f64, N, 1>::from_column_slice(&n);
+    assert!(v.norm() < 1e-10 * (1.0 + n.iter().map(|x| x.abs()).sum::<f64>()));
+    let _ = TAU;
+}
+
+#[test]
+fn pose_preimages_match_brute_force() {
+    let (agree, total, _) = run(3, 20);
+    assert!(agree as f64 >= 0.99 * total as f64, "{agree}/{total}");
+}
+
+#[test]
+#[ignore = "3 x 110 poses, about 15 s in release; docs/validation.md"]
+fn pose_preimages_match_brute_force_330() {
+    let (agree, total, _) = run(3, 110);
+    assert!(total >= 300);
+    assert!(agree as f64 >= 0.99 * total as f64, "{agree}/{total}");
+}

@@ -1,0 +1,15 @@
+//! The spatial-pose (6D) estimator (`ftw_workspace::pose`, both routes):
+//!
+//! - [`brute_force`] and [`general_brute_force`]: the wrist route and the
+//!   general 7R route against the brute-force oracle of [`crate::oracle::pose`],
+//!   on the random arms of [`arms`];
+//! - [`properties`]: invariants of the pre-images (proptest);
+//! - [`shortcuts`]: the general route's shortcuts change no answer;
+//! - [`validation`]: estimates reduced to the validated T1 positioning arm.
+
+mod arms;
+mod brute_force;
+mod general_brute_force;
+mod properties;
+mod shortcuts;
+mod validation;
