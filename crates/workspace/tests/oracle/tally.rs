@@ -4,6 +4,7 @@
 //! estimator is an inner approximation, so only "oracle-only" misses may occur.
 
 use super::membership::Verdict;
+use ftw_workspace::{Arc, TaskPreimage};
 
 /// Agreement statistics of one comparison.
 #[derive(Debug, Default)]
@@ -66,4 +67,21 @@ pub(crate) fn assert_agreement(t: &Tally, min_points: usize, min_rate: f64, min_
         share >= min_inside,
         "only {share:.3} of the points are inside W_F"
     );
+}
+
+/// The estimator's condition C2 joint by joint at the rotation `beta` (joint
+/// 1: `beta` among the shifts of `A_1` inside `P_1`; the others: `A_i` inside
+/// `P_i`), for the report of a disagreement.
+pub(crate) fn c2_per_joint(pre: &impl TaskPreimage, limits: &[Arc], beta: f64) -> Vec<bool> {
+    (0..limits.len())
+        .map(|i| {
+            if i == 0 {
+                pre.projection(0)
+                    .shifts_containing(limits[0])
+                    .contains(beta)
+            } else {
+                pre.projection(i).contains_arc(limits[i])
+            }
+        })
+        .collect()
 }

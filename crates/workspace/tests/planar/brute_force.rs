@@ -32,7 +32,7 @@ use crate::oracle::membership::{Verdict, QUICK, THOROUGH};
 use crate::oracle::param::wrap;
 use crate::oracle::planar::{brute_member, oracle, ray_frame, rotated_target, Ik};
 use crate::oracle::self_motion::limits_along_self_motion;
-use crate::oracle::tally::{assert_agreement, Tally};
+use crate::oracle::tally::{assert_agreement, c2_per_joint, Tally};
 use crate::robots;
 use ftw_kinematics::{DhRobot, TaskKind};
 use ftw_workspace::{
@@ -204,17 +204,7 @@ fn report_disagreement(
 ) {
     let pre = solver.at(p.r, p.phi);
     let limits = robot.limits();
-    let c2: Vec<bool> = (0..robot.dof())
-        .map(|i| {
-            if i == 0 {
-                pre.projection(0)
-                    .shifts_containing(limits[0])
-                    .contains(p.beta)
-            } else {
-                pre.projection(i).contains_arc(limits[i])
-            }
-        })
-        .collect();
+    let c2 = c2_per_joint(&pre, limits, p.beta);
     let t = pre.base_angles_within_limits(true);
     let c1 = t.subtracted_from(limits[0]).contains(p.beta);
     let certificate = v.c1_theta.as_ref().map(|th| {

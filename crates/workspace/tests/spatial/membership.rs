@@ -12,7 +12,7 @@ use crate::oracle::ik::ManyStartIk;
 use crate::oracle::membership::Verdict;
 use crate::oracle::param::{wrap, Param};
 use crate::oracle::spatial::{oracle, Arm, Ik};
-use crate::oracle::tally::{assert_agreement, Tally};
+use crate::oracle::tally::{assert_agreement, c2_per_joint, Tally};
 use crate::robots;
 use ftw_workspace::spatial::{Joints, SpatialSolver};
 use ftw_workspace::{beta_set, workspace_map, Arc, ArcSet, EstimatorSettings, Robot, TaskPreimage};
@@ -118,17 +118,7 @@ fn report_disagreement(
 ) {
     let pre = solver.at(p.r, p.z);
     let limits = robot.limits();
-    let c2: Vec<bool> = (0..robot.dof())
-        .map(|i| {
-            if i == 0 {
-                pre.projection(0)
-                    .shifts_containing(limits[0])
-                    .contains(p.beta)
-            } else {
-                pre.projection(i).contains_arc(limits[i])
-            }
-        })
-        .collect();
+    let c2 = c2_per_joint(&pre, limits, p.beta);
     let t = pre.base_angles_within_limits(true);
     let b = beta_set(&pre, limits, robot.failure_prone());
     let d_beta = b
