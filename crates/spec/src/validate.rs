@@ -3,7 +3,7 @@
 use crate::error::SpecError;
 use crate::file::{EstimatorEntry, JointEntry, RobotFile};
 use ftw_kinematics::{DhJoint, DhRobot, TaskKind};
-use ftw_workspace::estimator::{GRID_RANGE, ORIENTATION_RANGE};
+use ftw_workspace::estimator::{SettingsRangeError, GRID_RANGE, ORIENTATION_RANGE};
 use ftw_workspace::{Arc, EstimatorSettings, Robot};
 
 /// Allowed link lengths `l_i`, metres.
@@ -205,22 +205,25 @@ fn settings(
 
 /// Checks estimator settings against their ranges; `prefix` goes before the
 /// field name in the error (`estimator.` for a robot file, `--` for flags).
+/// The check is the estimator's own ([`EstimatorSettings::validate`]); only
+/// the message is a file's: it names the field as written and says what the
+/// number means.
 pub fn check_settings(settings: &EstimatorSettings, prefix: &str) -> Result<(), SpecError> {
-    let (lo, hi) = GRID_RANGE;
-    let g = settings.grid;
-    if !(g.is_finite() && g >= lo && g <= hi) {
-        return Err(SpecError::field(
-            format!("{prefix}grid"),
-            format!("must be a finite number in [{lo}, {hi}] (cell side as a fraction of the reach), got {g}"),
-        ));
+    match settings.validate() {
+        Ok(()) => Ok(()),
+        Err(SettingsRangeError::Grid(g)) => {
+            let (lo, hi) = GRID_RANGE;
+            Err(SpecError::field(
+                format!("{prefix}grid"),
+                format!("must be a finite number in [{lo}, {hi}] (cell side as a fraction of the reach), got {g}"),
+            ))
+        }
+        Err(SettingsRangeError::Orientations(o)) => {
+            let (lo, hi) = ORIENTATION_RANGE;
+            Err(SpecError::field(
+                format!("{prefix}orientations"),
+                format!("must be an integer in [{lo}, {hi}] (samples per cell), got {o}"),
+            ))
+        }
     }
-    let (lo, hi) = ORIENTATION_RANGE;
-    let o = settings.orientations;
-    if o < lo || o > hi {
-        return Err(SpecError::field(
-            format!("{prefix}orientations"),
-            format!("must be an integer in [{lo}, {hi}] (samples per cell), got {o}"),
-        ));
-    }
-    Ok(())
 }

@@ -3,9 +3,9 @@
 use crate::arc::ArcSet;
 use crate::conditions::{beta_set, TaskPreimage};
 use crate::planar::{planar_orientation_samples, PlanarSolver};
-use crate::pose::{orientation_samples, PoseSolver};
+use crate::pose::{orientation_samples, PoseError, PoseSolver};
 use crate::robot::Robot;
-use crate::spatial::SpatialSolver;
+use crate::spatial::{SpatialError, SpatialSolver};
 use ftw_kinematics::TaskKind;
 use nalgebra::UnitQuaternion;
 use rayon::prelude::*;
@@ -44,30 +44,44 @@ impl EstimatorSettings {
         }
     }
 
-    /// Checks the ranges; the error names the field.
-    pub fn validate(&self) -> Result<(), EstimatorError> {
+    /// Checks the ranges, grid first; the error names the field. The one
+    /// range check of the settings: robot and job files (`ftw-spec`) and the
+    /// command-line flags go through it too, with their own messages.
+    pub fn validate(&self) -> Result<(), SettingsRangeError> {
         if !(self.grid >= GRID_RANGE.0 && self.grid <= GRID_RANGE.1) {
-            return Err(EstimatorError::Grid(self.grid));
+            return Err(SettingsRangeError::Grid(self.grid));
         }
         if self.orientations < ORIENTATION_RANGE.0 || self.orientations > ORIENTATION_RANGE.1 {
-            return Err(EstimatorError::Orientations(self.orientations));
+            return Err(SettingsRangeError::Orientations(self.orientations));
         }
         Ok(())
     }
 }
 
+/// An estimator setting outside its range. The check also rejects a grid
+/// that is not finite (NaN and infinities fail both comparisons).
+#[derive(Debug, Clone, Copy, PartialEq, Error)]
+pub enum SettingsRangeError {
+    /// Grid outside [`GRID_RANGE`].
+    #[error("grid: must be in [{lo}, {hi}] (fraction of the reach), got {0}", lo = GRID_RANGE.0, hi = GRID_RANGE.1)]
+    Grid(f64),
+    /// Orientation count outside [`ORIENTATION_RANGE`].
+    #[error("orientations: must be in [{lo}, {hi}], got {0}", lo = ORIENTATION_RANGE.0, hi = ORIENTATION_RANGE.1)]
+    Orientations(usize),
+}
+
 /// Why an estimate cannot be computed.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum EstimatorError {
-    /// Grid outside its range.
-    #[error("grid: must be in [{lo}, {hi}] (fraction of the reach), got {0}", lo = GRID_RANGE.0, hi = GRID_RANGE.1)]
-    Grid(f64),
-    /// Orientation count outside its range.
-    #[error("orientations: must be in [{lo}, {hi}], got {0}", lo = ORIENTATION_RANGE.0, hi = ORIENTATION_RANGE.1)]
-    Orientations(usize),
-    /// Kinematics the pre-image solver cannot handle.
-    #[error("{0}")]
-    Kinematics(String),
+    /// A setting outside its range.
+    #[error(transparent)]
+    Settings(#[from] SettingsRangeError),
+    /// Spatial-position kinematics the pre-image solver cannot handle.
+    #[error(transparent)]
+    Spatial(#[from] SpatialError),
+    /// Spatial-pose kinematics the pre-image solver cannot handle.
+    #[error(transparent)]
+    Pose(#[from] PoseError),
     /// A task kind this estimator does not handle yet.
     #[error("task: {0} is not supported by this estimator yet (supported: planar-position, planar-pose, spatial-position, spatial-pose)")]
     Unsupported(TaskKind),
@@ -169,12 +183,8 @@ impl Solver {
             TaskKind::PlanarPosition | TaskKind::PlanarPose => {
                 Ok(Solver::Planar(PlanarSolver::new(robot)))
             }
-            TaskKind::SpatialPosition => SpatialSolver::new(robot)
-                .map(Solver::Spatial)
-                .map_err(|e| EstimatorError::Kinematics(e.to_string())),
-            TaskKind::SpatialPose => PoseSolver::new(robot)
-                .map(|s| Solver::Pose(Box::new(s)))
-                .map_err(|e| EstimatorError::Kinematics(e.to_string())),
+            TaskKind::SpatialPosition => Ok(Solver::Spatial(SpatialSolver::new(robot)?)),
+            TaskKind::SpatialPose => Ok(Solver::Pose(Box::new(PoseSolver::new(robot)?))),
         }
     }
 }
