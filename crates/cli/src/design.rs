@@ -7,16 +7,14 @@
 //! and `DIR/run.json` (timings and threads: everything that is not
 //! reproducible).
 
-use crate::{shown, with_threads};
+use crate::{progress, shown, with_threads, write};
 use anyhow::Context;
 use ftw_designer::{
     Chromosome, DesignResult, Designer, Evaluation, Evaluator, GenerationStats, RayonEvaluator,
 };
 use ftw_spec::DesignJob;
 use ftw_workspace::EstimatorSettings;
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::Serialize;
-use std::io::IsTerminal;
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
@@ -175,7 +173,7 @@ pub fn run(args: &DesignArgs) -> anyhow::Result<()> {
         nanos: AtomicU64::new(0),
     };
     let generations = job.ga.max_generations as u64;
-    let bar = progress_bar(generations);
+    let bar = progress::bar(generations, progress::GENERATIONS);
     let start = Instant::now();
     let (result, threads) = with_threads(args.threads, || {
         let result = designer.run(&evaluator, |state| {
@@ -245,27 +243,6 @@ pub fn run(args: &DesignArgs) -> anyhow::Result<()> {
         serde_json::to_string_pretty(&run)? + "\n",
     )?;
     Ok(())
-}
-
-fn progress_bar(generations: u64) -> ProgressBar {
-    let target = if std::io::stderr().is_terminal() {
-        ProgressDrawTarget::stderr()
-    } else {
-        ProgressDrawTarget::hidden()
-    };
-    let bar = ProgressBar::with_draw_target(Some(generations), target);
-    bar.set_style(
-        ProgressStyle::with_template(
-            "generation {pos}/{len} [{bar:30}] {msg} | ETA {eta} (at most)",
-        )
-        .expect("a valid template")
-        .progress_chars("=> "),
-    );
-    bar
-}
-
-fn write(path: &Path, text: String) -> anyhow::Result<()> {
-    std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))
 }
 
 fn write_outputs(

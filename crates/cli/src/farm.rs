@@ -3,11 +3,10 @@
 //! section 5). The work is in `ftw-farm`; this file parses arguments,
 //! prints, and maps job outcomes to exit statuses.
 
+use crate::progress;
 use anyhow::Context;
 use ftw_farm::client::ClientConfig;
 use ftw_farm::proto;
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use std::io::IsTerminal;
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::time::Duration;
@@ -268,7 +267,7 @@ pub fn watch(args: &JobIdArgs) -> anyhow::Result<()> {
             .await
             .map_err(status)?
             .into_inner();
-        let bar = bar(first.max_generations);
+        let bar = progress::bar(first.max_generations.max(1), progress::GENERATIONS);
         let mut stream = jobs
             .watch_job(proto::WatchJobRequest {
                 id: args.id.clone(),
@@ -317,23 +316,6 @@ pub fn watch(args: &JobIdArgs) -> anyhow::Result<()> {
         Ok(proto::JobState::Failed) => anyhow::bail!("job {} failed: {}", job.id, job.error),
         _ => anyhow::bail!("job {} ended {state}", job.id),
     }
-}
-
-fn bar(generations: u64) -> ProgressBar {
-    let target = if std::io::stderr().is_terminal() {
-        ProgressDrawTarget::stderr()
-    } else {
-        ProgressDrawTarget::hidden()
-    };
-    let bar = ProgressBar::with_draw_target(Some(generations.max(1)), target);
-    bar.set_style(
-        ProgressStyle::with_template(
-            "generation {pos}/{len} [{bar:30}] {msg} | ETA {eta} (at most)",
-        )
-        .expect("a valid template")
-        .progress_chars("=> "),
-    );
-    bar
 }
 
 /// Runs `ftw result`: writes the job's files into DIR.
