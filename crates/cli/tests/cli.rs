@@ -1,15 +1,10 @@
 //! The `ftw` binary against the command-line contract of DESIGN.md section 7.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn ftw(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_ftw"))
-        .args(args)
-        .env_remove("RUST_LOG")
-        .output()
-        .expect("run ftw")
-}
+use common::{ftw, scratch_dir};
+use std::path::{Path, PathBuf};
+use std::process::Output;
 
 fn example(name: &str) -> String {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -21,10 +16,7 @@ fn example(name: &str) -> String {
 
 /// A fresh scratch directory for one test.
 fn scratch(test: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("ftw-cli-{}-{test}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    scratch_dir("ftw-cli", test)
 }
 
 fn stdout(o: &Output) -> String {

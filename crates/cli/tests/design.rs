@@ -1,17 +1,12 @@
 //! `ftw design` against the contract of DESIGN.md section 7: deterministic
 //! results, a best design that `ftw evaluate` reproduces, one-line errors.
 
+mod common;
+
+use common::{ftw, scratch_dir};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::OnceLock;
-
-fn ftw(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_ftw"))
-        .args(args)
-        .env_remove("RUST_LOG")
-        .output()
-        .expect("run ftw")
-}
 
 fn quick_job() -> String {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -22,10 +17,7 @@ fn quick_job() -> String {
 
 /// A fresh scratch directory for one test.
 fn scratch(test: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("ftw-design-{}-{test}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    scratch_dir("ftw-design", test)
 }
 
 /// Runs the quick job into `dir` with optional `--threads`.
