@@ -36,6 +36,8 @@
 //! [`ManifoldSeeder`] is the self-motion-manifold seeder of DESIGN.md section 4
 //! (limits spanning the widest self-motion manifold of a reachable point), for
 //! spatial positioning robots and planar robots with one degree of redundancy.
+//! [`SeedStudy`] measures what it buys: the initial fitness of seeded and
+//! random chromosomes, and a GA run from each.
 #![deny(missing_docs)]
 
 pub mod chromosome;
@@ -46,6 +48,7 @@ pub mod manifold_seeder;
 pub mod operators;
 pub mod refine;
 pub mod rng;
+pub mod seed_study;
 pub mod seeding;
 pub mod settings;
 
@@ -60,5 +63,6 @@ pub use evaluator::{
 pub use genes::{Gene, GeneError, GeneRole, GeneSpace};
 pub use manifold_seeder::ManifoldSeeder;
 pub use operators::next_generation;
+pub use seed_study::{SeedStudy, SeedStudyResult, StudyProgress};
 pub use seeding::{initial_population, Seeder, UniformSeeder};
 pub use settings::{GaSettings, SettingsError};
