@@ -1,10 +1,11 @@
 //! `ftw convergence`: the estimate over a sequence of grids, as the Markdown
-//! table of docs/validation.md.
+//! table of docs/validation.md. This file runs and times the estimates; the
+//! table is `ftw_report::ConvergenceTable`.
 
 use crate::evaluate::settings;
-use crate::{load, short, shown, sig, with_threads, EstimatorArgs};
+use crate::{load, shown, with_threads, EstimatorArgs};
 use anyhow::Context;
-use ftw_workspace::WorkspaceEstimate;
+use ftw_report::{ConvergenceRow, ConvergenceTable};
 use std::io::Write;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -32,14 +33,6 @@ pub struct ConvergenceArgs {
     /// W_F boundary found inside the cells it crosses, and its time.
     #[arg(long)]
     refined: bool,
-}
-
-/// One row of the table.
-struct Row {
-    estimate: WorkspaceEstimate,
-    seconds: f64,
-    /// Boundary-located S_F and its time, with `--refined`.
-    refined: Option<(f64, f64)>,
 }
 
 /// Runs `ftw convergence`.
@@ -76,7 +69,7 @@ pub fn run(args: &ConvergenceArgs) -> anyhow::Result<()> {
         } else {
             None
         };
-        rows.push(Row {
+        rows.push(ConvergenceRow {
             estimate,
             seconds,
             refined,
@@ -84,51 +77,7 @@ pub fn run(args: &ConvergenceArgs) -> anyhow::Result<()> {
     }
 
     let units = spec.robot.task().size_units();
-    let mut header = vec![
-        "grid".to_string(),
-        "cell side (m)".to_string(),
-        "cells".to_string(),
-        format!("S_F ({units})"),
-        format!("S_0max ({units})"),
-        "ratio".to_string(),
-    ];
-    if let Some(r) = args.reference {
-        header.push(format!("error vs {}", short(r, 6)));
-    }
-    header.push("seconds".to_string());
-    if args.refined {
-        header.push(format!("S_F located ({units})"));
-        if let Some(r) = args.reference {
-            header.push(format!("located error vs {}", short(r, 6)));
-        }
-        header.push("located seconds".to_string());
-    }
-    let body: Vec<Vec<String>> = rows
-        .iter()
-        .map(|row| {
-            let e = &row.estimate;
-            let mut cells = vec![
-                format!("{}", e.grid),
-                short(e.cell_side, 6),
-                e.cells.to_string(),
-                sig(e.s_f, 6),
-                sig(e.s_0max, 6),
-                format!("{:.2}%", 100.0 * e.ratio),
-            ];
-            if let Some(r) = args.reference {
-                cells.push(format!("{:+.2}%", 100.0 * (e.s_f - r) / r));
-            }
-            cells.push(short(row.seconds, 2));
-            if let Some((s_f, seconds)) = row.refined {
-                cells.push(sig(s_f, 6));
-                if let Some(r) = args.reference {
-                    cells.push(format!("{:+.2}%", 100.0 * (s_f - r) / r));
-                }
-                cells.push(short(seconds, 2));
-            }
-            cells
-        })
-        .collect();
+    let table = ConvergenceTable::new(units, args.reference, args.refined, &rows);
 
     let mut out = std::io::stdout().lock();
     let name = spec
@@ -150,59 +99,7 @@ pub fn run(args: &ConvergenceArgs) -> anyhow::Result<()> {
     }
     writeln!(out, "; ftw {}", env!("CARGO_PKG_VERSION"))?;
     writeln!(out)?;
-    write_table(&mut out, &header, &body)?;
+    table.write_markdown(&mut out)?;
     out.flush()?;
-    Ok(())
-}
-
-/// A Markdown table with padded columns: text left, numbers right aligned.
-fn write_table(
-    out: &mut impl Write,
-    header: &[String],
-    body: &[Vec<String>],
-) -> std::io::Result<()> {
-    let widths: Vec<usize> = (0..header.len())
-        .map(|c| {
-            body.iter()
-                .map(|r| r[c].len())
-                .chain([header[c].len(), 3])
-                .max()
-                .unwrap_or(3)
-        })
-        .collect();
-    let line = |cells: Vec<String>| format!("| {} |", cells.join(" | "));
-    writeln!(
-        out,
-        "{}",
-        line(
-            header
-                .iter()
-                .zip(&widths)
-                .map(|(h, &w)| format!("{h:<w$}"))
-                .collect()
-        )
-    )?;
-    writeln!(
-        out,
-        "{}",
-        line(
-            widths
-                .iter()
-                .map(|&w| format!("{}:", "-".repeat(w - 1)))
-                .collect()
-        )
-    )?;
-    for row in body {
-        writeln!(
-            out,
-            "{}",
-            line(
-                row.iter()
-                    .zip(&widths)
-                    .map(|(c, &w)| format!("{c:>w$}"))
-                    .collect()
-            )
-        )?;
-    }
     Ok(())
 }

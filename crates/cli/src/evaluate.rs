@@ -1,12 +1,13 @@
 //! `ftw evaluate`: one estimate of `S_F`, `S_0max` and their ratio.
 
-use crate::{load, short, shown, sig, with_threads, EstimatorArgs};
-use anyhow::Context;
+use crate::{load, shown, with_threads, EstimatorArgs};
+use anyhow::{bail, Context};
+use ftw_report::{short, sig};
 use ftw_spec::{check_settings, RobotSpec, SpecError};
-use ftw_workspace::{EstimatorSettings, WorkspaceEstimate};
+use ftw_workspace::{EstimatorSettings, WorkspaceEstimate, WorkspaceMap};
 use serde::Serialize;
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// Arguments of `ftw evaluate`.
@@ -77,6 +78,23 @@ pub fn settings(
     Ok(s)
 }
 
+/// Fails early, before the computation, for a plot that cannot be written.
+/// Every task kind can be drawn (planar: top views, spatial: half-plane
+/// cross-sections), so only the file name is checked.
+fn check_plottable(path: &Path) -> anyhow::Result<()> {
+    if path.as_os_str().is_empty() {
+        bail!("--plot: the file name is empty");
+    }
+    Ok(())
+}
+
+/// Draws the workspace figure of `map` (ftw-report) and writes it to `path`.
+fn write_plot(path: &Path, spec: &RobotSpec, map: &WorkspaceMap) -> anyhow::Result<()> {
+    let svg = ftw_report::workspace_svg(spec, map)?;
+    std::fs::write(path, svg).with_context(|| "cannot write the file".to_string())?;
+    Ok(())
+}
+
 /// Runs `ftw evaluate`.
 pub fn run(args: &EvaluateArgs) -> anyhow::Result<()> {
     let spec = load(&args.robot)?;
@@ -84,7 +102,7 @@ pub fn run(args: &EvaluateArgs) -> anyhow::Result<()> {
     let file = shown(&args.robot);
     if let Some(path) = &args.plot {
         // Fail before the computation, not after it.
-        crate::plot::check_plottable(&spec, path)?;
+        check_plottable(path)?;
     }
     let keep_map = args.plot.is_some();
     let start = Instant::now();
@@ -107,8 +125,7 @@ pub fn run(args: &EvaluateArgs) -> anyhow::Result<()> {
     );
 
     if let (Some(path), Some(map)) = (&args.plot, &map) {
-        crate::plot::write_svg(path, &spec, map)
-            .with_context(|| format!("--plot: {}", path.display()))?;
+        write_plot(path, &spec, map).with_context(|| format!("--plot: {}", path.display()))?;
         tracing::info!(file = %path.display(), "plot written");
     }
 

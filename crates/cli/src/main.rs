@@ -1,9 +1,10 @@
 //! `ftw`: the command line of FTW.
 //!
 //! This crate is thin on purpose: it parses arguments, calls `ftw-spec` (robot
-//! files) and `ftw-workspace` (the estimator), and prints. It does no numerics
-//! of its own apart from binning an estimator's workspace map into pixels for
-//! `--plot`. The contract it keeps (DESIGN.md section 7):
+//! and job files), `ftw-workspace` (the estimator), `ftw-designer` (the GA and
+//! the seed study), `ftw-report` (files, figures, tables) and `ftw-farm`, and
+//! prints. It does no numerics and draws nothing of its own. The contract it
+//! keeps (DESIGN.md section 7):
 //!
 //! - `ftw evaluate ROBOT.toml [--grid G] [--orientations N] [--json] [--plot FILE.svg] [--threads N]`
 //!   prints `S_F`, `S_0max` and their ratio; `--json` prints one JSON object
@@ -31,9 +32,10 @@ mod convergence;
 mod design;
 mod evaluate;
 mod farm;
-mod plot;
+mod progress;
 mod seed_study;
 
+use anyhow::Context;
 use clap::{Args, Parser, Subcommand};
 use std::io::{IsTerminal, Write};
 use std::path::Path;
@@ -215,39 +217,14 @@ fn load(path: &Path) -> anyhow::Result<ftw_spec::RobotSpec> {
     Ok(spec)
 }
 
-/// `x` with `digits` significant digits, trailing zeros kept (for tables).
-fn sig(x: f64, digits: usize) -> String {
-    if x == 0.0 || !x.is_finite() {
-        return format!("{x}");
-    }
-    let magnitude = x.abs().log10().floor() as i32;
-    let decimals = (digits as i32 - 1 - magnitude).max(0) as usize;
-    format!("{x:.decimals$}")
-}
-
-/// `x` rounded to `digits` significant digits, trailing zeros dropped.
-fn short(x: f64, digits: usize) -> String {
-    let s = sig(x, digits);
-    if s.contains('.') {
-        s.trim_end_matches('0').trim_end_matches('.').to_string()
-    } else {
-        s
-    }
+/// Writes `text` to `path`; the error names the file.
+fn write(path: &Path, text: String) -> anyhow::Result<()> {
+    std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn significant_digits() {
-        assert_eq!(sig(10.178812, 6), "10.1788");
-        assert_eq!(sig(0.1407401, 6), "0.140740");
-        assert_eq!(sig(244.5812, 6), "244.581");
-        assert_eq!(short(0.12000001, 6), "0.12");
-        assert_eq!(short(3.0, 6), "3");
-        assert_eq!(short(123456.7, 3), "123457");
-    }
 
     #[test]
     fn cli_definition_is_consistent() {

@@ -1,299 +1,42 @@
-//! The files of a finished design: what `ftw design --out DIR` writes and
-//! what `ftw result ID --out DIR` fetches from the farm. One renderer for
-//! both, so that the embedded run and the farm give byte-identical files.
+//! The renderings of FTW's results, for people and for tools: what the
+//! commands write besides their one-line summaries.
 //!
-//! - `result.json`: the best design as a robot file's fields plus `s_f`,
-//!   `s_0max`, `ratio` (of the design exactly as written to `best.toml`), the
-//!   verification at a finer grid, the genes, the GA settings and the
-//!   per-generation `history` (DESIGN.md section 7). It holds no timing, path
-//!   or thread count: a function of the job file alone.
-//! - `best.toml`: the best design as a robot file, loadable by `ftw evaluate`.
-//! - `best.urdf`: the arm with its artificial limits, for robotics tools.
-//! - `convergence.svg`: best and mean fitness per generation.
+//! - The files of a finished design ([`render_design`]): what `ftw design
+//!   --out DIR` writes and what `ftw result ID --out DIR` fetches from the
+//!   farm. One renderer for both, so that the embedded run and the farm give
+//!   byte-identical files.
+//!   - `result.json`: the best design as a robot file's fields plus `s_f`,
+//!     `s_0max`, `ratio` (of the design exactly as written to `best.toml`),
+//!     the verification at a finer grid, the genes, the GA settings and the
+//!     per-generation `history` (DESIGN.md section 7). It holds no timing,
+//!     path or thread count: a function of the job file alone.
+//!   - `best.toml`: the best design as a robot file, loadable by `ftw evaluate`.
+//!   - `best.urdf`: the arm with its artificial limits, for robotics tools.
+//!   - `convergence.svg`: best and mean fitness per generation
+//!     ([`convergence_chart`]).
+//! - The workspace figure of `ftw evaluate --plot` ([`workspace_svg`]).
+//! - The table of `ftw convergence` ([`ConvergenceTable`]).
+//! - The plots of `ftw seed-study` ([`histogram_svg`], [`runs_convergence_svg`]).
+//! - Numbers to significant digits ([`sig`], [`short`]).
 //!
-//! The renderer does not run the estimator itself: the caller passes a
-//! function that evaluates a robot (in process, or on the farm's workers).
+//! # The key decision: render to text, let the caller write
+//!
+//! Every renderer returns text (or writes to a `Write`) and none runs the
+//! estimator: the caller passes what was measured, or a function that
+//! evaluates a robot (in process, or on the farm's workers). So the command
+//! line stays thin, and the same bytes come out wherever the work was done.
 #![deny(missing_docs)]
 
-use ftw_designer::{DesignResult, FitnessRecord, GenerationStats, StopReason};
-use ftw_spec::{DesignJob, GaEntry, RobotFile};
-use ftw_workspace::{EstimatorSettings, Robot};
-use plotters::prelude::*;
-use serde::Serialize;
-use thiserror::Error;
+mod convergence_chart;
+mod convergence_table;
+mod design_files;
+mod number;
+mod seed_study;
+mod workspace_plot;
 
-/// The verification grid: half the grid the job optimised on (four times
-/// the cells of a spatial estimate, twice those of a planar one).
-pub fn verification_settings(optimised: &EstimatorSettings) -> EstimatorSettings {
-    EstimatorSettings {
-        grid: optimised.grid / 2.0,
-        ..*optimised
-    }
-}
-
-/// The rendered files, by name.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct DesignFiles {
-    /// `(file name, content)` in a fixed order: result.json, best.toml,
-    /// best.urdf, convergence.svg.
-    pub files: Vec<(String, String)>,
-}
-
-impl DesignFiles {
-    /// The content of a file by name.
-    pub fn get(&self, name: &str) -> Option<&str> {
-        self.files
-            .iter()
-            .find(|(n, _)| n == name)
-            .map(|(_, c)| c.as_str())
-    }
-
-    /// Writes every file into `dir` (which must exist), each through a
-    /// temporary file and a rename.
-    pub fn write_to(&self, dir: &std::path::Path) -> std::io::Result<()> {
-        for (name, content) in &self.files {
-            let path = dir.join(name);
-            let tmp = dir.join(format!(".{name}.tmp"));
-            std::fs::write(&tmp, content)?;
-            std::fs::rename(&tmp, &path)?;
-        }
-        Ok(())
-    }
-}
-
-/// Why the files cannot be rendered.
-#[derive(Debug, Clone, PartialEq, Error)]
-pub enum ReportError {
-    /// The best chromosome does not decode (cannot happen for a chromosome
-    /// the GA scored above 0).
-    #[error("the best design does not decode: {0}")]
-    Decode(String),
-    /// `best.toml` does not read back.
-    #[error("best.toml does not read back: {0}")]
-    ReadBack(String),
-    /// The design as written cannot be evaluated.
-    #[error("the best design cannot be estimated: {0}")]
-    Estimate(String),
-    /// Drawing the plot failed.
-    #[error("convergence.svg: drawing failed: {0}")]
-    Plot(String),
-    /// Serialising result.json failed.
-    #[error("result.json: {0}")]
-    Json(String),
-}
-
-/// `result.json`.
-#[derive(Serialize)]
-struct ResultFile<'a> {
-    ftw_version: &'static str,
-    seed: u64,
-    #[serde(flatten)]
-    robot: &'a RobotFile,
-    s_f: f64,
-    s_0max: f64,
-    ratio: f64,
-    /// The GA fitness of the best chromosome (equal to `ratio` unless writing
-    /// the design as a file moved it by rounding).
-    fitness: f64,
-    ga_best_fitness: f64,
-    verification: Verification,
-    genes: Vec<GeneValue<'a>>,
-    stop: StopReason,
-    generations: usize,
-    refinement_candidates: usize,
-    ga: GaEntry,
-    history: &'a [GenerationStats],
-}
-
-/// The best design re-evaluated at a finer grid than it was optimised on.
-#[derive(Serialize)]
-struct Verification {
-    grid: f64,
-    s_f: f64,
-    s_0max: f64,
-    ratio: f64,
-}
-
-#[derive(Serialize)]
-struct GeneValue<'a> {
-    name: &'a str,
-    value: f64,
-    fixed: bool,
-}
-
-/// Renders the files of a finished run of `job`. `evaluate` computes the
-/// sizes of a robot under the given settings (called twice: the design as
-/// written at the job's grid, and at the verification grid).
-pub fn render_design(
-    job: &DesignJob,
-    result: &DesignResult,
-    evaluate: &mut dyn FnMut(&Robot, &EstimatorSettings) -> Result<FitnessRecord, String>,
-) -> Result<DesignFiles, ReportError> {
-    let robot = job
-        .space
-        .decode(&result.best.chromosome.genes)
-        .map_err(|e| ReportError::Decode(e.to_string()))?;
-    let mut best = RobotFile::from_robot(&robot).with_estimator(&job.estimator);
-    best.name = job.name.clone();
-    // The job's name, not its path: result.json must not depend on where the
-    // job file lies (nor on a resume reading the job's copy in the output).
-    best.description = Some(format!(
-        "Best design of job {} (seed {}), ftw design {}",
-        job.name.as_deref().unwrap_or("(unnamed)"),
-        job.seed,
-        env!("CARGO_PKG_VERSION")
-    ));
-    let toml = best.to_toml();
-    // The sizes of the design exactly as written: what `ftw evaluate best.toml` gives.
-    let spec = ftw_spec::parse_spec(&toml, ftw_spec::Format::Toml)
-        .map_err(|e| ReportError::ReadBack(e.to_string()))?;
-    let estimate = evaluate(&spec.robot, &spec.settings).map_err(ReportError::Estimate)?;
-    let fine = verification_settings(&spec.settings);
-    let verified = evaluate(&spec.robot, &fine).map_err(ReportError::Estimate)?;
-    let urdf_name = job.name.as_deref().unwrap_or("ftw_design");
-    let urdf = ftw_spec::to_urdf(&spec.robot, urdf_name);
-
-    let ga = GaEntry {
-        population: Some(job.ga.population_size(job.space.free_count())),
-        seeded_fraction: Some(job.ga.seeded_fraction),
-        elite_fraction: Some(job.ga.elite_fraction),
-        mutated_fraction: Some(job.ga.mutation_fraction),
-        gene_mutation_probability: Some(job.ga.gene_mutation_probability),
-        max_generations: Some(job.ga.max_generations),
-        stall_generations: Some(job.ga.stall_generations),
-        refine_max_evaluations: Some(job.ga.refine_max_evaluations),
-    };
-    let genes = job
-        .space
-        .genes()
-        .iter()
-        .zip(&result.best.chromosome.genes)
-        .map(|(g, &value)| GeneValue {
-            name: &g.name,
-            value,
-            fixed: !g.is_free(),
-        })
-        .collect();
-    let result_file = ResultFile {
-        ftw_version: env!("CARGO_PKG_VERSION"),
-        seed: job.seed,
-        robot: &best,
-        s_f: estimate.s_f,
-        s_0max: estimate.s_0max,
-        ratio: estimate.ratio,
-        fitness: result.best.fitness,
-        ga_best_fitness: result.ga_best.fitness,
-        verification: Verification {
-            grid: fine.grid,
-            s_f: verified.s_f,
-            s_0max: verified.s_0max,
-            ratio: verified.ratio,
-        },
-        genes,
-        stop: result.stop,
-        generations: result.history.len(),
-        refinement_candidates: result.refinement_candidates,
-        ga,
-        history: &result.history,
-    };
-    let json = serde_json::to_string_pretty(&result_file)
-        .map_err(|e| ReportError::Json(e.to_string()))?
-        + "\n";
-    let title = format!(
-        "{}: best {:.4}, seed {}",
-        job.name.as_deref().unwrap_or("design"),
-        result.best.fitness,
-        job.seed
-    );
-    let svg =
-        convergence_svg(&title, &result.history).map_err(|e| ReportError::Plot(e.to_string()))?;
-    Ok(DesignFiles {
-        files: vec![
-            ("result.json".into(), json),
-            ("best.toml".into(), toml),
-            ("best.urdf".into(), urdf),
-            ("convergence.svg".into(), svg),
-        ],
-    })
-}
-
-/// One run's curves on a convergence plot.
-pub struct Series<'a> {
-    /// Legend of the best-fitness curve.
-    pub best_label: String,
-    /// Legend of the mean-fitness curve.
-    pub mean_label: String,
-    /// Best and mean fitness per generation.
-    pub history: &'a [GenerationStats],
-}
-
-/// Best and mean fitness per generation of one run, as SVG text (the
-/// `convergence.svg` of a design).
-pub fn convergence_svg(
-    title: &str,
-    history: &[GenerationStats],
-) -> Result<String, Box<dyn std::error::Error>> {
-    convergence_chart(
-        title,
-        &[Series {
-            best_label: "best".into(),
-            mean_label: "mean".into(),
-            history,
-        }],
-    )
-}
-
-/// Best (solid) and mean (faded) fitness per generation of one or more runs,
-/// one colour per run, as SVG text.
-pub fn convergence_chart(
-    title: &str,
-    runs: &[Series<'_>],
-) -> Result<String, Box<dyn std::error::Error>> {
-    const COLOURS: [RGBColor; 4] = [BLUE, RED, GREEN, MAGENTA];
-    let all = || runs.iter().flat_map(|r| r.history.iter());
-    let last = all().map(|s| s.generation).max().unwrap_or(1).max(1);
-    let top = all().map(|s| s.best).fold(0.0f64, f64::max).max(1e-6) * 1.1;
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, (900, 560)).into_drawing_area();
-        root.fill(&WHITE)?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(title, ("sans-serif", 20))
-            .margin(16)
-            .x_label_area_size(40)
-            .y_label_area_size(64)
-            .build_cartesian_2d(0u64..last, 0.0..top)?;
-        chart
-            .configure_mesh()
-            .x_desc("generation")
-            .y_desc("fitness S_F / S_0max")
-            .draw()?;
-        for (i, run) in runs.iter().enumerate() {
-            let colour = COLOURS[i % COLOURS.len()];
-            chart
-                .draw_series(LineSeries::new(
-                    run.history.iter().map(|s| (s.generation, s.best)),
-                    colour.stroke_width(2),
-                ))?
-                .label(run.best_label.as_str())
-                .legend(move |(x, y)| {
-                    PathElement::new([(x, y), (x + 20, y)], colour.stroke_width(2))
-                });
-            chart
-                .draw_series(LineSeries::new(
-                    run.history.iter().map(|s| (s.generation, s.mean)),
-                    colour.mix(0.5).stroke_width(1),
-                ))?
-                .label(run.mean_label.as_str())
-                .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], colour.mix(0.5)));
-        }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()?;
-        root.present()?;
-    }
-    Ok(svg)
-}
+pub use convergence_chart::{convergence_chart, convergence_svg, Series};
+pub use convergence_table::{ConvergenceRow, ConvergenceTable};
+pub use design_files::{render_design, verification_settings, DesignFiles, ReportError};
+pub use number::{short, sig};
+pub use seed_study::{histogram_svg, runs_convergence_svg};
+pub use workspace_plot::{workspace_svg, DrawError};
