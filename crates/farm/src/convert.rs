@@ -4,7 +4,8 @@
 
 use crate::proto;
 use ftw_kinematics::{DhJoint, DhRobot, TaskKind};
-use ftw_workspace::{Arc, EstimatorError, EstimatorSettings, Robot, RobotError};
+use ftw_workspace::estimator::SettingsRangeError;
+use ftw_workspace::{Arc, EstimatorSettings, Robot, RobotError};
 use thiserror::Error;
 
 /// Why a wire robot or wire settings are not valid estimator input; every
@@ -43,7 +44,7 @@ pub(crate) enum WireError {
     Orientations(u64),
     /// The settings are out of range.
     #[error("settings: {0}")]
-    Settings(EstimatorError),
+    Settings(SettingsRangeError),
 }
 
 /// The wire form of a task kind.
