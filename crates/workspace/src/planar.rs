@@ -101,6 +101,29 @@ fn position_projection(lengths: &[f64], p: Complex<f64>, i: usize) -> ArcSet {
     distance_band(a, b, std::f64::consts::PI, l_min, l_max)
 }
 
+/// The 2R closure `x = e^{i t1}(a + e^{i t} b)`: the existence margin
+/// `1 - |cos|` (law of cosines), the angle `t` on the branch `sign` (clamped
+/// to the fold where there is no solution) and `t1`. `None` where the
+/// sub-chain degenerates to a point.
+fn two_link(
+    a: Complex<f64>,
+    b: Complex<f64>,
+    x: Complex<f64>,
+    sign: f64,
+) -> Option<(f64, f64, f64)> {
+    let (aa, bb) = (a.norm(), b.norm());
+    let denom = 2.0 * aa * bb;
+    if denom <= 1e-300 {
+        return None;
+    }
+    let cval = (x.norm_sqr() - aa * aa - bb * bb) / denom;
+    let exist = 1.0 - cval.abs();
+    let t = a.arg() - b.arg() + sign * cval.clamp(-1.0, 1.0).acos();
+    let h = a + cis(t) * b;
+    let t1 = x.arg() - h.arg();
+    Some((exist, t, t1))
+}
+
 /// The unit vector `e^{i t}`.
 fn cis(t: f64) -> Complex<f64> {
     let (s, c) = t.sin_cos();
@@ -275,16 +298,7 @@ impl PlanarSolver {
             // x = e^{i t1}(a + e^{i tj} b) + e^{i psi} c, psi = t1 + tj + tk = phi - sigma.
             let psi = phi - phi_acc;
             let w = x - cis(psi) * c;
-            let (aa, bb) = (a.norm(), b.norm());
-            let denom = 2.0 * aa * bb;
-            if denom <= 1e-300 {
-                return None;
-            }
-            let cval = (w.norm_sqr() - aa * aa - bb * bb) / denom;
-            let exist = 1.0 - cval.abs();
-            let tj = a.arg() - b.arg() + sign * cval.clamp(-1.0, 1.0).acos();
-            let h = a + cis(tj) * b;
-            let t1 = w.arg() - h.arg();
+            let (exist, tj, t1) = two_link(a, b, w, sign)?;
             let tk = psi - t1 - tj;
             Some(BranchAngles {
                 exist,
@@ -296,16 +310,7 @@ impl PlanarSolver {
             })
         } else {
             // x = e^{i t1}(a + e^{i tk} c).
-            let (aa, cc) = (a.norm(), c.norm());
-            let denom = 2.0 * aa * cc;
-            if denom <= 1e-300 {
-                return None;
-            }
-            let cval = (x.norm_sqr() - aa * aa - cc * cc) / denom;
-            let exist = 1.0 - cval.abs();
-            let tk = a.arg() - c.arg() + sign * cval.clamp(-1.0, 1.0).acos();
-            let g = a + cis(tk) * c;
-            let t1 = x.arg() - g.arg();
+            let (exist, tk, t1) = two_link(a, c, x, sign)?;
             Some(BranchAngles {
                 exist,
                 t1,

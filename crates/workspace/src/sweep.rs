@@ -140,6 +140,12 @@ fn feasible_edge(f: &impl Fn(f64) -> f64, mut inside: f64, mut outside: f64) -> 
 }
 
 /// Argmax of `f` on `[a, b]` by golden-section search (for unimodal `f`).
+///
+/// Not the routes' [`crate::curve::golden_search`], and deliberately kept
+/// apart: its `1/phi` literal rounds to another `f64` (one ulp below), it
+/// moves the upper end on `!(f1 < f2)` (the routes on `f1 >= f2`, which
+/// differ for NaN), and it answers the better of the last bracket's points
+/// rather than the best seen. Merging would move the planar figures.
 fn golden_max(f: &impl Fn(f64) -> f64, mut a: f64, mut b: f64) -> (f64, f64) {
     const INV_PHI: f64 = 0.618_033_988_749_894_8;
     let mut x1 = b - INV_PHI * (b - a);
