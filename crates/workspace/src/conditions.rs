@@ -30,6 +30,17 @@ pub trait TaskPreimage {
     }
 }
 
+/// The smallest signed limit margin of joints `2..n` of `theta` (`n` the
+/// number of `limits`): `>= 0` exactly when every joint but the base lies
+/// inside its limit, the configurations that count for `T` of condition C1.
+pub(crate) fn limit_margin(theta: &[f64], limits: &[Arc]) -> f64 {
+    theta[1..limits.len()]
+        .iter()
+        .zip(&limits[1..])
+        .map(|(&t, a)| a.margin(t))
+        .fold(f64::INFINITY, f64::min)
+}
+
 /// The set `B(c)` of base rotations `beta` for which the point rotated by
 /// `beta` about joint 1 lies in the failure-tolerant workspace (DESIGN.md
 /// section 3):

@@ -1,11 +1,43 @@
-//! Pieces shared by the pre-image graphs of `spatial.rs`, `pose.rs` and
-//! `pose_general.rs`: angle differences along a curve piece, the arcs a joint
-//! sweeps over the graph's pieces, and the graph's connected components
-//! (the self-motion manifolds).
+//! What the pre-image graphs of the routes share ([`crate::spatial`] and both
+//! routes of [`crate::pose`]): the configuration type [`Joints`], angle
+//! differences along a curve piece, the arcs a joint sweeps over the graph's
+//! pieces, the graph's connected components (the self-motion manifolds), and
+//! the refinement of an extreme on the curve: the walk over the vertices
+//! where a value has a local extremum along the graph
+//! ([`local_extremes`]), one golden-section search ([`golden_search`]) and
+//! the bisection of a feasible window's ends ([`feasible_window`]).
+//!
+//! The routes differ only in how they find an exact point of the curve at a
+//! given swept angle (a 3R row solve for positioning and the wrist route, a
+//! Newton correction for the general 7R route), so that is what each passes
+//! in; the walk and the searches that drive it live here once.
+//!
+//! (The planar sweep, [`crate::sweep`], keeps its own golden-section search:
+//! its constant `1/phi` is rounded to a different `f64` and it reads off the
+//! last bracket, so it is not the same computation.)
 
 use crate::arc::{rem_tau, wrap_positive, Arc, ArcSet};
-use crate::spatial::Joints;
+use nalgebra::{Isometry3, Vector3};
 use std::f64::consts::{PI, TAU};
+
+/// Most joints an arm may have in any route here (a spatial positioning arm,
+/// or a spatial-pose arm with its wrist).
+pub const MAX_JOINTS: usize = 8;
+/// Joint angles of one configuration (entries past the robot's `n` unused).
+pub type Joints = [f64; MAX_JOINTS];
+
+/// Golden-section steps of a robust extreme search (the bracket of two row
+/// steps shrinks by 0.618 per step).
+pub(crate) const GOLDEN_STEPS: usize = 16;
+/// Bisection steps locating each end of a feasible window (the bracket of a
+/// row step shrinks below 1e-5 of it).
+pub(crate) const WINDOW_BISECTIONS: usize = 16;
+
+/// `Rz(theta)` as an isometry: the joint rotation of a DH row, from which
+/// the 3R and the 6R rows are built.
+pub(crate) fn rz(theta: f64) -> Isometry3<f64> {
+    Isometry3::rotation(Vector3::z() * theta)
+}
 
 /// Circular distance between two angles, in `[0, pi]`.
 pub(crate) fn circ_dist(a: f64, b: f64) -> f64 {
@@ -31,6 +63,24 @@ pub(crate) fn piece_arc(a: f64, b: f64) -> Arc {
     } else {
         Arc::from_start_width(b, -d)
     }
+}
+
+/// Distance between two joint vectors: the largest circular distance over the
+/// first `n` joints.
+pub(crate) fn joints_dist(a: &Joints, b: &Joints, n: usize) -> f64 {
+    a[..n]
+        .iter()
+        .zip(&b[..n])
+        .map(|(&x, &y)| circ_dist(x, y))
+        .fold(0.0, f64::max)
+}
+
+/// Whether `coarse`, an inner bound of a projection, leaves part of `limit`
+/// uncovered but less than `gap` (radians): where refining its extremes on
+/// the curve can change condition C2.
+pub(crate) fn nearly_covered(coarse: &ArcSet, limit: Arc, gap: f64) -> bool {
+    !coarse.contains_arc(limit)
+        && limit.width() - coarse.intersection(&ArcSet::from_arc(limit)).measure() < gap
 }
 
 /// Arcs of joint `i` over the curve pieces `edges` between `vertices` whose
@@ -102,4 +152,240 @@ pub(crate) fn connected_components(n: usize, edges: &[(usize, usize)]) -> (Vec<u
         })
         .collect();
     (component, count)
+}
+
+/// One refined extreme of a value along the pre-image graph: the arc from the
+/// vertex's value to the extreme, the vertex and the configuration at the
+/// extreme (an exact point of the pre-image).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct RefinedExtreme {
+    pub(crate) arc: Arc,
+    pub(crate) vertex: Joints,
+    pub(crate) best: Joints,
+    /// With `window` searches: the outermost points on either side of `best`
+    /// where the value is still `>= 0` (the ends of a feasible window).
+    pub(crate) window_ends: Option<(Joints, Joints)>,
+}
+
+/// A vertex of degree 2 where a value has a local extremum along the graph
+/// (both neighbours on the same side): where a route refines the extreme on
+/// the curve. Yielded by [`local_extremes`].
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct LocalExtreme<'g> {
+    /// The vertex's index.
+    pub(crate) v: usize,
+    /// The neighbours `u`, `w` and the vertex `v` itself.
+    pub(crate) pu: &'g Joints,
+    pub(crate) pv: &'g Joints,
+    pub(crate) pw: &'g Joints,
+    /// The value at `v`, and the neighbours' values minus it (wrapped).
+    pub(crate) yv: f64,
+    pub(crate) du: f64,
+    pub(crate) dw: f64,
+    /// `1` at a maximum, `-1` at a minimum: the searches maximise
+    /// `sign * value`.
+    pub(crate) sign: f64,
+    /// The swept joint's angle at `u` and `w`, unwrapped about its angle at `v`.
+    pub(crate) qu: f64,
+    pub(crate) qw: f64,
+    /// The swept joint runs monotonically through `u`, `v`, `w` (else `v` is
+    /// a turning point of the swept joint, or next to one).
+    pub(crate) monotone: bool,
+}
+
+impl LocalExtreme<'_> {
+    /// The refined extreme found at `best` (value) and `best_cfg`, if the
+    /// search moved off the vertex or located a window.
+    pub(crate) fn refined(
+        &self,
+        best: f64,
+        best_cfg: Joints,
+        window_ends: Option<(Joints, Joints)>,
+    ) -> Option<RefinedExtreme> {
+        (best != self.yv || window_ends.is_some()).then(|| RefinedExtreme {
+            arc: piece_arc(self.yv, best),
+            vertex: *self.pv,
+            best: best_cfg,
+            window_ends,
+        })
+    }
+}
+
+/// The walk behind every refined extreme: the vertices of degree 2 of the
+/// graph (`vertices`, `edges`) where `value` has a local extremum along the
+/// graph (both neighbours on the same side; with `maxima_only` the minima are
+/// skipped), in vertex order. With `margin` only vertices whose three points
+/// are feasible take part. `k` is the swept joint (the coordinate along the
+/// curve in which the routes search).
+pub(crate) fn local_extremes<'g>(
+    vertices: &'g [Joints],
+    edges: &[(usize, usize)],
+    k: usize,
+    value: &'g dyn Fn(&Joints) -> f64,
+    margin: Option<&'g dyn Fn(&Joints) -> f64>,
+    maxima_only: bool,
+) -> impl Iterator<Item = LocalExtreme<'g>> {
+    let nv = vertices.len();
+    let mut adj = vec![[usize::MAX; 2]; nv];
+    let mut deg = vec![0usize; nv];
+    for &(a, b) in edges {
+        for (x, y) in [(a, b), (b, a)] {
+            if deg[x] < 2 {
+                adj[x][deg[x]] = y;
+            }
+            deg[x] += 1;
+        }
+    }
+    (0..nv).filter_map(move |v| {
+        if deg[v] != 2 {
+            return None;
+        }
+        let (pu, pv, pw) = (&vertices[adj[v][0]], &vertices[v], &vertices[adj[v][1]]);
+        let (yu, yv, yw) = (value(pu), value(pv), value(pw));
+        let (du, dw) = (signed_diff(yv, yu), signed_diff(yv, yw));
+        let is_max = du < 0.0 && dw < 0.0;
+        let is_min = du > 0.0 && dw > 0.0 && !maxima_only;
+        if !(is_max || is_min) {
+            return None;
+        }
+        if let Some(m) = margin {
+            if m(pu) < 0.0 || m(pv) < 0.0 || m(pw) < 0.0 {
+                return None;
+            }
+        }
+        let (qu, qw) = (
+            pv[k] + signed_diff(pv[k], pu[k]),
+            pv[k] + signed_diff(pv[k], pw[k]),
+        );
+        let monotone = (qu < pv[k] && pv[k] < qw) || (qw < pv[k] && pv[k] < qu);
+        Some(LocalExtreme {
+            v,
+            pu,
+            pv,
+            pw,
+            yv,
+            du,
+            dw,
+            sign: if is_max { 1.0 } else { -1.0 },
+            qu,
+            qw,
+            monotone,
+        })
+    })
+}
+
+/// A golden-section search's outcome (see [`golden_search`]).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct GoldenSearch<X> {
+    /// The two interior points of the last bracket, `(x, f(x), point)`, the
+    /// lower first.
+    pub(crate) last: [(f64, f64, Option<X>); 2],
+    /// The best value seen with a point, and the point: the better of the
+    /// first two evaluations (the lower on a tie, point or not) unless a
+    /// later evaluation with a point beats it.
+    pub(crate) best: (f64, Option<X>),
+}
+
+impl<X: Copy> GoldenSearch<X> {
+    /// The last bracket's points (lower first) that beat `sign * best` in
+    /// turn: the new `best` (a value, not multiplied by `sign`) and the last
+    /// such point with its `x`.
+    pub(crate) fn improve(&self, sign: f64, mut best: f64) -> (f64, Option<(X, f64)>) {
+        let mut found = None;
+        for &(x, f, c) in &self.last {
+            if let Some(c) = c {
+                if f > sign * best {
+                    best = sign * f;
+                    found = Some((c, x));
+                }
+            }
+        }
+        (best, found)
+    }
+}
+
+/// Golden-section search for the maximum of `f` over `[a, b]` in `steps`
+/// steps after the first two evaluations. `f` returns the value and the point
+/// it stands for (`None`: the value does not count as a point).
+pub(crate) fn golden_search<X: Copy>(
+    a: f64,
+    b: f64,
+    steps: usize,
+    mut f: impl FnMut(f64) -> (f64, Option<X>),
+) -> GoldenSearch<X> {
+    const INV_PHI: f64 = 0.618_033_988_749_894_9;
+    let (mut a, mut b) = (a, b);
+    let mut x1 = b - INV_PHI * (b - a);
+    let mut x2 = a + INV_PHI * (b - a);
+    let (mut f1, mut c1) = f(x1);
+    let (mut f2, mut c2) = f(x2);
+    let mut best = if f1 >= f2 { (f1, c1) } else { (f2, c2) };
+    for _ in 0..steps {
+        let (fx, cx) = if f1 >= f2 {
+            b = x2;
+            (x2, f2, c2) = (x1, f1, c1);
+            x1 = b - INV_PHI * (b - a);
+            (f1, c1) = f(x1);
+            (f1, c1)
+        } else {
+            a = x1;
+            (x1, f1, c1) = (x2, f2, c2);
+            x2 = a + INV_PHI * (b - a);
+            (f2, c2) = f(x2);
+            (f2, c2)
+        };
+        if cx.is_some() && fx > best.0 {
+            best = (fx, cx);
+        }
+    }
+    GoldenSearch {
+        last: [(x1, f1, c1), (x2, f2, c2)],
+        best,
+    }
+}
+
+/// The ends of a feasible window around `xb` (where the point `best` is
+/// feasible): towards each of `towards` in turn, [`WINDOW_BISECTIONS`]
+/// bisection steps for the last point `inside` accepts (`best` if none).
+pub(crate) fn feasible_window<X: Copy>(
+    xb: f64,
+    towards: [f64; 2],
+    best: X,
+    mut inside: impl FnMut(f64) -> Option<X>,
+) -> (X, X) {
+    let mut ends = [best; 2];
+    for (k, end) in towards.into_iter().enumerate() {
+        let (mut good, mut bad) = (xb, end);
+        for _ in 0..WINDOW_BISECTIONS {
+            let mid = 0.5 * (good + bad);
+            match inside(mid) {
+                Some(c) => {
+                    good = mid;
+                    ends[k] = c;
+                }
+                None => bad = mid,
+            }
+        }
+    }
+    (ends[0], ends[1])
+}
+
+/// The base angles that condition C1's feasible windows add to `t`: for
+/// every refined extreme of the clamped limit margin `lifted` (a
+/// `window` search of its maxima) that reaches 0 from a vertex below it, the
+/// base angles `base` from one end of its window through the best point to
+/// the other (one stretch of the curve).
+pub(crate) fn insert_windows(
+    t: &mut ArcSet,
+    extremes: Vec<RefinedExtreme>,
+    lifted: &dyn Fn(&Joints) -> f64,
+    base: &dyn Fn(&Joints) -> f64,
+) {
+    for e in extremes {
+        if lifted(&e.best) >= 0.0 && lifted(&e.vertex) < 0.0 {
+            let (a, b) = e.window_ends.unwrap_or((e.best, e.best));
+            t.insert(piece_arc(base(&a), base(&e.best)));
+            t.insert(piece_arc(base(&e.best), base(&b)));
+        }
+    }
 }

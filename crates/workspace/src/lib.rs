@@ -30,7 +30,7 @@
 //! arms whose last three joints form an orthogonal spherical wrist (exact
 //! split into the wrist centre's positioning problem and a two-solution
 //! wrist), and for any other 7-joint arm by the general route
-//! ([`pose_general`]: one swept joint, every row a general 6R inverse
+//! ([`pose::general`]: one swept joint, every row a general 6R inverse
 //! kinematics), over `N_o` uniform random orientations per cell; other arms
 //! are rejected.
 //!
@@ -43,7 +43,6 @@ mod curve;
 pub mod estimator;
 pub mod planar;
 pub mod pose;
-pub mod pose_general;
 pub mod refined;
 pub mod robot;
 pub mod spatial;
@@ -57,7 +56,6 @@ pub use estimator::{
     PointResult, WorkspaceEstimate, WorkspaceMap,
 };
 pub use planar::{PlanarManifold, PlanarPreimage, PlanarSolver};
-pub use pose::{PoseError, PosePreimage, PoseSolver};
-pub use pose_general::{GeneralPosePreimage, GeneralPoseSolver};
+pub use pose::{GeneralPosePreimage, GeneralPoseSolver, PoseError, PosePreimage, PoseSolver};
 pub use refined::{estimate_refined, RefinedEstimate};
 pub use robot::{Robot, RobotError};

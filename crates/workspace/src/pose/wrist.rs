@@ -1,0 +1,488 @@
+//! The spherical-wrist route: the exact split of the 6D pre-image into the
+//! wrist centre's positioning problem and a two-solution wrist (module notes
+//! of [`crate::pose`]).
+//!
+//! The positioning arm ahead of the wrist is solved by [`SpatialSolver`];
+//! each of its vertices carries two configurations of the full arm, one per
+//! wrist branch ([`wrist_angles`]), and each of its curve pieces two pieces.
+//! The positioning joints' projections are the positioning arm's, shifted;
+//! the wrist joints' and the base angles of C1 are read off the doubled
+//! graph, with extremes refined on the positioning arm's curves by
+//! golden-section search (the wrist angles are sharp near the singularity).
+
+use super::{
+    PoseError, C1_WINDOW_MARGIN, MAX_POSE_JOINTS, MIN_JOINTS, POSE_ROWS_PER_TURN, WRIST_REFINE_GAP,
+};
+use crate::arc::{Arc, ArcSet};
+use crate::conditions::{limit_margin, TaskPreimage};
+use crate::curve::{insert_windows, joint_arcs, piece_arc, Joints};
+use crate::robot::Robot;
+use crate::spatial::{PointCost, SpatialError, SpatialPreimage, SpatialSolver};
+use ftw_kinematics::{DhJoint, DhRobot, TaskKind};
+use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
+use std::cell::OnceCell;
+
+/// Tolerance (metres, radians) of the spherical-wrist conditions.
+pub const WRIST_TOL: f64 = 1e-9;
+
+/// One solution of the orthogonal spherical wrist
+/// `Q = Rz(t5) Rx(alpha5) Rz(t6) Rx(alpha6) Rz(t7)` with `sin alpha5 = s5`,
+/// `sin alpha6 = s6` (each `+-1`), on the branch `sigma = sign(sin t6)`:
+/// the third column of `Q` is `(cos t5 s6 sin t6, sin t5 s6 sin t6,
+/// -s5 s6 cos t6)` and its third row `(s5 sin t6 cos t7, -s5 sin t6 sin t7, .)`,
+/// so `cos t6 = -s5 s6 Q_22`, `t6 = sigma acos(.)`,
+/// `t5 = atan2(sigma s6 Q_12, sigma s6 Q_02)`, `t7 = atan2(-sigma s5 Q_21,
+/// sigma s5 Q_20)`.
+pub fn wrist_angles(q: &Matrix3<f64>, s5: f64, s6: f64, sigma: f64) -> [f64; 3] {
+    let c6 = (-s5 * s6 * q[(2, 2)]).clamp(-1.0, 1.0);
+    let t6 = sigma * c6.acos();
+    let k5 = sigma * s6;
+    let t5 = (k5 * q[(1, 2)]).atan2(k5 * q[(0, 2)]);
+    let k7 = sigma * s5;
+    let t7 = (-k7 * q[(2, 1)]).atan2(k7 * q[(2, 0)]);
+    [t5, t6, t7]
+}
+
+/// The cell-independent solver of the spherical-wrist route.
+#[derive(Debug, Clone)]
+pub struct WristSolver {
+    position: SpatialSolver,
+    rows: Vec<DhJoint>,
+    /// Artificial limits of the full arm.
+    limits: Vec<Arc>,
+    /// Index (0-based) of the first wrist joint, `n - 3`.
+    w: usize,
+    /// Angle offset of the last positioning joint: `theta' = theta + psi`.
+    psi: f64,
+    /// Tool offset in frame `n`: `c = p - R tool`.
+    tool: Vector3<f64>,
+    /// `Rx(-alpha_n)`.
+    rx_last_inv: Matrix3<f64>,
+    /// Signs of `sin alpha_w` and `sin alpha_{w+1}`.
+    s5: f64,
+    s6: f64,
+}
+
+/// `Rz(theta) Rx(alpha)`, the rotation of one DH row.
+fn row_rotation(theta: f64, alpha: f64) -> Matrix3<f64> {
+    let (st, ct) = theta.sin_cos();
+    let (sa, ca) = alpha.sin_cos();
+    Matrix3::new(ct, -st * ca, st * sa, st, ct * ca, -ct * sa, 0.0, sa, ca)
+}
+
+impl WristSolver {
+    /// The solver for a spatial-pose robot, or why its kinematics are outside
+    /// the class this estimator handles (module notes).
+    pub fn new(robot: &Robot) -> Result<WristSolver, PoseError> {
+        let n = robot.dof();
+        if !(MIN_JOINTS..=MAX_POSE_JOINTS).contains(&n) {
+            return Err(PoseError::JointCount(n));
+        }
+        let rows = robot.kinematics().joints().to_vec();
+        let w = n - 3;
+        let bad = |joint: usize, field: &'static str, value: f64| PoseError::NotSphericalWrist {
+            joint: joint + 1,
+            field,
+            value,
+            w: w + 1,
+            w1: w + 2,
+        };
+        for (joint, field, value) in [
+            (w, "l", rows[w].l),
+            (w + 1, "l", rows[w + 1].l),
+            (w + 1, "d", rows[w + 1].d),
+        ] {
+            if value.abs() > WRIST_TOL {
+                return Err(bad(joint, field, value));
+            }
+        }
+        for joint in [w, w + 1] {
+            if (rows[joint].alpha.sin().abs() - 1.0).abs() > WRIST_TOL {
+                return Err(bad(joint, "alpha", rows[joint].alpha.to_degrees()));
+            }
+        }
+        // The positioning arm: rows 0..w, the last carrying the wrist offset d_w.
+        let last = rows[w - 1];
+        let dw = rows[w].d;
+        let (sa, ca) = last.alpha.sin_cos();
+        let psi = (-sa * dw).atan2(last.l);
+        let mut pos_rows: Vec<DhJoint> = rows[..w].to_vec();
+        pos_rows[w - 1] = DhJoint {
+            alpha: last.alpha,
+            l: last.l.hypot(sa * dw),
+            d: last.d + ca * dw,
+        };
+        let mut limits: Vec<Arc> = robot.limits()[..w].to_vec();
+        let a = limits[w - 1];
+        if !a.is_full() {
+            limits[w - 1] = Arc::from_start_width(a.start() + psi, a.width());
+        }
+        let pos_robot = Robot::new(
+            DhRobot::new(pos_rows),
+            TaskKind::SpatialPosition,
+            limits,
+            Robot::all_joints(w),
+        )
+        .map_err(|_| PoseError::Position(SpatialError::Degenerate))?;
+        let position = SpatialSolver::new(&pos_robot)
+            .map_err(PoseError::Position)?
+            .with_rows_per_turn(POSE_ROWS_PER_TURN);
+        let tail = rows[n - 1];
+        let (st, ct) = tail.alpha.sin_cos();
+        Ok(WristSolver {
+            position,
+            rows: rows.clone(),
+            limits: robot.limits().to_vec(),
+            w,
+            psi,
+            tool: Vector3::new(tail.l, tail.d * st, tail.d * ct),
+            rx_last_inv: *Rotation3::from_axis_angle(&Vector3::x_axis(), -tail.alpha).matrix(),
+            s5: rows[w].alpha.sin().signum(),
+            s6: rows[w + 1].alpha.sin().signum(),
+        })
+    }
+
+    /// Number of joints `n`.
+    pub fn dof(&self) -> usize {
+        self.rows.len()
+    }
+
+    /// The pre-image of the pose `(r, 0, z)` with orientation `rot` (ray frame).
+    pub fn at(&self, r: f64, z: f64, rot: &UnitQuaternion<f64>) -> WristPreimage<'_> {
+        let target = *rot.to_rotation_matrix().matrix();
+        let c = Vector3::new(r, 0.0, z) - target * self.tool;
+        let rc = c.x.hypot(c.y);
+        let phi = c.y.atan2(c.x);
+        WristPreimage {
+            solver: self,
+            position: self.position.at(rc, c.z),
+            phi,
+            target: target * self.rx_last_inv,
+            graph: OnceCell::new(),
+        }
+    }
+
+    /// The full configuration of a positioning configuration `p` (ray frame of
+    /// the wrist centre, azimuth `phi`) on wrist branch `sigma`, for the
+    /// orientation `target = R Rx(-alpha_n)`.
+    fn configuration(&self, p: &Joints, phi: f64, target: &Matrix3<f64>, sigma: f64) -> Joints {
+        let w = self.w;
+        let mut theta = *p;
+        theta[0] += phi;
+        theta[w - 1] -= self.psi;
+        let r_w = (0..w).fold(Matrix3::identity(), |m, j| {
+            m * row_rotation(theta[j], self.rows[j].alpha)
+        });
+        let q = r_w.transpose() * target;
+        let t = wrist_angles(&q, self.s5, self.s6, sigma);
+        theta[w..w + 3].copy_from_slice(&t);
+        theta
+    }
+}
+
+/// The pre-image graph of one pose: both wrist branches over the positioning
+/// arm's graph (vertex `v` of branch `b` is `b * nv + v`).
+#[derive(Debug, Clone, Default)]
+struct PoseGraph {
+    vertices: Vec<Joints>,
+    edges: Vec<(usize, usize)>,
+    components: usize,
+}
+
+/// The pre-image `f^-1(x)` of one spatial pose on the spherical-wrist route
+/// (ray frame).
+#[derive(Debug)]
+pub struct WristPreimage<'a> {
+    solver: &'a WristSolver,
+    position: SpatialPreimage<'a>,
+    /// Azimuth of the wrist centre: `theta_1 = theta_1' + phi`.
+    phi: f64,
+    /// `R Rx(-alpha_n)`.
+    target: Matrix3<f64>,
+    graph: OnceCell<PoseGraph>,
+}
+
+impl WristPreimage<'_> {
+    fn graph(&self) -> &PoseGraph {
+        self.graph.get_or_init(|| {
+            let s = self.solver;
+            let parts = self.position.graph_parts();
+            let (verts, edges, comps) = (parts.vertices, parts.edges, parts.components);
+            let nv = verts.len();
+            let mut g = PoseGraph {
+                vertices: Vec::with_capacity(2 * nv),
+                edges: Vec::with_capacity(2 * edges.len()),
+                components: 2 * comps,
+            };
+            for sigma in [1.0, -1.0] {
+                g.vertices.extend(
+                    verts
+                        .iter()
+                        .map(|p| s.configuration(p, self.phi, &self.target, sigma)),
+                );
+            }
+            for b in 0..2 {
+                g.edges
+                    .extend(edges.iter().map(|&(x, y)| (b * nv + x, b * nv + y)));
+            }
+            g
+        })
+    }
+
+    /// The self-motion manifolds as joint-space point sets (every vertex of
+    /// the graph, grouped by manifold): the positioning arm's manifolds, each
+    /// on both wrist branches.
+    pub fn manifolds(&self) -> Vec<Vec<Joints>> {
+        let g = self.graph();
+        let parts = self.position.graph_parts();
+        let (comp, comps) = (parts.component, parts.components);
+        let nv = comp.len();
+        let mut out = vec![Vec::new(); 2 * comps];
+        for (v, cfg) in g.vertices.iter().enumerate() {
+            let branch = v / nv.max(1);
+            out[branch * comps + comp[v % nv.max(1)]].push(*cfg);
+        }
+        out
+    }
+
+    /// Number of self-motion manifolds.
+    pub fn manifold_count(&self) -> usize {
+        self.graph().components
+    }
+
+    /// Cost of this point: the positioning arm's rows, and the manifolds of
+    /// the full arm.
+    pub fn cost(&self) -> PointCost {
+        let built = self.graph.get().is_some();
+        let g = self.graph();
+        let mut c = self.position.cost();
+        c.graphs = usize::from(built);
+        c.vertices = g.vertices.len();
+        c.manifolds = g.components;
+        c
+    }
+
+    /// `P_i` of a wrist joint: the graph's curve pieces on both branches, with
+    /// every local extremum of the wrist angle refined on the curve
+    /// (successive parabolic interpolation in the swept joint, exact points).
+    fn wrist_projection(&self, joint: usize) -> ArcSet {
+        let s = self.solver;
+        let mut p = self.joint_arcs(joint, None);
+        for sigma in [1.0, -1.0] {
+            let full = |q: &Joints| s.configuration(q, self.phi, &self.target, sigma);
+            if joint == s.w + 1 {
+                // t6 = sigma acos(c) has a cusp where c -> +-1 (the wrist
+                // singularity); its extremes are those of the smooth c = cos t6.
+                let value = |q: &Joints| full(q)[joint].cos();
+                for e in self
+                    .position
+                    .refined_extremes_by(&value, None, true, false, false)
+                {
+                    p.insert(piece_arc(full(&e.vertex)[joint], full(&e.best)[joint]));
+                }
+            } else {
+                let value = |q: &Joints| full(q)[joint];
+                for e in self
+                    .position
+                    .refined_extremes_by(&value, None, true, false, false)
+                {
+                    p.insert(e.arc);
+                }
+            }
+        }
+        p
+    }
+
+    /// `P_i` with every extreme refined on the curve (the projection of
+    /// [`TaskPreimage::projection`] refines positioning joints only where a
+    /// decision can depend on them); for comparisons with an oracle.
+    pub fn refined_projection(&self, joint: usize) -> ArcSet {
+        if joint < self.solver.w {
+            self.in_arm_angles(joint, self.position.refined_projection(joint))
+        } else {
+            self.wrist_projection(joint)
+        }
+    }
+
+    /// A positioning joint's projection `p` in the full arm's angles: joint 1
+    /// shifted by the wrist centre's azimuth, the last positioning joint by
+    /// the offset `psi`, the others as they are.
+    fn in_arm_angles(&self, joint: usize, p: ArcSet) -> ArcSet {
+        let w = self.solver.w;
+        if joint == 0 {
+            p.rotated(self.phi)
+        } else if joint == w - 1 {
+            p.rotated(-self.solver.psi)
+        } else {
+            p
+        }
+    }
+
+    /// [`joint_arcs`] over both wrist branches of the graph.
+    fn joint_arcs(&self, i: usize, margin: Option<&dyn Fn(&Joints) -> f64>) -> ArcSet {
+        let g = self.graph();
+        joint_arcs(&g.vertices, &g.edges, i, margin)
+    }
+}
+
+impl TaskPreimage for WristPreimage<'_> {
+    fn reachable(&self) -> bool {
+        self.position.reachable()
+    }
+
+    /// Positioning joints: the positioning arm's projection (refined extremes),
+    /// shifted by the wrist centre's azimuth (joint 1) or the offset `psi`
+    /// (the last positioning joint). Wrist joints: the graph's curve pieces on
+    /// both branches.
+    fn projection(&self, joint: usize) -> ArcSet {
+        if joint < self.solver.w {
+            self.in_arm_angles(joint, self.position.projection(joint))
+        } else {
+            // The curve pieces are an inner bound; refine where that can
+            // change C2: the limit is not covered, but nearly.
+            let coarse = self.joint_arcs(joint, None);
+            let limit = self.solver.limits[joint];
+            let uncovered = limit.width() - coarse.intersection(&ArcSet::from_arc(limit)).measure();
+            if coarse.contains_arc(limit) || uncovered >= WRIST_REFINE_GAP {
+                coarse
+            } else {
+                self.wrist_projection(joint)
+            }
+        }
+    }
+
+    fn base_angles_within_limits(&self, need_range: bool) -> ArcSet {
+        let margin = |theta: &Joints| limit_margin(theta, &self.solver.limits);
+        let mut t = self.joint_arcs(0, Some(&margin));
+        if !need_range && !t.is_empty() {
+            return ArcSet::full();
+        }
+        // The extremes of theta_1 on the feasible pieces, refined on the curve.
+        let s = self.solver;
+        for sigma in [1.0, -1.0] {
+            let full = |p: &Joints| s.configuration(p, self.phi, &self.target, sigma);
+            let value = |p: &Joints| p[0] + self.phi;
+            let m = |p: &Joints| margin(&full(p));
+            for e in self
+                .position
+                .refined_extremes_by(&value, Some(&m), true, false, false)
+            {
+                t.insert(e.arc);
+            }
+            // A feasible stretch between two infeasible vertices: where the
+            // margin has a local maximum just below 0 on the graph, its
+            // maximum on the curve is located; a non-negative one adds its
+            // base angle.
+            // Clamped to [-C1_WINDOW_MARGIN, 0]: only near-feasible maxima count.
+            let lifted = |p: &Joints| margin(&full(p)).clamp(-C1_WINDOW_MARGIN, 0.0);
+            let windows = self
+                .position
+                .refined_extremes_by(&lifted, None, true, true, true);
+            insert_windows(&mut t, windows, &lifted, &|p: &Joints| p[0] + self.phi);
+        }
+        t
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::test_arms::wrist_arm as arm;
+    use super::*;
+    use std::f64::consts::PI;
+
+    #[test]
+    fn wrist_angles_reproduce_the_wrist_rotation_on_both_branches() {
+        for (k, (s5, s6)) in [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)]
+            .into_iter()
+            .enumerate()
+        {
+            for t in 0..20 {
+                let x = 0.37 * t as f64 + 0.1 * k as f64;
+                let t5 = 2.9 * x.sin();
+                let t6 = 0.1 + 2.9 * (0.5 + 0.5 * (1.7 * x).cos());
+                let t7 = 3.0 * (2.3 * x).cos();
+                let q = row_rotation(t5, s5 * PI / 2.0)
+                    * row_rotation(t6, s6 * PI / 2.0)
+                    * row_rotation(t7, 0.0);
+                for sigma in [1.0, -1.0] {
+                    let [a, b, c] = wrist_angles(&q, s5, s6, sigma);
+                    let back = row_rotation(a, s5 * PI / 2.0)
+                        * row_rotation(b, s6 * PI / 2.0)
+                        * row_rotation(c, 0.0);
+                    assert!((back - q).norm() < 1e-12, "sigma {sigma}: {back} vs {q}");
+                    assert!(sigma * b.sin() >= 0.0);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn every_vertex_reaches_the_pose() {
+        let robot = arm(vec![Arc::FULL; 7]);
+        let solver = WristSolver::new(&robot).expect("spherical wrist");
+        let kin = robot.kinematics();
+        let mut found = 0;
+        for k in 0..20 {
+            let x = k as f64;
+            let theta: Vec<f64> = (0..7)
+                .map(|j| 3.0 * (1.3 * x + 0.7 * j as f64).sin())
+                .collect();
+            let t = kin.forward(&theta);
+            // Into the ray frame of the end effector: rotate by -beta.
+            let beta = t.translation.y.atan2(t.translation.x);
+            let back = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -beta);
+            let rot = back * t.rotation;
+            let p = back * t.translation.vector;
+            let pre = solver.at(p.x, p.z, &rot);
+            assert!(pre.reachable(), "f(theta) is reachable");
+            let g = pre.graph();
+            assert_eq!(pre.manifold_count() % 2, 0);
+            for v in &g.vertices {
+                let f = kin.forward(&v[..7]);
+                assert!((f.translation.vector - p).norm() < 1e-7, "position");
+                assert!(f.rotation.angle_to(&rot) < 1e-7, "orientation");
+            }
+            found += g.vertices.len();
+            // The generating configuration's base angle, shifted into the ray
+            // frame, lies in the projection of joint 1.
+            assert!(pre.projection(0).contains(theta[0] - beta));
+        }
+        assert!(found > 0);
+    }
+
+    #[test]
+    fn eight_joint_vertices_reach_the_pose() {
+        let mut rows = arm(vec![Arc::FULL; 7]).kinematics().joints().to_vec();
+        rows.insert(
+            2,
+            DhJoint {
+                alpha: 0.7,
+                l: 0.3,
+                d: 0.1,
+            },
+        );
+        let robot = Robot::new(
+            DhRobot::new(rows),
+            TaskKind::SpatialPose,
+            vec![Arc::FULL; 8],
+            Robot::all_joints(8),
+        )
+        .expect("valid robot");
+        let solver = WristSolver::new(&robot).expect("spherical wrist");
+        let kin = robot.kinematics();
+        let theta: Vec<f64> = (0..8).map(|j| 2.0 * (0.9 * j as f64 + 0.3).sin()).collect();
+        let t = kin.forward(&theta);
+        let beta = t.translation.y.atan2(t.translation.x);
+        let back = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -beta);
+        let (rot, p) = (back * t.rotation, back * t.translation.vector);
+        let pre = solver.at(p.x, p.z, &rot);
+        assert!(pre.reachable());
+        let g = pre.graph();
+        assert!(!g.vertices.is_empty());
+        for v in &g.vertices {
+            let f = kin.forward(&v[..8]);
+            assert!((f.translation.vector - p).norm() < 1e-7, "position");
+            assert!(f.rotation.angle_to(&rot) < 1e-7, "orientation");
+        }
+    }
+}

@@ -1,0 +1,287 @@
+//! The projections of a spatial pre-image, with the extremes refined on the
+//! curve.
+//!
+//! The graph's pieces give inner bounds of every projection `P_i`; where a
+//! decision can depend on an exact extreme it is located on the manifold
+//! (DESIGN.md section 2, the critical points `n_i = 0`). The walk over the
+//! vertices where the value has a local extremum is the routes' common one
+//! ([`local_extremes`]); what is particular to this route is how a point of
+//! the curve at a swept angle is found: the root of that row nearest the
+//! chord between the bracketing vertices ([`on_chord`]), an exact point.
+//! The search is successive parabolic interpolation in the swept angle, or
+//! golden-section search where the extreme is sharp against the row step
+//! (the wrist angles of [`crate::pose`]). The outer swept joints of
+//! `DOR >= 2` are projected from their samples ([`SpatialPreimage::outer_projection`]).
+
+use super::rows::Configuration;
+use super::SpatialPreimage;
+use crate::arc::{Arc, ArcSet};
+use crate::curve::{
+    feasible_window, golden_search, joints_dist, local_extremes, piece_arc, signed_diff, Joints,
+    RefinedExtreme, GOLDEN_STEPS,
+};
+use std::f64::consts::TAU;
+
+impl SpatialPreimage<'_> {
+    /// The projection onto the outer swept joint of dimension `d`: the arcs
+    /// between cyclically neighbouring samples that both have a non-empty
+    /// pre-image (a sampled approximation: a pre-image that vanishes and comes
+    /// back between two samples is not seen).
+    pub(super) fn outer_projection(&self, d: usize) -> ArcSet {
+        let g = self.graph();
+        let samples = self.solver.outer_samples();
+        let counts: Vec<usize> = samples.iter().map(Vec::len).collect();
+        let total: usize = counts.iter().product();
+        let stride: usize = counts[d + 1..].iter().product();
+        let mut nonempty = vec![false; total];
+        for &o in &g.outer {
+            nonempty[o] = true;
+        }
+        let mut arcs = Vec::new();
+        for o in 0..total {
+            if !nonempty[o] {
+                continue;
+            }
+            let k = (o / stride) % counts[d];
+            let next = o - k * stride + ((k + 1) % counts[d]) * stride;
+            let v = samples[d][k];
+            let w = samples[d][(k + 1) % counts[d]];
+            let piece = piece_arc(v, w);
+            // Where the bridged piece can decide C2 (it meets the joint's
+            // limits), the pre-image must also exist halfway: a pre-image
+            // that vanishes between the samples is not bridged there.
+            let limit = ArcSet::from_arc(self.solver.limits[self.solver.outer[d]]);
+            let meets_limits = !ArcSet::from_arc(piece).intersection(&limit).is_empty();
+            let bridged = nonempty[next]
+                && counts[d] > 1
+                && (!meets_limits || {
+                    let mut mid = self.solver.outer_values[o].clone();
+                    mid[d] = v + 0.5 * signed_diff(v, w);
+                    self.reachable_at(&mid)
+                });
+            if bridged {
+                arcs.push(piece);
+            } else {
+                arcs.push(Arc::point(v));
+            }
+        }
+        ArcSet::from_arcs(arcs)
+    }
+
+    /// Whether the pre-image has a point with the outer swept joints at
+    /// `outer_vals` (stops at the first row with a solution).
+    fn reachable_at(&self, outer_vals: &[f64]) -> bool {
+        let s = self.solver;
+        (0..s.rows_per_turn).any(|t| {
+            let row = s.row(outer_vals, TAU * t as f64 / s.rows_per_turn as f64);
+            self.extra_rows.set(self.extra_rows.get() + 1);
+            !s.solve_row(&row, self.r, self.z).is_empty()
+        })
+    }
+
+    /// The extreme values of joint `i` refined on the curve: at every vertex
+    /// where `theta_i` has a local extremum along the graph (both neighbours
+    /// on the same side), and where the swept joint runs monotonically through
+    /// the three vertices, successive parabolic interpolation in the swept
+    /// angle locates the critical point (`n_i = 0`, DESIGN.md section 2) on
+    /// the manifold; the arc from the vertex to it is returned. With `margin`
+    /// only vertices whose three points are feasible take part.
+    fn refined_extremes(&self, i: usize, margin: Option<&dyn Fn(&Joints) -> f64>) -> Vec<Arc> {
+        self.refined_extremes_by(&|p: &Joints| p[i], margin, false, false, false)
+            .into_iter()
+            .map(|e| e.arc)
+            .collect()
+    }
+
+    /// [`Self::refined_extremes`] of any angle `value(theta)` that is a smooth
+    /// function of the configuration along the curve (a joint, or a wrist
+    /// angle computed from the configuration, [`crate::pose`]). With `golden`
+    /// the extreme is located by [`GOLDEN_STEPS`] steps of golden-section
+    /// search between the neighbouring vertices instead of successive
+    /// parabolic interpolation: slower, and robust where the extreme is sharp
+    /// against the row step (a wrist angle near the wrist singularity). With
+    /// `maxima_only` the minima are skipped. With `window` (golden searches
+    /// only), where the best value is `>= 0` the ends of the stretch around
+    /// it where the value stays `>= 0` are located by bisection towards both
+    /// neighbours ([`RefinedExtreme::window_ends`]).
+    pub(crate) fn refined_extremes_by(
+        &self,
+        value: &dyn Fn(&Joints) -> f64,
+        margin: Option<&dyn Fn(&Joints) -> f64>,
+        golden: bool,
+        maxima_only: bool,
+        window: bool,
+    ) -> Vec<RefinedExtreme> {
+        let g = self.graph();
+        let s = self.solver;
+        let outer_vals = &s.outer_values;
+        let n = s.consts.len();
+        let k = s.inner;
+        let mut out = Vec::new();
+        for e in local_extremes(&g.vertices, &g.edges, k, value, margin, maxima_only) {
+            let (pu, pv, pw) = (e.pu, e.pv, e.pw);
+            let (yv, sign, qu, qw) = (e.yv, e.sign, e.qu, e.qw);
+            // The roots of the row of `v`'s outer sample at swept angle `xs`.
+            let roots_at = |xs: f64| {
+                let row = s.row(&outer_vals[g.outer[e.v]], xs);
+                self.extra_rows.set(self.extra_rows.get() + 1);
+                s.solve_row(&row, self.r, self.z)
+            };
+            if !e.monotone {
+                // `v` is a turning point of the swept joint (or next to one):
+                // the extreme lies on one of its two pieces, each a graph over
+                // the swept joint; each is searched on its own.
+                let (mut best, mut best_cfg) = (yv, *pv);
+                for (from, to, qf, qt) in [(pu, pv, qu, pv[k]), (pv, pw, pv[k], qw)] {
+                    if (qt - qf).abs() < 1e-12 {
+                        continue;
+                    }
+                    let eval = |xs: f64| -> (f64, Option<Joints>) {
+                        let cfgs = roots_at(xs);
+                        let t = (xs - qf) / (qt - qf);
+                        match on_chord(&cfgs, from, to, t, n) {
+                            Some(c) if !margin.is_some_and(|m| m(&c.theta) < 0.0) => (
+                                sign * (yv + signed_diff(yv, value(&c.theta))),
+                                Some(c.theta),
+                            ),
+                            _ => (f64::NEG_INFINITY, None),
+                        }
+                    };
+                    let search = golden_search(qf.min(qt), qf.max(qt), GOLDEN_STEPS, eval);
+                    if let (f, Some(c)) = search.best {
+                        if f > sign * best {
+                            best = sign * f;
+                            best_cfg = c;
+                        }
+                    }
+                }
+                out.extend(e.refined(best, best_cfg, None));
+                continue;
+            }
+            // Points (q, theta_i) unwrapped about the vertex; maximise
+            // sign * theta_i.
+            let mut pts = [(qu, yv + e.du), (pv[k], yv), (qw, yv + e.dw)];
+            let (lo, hi) = (qu.min(qw), qu.max(qw));
+            let mut best = yv;
+            let mut best_cfg = *pv;
+            let mut window_ends = None;
+            // The point of this branch at xs: on the piece between the
+            // bracketing vertices, near its chord ([`on_chord`]).
+            let point_at = |xs: f64| -> Option<Configuration> {
+                let cfgs = roots_at(xs);
+                let (from, to, t) =
+                    if (xs - qu) * (pv[k] - qu) > 0.0 && (xs - pv[k]) * (qu - pv[k]) >= 0.0 {
+                        (pu, pv, (xs - qu) / (pv[k] - qu))
+                    } else {
+                        (pv, pw, (xs - pv[k]) / (qw - pv[k]))
+                    };
+                on_chord(&cfgs, from, to, t, n).copied()
+            };
+            if golden {
+                // Golden-section search of sign * value over [lo, hi]: robust
+                // where the extreme is sharp against the row step.
+                let eval = |x: f64| -> (f64, Option<Configuration>) {
+                    match point_at(x) {
+                        Some(c) if margin.is_none_or(|m| m(&c.theta) >= 0.0) => {
+                            (sign * (yv + signed_diff(yv, value(&c.theta))), Some(c))
+                        }
+                        _ => (f64::NEG_INFINITY, None),
+                    }
+                };
+                let (improved, found) =
+                    golden_search(lo, hi, GOLDEN_STEPS, eval).improve(sign, best);
+                best = improved;
+                let mut best_x = None;
+                if let Some((c, x)) = found {
+                    best_cfg = c.theta;
+                    best_x = Some(x);
+                }
+                if let Some(xb) = best_x.filter(|_| window && value(&best_cfg) >= 0.0) {
+                    // Bisect for the last point with value >= 0 towards each end.
+                    let inside = |x: f64| {
+                        point_at(x)
+                            .filter(|c| value(&c.theta) >= 0.0)
+                            .map(|c| c.theta)
+                    };
+                    window_ends = Some(feasible_window(xb, [lo, hi], best_cfg, inside));
+                }
+            } else {
+                for _ in 0..5 {
+                    let [(x0, y0), (x1, y1), (x2, y2)] = pts;
+                    let den = (x1 - x0) * (y1 - y2) - (x1 - x2) * (y1 - y0);
+                    if den.abs() < 1e-300 {
+                        break;
+                    }
+                    let num = (x1 - x0).powi(2) * (y1 - y2) - (x1 - x2).powi(2) * (y1 - y0);
+                    let xs = (x1 - 0.5 * num / den).clamp(lo, hi);
+                    let Some(c) = point_at(xs) else {
+                        break;
+                    };
+                    if margin.is_some_and(|m| m(&c.theta) < 0.0) {
+                        break;
+                    }
+                    let ys = yv + signed_diff(yv, value(&c.theta));
+                    if sign * ys > sign * best {
+                        best = ys;
+                        best_cfg = c.theta;
+                    }
+                    // Keep the three best points.
+                    let worst = (0..3)
+                        .min_by(|&a, &b| (sign * pts[a].1).total_cmp(&(sign * pts[b].1)))
+                        .expect("three points");
+                    if sign * ys <= sign * pts[worst].1 {
+                        break;
+                    }
+                    pts[worst] = (xs, ys);
+                    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+                }
+            }
+            out.extend(e.refined(best, best_cfg, window_ends));
+        }
+        out
+    }
+
+    /// `P_i` with the extremes always refined on the curve (the projection
+    /// [`TaskPreimage::projection`](crate::conditions::TaskPreimage::projection) refines only where a decision can depend
+    /// on them); for comparisons with an oracle.
+    pub fn refined_projection(&self, joint: usize) -> ArcSet {
+        if let Some(d) = self.solver.outer.iter().position(|&j| j == joint) {
+            return self.outer_projection(d);
+        }
+        let mut p = self.arcs_of(joint, None);
+        for a in self.refined_extremes(joint, None) {
+            p.insert(a);
+        }
+        p
+    }
+}
+
+/// The root of `cfgs` on the curve piece from `from` to `to` at the fraction
+/// `t` of its chord: the root nearest the chord's point, if it is within half
+/// the chord's length (the curve leaves the chord by `O(h^2)`) and clearly
+/// nearer than any other root (another branch passing close, near a singular
+/// point, is not taken).
+fn on_chord<'c>(
+    cfgs: &'c [Configuration],
+    from: &Joints,
+    to: &Joints,
+    t: f64,
+    n: usize,
+) -> Option<&'c Configuration> {
+    let mut chord = *from;
+    for j in 0..n {
+        chord[j] = from[j] + t * signed_diff(from[j], to[j]);
+    }
+    let chord_len = joints_dist(from, to, n);
+    let mut by_dist: Vec<(f64, &Configuration)> = cfgs
+        .iter()
+        .map(|c| (joints_dist(&c.theta, &chord, n), c))
+        .collect();
+    by_dist.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let &(d0, c) = by_dist.first()?;
+    let runner_up = by_dist.get(1).map_or(f64::INFINITY, |x| x.0);
+    if d0 > 0.5 * chord_len + 1e-9 || runner_up < 4.0 * d0 + 1e-9 {
+        return None;
+    }
+    Some(c)
+}

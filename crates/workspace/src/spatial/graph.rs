@@ -1,0 +1,487 @@
+//! Linking the roots of consecutive rows into curves: the pre-image graph of
+//! one task point, and its connected components, the self-motion manifolds.
+//!
+//! Roots of neighbouring rows are matched in the assignment of least total
+//! joint-space move (at most four roots a row, so by permutations). Where the
+//! number of roots changes, a turning point of the swept joint lies between
+//! the rows: the interval is bisected to [`TURNING_DEPTH`] (or, once the
+//! meeting pair is unambiguous, linked through its exact fold point from
+//! [`CLEAN_TURNING_DEPTH`] on), and the pair that meets is joined through the
+//! fold ([`SpatialPreimage::exact_fold`]), an exact point of the pre-image.
+//! Where roots move farther than [`MAX_ROOT_MOVE`] the interval is bisected
+//! to [`SPREAD_DEPTH`], since a wrong match there would join two manifolds.
+//! Every vertex is an exact point, so what is read off the graph is an inner
+//! bound.
+
+use super::rows::Configuration;
+use super::{PointCost, SpatialPreimage, MAX_ROOT_MOVE};
+use crate::arc::{Arc, ArcSet};
+use crate::curve::{
+    circ_dist, connected_components, joint_arcs, joints_dist, piece_arc, signed_diff, Joints,
+};
+use std::f64::consts::TAU;
+
+/// Bisection depth for a change in the number of roots between rows.
+const TURNING_DEPTH: usize = 10;
+/// Depth from which a change in the number of roots is linked through its
+/// exact turning point without further bisection, when that is unambiguous
+/// ([`SpatialPreimage::link_clean_turning`]).
+const CLEAN_TURNING_DEPTH: usize = 4;
+/// The meeting pair of a clean turning point is this many times closer (in
+/// joint space) than any other pair of its row.
+const CLEAN_PAIR_RATIO: f64 = 4.0;
+/// Largest move (radians) of the other roots across a clean turning point.
+const CLEAN_MOVE: f64 = 0.1;
+/// Bisection depth when roots of neighbouring rows are far apart.
+const SPREAD_DEPTH: usize = 6;
+
+/// A borrowed view of a pre-image graph (see [`SpatialPreimage::graph_parts`]).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct GraphParts<'a> {
+    /// Vertex configurations.
+    pub(crate) vertices: &'a [Joints],
+    /// Curve pieces between vertices.
+    pub(crate) edges: &'a [(usize, usize)],
+    /// Component (self-motion manifold) of each vertex.
+    pub(crate) component: &'a [usize],
+    /// Number of components.
+    pub(crate) components: usize,
+}
+
+/// A self-motion manifold as the graph code sees it: a connected set of
+/// pre-image points and the curve pieces between them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SelfMotionManifold {
+    /// The points (exact configurations of the pre-image; entries past `n` unused).
+    pub points: Vec<Joints>,
+    /// Curve pieces between points (indices into `points`).
+    pub edges: Vec<(usize, usize)>,
+    /// The range of each joint over the manifold (inner bound from the points,
+    /// extremes refined on the curve).
+    pub ranges: Vec<ArcSet>,
+}
+
+/// Pre-image graph of one task point.
+#[derive(Debug, Clone, Default)]
+pub(super) struct PreimageGraph {
+    /// Vertex configurations.
+    pub(super) vertices: Vec<Joints>,
+    /// Curve pieces between vertices, each inside one outer sample.
+    pub(super) edges: Vec<(usize, usize)>,
+    /// Outer sample of each vertex (index into the solver's outer grid).
+    pub(super) outer: Vec<usize>,
+    /// Component of each vertex (a self-motion manifold within one outer sample).
+    pub(super) component: Vec<usize>,
+    pub(super) components: usize,
+}
+
+impl<'a> SpatialPreimage<'a> {
+    pub(super) fn graph(&self) -> &PreimageGraph {
+        self.graph.get_or_init(|| self.build_graph())
+    }
+
+    fn build_graph(&self) -> PreimageGraph {
+        let s = self.solver;
+        let mut g = PreimageGraph::default();
+        // Beyond the reach R = sum sqrt(l^2 + d^2) nothing is reachable.
+        if self.r * self.r + self.z * self.z > s.reach * s.reach {
+            return g;
+        }
+        let outer_vals = &s.outer_values;
+        for (o, rows) in s.rows.iter().enumerate() {
+            let solved: Vec<Vec<Configuration>> = rows
+                .iter()
+                .map(|row| s.solve_row(row, self.r, self.z))
+                .collect();
+            if solved.iter().all(|v| v.is_empty()) {
+                continue;
+            }
+            let ids: Vec<Vec<usize>> = solved
+                .iter()
+                .map(|cfgs| cfgs.iter().map(|c| push_vertex(&mut g, c, o)).collect())
+                .collect();
+            let m = rows.len();
+            for t in 0..m {
+                let t1 = (t + 1) % m;
+                let qa = TAU * t as f64 / m as f64;
+                let qb = TAU * (t + 1) as f64 / m as f64;
+                self.link(
+                    &mut g,
+                    o,
+                    &outer_vals[o],
+                    (qa, &solved[t], &ids[t]),
+                    (qb, &solved[t1], &ids[t1]),
+                    0,
+                );
+            }
+        }
+        (g.component, g.components) = connected_components(g.vertices.len(), &g.edges);
+        g
+    }
+
+    /// Links the roots of two rows at `qa < qb`, bisecting the interval where
+    /// the number of roots changes or roots move far.
+    #[allow(clippy::too_many_arguments)]
+    fn link(
+        &self,
+        g: &mut PreimageGraph,
+        o: usize,
+        outer_vals: &[f64],
+        lo: (f64, &[Configuration], &[usize]),
+        hi: (f64, &[Configuration], &[usize]),
+        depth: usize,
+    ) {
+        let (qa, ca, ia) = lo;
+        let (qb, cb, ib) = hi;
+        if ca.is_empty() && cb.is_empty() {
+            // A whole manifold between two rows would be narrower than the
+            // row step in the swept joint; see the module notes.
+            return;
+        }
+        let n = self.solver.consts.len();
+        let matched = match_rows(ca, cb, n);
+        let spread_ok = matched.as_ref().is_some_and(|(_, d)| *d <= MAX_ROOT_MOVE);
+        let max_depth = if matched.is_some() {
+            SPREAD_DEPTH
+        } else {
+            TURNING_DEPTH
+        };
+        if matched.is_none()
+            && depth >= CLEAN_TURNING_DEPTH
+            && depth < max_depth
+            && self.link_clean_turning(g, o, outer_vals, lo, hi)
+        {
+            return;
+        }
+        if spread_ok || depth >= max_depth {
+            if let Some((perm, _)) = matched {
+                for (k, &j) in perm[..ca.len()].iter().enumerate() {
+                    g.edges.push((ia[k], ib[j]));
+                }
+            } else {
+                let (q_big, q_small) = if ca.len() > cb.len() {
+                    (qa, qb)
+                } else {
+                    (qb, qa)
+                };
+                let fold = |p: &Configuration, q: &Configuration| {
+                    self.exact_fold(outer_vals, q_big, q_small, p, q)
+                };
+                link_turning(g, n, o, ca, ia, cb, ib, &fold);
+            }
+            return;
+        }
+        let qm = 0.5 * (qa + qb);
+        let row = self.solver.row(outer_vals, qm);
+        self.extra_rows.set(self.extra_rows.get() + 1);
+        let cm = self.solver.solve_row(&row, self.r, self.z);
+        let im: Vec<usize> = cm.iter().map(|c| push_vertex(g, c, o)).collect();
+        self.link(g, o, outer_vals, lo, (qm, &cm, &im), depth + 1);
+        self.link(g, o, outer_vals, (qm, &cm, &im), hi, depth + 1);
+    }
+
+    /// Links two rows whose root counts differ by two through one clean
+    /// turning point, if there is one: the closest pair of the row with more
+    /// roots is at least [`CLEAN_PAIR_RATIO`] times closer than any other
+    /// pair, its exact fold point lies between them, and the other roots move
+    /// at most [`CLEAN_MOVE`] to the other row. Otherwise nothing is linked
+    /// and `false` returned (the interval is bisected further).
+    fn link_clean_turning(
+        &self,
+        g: &mut PreimageGraph,
+        o: usize,
+        outer_vals: &[f64],
+        lo: (f64, &[Configuration], &[usize]),
+        hi: (f64, &[Configuration], &[usize]),
+    ) -> bool {
+        let n = self.solver.consts.len();
+        let (big, small) = if lo.1.len() > hi.1.len() {
+            (lo, hi)
+        } else {
+            (hi, lo)
+        };
+        let (q_big, big_c, big_i) = big;
+        let (q_small, small_c, small_i) = small;
+        if big_c.len() != small_c.len() + 2 {
+            return false;
+        }
+        let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
+        for x in 0..big_c.len() {
+            for y in x + 1..big_c.len() {
+                pairs.push((config_dist(&big_c[x], &big_c[y], n), x, y));
+            }
+        }
+        pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let (d, p, q) = pairs[0];
+        if pairs
+            .get(1)
+            .is_some_and(|next| next.0 < CLEAN_PAIR_RATIO * d)
+        {
+            return false;
+        }
+        let Some(f) = self.exact_fold(outer_vals, q_big, q_small, &big_c[p], &big_c[q]) else {
+            return false;
+        };
+        if config_dist(&f, &big_c[p], n) > d + 1e-9 || config_dist(&f, &big_c[q], n) > d + 1e-9 {
+            return false;
+        }
+        let rest: Vec<usize> = (0..big_c.len()).filter(|&k| k != p && k != q).collect();
+        let rest_c: Vec<Configuration> = rest.iter().map(|&k| big_c[k]).collect();
+        let Some((perm, worst)) = match_rows(&rest_c, small_c, n) else {
+            return false;
+        };
+        if worst > CLEAN_MOVE {
+            return false;
+        }
+        let fv = push_vertex(g, &f, o);
+        g.edges.push((big_i[p], fv));
+        g.edges.push((fv, big_i[q]));
+        for (k, &j) in perm[..rest.len()].iter().enumerate() {
+            g.edges.push((big_i[rest[k]], small_i[j]));
+        }
+        true
+    }
+
+    /// The fold between two rows where the pair `p`, `q` of the row at
+    /// `q_big` meets: the swept angle where the extremum of `h` between the
+    /// pair touches zero (Illinois iterations on that extremum value, which
+    /// changes sign between `q_big` and `q_small`), and the configuration of
+    /// that double root, an exact point of the pre-image. `None` if the
+    /// iteration does not bracket or the point does not verify.
+    fn exact_fold(
+        &self,
+        outer_vals: &[f64],
+        q_big: f64,
+        q_small: f64,
+        p: &Configuration,
+        q: &Configuration,
+    ) -> Option<Configuration> {
+        let s = self.solver;
+        let half = (0.5 * circ_dist(p.along, q.along)).max(1e-3) * 4.0;
+        let mut guess = p.along + 0.5 * signed_diff(p.along, q.along);
+        let at = |qq: f64, guess: f64| {
+            let row = s.row(outer_vals, qq);
+            self.extra_rows.set(self.extra_rows.get() + 1);
+            let h = row.h(self.r, self.z);
+            let x = h.extremum(guess - half, guess + half, guess);
+            (h.eval(x), x, row)
+        };
+        let (mut a, mut b) = (q_big, q_small);
+        let (mut fa, x, _) = at(a, guess);
+        guess = x;
+        let (mut fb, x, mut row) = at(b, guess);
+        guess = x;
+        if fa * fb > 0.0 {
+            return None;
+        }
+        for _ in 0..8 {
+            if (b - a).abs() <= 1e-13 || fb == 0.0 {
+                break;
+            }
+            let c = b - fb * (b - a) / (fb - fa);
+            if (c - b).abs() <= 1e-11 {
+                break;
+            }
+            let (fc, x, rc) = at(c, guess);
+            guess = x;
+            if fc * fb < 0.0 {
+                a = b;
+                fa = fb;
+            } else {
+                fa *= 0.5;
+            }
+            b = c;
+            fb = fc;
+            row = rc;
+        }
+        row.configuration(s, self.r, self.z, guess)
+    }
+
+    /// The self-motion manifolds of the point (within each outer sample for
+    /// `DOR >= 2`), with the range of every joint.
+    pub fn manifolds(&self) -> Vec<SelfMotionManifold> {
+        let g = self.graph();
+        let n = self.solver.consts.len();
+        let mut out: Vec<SelfMotionManifold> = (0..g.components)
+            .map(|_| SelfMotionManifold {
+                points: Vec::new(),
+                edges: Vec::new(),
+                ranges: vec![ArcSet::empty(); n],
+            })
+            .collect();
+        let mut local = vec![0usize; g.vertices.len()];
+        for (v, cfg) in g.vertices.iter().enumerate() {
+            let m = &mut out[g.component[v]];
+            local[v] = m.points.len();
+            m.points.push(*cfg);
+        }
+        for &(a, b) in &g.edges {
+            let m = &mut out[g.component[a]];
+            m.edges.push((local[a], local[b]));
+        }
+        for m in &mut out {
+            for i in 0..n {
+                m.ranges[i] = ArcSet::from_arcs(
+                    m.edges
+                        .iter()
+                        .map(|&(a, b)| piece_arc(m.points[a][i], m.points[b][i])),
+                );
+                if m.edges.is_empty() {
+                    m.ranges[i] = ArcSet::from_arcs(m.points.iter().map(|p| Arc::point(p[i])));
+                }
+            }
+        }
+        out
+    }
+
+    /// [`joint_arcs`] over this point's graph.
+    pub(super) fn arcs_of(&self, i: usize, margin: Option<&dyn Fn(&Joints) -> f64>) -> ArcSet {
+        let g = self.graph();
+        joint_arcs(&g.vertices, &g.edges, i, margin)
+    }
+
+    /// The pre-image graph as plain data: vertex configurations, curve pieces
+    /// between them and the component (self-motion manifold) of each vertex,
+    /// with the number of components. For solvers that build on this one
+    /// (the spatial-pose wrist decomposition, [`crate::pose`]).
+    pub(crate) fn graph_parts(&self) -> GraphParts<'_> {
+        let g = self.graph();
+        GraphParts {
+            vertices: &g.vertices,
+            edges: &g.edges,
+            component: &g.component,
+            components: g.components,
+        }
+    }
+
+    /// Cost of this point so far: precomputed rows solved, rows built on the
+    /// fly (bisections and refinements), vertices and manifolds of the graph.
+    pub fn cost(&self) -> PointCost {
+        let g = self.graph();
+        let within_reach =
+            self.r * self.r + self.z * self.z <= self.solver.reach * self.solver.reach;
+        PointCost {
+            rows: if within_reach {
+                self.solver.rows.iter().map(Vec::len).sum()
+            } else {
+                0
+            },
+            extra_rows: self.extra_rows.get(),
+            vertices: g.vertices.len(),
+            manifolds: g.components,
+            graphs: usize::from(within_reach),
+        }
+    }
+}
+
+fn push_vertex(g: &mut PreimageGraph, c: &Configuration, outer: usize) -> usize {
+    g.vertices.push(c.theta);
+    g.outer.push(outer);
+    g.vertices.len() - 1
+}
+
+/// [`joints_dist`] of two configurations.
+fn config_dist(a: &Configuration, b: &Configuration, n: usize) -> f64 {
+    joints_dist(&a.theta, &b.theta, n)
+}
+
+/// Calls `f` with every permutation of `0..m`, `m <= 4` (Heap's algorithm).
+fn for_each_permutation(m: usize, f: &mut impl FnMut(&[usize])) {
+    let mut p = [0usize, 1, 2, 3];
+    let mut c = [0usize; 4];
+    f(&p[..m]);
+    let mut i = 0;
+    while i < m {
+        if c[i] < i {
+            if i % 2 == 0 {
+                p.swap(0, i);
+            } else {
+                p.swap(c[i], i);
+            }
+            f(&p[..m]);
+            c[i] += 1;
+            i = 0;
+        } else {
+            c[i] = 0;
+            i += 1;
+        }
+    }
+}
+
+/// The assignment of the configurations of `a` to those of `b` (equal
+/// counts, at most four) with the smallest total joint-space move, and its
+/// largest single move.
+fn match_rows(a: &[Configuration], b: &[Configuration], n: usize) -> Option<([usize; 4], f64)> {
+    let m = a.len();
+    if m != b.len() || m > 4 {
+        return None;
+    }
+    let mut d = [[0.0; 4]; 4];
+    for k in 0..m {
+        for j in 0..m {
+            d[k][j] = config_dist(&a[k], &b[j], n);
+        }
+    }
+    let mut best = ([0usize; 4], f64::INFINITY, 0.0);
+    for_each_permutation(m, &mut |p| {
+        let total: f64 = (0..m).map(|k| d[k][p[k]]).sum();
+        if total < best.1 {
+            let worst = (0..m).map(|k| d[k][p[k]]).fold(0.0, f64::max);
+            best.0[..m].copy_from_slice(p);
+            best.1 = total;
+            best.2 = worst;
+        }
+    });
+    Some((best.0, best.2))
+}
+
+/// Links two rows whose root counts differ by a turning point between them:
+/// in the row with more roots, the closest pair in joint space is the pair
+/// that meets; it is joined, and the rest matched.
+#[allow(clippy::too_many_arguments)]
+fn link_turning(
+    g: &mut PreimageGraph,
+    n: usize,
+    o: usize,
+    ca: &[Configuration],
+    ia: &[usize],
+    cb: &[Configuration],
+    ib: &[usize],
+    fold: &dyn Fn(&Configuration, &Configuration) -> Option<Configuration>,
+) {
+    let (big_c, big_i, small_c, small_i) = if ca.len() > cb.len() {
+        (ca, ia, cb, ib)
+    } else {
+        (cb, ib, ca, ia)
+    };
+    let mut big: Vec<usize> = (0..big_c.len()).collect();
+    while big.len() > small_c.len() && big.len() >= 2 {
+        let mut best = (0, 1, f64::INFINITY);
+        for x in 0..big.len() {
+            for y in x + 1..big.len() {
+                let d = config_dist(&big_c[big[x]], &big_c[big[y]], n);
+                if d < best.2 {
+                    best = (x, y, d);
+                }
+            }
+        }
+        // The pair meets between the rows: join it through the exact fold
+        // point when it can be located, else directly.
+        let (p, q) = (big[best.0], big[best.1]);
+        match fold(&big_c[p], &big_c[q]) {
+            Some(f) if config_dist(&f, &big_c[p], n) <= 2.0 * best.2 + 1e-9 => {
+                let fv = push_vertex(g, &f, o);
+                g.edges.push((big_i[p], fv));
+                g.edges.push((fv, big_i[q]));
+            }
+            _ => g.edges.push((big_i[p], big_i[q])),
+        }
+        big.retain(|&x| x != p && x != q);
+    }
+    let rest: Vec<Configuration> = big.iter().map(|&k| big_c[k]).collect();
+    if let Some((perm, _)) = match_rows(&rest, small_c, n) {
+        for (k, &j) in perm[..rest.len()].iter().enumerate() {
+            g.edges.push((big_i[big[k]], small_i[j]));
+        }
+    }
+}

@@ -1,0 +1,205 @@
+//! Setting up the solver of a spatial positioning robot: the choice of the
+//! swept joints and the precomputed rows.
+//!
+//! Every `DOR`-subset of joints `2..n` is tried as the swept set; the two
+//! joints left beside joint 1 are the solved pair `a < b` of the 3R rows.
+//! The choice keeps the best conditioned sub-problem (`kappa` and `|w_xy|`
+//! farthest from 0 over every row), since a degenerate row loses roots;
+//! a zero-width limit on a solved joint all but rules a choice out, since a
+//! joint held still before a failure must be swept, not solved. Of the swept
+//! joints the widest is swept exactly (rows at [`ROWS_PER_TURN`] per turn),
+//! the others are sampled ([`OUTER_ROWS_PER_TURN`]).
+
+use super::{
+    Row, SpatialError, SpatialPreimage, SpatialSolver, MAX_JOINTS, OUTER_ROWS_PER_TURN,
+    ROWS_PER_TURN,
+};
+use crate::robot::Robot;
+use nalgebra::Isometry3;
+use std::cell::{Cell, OnceCell};
+use std::f64::consts::TAU;
+
+impl SpatialSolver {
+    /// The solver for a spatial positioning robot. The swept joints are chosen
+    /// so that the 3R sub-problem is well posed (`kappa` and `|w_xy|` away
+    /// from 0 on every row), preferring zero-width limits among the swept ones
+    /// (a joint held still before a failure must be swept, not solved).
+    pub fn new(robot: &Robot) -> Result<SpatialSolver, SpatialError> {
+        let n = robot.dof();
+        if n > MAX_JOINTS {
+            return Err(SpatialError::TooManyJoints(n));
+        }
+        let dor = robot.degree_of_redundancy();
+        let consts: Vec<Isometry3<f64>> = robot
+            .kinematics()
+            .joints()
+            .iter()
+            .map(|j| j.transform(0.0))
+            .collect();
+        let limits = robot.limits().to_vec();
+        let reach = robot.reach();
+        // Candidate swept sets: every DOR-subset of joints 1..n (0-based).
+        let mut best: Option<(f64, SpatialSolver)> = None;
+        for swept in subsets(1, n, dor) {
+            let solved: Vec<usize> = (1..n).filter(|j| !swept.contains(j)).collect();
+            let (a, b) = (solved[0], solved[1]);
+            // The exactly swept joint is the widest; the others are sampled.
+            let mut order = swept.clone();
+            order.sort_by(|&x, &y| {
+                limits[x]
+                    .width()
+                    .total_cmp(&limits[y].width())
+                    .then(x.cmp(&y))
+            });
+            let inner = *order.last().expect("DOR >= 1");
+            let outer: Vec<usize> = order[..order.len() - 1].to_vec();
+            let mut s = SpatialSolver {
+                consts: consts.clone(),
+                limits: limits.clone(),
+                reach,
+                a,
+                b,
+                inner,
+                outer,
+                rows_per_turn: ROWS_PER_TURN,
+                rows: Vec::new(),
+                outer_values: Vec::new(),
+            };
+            s.outer_values = s.outer_grid();
+            s.rows = s.build_rows();
+            let score = s.conditioning();
+            // A zero-width limit on a solved joint is a defect of the choice.
+            let narrow_solved = solved.iter().any(|&j| limits[j].width() < 1e-9);
+            let score = if narrow_solved { score * 1e-6 } else { score };
+            if best.as_ref().is_none_or(|(b, _)| score > *b * (1.0 + 1e-9)) {
+                best = Some((score, s));
+            }
+        }
+        match best {
+            Some((score, s)) if score > 1e-9 => Ok(s),
+            _ => Err(SpatialError::Degenerate),
+        }
+    }
+
+    /// The same solver with another number of rows per turn (for
+    /// convergence studies and reference computations).
+    pub fn with_rows_per_turn(mut self, rows: usize) -> SpatialSolver {
+        self.rows_per_turn = rows.max(8);
+        self.rows = self.build_rows();
+        self
+    }
+
+    /// The smallest of `|kappa| / R` and `|w_xy| / R` over the rows: how far the
+    /// sub-problem is from its degenerate cases.
+    fn conditioning(&self) -> f64 {
+        let mut worst = f64::INFINITY;
+        for row in self.rows.iter().flatten() {
+            let wxy = row.e.norm();
+            worst = worst
+                .min(row.kappa.abs() / self.reach)
+                .min(wxy / self.reach);
+        }
+        worst
+    }
+
+    /// Samples of each outer swept joint, in cyclic order around the circle:
+    /// the limit arc at `OUTER_ROWS_PER_TURN` per turn with both ends (for
+    /// C1), and the rest of the circle at the same density (the projections
+    /// range over the whole pre-image, limits or not).
+    pub(super) fn outer_samples(&self) -> Vec<Vec<f64>> {
+        self.outer
+            .iter()
+            .map(|&j| {
+                let arc = self.limits[j];
+                let per = OUTER_ROWS_PER_TURN as f64 / TAU;
+                let inside = if arc.width() == 0.0 {
+                    0
+                } else {
+                    ((arc.width() * per).ceil() as usize).max(1)
+                };
+                let mut v: Vec<f64> = if arc.is_full() {
+                    (0..inside)
+                        .map(|t| arc.start() + TAU * t as f64 / inside as f64)
+                        .collect()
+                } else {
+                    (0..=inside)
+                        .map(|t| arc.start() + arc.width() * t as f64 / inside.max(1) as f64)
+                        .collect()
+                };
+                if !arc.is_full() {
+                    let gap = TAU - arc.width();
+                    let outside = ((gap * per).ceil() as usize).max(1);
+                    v.extend((1..outside).map(|t| arc.end() + gap * t as f64 / outside as f64));
+                }
+                if arc.width() == 0.0 {
+                    v.truncate(1);
+                    let outside = OUTER_ROWS_PER_TURN;
+                    v.extend((1..outside).map(|t| arc.start() + TAU * t as f64 / outside as f64));
+                }
+                v
+            })
+            .collect()
+    }
+
+    /// Tensor grid of outer samples (one empty assignment for DOR = 1); the
+    /// last outer joint varies fastest.
+    fn outer_grid(&self) -> Vec<Vec<f64>> {
+        let mut grid: Vec<Vec<f64>> = vec![Vec::new()];
+        for values in self.outer_samples() {
+            let mut next = Vec::with_capacity(grid.len() * values.len());
+            for g in &grid {
+                for &v in &values {
+                    let mut g2 = g.clone();
+                    g2.push(v);
+                    next.push(g2);
+                }
+            }
+            grid = next;
+        }
+        grid
+    }
+
+    fn build_rows(&self) -> Vec<Vec<Row>> {
+        self.outer_grid()
+            .into_iter()
+            .map(|outer_vals| {
+                (0..self.rows_per_turn)
+                    .map(|t| self.row(&outer_vals, TAU * t as f64 / self.rows_per_turn as f64))
+                    .collect()
+            })
+            .collect()
+    }
+
+    /// The pre-image of the task point `(r, 0, z)` (ray frame).
+    pub fn at(&self, r: f64, z: f64) -> SpatialPreimage<'_> {
+        SpatialPreimage {
+            solver: self,
+            r,
+            z,
+            graph: OnceCell::new(),
+            extra_rows: Cell::new(0),
+        }
+    }
+
+    /// The joints that are swept (exactly swept first), for cost reports.
+    pub fn swept_joints(&self) -> Vec<usize> {
+        std::iter::once(self.inner)
+            .chain(self.outer.iter().copied())
+            .collect()
+    }
+}
+
+/// All `k`-subsets of `lo..hi`, in lexicographic order.
+fn subsets(lo: usize, hi: usize, k: usize) -> Vec<Vec<usize>> {
+    if k == 0 {
+        return vec![Vec::new()];
+    }
+    let mut out = Vec::new();
+    for first in lo..hi {
+        for mut rest in subsets(first + 1, hi, k - 1) {
+            rest.insert(0, first);
+            out.push(rest);
+        }
+    }
+    out
+}
