@@ -61,6 +61,10 @@ pub struct SelfMotionManifold {
     pub ranges: Vec<ArcSet>,
 }
 
+/// One row of the sweep as the linking sees it: swept angle, configurations
+/// and their vertex ids.
+type RowView<'r> = (f64, &'r [Configuration], &'r [usize]);
+
 /// Pre-image graph of one task point.
 #[derive(Debug, Clone, Default)]
 pub(super) struct PreimageGraph {
@@ -127,8 +131,8 @@ impl<'a> SpatialPreimage<'a> {
         g: &mut PreimageGraph,
         o: usize,
         outer_vals: &[f64],
-        lo: (f64, &[Configuration], &[usize]),
-        hi: (f64, &[Configuration], &[usize]),
+        lo: RowView<'_>,
+        hi: RowView<'_>,
         depth: usize,
     ) {
         let (qa, ca, ia) = lo;
@@ -191,8 +195,8 @@ impl<'a> SpatialPreimage<'a> {
         g: &mut PreimageGraph,
         o: usize,
         outer_vals: &[f64],
-        lo: (f64, &[Configuration], &[usize]),
-        hi: (f64, &[Configuration], &[usize]),
+        lo: RowView<'_>,
+        hi: RowView<'_>,
     ) -> bool {
         let n = self.solver.consts.len();
         let (big, small) = if lo.1.len() > hi.1.len() {
