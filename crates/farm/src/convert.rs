@@ -4,8 +4,7 @@
 
 use crate::proto;
 use ftw_kinematics::{DhJoint, DhRobot, TaskKind};
-use ftw_workspace::estimator::SettingsRangeError;
-use ftw_workspace::{Arc, EstimatorSettings, Robot, RobotError};
+use ftw_workspace::{Arc, EstimatorSettings, Robot, RobotError, SettingsRangeError};
 use thiserror::Error;
 
 /// Why a wire robot or wire settings are not valid estimator input; every

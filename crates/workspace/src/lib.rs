@@ -53,7 +53,7 @@ pub use arc::{Arc, ArcSet};
 pub use conditions::{beta_set, TaskPreimage};
 pub use estimator::{
     cost_breakdown, estimate, workspace_map, CostBreakdown, EstimatorError, EstimatorSettings,
-    PointResult, WorkspaceEstimate, WorkspaceMap,
+    PointResult, SettingsRangeError, WorkspaceEstimate, WorkspaceMap,
 };
 pub use planar::{PlanarManifold, PlanarPreimage, PlanarSolver};
 pub use pose::{GeneralPosePreimage, GeneralPoseSolver, PoseError, PosePreimage, PoseSolver};

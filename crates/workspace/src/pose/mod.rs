@@ -86,7 +86,7 @@ pub const MAX_POSE_JOINTS: usize = MAX_JOINTS;
 /// Rows per turn of the positioning arm's swept joint. Twice the positioning
 /// default ([`crate::spatial::ROWS_PER_TURN`]): the wrist angles move faster
 /// along the curves than the positioning joints, and the wrist joints' limits
-/// and projections enter C1 and C2 (measured in `tests/pose_brute_force.rs`).
+/// and projections enter C1 and C2 (measured in `tests/pose/brute_force.rs`).
 pub const POSE_ROWS_PER_TURN: usize = 96;
 /// A wrist joint's projection is refined on the curve when the part of its
 /// limit arc that the graph's pieces leave uncovered is narrower than this

@@ -44,7 +44,7 @@
 //! # Deciding before the graph
 //!
 //! Most poses are decided from a few 6R solves, each step a proof, so `B(c)`
-//! is that of the full graph (`tests/pose_shortcuts.rs`):
+//! is that of the full graph (`tests/pose/shortcuts.rs`):
 //!
 //! - a pose the [`JointOriginBound`] excludes is unreachable (no solve; the
 //!   same bound runs inside every row's [`SixRChain::solve`]);
