@@ -1,6 +1,6 @@
 //! [`SpecError`]: every way a robot file can be wrong, as one line.
 
-use crate::format::Format;
+use crate::syntax::Format;
 use thiserror::Error;
 
 /// Why a robot file cannot be used. Every variant displays as a single line

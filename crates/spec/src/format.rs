@@ -3,44 +3,8 @@
 
 use crate::error::{one_line, SpecError};
 use crate::file::RobotFile;
+use crate::syntax::Format;
 use serde_path_to_error::Segment;
-use std::fmt;
-use std::path::Path;
-
-/// The syntax of a robot file. Both carry the same fields.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Format {
-    /// TOML, the default.
-    Toml,
-    /// JSON.
-    Json,
-}
-
-impl Format {
-    /// JSON for a `.json` extension or, for any other name, text whose first
-    /// non-blank character is `{` (never valid TOML); TOML otherwise.
-    pub fn detect(path: &Path, text: &str) -> Format {
-        let ext = path
-            .extension()
-            .and_then(|e| e.to_str())
-            .map(str::to_ascii_lowercase);
-        match ext.as_deref() {
-            Some("json") => Format::Json,
-            Some("toml") => Format::Toml,
-            _ if text.trim_start().starts_with('{') => Format::Json,
-            _ => Format::Toml,
-        }
-    }
-}
-
-impl fmt::Display for Format {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            Format::Toml => "TOML",
-            Format::Json => "JSON",
-        })
-    }
-}
 
 /// The name used in errors for text that did not come from a file.
 pub(crate) const NO_FILE: &str = "<input>";
@@ -272,6 +236,7 @@ fn required_hint(name: &str) -> Option<&'static str> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::path::Path;
 
     #[test]
     fn line_column_counts_from_one() {

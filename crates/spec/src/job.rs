@@ -24,7 +24,7 @@
 
 use crate::error::{one_line, SpecError};
 use crate::file::EstimatorEntry;
-use crate::format::Format;
+use crate::syntax::Format;
 use crate::validate::{check_settings, ALPHA_RANGE, D_RANGE, LIMIT_RANGE, LIMIT_WIDTH, L_RANGE};
 use ftw_designer::{GaSettings, GeneSpace};
 use ftw_kinematics::TaskKind;

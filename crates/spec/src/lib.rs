@@ -54,14 +54,16 @@ mod error;
 mod file;
 mod format;
 mod job;
+mod syntax;
 mod urdf;
 mod validate;
 mod write;
 
 pub use error::SpecError;
 pub use file::{EstimatorEntry, JointEntry, RobotFile};
-pub use format::{parse_str, Format};
+pub use format::parse_str;
 pub use job::{load_job, parse_job, DesignJob, GaEntry, JobFile, JobJoint, Param};
+pub use syntax::Format;
 pub use urdf::to_urdf;
 pub use validate::{
     check_settings, RobotSpec, ALPHA_RANGE, D_RANGE, LIMIT_RANGE, LIMIT_WIDTH, L_RANGE, MAX_JOINTS,
