@@ -2,10 +2,9 @@
 
 use crate::{load, shown, with_threads, EstimatorArgs};
 use anyhow::{bail, Context};
-use ftw_report::{short, sig};
+use ftw_report::{short, sig, EvaluationReport};
 use ftw_spec::{check_settings, RobotSpec, SpecError};
 use ftw_workspace::{EstimatorSettings, WorkspaceEstimate, WorkspaceMap};
-use serde::Serialize;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -32,33 +31,6 @@ pub struct EvaluateArgs {
     /// rows solved, time in pre-images and in the conditions, on one thread.
     #[arg(long)]
     cost: bool,
-}
-
-/// The `--json` output: the estimate with everything needed to reproduce it.
-#[derive(Debug, Serialize)]
-struct Report<'a> {
-    ftw_version: &'static str,
-    robot: String,
-    name: Option<&'a str>,
-    task: &'static str,
-    joints: usize,
-    reach: f64,
-    s_f: f64,
-    s_0max: f64,
-    ratio: f64,
-    units: &'a str,
-    grid: f64,
-    cell_side: f64,
-    cells: usize,
-    orientations: usize,
-    task_points: usize,
-    seconds: f64,
-    threads: usize,
-    estimator: EstimatorSettings,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    plot: Option<String>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    cost: Option<ftw_workspace::CostBreakdown>,
 }
 
 /// The robot file's settings with the command-line flags on top, checked.
@@ -140,28 +112,9 @@ pub fn run(args: &EvaluateArgs) -> anyhow::Result<()> {
 
     let mut out = std::io::stdout().lock();
     if args.json {
-        let report = Report {
-            ftw_version: env!("CARGO_PKG_VERSION"),
-            robot: file,
-            name: spec.name.as_deref(),
-            task: spec.robot.task().name(),
-            joints: spec.robot.dof(),
-            reach: spec.robot.reach(),
-            s_f: estimate.s_f,
-            s_0max: estimate.s_0max,
-            ratio: estimate.ratio,
-            units: &estimate.units,
-            grid: estimate.grid,
-            cell_side: estimate.cell_side,
-            cells: estimate.cells,
-            orientations: estimate.orientations,
-            task_points: estimate.task_points,
-            seconds,
-            threads,
-            estimator: settings,
-            plot: args.plot.as_ref().map(|p| p.display().to_string()),
-            cost,
-        };
+        let mut report = EvaluationReport::new(file, &spec, &estimate, settings, seconds, threads);
+        report.plot = args.plot.as_ref().map(|p| p.display().to_string());
+        report.cost = cost;
         serde_json::to_writer_pretty(&mut out, &report)?;
         writeln!(out)?;
     } else {

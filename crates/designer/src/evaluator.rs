@@ -22,11 +22,15 @@
 
 use crate::chromosome::{Chromosome, EvalKey};
 use crate::genes::GeneSpace;
-use ftw_workspace::{estimate, EstimatorSettings, Robot};
+use ftw_workspace::{
+    estimate, workspace_map_until, EstimatorError, EstimatorSettings, Robot, WorkspaceEstimate,
+};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::panic::AssertUnwindSafe;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 use thiserror::Error;
 
 /// The sizes of one evaluated design (DESIGN.md section 3).
@@ -94,12 +98,27 @@ pub trait Evaluator {
 pub struct RayonEvaluator {
     space: GeneSpace,
     settings: EstimatorSettings,
+    stop: Option<Arc<AtomicBool>>,
 }
 
 impl RayonEvaluator {
     /// An evaluator of chromosomes of `space` under `settings`.
     pub fn new(space: GeneSpace, settings: EstimatorSettings) -> RayonEvaluator {
-        RayonEvaluator { space, settings }
+        RayonEvaluator {
+            space,
+            settings,
+            stop: None,
+        }
+    }
+
+    /// The same evaluator, giving up once `stop` is raised: the chromosomes
+    /// not finished by then (including one inside the estimator, which
+    /// checks the flag per task point) are [`EvalError::Unavailable`]. While
+    /// the flag is down the results are those of [`RayonEvaluator::new`]
+    /// bit for bit.
+    pub fn with_stop(mut self, stop: Arc<AtomicBool>) -> RayonEvaluator {
+        self.stop = Some(stop);
+        self
     }
 
     /// One chromosome, never panicking on bad input: decode and estimator
@@ -109,7 +128,10 @@ impl RayonEvaluator {
             .space
             .decode(&c.genes)
             .map_err(|e| EvalError::Decode(e.to_string()))?;
-        evaluate_robot(&robot, &self.settings)
+        match &self.stop {
+            None => evaluate_robot(&robot, &self.settings),
+            Some(stop) => evaluate_robot_until(&robot, &self.settings, stop),
+        }
     }
 }
 
@@ -133,11 +155,37 @@ pub fn evaluate_robot(robot: &Robot, settings: &EstimatorSettings) -> Evaluation
     let est = std::panic::catch_unwind(AssertUnwindSafe(|| estimate(robot, settings)))
         .map_err(|p| EvalError::Estimate(format!("estimator panicked: {}", panic_message(&*p))))?
         .map_err(|e| EvalError::Estimate(e.to_string()))?;
-    Ok(FitnessRecord {
+    Ok(record(&est))
+}
+
+/// As [`evaluate_robot`], giving up with [`EvalError::Unavailable`] once
+/// `stop` is raised ([`ftw_workspace::workspace_map_until`]).
+pub fn evaluate_robot_until(
+    robot: &Robot,
+    settings: &EstimatorSettings,
+    stop: &AtomicBool,
+) -> Evaluation {
+    if stop.load(Ordering::Relaxed) {
+        return Err(EvalError::Unavailable("cancelled".to_string()));
+    }
+    let map = std::panic::catch_unwind(AssertUnwindSafe(|| {
+        workspace_map_until(robot, settings, false, stop)
+    }))
+    .map_err(|p| EvalError::Estimate(format!("estimator panicked: {}", panic_message(&*p))))?;
+    match map {
+        Ok(m) => Ok(record(&m.estimate)),
+        Err(EstimatorError::Cancelled) => Err(EvalError::Unavailable("cancelled".to_string())),
+        Err(e) => Err(EvalError::Estimate(e.to_string())),
+    }
+}
+
+/// The fitness record of an estimate.
+fn record(est: &WorkspaceEstimate) -> FitnessRecord {
+    FitnessRecord {
         s_f: est.s_f,
         s_0max: est.s_0max,
         ratio: est.ratio,
-    })
+    }
 }
 
 impl Evaluator for RayonEvaluator {

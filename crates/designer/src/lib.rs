@@ -57,8 +57,8 @@ pub use designer::{
     DesignError, DesignResult, Designer, GenerationState, GenerationStats, Scored, StopReason,
 };
 pub use evaluator::{
-    evaluate_robot, fitness_of, panic_message, EvalError, Evaluation, Evaluator, FitnessCache,
-    FitnessRecord, RayonEvaluator,
+    evaluate_robot, evaluate_robot_until, fitness_of, panic_message, EvalError, Evaluation,
+    Evaluator, FitnessCache, FitnessRecord, RayonEvaluator,
 };
 pub use genes::{Gene, GeneError, GeneRole, GeneSpace};
 pub use manifold_seeder::ManifoldSeeder;

@@ -14,6 +14,7 @@
 //!   - `best.urdf`: the arm with its artificial limits, for robotics tools.
 //!   - `convergence.svg`: best and mean fitness per generation
 //!     ([`convergence_chart`]).
+//! - The record of one evaluation, `ftw evaluate --json` ([`EvaluationReport`]).
 //! - The workspace figure of `ftw evaluate --plot` ([`workspace_svg`]).
 //! - The table of `ftw convergence` ([`ConvergenceTable`]).
 //! - The plots of `ftw seed-study` ([`histogram_svg`], [`runs_convergence_svg`]).
@@ -30,6 +31,7 @@
 mod convergence_chart;
 mod convergence_table;
 mod design_files;
+mod evaluation_report;
 mod number;
 mod seed_study;
 mod workspace_plot;
@@ -37,6 +39,7 @@ mod workspace_plot;
 pub use convergence_chart::{convergence_chart, convergence_svg, Series};
 pub use convergence_table::{ConvergenceRow, ConvergenceTable};
 pub use design_files::{render_design, verification_settings, DesignFiles, ReportError};
+pub use evaluation_report::EvaluationReport;
 pub use number::{short, sig};
 pub use seed_study::{histogram_svg, runs_convergence_svg};
 pub use workspace_plot::{workspace_svg, DrawError};

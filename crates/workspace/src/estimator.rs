@@ -11,6 +11,7 @@ use nalgebra::UnitQuaternion;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::{PI, TAU};
+use std::sync::atomic::{AtomicBool, Ordering};
 use thiserror::Error;
 
 /// The user's estimator settings.
@@ -85,6 +86,9 @@ pub enum EstimatorError {
     /// A task kind this estimator does not handle yet.
     #[error("task: {0} is not supported by this estimator yet (supported: planar-position, planar-pose, spatial-position, spatial-pose)")]
     Unsupported(TaskKind),
+    /// The caller's stop flag was raised ([`workspace_map_until`]).
+    #[error("cancelled before the estimate was complete")]
+    Cancelled,
 }
 
 /// The result of one evaluation.
@@ -334,18 +338,53 @@ pub fn workspace_map(
     evaluate(robot, settings, true)
 }
 
+/// As [`estimate`] (`keep = false`) or [`workspace_map`] (`keep = true`),
+/// stopping early with [`EstimatorError::Cancelled`] once `stop` is raised:
+/// every task point checks the flag before its pre-image is built, so a
+/// caller (Ctrl-C in the Python package, a cancelled job) waits at most one
+/// point per thread. The sizes are those of [`estimate`] bit for bit when
+/// the flag stays down.
+pub fn workspace_map_until(
+    robot: &Robot,
+    settings: &EstimatorSettings,
+    keep: bool,
+    stop: &AtomicBool,
+) -> Result<WorkspaceMap, EstimatorError> {
+    evaluate_until(robot, settings, keep, Some(stop))
+}
+
 fn evaluate(
     robot: &Robot,
     settings: &EstimatorSettings,
     keep: bool,
 ) -> Result<WorkspaceMap, EstimatorError> {
+    evaluate_until(robot, settings, keep, None)
+}
+
+fn evaluate_until(
+    robot: &Robot,
+    settings: &EstimatorSettings,
+    keep: bool,
+    stop: Option<&AtomicBool>,
+) -> Result<WorkspaceMap, EstimatorError> {
     settings.validate()?;
     let solver = Solver::new(robot)?;
     let grid = GridPoints::new(robot, settings);
+    let stopped = || stop.is_some_and(|s| s.load(Ordering::Relaxed));
     let points: Vec<PointResult> = grid
         .points
         .par_iter()
         .map(|p| {
+            if stopped() {
+                return PointResult {
+                    cell: p.cell,
+                    r: p.r,
+                    z: p.z,
+                    phi: p.phi,
+                    reachable: false,
+                    beta: ArcSet::empty(),
+                };
+            }
             let (reachable, beta) = match &solver {
                 Solver::Planar(s) => classify(&s.at(p.r, p.phi), robot),
                 Solver::Spatial(s) => classify(&s.at(p.r, p.z), robot),
@@ -361,6 +400,9 @@ fn evaluate(
             }
         })
         .collect();
+    if stopped() {
+        return Err(EstimatorError::Cancelled);
+    }
     // Summed in the grid's order: bit-identical for any thread count.
     let (mut s_f, mut s_0max) = (0.0, 0.0);
     for (p, g) in points.iter().zip(&grid.points) {

@@ -1,0 +1,90 @@
+//! The record of one evaluation as `ftw evaluate --json` prints it and the
+//! Python package's `Estimate.to_dict()` returns it: one definition of the
+//! keys for both.
+
+use ftw_spec::RobotSpec;
+use ftw_workspace::{CostBreakdown, EstimatorSettings, WorkspaceEstimate};
+use serde::Serialize;
+
+/// One estimate with everything needed to reproduce it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EvaluationReport {
+    /// The `ftw` version that computed it.
+    pub ftw_version: &'static str,
+    /// The robot file as given (or the robot's name, for robots not read from a file).
+    pub robot: String,
+    /// The file's `name`.
+    pub name: Option<String>,
+    /// The task kind.
+    pub task: &'static str,
+    /// Number of joints.
+    pub joints: usize,
+    /// The reach bound `R`, metres.
+    pub reach: f64,
+    /// `S_F`.
+    pub s_f: f64,
+    /// `S_0max`.
+    pub s_0max: f64,
+    /// `S_F / S_0max`.
+    pub ratio: f64,
+    /// Units of the sizes.
+    pub units: String,
+    /// Relative cell side.
+    pub grid: f64,
+    /// Cell side, metres.
+    pub cell_side: f64,
+    /// Cells of the half-plane (or ray).
+    pub cells: usize,
+    /// Orientation samples per cell.
+    pub orientations: usize,
+    /// Task points evaluated.
+    pub task_points: usize,
+    /// Wall time of the estimate, seconds.
+    pub seconds: f64,
+    /// Threads of the pool that computed it.
+    pub threads: usize,
+    /// The settings used.
+    pub estimator: EstimatorSettings,
+    /// The plot written, if any.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub plot: Option<String>,
+    /// Where the time went, when asked for.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cost: Option<CostBreakdown>,
+}
+
+impl EvaluationReport {
+    /// The report of `estimate` of `spec` (robot label `robot`) under
+    /// `settings`, computed in `seconds` on `threads` threads.
+    pub fn new(
+        robot: String,
+        spec: &RobotSpec,
+        estimate: &WorkspaceEstimate,
+        settings: EstimatorSettings,
+        seconds: f64,
+        threads: usize,
+    ) -> EvaluationReport {
+        EvaluationReport {
+            ftw_version: env!("CARGO_PKG_VERSION"),
+            robot,
+            name: spec.name.clone(),
+            task: spec.robot.task().name(),
+            joints: spec.robot.dof(),
+            reach: spec.robot.reach(),
+            s_f: estimate.s_f,
+            s_0max: estimate.s_0max,
+            ratio: estimate.ratio,
+            units: estimate.units.clone(),
+            grid: estimate.grid,
+            cell_side: estimate.cell_side,
+            cells: estimate.cells,
+            orientations: estimate.orientations,
+            task_points: estimate.task_points,
+            seconds,
+            threads,
+            estimator: settings,
+            plot: None,
+            cost: None,
+        }
+    }
+}
