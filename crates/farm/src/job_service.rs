@@ -190,15 +190,25 @@ impl JobService for Jobs {
                 row.state
             )));
         }
+        // The store first: from here no writer can change the state, so the
+        // job thread, seeing the cancel below, only stops.
+        let cancelled = c
+            .store()
+            .set_state(&id, JobState::Cancelled, "")
+            .map_err(internal)?;
+        let row = stored_job(c, &id)?;
+        if !cancelled && row.state != JobState::Cancelled {
+            // It ended (succeeded or failed) between the check above and the update.
+            return Err(Status::failed_precondition(format!(
+                "id: job {id} already ended ({:?})",
+                row.state
+            )));
+        }
         if let Some(h) = c.handle(&id) {
             h.cancel();
         }
         let withdrawn = c.dispatcher().cancel_job(&id);
-        c.store()
-            .set_state(&id, JobState::Cancelled, "")
-            .map_err(internal)?;
         tracing::info!(job = %id, withdrawn, "job cancelled");
-        let row = stored_job(c, &id)?;
         Ok(Response::new(job_to_proto(c.store(), &row)))
     }
 

@@ -106,6 +106,9 @@ pub enum StoreError {
     },
 }
 
+/// The SQL condition of a job that has not ended (queued or running).
+const OPEN: &str = "state IN (1, 2)";
+
 /// The store; all methods are safe to call from any thread.
 pub(crate) struct Store {
     conn: Mutex<Connection>,
@@ -256,18 +259,24 @@ impl Store {
             .collect())
     }
 
-    /// Sets a job's state (and error text).
+    /// Sets a job's state (and error text), unless the job already ended: a
+    /// final state (succeeded, failed, cancelled) is never changed, so a
+    /// cancel that lands while the job thread starts, stores a generation or
+    /// finishes cannot be overwritten (nor overwrite a success). True when
+    /// the state was set.
     pub(crate) fn set_state(
         &self,
         id: &str,
         state: JobState,
         error: &str,
-    ) -> Result<(), StoreError> {
-        self.conn().execute(
-            "UPDATE jobs SET state = ?1, error = ?2, updated = ?3 WHERE id = ?4",
+    ) -> Result<bool, StoreError> {
+        let changed = self.conn().execute(
+            &format!(
+                "UPDATE jobs SET state = ?1, error = ?2, updated = ?3 WHERE id = ?4 AND {OPEN}"
+            ),
             params![state.code(), error, now(), id],
         )?;
-        Ok(())
+        Ok(changed > 0)
     }
 
     /// Stores a finished generation and the job's progress, atomically.
@@ -287,8 +296,10 @@ impl Store {
             params![id, state.generation as i64, text],
         )?;
         tx.execute(
-            "UPDATE jobs SET state = ?1, generations_done = ?2, best_fitness = ?3, updated = ?4
-             WHERE id = ?5",
+            &format!(
+                "UPDATE jobs SET state = ?1, generations_done = ?2, best_fitness = ?3, updated = ?4
+                 WHERE id = ?5 AND {OPEN}"
+            ),
             params![
                 JobState::Running.code(),
                 state.generation as i64 + 1,
@@ -380,14 +391,24 @@ impl Store {
         )? as u64)
     }
 
-    /// Stores the result files and marks the job succeeded, atomically.
+    /// Stores the result files and marks the job succeeded, atomically;
+    /// nothing is stored, and false returned, when the job already ended
+    /// (cancelled while it finished).
     pub(crate) fn finish_job(
         &self,
         id: &str,
         files: &[(String, String)],
-    ) -> Result<(), StoreError> {
+    ) -> Result<bool, StoreError> {
         let conn = self.conn();
         let tx = conn.unchecked_transaction()?;
+        let open: bool = tx.query_row(
+            &format!("SELECT COUNT(*) > 0 FROM jobs WHERE id = ?1 AND {OPEN}"),
+            params![id],
+            |r| r.get(0),
+        )?;
+        if !open {
+            return Ok(false);
+        }
         for (name, content) in files {
             tx.execute(
                 "INSERT OR REPLACE INTO results (job_id, name, content) VALUES (?1, ?2, ?3)",
@@ -399,7 +420,7 @@ impl Store {
             params![JobState::Succeeded.code(), now(), id],
         )?;
         tx.commit()?;
-        Ok(())
+        Ok(true)
     }
 
     /// The result files of a job, in the order they were stored.
@@ -497,6 +518,43 @@ mod tests {
         assert_eq!(
             store.results(&id).unwrap(),
             vec![("result.json".into(), b"{}\n".to_vec())]
+        );
+    }
+
+    /// Found by the Python client's test: a cancel answered CANCELLED, then
+    /// the job thread, starting, stored RUNNING over it. A final state is
+    /// final for every writer: the start, a generation, the result files.
+    #[test]
+    fn a_final_state_is_never_overwritten() {
+        let dir = tempfile::tempdir().unwrap();
+        let store = Store::open(dir.path()).unwrap();
+        let job = store.insert_job("t", "seed = 1", "toml", 7, 10).unwrap();
+        assert!(store.set_state(&job.id, JobState::Cancelled, "").unwrap());
+        assert!(!store.set_state(&job.id, JobState::Running, "").unwrap());
+        store.save_generation(&job.id, &state(0)).unwrap();
+        assert!(!store
+            .finish_job(&job.id, &[("result.json".into(), "{}\n".into())])
+            .unwrap());
+        assert!(!store.set_state(&job.id, JobState::Failed, "late").unwrap());
+        let row = store.job(&job.id).unwrap().unwrap();
+        assert_eq!(row.state, JobState::Cancelled);
+        assert_eq!(row.error, "");
+        assert!(
+            store.results(&job.id).unwrap().is_empty(),
+            "no files of a cancelled job"
+        );
+
+        let done = store.insert_job("u", "seed = 1", "toml", 7, 10).unwrap();
+        assert!(store
+            .finish_job(&done.id, &[("result.json".into(), "{}\n".into())])
+            .unwrap());
+        assert!(
+            !store.set_state(&done.id, JobState::Cancelled, "").unwrap(),
+            "a cancel that lands after the success does not overwrite it"
+        );
+        assert_eq!(
+            store.job(&done.id).unwrap().unwrap().state,
+            JobState::Succeeded
         );
     }
 

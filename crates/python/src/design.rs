@@ -2,7 +2,7 @@
 //! seeder, evaluator and renderer, so `result.json` is byte-identical), with
 //! progress on the calling thread and Ctrl-C.
 
-use crate::errors::{from_spec, spec_error};
+use crate::errors::{from_dict_spec, from_spec, spec_error};
 use crate::evaluate::pool;
 use crate::interrupt::run_interruptible;
 use crate::robot::{from_json, path_of, to_json, Robot};
@@ -26,7 +26,7 @@ pub fn load_job_from(py: Python<'_>, job: &Bound<'_, PyAny>) -> PyResult<DesignJ
         let text = to_json(py, job)?;
         return ftw_spec::parse_job(&text, Format::Json)
             .and_then(|j| j.validate())
-            .map_err(|e| from_spec(py, &e));
+            .map_err(|e| from_dict_spec(py, e));
     }
     match path_of(job) {
         Some(path) => ftw_spec::load_job(&path).map_err(|e| from_spec(py, &e)),

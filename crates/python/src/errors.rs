@@ -33,6 +33,26 @@ pub fn from_spec(py: Python<'_>, e: &ftw_spec::SpecError) -> PyErr {
     spec_error(py, e.field_path(), e.to_string())
 }
 
+/// The `SpecError` of a dict's fields: as [`from_spec`] without the line of
+/// the JSON text the dict was written to (a line the user never wrote).
+pub fn from_dict_spec(py: Python<'_>, e: ftw_spec::SpecError) -> PyErr {
+    let e = match e {
+        ftw_spec::SpecError::Field {
+            file,
+            field,
+            reason,
+            ..
+        } => ftw_spec::SpecError::Field {
+            file,
+            line: None,
+            field,
+            reason,
+        },
+        other => other,
+    };
+    from_spec(py, &e)
+}
+
 /// A `FarmError` with its `code`, `message` and `field` attributes.
 pub fn farm_error(py: Python<'_>, code: &str, message: String) -> PyErr {
     let field = named_field(&message).map(str::to_string);
@@ -55,9 +75,13 @@ pub fn from_status(py: Python<'_>, s: &tonic::Status) -> PyErr {
 pub fn from_client(py: Python<'_>, e: ftw_farm::ClientError) -> PyErr {
     match e {
         ftw_farm::ClientError::Status(s) => from_status(py, &s),
-        ftw_farm::ClientError::Scheme(_)
-        | ftw_farm::ClientError::Address { .. }
-        | ftw_farm::ClientError::Token(_) => farm_error(py, "INVALID_ARGUMENT", e.to_string()),
+        // The CLI's flag is this package's `url` argument.
+        ftw_farm::ClientError::Scheme(_) | ftw_farm::ClientError::Address { .. } => farm_error(
+            py,
+            "INVALID_ARGUMENT",
+            e.to_string().replacen("--coordinator", "url", 1),
+        ),
+        ftw_farm::ClientError::Token(_) => farm_error(py, "INVALID_ARGUMENT", e.to_string()),
         other => farm_error(py, "UNAVAILABLE", other.to_string()),
     }
 }

@@ -316,22 +316,20 @@ pub fn evaluate(
         |_events: std::sync::mpsc::Sender<()>| {
             let work = || {
                 let start = Instant::now();
-                let result = ftw_workspace::workspace_map_until(&spec.robot, &settings, map, &stop)
-                    .map(|m| {
-                        let grid = map.then(|| {
-                            if spec.robot.task().is_planar() {
-                                plane(&m)
-                            } else {
-                                half_plane(&m)
-                            }
-                        });
-                        (m, grid)
+                let result = ftw_workspace::workspace_map_until(&spec.robot, &settings, map, &stop);
+                // The estimator's own time, as `ftw evaluate` reports it.
+                let seconds = start.elapsed().as_secs_f64();
+                let result = result.map(|m| {
+                    let grid = map.then(|| {
+                        if spec.robot.task().is_planar() {
+                            plane(&m)
+                        } else {
+                            half_plane(&m)
+                        }
                     });
-                (
-                    result,
-                    start.elapsed().as_secs_f64(),
-                    rayon::current_num_threads(),
-                )
+                    (m, grid)
+                });
+                (result, seconds, rayon::current_num_threads())
             };
             match &pool {
                 Some(p) => p.install(work),

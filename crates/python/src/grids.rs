@@ -100,24 +100,20 @@ pub fn plane(map: &WorkspaceMap) -> Grid {
                 continue;
             };
             let beta = y.atan2(x).rem_euclid(TAU);
-            let weight = 1.0 / samples.len() as f64;
-            let mut t = 0.0;
-            let mut q = 0.0;
+            let (mut t, mut q) = (0usize, 0usize);
             for &k in samples {
                 let p = &map.points[k];
-                if p.reachable {
-                    q += weight;
-                }
-                if p.beta
+                q += usize::from(p.reachable);
+                let covered = p
+                    .beta
                     .intervals()
                     .iter()
-                    .any(|&(a, b)| a <= beta && beta <= b)
-                {
-                    t += weight;
-                }
+                    .any(|&(a, b)| a <= beta && beta <= b);
+                t += usize::from(covered);
             }
-            tolerant[i * n + j] = t;
-            reachable[i * n + j] = q;
+            // Counts, then one division: a share of every sample is exactly 1.
+            tolerant[i * n + j] = t as f64 / samples.len() as f64;
+            reachable[i * n + j] = q as f64 / samples.len() as f64;
         }
     }
     Grid {

@@ -1,7 +1,7 @@
 //! `ftw.Robot`: a robot file (or a dict of its fields, or a DH table) loaded
 //! and validated by `ftw-spec`, exactly as `ftw evaluate` loads it.
 
-use crate::errors::{from_spec, spec_error};
+use crate::errors::{from_dict_spec, from_spec, spec_error};
 use ftw_spec::{table_forward, Convention, Format, RobotFile, RobotSpec, TableRow};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2};
@@ -58,7 +58,13 @@ impl Robot {
     /// A robot from a Python dict of the robot file's fields.
     pub fn from_mapping(py: Python<'_>, fields: &Bound<'_, PyAny>) -> PyResult<Robot> {
         let text = to_json(py, fields)?;
-        Robot::parse(py, &text, Format::Json, None)
+        let file = ftw_spec::parse_str(&text, Format::Json).map_err(|e| from_dict_spec(py, e))?;
+        let spec = file.validate().map_err(|e| from_dict_spec(py, e))?;
+        Ok(Robot {
+            file,
+            spec,
+            path: None,
+        })
     }
 
     /// A `Robot`, a path or a dict, as the package's functions accept them.

@@ -57,7 +57,10 @@ fn drive(ctx: &JobContext, handle: &JobHandle, row: &JobRow) -> Result<bool, Job
     } else {
         tracing::info!(job = %row.id, "starting job");
     }
-    ctx.store.set_state(&row.id, JobState::Running, "")?;
+    if !ctx.store.set_state(&row.id, JobState::Running, "")? {
+        // Cancelled between its start and here: the final state stays.
+        return Ok(false);
+    }
     let evaluator = FarmEvaluator::new(&row.id, &job, ctx, handle)?;
     let max = job.ga.max_generations as u64;
     let mut store_error = None;
@@ -120,7 +123,10 @@ fn drive(ctx: &JobContext, handle: &JobHandle, row: &JobRow) -> Result<bool, Job
         return Ok(false);
     }
     let files = files?;
-    ctx.store.finish_job(&row.id, &files.files)?;
+    if !ctx.store.finish_job(&row.id, &files.files)? {
+        // Cancelled while the files were rendered.
+        return Ok(false);
+    }
     tracing::info!(job = %row.id, best = result.best.fitness, "job succeeded");
     Ok(true)
 }

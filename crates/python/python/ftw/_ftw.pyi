@@ -221,8 +221,9 @@ class Client:
 
     ``url`` defaults to ``FTW_COORDINATOR`` or ``http://127.0.0.1:50051``;
     ``token`` to ``FTW_TOKEN``; ``ca`` (a PEM file, for ``https``) to ``FTW_TLS_CA``.
-    Every call raises FarmError on failure. Blocking calls release the GIL
-    and honour Ctrl-C.
+    Every call raises FarmError on failure (a job file that cannot be read
+    raises SpecError before anything is sent). Blocking calls release the
+    GIL and honour Ctrl-C.
     """
 
     def __init__(
