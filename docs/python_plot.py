@@ -72,7 +72,7 @@ def plot(robot_file: Path, out: Path, axis: tuple[str, str], share: str) -> ftw.
         fontsize=11,
     )
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=120)
+    fig.savefig(out, dpi=120, bbox_inches="tight", pad_inches=0.15)
     plt.close(fig)
     print(f"{out}: S_F = {si(est.s_f)} {est.units}, S_0max = {si(est.s_0max)} {est.units}, ratio {100 * est.ratio:.2f} %")
     return est

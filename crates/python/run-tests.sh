@@ -6,7 +6,7 @@
 # package the way the README says (`pip install .`, with the test extras),
 # builds the release `ftw` binary the tests compare against, and runs pytest on
 # crates/python/tests. About 4 min of build on 2 cores when target/ is cold
-# (the wheel and `pip install .` share target/), then about 5 min of tests.
+# (the wheel and `pip install .` share target/), then about 40 s of tests.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 
