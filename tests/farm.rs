@@ -16,6 +16,8 @@
 //!   back to the other; a wrong token is refused with UNAUTHENTICATED and a
 //!   bad spec with INVALID_ARGUMENT naming the field.
 
+#[path = "farm/abuse.rs"]
+mod abuse;
 #[path = "farm/support.rs"]
 mod support;
 

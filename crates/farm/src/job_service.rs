@@ -42,7 +42,12 @@ fn spec_format(spec: &str, format: i32) -> Result<Format, Status> {
     Ok(match proto::SpecFormat::try_from(format) {
         Ok(proto::SpecFormat::Json) => Format::Json,
         Ok(proto::SpecFormat::Toml) => Format::Toml,
-        _ => Format::detect(std::path::Path::new(""), spec),
+        Ok(proto::SpecFormat::Unspecified) => Format::detect(std::path::Path::new(""), spec),
+        Err(_) => {
+            return Err(Status::invalid_argument(format!(
+                "format: unknown value {format} (0 unspecified: detected from the text, 1 TOML, 2 JSON)"
+            )))
+        }
     })
 }
 
@@ -51,7 +56,23 @@ fn stored_job(c: &Coordinator, id: &str) -> Result<JobRow, Status> {
     c.store()
         .job(id)
         .map_err(internal)?
-        .ok_or_else(|| Status::not_found(format!("id: no job {id:?}")))
+        .ok_or_else(|| Status::not_found(format!("id: no job {}", echoed(id))))
+}
+
+/// Longest piece of a client's input echoed back in an error message.
+const ECHO_MAX_CHARS: usize = 64;
+
+/// `text` quoted for an error message, cut to [`ECHO_MAX_CHARS`] characters
+/// (a client's 100,000-character id must not come back in the status
+/// metadata, where it would exceed the header limit).
+pub(crate) fn echoed(text: &str) -> String {
+    let count = text.chars().count();
+    if count <= ECHO_MAX_CHARS {
+        format!("{text:?}")
+    } else {
+        let head: String = text.chars().take(ECHO_MAX_CHARS).collect();
+        format!("{head:?}... ({count} characters)")
+    }
 }
 
 /// The `JobService` over the shared [`Coordinator`].
@@ -246,6 +267,13 @@ impl JobService for Jobs {
         let format = spec_format(&r.spec, r.format)?;
         let spec = ftw_spec::parse_spec(&r.spec, format)
             .map_err(|e| Status::invalid_argument(e.to_string()))?;
+        ftw_spec::check_evaluation_cost(
+            spec.robot.task(),
+            &spec.settings,
+            ftw_spec::EVALUATION_TASK_POINTS_MAX,
+            "estimator.",
+        )
+        .map_err(|e| Status::invalid_argument(e.to_string()))?;
         let dispatcher = self.0.dispatcher().clone();
         let robot = spec.robot.clone();
         let settings = spec.settings;

@@ -465,6 +465,12 @@ impl JobFile {
             estimator.orientation_seed = e.orientation_seed.unwrap_or(estimator.orientation_seed);
         }
         check_settings(&estimator, "estimator.")?;
+        crate::cost::check_evaluation_cost(
+            task,
+            &estimator,
+            crate::cost::JOB_TASK_POINTS_MAX,
+            "estimator.",
+        )?;
         Ok(DesignJob {
             name: self.name.clone(),
             description: self.description.clone(),
@@ -541,6 +547,12 @@ impl JobFile {
                 None => err("ga", t),
             }
         })?;
+        crate::cost::check_ga_cost(
+            s.population_size(free),
+            s.max_generations,
+            s.stall_generations,
+            s.refine_max_evaluations,
+        )?;
         Ok(s)
     }
 }

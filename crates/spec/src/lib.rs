@@ -53,6 +53,7 @@
 #![deny(missing_docs)]
 
 mod convention;
+mod cost;
 mod error;
 mod file;
 mod format;
@@ -63,6 +64,10 @@ mod validate;
 mod write;
 
 pub use convention::{table_forward, to_standard, Convention, StandardTable, TableRow};
+pub use cost::{
+    check_evaluation_cost, check_ga_cost, EVALUATIONS_MAX, EVALUATION_TASK_POINTS_MAX,
+    GENERATIONS_MAX, JOB_TASK_POINTS_MAX, ORIENTATIONS_MAX, POPULATION_MAX, REFINE_MAX,
+};
 pub use error::SpecError;
 pub use file::{EstimatorEntry, JointEntry, RobotFile};
 pub use format::parse_str;

@@ -174,6 +174,30 @@ fn cells_along_reach(rho: f64) -> usize {
     (1.0 / rho - 1e-9).ceil() as usize
 }
 
+/// The number of task points one evaluation of a `task` robot under
+/// `settings` computes (its cost and memory are about proportional): planar
+/// `n` cells on the ray times the orientation samples (pose), spatial
+/// `n x 2n` half-plane cells times the orientation samples (pose), with
+/// `n = ceil(1 / grid)`. Saturates instead of overflowing.
+pub fn task_point_count(task: TaskKind, settings: &EstimatorSettings) -> u64 {
+    let n = if settings.grid.is_finite() && settings.grid > 0.0 {
+        (1.0 / settings.grid - 1e-9).ceil().min(u64::MAX as f64) as u64
+    } else {
+        u64::MAX
+    };
+    let cells = if task.is_planar() {
+        n
+    } else {
+        n.saturating_mul(n.saturating_mul(2))
+    };
+    let orientations = if task.has_orientation() {
+        settings.orientations as u64
+    } else {
+        1
+    };
+    cells.saturating_mul(orientations)
+}
+
 /// The estimator's view of a robot: the pre-image solver of its task kind.
 enum Solver {
     Planar(PlanarSolver),

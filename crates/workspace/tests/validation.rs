@@ -110,3 +110,31 @@ fn t1_failure_tolerant_volume_matches_reference_at_default_grid() {
     let (s_f, _) = run(&t1(), 0.04, 1);
     assert_rel(s_f, 15.67, 2e-2, "T1 S_F grid 0.04");
 }
+
+/// The cost bound of job files (ftw-spec) counts task points before
+/// anything runs: the count must be the estimator's own, for every task kind.
+#[test]
+fn task_point_count_is_the_estimators() {
+    use crate::robots::arm7;
+    use ftw_workspace::task_point_count;
+    for (robot, grid, orientations) in [
+        (p3b(), 0.04, 1),
+        (p3b(), 0.0123, 1),
+        (p4(), 0.05, 7),
+        (t1(), 0.07, 1),
+        (arm7(), 0.3, 3),
+    ] {
+        let settings = EstimatorSettings {
+            grid,
+            orientations,
+            ..EstimatorSettings::for_task(robot.task())
+        };
+        let e = estimate(&robot, &settings).expect("estimate");
+        assert_eq!(
+            task_point_count(robot.task(), &settings),
+            e.task_points as u64,
+            "{:?} at grid {grid}, {orientations} orientations",
+            robot.task()
+        );
+    }
+}
