@@ -393,7 +393,7 @@ fn a_worker_killed_mid_generation_changes_nothing() {
     victim.kill();
     farm.wait_succeeded(&id, 240);
     assert!(
-        farm.metric("ftw_tasks_reissued").unwrap_or(0.0) >= 1.0,
+        farm.metric("ftw_tasks_reissued_total").unwrap_or(0.0) >= 1.0,
         "the killed worker's task was never leased again"
     );
     farm.assert_result(

@@ -4,6 +4,8 @@
 
 use super::*;
 
+use ftw_farm::EVALUATE_MAX_WAITING;
+
 /// A job or robot file and its format, sent as `SubmitJob` or `Evaluate`.
 fn submit(farm: &Farm, spec: &str, format: i32) -> Result<proto::Job, tonic::Status> {
     let config = farm.client();
@@ -179,4 +181,163 @@ fn reflection_v1alpha_lists_the_services() {
             "v1alpha lists no {s}: {names:?}"
         );
     }
+}
+
+/// One raw HTTP/1.0 exchange with the metrics port: the status line and body.
+fn http(port: u16, request: &str) -> String {
+    use std::io::{Read, Write};
+    let mut s = std::net::TcpStream::connect(("127.0.0.1", port)).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
+    write!(s, "{request}\r\nHost: 127.0.0.1\r\n\r\n").unwrap();
+    let mut text = String::new();
+    let _ = s.read_to_string(&mut text);
+    text
+}
+
+/// Series appeared only after their first event, a running total was a
+/// gauge, there was no `# HELP`, and any path or method got the metrics.
+#[test]
+fn metrics_are_declared_from_the_start_and_only_get_metrics_serves_them() {
+    let _serial = serial();
+    let mut farm = Farm::new(None);
+    farm.start_coordinator();
+    let page = http(farm.metrics, "GET /metrics HTTP/1.0");
+    assert!(
+        page.starts_with("HTTP/1.0 200") || page.starts_with("HTTP/1.1 200"),
+        "{page}"
+    );
+    for (name, kind) in [
+        ("ftw_task_results_rejected_total", "counter"),
+        ("ftw_task_results_total", "counter"),
+        ("ftw_tasks_reissued_total", "counter"),
+        ("ftw_tasks_queued", "gauge"),
+        ("ftw_workers", "gauge"),
+    ] {
+        assert!(
+            page.contains(&format!("# HELP {name} ")),
+            "no HELP for {name}:\n{page}"
+        );
+        assert!(
+            page.contains(&format!("# TYPE {name} {kind}")),
+            "{name} is not a {kind}:\n{page}"
+        );
+        assert_eq!(farm.metric(name), Some(0.0), "{name} at start");
+    }
+    assert!(page.contains("ftw_jobs{state=\"failed\"} 0"), "{page}");
+    assert!(
+        !page.contains("ftw_tasks_reissued "),
+        "the old gauge name is gone"
+    );
+    let other = http(farm.metrics, "GET /anything HTTP/1.0");
+    assert!(other.contains(" 404 "), "{other}");
+    let post = http(farm.metrics, "POST /metrics HTTP/1.0");
+    assert!(post.contains(" 405 "), "{post}");
+}
+
+fn threads_of(pid: u32) -> usize {
+    std::fs::read_to_string(format!("/proc/{pid}/status"))
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find_map(|l| l.strip_prefix("Threads:").map(|v| v.trim().parse().ok()))
+                .flatten()
+        })
+        .unwrap_or(0)
+}
+
+/// 600 calls with a 3 s deadline and no worker left 515 threads, /metrics
+/// stopped answering, and a worker connecting later computed all 600
+/// abandoned evaluations.
+#[test]
+fn an_evaluate_flood_is_bounded_withdrawn_at_its_deadline_and_never_computed() {
+    let _serial = serial();
+    let mut farm = Farm::new(None);
+    farm.start_coordinator();
+    let pid = farm.coordinator.as_ref().unwrap().child.id();
+    let before = threads_of(pid);
+    let spec = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/p4.toml"),
+    )
+    .unwrap();
+    let calls = 300;
+    let config = farm.client();
+    // The calls must run while this thread looks at the coordinator.
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap();
+    let flood = runtime.spawn(async move {
+        let jobs = config.jobs().await.unwrap();
+        let mut set = tokio::task::JoinSet::new();
+        for _ in 0..calls {
+            let mut jobs = jobs.clone();
+            let spec = spec.clone();
+            set.spawn(async move {
+                let mut request = tonic::Request::new(proto::EvaluateRequest {
+                    spec,
+                    format: proto::SpecFormat::Toml as i32,
+                });
+                request.set_timeout(Duration::from_secs(3));
+                jobs.evaluate(request)
+                    .await
+                    .map(|_| ())
+                    .map_err(|e| e.code())
+            });
+        }
+        let mut codes = Vec::new();
+        while let Some(r) = set.join_next().await {
+            codes.push(r.unwrap());
+        }
+        codes
+    });
+    // While the calls wait: the metrics answer at once, the threads stay few.
+    std::thread::sleep(Duration::from_millis(1500));
+    let t = Instant::now();
+    let queued = farm.metric("ftw_tasks_queued");
+    let scrape = t.elapsed();
+    let during = threads_of(pid);
+    let codes = runtime.block_on(flood).unwrap();
+    assert!(
+        scrape < Duration::from_secs(1),
+        "a scrape took {scrape:?} under the flood"
+    );
+    assert_eq!(
+        queued,
+        Some(EVALUATE_MAX_WAITING as f64),
+        "the waiting calls' tasks are queued, the others refused: {codes:?}"
+    );
+    let exhausted = codes
+        .iter()
+        .filter(|c| **c == Err(tonic::Code::ResourceExhausted))
+        .count();
+    assert_eq!(exhausted, calls - EVALUATE_MAX_WAITING, "{codes:?}");
+    assert!(
+        codes.iter().all(|c| matches!(
+            c,
+            Err(tonic::Code::ResourceExhausted)
+                | Err(tonic::Code::DeadlineExceeded)
+                | Err(tonic::Code::Cancelled)
+        )),
+        "{codes:?}"
+    );
+    assert!(
+        during <= before + 8,
+        "threads grew from {before} to {during} with {calls} waiting calls"
+    );
+    // At their deadline the calls' tasks are withdrawn: a worker that
+    // connects now computes none of them.
+    let deadline = Instant::now() + Duration::from_secs(5);
+    while farm.metric("ftw_tasks_queued") != Some(0.0) {
+        assert!(Instant::now() < deadline, "abandoned tasks still queued");
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    farm.start_worker(2);
+    std::thread::sleep(Duration::from_secs(2));
+    assert_eq!(farm.metric("ftw_task_results_total"), Some(0.0));
+    assert!(
+        threads_of(pid) <= before + 8,
+        "threads after: {}",
+        threads_of(pid)
+    );
 }

@@ -44,7 +44,7 @@ pub enum ServeError {
         /// The address asked for.
         addr: SocketAddr,
         /// Why.
-        error: metrics_exporter_prometheus::BuildError,
+        error: String,
     },
     /// The reflection service cannot be built.
     #[error(transparent)]
@@ -90,11 +90,9 @@ pub async fn serve_started(
     shutdown: impl std::future::Future<Output = ()> + Send,
 ) -> Result<(), ServeError> {
     if let Some(addr) = config.metrics {
-        metrics_exporter_prometheus::PrometheusBuilder::new()
-            .with_http_listener(addr)
-            .install()
+        let bound = crate::metrics_http::serve_metrics(addr)
             .map_err(|error| ServeError::Metrics { addr, error })?;
-        tracing::info!(%addr, "metrics on http://{addr}/metrics");
+        tracing::info!(addr = %bound, "metrics on http://{bound}/metrics");
     }
     let (trigger, stopping) = shutdown::channel();
     tokio::spawn(housekeeping(coordinator.clone(), stopping.clone()));

@@ -59,9 +59,38 @@ use std::sync::Mutex;
 use std::time::{Duration, Instant};
 use tokio::sync::mpsc::UnboundedSender;
 
-/// What a job thread gets back for each task it submitted: its tag and
-/// result.
-pub type Reply = mpsc::Sender<(usize, Evaluation)>;
+/// Where the result of each submitted task goes, with its tag: a job
+/// thread's channel or an async call's.
+#[derive(Debug, Clone)]
+pub enum Reply {
+    /// A job thread waiting with `recv_timeout`.
+    Blocking(mpsc::Sender<(usize, Evaluation)>),
+    /// An async call (`Evaluate`) awaiting on the runtime, with no thread of
+    /// its own.
+    Async(UnboundedSender<(usize, Evaluation)>),
+}
+
+impl Reply {
+    /// Delivers a result; false when nobody waits any more.
+    fn send(&self, result: (usize, Evaluation)) -> bool {
+        match self {
+            Reply::Blocking(tx) => tx.send(result).is_ok(),
+            Reply::Async(tx) => tx.send(result).is_ok(),
+        }
+    }
+}
+
+impl From<mpsc::Sender<(usize, Evaluation)>> for Reply {
+    fn from(tx: mpsc::Sender<(usize, Evaluation)>) -> Reply {
+        Reply::Blocking(tx)
+    }
+}
+
+impl From<UnboundedSender<(usize, Evaluation)>> for Reply {
+    fn from(tx: UnboundedSender<(usize, Evaluation)>) -> Reply {
+        Reply::Async(tx)
+    }
+}
 
 /// The outbound channel of a worker's stream.
 pub type WorkerChannel = UnboundedSender<Result<proto::CoordinatorMessage, tonic::Status>>;
@@ -175,8 +204,9 @@ impl Dispatcher {
         generation: u64,
         settings: proto::EstimatorSettings,
         tasks: Vec<TaskSpec>,
-        reply: Reply,
+        reply: impl Into<Reply>,
     ) {
+        let reply = reply.into();
         let mut s = self.lock();
         for t in tasks {
             s.next_task += 1;

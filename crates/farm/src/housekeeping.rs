@@ -25,7 +25,7 @@ pub(crate) async fn housekeeping(c: Arc<Coordinator>, mut shutdown: Shutdown) {
         metrics::gauge!("ftw_tasks_queued").set(s.queued as f64);
         metrics::gauge!("ftw_tasks_in_flight").set(s.in_flight as f64);
         metrics::gauge!("ftw_workers").set(s.workers as f64);
-        metrics::gauge!("ftw_tasks_reissued").set(s.reissued as f64);
+        metrics::counter!("ftw_tasks_reissued_total").absolute(s.reissued);
         let now = Instant::now();
         let dt = now.duration_since(last.0).as_secs_f64();
         if dt >= 2.0 {
@@ -36,13 +36,14 @@ pub(crate) async fn housekeeping(c: Arc<Coordinator>, mut shutdown: Shutdown) {
         if since_jobs >= Duration::from_secs(2) {
             since_jobs = Duration::ZERO;
             if let Ok(rows) = c.store().jobs() {
-                for (state, label) in [
-                    (JobState::Queued, "queued"),
-                    (JobState::Running, "running"),
-                    (JobState::Succeeded, "succeeded"),
-                    (JobState::Failed, "failed"),
-                    (JobState::Cancelled, "cancelled"),
-                ] {
+                let states = [
+                    JobState::Queued,
+                    JobState::Running,
+                    JobState::Succeeded,
+                    JobState::Failed,
+                    JobState::Cancelled,
+                ];
+                for (state, label) in states.into_iter().zip(crate::metrics_http::JOB_STATES) {
                     let n = rows.iter().filter(|r| r.state == state).count();
                     metrics::gauge!("ftw_jobs", "state" => label).set(n as f64);
                 }

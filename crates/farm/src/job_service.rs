@@ -8,8 +8,8 @@
 //! the client goes away); at shutdown it is one of the calls the grace
 //! period of `serve_started` waits for.
 
-use crate::convert::robot_to_proto;
-use crate::job::{evaluate_on_farm, format_name, history_events, job_to_proto, parse_job};
+use crate::evaluate_call::evaluate_call;
+use crate::job::{format_name, history_events, job_to_proto, parse_job};
 use crate::proto;
 use crate::proto::job_service_server::JobService;
 use crate::state::Coordinator;
@@ -18,7 +18,6 @@ use crate::MAX_SPEC_BYTES;
 use ftw_spec::Format;
 use std::pin::Pin;
 use std::sync::Arc;
-use std::time::{Duration, Instant};
 use tokio_stream::Stream;
 use tonic::{Request, Response, Status};
 
@@ -274,30 +273,10 @@ impl JobService for Jobs {
             "estimator.",
         )
         .map_err(|e| Status::invalid_argument(e.to_string()))?;
-        let dispatcher = self.0.dispatcher().clone();
-        let robot = spec.robot.clone();
         let settings = spec.settings;
-        let deadline = Instant::now() + Duration::from_secs(600);
-        let answer = tokio::task::spawn_blocking(move || {
-            static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
-            let id = format!(
-                "evaluate-{}",
-                NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
-            );
-            evaluate_on_farm(
-                &dispatcher,
-                &id,
-                0,
-                &settings,
-                vec![(0, robot_to_proto(&robot))],
-                &|| Instant::now() > deadline,
-                &mut |_, _| {},
-            )
-        })
-        .await
-        .map_err(internal)?;
-        match answer.and_then(|mut a| a.remove(&0)) {
-            Some(Ok(s)) => Ok(Response::new(proto::EvaluateResponse {
+        let c = &self.0;
+        match evaluate_call(c.dispatcher(), c.evaluate_slots(), &spec.robot, &settings).await? {
+            Ok(s) => Ok(Response::new(proto::EvaluateResponse {
                 s_f: s.s_f,
                 s_0max: s.s_0max,
                 ratio: s.ratio,
@@ -305,10 +284,7 @@ impl JobService for Jobs {
                 grid: settings.grid,
                 orientations: settings.orientations as u64,
             })),
-            Some(Err(e)) => Err(Status::invalid_argument(e.to_string())),
-            None => Err(Status::deadline_exceeded(
-                "no worker answered within 600 s (are workers connected?)",
-            )),
+            Err(e) => Err(Status::invalid_argument(e.to_string())),
         }
     }
 }

@@ -10,6 +10,7 @@
 
 use crate::config::CoordinatorConfig;
 use crate::dispatch::Dispatcher;
+use crate::evaluate_call::EvaluateSlots;
 use crate::job::{resume_unfinished, spawn_job, JobContext, JobHandle};
 use crate::store::{JobRow, Store, StoreError};
 use std::collections::HashMap;
@@ -24,6 +25,8 @@ pub struct Coordinator {
     jobs: Mutex<HashMap<String, Arc<JobHandle>>>,
     /// How often workers are asked to send heartbeats.
     heartbeat: Duration,
+    /// Permits of the `Evaluate` calls waiting at once.
+    evaluate_slots: EvaluateSlots,
 }
 
 impl Coordinator {
@@ -41,6 +44,7 @@ impl Coordinator {
             ctx,
             jobs: Mutex::new(resumed.into_iter().collect()),
             heartbeat: config.heartbeat,
+            evaluate_slots: EvaluateSlots::new(),
         }))
     }
 
@@ -52,6 +56,11 @@ impl Coordinator {
     /// The store.
     pub(crate) fn store(&self) -> &Store {
         &self.ctx.store
+    }
+
+    /// The permits of waiting `Evaluate` calls.
+    pub(crate) fn evaluate_slots(&self) -> &EvaluateSlots {
+        &self.evaluate_slots
     }
 
     /// The heartbeat period announced to workers.

@@ -16,7 +16,6 @@ mod farm_evaluator;
 mod run;
 
 pub(crate) use events::{history_events, job_to_proto};
-pub(crate) use farm_evaluator::evaluate_on_farm;
 use run::run_job;
 
 use crate::dispatch::Dispatcher;

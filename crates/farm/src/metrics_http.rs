@@ -1,0 +1,137 @@
+//! The Prometheus endpoint (`--metrics ADDR`): `GET /metrics` and nothing
+//! else (other paths 404, other methods 405), every series declared with a
+//! `# HELP` line and present from the start at 0.
+//!
+//! The key decision: the endpoint runs on a thread and a runtime of its own,
+//! so no load on the gRPC side (thousands of waiting calls, a blocked
+//! runtime) can delay a scrape.
+
+use metrics_exporter_prometheus::{PrometheusBuilder, PrometheusHandle};
+use std::net::SocketAddr;
+
+/// The series the coordinator exports: name, kind, help.
+const SERIES: [(&str, Kind, &str); 8] = [
+    (
+        "ftw_tasks_queued",
+        Kind::Gauge,
+        "Fitness tasks waiting for a worker",
+    ),
+    (
+        "ftw_tasks_in_flight",
+        Kind::Gauge,
+        "Fitness tasks leased to a worker and not yet answered",
+    ),
+    ("ftw_workers", Kind::Gauge, "Connected workers"),
+    (
+        "ftw_evaluations_per_second",
+        Kind::Gauge,
+        "Fitness evaluations answered per second, over the last 2 s",
+    ),
+    (
+        "ftw_tasks_reissued_total",
+        Kind::Counter,
+        "Leases taken back (expired or worker gone) and leased again",
+    ),
+    (
+        "ftw_task_results_total",
+        Kind::Counter,
+        "Task results received from workers",
+    ),
+    (
+        "ftw_task_results_rejected_total",
+        Kind::Counter,
+        "Task results dropped (unknown, withdrawn or not leased to the sender)",
+    ),
+    (
+        "ftw_jobs",
+        Kind::Gauge,
+        "Jobs in the store by state (label state)",
+    ),
+];
+
+/// The job states of the `ftw_jobs` gauge's `state` label.
+pub(crate) const JOB_STATES: [&str; 5] = ["queued", "running", "succeeded", "failed", "cancelled"];
+
+#[derive(Clone, Copy)]
+enum Kind {
+    Gauge,
+    Counter,
+}
+
+/// Installs the recorder, declares and zeroes every series, and serves
+/// `GET /metrics` on `addr` from a thread of its own. Binding happens
+/// here, so a taken port is an error of the caller.
+pub(crate) fn serve_metrics(addr: SocketAddr) -> Result<SocketAddr, String> {
+    let listener = std::net::TcpListener::bind(addr).map_err(|e| e.to_string())?;
+    listener.set_nonblocking(true).map_err(|e| e.to_string())?;
+    let bound = listener.local_addr().map_err(|e| e.to_string())?;
+    let handle = PrometheusBuilder::new()
+        .install_recorder()
+        .map_err(|e| e.to_string())?;
+    declare();
+    std::thread::Builder::new()
+        .name("ftw-metrics".into())
+        .spawn(move || {
+            let runtime = match tokio::runtime::Builder::new_current_thread()
+                .enable_all()
+                .build()
+            {
+                Ok(r) => r,
+                Err(e) => {
+                    tracing::error!(error = %e, "metrics endpoint not started");
+                    return;
+                }
+            };
+            runtime.block_on(async move {
+                let listener = match tokio::net::TcpListener::from_std(listener) {
+                    Ok(l) => l,
+                    Err(e) => {
+                        tracing::error!(error = %e, "metrics endpoint not started");
+                        return;
+                    }
+                };
+                let app = axum::Router::new().route(
+                    "/metrics",
+                    axum::routing::get(move || render(handle.clone())),
+                );
+                if let Err(e) = axum::serve(listener, app).await {
+                    tracing::error!(error = %e, "metrics endpoint stopped");
+                }
+            });
+        })
+        .map_err(|e| e.to_string())?;
+    Ok(bound)
+}
+
+async fn render(handle: PrometheusHandle) -> impl axum::response::IntoResponse {
+    (
+        [(
+            axum::http::header::CONTENT_TYPE,
+            "text/plain; version=0.0.4; charset=utf-8",
+        )],
+        handle.render(),
+    )
+}
+
+/// `# HELP` for every series, and each at 0 before anything happens (a
+/// series that appears only after its first event breaks rate queries).
+fn declare() {
+    for (name, kind, help) in SERIES {
+        match kind {
+            Kind::Gauge => {
+                metrics::describe_gauge!(name, help);
+                if name == "ftw_jobs" {
+                    for state in JOB_STATES {
+                        metrics::gauge!(name, "state" => state).set(0.0);
+                    }
+                } else {
+                    metrics::gauge!(name).set(0.0);
+                }
+            }
+            Kind::Counter => {
+                metrics::describe_counter!(name, help);
+                metrics::counter!(name).absolute(0);
+            }
+        }
+    }
+}
