@@ -341,3 +341,111 @@ fn an_evaluate_flood_is_bounded_withdrawn_at_its_deadline_and_never_computed() {
         threads_of(pid)
     );
 }
+
+/// A 0-byte store started an empty one silently (every job gone, ids
+/// reused from job-1); an existing store is never replaced.
+#[test]
+fn the_coordinator_refuses_an_empty_store_file_naming_it() {
+    let _serial = serial();
+    let farm = Farm::new(None);
+    let data = farm.dir.path().join("data");
+    std::fs::create_dir_all(&data).unwrap();
+    std::fs::write(data.join("ftw.sqlite3"), b"").unwrap();
+    let out = farm
+        .command(&[
+            "coordinator",
+            "--listen",
+            &format!("127.0.0.1:{}", farm.port),
+            "--data",
+            data.to_str().unwrap(),
+        ])
+        .env("RUST_LOG", "warn")
+        .stdin(Stdio::null())
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2), "{out:?}");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    let errors: Vec<&str> = stderr
+        .lines()
+        .filter(|l| l.starts_with("error: "))
+        .collect();
+    assert_eq!(errors.len(), 1, "{stderr}");
+    assert!(
+        errors[0].contains("ftw.sqlite3") && errors[0].contains("empty"),
+        "{stderr}"
+    );
+    assert!(errors[0].contains("ftw store check"), "{stderr}");
+    assert_eq!(
+        std::fs::metadata(data.join("ftw.sqlite3")).unwrap().len(),
+        0
+    );
+}
+
+/// A byte changed inside a stored result was served as it was.
+#[test]
+fn a_damaged_result_is_data_loss_and_ftw_result_writes_nothing() {
+    let _serial = serial();
+    let mut farm = Farm::new(None);
+    farm.start_coordinator();
+    farm.start_worker(2);
+    let id = farm.submit(&quick_job_file());
+    farm.wait_succeeded(&id, 120);
+    let good = farm.result_json(&id);
+    // What a failing disk does: one byte of result.json changes.
+    let db = rusqlite::Connection::open(farm.dir.path().join("data/ftw.sqlite3")).unwrap();
+    let mut content: Vec<u8> = db
+        .query_row(
+            "SELECT content FROM results WHERE job_id = ?1 AND name = 'result.json'",
+            [&id],
+            |r| r.get(0),
+        )
+        .unwrap();
+    let k = content.iter().position(|b| b.is_ascii_digit()).unwrap();
+    content[k] = if content[k] == b'9' {
+        b'8'
+    } else {
+        content[k] + 1
+    };
+    db.execute(
+        "UPDATE results SET content = ?1 WHERE job_id = ?2 AND name = 'result.json'",
+        rusqlite::params![content, id],
+    )
+    .unwrap();
+    drop(db);
+    let config = farm.client();
+    let request_id = id.clone();
+    let e = rt()
+        .block_on(async move {
+            config
+                .jobs()
+                .await
+                .unwrap()
+                .get_result(proto::GetResultRequest { id: request_id })
+                .await
+        })
+        .unwrap_err();
+    assert_eq!(e.code(), tonic::Code::DataLoss, "{e:?}");
+    assert!(e.message().contains("result.json"), "{}", e.message());
+    let out = farm.dir.path().join("damaged-result");
+    let run = farm
+        .command(&[
+            "result",
+            &id,
+            "--out",
+            out.to_str().unwrap(),
+            "--coordinator",
+            &farm.url(),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(run.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&run.stderr).contains("data loss"),
+        "{run:?}"
+    );
+    assert!(
+        !out.join("result.json").exists(),
+        "nothing damaged is written"
+    );
+    assert!(!good.is_empty());
+}

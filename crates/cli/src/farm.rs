@@ -120,6 +120,8 @@ fn status(s: tonic::Status) -> anyhow::Error {
         tonic::Code::Unauthenticated => "unauthenticated",
         tonic::Code::FailedPrecondition => "failed precondition",
         tonic::Code::Unavailable => "coordinator unavailable",
+        tonic::Code::DataLoss => "data loss",
+        tonic::Code::ResourceExhausted => "resource exhausted",
         _ => "error",
     };
     anyhow::anyhow!("{code}: {}", s.message())
@@ -311,6 +313,7 @@ pub fn result(args: &ResultArgs) -> anyhow::Result<()> {
     })?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("--out: cannot create {}", args.out.display()))?;
+    // Every file is checked before any is written.
     for f in &result.files {
         if f.name.contains('/') || f.name.contains('\\') || f.name.starts_with('.') {
             anyhow::bail!(
@@ -318,12 +321,25 @@ pub fn result(args: &ResultArgs) -> anyhow::Result<()> {
                 f.name
             );
         }
+        let digest = ftw_farm::sha256_hex(&f.content);
+        if !f.sha256.is_empty() && f.sha256 != digest {
+            anyhow::bail!(
+                "data loss: {} arrived with SHA-256 {digest}, the coordinator stored {}; nothing written",
+                f.name,
+                f.sha256
+            );
+        }
+    }
+    for f in &result.files {
         let path = args.out.join(&f.name);
         std::fs::write(&path, &f.content)
             .with_context(|| format!("cannot write {}", path.display()))?;
     }
+    for f in &result.files {
+        println!("{}  {}", f.sha256, f.name);
+    }
     println!(
-        "{}: {} files in {}",
+        "{}: {} files in {} (SHA-256 checked)",
         args.id,
         result.files.len(),
         args.out.display()

@@ -34,6 +34,7 @@ mod evaluate;
 mod farm;
 mod progress;
 mod seed_study;
+mod store;
 
 use anyhow::Context;
 use clap::{Args, Parser, Subcommand};
@@ -78,6 +79,9 @@ enum Command {
     Cancel(farm::JobIdArgs),
     /// List the coordinator's jobs, newest first.
     Jobs(farm::JobsArgs),
+    /// Check the coordinator's job store to the last byte, or rebuild a
+    /// damaged one from what is intact (coordinator stopped).
+    Store(store::StoreArgs),
     /// Compare the initial fitness of random and manifold-seeded chromosomes
     /// and a GA run from each; writes DIR/histogram.svg, DIR/convergence.svg
     /// and DIR/summary.json.
@@ -117,6 +121,10 @@ fn main() -> ExitCode {
         Command::Result(args) => farm::result(&args),
         Command::Cancel(args) => farm::cancel(&args),
         Command::Jobs(args) => farm::jobs(&args),
+        Command::Store(args) => match store::run(&args) {
+            Ok(code) => return code,
+            Err(e) => Err(e),
+        },
         Command::SeedStudy(args) => seed_study::run(&args),
     };
     match result {

@@ -13,7 +13,7 @@ use crate::job::{format_name, history_events, job_to_proto, parse_job};
 use crate::proto;
 use crate::proto::job_service_server::JobService;
 use crate::state::Coordinator;
-use crate::store::{JobRow, JobState};
+use crate::store::{JobRow, JobState, StoreError};
 use crate::MAX_SPEC_BYTES;
 use ftw_spec::Format;
 use std::pin::Pin;
@@ -21,8 +21,14 @@ use std::sync::Arc;
 use tokio_stream::Stream;
 use tonic::{Request, Response, Status};
 
-fn internal(e: impl std::fmt::Display) -> Status {
-    Status::internal(e.to_string())
+/// The status of a store error: `DATA_LOSS` for damaged records,
+/// `RESOURCE_EXHAUSTED` for a full disk, else `INTERNAL`.
+fn store_status(e: StoreError) -> Status {
+    match &e {
+        StoreError::DataLoss { .. } => Status::data_loss(e.to_string()),
+        _ if e.is_disk_full() => Status::resource_exhausted(e.to_string()),
+        _ => Status::internal(e.to_string()),
+    }
 }
 
 /// The format of a submitted spec, after the checks every submitted spec
@@ -54,7 +60,7 @@ fn spec_format(spec: &str, format: i32) -> Result<Format, Status> {
 fn stored_job(c: &Coordinator, id: &str) -> Result<JobRow, Status> {
     c.store()
         .job(id)
-        .map_err(internal)?
+        .map_err(store_status)?
         .ok_or_else(|| Status::not_found(format!("id: no job {}", echoed(id))))
 }
 
@@ -100,7 +106,7 @@ impl JobService for Jobs {
                 job.seed,
                 job.ga.max_generations as u64,
             )
-            .map_err(internal)?;
+            .map_err(store_status)?;
         tracing::info!(job = %row.id, name = %row.name, seed = row.seed, "job submitted");
         // The reply is taken before the job's thread can move the job on.
         let reply = job_to_proto(c.store(), &row);
@@ -123,7 +129,7 @@ impl JobService for Jobs {
         let store = self.0.store();
         let jobs = store
             .jobs()
-            .map_err(internal)?
+            .map_err(store_status)?
             .iter()
             .map(|r| job_to_proto(store, r))
             .collect();
@@ -215,7 +221,7 @@ impl JobService for Jobs {
         let cancelled = c
             .store()
             .set_state(&id, JobState::Cancelled, "")
-            .map_err(internal)?;
+            .map_err(store_status)?;
         let row = stored_job(c, &id)?;
         if !cancelled && row.state != JobState::Cancelled {
             // It ended (succeeded or failed) between the check above and the update.
@@ -248,9 +254,13 @@ impl JobService for Jobs {
         let files = c
             .store()
             .results(&id)
-            .map_err(internal)?
+            .map_err(store_status)?
             .into_iter()
-            .map(|(name, content)| proto::ResultFile { name, content })
+            .map(|f| proto::ResultFile {
+                name: f.name,
+                content: f.content,
+                sha256: f.sha256,
+            })
             .collect();
         Ok(Response::new(proto::JobResult {
             job: Some(job_to_proto(c.store(), &row)),

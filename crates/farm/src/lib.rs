@@ -55,6 +55,7 @@ mod metrics_http;
 mod shutdown;
 mod state;
 mod store;
+mod store_repair;
 mod worker;
 mod worker_service;
 
@@ -64,7 +65,8 @@ pub use config::CoordinatorConfig;
 pub use coordinator::{serve, ServeError};
 pub use evaluate_call::{EVALUATE_MAX_WAIT, EVALUATE_MAX_WAITING};
 pub use shutdown::terminate;
-pub use store::StoreError;
+pub use store::{sha256_hex, StoreError};
+pub use store_repair::{check_store, recover_store, RecoverReport, StoreReport};
 pub use worker::{run as run_worker, WorkerConfig, WorkerError};
 
 /// The coordinator's insides, for the farm benchmarks (feature

@@ -9,6 +9,15 @@
 //! - `evaluations`: every permanent evaluation result of a job, keyed by the
 //!   chromosome's exact gene bits, so that a resumed job re-evaluates nothing;
 //! - `results`: the files of a succeeded job.
+//!
+//! Nothing damaged is served or silently replaced: every generation record,
+//! evaluation and result file is stored with the SHA-256 of its bytes and
+//! checked on every read (a mismatch is [`StoreError::DataLoss`], the gRPC
+//! `DATA_LOSS`); an existing file that is empty, not a database, or fails
+//! SQLite's `quick_check` is refused at start, naming the file (a fresh store
+//! is made only where no file exists). `ftw store check|recover DIR`
+//! (`store_repair.rs`) checks a store to the last byte and rebuilds a damaged
+//! one from what is intact.
 
 use ftw_designer::{Evaluation, GenerationState};
 use rusqlite::{params, Connection, OptionalExtension};
@@ -91,11 +100,15 @@ pub(crate) struct JobRow {
 }
 
 /// A store failure (disk, corruption): the coordinator cannot go on safely.
+///
+/// The variants that carry another error print it in their message and do
+/// not report it as their source, so a chain printed with `{:#}` names it
+/// once.
 #[derive(Debug, Error)]
 pub enum StoreError {
     /// SQLite failed.
     #[error("job store: {0}")]
-    Sqlite(#[from] rusqlite::Error),
+    Sqlite(rusqlite::Error),
     /// A stored value does not parse.
     #[error("job store: corrupt {what}: {reason}")]
     Corrupt {
@@ -104,6 +117,121 @@ pub enum StoreError {
         /// Why it does not parse.
         reason: String,
     },
+    /// A stored value's bytes do not match the digest stored with them.
+    #[error("job store: {what} of job {job} is damaged (its SHA-256 does not match the one stored with it; `ftw store check DIR` lists the damage)")]
+    DataLoss {
+        /// What was read (`result file best.toml`, `generation 3`, ...).
+        what: String,
+        /// The job.
+        job: String,
+    },
+    /// The store file exists but cannot be used: refused rather than
+    /// replaced.
+    #[error("job store {}: {reason}; it is left as it is: `ftw store check {}` tells more, `ftw store recover {}` rebuilds it from what is intact, and moving the file away starts an empty store", .path.display(), .dir.display(), .dir.display())]
+    Unusable {
+        /// The file.
+        path: std::path::PathBuf,
+        /// Its directory (the coordinator's `--data`).
+        dir: std::path::PathBuf,
+        /// What is wrong with it.
+        reason: String,
+    },
+}
+
+impl From<rusqlite::Error> for StoreError {
+    fn from(e: rusqlite::Error) -> StoreError {
+        StoreError::Sqlite(e)
+    }
+}
+
+impl StoreError {
+    /// True when the store could not be written for lack of space.
+    pub(crate) fn is_disk_full(&self) -> bool {
+        matches!(
+            self,
+            StoreError::Sqlite(rusqlite::Error::SqliteFailure(e, _))
+                if e.code == rusqlite::ErrorCode::DiskFull
+        )
+    }
+}
+
+/// The file name of the store inside the data directory.
+pub(crate) const STORE_FILE: &str = "ftw.sqlite3";
+
+/// The SHA-256 of `bytes`, in lower-case hex.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    ring::digest::digest(&ring::digest::SHA256, bytes)
+        .as_ref()
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+/// Checks `bytes` against the digest stored with them (`None`: a row
+/// written before digests were stored, accepted as it is).
+fn verify(
+    bytes: &[u8],
+    digest: Option<&str>,
+    what: impl FnOnce() -> String,
+    job: &str,
+) -> Result<(), StoreError> {
+    match digest {
+        Some(d) if d != sha256_hex(bytes) => Err(StoreError::DataLoss {
+            what: what(),
+            job: job.to_string(),
+        }),
+        _ => Ok(()),
+    }
+}
+
+/// Why an existing store file cannot be used, if it cannot: not a
+/// database, `quick_check` not clean, or no `jobs` table.
+fn check_existing(conn: &Connection) -> Result<(), String> {
+    let lines: Vec<String> = (|| {
+        let mut stmt = conn.prepare("PRAGMA quick_check")?;
+        let rows = stmt.query_map([], |r| r.get::<_, String>(0))?;
+        rows.collect::<rusqlite::Result<Vec<String>>>()
+    })()
+    .map_err(|e| e.to_string())?;
+    if lines != ["ok"] {
+        let text = lines.join("\n");
+        let text: Vec<&str> = text
+            .lines()
+            .map(str::trim)
+            .filter(|l| !l.is_empty())
+            .collect();
+        let shown = text.len().min(4);
+        let more = match text.len() - shown {
+            0 => String::new(),
+            n => format!("; and {n} more lines"),
+        };
+        return Err(format!(
+            "SQLite's quick_check fails: {}{more}",
+            text[..shown].join("; ")
+        ));
+    }
+    let is_store: bool = conn
+        .query_row(
+            "SELECT COUNT(*) > 0 FROM sqlite_master WHERE type = 'table' AND name = 'jobs'",
+            [],
+            |r| r.get(0),
+        )
+        .map_err(|e| e.to_string())?;
+    if !is_store {
+        return Err("a database without a jobs table: not an ftw job store".to_string());
+    }
+    Ok(())
+}
+
+/// A stored result file with its SHA-256 (hex).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub(crate) struct ResultFile {
+    /// The file name.
+    pub(crate) name: String,
+    /// Its bytes.
+    pub(crate) content: Vec<u8>,
+    /// The SHA-256 of `content`, lower-case hex.
+    pub(crate) sha256: String,
 }
 
 /// The SQL condition of a job that has not ended (queued or running).
@@ -129,14 +257,39 @@ pub(crate) fn gene_key(genes: &[f64]) -> String {
 }
 
 impl Store {
-    /// Opens (creating if needed) the store in directory `dir`.
+    /// Opens the store in directory `dir`: a new one where no store file
+    /// exists, else the existing one once it passed the checks (not empty, a
+    /// database, SQLite's `quick_check` clean, an FTW store).
     pub(crate) fn open(dir: &Path) -> Result<Store, StoreError> {
         std::fs::create_dir_all(dir).map_err(|e| StoreError::Corrupt {
             what: "data directory",
             reason: format!("{}: {e}", dir.display()),
         })?;
-        let conn = Connection::open(dir.join("ftw.sqlite3"))?;
-        conn.pragma_update(None, "journal_mode", "WAL")?;
+        let path = dir.join(STORE_FILE);
+        let unusable = |reason: String| StoreError::Unusable {
+            path: path.clone(),
+            dir: dir.to_path_buf(),
+            reason,
+        };
+        let fresh =
+            match std::fs::metadata(&path) {
+                Ok(m) if m.len() == 0 => return Err(unusable(
+                    "the file is empty (0 bytes): the jobs it held are gone, and a fresh store \
+                     is not started over it"
+                        .to_string(),
+                )),
+                Ok(_) => false,
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => true,
+                Err(e) => return Err(unusable(format!("cannot read it: {e}"))),
+            };
+        let conn = Connection::open(&path).map_err(|e| unusable(e.to_string()))?;
+        if fresh {
+            tracing::info!(file = %path.display(), "new job store");
+        } else {
+            check_existing(&conn).map_err(unusable)?;
+        }
+        conn.pragma_update(None, "journal_mode", "WAL")
+            .map_err(|e| unusable(e.to_string()))?;
         conn.pragma_update(None, "synchronous", "FULL")?;
         conn.busy_timeout(std::time::Duration::from_secs(10))?;
         conn.execute_batch(
@@ -159,21 +312,38 @@ impl Store {
                  job_id TEXT NOT NULL,
                  generation INTEGER NOT NULL,
                  state TEXT NOT NULL,
+                 digest TEXT,
                  PRIMARY KEY (job_id, generation)
              );
              CREATE TABLE IF NOT EXISTS evaluations (
                  job_id TEXT NOT NULL,
                  key TEXT NOT NULL,
                  result TEXT NOT NULL,
+                 digest TEXT,
                  PRIMARY KEY (job_id, key)
              );
              CREATE TABLE IF NOT EXISTS results (
                  job_id TEXT NOT NULL,
                  name TEXT NOT NULL,
                  content BLOB NOT NULL,
+                 digest TEXT,
                  PRIMARY KEY (job_id, name)
              );",
         )?;
+        // Stores written before digests were kept get the column (their
+        // old rows stay unverified).
+        for table in ["generations", "evaluations", "results"] {
+            let has: bool = conn.query_row(
+                &format!(
+                    "SELECT COUNT(*) > 0 FROM pragma_table_info('{table}') WHERE name = 'digest'"
+                ),
+                [],
+                |r| r.get(0),
+            )?;
+            if !has {
+                conn.execute_batch(&format!("ALTER TABLE {table} ADD COLUMN digest TEXT"))?;
+            }
+        }
         Ok(Store {
             conn: Mutex::new(conn),
         })
@@ -292,8 +462,14 @@ impl Store {
         let conn = self.conn();
         let tx = conn.unchecked_transaction()?;
         tx.execute(
-            "INSERT OR REPLACE INTO generations (job_id, generation, state) VALUES (?1, ?2, ?3)",
-            params![id, state.generation as i64, text],
+            "INSERT OR REPLACE INTO generations (job_id, generation, state, digest)
+             VALUES (?1, ?2, ?3, ?4)",
+            params![
+                id,
+                state.generation as i64,
+                text,
+                sha256_hex(text.as_bytes())
+            ],
         )?;
         tx.execute(
             &format!(
@@ -314,16 +490,22 @@ impl Store {
 
     /// The last finished generation of a job.
     pub(crate) fn last_generation(&self, id: &str) -> Result<Option<GenerationState>, StoreError> {
-        let text: Option<String> = self
+        let row: Option<(i64, String, Option<String>)> = self
             .conn()
             .query_row(
-                "SELECT state FROM generations WHERE job_id = ?1
+                "SELECT generation, state, digest FROM generations WHERE job_id = ?1
                  ORDER BY generation DESC LIMIT 1",
                 params![id],
-                |r| r.get(0),
+                |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?)),
             )
             .optional()?;
-        text.map(|t| {
+        row.map(|(generation, t, digest)| {
+            verify(
+                t.as_bytes(),
+                digest.as_deref(),
+                || format!("generation {generation}"),
+                id,
+            )?;
             serde_json::from_str(&t).map_err(|e| StoreError::Corrupt {
                 what: "generation",
                 reason: e.to_string(),
@@ -343,7 +525,8 @@ impl Store {
         let tx = conn.unchecked_transaction()?;
         {
             let mut stmt = tx.prepare(
-                "INSERT OR IGNORE INTO evaluations (job_id, key, result) VALUES (?1, ?2, ?3)",
+                "INSERT OR IGNORE INTO evaluations (job_id, key, result, digest)
+                 VALUES (?1, ?2, ?3, ?4)",
             )?;
             for (key, e) in results {
                 if e.as_ref().err().is_some_and(|e| !e.is_permanent()) {
@@ -353,7 +536,7 @@ impl Store {
                     what: "evaluation",
                     reason: e.to_string(),
                 })?;
-                stmt.execute(params![id, key, text])?;
+                stmt.execute(params![id, key, text, sha256_hex(text.as_bytes())])?;
             }
         }
         tx.commit()?;
@@ -366,13 +549,24 @@ impl Store {
         id: &str,
     ) -> Result<std::collections::HashMap<String, Evaluation>, StoreError> {
         let conn = self.conn();
-        let mut stmt = conn.prepare("SELECT key, result FROM evaluations WHERE job_id = ?1")?;
+        let mut stmt =
+            conn.prepare("SELECT key, result, digest FROM evaluations WHERE job_id = ?1")?;
         let rows = stmt.query_map(params![id], |r| {
-            Ok((r.get::<_, String>(0)?, r.get::<_, String>(1)?))
+            Ok((
+                r.get::<_, String>(0)?,
+                r.get::<_, String>(1)?,
+                r.get::<_, Option<String>>(2)?,
+            ))
         })?;
         let mut out = std::collections::HashMap::new();
         for row in rows {
-            let (k, t) = row?;
+            let (k, t, digest) = row?;
+            verify(
+                t.as_bytes(),
+                digest.as_deref(),
+                || format!("evaluation {k}"),
+                id,
+            )?;
             let e: Evaluation = serde_json::from_str(&t).map_err(|e| StoreError::Corrupt {
                 what: "evaluation",
                 reason: e.to_string(),
@@ -411,8 +605,9 @@ impl Store {
         }
         for (name, content) in files {
             tx.execute(
-                "INSERT OR REPLACE INTO results (job_id, name, content) VALUES (?1, ?2, ?3)",
-                params![id, name, content.as_bytes()],
+                "INSERT OR REPLACE INTO results (job_id, name, content, digest)
+                 VALUES (?1, ?2, ?3, ?4)",
+                params![id, name, content.as_bytes(), sha256_hex(content.as_bytes())],
             )?;
         }
         tx.execute(
@@ -424,12 +619,37 @@ impl Store {
     }
 
     /// The result files of a job, in the order they were stored.
-    pub(crate) fn results(&self, id: &str) -> Result<Vec<(String, Vec<u8>)>, StoreError> {
+    /// Each checked against its stored SHA-256 ([`StoreError::DataLoss`]
+    /// on a mismatch); returned with it.
+    pub(crate) fn results(&self, id: &str) -> Result<Vec<ResultFile>, StoreError> {
         let conn = self.conn();
-        let mut stmt =
-            conn.prepare("SELECT name, content FROM results WHERE job_id = ?1 ORDER BY rowid")?;
-        let rows = stmt.query_map(params![id], |r| Ok((r.get(0)?, r.get(1)?)))?;
-        Ok(rows.collect::<Result<_, _>>()?)
+        let mut stmt = conn.prepare(
+            "SELECT name, content, digest FROM results WHERE job_id = ?1 ORDER BY rowid",
+        )?;
+        let rows = stmt.query_map(params![id], |r| {
+            Ok((
+                r.get::<_, String>(0)?,
+                r.get::<_, Vec<u8>>(1)?,
+                r.get::<_, Option<String>>(2)?,
+            ))
+        })?;
+        let mut out = Vec::new();
+        for row in rows {
+            let (name, content, digest) = row?;
+            verify(
+                &content,
+                digest.as_deref(),
+                || format!("result file {name}"),
+                id,
+            )?;
+            let sha256 = digest.unwrap_or_else(|| sha256_hex(&content));
+            out.push(ResultFile {
+                name,
+                content,
+                sha256,
+            });
+        }
+        Ok(out)
     }
 }
 
@@ -517,7 +737,11 @@ mod tests {
         assert!(store.unfinished_jobs().unwrap().is_empty());
         assert_eq!(
             store.results(&id).unwrap(),
-            vec![("result.json".into(), b"{}\n".to_vec())]
+            vec![ResultFile {
+                name: "result.json".into(),
+                content: b"{}\n".to_vec(),
+                sha256: sha256_hex(b"{}\n"),
+            }]
         );
     }
 

@@ -283,6 +283,17 @@ impl Client {
                     ),
                 ));
             }
+            let digest = ftw_farm::sha256_hex(&f.content);
+            if !f.sha256.is_empty() && f.sha256 != digest {
+                return Err(farm_error(
+                    py,
+                    "DATA_LOSS",
+                    format!(
+                        "{} arrived with SHA-256 {digest}, the coordinator stored {}",
+                        f.name, f.sha256
+                    ),
+                ));
+            }
         }
         if let Some(dir) = &out {
             let io = |e: std::io::Error| {

@@ -1,0 +1,77 @@
+//! `ftw store check DIR` and `ftw store recover DIR`: the coordinator's job
+//! store, checked to the last byte or rebuilt from what is intact (ftw-farm's
+//! `store_repair`). Run them with the coordinator stopped.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Arguments of `ftw store`.
+#[derive(Debug, clap::Args)]
+pub struct StoreArgs {
+    #[command(subcommand)]
+    action: StoreAction,
+}
+
+#[derive(Debug, clap::Subcommand)]
+enum StoreAction {
+    /// Run SQLite's integrity check and verify the SHA-256 of every stored
+    /// record; exit 0 when sound, 1 when damaged (each problem printed).
+    Check {
+        /// The coordinator's data directory (--data).
+        #[arg(value_name = "DIR")]
+        dir: PathBuf,
+    },
+    /// Build a new store from every record that reads back and verifies,
+    /// keep the damaged file beside it (ftw.sqlite3.damaged-UNIX) and put
+    /// the new one in its place. Jobs that lost a result file become failed.
+    Recover {
+        /// The coordinator's data directory (--data).
+        #[arg(value_name = "DIR")]
+        dir: PathBuf,
+    },
+}
+
+/// Runs `ftw store`.
+pub fn run(args: &StoreArgs) -> anyhow::Result<ExitCode> {
+    match &args.action {
+        StoreAction::Check { dir } => {
+            let report = ftw_farm::check_store(dir)?;
+            println!(
+                "{}: {} jobs, {} records verified",
+                report.file.display(),
+                report.jobs,
+                report.verified
+            );
+            if report.is_sound() {
+                println!("sound");
+                Ok(ExitCode::SUCCESS)
+            } else {
+                for p in &report.problems {
+                    println!("damaged: {p}");
+                }
+                println!(
+                    "{} problems; `ftw store recover {}` rebuilds the store from what is intact",
+                    report.problems.len(),
+                    dir.display()
+                );
+                Ok(ExitCode::from(1))
+            }
+        }
+        StoreAction::Recover { dir } => {
+            let r = ftw_farm::recover_store(dir)?;
+            println!(
+                "{}: rebuilt with {} jobs, {} generations, {} evaluations, {} result files",
+                r.file.display(),
+                r.copied[0],
+                r.copied[1],
+                r.copied[2],
+                r.copied[3]
+            );
+            for l in &r.lost {
+                println!("left behind: {l}");
+            }
+            println!("the damaged file is kept as {}", r.damaged.display());
+            Ok(ExitCode::SUCCESS)
+        }
+    }
+}
