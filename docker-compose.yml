@@ -9,11 +9,13 @@
 #   FTW_IMAGE         image to run (default ftw:latest)
 #   FTW_BIND          host address the ports are published on (default 127.0.0.1;
 #                     set the host's LAN address so workers on other machines reach it,
-#                     and then set FTW_TOKEN and TLS too)
+#                     and then set FTW_TOKEN, FTW_WORKER_TOKEN and TLS too)
 #   FTW_PORT          host port of the gRPC API (default 50051)
 #   FTW_METRICS_PORT  host port of the Prometheus metrics (default 9090)
-#   FTW_TOKEN         shared token; when set, clients and workers must present it
-#                     (passed only when set, so unset means "no token")
+#   FTW_TOKEN         client token; when set, clients must present it, and
+#   FTW_WORKER_TOKEN  the workers' token (required with FTW_TOKEN, and different:
+#                     a client token cannot open a worker session, a worker token
+#                     cannot submit); both passed only when set, so unset means "none"
 #   COMPOSE_FILE=docker-compose.yml:deploy/compose.tls.yml   turns TLS on, with the
 #                     files of deploy/gen-tls.sh in FTW_TLS_DIR (default deploy/tls)
 #   RUST_LOG          log filter (default info)
@@ -27,6 +29,7 @@ services:
     environment:
       - RUST_LOG=${RUST_LOG:-info}
       - FTW_TOKEN
+      - FTW_WORKER_TOKEN
     ports:
       - "${FTW_BIND:-127.0.0.1}:${FTW_PORT:-50051}:50051"
       - "${FTW_BIND:-127.0.0.1}:${FTW_METRICS_PORT:-9090}:9090"
@@ -51,7 +54,7 @@ services:
     command: ["worker", "--coordinator", "http://coordinator:50051"]
     environment:
       - RUST_LOG=${RUST_LOG:-info}
-      - FTW_TOKEN
+      - FTW_WORKER_TOKEN
     depends_on:
       coordinator:
         condition: service_healthy

@@ -9,11 +9,12 @@
 # Workers reach the coordinator over the stack's overlay network by its service name;
 # nothing is published. To reach the API from outside the swarm, add
 # deploy/swarm-publish.yml (-c deploy/swarm-stack.yml -c deploy/swarm-publish.yml), which
-# publishes on every node's interfaces: set FTW_TOKEN (and TLS) first. Clients inside the
+# publishes on every node's interfaces: set FTW_TOKEN, FTW_WORKER_TOKEN (and TLS) first. Clients inside the
 # swarm can use the attachable network:
 #   docker run --rm --network ftw_ftw ftw:latest jobs --coordinator http://coordinator:50051
 # Environment at deploy time: FTW_IMAGE, FTW_WORKERS (initial replicas, default 2),
-# FTW_TOKEN (passed only when set), RUST_LOG. TLS: add -c deploy/swarm-tls.yml (the
+# FTW_TOKEN and FTW_WORKER_TOKEN (each passed only when set; the worker token is required
+# with the client token, and different), RUST_LOG. TLS: add -c deploy/swarm-tls.yml (the
 # certificate and key of deploy/gen-tls.sh as swarm secrets).
 version: "3.8"
 
@@ -26,6 +27,7 @@ services:
     environment:
       - RUST_LOG=${RUST_LOG:-info}
       - FTW_TOKEN
+      - FTW_WORKER_TOKEN
       # Read by the health check below (deploy/swarm-tls.yml makes it https).
       - FTW_COORDINATOR=http://127.0.0.1:50051
     volumes:
@@ -65,7 +67,7 @@ services:
     command: ["worker", "--coordinator", "http://coordinator:50051"]
     environment:
       - RUST_LOG=${RUST_LOG:-info}
-      - FTW_TOKEN
+      - FTW_WORKER_TOKEN
     networks: [ftw]
     # SIGTERM drains: a scaled-down worker finishes or hands back its tasks.
     stop_grace_period: 60s

@@ -99,10 +99,15 @@ impl Farm {
 
     fn command(&self, args: &[&str]) -> Command {
         let mut c = Command::new(FTW);
-        c.args(args).env("RUST_LOG", "info").env_remove("FTW_TOKEN");
+        c.args(args)
+            .env("RUST_LOG", "info")
+            .env_remove("FTW_TOKEN")
+            .env_remove("FTW_WORKER_TOKEN");
         c.env_remove("FTW_COORDINATOR");
         if let Some(t) = &self.token {
-            c.env("FTW_TOKEN", t);
+            // Clients and workers have tokens of their own.
+            c.env("FTW_TOKEN", t)
+                .env("FTW_WORKER_TOKEN", format!("{t}-worker"));
         }
         for k in ["FTW_TLS_CERT", "FTW_TLS_KEY", "FTW_TLS_CA"] {
             c.env_remove(k);

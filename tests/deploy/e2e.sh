@@ -189,6 +189,7 @@ compare_results() { # DIR_A DIR_B LABEL
 # ---------------------------------------------------------------------------------
 log "run $run_id: phases [$phases], budget ${build_budget}s build + ${budget}s run, ${compose[*]}, work dir $work"
 export FTW_TOKEN="e2e-$run_id-$RANDOM$RANDOM"
+export FTW_WORKER_TOKEN="e2e-worker-$run_id-$RANDOM$RANDOM"
 unset FTW_TLS_CERT FTW_TLS_KEY FTW_TLS_CA FTW_COORDINATOR_URL FTW_HEALTH_URL
 t0=$(date +%s)
 timeout --kill-after=10 "$build_budget" deploy/build-images.sh "$image" ||
@@ -264,7 +265,7 @@ if has_phase lan; then
     docker network connect --alias ftw-coordinator "$lan" "$coord"
     for i in 1 2; do
         docker run -d --name "$project-remote-$i" --hostname "ftw-remote-$i" --label "ftw-e2e=$run_id" \
-            --network "$lan" --read-only -e FTW_TOKEN -e RUST_LOG=info "$image" \
+            --network "$lan" --read-only -e FTW_WORKER_TOKEN -e RUST_LOG=info "$image" \
             worker --coordinator http://ftw-coordinator:50051 >/dev/null
     done
     wait_until 60 "the 2 workers of $lan connected (ftw_workers metric)" workers_connected 2

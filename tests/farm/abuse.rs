@@ -449,3 +449,82 @@ fn a_damaged_result_is_data_loss_and_ftw_result_writes_nothing() {
     );
     assert!(!good.is_empty());
 }
+
+/// Anyone holding the one shared token could open a worker session and
+/// answer tasks with made-up sizes (the job SUCCEEDED with ratio 0.999).
+#[test]
+fn clients_and_workers_have_separate_tokens() {
+    use ftw_farm::proto::worker_service_client::WorkerServiceClient;
+    let _serial = serial();
+    // A client token without a worker token is refused at start.
+    let lone = Farm::new(None);
+    let out = lone
+        .command(&[
+            "coordinator",
+            "--listen",
+            &format!("127.0.0.1:{}", lone.port),
+            "--data",
+            lone.dir.path().join("data").to_str().unwrap(),
+        ])
+        .env("FTW_TOKEN", "only-one")
+        .env("RUST_LOG", "warn")
+        .stdin(Stdio::null())
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2), "{out:?}");
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("FTW_WORKER_TOKEN: required"),
+        "{out:?}"
+    );
+    let mut farm = Farm::new(Some("client-secret"));
+    farm.start_coordinator();
+    // The client token cannot open a worker session.
+    let session = |token: &str| {
+        let mut config = farm.client();
+        config.token = Some(token.to_string());
+        rt().block_on(async move {
+            let channel = config.channel().await.unwrap();
+            let mut workers =
+                WorkerServiceClient::with_interceptor(channel, config.interceptor().unwrap());
+            let hello = proto::WorkerMessage {
+                message: Some(proto::worker_message::Message::Hello(proto::Hello {
+                    capacity: 4096,
+                    version: env!("CARGO_PKG_VERSION").into(),
+                    name: "impostor".into(),
+                })),
+            };
+            workers
+                .session(tokio_stream::iter([hello]))
+                .await
+                .map(|_| ())
+        })
+    };
+    assert_eq!(
+        session("client-secret").unwrap_err().code(),
+        tonic::Code::Unauthenticated
+    );
+    // The worker token cannot submit.
+    let spec = std::fs::read_to_string(quick_job_file()).unwrap();
+    let mut config = farm.client();
+    config.token = Some("client-secret-worker".into());
+    let e = rt()
+        .block_on(async move {
+            config
+                .jobs()
+                .await
+                .unwrap()
+                .submit_job(proto::SubmitJobRequest {
+                    spec,
+                    format: proto::SpecFormat::Toml as i32,
+                })
+                .await
+        })
+        .unwrap_err();
+    assert_eq!(e.code(), tonic::Code::Unauthenticated);
+    assert!(e.message().contains("FTW_TOKEN"), "{}", e.message());
+    // Each token opens its own door.
+    assert!(session("client-secret-worker").is_ok());
+    farm.start_worker(2);
+    let id = farm.submit(&quick_job_file());
+    farm.wait_succeeded(&id, 120);
+}

@@ -143,6 +143,9 @@ pub fn coordinator(args: &CoordinatorArgs) -> anyhow::Result<()> {
     let mut config = ftw_farm::CoordinatorConfig::new(args.data.clone());
     config.metrics = args.metrics;
     config.token = std::env::var("FTW_TOKEN").ok().filter(|t| !t.is_empty());
+    config.worker_token = std::env::var("FTW_WORKER_TOKEN")
+        .ok()
+        .filter(|t| !t.is_empty());
     config.tls = tls;
     config.lease = Duration::from_secs(args.lease_seconds);
     runtime()?.block_on(async {
@@ -171,8 +174,13 @@ pub fn worker(args: &WorkerArgs) -> anyhow::Result<()> {
         || std::thread::available_parallelism().map_or(1, |n| n.get()),
         |c| c as usize,
     );
+    // A worker presents the worker token, never the client one.
+    let mut client = args.target.config();
+    client.token = std::env::var("FTW_WORKER_TOKEN")
+        .ok()
+        .filter(|t| !t.is_empty());
     let config = ftw_farm::WorkerConfig {
-        client: args.target.config(),
+        client,
         capacity,
         name: args.name.clone().unwrap_or_else(host_name),
     };

@@ -1,7 +1,9 @@
-//! The shared token (`FTW_TOKEN`): when the coordinator has one, every call
-//! of the job and worker services (and reflection) must carry
-//! `authorization: Bearer <token>`, else it fails with UNAUTHENTICATED. The
-//! health service stays open for probes.
+//! The two tokens: the client token (`FTW_TOKEN`) for the job service and
+//! reflection, the worker token (`FTW_WORKER_TOKEN`) for the worker
+//! service. When the coordinator has one, every call of its services must
+//! carry `authorization: Bearer <token>`, else it fails with
+//! UNAUTHENTICATED; a client token cannot open a worker session and a worker
+//! token cannot submit. The health service stays open for probes.
 
 use std::sync::Arc;
 use thiserror::Error;
@@ -13,17 +15,21 @@ use tonic::{Request, Status};
 #[error("FTW_TOKEN: must be printable ASCII")]
 pub struct TokenError;
 
-/// The server-side check.
+/// The server-side check of one token.
 #[derive(Clone, Default)]
 pub(crate) struct TokenCheck {
     token: Option<Arc<str>>,
+    /// The setting that holds it, for the messages (`FTW_TOKEN`).
+    setting: &'static str,
 }
 
 impl TokenCheck {
-    /// Checks against `token`, or lets everything through when `None`.
-    pub(crate) fn new(token: Option<String>) -> TokenCheck {
+    /// Checks against `token` (the value of `setting`), or lets everything
+    /// through when `None`.
+    pub(crate) fn new(token: Option<String>, setting: &'static str) -> TokenCheck {
         TokenCheck {
             token: token.filter(|t| !t.is_empty()).map(Arc::from),
+            setting,
         }
     }
 
@@ -50,10 +56,14 @@ impl tonic::service::Interceptor for TokenCheck {
             .and_then(|v| v.strip_prefix("Bearer "));
         match given {
             Some(g) if same(g.as_bytes(), token.as_bytes()) => Ok(request),
-            Some(_) => Err(Status::unauthenticated("wrong token (FTW_TOKEN)")),
-            None => Err(Status::unauthenticated(
-                "this coordinator requires a token: set FTW_TOKEN (metadata `authorization: Bearer <token>`)",
-            )),
+            Some(_) => Err(Status::unauthenticated(format!(
+                "wrong token ({})",
+                self.setting
+            ))),
+            None => Err(Status::unauthenticated(format!(
+                "this service requires a token: set {} (metadata `authorization: Bearer <token>`)",
+                self.setting
+            ))),
         }
     }
 }
@@ -92,7 +102,7 @@ mod tests {
 
     #[test]
     fn tokens_are_checked_exactly() {
-        let mut check = TokenCheck::new(Some("s3cret".into()));
+        let mut check = TokenCheck::new(Some("s3cret".into()), "FTW_TOKEN");
         let mut good = AddToken::new(Some("s3cret")).unwrap();
         let mut bad = AddToken::new(Some("s3cre")).unwrap();
         let ok = good.call(Request::new(())).unwrap();
@@ -106,8 +116,8 @@ mod tests {
             check.call(Request::new(())).unwrap_err().code(),
             tonic::Code::Unauthenticated
         );
-        let mut open = TokenCheck::new(None);
+        let mut open = TokenCheck::new(None, "FTW_TOKEN");
         assert!(open.call(Request::new(())).is_ok());
-        assert!(!TokenCheck::new(Some(String::new())).is_enabled());
+        assert!(!TokenCheck::new(Some(String::new()), "FTW_TOKEN").is_enabled());
     }
 }

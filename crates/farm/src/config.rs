@@ -14,8 +14,11 @@ pub struct CoordinatorConfig {
     pub data: PathBuf,
     /// Where to serve Prometheus metrics over HTTP (`/metrics`), if anywhere.
     pub metrics: Option<SocketAddr>,
-    /// The shared token, if any.
+    /// The client token (`FTW_TOKEN`: job service and reflection), if any.
     pub token: Option<String>,
+    /// The worker token (`FTW_WORKER_TOKEN`: worker service), if any;
+    /// required, and different, when `token` is set.
+    pub worker_token: Option<String>,
     /// TLS certificate and key (PEM), if any.
     pub tls: Option<(PathBuf, PathBuf)>,
     /// A lease not renewed for this long is taken back.
@@ -31,6 +34,7 @@ impl CoordinatorConfig {
             data,
             metrics: None,
             token: None,
+            worker_token: None,
             tls: None,
             lease: Duration::from_secs(15),
             heartbeat: Duration::from_secs(2),

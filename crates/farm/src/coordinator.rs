@@ -68,6 +68,27 @@ pub enum ServeError {
     /// The server failed.
     #[error(transparent)]
     Transport(#[from] tonic::transport::Error),
+    /// The tokens do not separate clients from workers.
+    #[error("{0}")]
+    Tokens(&'static str),
+}
+
+/// Checks that clients and workers have separate credentials: with a client
+/// token, a worker token is required and must differ.
+pub fn check_tokens(config: &CoordinatorConfig) -> Result<(), ServeError> {
+    fn set(t: &Option<String>) -> Option<&str> {
+        t.as_deref().filter(|t| !t.is_empty())
+    }
+    match (set(&config.token), set(&config.worker_token)) {
+        (Some(_), None) => Err(ServeError::Tokens(
+            "FTW_WORKER_TOKEN: required when FTW_TOKEN is set: workers get a token of their own \
+             (a client token cannot open a worker session, a worker token cannot submit)",
+        )),
+        (Some(c), Some(w)) if c == w => Err(ServeError::Tokens(
+            "FTW_WORKER_TOKEN: must differ from FTW_TOKEN (clients and workers are told apart by it)",
+        )),
+        _ => Ok(()),
+    }
 }
 
 /// Starts the coordinator (store, resumed jobs) and serves it on `listener`
@@ -77,6 +98,7 @@ pub async fn serve(
     listener: tokio::net::TcpListener,
     shutdown: impl std::future::Future<Output = ()> + Send,
 ) -> Result<(), ServeError> {
+    check_tokens(&config)?;
     let coordinator = Coordinator::start(&config)?;
     serve_started(coordinator, config, listener, shutdown).await
 }
@@ -109,7 +131,8 @@ pub async fn serve_started(
     };
     let reflection = reflection_builder().build_v1()?;
     let reflection_v1alpha = reflection_builder().build_v1alpha()?;
-    let check = TokenCheck::new(config.token.clone());
+    let check = TokenCheck::new(config.token.clone(), "FTW_TOKEN");
+    let worker_check = TokenCheck::new(config.worker_token.clone(), "FTW_WORKER_TOKEN");
     let jobs = JobServiceServer::new(Jobs(coordinator.clone()))
         .max_decoding_message_size(MAX_MESSAGE_BYTES);
     let workers = WorkerServiceServer::new(Workers {
@@ -141,6 +164,7 @@ pub async fn serve_started(
     tracing::info!(
         %addr,
         token = check.is_enabled(),
+        worker_token = worker_check.is_enabled(),
         tls = config.tls.is_some(),
         data = %config.data.display(),
         "coordinator serving"
@@ -172,7 +196,8 @@ pub async fn serve_started(
             check.clone(),
         ))
         .add_service(tonic::service::interceptor::InterceptedService::new(
-            workers, check,
+            workers,
+            worker_check,
         ))
         .serve_with_incoming_shutdown(TcpListenerStream::new(listener), signal);
     let mut grace = stopping;

@@ -1,5 +1,6 @@
 """ftw.Client against a real farm: ``ftw coordinator`` and one ``ftw worker`` on
-127.0.0.1, with a token (FTW_TOKEN=secret on both), in a temporary data dir."""
+127.0.0.1, with tokens (FTW_TOKEN for clients, FTW_WORKER_TOKEN for the worker),
+in a temporary data dir."""
 
 from __future__ import annotations
 
@@ -33,7 +34,7 @@ def farm(tmp_path_factory):
     logs = tmp_path_factory.mktemp("farm-logs")
     port = free_port()
     url = f"http://127.0.0.1:{port}"
-    env = {**os.environ, "FTW_TOKEN": TOKEN, "RUST_LOG": "info"}
+    env = {**os.environ, "FTW_TOKEN": TOKEN, "FTW_WORKER_TOKEN": TOKEN + "-worker", "RUST_LOG": "info"}
     env.pop("FTW_COORDINATOR", None)
     procs, handles = [], []
     try:

@@ -1,7 +1,10 @@
 # The coordinator: one replica (it owns the job store) with its data on a
 # PersistentVolumeClaim, so a rescheduled pod resumes every unfinished job.
 # Optional, read only when it exists:
-#   Secret ftw-secret, key FTW_TOKEN: kubectl -n ftw create secret generic ftw-secret --from-literal=FTW_TOKEN=...
+#   Secret ftw-secret, key FTW_TOKEN (clients) and Secret ftw-worker-secret, key
+#   FTW_WORKER_TOKEN (workers; required with FTW_TOKEN, and different):
+#     kubectl -n ftw create secret generic ftw-secret --from-literal=FTW_TOKEN=...
+#     kubectl -n ftw create secret generic ftw-worker-secret --from-literal=FTW_WORKER_TOKEN=...
 # TLS: the overlay deploy/k8s/tls (kubectl apply -k deploy/k8s/tls) with the Secret ftw-tls.
 apiVersion: v1
 kind: Service
@@ -63,6 +66,7 @@ spec:
             - {name: RUST_LOG, value: info}
           envFrom:
             - secretRef: {name: ftw-secret, optional: true}
+            - secretRef: {name: ftw-worker-secret, optional: true}
           ports:
             - {name: grpc, containerPort: 50051}
             - {name: metrics, containerPort: 9090}

@@ -38,8 +38,9 @@ spec:
           args: ["worker", "--coordinator", "http://ftw-coordinator:50051"]
           env:
             - {name: RUST_LOG, value: info}
+          # The worker token only: a worker never holds the client token.
           envFrom:
-            - secretRef: {name: ftw-secret, optional: true}
+            - secretRef: {name: ftw-worker-secret, optional: true}
           resources:
             requests: {cpu: "1", memory: 128Mi}
             limits: {memory: 1Gi}
