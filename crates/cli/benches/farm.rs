@@ -238,8 +238,8 @@ fn batch_seconds(
         .collect();
     dispatcher.submit("bench", 0, settings, specs, tx);
     for _ in 0..tasks {
-        let (_, e) = rx.recv_timeout(Duration::from_secs(600)).unwrap();
-        assert!(e.is_ok(), "{e:?}");
+        let d = rx.recv_timeout(Duration::from_secs(600)).unwrap();
+        assert!(d.evaluation.is_ok(), "{:?}", d.evaluation);
     }
     t.elapsed().as_secs_f64()
 }
@@ -331,9 +331,9 @@ fn round_trips() {
     drop(tx);
     let mut got = 0usize;
     let mut errors = 0usize;
-    while let Ok((_, e)) = rx.recv_timeout(Duration::from_secs(60)) {
+    while let Ok(d) = rx.recv_timeout(Duration::from_secs(60)) {
         got += 1;
-        errors += usize::from(e.is_err());
+        errors += usize::from(d.evaluation.is_err());
         if got == tasks {
             break;
         }

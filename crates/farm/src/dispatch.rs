@@ -59,20 +59,48 @@ use std::sync::Mutex;
 use std::time::{Duration, Instant};
 use tokio::sync::mpsc::UnboundedSender;
 
-/// Where the result of each submitted task goes, with its tag: a job
-/// thread's channel or an async call's.
+/// Results a new worker session must have checked before its results are
+/// only sampled: every one of its first [`PROBATION`] results.
+pub const PROBATION: u64 = 4;
+/// After probation, every [`VERIFY_EVERY`]-th result of a worker is checked
+/// (2%).
+pub const VERIFY_EVERY: u64 = 50;
+/// Tasks a new worker session may hold at first; one more per result it
+/// returns, up to its announced capacity, and half as many each time one
+/// of its leases expires (slow start: a worker that holds tasks and returns
+/// nothing soon holds none).
+pub const SLOW_START: usize = 2;
+
+/// One result as the submitter receives it: its tag, the evaluation, the
+/// worker that computed it, and whether the submitter must check it
+/// (probation or the sample) before taking it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Delivery {
+    /// The submitter's tag.
+    pub tag: usize,
+    /// The worker's answer.
+    pub evaluation: Evaluation,
+    /// The worker session that sent it.
+    pub worker: u64,
+    /// True when the answer must be recomputed and compared bit for bit
+    /// before it is used.
+    pub verify: bool,
+}
+
+/// Where the result of each submitted task goes: a job thread's channel or
+/// an async call's.
 #[derive(Debug, Clone)]
 pub enum Reply {
     /// A job thread waiting with `recv_timeout`.
-    Blocking(mpsc::Sender<(usize, Evaluation)>),
+    Blocking(mpsc::Sender<Delivery>),
     /// An async call (`Evaluate`) awaiting on the runtime, with no thread of
     /// its own.
-    Async(UnboundedSender<(usize, Evaluation)>),
+    Async(UnboundedSender<Delivery>),
 }
 
 impl Reply {
     /// Delivers a result; false when nobody waits any more.
-    fn send(&self, result: (usize, Evaluation)) -> bool {
+    fn send(&self, result: Delivery) -> bool {
         match self {
             Reply::Blocking(tx) => tx.send(result).is_ok(),
             Reply::Async(tx) => tx.send(result).is_ok(),
@@ -80,14 +108,14 @@ impl Reply {
     }
 }
 
-impl From<mpsc::Sender<(usize, Evaluation)>> for Reply {
-    fn from(tx: mpsc::Sender<(usize, Evaluation)>) -> Reply {
+impl From<mpsc::Sender<Delivery>> for Reply {
+    fn from(tx: mpsc::Sender<Delivery>) -> Reply {
         Reply::Blocking(tx)
     }
 }
 
-impl From<UnboundedSender<(usize, Evaluation)>> for Reply {
-    fn from(tx: UnboundedSender<(usize, Evaluation)>) -> Reply {
+impl From<UnboundedSender<Delivery>> for Reply {
+    fn from(tx: UnboundedSender<Delivery>) -> Reply {
         Reply::Async(tx)
     }
 }
@@ -117,6 +145,10 @@ struct TaskEntry {
 struct WorkerEntry {
     name: String,
     capacity: usize,
+    /// Tasks it may hold now ([`SLOW_START`]).
+    window: usize,
+    /// Results accepted from this session.
+    accepted: u64,
     holding: HashSet<u64>,
     channel: WorkerChannel,
     draining: bool,
@@ -133,6 +165,7 @@ struct State {
     completed: u64,
     rejected: u64,
     reissued: u64,
+    quarantined: u64,
 }
 
 /// Why a worker's result was not accepted.
@@ -171,6 +204,8 @@ pub struct DispatchStats {
     pub rejected: u64,
     /// Leases taken back (expired or lost stream) since start.
     pub reissued: u64,
+    /// Worker sessions ended for a result that did not match its check.
+    pub quarantined: u64,
 }
 
 /// The dispatcher.
@@ -241,6 +276,8 @@ impl Dispatcher {
             WorkerEntry {
                 name: name.to_string(),
                 capacity: capacity.max(1),
+                window: SLOW_START.min(capacity.max(1)),
+                accepted: 0,
                 holding: HashSet::new(),
                 channel,
                 draining: false,
@@ -260,6 +297,26 @@ impl Dispatcher {
                 Self::requeue(&mut s, t);
             }
             tracing::info!(worker, name = %w.name, requeued = n, "worker left");
+        }
+        self.pump(&mut s);
+    }
+
+    /// Ends a worker session whose result did not match its check: its
+    /// stream is closed with `PERMISSION_DENIED`, its leases go back to the
+    /// queue, and nothing more is leased to it (a new session starts on
+    /// probation again).
+    pub fn quarantine(&self, worker: u64, reason: &str) {
+        let mut s = self.lock();
+        if let Some(w) = s.workers.remove(&worker) {
+            s.quarantined += 1;
+            let _ = w.channel.send(Err(tonic::Status::permission_denied(format!(
+                "quarantined: {reason}"
+            ))));
+            let n = w.holding.len();
+            for t in w.holding {
+                Self::requeue(&mut s, t);
+            }
+            tracing::error!(worker, name = %w.name, requeued = n, reason, "worker quarantined");
         }
         self.pump(&mut s);
     }
@@ -324,20 +381,22 @@ impl Dispatcher {
             return Err(Rejection::NotHolder(id));
         }
         let entry = s.tasks.remove(&id).expect("checked above");
+        let mut verify = true;
         if let Some(w) = s.workers.get_mut(&worker) {
             w.holding.remove(&id);
+            w.accepted += 1;
+            w.window = (w.window + 1).min(w.capacity);
+            verify = w.accepted <= PROBATION || w.accepted % VERIFY_EVERY == 0;
         }
         s.completed += 1;
-        let evaluation = match outcome {
-            proto::task_result::Outcome::Sizes(z) => Ok(FitnessRecord {
-                s_f: z.s_f,
-                s_0max: z.s_0max,
-                ratio: z.ratio,
-            }),
-            proto::task_result::Outcome::EstimateError(e) => Err(EvalError::Estimate(e)),
-        };
+        let evaluation = evaluation_of(outcome);
         // The job may have stopped waiting (cancelled): nothing to deliver to.
-        let _ = entry.reply.send((entry.tag, evaluation));
+        let _ = entry.reply.send(Delivery {
+            tag: entry.tag,
+            evaluation,
+            worker,
+            verify,
+        });
         self.pump(&mut s);
         Ok(())
     }
@@ -357,6 +416,7 @@ impl Dispatcher {
         for &(id, w) in &expired {
             if let Some(worker) = s.workers.get_mut(&w) {
                 worker.holding.remove(&id);
+                worker.window /= 2;
                 let _ = worker.channel.send(Ok(cancel_message(id)));
                 tracing::warn!(task = id, worker = w, name = %worker.name, "lease expired");
             }
@@ -403,6 +463,7 @@ impl Dispatcher {
             completed: s.completed,
             rejected: s.rejected,
             reissued: s.reissued,
+            quarantined: s.quarantined,
         }
     }
 
@@ -440,8 +501,8 @@ impl Dispatcher {
         while let Some(worker) = s
             .workers
             .iter()
-            .filter(|(_, w)| !w.draining && w.holding.len() < w.capacity)
-            .max_by_key(|(&id, w)| (w.capacity - w.holding.len(), std::cmp::Reverse(id)))
+            .filter(|(_, w)| !w.draining && w.holding.len() < w.window)
+            .max_by_key(|(&id, w)| (w.window - w.holding.len(), std::cmp::Reverse(id)))
             .map(|(&id, _)| id)
         {
             let Some(task) = Self::next_task(s) else {
@@ -468,6 +529,18 @@ impl Dispatcher {
             }
             w.holding.insert(task);
         }
+    }
+}
+
+/// A worker's outcome as the submitter's evaluation.
+pub(crate) fn evaluation_of(outcome: proto::task_result::Outcome) -> Evaluation {
+    match outcome {
+        proto::task_result::Outcome::Sizes(z) => Ok(FitnessRecord {
+            s_f: z.s_f,
+            s_0max: z.s_0max,
+            ratio: z.ratio,
+        }),
+        proto::task_result::Outcome::EstimateError(e) => Err(EvalError::Estimate(e)),
     }
 }
 
@@ -549,22 +622,22 @@ mod tests {
         assert_eq!(d.stats().queued, 3);
         d.complete(w, sizes(first[0].task_id, 0.5)).unwrap();
         assert_eq!(leased(&mut rx).len(), 1, "one slot freed, one task leased");
-        assert_eq!(results.try_recv().unwrap().0, 0);
+        assert_eq!(results.try_recv().unwrap().tag, 0);
     }
 
     #[test]
     fn a_lost_worker_s_tasks_go_to_another_and_late_results_are_rejected() {
         let d = Dispatcher::new(Duration::from_secs(10));
-        let (w1, mut rx1) = worker(&d, "w1", 4);
+        let (w1, mut rx1) = worker(&d, "w1", 2);
         let (reply, results) = mpsc::channel();
         d.submit("job-1", 0, settings(), tasks(3), reply);
         let held = leased(&mut rx1);
-        assert_eq!(held.len(), 3);
+        assert_eq!(held.len(), 2);
         d.remove_worker(w1);
         assert_eq!(d.stats().queued, 3);
         let (w2, mut rx2) = worker(&d, "w2", 4);
-        let again = leased(&mut rx2);
-        assert_eq!(again.len(), 3);
+        let mut again = leased(&mut rx2);
+        assert_eq!(again.len(), SLOW_START, "a new session starts small");
         // The first worker's result arrives late: not delivered.
         assert_eq!(
             d.complete(w1, sizes(held[0].task_id, 0.9)),
@@ -573,6 +646,11 @@ mod tests {
         for t in &again {
             d.complete(w2, sizes(t.task_id, 0.25)).unwrap();
         }
+        // Its results open its window: the third task follows.
+        let third = leased(&mut rx2);
+        assert_eq!(third.len(), 1);
+        d.complete(w2, sizes(third[0].task_id, 0.25)).unwrap();
+        again.extend(third);
         // Duplicates after completion are rejected too.
         assert_eq!(
             d.complete(w2, sizes(again[0].task_id, 0.25)),
@@ -580,7 +658,9 @@ mod tests {
         );
         let got: Vec<_> = results.try_iter().collect();
         assert_eq!(got.len(), 3);
-        assert!(got.iter().all(|(_, e)| e.as_ref().unwrap().ratio == 0.25));
+        assert!(got
+            .iter()
+            .all(|d| d.evaluation.as_ref().unwrap().ratio == 0.25));
         assert_eq!(d.stats().rejected, 2);
     }
 
@@ -597,7 +677,8 @@ mod tests {
         std::thread::sleep(Duration::from_millis(30));
         d.renew(w, &[held[0].task_id]);
         assert_eq!(d.expire(Instant::now() + Duration::from_millis(25)), 1);
-        // The worker was told to drop it and was given it again (free slot).
+        // The worker was told to drop it; its window halved, so it is not
+        // given it again until it returns a result.
         let mut cancels = 0;
         let mut tasks = 0;
         while let Ok(Ok(m)) = rx.try_recv() {
@@ -607,7 +688,9 @@ mod tests {
                 _ => {}
             }
         }
-        assert_eq!((cancels, tasks), (1, 1));
+        assert_eq!((cancels, tasks), (1, 0));
+        d.complete(w, sizes(held[0].task_id, 0.5)).unwrap();
+        assert_eq!(leased(&mut rx).len(), 1, "a result reopens the window");
     }
 
     #[test]
@@ -617,14 +700,98 @@ mod tests {
         let (reply_b, _rb) = mpsc::channel();
         d.submit("job-1", 0, settings(), tasks(10), reply_a);
         d.submit("job-2", 0, settings(), tasks(10), reply_b);
-        let (_w, mut rx) = worker(&d, "w", 6);
-        let got = leased(&mut rx);
+        let (w, mut rx) = worker(&d, "w", 6);
+        let mut got = leased(&mut rx);
+        // Results open the window to the capacity, 6.
+        while got.len() < 6 {
+            let t = got.pop().unwrap();
+            d.complete(w, sizes(t.task_id, 0.5)).unwrap();
+            got = leased(&mut rx).into_iter().chain(got).collect();
+            if got.len() < 6 {
+                got.extend(leased(&mut rx));
+            }
+        }
         let a = got.iter().filter(|t| t.job_id == "job-1").count();
-        assert_eq!((a, got.len() - a), (3, 3));
-        assert_eq!(d.cancel_job("job-1"), 10);
+        assert!(
+            a >= 2 && got.len() - a >= 2,
+            "both jobs served: {a} of {}",
+            got.len()
+        );
+        let withdrawn = d.cancel_job("job-1");
+        assert!(withdrawn >= a, "{withdrawn}");
         let after = leased(&mut rx);
-        assert_eq!(after.len(), 3, "the freed slots go to the other job");
+        assert_eq!(after.len(), a, "the freed slots go to the other job");
         assert!(after.iter().all(|t| t.job_id == "job-2"));
+    }
+
+    /// A worker announcing capacity 4096 that heartbeats and never
+    /// answers held every task and stalled every job.
+    #[test]
+    fn a_worker_that_returns_nothing_soon_holds_nothing() {
+        let d = Dispatcher::new(Duration::from_millis(20));
+        let (reply, _results) = mpsc::channel();
+        d.submit("job-1", 0, settings(), tasks(100), reply);
+        let (_silent, mut rx) = worker(&d, "silent", 4096);
+        assert_eq!(leased(&mut rx).len(), SLOW_START);
+        std::thread::sleep(Duration::from_millis(30));
+        assert_eq!(d.expire(Instant::now()), SLOW_START);
+        assert!(leased(&mut rx).is_empty(), "its window is gone");
+        assert_eq!(d.stats().in_flight, 0);
+        // An honest worker takes everything, its window growing with its results.
+        let (honest, mut rx2) = worker(&d, "honest", 8);
+        let mut done = 0;
+        let mut most = 0;
+        loop {
+            let batch = leased(&mut rx2);
+            if batch.is_empty() {
+                break;
+            }
+            most = most.max(batch.len());
+            for t in batch {
+                d.complete(honest, sizes(t.task_id, 0.5)).unwrap();
+                done += 1;
+            }
+        }
+        assert_eq!(done, 100);
+        assert!(leased(&mut rx).is_empty());
+        assert!(most <= 8);
+    }
+
+    #[test]
+    fn probation_then_a_two_percent_sample_is_marked_for_checking() {
+        let d = Dispatcher::new(Duration::from_secs(10));
+        let (reply, results) = mpsc::channel();
+        d.submit("job-1", 0, settings(), tasks(200), reply);
+        let (w, mut rx) = worker(&d, "w", 4);
+        let mut n = 0;
+        while n < 200 {
+            for t in leased(&mut rx) {
+                d.complete(w, sizes(t.task_id, 0.5)).unwrap();
+                n += 1;
+            }
+        }
+        let marks: Vec<bool> = results.try_iter().map(|d| d.verify).collect();
+        assert_eq!(marks.len(), 200);
+        assert!(marks[..PROBATION as usize].iter().all(|&v| v), "probation");
+        let sampled = marks[PROBATION as usize..].iter().filter(|&&v| v).count();
+        assert_eq!(sampled, 4, "every 50th of results 5..=200");
+    }
+
+    #[test]
+    fn a_quarantined_worker_is_cut_off_and_its_tasks_go_back() {
+        let d = Dispatcher::new(Duration::from_secs(10));
+        let (reply, _results) = mpsc::channel();
+        d.submit("job-1", 0, settings(), tasks(4), reply);
+        let (liar, mut rx) = worker(&d, "liar", 2);
+        assert_eq!(leased(&mut rx).len(), 2);
+        d.quarantine(liar, "test");
+        let mut closed = false;
+        while let Ok(m) = rx.try_recv() {
+            closed |= matches!(m, Err(s) if s.code() == tonic::Code::PermissionDenied);
+        }
+        assert!(closed, "its stream ends with PERMISSION_DENIED");
+        assert_eq!(d.stats().queued, 4);
+        assert_eq!(d.stats().quarantined, 1);
     }
 
     #[test]

@@ -8,6 +8,7 @@
 
 use crate::convert::{robot_to_proto, settings_to_proto};
 use crate::dispatch::{Dispatcher, TaskSpec};
+use crate::verify;
 use ftw_designer::Evaluation;
 use ftw_workspace::{EstimatorSettings, Robot};
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -74,8 +75,23 @@ pub(crate) async fn evaluate_call(
         }],
         tx,
     );
+    let wire_robot = robot_to_proto(robot);
+    let wire_settings = settings_to_proto(settings);
     match tokio::time::timeout(EVALUATE_MAX_WAIT, rx.recv()).await {
-        Ok(Some((_, evaluation))) => Ok(evaluation),
+        Ok(Some(d)) => {
+            let checker = dispatcher.clone();
+            let checked = tokio::task::spawn_blocking(move || {
+                verify::accept(&checker, &d, &wire_robot, wire_settings).then_some(d.evaluation)
+            })
+            .await
+            .map_err(|e| Status::internal(e.to_string()))?;
+            checked.ok_or_else(|| {
+                Status::unavailable(
+                    "Evaluate: the worker's answer failed the coordinator's check (the worker is \
+                     quarantined); call again",
+                )
+            })
+        }
         Ok(None) => Err(Status::unavailable(
             "Evaluate: the task was withdrawn (the coordinator is shutting down)",
         )),

@@ -56,6 +56,7 @@ mod shutdown;
 mod state;
 mod store;
 mod store_repair;
+mod verify;
 mod worker;
 mod worker_service;
 

@@ -10,7 +10,7 @@ use metrics_exporter_prometheus::{PrometheusBuilder, PrometheusHandle};
 use std::net::SocketAddr;
 
 /// The series the coordinator exports: name, kind, help.
-const SERIES: [(&str, Kind, &str); 8] = [
+const SERIES: [(&str, Kind, &str); 9] = [
     (
         "ftw_tasks_queued",
         Kind::Gauge,
@@ -41,6 +41,11 @@ const SERIES: [(&str, Kind, &str); 8] = [
         "ftw_task_results_rejected_total",
         Kind::Counter,
         "Task results dropped (unknown, withdrawn or not leased to the sender)",
+    ),
+    (
+        "ftw_workers_quarantined_total",
+        Kind::Counter,
+        "Worker sessions ended because an answer differed from the coordinator's check",
     ),
     (
         "ftw_jobs",

@@ -10,10 +10,11 @@ use crate::convert::{robot_to_proto, settings_to_proto};
 use crate::dispatch::{Dispatcher, TaskSpec};
 use crate::proto;
 use crate::store::{gene_key, StoreError};
+use crate::verify;
 use ftw_designer::{Chromosome, EvalError, Evaluation, Evaluator, GeneSpace};
 use ftw_spec::DesignJob;
 use ftw_workspace::EstimatorSettings;
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{mpsc, Mutex};
 use std::time::{Duration, Instant};
@@ -30,32 +31,63 @@ pub(crate) fn evaluate_on_farm(
     cancel: &dyn Fn() -> bool,
     on_result: &mut dyn FnMut(usize, &Evaluation),
 ) -> Option<HashMap<usize, Evaluation>> {
-    let mut pending: HashMap<usize, proto::Robot> = robots.into_iter().collect();
+    let robots: HashMap<usize, proto::Robot> = robots.into_iter().collect();
+    let wire_settings = settings_to_proto(settings);
+    let mut pending: HashSet<usize> = robots.keys().copied().collect();
     let mut done = HashMap::new();
+    // Answers taken without a check, by worker: held back from `on_result`
+    // (the store) until the batch ends, since a later check may show their
+    // worker lying.
+    let mut unchecked: HashMap<usize, u64> = HashMap::new();
     while !pending.is_empty() {
         if cancel() {
             return None;
         }
         let (tx, rx) = mpsc::channel();
-        let tasks = pending
+        let mut tags: Vec<usize> = pending.iter().copied().collect();
+        tags.sort_unstable();
+        let tasks = tags
             .iter()
-            .map(|(&tag, r)| TaskSpec {
+            .map(|&tag| TaskSpec {
                 tag,
-                robot: r.clone(),
+                robot: robots[&tag].clone(),
             })
             .collect();
-        dispatcher.submit(job_id, generation, settings_to_proto(settings), tasks, tx);
+        dispatcher.submit(job_id, generation, wire_settings, tasks, tx);
         loop {
             if cancel() {
                 dispatcher.cancel_job(job_id);
                 return None;
             }
             match rx.recv_timeout(Duration::from_millis(200)) {
-                Ok((tag, e)) => {
-                    if pending.remove(&tag).is_some() {
-                        on_result(tag, &e);
-                        done.insert(tag, e);
+                Ok(d) => {
+                    if !pending.contains(&d.tag) {
+                        continue;
                     }
+                    if !verify::accept(dispatcher, &d, &robots[&d.tag], wire_settings) {
+                        // The liar's other unchecked answers of this batch go
+                        // back too; everything outstanding is sent again.
+                        let liar = d.worker;
+                        let back: Vec<usize> = unchecked
+                            .iter()
+                            .filter(|(_, w)| **w == liar)
+                            .map(|(t, _)| *t)
+                            .collect();
+                        for t in back {
+                            unchecked.remove(&t);
+                            done.remove(&t);
+                            pending.insert(t);
+                        }
+                        dispatcher.cancel_job(job_id);
+                        break;
+                    }
+                    pending.remove(&d.tag);
+                    if d.verify {
+                        on_result(d.tag, &d.evaluation);
+                    } else {
+                        unchecked.insert(d.tag, d.worker);
+                    }
+                    done.insert(d.tag, d.evaluation);
                     if pending.is_empty() {
                         break;
                     }
@@ -66,6 +98,11 @@ pub(crate) fn evaluate_on_farm(
                 Err(mpsc::RecvTimeoutError::Disconnected) => break,
             }
         }
+    }
+    let mut rest: Vec<usize> = unchecked.into_keys().collect();
+    rest.sort_unstable();
+    for t in rest {
+        on_result(t, &done[&t]);
     }
     Some(done)
 }
