@@ -628,3 +628,34 @@ fn a_lying_worker_is_caught_quarantined_and_changes_nothing() {
         "the liar was not quarantined"
     );
 }
+
+fn never(_: &proto::Task) -> Option<proto::task_result::Outcome> {
+    None
+}
+
+/// A worker announcing capacity 4096 that heartbeats forever and never
+/// answers stalled every job while honest workers idled.
+#[test]
+fn a_worker_that_never_answers_stalls_nothing() {
+    let _serial = serial();
+    let mut farm = Farm::new(None);
+    farm.start_coordinator();
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let staller = fake_worker(&farm, 4096, never, stop.clone());
+    std::thread::sleep(Duration::from_millis(500));
+    farm.start_worker(2);
+    let t = Instant::now();
+    let id = farm.submit(&quick_job_file());
+    farm.wait_succeeded(&id, 120);
+    let took = t.elapsed();
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    let _ = staller.join();
+    farm.assert_result(
+        &id,
+        &embedded(&quick_job_file()),
+        "the staller changed result.json",
+    );
+    // The job is a few seconds on one honest worker; the staller's two
+    // tasks cost at most a backup delay or two.
+    assert!(took < Duration::from_secs(60), "the job took {took:?}");
+}

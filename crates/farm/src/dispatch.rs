@@ -7,9 +7,15 @@
 //! - a worker holds at most its announced capacity; a draining worker is
 //!   leased nothing new;
 //! - jobs share the workers round-robin, one task at a time;
-//! - a result is accepted only from the worker that holds the task's lease;
-//!   any other (a duplicate after a re-lease, a stray or malformed result)
-//!   is dropped and counted, never delivered twice;
+//! - a result is accepted only from a worker that holds the task (its
+//!   holder, or the backup of a straggler); any other (a duplicate after a
+//!   re-lease, a stray or malformed result) is dropped and counted, never
+//!   delivered twice;
+//! - a new worker session holds at most [`SLOW_START`] tasks, one more per
+//!   result up to its capacity, half as many per expired lease or per task
+//!   its backup finished first;
+//! - with nothing queued, an idle worker gets a second copy of a task in
+//!   flight for over [`BACKUP_FACTOR`] times the mean task time (a backup);
 //! - cancelling a job withdraws its queued tasks and tells the workers that
 //!   hold its leased ones to drop them.
 //!
@@ -70,6 +76,15 @@ pub const VERIFY_EVERY: u64 = 50;
 /// of its leases expires (slow start: a worker that holds tasks and returns
 /// nothing soon holds none).
 pub const SLOW_START: usize = 2;
+/// A task held for longer than this many times the mean task time (and at
+/// least [`BACKUP_MIN`]) while a worker has nothing else to do is leased a
+/// second time, to that worker (a backup, as MapReduce does with
+/// stragglers): the first result counts, the other holder is told to drop
+/// it, and a holder beaten by its backup gets its window halved. So a
+/// worker that heartbeats forever and never answers stalls nothing.
+pub const BACKUP_FACTOR: f64 = 4.0;
+/// The least time in flight before a task gets a backup.
+pub const BACKUP_MIN: Duration = Duration::from_secs(1);
 
 /// One result as the submitter receives it: its tag, the evaluation, the
 /// worker that computed it, and whether the submitter must check it
@@ -139,7 +154,20 @@ struct TaskEntry {
     robot: proto::Robot,
     settings: proto::EstimatorSettings,
     reply: Reply,
+    /// The holder and its deadline.
     lease: Option<(u64, Instant)>,
+    /// When the holder got it.
+    leased_at: Option<Instant>,
+    /// A second holder of a straggler (see [`BACKUP_FACTOR`]), and its deadline.
+    backup: Option<(u64, Instant)>,
+}
+
+impl TaskEntry {
+    /// True when `worker` holds the task (as holder or backup).
+    fn held_by(&self, worker: u64) -> bool {
+        self.lease.is_some_and(|(w, _)| w == worker)
+            || self.backup.is_some_and(|(w, _)| w == worker)
+    }
 }
 
 struct WorkerEntry {
@@ -166,6 +194,9 @@ struct State {
     rejected: u64,
     reissued: u64,
     quarantined: u64,
+    backups: u64,
+    /// Mean seconds from lease to result (exponentially weighted).
+    mean_task: f64,
 }
 
 /// Why a worker's result was not accepted.
@@ -206,6 +237,8 @@ pub struct DispatchStats {
     pub reissued: u64,
     /// Worker sessions ended for a result that did not match its check.
     pub quarantined: u64,
+    /// Backup leases of stragglers.
+    pub backups: u64,
 }
 
 /// The dispatcher.
@@ -256,6 +289,8 @@ impl Dispatcher {
                     settings,
                     reply: reply.clone(),
                     lease: None,
+                    leased_at: None,
+                    backup: None,
                 },
             );
             s.queues
@@ -294,7 +329,7 @@ impl Dispatcher {
         if let Some(w) = s.workers.remove(&worker) {
             let n = w.holding.len();
             for t in w.holding {
-                Self::requeue(&mut s, t);
+                Self::release(&mut s, t, worker);
             }
             tracing::info!(worker, name = %w.name, requeued = n, "worker left");
         }
@@ -314,7 +349,7 @@ impl Dispatcher {
             ))));
             let n = w.holding.len();
             for t in w.holding {
-                Self::requeue(&mut s, t);
+                Self::release(&mut s, t, worker);
             }
             tracing::error!(worker, name = %w.name, requeued = n, reason, "worker quarantined");
         }
@@ -330,7 +365,7 @@ impl Dispatcher {
         for id in ids {
             if let Some(w) = s.workers.remove(&id) {
                 for t in w.holding {
-                    Self::requeue(&mut s, t);
+                    Self::release(&mut s, t, id);
                 }
             }
         }
@@ -354,6 +389,9 @@ impl Dispatcher {
                 if matches!(e.lease, Some((w, _)) if w == worker) {
                     e.lease = Some((worker, deadline));
                 }
+                if matches!(e.backup, Some((w, _)) if w == worker) {
+                    e.backup = Some((worker, deadline));
+                }
             }
         }
     }
@@ -369,18 +407,46 @@ impl Dispatcher {
                 return Err(Rejection::Malformed(id));
             }
         };
-        let holder = match s.tasks.get(&id) {
+        let held = match s.tasks.get(&id) {
             None => {
                 s.rejected += 1;
                 return Err(Rejection::UnknownTask(id));
             }
-            Some(e) => e.lease.map(|(w, _)| w),
+            Some(e) => e.held_by(worker),
         };
-        if holder != Some(worker) {
+        if !held {
             s.rejected += 1;
             return Err(Rejection::NotHolder(id));
         }
         let entry = s.tasks.remove(&id).expect("checked above");
+        // The other holder drops it; a holder beaten by its backup gets its
+        // window halved.
+        let primary = entry.lease.map(|(w, _)| w);
+        for other in [primary, entry.backup.map(|(w, _)| w)]
+            .into_iter()
+            .flatten()
+        {
+            if other == worker {
+                continue;
+            }
+            if let Some(o) = s.workers.get_mut(&other) {
+                o.holding.remove(&id);
+                let _ = o.channel.send(Ok(cancel_message(id)));
+                if Some(other) == primary {
+                    o.window /= 2;
+                }
+            }
+        }
+        if let (Some(at), Some(p)) = (entry.leased_at, primary) {
+            if p == worker {
+                let t = at.elapsed().as_secs_f64();
+                s.mean_task = if s.completed == 0 {
+                    t
+                } else {
+                    0.9 * s.mean_task + 0.1 * t
+                };
+            }
+        }
         let mut verify = true;
         if let Some(w) = s.workers.get_mut(&worker) {
             w.holding.remove(&id);
@@ -408,9 +474,12 @@ impl Dispatcher {
         let expired: Vec<(u64, u64)> = s
             .tasks
             .iter()
-            .filter_map(|(&id, e)| match e.lease {
-                Some((w, d)) if d <= now => Some((id, w)),
-                _ => None,
+            .flat_map(|(&id, e)| {
+                [e.lease, e.backup]
+                    .into_iter()
+                    .flatten()
+                    .filter(move |&(_, d)| d <= now)
+                    .map(move |(w, _)| (id, w))
             })
             .collect();
         for &(id, w) in &expired {
@@ -420,11 +489,10 @@ impl Dispatcher {
                 let _ = worker.channel.send(Ok(cancel_message(id)));
                 tracing::warn!(task = id, worker = w, name = %worker.name, "lease expired");
             }
-            Self::requeue(&mut s, id);
+            Self::release(&mut s, id, w);
         }
-        if !expired.is_empty() {
-            self.pump(&mut s);
-        }
+        // Also the clock of the backups: called every 250 ms.
+        self.pump(&mut s);
         expired.len()
     }
 
@@ -440,7 +508,7 @@ impl Dispatcher {
             .collect();
         for id in &ids {
             if let Some(e) = s.tasks.remove(id) {
-                if let Some((w, _)) = e.lease {
+                for (w, _) in [e.lease, e.backup].into_iter().flatten() {
                     if let Some(worker) = s.workers.get_mut(&w) {
                         worker.holding.remove(id);
                         let _ = worker.channel.send(Ok(cancel_message(*id)));
@@ -464,12 +532,35 @@ impl Dispatcher {
             rejected: s.rejected,
             reissued: s.reissued,
             quarantined: s.quarantined,
+            backups: s.backups,
+        }
+    }
+
+    /// `worker` no longer holds task `id` (expiry, lost stream,
+    /// quarantine): a backup becomes the holder, else the task is queued
+    /// again.
+    fn release(s: &mut State, id: u64, worker: u64) {
+        let Some(e) = s.tasks.get_mut(&id) else {
+            return;
+        };
+        if e.backup.is_some_and(|(w, _)| w == worker) {
+            e.backup = None;
+        } else if e.lease.is_some_and(|(w, _)| w == worker) {
+            match e.backup.take() {
+                Some(b) => {
+                    e.lease = Some(b);
+                    e.leased_at = Some(Instant::now());
+                }
+                None => Self::requeue(s, id),
+            }
         }
     }
 
     fn requeue(s: &mut State, id: u64) {
         if let Some(e) = s.tasks.get_mut(&id) {
             e.lease = None;
+            e.leased_at = None;
+            e.backup = None;
             let job = e.job_id.clone();
             s.reissued += 1;
             s.queues.entry(job).or_default().push_front(id);
@@ -510,6 +601,7 @@ impl Dispatcher {
             };
             let entry = s.tasks.get_mut(&task).expect("queued tasks exist");
             entry.lease = Some((worker, deadline));
+            entry.leased_at = Some(Instant::now());
             let message = proto::CoordinatorMessage {
                 message: Some(Out::Task(proto::Task {
                     task_id: task,
@@ -528,6 +620,64 @@ impl Dispatcher {
                 continue;
             }
             w.holding.insert(task);
+        }
+        self.lease_backups(s);
+    }
+
+    /// With nothing queued, gives idle workers a second copy of the
+    /// stragglers, oldest first (see [`BACKUP_FACTOR`]).
+    fn lease_backups(&self, s: &mut State) {
+        let after = (BACKUP_FACTOR * s.mean_task).max(BACKUP_MIN.as_secs_f64());
+        let now = Instant::now();
+        loop {
+            let Some(worker) = s
+                .workers
+                .iter()
+                .filter(|(_, w)| !w.draining && w.holding.len() < w.window)
+                .max_by_key(|(&id, w)| (w.window - w.holding.len(), std::cmp::Reverse(id)))
+                .map(|(&id, _)| id)
+            else {
+                return;
+            };
+            if s.queues.values().any(|q| !q.is_empty()) {
+                return;
+            }
+            let Some(task) = s
+                .tasks
+                .iter()
+                .filter(|(_, e)| {
+                    e.backup.is_none()
+                        && e.lease.is_some_and(|(p, _)| p != worker)
+                        && e.leased_at
+                            .is_some_and(|t| now.duration_since(t).as_secs_f64() >= after)
+                })
+                .min_by_key(|(&id, e)| (e.leased_at, id))
+                .map(|(&id, _)| id)
+            else {
+                return;
+            };
+            let entry = s.tasks.get_mut(&task).expect("found above");
+            entry.backup = Some((worker, now + self.lease));
+            let message = proto::CoordinatorMessage {
+                message: Some(Out::Task(proto::Task {
+                    task_id: task,
+                    job_id: entry.job_id.clone(),
+                    generation: entry.generation,
+                    robot: Some(entry.robot.clone()),
+                    settings: Some(entry.settings),
+                })),
+            };
+            let w = s.workers.get_mut(&worker).expect("picked above");
+            if w.channel.send(Ok(message)).is_err() {
+                w.draining = true;
+                if let Some(e) = s.tasks.get_mut(&task) {
+                    e.backup = None;
+                }
+                continue;
+            }
+            w.holding.insert(task);
+            s.backups += 1;
+            tracing::info!(task, worker, "straggler leased again as a backup");
         }
     }
 }
@@ -792,6 +942,51 @@ mod tests {
         assert!(closed, "its stream ends with PERMISSION_DENIED");
         assert_eq!(d.stats().queued, 4);
         assert_eq!(d.stats().quarantined, 1);
+    }
+
+    /// A worker announcing capacity 4096 that heartbeats forever and never
+    /// answers stalled every job: its tasks are backed up by an idle worker,
+    /// whose first result counts, and its window shrinks until it holds none.
+    #[test]
+    fn a_staller_s_tasks_are_backed_up_and_it_is_cut_off() {
+        let d = Dispatcher::new(Duration::from_secs(60));
+        let (reply, results) = mpsc::channel();
+        let (staller, mut rx_s) = worker(&d, "staller", 4096);
+        d.submit("job-1", 0, settings(), tasks(2), reply);
+        let stalled = leased(&mut rx_s);
+        assert_eq!(stalled.len(), 2);
+        let (honest, mut rx_h) = worker(&d, "honest", 2);
+        assert!(leased(&mut rx_h).is_empty(), "no backup before BACKUP_MIN");
+        std::thread::sleep(BACKUP_MIN + Duration::from_millis(50));
+        d.renew(staller, &[stalled[0].task_id, stalled[1].task_id]);
+        d.expire(Instant::now());
+        let backups = leased(&mut rx_h);
+        assert_eq!(backups.len(), 2, "the idle worker backs both up");
+        for t in &backups {
+            d.complete(honest, sizes(t.task_id, 0.5)).unwrap();
+        }
+        assert_eq!(results.try_iter().count(), 2, "each delivered once");
+        let cancels = std::iter::from_fn(|| rx_s.try_recv().ok())
+            .filter(|m| {
+                matches!(
+                    m,
+                    Ok(proto::CoordinatorMessage {
+                        message: Some(Out::Cancel(_))
+                    })
+                )
+            })
+            .count();
+        assert_eq!(cancels, 2, "the staller is told to drop both");
+        assert_eq!(
+            d.complete(staller, sizes(stalled[0].task_id, 0.9)),
+            Err(Rejection::UnknownTask(stalled[0].task_id)),
+            "its late answer is rejected"
+        );
+        // Beaten twice, its window is 2 / 2 / 2 = 0: new tasks go elsewhere.
+        let (reply, _r) = mpsc::channel();
+        d.submit("job-1", 1, settings(), tasks(4), reply);
+        assert!(leased(&mut rx_s).is_empty());
+        assert_eq!(d.stats().backups, 2);
     }
 
     #[test]
