@@ -659,3 +659,18 @@ fn a_worker_that_never_answers_stalls_nothing() {
     // tasks cost at most a backup delay or two.
     assert!(took < Duration::from_secs(60), "the job took {took:?}");
 }
+
+/// A message over the 16 MiB limit answered OUT_OF_RANGE; the gRPC
+/// convention for a limit is RESOURCE_EXHAUSTED.
+#[test]
+fn a_message_over_the_limit_is_resource_exhausted() {
+    let _serial = serial();
+    let mut farm = Farm::new(None);
+    farm.start_coordinator();
+    let huge = "#".repeat(ftw_farm::MAX_MESSAGE_BYTES + 1024);
+    let e = submit(&farm, &huge, proto::SpecFormat::Toml as i32).unwrap_err();
+    assert_eq!(e.code(), tonic::Code::ResourceExhausted, "{e:?}");
+    // And the coordinator goes on answering.
+    let spec = std::fs::read_to_string(quick_job_file()).unwrap();
+    invalid(submit(&farm, &spec, 99), &["format"]);
+}

@@ -182,6 +182,7 @@ pub async fn serve_started(
         }
     };
     let server = builder
+        .layer(crate::status_map::TooLargeIsResourceExhausted)
         .add_service(health_service)
         .add_service(tonic::service::interceptor::InterceptedService::new(
             reflection,

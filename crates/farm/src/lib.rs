@@ -54,6 +54,7 @@ mod job_service;
 mod metrics_http;
 mod shutdown;
 mod state;
+mod status_map;
 mod store;
 mod store_repair;
 mod verify;
