@@ -123,6 +123,11 @@ impl Farm {
     /// Starts (or restarts) the coordinator on the same data directory and
     /// waits until it is healthy (at most 20 s).
     fn start_coordinator(&mut self) {
+        self.start_coordinator_with(&[]);
+    }
+
+    /// As [`Farm::start_coordinator`], with more flags.
+    fn start_coordinator_with(&mut self, extra: &[&str]) {
         self.starts += 1;
         let listen = format!("127.0.0.1:{}", self.port);
         let metrics = format!("127.0.0.1:{}", self.metrics);
@@ -140,6 +145,7 @@ impl Farm {
                 "--lease-seconds",
                 "5",
             ])
+            .args(extra)
             .stdout(Stdio::null())
             .stderr(log)
             .spawn()

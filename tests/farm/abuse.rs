@@ -674,3 +674,41 @@ fn a_message_over_the_limit_is_resource_exhausted() {
     let spec = std::fs::read_to_string(quick_job_file()).unwrap();
     invalid(submit(&farm, &spec, 99), &["format"]);
 }
+
+/// The job threads of a coordinator process, by name.
+fn job_threads(pid: u32) -> usize {
+    std::fs::read_dir(format!("/proc/{pid}/task"))
+        .map(|d| {
+            d.filter_map(|t| t.ok())
+                .filter(|t| {
+                    std::fs::read_to_string(t.path().join("comm"))
+                        .is_ok_and(|c| c.starts_with("ftw-job"))
+                })
+                .count()
+        })
+        .unwrap_or(0)
+}
+
+/// One thread per job: 50 jobs made 53 threads.
+#[test]
+fn jobs_beyond_the_bound_wait_for_a_job_thread() {
+    let _serial = serial();
+    let mut farm = Farm::new(None);
+    farm.start_coordinator_with(&["--max-jobs", "2"]);
+    let pid = farm.coordinator.as_ref().unwrap().child.id();
+    let ids: Vec<String> = (0..6).map(|_| farm.submit(&quick_job_file())).collect();
+    std::thread::sleep(Duration::from_millis(300));
+    let most = job_threads(pid);
+    assert!(most <= 2, "{most} job threads for 6 jobs with --max-jobs 2");
+    let queued = ids
+        .iter()
+        .filter(|id| farm.job(id).state == proto::JobState::Queued as i32)
+        .count();
+    assert!(queued >= 4, "{queued} of 6 jobs queued");
+    farm.start_worker(2);
+    let reference = embedded(&quick_job_file());
+    for id in &ids {
+        farm.wait_succeeded(id, 180);
+        farm.assert_result(id, &reference, "a job that waited differs");
+    }
+}

@@ -43,6 +43,10 @@ pub struct CoordinatorArgs {
     /// is taken back and the task leased again.
     #[arg(long, value_name = "SECONDS", default_value_t = 15, value_parser = clap::value_parser!(u64).range(1..=3600))]
     lease_seconds: u64,
+    /// Most jobs whose GA runs at once (a thread each); later ones wait,
+    /// queued, in submission order.
+    #[arg(long, value_name = "N", default_value_t = 8, value_parser = clap::value_parser!(u16).range(1..=1024))]
+    max_jobs: u16,
 }
 
 /// Arguments of `ftw worker`.
@@ -148,6 +152,7 @@ pub fn coordinator(args: &CoordinatorArgs) -> anyhow::Result<()> {
         .filter(|t| !t.is_empty());
     config.tls = tls;
     config.lease = Duration::from_secs(args.lease_seconds);
+    config.max_running_jobs = usize::from(args.max_jobs);
     runtime()?.block_on(async {
         let listener = tokio::net::TcpListener::bind(args.listen)
             .await

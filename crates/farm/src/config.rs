@@ -25,7 +25,13 @@ pub struct CoordinatorConfig {
     pub lease: Duration,
     /// How often workers are asked to send heartbeats.
     pub heartbeat: Duration,
+    /// Most jobs whose GA runs at once (one thread each); the others wait,
+    /// QUEUED, in submission order.
+    pub max_running_jobs: usize,
 }
+
+/// The default of [`CoordinatorConfig::max_running_jobs`].
+pub const DEFAULT_MAX_RUNNING_JOBS: usize = 8;
 
 impl CoordinatorConfig {
     /// Defaults: lease 15 s, heartbeat 2 s, no metrics, token or TLS.
@@ -38,6 +44,7 @@ impl CoordinatorConfig {
             tls: None,
             lease: Duration::from_secs(15),
             heartbeat: Duration::from_secs(2),
+            max_running_jobs: DEFAULT_MAX_RUNNING_JOBS,
         }
     }
 }

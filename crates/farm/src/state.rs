@@ -11,7 +11,7 @@
 use crate::config::CoordinatorConfig;
 use crate::dispatch::Dispatcher;
 use crate::evaluate_call::EvaluateSlots;
-use crate::job::{resume_unfinished, spawn_job, JobContext, JobHandle};
+use crate::job::{resume_unfinished, spawn_job, JobContext, JobHandle, JobSlots};
 use crate::store::{JobRow, Store, StoreError};
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
@@ -35,7 +35,11 @@ impl Coordinator {
     pub fn start(config: &CoordinatorConfig) -> Result<Arc<Coordinator>, StoreError> {
         let store = Arc::new(Store::open(&config.data)?);
         let dispatcher = Arc::new(Dispatcher::new(config.lease));
-        let ctx = Arc::new(JobContext { store, dispatcher });
+        let ctx = Arc::new(JobContext {
+            store,
+            dispatcher,
+            slots: std::sync::Mutex::new(JobSlots::new(config.max_running_jobs)),
+        });
         let resumed = resume_unfinished(&ctx)?;
         if !resumed.is_empty() {
             tracing::info!(jobs = resumed.len(), "resumed unfinished jobs");

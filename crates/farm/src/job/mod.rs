@@ -1,7 +1,8 @@
 //! One design job on the farm: the GA of `ftw-designer`, fitness from the
 //! workers, every finished generation in the store.
 //!
-//! - [`run`]: the driver, on a thread of its own per job ([`spawn_job`]);
+//! - [`run`]: the driver, on one of at most `max_running_jobs` job threads
+//!   ([`spawn_job`]; the other jobs wait, QUEUED, in submission order);
 //! - [`farm_evaluator`]: the GA's evaluator, which sends the chromosomes the
 //!   store has no result for to the dispatcher and waits for them;
 //! - [`events`]: a job's wire form and the events `WatchJob` streams.
@@ -24,8 +25,9 @@ use crate::store::{JobRow, Store, StoreError};
 use ftw_designer::DesignError;
 use ftw_report::ReportError;
 use ftw_spec::{DesignJob, Format, SpecError};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
+use std::collections::VecDeque;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
 use thiserror::Error;
 use tokio::sync::broadcast;
 
@@ -56,6 +58,29 @@ pub(crate) struct JobContext {
     pub(crate) store: Arc<Store>,
     /// The task dispatcher.
     pub(crate) dispatcher: Arc<Dispatcher>,
+    /// The job threads: how many run, and the jobs waiting for one.
+    pub(crate) slots: Mutex<JobSlots>,
+}
+
+/// The bounded pool of job threads.
+pub(crate) struct JobSlots {
+    /// Most job threads at once (`--max-jobs`).
+    pub(crate) max: usize,
+    /// Threads running now.
+    pub(crate) running: usize,
+    /// Jobs waiting for a thread, oldest first.
+    pub(crate) waiting: VecDeque<(Arc<JobHandle>, JobRow)>,
+}
+
+impl JobSlots {
+    /// An empty pool of at most `max` threads (at least 1).
+    pub(crate) fn new(max: usize) -> JobSlots {
+        JobSlots {
+            max: max.max(1),
+            running: 0,
+            waiting: VecDeque::new(),
+        }
+    }
 }
 
 /// A running job's controls: its cancel flag and its event channel (for
@@ -131,15 +156,39 @@ pub(crate) fn resume_unfinished(
     Ok(out)
 }
 
-/// Runs a job on a thread of its own. The thread is detached: nothing joins
-/// it, not even shutdown (see `serve_started` in `coordinator.rs` for why
-/// that is safe).
+/// Runs a job on a job thread: a new one while fewer than the pool's
+/// bound run, else the job waits (QUEUED in the store) and the next thread
+/// that finishes a job takes it. Threads are detached: nothing joins them,
+/// not even shutdown (see `serve_started` in `coordinator.rs` for why that
+/// is safe).
 pub(crate) fn spawn_job(ctx: Arc<JobContext>, handle: Arc<JobHandle>, row: JobRow) {
-    let name = format!("ftw-{}", row.id);
-    let spawned = std::thread::Builder::new()
-        .name(name)
-        .spawn(move || run_job(&ctx, &handle, &row));
+    {
+        let mut slots = ctx.slots.lock().unwrap_or_else(|p| p.into_inner());
+        if slots.running >= slots.max {
+            tracing::info!(job = %row.id, running = slots.running, "job waits for a job thread");
+            slots.waiting.push_back((handle, row));
+            return;
+        }
+        slots.running += 1;
+    }
+    static NEXT: AtomicU64 = AtomicU64::new(1);
+    let name = format!("ftw-jobs-{}", NEXT.fetch_add(1, Ordering::Relaxed));
+    let thread_ctx = ctx.clone();
+    let spawned = std::thread::Builder::new().name(name).spawn(move || {
+        let ctx = thread_ctx;
+        let mut next = Some((handle, row));
+        while let Some((handle, row)) = next.take() {
+            run_job(&ctx, &handle, &row);
+            let mut slots = ctx.slots.lock().unwrap_or_else(|p| p.into_inner());
+            next = slots.waiting.pop_front();
+            if next.is_none() {
+                slots.running -= 1;
+            }
+        }
+    });
     if let Err(e) = spawned {
+        let mut slots = ctx.slots.lock().unwrap_or_else(|p| p.into_inner());
+        slots.running -= 1;
         tracing::error!(error = %e, "cannot start a job thread");
     }
 }
