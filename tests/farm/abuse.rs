@@ -712,3 +712,73 @@ fn jobs_beyond_the_bound_wait_for_a_job_thread() {
         farm.assert_result(id, &reference, "a job that waited differs");
     }
 }
+
+/// Unmounts the test's tmpfs when dropped.
+struct Mounted(PathBuf);
+
+impl Drop for Mounted {
+    fn drop(&mut self) {
+        let _ = Command::new("umount").arg("-l").arg(&self.0).status();
+    }
+}
+
+/// Fills the filesystem of `dir` (a small tmpfs) with `dir/filler`.
+fn fill(dir: &Path) {
+    use std::io::Write;
+    let mut f = std::fs::File::create(dir.join("filler")).unwrap();
+    let chunk = vec![0u8; 64 * 1024];
+    while f.write_all(&chunk).is_ok() {}
+    let _ = f.sync_all();
+}
+
+/// A store write that failed for lack of space failed the running job for
+/// good, and failed submits were not logged.
+#[test]
+fn a_full_disk_pauses_the_job_until_space_returns() {
+    let _serial = serial();
+    let mut farm = Farm::new(None);
+    let data = farm.dir.path().join("data");
+    std::fs::create_dir_all(&data).unwrap();
+    let mounted = Command::new("mount")
+        .args(["-t", "tmpfs", "-o", "size=8m", "tmpfs"])
+        .arg(&data)
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    if !mounted {
+        eprintln!("SKIPPED a_full_disk_pauses_the_job_until_space_returns: cannot mount a tmpfs here (needs root)");
+        return;
+    }
+    let _mount = Mounted(data.clone());
+    farm.start_coordinator();
+    farm.start_worker(2);
+    // A full disk refuses submits with RESOURCE_EXHAUSTED.
+    fill(&data);
+    let spec = std::fs::read_to_string(job_file()).unwrap();
+    let e = submit(&farm, &spec, proto::SpecFormat::Toml as i32).unwrap_err();
+    assert_eq!(e.code(), tonic::Code::ResourceExhausted, "{e:?}");
+    std::fs::remove_file(data.join("filler")).unwrap();
+    // A job whose disk fills while it runs pauses, RUNNING, and goes on.
+    let id = submit(&farm, &spec, proto::SpecFormat::Toml as i32)
+        .unwrap()
+        .id;
+    farm.wait_for(&id, 60, "running", |j| j.generations_done >= 1);
+    fill(&data);
+    std::thread::sleep(Duration::from_secs(4));
+    let paused = farm.job(&id);
+    assert_eq!(paused.state, proto::JobState::Running as i32, "{paused:?}");
+    let at = paused.generations_done;
+    std::thread::sleep(Duration::from_secs(2));
+    assert_eq!(
+        farm.job(&id).generations_done,
+        at,
+        "no generation is stored while full"
+    );
+    std::fs::remove_file(data.join("filler")).unwrap();
+    farm.wait_succeeded(&id, 180);
+    farm.assert_result(
+        &id,
+        &embedded(&job_file()),
+        "the paused job's result differs",
+    );
+}

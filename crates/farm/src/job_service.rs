@@ -26,7 +26,12 @@ use tonic::{Request, Response, Status};
 fn store_status(e: StoreError) -> Status {
     match &e {
         StoreError::DataLoss { .. } => Status::data_loss(e.to_string()),
-        _ if e.is_disk_full() => Status::resource_exhausted(e.to_string()),
+        _ if e.is_disk_full() => {
+            tracing::error!(error = %e, "the store's disk is full: call refused");
+            Status::resource_exhausted(format!(
+                "{e} (the coordinator's disk is full; jobs are paused until space returns)"
+            ))
+        }
         _ => Status::internal(e.to_string()),
     }
 }

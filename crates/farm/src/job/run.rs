@@ -10,7 +10,7 @@ use super::farm_evaluator::{evaluate_on_farm, FarmEvaluator};
 use super::{format_of, parse_job, JobContext, JobError, JobHandle};
 use crate::convert::robot_to_proto;
 use crate::proto;
-use crate::store::{JobRow, JobState};
+use crate::store::{JobRow, JobState, StoreError};
 use ftw_designer::{panic_message, Designer, FitnessRecord, ManifoldSeeder};
 use ftw_workspace::{EstimatorSettings, Robot};
 use std::ops::ControlFlow;
@@ -68,9 +68,15 @@ fn drive(ctx: &JobContext, handle: &JobHandle, row: &JobRow) -> Result<bool, Job
         if handle.cancelled() {
             return ControlFlow::Break(());
         }
-        if let Err(e) = ctx.store.save_generation(&row.id, state) {
-            store_error = Some(e);
-            return ControlFlow::Break(());
+        match while_disk_full(&row.id, handle, || {
+            ctx.store.save_generation(&row.id, state)
+        }) {
+            Ok(Some(())) => {}
+            Ok(None) => return ControlFlow::Break(()),
+            Err(e) => {
+                store_error = Some(e);
+                return ControlFlow::Break(());
+            }
         }
         evaluator.set_generation(state.generation + 1);
         tracing::info!(
@@ -123,10 +129,50 @@ fn drive(ctx: &JobContext, handle: &JobHandle, row: &JobRow) -> Result<bool, Job
         return Ok(false);
     }
     let files = files?;
-    if !ctx.store.finish_job(&row.id, &files.files)? {
+    let finished = while_disk_full(&row.id, handle, || {
+        ctx.store.finish_job(&row.id, &files.files)
+    })?;
+    if finished != Some(true) {
         // Cancelled while the files were rendered.
         return Ok(false);
     }
     tracing::info!(job = %row.id, best = result.best.fitness, "job succeeded");
     Ok(true)
+}
+
+/// How often a job paused by a full disk tries its write again.
+const DISK_FULL_RETRY: std::time::Duration = std::time::Duration::from_secs(1);
+
+/// Runs a store write, waiting while the disk is full: the job pauses (it
+/// stays RUNNING; the coordinator logs it, and submits answer
+/// `RESOURCE_EXHAUSTED` meanwhile) and goes on by itself when space returns.
+/// Nothing stored before is touched. `Ok(None)` when the job was cancelled
+/// during the wait; any other store error ends it as before.
+fn while_disk_full<T>(
+    id: &str,
+    handle: &JobHandle,
+    mut write: impl FnMut() -> Result<T, StoreError>,
+) -> Result<Option<T>, StoreError> {
+    let mut paused: Option<std::time::Instant> = None;
+    loop {
+        match write() {
+            Ok(v) => {
+                if let Some(t) = paused {
+                    tracing::warn!(job = %id, paused_seconds = t.elapsed().as_secs(), "space again: job goes on");
+                }
+                return Ok(Some(v));
+            }
+            Err(e) if e.is_disk_full() => {
+                if handle.cancelled() {
+                    return Ok(None);
+                }
+                if paused.is_none() {
+                    tracing::error!(job = %id, error = %e, "the store's disk is full: job paused until space returns");
+                    paused = Some(std::time::Instant::now());
+                }
+                std::thread::sleep(DISK_FULL_RETRY);
+            }
+            Err(e) => return Err(e),
+        }
+    }
 }
