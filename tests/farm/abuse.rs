@@ -782,3 +782,53 @@ fn a_full_disk_pauses_the_job_until_space_returns() {
         "the paused job's result differs",
     );
 }
+
+/// CPU seconds (user + system) the process `pid` has used.
+fn cpu_seconds(pid: u32) -> f64 {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default();
+    // Fields after the command name (which is in parentheses).
+    let rest = stat.rsplit(')').next().unwrap_or("");
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks = |i: usize| f.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0);
+    // utime and stime are fields 14 and 15 of the whole line: 11 and 12 here.
+    (ticks(11) + ticks(12)) / 100.0
+}
+
+/// Cancelling a job while its first generation was being seeded (a large
+/// population) left most of a core busy long after.
+#[test]
+fn a_job_cancelled_while_it_is_seeded_stops_at_once() {
+    let _serial = serial();
+    let mut farm = Farm::new(None);
+    farm.start_coordinator();
+    let pid = farm.coordinator.as_ref().unwrap().child.id();
+    let spec = std::fs::read_to_string(quick_job_file())
+        .unwrap()
+        .replace("population = 40", "population = 20000");
+    let id = submit(&farm, &spec, proto::SpecFormat::Toml as i32)
+        .unwrap()
+        .id;
+    std::thread::sleep(Duration::from_millis(500));
+    let config = farm.client();
+    let cancel_id = id.clone();
+    rt().block_on(async move {
+        config
+            .jobs()
+            .await
+            .unwrap()
+            .cancel_job(proto::CancelJobRequest { id: cancel_id })
+            .await
+            .unwrap()
+    });
+    std::thread::sleep(Duration::from_secs(1));
+    let before = cpu_seconds(pid);
+    std::thread::sleep(Duration::from_secs(3));
+    let used = cpu_seconds(pid) - before;
+    assert!(
+        used < 0.5,
+        "the coordinator used {used:.2} CPU s in the 3 s after the cancel"
+    );
+    farm.wait_for(&id, 10, "cancelled", |j| {
+        j.state == proto::JobState::Cancelled as i32
+    });
+}

@@ -61,7 +61,7 @@ pub use evaluator::{
     Evaluator, FitnessCache, FitnessRecord, RayonEvaluator,
 };
 pub use genes::{Gene, GeneError, GeneRole, GeneSpace};
-pub use manifold_seeder::ManifoldSeeder;
+pub use manifold_seeder::{ManifoldSeeder, StoppableManifoldSeeder};
 pub use operators::next_generation;
 pub use seed_study::{SeedStudy, SeedStudyResult, StudyProgress};
 pub use seeding::{initial_population, Seeder, UniformSeeder};

@@ -36,6 +36,7 @@ use ftw_workspace::{
 use nalgebra::DMatrix;
 use rand_chacha::ChaCha20Rng;
 use std::f64::consts::{PI, TAU};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Smallest twist |alpha_i| of a seeded design (radians): nearly parallel
 /// axes make the 3R sub-problem degenerate.
@@ -63,19 +64,52 @@ impl Seeder for ManifoldSeeder {
     /// manifold of a random reachable point; for other spaces (and after
     /// [`ATTEMPTS`] failed attempts) uniform samples.
     fn seed(&self, space: &GeneSpace, count: usize, rng: &mut ChaCha20Rng) -> Vec<Chromosome> {
-        (0..count)
-            .map(|_| {
-                if ManifoldSeeder::supports(space) {
-                    for _ in 0..ATTEMPTS {
-                        if let Some(c) = seed_one(space, rng) {
-                            return c;
-                        }
+        seed_until(space, count, rng, None)
+    }
+}
+
+/// [`ManifoldSeeder`] that gives up its manifold search once `stop` is
+/// raised (a cancelled farm job): the rest of the population is uniform
+/// samples, which cost nothing. While the flag stays down it seeds exactly
+/// as [`ManifoldSeeder`] does.
+#[derive(Debug, Clone)]
+pub struct StoppableManifoldSeeder {
+    stop: std::sync::Arc<AtomicBool>,
+}
+
+impl StoppableManifoldSeeder {
+    /// Seeds until `stop` is raised.
+    pub fn new(stop: std::sync::Arc<AtomicBool>) -> StoppableManifoldSeeder {
+        StoppableManifoldSeeder { stop }
+    }
+}
+
+impl Seeder for StoppableManifoldSeeder {
+    fn seed(&self, space: &GeneSpace, count: usize, rng: &mut ChaCha20Rng) -> Vec<Chromosome> {
+        seed_until(space, count, rng, Some(&self.stop))
+    }
+}
+
+/// The seeding loop of both seeders.
+fn seed_until(
+    space: &GeneSpace,
+    count: usize,
+    rng: &mut ChaCha20Rng,
+    stop: Option<&AtomicBool>,
+) -> Vec<Chromosome> {
+    let stopped = || stop.is_some_and(|s| s.load(Ordering::Relaxed));
+    (0..count)
+        .map(|_| {
+            if ManifoldSeeder::supports(space) && !stopped() {
+                for _ in 0..ATTEMPTS {
+                    if let Some(c) = seed_one(space, rng) {
+                        return c;
                     }
                 }
-                space.sample_uniform(rng)
-            })
-            .collect()
-    }
+            }
+            space.sample_uniform(rng)
+        })
+        .collect()
 }
 
 impl ManifoldSeeder {

@@ -252,11 +252,13 @@ pub fn design(
     out: Option<PathBuf>,
 ) -> PyResult<Design> {
     let job = load_job_from(py, job)?;
+    let stop = Arc::new(AtomicBool::new(false));
     let designer = Designer::new(job.space.clone(), job.ga, job.seed)
         .map_err(|e| spec_error(py, None, e.to_string()))?
-        .with_seeder(Box::new(ftw_designer::ManifoldSeeder));
+        .with_seeder(Box::new(ftw_designer::StoppableManifoldSeeder::new(
+            Arc::clone(&stop),
+        )));
     let pool = pool(py, threads)?;
-    let stop = Arc::new(AtomicBool::new(false));
     let evaluator = Counting {
         inner: RayonEvaluator::new(job.space.clone(), job.estimator).with_stop(Arc::clone(&stop)),
         count: AtomicUsize::new(0),

@@ -87,8 +87,9 @@ impl JobSlots {
 /// `WatchJob`).
 pub(crate) struct JobHandle {
     /// Set by `CancelJob`, and only by it: shutdown does not cancel a job
-    /// (it must resume after a restart, see `shutdown.rs`).
-    cancel: AtomicBool,
+    /// (it must resume after a restart, see `shutdown.rs`). Shared with the
+    /// job's seeder, which stops its manifold search on it.
+    cancel: Arc<AtomicBool>,
     /// Per-generation and final events.
     pub(crate) events: broadcast::Sender<proto::JobEvent>,
 }
@@ -97,7 +98,7 @@ impl JobHandle {
     /// A handle with no watchers yet.
     pub(crate) fn new() -> JobHandle {
         JobHandle {
-            cancel: AtomicBool::new(false),
+            cancel: Arc::new(AtomicBool::new(false)),
             events: broadcast::channel(1024).0,
         }
     }
@@ -110,6 +111,11 @@ impl JobHandle {
     /// True once the job was cancelled.
     pub(crate) fn cancelled(&self) -> bool {
         self.cancel.load(Ordering::SeqCst)
+    }
+
+    /// The cancel flag, for the loops that must see it (the seeder).
+    pub(crate) fn cancel_flag(&self) -> Arc<AtomicBool> {
+        self.cancel.clone()
     }
 }
 

@@ -11,7 +11,7 @@ use super::{format_of, parse_job, JobContext, JobError, JobHandle};
 use crate::convert::robot_to_proto;
 use crate::proto;
 use crate::store::{JobRow, JobState, StoreError};
-use ftw_designer::{panic_message, Designer, FitnessRecord, ManifoldSeeder};
+use ftw_designer::{panic_message, Designer, FitnessRecord, StoppableManifoldSeeder};
 use ftw_workspace::{EstimatorSettings, Robot};
 use std::ops::ControlFlow;
 
@@ -48,8 +48,8 @@ pub(super) fn run_job(ctx: &JobContext, handle: &JobHandle, row: &JobRow) {
 /// `Ok(true)` when the job succeeded, `Ok(false)` when it was cancelled.
 fn drive(ctx: &JobContext, handle: &JobHandle, row: &JobRow) -> Result<bool, JobError> {
     let job = parse_job(&row.spec, format_of(&row.format))?;
-    let mut designer =
-        Designer::new(job.space.clone(), job.ga, job.seed)?.with_seeder(Box::new(ManifoldSeeder));
+    let mut designer = Designer::new(job.space.clone(), job.ga, job.seed)?
+        .with_seeder(Box::new(StoppableManifoldSeeder::new(handle.cancel_flag())));
     let resumed = ctx.store.last_generation(&row.id)?;
     if let Some(state) = resumed {
         tracing::info!(job = %row.id, generation = state.generation, "resuming job");
