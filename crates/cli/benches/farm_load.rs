@@ -1,0 +1,242 @@
+//! The coordinator under load (issue 15's abuse suite; figures in
+//! docs/farm.md): real `ftw coordinator` and `ftw worker` processes on
+//! 127.0.0.1, then
+//!
+//! - 50 concurrent `SubmitJob` calls (latency p50/p99; every job must
+//!   succeed: jobs lost 0);
+//! - 200 `WatchJob` streams open on those jobs at once (each must end with
+//!   its job's final event);
+//! - 500 concurrent `Evaluate` calls (p50/p99 of the answered ones, and how
+//!   many were refused past the bound of waiting calls);
+//! - the coordinator's threads and resident memory before, at the peak and
+//!   after (`/proc`), and whether it is still alive.
+//!
+//! ```sh
+//! cargo bench -p ftw --bench farm_load
+//! ```
+
+#[path = "../../../tests/farm/support.rs"]
+#[allow(dead_code)] // shared with the farm tests; `design` is theirs
+mod support;
+
+use ftw_farm::{proto, ClientConfig};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+use support::{free_port, FTW};
+
+struct Proc(Child);
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+/// Threads and resident memory (MiB) of process `pid`.
+fn usage(pid: u32) -> (usize, f64) {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap_or_default();
+    let field = |k: &str| {
+        status
+            .lines()
+            .find_map(|l| l.strip_prefix(k))
+            .and_then(|v| v.split_whitespace().next()?.parse::<f64>().ok())
+            .unwrap_or(0.0)
+    };
+    (field("Threads:") as usize, field("VmRSS:") / 1024.0)
+}
+
+fn percentile(v: &mut [f64], p: f64) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    v[((v.len() - 1) as f64 * p).round() as usize]
+}
+
+fn main() {
+    let dir = tempfile::tempdir().unwrap();
+    let port = free_port();
+    let url = format!("http://127.0.0.1:{port}");
+    let coordinator = Proc(
+        Command::new(FTW)
+            .args([
+                "coordinator",
+                "--listen",
+                &format!("127.0.0.1:{port}"),
+                "--data",
+            ])
+            .arg(dir.path())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    let pid = coordinator.0.id();
+    for _ in 0..200 {
+        let ok = Command::new(FTW)
+            .args(["health", "--coordinator", &url])
+            .stderr(Stdio::null())
+            .status()
+            .unwrap()
+            .success();
+        if ok {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let _worker = Proc(
+        Command::new(FTW)
+            .args(["worker", "--coordinator", &url, "--capacity", "2"])
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    std::thread::sleep(Duration::from_millis(500));
+    let start = usage(pid);
+    let config = ClientConfig {
+        coordinator: url,
+        token: None,
+        tls_ca: None,
+    };
+    let job = std::fs::read_to_string(root().join("examples/jobs/planar3-limits.toml")).unwrap();
+    let robot = std::fs::read_to_string(root().join("examples/p4.toml")).unwrap();
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap();
+    let (submits, ids) = runtime.block_on(async {
+        let jobs = config.jobs().await.unwrap();
+        let mut set = tokio::task::JoinSet::new();
+        for _ in 0..50 {
+            let mut c = jobs.clone();
+            let spec = job.clone();
+            set.spawn(async move {
+                let t = Instant::now();
+                let r = c
+                    .submit_job(proto::SubmitJobRequest {
+                        spec,
+                        format: proto::SpecFormat::Toml as i32,
+                    })
+                    .await;
+                (t.elapsed().as_secs_f64(), r.map(|r| r.into_inner().id))
+            });
+        }
+        let mut lat = Vec::new();
+        let mut ids = Vec::new();
+        while let Some(r) = set.join_next().await {
+            let (t, id) = r.unwrap();
+            lat.push(t);
+            ids.push(id.expect("a submit failed"));
+        }
+        (lat, ids)
+    });
+    // 200 watch streams, 4 per job, all open at once.
+    let watchers = runtime.block_on(async {
+        let jobs = config.jobs().await.unwrap();
+        let mut set = tokio::task::JoinSet::new();
+        for id in ids.iter().cycle().take(200) {
+            let mut c = jobs.clone();
+            let id = id.clone();
+            set.spawn(async move {
+                let mut s = c
+                    .watch_job(proto::WatchJobRequest { id })
+                    .await
+                    .unwrap()
+                    .into_inner();
+                let mut finished = None;
+                while let Ok(Some(e)) = s.message().await {
+                    if let Some(proto::job_event::Event::Finished(j)) = e.event {
+                        finished = Some(j.state);
+                        break;
+                    }
+                }
+                finished
+            });
+        }
+        set
+    });
+    std::thread::sleep(Duration::from_secs(1));
+    let with_watchers = usage(pid);
+    let (evaluate, refused, other) = runtime.block_on(async {
+        let jobs = config.jobs().await.unwrap();
+        let mut set = tokio::task::JoinSet::new();
+        for _ in 0..500 {
+            let mut c = jobs.clone();
+            let spec = robot.clone();
+            set.spawn(async move {
+                let mut request = tonic::Request::new(proto::EvaluateRequest {
+                    spec,
+                    format: proto::SpecFormat::Toml as i32,
+                });
+                request.set_timeout(Duration::from_secs(120));
+                let t = Instant::now();
+                let r = c.evaluate(request).await;
+                (
+                    t.elapsed().as_secs_f64(),
+                    r.map(|_| ()).map_err(|e| e.code()),
+                )
+            });
+        }
+        let (mut ok, mut refused, mut other) = (Vec::new(), 0, 0);
+        while let Some(r) = set.join_next().await {
+            match r.unwrap() {
+                (t, Ok(())) => ok.push(t),
+                (_, Err(tonic::Code::ResourceExhausted)) => refused += 1,
+                (_, Err(_)) => other += 1,
+            }
+        }
+        (ok, refused, other)
+    });
+    let peak = usage(pid);
+    let finals = runtime.block_on(async {
+        let mut watchers = watchers;
+        let mut finals = Vec::new();
+        while let Some(r) = watchers.join_next().await {
+            finals.push(r.unwrap());
+        }
+        finals
+    });
+    let succeeded = finals
+        .iter()
+        .filter(|s| **s == Some(proto::JobState::Succeeded as i32))
+        .count();
+    std::thread::sleep(Duration::from_secs(3));
+    let end = usage(pid);
+    let mut coordinator = coordinator;
+    let alive = coordinator.0.try_wait().unwrap().is_none();
+    let mut submits = submits;
+    let mut evaluate = evaluate;
+    println!("farm load: 1 coordinator, 1 worker (capacity 2), job planar3-limits, robot p4\n");
+    println!("| what | figure |");
+    println!("| --- | --- |");
+    println!(
+        "| 50 concurrent SubmitJob | p50 {:.1} ms, p99 {:.1} ms; jobs lost {} |",
+        1e3 * percentile(&mut submits, 0.5),
+        1e3 * percentile(&mut submits, 0.99),
+        50 - ids.len()
+    );
+    println!(
+        "| 200 WatchJob streams | {} of 200 ended with their job's final event, {} of them SUCCEEDED |",
+        finals.iter().filter(|s| s.is_some()).count(),
+        succeeded
+    );
+    println!(
+        "| 500 concurrent Evaluate | {} answered: p50 {:.2} s, p99 {:.2} s; {} refused (RESOURCE_EXHAUSTED); {} other errors |",
+        evaluate.len(),
+        percentile(&mut evaluate, 0.5),
+        percentile(&mut evaluate, 0.99),
+        refused,
+        other
+    );
+    println!(
+        "| coordinator threads / RSS | start {} / {:.1} MiB, 200 watchers {} / {:.1} MiB, after the Evaluate burst {} / {:.1} MiB, 3 s after the end {} / {:.1} MiB |",
+        start.0, start.1, with_watchers.0, with_watchers.1, peak.0, peak.1, end.0, end.1
+    );
+    println!("| coordinator crashes | {} |", if alive { 0 } else { 1 });
+}
