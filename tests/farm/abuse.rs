@@ -832,3 +832,34 @@ fn a_job_cancelled_while_it_is_seeded_stops_at_once() {
         j.state == proto::JobState::Cancelled as i32
     });
 }
+
+/// `ftw jobs | head -1` panicked (exit 101) on the broken pipe, and `ftw
+/// health` printed nothing when healthy (issue 18's frictions).
+#[test]
+fn ftw_jobs_into_a_closed_pipe_exits_quietly_and_health_says_serving() {
+    let _serial = serial();
+    let mut farm = Farm::new(None);
+    farm.start_coordinator();
+    for _ in 0..3 {
+        farm.submit(&quick_job_file());
+    }
+    let health = farm
+        .command(&["health", "--coordinator", &farm.url()])
+        .output()
+        .unwrap();
+    assert!(health.status.success());
+    assert_eq!(String::from_utf8_lossy(&health.stdout), "serving\n");
+    // The reader is gone before the command writes.
+    let mut child = farm
+        .command(&["jobs", "--coordinator", &farm.url()])
+        .env("RUST_LOG", "warn")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}

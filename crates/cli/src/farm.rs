@@ -7,6 +7,7 @@ use crate::progress;
 use anyhow::Context;
 use ftw_farm::proto;
 use ftw_farm::ClientConfig;
+use std::io::Write;
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::time::Duration;
@@ -192,7 +193,7 @@ pub fn worker(args: &WorkerArgs) -> anyhow::Result<()> {
     Ok(runtime()?.block_on(ftw_farm::run_worker(config, ftw_farm::terminate()))?)
 }
 
-/// Runs `ftw health`: exit 0 when SERVING, 1 otherwise (no output on success).
+/// Runs `ftw health`: prints `serving` and exits 0 when SERVING, else 1.
 pub fn health(args: &HealthArgs) -> anyhow::Result<std::process::ExitCode> {
     let config = args.target.config();
     let healthy = runtime()?.block_on(async {
@@ -202,7 +203,12 @@ pub fn health(args: &HealthArgs) -> anyhow::Result<std::process::ExitCode> {
         }
     });
     match healthy {
-        Ok(true) => Ok(std::process::ExitCode::SUCCESS),
+        Ok(true) => {
+            // A closed stdout (`ftw health | true`) changes nothing: the
+            // status is the answer.
+            let _ = writeln!(std::io::stdout(), "serving");
+            Ok(std::process::ExitCode::SUCCESS)
+        }
         Ok(false) => {
             eprintln!("not serving: {}", config.coordinator);
             Ok(std::process::ExitCode::from(1))
@@ -386,12 +392,17 @@ pub fn jobs(args: &JobsArgs) -> anyhow::Result<()> {
             .map(|r| r.into_inner())
             .map_err(status)
     })?;
-    println!(
+    // Written, not printed: a reader that goes away (`ftw jobs | head -1`)
+    // is a broken pipe, which ends the command quietly (see `main`).
+    let mut out = std::io::stdout().lock();
+    writeln!(
+        out,
         "{:<10} {:<10} {:>11} {:>10} {:>11}  name",
         "id", "state", "generations", "best", "evaluations"
-    );
+    )?;
     for j in list.jobs {
-        println!(
+        writeln!(
+            out,
             "{:<10} {:<10} {:>5}/{:<5} {:>10.6} {:>11}  {}",
             j.id,
             state_name(j.state),
@@ -400,7 +411,7 @@ pub fn jobs(args: &JobsArgs) -> anyhow::Result<()> {
             j.best_fitness,
             j.evaluations,
             j.name
-        );
+        )?;
     }
     Ok(())
 }
