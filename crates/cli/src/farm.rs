@@ -243,16 +243,7 @@ pub fn submit(args: &SubmitArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn state_name(state: i32) -> &'static str {
-    match proto::JobState::try_from(state).unwrap_or(proto::JobState::Unspecified) {
-        proto::JobState::Queued => "queued",
-        proto::JobState::Running => "running",
-        proto::JobState::Succeeded => "succeeded",
-        proto::JobState::Failed => "failed",
-        proto::JobState::Cancelled => "cancelled",
-        proto::JobState::Unspecified => "unknown",
-    }
-}
+use ftw_farm::job_state_name as state_name;
 
 /// Runs `ftw watch`: a progress bar per generation; Ok when the job
 /// succeeded, an error when it failed or was cancelled.

@@ -65,18 +65,18 @@ pub(crate) async fn evaluate_call(
         id: id.clone(),
     };
     let (tx, mut rx) = tokio::sync::mpsc::unbounded_channel();
+    let wire_robot = robot_to_proto(robot);
+    let wire_settings = settings_to_proto(settings);
     dispatcher.submit(
         &id,
         0,
-        settings_to_proto(settings),
+        wire_settings,
         vec![TaskSpec {
             tag: 0,
-            robot: robot_to_proto(robot),
+            robot: wire_robot.clone(),
         }],
         tx,
     );
-    let wire_robot = robot_to_proto(robot);
-    let wire_settings = settings_to_proto(settings);
     match tokio::time::timeout(EVALUATE_MAX_WAIT, rx.recv()).await {
         Ok(Some(d)) => {
             let checker = dispatcher.clone();

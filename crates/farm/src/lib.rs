@@ -92,6 +92,20 @@ pub mod proto {
         include_bytes!(concat!(env!("OUT_DIR"), "/ftw_v1_descriptor.bin"));
 }
 
+/// The name of a wire job state as the clients print it (`ftw jobs`, the
+/// Python client): `queued`, `running`, `succeeded`, `failed`,
+/// `cancelled`, or `unknown` for a value this version does not know.
+pub fn job_state_name(state: i32) -> &'static str {
+    match proto::JobState::try_from(state).unwrap_or(proto::JobState::Unspecified) {
+        proto::JobState::Queued => "queued",
+        proto::JobState::Running => "running",
+        proto::JobState::Succeeded => "succeeded",
+        proto::JobState::Failed => "failed",
+        proto::JobState::Cancelled => "cancelled",
+        proto::JobState::Unspecified => "unknown",
+    }
+}
+
 /// The FTW version; workers of another version are refused (results must be
 /// bit-identical).
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");

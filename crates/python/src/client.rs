@@ -14,24 +14,12 @@ use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-/// The name of a job state, as `ftw jobs` prints it.
-fn state_name(state: i32) -> &'static str {
-    match proto::JobState::try_from(state).unwrap_or(proto::JobState::Unspecified) {
-        proto::JobState::Queued => "queued",
-        proto::JobState::Running => "running",
-        proto::JobState::Succeeded => "succeeded",
-        proto::JobState::Failed => "failed",
-        proto::JobState::Cancelled => "cancelled",
-        proto::JobState::Unspecified => "unknown",
-    }
-}
-
 /// A job as a dict.
 fn job_dict<'py>(py: Python<'py>, j: &proto::Job) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("id", &j.id)?;
     d.set_item("name", &j.name)?;
-    d.set_item("state", state_name(j.state))?;
+    d.set_item("state", ftw_farm::job_state_name(j.state))?;
     d.set_item("seed", j.seed)?;
     d.set_item("generations_done", j.generations_done)?;
     d.set_item("max_generations", j.max_generations)?;

@@ -121,7 +121,7 @@ fn named_field(message: &str) -> Option<&str> {
             && !s.ends_with(".toml")
             && !s.ends_with(".json")
     };
-    message.split(": ").take_while(|_| true).find(|part| {
+    message.split(": ").find(|part| {
         is_path(part) && (part.contains('.') || part.contains('[') || part.contains('_'))
     })
 }

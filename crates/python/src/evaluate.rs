@@ -166,39 +166,39 @@ pub struct Estimate {
 impl Estimate {
     #[getter]
     fn s_f(&self) -> f64 {
-        self.report.s_f
+        self.report.estimate.s_f
     }
     #[getter]
     fn s_0max(&self) -> f64 {
-        self.report.s_0max
+        self.report.estimate.s_0max
     }
     #[getter]
     fn ratio(&self) -> f64 {
-        self.report.ratio
+        self.report.estimate.ratio
     }
     #[getter]
     fn units(&self) -> &str {
-        &self.report.units
+        &self.report.estimate.units
     }
     #[getter]
     fn grid(&self) -> f64 {
-        self.report.grid
+        self.report.estimate.grid
     }
     #[getter]
     fn cell_side(&self) -> f64 {
-        self.report.cell_side
+        self.report.estimate.cell_side
     }
     #[getter]
     fn cells(&self) -> usize {
-        self.report.cells
+        self.report.estimate.cells
     }
     #[getter]
     fn orientations(&self) -> usize {
-        self.report.orientations
+        self.report.estimate.orientations
     }
     #[getter]
     fn task_points(&self) -> usize {
-        self.report.task_points
+        self.report.estimate.task_points
     }
     #[getter]
     fn task(&self) -> &'static str {
@@ -247,13 +247,13 @@ impl Estimate {
     fn __repr__(&self) -> String {
         format!(
             "Estimate(S_F = {} {u}, S_0max = {} {u}, ratio = {:.4} %, grid {}, {} task points, {:.3} s)",
-            ftw_report::sig(self.report.s_f, 6),
-            ftw_report::sig(self.report.s_0max, 6),
-            100.0 * self.report.ratio,
-            self.report.grid,
-            self.report.task_points,
+            ftw_report::sig(self.report.estimate.s_f, 6),
+            ftw_report::sig(self.report.estimate.s_0max, 6),
+            100.0 * self.report.estimate.ratio,
+            self.report.estimate.grid,
+            self.report.estimate.task_points,
             self.report.seconds,
-            u = self.report.units
+            u = self.report.estimate.units
         )
     }
 }

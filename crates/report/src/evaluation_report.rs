@@ -21,24 +21,11 @@ pub struct EvaluationReport {
     pub joints: usize,
     /// The reach bound `R`, metres.
     pub reach: f64,
-    /// `S_F`.
-    pub s_f: f64,
-    /// `S_0max`.
-    pub s_0max: f64,
-    /// `S_F / S_0max`.
-    pub ratio: f64,
-    /// Units of the sizes.
-    pub units: String,
-    /// Relative cell side.
-    pub grid: f64,
-    /// Cell side, metres.
-    pub cell_side: f64,
-    /// Cells of the half-plane (or ray).
-    pub cells: usize,
-    /// Orientation samples per cell.
-    pub orientations: usize,
-    /// Task points evaluated.
-    pub task_points: usize,
+    /// The sizes and the grid (`s_f`, `s_0max`, `ratio`, `units`, `grid`,
+    /// `cell_side`, `cells`, `orientations`, `task_points`), flattened into
+    /// the record so the keys are those of [`WorkspaceEstimate`].
+    #[serde(flatten)]
+    pub estimate: WorkspaceEstimate,
     /// Wall time of the estimate, seconds.
     pub seconds: f64,
     /// Threads of the pool that computed it.
@@ -71,15 +58,7 @@ impl EvaluationReport {
             task: spec.robot.task().name(),
             joints: spec.robot.dof(),
             reach: spec.robot.reach(),
-            s_f: estimate.s_f,
-            s_0max: estimate.s_0max,
-            ratio: estimate.ratio,
-            units: estimate.units.clone(),
-            grid: estimate.grid,
-            cell_side: estimate.cell_side,
-            cells: estimate.cells,
-            orientations: estimate.orientations,
-            task_points: estimate.task_points,
+            estimate: estimate.clone(),
             seconds,
             threads,
             estimator: settings,
