@@ -18,6 +18,10 @@
 
 #[path = "farm/abuse.rs"]
 mod abuse;
+#[path = "farm/delay_proxy.rs"]
+mod delay_proxy;
+#[path = "farm/remote.rs"]
+mod remote;
 #[path = "farm/support.rs"]
 mod support;
 
@@ -177,13 +181,19 @@ impl Farm {
     }
 
     fn start_worker(&mut self, capacity: usize) -> usize {
+        let url = self.url();
+        self.start_worker_at(capacity, &url)
+    }
+
+    /// A worker that reaches the coordinator at `url` (through a proxy).
+    fn start_worker_at(&mut self, capacity: usize, url: &str) -> usize {
         let n = self.workers.len();
         let log = log_file(self.dir.path(), &format!("worker-{n}"));
         let child = self
             .command(&[
                 "worker",
                 "--coordinator",
-                &self.url(),
+                url,
                 "--capacity",
                 &capacity.to_string(),
                 "--name",

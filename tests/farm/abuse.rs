@@ -491,6 +491,7 @@ fn clients_and_workers_have_separate_tokens() {
                     capacity: 4096,
                     version: env!("CARGO_PKG_VERSION").into(),
                     name: "impostor".into(),
+                    lease_ahead: false,
                 })),
             };
             workers
@@ -552,6 +553,7 @@ fn fake_worker(
                     capacity,
                     version: env!("CARGO_PKG_VERSION").into(),
                     name: "fake".into(),
+                    lease_ahead: false,
                 })),
             })
             .unwrap();
@@ -576,6 +578,7 @@ fn fake_worker(
                                             task_id: t.task_id,
                                             outcome: Some(outcome),
                                             seconds: 0.0,
+                                            held_seconds: 0.0,
                                         })),
                                     });
                                 }

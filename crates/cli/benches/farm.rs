@@ -1,10 +1,12 @@
 //! Farm benchmarks (results in BENCHMARKS.md):
 //!
 //! ```sh
-//! cargo bench -p ftw --bench farm                 # all three
+//! cargo bench -p ftw --bench farm                 # all four
 //! cargo bench -p ftw --bench farm -- overhead     # farm with 1 worker vs embedded
 //! cargo bench -p ftw --bench farm -- scaling      # 1 vs 2 one-core workers
 //! cargo bench -p ftw --bench farm -- round-trips  # coordinator task rate, 8 workers
+//! cargo bench -p ftw --bench farm -- remote       # a worker behind a delaying proxy
+//! FTW_BENCH_BIN=/path/to/ftw cargo bench ...       # the same, another build
 //! ```
 //!
 //! Real processes (`ftw design`, `ftw coordinator`, `ftw worker`) on
@@ -12,15 +14,25 @@
 //! so that it can feed the dispatcher directly, with 8 `ftw worker`
 //! processes evaluating trivial tasks (a planar 3R at the coarsest grid).
 
+#[path = "../../../tests/farm/delay_proxy.rs"]
+mod delay_proxy;
 #[path = "../../../tests/farm/support.rs"]
+#[allow(dead_code)] // `design`: the bench runs `bin()` instead
 mod support;
 
+use delay_proxy::DelayProxy;
 use ftw_farm::internals::{Coordinator, TaskSpec};
 use ftw_farm::{proto, ClientConfig};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
-use support::{design, free_port, FTW};
+use support::{free_port, FTW};
+
+/// The `ftw` binary the benchmark runs: this build's, or `FTW_BENCH_BIN`
+/// (to measure another build with the same harness, e.g. a before/after).
+fn bin() -> String {
+    std::env::var("FTW_BENCH_BIN").unwrap_or_else(|_| FTW.to_string())
+}
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -50,15 +62,21 @@ fn rt() -> tokio::runtime::Runtime {
 fn embedded_seconds(job: &Path) -> f64 {
     let dir = tempfile::tempdir().unwrap();
     let t = Instant::now();
-    let st = design(job, dir.path());
+    let st = Command::new(bin())
+        .args(["design", job.to_str().unwrap(), "--out"])
+        .arg(dir.path())
+        .stderr(Stdio::null())
+        .status()
+        .unwrap();
     assert!(st.success());
     t.elapsed().as_secs_f64()
 }
 
 fn wait_healthy(url: &str) {
     for _ in 0..200 {
-        let ok = Command::new(FTW)
+        let ok = Command::new(bin())
             .args(["health", "--coordinator", url])
+            .stdout(Stdio::null())
             .stderr(Stdio::null())
             .status()
             .unwrap()
@@ -74,11 +92,21 @@ fn wait_healthy(url: &str) {
 /// Seconds from submission to success of `job` on a fresh farm with the
 /// given workers (`(capacity, rayon threads)` each).
 fn farm_seconds(job: &Path, workers: &[(usize, Option<usize>)]) -> f64 {
+    farm_seconds_via(job, workers, None)
+}
+
+/// As [`farm_seconds`], the workers reaching the coordinator through a
+/// proxy that delays each direction by `one_way` (when given).
+fn farm_seconds_via(
+    job: &Path,
+    workers: &[(usize, Option<usize>)],
+    one_way: Option<Duration>,
+) -> f64 {
     let dir = tempfile::tempdir().unwrap();
     let port = free_port();
     let url = format!("http://127.0.0.1:{port}");
     let _coordinator = Proc(
-        Command::new(FTW)
+        Command::new(bin())
             .args([
                 "coordinator",
                 "--listen",
@@ -91,14 +119,18 @@ fn farm_seconds(job: &Path, workers: &[(usize, Option<usize>)]) -> f64 {
             .unwrap(),
     );
     wait_healthy(&url);
+    let proxy = one_way.map(|d| DelayProxy::start(port, d));
+    let worker_url = proxy
+        .as_ref()
+        .map_or(url.clone(), |p| format!("http://127.0.0.1:{}", p.port));
     let _workers: Vec<Proc> = workers
         .iter()
         .map(|&(capacity, threads)| {
-            let mut c = Command::new(FTW);
+            let mut c = Command::new(bin());
             c.args([
                 "worker",
                 "--coordinator",
-                &url,
+                &worker_url,
                 "--capacity",
                 &capacity.to_string(),
             ])
@@ -197,7 +229,7 @@ fn workers(coordinator: &Coordinator, url: &str, n: usize, capacity: usize) -> V
     let procs = (0..n)
         .map(|_| {
             Proc(
-                Command::new(FTW)
+                Command::new(bin())
                     .args([
                         "worker",
                         "--coordinator",
@@ -353,6 +385,39 @@ fn round_trips() {
     );
 }
 
+/// One worker of capacity 2 on this host, reaching the coordinator directly,
+/// through the proxy with no delay, and through it at 10 ms and 50 ms round
+/// trips; runs interleaved so that a drift of the machine's load hits all
+/// alike.
+fn remote() {
+    let job = root().join("crates/cli/benches/jobs/remote.toml");
+    let runs = 3;
+    let links: [(&str, Option<Duration>); 4] = [
+        ("direct", None),
+        ("proxy, no delay", Some(Duration::ZERO)),
+        ("10 ms round trip", Some(Duration::from_millis(5))),
+        ("50 ms round trip", Some(Duration::from_millis(25))),
+    ];
+    let mut times: Vec<Vec<f64>> = vec![Vec::new(); links.len()];
+    for _ in 0..runs {
+        for (i, (_, one_way)) in links.iter().enumerate() {
+            times[i].push(farm_seconds_via(&job, &[(2, None)], *one_way));
+        }
+    }
+    println!(
+        "remote: job crates/cli/benches/jobs/remote.toml, 1 worker of capacity 2, {runs} runs each, interleaved"
+    );
+    let direct = median(times[0].clone());
+    for (i, (name, _)) in links.iter().enumerate() {
+        let m = median(times[i].clone());
+        println!(
+            "  {name:>17}: median {m:.2} s {:.2?} ({:+.1}% against direct)",
+            times[i],
+            100.0 * (m / direct - 1.0)
+        );
+    }
+}
+
 fn main() {
     // `cargo bench` passes `--bench`; the first other argument picks one.
     let which: Vec<String> = std::env::args()
@@ -368,5 +433,8 @@ fn main() {
     }
     if run("round-trips") {
         round_trips();
+    }
+    if run("remote") {
+        remote();
     }
 }

@@ -4,8 +4,11 @@
 //! - a task is leased to one worker at a time, with a deadline that the
 //!   worker's heartbeats renew; on an expired lease or a lost stream it goes
 //!   back to the front of its job's queue;
-//! - a worker holds at most its announced capacity; a draining worker is
-//!   leased nothing new;
+//! - a worker holds at most its announced capacity; a worker that announced
+//!   `lease_ahead` (it queues tasks and evaluates `capacity` at once) holds
+//!   up to `capacity` more in its queue, as many as cover one round trip
+//!   ([`WorkerEntry::ahead`], at most [`LEASE_AHEAD_MAX`]), leased to it in
+//!   one `TaskBatch`; a draining worker is leased nothing new;
 //! - jobs share the workers round-robin, one task at a time;
 //! - a result is accepted only from a worker that holds the task (its
 //!   holder, or the backup of a straggler); any other (a duplicate after a
@@ -85,6 +88,9 @@ pub const SLOW_START: usize = 2;
 pub const BACKUP_FACTOR: f64 = 4.0;
 /// The least time in flight before a task gets a backup.
 pub const BACKUP_MIN: Duration = Duration::from_secs(1);
+/// The most tasks a `lease_ahead` worker holds beyond its capacity,
+/// whatever its round trip (a bound against a wild estimate).
+pub const LEASE_AHEAD_MAX: usize = 64;
 
 /// One result as the submitter receives it: its tag, the evaluation, the
 /// worker that computed it, and whether the submitter must check it
@@ -170,16 +176,80 @@ impl TaskEntry {
     }
 }
 
+/// A connected worker as its `Hello` describes it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct WorkerHello {
+    /// Its name in logs.
+    pub name: String,
+    /// Tasks it evaluates at once.
+    pub capacity: usize,
+    /// It queues tasks beyond `capacity` and takes `TaskBatch` messages.
+    pub lease_ahead: bool,
+}
+
 struct WorkerEntry {
     name: String,
     capacity: usize,
-    /// Tasks it may hold now ([`SLOW_START`]).
+    lease_ahead: bool,
+    /// Tasks it may hold now ([`SLOW_START`]), at most [`WorkerEntry::limit`].
     window: usize,
+    /// The round trip to it in seconds (lease to result, less the time the
+    /// worker held the task), exponentially weighted.
+    round_trip: Option<f64>,
+    /// Its evaluation time per task in seconds, exponentially weighted.
+    task_seconds: Option<f64>,
     /// Results accepted from this session.
     accepted: u64,
     holding: HashSet<u64>,
     channel: WorkerChannel,
     draining: bool,
+}
+
+/// `x <- x + (sample - x) / 8`, the first sample taken as it is.
+fn smooth(x: &mut Option<f64>, sample: f64) {
+    *x = Some(match *x {
+        None => sample,
+        Some(v) => v + (sample - v) / 8.0,
+    });
+}
+
+impl WorkerEntry {
+    /// Tasks to lease beyond the capacity so that the worker's slots stay
+    /// busy across a round trip: by Little's law a slot needs
+    /// `1 + rtt / t` tasks in flight, so
+    ///
+    /// `ahead = ceil(capacity * rtt / t)`, at most [`LEASE_AHEAD_MAX`],
+    ///
+    /// with `rtt` the measured round trip and `t` the worker's evaluation
+    /// time; 0 for a worker that does not queue, or before its first result.
+    fn ahead(&self) -> usize {
+        match (self.lease_ahead, self.round_trip, self.task_seconds) {
+            (true, Some(rtt), Some(t)) => {
+                let n = (self.capacity as f64 * rtt / t.max(1e-6)).ceil();
+                if n.is_finite() {
+                    (n.max(0.0) as usize).min(LEASE_AHEAD_MAX)
+                } else {
+                    LEASE_AHEAD_MAX
+                }
+            }
+            _ => 0,
+        }
+    }
+
+    /// The most tasks it may hold: its capacity and the lease-ahead.
+    fn limit(&self) -> usize {
+        self.capacity + self.ahead()
+    }
+
+    /// Tasks it can be leased now (0 while draining).
+    fn free(&self) -> usize {
+        if self.draining {
+            return 0;
+        }
+        self.window
+            .min(self.limit())
+            .saturating_sub(self.holding.len())
+    }
 }
 
 #[derive(Default)]
@@ -302,23 +372,27 @@ impl Dispatcher {
     }
 
     /// Registers a connected worker; returns its id.
-    pub fn add_worker(&self, name: &str, capacity: usize, channel: WorkerChannel) -> u64 {
+    pub fn add_worker(&self, hello: WorkerHello, channel: WorkerChannel) -> u64 {
         let mut s = self.lock();
         s.next_worker += 1;
         let id = s.next_worker;
+        let capacity = hello.capacity.max(1);
+        tracing::info!(worker = id, name = %hello.name, capacity, lease_ahead = hello.lease_ahead, "worker joined");
         s.workers.insert(
             id,
             WorkerEntry {
-                name: name.to_string(),
-                capacity: capacity.max(1),
-                window: SLOW_START.min(capacity.max(1)),
+                name: hello.name,
+                capacity,
+                lease_ahead: hello.lease_ahead,
+                window: SLOW_START.min(capacity),
+                round_trip: None,
+                task_seconds: None,
                 accepted: 0,
                 holding: HashSet::new(),
                 channel,
                 draining: false,
             },
         );
-        tracing::info!(worker = id, name, capacity, "worker joined");
         self.pump(&mut s);
         id
     }
@@ -399,6 +473,7 @@ impl Dispatcher {
     /// A result from `worker`; delivered to the job if the worker holds the task.
     pub fn complete(&self, worker: u64, result: proto::TaskResult) -> Result<(), Rejection> {
         let id = result.task_id;
+        let arrived = Instant::now();
         let mut s = self.lock();
         let outcome = match result.outcome {
             Some(o) => o,
@@ -437,9 +512,11 @@ impl Dispatcher {
                 }
             }
         }
+        let mut in_flight = None;
         if let (Some(at), Some(p)) = (entry.leased_at, primary) {
             if p == worker {
-                let t = at.elapsed().as_secs_f64();
+                let t = arrived.saturating_duration_since(at).as_secs_f64();
+                in_flight = Some(t);
                 s.mean_task = if s.completed == 0 {
                     t
                 } else {
@@ -451,7 +528,17 @@ impl Dispatcher {
         if let Some(w) = s.workers.get_mut(&worker) {
             w.holding.remove(&id);
             w.accepted += 1;
-            w.window = (w.window + 1).min(w.capacity);
+            // The round trip: the time in flight less the time the worker
+            // held the task (a worker that does not say gives no sample).
+            if let Some(t) = in_flight {
+                if result.held_seconds > 0.0 && result.held_seconds.is_finite() {
+                    smooth(&mut w.round_trip, (t - result.held_seconds).max(0.0));
+                }
+            }
+            if result.seconds > 0.0 && result.seconds.is_finite() {
+                smooth(&mut w.task_seconds, result.seconds);
+            }
+            w.window = (w.window + 1).min(w.limit());
             verify = w.accepted <= PROBATION || w.accepted % VERIFY_EVERY == 0;
         }
         s.completed += 1;
@@ -586,42 +673,70 @@ impl Dispatcher {
         id
     }
 
-    /// Leases queued tasks to workers with free capacity, the least loaded first.
+    /// Leases queued tasks to workers with free slots, the least loaded
+    /// first; what one worker gets in one pump goes out as one message (a
+    /// `TaskBatch` to a `lease_ahead` worker).
     fn pump(&self, s: &mut State) {
-        let deadline = Instant::now() + self.lease;
-        while let Some(worker) = s
-            .workers
-            .iter()
-            .filter(|(_, w)| !w.draining && w.holding.len() < w.window)
-            .max_by_key(|(&id, w)| (w.window - w.holding.len(), std::cmp::Reverse(id)))
-            .map(|(&id, _)| id)
-        {
-            let Some(task) = Self::next_task(s) else {
-                break;
-            };
-            let entry = s.tasks.get_mut(&task).expect("queued tasks exist");
-            entry.lease = Some((worker, deadline));
-            entry.leased_at = Some(Instant::now());
-            let message = proto::CoordinatorMessage {
-                message: Some(Out::Task(proto::Task {
-                    task_id: task,
-                    job_id: entry.job_id.clone(),
-                    generation: entry.generation,
-                    robot: Some(entry.robot.clone()),
-                    settings: Some(entry.settings),
-                })),
-            };
-            let w = s.workers.get_mut(&worker).expect("picked above");
-            if w.channel.send(Ok(message)).is_err() {
-                // The stream is gone; its reader will remove the worker. Give
-                // the task back and stop leasing to it.
-                w.draining = true;
-                Self::requeue(s, task);
-                continue;
+        loop {
+            let deadline = Instant::now() + self.lease;
+            let mut batches: BTreeMap<u64, Vec<proto::Task>> = BTreeMap::new();
+            while let Some(worker) = Self::least_loaded(s) {
+                let Some(task) = Self::next_task(s) else {
+                    break;
+                };
+                let entry = s.tasks.get_mut(&task).expect("queued tasks exist");
+                entry.lease = Some((worker, deadline));
+                entry.leased_at = Some(Instant::now());
+                let wire = task_message(task, entry);
+                s.workers
+                    .get_mut(&worker)
+                    .expect("picked above")
+                    .holding
+                    .insert(task);
+                batches.entry(worker).or_default().push(wire);
             }
-            w.holding.insert(task);
+            let mut lost = false;
+            for (worker, tasks) in batches {
+                let ids: Vec<u64> = tasks.iter().map(|t| t.task_id).collect();
+                let w = s.workers.get_mut(&worker).expect("picked above");
+                let sent = if w.lease_ahead && tasks.len() > 1 {
+                    w.channel.send(Ok(batch_message(tasks))).is_ok()
+                } else {
+                    tasks.into_iter().all(|t| {
+                        w.channel
+                            .send(Ok(proto::CoordinatorMessage {
+                                message: Some(Out::Task(t)),
+                            }))
+                            .is_ok()
+                    })
+                };
+                if !sent {
+                    // The stream is gone; its reader will remove the worker.
+                    // Give the tasks back and stop leasing to it.
+                    w.draining = true;
+                    for t in &ids {
+                        w.holding.remove(t);
+                    }
+                    for t in ids {
+                        Self::requeue(s, t);
+                    }
+                    lost = true;
+                }
+            }
+            if !lost {
+                break;
+            }
         }
         self.lease_backups(s);
+    }
+
+    /// The worker with the most free slots (the lowest id among equals).
+    fn least_loaded(s: &State) -> Option<u64> {
+        s.workers
+            .iter()
+            .filter(|(_, w)| w.free() > 0)
+            .max_by_key(|(&id, w)| (w.free(), std::cmp::Reverse(id)))
+            .map(|(&id, _)| id)
     }
 
     /// With nothing queued, gives idle workers a second copy of the
@@ -630,13 +745,7 @@ impl Dispatcher {
         let after = (BACKUP_FACTOR * s.mean_task).max(BACKUP_MIN.as_secs_f64());
         let now = Instant::now();
         loop {
-            let Some(worker) = s
-                .workers
-                .iter()
-                .filter(|(_, w)| !w.draining && w.holding.len() < w.window)
-                .max_by_key(|(&id, w)| (w.window - w.holding.len(), std::cmp::Reverse(id)))
-                .map(|(&id, _)| id)
-            else {
+            let Some(worker) = Self::least_loaded(s) else {
                 return;
             };
             if s.queues.values().any(|q| !q.is_empty()) {
@@ -659,13 +768,7 @@ impl Dispatcher {
             let entry = s.tasks.get_mut(&task).expect("found above");
             entry.backup = Some((worker, now + self.lease));
             let message = proto::CoordinatorMessage {
-                message: Some(Out::Task(proto::Task {
-                    task_id: task,
-                    job_id: entry.job_id.clone(),
-                    generation: entry.generation,
-                    robot: Some(entry.robot.clone()),
-                    settings: Some(entry.settings),
-                })),
+                message: Some(Out::Task(task_message(task, entry))),
             };
             let w = s.workers.get_mut(&worker).expect("picked above");
             if w.channel.send(Ok(message)).is_err() {
@@ -691,6 +794,23 @@ pub(crate) fn evaluation_of(outcome: proto::task_result::Outcome) -> Evaluation 
             ratio: z.ratio,
         }),
         proto::task_result::Outcome::EstimateError(e) => Err(EvalError::Estimate(e)),
+    }
+}
+
+/// Task `id` as it goes to a worker.
+fn task_message(id: u64, entry: &TaskEntry) -> proto::Task {
+    proto::Task {
+        task_id: id,
+        job_id: entry.job_id.clone(),
+        generation: entry.generation,
+        robot: Some(entry.robot.clone()),
+        settings: Some(entry.settings),
+    }
+}
+
+fn batch_message(tasks: Vec<proto::Task>) -> proto::CoordinatorMessage {
+    proto::CoordinatorMessage {
+        message: Some(Out::Tasks(proto::TaskBatch { tasks })),
     }
 }
 
@@ -733,8 +853,10 @@ mod tests {
     fn leased(rx: &mut Outbound) -> Vec<proto::Task> {
         let mut out = Vec::new();
         while let Ok(Ok(m)) = rx.try_recv() {
-            if let Some(Out::Task(t)) = m.message {
-                out.push(t);
+            match m.message {
+                Some(Out::Task(t)) => out.push(t),
+                Some(Out::Tasks(b)) => out.extend(b.tasks),
+                _ => {}
             }
         }
         out
@@ -746,7 +868,12 @@ mod tests {
     /// A connected worker of `capacity`: its id and what it is sent.
     fn worker(d: &Dispatcher, name: &str, capacity: usize) -> (u64, Outbound) {
         let (tx, rx) = unbounded_channel();
-        (d.add_worker(name, capacity, tx), rx)
+        let hello = WorkerHello {
+            name: name.into(),
+            capacity,
+            lease_ahead: false,
+        };
+        (d.add_worker(hello, tx), rx)
     }
 
     fn sizes(task_id: u64, r: f64) -> proto::TaskResult {
@@ -758,6 +885,7 @@ mod tests {
                 ratio: r,
             })),
             seconds: 0.0,
+            held_seconds: 0.0,
         }
     }
 
@@ -989,6 +1117,115 @@ mod tests {
         assert_eq!(d.stats().backups, 2);
     }
 
+    /// Each message's tasks (a `Task` is a batch of one).
+    fn batches(rx: &mut Outbound) -> Vec<Vec<proto::Task>> {
+        let mut out = Vec::new();
+        while let Ok(Ok(m)) = rx.try_recv() {
+            match m.message {
+                Some(Out::Task(t)) => out.push(vec![t]),
+                Some(Out::Tasks(b)) => out.push(b.tasks),
+                _ => {}
+            }
+        }
+        out
+    }
+
+    /// A worker behind a 50 ms round trip with 10 ms tasks and capacity 2
+    /// needs `2 * 50 / 10 = 10` tasks beyond its capacity to stay busy: it
+    /// is leased up to that many (after slow start), in batches, and never
+    /// more.
+    #[test]
+    fn a_lease_ahead_worker_holds_a_round_trip_s_worth_in_batches() {
+        let d = Dispatcher::new(Duration::from_secs(60));
+        let (reply, results) = mpsc::channel();
+        d.submit("job-1", 0, settings(), tasks(400), reply);
+        let (tx, mut rx) = unbounded_channel();
+        let hello = WorkerHello {
+            name: "far".into(),
+            capacity: 2,
+            lease_ahead: true,
+        };
+        let w = d.add_worker(hello, tx);
+        let mut held: Vec<u64> = Vec::new();
+        let mut most = 0;
+        let mut largest_batch = 0;
+        for _ in 0..12 {
+            for b in batches(&mut rx) {
+                largest_batch = largest_batch.max(b.len());
+                held.extend(b.iter().map(|t| t.task_id));
+            }
+            most = most.max(held.len());
+            // 60 ms between lease and result, 10 ms of it held by the
+            // worker: a round trip of at least 50 ms.
+            std::thread::sleep(Duration::from_millis(60));
+            for id in held.drain(..) {
+                let mut r = sizes(id, 0.5);
+                r.seconds = 0.01;
+                r.held_seconds = 0.01;
+                d.complete(w, r).unwrap();
+            }
+        }
+        // The round trip measured is at least 50 ms (the sleep) and, on a
+        // machine this busy, well under 0.3 s: ahead is 10 to 60 tasks.
+        assert!(
+            (2 + 10..=2 + 60).contains(&most),
+            "held at most {most} tasks"
+        );
+        assert!(largest_batch > 1, "tasks went out in batches");
+        assert!(results.try_iter().count() > 100);
+    }
+
+    /// A worker that does not queue (no `lease_ahead`) never holds more
+    /// than its capacity, whatever its round trip.
+    #[test]
+    fn a_worker_without_lease_ahead_holds_at_most_its_capacity() {
+        let d = Dispatcher::new(Duration::from_secs(60));
+        let (reply, _results) = mpsc::channel();
+        d.submit("job-1", 0, settings(), tasks(100), reply);
+        let (w, mut rx) = worker(&d, "old", 2);
+        for _ in 0..5 {
+            let b = batches(&mut rx);
+            assert!(b.iter().all(|b| b.len() == 1), "one task a message");
+            let ids: Vec<u64> = b.into_iter().flatten().map(|t| t.task_id).collect();
+            assert!(ids.len() <= 2, "{}", ids.len());
+            std::thread::sleep(Duration::from_millis(20));
+            for id in ids {
+                let mut r = sizes(id, 0.5);
+                r.seconds = 0.001;
+                r.held_seconds = 0.001;
+                d.complete(w, r).unwrap();
+            }
+        }
+    }
+
+    #[test]
+    fn the_lease_ahead_is_bounded() {
+        let (tx, _rx) = unbounded_channel();
+        let mut w = WorkerEntry {
+            name: "w".into(),
+            capacity: 4,
+            lease_ahead: true,
+            window: 1000,
+            round_trip: None,
+            task_seconds: None,
+            accepted: 0,
+            holding: HashSet::new(),
+            channel: tx,
+            draining: false,
+        };
+        assert_eq!(w.ahead(), 0, "nothing measured yet");
+        smooth(&mut w.round_trip, 0.05);
+        smooth(&mut w.task_seconds, 0.015);
+        assert_eq!(w.ahead(), 14, "ceil(4 * 50 / 15)");
+        assert_eq!(w.limit(), 18);
+        w.task_seconds = Some(0.0);
+        assert_eq!(w.ahead(), LEASE_AHEAD_MAX);
+        w.round_trip = Some(f64::INFINITY);
+        assert_eq!(w.ahead(), LEASE_AHEAD_MAX);
+        w.lease_ahead = false;
+        assert_eq!(w.limit(), 4);
+    }
+
     #[test]
     fn malformed_results_are_rejected() {
         let d = Dispatcher::new(Duration::from_secs(10));
@@ -997,6 +1234,7 @@ mod tests {
             task_id: 1,
             outcome: None,
             seconds: 0.0,
+            held_seconds: 0.0,
         };
         assert_eq!(d.complete(w, r), Err(Rejection::Malformed(1)));
     }

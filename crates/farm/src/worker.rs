@@ -1,6 +1,10 @@
 //! The worker: stateless. It connects to the coordinator, announces its
 //! capacity, evaluates the tasks it is leased (the estimator, rayon inside)
-//! and streams the results back, with heartbeats that renew its leases. When
+//! and streams the results back, with heartbeats that renew its leases. It
+//! evaluates at most `capacity` tasks at once and queues the rest, so the
+//! coordinator can lease it tasks ahead of need (`lease_ahead`) and a
+//! worker far from the coordinator never waits a round trip for its next
+//! task; results that finish together go back in one message. When
 //! the stream breaks it reconnects with exponential backoff (what it was
 //! evaluating is re-leased by the coordinator, so nothing is lost). When
 //! asked to stop (SIGTERM) it drains: it tells the coordinator, takes nothing
@@ -14,7 +18,7 @@ use crate::proto::worker_service_client::WorkerServiceClient;
 use crate::proto::{self, coordinator_message::Message as Out, worker_message::Message as In};
 use crate::shutdown::{self, Shutdown};
 use crate::VERSION;
-use std::collections::HashSet;
+use std::collections::{HashMap, HashSet, VecDeque};
 use std::time::{Duration, Instant};
 use thiserror::Error;
 use tokio::sync::mpsc;
@@ -153,6 +157,7 @@ async fn session(config: &WorkerConfig, mut drain: Shutdown) -> Result<SessionEn
         capacity: config.capacity as u32,
         version: VERSION.to_string(),
         name: config.name.clone(),
+        lease_ahead: true,
     })))
     .await?;
     let mut inbound = client
@@ -169,8 +174,7 @@ async fn session(config: &WorkerConfig, mut drain: Shutdown) -> Result<SessionEn
     };
     tracing::info!(coordinator = %config.client.coordinator, capacity = config.capacity, "connected");
     let (done_tx, mut done_rx) = mpsc::unbounded_channel::<proto::TaskResult>();
-    let mut held: HashSet<u64> = HashSet::new();
-    let mut dropped: HashSet<u64> = HashSet::new();
+    let mut tasks = TaskQueue::new(config.capacity, done_tx);
     let mut tick = tokio::time::interval(heartbeat);
     let mut draining = drain.is_shutdown();
     if draining {
@@ -181,49 +185,52 @@ async fn session(config: &WorkerConfig, mut drain: Shutdown) -> Result<SessionEn
         tokio::select! {
             m = inbound.message() => match m {
                 Ok(Some(proto::CoordinatorMessage { message: Some(Out::Task(task)) })) => {
-                    held.insert(task.task_id);
-                    let done = done_tx.clone();
-                    tokio::task::spawn_blocking(move || {
-                        let t = Instant::now();
-                        let outcome = evaluate_task(&task);
-                        let _ = done.send(proto::TaskResult {
-                            task_id: task.task_id,
-                            outcome: Some(outcome),
-                            seconds: t.elapsed().as_secs_f64(),
-                        });
-                    });
+                    tasks.take(vec![task]);
+                }
+                Ok(Some(proto::CoordinatorMessage { message: Some(Out::Tasks(batch)) })) => {
+                    tasks.take(batch.tasks);
                 }
                 Ok(Some(proto::CoordinatorMessage { message: Some(Out::Cancel(c)) })) => {
-                    if held.contains(&c.task_id) {
-                        dropped.insert(c.task_id);
-                    }
+                    tasks.cancel(c.task_id);
                 }
                 Ok(Some(_)) => {}
                 Ok(None) => return Ok(SessionEnd::Lost(SessionError::Closed)),
                 Err(s) => return Ok(SessionEnd::Lost(SessionError::Status(s))),
             },
-            Some(result) = done_rx.recv() => {
-                held.remove(&result.task_id);
-                if !dropped.remove(&result.task_id)
-                    && out.send(message(In::Result(result))).await.is_err()
-                {
-                    return Ok(SessionEnd::Lost(SessionError::OutboundClosed));
+            Some(first) = done_rx.recv() => {
+                // Whatever else has finished goes back in the same message.
+                let mut results = Vec::new();
+                let mut next = Some(first);
+                while let Some(r) = next {
+                    results.extend(tasks.finished(r));
+                    next = done_rx.try_recv().ok();
                 }
-                if draining && held.is_empty() {
+                tasks.start_ready();
+                let m = match results.len() {
+                    0 => None,
+                    1 => results.pop().map(In::Result),
+                    _ => Some(In::Results(proto::TaskResults { results })),
+                };
+                if let Some(m) = m {
+                    if out.send(message(m)).await.is_err() {
+                        return Ok(SessionEnd::Lost(SessionError::OutboundClosed));
+                    }
+                }
+                if draining && tasks.is_empty() {
                     break SessionEnd::Drained;
                 }
             }
             _ = tick.tick() => {
-                let ids: Vec<u64> = held.iter().copied().collect();
+                let ids = tasks.held();
                 if out.send(message(In::Heartbeat(proto::Heartbeat { task_ids: ids }))).await.is_err() {
                     return Ok(SessionEnd::Lost(SessionError::OutboundClosed));
                 }
             }
             _ = drain.recv(), if !draining => {
                 draining = true;
-                tracing::info!(holding = held.len(), "draining: finishing what this worker holds");
+                tracing::info!(holding = tasks.len(), "draining: finishing what this worker holds");
                 let _ = out.send(message(In::Draining(proto::Draining {}))).await;
-                if held.is_empty() {
+                if tasks.is_empty() {
                     break SessionEnd::Drained;
                 }
             }
@@ -237,4 +244,98 @@ async fn session(config: &WorkerConfig, mut drain: Shutdown) -> Result<SessionEn
     })
     .await;
     Ok(end)
+}
+
+/// The tasks a worker session holds: at most `capacity` evaluating (each on
+/// a blocking thread, rayon inside), the rest queued in the order leased.
+struct TaskQueue {
+    capacity: usize,
+    /// Every held task and when it arrived (for `held_seconds`).
+    held: HashMap<u64, Instant>,
+    queued: VecDeque<proto::Task>,
+    running: usize,
+    /// Running tasks the coordinator withdrew: their results are dropped.
+    dropped: HashSet<u64>,
+    done: mpsc::UnboundedSender<proto::TaskResult>,
+}
+
+impl TaskQueue {
+    fn new(capacity: usize, done: mpsc::UnboundedSender<proto::TaskResult>) -> TaskQueue {
+        TaskQueue {
+            capacity: capacity.max(1),
+            held: HashMap::new(),
+            queued: VecDeque::new(),
+            running: 0,
+            dropped: HashSet::new(),
+            done,
+        }
+    }
+
+    /// Newly leased tasks: queued, and started while slots are free.
+    fn take(&mut self, tasks: Vec<proto::Task>) {
+        let now = Instant::now();
+        for t in tasks {
+            if self.held.insert(t.task_id, now).is_none() {
+                self.queued.push_back(t);
+            }
+        }
+        self.start_ready();
+    }
+
+    /// Starts queued tasks while fewer than `capacity` run.
+    fn start_ready(&mut self) {
+        while self.running < self.capacity {
+            let Some(task) = self.queued.pop_front() else {
+                return;
+            };
+            self.running += 1;
+            let done = self.done.clone();
+            tokio::task::spawn_blocking(move || {
+                let t = Instant::now();
+                let outcome = evaluate_task(&task);
+                let _ = done.send(proto::TaskResult {
+                    task_id: task.task_id,
+                    outcome: Some(outcome),
+                    seconds: t.elapsed().as_secs_f64(),
+                    held_seconds: 0.0,
+                });
+            });
+        }
+    }
+
+    /// The coordinator withdrew task `id`: a queued one is forgotten, a
+    /// running one's result will be dropped.
+    fn cancel(&mut self, id: u64) {
+        if let Some(i) = self.queued.iter().position(|t| t.task_id == id) {
+            self.queued.remove(i);
+            self.held.remove(&id);
+        } else if self.held.contains_key(&id) {
+            self.dropped.insert(id);
+        }
+    }
+
+    /// A running task finished: its result to send (with the time it was
+    /// held), or `None` when it was withdrawn.
+    fn finished(&mut self, mut result: proto::TaskResult) -> Option<proto::TaskResult> {
+        self.running = self.running.saturating_sub(1);
+        let arrived = self.held.remove(&result.task_id);
+        if self.dropped.remove(&result.task_id) {
+            return None;
+        }
+        result.held_seconds = arrived.map_or(result.seconds, |a| a.elapsed().as_secs_f64());
+        Some(result)
+    }
+
+    /// The ids of every held task (queued or running), for the heartbeat.
+    fn held(&self) -> Vec<u64> {
+        self.held.keys().copied().collect()
+    }
+
+    fn len(&self) -> usize {
+        self.held.len()
+    }
+
+    fn is_empty(&self) -> bool {
+        self.held.is_empty()
+    }
 }

@@ -85,9 +85,14 @@ impl WorkerService for Workers {
             )),
         };
         let _ = tx.send(Ok(welcome));
-        let id = c
-            .dispatcher()
-            .add_worker(&name, hello.capacity as usize, tx);
+        let id = c.dispatcher().add_worker(
+            crate::dispatch::WorkerHello {
+                name: name.clone(),
+                capacity: hello.capacity as usize,
+                lease_ahead: hello.lease_ahead,
+            },
+            tx,
+        );
         tokio::spawn(async move {
             let dispatcher = c.dispatcher().clone();
             loop {
@@ -99,11 +104,10 @@ impl WorkerService for Workers {
                 };
                 match next {
                     Some(Ok(m)) => match m.message {
-                        Some(In::Result(r)) => {
-                            metrics::counter!("ftw_task_results_total").increment(1);
-                            if let Err(e) = dispatcher.complete(id, r) {
-                                metrics::counter!("ftw_task_results_rejected_total").increment(1);
-                                tracing::warn!(worker = id, name = %name, reason = %e, "result rejected");
+                        Some(In::Result(r)) => complete(&dispatcher, id, &name, r),
+                        Some(In::Results(batch)) => {
+                            for r in batch.results {
+                                complete(&dispatcher, id, &name, r);
                             }
                         }
                         Some(In::Heartbeat(h)) => dispatcher.renew(id, &h.task_ids),
@@ -122,5 +126,14 @@ impl WorkerService for Workers {
             dispatcher.remove_worker(id);
         });
         Ok(Response::new(Box::pin(UnboundedReceiverStream::new(rx))))
+    }
+}
+
+/// Hands one result to the dispatcher, counting it (and its rejection).
+fn complete(dispatcher: &crate::dispatch::Dispatcher, id: u64, name: &str, r: proto::TaskResult) {
+    metrics::counter!("ftw_task_results_total").increment(1);
+    if let Err(e) = dispatcher.complete(id, r) {
+        metrics::counter!("ftw_task_results_rejected_total").increment(1);
+        tracing::warn!(worker = id, name = %name, reason = %e, "result rejected");
     }
 }
