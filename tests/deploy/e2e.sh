@@ -39,14 +39,9 @@ ftw="$repo/target/release/ftw"
 job=examples/jobs/e2e.toml
 small_job=examples/jobs/planar3-limits.toml
 
-if docker compose version >/dev/null 2>&1; then
-    compose=(docker compose)
-elif command -v docker-compose >/dev/null 2>&1; then
-    compose=(docker-compose)
-else
-    echo "e2e: neither 'docker compose' nor docker-compose is installed" >&2
-    exit 2
-fi
+# The wrapper the README uses: Compose v2 or v1, whichever is installed.
+compose=("$repo/deploy/compose")
+"${compose[@]}" version >/dev/null || exit 2
 
 log() { printf '[e2e %4ss] %s\n' "$(($(date +%s) - start))" "$*"; }
 fail() {

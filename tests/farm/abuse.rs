@@ -866,3 +866,58 @@ fn ftw_jobs_into_a_closed_pipe_exits_quietly_and_health_says_serving() {
     assert_eq!(out.status.code(), Some(0), "{stderr}");
     assert!(!stderr.contains("panicked"), "{stderr}");
 }
+
+/// `ftw watch` redirected to a file printed nothing until the job ended:
+/// off a terminal it now prints a line per generation (at most one every
+/// 2 s) as the events come. Its first line arrives while the job runs.
+#[test]
+fn ftw_watch_off_a_terminal_prints_each_generation_as_it_comes() {
+    use std::io::BufRead;
+    let _serial = serial();
+    let mut farm = Farm::new(None);
+    farm.start_coordinator();
+    farm.start_worker(2);
+    let id = farm.submit(&job_file());
+    let mut child = farm
+        .command(&["watch", &id, "--coordinator", &farm.url()])
+        .env("RUST_LOG", "warn")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let stderr = child.stderr.take().unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for line in std::io::BufReader::new(stderr).lines() {
+            let Ok(line) = line else { return };
+            if tx.send(line).is_err() {
+                return;
+            }
+        }
+    });
+    let first = rx
+        .recv_timeout(Duration::from_secs(60))
+        .expect("no progress line within 60 s");
+    let state = farm.job(&id).state;
+    assert!(
+        first.starts_with("generation 1/12: best "),
+        "first line: {first}"
+    );
+    assert!(
+        state < proto::JobState::Succeeded as i32,
+        "the first line came only when the job had ended ({state})"
+    );
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success());
+    // The reader ends when the child's stderr closes.
+    let rest: Vec<String> = rx.iter().collect();
+    assert!(
+        rest.iter().any(|l| l.starts_with("generation 12/12: ")),
+        "{rest:?}"
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.starts_with(&format!("{id} succeeded: best ")),
+        "{stdout}"
+    );
+}

@@ -7,6 +7,7 @@
 //! cargo bench -p ftw --bench farm -- round-trips  # coordinator task rate, 8 workers
 //! cargo bench -p ftw --bench farm -- remote       # a worker behind a delaying proxy
 //! FTW_BENCH_BIN=/path/to/ftw cargo bench ...       # the same, another build
+//! FTW_BENCH_RUNS=1 cargo bench ... -- remote      # fewer runs (default 5)
 //! ```
 //!
 //! Real processes (`ftw design`, `ftw coordinator`, `ftw worker`) on
@@ -391,7 +392,10 @@ fn round_trips() {
 /// alike.
 fn remote() {
     let job = root().join("crates/cli/benches/jobs/remote.toml");
-    let runs = 3;
+    let runs = std::env::var("FTW_BENCH_RUNS")
+        .ok()
+        .and_then(|r| r.parse().ok())
+        .unwrap_or(5);
     let links: [(&str, Option<Duration>); 4] = [
         ("direct", None),
         ("proxy, no delay", Some(Duration::ZERO)),

@@ -11,8 +11,12 @@
 //! - the coordinator's threads and resident memory before, at the peak and
 //!   after (`/proc`), and whether it is still alive.
 //!
+//! The whole load runs in rounds on the same coordinator (3 unless a number
+//! is given), so that memory that grows round after round shows.
+//!
 //! ```sh
-//! cargo bench -p ftw --bench farm_load
+//! cargo bench -p ftw --bench farm_load          # 3 rounds
+//! cargo bench -p ftw --bench farm_load -- 5     # 5 rounds
 //! ```
 
 #[path = "../../../tests/farm/support.rs"]
@@ -103,6 +107,36 @@ fn main() {
         token: None,
         tls_ca: None,
     };
+    let rounds: usize = std::env::args()
+        .skip(1)
+        .find_map(|a| a.parse().ok())
+        .unwrap_or(3);
+    let mut coordinator = coordinator;
+    println!("farm load: 1 coordinator, 1 worker (capacity 2), job planar3-limits, robot p4, {rounds} rounds\n");
+    println!(
+        "coordinator at the start: {} threads, {:.1} MiB resident\n",
+        start.0, start.1
+    );
+    for round in 1..=rounds {
+        println!("round {round}:\n");
+        load(&config, pid);
+        let alive = coordinator.0.try_wait().unwrap().is_none();
+        println!("| coordinator crashes | {} |\n", if alive { 0 } else { 1 });
+        assert!(alive, "the coordinator died");
+    }
+    // The coordinator hands free memory back when idle (every 10 s).
+    std::thread::sleep(Duration::from_secs(12));
+    let idle = usage(pid);
+    println!(
+        "coordinator 12 s after the last round: {} threads, {:.1} MiB resident (start: {} / {:.1} MiB)",
+        idle.0, idle.1, start.0, start.1
+    );
+}
+
+/// One round: 50 submits, 200 watchers, 500 Evaluate calls; prints its
+/// table.
+fn load(config: &ClientConfig, pid: u32) {
+    let start = usage(pid);
     let job = std::fs::read_to_string(root().join("examples/jobs/planar3-limits.toml")).unwrap();
     let robot = std::fs::read_to_string(root().join("examples/p4.toml")).unwrap();
     let runtime = tokio::runtime::Builder::new_multi_thread()
@@ -208,11 +242,8 @@ fn main() {
         .count();
     std::thread::sleep(Duration::from_secs(3));
     let end = usage(pid);
-    let mut coordinator = coordinator;
-    let alive = coordinator.0.try_wait().unwrap().is_none();
     let mut submits = submits;
     let mut evaluate = evaluate;
-    println!("farm load: 1 coordinator, 1 worker (capacity 2), job planar3-limits, robot p4\n");
     println!("| what | figure |");
     println!("| --- | --- |");
     println!(
@@ -235,8 +266,7 @@ fn main() {
         other
     );
     println!(
-        "| coordinator threads / RSS | start {} / {:.1} MiB, 200 watchers {} / {:.1} MiB, after the Evaluate burst {} / {:.1} MiB, 3 s after the end {} / {:.1} MiB |",
+        "| coordinator threads / RSS | round start {} / {:.1} MiB, 200 watchers {} / {:.1} MiB, after the Evaluate burst {} / {:.1} MiB, 3 s after the end {} / {:.1} MiB |",
         start.0, start.1, with_watchers.0, with_watchers.1, peak.0, peak.1, end.0, end.1
     );
-    println!("| coordinator crashes | {} |", if alive { 0 } else { 1 });
 }

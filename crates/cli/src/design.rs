@@ -173,7 +173,7 @@ pub fn run(args: &DesignArgs) -> anyhow::Result<()> {
         nanos: AtomicU64::new(0),
     };
     let generations = job.ga.max_generations as u64;
-    let bar = progress::bar(generations, progress::GENERATIONS);
+    let bar = progress::Progress::new(generations, progress::GENERATIONS, "generation");
     let start = Instant::now();
     let (result, threads) = with_threads(args.threads, || {
         let result = designer.run(&evaluator, |state| {
@@ -184,11 +184,13 @@ pub fn run(args: &DesignArgs) -> anyhow::Result<()> {
             });
             let evals = evaluator.count.load(Ordering::Relaxed);
             let rate = evals as f64 / start.elapsed().as_secs_f64().max(1e-9);
-            bar.set_position(state.generation + 1);
-            bar.set_message(format!(
-                "best {:.5} (run {:.5}) mean {:.5} | {rate:.1} eval/s",
-                s.best, state.best.fitness, s.mean
-            ));
+            bar.update(
+                state.generation + 1,
+                &format!(
+                    "best {:.5} (run {:.5}) mean {:.5} | {rate:.1} eval/s",
+                    s.best, state.best.fitness, s.mean
+                ),
+            );
             bar.suspend(|| {
                 tracing::info!(
                     generation = state.generation,
@@ -200,7 +202,7 @@ pub fn run(args: &DesignArgs) -> anyhow::Result<()> {
                 )
             });
             if state.stall + 1 >= job.ga.stall_generations || state.generation + 1 >= generations {
-                bar.set_message(format!("best {:.5}: refining", state.best.fitness));
+                bar.note(&format!("best {:.5}: refining", state.best.fitness));
             }
             // Every finished generation is persisted before the next starts
             // (serde_json writes each f64 in its shortest exact form).
@@ -216,7 +218,7 @@ pub fn run(args: &DesignArgs) -> anyhow::Result<()> {
         });
         (result, rayon::current_num_threads())
     })?;
-    bar.finish_and_clear();
+    bar.finish();
     let seconds = start.elapsed().as_secs_f64();
     let evaluations = evaluator.count.load(Ordering::Relaxed);
     let estimator_seconds = evaluator.nanos.load(Ordering::Relaxed) as f64 * 1e-9;
@@ -227,7 +229,7 @@ pub fn run(args: &DesignArgs) -> anyhow::Result<()> {
         stop = ?result.stop,
         "design done"
     );
-    write_outputs(&out, &job, &file, &result)?;
+    let summary = write_outputs(&out, &job, &file, &result)?;
     let run = RunFile {
         ftw_version: env!("CARGO_PKG_VERSION"),
         job: file,
@@ -242,20 +244,42 @@ pub fn run(args: &DesignArgs) -> anyhow::Result<()> {
         &out.join("run.json"),
         serde_json::to_string_pretty(&run)? + "\n",
     )?;
+    println!("{summary}");
     Ok(())
 }
 
+/// The one line `ftw design` ends with: where the files are, the design's
+/// ratio at the search's grid and at the check's (result.json's `ratio` and
+/// `verification.ratio`).
+fn summary_line(out: &Path, result_json: &str) -> Option<String> {
+    let v: serde_json::Value = serde_json::from_str(result_json).ok()?;
+    let ratio = v["ratio"].as_f64()?;
+    let grid = v["estimator"]["grid"].as_f64()?;
+    let check = &v["verification"];
+    Some(format!(
+        "wrote {}: ratio {ratio:.6} at grid {grid}; verified at grid {}: {:.6}",
+        out.display(),
+        check["grid"].as_f64()?,
+        check["ratio"].as_f64()?
+    ))
+}
+
+/// Writes the result files; returns the [`summary_line`].
 fn write_outputs(
     out: &Path,
     job: &DesignJob,
     file: &str,
     result: &DesignResult,
-) -> anyhow::Result<()> {
+) -> anyhow::Result<String> {
     let files = ftw_report::render_design(job, result, &mut |robot, settings| {
         ftw_designer::evaluate_robot(robot, settings).map_err(|e| e.to_string())
     })
     .with_context(|| file.to_string())?;
     files
         .write_to(out)
-        .with_context(|| format!("cannot write the results into {}", out.display()))
+        .with_context(|| format!("cannot write the results into {}", out.display()))?;
+    Ok(files
+        .get("result.json")
+        .and_then(|r| summary_line(out, r))
+        .unwrap_or_else(|| format!("wrote {}", out.display())))
 }

@@ -258,7 +258,11 @@ pub fn watch(args: &JobIdArgs) -> anyhow::Result<()> {
             .await
             .map_err(status)?
             .into_inner();
-        let bar = progress::bar(first.max_generations.max(1), progress::GENERATIONS);
+        let bar = progress::Progress::new(
+            first.max_generations.max(1),
+            progress::GENERATIONS,
+            "generation",
+        );
         let mut stream = jobs
             .watch_job(proto::WatchJobRequest {
                 id: args.id.clone(),
@@ -270,11 +274,13 @@ pub fn watch(args: &JobIdArgs) -> anyhow::Result<()> {
         while let Some(event) = stream.message().await.map_err(status)? {
             match event.event {
                 Some(proto::job_event::Event::Generation(g)) => {
-                    bar.set_position(g.generation + 1);
-                    bar.set_message(format!(
-                        "best {:.5} (run {:.5}) mean {:.5}",
-                        g.best, g.run_best, g.mean
-                    ));
+                    bar.update(
+                        g.generation + 1,
+                        &format!(
+                            "best {:.5} (run {:.5}) mean {:.5}",
+                            g.best, g.run_best, g.mean
+                        ),
+                    );
                     bar.suspend(|| {
                         tracing::info!(
                             job = %args.id,
@@ -286,7 +292,7 @@ pub fn watch(args: &JobIdArgs) -> anyhow::Result<()> {
                         )
                     });
                 }
-                Some(proto::job_event::Event::Refining(_)) => bar.set_message("refining"),
+                Some(proto::job_event::Event::Refining(_)) => bar.note("refining"),
                 Some(proto::job_event::Event::Finished(j)) => {
                     last = j;
                     break;
@@ -294,7 +300,7 @@ pub fn watch(args: &JobIdArgs) -> anyhow::Result<()> {
                 None => {}
             }
         }
-        bar.finish_and_clear();
+        bar.finish();
         anyhow::Ok(last)
     })?;
     let state = state_name(job.state);

@@ -1,31 +1,140 @@
-//! The progress bars of the long commands (`ftw design`, `ftw watch`, `ftw
+//! The progress of the long commands (`ftw design`, `ftw watch`, `ftw
 //! seed-study`), on stderr.
 //!
-//! A command makes its bar here and drives it (`set_position`, `inc`,
-//! `set_message`, `suspend` around log lines). The key decision: a bar is
-//! drawn only when stderr is a terminal; otherwise it is hidden, so logs and
-//! scripts that capture stderr see exactly the `error:` line and the logs.
+//! A command makes its [`Progress`] here and drives it (`update`, `note`,
+//! `suspend` around log lines). The key decision: on a terminal it is an
+//! indicatif bar; otherwise (a log file, a pipe, CI) it is plain lines, one
+//! per step but at most one every [`LINE_EVERY`] (the first and the last
+//! step always), so that a redirected run still shows that it is alive and
+//! how far it got, and a script that captures stderr reads whole lines.
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use std::io::IsTerminal;
+use std::io::{IsTerminal, Write};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
 
 /// The bar of a GA run, one step per generation (`ftw design`, `ftw watch`).
 pub(crate) const GENERATIONS: &str =
     "generation {pos}/{len} [{bar:30}] {msg} | ETA {eta} (at most)";
 
-/// A bar of `len` steps in `template` (indicatif's syntax), hidden unless
-/// stderr is a terminal.
-pub(crate) fn bar(len: u64, template: &str) -> ProgressBar {
-    let target = if std::io::stderr().is_terminal() {
-        ProgressDrawTarget::stderr()
-    } else {
-        ProgressDrawTarget::hidden()
-    };
-    let bar = ProgressBar::with_draw_target(Some(len), target);
-    bar.set_style(
-        ProgressStyle::with_template(template)
-            .expect("a valid template")
-            .progress_chars("=> "),
-    );
-    bar
+/// The least time between two plain progress lines.
+pub(crate) const LINE_EVERY: Duration = Duration::from_secs(2);
+
+/// A bar on a terminal, plain lines elsewhere.
+pub(crate) struct Progress {
+    bar: Option<ProgressBar>,
+    len: u64,
+    /// The word before `pos/len` on a plain line (`generation`).
+    unit: &'static str,
+    start: Instant,
+    /// When the last plain line was written.
+    last_line: Mutex<Option<Instant>>,
+}
+
+impl Progress {
+    /// Progress over `len` steps: a bar in `template` (indicatif's syntax)
+    /// on a terminal, else lines naming each step `unit pos/len`.
+    pub(crate) fn new(len: u64, template: &str, unit: &'static str) -> Progress {
+        Progress::to(std::io::stderr().is_terminal(), len, template, unit)
+    }
+
+    /// As [`Progress::new`], drawing a bar or not as told.
+    fn to(terminal: bool, len: u64, template: &str, unit: &'static str) -> Progress {
+        let bar = terminal.then(|| {
+            let bar = ProgressBar::with_draw_target(Some(len), ProgressDrawTarget::stderr());
+            bar.set_style(
+                ProgressStyle::with_template(template)
+                    .expect("a valid template")
+                    .progress_chars("=> "),
+            );
+            bar
+        });
+        Progress {
+            bar,
+            len,
+            unit,
+            start: Instant::now(),
+            last_line: Mutex::new(None),
+        }
+    }
+
+    /// Step `pos` (1-based) is done; `msg` says how it went.
+    pub(crate) fn update(&self, pos: u64, msg: &str) {
+        if let Some(bar) = &self.bar {
+            bar.set_position(pos);
+            bar.set_message(msg.to_string());
+            return;
+        }
+        if let Some(line) = self.line(pos, msg, Instant::now()) {
+            let _ = writeln!(std::io::stderr(), "{line}");
+        }
+    }
+
+    /// The plain line for step `pos` at `now`, or `None` when the last one
+    /// was under [`LINE_EVERY`] ago (the first and last steps always get
+    /// one):
+    ///
+    /// `unit pos/len: msg | elapsed s, ETA e s (at most)`, with
+    /// `e = elapsed / pos * (len - pos)`.
+    fn line(&self, pos: u64, msg: &str, now: Instant) -> Option<String> {
+        let mut last = self.last_line.lock().unwrap_or_else(|p| p.into_inner());
+        let due =
+            pos <= 1 || pos >= self.len || last.is_none_or(|t| now.duration_since(t) >= LINE_EVERY);
+        if !due {
+            return None;
+        }
+        *last = Some(now);
+        let elapsed = now.duration_since(self.start).as_secs_f64();
+        let eta = elapsed / pos.max(1) as f64 * self.len.saturating_sub(pos) as f64;
+        Some(format!(
+            "{} {pos}/{}: {msg} | {elapsed:.0} s, ETA {eta:.0} s (at most)",
+            self.unit, self.len
+        ))
+    }
+
+    /// A change of phase (`refining`): the bar's message, or a line.
+    pub(crate) fn note(&self, msg: &str) {
+        match &self.bar {
+            Some(bar) => bar.set_message(msg.to_string()),
+            None => {
+                let _ = writeln!(std::io::stderr(), "{msg}");
+            }
+        }
+    }
+
+    /// Runs `f` (a log line) with the bar out of the way.
+    pub(crate) fn suspend<R>(&self, f: impl FnOnce() -> R) -> R {
+        match &self.bar {
+            Some(bar) => bar.suspend(f),
+            None => f(),
+        }
+    }
+
+    /// Removes the bar (plain lines stay).
+    pub(crate) fn finish(&self) {
+        if let Some(bar) = &self.bar {
+            bar.finish_and_clear();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn plain_lines_come_at_most_every_two_seconds_with_first_and_last_always() {
+        let p = Progress::to(false, 10, GENERATIONS, "generation");
+        let t0 = p.start;
+        let first = p.line(1, "best 0.1", t0 + Duration::from_secs(1)).unwrap();
+        assert_eq!(first, "generation 1/10: best 0.1 | 1 s, ETA 9 s (at most)");
+        assert!(p.line(2, "x", t0 + Duration::from_millis(1500)).is_none());
+        assert!(p.line(3, "x", t0 + Duration::from_secs(3)).is_some());
+        assert!(p.line(4, "x", t0 + Duration::from_millis(3100)).is_none());
+        let last = p.line(10, "best 0.2", t0 + Duration::from_millis(3200));
+        assert_eq!(
+            last.as_deref(),
+            Some("generation 10/10: best 0.2 | 3 s, ETA 0 s (at most)")
+        );
+    }
 }

@@ -12,9 +12,10 @@ use crate::{progress, shown, with_threads, write};
 use anyhow::Context;
 use ftw_designer::seed_study::{GroupStats, Histogram, Runs};
 use ftw_designer::{SeedStudy, StudyProgress};
-use indicatif::ProgressBar;
 use serde::Serialize;
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Mutex;
 use std::time::Instant;
 
 /// Arguments of `ftw seed-study`.
@@ -96,15 +97,20 @@ pub fn run(args: &SeedStudyArgs) -> anyhow::Result<()> {
         args.population.map(|p| p as usize),
     )
     .map_err(|e| anyhow::anyhow!("{e}"))?;
-    let bar = Bar(progress::bar(
-        study.work(),
-        "[{bar:30}] {pos}/{len} {msg} | ETA {eta}",
-    ));
+    let bar = Bar {
+        progress: progress::Progress::new(
+            study.work(),
+            "[{bar:30}] {pos}/{len} {msg} | ETA {eta}",
+            "step",
+        ),
+        pos: AtomicU64::new(0),
+        message: Mutex::new(String::new()),
+    };
     let start = Instant::now();
     let (result, threads) = with_threads(args.threads, || {
         (study.run(&bar), rayon::current_num_threads())
     })?;
-    bar.0.finish_and_clear();
+    bar.progress.finish();
     let (random, seeded, runs) = (result.random, result.seeded, result.runs);
     tracing::info!(
         random_zero_share = random.zero_share,
@@ -162,16 +168,32 @@ pub fn run(args: &SeedStudyArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// The study's progress on a bar, its steps and generations in the log.
-struct Bar(ProgressBar);
+/// The study's progress (a bar, or lines off a terminal), its steps and
+/// generations in the log.
+struct Bar {
+    progress: progress::Progress,
+    pos: AtomicU64,
+    message: Mutex<String>,
+}
+
+impl Bar {
+    fn advance_with(&self, units: u64, message: Option<String>) {
+        let mut m = self.message.lock().unwrap_or_else(|p| p.into_inner());
+        if let Some(message) = message {
+            *m = message;
+        }
+        let pos = self.pos.fetch_add(units, Ordering::Relaxed) + units;
+        self.progress.update(pos, &m);
+    }
+}
 
 impl StudyProgress for Bar {
     fn stage(&self, message: &str) {
-        self.0.set_message(message.to_string());
+        self.advance_with(0, Some(message.to_string()));
     }
 
     fn advance(&self, units: u64) {
-        self.0.inc(units);
+        self.advance_with(units, None);
     }
 
     fn step_done(&self, step: &'static str, seconds: f64) {
@@ -179,10 +201,11 @@ impl StudyProgress for Bar {
     }
 
     fn generation(&self, run: &'static str, generation: u64, best: f64) {
-        self.0
-            .set_message(format!("GA from a {run} population: best {best:.5}"));
-        self.0.inc(1);
-        self.0
+        self.advance_with(
+            1,
+            Some(format!("GA from a {run} population: best {best:.5}")),
+        );
+        self.progress
             .suspend(|| tracing::info!(run, generation, best, "generation done"));
     }
 }

@@ -307,3 +307,34 @@ fn resume_of_a_directory_without_a_run_is_a_clear_error() {
         "{err}"
     );
 }
+
+/// Off a terminal (a log file, CI, a pipe) `ftw design` printed nothing
+/// until it ended: it now writes a progress line per generation (at most
+/// one every 2 s, the first and the last always) on stderr, and ends with
+/// one line on stdout naming the folder and the ratios of result.json.
+#[test]
+fn off_a_terminal_design_shows_progress_lines_and_ends_with_the_summary() {
+    let dir = scratch("plain-progress");
+    let o = design(&dir, None);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    let first = stderr
+        .lines()
+        .find(|l| l.starts_with("generation "))
+        .unwrap_or_else(|| panic!("no progress line in: {stderr}"));
+    assert!(first.starts_with("generation 1/10: best "), "{first}");
+    assert!(first.ends_with("(at most)"), "{first}");
+    assert!(
+        stderr.lines().any(|l| l.starts_with("generation 10/10: ")),
+        "{stderr}"
+    );
+    let result: serde_json::Value = serde_json::from_slice(&read(&dir, "result.json")).unwrap();
+    let expected = format!(
+        "wrote {}: ratio {:.6} at grid {}; verified at grid {}: {:.6}\n",
+        dir.display(),
+        result["ratio"].as_f64().unwrap(),
+        result["estimator"]["grid"].as_f64().unwrap(),
+        result["verification"]["grid"].as_f64().unwrap(),
+        result["verification"]["ratio"].as_f64().unwrap()
+    );
+    assert_eq!(String::from_utf8_lossy(&o.stdout), expected);
+}

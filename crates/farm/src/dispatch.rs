@@ -91,6 +91,9 @@ pub const BACKUP_MIN: Duration = Duration::from_secs(1);
 /// The most tasks a `lease_ahead` worker holds beyond its capacity,
 /// whatever its round trip (a bound against a wild estimate).
 pub const LEASE_AHEAD_MAX: usize = 64;
+/// The lease-ahead covers this many measured round trips, so that jitter of
+/// the link or of the task times does not drain a far worker's queue.
+pub const LEASE_AHEAD_ROUND_TRIPS: f64 = 2.0;
 
 /// One result as the submitter receives it: its tag, the evaluation, the
 /// worker that computed it, and whether the submitter must check it
@@ -216,16 +219,17 @@ fn smooth(x: &mut Option<f64>, sample: f64) {
 impl WorkerEntry {
     /// Tasks to lease beyond the capacity so that the worker's slots stay
     /// busy across a round trip: by Little's law a slot needs
-    /// `1 + rtt / t` tasks in flight, so
+    /// `1 + rtt / t` tasks in flight, so, with a margin of `k` round trips
+    /// ([`LEASE_AHEAD_ROUND_TRIPS`]),
     ///
-    /// `ahead = ceil(capacity * rtt / t)`, at most [`LEASE_AHEAD_MAX`],
+    /// `ahead = ceil(capacity * k * rtt / t)`, at most [`LEASE_AHEAD_MAX`],
     ///
     /// with `rtt` the measured round trip and `t` the worker's evaluation
     /// time; 0 for a worker that does not queue, or before its first result.
     fn ahead(&self) -> usize {
         match (self.lease_ahead, self.round_trip, self.task_seconds) {
             (true, Some(rtt), Some(t)) => {
-                let n = (self.capacity as f64 * rtt / t.max(1e-6)).ceil();
+                let n = (self.capacity as f64 * LEASE_AHEAD_ROUND_TRIPS * rtt / t.max(1e-6)).ceil();
                 if n.is_finite() {
                     (n.max(0.0) as usize).min(LEASE_AHEAD_MAX)
                 } else {
@@ -539,6 +543,15 @@ impl Dispatcher {
                 smooth(&mut w.task_seconds, result.seconds);
             }
             w.window = (w.window + 1).min(w.limit());
+            tracing::debug!(
+                worker,
+                round_trip_ms = w.round_trip.unwrap_or(0.0) * 1e3,
+                task_ms = w.task_seconds.unwrap_or(0.0) * 1e3,
+                ahead = w.ahead(),
+                window = w.window,
+                holding = w.holding.len(),
+                "result accepted"
+            );
             verify = w.accepted <= PROBATION || w.accepted % VERIFY_EVERY == 0;
         }
         s.completed += 1;
@@ -1131,9 +1144,9 @@ mod tests {
     }
 
     /// A worker behind a 50 ms round trip with 10 ms tasks and capacity 2
-    /// needs `2 * 50 / 10 = 10` tasks beyond its capacity to stay busy: it
-    /// is leased up to that many (after slow start), in batches, and never
-    /// more.
+    /// needs `2 * 50 / 10 = 10` tasks beyond its capacity to stay busy, 20
+    /// with the margin of 2 round trips: it is leased up to that many
+    /// (after slow start), in batches, and never more.
     #[test]
     fn a_lease_ahead_worker_holds_a_round_trip_s_worth_in_batches() {
         let d = Dispatcher::new(Duration::from_secs(60));
@@ -1166,9 +1179,9 @@ mod tests {
             }
         }
         // The round trip measured is at least 50 ms (the sleep) and, on a
-        // machine this busy, well under 0.3 s: ahead is 10 to 60 tasks.
+        // machine this busy, well under 0.15 s: ahead is 20 to 60 tasks.
         assert!(
-            (2 + 10..=2 + 60).contains(&most),
+            (2 + 20..=2 + 60).contains(&most),
             "held at most {most} tasks"
         );
         assert!(largest_batch > 1, "tasks went out in batches");
@@ -1216,8 +1229,8 @@ mod tests {
         assert_eq!(w.ahead(), 0, "nothing measured yet");
         smooth(&mut w.round_trip, 0.05);
         smooth(&mut w.task_seconds, 0.015);
-        assert_eq!(w.ahead(), 14, "ceil(4 * 50 / 15)");
-        assert_eq!(w.limit(), 18);
+        assert_eq!(w.ahead(), 27, "ceil(4 * 2 * 50 / 15)");
+        assert_eq!(w.limit(), 31);
         w.task_seconds = Some(0.0);
         assert_eq!(w.ahead(), LEASE_AHEAD_MAX);
         w.round_trip = Some(f64::INFINITY);

@@ -1,8 +1,10 @@
 //! Housekeeping: the coordinator's clock. Every 250 ms it takes back the
 //! leases whose deadline passed (see the task's life in `dispatch.rs`) and
 //! sets the Prometheus gauges (tasks queued and in flight, workers, leases
-//! taken back, evaluations per second); every 2 s the job counts by state.
-//! It runs as one task from `serve_started` and returns at shutdown.
+//! taken back, evaluations per second); every 2 s the job counts by state;
+//! every 10 s, when no task is queued or in flight, it hands the memory the
+//! allocator holds free back to the system. It runs as one task from
+//! `serve_started` and returns at shutdown.
 
 use crate::shutdown::Shutdown;
 use crate::state::Coordinator;
@@ -15,6 +17,7 @@ pub(crate) async fn housekeeping(c: Arc<Coordinator>, mut shutdown: Shutdown) {
     let mut tick = tokio::time::interval(Duration::from_millis(250));
     let mut last = (Instant::now(), 0u64);
     let mut since_jobs = Duration::ZERO;
+    let mut since_trim = Duration::ZERO;
     loop {
         tokio::select! {
             _ = tick.tick() => {}
@@ -31,6 +34,11 @@ pub(crate) async fn housekeeping(c: Arc<Coordinator>, mut shutdown: Shutdown) {
         if dt >= 2.0 {
             metrics::gauge!("ftw_evaluations_per_second").set((s.completed - last.1) as f64 / dt);
             last = (now, s.completed);
+        }
+        since_trim += Duration::from_millis(250);
+        if since_trim >= Duration::from_secs(10) && s.queued == 0 && s.in_flight == 0 {
+            since_trim = Duration::ZERO;
+            release_free_memory();
         }
         since_jobs += Duration::from_millis(250);
         if since_jobs >= Duration::from_secs(2) {
@@ -51,3 +59,20 @@ pub(crate) async fn housekeeping(c: Arc<Coordinator>, mut shutdown: Shutdown) {
         }
     }
 }
+
+/// Returns the allocator's free memory to the system. glibc keeps what a
+/// burst of load freed in its per-thread arenas: after the load benchmark's
+/// rounds the coordinator stayed at about 3 times its starting resident
+/// size with nothing to do.
+#[cfg(all(target_os = "linux", target_env = "gnu"))]
+fn release_free_memory() {
+    // SAFETY: malloc_trim takes no pointers; it only walks glibc's own free
+    // lists, under their locks, and may be called from any thread.
+    unsafe {
+        libc::malloc_trim(0);
+    }
+}
+
+/// Other allocators (musl, macOS) return freed memory themselves.
+#[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+fn release_free_memory() {}

@@ -11,18 +11,16 @@
 use crate::config::CoordinatorConfig;
 use crate::dispatch::Dispatcher;
 use crate::evaluate_call::EvaluateSlots;
-use crate::job::{resume_unfinished, spawn_job, JobContext, JobHandle, JobSlots};
+use crate::job::{resume_unfinished, start_job, JobContext, JobHandle, JobSlots};
 use crate::store::{JobRow, Store, StoreError};
-use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 /// The started coordinator: the store, the dispatcher and the running jobs.
 pub struct Coordinator {
-    /// The store and the dispatcher, shared with the job threads.
+    /// The store, the dispatcher and the live jobs' handles, shared with
+    /// the job threads.
     ctx: Arc<JobContext>,
-    /// The controls of every job started or resumed by this process.
-    jobs: Mutex<HashMap<String, Arc<JobHandle>>>,
     /// How often workers are asked to send heartbeats.
     heartbeat: Duration,
     /// Permits of the `Evaluate` calls waiting at once.
@@ -38,15 +36,15 @@ impl Coordinator {
         let ctx = Arc::new(JobContext {
             store,
             dispatcher,
-            slots: std::sync::Mutex::new(JobSlots::new(config.max_running_jobs)),
+            slots: Mutex::new(JobSlots::new(config.max_running_jobs)),
+            handles: Mutex::new(Default::default()),
         });
         let resumed = resume_unfinished(&ctx)?;
-        if !resumed.is_empty() {
-            tracing::info!(jobs = resumed.len(), "resumed unfinished jobs");
+        if resumed > 0 {
+            tracing::info!(jobs = resumed, "resumed unfinished jobs");
         }
         Ok(Arc::new(Coordinator {
             ctx,
-            jobs: Mutex::new(resumed.into_iter().collect()),
             heartbeat: config.heartbeat,
             evaluate_slots: EvaluateSlots::new(),
         }))
@@ -72,22 +70,13 @@ impl Coordinator {
         self.heartbeat
     }
 
-    /// The controls of a job started by this process.
+    /// The controls of a job queued or running in this process.
     pub(crate) fn handle(&self, id: &str) -> Option<Arc<JobHandle>> {
-        self.jobs
-            .lock()
-            .unwrap_or_else(|p| p.into_inner())
-            .get(id)
-            .cloned()
+        self.ctx.handle(id)
     }
 
     /// Registers a newly stored job and starts its thread.
     pub(crate) fn run(&self, row: JobRow) {
-        let handle = Arc::new(JobHandle::new());
-        self.jobs
-            .lock()
-            .unwrap_or_else(|p| p.into_inner())
-            .insert(row.id.clone(), handle.clone());
-        spawn_job(self.ctx.clone(), handle, row);
+        start_job(&self.ctx, row);
     }
 }

@@ -25,7 +25,7 @@ use crate::store::{JobRow, Store, StoreError};
 use ftw_designer::DesignError;
 use ftw_report::ReportError;
 use ftw_spec::{DesignJob, Format, SpecError};
-use std::collections::VecDeque;
+use std::collections::{HashMap, VecDeque};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use thiserror::Error;
@@ -60,6 +60,22 @@ pub(crate) struct JobContext {
     pub(crate) dispatcher: Arc<Dispatcher>,
     /// The job threads: how many run, and the jobs waiting for one.
     pub(crate) slots: Mutex<JobSlots>,
+    /// The controls of every job queued or running in this process (for
+    /// `CancelJob` and `WatchJob`); a job's entry goes when its thread is
+    /// done with it, so a coordinator that has run any number of jobs
+    /// holds only the live ones.
+    pub(crate) handles: Mutex<HashMap<String, Arc<JobHandle>>>,
+}
+
+impl JobContext {
+    /// The controls of a queued or running job.
+    pub(crate) fn handle(&self, id: &str) -> Option<Arc<JobHandle>> {
+        self.handles
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .get(id)
+            .cloned()
+    }
 }
 
 /// The bounded pool of job threads.
@@ -83,6 +99,11 @@ impl JobSlots {
     }
 }
 
+/// Events a watcher may fall behind by before it skips ahead (a watcher
+/// that lags skips generation events; the final one it reads from the
+/// store). Small, since every live job holds a buffer of this many.
+const EVENT_BUFFER: usize = 64;
+
 /// A running job's controls: its cancel flag and its event channel (for
 /// `WatchJob`).
 pub(crate) struct JobHandle {
@@ -99,7 +120,7 @@ impl JobHandle {
     pub(crate) fn new() -> JobHandle {
         JobHandle {
             cancel: Arc::new(AtomicBool::new(false)),
-            events: broadcast::channel(1024).0,
+            events: broadcast::channel(EVENT_BUFFER).0,
         }
     }
 
@@ -149,17 +170,24 @@ pub(crate) fn format_of(name: &str) -> Format {
 }
 
 /// Every job that was running when the coordinator stopped, resumed on
-/// threads of their own; returns their handles.
-pub(crate) fn resume_unfinished(
-    ctx: &Arc<JobContext>,
-) -> Result<Vec<(String, Arc<JobHandle>)>, StoreError> {
-    let mut out = Vec::new();
-    for row in ctx.store.unfinished_jobs()? {
-        let handle = Arc::new(JobHandle::new());
-        spawn_job(ctx.clone(), handle.clone(), row.clone());
-        out.push((row.id, handle));
+/// threads of their own; returns how many.
+pub(crate) fn resume_unfinished(ctx: &Arc<JobContext>) -> Result<usize, StoreError> {
+    let rows = ctx.store.unfinished_jobs()?;
+    let n = rows.len();
+    for row in rows {
+        start_job(ctx, row);
     }
-    Ok(out)
+    Ok(n)
+}
+
+/// Registers a job's handle and runs it ([`spawn_job`]).
+pub(crate) fn start_job(ctx: &Arc<JobContext>, row: JobRow) {
+    let handle = Arc::new(JobHandle::new());
+    ctx.handles
+        .lock()
+        .unwrap_or_else(|p| p.into_inner())
+        .insert(row.id.clone(), handle.clone());
+    spawn_job(ctx.clone(), handle, row);
 }
 
 /// Runs a job on a job thread: a new one while fewer than the pool's
@@ -167,7 +195,7 @@ pub(crate) fn resume_unfinished(
 /// that finishes a job takes it. Threads are detached: nothing joins them,
 /// not even shutdown (see `serve_started` in `coordinator.rs` for why that
 /// is safe).
-pub(crate) fn spawn_job(ctx: Arc<JobContext>, handle: Arc<JobHandle>, row: JobRow) {
+fn spawn_job(ctx: Arc<JobContext>, handle: Arc<JobHandle>, row: JobRow) {
     {
         let mut slots = ctx.slots.lock().unwrap_or_else(|p| p.into_inner());
         if slots.running >= slots.max {
@@ -185,6 +213,13 @@ pub(crate) fn spawn_job(ctx: Arc<JobContext>, handle: Arc<JobHandle>, row: JobRo
         let mut next = Some((handle, row));
         while let Some((handle, row)) = next.take() {
             run_job(&ctx, &handle, &row);
+            // Its final event is sent and its state stored: a watcher from
+            // now on reads the store.
+            ctx.handles
+                .lock()
+                .unwrap_or_else(|p| p.into_inner())
+                .remove(&row.id);
+            drop(handle);
             let mut slots = ctx.slots.lock().unwrap_or_else(|p| p.into_inner());
             next = slots.waiting.pop_front();
             if next.is_none() {
@@ -196,5 +231,42 @@ pub(crate) fn spawn_job(ctx: Arc<JobContext>, handle: Arc<JobHandle>, row: JobRo
         let mut slots = ctx.slots.lock().unwrap_or_else(|p| p.into_inner());
         slots.running -= 1;
         tracing::error!(error = %e, "cannot start a job thread");
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::{Duration, Instant};
+
+    /// Every job kept its controls (and a buffer of events) for the life of
+    /// the coordinator: memory grew by about 10 MiB per 50 jobs, for ever.
+    #[test]
+    fn a_finished_job_leaves_no_handle_behind() {
+        let dir = tempfile::tempdir().unwrap();
+        let ctx = Arc::new(JobContext {
+            store: Arc::new(Store::open(dir.path()).unwrap()),
+            dispatcher: Arc::new(Dispatcher::new(Duration::from_secs(10))),
+            slots: Mutex::new(JobSlots::new(2)),
+            handles: Mutex::new(HashMap::new()),
+        });
+        // Specs that fail at once on their thread (no worker is needed).
+        for i in 0..5 {
+            let row = ctx
+                .store
+                .insert_job(&format!("j{i}"), "not = [a valid job", "toml", 1, 1)
+                .unwrap();
+            start_job(&ctx, row);
+        }
+        let deadline = Instant::now() + Duration::from_secs(20);
+        while !ctx.handles.lock().unwrap().is_empty() {
+            assert!(Instant::now() < deadline, "handles left behind");
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        let rows = ctx.store.jobs().unwrap();
+        assert_eq!(rows.len(), 5);
+        assert!(rows
+            .iter()
+            .all(|r| r.state == crate::store::JobState::Failed));
     }
 }
