@@ -28,7 +28,7 @@ pub struct EvaluateArgs {
     #[arg(long, value_name = "FILE.svg")]
     plot: Option<PathBuf>,
     /// Also report where the time goes (spatial tasks): cells, manifolds,
-    /// rows solved, time in pre-images and in the conditions, on one thread.
+    /// rows solved, time in pre-images and in the conditions, measured in the same evaluation (CPU seconds over its threads).
     #[arg(long)]
     cost: bool,
 }
@@ -79,15 +79,23 @@ pub fn run(args: &EvaluateArgs) -> anyhow::Result<()> {
     let keep_map = args.plot.is_some();
     let start = Instant::now();
     let (result, threads) = with_threads(args.estimator.threads, || {
-        let result = if keep_map {
+        // With --cost, the one evaluation also measures where its time goes.
+        let result = if args.cost {
+            ftw_workspace::workspace_map_with_cost(&spec.robot, &settings, keep_map)
+                .map(|(m, c)| (m.estimate.clone(), keep_map.then_some(m), Some(c)))
+                .with_context(|| format!("{file}: --cost"))
+        } else if keep_map {
             ftw_workspace::workspace_map(&spec.robot, &settings)
-                .map(|m| (m.estimate.clone(), Some(m)))
+                .map(|m| (m.estimate.clone(), Some(m), None))
+                .with_context(|| file.clone())
         } else {
-            ftw_workspace::estimate(&spec.robot, &settings).map(|e| (e, None))
+            ftw_workspace::estimate(&spec.robot, &settings)
+                .map(|e| (e, None, None))
+                .with_context(|| file.clone())
         };
         (result, rayon::current_num_threads())
     })?;
-    let (estimate, map) = result.with_context(|| file.clone())?;
+    let (estimate, map, cost) = result?;
     let seconds = start.elapsed().as_secs_f64();
     tracing::info!(
         seconds,
@@ -100,15 +108,6 @@ pub fn run(args: &EvaluateArgs) -> anyhow::Result<()> {
         write_plot(path, &spec, map).with_context(|| format!("--plot: {}", path.display()))?;
         tracing::info!(file = %path.display(), "plot written");
     }
-
-    let cost = if args.cost {
-        Some(
-            ftw_workspace::cost_breakdown(&spec.robot, &settings)
-                .with_context(|| format!("{file}: --cost"))?,
-        )
-    } else {
-        None
-    };
 
     let mut out = std::io::stdout().lock();
     if args.json {
@@ -136,7 +135,7 @@ pub fn run(args: &EvaluateArgs) -> anyhow::Result<()> {
             )?;
             writeln!(
                 out,
-                "{:<13}{:.4} s on one thread: pre-images {:.0}%, conditions {:.0}%",
+                "{:<13}{:.4} s on {threads} threads (CPU): pre-images {:.0}%, conditions {:.0}%",
                 "",
                 total,
                 100.0 * c.seconds_preimages / total.max(1e-300),

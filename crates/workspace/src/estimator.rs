@@ -391,42 +391,76 @@ fn evaluate_until(
     keep: bool,
     stop: Option<&AtomicBool>,
 ) -> Result<WorkspaceMap, EstimatorError> {
+    evaluate_measured(robot, settings, keep, stop, false).map(|(m, _)| m)
+}
+
+/// The estimator's loop over the task points; with `measure`, also the
+/// [`CostBreakdown`] of this very evaluation (spatial tasks only).
+fn evaluate_measured(
+    robot: &Robot,
+    settings: &EstimatorSettings,
+    keep: bool,
+    stop: Option<&AtomicBool>,
+    measure: bool,
+) -> Result<(WorkspaceMap, Option<CostBreakdown>), EstimatorError> {
     settings.validate()?;
     let solver = Solver::new(robot)?;
+    if measure && matches!(solver, Solver::Planar(_)) {
+        return Err(EstimatorError::Unsupported(robot.task()));
+    }
     let grid = GridPoints::new(robot, settings);
     let stopped = || stop.is_some_and(|s| s.load(Ordering::Relaxed));
-    let points: Vec<PointResult> = grid
+    let reach2 = robot.reach() * robot.reach();
+    let results: Vec<(PointResult, Option<PointSample>)> = grid
         .points
         .par_iter()
         .map(|p| {
-            if stopped() {
-                return PointResult {
-                    cell: p.cell,
-                    r: p.r,
-                    z: p.z,
-                    phi: p.phi,
-                    reachable: false,
-                    beta: ArcSet::empty(),
-                };
-            }
-            let (reachable, beta) = match &solver {
-                Solver::Planar(s) => classify(&s.at(p.r, p.phi), robot),
-                Solver::Spatial(s) => classify(&s.at(p.r, p.z), robot),
-                Solver::Pose(s) => classify(&s.at(p.r, p.z, &p.rotation), robot),
-            };
-            PointResult {
+            let mut result = PointResult {
                 cell: p.cell,
                 r: p.r,
                 z: p.z,
                 phi: p.phi,
-                reachable,
-                beta,
+                reachable: false,
+                beta: ArcSet::empty(),
+            };
+            if stopped() {
+                return (result, None);
             }
+            let within = p.r * p.r + p.z * p.z <= reach2;
+            let (reachable, beta, sample) = match &solver {
+                Solver::Planar(s) => {
+                    let (reachable, beta) = classify(&s.at(p.r, p.phi), robot);
+                    (reachable, beta, None)
+                }
+                Solver::Spatial(s) => {
+                    classify_timed(&s.at(p.r, p.z), robot, measure, within, |q| q.cost())
+                }
+                Solver::Pose(s) => {
+                    classify_timed(&s.at(p.r, p.z, &p.rotation), robot, measure, within, |q| {
+                        q.cost()
+                    })
+                }
+            };
+            result.reachable = reachable;
+            result.beta = beta;
+            (result, sample)
         })
         .collect();
     if stopped() {
         return Err(EstimatorError::Cancelled);
     }
+    // Counts and seconds added in the grid's order.
+    let cost = measure.then(|| {
+        let mut c = CostBreakdown {
+            task_points: grid.points.len(),
+            ..CostBreakdown::default()
+        };
+        for sample in results.iter().filter_map(|(_, s)| s.as_ref()) {
+            c.add(sample);
+        }
+        c
+    });
+    let points: Vec<PointResult> = results.into_iter().map(|(p, _)| p).collect();
     // Summed in the grid's order: bit-identical for any thread count.
     let (mut s_f, mut s_0max) = (0.0, 0.0);
     for (p, g) in points.iter().zip(&grid.points) {
@@ -446,14 +480,58 @@ fn evaluate_until(
         orientations: grid.orientations,
         task_points: points.len(),
     };
-    Ok(WorkspaceMap {
+    let map = WorkspaceMap {
         estimate,
         points: if keep { points } else { Vec::new() },
-    })
+    };
+    Ok((map, cost))
+}
+
+/// [`classify`] of one spatial point; with `measure`, also what it cost.
+fn classify_timed<P: TaskPreimage>(
+    pre: &P,
+    robot: &Robot,
+    measure: bool,
+    within_reach: bool,
+    cost: impl Fn(&P) -> crate::spatial::PointCost,
+) -> (bool, ArcSet, Option<PointSample>) {
+    if !measure {
+        let (reachable, beta) = classify(pre, robot);
+        return (reachable, beta, None);
+    }
+    let start = std::time::Instant::now();
+    let reachable = pre.reachable();
+    let mid = std::time::Instant::now();
+    let beta = if reachable {
+        beta_set(pre, robot.limits(), robot.failure_prone())
+    } else {
+        ArcSet::empty()
+    };
+    let sample = PointSample {
+        within_reach,
+        reachable,
+        tolerant: !beta.is_empty(),
+        cost: cost(pre),
+        seconds_preimage: (mid - start).as_secs_f64(),
+        seconds_conditions: mid.elapsed().as_secs_f64(),
+    };
+    (reachable, beta, Some(sample))
+}
+
+/// What one task point cost (see [`CostBreakdown`]).
+#[derive(Debug, Clone, Copy)]
+struct PointSample {
+    within_reach: bool,
+    reachable: bool,
+    tolerant: bool,
+    cost: crate::spatial::PointCost,
+    seconds_preimage: f64,
+    seconds_conditions: f64,
 }
 
 /// Where the time of one evaluation goes (spatial tasks): counts over the
-/// grid and the time of the two phases, measured on one thread.
+/// grid and the time of the two phases, measured during the evaluation on
+/// every thread (the seconds are summed over the threads: CPU seconds).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct CostBreakdown {
     /// Task points of the grid.
@@ -464,77 +542,51 @@ pub struct CostBreakdown {
     pub reachable: usize,
     /// Points with a non-empty `B` (inside `W_F` for some rotation).
     pub tolerant: usize,
-    /// Self-motion manifolds found, over all points.
+    /// Self-motion manifolds found, over all points (the general 7R route:
+    /// over the points whose full graph was built).
     pub manifolds: usize,
     /// Precomputed rows whose 3R sub-problem was solved.
     pub rows_solved: usize,
     /// Rows built and solved on the fly (turning points, spread, refinement).
     pub extra_rows: usize,
-    /// Configurations of the pre-image graphs.
+    /// Configurations of the pre-image graphs built.
     pub vertices: usize,
     /// Points whose decision built the whole pre-image graph.
     pub graphs: usize,
-    /// Seconds building pre-images (rows, roots, linking).
+    /// Seconds building pre-images (rows, roots, linking), summed over the
+    /// threads.
     pub seconds_preimages: f64,
-    /// Seconds deciding C1/C2 and the beta sets (projections, refinements).
+    /// Seconds deciding C1/C2 and the beta sets (projections, refinements),
+    /// summed over the threads.
     pub seconds_conditions: f64,
 }
 
-/// The cost breakdown of one evaluation of a spatial robot (position or
-/// pose), on the calling thread.
-pub fn cost_breakdown(
-    robot: &Robot,
-    settings: &EstimatorSettings,
-) -> Result<CostBreakdown, EstimatorError> {
-    settings.validate()?;
-    let solver = Solver::new(robot)?;
-    if matches!(solver, Solver::Planar(_)) {
-        return Err(EstimatorError::Unsupported(robot.task()));
+impl CostBreakdown {
+    /// Adds one task point's cost.
+    fn add(&mut self, p: &PointSample) {
+        self.within_reach += usize::from(p.within_reach);
+        self.reachable += usize::from(p.reachable);
+        self.tolerant += usize::from(p.tolerant);
+        self.manifolds += p.cost.manifolds;
+        self.rows_solved += p.cost.rows;
+        self.extra_rows += p.cost.extra_rows;
+        self.vertices += p.cost.vertices;
+        self.graphs += p.cost.graphs;
+        self.seconds_preimages += p.seconds_preimage;
+        self.seconds_conditions += p.seconds_conditions;
     }
-    let grid = GridPoints::new(robot, settings);
-    let mut c = CostBreakdown {
-        task_points: grid.points.len(),
-        ..CostBreakdown::default()
-    };
-    let reach2 = robot.reach() * robot.reach();
-    for p in &grid.points {
-        let within = p.r * p.r + p.z * p.z <= reach2;
-        let cost = match &solver {
-            Solver::Spatial(s) => time_point(&s.at(p.r, p.z), robot, within, &mut c, |q| q.cost()),
-            Solver::Pose(s) => {
-                time_point(&s.at(p.r, p.z, &p.rotation), robot, within, &mut c, |q| {
-                    q.cost()
-                })
-            }
-            Solver::Planar(_) => unreachable!("rejected above"),
-        };
-        c.manifolds += cost.manifolds;
-        c.rows_solved += cost.rows;
-        c.extra_rows += cost.extra_rows;
-        c.vertices += cost.vertices;
-        c.graphs += cost.graphs;
-    }
-    Ok(c)
 }
 
-/// Times the pre-image (reachability) and the conditions of one point into
-/// `c` and returns its cost counts.
-fn time_point<P: TaskPreimage>(
-    pre: &P,
+/// As [`workspace_map`] (`keep = true`) or [`estimate`], also measuring
+/// where the time goes ([`CostBreakdown`]) in the same evaluation: the
+/// sizes are those of [`estimate`] bit for bit, the counts are exact and
+/// independent of the threads, the seconds are summed over them. Spatial
+/// tasks only ([`EstimatorError::Unsupported`] for planar ones).
+pub fn workspace_map_with_cost(
     robot: &Robot,
-    within_reach: bool,
-    c: &mut CostBreakdown,
-    cost: impl Fn(&P) -> crate::spatial::PointCost,
-) -> crate::spatial::PointCost {
-    let start = std::time::Instant::now();
-    let reachable = pre.reachable();
-    let mid = std::time::Instant::now();
-    c.seconds_preimages += (mid - start).as_secs_f64();
-    if reachable && !beta_set(pre, robot.limits(), robot.failure_prone()).is_empty() {
-        c.tolerant += 1;
-    }
-    c.seconds_conditions += mid.elapsed().as_secs_f64();
-    c.within_reach += usize::from(within_reach);
-    c.reachable += usize::from(reachable);
-    cost(pre)
+    settings: &EstimatorSettings,
+    keep: bool,
+) -> Result<(WorkspaceMap, CostBreakdown), EstimatorError> {
+    let (map, cost) = evaluate_measured(robot, settings, keep, None, true)?;
+    Ok((map, cost.expect("measured")))
 }

@@ -52,9 +52,9 @@ pub mod trig;
 pub use arc::{Arc, ArcSet};
 pub use conditions::{beta_set, TaskPreimage};
 pub use estimator::{
-    cost_breakdown, estimate, task_point_count, workspace_map, workspace_map_until, CostBreakdown,
-    EstimatorError, EstimatorSettings, PointResult, SettingsRangeError, WorkspaceEstimate,
-    WorkspaceMap,
+    estimate, task_point_count, workspace_map, workspace_map_until, workspace_map_with_cost,
+    CostBreakdown, EstimatorError, EstimatorSettings, PointResult, SettingsRangeError,
+    WorkspaceEstimate, WorkspaceMap,
 };
 pub use planar::{PlanarManifold, PlanarPreimage, PlanarSolver};
 pub use pose::{GeneralPosePreimage, GeneralPoseSolver, PoseError, PosePreimage, PoseSolver};

@@ -138,3 +138,51 @@ fn task_point_count_is_the_estimators() {
         );
     }
 }
+
+/// `ftw evaluate --cost` ran a second, single-threaded evaluation (9 minutes
+/// instead of 2 on a general 7R arm). The cost is now measured inside the
+/// one evaluation: its sizes are `estimate`'s bit for bit, and its counts
+/// are the same on 1 and on 2 threads.
+#[test]
+fn the_cost_is_measured_in_the_one_evaluation_it_reports() {
+    use ftw_workspace::workspace_map_with_cost;
+    let cases = [(t1(), 0.08, 1), (crate::robots::arm7_general(), 0.3, 4)];
+    for (robot, grid, orientations) in cases {
+        let settings = EstimatorSettings {
+            grid,
+            orientations,
+            ..EstimatorSettings::for_task(robot.task())
+        };
+        let plain = estimate(&robot, &settings).unwrap();
+        let on = |threads: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| workspace_map_with_cost(&robot, &settings, false).unwrap())
+        };
+        let (one, c1) = on(1);
+        let (two, c2) = on(2);
+        for m in [&one, &two] {
+            assert_eq!(m.estimate.s_f.to_bits(), plain.s_f.to_bits());
+            assert_eq!(m.estimate.s_0max.to_bits(), plain.s_0max.to_bits());
+        }
+        let counts = |c: &ftw_workspace::CostBreakdown| {
+            (
+                c.task_points,
+                c.within_reach,
+                c.reachable,
+                c.tolerant,
+                c.manifolds,
+                c.rows_solved,
+                c.extra_rows,
+                c.vertices,
+                c.graphs,
+            )
+        };
+        assert_eq!(counts(&c1), counts(&c2));
+        assert_eq!(c1.task_points, plain.task_points);
+        assert!(c1.reachable > 0 && c1.reachable <= c1.within_reach);
+        assert!(c1.seconds_preimages > 0.0);
+    }
+}

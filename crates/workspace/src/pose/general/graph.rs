@@ -252,19 +252,22 @@ impl<C: RowSolver> GeneralPosePreimage<'_, C> {
     /// chains shared across poses up to [`TURNING_DEPTH`], built on the fly
     /// deeper; the Newton points of refinements are not counted), counted
     /// before the graph is completed; then the vertices and manifolds of the
-    /// whole graph (built here if the conditions did not need it; `graphs`
-    /// says whether they did).
+    /// whole graph when the conditions built it (`graphs` = 1), 0 when they
+    /// decided the pose without it. It builds nothing itself: `ftw evaluate
+    /// --cost` counts the work of the evaluation it times.
     pub fn cost(&self) -> PointCost {
         let rows = self.solved.iter().filter(|r| r.get().is_some()).count();
         let extra_rows = self.extra_rows.get();
-        let built = self.graph.get().is_some();
-        let g = self.graph();
+        let (vertices, manifolds) = self
+            .graph
+            .get()
+            .map_or((0, 0), |g| (g.vertices.len(), g.components));
         PointCost {
             rows,
             extra_rows,
-            vertices: g.vertices.len(),
-            manifolds: g.components,
-            graphs: usize::from(built),
+            vertices,
+            manifolds,
+            graphs: usize::from(self.graph.get().is_some()),
         }
     }
 
