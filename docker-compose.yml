@@ -12,6 +12,7 @@
 #                     and then set FTW_TOKEN, FTW_WORKER_TOKEN and TLS too)
 #   FTW_PORT          host port of the gRPC API (default 50051)
 #   FTW_METRICS_PORT  host port of the Prometheus metrics (default 9090)
+#   FTW_HTTP_PORT     host port of the web dashboard (default 8080)
 #   FTW_TOKEN         client token; when set, clients must present it, and
 #   FTW_WORKER_TOKEN  the workers' token (required with FTW_TOKEN, and different:
 #                     a client token cannot open a worker session, a worker token
@@ -25,7 +26,7 @@
 services:
   coordinator:
     image: ${FTW_IMAGE:-ftw:latest}
-    command: ["coordinator", "--listen", "0.0.0.0:50051", "--data", "/data", "--metrics", "0.0.0.0:9090"]
+    command: ["coordinator", "--listen", "0.0.0.0:50051", "--data", "/data", "--metrics", "0.0.0.0:9090", "--http", "0.0.0.0:8080"]
     environment:
       - RUST_LOG=${RUST_LOG:-info}
       - FTW_TOKEN
@@ -33,6 +34,7 @@ services:
     ports:
       - "${FTW_BIND:-127.0.0.1}:${FTW_PORT:-50051}:50051"
       - "${FTW_BIND:-127.0.0.1}:${FTW_METRICS_PORT:-9090}:9090"
+      - "${FTW_BIND:-127.0.0.1}:${FTW_HTTP_PORT:-8080}:8080"
     volumes:
       - coordinator-data:/data
     # scratch has no shell: the exec form runs the binary itself.

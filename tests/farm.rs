@@ -18,6 +18,8 @@
 
 #[path = "farm/abuse.rs"]
 mod abuse;
+#[path = "farm/dashboard.rs"]
+mod dashboard;
 #[path = "farm/delay_proxy.rs"]
 mod delay_proxy;
 #[path = "farm/remote.rs"]

@@ -202,7 +202,8 @@ log "embedded reference: $job in ${embedded_s} s"
 if has_phase compose || has_phase lan; then
     port=$(free_port)
     metrics_port=$(free_port)
-    export FTW_PORT=$port FTW_METRICS_PORT=$metrics_port
+    http_port=$(free_port)
+    export FTW_PORT=$port FTW_METRICS_PORT=$metrics_port FTW_HTTP_PORT=$http_port
     export FTW_COORDINATOR="http://127.0.0.1:$port"
     t0=$(date +%s)
     dc up -d --scale worker=3
@@ -211,6 +212,8 @@ if has_phase compose || has_phase lan; then
     coord_healthy() { [ "$(docker inspect -f '{{.State.Health.Status}}' "$coord")" = healthy ]; }
     wait_until 90 "coordinator healthy" coord_healthy
     wait_until 30 "gRPC health from the host" client health
+    dashboard_up() { curl -fsS --max-time 5 -b "ftw_token=$FTW_TOKEN" "http://127.0.0.1:$http_port/api/workers" >/dev/null 2>&1; }
+    wait_until 30 "the dashboard on the published port" dashboard_up
     workers_running() {
         [ "$(docker ps -q --filter "label=com.docker.compose.project=$project" \
             --filter label=com.docker.compose.service=worker --filter status=running | wc -l)" -eq "$1" ]

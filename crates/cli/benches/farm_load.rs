@@ -12,7 +12,9 @@
 //!   after (`/proc`), and whether it is still alive.
 //!
 //! The whole load runs in rounds on the same coordinator (3 unless a number
-//! is given), so that memory that grows round after round shows.
+//! is given), so that memory that grows round after round shows. Then, with
+//! the rounds' jobs stored and 20 workers connected, the dashboard's pages
+//! are timed (`GET /`, `GET /api/jobs`, a job's page, `/workers`).
 //!
 //! ```sh
 //! cargo bench -p ftw --bench farm_load          # 3 rounds
@@ -55,6 +57,35 @@ fn usage(pid: u32) -> (usize, f64) {
     (field("Threads:") as usize, field("VmRSS:") / 1024.0)
 }
 
+/// Seconds of `n` loads of `path` from the dashboard (a connection each,
+/// after one warm-up), and the size of the last answer.
+fn page_times(port: u16, path: &str, n: usize) -> (Vec<f64>, usize) {
+    use std::io::{Read, Write};
+    let load = || {
+        let t = Instant::now();
+        let mut s = std::net::TcpStream::connect(("127.0.0.1", port)).unwrap();
+        write!(
+            s,
+            "GET {path} HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n"
+        )
+        .unwrap();
+        let mut body = Vec::new();
+        s.read_to_end(&mut body).unwrap();
+        assert!(body.starts_with(b"HTTP/1.1 200"), "{path}");
+        (t.elapsed().as_secs_f64(), body.len())
+    };
+    load();
+    let mut bytes = 0;
+    let times = (0..n)
+        .map(|_| {
+            let (t, b) = load();
+            bytes = b;
+            t
+        })
+        .collect();
+    (times, bytes)
+}
+
 fn percentile(v: &mut [f64], p: f64) -> f64 {
     if v.is_empty() {
         return f64::NAN;
@@ -66,6 +97,7 @@ fn percentile(v: &mut [f64], p: f64) -> f64 {
 fn main() {
     let dir = tempfile::tempdir().unwrap();
     let port = free_port();
+    let http_port = free_port();
     let url = format!("http://127.0.0.1:{port}");
     let coordinator = Proc(
         Command::new(FTW)
@@ -73,6 +105,8 @@ fn main() {
                 "coordinator",
                 "--listen",
                 &format!("127.0.0.1:{port}"),
+                "--http",
+                &format!("127.0.0.1:{http_port}"),
                 "--data",
             ])
             .arg(dir.path())
@@ -124,6 +158,40 @@ fn main() {
         println!("| coordinator crashes | {} |\n", if alive { 0 } else { 1 });
         assert!(alive, "the coordinator died");
     }
+    // 19 more workers (idle: nothing is queued), then the dashboard.
+    let _more: Vec<Proc> = (0..19)
+        .map(|_| {
+            Proc(
+                Command::new(FTW)
+                    .args([
+                        "worker",
+                        "--coordinator",
+                        &config.coordinator,
+                        "--capacity",
+                        "1",
+                    ])
+                    .stderr(Stdio::null())
+                    .spawn()
+                    .unwrap(),
+            )
+        })
+        .collect();
+    std::thread::sleep(Duration::from_secs(3));
+    println!(
+        "\ndashboard with {} jobs stored and 20 workers (20 loads each, after one warm-up):\n",
+        rounds * 50
+    );
+    println!("| page | median | p99 | bytes |");
+    println!("| --- | ---: | ---: | ---: |");
+    for path in ["/", "/api/jobs", "/jobs/job-1", "/workers", "/api/workers"] {
+        let (mut times, bytes) = page_times(http_port, path, 20);
+        println!(
+            "| `{path}` | {:.1} ms | {:.1} ms | {bytes} |",
+            1e3 * percentile(&mut times, 0.5),
+            1e3 * percentile(&mut times, 0.99)
+        );
+    }
+    drop(_more);
     // The coordinator hands free memory back when idle (every 10 s).
     std::thread::sleep(Duration::from_secs(12));
     let idle = usage(pid);

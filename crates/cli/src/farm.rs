@@ -40,6 +40,10 @@ pub struct CoordinatorArgs {
     /// Address for Prometheus metrics over HTTP (GET /metrics).
     #[arg(long, value_name = "ADDR")]
     metrics: Option<SocketAddr>,
+    /// Address for the web dashboard over HTTP (jobs, a job's chart and
+    /// files, workers; a login form when FTW_TOKEN is set).
+    #[arg(long, value_name = "ADDR")]
+    http: Option<SocketAddr>,
     /// A lease not renewed by the worker's heartbeats for this many seconds
     /// is taken back and the task leased again.
     #[arg(long, value_name = "SECONDS", default_value_t = 15, value_parser = clap::value_parser!(u64).range(1..=3600))]
@@ -147,6 +151,7 @@ pub fn coordinator(args: &CoordinatorArgs) -> anyhow::Result<()> {
     };
     let mut config = ftw_farm::CoordinatorConfig::new(args.data.clone());
     config.metrics = args.metrics;
+    config.http = args.http;
     config.token = std::env::var("FTW_TOKEN").ok().filter(|t| !t.is_empty());
     config.worker_token = std::env::var("FTW_WORKER_TOKEN")
         .ok()

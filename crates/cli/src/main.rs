@@ -15,7 +15,7 @@
 //! - `ftw design JOB.toml --out DIR [--threads N]` runs the GA designer and
 //!   writes `DIR/result.json` (deterministic), `DIR/best.toml`,
 //!   `DIR/convergence.svg` and `DIR/run.json` (timings).
-//! - `ftw coordinator --listen ADDR --data DIR [--metrics ADDR]`, `ftw worker
+//! - `ftw coordinator --listen ADDR --data DIR [--metrics ADDR] [--http ADDR]`, `ftw worker
 //!   --coordinator URL [--capacity N]`, `ftw health`, and the clients `ftw
 //!   submit JOB.toml` (prints the job id), `ftw watch ID`, `ftw result ID --out
 //!   DIR` (the files of `ftw design`), `ftw cancel ID`, `ftw jobs`; the farm

@@ -14,6 +14,8 @@ pub struct CoordinatorConfig {
     pub data: PathBuf,
     /// Where to serve Prometheus metrics over HTTP (`/metrics`), if anywhere.
     pub metrics: Option<SocketAddr>,
+    /// Where to serve the web dashboard over HTTP, if anywhere.
+    pub http: Option<SocketAddr>,
     /// The client token (`FTW_TOKEN`: job service and reflection), if any.
     pub token: Option<String>,
     /// The worker token (`FTW_WORKER_TOKEN`: worker service), if any;
@@ -39,6 +41,7 @@ impl CoordinatorConfig {
         CoordinatorConfig {
             data,
             metrics: None,
+            http: None,
             token: None,
             worker_token: None,
             tls: None,

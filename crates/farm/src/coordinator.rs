@@ -46,6 +46,14 @@ pub enum ServeError {
         /// Why.
         error: String,
     },
+    /// The dashboard listener cannot be bound.
+    #[error("--http {addr}: {error}")]
+    Http {
+        /// The address asked for.
+        addr: SocketAddr,
+        /// Why.
+        error: String,
+    },
     /// The reflection service cannot be built.
     #[error(transparent)]
     Reflection(#[from] tonic_reflection::server::Error),
@@ -115,6 +123,12 @@ pub async fn serve_started(
         let bound = crate::metrics_http::serve_metrics(addr)
             .map_err(|error| ServeError::Metrics { addr, error })?;
         tracing::info!(addr = %bound, "metrics on http://{bound}/metrics");
+    }
+    if let Some(addr) = config.http {
+        let bound =
+            crate::dashboard::serve_dashboard(addr, coordinator.clone(), config.token.clone())
+                .map_err(|error| ServeError::Http { addr, error })?;
+        tracing::info!(addr = %bound, "dashboard on http://{bound}/");
     }
     let (trigger, stopping) = shutdown::channel();
     tokio::spawn(housekeeping(coordinator.clone(), stopping.clone()));

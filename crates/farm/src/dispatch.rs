@@ -206,6 +206,37 @@ struct WorkerEntry {
     holding: HashSet<u64>,
     channel: WorkerChannel,
     draining: bool,
+    /// When the session joined.
+    joined: Instant,
+    /// Its last heartbeat or result.
+    last_seen: Instant,
+    /// Its leases that expired.
+    expired: u64,
+}
+
+/// A connected worker as the dashboard shows it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WorkerStatus {
+    /// The session id.
+    pub id: u64,
+    /// Its name.
+    pub name: String,
+    /// Tasks it evaluates at once.
+    pub capacity: usize,
+    /// Tasks it holds now (evaluating and queued).
+    pub holding: usize,
+    /// Tasks leased beyond its capacity ([`WorkerEntry::ahead`]).
+    pub ahead: usize,
+    /// Its measured round trip, seconds.
+    pub round_trip: Option<f64>,
+    /// Results accepted per second since it joined.
+    pub evaluations_per_second: f64,
+    /// Seconds since its last heartbeat or result.
+    pub last_seen_seconds: f64,
+    /// Its leases that expired (taken back and reissued).
+    pub expired: u64,
+    /// It takes nothing new.
+    pub draining: bool,
 }
 
 /// `x <- x + (sample - x) / 8`, the first sample taken as it is.
@@ -395,6 +426,9 @@ impl Dispatcher {
                 holding: HashSet::new(),
                 channel,
                 draining: false,
+                joined: Instant::now(),
+                last_seen: Instant::now(),
+                expired: 0,
             },
         );
         self.pump(&mut s);
@@ -462,6 +496,9 @@ impl Dispatcher {
     pub fn renew(&self, worker: u64, task_ids: &[u64]) {
         let deadline = Instant::now() + self.lease;
         let mut s = self.lock();
+        if let Some(w) = s.workers.get_mut(&worker) {
+            w.last_seen = Instant::now();
+        }
         for t in task_ids {
             if let Some(e) = s.tasks.get_mut(t) {
                 if matches!(e.lease, Some((w, _)) if w == worker) {
@@ -532,6 +569,7 @@ impl Dispatcher {
         if let Some(w) = s.workers.get_mut(&worker) {
             w.holding.remove(&id);
             w.accepted += 1;
+            w.last_seen = arrived;
             // The round trip: the time in flight less the time the worker
             // held the task (a worker that does not say gives no sample).
             if let Some(t) = in_flight {
@@ -586,6 +624,7 @@ impl Dispatcher {
             if let Some(worker) = s.workers.get_mut(&w) {
                 worker.holding.remove(&id);
                 worker.window /= 2;
+                worker.expired += 1;
                 let _ = worker.channel.send(Ok(cancel_message(id)));
                 tracing::warn!(task = id, worker = w, name = %worker.name, "lease expired");
             }
@@ -618,6 +657,28 @@ impl Dispatcher {
         }
         self.pump(&mut s);
         ids.len()
+    }
+
+    /// Every connected worker, by session id.
+    pub fn workers(&self) -> Vec<WorkerStatus> {
+        let s = self.lock();
+        let now = Instant::now();
+        s.workers
+            .iter()
+            .map(|(&id, w)| WorkerStatus {
+                id,
+                name: w.name.clone(),
+                capacity: w.capacity,
+                holding: w.holding.len(),
+                ahead: w.ahead(),
+                round_trip: w.round_trip,
+                evaluations_per_second: w.accepted as f64
+                    / now.duration_since(w.joined).as_secs_f64().max(1e-3),
+                last_seen_seconds: now.duration_since(w.last_seen).as_secs_f64(),
+                expired: w.expired,
+                draining: w.draining,
+            })
+            .collect()
     }
 
     /// Current counters.
@@ -1225,6 +1286,9 @@ mod tests {
             holding: HashSet::new(),
             channel: tx,
             draining: false,
+            joined: Instant::now(),
+            last_seen: Instant::now(),
+            expired: 0,
         };
         assert_eq!(w.ahead(), 0, "nothing measured yet");
         smooth(&mut w.round_trip, 0.05);

@@ -46,6 +46,7 @@ mod client;
 mod config;
 mod convert;
 mod coordinator;
+mod dashboard;
 mod dispatch;
 mod evaluate_call;
 mod housekeeping;

@@ -1,0 +1,258 @@
+//! The dashboard's pages as HTML text: pure functions of what they show, no
+//! scripts, no external files (nothing but the coordinator is reachable).
+
+use crate::dispatch::WorkerStatus;
+use crate::proto;
+use std::fmt::Write;
+
+/// `s` with `& < > " '` escaped, for text and attribute values.
+pub(crate) fn escape(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    for c in s.chars() {
+        match c {
+            '&' => out.push_str("&amp;"),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '"' => out.push_str("&quot;"),
+            '\'' => out.push_str("&#39;"),
+            c => out.push(c),
+        }
+    }
+    out
+}
+
+const STYLE: &str = "body{font-family:system-ui,sans-serif;margin:0;color:#222}\
+header{background:#1f3a5f;color:#fff;padding:.6em 1em;display:flex;gap:1.5em;align-items:baseline;flex-wrap:wrap}\
+header a{color:#fff}main{padding:1em;max-width:72em}\
+table{border-collapse:collapse;width:100%}th,td{padding:.35em .6em;border-bottom:1px solid #ddd;text-align:left}\
+td.n,th.n{text-align:right;font-variant-numeric:tabular-nums}\
+.state{font-weight:600}.failed{color:#b00}.succeeded{color:#070}.running{color:#05a}\
+nav.filter a{margin-right:.8em}svg{max-width:100%;height:auto}\
+@media (max-width:40em){td,th{padding:.25em .3em;font-size:.85em}}";
+
+/// A whole page: the header with the navigation, then `body`.
+pub(crate) fn page(title: &str, body: &str) -> String {
+    format!(
+        "<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\">\
+<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\
+<title>{t} - FTW farm</title><style>{STYLE}</style></head><body>\
+<header><strong>FTW farm</strong><a href=\"/\">Jobs</a><a href=\"/workers\">Workers</a></header>\
+<main><h1>{t}</h1>{body}</main></body></html>",
+        t = escape(title)
+    )
+}
+
+/// A state's name as the CLI prints it.
+fn state_name(state: i32) -> &'static str {
+    crate::job_state_name(state)
+}
+
+/// `s` seconds as `1 h 02 min`, `3 min 05 s` or `12 s`.
+pub(crate) fn duration(s: f64) -> String {
+    let s = s.max(0.0).round() as u64;
+    match s {
+        0..=59 => format!("{s} s"),
+        60..=3599 => format!("{} min {:02} s", s / 60, s % 60),
+        _ => format!("{} h {:02} min", s / 3600, (s % 3600) / 60),
+    }
+}
+
+/// Seconds a job has run (to its last update once it ended) and, while it
+/// runs, the time left at most: `elapsed / done x (max - done)`.
+pub(crate) fn times(job: &proto::Job, now_unix: i64) -> (f64, Option<f64>) {
+    let running = job.state == proto::JobState::Running as i32;
+    let end = if running || job.state == proto::JobState::Queued as i32 {
+        now_unix
+    } else {
+        job.updated_unix
+    };
+    let elapsed = (end - job.created_unix).max(0) as f64;
+    let eta = (running && job.generations_done > 0).then(|| {
+        elapsed / job.generations_done as f64
+            * job.max_generations.saturating_sub(job.generations_done) as f64
+    });
+    (elapsed, eta)
+}
+
+/// The jobs table, optionally only those in state `filter`.
+pub(crate) fn jobs_page(jobs: &[proto::Job], filter: Option<&str>, now_unix: i64) -> String {
+    let mut body = String::from("<nav class=\"filter\">Show: <a href=\"/\">all</a>");
+    for s in ["queued", "running", "succeeded", "failed", "cancelled"] {
+        let _ = write!(body, "<a href=\"/?state={s}\">{s}</a>");
+    }
+    body.push_str(
+        "</nav><table><thead><tr><th>job</th><th>name</th><th>state</th>\
+<th class=\"n\">generation</th><th class=\"n\">best ratio</th><th class=\"n\">evaluations</th>\
+<th class=\"n\">time</th><th class=\"n\">ETA (at most)</th></tr></thead><tbody>",
+    );
+    let mut shown = 0;
+    for j in jobs {
+        let state = state_name(j.state);
+        if filter.is_some_and(|f| f != state) {
+            continue;
+        }
+        shown += 1;
+        let (elapsed, eta) = times(j, now_unix);
+        let _ = write!(
+            body,
+            "<tr><td><a href=\"/jobs/{id}\">{id}</a></td><td>{name}</td>\
+<td class=\"state {state}\">{state}</td><td class=\"n\">{done}/{max}</td>\
+<td class=\"n\">{best:.5}</td><td class=\"n\">{evals}</td><td class=\"n\">{t}</td><td class=\"n\">{eta}</td></tr>",
+            id = escape(&j.id),
+            name = escape(&j.name),
+            done = j.generations_done,
+            max = j.max_generations,
+            best = j.best_fitness,
+            evals = j.evaluations,
+            t = duration(elapsed),
+            eta = eta.map_or("-".to_string(), duration),
+        );
+    }
+    body.push_str("</tbody></table>");
+    if shown == 0 {
+        body.push_str("<p>No jobs.</p>");
+    }
+    page("Jobs", &body)
+}
+
+/// One job: its figures, its convergence chart (SVG text), its result files
+/// and the job file as submitted.
+pub(crate) fn job_page(
+    job: &proto::Job,
+    chart: Option<&str>,
+    files: &[(String, usize)],
+    now_unix: i64,
+) -> String {
+    let state = state_name(job.state);
+    let (elapsed, eta) = times(job, now_unix);
+    let mut body = format!(
+        "<table><tbody><tr><th>name</th><td>{name}</td></tr>\
+<tr><th>state</th><td class=\"state {state}\">{state}</td></tr>\
+<tr><th>generation</th><td>{done} of at most {max}</td></tr>\
+<tr><th>best ratio</th><td>{best:.6}</td></tr><tr><th>evaluations</th><td>{evals}</td></tr>\
+<tr><th>seed</th><td>{seed}</td></tr><tr><th>time</th><td>{t}</td></tr>\
+<tr><th>ETA (at most)</th><td>{eta}</td></tr>",
+        name = escape(&job.name),
+        done = job.generations_done,
+        max = job.max_generations,
+        best = job.best_fitness,
+        evals = job.evaluations,
+        seed = job.seed,
+        t = duration(elapsed),
+        eta = eta.map_or("-".to_string(), duration),
+    );
+    if !job.error.is_empty() {
+        let _ = write!(
+            body,
+            "<tr><th>error</th><td class=\"failed\">{}</td></tr>",
+            escape(&job.error)
+        );
+    }
+    body.push_str("</tbody></table>");
+    match chart {
+        Some(svg) => {
+            body.push_str("<h2>Convergence</h2>");
+            body.push_str(svg);
+        }
+        None => body.push_str("<p>No generation finished yet.</p>"),
+    }
+    let id = escape(&job.id);
+    let _ = write!(
+        body,
+        "<h2>Files</h2><ul><li><a href=\"/jobs/{id}/spec\">the job file as submitted</a></li>"
+    );
+    for (name, size) in files {
+        let _ = write!(
+            body,
+            "<li><a href=\"/jobs/{id}/files/{n}\">{n}</a> ({size} bytes)</li>",
+            n = escape(name)
+        );
+    }
+    body.push_str("</ul>");
+    page(&job.id, &body)
+}
+
+/// The connected workers.
+pub(crate) fn workers_page(workers: &[WorkerStatus]) -> String {
+    let mut body = String::from(
+        "<table><thead><tr><th>worker</th><th class=\"n\">capacity</th>\
+<th class=\"n\">tasks held</th><th class=\"n\">leased ahead</th><th class=\"n\">round trip</th>\
+<th class=\"n\">evaluations/s</th><th class=\"n\">last heard</th><th class=\"n\">leases expired</th>\
+<th>state</th></tr></thead><tbody>",
+    );
+    for w in workers {
+        let _ = write!(
+            body,
+            "<tr><td>{name}</td><td class=\"n\">{cap}</td><td class=\"n\">{held}</td>\
+<td class=\"n\">{ahead}</td><td class=\"n\">{rtt}</td><td class=\"n\">{rate:.1}</td>\
+<td class=\"n\">{seen:.1} s ago</td><td class=\"n\">{expired}</td><td>{state}</td></tr>",
+            name = escape(&w.name),
+            cap = w.capacity,
+            held = w.holding,
+            ahead = w.ahead,
+            rtt = w
+                .round_trip
+                .map_or("-".to_string(), |r| format!("{:.1} ms", r * 1e3)),
+            rate = w.evaluations_per_second,
+            seen = w.last_seen_seconds,
+            expired = w.expired,
+            state = if w.draining { "draining" } else { "serving" },
+        );
+    }
+    body.push_str("</tbody></table>");
+    let _ = write!(body, "<p>{} workers connected.</p>", workers.len());
+    page("Workers", &body)
+}
+
+/// The login form (with a token set on the coordinator).
+pub(crate) fn login_page(failed: bool) -> String {
+    let note = if failed {
+        "<p class=\"failed\">That token is not the coordinator's client token.</p>"
+    } else {
+        ""
+    };
+    page(
+        "Log in",
+        &format!(
+            "{note}<form method=\"post\" action=\"/login\"><label>Client token (FTW_TOKEN) \
+<input type=\"password\" name=\"token\" autocomplete=\"current-password\" required></label> \
+<button type=\"submit\">Log in</button></form>"
+        ),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn text_is_escaped() {
+        assert_eq!(
+            escape("<a href=\"x\">&'"),
+            "&lt;a href=&quot;x&quot;&gt;&amp;&#39;"
+        );
+        let job = proto::Job {
+            id: "job-1".into(),
+            name: "<script>alert(1)</script>".into(),
+            ..Default::default()
+        };
+        let html = jobs_page(&[job], None, 0);
+        assert!(!html.contains("<script>"));
+        assert!(html.contains("&lt;script&gt;"));
+    }
+
+    #[test]
+    fn durations_and_the_eta() {
+        assert_eq!(duration(12.4), "12 s");
+        assert_eq!(duration(185.0), "3 min 05 s");
+        assert_eq!(duration(3720.0), "1 h 02 min");
+        let job = proto::Job {
+            state: proto::JobState::Running as i32,
+            created_unix: 100,
+            generations_done: 4,
+            max_generations: 10,
+            ..Default::default()
+        };
+        assert_eq!(times(&job, 140), (40.0, Some(60.0)));
+    }
+}

@@ -1,0 +1,373 @@
+//! The web dashboard (`ftw coordinator --http ADDR`): the jobs with their
+//! state, generation, best ratio, evaluations, time and ETA (filtered by
+//! state); a job's page with its convergence chart, result files and job
+//! file; the connected workers; JSON of the same under `/api/`.
+//!
+//! The key decisions: it runs on a thread and a runtime of its own, like
+//! the metrics endpoint, so no gRPC load can slow a page; pages are HTML
+//! built on the server (`html.rs`) with the charts as inline SVG, since no
+//! CDN or npm is reachable; with a client token on the coordinator, a
+//! login form puts the token in an `HttpOnly`, `SameSite=Strict` cookie
+//! (never in a URL), and every page and API call without it is refused.
+
+mod html;
+
+use crate::job::job_to_proto;
+use crate::proto;
+use crate::state::Coordinator;
+use axum::extract::{Path, Query, State};
+use axum::http::{header, HeaderMap, StatusCode};
+use axum::response::{IntoResponse, Redirect, Response};
+use axum::routing::get;
+use axum::{Form, Router};
+use std::net::SocketAddr;
+use std::sync::Arc;
+
+/// The cookie that carries the client token.
+const COOKIE: &str = "ftw_token";
+
+struct Dashboard {
+    coordinator: Arc<Coordinator>,
+    token: Option<String>,
+}
+
+type Shared = Arc<Dashboard>;
+
+/// Serves the dashboard on `addr` from a thread of its own; binding
+/// happens here, so a taken port is the caller's error.
+pub(crate) fn serve_dashboard(
+    addr: SocketAddr,
+    coordinator: Arc<Coordinator>,
+    token: Option<String>,
+) -> Result<SocketAddr, String> {
+    let listener = std::net::TcpListener::bind(addr).map_err(|e| e.to_string())?;
+    listener.set_nonblocking(true).map_err(|e| e.to_string())?;
+    let bound = listener.local_addr().map_err(|e| e.to_string())?;
+    let state = Arc::new(Dashboard { coordinator, token });
+    std::thread::Builder::new()
+        .name("ftw-dashboard".into())
+        .spawn(move || {
+            let runtime = match tokio::runtime::Builder::new_current_thread()
+                .enable_all()
+                .build()
+            {
+                Ok(r) => r,
+                Err(e) => {
+                    tracing::error!(error = %e, "dashboard not started");
+                    return;
+                }
+            };
+            runtime.block_on(async move {
+                let listener = match tokio::net::TcpListener::from_std(listener) {
+                    Ok(l) => l,
+                    Err(e) => {
+                        tracing::error!(error = %e, "dashboard not started");
+                        return;
+                    }
+                };
+                if let Err(e) = axum::serve(listener, router(state)).await {
+                    tracing::error!(error = %e, "dashboard stopped");
+                }
+            });
+        })
+        .map_err(|e| e.to_string())?;
+    Ok(bound)
+}
+
+fn router(state: Shared) -> Router {
+    Router::new()
+        .route("/", get(jobs_page))
+        .route("/jobs/{id}", get(job_page))
+        .route("/jobs/{id}/spec", get(job_spec))
+        .route("/jobs/{id}/files/{name}", get(job_file))
+        .route("/workers", get(workers_page))
+        .route("/api/jobs", get(api_jobs))
+        .route("/api/workers", get(api_workers))
+        .route("/login", get(login_form).post(login))
+        .with_state(state)
+}
+
+/// True when the request may see the dashboard: no token is set, or its
+/// cookie carries the client token.
+fn allowed(d: &Dashboard, headers: &HeaderMap) -> bool {
+    let Some(token) = &d.token else {
+        return true;
+    };
+    headers
+        .get_all(header::COOKIE)
+        .iter()
+        .filter_map(|v| v.to_str().ok())
+        .flat_map(|v| v.split(';'))
+        .filter_map(|kv| kv.trim().split_once('='))
+        .any(|(k, v)| k == COOKIE && crate::auth::same(v.as_bytes(), token.as_bytes()))
+}
+
+/// What a page answers without the cookie: the login form.
+fn to_login() -> Response {
+    Redirect::to("/login").into_response()
+}
+
+/// What an API call answers without the cookie.
+fn unauthorized() -> Response {
+    (StatusCode::UNAUTHORIZED, "log in at /login first\n").into_response()
+}
+
+fn html(body: String) -> Response {
+    (
+        [
+            (header::CONTENT_TYPE, "text/html; charset=utf-8"),
+            (header::CACHE_CONTROL, "no-store"),
+        ],
+        body,
+    )
+        .into_response()
+}
+
+fn now_unix() -> i64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs() as i64)
+}
+
+/// Every stored job, newest first.
+fn all_jobs(c: &Coordinator) -> Result<Vec<proto::Job>, Response> {
+    let rows = c
+        .store()
+        .jobs()
+        .map_err(|e| (StatusCode::SERVICE_UNAVAILABLE, format!("store: {e}\n")).into_response())?;
+    let mut jobs: Vec<proto::Job> = rows.iter().map(|r| job_to_proto(c.store(), r)).collect();
+    jobs.sort_by_key(|j| std::cmp::Reverse(job_number(&j.id)));
+    Ok(jobs)
+}
+
+/// `job-12` -> 12 (newest first in the table).
+fn job_number(id: &str) -> u64 {
+    id.rsplit('-')
+        .next()
+        .and_then(|n| n.parse().ok())
+        .unwrap_or(0)
+}
+
+#[derive(serde::Deserialize)]
+struct Filter {
+    state: Option<String>,
+}
+
+async fn jobs_page(
+    State(d): State<Shared>,
+    headers: HeaderMap,
+    Query(filter): Query<Filter>,
+) -> Response {
+    if !allowed(&d, &headers) {
+        return to_login();
+    }
+    match all_jobs(&d.coordinator) {
+        Ok(jobs) => html(html::jobs_page(&jobs, filter.state.as_deref(), now_unix())),
+        Err(r) => r,
+    }
+}
+
+/// The stored job `id`, or 404.
+fn stored(c: &Coordinator, id: &str) -> Result<crate::store::JobRow, Response> {
+    match c.store().job(id) {
+        Ok(Some(row)) => Ok(row),
+        Ok(None) => Err((StatusCode::NOT_FOUND, "no such job\n").into_response()),
+        Err(e) => Err((StatusCode::SERVICE_UNAVAILABLE, format!("store: {e}\n")).into_response()),
+    }
+}
+
+async fn job_page(State(d): State<Shared>, headers: HeaderMap, Path(id): Path<String>) -> Response {
+    if !allowed(&d, &headers) {
+        return to_login();
+    }
+    let c = &d.coordinator;
+    let row = match stored(c, &id) {
+        Ok(r) => r,
+        Err(r) => return r,
+    };
+    let job = job_to_proto(c.store(), &row);
+    let chart = c.store().last_generation(&id).ok().flatten().and_then(|g| {
+        let title = format!("{}: best and mean fitness per generation", row.id);
+        ftw_report::convergence_svg(&title, &g.history).ok()
+    });
+    let files: Vec<(String, usize)> = c
+        .store()
+        .results(&id)
+        .map(|fs| fs.into_iter().map(|f| (f.name, f.content.len())).collect())
+        .unwrap_or_default();
+    html(html::job_page(&job, chart.as_deref(), &files, now_unix()))
+}
+
+async fn job_spec(State(d): State<Shared>, headers: HeaderMap, Path(id): Path<String>) -> Response {
+    if !allowed(&d, &headers) {
+        return to_login();
+    }
+    match stored(&d.coordinator, &id) {
+        Ok(row) => {
+            let kind = if row.format == "json" {
+                "application/json"
+            } else {
+                "text/plain; charset=utf-8"
+            };
+            ([(header::CONTENT_TYPE, kind)], row.spec).into_response()
+        }
+        Err(r) => r,
+    }
+}
+
+async fn job_file(
+    State(d): State<Shared>,
+    headers: HeaderMap,
+    Path((id, name)): Path<(String, String)>,
+) -> Response {
+    if !allowed(&d, &headers) {
+        return to_login();
+    }
+    let files = match d.coordinator.store().results(&id) {
+        Ok(f) => f,
+        // A damaged record is DATA_LOSS on gRPC; here it is not served.
+        Err(e) => return (StatusCode::INTERNAL_SERVER_ERROR, format!("{e}\n")).into_response(),
+    };
+    let Some(file) = files.into_iter().find(|f| f.name == name) else {
+        return (StatusCode::NOT_FOUND, "no such file\n").into_response();
+    };
+    let kind = match name.rsplit('.').next() {
+        Some("svg") => "image/svg+xml",
+        Some("json") => "application/json",
+        Some("png") => "image/png",
+        _ => "text/plain; charset=utf-8",
+    };
+    (
+        [
+            (header::CONTENT_TYPE, kind.to_string()),
+            (
+                header::CONTENT_DISPOSITION,
+                format!("inline; filename=\"{}\"", name.replace('"', "")),
+            ),
+        ],
+        file.content,
+    )
+        .into_response()
+}
+
+async fn workers_page(State(d): State<Shared>, headers: HeaderMap) -> Response {
+    if !allowed(&d, &headers) {
+        return to_login();
+    }
+    html(html::workers_page(&d.coordinator.dispatcher().workers()))
+}
+
+#[derive(serde::Serialize)]
+struct JobJson {
+    id: String,
+    name: String,
+    state: &'static str,
+    generations_done: u64,
+    max_generations: u64,
+    best_ratio: f64,
+    evaluations: u64,
+    seconds: f64,
+    eta_seconds: Option<f64>,
+}
+
+async fn api_jobs(State(d): State<Shared>, headers: HeaderMap) -> Response {
+    if !allowed(&d, &headers) {
+        return unauthorized();
+    }
+    let jobs = match all_jobs(&d.coordinator) {
+        Ok(j) => j,
+        Err(r) => return r,
+    };
+    let now = now_unix();
+    let out: Vec<JobJson> = jobs
+        .iter()
+        .map(|j| {
+            let (seconds, eta_seconds) = html::times(j, now);
+            JobJson {
+                id: j.id.clone(),
+                name: j.name.clone(),
+                state: crate::job_state_name(j.state),
+                generations_done: j.generations_done,
+                max_generations: j.max_generations,
+                best_ratio: j.best_fitness,
+                evaluations: j.evaluations,
+                seconds,
+                eta_seconds,
+            }
+        })
+        .collect();
+    json(&out)
+}
+
+#[derive(serde::Serialize)]
+struct WorkerJson {
+    name: String,
+    capacity: usize,
+    holding: usize,
+    ahead: usize,
+    round_trip_seconds: Option<f64>,
+    evaluations_per_second: f64,
+    last_seen_seconds: f64,
+    leases_expired: u64,
+    draining: bool,
+}
+
+async fn api_workers(State(d): State<Shared>, headers: HeaderMap) -> Response {
+    if !allowed(&d, &headers) {
+        return unauthorized();
+    }
+    let out: Vec<WorkerJson> = d
+        .coordinator
+        .dispatcher()
+        .workers()
+        .into_iter()
+        .map(|w| WorkerJson {
+            name: w.name,
+            capacity: w.capacity,
+            holding: w.holding,
+            ahead: w.ahead,
+            round_trip_seconds: w.round_trip,
+            evaluations_per_second: w.evaluations_per_second,
+            last_seen_seconds: w.last_seen_seconds,
+            leases_expired: w.expired,
+            draining: w.draining,
+        })
+        .collect();
+    json(&out)
+}
+
+fn json(value: &impl serde::Serialize) -> Response {
+    match serde_json::to_string(value) {
+        Ok(text) => ([(header::CONTENT_TYPE, "application/json")], text).into_response(),
+        Err(e) => (StatusCode::INTERNAL_SERVER_ERROR, e.to_string()).into_response(),
+    }
+}
+
+async fn login_form() -> Response {
+    html(html::login_page(false))
+}
+
+#[derive(serde::Deserialize)]
+struct Login {
+    token: String,
+}
+
+/// Checks the token and sets the cookie (`HttpOnly`, `SameSite=Strict`,
+/// whole site); a wrong token is 401 with the form again.
+async fn login(State(d): State<Shared>, Form(form): Form<Login>) -> Response {
+    let ok = match &d.token {
+        None => true,
+        Some(t) => crate::auth::same(form.token.as_bytes(), t.as_bytes()),
+    };
+    if !ok {
+        let mut r = html(html::login_page(true));
+        *r.status_mut() = StatusCode::UNAUTHORIZED;
+        return r;
+    }
+    let cookie = format!("{COOKIE}={}; HttpOnly; SameSite=Strict; Path=/", form.token);
+    let mut r = Redirect::to("/").into_response();
+    if let Ok(v) = header::HeaderValue::from_str(&cookie) {
+        r.headers_mut().insert(header::SET_COOKIE, v);
+    }
+    r
+}

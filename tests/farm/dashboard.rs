@@ -1,0 +1,124 @@
+//! The web dashboard (`ftw coordinator --http ADDR`, issue 18), over plain
+//! HTTP on 127.0.0.1: the login and its cookie, the jobs table and its
+//! filter, a job's page with its chart and files, the workers.
+
+use super::*;
+
+/// One HTTP/1.1 exchange (the connection closed after it): the whole
+/// response, head and body.
+fn get(port: u16, request: &str) -> String {
+    use std::io::{Read, Write};
+    let mut s = std::net::TcpStream::connect(("127.0.0.1", port)).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
+    s.write_all(request.as_bytes()).unwrap();
+    let mut text = String::new();
+    let _ = s.read_to_string(&mut text);
+    text
+}
+
+fn request(method: &str, path: &str, cookie: Option<&str>, body: &str) -> String {
+    let cookie = cookie.map_or(String::new(), |c| format!("Cookie: {c}\r\n"));
+    format!(
+        "{method} {path} HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n{cookie}\
+Content-Type: application/x-www-form-urlencoded\r\nContent-Length: {}\r\n\r\n{body}",
+        body.len()
+    )
+}
+
+fn status(response: &str) -> &str {
+    response.lines().next().unwrap_or("")
+}
+
+fn body(response: &str) -> &str {
+    response.split_once("\r\n\r\n").map_or("", |(_, b)| b)
+}
+
+#[test]
+fn the_dashboard_needs_the_token_cookie_and_shows_jobs_charts_files_and_workers() {
+    let _serial = serial();
+    let mut farm = Farm::new(Some("dash-token"));
+    let port = free_port();
+    let http = format!("127.0.0.1:{port}");
+    farm.start_coordinator_with(&["--http", &http]);
+    farm.start_worker(2);
+    // Without the cookie: pages go to the login form, the API is refused.
+    let r = get(port, &request("GET", "/", None, ""));
+    assert!(status(&r).contains("303"), "{r}");
+    assert!(r.to_lowercase().contains("location: /login"), "{r}");
+    for path in ["/api/jobs", "/api/workers"] {
+        let r = get(port, &request("GET", path, None, ""));
+        assert!(status(&r).contains("401"), "{path}: {r}");
+    }
+    let r = get(port, &request("GET", "/", Some("ftw_token=wrong"), ""));
+    assert!(status(&r).contains("303"), "a wrong cookie: {r}");
+    let r = get(port, &request("POST", "/login", None, "token=wrong"));
+    assert!(status(&r).contains("401"), "{r}");
+    assert!(!r.to_lowercase().contains("set-cookie"), "{r}");
+    // The worker token is not a client token.
+    let r = get(
+        port,
+        &request("POST", "/login", None, "token=dash-token-worker"),
+    );
+    assert!(status(&r).contains("401"), "{r}");
+    let r = get(port, &request("POST", "/login", None, "token=dash-token"));
+    assert!(status(&r).contains("303"), "{r}");
+    let cookie_line = r
+        .lines()
+        .find(|l| l.to_lowercase().starts_with("set-cookie:"))
+        .unwrap_or_else(|| panic!("no cookie: {r}"));
+    assert!(
+        cookie_line.contains("ftw_token=dash-token"),
+        "{cookie_line}"
+    );
+    assert!(cookie_line.contains("HttpOnly"), "{cookie_line}");
+    assert!(cookie_line.contains("SameSite=Strict"), "{cookie_line}");
+    let location = r
+        .lines()
+        .find(|l| l.to_lowercase().starts_with("location:"))
+        .unwrap();
+    assert!(
+        !location.contains("dash-token"),
+        "the token in a URL: {location}"
+    );
+    let cookie = Some("ftw_token=dash-token");
+
+    let id = farm.submit(&quick_job_file());
+    farm.wait_succeeded(&id, 120);
+    let jobs = get(port, &request("GET", "/", cookie, ""));
+    assert!(status(&jobs).contains("200"), "{jobs}");
+    let row = body(&jobs)
+        .split("<tr>")
+        .find(|r| r.contains(&format!(">{id}<")))
+        .unwrap_or_else(|| panic!("{id} not listed: {jobs}"));
+    assert!(row.contains("succeeded") && row.contains("10/10"), "{row}");
+    let running = get(port, &request("GET", "/?state=running", cookie, ""));
+    assert!(!body(&running).contains(&format!(">{id}<")), "the filter");
+    let page = get(port, &request("GET", &format!("/jobs/{id}"), cookie, ""));
+    assert!(body(&page).contains("<svg"), "no chart: {page}");
+    assert!(body(&page).contains("generation"), "the chart's axis");
+    assert!(body(&page).contains(&format!("/jobs/{id}/files/result.json")));
+    let file = get(
+        port,
+        &request("GET", &format!("/jobs/{id}/files/result.json"), cookie, ""),
+    );
+    assert_eq!(body(&file).as_bytes(), farm.result_json(&id), "result.json");
+    let spec = get(
+        port,
+        &request("GET", &format!("/jobs/{id}/spec"), cookie, ""),
+    );
+    let submitted = std::fs::read_to_string(quick_job_file()).unwrap();
+    assert_eq!(body(&spec), submitted, "the job file as submitted");
+    let api: serde_json::Value =
+        serde_json::from_str(body(&get(port, &request("GET", "/api/jobs", cookie, "")))).unwrap();
+    assert_eq!(api[0]["id"], id.as_str());
+    assert_eq!(api[0]["state"], "succeeded");
+    assert_eq!(
+        api[0]["best_ratio"].as_f64(),
+        Some(farm.job(&id).best_fitness)
+    );
+    let workers = get(port, &request("GET", "/workers", cookie, ""));
+    assert!(body(&workers).contains(">w0<"), "{workers}");
+    assert!(body(&workers).contains("1 workers connected"), "{workers}");
+    let missing = get(port, &request("GET", "/jobs/job-999", cookie, ""));
+    assert!(status(&missing).contains("404"), "{missing}");
+}
