@@ -118,7 +118,84 @@ fn the_dashboard_needs_the_token_cookie_and_shows_jobs_charts_files_and_workers(
     );
     let workers = get(port, &request("GET", "/workers", cookie, ""));
     assert!(body(&workers).contains(">w0<"), "{workers}");
-    assert!(body(&workers).contains("1 workers connected"), "{workers}");
+    assert!(body(&workers).contains("1 worker connected"), "{workers}");
     let missing = get(port, &request("GET", "/jobs/job-999", cookie, ""));
     assert!(status(&missing).contains("404"), "{missing}");
+}
+
+/// A job's page stays current from its events: the event stream sends a
+/// message per generation while the job runs. The page's cancel button and
+/// submit form do what `ftw cancel` and `ftw submit` do, and a refused job
+/// file is shown with its field, as the CLI prints it.
+#[test]
+fn the_dashboard_streams_generations_cancels_and_submits() {
+    use std::io::{BufRead, Write};
+    let _serial = serial();
+    let mut farm = Farm::new(None);
+    let port = free_port();
+    let http = format!("127.0.0.1:{port}");
+    farm.start_coordinator_with(&["--http", &http]);
+    farm.start_worker(2);
+    let id = farm.submit(&job_file());
+    // The event stream: two generation messages while the job runs.
+    let mut s = std::net::TcpStream::connect(("127.0.0.1", port)).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(60))).unwrap();
+    s.write_all(request("GET", &format!("/jobs/{id}/events"), None, "").as_bytes())
+        .unwrap();
+    let mut lines = std::io::BufReader::new(s).lines();
+    let mut generations = 0;
+    while generations < 2 {
+        let line = lines
+            .next()
+            .expect("the stream ended")
+            .expect("no event within 60 s");
+        if let Some(data) = line.strip_prefix("data: {") {
+            assert!(data.contains("\"generation\":"), "{line}");
+            generations += 1;
+        }
+    }
+    assert!(
+        farm.job(&id).state < proto::JobState::Succeeded as i32,
+        "the events came only at the end"
+    );
+    drop(lines);
+    // Cancel from the page.
+    let r = get(
+        port,
+        &request("POST", &format!("/jobs/{id}/cancel"), None, ""),
+    );
+    assert!(status(&r).contains("303"), "{r}");
+    assert_eq!(farm.job(&id).state, proto::JobState::Cancelled as i32);
+    let again = get(
+        port,
+        &request("POST", &format!("/jobs/{id}/cancel"), None, ""),
+    );
+    assert!(status(&again).contains("409"), "{again}");
+    // Submit: a refused file is shown with its field, a good one starts.
+    let bad = "seed = 1\ntask = \"planar-position\"\n[[joint]]\nl = 1.0\n[[joint]]\nl = 1.0\n[[joint]]\nl = 1.0\n[ga]\npopulation = 1000000000\n";
+    let form = |spec: &str| {
+        let encoded: String = spec
+            .bytes()
+            .map(|b| match b {
+                b'a'..=b'z' | b'A'..=b'Z' | b'0'..=b'9' | b'-' | b'_' | b'.' => {
+                    (b as char).to_string()
+                }
+                _ => format!("%{b:02X}"),
+            })
+            .collect();
+        format!("spec={encoded}")
+    };
+    let r = get(port, &request("POST", "/submit", None, &form(bad)));
+    assert!(status(&r).contains("400"), "{r}");
+    assert!(body(&r).contains("error: ga.population"), "{r}");
+    let good = std::fs::read_to_string(quick_job_file()).unwrap();
+    let r = get(port, &request("POST", "/submit", None, &form(&good)));
+    assert!(status(&r).contains("303"), "{r}");
+    let location = r
+        .lines()
+        .find_map(|l| l.strip_prefix("location: "))
+        .unwrap_or_else(|| panic!("{r}"));
+    let new_id = location.trim().trim_start_matches("/jobs/").to_string();
+    farm.wait_succeeded(&new_id, 120);
+    assert_eq!(farm.result_json(&new_id), embedded(&quick_job_file()));
 }

@@ -98,25 +98,7 @@ impl JobService for Jobs {
         request: Request<proto::SubmitJobRequest>,
     ) -> Result<Response<proto::Job>, Status> {
         let r = request.into_inner();
-        let format = spec_format(&r.spec, r.format)?;
-        let job =
-            parse_job(&r.spec, format).map_err(|e| Status::invalid_argument(e.to_string()))?;
-        let c = &self.0;
-        let row = c
-            .store()
-            .insert_job(
-                job.name.as_deref().unwrap_or(""),
-                &r.spec,
-                format_name(format),
-                job.seed,
-                job.ga.max_generations as u64,
-            )
-            .map_err(store_status)?;
-        tracing::info!(job = %row.id, name = %row.name, seed = row.seed, "job submitted");
-        // The reply is taken before the job's thread can move the job on.
-        let reply = job_to_proto(c.store(), &row);
-        c.run(row);
-        Ok(Response::new(reply))
+        submit(&self.0, &r.spec, r.format).map(Response::new)
     }
 
     async fn get_job(
@@ -212,35 +194,7 @@ impl JobService for Jobs {
         &self,
         request: Request<proto::CancelJobRequest>,
     ) -> Result<Response<proto::Job>, Status> {
-        let id = request.into_inner().id;
-        let c = &self.0;
-        let row = stored_job(c, &id)?;
-        if row.state.is_final() {
-            return Err(Status::failed_precondition(format!(
-                "id: job {id} already ended ({:?})",
-                row.state
-            )));
-        }
-        // The store first: from here no writer can change the state, so the
-        // job thread, seeing the cancel below, only stops.
-        let cancelled = c
-            .store()
-            .set_state(&id, JobState::Cancelled, "")
-            .map_err(store_status)?;
-        let row = stored_job(c, &id)?;
-        if !cancelled && row.state != JobState::Cancelled {
-            // It ended (succeeded or failed) between the check above and the update.
-            return Err(Status::failed_precondition(format!(
-                "id: job {id} already ended ({:?})",
-                row.state
-            )));
-        }
-        if let Some(h) = c.handle(&id) {
-            h.cancel();
-        }
-        let withdrawn = c.dispatcher().cancel_job(&id);
-        tracing::info!(job = %id, withdrawn, "job cancelled");
-        Ok(Response::new(job_to_proto(c.store(), &row)))
+        cancel(&self.0, &request.into_inner().id).map(Response::new)
     }
 
     async fn get_result(
@@ -302,4 +256,58 @@ impl JobService for Jobs {
             Err(e) => Err(Status::invalid_argument(e.to_string())),
         }
     }
+}
+
+/// Validates, stores and starts a job (`SubmitJob`, the dashboard's form):
+/// the reply is the stored job, or the status naming the field.
+pub(crate) fn submit(c: &Coordinator, spec: &str, format: i32) -> Result<proto::Job, Status> {
+    let format = spec_format(spec, format)?;
+    let job = parse_job(spec, format).map_err(|e| Status::invalid_argument(e.to_string()))?;
+    let row = c
+        .store()
+        .insert_job(
+            job.name.as_deref().unwrap_or(""),
+            spec,
+            format_name(format),
+            job.seed,
+            job.ga.max_generations as u64,
+        )
+        .map_err(store_status)?;
+    tracing::info!(job = %row.id, name = %row.name, seed = row.seed, "job submitted");
+    // The reply is taken before the job's thread can move the job on.
+    let reply = job_to_proto(c.store(), &row);
+    c.run(row);
+    Ok(reply)
+}
+
+/// Cancels a queued or running job (`CancelJob`, the dashboard's button).
+pub(crate) fn cancel(c: &Coordinator, id: &str) -> Result<proto::Job, Status> {
+    let row = stored_job(c, id)?;
+
+    if row.state.is_final() {
+        return Err(Status::failed_precondition(format!(
+            "id: job {id} already ended ({:?})",
+            row.state
+        )));
+    }
+    // The store first: from here no writer can change the state, so the
+    // job thread, seeing the cancel below, only stops.
+    let cancelled = c
+        .store()
+        .set_state(id, JobState::Cancelled, "")
+        .map_err(store_status)?;
+    let row = stored_job(c, id)?;
+    if !cancelled && row.state != JobState::Cancelled {
+        // It ended (succeeded or failed) between the check above and the update.
+        return Err(Status::failed_precondition(format!(
+            "id: job {id} already ended ({:?})",
+            row.state
+        )));
+    }
+    if let Some(h) = c.handle(id) {
+        h.cancel();
+    }
+    let withdrawn = c.dispatcher().cancel_job(id);
+    tracing::info!(job = %id, withdrawn, "job cancelled");
+    Ok(job_to_proto(c.store(), &row))
 }

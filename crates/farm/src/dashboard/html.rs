@@ -1,5 +1,7 @@
-//! The dashboard's pages as HTML text: pure functions of what they show, no
-//! scripts, no external files (nothing but the coordinator is reachable).
+//! The dashboard's pages as HTML text: pure functions of what they show. No
+//! external files (nothing but the coordinator is reachable); the only
+//! scripts are the few lines that fetch a fresh fragment of the page when
+//! something changed.
 
 use crate::dispatch::WorkerStatus;
 use crate::proto;
@@ -27,7 +29,10 @@ header a{color:#fff}main{padding:1em;max-width:72em}\
 table{border-collapse:collapse;width:100%}th,td{padding:.35em .6em;border-bottom:1px solid #ddd;text-align:left}\
 td.n,th.n{text-align:right;font-variant-numeric:tabular-nums}\
 .state{font-weight:600}.failed{color:#b00}.succeeded{color:#070}.running{color:#05a}\
-nav.filter a{margin-right:.8em}svg{max-width:100%;height:auto}\
+nav.filter{display:flex;flex-wrap:wrap;gap:.3em .9em;margin-bottom:.6em}\
+.scroll{overflow-x:auto}td a{white-space:nowrap}table.kv{width:auto}table.kv th{padding-right:2em}\
+svg{max-width:100%;height:auto}\
+textarea{width:100%;font-family:monospace}pre.error{color:#b00;white-space:pre-wrap}\
 @media (max-width:40em){td,th{padding:.25em .3em;font-size:.85em}}";
 
 /// A whole page: the header with the navigation, then `body`.
@@ -36,7 +41,7 @@ pub(crate) fn page(title: &str, body: &str) -> String {
         "<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\">\
 <meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\
 <title>{t} - FTW farm</title><style>{STYLE}</style></head><body>\
-<header><strong>FTW farm</strong><a href=\"/\">Jobs</a><a href=\"/workers\">Workers</a></header>\
+<header><strong>FTW farm</strong><a href=\"/\">Jobs</a><a href=\"/workers\">Workers</a><a href=\"/submit\">Submit</a></header>\
 <main><h1>{t}</h1>{body}</main></body></html>",
         t = escape(title)
     )
@@ -74,16 +79,13 @@ pub(crate) fn times(job: &proto::Job, now_unix: i64) -> (f64, Option<f64>) {
     (elapsed, eta)
 }
 
-/// The jobs table, optionally only those in state `filter`.
-pub(crate) fn jobs_page(jobs: &[proto::Job], filter: Option<&str>, now_unix: i64) -> String {
-    let mut body = String::from("<nav class=\"filter\">Show: <a href=\"/\">all</a>");
-    for s in ["queued", "running", "succeeded", "failed", "cancelled"] {
-        let _ = write!(body, "<a href=\"/?state={s}\">{s}</a>");
-    }
-    body.push_str(
-        "</nav><table><thead><tr><th>job</th><th>name</th><th>state</th>\
+/// The jobs table, optionally only those in state `filter` (the fragment
+/// the jobs page refreshes).
+pub(crate) fn jobs_table(jobs: &[proto::Job], filter: Option<&str>, now_unix: i64) -> String {
+    let mut body = String::from(
+        "<div class=\"scroll\"><table><thead><tr><th>job</th><th>name</th><th>state</th>\
 <th class=\"n\">generation</th><th class=\"n\">best ratio</th><th class=\"n\">evaluations</th>\
-<th class=\"n\">time</th><th class=\"n\">ETA (at most)</th></tr></thead><tbody>",
+<th class=\"n\">time</th><th class=\"n\">ETA (at most)</th><th></th></tr></thead><tbody>",
     );
     let mut shown = 0;
     for j in jobs {
@@ -97,7 +99,8 @@ pub(crate) fn jobs_page(jobs: &[proto::Job], filter: Option<&str>, now_unix: i64
             body,
             "<tr><td><a href=\"/jobs/{id}\">{id}</a></td><td>{name}</td>\
 <td class=\"state {state}\">{state}</td><td class=\"n\">{done}/{max}</td>\
-<td class=\"n\">{best:.5}</td><td class=\"n\">{evals}</td><td class=\"n\">{t}</td><td class=\"n\">{eta}</td></tr>",
+<td class=\"n\">{best:.5}</td><td class=\"n\">{evals}</td><td class=\"n\">{t}</td><td class=\"n\">{eta}</td>\
+<td>{cancel}</td></tr>",
             id = escape(&j.id),
             name = escape(&j.name),
             done = j.generations_done,
@@ -106,29 +109,55 @@ pub(crate) fn jobs_page(jobs: &[proto::Job], filter: Option<&str>, now_unix: i64
             evals = j.evaluations,
             t = duration(elapsed),
             eta = eta.map_or("-".to_string(), duration),
+            cancel = cancel_button(j),
         );
     }
-    body.push_str("</tbody></table>");
+    body.push_str("</tbody></table></div>");
     if shown == 0 {
         body.push_str("<p>No jobs.</p>");
     }
+    body
+}
+
+/// A cancel button for a queued or running job, else nothing.
+fn cancel_button(job: &proto::Job) -> String {
+    let live =
+        job.state == proto::JobState::Queued as i32 || job.state == proto::JobState::Running as i32;
+    if !live {
+        return String::new();
+    }
+    format!(
+        "<form method=\"post\" action=\"/jobs/{}/cancel\"><button type=\"submit\">cancel</button></form>",
+        escape(&job.id)
+    )
+}
+
+/// The jobs page: the filter and the table, refreshed every 2 s.
+pub(crate) fn jobs_page(jobs: &[proto::Job], filter: Option<&str>, now_unix: i64) -> String {
+    let mut body = String::from("<nav class=\"filter\">Show: <a href=\"/\">all</a>");
+    for s in ["queued", "running", "succeeded", "failed", "cancelled"] {
+        let _ = write!(body, "<a href=\"/?state={s}\">{s}</a>");
+    }
+    let query = filter.map_or(String::new(), |f| format!("?state={}", escape(f)));
+    let _ = write!(
+        body,
+        "</nav><div id=\"jobs\">{}</div><script>\
+setInterval(async()=>{{const r=await fetch('/jobs-table{query}');\
+if(r.ok)document.getElementById('jobs').innerHTML=await r.text();}},2000);</script>",
+        jobs_table(jobs, filter, now_unix)
+    );
     page("Jobs", &body)
 }
 
-/// One job: its figures, its convergence chart (SVG text), its result files
-/// and the job file as submitted.
-pub(crate) fn job_page(
-    job: &proto::Job,
-    chart: Option<&str>,
-    files: &[(String, usize)],
-    now_unix: i64,
-) -> String {
+/// A job's figures and its convergence chart (SVG text): the part of its
+/// page that changes.
+pub(crate) fn job_live(job: &proto::Job, chart: Option<&str>, now_unix: i64) -> String {
     let state = state_name(job.state);
     let (elapsed, eta) = times(job, now_unix);
     let mut body = format!(
-        "<table><tbody><tr><th>name</th><td>{name}</td></tr>\
-<tr><th>state</th><td class=\"state {state}\">{state}</td></tr>\
-<tr><th>generation</th><td>{done} of at most {max}</td></tr>\
+        "<table class=\"kv\"><tbody><tr><th>name</th><td>{name}</td></tr>\
+<tr><th>state</th><td class=\"state {state}\" id=\"state\">{state}</td></tr>\
+<tr><th>generation</th><td id=\"generation\">{done} of at most {max}</td></tr>\
 <tr><th>best ratio</th><td>{best:.6}</td></tr><tr><th>evaluations</th><td>{evals}</td></tr>\
 <tr><th>seed</th><td>{seed}</td></tr><tr><th>time</th><td>{t}</td></tr>\
 <tr><th>ETA (at most)</th><td>{eta}</td></tr>",
@@ -149,6 +178,7 @@ pub(crate) fn job_page(
         );
     }
     body.push_str("</tbody></table>");
+    body.push_str(&cancel_button(job));
     match chart {
         Some(svg) => {
             body.push_str("<h2>Convergence</h2>");
@@ -156,7 +186,19 @@ pub(crate) fn job_page(
         }
         None => body.push_str("<p>No generation finished yet.</p>"),
     }
+    body
+}
+
+/// One job's page: [`job_live`], kept current from the job's events, then
+/// its result files and the job file as submitted.
+pub(crate) fn job_page(
+    job: &proto::Job,
+    chart: Option<&str>,
+    files: &[(String, usize)],
+    now_unix: i64,
+) -> String {
     let id = escape(&job.id);
+    let mut body = format!("<div id=\"live\">{}</div>", job_live(job, chart, now_unix));
     let _ = write!(
         body,
         "<h2>Files</h2><ul><li><a href=\"/jobs/{id}/spec\">the job file as submitted</a></li>"
@@ -169,13 +211,45 @@ pub(crate) fn job_page(
         );
     }
     body.push_str("</ul>");
+    // On each event, fetch the fresh figures and chart (at most every
+    // 0.5 s); on the last one, reload for the result files.
+    let _ = write!(
+        body,
+        "<script>(()=>{{let busy=false;const live=document.getElementById('live');\
+const refresh=async()=>{{if(busy)return;busy=true;try{{const r=await fetch('/jobs/{id}/live');\
+if(r.ok)live.innerHTML=await r.text();}}finally{{setTimeout(()=>busy=false,500);}}}};\
+const es=new EventSource('/jobs/{id}/events');es.onmessage=refresh;\
+es.addEventListener('finished',()=>{{es.close();if({was_live})location.reload();}});}})();</script>",
+        was_live = job.state == proto::JobState::Queued as i32
+            || job.state == proto::JobState::Running as i32
+    );
     page(&job.id, &body)
+}
+
+/// The submit form; `error` is the refusal of the last try, as the CLI
+/// prints it, and `spec` its text (kept for correcting).
+pub(crate) fn submit_page(error: Option<&str>, spec: &str) -> String {
+    let error = error.map_or(String::new(), |e| {
+        format!("<pre class=\"error\">error: {}</pre>", escape(e))
+    });
+    page(
+        "Submit a job",
+        &format!(
+            "{error}<form method=\"post\" action=\"/submit\">\
+<p><label>Job file (TOML or JSON) <input type=\"file\" id=\"file\" accept=\".toml,.json\"></label></p>\
+<p><textarea name=\"spec\" id=\"spec\" rows=\"24\" required>{spec}</textarea></p>\
+<p><button type=\"submit\">Submit</button></p></form>\
+<script>document.getElementById('file').onchange=async e=>{{const f=e.target.files[0];\
+if(f)document.getElementById('spec').value=await f.text();}};</script>",
+            spec = escape(spec)
+        ),
+    )
 }
 
 /// The connected workers.
 pub(crate) fn workers_page(workers: &[WorkerStatus]) -> String {
     let mut body = String::from(
-        "<table><thead><tr><th>worker</th><th class=\"n\">capacity</th>\
+        "<div class=\"scroll\"><table><thead><tr><th>worker</th><th class=\"n\">capacity</th>\
 <th class=\"n\">tasks held</th><th class=\"n\">leased ahead</th><th class=\"n\">round trip</th>\
 <th class=\"n\">evaluations/s</th><th class=\"n\">last heard</th><th class=\"n\">leases expired</th>\
 <th>state</th></tr></thead><tbody>",
@@ -199,8 +273,13 @@ pub(crate) fn workers_page(workers: &[WorkerStatus]) -> String {
             state = if w.draining { "draining" } else { "serving" },
         );
     }
-    body.push_str("</tbody></table>");
-    let _ = write!(body, "<p>{} workers connected.</p>", workers.len());
+    body.push_str("</tbody></table></div>");
+    let n = workers.len();
+    let _ = write!(
+        body,
+        "<p>{n} {} connected.</p>",
+        if n == 1 { "worker" } else { "workers" }
+    );
     page("Workers", &body)
 }
 
@@ -237,7 +316,7 @@ mod tests {
             ..Default::default()
         };
         let html = jobs_page(&[job], None, 0);
-        assert!(!html.contains("<script>"));
+        assert!(!html.contains("<script>alert"));
         assert!(html.contains("&lt;script&gt;"));
     }
 

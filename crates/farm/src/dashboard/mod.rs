@@ -1,7 +1,9 @@
 //! The web dashboard (`ftw coordinator --http ADDR`): the jobs with their
 //! state, generation, best ratio, evaluations, time and ETA (filtered by
-//! state); a job's page with its convergence chart, result files and job
-//! file; the connected workers; JSON of the same under `/api/`.
+//! state, refreshed every 2 s, a cancel button each); a job's page with its
+//! figures and convergence chart kept current from its events (`live.rs`),
+//! its result files and job file; a submit form that shows a refusal as the
+//! CLI prints it; the connected workers; JSON of the same under `/api/`.
 //!
 //! The key decisions: it runs on a thread and a runtime of its own, like
 //! the metrics endpoint, so no gRPC load can slow a page; pages are HTML
@@ -11,6 +13,7 @@
 //! (never in a URL), and every page and API call without it is refused.
 
 mod html;
+mod live;
 
 use crate::job::job_to_proto;
 use crate::proto;
@@ -20,6 +23,7 @@ use axum::http::{header, HeaderMap, StatusCode};
 use axum::response::{IntoResponse, Redirect, Response};
 use axum::routing::get;
 use axum::{Form, Router};
+use live::Filter;
 use std::net::SocketAddr;
 use std::sync::Arc;
 
@@ -77,7 +81,12 @@ pub(crate) fn serve_dashboard(
 fn router(state: Shared) -> Router {
     Router::new()
         .route("/", get(jobs_page))
+        .route("/jobs-table", get(live::jobs_table))
         .route("/jobs/{id}", get(job_page))
+        .route("/jobs/{id}/live", get(live::job_live))
+        .route("/jobs/{id}/events", get(live::job_events))
+        .route("/jobs/{id}/cancel", axum::routing::post(cancel))
+        .route("/submit", get(submit_form).post(submit))
         .route("/jobs/{id}/spec", get(job_spec))
         .route("/jobs/{id}/files/{name}", get(job_file))
         .route("/workers", get(workers_page))
@@ -110,6 +119,11 @@ fn to_login() -> Response {
 /// What an API call answers without the cookie.
 fn unauthorized() -> Response {
     (StatusCode::UNAUTHORIZED, "log in at /login first\n").into_response()
+}
+
+/// A piece of a page, fetched by its script.
+fn fragment(body: String) -> Response {
+    html(body)
 }
 
 fn html(body: String) -> Response {
@@ -148,11 +162,6 @@ fn job_number(id: &str) -> u64 {
         .unwrap_or(0)
 }
 
-#[derive(serde::Deserialize)]
-struct Filter {
-    state: Option<String>,
-}
-
 async fn jobs_page(
     State(d): State<Shared>,
     headers: HeaderMap,
@@ -186,16 +195,86 @@ async fn job_page(State(d): State<Shared>, headers: HeaderMap, Path(id): Path<St
         Err(r) => return r,
     };
     let job = job_to_proto(c.store(), &row);
-    let chart = c.store().last_generation(&id).ok().flatten().and_then(|g| {
-        let title = format!("{}: best and mean fitness per generation", row.id);
-        ftw_report::convergence_svg(&title, &g.history).ok()
-    });
+    let chart = chart(c, &row);
     let files: Vec<(String, usize)> = c
         .store()
         .results(&id)
         .map(|fs| fs.into_iter().map(|f| (f.name, f.content.len())).collect())
         .unwrap_or_default();
     html(html::job_page(&job, chart.as_deref(), &files, now_unix()))
+}
+
+/// The convergence chart of a job's stored generations (SVG text).
+fn chart(c: &Coordinator, row: &crate::store::JobRow) -> Option<String> {
+    let g = c.store().last_generation(&row.id).ok().flatten()?;
+    let title = format!("{}: best and mean fitness per generation", row.id);
+    ftw_report::convergence_svg(&title, &g.history).ok()
+}
+
+/// `CancelJob` from the page: back to the job's page, or 409 with the
+/// reason (it ended already).
+async fn cancel(State(d): State<Shared>, headers: HeaderMap, Path(id): Path<String>) -> Response {
+    if !allowed(&d, &headers) {
+        return unauthorized();
+    }
+    match crate::job_service::cancel(&d.coordinator, &id) {
+        Ok(_) => Redirect::to(&format!("/jobs/{}", url_part(&id))).into_response(),
+        Err(s) => (status_of(&s), format!("{}\n", s.message())).into_response(),
+    }
+}
+
+async fn submit_form(State(d): State<Shared>, headers: HeaderMap) -> Response {
+    if !allowed(&d, &headers) {
+        return to_login();
+    }
+    html(html::submit_page(None, ""))
+}
+
+#[derive(serde::Deserialize)]
+struct Submitted {
+    spec: String,
+}
+
+/// `SubmitJob` from the form: to the new job's page, or the form again
+/// with the refusal (the field, and the line for a file that does not
+/// parse) and the text kept.
+async fn submit(
+    State(d): State<Shared>,
+    headers: HeaderMap,
+    Form(form): Form<Submitted>,
+) -> Response {
+    if !allowed(&d, &headers) {
+        return unauthorized();
+    }
+    // Browsers send the textarea with CRLF line ends.
+    let spec = form.spec.replace("\r\n", "\n");
+    match crate::job_service::submit(&d.coordinator, &spec, 0) {
+        Ok(job) => Redirect::to(&format!("/jobs/{}", url_part(&job.id))).into_response(),
+        Err(s) => {
+            let mut r = html(html::submit_page(Some(s.message()), &spec));
+            *r.status_mut() = status_of(&s);
+            r
+        }
+    }
+}
+
+/// The HTTP status of a gRPC refusal.
+fn status_of(s: &tonic::Status) -> StatusCode {
+    match s.code() {
+        tonic::Code::InvalidArgument => StatusCode::BAD_REQUEST,
+        tonic::Code::NotFound => StatusCode::NOT_FOUND,
+        tonic::Code::FailedPrecondition => StatusCode::CONFLICT,
+        tonic::Code::ResourceExhausted => StatusCode::SERVICE_UNAVAILABLE,
+        _ => StatusCode::INTERNAL_SERVER_ERROR,
+    }
+}
+
+/// A job id as a URL path segment (ids are `job-N`; anything else is cut
+/// to what is safe).
+fn url_part(id: &str) -> String {
+    id.chars()
+        .filter(|c| c.is_ascii_alphanumeric() || *c == '-')
+        .collect()
 }
 
 async fn job_spec(State(d): State<Shared>, headers: HeaderMap, Path(id): Path<String>) -> Response {

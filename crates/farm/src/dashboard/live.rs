@@ -1,0 +1,122 @@
+//! What keeps a page current without a reload: a job's events as
+//! server-sent events (`/jobs/ID/events`), and the fragments a page's
+//! script fetches when one arrives (`/jobs/ID/live`, `/jobs-table`).
+
+use super::{allowed, html, now_unix, stored, to_login, unauthorized, Shared};
+use crate::job::job_to_proto;
+use crate::proto;
+use axum::extract::{Path, Query, State};
+use axum::http::HeaderMap;
+use axum::response::sse::{Event, KeepAlive, Sse};
+use axum::response::{IntoResponse, Response};
+use std::convert::Infallible;
+use std::time::Duration;
+use tokio_stream::StreamExt;
+
+/// One SSE message per finished generation (`data` = its JSON), then
+/// `event: finished` when the job ends; a job that has ended already gets
+/// the `finished` message at once.
+pub(super) async fn job_events(
+    State(d): State<Shared>,
+    headers: HeaderMap,
+    Path(id): Path<String>,
+) -> Response {
+    if !allowed(&d, &headers) {
+        return unauthorized();
+    }
+    let c = &d.coordinator;
+    // Subscribe before reading the state, so no event falls between.
+    let live = c.handle(&id).map(|h| h.events.subscribe());
+    let row = match stored(c, &id) {
+        Ok(r) => r,
+        Err(r) => return r,
+    };
+    let (tx, rx) = tokio::sync::mpsc::channel::<Event>(64);
+    let done = row.state.is_final();
+    tokio::spawn(async move {
+        let Some(mut live) = live.filter(|_| !done) else {
+            let _ = tx.send(Event::default().event("finished").data(id)).await;
+            return;
+        };
+        loop {
+            match live.recv().await {
+                Ok(proto::JobEvent {
+                    event: Some(proto::job_event::Event::Generation(g)),
+                }) => {
+                    let data = serde_json::json!({
+                        "generation": g.generation,
+                        "best": g.best,
+                        "mean": g.mean,
+                        "run_best": g.run_best,
+                    });
+                    if tx
+                        .send(Event::default().data(data.to_string()))
+                        .await
+                        .is_err()
+                    {
+                        return;
+                    }
+                }
+                Ok(proto::JobEvent {
+                    event: Some(proto::job_event::Event::Refining(_)),
+                }) => {
+                    let _ = tx.send(Event::default().event("refining").data(&id)).await;
+                }
+                Ok(proto::JobEvent {
+                    event: Some(proto::job_event::Event::Finished(_)),
+                })
+                | Err(tokio::sync::broadcast::error::RecvError::Closed) => {
+                    let _ = tx.send(Event::default().event("finished").data(&id)).await;
+                    return;
+                }
+                Ok(_) | Err(tokio::sync::broadcast::error::RecvError::Lagged(_)) => {}
+            }
+        }
+    });
+    let stream = tokio_stream::wrappers::ReceiverStream::new(rx).map(Ok::<Event, Infallible>);
+    Sse::new(stream)
+        .keep_alive(KeepAlive::new().interval(Duration::from_secs(15)))
+        .into_response()
+}
+
+/// The live part of a job's page: its figures and its chart.
+pub(super) async fn job_live(
+    State(d): State<Shared>,
+    headers: HeaderMap,
+    Path(id): Path<String>,
+) -> Response {
+    if !allowed(&d, &headers) {
+        return unauthorized();
+    }
+    let c = &d.coordinator;
+    let row = match stored(c, &id) {
+        Ok(r) => r,
+        Err(r) => return r,
+    };
+    let job = job_to_proto(c.store(), &row);
+    super::fragment(html::job_live(
+        &job,
+        super::chart(c, &row).as_deref(),
+        now_unix(),
+    ))
+}
+
+#[derive(serde::Deserialize)]
+pub(super) struct Filter {
+    pub(super) state: Option<String>,
+}
+
+/// The jobs table alone (the jobs page refreshes it every 2 s).
+pub(super) async fn jobs_table(
+    State(d): State<Shared>,
+    headers: HeaderMap,
+    Query(filter): Query<Filter>,
+) -> Response {
+    if !allowed(&d, &headers) {
+        return to_login();
+    }
+    match super::all_jobs(&d.coordinator) {
+        Ok(jobs) => super::fragment(html::jobs_table(&jobs, filter.state.as_deref(), now_unix())),
+        Err(r) => r,
+    }
+}
