@@ -29,6 +29,8 @@ pub(crate) struct Progress {
     start: Instant,
     /// When the last plain line was written.
     last_line: Mutex<Option<Instant>>,
+    /// The last phase note written as a line (not repeated).
+    last_note: Mutex<String>,
 }
 
 impl Progress {
@@ -55,6 +57,7 @@ impl Progress {
             unit,
             start: Instant::now(),
             last_line: Mutex::new(None),
+            last_note: Mutex::new(String::new()),
         }
     }
 
@@ -97,7 +100,11 @@ impl Progress {
         match &self.bar {
             Some(bar) => bar.set_message(msg.to_string()),
             None => {
-                let _ = writeln!(std::io::stderr(), "{msg}");
+                let mut last = self.last_note.lock().unwrap_or_else(|p| p.into_inner());
+                if *last != msg {
+                    *last = msg.to_string();
+                    let _ = writeln!(std::io::stderr(), "{msg}");
+                }
             }
         }
     }
