@@ -97,6 +97,10 @@ fn the_dashboard_needs_the_token_cookie_and_shows_jobs_charts_files_and_workers(
     assert!(body(&page).contains("<svg"), "no chart: {page}");
     assert!(body(&page).contains("generation"), "the chart's axis");
     assert!(body(&page).contains(&format!("/jobs/{id}/files/result.json")));
+    assert!(
+        body(&page).contains("Best design (standard DH, best.toml)"),
+        "the best design's table"
+    );
     let file = get(
         port,
         &request("GET", &format!("/jobs/{id}/files/result.json"), cookie, ""),

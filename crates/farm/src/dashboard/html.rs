@@ -189,16 +189,58 @@ pub(crate) fn job_live(job: &proto::Job, chart: Option<&str>, now_unix: i64) -> 
     body
 }
 
+/// The best design's DH table (standard convention, as in best.toml) from
+/// result.json's `joint` rows: twist, length, offset and limits; a field a
+/// row leaves out is 0 (planar arms have no twist or offset); `None` when
+/// the text has no joints.
+pub(crate) fn design_table(result_json: &str) -> Option<String> {
+    let v: serde_json::Value = serde_json::from_str(result_json).ok()?;
+    let joints = v.get("joint")?.as_array()?;
+    let number = |j: &serde_json::Value, k: &str| j.get(k).and_then(|x| x.as_f64()).unwrap_or(0.0);
+    let mut t = String::from(
+        "<div class=\"scroll\"><table class=\"kv\"><thead><tr><th>joint</th>\
+<th class=\"n\">alpha (deg)</th><th class=\"n\">a (m)</th><th class=\"n\">d (m)</th>\
+<th class=\"n\">lower limit (deg)</th><th class=\"n\">upper limit (deg)</th></tr></thead><tbody>",
+    );
+    for (i, j) in joints.iter().enumerate() {
+        let limit = |k: usize| {
+            j.get("limits")
+                .and_then(|l| l.get(k))
+                .and_then(|x| x.as_f64())
+                .map_or("free".to_string(), |x| format!("{x:.3}"))
+        };
+        let _ = write!(
+            t,
+            "<tr><td>{}</td><td class=\"n\">{:.3}</td><td class=\"n\">{:.4}</td>\
+<td class=\"n\">{:.4}</td><td class=\"n\">{}</td><td class=\"n\">{}</td></tr>",
+            i + 1,
+            number(j, "alpha"),
+            number(j, "l"),
+            number(j, "d"),
+            limit(0),
+            limit(1)
+        );
+    }
+    t.push_str("</tbody></table></div>");
+    Some(t)
+}
+
 /// One job's page: [`job_live`], kept current from the job's events, then
-/// its result files and the job file as submitted.
+/// the best design's DH table (once the job succeeded), its result files
+/// and the job file as submitted.
 pub(crate) fn job_page(
     job: &proto::Job,
     chart: Option<&str>,
+    design: Option<&str>,
     files: &[(String, usize)],
     now_unix: i64,
 ) -> String {
     let id = escape(&job.id);
     let mut body = format!("<div id=\"live\">{}</div>", job_live(job, chart, now_unix));
+    if let Some(table) = design {
+        body.push_str("<h2>Best design (standard DH, best.toml)</h2>");
+        body.push_str(table);
+    }
     let _ = write!(
         body,
         "<h2>Files</h2><ul><li><a href=\"/jobs/{id}/spec\">the job file as submitted</a></li>"
@@ -318,6 +360,21 @@ mod tests {
         let html = jobs_page(&[job], None, 0);
         assert!(!html.contains("<script>alert"));
         assert!(html.contains("&lt;script&gt;"));
+    }
+
+    #[test]
+    fn the_design_table_reads_result_json_rows() {
+        let t = design_table(
+            r#"{"joint":[{"l":1.0,"limits":[-16.5,16.5]},{"alpha":90.0,"l":0.5,"d":0.25}]}"#,
+        )
+        .unwrap();
+        assert!(t.contains("<td>1</td><td class=\"n\">0.000</td><td class=\"n\">1.0000</td>"));
+        assert!(t.contains("-16.500") && t.contains("16.500"));
+        assert!(t.contains(
+            "<td class=\"n\">90.000</td><td class=\"n\">0.5000</td><td class=\"n\">0.2500</td>"
+        ));
+        assert!(t.contains(">free<"), "a joint without limits");
+        assert!(design_table("not json").is_none());
     }
 
     #[test]

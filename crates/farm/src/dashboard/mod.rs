@@ -196,12 +196,23 @@ async fn job_page(State(d): State<Shared>, headers: HeaderMap, Path(id): Path<St
     };
     let job = job_to_proto(c.store(), &row);
     let chart = chart(c, &row);
-    let files: Vec<(String, usize)> = c
-        .store()
-        .results(&id)
-        .map(|fs| fs.into_iter().map(|f| (f.name, f.content.len())).collect())
-        .unwrap_or_default();
-    html(html::job_page(&job, chart.as_deref(), &files, now_unix()))
+    let stored_files = c.store().results(&id).unwrap_or_default();
+    let design = stored_files
+        .iter()
+        .find(|f| f.name == "result.json")
+        .and_then(|f| std::str::from_utf8(&f.content).ok())
+        .and_then(html::design_table);
+    let files: Vec<(String, usize)> = stored_files
+        .into_iter()
+        .map(|f| (f.name, f.content.len()))
+        .collect();
+    html(html::job_page(
+        &job,
+        chart.as_deref(),
+        design.as_deref(),
+        &files,
+        now_unix(),
+    ))
 }
 
 /// The convergence chart of a job's stored generations (SVG text).
