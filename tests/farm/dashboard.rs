@@ -141,7 +141,8 @@ fn the_dashboard_streams_generations_cancels_and_submits() {
     farm.start_coordinator_with(&["--http", &http]);
     farm.start_worker(2);
     let id = farm.submit(&job_file());
-    // The event stream: two generation messages while the job runs.
+    // The event stream: generation messages while the job runs (two, of
+    // the job's 12 generations).
     let mut s = std::net::TcpStream::connect(("127.0.0.1", port)).unwrap();
     s.set_read_timeout(Some(Duration::from_secs(60))).unwrap();
     s.write_all(request("GET", &format!("/jobs/{id}/events"), None, "").as_bytes())
