@@ -57,6 +57,89 @@ fn usage(pid: u32) -> (usize, f64) {
     (field("Threads:") as usize, field("VmRSS:") / 1024.0)
 }
 
+/// A job (`tests/jobs/farm.toml`) watched at once over gRPC (`WatchJob`)
+/// and by the dashboard's event stream: per generation, how much later the
+/// dashboard's message arrived than the gRPC event, and how long the page's
+/// refresh (`/jobs/ID/live`) then takes.
+fn live_update_delay(config: &ClientConfig, http_port: u16) {
+    use std::io::{BufRead, Write};
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap();
+    let spec = std::fs::read_to_string(root().join("tests/jobs/farm.toml")).unwrap();
+    let (id, grpc) = runtime.block_on(async {
+        let mut jobs = config.jobs().await.unwrap();
+        let id = jobs
+            .submit_job(proto::SubmitJobRequest {
+                spec,
+                format: proto::SpecFormat::Toml as i32,
+            })
+            .await
+            .unwrap()
+            .into_inner()
+            .id;
+        let mut stream = jobs
+            .watch_job(proto::WatchJobRequest { id: id.clone() })
+            .await
+            .unwrap()
+            .into_inner();
+        let watcher = tokio::spawn(async move {
+            let mut times = std::collections::BTreeMap::new();
+            while let Ok(Some(e)) = stream.message().await {
+                match e.event {
+                    Some(proto::job_event::Event::Generation(g)) => {
+                        times.insert(g.generation, Instant::now());
+                    }
+                    Some(proto::job_event::Event::Finished(_)) => break,
+                    _ => {}
+                }
+            }
+            times
+        });
+        (id, watcher)
+    });
+    let mut s = std::net::TcpStream::connect(("127.0.0.1", http_port)).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(120))).unwrap();
+    write!(
+        s,
+        "GET /jobs/{id}/events HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n"
+    )
+    .unwrap();
+    let mut sse = std::collections::BTreeMap::new();
+    let mut refresh = Vec::new();
+    for line in std::io::BufReader::new(s).lines() {
+        let Ok(line) = line else { break };
+        if line.starts_with("event: finished") {
+            break;
+        }
+        // Generation messages carry JSON; `refining` and `finished` the id.
+        if let Some(data) = line.strip_prefix("data: ").filter(|d| d.starts_with('{')) {
+            let at = Instant::now();
+            let v: serde_json::Value = serde_json::from_str(data).unwrap();
+            sse.insert(v["generation"].as_u64().unwrap(), at);
+            refresh.push(page_times(http_port, &format!("/jobs/{id}/live"), 1).0[0]);
+        }
+    }
+    let grpc = runtime.block_on(grpc).unwrap();
+    let mut delays: Vec<f64> = sse
+        .iter()
+        .filter_map(|(g, t)| {
+            grpc.get(g)
+                .map(|w| t.saturating_duration_since(*w).as_secs_f64())
+        })
+        .collect();
+    println!(
+        "\nlive updates: {} generations of {id} (tests/jobs/farm.toml); the dashboard's message after the WatchJob event: median {:.2} ms, max {:.2} ms; the page's refresh then: median {:.2} ms, max {:.2} ms",
+        delays.len(),
+        1e3 * percentile(&mut delays, 0.5),
+        1e3 * percentile(&mut delays, 1.0),
+        1e3 * percentile(&mut refresh, 0.5),
+        1e3 * percentile(&mut refresh, 1.0)
+    );
+}
+
 /// Seconds of `n` loads of `path` from the dashboard (a connection each,
 /// after one warm-up), and the size of the last answer.
 fn page_times(port: u16, path: &str, n: usize) -> (Vec<f64>, usize) {
@@ -191,6 +274,7 @@ fn main() {
             1e3 * percentile(&mut times, 0.99)
         );
     }
+    live_update_delay(&config, http_port);
     drop(_more);
     // The coordinator hands free memory back when idle (every 10 s).
     std::thread::sleep(Duration::from_secs(12));
