@@ -50,6 +50,7 @@ mod dashboard;
 mod dispatch;
 mod evaluate_call;
 mod housekeeping;
+mod http_thread;
 mod job;
 mod job_service;
 mod metrics_http;

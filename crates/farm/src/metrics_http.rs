@@ -67,45 +67,15 @@ enum Kind {
 /// `GET /metrics` on `addr` from a thread of its own. Binding happens
 /// here, so a taken port is an error of the caller.
 pub(crate) fn serve_metrics(addr: SocketAddr) -> Result<SocketAddr, String> {
-    let listener = std::net::TcpListener::bind(addr).map_err(|e| e.to_string())?;
-    listener.set_nonblocking(true).map_err(|e| e.to_string())?;
-    let bound = listener.local_addr().map_err(|e| e.to_string())?;
     let handle = PrometheusBuilder::new()
         .install_recorder()
         .map_err(|e| e.to_string())?;
     declare();
-    std::thread::Builder::new()
-        .name("ftw-metrics".into())
-        .spawn(move || {
-            let runtime = match tokio::runtime::Builder::new_current_thread()
-                .enable_all()
-                .build()
-            {
-                Ok(r) => r,
-                Err(e) => {
-                    tracing::error!(error = %e, "metrics endpoint not started");
-                    return;
-                }
-            };
-            runtime.block_on(async move {
-                let listener = match tokio::net::TcpListener::from_std(listener) {
-                    Ok(l) => l,
-                    Err(e) => {
-                        tracing::error!(error = %e, "metrics endpoint not started");
-                        return;
-                    }
-                };
-                let app = axum::Router::new().route(
-                    "/metrics",
-                    axum::routing::get(move || render(handle.clone())),
-                );
-                if let Err(e) = axum::serve(listener, app).await {
-                    tracing::error!(error = %e, "metrics endpoint stopped");
-                }
-            });
-        })
-        .map_err(|e| e.to_string())?;
-    Ok(bound)
+    let app = axum::Router::new().route(
+        "/metrics",
+        axum::routing::get(move || render(handle.clone())),
+    );
+    crate::http_thread::serve_on_own_thread("ftw-metrics", addr, app)
 }
 
 async fn render(handle: PrometheusHandle) -> impl axum::response::IntoResponse {

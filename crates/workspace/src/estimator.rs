@@ -411,56 +411,56 @@ fn evaluate_measured(
     let grid = GridPoints::new(robot, settings);
     let stopped = || stop.is_some_and(|s| s.load(Ordering::Relaxed));
     let reach2 = robot.reach() * robot.reach();
-    let results: Vec<(PointResult, Option<PointSample>)> = grid
-        .points
-        .par_iter()
-        .map(|p| {
-            let mut result = PointResult {
-                cell: p.cell,
-                r: p.r,
-                z: p.z,
-                phi: p.phi,
-                reachable: false,
-                beta: ArcSet::empty(),
-            };
-            if stopped() {
-                return (result, None);
+    let point = |p: &GridPoint| {
+        let mut result = PointResult {
+            cell: p.cell,
+            r: p.r,
+            z: p.z,
+            phi: p.phi,
+            reachable: false,
+            beta: ArcSet::empty(),
+        };
+        if stopped() {
+            return (result, None);
+        }
+        let within = p.r * p.r + p.z * p.z <= reach2;
+        let (reachable, beta, sample) = match &solver {
+            Solver::Planar(s) => {
+                let (reachable, beta) = classify(&s.at(p.r, p.phi), robot);
+                (reachable, beta, None)
             }
-            let within = p.r * p.r + p.z * p.z <= reach2;
-            let (reachable, beta, sample) = match &solver {
-                Solver::Planar(s) => {
-                    let (reachable, beta) = classify(&s.at(p.r, p.phi), robot);
-                    (reachable, beta, None)
-                }
-                Solver::Spatial(s) => {
-                    classify_timed(&s.at(p.r, p.z), robot, measure, within, |q| q.cost())
-                }
-                Solver::Pose(s) => {
-                    classify_timed(&s.at(p.r, p.z, &p.rotation), robot, measure, within, |q| {
-                        q.cost()
-                    })
-                }
-            };
-            result.reachable = reachable;
-            result.beta = beta;
-            (result, sample)
-        })
-        .collect();
-    if stopped() {
-        return Err(EstimatorError::Cancelled);
-    }
-    // Counts and seconds added in the grid's order.
-    let cost = measure.then(|| {
+            Solver::Spatial(s) => {
+                classify_timed(&s.at(p.r, p.z), robot, measure, within, |q| q.cost())
+            }
+            Solver::Pose(s) => {
+                classify_timed(&s.at(p.r, p.z, &p.rotation), robot, measure, within, |q| {
+                    q.cost()
+                })
+            }
+        };
+        result.reachable = reachable;
+        result.beta = beta;
+        (result, sample)
+    };
+    // The samples are kept only when measuring (a 6D grid has 250,000 points).
+    let (points, cost): (Vec<PointResult>, Option<CostBreakdown>) = if measure {
+        let (points, samples): (Vec<PointResult>, Vec<Option<PointSample>>) =
+            grid.points.par_iter().map(point).unzip();
+        // Counts and seconds added in the grid's order.
         let mut c = CostBreakdown {
             task_points: grid.points.len(),
             ..CostBreakdown::default()
         };
-        for sample in results.iter().filter_map(|(_, s)| s.as_ref()) {
+        for sample in samples.iter().flatten() {
             c.add(sample);
         }
-        c
-    });
-    let points: Vec<PointResult> = results.into_iter().map(|(p, _)| p).collect();
+        (points, Some(c))
+    } else {
+        (grid.points.par_iter().map(|p| point(p).0).collect(), None)
+    };
+    if stopped() {
+        return Err(EstimatorError::Cancelled);
+    }
     // Summed in the grid's order: bit-identical for any thread count.
     let (mut s_f, mut s_0max) = (0.0, 0.0);
     for (p, g) in points.iter().zip(&grid.points) {

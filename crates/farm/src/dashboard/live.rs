@@ -2,11 +2,10 @@
 //! server-sent events (`/jobs/ID/events`), and the fragments a page's
 //! script fetches when one arrives (`/jobs/ID/live`, `/jobs-table`).
 
-use super::{allowed, html, now_unix, stored, to_login, unauthorized, Shared};
+use super::{html, now_unix, stored, Shared};
 use crate::job::job_to_proto;
 use crate::proto;
 use axum::extract::{Path, Query, State};
-use axum::http::HeaderMap;
 use axum::response::sse::{Event, KeepAlive, Sse};
 use axum::response::{IntoResponse, Response};
 use std::convert::Infallible;
@@ -16,14 +15,7 @@ use tokio_stream::StreamExt;
 /// One SSE message per finished generation (`data` = its JSON), then
 /// `event: finished` when the job ends; a job that has ended already gets
 /// the `finished` message at once.
-pub(super) async fn job_events(
-    State(d): State<Shared>,
-    headers: HeaderMap,
-    Path(id): Path<String>,
-) -> Response {
-    if !allowed(&d, &headers) {
-        return unauthorized();
-    }
+pub(super) async fn job_events(State(d): State<Shared>, Path(id): Path<String>) -> Response {
     let c = &d.coordinator;
     // Subscribe before reading the state, so no event falls between.
     let live = c.handle(&id).map(|h| h.events.subscribe());
@@ -80,21 +72,14 @@ pub(super) async fn job_events(
 }
 
 /// The live part of a job's page: its figures and its chart.
-pub(super) async fn job_live(
-    State(d): State<Shared>,
-    headers: HeaderMap,
-    Path(id): Path<String>,
-) -> Response {
-    if !allowed(&d, &headers) {
-        return unauthorized();
-    }
+pub(super) async fn job_live(State(d): State<Shared>, Path(id): Path<String>) -> Response {
     let c = &d.coordinator;
     let row = match stored(c, &id) {
         Ok(r) => r,
         Err(r) => return r,
     };
     let job = job_to_proto(c.store(), &row);
-    super::fragment(html::job_live(
+    super::html(html::job_live(
         &job,
         super::chart(c, &row).as_deref(),
         now_unix(),
@@ -107,16 +92,9 @@ pub(super) struct Filter {
 }
 
 /// The jobs table alone (the jobs page refreshes it every 2 s).
-pub(super) async fn jobs_table(
-    State(d): State<Shared>,
-    headers: HeaderMap,
-    Query(filter): Query<Filter>,
-) -> Response {
-    if !allowed(&d, &headers) {
-        return to_login();
-    }
+pub(super) async fn jobs_table(State(d): State<Shared>, Query(filter): Query<Filter>) -> Response {
     match super::all_jobs(&d.coordinator) {
-        Ok(jobs) => super::fragment(html::jobs_table(&jobs, filter.state.as_deref(), now_unix())),
+        Ok(jobs) => super::html(html::jobs_table(&jobs, filter.state.as_deref(), now_unix())),
         Err(r) => r,
     }
 }

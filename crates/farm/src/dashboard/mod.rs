@@ -18,10 +18,11 @@ mod live;
 use crate::job::job_to_proto;
 use crate::proto;
 use crate::state::Coordinator;
-use axum::extract::{Path, Query, State};
+use axum::extract::{Path, Query, Request, State};
 use axum::http::{header, HeaderMap, StatusCode};
+use axum::middleware::{self, Next};
 use axum::response::{IntoResponse, Redirect, Response};
-use axum::routing::get;
+use axum::routing::{get, post};
 use axum::{Form, Router};
 use live::Filter;
 use std::net::SocketAddr;
@@ -44,56 +45,53 @@ pub(crate) fn serve_dashboard(
     coordinator: Arc<Coordinator>,
     token: Option<String>,
 ) -> Result<SocketAddr, String> {
-    let listener = std::net::TcpListener::bind(addr).map_err(|e| e.to_string())?;
-    listener.set_nonblocking(true).map_err(|e| e.to_string())?;
-    let bound = listener.local_addr().map_err(|e| e.to_string())?;
     let state = Arc::new(Dashboard { coordinator, token });
-    std::thread::Builder::new()
-        .name("ftw-dashboard".into())
-        .spawn(move || {
-            let runtime = match tokio::runtime::Builder::new_current_thread()
-                .enable_all()
-                .build()
-            {
-                Ok(r) => r,
-                Err(e) => {
-                    tracing::error!(error = %e, "dashboard not started");
-                    return;
-                }
-            };
-            runtime.block_on(async move {
-                let listener = match tokio::net::TcpListener::from_std(listener) {
-                    Ok(l) => l,
-                    Err(e) => {
-                        tracing::error!(error = %e, "dashboard not started");
-                        return;
-                    }
-                };
-                if let Err(e) = axum::serve(listener, router(state)).await {
-                    tracing::error!(error = %e, "dashboard stopped");
-                }
-            });
-        })
-        .map_err(|e| e.to_string())?;
-    Ok(bound)
+    crate::http_thread::serve_on_own_thread("ftw-dashboard", addr, router(state))
 }
 
+/// The pages (and their forms), which send a visitor without the cookie to
+/// the login form; what scripts and programs fetch, which answers 401
+/// instead; and the login itself, open to all.
 fn router(state: Shared) -> Router {
-    Router::new()
+    let pages = Router::new()
         .route("/", get(jobs_page))
-        .route("/jobs-table", get(live::jobs_table))
         .route("/jobs/{id}", get(job_page))
-        .route("/jobs/{id}/live", get(live::job_live))
-        .route("/jobs/{id}/events", get(live::job_events))
-        .route("/jobs/{id}/cancel", axum::routing::post(cancel))
-        .route("/submit", get(submit_form).post(submit))
         .route("/jobs/{id}/spec", get(job_spec))
         .route("/jobs/{id}/files/{name}", get(job_file))
+        .route("/jobs/{id}/cancel", post(cancel))
+        .route("/submit", get(submit_form).post(submit))
         .route("/workers", get(workers_page))
+        .route_layer(middleware::from_fn_with_state(state.clone(), pages_guard));
+    let fetched = Router::new()
+        .route("/jobs-table", get(live::jobs_table))
+        .route("/jobs/{id}/live", get(live::job_live))
+        .route("/jobs/{id}/events", get(live::job_events))
         .route("/api/jobs", get(api_jobs))
         .route("/api/workers", get(api_workers))
+        .route_layer(middleware::from_fn_with_state(state.clone(), fetched_guard));
+    Router::new()
+        .merge(pages)
+        .merge(fetched)
         .route("/login", get(login_form).post(login))
         .with_state(state)
+}
+
+/// A page without the cookie: to the login form.
+async fn pages_guard(State(d): State<Shared>, request: Request, next: Next) -> Response {
+    if allowed(&d, request.headers()) {
+        next.run(request).await
+    } else {
+        to_login()
+    }
+}
+
+/// A fetch without the cookie: 401.
+async fn fetched_guard(State(d): State<Shared>, request: Request, next: Next) -> Response {
+    if allowed(&d, request.headers()) {
+        next.run(request).await
+    } else {
+        unauthorized()
+    }
 }
 
 /// True when the request may see the dashboard: no token is set, or its
@@ -119,11 +117,6 @@ fn to_login() -> Response {
 /// What an API call answers without the cookie.
 fn unauthorized() -> Response {
     (StatusCode::UNAUTHORIZED, "log in at /login first\n").into_response()
-}
-
-/// A piece of a page, fetched by its script.
-fn fragment(body: String) -> Response {
-    html(body)
 }
 
 fn html(body: String) -> Response {
@@ -162,14 +155,7 @@ fn job_number(id: &str) -> u64 {
         .unwrap_or(0)
 }
 
-async fn jobs_page(
-    State(d): State<Shared>,
-    headers: HeaderMap,
-    Query(filter): Query<Filter>,
-) -> Response {
-    if !allowed(&d, &headers) {
-        return to_login();
-    }
+async fn jobs_page(State(d): State<Shared>, Query(filter): Query<Filter>) -> Response {
     match all_jobs(&d.coordinator) {
         Ok(jobs) => html(html::jobs_page(&jobs, filter.state.as_deref(), now_unix())),
         Err(r) => r,
@@ -185,10 +171,7 @@ fn stored(c: &Coordinator, id: &str) -> Result<crate::store::JobRow, Response> {
     }
 }
 
-async fn job_page(State(d): State<Shared>, headers: HeaderMap, Path(id): Path<String>) -> Response {
-    if !allowed(&d, &headers) {
-        return to_login();
-    }
+async fn job_page(State(d): State<Shared>, Path(id): Path<String>) -> Response {
     let c = &d.coordinator;
     let row = match stored(c, &id) {
         Ok(r) => r,
@@ -224,20 +207,14 @@ fn chart(c: &Coordinator, row: &crate::store::JobRow) -> Option<String> {
 
 /// `CancelJob` from the page: back to the job's page, or 409 with the
 /// reason (it ended already).
-async fn cancel(State(d): State<Shared>, headers: HeaderMap, Path(id): Path<String>) -> Response {
-    if !allowed(&d, &headers) {
-        return unauthorized();
-    }
+async fn cancel(State(d): State<Shared>, Path(id): Path<String>) -> Response {
     match crate::job_service::cancel(&d.coordinator, &id) {
         Ok(_) => Redirect::to(&format!("/jobs/{}", url_part(&id))).into_response(),
         Err(s) => (status_of(&s), format!("{}\n", s.message())).into_response(),
     }
 }
 
-async fn submit_form(State(d): State<Shared>, headers: HeaderMap) -> Response {
-    if !allowed(&d, &headers) {
-        return to_login();
-    }
+async fn submit_form() -> Response {
     html(html::submit_page(None, ""))
 }
 
@@ -249,14 +226,7 @@ struct Submitted {
 /// `SubmitJob` from the form: to the new job's page, or the form again
 /// with the refusal (the field, and the line for a file that does not
 /// parse) and the text kept.
-async fn submit(
-    State(d): State<Shared>,
-    headers: HeaderMap,
-    Form(form): Form<Submitted>,
-) -> Response {
-    if !allowed(&d, &headers) {
-        return unauthorized();
-    }
+async fn submit(State(d): State<Shared>, Form(form): Form<Submitted>) -> Response {
     // Browsers send the textarea with CRLF line ends.
     let spec = form.spec.replace("\r\n", "\n");
     match crate::job_service::submit(&d.coordinator, &spec, 0) {
@@ -288,10 +258,7 @@ fn url_part(id: &str) -> String {
         .collect()
 }
 
-async fn job_spec(State(d): State<Shared>, headers: HeaderMap, Path(id): Path<String>) -> Response {
-    if !allowed(&d, &headers) {
-        return to_login();
-    }
+async fn job_spec(State(d): State<Shared>, Path(id): Path<String>) -> Response {
     match stored(&d.coordinator, &id) {
         Ok(row) => {
             let kind = if row.format == "json" {
@@ -305,14 +272,7 @@ async fn job_spec(State(d): State<Shared>, headers: HeaderMap, Path(id): Path<St
     }
 }
 
-async fn job_file(
-    State(d): State<Shared>,
-    headers: HeaderMap,
-    Path((id, name)): Path<(String, String)>,
-) -> Response {
-    if !allowed(&d, &headers) {
-        return to_login();
-    }
+async fn job_file(State(d): State<Shared>, Path((id, name)): Path<(String, String)>) -> Response {
     let files = match d.coordinator.store().results(&id) {
         Ok(f) => f,
         // A damaged record is DATA_LOSS on gRPC; here it is not served.
@@ -340,10 +300,7 @@ async fn job_file(
         .into_response()
 }
 
-async fn workers_page(State(d): State<Shared>, headers: HeaderMap) -> Response {
-    if !allowed(&d, &headers) {
-        return to_login();
-    }
+async fn workers_page(State(d): State<Shared>) -> Response {
     html(html::workers_page(&d.coordinator.dispatcher().workers()))
 }
 
@@ -360,10 +317,7 @@ struct JobJson {
     eta_seconds: Option<f64>,
 }
 
-async fn api_jobs(State(d): State<Shared>, headers: HeaderMap) -> Response {
-    if !allowed(&d, &headers) {
-        return unauthorized();
-    }
+async fn api_jobs(State(d): State<Shared>) -> Response {
     let jobs = match all_jobs(&d.coordinator) {
         Ok(j) => j,
         Err(r) => return r,
@@ -402,10 +356,7 @@ struct WorkerJson {
     draining: bool,
 }
 
-async fn api_workers(State(d): State<Shared>, headers: HeaderMap) -> Response {
-    if !allowed(&d, &headers) {
-        return unauthorized();
-    }
+async fn api_workers(State(d): State<Shared>) -> Response {
     let out: Vec<WorkerJson> = d
         .coordinator
         .dispatcher()
