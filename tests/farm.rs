@@ -18,6 +18,8 @@
 
 #[path = "farm/abuse.rs"]
 mod abuse;
+#[path = "farm/browser.rs"]
+mod browser;
 #[path = "farm/dashboard.rs"]
 mod dashboard;
 #[path = "farm/delay_proxy.rs"]

@@ -33,7 +33,7 @@ nav.filter{display:flex;flex-wrap:wrap;gap:.3em .9em;margin-bottom:.6em}\
 .scroll{overflow-x:auto}td a{white-space:nowrap}table.kv{width:auto}table.kv th{padding-right:2em}\
 svg{max-width:100%;height:auto}\
 textarea{width:100%;font-family:monospace}pre.error{color:#b00;white-space:pre-wrap}\
-@media (max-width:40em){td,th{padding:.25em .3em;font-size:.85em}}";
+@media (max-width:40em){td,th{padding:.25em .3em;font-size:.85em}.wide{display:none}}";
 
 /// A whole page: the header with the navigation, then `body`.
 pub(crate) fn page(title: &str, body: &str) -> String {
@@ -83,9 +83,10 @@ pub(crate) fn times(job: &proto::Job, now_unix: i64) -> (f64, Option<f64>) {
 /// the jobs page refreshes).
 pub(crate) fn jobs_table(jobs: &[proto::Job], filter: Option<&str>, now_unix: i64) -> String {
     let mut body = String::from(
-        "<div class=\"scroll\"><table><thead><tr><th>job</th><th>name</th><th>state</th>\
-<th class=\"n\">generation</th><th class=\"n\">best ratio</th><th class=\"n\">evaluations</th>\
-<th class=\"n\">time</th><th class=\"n\">ETA (at most)</th><th></th></tr></thead><tbody>",
+        "<div class=\"scroll\"><table><thead><tr><th>job</th><th class=\"wide\">name</th><th>state</th>\
+<th class=\"n\">gen<span class=\"wide\">eration</span></th><th class=\"n\">best ratio</th>\
+<th class=\"n wide\">evaluations</th><th class=\"n wide\">time</th>\
+<th class=\"n\">ETA<span class=\"wide\"> (at most)</span></th><th></th></tr></thead><tbody>",
     );
     let mut shown = 0;
     for j in jobs {
@@ -97,9 +98,9 @@ pub(crate) fn jobs_table(jobs: &[proto::Job], filter: Option<&str>, now_unix: i6
         let (elapsed, eta) = times(j, now_unix);
         let _ = write!(
             body,
-            "<tr><td><a href=\"/jobs/{id}\">{id}</a></td><td>{name}</td>\
+            "<tr><td><a href=\"/jobs/{id}\">{id}</a></td><td class=\"wide\">{name}</td>\
 <td class=\"state {state}\">{state}</td><td class=\"n\">{done}/{max}</td>\
-<td class=\"n\">{best:.5}</td><td class=\"n\">{evals}</td><td class=\"n\">{t}</td><td class=\"n\">{eta}</td>\
+<td class=\"n\">{best:.5}</td><td class=\"n wide\">{evals}</td><td class=\"n wide\">{t}</td><td class=\"n\">{eta}</td>\
 <td>{cancel}</td></tr>",
             id = escape(&j.id),
             name = escape(&j.name),

@@ -1,0 +1,428 @@
+//! The dashboard in a real browser (issue 18): headless Chromium driven by
+//! WebDriver (Debian's `chromium` and `chromium-driver`, the `fantoccini`
+//! client). It logs in, submits one job by pasting it and one by uploading
+//! its file, watches the first one's generation count rise on a page that
+//! is never reloaded, cancels the second from the jobs table, and checks
+//! the workers page against the workers it started. On the way it saves
+//! screenshots at 1280x800 and at a phone's width (390 px) into
+//! `$FTW_SCREENSHOTS` (default: `target/tmp/screenshots`); `.ci/run` keeps
+//! them as artefacts and `FTW_SCREENSHOTS=docs` renews the ones in docs/.
+//!
+//! Without `chromedriver` on PATH the test fails and says what to install;
+//! `FTW_SKIP_BROWSER_TEST=1` skips it on a machine without a browser.
+
+use super::*;
+use fantoccini::{Client, ClientBuilder, Locator};
+
+const TOKEN: &str = "browser-token";
+const WIDE: (u32, u32) = (1280, 800);
+const PHONE: (u32, u32) = (390, 844);
+
+/// `chromedriver` on a free port of 127.0.0.1, killed when dropped.
+fn start_chromedriver() -> Option<(Proc, u16)> {
+    let found = Command::new("chromedriver")
+        .arg("--version")
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    if !found {
+        if std::env::var_os("FTW_SKIP_BROWSER_TEST").is_some() {
+            eprintln!("FTW_SKIP_BROWSER_TEST is set and there is no chromedriver: skipped");
+            return None;
+        }
+        panic!(
+            "the dashboard's browser test needs chromedriver and chromium on PATH \
+(Debian: apt-get install chromium chromium-driver); FTW_SKIP_BROWSER_TEST=1 skips it"
+        );
+    }
+    let port = free_port();
+    let child = Command::new("chromedriver")
+        .arg(format!("--port={port}"))
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let driver = Proc {
+        child,
+        what: "chromedriver".into(),
+    };
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while std::net::TcpStream::connect(("127.0.0.1", port)).is_err() {
+        assert!(
+            Instant::now() < deadline,
+            "chromedriver not listening in 20 s"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    Some((driver, port))
+}
+
+/// A headless Chromium session at the wide size.
+async fn browser(driver_port: u16, profile: &Path) -> Client {
+    let mut caps = serde_json::Map::new();
+    caps.insert(
+        "goog:chromeOptions".into(),
+        serde_json::json!({
+            "args": [
+                "--headless=new",
+                "--no-sandbox",
+                "--disable-dev-shm-usage",
+                "--disable-gpu",
+                "--hide-scrollbars",
+                format!("--window-size={},{}", WIDE.0, WIDE.1),
+                format!("--user-data-dir={}", profile.display()),
+            ]
+        }),
+    );
+    ClientBuilder::new(hyper_util::client::legacy::connect::HttpConnector::new())
+        .capabilities(caps)
+        .connect(&format!("http://127.0.0.1:{driver_port}"))
+        .await
+        .expect("a WebDriver session with headless Chromium")
+}
+
+/// Sets the page's viewport (not the window) to `w` x `h` CSS pixels.
+async fn viewport(b: &Client, (w, h): (u32, u32)) {
+    let outer = b
+        .execute(
+            "return [window.outerWidth - window.innerWidth, window.outerHeight - window.innerHeight];",
+            vec![],
+        )
+        .await
+        .unwrap();
+    let dw = outer[0].as_u64().unwrap_or(0) as u32;
+    let dh = outer[1].as_u64().unwrap_or(0) as u32;
+    b.set_window_size(w + dw, h + dh).await.unwrap();
+}
+
+fn screenshot_dir() -> PathBuf {
+    let dir = std::env::var_os("FTW_SCREENSHOTS")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_TARGET_TMPDIR")).join("screenshots"));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Saves the viewport as `dir/name.png` and checks its size.
+async fn screenshot(b: &Client, name: &str, (w, h): (u32, u32)) {
+    let png = b.screenshot().await.unwrap();
+    // The PNG header: width and height, big-endian, at bytes 16..24.
+    let size = (
+        u32::from_be_bytes(png[16..20].try_into().unwrap()),
+        u32::from_be_bytes(png[20..24].try_into().unwrap()),
+    );
+    assert_eq!(size, (w, h), "{name}: the screenshot's size");
+    let path = screenshot_dir().join(format!("{name}.png"));
+    std::fs::write(&path, png).unwrap();
+    eprintln!("screenshot {}", path.display());
+}
+
+/// The text of the first element matching `css`. A live fragment may be
+/// replaced between finding it and reading it; then it is found again
+/// (at most 50 times).
+async fn text(b: &Client, css: &str) -> String {
+    let mut last = None;
+    for _ in 0..50 {
+        match b.find(Locator::Css(css)).await {
+            Ok(e) => match e.text().await {
+                Ok(t) => return t,
+                Err(err) => last = Some(err),
+            },
+            Err(err) => last = Some(err),
+        }
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    panic!("no text of {css}: {last:?}");
+}
+
+/// The path of the page the browser shows.
+async fn path(b: &Client) -> String {
+    b.current_url().await.unwrap().path().to_string()
+}
+
+/// Waits (at most 10 s) until the browser shows the page at `expected`: a
+/// click returns before the page it leads to has loaded.
+async fn wait_path(b: &Client, expected: &str) {
+    let deadline = Instant::now() + Duration::from_secs(10);
+    loop {
+        let now = path(b).await;
+        if now == expected {
+            return;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "not at {expected} within 10 s but at {now}"
+        );
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+}
+
+/// The id of the job whose page the browser shows after a submit (it
+/// waits at most 10 s for the page).
+async fn landed_on_job(b: &Client) -> String {
+    let deadline = Instant::now() + Duration::from_secs(10);
+    loop {
+        if let Some(id) = path(b).await.strip_prefix("/jobs/") {
+            return id.to_string();
+        }
+        assert!(
+            Instant::now() < deadline,
+            "the submit did not lead to the job's page: {} shows {}",
+            b.current_url().await.unwrap(),
+            text(b, "main").await
+        );
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+}
+
+/// Waits (at most `secs`) until `pred` holds for the text of `css`; the
+/// text it held.
+async fn wait_text(b: &Client, css: &str, secs: u64, what: &str, pred: impl Fn(&str) -> bool) {
+    let deadline = Instant::now() + Duration::from_secs(secs);
+    loop {
+        if let Ok(e) = b.find(Locator::Css(css)).await {
+            if let Ok(t) = e.text().await {
+                if pred(&t) {
+                    return;
+                }
+            }
+        }
+        assert!(Instant::now() < deadline, "not {what} within {secs} s");
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+}
+
+/// The job's record by gRPC, from a thread of its own (the browser's
+/// runtime cannot block on another).
+fn job_of(farm: &Farm, id: &str) -> proto::Job {
+    std::thread::scope(|s| s.spawn(|| farm.job(id)).join().unwrap())
+}
+
+/// The job file the browser submits: the farm test's job with more
+/// generations, so that it runs while the browser watches.
+fn watched_job(name: &str, seed: u64) -> String {
+    std::fs::read_to_string(job_file())
+        .unwrap()
+        .replace("name = \"farm-e2e\"", &format!("name = \"{name}\""))
+        .replace("seed = 42", &format!("seed = {seed}"))
+        .replace("max_generations = 12", "max_generations = 60")
+}
+
+#[test]
+fn in_a_real_browser_the_dashboard_logs_in_submits_watches_cancels_and_counts_workers() {
+    let _serial = serial();
+    let Some((_driver, driver_port)) = start_chromedriver() else {
+        return;
+    };
+    let mut farm = Farm::new(Some(TOKEN));
+    let port = free_port();
+    farm.start_coordinator_with(&["--http", &format!("127.0.0.1:{port}")]);
+    farm.start_worker(1);
+    farm.start_worker(1);
+    let base = format!("http://127.0.0.1:{port}");
+    let profile = farm.dir.path().join("chromium-profile");
+    let upload = farm.dir.path().join("uploaded.toml");
+    std::fs::write(&upload, watched_job("uploaded", 7)).unwrap();
+
+    rt().block_on(async {
+        let b = browser(driver_port, &profile).await;
+        viewport(&b, WIDE).await;
+
+        // Log in: every page sends a visitor without the cookie there.
+        b.goto(&format!("{base}/workers")).await.unwrap();
+        assert_eq!(path(&b).await, "/login");
+        let field = b.find(Locator::Css("input[name=token]")).await.unwrap();
+        field.send_keys("wrong").await.unwrap();
+        b.find(Locator::Css("form button"))
+            .await
+            .unwrap()
+            .click()
+            .await
+            .unwrap();
+        wait_text(&b, "main", 10, "the wrong token refused", |t| {
+            t.contains("not the coordinator's client token")
+        })
+        .await;
+        let field = b.find(Locator::Css("input[name=token]")).await.unwrap();
+        field.send_keys(TOKEN).await.unwrap();
+        b.find(Locator::Css("form button"))
+            .await
+            .unwrap()
+            .click()
+            .await
+            .unwrap();
+        wait_path(&b, "/").await;
+        assert!(!b.current_url().await.unwrap().as_str().contains(TOKEN));
+        // The cookie is HttpOnly: the page's scripts cannot read it.
+        let cookie = b.execute("return document.cookie;", vec![]).await.unwrap();
+        assert_eq!(cookie.as_str(), Some(""), "a script read the token cookie");
+
+        // A refused job file is shown with its field, and its text kept.
+        b.goto(&format!("{base}/submit")).await.unwrap();
+        let bad = watched_job("refused", 1).replace("population = 24", "population = 0");
+        let spec = b.find(Locator::Id("spec")).await.unwrap();
+        spec.send_keys(&bad).await.unwrap();
+        b.find(Locator::Css("form button"))
+            .await
+            .unwrap()
+            .click()
+            .await
+            .unwrap();
+        let error = text(&b, "pre.error").await;
+        assert!(error.starts_with("error: ga.population"), "{error}");
+        let kept = b
+            .find(Locator::Id("spec"))
+            .await
+            .unwrap()
+            .prop("value")
+            .await
+            .unwrap();
+        assert!(kept.unwrap_or_default().contains("population = 0"));
+        screenshot(&b, "dashboard-submit-error", WIDE).await;
+
+        // Paste a job file and submit it: the browser lands on its page.
+        b.goto(&format!("{base}/submit")).await.unwrap();
+        let spec = b.find(Locator::Id("spec")).await.unwrap();
+        spec.send_keys(&watched_job("pasted", 42)).await.unwrap();
+        b.find(Locator::Css("form button"))
+            .await
+            .unwrap()
+            .click()
+            .await
+            .unwrap();
+        let watched = landed_on_job(&b).await;
+        assert_eq!(job_of(&farm, &watched).name, "pasted");
+
+        // Its generation count rises while the page stays loaded: a mark
+        // set on the page survives, so no reload happened.
+        b.execute("window.ftwNoReload = true;", vec![])
+            .await
+            .unwrap();
+        let generation = |t: &str| -> u64 {
+            t.split_whitespace()
+                .next()
+                .and_then(|n| n.parse().ok())
+                .unwrap_or(0)
+        };
+        let mut seen = Vec::new();
+        let deadline = Instant::now() + Duration::from_secs(180);
+        while seen.len() < 3 {
+            let g = generation(&text(&b, "#generation").await);
+            if seen.last() != Some(&g) && g > 0 {
+                seen.push(g);
+            }
+            assert!(
+                Instant::now() < deadline,
+                "the page showed generations {seen:?} in 180 s"
+            );
+            tokio::time::sleep(Duration::from_millis(100)).await;
+        }
+        let mark = b
+            .execute("return window.ftwNoReload === true;", vec![])
+            .await
+            .unwrap();
+        assert_eq!(mark.as_bool(), Some(true), "the page was reloaded");
+        let stored = job_of(&farm, &watched).generations_done;
+        assert!(
+            seen.last().copied().unwrap() <= stored,
+            "the page showed more generations ({seen:?}) than the job has ({stored})"
+        );
+        assert!(
+            text(&b, "#live").await.contains("Convergence"),
+            "no convergence chart"
+        );
+        screenshot(&b, "dashboard-job", WIDE).await;
+
+        // Upload a job file instead of pasting it.
+        b.goto(&format!("{base}/submit")).await.unwrap();
+        let input = b.find(Locator::Id("file")).await.unwrap();
+        input.send_keys(upload.to_str().unwrap()).await.unwrap();
+        let deadline = Instant::now() + Duration::from_secs(10);
+        loop {
+            let v = b
+                .find(Locator::Id("spec"))
+                .await
+                .unwrap()
+                .prop("value")
+                .await
+                .unwrap();
+            if v.is_some_and(|v| v.contains("name = \"uploaded\"")) {
+                break;
+            }
+            assert!(
+                Instant::now() < deadline,
+                "the upload did not fill the form"
+            );
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+        b.find(Locator::Css("form button[type=submit]"))
+            .await
+            .unwrap()
+            .click()
+            .await
+            .unwrap();
+        let cancelled = landed_on_job(&b).await;
+        assert_eq!(job_of(&farm, &cancelled).name, "uploaded");
+
+        // Cancel it from the jobs table.
+        b.goto(&format!("{base}/")).await.unwrap();
+        let button = format!("form[action=\"/jobs/{cancelled}/cancel\"] button");
+        b.find(Locator::Css(&button))
+            .await
+            .unwrap()
+            .click()
+            .await
+            .unwrap();
+        wait_path(&b, &format!("/jobs/{cancelled}")).await;
+        wait_text(&b, "#state", 10, "cancelled", |t| t == "cancelled").await;
+        assert_eq!(
+            job_of(&farm, &cancelled).state,
+            proto::JobState::Cancelled as i32
+        );
+        assert!(
+            job_of(&farm, &watched).state == proto::JobState::Running as i32,
+            "the other job stopped too"
+        );
+
+        // The jobs table, refreshed by itself, shows both.
+        b.goto(&format!("{base}/")).await.unwrap();
+        wait_text(&b, "#jobs", 10, "both jobs listed", |t| {
+            t.contains(&watched) && t.contains(&cancelled) && t.contains("cancelled")
+        })
+        .await;
+        screenshot(&b, "dashboard-jobs", WIDE).await;
+
+        // The workers page counts the two running workers.
+        b.goto(&format!("{base}/workers")).await.unwrap();
+        let rows = b.find_all(Locator::Css("main tbody tr")).await.unwrap();
+        assert_eq!(rows.len(), 2, "worker rows");
+        let names = text(&b, "main tbody").await;
+        assert!(names.contains("w0") && names.contains("w1"), "{names}");
+        assert!(text(&b, "main").await.contains("2 workers connected."));
+        screenshot(&b, "dashboard-workers", WIDE).await;
+
+        // At a phone's width: the jobs table and a job's page.
+        viewport(&b, PHONE).await;
+        b.goto(&format!("{base}/")).await.unwrap();
+        wait_text(&b, "#jobs", 10, "the jobs listed", |t| t.contains(&watched)).await;
+        screenshot(&b, "dashboard-jobs-phone", PHONE).await;
+        b.goto(&format!("{base}/jobs/{watched}")).await.unwrap();
+        screenshot(&b, "dashboard-job-phone", PHONE).await;
+        // Nothing wider than the phone's screen but what scrolls inside.
+        let wide = b
+            .execute(
+                "return document.documentElement.scrollWidth > window.innerWidth;",
+                vec![],
+            )
+            .await
+            .unwrap();
+        assert_eq!(
+            wide.as_bool(),
+            Some(false),
+            "the job page is wider than a phone"
+        );
+
+        b.close().await.unwrap();
+    });
+}
