@@ -24,6 +24,8 @@ mod browser;
 mod dashboard;
 #[path = "farm/delay_proxy.rs"]
 mod delay_proxy;
+#[path = "farm/headline.rs"]
+mod headline;
 #[path = "farm/remote.rs"]
 mod remote;
 #[path = "farm/support.rs"]
@@ -309,7 +311,7 @@ impl Farm {
             .status()
             .unwrap();
         assert!(st.success());
-        for f in ["best.toml", "best.urdf", "convergence.svg"] {
+        for f in ["best.toml", "best.urdf", "convergence.svg", "workspace.svg"] {
             assert!(out.join(f).is_file(), "ftw result wrote no {f}");
         }
         std::fs::read(out.join("result.json")).unwrap()

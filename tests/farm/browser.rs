@@ -225,6 +225,10 @@ fn in_a_real_browser_the_dashboard_logs_in_submits_watches_cancels_and_counts_wo
     let upload = farm.dir.path().join("uploaded.toml");
     std::fs::write(&upload, watched_job("uploaded", 7)).unwrap();
 
+    // A quick job that succeeds while the browser works: its page shows
+    // the best design and its workspace plot.
+    let done = farm.submit(&quick_job_file());
+
     rt().block_on(async {
         let b = browser(driver_port, &profile).await;
         viewport(&b, WIDE).await;
@@ -401,6 +405,44 @@ fn in_a_real_browser_the_dashboard_logs_in_submits_watches_cancels_and_counts_wo
         assert!(names.contains("w0") && names.contains("w1"), "{names}");
         assert!(text(&b, "main").await.contains("2 workers connected."));
         screenshot(&b, "dashboard-workers", WIDE).await;
+
+        // A succeeded job's page: the verified ratio, the best design's
+        // DH table and its workspace plot.
+        b.goto(&format!("{base}/jobs/{done}")).await.unwrap();
+        wait_text(&b, "#state", 60, "succeeded", |t| t == "succeeded").await;
+        b.refresh().await.unwrap();
+        let ratio = text(&b, "#ratio").await;
+        assert!(ratio.ends_with(" at grid 0.05"), "{ratio}");
+        let plot = b.find(Locator::Css("img.plot")).await.unwrap();
+        let deadline = Instant::now() + Duration::from_secs(10);
+        loop {
+            let drawn = b
+                .execute(
+                    "return arguments[0].complete && arguments[0].naturalWidth > 0;",
+                    vec![serde_json::to_value(&plot).unwrap()],
+                )
+                .await
+                .unwrap();
+            if drawn.as_bool() == Some(true) {
+                break;
+            }
+            assert!(Instant::now() < deadline, "the workspace plot did not load");
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+        b.execute(
+            "document.querySelector('#live table').scrollIntoView();",
+            vec![],
+        )
+        .await
+        .unwrap();
+        screenshot(&b, "dashboard-job-done", WIDE).await;
+        b.execute(
+            "arguments[0].scrollIntoView();",
+            vec![serde_json::to_value(&plot).unwrap()],
+        )
+        .await
+        .unwrap();
+        screenshot(&b, "dashboard-job-workspace", WIDE).await;
 
         // At a phone's width: the jobs table and a job's page.
         viewport(&b, PHONE).await;

@@ -6,7 +6,7 @@ use super::*;
 
 /// One HTTP/1.1 exchange (the connection closed after it): the whole
 /// response, head and body.
-fn get(port: u16, request: &str) -> String {
+pub(super) fn get(port: u16, request: &str) -> String {
     use std::io::{Read, Write};
     let mut s = std::net::TcpStream::connect(("127.0.0.1", port)).unwrap();
     s.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
@@ -16,7 +16,7 @@ fn get(port: u16, request: &str) -> String {
     text
 }
 
-fn request(method: &str, path: &str, cookie: Option<&str>, body: &str) -> String {
+pub(super) fn request(method: &str, path: &str, cookie: Option<&str>, body: &str) -> String {
     let cookie = cookie.map_or(String::new(), |c| format!("Cookie: {c}\r\n"));
     format!(
         "{method} {path} HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n{cookie}\
@@ -29,7 +29,7 @@ fn status(response: &str) -> &str {
     response.lines().next().unwrap_or("")
 }
 
-fn body(response: &str) -> &str {
+pub(super) fn body(response: &str) -> &str {
     response.split_once("\r\n\r\n").map_or("", |(_, b)| b)
 }
 
@@ -101,6 +101,20 @@ fn the_dashboard_needs_the_token_cookie_and_shows_jobs_charts_files_and_workers(
         body(&page).contains("Best design (standard DH, best.toml)"),
         "the best design's table"
     );
+    assert!(
+        body(&page).contains(&format!("src=\"/jobs/{id}/files/workspace.svg\"")),
+        "the best design's workspace plot"
+    );
+    let plot = get(
+        port,
+        &request(
+            "GET",
+            &format!("/jobs/{id}/files/workspace.svg"),
+            cookie,
+            "",
+        ),
+    );
+    assert!(plot.contains("image/svg+xml") && body(&plot).starts_with("<svg"));
     let file = get(
         port,
         &request("GET", &format!("/jobs/{id}/files/result.json"), cookie, ""),
@@ -117,9 +131,12 @@ fn the_dashboard_needs_the_token_cookie_and_shows_jobs_charts_files_and_workers(
     assert_eq!(api[0]["id"], id.as_str());
     assert_eq!(api[0]["state"], "succeeded");
     assert_eq!(
-        api[0]["best_ratio"].as_f64(),
+        api[0]["search_best"].as_f64(),
         Some(farm.job(&id).best_fitness)
     );
+    let result: serde_json::Value = serde_json::from_slice(&farm.result_json(&id)).unwrap();
+    assert_eq!(api[0]["ratio"].as_f64(), result["ratio"].as_f64());
+    assert_eq!(api[0]["verification"], "grid 0.05");
     let workers = get(port, &request("GET", "/workers", cookie, ""));
     assert!(body(&workers).contains(">w0<"), "{workers}");
     assert!(body(&workers).contains("1 worker connected"), "{workers}");

@@ -187,7 +187,7 @@ pub fn run(args: &DesignArgs) -> anyhow::Result<()> {
             bar.update(
                 state.generation + 1,
                 &format!(
-                    "best {:.5} (run {:.5}) mean {:.5} | {rate:.1} eval/s",
+                    "search best {:.5} (run {:.5}) mean {:.5} | {rate:.1} eval/s",
                     s.best, state.best.fitness, s.mean
                 ),
             );
@@ -202,7 +202,10 @@ pub fn run(args: &DesignArgs) -> anyhow::Result<()> {
                 )
             });
             if state.stall + 1 >= job.ga.stall_generations || state.generation + 1 >= generations {
-                bar.note(&format!("best {:.5}: refining", state.best.fitness));
+                bar.note(&format!(
+                    "search best {:.5}: refining, then verifying",
+                    state.best.fitness
+                ));
             }
             // Every finished generation is persisted before the next starts
             // (serde_json writes each f64 in its shortest exact form).
@@ -249,19 +252,19 @@ pub fn run(args: &DesignArgs) -> anyhow::Result<()> {
 }
 
 /// The one line `ftw design` ends with: where the files are, the design's
-/// ratio at the search's grid and at the check's (result.json's `ratio` and
-/// `verification.ratio`).
-fn summary_line(out: &Path, result_json: &str) -> Option<String> {
-    let v: serde_json::Value = serde_json::from_str(result_json).ok()?;
-    let ratio = v["ratio"].as_f64()?;
-    let grid = v["estimator"]["grid"].as_f64()?;
-    let check = &v["verification"];
-    Some(format!(
-        "wrote {}: ratio {ratio:.6} at grid {grid}; verified at grid {}: {:.6}",
+/// ratio at the verification fidelity (result.json `ratio`, measured at
+/// its `[estimator]`) and what the search saw (`search.ratio`, at the job's
+/// own fidelity).
+fn summary_line(out: &Path, job: &DesignJob, files: &ftw_report::DesignFiles) -> String {
+    let pose = job.space.task().has_orientation();
+    format!(
+        "wrote {}: ratio {:.6} (verified at {}); the search saw {:.6} at {}",
         out.display(),
-        check["grid"].as_f64()?,
-        check["ratio"].as_f64()?
-    ))
+        files.ratio,
+        ftw_report::fidelity_text(&files.verification, pose),
+        files.search_ratio,
+        ftw_report::fidelity_text(&job.estimator, pose)
+    )
 }
 
 /// Writes the result files; returns the [`summary_line`].
@@ -271,15 +274,25 @@ fn write_outputs(
     file: &str,
     result: &DesignResult,
 ) -> anyhow::Result<String> {
-    let files = ftw_report::render_design(job, result, &mut |robot, settings| {
-        ftw_designer::evaluate_robot(robot, settings).map_err(|e| e.to_string())
-    })
+    let files = ftw_report::render_design(
+        job,
+        result,
+        &mut |robot, settings| {
+            ftw_designer::evaluate_robot(robot, settings).map_err(|e| e.to_string())
+        },
+        &mut |robot, settings| {
+            ftw_workspace::workspace_map(robot, settings).map_err(|e| e.to_string())
+        },
+    )
     .with_context(|| file.to_string())?;
     files
         .write_to(out)
         .with_context(|| format!("cannot write the results into {}", out.display()))?;
-    Ok(files
-        .get("result.json")
-        .and_then(|r| summary_line(out, r))
-        .unwrap_or_else(|| format!("wrote {}", out.display())))
+    tracing::info!(
+        ratio = files.ratio,
+        verification = %ftw_report::fidelity_text(&files.verification, job.space.task().has_orientation()),
+        search_ratio = files.search_ratio,
+        "design done"
+    );
+    Ok(summary_line(out, job, &files))
 }

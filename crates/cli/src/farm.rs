@@ -282,7 +282,7 @@ pub fn watch(args: &JobIdArgs) -> anyhow::Result<()> {
                     bar.update(
                         g.generation + 1,
                         &format!(
-                            "best {:.5} (run {:.5}) mean {:.5}",
+                            "search best {:.5} (run {:.5}) mean {:.5}",
                             g.best, g.run_best, g.mean
                         ),
                     );
@@ -309,15 +309,36 @@ pub fn watch(args: &JobIdArgs) -> anyhow::Result<()> {
         anyhow::Ok(last)
     })?;
     let state = state_name(job.state);
-    println!(
-        "{} {state}: best {:.6} after {} generations",
-        job.id, job.best_fitness, job.generations_done
-    );
+    println!("{}", watch_summary(&job));
     match proto::JobState::try_from(job.state) {
         Ok(proto::JobState::Succeeded) => Ok(()),
         Ok(proto::JobState::Failed) => anyhow::bail!("job {} failed: {}", job.id, job.error),
         _ => anyhow::bail!("job {} ended {state}", job.id),
     }
+}
+
+/// The line `ftw watch` ends with: the design's verified ratio once the
+/// job succeeded (what result.json calls its `ratio`), and the search's
+/// best fitness after the generations it ran.
+fn watch_summary(job: &proto::Job) -> String {
+    let state = state_name(job.state);
+    let search = format!(
+        "search best {:.6} after {} generations",
+        job.best_fitness, job.generations_done
+    );
+    match job.ratio {
+        Some(r) => format!(
+            "{} {state}: ratio {r:.6} (verified at {}); {search}",
+            job.id, job.verification
+        ),
+        None => format!("{} {state}: {search}", job.id),
+    }
+}
+
+/// `ratio` as the jobs table shows it: the verified ratio, or `-` before
+/// the job succeeded.
+fn ratio_cell(job: &proto::Job) -> String {
+    job.ratio.map_or("-".to_string(), |r| format!("{r:.6}"))
 }
 
 /// Runs `ftw result`: writes the job's files into DIR.
@@ -399,18 +420,19 @@ pub fn jobs(args: &JobsArgs) -> anyhow::Result<()> {
     let mut out = std::io::stdout().lock();
     writeln!(
         out,
-        "{:<10} {:<10} {:>11} {:>10} {:>11}  name",
-        "id", "state", "generations", "best", "evaluations"
+        "{:<10} {:<10} {:>11} {:>11} {:>10} {:>11}  name",
+        "id", "state", "generations", "search best", "ratio", "evaluations"
     )?;
     for j in list.jobs {
         writeln!(
             out,
-            "{:<10} {:<10} {:>5}/{:<5} {:>10.6} {:>11}  {}",
+            "{:<10} {:<10} {:>5}/{:<5} {:>11.6} {:>10} {:>11}  {}",
             j.id,
             state_name(j.state),
             j.generations_done,
             j.max_generations,
             j.best_fitness,
+            ratio_cell(&j),
             j.evaluations,
             j.name
         )?;

@@ -95,7 +95,9 @@ fn result_json_has_the_contract_fields() {
         assert!(r.get(key).is_some(), "result.json lacks {key}: {r}");
     }
     assert_eq!(r["seed"], 1);
-    assert_eq!(r["estimator"]["grid"], 0.1);
+    // The headline's fidelity (best.toml's) is half the search's grid.
+    assert_eq!(r["estimator"]["grid"], 0.05);
+    assert_eq!(r["search"]["estimator"]["grid"], 0.1);
     assert!(r.get("seconds").is_none(), "no timings in result.json");
     let history = r["history"].as_array().unwrap();
     assert!(!history.is_empty() && history.len() <= 10);
@@ -321,7 +323,10 @@ fn off_a_terminal_design_shows_progress_lines_and_ends_with_the_summary() {
         .lines()
         .find(|l| l.starts_with("generation "))
         .unwrap_or_else(|| panic!("no progress line in: {stderr}"));
-    assert!(first.starts_with("generation 1/10: best "), "{first}");
+    assert!(
+        first.starts_with("generation 1/10: search best "),
+        "{first}"
+    );
     assert!(first.ends_with("(at most)"), "{first}");
     assert!(
         stderr.lines().any(|l| l.starts_with("generation 10/10: ")),
@@ -329,12 +334,54 @@ fn off_a_terminal_design_shows_progress_lines_and_ends_with_the_summary() {
     );
     let result: serde_json::Value = serde_json::from_slice(&read(&dir, "result.json")).unwrap();
     let expected = format!(
-        "wrote {}: ratio {:.6} at grid {}; verified at grid {}: {:.6}\n",
+        "wrote {}: ratio {:.6} (verified at grid {}); the search saw {:.6} at grid {}\n",
         dir.display(),
         result["ratio"].as_f64().unwrap(),
         result["estimator"]["grid"].as_f64().unwrap(),
-        result["verification"]["grid"].as_f64().unwrap(),
-        result["verification"]["ratio"].as_f64().unwrap()
+        result["search"]["ratio"].as_f64().unwrap(),
+        result["search"]["estimator"]["grid"].as_f64().unwrap(),
     );
     assert_eq!(String::from_utf8_lossy(&o.stdout), expected);
+}
+
+/// A pose job's headline: verified at half the grid, as many orientations
+/// and an orientation seed the search never used (planar-pose samples
+/// turned off the search's), named in the summary line; best.toml carries
+/// that fidelity, so `ftw evaluate best.toml` gives the headline exactly.
+#[test]
+fn a_pose_designs_headline_is_verified_on_orientations_the_search_never_saw() {
+    let dir = scratch("pose-headline");
+    let job = dir.join("job.toml");
+    std::fs::write(
+        &job,
+        "name = \"pose-headline\"\ntask = \"planar-pose\"\njoints = 4\ntotal_length = 4.0\nseed = 3\n\
+[ga]\npopulation = 12\nmax_generations = 3\nrefine_max_evaluations = 4\n\
+[estimator]\ngrid = 0.1\norientations = 8\n",
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let o = ftw(&[
+        "design",
+        job.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value = serde_json::from_slice(&read(&out, "result.json")).unwrap();
+    assert_eq!(r["estimator"]["grid"], 0.05);
+    assert_eq!(r["estimator"]["orientations"], 8);
+    assert_eq!(r["estimator"]["orientation_seed"], 1);
+    assert_eq!(r["search"]["estimator"]["orientation_seed"], 0);
+    let ratio = r["ratio"].as_f64().unwrap();
+    let summary = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        summary.contains(&format!(
+            "ratio {ratio:.6} (verified at grid 0.05, 8 orientations (seed 1))"
+        )),
+        "{summary}"
+    );
+    let best = out.join("best.toml").display().to_string();
+    let e = ftw(&["evaluate", &best, "--json"]);
+    let e: serde_json::Value = serde_json::from_slice(&e.stdout).unwrap();
+    assert_eq!(e["ratio"].as_f64(), Some(ratio));
 }

@@ -91,6 +91,10 @@ pub(crate) struct JobRow {
     pub(crate) max_generations: u64,
     /// Best fitness so far.
     pub(crate) best_fitness: f64,
+    /// The design's ratio at the verification fidelity, and that fidelity
+    /// as text, once the job succeeded (`None` for a job finished by a
+    /// coordinator that did not store it).
+    pub(crate) ratio: Option<(f64, String)>,
     /// The error of a failed job.
     pub(crate) error: String,
     /// Unix seconds.
@@ -330,6 +334,18 @@ impl Store {
                  PRIMARY KEY (job_id, name)
              );",
         )?;
+        // Stores written before the verified ratio was kept get its
+        // columns (their finished jobs show none).
+        for (column, kind) in [("ratio", "REAL"), ("verification", "TEXT")] {
+            let has: bool = conn.query_row(
+                "SELECT COUNT(*) > 0 FROM pragma_table_info('jobs') WHERE name = ?1",
+                params![column],
+                |r| r.get(0),
+            )?;
+            if !has {
+                conn.execute_batch(&format!("ALTER TABLE jobs ADD COLUMN {column} {kind}"))?;
+            }
+        }
         // Stores written before digests were kept get the column (their
         // old rows stay unverified).
         for table in ["generations", "evaluations", "results"] {
@@ -397,11 +413,18 @@ impl Store {
             error: r.get(9)?,
             created: r.get(10)?,
             updated: r.get(11)?,
+            ratio: match (
+                r.get::<_, Option<f64>>(12)?,
+                r.get::<_, Option<String>>(13)?,
+            ) {
+                (Some(x), v) => Some((x, v.unwrap_or_default())),
+                (None, _) => None,
+            },
         })
     }
 
     const COLUMNS: &'static str = "id, name, spec, format, state, seed, generations_done, \
-         max_generations, best_fitness, error, created, updated";
+         max_generations, best_fitness, error, created, updated, ratio, verification";
 
     /// One job.
     pub(crate) fn job(&self, id: &str) -> Result<Option<JobRow>, StoreError> {
@@ -592,6 +615,8 @@ impl Store {
         &self,
         id: &str,
         files: &[(String, String)],
+        ratio: f64,
+        verification: &str,
     ) -> Result<bool, StoreError> {
         let conn = self.conn();
         let tx = conn.unchecked_transaction()?;
@@ -611,8 +636,8 @@ impl Store {
             )?;
         }
         tx.execute(
-            "UPDATE jobs SET state = ?1, updated = ?2 WHERE id = ?3",
-            params![JobState::Succeeded.code(), now(), id],
+            "UPDATE jobs SET state = ?1, updated = ?2, ratio = ?3, verification = ?4 WHERE id = ?5",
+            params![JobState::Succeeded.code(), now(), ratio, verification, id],
         )?;
         tx.commit()?;
         Ok(true)
@@ -732,7 +757,12 @@ mod tests {
         );
         assert_eq!(store.unfinished_jobs().unwrap().len(), 1);
         store
-            .finish_job(&id, &[("result.json".into(), "{}\n".into())])
+            .finish_job(
+                &id,
+                &[("result.json".into(), "{}\n".into())],
+                0.25,
+                "grid 0.05",
+            )
             .unwrap();
         assert!(store.unfinished_jobs().unwrap().is_empty());
         assert_eq!(
@@ -757,7 +787,12 @@ mod tests {
         assert!(!store.set_state(&job.id, JobState::Running, "").unwrap());
         store.save_generation(&job.id, &state(0)).unwrap();
         assert!(!store
-            .finish_job(&job.id, &[("result.json".into(), "{}\n".into())])
+            .finish_job(
+                &job.id,
+                &[("result.json".into(), "{}\n".into())],
+                0.25,
+                "grid 0.05"
+            )
             .unwrap());
         assert!(!store.set_state(&job.id, JobState::Failed, "late").unwrap());
         let row = store.job(&job.id).unwrap().unwrap();
@@ -770,7 +805,12 @@ mod tests {
 
         let done = store.insert_job("u", "seed = 1", "toml", 7, 10).unwrap();
         assert!(store
-            .finish_job(&done.id, &[("result.json".into(), "{}\n".into())])
+            .finish_job(
+                &done.id,
+                &[("result.json".into(), "{}\n".into())],
+                0.25,
+                "grid 0.05"
+            )
             .unwrap());
         assert!(
             !store.set_state(&done.id, JobState::Cancelled, "").unwrap(),

@@ -217,6 +217,24 @@ pub fn recover_store(dir: &Path) -> Result<RecoverReport, StoreError> {
             params![j.0, j.1, j.2, j.3, j.4, j.5, j.6, j.7, j.8, j.9, j.10, j.11, j.12],
         )?;
     }
+    // The verified ratios, from a store that has their columns.
+    let (ratios, _) = readable_rows(
+        &old,
+        "SELECT id, ratio, verification FROM jobs WHERE ratio IS NOT NULL",
+        |r| {
+            Ok((
+                r.get::<_, String>(0)?,
+                r.get::<_, f64>(1)?,
+                r.get::<_, Option<String>>(2)?,
+            ))
+        },
+    );
+    for (id, ratio, verification) in &ratios {
+        new.execute(
+            "UPDATE jobs SET ratio = ?1, verification = ?2 WHERE id = ?3",
+            params![ratio, verification, id],
+        )?;
+    }
     let (records, problems) = records(&old);
     lost.extend(problems);
     let mut copied = [jobs.len(), 0, 0, 0];
@@ -325,7 +343,9 @@ mod tests {
         assert!(store
             .finish_job(
                 &done.id,
-                &[("result.json".into(), "{\"ratio\": 0.5}\n".into())]
+                &[("result.json".into(), "{\"ratio\": 0.5}\n".into())],
+                0.5,
+                "grid 0.05"
             )
             .unwrap());
         let queued = store.insert_job("b", "seed = 2", "toml", 2, 10).unwrap();

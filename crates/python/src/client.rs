@@ -28,6 +28,9 @@ fn job_dict<'py>(py: Python<'py>, j: &proto::Job) -> PyResult<Bound<'py, PyDict>
     d.set_item("created_unix", j.created_unix)?;
     d.set_item("updated_unix", j.updated_unix)?;
     d.set_item("evaluations", j.evaluations)?;
+    // The design's verified ratio (result.json "ratio") once succeeded.
+    d.set_item("ratio", j.ratio)?;
+    d.set_item("verification", &j.verification)?;
     Ok(d)
 }
 

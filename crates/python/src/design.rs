@@ -113,7 +113,9 @@ pub struct Design {
 
 #[pymethods]
 impl Design {
-    /// result.json's `ratio`: `S_F / S_0max` of `best` as written to best.toml.
+    /// result.json's `ratio`: `S_F / S_0max` of `best` as written to
+    /// best.toml, at its `[estimator]`: the verification fidelity (half the
+    /// search's grid, orientation samples the search never saw).
     #[getter]
     fn ratio(&self) -> f64 {
         self.ratio
@@ -203,10 +205,8 @@ fn write_files(py: Python<'_>, files: &[(String, String)], out: &std::path::Path
     let io =
         |e: std::io::Error| pyo3::exceptions::PyOSError::new_err(format!("{}: {e}", out.display()));
     std::fs::create_dir_all(out).map_err(io)?;
-    let files = ftw_report::DesignFiles {
-        files: files.to_vec(),
-    };
-    py.detach(|| files.write_to(out)).map_err(io)
+    py.detach(|| ftw_report::write_files(files, out))
+        .map_err(io)
 }
 
 /// The event as the dict the progress callback receives.
@@ -318,9 +318,16 @@ pub fn design(
         ));
     }
     let rendered = py.detach(|| {
-        ftw_report::render_design(&job, &result, &mut |robot, settings| {
-            ftw_designer::evaluate_robot(robot, settings).map_err(|e| e.to_string())
-        })
+        ftw_report::render_design(
+            &job,
+            &result,
+            &mut |robot, settings| {
+                ftw_designer::evaluate_robot(robot, settings).map_err(|e| e.to_string())
+            },
+            &mut |robot, settings| {
+                ftw_workspace::workspace_map(robot, settings).map_err(|e| e.to_string())
+            },
+        )
     });
     let files = rendered
         .map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))?

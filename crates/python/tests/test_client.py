@@ -182,8 +182,13 @@ def test_submit_path_watch_result(ftw, client, embedded, tmp_path):
         "created_unix",
         "updated_unix",
         "evaluations",
+        "ratio",
+        "verification",
     ):
         assert key in info, key
+    # One headline: the job's ratio is result.json's.
+    assert info["ratio"] == json.loads(files["result.json"])["ratio"]
+    assert info["verification"] == "grid 0.05"
     assert info["id"] == job_id and info["state"] == "succeeded"
     assert info["name"] == "planar3-limits" and info["seed"] == 1
     assert info["generations_done"] == len(json.loads(files["result.json"])["history"])

@@ -58,7 +58,7 @@ pub fn convergence_chart(
         chart
             .configure_mesh()
             .x_desc("generation")
-            .y_desc("fitness S_F / S_0max")
+            .y_desc("search fitness S_F / S_0max (job grid)")
             .draw()?;
         for (i, run) in runs.iter().enumerate() {
             let colour = COLOURS[i % COLOURS.len()];

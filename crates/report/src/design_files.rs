@@ -1,35 +1,54 @@
 //! The files of a finished design, rendered as text: `result.json`,
-//! `best.toml`, `best.urdf` and `convergence.svg` ([`render_design`]).
+//! `best.toml`, `best.urdf`, `convergence.svg` and `workspace.svg` (the
+//! design's W_F and W_0 at the verification fidelity) ([`render_design`]).
 //!
 //! Driven by `ftw design` (in process) and by the farm's coordinator when a
 //! job ends; `ftw result` fetches what the coordinator rendered. The key
-//! decision: `result.json` and the sizes in it are those of the design as
-//! written to `best.toml` and read back, so that `ftw evaluate best.toml`
-//! reproduces them to the bit; and nothing in it depends on a path, a clock
-//! or a thread count.
+//! decisions: the design's ratio (result.json `ratio`, the plot's title,
+//! [`DesignFiles::ratio`] for every other place that shows it) is measured
+//! at a verification fidelity finer than the search's and with orientation
+//! samples the search never saw ([`verification_settings`]), since a GA
+//! tunes its designs to the cells of its own grid; the sizes are those of
+//! the design as written to `best.toml`, whose `[estimator]` is that
+//! fidelity, so that `ftw evaluate best.toml` reproduces them to the bit;
+//! and nothing in it depends on a path, a clock or a thread count.
 
 use crate::convergence_chart::convergence_svg;
+use crate::workspace_plot::workspace_svg;
 use ftw_designer::{DesignResult, FitnessRecord, GenerationStats, StopReason};
-use ftw_spec::{DesignJob, GaEntry, RobotFile};
-use ftw_workspace::{EstimatorSettings, Robot};
+use ftw_spec::{DesignJob, EstimatorEntry, GaEntry, RobotFile};
+use ftw_workspace::{EstimatorSettings, Robot, WorkspaceMap};
 use serde::Serialize;
 use thiserror::Error;
 
-/// The verification grid: half the grid the job optimised on (four times
-/// the cells of a spatial estimate, twice those of a planar one).
-pub fn verification_settings(optimised: &EstimatorSettings) -> EstimatorSettings {
+/// The verification fidelity of a design searched at `search`: half the
+/// grid (four times the cells of a spatial estimate, twice those of a
+/// planar one), as many orientation samples, and an orientation seed the
+/// search never used (`search seed + 1`: other spatial-pose samples, and
+/// planar-pose samples turned off the search's). The design's headline
+/// ratio is measured at this fidelity.
+pub fn verification_settings(search: &EstimatorSettings) -> EstimatorSettings {
     EstimatorSettings {
-        grid: optimised.grid / 2.0,
-        ..*optimised
+        grid: search.grid / 2.0,
+        orientations: search.orientations,
+        orientation_seed: search.orientation_seed.wrapping_add(1),
     }
 }
 
-/// The rendered files, by name.
-#[derive(Debug, Clone, PartialEq, Eq)]
+/// The rendered files, by name, and the headline they carry.
+#[derive(Debug, Clone, PartialEq)]
 pub struct DesignFiles {
     /// `(file name, content)` in a fixed order: result.json, best.toml,
-    /// best.urdf, convergence.svg.
+    /// best.urdf, convergence.svg, workspace.svg.
     pub files: Vec<(String, String)>,
+    /// The design's ratio S_F / S_0max at the verification fidelity
+    /// (result.json `ratio`): the one number called the design's ratio.
+    pub ratio: f64,
+    /// The fidelity `ratio` was measured at (best.toml's `[estimator]`).
+    pub verification: EstimatorSettings,
+    /// The design's ratio at the search's fidelity (result.json
+    /// `search.ratio`).
+    pub search_ratio: f64,
 }
 
 impl DesignFiles {
@@ -44,14 +63,20 @@ impl DesignFiles {
     /// Writes every file into `dir` (which must exist), each through a
     /// temporary file and a rename.
     pub fn write_to(&self, dir: &std::path::Path) -> std::io::Result<()> {
-        for (name, content) in &self.files {
-            let path = dir.join(name);
-            let tmp = dir.join(format!(".{name}.tmp"));
-            std::fs::write(&tmp, content)?;
-            std::fs::rename(&tmp, &path)?;
-        }
-        Ok(())
+        write_files(&self.files, dir)
     }
+}
+
+/// Writes `(name, content)` files into `dir` (which must exist), each
+/// through a temporary file and a rename.
+pub fn write_files(files: &[(String, String)], dir: &std::path::Path) -> std::io::Result<()> {
+    for (name, content) in files {
+        let path = dir.join(name);
+        let tmp = dir.join(format!(".{name}.tmp"));
+        std::fs::write(&tmp, content)?;
+        std::fs::rename(&tmp, &path)?;
+    }
+    Ok(())
 }
 
 /// Why the files cannot be rendered.
@@ -75,7 +100,9 @@ pub enum ReportError {
     Json(String),
 }
 
-/// `result.json`.
+/// `result.json`. Its sizes and `ratio` are the design's at the
+/// verification fidelity, the `[estimator]` it carries (that of best.toml);
+/// what the search saw is under `search`.
 #[derive(Serialize)]
 struct ResultFile<'a> {
     ftw_version: &'static str,
@@ -85,11 +112,7 @@ struct ResultFile<'a> {
     s_f: f64,
     s_0max: f64,
     ratio: f64,
-    /// The GA fitness of the best chromosome (equal to `ratio` unless writing
-    /// the design as a file moved it by rounding).
-    fitness: f64,
-    ga_best_fitness: f64,
-    verification: Verification,
+    search: Search,
     genes: Vec<GeneValue<'a>>,
     stop: StopReason,
     generations: usize,
@@ -98,13 +121,41 @@ struct ResultFile<'a> {
     history: &'a [GenerationStats],
 }
 
-/// The best design re-evaluated at a finer grid than it was optimised on.
+/// The design at the fidelity it was searched at (the job's estimator).
 #[derive(Serialize)]
-struct Verification {
-    grid: f64,
+struct Search {
+    estimator: EstimatorEntry,
+    /// The design as written to best.toml, at the search's fidelity.
     s_f: f64,
     s_0max: f64,
     ratio: f64,
+    /// The GA fitness of the best chromosome after refinement (equal to
+    /// `ratio` unless writing the design as a file moved it by rounding).
+    fitness: f64,
+    /// The best fitness the GA loop reached before refinement.
+    ga_best_fitness: f64,
+}
+
+/// `settings` as a robot file's `[estimator]` table.
+fn estimator_entry(settings: &EstimatorSettings) -> EstimatorEntry {
+    EstimatorEntry {
+        grid: Some(settings.grid),
+        orientations: Some(settings.orientations),
+        orientation_seed: Some(settings.orientation_seed),
+    }
+}
+
+/// A fidelity as people read it: `grid 0.05` for a position task, with
+/// `, 200 orientations (seed 1)` for a pose task.
+pub fn fidelity_text(settings: &EstimatorSettings, pose: bool) -> String {
+    if pose {
+        format!(
+            "grid {}, {} orientations (seed {})",
+            settings.grid, settings.orientations, settings.orientation_seed
+        )
+    } else {
+        format!("grid {}", settings.grid)
+    }
 }
 
 #[derive(Serialize)]
@@ -114,35 +165,44 @@ struct GeneValue<'a> {
     fixed: bool,
 }
 
+/// What computes the workspace map of `workspace.svg` (in process, on the
+/// machine that renders the files).
+pub type MapFn<'a> = &'a mut dyn FnMut(&Robot, &EstimatorSettings) -> Result<WorkspaceMap, String>;
+
 /// Renders the files of a finished run of `job`. `evaluate` computes the
 /// sizes of a robot under the given settings (called twice: the design as
-/// written at the job's grid, and at the verification grid).
+/// written at the search's fidelity, and at the verification fidelity,
+/// which is best.toml's); `map` computes the design's workspace map at the
+/// verification fidelity for `workspace.svg` (W_F next to W_0, as `ftw
+/// evaluate --plot` draws it).
 pub fn render_design(
     job: &DesignJob,
     result: &DesignResult,
     evaluate: &mut dyn FnMut(&Robot, &EstimatorSettings) -> Result<FitnessRecord, String>,
+    map: MapFn<'_>,
 ) -> Result<DesignFiles, ReportError> {
     let robot = job
         .space
         .decode(&result.best.chromosome.genes)
         .map_err(|e| ReportError::Decode(e.to_string()))?;
-    let mut best = RobotFile::from_robot(&robot).with_estimator(&job.estimator);
+    let fine = verification_settings(&job.estimator);
+    let mut best = RobotFile::from_robot(&robot).with_estimator(&fine);
     best.name = job.name.clone();
     // The job's name, not its path: result.json must not depend on where the
     // job file lies (nor on a resume reading the job's copy in the output).
     best.description = Some(format!(
-        "Best design of job {} (seed {}), ftw design {}",
+        "Best design of job {} (seed {}), ftw design {}; [estimator] is the verification fidelity",
         job.name.as_deref().unwrap_or("(unnamed)"),
         job.seed,
         env!("CARGO_PKG_VERSION")
     ));
     let toml = best.to_toml();
-    // The sizes of the design exactly as written: what `ftw evaluate best.toml` gives.
+    // The design exactly as written: `ftw evaluate best.toml` gives the
+    // verified sizes to the bit.
     let spec = ftw_spec::parse_spec(&toml, ftw_spec::Format::Toml)
         .map_err(|e| ReportError::ReadBack(e.to_string()))?;
-    let estimate = evaluate(&spec.robot, &spec.settings).map_err(ReportError::Estimate)?;
-    let fine = verification_settings(&spec.settings);
-    let verified = evaluate(&spec.robot, &fine).map_err(ReportError::Estimate)?;
+    let searched = evaluate(&spec.robot, &job.estimator).map_err(ReportError::Estimate)?;
+    let verified = evaluate(&spec.robot, &spec.settings).map_err(ReportError::Estimate)?;
     let urdf_name = job.name.as_deref().unwrap_or("ftw_design");
     let urdf = ftw_spec::to_urdf(&spec.robot, urdf_name);
 
@@ -171,16 +231,16 @@ pub fn render_design(
         ftw_version: env!("CARGO_PKG_VERSION"),
         seed: job.seed,
         robot: &best,
-        s_f: estimate.s_f,
-        s_0max: estimate.s_0max,
-        ratio: estimate.ratio,
-        fitness: result.best.fitness,
-        ga_best_fitness: result.ga_best.fitness,
-        verification: Verification {
-            grid: fine.grid,
-            s_f: verified.s_f,
-            s_0max: verified.s_0max,
-            ratio: verified.ratio,
+        s_f: verified.s_f,
+        s_0max: verified.s_0max,
+        ratio: verified.ratio,
+        search: Search {
+            estimator: estimator_entry(&job.estimator),
+            s_f: searched.s_f,
+            s_0max: searched.s_0max,
+            ratio: searched.ratio,
+            fitness: result.best.fitness,
+            ga_best_fitness: result.ga_best.fitness,
         },
         genes,
         stop: result.stop,
@@ -192,20 +252,29 @@ pub fn render_design(
     let json = serde_json::to_string_pretty(&result_file)
         .map_err(|e| ReportError::Json(e.to_string()))?
         + "\n";
+    let pose = spec.robot.task().has_orientation();
     let title = format!(
-        "{}: best {:.4}, seed {}",
+        "{}: ratio {:.4} ({}), seed {}",
         job.name.as_deref().unwrap_or("design"),
-        result.best.fitness,
+        verified.ratio,
+        fidelity_text(&spec.settings, pose),
         job.seed
     );
     let svg =
         convergence_svg(&title, &result.history).map_err(|e| ReportError::Plot(e.to_string()))?;
+    let workspace = map(&spec.robot, &spec.settings).map_err(ReportError::Estimate)?;
+    let workspace =
+        workspace_svg(&spec, &workspace).map_err(|e| ReportError::Plot(e.to_string()))?;
     Ok(DesignFiles {
         files: vec![
             ("result.json".into(), json),
             ("best.toml".into(), toml),
             ("best.urdf".into(), urdf),
             ("convergence.svg".into(), svg),
+            ("workspace.svg".into(), workspace),
         ],
+        ratio: verified.ratio,
+        verification: spec.settings,
+        search_ratio: searched.ratio,
     })
 }

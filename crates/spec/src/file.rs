@@ -79,7 +79,8 @@ pub struct EstimatorEntry {
     /// Orientation samples per cell for pose tasks (default 25 planar, 200 spatial).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub orientations: Option<usize>,
-    /// Seed of the spatial-pose orientation samples (default 0).
+    /// Seed of the orientation samples (default 0): spatial-pose samples are
+    /// drawn from it, planar-pose ones turned by a fraction of their step.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub orientation_seed: Option<u64>,
 }

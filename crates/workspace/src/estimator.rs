@@ -21,7 +21,9 @@ pub struct EstimatorSettings {
     pub grid: f64,
     /// Orientation samples per cell `N_o` for pose tasks (ignored otherwise).
     pub orientations: usize,
-    /// Seed of the spatial-pose orientation samples.
+    /// Seed of the orientation samples: the spatial-pose samples are drawn
+    /// from it; the planar-pose ones, evenly spaced, are turned by a
+    /// fraction of their step taken from it (none for seed 0).
     pub orientation_seed: u64,
 }
 
@@ -153,7 +155,7 @@ impl PlanarGrid {
     pub(crate) fn new(robot: &Robot, settings: &EstimatorSettings) -> PlanarGrid {
         let cell_side = settings.grid * robot.reach();
         let phis = if robot.task().has_orientation() {
-            planar_orientation_samples(settings.orientations)
+            planar_orientation_samples(settings.orientations, settings.orientation_seed)
         } else {
             vec![0.0]
         };
@@ -277,7 +279,7 @@ impl GridPoints {
         let mut points = Vec::new();
         if robot.task().is_planar() {
             let phis = if robot.task().has_orientation() {
-                planar_orientation_samples(settings.orientations)
+                planar_orientation_samples(settings.orientations, settings.orientation_seed)
             } else {
                 vec![0.0]
             };

@@ -603,12 +603,25 @@ impl TaskPreimage for PlanarPreimage<'_> {
     }
 }
 
-/// Every orientation sample of a planar-pose cell: `phi_k = -pi + 2 pi k / N_o`
-/// relative to the ray (DESIGN.md section 8).
-pub fn planar_orientation_samples(count: usize) -> Vec<f64> {
+/// Every orientation sample of a planar-pose cell, relative to the ray:
+/// `phi_k = -pi + 2 pi (k + u) / N_o` (DESIGN.md section 8), turned by a
+/// fraction `u` of a step taken from `seed` ([`planar_orientation_shift`];
+/// `u = 0` for seed 0, the default). Another seed gives samples that none
+/// of seed 0's coincide with: what a verification of a design searched at
+/// one seed evaluates it on.
+pub fn planar_orientation_samples(count: usize, seed: u64) -> Vec<f64> {
+    let u = planar_orientation_shift(seed);
     (0..count)
-        .map(|k| -std::f64::consts::PI + TAU * k as f64 / count as f64)
+        .map(|k| -std::f64::consts::PI + TAU * (k as f64 + u) / count as f64)
         .collect()
+}
+
+/// The fraction of a step, in `[0, 1)`, that seed `seed` turns the
+/// planar orientation samples by: 0 for seed 0, else the top 53 bits of
+/// `seed x 0x9E3779B97F4A7C15` (mod 2^64) over 2^53, so that consecutive
+/// seeds spread over the step.
+pub fn planar_orientation_shift(seed: u64) -> f64 {
+    (seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 11) as f64 / (1u64 << 53) as f64
 }
 
 #[cfg(test)]
@@ -617,6 +630,24 @@ mod tests {
     use ftw_kinematics::{DhRobot, TaskKind};
     use rand::{Rng, SeedableRng};
     use std::f64::consts::PI;
+
+    #[test]
+    fn seed_0_keeps_the_planar_orientation_samples_and_another_seed_turns_them_off_them() {
+        let base = planar_orientation_samples(25, 0);
+        for (k, phi) in base.iter().enumerate() {
+            assert_eq!(*phi, -PI + TAU * k as f64 / 25.0);
+        }
+        let step = TAU / 25.0;
+        for seed in [1u64, 2, 7, 0x9E37_79B9_7F4A_7C15, u64::MAX] {
+            let u = planar_orientation_shift(seed);
+            assert!((0.0..1.0).contains(&u), "seed {seed}: {u}");
+            let turned = planar_orientation_samples(25, seed);
+            for (a, b) in base.iter().zip(&turned) {
+                let off = b - a;
+                assert!(off > 1e-6 * step && off < step, "seed {seed}: {off}");
+            }
+        }
+    }
 
     fn free_robot(task: TaskKind, lengths: &[f64]) -> Robot {
         let n = lengths.len();

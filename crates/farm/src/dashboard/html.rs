@@ -31,7 +31,7 @@ td.n,th.n{text-align:right;font-variant-numeric:tabular-nums}\
 .state{font-weight:600}.failed{color:#b00}.succeeded{color:#070}.running{color:#05a}\
 nav.filter{display:flex;flex-wrap:wrap;gap:.3em .9em;margin-bottom:.6em}\
 .scroll{overflow-x:auto}td a{white-space:nowrap}table.kv{width:auto}table.kv th{padding-right:2em}\
-svg{max-width:100%;height:auto}\
+svg,img.plot{max-width:100%;height:auto}\
 textarea{width:100%;font-family:monospace}pre.error{color:#b00;white-space:pre-wrap}\
 @media (max-width:40em){td,th{padding:.25em .3em;font-size:.85em}.wide{display:none}}";
 
@@ -84,7 +84,8 @@ pub(crate) fn times(job: &proto::Job, now_unix: i64) -> (f64, Option<f64>) {
 pub(crate) fn jobs_table(jobs: &[proto::Job], filter: Option<&str>, now_unix: i64) -> String {
     let mut body = String::from(
         "<div class=\"scroll\"><table><thead><tr><th>job</th><th class=\"wide\">name</th><th>state</th>\
-<th class=\"n\">gen<span class=\"wide\">eration</span></th><th class=\"n\">best ratio</th>\
+<th class=\"n\">gen<span class=\"wide\">eration</span></th><th class=\"n wide\">search best</th>\
+<th class=\"n\">ratio</th>\
 <th class=\"n wide\">evaluations</th><th class=\"n wide\">time</th>\
 <th class=\"n\">ETA<span class=\"wide\"> (at most)</span></th><th></th></tr></thead><tbody>",
     );
@@ -100,13 +101,14 @@ pub(crate) fn jobs_table(jobs: &[proto::Job], filter: Option<&str>, now_unix: i6
             body,
             "<tr><td><a href=\"/jobs/{id}\">{id}</a></td><td class=\"wide\">{name}</td>\
 <td class=\"state {state}\">{state}</td><td class=\"n\">{done}/{max}</td>\
-<td class=\"n\">{best:.5}</td><td class=\"n wide\">{evals}</td><td class=\"n wide\">{t}</td><td class=\"n\">{eta}</td>\
+<td class=\"n wide\">{best}</td><td class=\"n\">{ratio}</td><td class=\"n wide\">{evals}</td><td class=\"n wide\">{t}</td><td class=\"n\">{eta}</td>\
 <td>{cancel}</td></tr>",
             id = escape(&j.id),
             name = escape(&j.name),
             done = j.generations_done,
             max = j.max_generations,
-            best = j.best_fitness,
+            best = search_best(j, 5),
+            ratio = ratio(j, 5),
             evals = j.evaluations,
             t = duration(elapsed),
             eta = eta.map_or("-".to_string(), duration),
@@ -118,6 +120,22 @@ pub(crate) fn jobs_table(jobs: &[proto::Job], filter: Option<&str>, now_unix: i6
         body.push_str("<p>No jobs.</p>");
     }
     body
+}
+
+/// The search's best fitness, or `-` before its first generation.
+fn search_best(job: &proto::Job, digits: usize) -> String {
+    if job.generations_done == 0 {
+        "-".to_string()
+    } else {
+        format!("{:.*}", digits, job.best_fitness)
+    }
+}
+
+/// The design's verified ratio (result.json `ratio`), or `-` before the
+/// job succeeded.
+fn ratio(job: &proto::Job, digits: usize) -> String {
+    job.ratio
+        .map_or("-".to_string(), |r| format!("{:.*}", digits, r))
 }
 
 /// A cancel button for a queued or running job, else nothing.
@@ -159,13 +177,18 @@ pub(crate) fn job_live(job: &proto::Job, chart: Option<&str>, now_unix: i64) -> 
         "<table class=\"kv\"><tbody><tr><th>name</th><td>{name}</td></tr>\
 <tr><th>state</th><td class=\"state {state}\" id=\"state\">{state}</td></tr>\
 <tr><th>generation</th><td id=\"generation\">{done} of at most {max}</td></tr>\
-<tr><th>best ratio</th><td>{best:.6}</td></tr><tr><th>evaluations</th><td>{evals}</td></tr>\
+<tr><th>ratio (verified)</th><td id=\"ratio\">{ratio}</td></tr>\
+<tr><th>search best</th><td id=\"search-best\">{best}</td></tr><tr><th>evaluations</th><td>{evals}</td></tr>\
 <tr><th>seed</th><td>{seed}</td></tr><tr><th>time</th><td>{t}</td></tr>\
 <tr><th>ETA (at most)</th><td>{eta}</td></tr>",
         name = escape(&job.name),
         done = job.generations_done,
         max = job.max_generations,
-        best = job.best_fitness,
+        ratio = match job.ratio {
+            Some(r) => format!("{r:.6} at {}", escape(&job.verification)),
+            None => "- (measured when the search ends)".to_string(),
+        },
+        best = search_best(job, 6),
         evals = job.evaluations,
         seed = job.seed,
         t = duration(elapsed),
@@ -241,6 +264,14 @@ pub(crate) fn job_page(
     if let Some(table) = design {
         body.push_str("<h2>Best design (standard DH, best.toml)</h2>");
         body.push_str(table);
+    }
+    if files.iter().any(|(name, _)| name == "workspace.svg") {
+        let _ = write!(
+            body,
+            "<h2>Its workspace: W_F next to W_0 (workspace.svg)</h2>\
+<img class=\"plot\" src=\"/jobs/{id}/files/workspace.svg\" \
+alt=\"the failure-tolerant workspace W_F of the best design next to its unrestricted workspace W_0\">"
+        );
     }
     let _ = write!(
         body,

@@ -201,7 +201,7 @@ async fn job_page(State(d): State<Shared>, Path(id): Path<String>) -> Response {
 /// The convergence chart of a job's stored generations (SVG text).
 fn chart(c: &Coordinator, row: &crate::store::JobRow) -> Option<String> {
     let g = c.store().last_generation(&row.id).ok().flatten()?;
-    let title = format!("{}: best and mean fitness per generation", row.id);
+    let title = format!("{}: search fitness per generation (best, mean)", row.id);
     ftw_report::convergence_svg(&title, &g.history).ok()
 }
 
@@ -311,7 +311,12 @@ struct JobJson {
     state: &'static str,
     generations_done: u64,
     max_generations: u64,
-    best_ratio: f64,
+    /// The search's best fitness at the job's own fidelity.
+    search_best: f64,
+    /// The design's verified ratio (result.json `ratio`), once succeeded.
+    ratio: Option<f64>,
+    /// The fidelity `ratio` was measured at.
+    verification: String,
     evaluations: u64,
     seconds: f64,
     eta_seconds: Option<f64>,
@@ -333,7 +338,9 @@ async fn api_jobs(State(d): State<Shared>) -> Response {
                 state: crate::job_state_name(j.state),
                 generations_done: j.generations_done,
                 max_generations: j.max_generations,
-                best_ratio: j.best_fitness,
+                search_best: j.best_fitness,
+                ratio: j.ratio,
+                verification: j.verification.clone(),
                 evaluations: j.evaluations,
                 seconds,
                 eta_seconds,

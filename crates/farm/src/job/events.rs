@@ -27,6 +27,8 @@ fn job_message(row: &JobRow, evaluations: u64) -> proto::Job {
         created_unix: row.created,
         updated_unix: row.updated,
         evaluations,
+        ratio: row.ratio.as_ref().map(|r| r.0),
+        verification: row.ratio.as_ref().map_or(String::new(), |r| r.1.clone()),
     }
 }
 

@@ -124,19 +124,35 @@ fn drive(ctx: &JobContext, handle: &JobHandle, row: &JobRow) -> Result<bool, Job
             None => Err("job cancelled".to_string()),
         }
     };
-    let files = ftw_report::render_design(&job, &result, &mut evaluate);
+    // The workspace plot's map is drawn here, on the coordinator (a
+    // worker answers sizes, not maps): about one more evaluation, at the
+    // verification fidelity; a cancel stops it.
+    let stop = handle.cancel_flag();
+    let mut map = |robot: &Robot, settings: &EstimatorSettings| {
+        ftw_workspace::workspace_map_until(robot, settings, true, &stop).map_err(|e| e.to_string())
+    };
+    let files = ftw_report::render_design(&job, &result, &mut evaluate, &mut map);
     if handle.cancelled() {
         return Ok(false);
     }
     let files = files?;
+    let pose = job.space.task().has_orientation();
+    let verification = ftw_report::fidelity_text(&files.verification, pose);
     let finished = while_disk_full(&row.id, handle, || {
-        ctx.store.finish_job(&row.id, &files.files)
+        ctx.store
+            .finish_job(&row.id, &files.files, files.ratio, &verification)
     })?;
     if finished != Some(true) {
         // Cancelled while the files were rendered.
         return Ok(false);
     }
-    tracing::info!(job = %row.id, best = result.best.fitness, "job succeeded");
+    tracing::info!(
+        job = %row.id,
+        ratio = files.ratio,
+        verification = %verification,
+        search_fitness = result.best.fitness,
+        "job succeeded"
+    );
     Ok(true)
 }
 

@@ -242,8 +242,11 @@ class Client:
 
     def job(self, id: str) -> dict[str, Any]:
         """``id``, ``name``, ``state`` (``"queued"`` ... ``"cancelled"``), ``seed``,
-        ``generations_done``, ``max_generations``, ``best_fitness``, ``error``,
-        ``created_unix``, ``updated_unix``, ``evaluations``."""
+        ``generations_done``, ``max_generations``, ``best_fitness`` (the search's,
+        at the job's grid), ``error``, ``created_unix``, ``updated_unix``,
+        ``evaluations``, ``ratio`` (the design's verified ratio, result.json
+        ``"ratio"``; ``None`` until it succeeded) and ``verification`` (its
+        fidelity, e.g. ``"grid 0.05"``)."""
 
     def jobs(self) -> list[dict[str, Any]]: ...
     def cancel(self, id: str) -> dict[str, Any]: ...

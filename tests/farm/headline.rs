@@ -1,0 +1,141 @@
+//! One headline (issue 17): the number called a design's ratio is the same
+//! everywhere a user reads it, and it is the verified one (result.json
+//! `ratio`, at best.toml's `[estimator]`, half the search's grid): `ftw
+//! design`'s last line, `ftw evaluate best.toml`, the farm's GetJob and
+//! WatchJob, `ftw watch`, `ftw jobs`, the coordinator's log, the plot's
+//! title and the dashboard.
+
+use super::dashboard::{body, get, request};
+use super::*;
+
+/// The text between `start` and the next `end` in `s`.
+fn between<'a>(s: &'a str, start: &str, end: &str) -> Option<&'a str> {
+    let from = s.find(start)? + start.len();
+    let to = s[from..].find(end)? + from;
+    Some(&s[from..to])
+}
+
+#[test]
+fn a_designs_ratio_is_the_same_verified_number_in_every_place() {
+    let _serial = serial();
+    let job = quick_job_file();
+    // Embedded: the summary line, result.json, best.toml evaluated.
+    let out = tempfile::tempdir().unwrap();
+    let o = Command::new(FTW)
+        .args(["design", job.to_str().unwrap(), "--out"])
+        .arg(out.path())
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let result: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.path().join("result.json")).unwrap()).unwrap();
+    let ratio = result["ratio"].as_f64().unwrap();
+    let shown = format!("{ratio:.6}");
+    assert_eq!(result["estimator"]["grid"], 0.05, "the verification grid");
+    assert_eq!(
+        result["search"]["estimator"]["grid"], 0.1,
+        "the search grid"
+    );
+    let search = result["search"]["ratio"].as_f64().unwrap();
+    assert_ne!(ratio, search, "the headline is not the search's figure");
+    let summary = String::from_utf8(o.stdout).unwrap();
+    assert!(
+        summary.contains(&format!("ratio {shown} (verified at grid 0.05)")),
+        "{summary}"
+    );
+    let e = Command::new(FTW)
+        .args(["evaluate", "--json"])
+        .arg(out.path().join("best.toml"))
+        .output()
+        .unwrap();
+    let e: serde_json::Value = serde_json::from_slice(&e.stdout).unwrap();
+    assert_eq!(e["ratio"].as_f64(), Some(ratio), "ftw evaluate best.toml");
+    let svg = std::fs::read_to_string(out.path().join("convergence.svg")).unwrap();
+    assert!(
+        svg.contains(&format!("ratio {ratio:.4} (grid 0.05)")),
+        "the plot's title"
+    );
+
+    // The farm: GetJob, WatchJob, ftw watch, ftw jobs, the log, the dashboard.
+    let mut farm = Farm::new(None);
+    let port = free_port();
+    farm.start_coordinator_with(&["--http", &format!("127.0.0.1:{port}")]);
+    farm.start_worker(2);
+    let id = farm.submit(&job);
+    let config = farm.client();
+    let watched = {
+        let id = id.clone();
+        rt().block_on(async move {
+            let mut jobs = config.jobs().await.unwrap();
+            let mut events = jobs
+                .watch_job(proto::WatchJobRequest { id })
+                .await
+                .unwrap()
+                .into_inner();
+            let mut running = None;
+            while let Some(e) = events.message().await.unwrap() {
+                match e.event {
+                    Some(proto::job_event::Event::Finished(j)) => return (running, j),
+                    Some(proto::job_event::Event::Refining(j)) => running = Some(j),
+                    _ => {}
+                }
+            }
+            panic!("the event stream ended without Finished");
+        })
+    };
+    let (refining, finished) = watched;
+    assert_eq!(
+        refining.and_then(|j| j.ratio),
+        None,
+        "a ratio before the verification"
+    );
+    assert_eq!(finished.ratio, Some(ratio), "WatchJob's Finished event");
+    assert_eq!(finished.verification, "grid 0.05");
+    assert_eq!(farm.job(&id).ratio, Some(ratio), "GetJob");
+    assert_eq!(
+        farm.result_json(&id),
+        std::fs::read(out.path().join("result.json")).unwrap(),
+        "result.json on the farm"
+    );
+    let cli = |args: &[&str]| {
+        let o = farm
+            .command(args)
+            .args(["--coordinator", &farm.url()])
+            .output()
+            .unwrap();
+        String::from_utf8(o.stdout).unwrap()
+    };
+    let watch = cli(&["watch", &id]);
+    assert!(
+        watch.contains(&format!(
+            "{id} succeeded: ratio {shown} (verified at grid 0.05)"
+        )),
+        "{watch}"
+    );
+    let jobs = cli(&["jobs"]);
+    let row = jobs
+        .lines()
+        .find(|l| l.starts_with(&id))
+        .unwrap_or_else(|| panic!("{jobs}"));
+    assert!(row.split_whitespace().any(|c| c == shown), "{jobs}");
+    let log = std::fs::read_to_string(farm.dir.path().join("coordinator-1.log")).unwrap();
+    let line = log
+        .lines()
+        .find(|l| l.contains("job succeeded"))
+        .unwrap_or_else(|| panic!("{log}"));
+    assert!(line.contains(&format!("ratio={ratio}")), "{line}");
+    let api: serde_json::Value =
+        serde_json::from_str(body(&get(port, &request("GET", "/api/jobs", None, "")))).unwrap();
+    assert_eq!(api[0]["ratio"].as_f64(), Some(ratio), "/api/jobs");
+    let page = get(port, &request("GET", &format!("/jobs/{id}"), None, ""));
+    assert_eq!(
+        between(body(&page), "<td id=\"ratio\">", "</td>"),
+        Some(format!("{shown} at grid 0.05").as_str()),
+        "the job's page"
+    );
+    let table = get(port, &request("GET", "/jobs-table", None, ""));
+    assert!(
+        body(&table).contains(&format!("<td class=\"n\">{ratio:.5}</td>")),
+        "the jobs table"
+    );
+}
