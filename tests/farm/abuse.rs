@@ -900,7 +900,7 @@ fn ftw_watch_off_a_terminal_prints_each_generation_as_it_comes() {
         .expect("no progress line within 60 s");
     let state = farm.job(&id).state;
     assert!(
-        first.starts_with("generation 1/12: best "),
+        first.starts_with("generation 1/12: search best "),
         "first line: {first}"
     );
     assert!(
@@ -917,7 +917,7 @@ fn ftw_watch_off_a_terminal_prints_each_generation_as_it_comes() {
     );
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
-        stdout.starts_with(&format!("{id} succeeded: best ")),
+        stdout.starts_with(&format!("{id} succeeded: ratio ")),
         "{stdout}"
     );
 }

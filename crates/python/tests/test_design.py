@@ -14,7 +14,7 @@ import pytest
 from conftest import EXAMPLES, cli, read_toml
 
 JOB = EXAMPLES / "jobs" / "planar3-limits.toml"
-FILES = ["result.json", "best.toml", "best.urdf", "convergence.svg"]
+FILES = ["result.json", "best.toml", "best.urdf", "convergence.svg", "workspace.svg"]
 
 
 @pytest.fixture(scope="module")
