@@ -412,7 +412,7 @@ fn in_a_real_browser_the_dashboard_logs_in_submits_watches_cancels_and_counts_wo
         wait_text(&b, "#state", 60, "succeeded", |t| t == "succeeded").await;
         b.refresh().await.unwrap();
         let ratio = text(&b, "#ratio").await;
-        assert!(ratio.ends_with(" at grid 0.05"), "{ratio}");
+        assert!(ratio.ends_with(" at grid 0.025"), "{ratio}");
         let plot = b.find(Locator::Css("img.plot")).await.unwrap();
         let deadline = Instant::now() + Duration::from_secs(10);
         loop {

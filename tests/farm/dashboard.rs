@@ -136,7 +136,7 @@ fn the_dashboard_needs_the_token_cookie_and_shows_jobs_charts_files_and_workers(
     );
     let result: serde_json::Value = serde_json::from_slice(&farm.result_json(&id)).unwrap();
     assert_eq!(api[0]["ratio"].as_f64(), result["ratio"].as_f64());
-    assert_eq!(api[0]["verification"], "grid 0.05");
+    assert_eq!(api[0]["verification"], "grid 0.025");
     let workers = get(port, &request("GET", "/workers", cookie, ""));
     assert!(body(&workers).contains(">w0<"), "{workers}");
     assert!(body(&workers).contains("1 worker connected"), "{workers}");

@@ -31,7 +31,7 @@ fn a_designs_ratio_is_the_same_verified_number_in_every_place() {
         serde_json::from_slice(&std::fs::read(out.path().join("result.json")).unwrap()).unwrap();
     let ratio = result["ratio"].as_f64().unwrap();
     let shown = format!("{ratio:.6}");
-    assert_eq!(result["estimator"]["grid"], 0.05, "the verification grid");
+    assert_eq!(result["estimator"]["grid"], 0.025, "the verification grid");
     assert_eq!(
         result["search"]["estimator"]["grid"], 0.1,
         "the search grid"
@@ -40,7 +40,7 @@ fn a_designs_ratio_is_the_same_verified_number_in_every_place() {
     assert_ne!(ratio, search, "the headline is not the search's figure");
     let summary = String::from_utf8(o.stdout).unwrap();
     assert!(
-        summary.contains(&format!("ratio {shown} (verified at grid 0.05)")),
+        summary.contains(&format!("ratio {shown} (verified at grid 0.025)")),
         "{summary}"
     );
     let e = Command::new(FTW)
@@ -52,7 +52,7 @@ fn a_designs_ratio_is_the_same_verified_number_in_every_place() {
     assert_eq!(e["ratio"].as_f64(), Some(ratio), "ftw evaluate best.toml");
     let svg = std::fs::read_to_string(out.path().join("convergence.svg")).unwrap();
     assert!(
-        svg.contains(&format!("ratio {ratio:.4} (grid 0.05)")),
+        svg.contains(&format!("ratio {ratio:.4} (grid 0.025)")),
         "the plot's title"
     );
 
@@ -90,7 +90,7 @@ fn a_designs_ratio_is_the_same_verified_number_in_every_place() {
         "a ratio before the verification"
     );
     assert_eq!(finished.ratio, Some(ratio), "WatchJob's Finished event");
-    assert_eq!(finished.verification, "grid 0.05");
+    assert_eq!(finished.verification, "grid 0.025");
     assert_eq!(farm.job(&id).ratio, Some(ratio), "GetJob");
     assert_eq!(
         farm.result_json(&id),
@@ -108,7 +108,7 @@ fn a_designs_ratio_is_the_same_verified_number_in_every_place() {
     let watch = cli(&["watch", &id]);
     assert!(
         watch.contains(&format!(
-            "{id} succeeded: ratio {shown} (verified at grid 0.05)"
+            "{id} succeeded: ratio {shown} (verified at grid 0.025)"
         )),
         "{watch}"
     );
@@ -130,7 +130,7 @@ fn a_designs_ratio_is_the_same_verified_number_in_every_place() {
     let page = get(port, &request("GET", &format!("/jobs/{id}"), None, ""));
     assert_eq!(
         between(body(&page), "<td id=\"ratio\">", "</td>"),
-        Some(format!("{shown} at grid 0.05").as_str()),
+        Some(format!("{shown} at grid 0.025").as_str()),
         "the job's page"
     );
     let table = get(port, &request("GET", "/jobs-table", None, ""));

@@ -10,7 +10,8 @@
 use crate::{progress, shown, with_threads, write};
 use anyhow::Context;
 use ftw_designer::{
-    Chromosome, DesignResult, Designer, Evaluation, Evaluator, GenerationStats, RayonEvaluator,
+    Chromosome, DesignResult, Designer, Evaluation, Evaluator, GenerationStats, Phase,
+    RayonEvaluator,
 };
 use ftw_spec::DesignJob;
 use ftw_workspace::EstimatorSettings;
@@ -172,56 +173,97 @@ pub fn run(args: &DesignArgs) -> anyhow::Result<()> {
         count: AtomicUsize::new(0),
         nanos: AtomicU64::new(0),
     };
+    // The re-ranking's evaluator, at the verification fidelity.
+    let verifier = RayonEvaluator::new(
+        job.space.clone(),
+        ftw_designer::verification_settings(&job.estimator, job.space.task().is_planar()),
+    );
     let generations = job.ga.max_generations as u64;
     let bar = progress::Progress::new(generations, progress::GENERATIONS, "generation");
     let start = Instant::now();
+    let pose = job.space.task().has_orientation();
+    let fine_text = ftw_report::fidelity_text(&verifier.settings(), pose);
+    // The search's measured wall time per evaluation, for the phases' times.
+    let per_evaluation = || {
+        let n = evaluator.count.load(Ordering::Relaxed);
+        (n > 0).then(|| evaluator.nanos.load(Ordering::Relaxed) as f64 * 1e-9 / n as f64)
+    };
+    let mut on_phase = |phase: Phase| {
+        let note = match phase {
+            Phase::Reranking { candidates } => progress::phase_note(
+                "re-ranking",
+                &format!("{candidates} designs at {fine_text}"),
+                candidates as f64 * VERIFICATION_COST,
+                false,
+                per_evaluation(),
+            ),
+            Phase::Refinement { max_evaluations } => progress::phase_note(
+                "refinement",
+                &format!("{max_evaluations} evaluations at most"),
+                max_evaluations as f64,
+                true,
+                per_evaluation(),
+            ),
+        };
+        bar.note(&note);
+        bar.suspend(|| tracing::info!(%note, "phase"));
+    };
     let (result, threads) = with_threads(args.threads, || {
-        let result = designer.run(&evaluator, |state| {
-            let s = state.history.last().copied().unwrap_or(GenerationStats {
-                generation: state.generation,
-                best: 0.0,
-                mean: 0.0,
-            });
-            let evals = evaluator.count.load(Ordering::Relaxed);
-            let rate = evals as f64 / start.elapsed().as_secs_f64().max(1e-9);
-            bar.update(
-                state.generation + 1,
-                &format!(
-                    "search best {:.5} (run {:.5}) mean {:.5} | {rate:.1} eval/s",
-                    s.best, state.best.fitness, s.mean
-                ),
-            );
-            bar.suspend(|| {
-                tracing::info!(
-                    generation = state.generation,
-                    best = s.best,
-                    mean = s.mean,
-                    run_best = state.best.fitness,
-                    evaluations = evals,
-                    "generation done"
-                )
-            });
-            if state.stall + 1 >= job.ga.stall_generations || state.generation + 1 >= generations {
-                bar.note(&format!(
-                    "search best {:.5}: refining, then verifying",
-                    state.best.fitness
-                ));
-            }
-            // Every finished generation is persisted before the next starts
-            // (serde_json writes each f64 in its shortest exact form).
-            match serde_json::to_string(state) {
-                Ok(text) => {
-                    if let Err(e) = write_atomically(&state_path, &text) {
-                        tracing::warn!(error = %e, "generation state not saved");
+        let result = designer.run_verified(
+            &evaluator,
+            &verifier,
+            |state| {
+                let s = state.history.last().copied().unwrap_or(GenerationStats {
+                    generation: state.generation,
+                    best: 0.0,
+                    mean: 0.0,
+                });
+                let evals = evaluator.count.load(Ordering::Relaxed);
+                let rate = evals as f64 / start.elapsed().as_secs_f64().max(1e-9);
+                bar.update(
+                    state.generation + 1,
+                    &format!(
+                        "search best {:.5} (run {:.5}) mean {:.5} | {rate:.1} eval/s",
+                        s.best, state.best.fitness, s.mean
+                    ),
+                );
+                bar.suspend(|| {
+                    tracing::info!(
+                        generation = state.generation,
+                        best = s.best,
+                        mean = s.mean,
+                        run_best = state.best.fitness,
+                        evaluations = evals,
+                        "generation done"
+                    )
+                });
+                // Every finished generation is persisted before the next starts
+                // (serde_json writes each f64 in its shortest exact form).
+                match serde_json::to_string(state) {
+                    Ok(text) => {
+                        if let Err(e) = write_atomically(&state_path, &text) {
+                            tracing::warn!(error = %e, "generation state not saved");
+                        }
                     }
+                    Err(e) => tracing::warn!(error = %e, "generation state not serialised"),
                 }
-                Err(e) => tracing::warn!(error = %e, "generation state not serialised"),
-            }
-            ControlFlow::Continue(())
-        });
+                ControlFlow::Continue(())
+            },
+            &mut on_phase,
+        );
         (result, rayon::current_num_threads())
     })?;
+    let note = progress::phase_note(
+        "verification",
+        &format!("the design at {fine_text} and its workspace plot"),
+        1.0 + 2.0 * VERIFICATION_COST,
+        false,
+        per_evaluation(),
+    );
     bar.finish();
+    // After the bar: the last phase is a line of its own.
+    eprintln!("{note}");
+    tracing::info!(%note, "phase");
     let seconds = start.elapsed().as_secs_f64();
     let evaluations = evaluator.count.load(Ordering::Relaxed);
     let estimator_seconds = evaluator.nanos.load(Ordering::Relaxed) as f64 * 1e-9;
@@ -250,6 +292,10 @@ pub fn run(args: &DesignArgs) -> anyhow::Result<()> {
     println!("{summary}");
     Ok(())
 }
+
+/// What one evaluation at the verification fidelity costs in search
+/// evaluations, about (a quarter of the grid planar, half spatial).
+const VERIFICATION_COST: f64 = 4.0;
 
 /// The one line `ftw design` ends with: where the files are, the design's
 /// ratio at the verification fidelity (result.json `ratio`, measured at

@@ -297,7 +297,35 @@ pub fn watch(args: &JobIdArgs) -> anyhow::Result<()> {
                         )
                     });
                 }
-                Some(proto::job_event::Event::Refining(_)) => bar.note("refining"),
+                // `Refining` comes with the refinement phase; old
+                // coordinators send only it.
+                Some(proto::job_event::Event::Refining(_)) => {}
+                Some(proto::job_event::Event::Phase(p)) => {
+                    // The search's rate so far, for the phase's time.
+                    let per_evaluation = jobs
+                        .get_job(proto::GetJobRequest {
+                            id: args.id.clone(),
+                        })
+                        .await
+                        .ok()
+                        .map(|j| j.into_inner())
+                        .filter(|j| j.evaluations > 0)
+                        .map(|j| {
+                            let now = std::time::SystemTime::now()
+                                .duration_since(std::time::UNIX_EPOCH)
+                                .map_or(0, |d| d.as_secs() as i64);
+                            (now - j.created_unix).max(0) as f64 / j.evaluations as f64
+                        });
+                    let note = crate::progress::phase_note(
+                        &p.phase,
+                        &p.what,
+                        p.search_evaluations,
+                        p.bound,
+                        per_evaluation,
+                    );
+                    bar.note(&note);
+                    bar.suspend(|| tracing::info!(job = %args.id, %note, "phase"));
+                }
                 Some(proto::job_event::Event::Finished(j)) => {
                     last = j;
                     break;

@@ -108,7 +108,34 @@ impl Progress {
             }
         }
     }
+}
 
+/// A phase after the search as one line: `re-ranking: 8 designs at
+/// grid 0.025, about 2 s`; the time is the phase's evaluations (in search
+/// evaluations' worth) at the search's measured rate, `at most` when the
+/// count is a bound.
+pub(crate) fn phase_note(
+    phase: &str,
+    what: &str,
+    search_evaluations: f64,
+    bound: bool,
+    seconds_per_evaluation: Option<f64>,
+) -> String {
+    let time = seconds_per_evaluation
+        .filter(|t| t.is_finite() && *t > 0.0)
+        .map_or(String::new(), |t| {
+            let s = (search_evaluations * t).max(0.0);
+            let s = if s < 10.0 {
+                format!("{s:.1}")
+            } else {
+                format!("{s:.0}")
+            };
+            format!(", {} {s} s", if bound { "at most" } else { "about" })
+        });
+    format!("{phase}: {what}{time}")
+}
+
+impl Progress {
     /// Runs `f` (a log line) with the bar out of the way.
     pub(crate) fn suspend<R>(&self, f: impl FnOnce() -> R) -> R {
         match &self.bar {

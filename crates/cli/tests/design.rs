@@ -95,8 +95,8 @@ fn result_json_has_the_contract_fields() {
         assert!(r.get(key).is_some(), "result.json lacks {key}: {r}");
     }
     assert_eq!(r["seed"], 1);
-    // The headline's fidelity (best.toml's) is half the search's grid.
-    assert_eq!(r["estimator"]["grid"], 0.05);
+    // The headline's fidelity (best.toml's) is a quarter of the search's grid (planar).
+    assert_eq!(r["estimator"]["grid"], 0.025);
     assert_eq!(r["search"]["estimator"]["grid"], 0.1);
     assert!(r.get("seconds").is_none(), "no timings in result.json");
     let history = r["history"].as_array().unwrap();
@@ -368,7 +368,7 @@ fn a_pose_designs_headline_is_verified_on_orientations_the_search_never_saw() {
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let r: serde_json::Value = serde_json::from_slice(&read(&out, "result.json")).unwrap();
-    assert_eq!(r["estimator"]["grid"], 0.05);
+    assert_eq!(r["estimator"]["grid"], 0.025);
     assert_eq!(r["estimator"]["orientations"], 8);
     assert_eq!(r["estimator"]["orientation_seed"], 1);
     assert_eq!(r["search"]["estimator"]["orientation_seed"], 0);
@@ -376,7 +376,7 @@ fn a_pose_designs_headline_is_verified_on_orientations_the_search_never_saw() {
     let summary = String::from_utf8_lossy(&o.stdout);
     assert!(
         summary.contains(&format!(
-            "ratio {ratio:.6} (verified at grid 0.05, 8 orientations (seed 1))"
+            "ratio {ratio:.6} (verified at grid 0.025, 8 orientations (seed 1))"
         )),
         "{summary}"
     );

@@ -7,6 +7,7 @@ use crate::evaluator::{fitness_of, Evaluation, Evaluator, FitnessCache, FitnessR
 use crate::genes::{GeneError, GeneSpace};
 use crate::operators::{next_generation, ranking};
 use crate::refine::coordinate_ascent;
+use crate::rerank::{self, Reranking};
 use crate::seeding::{initial_population, Seeder, UniformSeeder};
 use crate::settings::{GaSettings, SettingsError};
 use serde::{Deserialize, Serialize};
@@ -71,6 +72,24 @@ pub enum StopReason {
     Cancelled,
 }
 
+/// A step of a run after its generations, announced to the caller of
+/// [`Designer::run_verified`] as it starts (the caller's own last step,
+/// the verification of the result, comes after).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Phase {
+    /// The best `candidates` distinct designs are evaluated at the
+    /// verification fidelity.
+    Reranking {
+        /// Designs re-evaluated.
+        candidates: usize,
+    },
+    /// Coordinate ascent from the chosen design, at the search's fidelity.
+    Refinement {
+        /// Evaluations at most.
+        max_evaluations: usize,
+    },
+}
+
 /// The outcome of [`Designer::run`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DesignResult {
@@ -88,6 +107,9 @@ pub struct DesignResult {
     pub evaluations: usize,
     /// Refinement candidates looked up.
     pub refinement_candidates: usize,
+    /// The re-ranking at the verification fidelity, when a verifier was
+    /// given ([`Designer::run_verified`]).
+    pub reranking: Option<Reranking>,
 }
 
 /// Why a designer cannot be built.
@@ -187,7 +209,48 @@ impl Designer {
     /// ascent. `on_generation` sees every newly evaluated generation (not the
     /// resumed one) and may stop the run with `ControlFlow::Break(())`, e.g. to
     /// cancel; a cancelled run is not refined.
-    pub fn run<E, F>(&self, evaluator: &E, mut on_generation: F) -> DesignResult
+    pub fn run<E, F>(&self, evaluator: &E, on_generation: F) -> DesignResult
+    where
+        E: Evaluator + ?Sized,
+        F: FnMut(&GenerationState) -> ControlFlow<()>,
+    {
+        self.run_inner(evaluator, None, on_generation, &mut |_| {})
+    }
+
+    /// As [`Designer::run`], with the best `ga.rerank` distinct designs of
+    /// the last generation re-evaluated by `verifier` (an evaluator at the
+    /// verification fidelity, [`crate::verification_settings`]) before refinement,
+    /// refinement started from the best of them there, and the refined
+    /// design kept only if `verifier` scores it at least as high (see
+    /// [`crate::rerank`]). `on_phase` hears of each step after the
+    /// generations as it starts.
+    pub fn run_verified<E, V, F>(
+        &self,
+        evaluator: &E,
+        verifier: &V,
+        on_generation: F,
+        on_phase: &mut dyn FnMut(Phase),
+    ) -> DesignResult
+    where
+        E: Evaluator + ?Sized,
+        V: Evaluator,
+        F: FnMut(&GenerationState) -> ControlFlow<()>,
+    {
+        self.run_inner(
+            evaluator,
+            Some(verifier as &dyn Evaluator),
+            on_generation,
+            on_phase,
+        )
+    }
+
+    fn run_inner<E, F>(
+        &self,
+        evaluator: &E,
+        verifier: Option<&dyn Evaluator>,
+        mut on_generation: F,
+        on_phase: &mut dyn FnMut(Phase),
+    ) -> DesignResult
     where
         E: Evaluator + ?Sized,
         F: FnMut(&GenerationState) -> ControlFlow<()>,
@@ -205,7 +268,14 @@ impl Designer {
                 let evals = cache.evaluate(evaluator, &pop);
                 let state = advance(None, 0, pop, evals);
                 if on_generation(&state).is_break() {
-                    return self.finish(evaluator, &mut cache, state, StopReason::Cancelled);
+                    return self.finish(
+                        evaluator,
+                        verifier,
+                        &mut cache,
+                        state,
+                        StopReason::Cancelled,
+                        on_phase,
+                    );
                 }
                 state
             }
@@ -232,42 +302,82 @@ impl Designer {
                 break StopReason::Cancelled;
             }
         };
-        self.finish(evaluator, &mut cache, state, stop)
+        self.finish(evaluator, verifier, &mut cache, state, stop, on_phase)
     }
 
     fn finish<E: Evaluator + ?Sized>(
         &self,
         evaluator: &E,
+        verifier: Option<&dyn Evaluator>,
         cache: &mut FitnessCache,
         state: GenerationState,
         stop: StopReason,
+        on_phase: &mut dyn FnMut(Phase),
     ) -> DesignResult {
         let ga_best = state.best.clone();
-        let (best, candidates) =
-            if stop == StopReason::Cancelled || self.settings.refine_max_evaluations == 0 {
-                (ga_best.clone(), 0)
-            } else {
-                let r = coordinate_ascent(
-                    &self.space,
-                    &self.settings,
-                    evaluator,
-                    cache,
-                    &ga_best.chromosome,
-                    ga_best.fitness,
-                );
-                let record = match &r.evaluation {
-                    Some(e) => e.as_ref().ok().copied(),
-                    None => ga_best.record,
-                };
-                (
-                    Scored {
-                        chromosome: r.chromosome,
-                        fitness: r.fitness,
-                        record,
-                    },
-                    r.candidates,
-                )
+        let cancelled = stop == StopReason::Cancelled;
+        // Re-ranking: the start of refinement is the best of the top
+        // designs at the verification fidelity.
+        let mut reranking = None;
+        let mut start = ga_best.clone();
+        let mut start_verified = None;
+        if let Some(v) = verifier.filter(|_| !cancelled && self.settings.rerank > 0) {
+            let candidates = rerank::top_distinct(&state, self.settings.rerank);
+            on_phase(Phase::Reranking {
+                candidates: candidates.len(),
+            });
+            let (verified, chosen) = rerank::verify_candidates(v, &candidates);
+            start = candidates[chosen].clone();
+            if chosen != 0 {
+                // Its sizes at the search's fidelity (cached: it was evaluated).
+                let e = cache.evaluate(evaluator, std::slice::from_ref(&start.chromosome));
+                start.record = e.first().and_then(|e| e.as_ref().ok().copied());
+            }
+            start_verified = Some(verified[chosen]);
+            reranking = Some(Reranking {
+                candidates: candidates.len(),
+                search_fitness: candidates.iter().map(|s| s.fitness).collect(),
+                verified_fitness: verified,
+                chosen,
+                refined_verified_fitness: None,
+                refinement_kept: true,
+            });
+        }
+        let (best, candidates) = if cancelled || self.settings.refine_max_evaluations == 0 {
+            (start, 0)
+        } else {
+            on_phase(Phase::Refinement {
+                max_evaluations: self.settings.refine_max_evaluations,
+            });
+            let r = coordinate_ascent(
+                &self.space,
+                &self.settings,
+                evaluator,
+                cache,
+                &start.chromosome,
+                start.fitness,
+            );
+            let record = match &r.evaluation {
+                Some(e) => e.as_ref().ok().copied(),
+                None => start.record,
             };
+            let refined = Scored {
+                chromosome: r.chromosome,
+                fitness: r.fitness,
+                record,
+            };
+            // Kept only if the verification fidelity agrees it is better.
+            let keep = match (verifier, start_verified, reranking.as_mut()) {
+                (Some(v), Some(before), Some(rr)) if refined.chromosome != start.chromosome => {
+                    let after = rerank::verify_one(v, &refined.chromosome);
+                    rr.refined_verified_fitness = Some(after);
+                    rr.refinement_kept = after >= before;
+                    rr.refinement_kept
+                }
+                _ => true,
+            };
+            (if keep { refined } else { start }, r.candidates)
+        };
         DesignResult {
             best,
             ga_best,
@@ -276,6 +386,7 @@ impl Designer {
             last: state,
             evaluations: cache.evaluations(),
             refinement_candidates: candidates,
+            reranking,
         }
     }
 }

@@ -47,6 +47,7 @@ pub mod genes;
 pub mod manifold_seeder;
 pub mod operators;
 pub mod refine;
+pub mod rerank;
 pub mod rng;
 pub mod seed_study;
 pub mod seeding;
@@ -54,7 +55,8 @@ pub mod settings;
 
 pub use chromosome::{Chromosome, EvalKey};
 pub use designer::{
-    DesignError, DesignResult, Designer, GenerationState, GenerationStats, Scored, StopReason,
+    DesignError, DesignResult, Designer, GenerationState, GenerationStats, Phase, Scored,
+    StopReason,
 };
 pub use evaluator::{
     evaluate_robot, evaluate_robot_until, fitness_of, panic_message, EvalError, Evaluation,
@@ -63,6 +65,7 @@ pub use evaluator::{
 pub use genes::{Gene, GeneError, GeneRole, GeneSpace};
 pub use manifold_seeder::{ManifoldSeeder, StoppableManifoldSeeder};
 pub use operators::next_generation;
+pub use rerank::{verification_settings, Reranking};
 pub use seed_study::{SeedStudy, SeedStudyResult, StudyProgress};
 pub use seeding::{initial_population, Seeder, UniformSeeder};
 pub use settings::{GaSettings, SettingsError};

@@ -30,6 +30,10 @@ pub struct GaSettings {
     pub refine_min_step: f64,
     /// Refinement: evaluations at most (200; 0 disables refinement).
     pub refine_max_evaluations: usize,
+    /// Distinct designs of the last generation re-evaluated at the
+    /// verification fidelity before refinement (8; 0 disables the
+    /// re-ranking; only with a verifier, [`crate::Designer::run_verified`]).
+    pub rerank: usize,
 }
 
 impl Default for GaSettings {
@@ -45,6 +49,7 @@ impl Default for GaSettings {
             refine_initial_step: 0.05,
             refine_min_step: 0.002,
             refine_max_evaluations: 200,
+            rerank: 8,
         }
     }
 }

@@ -172,3 +172,54 @@ fn stall_rule_stops_the_run() {
     assert!(r.history.len() < 50);
     assert_eq!(r.last.stall, 1);
 }
+
+/// With a verifier, the design is at least as good at the verification
+/// fidelity as the GA's own best (the re-ranking starts from the best of
+/// the top designs there, and a refinement the verifier disagrees with is
+/// dropped), the re-ranking is recorded, and the run is deterministic.
+#[test]
+fn a_verified_run_is_at_least_as_good_as_the_gas_best_at_the_verification_fidelity() {
+    let space = lengths_job();
+    let fine = ftw_designer::verification_settings(&coarse(), true);
+    assert_eq!(fine.grid, 0.025);
+    let verifier = RayonEvaluator::new(space.clone(), fine);
+    let run_verified = || {
+        Designer::new(space.clone(), small(6), 5)
+            .unwrap()
+            .run_verified(
+                &RayonEvaluator::new(space.clone(), coarse()),
+                &verifier,
+                |_| ControlFlow::Continue(()),
+                &mut |_| {},
+            )
+    };
+    let r = run_verified();
+    let rr = r.reranking.clone().expect("the re-ranking is recorded");
+    assert_eq!(rr.candidates, 8);
+    assert_eq!(
+        rr.search_fitness[0], r.ga_best.fitness,
+        "the GA's best first"
+    );
+    let at_fine = |c: &ftw_designer::Chromosome| verifier.evaluate_one(c).map_or(0.0, |e| e.ratio);
+    let ga_best = at_fine(&r.ga_best.chromosome);
+    let result = at_fine(&r.best.chromosome);
+    assert_eq!(rr.verified_fitness[0], ga_best);
+    assert!(
+        result >= ga_best,
+        "verified {result} below the GA's best's {ga_best}"
+    );
+    assert_eq!(bits(&r), bits(&run_verified()), "deterministic");
+    // Off with rerank = 0: the plain run's result.
+    let off = GaSettings {
+        rerank: 0,
+        ..small(6)
+    };
+    let plain = Designer::new(space.clone(), off, 5).unwrap().run_verified(
+        &RayonEvaluator::new(space.clone(), coarse()),
+        &verifier,
+        |_| ControlFlow::Continue(()),
+        &mut |_| {},
+    );
+    assert!(plain.reranking.is_none());
+    assert_eq!(bits(&plain), bits(&run(&space, off, 5)));
+}

@@ -95,6 +95,9 @@ pub(crate) struct JobRow {
     /// as text, once the job succeeded (`None` for a job finished by a
     /// coordinator that did not store it).
     pub(crate) ratio: Option<(f64, String)>,
+    /// The running job's phase (`search`, `re-ranking`, `refinement`,
+    /// `verification`); empty otherwise.
+    pub(crate) phase: String,
     /// The error of a failed job.
     pub(crate) error: String,
     /// Unix seconds.
@@ -336,7 +339,11 @@ impl Store {
         )?;
         // Stores written before the verified ratio was kept get its
         // columns (their finished jobs show none).
-        for (column, kind) in [("ratio", "REAL"), ("verification", "TEXT")] {
+        for (column, kind) in [
+            ("ratio", "REAL"),
+            ("verification", "TEXT"),
+            ("phase", "TEXT"),
+        ] {
             let has: bool = conn.query_row(
                 "SELECT COUNT(*) > 0 FROM pragma_table_info('jobs') WHERE name = ?1",
                 params![column],
@@ -420,11 +427,12 @@ impl Store {
                 (Some(x), v) => Some((x, v.unwrap_or_default())),
                 (None, _) => None,
             },
+            phase: r.get::<_, Option<String>>(14)?.unwrap_or_default(),
         })
     }
 
     const COLUMNS: &'static str = "id, name, spec, format, state, seed, generations_done, \
-         max_generations, best_fitness, error, created, updated, ratio, verification";
+         max_generations, best_fitness, error, created, updated, ratio, verification, phase";
 
     /// One job.
     pub(crate) fn job(&self, id: &str) -> Result<Option<JobRow>, StoreError> {
@@ -641,6 +649,15 @@ impl Store {
         )?;
         tx.commit()?;
         Ok(true)
+    }
+
+    /// Records the running job's phase (shown while it runs).
+    pub(crate) fn set_phase(&self, id: &str, phase: &str) -> Result<(), StoreError> {
+        self.conn().execute(
+            "UPDATE jobs SET phase = ?1 WHERE id = ?2",
+            params![phase, id],
+        )?;
+        Ok(())
     }
 
     /// The result files of a job, in the order they were stored.

@@ -31,6 +31,7 @@ fn job_dict<'py>(py: Python<'py>, j: &proto::Job) -> PyResult<Bound<'py, PyDict>
     // The design's verified ratio (result.json "ratio") once succeeded.
     d.set_item("ratio", j.ratio)?;
     d.set_item("verification", &j.verification)?;
+    d.set_item("phase", &j.phase)?;
     Ok(d)
 }
 
@@ -384,6 +385,11 @@ impl Watch {
             Some(proto::job_event::Event::Refining(j)) => {
                 d.set_item("type", "refining")?;
                 d.set_item("job", job_dict(py, &j)?)?;
+            }
+            Some(proto::job_event::Event::Phase(p)) => {
+                d.set_item("type", "phase")?;
+                d.set_item("phase", &p.phase)?;
+                d.set_item("what", &p.what)?;
             }
             Some(proto::job_event::Event::Finished(j)) => {
                 d.set_item("type", "finished")?;

@@ -77,7 +77,13 @@ enum Progress {
         run_best: f64,
         evaluations: usize,
     },
-    /// The stop rule was met: the refinement runs.
+    /// The search ended: the best designs are re-evaluated at the
+    /// verification fidelity.
+    Reranking {
+        candidates: usize,
+        evaluations: usize,
+    },
+    /// The refinement runs.
     Refining { run_best: f64, evaluations: usize },
 }
 
@@ -229,6 +235,14 @@ fn event_dict<'py>(py: Python<'py>, p: &Progress) -> PyResult<Bound<'py, PyDict>
             d.set_item("run_best", run_best)?;
             d.set_item("evaluations", evaluations)?;
         }
+        Progress::Reranking {
+            candidates,
+            evaluations,
+        } => {
+            d.set_item("phase", "re-ranking")?;
+            d.set_item("candidates", candidates)?;
+            d.set_item("evaluations", evaluations)?;
+        }
         Progress::Refining {
             run_best,
             evaluations,
@@ -263,33 +277,51 @@ pub fn design(
         inner: RayonEvaluator::new(job.space.clone(), job.estimator).with_stop(Arc::clone(&stop)),
         count: AtomicUsize::new(0),
     };
+    let verifier = RayonEvaluator::new(
+        job.space.clone(),
+        ftw_designer::verification_settings(&job.estimator, job.space.task().is_planar()),
+    )
+    .with_stop(Arc::clone(&stop));
     let generations = job.ga.max_generations as u64;
-    let stall = job.ga.stall_generations;
     let work = |events: Sender<Progress>| {
         let start = Instant::now();
         let run = || {
-            let result = designer.run(&evaluator, |state| {
-                let last = state.history.last().copied();
+            let run_best = std::sync::atomic::AtomicU64::new(0);
+            let mut on_phase = |phase: ftw_designer::Phase| {
                 let evaluations = evaluator.count.load(Ordering::Relaxed);
-                let _ = events.send(Progress::Generation {
-                    generation: state.generation,
-                    max_generations: generations,
-                    best: last.map_or(0.0, |s| s.best),
-                    mean: last.map_or(0.0, |s| s.mean),
-                    run_best: state.best.fitness,
-                    evaluations,
+                let _ = events.send(match phase {
+                    ftw_designer::Phase::Reranking { candidates } => Progress::Reranking {
+                        candidates,
+                        evaluations,
+                    },
+                    ftw_designer::Phase::Refinement { .. } => Progress::Refining {
+                        run_best: f64::from_bits(run_best.load(Ordering::Relaxed)),
+                        evaluations,
+                    },
                 });
-                if stop.load(Ordering::Relaxed) {
-                    return ControlFlow::Break(());
-                }
-                if state.stall + 1 >= stall || state.generation + 1 >= generations {
-                    let _ = events.send(Progress::Refining {
+            };
+            let result = designer.run_verified(
+                &evaluator,
+                &verifier,
+                |state| {
+                    run_best.store(state.best.fitness.to_bits(), Ordering::Relaxed);
+                    let last = state.history.last().copied();
+                    let evaluations = evaluator.count.load(Ordering::Relaxed);
+                    let _ = events.send(Progress::Generation {
+                        generation: state.generation,
+                        max_generations: generations,
+                        best: last.map_or(0.0, |s| s.best),
+                        mean: last.map_or(0.0, |s| s.mean),
                         run_best: state.best.fitness,
                         evaluations,
                     });
-                }
-                ControlFlow::Continue(())
-            });
+                    if stop.load(Ordering::Relaxed) {
+                        return ControlFlow::Break(());
+                    }
+                    ControlFlow::Continue(())
+                },
+                &mut on_phase,
+            );
             (result, rayon::current_num_threads())
         };
         let (result, threads) = match &pool {

@@ -140,7 +140,7 @@ def check_finished_events(events, max_generations):
         assert e["max_generations"] == max_generations
         for key in ("best", "mean", "run_best"):
             assert isinstance(e[key], float), key
-    assert {e["type"] for e in events} <= {"generation", "refining", "finished"}
+    assert {e["type"] for e in events} <= {"generation", "phase", "refining", "finished"}
 
 
 def test_health(client):
@@ -188,7 +188,7 @@ def test_submit_path_watch_result(ftw, client, embedded, tmp_path):
         assert key in info, key
     # One headline: the job's ratio is result.json's.
     assert info["ratio"] == json.loads(files["result.json"])["ratio"]
-    assert info["verification"] == "grid 0.05"
+    assert info["verification"] == "grid 0.025"
     assert info["id"] == job_id and info["state"] == "succeeded"
     assert info["name"] == "planar3-limits" and info["seed"] == 1
     assert info["generations_done"] == len(json.loads(files["result.json"])["history"])
@@ -211,7 +211,7 @@ def test_watch_is_an_iterator(ftw, client):
     assert isinstance(w, ftw.Watch)
     assert iter(w) is w
     first = bounded(lambda: next(w), 60, "next(watch)")
-    assert first["type"] in ("generation", "refining", "finished")
+    assert first["type"] in ("generation", "phase", "refining", "finished")
     watch_all(client, job_id)
 
 

@@ -77,6 +77,10 @@ def test_progress_once_per_generation(run):
     evals = [e["evaluations"] for e in search]
     assert evals == sorted(evals) and evals[-1] > 0
     assert len(refining) == 1 and events[-1]["phase"] == "refining"
+    # The search, then the re-ranking at the verification fidelity, then the refinement.
+    phases = [e["phase"] for e in events]
+    assert phases == ["search"] * len(search) + ["re-ranking", "refining"], phases
+    assert events[-2]["candidates"] == 8
     for e, h in zip(search, design.history):
         assert e["best"] == h["best"] and e["mean"] == h["mean"]
 

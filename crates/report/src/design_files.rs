@@ -15,25 +15,13 @@
 
 use crate::convergence_chart::convergence_svg;
 use crate::workspace_plot::workspace_svg;
-use ftw_designer::{DesignResult, FitnessRecord, GenerationStats, StopReason};
+use ftw_designer::{
+    verification_settings, DesignResult, FitnessRecord, GenerationStats, Reranking, StopReason,
+};
 use ftw_spec::{DesignJob, EstimatorEntry, GaEntry, RobotFile};
 use ftw_workspace::{EstimatorSettings, Robot, WorkspaceMap};
 use serde::Serialize;
 use thiserror::Error;
-
-/// The verification fidelity of a design searched at `search`: half the
-/// grid (four times the cells of a spatial estimate, twice those of a
-/// planar one), as many orientation samples, and an orientation seed the
-/// search never used (`search seed + 1`: other spatial-pose samples, and
-/// planar-pose samples turned off the search's). The design's headline
-/// ratio is measured at this fidelity.
-pub fn verification_settings(search: &EstimatorSettings) -> EstimatorSettings {
-    EstimatorSettings {
-        grid: search.grid / 2.0,
-        orientations: search.orientations,
-        orientation_seed: search.orientation_seed.wrapping_add(1),
-    }
-}
 
 /// The rendered files, by name, and the headline they carry.
 #[derive(Debug, Clone, PartialEq)]
@@ -112,7 +100,7 @@ struct ResultFile<'a> {
     s_f: f64,
     s_0max: f64,
     ratio: f64,
-    search: Search,
+    search: Search<'a>,
     genes: Vec<GeneValue<'a>>,
     stop: StopReason,
     generations: usize,
@@ -123,7 +111,7 @@ struct ResultFile<'a> {
 
 /// The design at the fidelity it was searched at (the job's estimator).
 #[derive(Serialize)]
-struct Search {
+struct Search<'a> {
     estimator: EstimatorEntry,
     /// The design as written to best.toml, at the search's fidelity.
     s_f: f64,
@@ -134,6 +122,10 @@ struct Search {
     fitness: f64,
     /// The best fitness the GA loop reached before refinement.
     ga_best_fitness: f64,
+    /// The re-ranking of the best designs at the verification fidelity
+    /// before refinement (absent when off).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    reranking: Option<&'a Reranking>,
 }
 
 /// `settings` as a robot file's `[estimator]` table.
@@ -185,7 +177,7 @@ pub fn render_design(
         .space
         .decode(&result.best.chromosome.genes)
         .map_err(|e| ReportError::Decode(e.to_string()))?;
-    let fine = verification_settings(&job.estimator);
+    let fine = verification_settings(&job.estimator, job.space.task().is_planar());
     let mut best = RobotFile::from_robot(&robot).with_estimator(&fine);
     best.name = job.name.clone();
     // The job's name, not its path: result.json must not depend on where the
@@ -215,6 +207,7 @@ pub fn render_design(
         max_generations: Some(job.ga.max_generations),
         stall_generations: Some(job.ga.stall_generations),
         refine_max_evaluations: Some(job.ga.refine_max_evaluations),
+        rerank: Some(job.ga.rerank),
     };
     let genes = job
         .space
@@ -241,6 +234,7 @@ pub fn render_design(
             ratio: searched.ratio,
             fitness: result.best.fitness,
             ga_best_fitness: result.ga_best.fitness,
+            reranking: result.reranking.as_ref(),
         },
         genes,
         stop: result.stop,

@@ -38,9 +38,7 @@ mod workspace_plot;
 
 pub use convergence_chart::{convergence_chart, convergence_svg, Series};
 pub use convergence_table::{ConvergenceRow, ConvergenceTable};
-pub use design_files::{
-    fidelity_text, render_design, verification_settings, write_files, DesignFiles, ReportError,
-};
+pub use design_files::{fidelity_text, render_design, write_files, DesignFiles, ReportError};
 pub use evaluation_report::EvaluationReport;
 pub use number::{short, sig};
 pub use seed_study::{histogram_svg, runs_convergence_svg};

@@ -161,7 +161,15 @@ pub struct GaEntry {
     /// Refinement evaluations at most (200; 0 disables refinement).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub refine_max_evaluations: Option<usize>,
+    /// Distinct designs re-evaluated at the verification fidelity before
+    /// refinement (8; 0 disables the re-ranking; at most 64).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rerank: Option<usize>,
 }
+
+/// Largest `ga.rerank`: each re-ranked design costs about 4 search
+/// evaluations.
+pub const RERANK_MAX: usize = 64;
 
 /// A validated job: what the designer needs.
 #[derive(Debug, Clone, PartialEq)]
@@ -537,6 +545,15 @@ impl JobFile {
         }
         if let Some(v) = g.refine_max_evaluations {
             s.refine_max_evaluations = v;
+        }
+        if let Some(v) = g.rerank {
+            if v > RERANK_MAX {
+                return Err(err(
+                    "ga.rerank",
+                    format!("must be in [0, {RERANK_MAX}], got {v}"),
+                ));
+            }
+            s.rerank = v;
         }
         s.validate(free).map_err(|e| {
             let t = e

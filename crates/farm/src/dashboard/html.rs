@@ -100,11 +100,12 @@ pub(crate) fn jobs_table(jobs: &[proto::Job], filter: Option<&str>, now_unix: i6
         let _ = write!(
             body,
             "<tr><td><a href=\"/jobs/{id}\">{id}</a></td><td class=\"wide\">{name}</td>\
-<td class=\"state {state}\">{state}</td><td class=\"n\">{done}/{max}</td>\
+<td class=\"state {state}\">{shown}</td><td class=\"n\">{done}/{max}</td>\
 <td class=\"n wide\">{best}</td><td class=\"n\">{ratio}</td><td class=\"n wide\">{evals}</td><td class=\"n wide\">{t}</td><td class=\"n\">{eta}</td>\
 <td>{cancel}</td></tr>",
             id = escape(&j.id),
             name = escape(&j.name),
+            shown = state_and_phase(j),
             done = j.generations_done,
             max = j.max_generations,
             best = search_best(j, 5),
@@ -120,6 +121,16 @@ pub(crate) fn jobs_table(jobs: &[proto::Job], filter: Option<&str>, now_unix: i6
         body.push_str("<p>No jobs.</p>");
     }
     body
+}
+
+/// A job's state, with its phase while it runs: `running (refinement)`.
+fn state_and_phase(job: &proto::Job) -> String {
+    let state = state_name(job.state);
+    if job.phase.is_empty() {
+        state.to_string()
+    } else {
+        format!("{state} ({})", escape(&job.phase))
+    }
 }
 
 /// The search's best fitness, or `-` before its first generation.
@@ -176,12 +187,18 @@ pub(crate) fn job_live(job: &proto::Job, chart: Option<&str>, now_unix: i64) -> 
     let mut body = format!(
         "<table class=\"kv\"><tbody><tr><th>name</th><td>{name}</td></tr>\
 <tr><th>state</th><td class=\"state {state}\" id=\"state\">{state}</td></tr>\
+<tr><th>phase</th><td id=\"phase\">{phase}</td></tr>\
 <tr><th>generation</th><td id=\"generation\">{done} of at most {max}</td></tr>\
 <tr><th>ratio (verified)</th><td id=\"ratio\">{ratio}</td></tr>\
 <tr><th>search best</th><td id=\"search-best\">{best}</td></tr><tr><th>evaluations</th><td>{evals}</td></tr>\
 <tr><th>seed</th><td>{seed}</td></tr><tr><th>time</th><td>{t}</td></tr>\
 <tr><th>ETA (at most)</th><td>{eta}</td></tr>",
         name = escape(&job.name),
+        phase = if job.phase.is_empty() {
+            "-".to_string()
+        } else {
+            escape(&job.phase)
+        },
         done = job.generations_done,
         max = job.max_generations,
         ratio = match job.ratio {

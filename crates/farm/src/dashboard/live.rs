@@ -54,6 +54,19 @@ pub(super) async fn job_events(State(d): State<Shared>, Path(id): Path<String>) 
                 }) => {
                     let _ = tx.send(Event::default().event("refining").data(&id)).await;
                 }
+                // A plain message, so that the page refreshes its figures.
+                Ok(proto::JobEvent {
+                    event: Some(proto::job_event::Event::Phase(p)),
+                }) => {
+                    let data = serde_json::json!({ "phase": p.phase, "what": p.what });
+                    if tx
+                        .send(Event::default().data(data.to_string()))
+                        .await
+                        .is_err()
+                    {
+                        return;
+                    }
+                }
                 Ok(proto::JobEvent {
                     event: Some(proto::job_event::Event::Finished(_)),
                 })

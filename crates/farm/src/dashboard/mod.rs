@@ -311,6 +311,8 @@ struct JobJson {
     state: &'static str,
     generations_done: u64,
     max_generations: u64,
+    /// While running: search, re-ranking, refinement or verification.
+    phase: String,
     /// The search's best fitness at the job's own fidelity.
     search_best: f64,
     /// The design's verified ratio (result.json `ratio`), once succeeded.
@@ -338,6 +340,7 @@ async fn api_jobs(State(d): State<Shared>) -> Response {
                 state: crate::job_state_name(j.state),
                 generations_done: j.generations_done,
                 max_generations: j.max_generations,
+                phase: j.phase.clone(),
                 search_best: j.best_fitness,
                 ratio: j.ratio,
                 verification: j.verification.clone(),

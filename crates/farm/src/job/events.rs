@@ -29,6 +29,11 @@ fn job_message(row: &JobRow, evaluations: u64) -> proto::Job {
         evaluations,
         ratio: row.ratio.as_ref().map(|r| r.0),
         verification: row.ratio.as_ref().map_or(String::new(), |r| r.1.clone()),
+        phase: if row.state == JobState::Running {
+            row.phase.clone()
+        } else {
+            String::new()
+        },
     }
 }
 

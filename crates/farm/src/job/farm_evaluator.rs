@@ -116,6 +116,10 @@ pub(crate) struct FarmEvaluator<'a> {
     job_id: String,
     space: GeneSpace,
     settings: EstimatorSettings,
+    /// Appended to the gene key of every stored evaluation: empty at the
+    /// job's own fidelity, `@` and the settings' digest at another (the
+    /// verification fidelity), so the two never share a key.
+    key_suffix: String,
     ctx: &'a JobContext,
     handle: &'a JobHandle,
     cache: Mutex<HashMap<String, Evaluation>>,
@@ -135,11 +139,32 @@ impl<'a> FarmEvaluator<'a> {
             job_id: job_id.to_string(),
             space: job.space.clone(),
             settings: job.estimator,
+            key_suffix: String::new(),
             ctx,
             handle,
             cache: Mutex::new(cache),
             generation: AtomicU64::new(0),
         })
+    }
+
+    /// The same job's evaluator at other settings (the verification
+    /// fidelity); its evaluations are stored under keys of their own.
+    pub(crate) fn at_settings(
+        job_id: &str,
+        job: &DesignJob,
+        settings: EstimatorSettings,
+        ctx: &'a JobContext,
+        handle: &'a JobHandle,
+    ) -> Result<FarmEvaluator<'a>, StoreError> {
+        let mut e = FarmEvaluator::new(job_id, job, ctx, handle)?;
+        if settings != job.estimator {
+            let digest =
+                ftw_designer::EvalKey::new(&ftw_designer::Chromosome::new(vec![]), &settings)
+                    .digest();
+            e.key_suffix = format!("@{digest:016x}");
+        }
+        e.settings = settings;
+        Ok(e)
     }
 
     /// The generation the next batch belongs to (its tasks carry it).
@@ -160,7 +185,10 @@ impl Evaluator for FarmEvaluator<'_> {
     }
 
     fn evaluate(&self, batch: &[Chromosome]) -> Vec<Evaluation> {
-        let keys: Vec<String> = batch.iter().map(|c| gene_key(&c.genes)).collect();
+        let keys: Vec<String> = batch
+            .iter()
+            .map(|c| gene_key(&c.genes) + &self.key_suffix)
+            .collect();
         let mut out: Vec<Option<Evaluation>> = vec![None; batch.len()];
         let mut send = Vec::new();
         let mut fresh = Vec::new();

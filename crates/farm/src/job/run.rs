@@ -11,7 +11,7 @@ use super::{format_of, parse_job, JobContext, JobError, JobHandle};
 use crate::convert::robot_to_proto;
 use crate::proto;
 use crate::store::{JobRow, JobState, StoreError};
-use ftw_designer::{panic_message, Designer, FitnessRecord, StoppableManifoldSeeder};
+use ftw_designer::{panic_message, Designer, FitnessRecord, Phase, StoppableManifoldSeeder};
 use ftw_workspace::{EstimatorSettings, Robot};
 use std::ops::ControlFlow;
 
@@ -61,50 +61,93 @@ fn drive(ctx: &JobContext, handle: &JobHandle, row: &JobRow) -> Result<bool, Job
         // Cancelled between its start and here: the final state stays.
         return Ok(false);
     }
+    ctx.store.set_phase(&row.id, "search")?;
     let evaluator = FarmEvaluator::new(&row.id, &job, ctx, handle)?;
+    // The re-ranking's evaluator, at the verification fidelity.
+    let verifier = FarmEvaluator::at_settings(
+        &row.id,
+        &job,
+        ftw_designer::verification_settings(&job.estimator, job.space.task().is_planar()),
+        ctx,
+        handle,
+    )?;
     let max = job.ga.max_generations as u64;
+    let pose = job.space.task().has_orientation();
+    let fine = ftw_designer::verification_settings(&job.estimator, job.space.task().is_planar());
+    let fine_text = ftw_report::fidelity_text(&fine, pose);
     let mut store_error = None;
-    let result = designer.run(&evaluator, |state| {
-        if handle.cancelled() {
-            return ControlFlow::Break(());
-        }
-        match while_disk_full(&row.id, handle, || {
-            ctx.store.save_generation(&row.id, state)
-        }) {
-            Ok(Some(())) => {}
-            Ok(None) => return ControlFlow::Break(()),
-            Err(e) => {
-                store_error = Some(e);
+    let mut on_phase = |phase: Phase| match phase {
+        Phase::Reranking { candidates } => announce(
+            ctx,
+            handle,
+            &row.id,
+            proto::PhaseEvent {
+                phase: "re-ranking".into(),
+                search_evaluations: candidates as f64 * VERIFICATION_COST,
+                bound: false,
+                what: format!("{candidates} designs at {fine_text}"),
+            },
+        ),
+        Phase::Refinement { max_evaluations } => announce(
+            ctx,
+            handle,
+            &row.id,
+            proto::PhaseEvent {
+                phase: "refinement".into(),
+                search_evaluations: max_evaluations as f64,
+                bound: true,
+                what: format!("{max_evaluations} evaluations at most"),
+            },
+        ),
+    };
+    let result = designer.run_verified(
+        &evaluator,
+        &verifier,
+        |state| {
+            if handle.cancelled() {
                 return ControlFlow::Break(());
             }
-        }
-        evaluator.set_generation(state.generation + 1);
-        tracing::info!(
-            job = %row.id,
-            generation = state.generation,
-            best = state.history.last().map_or(0.0, |s| s.best),
-            run_best = state.best.fitness,
-            "generation done"
-        );
-        let _ = handle.events.send(event_generation(state, max));
-        let last = state.generation + 1 >= max || state.stall >= job.ga.stall_generations;
-        if last && job.ga.refine_max_evaluations > 0 {
-            if let Ok(Some(row)) = ctx.store.job(&row.id) {
-                let _ = handle.events.send(proto::JobEvent {
-                    event: Some(proto::job_event::Event::Refining(job_to_proto(
-                        &ctx.store, &row,
-                    ))),
-                });
+            match while_disk_full(&row.id, handle, || {
+                ctx.store.save_generation(&row.id, state)
+            }) {
+                Ok(Some(())) => {}
+                Ok(None) => return ControlFlow::Break(()),
+                Err(e) => {
+                    store_error = Some(e);
+                    return ControlFlow::Break(());
+                }
             }
-        }
-        ControlFlow::Continue(())
-    });
+            evaluator.set_generation(state.generation + 1);
+            verifier.set_generation(state.generation + 1);
+            tracing::info!(
+                job = %row.id,
+                generation = state.generation,
+                best = state.history.last().map_or(0.0, |s| s.best),
+                run_best = state.best.fitness,
+                "generation done"
+            );
+            let _ = handle.events.send(event_generation(state, max));
+            ControlFlow::Continue(())
+        },
+        &mut on_phase,
+    );
     if let Some(e) = store_error {
         return Err(e.into());
     }
     if handle.cancelled() {
         return Ok(false);
     }
+    announce(
+        ctx,
+        handle,
+        &row.id,
+        proto::PhaseEvent {
+            phase: "verification".into(),
+            search_evaluations: 1.0 + 2.0 * VERIFICATION_COST,
+            bound: false,
+            what: format!("the design at {fine_text} and its workspace plot"),
+        },
+    );
     // The files, with the two final estimates (as written, and verified at
     // a finer grid) on the workers too. The estimate's error is a `String`
     // because that is what `ftw_report::render_design` takes.
@@ -154,6 +197,33 @@ fn drive(ctx: &JobContext, handle: &JobHandle, row: &JobRow) -> Result<bool, Job
         "job succeeded"
     );
     Ok(true)
+}
+
+/// What one evaluation at the verification fidelity costs in search
+/// evaluations, about (a quarter of the grid planar, half spatial).
+const VERIFICATION_COST: f64 = 4.0;
+
+/// A phase after the generations starts: stored (GetJob shows it while the
+/// job runs) and sent to watchers; refinement also as `Refining`, as
+/// before phases existed.
+fn announce(ctx: &JobContext, handle: &JobHandle, id: &str, phase: proto::PhaseEvent) {
+    tracing::info!(job = %id, phase = %phase.phase, what = %phase.what, "phase");
+    if let Err(e) = ctx.store.set_phase(id, &phase.phase) {
+        tracing::warn!(job = %id, error = %e, "phase not stored");
+    }
+    let refining = phase.phase == "refinement";
+    let _ = handle.events.send(proto::JobEvent {
+        event: Some(proto::job_event::Event::Phase(phase)),
+    });
+    if refining {
+        if let Ok(Some(row)) = ctx.store.job(id) {
+            let _ = handle.events.send(proto::JobEvent {
+                event: Some(proto::job_event::Event::Refining(job_to_proto(
+                    &ctx.store, &row,
+                ))),
+            });
+        }
+    }
 }
 
 /// How often a job paused by a full disk tries its write again.
