@@ -403,6 +403,10 @@ fn in_a_real_browser_the_dashboard_logs_in_submits_watches_cancels_and_counts_wo
         assert_eq!(rows.len(), 2, "worker rows");
         let names = text(&b, "main tbody").await;
         assert!(names.contains("w0") && names.contains("w1"), "{names}");
+        assert!(
+            names.contains("127.0.0.1:"),
+            "the workers' addresses: {names}"
+        );
         assert!(text(&b, "main").await.contains("2 workers connected."));
         screenshot(&b, "dashboard-workers", WIDE).await;
 

@@ -184,6 +184,8 @@ impl TaskEntry {
 pub struct WorkerHello {
     /// Its name in logs.
     pub name: String,
+    /// The address its connection comes from (`?` when unknown).
+    pub address: String,
     /// Tasks it evaluates at once.
     pub capacity: usize,
     /// It queues tasks beyond `capacity` and takes `TaskBatch` messages.
@@ -192,6 +194,7 @@ pub struct WorkerHello {
 
 struct WorkerEntry {
     name: String,
+    address: String,
     capacity: usize,
     lease_ahead: bool,
     /// Tasks it may hold now ([`SLOW_START`]), at most [`WorkerEntry::limit`].
@@ -221,6 +224,8 @@ pub struct WorkerStatus {
     pub id: u64,
     /// Its name.
     pub name: String,
+    /// The address its connection comes from.
+    pub address: String,
     /// Tasks it evaluates at once.
     pub capacity: usize,
     /// Tasks it holds now (evaluating and queued).
@@ -417,6 +422,7 @@ impl Dispatcher {
             id,
             WorkerEntry {
                 name: hello.name,
+                address: hello.address,
                 capacity,
                 lease_ahead: hello.lease_ahead,
                 window: SLOW_START.min(capacity),
@@ -668,6 +674,7 @@ impl Dispatcher {
             .map(|(&id, w)| WorkerStatus {
                 id,
                 name: w.name.clone(),
+                address: w.address.clone(),
                 capacity: w.capacity,
                 holding: w.holding.len(),
                 ahead: w.ahead(),
@@ -943,6 +950,7 @@ mod tests {
     fn worker(d: &Dispatcher, name: &str, capacity: usize) -> (u64, Outbound) {
         let (tx, rx) = unbounded_channel();
         let hello = WorkerHello {
+            address: "127.0.0.1:1".into(),
             name: name.into(),
             capacity,
             lease_ahead: false,
@@ -1215,6 +1223,7 @@ mod tests {
         d.submit("job-1", 0, settings(), tasks(400), reply);
         let (tx, mut rx) = unbounded_channel();
         let hello = WorkerHello {
+            address: "127.0.0.1:1".into(),
             name: "far".into(),
             capacity: 2,
             lease_ahead: true,
@@ -1277,6 +1286,7 @@ mod tests {
         let (tx, _rx) = unbounded_channel();
         let mut w = WorkerEntry {
             name: "w".into(),
+            address: "127.0.0.1:1".into(),
             capacity: 4,
             lease_ahead: true,
             window: 1000,

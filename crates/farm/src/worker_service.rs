@@ -88,6 +88,7 @@ impl WorkerService for Workers {
         let id = c.dispatcher().add_worker(
             crate::dispatch::WorkerHello {
                 name: name.clone(),
+                address: peer.clone(),
                 capacity: hello.capacity as usize,
                 lease_ahead: hello.lease_ahead,
             },

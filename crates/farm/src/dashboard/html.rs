@@ -340,18 +340,19 @@ if(f)document.getElementById('spec').value=await f.text();}};</script>",
 /// The connected workers.
 pub(crate) fn workers_page(workers: &[WorkerStatus]) -> String {
     let mut body = String::from(
-        "<div class=\"scroll\"><table><thead><tr><th>worker</th><th class=\"n\">capacity</th>\
+        "<div class=\"scroll\"><table><thead><tr><th>worker</th><th class=\"wide\">address</th><th class=\"n\">capacity</th>\
 <th class=\"n\">tasks held</th><th class=\"n\">leased ahead</th><th class=\"n\">round trip</th>\
-<th class=\"n\">evaluations/s</th><th class=\"n\">last heard</th><th class=\"n\">leases expired</th>\
+<th class=\"n\">evaluations/s</th><th class=\"n\">last heard</th><th class=\"n\">tasks reissued</th>\
 <th>state</th></tr></thead><tbody>",
     );
     for w in workers {
         let _ = write!(
             body,
-            "<tr><td>{name}</td><td class=\"n\">{cap}</td><td class=\"n\">{held}</td>\
+            "<tr><td>{name}</td><td class=\"wide\">{address}</td><td class=\"n\">{cap}</td><td class=\"n\">{held}</td>\
 <td class=\"n\">{ahead}</td><td class=\"n\">{rtt}</td><td class=\"n\">{rate:.1}</td>\
 <td class=\"n\">{seen:.1} s ago</td><td class=\"n\">{expired}</td><td>{state}</td></tr>",
             name = escape(&w.name),
+            address = escape(&w.address),
             cap = w.capacity,
             held = w.holding,
             ahead = w.ahead,

@@ -356,6 +356,7 @@ async fn api_jobs(State(d): State<Shared>) -> Response {
 #[derive(serde::Serialize)]
 struct WorkerJson {
     name: String,
+    address: String,
     capacity: usize,
     holding: usize,
     ahead: usize,
@@ -374,6 +375,7 @@ async fn api_workers(State(d): State<Shared>) -> Response {
         .into_iter()
         .map(|w| WorkerJson {
             name: w.name,
+            address: w.address,
             capacity: w.capacity,
             holding: w.holding,
             ahead: w.ahead,
