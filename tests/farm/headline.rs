@@ -139,3 +139,36 @@ fn a_designs_ratio_is_the_same_verified_number_in_every_place() {
         "the jobs table"
     );
 }
+
+/// A fidelity schedule (issue 17, multi-fidelity): the screening
+/// generations' tasks go to the workers at their own fidelity, and the
+/// result is the embedded run's, byte for byte; a coordinator killed in
+/// the screening generations and restarted resumes to it as well.
+#[test]
+fn a_screening_schedule_gives_the_embedded_result_on_the_farm_and_across_a_restart() {
+    let _serial = serial();
+    let dir = tempfile::tempdir().unwrap();
+    let job = dir.path().join("screening.toml");
+    let text = std::fs::read_to_string(job_file())
+        .unwrap()
+        .replace("[ga]\n", "[ga]\nscreening_generations = 6\n");
+    assert!(text.contains("screening_generations = 6"));
+    std::fs::write(&job, text).unwrap();
+    let reference = embedded(&job);
+    let result: serde_json::Value = serde_json::from_slice(&reference).unwrap();
+    assert_eq!(result["ga"]["screening_generations"], 6);
+    let mut farm = Farm::new(None);
+    farm.start_coordinator();
+    farm.start_worker(2);
+    let id = farm.submit(&job);
+    let j = farm.wait_for(&id, 120, "in the screening generations", |j| {
+        j.generations_done >= 2
+    });
+    if j.generations_done < 6 {
+        assert_eq!(j.phase, "screening", "{j:?}");
+    }
+    farm.kill_coordinator();
+    farm.start_coordinator();
+    farm.wait_succeeded(&id, 240);
+    farm.assert_result(&id, &reference, "result.json differs from the embedded run");
+}

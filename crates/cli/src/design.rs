@@ -173,6 +173,12 @@ pub fn run(args: &DesignArgs) -> anyhow::Result<()> {
         count: AtomicUsize::new(0),
         nanos: AtomicU64::new(0),
     };
+    // The schedule's first generations, at the screening fidelity.
+    let screener = RayonEvaluator::new(
+        job.space.clone(),
+        ftw_designer::screening_settings(&job.estimator),
+    );
+    let screening = job.ga.screening_generations as u64;
     // The re-ranking's evaluator, at the verification fidelity.
     let verifier = RayonEvaluator::new(
         job.space.clone(),
@@ -212,6 +218,7 @@ pub fn run(args: &DesignArgs) -> anyhow::Result<()> {
         let result = designer.run_verified(
             &evaluator,
             &verifier,
+            Some(&screener),
             |state| {
                 let s = state.history.last().copied().unwrap_or(GenerationStats {
                     generation: state.generation,
@@ -223,8 +230,15 @@ pub fn run(args: &DesignArgs) -> anyhow::Result<()> {
                 bar.update(
                     state.generation + 1,
                     &format!(
-                        "search best {:.5} (run {:.5}) mean {:.5} | {rate:.1} eval/s",
-                        s.best, state.best.fitness, s.mean
+                        "{} best {:.5} (run {:.5}) mean {:.5} | {rate:.1} eval/s",
+                        if state.generation < screening {
+                            "screening"
+                        } else {
+                            "search"
+                        },
+                        s.best,
+                        state.best.fitness,
+                        s.mean
                     ),
                 );
                 bar.suspend(|| {

@@ -157,6 +157,17 @@ fn bad_job_files_exit_2_with_one_line_naming_the_field() {
     let e = bad_job("population", &format!("{P3}[ga]\npopulation = 0\n"));
     assert!(e.contains("ga.population: must be >= 2, got 0"), "{e}");
 
+    let e = bad_job("rerank", &format!("{P3}[ga]\nrerank = 65\n"));
+    assert!(e.contains("ga.rerank: must be in [0, 64], got 65"), "{e}");
+    let e = bad_job(
+        "screening",
+        &format!("{P3}[ga]\nmax_generations = 10\nscreening_generations = 10\n"),
+    );
+    assert!(
+        e.contains("ga.screening_generations: must be less than ga.max_generations (10), got 10"),
+        "{e}"
+    );
+
     let t = "task = \"planar-position\"\nseed = 1\n\
         [[joint]]\nl = 1.0\n[[joint]]\nl = [0.9, 0.5]\n[[joint]]\nl = 1.0\n";
     let e = bad_job("range", t);

@@ -214,7 +214,7 @@ impl Designer {
         E: Evaluator + ?Sized,
         F: FnMut(&GenerationState) -> ControlFlow<()>,
     {
-        self.run_inner(evaluator, None, on_generation, &mut |_| {})
+        self.run_inner(evaluator, None, None, on_generation, &mut |_| {})
     }
 
     /// As [`Designer::run`], with the best `ga.rerank` distinct designs of
@@ -222,12 +222,17 @@ impl Designer {
     /// verification fidelity, [`crate::verification_settings`]) before refinement,
     /// refinement started from the best of them there, and the refined
     /// design kept only if `verifier` scores it at least as high (see
-    /// [`crate::rerank`]). `on_phase` hears of each step after the
-    /// generations as it starts.
+    /// [`crate::rerank`]). With a `screener` (an evaluator at a cheaper
+    /// fidelity, [`crate::screening_settings`]) the first
+    /// `ga.screening_generations` generations are scored by it, and the
+    /// population is scored again by `evaluator` before the first
+    /// generation at the job's fidelity (a fidelity schedule). `on_phase`
+    /// hears of each step after the generations as it starts.
     pub fn run_verified<E, V, F>(
         &self,
         evaluator: &E,
         verifier: &V,
+        screener: Option<&dyn Evaluator>,
         on_generation: F,
         on_phase: &mut dyn FnMut(Phase),
     ) -> DesignResult
@@ -239,6 +244,7 @@ impl Designer {
         self.run_inner(
             evaluator,
             Some(verifier as &dyn Evaluator),
+            screener,
             on_generation,
             on_phase,
         )
@@ -248,6 +254,7 @@ impl Designer {
         &self,
         evaluator: &E,
         verifier: Option<&dyn Evaluator>,
+        screener: Option<&dyn Evaluator>,
         mut on_generation: F,
         on_phase: &mut dyn FnMut(Phase),
     ) -> DesignResult
@@ -256,6 +263,15 @@ impl Designer {
         F: FnMut(&GenerationState) -> ControlFlow<()>,
     {
         let mut cache = FitnessCache::new();
+        // Generations below this one are scored by the screener.
+        let screening = match screener {
+            Some(_) => self.settings.screening_generations as u64,
+            None => 0,
+        };
+        let score = |cache: &mut FitnessCache, generation: u64, pop: &[Chromosome]| match screener {
+            Some(s) if generation < screening => cache.evaluate(s, pop),
+            _ => cache.evaluate(evaluator, pop),
+        };
         let mut state = match &self.start {
             Some(s) => s.clone(),
             None => {
@@ -265,7 +281,7 @@ impl Designer {
                     self.seed,
                     self.seeder.as_ref(),
                 );
-                let evals = cache.evaluate(evaluator, &pop);
+                let evals = score(&mut cache, 0, &pop);
                 let state = advance(None, 0, pop, evals);
                 if on_generation(&state).is_break() {
                     return self.finish(
@@ -284,8 +300,13 @@ impl Designer {
             if state.generation + 1 >= self.settings.max_generations as u64 {
                 break StopReason::MaxGenerations;
             }
-            if state.stall >= self.settings.stall_generations {
+            if state.stall >= self.settings.stall_generations && state.generation + 1 >= screening {
                 break StopReason::Stalled;
+            }
+            if state.generation + 1 == screening {
+                // The schedule's switch: the population at the job's fidelity.
+                let evals = score(&mut cache, screening, &state.population);
+                state = rescore(state, evals);
             }
             let pop = next_generation(
                 &self.space,
@@ -295,8 +316,8 @@ impl Designer {
                 self.seed,
                 state.generation,
             );
-            let evals = cache.evaluate(evaluator, &pop);
             let generation = state.generation + 1;
+            let evals = score(&mut cache, generation, &pop);
             state = advance(Some(state), generation, pop, evals);
             if on_generation(&state).is_break() {
                 break StopReason::Cancelled;
@@ -388,6 +409,26 @@ impl Designer {
             refinement_candidates: candidates,
             reranking,
         }
+    }
+}
+
+/// `state` scored again at the job's fidelity after the screening
+/// generations: the same population with its new fitnesses, the best of
+/// them as the run's best (screening fitnesses are not comparable), the
+/// stall count from zero; the history as it was.
+fn rescore(state: GenerationState, evals: Vec<Evaluation>) -> GenerationState {
+    let fitnesses: Vec<f64> = evals.iter().map(fitness_of).collect();
+    let top = ranking(&fitnesses)[0];
+    let best = Scored {
+        chromosome: state.population[top].clone(),
+        fitness: fitnesses[top],
+        record: evals[top].as_ref().ok().copied(),
+    };
+    GenerationState {
+        fitnesses,
+        best,
+        stall: 0,
+        ..state
     }
 }
 

@@ -65,7 +65,7 @@ pub use evaluator::{
 pub use genes::{Gene, GeneError, GeneRole, GeneSpace};
 pub use manifold_seeder::{ManifoldSeeder, StoppableManifoldSeeder};
 pub use operators::next_generation;
-pub use rerank::{verification_settings, Reranking};
+pub use rerank::{screening_settings, verification_settings, Reranking};
 pub use seed_study::{SeedStudy, SeedStudyResult, StudyProgress};
 pub use seeding::{initial_population, Seeder, UniformSeeder};
 pub use settings::{GaSettings, SettingsError};

@@ -34,6 +34,19 @@ pub fn verification_settings(search: &EstimatorSettings, planar: bool) -> Estima
     }
 }
 
+/// The screening fidelity of a job searched at `search`: twice the grid
+/// (at most 0.5) and a quarter of the orientation samples (at least 1),
+/// same seed. A planar estimate there costs about half a search
+/// evaluation, a spatial one a quarter or less; used for the first
+/// `ga.screening_generations` generations.
+pub fn screening_settings(search: &EstimatorSettings) -> EstimatorSettings {
+    EstimatorSettings {
+        grid: (search.grid * 2.0).min(ftw_workspace::estimator::GRID_RANGE.1),
+        orientations: (search.orientations / 4).max(1),
+        orientation_seed: search.orientation_seed,
+    }
+}
+
 /// What the re-ranking did, for result.json.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Reranking {

@@ -34,6 +34,9 @@ pub struct GaSettings {
     /// verification fidelity before refinement (8; 0 disables the
     /// re-ranking; only with a verifier, [`crate::Designer::run_verified`]).
     pub rerank: usize,
+    /// Generations scored at the screening fidelity before the job's own
+    /// (0, off; only with a screener, [`crate::Designer::run_verified`]).
+    pub screening_generations: usize,
 }
 
 impl Default for GaSettings {
@@ -50,6 +53,7 @@ impl Default for GaSettings {
             refine_min_step: 0.002,
             refine_max_evaluations: 200,
             rerank: 8,
+            screening_generations: 0,
         }
     }
 }

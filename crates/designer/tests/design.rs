@@ -189,6 +189,7 @@ fn a_verified_run_is_at_least_as_good_as_the_gas_best_at_the_verification_fideli
             .run_verified(
                 &RayonEvaluator::new(space.clone(), coarse()),
                 &verifier,
+                None,
                 |_| ControlFlow::Continue(()),
                 &mut |_| {},
             )
@@ -217,9 +218,91 @@ fn a_verified_run_is_at_least_as_good_as_the_gas_best_at_the_verification_fideli
     let plain = Designer::new(space.clone(), off, 5).unwrap().run_verified(
         &RayonEvaluator::new(space.clone(), coarse()),
         &verifier,
+        None,
         |_| ControlFlow::Continue(()),
         &mut |_| {},
     );
     assert!(plain.reranking.is_none());
     assert_eq!(bits(&plain), bits(&run(&space, off, 5)));
+}
+
+/// A fidelity schedule: the first generations scored by the screener (a
+/// coarser grid), then the population scored again at the job's grid; the
+/// run is deterministic and a run interrupted just before the switch and
+/// resumed equals the uninterrupted one.
+#[test]
+fn a_screening_schedule_switches_fidelity_once_and_resumes_across_the_switch() {
+    let space = lengths_job();
+    let settings = GaSettings {
+        screening_generations: 3,
+        ..small(6)
+    };
+    let screen = ftw_designer::screening_settings(&coarse());
+    assert_eq!(screen.grid, 0.2);
+    let screener = RayonEvaluator::new(space.clone(), screen);
+    let verifier = RayonEvaluator::new(
+        space.clone(),
+        ftw_designer::verification_settings(&coarse(), true),
+    );
+    let go = |d: Designer, stop_at: Option<u64>, saved: &mut Option<String>| {
+        d.run_verified(
+            &RayonEvaluator::new(space.clone(), coarse()),
+            &verifier,
+            Some(&screener),
+            |s: &GenerationState| {
+                if Some(s.generation) == stop_at {
+                    *saved = Some(serde_json::to_string(s).unwrap());
+                    ControlFlow::Break(())
+                } else {
+                    ControlFlow::Continue(())
+                }
+            },
+            &mut |_| {},
+        )
+    };
+    let mut none = None;
+    let full = go(
+        Designer::new(space.clone(), settings, 5).unwrap(),
+        None,
+        &mut none,
+    );
+    assert_eq!(full.history.len(), 6);
+    // After the switch the best is a job-fidelity fitness: the result's
+    // fitness is what the job's grid gives for its design.
+    let at_job = RayonEvaluator::new(space.clone(), coarse());
+    assert_eq!(
+        at_job
+            .evaluate_one(&full.best.chromosome)
+            .map(|e| e.ratio)
+            .ok(),
+        Some(full.best.fitness)
+    );
+    // Without the screener the schedule is off: another run.
+    let plain = Designer::new(space.clone(), settings, 5)
+        .unwrap()
+        .run_verified(
+            &RayonEvaluator::new(space.clone(), coarse()),
+            &verifier,
+            None,
+            |_| ControlFlow::Continue(()),
+            &mut |_| {},
+        );
+    assert_ne!(bits(&plain), bits(&full), "the screener changed nothing");
+    let mut saved = None;
+    go(
+        Designer::new(space.clone(), settings, 5).unwrap(),
+        Some(2),
+        &mut saved,
+    );
+    let state: GenerationState = serde_json::from_str(&saved.unwrap()).unwrap();
+    let mut none = None;
+    let resumed = go(
+        Designer::new(space.clone(), settings, 5)
+            .unwrap()
+            .resume(state)
+            .unwrap(),
+        None,
+        &mut none,
+    );
+    assert_eq!(bits(&resumed), bits(&full), "resumed across the switch");
 }

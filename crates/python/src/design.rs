@@ -277,6 +277,11 @@ pub fn design(
         inner: RayonEvaluator::new(job.space.clone(), job.estimator).with_stop(Arc::clone(&stop)),
         count: AtomicUsize::new(0),
     };
+    let screener = RayonEvaluator::new(
+        job.space.clone(),
+        ftw_designer::screening_settings(&job.estimator),
+    )
+    .with_stop(Arc::clone(&stop));
     let verifier = RayonEvaluator::new(
         job.space.clone(),
         ftw_designer::verification_settings(&job.estimator, job.space.task().is_planar()),
@@ -303,6 +308,7 @@ pub fn design(
             let result = designer.run_verified(
                 &evaluator,
                 &verifier,
+                Some(&screener),
                 |state| {
                     run_best.store(state.best.fitness.to_bits(), Ordering::Relaxed);
                     let last = state.history.last().copied();

@@ -208,6 +208,7 @@ pub fn render_design(
         stall_generations: Some(job.ga.stall_generations),
         refine_max_evaluations: Some(job.ga.refine_max_evaluations),
         rerank: Some(job.ga.rerank),
+        screening_generations: Some(job.ga.screening_generations),
     };
     let genes = job
         .space

@@ -165,6 +165,11 @@ pub struct GaEntry {
     /// refinement (8; 0 disables the re-ranking; at most 64).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rerank: Option<usize>,
+    /// Generations scored at the screening fidelity (twice the grid, a
+    /// quarter of the orientations) before the job's own (0, off; less
+    /// than `max_generations`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub screening_generations: Option<usize>,
 }
 
 /// Largest `ga.rerank`: each re-ranked design costs about 4 search
@@ -554,6 +559,18 @@ impl JobFile {
                 ));
             }
             s.rerank = v;
+        }
+        if let Some(v) = g.screening_generations {
+            if v >= s.max_generations {
+                return Err(err(
+                    "ga.screening_generations",
+                    format!(
+                        "must be less than ga.max_generations ({}), got {v}",
+                        s.max_generations
+                    ),
+                ));
+            }
+            s.screening_generations = v;
         }
         s.validate(free).map_err(|e| {
             let t = e

@@ -51,6 +51,7 @@ fn drive(ctx: &JobContext, handle: &JobHandle, row: &JobRow) -> Result<bool, Job
     let mut designer = Designer::new(job.space.clone(), job.ga, job.seed)?
         .with_seeder(Box::new(StoppableManifoldSeeder::new(handle.cancel_flag())));
     let resumed = ctx.store.last_generation(&row.id)?;
+    let resumed_generation = resumed.as_ref().map(|s| s.generation);
     if let Some(state) = resumed {
         tracing::info!(job = %row.id, generation = state.generation, "resuming job");
         designer = designer.resume(state)?;
@@ -63,6 +64,18 @@ fn drive(ctx: &JobContext, handle: &JobHandle, row: &JobRow) -> Result<bool, Job
     }
     ctx.store.set_phase(&row.id, "search")?;
     let evaluator = FarmEvaluator::new(&row.id, &job, ctx, handle)?;
+    // The schedule's first generations, at the screening fidelity.
+    let screener = FarmEvaluator::at_settings(
+        &row.id,
+        &job,
+        ftw_designer::screening_settings(&job.estimator),
+        ctx,
+        handle,
+    )?;
+    let screening = job.ga.screening_generations as u64;
+    if screening > 0 && resumed_generation.is_none_or(|g| g + 1 < screening) {
+        ctx.store.set_phase(&row.id, "screening")?;
+    }
     // The re-ranking's evaluator, at the verification fidelity.
     let verifier = FarmEvaluator::at_settings(
         &row.id,
@@ -103,6 +116,7 @@ fn drive(ctx: &JobContext, handle: &JobHandle, row: &JobRow) -> Result<bool, Job
     let result = designer.run_verified(
         &evaluator,
         &verifier,
+        Some(&screener),
         |state| {
             if handle.cancelled() {
                 return ControlFlow::Break(());
@@ -119,6 +133,13 @@ fn drive(ctx: &JobContext, handle: &JobHandle, row: &JobRow) -> Result<bool, Job
             }
             evaluator.set_generation(state.generation + 1);
             verifier.set_generation(state.generation + 1);
+            screener.set_generation(state.generation + 1);
+            if state.generation + 1 == screening {
+                // The next generation is scored at the job's own fidelity.
+                if let Err(e) = ctx.store.set_phase(&row.id, "search") {
+                    tracing::warn!(job = %row.id, error = %e, "phase not stored");
+                }
+            }
             tracing::info!(
                 job = %row.id,
                 generation = state.generation,
