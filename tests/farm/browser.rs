@@ -136,6 +136,16 @@ async fn text(b: &Client, css: &str) -> String {
     panic!("no text of {css}: {last:?}");
 }
 
+/// Clicks the first element matching `css`.
+async fn click(b: &Client, css: &str) {
+    b.find(Locator::Css(css))
+        .await
+        .unwrap()
+        .click()
+        .await
+        .unwrap();
+}
+
 /// The path of the page the browser shows.
 async fn path(b: &Client) -> String {
     b.current_url().await.unwrap().path().to_string()
@@ -238,24 +248,14 @@ fn in_a_real_browser_the_dashboard_logs_in_submits_watches_cancels_and_counts_wo
         assert_eq!(path(&b).await, "/login");
         let field = b.find(Locator::Css("input[name=token]")).await.unwrap();
         field.send_keys("wrong").await.unwrap();
-        b.find(Locator::Css("form button"))
-            .await
-            .unwrap()
-            .click()
-            .await
-            .unwrap();
+        click(&b, "form button").await;
         wait_text(&b, "main", 10, "the wrong token refused", |t| {
             t.contains("not the coordinator's client token")
         })
         .await;
         let field = b.find(Locator::Css("input[name=token]")).await.unwrap();
         field.send_keys(TOKEN).await.unwrap();
-        b.find(Locator::Css("form button"))
-            .await
-            .unwrap()
-            .click()
-            .await
-            .unwrap();
+        click(&b, "form button").await;
         wait_path(&b, "/").await;
         assert!(!b.current_url().await.unwrap().as_str().contains(TOKEN));
         // The cookie is HttpOnly: the page's scripts cannot read it.
@@ -267,12 +267,7 @@ fn in_a_real_browser_the_dashboard_logs_in_submits_watches_cancels_and_counts_wo
         let bad = watched_job("refused", 1).replace("population = 24", "population = 0");
         let spec = b.find(Locator::Id("spec")).await.unwrap();
         spec.send_keys(&bad).await.unwrap();
-        b.find(Locator::Css("form button"))
-            .await
-            .unwrap()
-            .click()
-            .await
-            .unwrap();
+        click(&b, "form button").await;
         let error = text(&b, "pre.error").await;
         assert!(error.starts_with("error: ga.population"), "{error}");
         let kept = b
@@ -289,12 +284,7 @@ fn in_a_real_browser_the_dashboard_logs_in_submits_watches_cancels_and_counts_wo
         b.goto(&format!("{base}/submit")).await.unwrap();
         let spec = b.find(Locator::Id("spec")).await.unwrap();
         spec.send_keys(&watched_job("pasted", 42)).await.unwrap();
-        b.find(Locator::Css("form button"))
-            .await
-            .unwrap()
-            .click()
-            .await
-            .unwrap();
+        click(&b, "form button").await;
         let watched = landed_on_job(&b).await;
         assert_eq!(job_of(&farm, &watched).name, "pasted");
 
@@ -360,24 +350,14 @@ fn in_a_real_browser_the_dashboard_logs_in_submits_watches_cancels_and_counts_wo
             );
             tokio::time::sleep(Duration::from_millis(50)).await;
         }
-        b.find(Locator::Css("form button[type=submit]"))
-            .await
-            .unwrap()
-            .click()
-            .await
-            .unwrap();
+        click(&b, "form button[type=submit]").await;
         let cancelled = landed_on_job(&b).await;
         assert_eq!(job_of(&farm, &cancelled).name, "uploaded");
 
         // Cancel it from the jobs table.
         b.goto(&format!("{base}/")).await.unwrap();
         let button = format!("form[action=\"/jobs/{cancelled}/cancel\"] button");
-        b.find(Locator::Css(&button))
-            .await
-            .unwrap()
-            .click()
-            .await
-            .unwrap();
+        click(&b, &button).await;
         wait_path(&b, &format!("/jobs/{cancelled}")).await;
         wait_text(&b, "#state", 10, "cancelled", |t| t == "cancelled").await;
         assert_eq!(

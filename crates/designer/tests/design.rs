@@ -52,6 +52,23 @@ fn run(space: &GeneSpace, settings: GaSettings, seed: u64) -> DesignResult {
     })
 }
 
+/// A run with a verifier (the re-ranking) and no screener.
+fn verified_run(
+    space: &GeneSpace,
+    settings: GaSettings,
+    verifier: &RayonEvaluator,
+) -> DesignResult {
+    Designer::new(space.clone(), settings, 5)
+        .unwrap()
+        .run_verified(
+            &RayonEvaluator::new(space.clone(), coarse()),
+            verifier,
+            None,
+            |_| ControlFlow::Continue(()),
+            &mut |_| {},
+        )
+}
+
 fn bits(r: &DesignResult) -> Vec<u64> {
     let mut v: Vec<u64> = r
         .best
@@ -183,17 +200,7 @@ fn a_verified_run_is_at_least_as_good_as_the_gas_best_at_the_verification_fideli
     let fine = ftw_designer::verification_settings(&coarse(), true);
     assert_eq!(fine.grid, 0.025);
     let verifier = RayonEvaluator::new(space.clone(), fine);
-    let run_verified = || {
-        Designer::new(space.clone(), small(6), 5)
-            .unwrap()
-            .run_verified(
-                &RayonEvaluator::new(space.clone(), coarse()),
-                &verifier,
-                None,
-                |_| ControlFlow::Continue(()),
-                &mut |_| {},
-            )
-    };
+    let run_verified = || verified_run(&space, small(6), &verifier);
     let r = run_verified();
     let rr = r.reranking.clone().expect("the re-ranking is recorded");
     assert_eq!(rr.candidates, 8);
@@ -215,13 +222,7 @@ fn a_verified_run_is_at_least_as_good_as_the_gas_best_at_the_verification_fideli
         rerank: 0,
         ..small(6)
     };
-    let plain = Designer::new(space.clone(), off, 5).unwrap().run_verified(
-        &RayonEvaluator::new(space.clone(), coarse()),
-        &verifier,
-        None,
-        |_| ControlFlow::Continue(()),
-        &mut |_| {},
-    );
+    let plain = verified_run(&space, off, &verifier);
     assert!(plain.reranking.is_none());
     assert_eq!(bits(&plain), bits(&run(&space, off, 5)));
 }
@@ -278,15 +279,7 @@ fn a_screening_schedule_switches_fidelity_once_and_resumes_across_the_switch() {
         Some(full.best.fitness)
     );
     // Without the screener the schedule is off: another run.
-    let plain = Designer::new(space.clone(), settings, 5)
-        .unwrap()
-        .run_verified(
-            &RayonEvaluator::new(space.clone(), coarse()),
-            &verifier,
-            None,
-            |_| ControlFlow::Continue(()),
-            &mut |_| {},
-        );
+    let plain = verified_run(&space, settings, &verifier);
     assert_ne!(bits(&plain), bits(&full), "the screener changed nothing");
     let mut saved = None;
     go(
