@@ -343,21 +343,31 @@ impl Designer {
         let mut start = ga_best.clone();
         let mut start_verified = None;
         if let Some(v) = verifier.filter(|_| !cancelled && self.settings.rerank > 0) {
-            let candidates = rerank::top_distinct(&state, self.settings.rerank);
+            let candidates = rerank::top_distinct(
+                (&ga_best.chromosome, ga_best.fitness),
+                &state.population,
+                &state.fitnesses,
+                self.settings.rerank,
+            );
             on_phase(Phase::Reranking {
                 candidates: candidates.len(),
             });
-            let (verified, chosen) = rerank::verify_candidates(v, &candidates);
-            start = candidates[chosen].clone();
+            let chromosomes: Vec<Chromosome> = candidates.iter().map(|c| c.0.clone()).collect();
+            let (verified, chosen) = rerank::verify_candidates(v, &chromosomes);
             if chosen != 0 {
                 // Its sizes at the search's fidelity (cached: it was evaluated).
-                let e = cache.evaluate(evaluator, std::slice::from_ref(&start.chromosome));
-                start.record = e.first().and_then(|e| e.as_ref().ok().copied());
+                let (chromosome, fitness) = candidates[chosen].clone();
+                let e = cache.evaluate(evaluator, std::slice::from_ref(&chromosome));
+                start = Scored {
+                    chromosome,
+                    fitness,
+                    record: e.first().and_then(|e| e.as_ref().ok().copied()),
+                };
             }
             start_verified = Some(verified[chosen]);
             reranking = Some(Reranking {
                 candidates: candidates.len(),
-                search_fitness: candidates.iter().map(|s| s.fitness).collect(),
+                search_fitness: candidates.iter().map(|c| c.1).collect(),
                 verified_fitness: verified,
                 chosen,
                 refined_verified_fitness: None,

@@ -13,7 +13,6 @@
 //! evaluations each.
 
 use crate::chromosome::Chromosome;
-use crate::designer::{GenerationState, Scored};
 use crate::evaluator::{fitness_of, Evaluator};
 use ftw_workspace::EstimatorSettings;
 use serde::{Deserialize, Serialize};
@@ -67,30 +66,27 @@ pub struct Reranking {
     pub refinement_kept: bool,
 }
 
-/// The best `k` distinct chromosomes of `state`: the run's best first, then
-/// the population by falling fitness (earliest first on ties), each gene
-/// vector once.
-pub(crate) fn top_distinct(state: &GenerationState, k: usize) -> Vec<Scored> {
-    let mut order: Vec<usize> = (0..state.population.len()).collect();
-    order.sort_by(|&a, &b| {
-        state.fitnesses[b]
-            .total_cmp(&state.fitnesses[a])
-            .then(a.cmp(&b))
-    });
-    let mut out = vec![state.best.clone()];
+/// The best `k` distinct chromosomes with their search fitnesses: the
+/// run's `best` first, then `population` by falling `fitnesses` (earliest
+/// first on ties), each gene vector once.
+pub(crate) fn top_distinct(
+    best: (&Chromosome, f64),
+    population: &[Chromosome],
+    fitnesses: &[f64],
+    k: usize,
+) -> Vec<(Chromosome, f64)> {
+    let mut order: Vec<usize> = (0..population.len()).collect();
+    order.sort_by(|&a, &b| fitnesses[b].total_cmp(&fitnesses[a]).then(a.cmp(&b)));
+    let mut out = vec![(best.0.clone(), best.1)];
     for i in order {
         if out.len() >= k {
             break;
         }
-        let c = &state.population[i];
-        if out.iter().any(|s| same_genes(&s.chromosome, c)) {
+        let c = &population[i];
+        if out.iter().any(|(s, _)| same_genes(s, c)) {
             continue;
         }
-        out.push(Scored {
-            chromosome: c.clone(),
-            fitness: state.fitnesses[i],
-            record: None,
-        });
+        out.push((c.clone(), fitnesses[i]));
     }
     out.truncate(k.max(1));
     out
@@ -108,10 +104,13 @@ fn same_genes(a: &Chromosome, b: &Chromosome) -> bool {
 /// of the best (the earliest on ties, so the search's order decides).
 pub(crate) fn verify_candidates<V: Evaluator + ?Sized>(
     verifier: &V,
-    candidates: &[Scored],
+    candidates: &[Chromosome],
 ) -> (Vec<f64>, usize) {
-    let batch: Vec<Chromosome> = candidates.iter().map(|s| s.chromosome.clone()).collect();
-    let verified: Vec<f64> = verifier.evaluate(&batch).iter().map(fitness_of).collect();
+    let verified: Vec<f64> = verifier
+        .evaluate(candidates)
+        .iter()
+        .map(fitness_of)
+        .collect();
     let mut chosen = 0;
     for (i, v) in verified.iter().enumerate() {
         if *v > verified[chosen] {
@@ -132,7 +131,6 @@ pub(crate) fn verify_one<V: Evaluator + ?Sized>(verifier: &V, c: &Chromosome) ->
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::designer::GenerationStats;
 
     fn c(x: f64) -> Chromosome {
         Chromosome { genes: vec![x] }
@@ -140,26 +138,17 @@ mod tests {
 
     #[test]
     fn the_candidates_are_distinct_best_first_and_start_with_the_runs_best() {
-        let state = GenerationState {
-            generation: 3,
-            population: vec![c(1.0), c(2.0), c(2.0), c(3.0), c(4.0)],
-            fitnesses: vec![0.1, 0.5, 0.5, 0.4, 0.5],
-            best: Scored {
-                chromosome: c(9.0),
-                fitness: 0.6,
-                record: None,
-            },
-            stall: 0,
-            history: vec![GenerationStats {
-                generation: 3,
-                best: 0.5,
-                mean: 0.3,
-            }],
-        };
-        let top = top_distinct(&state, 4);
-        let genes: Vec<f64> = top.iter().map(|s| s.chromosome.genes[0]).collect();
+        let population = vec![c(1.0), c(2.0), c(2.0), c(3.0), c(4.0)];
+        let fitnesses = vec![0.1, 0.5, 0.5, 0.4, 0.5];
+        let best = c(9.0);
+        let top = top_distinct((&best, 0.6), &population, &fitnesses, 4);
+        let genes: Vec<f64> = top.iter().map(|s| s.0.genes[0]).collect();
         assert_eq!(genes, vec![9.0, 2.0, 4.0, 3.0]);
-        assert_eq!(top_distinct(&state, 1).len(), 1);
+        assert_eq!(top[0].1, 0.6);
+        assert_eq!(
+            top_distinct((&best, 0.6), &population, &fitnesses, 1).len(),
+            1
+        );
     }
 
     #[test]
