@@ -136,6 +136,16 @@ async fn text(b: &Client, css: &str) -> String {
     panic!("no text of {css}: {last:?}");
 }
 
+/// The text in the submit form's job-file box.
+async fn spec_text(b: &Client) -> Option<String> {
+    b.find(Locator::Id("spec"))
+        .await
+        .unwrap()
+        .prop("value")
+        .await
+        .unwrap()
+}
+
 /// Clicks the first element matching `css`.
 async fn click(b: &Client, css: &str) {
     b.find(Locator::Css(css))
@@ -270,13 +280,7 @@ fn in_a_real_browser_the_dashboard_logs_in_submits_watches_cancels_and_counts_wo
         click(&b, "form button").await;
         let error = text(&b, "pre.error").await;
         assert!(error.starts_with("error: ga.population"), "{error}");
-        let kept = b
-            .find(Locator::Id("spec"))
-            .await
-            .unwrap()
-            .prop("value")
-            .await
-            .unwrap();
+        let kept = spec_text(&b).await;
         assert!(kept.unwrap_or_default().contains("population = 0"));
         screenshot(&b, "dashboard-submit-error", WIDE).await;
 
@@ -334,13 +338,7 @@ fn in_a_real_browser_the_dashboard_logs_in_submits_watches_cancels_and_counts_wo
         input.send_keys(upload.to_str().unwrap()).await.unwrap();
         let deadline = Instant::now() + Duration::from_secs(10);
         loop {
-            let v = b
-                .find(Locator::Id("spec"))
-                .await
-                .unwrap()
-                .prop("value")
-                .await
-                .unwrap();
+            let v = spec_text(&b).await;
             if v.is_some_and(|v| v.contains("name = \"uploaded\"")) {
                 break;
             }
