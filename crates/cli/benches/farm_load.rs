@@ -114,12 +114,15 @@ fn live_update_delay(config: &ClientConfig, http_port: u16) {
         if line.starts_with("event: finished") {
             break;
         }
-        // Generation messages carry JSON; `refining` and `finished` the id.
+        // Generation and phase messages carry JSON, `refining` and
+        // `finished` the id; only the generations are timed.
         if let Some(data) = line.strip_prefix("data: ").filter(|d| d.starts_with('{')) {
             let at = Instant::now();
             let v: serde_json::Value = serde_json::from_str(data).unwrap();
-            sse.insert(v["generation"].as_u64().unwrap(), at);
-            refresh.push(page_times(http_port, &format!("/jobs/{id}/live"), 1).0[0]);
+            if let Some(g) = v["generation"].as_u64() {
+                sse.insert(g, at);
+                refresh.push(page_times(http_port, &format!("/jobs/{id}/live"), 1).0[0]);
+            }
         }
     }
     let grpc = runtime.block_on(grpc).unwrap();
