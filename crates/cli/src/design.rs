@@ -194,23 +194,17 @@ pub fn run(args: &DesignArgs) -> anyhow::Result<()> {
         let n = evaluator.count.load(Ordering::Relaxed);
         (n > 0).then(|| evaluator.nanos.load(Ordering::Relaxed) as f64 * 1e-9 / n as f64)
     };
+    let line = |n: ftw_report::PhaseNote| {
+        progress::phase_note(
+            n.phase,
+            &n.what,
+            n.search_evaluations,
+            n.bound,
+            per_evaluation(),
+        )
+    };
     let mut on_phase = |phase: Phase| {
-        let note = match phase {
-            Phase::Reranking { candidates } => progress::phase_note(
-                "re-ranking",
-                &format!("{candidates} designs at {fine_text}"),
-                candidates as f64 * VERIFICATION_COST,
-                false,
-                per_evaluation(),
-            ),
-            Phase::Refinement { max_evaluations } => progress::phase_note(
-                "refinement",
-                &format!("{max_evaluations} evaluations at most"),
-                max_evaluations as f64,
-                true,
-                per_evaluation(),
-            ),
-        };
+        let note = line(ftw_report::phase_note(phase, &fine_text));
         bar.note(&note);
         bar.suspend(|| tracing::info!(%note, "phase"));
     };
@@ -267,13 +261,7 @@ pub fn run(args: &DesignArgs) -> anyhow::Result<()> {
         );
         (result, rayon::current_num_threads())
     })?;
-    let note = progress::phase_note(
-        "verification",
-        &format!("the design at {fine_text} and its workspace plot"),
-        1.0 + 2.0 * VERIFICATION_COST,
-        false,
-        per_evaluation(),
-    );
+    let note = line(ftw_report::verification_note(&fine_text));
     bar.finish();
     // After the bar: the last phase is a line of its own.
     eprintln!("{note}");
@@ -306,10 +294,6 @@ pub fn run(args: &DesignArgs) -> anyhow::Result<()> {
     println!("{summary}");
     Ok(())
 }
-
-/// What one evaluation at the verification fidelity costs in search
-/// evaluations, about (a quarter of the grid planar, half spatial).
-const VERIFICATION_COST: f64 = 4.0;
 
 /// The one line `ftw design` ends with: where the files are, the design's
 /// ratio at the verification fidelity (result.json `ratio`, measured at

@@ -142,8 +142,11 @@ fn estimator_entry(settings: &EstimatorSettings) -> EstimatorEntry {
 pub fn fidelity_text(settings: &EstimatorSettings, pose: bool) -> String {
     if pose {
         format!(
-            "grid {}, {} orientations (seed {})",
-            settings.grid, settings.orientations, settings.orientation_seed
+            "grid {}, {} orientation{} (seed {})",
+            settings.grid,
+            settings.orientations,
+            if settings.orientations == 1 { "" } else { "s" },
+            settings.orientation_seed
         )
     } else {
         format!("grid {}", settings.grid)

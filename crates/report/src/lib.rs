@@ -33,6 +33,7 @@ mod convergence_table;
 mod design_files;
 mod evaluation_report;
 mod number;
+mod phase_note;
 mod seed_study;
 mod workspace_plot;
 
@@ -41,5 +42,6 @@ pub use convergence_table::{ConvergenceRow, ConvergenceTable};
 pub use design_files::{fidelity_text, render_design, write_files, DesignFiles, ReportError};
 pub use evaluation_report::EvaluationReport;
 pub use number::{short, sig};
+pub use phase_note::{phase_note, verification_note, PhaseNote, VERIFICATION_COST};
 pub use seed_study::{histogram_svg, runs_convergence_svg};
 pub use workspace_plot::{workspace_svg, DrawError};

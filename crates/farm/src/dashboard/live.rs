@@ -12,8 +12,9 @@ use std::convert::Infallible;
 use std::time::Duration;
 use tokio_stream::StreamExt;
 
-/// One SSE message per finished generation (`data` = its JSON), then
-/// `event: finished` when the job ends; a job that has ended already gets
+/// One SSE message per finished generation and per phase (`data` = its
+/// JSON), `event: refining` when refinement starts, then `event: finished`
+/// when the job ends; a job that has ended already gets
 /// the `finished` message at once.
 pub(super) async fn job_events(State(d): State<Shared>, Path(id): Path<String>) -> Response {
     let c = &d.coordinator;
@@ -31,50 +32,40 @@ pub(super) async fn job_events(State(d): State<Shared>, Path(id): Path<String>) 
             return;
         };
         loop {
-            match live.recv().await {
+            use proto::job_event::Event as E;
+            use tokio::sync::broadcast::error::RecvError;
+            // Generation and phase events are plain messages (JSON), so
+            // that the page refreshes its figures on each.
+            let message = match live.recv().await {
                 Ok(proto::JobEvent {
-                    event: Some(proto::job_event::Event::Generation(g)),
-                }) => {
-                    let data = serde_json::json!({
+                    event: Some(E::Generation(g)),
+                }) => Event::default().data(
+                    serde_json::json!({
                         "generation": g.generation,
                         "best": g.best,
                         "mean": g.mean,
                         "run_best": g.run_best,
-                    });
-                    if tx
-                        .send(Event::default().data(data.to_string()))
-                        .await
-                        .is_err()
-                    {
-                        return;
-                    }
-                }
+                    })
+                    .to_string(),
+                ),
                 Ok(proto::JobEvent {
-                    event: Some(proto::job_event::Event::Refining(_)),
-                }) => {
-                    let _ = tx.send(Event::default().event("refining").data(&id)).await;
-                }
-                // A plain message, so that the page refreshes its figures.
+                    event: Some(E::Phase(p)),
+                }) => Event::default()
+                    .data(serde_json::json!({ "phase": p.phase, "what": p.what }).to_string()),
                 Ok(proto::JobEvent {
-                    event: Some(proto::job_event::Event::Phase(p)),
-                }) => {
-                    let data = serde_json::json!({ "phase": p.phase, "what": p.what });
-                    if tx
-                        .send(Event::default().data(data.to_string()))
-                        .await
-                        .is_err()
-                    {
-                        return;
-                    }
-                }
+                    event: Some(E::Refining(_)),
+                }) => Event::default().event("refining").data(&id),
                 Ok(proto::JobEvent {
-                    event: Some(proto::job_event::Event::Finished(_)),
+                    event: Some(E::Finished(_)),
                 })
-                | Err(tokio::sync::broadcast::error::RecvError::Closed) => {
+                | Err(RecvError::Closed) => {
                     let _ = tx.send(Event::default().event("finished").data(&id)).await;
                     return;
                 }
-                Ok(_) | Err(tokio::sync::broadcast::error::RecvError::Lagged(_)) => {}
+                Ok(_) | Err(RecvError::Lagged(_)) => continue,
+            };
+            if tx.send(message).await.is_err() {
+                return;
             }
         }
     });

@@ -127,28 +127,21 @@ pub(crate) struct FarmEvaluator<'a> {
 }
 
 impl<'a> FarmEvaluator<'a> {
-    /// The evaluator of job `job_id`, with its stored evaluations loaded.
+    /// The evaluator of job `job_id` at its own fidelity, with its stored
+    /// evaluations loaded.
     pub(crate) fn new(
         job_id: &str,
         job: &DesignJob,
         ctx: &'a JobContext,
         handle: &'a JobHandle,
     ) -> Result<FarmEvaluator<'a>, StoreError> {
-        let cache = ctx.store.evaluations(job_id)?;
-        Ok(FarmEvaluator {
-            job_id: job_id.to_string(),
-            space: job.space.clone(),
-            settings: job.estimator,
-            key_suffix: String::new(),
-            ctx,
-            handle,
-            cache: Mutex::new(cache),
-            generation: AtomicU64::new(0),
-        })
+        FarmEvaluator::at_settings(job_id, job, job.estimator, ctx, handle)
     }
 
-    /// The same job's evaluator at other settings (the verification
-    /// fidelity); its evaluations are stored under keys of their own.
+    /// The same job's evaluator at other settings (the screening or the
+    /// verification fidelity): its evaluations are stored under keys of
+    /// their own (the gene key, `@` and the settings' digest), and it
+    /// loads only those.
     pub(crate) fn at_settings(
         job_id: &str,
         job: &DesignJob,
@@ -156,15 +149,27 @@ impl<'a> FarmEvaluator<'a> {
         ctx: &'a JobContext,
         handle: &'a JobHandle,
     ) -> Result<FarmEvaluator<'a>, StoreError> {
-        let mut e = FarmEvaluator::new(job_id, job, ctx, handle)?;
-        if settings != job.estimator {
+        let key_suffix = if settings == job.estimator {
+            String::new()
+        } else {
             let digest =
                 ftw_designer::EvalKey::new(&ftw_designer::Chromosome::new(vec![]), &settings)
                     .digest();
-            e.key_suffix = format!("@{digest:016x}");
-        }
-        e.settings = settings;
-        Ok(e)
+            format!("@{digest:016x}")
+        };
+        let mut cache = ctx.store.evaluations(job_id)?;
+        // Gene keys are hex digits: a key's fidelity is what follows `@`.
+        cache.retain(|k, _| k.find('@').map_or("", |at| &k[at..]) == key_suffix);
+        Ok(FarmEvaluator {
+            job_id: job_id.to_string(),
+            space: job.space.clone(),
+            settings,
+            key_suffix,
+            ctx,
+            handle,
+            cache: Mutex::new(cache),
+            generation: AtomicU64::new(0),
+        })
     }
 
     /// The generation the next batch belongs to (its tasks carry it).

@@ -77,41 +77,19 @@ fn drive(ctx: &JobContext, handle: &JobHandle, row: &JobRow) -> Result<bool, Job
         ctx.store.set_phase(&row.id, "screening")?;
     }
     // The re-ranking's evaluator, at the verification fidelity.
-    let verifier = FarmEvaluator::at_settings(
-        &row.id,
-        &job,
-        ftw_designer::verification_settings(&job.estimator, job.space.task().is_planar()),
-        ctx,
-        handle,
-    )?;
+    let fine = ftw_designer::verification_settings(&job.estimator, job.space.task().is_planar());
+    let verifier = FarmEvaluator::at_settings(&row.id, &job, fine, ctx, handle)?;
     let max = job.ga.max_generations as u64;
     let pose = job.space.task().has_orientation();
-    let fine = ftw_designer::verification_settings(&job.estimator, job.space.task().is_planar());
     let fine_text = ftw_report::fidelity_text(&fine, pose);
     let mut store_error = None;
-    let mut on_phase = |phase: Phase| match phase {
-        Phase::Reranking { candidates } => announce(
+    let mut on_phase = |phase: Phase| {
+        announce(
             ctx,
             handle,
             &row.id,
-            proto::PhaseEvent {
-                phase: "re-ranking".into(),
-                search_evaluations: candidates as f64 * VERIFICATION_COST,
-                bound: false,
-                what: format!("{candidates} designs at {fine_text}"),
-            },
-        ),
-        Phase::Refinement { max_evaluations } => announce(
-            ctx,
-            handle,
-            &row.id,
-            proto::PhaseEvent {
-                phase: "refinement".into(),
-                search_evaluations: max_evaluations as f64,
-                bound: true,
-                what: format!("{max_evaluations} evaluations at most"),
-            },
-        ),
+            ftw_report::phase_note(phase, &fine_text),
+        )
     };
     let result = designer.run_verified(
         &evaluator,
@@ -162,12 +140,7 @@ fn drive(ctx: &JobContext, handle: &JobHandle, row: &JobRow) -> Result<bool, Job
         ctx,
         handle,
         &row.id,
-        proto::PhaseEvent {
-            phase: "verification".into(),
-            search_evaluations: 1.0 + 2.0 * VERIFICATION_COST,
-            bound: false,
-            what: format!("the design at {fine_text} and its workspace plot"),
-        },
+        ftw_report::verification_note(&fine_text),
     );
     // The files, with the two final estimates (as written, and verified at
     // a finer grid) on the workers too. The estimate's error is a `String`
@@ -200,7 +173,7 @@ fn drive(ctx: &JobContext, handle: &JobHandle, row: &JobRow) -> Result<bool, Job
         return Ok(false);
     }
     let files = files?;
-    let pose = job.space.task().has_orientation();
+    // What was measured: the fidelity best.toml carries.
     let verification = ftw_report::fidelity_text(&files.verification, pose);
     let finished = while_disk_full(&row.id, handle, || {
         ctx.store
@@ -220,14 +193,16 @@ fn drive(ctx: &JobContext, handle: &JobHandle, row: &JobRow) -> Result<bool, Job
     Ok(true)
 }
 
-/// What one evaluation at the verification fidelity costs in search
-/// evaluations, about (a quarter of the grid planar, half spatial).
-const VERIFICATION_COST: f64 = 4.0;
-
 /// A phase after the generations starts: stored (GetJob shows it while the
 /// job runs) and sent to watchers; refinement also as `Refining`, as
 /// before phases existed.
-fn announce(ctx: &JobContext, handle: &JobHandle, id: &str, phase: proto::PhaseEvent) {
+fn announce(ctx: &JobContext, handle: &JobHandle, id: &str, note: ftw_report::PhaseNote) {
+    let phase = proto::PhaseEvent {
+        phase: note.phase.into(),
+        search_evaluations: note.search_evaluations,
+        bound: note.bound,
+        what: note.what,
+    };
     tracing::info!(job = %id, phase = %phase.phase, what = %phase.what, "phase");
     if let Err(e) = ctx.store.set_phase(id, &phase.phase) {
         tracing::warn!(job = %id, error = %e, "phase not stored");
