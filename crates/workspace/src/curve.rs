@@ -236,12 +236,18 @@ pub(crate) fn local_extremes<'g>(
             deg[x] += 1;
         }
     }
+    // Each vertex's value once (every vertex of degree 2 is asked with its
+    // two neighbours), its margin once where it is first asked: the values
+    // can cost a configuration each (the wrist angles of [`crate::pose`]).
+    let values: Vec<f64> = vertices.iter().map(value).collect();
+    let mut margins = vec![f64::NAN; if margin.is_some() { nv } else { 0 }];
     (0..nv).filter_map(move |v| {
         if deg[v] != 2 {
             return None;
         }
-        let (pu, pv, pw) = (&vertices[adj[v][0]], &vertices[v], &vertices[adj[v][1]]);
-        let (yu, yv, yw) = (value(pu), value(pv), value(pw));
+        let (u, w) = (adj[v][0], adj[v][1]);
+        let (pu, pv, pw) = (&vertices[u], &vertices[v], &vertices[w]);
+        let (yu, yv, yw) = (values[u], values[v], values[w]);
         let (du, dw) = (signed_diff(yv, yu), signed_diff(yv, yw));
         let is_max = du < 0.0 && dw < 0.0;
         let is_min = du > 0.0 && dw > 0.0 && !maxima_only;
@@ -249,7 +255,14 @@ pub(crate) fn local_extremes<'g>(
             return None;
         }
         if let Some(m) = margin {
-            if m(pu) < 0.0 || m(pv) < 0.0 || m(pw) < 0.0 {
+            let mut at = |x: usize| {
+                if margins[x].is_nan() {
+                    margins[x] = m(&vertices[x]);
+                }
+                margins[x]
+            };
+            // In the order `u`, `v`, `w`, stopping at the first below 0.
+            if at(u) < 0.0 || at(v) < 0.0 || at(w) < 0.0 {
                 return None;
             }
         }

@@ -43,6 +43,7 @@ mod curve;
 pub mod estimator;
 pub mod planar;
 pub mod pose;
+mod probes;
 pub mod refined;
 pub mod robot;
 pub mod spatial;

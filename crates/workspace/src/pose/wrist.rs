@@ -61,12 +61,20 @@ pub struct WristSolver {
     /// Signs of `sin alpha_w` and `sin alpha_{w+1}`.
     s5: f64,
     s6: f64,
+    /// `(sin alpha_j, cos alpha_j)` of the positioning rows `j < w`.
+    alpha_sc: Vec<(f64, f64)>,
 }
 
 /// `Rz(theta) Rx(alpha)`, the rotation of one DH row.
+#[cfg(test)]
 fn row_rotation(theta: f64, alpha: f64) -> Matrix3<f64> {
+    row_rotation_sc(theta, alpha.sin_cos())
+}
+
+/// `Rz(theta) Rx(alpha)` with `(sin alpha, cos alpha)` given (a row's
+/// constant, computed once per robot).
+fn row_rotation_sc(theta: f64, (sa, ca): (f64, f64)) -> Matrix3<f64> {
     let (st, ct) = theta.sin_cos();
-    let (sa, ca) = alpha.sin_cos();
     Matrix3::new(ct, -st * ca, st * sa, st, ct * ca, -ct * sa, 0.0, sa, ca)
 }
 
@@ -139,6 +147,7 @@ impl WristSolver {
             rx_last_inv: *Rotation3::from_axis_angle(&Vector3::x_axis(), -tail.alpha).matrix(),
             s5: rows[w].alpha.sin().signum(),
             s6: rows[w + 1].alpha.sin().signum(),
+            alpha_sc: rows[..w].iter().map(|r| r.alpha.sin_cos()).collect(),
         })
     }
 
@@ -166,15 +175,29 @@ impl WristSolver {
     /// the wrist centre, azimuth `phi`) on wrist branch `sigma`, for the
     /// orientation `target = R Rx(-alpha_n)`.
     fn configuration(&self, p: &Joints, phi: f64, target: &Matrix3<f64>, sigma: f64) -> Joints {
+        let (theta, q) = self.wrist_frame(p, phi, target);
+        self.on_branch(theta, &q, sigma)
+    }
+
+    /// The positioning joints of `p` in the full arm's angles (joint 1 turned
+    /// by `phi`, the last by `-psi`) and the wrist's rotation `Q = R_{w-1}^T
+    /// target`, `R_{w-1} = prod_{j < w} Rz(theta_j) Rx(alpha_j)`: the part of
+    /// [`Self::configuration`] that both wrist branches share.
+    fn wrist_frame(&self, p: &Joints, phi: f64, target: &Matrix3<f64>) -> (Joints, Matrix3<f64>) {
         let w = self.w;
         let mut theta = *p;
         theta[0] += phi;
         theta[w - 1] -= self.psi;
         let r_w = (0..w).fold(Matrix3::identity(), |m, j| {
-            m * row_rotation(theta[j], self.rows[j].alpha)
+            m * row_rotation_sc(theta[j], self.alpha_sc[j])
         });
-        let q = r_w.transpose() * target;
-        let t = wrist_angles(&q, self.s5, self.s6, sigma);
+        (theta, r_w.transpose() * target)
+    }
+
+    /// `theta` completed by the wrist angles of `q` on branch `sigma`.
+    fn on_branch(&self, mut theta: Joints, q: &Matrix3<f64>, sigma: f64) -> Joints {
+        let w = self.w;
+        let t = wrist_angles(q, self.s5, self.s6, sigma);
         theta[w..w + 3].copy_from_slice(&t);
         theta
     }
@@ -214,12 +237,12 @@ impl WristPreimage<'_> {
                 edges: Vec::with_capacity(2 * edges.len()),
                 components: 2 * comps,
             };
-            for sigma in [1.0, -1.0] {
-                g.vertices.extend(
-                    verts
-                        .iter()
-                        .map(|p| s.configuration(p, self.phi, &self.target, sigma)),
-                );
+            // Branch +1 first, then branch -1; the wrist frame once per vertex.
+            g.vertices.resize(2 * nv, [0.0; crate::curve::MAX_JOINTS]);
+            for (v, p) in verts.iter().enumerate() {
+                let (theta, q) = s.wrist_frame(p, self.phi, &self.target);
+                g.vertices[v] = s.on_branch(theta, &q, 1.0);
+                g.vertices[nv + v] = s.on_branch(theta, &q, -1.0);
             }
             for b in 0..2 {
                 g.edges
@@ -252,13 +275,16 @@ impl WristPreimage<'_> {
 
     /// Cost of this point: the positioning arm's rows, and the manifolds of
     /// the full arm.
+    ///
+    /// Counts what deciding the pose did, without building anything: the
+    /// positioning arm's rows, and the full arm's vertices and manifolds
+    /// where the wrist graph was built.
     pub fn cost(&self) -> PointCost {
-        let built = self.graph.get().is_some();
-        let g = self.graph();
         let mut c = self.position.cost();
-        c.graphs = usize::from(built);
-        c.vertices = g.vertices.len();
-        c.manifolds = g.components;
+        let g = self.graph.get();
+        c.graphs = usize::from(g.is_some());
+        c.vertices = g.map_or(0, |g| g.vertices.len());
+        c.manifolds = g.map_or(0, |g| g.components);
         c
     }
 
@@ -328,6 +354,21 @@ impl WristPreimage<'_> {
 impl TaskPreimage for WristPreimage<'_> {
     fn reachable(&self) -> bool {
         self.position.reachable()
+    }
+
+    /// The positioning arm's early proofs ([`crate::spatial`]: an empty row
+    /// inside its swept joint's limit, a held-joint probe) for the
+    /// failure-prone positioning joints: C2 fails for a joint `i < w` exactly
+    /// as it does in the positioning arm, whose projection of joint `i` is
+    /// the full arm's (shifted for the last positioning joint, as is its
+    /// limit). Under the arm's own limits only (else not known).
+    fn misses_a_limit(&self, limits: &[Arc], failure_prone: &[usize]) -> bool {
+        let w = self.solver.w;
+        if limits != self.solver.limits.as_slice() {
+            return false;
+        }
+        let positioning: Vec<usize> = failure_prone.iter().copied().filter(|&i| i < w).collect();
+        self.position.misses_own_limit(&positioning)
     }
 
     /// Positioning joints: the positioning arm's projection (refined extremes),

@@ -92,16 +92,15 @@ impl<'a> SpatialPreimage<'a> {
     fn build_graph(&self) -> PreimageGraph {
         let s = self.solver;
         let mut g = PreimageGraph::default();
-        // Beyond the reach R = sum sqrt(l^2 + d^2) nothing is reachable.
-        if self.r * self.r + self.z * self.z > s.reach * s.reach {
+        // Beyond the reach R = sum sqrt(l^2 + d^2) nothing is reachable; a
+        // point found unreachable early has every row empty.
+        if !self.within_reach() || self.reachable.get() == Some(false) {
             return g;
         }
         let outer_vals = &s.outer_values;
         for (o, rows) in s.rows.iter().enumerate() {
-            let solved: Vec<Vec<Configuration>> = rows
-                .iter()
-                .map(|row| s.solve_row(row, self.r, self.z))
-                .collect();
+            let solved: Vec<Vec<Configuration>> =
+                (0..rows.len()).map(|t| self.take_solved(o, t)).collect();
             if solved.iter().all(|v| v.is_empty()) {
                 continue;
             }
@@ -394,20 +393,23 @@ impl<'a> SpatialPreimage<'a> {
 
     /// Cost of this point so far: precomputed rows solved, rows built on the
     /// fly (bisections and refinements), vertices and manifolds of the graph.
+    ///
+    /// Counts what deciding the point did, without building anything: the
+    /// held probes solved, and a graph built means every precomputed row was
+    /// solved (once, early or for the graph) and is counted with its
+    /// vertices and manifolds; else only the rows solved early count.
     pub fn cost(&self) -> PointCost {
-        let g = self.graph();
-        let within_reach =
-            self.r * self.r + self.z * self.z <= self.solver.reach * self.solver.reach;
+        let built = self.graph.get().filter(|_| self.within_reach());
+        let held = self.held_rows.get();
         PointCost {
-            rows: if within_reach {
-                self.solver.rows.iter().map(Vec::len).sum()
-            } else {
-                0
+            rows: match built {
+                Some(_) => self.solver.rows.iter().map(Vec::len).sum::<usize>() + held,
+                None => self.early_rows.get() + held,
             },
             extra_rows: self.extra_rows.get(),
-            vertices: g.vertices.len(),
-            manifolds: g.components,
-            graphs: usize::from(within_reach),
+            vertices: built.map_or(0, |g| g.vertices.len()),
+            manifolds: built.map_or(0, |g| g.components),
+            graphs: usize::from(built.is_some()),
         }
     }
 }

@@ -38,6 +38,9 @@
 //! - `solver.rs`: the choice of the swept joints and the precomputed rows
 //!   ([`SpatialSolver::new`]);
 //! - `rows.rs`: one row, the 3R sub-problem solved for all its roots;
+//! - `early.rs`: what is decided before the graph: reachability from the
+//!   rows coarse to fine, and C2 failures proved by a single row (an empty
+//!   row inside the swept joint's limit, a held-joint probe);
 //! - `graph.rs`: linking the roots of consecutive rows into curves (turning
 //!   points, folds) and the self-motion manifolds;
 //! - `extremes.rs`: the projections, with extremes refined on the curve;
@@ -47,6 +50,7 @@
 //! constants of the sampling, and the conditions of [`TaskPreimage`].
 
 mod climb;
+mod early;
 mod extremes;
 mod graph;
 mod rows;
@@ -61,7 +65,7 @@ use crate::conditions::{limit_margin, TaskPreimage};
 use crate::curve::nearly_covered;
 use graph::PreimageGraph;
 use nalgebra::Isometry3;
-use std::cell::{Cell, OnceCell};
+use std::cell::{Cell, OnceCell, RefCell};
 use thiserror::Error;
 
 /// Rows per full turn of the swept joint.
@@ -103,6 +107,21 @@ pub struct SpatialSolver {
     rows: Vec<Vec<Row>>,
     /// The outer samples (tensor grid), one assignment per row set.
     outer_values: Vec<Vec<f64>>,
+    /// The rows `0..rows_per_turn` coarse to fine, the order in which a
+    /// point asks them before its graph is built ([`early`]).
+    probe_order: Vec<usize>,
+    /// Held-joint probes (`DOR = 1` only), by joint: proofs that C2 fails
+    /// asked before the graph ([`early`]).
+    held: Vec<HeldRow>,
+}
+
+/// A held-joint probe of a `DOR = 1` solver: joint `joint` held at one angle
+/// of its limit, the 3R row of the solver that sweeps that joint.
+#[derive(Debug, Clone)]
+struct HeldRow {
+    joint: usize,
+    row: Row,
+    solver: SpatialSolver,
 }
 
 /// Work done for one task point (see [`SpatialPreimage::cost`]).
@@ -131,11 +150,24 @@ pub struct SpatialPreimage<'a> {
     graph: OnceCell<PreimageGraph>,
     /// Rows built for this point beyond the precomputed ones (cost reports).
     extra_rows: Cell<usize>,
+    /// Precomputed rows solved before the graph (index `outer * m + t`),
+    /// kept for the graph ([`early`]).
+    solved: RefCell<Vec<Option<Vec<rows::Configuration>>>>,
+    /// Precomputed rows solved before the graph.
+    early_rows: Cell<usize>,
+    /// Held-joint probes solved.
+    held_rows: Cell<usize>,
+    /// Reachability, once decided without the graph.
+    reachable: Cell<Option<bool>>,
 }
 
 impl TaskPreimage for SpatialPreimage<'_> {
     fn reachable(&self) -> bool {
-        !self.graph().vertices.is_empty()
+        self.reachable_early()
+    }
+
+    fn misses_a_limit(&self, limits: &[Arc], failure_prone: &[usize]) -> bool {
+        limits == self.solver.limits.as_slice() && self.misses_own_limit(failure_prone)
     }
 
     fn projection(&self, joint: usize) -> ArcSet {

@@ -11,12 +11,13 @@
 //! the others are sampled ([`OUTER_ROWS_PER_TURN`]).
 
 use super::{
-    Row, SpatialError, SpatialPreimage, SpatialSolver, MAX_JOINTS, OUTER_ROWS_PER_TURN,
+    HeldRow, Row, SpatialError, SpatialPreimage, SpatialSolver, MAX_JOINTS, OUTER_ROWS_PER_TURN,
     ROWS_PER_TURN,
 };
+use crate::probes::{held_probes, probe_order};
 use crate::robot::Robot;
 use nalgebra::{Isometry3, Matrix3, Vector3};
-use std::cell::{Cell, OnceCell};
+use std::cell::{Cell, OnceCell, RefCell};
 use std::f64::consts::TAU;
 
 impl SpatialSolver {
@@ -40,7 +41,7 @@ impl SpatialSolver {
         let reach = robot.reach();
         let apart = axis_separation(robot);
         // Candidate swept sets: every DOR-subset of joints 1..n (0-based).
-        let mut best: Option<(f64, SpatialSolver)> = None;
+        let mut candidates: Vec<(f64, SpatialSolver)> = Vec::new();
         for swept in subsets(1, n, dor) {
             let solved: Vec<usize> = (1..n).filter(|j| !swept.contains(j)).collect();
             let (a, b) = (solved[0], solved[1]);
@@ -76,6 +77,8 @@ impl SpatialSolver {
                 rows_per_turn: ROWS_PER_TURN,
                 rows: Vec::new(),
                 outer_values: Vec::new(),
+                probe_order: probe_order(ROWS_PER_TURN),
+                held: Vec::new(),
             };
             s.outer_values = s.outer_grid();
             s.rows = s.build_rows();
@@ -87,14 +90,50 @@ impl SpatialSolver {
             // A zero-width limit on a solved joint is a defect of the choice.
             let narrow_solved = solved.iter().any(|&j| limits[j].width() < 1e-9);
             let score = if narrow_solved { score * 1e-6 } else { score };
-            if best.as_ref().is_none_or(|(b, _)| score > *b * (1.0 + 1e-9)) {
-                best = Some((score, s));
+            candidates.push((score, s));
+        }
+        let mut best: Option<usize> = None;
+        for (k, (score, _)) in candidates.iter().enumerate() {
+            if best.is_none_or(|b| *score > candidates[b].0 * (1.0 + 1e-9)) {
+                best = Some(k);
             }
         }
         match best {
-            Some((score, s)) if score > 1e-9 => Ok(s),
+            Some(k) if candidates[k].0 > 1e-9 => {
+                let mut s = candidates.swap_remove(k).1;
+                if dor == 1 {
+                    s.held = s.held_rows(candidates.into_iter().map(|(_, c)| c));
+                }
+                Ok(s)
+            }
             _ => Err(SpatialError::Degenerate),
         }
+    }
+
+    /// The held-joint probes of a `DOR = 1` solver: for every joint `i >= 2`
+    /// but the swept one, the row of the solver that sweeps `i` (one of the
+    /// other candidates) at each angle of [`held_probes`]`(A_i)`. A probe row
+    /// no worse posed than the worst of this solver's own rows is kept; the
+    /// others would not be a proof (a root lost to a degenerate row).
+    fn held_rows(&self, others: impl Iterator<Item = SpatialSolver>) -> Vec<HeldRow> {
+        let worst = self.conditioning();
+        let mut held = Vec::new();
+        for mut other in others {
+            let joint = other.inner;
+            other.rows = Vec::new();
+            for angle in held_probes(self.limits[joint]) {
+                let row = other.row(&[], angle);
+                if other.row_conditioning(&row) >= worst {
+                    held.push(HeldRow {
+                        joint,
+                        row,
+                        solver: other.clone(),
+                    });
+                }
+            }
+        }
+        held.sort_by_key(|h| h.joint);
+        held
     }
 
     /// The same solver with another number of rows per turn (for
@@ -102,25 +141,32 @@ impl SpatialSolver {
     pub fn with_rows_per_turn(mut self, rows: usize) -> SpatialSolver {
         self.rows_per_turn = rows.max(8);
         self.rows = self.build_rows();
+        self.probe_order = probe_order(self.rows_per_turn);
         self
     }
 
-    /// The smallest of `|kappa| / R` (decoupled rows: `|V|`) and `|w_xy| / R`
-    /// over the rows: how far the sub-problem is from its degenerate cases.
+    /// The smallest [`Self::row_conditioning`] over the rows: how far the
+    /// sub-problem is from its degenerate cases.
     fn conditioning(&self) -> f64 {
-        let mut worst = f64::INFINITY;
-        for row in self.rows.iter().flatten() {
-            let wxy = row.e.norm();
-            // A decoupled row links its turning points by bisection alone
-            // (no exact fold): the elimination form is preferred wherever
-            // some choice of swept joints has it well posed.
-            let posed = match &row.decoupled {
-                Some(dc) => DECOUPLED_WEIGHT * dc.strength(self.reach),
-                None => row.kappa.abs() / self.reach,
-            };
-            worst = worst.min(posed).min(wxy / self.reach);
-        }
-        worst
+        self.rows
+            .iter()
+            .flatten()
+            .map(|row| self.row_conditioning(row))
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// The smaller of `|kappa| / R` (a decoupled row: `|V|`, weighted by
+    /// [`DECOUPLED_WEIGHT`]) and `|w_xy| / R` of one row.
+    fn row_conditioning(&self, row: &Row) -> f64 {
+        let wxy = row.e.norm();
+        // A decoupled row links its turning points by bisection alone
+        // (no exact fold): the elimination form is preferred wherever
+        // some choice of swept joints has it well posed.
+        let posed = match &row.decoupled {
+            Some(dc) => DECOUPLED_WEIGHT * dc.strength(self.reach),
+            None => row.kappa.abs() / self.reach,
+        };
+        posed.min(wxy / self.reach)
     }
 
     /// Samples of each outer swept joint, in cyclic order around the circle:
@@ -199,6 +245,10 @@ impl SpatialSolver {
             z,
             graph: OnceCell::new(),
             extra_rows: Cell::new(0),
+            solved: RefCell::new(Vec::new()),
+            early_rows: Cell::new(0),
+            held_rows: Cell::new(0),
+            reachable: Cell::new(None),
         }
     }
 

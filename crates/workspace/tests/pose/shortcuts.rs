@@ -1,10 +1,13 @@
-//! The general route's shortcuts change no answer: the joint-origin reach
-//! bound, the coarse-to-fine reachability probe, and the early proofs that
-//! C2 fails (held-joint probes, empty rows inside the swept joint's limit)
-//! give the same reachability and the same `B` as the full pre-image graph.
+//! The shortcuts change no answer. On the general route: the joint-origin
+//! reach bound, the coarse-to-fine reachability probe, and the early proofs
+//! that C2 fails (held-joint probes, empty rows inside the swept joint's
+//! limit). On the spherical-wrist route: its positioning arm's
+//! coarse-to-fine reachability, empty swept rows and held-joint probes. Each
+//! gives the same reachability and the same `B` as the full pre-image graph.
 
+use super::arms::random_spherical_arm;
 use crate::oracle::pose::ray_pose_of;
-use crate::robots::arm7_general;
+use crate::robots::{arm7, arm7_general};
 use ftw_workspace::{beta_set, Arc, ArcSet, PosePreimage, PoseSolver, TaskPreimage};
 use nalgebra::UnitQuaternion;
 
@@ -106,6 +109,59 @@ fn shortcuts_give_the_full_answers_on_a_general_arm() {
     assert!(reachable >= 200, "{reachable} reachable");
     assert!(rejected >= 50, "{rejected} rejected early");
     assert!(tolerant >= 5, "{tolerant} failure tolerant");
+}
+
+/// The wrist route's early decisions (its positioning arm's coarse-to-fine
+/// reachability, empty swept rows inside the limit, held-joint probes)
+/// against the full graph, each on a fresh pre-image so that the early path
+/// runs before any graph: (reachable, rejected early, failure tolerant).
+fn wrist_shortcuts(robot: &ftw_workspace::Robot, count: usize) -> (usize, usize, usize) {
+    let solver = PoseSolver::new(robot).expect("spherical wrist");
+    assert!(!solver.is_general());
+    let (limits, prone) = (robot.limits(), robot.failure_prone());
+    let (mut reachable, mut rejected, mut tolerant) = (0, 0, 0);
+    for (r, z, rot) in poses(robot, count) {
+        let early = solver.at(r, z, &rot);
+        let graph = solver.at(r, z, &rot);
+        let reach = early.reachable();
+        assert_eq!(reach, graph.manifold_count() > 0, "pose r {r} z {z}");
+        if !reach {
+            continue;
+        }
+        reachable += 1;
+        let missed = early.misses_a_limit(limits, prone);
+        let fast = beta_set(&early, limits, prone);
+        let full = beta_set(&Full(&graph), limits, prone);
+        assert_eq!(fast, full, "pose r {r} z {z}: B differs");
+        if missed {
+            rejected += 1;
+            let c2 = prone
+                .iter()
+                .filter(|&&i| i != 0)
+                .all(|&i| graph.projection(i).contains_arc(limits[i]));
+            assert!(
+                !c2,
+                "pose r {r} z {z}: an early C2 failure the projections do not show"
+            );
+        }
+        tolerant += usize::from(!full.is_empty());
+    }
+    (reachable, rejected, tolerant)
+}
+
+#[test]
+fn early_decisions_give_the_full_answers_on_spherical_wrist_arms() {
+    let (reachable, rejected, tolerant) = wrist_shortcuts(&arm7(), 400);
+    eprintln!("arm7, 400 poses: {reachable} reachable, {rejected} rejected early, {tolerant} failure tolerant");
+    assert!(reachable >= 200, "{reachable} reachable");
+    assert!(rejected >= 50, "{rejected} rejected early");
+    assert!(tolerant >= 5, "{tolerant} failure tolerant");
+    for seed in 0..3 {
+        let robot = random_spherical_arm(40 + seed);
+        let (reachable, rejected, _) = wrist_shortcuts(&robot, 200);
+        eprintln!("random spherical arm {seed}, 200 poses: {reachable} reachable, {rejected} rejected early");
+        assert!(reachable >= 50, "arm {seed}: {reachable} reachable");
+    }
 }
 
 #[test]

@@ -6,6 +6,7 @@
 //! - [`membership`]: membership in `W_F` for DOR 1 and DOR 2;
 //! - [`special`]: membership on arms of special geometry (coaxial, parallel,
 //!   intersecting axes, zero-length rows, special limits);
+//! - [`early`]: the decisions taken before the graph give the graph's answers;
 //! - [`cases`]: the random arms and points both draw.
 //!
 //! A found configuration is a certificate; the oracle can only miss things (a
@@ -16,6 +17,7 @@
 //! (ignored while not fixed).
 
 mod cases;
+mod early;
 mod membership;
 mod preimages;
 mod special;

@@ -77,7 +77,7 @@ mod extremes;
 mod graph;
 mod solver;
 
-pub use solver::HELD_PROBE_OFFSET;
+pub use crate::probes::HELD_PROBE_OFFSET;
 
 use super::{C1_WINDOW_MARGIN, WRIST_REFINE_GAP};
 use crate::arc::{Arc, ArcSet};
@@ -143,12 +143,12 @@ pub struct GeneralPoseSolver<C = SixRChain> {
     /// One chain per row, at `q0 + 2 pi t / rows_per_turn`.
     rows: Vec<C>,
     /// Held-joint probes `(joint, angle, chain)`: the 6R chain of the other
-    /// joints with `joint` held at `angle` inside its limit ([`held_probes`]).
+    /// joints with `joint` held at `angle` inside its limit ([`held_probes`](crate::probes::held_probes)).
     held: Vec<(usize, f64, C)>,
     /// A necessary condition of reachability, checked before any row.
     reach_bound: JointOriginBound,
     /// The rows in the order a pose asks them while only reachability and
-    /// the swept joint's condition C2 are in question ([`probe_order`]).
+    /// the swept joint's condition C2 are in question ([`probe_order`](crate::probes::probe_order)).
     probe_order: Vec<usize>,
     /// Chains of the bisection rows, built on first use and shared by every
     /// pose: slot `s` holds the row at `q0 + 2 pi s / (rows_per_turn
@@ -170,7 +170,7 @@ pub struct GeneralPosePreimage<'a, C = SixRChain> {
 
 impl<C: RowSolver> TaskPreimage for GeneralPosePreimage<'_, C> {
     /// Some precomputed row has a configuration (the graph's vertices are not
-    /// empty exactly then), asked coarse to fine ([`probe_order`]).
+    /// empty exactly then), asked coarse to fine ([`probe_order`](crate::probes::probe_order)).
     fn reachable(&self) -> bool {
         self.within_reach()
             && self

@@ -9,9 +9,9 @@
 //! (the refinements of `extremes.rs`).
 
 use super::{GeneralPosePreimage, GeneralPoseSolver, RowSolver, N, TURNING_DEPTH};
-use crate::arc::Arc;
 use crate::curve::{rz, Joints, MAX_JOINTS};
 use crate::pose::{PoseError, POSE_ROWS_PER_TURN};
+use crate::probes::{held_probes, probe_order};
 use crate::robot::Robot;
 use ftw_kinematics::JointOriginBound;
 use nalgebra::{Isometry3, Matrix6, SMatrix, UnitQuaternion, Vector3, Vector6};
@@ -236,53 +236,6 @@ impl<C: RowSolver> GeneralPoseSolver<C> {
     }
 }
 
-/// How far inside its limit's ends a held-joint probe lies (radians, at most
-/// a quarter of the limit's width).
-pub const HELD_PROBE_OFFSET: f64 = 1e-3;
-
-/// The angles at which a joint is held to prove that C2 fails for it: a
-/// pose none of whose configurations has joint `i` at `q` has `q` outside
-/// `P_i`, so `A_i subset of P_i` fails for any `q` in `A_i`. The limit's ends
-/// (where a projection usually falls short), moved inside by
-/// [`HELD_PROBE_OFFSET`], and its middle; four angles for a full circle.
-fn held_probes(limit: Arc) -> Vec<f64> {
-    if limit.is_full() {
-        return (0..4).map(|k| TAU * k as f64 / 4.0).collect();
-    }
-    let w = limit.width();
-    if w < 1e-9 {
-        return vec![limit.start()];
-    }
-    let d = HELD_PROBE_OFFSET.min(0.25 * w);
-    vec![limit.start() + d, limit.end() - d, limit.start() + 0.5 * w]
-}
-
-/// The rows `0..m` coarse to fine: every `2^p`-th row for the largest `2^p <
-/// m`, then the rows halfway between, and so on. Reachability and a gap in
-/// the swept joint's projection inside its limit are found after a few rows
-/// when they are found at all, and the order is fixed, so the result does not
-/// depend on it.
-fn probe_order(m: usize) -> Vec<usize> {
-    let mut stride = 1;
-    while 2 * stride < m {
-        stride *= 2;
-    }
-    let mut seen = vec![false; m];
-    let mut order = Vec::with_capacity(m);
-    loop {
-        for t in (0..m).step_by(stride) {
-            if !seen[t] {
-                seen[t] = true;
-                order.push(t);
-            }
-        }
-        if stride == 1 {
-            return order;
-        }
-        stride /= 2;
-    }
-}
-
 /// The six joints other than `k`, in chain order.
 fn free_joints(k: usize) -> [usize; 6] {
     let mut free = [0usize; 6];
@@ -334,35 +287,8 @@ fn conditioning(consts: &[Isometry3<f64>; N], k: usize, reach: f64) -> f64 {
 mod tests {
     use super::super::super::test_arms::general_arm as arm;
     use super::*;
+    use crate::arc::Arc;
     use ftw_kinematics::{DhJoint, DhRobot, SixRChain, TaskKind};
-
-    #[test]
-    fn probe_order_is_a_coarse_to_fine_permutation() {
-        for m in [8, 48, 96, 100] {
-            let order = probe_order(m);
-            let mut sorted = order.clone();
-            sorted.sort_unstable();
-            assert_eq!(sorted, (0..m).collect::<Vec<_>>(), "m = {m}");
-            assert_eq!(order[0], 0);
-        }
-        assert_eq!(&probe_order(96)[..6], &[0, 64, 32, 16, 48, 80]);
-    }
-
-    #[test]
-    fn held_probes_lie_inside_their_limit() {
-        for limit in [
-            Arc::new(-2.0, 2.5),
-            Arc::new(1.0, 1.002),
-            Arc::point(0.3),
-            Arc::FULL,
-        ] {
-            let probes = held_probes(limit);
-            assert!(!probes.is_empty());
-            for q in probes {
-                assert!(limit.margin(q) >= 0.0, "{q} outside {limit:?}");
-            }
-        }
-    }
 
     #[test]
     fn folded_chain_reproduces_the_arm_for_every_swept_joint() {
