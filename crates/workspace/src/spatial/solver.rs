@@ -112,11 +112,13 @@ impl SpatialSolver {
 
     /// The held-joint probes of a `DOR = 1` solver: for every joint `i >= 2`
     /// but the swept one, the row of the solver that sweeps `i` (one of the
-    /// other candidates) at each angle of [`held_probes`]`(A_i)`. A probe row
-    /// no worse posed than the worst of this solver's own rows is kept; the
-    /// others would not be a proof (a root lost to a degenerate row).
+    /// other candidates) at each angle of [`dense_held_probes`]`(A_i)`, as
+    /// far apart as the swept joint's rows. A probe row is kept where it is
+    /// posed at least as well as [`PROBE_CONDITIONING`] or as the worst of
+    /// this solver's own rows; a worse one would not be a proof (a root lost
+    /// to a nearly degenerate row).
     fn held_rows(&self, others: impl Iterator<Item = SpatialSolver>) -> Vec<HeldRow> {
-        let worst = self.conditioning();
+        let worst = self.conditioning().min(PROBE_CONDITIONING);
         let mut held = Vec::new();
         for mut other in others {
             let joint = other.inner;
@@ -259,6 +261,13 @@ impl SpatialSolver {
             .collect()
     }
 }
+
+/// The [`SpatialSolver::row_conditioning`] a held-joint probe row needs
+/// (unless the solver's own rows are worse): `|kappa| / R >= 1e-3` bounds
+/// the amplification of rounding in `Z = (L_1 + i L_2) / kappa` by `1e3 R`,
+/// so a true root's configuration meets the `1e-7 R` verification of
+/// [`Row`] by orders of magnitude, and an empty probe row is a proof.
+const PROBE_CONDITIONING: f64 = 1e-3;
 
 /// The conditioning of a decoupled row counts this much against an
 /// eliminated one's (see [`SpatialSolver::conditioning`]).
