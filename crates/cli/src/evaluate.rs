@@ -141,6 +141,18 @@ pub fn run(args: &EvaluateArgs) -> anyhow::Result<()> {
                 100.0 * c.seconds_preimages / total.max(1e-300),
                 100.0 * c.seconds_conditions / total.max(1e-300)
             )?;
+            let k = &c.seconds_by_class;
+            writeln!(
+                out,
+                "{:<13}by class: unreachable {:.4} s ({}), reachable without a full graph {:.4} s ({}), with one {:.4} s ({})",
+                "",
+                k.unreachable,
+                c.within_reach - c.reachable,
+                k.without_graph,
+                c.reachable - c.graphs,
+                k.with_graph,
+                c.graphs
+            )?;
         }
     }
     out.flush()?;

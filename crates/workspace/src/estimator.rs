@@ -561,6 +561,23 @@ pub struct CostBreakdown {
     /// Seconds deciding C1/C2 and the beta sets (projections, refinements),
     /// summed over the threads.
     pub seconds_conditions: f64,
+    /// The same seconds by class of point: within reach but unreachable
+    /// (the proof of unreachability), reachable and decided without the
+    /// whole pre-image graph (early proofs), and reachable with it.
+    #[serde(default)]
+    pub seconds_by_class: CostByClass,
+}
+
+/// CPU seconds (summed over the threads) of one evaluation by class of task
+/// point within reach (see [`CostBreakdown::seconds_by_class`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct CostByClass {
+    /// Points within reach that are unreachable.
+    pub unreachable: f64,
+    /// Reachable points decided without their whole pre-image graph.
+    pub without_graph: f64,
+    /// Reachable points whose decision built the whole graph.
+    pub with_graph: f64,
 }
 
 impl CostBreakdown {
@@ -576,6 +593,14 @@ impl CostBreakdown {
         self.graphs += p.cost.graphs;
         self.seconds_preimages += p.seconds_preimage;
         self.seconds_conditions += p.seconds_conditions;
+        let seconds = p.seconds_preimage + p.seconds_conditions;
+        let class = &mut self.seconds_by_class;
+        match (p.reachable, p.cost.graphs > 0) {
+            (false, _) if p.within_reach => class.unreachable += seconds,
+            (false, _) => {}
+            (true, false) => class.without_graph += seconds,
+            (true, true) => class.with_graph += seconds,
+        }
     }
 }
 

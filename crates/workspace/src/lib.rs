@@ -54,7 +54,7 @@ pub use arc::{Arc, ArcSet};
 pub use conditions::{beta_set, TaskPreimage};
 pub use estimator::{
     estimate, task_point_count, workspace_map, workspace_map_until, workspace_map_with_cost,
-    CostBreakdown, EstimatorError, EstimatorSettings, PointResult, SettingsRangeError,
+    CostBreakdown, CostByClass, EstimatorError, EstimatorSettings, PointResult, SettingsRangeError,
     WorkspaceEstimate, WorkspaceMap,
 };
 pub use planar::{PlanarManifold, PlanarPreimage, PlanarSolver};

@@ -184,5 +184,11 @@ fn the_cost_is_measured_in_the_one_evaluation_it_reports() {
         assert_eq!(c1.task_points, plain.task_points);
         assert!(c1.reachable > 0 && c1.reachable <= c1.within_reach);
         assert!(c1.seconds_preimages > 0.0);
+        // The classes split the seconds of the points within reach.
+        let k = c1.seconds_by_class;
+        let classes = k.unreachable + k.without_graph + k.with_graph;
+        let total = c1.seconds_preimages + c1.seconds_conditions;
+        assert!(classes <= total * (1.0 + 1e-12), "{classes} > {total}");
+        assert!(k.unreachable >= 0.0 && k.without_graph >= 0.0 && k.with_graph > 0.0);
     }
 }

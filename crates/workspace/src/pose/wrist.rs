@@ -277,12 +277,12 @@ impl WristPreimage<'_> {
     /// the full arm.
     ///
     /// Counts what deciding the pose did, without building anything: the
-    /// positioning arm's rows, and the full arm's vertices and manifolds
-    /// where the wrist graph was built.
+    /// positioning arm's rows and graph (the pre-image graph's structure:
+    /// both wrist branches share it), and the full arm's vertices and
+    /// manifolds where the wrist angles of its vertices were computed.
     pub fn cost(&self) -> PointCost {
         let mut c = self.position.cost();
         let g = self.graph.get();
-        c.graphs = usize::from(g.is_some());
         c.vertices = g.map_or(0, |g| g.vertices.len());
         c.manifolds = g.map_or(0, |g| g.components);
         c
