@@ -249,8 +249,8 @@ impl<C: RowSolver> GeneralPosePreimage<'_, C> {
 
     /// Cost of this point so far: precomputed rows solved (only those asked:
     /// a pose ruled out early solves few) and bisection rows solved (their
-    /// chains shared across poses up to [`TURNING_DEPTH`], built on the fly
-    /// deeper; the Newton points of refinements are not counted), counted
+    /// chains shared across poses to the deeper of [`TURNING_DEPTH`] and
+    /// [`SPREAD_DEPTH`]; the Newton points of refinements are not counted), counted
     /// before the graph is completed; then the vertices and manifolds of the
     /// whole graph when the conditions built it (`graphs` = 1), 0 when they
     /// decided the pose without it. It builds nothing itself: `ftw evaluate

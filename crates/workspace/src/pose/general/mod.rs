@@ -152,8 +152,9 @@ pub struct GeneralPoseSolver<C = SixRChain> {
     probe_order: Vec<usize>,
     /// Chains of the bisection rows, built on first use and shared by every
     /// pose: slot `s` holds the row at `q0 + 2 pi s / (rows_per_turn
-    /// 2^TURNING_DEPTH)` (building a chain costs about ten solves).
-    bisection_rows: Vec<OnceLock<Option<C>>>,
+    /// 2^max(TURNING_DEPTH, SPREAD_DEPTH))` (building a chain costs about ten
+    /// solves), boxed so that the slots never used cost a pointer each.
+    bisection_rows: Vec<OnceLock<Option<Box<C>>>>,
 }
 
 /// The pre-image `f^-1(x)` of one spatial pose of a general 7R arm (ray frame).

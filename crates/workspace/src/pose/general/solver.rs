@@ -8,7 +8,7 @@
 //! with the swept joint held puts a point of a chord onto the pre-image
 //! (the refinements of `extremes.rs`).
 
-use super::{GeneralPosePreimage, GeneralPoseSolver, RowSolver, N, TURNING_DEPTH};
+use super::{GeneralPosePreimage, GeneralPoseSolver, RowSolver, N, SPREAD_DEPTH, TURNING_DEPTH};
 use crate::curve::{rz, Joints, MAX_JOINTS};
 use crate::pose::{PoseError, POSE_ROWS_PER_TURN};
 use crate::probes::{held_probes, probe_order};
@@ -161,8 +161,8 @@ impl<C: RowSolver> GeneralPoseSolver<C> {
             .collect()
     }
 
-    fn empty_bisection_rows(&self) -> Vec<OnceLock<Option<C>>> {
-        (0..self.rows_per_turn << TURNING_DEPTH)
+    fn empty_bisection_rows(&self) -> Vec<OnceLock<Option<Box<C>>>> {
+        (0..self.rows_per_turn << TURNING_DEPTH.max(SPREAD_DEPTH))
             .map(|_| OnceLock::new())
             .collect()
     }
@@ -178,8 +178,8 @@ impl<C: RowSolver> GeneralPoseSolver<C> {
         let slot = pos.round();
         if (pos - slot).abs() < 1e-6 && slot >= 0.0 && (slot as usize) < slots {
             let c = self.bisection_rows[slot as usize]
-                .get_or_init(|| C::build(links(&self.consts, self.swept, q)));
-            f(c.as_ref())
+                .get_or_init(|| C::build(links(&self.consts, self.swept, q)).map(Box::new));
+            f(c.as_deref())
         } else {
             f(C::build(links(&self.consts, self.swept, q)).as_ref())
         }
