@@ -33,6 +33,23 @@ pub(crate) fn held_probes(limit: Arc) -> Vec<f64> {
     vec![limit.start() + d, limit.end() - d, limit.start() + 0.5 * w]
 }
 
+/// Interior angles of a limit beside those of [`held_probes`]: `m - 1`
+/// evenly spaced points at most `step` apart (the middle left out), coarse
+/// to fine ([`probe_order`]). None for a point limit.
+pub(crate) fn interior_held_probes(limit: Arc, step: f64) -> Vec<f64> {
+    let w = limit.width();
+    if w < 1e-9 {
+        return Vec::new();
+    }
+    let m = (w / step).ceil().max(2.0) as usize;
+    let m = m + m % 2; // even: the middle is one of the points, left out
+    probe_order(m)
+        .into_iter()
+        .filter(|&j| j != 0 && 2 * j != m)
+        .map(|j| limit.start() + w * j as f64 / m as f64)
+        .collect()
+}
+
 /// The rows `0..m` coarse to fine: every `2^p`-th row for the largest `2^p <
 /// m`, then the rows halfway between, and so on. Reachability and a gap in
 /// the swept joint's projection inside its limit are found after a few rows
@@ -73,6 +90,29 @@ mod tests {
             assert_eq!(order[0], 0);
         }
         assert_eq!(&probe_order(96)[..6], &[0, 64, 32, 16, 48, 80]);
+    }
+
+    #[test]
+    fn interior_probes_fill_the_limit_between_the_end_probes() {
+        let limit = Arc::new(-2.0, 2.5);
+        let interior = interior_held_probes(limit, 0.25);
+        let mut all: Vec<f64> = held_probes(limit);
+        all.extend(&interior);
+        let mut offsets: Vec<f64> = all.iter().map(|q| q - limit.start()).collect();
+        offsets.sort_by(f64::total_cmp);
+        for q in &interior {
+            assert!(limit.margin(*q) > 0.0, "{q} not inside {limit:?}");
+        }
+        // No angle twice, and no gap wider than the step.
+        assert!(
+            offsets.windows(2).all(|p| p[1] - p[0] > 1e-9),
+            "{offsets:?}"
+        );
+        assert!(
+            offsets.windows(2).all(|p| p[1] - p[0] <= 0.25),
+            "{offsets:?}"
+        );
+        assert!(interior_held_probes(Arc::point(0.3), 0.25).is_empty());
     }
 
     #[test]

@@ -196,6 +196,35 @@ fn reach_bound_keeps_every_pose_of_the_arm() {
 /// `N_o = 20` from 16.268533 to 16.261499 (-0.04%). Halving `MAX_ROOT_MOVE`
 /// does not remove it; the cause (linking or the refinement of extremes) is
 /// not located.
+/// The pose of [`graph_does_not_cover_an_angle_no_configuration_reaches`]:
+/// its C2 failure at joint 5, which the graph does not show, is proved by
+/// an interior held-joint probe, so `B` is empty as the oracle says.
+#[test]
+fn interior_probes_decide_c2_where_the_graph_covers_an_unreached_angle() {
+    let robot = arm7_general();
+    let solver = PoseSolver::new(&robot).expect("general route");
+    let rot = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+        0.28613218882015984,
+        0.8712819391088359,
+        -0.33966396372323765,
+        0.20886489616867243,
+    ));
+    let (r, z) = (0.9386428463813259, -0.5631857078287954);
+    let (limits, prone) = (robot.limits(), robot.failure_prone());
+    let pre = solver.at(r, z, &rot);
+    assert!(pre.reachable());
+    assert!(
+        pre.misses_a_limit(limits, prone),
+        "no probe proves the C2 failure"
+    );
+    assert!(beta_set(&pre, limits, prone).is_empty());
+    // The graph alone still has C2 hold there (the defect the probe
+    // corrects; measured 2026-12-17: B = [3.572, 4.541] rad).
+    let graph = solver.at(r, z, &rot);
+    let full = beta_set(&Full(&graph), limits, prone);
+    eprintln!("B on the graph alone: {full:?}");
+}
+
 #[test]
 #[ignore]
 fn graph_does_not_cover_an_angle_no_configuration_reaches() {

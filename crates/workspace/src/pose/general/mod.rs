@@ -44,15 +44,21 @@
 //! # Deciding before the graph
 //!
 //! Most poses are decided from a few 6R solves, each step a proof, so `B(c)`
-//! is that of the full graph (`tests/pose/shortcuts.rs`):
+//! is that of the full graph (`tests/pose/shortcuts.rs`), except where the
+//! graph is wrong: where roots move fast between rows its projection can
+//! cover an angle that no configuration reaches, and an interior held-joint
+//! probe then proves the C2 failure the graph does not show (the known
+//! defect of docs/validation.md; `S_F` of `examples/arm7-general.toml` at
+//! `N_o = 20` moved from 16.268533 to 16.261499 with the interior probes):
 //!
 //! - a pose the [`JointOriginBound`] excludes is unreachable (no solve; the
 //!   same bound runs inside every row's [`SixRChain::solve`]);
 //! - reachability asks the rows coarse to fine (every 64th, 32nd, ...) and stops at
 //!   the first with a configuration;
 //! - C2 fails for joint `i` when the 6R chain with joint `i` held at an angle
-//!   of `A_i` (1e-3 rad inside each end and the middle, [`HELD_PROBE_OFFSET`];
-//!   chains built once per robot) has no solution,
+//!   of `A_i` (1e-3 rad inside each end and the middle, [`HELD_PROBE_OFFSET`],
+//!   then interior angles at most 0.25 rad apart; chains built once per
+//!   robot) has no solution,
 //!   or, for the swept joint, when a row inside its limit is empty
 //!   ([`TaskPreimage::misses_a_limit`]).
 //!

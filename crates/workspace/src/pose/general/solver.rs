@@ -11,13 +11,16 @@
 use super::{GeneralPosePreimage, GeneralPoseSolver, RowSolver, N, SPREAD_DEPTH, TURNING_DEPTH};
 use crate::curve::{rz, Joints, MAX_JOINTS};
 use crate::pose::{PoseError, POSE_ROWS_PER_TURN};
-use crate::probes::{held_probes, probe_order};
+use crate::probes::{held_probes, interior_held_probes, probe_order};
 use crate::robot::Robot;
 use ftw_kinematics::JointOriginBound;
 use nalgebra::{Isometry3, Matrix6, SMatrix, UnitQuaternion, Vector3, Vector6};
 use std::cell::{Cell, OnceCell};
 use std::f64::consts::TAU;
 use std::sync::OnceLock;
+
+/// Largest spacing (radians) of the interior held-joint probes.
+const INTERIOR_PROBE_STEP: f64 = 0.25;
 
 /// Pose residual (metres and radians, Euclidean) a Newton-corrected point
 /// must reach to count as a point of the pre-image.
@@ -154,9 +157,15 @@ impl<C: RowSolver> GeneralPoseSolver<C> {
     /// at the angles of [`held_probes`]; a probe whose chain is degenerate is
     /// left out (it only ever proves a failure).
     fn build_held_probes(&self) -> Vec<(usize, f64, C)> {
-        (1..N)
-            .filter(|&i| i != self.swept)
-            .flat_map(|i| held_probes(self.limits[i]).into_iter().map(move |q| (i, q)))
+        let joints = || (1..N).filter(|&i| i != self.swept);
+        let ends =
+            joints().flat_map(|i| held_probes(self.limits[i]).into_iter().map(move |q| (i, q)));
+        let interior = joints().flat_map(|i| {
+            interior_held_probes(self.limits[i], INTERIOR_PROBE_STEP)
+                .into_iter()
+                .map(move |q| (i, q))
+        });
+        ends.chain(interior)
             .filter_map(|(i, q)| C::build(links(&self.consts, i, q)).map(|c| (i, q, c)))
             .collect()
     }
