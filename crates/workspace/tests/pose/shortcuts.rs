@@ -183,19 +183,6 @@ fn reach_bound_keeps_every_pose_of_the_arm() {
 
 // Regressions: estimator defects found by probes (ignored while not fixed).
 
-/// Known defect (ignored): the graph's projection onto joint 5 covers an
-/// angle that no configuration of this pose reaches. Both rows around it have
-/// four configurations moving joint 5 by up to 0.46 rad per row step (under
-/// `MAX_ROOT_MOVE`, so no bisection), and the projection covers `theta_5 =
-/// 5.2763` rad although the nearest vertex is 0.33 rad away. The oracle
-/// (400-start IK and continuation) finds one manifold with no configuration
-/// there; the estimator finds two manifolds, every vertex on the oracle's
-/// curve; the 6R chain with joint 5 held at that angle has no solution. So C2
-/// for joint 5 holds on the graph where it fails. Found by interior held-joint
-/// probes (12 per limit), which moved S_F of `examples/arm7-general.toml` at
-/// `N_o = 20` from 16.268533 to 16.261499 (-0.04%). Halving `MAX_ROOT_MOVE`
-/// does not remove it; the cause (linking or the refinement of extremes) is
-/// not located.
 /// The pose of [`graph_does_not_cover_an_angle_no_configuration_reaches`]:
 /// its C2 failure at joint 5, which the graph does not show, is proved by
 /// an interior held-joint probe, so `B` is empty as the oracle says.
@@ -225,6 +212,18 @@ fn interior_probes_decide_c2_where_the_graph_covers_an_unreached_angle() {
     eprintln!("B on the graph alone: {full:?}");
 }
 
+/// Known defect (ignored): the graph's projection onto joint 5 covers an
+/// angle that no configuration of this pose reaches. Both rows around it have
+/// four configurations moving joint 5 by up to 0.46 rad per row step (under
+/// `MAX_ROOT_MOVE`, so no bisection), and the projection covers `theta_5 =
+/// 5.2763` rad although the nearest vertex is 0.33 rad away. The oracle
+/// (400-start IK and continuation) finds one manifold with no configuration
+/// there; the estimator finds two manifolds, every vertex on the oracle's
+/// curve; the 6R chain with joint 5 held at that angle has no solution. So C2
+/// for joint 5 holds on the graph where it fails; the estimator's decision is
+/// now corrected by an interior held-joint probe (the test above), the
+/// projection is not. Halving `MAX_ROOT_MOVE` does not remove it; the cause
+/// (linking or the refinement of extremes) is not located.
 #[test]
 #[ignore]
 fn graph_does_not_cover_an_angle_no_configuration_reaches() {
