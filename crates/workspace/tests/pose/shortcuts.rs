@@ -183,6 +183,18 @@ fn reach_bound_keeps_every_pose_of_the_arm() {
 
 // Regressions: estimator defects found by probes (ignored while not fixed).
 
+/// The pose `(r, z, orientation)` (ray frame) of arm7-general where the
+/// graph's `P_5` covers an angle no configuration reaches.
+fn defect_pose() -> (f64, f64, UnitQuaternion<f64>) {
+    let rot = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+        0.28613218882015984,
+        0.8712819391088359,
+        -0.33966396372323765,
+        0.20886489616867243,
+    ));
+    (0.9386428463813259, -0.5631857078287954, rot)
+}
+
 /// The pose of [`graph_does_not_cover_an_angle_no_configuration_reaches`]:
 /// its C2 failure at joint 5, which the graph does not show, is proved by
 /// an interior held-joint probe, so `B` is empty as the oracle says.
@@ -190,13 +202,7 @@ fn reach_bound_keeps_every_pose_of_the_arm() {
 fn interior_probes_decide_c2_where_the_graph_covers_an_unreached_angle() {
     let robot = arm7_general();
     let solver = PoseSolver::new(&robot).expect("general route");
-    let rot = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
-        0.28613218882015984,
-        0.8712819391088359,
-        -0.33966396372323765,
-        0.20886489616867243,
-    ));
-    let (r, z) = (0.9386428463813259, -0.5631857078287954);
+    let (r, z, rot) = defect_pose();
     let (limits, prone) = (robot.limits(), robot.failure_prone());
     let pre = solver.at(r, z, &rot);
     assert!(pre.reachable());
@@ -229,13 +235,8 @@ fn interior_probes_decide_c2_where_the_graph_covers_an_unreached_angle() {
 fn graph_does_not_cover_an_angle_no_configuration_reaches() {
     let robot = arm7_general();
     let solver = PoseSolver::new(&robot).expect("general route");
-    let rot = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
-        0.28613218882015984,
-        0.8712819391088359,
-        -0.33966396372323765,
-        0.20886489616867243,
-    ));
-    let pre = solver.at(0.9386428463813259, -0.5631857078287954, &rot);
+    let (r, z, rot) = defect_pose();
+    let pre = solver.at(r, z, &rot);
     assert!(pre.reachable());
     assert!(
         !pre.projection(4).contains(5.2763),
