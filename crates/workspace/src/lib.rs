@@ -57,6 +57,9 @@ pub use estimator::{
     WorkspaceEstimate, WorkspaceMap,
 };
 pub use planar::{PlanarManifold, PlanarPreimage, PlanarSolver};
-pub use pose::{GeneralPosePreimage, GeneralPoseSolver, PoseError, PosePreimage, PoseSolver};
+pub use pose::{
+    GeneralPosePreimage, GeneralPoseSolver, PoseError, PosePreimage, PoseSolver,
+    SampledPosePreimage, SampledPoseSolver,
+};
 pub use refined::{estimate_refined, RefinedEstimate};
 pub use robot::{Robot, RobotError};

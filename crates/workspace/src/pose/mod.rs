@@ -43,8 +43,11 @@
 //! Other 7-joint arms (offset or non-orthogonal wrists, any geometry) take
 //! the general route of [`general`]: one joint swept, each row a
 //! general 6R inverse-kinematics problem ([`PoseSolver`] chooses the route).
-//! Other arms with more joints are rejected with
-//! [`PoseError::GeneralRouteJoints`], never estimated approximately.
+//! Other 8-joint arms take the same route under an outer joint sampled at
+//! [`OUTER_ROWS_PER_TURN`](crate::spatial::OUTER_ROWS_PER_TURN) values per
+//! turn, each sample a 7R chain ([`SampledPoseSolver`]; validated against
+//! brute force in `tests/pose/sampled_brute_force.rs`). Arms with more joints
+//! are rejected ([`PoseError::JointCount`]), never estimated approximately.
 //!
 //! # Orientation samples
 //!
@@ -57,7 +60,8 @@
 //!
 //! - `route.rs`: the choice of the route ([`PoseSolver`], [`PosePreimage`]);
 //! - `wrist.rs`: the spherical-wrist route ([`WristSolver`]);
-//! - `general/`: the general 7R route ([`GeneralPoseSolver`]);
+//! - `general/`: the general 7R route ([`GeneralPoseSolver`]) and the 8R
+//!   route over it ([`SampledPoseSolver`]);
 //! - `orientations.rs`: the orientation samples.
 //!
 //! This file holds what the routes share: the error type and the tuning
@@ -68,7 +72,10 @@ mod orientations;
 mod route;
 mod wrist;
 
-pub use general::{GeneralPosePreimage, GeneralPoseSolver, GENERAL_JOINTS};
+pub use general::{
+    GeneralPosePreimage, GeneralPoseSolver, SampledPosePreimage, SampledPoseSolver, GENERAL_JOINTS,
+    SAMPLED_JOINTS,
+};
 pub use orientations::orientation_samples;
 pub use route::{PosePreimage, PoseSolver};
 pub use wrist::{wrist_angles, WristPreimage, WristSolver, WRIST_TOL};
@@ -120,8 +127,12 @@ pub enum PoseError {
     /// The positioning arm ahead of the wrist is degenerate.
     #[error("{0} (in the positioning arm ahead of the spherical wrist)")]
     Position(SpatialError),
-    /// No orthogonal spherical wrist, and not 7 joints: the general route
-    /// ([`general`]) covers 7-joint arms (DOR = 1) only.
+    /// No orthogonal spherical wrist, and neither 7 nor 8 joints: the general
+    /// routes ([`general`]) cover 7-joint arms (DOR = 1) and 8-joint arms
+    /// (DOR = 2, an outer sampled joint) only. With [`MAX_POSE_JOINTS`] = 8
+    /// the pose solver meets it only through a route's own constructor
+    /// ([`GeneralPoseSolver::new`], [`SampledPoseSolver::new`]) given another
+    /// arm.
     #[error("{}", general_route_message(*.joints, .wrist.as_deref()))]
     GeneralRouteJoints {
         /// Number of joints.
@@ -138,7 +149,7 @@ pub enum PoseError {
 /// The message of [`PoseError::GeneralRouteJoints`]: the wrist reason first
 /// (it names the field), then the general route's limit.
 fn general_route_message(joints: usize, wrist: Option<&PoseError>) -> String {
-    let limit = format!("the general route for arms without an orthogonal spherical wrist covers {GENERAL_JOINTS} joints (DOR = 1), got {joints}");
+    let limit = format!("the general routes for arms without an orthogonal spherical wrist cover {GENERAL_JOINTS} joints (DOR = 1) and {SAMPLED_JOINTS} joints (DOR = 2, an outer sampled joint), got {joints}");
     match wrist {
         Some(w) => format!("{w}; {limit}"),
         None => format!("joint: {limit}"),

@@ -4,11 +4,15 @@
 //! The spherical-wrist route ([`WristSolver`]) applies where the last three
 //! joints form an orthogonal spherical wrist, and is then always taken (it
 //! is exact in the wrist); any other 7-joint arm takes the general route
-//! ([`GeneralPoseSolver`]); other arms are rejected by name
-//! ([`PoseError::GeneralRouteJoints`]), never estimated approximately. The
-//! two types here only dispatch.
+//! ([`GeneralPoseSolver`]), any other 8-joint arm the general route with an
+//! outer sampled joint ([`SampledPoseSolver`]); other arms are rejected by
+//! name ([`PoseError::GeneralRouteJoints`]), never estimated approximately.
+//! The two types here only dispatch.
 
-use super::general::{GeneralPosePreimage, GeneralPoseSolver, GENERAL_JOINTS};
+use super::general::{
+    GeneralPosePreimage, GeneralPoseSolver, SampledPosePreimage, SampledPoseSolver, GENERAL_JOINTS,
+    SAMPLED_JOINTS,
+};
 use super::wrist::{WristPreimage, WristSolver};
 use super::PoseError;
 use crate::arc::{Arc, ArcSet};
@@ -21,7 +25,8 @@ use nalgebra::UnitQuaternion;
 /// The cell-independent solver of a spatial-pose arm: the spherical-wrist
 /// route ([`WristSolver`]) when the last three joints form an orthogonal
 /// spherical wrist, else, for 7 joints, the general route
-/// ([`GeneralPoseSolver`], a swept joint and a 6R row solver).
+/// ([`GeneralPoseSolver`], a swept joint and a 6R row solver), for 8 joints
+/// the general route under an outer sampled joint ([`SampledPoseSolver`]).
 #[derive(Debug, Clone)]
 pub struct PoseSolver {
     route: Route,
@@ -31,14 +36,15 @@ pub struct PoseSolver {
 enum Route {
     Wrist(Box<WristSolver>),
     General(Box<GeneralPoseSolver>),
+    Sampled(Box<SampledPoseSolver>),
 }
 
 impl PoseSolver {
     /// The solver for a spatial-pose robot, or why its kinematics are outside
     /// the classes this estimator handles (module notes): the spherical-wrist
     /// route where it applies (unchanged), the general route for any other
-    /// 7-joint arm, [`PoseError::GeneralRouteJoints`] for other arms with
-    /// more joints.
+    /// 7-joint arm, the sampled general route for any other 8-joint arm,
+    /// [`PoseError::GeneralRouteJoints`] for other arms with more joints.
     pub fn new(robot: &Robot) -> Result<PoseSolver, PoseError> {
         let n = robot.dof();
         match WristSolver::new(robot) {
@@ -46,10 +52,8 @@ impl PoseSolver {
                 route: Route::Wrist(Box::new(s)),
             }),
             Err(e @ PoseError::NotSphericalWrist { .. }) => {
-                if n == GENERAL_JOINTS {
-                    Ok(PoseSolver {
-                        route: Route::General(Box::new(GeneralPoseSolver::new(robot)?)),
-                    })
+                if n == GENERAL_JOINTS || n == SAMPLED_JOINTS {
+                    PoseSolver::general(robot)
                 } else {
                     Err(PoseError::GeneralRouteJoints {
                         joints: n,
@@ -61,25 +65,40 @@ impl PoseSolver {
         }
     }
 
-    /// The general route for any 7-joint arm, spherical wrist or not (for
-    /// comparisons of the two routes).
+    /// The general route for any 7-joint arm and the sampled general route
+    /// for any 8-joint arm, spherical wrist or not (for comparisons of the
+    /// routes); [`PoseError::GeneralRouteJoints`] for other arms.
     pub fn general(robot: &Robot) -> Result<PoseSolver, PoseError> {
-        Ok(PoseSolver {
-            route: Route::General(Box::new(GeneralPoseSolver::new(robot)?)),
-        })
+        let route = if robot.dof() == SAMPLED_JOINTS {
+            Route::Sampled(Box::new(SampledPoseSolver::new(robot)?))
+        } else {
+            Route::General(Box::new(GeneralPoseSolver::new(robot)?))
+        };
+        Ok(PoseSolver { route })
     }
 
-    /// True when the general route is taken.
+    /// True when a general route (7 joints, or 8 with an outer sampled
+    /// joint) is taken.
     pub fn is_general(&self) -> bool {
-        matches!(self.route, Route::General(_))
+        !matches!(self.route, Route::Wrist(_))
     }
 
-    /// The swept joint (0-based) of the general route; `None` on the wrist
-    /// route.
+    /// The swept joint (0-based) of the general route (of every sample's 7R
+    /// chain on the sampled route); `None` on the wrist route.
     pub fn swept_joint(&self) -> Option<usize> {
         match &self.route {
             Route::General(g) => Some(g.swept_joint()),
+            Route::Sampled(g) => Some(g.swept_joint()),
             Route::Wrist(_) => None,
+        }
+    }
+
+    /// The outer sampled joint (0-based) of the sampled general route
+    /// (8 joints); `None` on the other routes.
+    pub fn outer_joint(&self) -> Option<usize> {
+        match &self.route {
+            Route::Sampled(g) => Some(g.outer_joint()),
+            _ => None,
         }
     }
 
@@ -89,6 +108,7 @@ impl PoseSolver {
             route: match &self.route {
                 Route::Wrist(s) => PreimageRoute::Wrist(s.at(r, z, rot)),
                 Route::General(s) => PreimageRoute::General(s.at(r, z, rot)),
+                Route::Sampled(s) => PreimageRoute::Sampled(s.at(r, z, rot)),
             },
         }
     }
@@ -105,6 +125,7 @@ pub struct PosePreimage<'a> {
 enum PreimageRoute<'a> {
     Wrist(WristPreimage<'a>),
     General(GeneralPosePreimage<'a>),
+    Sampled(SampledPosePreimage<'a>),
 }
 
 impl PosePreimage<'_> {
@@ -114,6 +135,7 @@ impl PosePreimage<'_> {
         match &self.route {
             PreimageRoute::Wrist(p) => p.manifolds(),
             PreimageRoute::General(p) => p.manifolds(),
+            PreimageRoute::Sampled(p) => p.manifolds(),
         }
     }
 
@@ -122,6 +144,7 @@ impl PosePreimage<'_> {
         match &self.route {
             PreimageRoute::Wrist(p) => p.manifold_count(),
             PreimageRoute::General(p) => p.manifold_count(),
+            PreimageRoute::Sampled(p) => p.manifold_count(),
         }
     }
 
@@ -130,6 +153,7 @@ impl PosePreimage<'_> {
         match &self.route {
             PreimageRoute::Wrist(p) => p.cost(),
             PreimageRoute::General(p) => p.cost(),
+            PreimageRoute::Sampled(p) => p.cost(),
         }
     }
 
@@ -139,6 +163,7 @@ impl PosePreimage<'_> {
         match &self.route {
             PreimageRoute::Wrist(p) => p.refined_projection(joint),
             PreimageRoute::General(p) => p.refined_projection(joint),
+            PreimageRoute::Sampled(p) => p.refined_projection(joint),
         }
     }
 }
@@ -148,6 +173,7 @@ impl TaskPreimage for PosePreimage<'_> {
         match &self.route {
             PreimageRoute::Wrist(p) => p.reachable(),
             PreimageRoute::General(p) => p.reachable(),
+            PreimageRoute::Sampled(p) => p.reachable(),
         }
     }
 
@@ -155,6 +181,7 @@ impl TaskPreimage for PosePreimage<'_> {
         match &self.route {
             PreimageRoute::Wrist(p) => p.projection(joint),
             PreimageRoute::General(p) => p.projection(joint),
+            PreimageRoute::Sampled(p) => p.projection(joint),
         }
     }
 
@@ -162,6 +189,7 @@ impl TaskPreimage for PosePreimage<'_> {
         match &self.route {
             PreimageRoute::Wrist(p) => p.base_angles_within_limits(need_range),
             PreimageRoute::General(p) => p.base_angles_within_limits(need_range),
+            PreimageRoute::Sampled(p) => p.base_angles_within_limits(need_range),
         }
     }
 
@@ -169,6 +197,7 @@ impl TaskPreimage for PosePreimage<'_> {
         match &self.route {
             PreimageRoute::Wrist(p) => p.misses_a_limit(limits, failure_prone),
             PreimageRoute::General(p) => p.misses_a_limit(limits, failure_prone),
+            PreimageRoute::Sampled(p) => p.misses_a_limit(limits, failure_prone),
         }
     }
 }
@@ -234,7 +263,7 @@ mod tests {
     }
 
     #[test]
-    fn eight_joint_arms_without_a_spherical_wrist_are_rejected_by_name() {
+    fn eight_joint_arms_without_a_spherical_wrist_take_the_sampled_route() {
         let mut rows = arm(vec![Arc::FULL; 7]).kinematics().joints().to_vec();
         rows.insert(
             2,
@@ -244,18 +273,36 @@ mod tests {
                 d: 0.1,
             },
         );
+        let eight = |rows: Vec<DhJoint>| {
+            Robot::new(
+                DhRobot::new(rows),
+                TaskKind::SpatialPose,
+                vec![Arc::FULL; 8],
+                Robot::all_joints(8),
+            )
+            .unwrap()
+        };
+        // With the spherical wrist kept, the wrist route (unchanged).
+        let wrist = PoseSolver::new(&eight(rows.clone())).expect("spherical wrist");
+        assert!(!wrist.is_general() && wrist.outer_joint().is_none());
         rows[6].l = 0.1;
-        let robot = Robot::new(
-            DhRobot::new(rows),
-            TaskKind::SpatialPose,
-            vec![Arc::FULL; 8],
-            Robot::all_joints(8),
-        )
-        .unwrap();
-        let e = PoseSolver::new(&robot).unwrap_err();
-        assert!(matches!(e, PoseError::GeneralRouteJoints { joints: 8, .. }));
-        let msg = e.to_string();
-        assert!(msg.starts_with("joint[7].l: "), "{msg}");
-        assert!(msg.contains("covers 7 joints"), "{msg}");
+        let robot = eight(rows);
+        // The wrist route still names the defect; the pose solver routes.
+        let e = WristSolver::new(&robot).unwrap_err();
+        assert!(e.to_string().starts_with("joint[7].l: "), "{e}");
+        let s = PoseSolver::new(&robot).expect("sampled general route");
+        assert!(s.is_general());
+        let (o, k) = (s.outer_joint().expect("outer"), s.swept_joint().unwrap());
+        assert!(o != 0 && k != 0 && o != k && o < 8 && k < 8, "{o} {k}");
+        // The general routes' own constructors name the joint counts they cover.
+        let msg = GeneralPoseSolver::<ftw_kinematics::SixRChain>::new(&robot)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            msg.contains(
+                "cover 7 joints (DOR = 1) and 8 joints (DOR = 2, an outer sampled joint), got 8"
+            ),
+            "{msg}"
+        );
     }
 }

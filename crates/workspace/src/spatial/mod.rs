@@ -55,6 +55,7 @@ mod solver;
 pub use crate::curve::{Joints, MAX_JOINTS};
 pub use graph::SelfMotionManifold;
 pub use rows::{Configuration, Row};
+pub(crate) use solver::outer_samples_of;
 
 use crate::arc::{Arc, ArcSet};
 use crate::conditions::{limit_margin, TaskPreimage};

@@ -14,6 +14,7 @@ use super::{
     Row, SpatialError, SpatialPreimage, SpatialSolver, MAX_JOINTS, OUTER_ROWS_PER_TURN,
     ROWS_PER_TURN,
 };
+use crate::arc::Arc;
 use crate::robot::Robot;
 use nalgebra::{Isometry3, Matrix3, Vector3};
 use std::cell::{Cell, OnceCell};
@@ -130,35 +131,7 @@ impl SpatialSolver {
     pub(super) fn outer_samples(&self) -> Vec<Vec<f64>> {
         self.outer
             .iter()
-            .map(|&j| {
-                let arc = self.limits[j];
-                let per = OUTER_ROWS_PER_TURN as f64 / TAU;
-                let inside = if arc.width() == 0.0 {
-                    0
-                } else {
-                    ((arc.width() * per).ceil() as usize).max(1)
-                };
-                let mut v: Vec<f64> = if arc.is_full() {
-                    (0..inside)
-                        .map(|t| arc.start() + TAU * t as f64 / inside as f64)
-                        .collect()
-                } else {
-                    (0..=inside)
-                        .map(|t| arc.start() + arc.width() * t as f64 / inside.max(1) as f64)
-                        .collect()
-                };
-                if !arc.is_full() {
-                    let gap = TAU - arc.width();
-                    let outside = ((gap * per).ceil() as usize).max(1);
-                    v.extend((1..outside).map(|t| arc.end() + gap * t as f64 / outside as f64));
-                }
-                if arc.width() == 0.0 {
-                    v.truncate(1);
-                    let outside = OUTER_ROWS_PER_TURN;
-                    v.extend((1..outside).map(|t| arc.start() + TAU * t as f64 / outside as f64));
-                }
-                v
-            })
+            .map(|&j| outer_samples_of(self.limits[j]))
             .collect()
     }
 
@@ -300,4 +273,38 @@ fn subsets(lo: usize, hi: usize, k: usize) -> Vec<Vec<usize>> {
         }
     }
     out
+}
+
+/// The samples of an outer swept joint with limit `arc`, in cyclic order
+/// around the circle from `arc.start()`: the limit arc at
+/// [`OUTER_ROWS_PER_TURN`] per turn with both ends (`ceil(w 30 / 2 pi)`
+/// steps over a width `w`, so a zero-width limit is held exactly by the
+/// first sample), and the rest of the circle at the same density.
+pub(crate) fn outer_samples_of(arc: Arc) -> Vec<f64> {
+    let per = OUTER_ROWS_PER_TURN as f64 / TAU;
+    let inside = if arc.width() == 0.0 {
+        0
+    } else {
+        ((arc.width() * per).ceil() as usize).max(1)
+    };
+    let mut v: Vec<f64> = if arc.is_full() {
+        (0..inside)
+            .map(|t| arc.start() + TAU * t as f64 / inside as f64)
+            .collect()
+    } else {
+        (0..=inside)
+            .map(|t| arc.start() + arc.width() * t as f64 / inside.max(1) as f64)
+            .collect()
+    };
+    if !arc.is_full() {
+        let gap = TAU - arc.width();
+        let outside = ((gap * per).ceil() as usize).max(1);
+        v.extend((1..outside).map(|t| arc.end() + gap * t as f64 / outside as f64));
+    }
+    if arc.width() == 0.0 {
+        v.truncate(1);
+        let outside = OUTER_ROWS_PER_TURN;
+        v.extend((1..outside).map(|t| arc.start() + TAU * t as f64 / outside as f64));
+    }
+    v
 }

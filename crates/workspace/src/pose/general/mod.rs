@@ -68,15 +68,19 @@
 //!   held-joint probes and the Newton correction onto the pre-image;
 //! - `graph.rs`: linking the roots of consecutive rows into curves and the
 //!   self-motion manifolds;
-//! - `extremes.rs`: extremes refined on the curve.
+//! - `extremes.rs`: extremes refined on the curve;
+//! - `sampled.rs`: the route for 8-joint arms, an outer joint sampled over
+//!   this one ([`SampledPoseSolver`]).
 //!
 //! This file holds the types they share and the conditions of
 //! [`TaskPreimage`], the early decisions first.
 
 mod extremes;
 mod graph;
+mod sampled;
 mod solver;
 
+pub use sampled::{SampledPosePreimage, SampledPoseSolver, SAMPLED_JOINTS};
 pub use solver::HELD_PROBE_OFFSET;
 
 use super::{C1_WINDOW_MARGIN, WRIST_REFINE_GAP};

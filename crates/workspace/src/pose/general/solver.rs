@@ -75,7 +75,8 @@ fn chain_jacobian(links: &[Isometry3<f64>; 7], t: &[f64; 6]) -> Matrix6<f64> {
 impl<C: RowSolver> GeneralPoseSolver<C> {
     /// The solver for a 7-joint spatial-pose robot of any geometry, or
     /// [`PoseError::DegenerateSixR`] when no swept joint leaves a 6R chain the
-    /// row solver accepts at every row.
+    /// row solver accepts at every row: [`GeneralPoseSolver::from_links`] of
+    /// the robot's `C_i = DhJoint::transform(0)`, limits and reach.
     pub fn new(robot: &Robot) -> Result<Self, PoseError> {
         let n = robot.dof();
         if n != N {
@@ -86,8 +87,21 @@ impl<C: RowSolver> GeneralPoseSolver<C> {
         }
         let consts: [Isometry3<f64>; N] =
             std::array::from_fn(|i| robot.kinematics().joints()[i].transform(0.0));
-        let limits = robot.limits().to_vec();
-        let reach = robot.reach();
+        Self::from_links(consts, robot.limits().to_vec(), robot.reach())
+    }
+
+    /// The solver for the 7R chain `Rz(theta_1) C_1 ... Rz(theta_7) C_7` with
+    /// the joint limits `limits` and a reach `reach >= |p|` of every reachable
+    /// pose: the swept joint is the best-conditioned one ([`conditioning`]),
+    /// a joint other than the swept one with a zero-width limit scoring
+    /// `1e-6` times its conditioning; the first (best) that builds every row
+    /// is taken ([`GeneralPoseSolver::with_swept`]), else
+    /// [`PoseError::DegenerateSixR`].
+    pub fn from_links(
+        consts: [Isometry3<f64>; N],
+        limits: Vec<Arc>,
+        reach: f64,
+    ) -> Result<Self, PoseError> {
         let mut candidates: Vec<(f64, usize)> = (1..N)
             .map(|k| {
                 let score = conditioning(&consts, k, reach);
@@ -101,28 +115,41 @@ impl<C: RowSolver> GeneralPoseSolver<C> {
             if score <= 1e-12 {
                 break;
             }
-            let mut s = GeneralPoseSolver {
-                consts,
-                limits: limits.clone(),
-                reach,
-                swept: k,
-                free: free_joints(k),
-                q0: limits[k].start(),
-                rows_per_turn: POSE_ROWS_PER_TURN,
-                rows: Vec::new(),
-                probe_order: probe_order(POSE_ROWS_PER_TURN),
-                held: Vec::new(),
-                reach_bound: JointOriginBound::new(&consts).expect("7 joints"),
-                bisection_rows: Vec::new(),
-            };
-            if let Some(rows) = s.build_rows() {
-                s.rows = rows;
-                s.held = s.build_held_probes();
-                s.bisection_rows = s.empty_bisection_rows();
+            if let Some(s) = Self::with_swept(consts, limits.clone(), reach, k) {
                 return Ok(s);
             }
         }
         Err(PoseError::DegenerateSixR)
+    }
+
+    /// The solver of the 7R chain `consts` with joint `k` (0-based, not the
+    /// base) swept, its rows starting at the start of `limits[k]`; `None`
+    /// when some row's 6R chain is degenerate ([`RowSolver::build`]).
+    pub fn with_swept(
+        consts: [Isometry3<f64>; N],
+        limits: Vec<Arc>,
+        reach: f64,
+        k: usize,
+    ) -> Option<Self> {
+        assert!((1..N).contains(&k), "the swept joint is not the base");
+        let mut s = GeneralPoseSolver {
+            consts,
+            q0: limits[k].start(),
+            limits,
+            reach,
+            swept: k,
+            free: free_joints(k),
+            rows_per_turn: POSE_ROWS_PER_TURN,
+            rows: Vec::new(),
+            probe_order: probe_order(POSE_ROWS_PER_TURN),
+            held: Vec::new(),
+            reach_bound: JointOriginBound::new(&consts).expect("7 joints"),
+            bisection_rows: Vec::new(),
+        };
+        s.rows = s.build_rows()?;
+        s.held = s.build_held_probes();
+        s.bisection_rows = s.empty_bisection_rows();
+        Some(s)
     }
 
     /// The same solver with another number of rows per turn (convergence
@@ -311,7 +338,7 @@ fn links(consts: &[Isometry3<f64>; N], k: usize, q: f64) -> [Isometry3<f64>; 7] 
 /// values of `q`, the smallest median of `|det J_6| / R^3` over 16 fixed
 /// configurations (a chain with coincident axes, or otherwise losing a
 /// degree of freedom everywhere, gives 0).
-fn conditioning(consts: &[Isometry3<f64>; N], k: usize, reach: f64) -> f64 {
+pub(super) fn conditioning(consts: &[Isometry3<f64>; N], k: usize, reach: f64) -> f64 {
     let scale = reach.max(1e-9).powi(3);
     (0..8)
         .map(|s| {

@@ -1,0 +1,591 @@
+//! The general route for 8-joint arms (DOR = 2): one **outer** joint sampled,
+//! each sample a 7R chain solved by the 7-joint general route.
+//!
+//! # The route
+//!
+//! With the pose of frame 8 written `T(theta) = Rz(theta_1) C_1 ...
+//! Rz(theta_8) C_8` (as in the module notes), holding the outer joint `o`
+//! (0-based, not the base) at `v` leaves the 7R chain of the other joints
+//! with the constants `C_i` and, ahead of the held joint, the fold
+//! `C_{o-1} Rz(v) C_o` ([`fold`]): a [`GeneralPoseSolver`] per sample. The
+//! samples are those of the spatial route's outer joints
+//! ([`crate::spatial::outer_samples_of`]: the limit arc from its start, both
+//! ends, at [`OUTER_ROWS_PER_TURN`] per turn, and the rest of the circle at
+//! the same density), so a zero-width limit is held exactly by the first
+//! sample. Every sample's 7R solver sweeps the same joint `k` (so that its
+//! rows and held-joint probes sit at the same angles in every sample and the
+//! early proofs of C2 carry over to the union, below).
+//!
+//! The pre-image `f^-1(x)` is a union of surfaces; the samples cut it into
+//! curves, and what the conditions read is the union over the samples:
+//!
+//! - reachable: some sample's pre-image is not empty;
+//! - `P_i`, `i != o`: the union of the samples' projections (inner bounds;
+//!   refined on the curve in every sample where the union nearly covers the
+//!   limit, and for the base always);
+//! - `P_o`: the samples with a non-empty pre-image, bridged to their cyclic
+//!   neighbour when that is non-empty too and, where the bridged piece meets
+//!   `A_o`, the pre-image at the midpoint between them is not empty either
+//!   (as [`crate::spatial`] projects its outer joints);
+//! - `T` of condition C1: the union over the samples inside `A_o`.
+//!
+//! What is not covered, as in [`crate::spatial`] for `DOR >= 2`: a piece of
+//! the pre-image between two samples of the outer joint that neither sample
+//! sees (a joint's extreme between samples, a manifold that vanishes and
+//! comes back between two samples, a C1 window narrower than a sample step).
+//!
+//! # The choice of the outer and the swept joint
+//!
+//! The pair `(o, k)` maximises the conditioning of the rows' 6R chains,
+//! worst over 8 values of the outer joint ([`pair_conditioning`]): the
+//! measure of the 7-joint route ([`conditioning`]) on the folded chains. A
+//! joint with a zero-width limit is preferred as the outer one (held exactly
+//! by one sample, whose curve is then the whole pre-image inside that limit),
+//! and a second one as the swept one (held exactly by the first row of every
+//! sample): every other choice scores `1e-6` of its conditioning per
+//! zero-width joint it leaves elsewhere. The best pair whose samples all
+//! build is taken, else [`PoseError::DegenerateSixR`].
+
+use super::solver::conditioning;
+use super::{GeneralPosePreimage, GeneralPoseSolver, RowSolver, N};
+use crate::arc::{Arc, ArcSet};
+use crate::conditions::TaskPreimage;
+use crate::curve::{nearly_covered, piece_arc, signed_diff, Joints, MAX_JOINTS};
+use crate::pose::{PoseError, WRIST_REFINE_GAP};
+use crate::robot::Robot;
+use crate::spatial::{outer_samples_of, PointCost};
+use ftw_kinematics::{JointOriginBound, SixRChain};
+use nalgebra::{Isometry3, UnitQuaternion, Vector3};
+use std::cell::OnceCell;
+use std::f64::consts::TAU;
+use std::sync::OnceLock;
+
+/// Joints of the arms of the sampled general route (DOR = 2 for a 6D task).
+pub const SAMPLED_JOINTS: usize = N + 1;
+const M: usize = SAMPLED_JOINTS;
+
+/// The cell-independent solver of an 8R spatial-pose arm of any geometry.
+#[derive(Debug, Clone)]
+pub struct SampledPoseSolver<C = SixRChain> {
+    /// `C_i = DhJoint::transform(0)` of every row.
+    consts: [Isometry3<f64>; M],
+    limits: Vec<Arc>,
+    reach: f64,
+    /// The outer joint (0-based, not the base).
+    outer: usize,
+    /// The outer joint's samples, in cyclic order from the start of its limit.
+    values: Vec<f64>,
+    /// One 7R solver per sample, every one with the same swept joint.
+    samples: Vec<GeneralPoseSolver<C>>,
+    /// The 7R solvers halfway between cyclically neighbouring samples (the
+    /// bridging checks of `P_o`), built on first use and shared by every pose.
+    midpoints: Vec<OnceLock<Option<GeneralPoseSolver<C>>>>,
+    /// A necessary condition of reachability for the whole 8R chain.
+    reach_bound: JointOriginBound,
+}
+
+/// The pre-image `f^-1(x)` of one spatial pose of an 8R arm (ray frame).
+#[derive(Debug)]
+pub struct SampledPosePreimage<'a, C = SixRChain> {
+    solver: &'a SampledPoseSolver<C>,
+    target: Isometry3<f64>,
+    rot: UnitQuaternion<f64>,
+    /// The 7R pre-image of each sample.
+    samples: Vec<GeneralPosePreimage<'a, C>>,
+    /// Whether the pre-image halfway after each sample is not empty, asked on
+    /// first use, and the rows that asking solved.
+    midpoints: Vec<OnceCell<(bool, usize)>>,
+}
+
+/// The 8-joint index of joint `j` of the 7R chain with joint `o` held.
+fn to_full(o: usize, j: usize) -> usize {
+    if j < o {
+        j
+    } else {
+        j + 1
+    }
+}
+
+/// The 7R chain of the 8R chain `consts` with joint `o >= 1` held at `v`:
+/// `C_i` ahead of joint `o - 1`, `C_{o-1} Rz(v) C_o` for joint `o - 1`, and
+/// `C_{i+1}` for the joints after (7R index `i`).
+fn fold(consts: &[Isometry3<f64>; M], o: usize, v: f64) -> [Isometry3<f64>; N] {
+    std::array::from_fn(|j| {
+        if j + 1 == o {
+            consts[j] * Isometry3::rotation(Vector3::z() * v) * consts[o]
+        } else {
+            consts[to_full(o, j)]
+        }
+    })
+}
+
+/// A bound on `|p|` of every pose the chain `links` reaches: `sum |t(C_i)|`.
+fn chain_reach(links: &[Isometry3<f64>]) -> f64 {
+    links.iter().map(|c| c.translation.vector.norm()).sum()
+}
+
+/// The conditioning of the pair (outer joint `o`, swept 7R joint `k`): the
+/// smallest [`conditioning`] of joint `k` over the 7R chains folded at 8
+/// values of the outer joint (`0.3 + 2 pi s / 8`), scaled by `reach`.
+fn pair_conditioning(consts: &[Isometry3<f64>; M], o: usize, k: usize, reach: f64) -> f64 {
+    (0..8)
+        .map(|s| conditioning(&fold(consts, o, 0.3 + TAU * s as f64 / 8.0), k, reach))
+        .fold(f64::INFINITY, f64::min)
+}
+
+impl<C: RowSolver> SampledPoseSolver<C> {
+    /// The solver for an 8-joint spatial-pose robot of any geometry (module
+    /// notes), [`PoseError::GeneralRouteJoints`] for another number of
+    /// joints, [`PoseError::DegenerateSixR`] when no pair of outer and swept
+    /// joint leaves 6R chains the row solver accepts in every sample.
+    pub fn new(robot: &Robot) -> Result<Self, PoseError> {
+        let n = robot.dof();
+        if n != M {
+            return Err(PoseError::GeneralRouteJoints {
+                joints: n,
+                wrist: None,
+            });
+        }
+        let consts: [Isometry3<f64>; M] =
+            std::array::from_fn(|i| robot.kinematics().joints()[i].transform(0.0));
+        let limits = robot.limits().to_vec();
+        let reach = robot.reach();
+        let narrow = |j: usize| limits[j].width() < 1e-9;
+        let any_narrow = (1..M).any(narrow);
+        let mut candidates = Vec::new();
+        for o in 1..M {
+            for k in 1..N {
+                let score = pair_conditioning(&consts, o, k, reach);
+                if score <= 1e-12 {
+                    continue;
+                }
+                let ks = to_full(o, k);
+                let mut penalty = 1.0;
+                if any_narrow && !narrow(o) {
+                    penalty *= 1e-6;
+                }
+                if (1..M).any(|j| j != o && j != ks && narrow(j)) {
+                    penalty *= 1e-6;
+                }
+                candidates.push((score * penalty, o, k));
+            }
+        }
+        candidates.sort_by(|a, b| b.0.total_cmp(&a.0).then((a.1, a.2).cmp(&(b.1, b.2))));
+        for (_, o, k) in candidates {
+            if let Some(s) = Self::with_pair(consts, limits.clone(), reach, o, k) {
+                return Ok(s);
+            }
+        }
+        Err(PoseError::DegenerateSixR)
+    }
+
+    /// The solver with outer joint `o` and swept 7R joint `k`; `None` when a
+    /// sample's chain is degenerate.
+    fn with_pair(
+        consts: [Isometry3<f64>; M],
+        limits: Vec<Arc>,
+        reach: f64,
+        o: usize,
+        k: usize,
+    ) -> Option<Self> {
+        let values = outer_samples_of(limits[o]);
+        let samples = values
+            .iter()
+            .map(|&v| Self::sample_solver(&consts, &limits, o, k, v))
+            .collect::<Option<Vec<_>>>()?;
+        Some(SampledPoseSolver {
+            consts,
+            midpoints: (0..values.len()).map(|_| OnceLock::new()).collect(),
+            limits,
+            reach,
+            outer: o,
+            values,
+            samples,
+            reach_bound: JointOriginBound::new(&consts).expect("8 joints"),
+        })
+    }
+
+    /// The 7R solver of the chain with joint `o` held at `v` and joint `k` of
+    /// the 7R chain swept; its reach is that of the folded chain.
+    fn sample_solver(
+        consts: &[Isometry3<f64>; M],
+        limits: &[Arc],
+        o: usize,
+        k: usize,
+        v: f64,
+    ) -> Option<GeneralPoseSolver<C>> {
+        let links = fold(consts, o, v);
+        let limits7: Vec<Arc> = (0..N).map(|j| limits[to_full(o, j)]).collect();
+        GeneralPoseSolver::with_swept(links, limits7, chain_reach(&links), k)
+    }
+
+    /// The outer joint (0-based).
+    pub fn outer_joint(&self) -> usize {
+        self.outer
+    }
+
+    /// The swept joint of every sample's 7R chain (0-based, of the 8 joints).
+    pub fn swept_joint(&self) -> usize {
+        to_full(self.outer, self.samples[0].swept_joint())
+    }
+
+    /// The outer joint's sampled values, in cyclic order.
+    pub fn outer_values(&self) -> &[f64] {
+        &self.values
+    }
+
+    /// The angle halfway from sample `s` to its cyclic neighbour.
+    fn midpoint_value(&self, s: usize) -> f64 {
+        let (v, w) = (self.values[s], self.values[(s + 1) % self.values.len()]);
+        v + 0.5 * signed_diff(v, w)
+    }
+
+    /// The 7R solver halfway after sample `s` (built on first use).
+    fn midpoint(&self, s: usize) -> Option<&GeneralPoseSolver<C>> {
+        self.midpoints[s]
+            .get_or_init(|| {
+                let k = self.samples[0].swept_joint();
+                let v = self.midpoint_value(s);
+                Self::sample_solver(&self.consts, &self.limits, self.outer, k, v)
+            })
+            .as_ref()
+    }
+
+    /// The pre-image of the pose `(r, 0, z)` with orientation `rot` (ray frame).
+    pub fn at(&self, r: f64, z: f64, rot: &UnitQuaternion<f64>) -> SampledPosePreimage<'_, C> {
+        SampledPosePreimage {
+            solver: self,
+            target: Isometry3::from_parts(Vector3::new(r, 0.0, z).into(), *rot),
+            rot: *rot,
+            samples: self.samples.iter().map(|s| s.at(r, z, rot)).collect(),
+            midpoints: (0..self.values.len()).map(|_| OnceCell::new()).collect(),
+        }
+    }
+}
+
+impl<C: RowSolver> SampledPosePreimage<'_, C> {
+    /// Within the reach and not excluded by the 8R chain's joint-origin
+    /// distances ([`JointOriginBound`]).
+    fn within_reach(&self) -> bool {
+        self.target.translation.vector.norm() <= self.solver.reach
+            && !self.solver.reach_bound.excludes(&self.target)
+    }
+
+    /// Whether sample `s`'s pre-image is not empty (its rows are cached).
+    fn sample_reachable(&self, s: usize) -> bool {
+        self.within_reach() && self.samples[s].reachable()
+    }
+
+    /// Whether the pre-image halfway after sample `s` is not empty.
+    fn midpoint_reachable(&self, s: usize) -> bool {
+        self.midpoints[s]
+            .get_or_init(|| match self.solver.midpoint(s) {
+                Some(m) => {
+                    let p = self.target.translation.vector;
+                    let pre = m.at(p.x, p.z, &self.rot);
+                    let found = pre.reachable();
+                    let c = pre.cost();
+                    (found, c.rows + c.extra_rows)
+                }
+                None => (false, 0),
+            })
+            .0
+    }
+
+    /// The projection onto the outer joint: the non-empty samples, each
+    /// bridged to its cyclic neighbour when that is non-empty too and, where
+    /// the bridged piece meets `A_o`, the midpoint between them is not empty.
+    fn outer_projection(&self) -> ArcSet {
+        let s = self.solver;
+        let m = s.values.len();
+        let nonempty: Vec<bool> = (0..m).map(|t| self.sample_reachable(t)).collect();
+        let limit = ArcSet::from_arc(s.limits[s.outer]);
+        let mut arcs = Vec::new();
+        for t in (0..m).filter(|&t| nonempty[t]) {
+            let next = (t + 1) % m;
+            let piece = piece_arc(s.values[t], s.values[next]);
+            let meets_limit = !ArcSet::from_arc(piece).intersection(&limit).is_empty();
+            let bridged = m > 1 && nonempty[next] && (!meets_limit || self.midpoint_reachable(t));
+            arcs.push(if bridged {
+                piece
+            } else {
+                Arc::point(s.values[t])
+            });
+        }
+        ArcSet::from_arcs(arcs)
+    }
+
+    /// The union of the samples' projections onto joint `joint` (8-joint
+    /// index, not the outer one), refined on the curve in every sample when
+    /// `refine` says so of the coarse union.
+    fn union_projection(&self, joint: usize, refine: &dyn Fn(&ArcSet) -> bool) -> ArcSet {
+        let s = self.solver;
+        let j = if joint < s.outer { joint } else { joint - 1 };
+        let mut coarse = ArcSet::empty();
+        for p in &self.samples {
+            coarse = coarse.union(&p.joint_arcs(j, None));
+        }
+        if j == s.samples[0].swept_joint() || !refine(&coarse) {
+            return coarse;
+        }
+        let mut p = coarse;
+        for pre in &self.samples {
+            p = p.union(&pre.refined_projection(j));
+        }
+        p
+    }
+
+    /// `P_i` with every extreme refined on the curve in every sample; for
+    /// comparisons with an oracle.
+    pub fn refined_projection(&self, joint: usize) -> ArcSet {
+        if joint == self.solver.outer {
+            return self.outer_projection();
+        }
+        self.union_projection(joint, &|_| true)
+    }
+
+    /// The vertices of every sample's graph, grouped by the sample's
+    /// manifolds, as 8-joint configurations (the outer joint at its sample).
+    pub fn manifolds(&self) -> Vec<Vec<Joints>> {
+        let o = self.solver.outer;
+        let mut out = Vec::new();
+        for (pre, &v) in self.samples.iter().zip(&self.solver.values) {
+            for curve in pre.manifolds() {
+                out.push(
+                    curve
+                        .iter()
+                        .map(|q| {
+                            let mut theta = [0.0; MAX_JOINTS];
+                            for j in 0..N {
+                                theta[to_full(o, j)] = q[j];
+                            }
+                            theta[o] = v;
+                            theta
+                        })
+                        .collect(),
+                );
+            }
+        }
+        out
+    }
+
+    /// The number of curves over all samples: each sample's self-motion
+    /// manifolds of the 7R chain (the curves in which the sample cuts the
+    /// pose's two-dimensional manifolds), summed; not the number of the
+    /// pose's manifolds.
+    pub fn manifold_count(&self) -> usize {
+        self.samples.iter().map(|p| p.manifold_count()).sum()
+    }
+
+    /// The samples' costs summed (`graphs` counts the sample graphs built),
+    /// with the rows of the midpoint checks among the extra rows.
+    pub fn cost(&self) -> PointCost {
+        let mut c = PointCost::default();
+        for p in &self.samples {
+            let q = p.cost();
+            c.rows += q.rows;
+            c.extra_rows += q.extra_rows;
+            c.vertices += q.vertices;
+            c.manifolds += q.manifolds;
+            c.graphs += q.graphs;
+        }
+        c.extra_rows += self
+            .midpoints
+            .iter()
+            .filter_map(|m| m.get())
+            .map(|m| m.1)
+            .sum::<usize>();
+        c
+    }
+}
+
+impl<C: RowSolver> TaskPreimage for SampledPosePreimage<'_, C> {
+    /// Some sample's pre-image is not empty, asked row by row coarse to fine
+    /// across the samples (the first rows of every sample before the others).
+    fn reachable(&self) -> bool {
+        if !self.within_reach() {
+            return false;
+        }
+        let order = &self.solver.samples[0].probe_order;
+        order.iter().any(|&t| {
+            self.samples
+                .iter()
+                .any(|p| p.within_reach() && !p.row(t).is_empty())
+        })
+    }
+
+    /// A proof that the union over the samples misses an angle of some
+    /// failure-prone joint's limit (asked cheapest first):
+    ///
+    /// - a joint `i` other than the outer and the swept one: the held-joint
+    ///   probe at `(i, q)`, `q` in `A_i`, has no solution in any sample (so
+    ///   no sample's projection contains `q`; a sample without that probe,
+    ///   its chain degenerate, proves nothing);
+    /// - the swept joint: a row inside its limit (the same angle in every
+    ///   sample) is empty in every sample;
+    /// - the outer joint: a sample inside `A_o` has an empty pre-image (the
+    ///   bridged projection only covers the samples it bridges from and to).
+    fn misses_a_limit(&self, limits: &[Arc], failure_prone: &[usize]) -> bool {
+        let s = self.solver;
+        let o = s.outer;
+        let prone = |i: usize| i != 0 && failure_prone.contains(&i);
+        let first = &s.samples[0];
+        let held = first.held.iter().any(|(j, q, _)| {
+            let i = to_full(o, *j);
+            prone(i)
+                && limits[i].margin(*q) >= 0.0
+                && self.samples.iter().all(|pre| {
+                    pre.solver
+                        .held
+                        .iter()
+                        .find(|(j2, q2, _)| j2 == j && q2 == q)
+                        .is_some_and(|(_, _, chain)| chain.solve(&self.target).is_empty())
+                })
+        });
+        if held {
+            return true;
+        }
+        let ks = to_full(o, first.swept);
+        if prone(ks)
+            && first.probe_order.iter().any(|&t| {
+                limits[ks].margin(first.row_angle(t)) >= 0.0
+                    && self.samples.iter().all(|pre| pre.row(t).is_empty())
+            })
+        {
+            return true;
+        }
+        prone(o)
+            && (0..s.values.len())
+                .any(|t| limits[o].margin(s.values[t]) >= 0.0 && !self.sample_reachable(t))
+    }
+
+    /// For the outer joint the bridged samples ([`Self::outer_projection`]);
+    /// for another the union of the samples' graph pieces, with the
+    /// extremes refined on the curve in every sample for the base always
+    /// and for the others where the union nearly covers the limit
+    /// ([`WRIST_REFINE_GAP`]); the swept joint's extremes are the turning
+    /// points of every sample, bracketed by its bisection.
+    fn projection(&self, joint: usize) -> ArcSet {
+        if joint == self.solver.outer {
+            return self.outer_projection();
+        }
+        let limit = self.solver.limits[joint];
+        self.union_projection(joint, &|coarse| {
+            joint == 0 || nearly_covered(coarse, limit, WRIST_REFINE_GAP)
+        })
+    }
+
+    /// The union of the samples' `T` over the samples inside `A_o`.
+    fn base_angles_within_limits(&self, need_range: bool) -> ArcSet {
+        let s = self.solver;
+        let mut t = ArcSet::empty();
+        for (pre, &v) in self.samples.iter().zip(&s.values) {
+            if s.limits[s.outer].margin(v) < 0.0 {
+                continue;
+            }
+            let b = pre.base_angles_within_limits(need_range);
+            if !need_range && !b.is_empty() {
+                return ArcSet::full();
+            }
+            t = t.union(&b);
+        }
+        t
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::spatial::OUTER_ROWS_PER_TURN;
+    use ftw_kinematics::{DhJoint, DhRobot, TaskKind};
+
+    /// An 8R arm without a spherical wrist.
+    fn arm8(limits: Vec<Arc>) -> Robot {
+        let rows = [
+            (85.0, 0.50, -0.29),
+            (-53.0, 0.48, 0.0),
+            (70.0, 0.30, 0.1),
+            (-89.0, 0.76, 0.05),
+            (68.0, 0.55, 0.3),
+            (75.0, 0.08, 0.4),
+            (-60.0, 0.06, 0.1),
+            (30.0, 0.05, 0.15),
+        ];
+        Robot::new(
+            DhRobot::new(
+                rows.iter()
+                    .map(|&(a, l, d): &(f64, f64, f64)| DhJoint {
+                        alpha: a.to_radians(),
+                        l,
+                        d,
+                    })
+                    .collect(),
+            ),
+            TaskKind::SpatialPose,
+            limits,
+            Robot::all_joints(M),
+        )
+        .expect("valid robot")
+    }
+
+    #[test]
+    fn folded_chain_reproduces_the_arm_for_every_outer_joint() {
+        let robot = arm8(vec![Arc::FULL; M]);
+        let consts: [Isometry3<f64>; M] =
+            std::array::from_fn(|i| robot.kinematics().joints()[i].transform(0.0));
+        let theta: Vec<f64> = (0..M).map(|j| 2.5 * (1.1 * j as f64 + 0.4).sin()).collect();
+        let full = robot.kinematics().forward(&theta);
+        for o in 1..M {
+            let links = fold(&consts, o, theta[o]);
+            let chain = (0..N).fold(Isometry3::identity(), |t, j| {
+                t * Isometry3::rotation(Vector3::z() * theta[to_full(o, j)]) * links[j]
+            });
+            assert!(
+                (chain.to_homogeneous() - full.to_homogeneous()).norm() < 1e-12,
+                "outer joint {o}"
+            );
+            assert!(chain_reach(&links) <= robot.reach() + 1e-12);
+        }
+    }
+
+    #[test]
+    fn a_zero_width_limit_is_the_outer_joint_and_held_by_the_first_sample() {
+        let mut limits = vec![Arc::new(-2.5, 2.5); M];
+        limits[3] = Arc::point(0.4);
+        let s = SampledPoseSolver::<SixRChain>::new(&arm8(limits)).expect("8R");
+        assert_eq!(s.outer_joint(), 3);
+        assert_eq!(s.outer_values()[0], 0.4);
+        assert_eq!(s.outer_values().len(), OUTER_ROWS_PER_TURN);
+    }
+
+    #[test]
+    fn sampled_vertices_reach_the_pose_and_keep_the_outer_value() {
+        let robot = arm8(vec![Arc::FULL; M]);
+        let solver = SampledPoseSolver::<SixRChain>::new(&robot).expect("8R");
+        let kin = robot.kinematics();
+        let o = solver.outer_joint();
+        let theta: Vec<f64> = (0..M).map(|j| 2.0 * (0.9 * j as f64 + 0.2).cos()).collect();
+        let t = kin.forward(&theta);
+        let beta = t.translation.y.atan2(t.translation.x);
+        let back = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -beta);
+        let (rot, p) = (back * t.rotation, back * t.translation.vector);
+        let pre = solver.at(p.x, p.z, &rot);
+        assert!(pre.reachable());
+        let manifolds = pre.manifolds();
+        assert!(!manifolds.is_empty());
+        for q in manifolds.iter().flatten() {
+            let f = kin.forward(&q[..M]);
+            assert!((f.translation.vector - p).norm() < 1e-7, "position");
+            assert!(f.rotation.angle_to(&rot) < 1e-7, "orientation");
+            assert!(solver.outer_values().contains(&q[o]), "outer value");
+        }
+        assert_eq!(manifolds.len(), pre.manifold_count());
+        // A full limit on every joint: the pose is reached from every sample
+        // whose 7R pre-image is not empty, and the outer projection covers
+        // those samples.
+        let p_o = pre.projection(o);
+        for (t, &v) in solver.outer_values().iter().enumerate() {
+            assert_eq!(p_o.contains(v), pre.sample_reachable(t), "sample {t}");
+        }
+    }
+}
