@@ -7,7 +7,9 @@
 //! - [`spatial`]: pre-images (by continuation along self-motion manifolds) and
 //!   membership of spatial-position robots;
 //! - [`pose`]: pre-images of 7-joint spatial-pose arms, for the wrist route
-//!   and the general route alike.
+//!   and the general route alike;
+//! - [`pose_locked`]: membership of spatial-pose arms of any number of joints
+//!   (8-joint arms) by the locked-joint method of [`membership`].
 //!
 //! The planar and the spatial membership oracles share one method
 //! ([`membership`]: C1 by a solve inside the limits, C2 by locked sweeps) and
@@ -27,6 +29,7 @@ pub(crate) mod membership;
 pub(crate) mod param;
 pub(crate) mod planar;
 pub(crate) mod pose;
+pub(crate) mod pose_locked;
 pub(crate) mod self_motion;
 pub(crate) mod spatial;
 pub(crate) mod tally;

@@ -1,6 +1,6 @@
-//! The random 7R arms of the pose comparisons: arms with an orthogonal
-//! spherical wrist (the wrist route) and general arms whose axes never meet
-//! three at a time (the general route), each from a seed.
+//! The random arms of the pose comparisons: 7R arms with an orthogonal
+//! spherical wrist (the wrist route) and general 7R and 8R arms whose axes
+//! never meet three at a time (the general routes), each from a seed.
 
 use crate::oracle::pose::N;
 use ftw_kinematics::{DhJoint, DhRobot, TaskKind};
@@ -83,13 +83,40 @@ pub(crate) fn random_general_arm(seed: u64) -> Robot {
     arm(rows, limits)
 }
 
+/// A random general 8R arm, drawn as [`random_general_arm`] draws its 7
+/// rows and limits: every `|alpha|` in `[15, 90]` degrees, `l` in `[0.05,
+/// 0.8]`, `d` in `[-0.5, 0.5]` (no three consecutive axes meet, so no
+/// spherical wrist); limits random arcs of width 120-330 degrees.
+pub(crate) fn random_general_arm8(seed: u64) -> Robot {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let rows: Vec<DhJoint> = (0..8)
+        .map(|_| {
+            let sign = if rng.gen_bool(0.5) { 1.0 } else { -1.0 };
+            DhJoint {
+                alpha: sign * rng.gen_range(15f64..90.0).to_radians(),
+                l: rng.gen_range(0.05..0.8),
+                d: rng.gen_range(-0.5..0.5),
+            }
+        })
+        .collect();
+    let limits = (0..8)
+        .map(|_| {
+            let w = rng.gen_range(120f64..330.0).to_radians();
+            let c = rng.gen_range(-PI..PI);
+            Arc::new(c - 0.5 * w, c + 0.5 * w)
+        })
+        .collect();
+    arm(rows, limits)
+}
+
 /// A spatial-pose arm from its rows and limits, every joint failure prone.
 fn arm(rows: Vec<DhJoint>, limits: Vec<Arc>) -> Robot {
+    let n = rows.len();
     Robot::new(
         DhRobot::new(rows),
         TaskKind::SpatialPose,
         limits,
-        Robot::all_joints(N),
+        Robot::all_joints(n),
     )
     .expect("valid arm")
 }

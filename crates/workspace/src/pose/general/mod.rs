@@ -70,11 +70,14 @@
 //!   self-motion manifolds;
 //! - `extremes.rs`: extremes refined on the curve;
 //! - `sampled.rs`: the route for 8-joint arms, an outer joint sampled over
-//!   this one ([`SampledPoseSolver`]).
+//!   this one ([`SampledPoseSolver`]);
+//! - `climb.rs`: the extremes of a joint on the two-dimensional pre-image of
+//!   an 8-joint arm, between the outer joint's samples.
 //!
 //! This file holds the types they share and the conditions of
 //! [`TaskPreimage`], the early decisions first.
 
+mod climb;
 mod extremes;
 mod graph;
 mod sampled;

@@ -46,17 +46,18 @@
 //! zero-width joint it leaves elsewhere. The best pair whose samples all
 //! build is taken, else [`PoseError::DegenerateSixR`].
 
-use super::solver::conditioning;
+use super::climb::climb;
+use super::solver::{conditioning, held_probes};
 use super::{GeneralPosePreimage, GeneralPoseSolver, RowSolver, N};
 use crate::arc::{Arc, ArcSet};
 use crate::conditions::TaskPreimage;
-use crate::curve::{nearly_covered, piece_arc, signed_diff, Joints, MAX_JOINTS};
+use crate::curve::{circ_dist, nearly_covered, piece_arc, signed_diff, Joints, MAX_JOINTS};
 use crate::pose::{PoseError, WRIST_REFINE_GAP};
 use crate::robot::Robot;
 use crate::spatial::{outer_samples_of, PointCost};
 use ftw_kinematics::{JointOriginBound, SixRChain};
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
-use std::cell::OnceCell;
+use std::cell::{Cell, OnceCell};
 use std::f64::consts::TAU;
 use std::sync::OnceLock;
 
@@ -80,6 +81,10 @@ pub struct SampledPoseSolver<C = SixRChain> {
     /// The 7R solvers halfway between cyclically neighbouring samples (the
     /// bridging checks of `P_o`), built on first use and shared by every pose.
     midpoints: Vec<OnceLock<Option<GeneralPoseSolver<C>>>>,
+    /// Held-joint probes `(joint, angle, solver)` of every joint but the base
+    /// and the outer one: the 7R general route of the other joints with
+    /// `joint` held at `angle` ([`held_probes`]), built on first use.
+    held: Vec<(usize, f64, OnceLock<Option<GeneralPoseSolver<C>>>)>,
     /// A necessary condition of reachability for the whole 8R chain.
     reach_bound: JointOriginBound,
 }
@@ -95,6 +100,8 @@ pub struct SampledPosePreimage<'a, C = SixRChain> {
     /// Whether the pre-image halfway after each sample is not empty, asked on
     /// first use, and the rows that asking solved.
     midpoints: Vec<OnceCell<(bool, usize)>>,
+    /// Rows solved by the held-joint probes of this pose.
+    held_rows: Cell<usize>,
 }
 
 /// The 8-joint index of joint `j` of the 7R chain with joint `o` held.
@@ -193,8 +200,14 @@ impl<C: RowSolver> SampledPoseSolver<C> {
             .iter()
             .map(|&v| Self::sample_solver(&consts, &limits, o, k, v))
             .collect::<Option<Vec<_>>>()?;
+        let held = (1..M)
+            .filter(|&i| i != o)
+            .flat_map(|i| held_probes(limits[i]).into_iter().map(move |q| (i, q)))
+            .map(|(i, q)| (i, q, OnceLock::new()))
+            .collect();
         Some(SampledPoseSolver {
             consts,
+            held,
             midpoints: (0..values.len()).map(|_| OnceLock::new()).collect(),
             limits,
             reach,
@@ -217,6 +230,19 @@ impl<C: RowSolver> SampledPoseSolver<C> {
         let links = fold(consts, o, v);
         let limits7: Vec<Arc> = (0..N).map(|j| limits[to_full(o, j)]).collect();
         GeneralPoseSolver::with_swept(links, limits7, chain_reach(&links), k)
+    }
+
+    /// The 7R solver of held probe `h` (built on first use): the general
+    /// route's own choice of swept joint on the chain folded at the probe;
+    /// `None` when that chain is degenerate (the probe proves nothing).
+    fn held_solver(&self, h: usize) -> Option<&GeneralPoseSolver<C>> {
+        let (i, q, cell) = &self.held[h];
+        cell.get_or_init(|| {
+            let links = fold(&self.consts, *i, *q);
+            let limits7: Vec<Arc> = (0..N).map(|j| self.limits[to_full(*i, j)]).collect();
+            GeneralPoseSolver::from_links(links, limits7, chain_reach(&links)).ok()
+        })
+        .as_ref()
     }
 
     /// The outer joint (0-based).
@@ -259,6 +285,7 @@ impl<C: RowSolver> SampledPoseSolver<C> {
             rot: *rot,
             samples: self.samples.iter().map(|s| s.at(r, z, rot)).collect(),
             midpoints: (0..self.values.len()).map(|_| OnceCell::new()).collect(),
+            held_rows: Cell::new(0),
         }
     }
 }
@@ -316,21 +343,69 @@ impl<C: RowSolver> SampledPosePreimage<'_, C> {
     }
 
     /// The union of the samples' projections onto joint `joint` (8-joint
-    /// index, not the outer one), refined on the curve in every sample when
-    /// `refine` says so of the coarse union.
+    /// index, not the outer one). Where `refine` says so of the coarse union,
+    /// the extremes are refined on each sample's curve (but for the swept
+    /// joint, whose extremes are turning points) and then, from the exact
+    /// point at each end of every gap of the union that meets `A_i` (every
+    /// gap for the base), climbed on the surface between the samples
+    /// ([`climb`]).
     fn union_projection(&self, joint: usize, refine: &dyn Fn(&ArcSet) -> bool) -> ArcSet {
         let s = self.solver;
-        let j = if joint < s.outer { joint } else { joint - 1 };
+        let o = s.outer;
+        let j = if joint < o { joint } else { joint - 1 };
         let mut coarse = ArcSet::empty();
         for p in &self.samples {
             coarse = coarse.union(&p.joint_arcs(j, None));
         }
-        if j == s.samples[0].swept_joint() || !refine(&coarse) {
+        if !refine(&coarse) {
             return coarse;
         }
+        let full = |q: &Joints, v: f64| {
+            let mut theta = [0.0; MAX_JOINTS];
+            for k in 0..N {
+                theta[to_full(o, k)] = q[k];
+            }
+            theta[o] = v;
+            theta
+        };
+        // Exact points: every vertex and every refined extreme.
         let mut p = coarse;
-        for pre in &self.samples {
-            p = p.union(&pre.refined_projection(j));
+        let mut points: Vec<Joints> = Vec::new();
+        for (pre, &v) in self.samples.iter().zip(&s.values) {
+            points.extend(pre.graph().vertices.iter().map(|q| full(q, v)));
+            if j != s.samples[0].swept {
+                for e in pre.refined_extremes_by(&|q: &Joints| q[j], None, false, false) {
+                    p.insert(e.arc);
+                    points.push(full(&e.best, v));
+                }
+            }
+        }
+        let limit = ArcSet::from_arc(s.limits[joint]);
+        let gaps: Vec<Arc> = p
+            .complement()
+            .arcs()
+            .into_iter()
+            .filter(|g| joint == 0 || !ArcSet::from_arc(*g).intersection(&limit).is_empty())
+            .collect();
+        let mut climbed = Vec::new();
+        for g in gaps {
+            for (end, sign) in [(g.start(), 1.0), (g.end(), -1.0)] {
+                let nearest = points
+                    .iter()
+                    .min_by(|a, b| circ_dist(a[joint], end).total_cmp(&circ_dist(b[joint], end)));
+                let Some(x) = nearest else { continue };
+                let (d, _) = climb(&s.consts, &self.target, x, joint, sign);
+                climbed.push(if d.abs() >= TAU {
+                    Arc::FULL
+                } else if d >= 0.0 {
+                    Arc::from_start_width(x[joint], d)
+                } else {
+                    Arc::from_start_width(x[joint] + d, -d)
+                });
+            }
+        }
+        for a in climbed {
+            p.insert(a);
         }
         p
     }
@@ -389,6 +464,7 @@ impl<C: RowSolver> SampledPosePreimage<'_, C> {
             c.manifolds += q.manifolds;
             c.graphs += q.graphs;
         }
+        c.extra_rows += self.held_rows.get();
         c.extra_rows += self
             .midpoints
             .iter()
@@ -414,49 +490,37 @@ impl<C: RowSolver> TaskPreimage for SampledPosePreimage<'_, C> {
         })
     }
 
-    /// A proof that the union over the samples misses an angle of some
-    /// failure-prone joint's limit (asked cheapest first):
+    /// A proof that some failure-prone joint's projection misses an angle of
+    /// its limit (asked cheapest first):
     ///
-    /// - a joint `i` other than the outer and the swept one: the held-joint
-    ///   probe at `(i, q)`, `q` in `A_i`, has no solution in any sample (so
-    ///   no sample's projection contains `q`; a sample without that probe,
-    ///   its chain degenerate, proves nothing);
-    /// - the swept joint: a row inside its limit (the same angle in every
-    ///   sample) is empty in every sample;
+    /// - a joint `i` other than the base and the outer one: the pre-image with
+    ///   `i` held at a probe angle `q` in `A_i` (a 7R problem, solved by the
+    ///   general route of the held solver) is empty, so no configuration has
+    ///   `theta_i = q`, and no point of the projection (every one an exact
+    ///   point of the pre-image, the climbs' too) has either;
     /// - the outer joint: a sample inside `A_o` has an empty pre-image (the
     ///   bridged projection only covers the samples it bridges from and to).
     fn misses_a_limit(&self, limits: &[Arc], failure_prone: &[usize]) -> bool {
         let s = self.solver;
         let o = s.outer;
         let prone = |i: usize| i != 0 && failure_prone.contains(&i);
-        let first = &s.samples[0];
-        let held = first.held.iter().any(|(j, q, _)| {
-            let i = to_full(o, *j);
-            prone(i)
-                && limits[i].margin(*q) >= 0.0
-                && self.samples.iter().all(|pre| {
-                    pre.solver
-                        .held
-                        .iter()
-                        .find(|(j2, q2, _)| j2 == j && q2 == q)
-                        .is_some_and(|(_, _, chain)| chain.solve(&self.target).is_empty())
+        let p = self.target.translation.vector;
+        let held = (0..s.held.len()).any(|h| {
+            let (i, q, _) = &s.held[h];
+            prone(*i)
+                && limits[*i].margin(*q) >= 0.0
+                && s.held_solver(h).is_some_and(|g| {
+                    let pre = g.at(p.x, p.z, &self.rot);
+                    let empty = !pre.reachable();
+                    let c = pre.cost();
+                    self.held_rows
+                        .set(self.held_rows.get() + c.rows + c.extra_rows);
+                    empty
                 })
         });
-        if held {
-            return true;
-        }
-        let ks = to_full(o, first.swept);
-        if prone(ks)
-            && first.probe_order.iter().any(|&t| {
-                limits[ks].margin(first.row_angle(t)) >= 0.0
-                    && self.samples.iter().all(|pre| pre.row(t).is_empty())
-            })
-        {
-            return true;
-        }
-        prone(o)
+        held || (prone(o)
             && (0..s.values.len())
-                .any(|t| limits[o].margin(s.values[t]) >= 0.0 && !self.sample_reachable(t))
+                .any(|t| limits[o].margin(s.values[t]) >= 0.0 && !self.sample_reachable(t)))
     }
 
     /// For the outer joint the bridged samples ([`Self::outer_projection`]);

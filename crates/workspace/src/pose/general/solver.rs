@@ -25,21 +25,22 @@ const NEWTON_TOL: f64 = 1e-10;
 /// Newton iterations of one correction.
 const NEWTON_STEPS: usize = 12;
 
-/// Pose error `(p* - p, log(R* R^T))` of the full arm and its geometric
-/// Jacobian (columns `(z_{i-1} x (p - o_{i-1}), z_{i-1})`).
-fn error_and_jacobian(
-    consts: &[Isometry3<f64>; N],
+/// Pose error `(p* - p, log(R* R^T))` of the `K`-joint chain
+/// `Rz(theta_1) C_1 ... Rz(theta_K) C_K` and its geometric Jacobian (columns
+/// `(z_{i-1} x (p - o_{i-1}), z_{i-1})`).
+pub(super) fn error_and_jacobian<const K: usize>(
+    consts: &[Isometry3<f64>; K],
     theta: &Joints,
     target: &Isometry3<f64>,
-) -> (Vector6<f64>, SMatrix<f64, 6, N>) {
+) -> (Vector6<f64>, SMatrix<f64, 6, K>) {
     let mut frame = Isometry3::identity();
-    let mut axes = [(Vector3::zeros(), Vector3::zeros()); N];
-    for i in 0..N {
+    let mut axes = [(Vector3::zeros(), Vector3::zeros()); K];
+    for i in 0..K {
         axes[i] = (frame.rotation * Vector3::z(), frame.translation.vector);
         frame = frame * rz(theta[i]) * consts[i];
     }
     let p = frame.translation.vector;
-    let mut j = SMatrix::<f64, 6, N>::zeros();
+    let mut j = SMatrix::<f64, 6, K>::zeros();
     for (i, (z, o)) in axes.iter().enumerate() {
         let v = z.cross(&(p - o));
         for r in 0..3 {
@@ -272,7 +273,7 @@ pub const HELD_PROBE_OFFSET: f64 = 1e-3;
 /// `P_i`, so `A_i subset of P_i` fails for any `q` in `A_i`. The limit's ends
 /// (where a projection usually falls short), moved inside by
 /// [`HELD_PROBE_OFFSET`], and its middle; four angles for a full circle.
-fn held_probes(limit: Arc) -> Vec<f64> {
+pub(super) fn held_probes(limit: Arc) -> Vec<f64> {
     if limit.is_full() {
         return (0..4).map(|k| TAU * k as f64 / 4.0).collect();
     }
