@@ -190,26 +190,45 @@ fn every_real_arm_evaluates_end_to_end() {
 }
 
 #[test]
-fn spatial_pose_without_a_spherical_wrist_is_reported() {
-    // An 8R spatial-pose arm (DOR 2) whose last three axes do not meet: valid
-    // input, outside the classes the spatial-pose estimator handles (the
-    // general route covers 7 joints).
+fn eight_joint_spatial_pose_without_a_spherical_wrist_evaluates() {
+    // An 8R spatial-pose arm (DOR 2) whose last three axes do not meet: the
+    // general route under an outer sampled joint.
+    let o = ftw(&[
+        "evaluate",
+        &example("arm8-general.toml"),
+        "--json",
+        "--grid",
+        "0.5",
+        "--orientations",
+        "2",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["task"], "spatial-pose");
+    assert_eq!(v["joints"], 8);
+    let (s_f, s_0max) = (v["s_f"].as_f64().unwrap(), v["s_0max"].as_f64().unwrap());
+    assert!(
+        s_0max > 0.0 && s_f >= 0.0 && s_f <= s_0max,
+        "{s_f} {s_0max}"
+    );
+}
+
+#[test]
+fn spatial_pose_with_nine_joints_is_reported() {
+    // A 9R spatial-pose arm (DOR 3): valid input, outside the joint counts the
+    // spatial-pose estimator handles (7 and 8).
     let dir = scratch("unsupported");
     let path = dir.join("spatial-pose.toml");
     let joint = "[[joint]]\nalpha = 90.0\nl = 0.3\nd = 0.1\n";
     std::fs::write(
         &path,
-        format!("task = \"spatial-pose\"\n{}", joint.repeat(8)),
+        format!("task = \"spatial-pose\"\n{}", joint.repeat(9)),
     )
     .unwrap();
     let o = ftw(&["evaluate", path.to_str().unwrap(), "--orientations", "2"]);
-    assert_one_line_error(&o, "joint[6].l: the spatial-pose estimator handles arms whose last three joints form an orthogonal spherical wrist");
-    assert!(
-        stderr(&o).contains(
-            "the general route for arms without an orthogonal spherical wrist covers 7 joints"
-        ),
-        "{}",
-        stderr(&o)
+    assert_one_line_error(
+        &o,
+        "joint: the spatial-pose estimator handles 7 to 8 joints, got 9",
     );
     let _ = std::fs::remove_dir_all(&dir);
 }

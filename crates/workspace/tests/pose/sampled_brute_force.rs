@@ -20,7 +20,9 @@
 //! The poses are `f(theta)` of random configurations (inside the limits for
 //! every other pose, so that C1 is decided both ways), every sixth with its
 //! position pushed out by 25% (so that reachability is too), in the ray frame.
-//! The suite runs 1 arm x 3 poses; the 3 x 100 run is
+//! The suite runs 1 arm x 3 poses and the 9 poses where the 300 run found the
+//! estimator short before the climbs ([`CLIMB_REGRESSIONS`] for C2,
+//! `c1_windows_between_outer_samples_are_climbed`); the 3 x 100 run is
 //! `cargo test --release -p ftw-workspace --test workspace pose::sampled_brute_force:: -- --ignored --nocapture`.
 
 use super::arms::random_general_arm8;
@@ -205,31 +207,53 @@ fn random_pose8(robot: &Robot, rng: &mut ChaCha8Rng, k: usize) -> Isometry3<f64>
     ray_frame(&t)
 }
 
-/// Runs `poses` poses on each of `arms` random 8R arms; returns (agreements,
-/// total) and prints each disagreement.
-fn run(arms: u64, poses: usize) -> (usize, usize) {
+/// Arm `a` of the comparison (seed `800 + a`) and its sampled solver.
+fn arm_and_solver(a: u64) -> (Robot, PoseSolver) {
+    let robot = random_general_arm8(800 + a);
+    let built = Instant::now();
+    let solver = PoseSolver::new(&robot).expect("sampled general route");
+    println!(
+        "arm {a}: outer joint {}, swept joint {}, solver built in {:.2} s",
+        solver.outer_joint().expect("sampled route") + 1,
+        solver.swept_joint().expect("general route") + 1,
+        built.elapsed().as_secs_f64()
+    );
+    (robot, solver)
+}
+
+/// The first `count` poses of arm `a` ([`random_pose8`] from seed `29 + a`).
+fn poses(robot: &Robot, a: u64, count: usize) -> Vec<Isometry3<f64>> {
+    let mut rng = ChaCha8Rng::seed_from_u64(29 + a);
+    (0..count)
+        .map(|k| random_pose8(robot, &mut rng, k))
+        .collect()
+}
+
+/// Compares the poses `picked(a)` of each of `arms` random 8R arms; returns
+/// (agreements, total) and prints each disagreement.
+fn run_poses(arms: u64, picked: &dyn Fn(u64) -> Vec<usize>) -> (usize, usize) {
     let mut tally = Agreement8::default();
     let start = Instant::now();
     for a in 0..arms {
-        let robot = random_general_arm8(800 + a);
-        let built = Instant::now();
-        let solver = PoseSolver::new(&robot).expect("sampled general route");
-        println!(
-            "arm {a}: outer joint {}, swept joint {}, solver built in {:.2} s",
-            solver.outer_joint().expect("sampled route") + 1,
-            solver.swept_joint().expect("general route") + 1,
-            built.elapsed().as_secs_f64()
-        );
-        let mut rng = ChaCha8Rng::seed_from_u64(29 + a);
-        for k in 0..poses {
-            let target = random_pose8(&robot, &mut rng, k);
-            if let Some(report) = tally.add(&robot, &solver, &target, 1000 * a + k as u64) {
+        let ks = picked(a);
+        if ks.is_empty() {
+            continue;
+        }
+        let (robot, solver) = arm_and_solver(a);
+        let all = poses(&robot, a, ks.iter().max().map_or(0, |k| k + 1));
+        for k in ks {
+            if let Some(report) = tally.add(&robot, &solver, &all[k], 1000 * a + k as u64) {
                 println!("arm {a} pose {k}: {report}");
             }
         }
     }
     tally.print(start.elapsed().as_secs_f64());
     (tally.agree, tally.total)
+}
+
+/// Runs `poses` poses on each of `arms` random 8R arms.
+fn run(arms: u64, poses: usize) -> (usize, usize) {
+    run_poses(arms, &|_| (0..poses).collect())
 }
 
 #[test]
@@ -245,4 +269,45 @@ fn sampled_preimages_match_brute_force_300() {
     let (agree, total) = run(3, 100);
     assert!(total >= 300);
     assert!(agree as f64 >= 0.99 * total as f64, "{agree}/{total}");
+}
+
+/// The poses (arm, pose) of the 300 run where C2 of one joint was false and
+/// the oracle's true before the climbs between the outer samples: the union
+/// of the samples' projections ended short of a limit, the surface reached
+/// it between two samples (joint 7 of arm 0, joints 1 and 4 of arm 1,
+/// joints 2 and 1 of arm 2).
+const CLIMB_REGRESSIONS: [(u64, usize); 8] = [
+    (0, 7),
+    (0, 8),
+    (0, 20),
+    (0, 47),
+    (1, 4),
+    (1, 22),
+    (2, 13),
+    (2, 44),
+];
+
+#[test]
+fn joint_extremes_between_outer_samples_are_climbed() {
+    let picked = |a: u64| {
+        CLIMB_REGRESSIONS
+            .iter()
+            .filter(|r| r.0 == a)
+            .map(|r| r.1)
+            .collect()
+    };
+    let (agree, total) = run_poses(3, &picked);
+    assert_eq!(total, CLIMB_REGRESSIONS.len());
+    assert_eq!(agree, total);
+}
+
+/// The one disagreement of the 300 run left after the climbs of the joints
+/// (arm 2, pose 51): C1 holds (the oracle finds a configuration inside every
+/// limit) but no sample of the outer joint has one, a C1 window between two
+/// samples; found since by the margin climb of `base_angles_within_limits`.
+#[test]
+fn c1_windows_between_outer_samples_are_climbed() {
+    let (agree, total) = run_poses(3, &|a| if a == 2 { vec![51] } else { Vec::new() });
+    assert_eq!(total, 1);
+    assert_eq!(agree, total);
 }

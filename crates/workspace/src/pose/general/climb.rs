@@ -24,6 +24,7 @@
 //! like the rest of the projection.
 
 use super::solver::error_and_jacobian;
+use crate::arc::Arc;
 use crate::curve::{signed_diff, Joints};
 use nalgebra::{Isometry3, Matrix6, SVector};
 use std::f64::consts::TAU;
@@ -74,13 +75,23 @@ fn tangent<const K: usize>(
     i: usize,
     sign: f64,
 ) -> Option<SVector<f64, K>> {
+    let mut g = SVector::<f64, K>::zeros();
+    g[i] = sign;
+    project_onto_tangent(consts, x, target, g)
+}
+
+/// `g - J^T (J J^T)^{-1} J g`: `g` projected onto the tangent plane of the
+/// pre-image at `x`; `None` where `J J^T` is singular.
+fn project_onto_tangent<const K: usize>(
+    consts: &[Isometry3<f64>; K],
+    x: &Joints,
+    target: &Isometry3<f64>,
+    g: SVector<f64, K>,
+) -> Option<SVector<f64, K>> {
     let (_, j) = error_and_jacobian(consts, x, target);
     let jjt: Matrix6<f64> = j * j.transpose();
-    let y = jjt.lu().solve(&(j.column(i) * sign))?;
-    let mut d: SVector<f64, K> = j.transpose() * y;
-    d.neg_mut();
-    d[i] += sign;
-    Some(d)
+    let y = jjt.lu().solve(&(j * g))?;
+    Some(g - j.transpose() * y)
 }
 
 /// Climbs `sign * theta_i` on the pre-image of `target` of the `K`-joint
@@ -134,6 +145,102 @@ pub fn climb<const K: usize>(
     }
     (total, x)
 }
+
+/// The derivative of `limit.margin(theta)` in `theta`: `+1` in the half of
+/// the arc nearer its start and beyond its end towards the start, `-1`
+/// otherwise ([`Arc::margin`]).
+fn margin_slope(limit: &Arc, theta: f64) -> f64 {
+    let d = (theta - limit.start()).rem_euclid(TAU);
+    let w = limit.width();
+    if d <= w {
+        if d < 0.5 * w {
+            1.0
+        } else {
+            -1.0
+        }
+    } else if d - w < TAU - d {
+        -1.0
+    } else {
+        1.0
+    }
+}
+
+/// The smallest margin `m(theta) = min_j A_j.margin(theta_j)` over `joints`
+/// (full circles left out; `+infinity` if all are).
+pub fn smallest_margin(limits: &[Arc], joints: &[usize], theta: &Joints) -> f64 {
+    joints
+        .iter()
+        .map(|&j| limits[j].margin(theta[j]))
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Climbs the smallest limit margin `m` over `joints` on the pre-image of
+/// `target` of the chain `consts` from the exact point `start`, until a
+/// point with `m >= 0` (every one of those joints inside its limit): the
+/// direction is the tangent-plane projection of the sum of the margin
+/// gradients `slope_j e_j` of the joints within [`NEAR_ACTIVE`] of the
+/// smallest (so that two limits that meet do not make the climb zigzag),
+/// each step Newton-corrected and kept, as in [`climb`], only where it
+/// raises `m`. `None` where it stops below 0 (a local maximum of `m` on the
+/// surface, or the step limit).
+pub fn climb_into_limits<const K: usize>(
+    consts: &[Isometry3<f64>; K],
+    target: &Isometry3<f64>,
+    start: &Joints,
+    limits: &[Arc],
+    joints: &[usize],
+) -> Option<Joints> {
+    let mut x = *start;
+    let mut m = smallest_margin(limits, joints, &x);
+    let mut step = FIRST_CLIMB_STEP;
+    for _ in 0..CLIMB_STEPS {
+        if m >= 0.0 {
+            return Some(x);
+        }
+        let mut g = SVector::<f64, K>::zeros();
+        for &j in joints {
+            if limits[j].margin(x[j]) <= m + NEAR_ACTIVE {
+                g[j] += margin_slope(&limits[j], x[j]);
+            }
+        }
+        let d = project_onto_tangent(consts, &x, target, g)?;
+        let norm = d.norm();
+        if norm < 1e-9 {
+            return None;
+        }
+        let mut trial = x;
+        for k in 0..K {
+            trial[k] += step * d[k] / norm;
+        }
+        let moved = correct(consts, trial, target)
+            .filter(|c| {
+                let off = (0..K)
+                    .map(|k| (c[k] - trial[k]).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+                off <= 0.5 * step
+            })
+            .map(|c| (smallest_margin(limits, joints, &c), c))
+            .filter(|(mc, _)| *mc > m);
+        match moved {
+            Some((mc, c)) => {
+                (m, x) = (mc, c);
+                step = (1.5 * step).min(MAX_CLIMB_STEP);
+            }
+            None => {
+                step *= 0.5;
+                if step < MIN_CLIMB_STEP {
+                    return None;
+                }
+            }
+        }
+    }
+    (m >= 0.0).then_some(x)
+}
+
+/// Margins within this (radians) of the smallest count as active in
+/// [`climb_into_limits`].
+pub const NEAR_ACTIVE: f64 = 0.02;
 
 #[cfg(test)]
 mod tests {
@@ -196,5 +303,41 @@ mod tests {
             outcomes.contains(&true) && outcomes.contains(&false),
             "{outcomes:?}"
         );
+    }
+
+    #[test]
+    fn a_margin_climb_enters_limits_that_a_configuration_satisfies() {
+        let c = consts();
+        let mut start = [0.0; MAX_JOINTS];
+        for (k, s) in start.iter_mut().enumerate() {
+            *s = 1.1 * (0.7 * k as f64 + 0.5).cos();
+        }
+        let target = (0..8).fold(Isometry3::identity(), |t, k| {
+            t * Isometry3::rotation(nalgebra::Vector3::z() * start[k]) * c[k]
+        });
+        // Limits of width 0.4 rad around the generating configuration: a
+        // point with every joint inside exists (the generating one).
+        let limits: Vec<Arc> = (0..8)
+            .map(|k| Arc::new(start[k] - 0.2, start[k] + 0.2))
+            .collect();
+        let joints: Vec<usize> = (1..8).collect();
+        // Start nearby on the surface, outside the limits: joints 4 and 6
+        // moved by 0.8 rad and corrected back onto the pre-image.
+        let mut moved = start;
+        moved[3] += 0.8;
+        moved[5] -= 0.8;
+        let away = correct(&c, moved, &target).expect("on the pre-image");
+        let m0 = smallest_margin(&limits, &joints, &away);
+        assert!(m0 < 0.0, "{m0}");
+        let inside = climb_into_limits(&c, &target, &away, &limits, &joints).expect("inside");
+        assert!(smallest_margin(&limits, &joints, &inside) >= 0.0);
+        let (e, _) = error_and_jacobian(&c, &inside, &target);
+        assert!(e.norm() < CLIMB_TOL);
+        // The slope of the margin: +1 towards the middle from the start and
+        // from beyond the end's far side, -1 otherwise.
+        assert_eq!(margin_slope(&Arc::new(0.0, 1.0), 0.2), 1.0);
+        assert_eq!(margin_slope(&Arc::new(0.0, 1.0), 0.8), -1.0);
+        assert_eq!(margin_slope(&Arc::new(0.0, 1.0), 1.5), -1.0);
+        assert_eq!(margin_slope(&Arc::new(0.0, 1.0), -0.5), 1.0);
     }
 }

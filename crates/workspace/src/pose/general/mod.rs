@@ -159,8 +159,10 @@ pub struct GeneralPoseSolver<C = SixRChain> {
     probe_order: Vec<usize>,
     /// Chains of the bisection rows, built on first use and shared by every
     /// pose: slot `s` holds the row at `q0 + 2 pi s / (rows_per_turn
-    /// 2^TURNING_DEPTH)` (building a chain costs about ten solves).
-    bisection_rows: Vec<OnceLock<Option<C>>>,
+    /// 2^TURNING_DEPTH)` (building a chain costs about ten solves). Boxed:
+    /// a chain is about 4.5 kB and most slots stay empty, and the 8-joint
+    /// route holds dozens of these solvers.
+    bisection_rows: Vec<OnceLock<Option<Box<C>>>>,
 }
 
 /// The pre-image `f^-1(x)` of one spatial pose of a general 7R arm (ray frame).

@@ -27,12 +27,16 @@
 //!   neighbour when that is non-empty too and, where the bridged piece meets
 //!   `A_o`, the pre-image at the midpoint between them is not empty either
 //!   (as [`crate::spatial`] projects its outer joints);
-//! - `T` of condition C1: the union over the samples inside `A_o`.
+//! - `T` of condition C1: the union over the samples inside `A_o`; where
+//!   that is empty, the smallest limit margin climbed on the surface from
+//!   the samples' best vertices (a C1 window between two samples).
 //!
 //! What is not covered, as in [`crate::spatial`] for `DOR >= 2`: a piece of
 //! the pre-image between two samples of the outer joint that neither sample
-//! sees (a joint's extreme between samples, a manifold that vanishes and
-//! comes back between two samples, a C1 window narrower than a sample step).
+//! sees (a surface that vanishes and comes back between two samples, the base
+//! angles a C1 window between two samples adds to a `T` that some sample
+//! already has, a joint's extreme between samples that no climb from the ends
+//! of the union reaches).
 //!
 //! # The choice of the outer and the swept joint
 //!
@@ -46,13 +50,13 @@
 //! zero-width joint it leaves elsewhere. The best pair whose samples all
 //! build is taken, else [`PoseError::DegenerateSixR`].
 
-use super::climb::climb;
+use super::climb::{climb, climb_into_limits, smallest_margin};
 use super::solver::{conditioning, held_probes};
 use super::{GeneralPosePreimage, GeneralPoseSolver, RowSolver, N};
 use crate::arc::{Arc, ArcSet};
 use crate::conditions::TaskPreimage;
 use crate::curve::{circ_dist, nearly_covered, piece_arc, signed_diff, Joints, MAX_JOINTS};
-use crate::pose::{PoseError, WRIST_REFINE_GAP};
+use crate::pose::{PoseError, C1_WINDOW_MARGIN, WRIST_REFINE_GAP};
 use crate::robot::Robot;
 use crate::spatial::{outer_samples_of, PointCost};
 use ftw_kinematics::{JointOriginBound, SixRChain};
@@ -60,6 +64,10 @@ use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use std::cell::{Cell, OnceCell};
 use std::f64::consts::TAU;
 use std::sync::OnceLock;
+
+/// Margin climbs of condition C1 where no sample has a configuration
+/// inside every limit ([`SampledPosePreimage`]'s `base_angles_within_limits`).
+pub const C1_CLIMBS: usize = 4;
 
 /// Joints of the arms of the sampled general route (DOR = 2 for a 6D task).
 pub const SAMPLED_JOINTS: usize = N + 1;
@@ -360,14 +368,7 @@ impl<C: RowSolver> SampledPosePreimage<'_, C> {
         if !refine(&coarse) {
             return coarse;
         }
-        let full = |q: &Joints, v: f64| {
-            let mut theta = [0.0; MAX_JOINTS];
-            for k in 0..N {
-                theta[to_full(o, k)] = q[k];
-            }
-            theta[o] = v;
-            theta
-        };
+        let full = |q: &Joints, v: f64| self.full_config(q, v);
         // Exact points: every vertex and every refined extreme.
         let mut p = coarse;
         let mut points: Vec<Joints> = Vec::new();
@@ -410,6 +411,18 @@ impl<C: RowSolver> SampledPosePreimage<'_, C> {
         p
     }
 
+    /// The 8-joint configuration of the 7R configuration `q` of the sample
+    /// at outer value `v`.
+    fn full_config(&self, q: &Joints, v: f64) -> Joints {
+        let o = self.solver.outer;
+        let mut theta = [0.0; MAX_JOINTS];
+        for k in 0..N {
+            theta[to_full(o, k)] = q[k];
+        }
+        theta[o] = v;
+        theta
+    }
+
     /// `P_i` with every extreme refined on the curve in every sample; for
     /// comparisons with an oracle.
     pub fn refined_projection(&self, joint: usize) -> ArcSet {
@@ -422,23 +435,10 @@ impl<C: RowSolver> SampledPosePreimage<'_, C> {
     /// The vertices of every sample's graph, grouped by the sample's
     /// manifolds, as 8-joint configurations (the outer joint at its sample).
     pub fn manifolds(&self) -> Vec<Vec<Joints>> {
-        let o = self.solver.outer;
         let mut out = Vec::new();
         for (pre, &v) in self.samples.iter().zip(&self.solver.values) {
             for curve in pre.manifolds() {
-                out.push(
-                    curve
-                        .iter()
-                        .map(|q| {
-                            let mut theta = [0.0; MAX_JOINTS];
-                            for j in 0..N {
-                                theta[to_full(o, j)] = q[j];
-                            }
-                            theta[o] = v;
-                            theta
-                        })
-                        .collect(),
-                );
+                out.push(curve.iter().map(|q| self.full_config(q, v)).collect());
             }
         }
         out
@@ -539,7 +539,13 @@ impl<C: RowSolver> TaskPreimage for SampledPosePreimage<'_, C> {
         })
     }
 
-    /// The union of the samples' `T` over the samples inside `A_o`.
+    /// The union of the samples' `T` over the samples inside `A_o`. Where
+    /// that is empty, C1 can still hold between two samples: from the
+    /// [`C1_CLIMBS`] vertices of the samples with the largest smallest limit
+    /// margin over the joints but the base (the outer one included), each
+    /// above `-C1_WINDOW_MARGIN`, the margin is climbed on the surface
+    /// ([`climb_into_limits`]); the base angle of a point it reaches inside
+    /// every limit is in `T`.
     fn base_angles_within_limits(&self, need_range: bool) -> ArcSet {
         let s = self.solver;
         let mut t = ArcSet::empty();
@@ -552,6 +558,30 @@ impl<C: RowSolver> TaskPreimage for SampledPosePreimage<'_, C> {
                 return ArcSet::full();
             }
             t = t.union(&b);
+        }
+        if !t.is_empty() {
+            return t;
+        }
+        let joints: Vec<usize> = (1..M).collect();
+        let mut starts: Vec<(f64, Joints)> = Vec::new();
+        for (pre, &v) in self.samples.iter().zip(&s.values) {
+            for q in &pre.graph().vertices {
+                let x = self.full_config(q, v);
+                let m = smallest_margin(&s.limits, &joints, &x);
+                if m > -C1_WINDOW_MARGIN {
+                    starts.push((m, x));
+                }
+            }
+        }
+        starts.sort_by(|a, b| b.0.total_cmp(&a.0));
+        for (_, x) in starts.iter().take(C1_CLIMBS) {
+            if let Some(c) = climb_into_limits(&s.consts, &self.target, x, &s.limits, &joints) {
+                return if need_range {
+                    ArcSet::from_arc(Arc::point(c[0]))
+                } else {
+                    ArcSet::full()
+                };
+            }
         }
         t
     }

@@ -189,7 +189,7 @@ impl<C: RowSolver> GeneralPoseSolver<C> {
             .collect()
     }
 
-    fn empty_bisection_rows(&self) -> Vec<OnceLock<Option<C>>> {
+    fn empty_bisection_rows(&self) -> Vec<OnceLock<Option<Box<C>>>> {
         (0..self.rows_per_turn << TURNING_DEPTH)
             .map(|_| OnceLock::new())
             .collect()
@@ -206,8 +206,8 @@ impl<C: RowSolver> GeneralPoseSolver<C> {
         let slot = pos.round();
         if (pos - slot).abs() < 1e-6 && slot >= 0.0 && (slot as usize) < slots {
             let c = self.bisection_rows[slot as usize]
-                .get_or_init(|| C::build(links(&self.consts, self.swept, q)));
-            f(c.as_ref())
+                .get_or_init(|| C::build(links(&self.consts, self.swept, q)).map(Box::new));
+            f(c.as_deref())
         } else {
             f(C::build(links(&self.consts, self.swept, q)).as_ref())
         }
