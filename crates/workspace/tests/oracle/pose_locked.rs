@@ -155,8 +155,6 @@ mod tests {
             rows: &rows,
             target: Isometry3::translation(10.0, 0.0, 0.0),
         };
-        assert!(far
-            .find(&vec![Param::Free; 8], None, 20, &mut rng)
-            .is_none());
+        assert!(far.find(&[Param::Free; 8], None, 20, &mut rng).is_none());
     }
 }

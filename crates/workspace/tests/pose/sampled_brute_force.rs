@@ -193,7 +193,7 @@ fn random_pose8(robot: &Robot, rng: &mut ChaCha8Rng, k: usize) -> Isometry3<f64>
         .limits()
         .iter()
         .map(|a| {
-            if k % 2 == 0 {
+            if k.is_multiple_of(2) {
                 a.start() + rng.gen_range(0.0..=1.0) * a.width()
             } else {
                 rng.gen_range(-PI..PI)
@@ -229,12 +229,12 @@ fn poses(robot: &Robot, a: u64, count: usize) -> Vec<Isometry3<f64>> {
         .collect()
 }
 
-/// Compares the poses `picked(a)` of each of `arms` random 8R arms; returns
-/// (agreements, total) and prints each disagreement.
-fn run_poses(arms: u64, picked: &dyn Fn(u64) -> Vec<usize>) -> (usize, usize) {
+/// Compares the poses `picked(a)` of each of the random 8R arms `arms`;
+/// returns (agreements, total) and prints each disagreement.
+fn run_poses(arms: &[u64], picked: &dyn Fn(u64) -> Vec<usize>) -> (usize, usize) {
     let mut tally = Agreement8::default();
     let start = Instant::now();
-    for a in 0..arms {
+    for &a in arms {
         let ks = picked(a);
         if ks.is_empty() {
             continue;
@@ -251,14 +251,14 @@ fn run_poses(arms: u64, picked: &dyn Fn(u64) -> Vec<usize>) -> (usize, usize) {
     (tally.agree, tally.total)
 }
 
-/// Runs `poses` poses on each of `arms` random 8R arms.
-fn run(arms: u64, poses: usize) -> (usize, usize) {
+/// Runs `poses` poses on each of the random 8R arms `arms`.
+fn run(arms: &[u64], poses: usize) -> (usize, usize) {
     run_poses(arms, &|_| (0..poses).collect())
 }
 
 #[test]
 fn sampled_preimages_match_brute_force() {
-    let (agree, total) = run(1, 3);
+    let (agree, total) = run(&[0], 3);
     assert_eq!(total, 3);
     assert!(agree as f64 >= 0.99 * total as f64, "{agree}/{total}");
 }
@@ -266,7 +266,17 @@ fn sampled_preimages_match_brute_force() {
 #[test]
 #[ignore = "3 x 100 poses, release build"]
 fn sampled_preimages_match_brute_force_300() {
-    let (agree, total) = run(3, 100);
+    let (agree, total) = run(&[0, 1, 2], 100);
+    assert!(total >= 300);
+    assert!(agree as f64 >= 0.99 * total as f64, "{agree}/{total}");
+}
+
+/// The same comparison on 3 arms and 300 poses not looked at while the
+/// climbs were made (arms 10-12: seeds 810-812, poses from seeds 39-41).
+#[test]
+#[ignore = "3 x 100 poses on fresh arms, release build"]
+fn sampled_preimages_match_brute_force_fresh_300() {
+    let (agree, total) = run(&[10, 11, 12], 100);
     assert!(total >= 300);
     assert!(agree as f64 >= 0.99 * total as f64, "{agree}/{total}");
 }
@@ -296,7 +306,7 @@ fn joint_extremes_between_outer_samples_are_climbed() {
             .map(|r| r.1)
             .collect()
     };
-    let (agree, total) = run_poses(3, &picked);
+    let (agree, total) = run_poses(&[0, 1, 2], &picked);
     assert_eq!(total, CLIMB_REGRESSIONS.len());
     assert_eq!(agree, total);
 }
@@ -307,7 +317,7 @@ fn joint_extremes_between_outer_samples_are_climbed() {
 /// samples; found since by the margin climb of `base_angles_within_limits`.
 #[test]
 fn c1_windows_between_outer_samples_are_climbed() {
-    let (agree, total) = run_poses(3, &|a| if a == 2 { vec![51] } else { Vec::new() });
+    let (agree, total) = run_poses(&[2], &|_| vec![51]);
     assert_eq!(total, 1);
     assert_eq!(agree, total);
 }

@@ -73,6 +73,9 @@ pub const C1_CLIMBS: usize = 4;
 pub const SAMPLED_JOINTS: usize = N + 1;
 const M: usize = SAMPLED_JOINTS;
 
+/// A 7R solver built on first use (`None` when its chain is degenerate).
+type LazySolver<C> = OnceLock<Option<GeneralPoseSolver<C>>>;
+
 /// The cell-independent solver of an 8R spatial-pose arm of any geometry.
 #[derive(Debug, Clone)]
 pub struct SampledPoseSolver<C = SixRChain> {
@@ -88,11 +91,11 @@ pub struct SampledPoseSolver<C = SixRChain> {
     samples: Vec<GeneralPoseSolver<C>>,
     /// The 7R solvers halfway between cyclically neighbouring samples (the
     /// bridging checks of `P_o`), built on first use and shared by every pose.
-    midpoints: Vec<OnceLock<Option<GeneralPoseSolver<C>>>>,
+    midpoints: Vec<LazySolver<C>>,
     /// Held-joint probes `(joint, angle, solver)` of every joint but the base
     /// and the outer one: the 7R general route of the other joints with
     /// `joint` held at `angle` ([`held_probes`]), built on first use.
-    held: Vec<(usize, f64, OnceLock<Option<GeneralPoseSolver<C>>>)>,
+    held: Vec<(usize, f64, LazySolver<C>)>,
     /// A necessary condition of reachability for the whole 8R chain.
     reach_bound: JointOriginBound,
 }
