@@ -46,9 +46,10 @@
 //! joint with a zero-width limit is preferred as the outer one (held exactly
 //! by one sample, whose curve is then the whole pre-image inside that limit),
 //! and a second one as the swept one (held exactly by the first row of every
-//! sample): every other choice scores `1e-6` of its conditioning per
-//! zero-width joint it leaves elsewhere. The best pair whose samples all
-//! build is taken, else [`PoseError::DegenerateSixR`].
+//! sample): a pair scores `1e-6` of its conditioning when some joint has a
+//! zero-width limit and the outer one does not, and `1e-6` again when a
+//! zero-width joint is neither the outer nor the swept one. The best pair
+//! whose samples all build is taken, else [`PoseError::DegenerateSixR`].
 
 use super::climb::{climb, climb_into_limits, smallest_margin};
 use super::solver::{conditioning, held_probes};
