@@ -74,16 +74,23 @@
 //!   held-joint probes and the Newton correction onto the pre-image;
 //! - `graph.rs`: linking the roots of consecutive rows into curves and the
 //!   self-motion manifolds;
-//! - `extremes.rs`: extremes refined on the curve.
+//! - `extremes.rs`: extremes refined on the curve;
+//! - `sampled.rs`: the route for 8-joint arms, an outer joint sampled over
+//!   this one ([`SampledPoseSolver`]);
+//! - `climb.rs`: the extremes of a joint on the two-dimensional pre-image of
+//!   an 8-joint arm, between the outer joint's samples.
 //!
 //! This file holds the types they share and the conditions of
 //! [`TaskPreimage`], the early decisions first.
 
+mod climb;
 mod extremes;
 mod graph;
+mod sampled;
 mod solver;
 
 pub use crate::probes::HELD_PROBE_OFFSET;
+pub use sampled::{SampledPosePreimage, SampledPoseSolver, SAMPLED_JOINTS};
 
 use super::{C1_WINDOW_MARGIN, WRIST_REFINE_GAP};
 use crate::arc::{Arc, ArcSet};
@@ -159,7 +166,8 @@ pub struct GeneralPoseSolver<C = SixRChain> {
     /// Chains of the bisection rows, built on first use and shared by every
     /// pose: slot `s` holds the row at `q0 + 2 pi s / (rows_per_turn
     /// 2^max(TURNING_DEPTH, SPREAD_DEPTH))` (building a chain costs about ten
-    /// solves), boxed so that the slots never used cost a pointer each.
+    /// solves). Boxed: a chain is about 4.5 kB and most slots stay empty, and
+    /// the 8-joint route holds dozens of these solvers.
     bisection_rows: Vec<OnceLock<Option<Box<C>>>>,
 }
 

@@ -9,6 +9,7 @@
 //! (the refinements of `extremes.rs`).
 
 use super::{GeneralPosePreimage, GeneralPoseSolver, RowSolver, N, SPREAD_DEPTH, TURNING_DEPTH};
+use crate::arc::Arc;
 use crate::curve::{rz, Joints, MAX_JOINTS};
 use crate::pose::{PoseError, POSE_ROWS_PER_TURN};
 use crate::probes::{held_probes, interior_held_probes, probe_order};
@@ -28,21 +29,22 @@ const NEWTON_TOL: f64 = 1e-10;
 /// Newton iterations of one correction.
 const NEWTON_STEPS: usize = 12;
 
-/// Pose error `(p* - p, log(R* R^T))` of the full arm and its geometric
-/// Jacobian (columns `(z_{i-1} x (p - o_{i-1}), z_{i-1})`).
-fn error_and_jacobian(
-    consts: &[Isometry3<f64>; N],
+/// Pose error `(p* - p, log(R* R^T))` of the `K`-joint chain
+/// `Rz(theta_1) C_1 ... Rz(theta_K) C_K` and its geometric Jacobian (columns
+/// `(z_{i-1} x (p - o_{i-1}), z_{i-1})`).
+pub(super) fn error_and_jacobian<const K: usize>(
+    consts: &[Isometry3<f64>; K],
     theta: &Joints,
     target: &Isometry3<f64>,
-) -> (Vector6<f64>, SMatrix<f64, 6, N>) {
+) -> (Vector6<f64>, SMatrix<f64, 6, K>) {
     let mut frame = Isometry3::identity();
-    let mut axes = [(Vector3::zeros(), Vector3::zeros()); N];
-    for i in 0..N {
+    let mut axes = [(Vector3::zeros(), Vector3::zeros()); K];
+    for i in 0..K {
         axes[i] = (frame.rotation * Vector3::z(), frame.translation.vector);
         frame = frame * rz(theta[i]) * consts[i];
     }
     let p = frame.translation.vector;
-    let mut j = SMatrix::<f64, 6, N>::zeros();
+    let mut j = SMatrix::<f64, 6, K>::zeros();
     for (i, (z, o)) in axes.iter().enumerate() {
         let v = z.cross(&(p - o));
         for r in 0..3 {
@@ -78,7 +80,8 @@ fn chain_jacobian(links: &[Isometry3<f64>; 7], t: &[f64; 6]) -> Matrix6<f64> {
 impl<C: RowSolver> GeneralPoseSolver<C> {
     /// The solver for a 7-joint spatial-pose robot of any geometry, or
     /// [`PoseError::DegenerateSixR`] when no swept joint leaves a 6R chain the
-    /// row solver accepts at every row.
+    /// row solver accepts at every row: [`GeneralPoseSolver::from_links`] of
+    /// the robot's `C_i = DhJoint::transform(0)`, limits and reach.
     pub fn new(robot: &Robot) -> Result<Self, PoseError> {
         let n = robot.dof();
         if n != N {
@@ -89,8 +92,21 @@ impl<C: RowSolver> GeneralPoseSolver<C> {
         }
         let consts: [Isometry3<f64>; N] =
             std::array::from_fn(|i| robot.kinematics().joints()[i].transform(0.0));
-        let limits = robot.limits().to_vec();
-        let reach = robot.reach();
+        Self::from_links(consts, robot.limits().to_vec(), robot.reach())
+    }
+
+    /// The solver for the 7R chain `Rz(theta_1) C_1 ... Rz(theta_7) C_7` with
+    /// the joint limits `limits` and a reach `reach >= |p|` of every reachable
+    /// pose: the swept joint is the best-conditioned one ([`conditioning`]),
+    /// a joint other than the swept one with a zero-width limit scoring
+    /// `1e-6` times its conditioning; the first (best) that builds every row
+    /// is taken ([`GeneralPoseSolver::with_swept`]), else
+    /// [`PoseError::DegenerateSixR`].
+    pub fn from_links(
+        consts: [Isometry3<f64>; N],
+        limits: Vec<Arc>,
+        reach: f64,
+    ) -> Result<Self, PoseError> {
         let mut candidates: Vec<(f64, usize)> = (1..N)
             .map(|k| {
                 let score = conditioning(&consts, k, reach);
@@ -104,28 +120,41 @@ impl<C: RowSolver> GeneralPoseSolver<C> {
             if score <= 1e-12 {
                 break;
             }
-            let mut s = GeneralPoseSolver {
-                consts,
-                limits: limits.clone(),
-                reach,
-                swept: k,
-                free: free_joints(k),
-                q0: limits[k].start(),
-                rows_per_turn: POSE_ROWS_PER_TURN,
-                rows: Vec::new(),
-                probe_order: probe_order(POSE_ROWS_PER_TURN),
-                held: Vec::new(),
-                reach_bound: JointOriginBound::new(&consts).expect("7 joints"),
-                bisection_rows: Vec::new(),
-            };
-            if let Some(rows) = s.build_rows() {
-                s.rows = rows;
-                s.held = s.build_held_probes();
-                s.bisection_rows = s.empty_bisection_rows();
+            if let Some(s) = Self::with_swept(consts, limits.clone(), reach, k) {
                 return Ok(s);
             }
         }
         Err(PoseError::DegenerateSixR)
+    }
+
+    /// The solver of the 7R chain `consts` with joint `k` (0-based, not the
+    /// base) swept, its rows starting at the start of `limits[k]`; `None`
+    /// when some row's 6R chain is degenerate ([`RowSolver::build`]).
+    pub fn with_swept(
+        consts: [Isometry3<f64>; N],
+        limits: Vec<Arc>,
+        reach: f64,
+        k: usize,
+    ) -> Option<Self> {
+        assert!((1..N).contains(&k), "the swept joint is not the base");
+        let mut s = GeneralPoseSolver {
+            consts,
+            q0: limits[k].start(),
+            limits,
+            reach,
+            swept: k,
+            free: free_joints(k),
+            rows_per_turn: POSE_ROWS_PER_TURN,
+            rows: Vec::new(),
+            probe_order: probe_order(POSE_ROWS_PER_TURN),
+            held: Vec::new(),
+            reach_bound: JointOriginBound::new(&consts).expect("7 joints"),
+            bisection_rows: Vec::new(),
+        };
+        s.rows = s.build_rows()?;
+        s.held = s.build_held_probes();
+        s.bisection_rows = s.empty_bisection_rows();
+        Some(s)
     }
 
     /// The same solver with another number of rows per turn (convergence
@@ -273,7 +302,7 @@ fn links(consts: &[Isometry3<f64>; N], k: usize, q: f64) -> [Isometry3<f64>; 7] 
 /// values of `q`, the smallest median of `|det J_6| / R^3` over 16 fixed
 /// configurations (a chain with coincident axes, or otherwise losing a
 /// degree of freedom everywhere, gives 0).
-fn conditioning(consts: &[Isometry3<f64>; N], k: usize, reach: f64) -> f64 {
+pub(super) fn conditioning(consts: &[Isometry3<f64>; N], k: usize, reach: f64) -> f64 {
     let scale = reach.max(1e-9).powi(3);
     (0..8)
         .map(|s| {
@@ -296,7 +325,6 @@ fn conditioning(consts: &[Isometry3<f64>; N], k: usize, reach: f64) -> f64 {
 mod tests {
     use super::super::super::test_arms::general_arm as arm;
     use super::*;
-    use crate::arc::Arc;
     use ftw_kinematics::{DhJoint, DhRobot, SixRChain, TaskKind};
 
     #[test]
