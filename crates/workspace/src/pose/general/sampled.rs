@@ -243,6 +243,7 @@ impl<C: RowSolver> SampledPoseSolver<C> {
         let links = fold(consts, o, v);
         let limits7: Vec<Arc> = (0..N).map(|j| limits[to_full(o, j)]).collect();
         GeneralPoseSolver::with_swept(links, limits7, chain_reach(&links), k)
+            .map(GeneralPoseSolver::sharing_bisection_rows_to_turning_depth)
     }
 
     /// The 7R solver of held probe `h` (built on first use): the general
@@ -253,7 +254,9 @@ impl<C: RowSolver> SampledPoseSolver<C> {
         cell.get_or_init(|| {
             let links = fold(&self.consts, *i, *q);
             let limits7: Vec<Arc> = (0..N).map(|j| self.limits[to_full(*i, j)]).collect();
-            GeneralPoseSolver::from_links(links, limits7, chain_reach(&links)).ok()
+            GeneralPoseSolver::from_links(links, limits7, chain_reach(&links))
+                .ok()
+                .map(GeneralPoseSolver::sharing_bisection_rows_to_turning_depth)
         })
         .as_ref()
     }

@@ -200,9 +200,24 @@ impl<C: RowSolver> GeneralPoseSolver<C> {
     }
 
     fn empty_bisection_rows(&self) -> Vec<OnceLock<Option<Box<C>>>> {
-        (0..self.rows_per_turn << TURNING_DEPTH.max(SPREAD_DEPTH))
+        self.bisection_slots(TURNING_DEPTH.max(SPREAD_DEPTH))
+    }
+
+    /// Empty slots for the bisection rows' chains to bisection depth `depth`.
+    fn bisection_slots(&self, depth: usize) -> Vec<OnceLock<Option<Box<C>>>> {
+        (0..self.rows_per_turn << depth)
             .map(|_| OnceLock::new())
             .collect()
+    }
+
+    /// The same solver sharing the bisection rows' chains across poses only
+    /// to [`TURNING_DEPTH`] (deeper ones are built where they are asked, as
+    /// every chain is, so the answers are the same): for the many solvers of
+    /// the 8-joint route, whose memory the shared chains would otherwise
+    /// bound (at most `rows_per_turn 2^depth` chains of about 4.5 kB each).
+    pub(crate) fn sharing_bisection_rows_to_turning_depth(mut self) -> Self {
+        self.bisection_rows = self.bisection_slots(TURNING_DEPTH);
+        self
     }
 
     /// Calls `f` with the chain of the row at swept angle `q` (a bisection
