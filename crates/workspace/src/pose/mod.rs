@@ -163,8 +163,8 @@ pub(crate) mod test_arms {
     use crate::robot::Robot;
     use ftw_kinematics::{DhJoint, DhRobot, TaskKind};
 
-    /// A 7R spatial-pose arm from its DH rows `(alpha in degrees, l, d)`.
-    fn arm7(rows: [(f64, f64, f64); 7], limits: Vec<Arc>) -> Robot {
+    /// A spatial-pose arm from its DH rows `(alpha in degrees, l, d)`.
+    fn arm(rows: &[(f64, f64, f64)], limits: Vec<Arc>) -> Robot {
         Robot::new(
             DhRobot::new(
                 rows.iter()
@@ -177,9 +177,32 @@ pub(crate) mod test_arms {
             ),
             TaskKind::SpatialPose,
             limits,
-            Robot::all_joints(7),
+            Robot::all_joints(rows.len()),
         )
         .expect("valid robot")
+    }
+
+    /// A 7R spatial-pose arm from its DH rows `(alpha in degrees, l, d)`.
+    fn arm7(rows: [(f64, f64, f64); 7], limits: Vec<Arc>) -> Robot {
+        arm(&rows, limits)
+    }
+
+    /// The 8R arm without a spherical wrist of the sampled route's tests
+    /// (arm7-general with a joint after the shoulder).
+    pub(crate) fn general_arm8(limits: Vec<Arc>) -> Robot {
+        arm(
+            &[
+                (85.0, 0.50, -0.29),
+                (-53.0, 0.48, 0.0),
+                (70.0, 0.30, 0.1),
+                (-89.0, 0.76, 0.05),
+                (68.0, 0.55, 0.3),
+                (75.0, 0.08, 0.4),
+                (-60.0, 0.06, 0.1),
+                (30.0, 0.05, 0.15),
+            ],
+            limits,
+        )
     }
 
     /// A 7R arm with an orthogonal spherical wrist, a wrist offset `d_5` and a

@@ -246,28 +246,11 @@ pub const NEAR_ACTIVE: f64 = 0.02;
 mod tests {
     use super::*;
     use crate::curve::MAX_JOINTS;
-    use ftw_kinematics::DhJoint;
 
     /// The 8R rows of the sampled route's tests.
     fn consts() -> [Isometry3<f64>; 8] {
-        let rows = [
-            (85.0f64, 0.50, -0.29),
-            (-53.0, 0.48, 0.0),
-            (70.0, 0.30, 0.1),
-            (-89.0, 0.76, 0.05),
-            (68.0, 0.55, 0.3),
-            (75.0, 0.08, 0.4),
-            (-60.0, 0.06, 0.1),
-            (30.0, 0.05, 0.15),
-        ];
-        std::array::from_fn(|i| {
-            DhJoint {
-                alpha: rows[i].0.to_radians(),
-                l: rows[i].1,
-                d: rows[i].2,
-            }
-            .transform(0.0)
-        })
+        let robot = crate::pose::test_arms::general_arm8(vec![crate::arc::Arc::FULL; 8]);
+        std::array::from_fn(|i| robot.kinematics().joints()[i].transform(0.0))
     }
 
     #[test]

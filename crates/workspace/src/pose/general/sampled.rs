@@ -599,35 +599,10 @@ impl<C: RowSolver> TaskPreimage for SampledPosePreimage<'_, C> {
 mod tests {
     use super::*;
     use crate::spatial::OUTER_ROWS_PER_TURN;
-    use ftw_kinematics::{DhJoint, DhRobot, TaskKind};
 
     /// An 8R arm without a spherical wrist.
     fn arm8(limits: Vec<Arc>) -> Robot {
-        let rows = [
-            (85.0, 0.50, -0.29),
-            (-53.0, 0.48, 0.0),
-            (70.0, 0.30, 0.1),
-            (-89.0, 0.76, 0.05),
-            (68.0, 0.55, 0.3),
-            (75.0, 0.08, 0.4),
-            (-60.0, 0.06, 0.1),
-            (30.0, 0.05, 0.15),
-        ];
-        Robot::new(
-            DhRobot::new(
-                rows.iter()
-                    .map(|&(a, l, d): &(f64, f64, f64)| DhJoint {
-                        alpha: a.to_radians(),
-                        l,
-                        d,
-                    })
-                    .collect(),
-            ),
-            TaskKind::SpatialPose,
-            limits,
-            Robot::all_joints(M),
-        )
-        .expect("valid robot")
+        crate::pose::test_arms::general_arm8(limits)
     }
 
     #[test]
