@@ -363,12 +363,9 @@ impl TaskPreimage for WristPreimage<'_> {
     /// the full arm's (shifted for the last positioning joint, as is its
     /// limit). Under the arm's own limits only (else not known).
     fn misses_a_limit(&self, limits: &[Arc], failure_prone: &[usize]) -> bool {
-        let w = self.solver.w;
-        if limits != self.solver.limits.as_slice() {
-            return false;
-        }
-        let positioning: Vec<usize> = failure_prone.iter().copied().filter(|&i| i < w).collect();
-        self.position.misses_own_limit(&positioning)
+        // The positioning arm's proofs name only its own joints (`i < w`),
+        // so the wrist joints in `failure_prone` are never asked there.
+        limits == self.solver.limits.as_slice() && self.position.misses_own_limit(failure_prone)
     }
 
     /// Positioning joints: the positioning arm's projection (refined extremes),
