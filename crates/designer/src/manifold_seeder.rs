@@ -20,8 +20,11 @@
 //! conditioned, and the manifolds traced by [`PlanarPreimage::manifolds`];
 //! their limits are then shrunk about the range's centre ([`PLANAR_SHRINK`])
 //! so that the point is inside W_F rather than on its boundary.
-//! Planar arms with `DOR >= 2` (manifolds are surfaces) and spatial pose
-//! tasks get uniform samples.
+//! Spatial pose arms with `DOR = 1` (7 joints, either route of the 6D
+//! estimator) take them with the pose pre-image, each joint's range read
+//! from the manifold's vertices, and the planar shrink.
+//! Arms with `DOR >= 2` in the plane or in 6D (manifolds are surfaces) get
+//! uniform samples.
 
 use crate::chromosome::Chromosome;
 use crate::genes::{GeneRole, GeneSpace};
@@ -31,9 +34,9 @@ use ftw_kinematics::TaskKind;
 use ftw_workspace::arc::wrap_signed;
 use ftw_workspace::spatial::SpatialSolver;
 use ftw_workspace::{
-    Arc, ArcSet, PlanarManifold, PlanarPreimage, PlanarSolver, Robot, TaskPreimage,
+    Arc, ArcSet, PlanarManifold, PlanarPreimage, PlanarSolver, PoseSolver, Robot, TaskPreimage,
 };
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, UnitQuaternion, Vector3};
 use rand_chacha::ChaCha20Rng;
 use std::f64::consts::{PI, TAU};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -115,14 +118,14 @@ fn seed_until(
 impl ManifoldSeeder {
     /// True when [`ManifoldSeeder::seed`] seeds `space` from manifolds (and
     /// does not fall back to uniform samples): spatial positioning, and planar
-    /// tasks with one degree of redundancy.
+    /// and spatial pose tasks with one degree of redundancy.
     pub fn supports(space: &GeneSpace) -> bool {
         match space.task() {
             TaskKind::SpatialPosition => true,
             TaskKind::PlanarPosition | TaskKind::PlanarPose => {
                 space.joints() == space.task().dimension() + 1
             }
-            TaskKind::SpatialPose => false,
+            TaskKind::SpatialPose => space.joints() == space.task().dimension() + 1,
         }
     }
 }
@@ -187,7 +190,9 @@ fn seed_one(space: &GeneSpace, rng: &mut ChaCha20Rng) -> Option<Chromosome> {
             .max_by(|a, b| a.width().total_cmp(&b.width()))
             .unwrap_or(Arc::point(theta[j]))
     };
-    let limits: Vec<Arc> = if space.task().is_planar() {
+    let limits: Vec<Arc> = if space.task() == TaskKind::SpatialPose {
+        pose_manifold_limits(&free, &theta)?
+    } else if space.task().is_planar() {
         let m = planar_widest_manifold(&free, &theta)?;
         let full: Vec<Arc> = (0..n).map(|j| largest(&m.ranges, j)).collect();
         interior_limits(&full, &m.points)?
@@ -263,6 +268,60 @@ fn planar_widest_manifold(free: &Robot, theta: &[f64]) -> Option<PlanarManifold>
     pre.manifolds()?
         .into_iter()
         .max_by(|a, b| total_width(&a.ranges).total_cmp(&total_width(&b.ranges)))
+}
+
+/// The limits of a seeded spatial-pose design (`DOR = 1`): the joint ranges
+/// of the widest self-motion manifold of the pose `f(theta)`, shrunk about
+/// their centres as for planar arms ([`interior_limits`]).
+///
+/// The pose is turned about the base axis into the ray frame, `x' = R_z(-psi)
+/// f(theta)` with `psi = atan2(y, x)`; only joint 1's range moves, by `-psi`,
+/// and only its width is used. Each joint's range on a manifold is taken from
+/// the manifold's vertices ([`vertex_range`]).
+fn pose_manifold_limits(free: &Robot, theta: &[f64]) -> Option<Vec<Arc>> {
+    let n = free.dof();
+    let pose = free.kinematics().forward(theta);
+    let p = pose.translation.vector;
+    let psi = p.y.atan2(p.x);
+    let turn = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -psi);
+    let rot = turn * pose.rotation;
+    let solver = PoseSolver::new(free).ok()?;
+    let pre = solver.at(p.x.hypot(p.y), p.z, &rot);
+    if !pre.reachable() {
+        return None;
+    }
+    let (ranges, points) = pre
+        .manifolds()
+        .into_iter()
+        .map(|vertices| {
+            let points: Vec<Vec<f64>> = vertices.iter().map(|q| q[..n].to_vec()).collect();
+            let ranges: Vec<Arc> = (0..n).map(|j| vertex_range(&points, j)).collect();
+            (ranges, points)
+        })
+        .max_by(|a, b| {
+            let width = |r: &[Arc]| r.iter().map(|a| a.width()).sum::<f64>();
+            width(&a.0).total_cmp(&width(&b.0))
+        })?;
+    interior_limits(&ranges, &points)
+}
+
+/// The range joint `j` sweeps over a manifold's vertices `points`: the
+/// circle less the largest gap between the sorted angles, `[theta_(k+1),
+/// theta_k + 2 pi]` where `theta_(k+1) - theta_k` is the largest gap.
+fn vertex_range(points: &[Vec<f64>], j: usize) -> Arc {
+    let mut angles: Vec<f64> = points.iter().map(|q| q[j].rem_euclid(TAU)).collect();
+    angles.sort_by(f64::total_cmp);
+    let Some(&first) = angles.first() else {
+        return Arc::point(0.0);
+    };
+    // The wrap-around gap, from the last angle to the first one a turn on.
+    let mut gap = (first + TAU - angles[angles.len() - 1], first);
+    for w in angles.windows(2) {
+        if w[1] - w[0] > gap.0 {
+            gap = (w[1] - w[0], w[1]);
+        }
+    }
+    Arc::from_start_width(gap.1, TAU - gap.0)
 }
 
 /// Shares of a manifold's joint ranges tried as planar limits, largest first.
@@ -414,9 +473,73 @@ mod tests {
         assert!(positive >= 30, "{positive} of 40");
     }
 
+    /// The case 6 space: a 7R pose arm whose last three joints are an
+    /// orthogonal spherical wrist (fixed), everything else free.
+    fn spherical_wrist_space() -> GeneSpace {
+        let fixed = [
+            ("joint[5].alpha", PI / 2.0),
+            ("joint[5].l", 0.0),
+            ("joint[6].alpha", -PI / 2.0),
+            ("joint[6].l", 0.0),
+            ("joint[6].d", 0.0),
+            ("joint[7].alpha", 0.0),
+        ];
+        fixed.iter().fold(
+            GeneSpace::new(7, TaskKind::SpatialPose).unwrap(),
+            |space, &(name, v)| space.fix(name, v).unwrap(),
+        )
+    }
+
     #[test]
-    fn planar_dor2_and_spatial_pose_fall_back_to_uniform() {
-        for (n, task) in [(4, TaskKind::PlanarPosition), (7, TaskKind::SpatialPose)] {
+    fn seeded_spatial_pose_designs_have_positive_fitness() {
+        // Case 6 of DESIGN.md section 8 (7R pose, DOR 1) with a spherical
+        // wrist: seeded designs against uniform ones. At grid 0.1 with 10
+        // orientations, 4 of the 12 seeded designs read 0 that are positive
+        // at grid 0.04 with 40; grid 0.04 with 20 is the compromise.
+        let space = spherical_wrist_space();
+        assert!(ManifoldSeeder::supports(&space));
+        let settings = EstimatorSettings {
+            grid: 0.04,
+            orientations: 20,
+            ..EstimatorSettings::for_task(TaskKind::SpatialPose)
+        };
+        let positive = |seeds: &[Chromosome]| {
+            seeds
+                .iter()
+                .filter(|c| {
+                    let robot = space.decode(&c.genes).unwrap();
+                    estimate(&robot, &settings).is_ok_and(|e| e.s_f > 0.0)
+                })
+                .count()
+        };
+        let seeded =
+            positive(&ManifoldSeeder.seed(&space, 12, &mut stream(7, 0, Purpose::Seeding)));
+        let uniform =
+            positive(&UniformSeeder.seed(&space, 12, &mut stream(7, 0, Purpose::Seeding)));
+        println!("S_F > 0: {seeded} of 12 seeded, {uniform} of 12 uniform spherical-wrist designs");
+        // 10 of 12 seeded and none of the uniform ones measured.
+        assert!(
+            seeded >= 9 && seeded > uniform,
+            "{seeded} seeded, {uniform} uniform"
+        );
+    }
+
+    #[test]
+    fn vertex_ranges_leave_out_the_largest_gap() {
+        let pts = |a: &[f64]| a.iter().map(|&t| vec![t]).collect::<Vec<_>>();
+        // Across the wrap: -0.5 .. 0.5 through 0.
+        let r = vertex_range(&pts(&[0.5, -0.5, 0.0, 0.25]), 0);
+        assert!((r.width() - 1.0).abs() < 1e-12 && r.margin(0.0) > 0.0 && r.margin(3.0) < 0.0);
+        // Not across it.
+        let r = vertex_range(&pts(&[1.0, 2.0, 1.5]), 0);
+        assert!((r.width() - 1.0).abs() < 1e-12 && r.margin(1.5) > 0.0);
+        // One vertex: a point.
+        assert_eq!(vertex_range(&pts(&[2.0]), 0).width(), 0.0);
+    }
+
+    #[test]
+    fn dor2_arms_fall_back_to_uniform() {
+        for (n, task) in [(4, TaskKind::PlanarPosition), (8, TaskKind::SpatialPose)] {
             let space = GeneSpace::new(n, task).unwrap();
             assert!(!ManifoldSeeder::supports(&space));
             let a = ManifoldSeeder.seed(&space, 3, &mut stream(1, 0, Purpose::Seeding));

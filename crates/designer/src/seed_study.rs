@@ -178,10 +178,11 @@ impl SeedStudy {
         ManifoldSeeder::supports(&self.space)
     }
 
-    /// Units of work, for a progress display: each chromosome made or
-    /// evaluated, and each generation of the two runs.
+    /// Units of work, for a progress display: each chromosome of the two
+    /// groups made and evaluated (`4 x samples`), and each generation of the
+    /// two runs (a run that stalls ends short of its share).
     pub fn work(&self) -> u64 {
-        3 * self.samples as u64 + 2 * self.generations as u64
+        4 * self.samples as u64 + 2 * self.generations as u64
     }
 
     /// Runs the study (in the current rayon pool).
@@ -362,5 +363,47 @@ fn group_stats(
         histogram,
         make_seconds,
         evaluate_seconds,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ftw_kinematics::TaskKind;
+    use std::sync::atomic::{AtomicU64, Ordering};
+
+    /// Counts the units of work reported.
+    #[derive(Default)]
+    struct Count(AtomicU64);
+
+    impl StudyProgress for Count {
+        fn stage(&self, _: &str) {}
+        fn advance(&self, units: u64) {
+            self.0.fetch_add(units, Ordering::Relaxed);
+        }
+        fn step_done(&self, _: &'static str, _: f64) {}
+        fn generation(&self, _: &'static str, _: u64, _: f64) {
+            self.0.fetch_add(1, Ordering::Relaxed);
+        }
+    }
+
+    #[test]
+    fn the_units_reported_add_up_to_the_announced_work() {
+        // A progress bar once showed "step 400/300": the four groups of
+        // chromosomes (two made, two evaluated) were announced as three.
+        let space = GeneSpace::new(3, TaskKind::PlanarPosition).unwrap();
+        let ga = GaSettings {
+            population: Some(10),
+            stall_generations: 100,
+            ..GaSettings::default()
+        };
+        let estimator = EstimatorSettings {
+            grid: 0.2,
+            ..EstimatorSettings::for_task(TaskKind::PlanarPosition)
+        };
+        let study = SeedStudy::new(space, ga, estimator, 3, 12, Some(2), None).unwrap();
+        let count = Count::default();
+        study.run(&count);
+        assert_eq!(count.0.load(Ordering::Relaxed), study.work());
     }
 }
