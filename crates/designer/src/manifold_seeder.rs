@@ -37,7 +37,9 @@ use ftw_workspace::{
     Arc, ArcSet, PlanarManifold, PlanarPreimage, PlanarSolver, PoseSolver, Robot, TaskPreimage,
 };
 use nalgebra::{DMatrix, UnitQuaternion, Vector3};
+use rand::{RngCore, SeedableRng};
 use rand_chacha::ChaCha20Rng;
+use rayon::prelude::*;
 use std::f64::consts::{PI, TAU};
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -101,18 +103,29 @@ fn seed_until(
     stop: Option<&AtomicBool>,
 ) -> Vec<Chromosome> {
     let stopped = || stop.is_some_and(|s| s.load(Ordering::Relaxed));
-    (0..count)
-        .map(|_| {
-            if ManifoldSeeder::supports(space) && !stopped() {
-                for _ in 0..ATTEMPTS {
-                    if let Some(c) = seed_one(space, rng) {
-                        return c;
-                    }
+    let one = |rng: &mut ChaCha20Rng| {
+        if ManifoldSeeder::supports(space) && !stopped() {
+            for _ in 0..ATTEMPTS {
+                if let Some(c) = seed_one(space, rng) {
+                    return c;
                 }
             }
-            space.sample_uniform(rng)
-        })
-        .collect()
+        }
+        space.sample_uniform(rng)
+    };
+    if space.task() == TaskKind::SpatialPose && ManifoldSeeder::supports(space) {
+        // An attempt costs a pose pre-image: milliseconds on the
+        // spherical-wrist route, about a second on the general one. Each
+        // chromosome draws from its own stream, seeded by the next `u64` of
+        // `rng`, so they are made in parallel and the population does not
+        // depend on the thread count.
+        let seeds: Vec<u64> = (0..count).map(|_| rng.next_u64()).collect();
+        return seeds
+            .par_iter()
+            .map(|&s| one(&mut ChaCha20Rng::seed_from_u64(s)))
+            .collect();
+    }
+    (0..count).map(|_| one(rng)).collect()
 }
 
 impl ManifoldSeeder {
@@ -517,11 +530,31 @@ mod tests {
         let uniform =
             positive(&UniformSeeder.seed(&space, 12, &mut stream(7, 0, Purpose::Seeding)));
         println!("S_F > 0: {seeded} of 12 seeded, {uniform} of 12 uniform spherical-wrist designs");
-        // 10 of 12 seeded and none of the uniform ones measured.
+        // 11 of 12 seeded and none of the uniform ones measured.
         assert!(
             seeded >= 9 && seeded > uniform,
             "{seeded} seeded, {uniform} uniform"
         );
+    }
+
+    #[test]
+    fn pose_seeding_does_not_depend_on_the_thread_count_or_the_chunks() {
+        // Spatial-pose chromosomes are made in parallel, each from its own
+        // stream; seed-study makes them in chunks of the same stream.
+        let space = spherical_wrist_space();
+        let on = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| ManifoldSeeder.seed(&space, 6, &mut stream(5, 0, Purpose::Seeding)))
+        };
+        let one = on(1);
+        assert_eq!(one, on(3));
+        let mut rng = stream(5, 0, Purpose::Seeding);
+        let mut chunked = ManifoldSeeder.seed(&space, 2, &mut rng);
+        chunked.extend(ManifoldSeeder.seed(&space, 4, &mut rng));
+        assert_eq!(one, chunked);
     }
 
     #[test]

@@ -29,8 +29,8 @@ fn every_example_job_loads() {
 fn case6_fixes_an_orthogonal_spherical_wrist() {
     // The job's evaluations take the exact spherical-wrist route only while
     // l_5 = l_6 = d_6 = 0, alpha_5 = 90 and alpha_6 = -90 degrees stay fixed.
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../examples/jobs/case6-spatial7-pose.toml");
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/jobs/case6-spatial7-pose.toml");
     let job = load_job(&path).unwrap();
     let fixed = |name: &str| {
         let g = &job.space.genes()[job.space.index_of(name).unwrap()];
