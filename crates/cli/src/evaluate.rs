@@ -21,6 +21,11 @@ pub struct EvaluateArgs {
     grid: Option<f64>,
     #[command(flatten)]
     estimator: EstimatorArgs,
+    /// Seed of the orientation samples of pose tasks (default: the robot
+    /// file's `[estimator] orientation_seed`, else 0): a design checked on
+    /// orientations its search never saw.
+    #[arg(long, value_name = "N")]
+    orientation_seed: Option<u64>,
     /// Print one JSON object instead of text.
     #[arg(long)]
     json: bool,
@@ -70,7 +75,10 @@ fn write_plot(path: &Path, spec: &RobotSpec, map: &WorkspaceMap) -> anyhow::Resu
 /// Runs `ftw evaluate`.
 pub fn run(args: &EvaluateArgs) -> anyhow::Result<()> {
     let spec = load(&args.robot)?;
-    let settings = settings(&spec, args.grid, args.estimator.orientations)?;
+    let mut settings = settings(&spec, args.grid, args.estimator.orientations)?;
+    if let Some(seed) = args.orientation_seed {
+        settings.orientation_seed = seed;
+    }
     let file = shown(&args.robot);
     if let Some(path) = &args.plot {
         // Fail before the computation, not after it.
@@ -117,7 +125,9 @@ pub fn run(args: &EvaluateArgs) -> anyhow::Result<()> {
         serde_json::to_writer_pretty(&mut out, &report)?;
         writeln!(out)?;
     } else {
-        print_text(&mut out, &file, &spec, &estimate, seconds, threads)?;
+        print_text(
+            &mut out, &file, &spec, &estimate, &settings, seconds, threads,
+        )?;
         if let Some(path) = &args.plot {
             writeln!(out, "{:<13}{}", "plot", path.display())?;
         }
@@ -164,6 +174,7 @@ fn print_text(
     file: &str,
     spec: &RobotSpec,
     e: &WorkspaceEstimate,
+    settings: &EstimatorSettings,
     seconds: f64,
     threads: usize,
 ) -> std::io::Result<()> {
@@ -192,9 +203,14 @@ fn print_text(
         short(e.cell_side, 6),
         e.cells
     )?;
+    let seed = if robot.task().has_orientation() {
+        format!("seed {}, ", settings.orientation_seed)
+    } else {
+        String::new()
+    };
     writeln!(
         out,
-        "{:<13}{} per cell ({} task points)",
+        "{:<13}{} per cell ({seed}{} task points)",
         "orientations", e.orientations, e.task_points
     )?;
     writeln!(

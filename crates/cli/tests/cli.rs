@@ -594,3 +594,36 @@ fn convergence_prints_a_markdown_table() {
         "columns are padded: {out}"
     );
 }
+
+#[test]
+fn an_orientation_seed_on_the_command_line_is_the_one_used_and_shown() {
+    // A design is checked on orientations its search never saw
+    // (docs/designer.md) without editing its best.toml.
+    let args = ["--grid", "0.25", "--orientations", "4"];
+    let json = |seed: &str| {
+        let o = ftw(&[
+            &["evaluate", &example("arm7.toml"), "--json"][..],
+            &args,
+            &["--orientation-seed", seed],
+        ]
+        .concat());
+        assert!(o.status.success(), "{}", stderr(&o));
+        serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()
+    };
+    let (a, b) = (json("0"), json("5"));
+    assert_eq!(a["estimator"]["orientation_seed"], 0);
+    assert_eq!(b["estimator"]["orientation_seed"], 5);
+    // Spatial pose samples are drawn anew for each seed.
+    assert_ne!(a["s_f"], b["s_f"], "the seed moves the samples");
+    let o = ftw(&[
+        &["evaluate", &example("arm7.toml")][..],
+        &args,
+        &["--orientation-seed", "5"],
+    ]
+    .concat());
+    let text = String::from_utf8(o.stdout).unwrap();
+    assert!(text.contains("4 per cell (seed 5, "), "{text}");
+    let o = ftw(&["evaluate", &example("arm7.toml"), "--orientation-seed", "x"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--orientation-seed"), "{}", stderr(&o));
+}
