@@ -445,19 +445,23 @@ mod tests {
         );
     }
 
+    /// How many of `seeds` (of `space`) have S_F > 0 under `settings`.
+    fn positive(space: &GeneSpace, seeds: &[Chromosome], settings: &EstimatorSettings) -> usize {
+        seeds
+            .iter()
+            .filter(|c| {
+                let robot = space.decode(&c.genes).unwrap();
+                estimate(&robot, settings).is_ok_and(|e| e.s_f > 0.0)
+            })
+            .count()
+    }
+
     /// Seeded designs of a planar space with S_F > 0 at grid 0.04, out of `count`.
     fn planar_positive(space: &GeneSpace, count: usize) -> usize {
         assert!(ManifoldSeeder::supports(space));
         let mut rng = stream(7, 0, Purpose::Seeding);
         let seeds = ManifoldSeeder.seed(space, count, &mut rng);
-        let settings = EstimatorSettings::for_task(space.task());
-        seeds
-            .iter()
-            .filter(|c| {
-                let robot = space.decode(&c.genes).unwrap();
-                estimate(&robot, &settings).is_ok_and(|e| e.s_f > 0.0)
-            })
-            .count()
+        positive(space, &seeds, &EstimatorSettings::for_task(space.task()))
     }
 
     #[test]
@@ -516,19 +520,9 @@ mod tests {
             orientations: 20,
             ..EstimatorSettings::for_task(TaskKind::SpatialPose)
         };
-        let positive = |seeds: &[Chromosome]| {
-            seeds
-                .iter()
-                .filter(|c| {
-                    let robot = space.decode(&c.genes).unwrap();
-                    estimate(&robot, &settings).is_ok_and(|e| e.s_f > 0.0)
-                })
-                .count()
-        };
-        let seeded =
-            positive(&ManifoldSeeder.seed(&space, 12, &mut stream(7, 0, Purpose::Seeding)));
-        let uniform =
-            positive(&UniformSeeder.seed(&space, 12, &mut stream(7, 0, Purpose::Seeding)));
+        let count = |seeds: &[Chromosome]| positive(&space, seeds, &settings);
+        let seeded = count(&ManifoldSeeder.seed(&space, 12, &mut stream(7, 0, Purpose::Seeding)));
+        let uniform = count(&UniformSeeder.seed(&space, 12, &mut stream(7, 0, Purpose::Seeding)));
         println!("S_F > 0: {seeded} of 12 seeded, {uniform} of 12 uniform spherical-wrist designs");
         // 11 of 12 seeded and none of the uniform ones measured.
         assert!(
