@@ -290,12 +290,13 @@ pub fn pool(py: Python<'_>, threads: Option<usize>) -> PyResult<Option<rayon::Th
 
 /// `S_F` and `S_0max` as `ftw evaluate` computes them.
 #[pyfunction]
-#[pyo3(signature = (robot, *, grid = None, orientations = None, threads = None, map = true))]
+#[pyo3(signature = (robot, *, grid = None, orientations = None, orientation_seed = None, threads = None, map = true))]
 pub fn evaluate(
     py: Python<'_>,
     robot: &Bound<'_, PyAny>,
     grid: Option<f64>,
     orientations: Option<usize>,
+    orientation_seed: Option<u64>,
     threads: Option<usize>,
     map: bool,
 ) -> PyResult<Estimate> {
@@ -306,6 +307,9 @@ pub fn evaluate(
     }
     if let Some(o) = orientations {
         settings.orientations = o;
+    }
+    if let Some(seed) = orientation_seed {
+        settings.orientation_seed = seed;
     }
     ftw_spec::check_settings(&settings, "").map_err(|e| from_spec(py, &e))?;
     let pool = pool(py, threads)?;

@@ -139,6 +139,17 @@ def test_settings_override_equals_cli_flags(ftw):
     assert est.estimator == want["estimator"]
 
 
+def test_orientation_seed_equals_the_cli_flag(ftw):
+    path = EXAMPLES / "arm7.toml"
+    flags = ("--grid", "0.25", "--orientations", "4", "--orientation-seed", "5")
+    want = cli_json("evaluate", path, *flags)
+    est = ftw.evaluate(path, grid=0.25, orientations=4, orientation_seed=5)
+    for key in SIZE_KEYS:
+        assert getattr(est, key) == want[key], key
+    assert est.estimator == want["estimator"]
+    assert est.estimator["orientation_seed"] == 5
+
+
 # --- the plottable grid and the task points ---------------------------------
 
 

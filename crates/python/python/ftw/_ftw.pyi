@@ -172,10 +172,13 @@ def evaluate(
     *,
     grid: float | None = None,
     orientations: int | None = None,
+    orientation_seed: int | None = None,
     threads: int | None = None,
     map: bool = True,
 ) -> Estimate:
     """``S_F`` and ``S_0max`` as ``ftw evaluate`` computes them (bit for bit).
+    ``grid``, ``orientations`` and ``orientation_seed`` override the robot's
+    ``[estimator]`` settings like the flags of the same names.
     Releases the GIL while it runs; ``threads`` defaults to one per core."""
 
 class Design:
