@@ -6,8 +6,9 @@
 //! `l_i >= MIN_LENGTH`; for spatial arms with `DOR >= 2`, a share
 //! [`SPECIAL_SHARE`] with one row exactly coaxial or intersecting), picks a
 //! random reachable point away from the workspace boundary (the forward
-//! kinematics of a random configuration whose position Jacobian is well
-//! conditioned), computes every self-motion manifold
+//! kinematics of a random configuration whose task Jacobian is well
+//! conditioned; for pose tasks its rows mix metres and radians, and the same
+//! bound is applied), computes every self-motion manifold
 //! of that point and sets each joint's limits to the range that joint sweeps
 //! on the manifold with the largest ranges (`lo_1 = -hi_1` keeps half the
 //! width of joint 1's range, since S_F does not depend on where joint 1's
@@ -48,7 +49,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 pub const MIN_TWIST: f64 = 10.0 * PI / 180.0;
 /// Smallest link length of a seeded design, as a share of the gene's range.
 pub const MIN_LENGTH: f64 = 0.1;
-/// Smallest `sigma_min(J_pos) / R` of the chosen configuration: keeps the
+/// Smallest `sigma_min(J_task) / R` of the chosen configuration: keeps the
 /// point away from the workspace boundary (where the Jacobian is singular).
 pub const MIN_CONDITIONING: f64 = 0.05;
 /// Share of the seeded spatial designs with two or more degrees of redundancy
@@ -115,7 +116,8 @@ fn seed_until(
     };
     if space.task() == TaskKind::SpatialPose && ManifoldSeeder::supports(space) {
         // An attempt costs a pose pre-image: milliseconds on the
-        // spherical-wrist route, about a second on the general one. Each
+        // spherical-wrist route, up to a few tenths of a second on the
+        // general one (20 general 7R seeds: 2.0 s on 2 threads). Each
         // chromosome draws from its own stream, seeded by the next `u64` of
         // `rng`, so they are made in parallel and the population does not
         // depend on the thread count.
