@@ -172,3 +172,32 @@ fn a_screening_schedule_gives_the_embedded_result_on_the_farm_and_across_a_resta
     farm.wait_succeeded(&id, 240);
     farm.assert_result(&id, &reference, "result.json differs from the embedded run");
 }
+
+/// Successive halving (issue 17, multi-fidelity): each generation is
+/// dispatched as two batches of ordinary tasks, the children at the
+/// screening fidelity, then the promoted share at the job's; the result is
+/// the embedded run's, byte for byte, also with a coordinator killed
+/// mid-run and restarted.
+#[test]
+fn successive_halving_gives_the_embedded_result_on_the_farm_and_across_a_restart() {
+    let _serial = serial();
+    let dir = tempfile::tempdir().unwrap();
+    let job = dir.path().join("halving.toml");
+    let text = std::fs::read_to_string(job_file())
+        .unwrap()
+        .replace("[ga]\n", "[ga]\npromoted_fraction = 0.25\n");
+    assert!(text.contains("promoted_fraction = 0.25"));
+    std::fs::write(&job, text).unwrap();
+    let reference = embedded(&job);
+    let result: serde_json::Value = serde_json::from_slice(&reference).unwrap();
+    assert_eq!(result["ga"]["promoted_fraction"], 0.25);
+    let mut farm = Farm::new(None);
+    farm.start_coordinator();
+    farm.start_worker(2);
+    let id = farm.submit(&job);
+    farm.wait_for(&id, 120, "two generations", |j| j.generations_done >= 2);
+    farm.kill_coordinator();
+    farm.start_coordinator();
+    farm.wait_succeeded(&id, 240);
+    farm.assert_result(&id, &reference, "result.json differs from the embedded run");
+}

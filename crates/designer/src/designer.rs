@@ -226,7 +226,10 @@ impl Designer {
     /// fidelity, [`crate::screening_settings`]) the first
     /// `ga.screening_generations` generations are scored by it, and the
     /// population is scored again by `evaluator` before the first
-    /// generation at the job's fidelity (a fidelity schedule). `on_phase`
+    /// generation at the job's fidelity (a fidelity schedule). With
+    /// `ga.promoted_fraction` below 1, every later generation is screened
+    /// and only its best share is scored by `evaluator` (successive
+    /// halving, see [`halving`]). `on_phase`
     /// hears of each step after the generations as it starts.
     pub fn run_verified<E, V, F>(
         &self,
@@ -268,9 +271,16 @@ impl Designer {
             Some(_) => self.settings.screening_generations as u64,
             None => 0,
         };
+        let n = self.settings.population_size(self.space.free_count());
+        let elites = self.settings.elite_count(n);
         let score = |cache: &mut FitnessCache, generation: u64, pop: &[Chromosome]| match screener {
-            Some(s) if generation < screening => cache.evaluate(s, pop),
-            _ => cache.evaluate(evaluator, pop),
+            Some(s) if generation < screening => Scores::of(cache.evaluate(s, pop)),
+            Some(s) if self.settings.promoted_fraction < 1.0 => {
+                // The initial population has no elites.
+                let kept = if generation == 0 { 0 } else { elites };
+                halving(&self.settings, cache, evaluator, s, pop, kept)
+            }
+            _ => Scores::of(cache.evaluate(evaluator, pop)),
         };
         let mut state = match &self.start {
             Some(s) => s.clone(),
@@ -305,8 +315,8 @@ impl Designer {
             }
             if state.generation + 1 == screening {
                 // The schedule's switch: the population at the job's fidelity.
-                let evals = score(&mut cache, screening, &state.population);
-                state = rescore(state, evals);
+                let evals = cache.evaluate(evaluator, &state.population);
+                state = rescore(state, Scores::of(evals));
             }
             let pop = next_generation(
                 &self.space,
@@ -422,17 +432,89 @@ impl Designer {
     }
 }
 
+/// A generation's fitnesses as selection sees them, with the sizes behind
+/// each where they were measured at the job's fidelity.
+struct Scores {
+    fitnesses: Vec<f64>,
+    records: Vec<Option<FitnessRecord>>,
+}
+
+impl Scores {
+    /// Every chromosome scored by one evaluator.
+    fn of(evals: Vec<Evaluation>) -> Scores {
+        Scores {
+            fitnesses: evals.iter().map(fitness_of).collect(),
+            records: evals.iter().map(|e| e.as_ref().ok().copied()).collect(),
+        }
+    }
+}
+
+/// One generation of successive halving. The first `kept` chromosomes of
+/// `pop` (the elites carried over, best first) are scored by `evaluator` at
+/// the job's fidelity; the others (the new ones) are scored by `screener`,
+/// and the best `promoted_count(new)` of them there (earliest first on
+/// ties) are scored by `evaluator` too. A promoted chromosome's fitness is
+/// its fitness at the job's fidelity, `F_i`; one not promoted keeps its
+/// screening fitness capped at the lowest promoted one,
+/// `f_i = min(s_i, min_P F_j)`, so that it ranks below every promoted
+/// chromosome: the elites, the run's best and the re-ranking's candidates
+/// are always measured at the job's fidelity, and no record is kept for
+/// the others. A pure function of the population (the cache only saves
+/// work), so a resumed run and the farm give the same generation.
+fn halving<E: Evaluator + ?Sized>(
+    settings: &GaSettings,
+    cache: &mut FitnessCache,
+    evaluator: &E,
+    screener: &dyn Evaluator,
+    pop: &[Chromosome],
+    kept: usize,
+) -> Scores {
+    let kept = kept.min(pop.len());
+    let new = &pop[kept..];
+    let screened: Vec<f64> = cache
+        .evaluate(screener, new)
+        .iter()
+        .map(fitness_of)
+        .collect();
+    let mut promoted: Vec<usize> = (0..kept).collect();
+    promoted.extend(
+        ranking(&screened)
+            .into_iter()
+            .take(settings.promoted_count(new.len()))
+            .map(|i| kept + i),
+    );
+    promoted.sort_unstable();
+    let batch: Vec<Chromosome> = promoted.iter().map(|&i| pop[i].clone()).collect();
+    let evals = cache.evaluate(evaluator, &batch);
+    let cap = evals.iter().map(fitness_of).fold(f64::INFINITY, f64::min);
+    let mut fitnesses: Vec<f64> = (0..pop.len())
+        .map(|i| {
+            if i < kept {
+                0.0
+            } else {
+                screened[i - kept].min(cap)
+            }
+        })
+        .collect();
+    let mut records = vec![None; pop.len()];
+    for (&i, e) in promoted.iter().zip(&evals) {
+        fitnesses[i] = fitness_of(e);
+        records[i] = e.as_ref().ok().copied();
+    }
+    Scores { fitnesses, records }
+}
+
 /// `state` scored again at the job's fidelity after the screening
 /// generations: the same population with its new fitnesses, the best of
 /// them as the run's best (screening fitnesses are not comparable), the
 /// stall count from zero; the history as it was.
-fn rescore(state: GenerationState, evals: Vec<Evaluation>) -> GenerationState {
-    let fitnesses: Vec<f64> = evals.iter().map(fitness_of).collect();
+fn rescore(state: GenerationState, scores: Scores) -> GenerationState {
+    let Scores { fitnesses, records } = scores;
     let top = ranking(&fitnesses)[0];
     let best = Scored {
         chromosome: state.population[top].clone(),
         fitness: fitnesses[top],
-        record: evals[top].as_ref().ok().copied(),
+        record: records[top],
     };
     GenerationState {
         fitnesses,
@@ -448,15 +530,15 @@ fn advance(
     previous: Option<GenerationState>,
     generation: u64,
     population: Vec<Chromosome>,
-    evals: Vec<Evaluation>,
+    scores: Scores,
 ) -> GenerationState {
-    let fitnesses: Vec<f64> = evals.iter().map(fitness_of).collect();
+    let Scores { fitnesses, records } = scores;
     let top = ranking(&fitnesses)[0];
     let mean = fitnesses.iter().sum::<f64>() / fitnesses.len() as f64;
     let champion = Scored {
         chromosome: population[top].clone(),
         fitness: fitnesses[top],
-        record: evals[top].as_ref().ok().copied(),
+        record: records[top],
     };
     let stats = GenerationStats {
         generation,

@@ -37,6 +37,13 @@ pub struct GaSettings {
     /// Generations scored at the screening fidelity before the job's own
     /// (0, off; only with a screener, [`crate::Designer::run_verified`]).
     pub screening_generations: usize,
+    /// Successive halving in the generations at the job's fidelity: the
+    /// share of each generation's new chromosomes (the initial population,
+    /// later the children) that, best at the screening fidelity first, are
+    /// scored at the job's fidelity; the elites always are (1, off: every
+    /// chromosome at the job's fidelity; only with a screener,
+    /// [`crate::Designer::run_verified`]).
+    pub promoted_fraction: f64,
 }
 
 impl Default for GaSettings {
@@ -54,6 +61,7 @@ impl Default for GaSettings {
             refine_max_evaluations: 200,
             rerank: 8,
             screening_generations: 0,
+            promoted_fraction: 1.0,
         }
     }
 }
@@ -87,6 +95,18 @@ impl GaSettings {
     /// The population size for a space with `free_genes` free genes.
     pub fn population_size(&self, free_genes: usize) -> usize {
         self.population.unwrap_or(20 * free_genes)
+    }
+
+    /// Of `new` chromosomes screened, how many are scored at the job's
+    /// fidelity: `ceil(promoted_fraction * new)`, at least one (all of them
+    /// when halving is off).
+    pub fn promoted_count(&self, new: usize) -> usize {
+        if self.promoted_fraction >= 1.0 {
+            return new;
+        }
+        ((self.promoted_fraction * new as f64).ceil() as usize)
+            .max(1)
+            .min(new)
     }
 
     /// Number of elites in a population of `n`.
@@ -147,6 +167,7 @@ impl GaSettings {
         for (field, v) in [
             ("refine_initial_step", self.refine_initial_step),
             ("refine_min_step", self.refine_min_step),
+            ("promoted_fraction", self.promoted_fraction),
         ] {
             if !(v > 0.0 && v <= 1.0) {
                 return Err(SettingsError::Fraction {

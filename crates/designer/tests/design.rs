@@ -299,3 +299,167 @@ fn a_screening_schedule_switches_fidelity_once_and_resumes_across_the_switch() {
     );
     assert_eq!(bits(&resumed), bits(&full), "resumed across the switch");
 }
+
+/// Counts the chromosomes an evaluator was sent (the cache sends each key
+/// once).
+struct Counted<'a> {
+    inner: &'a RayonEvaluator,
+    sent: std::sync::atomic::AtomicUsize,
+}
+
+impl ftw_designer::Evaluator for Counted<'_> {
+    fn settings(&self) -> EstimatorSettings {
+        self.inner.settings()
+    }
+
+    fn evaluate(&self, batch: &[ftw_designer::Chromosome]) -> Vec<ftw_designer::Evaluation> {
+        self.sent
+            .fetch_add(batch.len(), std::sync::atomic::Ordering::Relaxed);
+        self.inner.evaluate(batch)
+    }
+}
+
+/// Successive halving (issue 17, multi-fidelity): each generation's
+/// children are screened, only the best quarter of them and the elites are
+/// scored at the job's fidelity, and the others rank below every promoted
+/// chromosome. Checked against the rule written out here, on the last
+/// generation, with fitnesses computed by separate evaluators; the job's
+/// fidelity sees at most elites + promoted chromosomes per generation; a
+/// resumed run equals the uninterrupted one; `promoted_fraction = 1` is
+/// the run without halving, bit for bit.
+#[test]
+fn successive_halving_scores_the_best_share_at_the_jobs_fidelity() {
+    let space = lengths_job();
+    let settings = GaSettings {
+        promoted_fraction: 0.25,
+        rerank: 0,
+        refine_max_evaluations: 0,
+        ..small(6)
+    };
+    let n = 30;
+    let elites = settings.elite_count(n);
+    assert_eq!((elites, settings.promoted_count(n - elites)), (2, 7));
+    let screener = RayonEvaluator::new(space.clone(), ftw_designer::screening_settings(&coarse()));
+    let at_job = RayonEvaluator::new(space.clone(), coarse());
+    let verifier = RayonEvaluator::new(
+        space.clone(),
+        ftw_designer::verification_settings(&coarse(), true),
+    );
+    let go = |d: Designer, stop_at: Option<u64>, saved: &mut Option<String>, e: &Counted| {
+        d.run_verified(
+            e,
+            &verifier,
+            Some(&screener),
+            |s: &GenerationState| {
+                if Some(s.generation) == stop_at {
+                    *saved = Some(serde_json::to_string(s).unwrap());
+                    ControlFlow::Break(())
+                } else {
+                    ControlFlow::Continue(())
+                }
+            },
+            &mut |_| {},
+        )
+    };
+    let counted = || Counted {
+        inner: &at_job,
+        sent: 0.into(),
+    };
+    let e = counted();
+    let mut none = None;
+    let full = go(
+        Designer::new(space.clone(), settings, 5).unwrap(),
+        None,
+        &mut none,
+        &e,
+    );
+    assert_eq!(full.history.len(), 6);
+    // Generation 0: 8 of 30; then at most 7 children per generation (the
+    // elites were scored the generation before).
+    let sent = e.sent.load(std::sync::atomic::Ordering::Relaxed);
+    assert!(
+        sent <= 8 + 5 * 7,
+        "{sent} chromosomes at the job's fidelity"
+    );
+
+    // The rule, on the last generation.
+    let pop = &full.last.population;
+    let job_fitness = |c: &ftw_designer::Chromosome| {
+        at_job
+            .evaluate_one(c)
+            .map(|r| r.ratio)
+            .unwrap_or(0.0)
+            .max(0.0)
+    };
+    let screened: Vec<f64> = pop[elites..]
+        .iter()
+        .map(|c| {
+            screener
+                .evaluate_one(c)
+                .map(|r| r.ratio)
+                .unwrap_or(0.0)
+                .max(0.0)
+        })
+        .collect();
+    let mut order: Vec<usize> = (0..screened.len()).collect();
+    order.sort_by(|&a, &b| screened[b].total_cmp(&screened[a]).then(a.cmp(&b)));
+    let mut promoted: Vec<usize> = (0..elites).collect();
+    promoted.extend(order[..7].iter().map(|&i| elites + i));
+    let cap = promoted
+        .iter()
+        .map(|&i| job_fitness(&pop[i]))
+        .fold(f64::INFINITY, f64::min);
+    for (i, c) in pop.iter().enumerate() {
+        let expected = if promoted.contains(&i) {
+            job_fitness(c)
+        } else {
+            screened[i - elites].min(cap)
+        };
+        assert_eq!(
+            full.last.fitnesses[i].to_bits(),
+            expected.to_bits(),
+            "chromosome {i}"
+        );
+    }
+    // The run's best is measured at the job's fidelity.
+    assert_eq!(job_fitness(&full.best.chromosome), full.best.fitness);
+    assert_eq!(full.best.record.map(|r| r.ratio), Some(full.best.fitness));
+
+    // Resumed after generation 3: the same run.
+    let mut saved = None;
+    go(
+        Designer::new(space.clone(), settings, 5).unwrap(),
+        Some(3),
+        &mut saved,
+        &counted(),
+    );
+    let state: GenerationState = serde_json::from_str(&saved.unwrap()).unwrap();
+    let resumed = go(
+        Designer::new(space.clone(), settings, 5)
+            .unwrap()
+            .resume(state)
+            .unwrap(),
+        None,
+        &mut none,
+        &counted(),
+    );
+    assert_eq!(bits(&resumed), bits(&full), "resumed");
+
+    // Off is off: every chromosome at the job's fidelity, as without a
+    // screener.
+    let off = GaSettings {
+        promoted_fraction: 1.0,
+        ..settings
+    };
+    let with_screener = go(
+        Designer::new(space.clone(), off, 5).unwrap(),
+        None,
+        &mut none,
+        &counted(),
+    );
+    assert_eq!(
+        bits(&with_screener),
+        bits(&verified_run(&space, off, &verifier))
+    );
+    assert_ne!(bits(&with_screener), bits(&full), "halving changed nothing");
+}

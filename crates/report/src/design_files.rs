@@ -212,6 +212,7 @@ pub fn render_design(
         refine_max_evaluations: Some(job.ga.refine_max_evaluations),
         rerank: Some(job.ga.rerank),
         screening_generations: Some(job.ga.screening_generations),
+        promoted_fraction: Some(job.ga.promoted_fraction),
     };
     let genes = job
         .space

@@ -170,6 +170,11 @@ pub struct GaEntry {
     /// than `max_generations`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub screening_generations: Option<usize>,
+    /// Successive halving: the share of each generation's new chromosomes
+    /// that, best at the screening fidelity first, are scored at the job's
+    /// fidelity; the elites always are (1, off; in (0, 1]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub promoted_fraction: Option<f64>,
 }
 
 /// Largest `ga.rerank`: each re-ranked design costs about 4 search
@@ -572,6 +577,15 @@ impl JobFile {
             }
             s.screening_generations = v;
         }
+        if let Some(v) = g.promoted_fraction {
+            if !(v > 0.0 && v <= 1.0) {
+                return Err(err(
+                    "ga.promoted_fraction",
+                    format!("must be in (0, 1], got {v}"),
+                ));
+            }
+            s.promoted_fraction = v;
+        }
         s.validate(free).map_err(|e| {
             let t = e
                 .to_string()
@@ -690,6 +704,12 @@ mod tests {
         assert!(
             e(&P3.replace("seed = 1", "seed = 1\ntotal_length = -1")).starts_with("total_length")
         );
+        assert_eq!(
+            e(&format!("{P3}[ga]\npromoted_fraction = 0\n")),
+            "ga.promoted_fraction: must be in (0, 1], got 0"
+        );
+        assert!(e(&format!("{P3}[ga]\npromoted_fraction = nan\n"))
+            .starts_with("ga.promoted_fraction: must be in (0, 1]"));
         assert!(e(&format!("{P3}[ga]\nmutated_fraction = 2\n"))
             .starts_with("ga.mutated_fraction: must be in [0, 1]"));
     }
