@@ -49,6 +49,20 @@ struct Counting<'a> {
     nanos: AtomicU64,
 }
 
+impl<'a> Counting<'a> {
+    fn new(inner: &'a RayonEvaluator) -> Counting<'a> {
+        Counting {
+            inner,
+            count: AtomicUsize::new(0),
+            nanos: AtomicU64::new(0),
+        }
+    }
+
+    fn seconds(&self) -> f64 {
+        self.nanos.load(Ordering::Relaxed) as f64 * 1e-9
+    }
+}
+
 impl Evaluator for Counting<'_> {
     fn settings(&self) -> EstimatorSettings {
         self.inner.settings()
@@ -72,9 +86,17 @@ struct RunFile {
     threads: usize,
     /// Wall time of the GA and the refinement (writing the outputs excluded).
     seconds: f64,
+    /// Distinct chromosomes evaluated at the job's fidelity.
     evaluations: usize,
     evaluations_per_second: f64,
-    /// Wall time inside the estimator's batches (the parallel evaluation).
+    /// Distinct chromosomes evaluated at the screening fidelity (the
+    /// schedule's generations, successive halving's screen).
+    screening_evaluations: usize,
+    /// Distinct chromosomes evaluated at the verification fidelity (the
+    /// re-ranking; the verification of the result is not included).
+    verification_evaluations: usize,
+    /// Wall time inside the estimator's batches (the parallel evaluation)
+    /// at all three fidelities.
     estimator_seconds: f64,
     /// `1 - estimator_seconds / seconds`: selection, crossover, mutation,
     /// repair, the cache, saving state.json and the progress display.
@@ -168,22 +190,21 @@ pub fn run(args: &DesignArgs) -> anyhow::Result<()> {
         let _ = std::fs::remove_file(&state_path);
     }
     let rayon_eval = RayonEvaluator::new(job.space.clone(), job.estimator);
-    let evaluator = Counting {
-        inner: &rayon_eval,
-        count: AtomicUsize::new(0),
-        nanos: AtomicU64::new(0),
-    };
-    // The schedule's first generations, at the screening fidelity.
-    let screener = RayonEvaluator::new(
+    let evaluator = Counting::new(&rayon_eval);
+    // The schedule's first generations and successive halving's screen, at
+    // the screening fidelity.
+    let rayon_screener = RayonEvaluator::new(
         job.space.clone(),
         ftw_designer::screening_settings(&job.estimator),
     );
+    let screener = Counting::new(&rayon_screener);
     let screening = job.ga.screening_generations as u64;
     // The re-ranking's evaluator, at the verification fidelity.
-    let verifier = RayonEvaluator::new(
+    let rayon_verifier = RayonEvaluator::new(
         job.space.clone(),
         ftw_designer::verification_settings(&job.estimator, job.space.task().is_planar()),
     );
+    let verifier = Counting::new(&rayon_verifier);
     let generations = job.ga.max_generations as u64;
     let bar = progress::Progress::new(generations, progress::GENERATIONS, "generation");
     let start = Instant::now();
@@ -268,7 +289,7 @@ pub fn run(args: &DesignArgs) -> anyhow::Result<()> {
     tracing::info!(%note, "phase");
     let seconds = start.elapsed().as_secs_f64();
     let evaluations = evaluator.count.load(Ordering::Relaxed);
-    let estimator_seconds = evaluator.nanos.load(Ordering::Relaxed) as f64 * 1e-9;
+    let estimator_seconds = evaluator.seconds() + screener.seconds() + verifier.seconds();
     tracing::info!(
         seconds,
         evaluations,
@@ -284,6 +305,8 @@ pub fn run(args: &DesignArgs) -> anyhow::Result<()> {
         seconds,
         evaluations,
         evaluations_per_second: evaluations as f64 / seconds.max(1e-9),
+        screening_evaluations: screener.count.load(Ordering::Relaxed),
+        verification_evaluations: verifier.count.load(Ordering::Relaxed),
         estimator_seconds,
         outside_estimator_share: 1.0 - estimator_seconds / seconds.max(1e-9),
     };

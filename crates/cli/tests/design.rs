@@ -76,6 +76,13 @@ fn quick_job_result_is_byte_identical_across_runs_and_threads() {
     assert!(inside > 0.0 && inside <= seconds, "{run}");
     let share = run["outside_estimator_share"].as_f64().unwrap();
     assert!((share - (1.0 - inside / seconds)).abs() < 1e-12, "{run}");
+    // No schedule, no halving: nothing at the screening fidelity; the
+    // re-ranking's candidates at the verification fidelity.
+    assert_eq!(run["screening_evaluations"], 0, "{run}");
+    assert!(
+        run["verification_evaluations"].as_u64().unwrap() >= 1,
+        "{run}"
+    );
 }
 
 #[test]
