@@ -140,37 +140,53 @@ fn a_designs_ratio_is_the_same_verified_number_in_every_place() {
     );
 }
 
+/// The farm job of `tests/jobs/farm.toml` with `line` added to `[ga]`:
+/// run embedded (`check` sees its result.json), then submitted to a farm
+/// whose coordinator is killed once two generations are done (`at_kill`
+/// sees the job then) and restarted; the farm's result.json must be the
+/// embedded one byte for byte.
+fn farm_equals_embedded_across_a_restart(
+    line: &str,
+    check: impl Fn(&serde_json::Value),
+    at_kill: impl Fn(&proto::Job),
+) {
+    let _serial = serial();
+    let dir = tempfile::tempdir().unwrap();
+    let job = dir.path().join("job.toml");
+    let text = std::fs::read_to_string(job_file())
+        .unwrap()
+        .replace("[ga]\n", &format!("[ga]\n{line}\n"));
+    assert!(text.contains(line));
+    std::fs::write(&job, text).unwrap();
+    let reference = embedded(&job);
+    check(&serde_json::from_slice(&reference).unwrap());
+    let mut farm = Farm::new(None);
+    farm.start_coordinator();
+    farm.start_worker(2);
+    let id = farm.submit(&job);
+    let j = farm.wait_for(&id, 120, "two generations", |j| j.generations_done >= 2);
+    at_kill(&j);
+    farm.kill_coordinator();
+    farm.start_coordinator();
+    farm.wait_succeeded(&id, 240);
+    farm.assert_result(&id, &reference, "result.json differs from the embedded run");
+}
+
 /// A fidelity schedule (issue 17, multi-fidelity): the screening
 /// generations' tasks go to the workers at their own fidelity, and the
 /// result is the embedded run's, byte for byte; a coordinator killed in
 /// the screening generations and restarted resumes to it as well.
 #[test]
 fn a_screening_schedule_gives_the_embedded_result_on_the_farm_and_across_a_restart() {
-    let _serial = serial();
-    let dir = tempfile::tempdir().unwrap();
-    let job = dir.path().join("screening.toml");
-    let text = std::fs::read_to_string(job_file())
-        .unwrap()
-        .replace("[ga]\n", "[ga]\nscreening_generations = 6\n");
-    assert!(text.contains("screening_generations = 6"));
-    std::fs::write(&job, text).unwrap();
-    let reference = embedded(&job);
-    let result: serde_json::Value = serde_json::from_slice(&reference).unwrap();
-    assert_eq!(result["ga"]["screening_generations"], 6);
-    let mut farm = Farm::new(None);
-    farm.start_coordinator();
-    farm.start_worker(2);
-    let id = farm.submit(&job);
-    let j = farm.wait_for(&id, 120, "in the screening generations", |j| {
-        j.generations_done >= 2
-    });
-    if j.generations_done < 6 {
-        assert_eq!(j.phase, "screening", "{j:?}");
-    }
-    farm.kill_coordinator();
-    farm.start_coordinator();
-    farm.wait_succeeded(&id, 240);
-    farm.assert_result(&id, &reference, "result.json differs from the embedded run");
+    farm_equals_embedded_across_a_restart(
+        "screening_generations = 6",
+        |r| assert_eq!(r["ga"]["screening_generations"], 6),
+        |j| {
+            if j.generations_done < 6 {
+                assert_eq!(j.phase, "screening", "{j:?}");
+            }
+        },
+    );
 }
 
 /// Successive halving (issue 17, multi-fidelity): each generation is
@@ -180,24 +196,9 @@ fn a_screening_schedule_gives_the_embedded_result_on_the_farm_and_across_a_resta
 /// mid-run and restarted.
 #[test]
 fn successive_halving_gives_the_embedded_result_on_the_farm_and_across_a_restart() {
-    let _serial = serial();
-    let dir = tempfile::tempdir().unwrap();
-    let job = dir.path().join("halving.toml");
-    let text = std::fs::read_to_string(job_file())
-        .unwrap()
-        .replace("[ga]\n", "[ga]\npromoted_fraction = 0.25\n");
-    assert!(text.contains("promoted_fraction = 0.25"));
-    std::fs::write(&job, text).unwrap();
-    let reference = embedded(&job);
-    let result: serde_json::Value = serde_json::from_slice(&reference).unwrap();
-    assert_eq!(result["ga"]["promoted_fraction"], 0.25);
-    let mut farm = Farm::new(None);
-    farm.start_coordinator();
-    farm.start_worker(2);
-    let id = farm.submit(&job);
-    farm.wait_for(&id, 120, "two generations", |j| j.generations_done >= 2);
-    farm.kill_coordinator();
-    farm.start_coordinator();
-    farm.wait_succeeded(&id, 240);
-    farm.assert_result(&id, &reference, "result.json differs from the embedded run");
+    farm_equals_embedded_across_a_restart(
+        "promoted_fraction = 0.25",
+        |r| assert_eq!(r["ga"]["promoted_fraction"], 0.25),
+        |_| {},
+    );
 }

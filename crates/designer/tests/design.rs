@@ -69,6 +69,32 @@ fn verified_run(
         )
 }
 
+/// A run with a verifier and a screener that stops after generation
+/// `stop_at` (if given), keeping that generation's state as JSON in `saved`.
+fn screened_run(
+    d: Designer,
+    evaluator: &dyn ftw_designer::Evaluator,
+    verifier: &RayonEvaluator,
+    screener: &RayonEvaluator,
+    stop_at: Option<u64>,
+    saved: &mut Option<String>,
+) -> DesignResult {
+    d.run_verified(
+        evaluator,
+        verifier,
+        Some(screener),
+        |s: &GenerationState| {
+            if Some(s.generation) == stop_at {
+                *saved = Some(serde_json::to_string(s).unwrap());
+                ControlFlow::Break(())
+            } else {
+                ControlFlow::Continue(())
+            }
+        },
+        &mut |_| {},
+    )
+}
+
 fn bits(r: &DesignResult) -> Vec<u64> {
     let mut v: Vec<u64> = r
         .best
@@ -245,21 +271,9 @@ fn a_screening_schedule_switches_fidelity_once_and_resumes_across_the_switch() {
         space.clone(),
         ftw_designer::verification_settings(&coarse(), true),
     );
+    let at_job = RayonEvaluator::new(space.clone(), coarse());
     let go = |d: Designer, stop_at: Option<u64>, saved: &mut Option<String>| {
-        d.run_verified(
-            &RayonEvaluator::new(space.clone(), coarse()),
-            &verifier,
-            Some(&screener),
-            |s: &GenerationState| {
-                if Some(s.generation) == stop_at {
-                    *saved = Some(serde_json::to_string(s).unwrap());
-                    ControlFlow::Break(())
-                } else {
-                    ControlFlow::Continue(())
-                }
-            },
-            &mut |_| {},
-        )
+        screened_run(d, &at_job, &verifier, &screener, stop_at, saved)
     };
     let mut none = None;
     let full = go(
@@ -270,7 +284,6 @@ fn a_screening_schedule_switches_fidelity_once_and_resumes_across_the_switch() {
     assert_eq!(full.history.len(), 6);
     // After the switch the best is a job-fidelity fitness: the result's
     // fitness is what the job's grid gives for its design.
-    let at_job = RayonEvaluator::new(space.clone(), coarse());
     assert_eq!(
         at_job
             .evaluate_one(&full.best.chromosome)
@@ -346,20 +359,7 @@ fn successive_halving_scores_the_best_share_at_the_jobs_fidelity() {
         ftw_designer::verification_settings(&coarse(), true),
     );
     let go = |d: Designer, stop_at: Option<u64>, saved: &mut Option<String>, e: &Counted| {
-        d.run_verified(
-            e,
-            &verifier,
-            Some(&screener),
-            |s: &GenerationState| {
-                if Some(s.generation) == stop_at {
-                    *saved = Some(serde_json::to_string(s).unwrap());
-                    ControlFlow::Break(())
-                } else {
-                    ControlFlow::Continue(())
-                }
-            },
-            &mut |_| {},
-        )
+        screened_run(d, e, &verifier, &screener, stop_at, saved)
     };
     let counted = || Counted {
         inner: &at_job,
