@@ -5,13 +5,14 @@
 use crate::chromosome::Chromosome;
 use crate::evaluator::{fitness_of, Evaluation, Evaluator, FitnessCache, FitnessRecord};
 use crate::genes::{GeneError, GeneSpace};
-use crate::operators::{next_generation, ranking};
+use crate::islands::{initial_islands, island_ranges, next_islands};
+use crate::operators::ranking;
 use crate::refine::coordinate_ascent;
 use crate::rerank::{self, Reranking};
-use crate::seeding::{initial_population, Seeder, UniformSeeder};
+use crate::seeding::{Seeder, UniformSeeder};
 use crate::settings::{GaSettings, SettingsError};
 use serde::{Deserialize, Serialize};
-use std::ops::ControlFlow;
+use std::ops::{ControlFlow, Range};
 use thiserror::Error;
 
 /// A chromosome with its fitness.
@@ -272,25 +273,24 @@ impl Designer {
             None => 0,
         };
         let n = self.settings.population_size(self.space.free_count());
-        let elites = self.settings.elite_count(n);
+        let islands = island_ranges(n, self.settings.islands);
         let score = |cache: &mut FitnessCache, generation: u64, pop: &[Chromosome]| match screener {
             Some(s) if generation < screening => Scores::of(cache.evaluate(s, pop)),
             Some(s) if self.settings.promoted_fraction < 1.0 => {
                 // The initial population has no elites.
-                let kept = if generation == 0 { 0 } else { elites };
-                halving(&self.settings, cache, evaluator, s, pop, kept)
+                let elites = |len| match generation {
+                    0 => 0,
+                    _ => self.settings.elite_count(len),
+                };
+                halving(&self.settings, cache, evaluator, s, pop, &islands, elites)
             }
             _ => Scores::of(cache.evaluate(evaluator, pop)),
         };
         let mut state = match &self.start {
             Some(s) => s.clone(),
             None => {
-                let pop = initial_population(
-                    &self.space,
-                    &self.settings,
-                    self.seed,
-                    self.seeder.as_ref(),
-                );
+                let pop =
+                    initial_islands(&self.space, &self.settings, self.seed, self.seeder.as_ref());
                 let evals = score(&mut cache, 0, &pop);
                 let state = advance(None, 0, pop, evals);
                 if on_generation(&state).is_break() {
@@ -318,7 +318,7 @@ impl Designer {
                 let evals = cache.evaluate(evaluator, &state.population);
                 state = rescore(state, Scores::of(evals));
             }
-            let pop = next_generation(
+            let pop = next_islands(
                 &self.space,
                 &state.population,
                 &state.fitnesses,
@@ -449,57 +449,76 @@ impl Scores {
     }
 }
 
-/// One generation of successive halving. The first `kept` chromosomes of
-/// `pop` (the elites carried over, best first) are scored by `evaluator` at
-/// the job's fidelity; the others (the new ones) are scored by `screener`,
-/// and the best `promoted_count(new)` of them there (earliest first on
-/// ties) are scored by `evaluator` too. A promoted chromosome's fitness is
-/// its fitness at the job's fidelity, `F_i`; one not promoted keeps its
-/// screening fitness capped at the lowest promoted one,
-/// `f_i = min(s_i, min_P F_j)`, so that it ranks below every promoted
-/// chromosome: the elites, the run's best and the re-ranking's candidates
-/// are always measured at the job's fidelity, and no record is kept for
-/// the others. A pure function of the population (the cache only saves
-/// work), so a resumed run and the farm give the same generation.
+/// One generation of successive halving, island by island
+/// ([`crate::islands`]; one island is the whole population). The first
+/// `elites(|I|)` chromosomes of island `I` (the elites carried over, best
+/// first) are scored by `evaluator` at the job's fidelity; the others (the
+/// new ones) are scored by `screener`, and the best `promoted_count(new)` of
+/// an island's new ones there (earliest first on ties) are scored by
+/// `evaluator` too. A promoted chromosome's fitness is its fitness at the
+/// job's fidelity, `F_i`; one not promoted keeps its screening fitness
+/// capped at the lowest promoted one of its island,
+/// `f_i = min(s_i, min_{P(I)} F_j)`, so that it ranks below every promoted
+/// chromosome of its island: the elites, the run's best and the re-ranking's
+/// candidates are always measured at the job's fidelity, and no record is
+/// kept for the others. Each fidelity is one batch over all islands. A pure
+/// function of the population (the cache only saves work), so a resumed
+/// run and the farm give the same generation.
 fn halving<E: Evaluator + ?Sized>(
     settings: &GaSettings,
     cache: &mut FitnessCache,
     evaluator: &E,
     screener: &dyn Evaluator,
     pop: &[Chromosome],
-    kept: usize,
+    islands: &[Range<usize>],
+    elites: impl Fn(usize) -> usize,
 ) -> Scores {
-    let kept = kept.min(pop.len());
-    let new = &pop[kept..];
-    let screened: Vec<f64> = cache
-        .evaluate(screener, new)
+    // The new chromosomes of every island, in population order.
+    let kept: Vec<usize> = islands
         .iter()
-        .map(fitness_of)
+        .map(|r| elites(r.len()).min(r.len()))
         .collect();
-    let mut promoted: Vec<usize> = (0..kept).collect();
-    promoted.extend(
-        ranking(&screened)
-            .into_iter()
-            .take(settings.promoted_count(new.len()))
-            .map(|i| kept + i),
-    );
+    let new: Vec<usize> = islands
+        .iter()
+        .zip(&kept)
+        .flat_map(|(r, &k)| r.start + k..r.end)
+        .collect();
+    let batch: Vec<Chromosome> = new.iter().map(|&i| pop[i].clone()).collect();
+    let mut screened = vec![0.0; pop.len()];
+    for (&i, e) in new.iter().zip(cache.evaluate(screener, &batch)) {
+        screened[i] = fitness_of(&e);
+    }
+    let mut promoted: Vec<usize> = Vec::new();
+    for (r, &k) in islands.iter().zip(&kept) {
+        let first_new = r.start + k;
+        promoted.extend(r.start..first_new);
+        promoted.extend(
+            ranking(&screened[first_new..r.end])
+                .into_iter()
+                .take(settings.promoted_count(r.end - first_new))
+                .map(|i| first_new + i),
+        );
+    }
     promoted.sort_unstable();
     let batch: Vec<Chromosome> = promoted.iter().map(|&i| pop[i].clone()).collect();
     let evals = cache.evaluate(evaluator, &batch);
-    let cap = evals.iter().map(fitness_of).fold(f64::INFINITY, f64::min);
-    let mut fitnesses: Vec<f64> = (0..pop.len())
-        .map(|i| {
-            if i < kept {
-                0.0
-            } else {
-                screened[i - kept].min(cap)
-            }
-        })
-        .collect();
+    let mut fitnesses = vec![0.0; pop.len()];
     let mut records = vec![None; pop.len()];
+    let mut is_promoted = vec![false; pop.len()];
     for (&i, e) in promoted.iter().zip(&evals) {
         fitnesses[i] = fitness_of(e);
         records[i] = e.as_ref().ok().copied();
+        is_promoted[i] = true;
+    }
+    for r in islands {
+        let cap = r
+            .clone()
+            .filter(|&i| is_promoted[i])
+            .map(|i| fitnesses[i])
+            .fold(f64::INFINITY, f64::min);
+        for i in r.clone().filter(|&i| !is_promoted[i]) {
+            fitnesses[i] = screened[i].min(cap);
+        }
     }
     Scores { fitnesses, records }
 }

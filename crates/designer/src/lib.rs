@@ -44,6 +44,7 @@ pub mod chromosome;
 pub mod designer;
 pub mod evaluator;
 pub mod genes;
+pub mod islands;
 pub mod manifold_seeder;
 pub mod operators;
 pub mod refine;

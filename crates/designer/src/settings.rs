@@ -44,6 +44,14 @@ pub struct GaSettings {
     /// chromosome at the job's fidelity; only with a screener,
     /// [`crate::Designer::run_verified`]).
     pub promoted_fraction: f64,
+    /// Sub-populations that breed apart, each from its own random streams
+    /// (1: the plain GA; see [`crate::islands`]). The population is split
+    /// into near-equal islands.
+    pub islands: usize,
+    /// With more than one island, every this many generations the best of
+    /// each island is copied into the next one in place of its worst (10;
+    /// 0: never, the islands are independent starts).
+    pub migration_interval: usize,
 }
 
 impl Default for GaSettings {
@@ -62,6 +70,8 @@ impl Default for GaSettings {
             rerank: 8,
             screening_generations: 0,
             promoted_fraction: 1.0,
+            islands: 1,
+            migration_interval: 10,
         }
     }
 }
@@ -88,6 +98,17 @@ pub enum SettingsError {
         range: &'static str,
         /// The value.
         got: f64,
+    },
+    /// More islands than the population has pairs.
+    #[error(
+        "ga.islands: must be in [1, population / 2] ({}), got {islands}",
+        population / 2
+    )]
+    Islands {
+        /// The value.
+        islands: usize,
+        /// The population size.
+        population: usize,
     },
 }
 
@@ -157,12 +178,29 @@ impl GaSettings {
                 });
             }
         }
-        if self.elite_count(n) >= n {
-            return Err(SettingsError::Fraction {
-                field: "elite_fraction",
-                range: "[0, 1) leaving at least one child",
-                got: self.elite_fraction,
+        if self.islands < 1 {
+            return Err(SettingsError::TooSmall {
+                field: "islands",
+                min: 1,
+                got: self.islands,
             });
+        }
+        if n / self.islands < 2 {
+            return Err(SettingsError::Islands {
+                islands: self.islands,
+                population: n,
+            });
+        }
+        // Every island breeds with its own elites: the smaller and the
+        // larger island size must both leave a child.
+        for len in [n / self.islands, n.div_ceil(self.islands)] {
+            if self.elite_count(len) >= len {
+                return Err(SettingsError::Fraction {
+                    field: "elite_fraction",
+                    range: "[0, 1) leaving at least one child in every island",
+                    got: self.elite_fraction,
+                });
+            }
         }
         for (field, v) in [
             ("refine_initial_step", self.refine_initial_step),

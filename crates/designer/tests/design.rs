@@ -463,3 +463,185 @@ fn successive_halving_scores_the_best_share_at_the_jobs_fidelity() {
     );
     assert_ne!(bits(&with_screener), bits(&full), "halving changed nothing");
 }
+
+/// Every generation's state of a run (no verifier, no screener), with the
+/// run.
+fn run_with_states(
+    space: &GeneSpace,
+    settings: GaSettings,
+    seed: u64,
+) -> (DesignResult, Vec<GenerationState>) {
+    let mut states = Vec::new();
+    let r = Designer::new(space.clone(), settings, seed).unwrap().run(
+        &RayonEvaluator::new(space.clone(), coarse()),
+        |s| {
+            states.push(s.clone());
+            ControlFlow::Continue(())
+        },
+    );
+    (r, states)
+}
+
+/// The island model (issue 17): without migration, island `i` of a run is
+/// the run of its size from seed `island_seed(seed, i)`, chromosome for
+/// chromosome and fitness for fitness, with and without successive
+/// halving (whose promotion and cap are per island); with migration, the
+/// generation after a migration is the one bred from the population with
+/// each island's best put in place of the next island's worst (written out
+/// here); a resumed island run equals the uninterrupted one.
+#[test]
+fn islands_are_independent_runs_joined_by_ring_migration() {
+    use ftw_designer::islands::island_seed;
+    let space = lengths_job();
+    let one = GaSettings {
+        rerank: 0,
+        refine_max_evaluations: 0,
+        ..small(5)
+    };
+    let two = GaSettings {
+        population: Some(60),
+        islands: 2,
+        migration_interval: 0,
+        ..one
+    };
+    let block = |s: &GenerationState, r: std::ops::Range<usize>| {
+        let mut v: Vec<u64> = s.population[r.clone()]
+            .iter()
+            .flat_map(|c| c.genes.iter().map(|g| g.to_bits()))
+            .collect();
+        v.extend(s.fitnesses[r].iter().map(|f| f.to_bits()));
+        v
+    };
+    let whole = |s: &GenerationState| block(s, 0..s.population.len());
+    let joint = run(&space, two, 5);
+    for (i, r) in [(0, 0..30), (1, 30..60)] {
+        let alone = run(&space, one, island_seed(5, i));
+        assert_eq!(block(&joint.last, r), whole(&alone.last), "island {i}");
+    }
+
+    // Halving, island by island.
+    let screener = RayonEvaluator::new(space.clone(), ftw_designer::screening_settings(&coarse()));
+    let at_job = RayonEvaluator::new(space.clone(), coarse());
+    let verifier = RayonEvaluator::new(
+        space.clone(),
+        ftw_designer::verification_settings(&coarse(), true),
+    );
+    let halved = |s: GaSettings, seed: u64| {
+        let s = GaSettings {
+            promoted_fraction: 0.25,
+            ..s
+        };
+        screened_run(
+            Designer::new(space.clone(), s, seed).unwrap(),
+            &at_job,
+            &verifier,
+            &screener,
+            None,
+            &mut None,
+        )
+    };
+    let joint = halved(two, 5);
+    for (i, r) in [(0, 0..30), (1, 30..60)] {
+        let alone = halved(one, island_seed(5, i));
+        assert_eq!(
+            block(&joint.last, r),
+            whole(&alone.last),
+            "halving, island {i}"
+        );
+    }
+
+    // Migration after generation 2 (interval 3), three islands of 20.
+    let three = GaSettings {
+        islands: 3,
+        migration_interval: 3,
+        ..two
+    };
+    let (full, states) = run_with_states(&space, three, 5);
+    let before = &states[2];
+    let mut pop = before.population.clone();
+    let mut fit = before.fitnesses.clone();
+    let ranges = [0..20, 20..40, 40..60];
+    let best_of = |r: &std::ops::Range<usize>| {
+        let f = &before.fitnesses;
+        r.clone()
+            .reduce(|a, b| if f[b] > f[a] { b } else { a })
+            .unwrap()
+    };
+    let migrants: Vec<usize> = ranges.iter().map(best_of).collect();
+    let moved: Vec<_> = migrants.iter().map(|&b| (pop[b].clone(), fit[b])).collect();
+    for (i, (c, f)) in moved.into_iter().enumerate() {
+        let to = ranges[(i + 1) % 3].clone();
+        let worst = to
+            .reduce(|a, b| if fit[b] <= fit[a] { b } else { a })
+            .unwrap();
+        pop[worst] = c;
+        fit[worst] = f;
+    }
+    let settings_of_island = GaSettings {
+        population: Some(20),
+        ..three
+    };
+    let expected: Vec<ftw_designer::Chromosome> = ranges
+        .iter()
+        .enumerate()
+        .flat_map(|(i, r)| {
+            ftw_designer::next_generation(
+                &space,
+                &pop[r.clone()],
+                &fit[r.clone()],
+                &settings_of_island,
+                island_seed(5, i),
+                2,
+            )
+        })
+        .collect();
+    assert_eq!(states[3].population, expected, "generation 3");
+    let unmigrated: Vec<ftw_designer::Chromosome> = ranges
+        .iter()
+        .enumerate()
+        .flat_map(|(i, r)| {
+            ftw_designer::next_generation(
+                &space,
+                &before.population[r.clone()],
+                &before.fitnesses[r.clone()],
+                &settings_of_island,
+                island_seed(5, i),
+                2,
+            )
+        })
+        .collect();
+    assert_ne!(
+        states[3].population, unmigrated,
+        "the migration changed nothing"
+    );
+    // Generation 2 was bred without migration.
+    assert_eq!(
+        states[2].population,
+        ftw_designer::islands::next_islands(
+            &space,
+            &states[1].population,
+            &states[1].fitnesses,
+            &three,
+            5,
+            1
+        )
+    );
+    // Each island's best of generation 2 is an elite of the next island
+    // there, where it beats that island's own best.
+    for (i, &b) in migrants.iter().enumerate() {
+        let to = &ranges[(i + 1) % 3];
+        if before.fitnesses[b] > before.fitnesses[best_of(to)] {
+            assert_eq!(states[3].population[to.start], before.population[b]);
+        }
+    }
+
+    // Resumed after generation 2, just before the migration.
+    let resumed = Designer::new(space.clone(), three, 5)
+        .unwrap()
+        .resume(states[2].clone())
+        .unwrap()
+        .run(&RayonEvaluator::new(space.clone(), coarse()), |_| {
+            ControlFlow::Continue(())
+        });
+    assert_eq!(bits(&resumed), bits(&full), "resumed");
+}

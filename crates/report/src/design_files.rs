@@ -213,6 +213,8 @@ pub fn render_design(
         rerank: Some(job.ga.rerank),
         screening_generations: Some(job.ga.screening_generations),
         promoted_fraction: Some(job.ga.promoted_fraction),
+        islands: Some(job.ga.islands),
+        migration_interval: Some(job.ga.migration_interval),
     };
     let genes = job
         .space

@@ -175,6 +175,13 @@ pub struct GaEntry {
     /// fidelity; the elites always are (1, off; in (0, 1]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub promoted_fraction: Option<f64>,
+    /// Sub-populations that breed apart (1; in [1, population / 2]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub islands: Option<usize>,
+    /// With islands, generations between ring migrations of each island's
+    /// best (10; 0: never).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub migration_interval: Option<usize>,
 }
 
 /// Largest `ga.rerank`: each re-ranked design costs about 4 search
@@ -586,6 +593,12 @@ impl JobFile {
             }
             s.promoted_fraction = v;
         }
+        if let Some(v) = g.islands {
+            s.islands = v;
+        }
+        if let Some(v) = g.migration_interval {
+            s.migration_interval = v;
+        }
         s.validate(free).map_err(|e| {
             let t = e
                 .to_string()
@@ -707,6 +720,19 @@ mod tests {
         assert_eq!(
             e(&format!("{P3}[ga]\npromoted_fraction = 0\n")),
             "ga.promoted_fraction: must be in (0, 1], got 0"
+        );
+        assert_eq!(
+            e(&format!("{P3}[ga]\nislands = 0\n")),
+            "ga.islands: must be at least 1, got 0"
+        );
+        // P3 has 5 free genes: a population of 100.
+        assert_eq!(
+            e(&format!("{P3}[ga]\nislands = 51\n")),
+            "ga.islands: must be in [1, population / 2] (50), got 51"
+        );
+        assert!(
+            e(&format!("{P3}[ga]\nislands = 2\nmigration_interval = -1\n"))
+                .contains("migration_interval")
         );
         assert!(e(&format!("{P3}[ga]\npromoted_fraction = nan\n"))
             .starts_with("ga.promoted_fraction: must be in (0, 1]"));

@@ -1,0 +1,197 @@
+//! The island model: the population split into `ga.islands` sub-populations
+//! that breed apart, each from its own random streams, with the best of each
+//! island copied into the next one every `ga.migration_interval` generations
+//! (a ring). With one island this is the plain GA of DESIGN.md section 4,
+//! bit for bit.
+//!
+//! Why: the basin a run ends in depends more on its seed than on any
+//! fidelity policy (case 2 of docs/designer.md ends between 16.8% and 24.9%
+//! verified over five seeds). Islands are several starts in one run; they
+//! share the evaluations of a generation (one batch for the farm), the stall
+//! rule (on the run's best) and the re-ranking, and migration moves the
+//! search effort of a stuck island towards a better basin.
+//!
+//! Everything here is a pure function of (population, fitnesses, job seed,
+//! generation), like [`crate::operators::next_generation`], so an island run
+//! is reproducible, resumable and identical on the farm.
+
+use crate::chromosome::Chromosome;
+use crate::genes::GeneSpace;
+use crate::operators::{next_generation, ranking};
+use crate::rng::splitmix64;
+use crate::seeding::{initial_population, Seeder};
+use crate::settings::GaSettings;
+use std::ops::Range;
+
+/// The index ranges of the islands of a population of `n` split into `k`:
+/// consecutive blocks, the first `n mod k` of them one longer,
+/// `|I_i| = floor(n / k) + [i < n mod k]`.
+///
+/// # Panics
+/// If `k` is 0.
+pub fn island_ranges(n: usize, k: usize) -> Vec<Range<usize>> {
+    assert!(k > 0, "at least one island");
+    let (q, r) = (n / k, n % k);
+    let mut start = 0;
+    (0..k)
+        .map(|i| {
+            let len = q + usize::from(i < r);
+            let range = start..start + len;
+            start += len;
+            range
+        })
+        .collect()
+}
+
+/// The seed of island `i`'s random streams: the job seed for island 0 (so
+/// one island is the plain GA), `splitmix64(job_seed ^ splitmix64(i))` for
+/// the others.
+pub fn island_seed(job_seed: u64, i: usize) -> u64 {
+    if i == 0 {
+        job_seed
+    } else {
+        splitmix64(job_seed ^ splitmix64(i as u64))
+    }
+}
+
+/// The settings an island breeds with: the job's, with the island's size as
+/// the population.
+fn island_settings(settings: &GaSettings, len: usize) -> GaSettings {
+    GaSettings {
+        population: Some(len),
+        ..*settings
+    }
+}
+
+/// Generation 0 of every island, concatenated: island `i` is
+/// [`initial_population`] of its size from [`island_seed`]`(seed, i)`.
+pub fn initial_islands(
+    space: &GeneSpace,
+    settings: &GaSettings,
+    seed: u64,
+    seeder: &dyn Seeder,
+) -> Vec<Chromosome> {
+    let n = settings.population_size(space.free_count());
+    island_ranges(n, settings.islands)
+        .into_iter()
+        .enumerate()
+        .flat_map(|(i, r)| {
+            initial_population(
+                space,
+                &island_settings(settings, r.len()),
+                island_seed(seed, i),
+                seeder,
+            )
+        })
+        .collect()
+}
+
+/// Whether the generation bred after `generation` receives migrants: with
+/// more than one island and an interval `m > 0`, when `(generation + 1)` is a
+/// multiple of `m`.
+pub fn migrates(settings: &GaSettings, generation: u64) -> bool {
+    let m = settings.migration_interval as u64;
+    settings.islands > 1 && m > 0 && (generation + 1) % m == 0
+}
+
+/// Ring migration on an evaluated population: the best chromosome of island
+/// `i` (earliest on ties), with its fitness, replaces the worst of island
+/// `i + 1 mod k` (latest on ties). All migrants are chosen before any is
+/// placed.
+pub fn migrate(ranges: &[Range<usize>], population: &mut [Chromosome], fitnesses: &mut [f64]) {
+    let k = ranges.len();
+    let best: Vec<usize> = ranges
+        .iter()
+        .map(|r| r.start + ranking(&fitnesses[r.clone()])[0])
+        .collect();
+    let migrants: Vec<(Chromosome, f64)> = best
+        .iter()
+        .map(|&b| (population[b].clone(), fitnesses[b]))
+        .collect();
+    for (i, (chromosome, fitness)) in migrants.into_iter().enumerate() {
+        let to = &ranges[(i + 1) % k];
+        let worst = to.start
+            + *ranking(&fitnesses[to.clone()])
+                .last()
+                .expect("island of 2+");
+        population[worst] = chromosome;
+        fitnesses[worst] = fitness;
+    }
+}
+
+/// The generation after `generation`: migration when [`migrates`], then each
+/// island's [`next_generation`] from its own seed, concatenated. Each island
+/// starts with its elites, best first.
+pub fn next_islands(
+    space: &GeneSpace,
+    population: &[Chromosome],
+    fitnesses: &[f64],
+    settings: &GaSettings,
+    seed: u64,
+    generation: u64,
+) -> Vec<Chromosome> {
+    let ranges = island_ranges(population.len(), settings.islands);
+    if ranges.len() == 1 {
+        return next_generation(space, population, fitnesses, settings, seed, generation);
+    }
+    let mut pop = population.to_vec();
+    let mut fit = fitnesses.to_vec();
+    if migrates(settings, generation) {
+        migrate(&ranges, &mut pop, &mut fit);
+    }
+    ranges
+        .iter()
+        .enumerate()
+        .flat_map(|(i, r)| {
+            next_generation(
+                space,
+                &pop[r.clone()],
+                &fit[r.clone()],
+                &island_settings(settings, r.len()),
+                island_seed(seed, i),
+                generation,
+            )
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ranges_partition_the_population_into_near_equal_blocks() {
+        assert_eq!(island_ranges(10, 1), vec![0..10]);
+        assert_eq!(island_ranges(10, 3), vec![0..4, 4..7, 7..10]);
+        assert_eq!(island_ranges(8, 4), vec![0..2, 2..4, 4..6, 6..8]);
+    }
+
+    #[test]
+    fn island_zero_keeps_the_job_seed_and_the_others_differ() {
+        assert_eq!(island_seed(7, 0), 7);
+        let s: Vec<u64> = (0..5).map(|i| island_seed(7, i)).collect();
+        for i in 0..5 {
+            for j in 0..i {
+                assert_ne!(s[i], s[j]);
+            }
+        }
+        // Not the next job seed: island 1 of seed 1 is not seed 2's run.
+        assert_ne!(island_seed(1, 1), 2);
+    }
+
+    #[test]
+    fn migration_moves_each_best_into_the_next_islands_worst() {
+        let c = |x: f64| Chromosome::new(vec![x]);
+        let mut pop: Vec<Chromosome> = [0.1, 0.9, 0.5, 0.2, 0.3, 0.8]
+            .iter()
+            .map(|&x| c(x))
+            .collect();
+        let mut fit = vec![0.1, 0.9, 0.5, 0.2, 0.3, 0.8];
+        let ranges = island_ranges(6, 3);
+        migrate(&ranges, &mut pop, &mut fit);
+        // Islands [0.1 0.9] [0.5 0.2] [0.3 0.8]: bests 0.9, 0.5, 0.8 go to
+        // islands 1, 2, 0 in place of 0.2, 0.3, 0.1.
+        assert_eq!(fit, vec![0.8, 0.9, 0.5, 0.9, 0.5, 0.8]);
+        assert_eq!(pop[3], c(0.9));
+    }
+}
