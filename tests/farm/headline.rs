@@ -202,3 +202,20 @@ fn successive_halving_gives_the_embedded_result_on_the_farm_and_across_a_restart
         |_| {},
     );
 }
+
+/// The island model (issue 17): three islands with successive halving and
+/// a ring migration every other generation; the islands' generations go to
+/// the workers as one batch per fidelity, and the result is the embedded
+/// run's, byte for byte, also with a coordinator killed mid-run and
+/// restarted.
+#[test]
+fn islands_give_the_embedded_result_on_the_farm_and_across_a_restart() {
+    farm_equals_embedded_across_a_restart(
+        "islands = 3\nmigration_interval = 2\npromoted_fraction = 0.25",
+        |r| {
+            assert_eq!(r["ga"]["islands"], 3);
+            assert_eq!(r["ga"]["migration_interval"], 2);
+        },
+        |_| {},
+    );
+}
