@@ -91,7 +91,7 @@ pub fn initial_islands(
 /// multiple of `m`.
 pub fn migrates(settings: &GaSettings, generation: u64) -> bool {
     let m = settings.migration_interval as u64;
-    settings.islands > 1 && m > 0 && (generation + 1) % m == 0
+    settings.islands > 1 && m > 0 && (generation + 1).is_multiple_of(m)
 }
 
 /// Ring migration on an evaluated population: the best chromosome of island
