@@ -219,3 +219,17 @@ fn islands_give_the_embedded_result_on_the_farm_and_across_a_restart() {
         |_| {},
     );
 }
+
+/// The shifted search grid (issue 17, `ga.shift_grid`) with successive
+/// halving: each generation's tasks carry its grid shift to the workers
+/// (both fidelities), the shifted evaluations are stored under keys of
+/// their own, and the result is the embedded run's, byte for byte, also
+/// with a coordinator killed mid-run and restarted.
+#[test]
+fn a_shifted_grid_gives_the_embedded_result_on_the_farm_and_across_a_restart() {
+    farm_equals_embedded_across_a_restart(
+        "shift_grid = true\npromoted_fraction = 0.25",
+        |r| assert_eq!(r["ga"]["shift_grid"], true),
+        |_| {},
+    );
+}

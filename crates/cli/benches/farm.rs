@@ -347,6 +347,7 @@ fn round_trips() {
         grid: 0.5,
         orientations: 1,
         orientation_seed: 0,
+        ..Default::default()
     };
     let robot = trivial_robot();
     let (tx, rx) = std::sync::mpsc::channel();

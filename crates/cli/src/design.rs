@@ -68,9 +68,9 @@ impl Evaluator for Counting<'_> {
         self.inner.settings()
     }
 
-    fn evaluate(&self, batch: &[Chromosome]) -> Vec<Evaluation> {
+    fn evaluate_at(&self, settings: &EstimatorSettings, batch: &[Chromosome]) -> Vec<Evaluation> {
         let t = Instant::now();
-        let out = self.inner.evaluate(batch);
+        let out = self.inner.evaluate_at(settings, batch);
         let nanos = u64::try_from(t.elapsed().as_nanos()).unwrap_or(u64::MAX);
         self.nanos.fetch_add(nanos, Ordering::Relaxed);
         self.count.fetch_add(batch.len(), Ordering::Relaxed);

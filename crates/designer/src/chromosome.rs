@@ -43,6 +43,9 @@ pub struct EvalKey {
     pub orientations: u64,
     /// Seed of the orientation samples.
     pub orientation_seed: u64,
+    /// `f64::to_bits` of the grid shift along `r` and `z`.
+    #[serde(default)]
+    pub grid_shift: [u64; 2],
 }
 
 impl EvalKey {
@@ -53,13 +56,16 @@ impl EvalKey {
             grid: settings.grid.to_bits(),
             orientations: settings.orientations as u64,
             orientation_seed: settings.orientation_seed,
+            grid_shift: settings.grid_shift.map(f64::to_bits),
         }
     }
 
     /// A stable 64-bit digest: SplitMix64 chained over the words
     /// `grid, orientations, orientation_seed, number of genes, gene bits...`
-    /// (`h = splitmix64(h ^ word)`, starting from `h = 0`). Fixed forever, so
-    /// it may be persisted.
+    /// (`h = splitmix64(h ^ word)`, starting from `h = 0`), then, for a
+    /// shifted grid only, the two shift words (so the keys of the cell
+    /// centres are those of before the shift existed). Fixed forever, so it
+    /// may be persisted.
     pub fn digest(&self) -> u64 {
         let head = [
             self.grid,
@@ -67,8 +73,14 @@ impl EvalKey {
             self.orientation_seed,
             self.genes.len() as u64,
         ];
+        let shift: &[u64] = if self.grid_shift == [0, 0] {
+            &[]
+        } else {
+            &self.grid_shift
+        };
         head.iter()
             .chain(self.genes.iter())
+            .chain(shift)
             .fold(0u64, |h, &w| splitmix64(h ^ w))
     }
 }
@@ -82,6 +94,7 @@ mod tests {
             grid: 0.1,
             orientations: 1,
             orientation_seed: 0,
+            grid_shift: [0.0, 0.0],
         }
     }
 
@@ -95,5 +108,28 @@ mod tests {
         assert_ne!(a.key(&s).digest(), b.key(&s).digest());
         let s2 = EstimatorSettings { grid: 0.05, ..s };
         assert_ne!(a.key(&s).digest(), a.key(&s2).digest());
+        let shifted = EstimatorSettings {
+            grid_shift: [0.25, 0.0],
+            ..s
+        };
+        assert_ne!(a.key(&s), a.key(&shifted));
+        assert_ne!(a.key(&s).digest(), a.key(&shifted).digest());
+    }
+
+    #[test]
+    fn centred_digest_is_the_one_from_before_grid_shifts() {
+        // The words of the original formula, chained by hand.
+        let a = Chromosome::new(vec![0.5, 1.0]);
+        let s = settings();
+        let words = [
+            0.1f64.to_bits(),
+            1,
+            0,
+            2,
+            0.5f64.to_bits(),
+            1.0f64.to_bits(),
+        ];
+        let expected = words.iter().fold(0u64, |h, &w| splitmix64(h ^ w));
+        assert_eq!(a.key(&s).digest(), expected);
     }
 }

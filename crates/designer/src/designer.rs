@@ -11,6 +11,8 @@ use crate::refine::coordinate_ascent;
 use crate::rerank::{self, Reranking};
 use crate::seeding::{Seeder, UniformSeeder};
 use crate::settings::{GaSettings, SettingsError};
+use crate::shifted_grid::shifted_settings;
+use ftw_workspace::EstimatorSettings;
 use serde::{Deserialize, Serialize};
 use std::ops::{ControlFlow, Range};
 use thiserror::Error;
@@ -274,17 +276,29 @@ impl Designer {
         };
         let n = self.settings.population_size(self.space.free_count());
         let islands = island_ranges(n, self.settings.islands);
+        let shift = self.settings.shift_grid;
+        // An evaluator's settings on generation `t`'s grid.
+        let at = |e: &dyn Evaluator, t: u64| shifted_settings(e.settings(), t, shift);
+        let job = |t: u64| shifted_settings(evaluator.settings(), t, shift);
         let score = |cache: &mut FitnessCache, generation: u64, pop: &[Chromosome]| match screener {
-            Some(s) if generation < screening => Scores::of(cache.evaluate(s, pop)),
+            Some(s) if generation < screening => {
+                Scores::of(cache.evaluate_at(s, &at(s, generation), pop))
+            }
             Some(s) if self.settings.promoted_fraction < 1.0 => {
                 // The initial population has no elites.
                 let elites = |len| match generation {
                     0 => 0,
                     _ => self.settings.elite_count(len),
                 };
-                halving(&self.settings, cache, evaluator, s, pop, &islands, elites)
+                let fidelities = Fidelities {
+                    evaluator,
+                    evaluator_at: job(generation),
+                    screener: s,
+                    screener_at: at(s, generation),
+                };
+                halving(&self.settings, cache, &fidelities, pop, &islands, elites)
             }
-            _ => Scores::of(cache.evaluate(evaluator, pop)),
+            _ => Scores::of(cache.evaluate_at(evaluator, &job(generation), pop)),
         };
         let mut state = match &self.start {
             Some(s) => s.clone(),
@@ -292,7 +306,7 @@ impl Designer {
                 let pop =
                     initial_islands(&self.space, &self.settings, self.seed, self.seeder.as_ref());
                 let evals = score(&mut cache, 0, &pop);
-                let state = advance(None, 0, pop, evals);
+                let state = advance(None, 0, pop, evals, shift);
                 if on_generation(&state).is_break() {
                     return self.finish(
                         evaluator,
@@ -315,7 +329,7 @@ impl Designer {
             }
             if state.generation + 1 == screening {
                 // The schedule's switch: the population at the job's fidelity.
-                let evals = cache.evaluate(evaluator, &state.population);
+                let evals = cache.evaluate_at(evaluator, &job(state.generation), &state.population);
                 state = rescore(state, Scores::of(evals));
             }
             let pop = next_islands(
@@ -328,7 +342,7 @@ impl Designer {
             );
             let generation = state.generation + 1;
             let evals = score(&mut cache, generation, &pop);
-            state = advance(Some(state), generation, pop, evals);
+            state = advance(Some(state), generation, pop, evals, shift);
             if on_generation(&state).is_break() {
                 break StopReason::Cancelled;
             }
@@ -383,6 +397,13 @@ impl Designer {
                 refined_verified_fitness: None,
                 refinement_kept: true,
             });
+        }
+        if self.settings.shift_grid && !cancelled {
+            // The result is measured on the cell centres (and refinement
+            // climbs there), not on the last generation's lattice.
+            let e = cache.evaluate(evaluator, std::slice::from_ref(&start.chromosome));
+            start.fitness = e.first().map_or(0.0, fitness_of);
+            start.record = e.first().and_then(|e| e.as_ref().ok().copied());
         }
         let (best, candidates) = if cancelled || self.settings.refine_max_evaluations == 0 {
             (start, 0)
@@ -449,6 +470,15 @@ impl Scores {
     }
 }
 
+/// The two evaluators of successive halving, with the settings each
+/// scores one generation at.
+struct Fidelities<'a, E: ?Sized> {
+    evaluator: &'a E,
+    evaluator_at: EstimatorSettings,
+    screener: &'a dyn Evaluator,
+    screener_at: EstimatorSettings,
+}
+
 /// One generation of successive halving, island by island
 /// ([`crate::islands`]; one island is the whole population). The first
 /// `elites(|I|)` chromosomes of island `I` (the elites carried over, best
@@ -463,12 +493,12 @@ impl Scores {
 /// candidates are always measured at the job's fidelity, and no record is
 /// kept for the others. Each fidelity is one batch over all islands. A pure
 /// function of the population (the cache only saves work), so a resumed
-/// run and the farm give the same generation.
+/// run and the farm give the same generation. Each evaluator scores at the
+/// settings given with it in `fidelities` (the generation's grid).
 fn halving<E: Evaluator + ?Sized>(
     settings: &GaSettings,
     cache: &mut FitnessCache,
-    evaluator: &E,
-    screener: &dyn Evaluator,
+    fidelities: &Fidelities<'_, E>,
     pop: &[Chromosome],
     islands: &[Range<usize>],
     elites: impl Fn(usize) -> usize,
@@ -485,7 +515,10 @@ fn halving<E: Evaluator + ?Sized>(
         .collect();
     let batch: Vec<Chromosome> = new.iter().map(|&i| pop[i].clone()).collect();
     let mut screened = vec![0.0; pop.len()];
-    for (&i, e) in new.iter().zip(cache.evaluate(screener, &batch)) {
+    for (&i, e) in
+        new.iter()
+            .zip(cache.evaluate_at(fidelities.screener, &fidelities.screener_at, &batch))
+    {
         screened[i] = fitness_of(&e);
     }
     let mut promoted: Vec<usize> = Vec::new();
@@ -501,7 +534,7 @@ fn halving<E: Evaluator + ?Sized>(
     }
     promoted.sort_unstable();
     let batch: Vec<Chromosome> = promoted.iter().map(|&i| pop[i].clone()).collect();
-    let evals = cache.evaluate(evaluator, &batch);
+    let evals = cache.evaluate_at(fidelities.evaluator, &fidelities.evaluator_at, &batch);
     let mut fitnesses = vec![0.0; pop.len()];
     let mut records = vec![None; pop.len()];
     let mut is_promoted = vec![false; pop.len()];
@@ -544,12 +577,19 @@ fn rescore(state: GenerationState, scores: Scores) -> GenerationState {
 }
 
 /// The state of generation `generation` from the previous state and the
-/// evaluated population.
+/// evaluated population. On one grid the run's best is the best fitness
+/// seen, and it improves when a generation's champion beats it. On a grid
+/// moved every generation (`shifted`) fitnesses of different generations
+/// are on different lattices and are not compared: the run's best is the
+/// generation's champion, and it improves when the champion is a different
+/// chromosome from the previous best (which, an elite, was scored again on
+/// this lattice and lost to it).
 fn advance(
     previous: Option<GenerationState>,
     generation: u64,
     population: Vec<Chromosome>,
     scores: Scores,
+    shifted: bool,
 ) -> GenerationState {
     let Scores { fitnesses, records } = scores;
     let top = ranking(&fitnesses)[0];
@@ -566,6 +606,14 @@ fn advance(
     };
     let (best, stall, mut history) = match previous {
         None => (champion, 0, Vec::new()),
+        Some(p) if shifted => {
+            let stall = if champion.chromosome == p.best.chromosome {
+                p.stall + 1
+            } else {
+                0
+            };
+            (champion, stall, p.history)
+        }
         Some(p) if champion.fitness > p.best.fitness => (champion, 0, p.history),
         Some(p) => (p.best, p.stall + 1, p.history),
     };

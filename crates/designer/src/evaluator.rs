@@ -85,10 +85,17 @@ pub trait Evaluator {
     /// The estimator settings used; part of every [`EvalKey`].
     fn settings(&self) -> EstimatorSettings;
 
-    /// One result per chromosome of `batch`, in batch order. Must return the
-    /// same result for the same key every time (up to transient
+    /// One result per chromosome of `batch` under `settings` (the
+    /// evaluator's own, or those with a moved grid, see
+    /// [`crate::shifted_settings`]), in batch order. Must return the same
+    /// result for the same key every time (up to transient
     /// [`EvalError::Unavailable`] errors).
-    fn evaluate(&self, batch: &[Chromosome]) -> Vec<Evaluation>;
+    fn evaluate_at(&self, settings: &EstimatorSettings, batch: &[Chromosome]) -> Vec<Evaluation>;
+
+    /// [`Evaluator::evaluate_at`] the evaluator's own settings.
+    fn evaluate(&self, batch: &[Chromosome]) -> Vec<Evaluation> {
+        self.evaluate_at(&self.settings(), batch)
+    }
 }
 
 /// The in-process evaluator: decodes each chromosome with its [`GeneSpace`] and
@@ -124,13 +131,18 @@ impl RayonEvaluator {
     /// One chromosome, never panicking on bad input: decode and estimator
     /// errors become [`EvalError`]s (see [`evaluate_robot`]).
     pub fn evaluate_one(&self, c: &Chromosome) -> Evaluation {
+        self.evaluate_one_at(&self.settings, c)
+    }
+
+    /// As [`RayonEvaluator::evaluate_one`], under `settings`.
+    fn evaluate_one_at(&self, settings: &EstimatorSettings, c: &Chromosome) -> Evaluation {
         let robot = self
             .space
             .decode(&c.genes)
             .map_err(|e| EvalError::Decode(e.to_string()))?;
         match &self.stop {
-            None => evaluate_robot(&robot, &self.settings),
-            Some(stop) => evaluate_robot_until(&robot, &self.settings, stop),
+            None => evaluate_robot(&robot, settings),
+            Some(stop) => evaluate_robot_until(&robot, settings, stop),
         }
     }
 }
@@ -193,8 +205,11 @@ impl Evaluator for RayonEvaluator {
         self.settings
     }
 
-    fn evaluate(&self, batch: &[Chromosome]) -> Vec<Evaluation> {
-        batch.par_iter().map(|c| self.evaluate_one(c)).collect()
+    fn evaluate_at(&self, settings: &EstimatorSettings, batch: &[Chromosome]) -> Vec<Evaluation> {
+        batch
+            .par_iter()
+            .map(|c| self.evaluate_one_at(settings, c))
+            .collect()
     }
 }
 
@@ -272,8 +287,17 @@ impl FitnessCache {
         evaluator: &E,
         batch: &[Chromosome],
     ) -> Vec<Evaluation> {
-        let settings = evaluator.settings();
-        let keys: Vec<EvalKey> = batch.iter().map(|c| c.key(&settings)).collect();
+        self.evaluate_at(evaluator, &evaluator.settings(), batch)
+    }
+
+    /// As [`FitnessCache::evaluate`], under `settings` (keyed by them).
+    pub fn evaluate_at<E: Evaluator + ?Sized>(
+        &mut self,
+        evaluator: &E,
+        settings: &EstimatorSettings,
+        batch: &[Chromosome],
+    ) -> Vec<Evaluation> {
+        let keys: Vec<EvalKey> = batch.iter().map(|c| c.key(settings)).collect();
         let mut todo: Vec<usize> = Vec::new();
         let mut queued: HashMap<&EvalKey, ()> = HashMap::new();
         for (i, k) in keys.iter().enumerate() {
@@ -285,7 +309,7 @@ impl FitnessCache {
         let mut fresh: HashMap<EvalKey, Evaluation> = HashMap::new();
         if !requests.is_empty() {
             self.evaluations += requests.len();
-            let results = evaluator.evaluate(&requests);
+            let results = evaluator.evaluate_at(settings, &requests);
             for (&i, r) in todo.iter().zip(results) {
                 fresh.insert(keys[i].clone(), r);
             }
@@ -325,7 +349,7 @@ mod tests {
         fn settings(&self) -> EstimatorSettings {
             EstimatorSettings::for_task(TaskKind::PlanarPosition)
         }
-        fn evaluate(&self, batch: &[Chromosome]) -> Vec<Evaluation> {
+        fn evaluate_at(&self, _: &EstimatorSettings, batch: &[Chromosome]) -> Vec<Evaluation> {
             self.calls.set(self.calls.get() + batch.len());
             batch
                 .iter()

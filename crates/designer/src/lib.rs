@@ -53,6 +53,7 @@ pub mod rng;
 pub mod seed_study;
 pub mod seeding;
 pub mod settings;
+pub mod shifted_grid;
 
 pub use chromosome::{Chromosome, EvalKey};
 pub use designer::{
@@ -70,3 +71,4 @@ pub use rerank::{screening_settings, verification_settings, Reranking};
 pub use seed_study::{SeedStudy, SeedStudyResult, StudyProgress};
 pub use seeding::{initial_population, Seeder, UniformSeeder};
 pub use settings::{GaSettings, SettingsError};
+pub use shifted_grid::{generation_shift, shifted_settings};

@@ -30,6 +30,7 @@ pub fn verification_settings(search: &EstimatorSettings, planar: bool) -> Estima
         grid: search.grid / if planar { 4.0 } else { 2.0 },
         orientations: search.orientations,
         orientation_seed: search.orientation_seed.wrapping_add(1),
+        grid_shift: [0.0, 0.0],
     }
 }
 
@@ -43,6 +44,7 @@ pub fn screening_settings(search: &EstimatorSettings) -> EstimatorSettings {
         grid: (search.grid * 2.0).min(ftw_workspace::estimator::GRID_RANGE.1),
         orientations: (search.orientations / 4).max(1),
         orientation_seed: search.orientation_seed,
+        grid_shift: search.grid_shift,
     }
 }
 
@@ -157,6 +159,7 @@ mod tests {
             grid: 0.04,
             orientations: 25,
             orientation_seed: 0,
+            grid_shift: [0.0, 0.0],
         };
         let planar = verification_settings(&search, true);
         assert_eq!(

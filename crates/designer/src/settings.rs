@@ -52,6 +52,11 @@ pub struct GaSettings {
     /// each island is copied into the next one in place of its worst (10;
     /// 0: never, the islands are independent starts).
     pub migration_interval: usize,
+    /// Score generation `t` on a grid whose sample points are moved inside
+    /// their cells by [`crate::generation_shift`]`(t)` (false: the cell
+    /// centres throughout; see [`crate::shifted_grid`]). Refinement and
+    /// verification stay on the centres.
+    pub shift_grid: bool,
 }
 
 impl Default for GaSettings {
@@ -72,6 +77,7 @@ impl Default for GaSettings {
             promoted_fraction: 1.0,
             islands: 1,
             migration_interval: 10,
+            shift_grid: false,
         }
     }
 }

@@ -12,6 +12,7 @@ fn coarse() -> EstimatorSettings {
         grid: 0.1,
         orientations: 1,
         orientation_seed: 0,
+        grid_shift: [0.0, 0.0],
     }
 }
 
@@ -325,10 +326,14 @@ impl ftw_designer::Evaluator for Counted<'_> {
         self.inner.settings()
     }
 
-    fn evaluate(&self, batch: &[ftw_designer::Chromosome]) -> Vec<ftw_designer::Evaluation> {
+    fn evaluate_at(
+        &self,
+        settings: &EstimatorSettings,
+        batch: &[ftw_designer::Chromosome],
+    ) -> Vec<ftw_designer::Evaluation> {
         self.sent
             .fetch_add(batch.len(), std::sync::atomic::Ordering::Relaxed);
-        self.inner.evaluate(batch)
+        self.inner.evaluate_at(settings, batch)
     }
 }
 
@@ -644,4 +649,125 @@ fn islands_are_independent_runs_joined_by_ring_migration() {
             ControlFlow::Continue(())
         });
     assert_eq!(bits(&resumed), bits(&full), "resumed");
+}
+
+/// The shifted search grid (issue 17, `ga.shift_grid`): every chromosome of
+/// generation `t` has the fitness a separate evaluator gives it on the
+/// grid moved by `generation_shift(t)` (generation 0 on the cell centres,
+/// as without the setting); the run's best is each generation's champion
+/// and the stall count follows the champion's identity; the result is
+/// measured on the cell centres; with successive halving the elites are
+/// scored again on every lattice, and a resumed run equals the
+/// uninterrupted one.
+#[test]
+fn a_shifted_grid_scores_every_generation_on_its_own_lattice() {
+    use ftw_designer::{fitness_of, generation_shift, shifted_settings};
+    let space = lengths_job();
+    let settings = GaSettings {
+        shift_grid: true,
+        rerank: 0,
+        ..small(6)
+    };
+    let on = |t: u64| RayonEvaluator::new(space.clone(), shifted_settings(coarse(), t, true));
+    let (full, states) = run_with_states(&space, settings, 5);
+    assert_eq!(states.len(), 6);
+    assert_eq!(generation_shift(0), [0.0, 0.0]);
+    let mut previous: Option<&GenerationState> = None;
+    for s in &states {
+        let e = on(s.generation);
+        for (i, c) in s.population.iter().enumerate() {
+            assert_eq!(
+                s.fitnesses[i].to_bits(),
+                fitness_of(&e.evaluate_one(c)).to_bits(),
+                "generation {} chromosome {i}",
+                s.generation
+            );
+        }
+        let top = (0..s.fitnesses.len())
+            .reduce(|a, b| {
+                if s.fitnesses[b] > s.fitnesses[a] {
+                    b
+                } else {
+                    a
+                }
+            })
+            .unwrap();
+        assert_eq!(s.best.chromosome, s.population[top], "{}", s.generation);
+        let stall = match previous {
+            Some(p) if p.best.chromosome == s.best.chromosome => p.stall + 1,
+            _ => 0,
+        };
+        assert_eq!(s.stall, stall, "generation {}", s.generation);
+        previous = Some(s);
+    }
+    let unshifted = run_with_states(
+        &space,
+        GaSettings {
+            shift_grid: false,
+            ..settings
+        },
+        5,
+    )
+    .1;
+    assert_eq!(
+        states[0], unshifted[0],
+        "generation 0 is on the cell centres"
+    );
+    assert_ne!(states[5].fitnesses, unshifted[5].fitnesses);
+    // The result on the centres.
+    let centred = RayonEvaluator::new(space.clone(), coarse());
+    assert_eq!(
+        full.best.fitness.to_bits(),
+        fitness_of(&centred.evaluate_one(&full.best.chromosome)).to_bits()
+    );
+    assert_eq!(full.best.record.map(|r| r.ratio), Some(full.best.fitness));
+
+    // Successive halving on the shifted grid: the elites of the last
+    // generation carry their fitness on its lattice; resumed after
+    // generation 3, the same run.
+    let halved = GaSettings {
+        promoted_fraction: 0.25,
+        ..settings
+    };
+    let base_screen = ftw_designer::screening_settings(&coarse());
+    let screener = RayonEvaluator::new(space.clone(), base_screen);
+    let at_job = RayonEvaluator::new(space.clone(), coarse());
+    let verifier = RayonEvaluator::new(
+        space.clone(),
+        ftw_designer::verification_settings(&coarse(), true),
+    );
+    let mut none = None;
+    let go = |d: Designer, stop_at: Option<u64>, saved: &mut Option<String>| {
+        screened_run(d, &at_job, &verifier, &screener, stop_at, saved)
+    };
+    let whole = go(
+        Designer::new(space.clone(), halved, 5).unwrap(),
+        None,
+        &mut none,
+    );
+    let last = &whole.last;
+    let e = on(last.generation);
+    for i in 0..halved.elite_count(30) {
+        assert_eq!(
+            last.fitnesses[i].to_bits(),
+            fitness_of(&e.evaluate_one(&last.population[i])).to_bits(),
+            "elite {i}"
+        );
+    }
+    let mut saved = None;
+    go(
+        Designer::new(space.clone(), halved, 5).unwrap(),
+        Some(3),
+        &mut saved,
+    );
+    let state: GenerationState = serde_json::from_str(&saved.unwrap()).unwrap();
+    let resumed = go(
+        Designer::new(space.clone(), halved, 5)
+            .unwrap()
+            .resume(state)
+            .unwrap(),
+        None,
+        &mut none,
+    );
+    assert_eq!(bits(&resumed), bits(&whole), "resumed");
 }

@@ -119,6 +119,8 @@ pub fn settings_to_proto(s: &EstimatorSettings) -> proto::EstimatorSettings {
         grid: s.grid,
         orientations: s.orientations as u64,
         orientation_seed: s.orientation_seed,
+        grid_shift_r: s.grid_shift[0],
+        grid_shift_z: s.grid_shift[1],
     }
 }
 
@@ -131,6 +133,7 @@ pub(crate) fn settings_from_proto(
         orientations: usize::try_from(s.orientations)
             .map_err(|_| WireError::Orientations(s.orientations))?,
         orientation_seed: s.orientation_seed,
+        grid_shift: [s.grid_shift_r, s.grid_shift_z],
     };
     settings.validate().map_err(WireError::Settings)?;
     Ok(settings)

@@ -919,6 +919,7 @@ mod tests {
             grid: 0.1,
             orientations: 1,
             orientation_seed: 0,
+            ..Default::default()
         }
     }
 

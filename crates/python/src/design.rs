@@ -98,8 +98,8 @@ impl Evaluator for Counting {
         self.inner.settings()
     }
 
-    fn evaluate(&self, batch: &[Chromosome]) -> Vec<Evaluation> {
-        let out = self.inner.evaluate(batch);
+    fn evaluate_at(&self, settings: &EstimatorSettings, batch: &[Chromosome]) -> Vec<Evaluation> {
+        let out = self.inner.evaluate_at(settings, batch);
         self.count.fetch_add(batch.len(), Ordering::Relaxed);
         out
     }

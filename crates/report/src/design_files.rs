@@ -215,6 +215,9 @@ pub fn render_design(
         promoted_fraction: Some(job.ga.promoted_fraction),
         islands: Some(job.ga.islands),
         migration_interval: Some(job.ga.migration_interval),
+        // Written when on only: the result files of other jobs stay as
+        // they were before the setting existed.
+        shift_grid: job.ga.shift_grid.then_some(true),
     };
     let genes = job
         .space

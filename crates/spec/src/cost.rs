@@ -141,6 +141,7 @@ mod tests {
                 grid,
                 orientations,
                 orientation_seed: 0,
+                grid_shift: [0.0, 0.0],
             };
             check_evaluation_cost(task, &s, JOB_TASK_POINTS_MAX, "estimator.").unwrap();
         }
@@ -168,6 +169,7 @@ mod tests {
             grid: 0.0001,
             orientations: 200,
             orientation_seed: 0,
+            grid_shift: [0.0, 0.0],
         };
         let e = check_evaluation_cost(TaskKind::SpatialPose, &s, JOB_TASK_POINTS_MAX, "estimator.")
             .unwrap_err();

@@ -182,6 +182,10 @@ pub struct GaEntry {
     /// best (10; 0: never).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub migration_interval: Option<usize>,
+    /// Score each generation on a grid whose sample points are moved inside
+    /// their cells (false: the cell centres throughout).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shift_grid: Option<bool>,
 }
 
 /// Largest `ga.rerank`: each re-ranked design costs about 4 search
@@ -599,6 +603,9 @@ impl JobFile {
         if let Some(v) = g.migration_interval {
             s.migration_interval = v;
         }
+        if let Some(v) = g.shift_grid {
+            s.shift_grid = v;
+        }
         s.validate(free).map_err(|e| {
             let t = e
                 .to_string()
@@ -734,6 +741,7 @@ mod tests {
             e(&format!("{P3}[ga]\nislands = 2\nmigration_interval = -1\n"))
                 .contains("migration_interval")
         );
+        assert!(e(&format!("{P3}[ga]\nshift_grid = 1\n")).contains("shift_grid"));
         assert!(e(&format!("{P3}[ga]\npromoted_fraction = nan\n"))
             .starts_with("ga.promoted_fraction: must be in (0, 1]"));
         assert!(e(&format!("{P3}[ga]\nmutated_fraction = 2\n"))

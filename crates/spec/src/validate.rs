@@ -297,5 +297,11 @@ pub fn check_settings(settings: &EstimatorSettings, prefix: &str) -> Result<(), 
                 format!("must be an integer in [{lo}, {hi}] (samples per cell), got {o}"),
             ))
         }
+        // Files cannot set it (the GA does, `ga.shift_grid`); the message
+        // is the estimator's.
+        Err(e @ SettingsRangeError::GridShift(_)) => Err(SpecError::field(
+            format!("{prefix}grid_shift"),
+            e.to_string().trim_start_matches("grid_shift: ").to_string(),
+        )),
     }
 }

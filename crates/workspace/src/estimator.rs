@@ -25,10 +25,29 @@ pub struct EstimatorSettings {
     /// from it; the planar-pose ones, evenly spaced, are turned by a
     /// fraction of their step taken from it (none for seed 0).
     pub orientation_seed: u64,
+    /// Where the sample point of every cell of the cell sums sits, as
+    /// fractions of the cell side from its centre along `r` and along `z`
+    /// (the planar ray uses `r` only): `r_i = (i + 1/2 + s_r) g`,
+    /// `z_j = -R + (j + 1/2 + s_z) g`, each in `[-1/2, 1/2)` so the point stays
+    /// in its cell; `[0, 0]` (the default) is the cell centres. The weights
+    /// stay `r_i g` (ray) and `r_i g^2` (half-plane): a Riemann sum with
+    /// moved tags, whose mean over uniform shifts is the exact integral. A
+    /// search moves the points between generations (`ga.shift_grid`) so
+    /// that it cannot reward a design for fitting one lattice. The
+    /// boundary-located planar quadrature (`estimate_refined`) does not use it.
+    #[serde(default, skip_serializing_if = "is_centred")]
+    pub grid_shift: [f64; 2],
+}
+
+/// True for the cell centres (`grid_shift` `[0, 0]`), which are not written.
+fn is_centred(shift: &[f64; 2]) -> bool {
+    *shift == [0.0, 0.0]
 }
 
 /// Allowed range of [`EstimatorSettings::grid`].
 pub const GRID_RANGE: (f64, f64) = (1e-4, 0.5);
+/// Allowed range of each of [`EstimatorSettings::grid_shift`], half-open.
+pub const GRID_SHIFT_RANGE: (f64, f64) = (-0.5, 0.5);
 /// Allowed range of [`EstimatorSettings::orientations`].
 pub const ORIENTATION_RANGE: (usize, usize) = (1, 100_000);
 
@@ -44,6 +63,7 @@ impl EstimatorSettings {
                 _ => 1,
             },
             orientation_seed: 0,
+            grid_shift: [0.0, 0.0],
         }
     }
 
@@ -56,6 +76,13 @@ impl EstimatorSettings {
         }
         if self.orientations < ORIENTATION_RANGE.0 || self.orientations > ORIENTATION_RANGE.1 {
             return Err(SettingsRangeError::Orientations(self.orientations));
+        }
+        if let Some(&s) = self
+            .grid_shift
+            .iter()
+            .find(|s| !(**s >= GRID_SHIFT_RANGE.0 && **s < GRID_SHIFT_RANGE.1))
+        {
+            return Err(SettingsRangeError::GridShift(s));
         }
         Ok(())
     }
@@ -71,6 +98,9 @@ pub enum SettingsRangeError {
     /// Orientation count outside [`ORIENTATION_RANGE`].
     #[error("orientations: must be in [{lo}, {hi}], got {0}", lo = ORIENTATION_RANGE.0, hi = ORIENTATION_RANGE.1)]
     Orientations(usize),
+    /// A grid shift outside [`GRID_SHIFT_RANGE`].
+    #[error("grid_shift: must be in [{lo}, {hi}) (fraction of a cell), got {0}", lo = GRID_SHIFT_RANGE.0, hi = GRID_SHIFT_RANGE.1)]
+    GridShift(f64),
 }
 
 /// Why an estimate cannot be computed.
@@ -276,6 +306,7 @@ impl GridPoints {
     fn new(robot: &Robot, settings: &EstimatorSettings) -> GridPoints {
         let g = settings.grid * robot.reach();
         let n_r = cells_along_reach(settings.grid);
+        let [s_r, s_z] = settings.grid_shift;
         let mut points = Vec::new();
         if robot.task().is_planar() {
             let phis = if robot.task().has_orientation() {
@@ -290,7 +321,7 @@ impl GridPoints {
                 1.0
             };
             for cell in 0..n_r {
-                let r = (cell as f64 + 0.5) * g;
+                let r = (cell as f64 + 0.5 + s_r) * g;
                 for &phi in &phis {
                     points.push(GridPoint {
                         cell,
@@ -317,7 +348,7 @@ impl GridPoints {
         let n_o = if pose { settings.orientations } else { 1 };
         let w_o = if pose { PI * PI / n_o as f64 } else { 1.0 };
         for i in 0..n_r {
-            let r = (i as f64 + 0.5) * g;
+            let r = (i as f64 + 0.5 + s_r) * g;
             for j in 0..n_z {
                 let cell = i * n_z + j;
                 let rotations = if pose {
@@ -329,7 +360,7 @@ impl GridPoints {
                     points.push(GridPoint {
                         cell,
                         r,
-                        z: -reach + (j as f64 + 0.5) * g,
+                        z: -reach + (j as f64 + 0.5 + s_z) * g,
                         phi: 0.0,
                         rotation,
                         weight: r * g * g * w_o,

@@ -192,3 +192,74 @@ fn the_cost_is_measured_in_the_one_evaluation_it_reports() {
         assert!(k.unreachable >= 0.0 && k.without_graph >= 0.0 && k.with_graph > 0.0);
     }
 }
+
+/// A shifted grid (`grid_shift`, the GA's `shift_grid`) is a Riemann sum
+/// with the sample points moved inside their cells. For P3b (reach 3; the
+/// unrestricted workspace is the disk, every point with the full circle of
+/// base rotations) `S_0max = 2 pi g^2 sum_{i<25} (i + 1/2 + s_r)` at grid
+/// 0.04, written out here for four shifts (-1/2 puts the first point on the
+/// axis, `r = 0`). The `k`-th of `m` evenly spread shifts puts the points on
+/// the centres of the grid `m` times finer, so the mean of the `m` sums is
+/// that grid's sum: P3b (4 shifts along `r`) and the spatial T1 (4 x 4
+/// shifts along `r` and `z`, the corner row on the axis) at grid 0.04 are
+/// their grid-0.01 sums to 1e-12. Averaged over 64 shifts, P3b's `S_F` is
+/// within 0.5% of the closed form `3 pi`, where the cell centres alone are 8%
+/// above it.
+#[test]
+fn shifted_grids_are_riemann_sums_with_moved_points() {
+    let at = |robot: &Robot, grid: f64, shift: [f64; 2]| {
+        let settings = EstimatorSettings {
+            grid,
+            grid_shift: shift,
+            ..EstimatorSettings::for_task(robot.task())
+        };
+        estimate(robot, &settings).expect("estimate")
+    };
+    let p3b = p3b();
+    let g = 0.04 * p3b.reach();
+    for s_r in [-0.5, -0.3, 0.25, 0.49] {
+        let by_hand: f64 = (0..25)
+            .map(|i| 2.0 * PI * g * g * (i as f64 + 0.5 + s_r))
+            .sum();
+        let e = at(&p3b, 0.04, [s_r, 0.3]);
+        assert_rel(e.s_0max, by_hand, 1e-12, &format!("S_0max, shift {s_r}"));
+    }
+    let spread = |k: usize, m: usize| (k as f64 + 0.5) / m as f64 - 0.5;
+    for (robot, name, m_z) in [(p3b.clone(), "P3b", 1), (t1(), "T1", 4)] {
+        let (mut s_f, mut s_0) = (0.0, 0.0);
+        for k in 0..4 {
+            for l in 0..m_z {
+                let e = at(&robot, 0.04, [spread(k, 4), spread(l, m_z)]);
+                assert!(e.ratio.is_finite() && (0.0..=1.0).contains(&e.ratio));
+                s_f += e.s_f / (4 * m_z) as f64;
+                s_0 += e.s_0max / (4 * m_z) as f64;
+            }
+        }
+        let fine = at(&robot, 0.01, [0.0, 0.0]);
+        assert_rel(s_f, fine.s_f, 1e-12, &format!("{name} S_F"));
+        assert_rel(s_0, fine.s_0max, 1e-12, &format!("{name} S_0max"));
+        // The corner lattice (every point of the first row on the axis).
+        let corner = at(&robot, 0.04, [-0.5, -0.5]);
+        assert!(
+            corner.ratio.is_finite() && corner.s_0max > 0.0,
+            "{name}: {corner:?}"
+        );
+    }
+    let mean = (0..64)
+        .map(|k| at(&p3b, 0.04, [spread(k, 64), 0.0]).s_f)
+        .sum::<f64>()
+        / 64.0;
+    assert_rel(mean, 3.0 * PI, 5e-3, "mean S_F over 64 shifts");
+    assert!(
+        at(&p3b, 0.04, [0.0, 0.0]).s_f > 1.07 * 3.0 * PI,
+        "the centres' sum"
+    );
+    let bad = EstimatorSettings {
+        grid_shift: [0.0, 0.5],
+        ..EstimatorSettings::for_task(p3b.task())
+    };
+    assert_eq!(
+        estimate(&p3b, &bad).unwrap_err().to_string(),
+        "grid_shift: must be in [-0.5, 0.5) (fraction of a cell), got 0.5"
+    );
+}

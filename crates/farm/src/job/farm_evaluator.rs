@@ -107,6 +107,32 @@ pub(crate) fn evaluate_on_farm(
     Some(done)
 }
 
+/// What follows the gene key of a stored evaluation at `settings` in a job
+/// whose own settings are `job`: nothing at the job's fidelity, `@` and the
+/// settings' digest ([`ftw_designer::EvalKey::digest`] of no genes) at
+/// another (the screening or verification fidelity); for a shifted grid
+/// (`ga.shift_grid`), that of the centred settings, `~` and the digest of
+/// the shifted ones. So no two fidelities share a key, and an evaluator
+/// can load its own fidelity's keys and those of its shifted grids.
+fn fidelity_suffix(job: &EstimatorSettings, settings: &EstimatorSettings) -> String {
+    let digest = |s: &EstimatorSettings| {
+        ftw_designer::EvalKey::new(&ftw_designer::Chromosome::new(vec![]), s).digest()
+    };
+    let centred = EstimatorSettings {
+        grid_shift: [0.0, 0.0],
+        ..*settings
+    };
+    let mut suffix = if centred == *job {
+        String::new()
+    } else {
+        format!("@{:016x}", digest(&centred))
+    };
+    if centred != *settings {
+        suffix += &format!("~{:016x}", digest(settings));
+    }
+    suffix
+}
+
 /// The GA's evaluator on the farm: answers from the job's stored
 /// evaluations first, decodes the rest and sends them to the workers, and
 /// waits for all of them (a lost worker's tasks are re-leased by the
@@ -116,9 +142,10 @@ pub(crate) struct FarmEvaluator<'a> {
     job_id: String,
     space: GeneSpace,
     settings: EstimatorSettings,
-    /// Appended to the gene key of every stored evaluation: empty at the
-    /// job's own fidelity, `@` and the settings' digest at another (the
-    /// verification fidelity), so the two never share a key.
+    /// The job's own estimator settings (whose keys have no `@` part).
+    job_settings: EstimatorSettings,
+    /// Appended to the gene key of every stored evaluation at `settings`
+    /// ([`fidelity_suffix`]).
     key_suffix: String,
     ctx: &'a JobContext,
     handle: &'a JobHandle,
@@ -140,8 +167,9 @@ impl<'a> FarmEvaluator<'a> {
 
     /// The same job's evaluator at other settings (the screening or the
     /// verification fidelity): its evaluations are stored under keys of
-    /// their own (the gene key, `@` and the settings' digest), and it
-    /// loads only those.
+    /// their own (the gene key and [`fidelity_suffix`]), and it loads only
+    /// those and those of its shifted grids (`ga.shift_grid`), which
+    /// [`Evaluator::evaluate_at`] asks for.
     pub(crate) fn at_settings(
         job_id: &str,
         job: &DesignJob,
@@ -149,21 +177,20 @@ impl<'a> FarmEvaluator<'a> {
         ctx: &'a JobContext,
         handle: &'a JobHandle,
     ) -> Result<FarmEvaluator<'a>, StoreError> {
-        let key_suffix = if settings == job.estimator {
-            String::new()
-        } else {
-            let digest =
-                ftw_designer::EvalKey::new(&ftw_designer::Chromosome::new(vec![]), &settings)
-                    .digest();
-            format!("@{digest:016x}")
-        };
+        let key_suffix = fidelity_suffix(&job.estimator, &settings);
         let mut cache = ctx.store.evaluations(job_id)?;
-        // Gene keys are hex digits: a key's fidelity is what follows `@`.
-        cache.retain(|k, _| k.find('@').map_or("", |at| &k[at..]) == key_suffix);
+        // Gene keys are hex digits: a key's fidelity is what follows them.
+        // Kept: this fidelity's keys and those of its shifted grids.
+        cache.retain(|k, _| {
+            let f = k.find(['@', '~']).map_or("", |at| &k[at..]);
+            f.strip_prefix(key_suffix.as_str())
+                .is_some_and(|rest| rest.is_empty() || rest.starts_with('~'))
+        });
         Ok(FarmEvaluator {
             job_id: job_id.to_string(),
             space: job.space.clone(),
             settings,
+            job_settings: job.estimator,
             key_suffix,
             ctx,
             handle,
@@ -189,11 +216,13 @@ impl Evaluator for FarmEvaluator<'_> {
         self.settings
     }
 
-    fn evaluate(&self, batch: &[Chromosome]) -> Vec<Evaluation> {
-        let keys: Vec<String> = batch
-            .iter()
-            .map(|c| gene_key(&c.genes) + &self.key_suffix)
-            .collect();
+    fn evaluate_at(&self, settings: &EstimatorSettings, batch: &[Chromosome]) -> Vec<Evaluation> {
+        let suffix = if *settings == self.settings {
+            self.key_suffix.clone()
+        } else {
+            fidelity_suffix(&self.job_settings, settings)
+        };
+        let keys: Vec<String> = batch.iter().map(|c| gene_key(&c.genes) + &suffix).collect();
         let mut out: Vec<Option<Evaluation>> = vec![None; batch.len()];
         let mut send = Vec::new();
         let mut fresh = Vec::new();
@@ -220,7 +249,7 @@ impl Evaluator for FarmEvaluator<'_> {
             &self.ctx.dispatcher,
             &self.job_id,
             generation,
-            &self.settings,
+            settings,
             send,
             &|| self.handle.cancelled(),
             &mut |i, e| {

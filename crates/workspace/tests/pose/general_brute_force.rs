@@ -131,6 +131,7 @@ fn general_arm_estimate_has_s_f_within_s_0max() {
         grid: 0.25,
         orientations: 4,
         orientation_seed: 0,
+        grid_shift: [0.0, 0.0],
     };
     let e = ftw_workspace::estimate(&robot, &settings).expect("general route");
     println!("grid 0.25, N_o 4: S_F {:.4}, S_0max {:.4}", e.s_f, e.s_0max);
@@ -150,6 +151,7 @@ fn general_arm_s_0max_matches_monte_carlo() {
         grid: 0.08,
         orientations: 25,
         orientation_seed: 0,
+        grid_shift: [0.0, 0.0],
     };
     let e = ftw_workspace::estimate(&robot, &settings).expect("general route");
     let reach = robot.reach();

@@ -207,6 +207,7 @@ fn real_arms_match_brute_force_and_monte_carlo() {
         grid: 0.25,
         orientations: 8,
         orientation_seed: 0,
+        grid_shift: [0.0, 0.0],
     };
     check_arms(2, &settings, 400);
 }

@@ -60,6 +60,7 @@ fn settings(grid: f64, orientations: usize, seed: u64) -> EstimatorSettings {
         grid,
         orientations,
         orientation_seed: seed,
+        grid_shift: [0.0, 0.0],
     }
 }
 
