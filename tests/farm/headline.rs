@@ -228,8 +228,11 @@ fn islands_give_the_embedded_result_on_the_farm_and_across_a_restart() {
 #[test]
 fn a_shifted_grid_gives_the_embedded_result_on_the_farm_and_across_a_restart() {
     farm_equals_embedded_across_a_restart(
-        "shift_grid = true\npromoted_fraction = 0.25",
-        |r| assert_eq!(r["ga"]["shift_grid"], true),
+        "shift_grid = true\nshift_interval = 2\npromoted_fraction = 0.25",
+        |r| {
+            assert_eq!(r["ga"]["shift_grid"], true);
+            assert_eq!(r["ga"]["shift_interval"], 2);
+        },
         |_| {},
     );
 }

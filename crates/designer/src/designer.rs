@@ -278,8 +278,8 @@ impl Designer {
         let islands = island_ranges(n, self.settings.islands);
         let shift = self.settings.shift_grid;
         // An evaluator's settings on generation `t`'s grid.
-        let at = |e: &dyn Evaluator, t: u64| shifted_settings(e.settings(), t, shift);
-        let job = |t: u64| shifted_settings(evaluator.settings(), t, shift);
+        let at = |e: &dyn Evaluator, t: u64| shifted_settings(e.settings(), t, &self.settings);
+        let job = |t: u64| shifted_settings(evaluator.settings(), t, &self.settings);
         let score = |cache: &mut FitnessCache, generation: u64, pop: &[Chromosome]| match screener {
             Some(s) if generation < screening => {
                 Scores::of(cache.evaluate_at(s, &at(s, generation), pop))
@@ -578,12 +578,12 @@ fn rescore(state: GenerationState, scores: Scores) -> GenerationState {
 
 /// The state of generation `generation` from the previous state and the
 /// evaluated population. On one grid the run's best is the best fitness
-/// seen, and it improves when a generation's champion beats it. On a grid
-/// moved every generation (`shifted`) fitnesses of different generations
-/// are on different lattices and are not compared: the run's best is the
-/// generation's champion, and it improves when the champion is a different
-/// chromosome from the previous best (which, an elite, was scored again on
-/// this lattice and lost to it).
+/// seen, and it improves when a generation's champion beats it. On a
+/// shifted grid (`shifted`, `ga.shift_grid`) fitnesses on different
+/// lattices are not compared: the run's best is the generation's champion,
+/// and it improves when the champion is a different chromosome from the
+/// previous best (which, an elite, was scored on this lattice too and lost
+/// to it). Within one lattice's generations the two rules agree.
 fn advance(
     previous: Option<GenerationState>,
     generation: u64,

@@ -53,10 +53,13 @@ pub struct GaSettings {
     /// 0: never, the islands are independent starts).
     pub migration_interval: usize,
     /// Score generation `t` on a grid whose sample points are moved inside
-    /// their cells by [`crate::generation_shift`]`(t)` (false: the cell
-    /// centres throughout; see [`crate::shifted_grid`]). Refinement and
+    /// their cells by [`crate::generation_shift`] (false: the cell centres
+    /// throughout; see [`crate::shifted_grid`]). Refinement and
     /// verification stay on the centres.
     pub shift_grid: bool,
+    /// With `shift_grid`, generations on each lattice before the next
+    /// (10; at least 1).
+    pub shift_interval: usize,
 }
 
 impl Default for GaSettings {
@@ -78,6 +81,7 @@ impl Default for GaSettings {
             islands: 1,
             migration_interval: 10,
             shift_grid: false,
+            shift_interval: 10,
         }
     }
 }
@@ -183,6 +187,13 @@ impl GaSettings {
                     got: v,
                 });
             }
+        }
+        if self.shift_interval < 1 {
+            return Err(SettingsError::TooSmall {
+                field: "shift_interval",
+                min: 1,
+                got: self.shift_interval,
+            });
         }
         if self.islands < 1 {
             return Err(SettingsError::TooSmall {

@@ -653,8 +653,8 @@ fn islands_are_independent_runs_joined_by_ring_migration() {
 
 /// The shifted search grid (issue 17, `ga.shift_grid`): every chromosome of
 /// generation `t` has the fitness a separate evaluator gives it on the
-/// grid moved by `generation_shift(t)` (generation 0 on the cell centres,
-/// as without the setting); the run's best is each generation's champion
+/// grid moved by `generation_shift(t, 2)` (two generations per lattice;
+/// generation 0 on the cell centres, as without the setting); the run's best is each generation's champion
 /// and the stall count follows the champion's identity; the result is
 /// measured on the cell centres; with successive halving the elites are
 /// scored again on every lattice, and a resumed run equals the
@@ -665,13 +665,15 @@ fn a_shifted_grid_scores_every_generation_on_its_own_lattice() {
     let space = lengths_job();
     let settings = GaSettings {
         shift_grid: true,
+        shift_interval: 2,
         rerank: 0,
         ..small(6)
     };
-    let on = |t: u64| RayonEvaluator::new(space.clone(), shifted_settings(coarse(), t, true));
+    let on = |t: u64| RayonEvaluator::new(space.clone(), shifted_settings(coarse(), t, &settings));
     let (full, states) = run_with_states(&space, settings, 5);
     assert_eq!(states.len(), 6);
-    assert_eq!(generation_shift(0), [0.0, 0.0]);
+    assert_eq!(generation_shift(1, 2), [0.0, 0.0]);
+    assert_eq!(generation_shift(2, 2), [-0.5, -0.5]);
     let mut previous: Option<&GenerationState> = None;
     for s in &states {
         let e = on(s.generation);

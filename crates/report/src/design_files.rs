@@ -218,6 +218,7 @@ pub fn render_design(
         // Written when on only: the result files of other jobs stay as
         // they were before the setting existed.
         shift_grid: job.ga.shift_grid.then_some(true),
+        shift_interval: job.ga.shift_grid.then_some(job.ga.shift_interval),
     };
     let genes = job
         .space

@@ -186,6 +186,9 @@ pub struct GaEntry {
     /// their cells (false: the cell centres throughout).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub shift_grid: Option<bool>,
+    /// With `shift_grid`, generations on each lattice (10; at least 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shift_interval: Option<usize>,
 }
 
 /// Largest `ga.rerank`: each re-ranked design costs about 4 search
@@ -606,6 +609,9 @@ impl JobFile {
         if let Some(v) = g.shift_grid {
             s.shift_grid = v;
         }
+        if let Some(v) = g.shift_interval {
+            s.shift_interval = v;
+        }
         s.validate(free).map_err(|e| {
             let t = e
                 .to_string()
@@ -742,6 +748,12 @@ mod tests {
                 .contains("migration_interval")
         );
         assert!(e(&format!("{P3}[ga]\nshift_grid = 1\n")).contains("shift_grid"));
+        assert_eq!(
+            e(&format!(
+                "{P3}[ga]\nshift_grid = true\nshift_interval = 0\n"
+            )),
+            "ga.shift_interval: must be at least 1, got 0"
+        );
         assert!(e(&format!("{P3}[ga]\npromoted_fraction = nan\n"))
             .starts_with("ga.promoted_fraction: must be in (0, 1]"));
         assert!(e(&format!("{P3}[ga]\nmutated_fraction = 2\n"))
