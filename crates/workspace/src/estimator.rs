@@ -453,7 +453,11 @@ fn evaluate_measured(
             reachable: false,
             beta: ArcSet::empty(),
         };
-        if stopped() {
+        // A point on the joint-1 axis (r = 0, only with a grid shift of -1/2
+        // along r) has an element of size 0: it adds nothing to either sum,
+        // and the axis is where pre-image solvers are singular. It is not
+        // solved and counts as unreachable.
+        if stopped() || p.weight == 0.0 {
             return (result, None);
         }
         let within = p.r * p.r + p.z * p.z <= reach2;
