@@ -655,3 +655,99 @@ fn special_geometry_survey() {
         eprintln!("{name}: accepted {accepted}/10 (IllPosed {errors}); agree {agree}/{cases}");
     }
 }
+
+/// Regression (docs/validation.md, "Known limits (6D)", the general-route
+/// defect): a row of `examples/arm7-general.toml` (joint 7 swept, held at `q`,
+/// its link folded into `L_6`) whose pose has four solutions, two of which share
+/// joint 4 to 4e-5 rad. The chosen formulation eliminates that joint, so the
+/// two are a near-double root of `det M`; its back substitution found one of
+/// them from both roots, and the row lost a solution (the pre-image graph then
+/// joined the wrong roots and covered an angle of joint 5 that no configuration
+/// reaches). The backup formulation, which eliminates another joint, finds it.
+#[test]
+fn two_solutions_sharing_the_eliminated_angle_are_both_found() {
+    let dh = [
+        (85.0f64, 0.50, -0.29),
+        (-53.0, 0.48, 0.0),
+        (-89.0, 0.76, 0.05),
+        (68.0, 0.55, 0.3),
+        (75.0, 0.08, 0.4),
+        (-60.0, 0.06, 0.1),
+        (30.0, 0.05, 0.15),
+    ];
+    let c: Vec<Isometry3<f64>> = dh
+        .iter()
+        .map(|&(alpha, a, d)| dh_link(alpha.to_radians(), a, d))
+        .collect();
+    let q = 8.905951569844502;
+    let mut links = [Isometry3::identity(); 7];
+    for i in 0..5 {
+        links[i + 1] = c[i];
+    }
+    links[6] = c[5] * rz(q) * c[6];
+    let chain = SixRChain::new(links).expect("well posed");
+    let configs: [[f64; 6]; 4] = [
+        [
+            -0.1489910038315072,
+            -1.029508269394121,
+            0.2619413843320775,
+            -2.581181434281388,
+            0.4300412657657995,
+            2.728853584759754,
+        ],
+        [
+            1.321870246183458,
+            2.4495643581659157,
+            -2.8280681710798232,
+            -1.0324987433374773,
+            -0.6508092362365598,
+            -0.948259375913012,
+        ],
+        [
+            2.285967952412017,
+            3.1271771316145927,
+            -1.224025068842673,
+            -1.048660320931102,
+            -1.3703552881571488,
+            0.7720581415676905,
+        ],
+        [
+            2.382637355517615,
+            3.0847440599896374,
+            -1.0889893459210578,
+            -1.0324629735973172,
+            -1.380329920434697,
+            0.8223113147739418,
+        ],
+    ];
+    // The pose as the estimator poses it (ray frame).
+    let rot = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+        0.28613218882015984,
+        0.8712819391088359,
+        -0.33966396372323765,
+        0.20886489616867243,
+    ));
+    let target = Isometry3::from_parts(
+        Translation3::new(0.9386428463813259, 0.0, -0.5631857078287954),
+        rot,
+    );
+    for theta in &configs {
+        let t = chain.forward(theta);
+        assert!((t.translation.vector - target.translation.vector).norm() < 1e-9);
+        assert!(t.rotation.angle_to(&target.rotation) < 1e-9);
+    }
+    let solutions = chain.solve(&target);
+    for theta in &configs {
+        assert!(
+            solutions
+                .iter()
+                .any(|s| s
+                    .iter()
+                    .zip(theta)
+                    .all(|(x, y)| (x - y + PI).rem_euclid(2.0 * PI) - PI < 1e-6
+                        && (x - y + PI).rem_euclid(2.0 * PI) - PI > -1e-6)),
+            "{theta:?} missing from {} solutions: {solutions:?}",
+            solutions.len()
+        );
+    }
+}

@@ -9,6 +9,7 @@
 //! solutions for this geometry is never chosen.
 
 use std::f64::consts::{PI, TAU};
+use std::sync::OnceLock;
 
 use nalgebra::{Isometry3, Vector3};
 
@@ -25,6 +26,9 @@ use crate::origin_bound::JointOriginBound;
 
 /// Solutions closer than this in every joint are one.
 const DUPLICATE_TOL: f64 = 1e-7;
+/// Roots of `det M` closer than this (radians) are a close pair: where the start of
+/// one of them polishes into no solution, the backup formulation is asked too.
+const CLOSE_ROOTS: f64 = 1e-3;
 /// Imaginary part (in angle) above which a candidate root whose real part polishes into
 /// a solution also starts the back substitution at `Re + Im` (see [`trig_roots`]).
 const NEAR_REAL_PAIR: f64 = 1e-12;
@@ -42,6 +46,10 @@ pub struct SixRChain {
     scale: f64,
     /// The elimination order chosen in `new`.
     form: Formulation,
+    /// A second order, eliminating another joint, for the targets where two
+    /// roots of the first lead to one solution ([`SixRChain::solve`]); built on
+    /// first use.
+    backup: OnceLock<Option<Box<Formulation>>>,
     /// `L_0^{-1}` and the joint-origin bound of `Rz(t_1) L_1 ... Rz(t_6) L_6`
     /// ([`JointOriginBound`]): a target it excludes has no solution, without
     /// the elimination.
@@ -116,15 +124,7 @@ impl SixRChain {
             return Err(SixRError::AllAxesParallel);
         }
 
-        let mut scored = Vec::with_capacity(6);
-        for reversed in [false, true] {
-            for drop in [5, 4, 3] {
-                let form = Formulation::new(reversed, drop, &scaled);
-                let score = score(&form, &scaled);
-                scored.push((score, form));
-            }
-        }
-        scored.sort_by(|x, y| y.0.total_cmp(&x.0));
+        let scored = scored_formulations(&scaled);
         let best = scored[0].0;
         for (score, form) in scored {
             if score.is_nan() || score < MIN_SCORE {
@@ -135,26 +135,49 @@ impl SixRChain {
                 scaled,
                 scale,
                 form,
+                backup: OnceLock::new(),
                 origin_bound: (
                     links[0].inverse(),
                     JointOriginBound::new(&links[1..]).expect("six joints"),
                 ),
             };
-            let recovers = TEST_CONFIGS.iter().all(|theta| {
-                let target = forward_links(&scaled, theta);
-                let wrapped = theta.map(wrap_to_pi);
-                chain
-                    .solve_scaled(&target)
-                    .iter()
-                    .any(|s| same_solution(s, &wrapped, 1e-6))
-            });
-            if recovers {
+            if chain.recovers_test_configs(&chain.form) {
                 return Ok(chain);
             }
         }
         Err(SixRError::IllPosed {
             best: if best.is_finite() { best } else { 0.0 },
         })
+    }
+
+    /// Whether `form` finds each of the three test configurations among the
+    /// solutions of its pose.
+    fn recovers_test_configs(&self, form: &Formulation) -> bool {
+        TEST_CONFIGS.iter().all(|theta| {
+            let target = forward_links(&self.scaled, theta);
+            let wrapped = theta.map(wrap_to_pi);
+            self.solve_with(form, &target, Path::Fast)
+                .0
+                .iter()
+                .any(|s| same_solution(s, &wrapped, 1e-6))
+        })
+    }
+
+    /// The second formulation (module documentation, "Formulations"): the best
+    /// scored well-posed one other than the chosen one, which eliminates another
+    /// joint; built on first use, `None` if there is none.
+    fn backup(&self) -> Option<&Formulation> {
+        self.backup
+            .get_or_init(|| {
+                scored_formulations(&self.scaled)
+                    .into_iter()
+                    .take_while(|(score, _)| *score >= MIN_SCORE)
+                    .map(|(_, form)| form)
+                    .filter(|f| (f.reversed, f.drop) != (self.form.reversed, self.form.drop))
+                    .find(|f| self.recovers_test_configs(f))
+                    .map(Box::new)
+            })
+            .as_deref()
     }
 
     /// `T(theta) = L_0 Rz(theta_1) L_1 ... Rz(theta_6) L_6`.
@@ -185,8 +208,41 @@ impl SixRChain {
         self.solve_scaled_with(target, Path::Fast)
     }
 
+    /// The solutions by the chosen formulation and, where two of its roots led to
+    /// one solution or a root next to another led to none (two solutions share the
+    /// eliminated angle, or nearly: a double root of `det M`, whose null space the
+    /// back substitution cannot split), also by the backup formulation, which
+    /// eliminates another joint; the union, duplicates removed, in a fixed order.
     pub(super) fn solve_scaled_with(&self, target: &Isometry3<f64>, path: Path) -> Vec<[f64; 6]> {
-        let form = &self.form;
+        let (mut out, shared_root) = self.solve_with(&self.form, target, path);
+        if shared_root {
+            if let Some(backup) = self.backup() {
+                for s in self.solve_with(backup, target, path).0 {
+                    if !out.iter().any(|o| same_solution(o, &s, DUPLICATE_TOL)) {
+                        out.push(s);
+                    }
+                }
+            }
+        }
+        out.sort_by(|x, y| {
+            x.iter()
+                .zip(y)
+                .map(|(a, b)| a.total_cmp(b))
+                .find(|o| o.is_ne())
+                .unwrap_or(std::cmp::Ordering::Equal)
+        });
+        out
+    }
+
+    /// The solutions by one formulation (unordered), and whether a solution may be
+    /// lost to a close pair of roots: two distinct roots of `det M` led to one
+    /// solution, or a root within [`CLOSE_ROOTS`] of another led to none.
+    fn solve_with(
+        &self,
+        form: &Formulation,
+        target: &Isometry3<f64>,
+        path: Path,
+    ) -> (Vec<[f64; 6]>, bool) {
         let t = form.target(target);
         let elim = form.eliminate(&t, false);
         let samples = match path {
@@ -195,7 +251,7 @@ impl SixRChain {
             Path::Reference => elim.det_samples_dense(),
         };
         if !samples.iter().all(|f| f.is_finite()) {
-            return Vec::new();
+            return (Vec::new(), false);
         }
         let (a, b, _) = fourier(&samples);
         let (imax, _) = samples.iter().enumerate().fold((0, -1.0), |acc, (i, f)| {
@@ -211,6 +267,10 @@ impl SixRChain {
         let mut out: Vec<[f64; 6]> = Vec::with_capacity(16);
         // Back-substituted starts and whether they polished into a solution.
         let mut starts: Vec<([f64; 6], bool)> = Vec::with_capacity(16);
+        // Roots of `det M` (real parts) that led to a solution, and whether two
+        // distinct ones led to the same.
+        let mut found_from: Vec<([f64; 6], f64)> = Vec::with_capacity(16);
+        let mut shared_root = false;
         let mut try_start = |ta: f64| -> bool {
             let Some(theta) = form.back_substitute(&elim, ta) else {
                 return false;
@@ -223,29 +283,56 @@ impl SixRChain {
             starts.push((theta, solution.is_some()));
             match solution {
                 Some(s) => {
-                    if !out.iter().any(|o| same_solution(o, &s, DUPLICATE_TOL)) {
-                        out.push(s);
+                    match found_from
+                        .iter()
+                        .find(|(o, _)| same_solution(o, &s, DUPLICATE_TOL))
+                    {
+                        Some(&(_, root)) => shared_root |= root != ta,
+                        None => {
+                            out.push(s);
+                            found_from.push((s, ta));
+                        }
                     }
                     true
                 }
                 None => false,
             }
         };
-        for (re, imag) in roots {
+        // Roots whose start polished into no solution.
+        let mut failed: Vec<f64> = Vec::new();
+        for &(re, imag) in &roots {
             // A near-real complex pair may be a close pair of real roots turned
             // complex by rounding ([`trig_roots`]): if its real part reaches one
             // solution, `re + imag` (for the conjugate `re - imag`) may reach the other.
-            if try_start(re) && imag.abs() > NEAR_REAL_PAIR {
-                try_start(re + imag);
+            if try_start(re) {
+                if imag.abs() > NEAR_REAL_PAIR && !try_start(re + imag) {
+                    failed.push(re + imag);
+                }
+            } else {
+                failed.push(re);
             }
         }
-        out.sort_by(|x, y| {
-            x.iter()
-                .zip(y)
-                .map(|(a, b)| a.total_cmp(b))
-                .find(|o| o.is_ne())
-                .unwrap_or(std::cmp::Ordering::Equal)
+        // A failed start next to another root may be the lost half of a close pair.
+        let close_pair = failed.iter().any(|&f| {
+            roots
+                .iter()
+                .any(|&(re, _)| re != f && wrap_to_pi(re - f).abs() < CLOSE_ROOTS)
         });
-        out
+        (out, shared_root || close_pair)
     }
+}
+
+/// The six formulations (forward and inverse chain, dropped joint 6, 5, 4), best
+/// scored first.
+fn scored_formulations(scaled: &[Isometry3<f64>; 7]) -> Vec<(f64, Formulation)> {
+    let mut scored = Vec::with_capacity(6);
+    for reversed in [false, true] {
+        for drop in [5, 4, 3] {
+            let form = Formulation::new(reversed, drop, scaled);
+            let score = score(&form, scaled);
+            scored.push((score, form));
+        }
+    }
+    scored.sort_by(|x, y| y.0.total_cmp(&x.0));
+    scored
 }

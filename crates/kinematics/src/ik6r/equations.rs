@@ -31,7 +31,7 @@ pub(super) struct Formulation {
     /// True for the inverse chain: `theta'_k = -theta_{5-k}`, target `T^-1`.
     pub(super) reversed: bool,
     /// The dropped joint `j` (0-based, 3..=5) in this chain.
-    drop: usize,
+    pub(super) drop: usize,
     /// The scaled links of this chain.
     pub(super) links: [Isometry3<f64>; 7],
     /// `F`: row per equation, column `9 k_a + 3 k_b + k_c` with `k` in `{1, cos, sin}`.

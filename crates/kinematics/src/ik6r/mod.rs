@@ -89,6 +89,14 @@
 //! Newton steps on the 6D residual (position, rotation vector) and kept only if forward
 //! kinematics reproduces the target within `1e-9 * scale` and `1e-9` rad.
 //!
+//! Two solutions that share the eliminated angle (or nearly: a double root of `det M`,
+//! where `M(a)` has a two-dimensional null space) cannot both come out of that null
+//! vector: both roots give one of them. So wherever two distinct roots polish into one
+//! solution, or a root within `1e-3` rad of another polishes into none, the target is
+//! solved again by a second well-posed formulation (built on first use), which
+//! eliminates another joint, and the union is kept. On a general 7R arm's rows this
+//! happens for about 1 solve in 10,000 (docs/validation.md, "Known limits (6D)").
+//!
 //! # Formulations and degenerate cases
 //!
 //! `F` must not depend on the pose, so `E` may not lie inside `X`: the usable dropped

@@ -181,7 +181,7 @@ fn reach_bound_keeps_every_pose_of_the_arm() {
     }
 }
 
-// Regressions: estimator defects found by probes (ignored while not fixed).
+// Regressions: estimator defects found by probes.
 
 /// The pose `(r, z, orientation)` (ray frame) of arm7-general where the
 /// graph's `P_5` covers an angle no configuration reaches.
@@ -196,8 +196,9 @@ fn defect_pose() -> (f64, f64, UnitQuaternion<f64>) {
 }
 
 /// The pose of [`graph_does_not_cover_an_angle_no_configuration_reaches`]:
-/// its C2 failure at joint 5, which the graph does not show, is proved by
-/// an interior held-joint probe, so `B` is empty as the oracle says.
+/// its C2 failure at joint 5 is proved by an interior held-joint probe, so
+/// `B` is empty as the oracle says, and since the 6R rows no longer lose a
+/// solution (2026-12-22), the graph alone says so too.
 #[test]
 fn interior_probes_decide_c2_where_the_graph_covers_an_unreached_angle() {
     let robot = arm7_general();
@@ -211,27 +212,28 @@ fn interior_probes_decide_c2_where_the_graph_covers_an_unreached_angle() {
         "no probe proves the C2 failure"
     );
     assert!(beta_set(&pre, limits, prone).is_empty());
-    // The graph alone still has C2 hold there (the defect the probe
-    // corrects; measured 2026-12-17: B = [3.572, 4.541] rad).
+    // Before the rows' fix the graph alone had C2 hold there (measured
+    // 2026-12-17: B = [3.572, 4.541] rad); the probe corrected the decision.
     let graph = solver.at(r, z, &rot);
     let full = beta_set(&Full(&graph), limits, prone);
-    eprintln!("B on the graph alone: {full:?}");
+    assert!(full.is_empty(), "B on the graph alone: {full:?}");
 }
 
-/// Known defect (ignored): the graph's projection onto joint 5 covers an
-/// angle that no configuration of this pose reaches. Both rows around it have
-/// four configurations moving joint 5 by up to 0.46 rad per row step (under
-/// `MAX_ROOT_MOVE`, so no bisection), and the projection covers `theta_5 =
-/// 5.2763` rad although the nearest vertex is 0.33 rad away. The oracle
-/// (400-start IK and continuation) finds one manifold with no configuration
-/// there; the estimator finds two manifolds, every vertex on the oracle's
-/// curve; the 6R chain with joint 5 held at that angle has no solution. So C2
-/// for joint 5 holds on the graph where it fails; the estimator's decision is
-/// now corrected by an interior held-joint probe (the test above), the
-/// projection is not. Halving `MAX_ROOT_MOVE` does not remove it; the cause
-/// (linking or the refinement of extremes) is not located.
+/// Regression (the general-route defect of docs/validation.md, "Known limits
+/// (6D)", fixed 2026-12-22): the graph's projection onto joint 5 covered
+/// `theta_5 = 5.2763` rad, which no configuration of this pose reaches (the
+/// oracle, 400-start IK and continuation, finds one manifold with no
+/// configuration there; the 6R chain with joint 5 held at that angle has no
+/// solution), and the estimator found two manifolds. The cause: at the
+/// bisection row `q = 8.905952` two of the four solutions share joint 4 to
+/// 4e-5 rad, the joint the row's 6R formulation eliminates, and the back
+/// substitution of that near-double root found only one of them. The row
+/// lost a solution, and the linking, left with counts 4, 3, 2, joined the
+/// wrong roots across 5e-4 rad of the swept joint (a piece moving 1.7 rad).
+/// `SixRChain::solve` now also solves by a second formulation wherever two
+/// roots lead to one solution (`ftw-kinematics`,
+/// `two_solutions_sharing_the_eliminated_angle_are_both_found`).
 #[test]
-#[ignore]
 fn graph_does_not_cover_an_angle_no_configuration_reaches() {
     let robot = arm7_general();
     let solver = PoseSolver::new(&robot).expect("general route");
@@ -243,4 +245,5 @@ fn graph_does_not_cover_an_angle_no_configuration_reaches() {
         "P_5 covers 5.2763 rad; {} manifolds",
         pre.manifold_count()
     );
+    assert_eq!(pre.manifold_count(), 1, "the oracle's one manifold");
 }
