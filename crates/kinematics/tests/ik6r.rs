@@ -681,9 +681,7 @@ fn two_solutions_sharing_the_eliminated_angle_are_both_found() {
         .collect();
     let q = 8.905951569844502;
     let mut links = [Isometry3::identity(); 7];
-    for i in 0..5 {
-        links[i + 1] = c[i];
-    }
+    links[1..6].copy_from_slice(&c[..5]);
     links[6] = c[5] * rz(q) * c[6];
     let chain = SixRChain::new(links).expect("well posed");
     let configs: [[f64; 6]; 4] = [

@@ -19,7 +19,7 @@ use super::error::SixRError;
 use super::polish::polish;
 use super::product_form::{forward_links, scaled_iso};
 use super::roots::trig_roots;
-use super::score::{score, MIN_SCORE, TEST_CONFIGS};
+use super::score::{config_score, score, score_above, MIN_SCORE, TEST_CONFIGS};
 use super::Path;
 use crate::angle::wrap_to_pi;
 use crate::origin_bound::JointOriginBound;
@@ -124,23 +124,32 @@ impl SixRChain {
             return Err(SixRError::AllAxesParallel);
         }
 
+        let make = |form: Formulation| SixRChain {
+            links,
+            scaled,
+            scale,
+            form,
+            backup: OnceLock::new(),
+            origin_bound: (
+                links[0].inverse(),
+                JointOriginBound::new(&links[1..]).expect("six joints"),
+            ),
+        };
+        // The best scored formulation, found without scoring every one in full; if
+        // it loses a test configuration, the others in the order of their scores.
+        if let Some(form) = best_formulation(&scaled) {
+            let chain = make(form);
+            if chain.recovers_test_configs(&chain.form) {
+                return Ok(chain);
+            }
+        }
         let scored = scored_formulations(&scaled);
         let best = scored[0].0;
         for (score, form) in scored {
             if score.is_nan() || score < MIN_SCORE {
                 break;
             }
-            let chain = SixRChain {
-                links,
-                scaled,
-                scale,
-                form,
-                backup: OnceLock::new(),
-                origin_bound: (
-                    links[0].inverse(),
-                    JointOriginBound::new(&links[1..]).expect("six joints"),
-                ),
-            };
+            let chain = make(form);
             if chain.recovers_test_configs(&chain.form) {
                 return Ok(chain);
             }
@@ -322,17 +331,53 @@ impl SixRChain {
     }
 }
 
-/// The six formulations (forward and inverse chain, dropped joint 6, 5, 4), best
-/// scored first.
-fn scored_formulations(scaled: &[Isometry3<f64>; 7]) -> Vec<(f64, Formulation)> {
-    let mut scored = Vec::with_capacity(6);
+/// The six formulations in their fixed order: forward and inverse chain, dropped
+/// joint 6, 5, 4.
+fn formulations(scaled: &[Isometry3<f64>; 7]) -> Vec<Formulation> {
+    let mut forms = Vec::with_capacity(6);
     for reversed in [false, true] {
         for drop in [5, 4, 3] {
-            let form = Formulation::new(reversed, drop, scaled);
-            let score = score(&form, scaled);
-            scored.push((score, form));
+            forms.push(Formulation::new(reversed, drop, scaled));
         }
     }
+    forms
+}
+
+/// The formulation that [`scored_formulations`] puts first (the highest score, the
+/// earliest in the fixed order among equal ones), if its score is at least
+/// [`MIN_SCORE`]: every formulation is scored on the first test configuration, then
+/// completed best first, each abandoned as soon as its running minimum over the
+/// configurations falls below the best complete score (a score is a minimum, so it
+/// only falls). About half the work of scoring all six.
+pub(super) fn best_formulation(scaled: &[Isometry3<f64>; 7]) -> Option<Formulation> {
+    let forms = formulations(scaled);
+    let first: Vec<f64> = forms
+        .iter()
+        .map(|f| config_score(f, scaled, &TEST_CONFIGS[0]).unwrap_or(0.0))
+        .collect();
+    let mut order: Vec<usize> = (0..forms.len()).collect();
+    order.sort_by(|&x, &y| first[y].total_cmp(&first[x]));
+    // (score, index) of the best complete score so far.
+    let mut best: Option<(f64, usize)> = None;
+    for i in order {
+        let (floor, ties_lose) = best.map_or((f64::NEG_INFINITY, false), |(s, b)| (s, i > b));
+        // A noise config scores zero; `score_above` reports it as beaten, and a
+        // zero never reaches MIN_SCORE.
+        if let Some(s) = score_above(&forms[i], scaled, &first[i..=i], floor, ties_lose) {
+            best = Some((s, i));
+        }
+    }
+    let (score, i) = best?;
+    (score >= MIN_SCORE).then(|| forms.into_iter().nth(i).expect("index of a formulation"))
+}
+
+/// The six formulations (forward and inverse chain, dropped joint 6, 5, 4), best
+/// scored first.
+pub(super) fn scored_formulations(scaled: &[Isometry3<f64>; 7]) -> Vec<(f64, Formulation)> {
+    let mut scored: Vec<(f64, Formulation)> = formulations(scaled)
+        .into_iter()
+        .map(|form| (score(&form, scaled), form))
+        .collect();
     scored.sort_by(|x, y| y.0.total_cmp(&x.0));
     scored
 }

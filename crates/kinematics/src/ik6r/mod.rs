@@ -95,7 +95,7 @@
 //! solution, or a root within `1e-3` rad of another polishes into none, the target is
 //! solved again by a second well-posed formulation (built on first use), which
 //! eliminates another joint, and the union is kept. On a general 7R arm's rows this
-//! happens for about 1 solve in 10,000 (docs/validation.md, "Known limits (6D)").
+//! happens for about 2 solves in 1,000 (docs/validation.md, "Known limits (6D)").
 //!
 //! # Formulations and degenerate cases
 //!
@@ -105,7 +105,11 @@
 //! formulations, in which the eliminated variable `a` is joint 3, 2, 1, 4, 5 or 6.
 //! [`SixRChain::new`] scores each on three fixed test configurations (forward
 //! kinematics, then the elimination) and keeps the best conditioned one that recovers
-//! all three:
+//! all three. A score is the minimum over the configurations, so the search scores
+//! every formulation on the first one, completes them best first and abandons each as
+//! soon as its running minimum falls below the best complete score: the same choice
+//! as scoring all six, to the bit, for about half the work. Where the best loses a
+//! test configuration, all six are scored in full and tried in order. The scores:
 //!
 //! - *`Q` rank deficient* (the two eliminated joints cannot be recovered, e.g. their
 //!   axes intersect the dropped one): score `sigma_min / sigma_max` of `Q` is small;

@@ -32,36 +32,66 @@ pub(super) const TEST_CONFIGS: [[f64; 6]; 3] = [
 /// `|d det M / da|` at the test root over `8 max |det M|`; zero if the samples of
 /// `det M` are rounding noise (their mode 9 is not negligible).
 pub(super) fn score(form: &Formulation, scaled: &[Isometry3<f64>; 7]) -> f64 {
+    score_above(form, scaled, &[], f64::NEG_INFINITY, true).unwrap_or(0.0)
+}
+
+/// [`score`], given the score `first` of the first test configuration (if
+/// `known_first` is not empty), or `None` as soon as the running minimum shows that
+/// the score is below `floor`, or equal to it when `ties_lose` (the minimum over the
+/// configurations only falls, so the rest need not be computed).
+pub(super) fn score_above(
+    form: &Formulation,
+    scaled: &[Isometry3<f64>; 7],
+    known_first: &[f64],
+    floor: f64,
+    ties_lose: bool,
+) -> Option<f64> {
+    let beaten = |s: f64| s < floor || (ties_lose && s == floor);
     let mut score = f64::INFINITY;
-    for theta in &TEST_CONFIGS {
-        let t = form.target(&forward_links(scaled, theta));
-        let elim = form.eliminate(&t, true);
-        let samples = elim.det_samples();
-        let max = samples.iter().fold(0.0_f64, |m, f| m.max(f.abs()));
-        // An identically singular M gives samples that are rounding noise, which
-        // shows in the mode that a degree-8 polynomial cannot have.
-        let (a, b, nyquist) = fourier(&samples);
-        if !(max.is_finite() && max > 0.0 && nyquist.abs() <= NOISE_LIMIT * max) {
-            return 0.0;
-        }
-        let theta_f: [f64; 6] = if form.reversed {
-            std::array::from_fn(|k| -theta[5 - k])
-        } else {
-            *theta
+    for (c, theta) in TEST_CONFIGS.iter().enumerate() {
+        let s = match known_first.get(c) {
+            Some(&s) => s,
+            None => config_score(form, scaled, theta)?,
         };
-        let ta = theta_f[form.order()[0]];
-        let deriv: f64 = (1..=DEGREE)
-            .map(|k| {
-                let (s, c) = (k as f64 * ta).sin_cos();
-                k as f64 * (b[k] * c - a[k] * s)
-            })
-            .sum();
-        let root_ratio = deriv.abs() / (DEGREE as f64 * max);
-        score = score.min(elim.q_cond).min(root_ratio);
+        score = score.min(s);
+        if beaten(score) {
+            return None;
+        }
     }
-    if score.is_finite() {
-        score
+    let score = if score.is_finite() { score } else { 0.0 };
+    (!beaten(score)).then_some(score)
+}
+
+/// One test configuration's part of [`score`]: `min(sigma_min(Q) / sigma_max(Q),
+/// root ratio)`, or `None` (a score of zero) when the samples of `det M` are rounding
+/// noise.
+pub(super) fn config_score(
+    form: &Formulation,
+    scaled: &[Isometry3<f64>; 7],
+    theta: &[f64; 6],
+) -> Option<f64> {
+    let t = form.target(&forward_links(scaled, theta));
+    let elim = form.eliminate(&t, true);
+    let samples = elim.det_samples();
+    let max = samples.iter().fold(0.0_f64, |m, f| m.max(f.abs()));
+    // An identically singular M gives samples that are rounding noise, which
+    // shows in the mode that a degree-8 polynomial cannot have.
+    let (a, b, nyquist) = fourier(&samples);
+    if !(max.is_finite() && max > 0.0 && nyquist.abs() <= NOISE_LIMIT * max) {
+        return None;
+    }
+    let theta_f: [f64; 6] = if form.reversed {
+        std::array::from_fn(|k| -theta[5 - k])
     } else {
-        0.0
-    }
+        *theta
+    };
+    let ta = theta_f[form.order()[0]];
+    let deriv: f64 = (1..=DEGREE)
+        .map(|k| {
+            let (s, c) = (k as f64 * ta).sin_cos();
+            k as f64 * (b[k] * c - a[k] * s)
+        })
+        .sum();
+    let root_ratio = deriv.abs() / (DEGREE as f64 * max);
+    Some(elim.q_cond.min(root_ratio))
 }

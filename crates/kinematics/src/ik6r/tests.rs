@@ -356,3 +356,51 @@ fn det_has_degree_eight() {
         assert!(mag < 1e-9 * max, "mode {k}: {mag} vs max {max}");
     }
 }
+
+/// The pruned search of `SixRChain::new` picks the formulation that scoring all
+/// six puts first, with the same score to the bit: on random chains, on the PUMA
+/// (one well-posed order) and on chains with a spherical wrist or parallel axes,
+/// where scores tie at zero.
+#[test]
+fn pruned_formulation_search_picks_the_best_scored() {
+    use super::chain::{best_formulation, scored_formulations};
+    use super::score::{score, MIN_SCORE};
+    let spherical = |seed: u64| {
+        let mut l = random_links(seed);
+        // Axes 4, 5 and 6 through one point: no offsets between them.
+        for link in &mut l[4..6] {
+            link.translation.vector = Vector3::zeros();
+        }
+        l
+    };
+    let parallel = |seed: u64| {
+        let mut l = random_links(seed);
+        // Axes 2, 3 and 4 parallel: links 2 and 3 rotate about z only.
+        for link in &mut l[2..4] {
+            let t = link.translation.vector;
+            *link = Isometry3::new(t, Vector3::new(0.0, 0.0, 0.7));
+        }
+        l
+    };
+    let mut cases: Vec<[Isometry3<f64>; 7]> = (0..200).map(random_links).collect();
+    cases.push(puma_links());
+    cases.extend((0..20).map(spherical));
+    cases.extend((0..20).map(parallel));
+    let mut compared = 0;
+    for links in &cases {
+        let scale: f64 = links.iter().map(|l| l.translation.vector.norm()).sum();
+        let scaled: [Isometry3<f64>; 7] = std::array::from_fn(|i| scaled_iso(&links[i], scale));
+        let scored = scored_formulations(&scaled);
+        let pruned = best_formulation(&scaled);
+        if scored[0].0 >= MIN_SCORE {
+            let p = pruned.expect("a well-posed formulation");
+            let s = &scored[0].1;
+            assert_eq!((p.reversed, p.drop), (s.reversed, s.drop));
+            assert_eq!(score(&p, &scaled).to_bits(), scored[0].0.to_bits());
+            compared += 1;
+        } else {
+            assert!(pruned.is_none());
+        }
+    }
+    assert!(compared >= 200, "{compared} chains compared");
+}

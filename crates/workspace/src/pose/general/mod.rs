@@ -44,12 +44,12 @@
 //! # Deciding before the graph
 //!
 //! Most poses are decided from a few 6R solves, each step a proof, so `B(c)`
-//! is that of the full graph (`tests/pose/shortcuts.rs`), except where the
-//! graph is wrong: where roots move fast between rows its projection can
-//! cover an angle that no configuration reaches, and an interior held-joint
-//! probe then proves the C2 failure the graph does not show (the known
-//! defect of docs/validation.md; `S_F` of `examples/arm7-general.toml` at
-//! `N_o = 20` moved from 16.268533 to 16.261499 with the interior probes):
+//! is that of the full graph (`tests/pose/shortcuts.rs`). Where the graph was
+//! wrong (a row that lost a 6R solution, fixed in [`SixRChain::solve`] on
+//! 2026-12-22: the graph then covered an angle that no configuration
+//! reaches; docs/validation.md), the interior held-joint probes proved the C2
+//! failure the graph did not show; `S_F` of `examples/arm7-general.toml` at
+//! `N_o = 20` moved from 16.268533 to 16.261499 with them:
 //!
 //! - a pose the [`JointOriginBound`] excludes is unreachable (no solve; the
 //!   same bound runs inside every row's [`SixRChain::solve`]);
