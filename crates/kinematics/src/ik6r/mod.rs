@@ -77,10 +77,13 @@
 //! roots of the PUMA into a complex pair (backward error 3e-4). Roots whose imaginary
 //! part is below `2e-3` rad are candidates (close real pairs can come out as
 //! near-real complex pairs, which therefore also start at `Re +- Im`; spurious
-//! candidates are rejected later). Before the root finder, a certified bound (the grid
-//! minimum against the interpolation error and the growth of `|f|` off the real axis)
-//! proves for most clearly unreachable targets that no root lies within `4e-3` of the
-//! real axis: no candidate, no root finding.
+//! candidates are rejected later). Before the root finder, a certified bound (on each
+//! interval of the grid, the smaller end value against the interpolation error, halving
+//! the interval up to 4 times where needed, and against the change of `Re f` off the real
+//! axis, `sum |c_k| (cosh(k y) - 1)`) proves for most unreachable targets that no root
+//! lies within `4e-3` of the real axis: no candidate, no root finding. On the rows of a
+//! general 7R arm it decides 37% of the calls (5% with the bound of `|f|` itself used
+//! before 2026-12-22), and the root finder runs for a third fewer.
 //!
 //! Back substitution for each real root `a`: the null vector of `M(a)` (two steps of
 //! inverse iteration) gives `x_b`, `x_c` as ratios of its monomials; `R psi = (H^T F')_8

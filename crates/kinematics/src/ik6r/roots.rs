@@ -133,27 +133,21 @@ pub(super) fn trig_roots(
     let mut seeds = [0.0; 16];
     let mut nseeds = 0;
     let mut previous = (0.0, 0.0);
-    let (mut fmin, mut fmax) = (f64::INFINITY, f64::NEG_INFINITY);
+    let mut grid = [0.0; SEED_GRID];
     for (i, &(c1, s1)) in seed_circle().iter().enumerate() {
         let phi = seed_angle(i);
-        let (mut ck, mut sk) = (1.0, 0.0);
-        let mut f = 0.0;
-        for &(ak, bk) in &shifted {
-            f += ak * ck + bk * sk;
-            (ck, sk) = (ck * c1 - sk * s1, sk * c1 + ck * s1);
-        }
+        let f = trig_value(&shifted, c1, s1);
+        grid[i] = f;
         if i > 0 && nseeds < 16 && (f < 0.0) != (previous.1 < 0.0) {
             let root = previous.0 + (phi - previous.0) * previous.1 / (previous.1 - f);
             seeds[nseeds] = (root / 2.0).tan() / rho;
             nseeds += 1;
         }
         previous = (phi, f);
-        fmin = fmin.min(f);
-        fmax = fmax.max(f);
     }
     // The common case of an unreachable target: no candidate, proved without the
     // root finder (not in the reference path).
-    if path == Path::Fast && no_root_near_real_axis(&shifted, fmin, fmax) {
+    if path == Path::Fast && no_root_near_real_axis(&shifted, &grid) {
         return Vec::new();
     }
     let eig = match path {
@@ -185,28 +179,119 @@ pub(super) const CERTIFIED_STRIP: f64 = 2.0 * MAX_IMAG_ANGLE;
 /// - on the real line, between two grid points `f >= min(f_i, f_i+1) - h^2/8 max |f''|`
 ///   (linear interpolation error), `max |f''| <= sum_k k^2 |c_k|`, `|c_k| =
 ///   sqrt(a_k^2 + b_k^2)`;
-/// - off it, `|f(t + i y) - f(t)| <= sum_k |c_k| sinh(k |y|)` (`|cos(u + i v) - cos u|
-///   <= sinh |v|`).
+/// - off it, the real part: `cos(k (t + i y)) = cos kt cosh ky - i sin kt sinh ky` and
+///   `sin(k (t + i y)) = sin kt cosh ky + i cos kt sinh ky`, so
+///   `Re f(t + i y) = f(t) + sum_{k >= 1} (a_k cos kt + b_k sin kt) (cosh ky - 1)`, and
+///   `|Re f(t + i y) - f(t)| <= sum_k |c_k| (cosh(k |y|) - 1)`. A root needs `Re f = 0`.
 ///
-/// So if the grid values have one sign and `min |f_i| > h^2/8 sum k^2 |c_k| + sum |c_k|
-/// sinh(k eta) + rounding`, then `|f| > 0` on the strip `|Im theta| <= eta`.
-pub(super) fn no_root_near_real_axis(c: &[(f64, f64); DEGREE + 1], fmin: f64, fmax: f64) -> bool {
-    let low = if fmin > 0.0 {
-        fmin
+/// So if the grid values have one sign and, on every grid interval, `min(|f_i|,
+/// |f_i+1|) > h^2/8 sum k^2 |c_k| + sum |c_k| (cosh(k eta) - 1) + rounding`, then `Re f`,
+/// hence `f`, has no zero on the strip `|Im theta| <= eta`. An interval where that
+/// fails is halved (one more value of `f`, the bound with `h / 2`), at most
+/// [`CERTIFY_DEPTH`] times. (Before 2026-12-22 the strip term was `sum |c_k| sinh(k eta)`,
+/// a bound on `|f(t + i y) - f(t)|`: about `eta sum k |c_k|` against
+/// `eta^2 / 2 sum k^2 |c_k|`; with it and without the halvings, 37% of the root
+/// finder's calls on a general 7R arm's rows ended with no candidate.)
+pub(super) fn no_root_near_real_axis(
+    c: &[(f64, f64); DEGREE + 1],
+    grid: &[f64; SEED_GRID],
+) -> bool {
+    let (fmin, fmax) = grid
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
+            (lo.min(v), hi.max(v))
+        });
+    let sign = if fmin > 0.0 {
+        1.0
     } else if fmax < 0.0 {
-        -fmax
+        -1.0
     } else {
         return false;
     };
-    let h = TAU / SEED_GRID as f64;
     let (mut curvature, mut strip, mut total) = (0.0, 0.0, c[0].0.abs());
     for (k, &(ak, bk)) in c.iter().enumerate().skip(1) {
         let ck = (ak * ak + bk * bk).sqrt();
         let kf = k as f64;
         curvature += kf * kf * ck;
-        strip += ck * (kf * CERTIFIED_STRIP).sinh();
+        // cosh x - 1 = 2 sinh^2(x / 2), without the cancellation.
+        let half = (0.5 * kf * CERTIFIED_STRIP).sinh();
+        strip += ck * 2.0 * half * half;
         total += ck;
     }
-    let bound = h * h / 8.0 * curvature + strip + 1e-12 * total;
-    low > bound
+    let floor = strip + 1e-12 * total;
+    let h = TAU / SEED_GRID as f64;
+    (0..SEED_GRID).all(|i| {
+        let ends = (sign * grid[i], sign * grid[(i + 1) % SEED_GRID]);
+        clear_interval(
+            c,
+            sign,
+            seed_angle(i),
+            h,
+            ends,
+            curvature,
+            floor,
+            CERTIFY_DEPTH,
+        )
+    })
+}
+
+/// Halvings of a grid interval by which [`no_root_near_real_axis`] may tighten its
+/// interpolation bound (`h^2/8` falls by 4 with each).
+const CERTIFY_DEPTH: usize = 4;
+
+/// Whether `sign f > floor` on `[t, t + h]` given `sign f` at both ends (`ends`):
+/// `f >= min(ends) - h^2/8 max |f''|` (`curvature` bounds `|f''|`), halving the
+/// interval at most `depth` times where that is not enough.
+#[allow(clippy::too_many_arguments)]
+fn clear_interval(
+    c: &[(f64, f64); DEGREE + 1],
+    sign: f64,
+    t: f64,
+    h: f64,
+    ends: (f64, f64),
+    curvature: f64,
+    floor: f64,
+    depth: usize,
+) -> bool {
+    let low = ends.0.min(ends.1);
+    if low - h * h / 8.0 * curvature > floor {
+        return true;
+    }
+    if depth == 0 || low <= floor {
+        return false;
+    }
+    let mid = t + 0.5 * h;
+    let (s1, c1) = mid.sin_cos();
+    let fm = sign * trig_value(c, c1, s1);
+    clear_interval(
+        c,
+        sign,
+        t,
+        0.5 * h,
+        (ends.0, fm),
+        curvature,
+        floor,
+        depth - 1,
+    ) && clear_interval(
+        c,
+        sign,
+        mid,
+        0.5 * h,
+        (fm, ends.1),
+        curvature,
+        floor,
+        depth - 1,
+    )
+}
+
+/// `sum_k (a_k cos k t + b_k sin k t)` from `cos t`, `sin t` (the angle-addition
+/// recurrence).
+fn trig_value(c: &[(f64, f64); DEGREE + 1], c1: f64, s1: f64) -> f64 {
+    let (mut ck, mut sk) = (1.0, 0.0);
+    let mut f = 0.0;
+    for &(ak, bk) in c {
+        f += ak * ck + bk * sk;
+        (ck, sk) = (ck * c1 - sk * s1, sk * c1 + ck * s1);
+    }
+    f
 }

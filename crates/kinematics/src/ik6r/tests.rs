@@ -295,11 +295,16 @@ fn rounding_sensitivity_survey() {
 fn no_root_certificate() {
     let mut r = uniform(77);
     let mut proved = 0;
-    for case in 0..2000 {
+    for case in 0..6000 {
+        // Even cases have a root in the strip; every third of them has all the
+        // others just outside it (up to ten strip widths away).
         let near = case % 2 == 0;
+        let crowded = case % 6 == 0;
         let roots: [(f64, f64); DEGREE] = std::array::from_fn(|j| {
             let y = if near && j == 0 {
                 CERTIFIED_STRIP * (r() + 1.0) / 2.0
+            } else if crowded {
+                CERTIFIED_STRIP * (1.0 + 4.5 * (r() + 1.0))
             } else {
                 0.05 + 1.5 * (r() + 1.0)
             };
@@ -316,21 +321,19 @@ fn no_root_certificate() {
         let samples: [f64; NSAMPLES] = std::array::from_fn(|i| f(TAU * i as f64 / NSAMPLES as f64));
         let (a, b, _) = fourier(&samples);
         let c: [(f64, f64); DEGREE + 1] = std::array::from_fn(|k| (a[k], b[k]));
-        let grid = (0..SEED_GRID).map(|i| {
+        let grid: [f64; SEED_GRID] = std::array::from_fn(|i| {
             let t = seed_angle(i);
             c.iter()
                 .enumerate()
                 .map(|(k, (ak, bk))| ak * (k as f64 * t).cos() + bk * (k as f64 * t).sin())
                 .sum::<f64>()
         });
-        let (fmin, fmax) = grid.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
-            (lo.min(v), hi.max(v))
-        });
-        let certified = no_root_near_real_axis(&c, fmin, fmax);
+        let certified = no_root_near_real_axis(&c, &grid);
         assert!(!(near && certified), "case {case}: roots {roots:?}");
         proved += usize::from(certified);
     }
-    assert!(proved > 300, "proved {proved} of 1000");
+    eprintln!("proved {proved} of 3000");
+    assert!(proved > 2800, "proved {proved} of 3000");
 }
 
 #[test]
