@@ -749,3 +749,38 @@ fn two_solutions_sharing_the_eliminated_angle_are_both_found() {
         );
     }
 }
+
+/// `has_solution` is `!solve(..).is_empty()`, on reachable targets (forward
+/// kinematics of random configurations) and on random poses within reach
+/// (mostly unreachable).
+#[test]
+fn has_solution_agrees_with_solve() {
+    let mut rng = ChaCha8Rng::seed_from_u64(91);
+    let (mut with, mut without) = (0, 0);
+    for _ in 0..60 {
+        let links = random_chain(&mut rng);
+        let Ok(chain) = SixRChain::new(links) else {
+            continue;
+        };
+        let reach: f64 = links.iter().map(|l| l.translation.vector.norm()).sum();
+        for k in 0..20 {
+            let target = if k % 2 == 0 {
+                let theta: [f64; 6] = std::array::from_fn(|_| rng.gen_range(-PI..PI));
+                chain.forward(&theta)
+            } else {
+                random_pose(&mut rng, 0.5 * reach)
+            };
+            let solved = !chain.solve(&target).is_empty();
+            assert_eq!(chain.has_solution(&target), solved, "{target:?}");
+            if solved {
+                with += 1;
+            } else {
+                without += 1;
+            }
+        }
+    }
+    assert!(
+        with >= 500 && without >= 200,
+        "{with} with, {without} without"
+    );
+}

@@ -165,7 +165,7 @@ impl SixRChain {
         TEST_CONFIGS.iter().all(|theta| {
             let target = forward_links(&self.scaled, theta);
             let wrapped = theta.map(wrap_to_pi);
-            self.solve_with(form, &target, Path::Fast)
+            self.solve_with(form, &target, Path::Fast, false)
                 .0
                 .iter()
                 .any(|s| same_solution(s, &wrapped, 1e-6))
@@ -217,16 +217,41 @@ impl SixRChain {
         self.solve_scaled_with(target, Path::Fast)
     }
 
+    /// Whether `target` has a solution: `!self.solve(target).is_empty()`, stopping at
+    /// the first verified solution (the back substitution and polishing of the other
+    /// roots, and their order, are skipped). The held-joint proofs of a 7R estimator
+    /// ask only this.
+    pub fn has_solution(&self, target: &Isometry3<f64>) -> bool {
+        let finite = target.translation.vector.iter().all(|v| v.is_finite())
+            && target.rotation.coords.iter().all(|v| v.is_finite());
+        if !finite {
+            return false;
+        }
+        let (l0_inv, bound) = &self.origin_bound;
+        if bound.excludes(&(l0_inv * target)) {
+            return false;
+        }
+        let scaled = scaled_iso(target, self.scale);
+        let (out, lost) = self.solve_with(&self.form, &scaled, Path::Fast, true);
+        // With no solution, `lost` can only be a close pair (two roots leading to one
+        // solution needs a solution): then `solve` asks the backup too.
+        !out.is_empty()
+            || (lost
+                && self
+                    .backup()
+                    .is_some_and(|b| !self.solve_with(b, &scaled, Path::Fast, true).0.is_empty()))
+    }
+
     /// The solutions by the chosen formulation and, where two of its roots led to
     /// one solution or a root next to another led to none (two solutions share the
     /// eliminated angle, or nearly: a double root of `det M`, whose null space the
     /// back substitution cannot split), also by the backup formulation, which
     /// eliminates another joint; the union, duplicates removed, in a fixed order.
     pub(super) fn solve_scaled_with(&self, target: &Isometry3<f64>, path: Path) -> Vec<[f64; 6]> {
-        let (mut out, shared_root) = self.solve_with(&self.form, target, path);
+        let (mut out, shared_root) = self.solve_with(&self.form, target, path, false);
         if shared_root {
             if let Some(backup) = self.backup() {
-                for s in self.solve_with(backup, target, path).0 {
+                for s in self.solve_with(backup, target, path, false).0 {
                     if !out.iter().any(|o| same_solution(o, &s, DUPLICATE_TOL)) {
                         out.push(s);
                     }
@@ -251,6 +276,7 @@ impl SixRChain {
         form: &Formulation,
         target: &Isometry3<f64>,
         path: Path,
+        first_only: bool,
     ) -> (Vec<[f64; 6]>, bool) {
         let t = form.target(target);
         let elim = form.eliminate(&t, false);
@@ -314,6 +340,9 @@ impl SixRChain {
             // complex by rounding ([`trig_roots`]): if its real part reaches one
             // solution, `re + imag` (for the conjugate `re - imag`) may reach the other.
             if try_start(re) {
+                if first_only {
+                    break;
+                }
                 if imag.abs() > NEAR_REAL_PAIR && !try_start(re + imag) {
                     failed.push(re + imag);
                 }

@@ -127,6 +127,11 @@ pub trait RowSolver: Sized + Send + Sync {
     fn build(links: [Isometry3<f64>; 7]) -> Option<Self>;
     /// Every real solution for `target` (verified), angles in `(-pi, pi]`.
     fn solve(&self, target: &Isometry3<f64>) -> Vec<[f64; 6]>;
+    /// Whether `target` has a solution (`!solve(target).is_empty()`, which an
+    /// implementation may decide at its first solution).
+    fn has_solution(&self, target: &Isometry3<f64>) -> bool {
+        !self.solve(target).is_empty()
+    }
 }
 
 impl RowSolver for SixRChain {
@@ -136,6 +141,10 @@ impl RowSolver for SixRChain {
 
     fn solve(&self, target: &Isometry3<f64>) -> Vec<[f64; 6]> {
         SixRChain::solve(self, target)
+    }
+
+    fn has_solution(&self, target: &Isometry3<f64>) -> bool {
+        SixRChain::has_solution(self, target)
     }
 }
 
@@ -208,7 +217,7 @@ impl<C: RowSolver> TaskPreimage for GeneralPosePreimage<'_, C> {
         let s = self.solver;
         let prone = |i: usize| i != 0 && failure_prone.contains(&i);
         let held = s.held.iter().any(|(i, q, chain)| {
-            prone(*i) && limits[*i].margin(*q) >= 0.0 && chain.solve(&self.target).is_empty()
+            prone(*i) && limits[*i].margin(*q) >= 0.0 && !chain.has_solution(&self.target)
         });
         held || (prone(s.swept)
             && s.probe_order
