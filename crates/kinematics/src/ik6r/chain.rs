@@ -198,19 +198,24 @@ impl SixRChain {
     /// `det M(a) = 0` for the eliminated joint, back substitution, damped Newton
     /// polishing on the 6D residual, verification by forward kinematics (position
     /// within `1e-9 * scale`, rotation within `1e-9` rad); angles in `(-pi, pi]`,
-    /// duplicates within `1e-7` rad in every joint removed. Empty for an unreachable
-    /// (or non-finite) target.
+    /// duplicates within `1e-7` rad in every joint removed; where two roots lead to
+    /// one solution, also the solutions of a second formulation (module
+    /// documentation, "Back substitution"). Empty for an unreachable (or non-finite)
+    /// target.
     pub fn solve(&self, target: &Isometry3<f64>) -> Vec<[f64; 6]> {
+        match self.scaled_target(target) {
+            Some(t) => self.solve_scaled(&t),
+            None => Vec::new(),
+        }
+    }
+
+    /// `target` with lengths divided by the scale, or `None` when it is not finite
+    /// or the joint-origin bound excludes it (no solution, without the elimination).
+    fn scaled_target(&self, target: &Isometry3<f64>) -> Option<Isometry3<f64>> {
         let finite = target.translation.vector.iter().all(|v| v.is_finite())
             && target.rotation.coords.iter().all(|v| v.is_finite());
-        if !finite {
-            return Vec::new();
-        }
         let (l0_inv, bound) = &self.origin_bound;
-        if bound.excludes(&(l0_inv * target)) {
-            return Vec::new();
-        }
-        self.solve_scaled(&scaled_iso(target, self.scale))
+        (finite && !bound.excludes(&(l0_inv * target))).then(|| scaled_iso(target, self.scale))
     }
 
     fn solve_scaled(&self, target: &Isometry3<f64>) -> Vec<[f64; 6]> {
@@ -222,16 +227,9 @@ impl SixRChain {
     /// roots, and their order, are skipped). The held-joint proofs of a 7R estimator
     /// ask only this.
     pub fn has_solution(&self, target: &Isometry3<f64>) -> bool {
-        let finite = target.translation.vector.iter().all(|v| v.is_finite())
-            && target.rotation.coords.iter().all(|v| v.is_finite());
-        if !finite {
+        let Some(scaled) = self.scaled_target(target) else {
             return false;
-        }
-        let (l0_inv, bound) = &self.origin_bound;
-        if bound.excludes(&(l0_inv * target)) {
-            return false;
-        }
-        let scaled = scaled_iso(target, self.scale);
+        };
         let (out, lost) = self.solve_with(&self.form, &scaled, Path::Fast, true);
         // With no solution, `lost` can only be a close pair (two roots leading to one
         // solution needs a solution): then `solve` asks the backup too.
