@@ -9,7 +9,8 @@
 #   diff out/fp-old/digests.txt out/fp-new/digests.txt     # empty: every figure identical
 #
 # FTW_FP_QUICK=1 skips the two slow ones (arm7-general 66 s, case4 design 145 s on two
-# cores). About 6 minutes on the 2-core machine otherwise.
+# cores). About 6 minutes on the 2-core machine otherwise. arm8-general is evaluated at
+# grid 0.5 and 2 orientations (its defaults take hours).
 set -euo pipefail
 bin=${1:?usage: run.sh FTW_BINARY OUT_DIR}
 out=${2:?usage: run.sh FTW_BINARY OUT_DIR}
@@ -39,7 +40,10 @@ print(json.dumps(clean(json.load(sys.stdin)), sort_keys=True, indent=1))
 for robot in examples/*.toml; do
   name=$(basename "$robot" .toml)
   if [ "$quick" = 1 ] && [ "$name" = arm7-general ]; then continue; fi
-  "$bin" evaluate "$robot" --json | strip > "$out/evaluate-$name.json"
+  # arm8-general at the defaults takes hours (BENCHMARKS.md): a coarse grid.
+  extra=()
+  if [ "$name" = arm8-general ]; then extra=(--grid 0.5 --orientations 2); fi
+  "$bin" evaluate "$robot" --json "${extra[@]}" | strip > "$out/evaluate-$name.json"
   echo "evaluate $name $(sha256sum < "$out/evaluate-$name.json" | cut -c1-16)" | tee -a "$out/digests.txt"
 done
 for job in examples/jobs/planar3-limits.toml examples/jobs/e2e.toml tests/jobs/farm.toml \
