@@ -739,11 +739,7 @@ fn two_solutions_sharing_the_eliminated_angle_are_both_found() {
         assert!(
             solutions
                 .iter()
-                .any(|s| s
-                    .iter()
-                    .zip(theta)
-                    .all(|(x, y)| (x - y + PI).rem_euclid(2.0 * PI) - PI < 1e-6
-                        && (x - y + PI).rem_euclid(2.0 * PI) - PI > -1e-6)),
+                .any(|s| s.iter().zip(theta).all(|(x, y)| wrap(x - y).abs() < 1e-6)),
             "{theta:?} missing from {} solutions: {solutions:?}",
             solutions.len()
         );

@@ -46,9 +46,9 @@ pub struct SixRChain {
     scale: f64,
     /// The elimination order chosen in `new`.
     form: Formulation,
-    /// A second order, eliminating another joint, for the targets where two
-    /// roots of the first lead to one solution ([`SixRChain::solve`]); built on
-    /// first use.
+    /// A second order, eliminating another joint, for the targets where the first
+    /// may have lost a solution to a close pair of roots ([`SixRChain::solve`]);
+    /// built on first use.
     backup: OnceLock<Option<Box<Formulation>>>,
     /// `L_0^{-1}` and the joint-origin bound of `Rz(t_1) L_1 ... Rz(t_6) L_6`
     /// ([`JointOriginBound`]): a target it excludes has no solution, without
@@ -300,9 +300,9 @@ impl SixRChain {
         let mut out: Vec<[f64; 6]> = Vec::with_capacity(16);
         // Back-substituted starts and whether they polished into a solution.
         let mut starts: Vec<([f64; 6], bool)> = Vec::with_capacity(16);
-        // Roots of `det M` (real parts) that led to a solution, and whether two
-        // distinct ones led to the same.
-        let mut found_from: Vec<([f64; 6], f64)> = Vec::with_capacity(16);
+        // The root of `det M` (real part) each solution of `out` came from, and
+        // whether two distinct roots led to the same solution.
+        let mut from_root: Vec<f64> = Vec::with_capacity(16);
         let mut shared_root = false;
         let mut try_start = |ta: f64| -> bool {
             let Some(theta) = form.back_substitute(&elim, ta) else {
@@ -316,14 +316,11 @@ impl SixRChain {
             starts.push((theta, solution.is_some()));
             match solution {
                 Some(s) => {
-                    match found_from
-                        .iter()
-                        .find(|(o, _)| same_solution(o, &s, DUPLICATE_TOL))
-                    {
-                        Some(&(_, root)) => shared_root |= root != ta,
+                    match out.iter().position(|o| same_solution(o, &s, DUPLICATE_TOL)) {
+                        Some(k) => shared_root |= from_root[k] != ta,
                         None => {
                             out.push(s);
-                            found_from.push((s, ta));
+                            from_root.push(ta);
                         }
                     }
                     true
@@ -390,7 +387,7 @@ pub(super) fn best_formulation(scaled: &[Isometry3<f64>; 7]) -> Option<Formulati
         let (floor, ties_lose) = best.map_or((f64::NEG_INFINITY, false), |(s, b)| (s, i > b));
         // A noise config scores zero; `score_above` reports it as beaten, and a
         // zero never reaches MIN_SCORE.
-        if let Some(s) = score_above(&forms[i], scaled, &first[i..=i], floor, ties_lose) {
+        if let Some(s) = score_above(&forms[i], scaled, Some(first[i]), floor, ties_lose) {
             best = Some((s, i));
         }
     }

@@ -218,20 +218,16 @@ pub(super) fn no_root_near_real_axis(
         strip += ck * 2.0 * half * half;
         total += ck;
     }
-    let floor = strip + 1e-12 * total;
+    let bound = StripBound {
+        c,
+        sign,
+        curvature,
+        floor: strip + 1e-12 * total,
+    };
     let h = TAU / SEED_GRID as f64;
     (0..SEED_GRID).all(|i| {
         let ends = (sign * grid[i], sign * grid[(i + 1) % SEED_GRID]);
-        clear_interval(
-            c,
-            sign,
-            seed_angle(i),
-            h,
-            ends,
-            curvature,
-            floor,
-            CERTIFY_DEPTH,
-        )
+        bound.clears(seed_angle(i), h, ends, CERTIFY_DEPTH)
     })
 }
 
@@ -239,49 +235,34 @@ pub(super) fn no_root_near_real_axis(
 /// interpolation bound (`h^2/8` falls by 4 with each).
 const CERTIFY_DEPTH: usize = 4;
 
-/// Whether `sign f > floor` on `[t, t + h]` given `sign f` at both ends (`ends`):
-/// `f >= min(ends) - h^2/8 max |f''|` (`curvature` bounds `|f''|`), halving the
-/// interval at most `depth` times where that is not enough.
-#[allow(clippy::too_many_arguments)]
-fn clear_interval(
-    c: &[(f64, f64); DEGREE + 1],
+/// What [`no_root_near_real_axis`] checks each grid interval against: the
+/// coefficients, the sign of `f` on the grid, the bound of `|f''|` and the floor
+/// (strip term plus rounding) that `sign f` must stay above.
+struct StripBound<'a> {
+    c: &'a [(f64, f64); DEGREE + 1],
     sign: f64,
-    t: f64,
-    h: f64,
-    ends: (f64, f64),
     curvature: f64,
     floor: f64,
-    depth: usize,
-) -> bool {
-    let low = ends.0.min(ends.1);
-    if low - h * h / 8.0 * curvature > floor {
-        return true;
+}
+
+impl StripBound<'_> {
+    /// Whether `sign f > floor` on `[t, t + h]` given `sign f` at both ends (`ends`):
+    /// `f >= min(ends) - h^2/8 max |f''|`, halving the interval at most `depth` times
+    /// where that is not enough.
+    fn clears(&self, t: f64, h: f64, ends: (f64, f64), depth: usize) -> bool {
+        let low = ends.0.min(ends.1);
+        if low - h * h / 8.0 * self.curvature > self.floor {
+            return true;
+        }
+        if depth == 0 || low <= self.floor {
+            return false;
+        }
+        let mid = t + 0.5 * h;
+        let (s1, c1) = mid.sin_cos();
+        let fm = self.sign * trig_value(self.c, c1, s1);
+        self.clears(t, 0.5 * h, (ends.0, fm), depth - 1)
+            && self.clears(mid, 0.5 * h, (fm, ends.1), depth - 1)
     }
-    if depth == 0 || low <= floor {
-        return false;
-    }
-    let mid = t + 0.5 * h;
-    let (s1, c1) = mid.sin_cos();
-    let fm = sign * trig_value(c, c1, s1);
-    clear_interval(
-        c,
-        sign,
-        t,
-        0.5 * h,
-        (ends.0, fm),
-        curvature,
-        floor,
-        depth - 1,
-    ) && clear_interval(
-        c,
-        sign,
-        mid,
-        0.5 * h,
-        (fm, ends.1),
-        curvature,
-        floor,
-        depth - 1,
-    )
 }
 
 /// `sum_k (a_k cos k t + b_k sin k t)` from `cos t`, `sin t` (the angle-addition

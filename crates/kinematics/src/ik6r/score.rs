@@ -32,25 +32,25 @@ pub(super) const TEST_CONFIGS: [[f64; 6]; 3] = [
 /// `|d det M / da|` at the test root over `8 max |det M|`; zero if the samples of
 /// `det M` are rounding noise (their mode 9 is not negligible).
 pub(super) fn score(form: &Formulation, scaled: &[Isometry3<f64>; 7]) -> f64 {
-    score_above(form, scaled, &[], f64::NEG_INFINITY, true).unwrap_or(0.0)
+    score_above(form, scaled, None, f64::NEG_INFINITY, true).unwrap_or(0.0)
 }
 
-/// [`score`], given the score `first` of the first test configuration (if
-/// `known_first` is not empty), or `None` as soon as the running minimum shows that
-/// the score is below `floor`, or equal to it when `ties_lose` (the minimum over the
-/// configurations only falls, so the rest need not be computed).
+/// [`score`], given the first test configuration's part of it if `known_first`
+/// ([`config_score`], zero for noise), or `None` as soon as the running minimum
+/// shows that the score is below `floor`, or equal to it when `ties_lose` (the
+/// minimum over the configurations only falls, so the rest need not be computed).
 pub(super) fn score_above(
     form: &Formulation,
     scaled: &[Isometry3<f64>; 7],
-    known_first: &[f64],
+    known_first: Option<f64>,
     floor: f64,
     ties_lose: bool,
 ) -> Option<f64> {
     let beaten = |s: f64| s < floor || (ties_lose && s == floor);
     let mut score = f64::INFINITY;
     for (c, theta) in TEST_CONFIGS.iter().enumerate() {
-        let s = match known_first.get(c) {
-            Some(&s) => s,
+        let s = match known_first.filter(|_| c == 0) {
+            Some(s) => s,
             None => config_score(form, scaled, theta)?,
         };
         score = score.min(s);
