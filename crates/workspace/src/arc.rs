@@ -151,6 +151,87 @@ impl Arc {
     }
 }
 
+/// The interval(s) of `[0, 2 pi]` an arc covers: one, or two where it
+/// crosses `2 pi`.
+fn arc_intervals(arc: Arc) -> [Option<(f64, f64)>; 2] {
+    if arc.is_full() {
+        [Some((0.0, TAU)), None]
+    } else if arc.end() <= TAU {
+        [Some((arc.start, arc.end())), None]
+    } else {
+        [Some((arc.start, TAU)), Some((0.0, arc.end() - TAU))]
+    }
+}
+
+/// True when [`ArcSet::normalize`]'s sweep puts the intervals `x` and `y` in
+/// one merged interval whatever else it holds: the later-starting one
+/// (in the sweep's `total_cmp` order) starts at most [`ANGLE_EPS`] after the
+/// earlier one ends.
+fn merges(x: (f64, f64), y: (f64, f64)) -> bool {
+    let (first, second) = if y.0.total_cmp(&x.0).is_lt() {
+        (y, x)
+    } else {
+        (x, y)
+    };
+    second.0 <= first.1 + ANGLE_EPS
+}
+
+/// The interval the sweep makes of two that [`merges`] accepts: the start
+/// first in `total_cmp` order, the larger end (as the sweep's `f64::max`).
+fn merged(x: (f64, f64), y: (f64, f64)) -> (f64, f64) {
+    let start = if y.0.total_cmp(&x.0).is_lt() {
+        y.0
+    } else {
+        x.0
+    };
+    (start, x.1.max(y.1))
+}
+
+/// A few open intervals that new ones are merged into before the sort of
+/// [`ArcSet::normalize`].
+///
+/// The sweep of `normalize` merges exactly the connected components of "one
+/// interval starts at most `ANGLE_EPS` after another ends" into (first
+/// start, largest end). Replacing two intervals of one component by their
+/// [`merged`] interval keeps every component and its ends, so the
+/// normalized set is the same to the bit, whatever the order of the pushes.
+#[derive(Debug, Default)]
+struct Coalescer {
+    open: [(f64, f64); Coalescer::SLOTS],
+    len: usize,
+    /// The slot handed to the next interval that merges with none (oldest).
+    next: usize,
+}
+
+impl Coalescer {
+    /// Open intervals kept: enough for the branches of a few curves.
+    const SLOTS: usize = 8;
+
+    /// Merges `iv` into an open interval, or opens it, closing the oldest
+    /// into `out` when every slot is taken.
+    fn push(&mut self, iv: (f64, f64), out: &mut Vec<(f64, f64)>) {
+        if let Some(slot) = self.open[..self.len].iter_mut().find(|o| merges(**o, iv)) {
+            *slot = merged(*slot, iv);
+            return;
+        }
+        if self.len < Self::SLOTS {
+            self.open[self.len] = iv;
+            self.len += 1;
+        } else {
+            out.push(self.open[self.next]);
+            self.open[self.next] = iv;
+            self.next = (self.next + 1) % Self::SLOTS;
+        }
+    }
+
+    /// Closes every open interval into `out`.
+    fn flush(&mut self, out: &mut Vec<(f64, f64)>) {
+        out.extend_from_slice(&self.open[..self.len]);
+        self.len = 0;
+        self.next = 0;
+    }
+}
+
 /// A finite union of closed arcs, kept sorted and disjoint inside `[0, 2 pi]`.
 ///
 /// ```
@@ -192,25 +273,28 @@ impl ArcSet {
     }
 
     /// The union of the given arcs.
+    ///
+    /// The arcs of a curve's pieces come mostly in overlapping runs, so each
+    /// interval is first merged into one of a few recent ones it overlaps
+    /// ([`Coalescer`]); the set is the same, bit for bit, as sorting and
+    /// merging them all, for fewer to sort.
     pub fn from_arcs<I: IntoIterator<Item = Arc>>(arcs: I) -> ArcSet {
         let mut s = ArcSet::empty();
+        let mut open = Coalescer::default();
         for a in arcs {
-            s.push_arc(a);
+            for iv in arc_intervals(a).into_iter().flatten() {
+                open.push(iv, &mut s.intervals);
+            }
         }
+        open.flush(&mut s.intervals);
         s.normalize();
         s
     }
 
     /// Appends an arc's interval(s) without normalizing.
     fn push_arc(&mut self, arc: Arc) {
-        if arc.is_full() {
-            self.intervals.push((0.0, TAU));
-        } else if arc.end() <= TAU {
-            self.intervals.push((arc.start, arc.end()));
-        } else {
-            self.intervals.push((arc.start, TAU));
-            self.intervals.push((0.0, arc.end() - TAU));
-        }
+        self.intervals
+            .extend(arc_intervals(arc).into_iter().flatten());
     }
 
     /// Sorts and merges overlapping or touching intervals.
@@ -442,6 +526,7 @@ mod tests {
     }
 
     use super::*;
+    use crate::curve::piece_arc;
     use proptest::prelude::*;
 
     /// Brute-force membership of an angle in an arc list, for the oracle tests.
@@ -514,7 +599,95 @@ mod tests {
         assert!((a.margin(PI) + (PI - 0.5)).abs() < 1e-12);
     }
 
+    /// The union by the plain method: every interval pushed, then one sort
+    /// and sweep.
+    fn union_by_one_sort(arcs: &[Arc]) -> Vec<(u64, u64)> {
+        let mut s = ArcSet::empty();
+        for &a in arcs {
+            s.push_arc(a);
+        }
+        s.normalize();
+        s.intervals
+            .iter()
+            .map(|&(a, b)| (a.to_bits(), b.to_bits()))
+            .collect()
+    }
+
+    /// Pieces of curves as the graphs give them: several branches at once,
+    /// each a run of pieces sharing ends (up to a rounding), interleaved, with
+    /// some jumps, crossings of `2 pi` and points.
+    fn curve_pieces() -> impl Strategy<Value = Vec<Arc>> {
+        (
+            1usize..12,
+            prop::collection::vec((-7.0f64..7.0, -0.4f64..0.4, 0u8..10), 1..120),
+        )
+            .prop_map(|(branches, steps)| {
+                let mut at = vec![0.0f64; branches];
+                for (b, x) in at.iter_mut().enumerate() {
+                    *x = b as f64 * 1.3;
+                }
+                let mut out = Vec::new();
+                for (k, (jump, step, kind)) in steps.into_iter().enumerate() {
+                    let b = k % branches;
+                    // Gaps around the sweep's tolerance `ANGLE_EPS`: some
+                    // pieces start just inside it, some just beyond.
+                    let from = match kind {
+                        3 => at[b] + 0.9 * ANGLE_EPS,
+                        4 => at[b] + 1.1 * ANGLE_EPS,
+                        5 => at[b] + 1e-6,
+                        _ => at[b],
+                    };
+                    let to = match kind {
+                        0 => jump,
+                        1 => from + step + 1e-13,
+                        3..=5 => from + step.abs(),
+                        _ => from + step,
+                    };
+                    out.push(if kind == 2 {
+                        Arc::point(from)
+                    } else {
+                        piece_arc(from, to)
+                    });
+                    at[b] = to;
+                }
+                out
+            })
+    }
+
+    #[test]
+    fn coalescing_keeps_a_union_of_many_pieces_bit_for_bit() {
+        // More runs than open slots, each long, so intervals are closed out
+        // of the coalescer and merged again by the sort.
+        let mut arcs = Vec::new();
+        for k in 0..400 {
+            let run = k % 13;
+            let x = run as f64 * 0.47 + (k / 13) as f64 * 0.011;
+            arcs.push(piece_arc(x, x + 0.011));
+        }
+        arcs.push(Arc::new(6.2, 6.4));
+        arcs.push(Arc::FULL);
+        let mut no_full = arcs.clone();
+        no_full.pop();
+        for a in [&arcs, &no_full] {
+            let s = ArcSet::from_arcs(a.iter().copied());
+            let bits: Vec<(u64, u64)> = s
+                .intervals
+                .iter()
+                .map(|&(x, y)| (x.to_bits(), y.to_bits()))
+                .collect();
+            assert_eq!(bits, union_by_one_sort(a));
+        }
+    }
+
     proptest! {
+        #[test]
+        fn coalescing_gives_the_union_of_one_sort_bit_for_bit(arcs in curve_pieces()) {
+            let s = ArcSet::from_arcs(arcs.iter().copied());
+            let bits: Vec<(u64, u64)> =
+                s.intervals.iter().map(|&(a, b)| (a.to_bits(), b.to_bits())).collect();
+            prop_assert_eq!(bits, union_by_one_sort(&arcs));
+        }
+
         #[test]
         fn union_matches_brute_force(arcs in prop::collection::vec(arc_strategy(), 0..6)) {
             let s = ArcSet::from_arcs(arcs.iter().copied());

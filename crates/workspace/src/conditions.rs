@@ -13,6 +13,15 @@ pub trait TaskPreimage {
     /// self-motion manifold) onto joint `i` (0-based), joints unrestricted.
     fn projection(&self, joint: usize) -> ArcSet;
 
+    /// `A_i subset of P_i` for joint `i >= 2`: exactly
+    /// `self.projection(joint).contains_arc(limit)`. An implementation may
+    /// refine fewer extremes where the answer is the same: the projection
+    /// only grows as extremes are refined, so refinement can stop once the
+    /// limit is covered.
+    fn covers(&self, joint: usize, limit: Arc) -> bool {
+        self.projection(joint).contains_arc(limit)
+    }
+
     /// `T = {theta_1 : theta in f^-1(x), theta_j in A_j for j >= 2}`: the base
     /// angles of the configurations whose other joints lie inside their limits.
     /// With `need_range` false only emptiness matters (an implementation may
@@ -59,7 +68,7 @@ pub fn beta_set(pre: &impl TaskPreimage, limits: &[Arc], failure_prone: &[usize]
         return ArcSet::empty();
     }
     for &i in failure_prone.iter().filter(|&&i| i != 0) {
-        if !pre.projection(i).contains_arc(limits[i]) {
+        if !pre.covers(i, limits[i]) {
             return ArcSet::empty();
         }
     }

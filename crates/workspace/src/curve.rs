@@ -83,6 +83,45 @@ pub(crate) fn nearly_covered(coarse: &ArcSet, limit: Arc, gap: f64) -> bool {
         && limit.width() - coarse.intersection(&ArcSet::from_arc(limit)).measure() < gap
 }
 
+/// Whether `p` grown by refined extremes contains `limit`: the answer of
+/// inserting every refined arc, then asking `contains_arc`, with the
+/// candidates refined one at a time, those whose vertex value (the `f64` of
+/// each) lies nearest the part of `limit` that `p` leaves uncovered first,
+/// until `p` covers the limit. Adding arcs only grows `p`, so stopping there
+/// gives the same answer; only where no subset covers the limit are all
+/// refined. `refine` gives a candidate's arc, `None` where its search did
+/// not move off the vertex.
+pub(crate) fn covered_by_refining<E>(
+    mut p: ArcSet,
+    limit: Arc,
+    mut candidates: Vec<(f64, E)>,
+    mut refine: impl FnMut(&E) -> Option<Arc>,
+) -> bool {
+    if p.contains_arc(limit) {
+        return true;
+    }
+    let gaps = ArcSet::from_arc(limit).intersection(&p.complement());
+    let distance = |y: f64| {
+        gaps.arcs()
+            .iter()
+            .map(|a| (-a.margin(y)).max(0.0))
+            .fold(f64::INFINITY, f64::min)
+    };
+    for c in candidates.iter_mut() {
+        c.0 = distance(c.0);
+    }
+    candidates.sort_by(|x, y| x.0.total_cmp(&y.0));
+    for (_, e) in &candidates {
+        if let Some(arc) = refine(e) {
+            p.insert(arc);
+            if p.contains_arc(limit) {
+                return true;
+            }
+        }
+    }
+    false
+}
+
 /// Arcs of joint `i` over the curve pieces `edges` between `vertices` whose
 /// ends satisfy `margin >= 0`, with the partial pieces where the margin
 /// changes sign (linear interpolation of the margin along the piece), and the
@@ -225,6 +264,27 @@ pub(crate) fn local_extremes<'g>(
     margin: Option<&'g dyn Fn(&Joints) -> f64>,
     maxima_only: bool,
 ) -> impl Iterator<Item = LocalExtreme<'g>> {
+    local_extremes_at(
+        vertices,
+        edges,
+        k,
+        move |v: usize| value(&vertices[v]),
+        margin.map(|m| move |v: usize| m(&vertices[v])),
+        maxima_only,
+    )
+}
+
+/// [`local_extremes`] with the value and the margin read by vertex index:
+/// for a caller that holds them already (the wrist angles of the wrist
+/// route's doubled graph, [`crate::pose`]), the same walk.
+pub(crate) fn local_extremes_at<'g>(
+    vertices: &'g [Joints],
+    edges: &[(usize, usize)],
+    k: usize,
+    value_at: impl Fn(usize) -> f64 + 'g,
+    margin_at: Option<impl Fn(usize) -> f64 + 'g>,
+    maxima_only: bool,
+) -> impl Iterator<Item = LocalExtreme<'g>> {
     let nv = vertices.len();
     let mut adj = vec![[usize::MAX; 2]; nv];
     let mut deg = vec![0usize; nv];
@@ -239,8 +299,8 @@ pub(crate) fn local_extremes<'g>(
     // Each vertex's value once (every vertex of degree 2 is asked with its
     // two neighbours), its margin once where it is first asked: the values
     // can cost a configuration each (the wrist angles of [`crate::pose`]).
-    let values: Vec<f64> = vertices.iter().map(value).collect();
-    let mut margins = vec![f64::NAN; if margin.is_some() { nv } else { 0 }];
+    let values: Vec<f64> = (0..nv).map(&value_at).collect();
+    let mut margins = vec![f64::NAN; if margin_at.is_some() { nv } else { 0 }];
     (0..nv).filter_map(move |v| {
         if deg[v] != 2 {
             return None;
@@ -254,10 +314,10 @@ pub(crate) fn local_extremes<'g>(
         if !(is_max || is_min) {
             return None;
         }
-        if let Some(m) = margin {
+        if let Some(m) = &margin_at {
             let mut at = |x: usize| {
                 if margins[x].is_nan() {
-                    margins[x] = m(&vertices[x]);
+                    margins[x] = m(x);
                 }
                 margins[x]
             };

@@ -254,6 +254,38 @@ impl Trig2 {
     /// (the bound shrinks 16 times) until it is decided; at the last level the
     /// extremum of `h` itself is located, which also resolves double roots.
     pub fn roots(&self) -> Vec<f64> {
+        self.roots_on(|_| true)
+    }
+
+    /// The roots of [`Self::roots`] within `radius` of the angle `center`
+    /// (circular distance), and maybe some more: the scan of `roots` on
+    /// only the sample intervals that meet that window, so every root it
+    /// gives is the same to the bit, in the same order.
+    pub fn roots_near(&self, center: f64, radius: f64) -> Vec<f64> {
+        let step = TAU / RING as f64;
+        // (A NaN radius or centre: every interval.)
+        if radius.is_nan() || radius >= 0.5 * (TAU - step) || !center.is_finite() {
+            return self.roots();
+        }
+        // A margin for the rounding of the window's ends.
+        let reach = radius + 1e-9;
+        let c = center.rem_euclid(TAU);
+        self.roots_on(|j| {
+            let (a, b) = (step * j as f64, step * (j + 1) as f64);
+            let outside = if c < a {
+                (a - c).min(TAU - (b - c))
+            } else if c > b {
+                (c - b).min(TAU - (c - a))
+            } else {
+                0.0
+            };
+            outside <= reach
+        })
+    }
+
+    /// [`Self::roots`] on the sample intervals `j` that `scan_interval`
+    /// accepts.
+    fn roots_on(&self, scan_interval: impl Fn(usize) -> bool) -> Vec<f64> {
         let mag = self.magnitude();
         let mut out = Vec::with_capacity(4);
         if mag == 0.0 || !mag.is_finite() {
@@ -278,7 +310,7 @@ impl Trig2 {
             eps: 1e-14 * mag,
         };
         let step = TAU / RING as f64;
-        for j in 0..RING {
+        for j in (0..RING).filter(|&j| scan_interval(j)) {
             let k = (j + 1) % RING;
             if vals[j] == 0.0 {
                 out.push(step * j as f64);
@@ -527,6 +559,33 @@ mod tests {
     }
 
     proptest! {
+        #[test]
+        fn roots_near_are_the_roots_in_the_window_bit_for_bit(
+            k in prop::array::uniform5(-1.0..1.0f64),
+            r0 in 0.0..TAU, gap in 1e-7..0.3f64,
+            center in -10.0..10.0f64, radius in 0.0..3.5f64,
+        ) {
+            // Random polynomials, and ones with a close root pair near the window.
+            let random = Trig2 { k0: k[0], k1c: k[1], k1s: k[2], k2c: k[3], k2s: k[4] };
+            let paired = lin_with_roots(r0, r0 + gap).mul(&lin_with_roots(center, center + 1.0));
+            for p in [random, paired] {
+                let all: Vec<u64> = p.roots().iter().map(|r| r.to_bits()).collect();
+                let near: Vec<u64> = p.roots_near(center, radius).iter().map(|r| r.to_bits()).collect();
+                // A subsequence of the roots, the same bits in the same order ...
+                let mut rest = all.iter();
+                for r in &near {
+                    prop_assert!(rest.any(|x| x == r), "{near:?} not in {all:?}");
+                }
+                // ... that holds every root within `radius` of the centre.
+                for &r in &p.roots() {
+                    let d = (r - center).rem_euclid(TAU);
+                    if d.min(TAU - d) <= radius {
+                        prop_assert!(near.contains(&r.to_bits()), "{r} missing, centre {center}");
+                    }
+                }
+            }
+        }
+
         #[test]
         fn roots_match_dense_reference_near_double_roots(
             r0 in 0.0..TAU, gap in 1e-6..0.5f64, r2 in 0.0..TAU, gap2 in 1e-6..3.0f64,

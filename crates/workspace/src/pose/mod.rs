@@ -224,6 +224,11 @@ pub(crate) mod test_arms {
 
     /// The arm of `examples/arm7-general.toml`.
     pub(crate) fn general_arm() -> Robot {
+        general_arm_with(vec![Arc::FULL; 7])
+    }
+
+    /// The arm of `examples/arm7-general.toml` under the given limits.
+    pub(crate) fn general_arm_with(limits: Vec<Arc>) -> Robot {
         arm7(
             [
                 (85.0, 0.50, -0.29),
@@ -234,7 +239,43 @@ pub(crate) mod test_arms {
                 (-60.0, 0.06, 0.1),
                 (30.0, 0.05, 0.15),
             ],
-            vec![Arc::FULL; 7],
+            limits,
         )
+    }
+
+    /// Limits in degrees `[lo, hi]`, as the example files give them.
+    pub(crate) fn limits_deg(deg: &[(f64, f64)]) -> Vec<Arc> {
+        deg.iter()
+            .map(|&(lo, hi)| Arc::new(lo.to_radians(), hi.to_radians()))
+            .collect()
+    }
+
+    /// The poses `f(theta)` of `n` configurations spread over the joint
+    /// space (inside `limits`), each in the ray frame of its end effector:
+    /// `(r, z, orientation)`.
+    pub(crate) fn poses_inside(
+        robot: &Robot,
+        n: usize,
+    ) -> Vec<(f64, f64, nalgebra::UnitQuaternion<f64>)> {
+        use nalgebra::{UnitQuaternion, Vector3};
+        let kin = robot.kinematics();
+        let limits = robot.limits();
+        (0..n)
+            .map(|k| {
+                let theta: Vec<f64> = limits
+                    .iter()
+                    .enumerate()
+                    .map(|(j, a)| {
+                        let u = 0.5 + 0.5 * (1.7 * k as f64 + 2.3 * j as f64 + 0.4).sin();
+                        a.start() + u * a.width()
+                    })
+                    .collect();
+                let t = kin.forward(&theta);
+                let beta = t.translation.y.atan2(t.translation.x);
+                let back = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -beta);
+                let p = back * t.translation.vector;
+                (p.x, p.z, back * t.rotation)
+            })
+            .collect()
     }
 }

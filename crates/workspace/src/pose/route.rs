@@ -185,6 +185,14 @@ impl TaskPreimage for PosePreimage<'_> {
         }
     }
 
+    fn covers(&self, joint: usize, limit: Arc) -> bool {
+        match &self.route {
+            PreimageRoute::Wrist(p) => p.covers(joint, limit),
+            PreimageRoute::General(p) => p.covers(joint, limit),
+            PreimageRoute::Sampled(p) => p.covers(joint, limit),
+        }
+    }
+
     fn base_angles_within_limits(&self, need_range: bool) -> ArcSet {
         match &self.route {
             PreimageRoute::Wrist(p) => p.base_angles_within_limits(need_range),

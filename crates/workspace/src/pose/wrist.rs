@@ -15,7 +15,10 @@ use super::{
 };
 use crate::arc::{Arc, ArcSet};
 use crate::conditions::{limit_margin, TaskPreimage};
-use crate::curve::{insert_windows, joint_arcs, piece_arc, Joints};
+use crate::curve::{
+    covered_by_refining, insert_windows, joint_arcs, nearly_covered, piece_arc, Joints,
+    LocalExtreme,
+};
 use crate::robot::Robot;
 use crate::spatial::{PointCost, SpatialError, SpatialPreimage, SpatialSolver};
 use ftw_kinematics::{DhJoint, DhRobot, TaskKind};
@@ -290,33 +293,95 @@ impl WristPreimage<'_> {
 
     /// `P_i` of a wrist joint: the graph's curve pieces on both branches, with
     /// every local extremum of the wrist angle refined on the curve
-    /// (successive parabolic interpolation in the swept joint, exact points).
+    /// (golden-section search in the swept joint, exact points).
     fn wrist_projection(&self, joint: usize) -> ArcSet {
-        let s = self.solver;
         let mut p = self.joint_arcs(joint, None);
-        for sigma in [1.0, -1.0] {
-            let full = |q: &Joints| s.configuration(q, self.phi, &self.target, sigma);
-            if joint == s.w + 1 {
-                // t6 = sigma acos(c) has a cusp where c -> +-1 (the wrist
-                // singularity); its extremes are those of the smooth c = cos t6.
-                let value = |q: &Joints| full(q)[joint].cos();
-                for e in self
-                    .position
-                    .refined_extremes_by(&value, None, true, false, false)
-                {
-                    p.insert(piece_arc(full(&e.vertex)[joint], full(&e.best)[joint]));
-                }
-            } else {
-                let value = |q: &Joints| full(q)[joint];
-                for e in self
-                    .position
-                    .refined_extremes_by(&value, None, true, false, false)
-                {
-                    p.insert(e.arc);
+        for b in 0..2 {
+            for e in self.wrist_candidates(joint, b) {
+                if let Some(arc) = self.refine_wrist(joint, b, &e) {
+                    p.insert(arc);
                 }
             }
         }
         p
+    }
+
+    /// The full configuration of the positioning graph's vertex `v` on wrist
+    /// branch `b` (`0`: `sigma = 1`, `1`: `sigma = -1`), as the doubled graph
+    /// holds it: bit for bit what [`WristSolver::configuration`] gives.
+    fn vertex(&self, b: usize, v: usize) -> &Joints {
+        let g = self.graph();
+        &g.vertices[b * (g.vertices.len() / 2) + v]
+    }
+
+    /// The wrist angle `joint` at the point `q` of the positioning curve, on
+    /// wrist branch `b`.
+    fn wrist_angle(&self, joint: usize, b: usize, q: &Joints) -> f64 {
+        let sigma = [1.0, -1.0][b];
+        self.solver.configuration(q, self.phi, &self.target, sigma)[joint]
+    }
+
+    /// The value whose extremes are searched for wrist joint `joint` with
+    /// angle `t`: the angle, for t6 its cosine (`t6 = sigma acos(c)` has a
+    /// cusp where `c -> +-1`, the wrist singularity; the extremes are those
+    /// of the smooth `c = cos t6`).
+    fn searched(&self, joint: usize, t: f64) -> f64 {
+        if joint == self.solver.w + 1 {
+            t.cos()
+        } else {
+            t
+        }
+    }
+
+    /// The vertices where the searched value of wrist joint `joint` has a
+    /// local extremum on branch `b`, the values read off the doubled graph.
+    fn wrist_candidates(&self, joint: usize, b: usize) -> impl Iterator<Item = LocalExtreme<'_>> {
+        self.position.local_extremes_at(
+            move |v| self.searched(joint, self.vertex(b, v)[joint]),
+            None::<fn(usize) -> f64>,
+            false,
+        )
+    }
+
+    /// The candidate `e` of [`Self::wrist_candidates`] refined on the curve
+    /// (golden-section search in the swept joint, exact points), as an arc
+    /// of the wrist angle; `None` where the search did not move off the
+    /// vertex.
+    fn refine_wrist(&self, joint: usize, b: usize, e: &LocalExtreme<'_>) -> Option<Arc> {
+        let value = |q: &Joints| self.searched(joint, self.wrist_angle(joint, b, q));
+        let r = self.position.refine(e, &value, None, true, false)?;
+        Some(if joint == self.solver.w + 1 {
+            piece_arc(
+                self.wrist_angle(joint, b, &r.vertex),
+                self.wrist_angle(joint, b, &r.best),
+            )
+        } else {
+            r.arc
+        })
+    }
+
+    /// Whether `P_i` of a wrist joint contains `limit`: the answer of
+    /// `self.projection(joint).contains_arc(limit)`, with the extremes
+    /// refined one at a time, those nearest the part of `limit` still
+    /// uncovered first, until the limit is covered ([`covered_by_refining`]).
+    fn wrist_covers(&self, joint: usize, limit: Arc) -> bool {
+        let p = self.joint_arcs(joint, None);
+        if p.contains_arc(limit) {
+            return true;
+        }
+        // Refined exactly where the projection refines (near its own limit).
+        if !nearly_covered(&p, self.solver.limits[joint], WRIST_REFINE_GAP) {
+            return false;
+        }
+        let candidates = (0..2)
+            .flat_map(|b| {
+                self.wrist_candidates(joint, b)
+                    .map(move |e| (self.vertex(b, e.v)[joint], (b, e)))
+            })
+            .collect();
+        covered_by_refining(p, limit, candidates, |(b, e)| {
+            self.refine_wrist(joint, *b, e)
+        })
     }
 
     /// `P_i` with every extreme refined on the curve (the projection of
@@ -389,22 +454,40 @@ impl TaskPreimage for WristPreimage<'_> {
         }
     }
 
+    /// Positioning joints as [`TaskPreimage::projection`]; wrist joints by
+    /// [`WristPreimage::wrist_covers`], the same answer with fewer extremes
+    /// refined.
+    fn covers(&self, joint: usize, limit: Arc) -> bool {
+        if joint < self.solver.w {
+            self.projection(joint).contains_arc(limit)
+        } else {
+            self.wrist_covers(joint, limit)
+        }
+    }
+
     fn base_angles_within_limits(&self, need_range: bool) -> ArcSet {
         let margin = |theta: &Joints| limit_margin(theta, &self.solver.limits);
         let mut t = self.joint_arcs(0, Some(&margin));
         if !need_range && !t.is_empty() {
             return ArcSet::full();
         }
-        // The extremes of theta_1 on the feasible pieces, refined on the curve.
+        // The extremes of theta_1 on the feasible pieces, refined on the curve;
+        // the values and margins at the vertices from the doubled graph.
         let s = self.solver;
-        for sigma in [1.0, -1.0] {
+        let positions = self.position.graph_parts().vertices;
+        for (b, sigma) in [1.0, -1.0].into_iter().enumerate() {
             let full = |p: &Joints| s.configuration(p, self.phi, &self.target, sigma);
             let value = |p: &Joints| p[0] + self.phi;
             let m = |p: &Joints| margin(&full(p));
-            for e in self
+            let extremes = self
                 .position
-                .refined_extremes_by(&value, Some(&m), true, false, false)
-            {
+                .local_extremes_at(
+                    |v| positions[v][0] + self.phi,
+                    Some(|v| margin(self.vertex(b, v))),
+                    false,
+                )
+                .filter_map(|e| self.position.refine(&e, &value, Some(&m), true, false));
+            for e in extremes {
                 t.insert(e.arc);
             }
             // A feasible stretch between two infeasible vertices: where the
@@ -412,10 +495,17 @@ impl TaskPreimage for WristPreimage<'_> {
             // maximum on the curve is located; a non-negative one adds its
             // base angle.
             // Clamped to [-C1_WINDOW_MARGIN, 0]: only near-feasible maxima count.
-            let lifted = |p: &Joints| margin(&full(p)).clamp(-C1_WINDOW_MARGIN, 0.0);
-            let windows = self
+            let lift = |m: f64| m.clamp(-C1_WINDOW_MARGIN, 0.0);
+            let lifted = |p: &Joints| lift(margin(&full(p)));
+            let windows: Vec<_> = self
                 .position
-                .refined_extremes_by(&lifted, None, true, true, true);
+                .local_extremes_at(
+                    |v| lift(margin(self.vertex(b, v))),
+                    None::<fn(usize) -> f64>,
+                    true,
+                )
+                .filter_map(|e| self.position.refine(&e, &lifted, None, true, true))
+                .collect();
             insert_windows(&mut t, windows, &lifted, &|p: &Joints| p[0] + self.phi);
         }
         t
@@ -486,6 +576,65 @@ mod tests {
             assert!(pre.projection(0).contains(theta[0] - beta));
         }
         assert!(found > 0);
+    }
+
+    /// `covers` refines the extremes nearest the uncovered part first and
+    /// stops once covered: its answer must be the full projection's, also
+    /// where the coarse projection nearly covers the limit (the lazy path).
+    #[test]
+    fn covers_gives_the_answer_of_the_refined_projection() {
+        use super::super::test_arms::{limits_deg, poses_inside};
+        // examples/arm7.toml's limits.
+        let limits = limits_deg(&[
+            (-146.0, 146.0),
+            (-234.0, 10.0),
+            (-115.0, 132.0),
+            (-101.0, 118.0),
+            (-150.0, 150.0),
+            (30.0, 120.0),
+            (-170.0, 170.0),
+        ]);
+        let robot = arm(limits.clone());
+        let solver = WristSolver::new(&robot).expect("spherical wrist");
+        let (mut lazy, mut answers, mut by_refined) = (0, [0, 0], 0);
+        for (r, z, rot) in poses_inside(&robot, 150) {
+            for (joint, &limit) in limits.iter().enumerate().skip(4) {
+                let pre = solver.at(r, z, &rot);
+                let coarse = pre.joint_arcs(joint, None);
+                let projection = pre.projection(joint);
+                let mut queries = vec![limit];
+                if nearly_covered(&coarse, limit, WRIST_REFINE_GAP) {
+                    lazy += 1;
+                    // Where the lazy path is taken, also each arc of the refined
+                    // projection just inside its ends (covered only with the
+                    // extremes at both ends) and just beyond them.
+                    for a in projection.arcs() {
+                        if a.width() > 1e-6 && !a.is_full() {
+                            queries.push(Arc::from_start_width(a.start() + 1e-9, a.width() - 2e-9));
+                            queries.push(Arc::from_start_width(a.start() - 1e-6, a.width() + 2e-6));
+                        }
+                    }
+                }
+                for q in queries {
+                    let want = projection.contains_arc(q);
+                    let got = solver.at(r, z, &rot).covers(joint, q);
+                    assert_eq!(
+                        got,
+                        want,
+                        "pose ({r}, {z}), joint {}, limit {q:?}",
+                        joint + 1
+                    );
+                    answers[usize::from(got)] += 1;
+                    by_refined += usize::from(got && !coarse.contains_arc(q));
+                }
+            }
+        }
+        assert!(lazy >= 20, "only {lazy} cases took the lazy path");
+        assert!(
+            by_refined >= 20,
+            "only {by_refined} covered by refined extremes"
+        );
+        assert!(answers[0] > 0 && answers[1] > 0, "{answers:?}");
     }
 
     #[test]

@@ -17,8 +17,8 @@ use super::rows::Configuration;
 use super::SpatialPreimage;
 use crate::arc::{Arc, ArcSet};
 use crate::curve::{
-    feasible_window, golden_search, joints_dist, local_extremes, piece_arc, signed_diff, Joints,
-    RefinedExtreme, GOLDEN_STEPS,
+    feasible_window, golden_search, joints_dist, local_extremes, local_extremes_at, piece_arc,
+    signed_diff, Joints, LocalExtreme, RefinedExtreme, GOLDEN_STEPS,
 };
 use std::f64::consts::TAU;
 
@@ -112,133 +112,190 @@ impl SpatialPreimage<'_> {
         maxima_only: bool,
         window: bool,
     ) -> Vec<RefinedExtreme> {
+        self.local_extremes_by(value, margin, maxima_only)
+            .filter_map(|e| self.refine(&e, value, margin, golden, window))
+            .collect()
+    }
+
+    /// The vertices of the graph where `value` has a local extremum
+    /// ([`local_extremes`]), each to be refined by [`Self::refine`]: for a
+    /// caller that refines only some of them, or in its own order.
+    pub(crate) fn local_extremes_by<'g>(
+        &'g self,
+        value: &'g dyn Fn(&Joints) -> f64,
+        margin: Option<&'g dyn Fn(&Joints) -> f64>,
+        maxima_only: bool,
+    ) -> impl Iterator<Item = LocalExtreme<'g>> {
+        let g = self.graph();
+        local_extremes(
+            &g.vertices,
+            &g.edges,
+            self.solver.inner,
+            value,
+            margin,
+            maxima_only,
+        )
+    }
+
+    /// [`Self::local_extremes_by`] with the value and the margin read by
+    /// vertex index ([`local_extremes_at`]).
+    pub(crate) fn local_extremes_at<'g>(
+        &'g self,
+        value_at: impl Fn(usize) -> f64 + 'g,
+        margin_at: Option<impl Fn(usize) -> f64 + 'g>,
+        maxima_only: bool,
+    ) -> impl Iterator<Item = LocalExtreme<'g>> {
+        let g = self.graph();
+        local_extremes_at(
+            &g.vertices,
+            &g.edges,
+            self.solver.inner,
+            value_at,
+            margin_at,
+            maxima_only,
+        )
+    }
+
+    /// One extreme `e` of [`Self::local_extremes_by`] refined on the curve (the
+    /// search of [`Self::refined_extremes_by`], with the same `value`,
+    /// `margin`, `golden` and `window`); `None` where the search did not move
+    /// off the vertex.
+    pub(crate) fn refine(
+        &self,
+        e: &LocalExtreme<'_>,
+        value: &dyn Fn(&Joints) -> f64,
+        margin: Option<&dyn Fn(&Joints) -> f64>,
+        golden: bool,
+        window: bool,
+    ) -> Option<RefinedExtreme> {
         let g = self.graph();
         let s = self.solver;
         let outer_vals = &s.outer_values;
         let n = s.consts.len();
         let k = s.inner;
-        let mut out = Vec::new();
-        for e in local_extremes(&g.vertices, &g.edges, k, value, margin, maxima_only) {
-            let (pu, pv, pw) = (e.pu, e.pv, e.pw);
-            let (yv, sign, qu, qw) = (e.yv, e.sign, e.qu, e.qw);
-            // The roots of the row of `v`'s outer sample at swept angle `xs`.
-            let roots_at = |xs: f64| {
-                let row = s.row(&outer_vals[g.outer[e.v]], xs);
-                self.extra_rows.set(self.extra_rows.get() + 1);
-                s.solve_row(&row, self.r, self.z)
-            };
-            if !e.monotone {
-                // `v` is a turning point of the swept joint (or next to one):
-                // the extreme lies on one of its two pieces, each a graph over
-                // the swept joint; each is searched on its own.
-                let (mut best, mut best_cfg) = (yv, *pv);
-                for (from, to, qf, qt) in [(pu, pv, qu, pv[k]), (pv, pw, pv[k], qw)] {
-                    if (qt - qf).abs() < 1e-12 {
-                        continue;
-                    }
-                    let eval = |xs: f64| -> (f64, Option<Joints>) {
-                        let cfgs = roots_at(xs);
-                        let t = (xs - qf) / (qt - qf);
-                        match on_chord(&cfgs, from, to, t, n) {
-                            Some(c) if !margin.is_some_and(|m| m(&c.theta) < 0.0) => (
-                                sign * (yv + signed_diff(yv, value(&c.theta))),
-                                Some(c.theta),
-                            ),
-                            _ => (f64::NEG_INFINITY, None),
-                        }
-                    };
-                    let search = golden_search(qf.min(qt), qf.max(qt), GOLDEN_STEPS, eval);
-                    if let (f, Some(c)) = search.best {
-                        if f > sign * best {
-                            best = sign * f;
-                            best_cfg = c;
-                        }
-                    }
+        let (pu, pv, pw) = (e.pu, e.pv, e.pw);
+        let (yv, sign, qu, qw) = (e.yv, e.sign, e.qu, e.qw);
+        // The point of the row of `v`'s outer sample at swept angle `xs` on
+        // the piece from `from` to `to`, at the fraction `t` of its chord
+        // ([`on_chord`]). Only the roots that `on_chord` can take or weigh
+        // are found: those whose solved joint is within twice the chord's
+        // length of the chord's point (any other lies farther than 4 times
+        // the largest distance `on_chord` accepts), so the point is the
+        // one all the row's roots give.
+        let on_piece = |xs: f64, from: &Joints, to: &Joints, t: f64| {
+            let row = s.row(&outer_vals[g.outer[e.v]], xs);
+            self.extra_rows.set(self.extra_rows.get() + 1);
+            let center = from[s.b] + t * signed_diff(from[s.b], to[s.b]);
+            let radius = 2.0 * joints_dist(from, to, n) + 1e-8;
+            let cfgs = s.solve_row_near(&row, self.r, self.z, center, radius);
+            on_chord(&cfgs, from, to, t, n).copied()
+        };
+        if !e.monotone {
+            // `v` is a turning point of the swept joint (or next to one):
+            // the extreme lies on one of its two pieces, each a graph over
+            // the swept joint; each is searched on its own.
+            let (mut best, mut best_cfg) = (yv, *pv);
+            for (from, to, qf, qt) in [(pu, pv, qu, pv[k]), (pv, pw, pv[k], qw)] {
+                if (qt - qf).abs() < 1e-12 {
+                    continue;
                 }
-                out.extend(e.refined(best, best_cfg, None));
-                continue;
-            }
-            // Points (q, theta_i) unwrapped about the vertex; maximise
-            // sign * theta_i.
-            let mut pts = [(qu, yv + e.du), (pv[k], yv), (qw, yv + e.dw)];
-            let (lo, hi) = (qu.min(qw), qu.max(qw));
-            let mut best = yv;
-            let mut best_cfg = *pv;
-            let mut window_ends = None;
-            // The point of this branch at xs: on the piece between the
-            // bracketing vertices, near its chord ([`on_chord`]).
-            let point_at = |xs: f64| -> Option<Configuration> {
-                let cfgs = roots_at(xs);
-                let (from, to, t) =
-                    if (xs - qu) * (pv[k] - qu) > 0.0 && (xs - pv[k]) * (qu - pv[k]) >= 0.0 {
-                        (pu, pv, (xs - qu) / (pv[k] - qu))
-                    } else {
-                        (pv, pw, (xs - pv[k]) / (qw - pv[k]))
-                    };
-                on_chord(&cfgs, from, to, t, n).copied()
-            };
-            if golden {
-                // Golden-section search of sign * value over [lo, hi]: robust
-                // where the extreme is sharp against the row step.
-                let eval = |x: f64| -> (f64, Option<Configuration>) {
-                    match point_at(x) {
-                        Some(c) if margin.is_none_or(|m| m(&c.theta) >= 0.0) => {
-                            (sign * (yv + signed_diff(yv, value(&c.theta))), Some(c))
-                        }
+                let eval = |xs: f64| -> (f64, Option<Joints>) {
+                    let t = (xs - qf) / (qt - qf);
+                    match on_piece(xs, from, to, t) {
+                        Some(c) if !margin.is_some_and(|m| m(&c.theta) < 0.0) => (
+                            sign * (yv + signed_diff(yv, value(&c.theta))),
+                            Some(c.theta),
+                        ),
                         _ => (f64::NEG_INFINITY, None),
                     }
                 };
-                let (improved, found) =
-                    golden_search(lo, hi, GOLDEN_STEPS, eval).improve(sign, best);
-                best = improved;
-                let mut best_x = None;
-                if let Some((c, x)) = found {
-                    best_cfg = c.theta;
-                    best_x = Some(x);
-                }
-                if let Some(xb) = best_x.filter(|_| window && value(&best_cfg) >= 0.0) {
-                    // Bisect for the last point with value >= 0 towards each end.
-                    let inside = |x: f64| {
-                        point_at(x)
-                            .filter(|c| value(&c.theta) >= 0.0)
-                            .map(|c| c.theta)
-                    };
-                    window_ends = Some(feasible_window(xb, [lo, hi], best_cfg, inside));
-                }
-            } else {
-                for _ in 0..5 {
-                    let [(x0, y0), (x1, y1), (x2, y2)] = pts;
-                    let den = (x1 - x0) * (y1 - y2) - (x1 - x2) * (y1 - y0);
-                    if den.abs() < 1e-300 {
-                        break;
+                let search = golden_search(qf.min(qt), qf.max(qt), GOLDEN_STEPS, eval);
+                if let (f, Some(c)) = search.best {
+                    if f > sign * best {
+                        best = sign * f;
+                        best_cfg = c;
                     }
-                    let num = (x1 - x0).powi(2) * (y1 - y2) - (x1 - x2).powi(2) * (y1 - y0);
-                    let xs = (x1 - 0.5 * num / den).clamp(lo, hi);
-                    let Some(c) = point_at(xs) else {
-                        break;
-                    };
-                    if margin.is_some_and(|m| m(&c.theta) < 0.0) {
-                        break;
-                    }
-                    let ys = yv + signed_diff(yv, value(&c.theta));
-                    if sign * ys > sign * best {
-                        best = ys;
-                        best_cfg = c.theta;
-                    }
-                    // Keep the three best points.
-                    let worst = (0..3)
-                        .min_by(|&a, &b| (sign * pts[a].1).total_cmp(&(sign * pts[b].1)))
-                        .expect("three points");
-                    if sign * ys <= sign * pts[worst].1 {
-                        break;
-                    }
-                    pts[worst] = (xs, ys);
-                    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
                 }
             }
-            out.extend(e.refined(best, best_cfg, window_ends));
+            return e.refined(best, best_cfg, None);
         }
-        out
+        // Points (q, theta_i) unwrapped about the vertex; maximise
+        // sign * theta_i.
+        let mut pts = [(qu, yv + e.du), (pv[k], yv), (qw, yv + e.dw)];
+        let (lo, hi) = (qu.min(qw), qu.max(qw));
+        let mut best = yv;
+        let mut best_cfg = *pv;
+        let mut window_ends = None;
+        // The point of this branch at xs: on the piece between the
+        // bracketing vertices, near its chord ([`on_chord`]).
+        let point_at = |xs: f64| -> Option<Configuration> {
+            let (from, to, t) =
+                if (xs - qu) * (pv[k] - qu) > 0.0 && (xs - pv[k]) * (qu - pv[k]) >= 0.0 {
+                    (pu, pv, (xs - qu) / (pv[k] - qu))
+                } else {
+                    (pv, pw, (xs - pv[k]) / (qw - pv[k]))
+                };
+            on_piece(xs, from, to, t)
+        };
+        if golden {
+            // Golden-section search of sign * value over [lo, hi]: robust
+            // where the extreme is sharp against the row step.
+            let eval = |x: f64| -> (f64, Option<Configuration>) {
+                match point_at(x) {
+                    Some(c) if margin.is_none_or(|m| m(&c.theta) >= 0.0) => {
+                        (sign * (yv + signed_diff(yv, value(&c.theta))), Some(c))
+                    }
+                    _ => (f64::NEG_INFINITY, None),
+                }
+            };
+            let (improved, found) = golden_search(lo, hi, GOLDEN_STEPS, eval).improve(sign, best);
+            best = improved;
+            let mut best_x = None;
+            if let Some((c, x)) = found {
+                best_cfg = c.theta;
+                best_x = Some(x);
+            }
+            if let Some(xb) = best_x.filter(|_| window && value(&best_cfg) >= 0.0) {
+                // Bisect for the last point with value >= 0 towards each end.
+                let inside = |x: f64| {
+                    point_at(x)
+                        .filter(|c| value(&c.theta) >= 0.0)
+                        .map(|c| c.theta)
+                };
+                window_ends = Some(feasible_window(xb, [lo, hi], best_cfg, inside));
+            }
+        } else {
+            for _ in 0..5 {
+                let [(x0, y0), (x1, y1), (x2, y2)] = pts;
+                let den = (x1 - x0) * (y1 - y2) - (x1 - x2) * (y1 - y0);
+                if den.abs() < 1e-300 {
+                    break;
+                }
+                let num = (x1 - x0).powi(2) * (y1 - y2) - (x1 - x2).powi(2) * (y1 - y0);
+                let xs = (x1 - 0.5 * num / den).clamp(lo, hi);
+                let Some(c) = point_at(xs) else {
+                    break;
+                };
+                if margin.is_some_and(|m| m(&c.theta) < 0.0) {
+                    break;
+                }
+                let ys = yv + signed_diff(yv, value(&c.theta));
+                if sign * ys > sign * best {
+                    best = ys;
+                    best_cfg = c.theta;
+                }
+                // Keep the three best points.
+                let worst = (0..3)
+                    .min_by(|&a, &b| (sign * pts[a].1).total_cmp(&(sign * pts[b].1)))
+                    .expect("three points");
+                if sign * ys <= sign * pts[worst].1 {
+                    break;
+                }
+                pts[worst] = (xs, ys);
+                pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+            }
+        }
+        e.refined(best, best_cfg, window_ends)
     }
 
     /// `P_i` with the extremes always refined on the curve (the projection

@@ -342,6 +342,30 @@ impl SpatialSolver {
         }
     }
 
+    /// The configurations of [`Self::solve_row`] whose solved joint `b` lies
+    /// within `radius` of `center`, and maybe some more, the same to the bit
+    /// and in the same order ([`Trig2::roots_near`]): for a search that
+    /// wants the point of one branch near a known one.
+    pub(super) fn solve_row_near(
+        &self,
+        row: &Row,
+        r: f64,
+        z: f64,
+        center: f64,
+        radius: f64,
+    ) -> Vec<Configuration> {
+        if let Some(dc) = &row.decoupled {
+            return row.solve_decoupled(dc, self, r, z);
+        }
+        let mut out = Vec::new();
+        for tb in row.h(r, z).roots_near(center, radius) {
+            if let Some(c) = row.configuration(self, r, z, tb) {
+                out.push(c);
+            }
+        }
+        out
+    }
+
     /// Every configuration of the row for the point `(r, z)`, ordered along it.
     pub(super) fn solve_row(&self, row: &Row, r: f64, z: f64) -> Vec<Configuration> {
         if let Some(dc) = &row.decoupled {

@@ -11,7 +11,7 @@
 use super::{GeneralPosePreimage, RowSolver, N};
 use crate::arc::ArcSet;
 use crate::curve::{
-    feasible_window, golden_search, joints_dist, local_extremes, signed_diff, Joints,
+    feasible_window, golden_search, joints_dist, local_extremes, signed_diff, Joints, LocalExtreme,
     RefinedExtreme, GOLDEN_STEPS,
 };
 
@@ -57,39 +57,58 @@ impl<C: RowSolver> GeneralPosePreimage<'_, C> {
         window: bool,
     ) -> Vec<RefinedExtreme> {
         let g = self.graph();
-        let k = self.solver.swept;
-        let mut out = Vec::new();
-        for e in local_extremes(&g.vertices, &g.edges, k, value, margin, maxima_only) {
-            if !e.monotone {
-                continue;
-            }
-            let (pu, pv, pw) = (e.pu, e.pv, e.pw);
-            let (yv, sign, qu, qw) = (e.yv, e.sign, e.qu, e.qw);
-            let eval = |x: f64| -> (f64, Option<Joints>) {
-                let (from, to) = if (x - pv[k]) * (qu - pv[k]) > 0.0 {
-                    (pu, pv)
-                } else {
-                    (pv, pw)
-                };
-                match self.point_between(from, to, x) {
-                    Some(c) if margin.is_none_or(|m| m(&c) >= 0.0) => {
-                        (sign * (yv + signed_diff(yv, value(&c))), Some(c))
-                    }
-                    _ => (f64::NEG_INFINITY, None),
-                }
-            };
-            let search = golden_search(qu.min(qw), qu.max(qw), GOLDEN_STEPS, &eval);
-            let (best, found) = search.improve(sign, yv);
-            let best_cfg = found.map_or(*pv, |(c, _)| c);
-            let mut window_ends = None;
-            if let Some((_, xb)) = found.filter(|_| window && value(&best_cfg) >= 0.0) {
-                // The last point with value >= 0 towards each neighbour.
-                let inside = |mid: f64| eval(mid).1.filter(|c| value(c) >= 0.0);
-                window_ends = Some(feasible_window(xb, [qu, qw], best_cfg, inside));
-            }
-            out.extend(e.refined(best, best_cfg, window_ends));
+        local_extremes(
+            &g.vertices,
+            &g.edges,
+            self.solver.swept,
+            value,
+            margin,
+            maxima_only,
+        )
+        .filter_map(|e| self.refine(&e, value, margin, window))
+        .collect()
+    }
+
+    /// One extreme `e` of the walk of [`Self::refined_extremes_by`] (with the
+    /// same `value`, `margin` and `window`) refined on the curve; `None`
+    /// where the swept joint is not monotone through it or the search did
+    /// not move off the vertex.
+    pub(super) fn refine(
+        &self,
+        e: &LocalExtreme<'_>,
+        value: &dyn Fn(&Joints) -> f64,
+        margin: Option<&dyn Fn(&Joints) -> f64>,
+        window: bool,
+    ) -> Option<RefinedExtreme> {
+        if !e.monotone {
+            return None;
         }
-        out
+        let k = self.solver.swept;
+        let (pu, pv, pw) = (e.pu, e.pv, e.pw);
+        let (yv, sign, qu, qw) = (e.yv, e.sign, e.qu, e.qw);
+        let eval = |x: f64| -> (f64, Option<Joints>) {
+            let (from, to) = if (x - pv[k]) * (qu - pv[k]) > 0.0 {
+                (pu, pv)
+            } else {
+                (pv, pw)
+            };
+            match self.point_between(from, to, x) {
+                Some(c) if margin.is_none_or(|m| m(&c) >= 0.0) => {
+                    (sign * (yv + signed_diff(yv, value(&c))), Some(c))
+                }
+                _ => (f64::NEG_INFINITY, None),
+            }
+        };
+        let search = golden_search(qu.min(qw), qu.max(qw), GOLDEN_STEPS, &eval);
+        let (best, found) = search.improve(sign, yv);
+        let best_cfg = found.map_or(*pv, |(c, _)| c);
+        let mut window_ends = None;
+        if let Some((_, xb)) = found.filter(|_| window && value(&best_cfg) >= 0.0) {
+            // The last point with value >= 0 towards each neighbour.
+            let inside = |mid: f64| eval(mid).1.filter(|c| value(c) >= 0.0);
+            window_ends = Some(feasible_window(xb, [qu, qw], best_cfg, inside));
+        }
+        e.refined(best, best_cfg, window_ends)
     }
 
     /// `P_i` with every extreme refined on the curve (the projection of

@@ -95,7 +95,7 @@ pub use sampled::{SampledPosePreimage, SampledPoseSolver, SAMPLED_JOINTS};
 use super::{C1_WINDOW_MARGIN, WRIST_REFINE_GAP};
 use crate::arc::{Arc, ArcSet};
 use crate::conditions::{limit_margin, TaskPreimage};
-use crate::curve::{insert_windows, nearly_covered, Joints};
+use crate::curve::{covered_by_refining, insert_windows, local_extremes, nearly_covered, Joints};
 use ftw_kinematics::{JointOriginBound, SixRChain};
 use graph::Graph;
 use nalgebra::Isometry3;
@@ -247,6 +247,37 @@ impl<C: RowSolver> TaskPreimage for GeneralPosePreimage<'_, C> {
         p
     }
 
+    /// [`Self::projection`]'s answer with fewer extremes refined
+    /// ([`covered_by_refining`]): those nearest the uncovered part of the
+    /// limit first, until it is covered.
+    fn covers(&self, joint: usize, limit: Arc) -> bool {
+        if joint == 0 || joint == self.solver.swept {
+            return self.projection(joint).contains_arc(limit);
+        }
+        let coarse = self.joint_arcs(joint, None);
+        if coarse.contains_arc(limit) {
+            return true;
+        }
+        if !nearly_covered(&coarse, self.solver.limits[joint], WRIST_REFINE_GAP) {
+            return false;
+        }
+        let value = |q: &Joints| q[joint];
+        let g = self.graph();
+        let candidates = local_extremes(
+            &g.vertices,
+            &g.edges,
+            self.solver.swept,
+            &value,
+            None,
+            false,
+        )
+        .map(|e| (e.yv, e))
+        .collect();
+        covered_by_refining(coarse, limit, candidates, |e| {
+            self.refine(e, &value, None, false).map(|r| r.arc)
+        })
+    }
+
     fn base_angles_within_limits(&self, need_range: bool) -> ArcSet {
         let margin = |theta: &Joints| limit_margin(theta, &self.solver.limits);
         let mut t = self.joint_arcs(0, Some(&margin));
@@ -274,6 +305,64 @@ mod tests {
     use super::*;
     use crate::curve::circ_dist;
     use nalgebra::{UnitQuaternion, Vector3};
+
+    /// `covers` refines the extremes nearest the uncovered part first and
+    /// stops once covered: its answer must be the full projection's, also
+    /// where the coarse projection nearly covers the limit (the lazy path),
+    /// there also for the arcs of the refined projection just inside and
+    /// just beyond their ends.
+    #[test]
+    fn covers_gives_the_answer_of_the_refined_projection() {
+        use super::super::test_arms::{general_arm_with, limits_deg, poses_inside};
+        // examples/arm7-general.toml's limits.
+        let limits = limits_deg(&[
+            (-146.0, 146.0),
+            (-234.0, 10.0),
+            (-115.0, 132.0),
+            (-101.0, 118.0),
+            (-150.0, 150.0),
+            (-100.0, 100.0),
+            (-170.0, 170.0),
+        ]);
+        let robot = general_arm_with(limits.clone());
+        let solver = GeneralPoseSolver::<SixRChain>::new(&robot).expect("general 7R");
+        let (mut lazy, mut answers, mut by_refined) = (0, [0, 0], 0);
+        for (r, z, rot) in poses_inside(&robot, 40) {
+            let pre = solver.at(r, z, &rot);
+            for joint in (1..N).filter(|&j| j != solver.swept) {
+                let coarse = pre.joint_arcs(joint, None);
+                let projection = pre.projection(joint);
+                let mut queries = vec![limits[joint]];
+                if nearly_covered(&coarse, limits[joint], WRIST_REFINE_GAP) {
+                    lazy += 1;
+                    for a in projection.arcs() {
+                        if a.width() > 1e-6 && !a.is_full() {
+                            queries.push(Arc::from_start_width(a.start() + 1e-9, a.width() - 2e-9));
+                            queries.push(Arc::from_start_width(a.start() - 1e-6, a.width() + 2e-6));
+                        }
+                    }
+                }
+                for q in queries {
+                    let want = projection.contains_arc(q);
+                    let got = pre.covers(joint, q);
+                    assert_eq!(
+                        got,
+                        want,
+                        "pose ({r}, {z}), joint {}, limit {q:?}",
+                        joint + 1
+                    );
+                    answers[usize::from(got)] += 1;
+                    by_refined += usize::from(got && !coarse.contains_arc(q));
+                }
+            }
+        }
+        assert!(lazy >= 5, "only {lazy} cases took the lazy path");
+        assert!(
+            by_refined >= 5,
+            "only {by_refined} covered by refined extremes"
+        );
+        assert!(answers[0] > 0 && answers[1] > 0, "{answers:?}");
+    }
 
     #[test]
     fn general_vertices_reach_the_pose() {
