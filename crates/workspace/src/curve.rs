@@ -135,11 +135,14 @@ pub(crate) fn joint_arcs(
 ) -> ArcSet {
     let mut arcs = Vec::with_capacity(edges.len());
     let mut degree = vec![0usize; vertices.len()];
+    // Each vertex's margin once (a vertex ends two pieces or more).
+    let margins: Vec<f64> = margin.map_or_else(Vec::new, |m| vertices.iter().map(m).collect());
+    let margin_of = |v: usize| margins.get(v).copied().unwrap_or(1.0);
     for &(a, b) in edges {
         degree[a] += 1;
         degree[b] += 1;
         let (va, vb) = (&vertices[a], &vertices[b]);
-        let (ma, mb) = margin.map_or((1.0, 1.0), |m| (m(va), m(vb)));
+        let (ma, mb) = (margin_of(a), margin_of(b));
         if ma >= 0.0 && mb >= 0.0 {
             arcs.push(piece_arc(va[i], vb[i]));
         } else if ma >= 0.0 || mb >= 0.0 {
@@ -153,7 +156,7 @@ pub(crate) fn joint_arcs(
         }
     }
     for (v, cfg) in vertices.iter().enumerate() {
-        if degree[v] == 0 && margin.is_none_or(|m| m(cfg) >= 0.0) {
+        if degree[v] == 0 && margin_of(v) >= 0.0 {
             arcs.push(Arc::point(cfg[i]));
         }
     }

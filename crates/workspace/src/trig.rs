@@ -75,10 +75,12 @@ pub struct Trig2 {
 }
 
 /// Bounds used by the root scan: the first derivative of `h` is at most
-/// `h1` and the fourth at most `h4` in magnitude (amplitudes of the harmonics
-/// times powers of their order), and `eps` is the scale of zero.
+/// `h1`, the second at most `h2` and the fourth at most `h4` in magnitude
+/// (amplitudes of the harmonics times powers of their order), and `eps` is
+/// the scale of zero.
 struct Bounds {
     h1: f64,
+    h2: f64,
     h4: f64,
     eps: f64,
 }
@@ -306,6 +308,7 @@ impl Trig2 {
         }
         let bounds = Bounds {
             h1: amp1 + 2.0 * amp2,
+            h2: amp1 + 4.0 * amp2,
             h4: amp1 + 16.0 * amp2,
             eps: 1e-14 * mag,
         };
@@ -356,6 +359,15 @@ impl Trig2 {
         // ends on the interval when both are farther from zero than that
         // slope allows.
         if f0 * f1 > 0.0 && f0.abs().min(f1.abs()) > 0.5 * bounds.h1 * w {
+            return;
+        }
+        // The same from the chord: `|h - chord| <= h2 w^2 / 8`, so where both
+        // ends exceed that by far more than the rounding (and than the
+        // `1e-13` of a double root below), `h` keeps its sign and nothing on
+        // the interval can be reported: the same answer, without the cubic.
+        if f0 * f1 > 0.0
+            && f0.abs().min(f1.abs()) > bounds.h2 * w * w * 0.125 * (1.0 + 1e-9) + 20.0 * bounds.eps
+        {
             return;
         }
         let h4 = bounds.h4;
