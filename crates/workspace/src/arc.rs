@@ -276,7 +276,7 @@ impl ArcSet {
     ///
     /// The arcs of a curve's pieces come mostly in overlapping runs, so each
     /// interval is first merged into one of a few recent ones it overlaps
-    /// ([`Coalescer`]); the set is the same, bit for bit, as sorting and
+    /// (a private `Coalescer`); the set is the same, bit for bit, as sorting and
     /// merging them all, for fewer to sort.
     pub fn from_arcs<I: IntoIterator<Item = Arc>>(arcs: I) -> ArcSet {
         let mut s = ArcSet::empty();

@@ -32,7 +32,11 @@
 //! condition C1 are read off the graph's curve pieces (inner bounds, linear in
 //! the joint angles between exact vertices), with every extreme that can
 //! decide a condition located on the curve by golden-section search over exact
-//! points ([`WRIST_REFINE_GAP`], [`C1_WINDOW_MARGIN`]).
+//! points ([`WRIST_REFINE_GAP`], [`C1_WINDOW_MARGIN`]). C2 of a wrist joint
+//! asks only whether its limit is covered
+//! ([`TaskPreimage::covers`](crate::conditions::TaskPreimage::covers)): the
+//! extremes nearest the uncovered part are refined first, and refinement
+//! stops once the limit is covered, the answer of refining them all.
 //!
 //! With more than 7 joints the positioning arm has `DOR >= 2` and its further
 //! swept joints are sampled ([`crate::spatial`]); the vertices are exact
@@ -159,7 +163,7 @@ fn general_route_message(joints: usize, wrist: Option<&PoseError>) -> String {
 /// The 7R test arms of both routes.
 #[cfg(test)]
 pub(crate) mod test_arms {
-    use crate::arc::Arc;
+    use crate::arc::{Arc, ArcSet};
     use crate::robot::Robot;
     use ftw_kinematics::{DhJoint, DhRobot, TaskKind};
 
@@ -241,6 +245,49 @@ pub(crate) mod test_arms {
             ],
             limits,
         )
+    }
+
+    /// What the `covers` tests count over their poses.
+    #[derive(Debug, Default)]
+    pub(crate) struct CoversTally {
+        /// Poses and joints where the coarse projection nearly covers the
+        /// arm's limit, so `covers` takes its lazy path.
+        pub(crate) lazy: usize,
+        /// Answers `false` and `true`.
+        pub(crate) answers: [usize; 2],
+        /// `true` answers that the coarse projection alone does not give.
+        pub(crate) by_refined: usize,
+    }
+
+    /// Checks `covers(joint, q)` against the refined projection's
+    /// `contains_arc(q)` for the arm's own limit `own` and, where the lazy
+    /// path is taken (`coarse` nearly covers `own`), for each arc of the
+    /// refined `projection` just inside its ends (covered only with the
+    /// extremes at both ends) and just beyond them.
+    pub(crate) fn check_covers(
+        covers: impl Fn(Arc) -> bool,
+        coarse: &ArcSet,
+        projection: &ArcSet,
+        own: Arc,
+        tally: &mut CoversTally,
+        at: &str,
+    ) {
+        let mut queries = vec![own];
+        if crate::curve::nearly_covered(coarse, own, super::WRIST_REFINE_GAP) {
+            tally.lazy += 1;
+            for a in projection.arcs() {
+                if a.width() > 1e-6 && !a.is_full() {
+                    queries.push(Arc::from_start_width(a.start() + 1e-9, a.width() - 2e-9));
+                    queries.push(Arc::from_start_width(a.start() - 1e-6, a.width() + 2e-6));
+                }
+            }
+        }
+        for q in queries {
+            let got = covers(q);
+            assert_eq!(got, projection.contains_arc(q), "{at}, limit {q:?}");
+            tally.answers[usize::from(got)] += 1;
+            tally.by_refined += usize::from(got && !coarse.contains_arc(q));
+        }
     }
 
     /// Limits in degrees `[lo, hi]`, as the example files give them.

@@ -583,7 +583,7 @@ mod tests {
     /// where the coarse projection nearly covers the limit (the lazy path).
     #[test]
     fn covers_gives_the_answer_of_the_refined_projection() {
-        use super::super::test_arms::{limits_deg, poses_inside};
+        use super::super::test_arms::{check_covers, limits_deg, poses_inside, CoversTally};
         // examples/arm7.toml's limits.
         let limits = limits_deg(&[
             (-146.0, 146.0),
@@ -596,45 +596,23 @@ mod tests {
         ]);
         let robot = arm(limits.clone());
         let solver = WristSolver::new(&robot).expect("spherical wrist");
-        let (mut lazy, mut answers, mut by_refined) = (0, [0, 0], 0);
+        let mut tally = CoversTally::default();
         for (r, z, rot) in poses_inside(&robot, 150) {
             for (joint, &limit) in limits.iter().enumerate().skip(4) {
                 let pre = solver.at(r, z, &rot);
-                let coarse = pre.joint_arcs(joint, None);
-                let projection = pre.projection(joint);
-                let mut queries = vec![limit];
-                if nearly_covered(&coarse, limit, WRIST_REFINE_GAP) {
-                    lazy += 1;
-                    // Where the lazy path is taken, also each arc of the refined
-                    // projection just inside its ends (covered only with the
-                    // extremes at both ends) and just beyond them.
-                    for a in projection.arcs() {
-                        if a.width() > 1e-6 && !a.is_full() {
-                            queries.push(Arc::from_start_width(a.start() + 1e-9, a.width() - 2e-9));
-                            queries.push(Arc::from_start_width(a.start() - 1e-6, a.width() + 2e-6));
-                        }
-                    }
-                }
-                for q in queries {
-                    let want = projection.contains_arc(q);
-                    let got = solver.at(r, z, &rot).covers(joint, q);
-                    assert_eq!(
-                        got,
-                        want,
-                        "pose ({r}, {z}), joint {}, limit {q:?}",
-                        joint + 1
-                    );
-                    answers[usize::from(got)] += 1;
-                    by_refined += usize::from(got && !coarse.contains_arc(q));
-                }
+                check_covers(
+                    |q| solver.at(r, z, &rot).covers(joint, q),
+                    &pre.joint_arcs(joint, None),
+                    &pre.projection(joint),
+                    limit,
+                    &mut tally,
+                    &format!("pose ({r}, {z}), joint {}", joint + 1),
+                );
             }
         }
-        assert!(lazy >= 20, "only {lazy} cases took the lazy path");
-        assert!(
-            by_refined >= 20,
-            "only {by_refined} covered by refined extremes"
-        );
-        assert!(answers[0] > 0 && answers[1] > 0, "{answers:?}");
+        assert!(tally.lazy >= 20, "{tally:?}");
+        assert!(tally.by_refined >= 20, "{tally:?}");
+        assert!(tally.answers[0] > 0 && tally.answers[1] > 0, "{tally:?}");
     }
 
     #[test]

@@ -313,7 +313,9 @@ mod tests {
     /// just beyond their ends.
     #[test]
     fn covers_gives_the_answer_of_the_refined_projection() {
-        use super::super::test_arms::{general_arm_with, limits_deg, poses_inside};
+        use super::super::test_arms::{
+            check_covers, general_arm_with, limits_deg, poses_inside, CoversTally,
+        };
         // examples/arm7-general.toml's limits.
         let limits = limits_deg(&[
             (-146.0, 146.0),
@@ -326,42 +328,26 @@ mod tests {
         ]);
         let robot = general_arm_with(limits.clone());
         let solver = GeneralPoseSolver::<SixRChain>::new(&robot).expect("general 7R");
-        let (mut lazy, mut answers, mut by_refined) = (0, [0, 0], 0);
+        let mut tally = CoversTally::default();
         for (r, z, rot) in poses_inside(&robot, 40) {
             let pre = solver.at(r, z, &rot);
-            for joint in (1..N).filter(|&j| j != solver.swept) {
-                let coarse = pre.joint_arcs(joint, None);
-                let projection = pre.projection(joint);
-                let mut queries = vec![limits[joint]];
-                if nearly_covered(&coarse, limits[joint], WRIST_REFINE_GAP) {
-                    lazy += 1;
-                    for a in projection.arcs() {
-                        if a.width() > 1e-6 && !a.is_full() {
-                            queries.push(Arc::from_start_width(a.start() + 1e-9, a.width() - 2e-9));
-                            queries.push(Arc::from_start_width(a.start() - 1e-6, a.width() + 2e-6));
-                        }
-                    }
+            for (joint, &limit) in limits.iter().enumerate().skip(1) {
+                if joint == solver.swept {
+                    continue;
                 }
-                for q in queries {
-                    let want = projection.contains_arc(q);
-                    let got = pre.covers(joint, q);
-                    assert_eq!(
-                        got,
-                        want,
-                        "pose ({r}, {z}), joint {}, limit {q:?}",
-                        joint + 1
-                    );
-                    answers[usize::from(got)] += 1;
-                    by_refined += usize::from(got && !coarse.contains_arc(q));
-                }
+                check_covers(
+                    |q| pre.covers(joint, q),
+                    &pre.joint_arcs(joint, None),
+                    &pre.projection(joint),
+                    limit,
+                    &mut tally,
+                    &format!("pose ({r}, {z}), joint {}", joint + 1),
+                );
             }
         }
-        assert!(lazy >= 5, "only {lazy} cases took the lazy path");
-        assert!(
-            by_refined >= 5,
-            "only {by_refined} covered by refined extremes"
-        );
-        assert!(answers[0] > 0 && answers[1] > 0, "{answers:?}");
+        assert!(tally.lazy >= 5, "{tally:?}");
+        assert!(tally.by_refined >= 5, "{tally:?}");
+        assert!(tally.answers[0] > 0 && tally.answers[1] > 0, "{tally:?}");
     }
 
     #[test]
