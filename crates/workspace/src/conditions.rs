@@ -28,6 +28,15 @@ pub trait TaskPreimage {
     /// return the full circle for a non-empty `T`).
     fn base_angles_within_limits(&self, need_range: bool) -> ArcSet;
 
+    /// `T` as condition C1 with the base limit `a1` uses it, through
+    /// `A_1 - T`: [`Self::base_angles_within_limits`], or a subset `T'` of
+    /// `T` that an implementation can give more cheaply where it is empty
+    /// exactly when `T` is and `A_1 - T'` is the full circle (then so is
+    /// `A_1 - T`, the same set, since `T' subset of T`).
+    fn base_angles_for_c1(&self, a1: Arc) -> ArcSet {
+        self.base_angles_within_limits(!a1.is_full())
+    }
+
     /// A cheap proof that C2 fails for some failure-prone joint `i >= 2`
     /// (`A_i` not a subset of `P_i`), asked before any projection: `true`
     /// only when the full [`TaskPreimage::projection`] of that joint would not
@@ -82,7 +91,7 @@ pub fn beta_set(pre: &impl TaskPreimage, limits: &[Arc], failure_prone: &[usize]
     } else {
         ArcSet::full()
     };
-    let t = pre.base_angles_within_limits(!a1.is_full());
+    let t = pre.base_angles_for_c1(a1);
     if t.is_empty() {
         return t;
     }

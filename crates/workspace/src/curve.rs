@@ -91,10 +91,15 @@ pub(crate) fn nearly_covered(coarse: &ArcSet, limit: Arc, gap: f64) -> bool {
 /// gives the same answer; only where no subset covers the limit are all
 /// refined. `refine` gives a candidate's arc, `None` where its search did
 /// not move off the vertex.
+///
+/// A candidate may name an arc that holds whatever its refinement gives
+/// (the `Option<Arc>`); where that arc stays more than [`REGION_MARGIN`]
+/// from every uncovered point of the limit, the candidate cannot cover any
+/// of it and is not refined.
 pub(crate) fn covered_by_refining<E>(
     mut p: ArcSet,
     limit: Arc,
-    mut candidates: Vec<(f64, E)>,
+    mut candidates: Vec<(f64, Option<Arc>, E)>,
     mut refine: impl FnMut(&E) -> Option<Arc>,
 ) -> bool {
     if p.contains_arc(limit) {
@@ -107,11 +112,19 @@ pub(crate) fn covered_by_refining<E>(
             .map(|a| (-a.margin(y)).max(0.0))
             .fold(f64::INFINITY, f64::min)
     };
+    let can_reach_a_gap = |region: Arc| {
+        let grown = Arc::from_start_width(
+            region.start() - REGION_MARGIN,
+            region.width() + 2.0 * REGION_MARGIN,
+        );
+        !ArcSet::from_arc(grown).intersection(&gaps).is_empty()
+    };
+    candidates.retain(|c| c.1.is_none_or(can_reach_a_gap));
     for c in candidates.iter_mut() {
         c.0 = distance(c.0);
     }
     candidates.sort_by(|x, y| x.0.total_cmp(&y.0));
-    for (_, e) in &candidates {
+    for (_, _, e) in &candidates {
         if let Some(arc) = refine(e) {
             p.insert(arc);
             if p.contains_arc(limit) {
@@ -121,6 +134,11 @@ pub(crate) fn covered_by_refining<E>(
     }
     false
 }
+
+/// How far (radians) a candidate's region of [`covered_by_refining`] must
+/// stay from the uncovered part of the limit to be skipped: far beyond the
+/// rounding of the angles and the `ANGLE_EPS` by which arcs merge.
+pub(crate) const REGION_MARGIN: f64 = 1e-6;
 
 /// Arcs of joint `i` over the curve pieces `edges` between `vertices` whose
 /// ends satisfy `margin >= 0`, with the partial pieces where the margin

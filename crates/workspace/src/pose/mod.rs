@@ -290,6 +290,26 @@ pub(crate) mod test_arms {
         }
     }
 
+    /// Checks `T' = base_angles_for_c1(a1)` against the refined `T =
+    /// base_angles_within_limits(true)`: both empty or neither, and `A_1 -
+    /// T'` the same intervals as `A_1 - T`, bit for bit. Returns whether
+    /// `T'` was the cheaper subset (it differs from `T`).
+    pub(crate) fn check_c1(t: &ArcSet, t_c1: &ArcSet, a1: Arc, at: &str) -> bool {
+        let bits = |s: &ArcSet| -> Vec<(u64, u64)> {
+            s.intervals()
+                .iter()
+                .map(|&(a, b)| (a.to_bits(), b.to_bits()))
+                .collect()
+        };
+        assert_eq!(t.is_empty(), t_c1.is_empty(), "{at}");
+        assert_eq!(
+            bits(&t.subtracted_from(a1)),
+            bits(&t_c1.subtracted_from(a1)),
+            "{at}"
+        );
+        t != t_c1
+    }
+
     /// Limits in degrees `[lo, hi]`, as the example files give them.
     pub(crate) fn limits_deg(deg: &[(f64, f64)]) -> Vec<Arc> {
         deg.iter()

@@ -201,6 +201,14 @@ impl TaskPreimage for PosePreimage<'_> {
         }
     }
 
+    fn base_angles_for_c1(&self, a1: Arc) -> ArcSet {
+        match &self.route {
+            PreimageRoute::Wrist(p) => p.base_angles_for_c1(a1),
+            PreimageRoute::General(p) => p.base_angles_for_c1(a1),
+            PreimageRoute::Sampled(p) => p.base_angles_for_c1(a1),
+        }
+    }
+
     fn misses_a_limit(&self, limits: &[Arc], failure_prone: &[usize]) -> bool {
         match &self.route {
             PreimageRoute::Wrist(p) => p.misses_a_limit(limits, failure_prone),

@@ -24,6 +24,7 @@ use crate::spatial::{PointCost, SpatialError, SpatialPreimage, SpatialSolver};
 use ftw_kinematics::{DhJoint, DhRobot, TaskKind};
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 use std::cell::OnceCell;
+use std::f64::consts::PI;
 
 /// Tolerance (metres, radians) of the spherical-wrist conditions.
 pub const WRIST_TOL: f64 = 1e-9;
@@ -373,10 +374,20 @@ impl WristPreimage<'_> {
         if !nearly_covered(&p, self.solver.limits[joint], WRIST_REFINE_GAP) {
             return false;
         }
+        // t6 = sigma acos(c) lies in sigma [0, pi]: each branch's refined
+        // arcs stay on its half of the circle (a branch whose half misses
+        // the uncovered part, as the second one for arm7's limit inside
+        // (0, pi), is not refined).
+        let region = |b: usize| {
+            (joint == self.solver.w + 1).then(|| match b {
+                0 => Arc::new(0.0, PI),
+                _ => Arc::new(-PI, 0.0),
+            })
+        };
         let candidates = (0..2)
             .flat_map(|b| {
                 self.wrist_candidates(joint, b)
-                    .map(move |e| (self.vertex(b, e.v)[joint], (b, e)))
+                    .map(move |e| (self.vertex(b, e.v)[joint], region(b), (b, e)))
             })
             .collect();
         covered_by_refining(p, limit, candidates, |(b, e)| {
@@ -466,10 +477,28 @@ impl TaskPreimage for WristPreimage<'_> {
     }
 
     fn base_angles_within_limits(&self, need_range: bool) -> ArcSet {
+        self.base_angles(need_range, None)
+    }
+
+    /// The graph's `T` where it already makes `A_1 - T` the full circle:
+    /// the refined extremes only add base angles.
+    fn base_angles_for_c1(&self, a1: Arc) -> ArcSet {
+        self.base_angles(!a1.is_full(), Some(a1))
+    }
+}
+
+impl WristPreimage<'_> {
+    /// `T` of [`TaskPreimage::base_angles_within_limits`]; with `a1`, the
+    /// graph's `T` where `a1 - T` is already the full circle
+    /// ([`TaskPreimage::base_angles_for_c1`]).
+    fn base_angles(&self, need_range: bool, a1: Option<Arc>) -> ArcSet {
         let margin = |theta: &Joints| limit_margin(theta, &self.solver.limits);
         let mut t = self.joint_arcs(0, Some(&margin));
         if !need_range && !t.is_empty() {
             return ArcSet::full();
+        }
+        if a1.is_some_and(|a1| !t.is_empty() && t.subtracted_from(a1) == ArcSet::full()) {
+            return t;
         }
         // The extremes of theta_1 on the feasible pieces, refined on the curve;
         // the values and margins at the vertices from the doubled graph.
@@ -582,8 +611,10 @@ mod tests {
     /// stops once covered: its answer must be the full projection's, also
     /// where the coarse projection nearly covers the limit (the lazy path).
     #[test]
-    fn covers_gives_the_answer_of_the_refined_projection() {
-        use super::super::test_arms::{check_covers, limits_deg, poses_inside, CoversTally};
+    fn covers_and_c1_give_the_answers_of_the_refined_projections() {
+        use super::super::test_arms::{
+            check_c1, check_covers, limits_deg, poses_inside, CoversTally,
+        };
         // examples/arm7.toml's limits.
         let limits = limits_deg(&[
             (-146.0, 146.0),
@@ -611,6 +642,18 @@ mod tests {
             }
         }
         assert!(tally.lazy >= 20, "{tally:?}");
+        // C1 through `base_angles_for_c1`: the same `A_1 - T` as the refined `T`.
+        let (mut cheaper, mut asked) = (0, 0);
+        for (r, z, rot) in poses_inside(&robot, 150) {
+            let t = solver.at(r, z, &rot).base_angles_within_limits(true);
+            let t_c1 = solver.at(r, z, &rot).base_angles_for_c1(limits[0]);
+            asked += 1;
+            cheaper += usize::from(check_c1(&t, &t_c1, limits[0], &format!("pose ({r}, {z})")));
+        }
+        assert!(
+            cheaper >= 20 && cheaper < asked,
+            "{cheaper} of {asked} cheaper"
+        );
         assert!(tally.by_refined >= 20, "{tally:?}");
         assert!(tally.answers[0] > 0 && tally.answers[1] > 0, "{tally:?}");
     }

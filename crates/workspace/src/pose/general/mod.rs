@@ -271,7 +271,7 @@ impl<C: RowSolver> TaskPreimage for GeneralPosePreimage<'_, C> {
             None,
             false,
         )
-        .map(|e| (e.yv, e))
+        .map(|e| (e.yv, None, e))
         .collect();
         covered_by_refining(coarse, limit, candidates, |e| {
             self.refine(e, &value, None, false).map(|r| r.arc)
@@ -279,10 +279,28 @@ impl<C: RowSolver> TaskPreimage for GeneralPosePreimage<'_, C> {
     }
 
     fn base_angles_within_limits(&self, need_range: bool) -> ArcSet {
+        self.base_angles(need_range, None)
+    }
+
+    /// The graph's `T` where it already makes `A_1 - T` the full circle:
+    /// the refined extremes only add base angles.
+    fn base_angles_for_c1(&self, a1: Arc) -> ArcSet {
+        self.base_angles(!a1.is_full(), Some(a1))
+    }
+}
+
+impl<C: RowSolver> GeneralPosePreimage<'_, C> {
+    /// `T` of [`TaskPreimage::base_angles_within_limits`]; with `a1`, the
+    /// graph's `T` where `a1 - T` is already the full circle
+    /// ([`TaskPreimage::base_angles_for_c1`]).
+    fn base_angles(&self, need_range: bool, a1: Option<Arc>) -> ArcSet {
         let margin = |theta: &Joints| limit_margin(theta, &self.solver.limits);
         let mut t = self.joint_arcs(0, Some(&margin));
         if !need_range && !t.is_empty() {
             return ArcSet::full();
+        }
+        if a1.is_some_and(|a1| !t.is_empty() && t.subtracted_from(a1) == ArcSet::full()) {
+            return t;
         }
         // The extremes of theta_1 on the feasible pieces, refined on the curve.
         for e in self.refined_extremes_by(&|p: &Joints| p[0], Some(&margin), false, false) {
@@ -312,9 +330,9 @@ mod tests {
     /// there also for the arcs of the refined projection just inside and
     /// just beyond their ends.
     #[test]
-    fn covers_gives_the_answer_of_the_refined_projection() {
+    fn covers_and_c1_give_the_answers_of_the_refined_projections() {
         use super::super::test_arms::{
-            check_covers, general_arm_with, limits_deg, poses_inside, CoversTally,
+            check_c1, check_covers, general_arm_with, limits_deg, poses_inside, CoversTally,
         };
         // examples/arm7-general.toml's limits.
         let limits = limits_deg(&[
@@ -346,6 +364,21 @@ mod tests {
             }
         }
         assert!(tally.lazy >= 5, "{tally:?}");
+        // C1 through `base_angles_for_c1`: the same `A_1 - T` as the refined `T`.
+        let (mut cheaper, mut asked) = (0, 0);
+        for (r, z, rot) in poses_inside(&robot, 40) {
+            let pre = solver.at(r, z, &rot);
+            let (t, t_c1) = (
+                pre.base_angles_within_limits(true),
+                pre.base_angles_for_c1(limits[0]),
+            );
+            asked += 1;
+            cheaper += usize::from(check_c1(&t, &t_c1, limits[0], &format!("pose ({r}, {z})")));
+        }
+        assert!(
+            cheaper >= 5 && cheaper < asked,
+            "{cheaper} of {asked} cheaper"
+        );
         assert!(tally.by_refined >= 5, "{tally:?}");
         assert!(tally.answers[0] > 0 && tally.answers[1] > 0, "{tally:?}");
     }
