@@ -36,7 +36,11 @@
 //! asks only whether its limit is covered
 //! ([`TaskPreimage::covers`](crate::conditions::TaskPreimage::covers)): the
 //! extremes nearest the uncovered part are refined first, and refinement
-//! stops once the limit is covered, the answer of refining them all.
+//! stops once the limit is covered, the answer of refining them all (for
+//! t6 only the wrist branch whose half circle `sigma [0, pi]` meets the
+//! uncovered part). C1 takes the graph's base angles unrefined where they
+//! already make `A_1 - T` the full circle
+//! ([`TaskPreimage::base_angles_for_c1`](crate::conditions::TaskPreimage::base_angles_for_c1)).
 //!
 //! With more than 7 joints the positioning arm has `DOR >= 2` and its further
 //! swept joints are sampled ([`crate::spatial`]); the vertices are exact
