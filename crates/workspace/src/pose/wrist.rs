@@ -610,6 +610,8 @@ mod tests {
     /// `covers` refines the extremes nearest the uncovered part first and
     /// stops once covered: its answer must be the full projection's, also
     /// where the coarse projection nearly covers the limit (the lazy path).
+    /// `base_angles_for_c1` may leave the base angles unrefined: `A_1 - T`
+    /// must be the refined one's.
     #[test]
     fn covers_and_c1_give_the_answers_of_the_refined_projections() {
         use super::super::test_arms::{
@@ -642,6 +644,8 @@ mod tests {
             }
         }
         assert!(tally.lazy >= 20, "{tally:?}");
+        assert!(tally.by_refined >= 20, "{tally:?}");
+        assert!(tally.answers[0] > 0 && tally.answers[1] > 0, "{tally:?}");
         // C1 through `base_angles_for_c1`: the same `A_1 - T` as the refined `T`.
         let (mut cheaper, mut asked) = (0, 0);
         for (r, z, rot) in poses_inside(&robot, 150) {
@@ -654,8 +658,6 @@ mod tests {
             cheaper >= 20 && cheaper < asked,
             "{cheaper} of {asked} cheaper"
         );
-        assert!(tally.by_refined >= 20, "{tally:?}");
-        assert!(tally.answers[0] > 0 && tally.answers[1] > 0, "{tally:?}");
     }
 
     #[test]

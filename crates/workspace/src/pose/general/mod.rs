@@ -328,7 +328,8 @@ mod tests {
     /// stops once covered: its answer must be the full projection's, also
     /// where the coarse projection nearly covers the limit (the lazy path),
     /// there also for the arcs of the refined projection just inside and
-    /// just beyond their ends.
+    /// just beyond their ends. `base_angles_for_c1` may leave the base
+    /// angles unrefined: `A_1 - T` must be the refined one's.
     #[test]
     fn covers_and_c1_give_the_answers_of_the_refined_projections() {
         use super::super::test_arms::{
