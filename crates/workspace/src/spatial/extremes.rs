@@ -7,7 +7,10 @@
 //! vertices where the value has a local extremum is the routes' common one
 //! ([`local_extremes`]); what is particular to this route is how a point of
 //! the curve at a swept angle is found: the root of that row nearest the
-//! chord between the bracketing vertices ([`on_chord`]), an exact point.
+//! chord between the bracketing vertices ([`on_chord`]), an exact point, or,
+//! where the piece bends too far from its chord for that, the point followed
+//! along the curve from the piece's nearer end
+//! ([`SpatialPreimage::tracked`]).
 //! The search is successive parabolic interpolation in the swept angle, or
 //! golden-section search where the extreme is sharp against the row step
 //! (the wrist angles of [`crate::pose`]). The outer swept joints of
@@ -188,7 +191,9 @@ impl SpatialPreimage<'_> {
             let center = from[s.b] + t * signed_diff(from[s.b], to[s.b]);
             let radius = 2.0 * joints_dist(from, to, n) + 1e-8;
             let cfgs = s.solve_row_near(&row, self.r, self.z, center, radius);
-            on_chord(&cfgs, from, to, t, n).copied()
+            on_chord(&cfgs, from, to, t, n)
+                .copied()
+                .or_else(|| self.tracked(outer_vals[g.outer[e.v]].as_slice(), from, to, t, xs))
         };
         if !e.monotone {
             // `v` is a turning point of the swept joint (or next to one):
@@ -312,6 +317,59 @@ impl SpatialPreimage<'_> {
         p
     }
 }
+
+impl SpatialPreimage<'_> {
+    /// The point of the curve piece from `from` to `to` at swept angle `xs`
+    /// (the fraction `t` of the piece) where the piece bends too far from its
+    /// chord for [`on_chord`]: followed from the nearer end in
+    /// [`TRACK_STEPS`] equal steps of the swept angle, each step's point the
+    /// row's root nearest the one before, taken only where it is clearly
+    /// nearer than any other root. `None` where a step is ambiguous.
+    fn tracked(
+        &self,
+        outer_vals: &[f64],
+        from: &Joints,
+        to: &Joints,
+        t: f64,
+        xs: f64,
+    ) -> Option<Configuration> {
+        let s = self.solver;
+        let n = s.consts.len();
+        let k = s.inner;
+        let span = signed_diff(from[k], to[k]);
+        let (mut prev, x0) = if t <= 0.5 {
+            (*from, xs - t * span)
+        } else {
+            (*to, xs + (1.0 - t) * span)
+        };
+        let mut found = None;
+        for i in 1..=TRACK_STEPS {
+            let x = x0 + (xs - x0) * i as f64 / TRACK_STEPS as f64;
+            let row = s.row(outer_vals, x);
+            self.extra_rows.set(self.extra_rows.get() + 1);
+            let cfgs = s.solve_row(&row, self.r, self.z);
+            let mut by_dist: Vec<(f64, &Configuration)> = cfgs
+                .iter()
+                .map(|c| (joints_dist(&c.theta, &prev, n), c))
+                .collect();
+            by_dist.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let &(d0, c) = by_dist.first()?;
+            let runner_up = by_dist.get(1).map_or(f64::INFINITY, |x| x.0);
+            if d0 > TRACK_MAX_STEP || runner_up < 4.0 * d0 + 1e-9 {
+                return None;
+            }
+            prev = c.theta;
+            found = Some(*c);
+        }
+        found
+    }
+}
+
+/// Steps of [`SpatialPreimage::tracked`] from a piece's end to the point.
+const TRACK_STEPS: usize = 8;
+
+/// The largest joint-space move (radians) one tracking step may take.
+const TRACK_MAX_STEP: f64 = 0.5;
 
 /// The root of `cfgs` on the curve piece from `from` to `to` at the fraction
 /// `t` of its chord: the root nearest the chord's point, if it is within half

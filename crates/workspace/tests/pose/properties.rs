@@ -131,9 +131,13 @@ proptest! {
 // Regressions: estimator defects the property tests found (ignored while not
 // fixed).
 
+/// Near the wrist singularity (sin theta_6 = 0.1) the extreme of theta_6 was
+/// not refined: P_6 was short by 1.6e-2 rad (1.6e-3 in cos theta_6). The
+/// piece of the positioning curve around it bends so far from its chord
+/// that `on_chord` rejected both first points of the golden-section search,
+/// which then converged away from the extreme; such points are now followed
+/// along the curve from the piece's nearer end (`SpatialPreimage::tracked`).
 #[test]
-#[ignore = "estimator bug: near the wrist singularity (sin theta_6 = 0.1) the extreme of theta_6 is \
-            not refined: P_6 is short by 1.6e-2 rad (1.6e-3 in cos theta_6)"]
 fn t6_extreme_next_to_the_wrist_singularity_is_refined() {
     let theta = [
         0.0,
