@@ -48,6 +48,15 @@ pub trait TaskPreimage {
     }
 }
 
+/// True when base angles `t`, a subset of `T`, already make `A_1 - t` the
+/// full circle for the base limit `a1` (if one is given): then `A_1 - T` is
+/// the same full circle, so [`TaskPreimage::base_angles_for_c1`] may return
+/// `t` without refining it. Exactly the full circle `[0, 2 pi]`, so the set
+/// `B` built from it is the same to the bit.
+pub(crate) fn fills_c1(t: &ArcSet, a1: Option<Arc>) -> bool {
+    a1.is_some_and(|a1| !t.is_empty() && t.subtracted_from(a1) == ArcSet::full())
+}
+
 /// The smallest signed limit margin of joints `2..n` of `theta` (`n` the
 /// number of `limits`): `>= 0` exactly when every joint but the base lies
 /// inside its limit, the configurations that count for `T` of condition C1.

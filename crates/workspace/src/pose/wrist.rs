@@ -14,7 +14,7 @@ use super::{
     PoseError, C1_WINDOW_MARGIN, MAX_POSE_JOINTS, MIN_JOINTS, POSE_ROWS_PER_TURN, WRIST_REFINE_GAP,
 };
 use crate::arc::{Arc, ArcSet};
-use crate::conditions::{limit_margin, TaskPreimage};
+use crate::conditions::{fills_c1, limit_margin, TaskPreimage};
 use crate::curve::{
     covered_by_refining, insert_windows, joint_arcs, nearly_covered, piece_arc, Joints,
     LocalExtreme,
@@ -497,7 +497,7 @@ impl WristPreimage<'_> {
         if !need_range && !t.is_empty() {
             return ArcSet::full();
         }
-        if a1.is_some_and(|a1| !t.is_empty() && t.subtracted_from(a1) == ArcSet::full()) {
+        if fills_c1(&t, a1) {
             return t;
         }
         // The extremes of theta_1 on the feasible pieces, refined on the curve;

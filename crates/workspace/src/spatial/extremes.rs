@@ -115,20 +115,6 @@ impl SpatialPreimage<'_> {
         maxima_only: bool,
         window: bool,
     ) -> Vec<RefinedExtreme> {
-        self.local_extremes_by(value, margin, maxima_only)
-            .filter_map(|e| self.refine(&e, value, margin, golden, window))
-            .collect()
-    }
-
-    /// The vertices of the graph where `value` has a local extremum
-    /// ([`local_extremes`]), each to be refined by [`Self::refine`]: for a
-    /// caller that refines only some of them, or in its own order.
-    pub(crate) fn local_extremes_by<'g>(
-        &'g self,
-        value: &'g dyn Fn(&Joints) -> f64,
-        margin: Option<&'g dyn Fn(&Joints) -> f64>,
-        maxima_only: bool,
-    ) -> impl Iterator<Item = LocalExtreme<'g>> {
         let g = self.graph();
         local_extremes(
             &g.vertices,
@@ -138,10 +124,15 @@ impl SpatialPreimage<'_> {
             margin,
             maxima_only,
         )
+        .filter_map(|e| self.refine(&e, value, margin, golden, window))
+        .collect()
     }
 
-    /// [`Self::local_extremes_by`] with the value and the margin read by
-    /// vertex index ([`local_extremes_at`]).
+    /// The vertices of the graph where a value has a local extremum
+    /// ([`local_extremes_at`]: the value and the margin read by vertex
+    /// index), each to be refined by [`Self::refine`]: for a caller that
+    /// holds the values, or refines only some of the extremes, in its own
+    /// order.
     pub(crate) fn local_extremes_at<'g>(
         &'g self,
         value_at: impl Fn(usize) -> f64 + 'g,
@@ -159,7 +150,7 @@ impl SpatialPreimage<'_> {
         )
     }
 
-    /// One extreme `e` of [`Self::local_extremes_by`] refined on the curve (the
+    /// One extreme `e` of the walk over the graph refined on the curve (the
     /// search of [`Self::refined_extremes_by`], with the same `value`,
     /// `margin`, `golden` and `window`); `None` where the search did not move
     /// off the vertex.
@@ -348,14 +339,8 @@ impl SpatialPreimage<'_> {
             let row = s.row(outer_vals, x);
             self.extra_rows.set(self.extra_rows.get() + 1);
             let cfgs = s.solve_row(&row, self.r, self.z);
-            let mut by_dist: Vec<(f64, &Configuration)> = cfgs
-                .iter()
-                .map(|c| (joints_dist(&c.theta, &prev, n), c))
-                .collect();
-            by_dist.sort_by(|a, b| a.0.total_cmp(&b.0));
-            let &(d0, c) = by_dist.first()?;
-            let runner_up = by_dist.get(1).map_or(f64::INFINITY, |x| x.0);
-            if d0 > TRACK_MAX_STEP || runner_up < 4.0 * d0 + 1e-9 {
+            let (d0, c) = clearly_nearest(&cfgs, &prev, n)?;
+            if d0 > TRACK_MAX_STEP {
                 return None;
             }
             prev = c.theta;
@@ -388,15 +373,41 @@ fn on_chord<'c>(
         chord[j] = from[j] + t * signed_diff(from[j], to[j]);
     }
     let chord_len = joints_dist(from, to, n);
-    let mut by_dist: Vec<(f64, &Configuration)> = cfgs
-        .iter()
-        .map(|c| (joints_dist(&c.theta, &chord, n), c))
-        .collect();
-    by_dist.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let &(d0, c) = by_dist.first()?;
-    let runner_up = by_dist.get(1).map_or(f64::INFINITY, |x| x.0);
-    if d0 > 0.5 * chord_len + 1e-9 || runner_up < 4.0 * d0 + 1e-9 {
+    let (d0, c) = clearly_nearest(cfgs, &chord, n)?;
+    if d0 > 0.5 * chord_len + 1e-9 {
         return None;
     }
     Some(c)
+}
+
+/// The root of `cfgs` nearest `reference` (by [`joints_dist`]), with its
+/// distance, if it is clearly nearer than any other root: the runner-up at
+/// least 4 times as far, plus `1e-9`. Of equally near roots, the first
+/// (the order of a stable sort by `total_cmp`).
+fn clearly_nearest<'c>(
+    cfgs: &'c [Configuration],
+    reference: &Joints,
+    n: usize,
+) -> Option<(f64, &'c Configuration)> {
+    let mut nearest: Option<(f64, &Configuration)> = None;
+    let mut runner_up: Option<f64> = None;
+    for c in cfgs {
+        let d = joints_dist(&c.theta, reference, n);
+        match nearest {
+            Some((d0, _)) if !d.total_cmp(&d0).is_lt() => {
+                if runner_up.is_none_or(|r| d.total_cmp(&r).is_lt()) {
+                    runner_up = Some(d);
+                }
+            }
+            _ => {
+                runner_up = nearest.map(|(d0, _)| d0);
+                nearest = Some((d, c));
+            }
+        }
+    }
+    let (d0, c) = nearest?;
+    if runner_up.unwrap_or(f64::INFINITY) < 4.0 * d0 + 1e-9 {
+        return None;
+    }
+    Some((d0, c))
 }

@@ -94,7 +94,7 @@ pub use sampled::{SampledPosePreimage, SampledPoseSolver, SAMPLED_JOINTS};
 
 use super::{C1_WINDOW_MARGIN, WRIST_REFINE_GAP};
 use crate::arc::{Arc, ArcSet};
-use crate::conditions::{limit_margin, TaskPreimage};
+use crate::conditions::{fills_c1, limit_margin, TaskPreimage};
 use crate::curve::{covered_by_refining, insert_windows, local_extremes, nearly_covered, Joints};
 use ftw_kinematics::{JointOriginBound, SixRChain};
 use graph::Graph;
@@ -299,7 +299,7 @@ impl<C: RowSolver> GeneralPosePreimage<'_, C> {
         if !need_range && !t.is_empty() {
             return ArcSet::full();
         }
-        if a1.is_some_and(|a1| !t.is_empty() && t.subtracted_from(a1) == ArcSet::full()) {
+        if fills_c1(&t, a1) {
             return t;
         }
         // The extremes of theta_1 on the feasible pieces, refined on the curve.
