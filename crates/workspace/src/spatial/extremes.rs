@@ -13,7 +13,10 @@
 //! ([`SpatialPreimage::tracked`]).
 //! The search is successive parabolic interpolation in the swept angle, or
 //! golden-section search where the extreme is sharp against the row step
-//! (the wrist angles of [`crate::pose`]). The outer swept joints of
+//! (the wrist angles of [`crate::pose`]). A parabolic step that falls below
+//! every point it kept (a sharp peak next to a fold of the swept joint, where
+//! the value is far from a parabola) hands its bracket to golden-section
+//! search ([`stray_bracket`]). The outer swept joints of
 //! `DOR >= 2` are projected from their samples ([`SpatialPreimage::outer_projection`]).
 
 use super::rows::Configuration;
@@ -233,17 +236,19 @@ impl SpatialPreimage<'_> {
                 };
             on_piece(xs, from, to, t)
         };
+        // `sign * value` at the point of the branch at x, for golden-section
+        // search (`-inf` where there is none or it is infeasible).
+        let eval = |x: f64| -> (f64, Option<Configuration>) {
+            match point_at(x) {
+                Some(c) if margin.is_none_or(|m| m(&c.theta) >= 0.0) => {
+                    (sign * (yv + signed_diff(yv, value(&c.theta))), Some(c))
+                }
+                _ => (f64::NEG_INFINITY, None),
+            }
+        };
         if golden {
             // Golden-section search of sign * value over [lo, hi]: robust
             // where the extreme is sharp against the row step.
-            let eval = |x: f64| -> (f64, Option<Configuration>) {
-                match point_at(x) {
-                    Some(c) if margin.is_none_or(|m| m(&c.theta) >= 0.0) => {
-                        (sign * (yv + signed_diff(yv, value(&c.theta))), Some(c))
-                    }
-                    _ => (f64::NEG_INFINITY, None),
-                }
-            };
             let (improved, found) = golden_search(lo, hi, GOLDEN_STEPS, eval).improve(sign, best);
             best = improved;
             let mut best_x = None;
@@ -261,6 +266,7 @@ impl SpatialPreimage<'_> {
                 window_ends = Some(feasible_window(xb, [lo, hi], best_cfg, inside));
             }
         } else {
+            let mut stray = None;
             for _ in 0..5 {
                 let [(x0, y0), (x1, y1), (x2, y2)] = pts;
                 let den = (x1 - x0) * (y1 - y2) - (x1 - x2) * (y1 - y0);
@@ -285,10 +291,25 @@ impl SpatialPreimage<'_> {
                     .min_by(|&a, &b| (sign * pts[a].1).total_cmp(&(sign * pts[b].1)))
                     .expect("three points");
                 if sign * ys <= sign * pts[worst].1 {
+                    stray = Some((xs, ys));
                     break;
                 }
                 pts[worst] = (xs, ys);
                 pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+            }
+            if let Some(bracket) = stray.and_then(|s| stray_bracket(&pts, s, sign)) {
+                // The parabola's step fell below every kept point: the
+                // value is far from a parabola in the swept angle (a sharp
+                // peak next to a fold of the swept joint). The best point's
+                // neighbours bracket a higher value; golden-section search
+                // locates it.
+                let search = golden_search(bracket.0, bracket.1, GOLDEN_STEPS, eval);
+                if let (f, Some(c)) = search.best {
+                    if f > sign * best {
+                        best = sign * f;
+                        best_cfg = c.theta;
+                    }
+                }
             }
         }
         e.refined(best, best_cfg, window_ends)
@@ -348,6 +369,25 @@ impl SpatialPreimage<'_> {
         }
         found
     }
+}
+
+/// The bracket of a parabolic search whose last step `stray` fell below
+/// every kept point `pts` (ascending in `x`): the neighbours of the best of
+/// the four points, where that best point lies strictly between them and
+/// the stray step moved farther than rounding from it; `None` otherwise (the
+/// search had converged, or the best point is at an end).
+fn stray_bracket(pts: &[(f64, f64); 3], stray: (f64, f64), sign: f64) -> Option<(f64, f64)> {
+    let mut all = [pts[0], pts[1], pts[2], stray];
+    all.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let b = (0..4).max_by(|&i, &j| (sign * all[i].1).total_cmp(&(sign * all[j].1)))?;
+    if b == 0 || b == 3 {
+        return None;
+    }
+    let (xl, xr) = (all[b - 1].0, all[b + 1].0);
+    if (stray.0 - all[b].0).abs() <= 1e-9 * (1.0 + all[b].0.abs()) || xr - xl <= 0.0 {
+        return None;
+    }
+    Some((xl, xr))
 }
 
 /// Steps of [`SpatialPreimage::tracked`] from a piece's end to the point.

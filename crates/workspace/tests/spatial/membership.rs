@@ -539,3 +539,27 @@ fn t1_thin_c1_window_is_found() {
         t.arcs()
     );
 }
+
+/// A cell of S5 (`examples/spatial5.toml`, grid 0.04) that the estimator
+/// once left out of `W_F` for most rotations: a projection's extreme next to
+/// a fold of the exactly swept joint was a sharp peak in the swept angle,
+/// the parabolic search stepped past it and stopped short, and C2 failed.
+/// The oracle finds every rotation tested of the recovered 5.1 rad in `W_F`.
+/// S_F of S5 moved from 21.994 to 22.140 m^3 (+0.66%) with the fix, from
+/// this cell alone.
+#[test]
+fn s5_extreme_next_to_a_fold_of_the_swept_joint_keeps_the_cell() {
+    let robot = robots::s5();
+    let (r, z) = (1.7297672378834514, -0.19219635976482774);
+    let solver = SpatialSolver::new(&robot).expect("S5 is well posed");
+    let b = beta_set(&solver.at(r, z), robot.limits(), robot.failure_prone());
+    let arm = Arm::new(robot.kinematics());
+    let mut rng = ChaCha8Rng::seed_from_u64(510);
+    // The recovered rotations: [5.106, 5.106 + 5.133] rad.
+    for k in 0..5 {
+        let beta = 5.1063 + 5.1330 * (k as f64 + 0.5) / 5.0;
+        let (verdict, _) = oracle(&robot, &arm, rotated_target(r, z, beta), true, &mut rng);
+        assert!(verdict.member(), "oracle: beta = {beta} outside W_F");
+        assert!(b.contains(beta), "B = {:?} misses beta = {beta}", b.arcs());
+    }
+}

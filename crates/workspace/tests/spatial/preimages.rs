@@ -445,11 +445,13 @@ fn t1_gap_in_the_theta1_projection_is_kept() {
     );
 }
 
-/// Known defect (ignored): found by [`dor1_preimages_match_brute_force`] on a
-/// random arm with full limits.
+/// Found by [`dor1_preimages_match_brute_force`] on a random arm with full
+/// limits: the upper end of `P_1` was short by 5.2e-3 rad. Next to a fold of
+/// the swept joint, `theta_1` is a sharp peak in the swept angle; the
+/// parabolic search's step fell past it onto the bracketing vertex and the
+/// search stopped at 3.5169 against the oracle's 3.5221. A step that falls
+/// below every kept point now hands the bracket to golden-section search.
 #[test]
-#[ignore = "estimator bug: a theta_1 extreme next to a turning point of the swept joint is not refined \
-            to the critical point: the upper end of P_1 is short by 5.2e-3 rad"]
 fn theta1_extreme_next_to_a_fold_of_the_swept_joint_is_refined() {
     let rows = [
         (1.085586873276504, 0.7509880642728084, -0.1609644784194646),
