@@ -65,3 +65,41 @@ fn pose_preimages_match_brute_force_330() {
     assert!(total >= 300);
     assert!(agree as f64 >= 0.99 * total as f64, "{agree}/{total}");
 }
+
+/// Known defect (ignored): the one miss of the 3 x 110 run (arm 1, pose 33).
+/// Between two rows of the positioning graph that bisection brought 1/8 of
+/// a row step apart (swept angles 0.5727 and 0.5890), the curve is an S: it
+/// runs on to a fold of the swept joint near 0.5884, back to another near
+/// 0.5860 and on through the second row. Neither row sees the S's middle
+/// strand (its pair of roots is born and dies between them), the graph links
+/// the rows directly (joint 4 moves 0.48 rad, under the 0.5 rad of a
+/// bisection), and the refinement cannot follow the S: the minimum of
+/// `cos t6` on it (`t6` 3.1389, next to the wrist singularity) is not found,
+/// and `P_6` is 0.131 rad short (an inner bound: conservative for C2).
+#[test]
+#[ignore = "estimator bug: an S-bend of the positioning curve between two rows is not in the graph; \
+            P_6 is 0.131 rad short"]
+fn t6_extreme_on_an_s_bend_between_two_rows_is_found() {
+    use crate::oracle::arcs::symmetric_difference;
+    use crate::oracle::pose::{oracle, projection, random_pose, MEASURE_TOL};
+    // Arm 1, pose 33 of [`run`].
+    let robot = random_spherical_arm(101);
+    let solver = PoseSolver::new(&robot).expect("spherical wrist");
+    let mut rng = ChaCha8Rng::seed_from_u64(8);
+    let target = (0..=33)
+        .map(|k| random_pose(&robot, &mut rng, k))
+        .last()
+        .expect("34 poses");
+    let p = target.translation.vector;
+    let pre = solver.at(p.x, p.z, &target.rotation);
+    let (curves, closed) = oracle(robot.kinematics().joints(), &target, 300, 0.002, 1034);
+    assert!(closed && curves.len() == 4 && pre.manifold_count() == 4);
+    let (e, b) = (pre.refined_projection(5), projection(&curves, 5));
+    let sd = symmetric_difference(&e, &b);
+    assert!(
+        sd < MEASURE_TOL,
+        "P_6 {:?}, oracle {:?}: {sd:.4} rad",
+        e.arcs(),
+        b.arcs()
+    );
+}
