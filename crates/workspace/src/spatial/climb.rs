@@ -27,6 +27,8 @@ const CLIMB_REACH: f64 = 0.3;
 /// Infeasible vertices whose base angle is this near (radians) the known
 /// base angles are not climbed for a window (they sit at its edge).
 const CLIMB_KNOWN: f64 = 0.05;
+/// Climbs at each gap edge, from the starts nearest the edge.
+const CLIMB_STARTS: usize = 3;
 /// Slack (radians) for a start point at an edge.
 const ANGLE_TOL: f64 = 1e-9;
 
@@ -176,9 +178,11 @@ impl SpatialPreimage<'_> {
     }
 
     /// Climbs at both edges of every gap of `p`, the projection onto `joint`
-    /// (within `limit` if given): from the point of `p`'s arcs nearest each
-    /// edge, towards the edge and into the gap; the arc from the start's angle
-    /// to the best is added to `p`.
+    /// (within `limit` if given): from each of the [`CLIMB_STARTS`] candidate
+    /// points nearest each edge, towards the edge and into the gap; the arc
+    /// from each start's angle to its best is added to `p`. A climb is a
+    /// local search on the surface, so one start can stall where another
+    /// gets through.
     pub(super) fn climb_gap_edges(
         &self,
         joint: usize,
@@ -201,11 +205,11 @@ impl SpatialPreimage<'_> {
                         signed_diff(t[joint], g1)
                     }
                 };
-                let start = self
+                let mut starts: Vec<&Joints> = self
                     .climb_candidates(extremes)
                     .filter(|t| (-CLIMB_REACH..=ANGLE_TOL).contains(&reach(t)))
-                    .max_by(|a, b| reach(a).total_cmp(&reach(b)));
-                let Some(start) = start else { continue };
+                    .collect();
+                starts.sort_by(|a, b| reach(b).total_cmp(&reach(a)));
                 let score = |t: &Joints| {
                     let d = reach(t);
                     if d < -CLIMB_REACH - MAX_ROOT_MOVE {
@@ -214,8 +218,10 @@ impl SpatialPreimage<'_> {
                         d
                     }
                 };
-                let (_, best) = self.climb(start, &score);
-                p.insert(piece_arc(start[joint], best[joint]));
+                for start in starts.into_iter().take(CLIMB_STARTS) {
+                    let (_, best) = self.climb(start, &score);
+                    p.insert(piece_arc(start[joint], best[joint]));
+                }
             }
         }
     }

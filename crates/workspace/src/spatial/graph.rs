@@ -10,6 +10,11 @@
 //! fold ([`SpatialPreimage::exact_fold`]), an exact point of the pre-image.
 //! Where roots move farther than [`MAX_ROOT_MOVE`] the interval is bisected
 //! to [`SPREAD_DEPTH`], since a wrong match there would join two manifolds.
+//! Where they move farther than [`DOUBLE_FOLD_MOVE`], the middle row must
+//! have as many roots (two folds between the rows keep the count at the
+//! ends) and pass within [`BEND_FRACTION`] of the move from each piece's
+//! chord (an S-bend, whose middle strand is born and dies between the rows),
+//! or the interval is bisected.
 //! Every vertex is an exact point, so what is read off the graph is an inner
 //! bound.
 
@@ -37,6 +42,10 @@ const SPREAD_DEPTH: usize = 6;
 /// A match of two rows whose roots move more than this (radians) is checked
 /// against the middle row (two folds between the rows, see [`SpatialPreimage::link`]).
 const DOUBLE_FOLD_MOVE: f64 = 0.2;
+/// A piece that moves more than [`DOUBLE_FOLD_MOVE`] must pass the middle row
+/// within this fraction of its move from its chord's midpoint, or the
+/// interval is bisected (an S-bend, see [`SpatialPreimage::link`]).
+const BEND_FRACTION: f64 = 0.25;
 /// The largest joint move (radians) of a curve piece ([`push_edge`]).
 const LONG_EDGE: f64 = 1.0;
 
@@ -166,16 +175,28 @@ impl<'a> SpatialPreimage<'a> {
         // the pre-image. Such roots move fast near the folds: where they move
         // more than [`DOUBLE_FOLD_MOVE`], the middle row must have as many
         // roots, else the interval is bisected like a turning point.
-        let double_fold = || {
+        // The same row also shows an S-bend: two folds so close that the
+        // middle strand is born and dies between the rows (and maybe between
+        // them and the middle row too). The piece of such a fast-moving root
+        // then passes the middle row far from its chord; where no root of
+        // the middle row lies within [`BEND_FRACTION`] of the move from the
+        // chord's midpoint, the interval is bisected.
+        let double_fold = |perm: &[usize; 4]| {
             let qm = 0.5 * (qa + qb);
             let row = self.solver.row(outer_vals, qm);
             self.extra_rows.set(self.extra_rows.get() + 1);
             let cm = self.solver.solve_row(&row, self.r, self.z);
-            (cm.len() != ca.len()).then_some((qm, cm))
+            let bent = || {
+                ca.iter().zip(perm).any(|(a, &j)| {
+                    let d = config_dist(a, &cb[j], n);
+                    d > DOUBLE_FOLD_MOVE && !passes_near_chord(&cm, a, &cb[j], BEND_FRACTION * d, n)
+                })
+            };
+            (cm.len() != ca.len() || bent()).then_some((qm, cm))
         };
         let checked = match &matched {
-            Some((_, d)) if spread_ok && depth < max_depth && *d > DOUBLE_FOLD_MOVE => {
-                double_fold()
+            Some((perm, d)) if spread_ok && depth < max_depth && *d > DOUBLE_FOLD_MOVE => {
+                double_fold(perm)
             }
             _ => None,
         };
@@ -439,6 +460,23 @@ fn push_edge(g: &mut PreimageGraph, a: usize, b: usize, n: usize) {
 /// [`joints_dist`] of two configurations.
 fn config_dist(a: &Configuration, b: &Configuration, n: usize) -> f64 {
     joints_dist(&a.theta, &b.theta, n)
+}
+
+/// Whether some configuration of `row` lies within `tol` (joint space) of
+/// the midpoint of the chord from `a` to `b`, each joint halfway along its
+/// shorter arc.
+fn passes_near_chord(
+    row: &[Configuration],
+    a: &Configuration,
+    b: &Configuration,
+    tol: f64,
+    n: usize,
+) -> bool {
+    let mut mid = a.theta;
+    for (m, (&x, &y)) in mid.iter_mut().zip(a.theta.iter().zip(&b.theta)).take(n) {
+        *m = x + 0.5 * signed_diff(x, y);
+    }
+    row.iter().any(|c| joints_dist(&c.theta, &mid, n) <= tol)
 }
 
 /// Calls `f` with every permutation of `0..m`, `m <= 4` (Heap's algorithm).

@@ -66,19 +66,17 @@ fn pose_preimages_match_brute_force_330() {
     assert!(agree as f64 >= 0.99 * total as f64, "{agree}/{total}");
 }
 
-/// Known defect (ignored): the one miss of the 3 x 110 run (arm 1, pose 33).
-/// Between two rows of the positioning graph that bisection brought 1/8 of
-/// a row step apart (swept angles 0.5727 and 0.5890), the curve is an S: it
-/// runs on to a fold of the swept joint near 0.5884, back to another near
-/// 0.5860 and on through the second row. Neither row sees the S's middle
-/// strand (its pair of roots is born and dies between them), the graph links
-/// the rows directly (joint 4 moves 0.48 rad, under the 0.5 rad of a
-/// bisection), and the refinement cannot follow the S: the minimum of
-/// `cos t6` on it (`t6` 3.1389, next to the wrist singularity) is not found,
-/// and `P_6` is 0.131 rad short (an inner bound: conservative for C2).
+/// Found as the one miss of the 3 x 110 run (arm 1, pose 33): `P_6` was
+/// 0.131 rad short. Between two rows of the positioning graph that
+/// bisection brought 1/8 of a row step apart (swept angles 0.5727 and
+/// 0.5890), the curve is an S: it runs on to a fold of the swept joint near
+/// 0.5884, back to another near 0.5860 and on through the second row. The
+/// S's middle strand is born and dies between the rows, so the double-fold
+/// check's middle row (0.5808) has as many roots as the rows, and the graph
+/// linked the rows directly; the minimum of `cos t6` on the S (`t6` 3.1389,
+/// next to the wrist singularity) was out of the refinement's reach. The
+/// middle row now also has to pass near the chord of a fast-moving piece.
 #[test]
-#[ignore = "estimator bug: an S-bend of the positioning curve between two rows is not in the graph; \
-            P_6 is 0.131 rad short"]
 fn t6_extreme_on_an_s_bend_between_two_rows_is_found() {
     use crate::oracle::arcs::symmetric_difference;
     use crate::oracle::pose::{oracle, projection, random_pose, MEASURE_TOL};
@@ -102,4 +100,49 @@ fn t6_extreme_on_an_s_bend_between_two_rows_is_found() {
         e.arcs(),
         b.arcs()
     );
+}
+
+/// A pose of `examples/arm7.toml` at the default settings (cell 423,
+/// orientation 22 of 200) that the estimator once held failure tolerant for
+/// every rotation about joint 1: the positioning graph bridged an S-bend
+/// between two rows, and the bridge covered joint 4's limit. The oracle's
+/// projections of joints 1 and 4 miss their limits; the estimator, with the
+/// middle row checked against the chord, agrees. arm7's S_F moved from
+/// 39.89588 to 39.89133 (-1.1e-4) with the fix, most of it from this pose.
+#[test]
+fn arm7_pose_across_an_s_bend_is_not_failure_tolerant() {
+    use crate::oracle::arcs::symmetric_difference;
+    use crate::oracle::pose::{oracle, projection};
+    use ftw_workspace::pose::orientation_samples;
+    use ftw_workspace::beta_set;
+    use nalgebra::{Isometry3, Translation3};
+    let robot = crate::robots::arm7();
+    let g = 0.04 * robot.reach();
+    let (r, z) = (8.5 * g, -robot.reach() + 23.5 * g);
+    let rotation = orientation_samples(0, 423, 200)[22];
+    let solver = PoseSolver::new(&robot).expect("spherical wrist");
+    let pre = solver.at(r, z, &rotation);
+    let b = beta_set(&pre, robot.limits(), robot.failure_prone());
+    let target = Isometry3::from_parts(Translation3::new(r, 0.0, z), rotation);
+    let (curves, closed) = oracle(robot.kinematics().joints(), &target, 300, 0.002, 423);
+    assert!(closed);
+    for i in [0, 3] {
+        let truth = projection(&curves, i);
+        let limit = robot.limits()[i];
+        assert!(
+            !truth.contains_arc(limit),
+            "oracle P_{} = {:?} covers {limit:?}",
+            i + 1,
+            truth.arcs()
+        );
+        let p = pre.refined_projection(i);
+        println!(
+            "P_{}: estimator {:?}, oracle {:?}, difference {:.2e}",
+            i + 1,
+            p.arcs(),
+            truth.arcs(),
+            symmetric_difference(&p, &truth)
+        );
+    }
+    assert!(b.is_empty(), "B = {:?}", b.arcs());
 }
