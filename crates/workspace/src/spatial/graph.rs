@@ -41,7 +41,7 @@ const CLEAN_MOVE: f64 = 0.1;
 const SPREAD_DEPTH: usize = 6;
 /// A match of two rows whose roots move more than this (radians) is checked
 /// against the middle row (two folds between the rows, see [`SpatialPreimage::link`]).
-const DOUBLE_FOLD_MOVE: f64 = 0.2;
+const DOUBLE_FOLD_MOVE: f64 = 0.1;
 /// A piece that moves more than [`DOUBLE_FOLD_MOVE`] must pass the middle row
 /// within this fraction of its move from its chord's midpoint, or the
 /// interval is bisected (an S-bend, see [`SpatialPreimage::link`]).

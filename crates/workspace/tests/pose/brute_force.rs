@@ -113,8 +113,8 @@ fn t6_extreme_on_an_s_bend_between_two_rows_is_found() {
 fn arm7_pose_across_an_s_bend_is_not_failure_tolerant() {
     use crate::oracle::arcs::symmetric_difference;
     use crate::oracle::pose::{oracle, projection};
-    use ftw_workspace::pose::orientation_samples;
     use ftw_workspace::beta_set;
+    use ftw_workspace::pose::orientation_samples;
     use nalgebra::{Isometry3, Translation3};
     let robot = crate::robots::arm7();
     let g = 0.04 * robot.reach();

@@ -359,3 +359,34 @@ fn near_axis_gap_of_joint_4_is_kept() {
         );
     }
 }
+
+/// The last estimator-only disagreement of the special-geometry family
+/// (t1-zero-row2, F = {3} and F = {4}): between two rows of the swept joint
+/// 3 (0.9163 and 1.0472 rad) every root dies at a fold and is born again at
+/// another, a gap (0.9418, 1.0086) of P_3. The roots move at most 0.16 rad
+/// between the rows, under the 0.2 rad from which the middle row was asked,
+/// so the match bridged the gap and C2 held where it fails. The middle row
+/// is now asked from 0.1 rad.
+#[test]
+fn t1_zero_row2_gap_of_the_swept_joint_between_two_rows_is_kept() {
+    use crate::oracle::ik::ManyStartIk;
+    use crate::oracle::param::Param;
+    use ftw_workspace::TaskPreimage;
+    let robot = spatial(&with_row(&T1, 1, -53.0, 0.0, 0.0));
+    let solver = SpatialSolver::new(&robot).expect("well posed");
+    let (r, z, beta) = (1.5214793501225532, 1.1548998697448973, -1.3077586542959927);
+    let pre = solver.at(r, z);
+    let arm = Arm::new(robot.kinematics());
+    let ik = Ik {
+        arm: &arm,
+        target: rotated_target(r, z, beta),
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(511);
+    let q = 0.975;
+    let mut params = vec![Param::Free; 4];
+    params[2] = Param::Fixed(q);
+    assert!(ik.find(&params, None, 3000, &mut rng).is_none());
+    let p = pre.projection(2);
+    assert!(!p.contains(q), "P_3 = {:?} holds {q}", p.arcs());
+    assert!(!beta_set(&pre, robot.limits(), &[2]).contains(beta));
+}
