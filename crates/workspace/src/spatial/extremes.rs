@@ -451,3 +451,25 @@ fn clearly_nearest<'c>(
     }
     Some((d0, c))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::stray_bracket;
+
+    #[test]
+    fn a_stray_step_brackets_the_best_point_by_its_neighbours() {
+        // Maximising: the step to 1.0 fell below every kept point; the best
+        // (0.6) lies between 0.5 and 1.0.
+        let pts = [(0.0, 1.0), (0.5, 2.0), (0.6, 2.5)];
+        assert_eq!(stray_bracket(&pts, (1.0, 0.5), 1.0), Some((0.5, 1.0)));
+        // Minimising reads the values with the other sign.
+        let pts = [(0.0, -1.0), (0.5, -2.0), (0.6, -2.5)];
+        assert_eq!(stray_bracket(&pts, (1.0, -0.5), -1.0), Some((0.5, 1.0)));
+        // A best point at an end has no bracket.
+        let pts = [(0.0, 3.0), (0.5, 2.0), (0.6, 1.0)];
+        assert_eq!(stray_bracket(&pts, (1.0, 0.5), 1.0), None);
+        // A step that stayed on the best point (converged) is no stray.
+        let pts = [(0.0, 1.0), (0.5, 2.0), (0.6, 2.5)];
+        assert_eq!(stray_bracket(&pts, (0.6, 2.5 - 1e-15), 1.0), None);
+    }
+}

@@ -579,3 +579,34 @@ fn link_turning(
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::{passes_near_chord, Configuration};
+    use crate::curve::MAX_JOINTS;
+    use std::f64::consts::PI;
+
+    fn cfg(t: [f64; 2]) -> Configuration {
+        let mut theta = [0.0; MAX_JOINTS];
+        theta[..2].copy_from_slice(&t);
+        Configuration { theta, along: 0.0 }
+    }
+
+    #[test]
+    fn the_chord_midpoint_is_taken_along_the_shorter_arcs() {
+        // From 3 to -3 the shorter way is through pi: the midpoint is (pi, 0.5).
+        let (a, b) = (cfg([3.0, 0.0]), cfg([-3.0, 1.0]));
+        assert!(passes_near_chord(&[cfg([PI, 0.5])], &a, &b, 1e-12, 2));
+        assert!(passes_near_chord(
+            &[cfg([-PI + 0.05, 0.5])],
+            &a,
+            &b,
+            0.051,
+            2
+        ));
+        // The midpoint of the longer way (0, 0.5) is far from it.
+        assert!(!passes_near_chord(&[cfg([0.0, 0.5])], &a, &b, 1.0, 2));
+        // An empty middle row passes nowhere.
+        assert!(!passes_near_chord(&[], &a, &b, 10.0, 2));
+    }
+}
