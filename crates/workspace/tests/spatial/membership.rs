@@ -563,3 +563,37 @@ fn s5_extreme_next_to_a_fold_of_the_swept_joint_keeps_the_cell() {
         assert!(b.contains(beta), "B = {:?} misses beta = {beta}", b.arcs());
     }
 }
+
+/// Known defect (ignored): the one disagreement of
+/// [`t1_membership_matches_brute_force`] (conservative). The curve dips
+/// into the limit box between two graph vertices, by 9.3e-4 rad in joint 4
+/// and 1.5e-2 in joint 2, while the best vertex of either manifold is
+/// 0.135 rad outside it. With `DOR = 1` nothing searches the limit margin
+/// between vertices (the climbs of `DOR >= 2` do), so `T` is empty and C1
+/// fails where the oracle's certificate below satisfies it.
+#[test]
+#[ignore = "estimator bug: a C1 window between two vertices where no vertex is feasible is not found"]
+fn t1_c1_window_without_a_feasible_vertex_is_found() {
+    let robot = robots::t1();
+    let (r, z, beta) = (0.8081702484364881, -1.0425585278306673, -2.899364250347009);
+    // The oracle's certificate (rotated frame: theta_1 includes beta).
+    let theta = [
+        6.793146125376065,
+        2.2145877398827243,
+        7.078679610663669,
+        4.521328942200172,
+    ];
+    let arm = Arm::new(robot.kinematics());
+    assert!((arm.position(&theta) - rotated_target(r, z, beta)).norm() < 1e-9);
+    for (a, &t) in robot.limits().iter().zip(&theta) {
+        assert!(a.margin(t) > 9e-4);
+    }
+    let solver = SpatialSolver::new(&robot).expect("T1 is well posed");
+    let t = solver.at(r, z).base_angles_within_limits(true);
+    assert!(
+        t.contains(theta[0] - beta),
+        "theta_1 - beta = {} not in T = {:?}",
+        theta[0] - beta,
+        t.arcs()
+    );
+}
