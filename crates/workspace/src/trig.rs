@@ -102,6 +102,21 @@ fn ring() -> &'static [(f64, f64, f64, f64); RING] {
     })
 }
 
+/// Whether `h` keeps the sign of its ends `f0`, `f1` on an interval of
+/// width `w`, so that [`Trig2::scan`] reports nothing there:
+/// - `|h'| <= |k1| + 2 |k2|`, and both ends are farther from zero than that
+///   slope allows;
+/// - or from the chord: `|h - chord| <= h2 w^2 / 8`, and both ends exceed
+///   that by far more than the rounding (and than the `1e-13` of a double
+///   root in `scan`).
+#[inline(always)]
+fn keeps_its_sign(f0: f64, f1: f64, w: f64, bounds: &Bounds) -> bool {
+    f0 * f1 > 0.0
+        && (f0.abs().min(f1.abs()) > 0.5 * bounds.h1 * w
+            || f0.abs().min(f1.abs())
+                > bounds.h2 * w * w * 0.125 * (1.0 + 1e-9) + 20.0 * bounds.eps)
+}
+
 impl Trig2 {
     /// `self + other`.
     pub fn add(&self, o: &Trig2) -> Trig2 {
@@ -294,8 +309,10 @@ impl Trig2 {
             return out;
         }
         // |h - k0| <= |k1| + |k2| (amplitudes): no root when k0 dominates.
-        let amp1 = self.k1c.hypot(self.k1s);
-        let amp2 = self.k2c.hypot(self.k2s);
+        // (Not `hypot`: its care against overflow costs several times the
+        // square root, and these coefficients are far from overflow.)
+        let amp1 = (self.k1c * self.k1c + self.k1s * self.k1s).sqrt();
+        let amp2 = (self.k2c * self.k2c + self.k2s * self.k2s).sqrt();
         if self.k0.abs() > (amp1 + amp2) * (1.0 + 1e-12) {
             return out;
         }
@@ -318,9 +335,14 @@ impl Trig2 {
             if vals[j] == 0.0 {
                 out.push(step * j as f64);
             }
+            // (The first test of `scan`, here to spare the call where it holds.)
+            let (a, b) = (step * j as f64, step * (j + 1) as f64);
+            if keeps_its_sign(vals[j], vals[k], b - a, &bounds) {
+                continue;
+            }
             self.scan(
-                step * j as f64,
-                step * (j + 1) as f64,
+                a,
+                b,
                 [vals[j], vals[k], ders[j], ders[k]],
                 &bounds,
                 0,
@@ -355,19 +377,7 @@ impl Trig2 {
         const MAX_DEPTH: usize = 6;
         let [f0, f1, d0, d1] = ends;
         let w = b - a;
-        // Quick rejection: |h'| <= |k1| + 2 |k2|, so h keeps the sign of its
-        // ends on the interval when both are farther from zero than that
-        // slope allows.
-        if f0 * f1 > 0.0 && f0.abs().min(f1.abs()) > 0.5 * bounds.h1 * w {
-            return;
-        }
-        // The same from the chord: `|h - chord| <= h2 w^2 / 8`, so where both
-        // ends exceed that by far more than the rounding (and than the
-        // `1e-13` of a double root below), `h` keeps its sign and nothing on
-        // the interval can be reported: the same answer, without the cubic.
-        if f0 * f1 > 0.0
-            && f0.abs().min(f1.abs()) > bounds.h2 * w * w * 0.125 * (1.0 + 1e-9) + 20.0 * bounds.eps
-        {
+        if keeps_its_sign(f0, f1, w, bounds) {
             return;
         }
         let h4 = bounds.h4;

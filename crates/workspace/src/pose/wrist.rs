@@ -47,6 +47,20 @@ pub fn wrist_angles(q: &Matrix3<f64>, s5: f64, s6: f64, sigma: f64) -> [f64; 3] 
     [t5, t6, t7]
 }
 
+/// [`wrist_angles`] on both branches, `sigma = 1` first: the same angles to
+/// the bit, with the one `acos` they share (`t6 = sigma acos(c)`).
+pub fn wrist_angles_on_both_branches(q: &Matrix3<f64>, s5: f64, s6: f64) -> [[f64; 3]; 2] {
+    let c6 = (-s5 * s6 * q[(2, 2)]).clamp(-1.0, 1.0);
+    let a6 = c6.acos();
+    [1.0f64, -1.0].map(|sigma| {
+        let k5 = sigma * s6;
+        let t5 = (k5 * q[(1, 2)]).atan2(k5 * q[(0, 2)]);
+        let k7 = sigma * s5;
+        let t7 = (-k7 * q[(2, 1)]).atan2(k7 * q[(2, 0)]);
+        [t5, sigma * a6, t7]
+    })
+}
+
 /// The cell-independent solver of the spherical-wrist route.
 #[derive(Debug, Clone)]
 pub struct WristSolver {
@@ -245,8 +259,15 @@ impl WristPreimage<'_> {
             g.vertices.resize(2 * nv, [0.0; crate::curve::MAX_JOINTS]);
             for (v, p) in verts.iter().enumerate() {
                 let (theta, q) = s.wrist_frame(p, self.phi, &self.target);
-                g.vertices[v] = s.on_branch(theta, &q, 1.0);
-                g.vertices[nv + v] = s.on_branch(theta, &q, -1.0);
+                let w = s.w;
+                for (b, t) in wrist_angles_on_both_branches(&q, s.s5, s.s6)
+                    .into_iter()
+                    .enumerate()
+                {
+                    let vertex = &mut g.vertices[b * nv + v];
+                    *vertex = theta;
+                    vertex[w..w + 3].copy_from_slice(&t);
+                }
             }
             for b in 0..2 {
                 g.edges
@@ -561,8 +582,11 @@ mod tests {
                 let q = row_rotation(t5, s5 * PI / 2.0)
                     * row_rotation(t6, s6 * PI / 2.0)
                     * row_rotation(t7, 0.0);
-                for sigma in [1.0, -1.0] {
+                let both = wrist_angles_on_both_branches(&q, s5, s6);
+                for (branch, sigma) in [1.0, -1.0].into_iter().enumerate() {
                     let [a, b, c] = wrist_angles(&q, s5, s6, sigma);
+                    // The graph's pair of branches: the same angles to the bit.
+                    assert_eq!(both[branch].map(f64::to_bits), [a, b, c].map(f64::to_bits));
                     let back = row_rotation(a, s5 * PI / 2.0)
                         * row_rotation(b, s6 * PI / 2.0)
                         * row_rotation(c, 0.0);

@@ -146,7 +146,8 @@ impl Row {
         let rz_u = Vector3::new(ca * u.x - sa * u.y, sa * u.x + ca * u.y, u.z);
         let v = self.r1 * rz_u + self.t1;
         let scale = solver.reach;
-        if (v.z - z).abs() > 1e-7 * scale || (v.x.hypot(v.y) - r).abs() > 1e-7 * scale {
+        let rv = (v.x * v.x + v.y * v.y).sqrt();
+        if (v.z - z).abs() > 1e-7 * scale || (rv - r).abs() > 1e-7 * scale {
             return None;
         }
         let t0 = -v.y.atan2(v.x);
