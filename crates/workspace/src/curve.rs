@@ -151,10 +151,22 @@ pub(crate) fn joint_arcs(
     i: usize,
     margin: Option<&dyn Fn(&Joints) -> f64>,
 ) -> ArcSet {
-    let mut arcs = Vec::with_capacity(edges.len());
-    let mut degree = vec![0usize; vertices.len()];
     // Each vertex's margin once (a vertex ends two pieces or more).
     let margins: Vec<f64> = margin.map_or_else(Vec::new, |m| vertices.iter().map(m).collect());
+    joint_arcs_by_margins(vertices, edges, i, &margins)
+}
+
+/// [`joint_arcs`] with each vertex's margin given (`margins[v]`; an empty
+/// slice: every piece and vertex counts), for a caller that asks the
+/// margins again.
+pub(crate) fn joint_arcs_by_margins(
+    vertices: &[Joints],
+    edges: &[(usize, usize)],
+    i: usize,
+    margins: &[f64],
+) -> ArcSet {
+    let mut arcs = Vec::with_capacity(edges.len());
+    let mut degree = vec![0usize; vertices.len()];
     let margin_of = |v: usize| margins.get(v).copied().unwrap_or(1.0);
     for &(a, b) in edges {
         degree[a] += 1;

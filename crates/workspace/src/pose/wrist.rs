@@ -16,8 +16,8 @@ use super::{
 use crate::arc::{Arc, ArcSet};
 use crate::conditions::{fills_c1, limit_margin, TaskPreimage};
 use crate::curve::{
-    covered_by_refining, insert_windows, joint_arcs, nearly_covered, piece_arc, Joints,
-    LocalExtreme,
+    covered_by_refining, insert_windows, joint_arcs, joint_arcs_by_margins, nearly_covered,
+    piece_arc, Joints, LocalExtreme,
 };
 use crate::robot::Robot;
 use crate::spatial::{PointCost, SpatialError, SpatialPreimage, SpatialSolver};
@@ -514,7 +514,12 @@ impl WristPreimage<'_> {
     /// ([`TaskPreimage::base_angles_for_c1`]).
     fn base_angles(&self, need_range: bool, a1: Option<Arc>) -> ArcSet {
         let margin = |theta: &Joints| limit_margin(theta, &self.solver.limits);
-        let mut t = self.joint_arcs(0, Some(&margin));
+        // Each vertex's margin once, for the pieces, the extremes and the
+        // windows (vertex `v` of branch `b` at `b * nv + v`).
+        let g = self.graph();
+        let nv = g.vertices.len() / 2;
+        let margins: Vec<f64> = g.vertices.iter().map(margin).collect();
+        let mut t = joint_arcs_by_margins(&g.vertices, &g.edges, 0, &margins);
         if !need_range && !t.is_empty() {
             return ArcSet::full();
         }
@@ -533,7 +538,7 @@ impl WristPreimage<'_> {
                 .position
                 .local_extremes_at(
                     |v| positions[v][0] + self.phi,
-                    Some(|v| margin(self.vertex(b, v))),
+                    Some(|v| margins[b * nv + v]),
                     false,
                 )
                 .filter_map(|e| self.position.refine(&e, &value, Some(&m), true, false));
@@ -550,7 +555,7 @@ impl WristPreimage<'_> {
             let windows: Vec<_> = self
                 .position
                 .local_extremes_at(
-                    |v| lift(margin(self.vertex(b, v))),
+                    |v| lift(margins[b * nv + v]),
                     None::<fn(usize) -> f64>,
                     true,
                 )
