@@ -201,6 +201,8 @@ struct Coalescer {
     len: usize,
     /// The slot handed to the next interval that merges with none (oldest).
     next: usize,
+    /// The slot the last interval went into.
+    last: usize,
 }
 
 impl Coalescer {
@@ -210,16 +212,24 @@ impl Coalescer {
     /// Merges `iv` into an open interval, or opens it, closing the oldest
     /// into `out` when every slot is taken.
     fn push(&mut self, iv: (f64, f64), out: &mut Vec<(f64, f64)>) {
-        if let Some(slot) = self.open[..self.len].iter_mut().find(|o| merges(**o, iv)) {
-            *slot = merged(*slot, iv);
+        // The slot merged into last first: a curve's pieces come in runs.
+        if self.last < self.len && merges(self.open[self.last], iv) {
+            self.open[self.last] = merged(self.open[self.last], iv);
+            return;
+        }
+        if let Some(k) = self.open[..self.len].iter().position(|o| merges(*o, iv)) {
+            self.open[k] = merged(self.open[k], iv);
+            self.last = k;
             return;
         }
         if self.len < Self::SLOTS {
             self.open[self.len] = iv;
+            self.last = self.len;
             self.len += 1;
         } else {
             out.push(self.open[self.next]);
             self.open[self.next] = iv;
+            self.last = self.next;
             self.next = (self.next + 1) % Self::SLOTS;
         }
     }
@@ -229,6 +239,7 @@ impl Coalescer {
         out.extend_from_slice(&self.open[..self.len]);
         self.len = 0;
         self.next = 0;
+        self.last = 0;
     }
 }
 
