@@ -111,10 +111,10 @@ fn ring() -> &'static [(f64, f64, f64, f64); RING] {
 ///   root in `scan`).
 #[inline(always)]
 fn keeps_its_sign(f0: f64, f1: f64, w: f64, bounds: &Bounds) -> bool {
+    let nearest = f0.abs().min(f1.abs());
     f0 * f1 > 0.0
-        && (f0.abs().min(f1.abs()) > 0.5 * bounds.h1 * w
-            || f0.abs().min(f1.abs())
-                > bounds.h2 * w * w * 0.125 * (1.0 + 1e-9) + 20.0 * bounds.eps)
+        && (nearest > 0.5 * bounds.h1 * w
+            || nearest > bounds.h2 * w * w * 0.125 * (1.0 + 1e-9) + 20.0 * bounds.eps)
 }
 
 impl Trig2 {

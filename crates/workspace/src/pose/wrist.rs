@@ -38,27 +38,28 @@ pub const WRIST_TOL: f64 = 1e-9;
 /// `t5 = atan2(sigma s6 Q_12, sigma s6 Q_02)`, `t7 = atan2(-sigma s5 Q_21,
 /// sigma s5 Q_20)`.
 pub fn wrist_angles(q: &Matrix3<f64>, s5: f64, s6: f64, sigma: f64) -> [f64; 3] {
-    let c6 = (-s5 * s6 * q[(2, 2)]).clamp(-1.0, 1.0);
-    let t6 = sigma * c6.acos();
-    let k5 = sigma * s6;
-    let t5 = (k5 * q[(1, 2)]).atan2(k5 * q[(0, 2)]);
-    let k7 = sigma * s5;
-    let t7 = (-k7 * q[(2, 1)]).atan2(k7 * q[(2, 0)]);
-    [t5, t6, t7]
+    wrist_angles_from(q, s5, s6, sigma, wrist_acos(q, s5, s6))
 }
 
 /// [`wrist_angles`] on both branches, `sigma = 1` first: the same angles to
 /// the bit, with the one `acos` they share (`t6 = sigma acos(c)`).
 pub fn wrist_angles_on_both_branches(q: &Matrix3<f64>, s5: f64, s6: f64) -> [[f64; 3]; 2] {
-    let c6 = (-s5 * s6 * q[(2, 2)]).clamp(-1.0, 1.0);
-    let a6 = c6.acos();
-    [1.0f64, -1.0].map(|sigma| {
-        let k5 = sigma * s6;
-        let t5 = (k5 * q[(1, 2)]).atan2(k5 * q[(0, 2)]);
-        let k7 = sigma * s5;
-        let t7 = (-k7 * q[(2, 1)]).atan2(k7 * q[(2, 0)]);
-        [t5, sigma * a6, t7]
-    })
+    let a6 = wrist_acos(q, s5, s6);
+    [1.0, -1.0].map(|sigma| wrist_angles_from(q, s5, s6, sigma, a6))
+}
+
+/// `acos(cos t6)`, `cos t6 = -s5 s6 Q_22` ([`wrist_angles`]).
+fn wrist_acos(q: &Matrix3<f64>, s5: f64, s6: f64) -> f64 {
+    (-s5 * s6 * q[(2, 2)]).clamp(-1.0, 1.0).acos()
+}
+
+/// [`wrist_angles`] with `a6 = acos(cos t6)` given.
+fn wrist_angles_from(q: &Matrix3<f64>, s5: f64, s6: f64, sigma: f64, a6: f64) -> [f64; 3] {
+    let k5 = sigma * s6;
+    let t5 = (k5 * q[(1, 2)]).atan2(k5 * q[(0, 2)]);
+    let k7 = sigma * s5;
+    let t7 = (-k7 * q[(2, 1)]).atan2(k7 * q[(2, 0)]);
+    [t5, sigma * a6, t7]
 }
 
 /// The cell-independent solver of the spherical-wrist route.
