@@ -65,6 +65,31 @@ pub(crate) fn piece_arc(a: f64, b: f64) -> Arc {
     }
 }
 
+/// Configuration `k` of a fixed low-discrepancy sequence of `n` joints
+/// (deterministic, spread over the torus `[-pi, pi)^n`): where a robot's
+/// structure is measured at sample configurations (the rank of its task
+/// Jacobian, the conditioning of a sub-problem).
+pub(crate) fn fixed_configuration(k: usize, n: usize) -> Vec<f64> {
+    (0..n)
+        .map(|j| {
+            let x = ((k + 1) as f64 * (j as f64 + 1.0).sqrt() * 0.618_033_988_749_895).fract();
+            std::f64::consts::TAU * x - std::f64::consts::PI
+        })
+        .collect()
+}
+
+/// `ceil(x)` steps (at least 1) for `x` sample steps' worth of an arc, with
+/// `x` within [`STEPS_TOL`] of a whole number taken as that number: a limit
+/// of 240 degrees is 20 steps of 12 whether its width rounded up or down, so
+/// two tables that write the same limit differently (an angle offset, the
+/// end points of the other sign) get the same samples.
+pub(crate) fn steps_over(x: f64) -> usize {
+    ((x - STEPS_TOL).ceil() as usize).max(1)
+}
+
+/// See [`steps_over`].
+const STEPS_TOL: f64 = 1e-9;
+
 /// Distance between two joint vectors: the largest circular distance over the
 /// first `n` joints.
 pub(crate) fn joints_dist(a: &Joints, b: &Joints, n: usize) -> f64 {

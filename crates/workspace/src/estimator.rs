@@ -2,8 +2,10 @@
 
 use crate::arc::ArcSet;
 use crate::conditions::{beta_set, TaskPreimage};
+use crate::finite::{FiniteError, FiniteSolver};
 use crate::planar::{planar_orientation_samples, PlanarSolver};
 use crate::pose::{orientation_samples, PoseError, PoseSolver};
+use crate::reduction::Reduction;
 use crate::robot::Robot;
 use crate::spatial::{SpatialError, SpatialSolver};
 use ftw_kinematics::TaskKind;
@@ -118,6 +120,16 @@ pub enum EstimatorError {
     /// A task kind this estimator does not handle yet.
     #[error("task: {0} is not supported by this estimator yet (supported: planar-position, planar-pose, spatial-position, spatial-pose)")]
     Unsupported(TaskKind),
+    /// The solvers found no well-posed sub-problem for an arm that spans the
+    /// task only barely ([`crate::reduction::span`] below
+    /// [`crate::reduction::NEARLY_THIN`]).
+    #[error("joint: the joints span the task only barely (its weakest direction is {span:.1e} of its strongest at best: axes within a small tilt of coaxial or of meeting in a point), so what the arm reaches has almost no volume and the pre-image solvers find no well-posed sub-problem ({source}); make such axes coincide exactly or stand at least 0.1 degree apart")]
+    NearlyThin {
+        /// [`crate::reduction::span`] of the arm.
+        span: f64,
+        /// The solver's own error.
+        source: Box<EstimatorError>,
+    },
     /// The caller's stop flag was raised ([`workspace_map_until`]).
     #[error("cancelled before the estimate was complete")]
     Cancelled,
@@ -230,22 +242,179 @@ pub fn task_point_count(task: TaskKind, settings: &EstimatorSettings) -> u64 {
     cells.saturating_mul(orientations)
 }
 
-/// The estimator's view of a robot: the pre-image solver of its task kind.
-enum Solver {
+/// The estimator's view of a robot, asked task point by task point: the arm
+/// its joints act as ([`Reduction`]; the robot itself where nothing reduces)
+/// and the pre-image solver of that arm's task kind and redundancy. Built
+/// once per robot (the solvers' rows are precomputed); [`estimate`] asks it
+/// at every grid point, and a test or a plot can ask it anywhere.
+pub struct TaskPointSolver {
+    /// The arm the conditions are asked on: its limits and failure-prone set.
+    arm: Robot,
+    /// How the robot's joints map to the arm's (`None`: one to one).
+    reduction: Option<Reduction>,
+    kind: SolverKind,
+}
+
+/// The pre-image solver of a [`TaskPointSolver`].
+pub(crate) type Solver = TaskPointSolver;
+
+enum SolverKind {
     Planar(PlanarSolver),
     Spatial(SpatialSolver),
     Pose(Box<PoseSolver>),
+    /// No redundancy left after the reduction: a finite pre-image.
+    Finite(FiniteSolver),
+    /// Fewer joints than the task's dimension after the reduction, or a task
+    /// Jacobian of lower rank everywhere ([`crate::reduction::thin`]): what
+    /// the arm reaches has no volume, and no task point of the grid counts.
+    Thin,
 }
 
-impl Solver {
-    fn new(robot: &Robot) -> Result<Solver, EstimatorError> {
-        match robot.task() {
-            TaskKind::PlanarPosition | TaskKind::PlanarPose => {
-                Ok(Solver::Planar(PlanarSolver::new(robot)))
+impl TaskPointSolver {
+    /// The solver of `robot`, or why its kinematics are outside what the
+    /// estimator handles.
+    pub fn new(robot: &Robot) -> Result<TaskPointSolver, EstimatorError> {
+        let reduction = Reduction::of(robot);
+        let arm = match &reduction {
+            Some(r) => r.robot(robot),
+            None => robot.clone(),
+        };
+        let kind = match arm.redundancy() {
+            _ if crate::reduction::thin(robot).is_some() => SolverKind::Thin,
+            0 => SolverKind::Finite(FiniteSolver::new(&arm).map_err(|e| match e {
+                FiniteError::Spatial(e) => EstimatorError::Spatial(e),
+                FiniteError::Pose(e) => EstimatorError::Pose(e),
+            })?),
+            _ => {
+                let kind = match arm.task() {
+                    TaskKind::PlanarPosition | TaskKind::PlanarPose => {
+                        Ok(SolverKind::Planar(PlanarSolver::new(&arm)))
+                    }
+                    TaskKind::SpatialPosition => SpatialSolver::new(&arm)
+                        .map(SolverKind::Spatial)
+                        .map_err(EstimatorError::from),
+                    TaskKind::SpatialPose => PoseSolver::new(&arm)
+                        .map(|s| SolverKind::Pose(Box::new(s)))
+                        .map_err(EstimatorError::from),
+                };
+                kind.map_err(|e| {
+                    let span = crate::reduction::span(robot);
+                    if span < crate::reduction::NEARLY_THIN {
+                        EstimatorError::NearlyThin {
+                            span,
+                            source: Box::new(e),
+                        }
+                    } else {
+                        e
+                    }
+                })?
             }
-            TaskKind::SpatialPosition => Ok(Solver::Spatial(SpatialSolver::new(robot)?)),
-            TaskKind::SpatialPose => Ok(Solver::Pose(Box::new(PoseSolver::new(robot)?))),
+        };
+        Ok(TaskPointSolver {
+            arm,
+            reduction,
+            kind,
+        })
+    }
+
+    /// The arm the robot's joints act as ([`Reduction`]).
+    pub fn reduction(&self) -> Option<&Reduction> {
+        self.reduction.as_ref()
+    }
+
+    /// Unrestricted reachability of the task point `(r, 0, z)` (planar:
+    /// `(r, 0)`, with `z` ignored) with orientation `phi` (planar pose) or
+    /// `rotation` (spatial pose), in the ray frame, and `B(c)` for each of
+    /// the failure-prone sets `sets` (0-based joints of the robot, any
+    /// subset): one pre-image, asked once per set.
+    pub fn classify(
+        &self,
+        r: f64,
+        z: f64,
+        phi: f64,
+        rotation: &UnitQuaternion<f64>,
+        sets: &[Vec<usize>],
+    ) -> (bool, Vec<ArcSet>) {
+        let arm_sets: Vec<Vec<usize>> = sets
+            .iter()
+            .map(|set| match &self.reduction {
+                Some(r) => r.failure_prone_of(set),
+                None => set.clone(),
+            })
+            .collect();
+        let limits = self.arm.limits();
+        let of = |pre: &dyn TaskPreimageDyn| -> (bool, Vec<ArcSet>) {
+            if !pre.reachable_dyn() {
+                return (false, vec![ArcSet::empty(); sets.len()]);
+            }
+            (
+                true,
+                arm_sets.iter().map(|f| pre.beta_dyn(limits, f)).collect(),
+            )
+        };
+        match &self.kind {
+            SolverKind::Planar(s) => of(&s.at(r, phi)),
+            SolverKind::Spatial(s) => of(&s.at(r, z)),
+            SolverKind::Pose(s) => of(&s.at(r, z, rotation)),
+            SolverKind::Finite(s) => of(&s.at(r, z, phi, rotation)),
+            SolverKind::Thin => (false, vec![ArcSet::empty(); sets.len()]),
         }
+    }
+
+    /// Unrestricted reachability and `B(c)` of the task point `(r, 0, z)`
+    /// (planar: `(r, 0)`) with orientation `phi` (planar pose) or `rotation`
+    /// (spatial pose), in the ray frame; with `measure`, also what it cost
+    /// (spatial tasks).
+    fn classify_at(
+        &self,
+        r: f64,
+        z: f64,
+        phi: f64,
+        rotation: &UnitQuaternion<f64>,
+        measure: bool,
+        within: bool,
+    ) -> (bool, ArcSet, Option<PointSample>) {
+        let arm = &self.arm;
+        match &self.kind {
+            SolverKind::Planar(s) => {
+                let (reachable, beta) = classify(&s.at(r, phi), arm);
+                (reachable, beta, None)
+            }
+            SolverKind::Spatial(s) => {
+                classify_timed(&s.at(r, z), arm, measure, within, |q| q.cost())
+            }
+            SolverKind::Pose(s) => {
+                classify_timed(&s.at(r, z, rotation), arm, measure, within, |q| q.cost())
+            }
+            SolverKind::Finite(s) => classify_timed(
+                &s.at(r, z, phi, rotation),
+                arm,
+                measure && !arm.task().is_planar(),
+                within,
+                |_| crate::spatial::PointCost::default(),
+            ),
+            SolverKind::Thin => (false, ArcSet::empty(), None),
+        }
+    }
+
+    fn is_planar(&self) -> bool {
+        self.arm.task().is_planar()
+    }
+}
+
+/// [`TaskPreimage`] behind a reference, for [`TaskPointSolver::classify`].
+trait TaskPreimageDyn {
+    fn reachable_dyn(&self) -> bool;
+    fn beta_dyn(&self, limits: &[crate::arc::Arc], failure_prone: &[usize]) -> ArcSet;
+}
+
+impl<P: TaskPreimage> TaskPreimageDyn for P {
+    fn reachable_dyn(&self) -> bool {
+        self.reachable()
+    }
+
+    fn beta_dyn(&self, limits: &[crate::arc::Arc], failure_prone: &[usize]) -> ArcSet {
+        beta_set(self, limits, failure_prone)
     }
 }
 
@@ -259,13 +428,10 @@ fn classify(pre: &impl TaskPreimage, robot: &Robot) -> (bool, ArcSet) {
 }
 
 /// Unrestricted reachability and `B(c)` of one planar task point (ray frame).
-pub(crate) fn classify_point(
-    solver: &PlanarSolver,
-    robot: &Robot,
-    r: f64,
-    phi: f64,
-) -> (bool, ArcSet) {
-    classify(&solver.at(r, phi), robot)
+pub(crate) fn classify_point(solver: &Solver, r: f64, phi: f64) -> (bool, ArcSet) {
+    let (reachable, beta, _) =
+        solver.classify_at(r, 0.0, phi, &UnitQuaternion::identity(), false, true);
+    (reachable, beta)
 }
 
 /// Checks the settings and that the task is planar (for the planar-only paths).
@@ -438,7 +604,7 @@ fn evaluate_measured(
 ) -> Result<(WorkspaceMap, Option<CostBreakdown>), EstimatorError> {
     settings.validate()?;
     let solver = Solver::new(robot)?;
-    if measure && matches!(solver, Solver::Planar(_)) {
+    if measure && solver.is_planar() {
         return Err(EstimatorError::Unsupported(robot.task()));
     }
     let grid = GridPoints::new(robot, settings);
@@ -461,20 +627,8 @@ fn evaluate_measured(
             return (result, None);
         }
         let within = p.r * p.r + p.z * p.z <= reach2;
-        let (reachable, beta, sample) = match &solver {
-            Solver::Planar(s) => {
-                let (reachable, beta) = classify(&s.at(p.r, p.phi), robot);
-                (reachable, beta, None)
-            }
-            Solver::Spatial(s) => {
-                classify_timed(&s.at(p.r, p.z), robot, measure, within, |q| q.cost())
-            }
-            Solver::Pose(s) => {
-                classify_timed(&s.at(p.r, p.z, &p.rotation), robot, measure, within, |q| {
-                    q.cost()
-                })
-            }
-        };
+        let (reachable, beta, sample) =
+            solver.classify_at(p.r, p.z, p.phi, &p.rotation, measure, within);
         result.reachable = reachable;
         result.beta = beta;
         (result, sample)

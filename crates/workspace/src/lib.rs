@@ -41,9 +41,11 @@ pub mod arc;
 pub mod conditions;
 mod curve;
 pub mod estimator;
+pub mod finite;
 pub mod planar;
 pub mod pose;
 mod probes;
+pub mod reduction;
 pub mod refined;
 pub mod robot;
 pub mod spatial;
@@ -55,12 +57,13 @@ pub use conditions::{beta_set, TaskPreimage};
 pub use estimator::{
     estimate, task_point_count, workspace_map, workspace_map_until, workspace_map_with_cost,
     CostBreakdown, CostByClass, EstimatorError, EstimatorSettings, PointResult, SettingsRangeError,
-    WorkspaceEstimate, WorkspaceMap, GRID_SHIFT_RANGE,
+    TaskPointSolver, WorkspaceEstimate, WorkspaceMap, GRID_SHIFT_RANGE,
 };
 pub use planar::{PlanarManifold, PlanarPreimage, PlanarSolver};
 pub use pose::{
     GeneralPosePreimage, GeneralPoseSolver, PoseError, PosePreimage, PoseSolver,
     SampledPosePreimage, SampledPoseSolver,
 };
+pub use reduction::{span, thin, Reduction, NEARLY_THIN};
 pub use refined::{estimate_refined, RefinedEstimate};
 pub use robot::{Robot, RobotError};

@@ -18,9 +18,8 @@
 //! designer's fitness uses the plain sum that DESIGN.md fixes.
 
 use crate::estimator::{
-    check_planar, classify_point, EstimatorError, EstimatorSettings, PlanarGrid,
+    check_planar, classify_point, EstimatorError, EstimatorSettings, PlanarGrid, Solver,
 };
-use crate::planar::PlanarSolver;
 use crate::robot::Robot;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -56,7 +55,7 @@ pub fn estimate_refined(
 ) -> Result<RefinedEstimate, EstimatorError> {
     check_planar(robot, settings)?;
     let grid = PlanarGrid::new(robot, settings);
-    let solver = PlanarSolver::new(robot);
+    let solver = Solver::new(robot)?;
     let n_phi = grid.phis.len();
     let g = grid.cell_side;
     let w_phi = if robot.task().has_orientation() {
@@ -65,7 +64,7 @@ pub fn estimate_refined(
         1.0
     };
     let value = |r: f64, phi: f64| {
-        let (reach, beta) = classify_point(&solver, robot, r, phi);
+        let (reach, beta) = classify_point(&solver, r, phi);
         (reach, beta.measure())
     };
     // One ray per orientation sample, in parallel; each returns

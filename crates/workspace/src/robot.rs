@@ -139,6 +139,30 @@ impl Robot {
         })
     }
 
+    /// The arm a [`crate::reduction::Reduction`] leaves: the parts as they
+    /// come, already checked on the original robot, whose degree of
+    /// redundancy may be 0 or negative here (the estimator handles those
+    /// arms apart, [`crate::finite`]).
+    pub(crate) fn reduced(
+        kinematics: DhRobot,
+        task: TaskKind,
+        limits: Vec<Arc>,
+        failure_prone: Vec<usize>,
+    ) -> Robot {
+        Robot {
+            kinematics,
+            task,
+            limits,
+            failure_prone,
+        }
+    }
+
+    /// `n - m`, which is negative for a reduced arm with fewer joints than
+    /// the task's dimension ([`Robot::reduced`]).
+    pub(crate) fn redundancy(&self) -> isize {
+        self.dof() as isize - self.task.dimension() as isize
+    }
+
     /// `0..n`: every joint is failure prone (the default of DESIGN.md section 2).
     pub fn all_joints(n: usize) -> Vec<usize> {
         (0..n).collect()

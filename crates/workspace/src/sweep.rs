@@ -61,7 +61,7 @@ impl SweepGrid {
                 positions: vec![arc.start()],
             };
         }
-        let steps = ((arc.width() / TAU * per_turn as f64).ceil() as usize).max(1);
+        let steps = crate::curve::steps_over(arc.width() / TAU * per_turn as f64);
         let step = arc.width() / steps as f64;
         SweepGrid {
             positions: (0..=steps).map(|t| arc.start() + step * t as f64).collect(),

@@ -3,7 +3,7 @@
 //! `impl` block below).
 
 use super::rows::Configuration;
-use super::{SpatialPreimage, MAX_ROOT_MOVE, OUTER_ROWS_PER_TURN};
+use super::{SpatialPreimage, C1_WINDOW_MARGIN, MAX_ROOT_MOVE, OUTER_ROWS_PER_TURN};
 use crate::arc::{Arc, ArcSet};
 use crate::curve::{golden_search, joints_dist, piece_arc, signed_diff, Joints, RefinedExtreme};
 use std::f64::consts::TAU;
@@ -18,9 +18,6 @@ const CLIMB_SWEEPS: usize = 4;
 /// vertices of highest limit margin, at most this many, each at least
 /// `-C1_WINDOW_MARGIN` (radians).
 const C1_WINDOW_CANDIDATES: usize = 4;
-/// Margin (radians) below 0 within which an infeasible vertex may sit next to
-/// a feasible window that the samples of the swept joints step over.
-const C1_WINDOW_MARGIN: f64 = 0.1;
 /// Points of a projection's arcs within this (radians) of a gap edge start a
 /// climb towards it.
 const CLIMB_REACH: f64 = 0.3;

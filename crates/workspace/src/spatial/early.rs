@@ -18,7 +18,6 @@
 
 use super::rows::Configuration;
 use super::SpatialPreimage;
-use std::f64::consts::TAU;
 
 impl SpatialPreimage<'_> {
     /// Whether `(r, z)` is within the reach sphere, where rows can have roots.
@@ -80,7 +79,6 @@ impl SpatialPreimage<'_> {
         if !s.outer.is_empty() || self.graph.get().is_some() || !self.reachable_early() {
             return false;
         }
-        let m = s.rows_per_turn;
         let prone = |i: usize| i != 0 && failure_prone.contains(&i);
         // The held probes first, one row each; the swept joint's rows last,
         // since a point that passes needs them all for its graph anyway.
@@ -92,8 +90,7 @@ impl SpatialPreimage<'_> {
         });
         held || (prone(s.inner)
             && s.probe_order.iter().any(|&t| {
-                s.limits[s.inner].margin(TAU * t as f64 / m as f64) >= 0.0
-                    && self.row_is_empty(0, t)
+                s.limits[s.inner].margin(s.row_angle(t)) >= 0.0 && self.row_is_empty(0, t)
             }))
     }
 }

@@ -26,7 +26,6 @@ use crate::curve::{
     feasible_window, golden_search, joints_dist, local_extremes, local_extremes_at, piece_arc,
     signed_diff, Joints, LocalExtreme, RefinedExtreme, GOLDEN_STEPS,
 };
-use std::f64::consts::TAU;
 
 impl SpatialPreimage<'_> {
     /// The projection onto the outer swept joint of dimension `d`: the arcs
@@ -79,7 +78,7 @@ impl SpatialPreimage<'_> {
     fn reachable_at(&self, outer_vals: &[f64]) -> bool {
         let s = self.solver;
         (0..s.rows_per_turn).any(|t| {
-            let row = s.row(outer_vals, TAU * t as f64 / s.rows_per_turn as f64);
+            let row = s.row(outer_vals, s.row_angle(t));
             self.extra_rows.set(self.extra_rows.get() + 1);
             !s.solve_row(&row, self.r, self.z).is_empty()
         })
@@ -226,10 +225,13 @@ impl SpatialPreimage<'_> {
         let mut best_cfg = *pv;
         let mut window_ends = None;
         // The point of this branch at xs: on the piece between the
-        // bracketing vertices, near its chord ([`on_chord`]).
+        // bracketing vertices, near its chord ([`on_chord`]). An `xs` at
+        // `u`'s angle itself (a parabolic step clamped to the bracket) is
+        // `u`'s piece at `t = 0`, not the other piece's chord extended to
+        // `t = -1`, whose nearest root may lie on another branch.
         let point_at = |xs: f64| -> Option<Configuration> {
             let (from, to, t) =
-                if (xs - qu) * (pv[k] - qu) > 0.0 && (xs - pv[k]) * (qu - pv[k]) >= 0.0 {
+                if (xs - qu) * (pv[k] - qu) >= 0.0 && (xs - pv[k]) * (qu - pv[k]) >= 0.0 {
                     (pu, pv, (xs - qu) / (pv[k] - qu))
                 } else {
                     (pv, pw, (xs - pv[k]) / (qw - pv[k]))

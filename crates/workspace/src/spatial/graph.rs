@@ -24,7 +24,6 @@ use crate::arc::{Arc, ArcSet};
 use crate::curve::{
     circ_dist, connected_components, joint_arcs, joints_dist, piece_arc, signed_diff, Joints,
 };
-use std::f64::consts::TAU;
 
 /// Bisection depth for a change in the number of roots between rows.
 const TURNING_DEPTH: usize = 10;
@@ -41,11 +40,11 @@ const CLEAN_MOVE: f64 = 0.1;
 const SPREAD_DEPTH: usize = 6;
 /// A match of two rows whose roots move more than this (radians) is checked
 /// against the middle row (two folds between the rows, see [`SpatialPreimage::link`]).
-const DOUBLE_FOLD_MOVE: f64 = 0.1;
+pub(super) const DOUBLE_FOLD_MOVE: f64 = 0.1;
 /// A piece that moves more than [`DOUBLE_FOLD_MOVE`] must pass the middle row
 /// within this fraction of its move from its chord's midpoint, or the
 /// interval is bisected (an S-bend, see [`SpatialPreimage::link`]).
-const BEND_FRACTION: f64 = 0.25;
+pub(super) const BEND_FRACTION: f64 = 0.25;
 /// The largest joint move (radians) of a curve piece ([`push_edge`]).
 const LONG_EDGE: f64 = 1.0;
 
@@ -91,6 +90,10 @@ pub(super) struct PreimageGraph {
     /// Component of each vertex (a self-motion manifold within one outer sample).
     pub(super) component: Vec<usize>,
     pub(super) components: usize,
+    /// The vertices of each precomputed row, `row_ids[o][t]` (empty vectors
+    /// for an outer sample without a root), for the pieces across outer
+    /// samples ([`SpatialPreimage::cross_pieces`]).
+    pub(super) row_ids: Vec<Vec<Vec<usize>>>,
 }
 
 impl<'a> SpatialPreimage<'a> {
@@ -111,17 +114,23 @@ impl<'a> SpatialPreimage<'a> {
             let solved: Vec<Vec<Configuration>> =
                 (0..rows.len()).map(|t| self.take_solved(o, t)).collect();
             if solved.iter().all(|v| v.is_empty()) {
+                if s.cross_link {
+                    g.row_ids.push(vec![Vec::new(); rows.len()]);
+                }
                 continue;
             }
             let ids: Vec<Vec<usize>> = solved
                 .iter()
                 .map(|cfgs| cfgs.iter().map(|c| push_vertex(&mut g, c, o)).collect())
                 .collect();
+            if s.cross_link {
+                g.row_ids.push(ids.clone());
+            }
             let m = rows.len();
             for t in 0..m {
                 let t1 = (t + 1) % m;
-                let qa = TAU * t as f64 / m as f64;
-                let qb = TAU * (t + 1) as f64 / m as f64;
+                let qa = s.row_angle(t);
+                let qb = s.row_angle(t + 1);
                 self.link(
                     &mut g,
                     o,
@@ -392,10 +401,16 @@ impl<'a> SpatialPreimage<'a> {
         out
     }
 
-    /// [`joint_arcs`] over this point's graph.
+    /// [`joint_arcs`] over this point's graph, with the pieces across outer
+    /// samples where the solver links them ([`Self::cross_edges`]).
     pub(super) fn arcs_of(&self, i: usize, margin: Option<&dyn Fn(&Joints) -> f64>) -> ArcSet {
         let g = self.graph();
-        joint_arcs(&g.vertices, &g.edges, i, margin)
+        let arcs = joint_arcs(&g.vertices, &g.edges, i, margin);
+        let cross = self.cross_pieces();
+        if cross.edges.is_empty() {
+            return arcs;
+        }
+        arcs.union(&joint_arcs(&cross.vertices, &cross.edges, i, margin))
     }
 
     /// The pre-image graph as plain data: vertex configurations, curve pieces
@@ -458,14 +473,14 @@ fn push_edge(g: &mut PreimageGraph, a: usize, b: usize, n: usize) {
 }
 
 /// [`joints_dist`] of two configurations.
-fn config_dist(a: &Configuration, b: &Configuration, n: usize) -> f64 {
+pub(super) fn config_dist(a: &Configuration, b: &Configuration, n: usize) -> f64 {
     joints_dist(&a.theta, &b.theta, n)
 }
 
 /// Whether some configuration of `row` lies within `tol` (joint space) of
 /// the midpoint of the chord from `a` to `b`, each joint halfway along its
 /// shorter arc.
-fn passes_near_chord(
+pub(super) fn passes_near_chord(
     row: &[Configuration],
     a: &Configuration,
     b: &Configuration,
@@ -505,7 +520,11 @@ fn for_each_permutation(m: usize, f: &mut impl FnMut(&[usize])) {
 /// The assignment of the configurations of `a` to those of `b` (equal
 /// counts, at most four) with the smallest total joint-space move, and its
 /// largest single move.
-fn match_rows(a: &[Configuration], b: &[Configuration], n: usize) -> Option<([usize; 4], f64)> {
+pub(super) fn match_rows(
+    a: &[Configuration],
+    b: &[Configuration],
+    n: usize,
+) -> Option<([usize; 4], f64)> {
     let m = a.len();
     if m != b.len() || m > 4 {
         return None;

@@ -50,6 +50,7 @@
 //! constants of the sampling, and the conditions of [`TaskPreimage`].
 
 mod climb;
+mod cross;
 mod early;
 mod extremes;
 mod graph;
@@ -62,8 +63,8 @@ pub use rows::{Configuration, Row};
 pub(crate) use solver::outer_samples_of;
 
 use crate::arc::{Arc, ArcSet};
-use crate::conditions::{limit_margin, TaskPreimage};
-use crate::curve::nearly_covered;
+use crate::conditions::{fills_c1, limit_margin, TaskPreimage};
+use crate::curve::{insert_windows, nearly_covered};
 use graph::PreimageGraph;
 use nalgebra::Isometry3;
 use std::cell::{Cell, OnceCell, RefCell};
@@ -78,6 +79,10 @@ pub const OUTER_ROWS_PER_TURN: usize = 30;
 /// A limit arc whose uncovered part by the graph's projection is narrower
 /// than this (radians) makes the projection's extremes be refined.
 const REFINE_GAP: f64 = 0.2;
+/// Margin (radians) below 0 within which an infeasible vertex may sit next to
+/// a feasible window of condition C1 that the rows (or, for `DOR >= 2`, the
+/// samples of the outer joints) step over.
+const C1_WINDOW_MARGIN: f64 = 0.1;
 /// Roots of neighbouring rows farther apart than this (radians) are split.
 pub(super) const MAX_ROOT_MOVE: f64 = 0.5;
 
@@ -104,6 +109,10 @@ pub struct SpatialSolver {
     outer: Vec<usize>,
     /// Rows per full turn of the exactly swept joint.
     rows_per_turn: usize,
+    /// The exactly swept joint's angle at row 0: the held angle of a
+    /// zero-width limit (one row holds it exactly, as condition C1 needs),
+    /// else 0 ([`SpatialSolver::row_angle`]).
+    q0: f64,
     /// Precomputed rows: for every outer sample, `rows_per_turn` rows.
     rows: Vec<Vec<Row>>,
     /// The outer samples (tensor grid), one assignment per row set.
@@ -114,6 +123,10 @@ pub struct SpatialSolver {
     /// Held-joint probes (`DOR = 1` only), by joint: proofs that C2 fails
     /// asked before the graph ([`early`]).
     held: Vec<HeldRow>,
+    /// Whether pre-images link their rows across the outer samples too
+    /// ([`cross`]): `DOR >= 2` with an exactly swept joint that leaves some
+    /// solved joint (nearly) still along the rows.
+    cross_link: bool,
 }
 
 /// A held-joint probe of a `DOR = 1` solver: joint `joint` held at one angle
@@ -149,6 +162,8 @@ pub struct SpatialPreimage<'a> {
     r: f64,
     z: f64,
     graph: OnceCell<PreimageGraph>,
+    /// The graph's pieces across outer samples ([`cross`]).
+    cross: OnceCell<Box<cross::CrossPieces>>,
     /// Rows built for this point beyond the precomputed ones (cost reports).
     extra_rows: Cell<usize>,
     /// Precomputed rows solved before the graph (index `outer * m + t`),
@@ -173,7 +188,14 @@ impl TaskPreimage for SpatialPreimage<'_> {
 
     fn projection(&self, joint: usize) -> ArcSet {
         if let Some(d) = self.solver.outer.iter().position(|&j| j == joint) {
-            return self.outer_projection(d);
+            // The pieces across outer samples are paths on the pre-image
+            // between two values of the outer joint: every value between is
+            // attained ([`cross`]).
+            let p = self.outer_projection(d);
+            if !self.solver.cross_link {
+                return p;
+            }
+            return p.union(&self.arcs_of(joint, None));
         }
         let coarse = self.arcs_of(joint, None);
         // The graph gives an inner bound. Refine the extremes where that can
@@ -197,6 +219,21 @@ impl TaskPreimage for SpatialPreimage<'_> {
     }
 
     fn base_angles_within_limits(&self, need_range: bool) -> ArcSet {
+        self.base_angles(need_range, None)
+    }
+
+    /// `T`, without the `DOR = 1` window searches where the rest of `T`
+    /// already makes `A_1 - T` the full circle ([`fills_c1`]).
+    fn base_angles_for_c1(&self, a1: Arc) -> ArcSet {
+        self.base_angles(!a1.is_full(), Some(a1))
+    }
+}
+
+impl SpatialPreimage<'_> {
+    /// [`TaskPreimage::base_angles_within_limits`]; with the base limit
+    /// `a1` given, a subset of it that [`TaskPreimage::base_angles_for_c1`]
+    /// may return.
+    fn base_angles(&self, need_range: bool, a1: Option<Arc>) -> ArcSet {
         let margin = |theta: &Joints| limit_margin(theta, &self.solver.limits);
         let mut t = self.arcs_of(0, Some(&margin));
         if !need_range && !t.is_empty() {
@@ -209,6 +246,15 @@ impl TaskPreimage for SpatialPreimage<'_> {
         }
         if !self.solver.outer.is_empty() {
             self.climb_base_angles(&mut t, &extremes, &margin, need_range);
+        } else if !fills_c1(&t, a1) {
+            // A feasible stretch between two infeasible vertices: where the
+            // margin has a local maximum just below 0 on the graph, its
+            // maximum on the curve is located (golden-section search in the
+            // swept joint, exact points); a non-negative one adds the base
+            // angles of its window. (`DOR >= 2` climbs to such patches.)
+            let lifted = |p: &Joints| margin(p).clamp(-C1_WINDOW_MARGIN, 0.0);
+            let windows = self.refined_extremes_by(&lifted, None, true, true, true);
+            insert_windows(&mut t, windows, &lifted, &|p: &Joints| p[0]);
         }
         t
     }

@@ -15,6 +15,7 @@ use super::{
     ROWS_PER_TURN,
 };
 use crate::arc::Arc;
+use crate::curve::{fixed_configuration, steps_over};
 use crate::probes::{held_probes, probe_order};
 use crate::robot::Robot;
 use nalgebra::{Isometry3, Matrix3, Vector3};
@@ -76,10 +77,12 @@ impl SpatialSolver {
                 inner,
                 outer,
                 rows_per_turn: ROWS_PER_TURN,
+                q0: held_angle(limits[inner]),
                 rows: Vec::new(),
                 outer_values: Vec::new(),
                 probe_order: probe_order(ROWS_PER_TURN),
                 held: Vec::new(),
+                cross_link: quality[inner] < 1.0,
             };
             s.outer_values = s.outer_grid();
             s.rows = s.build_rows();
@@ -87,7 +90,7 @@ impl SpatialSolver {
             // shifts that neighbour along the rows: the other joints move
             // between the sampled rows alone, which loses the projections.
             // (With DOR = 1 there is no other joint to sweep.)
-            let score = s.conditioning() * quality[inner];
+            let score = s.conditioning() * quality[inner] * solved_conditioning(robot, [0, a, b]);
             // A zero-width limit on a solved joint is a defect of the choice.
             let narrow_solved = solved.iter().any(|&j| limits[j].width() < 1e-9);
             let score = if narrow_solved { score * 1e-6 } else { score };
@@ -109,6 +112,55 @@ impl SpatialSolver {
             }
             _ => Err(SpatialError::Degenerate),
         }
+    }
+
+    /// The solver of the 3R positioning chain `p = Rz(theta_1) C_0
+    /// Rz(theta_2) C_1 Rz(theta_3) w`, `w` the origin of `C_2` (a 3-joint
+    /// arm without redundancy, whose `C_i` are its DH rows, or the position
+    /// part of a 6R chain with three axes through a point,
+    /// [`crate::finite`]): nothing swept, one row
+    /// ([`Self::non_redundant_solutions`]); [`SpatialError::Degenerate`]
+    /// when that row is not well posed. `reach` bounds `|p|` and scales the
+    /// verification of every configuration.
+    pub(crate) fn non_redundant(
+        consts: [Isometry3<f64>; 3],
+        reach: f64,
+    ) -> Result<SpatialSolver, SpatialError> {
+        let mut s = SpatialSolver {
+            consts: consts.to_vec(),
+            limits: vec![Arc::FULL; 3],
+            reach,
+            a: 1,
+            b: 2,
+            // No joint is swept: the row's chains never read joint 1's
+            // entry, and the configuration's `theta_1` is solved.
+            inner: 0,
+            outer: Vec::new(),
+            rows_per_turn: 1,
+            q0: 0.0,
+            rows: Vec::new(),
+            outer_values: vec![Vec::new()],
+            probe_order: vec![0],
+            held: Vec::new(),
+            cross_link: false,
+        };
+        s.rows = vec![vec![s.row(&[], 0.0)]];
+        if s.conditioning() > 1e-9 {
+            Ok(s)
+        } else {
+            Err(SpatialError::Degenerate)
+        }
+    }
+
+    /// Every configuration `(theta_1, theta_2, theta_3)` of a
+    /// [`Self::non_redundant`] chain reaching `p` (any frame: `theta_1`
+    /// turns the ray-frame solutions to `p`'s azimuth).
+    pub(crate) fn non_redundant_solutions(&self, p: &Vector3<f64>) -> Vec<[f64; 3]> {
+        let (r, z, beta) = (p.x.hypot(p.y), p.z, p.y.atan2(p.x));
+        self.solve_row(&self.rows[0][0], r, z)
+            .into_iter()
+            .map(|c| [c.theta[0] + beta, c.theta[1], c.theta[2]])
+            .collect()
     }
 
     /// The held-joint probes of a `DOR = 1` solver: for every joint `i >= 2`
@@ -206,10 +258,16 @@ impl SpatialSolver {
             .into_iter()
             .map(|outer_vals| {
                 (0..self.rows_per_turn)
-                    .map(|t| self.row(&outer_vals, TAU * t as f64 / self.rows_per_turn as f64))
+                    .map(|t| self.row(&outer_vals, self.row_angle(t)))
                     .collect()
             })
             .collect()
+    }
+
+    /// The exactly swept joint's angle at row `t`: `q0 + 2 pi t / m`, `t`
+    /// up to `m` (the row after the last is the first, one turn on).
+    pub(super) fn row_angle(&self, t: usize) -> f64 {
+        self.q0 + TAU * t as f64 / self.rows_per_turn as f64
     }
 
     /// The pre-image of the task point `(r, 0, z)` (ray frame).
@@ -219,6 +277,7 @@ impl SpatialSolver {
             r,
             z,
             graph: OnceCell::new(),
+            cross: OnceCell::new(),
             extra_rows: Cell::new(0),
             solved: RefCell::new(Vec::new()),
             early_rows: Cell::new(0),
@@ -267,13 +326,7 @@ fn inner_quality(robot: &Robot, apart: &[f64], solved: [usize; 3], inner: usize)
     // Configurations from a fixed low-discrepancy sequence: deterministic.
     let mut motions: Vec<f64> = (0..MOTION_CONFIGS)
         .filter_map(|k| {
-            let theta: Vec<f64> = (0..n)
-                .map(|j| {
-                    let x =
-                        ((k + 1) as f64 * (j as f64 + 1.0).sqrt() * 0.618_033_988_749_895).fract();
-                    TAU * x - std::f64::consts::PI
-                })
-                .collect();
+            let theta = fixed_configuration(k, n);
             let jac = kin.task_jacobian(robot.task(), &theta);
             let js = Matrix3::from_fn(|r, c| jac[(r, solved[c])]);
             let ji = Vector3::new(jac[(0, inner)], jac[(1, inner)], jac[(2, inner)]);
@@ -297,6 +350,43 @@ const MOTION_CONFIGS: usize = 24;
 /// the limit widths ([`inner_quality`]).
 const MOTION_OK: f64 = 0.1;
 
+/// The factor of a choice whose 3R sub-problem is (nearly) degenerate on
+/// every row: where the median over [`MOTION_CONFIGS`] fixed configurations
+/// of `|det J_S| / R^3` (`J_S` the position Jacobian's columns of the solved
+/// joints `0, a, b`) is below [`DET_OK`], `1e-3` times it over [`DET_OK`],
+/// else 1. A (nearly) coaxial solved pair, or three solved axes through one
+/// point (a spherical group, or joint 1 meeting one), leaves the rows
+/// without a well-posed solution for every task point, which the rows'
+/// `kappa` and `|w_xy|` do not always show; the factor ranks such a choice
+/// below sweeping one of those joints, even where the swept joint's quality
+/// is at its floor ([`inner_quality`], whose poor choices the pieces across
+/// outer samples repair, [`super::cross`]). S5's and T1's sub-problems all
+/// have medians of 4e-3 and more.
+fn solved_conditioning(robot: &Robot, solved: [usize; 3]) -> f64 {
+    let kin = robot.kinematics();
+    let r3 = robot.reach().powi(3);
+    let mut dets: Vec<f64> = (0..MOTION_CONFIGS)
+        .map(|k| {
+            let jac = kin.task_jacobian(robot.task(), &fixed_configuration(k, robot.dof()));
+            Matrix3::from_fn(|r, c| jac[(r, solved[c])])
+                .determinant()
+                .abs()
+                / r3
+        })
+        .collect();
+    dets.sort_by(f64::total_cmp);
+    let det = dets[dets.len() / 2];
+    if det < DET_OK {
+        1e-3 * det / DET_OK
+    } else {
+        1.0
+    }
+}
+
+/// The median `|det J_S| / R^3` from which a 3R sub-problem counts as well
+/// posed ([`solved_conditioning`]).
+const DET_OK: f64 = 1e-3;
+
 /// How far each joint's axis is from being coaxial with a neighbour's:
 /// `min` over the rows `k` linking it to joint `k +- 1` of
 /// `max(|sin alpha_k|, |l_k| / R)`. Row `k` makes joints `k` and `k + 1`
@@ -317,6 +407,16 @@ fn axis_separation(robot: &Robot) -> Vec<f64> {
             before.min(after)
         })
         .collect()
+}
+
+/// The angle row 0 of an exactly swept joint with limit `limit` sits at:
+/// the held angle of a zero-width limit, else 0.
+fn held_angle(limit: Arc) -> f64 {
+    if limit.width() == 0.0 {
+        limit.start()
+    } else {
+        0.0
+    }
 }
 
 /// All `k`-subsets of `lo..hi`, in lexicographic order.
@@ -344,7 +444,7 @@ pub(crate) fn outer_samples_of(arc: Arc) -> Vec<f64> {
     let inside = if arc.width() == 0.0 {
         0
     } else {
-        ((arc.width() * per).ceil() as usize).max(1)
+        steps_over(arc.width() * per)
     };
     let mut v: Vec<f64> = if arc.is_full() {
         (0..inside)
@@ -357,7 +457,7 @@ pub(crate) fn outer_samples_of(arc: Arc) -> Vec<f64> {
     };
     if !arc.is_full() {
         let gap = TAU - arc.width();
-        let outside = ((gap * per).ceil() as usize).max(1);
+        let outside = steps_over(gap * per);
         v.extend((1..outside).map(|t| arc.end() + gap * t as f64 / outside as f64));
     }
     if arc.width() == 0.0 {
