@@ -192,6 +192,9 @@ fn print_text(
         dor = robot.degree_of_redundancy(),
         reach = short(robot.reach(), 6),
     )?;
+    for line in ftw_report::acts_as(robot) {
+        writeln!(out, "{:<13}{line}", "acts as")?;
+    }
     writeln!(out, "{:<13}{} {}", "S_F", sig(e.s_f, 6), e.units)?;
     writeln!(out, "{:<13}{} {}", "S_0max", sig(e.s_0max, 6), e.units)?;
     writeln!(out, "{:<13}{:.2} %", "ratio", 100.0 * e.ratio)?;

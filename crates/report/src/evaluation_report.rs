@@ -38,6 +38,22 @@ pub struct EvaluationReport {
     /// Where the time went, when asked for.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub cost: Option<CostBreakdown>,
+    /// How the joints act where some merge or move nothing, or span too
+    /// little ([`acts_as`]); absent where every joint acts on its own.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub acts_as: Vec<String>,
+}
+
+/// How a robot's joints act, one line each, where it is not one joint per
+/// joint: coaxial groups and an idle last joint
+/// ([`ftw_workspace::Reduction::describe`]), and why what it reaches has no
+/// volume ([`ftw_workspace::thin`]). Empty for a generic arm.
+pub fn acts_as(robot: &ftw_workspace::Robot) -> Vec<String> {
+    let mut lines = ftw_workspace::Reduction::of(robot)
+        .map(|r| r.describe())
+        .unwrap_or_default();
+    lines.extend(ftw_workspace::thin(robot));
+    lines
 }
 
 impl EvaluationReport {
@@ -59,6 +75,7 @@ impl EvaluationReport {
             joints: spec.robot.dof(),
             reach: spec.robot.reach(),
             estimate: estimate.clone(),
+            acts_as: acts_as(&spec.robot),
             seconds,
             threads,
             estimator: settings,

@@ -40,7 +40,7 @@ mod workspace_plot;
 pub use convergence_chart::{convergence_chart, convergence_svg, Series};
 pub use convergence_table::{ConvergenceRow, ConvergenceTable};
 pub use design_files::{fidelity_text, render_design, write_files, DesignFiles, ReportError};
-pub use evaluation_report::EvaluationReport;
+pub use evaluation_report::{acts_as, EvaluationReport};
 pub use number::{short, sig};
 pub use phase_note::{phase_note, verification_note, PhaseNote, VERIFICATION_COST};
 pub use seed_study::{histogram_svg, runs_convergence_svg};

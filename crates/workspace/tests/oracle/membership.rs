@@ -33,6 +33,14 @@ pub(crate) struct Effort {
     c2_restarts: usize,
     /// Step of the locked joint value along `A_i` (radians).
     c2_step: f64,
+    /// Steps of the homotopy that a locked value the restarts missed is
+    /// tried with last: the locked joint moved from its value in the last
+    /// configuration found to the locked value in this many steps, each solve
+    /// warm-started from the one before (0: none). On a nearly singular arm
+    /// (a near-coaxial elbow: the shoulder-to-wrist distance varies by
+    /// `1e-4` m) the damped iteration from random starts stalls where the
+    /// continuation does not.
+    homotopy_steps: usize,
 }
 
 /// The oracle's first pass: 40 C1 starts, 24 restarts, `q` every 0.5 degrees.
@@ -40,16 +48,19 @@ pub(crate) const QUICK: Effort = Effort {
     c1_starts: 40,
     c2_restarts: 24,
     c2_step: PI / 360.0,
+    homotopy_steps: 0,
 };
 
 /// The pass that settles a disagreement with the estimator: ten times the
 /// starts, `q` every 0.1 degrees. A found configuration is a certificate, so
 /// more effort can only turn a wrong "unreached" into "reached", and a finer
-/// `q` step only finds a gap in a projection the quick pass stepped over.
+/// `q` step only finds a gap in a projection the quick pass stepped over; the
+/// homotopy only adds configurations.
 pub(crate) const THOROUGH: Effort = Effort {
     c1_starts: 400,
     c2_restarts: 100,
     c2_step: PI / 1800.0,
+    homotopy_steps: 2000,
 };
 
 /// The brute-force verdict at one task point, with configurations of type `C`.
@@ -130,12 +141,52 @@ fn first_unreached<I: ManyStartIk>(
     let mut params = vec![Param::Free; robot.dof()];
     for q in locked_samples(robot.limits()[i], effort.c2_step) {
         params[i] = Param::Fixed(q);
-        match ik.find(&params, warm.as_ref(), effort.c2_restarts, rng) {
+        let found = ik
+            .find(&params, warm.as_ref(), effort.c2_restarts, rng)
+            .or_else(|| {
+                homotopy(
+                    ik,
+                    robot.dof(),
+                    i,
+                    q,
+                    warm.as_ref()?,
+                    effort.homotopy_steps,
+                    rng,
+                )
+            });
+        match found {
             Some(theta) => *warm = Some(theta),
             None => return Some(q),
         }
     }
     None
+}
+
+/// A configuration of the `n` joints with joint `i` locked at `q`, by moving
+/// the locked value from `from`'s in `steps` steps along the shorter arc,
+/// each solve warm-started from the last (`None` where a step fails, or with
+/// no steps).
+fn homotopy<I: ManyStartIk>(
+    ik: &I,
+    n: usize,
+    i: usize,
+    q: f64,
+    from: &I::Config,
+    steps: usize,
+    rng: &mut ChaCha8Rng,
+) -> Option<I::Config> {
+    if steps == 0 {
+        return None;
+    }
+    let q0 = from.as_ref()[i];
+    let delta = super::param::wrap(q - q0);
+    let mut params = vec![Param::Free; n];
+    let mut warm = from.clone();
+    for k in 1..=steps {
+        params[i] = Param::Fixed(q0 + delta * k as f64 / steps as f64);
+        warm = ik.find(&params, Some(&warm), 2, rng)?;
+    }
+    Some(warm)
 }
 
 /// The oracle's verdict: a quick pass, settled by a thorough one where it
@@ -167,12 +218,6 @@ pub(crate) struct JointVerdicts<C> {
     pub(crate) c2_failure: Vec<Option<f64>>,
 }
 
-impl<C> JointVerdicts<C> {
-    /// Membership in `W_F` with the failure-prone joints `set`.
-    pub(crate) fn member(&self, set: &[usize]) -> bool {
-        self.c1_theta.is_some() && set.iter().all(|&i| self.c2_failure[i].is_none())
-    }
-}
 
 /// [`brute_member`] for every joint at once (see [`JointVerdicts`]), with
 /// `effort` ([`QUICK`] or [`THOROUGH`]).

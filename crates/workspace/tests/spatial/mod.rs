@@ -17,7 +17,9 @@
 //! (ignored while not fixed).
 
 mod cases;
+mod combined;
 mod early;
+mod family;
 mod membership;
 mod preimages;
 mod special;

@@ -15,16 +15,14 @@
 //! (200 points per arm, the table of `docs/validation.md`) is
 //! `cargo test --release -p ftw-workspace --test workspace special_geometry_full -- --ignored --nocapture`.
 
-use super::cases::{ray_frame, rotated_target};
-use crate::oracle::membership::brute_per_joint;
+use super::cases::rotated_target;
+use super::family::{run_family, Member};
 use crate::oracle::spatial::{Arm, Ik};
 use crate::robots::spatial;
 use ftw_workspace::spatial::SpatialSolver;
-use ftw_workspace::{beta_set, workspace_map, EstimatorSettings, Robot};
-use rand::{Rng, SeedableRng};
+use ftw_workspace::{beta_set, EstimatorSettings, Robot};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use std::f64::consts::PI;
-use std::time::Instant;
 
 /// Points per arm in `cargo test`.
 const SMOKE_POINTS: usize = 12;
@@ -132,157 +130,48 @@ fn family() -> Vec<Special> {
     f
 }
 
-/// Reachable test points of `robot` in the ray frame `(r, z, beta)`: in turn
-/// `f(theta)` with `theta` in the limit box, over the whole torus, and near
-/// a random occupied cell of the estimator's map (jittered inside the cell,
-/// `beta` around that cell's `B`); the oracle decides them all.
-fn reachable_points(robot: &Robot, count: usize, rng: &mut ChaCha8Rng) -> Vec<(f64, f64, f64)> {
-    let arm = Arm::new(robot.kinematics());
-    let map = workspace_map(robot, &EstimatorSettings::for_task(robot.task())).expect("map");
-    let cell = map.estimate.cell_side;
-    let occupied: Vec<_> = map.points.iter().filter(|p| !p.beta.is_empty()).collect();
-    (0..count)
-        .map(|k| {
-            let theta: Vec<f64> = match k % 3 {
-                0 => robot
-                    .limits()
-                    .iter()
-                    .map(|a| a.start() + a.width() * rng.gen::<f64>())
-                    .collect(),
-                1 => (0..robot.dof()).map(|_| rng.gen_range(-PI..PI)).collect(),
-                _ if !occupied.is_empty() => {
-                    let c = occupied[rng.gen_range(0..occupied.len())];
-                    let arcs = c.beta.arcs();
-                    let a = arcs[rng.gen_range(0..arcs.len())];
-                    let beta = a.start() + a.width() * rng.gen_range(-0.2..1.2);
-                    return (
-                        (c.r + cell * rng.gen_range(-0.5..0.5)).max(0.0),
-                        c.z + cell * rng.gen_range(-0.5..0.5),
-                        beta,
-                    );
-                }
-                _ => (0..robot.dof()).map(|_| rng.gen_range(-PI..PI)).collect(),
-            };
-            ray_frame(&arm.position(&theta))
+/// The family as [`Member`]s.
+fn members() -> Vec<Member> {
+    family()
+        .into_iter()
+        .map(|s| Member {
+            robot: spatial(&s.rows),
+            name: s.name,
         })
         .collect()
 }
 
-/// Agreement of one arm over every (point, failure set) pair.
-#[derive(Debug, Default)]
-struct ArmTally {
-    pairs: usize,
-    agree: usize,
-    /// Disagreements with the estimator "in" and the oracle "out".
-    estimator_only: usize,
-    /// Disagreements with the oracle "in" and the estimator "out".
-    oracle_only: usize,
-    /// (point, failure set) pairs the oracle puts inside `W_F`.
-    inside: usize,
-    points: usize,
-}
-
-/// Compares the estimator with the oracle on `count` points of `arm`, for
-/// the failure sets "all joints" and each joint alone.
-fn compare(arm_spec: &Special, count: usize, seed: u64) -> ArmTally {
-    let started = Instant::now();
-    let robot = spatial(&arm_spec.rows);
-    let n = robot.dof();
-    let solver = SpatialSolver::new(&robot)
-        .unwrap_or_else(|e| panic!("{}: the estimator refuses the arm: {e}", arm_spec.name));
-    let arm = Arm::new(robot.kinematics());
-    let mut sets: Vec<Vec<usize>> = vec![(0..n).collect()];
-    sets.extend((0..n).map(|i| vec![i]));
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut tally = ArmTally::default();
-    for (r, z, beta) in reachable_points(&robot, count, &mut rng) {
-        let pre = solver.at(r, z);
-        let estimate: Vec<bool> = sets
-            .iter()
-            .map(|set| beta_set(&pre, robot.limits(), set).contains(beta))
-            .collect();
-        let ik = Ik {
-            arm: &arm,
-            target: rotated_target(r, z, beta),
-        };
-        let mut verdict = brute_per_joint(&robot, &ik, false, &mut rng);
-        if sets
-            .iter()
-            .zip(&estimate)
-            .any(|(set, &e)| verdict.member(set) != e)
-        {
-            verdict = brute_per_joint(&robot, &ik, true, &mut rng);
-        }
-        tally.points += 1;
-        for (set, &e) in sets.iter().zip(&estimate) {
-            let o = verdict.member(set);
-            tally.pairs += 1;
-            tally.inside += usize::from(o);
-            match (e, o) {
-                (true, false) => tally.estimator_only += 1,
-                (false, true) => tally.oracle_only += 1,
-                _ => tally.agree += 1,
-            }
-            if e != o {
-                println!(
-                    "{}: F = {:?}: disagreement at r = {r}, z = {z}, beta = {beta}: estimator {e}, oracle {o} \
-                     (C1 {}, C2 failures {:?})",
-                    arm_spec.name,
-                    set.iter().map(|i| i + 1).collect::<Vec<_>>(),
-                    verdict.c1_theta.is_some(),
-                    verdict.c2_failure
-                );
-            }
-        }
-    }
-    println!(
-        "| {} | {} | {} | {:.2}% | {} | {} | {} | {:.1} |",
-        arm_spec.name,
-        tally.points,
-        tally.pairs,
-        100.0 * tally.agree as f64 / tally.pairs.max(1) as f64,
-        tally.inside,
-        tally.estimator_only,
-        tally.oracle_only,
-        started.elapsed().as_secs_f64()
-    );
-    tally
-}
-
 /// Runs the family on `points` points per arm; every arm must agree on at
-/// least `per_arm` of its (point, failure set) pairs, and the family on
-/// [`MIN_AGREEMENT`] of all.
-fn run_family(points: usize, per_arm: f64) {
-    println!("| arm | points | (point, F) pairs | agreement | oracle in W_F | estimator-only | oracle-only | seconds |");
-    println!("| --- | --- | --- | --- | --- | --- | --- | --- |");
-    let mut failed = Vec::new();
-    let (mut agree, mut pairs) = (0, 0);
-    for (k, member) in family().iter().enumerate() {
-        let t = compare(member, points, 14_000 + k as u64);
-        agree += t.agree;
-        pairs += t.pairs;
-        let rate = t.agree as f64 / t.pairs.max(1) as f64;
-        if rate < per_arm {
-            failed.push(format!("{} ({:.2}%)", member.name, 100.0 * rate));
-        }
-    }
-    let overall = agree as f64 / pairs as f64;
-    println!("family: {agree}/{pairs} ({:.2}%)", 100.0 * overall);
-    assert!(failed.is_empty(), "below {per_arm}: {failed:?}");
-    assert!(overall >= MIN_AGREEMENT, "family agreement {overall:.4}");
+/// least `per_arm` of its (point, failure set) pairs, the family on
+/// [`MIN_AGREEMENT`] of all, and no pair may be in `W_F` for the estimator
+/// alone.
+fn run(points: usize, per_arm: f64) {
+    let r = run_family(&members(), points, 14_000, per_arm);
+    assert!(r.below.is_empty(), "below {per_arm}: {:?}", r.below);
+    assert!(
+        r.total.rate() >= MIN_AGREEMENT,
+        "family agreement {:.4}",
+        r.total.rate()
+    );
+    assert!(
+        r.estimator_only.is_empty(),
+        "estimator-only pairs: {:?}",
+        r.estimator_only
+    );
+    assert!(r.refused.is_empty(), "refused: {:?}", r.refused);
 }
 
 #[test]
 fn special_geometry_membership_matches_brute_force() {
     // 72 pairs per arm: one disagreement is already 98.6%; the DOR-2
     // inner approximation misses about 1 in 100 near boundaries.
-    run_family(SMOKE_POINTS, 0.97);
+    run(SMOKE_POINTS, 0.97);
 }
 
 #[test]
 #[ignore = "the full comparison of docs/validation.md (release build, about 2 minutes)"]
 fn special_geometry_full() {
-    run_family(FULL_POINTS, MIN_AGREEMENT);
+    run(FULL_POINTS, MIN_AGREEMENT);
 }
 
 /// The reproducer of `examples/special/coax12-f5.toml` with `alpha_1`

@@ -1,0 +1,706 @@
+//! Special geometry in combination (issue 35): every pair of special features
+//! at every position where the pair fits, on a 5-joint arm (DOR 2, S5) and a
+//! 4-joint one (DOR 1, T1), and a fuzzer of arms whose DH values are snapped
+//! to special values; each against the brute-force oracle by the method of
+//! [`super::family`].
+//!
+//! The features: a coaxial pair, a near-coaxial pair (0.01, 0.1 and 1
+//! degree), three axes through a point, three parallel axes, a zero-length
+//! row, an intersecting pair, a zero-width limit, a full limit and a limit
+//! wrapped across 180 degrees. An arm the reduction leaves with fewer joints
+//! than the task's dimension reaches a set of zero volume (`S_0max = 0`, which
+//! [`thin_arms_reach_nothing_of_volume`] checks): the family leaves it out,
+//! since its points `f(theta)` lie on that set.
+//!
+//! `cargo test` runs [`SMOKE_POINTS`] points on a fixed sample of the family;
+//! the whole family (the table of docs/validation.md section 7) is
+//! `cargo test --release -p ftw-workspace --test workspace combined_geometry_full -- --ignored --nocapture`.
+
+use super::family::{run_family, Member};
+use crate::robots::spatial;
+use ftw_workspace::Robot;
+
+/// Rows `(alpha deg, l, d, lo deg, hi deg)`.
+type Rows = Vec<(f64, f64, f64, f64, f64)>;
+
+/// S5 (`examples/spatial5.toml`), the DOR-2 base.
+const S5: [(f64, f64, f64, f64, f64); 5] = [
+    (85.0, 0.50, -0.29, -146.0, 146.0),
+    (-53.0, 0.48, 0.0, -234.0, 10.0),
+    (-89.0, 0.76, 0.05, -115.0, 132.0),
+    (68.0, 0.55, 0.5, -101.0, 118.0),
+    (45.0, 0.40, 0.5, -120.0, 120.0),
+];
+
+/// T1 (`examples/t1.toml`), the DOR-1 base.
+const T1: [(f64, f64, f64, f64, f64); 4] = [
+    (85.0, 0.50, -0.29, -146.0, 146.0),
+    (-53.0, 0.48, 0.0, -234.0, 10.0),
+    (-89.0, 0.76, 0.05, -115.0, 132.0),
+    (68.0, 0.95, 1.0, -101.0, 118.0),
+];
+
+/// Points per arm in `cargo test` (on [`SMOKE_ARMS`] arms of the family).
+const SMOKE_POINTS: usize = 6;
+/// Arms of the family `cargo test` runs: every this-many-th.
+const SMOKE_STRIDE: usize = 23;
+/// Points per arm in the full comparison.
+const FULL_POINTS: usize = 40;
+/// The agreement every arm must reach over its (point, failure set) pairs.
+const MIN_AGREEMENT: f64 = 0.99;
+
+/// A special feature at a position (0-based row or joint).
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Feature {
+    /// Joints `k`, `k + 1` coaxial: row `k` with `alpha = 0`, `l = 0`.
+    Coaxial(usize),
+    /// Row `k` with `alpha` = the given degrees and `l = 0`.
+    NearCoaxial(usize, f64),
+    /// Axes of joints `k`, `k + 1`, `k + 2` through one point: `l_k = 0`,
+    /// `l_{k+1} = 0`, `d_{k+1} = 0`.
+    Point(usize),
+    /// Axes of joints `k`, `k + 1`, `k + 2` parallel: `alpha_k = alpha_{k+1} = 0`.
+    Parallel(usize),
+    /// Row `k` of zero length: `l_k = d_k = 0`.
+    ZeroRow(usize),
+    /// Axes of joints `k`, `k + 1` intersect: `l_k = 0`, `d_k != 0`.
+    Intersect(usize),
+    /// Joint `j` held: a zero-width limit at the middle of its limit.
+    ZeroWidth(usize),
+    /// Joint `j` unrestricted.
+    Full(usize),
+    /// Joint `j`'s limit across 180 degrees: `[100, 300]`.
+    Wrapped(usize),
+}
+
+impl Feature {
+    /// Every placement of every feature on an `n`-joint arm.
+    fn all(n: usize) -> Vec<Feature> {
+        let mut f = Vec::new();
+        for k in 0..n - 1 {
+            f.push(Feature::Coaxial(k));
+            for a in [0.01, 0.1, 1.0] {
+                f.push(Feature::NearCoaxial(k, a));
+            }
+        }
+        for k in 0..n - 2 {
+            f.push(Feature::Point(k));
+            f.push(Feature::Parallel(k));
+        }
+        for k in 0..n - 1 {
+            f.push(Feature::ZeroRow(k));
+            f.push(Feature::Intersect(k));
+        }
+        for j in 0..n {
+            f.extend([Feature::ZeroWidth(j), Feature::Full(j), Feature::Wrapped(j)]);
+        }
+        f
+    }
+
+    /// The parameters it sets: `(row, 0 alpha | 1 l | 2 d | 3 limits)`.
+    fn touches(&self) -> Vec<(usize, usize)> {
+        match *self {
+            Feature::Coaxial(k) | Feature::NearCoaxial(k, _) => vec![(k, 0), (k, 1)],
+            Feature::Point(k) => vec![(k, 1), (k + 1, 1), (k + 1, 2)],
+            Feature::Parallel(k) => vec![(k, 0), (k + 1, 0)],
+            Feature::ZeroRow(k) | Feature::Intersect(k) => vec![(k, 1), (k, 2)],
+            Feature::ZeroWidth(j) | Feature::Full(j) | Feature::Wrapped(j) => vec![(j, 3)],
+        }
+    }
+
+    fn apply(&self, rows: &mut Rows) {
+        match *self {
+            Feature::Coaxial(k) => (rows[k].0, rows[k].1) = (0.0, 0.0),
+            Feature::NearCoaxial(k, a) => (rows[k].0, rows[k].1) = (a, 0.0),
+            Feature::Point(k) => {
+                rows[k].1 = 0.0;
+                rows[k + 1].1 = 0.0;
+                rows[k + 1].2 = 0.0;
+            }
+            Feature::Parallel(k) => {
+                rows[k].0 = 0.0;
+                rows[k + 1].0 = 0.0;
+            }
+            Feature::ZeroRow(k) => (rows[k].1, rows[k].2) = (0.0, 0.0),
+            Feature::Intersect(k) => {
+                rows[k].1 = 0.0;
+                if rows[k].2 == 0.0 {
+                    rows[k].2 = 0.3;
+                }
+            }
+            Feature::ZeroWidth(j) => {
+                let m = 0.5 * (rows[j].3 + rows[j].4);
+                (rows[j].3, rows[j].4) = (m, m);
+            }
+            Feature::Full(j) => (rows[j].3, rows[j].4) = (-180.0, 180.0),
+            Feature::Wrapped(j) => (rows[j].3, rows[j].4) = (100.0, 300.0),
+        }
+    }
+
+    /// A short name, positions 1-based.
+    fn name(&self) -> String {
+        match *self {
+            Feature::Coaxial(k) => format!("coax{}{}", k + 1, k + 2),
+            Feature::NearCoaxial(k, a) => format!("near-coax{}{}-{a}deg", k + 1, k + 2),
+            Feature::Point(k) => format!("point{}{}{}", k + 1, k + 2, k + 3),
+            Feature::Parallel(k) => format!("parallel{}{}{}", k + 1, k + 2, k + 3),
+            Feature::ZeroRow(k) => format!("zero-row{}", k + 1),
+            Feature::Intersect(k) => format!("intersect{}{}", k + 1, k + 2),
+            Feature::ZeroWidth(j) => format!("zero-width{}", j + 1),
+            Feature::Full(j) => format!("full{}", j + 1),
+            Feature::Wrapped(j) => format!("wrapped{}", j + 1),
+        }
+    }
+}
+
+/// `base` with `features` applied, named `prefix:a+b`.
+fn arm(prefix: &str, base: &[(f64, f64, f64, f64, f64)], features: &[Feature]) -> Member {
+    let mut rows: Rows = base.to_vec();
+    for f in features {
+        f.apply(&mut rows);
+    }
+    let names: Vec<String> = features.iter().map(Feature::name).collect();
+    Member {
+        name: format!("{prefix}:{}", names.join("+")),
+        robot: spatial(&rows),
+    }
+}
+
+/// A family split by how well the arms span the task ([`ftw_workspace::span`]):
+/// the arms compared in full, the nearly thin ones (within a small tilt of a
+/// thin arm: compared too, and the estimator may refuse them, naming why),
+/// and the thin ones (no volume: left out, checked by
+/// [`thin_arms_reach_nothing_of_volume`]).
+struct Split {
+    arms: Vec<Member>,
+    nearly_thin: Vec<Member>,
+    thin: Vec<Member>,
+}
+
+fn split(members: Vec<Member>) -> Split {
+    let mut s = Split {
+        arms: Vec::new(),
+        nearly_thin: Vec::new(),
+        thin: Vec::new(),
+    };
+    for m in members {
+        if ftw_workspace::thin(&m.robot).is_some() {
+            s.thin.push(m);
+        } else if ftw_workspace::span(&m.robot) < ftw_workspace::NEARLY_THIN {
+            s.nearly_thin.push(m);
+        } else {
+            s.arms.push(m);
+        }
+    }
+    s
+}
+
+/// Asserts what the issue asks of a family run: every arm at least
+/// [`MIN_AGREEMENT`] (`per_arm`), no pair in `W_F` for the estimator alone,
+/// no arm refused.
+fn assert_family(r: &super::family::FamilyResult, per_arm: bool) {
+    if per_arm {
+        assert!(r.below.is_empty(), "below {MIN_AGREEMENT}: {:?}", r.below);
+    }
+    assert!(
+        r.estimator_only.is_empty(),
+        "estimator-only pairs: {:?}",
+        r.estimator_only
+    );
+    assert!(r.refused.is_empty(), "refused: {:?}", r.refused);
+}
+
+/// Runs the nearly thin arms of a family: no estimator-only pair; a refusal
+/// must name the arm's near thinness.
+fn run_nearly_thin(members: &[Member], points: usize, seed0: u64) {
+    println!("nearly thin arms ({}):", members.len());
+    let r = run_family(members, points, seed0, MIN_AGREEMENT);
+    assert!(
+        r.estimator_only.is_empty(),
+        "estimator-only pairs: {:?}",
+        r.estimator_only
+    );
+    for e in &r.refused {
+        assert!(e.contains("span the task only barely"), "{e}");
+    }
+}
+
+/// Every pair of features at every pair of positions where they do not set
+/// the same parameter, on S5 and on T1, split by [`split`].
+fn combinations() -> Split {
+    let mut out = Vec::new();
+    for (prefix, base) in [("s5", &S5[..]), ("t1", &T1[..])] {
+        let features = Feature::all(base.len());
+        for (i, a) in features.iter().enumerate() {
+            for b in &features[i + 1..] {
+                let (ta, tb) = (a.touches(), b.touches());
+                if ta.iter().any(|x| tb.contains(x)) {
+                    continue;
+                }
+                out.push(arm(prefix, base, &[*a, *b]));
+            }
+        }
+    }
+    split(out)
+}
+
+/// The members whose name holds `FTW_COMBINED_ONLY`, if set (a part of the
+/// family to look at).
+fn selected(members: Vec<Member>) -> Vec<Member> {
+    let only: Option<String> = std::env::var("FTW_COMBINED_ONLY").ok();
+    members
+        .into_iter()
+        .filter(|m| only.as_ref().is_none_or(|o| m.name.contains(o.as_str())))
+        .collect()
+}
+
+#[test]
+fn combined_geometry_membership_matches_brute_force() {
+    let family = combinations();
+    let sample: Vec<Member> = family.arms.into_iter().step_by(SMOKE_STRIDE).collect();
+    let r = run_family(&sample, SMOKE_POINTS, 35_000, 0.0);
+    assert_family(&r, false);
+    assert!(r.total.rate() >= MIN_AGREEMENT, "{:.4}", r.total.rate());
+}
+
+#[test]
+#[ignore = "the whole combination family of docs/validation.md (release build)"]
+fn combined_geometry_full() {
+    let family = combinations();
+    println!(
+        "{} arms, {} nearly thin, {} thin left out",
+        family.arms.len(),
+        family.nearly_thin.len(),
+        family.thin.len()
+    );
+    let r = run_family(&selected(family.arms), FULL_POINTS, 35_000, MIN_AGREEMENT);
+    assert_family(&r, true);
+    run_nearly_thin(&selected(family.nearly_thin), FULL_POINTS, 35_000);
+}
+
+/// arm7 (`examples/arm7.toml`): a spherical wrist at joints 5-7.
+const ARM7: [(f64, f64, f64, f64, f64); 7] = [
+    (85.0, 0.50, -0.29, -146.0, 146.0),
+    (-53.0, 0.48, 0.0, -234.0, 10.0),
+    (-89.0, 0.76, 0.05, -115.0, 132.0),
+    (68.0, 0.55, 0.3, -101.0, 118.0),
+    (90.0, 0.0, 0.4, -150.0, 150.0),
+    (-90.0, 0.0, 0.0, 30.0, 120.0),
+    (0.0, 0.05, 0.15, -170.0, 170.0),
+];
+
+/// The KUKA LBR iiwa 7 R800 (`examples/arms/`): spherical shoulder (joints
+/// 1-3) and wrist (5-7).
+const IIWA7: [(f64, f64, f64, f64, f64); 7] = [
+    (-90.0, 0.0, 0.34, -170.0, 170.0),
+    (90.0, 0.0, 0.0, -120.0, 120.0),
+    (90.0, 0.0, 0.4, -170.0, 170.0),
+    (-90.0, 0.0, 0.0, -120.0, 120.0),
+    (-90.0, 0.0, 0.4, -170.0, 170.0),
+    (90.0, 0.0, 0.0, -120.0, 120.0),
+    (0.0, 0.0, 0.126, -175.0, 175.0),
+];
+
+/// 7-joint 6D arms with a coaxial pair (exact, and 0.01 and 1 degree from it)
+/// at every position, on arm7 (a spherical wrist) and on the iiwa (a
+/// spherical shoulder and wrist): reduced to 6R arms without redundancy
+/// whose solutions come in closed form, or (near-coaxial) on the routes of
+/// `pose`.
+fn pose_combinations() -> Split {
+    let mut out = Vec::new();
+    for (prefix, base) in [("arm7", &ARM7), ("iiwa7", &IIWA7)] {
+        for k in 0..6 {
+            for tilt in [0.0, 0.01, 1.0] {
+                let mut rows: Rows = base.to_vec();
+                rows[k].0 = tilt;
+                rows[k].1 = 0.0;
+                let name = if tilt == 0.0 {
+                    format!("{prefix}:coax{}{}", k + 1, k + 2)
+                } else {
+                    format!("{prefix}:near-coax{}{}-{tilt}deg", k + 1, k + 2)
+                };
+                out.push(Member {
+                    name,
+                    robot: crate::robots::pose_arm(&rows.try_into().expect("7 rows")),
+                });
+            }
+        }
+    }
+    split(out)
+}
+
+/// Points per 6D arm in the full comparison (the 6D oracle sweeps seven
+/// locked joints at every point).
+const POSE_POINTS: usize = 24;
+
+#[test]
+fn combined_pose_geometry_matches_brute_force() {
+    let members: Vec<Member> = pose_combinations()
+        .arms
+        .into_iter()
+        .filter(|m| m.name == "arm7:coax12" || m.name == "iiwa7:coax67")
+        .collect();
+    let r = run_family(&members, 3, 36_000, 0.0);
+    assert_family(&r, false);
+}
+
+#[test]
+#[ignore = "the 6D arms with a coaxial pair of docs/validation.md (release build)"]
+fn combined_pose_geometry_full() {
+    let family = pose_combinations();
+    let thin: Vec<&str> = family.thin.iter().map(|m| m.name.as_str()).collect();
+    println!(
+        "{} arms, {} nearly thin, thin arms left out: {thin:?}",
+        family.arms.len(),
+        family.nearly_thin.len()
+    );
+    let r = run_family(&selected(family.arms), POSE_POINTS, 36_000, MIN_AGREEMENT);
+    assert_family(&r, true);
+    run_nearly_thin(&selected(family.nearly_thin), POSE_POINTS, 36_000);
+}
+
+// Regression cases of issue 35: the reproducers, each with the oracle's figures.
+
+/// The issue's reproducer: joints 1-2 coaxial (row 1 all zero) and axes 3, 4,
+/// 5 through one point (`l_3 = l_4 = d_4 = 0`), with joint 1 tilted by
+/// `alpha_1` degrees, `l_1` and `l_3` metres.
+fn coax12_sph345(alpha_1: f64, l_1: f64, l_3: f64) -> Robot {
+    spatial(&[
+        (alpha_1, l_1, 0.0, -60.0, 60.0),
+        (45.0, 0.5, 0.8, 0.0, 270.0),
+        (90.0, l_3, -0.8, -90.0, 200.0),
+        (60.0, 0.0, 0.0, 120.0, 280.0),
+        (-70.0, 0.9, -0.4, -10.0, 170.0),
+    ])
+}
+
+/// `robot` with only `joints` (1-based) failure prone.
+fn prone(robot: &Robot, joints: &[usize]) -> Robot {
+    Robot::new(
+        robot.kinematics().clone(),
+        robot.task(),
+        robot.limits().to_vec(),
+        joints.iter().map(|j| j - 1).collect(),
+    )
+    .expect("valid robot")
+}
+
+fn s_f(robot: &Robot, grid: f64) -> ftw_workspace::WorkspaceEstimate {
+    let settings = ftw_workspace::EstimatorSettings {
+        grid,
+        ..ftw_workspace::EstimatorSettings::for_task(robot.task())
+    };
+    ftw_workspace::estimate(robot, &settings).expect("estimate")
+}
+
+/// `S_F` was 0 for joint 3 or 5 alone (and all joints), at the exact
+/// geometry and at 0.01 and 0.1 degrees of tilt. Now the exact arm is
+/// reduced (joints 1-2 act as one) and the near-coaxial ones link their
+/// rows across the outer samples; each agrees with the oracle (at least 99%
+/// of its pairs on 30 points, none in `W_F` for the estimator alone), and
+/// `S_F` moves by less than 1% from the exact value up to 0.1 degrees.
+#[test]
+fn coax12_sph345_keeps_joints_3_and_5_failure_tolerant() {
+    let exact = coax12_sph345(0.0, 0.0, 0.0);
+    let base3 = s_f(&prone(&exact, &[3]), 0.08).s_f;
+    let base5 = s_f(&prone(&exact, &[5]), 0.08).s_f;
+    assert!(base3 > 0.0 && base5 > 0.0, "{base3} {base5}");
+    for tilt in [0.0, 0.01, 0.1, 1.0] {
+        let robot = coax12_sph345(tilt, 0.0, 0.0);
+        let member = Member {
+            name: format!("coax12-sph345-{tilt}deg"),
+            robot: robot.clone(),
+        };
+        let r = run_family(&[member], 30, 35_035, 0.99);
+        assert_family(&r, true);
+        if tilt <= 0.1 {
+            let (f3, f5) = (
+                s_f(&prone(&robot, &[3]), 0.08).s_f,
+                s_f(&prone(&robot, &[5]), 0.08).s_f,
+            );
+            assert!(
+                (f3 - base3).abs() <= 0.01 * base3,
+                "{tilt}: S_F[3] {f3} against {base3}"
+            );
+            assert!(
+                (f5 - base5).abs() <= 0.01 * base5,
+                "{tilt}: S_F[5] {f5} against {base5}"
+            );
+        }
+    }
+}
+
+/// The continuity table of docs/validation.md section 7: `S_F` for joints 3
+/// and 5 alone and `S_0max` as joint 1 tilts (0 to 10 degrees) and as `l_1`
+/// or `l_3` grows from 0 to 0.1 m, each step checked against the oracle.
+#[test]
+#[ignore = "the continuity table of docs/validation.md (release build, several minutes)"]
+fn coax12_sph345_continuity_table() {
+    println!("| geometry | S_F joint 3 (m^3) | S_F joint 5 (m^3) | S_0max (m^3) | oracle agreement | estimator-only |");
+    println!("| --- | --- | --- | --- | --- | --- |");
+    let steps: Vec<(String, Robot)> = [0.0, 0.01, 0.1, 1.0, 5.0, 10.0]
+        .iter()
+        .map(|&a| (format!("alpha_1 = {a} deg"), coax12_sph345(a, 0.0, 0.0)))
+        .chain(
+            [1e-4, 1e-3, 0.01, 0.05, 0.1]
+                .iter()
+                .map(|&l| (format!("l_1 = {l} m"), coax12_sph345(0.0, l, 0.0))),
+        )
+        .chain(
+            [1e-4, 1e-3, 0.01, 0.05, 0.1]
+                .iter()
+                .map(|&l| (format!("l_3 = {l} m"), coax12_sph345(0.0, 0.0, l))),
+        )
+        .collect();
+    let mut estimator_only = 0;
+    for (name, robot) in steps {
+        let e3 = s_f(&prone(&robot, &[3]), 0.04);
+        let e5 = s_f(&prone(&robot, &[5]), 0.04);
+        let r = run_family(
+            &[Member {
+                name: name.clone(),
+                robot,
+            }],
+            60,
+            35_100,
+            0.0,
+        );
+        estimator_only += r.total.estimator_only;
+        println!(
+            "| {name} | {:.4} | {:.4} | {:.4} | {:.2}% | {} |",
+            e3.s_f,
+            e5.s_f,
+            e3.s_0max,
+            100.0 * r.total.rate(),
+            r.total.estimator_only
+        );
+    }
+    assert_eq!(estimator_only, 0);
+}
+
+/// The oracle's `S_0max` on the estimator's grid: the cells whose sample
+/// point (the centre) many-start IK reaches, each with its ring `2 pi r g^2`.
+fn oracle_s_0max(robot: &Robot, grid: f64) -> f64 {
+    use crate::oracle::ik::ManyStartIk;
+    use crate::oracle::param::Param;
+    use crate::oracle::spatial::{Arm, Ik};
+    use rand::SeedableRng;
+    let arm = Arm::new(robot.kinematics());
+    let reach = robot.reach();
+    let g = grid * reach;
+    let n_r = (1.0 / grid - 1e-9).ceil() as usize;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1250);
+    let free = vec![Param::Free; robot.dof()];
+    let mut s = 0.0;
+    for i in 0..n_r {
+        let r = (i as f64 + 0.5) * g;
+        for j in 0..2 * n_r {
+            let z = -reach + (j as f64 + 0.5) * g;
+            if r * r + z * z > reach * reach {
+                continue;
+            }
+            let ik = Ik {
+                arm: &arm,
+                target: nalgebra::Vector3::new(r, 0.0, z),
+            };
+            if ik.find(&free, None, 60, &mut rng).is_some() {
+                s += std::f64::consts::TAU * r * g * g;
+            }
+        }
+    }
+    s
+}
+
+/// Two coaxial pairs gave `S_0max = 0` silently (joints 1-2 and 3-4: the
+/// oracle's 11.49 on the same grid; 1-2 and 4-5: 13.70), and the pairs 0.1
+/// degree from coaxial 1.59 against 11.61: the 3R sub-problem chosen still
+/// held a coaxial pair. Now the exact arms act as 3R arms without
+/// redundancy and the near one sweeps a member of each pair; each `S_0max`
+/// is within 1% of the oracle's.
+#[test]
+fn two_coaxial_pairs_reach_what_the_oracle_reaches() {
+    let pair_12_34 = |tilt: f64| {
+        spatial(&[
+            (tilt, 0.0, 0.0, -146.0, 146.0),
+            (-53.0, 0.48, 0.0, -234.0, 10.0),
+            (tilt, 0.0, 0.0, -115.0, 132.0),
+            (68.0, 0.55, 0.5, -101.0, 118.0),
+            (45.0, 0.4, 0.5, -120.0, 120.0),
+        ])
+    };
+    let pair_12_45 = spatial(&[
+        (0.0, 0.0, 0.0, -146.0, 146.0),
+        (-53.0, 0.48, 0.0, -234.0, 10.0),
+        (-89.0, 0.76, 0.05, -115.0, 132.0),
+        (0.0, 0.0, 0.0, -101.0, 118.0),
+        (45.0, 0.4, 0.5, -120.0, 120.0),
+    ]);
+    for (name, robot) in [
+        ("1-2 and 3-4", pair_12_34(0.0)),
+        ("1-2 and 3-4 at 0.1 deg", pair_12_34(0.1)),
+        ("1-2 and 4-5", pair_12_45),
+    ] {
+        let estimate = s_f(&robot, 0.04).s_0max;
+        let oracle = oracle_s_0max(&robot, 0.04);
+        println!("{name}: S_0max {estimate:.4}, oracle {oracle:.4}");
+        assert!(
+            (estimate - oracle).abs() <= 0.01 * oracle,
+            "{name}: S_0max {estimate} against the oracle's {oracle}"
+        );
+    }
+}
+
+/// Where joints 2 and 3 are coaxial, locking either must give the same
+/// `S_F` (it was 47.65 against 49.52 where the partner was the sampled
+/// swept joint, a comb in the other's projection; 46.17 against 46.62 and,
+/// with a zero-width limit on one member, 44.73 against 45.22 on the arms
+/// the issue tried): now both leave the failure-prone set of the merged arm,
+/// the same to the bit.
+#[test]
+fn locking_either_member_of_a_coaxial_pair_gives_the_same_s_f() {
+    let coax23 = |held: bool| {
+        let mut rows: Rows = S5.to_vec();
+        (rows[1].0, rows[1].1) = (0.0, 0.0);
+        if held {
+            (rows[1].3, rows[1].4) = (-40.0, -40.0);
+        }
+        spatial(&rows)
+    };
+    for held in [false, true] {
+        let robot = coax23(held);
+        let (a, b) = (
+            s_f(&prone(&robot, &[2]), 0.08),
+            s_f(&prone(&robot, &[3]), 0.08),
+        );
+        assert_eq!(
+            a.s_f.to_bits(),
+            b.s_f.to_bits(),
+            "held {held}: {} against {}",
+            a.s_f,
+            b.s_f
+        );
+        assert!(a.s_f > 0.0);
+    }
+}
+
+/// S5 written with a negative `l_5` (49.170 m^3 for joint 5 alone) and as the
+/// positive length with a 180-degree offset (49.177): the same arm, so now
+/// the same estimator input and the same sizes to the bit; and S5 with a
+/// sixth row that moves nothing was 0.65% below S5 and 30 times slower: now
+/// it is S5, to the bit.
+#[test]
+fn equivalent_tables_give_the_same_sizes() {
+    let mut negative: Rows = S5.to_vec();
+    negative[4].1 = -0.4;
+    let mut offset: Rows = S5.to_vec();
+    (offset[4].3, offset[4].4) = (60.0, 300.0);
+    let (a, b) = (
+        s_f(&prone(&spatial(&negative), &[5]), 0.04),
+        s_f(&prone(&spatial(&offset), &[5]), 0.04),
+    );
+    assert_eq!(
+        (a.s_f.to_bits(), a.s_0max.to_bits()),
+        (b.s_f.to_bits(), b.s_0max.to_bits()),
+        "{a:?} {b:?}"
+    );
+    let mut six: Rows = S5.to_vec();
+    six.push((30.0, 0.0, 0.0, -90.0, 90.0));
+    let (s5, s6) = (s_f(&spatial(&S5), 0.08), s_f(&spatial(&six), 0.08));
+    assert_eq!(
+        (s5.s_f.to_bits(), s5.s_0max.to_bits()),
+        (s6.s_f.to_bits(), s6.s_0max.to_bits())
+    );
+}
+
+/// The one non-conservative point the issue found: a modified-DH 5R table
+/// (here its standard rows, as the spec converts them), joint 4 failure
+/// prone, at `x = (-0.17405, 0.31375, 0.07406)` (the estimator's frame):
+/// with joint 4 locked in 74.1-76.2 degrees the point is not reached (the
+/// oracle's best miss with 300 starts is 0.3 mm), yet `P_4` was the whole
+/// circle. The table's last joint moves nothing (a modified table's last
+/// `Rz(theta_5)` turns the end frame about its own origin): the arm acts as
+/// the 4R arm of its first four joints, whose graph has the gap.
+#[test]
+fn modified_table_point_is_not_failure_tolerant_for_joint_4() {
+    use crate::oracle::ik::ManyStartIk;
+    use crate::oracle::param::Param;
+    use crate::oracle::spatial::{Arm, Ik};
+    use ftw_workspace::TaskPointSolver;
+    use nalgebra::{UnitQuaternion, Vector3};
+    use rand::SeedableRng;
+    let robot = spatial(&[
+        (-60.0, 0.4, 0.1, 230.0 - 360.0, 530.0 - 360.0),
+        (80.0, 0.6, 0.0, -120.0, 100.0),
+        (-70.0, -0.5, 0.1, 195.0 - 360.0, 465.0 - 360.0),
+        (50.0, 0.35, 0.3, -110.0, 120.0),
+        (0.0, 0.0, 0.2, -120.0, 120.0),
+    ]);
+    let x = Vector3::<f64>::new(-0.17405, 0.31375, 0.07406);
+    let (r, z, beta) = (x.x.hypot(x.y), x.z, x.y.atan2(x.x));
+    let solver = TaskPointSolver::new(&robot).expect("solver");
+    let (reachable, b) = solver.classify(r, z, 0.0, &UnitQuaternion::identity(), &[vec![3]]);
+    assert!(reachable);
+    assert!(
+        !b[0].contains(beta),
+        "B = {:?} holds the point's rotation {beta}",
+        b[0].arcs()
+    );
+    // The oracle's certificate of the gap: no configuration with joint 4 at 75 degrees.
+    let arm = Arm::new(robot.kinematics());
+    let ik = Ik {
+        arm: &arm,
+        target: x,
+    };
+    let mut params = vec![Param::Free; 5];
+    params[3] = Param::Fixed(75f64.to_radians());
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(75);
+    assert!(ik.find(&params, None, 300, &mut rng).is_none());
+}
+
+/// A KUKA iiwa with joints 6-7 made coaxial was refused as degenerate (the
+/// general 6R elimination fails on its spherical shoulder): it acts as a 6R
+/// arm without redundancy, solved in closed form, and agrees with the 6D
+/// oracle.
+#[test]
+fn iiwa_with_joints_6_7_coaxial_is_evaluated() {
+    let mut rows: Rows = IIWA7.to_vec();
+    rows[5].0 = 0.0;
+    let robot = crate::robots::pose_arm(&rows.try_into().expect("7 rows"));
+    let settings = ftw_workspace::EstimatorSettings {
+        grid: 0.2,
+        orientations: 8,
+        ..ftw_workspace::EstimatorSettings::for_task(robot.task())
+    };
+    let e = ftw_workspace::estimate(&robot, &settings).expect("evaluated");
+    assert!(e.s_0max > 0.0);
+    let r = run_family(
+        &[Member {
+            name: "iiwa7:coax67".into(),
+            robot,
+        }],
+        6,
+        36_067,
+        0.99,
+    );
+    assert_family(&r, true);
+}
+
+/// An arm the reduction leaves with fewer joints than the task has
+/// dimensions, or whose joints span fewer task directions everywhere, has
+/// `S_0max = S_F = 0`: every thin arm of the family, and the iiwa whose
+/// elbow is made coaxial with a roll joint.
+#[test]
+fn thin_arms_reach_nothing_of_volume() {
+    let (thin, thin6) = (combinations().thin, pose_combinations().thin);
+    assert!(!thin.is_empty() && !thin6.is_empty());
+    for m in thin.iter().chain(&thin6) {
+        let settings = ftw_workspace::EstimatorSettings {
+            grid: 0.25,
+            orientations: 4,
+            ..ftw_workspace::EstimatorSettings::for_task(m.robot.task())
+        };
+        let e = ftw_workspace::estimate(&m.robot, &settings).expect("estimate");
+        assert_eq!((e.s_0max, e.s_f), (0.0, 0.0), "{}", m.name);
+        assert!(ftw_workspace::thin(&m.robot).is_some());
+    }
+}
