@@ -3,7 +3,7 @@
 //! table is `ftw_report::ConvergenceTable`.
 
 use crate::evaluate::settings;
-use crate::{load, shown, with_threads, EstimatorArgs};
+use crate::shared::{load, shown, with_threads, EstimatorArgs};
 use anyhow::Context;
 use ftw_report::{ConvergenceRow, ConvergenceTable};
 use std::io::Write;

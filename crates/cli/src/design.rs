@@ -7,7 +7,8 @@
 //! and `DIR/run.json` (timings and threads: everything that is not
 //! reproducible).
 
-use crate::{progress, shown, with_threads, write};
+use crate::progress;
+use crate::shared::{shown, with_threads, write};
 use anyhow::Context;
 use ftw_designer::{
     Chromosome, DesignResult, Designer, Evaluation, Evaluator, GenerationStats, Phase,

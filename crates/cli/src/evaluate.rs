@@ -1,6 +1,6 @@
 //! `ftw evaluate`: one estimate of `S_F`, `S_0max` and their ratio.
 
-use crate::{load, shown, with_threads, EstimatorArgs};
+use crate::shared::{load, shown, with_threads, EstimatorArgs};
 use anyhow::{bail, Context};
 use ftw_report::{short, sig, EvaluationReport};
 use ftw_spec::{check_settings, RobotSpec, SpecError};

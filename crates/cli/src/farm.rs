@@ -227,7 +227,7 @@ pub fn health(args: &HealthArgs) -> anyhow::Result<std::process::ExitCode> {
 
 /// Runs `ftw submit`: prints the job id.
 pub fn submit(args: &SubmitArgs) -> anyhow::Result<()> {
-    let file = crate::shown(&args.job);
+    let file = crate::shared::shown(&args.job);
     let text = std::fs::read_to_string(&args.job).with_context(|| format!("cannot read {file}"))?;
     let format = match ftw_spec::Format::detect(&args.job, &text) {
         ftw_spec::Format::Json => proto::SpecFormat::Json,

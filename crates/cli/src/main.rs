@@ -34,12 +34,11 @@ mod evaluate;
 mod farm;
 mod progress;
 mod seed_study;
+mod shared;
 mod store;
 
-use anyhow::Context;
-use clap::{Args, Parser, Subcommand};
+use clap::{Parser, Subcommand};
 use std::io::{IsTerminal, Write};
-use std::path::Path;
 use std::process::ExitCode;
 
 /// Failure-tolerant workspaces of redundant robot arms.
@@ -86,18 +85,6 @@ enum Command {
     /// and a GA run from each; writes DIR/histogram.svg, DIR/convergence.svg
     /// and DIR/summary.json.
     SeedStudy(seed_study::SeedStudyArgs),
-}
-
-/// Options shared by the commands that run the estimator.
-#[derive(Debug, Args)]
-struct EstimatorArgs {
-    /// Orientation samples per cell for pose tasks (default: the robot file's
-    /// `[estimator]` value, else 25 planar / 200 spatial).
-    #[arg(long, value_name = "N")]
-    orientations: Option<usize>,
-    /// Worker threads (default: one per core).
-    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..))]
-    threads: Option<u16>,
 }
 
 fn main() -> ExitCode {
@@ -191,43 +178,6 @@ fn init_logging() {
         .with_writer(std::io::stderr)
         .with_ansi(std::io::stderr().is_terminal())
         .init();
-}
-
-/// Runs `f` on a pool of `threads` workers, or on rayon's global pool.
-fn with_threads<T: Send>(threads: Option<u16>, f: impl FnOnce() -> T + Send) -> anyhow::Result<T> {
-    match threads {
-        None => Ok(f()),
-        Some(n) => {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(usize::from(n))
-                .build()
-                .map_err(|e| anyhow::anyhow!("--threads: cannot start {n} threads: {e}"))?;
-            Ok(pool.install(f))
-        }
-    }
-}
-
-/// A robot file path as the user wrote it, for messages.
-fn shown(path: &Path) -> String {
-    path.display().to_string()
-}
-
-/// Loads and validates a robot file; the error names the file and the field.
-fn load(path: &Path) -> anyhow::Result<ftw_spec::RobotSpec> {
-    let spec = ftw_spec::load(path)?;
-    tracing::info!(
-        file = %shown(path),
-        task = %spec.robot.task(),
-        joints = spec.robot.dof(),
-        reach = spec.robot.reach(),
-        "loaded robot"
-    );
-    Ok(spec)
-}
-
-/// Writes `text` to `path`; the error names the file.
-fn write(path: &Path, text: String) -> anyhow::Result<()> {
-    std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))
 }
 
 #[cfg(test)]

@@ -8,7 +8,8 @@
 //! `DIR/convergence.svg` and `DIR/summary.json` (everything measured, with
 //! the timings and the thread count), and prints a two-line summary.
 
-use crate::{progress, shown, with_threads, write};
+use crate::progress;
+use crate::shared::{shown, with_threads, write};
 use anyhow::Context;
 use ftw_designer::seed_study::{GroupStats, Histogram, Runs};
 use ftw_designer::{SeedStudy, StudyProgress};

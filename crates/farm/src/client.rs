@@ -142,7 +142,7 @@ impl ClientConfig {
         let channel = self.channel().await?;
         Ok(
             JobServiceClient::with_interceptor(channel, self.interceptor()?)
-                .max_decoding_message_size(crate::MAX_MESSAGE_BYTES),
+                .max_decoding_message_size(crate::protocol::MAX_MESSAGE_BYTES),
         )
     }
 

@@ -2,6 +2,7 @@
 //! `f64` crosses the wire as its exact bits, so a worker rebuilds the very
 //! robot the coordinator decoded.
 
+use crate::job_state::JobState;
 use crate::proto;
 use ftw_kinematics::{DhJoint, DhRobot, TaskKind};
 use ftw_workspace::{Arc, EstimatorSettings, Robot, RobotError, SettingsRangeError};
@@ -44,6 +45,36 @@ pub(crate) enum WireError {
     /// The settings are out of range.
     #[error("settings: {0}")]
     Settings(SettingsRangeError),
+}
+
+/// The wire form of a job state.
+pub(crate) fn job_state_to_proto(state: JobState) -> proto::JobState {
+    match state {
+        JobState::Queued => proto::JobState::Queued,
+        JobState::Running => proto::JobState::Running,
+        JobState::Succeeded => proto::JobState::Succeeded,
+        JobState::Failed => proto::JobState::Failed,
+        JobState::Cancelled => proto::JobState::Cancelled,
+    }
+}
+
+/// The job state of its wire form (`None` for an unknown or unset value).
+pub(crate) fn job_state_from_proto(value: i32) -> Option<JobState> {
+    match proto::JobState::try_from(value).ok()? {
+        proto::JobState::Queued => Some(JobState::Queued),
+        proto::JobState::Running => Some(JobState::Running),
+        proto::JobState::Succeeded => Some(JobState::Succeeded),
+        proto::JobState::Failed => Some(JobState::Failed),
+        proto::JobState::Cancelled => Some(JobState::Cancelled),
+        proto::JobState::Unspecified => None,
+    }
+}
+
+/// The name of a wire job state as the clients print it (`ftw jobs`, the
+/// Python client): [`JobState::name`], or `unknown` for a value this
+/// version does not know.
+pub fn job_state_name(state: i32) -> &'static str {
+    job_state_from_proto(state).map_or("unknown", JobState::name)
 }
 
 /// The wire form of a task kind.

@@ -6,9 +6,9 @@
 //! allocator holds free back to the system. It runs as one task from
 //! `serve_started` and returns at shutdown.
 
+use crate::job_state::JobState;
 use crate::shutdown::Shutdown;
 use crate::state::Coordinator;
-use crate::store::JobState;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -44,16 +44,9 @@ pub(crate) async fn housekeeping(c: Arc<Coordinator>, mut shutdown: Shutdown) {
         if since_jobs >= Duration::from_secs(2) {
             since_jobs = Duration::ZERO;
             if let Ok(rows) = c.store().jobs() {
-                let states = [
-                    JobState::Queued,
-                    JobState::Running,
-                    JobState::Succeeded,
-                    JobState::Failed,
-                    JobState::Cancelled,
-                ];
-                for (state, label) in states.into_iter().zip(crate::metrics_http::JOB_STATES) {
+                for state in JobState::ALL {
                     let n = rows.iter().filter(|r| r.state == state).count();
-                    metrics::gauge!("ftw_jobs", "state" => label).set(n as f64);
+                    metrics::gauge!("ftw_jobs", "state" => state.name()).set(n as f64);
                 }
             }
         }

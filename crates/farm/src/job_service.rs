@@ -10,11 +10,12 @@
 
 use crate::evaluate_call::evaluate_call;
 use crate::job::{format_name, history_events, job_to_proto, parse_job};
+use crate::job_state::JobState;
 use crate::proto;
 use crate::proto::job_service_server::JobService;
+use crate::protocol::MAX_SPEC_BYTES;
 use crate::state::Coordinator;
-use crate::store::{JobRow, JobState, StoreError};
-use crate::MAX_SPEC_BYTES;
+use crate::store::{JobRow, StoreError};
 use ftw_spec::Format;
 use std::pin::Pin;
 use std::sync::Arc;

@@ -53,7 +53,10 @@ mod housekeeping;
 mod http_thread;
 mod job;
 mod job_service;
+mod job_state;
 mod metrics_http;
+pub mod proto;
+mod protocol;
 mod shutdown;
 mod state;
 mod status_map;
@@ -66,8 +69,11 @@ mod worker_service;
 pub use auth::{AddToken, TokenError};
 pub use client::{ClientConfig, ClientError, JobClient, DEFAULT_COORDINATOR};
 pub use config::CoordinatorConfig;
+pub use convert::job_state_name;
 pub use coordinator::{serve, ServeError};
 pub use evaluate_call::{EVALUATE_MAX_WAIT, EVALUATE_MAX_WAITING};
+pub use job_state::JobState;
+pub use protocol::{MAX_MESSAGE_BYTES, MAX_SPEC_BYTES, VERSION};
 pub use shutdown::terminate;
 pub use store::{sha256_hex, StoreError};
 pub use store_repair::{check_store, recover_store, RecoverReport, StoreReport};
@@ -83,37 +89,3 @@ pub mod internals {
     pub use crate::dispatch::{DispatchStats, Dispatcher, Reply, TaskSpec};
     pub use crate::state::Coordinator;
 }
-
-/// The generated protobuf and gRPC code of package `ftw.v1`.
-#[allow(missing_docs, clippy::all)]
-pub mod proto {
-    tonic::include_proto!("ftw.v1");
-
-    /// The encoded file descriptor set of `ftw.v1`, served by gRPC reflection.
-    pub const FILE_DESCRIPTOR_SET: &[u8] =
-        include_bytes!(concat!(env!("OUT_DIR"), "/ftw_v1_descriptor.bin"));
-}
-
-/// The name of a wire job state as the clients print it (`ftw jobs`, the
-/// Python client): `queued`, `running`, `succeeded`, `failed`,
-/// `cancelled`, or `unknown` for a value this version does not know.
-pub fn job_state_name(state: i32) -> &'static str {
-    match proto::JobState::try_from(state).unwrap_or(proto::JobState::Unspecified) {
-        proto::JobState::Queued => "queued",
-        proto::JobState::Running => "running",
-        proto::JobState::Succeeded => "succeeded",
-        proto::JobState::Failed => "failed",
-        proto::JobState::Cancelled => "cancelled",
-        proto::JobState::Unspecified => "unknown",
-    }
-}
-
-/// The FTW version; workers of another version are refused (results must be
-/// bit-identical).
-pub const VERSION: &str = env!("CARGO_PKG_VERSION");
-
-/// The largest spec (job or robot file) a client may submit, in bytes.
-pub const MAX_SPEC_BYTES: usize = 1 << 20;
-
-/// The largest gRPC message either side decodes, in bytes.
-pub const MAX_MESSAGE_BYTES: usize = 16 << 20;

@@ -6,6 +6,7 @@
 //! so no load on the gRPC side (thousands of waiting calls, a blocked
 //! runtime) can delay a scrape.
 
+use crate::job_state::JobState;
 use metrics_exporter_prometheus::{PrometheusBuilder, PrometheusHandle};
 use std::net::SocketAddr;
 
@@ -54,9 +55,6 @@ const SERIES: [(&str, Kind, &str); 9] = [
     ),
 ];
 
-/// The job states of the `ftw_jobs` gauge's `state` label.
-pub(crate) const JOB_STATES: [&str; 5] = ["queued", "running", "succeeded", "failed", "cancelled"];
-
 #[derive(Clone, Copy)]
 enum Kind {
     Gauge,
@@ -96,8 +94,8 @@ fn declare() {
             Kind::Gauge => {
                 metrics::describe_gauge!(name, help);
                 if name == "ftw_jobs" {
-                    for state in JOB_STATES {
-                        metrics::gauge!(name, "state" => state).set(0.0);
+                    for state in JobState::ALL {
+                        metrics::gauge!(name, "state" => state.name()).set(0.0);
                     }
                 } else {
                     metrics::gauge!(name).set(0.0);

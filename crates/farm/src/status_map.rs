@@ -1,5 +1,5 @@
 //! One server-wide fix of a status code: a request larger than the message
-//! limit ([`crate::MAX_MESSAGE_BYTES`]) is refused by tonic's decoder with
+//! limit ([`crate::protocol::MAX_MESSAGE_BYTES`]) is refused by tonic's decoder with
 //! `OUT_OF_RANGE`; the gRPC convention for a message over a limit is
 //! `RESOURCE_EXHAUSTED`, which clients (and retry policies) expect. This
 //! layer rewrites that one status, recognised by its message, in the

@@ -19,54 +19,32 @@
 //! (`store_repair.rs`) checks a store to the last byte and rebuilds a damaged
 //! one from what is intact.
 
+use crate::job_state::JobState;
 use ftw_designer::{Evaluation, GenerationState};
 use rusqlite::{params, Connection, OptionalExtension};
 use std::path::Path;
 use std::sync::Mutex;
 use thiserror::Error;
 
-/// The lifecycle of a job (the wire's `JobState`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) enum JobState {
-    /// Stored, not started.
-    Queued,
-    /// Its GA loop is running (or will resume after a restart).
-    Running,
-    /// Finished; its result files are stored.
-    Succeeded,
-    /// Ended with an error.
-    Failed,
-    /// Cancelled by a client.
-    Cancelled,
+/// A state's number in the `jobs` table.
+fn state_code(state: JobState) -> i64 {
+    match state {
+        JobState::Queued => 1,
+        JobState::Running => 2,
+        JobState::Succeeded => 3,
+        JobState::Failed => 4,
+        JobState::Cancelled => 5,
+    }
 }
 
-impl JobState {
-    fn code(self) -> i64 {
-        match self {
-            JobState::Queued => 1,
-            JobState::Running => 2,
-            JobState::Succeeded => 3,
-            JobState::Failed => 4,
-            JobState::Cancelled => 5,
-        }
-    }
-
-    fn from_code(c: i64) -> JobState {
-        match c {
-            1 => JobState::Queued,
-            2 => JobState::Running,
-            3 => JobState::Succeeded,
-            5 => JobState::Cancelled,
-            _ => JobState::Failed,
-        }
-    }
-
-    /// True for the states a job never leaves.
-    pub(crate) fn is_final(self) -> bool {
-        matches!(
-            self,
-            JobState::Succeeded | JobState::Failed | JobState::Cancelled
-        )
+/// The state of a number in the `jobs` table.
+fn state_of_code(c: i64) -> JobState {
+    match c {
+        1 => JobState::Queued,
+        2 => JobState::Running,
+        3 => JobState::Succeeded,
+        5 => JobState::Cancelled,
+        _ => JobState::Failed,
     }
 }
 
@@ -393,7 +371,7 @@ impl Store {
         tx.execute(
             "INSERT INTO jobs (id, name, spec, format, state, seed, max_generations, created, updated)
              VALUES ('', ?1, ?2, ?3, ?4, ?5, ?6, ?7, ?7)",
-            params![name, spec, format, JobState::Queued.code(), seed as i64, max_generations as i64, t],
+            params![name, spec, format, state_code(JobState::Queued), seed as i64, max_generations as i64, t],
         )?;
         let seq = tx.last_insert_rowid();
         let id = format!("job-{seq}");
@@ -412,7 +390,7 @@ impl Store {
             name: r.get(1)?,
             spec: r.get(2)?,
             format: r.get(3)?,
-            state: JobState::from_code(r.get(4)?),
+            state: state_of_code(r.get(4)?),
             seed: r.get::<_, i64>(5)? as u64,
             generations_done: r.get::<_, i64>(6)? as u64,
             max_generations: r.get::<_, i64>(7)? as u64,
@@ -475,7 +453,7 @@ impl Store {
             &format!(
                 "UPDATE jobs SET state = ?1, error = ?2, updated = ?3 WHERE id = ?4 AND {OPEN}"
             ),
-            params![state.code(), error, now(), id],
+            params![state_code(state), error, now(), id],
         )?;
         Ok(changed > 0)
     }
@@ -508,7 +486,7 @@ impl Store {
                  WHERE id = ?5 AND {OPEN}"
             ),
             params![
-                JobState::Running.code(),
+                state_code(JobState::Running),
                 state.generation as i64 + 1,
                 state.best.fitness,
                 now(),
@@ -645,7 +623,13 @@ impl Store {
         }
         tx.execute(
             "UPDATE jobs SET state = ?1, updated = ?2, ratio = ?3, verification = ?4 WHERE id = ?5",
-            params![JobState::Succeeded.code(), now(), ratio, verification, id],
+            params![
+                state_code(JobState::Succeeded),
+                now(),
+                ratio,
+                verification,
+                id
+            ],
         )?;
         tx.commit()?;
         Ok(true)

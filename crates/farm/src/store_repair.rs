@@ -325,7 +325,7 @@ pub fn recover_store(dir: &Path) -> Result<RecoverReport, StoreError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::store::JobState;
+    use crate::job_state::JobState;
 
     /// A store with one succeeded job (two generations, a result file) and
     /// one queued job.

@@ -16,8 +16,8 @@ use crate::client::{ClientConfig, ClientError};
 use crate::convert::{robot_from_proto, settings_from_proto, WireError};
 use crate::proto::worker_service_client::WorkerServiceClient;
 use crate::proto::{self, coordinator_message::Message as Out, worker_message::Message as In};
+use crate::protocol::VERSION;
 use crate::shutdown::{self, Shutdown};
-use crate::VERSION;
 use std::collections::{HashMap, HashSet, VecDeque};
 use std::time::{Duration, Instant};
 use thiserror::Error;
@@ -151,7 +151,7 @@ async fn session(config: &WorkerConfig, mut drain: Shutdown) -> Result<SessionEn
     let channel = config.client.channel().await?;
     let interceptor = config.client.interceptor()?;
     let mut client = WorkerServiceClient::with_interceptor(channel, interceptor)
-        .max_decoding_message_size(crate::MAX_MESSAGE_BYTES);
+        .max_decoding_message_size(crate::protocol::MAX_MESSAGE_BYTES);
     let (out, out_rx) = mpsc::channel::<proto::WorkerMessage>(4096);
     out.send(message(In::Hello(proto::Hello {
         capacity: config.capacity as u32,

@@ -12,9 +12,9 @@
 
 use crate::proto::worker_service_server::WorkerService;
 use crate::proto::{self, worker_message::Message as In};
+use crate::protocol::VERSION;
 use crate::shutdown::Shutdown;
 use crate::state::Coordinator;
-use crate::VERSION;
 use std::pin::Pin;
 use std::sync::Arc;
 use tokio_stream::wrappers::UnboundedReceiverStream;

@@ -49,7 +49,7 @@ pub(crate) fn page(title: &str, body: &str) -> String {
 
 /// A state's name as the CLI prints it.
 fn state_name(state: i32) -> &'static str {
-    crate::job_state_name(state)
+    crate::convert::job_state_name(state)
 }
 
 /// `s` seconds as `1 h 02 min`, `3 min 05 s` or `12 s`.

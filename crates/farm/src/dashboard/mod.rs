@@ -337,7 +337,7 @@ async fn api_jobs(State(d): State<Shared>) -> Response {
             JobJson {
                 id: j.id.clone(),
                 name: j.name.clone(),
-                state: crate::job_state_name(j.state),
+                state: crate::convert::job_state_name(j.state),
                 generations_done: j.generations_done,
                 max_generations: j.max_generations,
                 phase: j.phase.clone(),

@@ -4,21 +4,17 @@
 //! ([`history_events`]), rebuilt from the last stored generation, so live
 //! and replayed events agree.
 
+use crate::convert::job_state_to_proto;
+use crate::job_state::JobState;
 use crate::proto;
-use crate::store::{JobRow, JobState, Store};
+use crate::store::{JobRow, Store};
 use ftw_designer::GenerationState;
 
 fn job_message(row: &JobRow, evaluations: u64) -> proto::Job {
     proto::Job {
         id: row.id.clone(),
         name: row.name.clone(),
-        state: match row.state {
-            JobState::Queued => proto::JobState::Queued,
-            JobState::Running => proto::JobState::Running,
-            JobState::Succeeded => proto::JobState::Succeeded,
-            JobState::Failed => proto::JobState::Failed,
-            JobState::Cancelled => proto::JobState::Cancelled,
-        } as i32,
+        state: job_state_to_proto(row.state) as i32,
         seed: row.seed,
         generations_done: row.generations_done,
         max_generations: row.max_generations,

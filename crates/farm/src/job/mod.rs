@@ -267,6 +267,6 @@ mod tests {
         assert_eq!(rows.len(), 5);
         assert!(rows
             .iter()
-            .all(|r| r.state == crate::store::JobState::Failed));
+            .all(|r| r.state == crate::job_state::JobState::Failed));
     }
 }

@@ -1,0 +1,58 @@
+//! What several commands share: the estimator's options, the thread pool
+//! they run on, and how a file is loaded, named in messages and written.
+
+use anyhow::Context;
+use clap::Args;
+use std::path::Path;
+
+/// Options shared by the commands that run the estimator.
+#[derive(Debug, Args)]
+pub(crate) struct EstimatorArgs {
+    /// Orientation samples per cell for pose tasks (default: the robot file's
+    /// `[estimator]` value, else 25 planar / 200 spatial).
+    #[arg(long, value_name = "N")]
+    pub(crate) orientations: Option<usize>,
+    /// Worker threads (default: one per core).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..))]
+    pub(crate) threads: Option<u16>,
+}
+
+/// Runs `f` on a pool of `threads` workers, or on rayon's global pool.
+pub(crate) fn with_threads<T: Send>(
+    threads: Option<u16>,
+    f: impl FnOnce() -> T + Send,
+) -> anyhow::Result<T> {
+    match threads {
+        None => Ok(f()),
+        Some(n) => {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(usize::from(n))
+                .build()
+                .map_err(|e| anyhow::anyhow!("--threads: cannot start {n} threads: {e}"))?;
+            Ok(pool.install(f))
+        }
+    }
+}
+
+/// A robot file path as the user wrote it, for messages.
+pub(crate) fn shown(path: &Path) -> String {
+    path.display().to_string()
+}
+
+/// Loads and validates a robot file; the error names the file and the field.
+pub(crate) fn load(path: &Path) -> anyhow::Result<ftw_spec::RobotSpec> {
+    let spec = ftw_spec::load(path)?;
+    tracing::info!(
+        file = %shown(path),
+        task = %spec.robot.task(),
+        joints = spec.robot.dof(),
+        reach = spec.robot.reach(),
+        "loaded robot"
+    );
+    Ok(spec)
+}
+
+/// Writes `text` to `path`; the error names the file.
+pub(crate) fn write(path: &Path, text: String) -> anyhow::Result<()> {
+    std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))
+}

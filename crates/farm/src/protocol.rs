@@ -1,0 +1,13 @@
+//! What both ends of the wire agree on besides the messages of
+//! [`crate::proto`]: the FTW version a worker must run (results must be
+//! bit-identical) and the sizes either side accepts.
+
+/// The FTW version; workers of another version are refused (results must be
+/// bit-identical).
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");
+
+/// The largest spec (job or robot file) a client may submit, in bytes.
+pub const MAX_SPEC_BYTES: usize = 1 << 20;
+
+/// The largest gRPC message either side decodes, in bytes.
+pub const MAX_MESSAGE_BYTES: usize = 16 << 20;
