@@ -128,15 +128,6 @@ struct Search<'a> {
     reranking: Option<&'a Reranking>,
 }
 
-/// `settings` as a robot file's `[estimator]` table.
-fn estimator_entry(settings: &EstimatorSettings) -> EstimatorEntry {
-    EstimatorEntry {
-        grid: Some(settings.grid),
-        orientations: Some(settings.orientations),
-        orientation_seed: Some(settings.orientation_seed),
-    }
-}
-
 /// A fidelity as people read it: `grid 0.05` for a position task, with
 /// `, 200 orientations (seed 1)` for a pose task.
 pub fn fidelity_text(settings: &EstimatorSettings, pose: bool) -> String {
@@ -201,25 +192,6 @@ pub fn render_design(
     let urdf_name = job.name.as_deref().unwrap_or("ftw_design");
     let urdf = ftw_spec::to_urdf(&spec.robot, urdf_name);
 
-    let ga = GaEntry {
-        population: Some(job.ga.population_size(job.space.free_count())),
-        seeded_fraction: Some(job.ga.seeded_fraction),
-        elite_fraction: Some(job.ga.elite_fraction),
-        mutated_fraction: Some(job.ga.mutation_fraction),
-        gene_mutation_probability: Some(job.ga.gene_mutation_probability),
-        max_generations: Some(job.ga.max_generations),
-        stall_generations: Some(job.ga.stall_generations),
-        refine_max_evaluations: Some(job.ga.refine_max_evaluations),
-        rerank: Some(job.ga.rerank),
-        screening_generations: Some(job.ga.screening_generations),
-        promoted_fraction: Some(job.ga.promoted_fraction),
-        islands: Some(job.ga.islands),
-        migration_interval: Some(job.ga.migration_interval),
-        // Written when on only: the result files of other jobs stay as
-        // they were before the setting existed.
-        shift_grid: job.ga.shift_grid.then_some(true),
-        shift_interval: job.ga.shift_grid.then_some(job.ga.shift_interval),
-    };
     let genes = job
         .space
         .genes()
@@ -239,7 +211,7 @@ pub fn render_design(
         s_0max: verified.s_0max,
         ratio: verified.ratio,
         search: Search {
-            estimator: estimator_entry(&job.estimator),
+            estimator: EstimatorEntry::from(&job.estimator),
             s_f: searched.s_f,
             s_0max: searched.s_0max,
             ratio: searched.ratio,
@@ -251,7 +223,7 @@ pub fn render_design(
         stop: result.stop,
         generations: result.history.len(),
         refinement_candidates: result.refinement_candidates,
-        ga,
+        ga: job.ga_entry(),
         history: &result.history,
     };
     let json = serde_json::to_string_pretty(&result_file)

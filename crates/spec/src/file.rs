@@ -1,6 +1,7 @@
 //! The robot file as written (DESIGN.md section 7): degrees, metres, 1-based
 //! joint numbers, optional fields as `Option`.
 
+use crate::shape::{FileShape, Table, TASK_HINT};
 use serde::{Deserialize, Serialize};
 
 /// A robot file, field for field. Deserializing checks only the shape (known
@@ -94,6 +95,36 @@ impl JointEntry {
             d: None,
             offset: None,
             limits,
+        }
+    }
+}
+
+impl FileShape for RobotFile {
+    const WHAT: &'static str = "a robot file";
+    const TABLES: &'static [Table] = &[
+        Table {
+            key: "joint",
+            written: "a [[joint]] table",
+            array: true,
+        },
+        Table {
+            key: "estimator",
+            written: "an [estimator] table",
+            array: false,
+        },
+    ];
+    const TYPES: &'static [(&'static str, &'static str)] = &[
+        ("struct RobotFile", "a table of robot-file fields"),
+        ("struct JointEntry", "a [[joint]] table"),
+        ("struct EstimatorEntry", "an [estimator] table"),
+    ];
+
+    fn required_hint(field: &str) -> Option<&'static str> {
+        match field {
+            "task" => Some(TASK_HINT),
+            "joint" => Some("one [[joint]] table per joint, base first"),
+            "l" => Some("the link length in metres"),
+            _ => None,
         }
     }
 }

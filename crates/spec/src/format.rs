@@ -1,8 +1,15 @@
-//! Reading a robot file's text: TOML or JSON, with one-line errors that name
-//! the file, the line and the field path.
+//! Reading a robot or job file's text: TOML or JSON into the file's fields,
+//! with one-line errors that name the file, the line (and for a syntax
+//! error the column) and the field path.
+//!
+//! The key decision: one reader for every file type ([`parse_file`], generic
+//! over the type), told what its type needs beyond serde's shape by
+//! [`crate::shape::FileShape`]: which entries must be tables, how its types are written,
+//! what a missing required field holds. So a robot file and a job file are
+//! read, checked and reported the same way.
 
 use crate::error::{one_line, SpecError};
-use crate::file::RobotFile;
+use crate::shape::FileShape;
 use crate::syntax::Format;
 use serde_path_to_error::Segment;
 
@@ -12,14 +19,20 @@ pub(crate) const NO_FILE: &str = "<input>";
 /// Parses the text of a robot file into its fields (shape only: known fields
 /// and types). Syntax errors come first, as [`SpecError::Syntax`]; then
 /// missing, unknown and mistyped fields as [`SpecError::Field`] with the line.
-pub fn parse_str(text: &str, format: Format) -> Result<RobotFile, SpecError> {
+pub fn parse_str(text: &str, format: Format) -> Result<crate::RobotFile, SpecError> {
+    parse_file(text, format)
+}
+
+/// Parses the text of a file of type `T` (shape only), as [`parse_str`]
+/// does a robot file.
+pub(crate) fn parse_file<T: FileShape>(text: &str, format: Format) -> Result<T, SpecError> {
     match format {
         Format::Toml => parse_toml(text),
         Format::Json => parse_json(text),
     }
 }
 
-fn parse_toml(text: &str) -> Result<RobotFile, SpecError> {
+fn parse_toml<T: FileShape>(text: &str) -> Result<T, SpecError> {
     // Syntax first, so that a typo is reported as such and not as a missing field.
     let table = text.parse::<toml::Table>().map_err(|e| {
         let (line, column) = e.span().map_or((1, 1), |s| line_column(text, s.start));
@@ -31,23 +44,20 @@ fn parse_toml(text: &str) -> Result<RobotFile, SpecError> {
             reason: one_line(e.message()),
         }
     })?;
-    let kind = |v: &toml::Value| (!v.is_table()).then(|| v.type_str());
-    check_tables(
-        table
-            .get("joint")
-            .and_then(|j| j.as_array())
-            .map(|a| a.iter().map(kind).collect()),
-        table.get("estimator").and_then(kind),
+    check_tables::<T, _>(
+        |key| table.get(key),
+        |v| (!v.is_table()).then(|| v.type_str()),
+        |v| v.as_array().map(|a| a.iter().collect()),
     )?;
     serde_path_to_error::deserialize(toml::Deserializer::new(text)).map_err(|e| {
         let segments: Vec<Segment> = e.path().iter().cloned().collect();
         let inner = e.into_inner();
         let line = inner.span().map(|s| line_column(text, s.start).0);
-        shape_error(&segments, inner.message(), line)
+        shape_error::<T>(&segments, inner.message(), line)
     })
 }
 
-fn parse_json(text: &str) -> Result<RobotFile, SpecError> {
+fn parse_json<T: FileShape>(text: &str) -> Result<T, SpecError> {
     let value = match serde_json::from_str::<serde_json::Value>(text) {
         Ok(value) => value,
         Err(e) => {
@@ -63,47 +73,53 @@ fn parse_json(text: &str) -> Result<RobotFile, SpecError> {
     let Some(object) = value.as_object() else {
         return Err(SpecError::field(
             "(top level)",
-            format!("a robot file is a JSON object, got {}", json_kind(&value)),
+            format!("{} is a JSON object, got {}", T::WHAT, json_kind(&value)),
         ));
     };
-    let kind = |v: &serde_json::Value| (!v.is_object()).then(|| json_kind(v));
-    check_tables(
-        object
-            .get("joint")
-            .and_then(|j| j.as_array())
-            .map(|a| a.iter().map(kind).collect()),
-        object.get("estimator").and_then(kind),
+    check_tables::<T, _>(
+        |key| object.get(key),
+        |v| (!v.is_object()).then(|| json_kind(v)),
+        |v| v.as_array().map(|a| a.iter().collect()),
     )?;
     let mut de = serde_json::Deserializer::from_str(text);
     serde_path_to_error::deserialize(&mut de).map_err(|e| {
         let segments: Vec<Segment> = e.path().iter().cloned().collect();
         let inner = e.into_inner();
         let line = (inner.line() > 0).then_some(inner.line());
-        shape_error(&segments, &json_message(&inner), line)
+        shape_error::<T>(&segments, &json_message(&inner), line)
     })
 }
 
-/// The tables of a robot file must be tables: the `joint` entries (each given
-/// as the kind of a non-table entry, `None` for a table) and `estimator`.
-/// serde would also read a struct from an array, by position; a robot file
-/// has named fields only.
-fn check_tables(
-    joints: Option<Vec<Option<&str>>>,
-    estimator: Option<&str>,
+/// The entries of `T::TABLES` must be tables: `get` finds a top-level
+/// entry, `not_table` names the kind of a value that is not a table, and
+/// `items` lists an array's values.
+fn check_tables<'a, T: FileShape, V: 'a>(
+    get: impl Fn(&str) -> Option<&'a V>,
+    not_table: impl Fn(&V) -> Option<&'static str>,
+    items: impl Fn(&'a V) -> Option<Vec<&'a V>>,
 ) -> Result<(), SpecError> {
-    for (k, kind) in joints.unwrap_or_default().into_iter().enumerate() {
-        if let Some(kind) = kind {
-            return Err(SpecError::field(
-                format!("joint[{}]", k + 1),
-                format!("must be a table of named fields (a [[joint]] table), got {kind}"),
-            ));
+    for table in T::TABLES {
+        let Some(value) = get(table.key) else {
+            continue;
+        };
+        let must_be = |field: String, kind: &str| {
+            SpecError::field(
+                field,
+                format!(
+                    "must be a table of named fields ({}), got {kind}",
+                    table.written
+                ),
+            )
+        };
+        if table.array {
+            for (k, item) in items(value).unwrap_or_default().into_iter().enumerate() {
+                if let Some(kind) = not_table(item) {
+                    return Err(must_be(format!("{}[{}]", table.key, k + 1), kind));
+                }
+            }
+        } else if let Some(kind) = not_table(value) {
+            return Err(must_be(table.key.to_string(), kind));
         }
-    }
-    if let Some(kind) = estimator {
-        return Err(SpecError::field(
-            "estimator",
-            format!("must be a table of named fields (an [estimator] table), got {kind}"),
-        ));
     }
     Ok(())
 }
@@ -157,7 +173,11 @@ fn render_path(segments: &[Segment]) -> String {
 /// A deserializer message turned into a field error. serde reports a missing
 /// or unknown field at the enclosing table; the field's own path is more
 /// useful, so it is appended here.
-fn shape_error(segments: &[Segment], message: &str, line: Option<usize>) -> SpecError {
+fn shape_error<T: FileShape>(
+    segments: &[Segment],
+    message: &str,
+    line: Option<usize>,
+) -> SpecError {
     let path = render_path(segments);
     let join = |name: &str| {
         if path.is_empty() {
@@ -166,9 +186,9 @@ fn shape_error(segments: &[Segment], message: &str, line: Option<usize>) -> Spec
             format!("{path}.{name}")
         }
     };
-    let message = plain_types(&one_line(message));
+    let message = plain_types::<T>(&one_line(message));
     let (field, reason) = if let Some(name) = backticked(&message, "missing field ") {
-        let reason = match required_hint(name) {
+        let reason = match T::required_hint(name) {
             Some(hint) => format!("required field is missing ({hint})"),
             None => "required field is missing".to_string(),
         };
@@ -201,36 +221,21 @@ fn shape_error(segments: &[Segment], message: &str, line: Option<usize>) -> Spec
 }
 
 /// serde's Rust type names in the words of the file format.
-fn plain_types(message: &str) -> String {
-    message
+fn plain_types<T: FileShape>(message: &str) -> String {
+    let mut out = message
         .replace("expected f64", "expected a number")
         .replace("expected usize", "expected a non-negative integer")
-        .replace("expected u64", "expected a non-negative integer")
-        .replace(
-            "expected struct RobotFile",
-            "expected a table of robot-file fields",
-        )
-        .replace("expected struct JointEntry", "expected a [[joint]] table")
-        .replace(
-            "expected struct EstimatorEntry",
-            "expected an [estimator] table",
-        )
+        .replace("expected u64", "expected a non-negative integer");
+    for (rust, words) in T::TYPES {
+        out = out.replace(&format!("expected {rust}"), &format!("expected {words}"));
+    }
+    out
 }
 
 /// The name in "`prefix`name`...".
 fn backticked<'a>(message: &'a str, prefix: &str) -> Option<&'a str> {
     let rest = message.strip_prefix(prefix)?.strip_prefix('`')?;
     rest.split('`').next()
-}
-
-/// What a required field holds, for the "missing" message.
-fn required_hint(name: &str) -> Option<&'static str> {
-    match name {
-        "task" => Some("one of planar-position, planar-pose, spatial-position, spatial-pose"),
-        "joint" => Some("one [[joint]] table per joint, base first"),
-        "l" => Some("the link length in metres"),
-        _ => None,
-    }
 }
 
 #[cfg(test)]

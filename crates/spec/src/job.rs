@@ -24,6 +24,9 @@
 
 use crate::error::{one_line, SpecError};
 use crate::file::EstimatorEntry;
+use crate::format::parse_file;
+use crate::ga_entry::GaEntry;
+use crate::shape::{FileShape, Table, TASK_HINT};
 use crate::syntax::Format;
 use crate::validate::{check_settings, ALPHA_RANGE, D_RANGE, LIMIT_RANGE, LIMIT_WIDTH};
 
@@ -35,7 +38,6 @@ use ftw_kinematics::TaskKind;
 use ftw_workspace::EstimatorSettings;
 use serde::de::{self, Deserializer, SeqAccess, Visitor};
 use serde::{Deserialize, Serialize};
-use serde_path_to_error::Segment;
 use std::fmt;
 use std::path::Path;
 
@@ -133,68 +135,6 @@ pub struct JobJoint {
     pub limits: Option<[f64; 2]>,
 }
 
-/// The `[ga]` table (DESIGN.md section 4 defaults when omitted).
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct GaEntry {
-    /// Population size (default 20 x free genes).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub population: Option<usize>,
-    /// Seeded share of the initial population (0.75).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub seeded_fraction: Option<f64>,
-    /// Elite share (0.05).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub elite_fraction: Option<f64>,
-    /// Share of children mutated (0.15).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub mutated_fraction: Option<f64>,
-    /// Per-gene mutation probability (0.01).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub gene_mutation_probability: Option<f64>,
-    /// Generations at most, the initial one included (100).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub max_generations: Option<usize>,
-    /// Stop after this many generations without improvement (20).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub stall_generations: Option<usize>,
-    /// Refinement evaluations at most (200; 0 disables refinement).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub refine_max_evaluations: Option<usize>,
-    /// Distinct designs re-evaluated at the verification fidelity before
-    /// refinement (8; 0 disables the re-ranking; at most 64).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub rerank: Option<usize>,
-    /// Generations scored at the screening fidelity (twice the grid, a
-    /// quarter of the orientations) before the job's own (0, off; less
-    /// than `max_generations`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub screening_generations: Option<usize>,
-    /// Successive halving: the share of each generation's new chromosomes
-    /// that, best at the screening fidelity first, are scored at the job's
-    /// fidelity; the elites always are (1, off; in (0, 1]).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub promoted_fraction: Option<f64>,
-    /// Sub-populations that breed apart (1; in [1, population / 2]).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub islands: Option<usize>,
-    /// With islands, generations between ring migrations of each island's
-    /// best (10; 0: never).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub migration_interval: Option<usize>,
-    /// Score each generation on a grid whose sample points are moved inside
-    /// their cells (false: the cell centres throughout).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub shift_grid: Option<bool>,
-    /// With `shift_grid`, generations on each lattice (10; at least 1).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub shift_interval: Option<usize>,
-}
-
-/// Largest `ga.rerank`: each re-ranked design costs about 4 search
-/// evaluations.
-pub const RERANK_MAX: usize = 64;
-
 /// A validated job: what the designer needs.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DesignJob {
@@ -212,6 +152,18 @@ pub struct DesignJob {
     pub seed: u64,
 }
 
+impl DesignJob {
+    /// The `[ga]` table a result file records for this job: every setting
+    /// ([`GaEntry::from`]), with the population as it is (the default
+    /// resolved for this job's free genes).
+    pub fn ga_entry(&self) -> GaEntry {
+        GaEntry {
+            population: Some(self.ga.population_size(self.space.free_count())),
+            ..GaEntry::from(&self.ga)
+        }
+    }
+}
+
 /// Reads, parses and validates the job file at `path` (TOML, or JSON by
 /// extension or content); errors start with the path.
 pub fn load_job(path: &Path) -> Result<DesignJob, SpecError> {
@@ -225,102 +177,44 @@ pub fn load_job(path: &Path) -> Result<DesignJob, SpecError> {
         .map_err(|e| e.in_file(&name))
 }
 
-/// Parses job-file text (shape only).
+/// Parses job-file text (shape only), as [`crate::parse_str`] does a robot
+/// file.
 pub fn parse_job(text: &str, format: Format) -> Result<JobFile, SpecError> {
-    match format {
-        Format::Toml => {
-            if let Err(e) = text.parse::<toml::Table>() {
-                let line = e.span().map(|s| text[..s.start].matches('\n').count() + 1);
-                return Err(SpecError::Syntax {
-                    file: "<input>".into(),
-                    format,
-                    line: line.unwrap_or(1),
-                    column: 1,
-                    reason: one_line(e.message()),
-                });
-            }
-            serde_path_to_error::deserialize(toml::Deserializer::new(text)).map_err(|e| {
-                let segs: Vec<Segment> = e.path().iter().cloned().collect();
-                let inner = e.into_inner();
-                let line = inner
-                    .span()
-                    .map(|s| text[..s.start].matches('\n').count() + 1);
-                shape_error(&segs, inner.message(), line)
-            })
-        }
-        Format::Json => {
-            let mut de = serde_json::Deserializer::from_str(text);
-            serde_path_to_error::deserialize(&mut de).map_err(|e| {
-                let segs: Vec<Segment> = e.path().iter().cloned().collect();
-                let inner = e.into_inner();
-                let line = (inner.line() > 0).then_some(inner.line());
-                let msg = inner.to_string();
-                let msg = msg.split(" at line ").next().unwrap_or(&msg).to_string();
-                shape_error(&segs, &msg, line)
-            })
-        }
-    }
+    parse_file(text, format)
 }
 
-fn shape_error(segs: &[Segment], message: &str, line: Option<usize>) -> SpecError {
-    let mut path = String::new();
-    for s in segs {
-        match s {
-            Segment::Seq { index } => path.push_str(&format!("[{}]", index + 1)),
-            Segment::Map { key } | Segment::Enum { variant: key } => {
-                if !path.is_empty() {
-                    path.push('.');
-                }
-                path.push_str(key);
-            }
-            Segment::Unknown => {}
+impl FileShape for JobFile {
+    const WHAT: &'static str = "a job file";
+    const TABLES: &'static [Table] = &[
+        Table {
+            key: "joint",
+            written: "a [[joint]] table",
+            array: true,
+        },
+        Table {
+            key: "ga",
+            written: "a [ga] table",
+            array: false,
+        },
+        Table {
+            key: "estimator",
+            written: "an [estimator] table",
+            array: false,
+        },
+    ];
+    const TYPES: &'static [(&'static str, &'static str)] = &[
+        ("struct JobFile", "a table of job-file fields"),
+        ("struct JobJoint", "a [[joint]] table"),
+        ("struct GaEntry", "a [ga] table"),
+        ("struct EstimatorEntry", "an [estimator] table"),
+    ];
+
+    fn required_hint(field: &str) -> Option<&'static str> {
+        match field {
+            "seed" => Some("the job seed, a non-negative integer"),
+            "task" => Some(TASK_HINT),
+            _ => None,
         }
-    }
-    let join = |name: &str| {
-        if path.is_empty() {
-            name.to_string()
-        } else {
-            format!("{path}.{name}")
-        }
-    };
-    let message = one_line(message)
-        .replace("expected f64", "expected a number")
-        .replace("expected usize", "expected a non-negative integer")
-        .replace("expected u64", "expected a non-negative integer");
-    let tick = |prefix: &str| -> Option<String> {
-        let rest = message.strip_prefix(prefix)?.strip_prefix('`')?;
-        rest.split('`').next().map(str::to_string)
-    };
-    let (field, reason) = if let Some(name) = tick("missing field ") {
-        let hint = match name.as_str() {
-            "seed" => " (the job seed, a non-negative integer)",
-            "task" => " (planar-position, planar-pose, spatial-position or spatial-pose)",
-            _ => "",
-        };
-        (join(&name), format!("required field is missing{hint}"))
-    } else if let Some(name) = tick("unknown field ") {
-        let allowed = message
-            .split_once(", expected ")
-            .map(|(_, r)| r.replace('`', "").replace("one of ", ""))
-            .unwrap_or_else(|| "none".into());
-        let field = match segs.last() {
-            Some(Segment::Map { key }) if *key == name => path.clone(),
-            _ => join(&name),
-        };
-        (field, format!("unknown field; allowed: {allowed}"))
-    } else {
-        let f = if path.is_empty() {
-            "(top level)".to_string()
-        } else {
-            path.clone()
-        };
-        (f, message)
-    };
-    SpecError::Field {
-        file: None,
-        line,
-        field,
-        reason,
     }
 }
 
@@ -489,7 +383,13 @@ impl JobFile {
                 space = res.map_err(|e| err(field, one_line(&e.to_string())))?;
             }
         }
-        let ga = self.ga_settings(space.free_count())?;
+        if space.free_count() == 0 {
+            return Err(err(
+                "joint",
+                "every gene is fixed: nothing to optimise (give a range or omit a field)",
+            ));
+        }
+        let ga = self.ga.settings(space.free_count())?;
         let mut estimator = EstimatorSettings::for_task(task);
         if let Some(e) = &self.estimator {
             estimator.grid = e.grid.unwrap_or(estimator.grid);
@@ -511,123 +411,6 @@ impl JobFile {
             estimator,
             seed: self.seed,
         })
-    }
-
-    fn ga_settings(&self, free: usize) -> Result<GaSettings, SpecError> {
-        if free == 0 {
-            return Err(err(
-                "joint",
-                "every gene is fixed: nothing to optimise (give a range or omit a field)",
-            ));
-        }
-        let g = &self.ga;
-        let mut s = GaSettings::default();
-        if let Some(p) = g.population {
-            if p < 2 {
-                return Err(err("ga.population", format!("must be >= 2, got {p}")));
-            }
-            s.population = Some(p);
-        }
-        for (field, v, slot) in [
-            ("seeded_fraction", g.seeded_fraction, &mut s.seeded_fraction),
-            ("elite_fraction", g.elite_fraction, &mut s.elite_fraction),
-            (
-                "mutated_fraction",
-                g.mutated_fraction,
-                &mut s.mutation_fraction,
-            ),
-            (
-                "gene_mutation_probability",
-                g.gene_mutation_probability,
-                &mut s.gene_mutation_probability,
-            ),
-        ] {
-            if let Some(v) = v {
-                if !(0.0..=1.0).contains(&v) {
-                    return Err(err(
-                        format!("ga.{field}"),
-                        format!("must be in [0, 1], got {v}"),
-                    ));
-                }
-                *slot = v;
-            }
-        }
-        for (field, v, slot) in [
-            ("max_generations", g.max_generations, &mut s.max_generations),
-            (
-                "stall_generations",
-                g.stall_generations,
-                &mut s.stall_generations,
-            ),
-        ] {
-            if let Some(v) = v {
-                if v < 1 {
-                    return Err(err(format!("ga.{field}"), format!("must be >= 1, got {v}")));
-                }
-                *slot = v;
-            }
-        }
-        if let Some(v) = g.refine_max_evaluations {
-            s.refine_max_evaluations = v;
-        }
-        if let Some(v) = g.rerank {
-            if v > RERANK_MAX {
-                return Err(err(
-                    "ga.rerank",
-                    format!("must be in [0, {RERANK_MAX}], got {v}"),
-                ));
-            }
-            s.rerank = v;
-        }
-        if let Some(v) = g.screening_generations {
-            if v >= s.max_generations {
-                return Err(err(
-                    "ga.screening_generations",
-                    format!(
-                        "must be less than ga.max_generations ({}), got {v}",
-                        s.max_generations
-                    ),
-                ));
-            }
-            s.screening_generations = v;
-        }
-        if let Some(v) = g.promoted_fraction {
-            if !(v > 0.0 && v <= 1.0) {
-                return Err(err(
-                    "ga.promoted_fraction",
-                    format!("must be in (0, 1], got {v}"),
-                ));
-            }
-            s.promoted_fraction = v;
-        }
-        if let Some(v) = g.islands {
-            s.islands = v;
-        }
-        if let Some(v) = g.migration_interval {
-            s.migration_interval = v;
-        }
-        if let Some(v) = g.shift_grid {
-            s.shift_grid = v;
-        }
-        if let Some(v) = g.shift_interval {
-            s.shift_interval = v;
-        }
-        s.validate(free).map_err(|e| {
-            let t = e
-                .to_string()
-                .replace("ga.mutation_fraction", "ga.mutated_fraction");
-            match t.split_once(": ") {
-                Some((f, r)) => err(f, r),
-                None => err("ga", t),
-            }
-        })?;
-        crate::cost::check_ga_cost(
-            s.population_size(free),
-            s.max_generations,
-            s.stall_generations,
-            s.refine_max_evaluations,
-        )?;
-        Ok(s)
     }
 }
 

@@ -57,7 +57,9 @@ mod cost;
 mod error;
 mod file;
 mod format;
+mod ga_entry;
 mod job;
+mod shape;
 mod syntax;
 mod urdf;
 mod validate;
@@ -71,7 +73,8 @@ pub use cost::{
 pub use error::SpecError;
 pub use file::{EstimatorEntry, JointEntry, RobotFile};
 pub use format::parse_str;
-pub use job::{load_job, parse_job, DesignJob, GaEntry, JobFile, JobJoint, Param};
+pub use ga_entry::GaEntry;
+pub use job::{load_job, parse_job, DesignJob, JobFile, JobJoint, Param};
 pub use syntax::Format;
 pub use urdf::to_urdf;
 pub use validate::{

@@ -54,11 +54,7 @@ impl RobotFile {
     /// The same file with an `[estimator]` table holding `settings`.
     pub fn with_estimator(self, settings: &EstimatorSettings) -> RobotFile {
         RobotFile {
-            estimator: Some(EstimatorEntry {
-                grid: Some(settings.grid),
-                orientations: Some(settings.orientations),
-                orientation_seed: Some(settings.orientation_seed),
-            }),
+            estimator: Some(EstimatorEntry::from(settings)),
             ..self
         }
     }
@@ -72,6 +68,18 @@ impl RobotFile {
     /// The file as pretty-printed JSON text.
     pub fn to_json(&self) -> String {
         serde_json::to_string_pretty(self).expect("a robot file serializes to JSON")
+    }
+}
+
+impl From<&EstimatorSettings> for EstimatorEntry {
+    /// The `[estimator]` table of `settings`, every field written (a grid
+    /// shift is the designer's, never a file's).
+    fn from(settings: &EstimatorSettings) -> EstimatorEntry {
+        EstimatorEntry {
+            grid: Some(settings.grid),
+            orientations: Some(settings.orientations),
+            orientation_seed: Some(settings.orientation_seed),
+        }
     }
 }
 

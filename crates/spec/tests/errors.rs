@@ -295,3 +295,46 @@ fn load_prefixes_the_file_and_reports_unreadable_files() {
     ));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A job file is read by the robot file's reader (issue 36): its syntax
+/// errors carry the column (they always said column 1), and a JSON job's
+/// tables are checked as a TOML job's are (JSON skipped the check).
+#[test]
+fn a_job_file_is_read_and_reported_as_a_robot_file_is() {
+    let job = |text: &str, format| ftw_spec::parse_job(text, format).unwrap_err().to_string();
+    assert_eq!(
+        job(
+            "task = \"planar-position\"\nseed = 1\n[[joint]\nl = 1.0\n",
+            Format::Toml
+        ),
+        "<input>:3:8: malformed TOML: invalid table header; expected `.`, `]]`"
+    );
+    assert_eq!(
+        job(
+            r#"{"task": "planar-position", "seed": 1, "joint": [[1, 2]]}"#,
+            Format::Json
+        ),
+        "joint[1]: must be a table of named fields (a [[joint]] table), got an array"
+    );
+    assert_eq!(
+        job(
+            r#"{"task": "planar-position", "seed": 1, "joints": 3, "ga": [40]}"#,
+            Format::Json
+        ),
+        "ga: must be a table of named fields (a [ga] table), got an array"
+    );
+    assert_eq!(
+        job(
+            "task = \"planar-position\"\nseed = 1\njoints = 3\nga = [40]\n",
+            Format::Toml
+        ),
+        "ga: must be a table of named fields (a [ga] table), got array"
+    );
+    assert_eq!(
+        job("[1, 2]", Format::Json),
+        "(top level): a job file is a JSON object, got an array"
+    );
+    assert!(job("joints = 3\nseed = 1\n", Format::Toml).contains(
+        "task: required field is missing (one of planar-position, planar-pose, spatial-position, spatial-pose)"
+    ));
+}

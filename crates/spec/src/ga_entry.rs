@@ -1,0 +1,248 @@
+//! The `[ga]` table of a job file: its entries as written ([`GaEntry`]),
+//! the GA settings they give ([`GaEntry::settings`], checked field by field)
+//! and the way back ([`GaEntry::from`], what a result file records). Both
+//! directions live here, next to the entries, so that a new GA setting
+//! touches this file and `ftw-designer`'s settings only.
+
+use crate::error::SpecError;
+use ftw_designer::GaSettings;
+use serde::{Deserialize, Serialize};
+
+/// The `[ga]` table (DESIGN.md section 4 defaults when omitted).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GaEntry {
+    /// Population size (default 20 x free genes).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub population: Option<usize>,
+    /// Seeded share of the initial population (0.75).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seeded_fraction: Option<f64>,
+    /// Elite share (0.05).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub elite_fraction: Option<f64>,
+    /// Share of children mutated (0.15).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mutated_fraction: Option<f64>,
+    /// Per-gene mutation probability (0.01).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gene_mutation_probability: Option<f64>,
+    /// Generations at most, the initial one included (100).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_generations: Option<usize>,
+    /// Stop after this many generations without improvement (20).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stall_generations: Option<usize>,
+    /// Refinement evaluations at most (200; 0 disables refinement).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub refine_max_evaluations: Option<usize>,
+    /// Distinct designs re-evaluated at the verification fidelity before
+    /// refinement (8; 0 disables the re-ranking; at most 64).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rerank: Option<usize>,
+    /// Generations scored at the screening fidelity (twice the grid, a
+    /// quarter of the orientations) before the job's own (0, off; less
+    /// than `max_generations`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub screening_generations: Option<usize>,
+    /// Successive halving: the share of each generation's new chromosomes
+    /// that, best at the screening fidelity first, are scored at the job's
+    /// fidelity; the elites always are (1, off; in (0, 1]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub promoted_fraction: Option<f64>,
+    /// Sub-populations that breed apart (1; in [1, population / 2]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub islands: Option<usize>,
+    /// With islands, generations between ring migrations of each island's
+    /// best (10; 0: never).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub migration_interval: Option<usize>,
+    /// Score each generation on a grid whose sample points are moved inside
+    /// their cells (false: the cell centres throughout).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shift_grid: Option<bool>,
+    /// With `shift_grid`, generations on each lattice (10; at least 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shift_interval: Option<usize>,
+}
+
+/// Largest `ga.rerank`: each re-ranked design costs about 4 search
+/// evaluations.
+pub(crate) const RERANK_MAX: usize = 64;
+
+impl GaEntry {
+    /// The GA settings of this table over DESIGN.md section 4's defaults,
+    /// for a job with `free` free genes; the error names the field
+    /// (`ga.population`) and the allowed range.
+    pub(crate) fn settings(&self, free: usize) -> Result<GaSettings, SpecError> {
+        let g = self;
+        let mut s = GaSettings::default();
+        if let Some(p) = g.population {
+            if p < 2 {
+                return Err(SpecError::field(
+                    "ga.population",
+                    format!("must be >= 2, got {p}"),
+                ));
+            }
+            s.population = Some(p);
+        }
+        for (field, v, slot) in [
+            ("seeded_fraction", g.seeded_fraction, &mut s.seeded_fraction),
+            ("elite_fraction", g.elite_fraction, &mut s.elite_fraction),
+            (
+                "mutated_fraction",
+                g.mutated_fraction,
+                &mut s.mutation_fraction,
+            ),
+            (
+                "gene_mutation_probability",
+                g.gene_mutation_probability,
+                &mut s.gene_mutation_probability,
+            ),
+        ] {
+            if let Some(v) = v {
+                if !(0.0..=1.0).contains(&v) {
+                    return Err(SpecError::field(
+                        format!("ga.{field}"),
+                        format!("must be in [0, 1], got {v}"),
+                    ));
+                }
+                *slot = v;
+            }
+        }
+        for (field, v, slot) in [
+            ("max_generations", g.max_generations, &mut s.max_generations),
+            (
+                "stall_generations",
+                g.stall_generations,
+                &mut s.stall_generations,
+            ),
+        ] {
+            if let Some(v) = v {
+                if v < 1 {
+                    return Err(SpecError::field(
+                        format!("ga.{field}"),
+                        format!("must be >= 1, got {v}"),
+                    ));
+                }
+                *slot = v;
+            }
+        }
+        if let Some(v) = g.refine_max_evaluations {
+            s.refine_max_evaluations = v;
+        }
+        if let Some(v) = g.rerank {
+            if v > RERANK_MAX {
+                return Err(SpecError::field(
+                    "ga.rerank",
+                    format!("must be in [0, {RERANK_MAX}], got {v}"),
+                ));
+            }
+            s.rerank = v;
+        }
+        if let Some(v) = g.screening_generations {
+            if v >= s.max_generations {
+                return Err(SpecError::field(
+                    "ga.screening_generations",
+                    format!(
+                        "must be less than ga.max_generations ({}), got {v}",
+                        s.max_generations
+                    ),
+                ));
+            }
+            s.screening_generations = v;
+        }
+        if let Some(v) = g.promoted_fraction {
+            if !(v > 0.0 && v <= 1.0) {
+                return Err(SpecError::field(
+                    "ga.promoted_fraction",
+                    format!("must be in (0, 1], got {v}"),
+                ));
+            }
+            s.promoted_fraction = v;
+        }
+        if let Some(v) = g.islands {
+            s.islands = v;
+        }
+        if let Some(v) = g.migration_interval {
+            s.migration_interval = v;
+        }
+        if let Some(v) = g.shift_grid {
+            s.shift_grid = v;
+        }
+        if let Some(v) = g.shift_interval {
+            s.shift_interval = v;
+        }
+        s.validate(free).map_err(|e| {
+            let t = e
+                .to_string()
+                .replace("ga.mutation_fraction", "ga.mutated_fraction");
+            match t.split_once(": ") {
+                Some((f, r)) => SpecError::field(f, r),
+                None => SpecError::field("ga", t),
+            }
+        })?;
+        crate::cost::check_ga_cost(
+            s.population_size(free),
+            s.max_generations,
+            s.stall_generations,
+            s.refine_max_evaluations,
+        )?;
+        Ok(s)
+    }
+}
+
+impl From<&GaSettings> for GaEntry {
+    /// The entries that give `s`: every field, except `population` when it
+    /// is the default (20 x the free genes, which this table does not know;
+    /// see `DesignJob::ga_entry`) and `shift_grid` and `shift_interval` when
+    /// the grid does not shift (they change nothing then, and result files
+    /// stay as they were before the setting existed).
+    fn from(s: &GaSettings) -> GaEntry {
+        GaEntry {
+            population: s.population,
+            seeded_fraction: Some(s.seeded_fraction),
+            elite_fraction: Some(s.elite_fraction),
+            mutated_fraction: Some(s.mutation_fraction),
+            gene_mutation_probability: Some(s.gene_mutation_probability),
+            max_generations: Some(s.max_generations),
+            stall_generations: Some(s.stall_generations),
+            refine_max_evaluations: Some(s.refine_max_evaluations),
+            rerank: Some(s.rerank),
+            screening_generations: Some(s.screening_generations),
+            promoted_fraction: Some(s.promoted_fraction),
+            islands: Some(s.islands),
+            migration_interval: Some(s.migration_interval),
+            shift_grid: s.shift_grid.then_some(true),
+            shift_interval: s.shift_grid.then_some(s.shift_interval),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The way back gives the settings again, defaults and a shifted grid
+    /// included.
+    #[test]
+    fn the_entry_of_settings_gives_the_same_settings() {
+        let free = 8;
+        for s in [
+            GaSettings::default(),
+            GaSettings {
+                population: Some(60),
+                islands: 3,
+                promoted_fraction: 0.25,
+                screening_generations: 4,
+                shift_grid: true,
+                shift_interval: 3,
+                ..GaSettings::default()
+            },
+        ] {
+            assert_eq!(GaEntry::from(&s).settings(free).unwrap(), s);
+        }
+        let entry = GaEntry::from(&GaSettings::default());
+        assert_eq!((entry.shift_grid, entry.shift_interval), (None, None));
+    }
+}
