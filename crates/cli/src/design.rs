@@ -1,25 +1,26 @@
 //! `ftw design JOB.toml --out DIR`: the embedded designer (DESIGN.md section 5):
 //! the whole GA in this process, fitness by rayon.
 //!
-//! Writes `DIR/result.json` (deterministic: a function of the job file only),
-//! `DIR/best.toml` (a robot file for `ftw evaluate`), `DIR/best.urdf` (the
-//! arm with its limits, for robotics tools), `DIR/convergence.svg`
-//! and `DIR/run.json` (timings and threads: everything that is not
-//! reproducible).
+//! An adapter of the designer's run ([`Designer::run`]): the progress bar
+//! and state.json ([`RunDir`]) are its observer, a counting rayon evaluator
+//! its evaluator. Writes `DIR/result.json` (deterministic: a function of
+//! the job file only), `DIR/best.toml` (a robot file for `ftw evaluate`),
+//! `DIR/best.urdf` (the arm with its limits, for robotics tools),
+//! `DIR/convergence.svg` and `DIR/run.json` (timings and threads:
+//! everything that is not reproducible).
 
 use crate::progress;
 use crate::shared::{shown, with_threads, write};
 use anyhow::Context;
 use ftw_designer::{
-    Chromosome, DesignResult, Designer, Evaluation, Evaluator, GenerationStats, Phase,
-    RayonEvaluator,
+    DesignResult, Designer, Fidelity, FidelityPlan, GenerationState, GenerationStats, Observer,
+    Phase, RayonEvaluator, Tallied,
 };
+use ftw_report::RunDir;
 use ftw_spec::DesignJob;
-use ftw_workspace::EstimatorSettings;
 use serde::Serialize;
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::time::Instant;
 
 /// Arguments of `ftw design`.
@@ -39,44 +40,6 @@ pub struct DesignArgs {
     /// Worker threads (default: one per core). The result does not depend on it.
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..))]
     threads: Option<u16>,
-}
-
-/// An evaluator that counts the chromosomes it evaluates and the wall time
-/// spent inside the estimator (for run.json: the rest of a run is the GA's
-/// own cost).
-struct Counting<'a> {
-    inner: &'a RayonEvaluator,
-    count: AtomicUsize,
-    nanos: AtomicU64,
-}
-
-impl<'a> Counting<'a> {
-    fn new(inner: &'a RayonEvaluator) -> Counting<'a> {
-        Counting {
-            inner,
-            count: AtomicUsize::new(0),
-            nanos: AtomicU64::new(0),
-        }
-    }
-
-    fn seconds(&self) -> f64 {
-        self.nanos.load(Ordering::Relaxed) as f64 * 1e-9
-    }
-}
-
-impl Evaluator for Counting<'_> {
-    fn settings(&self) -> EstimatorSettings {
-        self.inner.settings()
-    }
-
-    fn evaluate_at(&self, settings: &EstimatorSettings, batch: &[Chromosome]) -> Vec<Evaluation> {
-        let t = Instant::now();
-        let out = self.inner.evaluate_at(settings, batch);
-        let nanos = u64::try_from(t.elapsed().as_nanos()).unwrap_or(u64::MAX);
-        self.nanos.fetch_add(nanos, Ordering::Relaxed);
-        self.count.fetch_add(batch.len(), Ordering::Relaxed);
-        out
-    }
 }
 
 /// `run.json`: what varies between runs.
@@ -104,50 +67,86 @@ struct RunFile {
     outside_estimator_share: f64,
 }
 
-/// The job's copy in the output directory (the original extension kept).
-fn job_copy(dir: &Path, original: &Path) -> PathBuf {
-    let ext = original
-        .extension()
-        .and_then(|e| e.to_str())
-        .unwrap_or("toml");
-    dir.join(format!("job.{ext}"))
+/// What `ftw design` makes of a design run's reports: the progress bar and
+/// the log, and state.json after every generation.
+struct Watcher<'a> {
+    bar: progress::Progress,
+    run_dir: &'a RunDir,
+    evaluator: &'a Tallied<RayonEvaluator>,
+    start: Instant,
+    pose: bool,
+    /// The phase of the generations: `screening` or `search`.
+    generations: &'static str,
 }
 
-/// The job copy found in a run directory, for `--resume`.
-fn find_job_copy(dir: &Path) -> anyhow::Result<PathBuf> {
-    ["job.toml", "job.json"]
-        .iter()
-        .map(|n| dir.join(n))
-        .find(|p| p.is_file())
-        .with_context(|| {
-            format!(
-                "--resume: {} has no job.toml or job.json (not a ftw design output directory)",
-                dir.display()
+impl Observer for Watcher<'_> {
+    fn generation(&mut self, state: &GenerationState) -> ControlFlow<()> {
+        let s = state.history.last().copied().unwrap_or(GenerationStats {
+            generation: state.generation,
+            best: 0.0,
+            mean: 0.0,
+        });
+        let evals = self.evaluator.evaluations(Fidelity::Search);
+        let rate = evals as f64 / self.start.elapsed().as_secs_f64().max(1e-9);
+        self.bar.update(
+            state.generation + 1,
+            &format!(
+                "{} best {:.5} (run {:.5}) mean {:.5} | {rate:.1} eval/s",
+                self.generations, s.best, state.best.fitness, s.mean
+            ),
+        );
+        self.bar.suspend(|| {
+            tracing::info!(
+                generation = state.generation,
+                best = s.best,
+                mean = s.mean,
+                run_best = state.best.fitness,
+                evaluations = evals,
+                "generation done"
             )
-        })
-}
+        });
+        // Every finished generation is persisted before the next starts.
+        if let Err(e) = self.run_dir.save_state(state) {
+            tracing::warn!(error = %e, "generation state not saved");
+        }
+        ControlFlow::Continue(())
+    }
 
-/// Writes `text` to `path` through a temporary file and a rename, so a kill
-/// never leaves a half-written file.
-fn write_atomically(path: &Path, text: &str) -> anyhow::Result<()> {
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, text).with_context(|| format!("cannot write {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))
+    fn phase(&mut self, phase: Phase) {
+        let Some(n) = ftw_report::phase_note(phase, self.pose) else {
+            self.generations = phase.name();
+            return;
+        };
+        let note = progress::phase_note(
+            n.phase,
+            &n.what,
+            n.search_evaluations,
+            n.bound,
+            self.evaluator.seconds_per_search_evaluation(),
+        );
+        if let Phase::Verification { .. } = phase {
+            // After the bar: the last phase is a line of its own.
+            self.bar.finish();
+            eprintln!("{note}");
+        } else {
+            self.bar.note(&note);
+        }
+        self.bar.suspend(|| tracing::info!(%note, "phase"));
+    }
 }
 
 /// Runs `ftw design`.
 pub fn run(args: &DesignArgs) -> anyhow::Result<()> {
-    let (job_path, out, resume) = match &args.resume {
-        Some(dir) => (find_job_copy(dir)?, dir.clone(), true),
-        None => (
-            args.job
-                .clone()
-                .expect("clap requires JOB without --resume"),
-            args.out
-                .clone()
-                .expect("clap requires --out without --resume"),
-            false,
-        ),
+    let opened = match &args.resume {
+        Some(dir) => Some(RunDir::open(dir).context("--resume")?),
+        None => None,
+    };
+    let job_path = match &opened {
+        Some(d) => d.job_file().to_path_buf(),
+        None => args
+            .job
+            .clone()
+            .expect("clap requires JOB without --resume"),
     };
     let job = ftw_spec::load_job(&job_path)?;
     let file = shown(&job_path);
@@ -159,138 +158,60 @@ pub fn run(args: &DesignArgs) -> anyhow::Result<()> {
         seed = job.seed,
         "loaded job"
     );
-    std::fs::create_dir_all(&out)
-        .with_context(|| format!("--out: cannot create {}", out.display()))?;
     // Seeding from self-motion manifolds (DESIGN.md section 4); spaces the
     // seeder does not support (planar DOR >= 2, spatial pose) get uniform
     // samples inside the seeder.
     let mut designer = Designer::new(job.space.clone(), job.ga, job.seed)
         .with_context(|| file.clone())?
         .with_seeder(Box::new(ftw_designer::ManifoldSeeder));
-    let state_path = out.join("state.json");
-    if resume {
-        let text = std::fs::read_to_string(&state_path).with_context(|| {
-            format!(
-                "--resume: cannot read {} (no generation finished yet?)",
-                state_path.display()
-            )
-        })?;
-        let state: ftw_designer::GenerationState =
-            serde_json::from_str(&text).with_context(|| {
-                format!(
-                    "--resume: {} is not a generation state",
-                    state_path.display()
-                )
-            })?;
-        tracing::info!(generation = state.generation, "resuming");
-        designer = designer.resume(state).context("--resume")?;
-    } else {
-        let copy = job_copy(&out, &job_path);
-        let bytes = std::fs::read(&job_path).with_context(|| format!("cannot read {file}"))?;
-        std::fs::write(&copy, bytes).with_context(|| format!("cannot write {}", copy.display()))?;
-        let _ = std::fs::remove_file(&state_path);
-    }
-    let rayon_eval = RayonEvaluator::new(job.space.clone(), job.estimator);
-    let evaluator = Counting::new(&rayon_eval);
-    // The schedule's first generations and successive halving's screen, at
-    // the screening fidelity.
-    let rayon_screener = RayonEvaluator::new(
-        job.space.clone(),
-        ftw_designer::screening_settings(&job.estimator),
-    );
-    let screener = Counting::new(&rayon_screener);
-    let screening = job.ga.screening_generations as u64;
-    // The re-ranking's evaluator, at the verification fidelity.
-    let rayon_verifier = RayonEvaluator::new(
-        job.space.clone(),
-        ftw_designer::verification_settings(&job.estimator, job.space.task().is_planar()),
-    );
-    let verifier = Counting::new(&rayon_verifier);
-    let generations = job.ga.max_generations as u64;
-    let bar = progress::Progress::new(generations, progress::GENERATIONS, "generation");
+    let run_dir = match opened {
+        Some(d) => {
+            let state = d.load_state().context("--resume")?;
+            tracing::info!(generation = state.generation, "resuming");
+            designer = designer.resume(state).context("--resume")?;
+            d
+        }
+        None => {
+            let out = args
+                .out
+                .as_deref()
+                .expect("clap requires --out without --resume");
+            let text = std::fs::read_to_string(&job_path)
+                .with_context(|| format!("cannot read {file}"))?;
+            RunDir::start(out, &text, ftw_spec::Format::detect(&job_path, &text))
+                .context("--out")?
+        }
+    };
+    let plan = FidelityPlan::new(job.estimator, job.space.task());
+    let evaluator = Tallied::new(RayonEvaluator::new(job.space.clone(), job.estimator), plan);
     let start = Instant::now();
-    let pose = job.space.task().has_orientation();
-    let fine_text = ftw_report::fidelity_text(&verifier.settings(), pose);
-    // The search's measured wall time per evaluation, for the phases' times.
-    let per_evaluation = || {
-        let n = evaluator.count.load(Ordering::Relaxed);
-        (n > 0).then(|| evaluator.nanos.load(Ordering::Relaxed) as f64 * 1e-9 / n as f64)
-    };
-    let line = |n: ftw_report::PhaseNote| {
-        progress::phase_note(
-            n.phase,
-            &n.what,
-            n.search_evaluations,
-            n.bound,
-            per_evaluation(),
-        )
-    };
-    let mut on_phase = |phase: Phase| {
-        let note = line(ftw_report::phase_note(phase, &fine_text));
-        bar.note(&note);
-        bar.suspend(|| tracing::info!(%note, "phase"));
+    let mut watcher = Watcher {
+        bar: progress::Progress::new(
+            job.ga.max_generations as u64,
+            progress::GENERATIONS,
+            "generation",
+        ),
+        run_dir: &run_dir,
+        evaluator: &evaluator,
+        start,
+        pose: job.space.task().has_orientation(),
+        generations: "search",
     };
     let (result, threads) = with_threads(args.threads, || {
-        let result = designer.run_verified(
-            &evaluator,
-            &verifier,
-            Some(&screener),
-            |state| {
-                let s = state.history.last().copied().unwrap_or(GenerationStats {
-                    generation: state.generation,
-                    best: 0.0,
-                    mean: 0.0,
-                });
-                let evals = evaluator.count.load(Ordering::Relaxed);
-                let rate = evals as f64 / start.elapsed().as_secs_f64().max(1e-9);
-                bar.update(
-                    state.generation + 1,
-                    &format!(
-                        "{} best {:.5} (run {:.5}) mean {:.5} | {rate:.1} eval/s",
-                        if state.generation < screening {
-                            "screening"
-                        } else {
-                            "search"
-                        },
-                        s.best,
-                        state.best.fitness,
-                        s.mean
-                    ),
-                );
-                bar.suspend(|| {
-                    tracing::info!(
-                        generation = state.generation,
-                        best = s.best,
-                        mean = s.mean,
-                        run_best = state.best.fitness,
-                        evaluations = evals,
-                        "generation done"
-                    )
-                });
-                // Every finished generation is persisted before the next starts
-                // (serde_json writes each f64 in its shortest exact form).
-                match serde_json::to_string(state) {
-                    Ok(text) => {
-                        if let Err(e) = write_atomically(&state_path, &text) {
-                            tracing::warn!(error = %e, "generation state not saved");
-                        }
-                    }
-                    Err(e) => tracing::warn!(error = %e, "generation state not serialised"),
-                }
-                ControlFlow::Continue(())
-            },
-            &mut on_phase,
-        );
+        let result = designer.run(&evaluator, &mut watcher);
         (result, rayon::current_num_threads())
     })?;
-    let note = line(ftw_report::verification_note(&fine_text));
-    bar.finish();
-    // After the bar: the last phase is a line of its own.
-    eprintln!("{note}");
-    tracing::info!(%note, "phase");
+    watcher.bar.finish();
     let seconds = start.elapsed().as_secs_f64();
-    let evaluations = evaluator.count.load(Ordering::Relaxed);
-    let estimator_seconds = evaluator.seconds() + screener.seconds() + verifier.seconds();
+    let evaluations = evaluator.evaluations(Fidelity::Search);
+    let estimator_seconds = [
+        Fidelity::Search,
+        Fidelity::Screening,
+        Fidelity::Verification,
+    ]
+    .iter()
+    .map(|&f| evaluator.seconds(f))
+    .sum::<f64>();
     tracing::info!(
         seconds,
         evaluations,
@@ -298,7 +219,8 @@ pub fn run(args: &DesignArgs) -> anyhow::Result<()> {
         stop = ?result.stop,
         "design done"
     );
-    let summary = write_outputs(&out, &job, &file, &result)?;
+    let out = run_dir.dir();
+    let summary = write_outputs(out, &job, &file, &result)?;
     let run = RunFile {
         ftw_version: env!("CARGO_PKG_VERSION"),
         job: file,
@@ -306,8 +228,8 @@ pub fn run(args: &DesignArgs) -> anyhow::Result<()> {
         seconds,
         evaluations,
         evaluations_per_second: evaluations as f64 / seconds.max(1e-9),
-        screening_evaluations: screener.count.load(Ordering::Relaxed),
-        verification_evaluations: verifier.count.load(Ordering::Relaxed),
+        screening_evaluations: evaluator.evaluations(Fidelity::Screening),
+        verification_evaluations: evaluator.evaluations(Fidelity::Verification),
         estimator_seconds,
         outside_estimator_share: 1.0 - estimator_seconds / seconds.max(1e-9),
     };

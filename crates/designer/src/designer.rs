@@ -1,11 +1,17 @@
-//! The generation loop: initial population, evaluation, next generation,
-//! stall rule, refinement; driven by a caller that may persist each
-//! generation and resume from it.
+//! The design run: initial population, evaluation, next generation, stall
+//! rule, then re-ranking, refinement and the verification fidelity of the
+//! result, at the fidelities of one [`FidelityPlan`] and with one
+//! [`Evaluator`]; driven by a caller (the CLI, the Python package, the farm)
+//! through an [`Observer`] that may persist each generation and resume from
+//! it.
 
 use crate::chromosome::Chromosome;
 use crate::evaluator::{fitness_of, Evaluation, Evaluator, FitnessCache, FitnessRecord};
+use crate::fidelity::FidelityPlan;
+use crate::generation::{GenerationState, GenerationStats, Scored};
 use crate::genes::{GeneError, GeneSpace};
 use crate::islands::{initial_islands, island_ranges, next_islands};
+use crate::observer::{Observer, Phase};
 use crate::operators::ranking;
 use crate::refine::coordinate_ascent;
 use crate::rerank::{self, Reranking};
@@ -17,53 +23,6 @@ use serde::{Deserialize, Serialize};
 use std::ops::{ControlFlow, Range};
 use thiserror::Error;
 
-/// A chromosome with its fitness.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Scored {
-    /// The genes.
-    pub chromosome: Chromosome,
-    /// Its fitness (0 for a failed evaluation).
-    pub fitness: f64,
-    /// Its sizes, when the evaluation succeeded.
-    pub record: Option<FitnessRecord>,
-}
-
-/// Best and mean fitness of one generation.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct GenerationStats {
-    /// Generation number (0 = initial population).
-    pub generation: u64,
-    /// Best fitness of the generation.
-    pub best: f64,
-    /// Mean fitness of the generation.
-    pub mean: f64,
-}
-
-/// Everything needed to continue a run after generation `generation`: an
-/// evaluated population. No generator state is needed (the random streams
-/// are derived from the job seed and the generation number), so persisting
-/// this value after each generation makes a run resumable.
-///
-/// The store must keep every `f64` exactly: one ulp of difference in a gene
-/// or a fitness changes the continued run. Binary formats and most JSON
-/// parsers do; `serde_json` does only with its `float_roundtrip` feature (its
-/// default parser may be one ulp off, which the resume test caught).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct GenerationState {
-    /// Generation number (0 = initial population).
-    pub generation: u64,
-    /// The population of this generation.
-    pub population: Vec<Chromosome>,
-    /// Fitness of each chromosome.
-    pub fitnesses: Vec<f64>,
-    /// The best chromosome of the run so far (earliest on ties).
-    pub best: Scored,
-    /// Generations since the best last improved.
-    pub stall: usize,
-    /// Best and mean of every generation so far.
-    pub history: Vec<GenerationStats>,
-}
-
 /// Why the GA loop ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum StopReason {
@@ -73,24 +32,6 @@ pub enum StopReason {
     Stalled,
     /// The generation callback asked to stop (no refinement is done).
     Cancelled,
-}
-
-/// A step of a run after its generations, announced to the caller of
-/// [`Designer::run_verified`] as it starts (the caller's own last step,
-/// the verification of the result, comes after).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Phase {
-    /// The best `candidates` distinct designs are evaluated at the
-    /// verification fidelity.
-    Reranking {
-        /// Designs re-evaluated.
-        candidates: usize,
-    },
-    /// Coordinate ascent from the chosen design, at the search's fidelity.
-    Refinement {
-        /// Evaluations at most.
-        max_evaluations: usize,
-    },
 }
 
 /// The outcome of [`Designer::run`].
@@ -110,9 +51,12 @@ pub struct DesignResult {
     pub evaluations: usize,
     /// Refinement candidates looked up.
     pub refinement_candidates: usize,
-    /// The re-ranking at the verification fidelity, when a verifier was
-    /// given ([`Designer::run_verified`]).
+    /// The re-ranking at the verification fidelity (`None` when off, and
+    /// for a search alone, [`Designer::search`]).
     pub reranking: Option<Reranking>,
+    /// The fidelities the run measured at (a search alone used only its
+    /// `search`); the result's files are rendered from them.
+    pub plan: FidelityPlan,
 }
 
 /// Why a designer cannot be built.
@@ -130,7 +74,8 @@ pub enum DesignError {
 }
 
 /// A GA job: gene space, settings, seed and seeder, optionally resumed from a
-/// saved [`GenerationState`]. Drive it with [`Designer::run`].
+/// saved [`GenerationState`]. Drive it with [`Designer::run`] (or, for
+/// the GA and refinement alone, [`Designer::search`]).
 pub struct Designer {
     space: GeneSpace,
     settings: GaSettings,
@@ -208,98 +153,105 @@ impl Designer {
         self.seed
     }
 
-    /// Runs the GA to its stop rule, then refines the best by coordinate
-    /// ascent. `on_generation` sees every newly evaluated generation (not the
-    /// resumed one) and may stop the run with `ControlFlow::Break(())`, e.g. to
-    /// cancel; a cancelled run is not refined.
-    pub fn run<E, F>(&self, evaluator: &E, on_generation: F) -> DesignResult
-    where
-        E: Evaluator + ?Sized,
-        F: FnMut(&GenerationState) -> ControlFlow<()>,
-    {
-        self.run_inner(evaluator, None, None, on_generation, &mut |_| {})
-    }
-
-    /// As [`Designer::run`], with the best `ga.rerank` distinct designs of
-    /// the last generation re-evaluated by `verifier` (an evaluator at the
-    /// verification fidelity, [`crate::verification_settings`]) before refinement,
-    /// refinement started from the best of them there, and the refined
-    /// design kept only if `verifier` scores it at least as high (see
-    /// [`crate::rerank`]). With a `screener` (an evaluator at a cheaper
-    /// fidelity, [`crate::screening_settings`]) the first
-    /// `ga.screening_generations` generations are scored by it, and the
-    /// population is scored again by `evaluator` before the first
-    /// generation at the job's fidelity (a fidelity schedule). With
-    /// `ga.promoted_fraction` below 1, every later generation is screened
-    /// and only its best share is scored by `evaluator` (successive
-    /// halving, see [`halving`]). `on_phase`
-    /// hears of each step after the generations as it starts.
-    pub fn run_verified<E, V, F>(
+    /// The design run, at the fidelities of the plan of the evaluator's
+    /// settings ([`FidelityPlan::new`]), all measured by `evaluator`
+    /// ([`Evaluator::evaluate_at`]): the first `ga.screening_generations`
+    /// generations at the screening fidelity, then the population scored
+    /// again at the job's and the GA to its stop rule (with
+    /// `ga.promoted_fraction` below 1, every generation screened and only
+    /// its best share scored at the job's fidelity: successive halving, see
+    /// [`halving`]); then the best `ga.rerank` distinct designs of the last
+    /// generation re-evaluated at the verification fidelity, refinement by
+    /// coordinate ascent from the best of them there, and the refined design
+    /// kept only if the verification fidelity scores it at least as high
+    /// (see [`crate::rerank`]). `observer` sees every newly evaluated
+    /// generation (not the resumed one) and may stop the run (a cancelled
+    /// run is not refined), and hears of each [`Phase`] as it starts.
+    pub fn run<E: Evaluator + ?Sized>(
         &self,
         evaluator: &E,
-        verifier: &V,
-        screener: Option<&dyn Evaluator>,
-        on_generation: F,
-        on_phase: &mut dyn FnMut(Phase),
-    ) -> DesignResult
-    where
-        E: Evaluator + ?Sized,
-        V: Evaluator,
-        F: FnMut(&GenerationState) -> ControlFlow<()>,
-    {
-        self.run_inner(
-            evaluator,
-            Some(verifier as &dyn Evaluator),
-            screener,
-            on_generation,
-            on_phase,
-        )
+        observer: &mut dyn Observer,
+    ) -> DesignResult {
+        let plan = FidelityPlan::new(evaluator.settings(), self.space.task());
+        self.run_inner(evaluator, plan, true, observer)
     }
 
-    fn run_inner<E, F>(
-        &self,
-        evaluator: &E,
-        verifier: Option<&dyn Evaluator>,
-        screener: Option<&dyn Evaluator>,
-        mut on_generation: F,
-        on_phase: &mut dyn FnMut(Phase),
-    ) -> DesignResult
+    /// The GA to its stop rule and the refinement of its best, all at the
+    /// evaluator's own fidelity: no screening, halving or re-ranking (the
+    /// seed study's runs). `on_generation` is as [`Observer::generation`].
+    pub fn search<E, F>(&self, evaluator: &E, mut on_generation: F) -> DesignResult
     where
         E: Evaluator + ?Sized,
         F: FnMut(&GenerationState) -> ControlFlow<()>,
     {
+        let plan = FidelityPlan::new(evaluator.settings(), self.space.task());
+        self.run_inner(evaluator, plan, false, &mut on_generation)
+    }
+
+    /// The run at the fidelities of `plan`; `planned` false is a search
+    /// alone (only `plan.search` is used).
+    fn run_inner<E: Evaluator + ?Sized>(
+        &self,
+        evaluator: &E,
+        plan: FidelityPlan,
+        planned: bool,
+        observer: &mut dyn Observer,
+    ) -> DesignResult {
         let mut cache = FitnessCache::new();
-        // Generations below this one are scored by the screener.
-        let screening = match screener {
-            Some(_) => self.settings.screening_generations as u64,
-            None => 0,
+        // Generations below this one are scored at the screening fidelity.
+        let screening = if planned {
+            self.settings.screening_generations as u64
+        } else {
+            0
         };
+        let halving_on = planned && self.settings.promoted_fraction < 1.0;
         let n = self.settings.population_size(self.space.free_count());
         let islands = island_ranges(n, self.settings.islands);
         let shift = self.settings.shift_grid;
-        // An evaluator's settings on generation `t`'s grid.
-        let at = |e: &dyn Evaluator, t: u64| shifted_settings(e.settings(), t, &self.settings);
-        let job = |t: u64| shifted_settings(evaluator.settings(), t, &self.settings);
-        let score = |cache: &mut FitnessCache, generation: u64, pop: &[Chromosome]| match screener {
-            Some(s) if generation < screening => {
-                Scores::of(cache.evaluate_at(s, &at(s, generation), pop))
+        // A fidelity's settings on generation `t`'s grid.
+        let at = |s: EstimatorSettings, t: u64| shifted_settings(s, t, &self.settings);
+        let score = |cache: &mut FitnessCache, generation: u64, pop: &[Chromosome]| {
+            if generation < screening {
+                return Scores::of(cache.evaluate_at(
+                    evaluator,
+                    &at(plan.screening, generation),
+                    pop,
+                ));
             }
-            Some(s) if self.settings.promoted_fraction < 1.0 => {
+            if halving_on {
                 // The initial population has no elites.
                 let elites = |len| match generation {
                     0 => 0,
                     _ => self.settings.elite_count(len),
                 };
                 let fidelities = Fidelities {
-                    evaluator,
-                    evaluator_at: job(generation),
-                    screener: s,
-                    screener_at: at(s, generation),
+                    search: at(plan.search, generation),
+                    screening: at(plan.screening, generation),
                 };
-                halving(&self.settings, cache, &fidelities, pop, &islands, elites)
+                return halving(
+                    &self.settings,
+                    cache,
+                    evaluator,
+                    &fidelities,
+                    pop,
+                    &islands,
+                    elites,
+                );
             }
-            _ => Scores::of(cache.evaluate_at(evaluator, &job(generation), pop)),
+            Scores::of(cache.evaluate_at(evaluator, &at(plan.search, generation), pop))
         };
+        let next = self.start.as_ref().map_or(0, |s| s.generation + 1);
+        let screened = next < screening;
+        observer.phase(if screened {
+            Phase::Screening {
+                generations: self.settings.screening_generations,
+                fidelity: plan.screening,
+            }
+        } else {
+            Phase::Search {
+                fidelity: plan.search,
+            }
+        });
         let mut state = match &self.start {
             Some(s) => s.clone(),
             None => {
@@ -307,14 +259,14 @@ impl Designer {
                     initial_islands(&self.space, &self.settings, self.seed, self.seeder.as_ref());
                 let evals = score(&mut cache, 0, &pop);
                 let state = advance(None, 0, pop, evals, shift);
-                if on_generation(&state).is_break() {
+                if observer.generation(&state).is_break() {
                     return self.finish(
                         evaluator,
-                        verifier,
+                        (plan, planned),
                         &mut cache,
                         state,
                         StopReason::Cancelled,
-                        on_phase,
+                        observer,
                     );
                 }
                 state
@@ -329,8 +281,17 @@ impl Designer {
             }
             if state.generation + 1 == screening {
                 // The schedule's switch: the population at the job's fidelity.
-                let evals = cache.evaluate_at(evaluator, &job(state.generation), &state.population);
+                let evals = cache.evaluate_at(
+                    evaluator,
+                    &at(plan.search, state.generation),
+                    &state.population,
+                );
                 state = rescore(state, Scores::of(evals));
+                if screened {
+                    observer.phase(Phase::Search {
+                        fidelity: plan.search,
+                    });
+                }
             }
             let pop = next_islands(
                 &self.space,
@@ -343,41 +304,53 @@ impl Designer {
             let generation = state.generation + 1;
             let evals = score(&mut cache, generation, &pop);
             state = advance(Some(state), generation, pop, evals, shift);
-            if on_generation(&state).is_break() {
+            if observer.generation(&state).is_break() {
                 break StopReason::Cancelled;
             }
         };
-        self.finish(evaluator, verifier, &mut cache, state, stop, on_phase)
+        self.finish(
+            evaluator,
+            (plan, planned),
+            &mut cache,
+            state,
+            stop,
+            observer,
+        )
     }
 
+    /// After the generations: the re-ranking (when `planned`), the
+    /// refinement, and the announcement of the verification.
     fn finish<E: Evaluator + ?Sized>(
         &self,
         evaluator: &E,
-        verifier: Option<&dyn Evaluator>,
+        (plan, planned): (FidelityPlan, bool),
         cache: &mut FitnessCache,
         state: GenerationState,
         stop: StopReason,
-        on_phase: &mut dyn FnMut(Phase),
+        observer: &mut dyn Observer,
     ) -> DesignResult {
         let ga_best = state.best.clone();
         let cancelled = stop == StopReason::Cancelled;
         // Re-ranking: the start of refinement is the best of the top
         // designs at the verification fidelity.
+        let reranked = planned && !cancelled && self.settings.rerank > 0;
         let mut reranking = None;
         let mut start = ga_best.clone();
         let mut start_verified = None;
-        if let Some(v) = verifier.filter(|_| !cancelled && self.settings.rerank > 0) {
+        if reranked {
             let candidates = rerank::top_distinct(
                 (&ga_best.chromosome, ga_best.fitness),
                 &state.population,
                 &state.fitnesses,
                 self.settings.rerank,
             );
-            on_phase(Phase::Reranking {
+            observer.phase(Phase::Reranking {
                 candidates: candidates.len(),
+                fidelity: plan.verification,
             });
             let chromosomes: Vec<Chromosome> = candidates.iter().map(|c| c.0.clone()).collect();
-            let (verified, chosen) = rerank::verify_candidates(v, &chromosomes);
+            let (verified, chosen) =
+                rerank::verify_candidates(evaluator, &plan.verification, &chromosomes);
             if chosen != 0 {
                 // Its sizes at the search's fidelity (cached: it was evaluated).
                 let (chromosome, fitness) = candidates[chosen].clone();
@@ -408,8 +381,9 @@ impl Designer {
         let (best, candidates) = if cancelled || self.settings.refine_max_evaluations == 0 {
             (start, 0)
         } else {
-            on_phase(Phase::Refinement {
+            observer.phase(Phase::Refinement {
                 max_evaluations: self.settings.refine_max_evaluations,
+                fidelity: plan.search,
             });
             let r = coordinate_ascent(
                 &self.space,
@@ -429,9 +403,10 @@ impl Designer {
                 record,
             };
             // Kept only if the verification fidelity agrees it is better.
-            let keep = match (verifier, start_verified, reranking.as_mut()) {
-                (Some(v), Some(before), Some(rr)) if refined.chromosome != start.chromosome => {
-                    let after = rerank::verify_one(v, &refined.chromosome);
+            let keep = match (start_verified, reranking.as_mut()) {
+                (Some(before), Some(rr)) if refined.chromosome != start.chromosome => {
+                    let after =
+                        rerank::verify_one(evaluator, &plan.verification, &refined.chromosome);
                     rr.refined_verified_fitness = Some(after);
                     rr.refinement_kept = after >= before;
                     rr.refinement_kept
@@ -440,6 +415,11 @@ impl Designer {
             };
             (if keep { refined } else { start }, r.candidates)
         };
+        if planned && !cancelled {
+            observer.phase(Phase::Verification {
+                fidelity: plan.verification,
+            });
+        }
         DesignResult {
             best,
             ga_best,
@@ -449,6 +429,7 @@ impl Designer {
             evaluations: cache.evaluations(),
             refinement_candidates: candidates,
             reranking,
+            plan,
         }
     }
 }
@@ -470,22 +451,19 @@ impl Scores {
     }
 }
 
-/// The two evaluators of successive halving, with the settings each
-/// scores one generation at.
-struct Fidelities<'a, E: ?Sized> {
-    evaluator: &'a E,
-    evaluator_at: EstimatorSettings,
-    screener: &'a dyn Evaluator,
-    screener_at: EstimatorSettings,
+/// The settings successive halving scores one generation at (the
+/// generation's grid).
+struct Fidelities {
+    search: EstimatorSettings,
+    screening: EstimatorSettings,
 }
 
 /// One generation of successive halving, island by island
 /// ([`crate::islands`]; one island is the whole population). The first
 /// `elites(|I|)` chromosomes of island `I` (the elites carried over, best
-/// first) are scored by `evaluator` at the job's fidelity; the others (the
-/// new ones) are scored by `screener`, and the best `promoted_count(new)` of
-/// an island's new ones there (earliest first on ties) are scored by
-/// `evaluator` too. A promoted chromosome's fitness is its fitness at the
+/// first) are scored at the job's fidelity; the others (the new ones) at the
+/// screening fidelity, and the best `promoted_count(new)` of an island's new
+/// ones there (earliest first on ties) at the job's fidelity too. A promoted chromosome's fitness is its fitness at the
 /// job's fidelity, `F_i`; one not promoted keeps its screening fitness
 /// capped at the lowest promoted one of its island,
 /// `f_i = min(s_i, min_{P(I)} F_j)`, so that it ranks below every promoted
@@ -493,12 +471,13 @@ struct Fidelities<'a, E: ?Sized> {
 /// candidates are always measured at the job's fidelity, and no record is
 /// kept for the others. Each fidelity is one batch over all islands. A pure
 /// function of the population (the cache only saves work), so a resumed
-/// run and the farm give the same generation. Each evaluator scores at the
-/// settings given with it in `fidelities` (the generation's grid).
+/// run and the farm give the same generation. `evaluator` scores both
+/// fidelities, at the settings of `fidelities` (the generation's grid).
 fn halving<E: Evaluator + ?Sized>(
     settings: &GaSettings,
     cache: &mut FitnessCache,
-    fidelities: &Fidelities<'_, E>,
+    evaluator: &E,
+    fidelities: &Fidelities,
     pop: &[Chromosome],
     islands: &[Range<usize>],
     elites: impl Fn(usize) -> usize,
@@ -515,9 +494,9 @@ fn halving<E: Evaluator + ?Sized>(
         .collect();
     let batch: Vec<Chromosome> = new.iter().map(|&i| pop[i].clone()).collect();
     let mut screened = vec![0.0; pop.len()];
-    for (&i, e) in
-        new.iter()
-            .zip(cache.evaluate_at(fidelities.screener, &fidelities.screener_at, &batch))
+    for (&i, e) in new
+        .iter()
+        .zip(cache.evaluate_at(evaluator, &fidelities.screening, &batch))
     {
         screened[i] = fitness_of(&e);
     }
@@ -534,7 +513,7 @@ fn halving<E: Evaluator + ?Sized>(
     }
     promoted.sort_unstable();
     let batch: Vec<Chromosome> = promoted.iter().map(|&i| pop[i].clone()).collect();
-    let evals = cache.evaluate_at(fidelities.evaluator, &fidelities.evaluator_at, &batch);
+    let evals = cache.evaluate_at(evaluator, &fidelities.search, &batch);
     let mut fitnesses = vec![0.0; pop.len()];
     let mut records = vec![None; pop.len()];
     let mut is_promoted = vec![false; pop.len()];

@@ -6,9 +6,13 @@
 //! job settings ([`GaSettings`]), the operators (elitism, stochastic universal
 //! sampling, two-point crossover, uniform mutation, repair), the initial
 //! population with a pluggable [`Seeder`], the [`Evaluator`] boundary with an
-//! in-process [`RayonEvaluator`] and a [`FitnessCache`], the generation loop
-//! with its stall rule ([`Designer`]) and the final coordinate-ascent
-//! refinement. What it does not do: read job files, talk to a network, or
+//! in-process [`RayonEvaluator`] and a [`FitnessCache`], and the design run
+//! ([`Designer::run`]): the generation loop with its stall rule, the
+//! re-ranking and the final coordinate-ascent refinement, at the fidelities
+//! of one [`FidelityPlan`] (search, screening, verification), reporting to
+//! an [`Observer`] (generations and [`Phase`]s). The front ends (the CLI,
+//! the Python package, the farm) pass an evaluator and an observer and
+//! differ in nothing else. What it does not do: read job files, talk to a network, or
 //! store anything; those live in the crates that drive it.
 //!
 //! # The key decision: a generation is a pure function
@@ -43,9 +47,12 @@
 pub mod chromosome;
 pub mod designer;
 pub mod evaluator;
+pub mod fidelity;
+pub mod generation;
 pub mod genes;
 pub mod islands;
 pub mod manifold_seeder;
+pub mod observer;
 pub mod operators;
 pub mod refine;
 pub mod rerank;
@@ -54,21 +61,23 @@ pub mod seed_study;
 pub mod seeding;
 pub mod settings;
 pub mod shifted_grid;
+pub mod tally;
 
 pub use chromosome::{Chromosome, EvalKey};
-pub use designer::{
-    DesignError, DesignResult, Designer, GenerationState, GenerationStats, Phase, Scored,
-    StopReason,
-};
+pub use designer::{DesignError, DesignResult, Designer, StopReason};
 pub use evaluator::{
     evaluate_robot, evaluate_robot_until, fitness_of, panic_message, EvalError, Evaluation,
     Evaluator, FitnessCache, FitnessRecord, RayonEvaluator,
 };
+pub use fidelity::{Fidelity, FidelityPlan, VERIFICATION_COST};
+pub use generation::{GenerationState, GenerationStats, Scored};
 pub use genes::{Gene, GeneError, GeneRole, GeneSpace};
 pub use manifold_seeder::{ManifoldSeeder, StoppableManifoldSeeder};
+pub use observer::{Observer, Phase};
 pub use operators::next_generation;
-pub use rerank::{screening_settings, verification_settings, Reranking};
+pub use rerank::Reranking;
 pub use seed_study::{SeedStudy, SeedStudyResult, StudyProgress};
 pub use seeding::{initial_population, Seeder, UniformSeeder};
 pub use settings::{GaSettings, SettingsError};
 pub use shifted_grid::{generation_shift, shifted_settings};
+pub use tally::Tallied;

@@ -6,7 +6,7 @@
 //! grid 0.04: 32.1% there, 25.5% at grid 0.01). So before refinement the
 //! best `K` distinct designs of the final population (the run's best first)
 //! are evaluated once more at the verification fidelity
-//! ([`verification_settings`]), and refinement starts from the one that
+//! ([`crate::FidelityPlan::verification`]), and refinement starts from the one that
 //! scores best there; after refinement the refined design is verified too,
 //! and kept only if it is at least as good there as where it started. Cost:
 //! `K + 1` evaluations at the verification fidelity, about 4 search
@@ -16,37 +16,6 @@ use crate::chromosome::Chromosome;
 use crate::evaluator::{fitness_of, Evaluator};
 use ftw_workspace::EstimatorSettings;
 use serde::{Deserialize, Serialize};
-
-/// The verification fidelity of a design searched at `search`, for a
-/// planar (`planar = true`) or spatial task: a quarter of the grid for a
-/// planar task and half for a spatial one (a planar estimate costs about
-/// `1 / grid`, a spatial one at least `1 / grid^2`, so either costs about 4
-/// search evaluations), as many orientation samples, and an orientation
-/// seed the search never used (`seed + 1`: other spatial-pose samples, and
-/// planar-pose samples turned off the search's). A design's headline ratio
-/// is measured here.
-pub fn verification_settings(search: &EstimatorSettings, planar: bool) -> EstimatorSettings {
-    EstimatorSettings {
-        grid: search.grid / if planar { 4.0 } else { 2.0 },
-        orientations: search.orientations,
-        orientation_seed: search.orientation_seed.wrapping_add(1),
-        grid_shift: [0.0, 0.0],
-    }
-}
-
-/// The screening fidelity of a job searched at `search`: twice the grid
-/// (at most 0.5) and a quarter of the orientation samples (at least 1),
-/// same seed. A planar estimate there costs about half a search
-/// evaluation, a spatial one a quarter or less; used for the first
-/// `ga.screening_generations` generations.
-pub fn screening_settings(search: &EstimatorSettings) -> EstimatorSettings {
-    EstimatorSettings {
-        grid: (search.grid * 2.0).min(ftw_workspace::estimator::GRID_RANGE.1),
-        orientations: (search.orientations / 4).max(1),
-        orientation_seed: search.orientation_seed,
-        grid_shift: search.grid_shift,
-    }
-}
 
 /// What the re-ranking did, for result.json.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -102,14 +71,15 @@ fn same_genes(a: &Chromosome, b: &Chromosome) -> bool {
             .all(|(x, y)| x.to_bits() == y.to_bits())
 }
 
-/// The candidates' fitnesses at the verification fidelity, and the index
-/// of the best (the earliest on ties, so the search's order decides).
-pub(crate) fn verify_candidates<V: Evaluator + ?Sized>(
-    verifier: &V,
+/// The candidates' fitnesses at the verification fidelity `fine`, and the
+/// index of the best (the earliest on ties, so the search's order decides).
+pub(crate) fn verify_candidates<E: Evaluator + ?Sized>(
+    evaluator: &E,
+    fine: &EstimatorSettings,
     candidates: &[Chromosome],
 ) -> (Vec<f64>, usize) {
-    let verified: Vec<f64> = verifier
-        .evaluate(candidates)
+    let verified: Vec<f64> = evaluator
+        .evaluate_at(fine, candidates)
         .iter()
         .map(fitness_of)
         .collect();
@@ -122,10 +92,14 @@ pub(crate) fn verify_candidates<V: Evaluator + ?Sized>(
     (verified, chosen)
 }
 
-/// The refined design's fitness at the verification fidelity.
-pub(crate) fn verify_one<V: Evaluator + ?Sized>(verifier: &V, c: &Chromosome) -> f64 {
-    verifier
-        .evaluate(std::slice::from_ref(c))
+/// The refined design's fitness at the verification fidelity `fine`.
+pub(crate) fn verify_one<E: Evaluator + ?Sized>(
+    evaluator: &E,
+    fine: &EstimatorSettings,
+    c: &Chromosome,
+) -> f64 {
+    evaluator
+        .evaluate_at(fine, std::slice::from_ref(c))
         .first()
         .map_or(0.0, fitness_of)
 }
@@ -151,27 +125,5 @@ mod tests {
             top_distinct((&best, 0.6), &population, &fitnesses, 1).len(),
             1
         );
-    }
-
-    #[test]
-    fn the_verification_fidelity_is_finer_and_sees_other_orientations() {
-        let search = EstimatorSettings {
-            grid: 0.04,
-            orientations: 25,
-            orientation_seed: 0,
-            grid_shift: [0.0, 0.0],
-        };
-        let planar = verification_settings(&search, true);
-        assert_eq!(
-            (planar.grid, planar.orientations, planar.orientation_seed),
-            (0.01, 25, 1)
-        );
-        let spatial = verification_settings(&search, false);
-        assert_eq!(spatial.grid, 0.02);
-        let wrap = EstimatorSettings {
-            orientation_seed: u64::MAX,
-            ..search
-        };
-        assert_eq!(verification_settings(&wrap, false).orientation_seed, 0);
     }
 }

@@ -18,8 +18,9 @@
 //! which draw the same numbers in the same order as one big batch.
 
 use crate::chromosome::Chromosome;
-use crate::designer::{Designer, GenerationStats};
+use crate::designer::Designer;
 use crate::evaluator::{fitness_of, Evaluator, RayonEvaluator};
+use crate::generation::GenerationStats;
 use crate::genes::GeneSpace;
 use crate::manifold_seeder::ManifoldSeeder;
 use crate::rng::{stream, Purpose};
@@ -306,7 +307,7 @@ fn ga_run(
         .expect("settings validated")
         .with_seeder(Box::new(ManifoldSeeder));
     let mut done = 0u64;
-    let result = designer.run(evaluator, |state| {
+    let result = designer.search(evaluator, |state| {
         progress.generation(label, state.generation, state.best.fitness);
         done += 1;
         ControlFlow::Continue(())

@@ -32,17 +32,17 @@ pub struct GaSettings {
     pub refine_max_evaluations: usize,
     /// Distinct designs of the last generation re-evaluated at the
     /// verification fidelity before refinement (8; 0 disables the
-    /// re-ranking; only with a verifier, [`crate::Designer::run_verified`]).
+    /// re-ranking; not in a search alone, [`crate::Designer::search`]).
     pub rerank: usize,
     /// Generations scored at the screening fidelity before the job's own
-    /// (0, off; only with a screener, [`crate::Designer::run_verified`]).
+    /// (0, off; not in a search alone, [`crate::Designer::search`]).
     pub screening_generations: usize,
     /// Successive halving in the generations at the job's fidelity: the
     /// share of each generation's new chromosomes (the initial population,
     /// later the children) that, best at the screening fidelity first, are
     /// scored at the job's fidelity; the elites always are (1, off: every
-    /// chromosome at the job's fidelity; only with a screener,
-    /// [`crate::Designer::run_verified`]).
+    /// chromosome at the job's fidelity; not in a search alone,
+    /// [`crate::Designer::search`]).
     pub promoted_fraction: f64,
     /// Sub-populations that breed apart, each from its own random streams
     /// (1: the plain GA; see [`crate::islands`]). The population is split

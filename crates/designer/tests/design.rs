@@ -1,7 +1,8 @@
 //! End-to-end properties of the designer on small planar jobs at a coarse grid.
 
 use ftw_designer::{
-    DesignResult, Designer, GaSettings, GeneSpace, GenerationState, RayonEvaluator,
+    DesignResult, Designer, Fidelity, FidelityPlan, GaSettings, GeneSpace, GenerationState,
+    RayonEvaluator, Tallied,
 };
 use ftw_kinematics::{DhRobot, TaskKind};
 use ftw_workspace::{Arc, EstimatorSettings, Robot};
@@ -14,6 +15,11 @@ fn coarse() -> EstimatorSettings {
         orientation_seed: 0,
         grid_shift: [0.0, 0.0],
     }
+}
+
+/// The fidelity plan of a run at [`coarse`] (every job here is planar).
+fn plan() -> FidelityPlan {
+    FidelityPlan::new(coarse(), TaskKind::PlanarPosition)
 }
 
 /// Limits of the fixed planar robot L = [1, 1, 1] (5 free genes).
@@ -46,54 +52,39 @@ fn small(max_generations: usize) -> GaSettings {
     }
 }
 
+/// The GA and its refinement alone (no re-ranking, no screening).
 fn run(space: &GeneSpace, settings: GaSettings, seed: u64) -> DesignResult {
     let designer = Designer::new(space.clone(), settings, seed).unwrap();
-    designer.run(&RayonEvaluator::new(space.clone(), coarse()), |_| {
+    designer.search(&RayonEvaluator::new(space.clone(), coarse()), |_| {
         ControlFlow::Continue(())
     })
 }
 
-/// A run with a verifier (the re-ranking) and no screener.
-fn verified_run(
-    space: &GeneSpace,
-    settings: GaSettings,
-    verifier: &RayonEvaluator,
-) -> DesignResult {
-    Designer::new(space.clone(), settings, 5)
-        .unwrap()
-        .run_verified(
-            &RayonEvaluator::new(space.clone(), coarse()),
-            verifier,
-            None,
-            |_| ControlFlow::Continue(()),
-            &mut |_| {},
-        )
+/// The design run (the re-ranking at the verification fidelity, and the
+/// settings' screening and halving).
+fn verified_run(space: &GeneSpace, settings: GaSettings) -> DesignResult {
+    Designer::new(space.clone(), settings, 5).unwrap().run(
+        &RayonEvaluator::new(space.clone(), coarse()),
+        &mut |_: &GenerationState| ControlFlow::Continue(()),
+    )
 }
 
-/// A run with a verifier and a screener that stops after generation
+/// The design run of `d` with `evaluator`, stopped after generation
 /// `stop_at` (if given), keeping that generation's state as JSON in `saved`.
 fn screened_run(
     d: Designer,
     evaluator: &dyn ftw_designer::Evaluator,
-    verifier: &RayonEvaluator,
-    screener: &RayonEvaluator,
     stop_at: Option<u64>,
     saved: &mut Option<String>,
 ) -> DesignResult {
-    d.run_verified(
-        evaluator,
-        verifier,
-        Some(screener),
-        |s: &GenerationState| {
-            if Some(s.generation) == stop_at {
-                *saved = Some(serde_json::to_string(s).unwrap());
-                ControlFlow::Break(())
-            } else {
-                ControlFlow::Continue(())
-            }
-        },
-        &mut |_| {},
-    )
+    d.run(evaluator, &mut |s: &GenerationState| {
+        if Some(s.generation) == stop_at {
+            *saved = Some(serde_json::to_string(s).unwrap());
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
+    })
 }
 
 fn bits(r: &DesignResult) -> Vec<u64> {
@@ -147,7 +138,7 @@ fn resume_from_saved_state_equals_uninterrupted_run() {
 
     // Interrupt after generation 2, persist the state as JSON, resume in a new designer.
     let mut saved: Option<String> = None;
-    let interrupted = Designer::new(space.clone(), settings, 5).unwrap().run(
+    let interrupted = Designer::new(space.clone(), settings, 5).unwrap().search(
         &RayonEvaluator::new(space.clone(), coarse()),
         |s: &GenerationState| {
             if s.generation == 2 {
@@ -164,7 +155,7 @@ fn resume_from_saved_state_equals_uninterrupted_run() {
         .unwrap()
         .resume(state)
         .unwrap()
-        .run(&RayonEvaluator::new(space.clone(), coarse()), |_| {
+        .search(&RayonEvaluator::new(space.clone(), coarse()), |_| {
             ControlFlow::Continue(())
         });
     assert_eq!(bits(&resumed), bits(&full));
@@ -217,17 +208,17 @@ fn stall_rule_stops_the_run() {
     assert_eq!(r.last.stall, 1);
 }
 
-/// With a verifier, the design is at least as good at the verification
+/// The design run's result is at least as good at the verification
 /// fidelity as the GA's own best (the re-ranking starts from the best of
 /// the top designs there, and a refinement the verifier disagrees with is
 /// dropped), the re-ranking is recorded, and the run is deterministic.
 #[test]
 fn a_verified_run_is_at_least_as_good_as_the_gas_best_at_the_verification_fidelity() {
     let space = lengths_job();
-    let fine = ftw_designer::verification_settings(&coarse(), true);
+    let fine = plan().verification;
     assert_eq!(fine.grid, 0.025);
     let verifier = RayonEvaluator::new(space.clone(), fine);
-    let run_verified = || verified_run(&space, small(6), &verifier);
+    let run_verified = || verified_run(&space, small(6));
     let r = run_verified();
     let rr = r.reranking.clone().expect("the re-ranking is recorded");
     assert_eq!(rr.candidates, 8);
@@ -249,7 +240,7 @@ fn a_verified_run_is_at_least_as_good_as_the_gas_best_at_the_verification_fideli
         rerank: 0,
         ..small(6)
     };
-    let plain = verified_run(&space, off, &verifier);
+    let plain = verified_run(&space, off);
     assert!(plain.reranking.is_none());
     assert_eq!(bits(&plain), bits(&run(&space, off, 5)));
 }
@@ -265,16 +256,11 @@ fn a_screening_schedule_switches_fidelity_once_and_resumes_across_the_switch() {
         screening_generations: 3,
         ..small(6)
     };
-    let screen = ftw_designer::screening_settings(&coarse());
+    let screen = plan().screening;
     assert_eq!(screen.grid, 0.2);
-    let screener = RayonEvaluator::new(space.clone(), screen);
-    let verifier = RayonEvaluator::new(
-        space.clone(),
-        ftw_designer::verification_settings(&coarse(), true),
-    );
     let at_job = RayonEvaluator::new(space.clone(), coarse());
     let go = |d: Designer, stop_at: Option<u64>, saved: &mut Option<String>| {
-        screened_run(d, &at_job, &verifier, &screener, stop_at, saved)
+        screened_run(d, &at_job, stop_at, saved)
     };
     let mut none = None;
     let full = go(
@@ -292,9 +278,15 @@ fn a_screening_schedule_switches_fidelity_once_and_resumes_across_the_switch() {
             .ok(),
         Some(full.best.fitness)
     );
-    // Without the screener the schedule is off: another run.
-    let plain = verified_run(&space, settings, &verifier);
-    assert_ne!(bits(&plain), bits(&full), "the screener changed nothing");
+    // Without the screening generations: another run.
+    let plain = verified_run(
+        &space,
+        GaSettings {
+            screening_generations: 0,
+            ..settings
+        },
+    );
+    assert_ne!(bits(&plain), bits(&full), "the screening changed nothing");
     let mut saved = None;
     go(
         Designer::new(space.clone(), settings, 5).unwrap(),
@@ -312,29 +304,6 @@ fn a_screening_schedule_switches_fidelity_once_and_resumes_across_the_switch() {
         &mut none,
     );
     assert_eq!(bits(&resumed), bits(&full), "resumed across the switch");
-}
-
-/// Counts the chromosomes an evaluator was sent (the cache sends each key
-/// once).
-struct Counted<'a> {
-    inner: &'a RayonEvaluator,
-    sent: std::sync::atomic::AtomicUsize,
-}
-
-impl ftw_designer::Evaluator for Counted<'_> {
-    fn settings(&self) -> EstimatorSettings {
-        self.inner.settings()
-    }
-
-    fn evaluate_at(
-        &self,
-        settings: &EstimatorSettings,
-        batch: &[ftw_designer::Chromosome],
-    ) -> Vec<ftw_designer::Evaluation> {
-        self.sent
-            .fetch_add(batch.len(), std::sync::atomic::Ordering::Relaxed);
-        self.inner.evaluate_at(settings, batch)
-    }
 }
 
 /// Successive halving (issue 17, multi-fidelity): each generation's
@@ -357,19 +326,15 @@ fn successive_halving_scores_the_best_share_at_the_jobs_fidelity() {
     let n = 30;
     let elites = settings.elite_count(n);
     assert_eq!((elites, settings.promoted_count(n - elites)), (2, 7));
-    let screener = RayonEvaluator::new(space.clone(), ftw_designer::screening_settings(&coarse()));
+    let screener = RayonEvaluator::new(space.clone(), plan().screening);
     let at_job = RayonEvaluator::new(space.clone(), coarse());
-    let verifier = RayonEvaluator::new(
-        space.clone(),
-        ftw_designer::verification_settings(&coarse(), true),
-    );
+    type Counted = Tallied<RayonEvaluator>;
     let go = |d: Designer, stop_at: Option<u64>, saved: &mut Option<String>, e: &Counted| {
-        screened_run(d, e, &verifier, &screener, stop_at, saved)
+        screened_run(d, e, stop_at, saved)
     };
-    let counted = || Counted {
-        inner: &at_job,
-        sent: 0.into(),
-    };
+    // Counts the chromosomes sent at each fidelity (the cache sends each
+    // key once).
+    let counted = || Tallied::new(at_job.clone(), plan());
     let e = counted();
     let mut none = None;
     let full = go(
@@ -381,7 +346,7 @@ fn successive_halving_scores_the_best_share_at_the_jobs_fidelity() {
     assert_eq!(full.history.len(), 6);
     // Generation 0: 8 of 30; then at most 7 children per generation (the
     // elites were scored the generation before).
-    let sent = e.sent.load(std::sync::atomic::Ordering::Relaxed);
+    let sent = e.evaluations(Fidelity::Search);
     assert!(
         sent <= 8 + 5 * 7,
         "{sent} chromosomes at the job's fidelity"
@@ -450,26 +415,29 @@ fn successive_halving_scores_the_best_share_at_the_jobs_fidelity() {
     );
     assert_eq!(bits(&resumed), bits(&full), "resumed");
 
-    // Off is off: every chromosome at the job's fidelity, as without a
-    // screener.
+    // Off is off: every chromosome at the job's fidelity, none at the
+    // screening fidelity.
     let off = GaSettings {
         promoted_fraction: 1.0,
         ..settings
     };
-    let with_screener = go(
+    let unscreened = counted();
+    let with_halving_off = go(
         Designer::new(space.clone(), off, 5).unwrap(),
         None,
         &mut none,
-        &counted(),
+        &unscreened,
     );
-    assert_eq!(
-        bits(&with_screener),
-        bits(&verified_run(&space, off, &verifier))
+    assert_eq!(unscreened.evaluations(Fidelity::Screening), 0);
+    assert_eq!(bits(&with_halving_off), bits(&verified_run(&space, off)));
+    assert_ne!(
+        bits(&with_halving_off),
+        bits(&full),
+        "halving changed nothing"
     );
-    assert_ne!(bits(&with_screener), bits(&full), "halving changed nothing");
 }
 
-/// Every generation's state of a run (no verifier, no screener), with the
+/// Every generation's state of a search alone (no re-ranking, no screening), with the
 /// run.
 fn run_with_states(
     space: &GeneSpace,
@@ -477,13 +445,12 @@ fn run_with_states(
     seed: u64,
 ) -> (DesignResult, Vec<GenerationState>) {
     let mut states = Vec::new();
-    let r = Designer::new(space.clone(), settings, seed).unwrap().run(
-        &RayonEvaluator::new(space.clone(), coarse()),
-        |s| {
+    let r = Designer::new(space.clone(), settings, seed)
+        .unwrap()
+        .search(&RayonEvaluator::new(space.clone(), coarse()), |s| {
             states.push(s.clone());
             ControlFlow::Continue(())
-        },
-    );
+        });
     (r, states)
 }
 
@@ -525,12 +492,7 @@ fn islands_are_independent_runs_joined_by_ring_migration() {
     }
 
     // Halving, island by island.
-    let screener = RayonEvaluator::new(space.clone(), ftw_designer::screening_settings(&coarse()));
     let at_job = RayonEvaluator::new(space.clone(), coarse());
-    let verifier = RayonEvaluator::new(
-        space.clone(),
-        ftw_designer::verification_settings(&coarse(), true),
-    );
     let halved = |s: GaSettings, seed: u64| {
         let s = GaSettings {
             promoted_fraction: 0.25,
@@ -539,8 +501,6 @@ fn islands_are_independent_runs_joined_by_ring_migration() {
         screened_run(
             Designer::new(space.clone(), s, seed).unwrap(),
             &at_job,
-            &verifier,
-            &screener,
             None,
             &mut None,
         )
@@ -645,7 +605,7 @@ fn islands_are_independent_runs_joined_by_ring_migration() {
         .unwrap()
         .resume(states[2].clone())
         .unwrap()
-        .run(&RayonEvaluator::new(space.clone(), coarse()), |_| {
+        .search(&RayonEvaluator::new(space.clone(), coarse()), |_| {
             ControlFlow::Continue(())
         });
     assert_eq!(bits(&resumed), bits(&full), "resumed");
@@ -731,16 +691,10 @@ fn a_shifted_grid_scores_every_generation_on_its_own_lattice() {
         promoted_fraction: 0.25,
         ..settings
     };
-    let base_screen = ftw_designer::screening_settings(&coarse());
-    let screener = RayonEvaluator::new(space.clone(), base_screen);
     let at_job = RayonEvaluator::new(space.clone(), coarse());
-    let verifier = RayonEvaluator::new(
-        space.clone(),
-        ftw_designer::verification_settings(&coarse(), true),
-    );
     let mut none = None;
     let go = |d: Designer, stop_at: Option<u64>, saved: &mut Option<String>| {
-        screened_run(d, &at_job, &verifier, &screener, stop_at, saved)
+        screened_run(d, &at_job, stop_at, saved)
     };
     let whole = go(
         Designer::new(space.clone(), halved, 5).unwrap(),
@@ -772,4 +726,87 @@ fn a_shifted_grid_scores_every_generation_on_its_own_lattice() {
         &mut none,
     );
     assert_eq!(bits(&resumed), bits(&whole), "resumed");
+}
+
+/// The design run announces its phases in order, each with the fidelity of
+/// the plan it measures at: the screening generations, the search, the
+/// re-ranking, the refinement, the verification; a run resumed after the
+/// switch starts in the search, and a cancelled run is neither refined nor
+/// verified.
+#[test]
+fn the_run_announces_its_phases_in_order_with_their_fidelities() {
+    use ftw_designer::{Observer, Phase};
+    /// The phases heard, and the generation to stop after.
+    struct Phases(Vec<Phase>, Option<u64>, Option<GenerationState>);
+    impl Observer for Phases {
+        fn generation(&mut self, s: &GenerationState) -> ControlFlow<()> {
+            self.2 = Some(s.clone());
+            if Some(s.generation) == self.1 {
+                ControlFlow::Break(())
+            } else {
+                ControlFlow::Continue(())
+            }
+        }
+        fn phase(&mut self, phase: Phase) {
+            self.0.push(phase);
+        }
+    }
+    let space = lengths_job();
+    let settings = GaSettings {
+        screening_generations: 2,
+        ..small(4)
+    };
+    let p = plan();
+    let at_job = RayonEvaluator::new(space.clone(), coarse());
+    let mut heard = Phases(Vec::new(), None, None);
+    let full = Designer::new(space.clone(), settings, 5)
+        .unwrap()
+        .run(&at_job, &mut heard);
+    assert_eq!(full.plan, p);
+    let names: Vec<&str> = heard.0.iter().map(Phase::name).collect();
+    assert_eq!(
+        names,
+        [
+            "screening",
+            "search",
+            "re-ranking",
+            "refinement",
+            "verification"
+        ]
+    );
+    let fidelities: Vec<EstimatorSettings> = heard.0.iter().map(Phase::fidelity).collect();
+    assert_eq!(
+        fidelities,
+        [
+            p.screening,
+            p.search,
+            p.verification,
+            p.search,
+            p.verification
+        ]
+    );
+    // Stopped after generation 2 (the first at the job's fidelity), resumed.
+    let mut stopped = Phases(Vec::new(), Some(2), None);
+    let cancelled = Designer::new(space.clone(), settings, 5)
+        .unwrap()
+        .run(&at_job, &mut stopped);
+    assert_eq!(cancelled.stop, ftw_designer::StopReason::Cancelled);
+    let names: Vec<&str> = stopped.0.iter().map(Phase::name).collect();
+    assert_eq!(
+        names,
+        ["screening", "search"],
+        "no refinement, no verification"
+    );
+    let mut resumed = Phases(Vec::new(), None, None);
+    let again = Designer::new(space.clone(), settings, 5)
+        .unwrap()
+        .resume(stopped.2.unwrap())
+        .unwrap()
+        .run(&at_job, &mut resumed);
+    let names: Vec<&str> = resumed.0.iter().map(Phase::name).collect();
+    assert_eq!(
+        names,
+        ["search", "re-ranking", "refinement", "verification"]
+    );
+    assert_eq!(bits(&again), bits(&full), "resumed");
 }

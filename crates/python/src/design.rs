@@ -1,21 +1,24 @@
 //! `ftw.design`: the embedded designer, as `ftw design` runs it (the same
-//! seeder, evaluator and renderer, so `result.json` is byte-identical), with
-//! progress on the calling thread and Ctrl-C.
+//! run, seeder, evaluator and renderer, so `result.json` is byte-identical),
+//! with progress on the calling thread, Ctrl-C, and with `out` a run
+//! directory that `resume` continues. An adapter of the designer's run: its
+//! observer sends the progress events and saves state.json.
 
 use crate::errors::{from_dict_spec, from_spec, spec_error};
 use crate::evaluate::pool;
 use crate::interrupt::run_interruptible;
 use crate::robot::{from_json, path_of, to_json, Robot};
 use ftw_designer::{
-    Chromosome, DesignResult, Designer, Evaluation, Evaluator, RayonEvaluator, StopReason,
+    DesignResult, Designer, Fidelity, FidelityPlan, GenerationState, Observer, Phase,
+    RayonEvaluator, StopReason, Tallied,
 };
+use ftw_report::{RunDir, RunDirError};
 use ftw_spec::{DesignJob, Format};
-use ftw_workspace::EstimatorSettings;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyMapping};
 use std::ops::ControlFlow;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::Sender;
 use std::sync::Arc;
 use std::time::Instant;
@@ -40,26 +43,8 @@ pub fn load_job_from(py: Python<'_>, job: &Bound<'_, PyAny>) -> PyResult<DesignJ
 /// Validates a job (path or dict) and returns its fields.
 #[pyfunction]
 pub fn load_job<'py>(py: Python<'py>, job: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
-    let text = if job.cast::<PyMapping>().is_ok() || job.cast::<PyDict>().is_ok() {
-        to_json(py, job)?
-    } else {
-        let path: PathBuf = path_of(job).ok_or_else(|| {
-            pyo3::exceptions::PyTypeError::new_err("job: expected a job file path or a dict")
-        })?;
-        std::fs::read_to_string(&path).map_err(|e| {
-            spec_error(
-                py,
-                None,
-                format!("{}: cannot read the job file: {e}", path.display()),
-            )
-        })?
-    };
+    let (text, format) = job_text(py, job)?;
     load_job_from(py, job)?;
-    let format = if text.trim_start().starts_with('{') {
-        Format::Json
-    } else {
-        Format::Toml
-    };
     let file = ftw_spec::parse_job(&text, format).map_err(|e| from_spec(py, &e))?;
     let json = serde_json::to_string(&file)
         .map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))?;
@@ -85,24 +70,6 @@ enum Progress {
     },
     /// The refinement runs.
     Refining { run_best: f64, evaluations: usize },
-}
-
-/// The evaluator of the run: the in-process one, counting.
-struct Counting {
-    inner: RayonEvaluator,
-    count: AtomicUsize,
-}
-
-impl Evaluator for Counting {
-    fn settings(&self) -> EstimatorSettings {
-        self.inner.settings()
-    }
-
-    fn evaluate_at(&self, settings: &EstimatorSettings, batch: &[Chromosome]) -> Vec<Evaluation> {
-        let out = self.inner.evaluate_at(settings, batch);
-        self.count.fetch_add(batch.len(), Ordering::Relaxed);
-        out
-    }
 }
 
 /// A finished design: what `ftw design` writes, in memory.
@@ -255,88 +222,182 @@ fn event_dict<'py>(py: Python<'py>, p: &Progress) -> PyResult<Bound<'py, PyDict>
     Ok(d)
 }
 
-/// Runs the embedded designer on a job file path or a dict of its fields.
+/// What `ftw.design` makes of a design run's reports: the progress events
+/// for the calling thread, state.json when the run has a directory, and
+/// the stop flag of Ctrl-C.
+struct Reporter<'a> {
+    events: &'a Sender<Progress>,
+    evaluator: &'a Tallied<RayonEvaluator>,
+    stop: &'a AtomicBool,
+    run_dir: Option<&'a RunDir>,
+    max_generations: u64,
+    /// The run's best fitness after the last generation.
+    run_best: f64,
+    /// A state.json that could not be written (the run stops).
+    unsaved: Option<RunDirError>,
+}
+
+impl Observer for Reporter<'_> {
+    fn generation(&mut self, state: &GenerationState) -> ControlFlow<()> {
+        self.run_best = state.best.fitness;
+        let last = state.history.last().copied();
+        let _ = self.events.send(Progress::Generation {
+            generation: state.generation,
+            max_generations: self.max_generations,
+            best: last.map_or(0.0, |s| s.best),
+            mean: last.map_or(0.0, |s| s.mean),
+            run_best: state.best.fitness,
+            evaluations: self.evaluator.evaluations(Fidelity::Search),
+        });
+        // A stop raised while the generation was evaluated left some of it
+        // unevaluated: it is not a state to resume from.
+        if self.stop.load(Ordering::Relaxed) {
+            return ControlFlow::Break(());
+        }
+        if let Some(Err(e)) = self.run_dir.map(|d| d.save_state(state)) {
+            self.unsaved = Some(e);
+            return ControlFlow::Break(());
+        }
+        ControlFlow::Continue(())
+    }
+
+    fn phase(&mut self, phase: Phase) {
+        let evaluations = self.evaluator.evaluations(Fidelity::Search);
+        let event = match phase {
+            Phase::Reranking { candidates, .. } => Progress::Reranking {
+                candidates,
+                evaluations,
+            },
+            Phase::Refinement { .. } => Progress::Refining {
+                run_best: self.run_best,
+                evaluations,
+            },
+            // The generations say their own phase; the verification is
+            // the rendering after the run.
+            Phase::Screening { .. } | Phase::Search { .. } | Phase::Verification { .. } => return,
+        };
+        let _ = self.events.send(event);
+    }
+}
+
+/// The Python exception of a run directory that cannot be used.
+fn run_dir_error(e: RunDirError) -> PyErr {
+    match e {
+        RunDirError::BadState { .. } => pyo3::exceptions::PyValueError::new_err(e.to_string()),
+        _ => pyo3::exceptions::PyOSError::new_err(e.to_string()),
+    }
+}
+
+/// A job's text and format for its copy in a run directory: a dict as
+/// JSON, a path's file as it is.
+fn job_text(py: Python<'_>, job: &Bound<'_, PyAny>) -> PyResult<(String, Format)> {
+    if job.cast::<PyMapping>().is_ok() || job.cast::<PyDict>().is_ok() {
+        return Ok((to_json(py, job)?, Format::Json));
+    }
+    let path = path_of(job).ok_or_else(|| {
+        pyo3::exceptions::PyTypeError::new_err("job: expected a job file path or a dict")
+    })?;
+    let text = std::fs::read_to_string(&path).map_err(|e| {
+        spec_error(
+            py,
+            None,
+            format!("{}: cannot read the job file: {e}", path.display()),
+        )
+    })?;
+    let format = Format::detect(&path, &text);
+    Ok((text, format))
+}
+
+/// Runs the embedded designer on a job file path or a dict of its fields,
+/// or continues the run in `resume` (a directory `out` of an earlier call,
+/// or of `ftw design --out`).
 #[pyfunction]
-#[pyo3(signature = (job, *, progress = None, threads = None, out = None))]
+#[pyo3(signature = (job = None, *, progress = None, threads = None, out = None, resume = None))]
 pub fn design(
     py: Python<'_>,
-    job: &Bound<'_, PyAny>,
+    job: Option<&Bound<'_, PyAny>>,
     progress: Option<Bound<'_, PyAny>>,
     threads: Option<usize>,
     out: Option<PathBuf>,
+    resume: Option<PathBuf>,
 ) -> PyResult<Design> {
-    let job = load_job_from(py, job)?;
+    let (job, run_dir, state) =
+        match (job, resume) {
+            (Some(_), Some(_)) => return Err(pyo3::exceptions::PyTypeError::new_err(
+                "design: give a job or resume=DIR, not both (a resumed run continues its own job)",
+            )),
+            (None, None) => return Err(pyo3::exceptions::PyTypeError::new_err(
+                "design: a job (a job file path or a dict of its fields) or resume=DIR is required",
+            )),
+            (None, Some(dir)) => {
+                if out.is_some() {
+                    return Err(pyo3::exceptions::PyTypeError::new_err(
+                        "design: a resumed run writes into its own directory (resume=DIR), not out",
+                    ));
+                }
+                let d = RunDir::open(&dir).map_err(run_dir_error)?;
+                let job = ftw_spec::load_job(d.job_file()).map_err(|e| from_spec(py, &e))?;
+                let state = d.load_state().map_err(run_dir_error)?;
+                (job, Some(d), Some(state))
+            }
+            (Some(j), None) => {
+                let job = load_job_from(py, j)?;
+                let run_dir = match &out {
+                    Some(dir) => {
+                        let (text, format) = job_text(py, j)?;
+                        Some(RunDir::start(dir, &text, format).map_err(run_dir_error)?)
+                    }
+                    None => None,
+                };
+                (job, run_dir, None)
+            }
+        };
     let stop = Arc::new(AtomicBool::new(false));
-    let designer = Designer::new(job.space.clone(), job.ga, job.seed)
+    let mut designer = Designer::new(job.space.clone(), job.ga, job.seed)
         .map_err(|e| spec_error(py, None, e.to_string()))?
         .with_seeder(Box::new(ftw_designer::StoppableManifoldSeeder::new(
             Arc::clone(&stop),
         )));
+    if let Some(state) = state {
+        designer = designer
+            .resume(state)
+            .map_err(|e| pyo3::exceptions::PyValueError::new_err(format!("resume: {e}")))?;
+    }
     let pool = pool(py, threads)?;
-    let evaluator = Counting {
-        inner: RayonEvaluator::new(job.space.clone(), job.estimator).with_stop(Arc::clone(&stop)),
-        count: AtomicUsize::new(0),
-    };
-    let screener = RayonEvaluator::new(
-        job.space.clone(),
-        ftw_designer::screening_settings(&job.estimator),
-    )
-    .with_stop(Arc::clone(&stop));
-    let verifier = RayonEvaluator::new(
-        job.space.clone(),
-        ftw_designer::verification_settings(&job.estimator, job.space.task().is_planar()),
-    )
-    .with_stop(Arc::clone(&stop));
-    let generations = job.ga.max_generations as u64;
+    let plan = FidelityPlan::new(job.estimator, job.space.task());
+    let evaluator = Tallied::new(
+        RayonEvaluator::new(job.space.clone(), job.estimator).with_stop(Arc::clone(&stop)),
+        plan,
+    );
     let work = |events: Sender<Progress>| {
         let start = Instant::now();
-        let run = || {
-            let run_best = std::sync::atomic::AtomicU64::new(0);
-            let mut on_phase = |phase: ftw_designer::Phase| {
-                let evaluations = evaluator.count.load(Ordering::Relaxed);
-                let _ = events.send(match phase {
-                    ftw_designer::Phase::Reranking { candidates } => Progress::Reranking {
-                        candidates,
-                        evaluations,
-                    },
-                    ftw_designer::Phase::Refinement { .. } => Progress::Refining {
-                        run_best: f64::from_bits(run_best.load(Ordering::Relaxed)),
-                        evaluations,
-                    },
-                });
-            };
-            let result = designer.run_verified(
-                &evaluator,
-                &verifier,
-                Some(&screener),
-                |state| {
-                    run_best.store(state.best.fitness.to_bits(), Ordering::Relaxed);
-                    let last = state.history.last().copied();
-                    let evaluations = evaluator.count.load(Ordering::Relaxed);
-                    let _ = events.send(Progress::Generation {
-                        generation: state.generation,
-                        max_generations: generations,
-                        best: last.map_or(0.0, |s| s.best),
-                        mean: last.map_or(0.0, |s| s.mean),
-                        run_best: state.best.fitness,
-                        evaluations,
-                    });
-                    if stop.load(Ordering::Relaxed) {
-                        return ControlFlow::Break(());
-                    }
-                    ControlFlow::Continue(())
-                },
-                &mut on_phase,
-            );
-            (result, rayon::current_num_threads())
+        let mut reporter = Reporter {
+            events: &events,
+            evaluator: &evaluator,
+            stop: &stop,
+            run_dir: run_dir.as_ref(),
+            max_generations: job.ga.max_generations as u64,
+            run_best: 0.0,
+            unsaved: None,
+        };
+        let run = |reporter: &mut Reporter<'_>| {
+            (
+                designer.run(&evaluator, reporter),
+                rayon::current_num_threads(),
+            )
         };
         let (result, threads) = match &pool {
-            Some(p) => p.install(run),
-            None => run(),
+            Some(p) => p.install(|| run(&mut reporter)),
+            None => run(&mut reporter),
         };
-        (result, threads, start.elapsed().as_secs_f64())
+        (
+            result,
+            threads,
+            start.elapsed().as_secs_f64(),
+            reporter.unsaved,
+        )
     };
-    let (result, threads, seconds) = match &progress {
+    let (result, threads, seconds, unsaved) = match &progress {
         Some(callback) => run_interruptible(
             py,
             work,
@@ -350,6 +411,9 @@ pub fn design(
             || stop.store(true, Ordering::Relaxed),
         )?,
     };
+    if let Some(e) = unsaved {
+        return Err(run_dir_error(e));
+    }
     if result.stop == StopReason::Cancelled {
         return Err(pyo3::exceptions::PyKeyboardInterrupt::new_err(
             "the design was stopped",
@@ -382,15 +446,15 @@ pub fn design(
         .ok()
         .and_then(|v| v.get("ratio").and_then(|r| r.as_f64()))
         .unwrap_or(result.best.fitness);
-    if let Some(dir) = &out {
-        write_files(py, &files, dir)?;
+    if let Some(d) = &run_dir {
+        write_files(py, &files, d.dir())?;
     }
     Ok(Design {
         files,
         result,
         best,
         ratio,
-        evaluations: evaluator.count.load(Ordering::Relaxed),
+        evaluations: evaluator.evaluations(Fidelity::Search),
         seconds,
         threads,
     })

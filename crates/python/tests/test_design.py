@@ -138,3 +138,31 @@ def test_callback_error_is_not_swallowed_in_refining(ftw):
 
     with pytest.raises(KeyError):
         ftw.design(JOB, progress=progress)
+
+
+def test_resume_continues_an_interrupted_run_to_the_same_files(ftw, run, tmp_path):
+    design, _ = run
+    out = tmp_path / "run"
+    seen = []
+
+    def progress(event):
+        seen.append(event)
+        if len(seen) == 4:
+            raise Stop("interrupted")
+
+    with pytest.raises(Stop):
+        ftw.design(JOB, progress=progress, out=out)
+    assert (out / "job.toml").read_text() == JOB.read_text()
+    saved = json.loads((out / "state.json").read_text())
+    assert 0 <= saved["generation"] < len(design.history) - 1
+    resumed = ftw.design(resume=out)
+    for name in FILES:
+        assert resumed.files[name] == design.files[name], name
+        assert (out / name).read_text() == design.files[name], name
+
+
+def test_resume_needs_a_run_directory(ftw, tmp_path):
+    with pytest.raises(OSError, match="no job.toml or job.json"):
+        ftw.design(resume=tmp_path)
+    with pytest.raises(TypeError, match="not both"):
+        ftw.design(JOB, resume=tmp_path)

@@ -7,7 +7,8 @@
 //! decisions: the design's ratio (result.json `ratio`, the plot's title,
 //! [`DesignFiles::ratio`] for every other place that shows it) is measured
 //! at a verification fidelity finer than the search's and with orientation
-//! samples the search never saw ([`verification_settings`]), since a GA
+//! samples the search never saw (the run's [`ftw_designer::FidelityPlan`],
+//! recorded in its result), since a GA
 //! tunes its designs to the cells of its own grid; the sizes are those of
 //! the design as written to `best.toml`, whose `[estimator]` is that
 //! fidelity, so that `ftw evaluate best.toml` reproduces them to the bit;
@@ -15,9 +16,7 @@
 
 use crate::convergence_chart::convergence_svg;
 use crate::workspace_plot::workspace_svg;
-use ftw_designer::{
-    verification_settings, DesignResult, FitnessRecord, GenerationStats, Reranking, StopReason,
-};
+use ftw_designer::{DesignResult, FitnessRecord, GenerationStats, Reranking, StopReason};
 use ftw_spec::{DesignJob, EstimatorEntry, GaEntry, RobotFile};
 use ftw_workspace::{EstimatorSettings, Robot, WorkspaceMap};
 use serde::Serialize;
@@ -155,10 +154,11 @@ struct GeneValue<'a> {
 /// machine that renders the files).
 pub type MapFn<'a> = &'a mut dyn FnMut(&Robot, &EstimatorSettings) -> Result<WorkspaceMap, String>;
 
-/// Renders the files of a finished run of `job`. `evaluate` computes the
-/// sizes of a robot under the given settings (called twice: the design as
-/// written at the search's fidelity, and at the verification fidelity,
-/// which is best.toml's); `map` computes the design's workspace map at the
+/// Renders the files of a finished run of `job` ([`ftw_designer::Designer::run`],
+/// whose plan says at which fidelities). `evaluate` computes the sizes of a
+/// robot under the given settings (called twice: the design as written at
+/// the search's fidelity, and at the verification fidelity, which is
+/// best.toml's); `map` computes the design's workspace map at the
 /// verification fidelity for `workspace.svg` (W_F next to W_0, as `ftw
 /// evaluate --plot` draws it).
 pub fn render_design(
@@ -171,8 +171,8 @@ pub fn render_design(
         .space
         .decode(&result.best.chromosome.genes)
         .map_err(|e| ReportError::Decode(e.to_string()))?;
-    let fine = verification_settings(&job.estimator, job.space.task().is_planar());
-    let mut best = RobotFile::from_robot(&robot).with_estimator(&fine);
+    let plan = &result.plan;
+    let mut best = RobotFile::from_robot(&robot).with_estimator(&plan.verification);
     best.name = job.name.clone();
     // The job's name, not its path: result.json must not depend on where the
     // job file lies (nor on a resume reading the job's copy in the output).
@@ -187,7 +187,7 @@ pub fn render_design(
     // verified sizes to the bit.
     let spec = ftw_spec::parse_spec(&toml, ftw_spec::Format::Toml)
         .map_err(|e| ReportError::ReadBack(e.to_string()))?;
-    let searched = evaluate(&spec.robot, &job.estimator).map_err(ReportError::Estimate)?;
+    let searched = evaluate(&spec.robot, &plan.search).map_err(ReportError::Estimate)?;
     let verified = evaluate(&spec.robot, &spec.settings).map_err(ReportError::Estimate)?;
     let urdf_name = job.name.as_deref().unwrap_or("ftw_design");
     let urdf = ftw_spec::to_urdf(&spec.robot, urdf_name);
@@ -211,7 +211,7 @@ pub fn render_design(
         s_0max: verified.s_0max,
         ratio: verified.ratio,
         search: Search {
-            estimator: EstimatorEntry::from(&job.estimator),
+            estimator: EstimatorEntry::from(&plan.search),
             s_f: searched.s_f,
             s_0max: searched.s_0max,
             ratio: searched.ratio,

@@ -14,6 +14,8 @@
 //!   - `best.urdf`: the arm with its artificial limits, for robotics tools.
 //!   - `convergence.svg`: best and mean fitness per generation
 //!     ([`convergence_chart`]).
+//! - A design's output directory, with the job's copy and the last
+//!   finished generation, for a resume ([`RunDir`]).
 //! - The record of one evaluation, `ftw evaluate --json` ([`EvaluationReport`]).
 //! - The workspace figure of `ftw evaluate --plot` ([`workspace_svg`]).
 //! - The table of `ftw convergence` ([`ConvergenceTable`]).
@@ -34,6 +36,7 @@ mod design_files;
 mod evaluation_report;
 mod number;
 mod phase_note;
+mod run_dir;
 mod seed_study;
 mod workspace_plot;
 
@@ -42,6 +45,7 @@ pub use convergence_table::{ConvergenceRow, ConvergenceTable};
 pub use design_files::{fidelity_text, render_design, write_files, DesignFiles, ReportError};
 pub use evaluation_report::EvaluationReport;
 pub use number::{short, sig};
-pub use phase_note::{phase_note, verification_note, PhaseNote, VERIFICATION_COST};
+pub use phase_note::{phase_note, PhaseNote};
+pub use run_dir::{RunDir, RunDirError};
 pub use seed_study::{histogram_svg, runs_convergence_svg};
 pub use workspace_plot::{workspace_svg, DrawError};

@@ -2,12 +2,8 @@
 //! verification) as people read them: one description that `ftw design`,
 //! the farm's `PhaseEvent` (and so `ftw watch` and the dashboard) share.
 
-use ftw_designer::Phase;
-
-/// What one evaluation at the verification fidelity costs in search
-/// evaluations, about: a quarter of the grid for a planar task, half for a
-/// spatial one ([`ftw_designer::verification_settings`]).
-pub const VERIFICATION_COST: f64 = 4.0;
+use crate::design_files::fidelity_text;
+use ftw_designer::{Phase, VERIFICATION_COST};
 
 /// A step after the generations.
 #[derive(Debug, Clone, PartialEq)]
@@ -23,32 +19,37 @@ pub struct PhaseNote {
     pub bound: bool,
 }
 
-/// A step the designer announces; `verification` is the verification
-/// fidelity as [`crate::fidelity_text`] writes it.
-pub fn phase_note(phase: Phase, verification: &str) -> PhaseNote {
-    match phase {
-        Phase::Reranking { candidates } => PhaseNote {
-            phase: "re-ranking",
-            what: format!("{candidates} designs at {verification}"),
+/// The note of a step after the generations, for a pose task (`pose`) or a
+/// position task; `None` for the generations' own phases (screening,
+/// search), which the generations' progress shows.
+pub fn phase_note(phase: Phase, pose: bool) -> Option<PhaseNote> {
+    let at = |fidelity| fidelity_text(&fidelity, pose);
+    let note = match phase {
+        Phase::Screening { .. } | Phase::Search { .. } => return None,
+        Phase::Reranking {
+            candidates,
+            fidelity,
+        } => PhaseNote {
+            phase: phase.name(),
+            what: format!("{candidates} designs at {}", at(fidelity)),
             search_evaluations: candidates as f64 * VERIFICATION_COST,
             bound: false,
         },
-        Phase::Refinement { max_evaluations } => PhaseNote {
-            phase: "refinement",
+        Phase::Refinement {
+            max_evaluations, ..
+        } => PhaseNote {
+            phase: phase.name(),
             what: format!("{max_evaluations} evaluations at most"),
             search_evaluations: max_evaluations as f64,
             bound: true,
         },
-    }
-}
-
-/// The last step, the caller's: the design at the verification fidelity
-/// (and at the search's) and its workspace plot.
-pub fn verification_note(verification: &str) -> PhaseNote {
-    PhaseNote {
-        phase: "verification",
-        what: format!("the design at {verification} and its workspace plot"),
-        search_evaluations: 1.0 + 2.0 * VERIFICATION_COST,
-        bound: false,
-    }
+        // The design at the verification fidelity and at the search's.
+        Phase::Verification { fidelity } => PhaseNote {
+            phase: phase.name(),
+            what: format!("the design at {} and its workspace plot", at(fidelity)),
+            search_evaluations: 1.0 + 2.0 * VERIFICATION_COST,
+            bound: false,
+        },
+    };
+    Some(note)
 }

@@ -201,11 +201,12 @@ class Design:
         """Writes ``files`` into the directory ``out`` (created if missing)."""
 
 def design(
-    job: str | PathLike[str] | Mapping[str, Any],
+    job: str | PathLike[str] | Mapping[str, Any] | None = None,
     *,
     progress: Callable[[dict[str, Any]], object] | None = None,
     threads: int | None = None,
     out: str | PathLike[str] | None = None,
+    resume: str | PathLike[str] | None = None,
 ) -> Design:
     """Runs the embedded designer on a job file path or a dict of its fields.
 
@@ -214,7 +215,13 @@ def design(
     "run_best", "evaluations"}`` and once with ``{"phase": "refining", ...}``;
     an exception it raises stops the run and propagates. The GIL is released
     while the GA runs; Ctrl-C (SIGINT) stops it within a second with
-    ``KeyboardInterrupt``."""
+    ``KeyboardInterrupt``.
+
+    With ``out``, the run keeps its directory as ``ftw design --out`` does:
+    the job's copy, ``state.json`` after every generation, the files at the
+    end. ``resume=DIR`` (instead of ``job``) continues an interrupted run in
+    ``DIR`` from its last finished generation, to the files an uninterrupted
+    run gives."""
 
 def load_job(job: str | PathLike[str] | Mapping[str, Any]) -> dict[str, Any]:
     """Validates a job (path or dict) and returns its fields; raises SpecError."""
