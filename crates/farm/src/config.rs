@@ -1,5 +1,5 @@
-//! How a coordinator runs: its data directory, lease and heartbeat, and the
-//! optional metrics address, token and TLS files. Filled in by `ftw
+//! How a coordinator runs: where it keeps its jobs, lease and heartbeat, and
+//! the optional metrics address, token and TLS files. Filled in by `ftw
 //! coordinator` from its flags and environment; read by the shared state
 //! (`state.rs`) and the server (`coordinator.rs`).
 
@@ -7,11 +7,22 @@ use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::time::Duration;
 
+/// Where the coordinator keeps its jobs.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Storage {
+    /// SQLite (`ftw.sqlite3`) in this data directory, created if missing:
+    /// every job survives a restart.
+    Sqlite(PathBuf),
+    /// In memory: nothing survives the process (a farm in one process, as
+    /// the farm's own tests run it).
+    Memory,
+}
+
 /// How the coordinator runs.
 #[derive(Debug, Clone)]
 pub struct CoordinatorConfig {
-    /// The data directory (the SQLite store).
-    pub data: PathBuf,
+    /// Where the jobs are kept.
+    pub storage: Storage,
     /// Where to serve Prometheus metrics over HTTP (`/metrics`), if anywhere.
     pub metrics: Option<SocketAddr>,
     /// Where to serve the web dashboard over HTTP, if anywhere.
@@ -36,10 +47,16 @@ pub struct CoordinatorConfig {
 pub const DEFAULT_MAX_RUNNING_JOBS: usize = 8;
 
 impl CoordinatorConfig {
-    /// Defaults: lease 15 s, heartbeat 2 s, no metrics, token or TLS.
+    /// Defaults, with the SQLite store in `data`: lease 15 s, heartbeat
+    /// 2 s, no metrics, token or TLS.
     pub fn new(data: PathBuf) -> CoordinatorConfig {
+        CoordinatorConfig::with_storage(Storage::Sqlite(data))
+    }
+
+    /// The same defaults with the jobs kept in `storage`.
+    pub fn with_storage(storage: Storage) -> CoordinatorConfig {
         CoordinatorConfig {
-            data,
+            storage,
             metrics: None,
             http: None,
             token: None,

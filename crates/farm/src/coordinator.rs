@@ -180,7 +180,7 @@ pub async fn serve_started(
         token = check.is_enabled(),
         worker_token = worker_check.is_enabled(),
         tls = config.tls.is_some(),
-        data = %config.data.display(),
+        storage = ?config.storage,
         "coordinator serving"
     );
     // On shutdown, end the workers' streams (they would hold the graceful

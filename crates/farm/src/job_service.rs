@@ -9,13 +9,13 @@
 //! period of `serve_started` waits for.
 
 use crate::evaluate_call::evaluate_call;
-use crate::job::{format_name, history_events, job_to_proto, parse_job};
+use crate::job::{history_events, job_to_proto, parse_job};
 use crate::job_state::JobState;
 use crate::proto;
 use crate::proto::job_service_server::JobService;
 use crate::protocol::MAX_SPEC_BYTES;
 use crate::state::Coordinator;
-use crate::store::{JobRow, StoreError};
+use crate::store::{JobRow, NewJob, StoreError};
 use ftw_spec::Format;
 use std::pin::Pin;
 use std::sync::Arc;
@@ -266,13 +266,13 @@ pub(crate) fn submit(c: &Coordinator, spec: &str, format: i32) -> Result<proto::
     let job = parse_job(spec, format).map_err(|e| Status::invalid_argument(e.to_string()))?;
     let row = c
         .store()
-        .insert_job(
-            job.name.as_deref().unwrap_or(""),
+        .insert_job(NewJob {
+            name: job.name.as_deref().unwrap_or(""),
             spec,
-            format_name(format),
-            job.seed,
-            job.ga.max_generations as u64,
-        )
+            format,
+            seed: job.seed,
+            max_generations: job.ga.max_generations as u64,
+        })
         .map_err(store_status)?;
     tracing::info!(job = %row.id, name = %row.name, seed = row.seed, "job submitted");
     // The reply is taken before the job's thread can move the job on.

@@ -47,6 +47,7 @@ mod config;
 mod convert;
 mod coordinator;
 mod dashboard;
+mod digest;
 mod dispatch;
 mod evaluate_call;
 mod housekeeping;
@@ -61,22 +62,21 @@ mod shutdown;
 mod state;
 mod status_map;
 mod store;
-mod store_repair;
 mod verify;
 mod worker;
 mod worker_service;
 
 pub use auth::{AddToken, TokenError};
 pub use client::{ClientConfig, ClientError, JobClient, DEFAULT_COORDINATOR};
-pub use config::CoordinatorConfig;
+pub use config::{CoordinatorConfig, Storage};
 pub use convert::job_state_name;
 pub use coordinator::{serve, ServeError};
+pub use digest::sha256_hex;
 pub use evaluate_call::{EVALUATE_MAX_WAIT, EVALUATE_MAX_WAITING};
 pub use job_state::JobState;
 pub use protocol::{MAX_MESSAGE_BYTES, MAX_SPEC_BYTES, VERSION};
 pub use shutdown::terminate;
-pub use store::{sha256_hex, StoreError};
-pub use store_repair::{check_store, recover_store, RecoverReport, StoreReport};
+pub use store::{check_store, recover_store, RecoverReport, StoreError, StoreReport};
 pub use worker::{run as run_worker, WorkerConfig, WorkerError};
 
 /// The coordinator's insides, for the farm benchmarks (feature

@@ -8,11 +8,11 @@
 //! worker sessions announce. The services only call its methods; none of
 //! them reaches into another's fields.
 
-use crate::config::CoordinatorConfig;
+use crate::config::{CoordinatorConfig, Storage};
 use crate::dispatch::Dispatcher;
 use crate::evaluate_call::EvaluateSlots;
 use crate::job::{resume_unfinished, start_job, JobContext, JobHandle, JobSlots};
-use crate::store::{JobRow, Store, StoreError};
+use crate::store::{JobRow, JobStore, MemoryStore, SqliteStore, StoreError};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
@@ -31,7 +31,10 @@ impl Coordinator {
     /// Opens the store, resumes every unfinished job, and returns the state
     /// the services share.
     pub fn start(config: &CoordinatorConfig) -> Result<Arc<Coordinator>, StoreError> {
-        let store = Arc::new(Store::open(&config.data)?);
+        let store: Arc<dyn JobStore> = match &config.storage {
+            Storage::Sqlite(dir) => Arc::new(SqliteStore::open(dir)?),
+            Storage::Memory => Arc::new(MemoryStore::new()),
+        };
         let dispatcher = Arc::new(Dispatcher::new(config.lease));
         let ctx = Arc::new(JobContext {
             store,
@@ -56,8 +59,8 @@ impl Coordinator {
     }
 
     /// The store.
-    pub(crate) fn store(&self) -> &Store {
-        &self.ctx.store
+    pub(crate) fn store(&self) -> &dyn JobStore {
+        self.ctx.store.as_ref()
     }
 
     /// The permits of waiting `Evaluate` calls.

@@ -261,7 +261,7 @@ fn url_part(id: &str) -> String {
 async fn job_spec(State(d): State<Shared>, Path(id): Path<String>) -> Response {
     match stored(&d.coordinator, &id) {
         Ok(row) => {
-            let kind = if row.format == "json" {
+            let kind = if row.format == ftw_spec::Format::Json {
                 "application/json"
             } else {
                 "text/plain; charset=utf-8"

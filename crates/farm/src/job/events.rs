@@ -7,7 +7,7 @@
 use crate::convert::job_state_to_proto;
 use crate::job_state::JobState;
 use crate::proto;
-use crate::store::{JobRow, Store};
+use crate::store::{JobRow, JobStore};
 use ftw_designer::GenerationState;
 
 fn job_message(row: &JobRow, evaluations: u64) -> proto::Job {
@@ -23,8 +23,11 @@ fn job_message(row: &JobRow, evaluations: u64) -> proto::Job {
         created_unix: row.created,
         updated_unix: row.updated,
         evaluations,
-        ratio: row.ratio.as_ref().map(|r| r.0),
-        verification: row.ratio.as_ref().map_or(String::new(), |r| r.1.clone()),
+        ratio: row.verified.as_ref().map(|v| v.ratio),
+        verification: row
+            .verified
+            .as_ref()
+            .map_or(String::new(), |v| v.fidelity.clone()),
         phase: if row.state == JobState::Running {
             row.phase.clone()
         } else {
@@ -34,7 +37,7 @@ fn job_message(row: &JobRow, evaluations: u64) -> proto::Job {
 }
 
 /// The wire form of a stored job.
-pub(crate) fn job_to_proto(store: &Store, row: &JobRow) -> proto::Job {
+pub(crate) fn job_to_proto(store: &dyn JobStore, row: &JobRow) -> proto::Job {
     let evaluations = store.evaluation_count(&row.id).unwrap_or(0);
     job_message(row, evaluations)
 }
@@ -55,7 +58,7 @@ pub(super) fn event_generation(state: &GenerationState, max: u64) -> proto::JobE
 }
 
 /// The events that replay a job's stored history (for a late watcher).
-pub(crate) fn history_events(store: &Store, row: &JobRow) -> Vec<proto::JobEvent> {
+pub(crate) fn history_events(store: &dyn JobStore, row: &JobRow) -> Vec<proto::JobEvent> {
     let Ok(Some(last)) = store.last_generation(&row.id) else {
         return Vec::new();
     };

@@ -9,7 +9,7 @@ use super::{JobContext, JobHandle};
 use crate::convert::{robot_to_proto, settings_to_proto};
 use crate::dispatch::{Dispatcher, TaskSpec};
 use crate::proto;
-use crate::store::{gene_key, StoreError};
+use crate::store::{EvaluationKey, StoreError};
 use crate::verify;
 use ftw_designer::{Chromosome, EvalError, Evaluation, Evaluator, GeneSpace};
 use ftw_spec::DesignJob;
@@ -107,94 +107,38 @@ pub(crate) fn evaluate_on_farm(
     Some(done)
 }
 
-/// What follows the gene key of a stored evaluation at `settings` in a job
-/// whose own settings are `job`: nothing at the job's fidelity, `@` and the
-/// settings' digest ([`ftw_designer::EvalKey::digest`] of no genes) at
-/// another (the screening or verification fidelity); for a shifted grid
-/// (`ga.shift_grid`), that of the centred settings, `~` and the digest of
-/// the shifted ones. So no two fidelities share a key, and an evaluator
-/// can load its own fidelity's keys and those of its shifted grids.
-fn fidelity_suffix(job: &EstimatorSettings, settings: &EstimatorSettings) -> String {
-    let digest = |s: &EstimatorSettings| {
-        ftw_designer::EvalKey::new(&ftw_designer::Chromosome::new(vec![]), s).digest()
-    };
-    let centred = EstimatorSettings {
-        grid_shift: [0.0, 0.0],
-        ..*settings
-    };
-    let mut suffix = if centred == *job {
-        String::new()
-    } else {
-        format!("@{:016x}", digest(&centred))
-    };
-    if centred != *settings {
-        suffix += &format!("~{:016x}", digest(settings));
-    }
-    suffix
-}
-
-/// The GA's evaluator on the farm: answers from the job's stored
-/// evaluations first, decodes the rest and sends them to the workers, and
-/// waits for all of them (a lost worker's tasks are re-leased by the
-/// dispatcher). Results are stored as they arrive, so a restarted
-/// coordinator re-evaluates nothing it had.
+/// The GA's evaluator on the farm, at every fidelity of the job's run:
+/// answers from the job's stored evaluations first, decodes the rest and
+/// sends them to the workers, and waits for all of them (a lost worker's
+/// tasks are re-leased by the dispatcher). Results are stored as they
+/// arrive, each under the key of its fidelity ([`EvaluationKey`]), so a
+/// restarted coordinator re-evaluates nothing it had.
 pub(crate) struct FarmEvaluator<'a> {
     job_id: String,
     space: GeneSpace,
+    /// The job's own estimator settings (the search's fidelity).
     settings: EstimatorSettings,
-    /// The job's own estimator settings (whose keys have no `@` part).
-    job_settings: EstimatorSettings,
-    /// Appended to the gene key of every stored evaluation at `settings`
-    /// ([`fidelity_suffix`]).
-    key_suffix: String,
     ctx: &'a JobContext,
     handle: &'a JobHandle,
-    cache: Mutex<HashMap<String, Evaluation>>,
+    cache: Mutex<HashMap<EvaluationKey, Evaluation>>,
     generation: AtomicU64,
 }
 
 impl<'a> FarmEvaluator<'a> {
-    /// The evaluator of job `job_id` at its own fidelity, with its stored
-    /// evaluations loaded.
+    /// The evaluator of job `job_id`, with its stored evaluations loaded.
     pub(crate) fn new(
         job_id: &str,
         job: &DesignJob,
         ctx: &'a JobContext,
         handle: &'a JobHandle,
     ) -> Result<FarmEvaluator<'a>, StoreError> {
-        FarmEvaluator::at_settings(job_id, job, job.estimator, ctx, handle)
-    }
-
-    /// The same job's evaluator at other settings (the screening or the
-    /// verification fidelity): its evaluations are stored under keys of
-    /// their own (the gene key and [`fidelity_suffix`]), and it loads only
-    /// those and those of its shifted grids (`ga.shift_grid`), which
-    /// [`Evaluator::evaluate_at`] asks for.
-    pub(crate) fn at_settings(
-        job_id: &str,
-        job: &DesignJob,
-        settings: EstimatorSettings,
-        ctx: &'a JobContext,
-        handle: &'a JobHandle,
-    ) -> Result<FarmEvaluator<'a>, StoreError> {
-        let key_suffix = fidelity_suffix(&job.estimator, &settings);
-        let mut cache = ctx.store.evaluations(job_id)?;
-        // Gene keys are hex digits: a key's fidelity is what follows them.
-        // Kept: this fidelity's keys and those of its shifted grids.
-        cache.retain(|k, _| {
-            let f = k.find(['@', '~']).map_or("", |at| &k[at..]);
-            f.strip_prefix(key_suffix.as_str())
-                .is_some_and(|rest| rest.is_empty() || rest.starts_with('~'))
-        });
         Ok(FarmEvaluator {
             job_id: job_id.to_string(),
             space: job.space.clone(),
-            settings,
-            job_settings: job.estimator,
-            key_suffix,
+            settings: job.estimator,
             ctx,
             handle,
-            cache: Mutex::new(cache),
+            cache: Mutex::new(ctx.store.evaluations(job_id)?),
             generation: AtomicU64::new(0),
         })
     }
@@ -204,7 +148,7 @@ impl<'a> FarmEvaluator<'a> {
         self.generation.store(generation, Ordering::Relaxed);
     }
 
-    fn save(&self, fresh: &[(String, Evaluation)]) {
+    fn save(&self, fresh: &[(EvaluationKey, Evaluation)]) {
         if let Err(e) = self.ctx.store.save_evaluations(&self.job_id, fresh) {
             tracing::error!(job = %self.job_id, error = %e, "evaluations not stored");
         }
@@ -217,12 +161,10 @@ impl Evaluator for FarmEvaluator<'_> {
     }
 
     fn evaluate_at(&self, settings: &EstimatorSettings, batch: &[Chromosome]) -> Vec<Evaluation> {
-        let suffix = if *settings == self.settings {
-            self.key_suffix.clone()
-        } else {
-            fidelity_suffix(&self.job_settings, settings)
-        };
-        let keys: Vec<String> = batch.iter().map(|c| gene_key(&c.genes) + &suffix).collect();
+        let keys: Vec<EvaluationKey> = batch
+            .iter()
+            .map(|c| EvaluationKey::new(&c.genes, &self.settings, settings))
+            .collect();
         let mut out: Vec<Option<Evaluation>> = vec![None; batch.len()];
         let mut send = Vec::new();
         let mut fresh = Vec::new();

@@ -21,7 +21,7 @@ use run::run_job;
 
 use crate::dispatch::Dispatcher;
 use crate::proto;
-use crate::store::{JobRow, Store, StoreError};
+use crate::store::{JobRow, JobStore, StoreError};
 use ftw_designer::DesignError;
 use ftw_report::ReportError;
 use ftw_spec::{DesignJob, Format, SpecError};
@@ -55,7 +55,7 @@ pub(crate) enum JobError {
 /// What the job threads share with the services.
 pub(crate) struct JobContext {
     /// The durable store.
-    pub(crate) store: Arc<Store>,
+    pub(crate) store: Arc<dyn JobStore>,
     /// The task dispatcher.
     pub(crate) dispatcher: Arc<Dispatcher>,
     /// The job threads: how many run, and the jobs waiting for one.
@@ -152,23 +152,6 @@ pub(crate) fn parse_job(spec: &str, format: Format) -> Result<DesignJob, SpecErr
     ftw_spec::parse_job(spec, format).and_then(|j| j.validate())
 }
 
-/// The stored format name of a spec.
-pub(crate) fn format_name(format: Format) -> &'static str {
-    match format {
-        Format::Json => "json",
-        _ => "toml",
-    }
-}
-
-/// The format of a stored format name.
-pub(crate) fn format_of(name: &str) -> Format {
-    if name == "json" {
-        Format::Json
-    } else {
-        Format::Toml
-    }
-}
-
 /// Every job that was running when the coordinator stopped, resumed on
 /// threads of their own; returns how many.
 pub(crate) fn resume_unfinished(ctx: &Arc<JobContext>) -> Result<usize, StoreError> {
@@ -243,9 +226,8 @@ mod tests {
     /// the coordinator: memory grew by about 10 MiB per 50 jobs, for ever.
     #[test]
     fn a_finished_job_leaves_no_handle_behind() {
-        let dir = tempfile::tempdir().unwrap();
         let ctx = Arc::new(JobContext {
-            store: Arc::new(Store::open(dir.path()).unwrap()),
+            store: Arc::new(crate::store::MemoryStore::new()),
             dispatcher: Arc::new(Dispatcher::new(Duration::from_secs(10))),
             slots: Mutex::new(JobSlots::new(2)),
             handles: Mutex::new(HashMap::new()),
@@ -254,7 +236,13 @@ mod tests {
         for i in 0..5 {
             let row = ctx
                 .store
-                .insert_job(&format!("j{i}"), "not = [a valid job", "toml", 1, 1)
+                .insert_job(crate::store::NewJob {
+                    name: &format!("j{i}"),
+                    spec: "not = [a valid job",
+                    format: Format::Toml,
+                    seed: 1,
+                    max_generations: 1,
+                })
                 .unwrap();
             start_job(&ctx, row);
         }

@@ -7,12 +7,15 @@
 
 use super::events::{event_generation, job_to_proto};
 use super::farm_evaluator::{evaluate_on_farm, FarmEvaluator};
-use super::{format_of, parse_job, JobContext, JobError, JobHandle};
+use super::{parse_job, JobContext, JobError, JobHandle};
 use crate::convert::robot_to_proto;
 use crate::job_state::JobState;
 use crate::proto;
-use crate::store::{JobRow, StoreError};
-use ftw_designer::{panic_message, Designer, FitnessRecord, Phase, StoppableManifoldSeeder};
+use crate::store::{JobRow, StoreError, Verified};
+use ftw_designer::{
+    panic_message, Designer, FitnessRecord, GenerationState, Observer, Phase,
+    StoppableManifoldSeeder,
+};
 use ftw_workspace::{EstimatorSettings, Robot};
 use std::ops::ControlFlow;
 
@@ -40,20 +43,78 @@ pub(super) fn run_job(ctx: &JobContext, handle: &JobHandle, row: &JobRow) {
     if let Ok(Some(row)) = ctx.store.job(&id) {
         let _ = handle.events.send(proto::JobEvent {
             event: Some(proto::job_event::Event::Finished(job_to_proto(
-                &ctx.store, &row,
+                ctx.store.as_ref(),
+                &row,
             ))),
         });
     }
 }
 
+/// What the farm makes of a design run's reports: each finished
+/// generation stored before the next starts (and sent to watchers), each
+/// phase stored and announced.
+struct Reporter<'a> {
+    ctx: &'a JobContext,
+    handle: &'a JobHandle,
+    id: &'a str,
+    evaluator: &'a FarmEvaluator<'a>,
+    max_generations: u64,
+    pose: bool,
+    /// The store write that stopped the run, if one did.
+    store_error: Option<StoreError>,
+}
+
+impl Observer for Reporter<'_> {
+    fn generation(&mut self, state: &GenerationState) -> ControlFlow<()> {
+        if self.handle.cancelled() {
+            return ControlFlow::Break(());
+        }
+        match while_disk_full(self.id, self.handle, || {
+            self.ctx.store.save_generation(self.id, state)
+        }) {
+            Ok(Some(())) => {}
+            Ok(None) => return ControlFlow::Break(()),
+            Err(e) => {
+                self.store_error = Some(e);
+                return ControlFlow::Break(());
+            }
+        }
+        self.evaluator.set_generation(state.generation + 1);
+        tracing::info!(
+            job = %self.id,
+            generation = state.generation,
+            best = state.history.last().map_or(0.0, |s| s.best),
+            run_best = state.best.fitness,
+            "generation done"
+        );
+        let _ = self
+            .handle
+            .events
+            .send(event_generation(state, self.max_generations));
+        ControlFlow::Continue(())
+    }
+
+    fn phase(&mut self, phase: Phase) {
+        match ftw_report::phase_note(phase, self.pose) {
+            // The generations' own phases are shown in GetJob only.
+            None => {
+                if let Err(e) = self.ctx.store.set_phase(self.id, phase.name()) {
+                    tracing::warn!(job = %self.id, error = %e, "phase not stored");
+                }
+            }
+            // A cancelled job is not verified.
+            Some(_) if self.handle.cancelled() => {}
+            Some(note) => announce(self.ctx, self.handle, self.id, note),
+        }
+    }
+}
+
 /// `Ok(true)` when the job succeeded, `Ok(false)` when it was cancelled.
 fn drive(ctx: &JobContext, handle: &JobHandle, row: &JobRow) -> Result<bool, JobError> {
-    let job = parse_job(&row.spec, format_of(&row.format))?;
+    let job = parse_job(&row.spec, row.format)?;
     let mut designer = Designer::new(job.space.clone(), job.ga, job.seed)?
         .with_seeder(Box::new(StoppableManifoldSeeder::new(handle.cancel_flag())));
-    let resumed = ctx.store.last_generation(&row.id)?;
-    let resumed_generation = resumed.as_ref().map(|s| s.generation);
-    if let Some(state) = resumed {
+    if let Some(state) = ctx.store.last_generation(&row.id)? {
         tracing::info!(job = %row.id, generation = state.generation, "resuming job");
         designer = designer.resume(state)?;
     } else {
@@ -63,86 +124,25 @@ fn drive(ctx: &JobContext, handle: &JobHandle, row: &JobRow) -> Result<bool, Job
         // Cancelled between its start and here: the final state stays.
         return Ok(false);
     }
-    ctx.store.set_phase(&row.id, "search")?;
     let evaluator = FarmEvaluator::new(&row.id, &job, ctx, handle)?;
-    // The schedule's first generations, at the screening fidelity.
-    let screener = FarmEvaluator::at_settings(
-        &row.id,
-        &job,
-        ftw_designer::screening_settings(&job.estimator),
-        ctx,
-        handle,
-    )?;
-    let screening = job.ga.screening_generations as u64;
-    if screening > 0 && resumed_generation.is_none_or(|g| g + 1 < screening) {
-        ctx.store.set_phase(&row.id, "screening")?;
-    }
-    // The re-ranking's evaluator, at the verification fidelity.
-    let fine = ftw_designer::verification_settings(&job.estimator, job.space.task().is_planar());
-    let verifier = FarmEvaluator::at_settings(&row.id, &job, fine, ctx, handle)?;
     let max = job.ga.max_generations as u64;
     let pose = job.space.task().has_orientation();
-    let fine_text = ftw_report::fidelity_text(&fine, pose);
-    let mut store_error = None;
-    let mut on_phase = |phase: Phase| {
-        announce(
-            ctx,
-            handle,
-            &row.id,
-            ftw_report::phase_note(phase, &fine_text),
-        )
+    let mut reporter = Reporter {
+        ctx,
+        handle,
+        id: &row.id,
+        evaluator: &evaluator,
+        max_generations: max,
+        pose,
+        store_error: None,
     };
-    let result = designer.run_verified(
-        &evaluator,
-        &verifier,
-        Some(&screener),
-        |state| {
-            if handle.cancelled() {
-                return ControlFlow::Break(());
-            }
-            match while_disk_full(&row.id, handle, || {
-                ctx.store.save_generation(&row.id, state)
-            }) {
-                Ok(Some(())) => {}
-                Ok(None) => return ControlFlow::Break(()),
-                Err(e) => {
-                    store_error = Some(e);
-                    return ControlFlow::Break(());
-                }
-            }
-            evaluator.set_generation(state.generation + 1);
-            verifier.set_generation(state.generation + 1);
-            screener.set_generation(state.generation + 1);
-            if state.generation + 1 == screening {
-                // The next generation is scored at the job's own fidelity.
-                if let Err(e) = ctx.store.set_phase(&row.id, "search") {
-                    tracing::warn!(job = %row.id, error = %e, "phase not stored");
-                }
-            }
-            tracing::info!(
-                job = %row.id,
-                generation = state.generation,
-                best = state.history.last().map_or(0.0, |s| s.best),
-                run_best = state.best.fitness,
-                "generation done"
-            );
-            let _ = handle.events.send(event_generation(state, max));
-            ControlFlow::Continue(())
-        },
-        &mut on_phase,
-    );
-    if let Some(e) = store_error {
+    let result = designer.run(&evaluator, &mut reporter);
+    if let Some(e) = reporter.store_error {
         return Err(e.into());
     }
     if handle.cancelled() {
         return Ok(false);
     }
-    announce(
-        ctx,
-        handle,
-        &row.id,
-        ftw_report::verification_note(&fine_text),
-    );
     // The files, with the two final estimates (as written, and verified at
     // a finer grid) on the workers too. The estimate's error is a `String`
     // because that is what `ftw_report::render_design` takes.
@@ -177,8 +177,14 @@ fn drive(ctx: &JobContext, handle: &JobHandle, row: &JobRow) -> Result<bool, Job
     // What was measured: the fidelity best.toml carries.
     let verification = ftw_report::fidelity_text(&files.verification, pose);
     let finished = while_disk_full(&row.id, handle, || {
-        ctx.store
-            .finish_job(&row.id, &files.files, files.ratio, &verification)
+        ctx.store.finish_job(
+            &row.id,
+            &files.files,
+            &Verified {
+                ratio: files.ratio,
+                fidelity: verification.clone(),
+            },
+        )
     })?;
     if finished != Some(true) {
         // Cancelled while the files were rendered.
@@ -216,7 +222,8 @@ fn announce(ctx: &JobContext, handle: &JobHandle, id: &str, note: ftw_report::Ph
         if let Ok(Some(row)) = ctx.store.job(id) {
             let _ = handle.events.send(proto::JobEvent {
                 event: Some(proto::job_event::Event::Refining(job_to_proto(
-                    &ctx.store, &row,
+                    ctx.store.as_ref(),
+                    &row,
                 ))),
             });
         }

@@ -1,4 +1,4 @@
-//! The coordinator's durable store: SQLite (bundled) in WAL mode with
+//! [`SqliteStore`]: the job store in SQLite (bundled), in WAL mode with
 //! `synchronous = FULL`, so a write that returned survives a SIGKILL or a
 //! power cut.
 //!
@@ -6,8 +6,8 @@
 //! - `jobs`: one row per submitted job (its spec text, state, progress);
 //! - `generations`: every finished generation of every job, as the exact
 //!   JSON of a [`GenerationState`] (shortest round-trip floats);
-//! - `evaluations`: every permanent evaluation result of a job, keyed by the
-//!   chromosome's exact gene bits, so that a resumed job re-evaluates nothing;
+//! - `evaluations`: every permanent evaluation result of a job, keyed by
+//!   the text form of its [`EvaluationKey`];
 //! - `results`: the files of a succeeded job.
 //!
 //! Nothing damaged is served or silently replaced: every generation record,
@@ -16,15 +16,36 @@
 //! `DATA_LOSS`); an existing file that is empty, not a database, or fails
 //! SQLite's `quick_check` is refused at start, naming the file (a fresh store
 //! is made only where no file exists). `ftw store check|recover DIR`
-//! (`store_repair.rs`) checks a store to the last byte and rebuilds a damaged
-//! one from what is intact.
+//! ([`repair`]) checks a store to the last byte and rebuilds a damaged one
+//! from what is intact.
 
+pub(crate) mod repair;
+
+use super::{
+    is_kept, now, EvaluationKey, JobRow, JobStore, NewJob, ResultFile, StoreError, Verified,
+};
+use crate::digest::sha256_hex;
 use crate::job_state::JobState;
 use ftw_designer::{Evaluation, GenerationState};
-use rusqlite::{params, Connection, OptionalExtension};
+use ftw_spec::Format;
+use rusqlite::{params, Connection, OptionalExtension, Transaction};
+use std::collections::HashMap;
 use std::path::Path;
 use std::sync::Mutex;
-use thiserror::Error;
+
+/// The file name of the store inside the data directory.
+pub(crate) const STORE_FILE: &str = "ftw.sqlite3";
+
+impl From<rusqlite::Error> for StoreError {
+    fn from(e: rusqlite::Error) -> StoreError {
+        match &e {
+            rusqlite::Error::SqliteFailure(f, _) if f.code == rusqlite::ErrorCode::DiskFull => {
+                StoreError::DiskFull(e.to_string())
+            }
+            _ => StoreError::Backend(e.to_string()),
+        }
+    }
+}
 
 /// A state's number in the `jobs` table.
 fn state_code(state: JobState) -> i64 {
@@ -48,113 +69,26 @@ fn state_of_code(c: i64) -> JobState {
     }
 }
 
-/// One job's row.
-#[derive(Debug, Clone, PartialEq)]
-pub(crate) struct JobRow {
-    /// The job id (`job-N`).
-    pub(crate) id: String,
-    /// The job's name (from its spec), or empty.
-    pub(crate) name: String,
-    /// The spec text as submitted.
-    pub(crate) spec: String,
-    /// `toml` or `json`.
-    pub(crate) format: String,
-    /// Its state.
-    pub(crate) state: JobState,
-    /// The job seed.
-    pub(crate) seed: u64,
-    /// Finished generations.
-    pub(crate) generations_done: u64,
-    /// The configured maximum number of generations.
-    pub(crate) max_generations: u64,
-    /// Best fitness so far.
-    pub(crate) best_fitness: f64,
-    /// The design's ratio at the verification fidelity, and that fidelity
-    /// as text, once the job succeeded (`None` for a job finished by a
-    /// coordinator that did not store it).
-    pub(crate) ratio: Option<(f64, String)>,
-    /// The running job's phase (`search`, `re-ranking`, `refinement`,
-    /// `verification`); empty otherwise.
-    pub(crate) phase: String,
-    /// The error of a failed job.
-    pub(crate) error: String,
-    /// Unix seconds.
-    pub(crate) created: i64,
-    /// Unix seconds.
-    pub(crate) updated: i64,
-}
-
-/// A store failure (disk, corruption): the coordinator cannot go on safely.
-///
-/// The variants that carry another error print it in their message and do
-/// not report it as their source, so a chain printed with `{:#}` names it
-/// once.
-#[derive(Debug, Error)]
-pub enum StoreError {
-    /// SQLite failed.
-    #[error("job store: {0}")]
-    Sqlite(rusqlite::Error),
-    /// A stored value does not parse.
-    #[error("job store: corrupt {what}: {reason}")]
-    Corrupt {
-        /// What was being read.
-        what: &'static str,
-        /// Why it does not parse.
-        reason: String,
-    },
-    /// A stored value's bytes do not match the digest stored with them.
-    #[error("job store: {what} of job {job} is damaged (its SHA-256 does not match the one stored with it; `ftw store check DIR` lists the damage)")]
-    DataLoss {
-        /// What was read (`result file best.toml`, `generation 3`, ...).
-        what: String,
-        /// The job.
-        job: String,
-    },
-    /// The store file exists but cannot be used: refused rather than
-    /// replaced.
-    #[error("job store {}: {reason}; it is left as it is: `ftw store check {}` tells more, `ftw store recover {}` rebuilds it from what is intact, and moving the file away starts an empty store", .path.display(), .dir.display(), .dir.display())]
-    Unusable {
-        /// The file.
-        path: std::path::PathBuf,
-        /// Its directory (the coordinator's `--data`).
-        dir: std::path::PathBuf,
-        /// What is wrong with it.
-        reason: String,
-    },
-}
-
-impl From<rusqlite::Error> for StoreError {
-    fn from(e: rusqlite::Error) -> StoreError {
-        StoreError::Sqlite(e)
+/// A format's name in the `jobs` table.
+fn format_name(format: Format) -> &'static str {
+    match format {
+        Format::Json => "json",
+        Format::Toml => "toml",
     }
 }
 
-impl StoreError {
-    /// True when the store could not be written for lack of space.
-    pub(crate) fn is_disk_full(&self) -> bool {
-        matches!(
-            self,
-            StoreError::Sqlite(rusqlite::Error::SqliteFailure(e, _))
-                if e.code == rusqlite::ErrorCode::DiskFull
-        )
+/// The format of a name in the `jobs` table.
+fn format_of(name: &str) -> Format {
+    if name == "json" {
+        Format::Json
+    } else {
+        Format::Toml
     }
-}
-
-/// The file name of the store inside the data directory.
-pub(crate) const STORE_FILE: &str = "ftw.sqlite3";
-
-/// The SHA-256 of `bytes`, in lower-case hex.
-pub fn sha256_hex(bytes: &[u8]) -> String {
-    ring::digest::digest(&ring::digest::SHA256, bytes)
-        .as_ref()
-        .iter()
-        .map(|b| format!("{b:02x}"))
-        .collect()
 }
 
 /// Checks `bytes` against the digest stored with them (`None`: a row
 /// written before digests were stored, accepted as it is).
-fn verify(
+fn check_digest(
     bytes: &[u8],
     digest: Option<&str>,
     what: impl FnOnce() -> String,
@@ -208,44 +142,27 @@ fn check_existing(conn: &Connection) -> Result<(), String> {
     Ok(())
 }
 
-/// A stored result file with its SHA-256 (hex).
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub(crate) struct ResultFile {
-    /// The file name.
-    pub(crate) name: String,
-    /// Its bytes.
-    pub(crate) content: Vec<u8>,
-    /// The SHA-256 of `content`, lower-case hex.
-    pub(crate) sha256: String,
-}
-
-/// The SQL condition of a job that has not ended (queued or running).
-const OPEN: &str = "state IN (1, 2)";
-
 /// The store; all methods are safe to call from any thread.
-pub(crate) struct Store {
+pub(crate) struct SqliteStore {
     conn: Mutex<Connection>,
 }
 
-fn now() -> i64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_secs() as i64)
+/// True when the job exists and has not ended: the lifecycle's rule, read
+/// inside the transaction that writes.
+fn is_open(tx: &Transaction<'_>, id: &str) -> Result<bool, StoreError> {
+    let state: Option<i64> = tx
+        .query_row("SELECT state FROM jobs WHERE id = ?1", params![id], |r| {
+            r.get(0)
+        })
+        .optional()?;
+    Ok(state.is_some_and(|c| !state_of_code(c).is_final()))
 }
 
-/// The stable key of a chromosome inside a job: its genes' exact bits in hex.
-pub(crate) fn gene_key(genes: &[f64]) -> String {
-    genes
-        .iter()
-        .map(|g| format!("{:016x}", g.to_bits()))
-        .collect()
-}
-
-impl Store {
+impl SqliteStore {
     /// Opens the store in directory `dir`: a new one where no store file
     /// exists, else the existing one once it passed the checks (not empty, a
     /// database, SQLite's `quick_check` clean, an FTW store).
-    pub(crate) fn open(dir: &Path) -> Result<Store, StoreError> {
+    pub(crate) fn open(dir: &Path) -> Result<SqliteStore, StoreError> {
         std::fs::create_dir_all(dir).map_err(|e| StoreError::Corrupt {
             what: "data directory",
             reason: format!("{}: {e}", dir.display()),
@@ -345,7 +262,7 @@ impl Store {
                 conn.execute_batch(&format!("ALTER TABLE {table} ADD COLUMN digest TEXT"))?;
             }
         }
-        Ok(Store {
+        Ok(SqliteStore {
             conn: Mutex::new(conn),
         })
     }
@@ -356,22 +273,55 @@ impl Store {
         self.conn.lock().unwrap_or_else(|p| p.into_inner())
     }
 
-    /// Stores a new job and returns its row.
-    pub(crate) fn insert_job(
-        &self,
-        name: &str,
-        spec: &str,
-        format: &str,
-        seed: u64,
-        max_generations: u64,
-    ) -> Result<JobRow, StoreError> {
+    fn row(r: &rusqlite::Row<'_>) -> rusqlite::Result<JobRow> {
+        Ok(JobRow {
+            id: r.get(0)?,
+            name: r.get(1)?,
+            spec: r.get(2)?,
+            format: format_of(&r.get::<_, String>(3)?),
+            state: state_of_code(r.get(4)?),
+            seed: r.get::<_, i64>(5)? as u64,
+            generations_done: r.get::<_, i64>(6)? as u64,
+            max_generations: r.get::<_, i64>(7)? as u64,
+            best_fitness: r.get(8)?,
+            error: r.get(9)?,
+            created: r.get(10)?,
+            updated: r.get(11)?,
+            verified: match (
+                r.get::<_, Option<f64>>(12)?,
+                r.get::<_, Option<String>>(13)?,
+            ) {
+                (Some(ratio), fidelity) => Some(Verified {
+                    ratio,
+                    fidelity: fidelity.unwrap_or_default(),
+                }),
+                (None, _) => None,
+            },
+            phase: r.get::<_, Option<String>>(14)?.unwrap_or_default(),
+        })
+    }
+
+    const COLUMNS: &'static str = "id, name, spec, format, state, seed, generations_done, \
+         max_generations, best_fitness, error, created, updated, ratio, verification, phase";
+}
+
+impl JobStore for SqliteStore {
+    fn insert_job(&self, job: NewJob<'_>) -> Result<JobRow, StoreError> {
         let conn = self.conn();
         let t = now();
         let tx = conn.unchecked_transaction()?;
         tx.execute(
             "INSERT INTO jobs (id, name, spec, format, state, seed, max_generations, created, updated)
              VALUES ('', ?1, ?2, ?3, ?4, ?5, ?6, ?7, ?7)",
-            params![name, spec, format, state_code(JobState::Queued), seed as i64, max_generations as i64, t],
+            params![
+                job.name,
+                job.spec,
+                format_name(job.format),
+                state_code(JobState::Queued),
+                job.seed as i64,
+                job.max_generations as i64,
+                t
+            ],
         )?;
         let seq = tx.last_insert_rowid();
         let id = format!("job-{seq}");
@@ -384,43 +334,13 @@ impl Store {
         })
     }
 
-    fn row(r: &rusqlite::Row<'_>) -> rusqlite::Result<JobRow> {
-        Ok(JobRow {
-            id: r.get(0)?,
-            name: r.get(1)?,
-            spec: r.get(2)?,
-            format: r.get(3)?,
-            state: state_of_code(r.get(4)?),
-            seed: r.get::<_, i64>(5)? as u64,
-            generations_done: r.get::<_, i64>(6)? as u64,
-            max_generations: r.get::<_, i64>(7)? as u64,
-            best_fitness: r.get(8)?,
-            error: r.get(9)?,
-            created: r.get(10)?,
-            updated: r.get(11)?,
-            ratio: match (
-                r.get::<_, Option<f64>>(12)?,
-                r.get::<_, Option<String>>(13)?,
-            ) {
-                (Some(x), v) => Some((x, v.unwrap_or_default())),
-                (None, _) => None,
-            },
-            phase: r.get::<_, Option<String>>(14)?.unwrap_or_default(),
-        })
-    }
-
-    const COLUMNS: &'static str = "id, name, spec, format, state, seed, generations_done, \
-         max_generations, best_fitness, error, created, updated, ratio, verification, phase";
-
-    /// One job.
-    pub(crate) fn job(&self, id: &str) -> Result<Option<JobRow>, StoreError> {
+    fn job(&self, id: &str) -> Result<Option<JobRow>, StoreError> {
         let conn = self.conn();
         let sql = format!("SELECT {} FROM jobs WHERE id = ?1", Self::COLUMNS);
         Ok(conn.query_row(&sql, params![id], Self::row).optional()?)
     }
 
-    /// Every job, newest first.
-    pub(crate) fn jobs(&self) -> Result<Vec<JobRow>, StoreError> {
+    fn jobs(&self) -> Result<Vec<JobRow>, StoreError> {
         let conn = self.conn();
         let sql = format!("SELECT {} FROM jobs ORDER BY seq DESC", Self::COLUMNS);
         let mut stmt = conn.prepare(&sql)?;
@@ -428,42 +348,29 @@ impl Store {
         Ok(rows.collect::<Result<_, _>>()?)
     }
 
-    /// Every job that has not ended, oldest first (resumed on start).
-    pub(crate) fn unfinished_jobs(&self) -> Result<Vec<JobRow>, StoreError> {
-        Ok(self
-            .jobs()?
-            .into_iter()
-            .rev()
-            .filter(|j| !j.state.is_final())
-            .collect())
-    }
-
-    /// Sets a job's state (and error text), unless the job already ended: a
-    /// final state (succeeded, failed, cancelled) is never changed, so a
-    /// cancel that lands while the job thread starts, stores a generation or
-    /// finishes cannot be overwritten (nor overwrite a success). True when
-    /// the state was set.
-    pub(crate) fn set_state(
-        &self,
-        id: &str,
-        state: JobState,
-        error: &str,
-    ) -> Result<bool, StoreError> {
-        let changed = self.conn().execute(
-            &format!(
-                "UPDATE jobs SET state = ?1, error = ?2, updated = ?3 WHERE id = ?4 AND {OPEN}"
-            ),
+    fn set_state(&self, id: &str, state: JobState, error: &str) -> Result<bool, StoreError> {
+        let conn = self.conn();
+        let tx = conn.unchecked_transaction()?;
+        if !is_open(&tx, id)? {
+            return Ok(false);
+        }
+        tx.execute(
+            "UPDATE jobs SET state = ?1, error = ?2, updated = ?3 WHERE id = ?4",
             params![state_code(state), error, now(), id],
         )?;
-        Ok(changed > 0)
+        tx.commit()?;
+        Ok(true)
     }
 
-    /// Stores a finished generation and the job's progress, atomically.
-    pub(crate) fn save_generation(
-        &self,
-        id: &str,
-        state: &GenerationState,
-    ) -> Result<(), StoreError> {
+    fn set_phase(&self, id: &str, phase: &str) -> Result<(), StoreError> {
+        self.conn().execute(
+            "UPDATE jobs SET phase = ?1 WHERE id = ?2",
+            params![phase, id],
+        )?;
+        Ok(())
+    }
+
+    fn save_generation(&self, id: &str, state: &GenerationState) -> Result<(), StoreError> {
         let text = serde_json::to_string(state).map_err(|e| StoreError::Corrupt {
             what: "generation",
             reason: e.to_string(),
@@ -480,25 +387,24 @@ impl Store {
                 sha256_hex(text.as_bytes())
             ],
         )?;
-        tx.execute(
-            &format!(
+        if is_open(&tx, id)? {
+            tx.execute(
                 "UPDATE jobs SET state = ?1, generations_done = ?2, best_fitness = ?3, updated = ?4
-                 WHERE id = ?5 AND {OPEN}"
-            ),
-            params![
-                state_code(JobState::Running),
-                state.generation as i64 + 1,
-                state.best.fitness,
-                now(),
-                id
-            ],
-        )?;
+                 WHERE id = ?5",
+                params![
+                    state_code(JobState::Running),
+                    state.generation as i64 + 1,
+                    state.best.fitness,
+                    now(),
+                    id
+                ],
+            )?;
+        }
         tx.commit()?;
         Ok(())
     }
 
-    /// The last finished generation of a job.
-    pub(crate) fn last_generation(&self, id: &str) -> Result<Option<GenerationState>, StoreError> {
+    fn last_generation(&self, id: &str) -> Result<Option<GenerationState>, StoreError> {
         let row: Option<(i64, String, Option<String>)> = self
             .conn()
             .query_row(
@@ -509,7 +415,7 @@ impl Store {
             )
             .optional()?;
         row.map(|(generation, t, digest)| {
-            verify(
+            check_digest(
                 t.as_bytes(),
                 digest.as_deref(),
                 || format!("generation {generation}"),
@@ -523,12 +429,10 @@ impl Store {
         .transpose()
     }
 
-    /// Stores permanent evaluation results of a job (transient ones are not
-    /// results and are skipped).
-    pub(crate) fn save_evaluations(
+    fn save_evaluations(
         &self,
         id: &str,
-        results: &[(String, Evaluation)],
+        results: &[(EvaluationKey, Evaluation)],
     ) -> Result<(), StoreError> {
         let conn = self.conn();
         let tx = conn.unchecked_transaction()?;
@@ -537,26 +441,24 @@ impl Store {
                 "INSERT OR IGNORE INTO evaluations (job_id, key, result, digest)
                  VALUES (?1, ?2, ?3, ?4)",
             )?;
-            for (key, e) in results {
-                if e.as_ref().err().is_some_and(|e| !e.is_permanent()) {
-                    continue;
-                }
+            for (key, e) in results.iter().filter(|(_, e)| is_kept(e)) {
                 let text = serde_json::to_string(e).map_err(|e| StoreError::Corrupt {
                     what: "evaluation",
                     reason: e.to_string(),
                 })?;
-                stmt.execute(params![id, key, text, sha256_hex(text.as_bytes())])?;
+                stmt.execute(params![
+                    id,
+                    key.to_text(),
+                    text,
+                    sha256_hex(text.as_bytes())
+                ])?;
             }
         }
         tx.commit()?;
         Ok(())
     }
 
-    /// Every stored evaluation of a job, by gene key.
-    pub(crate) fn evaluations(
-        &self,
-        id: &str,
-    ) -> Result<std::collections::HashMap<String, Evaluation>, StoreError> {
+    fn evaluations(&self, id: &str) -> Result<HashMap<EvaluationKey, Evaluation>, StoreError> {
         let conn = self.conn();
         let mut stmt =
             conn.prepare("SELECT key, result, digest FROM evaluations WHERE job_id = ?1")?;
@@ -567,26 +469,29 @@ impl Store {
                 r.get::<_, Option<String>>(2)?,
             ))
         })?;
-        let mut out = std::collections::HashMap::new();
+        let mut out = HashMap::new();
         for row in rows {
             let (k, t, digest) = row?;
-            verify(
+            check_digest(
                 t.as_bytes(),
                 digest.as_deref(),
                 || format!("evaluation {k}"),
                 id,
             )?;
+            let key = EvaluationKey::from_text(&k).ok_or_else(|| StoreError::Corrupt {
+                what: "evaluation key",
+                reason: format!("{k:?} is not a key"),
+            })?;
             let e: Evaluation = serde_json::from_str(&t).map_err(|e| StoreError::Corrupt {
                 what: "evaluation",
                 reason: e.to_string(),
             })?;
-            out.insert(k, e);
+            out.insert(key, e);
         }
         Ok(out)
     }
 
-    /// The number of stored evaluations of a job.
-    pub(crate) fn evaluation_count(&self, id: &str) -> Result<u64, StoreError> {
+    fn evaluation_count(&self, id: &str) -> Result<u64, StoreError> {
         Ok(self.conn().query_row(
             "SELECT COUNT(*) FROM evaluations WHERE job_id = ?1",
             params![id],
@@ -594,24 +499,15 @@ impl Store {
         )? as u64)
     }
 
-    /// Stores the result files and marks the job succeeded, atomically;
-    /// nothing is stored, and false returned, when the job already ended
-    /// (cancelled while it finished).
-    pub(crate) fn finish_job(
+    fn finish_job(
         &self,
         id: &str,
         files: &[(String, String)],
-        ratio: f64,
-        verification: &str,
+        verified: &Verified,
     ) -> Result<bool, StoreError> {
         let conn = self.conn();
         let tx = conn.unchecked_transaction()?;
-        let open: bool = tx.query_row(
-            &format!("SELECT COUNT(*) > 0 FROM jobs WHERE id = ?1 AND {OPEN}"),
-            params![id],
-            |r| r.get(0),
-        )?;
-        if !open {
+        if !is_open(&tx, id)? {
             return Ok(false);
         }
         for (name, content) in files {
@@ -626,8 +522,8 @@ impl Store {
             params![
                 state_code(JobState::Succeeded),
                 now(),
-                ratio,
-                verification,
+                verified.ratio,
+                verified.fidelity,
                 id
             ],
         )?;
@@ -635,19 +531,7 @@ impl Store {
         Ok(true)
     }
 
-    /// Records the running job's phase (shown while it runs).
-    pub(crate) fn set_phase(&self, id: &str, phase: &str) -> Result<(), StoreError> {
-        self.conn().execute(
-            "UPDATE jobs SET phase = ?1 WHERE id = ?2",
-            params![phase, id],
-        )?;
-        Ok(())
-    }
-
-    /// The result files of a job, in the order they were stored.
-    /// Each checked against its stored SHA-256 ([`StoreError::DataLoss`]
-    /// on a mismatch); returned with it.
-    pub(crate) fn results(&self, id: &str) -> Result<Vec<ResultFile>, StoreError> {
+    fn results(&self, id: &str) -> Result<Vec<ResultFile>, StoreError> {
         let conn = self.conn();
         let mut stmt = conn.prepare(
             "SELECT name, content, digest FROM results WHERE job_id = ?1 ORDER BY rowid",
@@ -662,7 +546,7 @@ impl Store {
         let mut out = Vec::new();
         for row in rows {
             let (name, content, digest) = row?;
-            verify(
+            check_digest(
                 &content,
                 digest.as_deref(),
                 || format!("result file {name}"),
@@ -676,158 +560,5 @@ impl Store {
             });
         }
         Ok(out)
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use ftw_designer::{Chromosome, EvalError, FitnessRecord, GenerationStats, Scored};
-
-    fn state(generation: u64) -> GenerationState {
-        let c = Chromosome::new(vec![0.1 + 0.2, std::f64::consts::PI, -1e-300]);
-        GenerationState {
-            generation,
-            population: vec![c.clone(), c.clone()],
-            fitnesses: vec![1.0 / 3.0, 0.0],
-            best: Scored {
-                chromosome: c,
-                fitness: 1.0 / 3.0,
-                record: Some(FitnessRecord {
-                    s_f: 3.0 * std::f64::consts::PI,
-                    s_0max: 9.0 * std::f64::consts::PI,
-                    ratio: 1.0 / 3.0,
-                }),
-            },
-            stall: 0,
-            history: (0..=generation)
-                .map(|g| GenerationStats {
-                    generation: g,
-                    best: 1.0 / 3.0,
-                    mean: 1.0 / 6.0,
-                })
-                .collect(),
-        }
-    }
-
-    #[test]
-    fn jobs_generations_and_evaluations_survive_reopening_exactly() {
-        let dir = tempfile::tempdir().unwrap();
-        let id = {
-            let store = Store::open(dir.path()).unwrap();
-            let job = store.insert_job("t", "seed = 1", "toml", 7, 10).unwrap();
-            assert_eq!(job.state, JobState::Queued);
-            store.save_generation(&job.id, &state(0)).unwrap();
-            store.save_generation(&job.id, &state(1)).unwrap();
-            let rec = Ok(FitnessRecord {
-                s_f: 0.1,
-                s_0max: 0.7,
-                ratio: 0.1 / 0.7,
-            });
-            store
-                .save_evaluations(
-                    &job.id,
-                    &[
-                        ("a".into(), rec.clone()),
-                        (
-                            "a".into(),
-                            Ok(FitnessRecord {
-                                s_f: 9.0,
-                                s_0max: 9.0,
-                                ratio: 1.0,
-                            }),
-                        ),
-                        ("b".into(), Err(EvalError::Unavailable("lost".into()))),
-                        ("c".into(), Err(EvalError::Decode("bad".into()))),
-                    ],
-                )
-                .unwrap();
-            job.id
-        };
-        let store = Store::open(dir.path()).unwrap();
-        let job = store.job(&id).unwrap().unwrap();
-        assert_eq!(job.state, JobState::Running);
-        assert_eq!(job.generations_done, 2);
-        assert_eq!(store.last_generation(&id).unwrap().unwrap(), state(1));
-        let evals = store.evaluations(&id).unwrap();
-        assert_eq!(evals.len(), 2, "the transient error is not a result");
-        assert_eq!(
-            evals["a"].as_ref().unwrap().ratio,
-            0.1 / 0.7,
-            "first result kept"
-        );
-        assert_eq!(store.unfinished_jobs().unwrap().len(), 1);
-        store
-            .finish_job(
-                &id,
-                &[("result.json".into(), "{}\n".into())],
-                0.25,
-                "grid 0.05",
-            )
-            .unwrap();
-        assert!(store.unfinished_jobs().unwrap().is_empty());
-        assert_eq!(
-            store.results(&id).unwrap(),
-            vec![ResultFile {
-                name: "result.json".into(),
-                content: b"{}\n".to_vec(),
-                sha256: sha256_hex(b"{}\n"),
-            }]
-        );
-    }
-
-    /// Found by the Python client's test: a cancel answered CANCELLED, then
-    /// the job thread, starting, stored RUNNING over it. A final state is
-    /// final for every writer: the start, a generation, the result files.
-    #[test]
-    fn a_final_state_is_never_overwritten() {
-        let dir = tempfile::tempdir().unwrap();
-        let store = Store::open(dir.path()).unwrap();
-        let job = store.insert_job("t", "seed = 1", "toml", 7, 10).unwrap();
-        assert!(store.set_state(&job.id, JobState::Cancelled, "").unwrap());
-        assert!(!store.set_state(&job.id, JobState::Running, "").unwrap());
-        store.save_generation(&job.id, &state(0)).unwrap();
-        assert!(!store
-            .finish_job(
-                &job.id,
-                &[("result.json".into(), "{}\n".into())],
-                0.25,
-                "grid 0.05"
-            )
-            .unwrap());
-        assert!(!store.set_state(&job.id, JobState::Failed, "late").unwrap());
-        let row = store.job(&job.id).unwrap().unwrap();
-        assert_eq!(row.state, JobState::Cancelled);
-        assert_eq!(row.error, "");
-        assert!(
-            store.results(&job.id).unwrap().is_empty(),
-            "no files of a cancelled job"
-        );
-
-        let done = store.insert_job("u", "seed = 1", "toml", 7, 10).unwrap();
-        assert!(store
-            .finish_job(
-                &done.id,
-                &[("result.json".into(), "{}\n".into())],
-                0.25,
-                "grid 0.05"
-            )
-            .unwrap());
-        assert!(
-            !store.set_state(&done.id, JobState::Cancelled, "").unwrap(),
-            "a cancel that lands after the success does not overwrite it"
-        );
-        assert_eq!(
-            store.job(&done.id).unwrap().unwrap().state,
-            JobState::Succeeded
-        );
-    }
-
-    #[test]
-    fn gene_keys_tell_apart_neighbouring_floats() {
-        let a = 1.0f64;
-        let b = f64::from_bits(a.to_bits() + 1);
-        assert_ne!(gene_key(&[a]), gene_key(&[b]));
-        assert_eq!(gene_key(&[a, b]).len(), 32);
     }
 }

@@ -1,5 +1,5 @@
 //! `ftw store check DIR` and `ftw store recover DIR`: the operator's tools
-//! for a store the coordinator refused (or one to audit).
+//! for a SQLite store the coordinator refused (or one to audit).
 //!
 //! - [`check_store`] runs SQLite's full `integrity_check` and verifies the
 //!   SHA-256 of every generation record, evaluation and result file.
@@ -10,7 +10,9 @@
 //!   that lost generation records resumes from its last intact one (the GA
 //!   continues from any stored generation exactly as it would have).
 
-use crate::store::{sha256_hex, Store, StoreError, STORE_FILE};
+use super::{SqliteStore, STORE_FILE};
+use crate::digest::sha256_hex;
+use crate::store::StoreError;
 use rusqlite::{params, Connection, OpenFlags};
 use std::path::{Path, PathBuf};
 
@@ -177,7 +179,7 @@ pub fn recover_store(dir: &Path) -> Result<RecoverReport, StoreError> {
     let old = open_read_only(&file)?;
     let staging = dir.join(format!("{STORE_FILE}.recovering"));
     let _ = std::fs::remove_dir_all(&staging);
-    let fresh = Store::open(&staging)?;
+    let fresh = SqliteStore::open(&staging)?;
     let new = Connection::open(staging.join(STORE_FILE))?;
     drop(fresh);
     let mut lost = Vec::new();
@@ -326,12 +328,24 @@ pub fn recover_store(dir: &Path) -> Result<RecoverReport, StoreError> {
 mod tests {
     use super::*;
     use crate::job_state::JobState;
+    use crate::store::{JobStore, NewJob, Verified};
+    use ftw_spec::Format;
+
+    fn new_job<'a>(name: &'a str, spec: &'a str, seed: u64) -> NewJob<'a> {
+        NewJob {
+            name,
+            spec,
+            format: Format::Toml,
+            seed,
+            max_generations: 10,
+        }
+    }
 
     /// A store with one succeeded job (two generations, a result file) and
     /// one queued job.
     fn store_with_jobs(dir: &Path) -> (String, String) {
-        let store = Store::open(dir).unwrap();
-        let done = store.insert_job("a", "seed = 1", "toml", 1, 10).unwrap();
+        let store = SqliteStore::open(dir).unwrap();
+        let done = store.insert_job(new_job("a", "seed = 1", 1)).unwrap();
         let state = |g: u64| {
             let text = format!(
                 r#"{{"generation":{g},"population":[],"fitnesses":[],"best":{{"chromosome":{{"genes":[]}},"fitness":0.5,"record":null}},"stall":0,"history":[]}}"#
@@ -344,11 +358,13 @@ mod tests {
             .finish_job(
                 &done.id,
                 &[("result.json".into(), "{\"ratio\": 0.5}\n".into())],
-                0.5,
-                "grid 0.05"
+                &Verified {
+                    ratio: 0.5,
+                    fidelity: "grid 0.05".into(),
+                },
             )
             .unwrap());
-        let queued = store.insert_job("b", "seed = 2", "toml", 2, 10).unwrap();
+        let queued = store.insert_job(new_job("b", "seed = 2", 2)).unwrap();
         (done.id, queued.id)
     }
 
@@ -368,7 +384,7 @@ mod tests {
         let (done, queued) = store_with_jobs(dir.path());
         assert!(check_store(dir.path()).unwrap().is_sound());
         flip_result_byte(dir.path());
-        let store = Store::open(dir.path()).unwrap();
+        let store = SqliteStore::open(dir.path()).unwrap();
         let e = store.results(&done).unwrap_err();
         assert!(matches!(e, StoreError::DataLoss { .. }), "{e}");
         assert!(e.to_string().contains("result file result.json"), "{e}");
@@ -379,14 +395,14 @@ mod tests {
         let rec = recover_store(dir.path()).unwrap();
         assert_eq!(rec.copied, [2, 2, 0, 0], "{rec:?}");
         assert!(rec.damaged.is_file(), "the damaged file is kept");
-        let store = Store::open(dir.path()).unwrap();
+        let store = SqliteStore::open(dir.path()).unwrap();
         let job = store.job(&done).unwrap().unwrap();
         assert_eq!(job.state, JobState::Failed);
         assert!(job.error.contains("ftw store recover"), "{}", job.error);
         assert_eq!(store.job(&queued).unwrap().unwrap().state, JobState::Queued);
         assert_eq!(store.last_generation(&done).unwrap().unwrap().generation, 1);
         // Ids go on from the old ones, never reused.
-        let next = store.insert_job("c", "seed = 3", "toml", 3, 10).unwrap();
+        let next = store.insert_job(new_job("c", "seed = 3", 3)).unwrap();
         assert_eq!(next.id, "job-3");
         drop(store);
         assert!(check_store(dir.path()).unwrap().is_sound());
@@ -398,7 +414,7 @@ mod tests {
     fn an_empty_or_foreign_store_file_is_refused_naming_it() {
         let dir = tempfile::tempdir().unwrap();
         std::fs::write(dir.path().join(STORE_FILE), b"").unwrap();
-        let e = Store::open(dir.path()).err().unwrap().to_string();
+        let e = SqliteStore::open(dir.path()).err().unwrap().to_string();
         assert!(
             e.contains(STORE_FILE) && e.contains("empty (0 bytes)"),
             "{e}"
@@ -416,7 +432,7 @@ mod tests {
             b"these are not the jobs you are looking for",
         )
         .unwrap();
-        let e = Store::open(dir.path()).err().unwrap().to_string();
+        let e = SqliteStore::open(dir.path()).err().unwrap().to_string();
         assert!(
             e.contains(STORE_FILE) && e.contains("not a database"),
             "{e}"
@@ -428,10 +444,10 @@ mod tests {
     fn a_store_that_fails_quick_check_is_refused_and_recovered() {
         let dir = tempfile::tempdir().unwrap();
         {
-            let store = Store::open(dir.path()).unwrap();
+            let store = SqliteStore::open(dir.path()).unwrap();
             for k in 0..400 {
                 store
-                    .insert_job(&format!("job {k}"), &"x".repeat(500), "toml", k, 10)
+                    .insert_job(new_job(&format!("job {k}"), &"x".repeat(500), k))
                     .unwrap();
             }
         }
@@ -444,7 +460,7 @@ mod tests {
             *b = 0x5a;
         }
         std::fs::write(&path, &bytes).unwrap();
-        let e = Store::open(dir.path()).err().unwrap().to_string();
+        let e = SqliteStore::open(dir.path()).err().unwrap().to_string();
         assert!(e.contains(STORE_FILE), "{e}");
         assert!(e.contains("quick_check") || e.contains("malformed"), "{e}");
         eprintln!("{e}");
@@ -454,6 +470,6 @@ mod tests {
         let rec = recover_store(dir.path()).unwrap();
         assert!(rec.copied[0] > 0, "{rec:?}");
         assert!(check_store(dir.path()).unwrap().is_sound());
-        Store::open(dir.path()).unwrap();
+        SqliteStore::open(dir.path()).unwrap();
     }
 }
