@@ -4,6 +4,7 @@
 
 use crate::job_state::JobState;
 use crate::proto;
+use ftw_designer::{EvalError, Evaluation, FitnessRecord};
 use ftw_kinematics::{DhJoint, DhRobot, TaskKind};
 use ftw_workspace::{Arc, EstimatorSettings, Robot, RobotError, SettingsRangeError};
 use thiserror::Error;
@@ -45,6 +46,18 @@ pub(crate) enum WireError {
     /// The settings are out of range.
     #[error("settings: {0}")]
     Settings(SettingsRangeError),
+}
+
+/// A worker's outcome as the submitter's evaluation.
+pub(crate) fn evaluation_of(outcome: proto::task_result::Outcome) -> Evaluation {
+    match outcome {
+        proto::task_result::Outcome::Sizes(z) => Ok(FitnessRecord {
+            s_f: z.s_f,
+            s_0max: z.s_0max,
+            ratio: z.ratio,
+        }),
+        proto::task_result::Outcome::EstimateError(e) => Err(EvalError::Estimate(e)),
+    }
 }
 
 /// The wire form of a job state.

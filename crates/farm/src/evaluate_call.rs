@@ -6,9 +6,9 @@
 //! and the drop takes the task back from the queue, or from the worker that
 //! holds it (who is told to drop it).
 
+use crate::audit;
 use crate::convert::{robot_to_proto, settings_to_proto};
 use crate::dispatch::{Dispatcher, TaskSpec};
-use crate::verify;
 use ftw_designer::Evaluation;
 use ftw_workspace::{EstimatorSettings, Robot};
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -81,7 +81,7 @@ pub(crate) async fn evaluate_call(
         Ok(Some(d)) => {
             let checker = dispatcher.clone();
             let checked = tokio::task::spawn_blocking(move || {
-                verify::accept(&checker, &d, &wire_robot, wire_settings).then_some(d.evaluation)
+                audit::accept(&checker, &d, &wire_robot, wire_settings).then_some(d.evaluation)
             })
             .await
             .map_err(|e| Status::internal(e.to_string()))?;

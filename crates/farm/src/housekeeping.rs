@@ -1,5 +1,5 @@
 //! Housekeeping: the coordinator's clock. Every 250 ms it takes back the
-//! leases whose deadline passed (see the task's life in `dispatch.rs`) and
+//! leases whose deadline passed (see the task's life in `dispatch/`) and
 //! sets the Prometheus gauges (tasks queued and in flight, workers, leases
 //! taken back, evaluations per second); every 2 s the job counts by state;
 //! every 10 s, when no task is queued or in flight, it hands the memory the

@@ -41,6 +41,7 @@
 //! or field to fix.
 #![deny(missing_docs)]
 
+mod audit;
 mod auth;
 mod client;
 mod config;
@@ -50,6 +51,7 @@ mod dashboard;
 mod digest;
 mod dispatch;
 mod evaluate_call;
+mod evaluation;
 mod housekeeping;
 mod http_thread;
 mod job;
@@ -62,7 +64,6 @@ mod shutdown;
 mod state;
 mod status_map;
 mod store;
-mod verify;
 mod worker;
 mod worker_service;
 

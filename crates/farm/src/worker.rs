@@ -13,7 +13,7 @@
 //! loop both listen to.
 
 use crate::client::{ClientConfig, ClientError};
-use crate::convert::{robot_from_proto, settings_from_proto, WireError};
+use crate::evaluation::evaluate_task;
 use crate::proto::worker_service_client::WorkerServiceClient;
 use crate::proto::{self, coordinator_message::Message as Out, worker_message::Message as In};
 use crate::protocol::VERSION;
@@ -64,39 +64,6 @@ pub struct WorkerConfig {
     pub capacity: usize,
     /// The name shown in the coordinator's logs.
     pub name: String,
-}
-
-/// Why a task has no sizes; its text goes back to the coordinator as the
-/// task's estimate error.
-#[derive(Debug, Error)]
-enum TaskError {
-    /// The task is not valid input.
-    #[error(transparent)]
-    Wire(#[from] WireError),
-    /// The estimator refused the robot (or panicked).
-    #[error(transparent)]
-    Estimate(#[from] ftw_designer::EvalError),
-}
-
-/// Evaluates one task exactly as the embedded designer would.
-pub(crate) fn evaluate_task(task: &proto::Task) -> proto::task_result::Outcome {
-    let robot = task.robot.as_ref().ok_or(WireError::Missing("robot"));
-    let settings = task.settings.as_ref().ok_or(WireError::Missing("settings"));
-    let outcome = robot
-        .and_then(robot_from_proto)
-        .map_err(TaskError::from)
-        .and_then(|robot| {
-            let settings = settings.and_then(settings_from_proto)?;
-            Ok(ftw_designer::evaluate_robot(&robot, &settings)?)
-        });
-    match outcome {
-        Ok(r) => proto::task_result::Outcome::Sizes(proto::Sizes {
-            s_f: r.s_f,
-            s_0max: r.s_0max,
-            ratio: r.ratio,
-        }),
-        Err(e) => proto::task_result::Outcome::EstimateError(e.to_string()),
-    }
 }
 
 enum SessionEnd {

@@ -8,7 +8,7 @@
 //!
 //! A result is handed to the dispatcher as it is; whether it is accepted
 //! (only from the worker that holds the task) is the dispatcher's rule, see
-//! the task's life in `dispatch.rs`.
+//! the task's life in `dispatch/`.
 
 use crate::proto::worker_service_server::WorkerService;
 use crate::proto::{self, worker_message::Message as In};

@@ -6,11 +6,11 @@
 //! until it has one, the GA sees the same fitnesses as `ftw design`.
 
 use super::{JobContext, JobHandle};
+use crate::audit;
 use crate::convert::{robot_to_proto, settings_to_proto};
 use crate::dispatch::{Dispatcher, TaskSpec};
 use crate::proto;
 use crate::store::{EvaluationKey, StoreError};
-use crate::verify;
 use ftw_designer::{Chromosome, EvalError, Evaluation, Evaluator, GeneSpace};
 use ftw_spec::DesignJob;
 use ftw_workspace::EstimatorSettings;
@@ -35,8 +35,8 @@ pub(crate) fn evaluate_on_farm(
     let wire_settings = settings_to_proto(settings);
     let mut pending: HashSet<usize> = robots.keys().copied().collect();
     let mut done = HashMap::new();
-    // Answers taken without a check, by worker: held back from `on_result`
-    // (the store) until the batch ends, since a later check may show their
+    // Answers taken without an audit, by worker: held back from `on_result`
+    // (the store) until the batch ends, since a later audit may show their
     // worker lying.
     let mut unchecked: HashMap<usize, u64> = HashMap::new();
     while !pending.is_empty() {
@@ -64,7 +64,7 @@ pub(crate) fn evaluate_on_farm(
                     if !pending.contains(&d.tag) {
                         continue;
                     }
-                    if !verify::accept(dispatcher, &d, &robots[&d.tag], wire_settings) {
+                    if !audit::accept(dispatcher, &d, &robots[&d.tag], wire_settings) {
                         // The liar's other unchecked answers of this batch go
                         // back too; everything outstanding is sent again.
                         let liar = d.worker;
@@ -82,7 +82,7 @@ pub(crate) fn evaluate_on_farm(
                         break;
                     }
                     pending.remove(&d.tag);
-                    if d.verify {
+                    if audit::is_audited(&d) {
                         on_result(d.tag, &d.evaluation);
                     } else {
                         unchecked.insert(d.tag, d.worker);

@@ -1,304 +1,24 @@
-//! Task dispatch: the queue of fitness tasks, the connected workers, leases.
-//!
-//! The rules (DESIGN.md section 5):
-//! - a task is leased to one worker at a time, with a deadline that the
-//!   worker's heartbeats renew; on an expired lease or a lost stream it goes
-//!   back to the front of its job's queue;
-//! - a worker holds at most its announced capacity; a worker that announced
-//!   `lease_ahead` (it queues tasks and evaluates `capacity` at once) holds
-//!   up to `capacity` more in its queue, as many as cover one round trip
-//!   ([`WorkerEntry::ahead`], at most [`LEASE_AHEAD_MAX`]), leased to it in
-//!   one `TaskBatch`; a draining worker is leased nothing new;
-//! - jobs share the workers round-robin, one task at a time;
-//! - a result is accepted only from a worker that holds the task (its
-//!   holder, or the backup of a straggler); any other (a duplicate after a
-//!   re-lease, a stray or malformed result) is dropped and counted, never
-//!   delivered twice;
-//! - a new worker session holds at most [`SLOW_START`] tasks, one more per
-//!   result up to its capacity, half as many per expired lease or per task
-//!   its backup finished first;
-//! - with nothing queued, an idle worker gets a second copy of a task in
-//!   flight for over [`BACKUP_FACTOR`] times the mean task time (a backup);
-//! - cancelling a job withdraws its queued tasks and tells the workers that
-//!   hold its leased ones to drop them.
-//!
-//! The life of a task, in one place. A task is in one of three states, and
-//! a lease can expire:
-//!
-//! - QUEUED: in its job's queue, held by no worker;
-//! - LEASED(worker, deadline): sent to one worker, which holds it until it
-//!   answers; every heartbeat that names the task moves the deadline on;
-//! - EXPIRED: the deadline passed (`expire`, from housekeeping) or the
-//!   holder's stream ended (`remove_worker`, `disconnect_all`). This is a
-//!   step, not a resting state: the holder is told to drop the task, and the
-//!   task goes back to the front of its job's queue, QUEUED again;
-//! - DONE: the holder's result was delivered to the job, once; the task is
-//!   forgotten.
-//!
-//! The rule for duplicates: a result counts only if it comes from the
-//! current holder of a LEASED task. A result for a task that is DONE or
-//! withdrawn (`UnknownTask`), from a worker that no longer holds it after
-//! an expiry and a re-lease (`NotHolder`), or with no outcome (`Malformed`)
-//! is rejected and counted, so a task is delivered at most once, and
-//! exactly once as long as some worker finishes it.
-//!
-//! ```text
-//!            submit                 lease (pump: a worker with a free slot,
-//!   ─────────────────▶ QUEUED ─────────▶ LEASED(worker, deadline)   jobs round-robin)
-//!                        ▲                 │   │  │
-//!                        │  deadline passed│   │  │ heartbeat naming the task:
-//!                        │  or stream lost │   │  └──▶ deadline = now + lease
-//!                        └─────────────────┘   │
-//!                           (holder is told    │ result from the holder
-//!                            to drop it)       ▼
-//!                                            DONE: delivered once to the job;
-//!   cancel_job: QUEUED or LEASED ──▶ gone    any later result for the task
-//!   (the holder is told to drop it)          (duplicate, late, stray) is rejected
-//! ```
-//!
-//! The dispatcher is synchronous (one mutex) so that both the job threads
-//! and the async gRPC handlers can call it; sending to a worker is a
-//! non-blocking push onto the worker's outbound channel.
+//! The dispatcher: the synchronous state of `dispatch/` behind one mutex
+//! (tasks, the job queues, the workers, the counters) and the calls that
+//! move it, as the module doc draws the rules.
 
+use super::backup::straggler;
+use super::delivery::{Delivery, Reply};
+use super::queue::{JobQueues, RoundRobin};
+use super::task::{Lease, Released, TaskEntry, TaskSpec, TaskState};
+use super::workers::{least_loaded, WorkerChannel, WorkerEntry, WorkerHello, WorkerStatus};
+use crate::convert::evaluation_of;
 use crate::proto::{self, coordinator_message::Message as Out};
-use ftw_designer::{EvalError, Evaluation, FitnessRecord};
-use std::collections::{BTreeMap, HashMap, HashSet, VecDeque};
-use std::sync::mpsc;
+use std::collections::{BTreeMap, HashMap};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
-use tokio::sync::mpsc::UnboundedSender;
 
-/// Results a new worker session must have checked before its results are
-/// only sampled: every one of its first [`PROBATION`] results.
-pub const PROBATION: u64 = 4;
-/// After probation, every [`VERIFY_EVERY`]-th result of a worker is checked
-/// (2%).
-pub const VERIFY_EVERY: u64 = 50;
-/// Tasks a new worker session may hold at first; one more per result it
-/// returns, up to its announced capacity, and half as many each time one
-/// of its leases expires (slow start: a worker that holds tasks and returns
-/// nothing soon holds none).
-pub const SLOW_START: usize = 2;
-/// A task held for longer than this many times the mean task time (and at
-/// least [`BACKUP_MIN`]) while a worker has nothing else to do is leased a
-/// second time, to that worker (a backup, as MapReduce does with
-/// stragglers): the first result counts, the other holder is told to drop
-/// it, and a holder beaten by its backup gets its window halved. So a
-/// worker that heartbeats forever and never answers stalls nothing.
-pub const BACKUP_FACTOR: f64 = 4.0;
-/// The least time in flight before a task gets a backup.
-pub const BACKUP_MIN: Duration = Duration::from_secs(1);
-/// The most tasks a `lease_ahead` worker holds beyond its capacity,
-/// whatever its round trip (a bound against a wild estimate).
-pub const LEASE_AHEAD_MAX: usize = 64;
-/// The lease-ahead covers this many measured round trips, so that jitter of
-/// the link or of the task times does not drain a far worker's queue.
-pub const LEASE_AHEAD_ROUND_TRIPS: f64 = 2.0;
-
-/// One result as the submitter receives it: its tag, the evaluation, the
-/// worker that computed it, and whether the submitter must check it
-/// (probation or the sample) before taking it.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Delivery {
-    /// The submitter's tag.
-    pub tag: usize,
-    /// The worker's answer.
-    pub evaluation: Evaluation,
-    /// The worker session that sent it.
-    pub worker: u64,
-    /// True when the answer must be recomputed and compared bit for bit
-    /// before it is used.
-    pub verify: bool,
-}
-
-/// Where the result of each submitted task goes: a job thread's channel or
-/// an async call's.
-#[derive(Debug, Clone)]
-pub enum Reply {
-    /// A job thread waiting with `recv_timeout`.
-    Blocking(mpsc::Sender<Delivery>),
-    /// An async call (`Evaluate`) awaiting on the runtime, with no thread of
-    /// its own.
-    Async(UnboundedSender<Delivery>),
-}
-
-impl Reply {
-    /// Delivers a result; false when nobody waits any more.
-    fn send(&self, result: Delivery) -> bool {
-        match self {
-            Reply::Blocking(tx) => tx.send(result).is_ok(),
-            Reply::Async(tx) => tx.send(result).is_ok(),
-        }
-    }
-}
-
-impl From<mpsc::Sender<Delivery>> for Reply {
-    fn from(tx: mpsc::Sender<Delivery>) -> Reply {
-        Reply::Blocking(tx)
-    }
-}
-
-impl From<UnboundedSender<Delivery>> for Reply {
-    fn from(tx: UnboundedSender<Delivery>) -> Reply {
-        Reply::Async(tx)
-    }
-}
-
-/// The outbound channel of a worker's stream.
-pub type WorkerChannel = UnboundedSender<Result<proto::CoordinatorMessage, tonic::Status>>;
-
-/// One task to evaluate: a robot under estimator settings.
-#[derive(Debug, Clone)]
-pub struct TaskSpec {
-    /// The submitter's tag, returned with the result.
-    pub tag: usize,
-    /// The robot.
-    pub robot: proto::Robot,
-}
-
-struct TaskEntry {
-    job_id: String,
-    generation: u64,
-    tag: usize,
-    robot: proto::Robot,
-    settings: proto::EstimatorSettings,
-    reply: Reply,
-    /// The holder and its deadline.
-    lease: Option<(u64, Instant)>,
-    /// When the holder got it.
-    leased_at: Option<Instant>,
-    /// A second holder of a straggler (see [`BACKUP_FACTOR`]), and its deadline.
-    backup: Option<(u64, Instant)>,
-}
-
-impl TaskEntry {
-    /// True when `worker` holds the task (as holder or backup).
-    fn held_by(&self, worker: u64) -> bool {
-        self.lease.is_some_and(|(w, _)| w == worker)
-            || self.backup.is_some_and(|(w, _)| w == worker)
-    }
-}
-
-/// A connected worker as its `Hello` describes it.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct WorkerHello {
-    /// Its name in logs.
-    pub name: String,
-    /// The address its connection comes from (`?` when unknown).
-    pub address: String,
-    /// Tasks it evaluates at once.
-    pub capacity: usize,
-    /// It queues tasks beyond `capacity` and takes `TaskBatch` messages.
-    pub lease_ahead: bool,
-}
-
-struct WorkerEntry {
-    name: String,
-    address: String,
-    capacity: usize,
-    lease_ahead: bool,
-    /// Tasks it may hold now ([`SLOW_START`]), at most [`WorkerEntry::limit`].
-    window: usize,
-    /// The round trip to it in seconds (lease to result, less the time the
-    /// worker held the task), exponentially weighted.
-    round_trip: Option<f64>,
-    /// Its evaluation time per task in seconds, exponentially weighted.
-    task_seconds: Option<f64>,
-    /// Results accepted from this session.
-    accepted: u64,
-    holding: HashSet<u64>,
-    channel: WorkerChannel,
-    draining: bool,
-    /// When the session joined.
-    joined: Instant,
-    /// Its last heartbeat or result.
-    last_seen: Instant,
-    /// Its leases that expired.
-    expired: u64,
-}
-
-/// A connected worker as the dashboard shows it.
-#[derive(Debug, Clone, PartialEq)]
-pub struct WorkerStatus {
-    /// The session id.
-    pub id: u64,
-    /// Its name.
-    pub name: String,
-    /// The address its connection comes from.
-    pub address: String,
-    /// Tasks it evaluates at once.
-    pub capacity: usize,
-    /// Tasks it holds now (evaluating and queued).
-    pub holding: usize,
-    /// Tasks leased beyond its capacity ([`WorkerEntry::ahead`]).
-    pub ahead: usize,
-    /// Its measured round trip, seconds.
-    pub round_trip: Option<f64>,
-    /// Results accepted per second since it joined.
-    pub evaluations_per_second: f64,
-    /// Seconds since its last heartbeat or result.
-    pub last_seen_seconds: f64,
-    /// Its leases that expired (taken back and reissued).
-    pub expired: u64,
-    /// It takes nothing new.
-    pub draining: bool,
-}
-
-/// `x <- x + (sample - x) / 8`, the first sample taken as it is.
-fn smooth(x: &mut Option<f64>, sample: f64) {
-    *x = Some(match *x {
-        None => sample,
-        Some(v) => v + (sample - v) / 8.0,
-    });
-}
-
-impl WorkerEntry {
-    /// Tasks to lease beyond the capacity so that the worker's slots stay
-    /// busy across a round trip: by Little's law a slot needs
-    /// `1 + rtt / t` tasks in flight, so, with a margin of `k` round trips
-    /// ([`LEASE_AHEAD_ROUND_TRIPS`]),
-    ///
-    /// `ahead = ceil(capacity * k * rtt / t)`, at most [`LEASE_AHEAD_MAX`],
-    ///
-    /// with `rtt` the measured round trip and `t` the worker's evaluation
-    /// time; 0 for a worker that does not queue, or before its first result.
-    fn ahead(&self) -> usize {
-        match (self.lease_ahead, self.round_trip, self.task_seconds) {
-            (true, Some(rtt), Some(t)) => {
-                let n = (self.capacity as f64 * LEASE_AHEAD_ROUND_TRIPS * rtt / t.max(1e-6)).ceil();
-                if n.is_finite() {
-                    (n.max(0.0) as usize).min(LEASE_AHEAD_MAX)
-                } else {
-                    LEASE_AHEAD_MAX
-                }
-            }
-            _ => 0,
-        }
-    }
-
-    /// The most tasks it may hold: its capacity and the lease-ahead.
-    fn limit(&self) -> usize {
-        self.capacity + self.ahead()
-    }
-
-    /// Tasks it can be leased now (0 while draining).
-    fn free(&self) -> usize {
-        if self.draining {
-            return 0;
-        }
-        self.window
-            .min(self.limit())
-            .saturating_sub(self.holding.len())
-    }
-}
-
-#[derive(Default)]
 struct State {
     next_task: u64,
     next_worker: u64,
     tasks: HashMap<u64, TaskEntry>,
-    queues: BTreeMap<String, VecDeque<u64>>,
-    cursor: Option<String>,
+    /// The queued tasks and the policy that orders them.
+    queue: Box<dyn JobQueues>,
     workers: BTreeMap<u64, WorkerEntry>,
     completed: u64,
     rejected: u64,
@@ -358,10 +78,23 @@ pub struct Dispatcher {
 }
 
 impl Dispatcher {
-    /// A dispatcher whose leases last `lease` without a heartbeat.
+    /// A dispatcher whose leases last `lease` without a heartbeat, its jobs
+    /// served round-robin.
     pub fn new(lease: Duration) -> Dispatcher {
         Dispatcher {
-            state: Mutex::new(State::default()),
+            state: Mutex::new(State {
+                next_task: 0,
+                next_worker: 0,
+                tasks: HashMap::new(),
+                queue: Box::new(RoundRobin::default()),
+                workers: BTreeMap::new(),
+                completed: 0,
+                rejected: 0,
+                reissued: 0,
+                quarantined: 0,
+                backups: 0,
+                mean_task: 0.0,
+            }),
             lease,
         }
     }
@@ -398,15 +131,10 @@ impl Dispatcher {
                     robot: t.robot,
                     settings,
                     reply: reply.clone(),
-                    lease: None,
-                    leased_at: None,
-                    backup: None,
+                    state: TaskState::Queued,
                 },
             );
-            s.queues
-                .entry(job_id.to_string())
-                .or_default()
-                .push_back(id);
+            s.queue.push_back(job_id, id);
         }
         self.pump(&mut s);
     }
@@ -416,27 +144,8 @@ impl Dispatcher {
         let mut s = self.lock();
         s.next_worker += 1;
         let id = s.next_worker;
-        let capacity = hello.capacity.max(1);
-        tracing::info!(worker = id, name = %hello.name, capacity, lease_ahead = hello.lease_ahead, "worker joined");
-        s.workers.insert(
-            id,
-            WorkerEntry {
-                name: hello.name,
-                address: hello.address,
-                capacity,
-                lease_ahead: hello.lease_ahead,
-                window: SLOW_START.min(capacity),
-                round_trip: None,
-                task_seconds: None,
-                accepted: 0,
-                holding: HashSet::new(),
-                channel,
-                draining: false,
-                joined: Instant::now(),
-                last_seen: Instant::now(),
-                expired: 0,
-            },
-        );
+        tracing::info!(worker = id, name = %hello.name, capacity = hello.capacity.max(1), lease_ahead = hello.lease_ahead, "worker joined");
+        s.workers.insert(id, WorkerEntry::new(hello, channel));
         self.pump(&mut s);
         id
     }
@@ -454,7 +163,7 @@ impl Dispatcher {
         self.pump(&mut s);
     }
 
-    /// Ends a worker session whose result did not match its check: its
+    /// Ends a worker session whose result did not match its audit: its
     /// stream is closed with `PERMISSION_DENIED`, its leases go back to the
     /// queue, and nothing more is leased to it (a new session starts on
     /// probation again).
@@ -507,12 +216,7 @@ impl Dispatcher {
         }
         for t in task_ids {
             if let Some(e) = s.tasks.get_mut(t) {
-                if matches!(e.lease, Some((w, _)) if w == worker) {
-                    e.lease = Some((worker, deadline));
-                }
-                if matches!(e.backup, Some((w, _)) if w == worker) {
-                    e.backup = Some((worker, deadline));
-                }
+                e.renew(worker, deadline);
             }
         }
     }
@@ -543,26 +247,20 @@ impl Dispatcher {
         let entry = s.tasks.remove(&id).expect("checked above");
         // The other holder drops it; a holder beaten by its backup gets its
         // window halved.
-        let primary = entry.lease.map(|(w, _)| w);
-        for other in [primary, entry.backup.map(|(w, _)| w)]
-            .into_iter()
-            .flatten()
-        {
-            if other == worker {
-                continue;
-            }
+        let primary = entry.holder();
+        for other in entry.holders().filter(|&w| w != worker) {
             if let Some(o) = s.workers.get_mut(&other) {
                 o.holding.remove(&id);
                 let _ = o.channel.send(Ok(cancel_message(id)));
                 if Some(other) == primary {
-                    o.window /= 2;
+                    o.window.halve();
                 }
             }
         }
         let mut in_flight = None;
-        if let (Some(at), Some(p)) = (entry.leased_at, primary) {
-            if p == worker {
-                let t = arrived.saturating_duration_since(at).as_secs_f64();
+        if let TaskState::Leased { holder, since, .. } = entry.state {
+            if holder.worker == worker {
+                let t = arrived.saturating_duration_since(since).as_secs_f64();
                 in_flight = Some(t);
                 s.mean_task = if s.completed == 0 {
                     t
@@ -571,32 +269,23 @@ impl Dispatcher {
                 };
             }
         }
-        let mut verify = true;
+        let mut accepted = 0;
         if let Some(w) = s.workers.get_mut(&worker) {
             w.holding.remove(&id);
             w.accepted += 1;
             w.last_seen = arrived;
-            // The round trip: the time in flight less the time the worker
-            // held the task (a worker that does not say gives no sample).
-            if let Some(t) = in_flight {
-                if result.held_seconds > 0.0 && result.held_seconds.is_finite() {
-                    smooth(&mut w.round_trip, (t - result.held_seconds).max(0.0));
-                }
-            }
-            if result.seconds > 0.0 && result.seconds.is_finite() {
-                smooth(&mut w.task_seconds, result.seconds);
-            }
-            w.window = (w.window + 1).min(w.limit());
+            w.window
+                .on_result(in_flight, result.held_seconds, result.seconds);
             tracing::debug!(
                 worker,
-                round_trip_ms = w.round_trip.unwrap_or(0.0) * 1e3,
-                task_ms = w.task_seconds.unwrap_or(0.0) * 1e3,
-                ahead = w.ahead(),
-                window = w.window,
+                round_trip_ms = w.window.round_trip.unwrap_or(0.0) * 1e3,
+                task_ms = w.window.task_seconds().unwrap_or(0.0) * 1e3,
+                ahead = w.window.ahead(),
+                window = w.window.size(),
                 holding = w.holding.len(),
                 "result accepted"
             );
-            verify = w.accepted <= PROBATION || w.accepted % VERIFY_EVERY == 0;
+            accepted = w.accepted;
         }
         s.completed += 1;
         let evaluation = evaluation_of(outcome);
@@ -605,7 +294,7 @@ impl Dispatcher {
             tag: entry.tag,
             evaluation,
             worker,
-            verify,
+            accepted,
         });
         self.pump(&mut s);
         Ok(())
@@ -619,17 +308,15 @@ impl Dispatcher {
             .tasks
             .iter()
             .flat_map(|(&id, e)| {
-                [e.lease, e.backup]
-                    .into_iter()
-                    .flatten()
-                    .filter(move |&(_, d)| d <= now)
-                    .map(move |(w, _)| (id, w))
+                e.leases()
+                    .filter(move |l| l.deadline <= now)
+                    .map(move |l| (id, l.worker))
             })
             .collect();
         for &(id, w) in &expired {
             if let Some(worker) = s.workers.get_mut(&w) {
                 worker.holding.remove(&id);
-                worker.window /= 2;
+                worker.window.halve();
                 worker.expired += 1;
                 let _ = worker.channel.send(Ok(cancel_message(id)));
                 tracing::warn!(task = id, worker = w, name = %worker.name, "lease expired");
@@ -644,7 +331,7 @@ impl Dispatcher {
     /// Withdraws every task of a job; returns how many were outstanding.
     pub fn cancel_job(&self, job_id: &str) -> usize {
         let mut s = self.lock();
-        s.queues.remove(job_id);
+        s.queue.remove_job(job_id);
         let ids: Vec<u64> = s
             .tasks
             .iter()
@@ -653,7 +340,7 @@ impl Dispatcher {
             .collect();
         for id in &ids {
             if let Some(e) = s.tasks.remove(id) {
-                for (w, _) in [e.lease, e.backup].into_iter().flatten() {
+                for w in e.holders() {
                     if let Some(worker) = s.workers.get_mut(&w) {
                         worker.holding.remove(id);
                         let _ = worker.channel.send(Ok(cancel_message(*id)));
@@ -669,29 +356,17 @@ impl Dispatcher {
     pub fn workers(&self) -> Vec<WorkerStatus> {
         let s = self.lock();
         let now = Instant::now();
-        s.workers
-            .iter()
-            .map(|(&id, w)| WorkerStatus {
-                id,
-                name: w.name.clone(),
-                address: w.address.clone(),
-                capacity: w.capacity,
-                holding: w.holding.len(),
-                ahead: w.ahead(),
-                round_trip: w.round_trip,
-                evaluations_per_second: w.accepted as f64
-                    / now.duration_since(w.joined).as_secs_f64().max(1e-3),
-                last_seen_seconds: now.duration_since(w.last_seen).as_secs_f64(),
-                expired: w.expired,
-                draining: w.draining,
-            })
-            .collect()
+        s.workers.iter().map(|(&id, w)| w.status(id, now)).collect()
     }
 
     /// Current counters.
     pub fn stats(&self) -> DispatchStats {
         let s = self.lock();
-        let in_flight = s.tasks.values().filter(|e| e.lease.is_some()).count();
+        let in_flight = s
+            .tasks
+            .values()
+            .filter(|e| e.state != TaskState::Queued)
+            .count();
         DispatchStats {
             queued: s.tasks.len() - in_flight,
             in_flight,
@@ -708,67 +383,36 @@ impl Dispatcher {
     /// quarantine): a backup becomes the holder, else the task is queued
     /// again.
     fn release(s: &mut State, id: u64, worker: u64) {
-        let Some(e) = s.tasks.get_mut(&id) else {
-            return;
-        };
-        if e.backup.is_some_and(|(w, _)| w == worker) {
-            e.backup = None;
-        } else if e.lease.is_some_and(|(w, _)| w == worker) {
-            match e.backup.take() {
-                Some(b) => {
-                    e.lease = Some(b);
-                    e.leased_at = Some(Instant::now());
-                }
-                None => Self::requeue(s, id),
-            }
+        let released = s.tasks.get_mut(&id).map(|e| e.release(worker));
+        if released == Some(Released::Requeued) {
+            Self::requeue(s, id);
         }
     }
 
+    /// Task `id` back to the front of its job's queue, QUEUED.
     fn requeue(s: &mut State, id: u64) {
         if let Some(e) = s.tasks.get_mut(&id) {
-            e.lease = None;
-            e.leased_at = None;
-            e.backup = None;
+            e.state = TaskState::Queued;
             let job = e.job_id.clone();
             s.reissued += 1;
-            s.queues.entry(job).or_default().push_front(id);
+            s.queue.push_front(&job, id);
         }
-    }
-
-    /// The next queued task, round-robin over jobs.
-    fn next_task(s: &mut State) -> Option<u64> {
-        let after = s.cursor.clone();
-        let pick = {
-            let mut later = s
-                .queues
-                .iter()
-                .filter(|(j, q)| !q.is_empty() && after.as_ref().is_none_or(|a| *j > a));
-            let mut any = s.queues.iter().filter(|(_, q)| !q.is_empty());
-            later.next().or_else(|| any.next()).map(|(j, _)| j.clone())
-        }?;
-        let id = s.queues.get_mut(&pick)?.pop_front();
-        if s.queues.get(&pick).is_some_and(|q| q.is_empty()) {
-            s.queues.remove(&pick);
-        }
-        s.cursor = Some(pick);
-        id
     }
 
     /// Leases queued tasks to workers with free slots, the least loaded
-    /// first; what one worker gets in one pump goes out as one message (a
-    /// `TaskBatch` to a `lease_ahead` worker).
+    /// first, in the queue policy's order; what one worker gets in one pump
+    /// goes out as one message (a `TaskBatch` to a `lease_ahead` worker).
     fn pump(&self, s: &mut State) {
         loop {
             let deadline = Instant::now() + self.lease;
             let mut batches: BTreeMap<u64, Vec<proto::Task>> = BTreeMap::new();
-            while let Some(worker) = Self::least_loaded(s) {
-                let Some(task) = Self::next_task(s) else {
+            while let Some(worker) = least_loaded(&s.workers) {
+                let Some(task) = s.queue.pop() else {
                     break;
                 };
                 let entry = s.tasks.get_mut(&task).expect("queued tasks exist");
-                entry.lease = Some((worker, deadline));
-                entry.leased_at = Some(Instant::now());
-                let wire = task_message(task, entry);
+                entry.lease(worker, deadline);
+                let wire = entry.message(task);
                 s.workers
                     .get_mut(&worker)
                     .expect("picked above")
@@ -780,7 +424,7 @@ impl Dispatcher {
             for (worker, tasks) in batches {
                 let ids: Vec<u64> = tasks.iter().map(|t| t.task_id).collect();
                 let w = s.workers.get_mut(&worker).expect("picked above");
-                let sent = if w.lease_ahead && tasks.len() > 1 {
+                let sent = if w.window.lease_ahead && tasks.len() > 1 {
                     w.channel.send(Ok(batch_message(tasks))).is_ok()
                 } else {
                     tasks.into_iter().all(|t| {
@@ -811,51 +455,35 @@ impl Dispatcher {
         self.lease_backups(s);
     }
 
-    /// The worker with the most free slots (the lowest id among equals).
-    fn least_loaded(s: &State) -> Option<u64> {
-        s.workers
-            .iter()
-            .filter(|(_, w)| w.free() > 0)
-            .max_by_key(|(&id, w)| (w.free(), std::cmp::Reverse(id)))
-            .map(|(&id, _)| id)
-    }
-
     /// With nothing queued, gives idle workers a second copy of the
-    /// stragglers, oldest first (see [`BACKUP_FACTOR`]).
+    /// stragglers, oldest first (see `backup.rs`).
     fn lease_backups(&self, s: &mut State) {
-        let after = (BACKUP_FACTOR * s.mean_task).max(BACKUP_MIN.as_secs_f64());
         let now = Instant::now();
         loop {
-            let Some(worker) = Self::least_loaded(s) else {
+            let Some(worker) = least_loaded(&s.workers) else {
                 return;
             };
-            if s.queues.values().any(|q| !q.is_empty()) {
+            if !s.queue.is_empty() {
                 return;
             }
-            let Some(task) = s
-                .tasks
-                .iter()
-                .filter(|(_, e)| {
-                    e.backup.is_none()
-                        && e.lease.is_some_and(|(p, _)| p != worker)
-                        && e.leased_at
-                            .is_some_and(|t| now.duration_since(t).as_secs_f64() >= after)
-                })
-                .min_by_key(|(&id, e)| (e.leased_at, id))
-                .map(|(&id, _)| id)
-            else {
+            let Some(task) = straggler(&s.tasks, worker, s.mean_task, now) else {
                 return;
             };
             let entry = s.tasks.get_mut(&task).expect("found above");
-            entry.backup = Some((worker, now + self.lease));
+            if let TaskState::Leased { backup, .. } = &mut entry.state {
+                *backup = Some(Lease {
+                    worker,
+                    deadline: now + self.lease,
+                });
+            }
             let message = proto::CoordinatorMessage {
-                message: Some(Out::Task(task_message(task, entry))),
+                message: Some(Out::Task(entry.message(task))),
             };
             let w = s.workers.get_mut(&worker).expect("picked above");
             if w.channel.send(Ok(message)).is_err() {
                 w.draining = true;
                 if let Some(e) = s.tasks.get_mut(&task) {
-                    e.backup = None;
+                    e.release(worker);
                 }
                 continue;
             }
@@ -863,29 +491,6 @@ impl Dispatcher {
             s.backups += 1;
             tracing::info!(task, worker, "straggler leased again as a backup");
         }
-    }
-}
-
-/// A worker's outcome as the submitter's evaluation.
-pub(crate) fn evaluation_of(outcome: proto::task_result::Outcome) -> Evaluation {
-    match outcome {
-        proto::task_result::Outcome::Sizes(z) => Ok(FitnessRecord {
-            s_f: z.s_f,
-            s_0max: z.s_0max,
-            ratio: z.ratio,
-        }),
-        proto::task_result::Outcome::EstimateError(e) => Err(EvalError::Estimate(e)),
-    }
-}
-
-/// Task `id` as it goes to a worker.
-fn task_message(id: u64, entry: &TaskEntry) -> proto::Task {
-    proto::Task {
-        task_id: id,
-        job_id: entry.job_id.clone(),
-        generation: entry.generation,
-        robot: Some(entry.robot.clone()),
-        settings: Some(entry.settings),
     }
 }
 
@@ -904,6 +509,9 @@ fn cancel_message(task_id: u64) -> proto::CoordinatorMessage {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::dispatch::backup::BACKUP_MIN;
+    use crate::dispatch::window::SLOW_START;
+    use std::sync::mpsc;
     use tokio::sync::mpsc::unbounded_channel;
 
     fn robot() -> proto::Robot {
@@ -1118,8 +726,10 @@ mod tests {
         assert!(most <= 8);
     }
 
+    /// What the audit samples by (`audit.rs`): each delivery counts the
+    /// results its worker session has had accepted, from 1.
     #[test]
-    fn probation_then_a_two_percent_sample_is_marked_for_checking() {
+    fn each_delivery_counts_the_results_its_session_had_accepted() {
         let d = Dispatcher::new(Duration::from_secs(10));
         let (reply, results) = mpsc::channel();
         d.submit("job-1", 0, settings(), tasks(200), reply);
@@ -1131,11 +741,8 @@ mod tests {
                 n += 1;
             }
         }
-        let marks: Vec<bool> = results.try_iter().map(|d| d.verify).collect();
-        assert_eq!(marks.len(), 200);
-        assert!(marks[..PROBATION as usize].iter().all(|&v| v), "probation");
-        let sampled = marks[PROBATION as usize..].iter().filter(|&&v| v).count();
-        assert_eq!(sampled, 4, "every 50th of results 5..=200");
+        let counts: Vec<u64> = results.try_iter().map(|d| d.accepted).collect();
+        assert_eq!(counts, (1..=200).collect::<Vec<u64>>());
     }
 
     #[test]
@@ -1280,38 +887,6 @@ mod tests {
                 d.complete(w, r).unwrap();
             }
         }
-    }
-
-    #[test]
-    fn the_lease_ahead_is_bounded() {
-        let (tx, _rx) = unbounded_channel();
-        let mut w = WorkerEntry {
-            name: "w".into(),
-            address: "127.0.0.1:1".into(),
-            capacity: 4,
-            lease_ahead: true,
-            window: 1000,
-            round_trip: None,
-            task_seconds: None,
-            accepted: 0,
-            holding: HashSet::new(),
-            channel: tx,
-            draining: false,
-            joined: Instant::now(),
-            last_seen: Instant::now(),
-            expired: 0,
-        };
-        assert_eq!(w.ahead(), 0, "nothing measured yet");
-        smooth(&mut w.round_trip, 0.05);
-        smooth(&mut w.task_seconds, 0.015);
-        assert_eq!(w.ahead(), 27, "ceil(4 * 2 * 50 / 15)");
-        assert_eq!(w.limit(), 31);
-        w.task_seconds = Some(0.0);
-        assert_eq!(w.ahead(), LEASE_AHEAD_MAX);
-        w.round_trip = Some(f64::INFINITY);
-        assert_eq!(w.ahead(), LEASE_AHEAD_MAX);
-        w.lease_ahead = false;
-        assert_eq!(w.limit(), 4);
     }
 
     #[test]

@@ -1,0 +1,121 @@
+//! The connected workers as the dispatcher keeps them ([`WorkerEntry`]):
+//! what each announced, what it holds, its [`Window`], its stream; and the
+//! pick of the next worker to lease to ([`least_loaded`]).
+
+use super::window::Window;
+use crate::proto;
+use std::collections::{BTreeMap, HashSet};
+use std::time::Instant;
+use tokio::sync::mpsc::UnboundedSender;
+
+/// The outbound channel of a worker's stream.
+pub type WorkerChannel = UnboundedSender<Result<proto::CoordinatorMessage, tonic::Status>>;
+
+/// A connected worker as its `Hello` describes it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct WorkerHello {
+    /// Its name in logs.
+    pub name: String,
+    /// The address its connection comes from (`?` when unknown).
+    pub address: String,
+    /// Tasks it evaluates at once.
+    pub capacity: usize,
+    /// It queues tasks beyond `capacity` and takes `TaskBatch` messages.
+    pub lease_ahead: bool,
+}
+
+/// A connected worker as the dashboard shows it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WorkerStatus {
+    /// The session id.
+    pub id: u64,
+    /// Its name.
+    pub name: String,
+    /// The address its connection comes from.
+    pub address: String,
+    /// Tasks it evaluates at once.
+    pub capacity: usize,
+    /// Tasks it holds now (evaluating and queued).
+    pub holding: usize,
+    /// Tasks leased beyond its capacity (the lease-ahead of `window.rs`).
+    pub ahead: usize,
+    /// Its measured round trip, seconds.
+    pub round_trip: Option<f64>,
+    /// Results accepted per second since it joined.
+    pub evaluations_per_second: f64,
+    /// Seconds since its last heartbeat or result.
+    pub last_seen_seconds: f64,
+    /// Its leases that expired (taken back and reissued).
+    pub expired: u64,
+    /// It takes nothing new.
+    pub draining: bool,
+}
+
+/// One worker session.
+pub(super) struct WorkerEntry {
+    pub(super) name: String,
+    pub(super) address: String,
+    pub(super) window: Window,
+    /// Results accepted from this session.
+    pub(super) accepted: u64,
+    /// The tasks it holds (as holder or backup).
+    pub(super) holding: HashSet<u64>,
+    pub(super) channel: WorkerChannel,
+    pub(super) draining: bool,
+    /// When the session joined.
+    pub(super) joined: Instant,
+    /// Its last heartbeat or result.
+    pub(super) last_seen: Instant,
+    /// Its leases that expired.
+    pub(super) expired: u64,
+}
+
+impl WorkerEntry {
+    /// A new session of the worker `hello` describes, streaming to `channel`.
+    pub(super) fn new(hello: WorkerHello, channel: WorkerChannel) -> WorkerEntry {
+        WorkerEntry {
+            name: hello.name,
+            address: hello.address,
+            window: Window::new(hello.capacity, hello.lease_ahead),
+            accepted: 0,
+            holding: HashSet::new(),
+            channel,
+            draining: false,
+            joined: Instant::now(),
+            last_seen: Instant::now(),
+            expired: 0,
+        }
+    }
+
+    /// Tasks it can be leased now.
+    pub(super) fn free(&self) -> usize {
+        self.window.free(self.holding.len(), self.draining)
+    }
+
+    /// The worker as the dashboard shows it.
+    pub(super) fn status(&self, id: u64, now: Instant) -> WorkerStatus {
+        WorkerStatus {
+            id,
+            name: self.name.clone(),
+            address: self.address.clone(),
+            capacity: self.window.capacity,
+            holding: self.holding.len(),
+            ahead: self.window.ahead(),
+            round_trip: self.window.round_trip,
+            evaluations_per_second: self.accepted as f64
+                / now.duration_since(self.joined).as_secs_f64().max(1e-3),
+            last_seen_seconds: now.duration_since(self.last_seen).as_secs_f64(),
+            expired: self.expired,
+            draining: self.draining,
+        }
+    }
+}
+
+/// The worker with the most free slots (the lowest id among equals).
+pub(super) fn least_loaded(workers: &BTreeMap<u64, WorkerEntry>) -> Option<u64> {
+    workers
+        .iter()
+        .filter(|(_, w)| w.free() > 0)
+        .max_by_key(|(&id, w)| (w.free(), std::cmp::Reverse(id)))
+        .map(|(&id, _)| id)
+}
