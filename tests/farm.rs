@@ -31,8 +31,9 @@ mod remote;
 #[path = "farm/support.rs"]
 mod support;
 
-use ftw_farm::proto;
-use ftw_farm::ClientConfig;
+use ftw_farm::{ClientConfig, FarmClient, JobEvent, JobState, JobStatus};
+use ftw_spec::Format;
+use std::future::Future;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::{Mutex, OnceLock};
@@ -247,18 +248,28 @@ impl Farm {
         }
     }
 
-    fn job(&self, id: &str) -> proto::Job {
-        let config = self.client();
-        rt().block_on(async {
-            config
-                .jobs()
-                .await
-                .unwrap()
-                .get_job(proto::GetJobRequest { id: id.into() })
-                .await
-                .unwrap()
-                .into_inner()
-        })
+    /// Runs `f` with the typed client presenting `token` (or none), on a
+    /// runtime of its own.
+    fn with_client<T, F, Fut>(&self, token: Option<&str>, f: F) -> T
+    where
+        F: FnOnce(FarmClient) -> Fut,
+        Fut: Future<Output = T>,
+    {
+        let config = self.client_as(token);
+        rt().block_on(async move { f(FarmClient::connect(config).await.unwrap()).await })
+    }
+
+    /// Runs `f` with the typed client presenting the farm's token.
+    fn call<T, F, Fut>(&self, f: F) -> T
+    where
+        F: FnOnce(FarmClient) -> Fut,
+        Fut: Future<Output = T>,
+    {
+        self.with_client(self.token.as_deref(), f)
+    }
+
+    fn job(&self, id: &str) -> JobStatus {
+        self.call(|c| async move { c.job(id).await.unwrap() })
     }
 
     /// Waits (at most `secs`) until `pred` holds for the job.
@@ -267,8 +278,8 @@ impl Farm {
         id: &str,
         secs: u64,
         what: &str,
-        pred: impl Fn(&proto::Job) -> bool,
-    ) -> proto::Job {
+        pred: impl Fn(&JobStatus) -> bool,
+    ) -> JobStatus {
         let deadline = Instant::now() + Duration::from_secs(secs);
         loop {
             let j = self.job(id);
@@ -285,12 +296,10 @@ impl Farm {
     }
 
     fn wait_succeeded(&self, id: &str, secs: u64) {
-        let j = self.wait_for(id, secs, "ended", |j| {
-            j.state >= proto::JobState::Succeeded as i32
-        });
+        let j = self.wait_for(id, secs, "ended", JobStatus::is_final);
         assert_eq!(
             j.state,
-            proto::JobState::Succeeded as i32,
+            Some(JobState::Succeeded),
             "{id} did not succeed: {j:?}"
         );
     }
@@ -486,10 +495,10 @@ fn two_jobs_progress_at_once_and_a_cancelled_job_frees_its_worker() {
         .unwrap();
     assert!(st.success());
     let cancelled = farm.job(&a);
-    assert_eq!(cancelled.state, proto::JobState::Cancelled as i32);
+    assert_eq!(cancelled.state, Some(JobState::Cancelled));
     farm.wait_succeeded(&b, 240);
     let later = farm.job(&a);
-    assert_eq!(later.state, proto::JobState::Cancelled as i32);
+    assert_eq!(later.state, Some(JobState::Cancelled));
     assert!(
         later.generations_done <= cancelled.generations_done + 1,
         "the cancelled job went on: {} then {}",
@@ -497,26 +506,14 @@ fn two_jobs_progress_at_once_and_a_cancelled_job_frees_its_worker() {
         later.generations_done
     );
     // Cancelling again, or fetching its result, is a failed precondition.
-    let config = farm.client();
-    rt().block_on(async {
-        let mut jobs = config.jobs().await.unwrap();
-        let e = jobs
-            .cancel_job(proto::CancelJobRequest { id: a.clone() })
-            .await
-            .unwrap_err();
-        assert_eq!(e.code(), tonic::Code::FailedPrecondition);
-        let e = jobs
-            .get_result(proto::GetResultRequest { id: a.clone() })
-            .await
-            .unwrap_err();
-        assert_eq!(e.code(), tonic::Code::FailedPrecondition);
-        let e = jobs
-            .get_job(proto::GetJobRequest {
-                id: "job-999".into(),
-            })
-            .await
-            .unwrap_err();
-        assert_eq!(e.code(), tonic::Code::NotFound);
+    let cancelled_id = a.as_str();
+    farm.call(|c| async move {
+        let e = c.cancel(cancelled_id).await.unwrap_err();
+        assert_eq!(e.code(), "FAILED_PRECONDITION");
+        let e = c.fetch_result(cancelled_id).await.unwrap_err();
+        assert_eq!(e.code(), "FAILED_PRECONDITION");
+        let e = c.job("job-999").await.unwrap_err();
+        assert_eq!(e.code(), "NOT_FOUND");
     });
     // `ftw watch` of the cancelled job exits non-zero, of the other zero.
     let watch = |id: &str| {
@@ -539,40 +536,28 @@ fn tokens_and_specs_are_checked_with_the_right_status_codes() {
     farm.start_worker(2);
     let spec = std::fs::read_to_string(quick_job_file()).unwrap();
     let submit = |token: Option<&str>, spec: &str| {
-        let config = farm.client_as(token);
-        let spec = spec.to_string();
-        rt().block_on(async move {
-            config
-                .jobs()
-                .await
-                .unwrap()
-                .submit_job(proto::SubmitJobRequest {
-                    spec,
-                    format: proto::SpecFormat::Toml as i32,
-                })
-                .await
-        })
+        farm.with_client(token, |c| async move { c.submit(spec, Format::Toml).await })
     };
     let e = submit(None, &spec).unwrap_err();
-    assert_eq!(e.code(), tonic::Code::Unauthenticated);
+    assert_eq!(e.code(), "UNAUTHENTICATED");
     let e = submit(Some("wrong"), &spec).unwrap_err();
-    assert_eq!(e.code(), tonic::Code::Unauthenticated);
+    assert_eq!(e.code(), "UNAUTHENTICATED");
     let bad = spec.replace("population = 40", "population = 0");
     let e = submit(Some("s3cret"), &bad).unwrap_err();
-    assert_eq!(e.code(), tonic::Code::InvalidArgument);
+    assert_eq!(e.code(), "INVALID_ARGUMENT");
     assert!(e.message().contains("ga.population"), "{}", e.message());
     let e = submit(
         Some("s3cret"),
         "task = \"planar-position\"\nseed = 1\nbogus = 3\n",
     )
     .unwrap_err();
-    assert_eq!(e.code(), tonic::Code::InvalidArgument);
+    assert_eq!(e.code(), "INVALID_ARGUMENT");
     assert!(e.message().contains("bogus"), "{}", e.message());
     let huge = "#".repeat(ftw_farm::MAX_SPEC_BYTES + 1);
     let e = submit(Some("s3cret"), &huge).unwrap_err();
-    assert_eq!(e.code(), tonic::Code::InvalidArgument);
+    assert_eq!(e.code(), "INVALID_ARGUMENT");
     // The right token works end to end, workers included.
-    let id = submit(Some("s3cret"), &spec).unwrap().into_inner().id;
+    let id = submit(Some("s3cret"), &spec).unwrap().id;
     farm.wait_succeeded(&id, 120);
     farm.assert_result(
         &id,
@@ -725,9 +710,9 @@ fn tls_carries_the_whole_farm_and_plaintext_is_refused() {
         tls_ca: None,
     };
     let reached = rt().block_on(async {
-        match plain.jobs().await {
+        match FarmClient::connect(plain).await {
             Err(_) => false,
-            Ok(mut c) => c.list_jobs(proto::ListJobsRequest {}).await.is_ok(),
+            Ok(c) => c.jobs().await.is_ok(),
         }
     });
     assert!(!reached, "a plaintext call reached a TLS coordinator");
@@ -746,23 +731,11 @@ fn evaluate_on_the_farm_equals_ftw_evaluate_and_bad_robots_are_invalid_arguments
         .unwrap();
     assert!(out.status.success());
     let local: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    let config = farm.client();
     let spec = std::fs::read_to_string(&robot).unwrap();
-    let (remote, bad) = rt().block_on(async move {
-        let mut jobs = config.jobs().await.unwrap();
-        let remote = jobs
-            .evaluate(proto::EvaluateRequest {
-                spec: spec.clone(),
-                format: proto::SpecFormat::Toml as i32,
-            })
-            .await
-            .unwrap()
-            .into_inner();
-        let bad = jobs
-            .evaluate(proto::EvaluateRequest {
-                spec: spec.replace("l = 1.14", "l = 11.4"),
-                format: proto::SpecFormat::Toml as i32,
-            })
+    let (remote, bad) = farm.call(|c| async move {
+        let remote = c.evaluate(&spec, Format::Toml).await.unwrap();
+        let bad = c
+            .evaluate(&spec.replace("l = 1.14", "l = 11.4"), Format::Toml)
             .await
             .unwrap_err();
         (remote, bad)
@@ -770,6 +743,6 @@ fn evaluate_on_the_farm_equals_ftw_evaluate_and_bad_robots_are_invalid_arguments
     assert_eq!(remote.s_f, local["s_f"].as_f64().unwrap());
     assert_eq!(remote.s_0max, local["s_0max"].as_f64().unwrap());
     assert_eq!(remote.units, local["units"].as_str().unwrap());
-    assert_eq!(bad.code(), tonic::Code::InvalidArgument);
+    assert_eq!(bad.code(), "INVALID_ARGUMENT");
     assert!(bad.message().contains("joint[1].l"), "{}", bad.message());
 }

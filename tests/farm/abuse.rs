@@ -4,43 +4,33 @@
 
 use super::*;
 
-use ftw_farm::EVALUATE_MAX_WAITING;
+use ftw_farm::{proto, ClientError, EVALUATE_MAX_WAITING};
 
-/// A job or robot file and its format, sent as `SubmitJob` or `Evaluate`.
-fn submit(farm: &Farm, spec: &str, format: i32) -> Result<proto::Job, tonic::Status> {
+/// A job file (TOML), sent as `SubmitJob`.
+fn submit(farm: &Farm, spec: &str) -> Result<JobStatus, ClientError> {
+    farm.call(|c| async move { c.submit(spec, Format::Toml).await })
+}
+
+/// A job file sent with the wire's `format` number as it is (an unknown
+/// one too), as a client of the raw protocol may send it.
+fn submit_as(farm: &Farm, spec: &str, format: i32) -> Result<proto::Job, ClientError> {
     let config = farm.client();
     let spec = spec.to_string();
     rt().block_on(async move {
-        config
-            .jobs()
-            .await
-            .unwrap()
-            .submit_job(proto::SubmitJobRequest { spec, format })
-            .await
-            .map(|r| r.into_inner())
+        let request = proto::SubmitJobRequest { spec, format };
+        let answer = config.jobs().await?.submit_job(request).await?;
+        Ok(answer.into_inner())
     })
 }
 
-fn evaluate(farm: &Farm, spec: &str) -> Result<proto::EvaluateResponse, tonic::Status> {
-    let config = farm.client();
-    let spec = spec.to_string();
-    rt().block_on(async move {
-        config
-            .jobs()
-            .await
-            .unwrap()
-            .evaluate(proto::EvaluateRequest {
-                spec,
-                format: proto::SpecFormat::Toml as i32,
-            })
-            .await
-            .map(|r| r.into_inner())
-    })
+/// A robot file (TOML), sent as `Evaluate`.
+fn evaluate(farm: &Farm, spec: &str) -> Result<ftw_farm::Evaluated, ClientError> {
+    farm.call(|c| async move { c.evaluate(spec, Format::Toml).await })
 }
 
-fn invalid(result: Result<impl std::fmt::Debug, tonic::Status>, names: &[&str]) {
+fn invalid(result: Result<impl std::fmt::Debug, ClientError>, names: &[&str]) {
     let e = result.expect_err("refused");
-    assert_eq!(e.code(), tonic::Code::InvalidArgument, "{e:?}");
+    assert_eq!(e.code(), "INVALID_ARGUMENT", "{e:?}");
     for n in names {
         assert!(e.message().contains(n), "{n:?} not in {:?}", e.message());
     }
@@ -54,12 +44,10 @@ fn jobs_that_can_never_run_are_refused_naming_the_field_and_the_bound() {
     let mut farm = Farm::new(None);
     farm.start_coordinator();
     let spec = std::fs::read_to_string(quick_job_file()).unwrap();
-    let toml = proto::SpecFormat::Toml as i32;
     invalid(
         submit(
             &farm,
             &spec.replace("population = 40", "population = 1000000000"),
-            toml,
         ),
         &["ga.population", "at most 20000"],
     );
@@ -67,26 +55,24 @@ fn jobs_that_can_never_run_are_refused_naming_the_field_and_the_bound() {
         submit(
             &farm,
             &spec.replace("max_generations = 10", "max_generations = 10000000"),
-            toml,
         ),
         &["ga.max_generations", "at most 100000"],
     );
     let spatial_pose = "task = \"spatial-pose\"\njoints = 7\nseed = 1\n\
                         [estimator]\ngrid = 0.0001\n";
     invalid(
-        submit(&farm, spatial_pose, toml),
+        submit(&farm, spatial_pose),
         &["estimator.grid", "task points", "at most 1000000"],
     );
     invalid(
         submit(
             &farm,
             &spatial_pose.replace("grid = 0.0001", "grid = 0.04\norientations = 50000"),
-            toml,
         ),
         &["estimator.orientations", "at most 20000"],
     );
     // An unknown enum value is not silently taken for "detect".
-    invalid(submit(&farm, &spec, 99), &["format", "99"]);
+    invalid(submit_as(&farm, &spec, 99), &["format", "99"]);
     // One evaluation on its own has a larger bound, still finite.
     let arm = std::fs::read_to_string(
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/arm7.toml"),
@@ -101,18 +87,8 @@ fn jobs_that_can_never_run_are_refused_naming_the_field_and_the_bound() {
         &["estimator.grid", "at most 4000000"],
     );
     // The coordinator is still there, with no job stored.
-    let jobs = rt().block_on({
-        let config = farm.client();
-        async move {
-            config
-                .jobs()
-                .await
-                .unwrap()
-                .list_jobs(proto::ListJobsRequest {})
-                .await
-        }
-    });
-    assert!(jobs.unwrap().into_inner().jobs.is_empty());
+    let jobs = farm.call(|c| async move { c.jobs().await });
+    assert!(jobs.unwrap().is_empty());
 }
 
 /// A 100,000-character id was echoed into the status message, which then
@@ -123,18 +99,8 @@ fn a_huge_job_id_is_not_found_with_the_echo_cut() {
     let mut farm = Farm::new(None);
     farm.start_coordinator();
     let id = "x".repeat(100_000);
-    let config = farm.client();
-    let e = rt()
-        .block_on(async move {
-            config
-                .jobs()
-                .await
-                .unwrap()
-                .get_job(proto::GetJobRequest { id })
-                .await
-        })
-        .unwrap_err();
-    assert_eq!(e.code(), tonic::Code::NotFound, "{e:?}");
+    let e = farm.call(|c| async move { c.job(&id).await }).unwrap_err();
+    assert_eq!(e.code(), "NOT_FOUND", "{e:?}");
     assert!(
         e.message().len() < 200,
         "{} bytes echoed",
@@ -412,19 +378,11 @@ fn a_damaged_result_is_data_loss_and_ftw_result_writes_nothing() {
     )
     .unwrap();
     drop(db);
-    let config = farm.client();
     let request_id = id.clone();
-    let e = rt()
-        .block_on(async move {
-            config
-                .jobs()
-                .await
-                .unwrap()
-                .get_result(proto::GetResultRequest { id: request_id })
-                .await
-        })
+    let e = farm
+        .call(|c| async move { c.fetch_result(&request_id).await })
         .unwrap_err();
-    assert_eq!(e.code(), tonic::Code::DataLoss, "{e:?}");
+    assert_eq!(e.code(), "DATA_LOSS", "{e:?}");
     assert!(e.message().contains("result.json"), "{}", e.message());
     let out = farm.dir.path().join("damaged-result");
     let run = farm
@@ -506,22 +464,12 @@ fn clients_and_workers_have_separate_tokens() {
     );
     // The worker token cannot submit.
     let spec = std::fs::read_to_string(quick_job_file()).unwrap();
-    let mut config = farm.client();
-    config.token = Some("client-secret-worker".into());
-    let e = rt()
-        .block_on(async move {
-            config
-                .jobs()
-                .await
-                .unwrap()
-                .submit_job(proto::SubmitJobRequest {
-                    spec,
-                    format: proto::SpecFormat::Toml as i32,
-                })
-                .await
+    let e = farm
+        .with_client(Some("client-secret-worker"), |c| async move {
+            c.submit(&spec, Format::Toml).await
         })
         .unwrap_err();
-    assert_eq!(e.code(), tonic::Code::Unauthenticated);
+    assert_eq!(e.code(), "UNAUTHENTICATED");
     assert!(e.message().contains("FTW_TOKEN"), "{}", e.message());
     // Each token opens its own door.
     assert!(session("client-secret-worker").is_ok());
@@ -671,11 +619,11 @@ fn a_message_over_the_limit_is_resource_exhausted() {
     let mut farm = Farm::new(None);
     farm.start_coordinator();
     let huge = "#".repeat(ftw_farm::MAX_MESSAGE_BYTES + 1024);
-    let e = submit(&farm, &huge, proto::SpecFormat::Toml as i32).unwrap_err();
-    assert_eq!(e.code(), tonic::Code::ResourceExhausted, "{e:?}");
+    let e = submit(&farm, &huge).unwrap_err();
+    assert_eq!(e.code(), "RESOURCE_EXHAUSTED", "{e:?}");
     // And the coordinator goes on answering.
     let spec = std::fs::read_to_string(quick_job_file()).unwrap();
-    invalid(submit(&farm, &spec, 99), &["format"]);
+    invalid(submit_as(&farm, &spec, 99), &["format"]);
 }
 
 /// The job threads of a coordinator process, by name.
@@ -705,7 +653,7 @@ fn jobs_beyond_the_bound_wait_for_a_job_thread() {
     assert!(most <= 2, "{most} job threads for 6 jobs with --max-jobs 2");
     let queued = ids
         .iter()
-        .filter(|id| farm.job(id).state == proto::JobState::Queued as i32)
+        .filter(|id| farm.job(id).state == Some(JobState::Queued))
         .count();
     assert!(queued >= 4, "{queued} of 6 jobs queued");
     farm.start_worker(2);
@@ -758,18 +706,16 @@ fn a_full_disk_pauses_the_job_until_space_returns() {
     // A full disk refuses submits with RESOURCE_EXHAUSTED.
     fill(&data);
     let spec = std::fs::read_to_string(job_file()).unwrap();
-    let e = submit(&farm, &spec, proto::SpecFormat::Toml as i32).unwrap_err();
-    assert_eq!(e.code(), tonic::Code::ResourceExhausted, "{e:?}");
+    let e = submit(&farm, &spec).unwrap_err();
+    assert_eq!(e.code(), "RESOURCE_EXHAUSTED", "{e:?}");
     std::fs::remove_file(data.join("filler")).unwrap();
     // A job whose disk fills while it runs pauses, RUNNING, and goes on.
-    let id = submit(&farm, &spec, proto::SpecFormat::Toml as i32)
-        .unwrap()
-        .id;
+    let id = submit(&farm, &spec).unwrap().id;
     farm.wait_for(&id, 60, "running", |j| j.generations_done >= 1);
     fill(&data);
     std::thread::sleep(Duration::from_secs(4));
     let paused = farm.job(&id);
-    assert_eq!(paused.state, proto::JobState::Running as i32, "{paused:?}");
+    assert_eq!(paused.state, Some(JobState::Running), "{paused:?}");
     let at = paused.generations_done;
     std::thread::sleep(Duration::from_secs(2));
     assert_eq!(
@@ -808,21 +754,10 @@ fn a_job_cancelled_while_it_is_seeded_stops_at_once() {
     let spec = std::fs::read_to_string(quick_job_file())
         .unwrap()
         .replace("population = 40", "population = 20000");
-    let id = submit(&farm, &spec, proto::SpecFormat::Toml as i32)
-        .unwrap()
-        .id;
+    let id = submit(&farm, &spec).unwrap().id;
     std::thread::sleep(Duration::from_millis(500));
-    let config = farm.client();
     let cancel_id = id.clone();
-    rt().block_on(async move {
-        config
-            .jobs()
-            .await
-            .unwrap()
-            .cancel_job(proto::CancelJobRequest { id: cancel_id })
-            .await
-            .unwrap()
-    });
+    farm.call(|c| async move { c.cancel(&cancel_id).await.unwrap() });
     std::thread::sleep(Duration::from_secs(1));
     let before = cpu_seconds(pid);
     std::thread::sleep(Duration::from_secs(3));
@@ -832,7 +767,7 @@ fn a_job_cancelled_while_it_is_seeded_stops_at_once() {
         "the coordinator used {used:.2} CPU s in the 3 s after the cancel"
     );
     farm.wait_for(&id, 10, "cancelled", |j| {
-        j.state == proto::JobState::Cancelled as i32
+        j.state == Some(JobState::Cancelled)
     });
 }
 
@@ -904,8 +839,8 @@ fn ftw_watch_off_a_terminal_prints_each_generation_as_it_comes() {
         "first line: {first}"
     );
     assert!(
-        state < proto::JobState::Succeeded as i32,
-        "the first line came only when the job had ended ({state})"
+        !state.is_some_and(JobState::is_final),
+        "the first line came only when the job had ended ({state:?})"
     );
     let out = child.wait_with_output().unwrap();
     assert!(out.status.success());

@@ -215,7 +215,7 @@ async fn wait_text(b: &Client, css: &str, secs: u64, what: &str, pred: impl Fn(&
 
 /// The job's record by gRPC, from a thread of its own (the browser's
 /// runtime cannot block on another).
-fn job_of(farm: &Farm, id: &str) -> proto::Job {
+fn job_of(farm: &Farm, id: &str) -> JobStatus {
     std::thread::scope(|s| s.spawn(|| farm.job(id)).join().unwrap())
 }
 
@@ -358,12 +358,9 @@ fn in_a_real_browser_the_dashboard_logs_in_submits_watches_cancels_and_counts_wo
         click(&b, &button).await;
         wait_path(&b, &format!("/jobs/{cancelled}")).await;
         wait_text(&b, "#state", 10, "cancelled", |t| t == "cancelled").await;
-        assert_eq!(
-            job_of(&farm, &cancelled).state,
-            proto::JobState::Cancelled as i32
-        );
+        assert_eq!(job_of(&farm, &cancelled).state, Some(JobState::Cancelled));
         assert!(
-            job_of(&farm, &watched).state == proto::JobState::Running as i32,
+            job_of(&farm, &watched).state == Some(JobState::Running),
             "the other job stopped too"
         );
 

@@ -176,10 +176,7 @@ fn the_dashboard_streams_generations_cancels_and_submits() {
             generations += 1;
         }
     }
-    assert!(
-        farm.job(&id).state < proto::JobState::Succeeded as i32,
-        "the events came only at the end"
-    );
+    assert!(!farm.job(&id).is_final(), "the events came only at the end");
     drop(lines);
     // Cancel from the page.
     let r = get(
@@ -187,7 +184,7 @@ fn the_dashboard_streams_generations_cancels_and_submits() {
         &request("POST", &format!("/jobs/{id}/cancel"), None, ""),
     );
     assert!(status(&r).contains("303"), "{r}");
-    assert_eq!(farm.job(&id).state, proto::JobState::Cancelled as i32);
+    assert_eq!(farm.job(&id).state, Some(JobState::Cancelled));
     let again = get(
         port,
         &request("POST", &format!("/jobs/{id}/cancel"), None, ""),

@@ -62,27 +62,19 @@ fn a_designs_ratio_is_the_same_verified_number_in_every_place() {
     farm.start_coordinator_with(&["--http", &format!("127.0.0.1:{port}")]);
     farm.start_worker(2);
     let id = farm.submit(&job);
-    let config = farm.client();
-    let watched = {
-        let id = id.clone();
-        rt().block_on(async move {
-            let mut jobs = config.jobs().await.unwrap();
-            let mut events = jobs
-                .watch_job(proto::WatchJobRequest { id })
-                .await
-                .unwrap()
-                .into_inner();
-            let mut running = None;
-            while let Some(e) = events.message().await.unwrap() {
-                match e.event {
-                    Some(proto::job_event::Event::Finished(j)) => return (running, j),
-                    Some(proto::job_event::Event::Refining(j)) => running = Some(j),
-                    _ => {}
-                }
+    let watched_id = id.as_str();
+    let watched = farm.call(|c| async move {
+        let mut events = c.watch(watched_id).await.unwrap();
+        let mut running = None;
+        while let Some(e) = events.next().await.unwrap() {
+            match e {
+                JobEvent::Finished(j) => return (running, j),
+                JobEvent::Refining(j) => running = Some(j),
+                _ => {}
             }
-            panic!("the event stream ended without Finished");
-        })
-    };
+        }
+        panic!("the event stream ended without Finished");
+    });
     let (refining, finished) = watched;
     assert_eq!(
         refining.and_then(|j| j.ratio),
@@ -148,7 +140,7 @@ fn a_designs_ratio_is_the_same_verified_number_in_every_place() {
 fn farm_equals_embedded_across_a_restart(
     line: &str,
     check: impl Fn(&serde_json::Value),
-    at_kill: impl Fn(&proto::Job),
+    at_kill: impl Fn(&JobStatus),
 ) {
     let _serial = serial();
     let dir = tempfile::tempdir().unwrap();

@@ -23,7 +23,8 @@ mod support;
 
 use delay_proxy::DelayProxy;
 use ftw_farm::internals::{Coordinator, TaskSpec};
-use ftw_farm::{proto, ClientConfig};
+use ftw_farm::{proto, ClientConfig, FarmClient, JobState};
+use ftw_spec::Format;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -151,30 +152,15 @@ fn farm_seconds_via(
     };
     let spec = std::fs::read_to_string(job).unwrap();
     rt().block_on(async {
-        let mut jobs = config.jobs().await.unwrap();
+        let client = FarmClient::connect(config).await.unwrap();
         let t = Instant::now();
-        let id = jobs
-            .submit_job(proto::SubmitJobRequest {
-                spec,
-                format: proto::SpecFormat::Toml as i32,
-            })
-            .await
-            .unwrap()
-            .into_inner()
-            .id;
+        let id = client.submit(&spec, Format::Toml).await.unwrap().id;
         loop {
-            let j = jobs
-                .get_job(proto::GetJobRequest { id: id.clone() })
-                .await
-                .unwrap()
-                .into_inner();
-            if j.state == proto::JobState::Succeeded as i32 {
+            let j = client.job(&id).await.unwrap();
+            if j.state == Some(JobState::Succeeded) {
                 return t.elapsed().as_secs_f64();
             }
-            assert!(
-                j.state < proto::JobState::Succeeded as i32,
-                "job ended {j:?}"
-            );
+            assert!(!j.is_final(), "job ended {j:?}");
             tokio::time::sleep(Duration::from_millis(5)).await;
         }
     })

@@ -25,7 +25,8 @@
 #[allow(dead_code)] // shared with the farm tests; `design` is theirs
 mod support;
 
-use ftw_farm::{proto, ClientConfig};
+use ftw_farm::{ClientConfig, FarmClient, JobEvent, JobState};
+use ftw_spec::Format;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -70,29 +71,17 @@ fn live_update_delay(config: &ClientConfig, http_port: u16) {
         .unwrap();
     let spec = std::fs::read_to_string(root().join("tests/jobs/farm.toml")).unwrap();
     let (id, grpc) = runtime.block_on(async {
-        let mut jobs = config.jobs().await.unwrap();
-        let id = jobs
-            .submit_job(proto::SubmitJobRequest {
-                spec,
-                format: proto::SpecFormat::Toml as i32,
-            })
-            .await
-            .unwrap()
-            .into_inner()
-            .id;
-        let mut stream = jobs
-            .watch_job(proto::WatchJobRequest { id: id.clone() })
-            .await
-            .unwrap()
-            .into_inner();
+        let client = FarmClient::connect(config.clone()).await.unwrap();
+        let id = client.submit(&spec, Format::Toml).await.unwrap().id;
+        let mut events = client.watch(&id).await.unwrap();
         let watcher = tokio::spawn(async move {
             let mut times = std::collections::BTreeMap::new();
-            while let Ok(Some(e)) = stream.message().await {
-                match e.event {
-                    Some(proto::job_event::Event::Generation(g)) => {
-                        times.insert(g.generation, Instant::now());
+            while let Ok(Some(e)) = events.next().await {
+                match e {
+                    JobEvent::Generation { generation, .. } => {
+                        times.insert(generation, Instant::now());
                     }
-                    Some(proto::job_event::Event::Finished(_)) => break,
+                    JobEvent::Finished(_) => break,
                     _ => {}
                 }
             }
@@ -300,20 +289,15 @@ fn load(config: &ClientConfig, pid: u32) {
         .build()
         .unwrap();
     let (submits, ids) = runtime.block_on(async {
-        let jobs = config.jobs().await.unwrap();
+        let client = FarmClient::connect(config.clone()).await.unwrap();
         let mut set = tokio::task::JoinSet::new();
         for _ in 0..50 {
-            let mut c = jobs.clone();
+            let c = client.clone();
             let spec = job.clone();
             set.spawn(async move {
                 let t = Instant::now();
-                let r = c
-                    .submit_job(proto::SubmitJobRequest {
-                        spec,
-                        format: proto::SpecFormat::Toml as i32,
-                    })
-                    .await;
-                (t.elapsed().as_secs_f64(), r.map(|r| r.into_inner().id))
+                let r = c.submit(&spec, Format::Toml).await;
+                (t.elapsed().as_secs_f64(), r.map(|j| j.id))
             });
         }
         let mut lat = Vec::new();
@@ -327,21 +311,17 @@ fn load(config: &ClientConfig, pid: u32) {
     });
     // 200 watch streams, 4 per job, all open at once.
     let watchers = runtime.block_on(async {
-        let jobs = config.jobs().await.unwrap();
+        let client = FarmClient::connect(config.clone()).await.unwrap();
         let mut set = tokio::task::JoinSet::new();
         for id in ids.iter().cycle().take(200) {
-            let mut c = jobs.clone();
+            let c = client.clone();
             let id = id.clone();
             set.spawn(async move {
-                let mut s = c
-                    .watch_job(proto::WatchJobRequest { id })
-                    .await
-                    .unwrap()
-                    .into_inner();
+                let mut events = c.watch(&id).await.unwrap();
                 let mut finished = None;
-                while let Ok(Some(e)) = s.message().await {
-                    if let Some(proto::job_event::Event::Finished(j)) = e.event {
-                        finished = Some(j.state);
+                while let Ok(Some(e)) = events.next().await {
+                    if let JobEvent::Finished(j) = e {
+                        finished = j.state;
                         break;
                     }
                 }
@@ -353,30 +333,30 @@ fn load(config: &ClientConfig, pid: u32) {
     std::thread::sleep(Duration::from_secs(1));
     let with_watchers = usage(pid);
     let (evaluate, refused, other) = runtime.block_on(async {
-        let jobs = config.jobs().await.unwrap();
+        let client = FarmClient::connect(config.clone()).await.unwrap();
         let mut set = tokio::task::JoinSet::new();
         for _ in 0..500 {
-            let mut c = jobs.clone();
+            let c = client.clone();
             let spec = robot.clone();
             set.spawn(async move {
-                let mut request = tonic::Request::new(proto::EvaluateRequest {
-                    spec,
-                    format: proto::SpecFormat::Toml as i32,
-                });
-                request.set_timeout(Duration::from_secs(120));
                 let t = Instant::now();
-                let r = c.evaluate(request).await;
-                (
-                    t.elapsed().as_secs_f64(),
-                    r.map(|_| ()).map_err(|e| e.code()),
-                )
+                // A call not answered in 120 s is dropped (and so withdrawn).
+                let r =
+                    tokio::time::timeout(Duration::from_secs(120), c.evaluate(&spec, Format::Toml))
+                        .await;
+                let code = match r {
+                    Ok(Ok(_)) => Ok(()),
+                    Ok(Err(e)) => Err(e.code()),
+                    Err(_) => Err("DEADLINE_EXCEEDED"),
+                };
+                (t.elapsed().as_secs_f64(), code)
             });
         }
         let (mut ok, mut refused, mut other) = (Vec::new(), 0, 0);
         while let Some(r) = set.join_next().await {
             match r.unwrap() {
                 (t, Ok(())) => ok.push(t),
-                (_, Err(tonic::Code::ResourceExhausted)) => refused += 1,
+                (_, Err("RESOURCE_EXHAUSTED")) => refused += 1,
                 (_, Err(_)) => other += 1,
             }
         }
@@ -393,7 +373,7 @@ fn load(config: &ClientConfig, pid: u32) {
     });
     let succeeded = finals
         .iter()
-        .filter(|s| **s == Some(proto::JobState::Succeeded as i32))
+        .filter(|s| **s == Some(JobState::Succeeded))
         .count();
     std::thread::sleep(Duration::from_secs(3));
     let end = usage(pid);

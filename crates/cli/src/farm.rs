@@ -5,8 +5,7 @@
 
 use crate::progress;
 use anyhow::Context;
-use ftw_farm::proto;
-use ftw_farm::ClientConfig;
+use ftw_farm::{ClientConfig, ClientError, FarmClient, JobEvent, JobState, JobStatus};
 use std::io::Write;
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -122,18 +121,26 @@ fn runtime() -> anyhow::Result<tokio::runtime::Runtime> {
         .context("cannot start the async runtime")
 }
 
-fn status(s: tonic::Status) -> anyhow::Error {
-    let code = match s.code() {
-        tonic::Code::InvalidArgument => "invalid argument",
-        tonic::Code::NotFound => "not found",
-        tonic::Code::Unauthenticated => "unauthenticated",
-        tonic::Code::FailedPrecondition => "failed precondition",
-        tonic::Code::Unavailable => "coordinator unavailable",
-        tonic::Code::DataLoss => "data loss",
-        tonic::Code::ResourceExhausted => "resource exhausted",
+/// A failed farm call as `ftw` prints it: the coordinator's answer after
+/// the name of its status, the client's own errors as they are.
+fn failed(e: ClientError) -> anyhow::Error {
+    let words = match e.code() {
+        _ if !matches!(e, ClientError::Status(_)) => return e.into(),
+        "INVALID_ARGUMENT" => "invalid argument",
+        "NOT_FOUND" => "not found",
+        "UNAUTHENTICATED" => "unauthenticated",
+        "FAILED_PRECONDITION" => "failed precondition",
+        "UNAVAILABLE" => "coordinator unavailable",
+        "DATA_LOSS" => "data loss",
+        "RESOURCE_EXHAUSTED" => "resource exhausted",
         _ => "error",
     };
-    anyhow::anyhow!("{code}: {}", s.message())
+    anyhow::anyhow!("{words}: {}", e.message())
+}
+
+/// The client of `--coordinator`, connected.
+async fn connect(target: &Target) -> anyhow::Result<FarmClient> {
+    Ok(FarmClient::connect(target.config()).await?)
 }
 
 fn env_path(key: &str) -> Option<PathBuf> {
@@ -229,86 +236,66 @@ pub fn health(args: &HealthArgs) -> anyhow::Result<std::process::ExitCode> {
 pub fn submit(args: &SubmitArgs) -> anyhow::Result<()> {
     let file = crate::shared::shown(&args.job);
     let text = std::fs::read_to_string(&args.job).with_context(|| format!("cannot read {file}"))?;
-    let format = match ftw_spec::Format::detect(&args.job, &text) {
-        ftw_spec::Format::Json => proto::SpecFormat::Json,
-        _ => proto::SpecFormat::Toml,
-    };
-    let config = args.target.config();
+    let format = ftw_spec::Format::detect(&args.job, &text);
     let job = runtime()?.block_on(async {
-        let mut jobs = config.jobs().await?;
-        jobs.submit_job(proto::SubmitJobRequest {
-            spec: text,
-            format: format as i32,
-        })
-        .await
-        .map(|r| r.into_inner())
-        .map_err(|s| status(s).context(file.clone()))
+        let client = connect(&args.target).await?;
+        client
+            .submit(&text, format)
+            .await
+            .map_err(|e| failed(e).context(file.clone()))
     })?;
     println!("{}", job.id);
     Ok(())
 }
 
-use ftw_farm::job_state_name as state_name;
-
 /// Runs `ftw watch`: a progress bar per generation; Ok when the job
 /// succeeded, an error when it failed or was cancelled.
 pub fn watch(args: &JobIdArgs) -> anyhow::Result<()> {
-    let config = args.target.config();
     let job = runtime()?.block_on(async {
-        let mut jobs = config.jobs().await?;
-        let first = jobs
-            .get_job(proto::GetJobRequest {
-                id: args.id.clone(),
-            })
-            .await
-            .map_err(status)?
-            .into_inner();
+        let client = connect(&args.target).await?;
+        let first = client.job(&args.id).await.map_err(failed)?;
         let bar = progress::Progress::new(
             first.max_generations.max(1),
             progress::GENERATIONS,
             "generation",
         );
-        let mut stream = jobs
-            .watch_job(proto::WatchJobRequest {
-                id: args.id.clone(),
-            })
-            .await
-            .map_err(status)?
-            .into_inner();
+        let mut events = client.watch(&args.id).await.map_err(failed)?;
         let mut last = first;
-        while let Some(event) = stream.message().await.map_err(status)? {
-            match event.event {
-                Some(proto::job_event::Event::Generation(g)) => {
+        while let Some(event) = events.next().await.map_err(failed)? {
+            match event {
+                JobEvent::Generation {
+                    generation,
+                    best,
+                    mean,
+                    run_best,
+                    ..
+                } => {
                     bar.update(
-                        g.generation + 1,
-                        &format!(
-                            "search best {:.5} (run {:.5}) mean {:.5}",
-                            g.best, g.run_best, g.mean
-                        ),
+                        generation + 1,
+                        &format!("search best {best:.5} (run {run_best:.5}) mean {mean:.5}"),
                     );
                     bar.suspend(|| {
                         tracing::info!(
                             job = %args.id,
-                            generation = g.generation,
-                            best = g.best,
-                            mean = g.mean,
-                            run_best = g.run_best,
+                            generation,
+                            best,
+                            mean,
+                            run_best,
                             "generation"
                         )
                     });
                 }
-                // `Refining` comes with the refinement phase; old
-                // coordinators send only it.
-                Some(proto::job_event::Event::Refining(_)) => {}
-                Some(proto::job_event::Event::Phase(p)) => {
+                JobEvent::Phase {
+                    phase,
+                    what,
+                    search_evaluations,
+                    bound,
+                } => {
                     // The search's rate so far, for the phase's time.
-                    let per_evaluation = jobs
-                        .get_job(proto::GetJobRequest {
-                            id: args.id.clone(),
-                        })
+                    let per_evaluation = client
+                        .job(&args.id)
                         .await
                         .ok()
-                        .map(|j| j.into_inner())
                         .filter(|j| j.evaluations > 0)
                         .map(|j| {
                             let now = std::time::SystemTime::now()
@@ -317,39 +304,40 @@ pub fn watch(args: &JobIdArgs) -> anyhow::Result<()> {
                             (now - j.created_unix).max(0) as f64 / j.evaluations as f64
                         });
                     let note = crate::progress::phase_note(
-                        &p.phase,
-                        &p.what,
-                        p.search_evaluations,
-                        p.bound,
+                        &phase,
+                        &what,
+                        search_evaluations,
+                        bound,
                         per_evaluation,
                     );
                     bar.note(&note);
                     bar.suspend(|| tracing::info!(job = %args.id, %note, "phase"));
                 }
-                Some(proto::job_event::Event::Finished(j)) => {
+                JobEvent::Finished(j) => {
                     last = j;
                     break;
                 }
-                None => {}
+                // `Refining` comes with the refinement phase; old
+                // coordinators send only it.
+                JobEvent::Refining(_) | JobEvent::Unknown => {}
             }
         }
         bar.finish();
         anyhow::Ok(last)
     })?;
-    let state = state_name(job.state);
     println!("{}", watch_summary(&job));
-    match proto::JobState::try_from(job.state) {
-        Ok(proto::JobState::Succeeded) => Ok(()),
-        Ok(proto::JobState::Failed) => anyhow::bail!("job {} failed: {}", job.id, job.error),
-        _ => anyhow::bail!("job {} ended {state}", job.id),
+    match job.state {
+        Some(JobState::Succeeded) => Ok(()),
+        Some(JobState::Failed) => anyhow::bail!("job {} failed: {}", job.id, job.error),
+        _ => anyhow::bail!("job {} ended {}", job.id, job.state_name()),
     }
 }
 
 /// The line `ftw watch` ends with: the design's verified ratio once the
 /// job succeeded (what result.json calls its `ratio`), and the search's
 /// best fitness after the generations it ran.
-fn watch_summary(job: &proto::Job) -> String {
-    let state = state_name(job.state);
+fn watch_summary(job: &JobStatus) -> String {
+    let state = job.state_name();
     let search = format!(
         "search best {:.6} after {} generations",
         job.best_fitness, job.generations_done
@@ -365,41 +353,24 @@ fn watch_summary(job: &proto::Job) -> String {
 
 /// `ratio` as the jobs table shows it: the verified ratio, or `-` before
 /// the job succeeded.
-fn ratio_cell(job: &proto::Job) -> String {
+fn ratio_cell(job: &JobStatus) -> String {
     job.ratio.map_or("-".to_string(), |r| format!("{r:.6}"))
 }
 
-/// Runs `ftw result`: writes the job's files into DIR.
+/// Runs `ftw result`: writes the job's files into DIR, once every one of
+/// them arrived with its name and SHA-256 checked.
 pub fn result(args: &ResultArgs) -> anyhow::Result<()> {
-    let config = args.target.config();
     let result = runtime()?.block_on(async {
-        let mut jobs = config.jobs().await?;
-        jobs.get_result(proto::GetResultRequest {
-            id: args.id.clone(),
+        let client = connect(&args.target).await?;
+        client.fetch_result(&args.id).await.map_err(|e| match e {
+            ClientError::DigestMismatch { .. } => {
+                anyhow::anyhow!("data loss: {e}; nothing written")
+            }
+            e => failed(e),
         })
-        .await
-        .map(|r| r.into_inner())
-        .map_err(status)
     })?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("--out: cannot create {}", args.out.display()))?;
-    // Every file is checked before any is written.
-    for f in &result.files {
-        if f.name.contains('/') || f.name.contains('\\') || f.name.starts_with('.') {
-            anyhow::bail!(
-                "the coordinator sent a file with an unsafe name {:?}",
-                f.name
-            );
-        }
-        let digest = ftw_farm::sha256_hex(&f.content);
-        if !f.sha256.is_empty() && f.sha256 != digest {
-            anyhow::bail!(
-                "data loss: {} arrived with SHA-256 {digest}, the coordinator stored {}; nothing written",
-                f.name,
-                f.sha256
-            );
-        }
-    }
     for f in &result.files {
         let path = args.out.join(&f.name);
         std::fs::write(&path, &f.content)
@@ -419,29 +390,19 @@ pub fn result(args: &ResultArgs) -> anyhow::Result<()> {
 
 /// Runs `ftw cancel`.
 pub fn cancel(args: &JobIdArgs) -> anyhow::Result<()> {
-    let config = args.target.config();
     let job = runtime()?.block_on(async {
-        let mut jobs = config.jobs().await?;
-        jobs.cancel_job(proto::CancelJobRequest {
-            id: args.id.clone(),
-        })
-        .await
-        .map(|r| r.into_inner())
-        .map_err(status)
+        let client = connect(&args.target).await?;
+        client.cancel(&args.id).await.map_err(failed)
     })?;
-    println!("{} {}", job.id, state_name(job.state));
+    println!("{} {}", job.id, job.state_name());
     Ok(())
 }
 
 /// Runs `ftw jobs`: one line per job, newest first.
 pub fn jobs(args: &JobsArgs) -> anyhow::Result<()> {
-    let config = args.target.config();
     let list = runtime()?.block_on(async {
-        let mut jobs = config.jobs().await?;
-        jobs.list_jobs(proto::ListJobsRequest {})
-            .await
-            .map(|r| r.into_inner())
-            .map_err(status)
+        let client = connect(&args.target).await?;
+        client.jobs().await.map_err(failed)
     })?;
     // Written, not printed: a reader that goes away (`ftw jobs | head -1`)
     // is a broken pipe, which ends the command quietly (see `main`).
@@ -451,12 +412,12 @@ pub fn jobs(args: &JobsArgs) -> anyhow::Result<()> {
         "{:<10} {:<10} {:>11} {:>11} {:>10} {:>11}  name",
         "id", "state", "generations", "search best", "ratio", "evaluations"
     )?;
-    for j in list.jobs {
+    for j in list {
         writeln!(
             out,
             "{:<10} {:<10} {:>5}/{:<5} {:>11.6} {:>10} {:>11}  {}",
             j.id,
-            state_name(j.state),
+            j.state_name(),
             j.generations_done,
             j.max_generations,
             j.best_fitness,

@@ -83,13 +83,6 @@ pub(crate) fn job_state_from_proto(value: i32) -> Option<JobState> {
     }
 }
 
-/// The name of a wire job state as the clients print it (`ftw jobs`, the
-/// Python client): [`JobState::name`], or `unknown` for a value this
-/// version does not know.
-pub fn job_state_name(state: i32) -> &'static str {
-    job_state_from_proto(state).map_or("unknown", JobState::name)
-}
-
 /// The wire form of a task kind.
 pub(crate) fn task_to_proto(task: TaskKind) -> proto::TaskKind {
     match task {

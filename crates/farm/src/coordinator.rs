@@ -4,10 +4,11 @@
 //! token check; Prometheus metrics; the housekeeping task; and the
 //! shutdown (`shutdown.rs`).
 //!
-//! [`serve_started`] is the whole life of a started coordinator: it spawns
-//! housekeeping, serves until the caller's shutdown future completes, then
-//! ends the worker sessions, fires the one shutdown trigger every task
-//! listens to, and waits at most 5 s for the calls still open.
+//! [`serve_started`] is the whole life of a started coordinator: it starts
+//! the metrics and dashboard threads and spawns housekeeping, serves until
+//! the caller's shutdown future completes, then ends the worker sessions,
+//! fires the one shutdown trigger every task and thread listens to, and
+//! waits at most 5 s for the calls still open.
 
 use crate::auth::TokenCheck;
 use crate::config::CoordinatorConfig;
@@ -119,18 +120,22 @@ pub async fn serve_started(
     listener: tokio::net::TcpListener,
     shutdown: impl std::future::Future<Output = ()> + Send,
 ) -> Result<(), ServeError> {
+    let (trigger, stopping) = shutdown::channel();
     if let Some(addr) = config.metrics {
-        let bound = crate::metrics_http::serve_metrics(addr)
+        let bound = crate::metrics_http::serve_metrics(addr, stopping.clone())
             .map_err(|error| ServeError::Metrics { addr, error })?;
         tracing::info!(addr = %bound, "metrics on http://{bound}/metrics");
     }
     if let Some(addr) = config.http {
-        let bound =
-            crate::dashboard::serve_dashboard(addr, coordinator.clone(), config.token.clone())
-                .map_err(|error| ServeError::Http { addr, error })?;
+        let bound = crate::dashboard::serve_dashboard(
+            addr,
+            coordinator.clone(),
+            config.token.clone(),
+            stopping.clone(),
+        )
+        .map_err(|error| ServeError::Http { addr, error })?;
         tracing::info!(addr = %bound, "dashboard on http://{bound}/");
     }
-    let (trigger, stopping) = shutdown::channel();
     tokio::spawn(housekeeping(coordinator.clone(), stopping.clone()));
 
     let (health, health_service) = tonic_health::server::health_reporter();

@@ -1,16 +1,22 @@
 //! An HTTP server on a thread and a runtime of its own: the metrics
 //! endpoint and the dashboard run this way, so no load on the gRPC side
 //! (thousands of waiting calls, a blocked runtime) can delay a scrape or a
-//! page.
+//! page. It listens to the coordinator's shutdown like every other loop:
+//! when it fires, the server and its connections (a dashboard's event
+//! streams too) are dropped with the thread's runtime, and the thread ends.
 
+use crate::shutdown::Shutdown;
 use std::net::SocketAddr;
 
 /// Binds `addr` here (a taken port is the caller's error) and serves `app`
-/// from a thread named `name`; returns the bound address.
+/// from a thread named `name` until `shutdown`; returns the bound address.
+/// The thread is not joined: it holds nothing that must be written before
+/// the process ends.
 pub(crate) fn serve_on_own_thread(
     name: &str,
     addr: SocketAddr,
     app: axum::Router,
+    mut shutdown: Shutdown,
 ) -> Result<SocketAddr, String> {
     let listener = std::net::TcpListener::bind(addr).map_err(|e| e.to_string())?;
     listener.set_nonblocking(true).map_err(|e| e.to_string())?;
@@ -37,8 +43,13 @@ pub(crate) fn serve_on_own_thread(
                         return;
                     }
                 };
-                if let Err(e) = axum::serve(listener, app).await {
-                    tracing::error!(server = %what, error = %e, "stopped");
+                tokio::select! {
+                    served = axum::serve(listener, app) => {
+                        if let Err(e) = served {
+                            tracing::error!(server = %what, error = %e, "stopped");
+                        }
+                    }
+                    _ = shutdown.recv() => {}
                 }
             });
         })

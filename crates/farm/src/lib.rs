@@ -6,21 +6,27 @@
 //!
 //! A small tokio service, one concept per file:
 //!
-//! - `store.rs` (SQLite in WAL mode) holds every job, its spec, every
-//!   finished generation (an exact [`ftw_designer::GenerationState`]), every
-//!   evaluation result and the result files. It is the only state that
-//!   survives a restart.
-//! - `dispatch.rs` holds the tasks that are queued or leased and the
-//!   connected workers: fair round-robin across jobs, at most `capacity`
-//!   tasks in flight per worker, leases renewed by heartbeats and taken back
-//!   when they expire or the worker's stream ends, results accepted only from
-//!   the worker that holds the task (a duplicate or stray one is dropped and
-//!   logged). The life of a task (queued, leased, done, expired) and the rule
-//!   for duplicates are written down there, in one place.
-//! - `job/` drives one job on a thread of its own: the GA of `ftw-designer`
-//!   with an evaluator that answers from the store first and sends the rest
-//!   to the dispatcher, retrying until every chromosome has a permanent
-//!   result. Each finished generation is stored before the next starts;
+//! - `store/` holds every job, its spec, every finished generation (an
+//!   exact [`ftw_designer::GenerationState`]), every evaluation result and
+//!   the result files, behind the `JobStore` trait: SQLite in WAL mode
+//!   (`store/sqlite/`, with the repair tools [`check_store`] and
+//!   [`recover_store`] beside it) or memory ([`Storage::Memory`], for a farm
+//!   in one process). It is the only state that survives a restart.
+//! - `job_state.rs` draws the life of a job (queued, running, succeeded,
+//!   failed, cancelled) and its rule: a final state is final.
+//! - `dispatch/` holds the tasks that are queued or leased and the
+//!   connected workers: the life of a task (queued, leased, done, expired)
+//!   and the rule for duplicates in its module doc, the task state as an
+//!   enum, the job queue policy behind a trait (round robin), the workers'
+//!   windows (slow start, lease-ahead) and the stragglers' backups.
+//!   `audit.rs` recomputes a sample of every worker's results, and
+//!   `evaluation.rs` is the one evaluation of a task both it and the workers
+//!   run.
+//! - `job/` drives one job on a thread of its own: the design run of
+//!   `ftw-designer` ([`ftw_designer::Designer::run`]) with an evaluator that
+//!   answers from the store first and sends the rest to the dispatcher,
+//!   retrying until every chromosome has a permanent result, and an
+//!   observer that stores each finished generation before the next starts;
 //!   after a restart, every unfinished job resumes from its last stored
 //!   generation. Because the GA's random streams depend only on the job seed
 //!   and the generation, and the estimator is deterministic, the result is
@@ -30,11 +36,14 @@
 //!   running jobs); `job_service.rs` serves clients, `worker_service.rs` one
 //!   session per worker, `housekeeping.rs` the lease clock and the gauges,
 //!   and `coordinator.rs` puts them behind one listener ([`serve`]) with
-//!   health, reflection, the token check and metrics.
+//!   health, reflection, the token check, metrics and the dashboard.
 //! - `shutdown.rs` is the one shutdown every task listens to; SIGTERM
 //!   ([`terminate`]) stops a coordinator cleanly and drains a worker.
-//! - `worker.rs` is the worker loop ([`run_worker`]); `client.rs`
-//!   ([`ClientConfig`]) is what the `ftw` client commands call.
+//! - `worker.rs` is the worker loop ([`run_worker`]); `client/` is the typed
+//!   client ([`FarmClient`]) that the `ftw` client commands, the Python
+//!   package, the tests and the benchmarks call: only this crate speaks
+//!   gRPC. `proto.rs` is the generated wire code, `protocol.rs` what both
+//!   ends agree on besides it (the version, the limits).
 //!
 //! Errors are typed ([`ClientError`], [`ServeError`], [`WorkerError`]);
 //! their messages are the ones the `ftw` binary prints, and name the setting
@@ -68,9 +77,11 @@ mod worker;
 mod worker_service;
 
 pub use auth::{AddToken, TokenError};
-pub use client::{ClientConfig, ClientError, JobClient, DEFAULT_COORDINATOR};
+pub use client::{
+    ClientConfig, ClientError, Evaluated, FarmClient, JobClient, JobEvent, JobResult, JobStatus,
+    ResultFile, Watch, DEFAULT_COORDINATOR,
+};
 pub use config::{CoordinatorConfig, Storage};
-pub use convert::job_state_name;
 pub use coordinator::{serve, ServeError};
 pub use digest::sha256_hex;
 pub use evaluate_call::{EVALUATE_MAX_WAIT, EVALUATE_MAX_WAITING};

@@ -7,6 +7,7 @@
 //! runtime) can delay a scrape.
 
 use crate::job_state::JobState;
+use crate::shutdown::Shutdown;
 use metrics_exporter_prometheus::{PrometheusBuilder, PrometheusHandle};
 use std::net::SocketAddr;
 
@@ -62,9 +63,9 @@ enum Kind {
 }
 
 /// Installs the recorder, declares and zeroes every series, and serves
-/// `GET /metrics` on `addr` from a thread of its own. Binding happens
-/// here, so a taken port is an error of the caller.
-pub(crate) fn serve_metrics(addr: SocketAddr) -> Result<SocketAddr, String> {
+/// `GET /metrics` on `addr` from a thread of its own until `shutdown`.
+/// Binding happens here, so a taken port is an error of the caller.
+pub(crate) fn serve_metrics(addr: SocketAddr, shutdown: Shutdown) -> Result<SocketAddr, String> {
     let handle = PrometheusBuilder::new()
         .install_recorder()
         .map_err(|e| e.to_string())?;
@@ -73,7 +74,7 @@ pub(crate) fn serve_metrics(addr: SocketAddr) -> Result<SocketAddr, String> {
         "/metrics",
         axum::routing::get(move || render(handle.clone())),
     );
-    crate::http_thread::serve_on_own_thread("ftw-metrics", addr, app)
+    crate::http_thread::serve_on_own_thread("ftw-metrics", addr, app, shutdown)
 }
 
 async fn render(handle: PrometheusHandle) -> impl axum::response::IntoResponse {

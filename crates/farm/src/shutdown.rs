@@ -8,7 +8,8 @@
 //!   trigger. When the caller's shutdown future completes it ends the
 //!   workers' streams (their sessions would hold the graceful shutdown open
 //!   forever), fires the trigger, and gives the calls still open a grace
-//!   period. Housekeeping and every worker session listen and return.
+//!   period. Housekeeping, every worker session and the metrics and
+//!   dashboard threads listen and return.
 //! - The worker ([`crate::worker::run`]) fires its trigger when its shutdown
 //!   future completes; its session then drains (takes nothing new, finishes
 //!   what it holds) and the reconnect loop stops.

@@ -1,25 +1,24 @@
-//! `ftw.Client`: the farm client of the `ftw` commands (ftw-farm's
-//! `ClientConfig`: token, TLS, timeouts) behind blocking Python calls that
+//! `ftw.Client`: the farm's typed client (ftw-farm's `FarmClient`: token,
+//! TLS, the checks of fetched files) behind blocking Python calls that
 //! release the GIL and honour Ctrl-C.
 
-use crate::errors::{farm_error, from_client, from_status};
+use crate::design::job_text;
+use crate::errors::{farm_error, from_client};
 use crate::interrupt::SIGNAL_POLL;
-use crate::robot::{path_of, to_json};
-use ftw_farm::proto;
-use ftw_farm::{ClientConfig, JobClient};
+use ftw_farm::{ClientConfig, ClientError, FarmClient, JobEvent, JobStatus};
 use pyo3::prelude::*;
-use pyo3::types::{PyBytes, PyDict, PyMapping};
+use pyo3::types::{PyBytes, PyDict};
 use std::future::Future;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 /// A job as a dict.
-fn job_dict<'py>(py: Python<'py>, j: &proto::Job) -> PyResult<Bound<'py, PyDict>> {
+fn job_dict<'py>(py: Python<'py>, j: &JobStatus) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("id", &j.id)?;
     d.set_item("name", &j.name)?;
-    d.set_item("state", ftw_farm::job_state_name(j.state))?;
+    d.set_item("state", j.state_name())?;
     d.set_item("seed", j.seed)?;
     d.set_item("generations_done", j.generations_done)?;
     d.set_item("max_generations", j.max_generations)?;
@@ -38,7 +37,7 @@ fn job_dict<'py>(py: Python<'py>, j: &proto::Job) -> PyResult<Bound<'py, PyDict>
 /// The runtime and the connection the calls share.
 struct Connection {
     runtime: tokio::runtime::Runtime,
-    jobs: Mutex<Option<JobClient>>,
+    client: Mutex<Option<FarmClient>>,
 }
 
 /// Drives `future` on `runtime` with the GIL released, checking for signals
@@ -82,38 +81,39 @@ pub struct Client {
 }
 
 impl Client {
-    /// The job service client, connected on first use.
-    fn service(&self, py: Python<'_>) -> PyResult<JobClient> {
-        if let Some(c) = self.connection.jobs.lock().expect("not poisoned").as_ref() {
+    /// The typed client, connected on first use.
+    fn client(&self, py: Python<'_>) -> PyResult<FarmClient> {
+        if let Some(c) = self
+            .connection
+            .client
+            .lock()
+            .expect("not poisoned")
+            .as_ref()
+        {
             return Ok(c.clone());
         }
         let config = self.config.clone();
-        let client = block(
-            py,
-            &self.connection.runtime,
-            async move { config.jobs().await },
-        )?
-        .map_err(|e| from_client(py, e))?;
-        *self.connection.jobs.lock().expect("not poisoned") = Some(client.clone());
+        let client = block(py, &self.connection.runtime, FarmClient::connect(config))?
+            .map_err(|e| from_client(py, e))?;
+        *self.connection.client.lock().expect("not poisoned") = Some(client.clone());
         Ok(client)
     }
 
-    /// One unary call with the client's deadline.
+    /// One call with the client's deadline: `f` gets the connected client.
     fn call<T, F, Fut>(&self, py: Python<'_>, f: F) -> PyResult<T>
     where
         T: Send + 'static,
-        F: FnOnce(JobClient) -> Fut,
-        Fut: Future<Output = Result<tonic::Response<T>, tonic::Status>> + Send + 'static,
+        F: FnOnce(FarmClient) -> Fut,
+        Fut: Future<Output = Result<T, ClientError>> + Send + 'static,
     {
-        let jobs = self.service(py)?;
+        let future = f(self.client(py)?);
         let timeout = self.timeout;
-        let future = f(jobs);
         let answer = block(py, &self.connection.runtime, async move {
             tokio::time::timeout(timeout, future).await
         })?;
         match answer {
-            Ok(Ok(response)) => Ok(response.into_inner()),
-            Ok(Err(status)) => Err(from_status(py, &status)),
+            Ok(Ok(value)) => Ok(value),
+            Ok(Err(e)) => Err(from_client(py, e)),
             Err(_) => Err(farm_error(
                 py,
                 "DEADLINE_EXCEEDED",
@@ -123,30 +123,6 @@ impl Client {
                 ),
             )),
         }
-    }
-
-    /// A job as the request's text and format: a path is read, a dict is JSON.
-    fn job_text(py: Python<'_>, job: &Bound<'_, PyAny>) -> PyResult<(String, proto::SpecFormat)> {
-        if job.cast::<PyMapping>().is_ok() || job.cast::<PyDict>().is_ok() {
-            return Ok((to_json(py, job)?, proto::SpecFormat::Json));
-        }
-        let path: PathBuf = path_of(job).ok_or_else(|| {
-            pyo3::exceptions::PyTypeError::new_err(
-                "job: expected a job file path or a dict of its fields",
-            )
-        })?;
-        let text = std::fs::read_to_string(&path).map_err(|e| {
-            crate::errors::spec_error(
-                py,
-                None,
-                format!("{}: cannot read the job file: {e}", path.display()),
-            )
-        })?;
-        let format = match ftw_spec::Format::detect(&path, &text) {
-            ftw_spec::Format::Json => proto::SpecFormat::Json,
-            _ => proto::SpecFormat::Toml,
-        };
-        Ok((text, format))
     }
 }
 
@@ -187,7 +163,7 @@ impl Client {
             timeout: Duration::from_secs_f64(timeout),
             connection: Arc::new(Connection {
                 runtime,
-                jobs: Mutex::new(None),
+                client: Mutex::new(None),
             }),
         })
     }
@@ -218,42 +194,31 @@ impl Client {
 
     /// Submits a job (path or dict); returns its id.
     fn submit(&self, py: Python<'_>, job: &Bound<'_, PyAny>) -> PyResult<String> {
-        let (spec, format) = Client::job_text(py, job)?;
-        let job = self.call(py, move |mut c| async move {
-            c.submit_job(proto::SubmitJobRequest {
-                spec,
-                format: format as i32,
-            })
-            .await
-        })?;
+        let (spec, format) = job_text(py, job)?;
+        let job = self.call(py, move |c| async move { c.submit(&spec, format).await })?;
         Ok(job.id)
     }
 
     /// One job's status.
     fn job<'py>(&self, py: Python<'py>, id: String) -> PyResult<Bound<'py, PyDict>> {
-        let j = self.call(py, move |mut c| async move {
-            c.get_job(proto::GetJobRequest { id }).await
-        })?;
+        let j = self.call(py, move |c| async move { c.job(&id).await })?;
         job_dict(py, &j)
     }
 
     /// Every job, newest first.
     fn jobs<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
-        let list = self.call(py, move |mut c| async move {
-            c.list_jobs(proto::ListJobsRequest {}).await
-        })?;
-        list.jobs.iter().map(|j| job_dict(py, j)).collect()
+        let list = self.call(py, move |c| async move { c.jobs().await })?;
+        list.iter().map(|j| job_dict(py, j)).collect()
     }
 
     /// Cancels a job; returns its status.
     fn cancel<'py>(&self, py: Python<'py>, id: String) -> PyResult<Bound<'py, PyDict>> {
-        let j = self.call(py, move |mut c| async move {
-            c.cancel_job(proto::CancelJobRequest { id }).await
-        })?;
+        let j = self.call(py, move |c| async move { c.cancel(&id).await })?;
         job_dict(py, &j)
     }
 
-    /// The finished job's files (name -> bytes); also written into `out`.
+    /// The finished job's files (name -> bytes), each checked; also
+    /// written into `out`.
     #[pyo3(signature = (id, out = None))]
     fn result<'py>(
         &self,
@@ -261,32 +226,7 @@ impl Client {
         id: String,
         out: Option<PathBuf>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let result = self.call(py, move |mut c| async move {
-            c.get_result(proto::GetResultRequest { id }).await
-        })?;
-        for f in &result.files {
-            if f.name.contains('/') || f.name.contains('\\') || f.name.starts_with('.') {
-                return Err(farm_error(
-                    py,
-                    "DATA_LOSS",
-                    format!(
-                        "the coordinator sent a file with an unsafe name {:?}",
-                        f.name
-                    ),
-                ));
-            }
-            let digest = ftw_farm::sha256_hex(&f.content);
-            if !f.sha256.is_empty() && f.sha256 != digest {
-                return Err(farm_error(
-                    py,
-                    "DATA_LOSS",
-                    format!(
-                        "{} arrived with SHA-256 {digest}, the coordinator stored {}",
-                        f.name, f.sha256
-                    ),
-                ));
-            }
-        }
+        let result = self.call(py, move |c| async move { c.fetch_result(&id).await })?;
         if let Some(dir) = &out {
             let io = |e: std::io::Error| {
                 pyo3::exceptions::PyOSError::new_err(format!("{}: {e}", dir.display()))
@@ -305,26 +245,10 @@ impl Client {
 
     /// The job's events as they come (an iterator).
     fn watch(&self, py: Python<'_>, id: String) -> PyResult<Watch> {
-        let jobs = self.service(py)?;
-        let timeout = self.timeout;
-        let opened = block(py, &self.connection.runtime, async move {
-            let mut jobs = jobs;
-            tokio::time::timeout(timeout, jobs.watch_job(proto::WatchJobRequest { id })).await
-        })?;
-        let stream = match opened {
-            Ok(Ok(response)) => response.into_inner(),
-            Ok(Err(status)) => return Err(from_status(py, &status)),
-            Err(_) => {
-                return Err(farm_error(
-                    py,
-                    "DEADLINE_EXCEEDED",
-                    format!("WatchJob not answered within {timeout:?}"),
-                ))
-            }
-        };
+        let events = self.call(py, move |c| async move { c.watch(&id).await })?;
         Ok(Watch {
             connection: Arc::clone(&self.connection),
-            stream: Arc::new(tokio::sync::Mutex::new(Some(stream))),
+            events: Arc::new(tokio::sync::Mutex::new(Some(events))),
         })
     }
 
@@ -345,7 +269,7 @@ impl Client {
 #[pyclass(module = "ftw", frozen)]
 pub struct Watch {
     connection: Arc<Connection>,
-    stream: Arc<tokio::sync::Mutex<Option<tonic::Streaming<proto::JobEvent>>>>,
+    events: Arc<tokio::sync::Mutex<Option<ftw_farm::Watch>>>,
 }
 
 #[pymethods]
@@ -355,48 +279,54 @@ impl Watch {
     }
 
     fn __next__<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
-        let stream = Arc::clone(&self.stream);
+        let events = Arc::clone(&self.events);
         let next = block(py, &self.connection.runtime, async move {
-            let mut guard = stream.lock().await;
-            let Some(s) = guard.as_mut() else {
+            let mut guard = events.lock().await;
+            let Some(w) = guard.as_mut() else {
                 return Ok(None);
             };
-            let message = s.message().await;
-            if !matches!(message, Ok(Some(_))) {
+            let next = w.next().await;
+            if !matches!(next, Ok(Some(_))) {
                 *guard = None;
             }
-            message
+            next
         })?;
         let event = match next {
             Ok(Some(e)) => e,
             Ok(None) => return Ok(None),
-            Err(status) => return Err(from_status(py, &status)),
+            Err(e) => return Err(from_client(py, e)),
         };
         let d = PyDict::new(py);
-        match event.event {
-            Some(proto::job_event::Event::Generation(g)) => {
+        match event {
+            JobEvent::Generation {
+                generation,
+                max_generations,
+                best,
+                mean,
+                run_best,
+            } => {
                 d.set_item("type", "generation")?;
-                d.set_item("generation", g.generation)?;
-                d.set_item("max_generations", g.max_generations)?;
-                d.set_item("best", g.best)?;
-                d.set_item("mean", g.mean)?;
-                d.set_item("run_best", g.run_best)?;
+                d.set_item("generation", generation)?;
+                d.set_item("max_generations", max_generations)?;
+                d.set_item("best", best)?;
+                d.set_item("mean", mean)?;
+                d.set_item("run_best", run_best)?;
             }
-            Some(proto::job_event::Event::Refining(j)) => {
+            JobEvent::Refining(j) => {
                 d.set_item("type", "refining")?;
                 d.set_item("job", job_dict(py, &j)?)?;
             }
-            Some(proto::job_event::Event::Phase(p)) => {
+            JobEvent::Phase { phase, what, .. } => {
                 d.set_item("type", "phase")?;
-                d.set_item("phase", &p.phase)?;
-                d.set_item("what", &p.what)?;
+                d.set_item("phase", phase)?;
+                d.set_item("what", what)?;
             }
-            Some(proto::job_event::Event::Finished(j)) => {
+            JobEvent::Finished(j) => {
                 d.set_item("type", "finished")?;
                 d.set_item("job", job_dict(py, &j)?)?;
-                *self.stream.blocking_lock() = None;
+                *self.events.blocking_lock() = None;
             }
-            None => {
+            JobEvent::Unknown => {
                 d.set_item("type", "unknown")?;
             }
         }

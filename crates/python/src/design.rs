@@ -288,14 +288,16 @@ fn run_dir_error(e: RunDirError) -> PyErr {
     }
 }
 
-/// A job's text and format for its copy in a run directory: a dict as
-/// JSON, a path's file as it is.
-fn job_text(py: Python<'_>, job: &Bound<'_, PyAny>) -> PyResult<(String, Format)> {
+/// A job's text and format (for its copy in a run directory, a submit): a
+/// dict as JSON, a path's file as it is.
+pub fn job_text(py: Python<'_>, job: &Bound<'_, PyAny>) -> PyResult<(String, Format)> {
     if job.cast::<PyMapping>().is_ok() || job.cast::<PyDict>().is_ok() {
         return Ok((to_json(py, job)?, Format::Json));
     }
     let path = path_of(job).ok_or_else(|| {
-        pyo3::exceptions::PyTypeError::new_err("job: expected a job file path or a dict")
+        pyo3::exceptions::PyTypeError::new_err(
+            "job: expected a job file path or a dict of its fields",
+        )
     })?;
     let text = std::fs::read_to_string(&path).map_err(|e| {
         spec_error(

@@ -64,50 +64,17 @@ pub fn farm_error(py: Python<'_>, code: &str, message: String) -> PyErr {
     err
 }
 
-/// The `FarmError` of a gRPC status.
-pub fn from_status(py: Python<'_>, s: &tonic::Status) -> PyErr {
-    farm_error(py, code_name(s.code()), s.message().to_string())
-}
-
-/// The `FarmError` of a client error: a status keeps its code; connection,
-/// address and TLS problems are `UNAVAILABLE` with the message naming the
-/// setting (`--coordinator`, `FTW_TLS_CA`, `FTW_TOKEN`), as the CLI prints it.
+/// The `FarmError` of a client error: its gRPC status name and message
+/// (connection, address and TLS problems name the setting, as the CLI
+/// prints them; the CLI's `--coordinator` is this package's `url`).
 pub fn from_client(py: Python<'_>, e: ftw_farm::ClientError) -> PyErr {
-    match e {
-        ftw_farm::ClientError::Status(s) => from_status(py, &s),
-        // The CLI's flag is this package's `url` argument.
-        ftw_farm::ClientError::Scheme(_) | ftw_farm::ClientError::Address { .. } => farm_error(
-            py,
-            "INVALID_ARGUMENT",
-            e.to_string().replacen("--coordinator", "url", 1),
-        ),
-        ftw_farm::ClientError::Token(_) => farm_error(py, "INVALID_ARGUMENT", e.to_string()),
-        other => farm_error(py, "UNAVAILABLE", other.to_string()),
-    }
-}
-
-/// The gRPC name of a status code (`NOT_FOUND`), as grpcio and the spec spell it.
-pub fn code_name(code: tonic::Code) -> &'static str {
-    use tonic::Code::*;
-    match code {
-        Ok => "OK",
-        Cancelled => "CANCELLED",
-        Unknown => "UNKNOWN",
-        InvalidArgument => "INVALID_ARGUMENT",
-        DeadlineExceeded => "DEADLINE_EXCEEDED",
-        NotFound => "NOT_FOUND",
-        AlreadyExists => "ALREADY_EXISTS",
-        PermissionDenied => "PERMISSION_DENIED",
-        ResourceExhausted => "RESOURCE_EXHAUSTED",
-        FailedPrecondition => "FAILED_PRECONDITION",
-        Aborted => "ABORTED",
-        OutOfRange => "OUT_OF_RANGE",
-        Unimplemented => "UNIMPLEMENTED",
-        Internal => "INTERNAL",
-        Unavailable => "UNAVAILABLE",
-        DataLoss => "DATA_LOSS",
-        Unauthenticated => "UNAUTHENTICATED",
-    }
+    let message = match e {
+        ftw_farm::ClientError::Scheme(_) | ftw_farm::ClientError::Address { .. } => {
+            e.to_string().replacen("--coordinator", "url", 1)
+        }
+        _ => e.message(),
+    };
+    farm_error(py, e.code(), message)
 }
 
 /// The field path a coordinator message starts with (`joint[2].l: ...` or

@@ -3,8 +3,9 @@
 //! scripts are the few lines that fetch a fresh fragment of the page when
 //! something changed.
 
+use crate::client::JobStatus;
 use crate::dispatch::WorkerStatus;
-use crate::proto;
+use crate::job_state::JobState;
 use std::fmt::Write;
 
 /// `s` with `& < > " '` escaped, for text and attribute values.
@@ -47,11 +48,6 @@ pub(crate) fn page(title: &str, body: &str) -> String {
     )
 }
 
-/// A state's name as the CLI prints it.
-fn state_name(state: i32) -> &'static str {
-    crate::convert::job_state_name(state)
-}
-
 /// `s` seconds as `1 h 02 min`, `3 min 05 s` or `12 s`.
 pub(crate) fn duration(s: f64) -> String {
     let s = s.max(0.0).round() as u64;
@@ -64,9 +60,9 @@ pub(crate) fn duration(s: f64) -> String {
 
 /// Seconds a job has run (to its last update once it ended) and, while it
 /// runs, the time left at most: `elapsed / done x (max - done)`.
-pub(crate) fn times(job: &proto::Job, now_unix: i64) -> (f64, Option<f64>) {
-    let running = job.state == proto::JobState::Running as i32;
-    let end = if running || job.state == proto::JobState::Queued as i32 {
+pub(crate) fn times(job: &JobStatus, now_unix: i64) -> (f64, Option<f64>) {
+    let running = job.state == Some(JobState::Running);
+    let end = if running || job.state == Some(JobState::Queued) {
         now_unix
     } else {
         job.updated_unix
@@ -81,7 +77,7 @@ pub(crate) fn times(job: &proto::Job, now_unix: i64) -> (f64, Option<f64>) {
 
 /// The jobs table, optionally only those in state `filter` (the fragment
 /// the jobs page refreshes).
-pub(crate) fn jobs_table(jobs: &[proto::Job], filter: Option<&str>, now_unix: i64) -> String {
+pub(crate) fn jobs_table(jobs: &[JobStatus], filter: Option<&str>, now_unix: i64) -> String {
     let mut body = String::from(
         "<div class=\"scroll\"><table><thead><tr><th>job</th><th class=\"wide\">name</th><th>state</th>\
 <th class=\"n\">gen<span class=\"wide\">eration</span></th><th class=\"n wide\">search best</th>\
@@ -91,7 +87,7 @@ pub(crate) fn jobs_table(jobs: &[proto::Job], filter: Option<&str>, now_unix: i6
     );
     let mut shown = 0;
     for j in jobs {
-        let state = state_name(j.state);
+        let state = j.state_name();
         if filter.is_some_and(|f| f != state) {
             continue;
         }
@@ -124,8 +120,8 @@ pub(crate) fn jobs_table(jobs: &[proto::Job], filter: Option<&str>, now_unix: i6
 }
 
 /// A job's state, with its phase while it runs: `running (refinement)`.
-fn state_and_phase(job: &proto::Job) -> String {
-    let state = state_name(job.state);
+fn state_and_phase(job: &JobStatus) -> String {
+    let state = job.state_name();
     if job.phase.is_empty() {
         state.to_string()
     } else {
@@ -134,7 +130,7 @@ fn state_and_phase(job: &proto::Job) -> String {
 }
 
 /// The search's best fitness, or `-` before its first generation.
-fn search_best(job: &proto::Job, digits: usize) -> String {
+fn search_best(job: &JobStatus, digits: usize) -> String {
     if job.generations_done == 0 {
         "-".to_string()
     } else {
@@ -144,15 +140,14 @@ fn search_best(job: &proto::Job, digits: usize) -> String {
 
 /// The design's verified ratio (result.json `ratio`), or `-` before the
 /// job succeeded.
-fn ratio(job: &proto::Job, digits: usize) -> String {
+fn ratio(job: &JobStatus, digits: usize) -> String {
     job.ratio
         .map_or("-".to_string(), |r| format!("{:.*}", digits, r))
 }
 
 /// A cancel button for a queued or running job, else nothing.
-fn cancel_button(job: &proto::Job) -> String {
-    let live =
-        job.state == proto::JobState::Queued as i32 || job.state == proto::JobState::Running as i32;
+fn cancel_button(job: &JobStatus) -> String {
+    let live = job.state == Some(JobState::Queued) || job.state == Some(JobState::Running);
     if !live {
         return String::new();
     }
@@ -163,7 +158,7 @@ fn cancel_button(job: &proto::Job) -> String {
 }
 
 /// The jobs page: the filter and the table, refreshed every 2 s.
-pub(crate) fn jobs_page(jobs: &[proto::Job], filter: Option<&str>, now_unix: i64) -> String {
+pub(crate) fn jobs_page(jobs: &[JobStatus], filter: Option<&str>, now_unix: i64) -> String {
     let mut body = String::from("<nav class=\"filter\">Show: <a href=\"/\">all</a>");
     for s in ["queued", "running", "succeeded", "failed", "cancelled"] {
         let _ = write!(body, "<a href=\"/?state={s}\">{s}</a>");
@@ -181,8 +176,8 @@ if(r.ok)document.getElementById('jobs').innerHTML=await r.text();}},2000);</scri
 
 /// A job's figures and its convergence chart (SVG text): the part of its
 /// page that changes.
-pub(crate) fn job_live(job: &proto::Job, chart: Option<&str>, now_unix: i64) -> String {
-    let state = state_name(job.state);
+pub(crate) fn job_live(job: &JobStatus, chart: Option<&str>, now_unix: i64) -> String {
+    let state = job.state_name();
     let (elapsed, eta) = times(job, now_unix);
     let mut body = format!(
         "<table class=\"kv\"><tbody><tr><th>name</th><td>{name}</td></tr>\
@@ -270,7 +265,7 @@ pub(crate) fn design_table(result_json: &str) -> Option<String> {
 /// the best design's DH table (once the job succeeded), its result files
 /// and the job file as submitted.
 pub(crate) fn job_page(
-    job: &proto::Job,
+    job: &JobStatus,
     chart: Option<&str>,
     design: Option<&str>,
     files: &[(String, usize)],
@@ -311,8 +306,8 @@ const refresh=async()=>{{if(busy)return;busy=true;try{{const r=await fetch('/job
 if(r.ok)live.innerHTML=await r.text();}}finally{{setTimeout(()=>busy=false,500);}}}};\
 const es=new EventSource('/jobs/{id}/events');es.onmessage=refresh;\
 es.addEventListener('finished',()=>{{es.close();if({was_live})location.reload();}});}})();</script>",
-        was_live = job.state == proto::JobState::Queued as i32
-            || job.state == proto::JobState::Running as i32
+        was_live = job.state == Some(JobState::Queued)
+            || job.state == Some(JobState::Running)
     );
     page(&job.id, &body)
 }
@@ -402,7 +397,7 @@ mod tests {
             escape("<a href=\"x\">&'"),
             "&lt;a href=&quot;x&quot;&gt;&amp;&#39;"
         );
-        let job = proto::Job {
+        let job = JobStatus {
             id: "job-1".into(),
             name: "<script>alert(1)</script>".into(),
             ..Default::default()
@@ -432,8 +427,8 @@ mod tests {
         assert_eq!(duration(12.4), "12 s");
         assert_eq!(duration(185.0), "3 min 05 s");
         assert_eq!(duration(3720.0), "1 h 02 min");
-        let job = proto::Job {
-            state: proto::JobState::Running as i32,
+        let job = JobStatus {
+            state: Some(JobState::Running),
             created_unix: 100,
             generations_done: 4,
             max_generations: 10,

@@ -3,7 +3,6 @@
 //! script fetches when one arrives (`/jobs/ID/live`, `/jobs-table`).
 
 use super::{html, now_unix, stored, Shared};
-use crate::job::job_to_proto;
 use crate::proto;
 use axum::extract::{Path, Query, State};
 use axum::response::sse::{Event, KeepAlive, Sse};
@@ -82,7 +81,7 @@ pub(super) async fn job_live(State(d): State<Shared>, Path(id): Path<String>) ->
         Ok(r) => r,
         Err(r) => return r,
     };
-    let job = job_to_proto(c.store(), &row);
+    let job = super::job_status(c, &row);
     super::html(html::job_live(
         &job,
         super::chart(c, &row).as_deref(),

@@ -15,8 +15,9 @@
 mod html;
 mod live;
 
+use crate::client::JobStatus;
 use crate::job::job_to_proto;
-use crate::proto;
+use crate::shutdown::Shutdown;
 use crate::state::Coordinator;
 use axum::extract::{Path, Query, Request, State};
 use axum::http::{header, HeaderMap, StatusCode};
@@ -38,15 +39,16 @@ struct Dashboard {
 
 type Shared = Arc<Dashboard>;
 
-/// Serves the dashboard on `addr` from a thread of its own; binding
-/// happens here, so a taken port is the caller's error.
+/// Serves the dashboard on `addr` from a thread of its own until
+/// `shutdown`; binding happens here, so a taken port is the caller's error.
 pub(crate) fn serve_dashboard(
     addr: SocketAddr,
     coordinator: Arc<Coordinator>,
     token: Option<String>,
+    shutdown: Shutdown,
 ) -> Result<SocketAddr, String> {
     let state = Arc::new(Dashboard { coordinator, token });
-    crate::http_thread::serve_on_own_thread("ftw-dashboard", addr, router(state))
+    crate::http_thread::serve_on_own_thread("ftw-dashboard", addr, router(state), shutdown)
 }
 
 /// The pages (and their forms), which send a visitor without the cookie to
@@ -136,13 +138,18 @@ fn now_unix() -> i64 {
         .map_or(0, |d| d.as_secs() as i64)
 }
 
+/// A stored job as the pages show it.
+fn job_status(c: &Coordinator, row: &crate::store::JobRow) -> JobStatus {
+    job_to_proto(c.store(), row).into()
+}
+
 /// Every stored job, newest first.
-fn all_jobs(c: &Coordinator) -> Result<Vec<proto::Job>, Response> {
+fn all_jobs(c: &Coordinator) -> Result<Vec<JobStatus>, Response> {
     let rows = c
         .store()
         .jobs()
         .map_err(|e| (StatusCode::SERVICE_UNAVAILABLE, format!("store: {e}\n")).into_response())?;
-    let mut jobs: Vec<proto::Job> = rows.iter().map(|r| job_to_proto(c.store(), r)).collect();
+    let mut jobs: Vec<JobStatus> = rows.iter().map(|r| job_status(c, r)).collect();
     jobs.sort_by_key(|j| std::cmp::Reverse(job_number(&j.id)));
     Ok(jobs)
 }
@@ -177,7 +184,7 @@ async fn job_page(State(d): State<Shared>, Path(id): Path<String>) -> Response {
         Ok(r) => r,
         Err(r) => return r,
     };
-    let job = job_to_proto(c.store(), &row);
+    let job = job_status(c, &row);
     let chart = chart(c, &row);
     let stored_files = c.store().results(&id).unwrap_or_default();
     let design = stored_files
@@ -337,7 +344,7 @@ async fn api_jobs(State(d): State<Shared>) -> Response {
             JobJson {
                 id: j.id.clone(),
                 name: j.name.clone(),
-                state: crate::convert::job_state_name(j.state),
+                state: j.state_name(),
                 generations_done: j.generations_done,
                 max_generations: j.max_generations,
                 phase: j.phase.clone(),

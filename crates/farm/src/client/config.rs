@@ -1,65 +1,14 @@
-//! The client side of the farm: connecting to a coordinator (with the
-//! token and TLS settings), for the `ftw` client commands and the workers.
-//!
-//! Every failure is a [`ClientError`] whose message names the setting to
-//! fix (`--coordinator`, `FTW_TLS_CA`, `FTW_TOKEN`); the binary prints it as
-//! it is.
+//! Where the coordinator is and how to reach it ([`ClientConfig`]): the
+//! address, the token and the TLS settings, and the connection they give,
+//! for the typed client and the workers.
 
-use crate::auth::{AddToken, TokenError};
+use super::error::ClientError;
+use crate::auth::AddToken;
 use crate::proto::job_service_client::JobServiceClient;
 use std::path::PathBuf;
 use std::time::Duration;
-use thiserror::Error;
 use tonic::service::interceptor::InterceptedService;
 use tonic::transport::{Channel, ClientTlsConfig, Endpoint};
-
-/// Why the client cannot talk to the coordinator.
-///
-/// The variants that carry another error print it in their message and do
-/// not report it as their source, so a chain printed with `{:#}` names it
-/// once.
-#[derive(Debug, Error)]
-pub enum ClientError {
-    /// The address is not `http://` or `https://`.
-    #[error("--coordinator: must be http://HOST:PORT or https://HOST:PORT, got {0:?}")]
-    Scheme(String),
-    /// The address does not parse.
-    #[error("--coordinator: {url:?}: {error}")]
-    Address {
-        /// The address as given.
-        url: String,
-        /// What the parser said.
-        error: tonic::transport::Error,
-    },
-    /// An `https` coordinator without `FTW_TLS_CA`.
-    #[error("FTW_TLS_CA: an https coordinator needs the CA certificate (PEM) to trust")]
-    NoCa,
-    /// The CA file cannot be read.
-    #[error("FTW_TLS_CA: {}: {error}", .path.display())]
-    ReadCa {
-        /// The file.
-        path: PathBuf,
-        /// What the system said.
-        error: std::io::Error,
-    },
-    /// The TLS settings are refused.
-    #[error("FTW_TLS_CA: {0}")]
-    Tls(tonic::transport::Error),
-    /// The connection failed.
-    #[error("cannot reach the coordinator at {coordinator}: {error}")]
-    Unreachable {
-        /// The address.
-        coordinator: String,
-        /// Why.
-        error: tonic::transport::Error,
-    },
-    /// The token is not valid header text.
-    #[error(transparent)]
-    Token(#[from] TokenError),
-    /// The coordinator answered a call with an error status.
-    #[error(transparent)]
-    Status(#[from] tonic::Status),
-}
 
 /// Where the coordinator is and how to talk to it.
 #[derive(Debug, Clone)]
@@ -137,7 +86,9 @@ impl ClientConfig {
         Ok(AddToken::new(self.token.as_deref())?)
     }
 
-    /// A `JobService` client.
+    /// The raw `JobService` stub, for tools and tests that speak the wire
+    /// themselves (an unknown enum value, a deadline header); everything
+    /// else uses [`super::FarmClient`].
     pub async fn jobs(&self) -> Result<JobClient, ClientError> {
         let channel = self.channel().await?;
         Ok(
