@@ -24,7 +24,8 @@ pub const AUDIT_EVERY: u64 = 50;
 /// session's first [`PROBATION`] results and every [`AUDIT_EVERY`]-th.
 pub(crate) fn is_audited(delivery: &Delivery) -> bool {
     let n = delivery.accepted;
-    n <= PROBATION || n % AUDIT_EVERY == 0
+    // `checked_rem`, not `is_multiple_of`: that needs Rust 1.87, FTW 1.85.
+    n <= PROBATION || n.checked_rem(AUDIT_EVERY) == Some(0)
 }
 
 /// The evaluation of `robot` under `settings`, as a worker computes it.
