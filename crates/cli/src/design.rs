@@ -264,17 +264,8 @@ fn write_outputs(
     file: &str,
     result: &DesignResult,
 ) -> anyhow::Result<String> {
-    let files = ftw_report::render_design(
-        job,
-        result,
-        &mut |robot, settings| {
-            ftw_designer::evaluate_robot(robot, settings).map_err(|e| e.to_string())
-        },
-        &mut |robot, settings| {
-            ftw_workspace::workspace_map(robot, settings).map_err(|e| e.to_string())
-        },
-    )
-    .with_context(|| file.to_string())?;
+    let files = ftw_report::render_design(job, result, &mut ftw_report::InProcess)
+        .with_context(|| file.to_string())?;
     files
         .write_to(out)
         .with_context(|| format!("cannot write the results into {}", out.display()))?;

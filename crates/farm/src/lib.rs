@@ -83,7 +83,6 @@ pub use client::{
 };
 pub use config::{CoordinatorConfig, Storage};
 pub use coordinator::{serve, ServeError};
-pub use digest::sha256_hex;
 pub use evaluate_call::{EVALUATE_MAX_WAIT, EVALUATE_MAX_WAITING};
 pub use job_state::JobState;
 pub use protocol::{MAX_MESSAGE_BYTES, MAX_SPEC_BYTES, VERSION};

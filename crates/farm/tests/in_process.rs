@@ -40,18 +40,9 @@ fn embedded(path: &Path) -> Vec<(String, String)> {
     let result = designer.run(&evaluator, &mut |_: &GenerationState| {
         ControlFlow::Continue(())
     });
-    ftw_report::render_design(
-        &job,
-        &result,
-        &mut |robot, settings| {
-            ftw_designer::evaluate_robot(robot, settings).map_err(|e| e.to_string())
-        },
-        &mut |robot, settings| {
-            ftw_workspace::workspace_map(robot, settings).map_err(|e| e.to_string())
-        },
-    )
-    .unwrap()
-    .files
+    ftw_report::render_design(&job, &result, &mut ftw_report::InProcess)
+        .unwrap()
+        .files
 }
 
 /// A coordinator with the in-memory store on 127.0.0.1, and its workers,

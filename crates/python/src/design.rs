@@ -421,18 +421,8 @@ pub fn design(
             "the design was stopped",
         ));
     }
-    let rendered = py.detach(|| {
-        ftw_report::render_design(
-            &job,
-            &result,
-            &mut |robot, settings| {
-                ftw_designer::evaluate_robot(robot, settings).map_err(|e| e.to_string())
-            },
-            &mut |robot, settings| {
-                ftw_workspace::workspace_map(robot, settings).map_err(|e| e.to_string())
-            },
-        )
-    });
+    let rendered =
+        py.detach(|| ftw_report::render_design(&job, &result, &mut ftw_report::InProcess));
     let files = rendered
         .map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))?
         .files;

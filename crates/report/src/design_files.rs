@@ -15,10 +15,11 @@
 //! and nothing in it depends on a path, a clock or a thread count.
 
 use crate::convergence_chart::convergence_svg;
+use crate::measure::Measure;
 use crate::workspace_plot::workspace_svg;
-use ftw_designer::{DesignResult, FitnessRecord, GenerationStats, Reranking, StopReason};
+use ftw_designer::{DesignResult, GenerationStats, Reranking, StopReason};
 use ftw_spec::{DesignJob, EstimatorEntry, GaEntry, RobotFile};
-use ftw_workspace::{EstimatorSettings, Robot, WorkspaceMap};
+use ftw_workspace::EstimatorSettings;
 use serde::Serialize;
 use thiserror::Error;
 
@@ -150,22 +151,16 @@ struct GeneValue<'a> {
     fixed: bool,
 }
 
-/// What computes the workspace map of `workspace.svg` (in process, on the
-/// machine that renders the files).
-pub type MapFn<'a> = &'a mut dyn FnMut(&Robot, &EstimatorSettings) -> Result<WorkspaceMap, String>;
-
 /// Renders the files of a finished run of `job` ([`ftw_designer::Designer::run`],
-/// whose plan says at which fidelities). `evaluate` computes the sizes of a
-/// robot under the given settings (called twice: the design as written at
-/// the search's fidelity, and at the verification fidelity, which is
-/// best.toml's); `map` computes the design's workspace map at the
-/// verification fidelity for `workspace.svg` (W_F next to W_0, as `ftw
+/// whose plan says at which fidelities). `measure` gives the sizes of the
+/// design as written (twice: at the search's fidelity, and at the
+/// verification fidelity, which is best.toml's) and its workspace map at
+/// the verification fidelity for `workspace.svg` (W_F next to W_0, as `ftw
 /// evaluate --plot` draws it).
 pub fn render_design(
     job: &DesignJob,
     result: &DesignResult,
-    evaluate: &mut dyn FnMut(&Robot, &EstimatorSettings) -> Result<FitnessRecord, String>,
-    map: MapFn<'_>,
+    measure: &mut dyn Measure,
 ) -> Result<DesignFiles, ReportError> {
     let robot = job
         .space
@@ -187,8 +182,12 @@ pub fn render_design(
     // verified sizes to the bit.
     let spec = ftw_spec::parse_spec(&toml, ftw_spec::Format::Toml)
         .map_err(|e| ReportError::ReadBack(e.to_string()))?;
-    let searched = evaluate(&spec.robot, &plan.search).map_err(ReportError::Estimate)?;
-    let verified = evaluate(&spec.robot, &spec.settings).map_err(ReportError::Estimate)?;
+    let searched = measure
+        .sizes(&spec.robot, &plan.search)
+        .map_err(ReportError::Estimate)?;
+    let verified = measure
+        .sizes(&spec.robot, &spec.settings)
+        .map_err(ReportError::Estimate)?;
     let urdf_name = job.name.as_deref().unwrap_or("ftw_design");
     let urdf = ftw_spec::to_urdf(&spec.robot, urdf_name);
 
@@ -239,7 +238,9 @@ pub fn render_design(
     );
     let svg =
         convergence_svg(&title, &result.history).map_err(|e| ReportError::Plot(e.to_string()))?;
-    let workspace = map(&spec.robot, &spec.settings).map_err(ReportError::Estimate)?;
+    let workspace = measure
+        .map(&spec.robot, &spec.settings)
+        .map_err(ReportError::Estimate)?;
     let workspace =
         workspace_svg(&spec, &workspace).map_err(|e| ReportError::Plot(e.to_string()))?;
     Ok(DesignFiles {

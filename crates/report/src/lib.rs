@@ -25,8 +25,8 @@
 //! # The key decision: render to text, let the caller write
 //!
 //! Every renderer returns text (or writes to a `Write`) and none runs the
-//! estimator: the caller passes what was measured, or a function that
-//! evaluates a robot (in process, or on the farm's workers). So the command
+//! estimator: the caller passes what was measured, or a [`Measure`] that
+//! measures a robot ([`InProcess`], or the farm's workers). So the command
 //! line stays thin, and the same bytes come out wherever the work was done.
 #![deny(missing_docs)]
 
@@ -34,6 +34,7 @@ mod convergence_chart;
 mod convergence_table;
 mod design_files;
 mod evaluation_report;
+mod measure;
 mod number;
 mod phase_note;
 mod run_dir;
@@ -44,6 +45,7 @@ pub use convergence_chart::{convergence_chart, convergence_svg, Series};
 pub use convergence_table::{ConvergenceRow, ConvergenceTable};
 pub use design_files::{fidelity_text, render_design, write_files, DesignFiles, ReportError};
 pub use evaluation_report::EvaluationReport;
+pub use measure::{InProcess, Measure};
 pub use number::{short, sig};
 pub use phase_note::{phase_note, PhaseNote};
 pub use run_dir::{RunDir, RunDirError};

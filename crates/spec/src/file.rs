@@ -1,7 +1,7 @@
 //! The robot file as written (DESIGN.md section 7): degrees, metres, 1-based
 //! joint numbers, optional fields as `Option`.
 
-use crate::shape::{FileShape, Table, TASK_HINT};
+use crate::shape::{FileShape, Table, ESTIMATOR, JOINTS, TASK_HINT};
 use serde::{Deserialize, Serialize};
 
 /// A robot file, field for field. Deserializing checks only the shape (known
@@ -101,18 +101,7 @@ impl JointEntry {
 
 impl FileShape for RobotFile {
     const WHAT: &'static str = "a robot file";
-    const TABLES: &'static [Table] = &[
-        Table {
-            key: "joint",
-            written: "a [[joint]] table",
-            array: true,
-        },
-        Table {
-            key: "estimator",
-            written: "an [estimator] table",
-            array: false,
-        },
-    ];
+    const TABLES: &'static [Table] = &[JOINTS, ESTIMATOR];
     const TYPES: &'static [(&'static str, &'static str)] = &[
         ("struct RobotFile", "a table of robot-file fields"),
         ("struct JointEntry", "a [[joint]] table"),

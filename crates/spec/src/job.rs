@@ -26,7 +26,7 @@ use crate::error::{one_line, SpecError};
 use crate::file::EstimatorEntry;
 use crate::format::parse_file;
 use crate::ga_entry::GaEntry;
-use crate::shape::{FileShape, Table, TASK_HINT};
+use crate::shape::{FileShape, Table, ESTIMATOR, JOINTS, TASK_HINT};
 use crate::syntax::Format;
 use crate::validate::{check_settings, ALPHA_RANGE, D_RANGE, LIMIT_RANGE, LIMIT_WIDTH};
 
@@ -186,21 +186,13 @@ pub fn parse_job(text: &str, format: Format) -> Result<JobFile, SpecError> {
 impl FileShape for JobFile {
     const WHAT: &'static str = "a job file";
     const TABLES: &'static [Table] = &[
-        Table {
-            key: "joint",
-            written: "a [[joint]] table",
-            array: true,
-        },
+        JOINTS,
         Table {
             key: "ga",
             written: "a [ga] table",
             array: false,
         },
-        Table {
-            key: "estimator",
-            written: "an [estimator] table",
-            array: false,
-        },
+        ESTIMATOR,
     ];
     const TYPES: &'static [(&'static str, &'static str)] = &[
         ("struct JobFile", "a table of job-file fields"),

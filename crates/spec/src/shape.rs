@@ -33,3 +33,17 @@ pub(crate) trait FileShape: DeserializeOwned {
 /// The hint of a missing `task`, for every file that has one.
 pub(crate) const TASK_HINT: &str =
     "one of planar-position, planar-pose, spatial-position, spatial-pose";
+
+/// The `[[joint]]` tables of a robot or job file.
+pub(crate) const JOINTS: Table = Table {
+    key: "joint",
+    written: "a [[joint]] table",
+    array: true,
+};
+
+/// The `[estimator]` table of a robot or job file.
+pub(crate) const ESTIMATOR: Table = Table {
+    key: "estimator",
+    written: "an [estimator] table",
+    array: false,
+};

@@ -16,7 +16,8 @@ use ftw_designer::{
     panic_message, Designer, FitnessRecord, GenerationState, Observer, Phase,
     StoppableManifoldSeeder,
 };
-use ftw_workspace::{EstimatorSettings, Robot};
+use ftw_report::Measure;
+use ftw_workspace::{EstimatorSettings, Robot, WorkspaceMap};
 use std::ops::ControlFlow;
 
 /// Runs (or resumes) a job to its end on the calling thread: the GA loop,
@@ -109,6 +110,47 @@ impl Observer for Reporter<'_> {
     }
 }
 
+/// How the farm measures a finished design for its files: the two final
+/// estimates (as written, and at the verification fidelity) on the workers,
+/// the workspace plot's map here on the coordinator (a worker answers sizes,
+/// not maps: about one more evaluation, at the verification fidelity); a
+/// cancel stops both.
+struct OnTheFarm<'a> {
+    ctx: &'a JobContext,
+    handle: &'a JobHandle,
+    id: &'a str,
+    /// The generation the tasks carry (the job's last).
+    generation: u64,
+}
+
+impl Measure for OnTheFarm<'_> {
+    fn sizes(
+        &mut self,
+        robot: &Robot,
+        settings: &EstimatorSettings,
+    ) -> Result<FitnessRecord, String> {
+        let answer = evaluate_on_farm(
+            &self.ctx.dispatcher,
+            self.id,
+            self.generation,
+            settings,
+            vec![(0, robot_to_proto(robot))],
+            &|| self.handle.cancelled(),
+            &mut |_, _| {},
+        );
+        match answer.and_then(|mut a| a.remove(&0)) {
+            Some(Ok(r)) => Ok(r),
+            Some(Err(e)) => Err(e.to_string()),
+            None => Err("job cancelled".to_string()),
+        }
+    }
+
+    fn map(&mut self, robot: &Robot, settings: &EstimatorSettings) -> Result<WorkspaceMap, String> {
+        let stop = self.handle.cancel_flag();
+        ftw_workspace::workspace_map_until(robot, settings, true, &stop).map_err(|e| e.to_string())
+    }
+}
+
 /// `Ok(true)` when the job succeeded, `Ok(false)` when it was cancelled.
 fn drive(ctx: &JobContext, handle: &JobHandle, row: &JobRow) -> Result<bool, JobError> {
     let job = parse_job(&row.spec, row.format)?;
@@ -143,33 +185,13 @@ fn drive(ctx: &JobContext, handle: &JobHandle, row: &JobRow) -> Result<bool, Job
     if handle.cancelled() {
         return Ok(false);
     }
-    // The files, with the two final estimates (as written, and verified at
-    // a finer grid) on the workers too. The estimate's error is a `String`
-    // because that is what `ftw_report::render_design` takes.
-    let mut evaluate = |robot: &Robot, settings: &EstimatorSettings| {
-        let answer = evaluate_on_farm(
-            &ctx.dispatcher,
-            &row.id,
-            max,
-            settings,
-            vec![(0, robot_to_proto(robot))],
-            &|| handle.cancelled(),
-            &mut |_, _| {},
-        );
-        match answer.and_then(|mut a| a.remove(&0)) {
-            Some(Ok(r)) => Ok::<FitnessRecord, String>(r),
-            Some(Err(e)) => Err(e.to_string()),
-            None => Err("job cancelled".to_string()),
-        }
+    let mut measure = OnTheFarm {
+        ctx,
+        handle,
+        id: &row.id,
+        generation: max,
     };
-    // The workspace plot's map is drawn here, on the coordinator (a
-    // worker answers sizes, not maps): about one more evaluation, at the
-    // verification fidelity; a cancel stops it.
-    let stop = handle.cancel_flag();
-    let mut map = |robot: &Robot, settings: &EstimatorSettings| {
-        ftw_workspace::workspace_map_until(robot, settings, true, &stop).map_err(|e| e.to_string())
-    };
-    let files = ftw_report::render_design(&job, &result, &mut evaluate, &mut map);
+    let files = ftw_report::render_design(&job, &result, &mut measure);
     if handle.cancelled() {
         return Ok(false);
     }
