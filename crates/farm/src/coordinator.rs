@@ -231,9 +231,10 @@ pub async fn serve_started(
     // The job threads are not joined, on purpose: a job waits on its
     // workers, who are gone, and would never finish. Ending the process
     // under them is safe because everything a job has done is already
-    // durable: each finished generation and each result is stored by one
-    // SQLite transaction before the job goes on, so the worst a stop can
-    // lose is work in progress, exactly as after a SIGKILL, and the next
+    // stored: each finished generation and each result is one store write
+    // (one SQLite transaction) before the job goes on, so the worst a stop
+    // can lose is work in progress, exactly as after a SIGKILL, and the next
     // start resumes every unfinished job from its last stored generation.
+    // (The memory store keeps nothing past the process, by its nature.)
     Ok(())
 }

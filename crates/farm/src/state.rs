@@ -2,7 +2,7 @@
 //! service, housekeeping and the job threads all see. One [`Coordinator`]
 //! per process, behind an `Arc`.
 //!
-//! It holds the durable store and the dispatcher (as the [`JobContext`] the
+//! It holds the job store and the dispatcher (as the [`JobContext`] the
 //! job threads get a clone of), the handles of the jobs started in this
 //! process (for `CancelJob` and `WatchJob`), and the heartbeat period the
 //! worker sessions announce. The services only call its methods; none of

@@ -54,7 +54,7 @@ pub(crate) enum JobError {
 
 /// What the job threads share with the services.
 pub(crate) struct JobContext {
-    /// The durable store.
+    /// The job store.
     pub(crate) store: Arc<dyn JobStore>,
     /// The task dispatcher.
     pub(crate) dispatcher: Arc<Dispatcher>,
