@@ -8,11 +8,11 @@
 //! worker sessions announce. The services only call its methods; none of
 //! them reaches into another's fields.
 
-use crate::config::{CoordinatorConfig, Storage};
+use crate::config::CoordinatorConfig;
 use crate::dispatch::Dispatcher;
 use crate::evaluate_call::EvaluateSlots;
 use crate::job::{resume_unfinished, start_job, JobContext, JobHandle, JobSlots};
-use crate::store::{JobRow, JobStore, MemoryStore, SqliteStore, StoreError};
+use crate::store::{JobRow, JobStore, StoreError};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
@@ -31,10 +31,7 @@ impl Coordinator {
     /// Opens the store, resumes every unfinished job, and returns the state
     /// the services share.
     pub fn start(config: &CoordinatorConfig) -> Result<Arc<Coordinator>, StoreError> {
-        let store: Arc<dyn JobStore> = match &config.storage {
-            Storage::Sqlite(dir) => Arc::new(SqliteStore::open(dir)?),
-            Storage::Memory => Arc::new(MemoryStore::new()),
-        };
+        let store = crate::store::open(&config.storage)?;
         let dispatcher = Arc::new(Dispatcher::new(config.lease));
         let ctx = Arc::new(JobContext {
             store,

@@ -18,14 +18,16 @@ mod memory;
 mod sqlite;
 
 pub(crate) use key::EvaluationKey;
-pub(crate) use memory::MemoryStore;
+use memory::MemoryStore;
 pub use sqlite::repair::{check_store, recover_store, RecoverReport, StoreReport};
-pub(crate) use sqlite::SqliteStore;
+use sqlite::SqliteStore;
 
+use crate::config::Storage;
 use crate::job_state::JobState;
 use ftw_designer::{Evaluation, GenerationState};
 use ftw_spec::Format;
 use std::collections::HashMap;
+use std::sync::Arc;
 use thiserror::Error;
 
 /// A job to store.
@@ -217,6 +219,15 @@ pub(crate) trait JobStore: Send + Sync {
 
     /// The result files of a job, in the order they were stored.
     fn results(&self, id: &str) -> Result<Vec<ResultFile>, StoreError>;
+}
+
+/// The store `storage` names, opened (the SQLite file checked, or a fresh
+/// store made where there is none).
+pub(crate) fn open(storage: &Storage) -> Result<Arc<dyn JobStore>, StoreError> {
+    Ok(match storage {
+        Storage::Sqlite(dir) => Arc::new(SqliteStore::open(dir)?),
+        Storage::Memory => Arc::new(MemoryStore::new()),
+    })
 }
 
 /// Unix seconds now, for the rows' times.
