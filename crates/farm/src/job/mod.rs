@@ -1,10 +1,14 @@
-//! One design job on the farm: the GA of `ftw-designer`, fitness from the
-//! workers, every finished generation in the store.
+//! One design job on the farm: the design run of `ftw-designer` (the one
+//! `ftw design` drives), fitness from the workers, every finished
+//! generation in the store.
 //!
 //! - [`run`]: the driver, on one of at most `max_running_jobs` job threads
-//!   ([`spawn_job`]; the other jobs wait, QUEUED, in submission order);
-//! - [`farm_evaluator`]: the GA's evaluator, which sends the chromosomes the
-//!   store has no result for to the dispatcher and waits for them;
+//!   ([`spawn_job`]; the other jobs wait, QUEUED, in submission order): the
+//!   run's observer (each generation stored, each phase announced) and the
+//!   measure of its files;
+//! - [`farm_evaluator`]: the run's evaluator at every fidelity, which sends
+//!   the chromosomes the store has no result for to the dispatcher and waits
+//!   for them;
 //! - [`events`]: a job's wire form and the events `WatchJob` streams.
 //!
 //! The key decision: a job is a plain thread, not a tokio task. The GA and
