@@ -2,7 +2,9 @@
 //! `f64` crosses the wire as its exact bits, so a worker rebuilds the very
 //! robot the coordinator decoded.
 
+use crate::job_state::JobState;
 use crate::proto;
+use ftw_designer::{EvalError, Evaluation, FitnessRecord};
 use ftw_kinematics::{DhJoint, DhRobot, TaskKind};
 use ftw_workspace::{Arc, EstimatorSettings, Robot, RobotError, SettingsRangeError};
 use thiserror::Error;
@@ -44,6 +46,41 @@ pub(crate) enum WireError {
     /// The settings are out of range.
     #[error("settings: {0}")]
     Settings(SettingsRangeError),
+}
+
+/// A worker's outcome as the submitter's evaluation.
+pub(crate) fn evaluation_of(outcome: proto::task_result::Outcome) -> Evaluation {
+    match outcome {
+        proto::task_result::Outcome::Sizes(z) => Ok(FitnessRecord {
+            s_f: z.s_f,
+            s_0max: z.s_0max,
+            ratio: z.ratio,
+        }),
+        proto::task_result::Outcome::EstimateError(e) => Err(EvalError::Estimate(e)),
+    }
+}
+
+/// The wire form of a job state.
+pub(crate) fn job_state_to_proto(state: JobState) -> proto::JobState {
+    match state {
+        JobState::Queued => proto::JobState::Queued,
+        JobState::Running => proto::JobState::Running,
+        JobState::Succeeded => proto::JobState::Succeeded,
+        JobState::Failed => proto::JobState::Failed,
+        JobState::Cancelled => proto::JobState::Cancelled,
+    }
+}
+
+/// The job state of its wire form (`None` for an unknown or unset value).
+pub(crate) fn job_state_from_proto(value: i32) -> Option<JobState> {
+    match proto::JobState::try_from(value).ok()? {
+        proto::JobState::Queued => Some(JobState::Queued),
+        proto::JobState::Running => Some(JobState::Running),
+        proto::JobState::Succeeded => Some(JobState::Succeeded),
+        proto::JobState::Failed => Some(JobState::Failed),
+        proto::JobState::Cancelled => Some(JobState::Cancelled),
+        proto::JobState::Unspecified => None,
+    }
 }
 
 /// The wire form of a task kind.

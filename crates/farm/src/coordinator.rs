@@ -4,10 +4,11 @@
 //! token check; Prometheus metrics; the housekeeping task; and the
 //! shutdown (`shutdown.rs`).
 //!
-//! [`serve_started`] is the whole life of a started coordinator: it spawns
-//! housekeeping, serves until the caller's shutdown future completes, then
-//! ends the worker sessions, fires the one shutdown trigger every task
-//! listens to, and waits at most 5 s for the calls still open.
+//! [`serve_started`] is the whole life of a started coordinator: it starts
+//! the metrics and dashboard threads and spawns housekeeping, serves until
+//! the caller's shutdown future completes, then ends the worker sessions,
+//! fires the one shutdown trigger every task and thread listens to, and
+//! waits at most 5 s for the calls still open.
 
 use crate::auth::TokenCheck;
 use crate::config::CoordinatorConfig;
@@ -16,11 +17,11 @@ use crate::job_service::Jobs;
 use crate::proto;
 use crate::proto::job_service_server::JobServiceServer;
 use crate::proto::worker_service_server::WorkerServiceServer;
+use crate::protocol::MAX_MESSAGE_BYTES;
 use crate::shutdown;
 use crate::state::Coordinator;
 use crate::store::StoreError;
 use crate::worker_service::Workers;
-use crate::MAX_MESSAGE_BYTES;
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -119,18 +120,22 @@ pub async fn serve_started(
     listener: tokio::net::TcpListener,
     shutdown: impl std::future::Future<Output = ()> + Send,
 ) -> Result<(), ServeError> {
+    let (trigger, stopping) = shutdown::channel();
     if let Some(addr) = config.metrics {
-        let bound = crate::metrics_http::serve_metrics(addr)
+        let bound = crate::metrics_http::serve_metrics(addr, stopping.clone())
             .map_err(|error| ServeError::Metrics { addr, error })?;
         tracing::info!(addr = %bound, "metrics on http://{bound}/metrics");
     }
     if let Some(addr) = config.http {
-        let bound =
-            crate::dashboard::serve_dashboard(addr, coordinator.clone(), config.token.clone())
-                .map_err(|error| ServeError::Http { addr, error })?;
+        let bound = crate::dashboard::serve_dashboard(
+            addr,
+            coordinator.clone(),
+            config.token.clone(),
+            stopping.clone(),
+        )
+        .map_err(|error| ServeError::Http { addr, error })?;
         tracing::info!(addr = %bound, "dashboard on http://{bound}/");
     }
-    let (trigger, stopping) = shutdown::channel();
     tokio::spawn(housekeeping(coordinator.clone(), stopping.clone()));
 
     let (health, health_service) = tonic_health::server::health_reporter();
@@ -180,7 +185,7 @@ pub async fn serve_started(
         token = check.is_enabled(),
         worker_token = worker_check.is_enabled(),
         tls = config.tls.is_some(),
-        data = %config.data.display(),
+        storage = ?config.storage,
         "coordinator serving"
     );
     // On shutdown, end the workers' streams (they would hold the graceful
@@ -226,9 +231,10 @@ pub async fn serve_started(
     // The job threads are not joined, on purpose: a job waits on its
     // workers, who are gone, and would never finish. Ending the process
     // under them is safe because everything a job has done is already
-    // durable: each finished generation and each result is stored by one
-    // SQLite transaction before the job goes on, so the worst a stop can
-    // lose is work in progress, exactly as after a SIGKILL, and the next
+    // stored: each finished generation and each result is one store write
+    // (one SQLite transaction) before the job goes on, so the worst a stop
+    // can lose is work in progress, exactly as after a SIGKILL, and the next
     // start resumes every unfinished job from its last stored generation.
+    // (The memory store keeps nothing past the process, by its nature.)
     Ok(())
 }

@@ -6,6 +6,8 @@
 //! so no load on the gRPC side (thousands of waiting calls, a blocked
 //! runtime) can delay a scrape.
 
+use crate::job_state::JobState;
+use crate::shutdown::Shutdown;
 use metrics_exporter_prometheus::{PrometheusBuilder, PrometheusHandle};
 use std::net::SocketAddr;
 
@@ -54,9 +56,6 @@ const SERIES: [(&str, Kind, &str); 9] = [
     ),
 ];
 
-/// The job states of the `ftw_jobs` gauge's `state` label.
-pub(crate) const JOB_STATES: [&str; 5] = ["queued", "running", "succeeded", "failed", "cancelled"];
-
 #[derive(Clone, Copy)]
 enum Kind {
     Gauge,
@@ -64,9 +63,9 @@ enum Kind {
 }
 
 /// Installs the recorder, declares and zeroes every series, and serves
-/// `GET /metrics` on `addr` from a thread of its own. Binding happens
-/// here, so a taken port is an error of the caller.
-pub(crate) fn serve_metrics(addr: SocketAddr) -> Result<SocketAddr, String> {
+/// `GET /metrics` on `addr` from a thread of its own until `shutdown`.
+/// Binding happens here, so a taken port is an error of the caller.
+pub(crate) fn serve_metrics(addr: SocketAddr, shutdown: Shutdown) -> Result<SocketAddr, String> {
     let handle = PrometheusBuilder::new()
         .install_recorder()
         .map_err(|e| e.to_string())?;
@@ -75,7 +74,7 @@ pub(crate) fn serve_metrics(addr: SocketAddr) -> Result<SocketAddr, String> {
         "/metrics",
         axum::routing::get(move || render(handle.clone())),
     );
-    crate::http_thread::serve_on_own_thread("ftw-metrics", addr, app)
+    crate::http_thread::serve_on_own_thread("ftw-metrics", addr, app, shutdown)
 }
 
 async fn render(handle: PrometheusHandle) -> impl axum::response::IntoResponse {
@@ -96,8 +95,8 @@ fn declare() {
             Kind::Gauge => {
                 metrics::describe_gauge!(name, help);
                 if name == "ftw_jobs" {
-                    for state in JOB_STATES {
-                        metrics::gauge!(name, "state" => state).set(0.0);
+                    for state in JobState::ALL {
+                        metrics::gauge!(name, "state" => state.name()).set(0.0);
                     }
                 } else {
                     metrics::gauge!(name).set(0.0);

@@ -2,7 +2,7 @@
 //! service, housekeeping and the job threads all see. One [`Coordinator`]
 //! per process, behind an `Arc`.
 //!
-//! It holds the durable store and the dispatcher (as the [`JobContext`] the
+//! It holds the job store and the dispatcher (as the [`JobContext`] the
 //! job threads get a clone of), the handles of the jobs started in this
 //! process (for `CancelJob` and `WatchJob`), and the heartbeat period the
 //! worker sessions announce. The services only call its methods; none of
@@ -12,7 +12,7 @@ use crate::config::CoordinatorConfig;
 use crate::dispatch::Dispatcher;
 use crate::evaluate_call::EvaluateSlots;
 use crate::job::{resume_unfinished, start_job, JobContext, JobHandle, JobSlots};
-use crate::store::{JobRow, Store, StoreError};
+use crate::store::{JobRow, JobStore, StoreError};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
@@ -31,7 +31,7 @@ impl Coordinator {
     /// Opens the store, resumes every unfinished job, and returns the state
     /// the services share.
     pub fn start(config: &CoordinatorConfig) -> Result<Arc<Coordinator>, StoreError> {
-        let store = Arc::new(Store::open(&config.data)?);
+        let store = crate::store::open(&config.storage)?;
         let dispatcher = Arc::new(Dispatcher::new(config.lease));
         let ctx = Arc::new(JobContext {
             store,
@@ -56,8 +56,8 @@ impl Coordinator {
     }
 
     /// The store.
-    pub(crate) fn store(&self) -> &Store {
-        &self.ctx.store
+    pub(crate) fn store(&self) -> &dyn JobStore {
+        self.ctx.store.as_ref()
     }
 
     /// The permits of waiting `Evaluate` calls.

@@ -7,19 +7,19 @@
 //! decisions: the design's ratio (result.json `ratio`, the plot's title,
 //! [`DesignFiles::ratio`] for every other place that shows it) is measured
 //! at a verification fidelity finer than the search's and with orientation
-//! samples the search never saw ([`verification_settings`]), since a GA
+//! samples the search never saw (the run's [`ftw_designer::FidelityPlan`],
+//! recorded in its result), since a GA
 //! tunes its designs to the cells of its own grid; the sizes are those of
 //! the design as written to `best.toml`, whose `[estimator]` is that
 //! fidelity, so that `ftw evaluate best.toml` reproduces them to the bit;
 //! and nothing in it depends on a path, a clock or a thread count.
 
 use crate::convergence_chart::convergence_svg;
+use crate::measure::Measure;
 use crate::workspace_plot::workspace_svg;
-use ftw_designer::{
-    verification_settings, DesignResult, FitnessRecord, GenerationStats, Reranking, StopReason,
-};
+use ftw_designer::{DesignResult, GenerationStats, Reranking, StopReason};
 use ftw_spec::{DesignJob, EstimatorEntry, GaEntry, RobotFile};
-use ftw_workspace::{EstimatorSettings, Robot, WorkspaceMap};
+use ftw_workspace::EstimatorSettings;
 use serde::Serialize;
 use thiserror::Error;
 
@@ -128,15 +128,6 @@ struct Search<'a> {
     reranking: Option<&'a Reranking>,
 }
 
-/// `settings` as a robot file's `[estimator]` table.
-fn estimator_entry(settings: &EstimatorSettings) -> EstimatorEntry {
-    EstimatorEntry {
-        grid: Some(settings.grid),
-        orientations: Some(settings.orientations),
-        orientation_seed: Some(settings.orientation_seed),
-    }
-}
-
 /// A fidelity as people read it: `grid 0.05` for a position task, with
 /// `, 200 orientations (seed 1)` for a pose task.
 pub fn fidelity_text(settings: &EstimatorSettings, pose: bool) -> String {
@@ -160,28 +151,23 @@ struct GeneValue<'a> {
     fixed: bool,
 }
 
-/// What computes the workspace map of `workspace.svg` (in process, on the
-/// machine that renders the files).
-pub type MapFn<'a> = &'a mut dyn FnMut(&Robot, &EstimatorSettings) -> Result<WorkspaceMap, String>;
-
-/// Renders the files of a finished run of `job`. `evaluate` computes the
-/// sizes of a robot under the given settings (called twice: the design as
-/// written at the search's fidelity, and at the verification fidelity,
-/// which is best.toml's); `map` computes the design's workspace map at the
-/// verification fidelity for `workspace.svg` (W_F next to W_0, as `ftw
+/// Renders the files of a finished run of `job` ([`ftw_designer::Designer::run`],
+/// whose plan says at which fidelities). `measure` gives the sizes of the
+/// design as written (twice: at the search's fidelity, and at the
+/// verification fidelity, which is best.toml's) and its workspace map at
+/// the verification fidelity for `workspace.svg` (W_F next to W_0, as `ftw
 /// evaluate --plot` draws it).
 pub fn render_design(
     job: &DesignJob,
     result: &DesignResult,
-    evaluate: &mut dyn FnMut(&Robot, &EstimatorSettings) -> Result<FitnessRecord, String>,
-    map: MapFn<'_>,
+    measure: &mut dyn Measure,
 ) -> Result<DesignFiles, ReportError> {
     let robot = job
         .space
         .decode(&result.best.chromosome.genes)
         .map_err(|e| ReportError::Decode(e.to_string()))?;
-    let fine = verification_settings(&job.estimator, job.space.task().is_planar());
-    let mut best = RobotFile::from_robot(&robot).with_estimator(&fine);
+    let plan = &result.plan;
+    let mut best = RobotFile::from_robot(&robot).with_estimator(&plan.verification);
     best.name = job.name.clone();
     // The job's name, not its path: result.json must not depend on where the
     // job file lies (nor on a resume reading the job's copy in the output).
@@ -196,30 +182,15 @@ pub fn render_design(
     // verified sizes to the bit.
     let spec = ftw_spec::parse_spec(&toml, ftw_spec::Format::Toml)
         .map_err(|e| ReportError::ReadBack(e.to_string()))?;
-    let searched = evaluate(&spec.robot, &job.estimator).map_err(ReportError::Estimate)?;
-    let verified = evaluate(&spec.robot, &spec.settings).map_err(ReportError::Estimate)?;
+    let searched = measure
+        .sizes(&spec.robot, &plan.search)
+        .map_err(ReportError::Estimate)?;
+    let verified = measure
+        .sizes(&spec.robot, &spec.settings)
+        .map_err(ReportError::Estimate)?;
     let urdf_name = job.name.as_deref().unwrap_or("ftw_design");
     let urdf = ftw_spec::to_urdf(&spec.robot, urdf_name);
 
-    let ga = GaEntry {
-        population: Some(job.ga.population_size(job.space.free_count())),
-        seeded_fraction: Some(job.ga.seeded_fraction),
-        elite_fraction: Some(job.ga.elite_fraction),
-        mutated_fraction: Some(job.ga.mutation_fraction),
-        gene_mutation_probability: Some(job.ga.gene_mutation_probability),
-        max_generations: Some(job.ga.max_generations),
-        stall_generations: Some(job.ga.stall_generations),
-        refine_max_evaluations: Some(job.ga.refine_max_evaluations),
-        rerank: Some(job.ga.rerank),
-        screening_generations: Some(job.ga.screening_generations),
-        promoted_fraction: Some(job.ga.promoted_fraction),
-        islands: Some(job.ga.islands),
-        migration_interval: Some(job.ga.migration_interval),
-        // Written when on only: the result files of other jobs stay as
-        // they were before the setting existed.
-        shift_grid: job.ga.shift_grid.then_some(true),
-        shift_interval: job.ga.shift_grid.then_some(job.ga.shift_interval),
-    };
     let genes = job
         .space
         .genes()
@@ -239,7 +210,7 @@ pub fn render_design(
         s_0max: verified.s_0max,
         ratio: verified.ratio,
         search: Search {
-            estimator: estimator_entry(&job.estimator),
+            estimator: EstimatorEntry::from(&plan.search),
             s_f: searched.s_f,
             s_0max: searched.s_0max,
             ratio: searched.ratio,
@@ -251,7 +222,7 @@ pub fn render_design(
         stop: result.stop,
         generations: result.history.len(),
         refinement_candidates: result.refinement_candidates,
-        ga,
+        ga: job.ga_entry(),
         history: &result.history,
     };
     let json = serde_json::to_string_pretty(&result_file)
@@ -267,7 +238,9 @@ pub fn render_design(
     );
     let svg =
         convergence_svg(&title, &result.history).map_err(|e| ReportError::Plot(e.to_string()))?;
-    let workspace = map(&spec.robot, &spec.settings).map_err(ReportError::Estimate)?;
+    let workspace = measure
+        .map(&spec.robot, &spec.settings)
+        .map_err(ReportError::Estimate)?;
     let workspace =
         workspace_svg(&spec, &workspace).map_err(|e| ReportError::Plot(e.to_string()))?;
     Ok(DesignFiles {

@@ -14,6 +14,8 @@
 //!   - `best.urdf`: the arm with its artificial limits, for robotics tools.
 //!   - `convergence.svg`: best and mean fitness per generation
 //!     ([`convergence_chart`]).
+//! - A design's output directory, with the job's copy and the last
+//!   finished generation, for a resume ([`RunDir`]).
 //! - The record of one evaluation, `ftw evaluate --json` ([`EvaluationReport`]).
 //! - The workspace figure of `ftw evaluate --plot` ([`workspace_svg`]).
 //! - The table of `ftw convergence` ([`ConvergenceTable`]).
@@ -23,8 +25,8 @@
 //! # The key decision: render to text, let the caller write
 //!
 //! Every renderer returns text (or writes to a `Write`) and none runs the
-//! estimator: the caller passes what was measured, or a function that
-//! evaluates a robot (in process, or on the farm's workers). So the command
+//! estimator: the caller passes what was measured, or a [`Measure`] that
+//! measures a robot ([`InProcess`], or the farm's workers). So the command
 //! line stays thin, and the same bytes come out wherever the work was done.
 #![deny(missing_docs)]
 
@@ -32,8 +34,10 @@ mod convergence_chart;
 mod convergence_table;
 mod design_files;
 mod evaluation_report;
+mod measure;
 mod number;
 mod phase_note;
+mod run_dir;
 mod seed_study;
 mod workspace_plot;
 
@@ -41,7 +45,9 @@ pub use convergence_chart::{convergence_chart, convergence_svg, Series};
 pub use convergence_table::{ConvergenceRow, ConvergenceTable};
 pub use design_files::{fidelity_text, render_design, write_files, DesignFiles, ReportError};
 pub use evaluation_report::{acts_as, EvaluationReport};
+pub use measure::{InProcess, Measure};
 pub use number::{short, sig};
-pub use phase_note::{phase_note, verification_note, PhaseNote, VERIFICATION_COST};
+pub use phase_note::{phase_note, PhaseNote};
+pub use run_dir::{RunDir, RunDirError};
 pub use seed_study::{histogram_svg, runs_convergence_svg};
 pub use workspace_plot::{workspace_svg, DrawError};
