@@ -117,6 +117,10 @@ pub enum EstimatorError {
     /// Spatial-pose kinematics the pre-image solver cannot handle.
     #[error(transparent)]
     Pose(#[from] PoseError),
+    /// An arm without redundancy (as its joints act) whose closed form is
+    /// degenerate.
+    #[error(transparent)]
+    Finite(FiniteError),
     /// A task kind this estimator does not handle yet.
     #[error("task: {0} is not supported by this estimator yet (supported: planar-position, planar-pose, spatial-position, spatial-pose)")]
     Unsupported(TaskKind),
@@ -283,7 +287,7 @@ impl TaskPointSolver {
             _ if crate::reduction::thin(robot).is_some() => SolverKind::Thin,
             0 => SolverKind::Finite(FiniteSolver::new(&arm).map_err(|e| match e {
                 FiniteError::Spatial(e) => EstimatorError::Spatial(e),
-                FiniteError::Pose(e) => EstimatorError::Pose(e),
+                other => EstimatorError::Finite(other),
             })?),
             _ => {
                 let kind = match arm.task() {

@@ -18,12 +18,11 @@ mod spherical;
 use crate::arc::{Arc, ArcSet};
 use crate::conditions::{limit_margin, TaskPreimage};
 use crate::curve::{circ_dist, Joints, MAX_JOINTS};
-use crate::pose::PoseError;
 use crate::robot::Robot;
 use crate::spatial::{SpatialError, SpatialSolver};
 use ftw_kinematics::{SixRChain, TaskKind};
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
-use spherical::SphericalSixR;
+pub use spherical::SphericalSixR;
 
 /// How near (radians) a configuration's angle must be to a zero-width limit
 /// for C2 of that joint to hold.
@@ -55,9 +54,10 @@ pub enum FiniteError {
     /// The 3R positioning arm is degenerate.
     #[error(transparent)]
     Spatial(#[from] SpatialError),
-    /// The 6R arm is degenerate.
-    #[error(transparent)]
-    Pose(#[from] PoseError),
+    /// The 6R arm is degenerate: neither the closed form of three axes
+    /// through a point nor the general elimination accepts it.
+    #[error("joint: degenerate kinematics: the 6R arm the joints act as has neither three axes through a point nor a chain the general 6R elimination accepts")]
+    DegenerateSixR,
 }
 
 impl FiniteSolver {
@@ -88,7 +88,7 @@ impl FiniteSolver {
                 match SphericalSixR::new(links, robot.reach()) {
                     Some(s) => Kind::Spherical(Box::new(s)),
                     None => Kind::Pose(Box::new(
-                        SixRChain::new(links).map_err(|_| PoseError::DegenerateSixR)?,
+                        SixRChain::new(links).map_err(|_| FiniteError::DegenerateSixR)?,
                     )),
                 }
             }

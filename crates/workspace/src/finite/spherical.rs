@@ -28,7 +28,7 @@ const MEET_TOL: f64 = 1e-9;
 
 /// A 6R chain with three axes through a point, solved in closed form.
 #[derive(Debug, Clone)]
-pub(crate) struct SphericalSixR {
+pub struct SphericalSixR {
     /// The chain's links, of the chain itself or, for a shoulder, of its
     /// inverse (`inverted`).
     links: [Isometry3<f64>; 7],
@@ -43,7 +43,7 @@ impl SphericalSixR {
     /// The closed-form solver of the chain `links`, if its last three axes
     /// (or its first three) meet in a point; `scale` bounds the chain's
     /// lengths (its reach).
-    pub(crate) fn new(links: [Isometry3<f64>; 7], scale: f64) -> Option<SphericalSixR> {
+    pub fn new(links: [Isometry3<f64>; 7], scale: f64) -> Option<SphericalSixR> {
         let inverse: [Isometry3<f64>; 7] = std::array::from_fn(|i| links[6 - i].inverse());
         [(links, false), (inverse, true)]
             .into_iter()
@@ -93,7 +93,7 @@ impl SphericalSixR {
     /// Every solution `t` of `T(t) = target`, verified by the forward
     /// kinematics (position within `1e-9` of the scale, rotation within
     /// `1e-9` rad).
-    pub(crate) fn solve(&self, target: &Isometry3<f64>) -> Vec<[f64; 6]> {
+    pub fn solve(&self, target: &Isometry3<f64>) -> Vec<[f64; 6]> {
         let goal = if self.inverted {
             target.inverse()
         } else {

@@ -63,7 +63,7 @@ impl SpatialSolver {
             order.sort_by(|&x, &y| {
                 quality[x]
                     .total_cmp(&quality[y])
-                    .then(limits[x].width().total_cmp(&limits[y].width()))
+                    .then(width_key(limits[x]).cmp(&width_key(limits[y])))
                     .then(x.cmp(&y))
             });
             let inner = *order.last().expect("DOR >= 1");
@@ -432,6 +432,15 @@ fn subsets(lo: usize, hi: usize, k: usize) -> Vec<Vec<usize>> {
         }
     }
     out
+}
+
+/// A limit's width in whole nanoradians, the key by which equally good swept
+/// joints are ordered: two widths that differ by rounding alone (a limit
+/// written as `[0, 60]` and one turned by 180 degrees, as a negative `l` and
+/// its offset form give) are a tie, broken by the joint's index, so the two
+/// tables choose the same exactly swept joint.
+fn width_key(arc: Arc) -> i64 {
+    (arc.width() * 1e9).round() as i64
 }
 
 /// The samples of an outer swept joint with limit `arc`, in cyclic order

@@ -278,6 +278,90 @@ fn combined_geometry_full() {
     run_nearly_thin(&selected(family.nearly_thin), FULL_POINTS, 35_000);
 }
 
+/// Arms of the fuzzer ([`fuzzed_arms`]).
+const FUZZ_ARMS: usize = 100;
+/// Arms of the fuzzer `cargo test` runs: every this-many-th.
+const FUZZ_SMOKE_STRIDE: usize = 10;
+
+/// `count` random 4- and 5-joint spatial positioning arms (alternately), each
+/// DH value snapped with probability 1/3 to a special value: `alpha` to 0,
+/// +-90 degrees or its neighbour's, `l` and `d` to 0 or the neighbour's. The
+/// limits are random arcs 60-330 degrees wide (held, full and wrapped limits
+/// are features of [`combinations`]). Split by [`split`].
+fn fuzzed_arms(count: usize, seed: u64) -> Split {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let mut out = Vec::new();
+    for i in 0..count {
+        let n = if i % 2 == 0 { 5 } else { 4 };
+        let mut rows: Rows = Vec::with_capacity(n);
+        for _ in 0..n {
+            let prev = rows.last().copied();
+            let mut alpha: f64 = rng.gen_range(-150.0..150.0);
+            let mut l: f64 = rng.gen_range(0.1..0.8);
+            let mut d: f64 = rng.gen_range(-0.5..0.5);
+            if rng.gen_bool(1.0 / 3.0) {
+                alpha = match (rng.gen_range(0..4), prev) {
+                    (0, _) => 0.0,
+                    (1, _) => 90.0,
+                    (2, _) => -90.0,
+                    (_, Some(p)) => p.0,
+                    (_, None) => 0.0,
+                };
+            }
+            if rng.gen_bool(1.0 / 3.0) {
+                l = match prev {
+                    Some(p) if rng.gen_bool(0.5) => p.1,
+                    _ => 0.0,
+                };
+            }
+            if rng.gen_bool(1.0 / 3.0) {
+                d = match prev {
+                    Some(p) if rng.gen_bool(0.5) => p.2,
+                    _ => 0.0,
+                };
+            }
+            let lo: f64 = rng.gen_range(-180.0..0.0);
+            let hi = lo + rng.gen_range(60.0..330.0);
+            // Values on a 0.01 grid, so a printed arm is the arm tested.
+            let r2 = |x: f64| (x * 100.0).round() / 100.0;
+            rows.push((r2(alpha), r2(l), r2(d), r2(lo), r2(hi)));
+        }
+        out.push(Member {
+            name: format!("fuzz{i}:{rows:?}"),
+            robot: spatial(&rows),
+        });
+    }
+    split(out)
+}
+
+/// The seed of the fuzzer's arms.
+const FUZZ_SEED: u64 = 35_100;
+
+#[test]
+fn fuzzed_arms_match_brute_force() {
+    let family = fuzzed_arms(FUZZ_ARMS, FUZZ_SEED);
+    let sample: Vec<Member> = family.arms.into_iter().step_by(FUZZ_SMOKE_STRIDE).collect();
+    let r = run_family(&sample, SMOKE_POINTS, 35_500, 0.0);
+    assert_family(&r, false);
+    assert!(r.total.rate() >= MIN_AGREEMENT, "{:.4}", r.total.rate());
+}
+
+#[test]
+#[ignore = "the fuzzer's 100 arms of docs/validation.md (release build)"]
+fn fuzzed_arms_full() {
+    let family = fuzzed_arms(FUZZ_ARMS, FUZZ_SEED);
+    println!(
+        "{} arms, {} nearly thin, {} thin left out",
+        family.arms.len(),
+        family.nearly_thin.len(),
+        family.thin.len()
+    );
+    let r = run_family(&selected(family.arms), FULL_POINTS, 35_500, MIN_AGREEMENT);
+    assert_family(&r, true);
+    run_nearly_thin(&selected(family.nearly_thin), FULL_POINTS, 35_500);
+}
+
 /// arm7 (`examples/arm7.toml`): a spherical wrist at joints 5-7.
 const ARM7: [(f64, f64, f64, f64, f64); 7] = [
     (85.0, 0.50, -0.29, -146.0, 146.0),

@@ -564,15 +564,14 @@ fn s5_extreme_next_to_a_fold_of_the_swept_joint_keeps_the_cell() {
     }
 }
 
-/// Known defect (ignored): the one disagreement of
-/// [`t1_membership_matches_brute_force`] (conservative). The curve dips
-/// into the limit box between two graph vertices, by 9.3e-4 rad in joint 4
-/// and 1.5e-2 in joint 2, while the best vertex of either manifold is
-/// 0.135 rad outside it. With `DOR = 1` nothing searches the limit margin
-/// between vertices (the climbs of `DOR >= 2` do), so `T` is empty and C1
-/// fails where the oracle's certificate below satisfies it.
+/// Regression (issue 35, fixed by the DOR-1 C1 windows): the one
+/// disagreement of [`t1_membership_matches_brute_force`] was conservative.
+/// The curve dips into the limit box between two graph vertices, by 9.3e-4
+/// rad in joint 4 and 1.5e-2 in joint 2, while the best vertex of either
+/// manifold is 0.135 rad outside it. The estimator now searches the limit
+/// margin between vertices for `DOR = 1` too, so `T` holds the oracle's
+/// certificate below.
 #[test]
-#[ignore = "estimator bug: a C1 window between two vertices where no vertex is feasible is not found"]
 fn t1_c1_window_without_a_feasible_vertex_is_found() {
     let robot = robots::t1();
     let (r, z, beta) = (0.8081702484364881, -1.0425585278306673, -2.899364250347009);

@@ -19,6 +19,7 @@
 mod cases;
 mod combined;
 mod early;
+mod equivalences;
 mod family;
 mod membership;
 mod preimages;

@@ -148,9 +148,61 @@ impl RowSolver for SixRChain {
     }
 }
 
+/// The row solver the general route uses: the general 6R elimination
+/// ([`SixRChain`]) where it accepts the chain, else, for a chain with three
+/// axes through one point (a spherical shoulder or wrist left in the row,
+/// where the elimination degenerates), the closed form of
+/// [`crate::finite::SphericalSixR`]. An arm the elimination accepts gets the
+/// same bits as with [`SixRChain`] alone.
+#[derive(Debug, Clone)]
+pub enum SixRRow {
+    /// The general elimination.
+    General(Box<SixRChain>),
+    /// Three axes through a point, in closed form.
+    Spherical(Box<crate::finite::SphericalSixR>),
+}
+
+impl RowSolver for SixRRow {
+    fn build(links: [Isometry3<f64>; 7]) -> Option<Self> {
+        match SixRChain::new(links) {
+            Ok(c) => Some(SixRRow::General(Box::new(c))),
+            Err(_) => {
+                // The chain's scale for the closed form's verification
+                // tolerance: the summed link offsets, a bound on its reach
+                // (the finite route passes the arm's reach).
+                let scale = links
+                    .iter()
+                    .map(|l| l.translation.vector.norm())
+                    .sum::<f64>()
+                    .max(1e-9);
+                crate::finite::SphericalSixR::new(links, scale)
+                    .map(|s| SixRRow::Spherical(Box::new(s)))
+            }
+        }
+    }
+
+    fn solve(&self, target: &Isometry3<f64>) -> Vec<[f64; 6]> {
+        match self {
+            SixRRow::General(c) => c.solve(target),
+            SixRRow::Spherical(s) => s
+                .solve(target)
+                .into_iter()
+                .map(|t| t.map(crate::arc::wrap_signed))
+                .collect(),
+        }
+    }
+
+    fn has_solution(&self, target: &Isometry3<f64>) -> bool {
+        match self {
+            SixRRow::General(c) => c.has_solution(target),
+            SixRRow::Spherical(s) => !s.solve(target).is_empty(),
+        }
+    }
+}
+
 /// The cell-independent solver of a 7R spatial-pose arm of any geometry.
 #[derive(Debug, Clone)]
-pub struct GeneralPoseSolver<C = SixRChain> {
+pub struct GeneralPoseSolver<C = SixRRow> {
     /// `C_i = DhJoint::transform(0)` of every row.
     consts: [Isometry3<f64>; N],
     limits: Vec<Arc>,
@@ -182,7 +234,7 @@ pub struct GeneralPoseSolver<C = SixRChain> {
 
 /// The pre-image `f^-1(x)` of one spatial pose of a general 7R arm (ray frame).
 #[derive(Debug)]
-pub struct GeneralPosePreimage<'a, C = SixRChain> {
+pub struct GeneralPosePreimage<'a, C = SixRRow> {
     solver: &'a GeneralPoseSolver<C>,
     target: Isometry3<f64>,
     /// The configurations of each precomputed row, solved on first use.

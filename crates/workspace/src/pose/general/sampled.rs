@@ -61,7 +61,7 @@ use crate::pose::{PoseError, C1_WINDOW_MARGIN, WRIST_REFINE_GAP};
 use crate::probes::held_probes;
 use crate::robot::Robot;
 use crate::spatial::{outer_samples_of, PointCost};
-use ftw_kinematics::{JointOriginBound, SixRChain};
+use ftw_kinematics::JointOriginBound;
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use std::cell::{Cell, OnceCell};
 use std::f64::consts::TAU;
@@ -80,7 +80,7 @@ type LazySolver<C> = OnceLock<Option<GeneralPoseSolver<C>>>;
 
 /// The cell-independent solver of an 8R spatial-pose arm of any geometry.
 #[derive(Debug, Clone)]
-pub struct SampledPoseSolver<C = SixRChain> {
+pub struct SampledPoseSolver<C = super::SixRRow> {
     /// `C_i = DhJoint::transform(0)` of every row.
     consts: [Isometry3<f64>; M],
     limits: Vec<Arc>,
@@ -104,7 +104,7 @@ pub struct SampledPoseSolver<C = SixRChain> {
 
 /// The pre-image `f^-1(x)` of one spatial pose of an 8R arm (ray frame).
 #[derive(Debug)]
-pub struct SampledPosePreimage<'a, C = SixRChain> {
+pub struct SampledPosePreimage<'a, C = super::SixRRow> {
     solver: &'a SampledPoseSolver<C>,
     target: Isometry3<f64>,
     rot: UnitQuaternion<f64>,
@@ -598,6 +598,7 @@ impl<C: RowSolver> TaskPreimage for SampledPosePreimage<'_, C> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::pose::general::SixRChain;
     use crate::spatial::OUTER_ROWS_PER_TURN;
 
     /// An 8R arm without a spherical wrist.
