@@ -28,6 +28,8 @@ mod delay_proxy;
 mod headline;
 #[path = "farm/remote.rs"]
 mod remote;
+#[path = "farm/store_damage.rs"]
+mod store_damage;
 #[path = "farm/support.rs"]
 mod support;
 

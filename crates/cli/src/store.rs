@@ -24,6 +24,8 @@ enum StoreAction {
     /// Build a new store from every record that reads back and verifies,
     /// keep the damaged file beside it (ftw.sqlite3.damaged-UNIX) and put
     /// the new one in its place. Jobs that lost a result file become failed.
+    /// Prints what was kept of what was found and each loss; exit 0 when
+    /// nothing was lost, 1 when it kept less than it found.
     Recover {
         /// The coordinator's data directory (--data).
         #[arg(value_name = "DIR")]
@@ -59,19 +61,26 @@ pub fn run(args: &StoreArgs) -> anyhow::Result<ExitCode> {
         }
         StoreAction::Recover { dir } => {
             let r = ftw_farm::recover_store(dir)?;
-            println!(
-                "{}: rebuilt with {} jobs, {} generations, {} evaluations, {} result files",
-                r.file.display(),
-                r.copied[0],
-                r.copied[1],
-                r.copied[2],
-                r.copied[3]
-            );
+            let names = ["jobs", "generations", "evaluations", "result files"];
+            let kept: Vec<String> = (0..4)
+                .map(|t| format!("{} of {} {}", r.copied[t], r.found[t], names[t]))
+                .collect();
+            println!("{}: rebuilt, kept {}", r.file.display(), kept.join(", "));
+            for l in &r.repaired {
+                println!("repaired: {l}");
+            }
             for l in &r.lost {
-                println!("left behind: {l}");
+                println!("lost: {l}");
             }
             println!("the damaged file is kept as {}", r.damaged.display());
-            Ok(ExitCode::SUCCESS)
+            if r.is_complete() {
+                Ok(ExitCode::SUCCESS)
+            } else {
+                println!(
+                    "recover kept less than it found: exit 1 (the damaged file holds the rest)"
+                );
+                Ok(ExitCode::from(1))
+            }
         }
     }
 }

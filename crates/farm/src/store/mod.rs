@@ -19,7 +19,8 @@ mod sqlite;
 
 pub(crate) use key::EvaluationKey;
 use memory::MemoryStore;
-pub use sqlite::repair::{check_store, recover_store, RecoverReport, StoreReport};
+pub use sqlite::recover::{recover_store, RecoverReport};
+pub use sqlite::repair::{check_store, StoreReport};
 use sqlite::SqliteStore;
 
 use crate::config::Storage;

@@ -19,7 +19,9 @@
 //! ([`repair`]) checks a store to the last byte and rebuilds a damaged one
 //! from what is intact.
 
+pub(crate) mod recover;
 pub(crate) mod repair;
+mod salvage;
 
 use super::{
     is_kept, now, EvaluationKey, JobRow, JobStore, NewJob, ResultFile, StoreError, Verified,
@@ -274,22 +276,27 @@ impl SqliteStore {
     }
 
     fn row(r: &rusqlite::Row<'_>) -> rusqlite::Result<JobRow> {
+        Self::row_at(r, 0)
+    }
+
+    /// The job of a row whose [`Self::COLUMNS`] begin at column `at`.
+    fn row_at(r: &rusqlite::Row<'_>, at: usize) -> rusqlite::Result<JobRow> {
         Ok(JobRow {
-            id: r.get(0)?,
-            name: r.get(1)?,
-            spec: r.get(2)?,
-            format: format_of(&r.get::<_, String>(3)?),
-            state: state_of_code(r.get(4)?),
-            seed: r.get::<_, i64>(5)? as u64,
-            generations_done: r.get::<_, i64>(6)? as u64,
-            max_generations: r.get::<_, i64>(7)? as u64,
-            best_fitness: r.get(8)?,
-            error: r.get(9)?,
-            created: r.get(10)?,
-            updated: r.get(11)?,
+            id: r.get(at)?,
+            name: r.get(at + 1)?,
+            spec: r.get(at + 2)?,
+            format: format_of(&r.get::<_, String>(at + 3)?),
+            state: state_of_code(r.get(at + 4)?),
+            seed: r.get::<_, i64>(at + 5)? as u64,
+            generations_done: r.get::<_, i64>(at + 6)? as u64,
+            max_generations: r.get::<_, i64>(at + 7)? as u64,
+            best_fitness: r.get(at + 8)?,
+            error: r.get(at + 9)?,
+            created: r.get(at + 10)?,
+            updated: r.get(at + 11)?,
             verified: match (
-                r.get::<_, Option<f64>>(12)?,
-                r.get::<_, Option<String>>(13)?,
+                r.get::<_, Option<f64>>(at + 12)?,
+                r.get::<_, Option<String>>(at + 13)?,
             ) {
                 (Some(ratio), fidelity) => Some(Verified {
                     ratio,
@@ -297,12 +304,40 @@ impl SqliteStore {
                 }),
                 (None, _) => None,
             },
-            phase: r.get::<_, Option<String>>(14)?.unwrap_or_default(),
+            phase: r.get::<_, Option<String>>(at + 14)?.unwrap_or_default(),
         })
     }
 
     const COLUMNS: &'static str = "id, name, spec, format, state, seed, generations_done, \
          max_generations, best_fitness, error, created, updated, ratio, verification, phase";
+
+    /// Writes a job row as it is, with its number `seq` (`ftw store recover`).
+    fn insert_row(conn: &Connection, seq: i64, row: &JobRow) -> rusqlite::Result<()> {
+        conn.execute(
+            "INSERT INTO jobs (seq, id, name, spec, format, state, seed, generations_done,
+                 max_generations, best_fitness, error, created, updated, ratio, verification, phase)
+             VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16)",
+            params![
+                seq,
+                row.id,
+                row.name,
+                row.spec,
+                format_name(row.format),
+                state_code(row.state),
+                row.seed as i64,
+                row.generations_done as i64,
+                row.max_generations as i64,
+                row.best_fitness,
+                row.error,
+                row.created,
+                row.updated,
+                row.verified.as_ref().map(|v| v.ratio),
+                row.verified.as_ref().map(|v| v.fidelity.clone()),
+                row.phase,
+            ],
+        )?;
+        Ok(())
+    }
 }
 
 impl JobStore for SqliteStore {

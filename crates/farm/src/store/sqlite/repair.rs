@@ -1,19 +1,15 @@
-//! `ftw store check DIR` and `ftw store recover DIR`: the operator's tools
-//! for a SQLite store the coordinator refused (or one to audit).
-//!
-//! - [`check_store`] runs SQLite's full `integrity_check` and verifies the
-//!   SHA-256 of every generation record, evaluation and result file.
-//! - [`recover_store`] builds a new store from every row that reads back and
-//!   verifies, moves the damaged file aside (`ftw.sqlite3.damaged-UNIX`,
-//!   kept for forensics) and puts the rebuilt one in its place. A job whose
-//!   result files did not all survive becomes FAILED with the reason; a job
-//!   that lost generation records resumes from its last intact one (the GA
-//!   continues from any stored generation exactly as it would have).
+//! `ftw store check DIR` ([`check_store`]): the operator's audit of a
+//! SQLite store the coordinator refused (or one to trust): the file's
+//! length against its header's page count, SQLite's full
+//! `integrity_check`, and the SHA-256 of every generation record,
+//! evaluation and result file. Its tests also cover `ftw store recover`
+//! (`recover.rs`), which rebuilds what `check` finds damaged.
 
-use super::{SqliteStore, STORE_FILE};
+use super::salvage::{page_problems, pages};
+use super::STORE_FILE;
 use crate::digest::sha256_hex;
 use crate::store::StoreError;
-use rusqlite::{params, Connection, OpenFlags};
+use rusqlite::{Connection, OpenFlags};
 use std::path::{Path, PathBuf};
 
 /// What [`check_store`] found.
@@ -34,19 +30,6 @@ impl StoreReport {
     pub fn is_sound(&self) -> bool {
         self.problems.is_empty()
     }
-}
-
-/// What [`recover_store`] did.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct RecoverReport {
-    /// The rebuilt store (in place of the damaged one).
-    pub file: PathBuf,
-    /// Where the damaged file was moved.
-    pub damaged: PathBuf,
-    /// Rows copied per table: jobs, generations, evaluations, results.
-    pub copied: [usize; 4],
-    /// Rows left behind (unreadable or not matching their digest), one line each.
-    pub lost: Vec<String>,
 }
 
 fn open_read_only(path: &Path) -> Result<Connection, StoreError> {
@@ -140,12 +123,18 @@ pub fn check_store(dir: &Path) -> Result<StoreReport, StoreError> {
         });
     }
     let conn = open_read_only(&file)?;
+    let mut problems: Vec<String> = match pages(&file) {
+        Ok(Some(p)) => page_problems(&p),
+        Ok(None) => vec!["not an SQLite file (its header is gone)".to_string()],
+        Err(e) => vec![format!("cannot read the file: {e}")],
+    };
     let (lines, error) = readable_rows(&conn, "PRAGMA integrity_check", |r| r.get::<_, String>(0));
-    let mut problems: Vec<String> = lines
-        .into_iter()
-        .filter(|l| l != "ok")
-        .map(|l| format!("integrity_check: {l}"))
-        .collect();
+    problems.extend(
+        lines
+            .into_iter()
+            .filter(|l| l != "ok")
+            .map(|l| format!("integrity_check: {l}")),
+    );
     if let Some(e) = error {
         problems.push(format!("integrity_check: {e}"));
     }
@@ -173,159 +162,10 @@ pub fn check_store(dir: &Path) -> Result<StoreReport, StoreError> {
     })
 }
 
-/// Rebuilds the store in `dir` from what is intact (see the module docs).
-pub fn recover_store(dir: &Path) -> Result<RecoverReport, StoreError> {
-    let file = dir.join(STORE_FILE);
-    let old = open_read_only(&file)?;
-    let staging = dir.join(format!("{STORE_FILE}.recovering"));
-    let _ = std::fs::remove_dir_all(&staging);
-    let fresh = SqliteStore::open(&staging)?;
-    let new = Connection::open(staging.join(STORE_FILE))?;
-    drop(fresh);
-    let mut lost = Vec::new();
-    let (jobs, error) = readable_rows(
-        &old,
-        "SELECT seq, id, name, spec, format, state, seed, generations_done, max_generations,
-                best_fitness, error, created, updated FROM jobs ORDER BY seq",
-        |r| {
-            Ok((
-                r.get::<_, i64>(0)?,
-                r.get::<_, String>(1)?,
-                r.get::<_, String>(2)?,
-                r.get::<_, String>(3)?,
-                r.get::<_, String>(4)?,
-                r.get::<_, i64>(5)?,
-                r.get::<_, i64>(6)?,
-                r.get::<_, i64>(7)?,
-                r.get::<_, i64>(8)?,
-                r.get::<_, f64>(9)?,
-                r.get::<_, String>(10)?,
-                r.get::<_, i64>(11)?,
-                r.get::<_, i64>(12)?,
-            ))
-        },
-    );
-    if let Some(e) = error {
-        lost.push(format!(
-            "table jobs: reading stopped after {} jobs: {e}",
-            jobs.len()
-        ));
-    }
-    for j in &jobs {
-        new.execute(
-            "INSERT INTO jobs (seq, id, name, spec, format, state, seed, generations_done,
-                 max_generations, best_fitness, error, created, updated)
-             VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13)",
-            params![j.0, j.1, j.2, j.3, j.4, j.5, j.6, j.7, j.8, j.9, j.10, j.11, j.12],
-        )?;
-    }
-    // The verified ratios, from a store that has their columns.
-    let (ratios, _) = readable_rows(
-        &old,
-        "SELECT id, ratio, verification FROM jobs WHERE ratio IS NOT NULL",
-        |r| {
-            Ok((
-                r.get::<_, String>(0)?,
-                r.get::<_, f64>(1)?,
-                r.get::<_, Option<String>>(2)?,
-            ))
-        },
-    );
-    for (id, ratio, verification) in &ratios {
-        new.execute(
-            "UPDATE jobs SET ratio = ?1, verification = ?2 WHERE id = ?3",
-            params![ratio, verification, id],
-        )?;
-    }
-    let (records, problems) = records(&old);
-    lost.extend(problems);
-    let mut copied = [jobs.len(), 0, 0, 0];
-    let mut damaged_results: Vec<String> = Vec::new();
-    for (table, job, what, bytes, digest) in records {
-        if digest.as_deref().is_some_and(|d| d != sha256_hex(&bytes)) {
-            lost.push(format!(
-                "job {job}: {what}: SHA-256 does not match; left behind"
-            ));
-            if table == "results" {
-                damaged_results.push(job);
-            }
-            continue;
-        }
-        let digest = digest.unwrap_or_else(|| sha256_hex(&bytes));
-        let (slot, sql, key) = match table {
-            "generations" => (
-                1,
-                "INSERT INTO generations (job_id, generation, state, digest) VALUES (?1, ?2, ?3, ?4)",
-                what.trim_start_matches("generation ").to_string(),
-            ),
-            "evaluations" => (
-                2,
-                "INSERT INTO evaluations (job_id, key, result, digest) VALUES (?1, ?2, ?3, ?4)",
-                what.trim_start_matches("evaluation ").to_string(),
-            ),
-            _ => (
-                3,
-                "INSERT INTO results (job_id, name, content, digest) VALUES (?1, ?2, ?3, ?4)",
-                what.trim_start_matches("result file ").to_string(),
-            ),
-        };
-        if slot == 3 {
-            new.execute(sql, params![job, key, bytes, digest])?;
-        } else {
-            let text = String::from_utf8_lossy(&bytes).into_owned();
-            if slot == 1 {
-                let generation: i64 = key.parse().unwrap_or(-1);
-                new.execute(sql, params![job, generation, text, digest])?;
-            } else {
-                new.execute(sql, params![job, key, text, digest])?;
-            }
-        }
-        copied[slot] += 1;
-    }
-    for job in damaged_results {
-        new.execute(
-            "UPDATE jobs SET state = 4, error = ?1 WHERE id = ?2",
-            params![
-                "a result file was damaged in the store and left behind by `ftw store recover`; submit the job again",
-                job
-            ],
-        )?;
-        new.execute("DELETE FROM results WHERE job_id = ?1", params![job])?;
-    }
-    drop(new);
-    drop(old);
-    let stamp = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_secs());
-    let damaged = dir.join(format!("{STORE_FILE}.damaged-{stamp}"));
-    let io = |e: std::io::Error| StoreError::Corrupt {
-        what: "store file",
-        reason: e.to_string(),
-    };
-    std::fs::rename(&file, &damaged).map_err(io)?;
-    for ext in ["-wal", "-shm"] {
-        let side = dir.join(format!("{STORE_FILE}{ext}"));
-        if side.exists() {
-            let _ = std::fs::rename(
-                &side,
-                dir.join(format!("{STORE_FILE}.damaged-{stamp}{ext}")),
-            );
-        }
-    }
-    // The rebuilt store (its connections closed, so its log is folded into
-    // the one file) takes the old one's place.
-    std::fs::rename(staging.join(STORE_FILE), &file).map_err(io)?;
-    let _ = std::fs::remove_dir_all(&staging);
-    Ok(RecoverReport {
-        file,
-        damaged,
-        copied,
-        lost,
-    })
-}
-
 #[cfg(test)]
 mod tests {
+    use super::super::recover::recover_store;
+    use super::super::SqliteStore;
     use super::*;
     use crate::job_state::JobState;
     use crate::store::{JobStore, NewJob, Verified};
@@ -471,5 +311,166 @@ mod tests {
         assert!(rec.copied[0] > 0, "{rec:?}");
         assert!(check_store(dir.path()).unwrap().is_sound());
         SqliteStore::open(dir.path()).unwrap();
+    }
+
+    /// A generation record of `fitness`, as the GA stores it.
+    fn generation(g: u64, fitness: f64) -> ftw_designer::GenerationState {
+        let text = format!(
+            r#"{{"generation":{g},"population":[],"fitnesses":[],"best":{{"chromosome":{{"genes":[]}},"fitness":{fitness},"record":null}},"stall":0,"history":[]}}"#
+        );
+        serde_json::from_str(&text).unwrap()
+    }
+
+    /// Twenty jobs of ten generations each, the first ten succeeded with two
+    /// result files each (written last, so they are at the end of the file).
+    fn store_of_twenty(dir: &Path) {
+        let store = SqliteStore::open(dir).unwrap();
+        for k in 0..20u64 {
+            let spec = format!("seed = {k}\n# {}\n", "x".repeat(300));
+            let job = store
+                .insert_job(new_job(&format!("j{k}"), &spec, k))
+                .unwrap();
+            for g in 0..10 {
+                store
+                    .save_generation(&job.id, &generation(g, 0.01 * g as f64))
+                    .unwrap();
+            }
+        }
+        for k in 1..=10 {
+            let files = [
+                (
+                    "result.json".to_string(),
+                    format!("{{\"k\": {k}}}\n{}", "r".repeat(1500)),
+                ),
+                (
+                    "best.toml".to_string(),
+                    format!("# {k}\n{}", "b".repeat(1500)),
+                ),
+            ];
+            let v = Verified {
+                ratio: 0.5,
+                fidelity: "grid 0.05".into(),
+            };
+            assert!(store.finish_job(&format!("job-{k}"), &files, &v).unwrap());
+        }
+    }
+
+    /// Found by the issue-37 client: a store cut anywhere (from losing its
+    /// last page to one page left) was rebuilt with 0 jobs, recover said
+    /// nothing was lost and exited 0, and the next job was job-1 again.
+    /// Now what the remaining pages hold comes back, exactly, and the
+    /// report says what was found and lost.
+    #[test]
+    fn a_cut_store_gives_back_what_its_pages_hold_and_says_what_it_lost() {
+        let original = tempfile::tempdir().unwrap();
+        store_of_twenty(original.path());
+        let whole = std::fs::read(original.path().join(STORE_FILE)).unwrap();
+        let page = 4096;
+        let pages = whole.len() / page;
+        assert!(pages > 12, "{pages} pages");
+        let truth = SqliteStore::open(original.path()).unwrap();
+        let mut kept_before = usize::MAX;
+        for cut_pages in [1, 2, 3, pages / 4, pages / 2, pages - 1] {
+            let dir = tempfile::tempdir().unwrap();
+            let path = dir.path().join(STORE_FILE);
+            std::fs::write(&path, &whole[..(pages - cut_pages) * page]).unwrap();
+            // Refused whole before: start and check say so.
+            assert!(SqliteStore::open(dir.path()).is_err(), "cut {cut_pages}");
+            let report = check_store(dir.path()).unwrap();
+            assert!(
+                report.problems.iter().any(|p| p.contains("the file holds")),
+                "cut {cut_pages}: {:?}",
+                report.problems
+            );
+            let rec = recover_store(dir.path()).unwrap();
+            eprintln!("cut {cut_pages} of {pages} pages: {rec:#?}");
+            assert!(!rec.is_complete(), "cut {cut_pages}: a loss is a loss");
+            assert!(
+                rec.lost
+                    .iter()
+                    .any(|l| l.contains("pages its header counts are gone")),
+                "{rec:?}"
+            );
+            for t in 0..4 {
+                assert!(rec.copied[t] <= rec.found[t], "{rec:?}");
+            }
+            let store = SqliteStore::open(dir.path()).unwrap();
+            let jobs = store.jobs().unwrap();
+            assert_eq!(jobs.len(), rec.copied[0]);
+            // Everything kept is exactly what was stored.
+            for job in &jobs {
+                let was = truth.job(&job.id).unwrap().unwrap();
+                let last = store.last_generation(&job.id).unwrap();
+                if job.state == JobState::Succeeded {
+                    assert_eq!(*job, was, "cut {cut_pages}");
+                    assert_eq!(
+                        store.results(&job.id).unwrap(),
+                        truth.results(&job.id).unwrap()
+                    );
+                } else if job.state == JobState::Running {
+                    let g = last.as_ref().map_or(0, |s| s.generation + 1);
+                    assert_eq!(job.generations_done, g, "resumes from its last intact");
+                }
+                if let Some(s) = last {
+                    assert_eq!(s, generation(s.generation, 0.01 * s.generation as f64));
+                }
+            }
+            let missing = rec.found[0] - rec.copied[0];
+            assert_eq!(
+                rec.lost.iter().any(|l| l.contains("jobs do not read back")),
+                missing > 0,
+                "{rec:?}"
+            );
+            if cut_pages == 1 {
+                // The last page held result files only: every job and
+                // generation comes back; the job whose files were on it
+                // and the one whose files border the gap (it may have had
+                // one there) become failed, the other eight keep theirs.
+                assert_eq!(rec.found[0..2], [20, 200], "{rec:?}");
+                assert_eq!(rec.copied[0..2], [20, 200], "{rec:?}");
+                assert!(rec.copied[3] >= 16, "{rec:?}");
+            }
+            assert!(jobs.len() <= kept_before, "a deeper cut keeps no more");
+            kept_before = jobs.len();
+            // Ids go on after every id ever given that is known.
+            let next = store.insert_job(new_job("next", "seed = 1", 1)).unwrap();
+            let n: i64 = next.id.trim_start_matches("job-").parse().unwrap();
+            assert_eq!(
+                n,
+                rec.found[0] as i64 + 1,
+                "cut {cut_pages}: next id {}",
+                next.id
+            );
+            if !jobs.is_empty() {
+                assert!(n > 1, "ids do not restart at job-1");
+            }
+            drop(store);
+            assert!(check_store(dir.path()).unwrap().is_sound());
+        }
+    }
+
+    /// A header whose page count is wrong made SQLite refuse the whole
+    /// file; the pages are all there, and all of it comes back.
+    #[test]
+    fn a_wrong_page_count_in_the_header_loses_nothing() {
+        for (count, complete) in [(1000u32, false), (3, true)] {
+            let dir = tempfile::tempdir().unwrap();
+            store_of_twenty(dir.path());
+            let path = dir.path().join(STORE_FILE);
+            let mut bytes = std::fs::read(&path).unwrap();
+            bytes[28..32].copy_from_slice(&count.to_be_bytes());
+            std::fs::write(&path, &bytes).unwrap();
+            assert!(SqliteStore::open(dir.path()).is_err(), "header {count}");
+            let rec = recover_store(dir.path()).unwrap();
+            assert_eq!(rec.copied, [20, 200, 0, 20], "header {count}: {rec:?}");
+            assert_eq!(rec.found, rec.copied, "{rec:?}");
+            // A count above the file's pages may be pages lost: said so.
+            assert_eq!(rec.is_complete(), complete, "{rec:?}");
+            let store = SqliteStore::open(dir.path()).unwrap();
+            assert_eq!(
+                store.insert_job(new_job("n", "seed = 1", 1)).unwrap().id,
+                "job-21"
+            );
+        }
     }
 }
