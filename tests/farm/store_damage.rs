@@ -63,3 +63,49 @@ fn recover_of_a_cut_store_says_what_it_lost_and_exits_1() {
     let id = farm.submit(&quick_job_file());
     assert_eq!(id, "job-4", "{out}");
 }
+
+/// Found by the issue-37 client: a seed flipped in a stored job while the
+/// coordinator was down; `ftw store check` said sound and the job resumed
+/// to a result matching neither seed.
+#[test]
+fn a_seed_edited_while_the_coordinator_is_down_is_found_and_refused_naming_the_job() {
+    let _serial = serial();
+    let (farm, data) = farm_with_three_jobs();
+    let edited = rusqlite::Connection::open(data.join("ftw.sqlite3"))
+        .unwrap()
+        .execute(
+            "UPDATE jobs SET spec = replace(spec, 'seed = 1', 'seed = 2'), seed = 2
+             WHERE id = 'job-2'",
+            [],
+        )
+        .unwrap();
+    assert_eq!(edited, 1);
+    let (code, out) = store(&farm, "check", &data);
+    assert_eq!(code, Some(1), "{out}");
+    assert!(out.contains("damaged: job job-2: its row"), "{out}");
+    // The coordinator does not resume it: it refuses to start, naming it.
+    let out = farm
+        .command(&[
+            "coordinator",
+            "--listen",
+            &format!("127.0.0.1:{}", farm.port),
+            "--data",
+            data.to_str().unwrap(),
+        ])
+        .env("RUST_LOG", "warn")
+        .stdin(Stdio::null())
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2), "{out:?}");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    let error = stderr
+        .lines()
+        .find(|l| l.starts_with("error: "))
+        .unwrap_or("");
+    assert!(
+        error.contains("job job-2")
+            && error.contains("damaged")
+            && error.contains("ftw store check"),
+        "{stderr}"
+    );
+}

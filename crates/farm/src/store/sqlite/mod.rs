@@ -149,15 +149,109 @@ pub(crate) struct SqliteStore {
     conn: Mutex<Connection>,
 }
 
-/// True when the job exists and has not ended: the lifecycle's rule, read
-/// inside the transaction that writes.
-fn is_open(tx: &Transaction<'_>, id: &str) -> Result<bool, StoreError> {
-    let state: Option<i64> = tx
-        .query_row("SELECT state FROM jobs WHERE id = ?1", params![id], |r| {
-            r.get(0)
+/// The SHA-256 every job row is stored under: of all its fields, in
+/// order, as JSON (so a seed or a spec edited in the file, or a state, is
+/// found on the next read).
+pub(super) fn job_digest(row: &JobRow) -> String {
+    let fields = serde_json::json!([
+        row.id,
+        row.name,
+        row.spec,
+        format_name(row.format),
+        state_code(row.state),
+        row.seed,
+        row.generations_done,
+        row.max_generations,
+        row.best_fitness,
+        row.error,
+        row.created,
+        row.updated,
+        row.verified.as_ref().map(|v| v.ratio),
+        row.verified.as_ref().map(|v| v.fidelity.as_str()),
+        row.phase,
+    ]);
+    sha256_hex(fields.to_string().as_bytes())
+}
+
+/// `row` checked against the digest stored with it (`None`: a row written
+/// before job digests were stored, accepted as it is).
+fn checked_row(row: JobRow, digest: Option<String>) -> Result<JobRow, StoreError> {
+    match digest {
+        Some(d) if d != job_digest(&row) => Err(StoreError::DataLoss {
+            what: "the stored row".to_string(),
+            job: row.id,
+        }),
+        _ => Ok(row),
+    }
+}
+
+/// The `jobs` columns of [`SqliteStore::COLUMNS`] and `digest` as a store
+/// of any age has them (NULL for columns added since).
+pub(super) fn job_columns(conn: &Connection) -> String {
+    let has = |c: &str| -> bool {
+        conn.query_row(
+            "SELECT COUNT(*) > 0 FROM pragma_table_info('jobs') WHERE name = ?1",
+            params![c],
+            |r| r.get(0),
+        )
+        .unwrap_or(false)
+    };
+    (SqliteStore::COLUMNS.to_string() + ", digest")
+        .split(',')
+        .map(str::trim)
+        .map(|c| {
+            if ["ratio", "verification", "phase", "digest"].contains(&c) && !has(c) {
+                "NULL".to_string()
+            } else {
+                c.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The job `id` as stored, checked against its digest.
+pub(super) fn read_checked(conn: &Connection, id: &str) -> Result<Option<JobRow>, StoreError> {
+    let sql = format!(
+        "SELECT {}, digest FROM jobs WHERE id = ?1",
+        SqliteStore::COLUMNS
+    );
+    let row = conn
+        .query_row(&sql, params![id], |r| {
+            Ok((SqliteStore::row(r)?, r.get::<_, Option<String>>(15)?))
         })
         .optional()?;
-    Ok(state.is_some_and(|c| !state_of_code(c).is_final()))
+    row.map(|(row, digest)| checked_row(row, digest))
+        .transpose()
+}
+
+/// The job `id` if it exists and has not ended (the lifecycle's rule, read
+/// inside the transaction that writes), checked against its digest.
+fn open_row(tx: &Transaction<'_>, id: &str) -> Result<Option<JobRow>, StoreError> {
+    Ok(read_checked(tx, id)?.filter(|r| !r.state.is_final()))
+}
+
+/// Writes the changing fields of `row` (state, progress, error, times,
+/// ratio, phase) over the stored row, with the digest of the whole.
+pub(super) fn write_row(conn: &Connection, row: &JobRow) -> Result<(), StoreError> {
+    conn.execute(
+        "UPDATE jobs SET state = ?1, generations_done = ?2, best_fitness = ?3, error = ?4,
+             updated = ?5, ratio = ?6, verification = ?7, phase = ?8, digest = ?9
+         WHERE id = ?10",
+        params![
+            state_code(row.state),
+            row.generations_done as i64,
+            row.best_fitness,
+            row.error,
+            row.updated,
+            row.verified.as_ref().map(|v| v.ratio),
+            row.verified.as_ref().map(|v| v.fidelity.clone()),
+            row.phase,
+            job_digest(row),
+            row.id
+        ],
+    )?;
+    Ok(())
 }
 
 impl SqliteStore {
@@ -210,7 +304,8 @@ impl SqliteStore {
                  best_fitness REAL NOT NULL DEFAULT 0,
                  error TEXT NOT NULL DEFAULT '',
                  created INTEGER NOT NULL,
-                 updated INTEGER NOT NULL
+                 updated INTEGER NOT NULL,
+                 digest TEXT
              );
              CREATE TABLE IF NOT EXISTS generations (
                  job_id TEXT NOT NULL,
@@ -252,7 +347,7 @@ impl SqliteStore {
         }
         // Stores written before digests were kept get the column (their
         // old rows stay unverified).
-        for table in ["generations", "evaluations", "results"] {
+        for table in ["jobs", "generations", "evaluations", "results"] {
             let has: bool = conn.query_row(
                 &format!(
                     "SELECT COUNT(*) > 0 FROM pragma_table_info('{table}') WHERE name = 'digest'"
@@ -361,47 +456,57 @@ impl JobStore for SqliteStore {
         let seq = tx.last_insert_rowid();
         let id = format!("job-{seq}");
         tx.execute("UPDATE jobs SET id = ?1 WHERE seq = ?2", params![id, seq])?;
-        tx.commit()?;
-        drop(conn);
-        self.job(&id)?.ok_or(StoreError::Corrupt {
+        let row = read_checked(&tx, &id)?.ok_or(StoreError::Corrupt {
             what: "jobs",
             reason: "inserted job vanished".into(),
-        })
+        })?;
+        write_row(&tx, &row)?;
+        tx.commit()?;
+        Ok(row)
     }
 
     fn job(&self, id: &str) -> Result<Option<JobRow>, StoreError> {
-        let conn = self.conn();
-        let sql = format!("SELECT {} FROM jobs WHERE id = ?1", Self::COLUMNS);
-        Ok(conn.query_row(&sql, params![id], Self::row).optional()?)
+        read_checked(&self.conn(), id)
     }
 
     fn jobs(&self) -> Result<Vec<JobRow>, StoreError> {
         let conn = self.conn();
-        let sql = format!("SELECT {} FROM jobs ORDER BY seq DESC", Self::COLUMNS);
+        let sql = format!(
+            "SELECT {}, digest FROM jobs ORDER BY seq DESC",
+            Self::COLUMNS
+        );
         let mut stmt = conn.prepare(&sql)?;
-        let rows = stmt.query_map([], Self::row)?;
-        Ok(rows.collect::<Result<_, _>>()?)
+        let rows = stmt.query_map([], |r| Ok((Self::row(r)?, r.get::<_, Option<String>>(15)?)))?;
+        let mut out = Vec::new();
+        for row in rows {
+            let (row, digest) = row?;
+            out.push(checked_row(row, digest)?);
+        }
+        Ok(out)
     }
 
     fn set_state(&self, id: &str, state: JobState, error: &str) -> Result<bool, StoreError> {
         let conn = self.conn();
         let tx = conn.unchecked_transaction()?;
-        if !is_open(&tx, id)? {
+        let Some(mut row) = open_row(&tx, id)? else {
             return Ok(false);
-        }
-        tx.execute(
-            "UPDATE jobs SET state = ?1, error = ?2, updated = ?3 WHERE id = ?4",
-            params![state_code(state), error, now(), id],
-        )?;
+        };
+        row.state = state;
+        row.error = error.to_string();
+        row.updated = now();
+        write_row(&tx, &row)?;
         tx.commit()?;
         Ok(true)
     }
 
     fn set_phase(&self, id: &str, phase: &str) -> Result<(), StoreError> {
-        self.conn().execute(
-            "UPDATE jobs SET phase = ?1 WHERE id = ?2",
-            params![phase, id],
-        )?;
+        let conn = self.conn();
+        let tx = conn.unchecked_transaction()?;
+        if let Some(mut row) = read_checked(&tx, id)? {
+            row.phase = phase.to_string();
+            write_row(&tx, &row)?;
+        }
+        tx.commit()?;
         Ok(())
     }
 
@@ -422,18 +527,12 @@ impl JobStore for SqliteStore {
                 sha256_hex(text.as_bytes())
             ],
         )?;
-        if is_open(&tx, id)? {
-            tx.execute(
-                "UPDATE jobs SET state = ?1, generations_done = ?2, best_fitness = ?3, updated = ?4
-                 WHERE id = ?5",
-                params![
-                    state_code(JobState::Running),
-                    state.generation as i64 + 1,
-                    state.best.fitness,
-                    now(),
-                    id
-                ],
-            )?;
+        if let Some(mut row) = open_row(&tx, id)? {
+            row.state = JobState::Running;
+            row.generations_done = state.generation + 1;
+            row.best_fitness = state.best.fitness;
+            row.updated = now();
+            write_row(&tx, &row)?;
         }
         tx.commit()?;
         Ok(())
@@ -542,9 +641,9 @@ impl JobStore for SqliteStore {
     ) -> Result<bool, StoreError> {
         let conn = self.conn();
         let tx = conn.unchecked_transaction()?;
-        if !is_open(&tx, id)? {
+        let Some(mut row) = open_row(&tx, id)? else {
             return Ok(false);
-        }
+        };
         for (name, content) in files {
             tx.execute(
                 "INSERT OR REPLACE INTO results (job_id, name, content, digest)
@@ -552,16 +651,10 @@ impl JobStore for SqliteStore {
                 params![id, name, content.as_bytes(), sha256_hex(content.as_bytes())],
             )?;
         }
-        tx.execute(
-            "UPDATE jobs SET state = ?1, updated = ?2, ratio = ?3, verification = ?4 WHERE id = ?5",
-            params![
-                state_code(JobState::Succeeded),
-                now(),
-                verified.ratio,
-                verified.fidelity,
-                id
-            ],
-        )?;
+        row.state = JobState::Succeeded;
+        row.updated = now();
+        row.verified = Some(verified.clone());
+        write_row(&tx, &row)?;
         tx.commit()?;
         Ok(true)
     }

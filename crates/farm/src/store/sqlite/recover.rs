@@ -21,7 +21,7 @@
 //! (without its spec nothing can be run or shown).
 
 use super::salvage::{open_copy, salvage_rows, Gap};
-use super::{SqliteStore, STORE_FILE};
+use super::{job_columns, job_digest, read_checked, write_row, SqliteStore, STORE_FILE};
 use crate::digest::sha256_hex;
 use crate::job_state::JobState;
 use crate::store::{JobRow, StoreError};
@@ -78,31 +78,6 @@ fn ranges(numbers: &[i64]) -> String {
         i = j + 1;
     }
     out.join(", ")
-}
-
-/// The `jobs` columns of [`SqliteStore::COLUMNS`] as a store of any age
-/// has them (NULL for columns added since).
-fn job_columns(conn: &Connection) -> String {
-    let has = |c: &str| -> bool {
-        conn.query_row(
-            "SELECT COUNT(*) > 0 FROM pragma_table_info('jobs') WHERE name = ?1",
-            params![c],
-            |r| r.get(0),
-        )
-        .unwrap_or(false)
-    };
-    SqliteStore::COLUMNS
-        .split(',')
-        .map(str::trim)
-        .map(|c| {
-            if ["ratio", "verification", "phase"].contains(&c) && !has(c) {
-                "NULL".to_string()
-            } else {
-                c.to_string()
-            }
-        })
-        .collect::<Vec<_>>()
-        .join(", ")
 }
 
 /// A stored record of a job: its job, its key (generation number,
@@ -192,13 +167,22 @@ pub fn recover_store(dir: &Path) -> Result<RecoverReport, StoreError> {
 
     // Jobs, by their number (the rowid).
     let jobs = salvage_rows(&old, "jobs", &job_columns(&old), |r| {
-        SqliteStore::row_at(r, 1)
+        Ok((SqliteStore::row_at(r, 1)?, r.get::<_, Option<String>>(16)?))
     });
     for g in &jobs.gaps {
         lost.push(format!("table jobs: {g}"));
     }
     let mut kept: BTreeMap<String, (i64, JobRow)> = BTreeMap::new();
-    for (seq, row) in jobs.rows {
+    let mut rejected: BTreeSet<i64> = BTreeSet::new();
+    for (seq, (row, digest)) in jobs.rows {
+        if digest.is_some_and(|d| d != job_digest(&row)) {
+            lost.push(format!(
+                "job {}: its row does not match its SHA-256 (edited or damaged); left behind",
+                row.id
+            ));
+            rejected.insert(seq);
+            continue;
+        }
         kept.insert(row.id.clone(), (seq, row));
     }
     let (generations, gen_gaps) = read_records(&old, "generations", "generation", "state");
@@ -224,8 +208,10 @@ pub fn recover_store(dir: &Path) -> Result<RecoverReport, StoreError> {
         .max()
         .unwrap_or(0);
     let numbers: BTreeSet<i64> = kept.values().map(|(seq, _)| *seq).collect();
-    let missing: Vec<i64> = (1..=highest).filter(|n| !numbers.contains(n)).collect();
-    found[0] = numbers.len() + missing.len();
+    let missing: Vec<i64> = (1..=highest)
+        .filter(|n| !numbers.contains(n) && !rejected.contains(n))
+        .collect();
+    found[0] = numbers.len() + rejected.len() + missing.len();
     if !missing.is_empty() {
         lost.push(format!(
             "{} of {} jobs do not read back: job-{}",
@@ -412,6 +398,12 @@ pub fn recover_store(dir: &Path) -> Result<RecoverReport, StoreError> {
             "job {id}: {} result files of a job that has not succeeded; left behind",
             files.len()
         ));
+    }
+    // Every kept row under the digest of what it now says.
+    for id in kept.keys() {
+        if let Some(row) = read_checked(&new, id)? {
+            write_row(&new, &row)?;
+        }
     }
     drop(new);
     drop(old);

@@ -1,12 +1,12 @@
 //! `ftw store check DIR` ([`check_store`]): the operator's audit of a
 //! SQLite store the coordinator refused (or one to trust): the file's
 //! length against its header's page count, SQLite's full
-//! `integrity_check`, and the SHA-256 of every generation record,
+//! `integrity_check`, and the SHA-256 of every job row, generation record,
 //! evaluation and result file. Its tests also cover `ftw store recover`
 //! (`recover.rs`), which rebuilds what `check` finds damaged.
 
 use super::salvage::{page_problems, pages};
-use super::STORE_FILE;
+use super::{job_columns, job_digest, SqliteStore, STORE_FILE};
 use crate::digest::sha256_hex;
 use crate::store::StoreError;
 use rusqlite::{Connection, OpenFlags};
@@ -138,13 +138,27 @@ pub fn check_store(dir: &Path) -> Result<StoreReport, StoreError> {
     if let Some(e) = error {
         problems.push(format!("integrity_check: {e}"));
     }
-    let (jobs, error) = readable_rows(&conn, "SELECT id FROM jobs", |r| r.get::<_, String>(0));
+    let (jobs, error) = readable_rows(
+        &conn,
+        &format!("SELECT {} FROM jobs", job_columns(&conn)),
+        |r| Ok((SqliteStore::row(r)?, r.get::<_, Option<String>>(15)?)),
+    );
     if let Some(e) = error {
         problems.push(format!("table jobs: {e}"));
     }
+    let mut verified = 0;
+    for (row, digest) in &jobs {
+        match digest {
+            Some(d) if *d != job_digest(row) => problems.push(format!(
+                "job {}: its row (spec, seed, state, progress): SHA-256 does not match",
+                row.id
+            )),
+            Some(_) => verified += 1,
+            None => {}
+        }
+    }
     let (records, read_problems) = records(&conn);
     problems.extend(read_problems);
-    let mut verified = 0;
     for (_, job, what, bytes, digest) in &records {
         match digest {
             Some(d) if *d != sha256_hex(bytes) => {
@@ -165,7 +179,6 @@ pub fn check_store(dir: &Path) -> Result<StoreReport, StoreError> {
 #[cfg(test)]
 mod tests {
     use super::super::recover::recover_store;
-    use super::super::SqliteStore;
     use super::*;
     use crate::job_state::JobState;
     use crate::store::{JobStore, NewJob, Verified};
@@ -471,6 +484,63 @@ mod tests {
                 store.insert_job(new_job("n", "seed = 1", 1)).unwrap().id,
                 "job-21"
             );
+        }
+    }
+
+    /// Found by the issue-37 client: a seed flipped in a stored job while
+    /// the coordinator was down; `store check` said sound and the job
+    /// resumed to a result matching neither seed.
+    #[test]
+    fn an_edited_job_row_is_data_loss_naming_the_job_found_by_check_and_left_behind() {
+        let dir = tempfile::tempdir().unwrap();
+        let (done, queued) = store_with_jobs(dir.path());
+        assert_eq!(check_store(dir.path()).unwrap().verified, 2 + 2 + 1);
+        for (sql, what) in [
+            ("UPDATE jobs SET seed = 3 WHERE id = ?1", "seed"),
+            ("UPDATE jobs SET spec = 'seed = 3' WHERE id = ?1", "spec"),
+            ("UPDATE jobs SET state = 2 WHERE id = ?1", "state"),
+        ] {
+            let copy = tempfile::tempdir().unwrap();
+            std::fs::copy(dir.path().join(STORE_FILE), copy.path().join(STORE_FILE)).unwrap();
+            let edit = if what == "state" { &done } else { &queued };
+            Connection::open(copy.path().join(STORE_FILE))
+                .unwrap()
+                .execute(sql, [edit])
+                .unwrap();
+            let store = SqliteStore::open(copy.path()).unwrap();
+            let e = store.job(edit).unwrap_err();
+            assert!(matches!(e, StoreError::DataLoss { .. }), "{what}: {e}");
+            assert!(e.to_string().contains(&format!("row of job {edit}")), "{e}");
+            // What start resumes from refuses it, naming the job.
+            let e = store.unfinished_jobs().unwrap_err().to_string();
+            assert!(
+                e.contains(edit.as_str()) && e.contains("damaged"),
+                "{what}: {e}"
+            );
+            assert!(
+                store.set_state(edit, JobState::Running, "").is_err(),
+                "{what}"
+            );
+            drop(store);
+            let report = check_store(copy.path()).unwrap();
+            assert_eq!(report.problems.len(), 1, "{what}: {:?}", report.problems);
+            assert!(
+                report.problems[0].contains(edit.as_str()),
+                "{:?}",
+                report.problems
+            );
+            let rec = recover_store(copy.path()).unwrap();
+            assert!(!rec.is_complete(), "{rec:?}");
+            assert_eq!(rec.found[0], 2, "{rec:?}");
+            assert_eq!(rec.copied[0], 1, "{what}: left behind: {rec:?}");
+            let store = SqliteStore::open(copy.path()).unwrap();
+            assert!(store.job(edit).unwrap().is_none());
+            assert_eq!(
+                store.insert_job(new_job("c", "seed = 3", 3)).unwrap().id,
+                "job-3"
+            );
+            drop(store);
+            assert!(check_store(copy.path()).unwrap().is_sound());
         }
     }
 }
