@@ -23,7 +23,8 @@ use tokio_stream::Stream;
 use tonic::{Request, Response, Status};
 
 /// The status of a store error: `DATA_LOSS` for damaged records,
-/// `RESOURCE_EXHAUSTED` for a full disk, else `INTERNAL`.
+/// `RESOURCE_EXHAUSTED` for a full disk, `UNAVAILABLE` when the store's
+/// backend fails (a disk error: the call may work later), else `INTERNAL`.
 fn store_status(e: StoreError) -> Status {
     match &e {
         StoreError::DataLoss { .. } => Status::data_loss(e.to_string()),
@@ -31,6 +32,12 @@ fn store_status(e: StoreError) -> Status {
             tracing::error!(error = %e, "the store's disk is full: call refused");
             Status::resource_exhausted(format!(
                 "{e} (the coordinator's disk is full; jobs are paused until space returns)"
+            ))
+        }
+        StoreError::Backend(_) => {
+            tracing::error!(error = %e, "the store failed: call refused");
+            Status::unavailable(format!(
+                "{e} (the coordinator cannot use its job store now; nothing was stored by this call)"
             ))
         }
         _ => Status::internal(e.to_string()),
@@ -311,4 +318,166 @@ pub(crate) fn cancel(c: &Coordinator, id: &str) -> Result<proto::Job, Status> {
     let withdrawn = c.dispatcher().cancel_job(id);
     tracing::info!(job = %id, withdrawn, "job cancelled");
     Ok(job_to_proto(c.store(), &row))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::{CoordinatorConfig, Storage};
+    use crate::store::{EvaluationKey, JobStore, ResultFile, Verified};
+    use ftw_designer::{Evaluation, GenerationState};
+    use std::collections::HashMap;
+    use std::sync::atomic::{AtomicU8, Ordering};
+    use std::time::{Duration, Instant};
+
+    /// Writes pass.
+    const PASS: u8 = 0;
+    /// Every write fails for lack of space.
+    const FULL: u8 = 1;
+    /// Every write fails with a disk error.
+    const BROKEN: u8 = 2;
+    /// New jobs are stored; every other write fails for lack of space (a
+    /// disk that filled just after the job was accepted).
+    const FULL_AFTER_INSERT: u8 = 3;
+
+    /// The memory store behind writes that fail as `mode` says.
+    struct Failing {
+        inner: Arc<dyn JobStore>,
+        mode: AtomicU8,
+    }
+
+    impl Failing {
+        fn write(&self, insert: bool) -> Result<(), StoreError> {
+            match self.mode.load(Ordering::SeqCst) {
+                FULL => Err(StoreError::DiskFull("database or disk is full".into())),
+                BROKEN => Err(StoreError::Backend("disk I/O error".into())),
+                FULL_AFTER_INSERT if !insert => {
+                    Err(StoreError::DiskFull("database or disk is full".into()))
+                }
+                _ => Ok(()),
+            }
+        }
+    }
+
+    impl JobStore for Failing {
+        fn insert_job(&self, job: NewJob<'_>) -> Result<JobRow, StoreError> {
+            self.write(true)?;
+            self.inner.insert_job(job)
+        }
+        fn job(&self, id: &str) -> Result<Option<JobRow>, StoreError> {
+            self.inner.job(id)
+        }
+        fn jobs(&self) -> Result<Vec<JobRow>, StoreError> {
+            self.inner.jobs()
+        }
+        fn set_state(&self, id: &str, state: JobState, error: &str) -> Result<bool, StoreError> {
+            self.write(false)?;
+            self.inner.set_state(id, state, error)
+        }
+        fn set_phase(&self, id: &str, phase: &str) -> Result<(), StoreError> {
+            self.write(false)?;
+            self.inner.set_phase(id, phase)
+        }
+        fn save_generation(&self, id: &str, state: &GenerationState) -> Result<(), StoreError> {
+            self.write(false)?;
+            self.inner.save_generation(id, state)
+        }
+        fn last_generation(&self, id: &str) -> Result<Option<GenerationState>, StoreError> {
+            self.inner.last_generation(id)
+        }
+        fn save_evaluations(
+            &self,
+            id: &str,
+            results: &[(EvaluationKey, Evaluation)],
+        ) -> Result<(), StoreError> {
+            self.write(false)?;
+            self.inner.save_evaluations(id, results)
+        }
+        fn evaluations(&self, id: &str) -> Result<HashMap<EvaluationKey, Evaluation>, StoreError> {
+            self.inner.evaluations(id)
+        }
+        fn evaluation_count(&self, id: &str) -> Result<u64, StoreError> {
+            self.inner.evaluation_count(id)
+        }
+        fn finish_job(
+            &self,
+            id: &str,
+            files: &[(String, String)],
+            verified: &Verified,
+        ) -> Result<bool, StoreError> {
+            self.write(false)?;
+            self.inner.finish_job(id, files, verified)
+        }
+        fn results(&self, id: &str) -> Result<Vec<ResultFile>, StoreError> {
+            self.inner.results(id)
+        }
+    }
+
+    fn coordinator(mode: u8) -> (Arc<Coordinator>, Arc<Failing>) {
+        let store = Arc::new(Failing {
+            inner: crate::store::open(&Storage::Memory).unwrap(),
+            mode: AtomicU8::new(mode),
+        });
+        let config = CoordinatorConfig::with_storage(Storage::Memory);
+        (
+            Coordinator::with_store(store.clone(), &config).unwrap(),
+            store,
+        )
+    }
+
+    fn spec() -> String {
+        std::fs::read_to_string(
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../../examples/jobs/planar3-limits.toml"),
+        )
+        .unwrap()
+    }
+
+    /// A job the store cannot take is refused with the status that says
+    /// why, and nothing is left behind.
+    #[test]
+    fn a_job_that_cannot_be_stored_is_refused_with_the_reason() {
+        for (mode, code) in [
+            (FULL, tonic::Code::ResourceExhausted),
+            (BROKEN, tonic::Code::Unavailable),
+        ] {
+            let (c, _) = coordinator(mode);
+            let e = submit(&c, &spec(), 0).unwrap_err();
+            assert_eq!(e.code(), code, "{e:?}");
+            assert!(e.message().contains("job store"), "{}", e.message());
+            assert!(c.store().jobs().unwrap().is_empty());
+        }
+    }
+
+    /// Found by the issue-37 client: a job accepted as the disk filled
+    /// stayed QUEUED for good ("job state not stored", its thread gone,
+    /// `ftw watch` ended at once) and ran only after a restart. It waits
+    /// for space now, watchable, and goes on when space returns.
+    #[test]
+    fn a_job_accepted_as_the_disk_fills_waits_for_space_and_goes_on() {
+        let (c, store) = coordinator(FULL_AFTER_INSERT);
+        let job = submit(&c, &spec(), 0).unwrap();
+        std::thread::sleep(Duration::from_millis(1500));
+        assert!(
+            c.handle(&job.id).is_some(),
+            "the job's thread waits: watchers have something to wait on"
+        );
+        let row = c.store().job(&job.id).unwrap().unwrap();
+        assert_eq!(row.state, JobState::Queued, "nothing stored while full");
+        store.mode.store(PASS, Ordering::SeqCst);
+        let deadline = Instant::now() + Duration::from_secs(20);
+        loop {
+            let row = c.store().job(&job.id).unwrap().unwrap();
+            if row.state == JobState::Running {
+                break;
+            }
+            assert!(
+                Instant::now() < deadline,
+                "still {:?} with space back",
+                row.state
+            );
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        cancel(&c, &job.id).unwrap();
+    }
 }

@@ -31,7 +31,15 @@ impl Coordinator {
     /// Opens the store, resumes every unfinished job, and returns the state
     /// the services share.
     pub fn start(config: &CoordinatorConfig) -> Result<Arc<Coordinator>, StoreError> {
-        let store = crate::store::open(&config.storage)?;
+        Coordinator::with_store(crate::store::open(&config.storage)?, config)
+    }
+
+    /// As [`Coordinator::start`], on an opened store (the storage of
+    /// `config` is not read).
+    pub(crate) fn with_store(
+        store: Arc<dyn JobStore>,
+        config: &CoordinatorConfig,
+    ) -> Result<Arc<Coordinator>, StoreError> {
         let dispatcher = Arc::new(Dispatcher::new(config.lease));
         let ctx = Arc::new(JobContext {
             store,

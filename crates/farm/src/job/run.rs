@@ -37,7 +37,11 @@ pub(super) fn run_job(ctx: &JobContext, handle: &JobHandle, row: &JobRow) {
         if *state == JobState::Failed {
             tracing::error!(job = %id, error = %error, "job failed");
         }
-        if let Err(e) = ctx.store.set_state(&id, *state, error) {
+        // A full disk holds the job (and its watchers) until its end is
+        // stored: a job left QUEUED or RUNNING in the store with no thread
+        // would wait for a restart. (A cancelled job's end is stored by
+        // the cancel itself.)
+        if let Err(e) = while_disk_full(&id, handle, || ctx.store.set_state(&id, *state, error)) {
             tracing::error!(job = %id, error = %e, "job state not stored");
         }
     }
@@ -162,7 +166,11 @@ fn drive(ctx: &JobContext, handle: &JobHandle, row: &JobRow) -> Result<bool, Job
     } else {
         tracing::info!(job = %row.id, "starting job");
     }
-    if !ctx.store.set_state(&row.id, JobState::Running, "")? {
+    // A job stored as the disk filled waits here, QUEUED, for space.
+    let started = while_disk_full(&row.id, handle, || {
+        ctx.store.set_state(&row.id, JobState::Running, "")
+    })?;
+    if started != Some(true) {
         // Cancelled between its start and here: the final state stays.
         return Ok(false);
     }
