@@ -533,7 +533,7 @@ fn two_jobs_progress_at_once_and_a_cancelled_job_frees_its_worker() {
 #[test]
 fn tokens_and_specs_are_checked_with_the_right_status_codes() {
     let _serial = serial();
-    let mut farm = Farm::new(Some("s3cret"));
+    let mut farm = Farm::new(Some("s3cret-s3cret-s3cret"));
     farm.start_coordinator();
     farm.start_worker(2);
     let spec = std::fs::read_to_string(quick_job_file()).unwrap();
@@ -545,21 +545,21 @@ fn tokens_and_specs_are_checked_with_the_right_status_codes() {
     let e = submit(Some("wrong"), &spec).unwrap_err();
     assert_eq!(e.code(), "UNAUTHENTICATED");
     let bad = spec.replace("population = 40", "population = 0");
-    let e = submit(Some("s3cret"), &bad).unwrap_err();
+    let e = submit(Some("s3cret-s3cret-s3cret"), &bad).unwrap_err();
     assert_eq!(e.code(), "INVALID_ARGUMENT");
     assert!(e.message().contains("ga.population"), "{}", e.message());
     let e = submit(
-        Some("s3cret"),
+        Some("s3cret-s3cret-s3cret"),
         "task = \"planar-position\"\nseed = 1\nbogus = 3\n",
     )
     .unwrap_err();
     assert_eq!(e.code(), "INVALID_ARGUMENT");
     assert!(e.message().contains("bogus"), "{}", e.message());
     let huge = "#".repeat(ftw_farm::MAX_SPEC_BYTES + 1);
-    let e = submit(Some("s3cret"), &huge).unwrap_err();
+    let e = submit(Some("s3cret-s3cret-s3cret"), &huge).unwrap_err();
     assert_eq!(e.code(), "INVALID_ARGUMENT");
     // The right token works end to end, workers included.
-    let id = submit(Some("s3cret"), &spec).unwrap().id;
+    let id = submit(Some("s3cret-s3cret-s3cret"), &spec).unwrap().id;
     farm.wait_succeeded(&id, 120);
     farm.assert_result(
         &id,
@@ -595,7 +595,7 @@ fn tokens_and_specs_are_checked_with_the_right_status_codes() {
             Ok::<_, tonic::Status>(names)
         })
     };
-    let names = services(Some("s3cret")).unwrap();
+    let names = services(Some("s3cret-s3cret-s3cret")).unwrap();
     for s in [
         "ftw.v1.JobService",
         "ftw.v1.WorkerService",
@@ -694,7 +694,7 @@ fn private_ca(dir: &Path) -> (PathBuf, PathBuf, PathBuf) {
 #[test]
 fn tls_carries_the_whole_farm_and_plaintext_is_refused() {
     let _serial = serial();
-    let mut farm = Farm::new(Some("s3cret"));
+    let mut farm = Farm::new(Some("s3cret-s3cret-s3cret"));
     farm.tls = Some(private_ca(farm.dir.path()));
     farm.start_coordinator();
     farm.start_worker(2);
@@ -708,7 +708,7 @@ fn tls_carries_the_whole_farm_and_plaintext_is_refused() {
     // A plaintext client does not get through.
     let plain = ClientConfig {
         coordinator: format!("http://127.0.0.1:{}", farm.port),
-        token: Some("s3cret".into()),
+        token: Some("s3cret-s3cret-s3cret".into()),
         tls_ca: None,
     };
     let reached = rt().block_on(async {

@@ -434,7 +434,7 @@ fn clients_and_workers_have_separate_tokens() {
         String::from_utf8_lossy(&out.stderr).contains("FTW_WORKER_TOKEN: required"),
         "{out:?}"
     );
-    let mut farm = Farm::new(Some("client-secret"));
+    let mut farm = Farm::new(Some("client-secret-0123"));
     farm.start_coordinator();
     // The client token cannot open a worker session.
     let session = |token: &str| {
@@ -459,20 +459,20 @@ fn clients_and_workers_have_separate_tokens() {
         })
     };
     assert_eq!(
-        session("client-secret").unwrap_err().code(),
+        session("client-secret-0123").unwrap_err().code(),
         tonic::Code::Unauthenticated
     );
     // The worker token cannot submit.
     let spec = std::fs::read_to_string(quick_job_file()).unwrap();
     let e = farm
-        .with_client(Some("client-secret-worker"), |c| async move {
+        .with_client(Some("client-secret-0123-worker"), |c| async move {
             c.submit(&spec, Format::Toml).await
         })
         .unwrap_err();
     assert_eq!(e.code(), "UNAUTHENTICATED");
     assert!(e.message().contains("FTW_TOKEN"), "{}", e.message());
     // Each token opens its own door.
-    assert!(session("client-secret-worker").is_ok());
+    assert!(session("client-secret-0123-worker").is_ok());
     farm.start_worker(2);
     let id = farm.submit(&quick_job_file());
     farm.wait_succeeded(&id, 120);
@@ -558,7 +558,7 @@ fn lie(_: &proto::Task) -> Option<proto::task_result::Outcome> {
 #[test]
 fn a_lying_worker_is_caught_quarantined_and_changes_nothing() {
     let _serial = serial();
-    let mut farm = Farm::new(Some("s3cret"));
+    let mut farm = Farm::new(Some("s3cret-s3cret-s3cret"));
     farm.start_coordinator();
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     // The liar connects first, so it is offered the first tasks.

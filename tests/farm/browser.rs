@@ -14,7 +14,7 @@
 use super::*;
 use fantoccini::{Client, ClientBuilder, Locator};
 
-const TOKEN: &str = "browser-token";
+const TOKEN: &str = "browser-token-0123";
 const WIDE: (u32, u32) = (1280, 800);
 const PHONE: (u32, u32) = (390, 844);
 

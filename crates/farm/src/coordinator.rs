@@ -80,6 +80,14 @@ pub enum ServeError {
     /// The tokens do not separate clients from workers.
     #[error("{0}")]
     Tokens(&'static str),
+    /// A token is shorter than [`MIN_TOKEN_CHARS`].
+    #[error("{setting}: at least {MIN_TOKEN_CHARS} characters, got {chars} (a short token is guessed; `openssl rand -hex 16` makes one)")]
+    TokenLength {
+        /// `FTW_TOKEN` or `FTW_WORKER_TOKEN`.
+        setting: &'static str,
+        /// Its length.
+        chars: usize,
+    },
 }
 
 /// Checks that clients and workers have separate credentials: with a client
@@ -96,9 +104,22 @@ pub fn check_tokens(config: &CoordinatorConfig) -> Result<(), ServeError> {
         (Some(c), Some(w)) if c == w => Err(ServeError::Tokens(
             "FTW_WORKER_TOKEN: must differ from FTW_TOKEN (clients and workers are told apart by it)",
         )),
-        _ => Ok(()),
+        (c, w) => {
+            for (setting, token) in [("FTW_TOKEN", c), ("FTW_WORKER_TOKEN", w)] {
+                if let Some(n) = token.map(|t| t.chars().count()) {
+                    if n < MIN_TOKEN_CHARS {
+                        return Err(ServeError::TokenLength { setting, chars: n });
+                    }
+                }
+            }
+            Ok(())
+        }
     }
 }
+
+/// The shortest token a coordinator takes: one guessed from the dashboard's
+/// login or a gRPC call must not be short.
+pub const MIN_TOKEN_CHARS: usize = 16;
 
 /// Starts the coordinator (store, resumed jobs) and serves it on `listener`
 /// until `shutdown` completes.

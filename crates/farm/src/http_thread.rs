@@ -44,7 +44,12 @@ pub(crate) fn serve_on_own_thread(
                     }
                 };
                 tokio::select! {
-                    served = axum::serve(listener, app) => {
+                    // The peer's address for the handlers that need it
+                    // (the dashboard's login limit).
+                    served = axum::serve(
+                        listener,
+                        app.into_make_service_with_connect_info::<SocketAddr>(),
+                    ) => {
                         if let Err(e) = served {
                             tracing::error!(server = %what, error = %e, "stopped");
                         }

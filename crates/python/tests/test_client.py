@@ -15,7 +15,7 @@ import pytest
 
 from conftest import EXAMPLES, cli, read_toml, require_bin, stop_process, wait_until
 
-TOKEN = "secret"
+TOKEN = "secret-secret-secret"
 JOB = EXAMPLES / "jobs" / "planar3-limits.toml"
 LONG_JOB = EXAMPLES / "jobs" / "case1-planar3.toml"
 

@@ -43,7 +43,8 @@ pub(crate) fn page(title: &str, body: &str) -> String {
 <meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\
 <title>{t} - FTW farm</title><style>{STYLE}</style></head><body>\
 <header><strong>FTW farm</strong><a href=\"/\">Jobs</a><a href=\"/workers\">Workers</a><a href=\"/submit\">Submit</a></header>\
-<main><h1>{t}</h1>{body}</main></body></html>",
+<main><h1>{t}</h1>{body}</main>\
+<footer><form method=\"post\" action=\"/logout\"><button type=\"submit\">Log out</button></form></footer></body></html>",
         t = escape(title)
     )
 }

@@ -9,9 +9,14 @@
 //! the metrics endpoint, so no gRPC load can slow a page; pages are HTML
 //! built on the server (`html.rs`) with the charts as inline SVG, since no
 //! CDN or npm is reachable; with a client token on the coordinator, a
-//! login form puts the token in an `HttpOnly`, `SameSite=Strict` cookie
-//! (never in a URL), and every page and API call without it is refused.
+//! login form checks the token and gives a session (a random id in an
+//! `HttpOnly`, `SameSite=Strict` cookie, never the token, never in a URL;
+//! it ends at logout or after 12 hours), and every page and API call
+//! without one is refused. Every request passes the checks of `guard.rs`
+//! first (Host without a token, same origin for every POST) and every
+//! answer carries its security headers.
 
+mod guard;
 mod html;
 mod live;
 
@@ -19,7 +24,7 @@ use crate::client::JobStatus;
 use crate::job::job_to_proto;
 use crate::shutdown::Shutdown;
 use crate::state::Coordinator;
-use axum::extract::{Path, Query, Request, State};
+use axum::extract::{ConnectInfo, Path, Query, Request, State};
 use axum::http::{header, HeaderMap, StatusCode};
 use axum::middleware::{self, Next};
 use axum::response::{IntoResponse, Redirect, Response};
@@ -29,12 +34,16 @@ use live::Filter;
 use std::net::SocketAddr;
 use std::sync::Arc;
 
-/// The cookie that carries the client token.
-const COOKIE: &str = "ftw_token";
+/// The cookie that carries the session id.
+const COOKIE: &str = "ftw_session";
 
 struct Dashboard {
     coordinator: Arc<Coordinator>,
     token: Option<String>,
+    /// The logins' sessions.
+    sessions: guard::Sessions,
+    /// Wrong logins per peer.
+    logins: guard::LoginLimit,
 }
 
 type Shared = Arc<Dashboard>;
@@ -47,7 +56,12 @@ pub(crate) fn serve_dashboard(
     token: Option<String>,
     shutdown: Shutdown,
 ) -> Result<SocketAddr, String> {
-    let state = Arc::new(Dashboard { coordinator, token });
+    let state = Arc::new(Dashboard {
+        coordinator,
+        token,
+        sessions: guard::Sessions::new(),
+        logins: guard::LoginLimit::new(),
+    });
     crate::http_thread::serve_on_own_thread("ftw-dashboard", addr, router(state), shutdown)
 }
 
@@ -75,7 +89,38 @@ fn router(state: Shared) -> Router {
         .merge(pages)
         .merge(fetched)
         .route("/login", get(login_form).post(login))
+        .route("/logout", post(logout))
+        .layer(middleware::from_fn_with_state(state.clone(), request_guard))
+        .layer(middleware::map_response(|mut r: Response| async move {
+            guard::security_headers(r.headers_mut());
+            r
+        }))
         .with_state(state)
+}
+
+/// Every request: without a token, only to a loopback name; a POST only
+/// from a page of this dashboard (`guard.rs`); else 403 with the reason.
+async fn request_guard(State(d): State<Shared>, request: Request, next: Next) -> Response {
+    let headers = request.headers();
+    let checked = if d.token.is_none() {
+        guard::check_host(headers)
+    } else {
+        Ok(())
+    }
+    .and_then(|()| {
+        if guard::is_safe(request.method()) {
+            Ok(())
+        } else {
+            guard::check_same_origin(headers)
+        }
+    });
+    match checked {
+        Ok(()) => next.run(request).await,
+        Err(why) => {
+            tracing::warn!(reason = %why.trim_end(), "dashboard request refused");
+            (StatusCode::FORBIDDEN, why).into_response()
+        }
+    }
 }
 
 /// A page without the cookie: to the login form.
@@ -96,19 +141,22 @@ async fn fetched_guard(State(d): State<Shared>, request: Request, next: Next) ->
     }
 }
 
-/// True when the request may see the dashboard: no token is set, or its
-/// cookie carries the client token.
-fn allowed(d: &Dashboard, headers: &HeaderMap) -> bool {
-    let Some(token) = &d.token else {
-        return true;
-    };
+/// The session id the request's cookie carries, if any.
+fn session_of(headers: &HeaderMap) -> Option<&str> {
     headers
         .get_all(header::COOKIE)
         .iter()
         .filter_map(|v| v.to_str().ok())
         .flat_map(|v| v.split(';'))
         .filter_map(|kv| kv.trim().split_once('='))
-        .any(|(k, v)| k == COOKIE && crate::auth::same(v.as_bytes(), token.as_bytes()))
+        .find(|(k, _)| *k == COOKIE)
+        .map(|(_, v)| v)
+}
+
+/// True when the request may see the dashboard: no token is set, or its
+/// cookie carries a session that lasts.
+fn allowed(d: &Dashboard, headers: &HeaderMap) -> bool {
+    d.token.is_none() || session_of(headers).is_some_and(|s| d.sessions.is_valid(s))
 }
 
 /// What a page answers without the cookie: the login form.
@@ -412,21 +460,58 @@ struct Login {
     token: String,
 }
 
-/// Checks the token and sets the cookie (`HttpOnly`, `SameSite=Strict`,
-/// whole site); a wrong token is 401 with the form again.
-async fn login(State(d): State<Shared>, Form(form): Form<Login>) -> Response {
-    let ok = match &d.token {
-        None => true,
-        Some(t) => crate::auth::same(form.token.as_bytes(), t.as_bytes()),
+/// Checks the token and starts a session: its id in the cookie
+/// (`HttpOnly`, `SameSite=Strict`, whole site, for the session's life); a
+/// wrong token is 401 with the form again; a peer past its wrong logins is
+/// 429, right token or not.
+async fn login(
+    State(d): State<Shared>,
+    ConnectInfo(peer): ConnectInfo<SocketAddr>,
+    Form(form): Form<Login>,
+) -> Response {
+    let Some(token) = &d.token else {
+        return Redirect::to("/").into_response();
     };
-    if !ok {
+    if let Some(wait) = d.logins.check(peer.ip()) {
+        let secs = wait.as_secs().max(1);
+        tracing::warn!(%peer, "dashboard login refused: too many wrong tokens");
+        return (
+            StatusCode::TOO_MANY_REQUESTS,
+            [(header::RETRY_AFTER, secs.to_string())],
+            format!(
+                "too many wrong tokens from {}: try again in {secs} s\n",
+                peer.ip()
+            ),
+        )
+            .into_response();
+    }
+    if !crate::auth::same(form.token.as_bytes(), token.as_bytes()) {
+        d.logins.failed(peer.ip());
         let mut r = html(html::login_page(true));
         *r.status_mut() = StatusCode::UNAUTHORIZED;
         return r;
     }
-    let cookie = format!("{COOKIE}={}; HttpOnly; SameSite=Strict; Path=/", form.token);
-    let mut r = Redirect::to("/").into_response();
-    if let Ok(v) = header::HeaderValue::from_str(&cookie) {
+    let Some(session) = d.sessions.start() else {
+        return (StatusCode::INTERNAL_SERVER_ERROR, "no random session id\n").into_response();
+    };
+    let cookie = format!(
+        "{COOKIE}={session}; HttpOnly; SameSite=Strict; Path=/; Max-Age={}",
+        guard::SESSION_LIFETIME.as_secs()
+    );
+    with_cookie(Redirect::to("/").into_response(), &cookie)
+}
+
+/// Ends the cookie's session and clears the cookie: to the login form.
+async fn logout(State(d): State<Shared>, headers: HeaderMap) -> Response {
+    if let Some(s) = session_of(&headers) {
+        d.sessions.end(s);
+    }
+    let cookie = format!("{COOKIE}=; HttpOnly; SameSite=Strict; Path=/; Max-Age=0");
+    with_cookie(to_login(), &cookie)
+}
+
+fn with_cookie(mut r: Response, cookie: &str) -> Response {
+    if let Ok(v) = header::HeaderValue::from_str(cookie) {
         r.headers_mut().insert(header::SET_COOKIE, v);
     }
     r
