@@ -226,10 +226,13 @@ impl Sessions {
     }
 }
 
+/// Each peer's bucket: what was left, and when.
+type Buckets = HashMap<IpAddr, (f64, Instant)>;
+
 /// Wrong logins per peer: a bucket of [`LOGIN_BURST`] refilled one per
 /// [`LOGIN_REFILL`].
 pub(super) struct LoginLimit {
-    peers: Mutex<HashMap<IpAddr, (f64, Instant)>>,
+    peers: Mutex<Buckets>,
 }
 
 impl LoginLimit {
@@ -240,13 +243,7 @@ impl LoginLimit {
     }
 
     /// The peer's bucket now, and the map (locked).
-    fn level(
-        &self,
-        peer: IpAddr,
-    ) -> (
-        std::sync::MutexGuard<'_, HashMap<IpAddr, (f64, Instant)>>,
-        f64,
-    ) {
+    fn level(&self, peer: IpAddr) -> (std::sync::MutexGuard<'_, Buckets>, f64) {
         let now = Instant::now();
         let peers = self.peers.lock().unwrap_or_else(|p| p.into_inner());
         let level = peers
