@@ -82,7 +82,7 @@ pub use client::{
     ResultFile, Watch, DEFAULT_COORDINATOR,
 };
 pub use config::{CoordinatorConfig, Storage};
-pub use coordinator::{serve, ServeError};
+pub use coordinator::{serve, ServeError, MIN_TOKEN_CHARS};
 pub use evaluate_call::{EVALUATE_MAX_WAIT, EVALUATE_MAX_WAITING};
 pub use job_state::JobState;
 pub use protocol::{MAX_MESSAGE_BYTES, MAX_SPEC_BYTES, VERSION};

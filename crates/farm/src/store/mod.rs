@@ -9,8 +9,8 @@
 //! the services, housekeeping and the dashboard name only [`JobStore`], and
 //! the rules every store keeps are written here and in `job_state.rs` (a
 //! final state is final). Two implementations: [`SqliteStore`] (`sqlite/`:
-//! WAL, synchronous writes, a SHA-256 with every record, and the operator's
-//! repair tools beside it), and [`MemoryStore`] (nothing survives the
+//! WAL, synchronous writes, a SHA-256 with every record and job row, and
+//! the operator's repair tools beside it), and [`MemoryStore`] (nothing survives the
 //! process: for in-process farms, such as the farm's own tests).
 
 mod key;

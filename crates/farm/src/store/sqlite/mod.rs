@@ -3,21 +3,24 @@
 //! power cut.
 //!
 //! Tables:
-//! - `jobs`: one row per submitted job (its spec text, state, progress);
+//! - `jobs`: one row per submitted job (its spec text, state, progress),
+//!   under the SHA-256 of all its fields ([`job_digest`]), rewritten with
+//!   every change inside the transaction that makes it;
 //! - `generations`: every finished generation of every job, as the exact
 //!   JSON of a [`GenerationState`] (shortest round-trip floats);
 //! - `evaluations`: every permanent evaluation result of a job, keyed by
 //!   the text form of its [`EvaluationKey`];
 //! - `results`: the files of a succeeded job.
 //!
-//! Nothing damaged is served or silently replaced: every generation record,
-//! evaluation and result file is stored with the SHA-256 of its bytes and
-//! checked on every read (a mismatch is [`StoreError::DataLoss`], the gRPC
-//! `DATA_LOSS`); an existing file that is empty, not a database, or fails
-//! SQLite's `quick_check` is refused at start, naming the file (a fresh store
-//! is made only where no file exists). `ftw store check|recover DIR`
-//! ([`repair`]) checks a store to the last byte and rebuilds a damaged one
-//! from what is intact.
+//! Nothing damaged is served or silently replaced: every job row,
+//! generation record, evaluation and result file is stored with its SHA-256
+//! and checked on every read (a mismatch is [`StoreError::DataLoss`], the
+//! gRPC `DATA_LOSS`, naming the job); an existing file that is empty, not a
+//! database, or fails SQLite's `quick_check` is refused at start, naming the
+//! file (a fresh store is made only where no file exists). `ftw store check
+//! DIR` ([`repair`]) checks a store to the last byte; `ftw store recover
+//! DIR` ([`recover`], reading damaged pages through `salvage.rs`) rebuilds a
+//! damaged one from what is intact and says what it lost.
 
 pub(crate) mod recover;
 pub(crate) mod repair;
