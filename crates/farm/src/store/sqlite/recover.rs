@@ -12,9 +12,10 @@
 //! What is found is what reads back plus what is known to be missing: every
 //! job id up to the highest ever given (ids are never reused, and the
 //! rebuilt store goes on after it), every generation a kept job counts as
-//! done, a result file of a succeeded job that has none. A part of a table
-//! that does not read back is reported as lost (how many rows it held
-//! cannot be told). A job whose result files did not all survive becomes FAILED with
+//! done, a result file of a succeeded job that has none; and, where a
+//! table's key index reads back whole (it lives on pages of its own), every
+//! row it lists. A part of a table that does not read back is reported as
+//! lost. A job whose result files did not all survive becomes FAILED with
 //! the reason; an unfinished job that lost generation records resumes from
 //! its last intact one (the GA continues from any stored generation exactly
 //! as it would have); rows of a job whose own row is lost are left behind
@@ -61,8 +62,8 @@ fn job_number(id: &str) -> Option<i64> {
     id.strip_prefix("job-")?.parse().ok()
 }
 
-/// `a-b` ranges of sorted numbers: `3, 5-9`.
-fn ranges(numbers: &[i64]) -> String {
+/// Runs of sorted numbers, each with `prefix`: `job-3, job-5 to job-9`.
+fn ranges(numbers: &[i64], prefix: &str) -> String {
     let mut out: Vec<String> = Vec::new();
     let mut i = 0;
     while i < numbers.len() {
@@ -71,9 +72,9 @@ fn ranges(numbers: &[i64]) -> String {
             j += 1;
         }
         out.push(if i == j {
-            numbers[i].to_string()
+            format!("{prefix}{}", numbers[i])
         } else {
-            format!("{}-{}", numbers[i], numbers[j])
+            format!("{prefix}{} to {prefix}{}", numbers[i], numbers[j])
         });
         i = j + 1;
     }
@@ -117,6 +118,20 @@ fn read_records(old: &Connection, table: &str, key: &str, value: &str) -> (Vec<R
         })
         .collect();
     (records, s.gaps)
+}
+
+/// The (job, key) pairs the table's primary-key index lists, when the
+/// whole index reads back. It lives on pages of its own, so it tells what
+/// rows the lost pages of the table held.
+fn index_keys(old: &Connection, table: &str, key: &str) -> Option<BTreeSet<(String, String)>> {
+    let sql = format!(
+        "SELECT job_id, CAST({key} AS TEXT) FROM {table} INDEXED BY sqlite_autoindex_{table}_1"
+    );
+    let mut stmt = old.prepare(&sql).ok()?;
+    let rows = stmt
+        .query_map([], |r| Ok((r.get::<_, String>(0)?, r.get::<_, String>(1)?)))
+        .ok()?;
+    rows.collect::<rusqlite::Result<BTreeSet<_>>>().ok()
 }
 
 /// What was left behind of a job whose own row is lost.
@@ -188,6 +203,24 @@ pub fn recover_store(dir: &Path) -> Result<RecoverReport, StoreError> {
     let (generations, gen_gaps) = read_records(&old, "generations", "generation", "state");
     let (evaluations, eval_gaps) = read_records(&old, "evaluations", "key", "result");
     let (results, result_gaps) = read_records(&old, "results", "name", "content");
+    let indexed = [
+        index_keys(&old, "generations", "generation"),
+        index_keys(&old, "evaluations", "key"),
+        index_keys(&old, "results", "name"),
+    ];
+    for (slot, (keys, read)) in indexed
+        .iter()
+        .zip([generations.len(), evaluations.len(), results.len()])
+        .enumerate()
+    {
+        if let Some(n) = keys.as_ref().map(BTreeSet::len).filter(|&n| n > read) {
+            let table = ["generations", "evaluations", "results"][slot];
+            lost.push(format!(
+                "table {table}: {} of the {n} rows its key index lists do not read back",
+                n - read
+            ));
+        }
+    }
     let highest_given: Option<i64> = old
         .query_row(
             "SELECT seq FROM sqlite_sequence WHERE name = 'jobs'",
@@ -214,10 +247,10 @@ pub fn recover_store(dir: &Path) -> Result<RecoverReport, StoreError> {
     found[0] = numbers.len() + rejected.len() + missing.len();
     if !missing.is_empty() {
         lost.push(format!(
-            "{} of {} jobs do not read back: job-{}",
+            "{} of {} jobs do not read back: {}",
             missing.len(),
             found[0],
-            ranges(&missing)
+            ranges(&missing, "job-")
         ));
     }
     for (seq, row) in kept.values() {
@@ -295,10 +328,10 @@ pub fn recover_store(dir: &Path) -> Result<RecoverReport, StoreError> {
         numbers.sort_unstable();
         let sum = |t: usize| orphans.values().map(|o| o.rows[t]).sum::<usize>();
         lost.push(format!(
-            "{} jobs whose own row does not read back (job-{}) leave behind {} generations, \
+            "{} jobs whose own row does not read back ({}) leave behind {} generations, \
              {} evaluations and {} result files",
             orphans.len(),
-            ranges(&numbers),
+            ranges(&numbers, "job-"),
             sum(1),
             sum(2),
             sum(3)
@@ -331,7 +364,7 @@ pub fn recover_store(dir: &Path) -> Result<RecoverReport, StoreError> {
             };
             lost.push(format!(
                 "job {id}: generations {} of {} do not read back{next}",
-                ranges(&gone),
+                ranges(&gone, ""),
                 row.generations_done
             ));
         }
@@ -344,23 +377,39 @@ pub fn recover_store(dir: &Path) -> Result<RecoverReport, StoreError> {
         }
     }
     found[1] += missing_generations;
+    for (slot, keys) in indexed.iter().enumerate() {
+        if let Some(keys) = keys {
+            found[slot + 1] = found[slot + 1].max(keys.len());
+        }
+    }
 
-    // Result files: a succeeded job keeps them all or none. Its files were
-    // written in one transaction, so they are rows in a run: a gap next to
-    // one of them may have held more.
+    // Result files: a succeeded job keeps them all or none. Which files it
+    // had, the results' key index says when it reads back; else its files,
+    // written in one transaction, are rows in a run, and a gap next to one
+    // of them may have held more.
     let next_to_gap = |rowid: i64| {
         result_gaps
             .iter()
             .any(|g| g.after == Some(rowid) || g.until == Some(rowid))
+    };
+    let all_there = |id: &str, files: &[Record]| match &indexed[2] {
+        Some(keys) => {
+            let listed: BTreeSet<&str> = keys
+                .iter()
+                .filter(|(job, _)| job == id)
+                .map(|(_, name)| name.as_str())
+                .collect();
+            let read: BTreeSet<&str> = files.iter().map(|f| f.key.as_str()).collect();
+            listed == read
+        }
+        None => !files.iter().any(|f| next_to_gap(f.rowid)),
     };
     for (id, (_, row)) in &kept {
         if row.state != JobState::Succeeded {
             continue;
         }
         let files = result_rows.remove(id).unwrap_or_default();
-        let whole = !damaged_results.contains(id)
-            && !files.is_empty()
-            && !files.iter().any(|f| next_to_gap(f.rowid));
+        let whole = !damaged_results.contains(id) && !files.is_empty() && all_there(id, &files);
         if whole {
             for f in files {
                 let digest = f.digest.clone().unwrap_or_else(|| sha256_hex(&f.bytes));
@@ -372,7 +421,7 @@ pub fn recover_store(dir: &Path) -> Result<RecoverReport, StoreError> {
             }
             continue;
         }
-        if files.is_empty() && !damaged_results.contains(id) {
+        if files.is_empty() && !damaged_results.contains(id) && indexed[2].is_none() {
             found[3] += 1;
         }
         let reason = if damaged_results.contains(id) {

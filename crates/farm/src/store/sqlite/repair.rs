@@ -436,12 +436,11 @@ mod tests {
             );
             if cut_pages == 1 {
                 // The last page held result files only: every job and
-                // generation comes back; the job whose files were on it
-                // and the one whose files border the gap (it may have had
-                // one there) become failed, the other eight keep theirs.
-                assert_eq!(rec.found[0..2], [20, 200], "{rec:?}");
-                assert_eq!(rec.copied[0..2], [20, 200], "{rec:?}");
-                assert!(rec.copied[3] >= 16, "{rec:?}");
+                // generation comes back; the results' key index (an early
+                // page) says which files each job had, so only the job
+                // whose files were on the lost page becomes failed.
+                assert_eq!(rec.found, [20, 200, 0, 20], "{rec:?}");
+                assert_eq!(rec.copied, [20, 200, 0, 18], "{rec:?}");
             }
             assert!(jobs.len() <= kept_before, "a deeper cut keeps no more");
             kept_before = jobs.len();
