@@ -305,6 +305,24 @@ fn the_dashboard_refuses_cross_site_posts_and_limits_logins() {
             .is_some_and(|v| v.contains("frame-ancestors 'none'")),
         "{page}"
     );
+    // The page's own scripts run by a nonce of this answer; no other does.
+    let csp = header_of(&page, "content-security-policy").unwrap();
+    let nonce = csp
+        .split("'nonce-")
+        .nth(1)
+        .and_then(|n| n.split('\'').next())
+        .unwrap_or_else(|| panic!("no script nonce: {csp}"));
+    assert!(!csp.contains("script-src 'unsafe-inline'"), "{csp}");
+    assert_eq!(
+        body(&page).matches("<script").count(),
+        body(&page)
+            .matches(&format!("<script nonce=\"{nonce}\">"))
+            .count(),
+        "{page}"
+    );
+    assert!(body(&page).contains(&format!("<script nonce=\"{nonce}\">")));
+    let again = get(port, &forged("GET", "/", &here, cookie, &[], ""));
+    assert!(!again.contains(nonce), "a nonce per answer");
     assert_eq!(header_of(&page, "x-frame-options"), Some("DENY"));
     assert_eq!(header_of(&page, "x-content-type-options"), Some("nosniff"));
     assert_eq!(header_of(&page, "referrer-policy"), Some("no-referrer"));

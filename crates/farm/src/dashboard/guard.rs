@@ -1,7 +1,8 @@
 //! What stands between the dashboard and a hostile page or a guesser:
 //! the request checks (Host, and same origin for every state-changing
 //! request), the login sessions, the login rate limit and the security
-//! headers of every answer.
+//! headers of every answer (a page's own scripts run by a nonce of that
+//! answer, given in place of `html::SCRIPT_TAG`'s mark).
 //!
 //! - Without a client token, only requests addressed to a loopback name
 //!   (`127.0.0.1`, `localhost`, `[::1]`) are answered: a page elsewhere that
@@ -145,15 +146,21 @@ pub(super) fn check_same_origin(headers: &HeaderMap) -> Result<(), String> {
     Ok(())
 }
 
-/// The security headers every answer carries.
-pub(super) fn security_headers(headers: &mut HeaderMap) {
-    // The pages' own inline scripts and styles; nothing from elsewhere, no
-    // framing, forms only to here.
-    const CSP: &str = "default-src 'none'; script-src 'unsafe-inline'; \
-                       style-src 'unsafe-inline'; img-src 'self' data:; connect-src 'self'; \
-                       form-action 'self'; frame-ancestors 'none'; base-uri 'none'";
+/// The security headers every answer carries; `nonce` is the one the
+/// answer's own scripts carry (an HTML page), else no script runs.
+pub(super) fn security_headers(headers: &mut HeaderMap, nonce: Option<&str>) {
+    // The pages' own scripts (by nonce) and inline styles; nothing from
+    // elsewhere, no framing, forms only to here.
+    let scripts = nonce.map_or("'none'".to_string(), |n| format!("'nonce-{n}'"));
+    let csp = format!(
+        "default-src 'none'; script-src {scripts}; style-src 'unsafe-inline'; \
+         img-src 'self' data:; connect-src 'self'; form-action 'self'; \
+         frame-ancestors 'none'; base-uri 'none'"
+    );
+    if let Ok(v) = HeaderValue::from_str(&csp) {
+        headers.insert(header::CONTENT_SECURITY_POLICY, v);
+    }
     for (name, value) in [
-        (header::CONTENT_SECURITY_POLICY, CSP),
         (header::X_FRAME_OPTIONS, "DENY"),
         (header::X_CONTENT_TYPE_OPTIONS, "nosniff"),
         (header::REFERRER_POLICY, "no-referrer"),
@@ -162,17 +169,23 @@ pub(super) fn security_headers(headers: &mut HeaderMap) {
     }
 }
 
+/// `bytes` random bytes from the system's generator as hex; `None` when
+/// it fails.
+pub(super) fn random_hex(bytes: usize) -> Option<String> {
+    let mut b = vec![0u8; bytes];
+    ring::rand::SecureRandom::fill(&ring::rand::SystemRandom::new(), &mut b).ok()?;
+    Some(b.iter().map(|x| format!("{x:02x}")).collect())
+}
+
 /// The login sessions: random ids, each with its end.
 pub(super) struct Sessions {
     ends: Mutex<HashMap<String, Instant>>,
-    random: ring::rand::SystemRandom,
 }
 
 impl Sessions {
     pub(super) fn new() -> Sessions {
         Sessions {
             ends: Mutex::new(HashMap::new()),
-            random: ring::rand::SystemRandom::new(),
         }
     }
 
@@ -183,9 +196,7 @@ impl Sessions {
     /// A new session's id (64 hex digits), valid for [`SESSION_LIFETIME`];
     /// `None` when the system's generator fails.
     pub(super) fn start(&self) -> Option<String> {
-        let mut bytes = [0u8; 32];
-        ring::rand::SecureRandom::fill(&self.random, &mut bytes).ok()?;
-        let id: String = bytes.iter().map(|b| format!("{b:02x}")).collect();
+        let id = random_hex(32)?;
         let now = Instant::now();
         let mut ends = self.ends();
         ends.retain(|_, end| *end > now);

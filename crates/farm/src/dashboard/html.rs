@@ -36,6 +36,11 @@ svg,img.plot{max-width:100%;height:auto}\
 textarea{width:100%;font-family:monospace}pre.error{color:#b00;white-space:pre-wrap}\
 @media (max-width:40em){td,th{padding:.25em .3em;font-size:.85em}.wide{display:none}}";
 
+/// How the pages open their own scripts; the dashboard gives each answer
+/// a nonce of its own in place of the mark (and only there: text from a
+/// job is escaped, so it never holds this tag).
+pub(crate) const SCRIPT_TAG: &str = "<script nonce=\"FTW-SCRIPT-NONCE\">";
+
 /// A whole page: the header with the navigation, then `body`.
 pub(crate) fn page(title: &str, body: &str) -> String {
     format!(
@@ -167,7 +172,7 @@ pub(crate) fn jobs_page(jobs: &[JobStatus], filter: Option<&str>, now_unix: i64)
     let query = filter.map_or(String::new(), |f| format!("?state={}", escape(f)));
     let _ = write!(
         body,
-        "</nav><div id=\"jobs\">{}</div><script>\
+        "</nav><div id=\"jobs\">{}</div><script nonce=\"FTW-SCRIPT-NONCE\">\
 setInterval(async()=>{{const r=await fetch('/jobs-table{query}');\
 if(r.ok)document.getElementById('jobs').innerHTML=await r.text();}},2000);</script>",
         jobs_table(jobs, filter, now_unix)
@@ -302,7 +307,7 @@ alt=\"the failure-tolerant workspace W_F of the best design next to its unrestri
     // 0.5 s); on the last one, reload for the result files.
     let _ = write!(
         body,
-        "<script>(()=>{{let busy=false;const live=document.getElementById('live');\
+        "<script nonce=\"FTW-SCRIPT-NONCE\">(()=>{{let busy=false;const live=document.getElementById('live');\
 const refresh=async()=>{{if(busy)return;busy=true;try{{const r=await fetch('/jobs/{id}/live');\
 if(r.ok)live.innerHTML=await r.text();}}finally{{setTimeout(()=>busy=false,500);}}}};\
 const es=new EventSource('/jobs/{id}/events');es.onmessage=refresh;\
@@ -326,7 +331,7 @@ pub(crate) fn submit_page(error: Option<&str>, spec: &str) -> String {
 <p><label>Job file (TOML or JSON) <input type=\"file\" id=\"file\" accept=\".toml,.json\"></label></p>\
 <p><textarea name=\"spec\" id=\"spec\" rows=\"24\" required>{spec}</textarea></p>\
 <p><button type=\"submit\">Submit</button></p></form>\
-<script>document.getElementById('file').onchange=async e=>{{const f=e.target.files[0];\
+<script nonce=\"FTW-SCRIPT-NONCE\">document.getElementById('file').onchange=async e=>{{const f=e.target.files[0];\
 if(f)document.getElementById('spec').value=await f.text();}};</script>",
             spec = escape(spec)
         ),
@@ -391,6 +396,28 @@ pub(crate) fn login_page(failed: bool) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Every script of every page opens with the tag the dashboard gives
+    /// its nonce to (a script without it would not run under the policy).
+    #[test]
+    fn every_script_carries_the_nonce_mark() {
+        let job = JobStatus {
+            id: "job-1".into(),
+            state: Some(JobState::Running),
+            ..JobStatus::default()
+        };
+        for page in [
+            jobs_page(std::slice::from_ref(&job), None, 0),
+            job_page(&job, None, None, &[], 0),
+            submit_page(None, ""),
+            login_page(false),
+            workers_page(&[]),
+        ] {
+            let scripts = page.matches("<script").count();
+            assert_eq!(page.matches(SCRIPT_TAG).count(), scripts, "{page}");
+        }
+        assert!(jobs_page(&[job], None, 0).contains(SCRIPT_TAG));
+    }
 
     #[test]
     fn text_is_escaped() {

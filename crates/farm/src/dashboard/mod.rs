@@ -91,11 +91,35 @@ fn router(state: Shared) -> Router {
         .route("/login", get(login_form).post(login))
         .route("/logout", post(logout))
         .layer(middleware::from_fn_with_state(state.clone(), request_guard))
-        .layer(middleware::map_response(|mut r: Response| async move {
-            guard::security_headers(r.headers_mut());
-            r
-        }))
+        .layer(middleware::map_response(with_security_headers))
         .with_state(state)
+}
+
+/// Every answer with its security headers; an HTML page's own scripts get
+/// a nonce of this answer's (the one the policy lets run).
+async fn with_security_headers(r: Response) -> Response {
+    let is_html = r
+        .headers()
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .is_some_and(|v| v.starts_with("text/html"));
+    if !is_html {
+        let mut r = r;
+        guard::security_headers(r.headers_mut(), None);
+        return r;
+    }
+    let (mut parts, body) = r.into_parts();
+    let (Ok(bytes), Some(nonce)) = (
+        axum::body::to_bytes(body, usize::MAX).await,
+        guard::random_hex(16),
+    ) else {
+        return (StatusCode::INTERNAL_SERVER_ERROR, "page not rendered\n").into_response();
+    };
+    let page = String::from_utf8_lossy(&bytes)
+        .replace(html::SCRIPT_TAG, &format!("<script nonce=\"{nonce}\">"));
+    guard::security_headers(&mut parts.headers, Some(&nonce));
+    parts.headers.remove(header::CONTENT_LENGTH);
+    Response::from_parts(parts, axum::body::Body::from(page))
 }
 
 /// Every request: without a token, only to a loopback name; a POST only
