@@ -9,8 +9,8 @@
 //! the services, housekeeping and the dashboard name only [`JobStore`], and
 //! the rules every store keeps are written here and in `job_state.rs` (a
 //! final state is final). Two implementations: [`SqliteStore`] (`sqlite/`:
-//! WAL, synchronous writes, a SHA-256 with every record, and the operator's
-//! repair tools beside it), and [`MemoryStore`] (nothing survives the
+//! WAL, synchronous writes, a SHA-256 with every record and job row, and
+//! the operator's repair tools beside it), and [`MemoryStore`] (nothing survives the
 //! process: for in-process farms, such as the farm's own tests).
 
 mod key;
@@ -19,7 +19,8 @@ mod sqlite;
 
 pub(crate) use key::EvaluationKey;
 use memory::MemoryStore;
-pub use sqlite::repair::{check_store, recover_store, RecoverReport, StoreReport};
+pub use sqlite::recover::{recover_store, RecoverReport};
+pub use sqlite::repair::{check_store, StoreReport};
 use sqlite::SqliteStore;
 
 use crate::config::Storage;

@@ -3,23 +3,28 @@
 //! power cut.
 //!
 //! Tables:
-//! - `jobs`: one row per submitted job (its spec text, state, progress);
+//! - `jobs`: one row per submitted job (its spec text, state, progress),
+//!   under the SHA-256 of all its fields ([`job_digest`]), rewritten with
+//!   every change inside the transaction that makes it;
 //! - `generations`: every finished generation of every job, as the exact
 //!   JSON of a [`GenerationState`] (shortest round-trip floats);
 //! - `evaluations`: every permanent evaluation result of a job, keyed by
 //!   the text form of its [`EvaluationKey`];
 //! - `results`: the files of a succeeded job.
 //!
-//! Nothing damaged is served or silently replaced: every generation record,
-//! evaluation and result file is stored with the SHA-256 of its bytes and
-//! checked on every read (a mismatch is [`StoreError::DataLoss`], the gRPC
-//! `DATA_LOSS`); an existing file that is empty, not a database, or fails
-//! SQLite's `quick_check` is refused at start, naming the file (a fresh store
-//! is made only where no file exists). `ftw store check|recover DIR`
-//! ([`repair`]) checks a store to the last byte and rebuilds a damaged one
-//! from what is intact.
+//! Nothing damaged is served or silently replaced: every job row,
+//! generation record, evaluation and result file is stored with its SHA-256
+//! and checked on every read (a mismatch is [`StoreError::DataLoss`], the
+//! gRPC `DATA_LOSS`, naming the job); an existing file that is empty, not a
+//! database, or fails SQLite's `quick_check` is refused at start, naming the
+//! file (a fresh store is made only where no file exists). `ftw store check
+//! DIR` ([`repair`]) checks a store to the last byte; `ftw store recover
+//! DIR` ([`recover`], reading damaged pages through `salvage.rs`) rebuilds a
+//! damaged one from what is intact and says what it lost.
 
+pub(crate) mod recover;
 pub(crate) mod repair;
+mod salvage;
 
 use super::{
     is_kept, now, EvaluationKey, JobRow, JobStore, NewJob, ResultFile, StoreError, Verified,
@@ -147,15 +152,109 @@ pub(crate) struct SqliteStore {
     conn: Mutex<Connection>,
 }
 
-/// True when the job exists and has not ended: the lifecycle's rule, read
-/// inside the transaction that writes.
-fn is_open(tx: &Transaction<'_>, id: &str) -> Result<bool, StoreError> {
-    let state: Option<i64> = tx
-        .query_row("SELECT state FROM jobs WHERE id = ?1", params![id], |r| {
-            r.get(0)
+/// The SHA-256 every job row is stored under: of all its fields, in
+/// order, as JSON (so a seed or a spec edited in the file, or a state, is
+/// found on the next read).
+pub(super) fn job_digest(row: &JobRow) -> String {
+    let fields = serde_json::json!([
+        row.id,
+        row.name,
+        row.spec,
+        format_name(row.format),
+        state_code(row.state),
+        row.seed,
+        row.generations_done,
+        row.max_generations,
+        row.best_fitness,
+        row.error,
+        row.created,
+        row.updated,
+        row.verified.as_ref().map(|v| v.ratio),
+        row.verified.as_ref().map(|v| v.fidelity.as_str()),
+        row.phase,
+    ]);
+    sha256_hex(fields.to_string().as_bytes())
+}
+
+/// `row` checked against the digest stored with it (`None`: a row written
+/// before job digests were stored, accepted as it is).
+fn checked_row(row: JobRow, digest: Option<String>) -> Result<JobRow, StoreError> {
+    match digest {
+        Some(d) if d != job_digest(&row) => Err(StoreError::DataLoss {
+            what: "the stored row".to_string(),
+            job: row.id,
+        }),
+        _ => Ok(row),
+    }
+}
+
+/// The `jobs` columns of [`SqliteStore::COLUMNS`] and `digest` as a store
+/// of any age has them (NULL for columns added since).
+pub(super) fn job_columns(conn: &Connection) -> String {
+    let has = |c: &str| -> bool {
+        conn.query_row(
+            "SELECT COUNT(*) > 0 FROM pragma_table_info('jobs') WHERE name = ?1",
+            params![c],
+            |r| r.get(0),
+        )
+        .unwrap_or(false)
+    };
+    (SqliteStore::COLUMNS.to_string() + ", digest")
+        .split(',')
+        .map(str::trim)
+        .map(|c| {
+            if ["ratio", "verification", "phase", "digest"].contains(&c) && !has(c) {
+                "NULL".to_string()
+            } else {
+                c.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The job `id` as stored, checked against its digest.
+pub(super) fn read_checked(conn: &Connection, id: &str) -> Result<Option<JobRow>, StoreError> {
+    let sql = format!(
+        "SELECT {}, digest FROM jobs WHERE id = ?1",
+        SqliteStore::COLUMNS
+    );
+    let row = conn
+        .query_row(&sql, params![id], |r| {
+            Ok((SqliteStore::row(r)?, r.get::<_, Option<String>>(15)?))
         })
         .optional()?;
-    Ok(state.is_some_and(|c| !state_of_code(c).is_final()))
+    row.map(|(row, digest)| checked_row(row, digest))
+        .transpose()
+}
+
+/// The job `id` if it exists and has not ended (the lifecycle's rule, read
+/// inside the transaction that writes), checked against its digest.
+fn open_row(tx: &Transaction<'_>, id: &str) -> Result<Option<JobRow>, StoreError> {
+    Ok(read_checked(tx, id)?.filter(|r| !r.state.is_final()))
+}
+
+/// Writes the changing fields of `row` (state, progress, error, times,
+/// ratio, phase) over the stored row, with the digest of the whole.
+pub(super) fn write_row(conn: &Connection, row: &JobRow) -> Result<(), StoreError> {
+    conn.execute(
+        "UPDATE jobs SET state = ?1, generations_done = ?2, best_fitness = ?3, error = ?4,
+             updated = ?5, ratio = ?6, verification = ?7, phase = ?8, digest = ?9
+         WHERE id = ?10",
+        params![
+            state_code(row.state),
+            row.generations_done as i64,
+            row.best_fitness,
+            row.error,
+            row.updated,
+            row.verified.as_ref().map(|v| v.ratio),
+            row.verified.as_ref().map(|v| v.fidelity.clone()),
+            row.phase,
+            job_digest(row),
+            row.id
+        ],
+    )?;
+    Ok(())
 }
 
 impl SqliteStore {
@@ -208,7 +307,8 @@ impl SqliteStore {
                  best_fitness REAL NOT NULL DEFAULT 0,
                  error TEXT NOT NULL DEFAULT '',
                  created INTEGER NOT NULL,
-                 updated INTEGER NOT NULL
+                 updated INTEGER NOT NULL,
+                 digest TEXT
              );
              CREATE TABLE IF NOT EXISTS generations (
                  job_id TEXT NOT NULL,
@@ -250,7 +350,7 @@ impl SqliteStore {
         }
         // Stores written before digests were kept get the column (their
         // old rows stay unverified).
-        for table in ["generations", "evaluations", "results"] {
+        for table in ["jobs", "generations", "evaluations", "results"] {
             let has: bool = conn.query_row(
                 &format!(
                     "SELECT COUNT(*) > 0 FROM pragma_table_info('{table}') WHERE name = 'digest'"
@@ -274,22 +374,27 @@ impl SqliteStore {
     }
 
     fn row(r: &rusqlite::Row<'_>) -> rusqlite::Result<JobRow> {
+        Self::row_at(r, 0)
+    }
+
+    /// The job of a row whose [`Self::COLUMNS`] begin at column `at`.
+    fn row_at(r: &rusqlite::Row<'_>, at: usize) -> rusqlite::Result<JobRow> {
         Ok(JobRow {
-            id: r.get(0)?,
-            name: r.get(1)?,
-            spec: r.get(2)?,
-            format: format_of(&r.get::<_, String>(3)?),
-            state: state_of_code(r.get(4)?),
-            seed: r.get::<_, i64>(5)? as u64,
-            generations_done: r.get::<_, i64>(6)? as u64,
-            max_generations: r.get::<_, i64>(7)? as u64,
-            best_fitness: r.get(8)?,
-            error: r.get(9)?,
-            created: r.get(10)?,
-            updated: r.get(11)?,
+            id: r.get(at)?,
+            name: r.get(at + 1)?,
+            spec: r.get(at + 2)?,
+            format: format_of(&r.get::<_, String>(at + 3)?),
+            state: state_of_code(r.get(at + 4)?),
+            seed: r.get::<_, i64>(at + 5)? as u64,
+            generations_done: r.get::<_, i64>(at + 6)? as u64,
+            max_generations: r.get::<_, i64>(at + 7)? as u64,
+            best_fitness: r.get(at + 8)?,
+            error: r.get(at + 9)?,
+            created: r.get(at + 10)?,
+            updated: r.get(at + 11)?,
             verified: match (
-                r.get::<_, Option<f64>>(12)?,
-                r.get::<_, Option<String>>(13)?,
+                r.get::<_, Option<f64>>(at + 12)?,
+                r.get::<_, Option<String>>(at + 13)?,
             ) {
                 (Some(ratio), fidelity) => Some(Verified {
                     ratio,
@@ -297,12 +402,40 @@ impl SqliteStore {
                 }),
                 (None, _) => None,
             },
-            phase: r.get::<_, Option<String>>(14)?.unwrap_or_default(),
+            phase: r.get::<_, Option<String>>(at + 14)?.unwrap_or_default(),
         })
     }
 
     const COLUMNS: &'static str = "id, name, spec, format, state, seed, generations_done, \
          max_generations, best_fitness, error, created, updated, ratio, verification, phase";
+
+    /// Writes a job row as it is, with its number `seq` (`ftw store recover`).
+    fn insert_row(conn: &Connection, seq: i64, row: &JobRow) -> rusqlite::Result<()> {
+        conn.execute(
+            "INSERT INTO jobs (seq, id, name, spec, format, state, seed, generations_done,
+                 max_generations, best_fitness, error, created, updated, ratio, verification, phase)
+             VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16)",
+            params![
+                seq,
+                row.id,
+                row.name,
+                row.spec,
+                format_name(row.format),
+                state_code(row.state),
+                row.seed as i64,
+                row.generations_done as i64,
+                row.max_generations as i64,
+                row.best_fitness,
+                row.error,
+                row.created,
+                row.updated,
+                row.verified.as_ref().map(|v| v.ratio),
+                row.verified.as_ref().map(|v| v.fidelity.clone()),
+                row.phase,
+            ],
+        )?;
+        Ok(())
+    }
 }
 
 impl JobStore for SqliteStore {
@@ -326,47 +459,57 @@ impl JobStore for SqliteStore {
         let seq = tx.last_insert_rowid();
         let id = format!("job-{seq}");
         tx.execute("UPDATE jobs SET id = ?1 WHERE seq = ?2", params![id, seq])?;
-        tx.commit()?;
-        drop(conn);
-        self.job(&id)?.ok_or(StoreError::Corrupt {
+        let row = read_checked(&tx, &id)?.ok_or(StoreError::Corrupt {
             what: "jobs",
             reason: "inserted job vanished".into(),
-        })
+        })?;
+        write_row(&tx, &row)?;
+        tx.commit()?;
+        Ok(row)
     }
 
     fn job(&self, id: &str) -> Result<Option<JobRow>, StoreError> {
-        let conn = self.conn();
-        let sql = format!("SELECT {} FROM jobs WHERE id = ?1", Self::COLUMNS);
-        Ok(conn.query_row(&sql, params![id], Self::row).optional()?)
+        read_checked(&self.conn(), id)
     }
 
     fn jobs(&self) -> Result<Vec<JobRow>, StoreError> {
         let conn = self.conn();
-        let sql = format!("SELECT {} FROM jobs ORDER BY seq DESC", Self::COLUMNS);
+        let sql = format!(
+            "SELECT {}, digest FROM jobs ORDER BY seq DESC",
+            Self::COLUMNS
+        );
         let mut stmt = conn.prepare(&sql)?;
-        let rows = stmt.query_map([], Self::row)?;
-        Ok(rows.collect::<Result<_, _>>()?)
+        let rows = stmt.query_map([], |r| Ok((Self::row(r)?, r.get::<_, Option<String>>(15)?)))?;
+        let mut out = Vec::new();
+        for row in rows {
+            let (row, digest) = row?;
+            out.push(checked_row(row, digest)?);
+        }
+        Ok(out)
     }
 
     fn set_state(&self, id: &str, state: JobState, error: &str) -> Result<bool, StoreError> {
         let conn = self.conn();
         let tx = conn.unchecked_transaction()?;
-        if !is_open(&tx, id)? {
+        let Some(mut row) = open_row(&tx, id)? else {
             return Ok(false);
-        }
-        tx.execute(
-            "UPDATE jobs SET state = ?1, error = ?2, updated = ?3 WHERE id = ?4",
-            params![state_code(state), error, now(), id],
-        )?;
+        };
+        row.state = state;
+        row.error = error.to_string();
+        row.updated = now();
+        write_row(&tx, &row)?;
         tx.commit()?;
         Ok(true)
     }
 
     fn set_phase(&self, id: &str, phase: &str) -> Result<(), StoreError> {
-        self.conn().execute(
-            "UPDATE jobs SET phase = ?1 WHERE id = ?2",
-            params![phase, id],
-        )?;
+        let conn = self.conn();
+        let tx = conn.unchecked_transaction()?;
+        if let Some(mut row) = read_checked(&tx, id)? {
+            row.phase = phase.to_string();
+            write_row(&tx, &row)?;
+        }
+        tx.commit()?;
         Ok(())
     }
 
@@ -387,18 +530,12 @@ impl JobStore for SqliteStore {
                 sha256_hex(text.as_bytes())
             ],
         )?;
-        if is_open(&tx, id)? {
-            tx.execute(
-                "UPDATE jobs SET state = ?1, generations_done = ?2, best_fitness = ?3, updated = ?4
-                 WHERE id = ?5",
-                params![
-                    state_code(JobState::Running),
-                    state.generation as i64 + 1,
-                    state.best.fitness,
-                    now(),
-                    id
-                ],
-            )?;
+        if let Some(mut row) = open_row(&tx, id)? {
+            row.state = JobState::Running;
+            row.generations_done = state.generation + 1;
+            row.best_fitness = state.best.fitness;
+            row.updated = now();
+            write_row(&tx, &row)?;
         }
         tx.commit()?;
         Ok(())
@@ -507,9 +644,9 @@ impl JobStore for SqliteStore {
     ) -> Result<bool, StoreError> {
         let conn = self.conn();
         let tx = conn.unchecked_transaction()?;
-        if !is_open(&tx, id)? {
+        let Some(mut row) = open_row(&tx, id)? else {
             return Ok(false);
-        }
+        };
         for (name, content) in files {
             tx.execute(
                 "INSERT OR REPLACE INTO results (job_id, name, content, digest)
@@ -517,16 +654,10 @@ impl JobStore for SqliteStore {
                 params![id, name, content.as_bytes(), sha256_hex(content.as_bytes())],
             )?;
         }
-        tx.execute(
-            "UPDATE jobs SET state = ?1, updated = ?2, ratio = ?3, verification = ?4 WHERE id = ?5",
-            params![
-                state_code(JobState::Succeeded),
-                now(),
-                verified.ratio,
-                verified.fidelity,
-                id
-            ],
-        )?;
+        row.state = JobState::Succeeded;
+        row.updated = now();
+        row.verified = Some(verified.clone());
+        write_row(&tx, &row)?;
         tx.commit()?;
         Ok(true)
     }
