@@ -44,14 +44,22 @@ pub fn run(args: &ConvergenceArgs) -> anyhow::Result<()> {
         }
     }
     let file = shown(&args.robot);
-    let mut rows = Vec::with_capacity(args.grids.len());
+    // Every grid's settings and cost are checked before the first runs.
+    let mut checked = Vec::with_capacity(args.grids.len());
     for &grid in &args.grids {
-        let s = settings(&spec, Some(grid), args.estimator.orientations).map_err(|e| match e {
+        let as_grids = |e: ftw_spec::SpecError| match e {
             ftw_spec::SpecError::Field { field, reason, .. } if field == "--grid" => {
-                anyhow::anyhow!("--grids: {reason}")
+                anyhow::anyhow!("{file}: --grids: {reason}")
             }
-            other => other.into(),
-        })?;
+            other => other.in_file(&file).into(),
+        };
+        let s = settings(&spec, Some(grid), args.estimator.orientations).map_err(as_grids)?;
+        args.estimator.check_cost(&spec, &s).map_err(as_grids)?;
+        checked.push(s);
+    }
+    let mut rows = Vec::with_capacity(args.grids.len());
+    for s in checked {
+        let grid = s.grid;
         let start = Instant::now();
         let estimate = with_threads(args.estimator.threads, || {
             ftw_workspace::estimate(&spec.robot, &s)

@@ -1,5 +1,6 @@
 //! `ftw evaluate`: one estimate of `S_F`, `S_0max` and their ratio.
 
+use crate::progress::point_progress;
 use crate::shared::{load, shown, with_threads, EstimatorArgs};
 use anyhow::{bail, Context};
 use ftw_report::{short, sig, EvaluationReport};
@@ -7,6 +8,7 @@ use ftw_spec::{check_settings, RobotSpec, SpecError};
 use ftw_workspace::{EstimatorSettings, WorkspaceEstimate, WorkspaceMap};
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 /// Arguments of `ftw evaluate`.
@@ -80,28 +82,42 @@ pub fn run(args: &EvaluateArgs) -> anyhow::Result<()> {
         settings.orientation_seed = seed;
     }
     let file = shown(&args.robot);
+    // Before anything is allocated: a grid inside its range can still ask
+    // for more memory than the machine has.
+    let expected = args
+        .estimator
+        .check_cost(&spec, &settings)
+        .map_err(|e| e.in_file(&file))?;
+    tracing::info!(
+        task_points = expected.task_points,
+        bytes = expected.bytes,
+        cpu_seconds = expected.cpu_seconds,
+        "estimated cost"
+    );
     if let Some(path) = &args.plot {
         // Fail before the computation, not after it.
         check_plottable(path)?;
     }
     let keep_map = args.plot.is_some();
     let start = Instant::now();
-    let (result, threads) = with_threads(args.estimator.threads, || {
-        // With --cost, the one evaluation also measures where its time goes.
-        let result = if args.cost {
-            ftw_workspace::workspace_map_with_cost(&spec.robot, &settings, keep_map)
-                .map(|(m, c)| (m.estimate.clone(), keep_map.then_some(m), Some(c)))
-                .with_context(|| format!("{file}: --cost"))
-        } else if keep_map {
-            ftw_workspace::workspace_map(&spec.robot, &settings)
-                .map(|m| (m.estimate.clone(), Some(m), None))
-                .with_context(|| file.clone())
-        } else {
-            ftw_workspace::estimate(&spec.robot, &settings)
-                .map(|e| (e, None, None))
-                .with_context(|| file.clone())
-        };
-        (result, rayon::current_num_threads())
+    // A progress line once it has run a few seconds (not with --cost, whose
+    // measured evaluation has no counter).
+    let watched = (!args.cost).then_some(expected.task_points);
+    let (result, threads) = point_progress(watched, |done| {
+        with_threads(args.estimator.threads, || {
+            // With --cost, the one evaluation also measures where its time goes.
+            let result = if args.cost {
+                ftw_workspace::workspace_map_with_cost(&spec.robot, &settings, keep_map)
+                    .map(|(m, c)| (m.estimate.clone(), keep_map.then_some(m), Some(c)))
+                    .with_context(|| format!("{file}: --cost"))
+            } else {
+                let never = AtomicBool::new(false);
+                ftw_workspace::workspace_map_watched(&spec.robot, &settings, keep_map, &never, done)
+                    .map(|m| (m.estimate.clone(), keep_map.then_some(m), None))
+                    .with_context(|| file.clone())
+            };
+            (result, rayon::current_num_threads())
+        })
     })?;
     let (estimate, map, cost) = result?;
     let seconds = start.elapsed().as_secs_f64();

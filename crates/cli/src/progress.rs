@@ -1,5 +1,5 @@
 //! The progress of the long commands (`ftw design`, `ftw watch`, `ftw
-//! seed-study`), on stderr.
+//! seed-study`, and `ftw evaluate` once it has run [`SHOW_AFTER`]), on stderr.
 //!
 //! A command makes its [`Progress`] here and drives it (`update`, `note`,
 //! `suspend` around log lines). The key decision: on a terminal it is an
@@ -10,12 +10,25 @@
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::{IsTerminal, Write};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::mpsc::RecvTimeoutError;
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 /// The bar of a GA run, one step per generation (`ftw design`, `ftw watch`).
 pub(crate) const GENERATIONS: &str =
     "generation {pos}/{len} [{bar:30}] {msg} | ETA {eta} (at most)";
+
+/// The bar of one evaluation, one step per task point (`ftw evaluate`).
+pub(crate) const TASK_POINTS: &str =
+    "task points {pos}/{len} [{bar:30}] {percent}% | ETA {eta} (about)";
+
+/// How long an evaluation runs before its progress is shown: a short one
+/// prints nothing but its result.
+pub(crate) const SHOW_AFTER: Duration = Duration::from_secs(2);
+
+/// How often the progress of an evaluation is looked at.
+const TICK: Duration = Duration::from_millis(100);
 
 /// The least time between two plain progress lines.
 pub(crate) const LINE_EVERY: Duration = Duration::from_secs(2);
@@ -31,6 +44,9 @@ pub(crate) struct Progress {
     last_line: Mutex<Option<Instant>>,
     /// The last phase note written as a line (not repeated).
     last_note: Mutex<String>,
+    /// What the ETA is on a plain line: ` (at most)` for a run whose length
+    /// is a bound (generations), ` (about)` for an estimate.
+    eta_is: &'static str,
 }
 
 impl Progress {
@@ -58,7 +74,17 @@ impl Progress {
             start: Instant::now(),
             last_line: Mutex::new(None),
             last_note: Mutex::new(String::new()),
+            eta_is: " (at most)",
         }
+    }
+
+    /// The same progress for work that began at `start` (its ETA is an
+    /// estimate, not a bound).
+    fn since(mut self, start: Instant) -> Progress {
+        self.start = start;
+        self.eta_is = " (about)";
+        self.bar = self.bar.map(|b| b.with_elapsed(start.elapsed()));
+        self
     }
 
     /// Step `pos` (1-based) is done; `msg` says how it went.
@@ -90,8 +116,8 @@ impl Progress {
         let elapsed = now.duration_since(self.start).as_secs_f64();
         let eta = elapsed / pos.max(1) as f64 * self.len.saturating_sub(pos) as f64;
         Some(format!(
-            "{} {pos}/{}: {msg} | {elapsed:.0} s, ETA {eta:.0} s (at most)",
-            self.unit, self.len
+            "{} {pos}/{}: {msg} | {elapsed:.0} s, ETA {eta:.0} s{}",
+            self.unit, self.len, self.eta_is
         ))
     }
 
@@ -152,6 +178,50 @@ impl Progress {
     }
 }
 
+/// Runs `work`, handing it a counter of the task points it has done. With
+/// `len` (the task points it will do), `work` runs on a thread of its own
+/// and, once it has run [`SHOW_AFTER`], this thread shows its progress over
+/// `len` points until it returns. A panic in `work` is passed on.
+pub(crate) fn point_progress<T: Send>(
+    len: Option<u64>,
+    work: impl FnOnce(&AtomicUsize) -> T + Send,
+) -> T {
+    let done = AtomicUsize::new(0);
+    let Some(len) = len else {
+        return work(&done);
+    };
+    std::thread::scope(|s| {
+        let start = Instant::now();
+        // Dropped when `work` returns (or panics): the wait below ends at
+        // once, not at its next tick.
+        let (finished, wait) = std::sync::mpsc::channel::<()>();
+        let done = &done;
+        let handle = s.spawn(move || {
+            let _finished = finished;
+            work(done)
+        });
+        let mut shown: Option<Progress> = None;
+        while let Err(RecvTimeoutError::Timeout) = wait.recv_timeout(TICK) {
+            if start.elapsed() < SHOW_AFTER {
+                continue;
+            }
+            let progress = shown
+                .get_or_insert_with(|| Progress::new(len, TASK_POINTS, "task points").since(start));
+            let pos = (done.load(Ordering::Relaxed) as u64).min(len);
+            progress.update(
+                pos,
+                &format!("{:.0}%", 100.0 * pos as f64 / len.max(1) as f64),
+            );
+        }
+        if let Some(progress) = &shown {
+            progress.finish();
+        }
+        handle
+            .join()
+            .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -170,5 +240,25 @@ mod tests {
             last.as_deref(),
             Some("generation 10/10: best 0.2 | 3 s, ETA 0 s (at most)")
         );
+    }
+
+    #[test]
+    fn an_evaluation_line_counts_from_its_start_and_calls_its_eta_an_estimate() {
+        let t0 = Instant::now();
+        let p = Progress::to(false, 1000, TASK_POINTS, "task points").since(t0);
+        let line = p.line(250, "25%", t0 + Duration::from_secs(4)).unwrap();
+        assert_eq!(line, "task points 250/1000: 25% | 4 s, ETA 12 s (about)");
+    }
+
+    #[test]
+    fn point_progress_returns_what_the_work_returns_and_its_count() {
+        let n = point_progress(Some(10), |done| {
+            for _ in 0..10 {
+                done.fetch_add(1, Ordering::Relaxed);
+            }
+            done.load(Ordering::Relaxed)
+        });
+        assert_eq!(n, 10);
+        assert_eq!(point_progress(None, |_| 7), 7);
     }
 }

@@ -15,6 +15,41 @@ pub(crate) struct EstimatorArgs {
     /// Worker threads (default: one per core).
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..))]
     pub(crate) threads: Option<u16>,
+    /// Refuse an evaluation of more task points than this, before it starts
+    /// (default 4000000, about 640 MB; each point holds about 160 bytes).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
+    pub(crate) max_points: Option<u64>,
+}
+
+impl EstimatorArgs {
+    /// The threads an evaluation will run on.
+    pub(crate) fn thread_count(&self) -> usize {
+        self.threads
+            .map_or_else(rayon::current_num_threads, usize::from)
+    }
+
+    /// Checks what one evaluation of `spec` under `settings` will cost
+    /// against `--max-points` (ftw-spec's one estimate, the farm's too);
+    /// the refusal gives the points, memory and time and the flag.
+    pub(crate) fn check_cost(
+        &self,
+        spec: &ftw_spec::RobotSpec,
+        settings: &ftw_workspace::EstimatorSettings,
+    ) -> Result<ftw_spec::EvaluationCost, ftw_spec::SpecError> {
+        ftw_spec::check_evaluation_cost(
+            spec.robot.task(),
+            spec.robot.dof(),
+            settings,
+            &ftw_spec::CostBound {
+                max_points: self
+                    .max_points
+                    .unwrap_or(ftw_spec::EVALUATION_TASK_POINTS_MAX),
+                prefix: "--",
+                raise_with: Some("--max-points N"),
+                threads: Some(self.thread_count()),
+            },
+        )
+    }
 }
 
 /// Runs `f` on a pool of `threads` workers, or on rayon's global pool.

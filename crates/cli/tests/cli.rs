@@ -356,6 +356,59 @@ fn bad_flags_give_one_line() {
     );
 }
 
+/// Issue 38: `ftw evaluate examples/t1.toml --grid 0.0001` (2 x 10^8 task
+/// points, about 32 GB) was accepted, printed nothing and grew past 4 GB in
+/// 6 s. It is refused before anything is allocated, within a second, with
+/// the estimated points, memory and time and the flag that raises the bound.
+#[test]
+fn a_grid_too_fine_for_memory_is_refused_at_once_with_its_cost_and_the_flag() {
+    let t1 = example("t1.toml");
+    let start = std::time::Instant::now();
+    let o = ftw(&["evaluate", &t1, "--grid", "0.0001", "--threads", "2"]);
+    let elapsed = start.elapsed();
+    assert_one_line_error(
+        &o,
+        "t1.toml: --grid: grid 0.0001 gives a spatial-position arm 200000000 task points, \
+         about 32 GB of memory and 2.2 h of CPU (67 min on 2 threads); at most 4000000 task \
+         points are allowed (a coarser grid, or --max-points N to allow more)",
+    );
+    assert!(elapsed < std::time::Duration::from_secs(1), "{elapsed:?}");
+    // `ftw convergence` checks every grid before it runs the first.
+    let start = std::time::Instant::now();
+    assert_one_line_error(
+        &ftw(&["convergence", &t1, "--grids", "0.04,0.0001"]),
+        "--grids: grid 0.0001 gives a spatial-position arm 200000000 task points",
+    );
+    assert!(start.elapsed() < std::time::Duration::from_secs(1));
+}
+
+/// `--max-points` is the bound, either way: below a job's task points it
+/// refuses it, at them the job runs (T1 at grid 0.08: 13 x 26 = 338 cells).
+#[test]
+fn max_points_bounds_an_evaluation_and_an_allowed_one_runs() {
+    let t1 = example("t1.toml");
+    assert_one_line_error(
+        &ftw(&["evaluate", &t1, "--grid", "0.08", "--max-points", "337"]),
+        "at most 337 task points are allowed",
+    );
+    let o = ftw(&[
+        "evaluate",
+        &t1,
+        "--grid",
+        "0.08",
+        "--max-points",
+        "338",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["task_points"], 338);
+    assert_one_line_error(
+        &ftw(&["evaluate", &t1, "--max-points", "0"]),
+        "--max-points",
+    );
+}
+
 #[test]
 fn json_robot_files_are_accepted() {
     let dir = scratch("json");
@@ -626,4 +679,49 @@ fn an_orientation_seed_on_the_command_line_is_the_one_used_and_shown() {
     let o = ftw(&["evaluate", &example("arm7.toml"), "--orientation-seed", "x"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("--orientation-seed"), "{}", stderr(&o));
+}
+
+/// Issue 38: an evaluation printed nothing until it ended. One that runs
+/// over two seconds shows its progress on stderr (plain lines off a
+/// terminal: `task points N/M: P% | S s, ETA E s (about)`); a short one
+/// prints only its result.
+#[test]
+fn a_long_evaluation_shows_its_progress_and_a_short_one_does_not() {
+    let o = ftw(&["evaluate", &example("p3b.toml"), "--json"]);
+    assert!(o.status.success());
+    assert_eq!(stderr(&o), "", "a short evaluation is quiet");
+    // T1 at grid 0.004: 125,000 task points, about 5 s on two threads of
+    // the debug build on the 2-core CI machine.
+    let o = ftw(&[
+        "evaluate",
+        &example("t1.toml"),
+        "--grid",
+        "0.004",
+        "--threads",
+        "1",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let seconds = v["seconds"].as_f64().unwrap();
+    let err = stderr(&o);
+    let lines: Vec<&str> = err.lines().collect();
+    if seconds > 2.5 {
+        assert!(!lines.is_empty(), "{seconds} s without a progress line");
+        for line in &lines {
+            let rest = line
+                .strip_prefix("task points ")
+                .and_then(|l| l.split_once("/125000: "))
+                .unwrap_or_else(|| panic!("{line:?}"));
+            let done: u64 = rest.0.parse().unwrap();
+            assert!(done <= 125_000, "{line}");
+            assert!(
+                rest.1.contains("% | ") && rest.1.ends_with(" s (about)"),
+                "{line}"
+            );
+        }
+    } else if seconds < 1.9 {
+        // Only a machine far faster than CI's gets here.
+        assert!(lines.is_empty(), "{seconds} s: {err}");
+    }
 }

@@ -238,9 +238,14 @@ impl JobService for Jobs {
             .map_err(|e| Status::invalid_argument(e.to_string()))?;
         ftw_spec::check_evaluation_cost(
             spec.robot.task(),
+            spec.robot.dof(),
             &spec.settings,
-            ftw_spec::EVALUATION_TASK_POINTS_MAX,
-            "estimator.",
+            &ftw_spec::CostBound {
+                max_points: ftw_spec::EVALUATION_TASK_POINTS_MAX,
+                prefix: "estimator.",
+                raise_with: None,
+                threads: None,
+            },
         )
         .map_err(|e| Status::invalid_argument(e.to_string()))?;
         let settings = spec.settings;

@@ -290,7 +290,7 @@ pub fn pool(py: Python<'_>, threads: Option<usize>) -> PyResult<Option<rayon::Th
 
 /// `S_F` and `S_0max` as `ftw evaluate` computes them.
 #[pyfunction]
-#[pyo3(signature = (robot, *, grid = None, orientations = None, orientation_seed = None, threads = None, map = true))]
+#[pyo3(signature = (robot, *, grid = None, orientations = None, orientation_seed = None, threads = None, map = true, max_points = None))]
 pub fn evaluate(
     py: Python<'_>,
     robot: &Bound<'_, PyAny>,
@@ -299,6 +299,7 @@ pub fn evaluate(
     orientation_seed: Option<u64>,
     threads: Option<usize>,
     map: bool,
+    max_points: Option<u64>,
 ) -> PyResult<Estimate> {
     let robot = Robot::coerce(py, robot)?;
     let mut settings = robot.spec.settings;
@@ -313,6 +314,34 @@ pub fn evaluate(
     }
     ftw_spec::check_settings(&settings, "").map_err(|e| from_spec(py, &e))?;
     let pool = pool(py, threads)?;
+    // The cost before anything is allocated, as `ftw evaluate` checks it
+    // (ftw-spec's one estimate and bound).
+    if max_points == Some(0) {
+        return Err(spec_error(
+            py,
+            Some("max_points"),
+            "max_points: must be at least 1, got 0".to_string(),
+        ));
+    }
+    let bound = ftw_spec::CostBound {
+        max_points: max_points.unwrap_or(ftw_spec::EVALUATION_TASK_POINTS_MAX),
+        prefix: "",
+        raise_with: Some("max_points=N"),
+        threads: Some(
+            pool.as_ref()
+                .map_or_else(rayon::current_num_threads, |p| p.current_num_threads()),
+        ),
+    };
+    ftw_spec::check_evaluation_cost(
+        robot.spec.robot.task(),
+        robot.spec.robot.dof(),
+        &settings,
+        &bound,
+    )
+    .map_err(|e| match &robot.path {
+        Some(path) => from_spec(py, &e.in_file(path)),
+        None => from_spec(py, &e),
+    })?;
     let stop = AtomicBool::new(false);
     let spec = &robot.spec;
     let (result, seconds, threads) = run_interruptible(

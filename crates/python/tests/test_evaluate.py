@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import EXAMPLES, REPO, cli_json, read_toml
+from conftest import EXAMPLES, REPO, cli_error, cli_json, read_toml
 
 ROBOTS = sorted(
     [*EXAMPLES.glob("*.toml"), *(EXAMPLES / "arms").glob("*.toml"), *(EXAMPLES / "special").glob("*.toml")]
@@ -464,3 +464,42 @@ def test_concurrent_evaluations_from_python_threads(ftw):
         parallel = [(n, f.result(timeout=120)) for n, f in futures]
     for n, est in parallel:
         assert est.s_f == serial[n].s_f and est.s_0max == serial[n].s_0max, n
+
+
+# --- the cost before the work ------------------------------------------------
+
+
+def test_a_grid_too_fine_for_memory_is_refused_at_once_like_the_cli(ftw):
+    """Issue 38: ``grid=0.0001`` on T1 (2 x 10^8 task points, about 32 GB) grew
+    past 4 GB in seconds. It is refused before anything is allocated, with the
+    estimate and the keyword that raises the bound; the CLI refuses it alike."""
+    import time
+
+    path = EXAMPLES / "t1.toml"
+    start = time.monotonic()
+    with pytest.raises(ftw.SpecError) as e:
+        ftw.evaluate(path, grid=0.0001)
+    assert time.monotonic() - start < 1.0
+    assert e.value.field == "grid"
+    message = e.value.message
+    assert "200000000 task points, about 32 GB of memory and 2.2 h of CPU" in message, message
+    assert "max_points=N" in message, message
+    cli_message = cli_error("evaluate", path, "--grid", "0.0001", timeout=10)
+    # The same estimate in both (the CLI's names its flag and its threads).
+    assert "200000000 task points, about 32 GB of memory and 2.2 h of CPU" in cli_message
+    assert "--max-points N" in cli_message
+
+
+def test_max_points_is_a_bound_either_way_and_an_allowed_job_runs(ftw):
+    path = EXAMPLES / "t1.toml"
+    # T1 at grid 0.08: 13 x 26 = 338 half-plane cells.
+    with pytest.raises(ftw.SpecError) as e:
+        ftw.evaluate(path, grid=0.08, max_points=337)
+    assert "at most 337 task points" in e.value.message
+    est = ftw.evaluate(path, grid=0.08, max_points=338, map=False)
+    assert est.task_points == 338
+    want = cli_json("evaluate", path, "--grid", "0.08", "--max-points", "338")
+    assert est.s_f == want["s_f"] and est.s_0max == want["s_0max"]
+    with pytest.raises(ftw.SpecError) as e:
+        ftw.evaluate(path, max_points=0)
+    assert e.value.field == "max_points"

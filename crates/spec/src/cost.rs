@@ -5,6 +5,13 @@
 //! coordinator restarts every stored job, so such a job would take it down
 //! at every start).
 //!
+//! The key decision: one estimate of an evaluation's cost,
+//! [`EvaluationCost::estimate`] (task points, memory, CPU time), used by
+//! every front end that bounds one: the farm's jobs and `Evaluate` call,
+//! `ftw evaluate` and `ftw convergence`, and Python's `ftw.evaluate`. So the
+//! numbers in a refusal are the same wherever it comes from, and only the
+//! bound and the way to raise it differ ([`CostBound`]).
+//!
 //! The bounds lie far beyond any sensible design (the literature's cases use
 //! populations of hundreds, a hundred generations, and at most about 250,000
 //! task points per evaluation) and are documented in docs/farm.md.
@@ -12,6 +19,7 @@
 use crate::error::SpecError;
 use ftw_kinematics::TaskKind;
 use ftw_workspace::{task_point_count, EstimatorSettings};
+use std::fmt;
 
 /// Largest `ga.population`.
 pub const POPULATION_MAX: usize = 20_000;
@@ -29,9 +37,155 @@ pub const ORIENTATIONS_MAX: usize = 20_000;
 /// grid costs up to four times as much.
 pub const JOB_TASK_POINTS_MAX: u64 = 1_000_000;
 /// Largest number of task points of one evaluation on its own (`ftw
-/// evaluate` through the farm's `Evaluate` call); about 600 MB of memory at
+/// evaluate`, locally or through the farm's `Evaluate` call, and Python's
+/// `ftw.evaluate`, both of which can raise it); about 640 MB of memory at
 /// the bound.
 pub const EVALUATION_TASK_POINTS_MAX: u64 = 4_000_000;
+
+/// Bytes of memory one task point holds while an evaluation runs: its grid
+/// point (72 bytes: cell, `r`, `z`, `phi`, a rotation, a weight) and its
+/// result (64 bytes: the coordinates again, the reachable flag and `B(c)`'s
+/// vector), plus `B(c)`'s arcs on the heap for the tolerant points; 160
+/// rounds that up. Measured: `ftw evaluate examples/t1.toml --grid 0.0001`
+/// (2 x 10^8 points) grew past 4 GB in 6 s on its way to about 30 GB.
+pub const BYTES_PER_TASK_POINT: u64 = 160;
+
+/// CPU seconds per task point of one thread, by task kind and degree of
+/// redundancy (1, and 2 or more): measured with the release build on one
+/// thread of the 2-core VM, shared with other work (user time over task
+/// points): planar position P3a 70 us (grid 0.0005) and planar4 (DOR 2)
+/// 3.4-4.8 ms; planar pose P4 under 4 us; spatial position T1 34-40 us
+/// (grids 0.04 to 0.004) and S5 (DOR 2) 2.3 ms; spatial pose arm7 46 us
+/// and arm7-general 0.8 ms (grid 0.08, 20 orientations; BENCHMARKS.md has
+/// 0.18 and 0.5 ms at the defaults). Spatial pose at DOR 2 has no
+/// measurement: four times DOR 1 is assumed. An order of magnitude, not a
+/// promise: the cost of a point depends on the arm and on where it is.
+fn seconds_per_point(task: TaskKind, dor: usize) -> f64 {
+    let redundant = dor >= 2;
+    match (task, redundant) {
+        (TaskKind::PlanarPosition, false) => 70e-6,
+        (TaskKind::PlanarPosition, true) => 4e-3,
+        (TaskKind::PlanarPose, false) => 4e-6,
+        (TaskKind::PlanarPose, true) => 20e-6,
+        (TaskKind::SpatialPosition, false) => 40e-6,
+        (TaskKind::SpatialPosition, true) => 2e-3,
+        (TaskKind::SpatialPose, false) => 0.5e-3,
+        (TaskKind::SpatialPose, true) => 2e-3,
+    }
+}
+
+/// What one evaluation will cost, estimated before it runs: the one
+/// estimate behind every bound on an evaluation (module doc).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EvaluationCost {
+    /// Task points: cells times orientation samples
+    /// ([`ftw_workspace::task_point_count`], exact).
+    pub task_points: u64,
+    /// Memory while it runs, bytes ([`BYTES_PER_TASK_POINT`] per point).
+    pub bytes: u64,
+    /// CPU time on one thread, seconds (an order of magnitude).
+    pub cpu_seconds: f64,
+}
+
+impl EvaluationCost {
+    /// The cost of evaluating a `joints`-joint `task` robot under `settings`.
+    ///
+    /// ```
+    /// use ftw_kinematics::TaskKind;
+    /// use ftw_workspace::EstimatorSettings;
+    /// let mut s = EstimatorSettings::for_task(TaskKind::SpatialPosition);
+    /// s.grid = 0.0001;
+    /// let c = ftw_spec::EvaluationCost::estimate(TaskKind::SpatialPosition, 4, &s);
+    /// assert_eq!(c.task_points, 200_000_000);
+    /// assert_eq!(c.to_string(), "200000000 task points, about 32 GB of memory and 2.2 h of CPU");
+    /// ```
+    pub fn estimate(task: TaskKind, joints: usize, settings: &EstimatorSettings) -> EvaluationCost {
+        let task_points = task_point_count(task, settings);
+        let dor = joints.saturating_sub(task.dimension());
+        EvaluationCost {
+            task_points,
+            bytes: task_points.saturating_mul(BYTES_PER_TASK_POINT),
+            cpu_seconds: task_points as f64 * seconds_per_point(task, dor),
+        }
+    }
+
+    /// Wall time on `threads` threads, seconds.
+    pub fn wall_seconds(&self, threads: usize) -> f64 {
+        self.cpu_seconds / threads.max(1) as f64
+    }
+
+    /// As the [`Display`](fmt::Display) form, with the time on `threads`
+    /// threads when known: `..., about 32 GB of memory and 2.2 h of CPU
+    /// (67 min on 2 threads)`.
+    pub fn describe(&self, threads: Option<usize>) -> String {
+        match threads {
+            Some(n) if n > 1 => {
+                format!("{self} ({} on {n} threads)", duration(self.wall_seconds(n)))
+            }
+            _ => self.to_string(),
+        }
+    }
+}
+
+impl fmt::Display for EvaluationCost {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "{} task points, about {} of memory and {} of CPU",
+            self.task_points,
+            bytes(self.bytes),
+            duration(self.cpu_seconds)
+        )
+    }
+}
+
+/// `640 MB`, `32 GB`: two significant figures at most, decimal units.
+fn bytes(b: u64) -> String {
+    let b = b as f64;
+    let (value, unit) = if b >= 1e9 {
+        (b / 1e9, "GB")
+    } else if b >= 1e6 {
+        (b / 1e6, "MB")
+    } else {
+        (b / 1e3, "kB")
+    };
+    if value >= 10.0 {
+        format!("{value:.0} {unit}")
+    } else {
+        format!("{value:.1} {unit}")
+    }
+}
+
+/// `0.4 s`, `12 s`, `5.2 min`, `67 min`, `5.6 h`, `3.1 days`.
+fn duration(s: f64) -> String {
+    if s < 10.0 {
+        format!("{s:.1} s")
+    } else if s < 120.0 {
+        format!("{s:.0} s")
+    } else if s < 600.0 {
+        format!("{:.1} min", s / 60.0)
+    } else if s < 7200.0 {
+        format!("{:.0} min", s / 60.0)
+    } else if s < 2.0 * 86400.0 {
+        format!("{:.1} h", s / 3600.0)
+    } else {
+        format!("{:.1} days", s / 86400.0)
+    }
+}
+
+/// How one front end bounds an evaluation's cost and says so.
+#[derive(Debug, Clone, Copy)]
+pub struct CostBound<'a> {
+    /// The most task points allowed.
+    pub max_points: u64,
+    /// The fields' table in messages: `estimator.`, `--` for command-line
+    /// flags, empty for keyword arguments.
+    pub prefix: &'a str,
+    /// How the user raises the bound (`--max-points N`), when they can.
+    pub raise_with: Option<&'a str>,
+    /// The threads the evaluation will run on, when known (for the time).
+    pub threads: Option<usize>,
+}
 
 fn too_large(
     field: &str,
@@ -89,15 +243,17 @@ pub fn check_ga_cost(
     Ok(())
 }
 
-/// Checks the estimator settings of one evaluation of a `task` robot:
-/// orientations and task points, with `max` task points at most; `prefix`
-/// is the fields' table (`estimator.`, or `--` for command-line flags).
+/// Checks the estimator settings of one evaluation of a `joints`-joint
+/// `task` robot against `bound`: orientations, then task points. Returns the
+/// estimated cost; the refusal gives it (points, memory, time) and the way
+/// to a cheaper evaluation or to a larger bound, on one line.
 pub fn check_evaluation_cost(
     task: TaskKind,
+    joints: usize,
     settings: &EstimatorSettings,
-    max: u64,
-    prefix: &str,
-) -> Result<(), SpecError> {
+    bound: &CostBound<'_>,
+) -> Result<EvaluationCost, SpecError> {
+    let prefix = bound.prefix;
     if task.has_orientation() && settings.orientations > ORIENTATIONS_MAX {
         return Err(too_large(
             &format!("{prefix}orientations"),
@@ -106,28 +262,123 @@ pub fn check_evaluation_cost(
             "orientation samples per cell",
         ));
     }
-    let points = task_point_count(task, settings);
-    if points > max {
-        let what = if task.has_orientation() {
-            "task points, cells x orientations"
+    let cost = EvaluationCost::estimate(task, joints, settings);
+    if cost.task_points > bound.max_points {
+        let settings_text = if task.has_orientation() {
+            format!(
+                "grid {} and {} orientations give",
+                settings.grid, settings.orientations
+            )
         } else {
-            "task points"
+            format!("grid {} gives", settings.grid)
         };
+        let fewer = if task.has_orientation() {
+            "a coarser grid or fewer orientations"
+        } else {
+            "a coarser grid"
+        };
+        let raise = bound
+            .raise_with
+            .map_or(String::new(), |r| format!(", or {r} to allow more"));
         return Err(SpecError::field(
             format!("{prefix}grid"),
             format!(
-                "grid {} gives {points} {what} for a {task} arm; at most {max} are allowed \
-                 (a coarser grid or fewer orientations)",
-                settings.grid
+                "{settings_text} a {task} arm {}; at most {} task points are allowed \
+                 ({fewer}{raise})",
+                cost.describe(bound.threads),
+                bound.max_points
             ),
         ));
     }
-    Ok(())
+    Ok(cost)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn job_bound() -> CostBound<'static> {
+        CostBound {
+            max_points: JOB_TASK_POINTS_MAX,
+            prefix: "estimator.",
+            raise_with: None,
+            threads: None,
+        }
+    }
+
+    fn spatial_position(grid: f64) -> EstimatorSettings {
+        EstimatorSettings {
+            grid,
+            ..EstimatorSettings::for_task(TaskKind::SpatialPosition)
+        }
+    }
+
+    #[test]
+    fn the_cost_is_points_times_the_per_point_memory_and_time() {
+        // T1 at the default grid: n = 25, 2 n^2 = 1,250 half-plane cells.
+        let c = EvaluationCost::estimate(TaskKind::SpatialPosition, 4, &spatial_position(0.04));
+        assert_eq!(c.task_points, 1250);
+        assert_eq!(c.bytes, 1250 * BYTES_PER_TASK_POINT);
+        assert!((c.cpu_seconds - 1250.0 * 40e-6).abs() < 1e-12);
+        // A second degree of redundancy costs more per point.
+        let s5 = EvaluationCost::estimate(TaskKind::SpatialPosition, 5, &spatial_position(0.04));
+        assert_eq!(s5.task_points, 1250);
+        assert!(s5.cpu_seconds > 10.0 * c.cpu_seconds);
+        assert_eq!(c.wall_seconds(2), c.cpu_seconds / 2.0);
+    }
+
+    #[test]
+    fn a_grid_of_two_hundred_million_points_is_refused_with_its_cost_and_the_flag() {
+        let bound = CostBound {
+            max_points: EVALUATION_TASK_POINTS_MAX,
+            prefix: "--",
+            raise_with: Some("--max-points N"),
+            threads: Some(2),
+        };
+        let e = check_evaluation_cost(
+            TaskKind::SpatialPosition,
+            4,
+            &spatial_position(0.0001),
+            &bound,
+        )
+        .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "--grid: grid 0.0001 gives a spatial-position arm 200000000 task points, about 32 GB \
+             of memory and 2.2 h of CPU (67 min on 2 threads); at most 4000000 task points are \
+             allowed (a coarser grid, or --max-points N to allow more)"
+        );
+        // A bound the user raised lets it through, and returns the same cost.
+        let raised = CostBound {
+            max_points: 200_000_000,
+            ..bound
+        };
+        let c = check_evaluation_cost(
+            TaskKind::SpatialPosition,
+            4,
+            &spatial_position(0.0001),
+            &raised,
+        )
+        .unwrap();
+        assert_eq!(
+            c,
+            EvaluationCost::estimate(TaskKind::SpatialPosition, 4, &spatial_position(0.0001))
+        );
+    }
+
+    #[test]
+    fn sizes_and_durations_read_in_their_own_units() {
+        assert_eq!(bytes(640_000_000), "640 MB");
+        assert_eq!(bytes(32_000_000_000), "32 GB");
+        assert_eq!(bytes(200_000), "200 kB");
+        assert_eq!(bytes(1_500_000), "1.5 MB");
+        assert_eq!(duration(0.125), "0.1 s");
+        assert_eq!(duration(45.0), "45 s");
+        assert_eq!(duration(312.0), "5.2 min");
+        assert_eq!(duration(4000.0), "67 min");
+        assert_eq!(duration(20_000.0), "5.6 h");
+        assert_eq!(duration(3.0 * 86400.0), "3.0 days");
+    }
 
     #[test]
     fn the_literature_settings_are_far_inside_the_bounds() {
@@ -143,7 +394,7 @@ mod tests {
                 orientation_seed: 0,
                 grid_shift: [0.0, 0.0],
             };
-            check_evaluation_cost(task, &s, JOB_TASK_POINTS_MAX, "estimator.").unwrap();
+            check_evaluation_cost(task, 7, &s, &job_bound()).unwrap();
         }
         check_ga_cost(600, 300, 60, 2000).unwrap();
     }
@@ -171,8 +422,7 @@ mod tests {
             orientation_seed: 0,
             grid_shift: [0.0, 0.0],
         };
-        let e = check_evaluation_cost(TaskKind::SpatialPose, &s, JOB_TASK_POINTS_MAX, "estimator.")
-            .unwrap_err();
+        let e = check_evaluation_cost(TaskKind::SpatialPose, 7, &s, &job_bound()).unwrap_err();
         assert_eq!(e.field_path(), Some("estimator.grid"));
         assert!(e.to_string().contains("40000000000 task points"), "{e}");
     }

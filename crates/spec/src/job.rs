@@ -391,9 +391,14 @@ impl JobFile {
         check_settings(&estimator, "estimator.")?;
         crate::cost::check_evaluation_cost(
             task,
+            space.joints(),
             &estimator,
-            crate::cost::JOB_TASK_POINTS_MAX,
-            "estimator.",
+            &crate::cost::CostBound {
+                max_points: crate::cost::JOB_TASK_POINTS_MAX,
+                prefix: "estimator.",
+                raise_with: None,
+                threads: None,
+            },
         )?;
         Ok(DesignJob {
             name: self.name.clone(),

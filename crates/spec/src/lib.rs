@@ -67,8 +67,9 @@ mod write;
 
 pub use convention::{table_forward, to_standard, Convention, StandardTable, TableRow};
 pub use cost::{
-    check_evaluation_cost, check_ga_cost, EVALUATIONS_MAX, EVALUATION_TASK_POINTS_MAX,
-    GENERATIONS_MAX, JOB_TASK_POINTS_MAX, ORIENTATIONS_MAX, POPULATION_MAX, REFINE_MAX,
+    check_evaluation_cost, check_ga_cost, CostBound, EvaluationCost, BYTES_PER_TASK_POINT,
+    EVALUATIONS_MAX, EVALUATION_TASK_POINTS_MAX, GENERATIONS_MAX, JOB_TASK_POINTS_MAX,
+    ORIENTATIONS_MAX, POPULATION_MAX, REFINE_MAX,
 };
 pub use error::SpecError;
 pub use file::{EstimatorEntry, JointEntry, RobotFile};

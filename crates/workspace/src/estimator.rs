@@ -13,7 +13,7 @@ use nalgebra::UnitQuaternion;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::{PI, TAU};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use thiserror::Error;
 
 /// The user's estimator settings.
@@ -573,7 +573,22 @@ pub fn workspace_map_until(
     keep: bool,
     stop: &AtomicBool,
 ) -> Result<WorkspaceMap, EstimatorError> {
-    evaluate_until(robot, settings, keep, Some(stop))
+    evaluate_until(robot, settings, keep, Some(stop), None)
+}
+
+/// As [`workspace_map_until`], also counting in `done` the task points
+/// finished (one increment each, from whichever thread), so that a caller
+/// can show how far an evaluation has got. The count reaches the task
+/// points of [`task_point_count`] when the evaluation completes; the sizes
+/// are those of [`estimate`] bit for bit.
+pub fn workspace_map_watched(
+    robot: &Robot,
+    settings: &EstimatorSettings,
+    keep: bool,
+    stop: &AtomicBool,
+    done: &AtomicUsize,
+) -> Result<WorkspaceMap, EstimatorError> {
+    evaluate_until(robot, settings, keep, Some(stop), Some(done))
 }
 
 fn evaluate(
@@ -581,7 +596,7 @@ fn evaluate(
     settings: &EstimatorSettings,
     keep: bool,
 ) -> Result<WorkspaceMap, EstimatorError> {
-    evaluate_until(robot, settings, keep, None)
+    evaluate_until(robot, settings, keep, None, None)
 }
 
 fn evaluate_until(
@@ -589,8 +604,17 @@ fn evaluate_until(
     settings: &EstimatorSettings,
     keep: bool,
     stop: Option<&AtomicBool>,
+    done: Option<&AtomicUsize>,
 ) -> Result<WorkspaceMap, EstimatorError> {
-    evaluate_measured(robot, settings, keep, stop, false).map(|(m, _)| m)
+    evaluate_measured(robot, settings, keep, Watch { stop, done }, false).map(|(m, _)| m)
+}
+
+/// What a caller watches an evaluation through: a stop flag it may raise
+/// and a count of the task points done.
+#[derive(Clone, Copy, Default)]
+struct Watch<'a> {
+    stop: Option<&'a AtomicBool>,
+    done: Option<&'a AtomicUsize>,
 }
 
 /// The estimator's loop over the task points; with `measure`, also the
@@ -599,7 +623,7 @@ fn evaluate_measured(
     robot: &Robot,
     settings: &EstimatorSettings,
     keep: bool,
-    stop: Option<&AtomicBool>,
+    watch: Watch<'_>,
     measure: bool,
 ) -> Result<(WorkspaceMap, Option<CostBreakdown>), EstimatorError> {
     settings.validate()?;
@@ -608,7 +632,12 @@ fn evaluate_measured(
         return Err(EstimatorError::Unsupported(robot.task()));
     }
     let grid = GridPoints::new(robot, settings);
-    let stopped = || stop.is_some_and(|s| s.load(Ordering::Relaxed));
+    let stopped = || watch.stop.is_some_and(|s| s.load(Ordering::Relaxed));
+    let count = || {
+        if let Some(done) = watch.done {
+            done.fetch_add(1, Ordering::Relaxed);
+        }
+    };
     let reach2 = robot.reach() * robot.reach();
     let point = |p: &GridPoint| {
         let mut result = PointResult {
@@ -624,11 +653,13 @@ fn evaluate_measured(
         // and the axis is where pre-image solvers are singular. It is not
         // solved and counts as unreachable.
         if stopped() || p.weight == 0.0 {
+            count();
             return (result, None);
         }
         let within = p.r * p.r + p.z * p.z <= reach2;
         let (reachable, beta, sample) =
             solver.classify_at(p.r, p.z, p.phi, &p.rotation, measure, within);
+        count();
         result.reachable = reachable;
         result.beta = beta;
         (result, sample)
@@ -803,6 +834,6 @@ pub fn workspace_map_with_cost(
     settings: &EstimatorSettings,
     keep: bool,
 ) -> Result<(WorkspaceMap, CostBreakdown), EstimatorError> {
-    let (map, cost) = evaluate_measured(robot, settings, keep, None, true)?;
+    let (map, cost) = evaluate_measured(robot, settings, keep, Watch::default(), true)?;
     Ok((map, cost.expect("measured")))
 }

@@ -55,9 +55,10 @@ pub mod trig;
 pub use arc::{Arc, ArcSet};
 pub use conditions::{beta_set, TaskPreimage};
 pub use estimator::{
-    estimate, task_point_count, workspace_map, workspace_map_until, workspace_map_with_cost,
-    CostBreakdown, CostByClass, EstimatorError, EstimatorSettings, PointResult, SettingsRangeError,
-    TaskPointSolver, WorkspaceEstimate, WorkspaceMap, GRID_SHIFT_RANGE,
+    estimate, task_point_count, workspace_map, workspace_map_until, workspace_map_watched,
+    workspace_map_with_cost, CostBreakdown, CostByClass, EstimatorError, EstimatorSettings,
+    PointResult, SettingsRangeError, TaskPointSolver, WorkspaceEstimate, WorkspaceMap,
+    GRID_SHIFT_RANGE,
 };
 pub use planar::{PlanarManifold, PlanarPreimage, PlanarSolver};
 pub use pose::{

@@ -139,6 +139,34 @@ fn task_point_count_is_the_estimators() {
     }
 }
 
+/// The progress count of a watched evaluation (what `ftw evaluate` shows
+/// on its progress line) ends at the task points, and watching changes no
+/// size: both are `estimate`'s bit for bit.
+#[test]
+fn a_watched_evaluation_counts_every_task_point_and_gives_the_same_sizes() {
+    use ftw_workspace::{task_point_count, workspace_map_watched};
+    use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+    for (robot, grid, orientations) in [(p3b(), 0.0123, 1), (p4(), 0.05, 7), (t1(), 0.07, 1)] {
+        let settings = EstimatorSettings {
+            grid,
+            orientations,
+            ..EstimatorSettings::for_task(robot.task())
+        };
+        let done = AtomicUsize::new(0);
+        let watched =
+            workspace_map_watched(&robot, &settings, false, &AtomicBool::new(false), &done)
+                .expect("estimate");
+        assert_eq!(
+            done.load(Ordering::Relaxed) as u64,
+            task_point_count(robot.task(), &settings),
+            "{:?}",
+            robot.task()
+        );
+        let plain = estimate(&robot, &settings).expect("estimate");
+        assert_eq!(watched.estimate, plain);
+    }
+}
+
 /// `ftw evaluate --cost` ran a second, single-threaded evaluation (9 minutes
 /// instead of 2 on a general 7R arm). The cost is now measured inside the
 /// one evaluation: its sizes are `estimate`'s bit for bit, and its counts

@@ -175,11 +175,16 @@ def evaluate(
     orientation_seed: int | None = None,
     threads: int | None = None,
     map: bool = True,
+    max_points: int | None = None,
 ) -> Estimate:
     """``S_F`` and ``S_0max`` as ``ftw evaluate`` computes them (bit for bit).
     ``grid``, ``orientations`` and ``orientation_seed`` override the robot's
     ``[estimator]`` settings like the flags of the same names.
-    Releases the GIL while it runs; ``threads`` defaults to one per core."""
+    Releases the GIL while it runs; ``threads`` defaults to one per core.
+    Before it starts, an evaluation of more than ``max_points`` task points
+    (default 4,000,000, about 640 MB) raises ``SpecError`` (field ``grid``)
+    with the estimated points, memory and time, as ``ftw evaluate
+    --max-points`` does."""
 
 class Design:
     """A finished design: what ``ftw design`` writes, in memory."""
