@@ -409,6 +409,39 @@ fn max_points_bounds_an_evaluation_and_an_allowed_one_runs() {
     );
 }
 
+/// Issue 38: a job file given to `evaluate` said `seed: unknown field`, a
+/// robot file given to `design` `seed: required field is missing`, a URDF
+/// `malformed TOML`. Each says what it is and which command takes it.
+#[test]
+fn a_file_of_the_wrong_kind_names_its_kind_and_the_command_that_takes_it() {
+    let job = example("jobs/case1-planar3.toml");
+    assert_one_line_error(
+        &ftw(&["evaluate", &job]),
+        &format!("{job}: this is a job file (it has a `seed`), not a robot file: `ftw design`"),
+    );
+    let dir = scratch("wrong-kind");
+    let out = dir.join("out").display().to_string();
+    let t1 = example("t1.toml");
+    assert_one_line_error(
+        &ftw(&["design", &t1, "--out", &out]),
+        &format!("{t1}: this is a robot file (fixed values and no `seed`), not a job file: `ftw evaluate`"),
+    );
+    let urdf = dir.join("arm.urdf");
+    std::fs::write(
+        &urdf,
+        "<?xml version=\"1.0\"?>\n<robot name=\"arm\">\n  <link name=\"base_link\"/>\n</robot>\n",
+    )
+    .unwrap();
+    let urdf = urdf.display().to_string();
+    for command in ["evaluate", "design"] {
+        assert_one_line_error(
+            &ftw(&[command, &urdf, "--out", &out][..if command == "design" { 4 } else { 2 }]),
+            &format!("{urdf}: this is a URDF robot description (XML), not a"),
+        );
+    }
+    assert!(!dir.join("out").exists(), "nothing written");
+}
+
 #[test]
 fn json_robot_files_are_accepted() {
     let dir = scratch("json");

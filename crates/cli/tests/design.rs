@@ -184,7 +184,8 @@ fn bad_job_files_exit_2_with_one_line_naming_the_field() {
     assert!(e.contains("ga.populaton: unknown field"), "{e}");
     assert!(e.contains("population"), "lists the allowed fields: {e}");
 
-    let e = bad_job("seed", &P3.replace("seed = 1\n", ""));
+    let ranged = P3.replacen("l = 1.0", "l = [0.5, 1.0]", 1);
+    let e = bad_job("seed", &ranged.replace("seed = 1\n", ""));
     assert!(e.contains("seed: required field is missing"), "{e}");
 }
 

@@ -3,6 +3,9 @@
 use crate::syntax::Format;
 use thiserror::Error;
 
+/// The name used in errors for text that did not come from a file.
+pub(crate) const NO_FILE: &str = "<input>";
+
 /// Why a robot file cannot be used. Every variant displays as a single line
 /// that says where the problem is (file, line, field path) and what is allowed.
 ///
@@ -32,6 +35,17 @@ pub enum SpecError {
         column: usize,
         /// What the parser expected, on one line.
         reason: String,
+    },
+    /// A well-formed file of another kind than the one read: a job file
+    /// where a robot file is wanted, a robot file where a job file is, or
+    /// XML (a URDF) for either. The message says what it is and which
+    /// commands take it.
+    #[error("{file}: {message}")]
+    WrongKind {
+        /// The path as given, or `<input>` for text without a file.
+        file: String,
+        /// What the file is and which commands take it, on one line.
+        message: String,
     },
     /// A field that is missing, unknown, of the wrong type, out of its range or
     /// inconsistent with another field.
@@ -94,6 +108,10 @@ impl SpecError {
                 line,
                 column,
                 reason,
+            },
+            SpecError::WrongKind { message, .. } => SpecError::WrongKind {
+                file: name.to_string(),
+                message,
             },
             read @ SpecError::Read { .. } => read,
         }

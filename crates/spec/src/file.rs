@@ -101,6 +101,7 @@ impl JointEntry {
 
 impl FileShape for RobotFile {
     const WHAT: &'static str = "a robot file";
+    const KIND: crate::kind::Kind = crate::kind::Kind::Robot;
     const TABLES: &'static [Table] = &[JOINTS, ESTIMATOR];
     const TYPES: &'static [(&'static str, &'static str)] = &[
         ("struct RobotFile", "a table of robot-file fields"),

@@ -8,23 +8,16 @@
 //! what a missing required field holds. So a robot file and a job file are
 //! read, checked and reported the same way.
 
-use crate::error::{one_line, SpecError};
+use crate::error::{one_line, SpecError, NO_FILE};
 use crate::shape::FileShape;
 use crate::syntax::Format;
 use serde_path_to_error::Segment;
 
-/// The name used in errors for text that did not come from a file.
-pub(crate) const NO_FILE: &str = "<input>";
-
-/// Parses the text of a robot file into its fields (shape only: known fields
-/// and types). Syntax errors come first, as [`SpecError::Syntax`]; then
-/// missing, unknown and mistyped fields as [`SpecError::Field`] with the line.
-pub fn parse_str(text: &str, format: Format) -> Result<crate::RobotFile, SpecError> {
-    parse_file(text, format)
-}
-
-/// Parses the text of a file of type `T` (shape only), as [`parse_str`]
-/// does a robot file.
+/// Parses the text of a file of type `T` into its fields (shape only:
+/// known fields and types). Syntax errors come first, as
+/// [`SpecError::Syntax`]; then missing, unknown and mistyped fields as
+/// [`SpecError::Field`] with the line. (`read.rs` adds the kind of a file
+/// that is of another kind.)
 pub(crate) fn parse_file<T: FileShape>(text: &str, format: Format) -> Result<T, SpecError> {
     match format {
         Format::Toml => parse_toml(text),

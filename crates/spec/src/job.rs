@@ -24,10 +24,8 @@
 
 use crate::error::{one_line, SpecError};
 use crate::file::EstimatorEntry;
-use crate::format::parse_file;
 use crate::ga_entry::GaEntry;
 use crate::shape::{FileShape, Table, ESTIMATOR, JOINTS, TASK_HINT};
-use crate::syntax::Format;
 use crate::validate::{check_settings, ALPHA_RANGE, D_RANGE, LIMIT_RANGE, LIMIT_WIDTH};
 
 /// Allowed bounds of a designed link length `l_i`, metres: the designer's
@@ -39,7 +37,6 @@ use ftw_workspace::EstimatorSettings;
 use serde::de::{self, Deserializer, SeqAccess, Visitor};
 use serde::{Deserialize, Serialize};
 use std::fmt;
-use std::path::Path;
 
 /// A job file, field for field (shape only; [`JobFile::validate`] checks values).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -164,27 +161,9 @@ impl DesignJob {
     }
 }
 
-/// Reads, parses and validates the job file at `path` (TOML, or JSON by
-/// extension or content); errors start with the path.
-pub fn load_job(path: &Path) -> Result<DesignJob, SpecError> {
-    let name = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| SpecError::Read {
-        file: name.clone(),
-        reason: e.to_string(),
-    })?;
-    parse_job(&text, Format::detect(path, &text))
-        .and_then(|j| j.validate())
-        .map_err(|e| e.in_file(&name))
-}
-
-/// Parses job-file text (shape only), as [`crate::parse_str`] does a robot
-/// file.
-pub fn parse_job(text: &str, format: Format) -> Result<JobFile, SpecError> {
-    parse_file(text, format)
-}
-
 impl FileShape for JobFile {
     const WHAT: &'static str = "a job file";
+    const KIND: crate::kind::Kind = crate::kind::Kind::Job;
     const TABLES: &'static [Table] = &[
         JOINTS,
         Table {
@@ -416,7 +395,7 @@ mod tests {
     use super::*;
 
     fn job(text: &str) -> Result<DesignJob, SpecError> {
-        parse_job(text, Format::Toml)?.validate()
+        crate::parse_job(text, crate::Format::Toml)?.validate()
     }
 
     const P3: &str = "task = \"planar-position\"\nseed = 1\n\
@@ -505,7 +484,10 @@ mod tests {
                 .replacen("l = [0.9, 0.5]", "l = 1.0", 1);
         assert_eq!(e(&t), "joint[2].l: range lo 0.9 above hi 0.5");
         assert!(e(&format!("{P3}[ga]\nfoo = 1\n")).contains("ga.foo: unknown field"));
-        assert!(e(&P3.replace("seed = 1\n", "")).contains("seed: required field is missing"));
+        // Without its seed P3 reads as a robot file, and is called one.
+        assert!(e(&P3.replace("seed = 1\n", "")).starts_with("<input>: this is a robot file"));
+        let ranged = P3.replacen("l = 1.0", "l = [0.5, 1.0]", 1);
+        assert!(e(&ranged.replace("seed = 1\n", "")).contains("seed: required field is missing"));
         assert!(e(&format!("{P3}[estimator]\ngrid = 0\n")).starts_with("estimator.grid"));
         assert!(
             e(&P3.replace("seed = 1", "seed = 1\ntotal_length = -1")).starts_with("total_length")

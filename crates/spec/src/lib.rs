@@ -59,6 +59,8 @@ mod file;
 mod format;
 mod ga_entry;
 mod job;
+mod kind;
+mod read;
 mod shape;
 mod syntax;
 mod urdf;
@@ -73,9 +75,9 @@ pub use cost::{
 };
 pub use error::SpecError;
 pub use file::{EstimatorEntry, JointEntry, RobotFile};
-pub use format::parse_str;
 pub use ga_entry::GaEntry;
-pub use job::{load_job, parse_job, DesignJob, JobFile, JobJoint, Param};
+pub use job::{DesignJob, JobFile, JobJoint, Param};
+pub use read::{load_job, parse_job, parse_str};
 pub use syntax::Format;
 pub use urdf::to_urdf;
 pub use validate::{

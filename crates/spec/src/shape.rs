@@ -3,6 +3,7 @@
 //! (`job.rs`) each implement it beside their fields, so that one reader
 //! serves both and reports their errors alike.
 
+use crate::kind::Kind;
 use serde::de::DeserializeOwned;
 
 /// An entry of a file that must be a table of named fields: serde would
@@ -21,6 +22,8 @@ pub(crate) struct Table {
 pub(crate) trait FileShape: DeserializeOwned {
     /// The file in messages: `a robot file`.
     const WHAT: &'static str;
+    /// Its kind, to tell it from the other kind when it fails to read.
+    const KIND: Kind;
     /// The entries that must be tables.
     const TABLES: &'static [Table];
     /// serde's names of the file's types (`struct JointEntry`) in the words

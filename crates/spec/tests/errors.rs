@@ -338,3 +338,83 @@ fn a_job_file_is_read_and_reported_as_a_robot_file_is() {
         "task: required field is missing (one of planar-position, planar-pose, spatial-position, spatial-pose)"
     ));
 }
+
+/// Issue 38: a file of the wrong kind got an error about a field of the
+/// right kind (`seed: unknown field` for a job file given to `ftw evaluate`,
+/// `seed: required field is missing` for a robot file given to `ftw design`,
+/// `malformed TOML` for a URDF). Each now says what it is and which commands
+/// take it, on one line naming the file.
+#[test]
+fn a_file_of_the_wrong_kind_says_what_it_is_and_which_command_takes_it() {
+    let examples = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples");
+    let job = examples.join("jobs/case1-planar3.toml");
+    let e = load(&job).unwrap_err().to_string();
+    assert_eq!(
+        e,
+        format!(
+            "{}: this is a job file (it has a `seed`), not a robot file: `ftw design`, \
+             `ftw submit` and `ftw seed-study` take a job file, `ftw evaluate` and \
+             `ftw convergence` take a robot file",
+            job.display()
+        )
+    );
+    let robot = examples.join("t1.toml");
+    let e = ftw_spec::load_job(&robot).unwrap_err().to_string();
+    assert_eq!(
+        e,
+        format!(
+            "{}: this is a robot file (fixed values and no `seed`), not a job file: \
+             `ftw evaluate` and `ftw convergence` take a robot file, `ftw design`, \
+             `ftw submit` and `ftw seed-study` take a job file",
+            robot.display()
+        )
+    );
+    // JSON alike.
+    let json = r#"{"task": "planar-position", "joint": [{"l": 1}, {"l": 1}, {"l": 1}]}"#;
+    let e = ftw_spec::parse_job(json, Format::Json)
+        .unwrap_err()
+        .to_string();
+    assert!(e.starts_with("<input>: this is a robot file"), "{e}");
+
+    let dir = std::env::temp_dir().join(format!("ftw-spec-kind-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let urdf = dir.join("arm.urdf");
+    let spec = ftw_spec::load(&robot).unwrap();
+    std::fs::write(&urdf, ftw_spec::to_urdf(&spec.robot, "t1")).unwrap();
+    let xml = dir.join("page.xml");
+    std::fs::write(&xml, "<?xml version=\"1.0\"?>\n<page/>\n").unwrap();
+    for (path, what) in [
+        (&urdf, "a URDF robot description (XML)"),
+        (&xml, "an XML document"),
+    ] {
+        for (e, wanted) in [
+            (load(path).unwrap_err(), "a robot file"),
+            (ftw_spec::load_job(path).unwrap_err(), "a job file"),
+        ] {
+            let e = e.to_string();
+            assert!(
+                e.starts_with(&format!(
+                    "{}: this is {what}, not {wanted}: FTW reads robot and job files in TOML or JSON; \
+                     `ftw evaluate` and `ftw convergence` take a robot file",
+                    path.display()
+                )),
+                "{e}"
+            );
+            assert!(!e.contains('\n'), "{e}");
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The kind is told only from a file that reads as the other kind: a job
+/// file without its `seed` but with ranges is not a robot file, and keeps
+/// its own error; a robot file with a typo keeps its own error too.
+#[test]
+fn a_file_with_an_error_of_its_own_keeps_that_error() {
+    let job = "task = \"planar-position\"\n[[joint]]\nl = [0.2, 1.0]\n[[joint]]\nl = 1.0\n";
+    let e = ftw_spec::parse_job(job, Format::Toml)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("seed: required field is missing"), "{e}");
+    assert!(message(&planar("", "lenght = 2.0")).contains("joint[3].lenght: unknown field"));
+}
