@@ -40,6 +40,10 @@ pub struct DesignArgs {
     /// Worker threads (default: one per core). The result does not depend on it.
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..))]
     threads: Option<u16>,
+    /// Write into DIR even when it holds another job's result (without it,
+    /// such a directory is refused; a rerun of the same job is allowed).
+    #[arg(long, conflicts_with = "resume")]
+    force: bool,
 }
 
 /// `run.json`: what varies between runs.
@@ -178,6 +182,9 @@ pub fn run(args: &DesignArgs) -> anyhow::Result<()> {
                 .expect("clap requires --out without --resume");
             let text = std::fs::read_to_string(&job_path)
                 .with_context(|| format!("cannot read {file}"))?;
+            if !args.force {
+                RunDir::check_free(out, &text).context("--out")?;
+            }
             RunDir::start(out, &text, ftw_spec::Format::detect(&job_path, &text))
                 .context("--out")?
         }

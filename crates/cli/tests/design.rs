@@ -189,6 +189,66 @@ fn bad_job_files_exit_2_with_one_line_naming_the_field() {
     assert!(e.contains("seed: required field is missing"), "{e}");
 }
 
+/// Issue 38: `ftw design --out DIR` overwrote another job's results without
+/// a word. A directory that holds another job's run or result is refused,
+/// before anything in it changes, unless `--force`; the same job may run
+/// there again (its result is the same).
+#[test]
+fn out_refuses_another_jobs_result_unless_forced() {
+    let dir = shared_run();
+    let before = read(dir, "result.json");
+    let job = std::fs::read_to_string(quick_job()).unwrap();
+    let other_dir = scratch("other-job");
+    let other = other_dir.join("other.toml");
+    std::fs::write(&other, job.replace("seed = 1", "seed = 2")).unwrap();
+    assert_ne!(
+        std::fs::read_to_string(&other).unwrap(),
+        job,
+        "the seed changed"
+    );
+    let (other_arg, out) = (other.display().to_string(), dir.display().to_string());
+    let o = ftw(&["design", &other_arg, "--out", &out]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8(o.stderr).unwrap();
+    assert_eq!(
+        err.trim_end(),
+        format!(
+            "error: --out: {out} holds another job's result (job.toml is not this job's); \
+             choose another directory, or --force to overwrite it (--resume DIR continues \
+             the run that is there)"
+        )
+    );
+    assert_eq!(read(dir, "result.json"), before, "nothing was touched");
+    assert_eq!(read(dir, "job.toml"), job.as_bytes());
+
+    // A directory of results without a job copy (`ftw result --out`) counts too.
+    let fetched = scratch("fetched");
+    std::fs::write(fetched.join("result.json"), &before).unwrap();
+    let fetched_arg = fetched.display().to_string();
+    let o = ftw(&["design", &other_arg, "--out", &fetched_arg]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("(result.json is not this job's)"));
+
+    // The same job again, and --force, both run.
+    let again = scratch("same-job-again");
+    design(&again, None);
+    design(&again, None);
+    let o = ftw(&[
+        "design",
+        &other_arg,
+        "--out",
+        &again.display().to_string(),
+        "--force",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(read(&again, "job.toml"), read(&other_dir, "other.toml"));
+    assert_ne!(
+        read(&again, "result.json"),
+        before,
+        "the other job's result"
+    );
+}
+
 #[test]
 fn resume_after_an_interruption_gives_the_uninterrupted_result() {
     // A run stopped after generation 3 leaves state.json exactly as the full

@@ -21,6 +21,10 @@ const JOB_COPIES: [&str; 2] = ["job.toml", "job.json"];
 /// The name of the saved generation.
 const STATE: &str = "state.json";
 
+/// Files of a design's directory that only a run leaves there: any of them
+/// without a copy of the same job marks another job's result.
+const RUN_FILES: [&str; 5] = ["job.toml", "job.json", STATE, "result.json", "best.toml"];
+
 /// Why a run directory cannot be used; the message names the file.
 #[derive(Debug, Error)]
 pub enum RunDirError {
@@ -42,6 +46,16 @@ pub enum RunDirError {
         path: PathBuf,
         /// What the system said.
         error: std::io::Error,
+    },
+    /// The directory holds another job's run or result.
+    #[error("{} holds another job's result ({} is not this job's); choose another directory, \
+             or --force to overwrite it (--resume DIR continues the run that is there)",
+            .dir.display(), .found)]
+    OtherJob {
+        /// The directory.
+        dir: PathBuf,
+        /// The first file found that belongs to the other job.
+        found: &'static str,
     },
     /// The saved generation does not parse.
     #[error("{} is not a generation state: {error}", .path.display())]
@@ -87,6 +101,26 @@ impl RunDir {
             dir: dir.to_path_buf(),
             job: copy,
         })
+    }
+
+    /// Checks that starting the job whose file text is `job` in `dir` would
+    /// overwrite no other job's run or result: `dir` is missing, holds none
+    /// of a run's files, or holds a copy of this very job (a run of the
+    /// same job gives the same result, so it may be repeated there).
+    pub fn check_free(dir: &Path, job: &str) -> Result<(), RunDirError> {
+        let same_job = JOB_COPIES
+            .iter()
+            .any(|n| std::fs::read_to_string(dir.join(n)).is_ok_and(|t| t == job));
+        if same_job {
+            return Ok(());
+        }
+        match RUN_FILES.iter().find(|n| dir.join(n).exists()) {
+            Some(found) => Err(RunDirError::OtherJob {
+                dir: dir.to_path_buf(),
+                found,
+            }),
+            None => Ok(()),
+        }
     }
 
     /// The run in `dir`, to be continued: the directory must hold a job
