@@ -218,7 +218,6 @@ pub(crate) struct JointVerdicts<C> {
     pub(crate) c2_failure: Vec<Option<f64>>,
 }
 
-
 /// [`brute_member`] for every joint at once (see [`JointVerdicts`]), with
 /// `effort` ([`QUICK`] or [`THOROUGH`]).
 pub(crate) fn brute_per_joint<I: ManyStartIk>(
