@@ -26,6 +26,8 @@ mod dashboard;
 mod delay_proxy;
 #[path = "farm/headline.rs"]
 mod headline;
+#[path = "farm/logs.rs"]
+mod logs;
 #[path = "farm/remote.rs"]
 mod remote;
 #[path = "farm/support.rs"]
@@ -87,6 +89,9 @@ struct Farm {
     coordinator: Option<Proc>,
     workers: Vec<Proc>,
     starts: usize,
+    /// Its processes log at their default level (`RUST_LOG` unset), not at
+    /// `info`.
+    default_logs: bool,
 }
 
 impl Farm {
@@ -100,6 +105,7 @@ impl Farm {
             coordinator: None,
             workers: Vec::new(),
             starts: 0,
+            default_logs: false,
         }
     }
 
@@ -110,10 +116,13 @@ impl Farm {
 
     fn command(&self, args: &[&str]) -> Command {
         let mut c = Command::new(FTW);
-        c.args(args)
-            .env("RUST_LOG", "info")
-            .env_remove("FTW_TOKEN")
-            .env_remove("FTW_WORKER_TOKEN");
+        c.args(args);
+        if self.default_logs {
+            c.env_remove("RUST_LOG");
+        } else {
+            c.env("RUST_LOG", "info");
+        }
+        c.env_remove("FTW_TOKEN").env_remove("FTW_WORKER_TOKEN");
         c.env_remove("FTW_COORDINATOR");
         if let Some(t) = &self.token {
             // Clients and workers have tokens of their own.

@@ -15,8 +15,8 @@ use std::time::Duration;
 #[derive(Debug, clap::Args)]
 pub struct Target {
     /// The coordinator, http://HOST:PORT or https://HOST:PORT (env
-    /// FTW_COORDINATOR; default http://127.0.0.1:50051). FTW_TOKEN and
-    /// FTW_TLS_CA are read from the environment.
+    /// FTW_COORDINATOR; default http://127.0.0.1:50051). The token and the
+    /// CA certificate come from the environment (below).
     #[arg(long, value_name = "URL")]
     coordinator: Option<String>,
 }

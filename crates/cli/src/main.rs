@@ -19,19 +19,22 @@
 //!   --coordinator URL [--capacity N]`, `ftw health`, and the clients `ftw
 //!   submit JOB.toml` (prints the job id), `ftw watch ID`, `ftw result ID --out
 //!   DIR` (the files of `ftw design`), `ftw cancel ID`, `ftw jobs`; the farm
-//!   reads FTW_COORDINATOR, FTW_TOKEN, FTW_TLS_CERT/FTW_TLS_KEY (coordinator)
-//!   and FTW_TLS_CA (clients, workers).
+//!   reads FTW_COORDINATOR, FTW_TOKEN
+//!   (clients), FTW_WORKER_TOKEN (workers), FTW_TLS_CERT/FTW_TLS_KEY
+//!   (coordinator) and FTW_TLS_CA (clients, workers).
 //! - `ftw seed-study JOB.toml [--samples 1000] --out DIR [--generations N]`
 //!   compares random and manifold-seeded initial populations and writes
 //!   `DIR/histogram.svg`, `DIR/convergence.svg` and `DIR/summary.json`.
 //! - Exit status 0 on success, 2 on any error, with exactly one line
 //!   `error: ...` on stderr. Logs go to stderr, filtered by `RUST_LOG`
-//!   (default `warn`).
+//!   (default `warn`, with the farm's start lines, target
+//!   [`ftw_farm::SERVICE_LOG`], at `info`).
 
 mod convergence;
 mod design;
 mod evaluate;
 mod farm;
+mod help;
 mod progress;
 mod seed_study;
 mod shared;
@@ -45,7 +48,7 @@ use std::process::ExitCode;
 #[derive(Debug, Parser)]
 #[command(name = "ftw", version, about, propagate_version = true)]
 #[command(
-    after_help = "Exit status: 0 on success, 2 on any error (one line `error: ...` on stderr).\nLogs: RUST_LOG=info (default warn), on stderr."
+    after_help = "Exit status: 0 on success, 2 on any error (one line `error: ...` on stderr).\nLogs: RUST_LOG=info (default warn, and where a coordinator listens and that a worker connected), on stderr."
 )]
 struct Cli {
     #[command(subcommand)]
@@ -63,20 +66,28 @@ enum Command {
     Design(design::DesignArgs),
     /// Run the farm's coordinator: the GA loop of every submitted job, a
     /// durable job store, fitness tasks leased to workers over gRPC.
+    #[command(after_help = help::COORDINATOR)]
     Coordinator(farm::CoordinatorArgs),
     /// Run a stateless farm worker that evaluates tasks for a coordinator.
+    #[command(after_help = help::WORKER)]
     Worker(farm::WorkerArgs),
     /// Exit 0 when the coordinator's gRPC health reports SERVING, else 1.
+    #[command(after_help = help::CLIENT)]
     Health(farm::HealthArgs),
     /// Submit a job file to the coordinator; prints the job id.
+    #[command(after_help = help::CLIENT)]
     Submit(farm::SubmitArgs),
     /// Follow a job's generations until it ends (exit 0 when it succeeded).
+    #[command(after_help = help::CLIENT)]
     Watch(farm::JobIdArgs),
     /// Fetch a succeeded job's files (result.json, best.toml, best.urdf, convergence.svg).
+    #[command(after_help = help::CLIENT)]
     Result(farm::ResultArgs),
     /// Cancel a queued or running job.
+    #[command(after_help = help::CLIENT)]
     Cancel(farm::JobIdArgs),
     /// List the coordinator's jobs, newest first.
+    #[command(after_help = help::CLIENT)]
     Jobs(farm::JobsArgs),
     /// Check the coordinator's job store to the last byte, or rebuild a
     /// damaged one from what is intact (coordinator stopped).
@@ -168,11 +179,14 @@ fn is_broken_pipe(e: &anyhow::Error) -> bool {
         .any(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
 }
 
-/// Logs on stderr, filtered by `RUST_LOG` (default `warn`; an unparsable
-/// value falls back to the default rather than failing).
+/// Logs on stderr, filtered by `RUST_LOG` (default `warn`, with the one
+/// line a coordinator writes about where it listens and the one a worker
+/// writes when it connects at `info`; an unparsable value falls back to the
+/// default rather than failing).
 fn init_logging() {
     use tracing_subscriber::EnvFilter;
-    let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("warn"));
+    let filter = EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| EnvFilter::new(format!("warn,{}=info", ftw_farm::SERVICE_LOG)));
     tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)

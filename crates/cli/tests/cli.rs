@@ -714,6 +714,44 @@ fn an_orientation_seed_on_the_command_line_is_the_one_used_and_shown() {
     assert!(stderr(&o).contains("--orientation-seed"), "{}", stderr(&o));
 }
 
+/// Issue 38: `ftw worker --help` named FTW_TOKEN where the worker reads
+/// FTW_WORKER_TOKEN, and `ftw coordinator --help` named none of its token
+/// and TLS variables.
+#[test]
+fn farm_help_names_the_environment_each_command_reads() {
+    let help = |command: &str| {
+        let o = ftw(&[command, "--help"]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        stdout(&o)
+    };
+    let worker = help("worker");
+    assert!(
+        worker.contains("FTW_WORKER_TOKEN  the worker token"),
+        "{worker}"
+    );
+    assert!(worker.contains("FTW_TLS_CA") && worker.contains("FTW_COORDINATOR"));
+    // FTW_TOKEN appears only to say that it is not the worker's.
+    assert_eq!(worker.matches("FTW_TOKEN").count(), 1, "{worker}");
+    assert!(worker.contains("(not FTW_TOKEN, which"), "{worker}");
+    let coordinator = help("coordinator");
+    for var in [
+        "FTW_TOKEN",
+        "FTW_WORKER_TOKEN",
+        "FTW_TLS_CERT",
+        "FTW_TLS_KEY",
+    ] {
+        assert!(coordinator.contains(var), "{var}: {coordinator}");
+    }
+    for client in ["submit", "watch", "result", "cancel", "jobs", "health"] {
+        let text = help(client);
+        assert!(
+            text.contains("FTW_TOKEN ") && text.contains("FTW_TLS_CA"),
+            "{client}: {text}"
+        );
+        assert!(!text.contains("FTW_WORKER_TOKEN"), "{client}: {text}");
+    }
+}
+
 /// Issue 38: an evaluation printed nothing until it ended. One that runs
 /// over two seconds shows its progress on stderr (plain lines off a
 /// terminal: `task points N/M: P% | S s, ETA E s (about)`); a short one

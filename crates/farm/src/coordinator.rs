@@ -121,10 +121,12 @@ pub async fn serve_started(
     shutdown: impl std::future::Future<Output = ()> + Send,
 ) -> Result<(), ServeError> {
     let (trigger, stopping) = shutdown::channel();
+    // Where everything listens, for the one line logged at the start.
+    let mut listening = Vec::new();
     if let Some(addr) = config.metrics {
         let bound = crate::metrics_http::serve_metrics(addr, stopping.clone())
             .map_err(|error| ServeError::Metrics { addr, error })?;
-        tracing::info!(addr = %bound, "metrics on http://{bound}/metrics");
+        listening.push(format!("metrics http://{bound}/metrics"));
     }
     if let Some(addr) = config.http {
         let bound = crate::dashboard::serve_dashboard(
@@ -134,7 +136,7 @@ pub async fn serve_started(
             stopping.clone(),
         )
         .map_err(|error| ServeError::Http { addr, error })?;
-        tracing::info!(addr = %bound, "dashboard on http://{bound}/");
+        listening.push(format!("dashboard http://{bound}/"));
     }
     tokio::spawn(housekeeping(coordinator.clone(), stopping.clone()));
 
@@ -180,13 +182,19 @@ pub async fn serve_started(
             .map_err(ServeError::Tls)?;
     }
     let addr = listener.local_addr()?;
+    let scheme = if config.tls.is_some() {
+        "https"
+    } else {
+        "http"
+    };
+    listening.insert(0, format!("gRPC {scheme}://{addr}"));
     tracing::info!(
-        %addr,
+        target: crate::protocol::SERVICE_LOG,
         token = check.is_enabled(),
         worker_token = worker_check.is_enabled(),
-        tls = config.tls.is_some(),
         storage = ?config.storage,
-        "coordinator serving"
+        "coordinator listening: {}",
+        listening.join(", ")
     );
     // On shutdown, end the workers' streams (they would hold the graceful
     // shutdown open forever), tell every task, and give the other calls a

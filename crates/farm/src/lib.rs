@@ -85,7 +85,7 @@ pub use config::{CoordinatorConfig, Storage};
 pub use coordinator::{serve, ServeError};
 pub use evaluate_call::{EVALUATE_MAX_WAIT, EVALUATE_MAX_WAITING};
 pub use job_state::JobState;
-pub use protocol::{MAX_MESSAGE_BYTES, MAX_SPEC_BYTES, VERSION};
+pub use protocol::{MAX_MESSAGE_BYTES, MAX_SPEC_BYTES, SERVICE_LOG, VERSION};
 pub use shutdown::terminate;
 pub use store::{check_store, recover_store, RecoverReport, StoreError, StoreReport};
 pub use worker::{run as run_worker, WorkerConfig, WorkerError};

@@ -1,6 +1,7 @@
 //! What both ends of the wire agree on besides the messages of
 //! [`crate::proto`]: the FTW version a worker must run (results must be
-//! bit-identical) and the sizes either side accepts.
+//! bit-identical), the sizes either side accepts, and the log target of the
+//! lines both write at the default log level.
 
 /// The FTW version; workers of another version are refused (results must be
 /// bit-identical).
@@ -11,3 +12,8 @@ pub const MAX_SPEC_BYTES: usize = 1 << 20;
 
 /// The largest gRPC message either side decodes, in bytes.
 pub const MAX_MESSAGE_BYTES: usize = 16 << 20;
+
+/// The log target of the lines a farm process writes at the default log
+/// level (`ftw` shows this target at INFO when `RUST_LOG` is unset): where
+/// a coordinator listens, and that a worker connected.
+pub const SERVICE_LOG: &str = "ftw::service";

@@ -6,7 +6,9 @@
 //! worker far from the coordinator never waits a round trip for its next
 //! task; results that finish together go back in one message. When
 //! the stream breaks it reconnects with exponential backoff (what it was
-//! evaluating is re-leased by the coordinator, so nothing is lost). When
+//! evaluating is re-leased by the coordinator, so nothing is lost); when the
+//! coordinator refuses its token (UNAUTHENTICATED, PERMISSION_DENIED) it
+//! exits with the reason, since asking again cannot change the answer. When
 //! asked to stop (SIGTERM) it drains: it tells the coordinator, takes nothing
 //! new, finishes and returns what it holds, and exits. The stop comes in as a
 //! [`Shutdown`] (see `shutdown.rs`), which the session and the reconnect
@@ -24,12 +26,39 @@ use thiserror::Error;
 use tokio::sync::mpsc;
 use tokio_stream::wrappers::ReceiverStream;
 
-/// Why a worker cannot start: its client settings are wrong.
+/// Why a worker cannot start or go on: its client settings are wrong, or
+/// the coordinator refuses it for a reason that retrying cannot change.
 #[derive(Debug, Error)]
 pub enum WorkerError {
-    /// `--coordinator`, `FTW_TLS_CA` or `FTW_TOKEN` is not usable.
+    /// `--coordinator`, `FTW_TLS_CA` or `FTW_WORKER_TOKEN` is not usable.
     #[error(transparent)]
     Client(#[from] ClientError),
+    /// The coordinator refused the session with UNAUTHENTICATED or
+    /// PERMISSION_DENIED (a missing or wrong `FTW_WORKER_TOKEN`).
+    #[error("the coordinator at {coordinator} refused this worker: {code}: {message}")]
+    Refused {
+        /// The coordinator's URL.
+        coordinator: String,
+        /// The gRPC status code's name (`UNAUTHENTICATED`).
+        code: &'static str,
+        /// The coordinator's message (`wrong token (FTW_WORKER_TOKEN)`).
+        message: String,
+    },
+}
+
+impl SessionError {
+    /// The name of the status code when the coordinator refused this worker
+    /// for good: its token, which only the operator can change.
+    fn refusal(&self) -> Option<(&'static str, &str)> {
+        match self {
+            SessionError::Status(s) => match s.code() {
+                tonic::Code::Unauthenticated => Some(("UNAUTHENTICATED", s.message())),
+                tonic::Code::PermissionDenied => Some(("PERMISSION_DENIED", s.message())),
+                _ => None,
+            },
+            _ => None,
+        }
+    }
 }
 
 /// Why a session ended or could not start (logged; the worker reconnects).
@@ -95,6 +124,14 @@ pub async fn run(
                 return Ok(());
             }
             Ok(SessionEnd::Lost(why)) | Err(why) => {
+                // A refused token is refused again: exit with the reason.
+                if let Some((code, message)) = why.refusal() {
+                    return Err(WorkerError::Refused {
+                        coordinator: config.client.coordinator.clone(),
+                        code,
+                        message: message.to_string(),
+                    });
+                }
                 if drain.is_shutdown() {
                     tracing::info!(reason = %why, "stream ended while draining; exiting");
                     return Ok(());
@@ -139,7 +176,13 @@ async fn session(config: &WorkerConfig, mut drain: Shutdown) -> Result<SessionEn
         Ok(_) => return Err(SessionError::NotWelcomed),
         Err(s) => return Err(SessionError::Status(s)),
     };
-    tracing::info!(coordinator = %config.client.coordinator, capacity = config.capacity, "connected");
+    tracing::info!(
+        target: crate::protocol::SERVICE_LOG,
+        coordinator = %config.client.coordinator,
+        capacity = config.capacity,
+        name = %config.name,
+        "worker connected to the coordinator"
+    );
     let (done_tx, mut done_rx) = mpsc::unbounded_channel::<proto::TaskResult>();
     let mut tasks = TaskQueue::new(config.capacity, done_tx);
     let mut tick = tokio::time::interval(heartbeat);

@@ -133,8 +133,17 @@ impl WorkerService for Workers {
 /// Hands one result to the dispatcher, counting it (and its rejection).
 fn complete(dispatcher: &crate::dispatch::Dispatcher, id: u64, name: &str, r: proto::TaskResult) {
     metrics::counter!("ftw_task_results_total").increment(1);
-    if let Err(e) = dispatcher.complete(id, r) {
-        metrics::counter!("ftw_task_results_rejected_total").increment(1);
-        tracing::warn!(worker = id, name = %name, reason = %e, "result rejected");
+    match dispatcher.complete(id, r) {
+        Ok(()) => {}
+        // A result that crossed its cancel on the wire: a healthy farm's
+        // race (a straggler's backup finished first), not a fault.
+        Err(e @ crate::dispatch::Rejection::Withdrawn(_)) => {
+            metrics::counter!("ftw_task_results_rejected_total").increment(1);
+            tracing::debug!(worker = id, name = %name, reason = %e, "result dropped");
+        }
+        Err(e) => {
+            metrics::counter!("ftw_task_results_rejected_total").increment(1);
+            tracing::warn!(worker = id, name = %name, reason = %e, "result rejected");
+        }
     }
 }

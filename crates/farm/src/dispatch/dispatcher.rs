@@ -34,6 +34,10 @@ struct State {
 pub enum Rejection {
     /// No such task is outstanding (finished already, or cancelled).
     UnknownTask(u64),
+    /// The worker was told to drop the task (withdrawn, its lease expired,
+    /// or its other holder finished first) and its result crossed that word
+    /// on the wire: expected in a healthy farm (a backup race), not a fault.
+    Withdrawn(u64),
     /// The task is leased to another worker (or to none).
     NotHolder(u64),
     /// The result carries no outcome.
@@ -44,6 +48,12 @@ impl std::fmt::Display for Rejection {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             Rejection::UnknownTask(t) => write!(f, "task {t} is not outstanding"),
+            Rejection::Withdrawn(t) => {
+                write!(
+                    f,
+                    "task {t} was withdrawn from this worker before its result came"
+                )
+            }
             Rejection::NotHolder(t) => write!(f, "task {t} is not leased to this worker"),
             Rejection::Malformed(t) => write!(f, "result for task {t} has no outcome"),
         }
@@ -233,16 +243,18 @@ impl Dispatcher {
                 return Err(Rejection::Malformed(id));
             }
         };
-        let held = match s.tasks.get(&id) {
-            None => {
-                s.rejected += 1;
-                return Err(Rejection::UnknownTask(id));
-            }
-            Some(e) => e.held_by(worker),
-        };
-        if !held {
+        let held = s.tasks.get(&id).map(|e| e.held_by(worker));
+        if held != Some(true) {
             s.rejected += 1;
-            return Err(Rejection::NotHolder(id));
+            let told = s
+                .workers
+                .get_mut(&worker)
+                .is_some_and(|w| w.was_told_to_drop(id));
+            return Err(match held {
+                _ if told => Rejection::Withdrawn(id),
+                None => Rejection::UnknownTask(id),
+                Some(_) => Rejection::NotHolder(id),
+            });
         }
         let entry = s.tasks.remove(&id).expect("checked above");
         // The other holder drops it; a holder beaten by its backup gets its
@@ -250,8 +262,7 @@ impl Dispatcher {
         let primary = entry.holder();
         for other in entry.holders().filter(|&w| w != worker) {
             if let Some(o) = s.workers.get_mut(&other) {
-                o.holding.remove(&id);
-                let _ = o.channel.send(Ok(cancel_message(id)));
+                o.drop_task(id);
                 if Some(other) == primary {
                     o.window.halve();
                 }
@@ -315,10 +326,9 @@ impl Dispatcher {
             .collect();
         for &(id, w) in &expired {
             if let Some(worker) = s.workers.get_mut(&w) {
-                worker.holding.remove(&id);
+                worker.drop_task(id);
                 worker.window.halve();
                 worker.expired += 1;
-                let _ = worker.channel.send(Ok(cancel_message(id)));
                 tracing::warn!(task = id, worker = w, name = %worker.name, "lease expired");
             }
             Self::release(&mut s, id, w);
@@ -342,8 +352,7 @@ impl Dispatcher {
             if let Some(e) = s.tasks.remove(id) {
                 for w in e.holders() {
                     if let Some(worker) = s.workers.get_mut(&w) {
-                        worker.holding.remove(id);
-                        let _ = worker.channel.send(Ok(cancel_message(*id)));
+                        worker.drop_task(*id);
                     }
                 }
             }
@@ -497,12 +506,6 @@ impl Dispatcher {
 fn batch_message(tasks: Vec<proto::Task>) -> proto::CoordinatorMessage {
     proto::CoordinatorMessage {
         message: Some(Out::Tasks(proto::TaskBatch { tasks })),
-    }
-}
-
-fn cancel_message(task_id: u64) -> proto::CoordinatorMessage {
-    proto::CoordinatorMessage {
-        message: Some(Out::Cancel(proto::CancelTask { task_id })),
     }
 }
 
@@ -797,8 +800,13 @@ mod tests {
         assert_eq!(cancels, 2, "the staller is told to drop both");
         assert_eq!(
             d.complete(staller, sizes(stalled[0].task_id, 0.9)),
-            Err(Rejection::UnknownTask(stalled[0].task_id)),
-            "its late answer is rejected"
+            Err(Rejection::Withdrawn(stalled[0].task_id)),
+            "its late answer is rejected, as the race it is"
+        );
+        // Once: a second copy of the same answer is a fault.
+        assert_eq!(
+            d.complete(staller, sizes(stalled[0].task_id, 0.9)),
+            Err(Rejection::UnknownTask(stalled[0].task_id))
         );
         // Beaten twice, its window is 2 / 2 / 2 = 0: new tasks go elsewhere.
         let (reply, _r) = mpsc::channel();

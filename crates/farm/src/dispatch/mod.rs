@@ -47,7 +47,10 @@
 //! (`UnknownTask`), from a worker that no longer holds it after an expiry
 //! and a re-lease (`NotHolder`), or with no outcome (`Malformed`) is
 //! rejected and counted, so a task is delivered at most once, and exactly
-//! once as long as some worker finishes it.
+//! once as long as some worker finishes it. A result from a worker that was
+//! told to drop the task (`Withdrawn`: its result crossed the cancel on the
+//! wire, as when a straggler's backup finishes first) is rejected the same
+//! way but is no fault, and logged as none.
 //!
 //! ```text
 //!            submit                 lease (pump: a worker with a free slot,
@@ -76,7 +79,7 @@ mod window;
 mod workers;
 
 pub use delivery::Delivery;
-pub use dispatcher::Dispatcher;
+pub use dispatcher::{Dispatcher, Rejection};
 pub use task::TaskSpec;
 pub use workers::{WorkerHello, WorkerStatus};
 /// What the farm benchmarks name besides (feature `internals`).

@@ -4,7 +4,7 @@
 
 use super::window::Window;
 use crate::proto;
-use std::collections::{BTreeMap, HashSet};
+use std::collections::{BTreeMap, HashSet, VecDeque};
 use std::time::Instant;
 use tokio::sync::mpsc::UnboundedSender;
 
@@ -51,6 +51,20 @@ pub struct WorkerStatus {
     pub draining: bool,
 }
 
+/// How many of the tasks a worker was told to drop it remembers (the
+/// newest): far more than a worker holds, so a result that crossed its
+/// cancel on the wire is always recognised.
+const WITHDRAWN_MEMORY: usize = 4096;
+
+/// The message that tells a worker to drop task `task_id`.
+pub(super) fn cancel_message(task_id: u64) -> proto::CoordinatorMessage {
+    proto::CoordinatorMessage {
+        message: Some(proto::coordinator_message::Message::Cancel(
+            proto::CancelTask { task_id },
+        )),
+    }
+}
+
 /// One worker session.
 pub(super) struct WorkerEntry {
     pub(super) name: String,
@@ -68,6 +82,10 @@ pub(super) struct WorkerEntry {
     pub(super) last_seen: Instant,
     /// Its leases that expired.
     pub(super) expired: u64,
+    /// The tasks it was told to drop, newest last (at most
+    /// [`WITHDRAWN_MEMORY`]): a result it sent before the word reached it
+    /// is a race of the protocol, not a fault.
+    withdrawn: VecDeque<u64>,
 }
 
 impl WorkerEntry {
@@ -84,6 +102,30 @@ impl WorkerEntry {
             joined: Instant::now(),
             last_seen: Instant::now(),
             expired: 0,
+            withdrawn: VecDeque::new(),
+        }
+    }
+
+    /// Tells it to drop task `id` (withdrawn, expired, or finished by its
+    /// other holder), and remembers that it was told.
+    pub(super) fn drop_task(&mut self, id: u64) {
+        self.holding.remove(&id);
+        let _ = self.channel.send(Ok(cancel_message(id)));
+        if self.withdrawn.len() == WITHDRAWN_MEMORY {
+            self.withdrawn.pop_front();
+        }
+        self.withdrawn.push_back(id);
+    }
+
+    /// True, once, when it was told to drop task `id`: its result for it
+    /// crossed the word on the wire.
+    pub(super) fn was_told_to_drop(&mut self, id: u64) -> bool {
+        match self.withdrawn.iter().rposition(|&t| t == id) {
+            Some(i) => {
+                self.withdrawn.remove(i);
+                true
+            }
+            None => false,
         }
     }
 
