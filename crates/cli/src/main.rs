@@ -58,11 +58,14 @@ struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Estimate S_F, S_0max and their ratio for a robot file.
+    #[command(after_help = help::EVALUATE)]
     Evaluate(evaluate::EvaluateArgs),
     /// Tabulate the estimate over a sequence of grids (Markdown).
     Convergence(convergence::ConvergenceArgs),
     /// Run the genetic-algorithm designer on a job file; writes DIR/result.json,
-    /// DIR/best.toml, DIR/convergence.svg and DIR/run.json.
+    /// DIR/best.toml, DIR/best.urdf, DIR/convergence.svg, DIR/workspace.svg
+    /// and DIR/run.json.
+    #[command(after_help = help::DESIGN)]
     Design(design::DesignArgs),
     /// Run the farm's coordinator: the GA loop of every submitted job, a
     /// durable job store, fitness tasks leased to workers over gRPC.

@@ -752,6 +752,30 @@ fn farm_help_names_the_environment_each_command_reads() {
     }
 }
 
+/// Issue 38: the help of `evaluate` defines what it prints (W_F, S_F,
+/// S_0max, DOR, the units, the grid) and says what it costs and writes.
+#[test]
+fn evaluate_help_defines_the_numbers_it_prints() {
+    let o = ftw(&["evaluate", "--help"]);
+    assert!(o.status.success());
+    let help = stdout(&o);
+    for term in [
+        "W_F     the failure-tolerant workspace",
+        "S_F     the size of W_F",
+        "S_0max: the size of all the arm reaches",
+        "ratio = S_F / S_0max",
+        "DOR     degree of redundancy",
+        "m^2 (planar-position), m^2 rad (planar-pose), m^3 (spatial-position),",
+        "m^3 rad^3 (spatial-pose)",
+        "--max-points N",
+        "Files: writes none, except the SVG of --plot FILE.svg",
+    ] {
+        assert!(help.contains(term), "{term:?} not in\n{help}");
+    }
+    // `-h` shows it too.
+    assert!(stdout(&ftw(&["evaluate", "-h"])).contains("S_F     the size of W_F"));
+}
+
 /// Issue 38: an evaluation printed nothing until it ended. One that runs
 /// over two seconds shows its progress on stderr (plain lines off a
 /// terminal: `task points N/M: P% | S s, ETA E s (about)`); a short one

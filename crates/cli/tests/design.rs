@@ -249,6 +249,34 @@ fn out_refuses_another_jobs_result_unless_forced() {
     );
 }
 
+/// Issue 38: the help of `design` defines S_F and S_0max and names every
+/// file a run writes: checked against the files of a real run.
+#[test]
+fn design_help_names_every_file_a_run_writes() {
+    let o = ftw(&["design", "--help"]);
+    assert!(o.status.success());
+    let help = String::from_utf8(o.stdout).unwrap();
+    assert!(help.contains("S_F: the size of"), "{help}");
+    assert!(
+        help.contains("S_0max: the size of all it reaches"),
+        "{help}"
+    );
+    assert!(help.contains("m^3 rad^3"), "{help}");
+    let mut written: Vec<String> = std::fs::read_dir(shared_run())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    written.sort();
+    assert!(written.len() >= 7, "{written:?}");
+    for name in &written {
+        assert!(
+            help.contains(&format!("\n  {name} ")),
+            "{name} is written but not named in the help:\n{help}"
+        );
+    }
+    assert!(help.contains("--force"), "{help}");
+}
+
 #[test]
 fn resume_after_an_interruption_gives_the_uninterrupted_result() {
     // A run stopped after generation 3 leaves state.json exactly as the full
