@@ -289,6 +289,8 @@ pub fn pool(py: Python<'_>, threads: Option<usize>) -> PyResult<Option<rayon::Th
 }
 
 /// `S_F` and `S_0max` as `ftw evaluate` computes them.
+// The keyword arguments of the Python function, one per setting.
+#[allow(clippy::too_many_arguments)]
 #[pyfunction]
 #[pyo3(signature = (robot, *, grid = None, orientations = None, orientation_seed = None, threads = None, map = true, max_points = None))]
 pub fn evaluate(
