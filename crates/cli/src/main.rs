@@ -9,12 +9,16 @@
 //! - `ftw evaluate ROBOT.toml [--grid G] [--orientations N] [--json] [--plot FILE.svg] [--threads N]`
 //!   prints `S_F`, `S_0max` and their ratio; `--json` prints one JSON object
 //!   with at least `s_f`, `s_0max`, `ratio`, `units`, `grid`, `orientations`,
-//!   `cells`, `seconds`.
+//!   `cells`, `seconds`. More than `--max-points N` task points (default
+//!   4,000,000) are refused before anything runs, with the estimated memory
+//!   and time.
 //! - `ftw convergence ROBOT.toml [--grids 0.04,0.02,...] [--orientations N] [--reference S]`
 //!   prints a Markdown table of the estimate over a sequence of grids.
-//! - `ftw design JOB.toml --out DIR [--threads N]` runs the GA designer and
-//!   writes `DIR/result.json` (deterministic), `DIR/best.toml`,
-//!   `DIR/convergence.svg` and `DIR/run.json` (timings).
+//! - `ftw design JOB.toml --out DIR [--threads N] [--force]` runs the GA
+//!   designer and writes `DIR/result.json` (deterministic), `DIR/best.toml`,
+//!   `DIR/best.urdf`, `DIR/convergence.svg`, `DIR/workspace.svg` and
+//!   `DIR/run.json` (timings); a DIR holding another job's result is refused
+//!   without `--force`.
 //! - `ftw coordinator --listen ADDR --data DIR [--metrics ADDR] [--http ADDR]`, `ftw worker
 //!   --coordinator URL [--capacity N]`, `ftw health`, and the clients `ftw
 //!   submit JOB.toml` (prints the job id), `ftw watch ID`, `ftw result ID --out
