@@ -356,6 +356,92 @@ fn bad_flags_give_one_line() {
     );
 }
 
+/// Issue 38: `ftw evaluate examples/t1.toml --grid 0.0001` (2 x 10^8 task
+/// points, about 32 GB) was accepted, printed nothing and grew past 4 GB in
+/// 6 s. It is refused before anything is allocated, within a second, with
+/// the estimated points, memory and time and the flag that raises the bound.
+#[test]
+fn a_grid_too_fine_for_memory_is_refused_at_once_with_its_cost_and_the_flag() {
+    let t1 = example("t1.toml");
+    let start = std::time::Instant::now();
+    let o = ftw(&["evaluate", &t1, "--grid", "0.0001", "--threads", "2"]);
+    let elapsed = start.elapsed();
+    assert_one_line_error(
+        &o,
+        "t1.toml: --grid: grid 0.0001 gives a spatial-position arm 200000000 task points, \
+         about 32 GB of memory and 2.2 h of CPU (67 min on 2 threads); at most 4000000 task \
+         points are allowed (a coarser grid, or --max-points N to allow more)",
+    );
+    assert!(elapsed < std::time::Duration::from_secs(1), "{elapsed:?}");
+    // `ftw convergence` checks every grid before it runs the first.
+    let start = std::time::Instant::now();
+    assert_one_line_error(
+        &ftw(&["convergence", &t1, "--grids", "0.04,0.0001"]),
+        "--grids: grid 0.0001 gives a spatial-position arm 200000000 task points",
+    );
+    assert!(start.elapsed() < std::time::Duration::from_secs(1));
+}
+
+/// `--max-points` is the bound, either way: below a job's task points it
+/// refuses it, at them the job runs (T1 at grid 0.08: 13 x 26 = 338 cells).
+#[test]
+fn max_points_bounds_an_evaluation_and_an_allowed_one_runs() {
+    let t1 = example("t1.toml");
+    assert_one_line_error(
+        &ftw(&["evaluate", &t1, "--grid", "0.08", "--max-points", "337"]),
+        "at most 337 task points are allowed",
+    );
+    let o = ftw(&[
+        "evaluate",
+        &t1,
+        "--grid",
+        "0.08",
+        "--max-points",
+        "338",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["task_points"], 338);
+    assert_one_line_error(
+        &ftw(&["evaluate", &t1, "--max-points", "0"]),
+        "--max-points",
+    );
+}
+
+/// Issue 38: a job file given to `evaluate` said `seed: unknown field`, a
+/// robot file given to `design` `seed: required field is missing`, a URDF
+/// `malformed TOML`. Each says what it is and which command takes it.
+#[test]
+fn a_file_of_the_wrong_kind_names_its_kind_and_the_command_that_takes_it() {
+    let job = example("jobs/case1-planar3.toml");
+    assert_one_line_error(
+        &ftw(&["evaluate", &job]),
+        &format!("{job}: this is a job file (it has a `seed`), not a robot file: `ftw design`"),
+    );
+    let dir = scratch("wrong-kind");
+    let out = dir.join("out").display().to_string();
+    let t1 = example("t1.toml");
+    assert_one_line_error(
+        &ftw(&["design", &t1, "--out", &out]),
+        &format!("{t1}: this is a robot file (fixed values and no `seed`), not a job file: `ftw evaluate`"),
+    );
+    let urdf = dir.join("arm.urdf");
+    std::fs::write(
+        &urdf,
+        "<?xml version=\"1.0\"?>\n<robot name=\"arm\">\n  <link name=\"base_link\"/>\n</robot>\n",
+    )
+    .unwrap();
+    let urdf = urdf.display().to_string();
+    for command in ["evaluate", "design"] {
+        assert_one_line_error(
+            &ftw(&[command, &urdf, "--out", &out][..if command == "design" { 4 } else { 2 }]),
+            &format!("{urdf}: this is a URDF robot description (XML), not a"),
+        );
+    }
+    assert!(!dir.join("out").exists(), "nothing written");
+}
+
 #[test]
 fn json_robot_files_are_accepted() {
     let dir = scratch("json");
@@ -626,4 +712,111 @@ fn an_orientation_seed_on_the_command_line_is_the_one_used_and_shown() {
     let o = ftw(&["evaluate", &example("arm7.toml"), "--orientation-seed", "x"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("--orientation-seed"), "{}", stderr(&o));
+}
+
+/// Issue 38: `ftw worker --help` named FTW_TOKEN where the worker reads
+/// FTW_WORKER_TOKEN, and `ftw coordinator --help` named none of its token
+/// and TLS variables.
+#[test]
+fn farm_help_names_the_environment_each_command_reads() {
+    let help = |command: &str| {
+        let o = ftw(&[command, "--help"]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        stdout(&o)
+    };
+    let worker = help("worker");
+    assert!(
+        worker.contains("FTW_WORKER_TOKEN  the worker token"),
+        "{worker}"
+    );
+    assert!(worker.contains("FTW_TLS_CA") && worker.contains("FTW_COORDINATOR"));
+    // FTW_TOKEN appears only to say that it is not the worker's.
+    assert_eq!(worker.matches("FTW_TOKEN").count(), 1, "{worker}");
+    assert!(worker.contains("(not FTW_TOKEN, which"), "{worker}");
+    let coordinator = help("coordinator");
+    for var in [
+        "FTW_TOKEN",
+        "FTW_WORKER_TOKEN",
+        "FTW_TLS_CERT",
+        "FTW_TLS_KEY",
+    ] {
+        assert!(coordinator.contains(var), "{var}: {coordinator}");
+    }
+    for client in ["submit", "watch", "result", "cancel", "jobs", "health"] {
+        let text = help(client);
+        assert!(
+            text.contains("FTW_TOKEN ") && text.contains("FTW_TLS_CA"),
+            "{client}: {text}"
+        );
+        assert!(!text.contains("FTW_WORKER_TOKEN"), "{client}: {text}");
+    }
+}
+
+/// Issue 38: the help of `evaluate` defines what it prints (W_F, S_F,
+/// S_0max, DOR, the units, the grid) and says what it costs and writes.
+#[test]
+fn evaluate_help_defines_the_numbers_it_prints() {
+    let o = ftw(&["evaluate", "--help"]);
+    assert!(o.status.success());
+    let help = stdout(&o);
+    for term in [
+        "W_F     the failure-tolerant workspace",
+        "S_F     the size of W_F",
+        "S_0max: the size of all the arm reaches",
+        "ratio = S_F / S_0max",
+        "DOR     degree of redundancy",
+        "m^2 (planar-position), m^2 rad (planar-pose), m^3 (spatial-position),",
+        "m^3 rad^3 (spatial-pose)",
+        "--max-points N",
+        "Files: writes none, except the SVG of --plot FILE.svg",
+    ] {
+        assert!(help.contains(term), "{term:?} not in\n{help}");
+    }
+    // `-h` shows it too.
+    assert!(stdout(&ftw(&["evaluate", "-h"])).contains("S_F     the size of W_F"));
+}
+
+/// Issue 38: an evaluation printed nothing until it ended. One that runs
+/// over two seconds shows its progress on stderr (plain lines off a
+/// terminal: `task points N/M: P% | S s, ETA E s (about)`); a short one
+/// prints only its result.
+#[test]
+fn a_long_evaluation_shows_its_progress_and_a_short_one_does_not() {
+    let o = ftw(&["evaluate", &example("p3b.toml"), "--json"]);
+    assert!(o.status.success());
+    assert_eq!(stderr(&o), "", "a short evaluation is quiet");
+    // T1 at grid 0.004: 125,000 task points, about 5 s on two threads of
+    // the debug build on the 2-core CI machine.
+    let o = ftw(&[
+        "evaluate",
+        &example("t1.toml"),
+        "--grid",
+        "0.004",
+        "--threads",
+        "1",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let seconds = v["seconds"].as_f64().unwrap();
+    let err = stderr(&o);
+    let lines: Vec<&str> = err.lines().collect();
+    if seconds > 2.5 {
+        assert!(!lines.is_empty(), "{seconds} s without a progress line");
+        for line in &lines {
+            let rest = line
+                .strip_prefix("task points ")
+                .and_then(|l| l.split_once("/125000: "))
+                .unwrap_or_else(|| panic!("{line:?}"));
+            let done: u64 = rest.0.parse().unwrap();
+            assert!(done <= 125_000, "{line}");
+            assert!(
+                rest.1.contains("% | ") && rest.1.ends_with(" s (about)"),
+                "{line}"
+            );
+        }
+    } else if seconds < 1.9 {
+        // Only a machine far faster than CI's gets here.
+        assert!(lines.is_empty(), "{seconds} s: {err}");
+    }
 }

@@ -59,6 +59,8 @@ mod file;
 mod format;
 mod ga_entry;
 mod job;
+mod kind;
+mod read;
 mod shape;
 mod syntax;
 mod urdf;
@@ -67,14 +69,15 @@ mod write;
 
 pub use convention::{table_forward, to_standard, Convention, StandardTable, TableRow};
 pub use cost::{
-    check_evaluation_cost, check_ga_cost, EVALUATIONS_MAX, EVALUATION_TASK_POINTS_MAX,
-    GENERATIONS_MAX, JOB_TASK_POINTS_MAX, ORIENTATIONS_MAX, POPULATION_MAX, REFINE_MAX,
+    check_evaluation_cost, check_ga_cost, CostBound, EvaluationCost, BYTES_PER_TASK_POINT,
+    EVALUATIONS_MAX, EVALUATION_TASK_POINTS_MAX, GENERATIONS_MAX, JOB_TASK_POINTS_MAX,
+    ORIENTATIONS_MAX, POPULATION_MAX, REFINE_MAX,
 };
 pub use error::SpecError;
 pub use file::{EstimatorEntry, JointEntry, RobotFile};
-pub use format::parse_str;
 pub use ga_entry::GaEntry;
-pub use job::{load_job, parse_job, DesignJob, JobFile, JobJoint, Param};
+pub use job::{DesignJob, JobFile, JobJoint, Param};
+pub use read::{load_job, parse_job, parse_str};
 pub use syntax::Format;
 pub use urdf::to_urdf;
 pub use validate::{
