@@ -362,6 +362,54 @@ fn fuzzed_arms_full() {
     run_nearly_thin(&selected(family.nearly_thin), FULL_POINTS, 35_500);
 }
 
+/// The arms of the combination family where the estimator put a point in
+/// `W_F` that the oracle's thorough pass refutes (the run of 2026-12-24 over
+/// the first 544 arms, docs/validation.md section 7): open defects of the
+/// near-coaxial and parallel paths, kept by name.
+const KNOWN_ESTIMATOR_ONLY: [&str; 13] = [
+    "s5:near-coax12-0.01deg+point345",
+    "s5:near-coax12-0.01deg+parallel345",
+    "s5:near-coax12-0.1deg+parallel345",
+    "s5:near-coax23-0.1deg+point345",
+    "s5:near-coax23-1deg+parallel345",
+    "s5:near-coax34-0.01deg+zero-row1",
+    "s5:coax45+parallel123",
+    "s5:near-coax45-0.1deg+full2",
+    "s5:near-coax45-0.1deg+wrapped3",
+    "s5:parallel123+full3",
+    "s5:parallel123+full4",
+    "s5:parallel123+full5",
+    "s5:point234+full2",
+];
+
+#[test]
+#[ignore = "estimator defect: false positives on 13 arms of the combination family (docs/validation.md section 7)"]
+fn combined_geometry_known_false_positives() {
+    let members: Vec<Member> = combinations()
+        .arms
+        .into_iter()
+        .filter(|m| KNOWN_ESTIMATOR_ONLY.contains(&m.name.as_str()))
+        .collect();
+    assert_eq!(members.len(), KNOWN_ESTIMATOR_ONLY.len());
+    let r = run_family(&members, FULL_POINTS, 35_000, MIN_AGREEMENT);
+    assert_family(&r, true);
+}
+
+/// The fuzzer's arm where the estimator put points in `W_F` that the oracle
+/// refutes (4 pairs, the run of 2026-12-24): an open defect, kept by name.
+#[test]
+#[ignore = "estimator defect: 4 false positives on fuzz64 (docs/validation.md section 7)"]
+fn fuzzed_arm_64_has_no_false_positive() {
+    let members: Vec<Member> = fuzzed_arms(FUZZ_ARMS, FUZZ_SEED)
+        .arms
+        .into_iter()
+        .filter(|m| m.name.starts_with("fuzz64:"))
+        .collect();
+    assert_eq!(members.len(), 1);
+    let r = run_family(&members, FULL_POINTS, 35_500, MIN_AGREEMENT);
+    assert_family(&r, true);
+}
+
 /// arm7 (`examples/arm7.toml`): a spherical wrist at joints 5-7.
 const ARM7: [(f64, f64, f64, f64, f64); 7] = [
     (85.0, 0.50, -0.29, -146.0, 146.0),

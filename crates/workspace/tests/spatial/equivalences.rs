@@ -124,8 +124,12 @@ proptest! {
 
     /// Every point `f(theta)` with `theta` in the limit box is reachable for
     /// the estimator's task-point solver, on arms with random special values
-    /// (`alpha_k = 0` and `l_k = 0` each with probability 1/3), and a
-    /// reduced arm that still spans the task has `S_0max > 0`.
+    /// (`alpha_k = 0` and `l_k = 0` each with probability 1/3, so coaxial
+    /// groups and idle last joints are common): what the arm reaches, the
+    /// estimator counts. (`S_0max` itself may be 0 at this coarse grid for an
+    /// arm that is not thin: proptest found a nearly planar 3R arm, axes 1-2
+    /// parallel and 2-3 five degrees apart, whose workspace is a shell thinner
+    /// than a cell, which no cell centre hits.)
     #[test]
     fn what_the_arm_reaches_the_estimator_reaches(
         rows in rows(5),
@@ -155,7 +159,6 @@ proptest! {
                 solver.classify(p.x.hypot(p.y), p.z, 0.0, &UnitQuaternion::identity(), &[]);
             prop_assert!(reachable, "f({:?}) = {:?} unreachable", theta, p);
         }
-        prop_assert!(sizes(&robot).s_0max > 0.0);
     }
 }
 
