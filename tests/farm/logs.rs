@@ -18,7 +18,7 @@ fn at_level<'a>(log: &'a str, level: &str) -> Vec<&'a str> {
 #[test]
 fn a_healthy_run_at_the_default_log_level_says_where_and_who_and_warns_nothing() {
     let _serial = serial();
-    let mut farm = Farm::new(Some("logs-secret"));
+    let mut farm = Farm::new(Some("logs-secret-long-enough"));
     farm.default_logs = true;
     let http = free_port();
     farm.start_coordinator_with(&["--http", &format!("127.0.0.1:{http}")]);
@@ -57,11 +57,11 @@ fn a_healthy_run_at_the_default_log_level_says_where_and_who_and_warns_nothing()
 #[test]
 fn a_worker_with_a_wrong_token_exits_with_the_reason() {
     let _serial = serial();
-    let mut farm = Farm::new(Some("right-secret"));
+    let mut farm = Farm::new(Some("right-secret-long-enough"));
     farm.start_coordinator();
     for (token, reason) in [
         (
-            Some("right-secret"),
+            Some("right-secret-long-enough"),
             "UNAUTHENTICATED: wrong token (FTW_WORKER_TOKEN)",
         ),
         (
