@@ -18,6 +18,8 @@
 
 #[path = "farm/abuse.rs"]
 mod abuse;
+#[path = "farm/bounds.rs"]
+mod bounds;
 #[path = "farm/browser.rs"]
 mod browser;
 #[path = "farm/dashboard.rs"]

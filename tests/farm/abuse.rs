@@ -200,7 +200,7 @@ fn metrics_are_declared_from_the_start_and_only_get_metrics_serves_them() {
     assert!(post.contains(" 405 "), "{post}");
 }
 
-fn threads_of(pid: u32) -> usize {
+pub(super) fn threads_of(pid: u32) -> usize {
     std::fs::read_to_string(format!("/proc/{pid}/status"))
         .ok()
         .and_then(|s| {
@@ -480,7 +480,7 @@ fn clients_and_workers_have_separate_tokens() {
 
 /// A fake worker over the real protocol: it answers every task with
 /// `answer(task)` (None: never answers, only heartbeats), until `stop`.
-fn fake_worker(
+pub(super) fn fake_worker(
     farm: &Farm,
     capacity: u32,
     answer: fn(&proto::Task) -> Option<proto::task_result::Outcome>,
@@ -545,7 +545,7 @@ fn fake_worker(
     })
 }
 
-fn lie(_: &proto::Task) -> Option<proto::task_result::Outcome> {
+pub(super) fn lie(_: &proto::Task) -> Option<proto::task_result::Outcome> {
     Some(proto::task_result::Outcome::Sizes(proto::Sizes {
         s_f: 0.999,
         s_0max: 1.0,
@@ -733,7 +733,7 @@ fn a_full_disk_pauses_the_job_until_space_returns() {
 }
 
 /// CPU seconds (user + system) the process `pid` has used.
-fn cpu_seconds(pid: u32) -> f64 {
+pub(super) fn cpu_seconds(pid: u32) -> f64 {
     let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default();
     // Fields after the command name (which is in parentheses).
     let rest = stat.rsplit(')').next().unwrap_or("");

@@ -76,6 +76,7 @@ mod store;
 mod worker;
 mod worker_service;
 
+pub use audit::RECHECK_MAX_RUNNING;
 pub use auth::{AddToken, TokenError};
 pub use client::{
     ClientConfig, ClientError, Evaluated, FarmClient, JobClient, JobEvent, JobResult, JobStatus,
