@@ -85,6 +85,7 @@ pub use client::{
 pub use config::{CoordinatorConfig, Storage};
 pub use coordinator::{serve, ServeError, MIN_TOKEN_CHARS};
 pub use evaluate_call::{EVALUATE_MAX_WAIT, EVALUATE_MAX_WAITING};
+pub use http_thread::{HTTP_HEADER_TIMEOUT, HTTP_MAX_CONNECTIONS};
 pub use job_state::JobState;
 pub use protocol::{MAX_MESSAGE_BYTES, MAX_SPEC_BYTES, VERSION};
 pub use shutdown::terminate;
