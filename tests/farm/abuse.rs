@@ -92,21 +92,28 @@ fn jobs_that_can_never_run_are_refused_naming_the_field_and_the_bound() {
 }
 
 /// A 100,000-character id was echoed into the status message, which then
-/// exceeded the header limit: RESOURCE_EXHAUSTED instead of NOT_FOUND.
+/// exceeded the header limit: RESOURCE_EXHAUSTED instead of NOT_FOUND. An
+/// id longer than any the coordinator gives is INVALID_ARGUMENT naming the
+/// maximum, without the echo (issue 37, item 7).
 #[test]
-fn a_huge_job_id_is_not_found_with_the_echo_cut() {
+fn a_huge_job_id_is_invalid_without_the_echo() {
     let _serial = serial();
     let mut farm = Farm::new(None);
     farm.start_coordinator();
     let id = "x".repeat(100_000);
     let e = farm.call(|c| async move { c.job(&id).await }).unwrap_err();
-    assert_eq!(e.code(), "NOT_FOUND", "{e:?}");
+    assert_eq!(e.code(), "INVALID_ARGUMENT", "{e:?}");
     assert!(
         e.message().len() < 200,
         "{} bytes echoed",
         e.message().len()
     );
-    assert!(e.message().contains("100000 characters"), "{}", e.message());
+    assert!(
+        e.message()
+            .contains("id: at most 64 characters, got 100000"),
+        "{}",
+        e.message()
+    );
 }
 
 /// The stock Python `grpcio-reflection` client speaks v1alpha only.

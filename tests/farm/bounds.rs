@@ -4,7 +4,10 @@
 use super::abuse::{fake_worker, lie, threads_of};
 use super::*;
 
-use ftw_farm::{proto, HTTP_HEADER_TIMEOUT, HTTP_MAX_CONNECTIONS, RECHECK_MAX_RUNNING};
+use ftw_farm::{
+    proto, HTTP_HEADER_TIMEOUT, HTTP_MAX_CONNECTIONS, MAX_HEARTBEAT_IDS, MAX_JOB_ID_CHARS,
+    MAX_NAME_CHARS, RECHECK_MAX_RUNNING,
+};
 use std::io::{Read, Write};
 use std::net::TcpStream;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -177,5 +180,198 @@ fn half_sent_requests_hold_at_most_the_limit_and_are_closed_at_the_header_timeou
     assert!(
         farm.metric("ftw_tasks_queued").is_some(),
         "the metrics port answers again"
+    );
+}
+
+/// A worker session over the real protocol: a `Hello` named `name`, then
+/// `then`; the status the session ends with (refused at once, or ending
+/// its stream), or Ok when it is still open after `wait`.
+fn worker_session(
+    farm: &Farm,
+    name: String,
+    then: Vec<proto::WorkerMessage>,
+    wait: Duration,
+) -> Result<(), tonic::Status> {
+    use ftw_farm::proto::worker_message::Message as In;
+    use ftw_farm::proto::worker_service_client::WorkerServiceClient;
+    let config = farm.client();
+    rt().block_on(async move {
+        let channel = config.channel().await.unwrap();
+        let mut client =
+            WorkerServiceClient::with_interceptor(channel, config.interceptor().unwrap());
+        let (tx, rx) = tokio::sync::mpsc::unbounded_channel();
+        tx.send(proto::WorkerMessage {
+            message: Some(In::Hello(proto::Hello {
+                capacity: 2,
+                version: env!("CARGO_PKG_VERSION").into(),
+                name,
+                lease_ahead: false,
+            })),
+        })
+        .unwrap();
+        for m in then {
+            tx.send(m).unwrap();
+        }
+        let mut inbound = client
+            .session(tokio_stream::wrappers::UnboundedReceiverStream::new(rx))
+            .await?
+            .into_inner();
+        let end = async {
+            loop {
+                if inbound.message().await?.is_none() {
+                    return Err(tonic::Status::ok("the stream ended"));
+                }
+            }
+        };
+        match tokio::time::timeout(wait, end).await {
+            Ok(r) => r,
+            Err(_) => Ok(()),
+        }
+    })
+}
+
+fn assert_invalid(status: tonic::Status, words: &[&str]) {
+    assert_eq!(status.code(), tonic::Code::InvalidArgument, "{status:?}");
+    for w in words {
+        assert!(
+            status.message().contains(w),
+            "{w:?} not in {:?}",
+            status.message()
+        );
+    }
+}
+
+/// The coordinator's log so far, in bytes.
+fn log_bytes(farm: &Farm) -> u64 {
+    std::fs::metadata(
+        farm.dir
+            .path()
+            .join(format!("coordinator-{}.log", farm.starts)),
+    )
+    .map_or(0, |m| m.len())
+}
+
+/// A 1 MiB worker name and stray results wrote 22 MB of log; heartbeats
+/// naming 2 M ids grew the coordinator by 60 MB; twenty jobs with
+/// 900,000-character names made the job list exceed the message limit;
+/// a 100,000-character id was looked up. Each is refused with
+/// INVALID_ARGUMENT naming the field and the maximum, and what a session
+/// makes the coordinator log stays a few lines.
+#[test]
+fn names_ids_and_heartbeats_are_bounded_and_a_peer_cannot_fill_the_log() {
+    use ftw_farm::proto::worker_message::Message as In;
+    let _serial = serial();
+    let mut farm = Farm::new(None);
+    farm.start_coordinator();
+    let logged = log_bytes(&farm);
+    // A worker's name.
+    let e = worker_session(&farm, "w".repeat(1 << 20), vec![], Duration::from_secs(5)).unwrap_err();
+    assert_invalid(
+        e,
+        &["name", &format!("at most {MAX_NAME_CHARS} characters")],
+    );
+    // A heartbeat naming 2 M ids ends its session.
+    let beat = proto::WorkerMessage {
+        message: Some(In::Heartbeat(proto::Heartbeat {
+            task_ids: (0..2_000_000).collect(),
+        })),
+    };
+    let e = worker_session(&farm, "beat".into(), vec![beat], Duration::from_secs(10)).unwrap_err();
+    assert_invalid(
+        e,
+        &[
+            "heartbeat.task_ids",
+            &format!("at most {MAX_HEARTBEAT_IDS} ids"),
+        ],
+    );
+    // 20,000 stray results (tasks the session does not hold), each rejected.
+    let stray = |from: u64| proto::WorkerMessage {
+        message: Some(In::Results(proto::TaskResults {
+            results: (from..from + 1000)
+                .map(|task_id| proto::TaskResult {
+                    task_id,
+                    outcome: Some(proto::task_result::Outcome::Sizes(proto::Sizes {
+                        s_f: 0.5,
+                        s_0max: 1.0,
+                        ratio: 0.5,
+                    })),
+                    seconds: 0.0,
+                    held_seconds: 0.0,
+                })
+                .collect(),
+        })),
+    };
+    let name = "\u{1b}[2J".to_string() + &"n".repeat(MAX_NAME_CHARS - 4);
+    let open = worker_session(
+        &farm,
+        name,
+        (0..20).map(|i| stray(1_000_000 + i * 1000)).collect(),
+        Duration::from_secs(3),
+    );
+    assert!(open.is_ok(), "{open:?}");
+    assert_eq!(
+        farm.metric("ftw_task_results_rejected_total"),
+        Some(20_000.0)
+    );
+    let grown = log_bytes(&farm) - logged;
+    assert!(grown < 16 << 10, "the log grew by {grown} bytes");
+    let log = std::fs::read(farm.dir.path().join("coordinator-1.log")).unwrap();
+    assert!(!log.contains(&0x1b), "an escape character reached the log");
+    // A job's name, and a job id.
+    let spec = std::fs::read_to_string(quick_job_file()).unwrap();
+    let named = spec.replacen(
+        "name = \"planar3-limits\"",
+        &format!("name = \"{}\"", "j".repeat(900_000)),
+        1,
+    );
+    let e = farm
+        .call(|c| async move { c.submit(&named, Format::Toml).await })
+        .unwrap_err();
+    assert_eq!(e.code(), "INVALID_ARGUMENT", "{e:?}");
+    assert!(
+        e.message()
+            .contains(&format!("name: at most {MAX_NAME_CHARS} characters")),
+        "{}",
+        e.message()
+    );
+    let id = "x".repeat(100_000);
+    let e = farm.call(|c| async move { c.job(&id).await }).unwrap_err();
+    assert_eq!(e.code(), "INVALID_ARGUMENT", "{e:?}");
+    assert!(
+        e.message()
+            .contains(&format!("id: at most {MAX_JOB_ID_CHARS} characters")),
+        "{}",
+        e.message()
+    );
+}
+
+/// A job named with escape sequences cleared the terminal of whoever ran
+/// `ftw jobs`: the name is printed with its control characters replaced.
+#[test]
+fn ftw_jobs_prints_names_without_their_escape_sequences() {
+    let _serial = serial();
+    let mut farm = Farm::new(None);
+    farm.start_coordinator();
+    let spec = std::fs::read_to_string(quick_job_file()).unwrap();
+    let named = spec.replacen(
+        "name = \"planar3-limits\"",
+        "name = \"evil\\u001b[2J\\u0007\\u009b31m\"",
+        1,
+    );
+    farm.call(|c| async move { c.submit(&named, Format::Toml).await })
+        .unwrap();
+    let out = farm
+        .command(&["jobs", "--coordinator", &farm.url()])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{out:?}");
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        !text.chars().any(|c| c.is_control() && c != '\n'),
+        "control characters printed: {text:?}"
+    );
+    assert!(
+        text.contains("evil\u{fffd}[2J\u{fffd}\u{fffd}31m"),
+        "{text:?}"
     );
 }

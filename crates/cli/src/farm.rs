@@ -5,7 +5,7 @@
 
 use crate::progress;
 use anyhow::Context;
-use ftw_farm::{ClientConfig, ClientError, FarmClient, JobEvent, JobState, JobStatus};
+use ftw_farm::{printable, ClientConfig, ClientError, FarmClient, JobEvent, JobState, JobStatus};
 use std::io::Write;
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -244,7 +244,7 @@ pub fn submit(args: &SubmitArgs) -> anyhow::Result<()> {
             .await
             .map_err(|e| failed(e).context(file.clone()))
     })?;
-    println!("{}", job.id);
+    println!("{}", printable(&job.id));
     Ok(())
 }
 
@@ -276,7 +276,7 @@ pub fn watch(args: &JobIdArgs) -> anyhow::Result<()> {
                     );
                     bar.suspend(|| {
                         tracing::info!(
-                            job = %args.id,
+                            job = %printable(&args.id),
                             generation,
                             best,
                             mean,
@@ -310,8 +310,9 @@ pub fn watch(args: &JobIdArgs) -> anyhow::Result<()> {
                         bound,
                         per_evaluation,
                     );
+                    let note = printable(&note);
                     bar.note(&note);
-                    bar.suspend(|| tracing::info!(job = %args.id, %note, "phase"));
+                    bar.suspend(|| tracing::info!(job = %printable(&args.id), %note, "phase"));
                 }
                 JobEvent::Finished(j) => {
                     last = j;
@@ -325,11 +326,12 @@ pub fn watch(args: &JobIdArgs) -> anyhow::Result<()> {
         bar.finish();
         anyhow::Ok(last)
     })?;
-    println!("{}", watch_summary(&job));
+    println!("{}", printable(&watch_summary(&job)));
+    let id = printable(&job.id);
     match job.state {
         Some(JobState::Succeeded) => Ok(()),
-        Some(JobState::Failed) => anyhow::bail!("job {} failed: {}", job.id, job.error),
-        _ => anyhow::bail!("job {} ended {}", job.id, job.state_name()),
+        Some(JobState::Failed) => anyhow::bail!("job {id} failed: {}", printable(&job.error)),
+        _ => anyhow::bail!("job {id} ended {}", job.state_name()),
     }
 }
 
@@ -377,7 +379,7 @@ pub fn result(args: &ResultArgs) -> anyhow::Result<()> {
             .with_context(|| format!("cannot write {}", path.display()))?;
     }
     for f in &result.files {
-        println!("{}  {}", f.sha256, f.name);
+        println!("{}  {}", f.sha256, printable(&f.name));
     }
     println!(
         "{}: {} files in {} (SHA-256 checked)",
@@ -394,11 +396,13 @@ pub fn cancel(args: &JobIdArgs) -> anyhow::Result<()> {
         let client = connect(&args.target).await?;
         client.cancel(&args.id).await.map_err(failed)
     })?;
-    println!("{} {}", job.id, job.state_name());
+    println!("{} {}", printable(&job.id), job.state_name());
     Ok(())
 }
 
-/// Runs `ftw jobs`: one line per job, newest first.
+/// Runs `ftw jobs`: one line per job, newest first; ids and names with
+/// their control characters replaced (a name's escape sequences must not
+/// reach the terminal).
 pub fn jobs(args: &JobsArgs) -> anyhow::Result<()> {
     let list = runtime()?.block_on(async {
         let client = connect(&args.target).await?;
@@ -416,14 +420,14 @@ pub fn jobs(args: &JobsArgs) -> anyhow::Result<()> {
         writeln!(
             out,
             "{:<10} {:<10} {:>5}/{:<5} {:>11.6} {:>10} {:>11}  {}",
-            j.id,
+            printable(&j.id),
             j.state_name(),
             j.generations_done,
             j.max_generations,
             j.best_fitness,
             ratio_cell(&j),
             j.evaluations,
-            j.name
+            printable(&j.name)
         )?;
     }
     Ok(())

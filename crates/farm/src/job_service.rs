@@ -11,9 +11,10 @@
 use crate::evaluate_call::evaluate_call;
 use crate::job::{history_events, job_to_proto, parse_job};
 use crate::job_state::JobState;
+use crate::peer_text::{check_chars, echoed};
 use crate::proto;
 use crate::proto::job_service_server::JobService;
-use crate::protocol::MAX_SPEC_BYTES;
+use crate::protocol::{MAX_JOB_ID_CHARS, MAX_NAME_CHARS, MAX_SPEC_BYTES};
 use crate::state::Coordinator;
 use crate::store::{JobRow, NewJob, StoreError};
 use ftw_spec::Format;
@@ -69,28 +70,14 @@ fn spec_format(spec: &str, format: i32) -> Result<Format, Status> {
     })
 }
 
-/// A stored job, or NOT_FOUND naming the id.
+/// A stored job, or NOT_FOUND naming the id (INVALID_ARGUMENT when the id
+/// is longer than any the coordinator gives).
 fn stored_job(c: &Coordinator, id: &str) -> Result<JobRow, Status> {
+    check_chars("id", id, MAX_JOB_ID_CHARS)?;
     c.store()
         .job(id)
         .map_err(store_status)?
         .ok_or_else(|| Status::not_found(format!("id: no job {}", echoed(id))))
-}
-
-/// Longest piece of a client's input echoed back in an error message.
-const ECHO_MAX_CHARS: usize = 64;
-
-/// `text` quoted for an error message, cut to [`ECHO_MAX_CHARS`] characters
-/// (a client's 100,000-character id must not come back in the status
-/// metadata, where it would exceed the header limit).
-pub(crate) fn echoed(text: &str) -> String {
-    let count = text.chars().count();
-    if count <= ECHO_MAX_CHARS {
-        format!("{text:?}")
-    } else {
-        let head: String = text.chars().take(ECHO_MAX_CHARS).collect();
-        format!("{head:?}... ({count} characters)")
-    }
 }
 
 /// The `JobService` over the shared [`Coordinator`].
@@ -138,6 +125,7 @@ impl JobService for Jobs {
         request: Request<proto::WatchJobRequest>,
     ) -> Result<Response<EventStream>, Status> {
         let id = request.into_inner().id;
+        check_chars("id", &id, MAX_JOB_ID_CHARS)?;
         let c = self.0.clone();
         // Subscribe before reading the history, so no event falls between.
         let live = c.handle(&id).map(|h| h.events.subscribe());
@@ -271,6 +259,9 @@ impl JobService for Jobs {
 pub(crate) fn submit(c: &Coordinator, spec: &str, format: i32) -> Result<proto::Job, Status> {
     let format = spec_format(spec, format)?;
     let job = parse_job(spec, format).map_err(|e| Status::invalid_argument(e.to_string()))?;
+    if let Some(name) = &job.name {
+        check_chars("name", name, MAX_NAME_CHARS)?;
+    }
     let row = c
         .store()
         .insert_job(NewJob {
@@ -281,7 +272,7 @@ pub(crate) fn submit(c: &Coordinator, spec: &str, format: i32) -> Result<proto::
             max_generations: job.ga.max_generations as u64,
         })
         .map_err(store_status)?;
-    tracing::info!(job = %row.id, name = %row.name, seed = row.seed, "job submitted");
+    tracing::info!(job = %row.id, name = %echoed(&row.name), seed = row.seed, "job submitted");
     // The reply is taken before the job's thread can move the job on.
     let reply = job_to_proto(c.store(), &row);
     c.run(row);

@@ -67,6 +67,7 @@ mod job;
 mod job_service;
 mod job_state;
 mod metrics_http;
+mod peer_text;
 pub mod proto;
 mod protocol;
 mod shutdown;
@@ -87,7 +88,10 @@ pub use coordinator::{serve, ServeError, MIN_TOKEN_CHARS};
 pub use evaluate_call::{EVALUATE_MAX_WAIT, EVALUATE_MAX_WAITING};
 pub use http_thread::{HTTP_HEADER_TIMEOUT, HTTP_MAX_CONNECTIONS};
 pub use job_state::JobState;
-pub use protocol::{MAX_MESSAGE_BYTES, MAX_SPEC_BYTES, VERSION};
+pub use peer_text::printable;
+pub use protocol::{
+    MAX_HEARTBEAT_IDS, MAX_JOB_ID_CHARS, MAX_MESSAGE_BYTES, MAX_NAME_CHARS, MAX_SPEC_BYTES, VERSION,
+};
 pub use shutdown::terminate;
 pub use store::{check_store, recover_store, RecoverReport, StoreError, StoreReport};
 pub use worker::{run as run_worker, WorkerConfig, WorkerError};

@@ -11,3 +11,16 @@ pub const MAX_SPEC_BYTES: usize = 1 << 20;
 
 /// The largest gRPC message either side decodes, in bytes.
 pub const MAX_MESSAGE_BYTES: usize = 16 << 20;
+
+/// The longest name a peer may give, in characters: a job's `name` and a
+/// worker's `Hello.name` (longer ones are `INVALID_ARGUMENT`).
+pub const MAX_NAME_CHARS: usize = 200;
+
+/// The longest job id a client may send, in characters (the coordinator's
+/// ids are `job-N`; longer ones are `INVALID_ARGUMENT`).
+pub const MAX_JOB_ID_CHARS: usize = 64;
+
+/// The most task ids one heartbeat may name: twice the most a worker can
+/// hold (capacity 4096 and a lease-ahead window of 64); a longer heartbeat
+/// ends the session with `INVALID_ARGUMENT`.
+pub const MAX_HEARTBEAT_IDS: usize = 8192;

@@ -9,10 +9,17 @@
 //! A result is handed to the dispatcher as it is; whether it is accepted
 //! (only from the worker that holds the task) is the dispatcher's rule, see
 //! the task's life in `dispatch/`.
+//!
+//! What a session may make the coordinator hold or write is bounded: a name
+//! of at most [`MAX_NAME_CHARS`] characters (logged escaped), heartbeats of
+//! at most [`MAX_HEARTBEAT_IDS`] ids (a longer one ends the session with
+//! `INVALID_ARGUMENT`), and a log line for only the first
+//! [`REJECTIONS_LOGGED`] rejected results of a session and every 1000th
+//! after, each with the running count.
 
 use crate::proto::worker_service_server::WorkerService;
 use crate::proto::{self, worker_message::Message as In};
-use crate::protocol::VERSION;
+use crate::protocol::{MAX_HEARTBEAT_IDS, MAX_NAME_CHARS, VERSION};
 use crate::shutdown::Shutdown;
 use crate::state::Coordinator;
 use std::pin::Pin;
@@ -20,6 +27,10 @@ use std::sync::Arc;
 use tokio_stream::wrappers::UnboundedReceiverStream;
 use tokio_stream::{Stream, StreamExt};
 use tonic::{Request, Response, Status};
+
+/// Rejected results of a session logged one line each; after these, every
+/// 1000th is.
+const REJECTIONS_LOGGED: u64 = 10;
 
 /// The `WorkerService` over the shared [`Coordinator`].
 #[derive(Clone)]
@@ -67,6 +78,7 @@ impl WorkerService for Workers {
                 hello.capacity
             )));
         }
+        crate::peer_text::check_chars("name", &hello.name, MAX_NAME_CHARS)?;
         let c = self.state.clone();
         let mut shutdown = self.shutdown.clone();
         let (tx, rx) = tokio::sync::mpsc::unbounded_channel();
@@ -85,6 +97,8 @@ impl WorkerService for Workers {
             )),
         };
         let _ = tx.send(Ok(welcome));
+        // Ends the session with a status of its own (the reader's refusals).
+        let refuse = tx.clone();
         let id = c.dispatcher().add_worker(
             crate::dispatch::WorkerHello {
                 name: name.clone(),
@@ -96,6 +110,7 @@ impl WorkerService for Workers {
         );
         tokio::spawn(async move {
             let dispatcher = c.dispatcher().clone();
+            let mut rejected: u64 = 0;
             loop {
                 let next = tokio::select! {
                     next = inbound.next() => next,
@@ -105,20 +120,28 @@ impl WorkerService for Workers {
                 };
                 match next {
                     Some(Ok(m)) => match m.message {
-                        Some(In::Result(r)) => complete(&dispatcher, id, &name, r),
+                        Some(In::Result(r)) => complete(&dispatcher, id, &name, r, &mut rejected),
                         Some(In::Results(batch)) => {
                             for r in batch.results {
-                                complete(&dispatcher, id, &name, r);
+                                complete(&dispatcher, id, &name, r, &mut rejected);
                             }
+                        }
+                        Some(In::Heartbeat(h)) if h.task_ids.len() > MAX_HEARTBEAT_IDS => {
+                            tracing::warn!(worker = id, name = ?name, ids = h.task_ids.len(), "heartbeat over the bound: session ended");
+                            let _ = refuse.send(Err(Status::invalid_argument(format!(
+                                "heartbeat.task_ids: at most {MAX_HEARTBEAT_IDS} ids, got {}",
+                                h.task_ids.len()
+                            ))));
+                            break;
                         }
                         Some(In::Heartbeat(h)) => dispatcher.renew(id, &h.task_ids),
                         Some(In::Draining(_)) => dispatcher.set_draining(id),
                         Some(In::Hello(_)) | None => {
-                            tracing::warn!(worker = id, name = %name, "unexpected worker message dropped");
+                            tracing::warn!(worker = id, name = ?name, "unexpected worker message dropped");
                         }
                     },
                     Some(Err(e)) => {
-                        tracing::info!(worker = id, name = %name, error = %e, "worker stream broke");
+                        tracing::info!(worker = id, name = ?name, error = %e, "worker stream broke");
                         break;
                     }
                     None => break,
@@ -130,11 +153,21 @@ impl WorkerService for Workers {
     }
 }
 
-/// Hands one result to the dispatcher, counting it (and its rejection).
-fn complete(dispatcher: &crate::dispatch::Dispatcher, id: u64, name: &str, r: proto::TaskResult) {
+/// Hands one result to the dispatcher, counting it (and its rejection, in
+/// `rejected`: the session's rejections so far, which decide the log line).
+fn complete(
+    dispatcher: &crate::dispatch::Dispatcher,
+    id: u64,
+    name: &str,
+    r: proto::TaskResult,
+    rejected: &mut u64,
+) {
     metrics::counter!("ftw_task_results_total").increment(1);
     if let Err(e) = dispatcher.complete(id, r) {
         metrics::counter!("ftw_task_results_rejected_total").increment(1);
-        tracing::warn!(worker = id, name = %name, reason = %e, "result rejected");
+        *rejected += 1;
+        if *rejected <= REJECTIONS_LOGGED || rejected.checked_rem(1000) == Some(0) {
+            tracing::warn!(worker = id, name = ?name, reason = %e, rejected = *rejected, "result rejected");
+        }
     }
 }
