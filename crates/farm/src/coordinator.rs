@@ -181,9 +181,15 @@ pub async fn serve_started(
     })
     .max_decoding_message_size(MAX_MESSAGE_BYTES);
 
+    // What one peer's connection may hold: 1,024 calls at once (the
+    // Evaluate bound is 256 waiting calls in all), 64 KiB of headers, and a
+    // connection whose peer stops answering pings (HTTP/2 and TCP) is closed.
     let mut builder = tonic::transport::Server::builder()
         .http2_keepalive_interval(Some(Duration::from_secs(10)))
-        .http2_keepalive_timeout(Some(Duration::from_secs(20)));
+        .http2_keepalive_timeout(Some(Duration::from_secs(20)))
+        .max_concurrent_streams(Some(1024))
+        .http2_max_header_list_size(Some(64 << 10))
+        .tcp_keepalive(Some(Duration::from_secs(60)));
     if let Some((cert, key)) = &config.tls {
         let cert_pem = std::fs::read(cert).map_err(|error| ServeError::ReadTls {
             setting: "FTW_TLS_CERT",
