@@ -375,3 +375,74 @@ fn ftw_jobs_prints_names_without_their_escape_sequences() {
         "{text:?}"
     );
 }
+
+/// `ftw ARGS --coordinator URL`: exit status, stdout and stderr.
+fn ftw_at(farm: &Farm, args: &[&str]) -> (bool, String, String) {
+    let url = farm.url();
+    let mut all: Vec<&str> = args.to_vec();
+    all.extend(["--coordinator", &url]);
+    let out = farm.command(&all).stdin(Stdio::null()).output().unwrap();
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// No job could be deleted, so twenty jobs with huge names filled
+/// `ftw jobs` and the dashboard for good. `ftw delete` removes a job that
+/// ended, with its generations, evaluations and result files, for good
+/// (also after a restart, and the store stays sound); a job still queued
+/// or running is refused, and no id is given twice.
+#[test]
+fn an_ended_job_is_deleted_with_its_files_and_a_running_one_is_refused() {
+    let _serial = serial();
+    let mut farm = Farm::new(None);
+    farm.start_coordinator();
+    farm.start_worker(2);
+    let done = farm.submit(&quick_job_file());
+    farm.wait_succeeded(&done, 120);
+    farm.workers.clear();
+    let waiting = farm.submit(&quick_job_file());
+    let (ok, _, err) = ftw_at(&farm, &["delete", &waiting]);
+    assert!(!ok && err.contains("has not ended"), "{err}");
+    let (ok, out, err) = ftw_at(&farm, &["delete", &done]);
+    assert!(ok, "{out}{err}");
+    assert!(
+        out.contains(&format!("{done} deleted (succeeded)")),
+        "{out}"
+    );
+    let gone = |farm: &Farm, id: &str| {
+        let id1 = id.to_string();
+        let e = farm.call(|c| async move { c.job(&id1).await }).unwrap_err();
+        assert_eq!(e.code(), "NOT_FOUND", "{e:?}");
+        let id2 = id.to_string();
+        let e = farm
+            .call(|c| async move { c.fetch_result(&id2).await })
+            .unwrap_err();
+        assert_eq!(e.code(), "NOT_FOUND", "{e:?}");
+        let (_, list, _) = ftw_at(farm, &["jobs"]);
+        assert!(!list.contains(&format!("{id} ")), "{list}");
+    };
+    gone(&farm, &done);
+    // Deleting it again: not found.
+    let (ok, _, err) = ftw_at(&farm, &["delete", &done]);
+    assert!(!ok && err.contains("no job"), "{err}");
+    // A cancelled job can be deleted too.
+    let (ok, _, err) = ftw_at(&farm, &["cancel", &waiting]);
+    assert!(ok, "{err}");
+    let (ok, _, err) = ftw_at(&farm, &["delete", &waiting]);
+    assert!(ok, "{err}");
+    farm.kill_coordinator();
+    let data = farm.dir.path().join("data");
+    let check = farm
+        .command(&["store", "check", data.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(check.status.success(), "{check:?}");
+    farm.start_coordinator();
+    gone(&farm, &done);
+    gone(&farm, &waiting);
+    let next = farm.submit(&quick_job_file());
+    assert_eq!(next, "job-3", "a deleted id is given again");
+}

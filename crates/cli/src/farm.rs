@@ -400,6 +400,16 @@ pub fn cancel(args: &JobIdArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Runs `ftw delete`.
+pub fn delete(args: &JobIdArgs) -> anyhow::Result<()> {
+    let job = runtime()?.block_on(async {
+        let client = connect(&args.target).await?;
+        client.delete(&args.id).await.map_err(failed)
+    })?;
+    println!("{} deleted ({})", printable(&job.id), job.state_name());
+    Ok(())
+}
+
 /// Runs `ftw jobs`: one line per job, newest first; ids and names with
 /// their control characters replaced (a name's escape sequences must not
 /// reach the terminal).

@@ -18,7 +18,7 @@
 //! - `ftw coordinator --listen ADDR --data DIR [--metrics ADDR] [--http ADDR]`, `ftw worker
 //!   --coordinator URL [--capacity N]`, `ftw health`, and the clients `ftw
 //!   submit JOB.toml` (prints the job id), `ftw watch ID`, `ftw result ID --out
-//!   DIR` (the files of `ftw design`), `ftw cancel ID`, `ftw jobs`; the farm
+//!   DIR` (the files of `ftw design`), `ftw cancel ID`, `ftw delete ID`, `ftw jobs`; the farm
 //!   reads FTW_COORDINATOR, FTW_TOKEN, FTW_TLS_CERT/FTW_TLS_KEY (coordinator)
 //!   and FTW_TLS_CA (clients, workers).
 //! - `ftw seed-study JOB.toml [--samples 1000] --out DIR [--generations N]`
@@ -76,6 +76,9 @@ enum Command {
     Result(farm::ResultArgs),
     /// Cancel a queued or running job.
     Cancel(farm::JobIdArgs),
+    /// Delete a job that ended (succeeded, failed or cancelled) and its
+    /// stored generations, evaluations and result files.
+    Delete(farm::JobIdArgs),
     /// List the coordinator's jobs, newest first.
     Jobs(farm::JobsArgs),
     /// Check the coordinator's job store to the last byte, or rebuild a
@@ -107,6 +110,7 @@ fn main() -> ExitCode {
         Command::Watch(args) => farm::watch(&args),
         Command::Result(args) => farm::result(&args),
         Command::Cancel(args) => farm::cancel(&args),
+        Command::Delete(args) => farm::delete(&args),
         Command::Jobs(args) => farm::jobs(&args),
         Command::Store(args) => match store::run(&args) {
             Ok(code) => return code,

@@ -193,6 +193,13 @@ impl JobService for Jobs {
         cancel(&self.0, &request.into_inner().id).map(Response::new)
     }
 
+    async fn delete_job(
+        &self,
+        request: Request<proto::DeleteJobRequest>,
+    ) -> Result<Response<proto::Job>, Status> {
+        delete(&self.0, &request.into_inner().id).map(Response::new)
+    }
+
     async fn get_result(
         &self,
         request: Request<proto::GetResultRequest>,
@@ -276,6 +283,27 @@ pub(crate) fn submit(c: &Coordinator, spec: &str, format: i32) -> Result<proto::
     // The reply is taken before the job's thread can move the job on.
     let reply = job_to_proto(c.store(), &row);
     c.run(row);
+    Ok(reply)
+}
+
+/// Deletes a job that ended (`DeleteJob`): the reply is the job as it was.
+pub(crate) fn delete(c: &Coordinator, id: &str) -> Result<proto::Job, Status> {
+    let row = stored_job(c, id)?;
+    let not_ended = |state: JobState| {
+        Status::failed_precondition(format!(
+            "id: job {id} has not ended ({state:?}); only a succeeded, failed or cancelled job \
+             can be deleted (cancel it first)"
+        ))
+    };
+    if !row.state.is_final() {
+        return Err(not_ended(row.state));
+    }
+    let reply = job_to_proto(c.store(), &row);
+    if !c.store().delete_job(id).map_err(store_status)? {
+        // Deleted by another call meanwhile.
+        return Err(Status::not_found(format!("id: no job {}", echoed(id))));
+    }
+    tracing::info!(job = %id, "job deleted");
     Ok(reply)
 }
 
@@ -401,6 +429,9 @@ mod tests {
         }
         fn results(&self, id: &str) -> Result<Vec<ResultFile>, StoreError> {
             self.inner.results(id)
+        }
+        fn delete_job(&self, id: &str) -> Result<bool, StoreError> {
+            self.inner.delete_job(id)
         }
     }
 

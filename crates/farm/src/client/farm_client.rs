@@ -75,6 +75,19 @@ impl FarmClient {
         Ok(list.into_inner().jobs.into_iter().map(Into::into).collect())
     }
 
+    /// Deletes a job that ended, with everything stored for it; the job as
+    /// it was (`FAILED_PRECONDITION` while it is queued or running).
+    pub async fn delete(&self, id: &str) -> Result<JobStatus, ClientError> {
+        let request = proto::DeleteJobRequest { id: id.to_string() };
+        Ok(self
+            .jobs
+            .clone()
+            .delete_job(request)
+            .await?
+            .into_inner()
+            .into())
+    }
+
     /// Cancels a queued or running job; returns it.
     pub async fn cancel(&self, id: &str) -> Result<JobStatus, ClientError> {
         let request = proto::CancelJobRequest { id: id.to_string() };

@@ -25,6 +25,8 @@ struct Record {
 pub(crate) struct MemoryStore {
     /// Every job by its sequence number (the `N` of `job-N`).
     jobs: Mutex<BTreeMap<u64, Record>>,
+    /// The highest sequence number given (deleted jobs' ids are not reused).
+    last: std::sync::atomic::AtomicU64,
 }
 
 /// The sequence number of an id (`job-12` -> 12).
@@ -54,7 +56,8 @@ impl MemoryStore {
 impl JobStore for MemoryStore {
     fn insert_job(&self, job: NewJob<'_>) -> Result<JobRow, StoreError> {
         let mut jobs = self.lock();
-        let n = jobs.keys().next_back().map_or(1, |n| n + 1);
+        // Under the lock: no two inserts take the same number.
+        let n = self.last.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
         let t = now();
         let row = JobRow {
             id: format!("job-{n}"),
@@ -185,5 +188,15 @@ impl JobStore for MemoryStore {
 
     fn results(&self, id: &str) -> Result<Vec<ResultFile>, StoreError> {
         Ok(self.with(id, |r| r.results.clone()).unwrap_or_default())
+    }
+
+    fn delete_job(&self, id: &str) -> Result<bool, StoreError> {
+        let mut jobs = self.lock();
+        let Some(n) = seq(id) else { return Ok(false) };
+        if !jobs.get(&n).is_some_and(|r| r.row.state.is_final()) {
+            return Ok(false);
+        }
+        jobs.remove(&n);
+        Ok(true)
     }
 }

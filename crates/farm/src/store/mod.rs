@@ -220,6 +220,12 @@ pub(crate) trait JobStore: Send + Sync {
 
     /// The result files of a job, in the order they were stored.
     fn results(&self, id: &str) -> Result<Vec<ResultFile>, StoreError>;
+
+    /// Removes a job that ended and everything stored for it (generations,
+    /// evaluations, result files), atomically; false, and nothing removed,
+    /// when there is no such job or it has not ended. Its id is never given
+    /// again.
+    fn delete_job(&self, id: &str) -> Result<bool, StoreError>;
 }
 
 /// The store `storage` names, opened (the SQLite file checked, or a fresh
@@ -398,6 +404,52 @@ mod tests {
     /// the job thread, starting, stored RUNNING over it. A final state is
     /// final for every writer of every store: the start, a generation, the
     /// result files.
+    /// A job that ended is deleted with its generations, evaluations and
+    /// files; one that has not ended is not; a deleted id is not given
+    /// again, also after the SQLite store is reopened.
+    #[test]
+    fn an_ended_job_is_deleted_with_everything_stored_for_it_and_its_id_not_reused() {
+        let dir = tempfile::tempdir().unwrap();
+        for (name, store) in stores(dir.path()) {
+            let running = store.insert_job(new_job("r")).unwrap();
+            store.save_generation(&running.id, &state(0)).unwrap();
+            assert!(!store.delete_job(&running.id).unwrap(), "{name}: running");
+            assert!(store.job(&running.id).unwrap().is_some(), "{name}");
+            let done = store.insert_job(new_job("d")).unwrap();
+            store.save_generation(&done.id, &state(0)).unwrap();
+            store
+                .save_evaluations(
+                    &done.id,
+                    &[(
+                        key(1.0),
+                        Ok(FitnessRecord {
+                            s_f: 0.5,
+                            s_0max: 1.0,
+                            ratio: 0.5,
+                        }),
+                    )],
+                )
+                .unwrap();
+            assert_eq!(store.evaluation_count(&done.id).unwrap(), 1, "{name}");
+            assert!(store.finish_job(&done.id, &files(), &verified()).unwrap());
+            assert!(store.delete_job(&done.id).unwrap(), "{name}");
+            assert!(store.job(&done.id).unwrap().is_none(), "{name}");
+            assert!(store.last_generation(&done.id).unwrap().is_none(), "{name}");
+            assert_eq!(store.evaluation_count(&done.id).unwrap(), 0, "{name}");
+            assert!(store.results(&done.id).unwrap().is_empty(), "{name}");
+            assert!(!store.delete_job(&done.id).unwrap(), "{name}: twice");
+            assert!(!store.delete_job("job-99").unwrap(), "{name}: unknown");
+            let next = store.insert_job(new_job("n")).unwrap();
+            assert_eq!(next.id, "job-3", "{name}: the deleted id is not reused");
+            assert!(store.set_state(&next.id, JobState::Cancelled, "").unwrap());
+            assert!(store.delete_job(&next.id).unwrap(), "{name}: cancelled");
+        }
+        let reopened = SqliteStore::open(dir.path()).unwrap();
+        let ids: Vec<String> = reopened.jobs().unwrap().into_iter().map(|j| j.id).collect();
+        assert_eq!(ids, ["job-1"]);
+        assert_eq!(reopened.insert_job(new_job("m")).unwrap().id, "job-4");
+    }
+
     #[test]
     fn a_final_state_is_never_overwritten() {
         let dir = tempfile::tempdir().unwrap();

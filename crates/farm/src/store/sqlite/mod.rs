@@ -662,6 +662,28 @@ impl JobStore for SqliteStore {
         Ok(true)
     }
 
+    fn delete_job(&self, id: &str) -> Result<bool, StoreError> {
+        let conn = self.conn();
+        let tx = conn.unchecked_transaction()?;
+        // A damaged row is not removed (its error says so): `store check`
+        // and `recover` are the tools for it.
+        match read_checked(&tx, id)? {
+            Some(row) if row.state.is_final() => {}
+            _ => return Ok(false),
+        }
+        for table in ["generations", "evaluations", "results"] {
+            tx.execute(
+                &format!("DELETE FROM {table} WHERE job_id = ?1"),
+                params![id],
+            )?;
+        }
+        // `seq` is AUTOINCREMENT: `sqlite_sequence` keeps the highest, so
+        // the id is not given again.
+        tx.execute("DELETE FROM jobs WHERE id = ?1", params![id])?;
+        tx.commit()?;
+        Ok(true)
+    }
+
     fn results(&self, id: &str) -> Result<Vec<ResultFile>, StoreError> {
         let conn = self.conn();
         let mut stmt = conn.prepare(
