@@ -446,3 +446,96 @@ fn an_ended_job_is_deleted_with_its_files_and_a_running_one_is_refused() {
     let next = farm.submit(&quick_job_file());
     assert_eq!(next, "job-3", "a deleted id is given again");
 }
+
+/// `GET path` on 127.0.0.1:`port` (HTTP/1.0): the whole answer.
+fn get(port: u16, path: &str) -> String {
+    let mut s = TcpStream::connect(("127.0.0.1", port)).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(20))).unwrap();
+    write!(s, "GET {path} HTTP/1.0\r\nHost: 127.0.0.1:{port}\r\n\r\n").unwrap();
+    let mut text = String::new();
+    s.read_to_string(&mut text).unwrap();
+    text
+}
+
+/// Twenty jobs with 900,000-character names made the one-message job list
+/// exceed the gRPC limit for everyone, and the dashboard page 18 MB. The
+/// list comes in pages (size and token), `ftw jobs` pages through them all,
+/// and the dashboard's table shows the newest 100.
+#[test]
+fn the_job_list_comes_in_pages_that_ftw_jobs_pages_through_and_the_dashboard_cuts() {
+    let _serial = serial();
+    let mut farm = Farm::new(None);
+    let http = free_port();
+    farm.start_coordinator_with(&["--max-jobs", "1", "--http", &format!("127.0.0.1:{http}")]);
+    let spec = std::fs::read_to_string(quick_job_file()).unwrap();
+    let total = ftw_farm::MAX_JOBS_PAGE + 5;
+    farm.call(|c| async move {
+        for _ in 0..total {
+            c.submit(&spec, Format::Toml).await?;
+        }
+        Ok::<_, ftw_farm::ClientError>(())
+    })
+    .unwrap();
+    // Pages of 400: newest first, each id once, the last page without a token.
+    let mut ids = Vec::new();
+    let mut token = String::new();
+    let mut sizes = Vec::new();
+    loop {
+        let t = token.clone();
+        let (page, next) = farm
+            .call(|c| async move { c.jobs_page(400, &t).await })
+            .unwrap();
+        sizes.push(page.len());
+        ids.extend(page.into_iter().map(|j| j.id));
+        if next.is_empty() {
+            break;
+        }
+        token = next;
+    }
+    assert_eq!(sizes, [400, 400, total - 800]);
+    let expected: Vec<String> = (1..=total).rev().map(|n| format!("job-{n}")).collect();
+    assert_eq!(ids, expected);
+    // The default page, and the bounds.
+    let (page, next) = farm
+        .call(|c| async move { c.jobs_page(0, "").await })
+        .unwrap();
+    assert_eq!(page.len(), ftw_farm::MAX_JOBS_PAGE);
+    assert_eq!(next, format!("job-{}", total - ftw_farm::MAX_JOBS_PAGE + 1));
+    let over = ftw_farm::MAX_JOBS_PAGE as u32 + 1;
+    let e = farm
+        .call(|c| async move { c.jobs_page(over, "").await })
+        .unwrap_err();
+    assert_eq!(e.code(), "INVALID_ARGUMENT", "{e:?}");
+    assert!(
+        e.message().contains("page_size: at most 1000"),
+        "{}",
+        e.message()
+    );
+    let e = farm
+        .call(|c| async move { c.jobs_page(10, "bogus").await })
+        .unwrap_err();
+    assert_eq!(e.code(), "INVALID_ARGUMENT", "{e:?}");
+    assert!(e.message().contains("page_token"), "{}", e.message());
+    // `ftw jobs`: a header and every job.
+    let (ok, out, err) = ftw_at(&farm, &["jobs"]);
+    assert!(ok, "{err}");
+    assert_eq!(out.lines().count(), 1 + total, "{err}");
+    assert!(out
+        .lines()
+        .nth(1)
+        .unwrap()
+        .starts_with(&format!("job-{total} ")));
+    assert!(out.lines().last().unwrap().starts_with("job-1 "));
+    // The dashboard's table: the newest 100.
+    let page = get(http, "/");
+    assert!(
+        page.starts_with("HTTP/1.0 200") || page.starts_with("HTTP/1.1 200"),
+        "{}",
+        &page[..200.min(page.len())]
+    );
+    assert_eq!(page.matches("<tr><td><a href=\"/jobs/").count(), 100);
+    assert!(
+        page.contains(&format!("The newest 100 of {total} jobs")),
+        "no note"
+    );
+}

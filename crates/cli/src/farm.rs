@@ -410,14 +410,12 @@ pub fn delete(args: &JobIdArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Runs `ftw jobs`: one line per job, newest first; ids and names with
-/// their control characters replaced (a name's escape sequences must not
-/// reach the terminal).
+/// Runs `ftw jobs`: one line per job, newest first, printed a page of
+/// `ListJobs` at a time; ids and names with their control characters
+/// replaced (a name's escape sequences must not reach the terminal).
 pub fn jobs(args: &JobsArgs) -> anyhow::Result<()> {
-    let list = runtime()?.block_on(async {
-        let client = connect(&args.target).await?;
-        client.jobs().await.map_err(failed)
-    })?;
+    let runtime = runtime()?;
+    let client = runtime.block_on(connect(&args.target))?;
     // Written, not printed: a reader that goes away (`ftw jobs | head -1`)
     // is a broken pipe, which ends the command quietly (see `main`).
     let mut out = std::io::stdout().lock();
@@ -426,19 +424,29 @@ pub fn jobs(args: &JobsArgs) -> anyhow::Result<()> {
         "{:<10} {:<10} {:>11} {:>11} {:>10} {:>11}  name",
         "id", "state", "generations", "search best", "ratio", "evaluations"
     )?;
-    for j in list {
-        writeln!(
-            out,
-            "{:<10} {:<10} {:>5}/{:<5} {:>11.6} {:>10} {:>11}  {}",
-            printable(&j.id),
-            j.state_name(),
-            j.generations_done,
-            j.max_generations,
-            j.best_fitness,
-            ratio_cell(&j),
-            j.evaluations,
-            printable(&j.name)
-        )?;
+    let mut token = String::new();
+    loop {
+        let (page, next) = runtime
+            .block_on(client.jobs_page(0, &token))
+            .map_err(failed)?;
+        for j in page {
+            writeln!(
+                out,
+                "{:<10} {:<10} {:>5}/{:<5} {:>11.6} {:>10} {:>11}  {}",
+                printable(&j.id),
+                j.state_name(),
+                j.generations_done,
+                j.max_generations,
+                j.best_fitness,
+                ratio_cell(&j),
+                j.evaluations,
+                printable(&j.name)
+            )?;
+        }
+        // A token that does not move on would page for ever.
+        if next.is_empty() || next == token {
+            return Ok(());
+        }
+        token = next;
     }
-    Ok(())
 }

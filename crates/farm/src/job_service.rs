@@ -14,7 +14,7 @@ use crate::job_state::JobState;
 use crate::peer_text::{check_chars, echoed};
 use crate::proto;
 use crate::proto::job_service_server::JobService;
-use crate::protocol::{MAX_JOB_ID_CHARS, MAX_NAME_CHARS, MAX_SPEC_BYTES};
+use crate::protocol::{MAX_JOBS_PAGE, MAX_JOB_ID_CHARS, MAX_NAME_CHARS, MAX_SPEC_BYTES};
 use crate::state::Coordinator;
 use crate::store::{JobRow, NewJob, StoreError};
 use ftw_spec::Format;
@@ -106,16 +106,10 @@ impl JobService for Jobs {
 
     async fn list_jobs(
         &self,
-        _request: Request<proto::ListJobsRequest>,
+        request: Request<proto::ListJobsRequest>,
     ) -> Result<Response<proto::ListJobsResponse>, Status> {
-        let store = self.0.store();
-        let jobs = store
-            .jobs()
-            .map_err(store_status)?
-            .iter()
-            .map(|r| job_to_proto(store, r))
-            .collect();
-        Ok(Response::new(proto::ListJobsResponse { jobs }))
+        let r = request.into_inner();
+        list_page(&self.0, r.page_size, &r.page_token).map(Response::new)
     }
 
     type WatchJobStream = EventStream;
@@ -284,6 +278,59 @@ pub(crate) fn submit(c: &Coordinator, spec: &str, format: i32) -> Result<proto::
     let reply = job_to_proto(c.store(), &row);
     c.run(row);
     Ok(reply)
+}
+
+/// The number `N` of a job id `job-N`.
+fn job_number(id: &str) -> Option<u64> {
+    id.strip_prefix("job-")?.parse().ok()
+}
+
+/// A page of the job list (`ListJobs`): the newest `page_size` jobs (0: the
+/// most a page holds) older than the job the token names. The token is the
+/// id of the last job of the previous page, so a page is the same whatever
+/// was submitted or deleted since.
+fn list_page(
+    c: &Coordinator,
+    page_size: u32,
+    page_token: &str,
+) -> Result<proto::ListJobsResponse, Status> {
+    let size = match page_size as usize {
+        0 => MAX_JOBS_PAGE,
+        n if n > MAX_JOBS_PAGE => {
+            return Err(Status::invalid_argument(format!(
+                "page_size: at most {MAX_JOBS_PAGE} (0 for that many), got {n}"
+            )))
+        }
+        n => n,
+    };
+    let before = if page_token.is_empty() {
+        None
+    } else {
+        Some(job_number(page_token).ok_or_else(|| {
+            Status::invalid_argument(format!(
+                "page_token: {} is not a token of this service (send the next_page_token of \
+                 the previous page, or none for the first)",
+                echoed(page_token)
+            ))
+        })?)
+    };
+    let store = c.store();
+    let mut rows: Vec<JobRow> = store
+        .jobs()
+        .map_err(store_status)?
+        .into_iter()
+        .filter(|r| before.is_none_or(|b| job_number(&r.id).is_some_and(|n| n < b)))
+        .collect();
+    let more = rows.len() > size;
+    rows.truncate(size);
+    let next_page_token = match rows.last() {
+        Some(last) if more => last.id.clone(),
+        _ => String::new(),
+    };
+    Ok(proto::ListJobsResponse {
+        jobs: rows.iter().map(|r| job_to_proto(store, r)).collect(),
+        next_page_token,
+    })
 }
 
 /// Deletes a job that ended (`DeleteJob`): the reply is the job as it was.

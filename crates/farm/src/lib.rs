@@ -90,7 +90,8 @@ pub use http_thread::{HTTP_HEADER_TIMEOUT, HTTP_MAX_CONNECTIONS};
 pub use job_state::JobState;
 pub use peer_text::printable;
 pub use protocol::{
-    MAX_HEARTBEAT_IDS, MAX_JOB_ID_CHARS, MAX_MESSAGE_BYTES, MAX_NAME_CHARS, MAX_SPEC_BYTES, VERSION,
+    MAX_HEARTBEAT_IDS, MAX_JOBS_PAGE, MAX_JOB_ID_CHARS, MAX_MESSAGE_BYTES, MAX_NAME_CHARS,
+    MAX_SPEC_BYTES, VERSION,
 };
 pub use shutdown::terminate;
 pub use store::{check_store, recover_store, RecoverReport, StoreError, StoreReport};

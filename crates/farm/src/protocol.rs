@@ -24,3 +24,7 @@ pub const MAX_JOB_ID_CHARS: usize = 64;
 /// hold (capacity 4096 and a lease-ahead window of 64); a longer heartbeat
 /// ends the session with `INVALID_ARGUMENT`.
 pub const MAX_HEARTBEAT_IDS: usize = 8192;
+
+/// The most jobs one `ListJobs` page holds, and the size of a page when the
+/// client names none.
+pub const MAX_JOBS_PAGE: usize = 1000;

@@ -65,14 +65,44 @@ impl FarmClient {
             .into())
     }
 
-    /// Every job, newest first.
+    /// Every job, newest first: every page of `ListJobs` in turn (a
+    /// coordinator older than paging answers all in one).
     pub async fn jobs(&self) -> Result<Vec<JobStatus>, ClientError> {
+        let mut all = Vec::new();
+        let mut token = String::new();
+        loop {
+            let (page, next) = self.jobs_page(0, &token).await?;
+            all.extend(page);
+            // A token that does not move on would page for ever.
+            if next.is_empty() || next == token {
+                return Ok(all);
+            }
+            token = next;
+        }
+    }
+
+    /// One page of the jobs, newest first: at most `page_size` of them (0:
+    /// the coordinator's page, [`crate::MAX_JOBS_PAGE`]) older than the
+    /// page whose token is `page_token` (empty: the first page); and the
+    /// token of the next page, empty after the last.
+    pub async fn jobs_page(
+        &self,
+        page_size: u32,
+        page_token: &str,
+    ) -> Result<(Vec<JobStatus>, String), ClientError> {
         let list = self
             .jobs
             .clone()
-            .list_jobs(proto::ListJobsRequest {})
-            .await?;
-        Ok(list.into_inner().jobs.into_iter().map(Into::into).collect())
+            .list_jobs(proto::ListJobsRequest {
+                page_size,
+                page_token: page_token.to_string(),
+            })
+            .await?
+            .into_inner();
+        Ok((
+            list.jobs.into_iter().map(Into::into).collect(),
+            list.next_page_token,
+        ))
     }
 
     /// Deletes a job that ended, with everything stored for it; the job as

@@ -81,6 +81,10 @@ pub(crate) fn times(job: &JobStatus, now_unix: i64) -> (f64, Option<f64>) {
     (elapsed, eta)
 }
 
+/// The most jobs the jobs table shows (the newest that match its filter):
+/// a page stays small however many jobs are stored.
+pub(crate) const JOBS_SHOWN: usize = 100;
+
 /// The jobs table, optionally only those in state `filter` (the fragment
 /// the jobs page refreshes).
 pub(crate) fn jobs_table(jobs: &[JobStatus], filter: Option<&str>, now_unix: i64) -> String {
@@ -92,9 +96,14 @@ pub(crate) fn jobs_table(jobs: &[JobStatus], filter: Option<&str>, now_unix: i64
 <th class=\"n\">ETA<span class=\"wide\"> (at most)</span></th><th></th></tr></thead><tbody>",
     );
     let mut shown = 0;
+    let mut matching = 0;
     for j in jobs {
         let state = j.state_name();
         if filter.is_some_and(|f| f != state) {
+            continue;
+        }
+        matching += 1;
+        if shown == JOBS_SHOWN {
             continue;
         }
         shown += 1;
@@ -121,6 +130,13 @@ pub(crate) fn jobs_table(jobs: &[JobStatus], filter: Option<&str>, now_unix: i64
     body.push_str("</tbody></table></div>");
     if shown == 0 {
         body.push_str("<p>No jobs.</p>");
+    }
+    if matching > shown {
+        let _ = write!(
+            body,
+            "<p class=\"more\">The newest {shown} of {matching} jobs; <code>ftw jobs</code> lists \
+them all.</p>"
+        );
     }
     body
 }
