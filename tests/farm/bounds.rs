@@ -254,7 +254,7 @@ fn log_bytes(farm: &Farm) -> u64 {
 /// A 1 MiB worker name and stray results wrote 22 MB of log; heartbeats
 /// naming 2 M ids grew the coordinator by 60 MB; twenty jobs with
 /// 900,000-character names made the job list exceed the message limit;
-/// a 100,000-character id was looked up. Each is refused with
+/// a 100,000-character id was looked up; every extra Hello was a log line. Each is refused with
 /// INVALID_ARGUMENT naming the field and the maximum, and what a session
 /// makes the coordinator log stays a few lines.
 #[test]
@@ -302,10 +302,22 @@ fn names_ids_and_heartbeats_are_bounded_and_a_peer_cannot_fill_the_log() {
         })),
     };
     let name = "\u{1b}[2J".to_string() + &"n".repeat(MAX_NAME_CHARS - 4);
+    // And 5,000 Hellos after the first, each dropped.
+    let hello = || proto::WorkerMessage {
+        message: Some(In::Hello(proto::Hello {
+            capacity: 1,
+            version: String::new(),
+            name: String::new(),
+            lease_ahead: false,
+        })),
+    };
     let open = worker_session(
         &farm,
         name,
-        (0..20).map(|i| stray(1_000_000 + i * 1000)).collect(),
+        (0..20)
+            .map(|i| stray(1_000_000 + i * 1000))
+            .chain((0..5000).map(|_| hello()))
+            .collect(),
         Duration::from_secs(3),
     );
     assert!(open.is_ok(), "{open:?}");

@@ -14,8 +14,8 @@
 //! of at most [`MAX_NAME_CHARS`] characters (logged escaped), heartbeats of
 //! at most [`MAX_HEARTBEAT_IDS`] ids (a longer one ends the session with
 //! `INVALID_ARGUMENT`), and a log line for only the first
-//! [`REJECTIONS_LOGGED`] rejected results of a session and every 1000th
-//! after, each with the running count.
+//! [`REJECTIONS_LOGGED`] rejected results (and unexpected messages) of a
+//! session and every 1000th after, each with the running count.
 
 use crate::proto::worker_service_server::WorkerService;
 use crate::proto::{self, worker_message::Message as In};
@@ -28,8 +28,8 @@ use tokio_stream::wrappers::UnboundedReceiverStream;
 use tokio_stream::{Stream, StreamExt};
 use tonic::{Request, Response, Status};
 
-/// Rejected results of a session logged one line each; after these, every
-/// 1000th is.
+/// Rejected results (and unexpected messages) of a session logged one line
+/// each; after these, every 1000th is.
 const REJECTIONS_LOGGED: u64 = 10;
 
 /// The `WorkerService` over the shared [`Coordinator`].
@@ -108,9 +108,12 @@ impl WorkerService for Workers {
             },
             tx,
         );
+        // As the log lines show it: cut and escaped.
+        let name = crate::peer_text::echoed(&name);
         tokio::spawn(async move {
             let dispatcher = c.dispatcher().clone();
             let mut rejected: u64 = 0;
+            let mut unexpected: u64 = 0;
             loop {
                 let next = tokio::select! {
                     next = inbound.next() => next,
@@ -127,7 +130,7 @@ impl WorkerService for Workers {
                             }
                         }
                         Some(In::Heartbeat(h)) if h.task_ids.len() > MAX_HEARTBEAT_IDS => {
-                            tracing::warn!(worker = id, name = ?name, ids = h.task_ids.len(), "heartbeat over the bound: session ended");
+                            tracing::warn!(worker = id, name = %name, ids = h.task_ids.len(), "heartbeat over the bound: session ended");
                             let _ = refuse.send(Err(Status::invalid_argument(format!(
                                 "heartbeat.task_ids: at most {MAX_HEARTBEAT_IDS} ids, got {}",
                                 h.task_ids.len()
@@ -137,11 +140,14 @@ impl WorkerService for Workers {
                         Some(In::Heartbeat(h)) => dispatcher.renew(id, &h.task_ids),
                         Some(In::Draining(_)) => dispatcher.set_draining(id),
                         Some(In::Hello(_)) | None => {
-                            tracing::warn!(worker = id, name = ?name, "unexpected worker message dropped");
+                            unexpected += 1;
+                            if logged(unexpected) {
+                                tracing::warn!(worker = id, name = %name, dropped = unexpected, "unexpected worker message dropped");
+                            }
                         }
                     },
                     Some(Err(e)) => {
-                        tracing::info!(worker = id, name = ?name, error = %e, "worker stream broke");
+                        tracing::info!(worker = id, name = %name, error = %e, "worker stream broke");
                         break;
                     }
                     None => break,
@@ -151,6 +157,13 @@ impl WorkerService for Workers {
         });
         Ok(Response::new(Box::pin(UnboundedReceiverStream::new(rx))))
     }
+}
+
+/// True when the `n`-th (from 1) rejected or unexpected message of a
+/// session gets a log line: the first [`REJECTIONS_LOGGED`] and every
+/// 1000th after.
+fn logged(n: u64) -> bool {
+    n <= REJECTIONS_LOGGED || n.checked_rem(1000) == Some(0)
 }
 
 /// Hands one result to the dispatcher, counting it (and its rejection, in
@@ -166,8 +179,8 @@ fn complete(
     if let Err(e) = dispatcher.complete(id, r) {
         metrics::counter!("ftw_task_results_rejected_total").increment(1);
         *rejected += 1;
-        if *rejected <= REJECTIONS_LOGGED || rejected.checked_rem(1000) == Some(0) {
-            tracing::warn!(worker = id, name = ?name, reason = %e, rejected = *rejected, "result rejected");
+        if logged(*rejected) {
+            tracing::warn!(worker = id, name = %name, reason = %e, rejected = *rejected, "result rejected");
         }
     }
 }

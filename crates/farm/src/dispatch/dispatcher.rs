@@ -144,7 +144,7 @@ impl Dispatcher {
         let mut s = self.lock();
         s.next_worker += 1;
         let id = s.next_worker;
-        tracing::info!(worker = id, name = ?hello.name, capacity = hello.capacity.max(1), lease_ahead = hello.lease_ahead, "worker joined");
+        tracing::info!(worker = id, name = %crate::peer_text::echoed(&hello.name), capacity = hello.capacity.max(1), lease_ahead = hello.lease_ahead, "worker joined");
         s.workers.insert(id, WorkerEntry::new(hello, channel));
         self.pump(&mut s);
         id
@@ -158,7 +158,7 @@ impl Dispatcher {
             for t in w.holding {
                 Self::release(&mut s, t, worker);
             }
-            tracing::info!(worker, name = ?w.name, requeued = n, "worker left");
+            tracing::info!(worker, name = %crate::peer_text::echoed(&w.name), requeued = n, "worker left");
         }
         self.pump(&mut s);
     }
@@ -178,7 +178,7 @@ impl Dispatcher {
             for t in w.holding {
                 Self::release(&mut s, t, worker);
             }
-            tracing::error!(worker, name = ?w.name, requeued = n, reason, "worker quarantined");
+            tracing::error!(worker, name = %crate::peer_text::echoed(&w.name), requeued = n, reason, "worker quarantined");
         }
         self.pump(&mut s);
     }
@@ -203,7 +203,7 @@ impl Dispatcher {
         let mut s = self.lock();
         if let Some(w) = s.workers.get_mut(&worker) {
             w.draining = true;
-            tracing::info!(worker, name = ?w.name, holding = w.holding.len(), "worker draining");
+            tracing::info!(worker, name = %crate::peer_text::echoed(&w.name), holding = w.holding.len(), "worker draining");
         }
     }
 
@@ -319,7 +319,7 @@ impl Dispatcher {
                 worker.window.halve();
                 worker.expired += 1;
                 let _ = worker.channel.send(Ok(cancel_message(id)));
-                tracing::warn!(task = id, worker = w, name = ?worker.name, "lease expired");
+                tracing::warn!(task = id, worker = w, name = %crate::peer_text::echoed(&worker.name), "lease expired");
             }
             Self::release(&mut s, id, w);
         }
