@@ -551,3 +551,49 @@ fn the_job_list_comes_in_pages_that_ftw_jobs_pages_through_and_the_dashboard_cut
         "no note"
     );
 }
+
+/// Half-sent connections to the gRPC port (no HTTP/2 preface) were held
+/// for ever, a descriptor each. Now at most the limit are held, one more
+/// is closed at once, the others at the preface timeout, and clients are
+/// served again.
+#[test]
+fn half_sent_grpc_connections_hold_at_most_the_limit_and_are_closed_at_the_preface_timeout() {
+    let _serial = serial();
+    let mut farm = Farm::new(None);
+    farm.start_coordinator();
+    let pid = farm.coordinator.as_ref().unwrap().child.id();
+    let before = open_fds(pid);
+    let n = ftw_farm::GRPC_MAX_CONNECTIONS + 76;
+    let started = Instant::now();
+    let mut held: Vec<TcpStream> = (0..n)
+        .map(|_| {
+            let mut s = TcpStream::connect(("127.0.0.1", farm.port)).unwrap();
+            // Half the preface.
+            s.write_all(b"PRI * HTTP/2.0\r\n").unwrap();
+            s
+        })
+        .collect();
+    std::thread::sleep(Duration::from_millis(500));
+    let during = open_fds(pid);
+    assert!(
+        during <= before + ftw_farm::GRPC_MAX_CONNECTIONS + 16,
+        "descriptors grew from {before} to {during} with {n} half-sent connections"
+    );
+    assert!(
+        closed_by_server(&mut held[n - 1], Duration::from_secs(2)),
+        "over the limit"
+    );
+    let wait = ftw_farm::GRPC_PREFACE_TIMEOUT + Duration::from_secs(5);
+    assert!(
+        closed_by_server(&mut held[0], wait),
+        "a half-sent connection"
+    );
+    assert!(
+        started.elapsed() >= ftw_farm::GRPC_PREFACE_TIMEOUT - Duration::from_millis(500),
+        "closed before the timeout: {:?}",
+        started.elapsed()
+    );
+    drop(held);
+    let listed = farm.call(|c| async move { c.jobs().await });
+    assert!(listed.is_ok(), "{listed:?}");
+}

@@ -27,7 +27,6 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Duration;
 use thiserror::Error;
-use tokio_stream::wrappers::TcpListenerStream;
 
 /// Why the coordinator cannot start or stopped serving.
 ///
@@ -246,7 +245,10 @@ pub async fn serve_started(
             workers,
             worker_check,
         ))
-        .serve_with_incoming_shutdown(TcpListenerStream::new(listener), signal);
+        .serve_with_incoming_shutdown(
+            crate::grpc_incoming::incoming(listener, config.tls.is_some()),
+            signal,
+        );
     let mut grace = stopping;
     tokio::select! {
         r = server => r?,

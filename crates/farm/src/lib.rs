@@ -61,6 +61,7 @@ mod digest;
 mod dispatch;
 mod evaluate_call;
 mod evaluation;
+mod grpc_incoming;
 mod housekeeping;
 mod http_thread;
 mod job;
@@ -86,6 +87,7 @@ pub use client::{
 pub use config::{CoordinatorConfig, Storage};
 pub use coordinator::{serve, ServeError, MIN_TOKEN_CHARS};
 pub use evaluate_call::{EVALUATE_MAX_WAIT, EVALUATE_MAX_WAITING};
+pub use grpc_incoming::{GRPC_MAX_CONNECTIONS, GRPC_PREFACE_TIMEOUT};
 pub use http_thread::{HTTP_HEADER_TIMEOUT, HTTP_MAX_CONNECTIONS};
 pub use job_state::JobState;
 pub use peer_text::printable;
