@@ -92,21 +92,28 @@ fn jobs_that_can_never_run_are_refused_naming_the_field_and_the_bound() {
 }
 
 /// A 100,000-character id was echoed into the status message, which then
-/// exceeded the header limit: RESOURCE_EXHAUSTED instead of NOT_FOUND.
+/// exceeded the header limit: RESOURCE_EXHAUSTED instead of NOT_FOUND. An
+/// id longer than any the coordinator gives is INVALID_ARGUMENT naming the
+/// maximum, without the echo (issue 37, item 7).
 #[test]
-fn a_huge_job_id_is_not_found_with_the_echo_cut() {
+fn a_huge_job_id_is_invalid_without_the_echo() {
     let _serial = serial();
     let mut farm = Farm::new(None);
     farm.start_coordinator();
     let id = "x".repeat(100_000);
     let e = farm.call(|c| async move { c.job(&id).await }).unwrap_err();
-    assert_eq!(e.code(), "NOT_FOUND", "{e:?}");
+    assert_eq!(e.code(), "INVALID_ARGUMENT", "{e:?}");
     assert!(
         e.message().len() < 200,
         "{} bytes echoed",
         e.message().len()
     );
-    assert!(e.message().contains("100000 characters"), "{}", e.message());
+    assert!(
+        e.message()
+            .contains("id: at most 64 characters, got 100000"),
+        "{}",
+        e.message()
+    );
 }
 
 /// The stock Python `grpcio-reflection` client speaks v1alpha only.
@@ -200,7 +207,7 @@ fn metrics_are_declared_from_the_start_and_only_get_metrics_serves_them() {
     assert!(post.contains(" 405 "), "{post}");
 }
 
-fn threads_of(pid: u32) -> usize {
+pub(super) fn threads_of(pid: u32) -> usize {
     std::fs::read_to_string(format!("/proc/{pid}/status"))
         .ok()
         .and_then(|s| {
@@ -480,7 +487,7 @@ fn clients_and_workers_have_separate_tokens() {
 
 /// A fake worker over the real protocol: it answers every task with
 /// `answer(task)` (None: never answers, only heartbeats), until `stop`.
-fn fake_worker(
+pub(super) fn fake_worker(
     farm: &Farm,
     capacity: u32,
     answer: fn(&proto::Task) -> Option<proto::task_result::Outcome>,
@@ -545,7 +552,7 @@ fn fake_worker(
     })
 }
 
-fn lie(_: &proto::Task) -> Option<proto::task_result::Outcome> {
+pub(super) fn lie(_: &proto::Task) -> Option<proto::task_result::Outcome> {
     Some(proto::task_result::Outcome::Sizes(proto::Sizes {
         s_f: 0.999,
         s_0max: 1.0,
@@ -733,7 +740,7 @@ fn a_full_disk_pauses_the_job_until_space_returns() {
 }
 
 /// CPU seconds (user + system) the process `pid` has used.
-fn cpu_seconds(pid: u32) -> f64 {
+pub(super) fn cpu_seconds(pid: u32) -> f64 {
     let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default();
     // Fields after the command name (which is in parentheses).
     let rest = stat.rsplit(')').next().unwrap_or("");

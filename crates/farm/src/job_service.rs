@@ -11,9 +11,10 @@
 use crate::evaluate_call::evaluate_call;
 use crate::job::{history_events, job_to_proto, parse_job};
 use crate::job_state::JobState;
+use crate::peer_text::{check_chars, echoed};
 use crate::proto;
 use crate::proto::job_service_server::JobService;
-use crate::protocol::MAX_SPEC_BYTES;
+use crate::protocol::{MAX_JOBS_PAGE, MAX_JOB_ID_CHARS, MAX_NAME_CHARS, MAX_SPEC_BYTES};
 use crate::state::Coordinator;
 use crate::store::{JobRow, NewJob, StoreError};
 use ftw_spec::Format;
@@ -69,28 +70,14 @@ fn spec_format(spec: &str, format: i32) -> Result<Format, Status> {
     })
 }
 
-/// A stored job, or NOT_FOUND naming the id.
+/// A stored job, or NOT_FOUND naming the id (INVALID_ARGUMENT when the id
+/// is longer than any the coordinator gives).
 fn stored_job(c: &Coordinator, id: &str) -> Result<JobRow, Status> {
+    check_chars("id", id, MAX_JOB_ID_CHARS)?;
     c.store()
         .job(id)
         .map_err(store_status)?
         .ok_or_else(|| Status::not_found(format!("id: no job {}", echoed(id))))
-}
-
-/// Longest piece of a client's input echoed back in an error message.
-const ECHO_MAX_CHARS: usize = 64;
-
-/// `text` quoted for an error message, cut to [`ECHO_MAX_CHARS`] characters
-/// (a client's 100,000-character id must not come back in the status
-/// metadata, where it would exceed the header limit).
-pub(crate) fn echoed(text: &str) -> String {
-    let count = text.chars().count();
-    if count <= ECHO_MAX_CHARS {
-        format!("{text:?}")
-    } else {
-        let head: String = text.chars().take(ECHO_MAX_CHARS).collect();
-        format!("{head:?}... ({count} characters)")
-    }
 }
 
 /// The `JobService` over the shared [`Coordinator`].
@@ -119,16 +106,10 @@ impl JobService for Jobs {
 
     async fn list_jobs(
         &self,
-        _request: Request<proto::ListJobsRequest>,
+        request: Request<proto::ListJobsRequest>,
     ) -> Result<Response<proto::ListJobsResponse>, Status> {
-        let store = self.0.store();
-        let jobs = store
-            .jobs()
-            .map_err(store_status)?
-            .iter()
-            .map(|r| job_to_proto(store, r))
-            .collect();
-        Ok(Response::new(proto::ListJobsResponse { jobs }))
+        let r = request.into_inner();
+        list_page(&self.0, r.page_size, &r.page_token).map(Response::new)
     }
 
     type WatchJobStream = EventStream;
@@ -138,6 +119,7 @@ impl JobService for Jobs {
         request: Request<proto::WatchJobRequest>,
     ) -> Result<Response<EventStream>, Status> {
         let id = request.into_inner().id;
+        check_chars("id", &id, MAX_JOB_ID_CHARS)?;
         let c = self.0.clone();
         // Subscribe before reading the history, so no event falls between.
         let live = c.handle(&id).map(|h| h.events.subscribe());
@@ -203,6 +185,13 @@ impl JobService for Jobs {
         request: Request<proto::CancelJobRequest>,
     ) -> Result<Response<proto::Job>, Status> {
         cancel(&self.0, &request.into_inner().id).map(Response::new)
+    }
+
+    async fn delete_job(
+        &self,
+        request: Request<proto::DeleteJobRequest>,
+    ) -> Result<Response<proto::Job>, Status> {
+        delete(&self.0, &request.into_inner().id).map(Response::new)
     }
 
     async fn get_result(
@@ -276,6 +265,9 @@ impl JobService for Jobs {
 pub(crate) fn submit(c: &Coordinator, spec: &str, format: i32) -> Result<proto::Job, Status> {
     let format = spec_format(spec, format)?;
     let job = parse_job(spec, format).map_err(|e| Status::invalid_argument(e.to_string()))?;
+    if let Some(name) = &job.name {
+        check_chars("name", name, MAX_NAME_CHARS)?;
+    }
     let row = c
         .store()
         .insert_job(NewJob {
@@ -286,10 +278,84 @@ pub(crate) fn submit(c: &Coordinator, spec: &str, format: i32) -> Result<proto::
             max_generations: job.ga.max_generations as u64,
         })
         .map_err(store_status)?;
-    tracing::info!(job = %row.id, name = %row.name, seed = row.seed, "job submitted");
+    tracing::info!(job = %row.id, name = %echoed(&row.name), seed = row.seed, "job submitted");
     // The reply is taken before the job's thread can move the job on.
     let reply = job_to_proto(c.store(), &row);
     c.run(row);
+    Ok(reply)
+}
+
+/// The number `N` of a job id `job-N`.
+fn job_number(id: &str) -> Option<u64> {
+    id.strip_prefix("job-")?.parse().ok()
+}
+
+/// A page of the job list (`ListJobs`): the newest `page_size` jobs (0: the
+/// most a page holds) older than the job the token names. The token is the
+/// id of the last job of the previous page, so a page is the same whatever
+/// was submitted or deleted since.
+fn list_page(
+    c: &Coordinator,
+    page_size: u32,
+    page_token: &str,
+) -> Result<proto::ListJobsResponse, Status> {
+    let size = match page_size as usize {
+        0 => MAX_JOBS_PAGE,
+        n if n > MAX_JOBS_PAGE => {
+            return Err(Status::invalid_argument(format!(
+                "page_size: at most {MAX_JOBS_PAGE} (0 for that many), got {n}"
+            )))
+        }
+        n => n,
+    };
+    let before = if page_token.is_empty() {
+        None
+    } else {
+        Some(job_number(page_token).ok_or_else(|| {
+            Status::invalid_argument(format!(
+                "page_token: {} is not a token of this service (send the next_page_token of \
+                 the previous page, or none for the first)",
+                echoed(page_token)
+            ))
+        })?)
+    };
+    let store = c.store();
+    let mut rows: Vec<JobRow> = store
+        .jobs()
+        .map_err(store_status)?
+        .into_iter()
+        .filter(|r| before.is_none_or(|b| job_number(&r.id).is_some_and(|n| n < b)))
+        .collect();
+    let more = rows.len() > size;
+    rows.truncate(size);
+    let next_page_token = match rows.last() {
+        Some(last) if more => last.id.clone(),
+        _ => String::new(),
+    };
+    Ok(proto::ListJobsResponse {
+        jobs: rows.iter().map(|r| job_to_proto(store, r)).collect(),
+        next_page_token,
+    })
+}
+
+/// Deletes a job that ended (`DeleteJob`): the reply is the job as it was.
+pub(crate) fn delete(c: &Coordinator, id: &str) -> Result<proto::Job, Status> {
+    let row = stored_job(c, id)?;
+    let not_ended = |state: JobState| {
+        Status::failed_precondition(format!(
+            "id: job {id} has not ended ({state:?}); only a succeeded, failed or cancelled job \
+             can be deleted (cancel it first)"
+        ))
+    };
+    if !row.state.is_final() {
+        return Err(not_ended(row.state));
+    }
+    let reply = job_to_proto(c.store(), &row);
+    if !c.store().delete_job(id).map_err(store_status)? {
+        // Deleted by another call meanwhile.
+        return Err(Status::not_found(format!("id: no job {}", echoed(id))));
+    }
+    tracing::info!(job = %id, "job deleted");
     Ok(reply)
 }
 
@@ -415,6 +481,9 @@ mod tests {
         }
         fn results(&self, id: &str) -> Result<Vec<ResultFile>, StoreError> {
             self.inner.results(id)
+        }
+        fn delete_job(&self, id: &str) -> Result<bool, StoreError> {
+            self.inner.delete_job(id)
         }
     }
 

@@ -61,12 +61,14 @@ mod digest;
 mod dispatch;
 mod evaluate_call;
 mod evaluation;
+mod grpc_incoming;
 mod housekeeping;
 mod http_thread;
 mod job;
 mod job_service;
 mod job_state;
 mod metrics_http;
+mod peer_text;
 pub mod proto;
 mod protocol;
 mod shutdown;
@@ -76,6 +78,7 @@ mod store;
 mod worker;
 mod worker_service;
 
+pub use audit::RECHECK_MAX_RUNNING;
 pub use auth::{AddToken, TokenError};
 pub use client::{
     ClientConfig, ClientError, Evaluated, FarmClient, JobClient, JobEvent, JobResult, JobStatus,
@@ -84,8 +87,14 @@ pub use client::{
 pub use config::{CoordinatorConfig, Storage};
 pub use coordinator::{serve, ServeError, MIN_TOKEN_CHARS};
 pub use evaluate_call::{EVALUATE_MAX_WAIT, EVALUATE_MAX_WAITING};
+pub use grpc_incoming::{GRPC_MAX_CONNECTIONS, GRPC_PREFACE_TIMEOUT};
+pub use http_thread::{HTTP_HEADER_TIMEOUT, HTTP_MAX_CONNECTIONS};
 pub use job_state::JobState;
-pub use protocol::{MAX_MESSAGE_BYTES, MAX_SPEC_BYTES, SERVICE_LOG, VERSION};
+pub use peer_text::printable;
+pub use protocol::{
+    MAX_HEARTBEAT_IDS, MAX_JOBS_PAGE, MAX_JOB_ID_CHARS, MAX_MESSAGE_BYTES, MAX_NAME_CHARS,
+    MAX_SPEC_BYTES, SERVICE_LOG, VERSION,
+};
 pub use shutdown::terminate;
 pub use store::{check_store, recover_store, RecoverReport, StoreError, StoreReport};
 pub use worker::{run as run_worker, WorkerConfig, WorkerError};
