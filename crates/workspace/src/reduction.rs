@@ -64,7 +64,6 @@ const RANK_TOL: f64 = 1e-9;
 
 /// Why a robot reaches a set of task points without volume, if it does: the
 /// arm its joints act as has fewer joints than the task has dimensions, or
-/// fewer that move (the others held by zero-width limits), or
 /// its task Jacobian has rank below the task's dimension at every one of
 /// [`RANK_CONFIGS`] fixed configurations (its joints span fewer directions
 /// everywhere, e.g. a 7-joint 6D arm whose elbow axis is made coaxial with a
@@ -73,23 +72,11 @@ const RANK_TOL: f64 = 1e-9;
 /// solved.
 pub fn thin(robot: &Robot) -> Option<String> {
     let m = robot.task().dimension();
-    let reduction = Reduction::of(robot);
-    let acting = reduction.as_ref().map_or(robot.dof(), |r| r.groups.len());
+    let acting = Reduction::of(robot).map_or(robot.dof(), |r| r.groups.len());
     if acting < m {
         return Some(format!(
             "the arm acts as {acting} joints, fewer than the {m} dimensions of its task: \
              what it reaches has no volume (S_0max = 0)"
-        ));
-    }
-    let limits = reduction
-        .as_ref()
-        .map_or(robot.limits(), |r| r.limits.as_slice());
-    let moving = limits.iter().filter(|a| a.width() > 0.0).count();
-    if moving < m {
-        return Some(format!(
-            "the arm moves {moving} joints (the others are held by zero-width limits), \
-             fewer than the {m} dimensions of its task: what it reaches has no volume \
-             (S_0max = 0)"
         ));
     }
     (span(robot) <= RANK_TOL).then(|| {
@@ -102,7 +89,6 @@ pub fn thin(robot: &Robot) -> Option<String> {
 
 /// How well the joints span the task: the largest over [`RANK_CONFIGS`]
 /// fixed configurations of the `m`-th singular value of the task Jacobian
-/// (the columns of joints held by zero-width limits zeroed)
 /// (position rows in units of the reach, orientation rows in radians)
 /// over its first. 0 for a [`thin`] arm; small (below [`NEARLY_THIN`]) for
 /// an arm within a small tilt of one, whose workspace has almost no volume.
@@ -118,12 +104,6 @@ pub fn span(robot: &Robot) -> f64 {
             let mut jac = kin.task_jacobian(robot.task(), &theta);
             for r in 0..position_rows {
                 jac.row_mut(r).scale_mut(scale);
-            }
-            // A joint held by a zero-width limit spans nothing.
-            for (j, a) in robot.limits().iter().enumerate() {
-                if a.width() == 0.0 {
-                    jac.column_mut(j).fill(0.0);
-                }
             }
             let mut sv: Vec<f64> = jac.singular_values().iter().copied().collect();
             sv.sort_by(|a, b| b.total_cmp(a));
@@ -527,29 +507,6 @@ mod tests {
             (0.0, 0.0, 0.1),
         ];
         assert!(Reduction::of(&robot(TaskKind::SpatialPose, &rows, vec![Arc::FULL; 7])).is_none());
-    }
-
-    /// Held joints move nothing: T1 with two of its four joints held by
-    /// zero-width limits reaches a surface, with one held a volume; a held
-    /// joint's Jacobian column counts for nothing in the span.
-    #[test]
-    fn held_joints_leave_an_arm_thin_when_fewer_than_the_task_move() {
-        let rows = [
-            (85.0, 0.5, -0.29),
-            (-53.0, 0.48, 0.0),
-            (-89.0, 0.76, 0.05),
-            (68.0, 0.95, 1.0),
-        ];
-        let mut limits = vec![Arc::FULL; 4];
-        limits[1] = Arc::point(0.3);
-        let one = robot(TaskKind::SpatialPosition, &rows, limits.clone());
-        assert!(thin(&one).is_none(), "{:?}", thin(&one));
-        assert!(span(&one) > NEARLY_THIN);
-        limits[3] = Arc::point(-0.2);
-        let two = robot(TaskKind::SpatialPosition, &rows, limits);
-        let why = thin(&two).expect("two of four held: a surface");
-        assert!(why.contains("moves 2 joints"), "{why}");
-        assert!(span(&two) < 1e-12, "{}", span(&two));
     }
 
     #[test]

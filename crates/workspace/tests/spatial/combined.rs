@@ -184,7 +184,7 @@ fn split(members: Vec<Member>) -> Split {
         thin: Vec::new(),
     };
     for m in members {
-        if ftw_workspace::thin(&m.robot).is_some() {
+        if ftw_workspace::thin(&m.robot).is_some() || held_thin(&m.robot) {
             s.thin.push(m);
         } else if ftw_workspace::span(&m.robot) < ftw_workspace::NEARLY_THIN {
             s.nearly_thin.push(m);
@@ -193,6 +193,17 @@ fn split(members: Vec<Member>) -> Split {
         }
     }
     s
+}
+
+/// Whether fewer joints of the arm `robot` acts as move within their limits
+/// than its task has dimensions (the others held by zero-width limits): its
+/// points `f(theta)` with `theta` in the limits lie on a set of no volume, so
+/// `S_F = 0` (and the family leaves it out), while `S_0max`, which ignores
+/// the limits, is that of the arm with every joint free.
+fn held_thin(robot: &Robot) -> bool {
+    let arm = ftw_workspace::Reduction::of(robot).map_or_else(|| robot.clone(), |r| r.robot(robot));
+    let moving = arm.limits().iter().filter(|a| a.width() > 0.0).count();
+    moving < robot.task().dimension()
 }
 
 /// Asserts what the issue asks of a family run: every arm at least
@@ -832,7 +843,12 @@ fn thin_arms_reach_nothing_of_volume() {
             ..ftw_workspace::EstimatorSettings::for_task(m.robot.task())
         };
         let e = ftw_workspace::estimate(&m.robot, &settings).expect("estimate");
-        assert_eq!((e.s_0max, e.s_f), (0.0, 0.0), "{}", m.name);
-        assert!(ftw_workspace::thin(&m.robot).is_some());
+        if ftw_workspace::thin(&m.robot).is_some() {
+            assert_eq!((e.s_0max, e.s_f), (0.0, 0.0), "{}", m.name);
+        } else {
+            // Held joints: nothing of volume within the limits.
+            assert!(held_thin(&m.robot), "{}", m.name);
+            assert_eq!(e.s_f, 0.0, "{}", m.name);
+        }
     }
 }
