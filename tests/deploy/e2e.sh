@@ -212,7 +212,14 @@ if has_phase compose || has_phase lan; then
     coord_healthy() { [ "$(docker inspect -f '{{.State.Health.Status}}' "$coord")" = healthy ]; }
     wait_until 90 "coordinator healthy" coord_healthy
     wait_until 30 "gRPC health from the host" client health
-    dashboard_up() { curl -fsS --max-time 5 -b "ftw_token=$FTW_TOKEN" "http://127.0.0.1:$http_port/api/workers" >/dev/null 2>&1; }
+    # Logs in as a browser does (the token in the form, a session id back in the cookie),
+    # then reads the workers' API with that session.
+    dashboard_up() {
+        curl -fsS --max-time 5 -c "$work/dashboard-cookies" -o /dev/null \
+            --data-urlencode "token=$FTW_TOKEN" "http://127.0.0.1:$http_port/login" >/dev/null 2>&1 &&
+            curl -fsS --max-time 5 -b "$work/dashboard-cookies" \
+                "http://127.0.0.1:$http_port/api/workers" >/dev/null 2>&1
+    }
     wait_until 30 "the dashboard on the published port" dashboard_up
     workers_running() {
         [ "$(docker ps -q --filter "label=com.docker.compose.project=$project" \
