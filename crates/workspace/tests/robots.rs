@@ -101,39 +101,51 @@ fn dh_robot(task: TaskKind, rows: &[(f64, f64, f64, f64, f64)]) -> Robot {
     .expect("valid robot")
 }
 
+/// T1's DH rows `(alpha deg, l, d, lo deg, hi deg)`: the 4-joint spatial
+/// positioning robot of DESIGN.md section 8 (`examples/t1.toml`).
+pub(crate) const T1_ROWS: [(f64, f64, f64, f64, f64); 4] = [
+    (85.0, 0.50, -0.29, -146.0, 146.0),
+    (-53.0, 0.48, 0.0, -234.0, 10.0),
+    (-89.0, 0.76, 0.05, -115.0, 132.0),
+    (68.0, 0.95, 1.0, -101.0, 118.0),
+];
+
+/// S5's DH rows: a 5-joint spatial positioning arm (DOR 2),
+/// `examples/spatial5.toml`.
+pub(crate) const S5_ROWS: [(f64, f64, f64, f64, f64); 5] = [
+    (85.0, 0.50, -0.29, -146.0, 146.0),
+    (-53.0, 0.48, 0.0, -234.0, 10.0),
+    (-89.0, 0.76, 0.05, -115.0, 132.0),
+    (68.0, 0.55, 0.5, -101.0, 118.0),
+    (45.0, 0.40, 0.5, -120.0, 120.0),
+];
+
+/// arm7's DH rows (`examples/arm7.toml`): orthogonal spherical wrist, wrist
+/// offset d_5 = 0.4, tool offset l_7 = 0.05, d_7 = 0.15.
+pub(crate) const ARM7_ROWS: [(f64, f64, f64, f64, f64); 7] = [
+    (85.0, 0.50, -0.29, -146.0, 146.0),
+    (-53.0, 0.48, 0.0, -234.0, 10.0),
+    (-89.0, 0.76, 0.05, -115.0, 132.0),
+    (68.0, 0.55, 0.3, -101.0, 118.0),
+    (90.0, 0.0, 0.4, -150.0, 150.0),
+    (-90.0, 0.0, 0.0, 30.0, 120.0),
+    (0.0, 0.05, 0.15, -170.0, 170.0),
+];
+
 /// T1: the 4-joint spatial positioning robot of DESIGN.md section 8.
 pub(crate) fn t1() -> Robot {
-    spatial(&[
-        (85.0, 0.50, -0.29, -146.0, 146.0),
-        (-53.0, 0.48, 0.0, -234.0, 10.0),
-        (-89.0, 0.76, 0.05, -115.0, 132.0),
-        (68.0, 0.95, 1.0, -101.0, 118.0),
-    ])
+    spatial(&T1_ROWS)
 }
 
 /// S5: a 5-joint spatial positioning arm (DOR 2), `examples/spatial5.toml`.
 pub(crate) fn s5() -> Robot {
-    spatial(&[
-        (85.0, 0.50, -0.29, -146.0, 146.0),
-        (-53.0, 0.48, 0.0, -234.0, 10.0),
-        (-89.0, 0.76, 0.05, -115.0, 132.0),
-        (68.0, 0.55, 0.5, -101.0, 118.0),
-        (45.0, 0.40, 0.5, -120.0, 120.0),
-    ])
+    spatial(&S5_ROWS)
 }
 
 /// arm7: the 7-joint spatial-pose arm of `examples/arm7.toml` (orthogonal
 /// spherical wrist, wrist offset d_5 = 0.4, tool offset l_7 = 0.05, d_7 = 0.15).
 pub(crate) fn arm7() -> Robot {
-    pose_arm(&[
-        (85.0, 0.50, -0.29, -146.0, 146.0),
-        (-53.0, 0.48, 0.0, -234.0, 10.0),
-        (-89.0, 0.76, 0.05, -115.0, 132.0),
-        (68.0, 0.55, 0.3, -101.0, 118.0),
-        (90.0, 0.0, 0.4, -150.0, 150.0),
-        (-90.0, 0.0, 0.0, 30.0, 120.0),
-        (0.0, 0.05, 0.15, -170.0, 170.0),
-    ])
+    pose_arm(&ARM7_ROWS)
 }
 
 /// arm7-general: `examples/arm7-general.toml`, arm7 with an offset,

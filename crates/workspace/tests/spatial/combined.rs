@@ -17,30 +17,13 @@
 //! `cargo test --release -p ftw-workspace --test workspace combined_geometry_full -- --ignored --nocapture`.
 
 use super::family::{run_family, Member};
-use crate::robots::spatial;
+use crate::robots::{spatial, ARM7_ROWS as ARM7, S5_ROWS as S5, T1_ROWS as T1};
 use ftw_workspace::Robot;
 
 /// Rows `(alpha deg, l, d, lo deg, hi deg)`.
 type Rows = Vec<(f64, f64, f64, f64, f64)>;
 
-/// S5 (`examples/spatial5.toml`), the DOR-2 base.
-const S5: [(f64, f64, f64, f64, f64); 5] = [
-    (85.0, 0.50, -0.29, -146.0, 146.0),
-    (-53.0, 0.48, 0.0, -234.0, 10.0),
-    (-89.0, 0.76, 0.05, -115.0, 132.0),
-    (68.0, 0.55, 0.5, -101.0, 118.0),
-    (45.0, 0.40, 0.5, -120.0, 120.0),
-];
-
-/// T1 (`examples/t1.toml`), the DOR-1 base.
-const T1: [(f64, f64, f64, f64, f64); 4] = [
-    (85.0, 0.50, -0.29, -146.0, 146.0),
-    (-53.0, 0.48, 0.0, -234.0, 10.0),
-    (-89.0, 0.76, 0.05, -115.0, 132.0),
-    (68.0, 0.95, 1.0, -101.0, 118.0),
-];
-
-/// Points per arm in `cargo test` (on [`SMOKE_ARMS`] arms of the family).
+/// Points per arm in `cargo test` (every [`SMOKE_STRIDE`]-th arm of the family).
 const SMOKE_POINTS: usize = 6;
 /// Arms of the family `cargo test` runs: every this-many-th.
 const SMOKE_STRIDE: usize = 23;
@@ -420,17 +403,6 @@ fn fuzzed_arm_64_has_no_false_positive() {
     let r = run_family(&members, FULL_POINTS, 35_500, MIN_AGREEMENT);
     assert_family(&r, true);
 }
-
-/// arm7 (`examples/arm7.toml`): a spherical wrist at joints 5-7.
-const ARM7: [(f64, f64, f64, f64, f64); 7] = [
-    (85.0, 0.50, -0.29, -146.0, 146.0),
-    (-53.0, 0.48, 0.0, -234.0, 10.0),
-    (-89.0, 0.76, 0.05, -115.0, 132.0),
-    (68.0, 0.55, 0.3, -101.0, 118.0),
-    (90.0, 0.0, 0.4, -150.0, 150.0),
-    (-90.0, 0.0, 0.0, 30.0, 120.0),
-    (0.0, 0.05, 0.15, -170.0, 170.0),
-];
 
 /// The KUKA LBR iiwa 7 R800 (`examples/arms/`): spherical shoulder (joints
 /// 1-3) and wrist (5-7).

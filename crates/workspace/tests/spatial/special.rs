@@ -18,7 +18,7 @@
 use super::cases::rotated_target;
 use super::family::{run_family, Member};
 use crate::oracle::spatial::{Arm, Ik};
-use crate::robots::spatial;
+use crate::robots::{spatial, S5_ROWS as S5, T1_ROWS as T1};
 use ftw_workspace::spatial::SpatialSolver;
 use ftw_workspace::{beta_set, EstimatorSettings, Robot};
 use rand::SeedableRng;
@@ -31,23 +31,6 @@ const FULL_POINTS: usize = 200;
 /// The agreement every arm must reach in the full run, over all its (point,
 /// failure set) pairs, and the family in every run.
 const MIN_AGREEMENT: f64 = 0.99;
-
-/// S5's rows `(alpha deg, l, d, lo deg, hi deg)` (`examples/spatial5.toml`).
-const S5: [(f64, f64, f64, f64, f64); 5] = [
-    (85.0, 0.50, -0.29, -146.0, 146.0),
-    (-53.0, 0.48, 0.0, -234.0, 10.0),
-    (-89.0, 0.76, 0.05, -115.0, 132.0),
-    (68.0, 0.55, 0.5, -101.0, 118.0),
-    (45.0, 0.40, 0.5, -120.0, 120.0),
-];
-
-/// T1's rows (`examples/t1.toml`), the DOR-1 base.
-const T1: [(f64, f64, f64, f64, f64); 4] = [
-    (85.0, 0.50, -0.29, -146.0, 146.0),
-    (-53.0, 0.48, 0.0, -234.0, 10.0),
-    (-89.0, 0.76, 0.05, -115.0, 132.0),
-    (68.0, 0.95, 1.0, -101.0, 118.0),
-];
 
 /// One member of the family: a name and its rows.
 struct Special {
