@@ -59,7 +59,14 @@ fn bits(e: &WorkspaceEstimate) -> (u64, u64) {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(6))]
+    // A fixed seed: CI runs the same cases every time (vary it with
+    // PROPTEST_RNG_SEED; random seeds found the two cases of
+    // equivalences.proptest-regressions).
+    #![proptest_config(ProptestConfig {
+        cases: 6,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(20_261_224),
+        ..ProptestConfig::default()
+    })]
 
     /// Joints `k + 1`, `k + 2` coaxial (`alpha_k = l_k = 0`): locking either
     /// gives the same `S_F`, to the bit (the group acts as one joint; a
@@ -177,7 +184,11 @@ fn negative_and_offset(rows: &Rows, k: usize) -> (WorkspaceEstimate, WorkspaceEs
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(6))]
+    #![proptest_config(ProptestConfig {
+        cases: 6,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(20_261_225),
+        ..ProptestConfig::default()
+    })]
 
     /// A negative `l_k` and its offset form on 4-joint arms (DOR 1): the
     /// same sizes (the reduction writes the first as the second; the two
