@@ -545,7 +545,11 @@ fn the_job_list_comes_in_pages_that_ftw_jobs_pages_through_and_the_dashboard_cut
         "{}",
         &page[..200.min(page.len())]
     );
-    assert_eq!(page.matches("<tr><td><a href=\"/jobs/").count(), 100);
+    assert_eq!(
+        page.matches("<tr><td data-label=\"job\"><a href=\"/jobs/")
+            .count(),
+        100
+    );
     assert!(
         page.contains(&format!("The newest 100 of {total} jobs")),
         "no note"

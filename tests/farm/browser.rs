@@ -3,7 +3,10 @@
 //! client). It logs in, submits one job by pasting it and one by uploading
 //! its file, watches the first one's generation count rise on a page that
 //! is never reloaded, cancels the second from the jobs table, and checks
-//! the workers page against the workers it started. On the way it saves
+//! the workers page against the workers it started; it checks at 390 px
+//! that no column is cut and no chart text is under 10 px, that a cancel
+//! asks first, that the page says when the coordinator stops answering and
+//! comes back, and that logging out ends the session. On the way it saves
 //! screenshots at 1280x800 and at a phone's width (390 px) into
 //! `$FTW_SCREENSHOTS` (default: `target/tmp/screenshots`); `.ci/run` keeps
 //! them as artefacts and `FTW_SCREENSHOTS=docs` renews the ones in docs/.
@@ -82,18 +85,27 @@ async fn browser(driver_port: u16, profile: &Path) -> Client {
         .expect("a WebDriver session with headless Chromium")
 }
 
-/// Sets the page's viewport (not the window) to `w` x `h` CSS pixels.
+/// Sets the page's viewport (not the window) to `w` x `h` CSS pixels: the
+/// window is sized by the difference its frame makes, measured again until
+/// the viewport is right (a window left at a phone's width can report a
+/// frame of the wrong size once).
 async fn viewport(b: &Client, (w, h): (u32, u32)) {
-    let outer = b
-        .execute(
-            "return [window.outerWidth - window.innerWidth, window.outerHeight - window.innerHeight];",
-            vec![],
-        )
-        .await
-        .unwrap();
-    let dw = outer[0].as_u64().unwrap_or(0) as u32;
-    let dh = outer[1].as_u64().unwrap_or(0) as u32;
-    b.set_window_size(w + dw, h + dh).await.unwrap();
+    for _ in 0..3 {
+        let sizes = b
+            .execute(
+                "return [window.outerWidth, window.innerWidth, window.outerHeight, window.innerHeight];",
+                vec![],
+            )
+            .await
+            .unwrap();
+        let n = |i: usize| sizes[i].as_i64().unwrap_or(0);
+        if (n(1), n(3)) == (i64::from(w), i64::from(h)) {
+            return;
+        }
+        let dw = (n(0) - n(1)).max(0) as u32;
+        let dh = (n(2) - n(3)).max(0) as u32;
+        b.set_window_size(w + dw, h + dh).await.unwrap();
+    }
 }
 
 fn screenshot_dir() -> PathBuf {
@@ -213,6 +225,62 @@ async fn wait_text(b: &Client, css: &str, secs: u64, what: &str, pred: impl Fn(&
     }
 }
 
+/// What is wrong with the page's layout at the browser's width: the page
+/// wider than the screen, a cell hidden or cut off (outside a box that
+/// scrolls), chart text under 10 CSS px. Empty when nothing is.
+async fn layout_problems(b: &Client) -> Vec<String> {
+    let found = b
+        .execute(
+            r#"const w=window.innerWidth;const out=[];
+if(document.documentElement.scrollWidth>w+1)out.push('the page is '+document.documentElement.scrollWidth+' px wide on a '+w+' px screen');
+const scrolls=el=>{const p=el.closest('.scroll');if(!p)return false;const cs=getComputedStyle(p);
+ return (cs.overflowX==='auto'||cs.overflowX==='scroll')&&p.getBoundingClientRect().right<=w+1;};
+document.querySelectorAll('main td, main th').forEach(c=>{const txt=c.textContent.trim();
+ if(c.closest('table.rows thead'))return;
+ if(getComputedStyle(c).display==='none'){if(txt!=='')out.push('hidden cell: '+txt);return;}
+ const r=c.getBoundingClientRect();if(r.width===0&&txt!==''){out.push('cell of no width: '+txt);return;}
+ if(r.right>w+1&&!scrolls(c))out.push('cell cut at '+Math.round(r.right)+' px: '+txt);});
+document.querySelectorAll('div.chart svg text').forEach(t=>{const m=t.getScreenCTM();
+ const px=parseFloat(getComputedStyle(t).fontSize)*Math.hypot(m.a,m.b);
+ if(px<10)out.push('chart text of '+px.toFixed(1)+' px: '+t.textContent);});
+if(document.querySelectorAll('div.chart svg text').length===0&&document.querySelector('div.chart'))out.push('a chart without text');
+return out;"#,
+            vec![],
+        )
+        .await
+        .unwrap();
+    found
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap().to_string())
+        .collect()
+}
+
+/// The smallest text of the workspace plot on the page, in CSS px: its
+/// smallest `font-size` in drawing units, scaled by its shown width over
+/// its `viewBox` width.
+async fn plot_text_px(b: &Client) -> f64 {
+    let v = b
+        .execute_async(
+            r#"const done=arguments[arguments.length-1];const img=document.querySelector('img.plot');
+fetch(img.src).then(r=>r.text()).then(t=>{const vb=t.match(/viewBox="([-\d. ]+)"/);
+ const vw=parseFloat(vb[1].trim().split(/\s+/)[2]);
+ const sizes=[...t.matchAll(/font-size="([\d.]+)"/g)].map(m=>parseFloat(m[1]));
+ done(Math.min(...sizes)*img.getBoundingClientRect().width/vw);}).catch(e=>done(-1));"#,
+            vec![],
+        )
+        .await
+        .unwrap();
+    v.as_f64().unwrap()
+}
+
+/// Checks the page at the browser's width: [`layout_problems`] finds none.
+async fn assert_layout(b: &Client, what: &str) {
+    let problems = layout_problems(b).await;
+    assert!(problems.is_empty(), "{what}: {problems:#?}");
+}
+
 /// The job's record by gRPC, from a thread of its own (the browser's
 /// runtime cannot block on another).
 fn job_of(farm: &Farm, id: &str) -> JobStatus {
@@ -258,14 +326,14 @@ fn in_a_real_browser_the_dashboard_logs_in_submits_watches_cancels_and_counts_wo
         assert_eq!(path(&b).await, "/login");
         let field = b.find(Locator::Css("input[name=token]")).await.unwrap();
         field.send_keys("wrong").await.unwrap();
-        click(&b, "form button").await;
+        click(&b, "main form button").await;
         wait_text(&b, "main", 10, "the wrong token refused", |t| {
             t.contains("not the coordinator's client token")
         })
         .await;
         let field = b.find(Locator::Css("input[name=token]")).await.unwrap();
         field.send_keys(TOKEN).await.unwrap();
-        click(&b, "form button").await;
+        click(&b, "main form button").await;
         wait_path(&b, "/").await;
         assert!(!b.current_url().await.unwrap().as_str().contains(TOKEN));
         // The cookie is HttpOnly: the page's scripts cannot read it.
@@ -277,7 +345,7 @@ fn in_a_real_browser_the_dashboard_logs_in_submits_watches_cancels_and_counts_wo
         let bad = watched_job("refused", 1).replace("population = 24", "population = 0");
         let spec = b.find(Locator::Id("spec")).await.unwrap();
         spec.send_keys(&bad).await.unwrap();
-        click(&b, "form button").await;
+        click(&b, "main form button").await;
         let error = text(&b, "pre.error").await;
         assert!(error.starts_with("error: ga.population"), "{error}");
         let kept = spec_text(&b).await;
@@ -288,7 +356,7 @@ fn in_a_real_browser_the_dashboard_logs_in_submits_watches_cancels_and_counts_wo
         b.goto(&format!("{base}/submit")).await.unwrap();
         let spec = b.find(Locator::Id("spec")).await.unwrap();
         spec.send_keys(&watched_job("pasted", 42)).await.unwrap();
-        click(&b, "form button").await;
+        click(&b, "main form button").await;
         let watched = landed_on_job(&b).await;
         assert_eq!(job_of(&farm, &watched).name, "pasted");
 
@@ -348,14 +416,28 @@ fn in_a_real_browser_the_dashboard_logs_in_submits_watches_cancels_and_counts_wo
             );
             tokio::time::sleep(Duration::from_millis(50)).await;
         }
-        click(&b, "form button[type=submit]").await;
+        click(&b, "main form button[type=submit]").await;
         let cancelled = landed_on_job(&b).await;
         assert_eq!(job_of(&farm, &cancelled).name, "uploaded");
 
-        // Cancel it from the jobs table.
+        // Cancel it from the jobs table: the link asks first; keeping it
+        // running changes nothing, confirming cancels it.
         b.goto(&format!("{base}/")).await.unwrap();
-        let button = format!("form[action=\"/jobs/{cancelled}/cancel\"] button");
-        click(&b, &button).await;
+        let link = format!("a.cancel[href=\"/jobs/{cancelled}/cancel\"]");
+        click(&b, &link).await;
+        wait_path(&b, &format!("/jobs/{cancelled}/cancel")).await;
+        assert!(text(&b, "main").await.contains("cannot be resumed"));
+        screenshot(&b, "dashboard-cancel-confirm", WIDE).await;
+        click(&b, "#keep").await;
+        wait_path(&b, &format!("/jobs/{cancelled}")).await;
+        assert!(
+            !job_of(&farm, &cancelled).is_final(),
+            "keeping it running cancelled it"
+        );
+        b.goto(&format!("{base}/")).await.unwrap();
+        click(&b, &link).await;
+        wait_path(&b, &format!("/jobs/{cancelled}/cancel")).await;
+        click(&b, "#confirm-cancel").await;
         wait_path(&b, &format!("/jobs/{cancelled}")).await;
         wait_text(&b, "#state", 10, "cancelled", |t| t == "cancelled").await;
         assert_eq!(job_of(&farm, &cancelled).state, Some(JobState::Cancelled));
@@ -390,8 +472,47 @@ fn in_a_real_browser_the_dashboard_logs_in_submits_watches_cancels_and_counts_wo
         b.goto(&format!("{base}/jobs/{done}")).await.unwrap();
         wait_text(&b, "#state", 60, "succeeded", |t| t == "succeeded").await;
         b.refresh().await.unwrap();
+        // Its figures say what they are: the ratio as a percent at its
+        // fidelity, S_F and S_0max in units, why the search stopped.
         let ratio = text(&b, "#ratio").await;
-        assert!(ratio.ends_with(" at grid 0.025"), "{ratio}");
+        assert!(
+            ratio.ends_with("% at grid 0.025") && ratio.contains('.'),
+            "{ratio}"
+        );
+        let result: serde_json::Value = serde_json::from_slice(&farm.result_json(&done)).unwrap();
+        assert_eq!(
+            ratio,
+            format!(
+                "{:.2}% at grid 0.025",
+                100.0 * result["ratio"].as_f64().unwrap()
+            )
+        );
+        for (css, key) in [("#s-f", "s_f"), ("#s-0max", "s_0max")] {
+            let shown = text(&b, css).await;
+            assert!(shown.ends_with(" m^2"), "{css}: {shown}");
+            let v: f64 = shown.split_whitespace().next().unwrap().parse().unwrap();
+            let stored = result[key].as_f64().unwrap();
+            assert!(
+                (v - stored).abs() <= 1e-4 * stored.abs(),
+                "{css}: {shown} vs {stored}"
+            );
+        }
+        let stop = text(&b, "#stop").await;
+        assert!(
+            stop.starts_with("converged:") || stop.starts_with("generation cap:"),
+            "{stop}"
+        );
+        assert!(text(&b, "#submitted").await.ends_with(" UTC"));
+        assert!(text(&b, "details.defs")
+            .await
+            .contains("What these figures are"));
+        // Result files are offered as downloads.
+        let link = b
+            .find(Locator::Css("ul.files a[download=\"result.json\"]"))
+            .await
+            .unwrap();
+        let href = link.attr("href").await.unwrap().unwrap();
+        assert_eq!(href, format!("/jobs/{done}/files/result.json?download"));
         let plot = b.find(Locator::Css("img.plot")).await.unwrap();
         let deadline = Instant::now() + Duration::from_secs(10);
         loop {
@@ -422,27 +543,125 @@ fn in_a_real_browser_the_dashboard_logs_in_submits_watches_cancels_and_counts_wo
         .await
         .unwrap();
         screenshot(&b, "dashboard-job-workspace", WIDE).await;
+        let px = plot_text_px(&b).await;
+        assert!(
+            px >= 10.0,
+            "the workspace plot's text is {px:.1} px at 1280 px"
+        );
+        assert_layout(&b, "a succeeded job's page at 1280 px").await;
 
-        // At a phone's width: the jobs table and a job's page.
+        // An unknown job id is a page that says so.
+        b.goto(&format!("{base}/jobs/job-999")).await.unwrap();
+        assert!(text(&b, "main").await.contains("There is no job job-999"));
+
+        // The active filter is shown.
+        b.goto(&format!("{base}/?state=running")).await.unwrap();
+        assert_eq!(text(&b, "nav.filter strong").await, "running");
+        assert_eq!(text(&b, "h1").await, "Jobs: running");
+
+        // At a phone's width every page reads: no column cut, no text of
+        // the charts under 10 px, nothing wider than the screen but what
+        // scrolls in its own box.
         viewport(&b, PHONE).await;
         b.goto(&format!("{base}/")).await.unwrap();
         wait_text(&b, "#jobs", 10, "the jobs listed", |t| t.contains(&watched)).await;
+        assert!(text(&b, "#jobs").await.contains("pasted"), "the name shown");
+        assert_layout(&b, "the jobs page at 390 px").await;
         screenshot(&b, "dashboard-jobs-phone", PHONE).await;
         b.goto(&format!("{base}/jobs/{watched}")).await.unwrap();
+        wait_text(&b, "#live", 10, "the chart", |t| t.contains("Convergence")).await;
+        assert_layout(&b, "a running job's page at 390 px").await;
         screenshot(&b, "dashboard-job-phone", PHONE).await;
-        // Nothing wider than the phone's screen but what scrolls inside.
-        let wide = b
-            .execute(
-                "return document.documentElement.scrollWidth > window.innerWidth;",
-                vec![],
-            )
-            .await
-            .unwrap();
-        assert_eq!(
-            wide.as_bool(),
-            Some(false),
-            "the job page is wider than a phone"
+        b.goto(&format!("{base}/jobs/{done}")).await.unwrap();
+        assert_layout(&b, "a succeeded job's page at 390 px").await;
+        let px = plot_text_px(&b).await;
+        assert!(
+            px >= 10.0,
+            "the workspace plot's text is {px:.1} px at 390 px"
         );
+        b.execute(
+            "document.querySelector('table.dh').scrollIntoView();",
+            vec![],
+        )
+        .await
+        .unwrap();
+        screenshot(&b, "dashboard-job-done-phone", PHONE).await;
+        b.goto(&format!("{base}/workers")).await.unwrap();
+        assert_layout(&b, "the workers page at 390 px").await;
+        // The columns a phone lost before: each labelled and shown.
+        for label in ["evaluations/s", "state"] {
+            let css = format!("main tbody td[data-label=\"{label}\"]");
+            let cell = b.find(Locator::Css(&css)).await.unwrap();
+            assert!(cell.is_displayed().await.unwrap(), "{label} hidden");
+        }
+        assert_eq!(
+            text(&b, "main tbody td[data-label=\"state\"]").await,
+            "serving"
+        );
+        screenshot(&b, "dashboard-workers-phone", PHONE).await;
+
+        // The coordinator stops: the running job's page says it lost the
+        // connection and since when; restarted, it says the session is
+        // gone (sessions live in the coordinator's memory) and after a new
+        // login the page is current again.
+        // A job that runs for as long as this takes (the watched one may
+        // have ended).
+        viewport(&b, WIDE).await;
+        let long = farm.dir.path().join("long.toml");
+        let spec = watched_job("kept-running", 9)
+            .replace("max_generations = 60", "max_generations = 100000")
+            .replace("stall_generations = 100", "stall_generations = 100000");
+        std::fs::write(&long, spec).unwrap();
+        let running = farm.submit(&long);
+        b.goto(&format!("{base}/jobs/{running}")).await.unwrap();
+        wait_text(&b, "#live", 60, "the chart", |t| t.contains("Convergence")).await;
+        assert!(
+            !b.find(Locator::Id("conn"))
+                .await
+                .unwrap()
+                .is_displayed()
+                .await
+                .unwrap(),
+            "a banner while the coordinator answers"
+        );
+        farm.kill_coordinator();
+        wait_text(&b, "#conn", 30, "the lost-connection banner", |t| {
+            t.starts_with("Lost the connection to the coordinator at")
+        })
+        .await;
+        screenshot(&b, "dashboard-coordinator-down", WIDE).await;
+        farm.start_coordinator_with(&["--http", &format!("127.0.0.1:{port}")]);
+        wait_text(&b, "#conn", 30, "the log-in-again banner", |t| {
+            t.contains("log in again")
+        })
+        .await;
+        click(&b, "#conn a").await;
+        wait_path(&b, "/login").await;
+        let field = b.find(Locator::Css("input[name=token]")).await.unwrap();
+        field.send_keys(TOKEN).await.unwrap();
+        click(&b, "main form button").await;
+        wait_path(&b, "/").await;
+        b.goto(&format!("{base}/jobs/{running}")).await.unwrap();
+        // The job was resumed from its stored generations.
+        wait_text(&b, "#state", 30, "the resumed job running", |t| {
+            t == "running"
+        })
+        .await;
+        assert!(
+            !b.find(Locator::Id("conn"))
+                .await
+                .unwrap()
+                .is_displayed()
+                .await
+                .unwrap(),
+            "the banner after logging in again"
+        );
+
+        // Log out: the session ends and every page leads to the login form.
+        click(&b, "header form.logout button").await;
+        wait_path(&b, "/login").await;
+        b.goto(&format!("{base}/workers")).await.unwrap();
+        assert_eq!(path(&b).await, "/login", "a page after logging out");
 
         b.close().await.unwrap();
     });

@@ -107,7 +107,10 @@ fn the_dashboard_needs_the_token_cookie_and_shows_jobs_charts_files_and_workers(
         .split("<tr>")
         .find(|r| r.contains(&format!(">{id}<")))
         .unwrap_or_else(|| panic!("{id} not listed: {jobs}"));
-    assert!(row.contains("succeeded") && row.contains("10/10"), "{row}");
+    assert!(
+        row.contains("succeeded") && row.contains("10 of 10"),
+        "{row}"
+    );
     let running = get(port, &request("GET", "/?state=running", cookie, ""));
     assert!(!body(&running).contains(&format!(">{id}<")), "the filter");
     let page = get(port, &request("GET", &format!("/jobs/{id}"), cookie, ""));

@@ -41,7 +41,7 @@ mod run_dir;
 mod seed_study;
 mod workspace_plot;
 
-pub use convergence_chart::{convergence_chart, convergence_svg, Series};
+pub use convergence_chart::{convergence_chart, convergence_svg, ChartLayout, Series};
 pub use convergence_table::{ConvergenceRow, ConvergenceTable};
 pub use design_files::{fidelity_text, render_design, write_files, DesignFiles, ReportError};
 pub use evaluation_report::{acts_as, EvaluationReport};

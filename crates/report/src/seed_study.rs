@@ -101,6 +101,7 @@ pub fn runs_convergence_svg(
     }
     convergence_chart(
         &caption,
+        crate::ChartLayout::FILE,
         &[
             series(&runs.seeded, "seeded"),
             series(&runs.random, "random"),

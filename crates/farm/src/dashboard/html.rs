@@ -24,17 +24,47 @@ pub(crate) fn escape(s: &str) -> String {
     out
 }
 
+/// The pages' style. On a phone (under 40em) the jobs and workers tables
+/// (`table.rows`) become one block per row with each cell labelled, so no
+/// column is cut; the DH table's limits wrap after `to` (and it scrolls in
+/// its own box if it still does not fit); the chart takes the
+/// page's width (its text is sized for that, `ChartLayout::SCREEN`); the
+/// workspace plot (a result file drawn 1500 units wide with 14-unit text at
+/// the smallest) is never shown under 1080 px, where that text is 10 px, and
+/// scrolls sideways in its own box on a narrower screen.
 const STYLE: &str = "body{font-family:system-ui,sans-serif;margin:0;color:#222}\
 header{background:#1f3a5f;color:#fff;padding:.6em 1em;display:flex;gap:1.5em;align-items:baseline;flex-wrap:wrap}\
 header a{color:#fff}main{padding:1em;max-width:72em}\
 table{border-collapse:collapse;width:100%}th,td{padding:.35em .6em;border-bottom:1px solid #ddd;text-align:left}\
 td.n,th.n{text-align:right;font-variant-numeric:tabular-nums}\
 .state{font-weight:600}.failed{color:#b00}.succeeded{color:#070}.running{color:#05a}\
-nav.filter{display:flex;flex-wrap:wrap;gap:.3em .9em;margin-bottom:.6em}\
-.scroll{overflow-x:auto}td a{white-space:nowrap}table.kv{width:auto}table.kv th{padding-right:2em}\
-svg,img.plot{max-width:100%;height:auto}\
+nav.filter{display:flex;flex-wrap:wrap;gap:.3em .9em;margin-bottom:.6em}nav.filter strong{border-bottom:2px solid #1f3a5f}\
+.scroll{overflow-x:auto;max-width:100%}td a{white-space:nowrap}table.kv{width:auto}table.kv th{padding-right:2em}\
+table.dh td{white-space:nowrap}table.dh td.lim{white-space:normal}table.dh td.lim span{white-space:nowrap}\
+div.chart svg{width:100%;max-width:40em;height:auto}img.plot{width:100%;min-width:1080px;height:auto}\
+abbr{text-decoration:underline dotted;cursor:help}details.defs{margin:1em 0}details.defs dd{margin:0 0 .5em 1em}\
+#conn{padding:.6em 1em;font-weight:600}#conn.down{background:#fde2e1;color:#8a1010}#conn.back{background:#e3f4e3;color:#0b5a0b}\
+body.stale #live,body.stale #jobs{opacity:.55}.hint{display:none}\
 textarea{width:100%;font-family:monospace}pre.error{color:#b00;white-space:pre-wrap}\
-@media (max-width:40em){td,th{padding:.25em .3em;font-size:.85em}.wide{display:none}}";
+@media (max-width:40em){td,th{padding:.25em .3em;font-size:.9em}main{padding:.6em 1em}\
+table.rows thead{display:none}table.rows tr{display:block;border-bottom:2px solid #bbb;padding:.3em 0}\
+table.rows td{display:flex;justify-content:space-between;gap:1em;border:0;text-align:right}\
+table.rows td::before{content:attr(data-label);font-weight:600;text-align:left}\
+table.rows td:empty{display:none}.hint{display:block;font-size:.9em;color:#555}}";
+
+/// The script every page carries: `ftwConn('down' | 'ok' | 'login')`,
+/// called by a page's live part when the coordinator stops answering,
+/// answers again, or no longer knows the session (it restarted): a banner
+/// says which and since when, and the figures are greyed while they are
+/// old.
+const CONNECTION_SCRIPT: &str = "<script nonce=\"FTW-SCRIPT-NONCE\">(()=>{const c=document.getElementById('conn');\
+let since=null;const t=()=>new Date().toLocaleTimeString();\
+window.ftwConn=s=>{if(s==='ok'){if(since!==null){since=null;document.body.classList.remove('stale');\
+c.className='back';c.textContent='The coordinator answers again (since '+t()+'); the figures are current.';}return;}\
+if(since===null)since=t();document.body.classList.add('stale');c.hidden=false;c.className='down';\
+if(s==='login'){c.textContent='The coordinator does not know this session (it restarted, or the session ended): ';\
+const a=document.createElement('a');a.href='/login';a.textContent='log in again';c.append(a);c.append('.');return;}\
+c.textContent='Lost the connection to the coordinator at '+since+': the figures below are as of then. Retrying every few seconds.';};})();</script>";
 
 /// How the pages open their own scripts; the dashboard gives each answer
 /// a nonce of its own in place of the mark (and only there: text from a
@@ -43,15 +73,31 @@ pub(crate) const SCRIPT_TAG: &str = "<script nonce=\"FTW-SCRIPT-NONCE\">";
 
 /// A whole page: the header with the navigation, then `body`.
 pub(crate) fn page(title: &str, body: &str) -> String {
+    shell(title, body, true)
+}
+
+/// A page, with the log-out button when `logged_in` (every page but the
+/// login form).
+fn shell(title: &str, body: &str, logged_in: bool) -> String {
+    let logout = if logged_in {
+        "<form method=\"post\" action=\"/logout\" class=\"logout\"><button type=\"submit\">Log out</button></form>"
+    } else {
+        ""
+    };
     format!(
         "<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\">\
 <meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\
 <title>{t} - FTW farm</title><style>{STYLE}</style></head><body>\
-<header><strong>FTW farm</strong><a href=\"/\">Jobs</a><a href=\"/workers\">Workers</a><a href=\"/submit\">Submit</a></header>\
-<main><h1>{t}</h1>{body}</main>\
-<footer><form method=\"post\" action=\"/logout\"><button type=\"submit\">Log out</button></form></footer></body></html>",
+<header><strong>FTW farm</strong><a href=\"/\">Jobs</a><a href=\"/workers\">Workers</a><a href=\"/submit\">Submit</a>{logout}</header>\
+<div id=\"conn\" role=\"status\" hidden></div>\
+<main><h1>{t}</h1>{body}</main>{CONNECTION_SCRIPT}</body></html>",
         t = escape(title)
     )
+}
+
+/// A ratio as every page shows it: `33.33%`.
+pub(crate) fn percent(r: f64) -> String {
+    format!("{:.2}%", 100.0 * r)
 }
 
 /// `s` seconds as `1 h 02 min`, `3 min 05 s` or `12 s`.
@@ -89,11 +135,11 @@ pub(crate) const JOBS_SHOWN: usize = 100;
 /// the jobs page refreshes).
 pub(crate) fn jobs_table(jobs: &[JobStatus], filter: Option<&str>, now_unix: i64) -> String {
     let mut body = String::from(
-        "<div class=\"scroll\"><table><thead><tr><th>job</th><th class=\"wide\">name</th><th>state</th>\
-<th class=\"n\">gen<span class=\"wide\">eration</span></th><th class=\"n wide\">search best</th>\
-<th class=\"n\">ratio</th>\
-<th class=\"n wide\">evaluations</th><th class=\"n wide\">time</th>\
-<th class=\"n\">ETA<span class=\"wide\"> (at most)</span></th><th></th></tr></thead><tbody>",
+        "<div class=\"scroll\"><table class=\"rows\"><thead><tr><th>job</th><th>name</th><th>submitted</th><th>state</th>\
+<th class=\"n\">generation</th><th class=\"n\" title=\"the best ratio the search found, at the job's own fidelity\">search best</th>\
+<th class=\"n\" title=\"S_F / S_0max of the design, at the verification fidelity\">ratio (verified)</th>\
+<th class=\"n\">evaluations</th><th class=\"n\">time</th>\
+<th class=\"n\" title=\"the search's time left, at most\">search ETA</th><th></th></tr></thead><tbody>",
     );
     let mut shown = 0;
     let mut matching = 0;
@@ -110,20 +156,23 @@ pub(crate) fn jobs_table(jobs: &[JobStatus], filter: Option<&str>, now_unix: i64
         let (elapsed, eta) = times(j, now_unix);
         let _ = write!(
             body,
-            "<tr><td><a href=\"/jobs/{id}\">{id}</a></td><td class=\"wide\">{name}</td>\
-<td class=\"state {state}\">{shown}</td><td class=\"n\">{done}/{max}</td>\
-<td class=\"n wide\">{best}</td><td class=\"n\">{ratio}</td><td class=\"n wide\">{evals}</td><td class=\"n wide\">{t}</td><td class=\"n\">{eta}</td>\
-<td>{cancel}</td></tr>",
+            "<tr><td data-label=\"job\"><a href=\"/jobs/{id}\">{id}</a></td><td data-label=\"name\">{name}</td>\
+<td data-label=\"submitted\">{submitted}</td>\
+<td data-label=\"state\" class=\"state {state}\">{shown}</td><td data-label=\"generation\" class=\"n\">{done} of {max}</td>\
+<td data-label=\"search best\" class=\"n\">{best}</td><td data-label=\"ratio (verified)\" class=\"n\">{ratio}</td>\
+<td data-label=\"evaluations\" class=\"n\">{evals}</td><td data-label=\"time\" class=\"n\">{t}</td>\
+<td data-label=\"search ETA\" class=\"n\">{eta}</td><td>{cancel}</td></tr>",
             id = escape(&j.id),
             name = escape(&j.name),
+            submitted = super::job_html::utc(j.created_unix),
             shown = state_and_phase(j),
             done = j.generations_done,
             max = j.max_generations,
-            best = search_best(j, 5),
-            ratio = ratio(j, 5),
+            best = search_best(j),
+            ratio = ratio(j),
             evals = j.evaluations,
             t = duration(elapsed),
-            eta = eta.map_or("-".to_string(), duration),
+            eta = super::job_html::eta_text(j, eta),
             cancel = cancel_button(j),
         );
     }
@@ -151,187 +200,68 @@ fn state_and_phase(job: &JobStatus) -> String {
     }
 }
 
-/// The search's best fitness, or `-` before its first generation.
-fn search_best(job: &JobStatus, digits: usize) -> String {
+/// The search's best fitness as a percent, or `-` before its first
+/// generation (the table's column head says its fidelity is the job's).
+fn search_best(job: &JobStatus) -> String {
     if job.generations_done == 0 {
         "-".to_string()
     } else {
-        format!("{:.*}", digits, job.best_fitness)
+        percent(job.best_fitness)
     }
 }
 
-/// The design's verified ratio (result.json `ratio`), or `-` before the
-/// job succeeded.
-fn ratio(job: &JobStatus, digits: usize) -> String {
-    job.ratio
-        .map_or("-".to_string(), |r| format!("{:.*}", digits, r))
+/// The design's verified ratio (result.json `ratio`) with its fidelity, or
+/// `-` before the job succeeded.
+fn ratio(job: &JobStatus) -> String {
+    job.ratio.map_or("-".to_string(), |r| {
+        format!("{} at {}", percent(r), escape(&job.verification))
+    })
 }
 
-/// A cancel button for a queued or running job, else nothing.
-fn cancel_button(job: &JobStatus) -> String {
+/// A cancel link for a queued or running job, to the page that asks to
+/// confirm it ([`super::job_html::cancel_page`]), else nothing.
+pub(crate) fn cancel_button(job: &JobStatus) -> String {
     let live = job.state == Some(JobState::Queued) || job.state == Some(JobState::Running);
     if !live {
         return String::new();
     }
     format!(
-        "<form method=\"post\" action=\"/jobs/{}/cancel\"><button type=\"submit\">cancel</button></form>",
+        "<a class=\"cancel\" href=\"/jobs/{}/cancel\">cancel…</a>",
         escape(&job.id)
     )
 }
 
 /// The jobs page: the filter and the table, refreshed every 2 s.
 pub(crate) fn jobs_page(jobs: &[JobStatus], filter: Option<&str>, now_unix: i64) -> String {
-    let mut body = String::from("<nav class=\"filter\">Show: <a href=\"/\">all</a>");
-    for s in ["queued", "running", "succeeded", "failed", "cancelled"] {
-        let _ = write!(body, "<a href=\"/?state={s}\">{s}</a>");
+    const STATES: [&str; 5] = ["queued", "running", "succeeded", "failed", "cancelled"];
+    let filter = filter.filter(|f| STATES.contains(f));
+    let mut body = String::from("<nav class=\"filter\" id=\"filter\">Show: ");
+    for s in std::iter::once("all").chain(STATES) {
+        let href = if s == "all" {
+            "/".to_string()
+        } else {
+            format!("/?state={s}")
+        };
+        if filter.unwrap_or("all") == s {
+            let _ = write!(body, "<strong aria-current=\"page\">{s}</strong>");
+        } else {
+            let _ = write!(body, "<a href=\"{href}\">{s}</a>");
+        }
     }
-    let query = filter.map_or(String::new(), |f| format!("?state={}", escape(f)));
+    let query = filter.map_or(String::new(), |f| format!("?state={f}"));
     let _ = write!(
         body,
         "</nav><div id=\"jobs\">{}</div><script nonce=\"FTW-SCRIPT-NONCE\">\
-setInterval(async()=>{{const r=await fetch('/jobs-table{query}');\
-if(r.ok)document.getElementById('jobs').innerHTML=await r.text();}},2000);</script>",
+setInterval(async()=>{{try{{const r=await fetch('/jobs-table{query}');\
+if(r.ok){{document.getElementById('jobs').innerHTML=await r.text();ftwConn('ok');}}\
+else if(r.status===401)ftwConn('login');}}catch(e){{ftwConn('down');}}}},2000);</script>",
         jobs_table(jobs, filter, now_unix)
     );
-    page("Jobs", &body)
-}
-
-/// A job's figures and its convergence chart (SVG text): the part of its
-/// page that changes.
-pub(crate) fn job_live(job: &JobStatus, chart: Option<&str>, now_unix: i64) -> String {
-    let state = job.state_name();
-    let (elapsed, eta) = times(job, now_unix);
-    let mut body = format!(
-        "<table class=\"kv\"><tbody><tr><th>name</th><td>{name}</td></tr>\
-<tr><th>state</th><td class=\"state {state}\" id=\"state\">{state}</td></tr>\
-<tr><th>phase</th><td id=\"phase\">{phase}</td></tr>\
-<tr><th>generation</th><td id=\"generation\">{done} of at most {max}</td></tr>\
-<tr><th>ratio (verified)</th><td id=\"ratio\">{ratio}</td></tr>\
-<tr><th>search best</th><td id=\"search-best\">{best}</td></tr><tr><th>evaluations</th><td>{evals}</td></tr>\
-<tr><th>seed</th><td>{seed}</td></tr><tr><th>time</th><td>{t}</td></tr>\
-<tr><th>ETA (at most)</th><td>{eta}</td></tr>",
-        name = escape(&job.name),
-        phase = if job.phase.is_empty() {
-            "-".to_string()
-        } else {
-            escape(&job.phase)
-        },
-        done = job.generations_done,
-        max = job.max_generations,
-        ratio = match job.ratio {
-            Some(r) => format!("{r:.6} at {}", escape(&job.verification)),
-            None => "- (measured when the search ends)".to_string(),
-        },
-        best = search_best(job, 6),
-        evals = job.evaluations,
-        seed = job.seed,
-        t = duration(elapsed),
-        eta = eta.map_or("-".to_string(), duration),
-    );
-    if !job.error.is_empty() {
-        let _ = write!(
-            body,
-            "<tr><th>error</th><td class=\"failed\">{}</td></tr>",
-            escape(&job.error)
-        );
-    }
-    body.push_str("</tbody></table>");
-    body.push_str(&cancel_button(job));
-    match chart {
-        Some(svg) => {
-            body.push_str("<h2>Convergence</h2>");
-            body.push_str(svg);
-        }
-        None => body.push_str("<p>No generation finished yet.</p>"),
-    }
-    body
-}
-
-/// The best design's DH table (standard convention, as in best.toml) from
-/// result.json's `joint` rows: twist, length, offset and limits; a field a
-/// row leaves out is 0 (planar arms have no twist or offset); `None` when
-/// the text has no joints.
-pub(crate) fn design_table(result_json: &str) -> Option<String> {
-    let v: serde_json::Value = serde_json::from_str(result_json).ok()?;
-    let joints = v.get("joint")?.as_array()?;
-    let number = |j: &serde_json::Value, k: &str| j.get(k).and_then(|x| x.as_f64()).unwrap_or(0.0);
-    let mut t = String::from(
-        "<div class=\"scroll\"><table class=\"kv\"><thead><tr><th>joint</th>\
-<th class=\"n\">alpha (deg)</th><th class=\"n\">a (m)</th><th class=\"n\">d (m)</th>\
-<th class=\"n\">lower limit (deg)</th><th class=\"n\">upper limit (deg)</th></tr></thead><tbody>",
-    );
-    for (i, j) in joints.iter().enumerate() {
-        let limit = |k: usize| {
-            j.get("limits")
-                .and_then(|l| l.get(k))
-                .and_then(|x| x.as_f64())
-                .map_or("free".to_string(), |x| format!("{x:.3}"))
-        };
-        let _ = write!(
-            t,
-            "<tr><td>{}</td><td class=\"n\">{:.3}</td><td class=\"n\">{:.4}</td>\
-<td class=\"n\">{:.4}</td><td class=\"n\">{}</td><td class=\"n\">{}</td></tr>",
-            i + 1,
-            number(j, "alpha"),
-            number(j, "l"),
-            number(j, "d"),
-            limit(0),
-            limit(1)
-        );
-    }
-    t.push_str("</tbody></table></div>");
-    Some(t)
-}
-
-/// One job's page: [`job_live`], kept current from the job's events, then
-/// the best design's DH table (once the job succeeded), its result files
-/// and the job file as submitted.
-pub(crate) fn job_page(
-    job: &JobStatus,
-    chart: Option<&str>,
-    design: Option<&str>,
-    files: &[(String, usize)],
-    now_unix: i64,
-) -> String {
-    let id = escape(&job.id);
-    let mut body = format!("<div id=\"live\">{}</div>", job_live(job, chart, now_unix));
-    if let Some(table) = design {
-        body.push_str("<h2>Best design (standard DH, best.toml)</h2>");
-        body.push_str(table);
-    }
-    if files.iter().any(|(name, _)| name == "workspace.svg") {
-        let _ = write!(
-            body,
-            "<h2>Its workspace: W_F next to W_0 (workspace.svg)</h2>\
-<img class=\"plot\" src=\"/jobs/{id}/files/workspace.svg\" \
-alt=\"the failure-tolerant workspace W_F of the best design next to its unrestricted workspace W_0\">"
-        );
-    }
-    let _ = write!(
-        body,
-        "<h2>Files</h2><ul><li><a href=\"/jobs/{id}/spec\">the job file as submitted</a></li>"
-    );
-    for (name, size) in files {
-        let _ = write!(
-            body,
-            "<li><a href=\"/jobs/{id}/files/{n}\">{n}</a> ({size} bytes)</li>",
-            n = escape(name)
-        );
-    }
-    body.push_str("</ul>");
-    // On each event, fetch the fresh figures and chart (at most every
-    // 0.5 s); on the last one, reload for the result files.
-    let _ = write!(
-        body,
-        "<script nonce=\"FTW-SCRIPT-NONCE\">(()=>{{let busy=false;const live=document.getElementById('live');\
-const refresh=async()=>{{if(busy)return;busy=true;try{{const r=await fetch('/jobs/{id}/live');\
-if(r.ok)live.innerHTML=await r.text();}}finally{{setTimeout(()=>busy=false,500);}}}};\
-const es=new EventSource('/jobs/{id}/events');es.onmessage=refresh;\
-es.addEventListener('finished',()=>{{es.close();if({was_live})location.reload();}});}})();</script>",
-        was_live = job.state == Some(JobState::Queued)
-            || job.state == Some(JobState::Running)
-    );
-    page(&job.id, &body)
+    let title = match filter {
+        Some(f) => format!("Jobs: {f}"),
+        None => "Jobs".to_string(),
+    };
+    page(&title, &body)
 }
 
 /// The submit form; `error` is the refusal of the last try, as the CLI
@@ -357,7 +287,7 @@ if(f)document.getElementById('spec').value=await f.text();}};</script>",
 /// The connected workers.
 pub(crate) fn workers_page(workers: &[WorkerStatus]) -> String {
     let mut body = String::from(
-        "<div class=\"scroll\"><table><thead><tr><th>worker</th><th class=\"wide\">address</th><th class=\"n\">capacity</th>\
+        "<div class=\"scroll\"><table class=\"rows\"><thead><tr><th>worker</th><th>address</th><th class=\"n\">capacity</th>\
 <th class=\"n\">tasks held</th><th class=\"n\">leased ahead</th><th class=\"n\">round trip</th>\
 <th class=\"n\">evaluations/s</th><th class=\"n\">last heard</th><th class=\"n\">tasks reissued</th>\
 <th>state</th></tr></thead><tbody>",
@@ -365,9 +295,11 @@ pub(crate) fn workers_page(workers: &[WorkerStatus]) -> String {
     for w in workers {
         let _ = write!(
             body,
-            "<tr><td>{name}</td><td class=\"wide\">{address}</td><td class=\"n\">{cap}</td><td class=\"n\">{held}</td>\
-<td class=\"n\">{ahead}</td><td class=\"n\">{rtt}</td><td class=\"n\">{rate:.1}</td>\
-<td class=\"n\">{seen:.1} s ago</td><td class=\"n\">{expired}</td><td>{state}</td></tr>",
+            "<tr><td data-label=\"worker\">{name}</td><td data-label=\"address\">{address}</td>\
+<td data-label=\"capacity\" class=\"n\">{cap}</td><td data-label=\"tasks held\" class=\"n\">{held}</td>\
+<td data-label=\"leased ahead\" class=\"n\">{ahead}</td><td data-label=\"round trip\" class=\"n\">{rtt}</td>\
+<td data-label=\"evaluations/s\" class=\"n\">{rate:.1}</td><td data-label=\"last heard\" class=\"n\">{seen:.1} s ago</td>\
+<td data-label=\"tasks reissued\" class=\"n\">{expired}</td><td data-label=\"state\">{state}</td></tr>",
             name = escape(&w.name),
             address = escape(&w.address),
             cap = w.capacity,
@@ -399,13 +331,14 @@ pub(crate) fn login_page(failed: bool) -> String {
     } else {
         ""
     };
-    page(
+    shell(
         "Log in",
         &format!(
             "{note}<form method=\"post\" action=\"/login\"><label>Client token (FTW_TOKEN) \
 <input type=\"password\" name=\"token\" autocomplete=\"current-password\" required></label> \
 <button type=\"submit\">Log in</button></form>"
         ),
+        false,
     )
 }
 
@@ -424,7 +357,6 @@ mod tests {
         };
         for page in [
             jobs_page(std::slice::from_ref(&job), None, 0),
-            job_page(&job, None, None, &[], 0),
             submit_page(None, ""),
             login_page(false),
             workers_page(&[]),
@@ -449,21 +381,6 @@ mod tests {
         let html = jobs_page(&[job], None, 0);
         assert!(!html.contains("<script>alert"));
         assert!(html.contains("&lt;script&gt;"));
-    }
-
-    #[test]
-    fn the_design_table_reads_result_json_rows() {
-        let t = design_table(
-            r#"{"joint":[{"l":1.0,"limits":[-16.5,16.5]},{"alpha":90.0,"l":0.5,"d":0.25}]}"#,
-        )
-        .unwrap();
-        assert!(t.contains("<td>1</td><td class=\"n\">0.000</td><td class=\"n\">1.0000</td>"));
-        assert!(t.contains("-16.500") && t.contains("16.500"));
-        assert!(t.contains(
-            "<td class=\"n\">90.000</td><td class=\"n\">0.5000</td><td class=\"n\">0.2500</td>"
-        ));
-        assert!(t.contains(">free<"), "a joint without limits");
-        assert!(design_table("not json").is_none());
     }
 
     #[test]

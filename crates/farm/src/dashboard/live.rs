@@ -81,12 +81,7 @@ pub(super) async fn job_live(State(d): State<Shared>, Path(id): Path<String>) ->
         Ok(r) => r,
         Err(r) => return r,
     };
-    let job = super::job_status(c, &row);
-    super::html(html::job_live(
-        &job,
-        super::chart(c, &row).as_deref(),
-        now_unix(),
-    ))
+    super::html(super::job_live_fragment(c, &row))
 }
 
 #[derive(serde::Deserialize)]

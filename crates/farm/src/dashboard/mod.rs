@@ -18,6 +18,7 @@
 
 mod guard;
 mod html;
+mod job_html;
 mod live;
 
 use crate::client::JobStatus;
@@ -74,7 +75,7 @@ fn router(state: Shared) -> Router {
         .route("/jobs/{id}", get(job_page))
         .route("/jobs/{id}/spec", get(job_spec))
         .route("/jobs/{id}/files/{name}", get(job_file))
-        .route("/jobs/{id}/cancel", post(cancel))
+        .route("/jobs/{id}/cancel", get(cancel_form).post(cancel))
         .route("/submit", get(submit_form).post(submit))
         .route("/workers", get(workers_page))
         .route_layer(middleware::from_fn_with_state(state.clone(), pages_guard));
@@ -250,38 +251,103 @@ fn stored(c: &Coordinator, id: &str) -> Result<crate::store::JobRow, Response> {
     }
 }
 
+/// As [`stored`], for a page: an unknown id is a page that says so (404).
+fn stored_page(c: &Coordinator, id: &str) -> Result<crate::store::JobRow, Response> {
+    match c.store().job(id) {
+        Ok(None) => {
+            let mut r = html(job_html::unknown_job_page(id));
+            *r.status_mut() = StatusCode::NOT_FOUND;
+            Err(r)
+        }
+        _ => stored(c, id),
+    }
+}
+
 async fn job_page(State(d): State<Shared>, Path(id): Path<String>) -> Response {
     let c = &d.coordinator;
-    let row = match stored(c, &id) {
+    let row = match stored_page(c, &id) {
         Ok(r) => r,
         Err(r) => return r,
     };
     let job = job_status(c, &row);
     let chart = chart(c, &row);
     let stored_files = c.store().results(&id).unwrap_or_default();
-    let design = stored_files
+    let result_json = stored_files
         .iter()
         .find(|f| f.name == "result.json")
-        .and_then(|f| std::str::from_utf8(&f.content).ok())
-        .and_then(html::design_table);
+        .and_then(|f| std::str::from_utf8(&f.content).ok());
+    let design = result_json.and_then(job_html::design_table);
+    let result = result_json.and_then(job_html::ResultFacts::of_result_json);
+    let spec = job_html::SpecFacts::of_spec(&row.spec, row.format);
     let files: Vec<(String, usize)> = stored_files
         .into_iter()
         .map(|f| (f.name, f.content.len()))
         .collect();
-    html(html::job_page(
-        &job,
-        chart.as_deref(),
-        design.as_deref(),
-        &files,
-        now_unix(),
-    ))
+    let view = job_html::JobView {
+        job: &job,
+        chart: chart.as_deref(),
+        spec: spec.as_ref(),
+        result: result.as_ref(),
+        now_unix: now_unix(),
+    };
+    html(job_html::job_page(&view, design.as_deref(), &files))
 }
 
-/// The convergence chart of a job's stored generations (SVG text).
+/// The figures of a job's page that change ([`job_html::job_live`]), read
+/// from the store.
+fn job_live_fragment(c: &Coordinator, row: &crate::store::JobRow) -> String {
+    let job = job_status(c, row);
+    let chart = chart(c, row);
+    let result = if row.state == crate::job_state::JobState::Succeeded {
+        c.store()
+            .results(&row.id)
+            .unwrap_or_default()
+            .iter()
+            .find(|f| f.name == "result.json")
+            .and_then(|f| std::str::from_utf8(&f.content).ok())
+            .and_then(job_html::ResultFacts::of_result_json)
+    } else {
+        None
+    };
+    let spec = job_html::SpecFacts::of_spec(&row.spec, row.format);
+    job_html::job_live(&job_html::JobView {
+        job: &job,
+        chart: chart.as_deref(),
+        spec: spec.as_ref(),
+        result: result.as_ref(),
+        now_unix: now_unix(),
+    })
+}
+
+/// The convergence chart of a job's stored generations (SVG text, drawn
+/// for a screen from a phone's width up).
 fn chart(c: &Coordinator, row: &crate::store::JobRow) -> Option<String> {
     let g = c.store().last_generation(&row.id).ok().flatten()?;
-    let title = format!("{}: search fitness per generation (best, mean)", row.id);
-    ftw_report::convergence_svg(&title, &g.history).ok()
+    let title = format!("{}: search fitness per generation", row.id);
+    ftw_report::convergence_chart(
+        &title,
+        ftw_report::ChartLayout::SCREEN,
+        &[ftw_report::Series {
+            best_label: "best".into(),
+            mean_label: "mean".into(),
+            history: &g.history,
+        }],
+    )
+    .ok()
+}
+
+/// The page that asks to confirm a cancel; a job that ended already is
+/// shown instead.
+async fn cancel_form(State(d): State<Shared>, Path(id): Path<String>) -> Response {
+    let c = &d.coordinator;
+    let row = match stored_page(c, &id) {
+        Ok(r) => r,
+        Err(r) => return r,
+    };
+    if row.state.is_final() {
+        return Redirect::to(&format!("/jobs/{}", url_part(&id))).into_response();
+    }
+    html(job_html::cancel_page(&job_status(c, &row)))
 }
 
 /// `CancelJob` from the page: back to the job's page, or 409 with the
@@ -337,21 +403,57 @@ fn url_part(id: &str) -> String {
         .collect()
 }
 
-async fn job_spec(State(d): State<Shared>, Path(id): Path<String>) -> Response {
-    match stored(&d.coordinator, &id) {
+/// `?download`: the file as an attachment rather than shown.
+#[derive(serde::Deserialize)]
+struct Download {
+    download: Option<String>,
+}
+
+/// The `Content-Disposition` of a served file.
+fn disposition(name: &str, download: &Download) -> String {
+    let how = if download.download.is_some() {
+        "attachment"
+    } else {
+        "inline"
+    };
+    let safe: String = name
+        .chars()
+        .filter(|c| c.is_ascii_alphanumeric() || matches!(c, '.' | '-' | '_'))
+        .collect();
+    format!("{how}; filename=\"{safe}\"")
+}
+
+async fn job_spec(
+    State(d): State<Shared>,
+    Path(id): Path<String>,
+    Query(download): Query<Download>,
+) -> Response {
+    match stored_page(&d.coordinator, &id) {
         Ok(row) => {
-            let kind = if row.format == ftw_spec::Format::Json {
-                "application/json"
+            let (kind, ext) = if row.format == ftw_spec::Format::Json {
+                ("application/json", "json")
             } else {
-                "text/plain; charset=utf-8"
+                ("text/plain; charset=utf-8", "toml")
             };
-            ([(header::CONTENT_TYPE, kind)], row.spec).into_response()
+            let name = format!("{}.{ext}", url_part(&id));
+            (
+                [
+                    (header::CONTENT_TYPE, kind.to_string()),
+                    (header::CONTENT_DISPOSITION, disposition(&name, &download)),
+                ],
+                row.spec,
+            )
+                .into_response()
         }
         Err(r) => r,
     }
 }
 
-async fn job_file(State(d): State<Shared>, Path((id, name)): Path<(String, String)>) -> Response {
+async fn job_file(
+    State(d): State<Shared>,
+    Path((id, name)): Path<(String, String)>,
+    Query(download): Query<Download>,
+) -> Response {
     let files = match d.coordinator.store().results(&id) {
         Ok(f) => f,
         // A damaged record is DATA_LOSS on gRPC; here it is not served.
@@ -369,10 +471,7 @@ async fn job_file(State(d): State<Shared>, Path((id, name)): Path<(String, Strin
     (
         [
             (header::CONTENT_TYPE, kind.to_string()),
-            (
-                header::CONTENT_DISPOSITION,
-                format!("inline; filename=\"{}\"", name.replace('"', "")),
-            ),
+            (header::CONTENT_DISPOSITION, disposition(&name, &download)),
         ],
         file.content,
     )

@@ -82,8 +82,8 @@ pub(crate) fn mesh(chart: &mut Chart, x_desc: &str, y_desc: &str) -> DrawResult 
         .configure_mesh()
         .x_desc(x_desc)
         .y_desc(y_desc)
-        .label_style(("sans-serif", px(15)))
-        .axis_desc_style(("sans-serif", px(17)))
+        .label_style(("sans-serif", px(18)))
+        .axis_desc_style(("sans-serif", px(19)))
         .light_line_style(RGBColor(245, 245, 245))
         .bold_line_style(RGBColor(225, 225, 225))
         .x_label_formatter(&|v| short(*v, 3))
@@ -102,7 +102,7 @@ pub(crate) fn series_labels<'a, 'b: 'a>(chart: &mut Chart<'a, 'b>) -> DrawResult
         .border_style(RGBColor(200, 200, 200))
         .legend_area_size(px(28))
         .margin(px(8))
-        .label_font(("sans-serif", px(14)))
+        .label_font(("sans-serif", px(18)))
         .draw()?;
     Ok(())
 }

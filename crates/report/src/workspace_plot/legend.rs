@@ -22,7 +22,7 @@ pub(crate) fn colour_bar(area: &Area, caption: &[&str], notes: &[&str]) -> DrawR
     for (k, line) in caption.iter().enumerate() {
         // The last line 38 px above the bar, the others 20 px apart above it.
         let y = top - ipx(18 + 20 * (lines - k as i32));
-        area.draw_text(line, &text(16), (x0 - ipx(6), y))?;
+        area.draw_text(line, &text(18), (x0 - ipx(6), y))?;
     }
     let steps = 100;
     let y = |t: f64| bottom - ((bottom - top) as f64 * t).round() as i32;
@@ -39,11 +39,11 @@ pub(crate) fn colour_bar(area: &Area, caption: &[&str], notes: &[&str]) -> DrawR
             vec![(x1, yp), (x1 + ipx(6), yp)],
             outline,
         ))?;
-        area.draw_text(&format!("{pct}%"), &text(15), (x1 + ipx(10), yp - ipx(7)))?;
+        area.draw_text(&format!("{pct}%"), &text(18), (x1 + ipx(10), yp - ipx(7)))?;
     }
     for (k, line) in notes.iter().enumerate() {
         let y = bottom + ipx(24) + ipx(20 * k as i32);
-        area.draw_text(line, &text(14), (x0 - ipx(6), y))?;
+        area.draw_text(line, &text(18), (x0 - ipx(6), y))?;
     }
     Ok(())
 }
@@ -64,10 +64,10 @@ pub(crate) fn draw_legend(area: &Area, pose: bool) -> DrawResult {
             colour(1.0, false).filled(),
         ))?;
         area.draw(&Rectangle::new([(x0, y0), (x0 + sw, y0 + sh)], outline))?;
-        area.draw_text("in the workspace", &text(15), (x0 + ipx(38), y0 + ipx(3)))?;
+        area.draw_text("in the workspace", &text(18), (x0 + ipx(38), y0 + ipx(3)))?;
         let y1 = y0 + ipx(40);
         area.draw(&Rectangle::new([(x0, y1), (x0 + sw, y1 + sh)], outline))?;
-        area.draw_text("outside", &text(15), (x0 + ipx(38), y1 + ipx(3)))?;
+        area.draw_text("outside", &text(18), (x0 + ipx(38), y1 + ipx(3)))?;
     }
     Ok(())
 }
