@@ -127,6 +127,43 @@ pub(crate) fn times(job: &JobStatus, now_unix: i64) -> (f64, Option<f64>) {
     (elapsed, eta)
 }
 
+/// `2026-12-24 15:02:11 UTC` for unix seconds.
+pub(crate) fn utc(unix: i64) -> String {
+    let days = unix.div_euclid(86_400);
+    let secs = unix.rem_euclid(86_400);
+    // Civil date from days since 1970-01-01 (Howard Hinnant's algorithm).
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!(
+        "{year:04}-{month:02}-{day:02} {:02}:{:02}:{:02} UTC",
+        secs / 3600,
+        secs % 3600 / 60,
+        secs % 60
+    )
+}
+
+/// The search's time left as the page says it: `at most 3 min 05 s`; once
+/// the search is over but the job is not, the phase that runs and that its
+/// time is not estimated; `-` for a job that is not running.
+pub(crate) fn eta_text(job: &JobStatus, eta: Option<f64>) -> String {
+    let after_search = !job.phase.is_empty() && job.phase != "search" && job.phase != "screening";
+    match eta {
+        _ if job.state == Some(JobState::Running) && after_search => format!(
+            "search done; {} running (its time is not estimated)",
+            escape(&job.phase)
+        ),
+        Some(e) => format!("at most {}", duration(e)),
+        None => "-".to_string(),
+    }
+}
+
 /// The most jobs the jobs table shows (the newest that match its filter):
 /// a page stays small however many jobs are stored.
 pub(crate) const JOBS_SHOWN: usize = 100;
@@ -164,7 +201,7 @@ pub(crate) fn jobs_table(jobs: &[JobStatus], filter: Option<&str>, now_unix: i64
 <td data-label=\"search ETA\" class=\"n\">{eta}</td><td>{cancel}</td></tr>",
             id = escape(&j.id),
             name = escape(&j.name),
-            submitted = super::job_html::utc(j.created_unix),
+            submitted = utc(j.created_unix),
             shown = state_and_phase(j),
             done = j.generations_done,
             max = j.max_generations,
@@ -172,7 +209,7 @@ pub(crate) fn jobs_table(jobs: &[JobStatus], filter: Option<&str>, now_unix: i64
             ratio = ratio(j),
             evals = j.evaluations,
             t = duration(elapsed),
-            eta = super::job_html::eta_text(j, eta),
+            eta = eta_text(j, eta),
             cancel = cancel_button(j),
         );
     }
@@ -219,7 +256,7 @@ fn ratio(job: &JobStatus) -> String {
 }
 
 /// A cancel link for a queued or running job, to the page that asks to
-/// confirm it ([`super::job_html::cancel_page`]), else nothing.
+/// confirm it (`job_html.rs`), else nothing.
 pub(crate) fn cancel_button(job: &JobStatus) -> String {
     let live = job.state == Some(JobState::Queued) || job.state == Some(JobState::Running);
     if !live {
@@ -381,6 +418,13 @@ mod tests {
         let html = jobs_page(&[job], None, 0);
         assert!(!html.contains("<script>alert"));
         assert!(html.contains("&lt;script&gt;"));
+    }
+
+    #[test]
+    fn utc_times() {
+        assert_eq!(utc(0), "1970-01-01 00:00:00 UTC");
+        assert_eq!(utc(1_798_124_531), "2026-12-24 15:02:11 UTC");
+        assert_eq!(utc(951_782_400), "2000-02-29 00:00:00 UTC");
     }
 
     #[test]

@@ -7,7 +7,7 @@
 //! has its definition beside it ([`DEFINITIONS`], and a hover title on its
 //! label), so the page never shows a bare `0.333300` next to `33.33%`.
 
-use super::html::{cancel_button, duration, escape, page, percent, times};
+use super::html::{cancel_button, duration, escape, eta_text, page, percent, times, utc};
 use crate::client::JobStatus;
 use crate::job_state::JobState;
 use std::fmt::Write;
@@ -147,28 +147,6 @@ fn defined(label: &str) -> String {
     format!("<abbr title=\"{}\">{}</abbr>", escape(title), escape(label))
 }
 
-/// `2026-12-24 15:02:11 UTC` for unix seconds.
-pub(crate) fn utc(unix: i64) -> String {
-    let days = unix.div_euclid(86_400);
-    let secs = unix.rem_euclid(86_400);
-    // Civil date from days since 1970-01-01 (Howard Hinnant's algorithm).
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z.rem_euclid(146_097);
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let day = doy - (153 * mp + 2) / 5 + 1;
-    let month = if mp < 10 { mp + 3 } else { mp - 9 };
-    let year = yoe + era * 400 + i64::from(month <= 2);
-    format!(
-        "{year:04}-{month:02}-{day:02} {:02}:{:02}:{:02} UTC",
-        secs / 3600,
-        secs % 3600 / 60,
-        secs % 60
-    )
-}
-
 /// What the live part of a job's page shows.
 pub(crate) struct JobView<'a> {
     pub(crate) job: &'a JobStatus,
@@ -266,21 +244,6 @@ pub(crate) fn job_live(v: &JobView<'_>) -> String {
         None => body.push_str("<p>No generation finished yet.</p>"),
     }
     body
-}
-
-/// The search's time left as the page says it: `at most 3 min 05 s`; once
-/// the search is over but the job is not, the phase that runs and that its
-/// time is not estimated; `-` for a job that is not running.
-pub(crate) fn eta_text(job: &JobStatus, eta: Option<f64>) -> String {
-    let after_search = !job.phase.is_empty() && job.phase != "search" && job.phase != "screening";
-    match eta {
-        _ if job.state == Some(JobState::Running) && after_search => format!(
-            "search done; {} running (its time is not estimated)",
-            escape(&job.phase)
-        ),
-        Some(e) => format!("at most {}", duration(e)),
-        None => "-".to_string(),
-    }
 }
 
 /// An angle of the DH table: `-108.570`.
@@ -546,12 +509,5 @@ mod tests {
             stop_reason(&cancelled, None, None).unwrap(),
             "cancelled after generation 5 of at most 60"
         );
-    }
-
-    #[test]
-    fn utc_times() {
-        assert_eq!(utc(0), "1970-01-01 00:00:00 UTC");
-        assert_eq!(utc(1_798_124_531), "2026-12-24 15:02:11 UTC");
-        assert_eq!(utc(951_782_400), "2000-02-29 00:00:00 UTC");
     }
 }
