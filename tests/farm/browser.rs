@@ -615,6 +615,11 @@ fn in_a_real_browser_the_dashboard_logs_in_submits_watches_cancels_and_counts_wo
         let running = farm.submit(&long);
         b.goto(&format!("{base}/jobs/{running}")).await.unwrap();
         wait_text(&b, "#live", 60, "the chart", |t| t.contains("Convergence")).await;
+        // Its whole time left (one figure: its stall is its cap).
+        wait_text(&b, "#eta", 30, "an ETA", |t| {
+            t.ends_with(" h") || t.contains(" h ")
+        })
+        .await;
         assert!(
             !b.find(Locator::Id("conn"))
                 .await

@@ -81,6 +81,8 @@ struct Watcher<'a> {
     pose: bool,
     /// The phase of the generations: `screening` or `search`.
     generations: &'static str,
+    /// The whole job's time left.
+    clock: ftw_report::JobClock,
 }
 
 impl Observer for Watcher<'_> {
@@ -92,10 +94,16 @@ impl Observer for Watcher<'_> {
         });
         let evals = self.evaluator.evaluations(Fidelity::Search);
         let rate = evals as f64 / self.start.elapsed().as_secs_f64().max(1e-9);
+        let now = Instant::now();
+        let all = evals
+            + self.evaluator.evaluations(Fidelity::Screening)
+            + self.evaluator.evaluations(Fidelity::Verification);
+        self.clock.generation(state, all as u64, now);
+        let eta = progress::eta_text(self.clock.eta(now));
         self.bar.update(
             state.generation + 1,
             &format!(
-                "{} best {:.5} (run {:.5}) mean {:.5} | {rate:.1} eval/s",
+                "{} best {:.5} (run {:.5}) mean {:.5} | {rate:.1} eval/s{eta}",
                 self.generations, s.best, state.best.fitness, s.mean
             ),
         );
@@ -117,6 +125,9 @@ impl Observer for Watcher<'_> {
     }
 
     fn phase(&mut self, phase: Phase) {
+        let now = Instant::now();
+        self.clock.phase(phase, now);
+        let eta = progress::eta_text(self.clock.eta(now));
         let Some(n) = ftw_report::phase_note(phase, self.pose) else {
             self.generations = phase.name();
             return;
@@ -127,7 +138,7 @@ impl Observer for Watcher<'_> {
             n.search_evaluations,
             n.bound,
             self.evaluator.seconds_per_search_evaluation(),
-        );
+        ) + &eta;
         if let Phase::Verification { .. } = phase {
             // After the bar: the last phase is a line of its own.
             self.bar.finish();
@@ -168,10 +179,13 @@ pub fn run(args: &DesignArgs) -> anyhow::Result<()> {
     let mut designer = Designer::new(job.space.clone(), job.ga, job.seed)
         .with_context(|| file.clone())?
         .with_seeder(Box::new(ftw_designer::ManifoldSeeder));
+    // Generations finished before this run (a resumed one).
+    let mut done_before = 0;
     let run_dir = match opened {
         Some(d) => {
             let state = d.load_state().context("--resume")?;
             tracing::info!(generation = state.generation, "resuming");
+            done_before = state.generation + 1;
             designer = designer.resume(state).context("--resume")?;
             d
         }
@@ -203,6 +217,13 @@ pub fn run(args: &DesignArgs) -> anyhow::Result<()> {
         start,
         pose: job.space.task().has_orientation(),
         generations: "search",
+        clock: ftw_report::JobClock::new(
+            &job.ga,
+            job.space.free_count(),
+            done_before,
+            0,
+            Instant::now(),
+        ),
     };
     let (result, threads) = with_threads(args.threads, || {
         let result = designer.run(&evaluator, &mut watcher);

@@ -268,11 +268,16 @@ pub fn watch(args: &JobIdArgs) -> anyhow::Result<()> {
                     best,
                     mean,
                     run_best,
+                    time_left,
                     ..
                 } => {
+                    // Replayed history has no time left: none is shown.
                     bar.update(
                         generation + 1,
-                        &format!("search best {best:.5} (run {run_best:.5}) mean {mean:.5}"),
+                        &format!(
+                            "search best {best:.5} (run {run_best:.5}) mean {mean:.5}{}",
+                            progress::eta_text(time_left)
+                        ),
                     );
                     bar.suspend(|| {
                         tracing::info!(
@@ -290,6 +295,7 @@ pub fn watch(args: &JobIdArgs) -> anyhow::Result<()> {
                     what,
                     search_evaluations,
                     bound,
+                    time_left,
                 } => {
                     // The search's rate so far, for the phase's time.
                     let per_evaluation = client
@@ -309,7 +315,7 @@ pub fn watch(args: &JobIdArgs) -> anyhow::Result<()> {
                         search_evaluations,
                         bound,
                         per_evaluation,
-                    );
+                    ) + &progress::eta_text(time_left);
                     let note = printable(&note);
                     bar.note(&note);
                     bar.suspend(|| tracing::info!(job = %printable(&args.id), %note, "phase"));

@@ -15,9 +15,10 @@ use std::sync::mpsc::RecvTimeoutError;
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-/// The bar of a GA run, one step per generation (`ftw design`, `ftw watch`).
-pub(crate) const GENERATIONS: &str =
-    "generation {pos}/{len} [{bar:30}] {msg} | ETA {eta} (at most)";
+/// The bar of a GA run, one step per generation (`ftw design`, `ftw watch`);
+/// its message ends with the whole job's time left ([`eta_text`]), which
+/// the bar cannot know (the phases after the search).
+pub(crate) const GENERATIONS: &str = "generation {pos}/{len} [{bar:30}] {msg}";
 
 /// The bar of one evaluation, one step per task point (`ftw evaluate`).
 pub(crate) const TASK_POINTS: &str =
@@ -44,9 +45,9 @@ pub(crate) struct Progress {
     last_line: Mutex<Option<Instant>>,
     /// The last phase note written as a line (not repeated).
     last_note: Mutex<String>,
-    /// What the ETA is on a plain line: ` (at most)` for a run whose length
-    /// is a bound (generations), ` (about)` for an estimate.
-    eta_is: &'static str,
+    /// What the ETA is on a plain line: ` (about)` for an estimate from the
+    /// steps' pace; `None` when the message carries the ETA (generations).
+    eta_is: Option<&'static str>,
 }
 
 impl Progress {
@@ -74,7 +75,7 @@ impl Progress {
             start: Instant::now(),
             last_line: Mutex::new(None),
             last_note: Mutex::new(String::new()),
-            eta_is: " (at most)",
+            eta_is: None,
         }
     }
 
@@ -82,7 +83,7 @@ impl Progress {
     /// estimate, not a bound).
     fn since(mut self, start: Instant) -> Progress {
         self.start = start;
-        self.eta_is = " (about)";
+        self.eta_is = Some(" (about)");
         self.bar = self.bar.map(|b| b.with_elapsed(start.elapsed()));
         self
     }
@@ -103,8 +104,9 @@ impl Progress {
     /// was under [`LINE_EVERY`] ago (the first and last steps always get
     /// one):
     ///
-    /// `unit pos/len: msg | elapsed s, ETA e s (at most)`, with
-    /// `e = elapsed / pos * (len - pos)`.
+    /// `unit pos/len: msg | elapsed s, ETA e s (about)`, with
+    /// `e = elapsed / pos * (len - pos)`, or `unit pos/len: msg | elapsed s`
+    /// when the message carries the ETA.
     fn line(&self, pos: u64, msg: &str, now: Instant) -> Option<String> {
         let mut last = self.last_line.lock().unwrap_or_else(|p| p.into_inner());
         let due =
@@ -114,10 +116,16 @@ impl Progress {
         }
         *last = Some(now);
         let elapsed = now.duration_since(self.start).as_secs_f64();
+        let Some(eta_is) = self.eta_is else {
+            return Some(format!(
+                "{} {pos}/{}: {msg} | {elapsed:.0} s",
+                self.unit, self.len
+            ));
+        };
         let eta = elapsed / pos.max(1) as f64 * self.len.saturating_sub(pos) as f64;
         Some(format!(
-            "{} {pos}/{}: {msg} | {elapsed:.0} s, ETA {eta:.0} s{}",
-            self.unit, self.len, self.eta_is
+            "{} {pos}/{}: {msg} | {elapsed:.0} s, ETA {eta:.0} s{eta_is}",
+            self.unit, self.len
         ))
     }
 
@@ -134,6 +142,14 @@ impl Progress {
             }
         }
     }
+}
+
+/// The whole job's time left as the progress shows it: `| ETA 12 s to 3 min
+/// 05 s (whole job)`, or nothing before there is a pace.
+pub(crate) fn eta_text(eta: Option<ftw_report::Eta>) -> String {
+    eta.map_or(String::new(), |e| {
+        format!(" | ETA {} (whole job)", e.text())
+    })
 }
 
 /// A phase after the search as one line: `re-ranking: 8 designs at
@@ -231,15 +247,12 @@ mod tests {
         let p = Progress::to(false, 10, GENERATIONS, "generation");
         let t0 = p.start;
         let first = p.line(1, "best 0.1", t0 + Duration::from_secs(1)).unwrap();
-        assert_eq!(first, "generation 1/10: best 0.1 | 1 s, ETA 9 s (at most)");
+        assert_eq!(first, "generation 1/10: best 0.1 | 1 s");
         assert!(p.line(2, "x", t0 + Duration::from_millis(1500)).is_none());
         assert!(p.line(3, "x", t0 + Duration::from_secs(3)).is_some());
         assert!(p.line(4, "x", t0 + Duration::from_millis(3100)).is_none());
         let last = p.line(10, "best 0.2", t0 + Duration::from_millis(3200));
-        assert_eq!(
-            last.as_deref(),
-            Some("generation 10/10: best 0.2 | 3 s, ETA 0 s (at most)")
-        );
+        assert_eq!(last.as_deref(), Some("generation 10/10: best 0.2 | 3 s"));
     }
 
     #[test]

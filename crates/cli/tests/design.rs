@@ -434,11 +434,14 @@ fn off_a_terminal_design_shows_progress_lines_and_ends_with_the_summary() {
         first.starts_with("generation 1/10: search best "),
         "{first}"
     );
-    assert!(first.ends_with("(at most)"), "{first}");
-    assert!(
-        stderr.lines().any(|l| l.starts_with("generation 10/10: ")),
-        "{stderr}"
-    );
+    // The whole job's time left (its search and the phases after it),
+    // from the first generation to the last.
+    assert!(first.contains(" (whole job) | "), "{first}");
+    let last = stderr
+        .lines()
+        .find(|l| l.starts_with("generation 10/10: "))
+        .unwrap_or_else(|| panic!("no last generation in: {stderr}"));
+    assert!(last.contains(" | ETA "), "{last}");
     let result: serde_json::Value = serde_json::from_slice(&read(&dir, "result.json")).unwrap();
     let expected = format!(
         "wrote {}: ratio {:.6} (verified at grid {}); the search saw {:.6} at grid {}\n",

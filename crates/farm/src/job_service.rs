@@ -10,6 +10,16 @@
 
 use crate::evaluate_call::evaluate_call;
 use crate::job::{history_events, job_to_proto, parse_job};
+
+/// A stored job as GetJob and ListJobs answer it: with its time left while
+/// its thread runs.
+pub(crate) fn job_reply(c: &Coordinator, row: &crate::store::JobRow) -> proto::Job {
+    let mut job = job_to_proto(c.store(), row);
+    if row.state == crate::job_state::JobState::Running {
+        job.time_left = c.handle(&row.id).and_then(|h| h.time_left());
+    }
+    job
+}
 use crate::job_state::JobState;
 use crate::peer_text::{check_chars, echoed};
 use crate::proto;
@@ -101,7 +111,7 @@ impl JobService for Jobs {
         request: Request<proto::GetJobRequest>,
     ) -> Result<Response<proto::Job>, Status> {
         let row = stored_job(&self.0, &request.into_inner().id)?;
-        Ok(Response::new(job_to_proto(self.0.store(), &row)))
+        Ok(Response::new(job_reply(&self.0, &row)))
     }
 
     async fn list_jobs(
@@ -333,7 +343,7 @@ fn list_page(
         _ => String::new(),
     };
     Ok(proto::ListJobsResponse {
-        jobs: rows.iter().map(|r| job_to_proto(store, r)).collect(),
+        jobs: rows.iter().map(|r| job_reply(c, r)).collect(),
         next_page_token,
     })
 }

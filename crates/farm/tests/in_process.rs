@@ -146,14 +146,30 @@ fn runtime() -> tokio::runtime::Runtime {
 }
 
 /// Follows a job's events to its end (at most `secs`); returns the final
-/// status and the generations seen.
+/// status and the generations seen. On the way it checks the job's time
+/// left: replayed history (at most the first events) carries none, every
+/// live generation and phase one whose range is in order, the last live
+/// one more than nothing (the phases after the search are ahead), the
+/// final status none.
 async fn watch_to_the_end(client: &FarmClient, id: &str, secs: u64) -> (JobStatus, Vec<u64>) {
     let mut events = client.watch(id).await.unwrap();
     let mut generations = Vec::new();
+    let mut times = Vec::new();
     let follow = async {
         while let Some(e) = events.next().await.unwrap() {
             match e {
-                JobEvent::Generation { generation, .. } => generations.push(generation),
+                JobEvent::Generation {
+                    generation,
+                    time_left,
+                    ..
+                } => {
+                    generations.push(generation);
+                    times.push(time_left);
+                }
+                JobEvent::Phase { time_left, .. } => {
+                    let t = time_left.expect("a phase carries the time left");
+                    assert!(t.at_least <= t.at_most, "{t:?}");
+                }
                 JobEvent::Finished(j) => return j,
                 _ => {}
             }
@@ -163,6 +179,19 @@ async fn watch_to_the_end(client: &FarmClient, id: &str, secs: u64) -> (JobStatu
     let done = tokio::time::timeout(Duration::from_secs(secs), follow)
         .await
         .unwrap_or_else(|_| panic!("{id} did not end within {secs} s"));
+    let live = times.iter().skip_while(|t| t.is_none()).collect::<Vec<_>>();
+    assert!(
+        live.iter()
+            .all(|t| t.is_some_and(|t| t.at_least <= t.at_most)),
+        "{id}: {times:?}"
+    );
+    if let Some(Some(last)) = live.last() {
+        assert!(
+            last.at_most > 0.0,
+            "{id}: nothing left after the search: {last:?}"
+        );
+    }
+    assert_eq!(done.time_left, None, "{id}: an ended job's time left");
     (done, generations)
 }
 
@@ -195,6 +224,16 @@ fn a_job_on_one_or_three_workers_in_process_gives_the_embedded_files() {
             assert_eq!(done.state, Some(JobState::Succeeded), "{done:?}");
             assert_eq!(generations, (0..10).collect::<Vec<u64>>());
             assert_files(&client, &id, &reference, &format!("{workers} worker(s)")).await;
+            // A watcher that comes after the end gets the history without
+            // a time left it no longer has.
+            let mut replay = client.watch(&id).await.unwrap();
+            while let Some(e) = replay.next().await.unwrap() {
+                match e {
+                    JobEvent::Generation { time_left, .. } => assert_eq!(time_left, None),
+                    JobEvent::Finished(_) => break,
+                    _ => {}
+                }
+            }
             farm.stop().await;
         }
     });

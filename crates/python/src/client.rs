@@ -304,8 +304,10 @@ impl Watch {
                 best,
                 mean,
                 run_best,
+                time_left,
             } => {
                 d.set_item("type", "generation")?;
+                d.set_item("eta_seconds", time_left.map(|e| (e.at_least, e.at_most)))?;
                 d.set_item("generation", generation)?;
                 d.set_item("max_generations", max_generations)?;
                 d.set_item("best", best)?;
@@ -316,8 +318,14 @@ impl Watch {
                 d.set_item("type", "refining")?;
                 d.set_item("job", job_dict(py, &j)?)?;
             }
-            JobEvent::Phase { phase, what, .. } => {
+            JobEvent::Phase {
+                phase,
+                what,
+                time_left,
+                ..
+            } => {
                 d.set_item("type", "phase")?;
+                d.set_item("eta_seconds", time_left.map(|e| (e.at_least, e.at_most)))?;
                 d.set_item("phase", phase)?;
                 d.set_item("what", what)?;
             }

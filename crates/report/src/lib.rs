@@ -33,6 +33,7 @@
 mod convergence_chart;
 mod convergence_table;
 mod design_files;
+mod eta;
 mod evaluation_report;
 mod measure;
 mod number;
@@ -44,6 +45,7 @@ mod workspace_plot;
 pub use convergence_chart::{convergence_chart, convergence_svg, ChartLayout, Series};
 pub use convergence_table::{ConvergenceRow, ConvergenceTable};
 pub use design_files::{fidelity_text, render_design, write_files, DesignFiles, ReportError};
+pub use eta::{duration, Eta, JobClock};
 pub use evaluation_report::{acts_as, EvaluationReport};
 pub use measure::{InProcess, Measure};
 pub use number::{short, sig};

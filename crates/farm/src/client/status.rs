@@ -40,6 +40,9 @@ pub struct JobStatus {
     pub verification: String,
     /// The running job's phase; empty otherwise.
     pub phase: String,
+    /// While it runs, once a generation finished: the whole job's time
+    /// left, as of the answer.
+    pub time_left: Option<ftw_report::Eta>,
 }
 
 impl JobStatus {
@@ -71,7 +74,16 @@ impl From<proto::Job> for JobStatus {
             ratio: j.ratio,
             verification: j.verification,
             phase: j.phase,
+            time_left: j.time_left.map(eta),
         }
+    }
+}
+
+/// An estimate of the time left from its wire form.
+fn eta(t: proto::TimeLeft) -> ftw_report::Eta {
+    ftw_report::Eta {
+        at_least: t.at_least_seconds,
+        at_most: t.at_most_seconds,
     }
 }
 
@@ -90,6 +102,9 @@ pub enum JobEvent {
         mean: f64,
         /// The run's best so far.
         run_best: f64,
+        /// The whole job's time left as it finished (`None` in replayed
+        /// history).
+        time_left: Option<ftw_report::Eta>,
     },
     /// A step after the generations starts (re-ranking, refinement,
     /// verification).
@@ -102,6 +117,8 @@ pub enum JobEvent {
         search_evaluations: f64,
         /// Whether that cost is a bound.
         bound: bool,
+        /// The whole job's time left as it starts.
+        time_left: Option<ftw_report::Eta>,
     },
     /// The refinement starts (sent with its phase; the only sign of it
     /// from older coordinators).
@@ -122,12 +139,14 @@ impl From<proto::JobEvent> for JobEvent {
                 best: g.best,
                 mean: g.mean,
                 run_best: g.run_best,
+                time_left: g.time_left.map(eta),
             },
             Some(Event::Phase(p)) => JobEvent::Phase {
                 phase: p.phase,
                 what: p.what,
                 search_evaluations: p.search_evaluations,
                 bound: p.bound,
+                time_left: p.time_left.map(eta),
             },
             Some(Event::Refining(j)) => JobEvent::Refining(j.into()),
             Some(Event::Finished(j)) => JobEvent::Finished(j.into()),

@@ -100,19 +100,13 @@ pub(crate) fn percent(r: f64) -> String {
     format!("{:.2}%", 100.0 * r)
 }
 
-/// `s` seconds as `1 h 02 min`, `3 min 05 s` or `12 s`.
-pub(crate) fn duration(s: f64) -> String {
-    let s = s.max(0.0).round() as u64;
-    match s {
-        0..=59 => format!("{s} s"),
-        60..=3599 => format!("{} min {:02} s", s / 60, s % 60),
-        _ => format!("{} h {:02} min", s / 3600, (s % 3600) / 60),
-    }
-}
+pub(crate) use ftw_report::duration;
 
 /// Seconds a job has run (to its last update once it ended) and, while it
-/// runs, the time left at most: `elapsed / done x (max - done)`.
-pub(crate) fn times(job: &JobStatus, now_unix: i64) -> (f64, Option<f64>) {
+/// runs, the whole job's time left as its thread estimates it
+/// ([`ftw_report::JobClock`]: the search's remaining generations between
+/// its stall and its cap, then the phases after it).
+pub(crate) fn times(job: &JobStatus, now_unix: i64) -> (f64, Option<ftw_report::Eta>) {
     let running = job.state == Some(JobState::Running);
     let end = if running || job.state == Some(JobState::Queued) {
         now_unix
@@ -120,11 +114,7 @@ pub(crate) fn times(job: &JobStatus, now_unix: i64) -> (f64, Option<f64>) {
         job.updated_unix
     };
     let elapsed = (end - job.created_unix).max(0) as f64;
-    let eta = (running && job.generations_done > 0).then(|| {
-        elapsed / job.generations_done as f64
-            * job.max_generations.saturating_sub(job.generations_done) as f64
-    });
-    (elapsed, eta)
+    (elapsed, job.time_left.filter(|_| running))
 }
 
 /// `2026-12-24 15:02:11 UTC` for unix seconds.
@@ -149,19 +139,10 @@ pub(crate) fn utc(unix: i64) -> String {
     )
 }
 
-/// The search's time left as the page says it: `at most 3 min 05 s`; once
-/// the search is over but the job is not, the phase that runs and that its
-/// time is not estimated; `-` for a job that is not running.
-pub(crate) fn eta_text(job: &JobStatus, eta: Option<f64>) -> String {
-    let after_search = !job.phase.is_empty() && job.phase != "search" && job.phase != "screening";
-    match eta {
-        _ if job.state == Some(JobState::Running) && after_search => format!(
-            "search done; {} running (its time is not estimated)",
-            escape(&job.phase)
-        ),
-        Some(e) => format!("at most {}", duration(e)),
-        None => "-".to_string(),
-    }
+/// The whole job's time left as the page says it: `12 s to 3 min 05 s`;
+/// `-` for a job that is not running or has no pace yet.
+pub(crate) fn eta_text(eta: Option<ftw_report::Eta>) -> String {
+    eta.map_or("-".to_string(), |e| e.text())
 }
 
 /// The most jobs the jobs table shows (the newest that match its filter):
@@ -176,7 +157,7 @@ pub(crate) fn jobs_table(jobs: &[JobStatus], filter: Option<&str>, now_unix: i64
 <th class=\"n\">generation</th><th class=\"n\" title=\"the best ratio the search found, at the job's own fidelity\">search best</th>\
 <th class=\"n\" title=\"S_F / S_0max of the design, at the verification fidelity\">ratio (verified)</th>\
 <th class=\"n\">evaluations</th><th class=\"n\">time</th>\
-<th class=\"n\" title=\"the search's time left, at most\">search ETA</th><th></th></tr></thead><tbody>",
+<th class=\"n\" title=\"the whole job's time left: its search between stalling and its generation cap, then re-ranking, refinement and verification\">ETA</th><th></th></tr></thead><tbody>",
     );
     let mut shown = 0;
     let mut matching = 0;
@@ -198,7 +179,7 @@ pub(crate) fn jobs_table(jobs: &[JobStatus], filter: Option<&str>, now_unix: i64
 <td data-label=\"state\" class=\"state {state}\">{shown}</td><td data-label=\"generation\" class=\"n\">{done} of {max}</td>\
 <td data-label=\"search best\" class=\"n\">{best}</td><td data-label=\"ratio (verified)\" class=\"n\">{ratio}</td>\
 <td data-label=\"evaluations\" class=\"n\">{evals}</td><td data-label=\"time\" class=\"n\">{t}</td>\
-<td data-label=\"search ETA\" class=\"n\">{eta}</td><td>{cancel}</td></tr>",
+<td data-label=\"ETA\" class=\"n\">{eta}</td><td>{cancel}</td></tr>",
             id = escape(&j.id),
             name = escape(&j.name),
             submitted = utc(j.created_unix),
@@ -209,7 +190,7 @@ pub(crate) fn jobs_table(jobs: &[JobStatus], filter: Option<&str>, now_unix: i64
             ratio = ratio(j),
             evals = j.evaluations,
             t = duration(elapsed),
-            eta = eta_text(j, eta),
+            eta = eta_text(eta),
             cancel = cancel_button(j),
         );
     }
@@ -439,6 +420,21 @@ mod tests {
             max_generations: 10,
             ..Default::default()
         };
-        assert_eq!(times(&job, 140), (40.0, Some(60.0)));
+        assert_eq!(times(&job, 140), (40.0, None), "no estimate yet");
+        let eta = ftw_report::Eta {
+            at_least: 5.0,
+            at_most: 60.0,
+        };
+        let job = JobStatus {
+            time_left: Some(eta),
+            ..job
+        };
+        assert_eq!(times(&job, 140), (40.0, Some(eta)));
+        assert_eq!(eta_text(Some(eta)), "5 s to 1 min 00 s");
+        let ended = JobStatus {
+            state: Some(JobState::Succeeded),
+            ..job
+        };
+        assert_eq!(times(&ended, 140).1, None, "an ended job has no time left");
     }
 }

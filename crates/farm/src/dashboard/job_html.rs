@@ -131,10 +131,11 @@ joint limits and no failure.",
 fidelity; the ratio verifies it.",
     ),
     (
-        "search ETA",
-        "the time left for the search alone, at most: its remaining generations up to the cap \
-at the pace so far (it ends sooner when it stalls). Re-ranking, refinement and verification \
-come after it and are not in this figure.",
+        "ETA",
+        "the whole job's time left, as a range: from the search stalling as soon as it can \
+to its running every generation to the cap, at the pace of its last generations, plus \
+re-ranking, refinement and verification at their cost in evaluations at the measured time \
+per evaluation.",
     ),
 ];
 
@@ -223,8 +224,8 @@ pub(crate) fn job_live(v: &JobView<'_>) -> String {
         seed = job.seed,
         submitted = utc(job.created_unix),
         t = duration(elapsed),
-        eta_label = defined("search ETA"),
-        eta = eta_text(job, eta),
+        eta_label = defined("ETA"),
+        eta = eta_text(eta),
     );
     if !job.error.is_empty() {
         let _ = write!(

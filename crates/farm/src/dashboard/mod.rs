@@ -22,7 +22,6 @@ mod job_html;
 mod live;
 
 use crate::client::JobStatus;
-use crate::job::job_to_proto;
 use crate::shutdown::Shutdown;
 use crate::state::Coordinator;
 use axum::extract::{ConnectInfo, Path, Query, Request, State};
@@ -213,7 +212,7 @@ fn now_unix() -> i64 {
 
 /// A stored job as the pages show it.
 fn job_status(c: &Coordinator, row: &crate::store::JobRow) -> JobStatus {
-    job_to_proto(c.store(), row).into()
+    crate::job_service::job_reply(c, row).into()
 }
 
 /// Every stored job, newest first.
@@ -499,7 +498,11 @@ struct JobJson {
     verification: String,
     evaluations: u64,
     seconds: f64,
-    eta_seconds: Option<f64>,
+    /// The whole job's time left: fewest seconds (the search stalls as
+    /// soon as it can) ...
+    eta_seconds_at_least: Option<f64>,
+    /// ... and most (it runs to its generation cap).
+    eta_seconds_at_most: Option<f64>,
 }
 
 async fn api_jobs(State(d): State<Shared>) -> Response {
@@ -524,7 +527,8 @@ async fn api_jobs(State(d): State<Shared>) -> Response {
                 verification: j.verification.clone(),
                 evaluations: j.evaluations,
                 seconds,
-                eta_seconds,
+                eta_seconds_at_least: eta_seconds.map(|e| e.at_least),
+                eta_seconds_at_most: eta_seconds.map(|e| e.at_most),
             }
         })
         .collect();

@@ -33,6 +33,8 @@ fn job_message(row: &JobRow, evaluations: u64) -> proto::Job {
         } else {
             String::new()
         },
+        // The job thread's estimate; see `job_reply`.
+        time_left: None,
     }
 }
 
@@ -42,7 +44,11 @@ pub(crate) fn job_to_proto(store: &dyn JobStore, row: &JobRow) -> proto::Job {
     job_message(row, evaluations)
 }
 
-pub(super) fn event_generation(state: &GenerationState, max: u64) -> proto::JobEvent {
+pub(super) fn event_generation(
+    state: &GenerationState,
+    max: u64,
+    time_left: Option<proto::TimeLeft>,
+) -> proto::JobEvent {
     let last = state.history.last();
     proto::JobEvent {
         event: Some(proto::job_event::Event::Generation(
@@ -52,6 +58,7 @@ pub(super) fn event_generation(state: &GenerationState, max: u64) -> proto::JobE
                 mean: last.map_or(0.0, |s| s.mean),
                 run_best: state.best.fitness,
                 max_generations: max,
+                time_left,
             },
         )),
     }
@@ -75,6 +82,8 @@ pub(crate) fn history_events(store: &dyn JobStore, row: &JobRow) -> Vec<proto::J
                         mean: s.mean,
                         run_best,
                         max_generations: row.max_generations,
+                        // History is replayed without the time left it had.
+                        time_left: None,
                     },
                 )),
             }

@@ -148,6 +148,11 @@ impl<'a> FarmEvaluator<'a> {
         self.generation.store(generation, Ordering::Relaxed);
     }
 
+    /// Distinct evaluations this job has (stored and made), for its pace.
+    pub(crate) fn evaluations(&self) -> u64 {
+        self.cache.lock().unwrap_or_else(|p| p.into_inner()).len() as u64
+    }
+
     fn save(&self, fresh: &[(EvaluationKey, Evaluation)]) {
         if let Err(e) = self.ctx.store.save_evaluations(&self.job_id, fresh) {
             tracing::error!(job = %self.job_id, error = %e, "evaluations not stored");

@@ -21,6 +21,14 @@ mod farm_evaluator;
 mod run;
 
 pub(crate) use events::{history_events, job_to_proto};
+
+/// The wire form of an estimate of the time left.
+pub(crate) fn time_left_proto(eta: ftw_report::Eta) -> proto::TimeLeft {
+    proto::TimeLeft {
+        at_least_seconds: eta.at_least,
+        at_most_seconds: eta.at_most,
+    }
+}
 use run::run_job;
 
 use crate::dispatch::Dispatcher;
@@ -117,6 +125,9 @@ pub(crate) struct JobHandle {
     cancel: Arc<AtomicBool>,
     /// Per-generation and final events.
     pub(crate) events: broadcast::Sender<proto::JobEvent>,
+    /// The job's time left as last estimated, and when
+    /// ([`ftw_report::JobClock`], on the job's thread).
+    time_left: std::sync::Mutex<Option<(ftw_report::Eta, std::time::Instant)>>,
 }
 
 impl JobHandle {
@@ -125,7 +136,20 @@ impl JobHandle {
         JobHandle {
             cancel: Arc::new(AtomicBool::new(false)),
             events: broadcast::channel(EVENT_BUFFER).0,
+            time_left: std::sync::Mutex::new(None),
         }
+    }
+
+    /// Records the job's time left as estimated now.
+    pub(crate) fn set_time_left(&self, eta: Option<ftw_report::Eta>) {
+        let mut t = self.time_left.lock().unwrap_or_else(|p| p.into_inner());
+        *t = eta.map(|e| (e, std::time::Instant::now()));
+    }
+
+    /// The job's time left now: the last estimate, less the time since.
+    pub(crate) fn time_left(&self) -> Option<proto::TimeLeft> {
+        let t = self.time_left.lock().unwrap_or_else(|p| p.into_inner());
+        t.map(|(eta, at)| time_left_proto(eta.later(at.elapsed().as_secs_f64())))
     }
 
     /// Tells the job's thread to stop (`CancelJob`).

@@ -67,6 +67,8 @@ struct Reporter<'a> {
     pose: bool,
     /// The store write that stopped the run, if one did.
     store_error: Option<StoreError>,
+    /// The job's time left.
+    clock: ftw_report::JobClock,
 }
 
 impl Observer for Reporter<'_> {
@@ -85,6 +87,11 @@ impl Observer for Reporter<'_> {
             }
         }
         self.evaluator.set_generation(state.generation + 1);
+        let now = std::time::Instant::now();
+        self.clock
+            .generation(state, self.evaluator.evaluations(), now);
+        let eta = self.clock.eta(now);
+        self.handle.set_time_left(eta);
         tracing::info!(
             job = %self.id,
             generation = state.generation,
@@ -92,14 +99,19 @@ impl Observer for Reporter<'_> {
             run_best = state.best.fitness,
             "generation done"
         );
-        let _ = self
-            .handle
-            .events
-            .send(event_generation(state, self.max_generations));
+        let _ = self.handle.events.send(event_generation(
+            state,
+            self.max_generations,
+            eta.map(super::time_left_proto),
+        ));
         ControlFlow::Continue(())
     }
 
     fn phase(&mut self, phase: Phase) {
+        let now = std::time::Instant::now();
+        self.clock.phase(phase, now);
+        let eta = self.clock.eta(now);
+        self.handle.set_time_left(eta);
         match ftw_report::phase_note(phase, self.pose) {
             // The generations' own phases are shown in GetJob only.
             None => {
@@ -109,7 +121,13 @@ impl Observer for Reporter<'_> {
             }
             // A cancelled job is not verified.
             Some(_) if self.handle.cancelled() => {}
-            Some(note) => announce(self.ctx, self.handle, self.id, note),
+            Some(note) => announce(
+                self.ctx,
+                self.handle,
+                self.id,
+                note,
+                eta.map(super::time_left_proto),
+            ),
         }
     }
 }
@@ -185,6 +203,13 @@ fn drive(ctx: &JobContext, handle: &JobHandle, row: &JobRow) -> Result<bool, Job
         max_generations: max,
         pose,
         store_error: None,
+        clock: ftw_report::JobClock::new(
+            &job.ga,
+            job.space.free_count(),
+            row.generations_done,
+            evaluator.evaluations(),
+            std::time::Instant::now(),
+        ),
     };
     let result = designer.run(&evaluator, &mut reporter);
     if let Some(e) = reporter.store_error {
@@ -233,12 +258,19 @@ fn drive(ctx: &JobContext, handle: &JobHandle, row: &JobRow) -> Result<bool, Job
 /// A phase after the generations starts: stored (GetJob shows it while the
 /// job runs) and sent to watchers; refinement also as `Refining`, as
 /// before phases existed.
-fn announce(ctx: &JobContext, handle: &JobHandle, id: &str, note: ftw_report::PhaseNote) {
+fn announce(
+    ctx: &JobContext,
+    handle: &JobHandle,
+    id: &str,
+    note: ftw_report::PhaseNote,
+    time_left: Option<proto::TimeLeft>,
+) {
     let phase = proto::PhaseEvent {
         phase: note.phase.into(),
         search_evaluations: note.search_evaluations,
         bound: note.bound,
         what: note.what,
+        time_left,
     };
     tracing::info!(job = %id, phase = %phase.phase, what = %phase.what, "phase");
     if let Err(e) = ctx.store.set_phase(id, &phase.phase) {
