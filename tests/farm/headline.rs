@@ -30,7 +30,7 @@ fn a_designs_ratio_is_the_same_verified_number_in_every_place() {
     let result: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.path().join("result.json")).unwrap()).unwrap();
     let ratio = result["ratio"].as_f64().unwrap();
-    let shown = format!("{ratio:.6}");
+    let shown = format!("{:.4}%", 100.0 * ratio);
     assert_eq!(result["estimator"]["grid"], 0.025, "the verification grid");
     assert_eq!(
         result["search"]["estimator"]["grid"], 0.1,
@@ -127,7 +127,9 @@ fn a_designs_ratio_is_the_same_verified_number_in_every_place() {
     );
     let table = get(port, &request("GET", "/jobs-table", None, ""));
     assert!(
-        body(&table).contains(&format!("<td class=\"n\">{ratio:.5}</td>")),
+        body(&table).contains(&format!(
+            "<td data-label=\"ratio (verified)\" class=\"n\">{shown} at grid 0.025</td>"
+        )),
         "the jobs table"
     );
 }

@@ -276,11 +276,11 @@ pub fn run(args: &DesignArgs) -> anyhow::Result<()> {
 fn summary_line(out: &Path, job: &DesignJob, files: &ftw_report::DesignFiles) -> String {
     let pose = job.space.task().has_orientation();
     format!(
-        "wrote {}: ratio {:.6} (verified at {}); the search saw {:.6} at {}",
+        "wrote {}: ratio {} (verified at {}); the search saw {} at {}",
         out.display(),
-        files.ratio,
+        ftw_report::percent(files.ratio),
         ftw_report::fidelity_text(&files.verification, pose),
-        files.search_ratio,
+        ftw_report::percent(files.search_ratio),
         ftw_report::fidelity_text(&job.estimator, pose)
     )
 }

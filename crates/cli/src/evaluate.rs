@@ -213,7 +213,7 @@ fn print_text(
     }
     writeln!(out, "{:<13}{} {}", "S_F", sig(e.s_f, 6), e.units)?;
     writeln!(out, "{:<13}{} {}", "S_0max", sig(e.s_0max, 6), e.units)?;
-    writeln!(out, "{:<13}{:.2} %", "ratio", 100.0 * e.ratio)?;
+    writeln!(out, "{:<13}{}", "ratio", ftw_report::percent(e.ratio))?;
     writeln!(
         out,
         "{:<13}{} of the reach (cell side {} m), {} cells",

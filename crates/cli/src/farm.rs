@@ -347,13 +347,16 @@ pub fn watch(args: &JobIdArgs) -> anyhow::Result<()> {
 fn watch_summary(job: &JobStatus) -> String {
     let state = job.state_name();
     let search = format!(
-        "search best {:.6} after {} generations",
-        job.best_fitness, job.generations_done
+        "search best {} after {} generations",
+        ftw_report::percent(job.best_fitness),
+        job.generations_done
     );
     match job.ratio {
         Some(r) => format!(
-            "{} {state}: ratio {r:.6} (verified at {}); {search}",
-            job.id, job.verification
+            "{} {state}: ratio {} (verified at {}); {search}",
+            job.id,
+            ftw_report::percent(r),
+            job.verification
         ),
         None => format!("{} {state}: {search}", job.id),
     }
@@ -362,7 +365,7 @@ fn watch_summary(job: &JobStatus) -> String {
 /// `ratio` as the jobs table shows it: the verified ratio, or `-` before
 /// the job succeeded.
 fn ratio_cell(job: &JobStatus) -> String {
-    job.ratio.map_or("-".to_string(), |r| format!("{r:.6}"))
+    job.ratio.map_or("-".to_string(), ftw_report::percent)
 }
 
 /// Runs `ftw result`: writes the job's files into DIR, once every one of

@@ -101,7 +101,7 @@ fn evaluate_prints_sizes_units_and_settings() {
         "S_0max ",
         "m^2 rad",
         "ratio ",
-        " %",
+        "%",
         "grid ",
         "0.05",
         "cell side 0.2 m",

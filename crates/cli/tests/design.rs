@@ -444,11 +444,11 @@ fn off_a_terminal_design_shows_progress_lines_and_ends_with_the_summary() {
     assert!(last.contains(" | ETA "), "{last}");
     let result: serde_json::Value = serde_json::from_slice(&read(&dir, "result.json")).unwrap();
     let expected = format!(
-        "wrote {}: ratio {:.6} (verified at grid {}); the search saw {:.6} at grid {}\n",
+        "wrote {}: ratio {:.4}% (verified at grid {}); the search saw {:.4}% at grid {}\n",
         dir.display(),
-        result["ratio"].as_f64().unwrap(),
+        100.0 * result["ratio"].as_f64().unwrap(),
         result["estimator"]["grid"].as_f64().unwrap(),
-        result["search"]["ratio"].as_f64().unwrap(),
+        100.0 * result["search"]["ratio"].as_f64().unwrap(),
         result["search"]["estimator"]["grid"].as_f64().unwrap(),
     );
     assert_eq!(String::from_utf8_lossy(&o.stdout), expected);
@@ -486,7 +486,8 @@ fn a_pose_designs_headline_is_verified_on_orientations_the_search_never_saw() {
     let summary = String::from_utf8_lossy(&o.stdout);
     assert!(
         summary.contains(&format!(
-            "ratio {ratio:.6} (verified at grid 0.025, 8 orientations (seed 1))"
+            "ratio {:.4}% (verified at grid 0.025, 8 orientations (seed 1))",
+            100.0 * ratio
         )),
         "{summary}"
     );

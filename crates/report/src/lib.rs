@@ -48,7 +48,7 @@ pub use design_files::{fidelity_text, render_design, write_files, DesignFiles, R
 pub use eta::{duration, Eta, JobClock};
 pub use evaluation_report::{acts_as, EvaluationReport};
 pub use measure::{InProcess, Measure};
-pub use number::{short, sig};
+pub use number::{percent, short, sig};
 pub use phase_note::{phase_note, PhaseNote};
 pub use run_dir::{RunDir, RunDirError};
 pub use seed_study::{histogram_svg, runs_convergence_svg};

@@ -17,6 +17,12 @@ pub fn sig(x: f64, digits: usize) -> String {
     format!("{x:.decimals$}")
 }
 
+/// A ratio S_F / S_0max as every front end shows it: a percent with four
+/// decimals (`33.3300%`), the precision of the six decimals it had.
+pub fn percent(ratio: f64) -> String {
+    format!("{:.4}%", 100.0 * ratio)
+}
+
 /// `x` rounded to `digits` significant digits, trailing zeros dropped.
 pub fn short(x: f64, digits: usize) -> String {
     let s = sig(x, digits);

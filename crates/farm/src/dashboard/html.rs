@@ -95,10 +95,8 @@ fn shell(title: &str, body: &str, logged_in: bool) -> String {
     )
 }
 
-/// A ratio as every page shows it: `33.33%`.
-pub(crate) fn percent(r: f64) -> String {
-    format!("{:.2}%", 100.0 * r)
-}
+/// A ratio as every page (and the CLI) shows it: `33.3300%`.
+pub(crate) use ftw_report::percent;
 
 pub(crate) use ftw_report::duration;
 

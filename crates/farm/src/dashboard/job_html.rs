@@ -3,9 +3,9 @@
 //! the script that keeps it current. Pure functions of what they show.
 //!
 //! The key decision: every ratio reads the same way, as a percent with the
-//! fidelity it was measured at (`33.33% at grid 0.00125`), and every figure
+//! fidelity it was measured at (`33.3333% at grid 0.00125`), and every figure
 //! has its definition beside it ([`DEFINITIONS`], and a hover title on its
-//! label), so the page never shows a bare `0.333300` next to `33.33%`.
+//! label), so the page never shows a bare `0.333300` next to `33.33%` again.
 
 use super::html::{cancel_button, duration, escape, eta_text, page, percent, times, utc};
 use crate::client::JobStatus;
@@ -485,8 +485,8 @@ mod tests {
             result: Some(&result),
             now_unix: 0,
         });
-        assert!(html.contains(">33.33% at grid 0.00125<"), "{html}");
-        assert!(html.contains(">33.31% at grid 0.04<"), "{html}");
+        assert!(html.contains(">33.3333% at grid 0.00125<"), "{html}");
+        assert!(html.contains(">33.3100% at grid 0.04<"), "{html}");
         assert!(html.contains(">4.7124 m^2<"), "{html}");
         assert!(html.contains(">14.137 m^2<"), "{html}");
         assert!(

@@ -44,10 +44,10 @@ pub(crate) fn titled<'a>(
 ) -> Result<Area<'a>, Box<dyn std::error::Error>> {
     let name = spec.name.as_deref().unwrap_or("robot");
     let title = format!(
-        "{name}: S_F = {} {u}, S_0max = {} {u}, ratio {:.2}%",
+        "{name}: S_F = {} {u}, S_0max = {} {u}, ratio {}",
         short(e.s_f, 5),
         short(e.s_0max, 5),
-        100.0 * e.ratio,
+        crate::number::percent(e.ratio),
         u = e.units,
     );
     let root = root.titled(&title, ("sans-serif", px(30)).into_font().color(&BLACK))?;
