@@ -95,10 +95,10 @@ impl Observer for Watcher<'_> {
         let evals = self.evaluator.evaluations(Fidelity::Search);
         let rate = evals as f64 / self.start.elapsed().as_secs_f64().max(1e-9);
         let now = Instant::now();
-        let all = evals
-            + self.evaluator.evaluations(Fidelity::Screening)
-            + self.evaluator.evaluations(Fidelity::Verification);
-        self.clock.generation(state, all as u64, now);
+        // Time per evaluation at the search's fidelity, which the phases
+        // after it are counted in.
+        let seconds = self.evaluator.seconds(Fidelity::Search);
+        self.clock.generation(state, evals as u64, seconds, now);
         let eta = progress::eta_text(self.clock.eta(now));
         self.bar.update(
             state.generation + 1,

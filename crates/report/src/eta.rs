@@ -102,8 +102,8 @@ pub struct JobClock {
     free_genes: usize,
     /// When this run started (or resumed).
     started: Instant,
-    /// (when, generations finished, search evaluations so far) at each of
-    /// the last generations, the run's start first.
+    /// (when, generations finished, evaluations so far) at each of the last
+    /// generations, the run's start first.
     marks: VecDeque<(Instant, u64, u64)>,
     /// Generations since the best improved, at the last generation.
     stall: u64,
@@ -135,9 +135,24 @@ impl JobClock {
         }
     }
 
-    /// A generation finished at `now`; `evaluations` is the count of search
-    /// evaluations made so far (cache hits not counted).
-    pub fn generation(&mut self, state: &GenerationState, evaluations: u64, now: Instant) {
+    /// A generation finished at `now`; `evaluations` is the count of
+    /// evaluations made so far (cache hits not counted) and
+    /// `evaluation_seconds` the wall time spent waiting for them, both since
+    /// the run started.
+    ///
+    /// The time per evaluation is `evaluation_seconds / evaluations`, not
+    /// the generations' pace over their evaluations: as a population
+    /// converges, more of its chromosomes are cached and a generation's time
+    /// is more and more the GA's own, which would inflate the phases after
+    /// the search (found by tests/eta/measure.py on e2e.toml: 47 s shown for
+    /// 22 s left).
+    pub fn generation(
+        &mut self,
+        state: &GenerationState,
+        evaluations: u64,
+        evaluation_seconds: f64,
+        now: Instant,
+    ) {
         self.stall = state.stall as u64;
         self.marks
             .push_back((now, state.generation + 1, evaluations));
@@ -146,10 +161,8 @@ impl JobClock {
         while self.marks.len() > PACE_WINDOW + 1 {
             self.marks.pop_front();
         }
-        let (t0, _, e0) = self.marks[0];
-        let de = evaluations.saturating_sub(e0);
-        if de > 0 {
-            self.per_evaluation = Some(now.duration_since(t0).as_secs_f64() / de as f64);
+        if evaluations > 0 {
+            self.per_evaluation = Some(evaluation_seconds / evaluations as f64);
         }
     }
 
@@ -263,7 +276,7 @@ mod tests {
         assert!(clock.eta(t).is_none(), "no pace yet");
         for g in 0..4 {
             let now = t + Duration::from_secs(2 * (g + 1));
-            clock.generation(&state(g, 1), 10 * (g + 1), now);
+            clock.generation(&state(g, 1), 10 * (g + 1), 2.0 * (g + 1) as f64, now);
         }
         let now = t + Duration::from_secs(8);
         let eta = clock.eta(now).unwrap();
@@ -290,6 +303,7 @@ mod tests {
             clock.generation(
                 &state(g, 0),
                 10 * (g + 1),
+                2.0 * (g + 1) as f64,
                 t + Duration::from_secs(2 * (g + 1)),
             );
         }

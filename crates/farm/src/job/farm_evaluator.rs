@@ -122,6 +122,10 @@ pub(crate) struct FarmEvaluator<'a> {
     handle: &'a JobHandle,
     cache: Mutex<HashMap<EvaluationKey, Evaluation>>,
     generation: AtomicU64,
+    /// Evaluations sent to the workers by this run, and the nanoseconds
+    /// spent waiting for them (the job's pace per evaluation).
+    sent: AtomicU64,
+    waited: AtomicU64,
 }
 
 impl<'a> FarmEvaluator<'a> {
@@ -140,6 +144,8 @@ impl<'a> FarmEvaluator<'a> {
             handle,
             cache: Mutex::new(ctx.store.evaluations(job_id)?),
             generation: AtomicU64::new(0),
+            sent: AtomicU64::new(0),
+            waited: AtomicU64::new(0),
         })
     }
 
@@ -148,9 +154,13 @@ impl<'a> FarmEvaluator<'a> {
         self.generation.store(generation, Ordering::Relaxed);
     }
 
-    /// Distinct evaluations this job has (stored and made), for its pace.
-    pub(crate) fn evaluations(&self) -> u64 {
-        self.cache.lock().unwrap_or_else(|p| p.into_inner()).len() as u64
+    /// Evaluations this run sent to the workers and the seconds it waited
+    /// for them, for the job's time left.
+    pub(crate) fn sent(&self) -> (u64, f64) {
+        (
+            self.sent.load(Ordering::Relaxed),
+            self.waited.load(Ordering::Relaxed) as f64 * 1e-9,
+        )
     }
 
     fn save(&self, fresh: &[(EvaluationKey, Evaluation)]) {
@@ -192,6 +202,7 @@ impl Evaluator for FarmEvaluator<'_> {
         }
         let generation = self.generation.load(Ordering::Relaxed);
         let mut last_save = Instant::now();
+        let (sending, started) = (send.len() as u64, Instant::now());
         let answered = evaluate_on_farm(
             &self.ctx.dispatcher,
             &self.job_id,
@@ -208,6 +219,13 @@ impl Evaluator for FarmEvaluator<'_> {
                 }
             },
         );
+        // The search's own fidelity sets the pace the phases after it are
+        // counted in.
+        if sending > 0 && *settings == self.settings {
+            let nanos = u64::try_from(started.elapsed().as_nanos()).unwrap_or(u64::MAX);
+            self.sent.fetch_add(sending, Ordering::Relaxed);
+            self.waited.fetch_add(nanos, Ordering::Relaxed);
+        }
         self.save(&fresh);
         let mut cache = self.cache.lock().unwrap_or_else(|p| p.into_inner());
         if let Some(answered) = answered {

@@ -88,8 +88,8 @@ impl Observer for Reporter<'_> {
         }
         self.evaluator.set_generation(state.generation + 1);
         let now = std::time::Instant::now();
-        self.clock
-            .generation(state, self.evaluator.evaluations(), now);
+        let (sent, waited) = self.evaluator.sent();
+        self.clock.generation(state, sent, waited, now);
         let eta = self.clock.eta(now);
         self.handle.set_time_left(eta);
         tracing::info!(
@@ -207,7 +207,7 @@ fn drive(ctx: &JobContext, handle: &JobHandle, row: &JobRow) -> Result<bool, Job
             &job.ga,
             job.space.free_count(),
             row.generations_done,
-            evaluator.evaluations(),
+            0,
             std::time::Instant::now(),
         ),
     };
