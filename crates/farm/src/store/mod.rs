@@ -15,6 +15,7 @@
 
 mod key;
 mod memory;
+mod record;
 mod sqlite;
 
 pub(crate) use key::EvaluationKey;

@@ -26,13 +26,14 @@ pub(crate) mod recover;
 pub(crate) mod repair;
 mod salvage;
 
+pub(super) use super::record::job_digest;
+use super::record::{check_digest, checked_row, format_name, format_of, state_code, state_of_code};
 use super::{
     is_kept, now, EvaluationKey, JobRow, JobStore, NewJob, ResultFile, StoreError, Verified,
 };
 use crate::digest::sha256_hex;
 use crate::job_state::JobState;
 use ftw_designer::{Evaluation, GenerationState};
-use ftw_spec::Format;
 use rusqlite::{params, Connection, OptionalExtension, Transaction};
 use std::collections::HashMap;
 use std::path::Path;
@@ -49,62 +50,6 @@ impl From<rusqlite::Error> for StoreError {
             }
             _ => StoreError::Backend(e.to_string()),
         }
-    }
-}
-
-/// A state's number in the `jobs` table.
-fn state_code(state: JobState) -> i64 {
-    match state {
-        JobState::Queued => 1,
-        JobState::Running => 2,
-        JobState::Succeeded => 3,
-        JobState::Failed => 4,
-        JobState::Cancelled => 5,
-    }
-}
-
-/// The state of a number in the `jobs` table.
-fn state_of_code(c: i64) -> JobState {
-    match c {
-        1 => JobState::Queued,
-        2 => JobState::Running,
-        3 => JobState::Succeeded,
-        5 => JobState::Cancelled,
-        _ => JobState::Failed,
-    }
-}
-
-/// A format's name in the `jobs` table.
-fn format_name(format: Format) -> &'static str {
-    match format {
-        Format::Json => "json",
-        Format::Toml => "toml",
-    }
-}
-
-/// The format of a name in the `jobs` table.
-fn format_of(name: &str) -> Format {
-    if name == "json" {
-        Format::Json
-    } else {
-        Format::Toml
-    }
-}
-
-/// Checks `bytes` against the digest stored with them (`None`: a row
-/// written before digests were stored, accepted as it is).
-fn check_digest(
-    bytes: &[u8],
-    digest: Option<&str>,
-    what: impl FnOnce() -> String,
-    job: &str,
-) -> Result<(), StoreError> {
-    match digest {
-        Some(d) if d != sha256_hex(bytes) => Err(StoreError::DataLoss {
-            what: what(),
-            job: job.to_string(),
-        }),
-        _ => Ok(()),
     }
 }
 
@@ -150,42 +95,6 @@ fn check_existing(conn: &Connection) -> Result<(), String> {
 /// The store; all methods are safe to call from any thread.
 pub(crate) struct SqliteStore {
     conn: Mutex<Connection>,
-}
-
-/// The SHA-256 every job row is stored under: of all its fields, in
-/// order, as JSON (so a seed or a spec edited in the file, or a state, is
-/// found on the next read).
-pub(super) fn job_digest(row: &JobRow) -> String {
-    let fields = serde_json::json!([
-        row.id,
-        row.name,
-        row.spec,
-        format_name(row.format),
-        state_code(row.state),
-        row.seed,
-        row.generations_done,
-        row.max_generations,
-        row.best_fitness,
-        row.error,
-        row.created,
-        row.updated,
-        row.verified.as_ref().map(|v| v.ratio),
-        row.verified.as_ref().map(|v| v.fidelity.as_str()),
-        row.phase,
-    ]);
-    sha256_hex(fields.to_string().as_bytes())
-}
-
-/// `row` checked against the digest stored with it (`None`: a row written
-/// before job digests were stored, accepted as it is).
-fn checked_row(row: JobRow, digest: Option<String>) -> Result<JobRow, StoreError> {
-    match digest {
-        Some(d) if d != job_digest(&row) => Err(StoreError::DataLoss {
-            what: "the stored row".to_string(),
-            job: row.id,
-        }),
-        _ => Ok(row),
-    }
 }
 
 /// The `jobs` columns of [`SqliteStore::COLUMNS`] and `digest` as a store
