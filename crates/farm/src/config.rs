@@ -13,9 +13,31 @@ pub enum Storage {
     /// SQLite (`ftw.sqlite3`) in this data directory, created if missing:
     /// every job survives a restart.
     Sqlite(PathBuf),
+    /// A PostgreSQL database (a `postgres://` or `postgresql://` URL, checked
+    /// by [`Storage::postgres`]): every job survives a restart, and the
+    /// store can live on another host.
+    Postgres(String),
     /// In memory: nothing survives the process (a farm in one process, as
     /// the farm's own tests run it).
     Memory,
+}
+
+impl Storage {
+    /// The PostgreSQL store at `url`, or why `url` is not a PostgreSQL URL
+    /// (its scheme, or what the client's parser says; the URL itself is not
+    /// repeated, as it may hold a password).
+    pub fn postgres(url: &str) -> Result<Storage, String> {
+        if !(url.starts_with("postgres://") || url.starts_with("postgresql://")) {
+            return Err(
+                "not a PostgreSQL URL: it starts with neither postgres:// nor \
+                        postgresql:// (postgres://USER@HOST:PORT/DATABASE)"
+                    .to_string(),
+            );
+        }
+        url.parse::<postgres::Config>()
+            .map_err(|e| format!("not a PostgreSQL URL: {e}"))?;
+        Ok(Storage::Postgres(url.to_string()))
+    }
 }
 
 /// How the coordinator runs.

@@ -25,7 +25,8 @@ use tonic::{Request, Response, Status};
 
 /// The status of a store error: `DATA_LOSS` for damaged records,
 /// `RESOURCE_EXHAUSTED` for a full disk, `UNAVAILABLE` when the store's
-/// backend fails (a disk error: the call may work later), else `INTERNAL`.
+/// backend fails (a disk error: the call may work later) or its database
+/// cannot be reached, else `INTERNAL`.
 fn store_status(e: StoreError) -> Status {
     match &e {
         StoreError::DataLoss { .. } => Status::data_loss(e.to_string()),
@@ -33,6 +34,12 @@ fn store_status(e: StoreError) -> Status {
             tracing::error!(error = %e, "the store's disk is full: call refused");
             Status::resource_exhausted(format!(
                 "{e} (the coordinator's disk is full; jobs are paused until space returns)"
+            ))
+        }
+        StoreError::Unavailable(_) => {
+            tracing::error!(error = %e, "the store's database cannot be reached: call refused");
+            Status::unavailable(format!(
+                "{e} (the coordinator cannot reach its database; jobs are paused until it is back, nothing was stored by this call)"
             ))
         }
         StoreError::Backend(_) => {
@@ -410,6 +417,11 @@ mod tests {
     /// New jobs are stored; every other write fails for lack of space (a
     /// disk that filled just after the job was accepted).
     const FULL_AFTER_INSERT: u8 = 3;
+    /// New jobs are stored; every other write finds the database gone (a
+    /// PostgreSQL server stopped just after the job was accepted).
+    const GONE_AFTER_INSERT: u8 = 4;
+    /// Every write finds the database gone.
+    const GONE: u8 = 5;
 
     /// The memory store behind writes that fail as `mode` says.
     struct Failing {
@@ -424,6 +436,10 @@ mod tests {
                 BROKEN => Err(StoreError::Backend("disk I/O error".into())),
                 FULL_AFTER_INSERT if !insert => {
                     Err(StoreError::DiskFull("database or disk is full".into()))
+                }
+                GONE => Err(StoreError::Unavailable("cannot connect".into())),
+                GONE_AFTER_INSERT if !insert => {
+                    Err(StoreError::Unavailable("cannot connect".into()))
                 }
                 _ => Ok(()),
             }
@@ -514,6 +530,7 @@ mod tests {
         for (mode, code) in [
             (FULL, tonic::Code::ResourceExhausted),
             (BROKEN, tonic::Code::Unavailable),
+            (GONE, tonic::Code::Unavailable),
         ] {
             let (c, _) = coordinator(mode);
             let e = submit(&c, &spec(), 0).unwrap_err();
@@ -526,10 +543,17 @@ mod tests {
     /// Found by the issue-37 client: a job accepted as the disk filled
     /// stayed QUEUED for good ("job state not stored", its thread gone,
     /// `ftw watch` ended at once) and ran only after a restart. It waits
-    /// for space now, watchable, and goes on when space returns.
+    /// for space now, watchable, and goes on when space returns; so does a
+    /// job whose database went away.
     #[test]
     fn a_job_accepted_as_the_disk_fills_waits_for_space_and_goes_on() {
-        let (c, store) = coordinator(FULL_AFTER_INSERT);
+        for mode in [FULL_AFTER_INSERT, GONE_AFTER_INSERT] {
+            a_job_accepted_then_paused_goes_on(mode);
+        }
+    }
+
+    fn a_job_accepted_then_paused_goes_on(mode: u8) {
+        let (c, store) = coordinator(mode);
         let job = submit(&c, &spec(), 0).unwrap();
         std::thread::sleep(Duration::from_millis(1500));
         assert!(

@@ -96,6 +96,7 @@ pub use protocol::{
     MAX_SPEC_BYTES, SERVICE_LOG, VERSION,
 };
 pub use shutdown::terminate;
+pub use store::postgres::testing as test_postgres;
 pub use store::{check_store, recover_store, RecoverReport, StoreError, StoreReport};
 pub use worker::{run as run_worker, WorkerConfig, WorkerError};
 

@@ -37,11 +37,11 @@ pub(super) fn run_job(ctx: &JobContext, handle: &JobHandle, row: &JobRow) {
         if *state == JobState::Failed {
             tracing::error!(job = %id, error = %error, "job failed");
         }
-        // A full disk holds the job (and its watchers) until its end is
-        // stored: a job left QUEUED or RUNNING in the store with no thread
+        // A full disk or an unreachable database holds the job (and its
+        // watchers) until its end is stored: a job left QUEUED or RUNNING in the store with no thread
         // would wait for a restart. (A cancelled job's end is stored by
         // the cancel itself.)
-        if let Err(e) = while_disk_full(&id, handle, || ctx.store.set_state(&id, *state, error)) {
+        if let Err(e) = while_paused(&id, handle, || ctx.store.set_state(&id, *state, error)) {
             tracing::error!(job = %id, error = %e, "job state not stored");
         }
     }
@@ -74,7 +74,7 @@ impl Observer for Reporter<'_> {
         if self.handle.cancelled() {
             return ControlFlow::Break(());
         }
-        match while_disk_full(self.id, self.handle, || {
+        match while_paused(self.id, self.handle, || {
             self.ctx.store.save_generation(self.id, state)
         }) {
             Ok(Some(())) => {}
@@ -160,21 +160,31 @@ fn drive(ctx: &JobContext, handle: &JobHandle, row: &JobRow) -> Result<bool, Job
     let job = parse_job(&row.spec, row.format)?;
     let mut designer = Designer::new(job.space.clone(), job.ga, job.seed)?
         .with_seeder(Box::new(StoppableManifoldSeeder::new(handle.cancel_flag())));
-    if let Some(state) = ctx.store.last_generation(&row.id)? {
+    // A job started (or resumed) while the database is unreachable waits.
+    let Some(last) = while_paused(&row.id, handle, || ctx.store.last_generation(&row.id))? else {
+        return Ok(false);
+    };
+    if let Some(state) = last {
         tracing::info!(job = %row.id, generation = state.generation, "resuming job");
         designer = designer.resume(state)?;
     } else {
         tracing::info!(job = %row.id, "starting job");
     }
-    // A job stored as the disk filled waits here, QUEUED, for space.
-    let started = while_disk_full(&row.id, handle, || {
+    // A job stored as the disk filled waits here, QUEUED, for space (or for
+    // the database).
+    let started = while_paused(&row.id, handle, || {
         ctx.store.set_state(&row.id, JobState::Running, "")
     })?;
     if started != Some(true) {
         // Cancelled between its start and here: the final state stays.
         return Ok(false);
     }
-    let evaluator = FarmEvaluator::new(&row.id, &job, ctx, handle)?;
+    let Some(evaluator) = while_paused(&row.id, handle, || {
+        FarmEvaluator::new(&row.id, &job, ctx, handle)
+    })?
+    else {
+        return Ok(false);
+    };
     let max = job.ga.max_generations as u64;
     let pose = job.space.task().has_orientation();
     let mut reporter = Reporter {
@@ -206,7 +216,7 @@ fn drive(ctx: &JobContext, handle: &JobHandle, row: &JobRow) -> Result<bool, Job
     let files = files?;
     // What was measured: the fidelity best.toml carries.
     let verification = ftw_report::fidelity_text(&files.verification, pose);
-    let finished = while_disk_full(&row.id, handle, || {
+    let finished = while_paused(&row.id, handle, || {
         ctx.store.finish_job(
             &row.id,
             &files.files,
@@ -260,37 +270,44 @@ fn announce(ctx: &JobContext, handle: &JobHandle, id: &str, note: ftw_report::Ph
     }
 }
 
-/// How often a job paused by a full disk tries its write again.
-const DISK_FULL_RETRY: std::time::Duration = std::time::Duration::from_secs(1);
+/// How often a job paused by a full disk or an unreachable database tries
+/// its store call again.
+const PAUSE_RETRY: std::time::Duration = std::time::Duration::from_secs(1);
 
-/// Runs a store write, waiting while the disk is full: the job pauses (it
-/// stays RUNNING; the coordinator logs it, and submits answer
-/// `RESOURCE_EXHAUSTED` meanwhile) and goes on by itself when space returns.
-/// Nothing stored before is touched. `Ok(None)` when the job was cancelled
-/// during the wait; any other store error ends it as before.
-fn while_disk_full<T>(
+/// Runs a store call, waiting while the store pauses jobs
+/// ([`StoreError::pauses_jobs`]: the disk is full, or the database cannot
+/// be reached): the job pauses (it stays RUNNING; the coordinator logs it,
+/// and submits answer `RESOURCE_EXHAUSTED` or `UNAVAILABLE` meanwhile) and
+/// goes on by itself when space or the database returns. Nothing stored
+/// before is touched. `Ok(None)` when the job was cancelled during the
+/// wait; any other store error ends it as before.
+fn while_paused<T>(
     id: &str,
     handle: &JobHandle,
-    mut write: impl FnMut() -> Result<T, StoreError>,
+    mut call: impl FnMut() -> Result<T, StoreError>,
 ) -> Result<Option<T>, StoreError> {
     let mut paused: Option<std::time::Instant> = None;
     loop {
-        match write() {
+        match call() {
             Ok(v) => {
                 if let Some(t) = paused {
-                    tracing::warn!(job = %id, paused_seconds = t.elapsed().as_secs(), "space again: job goes on");
+                    tracing::warn!(job = %id, paused_seconds = t.elapsed().as_secs(), "the store is back: job goes on");
                 }
                 return Ok(Some(v));
             }
-            Err(e) if e.is_disk_full() => {
+            Err(e) if e.pauses_jobs() => {
                 if handle.cancelled() {
                     return Ok(None);
                 }
                 if paused.is_none() {
-                    tracing::error!(job = %id, error = %e, "the store's disk is full: job paused until space returns");
+                    if e.is_disk_full() {
+                        tracing::error!(job = %id, error = %e, "the store's disk is full: job paused until space returns");
+                    } else {
+                        tracing::error!(job = %id, error = %e, "the store's database cannot be reached: job paused until it is back");
+                    }
                     paused = Some(std::time::Instant::now());
                 }
-                std::thread::sleep(DISK_FULL_RETRY);
+                std::thread::sleep(PAUSE_RETRY);
             }
             Err(e) => return Err(e),
         }

@@ -10,16 +10,20 @@
 //! the rules every store keeps are written here and in `job_state.rs` (a
 //! final state is final). Two implementations: [`SqliteStore`] (`sqlite/`:
 //! WAL, synchronous writes, a SHA-256 with every record and job row, and
-//! the operator's repair tools beside it), and [`MemoryStore`] (nothing survives the
+//! the operator's repair tools beside it), [`PostgresStore`] (`postgres/`:
+//! the same tables and digests in a PostgreSQL database, so the store can
+//! live on another host), and [`MemoryStore`] (nothing survives the
 //! process: for in-process farms, such as the farm's own tests).
 
 mod key;
 mod memory;
+pub mod postgres;
 mod record;
 mod sqlite;
 
 pub(crate) use key::EvaluationKey;
 use memory::MemoryStore;
+use postgres::PostgresStore;
 pub use sqlite::recover::{recover_store, RecoverReport};
 pub use sqlite::repair::{check_store, StoreReport};
 use sqlite::SqliteStore;
@@ -115,6 +119,10 @@ pub enum StoreError {
     /// The store could not be written for lack of space.
     #[error("job store: {0}")]
     DiskFull(String),
+    /// The store's server cannot be reached now (PostgreSQL stopped,
+    /// restarting, or the network to it gone); a later call may work.
+    #[error("job store: {0}")]
+    Unavailable(String),
     /// A stored value does not parse.
     #[error("job store: corrupt {what}: {reason}")]
     Corrupt {
@@ -148,6 +156,12 @@ impl StoreError {
     /// True when the store could not be written for lack of space.
     pub(crate) fn is_disk_full(&self) -> bool {
         matches!(self, StoreError::DiskFull(_))
+    }
+
+    /// True for the errors that pause the jobs rather than fail them: a
+    /// full disk, an unreachable database. Both pass by themselves.
+    pub(crate) fn pauses_jobs(&self) -> bool {
+        matches!(self, StoreError::DiskFull(_) | StoreError::Unavailable(_))
     }
 }
 
@@ -230,10 +244,12 @@ pub(crate) trait JobStore: Send + Sync {
 }
 
 /// The store `storage` names, opened (the SQLite file checked, or a fresh
-/// store made where there is none).
+/// store made where there is none; the PostgreSQL database reached and its
+/// tables made where it has none).
 pub(crate) fn open(storage: &Storage) -> Result<Arc<dyn JobStore>, StoreError> {
     Ok(match storage {
         Storage::Sqlite(dir) => Arc::new(SqliteStore::open(dir)?),
+        Storage::Postgres(url) => Arc::new(PostgresStore::open(url)?),
         Storage::Memory => Arc::new(MemoryStore::new()),
     })
 }
@@ -303,12 +319,17 @@ mod tests {
         }
     }
 
-    /// Both stores, fresh.
-    fn stores(dir: &std::path::Path) -> Vec<(&'static str, Box<dyn JobStore>)> {
-        vec![
+    /// Every store, fresh (PostgreSQL in a database of its own on the test
+    /// server, `postgres/testing.rs`); `label` names the test.
+    fn stores(dir: &std::path::Path, label: &str) -> Vec<(&'static str, Box<dyn JobStore>)> {
+        let mut all: Vec<(&'static str, Box<dyn JobStore>)> = vec![
             ("sqlite", Box::new(SqliteStore::open(dir).unwrap())),
             ("memory", Box::new(MemoryStore::new())),
-        ]
+        ];
+        if let Some(url) = postgres::testing::fresh_database(label) {
+            all.push(("postgres", Box::new(PostgresStore::open(&url).unwrap())));
+        }
+        all
     }
 
     /// What every store keeps: ids in order, progress with each
@@ -317,7 +338,7 @@ mod tests {
     #[test]
     fn every_store_keeps_jobs_generations_evaluations_and_files_alike() {
         let dir = tempfile::tempdir().unwrap();
-        for (name, store) in stores(dir.path()) {
+        for (name, store) in stores(dir.path(), "keeps") {
             let job = store.insert_job(new_job("t")).unwrap();
             assert_eq!(
                 (job.id.as_str(), job.state),
@@ -411,7 +432,7 @@ mod tests {
     #[test]
     fn an_ended_job_is_deleted_with_everything_stored_for_it_and_its_id_not_reused() {
         let dir = tempfile::tempdir().unwrap();
-        for (name, store) in stores(dir.path()) {
+        for (name, store) in stores(dir.path(), "delete") {
             let running = store.insert_job(new_job("r")).unwrap();
             store.save_generation(&running.id, &state(0)).unwrap();
             assert!(!store.delete_job(&running.id).unwrap(), "{name}: running");
@@ -454,7 +475,7 @@ mod tests {
     #[test]
     fn a_final_state_is_never_overwritten() {
         let dir = tempfile::tempdir().unwrap();
-        for (name, store) in stores(dir.path()) {
+        for (name, store) in stores(dir.path(), "final") {
             let job = store.insert_job(new_job("t")).unwrap();
             assert!(store.set_state(&job.id, JobState::Cancelled, "").unwrap());
             assert!(!store.set_state(&job.id, JobState::Running, "").unwrap());

@@ -65,7 +65,6 @@ pub(crate) fn check_digest(
     }
 }
 
-
 /// The SHA-256 every job row is stored under: of all its fields, in
 /// order, as JSON (so a seed or a spec edited in the file, or a state, is
 /// found on the next read).
@@ -101,4 +100,3 @@ pub(crate) fn checked_row(row: JobRow, digest: Option<String>) -> Result<JobRow,
         _ => Ok(row),
     }
 }
-
