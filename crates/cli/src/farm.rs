@@ -33,9 +33,21 @@ pub struct CoordinatorArgs {
     /// Address for gRPC (the job and worker services, health, reflection).
     #[arg(long, value_name = "ADDR", default_value = "127.0.0.1:50051")]
     listen: SocketAddr,
-    /// Data directory (the durable job store); created if missing.
-    #[arg(long, value_name = "DIR")]
-    data: PathBuf,
+    /// Data directory of the job store in SQLite (the default store);
+    /// created if missing. Either this or --store.
+    #[arg(
+        long,
+        value_name = "DIR",
+        required_unless_present = "store",
+        conflicts_with = "store"
+    )]
+    data: Option<PathBuf>,
+    /// The job store in a PostgreSQL database instead of SQLite:
+    /// postgres://USER[:PASSWORD]@HOST[:PORT]/DATABASE (its tables are made
+    /// where it has none). While the database cannot be reached the jobs
+    /// pause, and go on when it is back. Either this or --data.
+    #[arg(long, value_name = "URL")]
+    store: Option<String>,
     /// Address for Prometheus metrics over HTTP (GET /metrics).
     #[arg(long, value_name = "ADDR")]
     metrics: Option<SocketAddr>,
@@ -156,7 +168,15 @@ pub fn coordinator(args: &CoordinatorArgs) -> anyhow::Result<()> {
         (None, None) => None,
         _ => anyhow::bail!("FTW_TLS_CERT and FTW_TLS_KEY: set both (PEM files) or neither"),
     };
-    let mut config = ftw_farm::CoordinatorConfig::new(args.data.clone());
+    let storage = match (&args.data, &args.store) {
+        (Some(dir), None) => ftw_farm::Storage::Sqlite(dir.clone()),
+        // The URL is not repeated in the error: it may hold a password.
+        (None, Some(url)) => {
+            ftw_farm::Storage::postgres(url).map_err(|e| anyhow::anyhow!("--store: {e}"))?
+        }
+        _ => anyhow::bail!("give --data DIR or --store URL, not both"),
+    };
+    let mut config = ftw_farm::CoordinatorConfig::with_storage(storage);
     config.metrics = args.metrics;
     config.http = args.http;
     config.token = std::env::var("FTW_TOKEN").ok().filter(|t| !t.is_empty());

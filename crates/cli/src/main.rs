@@ -19,7 +19,8 @@
 //!   `DIR/best.urdf`, `DIR/convergence.svg`, `DIR/workspace.svg` and
 //!   `DIR/run.json` (timings); a DIR holding another job's result is refused
 //!   without `--force`.
-//! - `ftw coordinator --listen ADDR --data DIR [--metrics ADDR] [--http ADDR]`, `ftw worker
+//! - `ftw coordinator --listen ADDR (--data DIR | --store postgres://...) [--metrics ADDR]
+//!   [--http ADDR]`, `ftw worker
 //!   --coordinator URL [--capacity N]`, `ftw health`, and the clients `ftw
 //!   submit JOB.toml` (prints the job id), `ftw watch ID`, `ftw result ID --out
 //!   DIR` (the files of `ftw design`), `ftw cancel ID`, `ftw delete ID`, `ftw jobs`; the farm
