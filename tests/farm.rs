@@ -14,7 +14,12 @@
 //!   a job queued before the kill is not lost;
 //! - two jobs progress at once; a cancelled job stops and the worker goes
 //!   back to the other; a wrong token is refused with UNAUTHENTICATED and a
-//!   bad spec with INVALID_ARGUMENT naming the field.
+//!   bad spec with INVALID_ARGUMENT naming the field;
+//! - all of the above with the job store in SQLite (`--data`) and in
+//!   PostgreSQL (`--store`, a database of its own per farm on the server
+//!   of `FTW_TEST_POSTGRES_URL`, `tests/farm/postgres.sh`), and a
+//!   PostgreSQL server stopped in the middle of a job pauses the job, which
+//!   goes on to the identical result (`outage.rs`).
 
 #[path = "farm/abuse.rs"]
 mod abuse;
@@ -30,6 +35,8 @@ mod delay_proxy;
 mod headline;
 #[path = "farm/logs.rs"]
 mod logs;
+#[path = "farm/outage.rs"]
+mod outage;
 #[path = "farm/remote.rs"]
 mod remote;
 #[path = "farm/store_damage.rs"]
@@ -58,6 +65,26 @@ fn quick_job_file() -> PathBuf {
 fn serial() -> std::sync::MutexGuard<'static, ()> {
     static LOCK: Mutex<()> = Mutex::new(());
     LOCK.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+/// Where a farm's coordinator keeps its jobs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Store {
+    /// SQLite in the farm's directory (`--data`).
+    Sqlite,
+    /// A fresh database on the test server (`--store postgres://...`).
+    Postgres,
+}
+
+/// The stores the tests that hold for every store run on: SQLite, and
+/// PostgreSQL unless `FTW_TEST_POSTGRES=skip` (without a server and
+/// without that, the PostgreSQL runs fail saying how to start one).
+fn stores() -> Vec<Store> {
+    let mut all = vec![Store::Sqlite];
+    if ftw_farm::test_postgres::server_url().is_some() {
+        all.push(Store::Postgres);
+    }
+    all
 }
 
 /// A child process killed (SIGKILL) when dropped.
@@ -96,11 +123,28 @@ struct Farm {
     /// Its processes log at their default level (`RUST_LOG` unset), not at
     /// `info`.
     default_logs: bool,
+    /// The coordinator's PostgreSQL database, when its store is one
+    /// (else SQLite under `dir`).
+    postgres: Option<String>,
 }
 
 impl Farm {
+    /// A farm with the SQLite store.
     fn new(token: Option<&str>) -> Farm {
+        Farm::on(Store::Sqlite, token)
+    }
+
+    /// A farm whose coordinator keeps its jobs in `store`.
+    fn on(store: Store, token: Option<&str>) -> Farm {
+        let postgres = match store {
+            Store::Sqlite => None,
+            Store::Postgres => Some(
+                ftw_farm::test_postgres::fresh_database("farm")
+                    .expect("PostgreSQL runs only where stores() lists it"),
+            ),
+        };
         Farm {
+            postgres,
             dir: tempfile::tempdir().unwrap(),
             port: free_port(),
             metrics: free_port(),
@@ -156,14 +200,18 @@ impl Farm {
         let listen = format!("127.0.0.1:{}", self.port);
         let metrics = format!("127.0.0.1:{}", self.metrics);
         let data = self.dir.path().join("data");
+        let (store_flag, store) = match &self.postgres {
+            Some(url) => ("--store", url.clone()),
+            None => ("--data", data.to_str().unwrap().to_string()),
+        };
         let log = log_file(self.dir.path(), &format!("coordinator-{}", self.starts));
         let child = self
             .command(&[
                 "coordinator",
                 "--listen",
                 &listen,
-                "--data",
-                data.to_str().unwrap(),
+                store_flag,
+                &store,
                 "--metrics",
                 &metrics,
                 "--lease-seconds",
@@ -398,11 +446,18 @@ fn embedded(job: &Path) -> Vec<u8> {
 
 #[test]
 fn the_result_is_byte_identical_embedded_on_one_worker_and_on_three() {
+    for store in stores() {
+        eprintln!("== {store:?}");
+        the_result_is_byte_identical_embedded_on_one_worker_and_on_three_on(store);
+    }
+}
+
+fn the_result_is_byte_identical_embedded_on_one_worker_and_on_three_on(store: Store) {
     let _serial = serial();
     let job = job_file();
     let reference = embedded(&job);
     for workers in [1, 3] {
-        let mut farm = Farm::new(None);
+        let mut farm = Farm::on(store, None);
         farm.start_coordinator();
         for _ in 0..workers {
             farm.start_worker(if workers == 1 { 2 } else { 1 });
@@ -419,10 +474,17 @@ fn the_result_is_byte_identical_embedded_on_one_worker_and_on_three() {
 
 #[test]
 fn a_worker_killed_mid_generation_changes_nothing() {
+    for store in stores() {
+        eprintln!("== {store:?}");
+        a_worker_killed_mid_generation_changes_nothing_on(store);
+    }
+}
+
+fn a_worker_killed_mid_generation_changes_nothing_on(store: Store) {
     let _serial = serial();
     let job = job_file();
     let reference = embedded(&job);
-    let mut farm = Farm::new(None);
+    let mut farm = Farm::on(store, None);
     farm.start_coordinator();
     farm.start_worker(1);
     farm.start_worker(1);
@@ -454,11 +516,18 @@ fn a_worker_killed_mid_generation_changes_nothing() {
 
 #[test]
 fn a_coordinator_killed_mid_job_resumes_to_the_identical_result_and_loses_no_job() {
+    for store in stores() {
+        eprintln!("== {store:?}");
+        a_coordinator_killed_mid_job_resumes_to_the_identical_result_and_loses_no_job_on(store);
+    }
+}
+
+fn a_coordinator_killed_mid_job_resumes_to_the_identical_result_and_loses_no_job_on(store: Store) {
     let _serial = serial();
     let job = job_file();
     let reference = embedded(&job);
     let quick_reference = embedded(&quick_job_file());
-    let mut farm = Farm::new(None);
+    let mut farm = Farm::on(store, None);
     farm.start_coordinator();
     farm.start_worker(2);
     let id = farm.submit(&job);
@@ -492,9 +561,16 @@ fn a_coordinator_killed_mid_job_resumes_to_the_identical_result_and_loses_no_job
 
 #[test]
 fn two_jobs_progress_at_once_and_a_cancelled_job_frees_its_worker() {
+    for store in stores() {
+        eprintln!("== {store:?}");
+        two_jobs_progress_at_once_and_a_cancelled_job_frees_its_worker_on(store);
+    }
+}
+
+fn two_jobs_progress_at_once_and_a_cancelled_job_frees_its_worker_on(store: Store) {
     let _serial = serial();
     let job = job_file();
-    let mut farm = Farm::new(None);
+    let mut farm = Farm::on(store, None);
     farm.start_coordinator();
     farm.start_worker(2);
     let a = farm.submit(&job);
@@ -543,8 +619,15 @@ fn two_jobs_progress_at_once_and_a_cancelled_job_frees_its_worker() {
 
 #[test]
 fn tokens_and_specs_are_checked_with_the_right_status_codes() {
+    for store in stores() {
+        eprintln!("== {store:?}");
+        tokens_and_specs_are_checked_with_the_right_status_codes_on(store);
+    }
+}
+
+fn tokens_and_specs_are_checked_with_the_right_status_codes_on(store: Store) {
     let _serial = serial();
-    let mut farm = Farm::new(Some("s3cret-s3cret-s3cret"));
+    let mut farm = Farm::on(store, Some("s3cret-s3cret-s3cret"));
     farm.start_coordinator();
     farm.start_worker(2);
     let spec = std::fs::read_to_string(quick_job_file()).unwrap();

@@ -40,8 +40,15 @@ fn invalid(result: Result<impl std::fmt::Debug, ClientError>, names: &[&str]) {
 /// coordinator (18 GB), at every restart since the job was stored.
 #[test]
 fn jobs_that_can_never_run_are_refused_naming_the_field_and_the_bound() {
+    for store in stores() {
+        eprintln!("== {store:?}");
+        jobs_that_can_never_run_are_refused_naming_the_field_and_the_bound_on(store);
+    }
+}
+
+fn jobs_that_can_never_run_are_refused_naming_the_field_and_the_bound_on(store: Store) {
     let _serial = serial();
-    let mut farm = Farm::new(None);
+    let mut farm = Farm::on(store, None);
     farm.start_coordinator();
     let spec = std::fs::read_to_string(quick_job_file()).unwrap();
     invalid(
@@ -97,8 +104,15 @@ fn jobs_that_can_never_run_are_refused_naming_the_field_and_the_bound() {
 /// maximum, without the echo (issue 37, item 7).
 #[test]
 fn a_huge_job_id_is_invalid_without_the_echo() {
+    for store in stores() {
+        eprintln!("== {store:?}");
+        a_huge_job_id_is_invalid_without_the_echo_on(store);
+    }
+}
+
+fn a_huge_job_id_is_invalid_without_the_echo_on(store: Store) {
     let _serial = serial();
-    let mut farm = Farm::new(None);
+    let mut farm = Farm::on(store, None);
     farm.start_coordinator();
     let id = "x".repeat(100_000);
     let e = farm.call(|c| async move { c.job(&id).await }).unwrap_err();
@@ -354,37 +368,55 @@ fn the_coordinator_refuses_an_empty_store_file_naming_it() {
     );
 }
 
+/// One digit of the stored result.json of job `id` changed, behind the
+/// coordinator's back, in whichever store the farm has.
+fn damage_result_json(farm: &Farm, id: &str) {
+    let bump = |content: &mut Vec<u8>| {
+        let k = content.iter().position(|b| b.is_ascii_digit()).unwrap();
+        content[k] = if content[k] == b'9' {
+            b'8'
+        } else {
+            content[k] + 1
+        };
+    };
+    let select = "SELECT content FROM results WHERE job_id = $1 AND name = 'result.json'";
+    let update = "UPDATE results SET content = $1 WHERE job_id = $2 AND name = 'result.json'";
+    match &farm.postgres {
+        Some(url) => {
+            let mut db = postgres::Client::connect(url, postgres::NoTls).unwrap();
+            let mut content: Vec<u8> = db.query_one(select, &[&id]).unwrap().get(0);
+            bump(&mut content);
+            assert_eq!(db.execute(update, &[&content, &id]).unwrap(), 1);
+        }
+        None => {
+            let db = rusqlite::Connection::open(farm.dir.path().join("data/ftw.sqlite3")).unwrap();
+            let mut content: Vec<u8> = db.query_row(select, [id], |r| r.get(0)).unwrap();
+            bump(&mut content);
+            let n = db.execute(update, rusqlite::params![content, id]).unwrap();
+            assert_eq!(n, 1);
+        }
+    }
+}
+
 /// A byte changed inside a stored result was served as it was.
 #[test]
 fn a_damaged_result_is_data_loss_and_ftw_result_writes_nothing() {
+    for store in stores() {
+        eprintln!("== {store:?}");
+        a_damaged_result_is_data_loss_and_ftw_result_writes_nothing_on(store);
+    }
+}
+
+fn a_damaged_result_is_data_loss_and_ftw_result_writes_nothing_on(store: Store) {
     let _serial = serial();
-    let mut farm = Farm::new(None);
+    let mut farm = Farm::on(store, None);
     farm.start_coordinator();
     farm.start_worker(2);
     let id = farm.submit(&quick_job_file());
     farm.wait_succeeded(&id, 120);
     let good = farm.result_json(&id);
     // What a failing disk does: one byte of result.json changes.
-    let db = rusqlite::Connection::open(farm.dir.path().join("data/ftw.sqlite3")).unwrap();
-    let mut content: Vec<u8> = db
-        .query_row(
-            "SELECT content FROM results WHERE job_id = ?1 AND name = 'result.json'",
-            [&id],
-            |r| r.get(0),
-        )
-        .unwrap();
-    let k = content.iter().position(|b| b.is_ascii_digit()).unwrap();
-    content[k] = if content[k] == b'9' {
-        b'8'
-    } else {
-        content[k] + 1
-    };
-    db.execute(
-        "UPDATE results SET content = ?1 WHERE job_id = ?2 AND name = 'result.json'",
-        rusqlite::params![content, id],
-    )
-    .unwrap();
-    drop(db);
+    damage_result_json(&farm, &id);
     let request_id = id.clone();
     let e = farm
         .call(|c| async move { c.fetch_result(&request_id).await })
@@ -419,10 +451,17 @@ fn a_damaged_result_is_data_loss_and_ftw_result_writes_nothing() {
 /// answer tasks with made-up sizes (the job SUCCEEDED with ratio 0.999).
 #[test]
 fn clients_and_workers_have_separate_tokens() {
+    for store in stores() {
+        eprintln!("== {store:?}");
+        clients_and_workers_have_separate_tokens_on(store);
+    }
+}
+
+fn clients_and_workers_have_separate_tokens_on(store: Store) {
     use ftw_farm::proto::worker_service_client::WorkerServiceClient;
     let _serial = serial();
     // A client token without a worker token is refused at start.
-    let lone = Farm::new(None);
+    let lone = Farm::on(store, None);
     let out = lone
         .command(&[
             "coordinator",
@@ -441,7 +480,7 @@ fn clients_and_workers_have_separate_tokens() {
         String::from_utf8_lossy(&out.stderr).contains("FTW_WORKER_TOKEN: required"),
         "{out:?}"
     );
-    let mut farm = Farm::new(Some("client-secret-0123"));
+    let mut farm = Farm::on(store, Some("client-secret-0123"));
     farm.start_coordinator();
     // The client token cannot open a worker session.
     let session = |token: &str| {
@@ -564,8 +603,15 @@ pub(super) fn lie(_: &proto::Task) -> Option<proto::task_result::Outcome> {
 /// job SUCCEEDED with ratio 0.999.
 #[test]
 fn a_lying_worker_is_caught_quarantined_and_changes_nothing() {
+    for store in stores() {
+        eprintln!("== {store:?}");
+        a_lying_worker_is_caught_quarantined_and_changes_nothing_on(store);
+    }
+}
+
+fn a_lying_worker_is_caught_quarantined_and_changes_nothing_on(store: Store) {
     let _serial = serial();
-    let mut farm = Farm::new(Some("s3cret-s3cret-s3cret"));
+    let mut farm = Farm::on(store, Some("s3cret-s3cret-s3cret"));
     farm.start_coordinator();
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     // The liar connects first, so it is offered the first tasks.
@@ -595,8 +641,15 @@ fn never(_: &proto::Task) -> Option<proto::task_result::Outcome> {
 /// answers stalled every job while honest workers idled.
 #[test]
 fn a_worker_that_never_answers_stalls_nothing() {
+    for store in stores() {
+        eprintln!("== {store:?}");
+        a_worker_that_never_answers_stalls_nothing_on(store);
+    }
+}
+
+fn a_worker_that_never_answers_stalls_nothing_on(store: Store) {
     let _serial = serial();
-    let mut farm = Farm::new(None);
+    let mut farm = Farm::on(store, None);
     farm.start_coordinator();
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     let staller = fake_worker(&farm, 4096, never, stop.clone());
@@ -650,8 +703,15 @@ fn job_threads(pid: u32) -> usize {
 /// One thread per job: 50 jobs made 53 threads.
 #[test]
 fn jobs_beyond_the_bound_wait_for_a_job_thread() {
+    for store in stores() {
+        eprintln!("== {store:?}");
+        jobs_beyond_the_bound_wait_for_a_job_thread_on(store);
+    }
+}
+
+fn jobs_beyond_the_bound_wait_for_a_job_thread_on(store: Store) {
     let _serial = serial();
-    let mut farm = Farm::new(None);
+    let mut farm = Farm::on(store, None);
     farm.start_coordinator_with(&["--max-jobs", "2"]);
     let pid = farm.coordinator.as_ref().unwrap().child.id();
     let ids: Vec<String> = (0..6).map(|_| farm.submit(&quick_job_file())).collect();
@@ -754,8 +814,15 @@ pub(super) fn cpu_seconds(pid: u32) -> f64 {
 /// population) left most of a core busy long after.
 #[test]
 fn a_job_cancelled_while_it_is_seeded_stops_at_once() {
+    for store in stores() {
+        eprintln!("== {store:?}");
+        a_job_cancelled_while_it_is_seeded_stops_at_once_on(store);
+    }
+}
+
+fn a_job_cancelled_while_it_is_seeded_stops_at_once_on(store: Store) {
     let _serial = serial();
-    let mut farm = Farm::new(None);
+    let mut farm = Farm::on(store, None);
     farm.start_coordinator();
     let pid = farm.coordinator.as_ref().unwrap().child.id();
     let spec = std::fs::read_to_string(quick_job_file())
