@@ -1,10 +1,13 @@
-//! The farm in one process: a coordinator with the in-memory store, workers
-//! and the typed client, all on one tokio runtime, talking gRPC over
-//! 127.0.0.1. Quicker than the farm's end-to-end tests (which run real
-//! `ftw` processes, `tests/farm.rs` at the top of the workspace) and with
-//! nothing on disk; what they show is that the farm's parts give the
-//! embedded design run's files byte for byte, with any number of workers,
-//! with a worker lost in the middle, and beside a cancelled job.
+//! The farm in one process: a coordinator with the in-memory store (and
+//! again with the PostgreSQL store, in a database of its own on the server
+//! of `FTW_TEST_POSTGRES_URL`), workers and the typed client, all on one
+//! tokio runtime, talking gRPC over 127.0.0.1. Quicker than the farm's
+//! end-to-end tests (which run real `ftw` processes, `tests/farm.rs` at the
+//! top of the workspace) and with nothing on disk; what they show is that
+//! the farm's parts give the embedded design run's files byte for byte,
+//! with any number of workers, with a worker lost in the middle, and beside
+//! a cancelled job, whichever store holds the jobs (the PostgreSQL store is
+//! called from the runtime's tasks here, as the services call it).
 
 use ftw_designer::{Designer, GenerationState, ManifoldSeeder, RayonEvaluator};
 use ftw_farm::{
@@ -45,8 +48,18 @@ fn embedded(path: &Path) -> Vec<(String, String)> {
         .files
 }
 
-/// A coordinator with the in-memory store on 127.0.0.1, and its workers,
-/// as tasks of the test's runtime.
+/// The stores these tests run on: memory, and a fresh PostgreSQL database
+/// unless `FTW_TEST_POSTGRES=skip`.
+fn storages() -> Vec<Storage> {
+    let mut all = vec![Storage::Memory];
+    if let Some(url) = ftw_farm::test_postgres::fresh_database("in_process") {
+        all.push(Storage::postgres(&url).unwrap());
+    }
+    all
+}
+
+/// A coordinator with the given store on 127.0.0.1, and its workers, as
+/// tasks of the test's runtime.
 struct Farm {
     url: String,
     stop: Option<oneshot::Sender<()>>,
@@ -55,10 +68,10 @@ struct Farm {
 }
 
 impl Farm {
-    async fn start() -> Farm {
+    async fn start(storage: Storage) -> Farm {
         let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
         let url = format!("http://{}", listener.local_addr().unwrap());
-        let mut config = CoordinatorConfig::with_storage(Storage::Memory);
+        let mut config = CoordinatorConfig::with_storage(storage);
         config.lease = Duration::from_secs(5);
         config.heartbeat = Duration::from_millis(200);
         let (stop, stopped) = oneshot::channel::<()>();
@@ -179,13 +192,20 @@ async fn assert_files(client: &FarmClient, id: &str, reference: &[(String, Strin
 
 #[test]
 fn a_job_on_one_or_three_workers_in_process_gives_the_embedded_files() {
+    for storage in storages() {
+        eprintln!("== {storage:?}");
+        a_job_on_one_or_three_workers_in_process_gives_the_embedded_files_on(storage);
+    }
+}
+
+fn a_job_on_one_or_three_workers_in_process_gives_the_embedded_files_on(storage: Storage) {
     let _serial = serial();
     let job = example_job();
     let reference = embedded(&job);
     let spec = std::fs::read_to_string(&job).unwrap();
     runtime().block_on(async {
         for workers in [1, 3] {
-            let mut farm = Farm::start().await;
+            let mut farm = Farm::start(storage.clone()).await;
             for _ in 0..workers {
                 farm.add_worker(1);
             }
@@ -202,12 +222,19 @@ fn a_job_on_one_or_three_workers_in_process_gives_the_embedded_files() {
 
 #[test]
 fn a_worker_lost_in_the_middle_of_a_job_changes_nothing() {
+    for storage in storages() {
+        eprintln!("== {storage:?}");
+        a_worker_lost_in_the_middle_of_a_job_changes_nothing_on(storage);
+    }
+}
+
+fn a_worker_lost_in_the_middle_of_a_job_changes_nothing_on(storage: Storage) {
     let _serial = serial();
     let job = example_job();
     let reference = embedded(&job);
     let spec = std::fs::read_to_string(&job).unwrap();
     runtime().block_on(async {
-        let mut farm = Farm::start().await;
+        let mut farm = Farm::start(storage.clone()).await;
         farm.add_worker(1);
         farm.add_worker(1);
         let client = farm.client().await;
@@ -227,6 +254,13 @@ fn a_worker_lost_in_the_middle_of_a_job_changes_nothing() {
 
 #[test]
 fn a_cancelled_job_ends_cancelled_and_the_other_job_is_unchanged() {
+    for storage in storages() {
+        eprintln!("== {storage:?}");
+        a_cancelled_job_ends_cancelled_and_the_other_job_is_unchanged_on(storage);
+    }
+}
+
+fn a_cancelled_job_ends_cancelled_and_the_other_job_is_unchanged_on(storage: Storage) {
     let _serial = serial();
     let job = example_job();
     let reference = embedded(&job);
@@ -234,7 +268,7 @@ fn a_cancelled_job_ends_cancelled_and_the_other_job_is_unchanged() {
     // A longer job of the same arm to cancel while it runs.
     let long = spec.replace("max_generations = 10", "max_generations = 200");
     runtime().block_on(async {
-        let mut farm = Farm::start().await;
+        let mut farm = Farm::start(storage.clone()).await;
         farm.add_worker(2);
         let client = farm.client().await;
         let cancelled = client.submit(&long, Format::Toml).await.unwrap().id;
