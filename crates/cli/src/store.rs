@@ -1,6 +1,8 @@
 //! `ftw store check DIR` and `ftw store recover DIR`: the coordinator's job
 //! store, checked to the last byte or rebuilt from what is intact (ftw-farm's
-//! `store_repair`). Run them with the coordinator stopped.
+//! `store_repair`); `ftw store migrate --from A --to B`: every record of one
+//! store copied into an empty one (SQLite to PostgreSQL or back) and checked
+//! by digest. Run them with the coordinator stopped.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -31,6 +33,30 @@ enum StoreAction {
         #[arg(value_name = "DIR")]
         dir: PathBuf,
     },
+    /// Copy every record of a store (jobs with their ids and times, every
+    /// generation, evaluation and result file, the id counter) into an
+    /// empty store, then read the copy back and check every record's
+    /// SHA-256 against the source's. A damaged source or a target that
+    /// holds jobs is refused, and nothing copied.
+    Migrate {
+        /// The store to copy: a data directory (--data) or a PostgreSQL URL
+        /// (--store, postgres://...).
+        #[arg(long, value_name = "DIR|URL")]
+        from: String,
+        /// The empty store to copy into (made where there is none): a data
+        /// directory or a PostgreSQL URL.
+        #[arg(long, value_name = "DIR|URL")]
+        to: String,
+    },
+}
+
+/// The store a `--from` or `--to` names: a PostgreSQL URL, else a directory.
+fn storage(flag: &str, text: &str) -> anyhow::Result<ftw_farm::Storage> {
+    if text.starts_with("postgres://") || text.starts_with("postgresql://") {
+        ftw_farm::Storage::postgres(text).map_err(|e| anyhow::anyhow!("{flag}: {e}"))
+    } else {
+        Ok(ftw_farm::Storage::Sqlite(PathBuf::from(text)))
+    }
 }
 
 /// Runs `ftw store`.
@@ -81,6 +107,17 @@ pub fn run(args: &StoreArgs) -> anyhow::Result<ExitCode> {
                 );
                 Ok(ExitCode::from(1))
             }
+        }
+        StoreAction::Migrate { from, to } => {
+            let report = ftw_farm::migrate_store(&storage("--from", from)?, &storage("--to", to)?)?;
+            let [jobs, generations, evaluations, files] = report.copied;
+            println!(
+                "copied {jobs} jobs, {generations} generations, {evaluations} evaluations and \
+                 {files} result files, each verified by SHA-256 in the target; the next job \
+                 id is job-{}",
+                report.last_job + 1
+            );
+            Ok(ExitCode::SUCCESS)
         }
     }
 }

@@ -97,7 +97,10 @@ pub use protocol::{
 };
 pub use shutdown::terminate;
 pub use store::postgres::testing as test_postgres;
-pub use store::{check_store, recover_store, RecoverReport, StoreError, StoreReport};
+pub use store::{
+    check_store, migrate_store, recover_store, MigrateReport, RecoverReport, StoreError,
+    StoreReport,
+};
 pub use worker::{run as run_worker, WorkerConfig, WorkerError};
 
 /// The coordinator's insides, for the farm benchmarks (feature

@@ -17,12 +17,14 @@
 
 mod key;
 mod memory;
+mod migrate;
 pub mod postgres;
 mod record;
 mod sqlite;
 
 pub(crate) use key::EvaluationKey;
 use memory::MemoryStore;
+pub use migrate::{migrate_store, MigrateReport};
 use postgres::PostgresStore;
 pub use sqlite::recover::{recover_store, RecoverReport};
 pub use sqlite::repair::{check_store, StoreReport};
@@ -267,7 +269,7 @@ mod tests {
     use ftw_designer::{Chromosome, EvalError, FitnessRecord, GenerationStats, Scored};
     use ftw_workspace::EstimatorSettings;
 
-    fn state(generation: u64) -> GenerationState {
+    pub(crate) fn state(generation: u64) -> GenerationState {
         let c = Chromosome::new(vec![0.1 + 0.2, std::f64::consts::PI, -1e-300]);
         GenerationState {
             generation,
@@ -293,7 +295,7 @@ mod tests {
         }
     }
 
-    fn new_job(name: &str) -> NewJob<'_> {
+    pub(crate) fn new_job(name: &str) -> NewJob<'_> {
         NewJob {
             name,
             spec: "seed = 1",
@@ -303,7 +305,7 @@ mod tests {
         }
     }
 
-    fn key(g: f64) -> EvaluationKey {
+    pub(crate) fn key(g: f64) -> EvaluationKey {
         let s = EstimatorSettings::for_task(ftw_kinematics::TaskKind::PlanarPosition);
         EvaluationKey::new(&[g], &s, &s)
     }

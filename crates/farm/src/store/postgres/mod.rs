@@ -19,6 +19,7 @@
 //! with a `jobs` table but no `ftw_meta` is not an FTW store and is refused.
 
 mod connection;
+mod dump;
 pub mod testing;
 
 use super::record::{

@@ -22,6 +22,7 @@
 //! DIR` ([`recover`], reading damaged pages through `salvage.rs`) rebuilds a
 //! damaged one from what is intact and says what it lost.
 
+mod dump;
 pub(crate) mod recover;
 pub(crate) mod repair;
 mod salvage;
