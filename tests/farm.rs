@@ -19,7 +19,9 @@
 //!   PostgreSQL (`--store`, a database of its own per farm on the server
 //!   of `FTW_TEST_POSTGRES_URL`, `tests/farm/postgres.sh`), and a
 //!   PostgreSQL server stopped in the middle of a job pauses the job, which
-//!   goes on to the identical result (`outage.rs`).
+//!   goes on to the identical result (`outage.rs`), and a standby
+//!   coordinator on the same database takes over from a leader killed with
+//!   SIGKILL, to the identical result (`failover.rs`).
 
 #[path = "farm/abuse.rs"]
 mod abuse;
@@ -31,6 +33,8 @@ mod browser;
 mod dashboard;
 #[path = "farm/delay_proxy.rs"]
 mod delay_proxy;
+#[path = "farm/failover.rs"]
+mod failover;
 #[path = "farm/headline.rs"]
 mod headline;
 #[path = "farm/logs.rs"]
@@ -196,37 +200,52 @@ impl Farm {
 
     /// As [`Farm::start_coordinator`], with more flags.
     fn start_coordinator_with(&mut self, extra: &[&str]) {
+        let child = self.spawn_coordinator(extra);
+        self.coordinator = Some(child);
+        self.wait_healthy(20);
+    }
+
+    /// Starts a coordinator process of this farm (its log
+    /// `coordinator-N.log`) without waiting for it. On PostgreSQL a lease
+    /// not renewed for 3 s is taken over (a restarted coordinator waits
+    /// that long for its killed predecessor's lease).
+    fn spawn_coordinator(&mut self, extra: &[&str]) -> Proc {
         self.starts += 1;
         let listen = format!("127.0.0.1:{}", self.port);
         let metrics = format!("127.0.0.1:{}", self.metrics);
         let data = self.dir.path().join("data");
-        let (store_flag, store) = match &self.postgres {
-            Some(url) => ("--store", url.clone()),
-            None => ("--data", data.to_str().unwrap().to_string()),
-        };
+        let mut store = vec!["--data".to_string(), data.to_str().unwrap().to_string()];
+        if let Some(url) = &self.postgres {
+            store = ["--store", url, "--lead-seconds", "3"]
+                .map(String::from)
+                .to_vec();
+        }
         let log = log_file(self.dir.path(), &format!("coordinator-{}", self.starts));
         let child = self
             .command(&[
                 "coordinator",
                 "--listen",
                 &listen,
-                store_flag,
-                &store,
                 "--metrics",
                 &metrics,
                 "--lease-seconds",
                 "5",
             ])
+            .args(&store)
             .args(extra)
             .stdout(Stdio::null())
             .stderr(log)
             .spawn()
             .unwrap();
-        self.coordinator = Some(Proc {
+        Proc {
             child,
-            what: "coordinator".into(),
-        });
-        let deadline = Instant::now() + Duration::from_secs(20);
+            what: format!("coordinator {}", self.starts),
+        }
+    }
+
+    /// Waits (at most `secs`) until the farm's address answers healthy.
+    fn wait_healthy(&self, secs: u64) {
+        let deadline = Instant::now() + Duration::from_secs(secs);
         loop {
             let ok = self
                 .command(&["health", "--coordinator", &self.url()])
@@ -237,7 +256,10 @@ impl Farm {
             if ok {
                 return;
             }
-            assert!(Instant::now() < deadline, "coordinator not healthy in 20 s");
+            assert!(
+                Instant::now() < deadline,
+                "coordinator not healthy in {secs} s"
+            );
             std::thread::sleep(Duration::from_millis(100));
         }
     }

@@ -46,8 +46,17 @@ pub struct CoordinatorArgs {
     /// postgres://USER[:PASSWORD]@HOST[:PORT]/DATABASE (its tables are made
     /// where it has none). While the database cannot be reached the jobs
     /// pause, and go on when it is back. Either this or --data.
+    /// Several coordinators may share one database: one leads (a lease
+    /// row in the database, renewed, with a fencing token checked by every
+    /// write), the others stand by without listening, and one of them takes
+    /// over, resuming every job from its last stored generation, when the
+    /// leader's lease runs out (--lead-seconds).
     #[arg(long, value_name = "URL")]
     store: Option<String>,
+    /// With --store: a leader's lease not renewed for this many seconds
+    /// (it is renewed every third of it) is taken over by a standby.
+    #[arg(long, value_name = "SECONDS", default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..=600))]
+    lead_seconds: u64,
     /// Address for Prometheus metrics over HTTP (GET /metrics).
     #[arg(long, value_name = "ADDR")]
     metrics: Option<SocketAddr>,
@@ -186,6 +195,15 @@ pub fn coordinator(args: &CoordinatorArgs) -> anyhow::Result<()> {
     config.tls = tls;
     config.lease = Duration::from_secs(args.lease_seconds);
     config.max_running_jobs = usize::from(args.max_jobs);
+    if let Some(url) = &args.store {
+        // Before listening: a standby serves nothing until it leads.
+        let holder = format!("{} pid {}", host_name(), std::process::id());
+        config.lead = Some(ftw_farm::take_lead(
+            url,
+            &holder,
+            Duration::from_secs(args.lead_seconds),
+        )?);
+    }
     runtime()?.block_on(async {
         let listener = tokio::net::TcpListener::bind(args.listen)
             .await

@@ -63,6 +63,42 @@ pub struct CoordinatorConfig {
     /// Most jobs whose GA runs at once (one thread each); the others wait,
     /// QUEUED, in submission order.
     pub max_running_jobs: usize,
+    /// The lead of the PostgreSQL database this coordinator shares with
+    /// standbys ([`crate::take_lead`]), if it took one: its store's writes
+    /// are fenced by it.
+    pub lead: Option<Lead>,
+}
+
+/// The lead of a coordinator: who holds it and the fencing token.
+/// Taken by [`crate::take_lead`] (`store/postgres/lead.rs`, which renews it).
+#[derive(Clone)]
+pub struct Lead {
+    /// The database.
+    pub(crate) url: String,
+    /// This coordinator's name in the lease row.
+    pub(crate) holder: String,
+    /// The fencing token: raised at every change of holder.
+    pub(crate) epoch: i64,
+    /// A lease not renewed for this long is taken over.
+    pub(crate) lease: Duration,
+}
+
+impl Lead {
+    /// The fencing token.
+    pub(crate) fn epoch(&self) -> i64 {
+        self.epoch
+    }
+}
+
+impl std::fmt::Debug for Lead {
+    // Without the URL: it may hold a password.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Lead")
+            .field("holder", &self.holder)
+            .field("epoch", &self.epoch)
+            .field("lease", &self.lease)
+            .finish()
+    }
 }
 
 /// The default of [`CoordinatorConfig::max_running_jobs`].
@@ -87,6 +123,7 @@ impl CoordinatorConfig {
             lease: Duration::from_secs(15),
             heartbeat: Duration::from_secs(2),
             max_running_jobs: DEFAULT_MAX_RUNNING_JOBS,
+            lead: None,
         }
     }
 }

@@ -36,6 +36,12 @@ fn store_status(e: StoreError) -> Status {
                 "{e} (the coordinator's disk is full; jobs are paused until space returns)"
             ))
         }
+        StoreError::Fenced(_) => {
+            tracing::error!(error = %e, "this coordinator lost the lead: call refused");
+            Status::unavailable(format!(
+                "{e} (another coordinator leads now; nothing was stored by this call)"
+            ))
+        }
         StoreError::Unavailable(_) => {
             tracing::error!(error = %e, "the store's database cannot be reached: call refused");
             Status::unavailable(format!(
@@ -505,7 +511,7 @@ mod tests {
 
     fn coordinator(mode: u8) -> (Arc<Coordinator>, Arc<Failing>) {
         let store = Arc::new(Failing {
-            inner: crate::store::open(&Storage::Memory).unwrap(),
+            inner: crate::store::open(&Storage::Memory, None).unwrap(),
             mode: AtomicU8::new(mode),
         });
         let config = CoordinatorConfig::with_storage(Storage::Memory);

@@ -84,7 +84,7 @@ pub use client::{
     ClientConfig, ClientError, Evaluated, FarmClient, JobClient, JobEvent, JobResult, JobStatus,
     ResultFile, Watch, DEFAULT_COORDINATOR,
 };
-pub use config::{CoordinatorConfig, Storage};
+pub use config::{CoordinatorConfig, Lead, Storage};
 pub use coordinator::{serve, ServeError, MIN_TOKEN_CHARS};
 pub use evaluate_call::{EVALUATE_MAX_WAIT, EVALUATE_MAX_WAITING};
 pub use grpc_incoming::{GRPC_MAX_CONNECTIONS, GRPC_PREFACE_TIMEOUT};
@@ -96,6 +96,7 @@ pub use protocol::{
     MAX_SPEC_BYTES, SERVICE_LOG, VERSION,
 };
 pub use shutdown::terminate;
+pub use store::postgres::lead::take_lead;
 pub use store::postgres::testing as test_postgres;
 pub use store::{
     check_store, migrate_store, recover_store, MigrateReport, RecoverReport, StoreError,

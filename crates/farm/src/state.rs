@@ -30,8 +30,15 @@ pub struct Coordinator {
 impl Coordinator {
     /// Opens the store, resumes every unfinished job, and returns the state
     /// the services share.
+    /// With a lead (a PostgreSQL store shared by several coordinators) the
+    /// store checks its fencing token in every write, and the lease is
+    /// renewed from here on.
     pub fn start(config: &CoordinatorConfig) -> Result<Arc<Coordinator>, StoreError> {
-        Coordinator::with_store(crate::store::open(&config.storage)?, config)
+        let store = crate::store::open(&config.storage, config.lead.as_ref())?;
+        if let Some(lead) = &config.lead {
+            lead.keep();
+        }
+        Coordinator::with_store(store, config)
     }
 
     /// As [`Coordinator::start`], on an opened store (the storage of

@@ -231,7 +231,7 @@ mod tests {
     #[test]
     fn a_finished_job_leaves_no_handle_behind() {
         let ctx = Arc::new(JobContext {
-            store: crate::store::open(&crate::config::Storage::Memory).unwrap(),
+            store: crate::store::open(&crate::config::Storage::Memory, None).unwrap(),
             dispatcher: Arc::new(Dispatcher::new(Duration::from_secs(10))),
             slots: Mutex::new(JobSlots::new(2)),
             handles: Mutex::new(HashMap::new()),

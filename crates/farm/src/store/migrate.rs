@@ -12,48 +12,10 @@
 //! again, and compared with the source record by record.
 
 use super::postgres::PostgresStore;
+use super::record::Dump;
 use super::sqlite::{SqliteStore, STORE_FILE};
-use super::{JobRow, StoreError};
+use super::StoreError;
 use crate::config::Storage;
-
-/// Every record of a store, each with its SHA-256 (hex), in the store's
-/// order.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub(crate) struct Dump {
-    /// The highest job number ever given (deleted jobs' included).
-    pub(crate) last_job: i64,
-    /// (number, row, digest), oldest first.
-    pub(crate) jobs: Vec<(i64, JobRow, String)>,
-    /// (job, generation, JSON, digest).
-    pub(crate) generations: Vec<(String, i64, String, String)>,
-    /// (job, key text, JSON, digest).
-    pub(crate) evaluations: Vec<(String, String, String, String)>,
-    /// (job, file name, bytes, digest), in each job's order.
-    pub(crate) results: Vec<(String, String, Vec<u8>, String)>,
-}
-
-impl Dump {
-    /// True when the store holds nothing and has given no id.
-    pub(crate) fn is_empty(&self) -> bool {
-        self.last_job == 0
-            && self.jobs.is_empty()
-            && self.generations.is_empty()
-            && self.evaluations.is_empty()
-            && self.results.is_empty()
-    }
-
-    /// Sorted so that two stores' orders of equal keys compare equal
-    /// (results keep their order within a job).
-    fn sorted(mut self) -> Dump {
-        self.jobs.sort_by_key(|j| j.0);
-        self.generations
-            .sort_by(|a, b| (&a.0, a.1).cmp(&(&b.0, b.1)));
-        self.evaluations
-            .sort_by(|a, b| (&a.0, &a.1).cmp(&(&b.0, &b.1)));
-        self.results.sort_by(|a, b| a.0.cmp(&b.0));
-        self
-    }
-}
 
 /// What a migration copied and checked.
 #[derive(Debug, Clone, PartialEq, Eq)]

@@ -125,6 +125,10 @@ pub enum StoreError {
     /// restarting, or the network to it gone); a later call may work.
     #[error("job store: {0}")]
     Unavailable(String),
+    /// This coordinator lost the lead of its PostgreSQL database to
+    /// another (its fencing token is old): it writes nothing more.
+    #[error("job store: {0}")]
+    Fenced(String),
     /// A stored value does not parse.
     #[error("job store: corrupt {what}: {reason}")]
     Corrupt {
@@ -161,9 +165,14 @@ impl StoreError {
     }
 
     /// True for the errors that pause the jobs rather than fail them: a
-    /// full disk, an unreachable database. Both pass by themselves.
+    /// full disk, an unreachable database (both pass by themselves), a lead
+    /// lost to another coordinator (which goes on with the jobs; this one
+    /// ends as soon as its lease thread sees it, `postgres/lead.rs`).
     pub(crate) fn pauses_jobs(&self) -> bool {
-        matches!(self, StoreError::DiskFull(_) | StoreError::Unavailable(_))
+        matches!(
+            self,
+            StoreError::DiskFull(_) | StoreError::Unavailable(_) | StoreError::Fenced(_)
+        )
     }
 }
 
@@ -248,10 +257,18 @@ pub(crate) trait JobStore: Send + Sync {
 /// The store `storage` names, opened (the SQLite file checked, or a fresh
 /// store made where there is none; the PostgreSQL database reached and its
 /// tables made where it has none).
-pub(crate) fn open(storage: &Storage) -> Result<Arc<dyn JobStore>, StoreError> {
+/// A PostgreSQL store opened with `lead` checks its fencing token in every
+/// write.
+pub(crate) fn open(
+    storage: &Storage,
+    lead: Option<&crate::config::Lead>,
+) -> Result<Arc<dyn JobStore>, StoreError> {
     Ok(match storage {
         Storage::Sqlite(dir) => Arc::new(SqliteStore::open(dir)?),
-        Storage::Postgres(url) => Arc::new(PostgresStore::open(url)?),
+        Storage::Postgres(url) => match lead {
+            Some(lead) => Arc::new(PostgresStore::open_leading(url, lead)?),
+            None => Arc::new(PostgresStore::open(url)?),
+        },
         Storage::Memory => Arc::new(MemoryStore::new()),
     })
 }

@@ -1,7 +1,8 @@
 //! How a job row and a record are written down, the same in every durable
 //! store (SQLite and PostgreSQL, and `ftw store migrate` between them): a
 //! state's number, a format's name, the SHA-256 a job row is stored under
-//! and the check of a record against the digest stored with it. A row
+//! and the check of a record against the digest stored with it, and a
+//! store's records as `ftw store migrate` moves them ([`Dump`]). A row
 //! moved from one store to the other keeps its digest.
 
 use super::{JobRow, StoreError};
@@ -98,5 +99,44 @@ pub(crate) fn checked_row(row: JobRow, digest: Option<String>) -> Result<JobRow,
             job: row.id,
         }),
         _ => Ok(row),
+    }
+}
+
+/// Every record of a store, each with its SHA-256 (hex), in the store's
+/// order.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub(crate) struct Dump {
+    /// The highest job number ever given (deleted jobs' included).
+    pub(crate) last_job: i64,
+    /// (number, row, digest), oldest first.
+    pub(crate) jobs: Vec<(i64, JobRow, String)>,
+    /// (job, generation, JSON, digest).
+    pub(crate) generations: Vec<(String, i64, String, String)>,
+    /// (job, key text, JSON, digest).
+    pub(crate) evaluations: Vec<(String, String, String, String)>,
+    /// (job, file name, bytes, digest), in each job's order.
+    pub(crate) results: Vec<(String, String, Vec<u8>, String)>,
+}
+
+impl Dump {
+    /// True when the store holds nothing and has given no id.
+    pub(crate) fn is_empty(&self) -> bool {
+        self.last_job == 0
+            && self.jobs.is_empty()
+            && self.generations.is_empty()
+            && self.evaluations.is_empty()
+            && self.results.is_empty()
+    }
+
+    /// Sorted so that two stores' orders of equal keys compare equal
+    /// (results keep their order within a job).
+    pub(crate) fn sorted(mut self) -> Dump {
+        self.jobs.sort_by_key(|j| j.0);
+        self.generations
+            .sort_by(|a, b| (&a.0, a.1).cmp(&(&b.0, b.1)));
+        self.evaluations
+            .sort_by(|a, b| (&a.0, &a.1).cmp(&(&b.0, &b.1)));
+        self.results.sort_by(|a, b| a.0.cmp(&b.0));
+        self
     }
 }

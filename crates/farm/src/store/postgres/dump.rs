@@ -3,8 +3,7 @@
 //! transaction, so the copy is of one moment), and written into an empty
 //! store as it was, in one transaction.
 
-use super::super::migrate::Dump;
-use super::super::record::{check_digest, format_name, state_code};
+use super::super::record::{check_digest, format_name, state_code, Dump};
 use super::{job_of, PostgresStore, COLUMNS};
 use crate::store::StoreError;
 

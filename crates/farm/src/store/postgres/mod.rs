@@ -17,9 +17,15 @@
 //!
 //! The schema is made on open where the database has none; a database
 //! with a `jobs` table but no `ftw_meta` is not an FTW store and is refused.
+//!
+//! Several coordinators may share one database: one leads, the others
+//! stand by (`lead.rs`); the leader's store is opened with its fencing
+//! token ([`PostgresStore::open_leading`]) and every writing transaction
+//! checks it first, so a coordinator that lost the lead writes nothing.
 
 mod connection;
 mod dump;
+pub(crate) mod lead;
 pub mod testing;
 
 use super::record::{
@@ -99,6 +105,19 @@ const FINAL: &str = "(3, 4, 5)";
 /// included.
 pub(crate) struct PostgresStore {
     conn: Connection,
+    /// The epoch this coordinator leads at, checked by every write
+    /// (`None`: a store opened without the lead, by `ftw store migrate`
+    /// and the tests).
+    fence: Option<i64>,
+}
+
+/// Inside a writing transaction: the lead's fencing check, when the store
+/// has a lead.
+fn fenced(c: &mut impl GenericClient, fence: Option<i64>) -> Result<(), StoreError> {
+    match fence {
+        Some(epoch) => lead::check_fence(c, epoch),
+        None => Ok(()),
+    }
 }
 
 /// A job row of [`COLUMNS`], checked against its digest.
@@ -204,6 +223,7 @@ impl PostgresStore {
         })?;
         let store = PostgresStore {
             conn: Connection::start(config)?,
+            fence: None,
         };
         store.conn.call(|c| {
             let mut tx = c.transaction()?;
@@ -236,12 +256,27 @@ impl PostgresStore {
     }
 }
 
+impl PostgresStore {
+    /// As [`PostgresStore::open`], for the coordinator that holds `lead`:
+    /// every write checks its epoch.
+    pub(crate) fn open_leading(
+        url: &str,
+        lead: &crate::config::Lead,
+    ) -> Result<PostgresStore, StoreError> {
+        let mut store = PostgresStore::open(url)?;
+        store.fence = Some(lead.epoch());
+        Ok(store)
+    }
+}
+
 impl JobStore for PostgresStore {
     fn insert_job(&self, job: NewJob<'_>) -> Result<JobRow, StoreError> {
         let (name, spec) = (job.name.to_string(), job.spec.to_string());
         let (format, seed, max) = (job.format, job.seed, job.max_generations);
+        let fence = self.fence;
         self.conn.call(move |c| {
             let mut tx = c.transaction()?;
+            fenced(&mut tx, fence)?;
             let seq: i64 = tx
                 .query_one(
                     "UPDATE ftw_meta SET value = value + 1 WHERE key = 'last_job' RETURNING value",
@@ -314,8 +349,10 @@ impl JobStore for PostgresStore {
 
     fn set_state(&self, id: &str, state: JobState, error: &str) -> Result<bool, StoreError> {
         let (id, error) = (id.to_string(), error.to_string());
+        let fence = self.fence;
         self.conn.call(move |c| {
             let mut tx = c.transaction()?;
+            fenced(&mut tx, fence)?;
             let Some(mut row) = open_job(&mut tx, &id)? else {
                 return Ok(false);
             };
@@ -330,8 +367,10 @@ impl JobStore for PostgresStore {
 
     fn set_phase(&self, id: &str, phase: &str) -> Result<(), StoreError> {
         let (id, phase) = (id.to_string(), phase.to_string());
+        let fence = self.fence;
         self.conn.call(move |c| {
             let mut tx = c.transaction()?;
+            fenced(&mut tx, fence)?;
             if let Some(mut row) = read_job(&mut tx, &id, true)? {
                 row.phase = phase;
                 write_job(&mut tx, &row, false)?;
@@ -345,8 +384,10 @@ impl JobStore for PostgresStore {
         let text = json("generation", state)?;
         let id = id.to_string();
         let (generation, best) = (state.generation, state.best.fitness);
+        let fence = self.fence;
         self.conn.call(move |c| {
             let mut tx = c.transaction()?;
+            fenced(&mut tx, fence)?;
             tx.execute(
                 "INSERT INTO generations (job_id, generation, state, digest)
                  VALUES ($1, $2, $3, $4)
@@ -420,13 +461,17 @@ impl JobStore for PostgresStore {
             return Ok(());
         }
         let id = id.to_string();
+        let fence = self.fence;
         self.conn.call(move |c| {
-            c.execute(
+            let mut tx = c.transaction()?;
+            fenced(&mut tx, fence)?;
+            tx.execute(
                 "INSERT INTO evaluations (job_id, key, result, digest)
                  SELECT $1, k, r, d FROM unnest($2::text[], $3::text[], $4::text[]) AS t(k, r, d)
                  ON CONFLICT (job_id, key) DO NOTHING",
                 &[&id, &keys, &texts, &digests],
             )?;
+            tx.commit()?;
             Ok(())
         })
     }
@@ -479,8 +524,10 @@ impl JobStore for PostgresStore {
         verified: &Verified,
     ) -> Result<bool, StoreError> {
         let (id, files, verified) = (id.to_string(), files.to_vec(), verified.clone());
+        let fence = self.fence;
         self.conn.call(move |c| {
             let mut tx = c.transaction()?;
+            fenced(&mut tx, fence)?;
             let Some(mut row) = open_job(&mut tx, &id)? else {
                 return Ok(false);
             };
@@ -538,8 +585,10 @@ impl JobStore for PostgresStore {
 
     fn delete_job(&self, id: &str) -> Result<bool, StoreError> {
         let id = id.to_string();
+        let fence = self.fence;
         self.conn.call(move |c| {
             let mut tx = c.transaction()?;
+            fenced(&mut tx, fence)?;
             // A damaged row is not removed (its error says so).
             match read_job(&mut tx, &id, true)? {
                 Some(row) if row.state.is_final() => {}

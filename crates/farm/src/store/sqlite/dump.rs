@@ -2,8 +2,7 @@
 //! every record read out with its digest checked, and written into an
 //! empty store as it was (job numbers, times, digests, the id counter).
 
-use super::super::migrate::Dump;
-use super::super::record::{check_digest, checked_row};
+use super::super::record::{check_digest, checked_row, Dump};
 use super::{read_checked, write_row, SqliteStore};
 use crate::digest::sha256_hex;
 use crate::store::StoreError;
