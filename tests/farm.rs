@@ -208,7 +208,8 @@ impl Farm {
     /// Starts a coordinator process of this farm (its log
     /// `coordinator-N.log`) without waiting for it. On PostgreSQL a lease
     /// not renewed for 3 s is taken over (a restarted coordinator waits
-    /// that long for its killed predecessor's lease).
+    /// that long for its killed predecessor's lease) unless `extra` sets
+    /// `--lead-seconds`.
     fn spawn_coordinator(&mut self, extra: &[&str]) -> Proc {
         self.starts += 1;
         let listen = format!("127.0.0.1:{}", self.port);
@@ -216,9 +217,10 @@ impl Farm {
         let data = self.dir.path().join("data");
         let mut store = vec!["--data".to_string(), data.to_str().unwrap().to_string()];
         if let Some(url) = &self.postgres {
-            store = ["--store", url, "--lead-seconds", "3"]
-                .map(String::from)
-                .to_vec();
+            store = ["--store", url].map(String::from).to_vec();
+            if !extra.contains(&"--lead-seconds") {
+                store.extend(["--lead-seconds", "3"].map(String::from));
+            }
         }
         let log = log_file(self.dir.path(), &format!("coordinator-{}", self.starts));
         let child = self

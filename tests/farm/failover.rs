@@ -62,3 +62,43 @@ fn a_standby_takes_over_from_a_leader_killed_mid_job_to_the_identical_result() {
     assert!(taken.contains("took the lead"), "{taken}");
     assert!(taken.contains("resuming job"), "{taken}");
 }
+
+#[test]
+fn a_leader_stopped_by_sigterm_hands_over_before_its_lease_runs_out() {
+    let _serial = serial();
+    if ftw_farm::test_postgres::server_url().is_none() {
+        return;
+    }
+    let mut farm = Farm::on(Store::Postgres, None);
+    // A lease of 60 s: a takeover within 20 s is the release.
+    farm.start_coordinator_with(&["--lead-seconds", "60"]);
+    let standby = farm.spawn_coordinator(&["--lead-seconds", "60"]);
+    std::thread::sleep(Duration::from_secs(1));
+    let leader = farm.coordinator.as_mut().unwrap();
+    sigterm(leader);
+    let st = exited_within(leader, 20).expect("the leader exits on SIGTERM");
+    assert!(st.success(), "the leader exited with {st}");
+    let stopped = Instant::now();
+    farm.coordinator = Some(standby);
+    farm.wait_healthy(20);
+    let took = stopped.elapsed();
+    eprintln!(
+        "the standby serves {:.1} s after the leader stopped",
+        took.as_secs_f64()
+    );
+    assert!(
+        log(&farm, 1).contains("gave up the lead"),
+        "{}",
+        log(&farm, 1)
+    );
+    assert!(log(&farm, 2).contains("took the lead"), "{}", log(&farm, 2));
+    let quick = quick_job_file();
+    farm.start_worker(2);
+    let id = farm.submit(&quick);
+    farm.wait_succeeded(&id, 120);
+    farm.assert_result(
+        &id,
+        &embedded(&quick),
+        "result.json differs on the new leader",
+    );
+}

@@ -204,12 +204,21 @@ pub fn coordinator(args: &CoordinatorArgs) -> anyhow::Result<()> {
             Duration::from_secs(args.lead_seconds),
         )?);
     }
+    let lead = config.lead.clone();
     runtime()?.block_on(async {
         let listener = tokio::net::TcpListener::bind(args.listen)
             .await
             .with_context(|| format!("--listen: cannot bind {}", args.listen))?;
-        Ok(ftw_farm::serve(config, listener, ftw_farm::terminate()).await?)
-    })
+        Ok::<_, anyhow::Error>(ftw_farm::serve(config, listener, ftw_farm::terminate()).await?)
+    })?;
+    // Stopped by SIGTERM: a standby takes over now rather than when the
+    // lease runs out.
+    if let Some(lead) = lead {
+        if let Err(e) = lead.release() {
+            tracing::warn!(error = %e, "the lead was not given up; a standby takes it when the lease runs out");
+        }
+    }
+    Ok(())
 }
 
 fn host_name() -> String {

@@ -4,8 +4,9 @@
 //!
 //! A coordinator on PostgreSQL takes the lead before it listens
 //! ([`take_lead`]): while another holds an unexpired lease it stands by,
-//! trying again every third of the lease. Then it renews the lease at that
-//! pace ([`Lead::keep`]); a lease not renewed (the leader killed, or cut off
+//! trying again every second (or every third of a shorter lease). Then it
+//! renews the lease every third of its length ([`Lead::keep`]), and gives it
+//! up when stopped by SIGTERM ([`Lead::release`]); a lease not renewed (the leader killed, or cut off
 //! from the database) expires, and a standby takes it with the next epoch,
 //! resumes every unfinished job from its last stored generation and serves.
 //! Every write of the leader's store begins by reading the lease row
@@ -97,7 +98,8 @@ pub(super) fn check_fence(c: &mut impl GenericClient, epoch: i64) -> Result<(), 
 /// standing by while another holds the lease; its lead. The wait goes on
 /// while the database cannot be reached.
 pub fn take_lead(url: &str, holder: &str, lease: Duration) -> Result<Lead, StoreError> {
-    let every = lease / 3;
+    // Often enough to follow a released lead within a second.
+    let every = (lease / 3).min(Duration::from_secs(1));
     let mut said = false;
     // The client runs a runtime of its own: not on an async task's thread.
     let (url, holder) = (url.to_string(), holder.to_string());
@@ -142,6 +144,25 @@ pub fn take_lead(url: &str, holder: &str, lease: Duration) -> Result<Lead, Store
 }
 
 impl Lead {
+    /// Gives the lead up at once (a coordinator stopping by SIGTERM), so a
+    /// standby need not wait for the lease to run out. Safe with writes
+    /// still in flight: from the standby's epoch on they are refused.
+    pub fn release(&self) -> Result<(), StoreError> {
+        let lead = self.clone();
+        std::thread::spawn(move || {
+            let mut c = connect(&lead.url)?;
+            c.execute(
+                "UPDATE ftw_leader SET expires = now() - interval '1 millisecond'
+                 WHERE name = 'leader' AND holder = $1 AND epoch = $2",
+                &[&lead.holder, &lead.epoch],
+            )?;
+            tracing::info!(target: crate::SERVICE_LOG, epoch = lead.epoch, "gave up the lead");
+            Ok(())
+        })
+        .join()
+        .unwrap_or_else(|p| std::panic::resume_unwind(p))
+    }
+
     /// Renews the lease every third of its length on a thread of its own,
     /// for as long as the process runs. A renewal that finds the lease
     /// another's ends the process (its writes are refused already); one
