@@ -55,7 +55,10 @@ start)
     printf '%s\n' "listen_addresses = '127.0.0.1'" "port = $port" \
         "unix_socket_directories = '$dir'" "max_connections = 200" "fsync = off" \
         | as_owner tee "$dir/ftw.conf" >/dev/null
-    as_owner "$bin/pg_ctl" -D "$dir" -l "$dir/server.log" -w -t 30 start >/dev/null
+    # Started already (a second `start`): its URL again.
+    if ! as_owner "$bin/pg_ctl" -D "$dir" status >/dev/null 2>&1; then
+        as_owner "$bin/pg_ctl" -D "$dir" -l "$dir/server.log" -w -t 30 start >/dev/null
+    fi
     echo "postgres://postgres@127.0.0.1:$port/postgres"
     ;;
 restart)
