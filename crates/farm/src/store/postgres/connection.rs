@@ -112,10 +112,16 @@ impl Connection {
     /// Starts the thread for the server `config` names (it connects on the
     /// first call).
     pub(super) fn start(mut config: Config) -> Result<Connection, StoreError> {
+        // A server gone from the network (no answer, no reset) is found
+        // within about 30 s, in a call or between calls, instead of after
+        // the kernel's retransmissions (minutes): the jobs pause then.
         config
             .connect_timeout(CONNECT_TIMEOUT)
             .keepalives(true)
             .keepalives_idle(Duration::from_secs(10))
+            .keepalives_interval(Duration::from_secs(5))
+            .keepalives_retries(3)
+            .tcp_user_timeout(Duration::from_secs(30))
             .application_name("ftw coordinator");
         let (calls, incoming) = mpsc::channel::<Call>();
         std::thread::Builder::new()

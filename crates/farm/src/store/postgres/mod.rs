@@ -135,14 +135,13 @@ fn job_of(r: &Row) -> Result<JobRow, StoreError> {
         error: r.try_get(9)?,
         created: r.try_get(10)?,
         updated: r.try_get(11)?,
-        verified: r.try_get::<_, Option<f64>>(12)?.map(|ratio| Verified {
-            ratio,
-            fidelity: r
-                .try_get::<_, Option<String>>(13)
-                .ok()
-                .flatten()
-                .unwrap_or_default(),
-        }),
+        verified: match r.try_get::<_, Option<f64>>(12)? {
+            Some(ratio) => Some(Verified {
+                ratio,
+                fidelity: r.try_get::<_, Option<String>>(13)?.unwrap_or_default(),
+            }),
+            None => None,
+        },
         phase: r.try_get(14)?,
     };
     checked_row(row, Some(r.try_get(15)?))
