@@ -33,9 +33,30 @@ pub struct CoordinatorArgs {
     /// Address for gRPC (the job and worker services, health, reflection).
     #[arg(long, value_name = "ADDR", default_value = "127.0.0.1:50051")]
     listen: SocketAddr,
-    /// Data directory (the durable job store); created if missing.
-    #[arg(long, value_name = "DIR")]
-    data: PathBuf,
+    /// Data directory of the job store in SQLite (the default store);
+    /// created if missing. Either this or --store.
+    #[arg(
+        long,
+        value_name = "DIR",
+        required_unless_present = "store",
+        conflicts_with = "store"
+    )]
+    data: Option<PathBuf>,
+    /// The job store in a PostgreSQL database instead of SQLite:
+    /// postgres://USER[:PASSWORD]@HOST[:PORT]/DATABASE (its tables are made
+    /// where it has none). While the database cannot be reached the jobs
+    /// pause, and go on when it is back. Either this or --data.
+    /// Several coordinators may share one database: one leads (a lease
+    /// row in the database, renewed, with a fencing token checked by every
+    /// write), the others stand by without listening, and one of them takes
+    /// over, resuming every job from its last stored generation, when the
+    /// leader's lease runs out (--lead-seconds).
+    #[arg(long, value_name = "URL")]
+    store: Option<String>,
+    /// With --store: a leader's lease not renewed for this many seconds
+    /// (it is renewed every third of it) is taken over by a standby.
+    #[arg(long, value_name = "SECONDS", default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..=600))]
+    lead_seconds: u64,
     /// Address for Prometheus metrics over HTTP (GET /metrics).
     #[arg(long, value_name = "ADDR")]
     metrics: Option<SocketAddr>,
@@ -156,7 +177,15 @@ pub fn coordinator(args: &CoordinatorArgs) -> anyhow::Result<()> {
         (None, None) => None,
         _ => anyhow::bail!("FTW_TLS_CERT and FTW_TLS_KEY: set both (PEM files) or neither"),
     };
-    let mut config = ftw_farm::CoordinatorConfig::new(args.data.clone());
+    let storage = match (&args.data, &args.store) {
+        (Some(dir), None) => ftw_farm::Storage::Sqlite(dir.clone()),
+        // The URL is not repeated in the error: it may hold a password.
+        (None, Some(url)) => {
+            ftw_farm::Storage::postgres(url).map_err(|e| anyhow::anyhow!("--store: {e}"))?
+        }
+        _ => anyhow::bail!("give --data DIR or --store URL, not both"),
+    };
+    let mut config = ftw_farm::CoordinatorConfig::with_storage(storage);
     config.metrics = args.metrics;
     config.http = args.http;
     config.token = std::env::var("FTW_TOKEN").ok().filter(|t| !t.is_empty());
@@ -166,12 +195,30 @@ pub fn coordinator(args: &CoordinatorArgs) -> anyhow::Result<()> {
     config.tls = tls;
     config.lease = Duration::from_secs(args.lease_seconds);
     config.max_running_jobs = usize::from(args.max_jobs);
+    if let Some(url) = &args.store {
+        // Before listening: a standby serves nothing until it leads.
+        let holder = format!("{} pid {}", host_name(), std::process::id());
+        config.lead = Some(ftw_farm::take_lead(
+            url,
+            &holder,
+            Duration::from_secs(args.lead_seconds),
+        )?);
+    }
+    let lead = config.lead.clone();
     runtime()?.block_on(async {
         let listener = tokio::net::TcpListener::bind(args.listen)
             .await
             .with_context(|| format!("--listen: cannot bind {}", args.listen))?;
-        Ok(ftw_farm::serve(config, listener, ftw_farm::terminate()).await?)
-    })
+        Ok::<_, anyhow::Error>(ftw_farm::serve(config, listener, ftw_farm::terminate()).await?)
+    })?;
+    // Stopped by SIGTERM: a standby takes over now rather than when the
+    // lease runs out.
+    if let Some(lead) = lead {
+        if let Err(e) = lead.release() {
+            tracing::warn!(error = %e, "the lead was not given up; a standby takes it when the lease runs out");
+        }
+    }
+    Ok(())
 }
 
 fn host_name() -> String {

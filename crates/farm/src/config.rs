@@ -13,9 +13,31 @@ pub enum Storage {
     /// SQLite (`ftw.sqlite3`) in this data directory, created if missing:
     /// every job survives a restart.
     Sqlite(PathBuf),
+    /// A PostgreSQL database (a `postgres://` or `postgresql://` URL, checked
+    /// by [`Storage::postgres`]): every job survives a restart, and the
+    /// store can live on another host.
+    Postgres(String),
     /// In memory: nothing survives the process (a farm in one process, as
     /// the farm's own tests run it).
     Memory,
+}
+
+impl Storage {
+    /// The PostgreSQL store at `url`, or why `url` is not a PostgreSQL URL
+    /// (its scheme, or what the client's parser says; the URL itself is not
+    /// repeated, as it may hold a password).
+    pub fn postgres(url: &str) -> Result<Storage, String> {
+        if !(url.starts_with("postgres://") || url.starts_with("postgresql://")) {
+            return Err(
+                "not a PostgreSQL URL: it starts with neither postgres:// nor \
+                        postgresql:// (postgres://USER@HOST:PORT/DATABASE)"
+                    .to_string(),
+            );
+        }
+        url.parse::<postgres::Config>()
+            .map_err(|e| format!("not a PostgreSQL URL: {e}"))?;
+        Ok(Storage::Postgres(url.to_string()))
+    }
 }
 
 /// How the coordinator runs.
@@ -41,6 +63,42 @@ pub struct CoordinatorConfig {
     /// Most jobs whose GA runs at once (one thread each); the others wait,
     /// QUEUED, in submission order.
     pub max_running_jobs: usize,
+    /// The lead of the PostgreSQL database this coordinator shares with
+    /// standbys ([`crate::take_lead`]), if it took one: its store's writes
+    /// are fenced by it.
+    pub lead: Option<Lead>,
+}
+
+/// The lead of a coordinator: who holds it and the fencing token.
+/// Taken by [`crate::take_lead`] (`store/postgres/lead.rs`, which renews it).
+#[derive(Clone)]
+pub struct Lead {
+    /// The database.
+    pub(crate) url: String,
+    /// This coordinator's name in the lease row.
+    pub(crate) holder: String,
+    /// The fencing token: raised at every change of holder.
+    pub(crate) epoch: i64,
+    /// A lease not renewed for this long is taken over.
+    pub(crate) lease: Duration,
+}
+
+impl Lead {
+    /// The fencing token.
+    pub(crate) fn epoch(&self) -> i64 {
+        self.epoch
+    }
+}
+
+impl std::fmt::Debug for Lead {
+    // Without the URL: it may hold a password.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Lead")
+            .field("holder", &self.holder)
+            .field("epoch", &self.epoch)
+            .field("lease", &self.lease)
+            .finish()
+    }
 }
 
 /// The default of [`CoordinatorConfig::max_running_jobs`].
@@ -65,6 +123,7 @@ impl CoordinatorConfig {
             lease: Duration::from_secs(15),
             heartbeat: Duration::from_secs(2),
             max_running_jobs: DEFAULT_MAX_RUNNING_JOBS,
+            lead: None,
         }
     }
 }

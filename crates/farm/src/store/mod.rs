@@ -10,15 +10,22 @@
 //! the rules every store keeps are written here and in `job_state.rs` (a
 //! final state is final). Two implementations: [`SqliteStore`] (`sqlite/`:
 //! WAL, synchronous writes, a SHA-256 with every record and job row, and
-//! the operator's repair tools beside it), and [`MemoryStore`] (nothing survives the
+//! the operator's repair tools beside it), [`PostgresStore`] (`postgres/`:
+//! the same tables and digests in a PostgreSQL database, so the store can
+//! live on another host), and [`MemoryStore`] (nothing survives the
 //! process: for in-process farms, such as the farm's own tests).
 
 mod key;
 mod memory;
+mod migrate;
+pub mod postgres;
+mod record;
 mod sqlite;
 
 pub(crate) use key::EvaluationKey;
 use memory::MemoryStore;
+pub use migrate::{migrate_store, MigrateReport};
+use postgres::PostgresStore;
 pub use sqlite::recover::{recover_store, RecoverReport};
 pub use sqlite::repair::{check_store, StoreReport};
 use sqlite::SqliteStore;
@@ -114,6 +121,14 @@ pub enum StoreError {
     /// The store could not be written for lack of space.
     #[error("job store: {0}")]
     DiskFull(String),
+    /// The store's server cannot be reached now (PostgreSQL stopped,
+    /// restarting, or the network to it gone); a later call may work.
+    #[error("job store: {0}")]
+    Unavailable(String),
+    /// This coordinator lost the lead of its PostgreSQL database to
+    /// another (its fencing token is old): it writes nothing more.
+    #[error("job store: {0}")]
+    Fenced(String),
     /// A stored value does not parse.
     #[error("job store: corrupt {what}: {reason}")]
     Corrupt {
@@ -147,6 +162,17 @@ impl StoreError {
     /// True when the store could not be written for lack of space.
     pub(crate) fn is_disk_full(&self) -> bool {
         matches!(self, StoreError::DiskFull(_))
+    }
+
+    /// True for the errors that pause the jobs rather than fail them: a
+    /// full disk, an unreachable database (both pass by themselves), a lead
+    /// lost to another coordinator (which goes on with the jobs; this one
+    /// ends as soon as its lease thread sees it, `postgres/lead.rs`).
+    pub(crate) fn pauses_jobs(&self) -> bool {
+        matches!(
+            self,
+            StoreError::DiskFull(_) | StoreError::Unavailable(_) | StoreError::Fenced(_)
+        )
     }
 }
 
@@ -229,10 +255,20 @@ pub(crate) trait JobStore: Send + Sync {
 }
 
 /// The store `storage` names, opened (the SQLite file checked, or a fresh
-/// store made where there is none).
-pub(crate) fn open(storage: &Storage) -> Result<Arc<dyn JobStore>, StoreError> {
+/// store made where there is none; the PostgreSQL database reached and its
+/// tables made where it has none).
+/// A PostgreSQL store opened with `lead` checks its fencing token in every
+/// write.
+pub(crate) fn open(
+    storage: &Storage,
+    lead: Option<&crate::config::Lead>,
+) -> Result<Arc<dyn JobStore>, StoreError> {
     Ok(match storage {
         Storage::Sqlite(dir) => Arc::new(SqliteStore::open(dir)?),
+        Storage::Postgres(url) => match lead {
+            Some(lead) => Arc::new(PostgresStore::open_leading(url, lead)?),
+            None => Arc::new(PostgresStore::open(url)?),
+        },
         Storage::Memory => Arc::new(MemoryStore::new()),
     })
 }
@@ -250,7 +286,7 @@ mod tests {
     use ftw_designer::{Chromosome, EvalError, FitnessRecord, GenerationStats, Scored};
     use ftw_workspace::EstimatorSettings;
 
-    fn state(generation: u64) -> GenerationState {
+    pub(crate) fn state(generation: u64) -> GenerationState {
         let c = Chromosome::new(vec![0.1 + 0.2, std::f64::consts::PI, -1e-300]);
         GenerationState {
             generation,
@@ -276,7 +312,7 @@ mod tests {
         }
     }
 
-    fn new_job(name: &str) -> NewJob<'_> {
+    pub(crate) fn new_job(name: &str) -> NewJob<'_> {
         NewJob {
             name,
             spec: "seed = 1",
@@ -286,7 +322,7 @@ mod tests {
         }
     }
 
-    fn key(g: f64) -> EvaluationKey {
+    pub(crate) fn key(g: f64) -> EvaluationKey {
         let s = EstimatorSettings::for_task(ftw_kinematics::TaskKind::PlanarPosition);
         EvaluationKey::new(&[g], &s, &s)
     }
@@ -302,12 +338,17 @@ mod tests {
         }
     }
 
-    /// Both stores, fresh.
-    fn stores(dir: &std::path::Path) -> Vec<(&'static str, Box<dyn JobStore>)> {
-        vec![
+    /// Every store, fresh (PostgreSQL in a database of its own on the test
+    /// server, `postgres/testing.rs`); `label` names the test.
+    fn stores(dir: &std::path::Path, label: &str) -> Vec<(&'static str, Box<dyn JobStore>)> {
+        let mut all: Vec<(&'static str, Box<dyn JobStore>)> = vec![
             ("sqlite", Box::new(SqliteStore::open(dir).unwrap())),
             ("memory", Box::new(MemoryStore::new())),
-        ]
+        ];
+        if let Some(url) = postgres::testing::fresh_database(label) {
+            all.push(("postgres", Box::new(PostgresStore::open(&url).unwrap())));
+        }
+        all
     }
 
     /// What every store keeps: ids in order, progress with each
@@ -316,7 +357,7 @@ mod tests {
     #[test]
     fn every_store_keeps_jobs_generations_evaluations_and_files_alike() {
         let dir = tempfile::tempdir().unwrap();
-        for (name, store) in stores(dir.path()) {
+        for (name, store) in stores(dir.path(), "keeps") {
             let job = store.insert_job(new_job("t")).unwrap();
             assert_eq!(
                 (job.id.as_str(), job.state),
@@ -410,7 +451,7 @@ mod tests {
     #[test]
     fn an_ended_job_is_deleted_with_everything_stored_for_it_and_its_id_not_reused() {
         let dir = tempfile::tempdir().unwrap();
-        for (name, store) in stores(dir.path()) {
+        for (name, store) in stores(dir.path(), "delete") {
             let running = store.insert_job(new_job("r")).unwrap();
             store.save_generation(&running.id, &state(0)).unwrap();
             assert!(!store.delete_job(&running.id).unwrap(), "{name}: running");
@@ -453,7 +494,7 @@ mod tests {
     #[test]
     fn a_final_state_is_never_overwritten() {
         let dir = tempfile::tempdir().unwrap();
-        for (name, store) in stores(dir.path()) {
+        for (name, store) in stores(dir.path(), "final") {
             let job = store.insert_job(new_job("t")).unwrap();
             assert!(store.set_state(&job.id, JobState::Cancelled, "").unwrap());
             assert!(!store.set_state(&job.id, JobState::Running, "").unwrap());
