@@ -5,7 +5,8 @@
 //! The key decision: the search's end is not known in advance (it stops at
 //! the generation cap, or earlier once the best has not improved for
 //! `stall_generations`), so the time left is given as the range between its
-//! two ends, each at the pace of the last generations, plus the phases after
+//! two ends, the first at the fastest pace of the last generations and the
+//! second at their mean pace, plus the phases after
 //! the search (re-ranking, refinement, verification) at their cost in
 //! search evaluations ([`crate::phase_note`]) at the measured time per
 //! evaluation. A phase already running counts from when it started.
@@ -207,16 +208,26 @@ impl JobClock {
             return None;
         }
         let pace = t1.duration_since(t0).as_secs_f64() / (g1 - g0) as f64;
+        // A search's generations get faster as its population converges
+        // into the cache, so the fewest seconds count at the fastest pace
+        // of the window, the most at its mean.
+        let fastest = self
+            .marks
+            .iter()
+            .zip(self.marks.iter().skip(1))
+            .filter(|(a, b)| b.1 > a.1)
+            .map(|(a, b)| b.0.duration_since(a.0).as_secs_f64() / (b.1 - a.1) as f64)
+            .fold(pace, f64::min);
         let left_most = max.saturating_sub(g1);
         let stall_left = (self.ga.stall_generations as u64).saturating_sub(self.stall);
         let screening = self.ga.screening_generations as u64;
         let left_least = stall_left.max(screening.saturating_sub(g1)).min(left_most);
         let after_lo: f64 = phases.iter().map(|c| c.0).sum();
         let after_hi: f64 = phases.iter().map(|c| c.1).sum();
-        let search = |left: u64| (left as f64 * pace - since_last).max(0.0);
+        let search = |left: u64, pace: f64| (left as f64 * pace - since_last).max(0.0);
         Some(Eta {
-            at_least: search(left_least) + after_lo * per_evaluation,
-            at_most: search(left_most) + after_hi * per_evaluation,
+            at_least: search(left_least, fastest) + after_lo * per_evaluation,
+            at_most: search(left_most, pace) + after_hi * per_evaluation,
         })
     }
 
