@@ -66,20 +66,26 @@ pub(crate) fn markup(text: &str, wanted: Kind) -> Option<SpecError> {
     if !body.starts_with('<') {
         return None;
     }
-    let what = if body.contains("<robot") {
-        "a URDF robot description (XML)"
-    } else {
-        "an XML document"
-    };
-    Some(SpecError::WrongKind {
-        file: NO_FILE.to_string(),
-        message: format!(
-            "this is {what}, not {}: FTW reads robot and job files in TOML or JSON; \
-             {} (write the chain as one [[joint]] row of DH parameters per joint), {}",
+    let message = if body.contains("<robot") {
+        format!(
+            "this is a URDF robot description (XML), not {}: `ftw evaluate ARM.urdf --task KIND` reads a URDF serial chain, \
+             `ftw urdf ROBOT.toml` writes one; {}, {}",
             wanted.what(),
             Kind::Robot.read_by(),
             Kind::Job.read_by()
-        ),
+        )
+    } else {
+        format!(
+            "this is an XML document, not {}: FTW reads robot and job files in TOML or JSON \
+             (and URDF with `ftw evaluate ARM.urdf --task KIND`); {}, {}",
+            wanted.what(),
+            Kind::Robot.read_by(),
+            Kind::Job.read_by()
+        )
+    };
+    Some(SpecError::WrongKind {
+        file: NO_FILE.to_string(),
+        message,
     })
 }
 

@@ -84,7 +84,7 @@ impl From<&EstimatorSettings> for EstimatorEntry {
 }
 
 /// `[lo, hi]` in degrees around the arc's mid-angle, or `None` for the full circle.
-fn limits_degrees(arc: Arc) -> Option<[f64; 2]> {
+pub(crate) fn limits_degrees(arc: Arc) -> Option<[f64; 2]> {
     // A width a rounding error short of 360 degrees could read back as wider
     // than the circle; it is the full circle for every practical purpose.
     if arc.is_full() || arc.width().to_degrees() >= 360.0 - 1e-6 {
@@ -97,7 +97,7 @@ fn limits_degrees(arc: Arc) -> Option<[f64; 2]> {
 }
 
 /// Radians to degrees, see [`round_degrees`].
-fn degrees(radians: f64) -> f64 {
+pub(crate) fn degrees(radians: f64) -> f64 {
     round_degrees(radians.to_degrees())
 }
 

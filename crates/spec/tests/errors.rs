@@ -384,20 +384,27 @@ fn a_file_of_the_wrong_kind_says_what_it_is_and_which_command_takes_it() {
     let xml = dir.join("page.xml");
     std::fs::write(&xml, "<?xml version=\"1.0\"?>\n<page/>\n").unwrap();
     for (path, what) in [
-        (&urdf, "a URDF robot description (XML)"),
-        (&xml, "an XML document"),
+        (
+            &urdf,
+            "a URDF robot description (XML), not {wanted}: `ftw evaluate ARM.urdf --task KIND` \
+             reads a URDF serial chain, `ftw urdf ROBOT.toml` writes one; \
+             `ftw evaluate` and `ftw convergence` take a robot file",
+        ),
+        (
+            &xml,
+            "an XML document, not {wanted}: FTW reads robot and job files in TOML or JSON \
+             (and URDF with `ftw evaluate ARM.urdf --task KIND`); \
+             `ftw evaluate` and `ftw convergence` take a robot file",
+        ),
     ] {
         for (e, wanted) in [
             (load(path).unwrap_err(), "a robot file"),
             (ftw_spec::load_job(path).unwrap_err(), "a job file"),
         ] {
             let e = e.to_string();
+            let what = what.replace("{wanted}", wanted);
             assert!(
-                e.starts_with(&format!(
-                    "{}: this is {what}, not {wanted}: FTW reads robot and job files in TOML or JSON; \
-                     `ftw evaluate` and `ftw convergence` take a robot file",
-                    path.display()
-                )),
+                e.starts_with(&format!("{}: this is {what}", path.display())),
                 "{e}"
             );
             assert!(!e.contains('\n'), "{e}");

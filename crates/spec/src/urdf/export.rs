@@ -1,20 +1,34 @@
-//! URDF export of a designed arm: the DH chain as revolute joints with its
-//! artificial limits.
+//! Export: the DH chain as revolute joints with its artificial limits.
 //!
 //! Standard DH, `T_{i-1,i} = Rz(theta_i) Tz(d_i) Tx(l_i) Rx(alpha_i)`, maps onto
 //! URDF as: joint `i` rotates about its own `z` axis, and the constant part
 //! `Tz(d_i) Tx(l_i) Rx(alpha_i)` of row `i` is the `origin` of the next joint
 //! (`xyz = (l_i, 0, d_i)`, `rpy = (alpha_i, 0, 0)`), the last one leading to a
-//! fixed `tool` frame: frame `n` of DESIGN.md section 1. A joint with
-//! unrestricted limits is `continuous`; the others are `revolute` with
-//! `lower`/`upper` in radians. Links carry no geometry or inertia (FTW designs
-//! kinematics only).
+//! fixed `tool` frame: frame `n` of DESIGN.md section 1. The first joint's
+//! origin is the base transform (identity, or a modified table's first row).
+//! A joint with unrestricted limits is `continuous`; the others are
+//! `revolute` with `lower`/`upper` in radians, chosen so that reading them
+//! back (`Arc::new(lower, upper)`) gives the same arc to the bit where some
+//! pair of floats does: always for an arc made from `[lo, hi]` (a robot
+//! file's limits without an offset); an arc shifted by an offset may have
+//! none, and then comes back a rounding error (below `1e-14` rad) wider or
+//! narrower. Joint
+//! angles are the model's (a robot file's `offset` is folded in, as in its
+//! limits). Links carry no geometry or inertia (FTW designs kinematics only).
 
-use ftw_workspace::Robot;
+use ftw_workspace::{Arc, Robot};
+use nalgebra::Isometry3;
+use std::f64::consts::{PI, TAU};
 use std::fmt::Write;
 
 /// The URDF document of `robot`, named `name`.
 pub fn to_urdf(robot: &Robot, name: &str) -> String {
+    to_urdf_with_base(robot, &Isometry3::identity(), name)
+}
+
+/// The URDF document of `robot` behind the rigid motion `base` (the
+/// [`RobotSpec::base`](crate::RobotSpec) of a modified table).
+pub fn to_urdf_with_base(robot: &Robot, base: &Isometry3<f64>, name: &str) -> String {
     let mut s = String::new();
     let esc = |t: &str| {
         t.replace('&', "&amp;")
@@ -34,10 +48,12 @@ pub fn to_urdf(robot: &Robot, name: &str) -> String {
         };
         // The constant part of the previous DH row, as this joint's origin.
         let (xyz, rpy) = if i == 0 {
-            ((0.0, 0.0, 0.0), 0.0)
+            let t = base.translation.vector;
+            let (r, p, y) = base.rotation.euler_angles();
+            ((t.x, t.y, t.z), (r, p, y))
         } else {
             let p = &joints[i - 1];
-            ((p.l, 0.0, p.d), p.alpha)
+            ((p.l, 0.0, p.d), (p.alpha, 0.0, 0.0))
         };
         let kind = if a.is_full() {
             "continuous"
@@ -50,18 +66,12 @@ pub fn to_urdf(robot: &Robot, name: &str) -> String {
         let _ = writeln!(s, "    <child link=\"link{}\"/>", i + 1);
         let _ = writeln!(
             s,
-            "    <origin xyz=\"{:?} {:?} {:?}\" rpy=\"{:?} 0.0 0.0\"/>",
-            xyz.0, xyz.1, xyz.2, rpy
+            "    <origin xyz=\"{:?} {:?} {:?}\" rpy=\"{:?} {:?} {:?}\"/>",
+            xyz.0, xyz.1, xyz.2, rpy.0, rpy.1, rpy.2
         );
         let _ = writeln!(s, "    <axis xyz=\"0 0 1\"/>");
         if !a.is_full() {
-            // The arc [start, start + width] as lower <= upper within [-2 pi, 2 pi].
-            let mut lo = ftw_workspace::arc::wrap_signed(a.start());
-            let mut hi = lo + a.width();
-            if hi > std::f64::consts::TAU {
-                lo -= std::f64::consts::TAU;
-                hi -= std::f64::consts::TAU;
-            }
+            let (lo, hi) = limit_ends(*a);
             let _ = writeln!(
                 s,
                 "    <limit lower=\"{lo:?}\" upper=\"{hi:?}\" effort=\"0\" velocity=\"0\"/>"
@@ -84,6 +94,40 @@ pub fn to_urdf(robot: &Robot, name: &str) -> String {
     }
     let _ = writeln!(s, "</robot>");
     s
+}
+
+/// `(lower, upper)` with `Arc::new(lower, upper) == arc` bit for bit,
+/// `lower` in `[-pi, pi)` where that allows: the arc as written, the upper
+/// end moved by a few units in the last place, or the lower end (many arcs
+/// come from `[lo, hi]` in degrees, whose `lo` is among those floats). None
+/// found (an arc shifted by an offset can have no such pair): the nearest
+/// ends, a width at most a rounding error off.
+fn limit_ends(arc: Arc) -> (f64, f64) {
+    let s = arc.start();
+    let lower = if s >= PI { s - TAU } else { s };
+    let step = |v: f64, k: i64| -> f64 {
+        let bits = v.to_bits() as i64;
+        // Floats of one sign are ordered as their bits; the sign flips the step.
+        let k = if v < 0.0 { -k } else { k };
+        f64::from_bits((bits + k) as u64)
+    };
+    let other = if s >= PI { s } else { s - TAU };
+    for base in [lower, other] {
+        for dl in (0..=64_i64).flat_map(|k| [k, -k]) {
+            let lo = if dl == 0 { base } else { step(base, dl) };
+            if lo == 0.0 && dl != 0 {
+                continue;
+            }
+            let hi0 = lo + arc.width();
+            for du in (0..=4_i64).flat_map(|k| [k, -k]) {
+                let hi = if du == 0 { hi0 } else { step(hi0, du) };
+                if hi >= lo && Arc::new(lo, hi) == arc {
+                    return (lo, hi);
+                }
+            }
+        }
+    }
+    (lower, lower + arc.width())
 }
 
 #[cfg(test)]
@@ -174,5 +218,36 @@ mod tests {
         let up = attrs(&doc, "<limit", "upper");
         assert_eq!(lim.len(), 3);
         assert!((up[2][0] - lim[2][0] - 2.0).abs() < 1e-12);
+    }
+
+    /// Arcs as robot files without an offset make them (`[lo, hi]` in
+    /// degrees) are written so that `Arc::new(lower, upper)` reads them back
+    /// to the bit, where `lower + width` alone would not; arcs shifted by an
+    /// offset come back within a rounding error of their width.
+    #[test]
+    fn limits_read_back_to_the_bit() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(38);
+        let (mut naive_misses, mut misses, mut shifted_misses) = (0, 0, 0);
+        for _ in 0..10_000 {
+            let lo: f64 = (rng.gen_range(-360.0..360.0_f64) * 100.0).round() / 100.0;
+            let hi = (lo + rng.gen_range(0.0..359.0_f64)).min(360.0);
+            let arc = Arc::new(lo.to_radians(), hi.to_radians());
+            let (l, h) = limit_ends(arc);
+            misses += usize::from(Arc::new(l, h) != arc);
+            let s = arc.start();
+            let naive = if s >= PI { s - TAU } else { s };
+            naive_misses += usize::from(Arc::new(naive, naive + arc.width()) != arc);
+            let shift = (rng.gen_range(-180.0..180.0_f64)).round().to_radians();
+            let shifted = Arc::from_start_width(arc.start() + shift, arc.width());
+            let (l, h) = limit_ends(shifted);
+            let back = Arc::new(l, h);
+            assert_eq!(back.start(), shifted.start());
+            assert!((back.width() - shifted.width()).abs() < 4.0 * f64::EPSILON * TAU);
+            shifted_misses += usize::from(back != shifted);
+        }
+        assert_eq!(misses, 0, "naive misses: {naive_misses}");
+        assert!(naive_misses > 0);
+        assert!(shifted_misses < 10_000);
     }
 }
