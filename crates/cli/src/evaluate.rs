@@ -1,7 +1,7 @@
 //! `ftw evaluate`: one estimate of `S_F`, `S_0max` and their ratio.
 
 use crate::progress::point_progress;
-use crate::shared::{load, shown, with_threads, EstimatorArgs};
+use crate::shared::{load_robot, shown, with_threads, EstimatorArgs};
 use anyhow::{bail, Context};
 use ftw_report::{short, sig, EvaluationReport};
 use ftw_spec::{check_settings, RobotSpec, SpecError};
@@ -14,9 +14,14 @@ use std::time::Instant;
 /// Arguments of `ftw evaluate`.
 #[derive(Debug, clap::Args)]
 pub struct EvaluateArgs {
-    /// The robot file (TOML, or JSON by extension or content).
+    /// The robot file (TOML, or JSON by extension or content), or a URDF
+    /// serial chain of revolute joints (`.urdf`, or XML with `<robot>`).
     #[arg(value_name = "ROBOT.toml")]
     robot: PathBuf,
+    /// The task of a URDF, which names none: planar-position, planar-pose,
+    /// spatial-position or spatial-pose (a robot file has its own `task`).
+    #[arg(long, value_name = "KIND")]
+    task: Option<String>,
     /// Cell side as a fraction of the reach (default: the robot file's
     /// `[estimator]` value, else 0.04).
     #[arg(long, value_name = "G")]
@@ -76,7 +81,7 @@ fn write_plot(path: &Path, spec: &RobotSpec, map: &WorkspaceMap) -> anyhow::Resu
 
 /// Runs `ftw evaluate`.
 pub fn run(args: &EvaluateArgs) -> anyhow::Result<()> {
-    let spec = load(&args.robot)?;
+    let spec = load_robot(&args.robot, args.task.as_deref())?;
     let mut settings = settings(&spec, args.grid, args.estimator.orientations)?;
     if let Some(seed) = args.orientation_seed {
         settings.orientation_seed = seed;

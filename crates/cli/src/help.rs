@@ -24,7 +24,25 @@ Cost: each task point holds about 160 bytes while it runs. An evaluation of
 more than 4000000 task points is refused before it starts, with its estimated
 memory and time; --max-points N sets the bound. One over a few seconds shows
 its progress on stderr.
-Files: writes none, except the SVG of --plot FILE.svg.";
+Files: writes none, except the SVG of --plot FILE.svg.
+URDF: `ftw evaluate ARM.urdf --task KIND` reads a serial chain of revolute
+  and continuous joints (fixed joints between them composed; anything else
+  is refused, naming the joint): the axes become a standard DH table, limits
+  come from <limit lower upper> (radians), every joint may fail, and the
+  estimator takes its defaults (override with --grid and --orientations).
+  Pose tasks need the tool frame after the last joint to be a DH frame.";
+
+/// After the options of `ftw urdf`.
+pub(crate) const URDF: &str = "\
+Writes the standard DH chain: joint i turns about its z axis, row i's
+Tz(d) Tx(l) Rx(alpha) is the next joint's origin, the last leads to a fixed
+`tool` link; the first joint's origin is the base (a modified table's first
+row). Joint angles are the model's: a robot file's `offset` is added to the
+angle, and its limits move with it. Unrestricted joints are `continuous`,
+the others `revolute` with lower/upper in radians. URDF holds no
+failure-prone joints and no estimator settings: read back with
+`ftw evaluate OUT.urdf --task KIND`, every joint may fail. Links carry no
+geometry or inertia.";
 
 /// After the options of `ftw design`.
 pub(crate) const DESIGN: &str = "\

@@ -7,11 +7,13 @@
 //! keeps (DESIGN.md section 7):
 //!
 //! - `ftw evaluate ROBOT.toml [--grid G] [--orientations N] [--json] [--plot FILE.svg] [--threads N]`
+//!   (or `ftw evaluate ARM.urdf --task KIND ...` for a URDF serial chain)
 //!   prints `S_F`, `S_0max` and their ratio; `--json` prints one JSON object
 //!   with at least `s_f`, `s_0max`, `ratio`, `units`, `grid`, `orientations`,
 //!   `cells`, `seconds`. More than `--max-points N` task points (default
 //!   4,000,000) are refused before anything runs, with the estimated memory
 //!   and time.
+//! - `ftw urdf ROBOT.toml [-o OUT.urdf]` writes the robot as a URDF.
 //! - `ftw convergence ROBOT.toml [--grids 0.04,0.02,...] [--orientations N] [--reference S]`
 //!   prints a Markdown table of the estimate over a sequence of grids.
 //! - `ftw design JOB.toml --out DIR [--threads N] [--force]` runs the GA
@@ -43,6 +45,7 @@ mod progress;
 mod seed_study;
 mod shared;
 mod store;
+mod urdf;
 
 use clap::{Parser, Subcommand};
 use std::io::{IsTerminal, Write};
@@ -61,9 +64,12 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
-    /// Estimate S_F, S_0max and their ratio for a robot file.
+    /// Estimate S_F, S_0max and their ratio for a robot file or a URDF.
     #[command(after_help = help::EVALUATE)]
     Evaluate(evaluate::EvaluateArgs),
+    /// Write a robot file as a URDF serial chain of revolute joints.
+    #[command(after_help = help::URDF)]
+    Urdf(urdf::UrdfArgs),
     /// Tabulate the estimate over a sequence of grids (Markdown).
     Convergence(convergence::ConvergenceArgs),
     /// Run the genetic-algorithm designer on a job file; writes DIR/result.json,
@@ -116,6 +122,7 @@ fn main() -> ExitCode {
     };
     let result = match cli.command {
         Command::Evaluate(args) => evaluate::run(&args),
+        Command::Urdf(args) => urdf::run(&args),
         Command::Convergence(args) => convergence::run(&args),
         Command::Design(args) => design::run(&args),
         Command::Coordinator(args) => farm::coordinator(&args),

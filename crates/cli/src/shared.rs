@@ -87,6 +87,43 @@ pub(crate) fn load(path: &Path) -> anyhow::Result<ftw_spec::RobotSpec> {
     Ok(spec)
 }
 
+/// The task kinds, for messages.
+const TASKS: &str = "planar-position, planar-pose, spatial-position or spatial-pose";
+
+/// Loads a robot file, or a URDF serial chain (a `.urdf` name, or XML with
+/// a `<robot` element) for the task `--task` names: a URDF has no task, a
+/// robot file has its own, so `--task` is required for the one and refused
+/// for the other.
+pub(crate) fn load_robot(path: &Path, task: Option<&str>) -> anyhow::Result<ftw_spec::RobotSpec> {
+    let file = shown(path);
+    let urdf = std::fs::read_to_string(path)
+        .map(|text| ftw_spec::is_urdf(path, &text))
+        .unwrap_or(false);
+    if !urdf {
+        if task.is_some() {
+            anyhow::bail!(
+                "--task: only for a URDF, which names no task; {file} is a robot file, whose `task` field says it"
+            );
+        }
+        return load(path);
+    }
+    let Some(task) = task else {
+        anyhow::bail!("{file}: a URDF names no task: add --task KIND, KIND one of {TASKS}");
+    };
+    let task: ftw_kinematics::TaskKind = task
+        .parse()
+        .map_err(|_| anyhow::anyhow!("--task: must be {TASKS}, got {task:?}"))?;
+    let robot = ftw_spec::load_urdf(path, task)?;
+    tracing::info!(
+        file = %file,
+        task = %task,
+        joints = robot.spec.robot.dof(),
+        reach = robot.spec.robot.reach(),
+        "loaded URDF"
+    );
+    Ok(robot.spec)
+}
+
 /// Writes `text` to `path`; the error names the file.
 pub(crate) fn write(path: &Path, text: String) -> anyhow::Result<()> {
     std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))

@@ -433,10 +433,22 @@ fn a_file_of_the_wrong_kind_names_its_kind_and_the_command_that_takes_it() {
     )
     .unwrap();
     let urdf = urdf.display().to_string();
-    for command in ["evaluate", "design"] {
+    // `evaluate` reads a URDF and asks for its task; `design` and
+    // `convergence` point to the commands that take one.
+    assert_one_line_error(
+        &ftw(&["evaluate", &urdf]),
+        &format!("{urdf}: a URDF names no task: add --task KIND"),
+    );
+    for args in [
+        &["design", &urdf, "--out", &out][..],
+        &["convergence", &urdf][..],
+    ] {
         assert_one_line_error(
-            &ftw(&[command, &urdf, "--out", &out][..if command == "design" { 4 } else { 2 }]),
-            &format!("{urdf}: this is a URDF robot description (XML), not a"),
+            &ftw(args),
+            &format!(
+                "{urdf}: this is a URDF robot description (XML), not a{}: `ftw evaluate ARM.urdf --task KIND`",
+                if args[0] == "design" { " job file" } else { " robot file" }
+            ),
         );
     }
     assert!(!dir.join("out").exists(), "nothing written");

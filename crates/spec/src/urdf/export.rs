@@ -50,7 +50,11 @@ pub fn to_urdf_with_base(robot: &Robot, base: &Isometry3<f64>, name: &str) -> St
         let (xyz, rpy) = if i == 0 {
             let t = base.translation.vector;
             let (r, p, y) = base.rotation.euler_angles();
-            ((t.x, t.y, t.z), (r, p, y))
+            // `+ 0.0` writes a negative zero as 0.0.
+            (
+                (t.x + 0.0, t.y + 0.0, t.z + 0.0),
+                (r + 0.0, p + 0.0, y + 0.0),
+            )
         } else {
             let p = &joints[i - 1];
             ((p.l, 0.0, p.d), (p.alpha, 0.0, 0.0))
