@@ -182,9 +182,14 @@ fn write_files(py: Python<'_>, files: &[(String, String)], out: &std::path::Path
         .map_err(io)
 }
 
-/// The event as the dict the progress callback receives.
-fn event_dict<'py>(py: Python<'py>, p: &Progress) -> PyResult<Bound<'py, PyDict>> {
+/// The event as the dict the progress callback receives, with `elapsed`:
+/// seconds since the call started, stamped when the event happened.
+fn event_dict<'py>(
+    py: Python<'py>,
+    (p, elapsed): &(Progress, f64),
+) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
+    d.set_item("elapsed", *elapsed)?;
     match *p {
         Progress::Generation {
             generation,
@@ -226,7 +231,9 @@ fn event_dict<'py>(py: Python<'py>, p: &Progress) -> PyResult<Bound<'py, PyDict>
 /// for the calling thread, state.json when the run has a directory, and
 /// the stop flag of Ctrl-C.
 struct Reporter<'a> {
-    events: &'a Sender<Progress>,
+    events: &'a Sender<(Progress, f64)>,
+    /// When the call started: events carry the seconds since.
+    start: Instant,
     evaluator: &'a Tallied<RayonEvaluator>,
     stop: &'a AtomicBool,
     run_dir: Option<&'a RunDir>,
@@ -241,14 +248,18 @@ impl Observer for Reporter<'_> {
     fn generation(&mut self, state: &GenerationState) -> ControlFlow<()> {
         self.run_best = state.best.fitness;
         let last = state.history.last().copied();
-        let _ = self.events.send(Progress::Generation {
-            generation: state.generation,
-            max_generations: self.max_generations,
-            best: last.map_or(0.0, |s| s.best),
-            mean: last.map_or(0.0, |s| s.mean),
-            run_best: state.best.fitness,
-            evaluations: self.evaluator.evaluations(Fidelity::Search),
-        });
+        let elapsed = self.start.elapsed().as_secs_f64();
+        let _ = self.events.send((
+            Progress::Generation {
+                generation: state.generation,
+                max_generations: self.max_generations,
+                best: last.map_or(0.0, |s| s.best),
+                mean: last.map_or(0.0, |s| s.mean),
+                run_best: state.best.fitness,
+                evaluations: self.evaluator.evaluations(Fidelity::Search),
+            },
+            elapsed,
+        ));
         // A stop raised while the generation was evaluated left some of it
         // unevaluated: it is not a state to resume from.
         if self.stop.load(Ordering::Relaxed) {
@@ -276,7 +287,9 @@ impl Observer for Reporter<'_> {
             // the rendering after the run.
             Phase::Screening { .. } | Phase::Search { .. } | Phase::Verification { .. } => return,
         };
-        let _ = self.events.send(event);
+        let _ = self
+            .events
+            .send((event, self.start.elapsed().as_secs_f64()));
     }
 }
 
@@ -284,6 +297,14 @@ impl Observer for Reporter<'_> {
 fn run_dir_error(e: RunDirError) -> PyErr {
     match e {
         RunDirError::BadState { .. } => pyo3::exceptions::PyValueError::new_err(e.to_string()),
+        // The CLI's message names its flags; these are the keywords.
+        RunDirError::OtherJob { dir, found } => {
+            pyo3::exceptions::PyFileExistsError::new_err(format!(
+                "out: {} holds another job's result ({found} is not this job's); choose another \
+             directory, or force=True to overwrite it (resume=DIR continues the run that is there)",
+                dir.display()
+            ))
+        }
         _ => pyo3::exceptions::PyOSError::new_err(e.to_string()),
     }
 }
@@ -310,11 +331,44 @@ pub fn job_text(py: Python<'_>, job: &Bound<'_, PyAny>) -> PyResult<(String, For
     Ok((text, format))
 }
 
-/// Runs the embedded designer on a job file path or a dict of its fields,
-/// or continues the run in `resume` (a directory `out` of an earlier call,
-/// or of `ftw design --out`).
+/// Runs the genetic-algorithm designer on a job, as `ftw design` does (the
+/// same result.json, byte for byte), or continues an interrupted run.
+///
+/// Parameters
+/// ----------
+/// job : str, os.PathLike or dict, optional
+///     A job file path or a dict of its fields (see `load_job`); required
+///     unless `resume` is given.
+/// progress : True or callable, optional
+///     True shows a progress bar over the generations (tqdm if installed: a
+///     widget in a notebook; else a line on stderr). A callable receives a
+///     dict per event: `phase` ("search", "re-ranking" or "refining"),
+///     `elapsed` seconds since the call started, and for the search
+///     `generation`, `max_generations`, `best`, `mean`, `run_best` and
+///     `evaluations`.
+/// threads : int, optional
+///     Worker threads (default: one per core).
+/// out : str or os.PathLike, optional
+///     A run directory: the job's copy and state.json are saved there after
+///     every generation, and the result files at the end. A directory that
+///     holds another job's run or result is refused (FileExistsError), as
+///     `ftw design --out` refuses it.
+/// resume : str or os.PathLike, optional
+///     Continue the run saved in this directory (an earlier `out`, or
+///     `ftw design --out`); give no `job` then.
+/// force : bool
+///     Overwrite another job's run or result in `out` (default False).
+///
+/// Returns
+/// -------
+/// Design
+///     `ratio`, `best` (an `ftw.Robot`), `history`, `result` (result.json),
+///     `files` (what `ftw design` writes), `write(dir)`.
+///
+/// Ctrl-C stops the run within a second (`KeyboardInterrupt`); with `out`,
+/// `resume=out` continues it.
 #[pyfunction]
-#[pyo3(signature = (job = None, *, progress = None, threads = None, out = None, resume = None))]
+#[pyo3(signature = (job = None, *, progress = None, threads = None, out = None, resume = None, force = false))]
 pub fn design(
     py: Python<'_>,
     job: Option<&Bound<'_, PyAny>>,
@@ -322,6 +376,7 @@ pub fn design(
     threads: Option<usize>,
     out: Option<PathBuf>,
     resume: Option<PathBuf>,
+    force: bool,
 ) -> PyResult<Design> {
     let (job, run_dir, state) =
         match (job, resume) {
@@ -347,6 +402,11 @@ pub fn design(
                 let run_dir = match &out {
                     Some(dir) => {
                         let (text, format) = job_text(py, j)?;
+                        // As `ftw design --out` without --force: another
+                        // job's run or result is not overwritten.
+                        if !force {
+                            RunDir::check_free(dir, &text).map_err(run_dir_error)?;
+                        }
                         Some(RunDir::start(dir, &text, format).map_err(run_dir_error)?)
                     }
                     None => None,
@@ -354,6 +414,7 @@ pub fn design(
                 (job, run_dir, None)
             }
         };
+    let called = Instant::now();
     let stop = Arc::new(AtomicBool::new(false));
     let mut designer = Designer::new(job.space.clone(), job.ga, job.seed)
         .map_err(|e| spec_error(py, None, e.to_string()))?
@@ -371,10 +432,10 @@ pub fn design(
         RayonEvaluator::new(job.space.clone(), job.estimator).with_stop(Arc::clone(&stop)),
         plan,
     );
-    let work = |events: Sender<Progress>| {
-        let start = Instant::now();
+    let work = |events: Sender<(Progress, f64)>| {
         let mut reporter = Reporter {
             events: &events,
+            start: called,
             evaluator: &evaluator,
             stop: &stop,
             run_dir: run_dir.as_ref(),
@@ -395,24 +456,27 @@ pub fn design(
         (
             result,
             threads,
-            start.elapsed().as_secs_f64(),
+            called.elapsed().as_secs_f64(),
             reporter.unsaved,
         )
     };
-    let (result, threads, seconds, unsaved) = match &progress {
+    let progress = crate::progress::callback(py, progress, "ftw.design")?;
+    let run = match &progress {
         Some(callback) => run_interruptible(
             py,
             work,
             |py, event| callback.call1((event_dict(py, &event)?,)).map(|_| ()),
             || stop.store(true, Ordering::Relaxed),
-        )?,
+        ),
         None => run_interruptible(
             py,
             work,
             |_, _| Ok(()),
             || stop.store(true, Ordering::Relaxed),
-        )?,
+        ),
     };
+    crate::progress::close(progress.as_ref())?;
+    let (result, threads, seconds, unsaved) = run?;
     if let Some(e) = unsaved {
         return Err(run_dir_error(e));
     }

@@ -10,8 +10,9 @@ use ftw_workspace::{EstimatorError, WorkspaceMap};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 use std::f64::consts::TAU;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -288,11 +289,48 @@ pub fn pool(py: Python<'_>, threads: Option<usize>) -> PyResult<Option<rayon::Th
     }
 }
 
-/// `S_F` and `S_0max` as `ftw evaluate` computes them.
+/// Estimates the failure-tolerant workspace of a robot: `S_F`, `S_0max` and
+/// their ratio, the numbers of `ftw evaluate --json` bit for bit.
+///
+/// Parameters
+/// ----------
+/// robot : Robot, str, os.PathLike or dict
+///     An `ftw.Robot` (also `Robot.from_urdf(...)`), a robot file path
+///     (TOML or JSON) or a dict of the robot file's fields.
+/// grid : float, optional
+///     Cell side as a fraction of the reach (default: the robot's
+///     `[estimator] grid`, else 0.04); halving it costs 2x (planar) or 4x
+///     (spatial) the time.
+/// orientations : int, optional
+///     Orientation samples per cell of pose tasks (default 25 planar, 200
+///     spatial).
+/// orientation_seed : int, optional
+///     Seed of the orientation samples (default 0).
+/// threads : int, optional
+///     Worker threads (default: one per core).
+/// map : bool
+///     Keep every task point, for `Estimate.points` and `Estimate.map`
+///     (default True).
+/// max_points : int, optional
+///     Refuse more task points than this before starting (default 4,000,000).
+/// progress : True or callable, optional
+///     True shows a progress bar (tqdm if installed: a widget in a notebook;
+///     else a line on stderr). A callable receives a dict a few times a
+///     second: `phase` ("evaluate"), `done` and `total` task points, and
+///     `elapsed` seconds since the call started.
+///
+/// Returns
+/// -------
+/// Estimate
+///     `s_f`, `s_0max`, `ratio`, `units`, `grid`, `cells`, `seconds`, ... as
+///     attributes; `to_dict()` is the JSON of `ftw evaluate --json`.
+///
+/// Raises `ftw.SpecError` (with `field`) for a bad robot or setting, and
+/// `KeyboardInterrupt` within a second of Ctrl-C.
 // The keyword arguments of the Python function, one per setting.
 #[allow(clippy::too_many_arguments)]
 #[pyfunction]
-#[pyo3(signature = (robot, *, grid = None, orientations = None, orientation_seed = None, threads = None, map = true, max_points = None))]
+#[pyo3(signature = (robot, *, grid = None, orientations = None, orientation_seed = None, threads = None, map = true, max_points = None, progress = None))]
 pub fn evaluate(
     py: Python<'_>,
     robot: &Bound<'_, PyAny>,
@@ -302,6 +340,7 @@ pub fn evaluate(
     threads: Option<usize>,
     map: bool,
     max_points: Option<u64>,
+    progress: Option<Bound<'_, PyAny>>,
 ) -> PyResult<Estimate> {
     let robot = Robot::coerce(py, robot)?;
     let mut settings = robot.spec.settings;
@@ -334,7 +373,7 @@ pub fn evaluate(
                 .map_or_else(rayon::current_num_threads, |p| p.current_num_threads()),
         ),
     };
-    ftw_spec::check_evaluation_cost(
+    let cost = ftw_spec::check_evaluation_cost(
         robot.spec.robot.task(),
         robot.spec.robot.dof(),
         &settings,
@@ -345,13 +384,19 @@ pub fn evaluate(
         None => from_spec(py, &e),
     })?;
     let stop = AtomicBool::new(false);
+    let done = AtomicUsize::new(0);
+    let finished = AtomicBool::new(false);
     let spec = &robot.spec;
-    let (result, seconds, threads) = run_interruptible(
+    let total = cost.task_points;
+    let progress = crate::progress::callback(py, progress, "ftw.evaluate")?;
+    let watched = progress.is_some();
+    let run = run_interruptible(
         py,
-        |_events: std::sync::mpsc::Sender<()>| {
+        |events: std::sync::mpsc::Sender<(usize, f64)>| {
+            let start = Instant::now();
             let work = || {
-                let start = Instant::now();
-                let result = ftw_workspace::workspace_map_until(&spec.robot, &settings, map, &stop);
+                let result =
+                    ftw_workspace::workspace_map_watched(&spec.robot, &settings, map, &stop, &done);
                 // The estimator's own time, as `ftw evaluate` reports it.
                 let seconds = start.elapsed().as_secs_f64();
                 let result = result.map(|m| {
@@ -366,14 +411,45 @@ pub fn evaluate(
                 });
                 (result, seconds, rayon::current_num_threads())
             };
-            match &pool {
-                Some(p) => p.install(work),
-                None => work(),
-            }
+            std::thread::scope(|scope| {
+                // The task points done, sent a few times a second while a
+                // progress callback listens, and once at the end.
+                if watched {
+                    scope.spawn(|| {
+                        while !finished.load(Ordering::Relaxed) {
+                            let n = done.load(Ordering::Relaxed);
+                            let _ = events.send((n, start.elapsed().as_secs_f64()));
+                            std::thread::sleep(std::time::Duration::from_millis(250));
+                        }
+                    });
+                }
+                let out = match &pool {
+                    Some(p) => p.install(work),
+                    None => work(),
+                };
+                finished.store(true, Ordering::Relaxed);
+                if watched {
+                    let n = done.load(Ordering::Relaxed);
+                    let _ = events.send((n, start.elapsed().as_secs_f64()));
+                }
+                out
+            })
         },
-        |_, ()| Ok(()),
+        |py, (n, elapsed)| match &progress {
+            Some(callback) => {
+                let d = PyDict::new(py);
+                d.set_item("phase", "evaluate")?;
+                d.set_item("done", n)?;
+                d.set_item("total", total)?;
+                d.set_item("elapsed", elapsed)?;
+                callback.call1((d,)).map(|_| ())
+            }
+            None => Ok(()),
+        },
         || stop.store(true, Ordering::Relaxed),
-    )?;
+    );
+    crate::progress::close(progress.as_ref())?;
+    let (result, seconds, threads) = run?;
     let label = robot
         .path
         .clone()

@@ -26,6 +26,7 @@ mod errors;
 mod evaluate;
 mod grids;
 mod interrupt;
+mod progress;
 mod robot;
 
 use pyo3::prelude::*;

@@ -2,6 +2,7 @@
 //! and validated by `ftw-spec`, exactly as `ftw evaluate` loads it.
 
 use crate::errors::{from_dict_spec, from_spec, spec_error};
+use ftw_kinematics::TaskKind;
 use ftw_spec::{table_forward, Convention, Format, RobotFile, RobotSpec, TableRow};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2};
@@ -165,6 +166,43 @@ impl Robot {
             }
         };
         Robot::parse(py, text, format, None)
+    }
+
+    /// A robot from a URDF serial chain of revolute joints: `source` is a
+    /// path or the URDF text (a `str` that starts with `<`), `task` the task
+    /// kind (URDF names none). Joint axes become a standard DH table, limits
+    /// come from `<limit lower upper>`, every joint may fail; a joint FTW
+    /// cannot model (prismatic, mimic, a branch) is a `SpecError` naming it.
+    #[staticmethod]
+    #[pyo3(signature = (source, *, task))]
+    fn from_urdf(py: Python<'_>, source: &Bound<'_, PyAny>, task: &str) -> PyResult<Robot> {
+        let kind: TaskKind = task
+            .parse()
+            .map_err(|e| spec_error(py, Some("task"), format!("task: {e}")))?;
+        let text = source.extract::<String>().ok().filter(|t| {
+            t.trim_start_matches('\u{feff}')
+                .trim_start()
+                .starts_with('<')
+        });
+        let (read, path) = match text {
+            Some(t) => (ftw_spec::from_urdf(&t, kind), None),
+            None => {
+                let Some(path) = path_of(source) else {
+                    return Err(pyo3::exceptions::PyTypeError::new_err(format!(
+                        "source: expected a URDF path or URDF text, got {}",
+                        source.get_type().name()?
+                    )));
+                };
+                let shown = path.display().to_string();
+                (ftw_spec::load_urdf(&path, kind), Some(shown))
+            }
+        };
+        let urdf = read.map_err(|e| from_spec(py, &e))?;
+        Ok(Robot {
+            file: urdf.file,
+            spec: urdf.spec,
+            path,
+        })
     }
 
     /// A robot from a DH table: rows `(alpha_deg, a, d)` (modified:
@@ -374,7 +412,15 @@ impl Robot {
                 q[i]
             )));
         }
-        let t = table_forward(&self.table_rows(), self.spec.convention, &q).to_homogeneous();
+        // A modified table's own product holds its base; a URDF's standard
+        // table sits in the URDF's base frame at `spec.base` (identity for
+        // robot files).
+        let base = match self.spec.convention {
+            Convention::Standard => self.spec.base,
+            Convention::Modified => nalgebra::Isometry3::identity(),
+        };
+        let t =
+            (base * table_forward(&self.table_rows(), self.spec.convention, &q)).to_homogeneous();
         let m = Array2::from_shape_fn((4, 4), |(i, j)| t[(i, j)]);
         Ok(m.into_pyarray(py))
     }
@@ -387,6 +433,15 @@ impl Robot {
     /// The robot file as TOML.
     fn to_toml(&self) -> String {
         self.file.to_toml()
+    }
+
+    /// The robot as a URDF serial chain (what `ftw urdf` writes).
+    fn to_urdf(&self) -> String {
+        ftw_spec::to_urdf_with_base(
+            &self.spec.robot,
+            &self.spec.base,
+            self.spec.name_or("robot"),
+        )
     }
 
     fn __repr__(&self) -> String {

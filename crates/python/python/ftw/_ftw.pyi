@@ -49,6 +49,14 @@ class Robot:
     @staticmethod
     def from_text(text: str, format: Literal["toml", "json"] = "toml") -> Robot: ...
     @staticmethod
+    def from_urdf(source: str | PathLike[str], *, task: TaskName) -> Robot:
+        """A robot from a URDF serial chain of revolute joints: ``source`` a
+        path or the URDF text (a ``str`` starting with ``<``), ``task`` the
+        task kind (URDF names none). Axes become a standard DH table, limits
+        come from ``<limit lower upper>`` (radians), every joint may fail; a
+        prismatic or mimic joint, or a branch, is a ``SpecError`` naming the
+        joint."""
+    @staticmethod
     def from_dh(
         table: Sequence[Sequence[float]] | Sequence[Mapping[str, Any]],
         *,
@@ -101,6 +109,8 @@ class Robot:
         """The robot file's fields (degrees), as ``Robot.from_dict`` takes them."""
 
     def to_toml(self) -> str: ...
+    def to_urdf(self) -> str:
+        """The robot as a URDF serial chain (what ``ftw urdf`` writes)."""
     def __repr__(self) -> str: ...
 
 class WorkspaceGrid:
@@ -176,6 +186,7 @@ def evaluate(
     threads: int | None = None,
     map: bool = True,
     max_points: int | None = None,
+    progress: bool | Callable[[dict[str, Any]], object] | None = None,
 ) -> Estimate:
     """``S_F`` and ``S_0max`` as ``ftw evaluate`` computes them (bit for bit).
     ``grid``, ``orientations`` and ``orientation_seed`` override the robot's
@@ -184,7 +195,9 @@ def evaluate(
     Before it starts, an evaluation of more than ``max_points`` task points
     (default 4,000,000, about 640 MB) raises ``SpecError`` (field ``grid``)
     with the estimated points, memory and time, as ``ftw evaluate
-    --max-points`` does."""
+    --max-points`` does. ``progress=True`` shows a bar (tqdm if installed);
+    a callable receives ``{"phase": "evaluate", "done", "total",
+    "elapsed"}`` a few times a second."""
 
 class Design:
     """A finished design: what ``ftw design`` writes, in memory."""
@@ -208,23 +221,27 @@ class Design:
 def design(
     job: str | PathLike[str] | Mapping[str, Any] | None = None,
     *,
-    progress: Callable[[dict[str, Any]], object] | None = None,
+    progress: bool | Callable[[dict[str, Any]], object] | None = None,
     threads: int | None = None,
     out: str | PathLike[str] | None = None,
     resume: str | PathLike[str] | None = None,
+    force: bool = False,
 ) -> Design:
     """Runs the embedded designer on a job file path or a dict of its fields.
 
     ``progress`` is called on the calling thread after every generation with
     ``{"phase": "search", "generation", "max_generations", "best", "mean",
-    "run_best", "evaluations"}`` and once with ``{"phase": "refining", ...}``;
+    "run_best", "evaluations", "elapsed"}`` and once with ``{"phase":
+    "refining", ...}`` (``elapsed``: seconds since the call started);
+    ``progress=True`` shows a bar instead (tqdm if installed);
     an exception it raises stops the run and propagates. The GIL is released
     while the GA runs; Ctrl-C (SIGINT) stops it within a second with
     ``KeyboardInterrupt``.
 
     With ``out``, the run keeps its directory as ``ftw design --out`` does:
     the job's copy, ``state.json`` after every generation, the files at the
-    end. ``resume=DIR`` (instead of ``job``) continues an interrupted run in
+    end; a directory holding another job's run or result raises
+    ``FileExistsError`` unless ``force=True``. ``resume=DIR`` (instead of ``job``) continues an interrupted run in
     ``DIR`` from its last finished generation, to the files an uninterrupted
     run gives."""
 
