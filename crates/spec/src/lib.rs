@@ -22,7 +22,9 @@
 //! Provided: [`RobotFile`] (the fields as written), [`load`] / [`parse_str`]
 //! (text to fields), [`RobotFile::validate`] (fields to a [`RobotSpec`]: an
 //! [`ftw_workspace::Robot`] and [`ftw_workspace::EstimatorSettings`]),
-//! [`RobotFile::from_robot`] and [`RobotFile::to_toml`] (the way back).
+//! [`RobotFile::from_robot`] and [`RobotFile::to_toml`] (the way back);
+//! [`to_urdf`] and [`from_urdf`] (a robot as a URDF serial chain and back,
+//! exact for what [`to_urdf`] writes; module `urdf`).
 //! Not provided: any computation on the robot (that is `ftw-workspace`), job
 //! files for the designer, or printing.
 //!

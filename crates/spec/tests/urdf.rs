@@ -375,6 +375,13 @@ fn what_is_not_a_serial_revolute_chain_is_refused_naming_the_joint() {
         ),
         (ok.replace("</robot>", ""), "line 1: urdf: malformed XML"),
         ("<page/>".to_string(), "urdf: the document's root element is <page>"),
+        (
+            ok.replace(
+                "<robot name=\"r\">",
+                "<robot name=\"r\" xmlns:xacro=\"http://www.ros.org/wiki/xacro\"><xacro:property name=\"l\" value=\"1\"/>",
+            ),
+            "urdf: this is a xacro file",
+        ),
     ];
     for (text, want) in cases {
         let e = from_urdf(&text, planar).unwrap_err().to_string();

@@ -183,6 +183,18 @@ pub(crate) fn read_chain(text: &str) -> Result<Chain, SpecError> {
             ),
         ));
     }
+    // A xacro file holds macros that expand to a URDF; read as it is, its
+    // joints would be missed or half-read.
+    if robot.descendants().any(|n| {
+        n.tag_name()
+            .namespace()
+            .is_some_and(|ns| ns.contains("xacro"))
+    }) {
+        return Err(err(
+            "urdf",
+            "this is a xacro file (macros that expand to a URDF): expand it first, e.g. `xacro arm.urdf.xacro > arm.urdf`",
+        ));
+    }
     let links: Vec<String> = robot
         .children()
         .filter(|c| c.is_element() && c.tag_name().name() == "link")
