@@ -396,3 +396,70 @@ fn what_is_not_a_serial_revolute_chain_is_refused_naming_the_joint() {
         "{e}"
     );
 }
+
+/// An S-R-S arm written the way ROS descriptions usually are: each joint's
+/// frame turned by `rpy = (±pi/2, 0, pi)` or `(±pi/2, pi, 0)`, offsets along
+/// the local `z` or `y`, a fixed flange. The dimensions are the KUKA LBR iiwa
+/// 7 R800's (examples/arms/kuka-iiwa7-r800.toml: 0.34, 0.4, 0.4, 0.126 m), the
+/// shoulder and elbow heights split between two origins as such files do.
+const ROS_STYLE: &str = r#"<robot name="srs">
+  <link name="l0"/><link name="l1"/><link name="l2"/><link name="l3"/><link name="l4"/>
+  <link name="l5"/><link name="l6"/><link name="l7"/><link name="flange"/>
+  <joint name="a1" type="revolute"><parent link="l0"/><child link="l1"/>
+    <origin rpy="0 0 0" xyz="0 0 0.15"/><axis xyz="0 0 1"/>
+    <limit lower="-2.96" upper="2.96" effort="1" velocity="1"/></joint>
+  <joint name="a2" type="revolute"><parent link="l1"/><child link="l2"/>
+    <origin rpy="1.5707963267948966 0 3.141592653589793" xyz="0 0 0.19"/><axis xyz="0 0 1"/>
+    <limit lower="-2.09" upper="2.09" effort="1" velocity="1"/></joint>
+  <joint name="a3" type="revolute"><parent link="l2"/><child link="l3"/>
+    <origin rpy="1.5707963267948966 0 3.141592653589793" xyz="0 0.2 0"/><axis xyz="0 0 1"/>
+    <limit lower="-2.96" upper="2.96" effort="1" velocity="1"/></joint>
+  <joint name="a4" type="revolute"><parent link="l3"/><child link="l4"/>
+    <origin rpy="1.5707963267948966 0 0" xyz="0 0 0.2"/><axis xyz="0 0 1"/>
+    <limit lower="-2.09" upper="2.09" effort="1" velocity="1"/></joint>
+  <joint name="a5" type="revolute"><parent link="l4"/><child link="l5"/>
+    <origin rpy="-1.5707963267948966 3.141592653589793 0" xyz="0 0.19 0"/><axis xyz="0 0 1"/>
+    <limit lower="-2.96" upper="2.96" effort="1" velocity="1"/></joint>
+  <joint name="a6" type="revolute"><parent link="l5"/><child link="l6"/>
+    <origin rpy="1.5707963267948966 0 0" xyz="0 0 0.21"/><axis xyz="0 0 1"/>
+    <limit lower="-2.09" upper="2.09" effort="1" velocity="1"/></joint>
+  <joint name="a7" type="revolute"><parent link="l6"/><child link="l7"/>
+    <origin rpy="-1.5707963267948966 3.141592653589793 0" xyz="0 0.08 0"/><axis xyz="0 0 1"/>
+    <limit lower="-3.05" upper="3.05" effort="1" velocity="1"/></joint>
+  <joint name="flange_joint" type="fixed"><parent link="l7"/><child link="flange"/>
+    <origin rpy="0 0 0" xyz="0 0 0.046"/></joint>
+</robot>"#;
+
+#[test]
+fn a_ros_style_urdf_gives_the_data_sheet_dh_table() {
+    let back = from_urdf(ROS_STYLE, TaskKind::SpatialPose).unwrap();
+    let rows = back.spec.robot.kinematics().joints();
+    let d: Vec<f64> = rows.iter().map(|r| r.d.abs()).collect();
+    let want = [0.34, 0.0, 0.4, 0.0, 0.4, 0.0, 0.126];
+    for (k, (got, want)) in d.iter().zip(want).enumerate() {
+        assert!((got - want).abs() < 1e-12, "d_{}: {got} != {want}", k + 1);
+        assert!(rows[k].l.abs() < 1e-12, "l_{}: {}", k + 1, rows[k].l);
+    }
+    for r in &rows[..6] {
+        assert!(
+            (r.alpha.abs() - std::f64::consts::FRAC_PI_2).abs() < 1e-12,
+            "{r:?}"
+        );
+    }
+    // The URDF's joint 1 turns about the base z through the origin: the
+    // base is frame 0 up to a turn about z.
+    assert!(back.spec.base.translation.vector.norm() < 1e-12);
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    for _ in 0..1000 {
+        let q = random_q(&mut rng, 7);
+        let theta: Vec<f64> = q.iter().zip(&back.offsets).map(|(a, b)| a + b).collect();
+        let (dp, dr) = gap(
+            &spec_forward(&back.spec, &theta),
+            &urdf_forward(ROS_STYLE, &q),
+        );
+        assert!(dp < 1e-9 && dr < 1e-9, "{dp} m, {dr} rad");
+    }
+    // The limits are the URDF's, in its own joint angles.
+    let lim = back.file.joint[0].limits.unwrap();
+    assert!((lim[1] - 2.96_f64.to_degrees()).abs() < 1e-9, "{lim:?}");
+}
