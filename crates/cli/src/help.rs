@@ -37,9 +37,10 @@ pub(crate) const URDF: &str = "\
 Writes the standard DH chain: joint i turns about its z axis, row i's
 Tz(d) Tx(l) Rx(alpha) is the next joint's origin, the last leads to a fixed
 `tool` link; the first joint's origin is the base (a modified table's first
-row). Joint angles are the model's: a robot file's `offset` is added to the
-angle, and its limits move with it. Unrestricted joints are `continuous`,
-the others `revolute` with lower/upper in radians. URDF holds no
+row). Joint angles are the file's: a joint's `offset` is the yaw of its
+origin, after a fixed `jointK_mount` joint that holds the previous row.
+Unrestricted joints are `continuous`, the others `revolute` with the file's
+limits in radians; read back, the rows and limits are the file's to the bit. URDF holds no
 failure-prone joints and no estimator settings: read back with
 `ftw evaluate OUT.urdf --task KIND`, every joint may fail. Links carry no
 geometry or inertia.";

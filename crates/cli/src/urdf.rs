@@ -1,6 +1,6 @@
 //! `ftw urdf`: a robot file as a URDF serial chain (ftw-spec's export).
 
-use crate::shared::{load, shown, write};
+use crate::shared::{shown, write};
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -17,12 +17,15 @@ pub struct UrdfArgs {
 
 /// Runs `ftw urdf`.
 pub fn run(args: &UrdfArgs) -> anyhow::Result<()> {
-    let spec = load(&args.robot)?;
+    let file = ftw_spec::load_file(&args.robot)?;
+    let spec = file
+        .validate()
+        .map_err(|e| e.in_file(&shown(&args.robot)))?;
     let stem = args
         .robot
         .file_stem()
         .map_or_else(|| shown(&args.robot), |s| s.to_string_lossy().into_owned());
-    let doc = ftw_spec::to_urdf_with_base(&spec.robot, &spec.base, spec.name_or(&stem));
+    let doc = ftw_spec::to_urdf_spec(&spec, &file, spec.name_or(&stem));
     match &args.out {
         Some(path) => write(path, doc),
         None => {

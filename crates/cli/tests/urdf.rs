@@ -50,6 +50,12 @@ fn an_exported_example_evaluates_to_the_same_bits() {
             "spatial-pose",
             &["--grid", "0.2", "--orientations", "8"][..],
         ),
+        // Angle offsets: the URDF keeps the file's joint angles.
+        (
+            "arms/kinova-gen3-7dof.toml",
+            "spatial-pose",
+            &["--grid", "0.2", "--orientations", "8"][..],
+        ),
     ] {
         let out = dir.join(name.replace('/', "-").replace(".toml", ".urdf"));
         let o = ftw(&["urdf", &example(name), "-o", out.to_str().unwrap()]);

@@ -435,13 +435,10 @@ impl Robot {
         self.file.to_toml()
     }
 
-    /// The robot as a URDF serial chain (what `ftw urdf` writes).
+    /// The robot as a URDF serial chain (what `ftw urdf` writes): the
+    /// file's joint angles and limits, read back to the bit by `from_urdf`.
     fn to_urdf(&self) -> String {
-        ftw_spec::to_urdf_with_base(
-            &self.spec.robot,
-            &self.spec.base,
-            self.spec.name_or("robot"),
-        )
+        ftw_spec::to_urdf_spec(&self.spec, &self.file, self.spec.name_or("robot"))
     }
 
     fn __repr__(&self) -> String {

@@ -81,7 +81,9 @@ pub use ga_entry::GaEntry;
 pub use job::{DesignJob, JobFile, JobJoint, Param};
 pub use read::{load_job, parse_job, parse_str};
 pub use syntax::Format;
-pub use urdf::{from_urdf, is_urdf, load_urdf, to_urdf, to_urdf_with_base, UrdfRobot};
+pub use urdf::{
+    from_urdf, is_urdf, load_urdf, to_urdf, to_urdf_spec, to_urdf_with_base, UrdfRobot,
+};
 pub use validate::{
     check_settings, RobotSpec, ALPHA_RANGE, D_RANGE, LIMIT_RANGE, LIMIT_WIDTH, L_RANGE, MAX_JOINTS,
     OFFSET_RANGE,

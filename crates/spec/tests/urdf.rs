@@ -5,7 +5,7 @@
 //! with nalgebra (no code shared with the converter).
 
 use ftw_kinematics::TaskKind;
-use ftw_spec::{from_urdf, load, to_urdf_with_base, RobotSpec};
+use ftw_spec::{from_urdf, load, to_urdf_spec, to_urdf_with_base, RobotSpec};
 use nalgebra::{Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -104,33 +104,59 @@ fn random_q(rng: &mut ChaCha8Rng, n: usize) -> Vec<f64> {
         .collect()
 }
 
+/// A robot file as `ftw urdf` writes it, the file's joint angles kept.
+fn exported(path: &Path) -> (RobotSpec, Vec<f64>, String) {
+    let file = ftw_spec::load_file(path).unwrap();
+    let spec = file.validate().unwrap();
+    let offsets = file
+        .joint
+        .iter()
+        .map(|j| j.offset.unwrap_or(0.0).to_radians())
+        .collect();
+    let doc = to_urdf_spec(&spec, &file, spec.name_or("arm"));
+    (spec, offsets, doc)
+}
+
 #[test]
 fn every_example_arm_exported_and_read_back_is_the_same_robot() {
     let mut rng = ChaCha8Rng::seed_from_u64(38);
+    let mut with_offsets = 0;
     for path in example_robots() {
-        let spec = load(&path).unwrap();
-        let name = spec.name_or("arm").to_string();
-        let doc = to_urdf_with_base(&spec.robot, &spec.base, &name);
+        let (spec, offsets, doc) = exported(&path);
         let back = from_urdf(&doc, spec.robot.task()).unwrap();
-        // Structurally the same: rows, limit arcs, task, failure-prone joints.
-        let all = spec.robot.failure_prone().len() == spec.robot.dof();
-        if all {
-            assert_eq!(back.spec.robot, spec.robot, "{}", path.display());
-        } else {
-            assert_eq!(
-                back.spec.robot.kinematics(),
-                spec.robot.kinematics(),
-                "{}",
-                path.display()
-            );
-            assert_eq!(back.spec.robot.limits(), spec.robot.limits());
-        }
-        assert!(back.offsets.iter().all(|&o| o == 0.0));
+        // Structurally the same: rows, limit arcs, task; URDF has no
+        // failure-prone joints, so every joint may fail.
+        assert_eq!(
+            back.spec.robot.kinematics(),
+            spec.robot.kinematics(),
+            "{}",
+            path.display()
+        );
+        assert_eq!(
+            back.spec.robot.limits(),
+            spec.robot.limits(),
+            "{}",
+            path.display()
+        );
+        assert_eq!(back.spec.robot.task(), spec.robot.task());
+        assert_eq!(back.offsets, offsets, "{}", path.display());
+        with_offsets += usize::from(offsets.iter().any(|&o| o != 0.0));
+        // The model-angle export (`to_urdf`, the designer's best.urdf) too.
+        let model = to_urdf_with_base(&spec.robot, &spec.base, "arm");
+        let again = from_urdf(&model, spec.robot.task()).unwrap();
+        assert_eq!(again.spec.robot.kinematics(), spec.robot.kinematics());
+        assert!(again.offsets.iter().all(|&o| o == 0.0));
         let n = spec.robot.dof();
         for _ in 0..1000 {
             let q = random_q(&mut rng, n);
-            let want = spec_forward(&spec, &q);
-            for got in [urdf_forward(&doc, &q), spec_forward(&back.spec, &q)] {
+            // The URDF's angles are the file's; the model adds the offsets.
+            let theta: Vec<f64> = q.iter().zip(&offsets).map(|(a, b)| a + b).collect();
+            let want = spec_forward(&spec, &theta);
+            for got in [
+                urdf_forward(&doc, &q),
+                spec_forward(&back.spec, &theta),
+                urdf_forward(&model, &theta),
+            ] {
                 let (dp, dr) = gap(&got, &want);
                 assert!(
                     dp < 1e-9 && dr < 1e-9,
@@ -140,6 +166,7 @@ fn every_example_arm_exported_and_read_back_is_the_same_robot() {
             }
         }
     }
+    assert!(with_offsets >= 1, "the Kinova Gen3 file has offsets");
 }
 
 /// A fixed joint in the middle takes the export off the exact path: the
@@ -190,20 +217,16 @@ fn coarse(spec: &RobotSpec) -> ftw_workspace::EstimatorSettings {
 #[test]
 fn every_example_arm_exported_and_read_back_has_the_same_sizes_to_the_bit() {
     for path in example_robots() {
-        let spec = load(&path).unwrap();
-        let doc = to_urdf_with_base(&spec.robot, &spec.base, "arm");
+        let (spec, _, doc) = exported(&path);
         let back = from_urdf(&doc, spec.robot.task()).unwrap();
-        let mut robot = back.spec.robot.clone();
-        if spec.robot.failure_prone() != robot.failure_prone() {
-            // URDF has no failure-prone joints: every joint may fail.
-            robot = ftw_workspace::Robot::new(
-                robot.kinematics().clone(),
-                robot.task(),
-                robot.limits().to_vec(),
-                spec.robot.failure_prone().to_vec(),
-            )
-            .unwrap();
-        }
+        // URDF has no failure-prone joints: the file's are put back.
+        let robot = ftw_workspace::Robot::new(
+            back.spec.robot.kinematics().clone(),
+            back.spec.robot.task(),
+            back.spec.robot.limits().to_vec(),
+            spec.robot.failure_prone().to_vec(),
+        )
+        .unwrap();
         let settings = coarse(&spec);
         let got = ftw_workspace::estimate(&robot, &settings).unwrap();
         let want = ftw_workspace::estimate(&spec.robot, &settings).unwrap();
@@ -462,4 +485,46 @@ fn a_ros_style_urdf_gives_the_data_sheet_dh_table() {
     // The limits are the URDF's, in its own joint angles.
     let lim = back.file.joint[0].limits.unwrap();
     assert!((lim[1] - 2.96_f64.to_degrees()).abs() < 1e-9, "{lim:?}");
+}
+
+/// Offsets and limits of many random robot files read back to the bit (the
+/// model-angle export alone misses some of them: an arc turned by an offset
+/// need not be any `[lower, upper]` pair of floats).
+#[test]
+fn random_robot_files_with_offsets_read_back_to_the_bit() {
+    let mut rng = ChaCha8Rng::seed_from_u64(380);
+    let mut model_misses = 0;
+    for _ in 0..500 {
+        let mut text = String::from("task = \"spatial-position\"\n");
+        for _ in 0..4 {
+            let lo: f64 = (rng.gen_range(-360.0..300.0_f64) * 100.0).round() / 100.0;
+            let hi = (lo + rng.gen_range(0.0..359.0_f64)).min(360.0);
+            let offset = (rng.gen_range(-180.0..180.0_f64) * 10.0).round() / 10.0;
+            text += &format!(
+                "[[joint]]\nalpha = {}\nl = {}\nd = {}\noffset = {offset}\nlimits = [{lo}, {hi}]\n",
+                rng.gen_range(-90..=90),
+                rng.gen_range(0.0..1.0_f64),
+                rng.gen_range(-0.5..0.5_f64)
+            );
+        }
+        let file = ftw_spec::parse_str(&text, ftw_spec::Format::Toml).unwrap();
+        let spec = file.validate().unwrap();
+        let back = from_urdf(&to_urdf_spec(&spec, &file, "r"), TaskKind::SpatialPosition).unwrap();
+        assert_eq!(back.spec.robot.limits(), spec.robot.limits(), "{text}");
+        assert_eq!(
+            back.spec.robot.kinematics(),
+            spec.robot.kinematics(),
+            "{text}"
+        );
+        let model = from_urdf(
+            &to_urdf_with_base(&spec.robot, &spec.base, "r"),
+            TaskKind::SpatialPosition,
+        )
+        .unwrap();
+        model_misses += usize::from(model.spec.robot.limits() != spec.robot.limits());
+    }
+    assert!(
+        model_misses > 0,
+        "the test would not tell the two exports apart"
+    );
 }

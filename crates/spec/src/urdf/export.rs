@@ -9,13 +9,18 @@
 //! A joint with unrestricted limits is `continuous`; the others are
 //! `revolute` with `lower`/`upper` in radians, chosen so that reading them
 //! back (`Arc::new(lower, upper)`) gives the same arc to the bit where some
-//! pair of floats does: always for an arc made from `[lo, hi]` (a robot
-//! file's limits without an offset); an arc shifted by an offset may have
-//! none, and then comes back a rounding error (below `1e-14` rad) wider or
-//! narrower. Joint
-//! angles are the model's (a robot file's `offset` is folded in, as in its
-//! limits). Links carry no geometry or inertia (FTW designs kinematics only).
+//! pair of floats does: always for an arc made from `[lo, hi]`.
+//!
+//! [`to_urdf`] writes a [`Robot`] (the designer's `best.urdf`): joint angles
+//! are the model's, a robot file's `offset` folded into the limits, whose
+//! turned arcs may have no such pair (then they come back a rounding error,
+//! below `1e-14` rad, wider or narrower). [`to_urdf_spec`] writes a robot
+//! file with its own joint angles and `[lo, hi]`, each offset the yaw of its
+//! joint's origin, so that every robot file reads back to the bit. Links
+//! carry no geometry or inertia (FTW designs kinematics only).
 
+use crate::file::RobotFile;
+use crate::validate::RobotSpec;
 use ftw_workspace::{Arc, Robot};
 use nalgebra::Isometry3;
 use std::f64::consts::{PI, TAU};
@@ -29,6 +34,74 @@ pub fn to_urdf(robot: &Robot, name: &str) -> String {
 /// The URDF document of `robot` behind the rigid motion `base` (the
 /// [`RobotSpec::base`](crate::RobotSpec) of a modified table).
 pub fn to_urdf_with_base(robot: &Robot, base: &Isometry3<f64>, name: &str) -> String {
+    let zeros = vec![0.0; robot.dof()];
+    write_chain(robot, robot.limits(), &zeros, base, name)
+}
+
+/// The URDF document of a robot file: joint angles as the file's (each
+/// `offset` is a turn of the joint's frame, written as the `rpy` yaw of its
+/// origin after a fixed `jointK_mount` joint that holds the previous row),
+/// limits as the file's `[lo, hi]`. So reading it back gives the same limit
+/// arcs to the bit as the file (`file` validated as `spec`), offsets
+/// included. A planar row whose negative length validation turned around
+/// (its joint angles moved by pi) is written as [`to_urdf_with_base`] does.
+pub fn to_urdf_spec(spec: &RobotSpec, file: &RobotFile, name: &str) -> String {
+    let robot = &spec.robot;
+    let own: Vec<Arc> = file
+        .joint
+        .iter()
+        .map(|j| match j.limits {
+            Some([lo, hi]) => Arc::new(lo.to_radians(), hi.to_radians()),
+            None => Arc::FULL,
+        })
+        .collect();
+    let offsets: Vec<f64> = file
+        .joint
+        .iter()
+        .map(|j| j.offset.unwrap_or(0.0).to_radians())
+        .collect();
+    // The file's arcs turned by the offsets must be the spec's, as
+    // validation made them; else the rows were changed (a planar flip).
+    let same = own.len() == robot.dof()
+        && own
+            .iter()
+            .zip(&offsets)
+            .zip(robot.limits())
+            .all(|((a, &shift), want)| {
+                let turned = if shift != 0.0 && !a.is_full() {
+                    Arc::from_start_width(a.start() + shift, a.width())
+                } else {
+                    *a
+                };
+                turned == *want
+            });
+    if same {
+        write_chain(robot, &own, &offsets, &spec.base, name)
+    } else {
+        to_urdf_with_base(robot, &spec.base, name)
+    }
+}
+
+/// `(xyz, rpy)` of a rigid motion, negative zeros written as 0.0.
+fn xyz_rpy(t: &Isometry3<f64>) -> ((f64, f64, f64), (f64, f64, f64)) {
+    let v = t.translation.vector;
+    let (r, p, y) = t.rotation.euler_angles();
+    // `+ 0.0` turns a negative zero into 0.0.
+    (
+        (v.x + 0.0, v.y + 0.0, v.z + 0.0),
+        (r + 0.0, p + 0.0, y + 0.0),
+    )
+}
+
+/// The chain: joint `i` with limits `arcs[i]` in its own angle, turned by
+/// `offsets[i]` (radians) before the model's row.
+fn write_chain(
+    robot: &Robot,
+    arcs: &[Arc],
+    offsets: &[f64],
+    base: &Isometry3<f64>,
+    name: &str,
+) -> String {
     let mut s = String::new();
     let esc = |t: &str| {
         t.replace('&', "&amp;")
@@ -36,43 +109,55 @@ pub fn to_urdf_with_base(robot: &Robot, base: &Isometry3<f64>, name: &str) -> St
             .replace('>', "&gt;")
             .replace('"', "&quot;")
     };
+    let origin = |s: &mut String, (x, y, z): (f64, f64, f64), (r, p, w): (f64, f64, f64)| {
+        let _ = writeln!(
+            s,
+            "    <origin xyz=\"{x:?} {y:?} {z:?}\" rpy=\"{r:?} {p:?} {w:?}\"/>"
+        );
+    };
     let _ = writeln!(s, "<?xml version=\"1.0\"?>");
     let _ = writeln!(s, "<robot name=\"{}\">", esc(name));
     let _ = writeln!(s, "  <link name=\"base_link\"/>");
     let joints = robot.kinematics().joints();
-    for (i, a) in robot.limits().iter().enumerate() {
-        let parent = if i == 0 {
+    for (i, (a, &offset)) in arcs.iter().zip(offsets).enumerate() {
+        let k = i + 1;
+        let mut parent = if i == 0 {
             "base_link".to_string()
         } else {
             format!("link{i}")
         };
-        // The constant part of the previous DH row, as this joint's origin.
+        // The constant part of the previous DH row (the base for joint 1),
+        // as this joint's origin.
         let (xyz, rpy) = if i == 0 {
-            let t = base.translation.vector;
-            let (r, p, y) = base.rotation.euler_angles();
-            // `+ 0.0` writes a negative zero as 0.0.
-            (
-                (t.x + 0.0, t.y + 0.0, t.z + 0.0),
-                (r + 0.0, p + 0.0, y + 0.0),
-            )
+            xyz_rpy(base)
         } else {
             let p = &joints[i - 1];
             ((p.l, 0.0, p.d), (p.alpha, 0.0, 0.0))
+        };
+        let (xyz, rpy) = if offset == 0.0 {
+            (xyz, rpy)
+        } else {
+            // The constant part in a fixed joint, the offset as the yaw of
+            // this joint's origin: Rz(offset) Rz(q) = Rz(q + offset).
+            let _ = writeln!(s, "  <link name=\"link{k}_mount\"/>");
+            let _ = writeln!(s, "  <joint name=\"joint{k}_mount\" type=\"fixed\">");
+            let _ = writeln!(s, "    <parent link=\"{parent}\"/>");
+            let _ = writeln!(s, "    <child link=\"link{k}_mount\"/>");
+            origin(&mut s, xyz, rpy);
+            let _ = writeln!(s, "  </joint>");
+            parent = format!("link{k}_mount");
+            ((0.0, 0.0, 0.0), (0.0, 0.0, offset))
         };
         let kind = if a.is_full() {
             "continuous"
         } else {
             "revolute"
         };
-        let _ = writeln!(s, "  <link name=\"link{}\"/>", i + 1);
-        let _ = writeln!(s, "  <joint name=\"joint{}\" type=\"{kind}\">", i + 1);
+        let _ = writeln!(s, "  <link name=\"link{k}\"/>");
+        let _ = writeln!(s, "  <joint name=\"joint{k}\" type=\"{kind}\">");
         let _ = writeln!(s, "    <parent link=\"{parent}\"/>");
-        let _ = writeln!(s, "    <child link=\"link{}\"/>", i + 1);
-        let _ = writeln!(
-            s,
-            "    <origin xyz=\"{:?} {:?} {:?}\" rpy=\"{:?} {:?} {:?}\"/>",
-            xyz.0, xyz.1, xyz.2, rpy.0, rpy.1, rpy.2
-        );
+        let _ = writeln!(s, "    <child link=\"link{k}\"/>");
+        origin(&mut s, xyz, rpy);
         let _ = writeln!(s, "    <axis xyz=\"0 0 1\"/>");
         if !a.is_full() {
             let (lo, hi) = limit_ends(*a);
@@ -89,11 +174,7 @@ pub fn to_urdf_with_base(robot: &Robot, base: &Isometry3<f64>, name: &str) -> St
         let _ = writeln!(s, "  <joint name=\"tool_joint\" type=\"fixed\">");
         let _ = writeln!(s, "    <parent link=\"link{n}\"/>");
         let _ = writeln!(s, "    <child link=\"tool\"/>");
-        let _ = writeln!(
-            s,
-            "    <origin xyz=\"{:?} 0.0 {:?}\" rpy=\"{:?} 0.0 0.0\"/>",
-            last.l, last.d, last.alpha
-        );
+        origin(&mut s, (last.l, 0.0, last.d), (last.alpha, 0.0, 0.0));
         let _ = writeln!(s, "  </joint>");
     }
     let _ = writeln!(s, "</robot>");

@@ -75,7 +75,7 @@ pub fn from_urdf(text: &str, task: TaskKind) -> Result<UrdfRobot, SpecError> {
         ));
     }
     let (rows, offsets, base) = match exact_dh(&chain, task) {
-        Some((rows, base)) => (rows, vec![0.0; n], base),
+        Some(exact) => exact,
         None => fitted(&chain, task)?,
     };
     for (row, step) in rows.iter().zip(&moving) {
@@ -164,49 +164,66 @@ fn origin(step: &Step) -> Isometry3<f64> {
     )
 }
 
-/// The rows read directly when the URDF is in DH form, as `to_urdf` writes
-/// it: the first joint's origin any (the base), every axis `0 0 1`, every
-/// later origin `xyz = (l, 0, d)`, `rpy = (alpha, 0, 0)`, at most one fixed
-/// joint, after the last joint (the tool). Read exactly, so a robot exported
-/// and read back has the same rows to the bit. Planar tasks also need
-/// `alpha = d = 0`.
-fn exact_dh(chain: &Chain, task: TaskKind) -> Option<(Vec<DhJoint>, Isometry3<f64>)> {
-    let steps = &chain.steps;
-    let first = steps.first()?;
-    if first.kind == StepKind::Fixed {
-        return None;
-    }
+/// The rows, offsets and base read directly when the URDF is in DH form,
+/// as `to_urdf` and `to_urdf_spec` write it: every axis `0 0 1`; each
+/// joint's origin either holds the previous row (`xyz = (l, 0, d)`, `rpy =
+/// (alpha, 0, 0)`; for joint 1 any base), or, after one fixed joint that
+/// holds it, is `xyz = 0`, `rpy = (0, 0, offset)`: a turn of the joint's
+/// frame, `Rz(offset) Rz(q) = Rz(q + offset)`, so the model's angle is the
+/// URDF's plus `offset`; at most one fixed joint after the last joint (the
+/// tool). Read exactly, so a robot exported and read back has the same rows
+/// and limit arcs to the bit. Planar tasks also need `alpha = d = 0`.
+#[allow(clippy::type_complexity)]
+fn exact_dh(chain: &Chain, task: TaskKind) -> Option<(Vec<DhJoint>, Vec<f64>, Isometry3<f64>)> {
+    let dh_form = |s: &Step| s.xyz[1] == 0.0 && s.rpy[1] == 0.0 && s.rpy[2] == 0.0;
+    let row = |s: &Step| DhJoint {
+        alpha: s.rpy[0],
+        l: s.xyz[0],
+        d: s.xyz[2],
+    };
     let mut rows = Vec::new();
-    for (k, s) in steps.iter().enumerate() {
-        let last = k + 1 == steps.len();
-        if s.kind == StepKind::Fixed && !last {
-            return None;
-        }
-        if s.kind != StepKind::Fixed && s.axis != [0.0, 0.0, 1.0] {
-            return None;
-        }
-        if k > 0 {
-            if s.xyz[1] != 0.0 || s.rpy[1] != 0.0 || s.rpy[2] != 0.0 {
+    let mut offsets = Vec::new();
+    let mut base = None;
+    let mut mount: Option<&Step> = None;
+    for s in &chain.steps {
+        if s.kind == StepKind::Fixed {
+            if mount.is_some() {
                 return None;
             }
-            rows.push(DhJoint {
-                alpha: s.rpy[0],
-                l: s.xyz[0],
-                d: s.xyz[2],
-            });
+            mount = Some(s);
+            continue;
         }
+        if s.axis != [0.0, 0.0, 1.0] {
+            return None;
+        }
+        // Where the previous row (or the base) is, and this joint's offset.
+        let (holder, offset) = match mount.take() {
+            Some(m) if s.xyz == [0.0; 3] && s.rpy[0] == 0.0 && s.rpy[1] == 0.0 => (m, s.rpy[2]),
+            Some(_) => return None,
+            None => (s, 0.0),
+        };
+        if base.is_none() {
+            base = Some(origin(holder));
+        } else if dh_form(holder) {
+            rows.push(row(holder));
+        } else {
+            return None;
+        }
+        offsets.push(offset);
     }
-    if steps.last()?.kind != StepKind::Fixed {
-        rows.push(DhJoint {
+    match mount {
+        Some(tool) if dh_form(tool) => rows.push(row(tool)),
+        Some(_) => return None,
+        None => rows.push(DhJoint {
             alpha: 0.0,
             l: 0.0,
             d: 0.0,
-        });
+        }),
     }
     if task.is_planar() && rows.iter().any(|r| r.alpha != 0.0 || r.d != 0.0) {
         return None;
     }
-    Some((rows, origin(first)))
+    Some((rows, offsets, base?))
 }
 
 /// The rows by the common-normal construction, with the offsets and the

@@ -7,9 +7,9 @@
 //! the joint. The axes in the base frame give the standard DH table by the
 //! common-normal construction (`dh.rs`), with a `theta` offset per joint
 //! folded into its limits as a robot file's `offset` is. A URDF in the DH
-//! form [`to_urdf`] writes is read exactly, without the construction, so an
-//! export read back is the same robot to the bit (the same `S_F` and
-//! `S_0max`).
+//! form [`to_urdf`] and [`to_urdf_spec`] write is read exactly, without the
+//! construction, so an export read back is the same robot to the bit (the
+//! same `S_F` and `S_0max`).
 //!
 //! # The key decision: the base and the tool
 //!
@@ -44,5 +44,5 @@ mod dh;
 mod export;
 mod import;
 
-pub use export::{to_urdf, to_urdf_with_base};
+pub use export::{to_urdf, to_urdf_spec, to_urdf_with_base};
 pub use import::{from_urdf, is_urdf, load_urdf, UrdfRobot};
