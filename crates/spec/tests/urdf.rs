@@ -360,6 +360,25 @@ fn what_is_not_a_serial_revolute_chain_is_refused_naming_the_joint() {
         [1.0, 1.0, 1.0, 0.0]
     );
     assert_eq!(robot.spec.name.as_deref(), Some("r"));
+    // A negative planar length in DH form is turned around (l >= 0, the
+    // angles offset by pi), with the same forward kinematics.
+    let back = ok.replacen(r#"<origin xyz="1 0 0"/>"#, r#"<origin xyz="-1 0 0"/>"#, 1);
+    let flipped = from_urdf(&back, planar).unwrap();
+    assert!(flipped
+        .spec
+        .robot
+        .kinematics()
+        .lengths()
+        .iter()
+        .all(|&l| l >= 0.0));
+    assert!(flipped.offsets.iter().any(|&o| o != 0.0));
+    let q = [0.3, -0.4, 1.1, 0.2];
+    let theta: Vec<f64> = q.iter().zip(&flipped.offsets).map(|(a, b)| a + b).collect();
+    let (dp, _) = gap(
+        &spec_forward(&flipped.spec, &theta),
+        &urdf_forward(&back, &q),
+    );
+    assert!(dp < 1e-12, "{dp}");
     let cases = [
         (
             ok.replace(r#"type="revolute""#, r#"type="prismatic""#),

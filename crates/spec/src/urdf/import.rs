@@ -172,7 +172,8 @@ fn origin(step: &Step) -> Isometry3<f64> {
 /// frame, `Rz(offset) Rz(q) = Rz(q + offset)`, so the model's angle is the
 /// URDF's plus `offset`; at most one fixed joint after the last joint (the
 /// tool). Read exactly, so a robot exported and read back has the same rows
-/// and limit arcs to the bit. Planar tasks also need `alpha = d = 0`.
+/// and limit arcs to the bit. Planar tasks also need `alpha = d = 0` and
+/// `l >= 0`.
 #[allow(clippy::type_complexity)]
 fn exact_dh(chain: &Chain, task: TaskKind) -> Option<(Vec<DhJoint>, Vec<f64>, Isometry3<f64>)> {
     let dh_form = |s: &Step| s.xyz[1] == 0.0 && s.rpy[1] == 0.0 && s.rpy[2] == 0.0;
@@ -220,7 +221,13 @@ fn exact_dh(chain: &Chain, task: TaskKind) -> Option<(Vec<DhJoint>, Vec<f64>, Is
             d: 0.0,
         }),
     }
-    if task.is_planar() && rows.iter().any(|r| r.alpha != 0.0 || r.d != 0.0) {
+    // The planar estimator takes l >= 0 (a robot file's negative planar
+    // length is turned around by validation; the construction gives l >= 0).
+    if task.is_planar()
+        && rows
+            .iter()
+            .any(|r| r.alpha != 0.0 || r.d != 0.0 || r.l < 0.0)
+    {
         return None;
     }
     Some((rows, offsets, base?))
