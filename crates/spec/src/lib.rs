@@ -22,7 +22,9 @@
 //! Provided: [`RobotFile`] (the fields as written), [`load`] / [`parse_str`]
 //! (text to fields), [`RobotFile::validate`] (fields to a [`RobotSpec`]: an
 //! [`ftw_workspace::Robot`] and [`ftw_workspace::EstimatorSettings`]),
-//! [`RobotFile::from_robot`] and [`RobotFile::to_toml`] (the way back).
+//! [`RobotFile::from_robot`] and [`RobotFile::to_toml`] (the way back);
+//! [`to_urdf`] and [`from_urdf`] (a robot as a URDF serial chain and back,
+//! exact for what [`to_urdf`] writes; module `urdf`).
 //! Not provided: any computation on the robot (that is `ftw-workspace`), job
 //! files for the designer, or printing.
 //!
@@ -79,7 +81,9 @@ pub use ga_entry::GaEntry;
 pub use job::{DesignJob, JobFile, JobJoint, Param};
 pub use read::{load_job, parse_job, parse_str};
 pub use syntax::Format;
-pub use urdf::to_urdf;
+pub use urdf::{
+    from_urdf, is_urdf, load_urdf, to_urdf, to_urdf_spec, to_urdf_with_base, UrdfRobot,
+};
 pub use validate::{
     check_settings, RobotSpec, ALPHA_RANGE, D_RANGE, LIMIT_RANGE, LIMIT_WIDTH, L_RANGE, MAX_JOINTS,
     OFFSET_RANGE,
