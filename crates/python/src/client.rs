@@ -308,7 +308,8 @@ impl Watch {
             } => {
                 d.set_item("type", "generation")?;
                 d.set_item("eta_seconds", time_left.map(|e| (e.at_least, e.at_most)))?;
-                d.set_item("generation", generation)?;
+                // Counted from 1, as the embedded design's events.
+                d.set_item("generation", generation + 1)?;
                 d.set_item("max_generations", max_generations)?;
                 d.set_item("best", best)?;
                 d.set_item("mean", mean)?;

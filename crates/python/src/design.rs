@@ -98,13 +98,15 @@ impl Design {
     fn best(&self) -> Robot {
         self.best.clone()
     }
-    /// Per generation: `generation`, `best`, `mean`.
+    /// Per generation: `generation` (counted from 1, as the progress
+    /// events and every display count them; result.json's `history` counts
+    /// from 0), `best`, `mean`.
     #[getter]
     fn history<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         let list = PyList::empty(py);
         for s in &self.result.history {
             let d = PyDict::new(py);
-            d.set_item("generation", s.generation)?;
+            d.set_item("generation", s.generation + 1)?;
             d.set_item("best", s.best)?;
             d.set_item("mean", s.mean)?;
             list.append(d)?;
@@ -155,8 +157,8 @@ impl Design {
     }
     fn __repr__(&self) -> String {
         format!(
-            "Design(ratio = {:.4} %, {} generations, {} evaluations, {:.1} s)",
-            100.0 * self.ratio,
+            "Design(ratio = {}, {} generations, {} evaluations, {:.1} s)",
+            ftw_report::percent(self.ratio),
             self.result.history.len(),
             self.evaluations,
             self.seconds
@@ -182,14 +184,19 @@ fn write_files(py: Python<'_>, files: &[(String, String)], out: &std::path::Path
         .map_err(io)
 }
 
+/// What the GA thread sends: the event, the seconds since the call started
+/// (stamped when it happened) and the whole run's time left then.
+type Event = (Progress, f64, Option<ftw_report::Eta>);
+
 /// The event as the dict the progress callback receives, with `elapsed`:
-/// seconds since the call started, stamped when the event happened.
-fn event_dict<'py>(
-    py: Python<'py>,
-    (p, elapsed): &(Progress, f64),
-) -> PyResult<Bound<'py, PyDict>> {
+/// seconds since the call started, stamped when the event happened, and
+/// `eta_seconds`: the whole run's time left then, `(fewest, most)`, or
+/// `None` before there is a pace (`ftw_report::JobClock`, as `ftw design`
+/// and the farm estimate it).
+fn event_dict<'py>(py: Python<'py>, (p, elapsed, eta): &Event) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("elapsed", *elapsed)?;
+    d.set_item("eta_seconds", eta.map(|e| (e.at_least, e.at_most)))?;
     match *p {
         Progress::Generation {
             generation,
@@ -231,7 +238,9 @@ fn event_dict<'py>(
 /// for the calling thread, state.json when the run has a directory, and
 /// the stop flag of Ctrl-C.
 struct Reporter<'a> {
-    events: &'a Sender<(Progress, f64)>,
+    events: &'a Sender<Event>,
+    /// The run's time left.
+    clock: ftw_report::JobClock,
     /// When the call started: events carry the seconds since.
     start: Instant,
     evaluator: &'a Tallied<RayonEvaluator>,
@@ -249,9 +258,18 @@ impl Observer for Reporter<'_> {
         self.run_best = state.best.fitness;
         let last = state.history.last().copied();
         let elapsed = self.start.elapsed().as_secs_f64();
+        let now = Instant::now();
+        self.clock.generation(
+            state,
+            self.evaluator.evaluations(Fidelity::Search) as u64,
+            self.evaluator.seconds(Fidelity::Search),
+            now,
+        );
         let _ = self.events.send((
             Progress::Generation {
-                generation: state.generation,
+                // Counted from 1, as ftw design, ftw watch, the dashboard
+                // and the charts count them.
+                generation: state.generation + 1,
                 max_generations: self.max_generations,
                 best: last.map_or(0.0, |s| s.best),
                 mean: last.map_or(0.0, |s| s.mean),
@@ -259,6 +277,7 @@ impl Observer for Reporter<'_> {
                 evaluations: self.evaluator.evaluations(Fidelity::Search),
             },
             elapsed,
+            self.clock.eta(now),
         ));
         // A stop raised while the generation was evaluated left some of it
         // unevaluated: it is not a state to resume from.
@@ -273,6 +292,8 @@ impl Observer for Reporter<'_> {
     }
 
     fn phase(&mut self, phase: Phase) {
+        let now = Instant::now();
+        self.clock.phase(phase, now);
         let evaluations = self.evaluator.evaluations(Fidelity::Search);
         let event = match phase {
             Phase::Reranking { candidates, .. } => Progress::Reranking {
@@ -287,9 +308,11 @@ impl Observer for Reporter<'_> {
             // the rendering after the run.
             Phase::Screening { .. } | Phase::Search { .. } | Phase::Verification { .. } => return,
         };
-        let _ = self
-            .events
-            .send((event, self.start.elapsed().as_secs_f64()));
+        let _ = self.events.send((
+            event,
+            self.start.elapsed().as_secs_f64(),
+            self.clock.eta(now),
+        ));
     }
 }
 
@@ -343,9 +366,10 @@ pub fn job_text(py: Python<'_>, job: &Bound<'_, PyAny>) -> PyResult<(String, For
 ///     True shows a progress bar over the generations (tqdm if installed: a
 ///     widget in a notebook; else a line on stderr). A callable receives a
 ///     dict per event: `phase` ("search", "re-ranking" or "refining"),
-///     `elapsed` seconds since the call started, and for the search
-///     `generation`, `max_generations`, `best`, `mean`, `run_best` and
-///     `evaluations`.
+///     `elapsed` seconds since the call started, `eta_seconds` the whole
+///     run's time left as `(fewest, most)` seconds (None before there is a
+///     pace), and for the search `generation` (counted from 1),
+///     `max_generations`, `best`, `mean`, `run_best` and `evaluations`.
 /// threads : int, optional
 ///     Worker threads (default: one per core).
 /// out : str or os.PathLike, optional
@@ -421,6 +445,7 @@ pub fn design(
         .with_seeder(Box::new(ftw_designer::StoppableManifoldSeeder::new(
             Arc::clone(&stop),
         )));
+    let designer_generations_done = state.as_ref().map_or(0, |s| s.generation + 1);
     if let Some(state) = state {
         designer = designer
             .resume(state)
@@ -432,9 +457,17 @@ pub fn design(
         RayonEvaluator::new(job.space.clone(), job.estimator).with_stop(Arc::clone(&stop)),
         plan,
     );
-    let work = |events: Sender<(Progress, f64)>| {
+    let done_before = designer_generations_done;
+    let work = |events: Sender<Event>| {
         let mut reporter = Reporter {
             events: &events,
+            clock: ftw_report::JobClock::new(
+                &job.ga,
+                job.space.free_count(),
+                done_before,
+                0,
+                Instant::now(),
+            ),
             start: called,
             evaluator: &evaluator,
             stop: &stop,

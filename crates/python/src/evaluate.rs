@@ -247,10 +247,10 @@ impl Estimate {
     }
     fn __repr__(&self) -> String {
         format!(
-            "Estimate(S_F = {} {u}, S_0max = {} {u}, ratio = {:.4} %, grid {}, {} task points, {:.3} s)",
+            "Estimate(S_F = {} {u}, S_0max = {} {u}, ratio = {}, grid {}, {} task points, {:.3} s)",
             ftw_report::sig(self.report.estimate.s_f, 6),
             ftw_report::sig(self.report.estimate.s_0max, 6),
-            100.0 * self.report.estimate.ratio,
+            ftw_report::percent(self.report.estimate.ratio),
             self.report.estimate.grid,
             self.report.estimate.task_points,
             self.report.seconds,

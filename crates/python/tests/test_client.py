@@ -136,6 +136,8 @@ def check_finished_events(events, max_generations):
     assert gens, "no generation events"
     numbers = [e["generation"] for e in gens]
     assert numbers == sorted(numbers) and len(set(numbers)) == len(numbers), numbers
+    # Counted from 1, as the embedded design's events.
+    assert 1 <= numbers[0] and numbers[-1] <= max_generations, numbers
     for e in gens:
         assert e["max_generations"] == max_generations
         for key in ("best", "mean", "run_best"):

@@ -68,6 +68,12 @@ def test_progress_once_per_generation(run):
     gens = [e["generation"] for e in search]
     assert gens == sorted(gens) and len(set(gens)) == len(gens), gens
     assert gens == [h["generation"] for h in design.history]
+    # Counted from 1, as ftw design, ftw watch and the dashboard count them.
+    assert gens == list(range(1, len(gens) + 1)), gens
+    # The whole run's time left, as a range, from the first generation on.
+    for e in search:
+        lo, hi = e["eta_seconds"]
+        assert 0 <= lo <= hi, e
     max_gen = read_toml(JOB)["ga"]["max_generations"]
     for e in search:
         assert e["max_generations"] == max_gen

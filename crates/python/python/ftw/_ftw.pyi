@@ -231,8 +231,10 @@ def design(
 
     ``progress`` is called on the calling thread after every generation with
     ``{"phase": "search", "generation", "max_generations", "best", "mean",
-    "run_best", "evaluations", "elapsed"}`` and once with ``{"phase":
-    "refining", ...}`` (``elapsed``: seconds since the call started);
+    "run_best", "evaluations", "elapsed", "eta_seconds"}`` and once with
+    ``{"phase": "refining", ...}`` (``elapsed``: seconds since the call
+    started; ``generation`` counts from 1; ``eta_seconds``: the whole run's
+    time left, ``(fewest, most)`` seconds, or None before there is a pace);
     ``progress=True`` shows a bar instead (tqdm if installed);
     an exception it raises stops the run and propagates. The GIL is released
     while the GA runs; Ctrl-C (SIGINT) stops it within a second with

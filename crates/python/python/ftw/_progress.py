@@ -27,8 +27,8 @@ class Display:
         if "total" in event:
             return event["done"], event["total"], "task points"
         if "generation" in event:
-            # Generations count from 0: generation g done is g + 1 of them.
-            return event["generation"] + 1, event["max_generations"], "generations"
+            # Generations count from 1: generation g done is g of them.
+            return event["generation"], event["max_generations"], "generations"
         return None, None, event.get("phase", "")
 
     def __call__(self, event):
