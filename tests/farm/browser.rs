@@ -483,7 +483,7 @@ fn in_a_real_browser_the_dashboard_logs_in_submits_watches_cancels_and_counts_wo
         assert_eq!(
             ratio,
             format!(
-                "{:.2}% at grid 0.025",
+                "{:.4}% at grid 0.025",
                 100.0 * result["ratio"].as_f64().unwrap()
             )
         );

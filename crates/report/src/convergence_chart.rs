@@ -79,7 +79,12 @@ pub fn convergence_chart(
     const COLOURS: [RGBColor; 4] = [BLUE, RED, GREEN, MAGENTA];
     let all = || runs.iter().flat_map(|r| r.history.iter());
     let last = all().map(|s| s.generation + 1).max().unwrap_or(2).max(2);
-    let top = all().map(|s| s.best).fold(0.0f64, f64::max).max(1e-6) * 1.1;
+    // In percent, as every front end writes a ratio (`ftw_report::percent`).
+    let top = all()
+        .map(|s| 100.0 * s.best)
+        .fold(0.0f64, f64::max)
+        .max(1e-4)
+        * 1.1;
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, layout.size).into_drawing_area();
@@ -97,13 +102,15 @@ pub fn convergence_chart(
             .axis_desc_style(text)
             .x_labels(if layout.size.0 < 700 { 6 } else { 10 })
             .x_desc("generation")
-            .y_desc("search fitness S_F / S_0max (job grid)")
+            .y_desc("search fitness S_F / S_0max, % (job grid)")
             .draw()?;
         for (i, run) in runs.iter().enumerate() {
             let colour = COLOURS[i % COLOURS.len()];
             chart
                 .draw_series(LineSeries::new(
-                    run.history.iter().map(|s| (s.generation + 1, s.best)),
+                    run.history
+                        .iter()
+                        .map(|s| (s.generation + 1, 100.0 * s.best)),
                     colour.stroke_width(2),
                 ))?
                 .label(run.best_label.as_str())
@@ -112,7 +119,9 @@ pub fn convergence_chart(
                 });
             chart
                 .draw_series(LineSeries::new(
-                    run.history.iter().map(|s| (s.generation + 1, s.mean)),
+                    run.history
+                        .iter()
+                        .map(|s| (s.generation + 1, 100.0 * s.mean)),
                     colour.mix(0.5).stroke_width(1),
                 ))?
                 .label(run.mean_label.as_str())

@@ -94,7 +94,7 @@ pub fn runs_convergence_svg(
     );
     fn series<'a>(run: &'a RunStats, name: &str) -> Series<'a> {
         Series {
-            best_label: format!("{name}: best ({:.4})", run.best),
+            best_label: format!("{name}: best ({})", crate::number::percent(run.best)),
             mean_label: format!("{name}: mean"),
             history: &run.history,
         }
