@@ -102,3 +102,135 @@ fn a_leader_stopped_by_sigterm_hands_over_before_its_lease_runs_out() {
         "result.json differs on the new leader",
     );
 }
+
+/// Seconds since midnight UTC of a log line's timestamp
+/// (`2026-12-24T15:23:06.371261Z ...`).
+fn log_time(line: &str) -> Option<f64> {
+    let t = line.split_whitespace().next()?.split('T').nth(1)?;
+    let t = t.trim_end_matches('Z');
+    let mut parts = t.split(':');
+    let h: f64 = parts.next()?.parse().ok()?;
+    let m: f64 = parts.next()?.parse().ok()?;
+    let s: f64 = parts.next()?.parse().ok()?;
+    Some(h * 3600.0 + m * 60.0 + s)
+}
+
+/// Seconds since midnight UTC now.
+fn now_of_day() -> f64 {
+    let t = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_secs_f64();
+    t % 86_400.0
+}
+
+/// Issue 41's failover run: two coordinators on one database, the leader
+/// killed with SIGKILL every 10 s for a minute, the killed one started
+/// again at once as the standby (so the two alternate); two design jobs
+/// run through it. Each job ends byte-identical to its embedded run; the
+/// time from each kill to the new leader's first leased task (its log's
+/// `first tasks leased`) is printed, median and max, for BENCHMARKS.md.
+/// About 3 minutes: `cargo test -p ftw --test farm leader_killed_every_10_s
+/// -- --ignored --nocapture`.
+#[test]
+#[ignore = "a minute of kills and two long jobs; BENCHMARKS.md has its figures"]
+fn a_leader_killed_every_10_s_for_a_minute_loses_nothing_and_its_standby_leases_within_seconds() {
+    let _serial = serial();
+    if ftw_farm::test_postgres::server_url().is_none() {
+        return;
+    }
+    let long = |seed: u64| {
+        let path =
+            std::env::temp_dir().join(format!("ftw-failover-{seed}-{}.toml", std::process::id()));
+        let spec = std::fs::read_to_string(job_file())
+            .unwrap()
+            .replace("seed = 42", &format!("seed = {seed}"))
+            .replace("max_generations = 12", "max_generations = 60")
+            .replace("grid = 0.08", "grid = 0.04");
+        std::fs::write(&path, spec).unwrap();
+        path
+    };
+    let jobs = [long(42), long(43)];
+    let references: Vec<Vec<u8>> = jobs.iter().map(|j| embedded(j)).collect();
+    let mut farm = Farm::on(Store::Postgres, None);
+    farm.start_coordinator();
+    let mut standby = farm.spawn_coordinator(&[]);
+    let mut standby_log = farm.starts;
+    farm.start_worker(1);
+    farm.start_worker(1);
+    let ids: Vec<String> = jobs.iter().map(|j| farm.submit(j)).collect();
+    let start = Instant::now();
+    let mut takeovers = Vec::new();
+    for k in 1..=6u32 {
+        let at = Duration::from_secs(10 * u64::from(k));
+        if let Some(wait) = at.checked_sub(start.elapsed()) {
+            std::thread::sleep(wait);
+        }
+        let running = ids.iter().filter(|id| !farm.job(id).is_final()).count();
+        farm.kill_coordinator();
+        let killed = now_of_day();
+        // The standby takes the lead; only then does the killed one come
+        // back, as the standby (so that the two alternate).
+        let leader_log = standby_log;
+        farm.coordinator = Some(standby);
+        let line_of = |farm: &Farm, what: &str| {
+            log(farm, leader_log)
+                .lines()
+                .find(|l| l.contains(what))
+                .and_then(log_time)
+        };
+        let deadline = Instant::now() + Duration::from_secs(30);
+        while line_of(&farm, "took the lead").is_none() {
+            assert!(
+                Instant::now() < deadline,
+                "kill {k}: coordinator-{leader_log} did not take the lead in 30 s: {}",
+                log(&farm, leader_log)
+            );
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        // Its first leased task (only while a job still has work).
+        let took = loop {
+            if let Some(t) = line_of(&farm, "first tasks leased") {
+                break Some((t - killed).rem_euclid(86_400.0));
+            }
+            if running == 0 || Instant::now() > deadline {
+                break None;
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        };
+        standby = farm.spawn_coordinator(&[]);
+        standby_log = farm.starts;
+        eprintln!(
+            "kill {k}: {running} job(s) running; the new leader (coordinator-{leader_log}) leased its \
+first task {}",
+            took.map_or("- (nothing to lease)".to_string(), |t| format!("{t:.2} s after the kill"))
+        );
+        if let Some(t) = took {
+            takeovers.push(t);
+        }
+    }
+    farm.wait_healthy(30);
+    for (id, reference) in ids.iter().zip(&references) {
+        farm.wait_succeeded(id, 600);
+        farm.assert_result(
+            id,
+            reference,
+            &format!("{id}: result.json differs after the kills"),
+        );
+    }
+    assert!(
+        takeovers.len() >= 3,
+        "at least three kills fell in the middle of a job: {takeovers:?}"
+    );
+    takeovers.sort_by(f64::total_cmp);
+    let median = takeovers[takeovers.len() / 2];
+    let max = takeovers[takeovers.len() - 1];
+    eprintln!(
+        "kill to first task leased by the new leader: median {median:.2} s, max {max:.2} s over {} takeovers ({takeovers:?})",
+        takeovers.len()
+    );
+    drop(standby);
+    for j in &jobs {
+        let _ = std::fs::remove_file(j);
+    }
+}

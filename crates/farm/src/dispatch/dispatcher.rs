@@ -27,6 +27,9 @@ struct State {
     backups: u64,
     /// Mean seconds from lease to result (exponentially weighted).
     mean_task: f64,
+    /// Whether this coordinator has leased a task yet (its first lease is
+    /// logged: how long a standby that took the lead needs to serve).
+    leased_any: bool,
 }
 
 /// Why a worker's result was not accepted.
@@ -104,6 +107,7 @@ impl Dispatcher {
                 quarantined: 0,
                 backups: 0,
                 mean_task: 0.0,
+                leased_any: false,
             }),
             lease,
         }
@@ -430,6 +434,14 @@ impl Dispatcher {
                 batches.entry(worker).or_default().push(wire);
             }
             let mut lost = false;
+            if !s.leased_any && !batches.is_empty() {
+                s.leased_any = true;
+                tracing::info!(
+                    workers = batches.len(),
+                    tasks = batches.values().map(Vec::len).sum::<usize>(),
+                    "first tasks leased"
+                );
+            }
             for (worker, tasks) in batches {
                 let ids: Vec<u64> = tasks.iter().map(|t| t.task_id).collect();
                 let w = s.workers.get_mut(&worker).expect("picked above");
