@@ -51,7 +51,10 @@ def test_result_fields(ftw, run, cli_out):
     assert design.seconds > 0 and design.threads >= 1
     assert len(design.history) == len(result["history"])
     for got, want in zip(design.history, result["history"]):
-        for key in ("generation", "best", "mean"):
+        # Counted from 1, as every display counts them; result.json's
+        # history is indexed from 0.
+        assert got["generation"] == want["generation"] + 1
+        for key in ("best", "mean"):
             assert got[key] == want[key], key
     # `best` is best.toml as written, and evaluates to the ratio.
     assert isinstance(design.best, ftw.Robot)

@@ -67,7 +67,9 @@ def test_the_display_without_tqdm_is_one_line_with_the_elapsed_time(capsys):
     d({"phase": "refining", "run_best": 0.5, "elapsed": 2.5})
     d.close()
     err = capsys.readouterr().err
-    assert err == "\rftw.design: 4/10 generations, 1.2 s best 12.50 %\rftw.design: refining, 2.5 s best 50.00 %\n", err
+    # Generations count from 1 (the event's `generation` is the third
+    # finished); ratios as every front end writes them.
+    assert err == "\rftw.design: 3/10 generations, 1.2 s best 12.5000%\rftw.design: refining, 2.5 s best 50.0000%\n", err
 
 
 def test_design_out_refuses_another_jobs_result_unless_forced(ftw, tmp_path):

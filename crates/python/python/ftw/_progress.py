@@ -36,7 +36,7 @@ class Display:
         phase = event.get("phase", "")
         note = ""
         if "run_best" in event:
-            note = f"best {100.0 * event['run_best']:.2f} %"
+            note = f"best {100.0 * event['run_best']:.4f}%"
         if self.tqdm is not None:
             if self.bar is None and total is not None:
                 self.bar = self.tqdm(total=total, desc=f"{self.what} ({unit})", unit="")
