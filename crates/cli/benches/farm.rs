@@ -6,6 +6,8 @@
 //! cargo bench -p ftw --bench farm -- scaling      # 1 vs 2 one-core workers
 //! cargo bench -p ftw --bench farm -- round-trips  # coordinator task rate, 8 workers
 //! cargo bench -p ftw --bench farm -- remote       # a worker behind a delaying proxy
+//! cargo bench -p ftw --bench farm -- stores       # the overhead on SQLite vs PostgreSQL
+//!                                                 # (FTW_TEST_POSTGRES_URL: README "Set-up")
 //! FTW_BENCH_BIN=/path/to/ftw cargo bench ...       # the same, another build
 //! FTW_BENCH_RUNS=1 cargo bench ... -- remote      # fewer runs (default 5)
 //! ```
@@ -97,6 +99,19 @@ fn farm_seconds(job: &Path, workers: &[(usize, Option<usize>)]) -> f64 {
     farm_seconds_via(job, workers, None)
 }
 
+/// Where a benchmark's coordinator keeps its jobs.
+#[derive(Clone, Copy, PartialEq)]
+enum BenchStore {
+    /// SQLite in a fresh directory (`--data`).
+    Sqlite,
+    /// A fresh database on the `FTW_TEST_POSTGRES_URL` server (`--store`).
+    Postgres,
+}
+
+thread_local! {
+    static STORE: std::cell::Cell<BenchStore> = const { std::cell::Cell::new(BenchStore::Sqlite) };
+}
+
 /// As [`farm_seconds`], the workers reaching the coordinator through a
 /// proxy that delays each direction by `one_way` (when given).
 fn farm_seconds_via(
@@ -107,15 +122,18 @@ fn farm_seconds_via(
     let dir = tempfile::tempdir().unwrap();
     let port = free_port();
     let url = format!("http://127.0.0.1:{port}");
+    let store: Vec<String> = match STORE.with(|s| s.get()) {
+        BenchStore::Sqlite => vec!["--data".into(), dir.path().display().to_string()],
+        BenchStore::Postgres => vec![
+            "--store".into(),
+            ftw_farm::test_postgres::fresh_database("bench")
+                .expect("FTW_TEST_POSTGRES_URL names the server"),
+        ],
+    };
     let _coordinator = Proc(
         Command::new(bin())
-            .args([
-                "coordinator",
-                "--listen",
-                &format!("127.0.0.1:{port}"),
-                "--data",
-            ])
-            .arg(dir.path())
+            .args(["coordinator", "--listen", &format!("127.0.0.1:{port}")])
+            .args(&store)
             .stderr(Stdio::null())
             .spawn()
             .unwrap(),
@@ -186,6 +204,36 @@ fn overhead() {
         f / e,
         100.0 * (f / e - 1.0)
     );
+}
+
+/// The overhead benchmark's job on the farm with its store in SQLite and in
+/// PostgreSQL, against the embedded run, interleaved.
+fn stores() {
+    let job = root().join("crates/cli/benches/jobs/overhead.toml");
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let runs: usize = std::env::var("FTW_BENCH_RUNS")
+        .ok()
+        .and_then(|r| r.parse().ok())
+        .unwrap_or(5);
+    let (mut embedded, mut sqlite, mut postgres) = (Vec::new(), Vec::new(), Vec::new());
+    for _ in 0..runs {
+        embedded.push(embedded_seconds(&job));
+        STORE.with(|s| s.set(BenchStore::Sqlite));
+        sqlite.push(farm_seconds(&job, &[(cores, None)]));
+        STORE.with(|s| s.set(BenchStore::Postgres));
+        postgres.push(farm_seconds(&job, &[(cores, None)]));
+    }
+    STORE.with(|s| s.set(BenchStore::Sqlite));
+    let (e, q, p) = (
+        median(embedded.clone()),
+        median(sqlite.clone()),
+        median(postgres.clone()),
+    );
+    println!("stores: job crates/cli/benches/jobs/overhead.toml, {runs} runs each, interleaved");
+    println!("  embedded `ftw design`: median {e:.2} s {embedded:.2?}");
+    println!("  farm on SQLite, 1 worker (capacity {cores}): median {q:.2} s {sqlite:.2?} ({:+.1}% of embedded)", 100.0 * (q / e - 1.0));
+    println!("  farm on PostgreSQL, 1 worker (capacity {cores}): median {p:.2} s {postgres:.2?} ({:+.1}% of embedded)", 100.0 * (p / e - 1.0));
+    println!("  PostgreSQL / SQLite = {:.3}", p / q);
 }
 
 /// An in-process coordinator on a free port; returns it, its URL and the
@@ -427,5 +475,9 @@ fn main() {
     }
     if run("remote") {
         remote();
+    }
+    // Only when asked: it needs a PostgreSQL server.
+    if which.iter().any(|w| w == "stores") {
+        stores();
     }
 }

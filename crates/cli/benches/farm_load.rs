@@ -19,6 +19,8 @@
 //! ```sh
 //! cargo bench -p ftw --bench farm_load          # 3 rounds
 //! cargo bench -p ftw --bench farm_load -- 5     # 5 rounds
+//! FTW_BENCH_STORE=postgres cargo bench -p ftw --bench farm_load -- 1
+//!     # the job store in a fresh database on the FTW_TEST_POSTGRES_URL server
 //! ```
 
 #[path = "../../../tests/farm/support.rs"]
@@ -174,6 +176,16 @@ fn main() {
     let port = free_port();
     let http_port = free_port();
     let url = format!("http://127.0.0.1:{port}");
+    let postgres = std::env::var("FTW_BENCH_STORE").is_ok_and(|s| s == "postgres");
+    let store: Vec<String> = if postgres {
+        vec![
+            "--store".into(),
+            ftw_farm::test_postgres::fresh_database("farm_load")
+                .expect("FTW_TEST_POSTGRES_URL names the server"),
+        ]
+    } else {
+        vec!["--data".into(), dir.path().display().to_string()]
+    };
     let coordinator = Proc(
         Command::new(FTW)
             .args([
@@ -182,9 +194,8 @@ fn main() {
                 &format!("127.0.0.1:{port}"),
                 "--http",
                 &format!("127.0.0.1:{http_port}"),
-                "--data",
             ])
-            .arg(dir.path())
+            .args(&store)
             .stderr(Stdio::null())
             .spawn()
             .unwrap(),
@@ -221,7 +232,10 @@ fn main() {
         .find_map(|a| a.parse().ok())
         .unwrap_or(3);
     let mut coordinator = coordinator;
-    println!("farm load: 1 coordinator, 1 worker (capacity 2), job planar3-limits, robot p4, {rounds} rounds\n");
+    println!(
+        "farm load: 1 coordinator ({} store), 1 worker (capacity 2), job planar3-limits, robot p4, {rounds} rounds\n",
+        if postgres { "PostgreSQL" } else { "SQLite" }
+    );
     println!(
         "coordinator at the start: {} threads, {:.1} MiB resident\n",
         start.0, start.1
