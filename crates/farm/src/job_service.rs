@@ -14,7 +14,21 @@ use crate::job::{history_events, job_to_proto, parse_job};
 /// A stored job as GetJob and ListJobs answer it: with its time left while
 /// its thread runs.
 pub(crate) fn job_reply(c: &Coordinator, row: &crate::store::JobRow) -> proto::Job {
-    let mut job = job_to_proto(c.store(), row);
+    with_time_left(c, row, job_to_proto(c.store(), row))
+}
+
+/// As [`job_reply`], with the job's evaluation count already read (the
+/// lists read every job's in one query: `JobStore::evaluation_counts`).
+pub(crate) fn job_reply_counted(
+    c: &Coordinator,
+    row: &crate::store::JobRow,
+    counts: &std::collections::HashMap<String, u64>,
+) -> proto::Job {
+    let evaluations = counts.get(&row.id).copied().unwrap_or(0);
+    with_time_left(c, row, crate::job::job_message(row, evaluations))
+}
+
+fn with_time_left(c: &Coordinator, row: &crate::store::JobRow, mut job: proto::Job) -> proto::Job {
     if row.state == crate::job_state::JobState::Running {
         job.time_left = c.handle(&row.id).and_then(|h| h.time_left());
     }
@@ -351,12 +365,16 @@ fn list_page(
         .collect();
     let more = rows.len() > size;
     rows.truncate(size);
+    let counts = store.evaluation_counts().map_err(store_status)?;
     let next_page_token = match rows.last() {
         Some(last) if more => last.id.clone(),
         _ => String::new(),
     };
     Ok(proto::ListJobsResponse {
-        jobs: rows.iter().map(|r| job_reply(c, r)).collect(),
+        jobs: rows
+            .iter()
+            .map(|r| job_reply_counted(c, r, &counts))
+            .collect(),
         next_page_token,
     })
 }

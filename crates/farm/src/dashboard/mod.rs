@@ -221,7 +221,14 @@ fn all_jobs(c: &Coordinator) -> Result<Vec<JobStatus>, Response> {
         .store()
         .jobs()
         .map_err(|e| (StatusCode::SERVICE_UNAVAILABLE, format!("store: {e}\n")).into_response())?;
-    let mut jobs: Vec<JobStatus> = rows.iter().map(|r| job_status(c, r)).collect();
+    let counts = c
+        .store()
+        .evaluation_counts()
+        .map_err(|e| (StatusCode::SERVICE_UNAVAILABLE, format!("store: {e}\n")).into_response())?;
+    let mut jobs: Vec<JobStatus> = rows
+        .iter()
+        .map(|r| crate::job_service::job_reply_counted(c, r, &counts).into())
+        .collect();
     jobs.sort_by_key(|j| std::cmp::Reverse(job_number(&j.id)));
     Ok(jobs)
 }

@@ -10,7 +10,8 @@ use crate::proto;
 use crate::store::{JobRow, JobStore};
 use ftw_designer::GenerationState;
 
-fn job_message(row: &JobRow, evaluations: u64) -> proto::Job {
+/// The wire form of a stored job with its evaluation count.
+pub(crate) fn job_message(row: &JobRow, evaluations: u64) -> proto::Job {
     proto::Job {
         id: row.id.clone(),
         name: row.name.clone(),

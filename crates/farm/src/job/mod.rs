@@ -20,7 +20,7 @@ mod events;
 mod farm_evaluator;
 mod run;
 
-pub(crate) use events::{history_events, job_to_proto};
+pub(crate) use events::{history_events, job_message, job_to_proto};
 
 /// The wire form of an estimate of the time left.
 pub(crate) fn time_left_proto(eta: ftw_report::Eta) -> proto::TimeLeft {

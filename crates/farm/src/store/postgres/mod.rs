@@ -516,6 +516,21 @@ impl JobStore for PostgresStore {
         })
     }
 
+    fn evaluation_counts(&self) -> Result<HashMap<String, u64>, StoreError> {
+        self.conn.call(move |c| {
+            let mut counts = HashMap::new();
+            for row in c.query(
+                "SELECT job_id, COUNT(*) FROM evaluations GROUP BY job_id",
+                &[],
+            )? {
+                let id: String = row.try_get(0)?;
+                let n: i64 = row.try_get(1)?;
+                counts.insert(id, n as u64);
+            }
+            Ok(counts)
+        })
+    }
+
     fn finish_job(
         &self,
         id: &str,

@@ -546,6 +546,20 @@ impl JobStore for SqliteStore {
         )? as u64)
     }
 
+    fn evaluation_counts(&self) -> Result<HashMap<String, u64>, StoreError> {
+        let conn = self.conn();
+        let mut q = conn.prepare("SELECT job_id, COUNT(*) FROM evaluations GROUP BY job_id")?;
+        let rows = q.query_map([], |r| {
+            Ok((r.get::<_, String>(0)?, r.get::<_, i64>(1)? as u64))
+        })?;
+        let mut counts = HashMap::new();
+        for row in rows {
+            let (id, n) = row?;
+            counts.insert(id, n);
+        }
+        Ok(counts)
+    }
+
     fn finish_job(
         &self,
         id: &str,
