@@ -50,8 +50,12 @@ services:
       - FTW_WORKER_TOKEN
     ports:
       - "${FTW_BIND:-127.0.0.1}:${FTW_STANDBY_PORT:-50052}:50051"
+    # It starts once the first coordinator leads, so that `coordinator` is the leader
+    # the workers' start waits for (after a failover either may lead).
     depends_on:
       postgres:
+        condition: service_healthy
+      coordinator:
         condition: service_healthy
     networks:
       default:

@@ -103,8 +103,11 @@ impl Observer for Watcher<'_> {
         self.bar.update(
             state.generation + 1,
             &format!(
-                "{} best {:.5} (run {:.5}) mean {:.5} | {rate:.1} eval/s{eta}",
-                self.generations, s.best, state.best.fitness, s.mean
+                "{} best {} (run {}) mean {} | {rate:.1} eval/s{eta}",
+                self.generations,
+                ftw_report::percent(s.best),
+                ftw_report::percent(state.best.fitness),
+                ftw_report::percent(s.mean)
             ),
         );
         self.bar.suspend(|| {

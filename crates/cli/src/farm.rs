@@ -322,7 +322,10 @@ pub fn watch(args: &JobIdArgs) -> anyhow::Result<()> {
                     bar.update(
                         generation + 1,
                         &format!(
-                            "search best {best:.5} (run {run_best:.5}) mean {mean:.5}{}",
+                            "search best {} (run {}) mean {}{}",
+                            ftw_report::percent(best),
+                            ftw_report::percent(run_best),
+                            ftw_report::percent(mean),
                             progress::eta_text(time_left)
                         ),
                     );
@@ -488,12 +491,12 @@ pub fn jobs(args: &JobsArgs) -> anyhow::Result<()> {
         for j in page {
             writeln!(
                 out,
-                "{:<10} {:<10} {:>5}/{:<5} {:>11.6} {:>10} {:>11}  {}",
+                "{:<10} {:<10} {:>5}/{:<5} {:>11} {:>10} {:>11}  {}",
                 printable(&j.id),
                 j.state_name(),
                 j.generations_done,
                 j.max_generations,
-                j.best_fitness,
+                ftw_report::percent(j.best_fitness),
                 ratio_cell(&j),
                 j.evaluations,
                 printable(&j.name)
