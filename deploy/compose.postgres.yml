@@ -7,7 +7,7 @@
 # compose network, so workers reach whichever leads (they reconnect by themselves).
 #   COMPOSE_FILE=docker-compose.yml:deploy/compose.postgres.yml docker compose up -d --scale worker=3
 #   ftw jobs                                       # the leader, 127.0.0.1:50051
-#   ftw jobs --coordinator http://127.0.0.1:50052  # the standby's port, once it leads
+#   ftw jobs --coordinator http://127.0.0.1:50051,http://127.0.0.1:50052  # whichever leads
 # FTW_POSTGRES_PASSWORD (default ftw) is the database password; the database is on the
 # compose network only. FTW_STANDBY_PORT (default 50052) publishes the standby's gRPC.
 # SQLite to PostgreSQL: `ftw store migrate --from DIR --to postgres://...` with the

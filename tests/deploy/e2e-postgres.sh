@@ -76,7 +76,8 @@ log "killed the leader (SIGKILL) at generation $before of $jid"
 wait_until 60 "the standby serving" healthy "$standby_port"
 took=$(python3 -c "import time; print(f'{time.time() - $t0:.1f}')")
 log "the standby serves $took s after the kill (its lease: 10 s)"
-standby="http://127.0.0.1:$standby_port"
+# Clients given both addresses follow the one that listens.
+standby="http://127.0.0.1:$port,http://127.0.0.1:$standby_port"
 after=$(generation "$standby")
 [ -n "$after" ] && [ "$after" -ge "$before" ] || fail "generations lost: $before before, $after after"
 bounded "$ftw" watch "$jid" --coordinator "$standby" >/dev/null 2>&1 || fail "$jid did not succeed on the standby"

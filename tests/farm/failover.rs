@@ -234,3 +234,46 @@ first task {}",
         let _ = std::fs::remove_file(j);
     }
 }
+
+/// Issue 41: workers and clients given several coordinator addresses
+/// follow the one that listens (only a leader does): a dead address first,
+/// the coordinator second, and a job submitted, evaluated and listed
+/// through that list; a mistyped address in it is an error naming it.
+#[test]
+fn workers_and_clients_given_several_addresses_reach_the_one_that_listens() {
+    let _serial = serial();
+    let mut farm = Farm::new(None);
+    farm.start_coordinator();
+    let dead = format!("http://127.0.0.1:{}", free_port());
+    let both = format!("{dead},{}", farm.url());
+    farm.start_worker_at(1, &both);
+    let quick = quick_job_file();
+    let out = farm
+        .command(&["submit", quick.to_str().unwrap(), "--coordinator", &both])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let id = String::from_utf8(out.stdout).unwrap().trim().to_string();
+    farm.wait_succeeded(&id, 120);
+    farm.assert_result(&id, &embedded(&quick), "through two addresses");
+    let jobs = farm
+        .command(&["jobs", "--coordinator", &both])
+        .output()
+        .unwrap();
+    assert!(jobs.status.success());
+    assert!(String::from_utf8_lossy(&jobs.stdout).contains(&id));
+    let mistyped = format!("{},ftp://127.0.0.1:1", farm.url());
+    let o = farm
+        .command(&["jobs", "--coordinator", &mistyped])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("ftp://127.0.0.1:1"),
+        "{err}"
+    );
+}

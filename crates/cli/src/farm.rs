@@ -15,8 +15,11 @@ use std::time::Duration;
 #[derive(Debug, clap::Args)]
 pub struct Target {
     /// The coordinator, http://HOST:PORT or https://HOST:PORT (env
-    /// FTW_COORDINATOR; default http://127.0.0.1:50051). The token and the
-    /// CA certificate come from the environment (below).
+    /// FTW_COORDINATOR; default http://127.0.0.1:50051), or several separated
+    /// by commas (coordinators sharing one PostgreSQL database: the first that
+    /// answers, the leader, is used; a worker tries them again in turn when it
+    /// reconnects). The token and the CA certificate come from the
+    /// environment (below).
     #[arg(long, value_name = "URL")]
     coordinator: Option<String>,
 }

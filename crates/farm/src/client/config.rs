@@ -38,9 +38,27 @@ impl ClientConfig {
         }
     }
 
-    /// The endpoint (not yet connected); errors name the setting.
+    /// The addresses `coordinator` names: one, or several separated by
+    /// commas (coordinators on one PostgreSQL database, of which only the
+    /// leader listens: the first that answers is the one to talk to).
+    pub fn addresses(&self) -> Vec<&str> {
+        self.coordinator
+            .split(',')
+            .map(str::trim)
+            .filter(|a| !a.is_empty())
+            .collect()
+    }
+
+    /// The endpoint of the first address (not yet connected); errors name
+    /// the setting.
     pub fn endpoint(&self) -> Result<Endpoint, ClientError> {
-        let url = &self.coordinator;
+        let first = self.addresses().first().copied().unwrap_or("").to_string();
+        self.endpoint_for(&first)
+    }
+
+    /// The endpoint of one address.
+    fn endpoint_for(&self, url: &str) -> Result<Endpoint, ClientError> {
+        let url = &url.to_string();
         if !(url.starts_with("http://") || url.starts_with("https://")) {
             return Err(ClientError::Scheme(url.clone()));
         }
@@ -69,16 +87,31 @@ impl ClientConfig {
         Ok(endpoint)
     }
 
-    /// A connected channel.
+    /// A connected channel: to the first of the addresses that answers, in
+    /// their order (every one is checked first, so a mistyped one is an
+    /// error even when an earlier one answers).
     pub async fn channel(&self) -> Result<Channel, ClientError> {
-        let endpoint = self.endpoint()?;
-        endpoint
-            .connect()
-            .await
-            .map_err(|error| ClientError::Unreachable {
-                coordinator: self.coordinator.clone(),
-                error,
-            })
+        let addresses = self.addresses();
+        if addresses.is_empty() {
+            return Err(ClientError::Scheme(self.coordinator.clone()));
+        }
+        let endpoints = addresses
+            .iter()
+            .map(|a| self.endpoint_for(a).map(|e| (*a, e)))
+            .collect::<Result<Vec<_>, _>>()?;
+        let mut last = None;
+        for (url, endpoint) in endpoints {
+            match endpoint.connect().await {
+                Ok(channel) => return Ok(channel),
+                Err(error) => {
+                    last = Some(ClientError::Unreachable {
+                        coordinator: url.to_string(),
+                        error,
+                    })
+                }
+            }
+        }
+        Err(last.expect("at least one address was tried"))
     }
 
     /// The token interceptor.
