@@ -40,6 +40,12 @@ pub struct DesignArgs {
     /// Worker threads (default: one per core). The result does not depend on it.
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..))]
     threads: Option<u16>,
+    /// Run the job once per seed (`1..5`, both ends included, or `1,4,9`;
+    /// at most 100), each into DIR/seed-S with the job's `seed` set to S, and
+    /// report the best, the median and the worst verified ratio with their
+    /// designs (DIR/seeds.json): what a search gives, not one lucky seed.
+    #[arg(long, value_name = "SEEDS", value_parser = crate::seed_list::parse_seeds, conflicts_with = "resume")]
+    seeds: Option<crate::seed_list::SeedList>,
     /// Write into DIR even when it holds another job's result (without it,
     /// such a directory is refused; a rerun of the same job is allowed).
     #[arg(long, conflicts_with = "resume")]
@@ -150,6 +156,30 @@ impl Observer for Watcher<'_> {
             self.bar.note(&note);
         }
         self.bar.suspend(|| tracing::info!(%note, "phase"));
+    }
+}
+
+impl DesignArgs {
+    /// The job file, the output directory and the seeds (`--seeds`), when
+    /// given.
+    pub(crate) fn seeds(&self) -> Option<(&std::path::Path, &std::path::Path, &[u64])> {
+        Some((
+            self.job.as_deref()?,
+            self.out.as_deref()?,
+            self.seeds.as_ref()?.0.as_slice(),
+        ))
+    }
+
+    /// The same run of `job` into `out`, one seed's (`--seeds`).
+    pub(crate) fn one_seed(&self, job: PathBuf, out: PathBuf) -> DesignArgs {
+        DesignArgs {
+            job: Some(job),
+            out: Some(out),
+            resume: None,
+            threads: self.threads,
+            seeds: None,
+            force: self.force,
+        }
     }
 }
 

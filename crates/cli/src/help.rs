@@ -64,6 +64,9 @@ Files written in DIR:
   convergence.svg  best and mean fitness per generation
   workspace.svg    W_F next to all the arm reaches, at the verification fidelity
   run.json         timings and threads: everything that varies between runs
+With --seeds: DIR/seed-S/ holds those files of each seed's run, DIR/jobs/ the job
+with each seed set, and DIR/seeds.json every seed's verified ratio with the best,
+the median and the worst.
 A DIR that holds another job's files is refused unless --force.";
 
 /// After the options of `ftw coordinator`.

@@ -43,7 +43,9 @@ mod evaluate;
 mod farm;
 mod help;
 mod progress;
+mod seed_list;
 mod seed_study;
+mod seeds;
 mod shared;
 mod store;
 mod urdf;
@@ -125,7 +127,7 @@ fn main() -> ExitCode {
         Command::Evaluate(args) => evaluate::run(&args),
         Command::Urdf(args) => urdf::run(&args),
         Command::Convergence(args) => convergence::run(&args),
-        Command::Design(args) => design::run(&args),
+        Command::Design(args) => seeds::run(&args),
         Command::Coordinator(args) => farm::coordinator(&args),
         Command::Worker(args) => farm::worker(&args),
         Command::Health(args) => match farm::health(&args) {

@@ -496,3 +496,57 @@ fn a_pose_designs_headline_is_verified_on_orientations_the_search_never_saw() {
     let e: serde_json::Value = serde_json::from_slice(&e.stdout).unwrap();
     assert_eq!(e["ratio"].as_f64(), Some(ratio));
 }
+
+/// Issue 39: `--seeds 1..3` runs the job once per seed, each run the one a
+/// user gets from that seed alone (seed 1 is the job's own: its result.json
+/// is the plain run's, byte for byte), and seeds.json ranks them: best,
+/// median and worst verified ratio, each a run that happened.
+#[test]
+fn seeds_run_the_job_once_per_seed_and_rank_the_verified_ratios() {
+    let dir = scratch("seeds");
+    let job = quick_job();
+    let out = dir.display().to_string();
+    let o = ftw(&[
+        "design",
+        job.as_str(),
+        "--out",
+        out.as_str(),
+        "--seeds",
+        "1..3",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let last = stdout.lines().last().unwrap();
+    assert!(last.starts_with("3 seeds: best "), "{stdout}");
+    // planar3-limits.toml has seed = 1: the plain run is seed 1's.
+    assert_eq!(
+        read(&dir.join("seed-1"), "result.json"),
+        read(shared_run(), "result.json"),
+        "seed 1 is the job's own run"
+    );
+    let seeds: serde_json::Value = serde_json::from_slice(&read(&dir, "seeds.json")).unwrap();
+    let mut ratios = Vec::new();
+    for s in 1..=3u64 {
+        let r: serde_json::Value =
+            serde_json::from_slice(&read(&dir.join(format!("seed-{s}")), "result.json")).unwrap();
+        assert_eq!(r["seed"], s, "seed-{s}/result.json");
+        ratios.push((r["ratio"].as_f64().unwrap(), s));
+    }
+    ratios.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    assert_eq!(seeds["worst"]["seed"], ratios[0].1);
+    assert_eq!(seeds["median"]["seed"], ratios[1].1);
+    assert_eq!(seeds["best"]["seed"], ratios[2].1);
+    assert_eq!(seeds["best"]["ratio"].as_f64(), Some(ratios[2].0));
+    // A bad list is a one-line error naming the flag.
+    let bad = ftw(&[
+        "design",
+        job.as_str(),
+        "--out",
+        out.as_str(),
+        "--seeds",
+        "3..1",
+    ]);
+    assert_eq!(bad.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(err.contains("--seeds") && err.contains("empty"), "{err}");
+}
