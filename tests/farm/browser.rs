@@ -281,6 +281,12 @@ async fn assert_layout(b: &Client, what: &str) {
     assert!(problems.is_empty(), "{what}: {problems:#?}");
 }
 
+/// Whether the connection banner is shown.
+async fn banner_shown(b: &Client) -> bool {
+    let banner = b.find(Locator::Id("conn")).await.unwrap();
+    banner.is_displayed().await.unwrap()
+}
+
 /// The job's record by gRPC, from a thread of its own (the browser's
 /// runtime cannot block on another).
 fn job_of(farm: &Farm, id: &str) -> JobStatus {
@@ -621,12 +627,7 @@ fn in_a_real_browser_the_dashboard_logs_in_submits_watches_cancels_and_counts_wo
         })
         .await;
         assert!(
-            !b.find(Locator::Id("conn"))
-                .await
-                .unwrap()
-                .is_displayed()
-                .await
-                .unwrap(),
+            !banner_shown(&b).await,
             "a banner while the coordinator answers"
         );
         farm.kill_coordinator();
@@ -652,15 +653,7 @@ fn in_a_real_browser_the_dashboard_logs_in_submits_watches_cancels_and_counts_wo
             t == "running"
         })
         .await;
-        assert!(
-            !b.find(Locator::Id("conn"))
-                .await
-                .unwrap()
-                .is_displayed()
-                .await
-                .unwrap(),
-            "the banner after logging in again"
-        );
+        assert!(!banner_shown(&b).await, "the banner after logging in again");
 
         // Log out: the session ends and every page leads to the login form.
         click(&b, "header form.logout button").await;

@@ -254,7 +254,6 @@ pub fn run(args: &DesignArgs) -> anyhow::Result<()> {
             &job.ga,
             job.space.free_count(),
             done_before,
-            0,
             Instant::now(),
         ),
     };

@@ -465,7 +465,6 @@ pub fn design(
                 &job.ga,
                 job.space.free_count(),
                 done_before,
-                0,
                 Instant::now(),
             ),
             start: called,

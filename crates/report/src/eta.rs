@@ -101,11 +101,9 @@ fn order(phase: &Phase) -> Option<usize> {
 pub struct JobClock {
     ga: GaSettings,
     free_genes: usize,
-    /// When this run started (or resumed).
-    started: Instant,
-    /// (when, generations finished, evaluations so far) at each of the last
-    /// generations, the run's start first.
-    marks: VecDeque<(Instant, u64, u64)>,
+    /// (when, generations finished) at each of the last generations, the
+    /// run's start first.
+    marks: VecDeque<(Instant, u64)>,
     /// Generations since the best improved, at the last generation.
     stall: u64,
     /// The phase after the search that runs, and since when.
@@ -117,19 +115,17 @@ pub struct JobClock {
 impl JobClock {
     /// A clock for a run of a job with GA settings `ga` and `free_genes`
     /// genes, started at `now` with `generations_done` generations already
-    /// finished (a resumed run) and `evaluations` evaluations made.
+    /// finished (a resumed run).
     pub fn new(
         ga: &GaSettings,
         free_genes: usize,
         generations_done: u64,
-        evaluations: u64,
         now: Instant,
     ) -> JobClock {
         JobClock {
             ga: *ga,
             free_genes,
-            started: now,
-            marks: VecDeque::from([(now, generations_done, evaluations)]),
+            marks: VecDeque::from([(now, generations_done)]),
             stall: 0,
             phase: None,
             per_evaluation: None,
@@ -155,8 +151,7 @@ impl JobClock {
         now: Instant,
     ) {
         self.stall = state.stall as u64;
-        self.marks
-            .push_back((now, state.generation + 1, evaluations));
+        self.marks.push_back((now, state.generation + 1));
         // The first generation of a run carries its seeding and start-up:
         // once there are enough, the pace is of the later ones only.
         while self.marks.len() > PACE_WINDOW + 1 {
@@ -175,17 +170,11 @@ impl JobClock {
         };
     }
 
-    /// Seconds per search evaluation, as measured (`None` before the first
-    /// generation).
-    pub fn seconds_per_evaluation(&self) -> Option<f64> {
-        self.per_evaluation
-    }
-
     /// The time left at `now`; `None` before the run's first generation (no
     /// pace yet).
     pub fn eta(&self, now: Instant) -> Option<Eta> {
         let per_evaluation = self.per_evaluation?;
-        let (&(t0, g0, _), &(t1, g1, _)) = (self.marks.front()?, self.marks.back()?);
+        let (&(t0, g0), &(t1, g1)) = (self.marks.front()?, self.marks.back()?);
         let max = self.ga.max_generations as u64;
         let since_last = now.duration_since(t1).as_secs_f64();
         let phases = after_search(&self.ga, self.free_genes);
@@ -229,11 +218,6 @@ impl JobClock {
             at_least: search(left_least, fastest) + after_lo * per_evaluation,
             at_most: search(left_most, pace) + after_hi * per_evaluation,
         })
-    }
-
-    /// Seconds since this run started.
-    pub fn elapsed(&self, now: Instant) -> f64 {
-        now.duration_since(self.started).as_secs_f64()
     }
 }
 
@@ -283,7 +267,7 @@ mod tests {
     #[test]
     fn the_range_runs_from_the_stall_to_the_cap_plus_the_phases_after() {
         let t = Instant::now();
-        let mut clock = JobClock::new(&ga(), 2, 0, 0, t);
+        let mut clock = JobClock::new(&ga(), 2, 0, t);
         assert!(clock.eta(t).is_none(), "no pace yet");
         for g in 0..4 {
             let now = t + Duration::from_secs(2 * (g + 1));
@@ -309,7 +293,7 @@ mod tests {
     #[test]
     fn the_phases_after_the_search_count_down_and_none_is_left_out() {
         let t = Instant::now();
-        let mut clock = JobClock::new(&ga(), 2, 0, 0, t);
+        let mut clock = JobClock::new(&ga(), 2, 0, t);
         for g in 0..20 {
             clock.generation(
                 &state(g, 0),

@@ -217,7 +217,6 @@ fn drive(ctx: &JobContext, handle: &JobHandle, row: &JobRow) -> Result<bool, Job
             &job.ga,
             job.space.free_count(),
             row.generations_done,
-            0,
             std::time::Instant::now(),
         ),
     };

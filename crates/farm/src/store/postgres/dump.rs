@@ -3,8 +3,8 @@
 //! transaction, so the copy is of one moment), and written into an empty
 //! store as it was, in one transaction.
 
-use super::super::record::{check_digest, format_name, state_code, Dump};
-use super::{job_of, PostgresStore, COLUMNS};
+use super::super::record::{check_digest, Dump};
+use super::{insert_job_row, job_of, PostgresStore, COLUMNS};
 use crate::store::StoreError;
 
 impl PostgresStore {
@@ -84,31 +84,7 @@ impl PostgresStore {
         self.conn.call(move |c| {
             let mut tx = c.transaction()?;
             for (seq, row, digest) in &dump.jobs {
-                tx.execute(
-                    &format!(
-                        "INSERT INTO jobs (seq, {COLUMNS}) VALUES ($1, $2, $3, $4, $5, $6, $7,
-                             $8, $9, $10, $11, $12, $13, $14, $15, $16, $17)"
-                    ),
-                    &[
-                        seq,
-                        &row.id,
-                        &row.name,
-                        &row.spec,
-                        &format_name(row.format),
-                        &state_code(row.state),
-                        &(row.seed as i64),
-                        &(row.generations_done as i64),
-                        &(row.max_generations as i64),
-                        &row.best_fitness,
-                        &row.error,
-                        &row.created,
-                        &row.updated,
-                        &row.verified.as_ref().map(|v| v.ratio),
-                        &row.verified.as_ref().map(|v| v.fidelity.clone()),
-                        &row.phase,
-                        digest,
-                    ],
-                )?;
+                insert_job_row(&mut tx, *seq, row, digest)?;
             }
             for (job, generation, text, digest) in &dump.generations {
                 tx.execute(

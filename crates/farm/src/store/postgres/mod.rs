@@ -268,6 +268,42 @@ impl PostgresStore {
     }
 }
 
+/// Writes every column of job row `row`, number `seq`, with its `digest`
+/// (a new job's, and a migrated one's).
+fn insert_job_row(
+    tx: &mut postgres::Transaction<'_>,
+    seq: i64,
+    row: &JobRow,
+    digest: &str,
+) -> Result<(), postgres::Error> {
+    tx.execute(
+        &format!(
+            "INSERT INTO jobs (seq, {COLUMNS})
+             VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, $13, $14, $15, $16, $17)"
+        ),
+        &[
+            &seq,
+            &row.id,
+            &row.name,
+            &row.spec,
+            &format_name(row.format),
+            &state_code(row.state),
+            &(row.seed as i64),
+            &(row.generations_done as i64),
+            &(row.max_generations as i64),
+            &row.best_fitness,
+            &row.error,
+            &row.created,
+            &row.updated,
+            &row.verified.as_ref().map(|v| v.ratio),
+            &row.verified.as_ref().map(|v| v.fidelity.clone()),
+            &row.phase,
+            &digest,
+        ],
+    )?;
+    Ok(())
+}
+
 impl JobStore for PostgresStore {
     fn insert_job(&self, job: NewJob<'_>) -> Result<JobRow, StoreError> {
         let (name, spec) = (job.name.to_string(), job.spec.to_string());
@@ -299,31 +335,7 @@ impl JobStore for PostgresStore {
                 created: t,
                 updated: t,
             };
-            tx.execute(
-                &format!(
-                    "INSERT INTO jobs (seq, {COLUMNS})
-                     VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, $13, $14, $15, $16, $17)"
-                ),
-                &[
-                    &seq,
-                    &row.id,
-                    &row.name,
-                    &row.spec,
-                    &format_name(row.format),
-                    &state_code(row.state),
-                    &(row.seed as i64),
-                    &(row.generations_done as i64),
-                    &(row.max_generations as i64),
-                    &row.best_fitness,
-                    &row.error,
-                    &row.created,
-                    &row.updated,
-                    &None::<f64>,
-                    &None::<String>,
-                    &row.phase,
-                    &job_digest(&row),
-                ],
-            )?;
+            insert_job_row(&mut tx, seq, &row, &job_digest(&row))?;
             tx.commit()?;
             Ok(row)
         })
