@@ -195,6 +195,16 @@ pub fn coordinator(args: &CoordinatorArgs) -> anyhow::Result<()> {
     config.worker_token = std::env::var("FTW_WORKER_TOKEN")
         .ok()
         .filter(|t| !t.is_empty());
+    if let Some(path) = std::env::var_os("FTW_WORKER_CREDENTIALS").filter(|p| !p.is_empty()) {
+        let text = std::fs::read_to_string(&path).map_err(|e| {
+            anyhow::anyhow!(
+                "FTW_WORKER_CREDENTIALS: cannot read {}: {e}",
+                std::path::Path::new(&path).display()
+            )
+        })?;
+        config.worker_credentials = ftw_farm::read_credentials(&text, ftw_farm::MIN_TOKEN_CHARS)
+            .map_err(anyhow::Error::msg)?;
+    }
     config.tls = tls;
     config.lease = Duration::from_secs(args.lease_seconds);
     config.max_running_jobs = usize::from(args.max_jobs);

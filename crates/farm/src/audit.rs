@@ -1,11 +1,20 @@
-//! Results are not taken on faith: they are audited. A worker session's
-//! first [`PROBATION`] results and every [`AUDIT_EVERY`]-th after them (the
-//! sampling rule, [`is_audited`]) are recomputed on the coordinator exactly
-//! as a worker computes them (`evaluation.rs`) and compared bit for bit
-//! before they are used; a mismatch quarantines the session (its stream is
-//! closed, its results of the batch are thrown away and evaluated again
-//! elsewhere). Honest workers give identical bits, so an audit never
-//! changes a result.
+//! Results are not taken on faith: they are audited. Every one of a
+//! worker session's first [`PROBATION`] results, and each later one with
+//! probability [`AUDIT_FRACTION`] drawn from a secret random stream (the
+//! thread's ChaCha generator, seeded by the operating system: a worker
+//! cannot tell which of its answers will be checked), is recomputed on the
+//! coordinator exactly as a worker computes it (`evaluation.rs`) and
+//! compared bit for bit before it is used. A mismatch quarantines the
+//! worker's identity (`dispatch/identity.rs`), not only the session, and
+//! every answer of that identity that a job has not yet confirmed is thrown
+//! away and computed again (`job/confirm.rs`). Honest workers give
+//! identical bits, so an audit never changes a result.
+//!
+//! A job also confirms what it used: at the end of each generation one
+//! answer drawn at random from each identity's unconfirmed answers of the
+//! job is rechecked ([`recheck`]), a clean one confirming that identity's
+//! set, and a job writes its result only when every answer is confirmed
+//! and its final sizes are computed here ([`compute_here`]).
 //!
 //! A recomputation costs the coordinator what the task cost the worker, and
 //! a liar chooses both the tasks (heavy `Evaluate` calls) and the answers
@@ -29,9 +38,9 @@ use tokio::sync::Semaphore;
 /// Results a new worker session must have audited before its results are
 /// only sampled: every one of its first [`PROBATION`] results.
 pub const PROBATION: u64 = 4;
-/// After probation, every [`AUDIT_EVERY`]-th result of a worker session is
-/// audited (2%).
-pub const AUDIT_EVERY: u64 = 50;
+/// After probation, each result of a worker session is audited with this
+/// probability, drawn in secret (2%).
+pub const AUDIT_FRACTION: f64 = 0.02;
 
 /// Most rechecks computing at once in a coordinator process (two cores'
 /// worth, however many answers wait to be checked).
@@ -40,12 +49,25 @@ pub const RECHECK_MAX_RUNNING: usize = 2;
 /// The permits of the running rechecks.
 static RECHECKS: Semaphore = Semaphore::const_new(RECHECK_MAX_RUNNING);
 
+/// What the audit made of a delivery.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Verdict {
+    /// Recomputed here and equal: the answer is confirmed.
+    Confirmed,
+    /// Not sampled: the answer is used unconfirmed until its job confirms
+    /// it (`job/confirm.rs`).
+    Unchecked,
+    /// Recomputed here and different: the worker's identity is quarantined
+    /// and the answer must not be used.
+    Lie,
+}
+
 /// True when the delivery is to be audited before its answer is used: its
-/// session's first [`PROBATION`] results and every [`AUDIT_EVERY`]-th.
-pub(crate) fn is_audited(delivery: &Delivery) -> bool {
-    let n = delivery.accepted;
-    // `checked_rem`, not `is_multiple_of`: that needs Rust 1.87, FTW 1.85.
-    n <= PROBATION || n.checked_rem(AUDIT_EVERY) == Some(0)
+/// session's first [`PROBATION`] results, and each later one with
+/// probability [`AUDIT_FRACTION`] from a secret stream.
+fn is_sampled(delivery: &Delivery) -> bool {
+    use rand::Rng;
+    delivery.accepted <= PROBATION || rand::thread_rng().gen_bool(AUDIT_FRACTION)
 }
 
 /// The evaluation of `robot` under `settings`, as a worker computes it.
@@ -98,16 +120,16 @@ fn block_on<F: Future>(future: F) -> F::Output {
 }
 
 /// Audits a delivery if the sampling rule picks it, waiting (blocking this
-/// thread) for a recheck permit; on a mismatch quarantines its worker and
-/// returns false (the answer must not be used).
+/// thread) for a recheck permit; on a mismatch quarantines its worker's
+/// identity.
 pub(crate) fn accept(
     dispatcher: &Dispatcher,
     delivery: &Delivery,
     robot: &proto::Robot,
     settings: proto::EstimatorSettings,
-) -> bool {
-    if !is_audited(delivery) {
-        return true;
+) -> Verdict {
+    if !is_sampled(delivery) {
+        return Verdict::Unchecked;
     }
     // The semaphore is never closed.
     let _permit = block_on(RECHECKS.acquire()).ok();
@@ -121,15 +143,15 @@ pub(crate) async fn accept_async(
     delivery: Delivery,
     robot: proto::Robot,
     settings: proto::EstimatorSettings,
-) -> Result<(bool, Delivery), tokio::task::JoinError> {
-    if !is_audited(&delivery) {
-        return Ok((true, delivery));
+) -> Result<(Verdict, Delivery), tokio::task::JoinError> {
+    if !is_sampled(&delivery) {
+        return Ok((Verdict::Unchecked, delivery));
     }
     let permit = RECHECKS.acquire().await.ok();
     tokio::task::spawn_blocking(move || {
         let _permit = permit;
-        let fine = check(&dispatcher, &delivery, &robot, settings);
-        (fine, delivery)
+        let verdict = check(&dispatcher, &delivery, &robot, settings);
+        (verdict, delivery)
     })
     .await
 }
@@ -140,10 +162,10 @@ fn check(
     delivery: &Delivery,
     robot: &proto::Robot,
     settings: proto::EstimatorSettings,
-) -> bool {
+) -> Verdict {
     let truth = recompute(robot, settings);
     if same_bits(&truth, &delivery.evaluation) {
-        return true;
+        return Verdict::Confirmed;
     }
     metrics::counter!("ftw_workers_quarantined_total").increment(1);
     dispatcher.quarantine(
@@ -153,27 +175,58 @@ fn check(
             delivery.evaluation, truth
         ),
     );
-    false
+    Verdict::Lie
+}
+
+/// True when `claimed` is what a worker computes for `robot` under
+/// `settings`: the recomputation of a job's confirmation (`job/confirm.rs`),
+/// on the calling thread, under a recheck permit.
+pub(crate) fn recheck(
+    robot: &proto::Robot,
+    settings: proto::EstimatorSettings,
+    claimed: &Evaluation,
+) -> bool {
+    let _permit = block_on(RECHECKS.acquire()).ok();
+    same_bits(&recompute(robot, settings), claimed)
+}
+
+/// The evaluation of `robot` computed here, under a recheck permit: the
+/// sizes a job's result files state are the coordinator's own.
+pub(crate) fn compute_here(robot: &proto::Robot, settings: proto::EstimatorSettings) -> Evaluation {
+    let _permit = block_on(RECHECKS.acquire()).ok();
+    recompute(robot, settings)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
+    fn delivery(accepted: u64) -> Delivery {
+        Delivery {
+            tag: 0,
+            evaluation: Err(ftw_designer::EvalError::Estimate(String::new())),
+            worker: 1,
+            identity: Arc::from("w"),
+            accepted,
+        }
+    }
+
     #[test]
-    fn probation_then_a_two_percent_sample_is_audited() {
-        let marks: Vec<bool> = (1..=200)
-            .map(|accepted| {
-                is_audited(&Delivery {
-                    tag: 0,
-                    evaluation: Err(ftw_designer::EvalError::Estimate(String::new())),
-                    worker: 1,
-                    accepted,
-                })
-            })
+    fn probation_then_a_secret_two_percent_sample_is_audited() {
+        assert!(
+            (1..=PROBATION).all(|n| is_sampled(&delivery(n))),
+            "probation"
+        );
+        // 100,000 draws: 2,000 expected, sd 44.
+        let sampled = (0..100_000)
+            .filter(|i| is_sampled(&delivery(PROBATION + 1 + i)))
+            .count();
+        assert!((1700..=2300).contains(&sampled), "{sampled} of 100,000");
+        // Not a schedule: no fixed period.
+        let marks: Vec<u64> = (PROBATION + 1..PROBATION + 5001)
+            .filter(|&n| is_sampled(&delivery(n)))
             .collect();
-        assert!(marks[..PROBATION as usize].iter().all(|&v| v), "probation");
-        let sampled = marks[PROBATION as usize..].iter().filter(|&&v| v).count();
-        assert_eq!(sampled, 4, "every 50th of results 5..=200");
+        let gaps: std::collections::HashSet<u64> = marks.windows(2).map(|w| w[1] - w[0]).collect();
+        assert!(gaps.len() > 5, "gaps {gaps:?}");
     }
 }

@@ -54,6 +54,10 @@ pub struct CoordinatorConfig {
     /// The worker token (`FTW_WORKER_TOKEN`: worker service), if any;
     /// required, and different, when `token` is set.
     pub worker_token: Option<String>,
+    /// Workers' own credentials, (identity, token) (`FTW_WORKER_CREDENTIALS`,
+    /// read by [`crate::read_credentials`]): a session that presents one
+    /// carries that identity beyond the session.
+    pub worker_credentials: Vec<(String, String)>,
     /// TLS certificate and key (PEM), if any.
     pub tls: Option<(PathBuf, PathBuf)>,
     /// A lease not renewed for this long is taken back.
@@ -119,6 +123,7 @@ impl CoordinatorConfig {
             http: None,
             token: None,
             worker_token: None,
+            worker_credentials: Vec::new(),
             tls: None,
             lease: Duration::from_secs(15),
             heartbeat: Duration::from_secs(2),

@@ -95,7 +95,22 @@ pub fn check_tokens(config: &CoordinatorConfig) -> Result<(), ServeError> {
     fn set(t: &Option<String>) -> Option<&str> {
         t.as_deref().filter(|t| !t.is_empty())
     }
+    if let Some(c) = set(&config.token) {
+        if config.worker_credentials.iter().any(|(_, t)| t == c) {
+            return Err(ServeError::Tokens(
+                "FTW_WORKER_CREDENTIALS: a worker's token must differ from FTW_TOKEN",
+            ));
+        }
+    }
+    if let Some(w) = set(&config.worker_token) {
+        if config.worker_credentials.iter().any(|(_, t)| t == w) {
+            return Err(ServeError::Tokens(
+                "FTW_WORKER_CREDENTIALS: a worker's own token must differ from FTW_WORKER_TOKEN",
+            ));
+        }
+    }
     match (set(&config.token), set(&config.worker_token)) {
+        (Some(_), None) if !config.worker_credentials.is_empty() => Ok(()),
         (Some(_), None) => Err(ServeError::Tokens(
             "FTW_WORKER_TOKEN: required when FTW_TOKEN is set: workers get a token of their own \
              (a client token cannot open a worker session, a worker token cannot submit)",
@@ -173,7 +188,8 @@ pub async fn serve_started(
     let reflection = reflection_builder().build_v1()?;
     let reflection_v1alpha = reflection_builder().build_v1alpha()?;
     let check = TokenCheck::new(config.token.clone(), "FTW_TOKEN");
-    let worker_check = TokenCheck::new(config.worker_token.clone(), "FTW_WORKER_TOKEN");
+    let worker_check = TokenCheck::new(config.worker_token.clone(), "FTW_WORKER_TOKEN")
+        .with_credentials(&config.worker_credentials);
     let jobs = JobServiceServer::new(Jobs(coordinator.clone()))
         .max_decoding_message_size(MAX_MESSAGE_BYTES);
     let workers = WorkerServiceServer::new(Workers {
@@ -218,6 +234,7 @@ pub async fn serve_started(
         target: crate::protocol::SERVICE_LOG,
         token = check.is_enabled(),
         worker_token = worker_check.is_enabled(),
+        worker_credentials = config.worker_credentials.len(),
         storage = ?config.storage,
         "coordinator listening: {}",
         listening.join(", ")

@@ -79,10 +79,11 @@ pub(crate) async fn evaluate_call(
     );
     match tokio::time::timeout(EVALUATE_MAX_WAIT, rx.recv()).await {
         Ok(Some(d)) => {
-            let (fine, d) = audit::accept_async(dispatcher.clone(), d, wire_robot, wire_settings)
-                .await
-                .map_err(|e| Status::internal(e.to_string()))?;
-            let checked = fine.then_some(d.evaluation);
+            let (verdict, d) =
+                audit::accept_async(dispatcher.clone(), d, wire_robot, wire_settings)
+                    .await
+                    .map_err(|e| Status::internal(e.to_string()))?;
+            let checked = (verdict != audit::Verdict::Lie).then_some(d.evaluation);
             checked.ok_or_else(|| {
                 Status::unavailable(
                     "Evaluate: the worker's answer failed the coordinator's check (the worker is \

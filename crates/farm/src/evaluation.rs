@@ -20,7 +20,7 @@ enum TaskError {
 }
 
 /// Evaluates one task exactly as the embedded designer would.
-pub(crate) fn evaluate_task(task: &proto::Task) -> proto::task_result::Outcome {
+pub fn evaluate_task(task: &proto::Task) -> proto::task_result::Outcome {
     let robot = task.robot.as_ref().ok_or(WireError::Missing("robot"));
     let settings = task.settings.as_ref().ok_or(WireError::Missing("settings"));
     let outcome = robot

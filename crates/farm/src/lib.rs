@@ -78,14 +78,15 @@ mod store;
 mod worker;
 mod worker_service;
 
-pub use audit::RECHECK_MAX_RUNNING;
-pub use auth::{AddToken, TokenError};
+pub use audit::{AUDIT_FRACTION, PROBATION, RECHECK_MAX_RUNNING};
+pub use auth::{read_credentials, AddToken, TokenError};
 pub use client::{
     ClientConfig, ClientError, Evaluated, FarmClient, JobClient, JobEvent, JobResult, JobStatus,
     ResultFile, Watch, DEFAULT_COORDINATOR,
 };
 pub use config::{CoordinatorConfig, Lead, Storage};
 pub use coordinator::{serve, ServeError, MIN_TOKEN_CHARS};
+pub use dispatch::{SESSION_BURST, SESSION_REFILL};
 pub use evaluate_call::{EVALUATE_MAX_WAIT, EVALUATE_MAX_WAITING};
 pub use grpc_incoming::{GRPC_MAX_CONNECTIONS, GRPC_PREFACE_TIMEOUT};
 pub use http_thread::{HTTP_HEADER_TIMEOUT, HTTP_MAX_CONNECTIONS};
@@ -112,5 +113,6 @@ pub mod internals {
     pub use crate::convert::{robot_to_proto, settings_to_proto};
     pub use crate::coordinator::serve_started;
     pub use crate::dispatch::{DispatchStats, Dispatcher, Reply, TaskSpec};
+    pub use crate::evaluation::evaluate_task;
     pub use crate::state::Coordinator;
 }

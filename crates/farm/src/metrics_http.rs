@@ -12,7 +12,7 @@ use metrics_exporter_prometheus::{PrometheusBuilder, PrometheusHandle};
 use std::net::SocketAddr;
 
 /// The series the coordinator exports: name, kind, help.
-const SERIES: [(&str, Kind, &str); 9] = [
+const SERIES: [(&str, Kind, &str); 12] = [
     (
         "ftw_tasks_queued",
         Kind::Gauge,
@@ -47,7 +47,22 @@ const SERIES: [(&str, Kind, &str); 9] = [
     (
         "ftw_workers_quarantined_total",
         Kind::Counter,
-        "Worker sessions ended because an answer differed from the coordinator's check",
+        "Worker answers that differed from the coordinator's check (each quarantines its worker's identity)",
+    ),
+    (
+        "ftw_worker_sessions_refused_total",
+        Kind::Counter,
+        "Worker sessions refused at their start (a quarantined identity, or too many new sessions)",
+    ),
+    (
+        "ftw_answers_discarded_total",
+        Kind::Counter,
+        "Unconfirmed answers of a quarantined identity thrown away by jobs and computed again",
+    ),
+    (
+        "ftw_job_rewinds_total",
+        Kind::Counter,
+        "Jobs that went back to their last confirmed generation after a quarantine",
     ),
     (
         "ftw_jobs",

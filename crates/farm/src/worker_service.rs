@@ -55,6 +55,24 @@ impl WorkerService for Workers {
         let peer = request
             .remote_addr()
             .map_or_else(|| "?".to_string(), |a| a.to_string());
+        // Its own credential's name, else the host it connects from.
+        let identity: Arc<str> = match request.extensions().get::<crate::auth::WorkerIdentity>() {
+            Some(i) => i.0.clone(),
+            None => Arc::from(crate::dispatch::address_identity(&peer)),
+        };
+        // Before anything is read: a quarantined identity, or one opening
+        // sessions too fast, gets nothing.
+        if let Err(refusal) = self.state.dispatcher().admit_session(&identity) {
+            metrics::counter!("ftw_worker_sessions_refused_total").increment(1);
+            return Err(match refusal {
+                crate::dispatch::Refusal::Quarantined(_) => {
+                    Status::permission_denied(refusal.to_string())
+                }
+                crate::dispatch::Refusal::TooMany { .. } => {
+                    Status::resource_exhausted(refusal.to_string())
+                }
+            });
+        }
         let mut inbound = request.into_inner();
         let hello = match inbound.message().await? {
             Some(proto::WorkerMessage {
@@ -102,6 +120,7 @@ impl WorkerService for Workers {
         let id = c.dispatcher().add_worker(
             crate::dispatch::WorkerHello {
                 name: name.clone(),
+                identity,
                 address: peer.clone(),
                 capacity: hello.capacity as usize,
                 lease_ahead: hello.lease_ahead,

@@ -16,6 +16,8 @@ pub struct Delivery {
     pub evaluation: Evaluation,
     /// The worker session that sent it.
     pub worker: u64,
+    /// Who that session is (`identity.rs`).
+    pub identity: std::sync::Arc<str>,
     /// The session's accepted results so far: 1 for its first.
     pub accepted: u64,
 }

@@ -4,6 +4,7 @@
 
 use super::backup::straggler;
 use super::delivery::{Delivery, Reply};
+use super::identity::{Identities, Refusal};
 use super::queue::{JobQueues, RoundRobin};
 use super::task::{Lease, Released, TaskEntry, TaskSpec, TaskState};
 use super::workers::{least_loaded, WorkerChannel, WorkerEntry, WorkerHello, WorkerStatus};
@@ -30,6 +31,8 @@ struct State {
     /// Whether this coordinator has leased a task yet (its first lease is
     /// logged: how long a standby that took the lead needs to serve).
     leased_any: bool,
+    /// The quarantined identities and the session buckets.
+    identities: Identities,
 }
 
 /// Why a worker's result was not accepted.
@@ -108,6 +111,7 @@ impl Dispatcher {
                 backups: 0,
                 mean_task: 0.0,
                 leased_any: false,
+                identities: Identities::new(),
             }),
             lease,
         }
@@ -177,22 +181,53 @@ impl Dispatcher {
         self.pump(&mut s);
     }
 
-    /// Ends a worker session whose result did not match its audit: its
-    /// stream is closed with `PERMISSION_DENIED`, its leases go back to the
-    /// queue, and nothing more is leased to it (a new session starts on
-    /// probation again).
+    /// A session of `identity` may open now, or the reason it may not
+    /// (quarantined, or too many new sessions: `identity.rs`).
+    pub fn admit_session(&self, identity: &std::sync::Arc<str>) -> Result<(), Refusal> {
+        self.lock().identities.admit(identity, Instant::now())
+    }
+
+    /// True when `identity` was caught lying.
+    pub fn is_quarantined(&self, identity: &str) -> bool {
+        self.lock().identities.is_quarantined(identity)
+    }
+
+    /// Quarantines the identity of the worker session whose result did not
+    /// match its audit ([`Dispatcher::quarantine_identity`]).
     pub fn quarantine(&self, worker: u64, reason: &str) {
+        let identity = self.lock().workers.get(&worker).map(|w| w.identity.clone());
+        if let Some(identity) = identity {
+            self.quarantine_identity(&identity, reason);
+        }
+    }
+
+    /// Quarantines `identity` for the life of this process: every session
+    /// it has is closed with `PERMISSION_DENIED`, their leases go back to
+    /// the queue, and a new session of it is refused. The jobs throw away
+    /// its answers that were not yet confirmed (`job/confirm.rs`).
+    pub fn quarantine_identity(&self, identity: &std::sync::Arc<str>, reason: &str) {
         let mut s = self.lock();
-        if let Some(w) = s.workers.remove(&worker) {
+        if s.identities.quarantine(identity, reason) {
             s.quarantined += 1;
-            let _ = w.channel.send(Err(tonic::Status::permission_denied(format!(
-                "quarantined: {reason}"
-            ))));
-            let n = w.holding.len();
-            for t in w.holding {
-                Self::release(&mut s, t, worker);
+            tracing::error!(identity = %crate::peer_text::echoed(identity), reason, "worker identity quarantined");
+        }
+        let sessions: Vec<u64> = s
+            .workers
+            .iter()
+            .filter(|(_, w)| w.identity == *identity)
+            .map(|(&id, _)| id)
+            .collect();
+        for worker in sessions {
+            if let Some(w) = s.workers.remove(&worker) {
+                let _ = w.channel.send(Err(tonic::Status::permission_denied(format!(
+                    "quarantined: {reason}"
+                ))));
+                let n = w.holding.len();
+                for t in w.holding {
+                    Self::release(&mut s, t, worker);
+                }
+                tracing::error!(worker, name = %crate::peer_text::echoed(&w.name), requeued = n, "worker session closed: its identity is quarantined");
             }
-            tracing::error!(worker, name = %crate::peer_text::echoed(&w.name), requeued = n, reason, "worker quarantined");
         }
         self.pump(&mut s);
     }
@@ -285,7 +320,9 @@ impl Dispatcher {
             }
         }
         let mut accepted = 0;
+        let mut identity: std::sync::Arc<str> = std::sync::Arc::from("");
         if let Some(w) = s.workers.get_mut(&worker) {
+            identity = w.identity.clone();
             w.holding.remove(&id);
             w.accepted += 1;
             w.last_seen = arrived;
@@ -309,6 +346,7 @@ impl Dispatcher {
             tag: entry.tag,
             evaluation,
             worker,
+            identity,
             accepted,
         });
         self.pump(&mut s);
@@ -575,6 +613,7 @@ mod tests {
         let (tx, rx) = unbounded_channel();
         let hello = WorkerHello {
             address: "127.0.0.1:1".into(),
+            identity: std::sync::Arc::from(name),
             name: name.into(),
             capacity,
             lease_ahead: false,
@@ -852,6 +891,7 @@ mod tests {
         let (tx, mut rx) = unbounded_channel();
         let hello = WorkerHello {
             address: "127.0.0.1:1".into(),
+            identity: std::sync::Arc::from("far"),
             name: "far".into(),
             capacity: 2,
             lease_ahead: true,

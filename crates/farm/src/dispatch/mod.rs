@@ -24,7 +24,10 @@
 //! - cancelling a job withdraws its queued tasks and tells the workers that
 //!   hold its leased ones to drop them;
 //! - each delivery says how many results its worker session has had
-//!   accepted, so that the submitter can audit a sample (`audit.rs`).
+//!   accepted and who the worker is, so that the submitter can audit a
+//!   sample (`audit.rs`); an identity caught lying is quarantined with
+//!   every session it has, and new sessions are rate limited
+//!   (`identity.rs`).
 //!
 //! The life of a task, in one place ([`task::TaskState`]; the life of a job
 //! is in `job_state.rs`). A task is QUEUED or LEASED, and a lease can
@@ -73,6 +76,7 @@
 mod backup;
 mod delivery;
 mod dispatcher;
+mod identity;
 mod queue;
 mod task;
 mod window;
@@ -80,6 +84,7 @@ mod workers;
 
 pub use delivery::Delivery;
 pub use dispatcher::{Dispatcher, Rejection};
+pub use identity::{address_identity, Refusal, SESSION_BURST, SESSION_REFILL};
 pub use task::TaskSpec;
 pub use workers::{WorkerHello, WorkerStatus};
 /// What the farm benchmarks name besides (feature `internals`).

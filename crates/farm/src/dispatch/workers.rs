@@ -16,6 +16,9 @@ pub type WorkerChannel = UnboundedSender<Result<proto::CoordinatorMessage, tonic
 pub struct WorkerHello {
     /// Its name in logs.
     pub name: String,
+    /// Who it is beyond this session (`identity.rs`): its credential's
+    /// name, or `address:HOST`.
+    pub identity: std::sync::Arc<str>,
     /// The address its connection comes from (`?` when unknown).
     pub address: String,
     /// Tasks it evaluates at once.
@@ -68,6 +71,7 @@ pub(super) fn cancel_message(task_id: u64) -> proto::CoordinatorMessage {
 /// One worker session.
 pub(super) struct WorkerEntry {
     pub(super) name: String,
+    pub(super) identity: std::sync::Arc<str>,
     pub(super) address: String,
     pub(super) window: Window,
     /// Results accepted from this session.
@@ -93,6 +97,7 @@ impl WorkerEntry {
     pub(super) fn new(hello: WorkerHello, channel: WorkerChannel) -> WorkerEntry {
         WorkerEntry {
             name: hello.name,
+            identity: hello.identity,
             address: hello.address,
             window: Window::new(hello.capacity, hello.lease_ahead),
             accepted: 0,

@@ -5,8 +5,9 @@
 //! output of `evaluate_robot` on a worker, and a lost task is sent again
 //! until it has one, the GA sees the same fitnesses as `ftw design`.
 
+use super::confirm::{Confirmations, Harvest, Unconfirmed};
 use super::{JobContext, JobHandle};
-use crate::audit;
+use crate::audit::{self, Verdict};
 use crate::convert::{robot_to_proto, settings_to_proto};
 use crate::dispatch::{Dispatcher, TaskSpec};
 use crate::proto;
@@ -16,12 +17,23 @@ use ftw_spec::DesignJob;
 use ftw_workspace::EstimatorSettings;
 use std::collections::{HashMap, HashSet};
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::{mpsc, Mutex};
+use std::sync::{mpsc, Arc, Mutex};
 use std::time::{Duration, Instant};
 
+/// What receives each answer of a batch: its tag, the answer, and the
+/// identity that gave it when the audit did not confirm it.
+pub(crate) type OnResult<'a> = dyn FnMut(usize, &Evaluation, Option<&Arc<str>>) + 'a;
+
 /// Evaluates tasks on the farm until every one has a result; `None` when the
-/// wait was cancelled. Tasks whose reply was lost (they were withdrawn) are
-/// sent again, so the answer never depends on which worker died.
+/// wait was cancelled. Tasks whose reply was lost are sent again, so the
+/// answer never depends on which worker died. Each answer reaches
+/// `on_result` once the batch is done, with the identity of the worker that
+/// gave it when the audit did not confirm it (`None`: confirmed).
+///
+/// An answer that fails its audit quarantines its worker's identity; that
+/// identity's answers of this batch taken unchecked are thrown away, and
+/// only they (and answers of an identity quarantined meanwhile) are sent
+/// again: the other workers' tasks stay where they are.
 pub(crate) fn evaluate_on_farm(
     dispatcher: &Dispatcher,
     job_id: &str,
@@ -29,22 +41,19 @@ pub(crate) fn evaluate_on_farm(
     settings: &EstimatorSettings,
     robots: Vec<(usize, proto::Robot)>,
     cancel: &dyn Fn() -> bool,
-    on_result: &mut dyn FnMut(usize, &Evaluation),
+    on_result: &mut OnResult<'_>,
 ) -> Option<HashMap<usize, Evaluation>> {
     let robots: HashMap<usize, proto::Robot> = robots.into_iter().collect();
     let wire_settings = settings_to_proto(settings);
     let mut pending: HashSet<usize> = robots.keys().copied().collect();
     let mut done = HashMap::new();
-    // Answers taken without an audit, by worker: held back from `on_result`
-    // (the store) until the batch ends, since a later audit may show their
-    // worker lying.
-    let mut unchecked: HashMap<usize, u64> = HashMap::new();
-    while !pending.is_empty() {
-        if cancel() {
-            return None;
-        }
-        let (tx, rx) = mpsc::channel();
-        let mut tags: Vec<usize> = pending.iter().copied().collect();
+    // Answers taken without an audit, by identity: held back from
+    // `on_result` until the batch ends, since a later audit may show their
+    // identity lying.
+    let mut unchecked: HashMap<usize, Arc<str>> = HashMap::new();
+    // One channel for the batch and for what is sent again.
+    let (tx, rx) = mpsc::channel();
+    let send = |tags: &mut Vec<usize>| {
         tags.sort_unstable();
         let tasks = tags
             .iter()
@@ -53,56 +62,73 @@ pub(crate) fn evaluate_on_farm(
                 robot: robots[&tag].clone(),
             })
             .collect();
-        dispatcher.submit(job_id, generation, wire_settings, tasks, tx);
-        loop {
+        dispatcher.submit(job_id, generation, wire_settings, tasks, tx.clone());
+    };
+    send(&mut pending.iter().copied().collect());
+    loop {
+        while !pending.is_empty() {
             if cancel() {
                 dispatcher.cancel_job(job_id);
                 return None;
             }
-            match rx.recv_timeout(Duration::from_millis(200)) {
-                Ok(d) => {
-                    if !pending.contains(&d.tag) {
-                        continue;
+            let Ok(d) = rx.recv_timeout(Duration::from_millis(200)) else {
+                continue;
+            };
+            if !pending.contains(&d.tag) {
+                continue;
+            }
+            // Sent before its identity was quarantined: not believed.
+            if dispatcher.is_quarantined(&d.identity) {
+                send(&mut vec![d.tag]);
+                continue;
+            }
+            match audit::accept(dispatcher, &d, &robots[&d.tag], wire_settings) {
+                Verdict::Lie => {
+                    let mut back: Vec<usize> = unchecked
+                        .iter()
+                        .filter(|(_, i)| **i == d.identity)
+                        .map(|(t, _)| *t)
+                        .collect();
+                    for t in &back {
+                        unchecked.remove(t);
+                        done.remove(t);
+                        pending.insert(*t);
                     }
-                    if !audit::accept(dispatcher, &d, &robots[&d.tag], wire_settings) {
-                        // The liar's other unchecked answers of this batch go
-                        // back too; everything outstanding is sent again.
-                        let liar = d.worker;
-                        let back: Vec<usize> = unchecked
-                            .iter()
-                            .filter(|(_, w)| **w == liar)
-                            .map(|(t, _)| *t)
-                            .collect();
-                        for t in back {
-                            unchecked.remove(&t);
-                            done.remove(&t);
-                            pending.insert(t);
-                        }
-                        dispatcher.cancel_job(job_id);
-                        break;
-                    }
-                    pending.remove(&d.tag);
-                    if audit::is_audited(&d) {
-                        on_result(d.tag, &d.evaluation);
-                    } else {
-                        unchecked.insert(d.tag, d.worker);
-                    }
-                    done.insert(d.tag, d.evaluation);
-                    if pending.is_empty() {
-                        break;
-                    }
+                    back.push(d.tag);
+                    send(&mut back);
                 }
-                Err(mpsc::RecvTimeoutError::Timeout) => {}
-                // Every task entry is gone without an answer (withdrawn):
-                // submit the rest again.
-                Err(mpsc::RecvTimeoutError::Disconnected) => break,
+                Verdict::Confirmed => {
+                    pending.remove(&d.tag);
+                    done.insert(d.tag, d.evaluation);
+                }
+                Verdict::Unchecked => {
+                    pending.remove(&d.tag);
+                    unchecked.insert(d.tag, d.identity.clone());
+                    done.insert(d.tag, d.evaluation);
+                }
             }
         }
+        // An identity quarantined meanwhile (by another job's audit): its
+        // answers go again.
+        let mut back: Vec<usize> = unchecked
+            .iter()
+            .filter(|(_, i)| dispatcher.is_quarantined(i))
+            .map(|(t, _)| *t)
+            .collect();
+        if back.is_empty() {
+            break;
+        }
+        for t in &back {
+            unchecked.remove(t);
+            done.remove(t);
+            pending.insert(*t);
+        }
+        send(&mut back);
     }
-    let mut rest: Vec<usize> = unchecked.into_keys().collect();
-    rest.sort_unstable();
-    for t in rest {
-        on_result(t, &done[&t]);
+    let mut tags: Vec<usize> = done.keys().copied().collect();
+    tags.sort_unstable();
+    for t in tags {
+        on_result(t, &done[&t], unchecked.get(&t));
     }
     Some(done)
 }
@@ -126,6 +152,11 @@ pub(crate) struct FarmEvaluator<'a> {
     /// spent waiting for them (the job's pace per evaluation).
     sent: AtomicU64,
     waited: AtomicU64,
+    /// The answers used and not yet confirmed (`confirm.rs`).
+    confirmations: Mutex<Confirmations>,
+    /// A quarantine threw away answers this run used: it must go back to
+    /// its last confirmed generation.
+    rewind: std::sync::atomic::AtomicBool,
 }
 
 impl<'a> FarmEvaluator<'a> {
@@ -146,6 +177,8 @@ impl<'a> FarmEvaluator<'a> {
             generation: AtomicU64::new(0),
             sent: AtomicU64::new(0),
             waited: AtomicU64::new(0),
+            confirmations: Mutex::new(Confirmations::default()),
+            rewind: std::sync::atomic::AtomicBool::new(false),
         })
     }
 
@@ -161,6 +194,58 @@ impl<'a> FarmEvaluator<'a> {
             self.sent.load(Ordering::Relaxed),
             self.waited.load(Ordering::Relaxed) as f64 * 1e-9,
         )
+    }
+
+    /// Takes in the finished rechecks (`confirm.rs`): stores what they
+    /// confirmed, drops what a quarantine threw away from the cache; true
+    /// when the run used any of it (it must go back).
+    pub(crate) fn settle(&self) -> bool {
+        let h = self.confirms().harvest(&self.ctx.dispatcher, false);
+        self.apply(h)
+    }
+
+    /// Draws this generation's rechecks, one per identity with unconfirmed
+    /// answers.
+    pub(crate) fn launch_confirmations(&self) {
+        self.confirms().launch();
+    }
+
+    /// The earliest generation with an unconfirmed answer (none from it on
+    /// may be stored).
+    pub(crate) fn oldest_unconfirmed(&self) -> Option<u64> {
+        self.confirms().oldest_generation()
+    }
+
+    /// Confirms every answer held, waiting; false when a liar was found
+    /// (its answers are gone and the run must go back).
+    pub(crate) fn confirm_all(&self) -> bool {
+        let h = self.confirms().confirm_all(&self.ctx.dispatcher);
+        !self.apply(h)
+    }
+
+    /// True once after a quarantine threw away answers this run used.
+    pub(crate) fn take_rewind(&self) -> bool {
+        self.rewind.swap(false, Ordering::SeqCst)
+    }
+
+    fn confirms(&self) -> std::sync::MutexGuard<'_, Confirmations> {
+        self.confirmations.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    fn apply(&self, h: Harvest) -> bool {
+        if !h.confirmed.is_empty() {
+            self.save(&h.confirmed);
+        }
+        if h.discarded.is_empty() {
+            return false;
+        }
+        let mut cache = self.cache.lock().unwrap_or_else(|p| p.into_inner());
+        for k in &h.discarded {
+            cache.remove(k);
+        }
+        tracing::warn!(job = %self.job_id, discarded = h.discarded.len(), "answers of a quarantined worker thrown away: the job goes back to its last confirmed generation");
+        self.rewind.store(true, Ordering::SeqCst);
+        true
     }
 
     fn save(&self, fresh: &[(EvaluationKey, Evaluation)]) {
@@ -201,8 +286,10 @@ impl Evaluator for FarmEvaluator<'_> {
             }
         }
         let generation = self.generation.load(Ordering::Relaxed);
-        let mut last_save = Instant::now();
         let (sending, started) = (send.len() as u64, Instant::now());
+        let wire: HashMap<usize, proto::Robot> = send.iter().cloned().collect();
+        let wire_settings = settings_to_proto(settings);
+        let mut unconfirmed = Vec::new();
         let answered = evaluate_on_farm(
             &self.ctx.dispatcher,
             &self.job_id,
@@ -210,15 +297,26 @@ impl Evaluator for FarmEvaluator<'_> {
             settings,
             send,
             &|| self.handle.cancelled(),
-            &mut |i, e| {
-                fresh.push((keys[i].clone(), e.clone()));
-                if last_save.elapsed() > Duration::from_secs(1) {
-                    self.save(&fresh);
-                    fresh.clear();
-                    last_save = Instant::now();
-                }
+            &mut |i, e, identity| match identity {
+                None => fresh.push((keys[i].clone(), e.clone())),
+                Some(identity) => unconfirmed.push((
+                    keys[i].clone(),
+                    Unconfirmed {
+                        identity: identity.clone(),
+                        generation,
+                        robot: wire[&i].clone(),
+                        settings: wire_settings,
+                        evaluation: e.clone(),
+                    },
+                )),
             },
         );
+        {
+            let mut confirms = self.confirms();
+            for (k, u) in unconfirmed {
+                confirms.add(k, u);
+            }
+        }
         // The search's own fidelity sets the pace the phases after it are
         // counted in.
         if sending > 0 && *settings == self.settings {

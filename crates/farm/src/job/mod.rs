@@ -16,6 +16,7 @@
 //! takes; the thread talks to the async side only through the dispatcher
 //! (a mutex) and its [`JobHandle`].
 
+mod confirm;
 mod events;
 mod farm_evaluator;
 mod run;

@@ -6,9 +6,9 @@
 //! where an uninterrupted run would.
 
 use super::events::{event_generation, job_to_proto};
-use super::farm_evaluator::{evaluate_on_farm, FarmEvaluator};
+use super::farm_evaluator::FarmEvaluator;
 use super::{parse_job, JobContext, JobError, JobHandle};
-use crate::convert::robot_to_proto;
+use crate::convert::{robot_to_proto, settings_to_proto};
 use crate::job_state::JobState;
 use crate::proto;
 use crate::store::{JobRow, StoreError, Verified};
@@ -56,8 +56,9 @@ pub(super) fn run_job(ctx: &JobContext, handle: &JobHandle, row: &JobRow) {
 }
 
 /// What the farm makes of a design run's reports: each finished
-/// generation stored before the next starts (and sent to watchers), each
-/// phase stored and announced.
+/// generation kept until every answer it used is confirmed (`confirm.rs`),
+/// then stored (and sent to watchers) before any later one; each phase
+/// stored and announced.
 struct Reporter<'a> {
     ctx: &'a JobContext,
     handle: &'a JobHandle,
@@ -69,6 +70,60 @@ struct Reporter<'a> {
     store_error: Option<StoreError>,
     /// The job's time left.
     clock: ftw_report::JobClock,
+    /// Generations finished but not yet confirmed, oldest first.
+    pending: Vec<GenerationState>,
+    /// The last generation stored: where a rewind starts again.
+    committed: Option<GenerationState>,
+    /// The run stopped to go back to `committed` (a quarantine threw away
+    /// answers it used).
+    rewind: bool,
+}
+
+impl Reporter<'_> {
+    /// Stores, announces and logs every pending generation whose answers
+    /// are all confirmed, oldest first; `Break` when the store stopped the
+    /// run or the job was cancelled during a pause.
+    fn commit_confirmed(&mut self) -> ControlFlow<()> {
+        while let Some(first) = self.pending.first() {
+            if self
+                .evaluator
+                .oldest_unconfirmed()
+                .is_some_and(|g| g <= first.generation)
+            {
+                break;
+            }
+            let state = self.pending.remove(0);
+            match while_paused(self.id, self.handle, || {
+                self.ctx.store.save_generation(self.id, &state)
+            }) {
+                Ok(Some(())) => {}
+                Ok(None) => return ControlFlow::Break(()),
+                Err(e) => {
+                    self.store_error = Some(e);
+                    return ControlFlow::Break(());
+                }
+            }
+            let now = std::time::Instant::now();
+            let (sent, waited) = self.evaluator.sent();
+            self.clock.generation(&state, sent, waited, now);
+            let eta = self.clock.eta(now);
+            self.handle.set_time_left(eta);
+            tracing::info!(
+                job = %self.id,
+                generation = state.generation,
+                best = state.history.last().map_or(0.0, |s| s.best),
+                run_best = state.best.fitness,
+                "generation done"
+            );
+            let _ = self.handle.events.send(event_generation(
+                &state,
+                self.max_generations,
+                eta.map(super::time_left_proto),
+            ));
+            self.committed = Some(state);
+        }
+        ControlFlow::Continue(())
+    }
 }
 
 impl Observer for Reporter<'_> {
@@ -76,35 +131,16 @@ impl Observer for Reporter<'_> {
         if self.handle.cancelled() {
             return ControlFlow::Break(());
         }
-        match while_paused(self.id, self.handle, || {
-            self.ctx.store.save_generation(self.id, state)
-        }) {
-            Ok(Some(())) => {}
-            Ok(None) => return ControlFlow::Break(()),
-            Err(e) => {
-                self.store_error = Some(e);
-                return ControlFlow::Break(());
-            }
+        // The rechecks of the generations before: what they confirmed is
+        // stored; a liar they (or anyone) found sends the run back.
+        if self.evaluator.settle() {
+            self.rewind = true;
+            return ControlFlow::Break(());
         }
+        self.pending.push(state.clone());
+        self.evaluator.launch_confirmations();
         self.evaluator.set_generation(state.generation + 1);
-        let now = std::time::Instant::now();
-        let (sent, waited) = self.evaluator.sent();
-        self.clock.generation(state, sent, waited, now);
-        let eta = self.clock.eta(now);
-        self.handle.set_time_left(eta);
-        tracing::info!(
-            job = %self.id,
-            generation = state.generation,
-            best = state.history.last().map_or(0.0, |s| s.best),
-            run_best = state.best.fitness,
-            "generation done"
-        );
-        let _ = self.handle.events.send(event_generation(
-            state,
-            self.max_generations,
-            eta.map(super::time_left_proto),
-        ));
-        ControlFlow::Continue(())
+        self.commit_confirmed()
     }
 
     fn phase(&mut self, phase: Phase) {
@@ -133,16 +169,13 @@ impl Observer for Reporter<'_> {
 }
 
 /// How the farm measures a finished design for its files: the two final
-/// estimates (as written, and at the verification fidelity) on the workers,
-/// the workspace plot's map here on the coordinator (a worker answers sizes,
-/// not maps: about one more evaluation, at the verification fidelity); a
-/// cancel stops both.
+/// estimates (as written, and at the verification fidelity) and the
+/// workspace plot's map, all computed here on the coordinator, so that the
+/// sizes a result states are the coordinator's own and not a worker's
+/// (about three evaluations, at most [`crate::RECHECK_MAX_RUNNING`] at once
+/// with the audit's rechecks); a cancel stops the map.
 struct OnTheFarm<'a> {
-    ctx: &'a JobContext,
     handle: &'a JobHandle,
-    id: &'a str,
-    /// The generation the tasks carry (the job's last).
-    generation: u64,
 }
 
 impl Measure for OnTheFarm<'_> {
@@ -151,20 +184,11 @@ impl Measure for OnTheFarm<'_> {
         robot: &Robot,
         settings: &EstimatorSettings,
     ) -> Result<FitnessRecord, String> {
-        let answer = evaluate_on_farm(
-            &self.ctx.dispatcher,
-            self.id,
-            self.generation,
-            settings,
-            vec![(0, robot_to_proto(robot))],
-            &|| self.handle.cancelled(),
-            &mut |_, _| {},
-        );
-        match answer.and_then(|mut a| a.remove(&0)) {
-            Some(Ok(r)) => Ok(r),
-            Some(Err(e)) => Err(e.to_string()),
-            None => Err("job cancelled".to_string()),
+        if self.handle.cancelled() {
+            return Err("job cancelled".to_string());
         }
+        crate::audit::compute_here(&robot_to_proto(robot), settings_to_proto(settings))
+            .map_err(|e| e.to_string())
     }
 
     fn map(&mut self, robot: &Robot, settings: &EstimatorSettings) -> Result<WorkspaceMap, String> {
@@ -176,17 +200,24 @@ impl Measure for OnTheFarm<'_> {
 /// `Ok(true)` when the job succeeded, `Ok(false)` when it was cancelled.
 fn drive(ctx: &JobContext, handle: &JobHandle, row: &JobRow) -> Result<bool, JobError> {
     let job = parse_job(&row.spec, row.format)?;
-    let mut designer = Designer::new(job.space.clone(), job.ga, job.seed)?
-        .with_seeder(Box::new(StoppableManifoldSeeder::new(handle.cancel_flag())));
+    // The GA from a stored generation, or from the start.
+    let designer_from = |state: Option<GenerationState>| -> Result<Designer, JobError> {
+        let designer = Designer::new(job.space.clone(), job.ga, job.seed)?
+            .with_seeder(Box::new(StoppableManifoldSeeder::new(handle.cancel_flag())));
+        Ok(match state {
+            Some(state) => designer.resume(state)?,
+            None => designer,
+        })
+    };
     // A job started (or resumed) while the database is unreachable waits.
     let Some(last) = while_paused(&row.id, handle, || ctx.store.last_generation(&row.id))? else {
         return Ok(false);
     };
-    if let Some(state) = last {
-        tracing::info!(job = %row.id, generation = state.generation, "resuming job");
-        designer = designer.resume(state)?;
-    } else {
-        tracing::info!(job = %row.id, "starting job");
+    match &last {
+        Some(state) => {
+            tracing::info!(job = %row.id, generation = state.generation, "resuming job")
+        }
+        None => tracing::info!(job = %row.id, "starting job"),
     }
     // A job stored as the disk filled waits here, QUEUED, for space (or for
     // the database).
@@ -219,20 +250,44 @@ fn drive(ctx: &JobContext, handle: &JobHandle, row: &JobRow) -> Result<bool, Job
             row.generations_done,
             std::time::Instant::now(),
         ),
+        pending: Vec::new(),
+        committed: last,
+        rewind: false,
     };
-    let result = designer.run(&evaluator, &mut reporter);
-    if let Some(e) = reporter.store_error {
-        return Err(e.into());
-    }
-    if handle.cancelled() {
-        return Ok(false);
-    }
-    let mut measure = OnTheFarm {
-        ctx,
-        handle,
-        id: &row.id,
-        generation: max,
+    // The run, gone back to its last confirmed generation as often as a
+    // quarantine throws away answers it used; it ends once everything it
+    // used is confirmed.
+    let result = loop {
+        let from = reporter.committed.clone();
+        evaluator.set_generation(from.as_ref().map_or(0, |s| s.generation + 1));
+        let result = designer_from(from)?.run(&evaluator, &mut reporter);
+        if let Some(e) = reporter.store_error.take() {
+            return Err(e.into());
+        }
+        if handle.cancelled() {
+            return Ok(false);
+        }
+        let back = std::mem::take(&mut reporter.rewind) | evaluator.take_rewind();
+        if !back && evaluator.confirm_all() {
+            // Everything confirmed: the generations still held are stored.
+            if reporter.commit_confirmed().is_break() {
+                if let Some(e) = reporter.store_error.take() {
+                    return Err(e.into());
+                }
+                return Ok(false);
+            }
+            break result;
+        }
+        evaluator.take_rewind();
+        reporter.pending.clear();
+        metrics::counter!("ftw_job_rewinds_total").increment(1);
+        tracing::warn!(
+            job = %row.id,
+            generation = reporter.committed.as_ref().map(|s| s.generation),
+            "job goes back to its last confirmed generation"
+        );
     };
+    let mut measure = OnTheFarm { handle };
     let files = ftw_report::render_design(&job, &result, &mut measure);
     if handle.cancelled() {
         return Ok(false);
