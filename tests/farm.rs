@@ -37,6 +37,8 @@ mod delay_proxy;
 mod failover;
 #[path = "farm/headline.rs"]
 mod headline;
+#[path = "farm/liars.rs"]
+mod liars;
 #[path = "farm/logs.rs"]
 mod logs;
 #[path = "farm/outage.rs"]
@@ -130,6 +132,9 @@ struct Farm {
     /// The coordinator's PostgreSQL database, when its store is one
     /// (else SQLite under `dir`).
     postgres: Option<String>,
+    /// The workers' own credentials file (`FTW_WORKER_CREDENTIALS`) the
+    /// coordinator reads, if any.
+    credentials: Option<PathBuf>,
 }
 
 impl Farm {
@@ -158,7 +163,21 @@ impl Farm {
             workers: Vec::new(),
             starts: 0,
             default_logs: false,
+            credentials: None,
         }
+    }
+
+    /// Gives the coordinator (from its next start) a credentials file of
+    /// `(identity, token)` lines: a worker started with
+    /// [`Farm::start_worker_as`] one of these tokens has that identity.
+    fn with_worker_credentials(&mut self, credentials: &[(&str, &str)]) {
+        let path = self.dir.path().join("worker-credentials");
+        let text: String = credentials
+            .iter()
+            .map(|(identity, token)| format!("{identity} {token}\n"))
+            .collect();
+        std::fs::write(&path, text).unwrap();
+        self.credentials = Some(path);
     }
 
     fn url(&self) -> String {
@@ -235,6 +254,12 @@ impl Farm {
             ])
             .args(&store)
             .args(extra)
+            .env_remove("FTW_WORKER_CREDENTIALS")
+            .envs(
+                self.credentials
+                    .iter()
+                    .map(|p| ("FTW_WORKER_CREDENTIALS", p)),
+            )
             .stdout(Stdio::null())
             .stderr(log)
             .spawn()
@@ -279,22 +304,33 @@ impl Farm {
 
     /// A worker that reaches the coordinator at `url` (through a proxy).
     fn start_worker_at(&mut self, capacity: usize, url: &str) -> usize {
+        self.spawn_worker(capacity, url, None)
+    }
+
+    /// A worker that presents `token`, its own credential (see
+    /// [`Farm::with_worker_credentials`]), instead of the shared worker
+    /// token.
+    fn start_worker_as(&mut self, capacity: usize, token: &str) -> usize {
+        let url = self.url();
+        self.spawn_worker(capacity, &url, Some(token))
+    }
+
+    fn spawn_worker(&mut self, capacity: usize, url: &str, token: Option<&str>) -> usize {
         let n = self.workers.len();
         let log = log_file(self.dir.path(), &format!("worker-{n}"));
-        let child = self
-            .command(&[
-                "worker",
-                "--coordinator",
-                url,
-                "--capacity",
-                &capacity.to_string(),
-                "--name",
-                &format!("w{n}"),
-            ])
-            .stdout(Stdio::null())
-            .stderr(log)
-            .spawn()
-            .unwrap();
+        let mut command = self.command(&[
+            "worker",
+            "--coordinator",
+            url,
+            "--capacity",
+            &capacity.to_string(),
+            "--name",
+            &format!("w{n}"),
+        ]);
+        if let Some(token) = token {
+            command.env("FTW_WORKER_TOKEN", token);
+        }
+        let child = command.stdout(Stdio::null()).stderr(log).spawn().unwrap();
         self.workers.push(Proc {
             child,
             what: format!("worker {n}"),

@@ -4,6 +4,7 @@
 
 use super::*;
 
+use super::liars::fake_worker;
 use ftw_farm::{proto, ClientError, EVALUATE_MAX_WAITING};
 
 /// A job file (TOML), sent as `SubmitJob`.
@@ -522,115 +523,6 @@ fn clients_and_workers_have_separate_tokens_on(store: Store) {
     farm.start_worker(2);
     let id = farm.submit(&quick_job_file());
     farm.wait_succeeded(&id, 120);
-}
-
-/// A fake worker over the real protocol: it answers every task with
-/// `answer(task)` (None: never answers, only heartbeats), until `stop`.
-pub(super) fn fake_worker(
-    farm: &Farm,
-    capacity: u32,
-    answer: fn(&proto::Task) -> Option<proto::task_result::Outcome>,
-    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
-) -> std::thread::JoinHandle<()> {
-    use ftw_farm::proto::worker_message::Message as In;
-    use ftw_farm::proto::worker_service_client::WorkerServiceClient;
-    let mut config = farm.client();
-    config.token = farm.token.as_ref().map(|t| format!("{t}-worker"));
-    std::thread::spawn(move || {
-        rt().block_on(async move {
-            let channel = config.channel().await.unwrap();
-            let mut client =
-                WorkerServiceClient::with_interceptor(channel, config.interceptor().unwrap());
-            let (tx, rx) = tokio::sync::mpsc::unbounded_channel();
-            tx.send(proto::WorkerMessage {
-                message: Some(In::Hello(proto::Hello {
-                    capacity,
-                    version: env!("CARGO_PKG_VERSION").into(),
-                    name: "fake".into(),
-                    lease_ahead: false,
-                })),
-            })
-            .unwrap();
-            let Ok(reply) = client
-                .session(tokio_stream::wrappers::UnboundedReceiverStream::new(rx))
-                .await
-            else {
-                return;
-            };
-            let mut inbound = reply.into_inner();
-            let mut held: Vec<u64> = Vec::new();
-            let mut beat = tokio::time::interval(Duration::from_millis(500));
-            while !stop.load(std::sync::atomic::Ordering::Relaxed) {
-                tokio::select! {
-                    m = inbound.message() => {
-                        let Ok(Some(m)) = m else { return };
-                        if let Some(proto::coordinator_message::Message::Task(t)) = m.message {
-                            match answer(&t) {
-                                Some(outcome) => {
-                                    let _ = tx.send(proto::WorkerMessage {
-                                        message: Some(In::Result(proto::TaskResult {
-                                            task_id: t.task_id,
-                                            outcome: Some(outcome),
-                                            seconds: 0.0,
-                                            held_seconds: 0.0,
-                                        })),
-                                    });
-                                }
-                                None => held.push(t.task_id),
-                            }
-                        }
-                    }
-                    _ = beat.tick() => {
-                        let _ = tx.send(proto::WorkerMessage {
-                            message: Some(In::Heartbeat(proto::Heartbeat { task_ids: held.clone() })),
-                        });
-                    }
-                }
-            }
-        })
-    })
-}
-
-pub(super) fn lie(_: &proto::Task) -> Option<proto::task_result::Outcome> {
-    Some(proto::task_result::Outcome::Sizes(proto::Sizes {
-        s_f: 0.999,
-        s_0max: 1.0,
-        ratio: 0.999,
-    }))
-}
-
-/// A worker holding the worker token answered with made-up sizes and the
-/// job SUCCEEDED with ratio 0.999.
-#[test]
-fn a_lying_worker_is_caught_quarantined_and_changes_nothing() {
-    for store in stores() {
-        eprintln!("== {store:?}");
-        a_lying_worker_is_caught_quarantined_and_changes_nothing_on(store);
-    }
-}
-
-fn a_lying_worker_is_caught_quarantined_and_changes_nothing_on(store: Store) {
-    let _serial = serial();
-    let mut farm = Farm::on(store, Some("s3cret-s3cret-s3cret"));
-    farm.start_coordinator();
-    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
-    // The liar connects first, so it is offered the first tasks.
-    let liar = fake_worker(&farm, 64, lie, stop.clone());
-    std::thread::sleep(Duration::from_millis(500));
-    farm.start_worker(2);
-    let id = farm.submit(&quick_job_file());
-    farm.wait_succeeded(&id, 180);
-    stop.store(true, std::sync::atomic::Ordering::Relaxed);
-    let _ = liar.join();
-    farm.assert_result(
-        &id,
-        &embedded(&quick_job_file()),
-        "the lying worker changed result.json",
-    );
-    assert!(
-        farm.metric("ftw_workers_quarantined_total").unwrap_or(0.0) >= 1.0,
-        "the liar was not quarantined"
-    );
 }
 
 fn never(_: &proto::Task) -> Option<proto::task_result::Outcome> {

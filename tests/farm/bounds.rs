@@ -1,7 +1,8 @@
 //! What a peer can make the coordinator hold, compute or write (issue 37,
 //! items 7 and 8): each bound shown against the abuse that found it.
 
-use super::abuse::{fake_worker, lie, threads_of};
+use super::abuse::threads_of;
+use super::liars::{fake_worker, lie};
 use super::*;
 
 use ftw_farm::{

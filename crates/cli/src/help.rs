@@ -76,6 +76,11 @@ Environment:
                     and the dashboard must present it (unset: no token)
   FTW_WORKER_TOKEN  the worker token, required (and different) when FTW_TOKEN is
                     set: `ftw worker` must present it
+  FTW_WORKER_CREDENTIALS
+                    a file of `identity token` lines, one credential per worker
+                    (each token at least 16 characters): a worker presenting its
+                    own token as FTW_WORKER_TOKEN has that identity, and a liar
+                    caught is refused by identity, not by address
   FTW_TLS_CERT      TLS certificate (PEM) for gRPC; with FTW_TLS_KEY, the key
   RUST_LOG          log filter (default: warn, and the line saying where it listens)";
 
@@ -84,8 +89,9 @@ pub(crate) const WORKER: &str = "\
 Environment:
   FTW_COORDINATOR   the coordinator when --coordinator is not given
   FTW_WORKER_TOKEN  the worker token the coordinator requires (not FTW_TOKEN, which
-                    is the clients'); a missing or wrong one ends the worker with
-                    exit status 2 and UNAUTHENTICATED
+                    is the clients'), or this worker's own credential; a missing
+                    or wrong one ends the worker with exit status 2 and
+                    UNAUTHENTICATED, a quarantined identity with PERMISSION_DENIED
   FTW_TLS_CA        CA certificate (PEM) to trust for an https coordinator
   RUST_LOG          log filter (default: warn, and the line saying it connected)";
 
