@@ -47,6 +47,8 @@ mod outage;
 mod remote;
 #[path = "farm/store_damage.rs"]
 mod store_damage;
+#[path = "farm/stragglers.rs"]
+mod stragglers;
 #[path = "farm/support.rs"]
 mod support;
 

@@ -198,6 +198,11 @@ fn metrics_are_declared_from_the_start_and_only_get_metrics_serves_them() {
         ("ftw_task_results_rejected_total", "counter"),
         ("ftw_task_results_total", "counter"),
         ("ftw_tasks_reissued_total", "counter"),
+        ("ftw_task_backups_total", "counter"),
+        ("ftw_workers_quarantined_total", "counter"),
+        ("ftw_worker_sessions_refused_total", "counter"),
+        ("ftw_answers_discarded_total", "counter"),
+        ("ftw_job_rewinds_total", "counter"),
         ("ftw_tasks_queued", "gauge"),
         ("ftw_workers", "gauge"),
     ] {

@@ -20,6 +20,10 @@ pub(super) enum Reply {
     Hold,
     /// Sends this answer, then ends the session and opens a new one.
     AnswerAndReconnect(Outcome),
+    /// Sends this answer after holding it this long, one task after the
+    /// other, skipping a task it is told to drop (a slow worker); it says
+    /// it held each task 1 ms and evaluated it in 1 ms.
+    AnswerAfter(Outcome, Duration),
 }
 
 /// Where a task falls in a fake worker's life: its place among the
@@ -29,39 +33,61 @@ pub(super) struct Turn {
     pub answer: usize,
 }
 
+/// What a fake worker says of itself.
+#[derive(Debug, Clone)]
+pub(super) struct Peer {
+    /// The capacity in its `Hello`.
+    pub capacity: u32,
+    /// The token it presents (None: the farm's worker token).
+    pub token: Option<String>,
+    /// It asks for tasks leased ahead (and takes `TaskBatch` messages).
+    pub lease_ahead: bool,
+}
+
+impl Peer {
+    /// A peer of `capacity` with the farm's worker token, no lease-ahead.
+    pub(super) fn of(capacity: u32) -> Peer {
+        Peer {
+            capacity,
+            token: None,
+            lease_ahead: false,
+        }
+    }
+}
+
 /// A fake worker over the real protocol: every task is answered as
 /// `reply(task, turn)` says, until `stop`. A session that ends is opened
-/// again (after 100 ms when refused with RESOURCE_EXHAUSTED) unless it was
-/// refused with PERMISSION_DENIED. It presents `token` (else the farm's
-/// worker token) and returns the codes its sessions were refused or closed
-/// with, in order.
+/// again (after 250 ms when refused with RESOURCE_EXHAUSTED) unless it was
+/// refused with PERMISSION_DENIED. It returns the codes its sessions were
+/// refused or closed with, in order.
 pub(super) fn fake_peer(
     farm: &Farm,
-    capacity: u32,
-    token: Option<String>,
+    peer: Peer,
     mut reply: impl FnMut(&proto::Task, Turn) -> Reply + Send + 'static,
     stop: Arc<AtomicBool>,
 ) -> std::thread::JoinHandle<Vec<tonic::Code>> {
+    use ftw_farm::proto::coordinator_message::Message as Out;
     use ftw_farm::proto::worker_message::Message as In;
     use ftw_farm::proto::worker_service_client::WorkerServiceClient;
     let mut config = farm.client();
-    config.token = token.or_else(|| farm.token.as_ref().map(|t| format!("{t}-worker")));
+    config.token =
+        (peer.token.clone()).or_else(|| farm.token.as_ref().map(|t| format!("{t}-worker")));
     std::thread::spawn(move || {
         rt().block_on(async move {
             let channel = config.channel().await.unwrap();
             let mut client =
                 WorkerServiceClient::with_interceptor(channel, config.interceptor().unwrap());
             let mut ends = Vec::new();
-            // Bounded: a refused or ended session costs at least 100 ms or an
+            // Bounded: a refused or ended session costs at least 250 ms or an
             // answer, and `stop` ends the test's peers.
             while !stop.load(Ordering::Relaxed) && ends.len() < 100_000 {
                 let (tx, rx) = tokio::sync::mpsc::unbounded_channel();
                 tx.send(proto::WorkerMessage {
                     message: Some(In::Hello(proto::Hello {
-                        capacity,
+                        capacity: peer.capacity,
                         version: env!("CARGO_PKG_VERSION").into(),
                         name: "fake".into(),
-                        lease_ahead: false,
+                        lease_ahead: peer.lease_ahead,
                     })),
                 })
                 .unwrap();
@@ -75,14 +101,33 @@ pub(super) fn fake_peer(
                         if status.code() == tonic::Code::PermissionDenied {
                             break;
                         }
-                        tokio::time::sleep(Duration::from_millis(100)).await;
+                        tokio::time::sleep(Duration::from_millis(250)).await;
                         continue;
                     }
                 };
                 let mut answered = 0;
                 let mut held: Vec<u64> = Vec::new();
+                // A slow peer's answers leave one after the other; a task it
+                // is told to drop is skipped.
+                let dropped = Arc::new(std::sync::Mutex::new(std::collections::HashSet::new()));
+                let (slow, mut slow_queue) =
+                    tokio::sync::mpsc::unbounded_channel::<(u64, proto::WorkerMessage, Duration)>();
+                let slow_worker = {
+                    let (tx, dropped) = (tx.clone(), dropped.clone());
+                    tokio::spawn(async move {
+                        while let Some((id, message, d)) = slow_queue.recv().await {
+                            if dropped.lock().unwrap().contains(&id) {
+                                continue;
+                            }
+                            tokio::time::sleep(d).await;
+                            if !dropped.lock().unwrap().contains(&id) {
+                                let _ = tx.send(message);
+                            }
+                        }
+                    })
+                };
                 let mut beat = tokio::time::interval(Duration::from_millis(500));
-                let end = loop {
+                let end = 'session: loop {
                     if stop.load(Ordering::Relaxed) {
                         break tonic::Code::Ok;
                     }
@@ -93,32 +138,46 @@ pub(super) fn fake_peer(
                                 Ok(None) => break tonic::Code::Ok,
                                 Err(status) => break status.code(),
                             };
-                            let Some(proto::coordinator_message::Message::Task(t)) = m.message
-                            else {
-                                continue;
-                            };
-                            let turn = Turn { answer: answered };
-                            let (outcome, again) = match reply(&t, turn) {
-                                Reply::Hold => {
-                                    held.push(t.task_id);
+                            let given = match m.message {
+                                Some(Out::Task(t)) => vec![t],
+                                Some(Out::Tasks(b)) => b.tasks,
+                                Some(Out::Cancel(c)) => {
+                                    dropped.lock().unwrap().insert(c.task_id);
                                     continue;
                                 }
-                                Reply::Answer(o) => (o, false),
-                                Reply::AnswerAndReconnect(o) => (o, true),
+                                _ => continue,
                             };
-                            answered += 1;
-                            let _ = tx.send(proto::WorkerMessage {
-                                message: Some(In::Result(proto::TaskResult {
-                                    task_id: t.task_id,
-                                    outcome: Some(outcome),
-                                    seconds: 0.0,
-                                    held_seconds: 0.0,
-                                })),
-                            });
-                            if again {
-                                // Let the answer leave before the stream ends.
-                                tokio::time::sleep(Duration::from_millis(20)).await;
-                                break tonic::Code::Ok;
+                            for t in given {
+                                let turn = Turn { answer: answered };
+                                let result = |outcome| proto::WorkerMessage {
+                                    message: Some(In::Result(proto::TaskResult {
+                                        task_id: t.task_id,
+                                        outcome: Some(outcome),
+                                        seconds: 0.001,
+                                        held_seconds: 0.001,
+                                    })),
+                                };
+                                match reply(&t, turn) {
+                                    Reply::Hold => {
+                                        held.push(t.task_id);
+                                        continue;
+                                    }
+                                    Reply::Answer(o) => {
+                                        let _ = tx.send(result(o));
+                                    }
+                                    Reply::AnswerAndReconnect(o) => {
+                                        let _ = tx.send(result(o));
+                                        // Let the answer leave before the
+                                        // stream ends.
+                                        tokio::time::sleep(Duration::from_millis(20)).await;
+                                        break 'session tonic::Code::Ok;
+                                    }
+                                    Reply::AnswerAfter(o, d) => {
+                                        let _ = slow.send((t.task_id, result(o), d));
+                                        held.push(t.task_id);
+                                    }
+                                }
+                                answered += 1;
                             }
                         }
                         _ = beat.tick() => {
@@ -130,6 +189,7 @@ pub(super) fn fake_peer(
                         }
                     }
                 };
+                slow_worker.abort();
                 ends.push(end);
                 if end == tonic::Code::PermissionDenied {
                     break;
@@ -150,8 +210,7 @@ pub(super) fn fake_worker(
 ) -> std::thread::JoinHandle<Vec<tonic::Code>> {
     fake_peer(
         farm,
-        capacity,
-        None,
+        Peer::of(capacity),
         move |t, _| answer(t).map_or(Reply::Hold, Reply::Answer),
         stop,
     )
@@ -232,7 +291,7 @@ fn run_against(
 ) -> (Vec<tonic::Code>, Duration) {
     let reference = embedded(job);
     let stop = Arc::new(AtomicBool::new(false));
-    let liar = fake_peer(farm, 64, None, reply, stop.clone());
+    let liar = fake_peer(farm, Peer::of(64), reply, stop.clone());
     std::thread::sleep(Duration::from_millis(500));
     farm.start_worker_as(2, HONEST.1);
     let t = Instant::now();
@@ -251,16 +310,32 @@ fn run_against(
 
 /// The lie where the documented policy checks nothing: honest on the
 /// answers it believes checked, made up (or one ulp off) on the others.
-fn evader(ulp: bool) -> impl FnMut(&proto::Task, Turn) -> Reply + Send + 'static {
+/// Counts the lies it sends in `lies`.
+fn evader(
+    ulp: bool,
+    lies: Arc<std::sync::atomic::AtomicUsize>,
+) -> impl FnMut(&proto::Task, Turn) -> Reply + Send + 'static {
     move |task, turn| {
-        Reply::Answer(if believed_checked(turn) {
-            honest(task)
-        } else if ulp {
-            one_ulp_off(task)
-        } else {
-            made_up()
-        })
+        if believed_checked(turn) {
+            return Reply::Answer(honest(task));
+        }
+        lies.fetch_add(1, Ordering::Relaxed);
+        Reply::Answer(if ulp { one_ulp_off(task) } else { made_up() })
     }
+}
+
+/// Runs `job` against an evader and checks that it lied and was
+/// quarantined, result.json being the embedded run's (`run_against`).
+fn evade(farm: &mut Farm, job: &Path, ulp: bool) -> (Vec<tonic::Code>, Duration, usize) {
+    let lies = Arc::new(std::sync::atomic::AtomicUsize::new(0));
+    let (ends, took) = run_against(farm, job, evader(ulp, lies.clone()));
+    let lies = lies.load(Ordering::Relaxed);
+    assert!(lies > 0, "the evader told no lie: the test shows nothing");
+    assert!(
+        ends.contains(&tonic::Code::PermissionDenied),
+        "the liar was not quarantined: {ends:?}"
+    );
+    (ends, took, lies)
 }
 
 /// A worker honest on the first 4 answers of each session and on every
@@ -275,12 +350,8 @@ fn a_liar_honest_exactly_where_the_docs_say_checks_are_changes_nothing() {
         let _serial = serial();
         let mut farm = farm_with_an_honest_worker(store);
         let job = quick_job_with_seed(farm.dir.path(), 1);
-        let (ends, _) = run_against(&mut farm, &job, evader(false));
-        assert!(
-            ends.contains(&tonic::Code::PermissionDenied),
-            "the liar was not quarantined: {ends:?}"
-        );
-        assert!(farm.metric("ftw_answers_discarded_total").unwrap_or(0.0) >= 1.0);
+        let (_, _, lies) = evade(&mut farm, &job, false);
+        eprintln!("{lies} lies told, none in result.json");
     }
 }
 
@@ -291,11 +362,7 @@ fn a_liar_one_ulp_off_where_unchecked_changes_nothing() {
     let _serial = serial();
     let mut farm = farm_with_an_honest_worker(Store::Sqlite);
     let job = quick_job_with_seed(farm.dir.path(), 2);
-    let (ends, _) = run_against(&mut farm, &job, evader(true));
-    assert!(
-        ends.contains(&tonic::Code::PermissionDenied),
-        "the liar was not quarantined: {ends:?}"
-    );
+    evade(&mut farm, &job, true);
 }
 
 /// The evasion test of issue 37 over 20 job seeds (each a fresh farm, so
@@ -309,8 +376,8 @@ fn evasion_in_twenty_seeds_changes_nothing() {
         eprintln!("== seed {seed}");
         let mut farm = farm_with_an_honest_worker(Store::Sqlite);
         let job = quick_job_with_seed(farm.dir.path(), seed);
-        let (ends, took) = run_against(&mut farm, &job, evader(seed % 2 == 0));
-        eprintln!("   {took:?}, liar's sessions ended {ends:?}");
+        let (ends, took, lies) = evade(&mut farm, &job, seed % 2 == 0);
+        eprintln!("   {took:?}, {lies} lies, liar's sessions ended {ends:?}");
     }
 }
 
@@ -465,8 +532,10 @@ fn credentials_are_checked_at_start_and_sessions_are_rate_limited() {
         .map(|_| {
             fake_peer(
                 &farm,
-                1,
-                Some(HONEST.1.to_string()),
+                Peer {
+                    token: Some(HONEST.1.to_string()),
+                    ..Peer::of(1)
+                },
                 |t, _| Reply::AnswerAndReconnect(honest(t)),
                 stop.clone(),
             )

@@ -29,6 +29,7 @@ pub(crate) async fn housekeeping(c: Arc<Coordinator>, mut shutdown: Shutdown) {
         metrics::gauge!("ftw_tasks_in_flight").set(s.in_flight as f64);
         metrics::gauge!("ftw_workers").set(s.workers as f64);
         metrics::counter!("ftw_tasks_reissued_total").absolute(s.reissued);
+        metrics::counter!("ftw_task_backups_total").absolute(s.backups);
         let now = Instant::now();
         let dt = now.duration_since(last.0).as_secs_f64();
         if dt >= 2.0 {

@@ -12,7 +12,7 @@ use metrics_exporter_prometheus::{PrometheusBuilder, PrometheusHandle};
 use std::net::SocketAddr;
 
 /// The series the coordinator exports: name, kind, help.
-const SERIES: [(&str, Kind, &str); 12] = [
+const SERIES: [(&str, Kind, &str); 13] = [
     (
         "ftw_tasks_queued",
         Kind::Gauge,
@@ -33,6 +33,11 @@ const SERIES: [(&str, Kind, &str); 12] = [
         "ftw_tasks_reissued_total",
         Kind::Counter,
         "Leases taken back (expired or worker gone) and leased again",
+    ),
+    (
+        "ftw_task_backups_total",
+        Kind::Counter,
+        "Stragglers leased a second time, to a proven worker with a free slot",
     ),
     (
         "ftw_task_results_total",

@@ -2,7 +2,7 @@
 //! (tasks, the job queues, the workers, the counters) and the calls that
 //! move it, as the module doc draws the rules.
 
-use super::backup::straggler;
+use super::backup::{backup_after, overdue, straggler, take_overdue, BACKUP_MIN};
 use super::delivery::{Delivery, Reply};
 use super::identity::{Identities, Refusal};
 use super::queue::{JobQueues, RoundRobin};
@@ -26,8 +26,9 @@ struct State {
     reissued: u64,
     quarantined: u64,
     backups: u64,
-    /// Mean seconds from lease to result (exponentially weighted).
-    mean_task: f64,
+    /// Stragglers found by the housekeeping tick while work is queued,
+    /// oldest first: backed up before queued work is leased (`backup.rs`).
+    overdue: Vec<u64>,
     /// Whether this coordinator has leased a task yet (its first lease is
     /// logged: how long a standby that took the lead needs to serve).
     leased_any: bool,
@@ -109,7 +110,7 @@ impl Dispatcher {
                 reissued: 0,
                 quarantined: 0,
                 backups: 0,
-                mean_task: 0.0,
+                overdue: Vec::new(),
                 leased_any: false,
                 identities: Identities::new(),
             }),
@@ -297,37 +298,37 @@ impl Dispatcher {
         }
         let entry = s.tasks.remove(&id).expect("checked above");
         // The other holder drops it; a holder beaten by its backup gets its
-        // window halved.
+        // window halved (shut, when it has never returned a result: a
+        // crowd of sessions that never answer costs one backup each).
         let primary = entry.holder();
         for other in entry.holders().filter(|&w| w != worker) {
             if let Some(o) = s.workers.get_mut(&other) {
                 o.drop_task(id);
                 if Some(other) == primary {
-                    o.window.halve();
+                    if o.is_proven() {
+                        o.window.halve();
+                    } else {
+                        o.window.shut();
+                    }
                 }
             }
         }
         let mut in_flight = None;
         if let TaskState::Leased { holder, since, .. } = entry.state {
             if holder.worker == worker {
-                let t = arrived.saturating_duration_since(since).as_secs_f64();
-                in_flight = Some(t);
-                s.mean_task = if s.completed == 0 {
-                    t
-                } else {
-                    0.9 * s.mean_task + 0.1 * t
-                };
+                in_flight = Some(arrived.saturating_duration_since(since).as_secs_f64());
             }
         }
         let mut accepted = 0;
         let mut identity: std::sync::Arc<str> = std::sync::Arc::from("");
         if let Some(w) = s.workers.get_mut(&worker) {
             identity = w.identity.clone();
+            let holding = w.holding.len();
             w.holding.remove(&id);
             w.accepted += 1;
             w.last_seen = arrived;
             w.window
-                .on_result(in_flight, result.held_seconds, result.seconds);
+                .on_result(in_flight, result.held_seconds, result.seconds, holding);
             tracing::debug!(
                 worker,
                 round_trip_ms = w.window.round_trip.unwrap_or(0.0) * 1e3,
@@ -375,7 +376,18 @@ impl Dispatcher {
             }
             Self::release(&mut s, id, w);
         }
-        // Also the clock of the backups: called every 250 ms.
+        // Also the clock of the backups: called every 250 ms. While work is
+        // queued, the stragglers for the fastest proven worker are collected
+        // here (one scan a tick), to go before the queue in `pump`.
+        let fastest = s
+            .workers
+            .values()
+            .filter_map(|w| w.window.service_seconds())
+            .min_by(f64::total_cmp);
+        s.overdue = match backup_after(fastest) {
+            Some(after) if !s.queue.is_empty() => overdue(&s.tasks, after, now),
+            _ => Vec::new(),
+        };
         self.pump(&mut s);
         expired.len()
     }
@@ -458,6 +470,9 @@ impl Dispatcher {
             let deadline = Instant::now() + self.lease;
             let mut batches: BTreeMap<u64, Vec<proto::Task>> = BTreeMap::new();
             while let Some(worker) = least_loaded(&s.workers) {
+                if !s.overdue.is_empty() && self.back_up_overdue(s, worker) {
+                    continue;
+                }
                 let Some(task) = s.queue.pop() else {
                     break;
                 };
@@ -511,45 +526,96 @@ impl Dispatcher {
                 break;
             }
         }
+        // Windows halve to 0 and grow only with results: when work is
+        // queued and no worker holds any, every worker that may take work
+        // gets a window of one again, so no job waits for ever.
+        if !s.queue.is_empty() && s.workers.values().all(|w| w.holding.is_empty()) {
+            let mut probed = false;
+            for w in s.workers.values_mut().filter(|w| !w.draining) {
+                probed |= w.window.probe();
+            }
+            if probed {
+                return self.pump(s);
+            }
+        }
         self.lease_backups(s);
     }
 
-    /// With nothing queued, gives idle workers a second copy of the
-    /// stragglers, oldest first (see `backup.rs`).
+    /// With nothing queued, gives each proven worker with a free slot a
+    /// second copy of the stragglers it is fast enough to help with,
+    /// oldest first (see `backup.rs`).
     fn lease_backups(&self, s: &mut State) {
-        let now = Instant::now();
-        loop {
-            let Some(worker) = least_loaded(&s.workers) else {
-                return;
-            };
-            if !s.queue.is_empty() {
-                return;
-            }
-            let Some(task) = straggler(&s.tasks, worker, s.mean_task, now) else {
-                return;
-            };
-            let entry = s.tasks.get_mut(&task).expect("found above");
-            if let TaskState::Leased { backup, .. } = &mut entry.state {
-                *backup = Some(Lease {
-                    worker,
-                    deadline: now + self.lease,
-                });
-            }
-            let message = proto::CoordinatorMessage {
-                message: Some(Out::Task(entry.message(task))),
-            };
-            let w = s.workers.get_mut(&worker).expect("picked above");
-            if w.channel.send(Ok(message)).is_err() {
-                w.draining = true;
-                if let Some(e) = s.tasks.get_mut(&task) {
-                    e.release(worker);
-                }
-                continue;
-            }
-            w.holding.insert(task);
-            s.backups += 1;
-            tracing::info!(task, worker, "straggler leased again as a backup");
+        if !s.queue.is_empty() {
+            return;
         }
+        let now = Instant::now();
+        let free: Vec<u64> = s
+            .workers
+            .iter()
+            .filter(|(_, w)| w.free() > 0 && w.is_proven())
+            .map(|(&id, _)| id)
+            .collect();
+        for worker in free {
+            while s.workers.get(&worker).is_some_and(|w| w.free() > 0) {
+                let after = backup_after(s.workers[&worker].window.service_seconds())
+                    .unwrap_or(BACKUP_MIN.as_secs_f64());
+                let Some(task) = straggler(&s.tasks, worker, after, now) else {
+                    break;
+                };
+                if !self.lease_backup(s, task, worker, now) {
+                    break;
+                }
+            }
+        }
+    }
+
+    /// While work is queued: backs up, with `worker`, the oldest straggler
+    /// the tick found that `worker` is proven fast enough for; false when
+    /// there is none (then it is leased queued work).
+    fn back_up_overdue(&self, s: &mut State, worker: u64) -> bool {
+        let now = Instant::now();
+        let Some(after) = s
+            .workers
+            .get(&worker)
+            .and_then(|w| backup_after(w.window.service_seconds()))
+        else {
+            return false;
+        };
+        let Some(task) = take_overdue(&mut s.overdue, &s.tasks, worker, after, now) else {
+            return false;
+        };
+        self.lease_backup(s, task, worker, now);
+        true
+    }
+
+    /// Leases straggler `task` to `worker` as its backup; false when the
+    /// worker's stream is gone (it is then drained).
+    fn lease_backup(&self, s: &mut State, task: u64, worker: u64, now: Instant) -> bool {
+        let entry = s.tasks.get_mut(&task).expect("a straggler exists");
+        if let TaskState::Leased { backup, .. } = &mut entry.state {
+            *backup = Some(Lease {
+                worker,
+                deadline: now + self.lease,
+            });
+        }
+        let message = proto::CoordinatorMessage {
+            message: Some(Out::Task(entry.message(task))),
+        };
+        let w = s
+            .workers
+            .get_mut(&worker)
+            .expect("a worker with a free slot");
+        if w.channel.send(Ok(message)).is_err() {
+            w.draining = true;
+            if let Some(e) = s.tasks.get_mut(&task) {
+                e.release(worker);
+            }
+            return false;
+        }
+        w.holding.insert(task);
+        s.backups += 1;
+        tracing::info!(task, worker, "straggler leased again as a backup");
+        true
     }
 }
 
@@ -758,16 +824,24 @@ mod tests {
         assert_eq!(leased(&mut rx).len(), SLOW_START);
         std::thread::sleep(Duration::from_millis(30));
         assert_eq!(d.expire(Instant::now()), SLOW_START);
-        assert!(leased(&mut rx).is_empty(), "its window is gone");
-        assert_eq!(d.stats().in_flight, 0);
-        // An honest worker takes everything, its window growing with its results.
+        // Alone, it is tried with one task at a time, so that no job waits
+        // for ever on windows of 0.
+        assert_eq!(leased(&mut rx).len(), 1, "a window of one while alone");
+        assert_eq!(d.stats().in_flight, 1);
+        // An honest worker takes everything, its window growing with its
+        // results, the silent one's last task too once its lease expires.
         let (honest, mut rx2) = worker(&d, "honest", 8);
         let mut done = 0;
         let mut most = 0;
-        loop {
+        for _ in 0..1000 {
             let batch = leased(&mut rx2);
             if batch.is_empty() {
-                break;
+                if done == 100 {
+                    break;
+                }
+                std::thread::sleep(Duration::from_millis(30));
+                d.expire(Instant::now());
+                continue;
             }
             most = most.max(batch.len());
             for t in batch {
@@ -828,6 +902,8 @@ mod tests {
         let stalled = leased(&mut rx_s);
         assert_eq!(stalled.len(), 2);
         let (honest, mut rx_h) = worker(&d, "honest", 2);
+        // It proves itself first: only a worker whose speed is known backs up.
+        prove(&d, honest, &mut rx_h);
         assert!(leased(&mut rx_h).is_empty(), "no backup before BACKUP_MIN");
         std::thread::sleep(BACKUP_MIN + Duration::from_millis(50));
         d.renew(staller, &[stalled[0].task_id, stalled[1].task_id]);
@@ -859,11 +935,113 @@ mod tests {
             d.complete(staller, sizes(stalled[0].task_id, 0.9)),
             Err(Rejection::UnknownTask(stalled[0].task_id))
         );
-        // Beaten twice, its window is 2 / 2 / 2 = 0: new tasks go elsewhere.
+        // Beaten once without a result, its window is shut: new tasks go
+        // elsewhere.
         let (reply, _r) = mpsc::channel();
         d.submit("job-1", 1, settings(), tasks(4), reply);
         assert!(leased(&mut rx_s).is_empty());
         assert_eq!(d.stats().backups, 2);
+        // But when no one else can take the queued work, it gets one task
+        // again: a shut window never stalls a job for good.
+        d.remove_worker(honest);
+        assert_eq!(leased(&mut rx_s).len(), 1, "a window of one again");
+    }
+
+    /// Gives `worker` one task of a job of its own and completes it, so
+    /// that its speed is known (it is proven).
+    fn prove(d: &Dispatcher, worker: u64, rx: &mut Outbound) {
+        let (reply, results) = mpsc::channel();
+        d.submit("job-proof", 0, settings(), tasks(1), reply);
+        let t = leased(rx);
+        assert_eq!(t.len(), 1, "the proof task goes to {worker}");
+        d.complete(worker, sizes(t[0].task_id, 0.5)).unwrap();
+        assert_eq!(results.try_iter().count(), 1);
+    }
+
+    /// A thousand sessions that never answer took the backups too, and each
+    /// generation waited for their leases to expire. A session that has
+    /// returned nothing backs nothing up, and is leased to only after the
+    /// proven ones.
+    #[test]
+    fn a_session_that_has_returned_nothing_backs_nothing_up_and_comes_last() {
+        let d = Dispatcher::new(Duration::from_secs(60));
+        let mut idle: Vec<(u64, Outbound)> =
+            (0..8).map(|i| worker(&d, &format!("idle{i}"), 2)).collect();
+        // The idle sessions (the older ones, lower ids) are busy while the
+        // honest one proves itself, then free again.
+        let (fill, _f) = mpsc::channel();
+        d.submit("job-fill", 0, settings(), tasks(16), fill);
+        let (honest, mut rx_h) = worker(&d, "honest", 2);
+        prove(&d, honest, &mut rx_h);
+        assert_eq!(d.cancel_job("job-fill"), 16);
+        for (_, rx) in &mut idle {
+            assert_eq!(leased(rx).len(), 2);
+        }
+        let (reply, results) = mpsc::channel();
+        d.submit("job-1", 0, settings(), tasks(4), reply);
+        // The proven worker (the newest session) is leased to first, the
+        // idle ones get what is left.
+        let mine = leased(&mut rx_h);
+        assert_eq!(mine.len(), 2, "the proven worker fills its window first");
+        let mut theirs: Vec<u64> = idle
+            .iter_mut()
+            .flat_map(|(_, rx)| leased(rx))
+            .map(|t| t.task_id)
+            .collect();
+        assert_eq!(theirs.len(), 2);
+        for t in &mine {
+            d.complete(honest, sizes(t.task_id, 0.5)).unwrap();
+        }
+        assert!(leased(&mut rx_h).is_empty(), "no backup before BACKUP_MIN");
+        std::thread::sleep(BACKUP_MIN + Duration::from_millis(50));
+        d.expire(Instant::now());
+        // Only the proven worker backs up the idle sessions' two.
+        let mut backups: Vec<u64> = leased(&mut rx_h).iter().map(|t| t.task_id).collect();
+        backups.sort_unstable();
+        theirs.sort_unstable();
+        assert_eq!(backups, theirs, "the proven worker backs up both");
+        for (_, rx) in &mut idle {
+            assert!(leased(rx).is_empty(), "an idle session is leased no backup");
+        }
+        for &t in &backups {
+            d.complete(honest, sizes(t, 0.5)).unwrap();
+        }
+        assert_eq!(results.try_iter().count(), 4);
+        assert_eq!(d.stats().backups, 2);
+    }
+
+    /// Backups were leased only with nothing queued, so a job waiting on a
+    /// straggler waited for every other job's queue too. The housekeeping
+    /// tick finds the stragglers while work is queued, and a proven worker's
+    /// next free slot backs one up before it takes queued work.
+    #[test]
+    fn a_straggler_is_backed_up_before_queued_work() {
+        let d = Dispatcher::new(Duration::from_secs(60));
+        let (fast, mut rx_f) = worker(&d, "fast", 1);
+        prove(&d, fast, &mut rx_f);
+        let (_slow, mut rx_s) = worker(&d, "slow", 1);
+        let (reply_a, results_a) = mpsc::channel();
+        d.submit("job-a", 0, settings(), tasks(2), reply_a);
+        let a1 = leased(&mut rx_f);
+        let a2 = leased(&mut rx_s);
+        assert_eq!((a1.len(), a2.len()), (1, 1));
+        let (reply_b, _results_b) = mpsc::channel();
+        d.submit("job-b", 0, settings(), tasks(3), reply_b);
+        d.complete(fast, sizes(a1[0].task_id, 0.5)).unwrap();
+        let b1 = leased(&mut rx_f);
+        assert_eq!(b1.len(), 1, "queued work while nothing is late");
+        std::thread::sleep(BACKUP_MIN + Duration::from_millis(50));
+        d.expire(Instant::now());
+        d.complete(fast, sizes(b1[0].task_id, 0.5)).unwrap();
+        let next = leased(&mut rx_f);
+        assert_eq!(next.len(), 1);
+        assert_eq!(
+            next[0].task_id, a2[0].task_id,
+            "the straggler of job-a goes before job-b's queue"
+        );
+        d.complete(fast, sizes(a2[0].task_id, 0.5)).unwrap();
+        assert_eq!(results_a.try_iter().count(), 2, "job-a is whole");
+        assert_eq!(d.stats().backups, 1);
     }
 
     /// Each message's tasks (a `Task` is a batch of one).

@@ -17,10 +17,14 @@
 //!   delivered twice;
 //! - a new worker session holds at most `SLOW_START` tasks, one more per
 //!   result up to its capacity, half as many per expired lease or per task
-//!   its backup finished first (`window.rs`);
-//! - with nothing queued, an idle worker gets a second copy of a task in
-//!   flight for over `BACKUP_FACTOR` times the mean task time (a backup,
-//!   `backup.rs`);
+//!   its backup finished first (none, if it never returned a result), and
+//!   a lease-ahead worker no more than it drains in `AHEAD_DRAIN_MAX` at
+//!   the speed the coordinator has seen (`window.rs`); a window of 0 opens
+//!   to one when work is queued and no worker holds any;
+//! - a session that has returned a result (proven) is leased to first, and
+//!   a proven worker's free slot backs up a task another worker has held
+//!   for over `BACKUP_FACTOR` times the proven worker's own task time,
+//!   before queued work (a backup, `backup.rs`);
 //! - cancelling a job withdraws its queued tasks and tells the workers that
 //!   hold its leased ones to drop them;
 //! - each delivery says how many results its worker session has had

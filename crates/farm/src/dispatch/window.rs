@@ -3,8 +3,10 @@
 //! result up to its limit, half as many per expired lease or per task its
 //! backup finished first, so a worker that holds tasks and returns nothing
 //! soon holds none. Lease-ahead: a worker that queues tasks holds, beyond
-//! its capacity, as many as cover its measured round trip
-//! ([`Window::ahead`]).
+//! its capacity, as many as cover its measured round trip, but never more
+//! than it drains in [`AHEAD_DRAIN_MAX`] at the speed the coordinator sees
+//! ([`Window::ahead`]), so a slow worker cannot hold a job hostage
+//! whatever it says of itself.
 
 /// Tasks a new worker session may hold at first; one more per result it
 /// returns, up to its limit, and half as many each time one of its leases
@@ -16,6 +18,9 @@ pub const LEASE_AHEAD_MAX: usize = 64;
 /// The lease-ahead covers this many measured round trips, so that jitter of
 /// the link or of the task times does not drain a far worker's queue.
 pub const LEASE_AHEAD_ROUND_TRIPS: f64 = 2.0;
+/// A worker's tasks beyond its capacity are at most what it finishes in
+/// this many seconds at its observed speed ([`Window::service_seconds`]).
+pub const AHEAD_DRAIN_MAX: f64 = 2.0;
 
 /// `x <- x + (sample - x) / 8`, the first sample taken as it is.
 fn smooth(x: &mut Option<f64>, sample: f64) {
@@ -37,8 +42,12 @@ pub(super) struct Window {
     /// The round trip to it in seconds (lease to result, less the time the
     /// worker held the task), exponentially weighted.
     pub(super) round_trip: Option<f64>,
-    /// Its evaluation time per task in seconds, exponentially weighted.
+    /// Its evaluation time per task in seconds, as it reports it,
+    /// exponentially weighted.
     task_seconds: Option<f64>,
+    /// Seconds per task per slot as the coordinator sees it, exponentially
+    /// weighted (see [`Window::on_result`]).
+    service: Option<f64>,
 }
 
 impl Window {
@@ -51,6 +60,7 @@ impl Window {
             size: SLOW_START.min(capacity),
             round_trip: None,
             task_seconds: None,
+            service: None,
         }
     }
 
@@ -59,14 +69,22 @@ impl Window {
     /// `1 + rtt / t` tasks in flight, so, with a margin of `k` round trips
     /// ([`LEASE_AHEAD_ROUND_TRIPS`]),
     ///
-    /// `ahead = ceil(capacity * k * rtt / t)`, at most [`LEASE_AHEAD_MAX`],
+    /// `ahead = ceil(min(capacity * k * rtt / t, capacity * D / s))`, at
+    /// most [`LEASE_AHEAD_MAX`],
     ///
-    /// with `rtt` the measured round trip and `t` the worker's evaluation
-    /// time; 0 for a worker that does not queue, or before its first result.
+    /// with `rtt` the measured round trip, `t` the worker's evaluation time,
+    /// `s` its observed seconds per task per slot and `D` =
+    /// [`AHEAD_DRAIN_MAX`]: what it holds beyond its capacity it finishes
+    /// in at most `D` at the speed it has shown, whatever its reports say;
+    /// 0 for a worker that does not queue, or before its first result.
     pub(super) fn ahead(&self) -> usize {
         match (self.lease_ahead, self.round_trip, self.task_seconds) {
             (true, Some(rtt), Some(t)) => {
-                let n = (self.capacity as f64 * LEASE_AHEAD_ROUND_TRIPS * rtt / t.max(1e-6)).ceil();
+                let cover = self.capacity as f64 * LEASE_AHEAD_ROUND_TRIPS * rtt / t.max(1e-6);
+                let drain = self.service.map_or(f64::INFINITY, |s| {
+                    self.capacity as f64 * AHEAD_DRAIN_MAX / s.max(1e-6)
+                });
+                let n = cover.min(drain).ceil();
                 if n.is_finite() {
                     (n.max(0.0) as usize).min(LEASE_AHEAD_MAX)
                 } else {
@@ -91,13 +109,27 @@ impl Window {
     }
 
     /// A result came back: the round trip (`in_flight` less the `held`
-    /// seconds the worker says it held the task, when it says) and the task
-    /// time are measured, and the window grows by one.
-    pub(super) fn on_result(&mut self, in_flight: Option<f64>, held: f64, seconds: f64) {
+    /// seconds the worker says it held the task, when it says), the task
+    /// time and the observed speed are measured, and the window grows by
+    /// one. The speed comes from the coordinator's clock and counts alone:
+    /// by Little's law a worker holding `h` tasks that each spend
+    /// `in_flight` seconds with it finishes `h / in_flight` a second, so
+    /// one of its `capacity` slots takes
+    ///
+    /// `s = in_flight * capacity / max(h, capacity)` seconds a task.
+    pub(super) fn on_result(
+        &mut self,
+        in_flight: Option<f64>,
+        held: f64,
+        seconds: f64,
+        holding: usize,
+    ) {
         if let Some(t) = in_flight {
             if held > 0.0 && held.is_finite() {
                 smooth(&mut self.round_trip, (t - held).max(0.0));
             }
+            let depth = holding.max(self.capacity) as f64;
+            smooth(&mut self.service, t * self.capacity as f64 / depth);
         }
         if seconds > 0.0 && seconds.is_finite() {
             smooth(&mut self.task_seconds, seconds);
@@ -111,6 +143,20 @@ impl Window {
         self.size /= 2;
     }
 
+    /// A session that held tasks and never returned a result was beaten
+    /// by a backup: it is leased nothing more until [`Window::probe`].
+    pub(super) fn shut(&mut self) {
+        self.size = 0;
+    }
+
+    /// A window of 0 opens to one task (nothing else can take the queued
+    /// work); true when it was 0.
+    pub(super) fn probe(&mut self) -> bool {
+        let was_shut = self.size == 0;
+        self.size = self.size.max(1);
+        was_shut
+    }
+
     /// The window's size, for the log.
     pub(super) fn size(&self) -> usize {
         self.size
@@ -119,6 +165,12 @@ impl Window {
     /// The measured task time, for the log.
     pub(super) fn task_seconds(&self) -> Option<f64> {
         self.task_seconds
+    }
+
+    /// Seconds per task per slot as the coordinator has seen this worker
+    /// finish them (None before its first result as a holder).
+    pub(super) fn service_seconds(&self) -> Option<f64> {
+        self.service
     }
 }
 
@@ -141,5 +193,33 @@ mod tests {
         assert_eq!(w.ahead(), LEASE_AHEAD_MAX);
         w.lease_ahead = false;
         assert_eq!(w.limit(), 4);
+    }
+
+    /// A worker that holds each answer 0.9 s but reports 1 ms tasks and a
+    /// long round trip was leased 64 ahead and held a job hostage; the
+    /// speed the coordinator sees bounds it to what it drains in 2 s.
+    #[test]
+    fn a_slow_worker_holds_no_more_than_it_drains_in_the_bound() {
+        let mut w = Window::new(2, true);
+        w.size = 1000;
+        for _ in 0..50 {
+            // 30 tasks held, each 14 s with it: 0.93 s a task a slot.
+            w.on_result(Some(14.0), 0.001, 0.001, 30);
+        }
+        let s = w.service_seconds().unwrap();
+        assert!((s - 14.0 * 2.0 / 30.0).abs() < 1e-6, "{s}");
+        assert_eq!(w.ahead(), (2.0 * AHEAD_DRAIN_MAX / s).ceil() as usize);
+        assert!(w.ahead() <= 5, "{}", w.ahead());
+        // A fast far worker keeps its round trip's worth.
+        let mut far = Window::new(4, true);
+        far.size = 1000;
+        for _ in 0..50 {
+            far.on_result(Some(0.1), 0.05, 0.015, 31);
+        }
+        assert_eq!(
+            far.ahead(),
+            27,
+            "ceil(4 * 2 * 50 / 15), not bound by the drain"
+        );
     }
 }

@@ -134,6 +134,13 @@ impl WorkerEntry {
         }
     }
 
+    /// It has returned a result as a holder, so its speed is known: it is
+    /// leased to before sessions that have not, and only it backs up
+    /// stragglers (`backup.rs`).
+    pub(super) fn is_proven(&self) -> bool {
+        self.window.service_seconds().is_some()
+    }
+
     /// Tasks it can be leased now.
     pub(super) fn free(&self) -> usize {
         self.window.free(self.holding.len(), self.draining)
@@ -158,11 +165,13 @@ impl WorkerEntry {
     }
 }
 
-/// The worker with the most free slots (the lowest id among equals).
+/// The worker to lease to next: a proven one before one that has returned
+/// nothing yet ([`WorkerEntry::is_proven`]), then the most free slots, then
+/// the lowest id.
 pub(super) fn least_loaded(workers: &BTreeMap<u64, WorkerEntry>) -> Option<u64> {
     workers
         .iter()
         .filter(|(_, w)| w.free() > 0)
-        .max_by_key(|(&id, w)| (w.free(), std::cmp::Reverse(id)))
+        .max_by_key(|(&id, w)| (w.is_proven(), w.free(), std::cmp::Reverse(id)))
         .map(|(&id, _)| id)
 }
