@@ -227,6 +227,19 @@ fn metrics_are_declared_from_the_start_and_only_get_metrics_serves_them() {
     assert!(post.contains(" 405 "), "{post}");
 }
 
+/// The names of the threads of the process `pid`, sorted.
+pub(super) fn thread_names(pid: u32) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(format!("/proc/{pid}/task"))
+        .map(|d| {
+            d.filter_map(|t| std::fs::read_to_string(t.ok()?.path().join("comm")).ok())
+                .map(|n| n.trim().to_string())
+                .collect()
+        })
+        .unwrap_or_default();
+    names.sort();
+    names
+}
+
 pub(super) fn threads_of(pid: u32) -> usize {
     std::fs::read_to_string(format!("/proc/{pid}/status"))
         .ok()

@@ -1,8 +1,8 @@
 //! What a peer can make the coordinator hold, compute or write (issue 37,
 //! items 7 and 8): each bound shown against the abuse that found it.
 
-use super::abuse::threads_of;
-use super::liars::{fake_worker, lie};
+use super::abuse::{thread_names, threads_of};
+use super::liars::{fake_peer, lie, Peer, Reply};
 use super::*;
 
 use ftw_farm::{
@@ -17,12 +17,25 @@ use std::sync::Arc;
 /// Eight heavy `Evaluate` calls answered with garbage (by eight sessions, so
 /// that every answer is rechecked) made the coordinator recompute all eight
 /// at once: 20 CPU s in 13 s. The rechecks run at most
-/// [`RECHECK_MAX_RUNNING`] at a time, each on a thread of its own, so the
-/// coordinator's threads show how many run; every liar is still caught.
+/// [`RECHECK_MAX_RUNNING`] at a time, on that many recheck threads made
+/// once (tokio's blocking pool made up to 5 more, the answer to a recheck
+/// finishing while the next began), so the coordinator's threads show how
+/// many run; every liar is still caught.
+/// The eight are eight identities (credentials of their own): sessions of
+/// one identity would all be closed by the first caught, and the other
+/// calls would wait for a worker.
 #[test]
 fn rechecks_of_garbage_answers_run_at_most_the_bound_at_once() {
     let _serial = serial();
     let mut farm = Farm::new(None);
+    let credentials: Vec<(String, String)> = (0..8)
+        .map(|i| (format!("liar-{i}"), format!("liar-credential-{i:04}-0123")))
+        .collect();
+    let pairs: Vec<(&str, &str)> = credentials
+        .iter()
+        .map(|(i, t)| (i.as_str(), t.as_str()))
+        .collect();
+    farm.with_worker_credentials(&pairs);
     farm.start_coordinator();
     let pid = farm.coordinator.as_ref().unwrap().child.id();
     let spec = std::fs::read_to_string(
@@ -31,8 +44,21 @@ fn rechecks_of_garbage_answers_run_at_most_the_bound_at_once() {
     .unwrap();
     let liars = 8;
     let stop = Arc::new(AtomicBool::new(false));
-    let workers: Vec<_> = (0..liars)
-        .map(|_| fake_worker(&farm, 1, lie, stop.clone()))
+    let workers: Vec<_> = credentials
+        .iter()
+        .take(liars)
+        .map(|(_, token)| {
+            let peer = Peer {
+                token: Some(token.clone()),
+                ..Peer::of(1)
+            };
+            fake_peer(
+                &farm,
+                peer,
+                |t, _| Reply::Answer(lie(t).unwrap()),
+                stop.clone(),
+            )
+        })
         .collect();
     std::thread::sleep(Duration::from_millis(500));
     let before = threads_of(pid);
@@ -66,8 +92,13 @@ fn rechecks_of_garbage_answers_run_at_most_the_bound_at_once() {
         codes
     });
     let mut peak = before;
+    let mut at_peak = thread_names(pid);
     while !calls.is_finished() {
-        peak = peak.max(threads_of(pid));
+        let now = threads_of(pid);
+        if now > peak {
+            peak = now;
+            at_peak = thread_names(pid);
+        }
         std::thread::sleep(Duration::from_millis(20));
     }
     let codes = runtime.block_on(calls).unwrap();
@@ -86,7 +117,7 @@ fn rechecks_of_garbage_answers_run_at_most_the_bound_at_once() {
     assert!(
         peak <= before + RECHECK_MAX_RUNNING + 2,
         "threads grew from {before} to {peak} while {liars} answers were rechecked \
-         (at most {RECHECK_MAX_RUNNING} at once)"
+         (at most {RECHECK_MAX_RUNNING} at once): {at_peak:?}"
     );
 }
 

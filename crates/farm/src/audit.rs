@@ -20,10 +20,12 @@
 //! a liar chooses both the tasks (heavy `Evaluate` calls) and the answers
 //! (garbage, so every one is rechecked). Rechecks therefore have a bound of
 //! their own: at most [`RECHECK_MAX_RUNNING`] run at once in the process,
-//! those of jobs and those of `Evaluate` calls alike; the others wait for a
-//! permit without a thread (an `Evaluate` call waits on the runtime, still
-//! holding its call slot, so [`crate::EVALUATE_MAX_WAITING`] bounds the
-//! waiting ones too).
+//! those of jobs and those of `Evaluate` calls alike. `Evaluate`'s and the
+//! jobs' confirmations run on [`RECHECK_MAX_RUNNING`] recheck threads made
+//! once ([`on_recheck_thread`]), the others wait in their queue without a
+//! thread (an `Evaluate` call waits on the runtime, still holding its call
+//! slot, so [`crate::EVALUATE_MAX_WAITING`] bounds the waiting ones too);
+//! a job's own audits of a batch run on its thread under the same permits.
 
 use crate::convert::evaluation_of;
 use crate::dispatch::{Delivery, Dispatcher};
@@ -31,7 +33,7 @@ use crate::evaluation::evaluate_task;
 use crate::proto;
 use ftw_designer::Evaluation;
 use std::future::Future;
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 use std::task::{Context, Poll, Wake};
 use tokio::sync::Semaphore;
 
@@ -136,24 +138,68 @@ pub(crate) fn accept(
     check(dispatcher, delivery, robot, settings)
 }
 
-/// [`accept`] from async code: the permit is awaited on the runtime and the
-/// recomputation runs on a blocking thread.
+/// A recheck whose thread ended before it answered (a bug: the
+/// recomputation panicked).
+#[derive(Debug, thiserror::Error)]
+#[error("the coordinator's recheck of a worker's answer was lost")]
+pub(crate) struct RecheckLost;
+
+/// The threads that rechecks of `Evaluate` calls and of jobs'
+/// confirmations run on: [`RECHECK_MAX_RUNNING`] of them, named
+/// `ftw-recheck-N`, made at the first recheck. A recheck waits in their
+/// queue, not on a thread of its own, however many are asked for (None
+/// when the threads could not be made).
+fn recheck_pool() -> Option<&'static rayon::ThreadPool> {
+    static POOL: OnceLock<Option<rayon::ThreadPool>> = OnceLock::new();
+    POOL.get_or_init(|| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(RECHECK_MAX_RUNNING)
+            .thread_name(|i| format!("ftw-recheck-{i}"))
+            .panic_handler(|_| tracing::error!("a recheck panicked"))
+            .build()
+            .map_err(|e| tracing::error!(error = %e, "no recheck threads: each recheck gets a thread of its own"))
+            .ok()
+    })
+    .as_ref()
+}
+
+/// Runs `work` on a recheck thread, under a recheck permit (a thread of
+/// its own when the pool could not be made).
+pub(crate) fn on_recheck_thread(work: impl FnOnce() + Send + 'static) {
+    let work = move || {
+        let _permit = block_on(RECHECKS.acquire()).ok();
+        work();
+    };
+    match recheck_pool() {
+        Some(pool) => pool.spawn(work),
+        None => {
+            if let Err(e) = std::thread::Builder::new()
+                .name("ftw-recheck".into())
+                .spawn(work)
+            {
+                tracing::error!(error = %e, "a recheck could not start");
+            }
+        }
+    }
+}
+
+/// [`accept`] from async code: the recomputation runs on a recheck thread
+/// ([`on_recheck_thread`]) while the caller awaits it.
 pub(crate) async fn accept_async(
     dispatcher: Arc<Dispatcher>,
     delivery: Delivery,
     robot: proto::Robot,
     settings: proto::EstimatorSettings,
-) -> Result<(Verdict, Delivery), tokio::task::JoinError> {
+) -> Result<(Verdict, Delivery), RecheckLost> {
     if !is_sampled(&delivery) {
         return Ok((Verdict::Unchecked, delivery));
     }
-    let permit = RECHECKS.acquire().await.ok();
-    tokio::task::spawn_blocking(move || {
-        let _permit = permit;
+    let (tx, rx) = tokio::sync::oneshot::channel();
+    on_recheck_thread(move || {
         let verdict = check(&dispatcher, &delivery, &robot, settings);
-        (verdict, delivery)
-    })
-    .await
+        let _ = tx.send((verdict, delivery));
+    });
+    rx.await.map_err(|_| RecheckLost)
 }
 
 /// Recomputes the delivery's answer and compares; quarantines on a mismatch.
@@ -179,14 +225,13 @@ fn check(
 }
 
 /// True when `claimed` is what a worker computes for `robot` under
-/// `settings`: the recomputation of a job's confirmation (`job/confirm.rs`),
-/// on the calling thread, under a recheck permit.
+/// `settings`: the recomputation of a job's confirmation (`job/confirm.rs`,
+/// run on a recheck thread, which holds the permit).
 pub(crate) fn recheck(
     robot: &proto::Robot,
     settings: proto::EstimatorSettings,
     claimed: &Evaluation,
 ) -> bool {
-    let _permit = block_on(RECHECKS.acquire()).ok();
     same_bits(&recompute(robot, settings), claimed)
 }
 

@@ -6,11 +6,13 @@
 //! stored, nor is any generation that used it, until it is confirmed:
 //!
 //! - at the end of each generation, for each identity with unconfirmed
-//!   answers in this job, one of them drawn at random (from the thread's
-//!   secret ChaCha stream) is recomputed on the coordinator, off the job's
-//!   thread ([`Confirmations::launch`]); equal bits confirm every answer of
-//!   that identity the draw was made from (its set), different bits
-//!   quarantine the identity;
+//!   answers in this job, [`draws`] of them (one, and one more for each
+//!   [`ANSWERS_PER_DRAW`] of the set) drawn at random without repetition
+//!   (from the thread's secret ChaCha stream) are recomputed on the
+//!   coordinator's recheck threads, off the job's thread
+//!   ([`Confirmations::launch`]); equal
+//!   bits for all confirm every answer of that identity the draws were made
+//!   from (its set), different bits quarantine the identity;
 //! - when an identity is quarantined (by this job, another job or an
 //!   `Evaluate` call), every unconfirmed answer of it is thrown away
 //!   ([`Confirmations::purge`]) and the job goes back to its last confirmed
@@ -24,15 +26,14 @@
 //!
 //! So a worker that lies on every answer it believes unchecked (after its
 //! probation) is caught by the first draw, and changes nothing. A worker
-//! that lies on a fraction `q` of its answers passes one generation's draw
-//! with probability `1 - q` for each set, and what it told in that set
-//! stays; docs/farm.md gives the odds.
+//! that lies on a fraction `q` of its answers passes one generation's `k`
+//! draws with probability about `(1 - q)^k` for each set, and what it told
+//! in that set stays; docs/farm.md gives the odds.
 
 use crate::audit;
 use crate::proto;
 use crate::store::EvaluationKey;
 use ftw_designer::Evaluation;
-use rand::Rng;
 use std::collections::HashMap;
 use std::sync::{mpsc, Arc};
 
@@ -50,13 +51,26 @@ pub(super) struct Unconfirmed {
     pub(super) evaluation: Evaluation,
 }
 
-/// A recheck running on a thread of its own: one answer of `identity`
-/// drawn from `set`.
+/// A set of this many answers gets one more draw.
+pub(super) const ANSWERS_PER_DRAW: usize = 64;
+
+/// How many answers of a set of `n` are drawn and recomputed:
+/// `1 + floor(n / ANSWERS_PER_DRAW)`, at most `n`. The recomputations are
+/// at most one per identity and generation plus 1/64 of all answers, and a
+/// liar that mixes a share `h` of honest answers into a set of `n` passes
+/// with probability about `h^draws(n)`.
+pub(super) fn draws(n: usize) -> usize {
+    (1 + n / ANSWERS_PER_DRAW).min(n)
+}
+
+/// A recheck under way on the recheck threads: [`draws`] answers of
+/// `identity` drawn from `set`.
 struct InFlight {
     identity: Arc<str>,
     set: Vec<EvaluationKey>,
-    /// The drawn answer, for the quarantine's message.
-    drawn: Evaluation,
+    /// The drawn answers, for the quarantine's message.
+    drawn: Vec<Evaluation>,
+    /// True when every drawn answer was recomputed to the same bits.
     done: mpsc::Receiver<bool>,
 }
 
@@ -90,8 +104,8 @@ impl Confirmations {
         self.unconfirmed.values().map(|u| u.generation).min()
     }
 
-    /// Draws one answer from the unconfirmed set of each identity that has
-    /// no recheck under way, and rechecks it on a thread of its own.
+    /// Draws [`draws`] answers from the unconfirmed set of each identity that has
+    /// no recheck under way, and rechecks them on the recheck threads.
     pub(super) fn launch(&mut self) {
         let mut sets: HashMap<Arc<str>, Vec<EvaluationKey>> = HashMap::new();
         for (key, u) in &self.unconfirmed {
@@ -104,23 +118,22 @@ impl Confirmations {
         }
         let mut rng = rand::thread_rng();
         for (identity, set) in sets {
-            let drawn = &self.unconfirmed[&set[rng.gen_range(0..set.len())]];
-            let (robot, settings, claimed) = (
-                drawn.robot.clone(),
-                drawn.settings,
-                drawn.evaluation.clone(),
-            );
+            let picked = rand::seq::index::sample(&mut rng, set.len(), draws(set.len()));
+            let asked: Vec<(proto::Robot, proto::EstimatorSettings, Evaluation)> = picked
+                .iter()
+                .map(|i| {
+                    let u = &self.unconfirmed[&set[i]];
+                    (u.robot.clone(), u.settings, u.evaluation.clone())
+                })
+                .collect();
+            let claimed: Vec<Evaluation> = asked.iter().map(|a| a.2.clone()).collect();
             let (tx, done) = mpsc::channel();
-            let answer = claimed.clone();
-            let spawned = std::thread::Builder::new()
-                .name("ftw-confirm".into())
-                .spawn(move || {
-                    let _ = tx.send(audit::recheck(&robot, settings, &answer));
-                });
-            if spawned.is_err() {
-                // No thread now: the next generation draws again.
-                continue;
-            }
+            audit::on_recheck_thread(move || {
+                let clean = asked
+                    .iter()
+                    .all(|(robot, settings, answer)| audit::recheck(robot, *settings, answer));
+                let _ = tx.send(clean);
+            });
             self.in_flight.push(InFlight {
                 identity,
                 set,
@@ -168,7 +181,7 @@ impl Confirmations {
                     dispatcher.quarantine_identity(
                         &f.identity,
                         &format!(
-                            "its answer {:?} differs from the coordinator's recheck",
+                            "one of its answers {:?} differs from the coordinator's recheck",
                             f.drawn
                         ),
                     );
@@ -225,5 +238,21 @@ impl Confirmations {
             }
             self.launch();
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_set_gets_one_draw_and_one_more_per_64_answers() {
+        assert_eq!(draws(1), 1);
+        assert_eq!(draws(63), 1);
+        assert_eq!(draws(64), 2);
+        assert_eq!(draws(136), 3);
+        assert_eq!(draws(1000), 16);
+        // Never more draws than answers.
+        assert!((1..200).all(|n| (1..=n).contains(&draws(n))));
     }
 }
