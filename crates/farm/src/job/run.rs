@@ -56,9 +56,9 @@ pub(super) fn run_job(ctx: &JobContext, handle: &JobHandle, row: &JobRow) {
 }
 
 /// What the farm makes of a design run's reports: each finished
-/// generation kept until every answer it used is confirmed (`confirm.rs`),
-/// then stored (and sent to watchers) before any later one; each phase
-/// stored and announced.
+/// generation sent to watchers at once and kept until every answer it used
+/// is confirmed (`confirm.rs`), then stored before any later one; each
+/// phase stored and announced.
 struct Reporter<'a> {
     ctx: &'a JobContext,
     handle: &'a JobHandle,
@@ -80,9 +80,10 @@ struct Reporter<'a> {
 }
 
 impl Reporter<'_> {
-    /// Stores, announces and logs every pending generation whose answers
-    /// are all confirmed, oldest first; `Break` when the store stopped the
-    /// run or the job was cancelled during a pause.
+    /// Stores every pending generation whose answers are all confirmed,
+    /// oldest first; `Break` when the store stopped the run or the job was
+    /// cancelled during a pause. (Its event went out when it finished:
+    /// [`Reporter::announce_generation`].)
     fn commit_confirmed(&mut self) -> ControlFlow<()> {
         while let Some(first) = self.pending.first() {
             if self
@@ -103,26 +104,34 @@ impl Reporter<'_> {
                     return ControlFlow::Break(());
                 }
             }
-            let now = std::time::Instant::now();
-            let (sent, waited) = self.evaluator.sent();
-            self.clock.generation(&state, sent, waited, now);
-            let eta = self.clock.eta(now);
-            self.handle.set_time_left(eta);
-            tracing::info!(
-                job = %self.id,
-                generation = state.generation,
-                best = state.history.last().map_or(0.0, |s| s.best),
-                run_best = state.best.fitness,
-                "generation done"
-            );
-            let _ = self.handle.events.send(event_generation(
-                &state,
-                self.max_generations,
-                eta.map(super::time_left_proto),
-            ));
+            tracing::debug!(job = %self.id, generation = state.generation, "generation confirmed and stored");
             self.committed = Some(state);
         }
         ControlFlow::Continue(())
+    }
+
+    /// Times, logs and announces a generation as it finishes, before its
+    /// answers are confirmed, so that progress shows at once; a rewind
+    /// (a liar's answers thrown away) announces the generations after the
+    /// last confirmed one again as they are run again.
+    fn announce_generation(&mut self, state: &GenerationState) {
+        let now = std::time::Instant::now();
+        let (sent, waited) = self.evaluator.sent();
+        self.clock.generation(state, sent, waited, now);
+        let eta = self.clock.eta(now);
+        self.handle.set_time_left(eta);
+        tracing::info!(
+            job = %self.id,
+            generation = state.generation,
+            best = state.history.last().map_or(0.0, |s| s.best),
+            run_best = state.best.fitness,
+            "generation done"
+        );
+        let _ = self.handle.events.send(event_generation(
+            state,
+            self.max_generations,
+            eta.map(super::time_left_proto),
+        ));
     }
 }
 
@@ -137,6 +146,7 @@ impl Observer for Reporter<'_> {
             self.rewind = true;
             return ControlFlow::Break(());
         }
+        self.announce_generation(state);
         self.pending.push(state.clone());
         self.evaluator.launch_confirmations();
         self.evaluator.set_generation(state.generation + 1);
