@@ -13,10 +13,11 @@ use crate::genes::{GeneError, GeneSpace};
 use crate::islands::{initial_islands, island_ranges, next_islands};
 use crate::observer::{Observer, Phase};
 use crate::operators::ranking;
+use crate::polish::Polishing;
 use crate::refine::coordinate_ascent;
 use crate::rerank::{self, Reranking};
 use crate::seeding::{Seeder, UniformSeeder};
-use crate::settings::{GaSettings, SettingsError};
+use crate::settings::{GaSettings, Polish, SettingsError};
 use crate::shifted_grid::shifted_settings;
 use ftw_workspace::EstimatorSettings;
 use serde::{Deserialize, Serialize};
@@ -337,6 +338,8 @@ impl Designer {
         let mut reranking = None;
         let mut start = ga_best.clone();
         let mut start_verified = None;
+        // The re-ranked designs with their verification fitnesses.
+        let mut reranked_designs: Vec<(Chromosome, f64)> = Vec::new();
         if reranked {
             let candidates = rerank::top_distinct(
                 (&ga_best.chromosome, ga_best.fitness),
@@ -362,6 +365,11 @@ impl Designer {
                 };
             }
             start_verified = Some(verified[chosen]);
+            reranked_designs = candidates
+                .iter()
+                .zip(&verified)
+                .map(|(c, v)| (c.0.clone(), *v))
+                .collect();
             reranking = Some(Reranking {
                 candidates: candidates.len(),
                 search_fitness: candidates.iter().map(|c| c.1).collect(),
@@ -369,6 +377,7 @@ impl Designer {
                 chosen,
                 refined_verified_fitness: None,
                 refinement_kept: true,
+                polish: None,
             });
         }
         if self.settings.shift_grid && !cancelled {
@@ -378,11 +387,23 @@ impl Designer {
             start.fitness = e.first().map_or(0.0, fitness_of);
             start.record = e.first().and_then(|e| e.as_ref().ok().copied());
         }
+        let polished = planned && !cancelled && self.settings.polish != Polish::Off;
+        if polished && self.settings.refine_max_evaluations == 0 {
+            observer.phase(Phase::Refinement {
+                max_evaluations: self.settings.polish_max_evaluations,
+                fidelity: plan.search,
+            });
+        }
         let (best, candidates) = if cancelled || self.settings.refine_max_evaluations == 0 {
             (start, 0)
         } else {
             observer.phase(Phase::Refinement {
-                max_evaluations: self.settings.refine_max_evaluations,
+                max_evaluations: self.settings.refine_max_evaluations
+                    + if polished {
+                        self.settings.polish_max_evaluations
+                    } else {
+                        0
+                    },
                 fidelity: plan.search,
             });
             let r = coordinate_ascent(
@@ -415,6 +436,18 @@ impl Designer {
             };
             (if keep { refined } else { start }, r.candidates)
         };
+        let best = if polished {
+            self.polish(
+                evaluator,
+                &plan,
+                cache,
+                best,
+                &reranked_designs,
+                &mut reranking,
+            )
+        } else {
+            best
+        };
         if planned && !cancelled {
             observer.phase(Phase::Verification {
                 fidelity: plan.verification,
@@ -430,6 +463,125 @@ impl Designer {
             refinement_candidates: candidates,
             reranking,
             plan,
+        }
+    }
+}
+
+impl Designer {
+    /// The polish after refinement (`ga.polish`, see [`crate::polish`]):
+    /// from `best` and the best other re-ranked designs by their
+    /// verification fitness (`reranked`, the re-ranking's designs with
+    /// theirs), `ga.polish_starts` in all; each polished design that moved
+    /// is verified, and the best of them is the result if the verification
+    /// fidelity scores it higher than `best`. Recorded in
+    /// `reranking` (made here when the re-ranking was off).
+    fn polish<E: Evaluator + ?Sized>(
+        &self,
+        evaluator: &E,
+        plan: &FidelityPlan,
+        cache: &mut FitnessCache,
+        best: Scored,
+        reranked: &[(Chromosome, f64)],
+        reranking: &mut Option<Reranking>,
+    ) -> Scored {
+        // The design after refinement at the verification fidelity: known
+        // when the re-ranking measured it or refinement's check did.
+        let best_verified = match reranking.as_ref() {
+            Some(rr) => match (rr.refined_verified_fitness, rr.refinement_kept) {
+                (Some(v), true) => v,
+                _ => reranked[rr.chosen].1,
+            },
+            None => rerank::verify_one(evaluator, &plan.verification, &best.chromosome),
+        };
+        // The other starts: the re-ranked designs best verified first
+        // (earliest on ties), each once, the result's own left out.
+        let mut order: Vec<usize> = (0..reranked.len()).collect();
+        order.sort_by(|&a, &b| reranked[b].1.total_cmp(&reranked[a].1).then(a.cmp(&b)));
+        let mut starts: Vec<Chromosome> = vec![best.chromosome.clone()];
+        let mut starts_verified = vec![best_verified];
+        for i in order {
+            if starts.len() >= self.settings.polish_starts {
+                break;
+            }
+            let c = &reranked[i].0;
+            if starts.iter().any(|s| s.genes == c.genes) {
+                continue;
+            }
+            starts.push(c.clone());
+            starts_verified.push(reranked[i].1);
+        }
+        // Their fitnesses at the search fidelity (cached: each was evaluated
+        // there, on the centres too with a shifted grid).
+        let fitness: Vec<f64> = cache
+            .evaluate(evaluator, &starts)
+            .iter()
+            .map(fitness_of)
+            .collect();
+        let mut pairs: Vec<(Chromosome, f64)> = starts.iter().cloned().zip(fitness).collect();
+        pairs[0].1 = best.fitness;
+        let polished =
+            crate::polish::nelder_mead(&self.space, &self.settings, evaluator, cache, &pairs);
+        // The polished designs that moved, verified as one batch.
+        let moved: Vec<usize> = (0..polished.len())
+            .filter(|&i| polished[i].chromosome.genes != starts[i].genes)
+            .collect();
+        let batch: Vec<Chromosome> = moved
+            .iter()
+            .map(|&i| polished[i].chromosome.clone())
+            .collect();
+        let mut verified = starts_verified.clone();
+        if !batch.is_empty() {
+            for (&i, e) in moved
+                .iter()
+                .zip(evaluator.evaluate_at(&plan.verification, &batch))
+            {
+                verified[i] = fitness_of(&e);
+            }
+        }
+        // The best verified of the designs that moved (the earliest start
+        // on ties), kept only if the verification fidelity scores it higher
+        // than the design before the polish (a move the search fidelity
+        // cannot tell from its start leaves the result as it was).
+        let mut chosen = moved.first().copied().unwrap_or(0);
+        for &i in &moved {
+            if verified[i] > verified[chosen] {
+                chosen = i;
+            }
+        }
+        let kept = !moved.is_empty() && verified[chosen] > best_verified;
+        let record = Polishing {
+            start_verified_fitness: starts_verified,
+            search_fitness: polished.iter().map(|p| p.fitness).collect(),
+            verified_fitness: verified,
+            chosen,
+            kept,
+            candidates: polished.iter().map(|p| p.candidates).sum(),
+        };
+        let rr = reranking.get_or_insert_with(|| Reranking {
+            candidates: 0,
+            search_fitness: Vec::new(),
+            verified_fitness: Vec::new(),
+            chosen: 0,
+            refined_verified_fitness: None,
+            refinement_kept: true,
+            polish: None,
+        });
+        rr.polish = Some(record);
+        if !kept {
+            return best;
+        }
+        let p = &polished[chosen];
+        let record = match &p.evaluation {
+            Some(e) => e.as_ref().ok().copied(),
+            None => cache
+                .evaluate(evaluator, std::slice::from_ref(&p.chromosome))
+                .first()
+                .and_then(|e| e.as_ref().ok().copied()),
+        };
+        Scored {
+            chromosome: p.chromosome.clone(),
+            fitness: p.fitness,
+            record,
         }
     }
 }

@@ -14,6 +14,7 @@
 
 use crate::chromosome::Chromosome;
 use crate::evaluator::{fitness_of, Evaluator};
+use crate::polish::Polishing;
 use ftw_workspace::EstimatorSettings;
 use serde::{Deserialize, Serialize};
 
@@ -35,6 +36,9 @@ pub struct Reranking {
     /// Whether the refined design was kept (else the chosen one is the
     /// result).
     pub refinement_kept: bool,
+    /// What the polish did (`None` when off; `ga.polish`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub polish: Option<Polishing>,
 }
 
 /// The best `k` distinct chromosomes with their search fitnesses: the

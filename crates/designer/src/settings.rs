@@ -60,6 +60,51 @@ pub struct GaSettings {
     /// With `shift_grid`, generations on each lattice before the next
     /// (10; at least 1).
     pub shift_interval: usize,
+    /// The local search after refinement ([`Polish::Off`]; see
+    /// [`crate::polish`]; not in a search alone, [`crate::Designer::search`]).
+    pub polish: Polish,
+    /// Polish: the designs it starts from, the refined one first and then
+    /// the best other re-ranked ones (4; at least 1; fewer when the
+    /// re-ranking has fewer distinct designs, one when it is off).
+    pub polish_starts: usize,
+    /// Polish: candidates at most, all starts together, shared equally
+    /// (2000; at least 1).
+    pub polish_max_evaluations: usize,
+    /// Polish: the size of the first simplex as a fraction of each gene's
+    /// range (0.05; in (0, 1]).
+    pub polish_initial_step: f64,
+    /// Polish: a simplex within this fraction of its best restarts with half
+    /// the step; below it, it ends (0.002; in (0, 1]).
+    pub polish_min_step: f64,
+}
+
+/// The local search after refinement (`ga.polish`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Polish {
+    /// None (the default): the design after refinement is the result.
+    #[default]
+    Off,
+    /// Nelder-Mead over all free genes from the best re-ranked designs
+    /// ([`crate::polish::nelder_mead`]).
+    NelderMead,
+}
+
+impl Polish {
+    /// The job-file spelling: `off`, `nelder-mead`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Polish::Off => "off",
+            Polish::NelderMead => "nelder-mead",
+        }
+    }
+
+    /// The polish of a job-file spelling (`None` for an unknown one).
+    pub fn from_name(name: &str) -> Option<Polish> {
+        [Polish::Off, Polish::NelderMead]
+            .into_iter()
+            .find(|p| p.name() == name)
+    }
 }
 
 impl Default for GaSettings {
@@ -82,6 +127,11 @@ impl Default for GaSettings {
             migration_interval: 10,
             shift_grid: false,
             shift_interval: 10,
+            polish: Polish::Off,
+            polish_starts: 4,
+            polish_max_evaluations: 2000,
+            polish_initial_step: 0.05,
+            polish_min_step: 0.002,
         }
     }
 }
@@ -219,10 +269,20 @@ impl GaSettings {
                 });
             }
         }
+        for (field, min, got) in [
+            ("polish_starts", 1, self.polish_starts),
+            ("polish_max_evaluations", 1, self.polish_max_evaluations),
+        ] {
+            if got < min {
+                return Err(SettingsError::TooSmall { field, min, got });
+            }
+        }
         for (field, v) in [
             ("refine_initial_step", self.refine_initial_step),
             ("refine_min_step", self.refine_min_step),
             ("promoted_fraction", self.promoted_fraction),
+            ("polish_initial_step", self.polish_initial_step),
+            ("polish_min_step", self.polish_min_step),
         ] {
             if !(v > 0.0 && v <= 1.0) {
                 return Err(SettingsError::Fraction {

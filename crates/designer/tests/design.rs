@@ -1,7 +1,7 @@
 //! End-to-end properties of the designer on small planar jobs at a coarse grid.
 
 use ftw_designer::{
-    DesignResult, Designer, Fidelity, FidelityPlan, GaSettings, GeneSpace, GenerationState,
+    DesignResult, Designer, Fidelity, FidelityPlan, GaSettings, GeneSpace, GenerationState, Polish,
     RayonEvaluator, Tallied,
 };
 use ftw_kinematics::{DhRobot, TaskKind};
@@ -243,6 +243,56 @@ fn a_verified_run_is_at_least_as_good_as_the_gas_best_at_the_verification_fideli
     let plain = verified_run(&space, off);
     assert!(plain.reranking.is_none());
     assert_eq!(bits(&plain), bits(&run(&space, off, 5)));
+}
+
+/// The polish (`ga.polish = "nelder-mead"`): the same bits twice, a
+/// result inside the gene bounds and never below the design before it at
+/// the verification fidelity; off, nothing recorded and the run as before.
+#[test]
+fn a_polished_run_is_deterministic_and_never_verified_below_the_unpolished_one() {
+    let space = lengths_job();
+    let verifier = RayonEvaluator::new(space.clone(), plan().verification);
+    let at_fine = |c: &ftw_designer::Chromosome| verifier.evaluate_one(c).map_or(0.0, |e| e.ratio);
+    let on = GaSettings {
+        polish: Polish::NelderMead,
+        polish_starts: 3,
+        polish_max_evaluations: 300,
+        ..small(6)
+    };
+    let plain = verified_run(&space, small(6));
+    assert!(plain.reranking.as_ref().unwrap().polish.is_none());
+    let r = verified_run(&space, on);
+    assert_eq!(bits(&r), bits(&verified_run(&space, on)), "deterministic");
+    // The search is the same up to the polish.
+    assert_eq!(r.ga_best.chromosome, plain.ga_best.chromosome);
+    assert_eq!(r.history, plain.history);
+    let p = r
+        .reranking
+        .as_ref()
+        .unwrap()
+        .polish
+        .clone()
+        .expect("recorded");
+    assert_eq!(p.start_verified_fitness.len(), 3);
+    assert!(p.candidates <= 300);
+    let before = at_fine(&plain.best.chromosome);
+    assert_eq!(p.start_verified_fitness[0], before);
+    let after = at_fine(&r.best.chromosome);
+    assert!(after >= before, "polished {after} below {before}");
+    if p.kept {
+        assert_eq!(after, p.verified_fitness[p.chosen]);
+        assert_ne!(r.best.chromosome, plain.best.chromosome);
+    } else {
+        assert_eq!(r.best.chromosome, plain.best.chromosome);
+    }
+    for (x, g) in r.best.chromosome.genes.iter().zip(space.genes()) {
+        assert!(
+            (g.lo..=g.hi).contains(x),
+            "{x} outside [{}, {}]",
+            g.lo,
+            g.hi
+        );
+    }
 }
 
 /// A fidelity schedule: the first generations scored by the screener (a

@@ -15,9 +15,10 @@
 //! (rerank x C + refinement + 1 + 2 C)`, with `C` =
 //! [`ftw_designer::VERIFICATION_COST`] and the refinement between its
 //! fewest rounds (`2 x free genes` per halving of the step until
-//! `refine_min_step`) and `refine_max_evaluations`.
+//! `refine_min_step`) and `refine_max_evaluations` (with `ga.polish`, plus
+//! its first simplices, at least, and its budget and checks, at most).
 
-use ftw_designer::{GaSettings, GenerationState, Phase, VERIFICATION_COST};
+use ftw_designer::{GaSettings, GenerationState, Phase, Polish, VERIFICATION_COST};
 use std::collections::VecDeque;
 use std::time::Instant;
 
@@ -77,6 +78,19 @@ fn after_search(ga: &GaSettings, free_genes: usize) -> [(f64, f64); 3] {
         1
     };
     let least_refine = ((halvings * poll) as f64).min(most_refine);
+    // The polish (`ga.polish`) counts with the refinement, its phase: at
+    // least every start's first simplex, at most its budget and the
+    // verification of every start.
+    let (least_polish, most_polish) = if ga.polish == Polish::Off {
+        (0.0, 0.0)
+    } else {
+        let starts = ga.polish_starts as f64;
+        (
+            (starts * free_genes as f64).min(ga.polish_max_evaluations as f64),
+            ga.polish_max_evaluations as f64 + starts * VERIFICATION_COST,
+        )
+    };
+    let (least_refine, most_refine) = (least_refine + least_polish, most_refine + most_polish);
     let verify = 1.0 + 2.0 * VERIFICATION_COST;
     [
         (rerank, rerank),
