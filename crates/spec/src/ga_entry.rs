@@ -5,11 +5,11 @@
 //! touches this file and `ftw-designer`'s settings only.
 
 use crate::error::SpecError;
-use ftw_designer::GaSettings;
+use ftw_designer::{GaSettings, Polish};
 use serde::{Deserialize, Serialize};
 
 /// The `[ga]` table (DESIGN.md section 4 defaults when omitted).
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GaEntry {
     /// Population size (default 20 x free genes).
@@ -64,11 +64,34 @@ pub struct GaEntry {
     /// With `shift_grid`, generations on each lattice (10; at least 1).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub shift_interval: Option<usize>,
+    /// The local search after refinement: `"off"` or `"nelder-mead"`
+    /// (off).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub polish: Option<String>,
+    /// Polish: the designs it starts from, the refined one and the best
+    /// other re-ranked ones (4; in [1, 64]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub polish_starts: Option<usize>,
+    /// Polish: candidates at most, all starts together (2000; in [1,
+    /// 1000000]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub polish_max_evaluations: Option<usize>,
+    /// Polish: the first simplex's size as a fraction of each gene's range
+    /// (0.05; in (0, 1]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub polish_initial_step: Option<f64>,
+    /// Polish: the simplex size at which it restarts with half the step,
+    /// and below which it ends (0.002; in (0, 1]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub polish_min_step: Option<f64>,
 }
 
 /// Largest `ga.rerank`: each re-ranked design costs about 4 search
 /// evaluations.
 pub(crate) const RERANK_MAX: usize = 64;
+
+/// Largest `ga.polish_max_evaluations` (as `ga.refine_max_evaluations`'s).
+pub(crate) const POLISH_MAX: usize = crate::cost::REFINE_MAX;
 
 impl GaEntry {
     /// The GA settings of this table over DESIGN.md section 4's defaults,
@@ -173,6 +196,44 @@ impl GaEntry {
         if let Some(v) = g.shift_interval {
             s.shift_interval = v;
         }
+        if let Some(v) = &g.polish {
+            s.polish = Polish::from_name(v).ok_or_else(|| {
+                SpecError::field(
+                    "ga.polish",
+                    format!("must be \"off\" or \"nelder-mead\", got \"{v}\""),
+                )
+            })?;
+        }
+        for (field, v, max, slot) in [
+            (
+                "polish_starts",
+                g.polish_starts,
+                RERANK_MAX,
+                &mut s.polish_starts,
+            ),
+            (
+                "polish_max_evaluations",
+                g.polish_max_evaluations,
+                POLISH_MAX,
+                &mut s.polish_max_evaluations,
+            ),
+        ] {
+            if let Some(v) = v {
+                if !(1..=max).contains(&v) {
+                    return Err(SpecError::field(
+                        format!("ga.{field}"),
+                        format!("must be in [1, {max}], got {v}"),
+                    ));
+                }
+                *slot = v;
+            }
+        }
+        if let Some(v) = g.polish_initial_step {
+            s.polish_initial_step = v;
+        }
+        if let Some(v) = g.polish_min_step {
+            s.polish_min_step = v;
+        }
         s.validate(free).map_err(|e| {
             let t = e
                 .to_string()
@@ -195,10 +256,12 @@ impl GaEntry {
 impl From<&GaSettings> for GaEntry {
     /// The entries that give `s`: every field, except `population` when it
     /// is the default (20 x the free genes, which this table does not know;
-    /// see `DesignJob::ga_entry`) and `shift_grid` and `shift_interval` when
-    /// the grid does not shift (they change nothing then, and result files
-    /// stay as they were before the setting existed).
+    /// see `DesignJob::ga_entry`), `shift_grid` and `shift_interval` when
+    /// the grid does not shift and the `polish` entries when it is off
+    /// (they change nothing then, and result files stay as they were
+    /// before the setting existed).
     fn from(s: &GaSettings) -> GaEntry {
+        let polished = s.polish != Polish::Off;
         GaEntry {
             population: s.population,
             seeded_fraction: Some(s.seeded_fraction),
@@ -215,6 +278,11 @@ impl From<&GaSettings> for GaEntry {
             migration_interval: Some(s.migration_interval),
             shift_grid: s.shift_grid.then_some(true),
             shift_interval: s.shift_grid.then_some(s.shift_interval),
+            polish: polished.then(|| s.polish.name().to_string()),
+            polish_starts: polished.then_some(s.polish_starts),
+            polish_max_evaluations: polished.then_some(s.polish_max_evaluations),
+            polish_initial_step: polished.then_some(s.polish_initial_step),
+            polish_min_step: polished.then_some(s.polish_min_step),
         }
     }
 }
@@ -239,10 +307,18 @@ mod tests {
                 shift_interval: 3,
                 ..GaSettings::default()
             },
+            GaSettings {
+                polish: Polish::NelderMead,
+                polish_starts: 3,
+                polish_max_evaluations: 500,
+                polish_min_step: 0.001,
+                ..GaSettings::default()
+            },
         ] {
             assert_eq!(GaEntry::from(&s).settings(free).unwrap(), s);
         }
         let entry = GaEntry::from(&GaSettings::default());
         assert_eq!((entry.shift_grid, entry.shift_interval), (None, None));
+        assert_eq!((entry.polish, entry.polish_starts), (None, None));
     }
 }

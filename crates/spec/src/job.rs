@@ -521,4 +521,39 @@ mod tests {
         assert!(e(&format!("{P3}[ga]\nmutated_fraction = 2\n"))
             .starts_with("ga.mutated_fraction: must be in [0, 1]"));
     }
+
+    #[test]
+    fn the_polish_is_off_or_nelder_mead_and_its_numbers_are_checked() {
+        let e = |t: &str| job(t).unwrap_err().to_string();
+        assert_eq!(
+            e(&format!("{P3}[ga]\npolish = \"cma-es\"\n")),
+            "ga.polish: must be \"off\" or \"nelder-mead\", got \"cma-es\""
+        );
+        assert!(e(&format!("{P3}[ga]\npolish = 1\n")).contains("polish"));
+        assert_eq!(
+            e(&format!(
+                "{P3}[ga]\npolish = \"nelder-mead\"\npolish_starts = 0\n"
+            )),
+            "ga.polish_starts: must be in [1, 64], got 0"
+        );
+        assert!(e(&format!("{P3}[ga]\npolish_max_evaluations = 0\n"))
+            .starts_with("ga.polish_max_evaluations: must be in [1, "));
+        assert!(e(&format!("{P3}[ga]\npolish_min_step = 0\n"))
+            .starts_with("ga.polish_min_step: must be in (0, 1]"));
+        assert!(e(&format!("{P3}[ga]\npolish_initial_step = 1.5\n"))
+            .starts_with("ga.polish_initial_step: must be in (0, 1]"));
+        let ga = |t: &str| job(t).unwrap().ga;
+        assert_eq!(ga(P3).polish, ftw_designer::Polish::Off);
+        assert_eq!(
+            ga(&format!("{P3}[ga]\npolish = \"off\"\n")).polish,
+            ftw_designer::Polish::Off
+        );
+        let on = ga(&format!(
+            "{P3}[ga]\npolish = \"nelder-mead\"\npolish_starts = 2\n"
+        ));
+        assert_eq!(
+            (on.polish, on.polish_starts),
+            (ftw_designer::Polish::NelderMead, 2)
+        );
+    }
 }
