@@ -144,42 +144,75 @@ pub(crate) fn accept(
 #[error("the coordinator's recheck of a worker's answer was lost")]
 pub(crate) struct RecheckLost;
 
-/// The threads that rechecks of `Evaluate` calls and of jobs'
-/// confirmations run on: [`RECHECK_MAX_RUNNING`] of them, named
-/// `ftw-recheck-N`, made at the first recheck. A recheck waits in their
-/// queue, not on a thread of its own, however many are asked for (None
-/// when the threads could not be made).
-fn recheck_pool() -> Option<&'static rayon::ThreadPool> {
-    static POOL: OnceLock<Option<rayon::ThreadPool>> = OnceLock::new();
-    POOL.get_or_init(|| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(RECHECK_MAX_RUNNING)
-            .thread_name(|i| format!("ftw-recheck-{i}"))
-            .panic_handler(|_| tracing::error!("a recheck panicked"))
-            .build()
-            .map_err(|e| tracing::error!(error = %e, "no recheck threads: each recheck gets a thread of its own"))
-            .ok()
-    })
-    .as_ref()
+/// A recheck waiting for a recheck thread.
+type RecheckWork = Box<dyn FnOnce() + Send>;
+
+/// The queue of the threads that rechecks of `Evaluate` calls and of jobs'
+/// confirmations run on: [`RECHECK_MAX_RUNNING`] plain threads named
+/// `ftw-recheck-N`, made at the first recheck, each taking the next recheck
+/// from the queue. A recheck waits in the queue, not on a thread of its
+/// own, however many are asked for. (Not a rayon pool: a rayon thread
+/// waiting in a join of the estimator's own parallel loops may take the
+/// next queued recheck, which then waits for a permit its own thread holds.)
+/// None when no thread could be made.
+fn recheck_queue() -> Option<&'static std::sync::Mutex<std::sync::mpsc::Sender<RecheckWork>>> {
+    static QUEUE: OnceLock<Option<std::sync::Mutex<std::sync::mpsc::Sender<RecheckWork>>>> =
+        OnceLock::new();
+    QUEUE
+        .get_or_init(|| {
+            let (tx, rx) = std::sync::mpsc::channel::<RecheckWork>();
+            let rx = Arc::new(std::sync::Mutex::new(rx));
+            let mut made = 0;
+            for i in 0..RECHECK_MAX_RUNNING {
+                let rx = rx.clone();
+                let spawned = std::thread::Builder::new()
+                    .name(format!("ftw-recheck-{i}"))
+                    .spawn(move || loop {
+                        // The lock is held only to take the next one.
+                        let next = rx.lock().unwrap_or_else(|p| p.into_inner()).recv();
+                        match next {
+                            Ok(work) => work(),
+                            Err(_) => return,
+                        }
+                    });
+                match spawned {
+                    Ok(_) => made += 1,
+                    Err(e) => tracing::error!(error = %e, "a recheck thread could not start"),
+                }
+            }
+            (made > 0).then(|| std::sync::Mutex::new(tx))
+        })
+        .as_ref()
 }
 
 /// Runs `work` on a recheck thread, under a recheck permit (a thread of
-/// its own when the pool could not be made).
+/// its own when no recheck thread could be made).
 pub(crate) fn on_recheck_thread(work: impl FnOnce() + Send + 'static) {
     let work = move || {
         let _permit = block_on(RECHECKS.acquire()).ok();
-        work();
-    };
-    match recheck_pool() {
-        Some(pool) => pool.spawn(work),
-        None => {
-            if let Err(e) = std::thread::Builder::new()
-                .name("ftw-recheck".into())
-                .spawn(work)
-            {
-                tracing::error!(error = %e, "a recheck could not start");
-            }
+        // A panic ends this recheck only: its answer channel closes, which
+        // the caller reads as a lost recheck.
+        if std::panic::catch_unwind(std::panic::AssertUnwindSafe(work)).is_err() {
+            tracing::error!("a recheck panicked");
         }
+    };
+    let work: RecheckWork = Box::new(work);
+    let Some(queue) = recheck_queue() else {
+        return spawn_alone(work);
+    };
+    let sent = queue.lock().unwrap_or_else(|p| p.into_inner()).send(work);
+    if let Err(std::sync::mpsc::SendError(work)) = sent {
+        spawn_alone(work);
+    }
+}
+
+/// A recheck on a thread of its own (when the recheck threads are gone).
+fn spawn_alone(work: RecheckWork) {
+    if let Err(e) = std::thread::Builder::new()
+        .name("ftw-recheck".into())
+        .spawn(work)
+    {
+        tracing::error!(error = %e, "a recheck could not start");
     }
 }
 
