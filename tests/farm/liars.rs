@@ -445,18 +445,10 @@ fn a_lying_worker_is_caught_quarantined_and_changes_nothing() {
         eprintln!("== {store:?}");
         let _serial = serial();
         let mut farm = farm_with_an_honest_worker(store);
-        let stop = Arc::new(AtomicBool::new(false));
-        let liar = fake_worker(&farm, 64, lie, stop.clone());
-        std::thread::sleep(Duration::from_millis(500));
-        farm.start_worker_as(2, HONEST.1);
-        let id = farm.submit(&quick_job_file());
-        farm.wait_succeeded(&id, 180);
-        stop.store(true, Ordering::Relaxed);
-        let _ = liar.join();
-        farm.assert_result(
-            &id,
-            &embedded(&quick_job_file()),
-            "the lying worker changed result.json",
+        run_against(
+            &mut farm,
+            &quick_job_file(),
+            |_, _| Reply::Answer(made_up()),
         );
         assert!(
             farm.metric("ftw_workers_quarantined_total").unwrap_or(0.0) >= 1.0,

@@ -247,8 +247,9 @@ fn check(
         return Verdict::Confirmed;
     }
     metrics::counter!("ftw_workers_quarantined_total").increment(1);
-    dispatcher.quarantine(
-        delivery.worker,
+    // By the identity the delivery carries: its session may have ended.
+    dispatcher.quarantine_identity(
+        &delivery.identity,
         &format!(
             "its answer {:?} differs from the coordinator's audit {:?}",
             delivery.evaluation, truth
@@ -306,5 +307,29 @@ mod tests {
             .collect();
         let gaps: std::collections::HashSet<u64> = marks.windows(2).map(|w| w[1] - w[0]).collect();
         assert!(gaps.len() > 5, "gaps {gaps:?}");
+    }
+
+    /// The quarantine went through the worker's session: a liar that sent
+    /// its lie and hung up before the audit ended kept its identity clean.
+    /// It goes by the identity the delivery carries.
+    #[test]
+    fn a_liar_that_hung_up_before_its_audit_is_quarantined_all_the_same() {
+        let dispatcher = Dispatcher::new(std::time::Duration::from_secs(10));
+        let robot = proto::Robot {
+            task: proto::TaskKind::PlanarPosition as i32,
+            joints: vec![],
+            failure_prone: vec![],
+        };
+        let settings = proto::EstimatorSettings {
+            grid: 0.1,
+            orientations: 1,
+            ..Default::default()
+        };
+        // Session 1 never joined this dispatcher (or left): only the
+        // delivery knows who it was.
+        let d = delivery(1);
+        assert_eq!(accept(&dispatcher, &d, &robot, settings), Verdict::Lie);
+        assert!(dispatcher.is_quarantined("w"));
+        assert!(dispatcher.admit_session(&Arc::from("w")).is_err());
     }
 }

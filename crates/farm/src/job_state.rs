@@ -10,7 +10,8 @@
 //!
 //! - QUEUED: stored, waiting for one of the coordinator's job threads;
 //! - RUNNING: its GA runs on a job thread; each finished generation is
-//!   stored before the next starts. A coordinator that stops leaves it
+//!   stored, in order, once the answers it used are confirmed. A
+//!   coordinator that stops leaves it
 //!   RUNNING, and the next start resumes it from its last stored generation
 //!   (a QUEUED job starts from the beginning);
 //! - SUCCEEDED, FAILED, CANCELLED are final: no writer ever changes a final

@@ -26,7 +26,8 @@
 //!   `ftw-designer` ([`ftw_designer::Designer::run`]) with an evaluator that
 //!   answers from the store first and sends the rest to the dispatcher,
 //!   retrying until every chromosome has a permanent result, and an
-//!   observer that stores each finished generation before the next starts;
+//!   observer that stores each finished generation, in order, once the
+//!   workers' answers it used are confirmed (`job/confirm.rs`);
 //!   after a restart, every unfinished job resumes from its last stored
 //!   generation. Because the GA's random streams depend only on the job seed
 //!   and the generation, and the estimator is deterministic, the result is

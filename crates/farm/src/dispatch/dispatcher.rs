@@ -193,15 +193,6 @@ impl Dispatcher {
         self.lock().identities.is_quarantined(identity)
     }
 
-    /// Quarantines the identity of the worker session whose result did not
-    /// match its audit ([`Dispatcher::quarantine_identity`]).
-    pub fn quarantine(&self, worker: u64, reason: &str) {
-        let identity = self.lock().workers.get(&worker).map(|w| w.identity.clone());
-        if let Some(identity) = identity {
-            self.quarantine_identity(&identity, reason);
-        }
-    }
-
     /// Quarantines `identity` for the life of this process: every session
     /// it has is closed with `PERMISSION_DENIED`, their leases go back to
     /// the queue, and a new session of it is refused. The jobs throw away
@@ -878,9 +869,10 @@ mod tests {
         let d = Dispatcher::new(Duration::from_secs(10));
         let (reply, _results) = mpsc::channel();
         d.submit("job-1", 0, settings(), tasks(4), reply);
-        let (liar, mut rx) = worker(&d, "liar", 2);
+        let (_liar, mut rx) = worker(&d, "liar", 2);
         assert_eq!(leased(&mut rx).len(), 2);
-        d.quarantine(liar, "test");
+        let identity: std::sync::Arc<str> = std::sync::Arc::from("liar");
+        d.quarantine_identity(&identity, "test");
         let mut closed = false;
         while let Ok(m) = rx.try_recv() {
             closed |= matches!(m, Err(s) if s.code() == tonic::Code::PermissionDenied);
@@ -888,6 +880,10 @@ mod tests {
         assert!(closed, "its stream ends with PERMISSION_DENIED");
         assert_eq!(d.stats().queued, 4);
         assert_eq!(d.stats().quarantined, 1);
+        assert!(
+            d.admit_session(&identity).is_err(),
+            "a new session is refused"
+        );
     }
 
     /// A worker announcing capacity 4096 that heartbeats forever and never

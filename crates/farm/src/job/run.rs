@@ -1,5 +1,6 @@
 //! The driver of one job: the GA loop with the farm's evaluator, each
-//! finished generation stored before the next starts, the result files at
+//! finished generation stored in order once every answer it used is
+//! confirmed (`confirm.rs`; about a generation later), the result files at
 //! the end, the final state and the `Finished` event. A job resumed after a
 //! restart starts from its last stored generation; since the GA's random
 //! streams depend only on the job seed and the generation, it ends exactly
