@@ -565,9 +565,14 @@ fn a_worker_killed_mid_generation_changes_nothing_on(store: Store) {
     eprintln!("killing {}", victim.what);
     victim.kill();
     farm.wait_succeeded(&id, 240);
+    // Its task goes to the other worker: queued again when the stream
+    // ends, or, when the other worker had already backed it up as a
+    // straggler (held over 250 ms), held by that backup alone.
+    let reissued = farm.metric("ftw_tasks_reissued_total").unwrap_or(0.0);
+    let backups = farm.metric("ftw_task_backups_total").unwrap_or(0.0);
     assert!(
-        farm.metric("ftw_tasks_reissued_total").unwrap_or(0.0) >= 1.0,
-        "the killed worker's task was never leased again"
+        reissued + backups >= 1.0,
+        "the killed worker's task was never leased again (reissued {reissued}, backups {backups})"
     );
     farm.assert_result(
         &id,
