@@ -10,7 +10,7 @@ use crate::evaluator::{fitness_of, Evaluation, Evaluator, FitnessCache, FitnessR
 use crate::fidelity::FidelityPlan;
 use crate::generation::{GenerationState, GenerationStats, Scored};
 use crate::genes::{GeneError, GeneSpace};
-use crate::islands::{initial_islands, island_ranges, next_islands};
+use crate::islands::{initial_islands, island_ranges, next_islands, restart_islands};
 use crate::observer::{Observer, Phase};
 use crate::operators::ranking;
 use crate::polish::Polishing;
@@ -211,7 +211,9 @@ impl Designer {
         let shift = self.settings.shift_grid;
         // A fidelity's settings on generation `t`'s grid.
         let at = |s: EstimatorSettings, t: u64| shifted_settings(s, t, &self.settings);
-        let score = |cache: &mut FitnessCache, generation: u64, pop: &[Chromosome]| {
+        // `fresh`: `pop` is an initial population (generation 0 or a
+        // restart), which has no elites.
+        let score = |cache: &mut FitnessCache, generation: u64, pop: &[Chromosome], fresh: bool| {
             if generation < screening {
                 return Scores::of(cache.evaluate_at(
                     evaluator,
@@ -220,10 +222,9 @@ impl Designer {
                 ));
             }
             if halving_on {
-                // The initial population has no elites.
-                let elites = |len| match generation {
-                    0 => 0,
-                    _ => self.settings.elite_count(len),
+                let elites = |len| match fresh {
+                    true => 0,
+                    false => self.settings.elite_count(len),
                 };
                 let fidelities = Fidelities {
                     search: at(plan.search, generation),
@@ -258,7 +259,7 @@ impl Designer {
             None => {
                 let pop =
                     initial_islands(&self.space, &self.settings, self.seed, self.seeder.as_ref());
-                let evals = score(&mut cache, 0, &pop);
+                let evals = score(&mut cache, 0, &pop, true);
                 let state = advance(None, 0, pop, evals, shift);
                 if observer.generation(&state).is_break() {
                     return self.finish(
@@ -278,7 +279,25 @@ impl Designer {
                 break StopReason::MaxGenerations;
             }
             if state.stall >= self.settings.stall_generations && state.generation + 1 >= screening {
-                break StopReason::Stalled;
+                let done = state.restarted_at.len();
+                if done >= self.settings.restarts {
+                    break StopReason::Stalled;
+                }
+                // A restart: a new initial population in place of the stop.
+                let pop = restart_islands(
+                    &self.space,
+                    &self.settings,
+                    self.seed,
+                    done + 1,
+                    self.seeder.as_ref(),
+                );
+                let generation = state.generation + 1;
+                let evals = score(&mut cache, generation, &pop, true);
+                state = restarted(state, generation, pop, evals, self.settings.rerank);
+                if observer.generation(&state).is_break() {
+                    break StopReason::Cancelled;
+                }
+                continue;
             }
             if state.generation + 1 == screening {
                 // The schedule's switch: the population at the job's fidelity.
@@ -303,7 +322,7 @@ impl Designer {
                 state.generation,
             );
             let generation = state.generation + 1;
-            let evals = score(&mut cache, generation, &pop);
+            let evals = score(&mut cache, generation, &pop, false);
             state = advance(Some(state), generation, pop, evals, shift);
             if observer.generation(&state).is_break() {
                 break StopReason::Cancelled;
@@ -341,10 +360,13 @@ impl Designer {
         // The re-ranked designs with their verification fitnesses.
         let mut reranked_designs: Vec<(Chromosome, f64)> = Vec::new();
         if reranked {
+            // The last generation, then what restarts archived.
+            let population = [&state.population[..], &state.archive[..]].concat();
+            let fitnesses = [&state.fitnesses[..], &state.archive_fitnesses[..]].concat();
             let candidates = rerank::top_distinct(
                 (&ga_best.chromosome, ga_best.fitness),
-                &state.population,
-                &state.fitnesses,
+                &population,
+                &fitnesses,
                 self.settings.rerank,
             );
             observer.phase(Phase::Reranking {
@@ -716,7 +738,7 @@ fn rescore(state: GenerationState, scores: Scores) -> GenerationState {
 /// previous best (which, an elite, was scored on this lattice too and lost
 /// to it). Within one lattice's generations the two rules agree.
 fn advance(
-    previous: Option<GenerationState>,
+    mut previous: Option<GenerationState>,
     generation: u64,
     population: Vec<Chromosome>,
     scores: Scores,
@@ -734,6 +756,14 @@ fn advance(
         generation,
         best: fitnesses[top],
         mean,
+    };
+    let (restarted_at, archive, archive_fitnesses) = match &mut previous {
+        Some(p) => (
+            std::mem::take(&mut p.restarted_at),
+            std::mem::take(&mut p.archive),
+            std::mem::take(&mut p.archive_fitnesses),
+        ),
+        None => Default::default(),
     };
     let (best, stall, mut history) = match previous {
         None => (champion, 0, Vec::new()),
@@ -756,5 +786,36 @@ fn advance(
         best,
         stall,
         history,
+        restarted_at,
+        archive,
+        archive_fitnesses,
     }
+}
+
+/// The state of generation `generation`, a restart (`ga.restarts`): the
+/// new population `population` scored, the run's best kept (or beaten, as
+/// in [`advance`]), the stall count from zero, `generation` added to the
+/// restarts and the best `rerank` distinct designs of the replaced
+/// population to the archive.
+fn restarted(
+    state: GenerationState,
+    generation: u64,
+    population: Vec<Chromosome>,
+    scores: Scores,
+    rerank: usize,
+) -> GenerationState {
+    let replaced = rerank::top_distinct(
+        (&state.best.chromosome, state.best.fitness),
+        &state.population,
+        &state.fitnesses,
+        rerank.max(1),
+    );
+    let mut next = advance(Some(state), generation, population, scores, false);
+    next.stall = 0;
+    next.restarted_at.push(generation);
+    for (c, f) in replaced {
+        next.archive.push(c);
+        next.archive_fitnesses.push(f);
+    }
+    next
 }

@@ -52,4 +52,17 @@ pub struct GenerationState {
     pub stall: usize,
     /// Best and mean of every generation so far.
     pub history: Vec<GenerationStats>,
+    /// The generations that were a new initial population (`ga.restarts`),
+    /// in order; empty without restarts (and then not written, so a state
+    /// of a job without restarts is stored as before they existed).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub restarted_at: Vec<u64>,
+    /// The best distinct designs of each population a restart replaced, up
+    /// to `ga.rerank` of each, with their fitnesses in `archive_fitnesses`:
+    /// the re-ranking chooses among them as among the last generation.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub archive: Vec<Chromosome>,
+    /// The fitness of each design of `archive`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub archive_fitnesses: Vec<f64>,
 }

@@ -86,6 +86,27 @@ pub fn initial_islands(
         .collect()
 }
 
+/// The seed of restart `r` (1, 2, ...; `ga.restarts`):
+/// `splitmix64(splitmix64(job_seed) ^ splitmix64(RESTART_TAG + r))`, a
+/// stream of its own, neither the job's nor another job seed's.
+pub fn restart_seed(job_seed: u64, r: usize) -> u64 {
+    /// "restart" in ASCII, to keep these seeds apart from the islands'.
+    const RESTART_TAG: u64 = 0x7265_7374_6172_7400;
+    splitmix64(splitmix64(job_seed) ^ splitmix64(RESTART_TAG.wrapping_add(r as u64)))
+}
+
+/// The population of restart `r`: [`initial_islands`] from
+/// [`restart_seed`]`(seed, r)` (each island seeded anew).
+pub fn restart_islands(
+    space: &GeneSpace,
+    settings: &GaSettings,
+    seed: u64,
+    r: usize,
+    seeder: &dyn Seeder,
+) -> Vec<Chromosome> {
+    initial_islands(space, settings, restart_seed(seed, r), seeder)
+}
+
 /// Whether the generation bred after `generation` receives migrants: with
 /// more than one island and an interval `m > 0`, when `(generation + 1)` is a
 /// multiple of `m`.

@@ -73,6 +73,7 @@ pub use evaluator::{
 pub use fidelity::{Fidelity, FidelityPlan, VERIFICATION_COST};
 pub use generation::{GenerationState, GenerationStats, Scored};
 pub use genes::{Gene, GeneError, GeneRole, GeneSpace};
+pub use islands::restart_seed;
 pub use manifold_seeder::{ManifoldSeeder, StoppableManifoldSeeder};
 pub use observer::{Observer, Phase};
 pub use operators::next_generation;

@@ -24,6 +24,14 @@ pub struct GaSettings {
     pub max_generations: usize,
     /// Stop when the best fitness has not improved for this many generations (20).
     pub stall_generations: usize,
+    /// Restarts after a stall (0: none): when the best has not improved for
+    /// `stall_generations` generations and a restart is left, the next
+    /// generation is a new initial population (from the streams of
+    /// [`crate::restart_seed`]) instead of the stop; the run's best is
+    /// kept, and the best designs of the population it replaced stay
+    /// candidates of the re-ranking. Not with `shift_grid` (whose best is
+    /// each generation's champion, which a new population would lose).
+    pub restarts: usize,
     /// Refinement: first coordinate step as a fraction of the gene's range (0.05).
     pub refine_initial_step: f64,
     /// Refinement: stop once the step fraction is below this (0.002).
@@ -117,6 +125,7 @@ impl Default for GaSettings {
             gene_mutation_probability: 0.01,
             max_generations: 100,
             stall_generations: 20,
+            restarts: 0,
             refine_initial_step: 0.05,
             refine_min_step: 0.002,
             refine_max_evaluations: 200,
@@ -158,6 +167,12 @@ pub enum SettingsError {
         range: &'static str,
         /// The value.
         got: f64,
+    },
+    /// Restarts with a shifted grid.
+    #[error("ga.restarts: must be 0 with ga.shift_grid = true, got {restarts}")]
+    RestartsWithShiftedGrid {
+        /// The value.
+        restarts: usize,
     },
     /// More islands than the population has pairs.
     #[error(
@@ -237,6 +252,11 @@ impl GaSettings {
                     got: v,
                 });
             }
+        }
+        if self.restarts > 0 && self.shift_grid {
+            return Err(SettingsError::RestartsWithShiftedGrid {
+                restarts: self.restarts,
+            });
         }
         if self.shift_interval < 1 {
             return Err(SettingsError::TooSmall {

@@ -860,3 +860,85 @@ fn the_run_announces_its_phases_in_order_with_their_fidelities() {
     );
     assert_eq!(bits(&again), bits(&full), "resumed");
 }
+
+/// Restarts (`ga.restarts`, issue 39): a stalled run begins again from a
+/// new initial population instead of stopping, as often as the setting
+/// allows; up to its first restart it is the run without restarts, the
+/// restart's generation is `restart_islands` (not bred from the replaced
+/// population), the run's best never falls, the replaced populations' best
+/// designs are archived for the re-ranking, and a run resumed at or just
+/// before a restart equals the uninterrupted one bit for bit.
+#[test]
+fn a_stalled_run_restarts_from_a_new_population_and_keeps_its_best() {
+    use ftw_designer::islands::restart_islands;
+    use ftw_designer::{StopReason, UniformSeeder};
+    let space = limits_job();
+    let settings = GaSettings {
+        stall_generations: 2,
+        refine_max_evaluations: 0,
+        restarts: 2,
+        ..small(40)
+    };
+    let plain = run(
+        &space,
+        GaSettings {
+            restarts: 0,
+            ..settings
+        },
+        9,
+    );
+    assert_eq!(plain.stop, StopReason::Stalled);
+    let (r, states) = run_with_states(&space, settings, 9);
+    let at = r.last.restarted_at.clone();
+    assert_eq!(at.len(), 2, "two restarts in 40 generations: {at:?}");
+    assert_eq!(
+        r.stop,
+        StopReason::Stalled,
+        "stalled after its last restart"
+    );
+    // Up to the first restart, the plain run.
+    assert_eq!(at[0] as usize, plain.history.len());
+    assert_eq!(&r.history[..plain.history.len()], &plain.history[..]);
+    // The generation of restart k is the new population of restart k.
+    for (k, &g) in at.iter().enumerate() {
+        let s = &states[g as usize];
+        assert_eq!(s.generation, g);
+        assert_eq!(
+            s.population,
+            restart_islands(&space, &settings, 9, k + 1, &UniformSeeder)
+        );
+        assert_eq!(s.stall, 0);
+    }
+    assert_ne!(
+        states[at[0] as usize].population,
+        states[at[1] as usize].population
+    );
+    // The run's best never falls; the archive grows at each restart only.
+    for w in states.windows(2) {
+        assert!(w[1].best.fitness >= w[0].best.fitness);
+        let restarted = at.contains(&w[1].generation);
+        assert_eq!(w[1].archive.len() > w[0].archive.len(), restarted);
+        assert_eq!(w[1].archive.len(), w[1].archive_fitnesses.len());
+    }
+    assert!(r.best.fitness >= plain.best.fitness);
+    // Resumed from the state just before a restart and from the restart's.
+    for g in [at[0] - 1, at[0], at[1]] {
+        let json = serde_json::to_string(&states[g as usize]).unwrap();
+        let state: GenerationState = serde_json::from_str(&json).unwrap();
+        let resumed = Designer::new(space.clone(), settings, 9)
+            .unwrap()
+            .resume(state)
+            .unwrap()
+            .search(&RayonEvaluator::new(space.clone(), coarse()), |_| {
+                ControlFlow::Continue(())
+            });
+        assert_eq!(bits(&resumed), bits(&r), "resumed after generation {g}");
+        assert_eq!(resumed.last, r.last);
+    }
+    // A job without restarts writes none of the new fields.
+    let json = serde_json::to_string(&plain.last).unwrap();
+    assert!(
+        !json.contains("restarted_at") && !json.contains("archive"),
+        "{json}"
+    );
+}

@@ -13,7 +13,7 @@ import pytest
 
 from conftest import EXAMPLES, PYTHON, REPO
 
-# case1-planar3: population 600 at grid 0.005, 300 generations (73 s on two
+# case1-planar3: population 600 at grid 0.005, 300 generations (about 70 s on two
 # cores): far from done when the signal comes.
 LONG_JOB = EXAMPLES / "jobs" / "case1-planar3.toml"
 

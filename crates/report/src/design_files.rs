@@ -104,6 +104,10 @@ struct ResultFile<'a> {
     genes: Vec<GeneValue<'a>>,
     stop: StopReason,
     generations: usize,
+    /// The generations that were a restart's new population (`ga.restarts`;
+    /// not written when there were none, as before restarts existed).
+    #[serde(skip_serializing_if = "<[u64]>::is_empty")]
+    restarted_at: &'a [u64],
     refinement_candidates: usize,
     ga: GaEntry,
     history: &'a [GenerationStats],
@@ -221,6 +225,7 @@ pub fn render_design(
         genes,
         stop: result.stop,
         generations: result.history.len(),
+        restarted_at: &result.last.restarted_at,
         refinement_candidates: result.refinement_candidates,
         ga: job.ga_entry(),
         history: &result.history,

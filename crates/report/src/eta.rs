@@ -120,6 +120,8 @@ pub struct JobClock {
     marks: VecDeque<(Instant, u64)>,
     /// Generations since the best improved, at the last generation.
     stall: u64,
+    /// Restarts done (`ga.restarts`), at the last generation.
+    restarts: u64,
     /// The phase after the search that runs, and since when.
     phase: Option<(Phase, Instant)>,
     /// Seconds per search evaluation over the search so far.
@@ -141,6 +143,7 @@ impl JobClock {
             free_genes,
             marks: VecDeque::from([(now, generations_done)]),
             stall: 0,
+            restarts: 0,
             phase: None,
             per_evaluation: None,
         }
@@ -165,6 +168,7 @@ impl JobClock {
         now: Instant,
     ) {
         self.stall = state.stall as u64;
+        self.restarts = state.restarted_at.len() as u64;
         self.marks.push_back((now, state.generation + 1));
         // The first generation of a run carries its seeding and start-up:
         // once there are enough, the pace is of the later ones only.
@@ -222,7 +226,12 @@ impl JobClock {
             .map(|(a, b)| b.0.duration_since(a.0).as_secs_f64() / (b.1 - a.1) as f64)
             .fold(pace, f64::min);
         let left_most = max.saturating_sub(g1);
-        let stall_left = (self.ga.stall_generations as u64).saturating_sub(self.stall);
+        // Each restart left (`ga.restarts`) is one more generation and a
+        // whole stall after it.
+        let stall_generations = self.ga.stall_generations as u64;
+        let restarts_left = (self.ga.restarts as u64).saturating_sub(self.restarts);
+        let stall_left =
+            stall_generations.saturating_sub(self.stall) + restarts_left * (1 + stall_generations);
         let screening = self.ga.screening_generations as u64;
         let left_least = stall_left.max(screening.saturating_sub(g1)).min(left_most);
         let after_lo: f64 = phases.iter().map(|c| c.0).sum();
@@ -271,6 +280,9 @@ mod tests {
                 best: 0.0,
                 mean: 0.0,
             }],
+            restarted_at: Vec::new(),
+            archive: Vec::new(),
+            archive_fitnesses: Vec::new(),
         }
     }
 
@@ -302,6 +314,36 @@ mod tests {
         // A second later, a second less.
         let later = clock.eta(now + Duration::from_secs(1)).unwrap();
         assert!((eta.at_most - later.at_most - 1.0).abs() < 1e-9);
+    }
+
+    /// With restarts left (`ga.restarts`), the search cannot stop before
+    /// each has run a generation and a whole stall; a restart done counts
+    /// no more.
+    #[test]
+    fn each_restart_left_adds_a_generation_and_a_stall_to_the_least() {
+        let t = Instant::now();
+        let ga = GaSettings {
+            max_generations: 40,
+            restarts: 2,
+            ..ga()
+        };
+        let at_least = |restarted_at: Vec<u64>| {
+            let mut clock = JobClock::new(&ga, 2, 0, t);
+            for g in 0..4 {
+                let now = t + Duration::from_secs(2 * (g + 1));
+                let s = GenerationState {
+                    restarted_at: restarted_at.clone(),
+                    ..state(g, 1)
+                };
+                clock.generation(&s, 10 * (g + 1), 2.0 * (g + 1) as f64, now);
+            }
+            clock.eta(t + Duration::from_secs(8)).unwrap().at_least
+        };
+        let after = (8.0 + 12.0 + 9.0) * 0.2;
+        // Stall 1 of 5, then 2 x (1 + 5): 16 generations of 2 s.
+        assert!((at_least(vec![]) - (16.0 * 2.0 + after)).abs() < 1e-9);
+        // One restart done: 4 + 6.
+        assert!((at_least(vec![2]) - (10.0 * 2.0 + after)).abs() < 1e-9);
     }
 
     #[test]

@@ -28,7 +28,8 @@ pub const GENERATIONS_MAX: usize = 100_000;
 /// Largest `ga.refine_max_evaluations`.
 pub const REFINE_MAX: usize = 1_000_000;
 /// Largest number of evaluations a job may ask for:
-/// `population x max_generations + refine_max_evaluations`.
+/// `population x max_generations + refine_max_evaluations` (`+
+/// polish_max_evaluations` when the polish is on).
 pub const EVALUATIONS_MAX: u64 = 20_000_000;
 /// Largest `estimator.orientations` of a job or of an evaluation.
 pub const ORIENTATIONS_MAX: usize = 20_000;
@@ -196,12 +197,14 @@ fn too_large(
     SpecError::field(field, format!("must be at most {max} ({what}), got {got}"))
 }
 
-/// Checks the GA settings of a job with `free` free genes against the bounds.
+/// Checks the GA settings of a job against the bounds; `polish_max_evaluations`
+/// is `None` when the polish is off (its candidates count only when it runs).
 pub fn check_ga_cost(
     population: usize,
     max_generations: usize,
     stall_generations: usize,
     refine_max_evaluations: usize,
+    polish_max_evaluations: Option<usize>,
 ) -> Result<(), SpecError> {
     if population > POPULATION_MAX {
         return Err(too_large(
@@ -227,16 +230,25 @@ pub fn check_ga_cost(
             "evaluations",
         ));
     }
+    let polish = polish_max_evaluations.unwrap_or(0);
     let total = (population as u64)
         .saturating_mul(max_generations as u64)
-        .saturating_add(refine_max_evaluations as u64);
+        .saturating_add(refine_max_evaluations as u64)
+        .saturating_add(polish as u64);
     if total > EVALUATIONS_MAX {
+        let (terms, values) = match polish_max_evaluations {
+            Some(p) => (
+                " + polish_max_evaluations",
+                format!("{refine_max_evaluations} + {p}"),
+            ),
+            None => ("", refine_max_evaluations.to_string()),
+        };
         return Err(SpecError::field(
             "ga.max_generations",
             format!(
-                "population x max_generations + refine_max_evaluations must be at most \
+                "population x max_generations + refine_max_evaluations{terms} must be at most \
                  {EVALUATIONS_MAX} evaluations, got {population} x {max_generations} + \
-                 {refine_max_evaluations} = {total}"
+                 {values} = {total}"
             ),
         ));
     }
@@ -396,22 +408,32 @@ mod tests {
             };
             check_evaluation_cost(task, 7, &s, &job_bound()).unwrap();
         }
-        check_ga_cost(600, 300, 60, 2000).unwrap();
+        check_ga_cost(600, 300, 60, 2000, Some(8000)).unwrap();
     }
 
     #[test]
     fn a_billion_chromosomes_is_refused_naming_the_field_and_the_bound() {
-        let e = check_ga_cost(1_000_000_000, 100, 20, 200).unwrap_err();
+        let e = check_ga_cost(1_000_000_000, 100, 20, 200, None).unwrap_err();
         assert_eq!(
             e.to_string(),
             "ga.population: must be at most 20000 (chromosomes per generation), got 1000000000"
         );
-        let e = check_ga_cost(20_000, 100_000, 20, 200).unwrap_err();
+        let e = check_ga_cost(20_000, 100_000, 20, 200, None).unwrap_err();
         assert_eq!(e.field_path(), Some("ga.max_generations"));
         assert!(
             e.to_string().contains("at most 20000000 evaluations"),
             "{e}"
         );
+        // The polish's candidates count when it is on: one over the bound.
+        check_ga_cost(20_000, 999, 20, 0, Some(20_000)).unwrap();
+        let e = check_ga_cost(20_000, 999, 20, 0, Some(20_001)).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "ga.max_generations: population x max_generations + refine_max_evaluations + \
+             polish_max_evaluations must be at most 20000000 evaluations, got 20000 x 999 + \
+             0 + 20001 = 20000001"
+        );
+        check_ga_cost(20_000, 999, 20, 0, None).unwrap();
     }
 
     #[test]

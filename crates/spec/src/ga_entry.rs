@@ -33,6 +33,11 @@ pub struct GaEntry {
     /// Stop after this many generations without improvement (20).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stall_generations: Option<usize>,
+    /// Restarts after a stall: a new initial population in place of the
+    /// stop, this many times at most; the run's best is kept (0; in [0,
+    /// 100]; not with `shift_grid`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub restarts: Option<usize>,
     /// Refinement evaluations at most (200; 0 disables refinement).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub refine_max_evaluations: Option<usize>,
@@ -89,6 +94,10 @@ pub struct GaEntry {
 /// Largest `ga.rerank`: each re-ranked design costs about 4 search
 /// evaluations.
 pub(crate) const RERANK_MAX: usize = 64;
+
+/// Largest `ga.restarts` (each restart runs at least `stall_generations`
+/// more generations, all within `max_generations`).
+pub(crate) const RESTARTS_MAX: usize = 100;
 
 /// Largest `ga.polish_max_evaluations` (as `ga.refine_max_evaluations`'s).
 pub(crate) const POLISH_MAX: usize = crate::cost::REFINE_MAX;
@@ -150,6 +159,15 @@ impl GaEntry {
                 }
                 *slot = v;
             }
+        }
+        if let Some(v) = g.restarts {
+            if v > RESTARTS_MAX {
+                return Err(SpecError::field(
+                    "ga.restarts",
+                    format!("must be in [0, {RESTARTS_MAX}], got {v}"),
+                ));
+            }
+            s.restarts = v;
         }
         if let Some(v) = g.refine_max_evaluations {
             s.refine_max_evaluations = v;
@@ -248,6 +266,7 @@ impl GaEntry {
             s.max_generations,
             s.stall_generations,
             s.refine_max_evaluations,
+            (s.polish != Polish::Off).then_some(s.polish_max_evaluations),
         )?;
         Ok(s)
     }
@@ -257,7 +276,8 @@ impl From<&GaSettings> for GaEntry {
     /// The entries that give `s`: every field, except `population` when it
     /// is the default (20 x the free genes, which this table does not know;
     /// see `DesignJob::ga_entry`), `shift_grid` and `shift_interval` when
-    /// the grid does not shift and the `polish` entries when it is off
+    /// the grid does not shift, `restarts` when 0 and the `polish` entries
+    /// when it is off
     /// (they change nothing then, and result files stay as they were
     /// before the setting existed).
     fn from(s: &GaSettings) -> GaEntry {
@@ -270,6 +290,7 @@ impl From<&GaSettings> for GaEntry {
             gene_mutation_probability: Some(s.gene_mutation_probability),
             max_generations: Some(s.max_generations),
             stall_generations: Some(s.stall_generations),
+            restarts: (s.restarts > 0).then_some(s.restarts),
             refine_max_evaluations: Some(s.refine_max_evaluations),
             rerank: Some(s.rerank),
             screening_generations: Some(s.screening_generations),
@@ -314,11 +335,16 @@ mod tests {
                 polish_min_step: 0.001,
                 ..GaSettings::default()
             },
+            GaSettings {
+                restarts: 3,
+                ..GaSettings::default()
+            },
         ] {
             assert_eq!(GaEntry::from(&s).settings(free).unwrap(), s);
         }
         let entry = GaEntry::from(&GaSettings::default());
         assert_eq!((entry.shift_grid, entry.shift_interval), (None, None));
         assert_eq!((entry.polish, entry.polish_starts), (None, None));
+        assert_eq!(entry.restarts, None);
     }
 }

@@ -542,6 +542,14 @@ mod tests {
             .starts_with("ga.polish_min_step: must be in (0, 1]"));
         assert!(e(&format!("{P3}[ga]\npolish_initial_step = 1.5\n"))
             .starts_with("ga.polish_initial_step: must be in (0, 1]"));
+        assert_eq!(
+            e(&format!("{P3}[ga]\nrestarts = 101\n")),
+            "ga.restarts: must be in [0, 100], got 101"
+        );
+        assert_eq!(
+            e(&format!("{P3}[ga]\nrestarts = 2\nshift_grid = true\n")),
+            "ga.restarts: must be 0 with ga.shift_grid = true, got 2"
+        );
         let ga = |t: &str| job(t).unwrap().ga;
         assert_eq!(ga(P3).polish, ftw_designer::Polish::Off);
         assert_eq!(

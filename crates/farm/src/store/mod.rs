@@ -323,6 +323,9 @@ mod tests {
                     mean: 1.0 / 6.0,
                 })
                 .collect(),
+            restarted_at: Vec::new(),
+            archive: Vec::new(),
+            archive_fitnesses: Vec::new(),
         }
     }
 

@@ -27,6 +27,9 @@ fn state(generation: u64) -> GenerationState {
             best: 0.5,
             mean: 0.5,
         }],
+        restarted_at: Vec::new(),
+        archive: Vec::new(),
+        archive_fitnesses: Vec::new(),
     }
 }
 
