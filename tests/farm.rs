@@ -45,6 +45,8 @@ mod logs;
 mod outage;
 #[path = "farm/remote.rs"]
 mod remote;
+#[path = "farm/seeds.rs"]
+mod seeds;
 #[path = "farm/store_damage.rs"]
 mod store_damage;
 #[path = "farm/stragglers.rs"]

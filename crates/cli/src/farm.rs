@@ -8,7 +8,7 @@ use anyhow::Context;
 use ftw_farm::{printable, ClientConfig, ClientError, FarmClient, JobEvent, JobState, JobStatus};
 use std::io::Write;
 use std::net::SocketAddr;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 /// `--coordinator URL` (else `FTW_COORDINATOR`, else http://127.0.0.1:50051).
@@ -103,6 +103,12 @@ pub struct SubmitArgs {
     /// The job file (TOML, or JSON by extension or content).
     #[arg(value_name = "JOB.toml")]
     job: PathBuf,
+    /// Submit the job once per seed (`1..5`, both ends, or `1,4,9`; at
+    /// most 100), each with its `seed` set, and print one id a line in
+    /// that order; the jobs share the workers. `ftw result ID... --out DIR`
+    /// then ranks them as `ftw design --seeds` does.
+    #[arg(long, value_name = "SEEDS", value_parser = crate::seed_list::parse_seeds)]
+    seeds: Option<crate::seed_list::SeedList>,
     #[command(flatten)]
     target: Target,
 }
@@ -120,9 +126,12 @@ pub struct JobIdArgs {
 /// Arguments of `ftw result`.
 #[derive(Debug, clap::Args)]
 pub struct ResultArgs {
-    /// The job id.
-    #[arg(value_name = "ID")]
-    id: String,
+    /// The job id; several (the jobs of `ftw submit --seeds`, each of
+    /// another seed): each job's files in DIR/seed-S and DIR/seeds.json with
+    /// the best, the median and the worst verified ratio, as `ftw design
+    /// --seeds` writes them.
+    #[arg(value_name = "ID", required = true, num_args = 1..)]
+    ids: Vec<String>,
     /// Output directory (created if missing): result.json, best.toml,
     /// best.urdf, convergence.svg, as `ftw design` writes them.
     #[arg(long, value_name = "DIR")]
@@ -292,20 +301,39 @@ pub fn health(args: &HealthArgs) -> anyhow::Result<std::process::ExitCode> {
     }
 }
 
-/// Runs `ftw submit`: prints the job id.
+/// Runs `ftw submit`: prints the job id (with `--seeds`, one a line, in
+/// the seeds' order).
 pub fn submit(args: &SubmitArgs) -> anyhow::Result<()> {
     let file = crate::shared::shown(&args.job);
     let text = std::fs::read_to_string(&args.job).with_context(|| format!("cannot read {file}"))?;
     let format = ftw_spec::Format::detect(&args.job, &text);
-    let job = runtime()?.block_on(async {
+    let texts: Vec<(Option<u64>, String)> = match &args.seeds {
+        None => vec![(None, text)],
+        Some(seeds) => seeds
+            .0
+            .iter()
+            .map(|&seed| Ok((Some(seed), crate::seeds::with_seed(&text, format, seed)?)))
+            .collect::<anyhow::Result<_>>()
+            .with_context(|| format!("--seeds: {file}"))?,
+    };
+    runtime()?.block_on(async {
         let client = connect(&args.target).await?;
-        client
-            .submit(&text, format)
-            .await
-            .map_err(|e| failed(e).context(file.clone()))
-    })?;
-    println!("{}", printable(&job.id));
-    Ok(())
+        for (seed, text) in &texts {
+            let what = match seed {
+                Some(s) => format!("{file} with seed {s}"),
+                None => file.clone(),
+            };
+            let job = client
+                .submit(text, format)
+                .await
+                .map_err(|e| failed(e).context(what.clone()))?;
+            println!("{}", printable(&job.id));
+            if let Some(s) = seed {
+                eprintln!("seed {s}: {}", printable(&job.id));
+            }
+        }
+        anyhow::Ok(())
+    })
 }
 
 /// Runs `ftw watch`: a progress bar per generation; Ok when the job
@@ -432,34 +460,63 @@ fn ratio_cell(job: &JobStatus) -> String {
 }
 
 /// Runs `ftw result`: writes the job's files into DIR, once every one of
-/// them arrived with its name and SHA-256 checked.
+/// them arrived with its name and SHA-256 checked; with several jobs, each
+/// into DIR/seed-S and their ranking into DIR/seeds.json.
 pub fn result(args: &ResultArgs) -> anyhow::Result<()> {
+    if let [id] = &args.ids[..] {
+        let n = fetch_into(&args.target, id, &args.out)?;
+        println!(
+            "{}: {n} files in {} (SHA-256 checked)",
+            printable(id),
+            args.out.display()
+        );
+        return Ok(());
+    }
+    let mut runs: Vec<crate::seeds::SeedRun> = Vec::with_capacity(args.ids.len());
+    let mut by_seed: std::collections::BTreeMap<u64, &str> = Default::default();
+    for id in &args.ids {
+        let seed = runtime()?
+            .block_on(async { connect(&args.target).await?.job(id).await.map_err(failed) })?
+            .seed;
+        if let Some(other) = by_seed.insert(seed, id) {
+            anyhow::bail!(
+                "jobs {} and {} have the same seed {seed}: one directory a seed",
+                printable(other),
+                printable(id)
+            );
+        }
+        let dir = args.out.join(format!("seed-{seed}"));
+        fetch_into(&args.target, id, &dir)?;
+        runs.push(crate::seeds::read_run(seed, &dir)?);
+    }
+    let ids: Vec<String> = args.ids.iter().map(|i| printable(i).into_owned()).collect();
+    crate::seeds::summarise(&format!("farm jobs {}", ids.join(" ")), &args.out, &runs)
+}
+
+/// Fetches job `id`'s files into `out` (created if missing), each checked
+/// against its SHA-256 before anything is written, and prints each digest;
+/// returns how many there are.
+fn fetch_into(target: &Target, id: &str, out: &Path) -> anyhow::Result<usize> {
     let result = runtime()?.block_on(async {
-        let client = connect(&args.target).await?;
-        client.fetch_result(&args.id).await.map_err(|e| match e {
+        let client = connect(target).await?;
+        client.fetch_result(id).await.map_err(|e| match e {
             ClientError::DigestMismatch { .. } => {
                 anyhow::anyhow!("data loss: {e}; nothing written")
             }
             e => failed(e),
         })
     })?;
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("--out: cannot create {}", args.out.display()))?;
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("--out: cannot create {}", out.display()))?;
     for f in &result.files {
-        let path = args.out.join(&f.name);
+        let path = out.join(&f.name);
         std::fs::write(&path, &f.content)
             .with_context(|| format!("cannot write {}", path.display()))?;
     }
     for f in &result.files {
         println!("{}  {}", f.sha256, printable(&f.name));
     }
-    println!(
-        "{}: {} files in {} (SHA-256 checked)",
-        args.id,
-        result.files.len(),
-        args.out.display()
-    );
-    Ok(())
+    Ok(result.files.len())
 }
 
 /// Runs `ftw cancel`.

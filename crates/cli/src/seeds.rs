@@ -16,7 +16,7 @@ use std::path::{Path, PathBuf};
 /// The job file's text with its top-level `seed` set to `seed`: the TOML
 /// line `seed = N` before the first table (comments and the rest kept as
 /// written), or the JSON object's `seed`.
-fn with_seed(text: &str, format: ftw_spec::Format, seed: u64) -> anyhow::Result<String> {
+pub(crate) fn with_seed(text: &str, format: ftw_spec::Format, seed: u64) -> anyhow::Result<String> {
     if format == ftw_spec::Format::Json {
         let mut v: serde_json::Value = serde_json::from_str(text).context("the job file")?;
         let object = v
@@ -49,7 +49,7 @@ fn with_seed(text: &str, format: ftw_spec::Format, seed: u64) -> anyhow::Result<
 
 /// One seed's outcome, from its result.json.
 #[derive(Debug, Clone, serde::Serialize)]
-struct SeedRun {
+pub(crate) struct SeedRun {
     seed: u64,
     /// The design's verified ratio (result.json `ratio`).
     ratio: f64,
@@ -72,7 +72,8 @@ fn ranked(runs: &[SeedRun]) -> (SeedRun, SeedRun, SeedRun) {
     )
 }
 
-fn read_run(seed: u64, dir: &Path) -> anyhow::Result<SeedRun> {
+/// The run in `dir` (its result.json) of seed `seed`.
+pub(crate) fn read_run(seed: u64, dir: &Path) -> anyhow::Result<SeedRun> {
     let path = dir.join("result.json");
     let text = std::fs::read_to_string(&path)
         .with_context(|| format!("cannot read {}", path.display()))?;
@@ -117,9 +118,19 @@ pub(crate) fn run(args: &DesignArgs) -> anyhow::Result<()> {
         design::run(&args.one_seed(file, dir.clone())).with_context(|| format!("seed {seed}"))?;
         runs.push(read_run(seed, &dir)?);
     }
-    let (best, median, worst) = ranked(&runs);
+    summarise(&job.display().to_string(), out, &runs)
+}
+
+/// Writes OUT/seeds.json (every run, the best, the median and the worst by
+/// verified ratio) and prints the one line that says them; `job` names the
+/// job file or the farm's jobs. Shared by `ftw design --seeds` and `ftw
+/// result ID ID ...`, so both say the same of the same files.
+pub(crate) fn summarise(job: &str, out: &Path, runs: &[SeedRun]) -> anyhow::Result<()> {
+    anyhow::ensure!(!runs.is_empty(), "no runs to summarise");
+    let (best, median, worst) = ranked(runs);
+    let seeds: Vec<u64> = runs.iter().map(|r| r.seed).collect();
     let summary = serde_json::json!({
-        "job": job.display().to_string(),
+        "job": job,
         "seeds": seeds,
         "runs": runs,
         "best": best,
