@@ -278,12 +278,17 @@ impl Designer {
             if state.generation + 1 >= self.settings.max_generations as u64 {
                 break StopReason::MaxGenerations;
             }
-            if state.stall >= self.settings.stall_generations && state.generation + 1 >= screening {
-                let done = state.restarted_at.len();
-                if done >= self.settings.restarts {
-                    break StopReason::Stalled;
-                }
-                // A restart: a new initial population in place of the stop.
+            let stalled =
+                state.stall >= self.settings.stall_generations && state.generation + 1 >= screening;
+            let done = state.restarted_at.len();
+            if stalled && done >= self.settings.restarts {
+                break StopReason::Stalled;
+            }
+            // A restart: a new initial population in place of the stop. Not
+            // on the last screened generation: the switch below scores it
+            // again at the job's fidelity (a best of the screening fidelity
+            // is not comparable) and starts the stall count anew.
+            if stalled && state.generation + 1 > screening {
                 let pop = restart_islands(
                     &self.space,
                     &self.settings,

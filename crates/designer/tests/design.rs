@@ -942,3 +942,40 @@ fn a_stalled_run_restarts_from_a_new_population_and_keeps_its_best() {
         "{json}"
     );
 }
+
+/// A restart comes only after the switch from the screening fidelity: a
+/// best scored at the screening fidelity is not compared with a restart's
+/// population at the job's (the switch scores the population again and
+/// starts the stall count anew), and every restart is a generation at the
+/// job's fidelity with a restart left.
+#[test]
+fn restarts_wait_for_the_switch_from_the_screening_fidelity() {
+    let space = limits_job();
+    let settings = GaSettings {
+        stall_generations: 1,
+        screening_generations: 3,
+        refine_max_evaluations: 0,
+        rerank: 2,
+        restarts: 4,
+        ..small(30)
+    };
+    let mut states: Vec<GenerationState> = Vec::new();
+    let r = Designer::new(space.clone(), settings, 3).unwrap().run(
+        &RayonEvaluator::new(space.clone(), coarse()),
+        &mut |s: &GenerationState| {
+            states.push(s.clone());
+            ControlFlow::Continue(())
+        },
+    );
+    let at = &r.last.restarted_at;
+    assert!(!at.is_empty(), "no restart in 30 generations of stall 1");
+    assert!(at.len() <= 4);
+    // The restart of generation g follows generation g - 1 >= 3, the first
+    // at the job's fidelity.
+    assert!(at.iter().all(|&g| g > 3), "{at:?}");
+    // The stall before the switch (generation 2, stalled here) ends no run
+    // and starts no restart: generation 3 is bred, not restarted.
+    assert!(states[2].stall >= 1, "the case this test is for: {}", states[2].stall);
+    assert_eq!(states[3].generation, 3);
+    assert!(!at.contains(&3));
+}
