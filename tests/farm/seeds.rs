@@ -45,18 +45,13 @@ fn the_seeds_of_a_job_share_the_workers_and_rank_as_ftw_design_seeds_does() {
     }
     let dir = tempfile::tempdir().unwrap();
     let out_dir = dir.path().to_str().unwrap();
-    let out = farm
-        .command(&[
-            "result",
-            &ids[0],
-            &ids[1],
-            "--out",
-            out_dir,
-            "--coordinator",
-            &url,
-        ])
-        .output()
-        .unwrap();
+    // `ftw result A B --out DIR`.
+    let result = |a: &str, b: &str| {
+        farm.command(&["result", a, b, "--out", out_dir, "--coordinator", &url])
+            .output()
+            .unwrap()
+    };
+    let out = result(&ids[0], &ids[1]);
     assert!(
         out.status.success(),
         "result of two jobs failed: {}",
@@ -86,18 +81,7 @@ fn the_seeds_of_a_job_share_the_workers_and_rank_as_ftw_design_seeds_does() {
         }
     }
     // One directory a seed: the same job twice is refused, naming both.
-    let out = farm
-        .command(&[
-            "result",
-            &ids[0],
-            &ids[0],
-            "--out",
-            out_dir,
-            "--coordinator",
-            &url,
-        ])
-        .output()
-        .unwrap();
+    let out = result(&ids[0], &ids[0]);
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("have the same seed 2"), "{err}");

@@ -975,7 +975,11 @@ fn restarts_wait_for_the_switch_from_the_screening_fidelity() {
     assert!(at.iter().all(|&g| g > 3), "{at:?}");
     // The stall before the switch (generation 2, stalled here) ends no run
     // and starts no restart: generation 3 is bred, not restarted.
-    assert!(states[2].stall >= 1, "the case this test is for: {}", states[2].stall);
+    assert!(
+        states[2].stall >= 1,
+        "the case this test is for: {}",
+        states[2].stall
+    );
     assert_eq!(states[3].generation, 3);
     assert!(!at.contains(&3));
 }
