@@ -53,6 +53,9 @@ pub(crate) struct ResultFacts {
     pub(crate) stop: String,
     /// Generations the search ran.
     pub(crate) generations: u64,
+    /// The generations that began again from a new population
+    /// (`ga.restarts`; result.json `restarted_at`, absent without any).
+    pub(crate) restarted_at: Vec<u64>,
 }
 
 impl ResultFacts {
@@ -64,6 +67,14 @@ impl ResultFacts {
             s_0max: v.get("s_0max")?.as_f64()?,
             stop: v.get("stop")?.as_str()?.to_string(),
             generations: v.get("generations")?.as_u64()?,
+            restarted_at: match v.get("restarted_at") {
+                None => Vec::new(),
+                Some(a) => a
+                    .as_array()?
+                    .iter()
+                    .map(serde_json::Value::as_u64)
+                    .collect::<Option<_>>()?,
+            },
         })
     }
 }
@@ -85,21 +96,33 @@ pub(crate) fn stop_reason(
         Some(JobState::Failed) => Some("failed (the error is below)".to_string()),
         Some(JobState::Succeeded) => {
             let r = result?;
-            Some(match r.stop.as_str() {
-                "Stalled" => format!(
+            let restarts = match &r.restarted_at[..] {
+                [] => String::new(),
+                at => format!(
+                    "; {} restart{} from a new population, at generation{} {}",
+                    at.len(),
+                    if at.len() == 1 { "" } else { "s" },
+                    if at.len() == 1 { "" } else { "s" },
+                    at.iter().map(u64::to_string).collect::<Vec<_>>().join(", ")
+                ),
+            };
+            Some(
+                match r.stop.as_str() {
+                    "Stalled" => format!(
                     "converged: no better design for {} generations (stopped after generation {} \
 of at most {})",
                     spec.map_or("the stall".to_string(), |s| s.stall_generations.to_string()),
                     r.generations,
                     job.max_generations
                 ),
-                "MaxGenerations" => format!(
-                    "generation cap: all {} generations ran (the search may still have been \
+                    "MaxGenerations" => format!(
+                        "generation cap: all {} generations ran (the search may still have been \
 improving)",
-                    r.generations
-                ),
-                other => escape(other),
-            })
+                        r.generations
+                    ),
+                    other => escape(other),
+                } + &restarts,
+            )
         }
         _ => None,
     }
@@ -496,11 +519,24 @@ mod tests {
         let capped = ResultFacts {
             stop: "MaxGenerations".into(),
             generations: 60,
-            ..result
+            ..result.clone()
         };
         assert!(stop_reason(&job, Some(&capped), Some(&spec))
             .unwrap()
             .starts_with("generation cap: all 60 generations ran"));
+        // Restarts (`ga.restarts`) are said after the reason.
+        let restarted = ResultFacts::of_result_json(
+            r#"{"s_f":1,"s_0max":3,"stop":"Stalled","generations":23,"restarted_at":[9,17]}"#,
+        )
+        .unwrap();
+        assert_eq!(restarted.restarted_at, vec![9, 17]);
+        assert!(stop_reason(&job, Some(&restarted), Some(&spec))
+            .unwrap()
+            .ends_with("at most 60); 2 restarts from a new population, at generations 9, 17"));
+        assert!(ResultFacts::of_result_json(
+            r#"{"s_f":1,"s_0max":3,"stop":"Stalled","generations":23,"restarted_at":["x"]}"#
+        )
+        .is_none());
         let cancelled = JobStatus {
             state: Some(JobState::Cancelled),
             generations_done: 5,
