@@ -144,21 +144,47 @@ fn farm_equals_embedded_across_a_restart(
     check: impl Fn(&serde_json::Value),
     at_kill: impl Fn(&JobStatus),
 ) {
+    farm_equals_embedded_across_a_kill_after(line, check, at_kill, |_| 2);
+}
+
+/// As [`farm_equals_embedded_across_a_restart`], with the coordinator
+/// killed once `kill_after(embedded result.json)` generations are done.
+fn farm_equals_embedded_across_a_kill_after(
+    line: &str,
+    check: impl Fn(&serde_json::Value),
+    at_kill: impl Fn(&JobStatus),
+    kill_after: impl Fn(&serde_json::Value) -> u64,
+) {
     let _serial = serial();
     let dir = tempfile::tempdir().unwrap();
     let job = dir.path().join("job.toml");
-    let text = std::fs::read_to_string(job_file())
-        .unwrap()
-        .replace("[ga]\n", &format!("[ga]\n{line}\n"));
+    // Each `key = value` of `line` in place of the job's own, if it has one.
+    let mut text = std::fs::read_to_string(job_file()).unwrap();
+    for key in line
+        .lines()
+        .filter_map(|l| l.split_once(" = "))
+        .map(|(k, _)| k)
+    {
+        text = text
+            .lines()
+            .filter(|l| !l.starts_with(&format!("{key} = ")))
+            .map(|l| format!("{l}\n"))
+            .collect();
+    }
+    let text = text.replace("[ga]\n", &format!("[ga]\n{line}\n"));
     assert!(text.contains(line));
     std::fs::write(&job, text).unwrap();
     let reference = embedded(&job);
-    check(&serde_json::from_slice(&reference).unwrap());
+    let result = serde_json::from_slice(&reference).unwrap();
+    check(&result);
+    let after = kill_after(&result);
     let mut farm = Farm::new(None);
     farm.start_coordinator();
     farm.start_worker(2);
     let id = farm.submit(&job);
-    let j = farm.wait_for(&id, 120, "two generations", |j| j.generations_done >= 2);
+    let j = farm.wait_for(&id, 120, "the generations before the kill", |j| {
+        j.generations_done >= after
+    });
     at_kill(&j);
     farm.kill_coordinator();
     farm.start_coordinator();
@@ -211,6 +237,31 @@ fn islands_give_the_embedded_result_on_the_farm_and_across_a_restart() {
             assert_eq!(r["ga"]["migration_interval"], 2);
         },
         |_| {},
+    );
+}
+
+/// Restarts after a stall (issue 39, `ga.restarts`): the new populations
+/// go to the workers like any generation, and the result is the embedded
+/// run's, byte for byte, also with a coordinator killed after the first
+/// restart and restarted (the stored state it resumes from carries the
+/// restarts and their archive).
+#[test]
+fn restarts_give_the_embedded_result_on_the_farm_and_across_a_restart() {
+    let first = |r: &serde_json::Value| r["restarted_at"][0].as_u64();
+    farm_equals_embedded_across_a_kill_after(
+        "stall_generations = 1\nrestarts = 3",
+        |r| {
+            assert_eq!(r["ga"]["restarts"], 3);
+            let at = r["restarted_at"].as_array().expect("restarts happened");
+            assert!(!at.is_empty() && at.len() <= 3, "{at:?}");
+            assert!(
+                first(r).unwrap() < 11,
+                "a restart before the last generation: {at:?}"
+            );
+        },
+        |_| {},
+        // Generation `first` done: the state after the restart is stored.
+        move |r| first(r).unwrap() + 1,
     );
 }
 
