@@ -463,32 +463,37 @@ fn ratio_cell(job: &JobStatus) -> String {
 /// them arrived with its name and SHA-256 checked; with several jobs, each
 /// into DIR/seed-S and their ranking into DIR/seeds.json.
 pub fn result(args: &ResultArgs) -> anyhow::Result<()> {
-    if let [id] = &args.ids[..] {
-        let n = fetch_into(&args.target, id, &args.out)?;
-        println!(
-            "{}: {n} files in {} (SHA-256 checked)",
-            printable(id),
-            args.out.display()
-        );
-        return Ok(());
-    }
-    let mut runs: Vec<crate::seeds::SeedRun> = Vec::with_capacity(args.ids.len());
-    let mut by_seed: std::collections::BTreeMap<u64, &str> = Default::default();
-    for id in &args.ids {
-        let seed = runtime()?
-            .block_on(async { connect(&args.target).await?.job(id).await.map_err(failed) })?
-            .seed;
-        if let Some(other) = by_seed.insert(seed, id) {
-            anyhow::bail!(
-                "jobs {} and {} have the same seed {seed}: one directory a seed",
-                printable(other),
-                printable(id)
+    let runs = runtime()?.block_on(async {
+        let client = connect(&args.target).await?;
+        if let [id] = &args.ids[..] {
+            let n = fetch_into(&client, id, &args.out).await?;
+            println!(
+                "{}: {n} files in {} (SHA-256 checked)",
+                printable(id),
+                args.out.display()
             );
+            return anyhow::Ok(None);
         }
-        let dir = args.out.join(format!("seed-{seed}"));
-        fetch_into(&args.target, id, &dir)?;
-        runs.push(crate::seeds::read_run(seed, &dir)?);
-    }
+        let mut runs: Vec<crate::seeds::SeedRun> = Vec::with_capacity(args.ids.len());
+        let mut by_seed: std::collections::BTreeMap<u64, &str> = Default::default();
+        for id in &args.ids {
+            let seed = client.job(id).await.map_err(failed)?.seed;
+            if let Some(other) = by_seed.insert(seed, id) {
+                anyhow::bail!(
+                    "jobs {} and {} have the same seed {seed}: one directory a seed",
+                    printable(other),
+                    printable(id)
+                );
+            }
+            let dir = args.out.join(format!("seed-{seed}"));
+            fetch_into(&client, id, &dir).await?;
+            runs.push(crate::seeds::read_run(seed, &dir)?);
+        }
+        Ok(Some(runs))
+    })?;
+    let Some(runs) = runs else {
+        return Ok(());
+    };
     let ids: Vec<String> = args.ids.iter().map(|i| printable(i).into_owned()).collect();
     crate::seeds::summarise(&format!("farm jobs {}", ids.join(" ")), &args.out, &runs)
 }
@@ -496,15 +501,10 @@ pub fn result(args: &ResultArgs) -> anyhow::Result<()> {
 /// Fetches job `id`'s files into `out` (created if missing), each checked
 /// against its SHA-256 before anything is written, and prints each digest;
 /// returns how many there are.
-fn fetch_into(target: &Target, id: &str, out: &Path) -> anyhow::Result<usize> {
-    let result = runtime()?.block_on(async {
-        let client = connect(target).await?;
-        client.fetch_result(id).await.map_err(|e| match e {
-            ClientError::DigestMismatch { .. } => {
-                anyhow::anyhow!("data loss: {e}; nothing written")
-            }
-            e => failed(e),
-        })
+async fn fetch_into(client: &FarmClient, id: &str, out: &Path) -> anyhow::Result<usize> {
+    let result = client.fetch_result(id).await.map_err(|e| match e {
+        ClientError::DigestMismatch { .. } => anyhow::anyhow!("data loss: {e}; nothing written"),
+        e => failed(e),
     })?;
     std::fs::create_dir_all(out)
         .with_context(|| format!("--out: cannot create {}", out.display()))?;
