@@ -104,6 +104,16 @@ struct Proc {
 }
 
 impl Proc {
+    /// Freezes the process (SIGSTOP): it keeps its connections open and
+    /// answers nothing, so whatever it holds stays held.
+    fn pause(&self) {
+        let st = Command::new("kill")
+            .args(["-STOP", &self.child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(st.success(), "kill -STOP {} failed", self.what);
+    }
+
     fn kill(&mut self) {
         let _ = self.child.kill();
         let _ = self.child.wait();
@@ -563,18 +573,30 @@ fn a_worker_killed_mid_generation_changes_nothing_on(store: Store) {
         );
         std::thread::sleep(Duration::from_millis(20));
     }
+    // Frozen first, so that the task it holds (or the next one leased to
+    // it) cannot finish: killed outright, it could have just answered its
+    // last task and hold nothing (stop 45's CI, on PostgreSQL).
+    eprintln!("freezing {}", farm.workers[0].what);
+    farm.workers[0].pause();
+    // Its task goes to the other worker: backed up as a straggler (held
+    // over 250 ms) while it is frozen, or queued again when its stream ends.
+    let taken_over = |farm: &Farm| {
+        farm.metric("ftw_tasks_reissued_total").unwrap_or(0.0)
+            + farm.metric("ftw_task_backups_total").unwrap_or(0.0)
+    };
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while taken_over(&farm) < 1.0 && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(50));
+    }
     let victim = &mut farm.workers[0];
     eprintln!("killing {}", victim.what);
     victim.kill();
     farm.wait_succeeded(&id, 240);
-    // Its task goes to the other worker: queued again when the stream
-    // ends, or, when the other worker had already backed it up as a
-    // straggler (held over 250 ms), held by that backup alone.
     let reissued = farm.metric("ftw_tasks_reissued_total").unwrap_or(0.0);
     let backups = farm.metric("ftw_task_backups_total").unwrap_or(0.0);
     assert!(
         reissued + backups >= 1.0,
-        "the killed worker's task was never leased again (reissued {reissued}, backups {backups})"
+        "the frozen, then killed, worker's task was never leased again (reissued {reissued}, backups {backups})"
     );
     farm.assert_result(
         &id,
