@@ -166,10 +166,11 @@ pub(crate) fn covered_by_refining<E>(
 pub(crate) const REGION_MARGIN: f64 = 1e-6;
 
 /// Arcs of joint `i` over the curve pieces `edges` between `vertices` whose
-/// ends satisfy `margin >= 0`, with the partial pieces where the margin
-/// changes sign (linear interpolation of the margin along the piece), and the
-/// isolated vertices (a zero-width sample row, a lone root) that satisfy it.
-/// Without `margin` every piece and vertex counts.
+/// ends satisfy `margin >= 0`, and the isolated vertices (a zero-width sample
+/// row, a lone root) that satisfy it. Without `margin` every piece and vertex
+/// counts. A piece whose margin changes sign gives its feasible end alone
+/// (an inner bound); a route that can follow its curve gives the part of such
+/// a piece up to an exact feasible point with [`joint_arcs_cut`].
 pub(crate) fn joint_arcs(
     vertices: &[Joints],
     edges: &[(usize, usize)],
@@ -178,21 +179,30 @@ pub(crate) fn joint_arcs(
 ) -> ArcSet {
     // Each vertex's margin once (a vertex ends two pieces or more).
     let margins: Vec<f64> = margin.map_or_else(Vec::new, |m| vertices.iter().map(m).collect());
-    joint_arcs_by_margins(vertices, edges, i, &margins)
+    joint_arcs_cut(vertices, edges, i, &margins, &mut |_, _| None)
 }
 
 /// [`joint_arcs`] with each vertex's margin given (`margins[v]`; an empty
-/// slice: every piece and vertex counts), for a caller that asks the
-/// margins again.
-pub(crate) fn joint_arcs_by_margins(
+/// slice: every piece and vertex counts), where a piece from a feasible vertex `a` to an
+/// infeasible one `b` also gives the arc from `a` to `cut(a, b)`: an exact
+/// point of the piece with `margin >= 0`, located on the curve by the route
+/// (`None`: `a` alone). The chord's linear estimate of where the margin
+/// crosses 0 is an error of second order in the row step on either side of
+/// the crossing, so it is not used as a bound; it only says which pieces may
+/// extend the arcs of the rest: `cut` is asked only where that estimate's
+/// arc is not already covered.
+pub(crate) fn joint_arcs_cut(
     vertices: &[Joints],
     edges: &[(usize, usize)],
     i: usize,
     margins: &[f64],
+    cut: &mut dyn FnMut(usize, usize) -> Option<Joints>,
 ) -> ArcSet {
     let mut arcs = Vec::with_capacity(edges.len());
     let mut degree = vec![0usize; vertices.len()];
     let margin_of = |v: usize| margins.get(v).copied().unwrap_or(1.0);
+    // Mixed pieces: (feasible end, infeasible end, the chord's estimate).
+    let mut mixed = Vec::new();
     for &(a, b) in edges {
         degree[a] += 1;
         degree[b] += 1;
@@ -201,13 +211,15 @@ pub(crate) fn joint_arcs_by_margins(
         if ma >= 0.0 && mb >= 0.0 {
             arcs.push(piece_arc(va[i], vb[i]));
         } else if ma >= 0.0 || mb >= 0.0 {
-            let t = ma / (ma - mb);
-            let cut = va[i] + t * signed_diff(va[i], vb[i]);
-            arcs.push(if ma >= 0.0 {
-                piece_arc(va[i], cut)
+            let (f, o, mf, mo) = if ma >= 0.0 {
+                (a, b, ma, mb)
             } else {
-                piece_arc(cut, vb[i])
-            });
+                (b, a, mb, ma)
+            };
+            arcs.push(Arc::point(vertices[f][i]));
+            let t = mf / (mf - mo);
+            let estimate = vertices[f][i] + t * signed_diff(vertices[f][i], vertices[o][i]);
+            mixed.push((f, o, piece_arc(vertices[f][i], estimate)));
         }
     }
     for (v, cfg) in vertices.iter().enumerate() {
@@ -215,7 +227,71 @@ pub(crate) fn joint_arcs_by_margins(
             arcs.push(Arc::point(cfg[i]));
         }
     }
-    ArcSet::from_arcs(arcs)
+    let mut set = ArcSet::from_arcs(arcs);
+    for (f, o, estimate) in mixed {
+        if set.contains_arc(estimate) {
+            continue;
+        }
+        if let Some(c) = cut(f, o) {
+            set.insert(piece_arc(vertices[f][i], c[i]));
+        }
+    }
+    set
+}
+
+/// Steps of false position of [`crossing_on_piece`].
+const CUT_STEPS: usize = 16;
+
+/// The margin (radians) at which [`crossing_on_piece`] stops: its point is
+/// that close to the limit it crosses.
+const CUT_MARGIN: f64 = 1e-9;
+
+/// The exact point of a curve piece, parametrised by `t` in `[0, 1]` from
+/// its feasible end (`m0 = margin >= 0`) to its infeasible one (`m1 < 0`),
+/// on the feasible side of where `margin` crosses 0, as close to it as
+/// [`CUT_STEPS`] steps of false position with the Illinois rule get (the
+/// margin of an end kept twice is halved; stop at [`CUT_MARGIN`]). `point(t)`
+/// is the route's exact point of the piece at `t`; where it finds none the
+/// bracket shrinks towards the feasible end. Only points with `margin >= 0`
+/// are returned; `None` if no step found one.
+pub(crate) fn crossing_on_piece(
+    point: &dyn Fn(f64) -> Option<Joints>,
+    m0: f64,
+    m1: f64,
+    margin: &dyn Fn(&Joints) -> f64,
+) -> Option<Joints> {
+    let (mut tl, mut ml) = (0.0, m0);
+    let (mut th, mut mh) = (1.0, m1);
+    let mut best = None;
+    // Which end the last step moved: -1 the feasible one, 1 the other.
+    let mut last = 0i8;
+    for _ in 0..CUT_STEPS {
+        if ml <= CUT_MARGIN || th - tl <= 1e-12 || ml < 0.0 || mh >= 0.0 {
+            break;
+        }
+        let w = th - tl;
+        let t = (tl + ml / (ml - mh) * w).clamp(tl + 1e-3 * w, th - 1e-3 * w);
+        let Some(c) = point(t) else {
+            (th, last) = (t, 0);
+            continue;
+        };
+        let m = margin(&c);
+        if m >= 0.0 {
+            best = Some(c);
+            (tl, ml) = (t, m);
+            if last == -1 {
+                mh *= 0.5;
+            }
+            last = -1;
+        } else {
+            (th, mh) = (t, m);
+            if last == 1 {
+                ml *= 0.5;
+            }
+            last = 1;
+        }
+    }
+    best
 }
 
 /// Connected components of the graph on `n` vertices with `edges`
@@ -518,5 +594,35 @@ pub(crate) fn insert_windows(
             t.insert(piece_arc(base(&a), base(&e.best)));
             t.insert(piece_arc(base(&e.best), base(&b)));
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A piece along which the margin is far from linear: the chord's
+    /// estimate of the crossing lies on the infeasible side; the point found
+    /// is feasible and at the crossing to rounding.
+    #[test]
+    fn a_limit_crossing_is_found_on_the_feasible_side() {
+        // theta_0 = t along the piece, margin 0.3 - t^2: the crossing at
+        // t = sqrt(0.3); the chord from m = 0.3 to m = -0.7 estimates t = 0.3.
+        let point = |t: f64| {
+            let mut q = [0.0; MAX_JOINTS];
+            q[0] = t;
+            Some(q)
+        };
+        let margin = |q: &Joints| 0.3 - q[0] * q[0];
+        let c = crossing_on_piece(&point, 0.3, -0.7, &margin).expect("a point");
+        assert!(margin(&c) >= 0.0);
+        assert!((c[0] - 0.3f64.sqrt()).abs() < 1e-8, "{}", c[0]);
+        // The other way round: the estimate falls short; still feasible.
+        let margin = |q: &Joints| (1.0 - q[0]).powi(3) - 0.5;
+        let c = crossing_on_piece(&point, 0.5, -0.5, &margin).expect("a point");
+        assert!(margin(&c) >= 0.0);
+        assert!((c[0] - (1.0 - 0.5f64.cbrt())).abs() < 1e-8, "{}", c[0]);
+        // No point of the piece found: nothing.
+        assert!(crossing_on_piece(&|_| None, 0.3, -0.7, &margin).is_none());
     }
 }

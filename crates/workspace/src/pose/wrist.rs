@@ -16,8 +16,8 @@ use super::{
 use crate::arc::{Arc, ArcSet};
 use crate::conditions::{fills_c1, limit_margin, TaskPreimage};
 use crate::curve::{
-    covered_by_refining, insert_windows, joint_arcs, joint_arcs_by_margins, nearly_covered,
-    piece_arc, Joints, LocalExtreme,
+    covered_by_refining, insert_windows, joint_arcs, joint_arcs_cut, nearly_covered, piece_arc,
+    Joints, LocalExtreme,
 };
 use crate::robot::Robot;
 use crate::spatial::{PointCost, SpatialError, SpatialPreimage, SpatialSolver};
@@ -520,7 +520,17 @@ impl WristPreimage<'_> {
         let g = self.graph();
         let nv = g.vertices.len() / 2;
         let margins: Vec<f64> = g.vertices.iter().map(margin).collect();
-        let mut t = joint_arcs_by_margins(&g.vertices, &g.edges, 0, &margins);
+        let s = self.solver;
+        // A piece that crosses a limit counts up to an exact point on the
+        // feasible side, located on the positioning arm's curve with the
+        // wrist angles of its branch.
+        let mut t = joint_arcs_cut(&g.vertices, &g.edges, 0, &margins, &mut |f, o| {
+            let sigma = if f < nv { 1.0 } else { -1.0 };
+            let full = |p: &Joints| s.configuration(p, self.phi, &self.target, sigma);
+            self.position
+                .limit_crossing(f % nv, o % nv, &|p: &Joints| margin(&full(p)))
+                .map(|p| full(&p))
+        });
         if !need_range && !t.is_empty() {
             return ArcSet::full();
         }
@@ -529,7 +539,6 @@ impl WristPreimage<'_> {
         }
         // The extremes of theta_1 on the feasible pieces, refined on the curve;
         // the values and margins at the vertices from the doubled graph.
-        let s = self.solver;
         let positions = self.position.graph_parts().vertices;
         for (b, sigma) in [1.0, -1.0].into_iter().enumerate() {
             let full = |p: &Joints| s.configuration(p, self.phi, &self.target, sigma);

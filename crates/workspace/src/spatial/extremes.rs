@@ -23,8 +23,8 @@ use super::rows::Configuration;
 use super::SpatialPreimage;
 use crate::arc::{Arc, ArcSet};
 use crate::curve::{
-    feasible_window, golden_search, joints_dist, local_extremes, local_extremes_at, piece_arc,
-    signed_diff, Joints, LocalExtreme, RefinedExtreme, GOLDEN_STEPS,
+    crossing_on_piece, feasible_window, golden_search, joints_dist, local_extremes,
+    local_extremes_at, piece_arc, signed_diff, Joints, LocalExtreme, RefinedExtreme, GOLDEN_STEPS,
 };
 
 impl SpatialPreimage<'_> {
@@ -333,6 +333,48 @@ impl SpatialPreimage<'_> {
 }
 
 impl SpatialPreimage<'_> {
+    /// The exact point of the graph's piece from the vertex `f` (`margin >=
+    /// 0`) to the vertex `o` (`margin < 0`) of one outer sample that lies on
+    /// the feasible side of where the margin crosses 0
+    /// ([`crossing_on_piece`], in the swept angle): each step's point is the
+    /// row's root on the piece ([`on_chord`], else followed along it,
+    /// [`Self::tracked`]). `None` where the piece is no graph
+    /// over the swept joint (the pair of a turning point) or no point of it
+    /// is found: the caller then keeps the vertex `f` alone.
+    pub(crate) fn limit_crossing(
+        &self,
+        f: usize,
+        o: usize,
+        margin: &dyn Fn(&Joints) -> f64,
+    ) -> Option<Joints> {
+        let g = self.graph();
+        let s = self.solver;
+        let n = s.consts.len();
+        let k = s.inner;
+        if g.outer[f] != g.outer[o] {
+            return None;
+        }
+        let (from, to) = (&g.vertices[f], &g.vertices[o]);
+        let span = signed_diff(from[k], to[k]);
+        if span.abs() < 1e-9 {
+            return None;
+        }
+        let outer_vals = s.outer_values[g.outer[f]].as_slice();
+        let point = |t: f64| -> Option<Configuration> {
+            let xs = from[k] + t * span;
+            let row = s.row(outer_vals, xs);
+            self.extra_rows.set(self.extra_rows.get() + 1);
+            let center = from[s.b] + t * signed_diff(from[s.b], to[s.b]);
+            let radius = 2.0 * joints_dist(from, to, n) + 1e-8;
+            let cfgs = s.solve_row_near(&row, self.r, self.z, center, radius);
+            on_chord(&cfgs, from, to, t, n)
+                .copied()
+                .or_else(|| self.tracked(outer_vals, from, to, t, xs))
+        };
+        let point_theta = |t: f64| point(t).map(|c| c.theta);
+        crossing_on_piece(&point_theta, margin(from), margin(to), margin)
+    }
+
     /// The point of the curve piece from `from` to `to` at swept angle `xs`
     /// (the fraction `t` of the piece) where the piece bends too far from its
     /// chord for [`on_chord`]: followed from the nearer end in

@@ -22,7 +22,8 @@ use super::rows::Configuration;
 use super::{PointCost, SpatialPreimage, MAX_ROOT_MOVE};
 use crate::arc::{Arc, ArcSet};
 use crate::curve::{
-    circ_dist, connected_components, joint_arcs, joints_dist, piece_arc, signed_diff, Joints,
+    circ_dist, connected_components, joint_arcs, joint_arcs_cut, joints_dist, piece_arc,
+    signed_diff, Joints,
 };
 
 /// Bisection depth for a change in the number of roots between rows.
@@ -405,7 +406,18 @@ impl<'a> SpatialPreimage<'a> {
     /// samples where the solver links them ([`Self::cross_edges`]).
     pub(super) fn arcs_of(&self, i: usize, margin: Option<&dyn Fn(&Joints) -> f64>) -> ArcSet {
         let g = self.graph();
-        let arcs = joint_arcs(&g.vertices, &g.edges, i, margin);
+        // A piece that crosses a limit counts up to an exact point on the
+        // feasible side ([`Self::limit_crossing`]); a piece across outer
+        // samples, which no row follows, counts by its feasible end alone.
+        let arcs = match margin {
+            None => joint_arcs(&g.vertices, &g.edges, i, None),
+            Some(m) => {
+                let margins: Vec<f64> = g.vertices.iter().map(m).collect();
+                joint_arcs_cut(&g.vertices, &g.edges, i, &margins, &mut |f, o| {
+                    self.limit_crossing(f, o, m)
+                })
+            }
+        };
         let cross = self.cross_pieces();
         if cross.edges.is_empty() {
             return arcs;

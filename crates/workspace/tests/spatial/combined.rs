@@ -390,9 +390,9 @@ fn combined_geometry_known_false_positives() {
 }
 
 /// The fuzzer's arm where the estimator put points in `W_F` that the oracle
-/// refutes (4 pairs, the run of 2026-12-24): an open defect, kept by name.
+/// refutes (4 pairs, the run of 2026-12-24; one point, see
+/// [`fuzz64_c1_ends_where_the_pre_image_leaves_the_limits`]).
 #[test]
-#[ignore = "estimator defect: 4 false positives on fuzz64 (docs/validation.md section 7)"]
 fn fuzzed_arm_64_has_no_false_positive() {
     let members: Vec<Member> = fuzzed_arms(FUZZ_ARMS, FUZZ_SEED)
         .arms
@@ -823,4 +823,56 @@ fn thin_arms_reach_nothing_of_volume() {
             assert_eq!(e.s_f, 0.0, "{}", m.name);
         }
     }
+}
+
+/// fuzz64's point where a piece of the pre-image crosses the limit of joint 2
+/// at the end of the base angles `T` of C1 (theta_1 and theta_2 both at a
+/// limit): the chord's linear estimate of the crossing put the end of C1's
+/// arc of azimuths 7e-4 rad beyond the true one, and the point at azimuth
+/// -0.67931, which no configuration within the limits reaches (the
+/// oracle's best miss 0.17 mm; scipy's least squares from 3000 starts, the
+/// same), in `W_F` for joints 2 to 5. The crossing is now located on the
+/// curve: the arc ends within 1e-5 rad of the oracle's end, on the inside.
+#[test]
+fn fuzz64_c1_ends_where_the_pre_image_leaves_the_limits() {
+    use crate::oracle::ik::ManyStartIk;
+    use crate::oracle::param::Param;
+    use crate::oracle::spatial::{Arm, Ik};
+    use ftw_workspace::TaskPointSolver;
+    use nalgebra::UnitQuaternion;
+    use rand::SeedableRng;
+    let rows = [
+        (92.31, 0.13, 0.42, -32.85, 227.34),
+        (-74.27, 0.13, 0.26, -121.93, -40.79),
+        (-74.27, 0.51, 0.47, -82.84, 186.97),
+        (68.81, 0.0, 0.47, -42.46, 110.26),
+        (-48.84, 0.0, 0.49, -86.88, 168.0),
+    ];
+    let robot = spatial(&rows);
+    let solver = TaskPointSolver::new(&robot).unwrap();
+    let (r, z, beta) = (1.1860401611772706, 0.08451609200844235, -0.6793110797420892);
+    let (_, c1) = solver.classify(r, z, 0.0, &UnitQuaternion::identity(), &[vec![]]);
+    assert!(!c1[0].contains(beta), "C1 holds at beta = {beta}: {c1:?}");
+    let arc = c1[0]
+        .arcs()
+        .iter()
+        .copied()
+        .find(|a| a.contains(beta + 0.01))
+        .expect("C1 holds just beyond");
+    let arm = Arm::new(robot.kinematics());
+    let params: Vec<Param> = robot.limits().iter().map(|&a| Param::inside(a)).collect();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(35);
+    let reached = |b: f64, rng: &mut rand_chacha::ChaCha8Rng| {
+        let ik = Ik {
+            arm: &arm,
+            target: super::cases::rotated_target(r, z, b),
+        };
+        ik.find(&params, None, 300, rng).is_some()
+    };
+    assert!(
+        reached(arc.start() + 1e-5, &mut rng),
+        "the oracle reaches nothing 1e-5 inside the arc's end {}",
+        arc.start()
+    );
+    assert!(!reached(arc.start() - 1e-4, &mut rng));
 }

@@ -21,7 +21,7 @@ impl<C: RowSolver> GeneralPosePreimage<'_, C> {
     /// Newton-corrected with the swept joint held at `x`; `None` unless it
     /// converges within half the chord's length of the chord (another branch
     /// is not taken).
-    fn point_between(&self, from: &Joints, to: &Joints, x: f64) -> Option<Joints> {
+    pub(super) fn point_between(&self, from: &Joints, to: &Joints, x: f64) -> Option<Joints> {
         let k = self.solver.swept;
         let span = signed_diff(from[k], to[k]);
         if span.abs() < 1e-300 {

@@ -11,7 +11,10 @@
 
 use super::{GeneralPosePreimage, RowSolver, MAX_ROOT_MOVE, N, SPREAD_DEPTH, TURNING_DEPTH};
 use crate::arc::ArcSet;
-use crate::curve::{connected_components, joint_arcs, joints_dist, Joints};
+use crate::curve::{
+    connected_components, crossing_on_piece, joint_arcs, joint_arcs_cut, joints_dist, signed_diff,
+    Joints,
+};
 use crate::spatial::PointCost;
 
 /// Solves the assignment problem for an `r x c` cost matrix with `r <= c`
@@ -271,10 +274,23 @@ impl<C: RowSolver> GeneralPosePreimage<'_, C> {
         }
     }
 
-    /// [`joint_arcs`] over this pose's graph.
+    /// [`joint_arcs`] over this pose's graph; with `margin`, a piece that
+    /// crosses a limit counts up to an exact point on the feasible side
+    /// ([`crossing_on_piece`] in the swept angle, each point
+    /// [`Self::point_between`] the piece's ends).
     pub(super) fn joint_arcs(&self, i: usize, margin: Option<&dyn Fn(&Joints) -> f64>) -> ArcSet {
         let g = self.graph();
-        joint_arcs(&g.vertices, &g.edges, i, margin)
+        let Some(m) = margin else {
+            return joint_arcs(&g.vertices, &g.edges, i, None);
+        };
+        let margins: Vec<f64> = g.vertices.iter().map(m).collect();
+        let k = self.solver.swept;
+        joint_arcs_cut(&g.vertices, &g.edges, i, &margins, &mut |f, o| {
+            let (from, to) = (&g.vertices[f], &g.vertices[o]);
+            let span = signed_diff(from[k], to[k]);
+            let point = |t: f64| self.point_between(from, to, from[k] + t * span);
+            crossing_on_piece(&point, margins[f], margins[o], m)
+        })
     }
 }
 
