@@ -167,26 +167,13 @@ impl SpatialPreimage<'_> {
         let g = self.graph();
         let s = self.solver;
         let outer_vals = &s.outer_values;
-        let n = s.consts.len();
         let k = s.inner;
         let (pu, pv, pw) = (e.pu, e.pv, e.pw);
         let (yv, sign, qu, qw) = (e.yv, e.sign, e.qu, e.qw);
         // The point of the row of `v`'s outer sample at swept angle `xs` on
-        // the piece from `from` to `to`, at the fraction `t` of its chord
-        // ([`on_chord`]). Only the roots that `on_chord` can take or weigh
-        // are found: those whose solved joint is within twice the chord's
-        // length of the chord's point (any other lies farther than 4 times
-        // the largest distance `on_chord` accepts), so the point is the
-        // one all the row's roots give.
+        // the piece from `from` to `to` ([`Self::point_on_piece`]).
         let on_piece = |xs: f64, from: &Joints, to: &Joints, t: f64| {
-            let row = s.row(&outer_vals[g.outer[e.v]], xs);
-            self.extra_rows.set(self.extra_rows.get() + 1);
-            let center = from[s.b] + t * signed_diff(from[s.b], to[s.b]);
-            let radius = 2.0 * joints_dist(from, to, n) + 1e-8;
-            let cfgs = s.solve_row_near(&row, self.r, self.z, center, radius);
-            on_chord(&cfgs, from, to, t, n)
-                .copied()
-                .or_else(|| self.tracked(outer_vals[g.outer[e.v]].as_slice(), from, to, t, xs))
+            self.point_on_piece(&outer_vals[g.outer[e.v]], xs, from, to, t)
         };
         if !e.monotone {
             // `v` is a turning point of the swept joint (or next to one):
@@ -349,7 +336,6 @@ impl SpatialPreimage<'_> {
     ) -> Option<Joints> {
         let g = self.graph();
         let s = self.solver;
-        let n = s.consts.len();
         let k = s.inner;
         if g.outer[f] != g.outer[o] {
             return None;
@@ -360,19 +346,39 @@ impl SpatialPreimage<'_> {
             return None;
         }
         let outer_vals = s.outer_values[g.outer[f]].as_slice();
-        let point = |t: f64| -> Option<Configuration> {
-            let xs = from[k] + t * span;
-            let row = s.row(outer_vals, xs);
-            self.extra_rows.set(self.extra_rows.get() + 1);
-            let center = from[s.b] + t * signed_diff(from[s.b], to[s.b]);
-            let radius = 2.0 * joints_dist(from, to, n) + 1e-8;
-            let cfgs = s.solve_row_near(&row, self.r, self.z, center, radius);
-            on_chord(&cfgs, from, to, t, n)
-                .copied()
-                .or_else(|| self.tracked(outer_vals, from, to, t, xs))
+        let point = |t: f64| {
+            self.point_on_piece(outer_vals, from[k] + t * span, from, to, t)
+                .map(|c| c.theta)
         };
-        let point_theta = |t: f64| point(t).map(|c| c.theta);
-        crossing_on_piece(&point_theta, margin(from), margin(to), margin)
+        crossing_on_piece(&point, margin(from), margin(to), margin)
+    }
+
+    /// The point at swept angle `xs` (the outer swept joints at
+    /// `outer_vals`) on the curve piece from `from` to `to`, at the fraction
+    /// `t` of its chord: the row's root on the chord ([`on_chord`]), else
+    /// followed along the piece ([`Self::tracked`]). Only the roots that
+    /// `on_chord` can take or weigh are found: those whose solved joint is
+    /// within twice the chord's length of the chord's point (any other lies
+    /// farther than 4 times the largest distance `on_chord` accepts), so the
+    /// point is the one all the row's roots give.
+    fn point_on_piece(
+        &self,
+        outer_vals: &[f64],
+        xs: f64,
+        from: &Joints,
+        to: &Joints,
+        t: f64,
+    ) -> Option<Configuration> {
+        let s = self.solver;
+        let n = s.consts.len();
+        let row = s.row(outer_vals, xs);
+        self.extra_rows.set(self.extra_rows.get() + 1);
+        let center = from[s.b] + t * signed_diff(from[s.b], to[s.b]);
+        let radius = 2.0 * joints_dist(from, to, n) + 1e-8;
+        let cfgs = s.solve_row_near(&row, self.r, self.z, center, radius);
+        on_chord(&cfgs, from, to, t, n)
+            .copied()
+            .or_else(|| self.tracked(outer_vals, from, to, t, xs))
     }
 
     /// The point of the curve piece from `from` to `to` at swept angle `xs`
