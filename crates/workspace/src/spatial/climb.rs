@@ -61,7 +61,11 @@ impl SpatialPreimage<'_> {
 
     /// The root nearest `near` among `roots`, if it is clearly nearer than
     /// any other (at most half the runner-up's distance), with its distance.
-    fn nearest_root(&self, roots: &[Configuration], near: &Joints) -> Option<(f64, Joints)> {
+    pub(super) fn nearest_root(
+        &self,
+        roots: &[Configuration],
+        near: &Joints,
+    ) -> Option<(f64, Joints)> {
         let n = self.solver.consts.len();
         let mut by_dist: Vec<(f64, Joints)> = roots
             .iter()

@@ -13,7 +13,10 @@
 //! (`cross_link`, an exactly swept joint of quality below 1,
 //! [`super::solver`]); its pre-images then also link each precomputed row
 //! to the row with the same swept angle at the neighbouring sample of each
-//! outer joint, as the graph links rows along the swept joint: the roots are
+//! outer joint, as the graph links rows along the swept joint: the interval
+//! is first halved twice (no piece spans more than a quarter of the outer
+//! step, [`CROSS_MIN_DEPTH`], so that a gap of the pre-image between the
+//! samples is seen by a row inside it), the roots are
 //! matched (least total move, each at most [`MAX_ROOT_MOVE`]), and a match
 //! whose roots move more than [`DOUBLE_FOLD_MOVE`] must have the middle row
 //! (the outer joint halfway) with as many roots, each piece passing within
@@ -25,6 +28,10 @@
 //! turning point of the swept joint ([`link_fold`]); what is still not
 //! matched is not linked. Every piece joins exact points of one sheet, so the
 //! projections stay inner bounds (to the first order of the step at a fold).
+//!
+//! The projection onto an outer joint itself joins two neighbouring samples
+//! only where such a path along the outer joint is found
+//! ([`SpatialPreimage::outer_span_covered`]).
 
 use super::graph::{config_dist, match_rows, passes_near_chord, BEND_FRACTION, DOUBLE_FOLD_MOVE};
 use super::rows::Configuration;
@@ -35,6 +42,19 @@ use crate::curve::{signed_diff, Joints};
 /// step of `2 pi / 30` halved down to 0.1 degrees, as fine as the graph
 /// brackets the turning points of the swept joint.
 const CROSS_DEPTH: usize = 7;
+
+/// The bisection depth from which the rows of an outer interval may be
+/// linked ([`SpatialPreimage::link_outer`]): pieces across span at most a
+/// quarter of the outer step, as the paths of
+/// [`SpatialPreimage::outer_span_covered`] step.
+const CROSS_MIN_DEPTH: usize = 2;
+/// The first step of a path along an outer joint between two samples
+/// ([`SpatialPreimage::outer_span_covered`]), as a fraction of the span: a
+/// quarter of the outer step, 3 degrees at 30 samples a turn.
+const SPAN_FIRST_STEP: f64 = 0.25;
+/// The shortest step of such a path (a fraction of the span) before the row
+/// is given up: 1/64 of the outer step, about 0.19 degrees.
+const SPAN_MIN_STEP: f64 = 1.0 / 64.0;
 
 /// The pieces across outer samples of one point: their end points (exact
 /// configurations, the graph's and those of the bisection rows) and the
@@ -60,6 +80,96 @@ impl SpatialPreimage<'_> {
             }
             c
         })
+    }
+
+    /// Whether every value of outer joint `d` between the outer samples `o`
+    /// and `next` (its cyclic neighbour along `d`, the other outer joints
+    /// equal) is attained on the pre-image: shown by a path along `d` alone.
+    /// For some precomputed row `t` (the exactly swept joint held at its
+    /// angle), a root at `o` is followed to a root at `next` by steps of at
+    /// most [`SPAN_FIRST_STEP`] of the span: a step is taken where the row
+    /// at its end has a root clearly nearest the current one (at most half
+    /// the runner-up's distance), within [`MAX_ROOT_MOVE`], and the row
+    /// halfway has a root within [`BEND_FRACTION`] of the move from the
+    /// chord's midpoint; else the step is halved, down to [`SPAN_MIN_STEP`].
+    /// Where the pre-image vanishes between the samples (a gap of the
+    /// projection) no row's path gets across it.
+    pub(super) fn outer_span_covered(&self, o: usize, next: usize, d: usize) -> bool {
+        let s = self.solver;
+        let (from, to) = (&s.outer_values[o], &s.outer_values[next]);
+        let span = signed_diff(from[d], to[d]);
+        (0..s.rows_per_turn).any(|t| {
+            let start = self.solve_counted(&s.rows[o][t]);
+            if start.is_empty() {
+                return false;
+            }
+            let end = self.solve_counted(&s.rows[next][t]);
+            !end.is_empty()
+                && start
+                    .iter()
+                    .any(|c| self.follows_along_outer(t, from, d, span, c, &end))
+        })
+    }
+
+    /// Row `row` solved for this point, counted as a row built on the fly.
+    fn solve_counted(&self, row: &super::Row) -> Vec<Configuration> {
+        self.extra_rows.set(self.extra_rows.get() + 1);
+        self.solver.solve_row(row, self.r, self.z)
+    }
+
+    /// The path of [`Self::outer_span_covered`] from the root `start` of row
+    /// `t` at the outer values `from`, along outer joint `d` by `span`, to
+    /// one of the roots `end`.
+    fn follows_along_outer(
+        &self,
+        t: usize,
+        from: &[f64],
+        d: usize,
+        span: f64,
+        start: &Configuration,
+        end: &[Configuration],
+    ) -> bool {
+        let s = self.solver;
+        let n = s.consts.len();
+        let q = s.row_angle(t);
+        let mut vals = from.to_vec();
+        let mut at = *start;
+        let (mut done, mut h) = (0.0_f64, SPAN_FIRST_STEP);
+        let mut solve_at = |x: f64| {
+            vals[d] = from[d] + span * x;
+            self.solve_counted(&s.row(&vals, q))
+        };
+        while done < 1.0 {
+            if h < SPAN_MIN_STEP {
+                return false;
+            }
+            let x = (done + h).min(1.0);
+            let roots = if x >= 1.0 { end.to_vec() } else { solve_at(x) };
+            let step = self
+                .nearest_root(&roots, &at.theta)
+                .filter(|(dist, theta)| {
+                    *dist <= MAX_ROOT_MOVE && {
+                        let b = Configuration {
+                            theta: *theta,
+                            along: theta[s.b],
+                        };
+                        let mid = solve_at(0.5 * (done + x));
+                        passes_near_chord(&mid, &at, &b, BEND_FRACTION * dist, n)
+                    }
+                });
+            match step {
+                Some((_, theta)) => {
+                    at = Configuration {
+                        theta,
+                        along: theta[s.b],
+                    };
+                    done = x;
+                    h = (2.0 * h).min(SPAN_FIRST_STEP);
+                }
+                None => h *= 0.5,
+            }
+        }
+        true
     }
 
     fn link_across(&self, c: &mut CrossPieces) {
@@ -119,9 +229,13 @@ impl SpatialPreimage<'_> {
         }
         let matched =
             match_rows(ca, cb, n).filter(|(_, worst)| !ca.is_empty() && *worst <= MAX_ROOT_MOVE);
-        if matched
-            .as_ref()
-            .is_some_and(|(_, worst)| *worst <= DOUBLE_FOLD_MOVE)
+        // No piece spans more than a quarter of the outer step: a gap of the
+        // pre-image between the samples is seen by a row inside it.
+        let short = depth >= CROSS_MIN_DEPTH;
+        if short
+            && matched
+                .as_ref()
+                .is_some_and(|(_, worst)| *worst <= DOUBLE_FOLD_MOVE)
         {
             let (perm, _) = matched.expect("matched");
             push_pieces(c, ca, cb, &perm);
@@ -138,7 +252,7 @@ impl SpatialPreimage<'_> {
         let row = s.row(&mid, s.row_angle(t));
         self.extra_rows.set(self.extra_rows.get() + 1);
         let cm = s.solve_row(&row, self.r, self.z);
-        if let Some((perm, _)) = matched {
+        if let Some((perm, _)) = matched.filter(|_| short) {
             let bent = ca.iter().zip(&perm).any(|(a, &j)| {
                 let dist = config_dist(a, &cb[j], n);
                 dist > DOUBLE_FOLD_MOVE

@@ -30,8 +30,9 @@ use crate::curve::{
 impl SpatialPreimage<'_> {
     /// The projection onto the outer swept joint of dimension `d`: the arcs
     /// between cyclically neighbouring samples that both have a non-empty
-    /// pre-image (a sampled approximation: a pre-image that vanishes and comes
-    /// back between two samples is not seen).
+    /// pre-image, where they meet the joint's limit only if a path on the
+    /// pre-image along the joint joins the two
+    /// ([`SpatialPreimage::outer_span_covered`]); else the samples alone.
     pub(super) fn outer_projection(&self, d: usize) -> ArcSet {
         let g = self.graph();
         let samples = self.solver.outer_samples();
@@ -53,17 +54,14 @@ impl SpatialPreimage<'_> {
             let w = samples[d][(k + 1) % counts[d]];
             let piece = piece_arc(v, w);
             // Where the bridged piece can decide C2 (it meets the joint's
-            // limits), the pre-image must also exist halfway: a pre-image
-            // that vanishes between the samples is not bridged there.
+            // limits), a path on the pre-image along the outer joint must
+            // join the samples: a pre-image that vanishes between them (a
+            // gap of the projection) is not bridged there.
             let limit = ArcSet::from_arc(self.solver.limits[self.solver.outer[d]]);
             let meets_limits = !ArcSet::from_arc(piece).intersection(&limit).is_empty();
             let bridged = nonempty[next]
                 && counts[d] > 1
-                && (!meets_limits || {
-                    let mut mid = self.solver.outer_values[o].clone();
-                    mid[d] = v + 0.5 * signed_diff(v, w);
-                    self.reachable_at(&mid)
-                });
+                && (!meets_limits || self.outer_span_covered(o, next, d));
             if bridged {
                 arcs.push(piece);
             } else {
@@ -71,17 +69,6 @@ impl SpatialPreimage<'_> {
             }
         }
         ArcSet::from_arcs(arcs)
-    }
-
-    /// Whether the pre-image has a point with the outer swept joints at
-    /// `outer_vals` (stops at the first row with a solution).
-    fn reachable_at(&self, outer_vals: &[f64]) -> bool {
-        let s = self.solver;
-        (0..s.rows_per_turn).any(|t| {
-            let row = s.row(outer_vals, s.row_angle(t));
-            self.extra_rows.set(self.extra_rows.get() + 1);
-            !s.solve_row(&row, self.r, self.z).is_empty()
-        })
     }
 
     /// The extreme values of joint `i` refined on the curve: at every vertex

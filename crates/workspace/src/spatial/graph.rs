@@ -46,6 +46,10 @@ pub(super) const DOUBLE_FOLD_MOVE: f64 = 0.1;
 /// within this fraction of its move from its chord's midpoint, or the
 /// interval is bisected (an S-bend, see [`SpatialPreimage::link`]).
 pub(super) const BEND_FRACTION: f64 = 0.25;
+/// Roots of one row closer to each other than this many times the largest
+/// move of the match to the next row make the middle row be asked
+/// ([`close_pair`]).
+const CLOSE_PAIR_RATIO: f64 = 2.0;
 /// The largest joint move (radians) of a curve piece ([`push_edge`]).
 const LONG_EDGE: f64 = 1.0;
 
@@ -190,8 +194,11 @@ impl<'a> SpatialPreimage<'a> {
         // them and the middle row too). The piece of such a fast-moving root
         // then passes the middle row far from its chord; where no root of
         // the middle row lies within [`BEND_FRACTION`] of the move from the
-        // chord's midpoint, the interval is bisected.
-        let double_fold = |perm: &[usize; 4]| {
+        // chord's midpoint (for any piece of the match, once the middle row
+        // is asked), the interval is bisected. Where two roots of a row lie
+        // close to each other ([`close_pair`]), a fold is near and the two
+        // folds may keep every move small: the interval is bisected.
+        let double_fold = |perm: &[usize; 4], close: bool| {
             let qm = 0.5 * (qa + qb);
             let row = self.solver.row(outer_vals, qm);
             self.extra_rows.set(self.extra_rows.get() + 1);
@@ -199,14 +206,19 @@ impl<'a> SpatialPreimage<'a> {
             let bent = || {
                 ca.iter().zip(perm).any(|(a, &j)| {
                     let d = config_dist(a, &cb[j], n);
-                    d > DOUBLE_FOLD_MOVE && !passes_near_chord(&cm, a, &cb[j], BEND_FRACTION * d, n)
+                    !passes_near_chord(&cm, a, &cb[j], BEND_FRACTION * d, n)
                 })
             };
-            (cm.len() != ca.len() || bent()).then_some((qm, cm))
+            (close || cm.len() != ca.len() || bent()).then_some((qm, cm))
         };
         let checked = match &matched {
-            Some((perm, d)) if spread_ok && depth < max_depth && *d > DOUBLE_FOLD_MOVE => {
-                double_fold(perm)
+            Some((perm, d)) if spread_ok && depth < max_depth => {
+                let close = close_pair(ca, n, *d) || close_pair(cb, n, *d);
+                if close || *d > DOUBLE_FOLD_MOVE {
+                    double_fold(perm, close)
+                } else {
+                    None
+                }
             }
             _ => None,
         };
@@ -487,6 +499,19 @@ fn push_edge(g: &mut PreimageGraph, a: usize, b: usize, n: usize) {
 /// [`joints_dist`] of two configurations.
 pub(super) fn config_dist(a: &Configuration, b: &Configuration, n: usize) -> f64 {
     joints_dist(&a.theta, &b.theta, n)
+}
+
+/// Whether two roots of `row` lie closer to each other than
+/// [`CLOSE_PAIR_RATIO`] times `moved`, the largest move of a match to the
+/// next row: next to a fold of the swept joint, where the match cannot tell
+/// a pair that turns from one that goes on (a double fold between the rows
+/// keeps the root count, and its moves may be small).
+fn close_pair(row: &[Configuration], n: usize, moved: f64) -> bool {
+    row.iter().enumerate().any(|(k, a)| {
+        row[k + 1..]
+            .iter()
+            .any(|b| config_dist(a, b, n) < CLOSE_PAIR_RATIO * moved)
+    })
 }
 
 /// Whether some configuration of `row` lies within `tol` (joint space) of

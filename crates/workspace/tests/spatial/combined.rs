@@ -389,6 +389,80 @@ fn combined_geometry_known_false_positives() {
     assert_family(&r, true);
 }
 
+/// Every point where the 13 arms of [`KNOWN_ESTIMATOR_ONLY`] had an
+/// estimator-only pair (the run of 2026-12-25 before the change): `(arm, r,
+/// z, joint (1-based), locked value (rad))`, the value at which the oracle's
+/// thorough pass found no configuration. Each is a gap of that joint's
+/// projection narrower than the sampling: between two outer samples of a
+/// DOR-2 arm (joint 4 of the near-coaxial arms, bridged where the pre-image
+/// existed halfway), inside a quarter of the outer step across which the
+/// cross-linked rows joined (near-coax12-0.1deg+parallel345), or inside one
+/// row step where two roots die at a fold and two are born at another with
+/// small moves (the rest; coax45+parallel123 is the DOR-1 arm its joints
+/// 4-5 act as).
+#[rustfmt::skip]
+const FORMER_FALSE_POSITIVES: [(&str, f64, f64, usize, f64); 17] = [
+    ("s5:near-coax12-0.01deg+point345", 0.9781623428409815, -0.3927935649311183, 4, 4.537856055185256),
+    ("s5:near-coax12-0.01deg+parallel345", 1.2232846830796957, 0.10266961441155298, 4, 8.1559235945695),
+    ("s5:near-coax12-0.1deg+parallel345", 0.971146451314309, 0.29779050411857083, 4, 6.239552075879727),
+    ("s5:near-coax23-0.1deg+point345", 0.3521490433551442, -0.05358347830695026, 4, 6.239552075879727),
+    ("s5:near-coax23-0.1deg+point345", 0.5979813265031723, -0.7786818544887626, 4, 4.597197249753063),
+    ("s5:near-coax23-1deg+parallel345", 1.2348330895117368, -0.45970156507980475, 4, 8.276351312957111),
+    ("s5:near-coax23-1deg+parallel345", 1.2213459237114603, 0.15235893408193008, 4, 8.112290363269643),
+    ("s5:near-coax34-0.01deg+zero-row1", 0.8521954061741104, 0.22910827537115544, 2, 3.4732052114687155),
+    ("s5:coax45+parallel123", 1.4162633068062764, -0.5639447115048277, 2, 3.139847324337799),
+    ("s5:near-coax45-0.1deg+full2", 0.9681869530118239, -0.7726298706525516, 2, 3.5308010767845284),
+    ("s5:near-coax45-0.1deg+full2", 0.9681869530118239, -0.7726298706525516, 3, 4.85725130830022),
+    ("s5:near-coax45-0.1deg+wrapped3", 1.2804905767720083, -0.48542401658582834, 2, 6.138322979264057),
+    ("s5:near-coax45-0.1deg+wrapped3", 1.2804905767720083, -0.48542401658582834, 3, 3.3519741706217934),
+    ("s5:parallel123+full3", 1.0934480913559723, -0.28757326041438236, 2, 3.118903373313867),
+    ("s5:parallel123+full4", 1.7762398211916215, 0.39899788883168086, 2, 3.131120678077827),
+    ("s5:parallel123+full5", 1.9128783363820918, -0.6017050708038694, 2, 3.120648702565861),
+    ("s5:point234+full2", 0.5870770491947306, -1.0271798342424778, 5, 6.9673543739613635),
+];
+
+/// [`FORMER_FALSE_POSITIVES`]: at each point the oracle (1,000 starts) finds
+/// no configuration with the joint locked at the value, and the estimator
+/// puts no azimuth of the point in `W_F` for that joint alone.
+#[test]
+fn gaps_narrower_than_the_sampling_are_kept() {
+    use crate::oracle::ik::ManyStartIk;
+    use crate::oracle::param::Param;
+    use crate::oracle::spatial::{Arm, Ik};
+    use ftw_workspace::TaskPointSolver;
+    use nalgebra::UnitQuaternion;
+    use rand::SeedableRng;
+    let family = combinations().arms;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3535);
+    for &(name, r, z, joint, q) in &FORMER_FALSE_POSITIVES {
+        let robot = &family
+            .iter()
+            .find(|m| m.name == name)
+            .unwrap_or_else(|| panic!("{name} in the family"))
+            .robot;
+        let arm = Arm::new(robot.kinematics());
+        let ik = Ik {
+            arm: &arm,
+            target: super::cases::rotated_target(r, z, 0.0),
+        };
+        let mut params = vec![Param::Free; robot.dof()];
+        params[joint - 1] = Param::Fixed(q);
+        assert!(
+            ik.find(&params, None, 1000, &mut rng).is_none(),
+            "{name}: the oracle reaches ({r}, {z}) with joint {joint} at {q}"
+        );
+        let solver = TaskPointSolver::new(robot).expect("handled");
+        let (reachable, b) =
+            solver.classify(r, z, 0.0, &UnitQuaternion::identity(), &[vec![joint - 1]]);
+        assert!(reachable, "{name}: ({r}, {z}) reachable");
+        assert!(
+            b[0].is_empty(),
+            "{name}: ({r}, {z}) in W_F for joint {joint} at azimuths {:?}",
+            b[0].arcs()
+        );
+    }
+}
+
 /// The fuzzer's arm where the estimator put points in `W_F` that the oracle
 /// refutes (4 pairs, the run of 2026-12-24; one point, see
 /// [`fuzz64_c1_ends_where_the_pre_image_leaves_the_limits`]).

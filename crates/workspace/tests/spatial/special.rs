@@ -262,3 +262,35 @@ fn t1_zero_row2_gap_of_the_swept_joint_between_two_rows_is_kept() {
     assert!(!p.contains(q), "P_3 = {:?} holds {q}", p.arcs());
     assert!(!beta_set(&pre, robot.limits(), &[2]).contains(beta));
 }
+
+/// near-coax12-1deg at `(r, z) = (1.0331, 0.1587)`: P_5 has a gap of about
+/// 1.1 degrees, (300.27, 301.4), inside joint 5's limit (the oracle; scipy's
+/// least squares, which shares no code with it, the same). Between the rows
+/// 270 and 271.875 degrees of the swept joint 4 (an outer sample of joint
+/// 2), two roots die at a fold and two are born at another; the roots move
+/// about 0.07 rad, under the move from which the middle row was asked, and
+/// the match bridged the gap. Two roots of one row that lie closer to each
+/// other than twice the match's move now make the middle row be asked.
+#[test]
+fn near_coax12_gap_of_joint_5_inside_one_row_step_is_kept() {
+    use crate::oracle::ik::ManyStartIk;
+    use crate::oracle::param::Param;
+    use ftw_workspace::TaskPreimage;
+    let robot = spatial(&with_row(&S5, 0, 1.0, 0.0, 0.0));
+    let solver = SpatialSolver::new(&robot).expect("well posed");
+    let (r, z) = (1.033109348695875, 0.1586725140298612);
+    let pre = solver.at(r, z);
+    let arm = Arm::new(robot.kinematics());
+    let ik = Ik {
+        arm: &arm,
+        target: rotated_target(r, z, 0.0),
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(512);
+    let q = 300.8f64.to_radians();
+    let mut params = vec![Param::Free; 5];
+    params[4] = Param::Fixed(q);
+    assert!(ik.find(&params, None, 1000, &mut rng).is_none());
+    let p = pre.projection(4);
+    assert!(!p.contains(q), "P_5 = {:?} holds {q}", p.arcs());
+    assert!(beta_set(&pre, robot.limits(), &[4]).is_empty());
+}
