@@ -358,8 +358,9 @@ fn fuzzed_arms_full() {
 
 /// The arms of the combination family where the estimator put a point in
 /// `W_F` that the oracle's thorough pass refutes (the run of 2026-12-24 over
-/// the first 544 arms, docs/validation.md section 7): open defects of the
-/// near-coaxial and parallel paths, kept by name.
+/// the first 544 arms, docs/validation.md section 7), kept by name: gaps of
+/// a projection narrower than the sampling, kept since 2026-12-25 (their
+/// points: [`gaps_narrower_than_the_sampling_are_kept`]).
 const KNOWN_ESTIMATOR_ONLY: [&str; 13] = [
     "s5:near-coax12-0.01deg+point345",
     "s5:near-coax12-0.01deg+parallel345",
@@ -377,7 +378,7 @@ const KNOWN_ESTIMATOR_ONLY: [&str; 13] = [
 ];
 
 #[test]
-#[ignore = "estimator defect: false positives on 13 arms of the combination family (docs/validation.md section 7)"]
+#[ignore = "13 arms of the combination family against the oracle, 53 s in a release build (docs/validation.md section 7)"]
 fn combined_geometry_known_false_positives() {
     let members: Vec<Member> = combinations()
         .arms
