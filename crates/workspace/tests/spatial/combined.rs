@@ -239,11 +239,20 @@ fn combinations() -> Split {
 }
 
 /// The members whose name holds `FTW_COMBINED_ONLY`, if set (a part of the
-/// family to look at).
+/// family to look at), from the one named `FTW_COMBINED_FROM`, if set (a
+/// long run taken up where an earlier one stopped).
 fn selected(members: Vec<Member>) -> Vec<Member> {
     let only: Option<String> = std::env::var("FTW_COMBINED_ONLY").ok();
+    let from: Option<String> = std::env::var("FTW_COMBINED_FROM").ok();
+    let start = from.map_or(0, |f| {
+        members
+            .iter()
+            .position(|m| m.name == f)
+            .unwrap_or_else(|| panic!("FTW_COMBINED_FROM: no arm named {f}"))
+    });
     members
         .into_iter()
+        .skip(start)
         .filter(|m| only.as_ref().is_none_or(|o| m.name.contains(o.as_str())))
         .collect()
 }
