@@ -28,6 +28,18 @@ const CLIMB_KNOWN: f64 = 0.05;
 const CLIMB_STARTS: usize = 3;
 /// Slack (radians) for a start point at an edge.
 const ANGLE_TOL: f64 = 1e-9;
+/// One move of a climb's path: from, to, and the swept coordinate moved.
+type ClimbMove = (Joints, Joints, usize);
+/// A move of a climb's path that carries a joint over a gap's edge is cut
+/// until its parts move less than this (radians) to show it stays on one
+/// sheet ([`SpatialPreimage::joined`]).
+const JOIN_FINE: f64 = 0.005;
+/// The most bisections of such a move.
+const JOIN_DEPTH: usize = 8;
+/// The largest share of a move that half of it may take on one sheet
+/// ([`SpatialPreimage::joined`]): a half, with room for the curvature and for
+/// the square-root motion next to a fold of the coordinate (`1/sqrt 2`).
+const JOIN_SHRINK: f64 = 0.8;
 
 /// Outer-joint refinement for `DOR >= 2`.
 ///
@@ -112,10 +124,21 @@ impl SpatialPreimage<'_> {
     /// notes of this block); returns the best point found (`start` if none
     /// beats it). A score of `-inf` marks points that do not count.
     fn climb(&self, start: &Joints, score: &dyn Fn(&Joints) -> f64) -> (f64, Joints) {
+        self.climb_path(start, score).0
+    }
+
+    /// [`Self::climb`], with the moves of its path: `(from, to, coordinate)`
+    /// for each improvement, in order.
+    fn climb_path(
+        &self,
+        start: &Joints,
+        score: &dyn Fn(&Joints) -> f64,
+    ) -> ((f64, Joints), Vec<ClimbMove>) {
         let s = self.solver;
         let mut best = (score(start), *start);
+        let mut links = Vec::new();
         if !best.0.is_finite() {
-            return best;
+            return (best, links);
         }
         let inner_step = TAU / s.rows_per_turn as f64;
         let outer_step = TAU / OUTER_ROWS_PER_TURN as f64;
@@ -156,6 +179,7 @@ impl SpatialPreimage<'_> {
                 )
                 .best;
                 if let Some(c) = c.filter(|_| f > best.0) {
+                    links.push((best.1, c, j));
                     best = (f, c);
                 }
             }
@@ -163,7 +187,37 @@ impl SpatialPreimage<'_> {
                 break;
             }
         }
-        best
+        (best, links)
+    }
+
+    /// Whether the move from `a` to `b` along swept coordinate `j` (the
+    /// others equal) stays on one sheet of the pre-image: bisected until a
+    /// part moves less than [`JOIN_FINE`] (or [`JOIN_DEPTH`] times), at
+    /// each halfway value of `j` the row's root clearly nearest the chord's
+    /// midpoint lies within a quarter of the move from it, and each half
+    /// moves at most [`JOIN_SHRINK`] of the whole. On one smooth sheet the
+    /// halves move half as far; a move between two sheets that pass close
+    /// (the two edges of a narrow gap of a projection) keeps their distance
+    /// however finely it is cut.
+    fn joined(&self, a: &Joints, b: &Joints, j: usize, depth: usize) -> bool {
+        let n = self.solver.consts.len();
+        let d = joints_dist(a, b, n);
+        if d <= JOIN_FINE || depth == 0 {
+            return true;
+        }
+        let mut chord = *a;
+        for k in 0..n {
+            chord[k] = a[k] + 0.5 * signed_diff(a[k], b[k]);
+        }
+        let x = a[j] + 0.5 * signed_diff(a[j], b[j]);
+        let Some((dm, m)) = self.nearest_root(&self.roots_at(a, j, x), &chord) else {
+            return false;
+        };
+        dm <= 0.25 * d + 1e-9
+            && joints_dist(a, &m, n) <= JOIN_SHRINK * d + 1e-9
+            && joints_dist(&m, b, n) <= JOIN_SHRINK * d + 1e-9
+            && self.joined(a, &m, j, depth - 1)
+            && self.joined(&m, b, j, depth - 1)
     }
 
     /// Candidate starts of climbs: the graph's vertices and the refined
@@ -219,8 +273,19 @@ impl SpatialPreimage<'_> {
                         d
                     }
                 };
+                let edge = if up { g0 } else { g1 };
                 for start in starts.into_iter().take(CLIMB_STARTS) {
-                    let (_, best) = self.climb(start, &score);
+                    let ((_, mut best), links) = self.climb_path(start, &score);
+                    // A move that carries the joint over the gap's edge must
+                    // stay on one sheet at a fine scale; the path ends
+                    // before the first that does not.
+                    for (from, to, j) in links {
+                        let over = piece_arc(from[joint], to[joint]).contains(edge);
+                        if over && !self.joined(&from, &to, j, JOIN_DEPTH) {
+                            best = from;
+                            break;
+                        }
+                    }
                     p.insert(piece_arc(start[joint], best[joint]));
                 }
             }

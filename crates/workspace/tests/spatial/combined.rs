@@ -409,9 +409,12 @@ fn combined_geometry_known_false_positives() {
 /// cross-linked rows joined (near-coax12-0.1deg+parallel345), or inside one
 /// row step where two roots die at a fold and two are born at another with
 /// small moves (the rest; coax45+parallel123 is the DOR-1 arm its joints
-/// 4-5 act as).
+/// 4-5 act as). The last entry is from the run of the rest of the family on
+/// 2026-12-25: a climb at the edge of a gap (89.55, 90.45) of P_5 that moved
+/// to another sheet passing close to it (joints 2-4 parallel, joint 5 near
+/// 90 degrees), and then went on up (`climb.rs`, `joined`).
 #[rustfmt::skip]
-const FORMER_FALSE_POSITIVES: [(&str, f64, f64, usize, f64); 17] = [
+const FORMER_FALSE_POSITIVES: [(&str, f64, f64, usize, f64); 18] = [
     ("s5:near-coax12-0.01deg+point345", 0.9781623428409815, -0.3927935649311183, 4, 4.537856055185256),
     ("s5:near-coax12-0.01deg+parallel345", 1.2232846830796957, 0.10266961441155298, 4, 8.1559235945695),
     ("s5:near-coax12-0.1deg+parallel345", 0.971146451314309, 0.29779050411857083, 4, 6.239552075879727),
@@ -429,6 +432,7 @@ const FORMER_FALSE_POSITIVES: [(&str, f64, f64, usize, f64); 17] = [
     ("s5:parallel123+full4", 1.7762398211916215, 0.39899788883168086, 2, 3.131120678077827),
     ("s5:parallel123+full5", 1.9128783363820918, -0.6017050708038694, 2, 3.120648702565861),
     ("s5:point234+full2", 0.5870770491947306, -1.0271798342424778, 5, 6.9673543739613635),
+    ("s5:parallel234+intersect12", 1.046930677837128, 0.45829716812646976, 5, std::f64::consts::FRAC_PI_2),
 ];
 
 /// [`FORMER_FALSE_POSITIVES`]: at each point the oracle (1,000 starts) finds
