@@ -477,6 +477,39 @@ fn gaps_narrower_than_the_sampling_are_kept() {
     }
 }
 
+/// s5:intersect45+zero-width2 at `(r, z) = (1.2797, -0.9017)`, from the run
+/// of the rest of the family on 2026-12-25: P_1 (ray frame) has a gap of
+/// about 1.7 degrees around 274 degrees (the oracle finds nothing there,
+/// scipy's least squares the same), which a gap-edge climb jumped over, so
+/// C2 of joint 1 held at the azimuth 0.5538 where the locked value 305
+/// degrees (in the limit) reaches nothing. The climb's move over the edge
+/// is now checked (`climb.rs`, `joined`).
+#[test]
+fn joint_1_gap_jumped_by_a_climb_is_kept() {
+    use crate::oracle::ik::ManyStartIk;
+    use crate::oracle::param::Param;
+    use crate::oracle::spatial::{Arm, Ik};
+    use ftw_workspace::TaskPointSolver;
+    use nalgebra::UnitQuaternion;
+    use rand::SeedableRng;
+    let name = "s5:intersect45+zero-width2";
+    let family = combinations().arms;
+    let robot = &family.iter().find(|m| m.name == name).expect(name).robot;
+    let (r, z, beta) = (1.2796941063582088, -0.9016920197827833, 0.5537643471902284);
+    let arm = Arm::new(robot.kinematics());
+    let ik = Ik {
+        arm: &arm,
+        target: super::cases::rotated_target(r, z, 0.0),
+    };
+    let mut params = vec![Param::Free; robot.dof()];
+    params[0] = Param::Fixed(274f64.to_radians());
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3536);
+    assert!(ik.find(&params, None, 1000, &mut rng).is_none());
+    let solver = TaskPointSolver::new(robot).expect("handled");
+    let (_, b) = solver.classify(r, z, 0.0, &UnitQuaternion::identity(), &[vec![0]]);
+    assert!(!b[0].contains(beta), "B = {:?} holds {beta}", b[0].arcs());
+}
+
 /// The fuzzer's arm where the estimator put points in `W_F` that the oracle
 /// refutes (4 pairs, the run of 2026-12-24; one point, see
 /// [`fuzz64_c1_ends_where_the_pre_image_leaves_the_limits`]).
