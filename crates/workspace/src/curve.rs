@@ -90,6 +90,17 @@ pub(crate) fn steps_over(x: f64) -> usize {
 /// See [`steps_over`].
 const STEPS_TOL: f64 = 1e-9;
 
+/// The point at the fraction `t` of the chord from `from` to `to`, each of
+/// the first `n` joints along its shorter arc:
+/// `from_j + t signed_diff(from_j, to_j)` (the entries past `n` are `from`'s).
+pub(crate) fn chord_point(from: &Joints, to: &Joints, t: f64, n: usize) -> Joints {
+    let mut chord = *from;
+    for j in 0..n {
+        chord[j] = from[j] + t * signed_diff(from[j], to[j]);
+    }
+    chord
+}
+
 /// Distance between two joint vectors: the largest circular distance over the
 /// first `n` joints.
 pub(crate) fn joints_dist(a: &Joints, b: &Joints, n: usize) -> f64 {

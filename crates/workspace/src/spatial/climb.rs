@@ -5,7 +5,9 @@
 use super::rows::Configuration;
 use super::{SpatialPreimage, C1_WINDOW_MARGIN, MAX_ROOT_MOVE, OUTER_ROWS_PER_TURN};
 use crate::arc::{Arc, ArcSet};
-use crate::curve::{golden_search, joints_dist, piece_arc, signed_diff, Joints, RefinedExtreme};
+use crate::curve::{
+    chord_point, golden_search, joints_dist, piece_arc, signed_diff, Joints, RefinedExtreme,
+};
 use std::f64::consts::TAU;
 
 /// Steps of each golden-section line search of a climb on the pre-image
@@ -66,9 +68,7 @@ impl SpatialPreimage<'_> {
         } else if let Some(d) = s.outer.iter().position(|&k| k == j) {
             outer_vals[d] = x;
         }
-        let row = s.row(&outer_vals, q);
-        self.extra_rows.set(self.extra_rows.get() + 1);
-        s.solve_row(&row, self.r, self.z)
+        self.solve_row_at(&outer_vals, q)
     }
 
     /// The root nearest `near` among `roots`, if it is clearly nearer than
@@ -110,11 +110,7 @@ impl SpatialPreimage<'_> {
         j: usize,
         x: f64,
     ) -> bool {
-        let n = self.solver.consts.len();
-        let mut chord = *reference;
-        for k in 0..n {
-            chord[k] = reference[k] + 0.5 * signed_diff(reference[k], theta[k]);
-        }
+        let chord = chord_point(reference, theta, 0.5, self.solver.consts.len());
         let mid = 0.5 * (reference[j] + x);
         self.nearest_root(&self.roots_at(reference, j, mid), &chord)
             .is_some_and(|(dm, _)| dm <= 0.25 * d0 + 1e-9)
@@ -205,11 +201,8 @@ impl SpatialPreimage<'_> {
         if d <= JOIN_FINE || depth == 0 {
             return true;
         }
-        let mut chord = *a;
-        for k in 0..n {
-            chord[k] = a[k] + 0.5 * signed_diff(a[k], b[k]);
-        }
-        let x = a[j] + 0.5 * signed_diff(a[j], b[j]);
+        let chord = chord_point(a, b, 0.5, n);
+        let x = chord[j];
         let Some((dm, m)) = self.nearest_root(&self.roots_at(a, j, x), &chord) else {
             return false;
         };

@@ -111,12 +111,6 @@ impl SpatialPreimage<'_> {
         })
     }
 
-    /// Row `row` solved for this point, counted as a row built on the fly.
-    fn solve_counted(&self, row: &super::Row) -> Vec<Configuration> {
-        self.extra_rows.set(self.extra_rows.get() + 1);
-        self.solver.solve_row(row, self.r, self.z)
-    }
-
     /// The path of [`Self::outer_span_covered`] from the root `start` of row
     /// `t` at the outer values `from`, along outer joint `d` by `span`, to
     /// one of the roots `end`.
@@ -137,7 +131,7 @@ impl SpatialPreimage<'_> {
         let (mut done, mut h) = (0.0_f64, SPAN_FIRST_STEP);
         let mut solve_at = |x: f64| {
             vals[d] = from[d] + span * x;
-            self.solve_counted(&s.row(&vals, q))
+            self.solve_row_at(&vals, q)
         };
         while done < 1.0 {
             if h < SPAN_MIN_STEP {
@@ -249,9 +243,7 @@ impl SpatialPreimage<'_> {
         }
         let mut mid = va.to_vec();
         mid[d] = va[d] + 0.5 * signed_diff(va[d], vb[d]);
-        let row = s.row(&mid, s.row_angle(t));
-        self.extra_rows.set(self.extra_rows.get() + 1);
-        let cm = s.solve_row(&row, self.r, self.z);
+        let cm = self.solve_row_at(&mid, s.row_angle(t));
         if let Some((perm, _)) = matched.filter(|_| short) {
             let bent = ca.iter().zip(&perm).any(|(a, &j)| {
                 let dist = config_dist(a, &cb[j], n);

@@ -23,7 +23,7 @@ use super::rows::Configuration;
 use super::SpatialPreimage;
 use crate::arc::{Arc, ArcSet};
 use crate::curve::{
-    crossing_on_piece, feasible_window, golden_search, joints_dist, local_extremes,
+    chord_point, crossing_on_piece, feasible_window, golden_search, joints_dist, local_extremes,
     local_extremes_at, piece_arc, signed_diff, Joints, LocalExtreme, RefinedExtreme, GOLDEN_STEPS,
 };
 
@@ -394,9 +394,7 @@ impl SpatialPreimage<'_> {
         let mut found = None;
         for i in 1..=TRACK_STEPS {
             let x = x0 + (xs - x0) * i as f64 / TRACK_STEPS as f64;
-            let row = s.row(outer_vals, x);
-            self.extra_rows.set(self.extra_rows.get() + 1);
-            let cfgs = s.solve_row(&row, self.r, self.z);
+            let cfgs = self.solve_row_at(outer_vals, x);
             let (d0, c) = clearly_nearest(&cfgs, &prev, n)?;
             if d0 > TRACK_MAX_STEP {
                 return None;
@@ -445,10 +443,7 @@ fn on_chord<'c>(
     t: f64,
     n: usize,
 ) -> Option<&'c Configuration> {
-    let mut chord = *from;
-    for j in 0..n {
-        chord[j] = from[j] + t * signed_diff(from[j], to[j]);
-    }
+    let chord = chord_point(from, to, t, n);
     let chord_len = joints_dist(from, to, n);
     let (d0, c) = clearly_nearest(cfgs, &chord, n)?;
     if d0 > 0.5 * chord_len + 1e-9 {

@@ -22,8 +22,8 @@ use super::rows::Configuration;
 use super::{PointCost, SpatialPreimage, MAX_ROOT_MOVE};
 use crate::arc::{Arc, ArcSet};
 use crate::curve::{
-    circ_dist, connected_components, joint_arcs, joint_arcs_cut, joints_dist, piece_arc,
-    signed_diff, Joints,
+    chord_point, circ_dist, connected_components, joint_arcs, joint_arcs_cut, joints_dist,
+    piece_arc, signed_diff, Joints,
 };
 
 /// Bisection depth for a change in the number of roots between rows.
@@ -200,9 +200,7 @@ impl<'a> SpatialPreimage<'a> {
         // folds may keep every move small: the interval is bisected.
         let double_fold = |perm: &[usize; 4], close: bool| {
             let qm = 0.5 * (qa + qb);
-            let row = self.solver.row(outer_vals, qm);
-            self.extra_rows.set(self.extra_rows.get() + 1);
-            let cm = self.solver.solve_row(&row, self.r, self.z);
+            let cm = self.solve_row_at(outer_vals, qm);
             let bent = || {
                 ca.iter().zip(perm).any(|(a, &j)| {
                     let d = config_dist(a, &cb[j], n);
@@ -247,9 +245,7 @@ impl<'a> SpatialPreimage<'a> {
             return;
         }
         let qm = 0.5 * (qa + qb);
-        let row = self.solver.row(outer_vals, qm);
-        self.extra_rows.set(self.extra_rows.get() + 1);
-        let cm = self.solver.solve_row(&row, self.r, self.z);
+        let cm = self.solve_row_at(outer_vals, qm);
         let im: Vec<usize> = cm.iter().map(|c| push_vertex(g, c, o)).collect();
         self.link(g, o, outer_vals, lo, (qm, &cm, &im), depth + 1);
         self.link(g, o, outer_vals, (qm, &cm, &im), hi, depth + 1);
@@ -524,10 +520,7 @@ pub(super) fn passes_near_chord(
     tol: f64,
     n: usize,
 ) -> bool {
-    let mut mid = a.theta;
-    for (m, (&x, &y)) in mid.iter_mut().zip(a.theta.iter().zip(&b.theta)).take(n) {
-        *m = x + 0.5 * signed_diff(x, y);
-    }
+    let mid = chord_point(&a.theta, &b.theta, 0.5, n);
     row.iter().any(|c| joints_dist(&c.theta, &mid, n) <= tol)
 }
 

@@ -230,6 +230,18 @@ impl TaskPreimage for SpatialPreimage<'_> {
 }
 
 impl SpatialPreimage<'_> {
+    /// Row `row` solved for this point, counted as a row built on the fly.
+    pub(super) fn solve_counted(&self, row: &Row) -> Vec<rows::Configuration> {
+        self.extra_rows.set(self.extra_rows.get() + 1);
+        self.solver.solve_row(row, self.r, self.z)
+    }
+
+    /// The row with the outer swept joints at `outer_vals` and the exactly
+    /// swept joint at `q`, built and solved for this point (counted).
+    pub(super) fn solve_row_at(&self, outer_vals: &[f64], q: f64) -> Vec<rows::Configuration> {
+        self.solve_counted(&self.solver.row(outer_vals, q))
+    }
+
     /// [`TaskPreimage::base_angles_within_limits`]; with the base limit
     /// `a1` given, a subset of it that [`TaskPreimage::base_angles_for_c1`]
     /// may return.

@@ -11,8 +11,8 @@
 use super::{GeneralPosePreimage, RowSolver, N};
 use crate::arc::ArcSet;
 use crate::curve::{
-    feasible_window, golden_search, joints_dist, local_extremes, signed_diff, Joints, LocalExtreme,
-    RefinedExtreme, GOLDEN_STEPS,
+    chord_point, feasible_window, golden_search, joints_dist, local_extremes, signed_diff, Joints,
+    LocalExtreme, RefinedExtreme, GOLDEN_STEPS,
 };
 
 impl<C: RowSolver> GeneralPosePreimage<'_, C> {
@@ -28,10 +28,7 @@ impl<C: RowSolver> GeneralPosePreimage<'_, C> {
             return None;
         }
         let t = signed_diff(from[k], x) / span;
-        let mut chord = *from;
-        for j in 0..N {
-            chord[j] = from[j] + t * signed_diff(from[j], to[j]);
-        }
+        let mut chord = chord_point(from, to, t, N);
         chord[k] = x;
         let c = self.solver.correct(chord, &self.target)?;
         (joints_dist(&c, &chord, N) <= 0.5 * joints_dist(from, to, N) + 1e-9).then_some(c)
