@@ -1,10 +1,14 @@
 //! Results are not taken on faith: they are audited. Every one of a
-//! worker session's first [`PROBATION`] results, and each later one with
-//! probability [`AUDIT_FRACTION`] drawn from a secret random stream (the
-//! thread's ChaCha generator, seeded by the operating system: a worker
-//! cannot tell which of its answers will be checked), is recomputed on the
+//! worker session's first [`PROBATION`] results is recomputed on the
 //! coordinator exactly as a worker computes it (`evaluation.rs`) and
-//! compared bit for bit before it is used. A mismatch quarantines the
+//! compared bit for bit before it is used; so is each later answer of an
+//! `Evaluate` call with probability [`AUDIT_FRACTION`] drawn from a secret
+//! random stream (the thread's ChaCha generator, seeded by the operating
+//! system: a worker cannot tell which of its answers will be checked). A
+//! job's later answers are not sampled as they arrive ([`Sampling::Held`]):
+//! the job holds them unconfirmed and its draws at the end of each
+//! generation, from the same secret stream, confirm them (below), so an
+//! audit on arrival would only repeat a draw's work. A mismatch quarantines the
 //! worker's identity (`dispatch/identity.rs`), not only the session, and
 //! every answer of that identity that a job has not yet confirmed is thrown
 //! away and computed again (`job/confirm.rs`). Honest workers give
@@ -40,8 +44,9 @@ use tokio::sync::Semaphore;
 /// Results a new worker session must have audited before its results are
 /// only sampled: every one of its first [`PROBATION`] results.
 pub const PROBATION: u64 = 4;
-/// After probation, each result of a worker session is audited with this
-/// probability, drawn in secret (2%).
+/// After probation, each answer of an `Evaluate` call is audited with this
+/// probability, drawn in secret (2%). A job's answers are confirmed by its
+/// draws instead ([`Sampling::Held`]).
 pub const AUDIT_FRACTION: f64 = 0.02;
 
 /// Most rechecks computing at once in a coordinator process (two cores'
@@ -64,16 +69,35 @@ pub(crate) enum Verdict {
     Lie,
 }
 
+/// How the answers of a kind of call are sampled for an audit on arrival.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Sampling {
+    /// A job's answers: held unconfirmed until the job's draws at the end
+    /// of the generation confirm them (`job/confirm.rs`), so only a
+    /// session's first [`PROBATION`] are audited on arrival.
+    Held,
+    /// `Evaluate` answers, which reach the caller as the worker gave them:
+    /// a session's first [`PROBATION`] and each later one with probability
+    /// [`AUDIT_FRACTION`].
+    Passed,
+}
+
 /// True when the delivery is to be audited before its answer is used: its
-/// session's first [`PROBATION`] results, and each later one with
-/// probability [`AUDIT_FRACTION`] from a secret stream.
-fn is_sampled(delivery: &Delivery) -> bool {
+/// session's first [`PROBATION`] results, and under [`Sampling::Passed`]
+/// each later one with probability [`AUDIT_FRACTION`] from a secret stream.
+fn is_sampled(delivery: &Delivery, sampling: Sampling) -> bool {
     use rand::Rng;
-    delivery.accepted <= PROBATION || rand::thread_rng().gen_bool(AUDIT_FRACTION)
+    delivery.accepted <= PROBATION
+        || (sampling == Sampling::Passed && rand::thread_rng().gen_bool(AUDIT_FRACTION))
 }
 
 /// The evaluation of `robot` under `settings`, as a worker computes it.
 fn recompute(robot: &proto::Robot, settings: proto::EstimatorSettings) -> Evaluation {
+    tracing::debug!(
+        grid = settings.grid,
+        orientations = settings.orientations,
+        "recomputing an evaluation on the coordinator"
+    );
     let task = proto::Task {
         task_id: 0,
         job_id: String::new(),
@@ -121,16 +145,16 @@ fn block_on<F: Future>(future: F) -> F::Output {
     }
 }
 
-/// Audits a delivery if the sampling rule picks it, waiting (blocking this
-/// thread) for a recheck permit; on a mismatch quarantines its worker's
-/// identity.
+/// Audits a job's delivery if the sampling rule picks it
+/// ([`Sampling::Held`]), waiting (blocking this thread) for a recheck
+/// permit; on a mismatch quarantines its worker's identity.
 pub(crate) fn accept(
     dispatcher: &Dispatcher,
     delivery: &Delivery,
     robot: &proto::Robot,
     settings: proto::EstimatorSettings,
 ) -> Verdict {
-    if !is_sampled(delivery) {
+    if !is_sampled(delivery, Sampling::Held) {
         return Verdict::Unchecked;
     }
     // The semaphore is never closed.
@@ -216,7 +240,8 @@ fn spawn_alone(work: RecheckWork) {
     }
 }
 
-/// [`accept`] from async code: the recomputation runs on a recheck thread
+/// The audit of an `Evaluate` call's delivery ([`Sampling::Passed`]), from
+/// async code: the recomputation runs on a recheck thread
 /// ([`on_recheck_thread`]) while the caller awaits it.
 pub(crate) async fn accept_async(
     dispatcher: Arc<Dispatcher>,
@@ -224,7 +249,7 @@ pub(crate) async fn accept_async(
     robot: proto::Robot,
     settings: proto::EstimatorSettings,
 ) -> Result<(Verdict, Delivery), RecheckLost> {
-    if !is_sampled(&delivery) {
+    if !is_sampled(&delivery, Sampling::Passed) {
         return Ok((Verdict::Unchecked, delivery));
     }
     let (tx, rx) = tokio::sync::oneshot::channel();
@@ -291,22 +316,26 @@ mod tests {
     }
 
     #[test]
-    fn probation_then_a_secret_two_percent_sample_is_audited() {
-        assert!(
-            (1..=PROBATION).all(|n| is_sampled(&delivery(n))),
-            "probation"
-        );
+    fn probation_then_a_secret_two_percent_sample_of_evaluate_answers_is_audited() {
+        let passed = |n| is_sampled(&delivery(n), Sampling::Passed);
+        assert!((1..=PROBATION).all(passed), "probation");
         // 100,000 draws: 2,000 expected, sd 44.
-        let sampled = (0..100_000)
-            .filter(|i| is_sampled(&delivery(PROBATION + 1 + i)))
-            .count();
+        let sampled = (0..100_000).filter(|i| passed(PROBATION + 1 + i)).count();
         assert!((1700..=2300).contains(&sampled), "{sampled} of 100,000");
         // Not a schedule: no fixed period.
         let marks: Vec<u64> = (PROBATION + 1..PROBATION + 5001)
-            .filter(|&n| is_sampled(&delivery(n)))
+            .filter(|&n| passed(n))
             .collect();
         let gaps: std::collections::HashSet<u64> = marks.windows(2).map(|w| w[1] - w[0]).collect();
         assert!(gaps.len() > 5, "gaps {gaps:?}");
+    }
+
+    /// A job's answers after probation wait for the job's draws.
+    #[test]
+    fn a_jobs_answers_are_audited_on_arrival_only_in_probation() {
+        let held = |n| is_sampled(&delivery(n), Sampling::Held);
+        assert!((1..=PROBATION).all(held), "probation");
+        assert!(!(PROBATION + 1..PROBATION + 10_001).any(held));
     }
 
     /// The quarantine went through the worker's session: a liar that sent
