@@ -68,6 +68,11 @@ pub struct GaSettings {
     /// With `shift_grid`, generations on each lattice before the next
     /// (10; at least 1).
     pub shift_interval: usize,
+    /// With `shift_grid`, the orientation samples move too: each lattice
+    /// after the first has orientation samples of its own
+    /// ([`crate::shifted_grid::moved_orientation_seed`]) instead of the
+    /// search's (false). Only with `shift_grid`.
+    pub shift_orientations: bool,
     /// The local search after refinement ([`Polish::Off`]; see
     /// [`crate::polish`]; not in a search alone, [`crate::Designer::search`]).
     pub polish: Polish,
@@ -136,6 +141,7 @@ impl Default for GaSettings {
             migration_interval: 10,
             shift_grid: false,
             shift_interval: 10,
+            shift_orientations: false,
             polish: Polish::Off,
             polish_starts: 4,
             polish_max_evaluations: 2000,
@@ -168,6 +174,9 @@ pub enum SettingsError {
         /// The value.
         got: f64,
     },
+    /// Orientations moved on a grid that does not move.
+    #[error("ga.shift_orientations: needs ga.shift_grid = true (the orientations move with the lattice)")]
+    OrientationsWithoutShiftedGrid,
     /// Restarts with a shifted grid.
     #[error("ga.restarts: must be 0 with ga.shift_grid = true, got {restarts}")]
     RestartsWithShiftedGrid {
@@ -257,6 +266,9 @@ impl GaSettings {
             return Err(SettingsError::RestartsWithShiftedGrid {
                 restarts: self.restarts,
             });
+        }
+        if self.shift_orientations && !self.shift_grid {
+            return Err(SettingsError::OrientationsWithoutShiftedGrid);
         }
         if self.shift_interval < 1 {
             return Err(SettingsError::TooSmall {

@@ -14,6 +14,16 @@
 //! on top only while it is good on the lattices it meets; within one
 //! generation every fitness is on the same lattice, so selection compares
 //! like with like. Generation 0 uses the cell centres.
+//!
+//! With `shift_orientations` the orientation samples move with the lattice:
+//! the `j`-th lattice change (`j = floor(t / k)`, from 1) scores on the
+//! orientation samples of seed [`moved_orientation_seed`], a seed of its
+//! own, far from the search's and the verification's (the search's + 1),
+//! so a design is kept only while it is good on orientations it has not
+//! been fitted to. For planar pose tasks consecutive `j` turn the evenly
+//! spaced samples by golden-ratio fractions of a step (a low-discrepancy
+//! sequence of turns; `planar_orientation_shift`), for spatial ones each
+//! cell draws new random orientations.
 
 use crate::settings::GaSettings;
 use ftw_workspace::EstimatorSettings;
@@ -31,8 +41,25 @@ pub fn generation_shift(generation: u64, interval: usize) -> [f64; 2] {
     SUBLATTICES[((generation / k) % 4) as usize]
 }
 
+/// Added to the search's orientation seed for the moved orientations:
+/// 2^63, so the moved seeds are never the search's, its verification's
+/// (the search's + 1), or a small seed a user checks with.
+pub const MOVED_ORIENTATION_SEEDS: u64 = 1 << 63;
+
+/// The orientation seed of generation `t` with `k` generations per lattice
+/// when the orientations move: the search's `seed` on the first lattice,
+/// then `seed + 2^63 + floor(t / k)` (wrapping). `k = 0` is taken as 1.
+pub fn moved_orientation_seed(seed: u64, generation: u64, interval: usize) -> u64 {
+    let lattice = generation / interval.max(1) as u64;
+    match lattice {
+        0 => seed,
+        j => seed.wrapping_add(MOVED_ORIENTATION_SEEDS).wrapping_add(j),
+    }
+}
+
 /// `settings` with the grid shift of `generation` when `ga.shift_grid` is
-/// on, as they are otherwise.
+/// on (and its orientation seed when `ga.shift_orientations` is), as they
+/// are otherwise.
 pub fn shifted_settings(
     settings: EstimatorSettings,
     generation: u64,
@@ -41,8 +68,13 @@ pub fn shifted_settings(
     if !ga.shift_grid {
         return settings;
     }
+    let orientation_seed = match ga.shift_orientations {
+        true => moved_orientation_seed(settings.orientation_seed, generation, ga.shift_interval),
+        false => settings.orientation_seed,
+    };
     EstimatorSettings {
         grid_shift: generation_shift(generation, ga.shift_interval),
+        orientation_seed,
         ..settings
     }
 }
@@ -79,6 +111,39 @@ mod tests {
         let moved = shifted_settings(base, 7, &on);
         assert_eq!(moved.grid_shift, generation_shift(7, 2));
         assert_eq!(moved.grid_shift, [0.0, -0.5]);
+        assert_eq!(
+            moved.orientation_seed, base.orientation_seed,
+            "orientations stay"
+        );
+        assert!(moved.validate().is_ok());
+    }
+
+    /// The moved orientations: the search's seed on the first lattice, then
+    /// one seed a lattice, none of them the search's, the verification's
+    /// (the search's + 1) or a small one.
+    #[test]
+    fn moved_orientations_have_a_seed_a_lattice_far_from_the_search_and_verification_seeds() {
+        let base = EstimatorSettings {
+            orientation_seed: 5,
+            ..EstimatorSettings::for_task(TaskKind::PlanarPose)
+        };
+        let ga = GaSettings {
+            shift_grid: true,
+            shift_orientations: true,
+            shift_interval: 3,
+            ..GaSettings::default()
+        };
+        let seed = |t| shifted_settings(base, t, &ga).orientation_seed;
+        assert_eq!([seed(0), seed(1), seed(2)], [5; 3], "first lattice");
+        assert_eq!(seed(3), seed(5), "one seed a lattice");
+        let seeds: std::collections::HashSet<u64> = (1..200).map(|j| seed(3 * j)).collect();
+        assert_eq!(seeds.len(), 199, "a new seed each lattice");
+        assert!(
+            seeds.iter().all(|s| s.wrapping_sub(5) > 1 << 62),
+            "{seeds:?}"
+        );
+        let moved = shifted_settings(base, 3, &ga);
+        assert_eq!(moved.grid_shift, generation_shift(3, 3));
         assert!(moved.validate().is_ok());
     }
 

@@ -661,6 +661,78 @@ fn islands_are_independent_runs_joined_by_ring_migration() {
     assert_eq!(bits(&resumed), bits(&full), "resumed");
 }
 
+/// Moved orientations (issue 39, `ga.shift_orientations`): on a pose task
+/// every chromosome of generation `t` has the fitness a separate evaluator
+/// gives it with `shifted_settings(t)`, whose orientation seed is the
+/// search's on the first lattice and one of its own on each later one; the
+/// run is the shifted grid's alone on the first lattice and differs after
+/// it, and its result is measured with the search's own settings.
+#[test]
+fn moved_orientations_score_every_lattice_on_orientations_of_its_own() {
+    use ftw_designer::{fitness_of, shifted_settings};
+    let space = GeneSpace::new(4, TaskKind::PlanarPose)
+        .unwrap()
+        .with_total_length(4.0)
+        .unwrap();
+    let search = EstimatorSettings {
+        grid: 0.25,
+        orientations: 4,
+        orientation_seed: 0,
+        grid_shift: [0.0, 0.0],
+    };
+    let settings = GaSettings {
+        shift_grid: true,
+        shift_interval: 2,
+        shift_orientations: true,
+        rerank: 0,
+        ..small(6)
+    };
+    let run = |ga: GaSettings| {
+        let mut states = Vec::new();
+        let r = Designer::new(space.clone(), ga, 5).unwrap().search(
+            &RayonEvaluator::new(space.clone(), search),
+            |s| {
+                states.push(s.clone());
+                ControlFlow::Continue(())
+            },
+        );
+        (r, states)
+    };
+    let (full, states) = run(settings);
+    assert_eq!(states.len(), 6);
+    assert!(full.best.fitness > 0.0, "a pose workspace to compare");
+    for s in &states {
+        let at = shifted_settings(search, s.generation, &settings);
+        assert_eq!(
+            at.orientation_seed == search.orientation_seed,
+            s.generation < 2,
+            "generation {}",
+            s.generation
+        );
+        let e = RayonEvaluator::new(space.clone(), at);
+        for (i, c) in s.population.iter().enumerate() {
+            assert_eq!(
+                s.fitnesses[i].to_bits(),
+                fitness_of(&e.evaluate_one(c)).to_bits(),
+                "generation {} chromosome {i}",
+                s.generation
+            );
+        }
+    }
+    let grid_only = run(GaSettings {
+        shift_orientations: false,
+        ..settings
+    })
+    .1;
+    assert_eq!(states[..2], grid_only[..2], "the first lattice");
+    assert_ne!(states[5].fitnesses, grid_only[5].fitnesses);
+    let own = RayonEvaluator::new(space.clone(), search);
+    assert_eq!(
+        full.best.fitness.to_bits(),
+        fitness_of(&own.evaluate_one(&full.best.chromosome)).to_bits()
+    );
+}
+
 /// The shifted search grid (issue 17, `ga.shift_grid`): every chromosome of
 /// generation `t` has the fitness a separate evaluator gives it on the
 /// grid moved by `generation_shift(t, 2)` (two generations per lattice;

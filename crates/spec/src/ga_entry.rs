@@ -69,6 +69,10 @@ pub struct GaEntry {
     /// With `shift_grid`, generations on each lattice (10; at least 1).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub shift_interval: Option<usize>,
+    /// With `shift_grid`, each lattice after the first has orientation
+    /// samples of its own (false).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shift_orientations: Option<bool>,
     /// The local search after refinement: `"off"` or `"nelder-mead"`
     /// (off).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -214,6 +218,9 @@ impl GaEntry {
         if let Some(v) = g.shift_interval {
             s.shift_interval = v;
         }
+        if let Some(v) = g.shift_orientations {
+            s.shift_orientations = v;
+        }
         if let Some(v) = &g.polish {
             s.polish = Polish::from_name(v).ok_or_else(|| {
                 SpecError::field(
@@ -276,7 +283,7 @@ impl From<&GaSettings> for GaEntry {
     /// The entries that give `s`: every field, except `population` when it
     /// is the default (20 x the free genes, which this table does not know;
     /// see `DesignJob::ga_entry`), `shift_grid` and `shift_interval` when
-    /// the grid does not shift, `restarts` when 0 and the `polish` entries
+    /// the grid does not shift, `shift_orientations` when false, `restarts` when 0 and the `polish` entries
     /// when it is off
     /// (they change nothing then, and result files stay as they were
     /// before the setting existed).
@@ -299,6 +306,7 @@ impl From<&GaSettings> for GaEntry {
             migration_interval: Some(s.migration_interval),
             shift_grid: s.shift_grid.then_some(true),
             shift_interval: s.shift_grid.then_some(s.shift_interval),
+            shift_orientations: s.shift_orientations.then_some(true),
             polish: polished.then(|| s.polish.name().to_string()),
             polish_starts: polished.then_some(s.polish_starts),
             polish_max_evaluations: polished.then_some(s.polish_max_evaluations),
@@ -329,6 +337,11 @@ mod tests {
                 ..GaSettings::default()
             },
             GaSettings {
+                shift_grid: true,
+                shift_orientations: true,
+                ..GaSettings::default()
+            },
+            GaSettings {
                 polish: Polish::NelderMead,
                 polish_starts: 3,
                 polish_max_evaluations: 500,
@@ -344,6 +357,7 @@ mod tests {
         }
         let entry = GaEntry::from(&GaSettings::default());
         assert_eq!((entry.shift_grid, entry.shift_interval), (None, None));
+        assert_eq!(entry.shift_orientations, None);
         assert_eq!((entry.polish, entry.polish_starts), (None, None));
         assert_eq!(entry.restarts, None);
     }

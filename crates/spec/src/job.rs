@@ -550,6 +550,10 @@ mod tests {
             e(&format!("{P3}[ga]\nrestarts = 2\nshift_grid = true\n")),
             "ga.restarts: must be 0 with ga.shift_grid = true, got 2"
         );
+        assert_eq!(
+            e(&format!("{P3}[ga]\nshift_orientations = true\n")),
+            "ga.shift_orientations: needs ga.shift_grid = true (the orientations move with the lattice)"
+        );
         let ga = |t: &str| job(t).unwrap().ga;
         assert_eq!(ga(P3).polish, ftw_designer::Polish::Off);
         assert_eq!(
