@@ -661,6 +661,19 @@ fn islands_are_independent_runs_joined_by_ring_migration() {
     assert_eq!(bits(&resumed), bits(&full), "resumed");
 }
 
+/// Every chromosome of `state` has the fitness `evaluator` gives it, bit
+/// for bit.
+fn assert_scored_by(state: &GenerationState, evaluator: &RayonEvaluator) {
+    for (i, c) in state.population.iter().enumerate() {
+        assert_eq!(
+            state.fitnesses[i].to_bits(),
+            ftw_designer::fitness_of(&evaluator.evaluate_one(c)).to_bits(),
+            "generation {} chromosome {i}",
+            state.generation
+        );
+    }
+}
+
 /// Moved orientations (issue 39, `ga.shift_orientations`): on a pose task
 /// every chromosome of generation `t` has the fitness a separate evaluator
 /// gives it with `shifted_settings(t)`, whose orientation seed is the
@@ -709,15 +722,7 @@ fn moved_orientations_score_every_lattice_on_orientations_of_its_own() {
             "generation {}",
             s.generation
         );
-        let e = RayonEvaluator::new(space.clone(), at);
-        for (i, c) in s.population.iter().enumerate() {
-            assert_eq!(
-                s.fitnesses[i].to_bits(),
-                fitness_of(&e.evaluate_one(c)).to_bits(),
-                "generation {} chromosome {i}",
-                s.generation
-            );
-        }
+        assert_scored_by(s, &RayonEvaluator::new(space.clone(), at));
     }
     let grid_only = run(GaSettings {
         shift_orientations: false,
@@ -758,15 +763,7 @@ fn a_shifted_grid_scores_every_generation_on_its_own_lattice() {
     assert_eq!(generation_shift(2, 2), [-0.5, -0.5]);
     let mut previous: Option<&GenerationState> = None;
     for s in &states {
-        let e = on(s.generation);
-        for (i, c) in s.population.iter().enumerate() {
-            assert_eq!(
-                s.fitnesses[i].to_bits(),
-                fitness_of(&e.evaluate_one(c)).to_bits(),
-                "generation {} chromosome {i}",
-                s.generation
-            );
-        }
+        assert_scored_by(s, &on(s.generation));
         let top = (0..s.fitnesses.len())
             .reduce(|a, b| {
                 if s.fitnesses[b] > s.fitnesses[a] {
