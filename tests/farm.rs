@@ -235,7 +235,47 @@ impl Farm {
     fn start_coordinator_with(&mut self, extra: &[&str]) {
         let child = self.spawn_coordinator(extra);
         self.coordinator = Some(child);
-        self.wait_healthy(20);
+        self.wait_started(20);
+    }
+
+    /// As [`Farm::wait_healthy`] for the coordinator this farm has just
+    /// started, failing at once with its exit status and the end of its log
+    /// when it exits first (its port taken by another process, a bad
+    /// setting), instead of after the whole wait.
+    fn wait_started(&mut self, secs: u64) {
+        let deadline = Instant::now() + Duration::from_secs(secs);
+        while !self.is_healthy() {
+            let exited = self
+                .coordinator
+                .as_mut()
+                .and_then(|c| c.child.try_wait().ok().flatten());
+            if let Some(status) = exited {
+                let path = self
+                    .dir
+                    .path()
+                    .join(format!("coordinator-{}.log", self.starts));
+                let log = std::fs::read_to_string(path).unwrap_or_default();
+                let tail: Vec<&str> = log.lines().rev().take(20).collect();
+                panic!(
+                    "the coordinator exited ({status}) before it was healthy; its log ends:\n{}",
+                    tail.into_iter().rev().collect::<Vec<_>>().join("\n")
+                );
+            }
+            assert!(
+                Instant::now() < deadline,
+                "coordinator not healthy in {secs} s"
+            );
+            std::thread::sleep(Duration::from_millis(100));
+        }
+    }
+
+    /// True when the farm's address answers healthy.
+    fn is_healthy(&self) -> bool {
+        self.command(&["health", "--coordinator", &self.url()])
+            .stderr(Stdio::null())
+            .status()
+            .unwrap()
+            .success()
     }
 
     /// Starts a coordinator process of this farm (its log
@@ -288,13 +328,7 @@ impl Farm {
     fn wait_healthy(&self, secs: u64) {
         let deadline = Instant::now() + Duration::from_secs(secs);
         loop {
-            let ok = self
-                .command(&["health", "--coordinator", &self.url()])
-                .stderr(Stdio::null())
-                .status()
-                .unwrap()
-                .success();
-            if ok {
+            if self.is_healthy() {
                 return;
             }
             assert!(
