@@ -41,8 +41,9 @@ use std::sync::{Arc, OnceLock};
 use std::task::{Context, Poll, Wake};
 use tokio::sync::Semaphore;
 
-/// Results a new worker session must have audited before its results are
-/// only sampled: every one of its first [`PROBATION`] results.
+/// Results a new worker session must have audited on arrival before its
+/// results are only sampled (`Evaluate`) or held for a job's draws: every
+/// one of its first [`PROBATION`] results.
 pub const PROBATION: u64 = 4;
 /// After probation, each answer of an `Evaluate` call is audited with this
 /// probability, drawn in secret (2%). A job's answers are confirmed by its
