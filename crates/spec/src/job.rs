@@ -361,6 +361,16 @@ impl JobFile {
             ));
         }
         let ga = self.ga.settings(space.free_count())?;
+        if ga.shift_orientations && !task.has_orientation() {
+            // It would change no sample, only the cache's keys.
+            return Err(err(
+                "ga.shift_orientations",
+                format!(
+                    "only for a task with orientation (planar-pose, spatial-pose), the task is {}",
+                    self.task
+                ),
+            ));
+        }
         let mut estimator = EstimatorSettings::for_task(task);
         if let Some(e) = &self.estimator {
             estimator.grid = e.grid.unwrap_or(estimator.grid);
@@ -553,6 +563,12 @@ mod tests {
         assert_eq!(
             e(&format!("{P3}[ga]\nshift_orientations = true\n")),
             "ga.shift_orientations: needs ga.shift_grid = true (the orientations move with the lattice)"
+        );
+        assert_eq!(
+            e(&format!(
+                "{P3}[ga]\nshift_grid = true\nshift_orientations = true\n"
+            )),
+            "ga.shift_orientations: only for a task with orientation (planar-pose, spatial-pose), the task is planar-position"
         );
         let ga = |t: &str| job(t).unwrap().ga;
         assert_eq!(ga(P3).polish, ftw_designer::Polish::Off);
