@@ -10,6 +10,7 @@ use crate::evaluator::{fitness_of, Evaluation, Evaluator, FitnessCache, FitnessR
 use crate::fidelity::FidelityPlan;
 use crate::generation::{GenerationState, GenerationStats, Scored};
 use crate::genes::{GeneError, GeneSpace};
+use crate::island_pipeline::{advance_islands, Advanced, IslandRun};
 use crate::islands::{initial_islands, island_ranges, next_islands, restart_islands};
 use crate::observer::{Observer, Phase};
 use crate::operators::ranking;
@@ -205,7 +206,12 @@ impl Designer {
         } else {
             0
         };
-        let halving_on = planned && self.settings.promoted_fraction < 1.0;
+        let scoring = Scoring {
+            settings: &self.settings,
+            plan,
+            screening,
+            halving: planned && self.settings.promoted_fraction < 1.0,
+        };
         let n = self.settings.population_size(self.space.free_count());
         let islands = island_ranges(n, self.settings.islands);
         let shift = self.settings.shift_grid;
@@ -214,33 +220,13 @@ impl Designer {
         // `fresh`: `pop` is an initial population (generation 0 or a
         // restart), which has no elites.
         let score = |cache: &mut FitnessCache, generation: u64, pop: &[Chromosome], fresh: bool| {
-            if generation < screening {
-                return Scores::of(cache.evaluate_at(
-                    evaluator,
-                    &at(plan.screening, generation),
-                    pop,
-                ));
-            }
-            if halving_on {
-                let elites = |len| match fresh {
-                    true => 0,
-                    false => self.settings.elite_count(len),
-                };
-                let fidelities = Fidelities {
-                    search: at(plan.search, generation),
-                    screening: at(plan.screening, generation),
-                };
-                return halving(
-                    &self.settings,
-                    cache,
-                    evaluator,
-                    &fidelities,
-                    pop,
-                    &islands,
-                    elites,
-                );
-            }
-            Scores::of(cache.evaluate_at(evaluator, &at(plan.search, generation), pop))
+            scoring.score(
+                &mut |s, b| cache.evaluate_at(evaluator, s, b),
+                generation,
+                pop,
+                &islands,
+                fresh,
+            )
         };
         let next = self.start.as_ref().map_or(0, |s| s.generation + 1);
         let screened = next < screening;
@@ -274,6 +260,16 @@ impl Designer {
                 state
             }
         };
+        // Whether the generation after a state is bred from it as usual:
+        // not past the cap, not stalled (a stop or a restart), not the
+        // switch from the screening fidelity.
+        let breeds_next = |state: &GenerationState| {
+            let next = state.generation + 1;
+            next < self.settings.max_generations as u64
+                && !(state.stall >= self.settings.stall_generations && next >= screening)
+                && next != screening
+        };
+        let pipeline = evaluator.concurrent().filter(|_| islands.len() > 1);
         let stop = loop {
             if state.generation + 1 >= self.settings.max_generations as u64 {
                 break StopReason::MaxGenerations;
@@ -317,6 +313,25 @@ impl Designer {
                         fidelity: plan.search,
                     });
                 }
+            }
+            if let Some(concurrent) = pipeline {
+                let run = IslandRun {
+                    space: &self.space,
+                    settings: &self.settings,
+                    seed: self.seed,
+                    scoring: &scoring,
+                    islands: &islands,
+                    shift,
+                    breeds_next: &breeds_next,
+                };
+                match advance_islands(&run, concurrent, &mut cache, state, observer) {
+                    Advanced::Until(s) => state = s,
+                    Advanced::Cancelled(s) => {
+                        state = s;
+                        break StopReason::Cancelled;
+                    }
+                }
+                continue;
             }
             let pop = next_islands(
                 &self.space,
@@ -615,14 +630,14 @@ impl Designer {
 
 /// A generation's fitnesses as selection sees them, with the sizes behind
 /// each where they were measured at the job's fidelity.
-struct Scores {
-    fitnesses: Vec<f64>,
-    records: Vec<Option<FitnessRecord>>,
+pub(crate) struct Scores {
+    pub(crate) fitnesses: Vec<f64>,
+    pub(crate) records: Vec<Option<FitnessRecord>>,
 }
 
 impl Scores {
     /// Every chromosome scored by one evaluator.
-    fn of(evals: Vec<Evaluation>) -> Scores {
+    pub(crate) fn of(evals: Vec<Evaluation>) -> Scores {
         Scores {
             fitnesses: evals.iter().map(fitness_of).collect(),
             records: evals.iter().map(|e| e.as_ref().ok().copied()).collect(),
@@ -630,11 +645,53 @@ impl Scores {
     }
 }
 
+/// How the generations of a run are scored: at the screening fidelity
+/// below generation `screening`, then at the job's (with successive halving
+/// when `halving`), each on its generation's grid
+/// ([`shifted_settings`]).
+pub(crate) struct Scoring<'a> {
+    pub(crate) settings: &'a GaSettings,
+    pub(crate) plan: FidelityPlan,
+    pub(crate) screening: u64,
+    pub(crate) halving: bool,
+}
+
+impl Scoring<'_> {
+    /// Generation `generation`'s population `pop` scored, island by island
+    /// where it halves (`islands`); `fresh`: an initial population (no
+    /// elites). `eval` evaluates a batch at some settings (through a cache).
+    pub(crate) fn score(
+        &self,
+        eval: &mut dyn FnMut(&EstimatorSettings, &[Chromosome]) -> Vec<Evaluation>,
+        generation: u64,
+        pop: &[Chromosome],
+        islands: &[Range<usize>],
+        fresh: bool,
+    ) -> Scores {
+        let at = |s: EstimatorSettings| shifted_settings(s, generation, self.settings);
+        if generation < self.screening {
+            return Scores::of(eval(&at(self.plan.screening), pop));
+        }
+        if !self.halving {
+            return Scores::of(eval(&at(self.plan.search), pop));
+        }
+        let elites = |len| match fresh {
+            true => 0,
+            false => self.settings.elite_count(len),
+        };
+        let fidelities = Fidelities {
+            search: at(self.plan.search),
+            screening: at(self.plan.screening),
+        };
+        halving(self.settings, eval, &fidelities, pop, islands, elites)
+    }
+}
+
 /// The settings successive halving scores one generation at (the
 /// generation's grid).
-struct Fidelities {
-    search: EstimatorSettings,
-    screening: EstimatorSettings,
+pub(crate) struct Fidelities {
+    pub(crate) search: EstimatorSettings,
+    pub(crate) screening: EstimatorSettings,
 }
 
 /// One generation of successive halving, island by island
@@ -650,12 +707,12 @@ struct Fidelities {
 /// candidates are always measured at the job's fidelity, and no record is
 /// kept for the others. Each fidelity is one batch over all islands. A pure
 /// function of the population (the cache only saves work), so a resumed
-/// run and the farm give the same generation. `evaluator` scores both
-/// fidelities, at the settings of `fidelities` (the generation's grid).
-fn halving<E: Evaluator + ?Sized>(
+/// run and the farm give the same generation. `eval` scores both
+/// fidelities (through the cache), at the settings of `fidelities` (the
+/// generation's grid).
+pub(crate) fn halving(
     settings: &GaSettings,
-    cache: &mut FitnessCache,
-    evaluator: &E,
+    eval: &mut dyn FnMut(&EstimatorSettings, &[Chromosome]) -> Vec<Evaluation>,
     fidelities: &Fidelities,
     pop: &[Chromosome],
     islands: &[Range<usize>],
@@ -673,10 +730,7 @@ fn halving<E: Evaluator + ?Sized>(
         .collect();
     let batch: Vec<Chromosome> = new.iter().map(|&i| pop[i].clone()).collect();
     let mut screened = vec![0.0; pop.len()];
-    for (&i, e) in new
-        .iter()
-        .zip(cache.evaluate_at(evaluator, &fidelities.screening, &batch))
-    {
+    for (&i, e) in new.iter().zip(eval(&fidelities.screening, &batch)) {
         screened[i] = fitness_of(&e);
     }
     let mut promoted: Vec<usize> = Vec::new();
@@ -692,7 +746,7 @@ fn halving<E: Evaluator + ?Sized>(
     }
     promoted.sort_unstable();
     let batch: Vec<Chromosome> = promoted.iter().map(|&i| pop[i].clone()).collect();
-    let evals = cache.evaluate_at(evaluator, &fidelities.search, &batch);
+    let evals = eval(&fidelities.search, &batch);
     let mut fitnesses = vec![0.0; pop.len()];
     let mut records = vec![None; pop.len()];
     let mut is_promoted = vec![false; pop.len()];
@@ -742,7 +796,7 @@ fn rescore(state: GenerationState, scores: Scores) -> GenerationState {
 /// and it improves when the champion is a different chromosome from the
 /// previous best (which, an elite, was scored on this lattice too and lost
 /// to it). Within one lattice's generations the two rules agree.
-fn advance(
+pub(crate) fn advance(
     mut previous: Option<GenerationState>,
     generation: u64,
     population: Vec<Chromosome>,

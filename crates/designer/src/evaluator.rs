@@ -19,6 +19,11 @@
 //!   can fail transiently (a remote farm) must retry until every chromosome has
 //!   a permanent result before returning; otherwise a lost worker would change
 //!   the run.
+//! - **Overlap is opt-in.** An evaluator that offers itself through
+//!   [`Evaluator::concurrent`] is called from several threads at once, one
+//!   per island, each batch tagged with its generation
+//!   ([`Evaluator::evaluate_in`]); it must give every batch the results it
+//!   would give it alone ([`crate::island_pipeline`]).
 
 use crate::chromosome::{Chromosome, EvalKey};
 use crate::genes::GeneSpace;
@@ -95,6 +100,28 @@ pub trait Evaluator {
     /// [`Evaluator::evaluate_at`] the evaluator's own settings.
     fn evaluate(&self, batch: &[Chromosome]) -> Vec<Evaluation> {
         self.evaluate_at(&self.settings(), batch)
+    }
+
+    /// [`Evaluator::evaluate_at`] for a batch of generation `generation`
+    /// (an island that advances on its own may be a generation ahead of the
+    /// run's last one; a farm tags its tasks with it). The same results.
+    fn evaluate_in(
+        &self,
+        generation: u64,
+        settings: &EstimatorSettings,
+        batch: &[Chromosome],
+    ) -> Vec<Evaluation> {
+        let _ = generation;
+        self.evaluate_at(settings, batch)
+    }
+
+    /// This evaluator as one that may be called from several threads at
+    /// once, if it is one whose batches are worth overlapping (a farm, where
+    /// each batch waits for a round trip): the islands of a run then advance
+    /// on their own ([`crate::island_pipeline`]). `None` (the default): one
+    /// batch at a time.
+    fn concurrent(&self) -> Option<&(dyn Evaluator + Sync)> {
+        None
     }
 }
 
@@ -253,6 +280,16 @@ impl FitnessCache {
     /// Chromosomes sent to an evaluator through [`FitnessCache::evaluate`] so far.
     pub fn evaluations(&self) -> usize {
         self.evaluations
+    }
+
+    /// Takes in a result evaluated elsewhere (by an island that advanced on
+    /// its own), counted as [`FitnessCache::evaluate_at`] would have
+    /// counted it: once, unless the key is stored already.
+    pub fn absorb(&mut self, key: EvalKey, result: Evaluation) {
+        if !self.entries.contains_key(&key) {
+            self.evaluations += 1;
+            self.insert(key, result);
+        }
     }
 
     /// Batch-ordered results for `keys` from results that arrived in any order

@@ -7,9 +7,12 @@
 //! Why: the basin a run ends in depends more on its seed than on any
 //! fidelity policy (case 2 of docs/designer.md ends between 16.8% and 24.9%
 //! verified over five seeds). Islands are several starts in one run; they
-//! share the evaluations of a generation (one batch for the farm), the stall
-//! rule (on the run's best) and the re-ranking, and migration moves the
-//! search effort of a stuck island towards a better basin.
+//! share the fitness cache, the stall rule (on the run's best) and the
+//! re-ranking, and migration moves the search effort of a stuck island
+//! towards a better basin. Embedded, a generation's islands are scored as
+//! one batch per fidelity; on an evaluator that overlaps batches (the farm)
+//! each island advances on its own ([`crate::island_pipeline`]), to the same
+//! bits.
 //!
 //! Everything here is a pure function of (population, fitnesses, job seed,
 //! generation), like [`crate::operators::next_generation`], so an island run
@@ -140,9 +143,52 @@ pub fn migrate(ranges: &[Range<usize>], population: &mut [Chromosome], fitnesses
     }
 }
 
+/// The migrant island `to` receives after an evaluated generation (ring
+/// migration, [`migrate`]): the best chromosome of the island before it
+/// (`from`, earliest on ties) with its fitness.
+pub fn migrant_from(from: &[Chromosome], from_fitnesses: &[f64]) -> (Chromosome, f64) {
+    let b = ranking(from_fitnesses)[0];
+    (from[b].clone(), from_fitnesses[b])
+}
+
+/// Island `i`'s generation after `generation`, from its own evaluated
+/// population (`population`, `fitnesses`) and, when [`migrates`], the
+/// migrant it receives ([`migrant_from`] of island `i - 1 mod k`), which
+/// replaces its worst (latest on ties) before it breeds: the island's block
+/// of [`next_islands`], and all an island needs to advance on its own.
+pub fn breed_island(
+    space: &GeneSpace,
+    settings: &GaSettings,
+    seed: u64,
+    i: usize,
+    (population, fitnesses): (&[Chromosome], &[f64]),
+    migrant: Option<(Chromosome, f64)>,
+    generation: u64,
+) -> Vec<Chromosome> {
+    let island = island_settings(settings, population.len());
+    let Some((chromosome, fitness)) = migrant else {
+        return next_generation(
+            space,
+            population,
+            fitnesses,
+            &island,
+            island_seed(seed, i),
+            generation,
+        );
+    };
+    let mut pop = population.to_vec();
+    let mut fit = fitnesses.to_vec();
+    let worst = *ranking(&fit).last().expect("island of 2+");
+    pop[worst] = chromosome;
+    fit[worst] = fitness;
+    next_generation(space, &pop, &fit, &island, island_seed(seed, i), generation)
+}
+
 /// The generation after `generation`: migration when [`migrates`], then each
 /// island's [`next_generation`] from its own seed, concatenated. Each island
-/// starts with its elites, best first.
+/// starts with its elites, best first. Island by island ([`breed_island`]),
+/// which is [`migrate`] since every migrant and every worst is chosen on
+/// the population before any is placed.
 pub fn next_islands(
     space: &GeneSpace,
     population: &[Chromosome],
@@ -155,21 +201,23 @@ pub fn next_islands(
     if ranges.len() == 1 {
         return next_generation(space, population, fitnesses, settings, seed, generation);
     }
-    let mut pop = population.to_vec();
-    let mut fit = fitnesses.to_vec();
-    if migrates(settings, generation) {
-        migrate(&ranges, &mut pop, &mut fit);
-    }
+    let k = ranges.len();
+    let migrating = migrates(settings, generation);
     ranges
         .iter()
         .enumerate()
         .flat_map(|(i, r)| {
-            next_generation(
+            let migrant = migrating.then(|| {
+                let from = ranges[(i + k - 1) % k].clone();
+                migrant_from(&population[from.clone()], &fitnesses[from])
+            });
+            breed_island(
                 space,
-                &pop[r.clone()],
-                &fit[r.clone()],
-                &island_settings(settings, r.len()),
-                island_seed(seed, i),
+                settings,
+                seed,
+                i,
+                (&population[r.clone()], &fitnesses[r.clone()]),
+                migrant,
                 generation,
             )
         })

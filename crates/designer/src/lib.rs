@@ -50,6 +50,7 @@ pub mod evaluator;
 pub mod fidelity;
 pub mod generation;
 pub mod genes;
+pub mod island_pipeline;
 pub mod islands;
 pub mod manifold_seeder;
 pub mod observer;

@@ -1052,3 +1052,184 @@ fn restarts_wait_for_the_switch_from_the_screening_fidelity() {
     assert_eq!(states[3].generation, 3);
     assert!(!at.contains(&3));
 }
+
+/// An evaluator whose batches may run side by side and finish in an order
+/// of their own (each sleeps 0 to 3 ms, by its content), so that islands
+/// that advance on their own finish out of order; it notes whether a batch
+/// was ever scored more than one generation past the last whole
+/// generation the observer saw (an island ahead) and how many batches ran
+/// at once.
+struct Overlapping {
+    inner: RayonEvaluator,
+    seen: std::sync::atomic::AtomicU64,
+    ahead: std::sync::atomic::AtomicBool,
+    running: std::sync::atomic::AtomicUsize,
+    most_at_once: std::sync::atomic::AtomicUsize,
+}
+
+impl Overlapping {
+    fn new(space: &GeneSpace) -> Overlapping {
+        Overlapping {
+            inner: RayonEvaluator::new(space.clone(), coarse()),
+            seen: 0.into(),
+            ahead: false.into(),
+            running: 0.into(),
+            most_at_once: 0.into(),
+        }
+    }
+
+    /// The observer of a run, noting each whole generation it sees.
+    fn saw(&self, s: &GenerationState) {
+        self.seen
+            .store(s.generation, std::sync::atomic::Ordering::SeqCst);
+    }
+}
+
+impl ftw_designer::Evaluator for Overlapping {
+    fn settings(&self) -> EstimatorSettings {
+        self.inner.settings()
+    }
+
+    fn evaluate_at(
+        &self,
+        settings: &EstimatorSettings,
+        batch: &[ftw_designer::Chromosome],
+    ) -> Vec<ftw_designer::Evaluation> {
+        use std::sync::atomic::Ordering::SeqCst;
+        let now = self.running.fetch_add(1, SeqCst) + 1;
+        self.most_at_once.fetch_max(now, SeqCst);
+        let h = batch
+            .iter()
+            .flat_map(|c| c.genes.iter())
+            .fold(0u64, |h, g| h.rotate_left(7) ^ g.to_bits());
+        std::thread::sleep(std::time::Duration::from_micros(h % 3000));
+        let out = self.inner.evaluate_at(settings, batch);
+        self.running.fetch_sub(1, SeqCst);
+        out
+    }
+
+    fn evaluate_in(
+        &self,
+        generation: u64,
+        settings: &EstimatorSettings,
+        batch: &[ftw_designer::Chromosome],
+    ) -> Vec<ftw_designer::Evaluation> {
+        use std::sync::atomic::Ordering::SeqCst;
+        if generation > self.seen.load(SeqCst) + 1 {
+            self.ahead.store(true, SeqCst);
+        }
+        self.evaluate_at(settings, batch)
+    }
+
+    fn concurrent(&self) -> Option<&(dyn ftw_designer::Evaluator + Sync)> {
+        Some(self)
+    }
+}
+
+/// Islands that advance on their own (issue 39): with an evaluator whose
+/// batches overlap, each island breeds and scores its next generation
+/// without waiting for the others (one generation ahead at most), and the
+/// run is the one-batch run bit for bit: every generation the observer
+/// sees, the result, its evaluation count, with migration, successive
+/// halving, a screening schedule, restarts, a shifted grid, a cancel and a
+/// resume.
+#[test]
+fn islands_that_advance_on_their_own_are_the_one_batch_run_bit_for_bit() {
+    use ftw_designer::StopReason;
+    let space = lengths_job();
+    let base = GaSettings {
+        population: Some(60),
+        islands: 3,
+        migration_interval: 3,
+        rerank: 3,
+        refine_max_evaluations: 20,
+        ..small(14)
+    };
+    let jobs = [
+        ("migration", base),
+        (
+            "halving, screening, restarts",
+            GaSettings {
+                promoted_fraction: 0.25,
+                screening_generations: 2,
+                stall_generations: 2,
+                restarts: 2,
+                ..base
+            },
+        ),
+        (
+            "halving on a shifted grid",
+            GaSettings {
+                promoted_fraction: 0.5,
+                shift_grid: true,
+                shift_interval: 1,
+                ..base
+            },
+        ),
+    ];
+    for (name, settings) in jobs {
+        let designer = || Designer::new(space.clone(), settings, 3).unwrap();
+        let mut one_batch = Vec::new();
+        let plain = designer().run(
+            &RayonEvaluator::new(space.clone(), coarse()),
+            &mut |s: &GenerationState| {
+                one_batch.push(serde_json::to_string(s).unwrap());
+                ControlFlow::Continue(())
+            },
+        );
+        let overlapping = Overlapping::new(&space);
+        let mut own = Vec::new();
+        let r = designer().run(&overlapping, &mut |s: &GenerationState| {
+            overlapping.saw(s);
+            own.push(serde_json::to_string(s).unwrap());
+            ControlFlow::Continue(())
+        });
+        assert_eq!(own.len(), one_batch.len(), "{name}: generations seen");
+        if let Some(g) = (0..own.len()).find(|&g| own[g] != one_batch[g]) {
+            panic!("{name}: generation {g} is not the one-batch run's");
+        }
+        assert_eq!(bits(&r), bits(&plain), "{name}: the result");
+        assert_eq!(r.last, plain.last, "{name}");
+        assert_eq!(r.evaluations, plain.evaluations, "{name}: evaluations");
+        assert_eq!(r.reranking, plain.reranking, "{name}");
+        assert_eq!(r.stop, plain.stop, "{name}");
+        use std::sync::atomic::Ordering::SeqCst;
+        assert!(
+            overlapping.ahead.load(SeqCst),
+            "{name}: no island ran ahead"
+        );
+        assert!(
+            overlapping.most_at_once.load(SeqCst) > 1,
+            "{name}: no two batches at once"
+        );
+        if name.contains("restarts") {
+            assert!(!r.last.restarted_at.is_empty(), "{name}: no restart ran");
+        }
+
+        // Cancelled after generation 5, and resumed from it.
+        let overlapping = Overlapping::new(&space);
+        let mut saved = None;
+        let cancelled = designer().run(&overlapping, &mut |s: &GenerationState| {
+            overlapping.saw(s);
+            if s.generation == 5 {
+                saved = Some(s.clone());
+                return ControlFlow::Break(());
+            }
+            ControlFlow::Continue(())
+        });
+        assert_eq!(cancelled.stop, StopReason::Cancelled, "{name}");
+        assert_eq!(cancelled.last.generation, 5, "{name}");
+        assert_eq!(
+            serde_json::to_string(&cancelled.last).unwrap(),
+            one_batch[5],
+            "{name}: the cancelled run's last generation"
+        );
+        let resumed = designer()
+            .resume(saved.expect("generation 5 seen"))
+            .unwrap()
+            .run(&Overlapping::new(&space), &mut |_: &GenerationState| {
+                ControlFlow::Continue(())
+            });
+        assert_eq!(bits(&resumed), bits(&plain), "{name}: resumed");
+    }
+}
