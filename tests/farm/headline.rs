@@ -224,10 +224,11 @@ fn successive_halving_gives_the_embedded_result_on_the_farm_and_across_a_restart
 }
 
 /// The island model (issue 17): three islands with successive halving and
-/// a ring migration every other generation; the islands' generations go to
-/// the workers as one batch per fidelity, and the result is the embedded
-/// run's, byte for byte, also with a coordinator killed mid-run and
-/// restarted.
+/// a ring migration every other generation; on the farm each island's
+/// batches go to the workers as soon as the island has them, an island up
+/// to a generation ahead of the others (issue 39), where the embedded run
+/// sends one batch per fidelity; the result is the embedded run's, byte for
+/// byte, also with a coordinator killed mid-run and restarted.
 #[test]
 fn islands_give_the_embedded_result_on_the_farm_and_across_a_restart() {
     farm_equals_embedded_across_a_restart(

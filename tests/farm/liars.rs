@@ -365,6 +365,32 @@ fn a_liar_one_ulp_off_where_unchecked_changes_nothing() {
     evade(&mut farm, &job, true);
 }
 
+/// The evader against a job whose islands advance on their own (issue 39:
+/// three islands, successive halving, a migration every other generation,
+/// so that batches of different islands and generations are out at once
+/// and a quarantine throws away answers that islands ahead already used):
+/// result.json is the embedded run's, whose islands go one batch at a time.
+#[test]
+fn a_liar_against_islands_that_advance_on_their_own_changes_nothing() {
+    let _serial = serial();
+    let mut farm = farm_with_an_honest_worker(Store::Sqlite);
+    let text = std::fs::read_to_string(quick_job_with_seed(farm.dir.path(), 3)).unwrap();
+    assert!(
+        text.contains("[ga]\npopulation = 40\n"),
+        "the quick job's [ga] moved"
+    );
+    let job = farm.dir.path().join("planar3-limits-islands.toml");
+    std::fs::write(
+        &job,
+        text.replace(
+            "[ga]\npopulation = 40\n",
+            "[ga]\npopulation = 40\nislands = 3\nmigration_interval = 2\npromoted_fraction = 0.5\n",
+        ),
+    )
+    .unwrap();
+    evade(&mut farm, &job, true);
+}
+
 /// The evasion test of issue 37 over 20 job seeds (each a fresh farm, so
 /// also 20 draws of the coordinator's secret audit stream): result.json is
 /// the embedded run's every time, for made-up lies and for one-ulp lies in

@@ -153,7 +153,7 @@ impl Dispatcher {
                     state: TaskState::Queued,
                 },
             );
-            s.queue.push_back(job_id, id);
+            s.queue.push_back(job_id, generation, id);
         }
         self.pump(&mut s);
     }
@@ -447,9 +447,9 @@ impl Dispatcher {
     fn requeue(s: &mut State, id: u64) {
         if let Some(e) = s.tasks.get_mut(&id) {
             e.state = TaskState::Queued;
-            let job = e.job_id.clone();
+            let (job, generation) = (e.job_id.clone(), e.generation);
             s.reissued += 1;
-            s.queue.push_front(&job, id);
+            s.queue.push_front(&job, generation, id);
         }
     }
 

@@ -149,9 +149,13 @@ pub(crate) struct FarmEvaluator<'a> {
     cache: Mutex<HashMap<EvaluationKey, Evaluation>>,
     generation: AtomicU64,
     /// Evaluations sent to the workers by this run, and the nanoseconds
-    /// spent waiting for them (the job's pace per evaluation).
+    /// spent waiting for them (the job's pace per evaluation): the time
+    /// any batch at the search's fidelity waited, counted once however
+    /// many waited at once (islands that advance on their own).
     sent: AtomicU64,
     waited: AtomicU64,
+    /// Batches at the search's fidelity waiting now, and since when.
+    waiting: Mutex<(usize, Option<Instant>)>,
     /// The answers used and not yet confirmed (`confirm.rs`).
     confirmations: Mutex<Confirmations>,
     /// A quarantine threw away answers this run used: it must go back to
@@ -177,6 +181,7 @@ impl<'a> FarmEvaluator<'a> {
             generation: AtomicU64::new(0),
             sent: AtomicU64::new(0),
             waited: AtomicU64::new(0),
+            waiting: Mutex::new((0, None)),
             confirmations: Mutex::new(Confirmations::default()),
             rewind: std::sync::atomic::AtomicBool::new(false),
         })
@@ -248,6 +253,28 @@ impl<'a> FarmEvaluator<'a> {
         true
     }
 
+    /// A batch at the search's fidelity starts to wait.
+    fn wait_starts(&self) {
+        let mut w = self.waiting.lock().unwrap_or_else(|p| p.into_inner());
+        if w.0 == 0 {
+            w.1 = Some(Instant::now());
+        }
+        w.0 += 1;
+    }
+
+    /// A batch at the search's fidelity has its answers: the last of those
+    /// waiting adds the time since the first began to wait.
+    fn wait_ends(&self) {
+        let mut w = self.waiting.lock().unwrap_or_else(|p| p.into_inner());
+        w.0 -= 1;
+        if w.0 == 0 {
+            if let Some(since) = w.1.take() {
+                let nanos = u64::try_from(since.elapsed().as_nanos()).unwrap_or(u64::MAX);
+                self.waited.fetch_add(nanos, Ordering::Relaxed);
+            }
+        }
+    }
+
     fn save(&self, fresh: &[(EvaluationKey, Evaluation)]) {
         if let Err(e) = self.ctx.store.save_evaluations(&self.job_id, fresh) {
             tracing::error!(job = %self.job_id, error = %e, "evaluations not stored");
@@ -261,6 +288,22 @@ impl Evaluator for FarmEvaluator<'_> {
     }
 
     fn evaluate_at(&self, settings: &EstimatorSettings, batch: &[Chromosome]) -> Vec<Evaluation> {
+        self.evaluate_in(self.generation.load(Ordering::Relaxed), settings, batch)
+    }
+
+    /// Islands that advance on their own: each island's batches go to the
+    /// dispatcher as soon as the island has them, side by side with the
+    /// others', tagged with their own generation.
+    fn concurrent(&self) -> Option<&(dyn Evaluator + Sync)> {
+        Some(self)
+    }
+
+    fn evaluate_in(
+        &self,
+        generation: u64,
+        settings: &EstimatorSettings,
+        batch: &[Chromosome],
+    ) -> Vec<Evaluation> {
         let keys: Vec<EvaluationKey> = batch
             .iter()
             .map(|c| EvaluationKey::new(&c.genes, &self.settings, settings))
@@ -285,8 +328,13 @@ impl Evaluator for FarmEvaluator<'_> {
                 }
             }
         }
-        let generation = self.generation.load(Ordering::Relaxed);
-        let (sending, started) = (send.len() as u64, Instant::now());
+        let sending = send.len() as u64;
+        // The search's own fidelity sets the pace the phases after it are
+        // counted in.
+        let paced = sending > 0 && *settings == self.settings;
+        if paced {
+            self.wait_starts();
+        }
         let wire: HashMap<usize, proto::Robot> = send.iter().cloned().collect();
         let wire_settings = settings_to_proto(settings);
         let mut unconfirmed = Vec::new();
@@ -317,12 +365,9 @@ impl Evaluator for FarmEvaluator<'_> {
                 confirms.add(k, u);
             }
         }
-        // The search's own fidelity sets the pace the phases after it are
-        // counted in.
-        if sending > 0 && *settings == self.settings {
-            let nanos = u64::try_from(started.elapsed().as_nanos()).unwrap_or(u64::MAX);
+        if paced {
             self.sent.fetch_add(sending, Ordering::Relaxed);
-            self.waited.fetch_add(nanos, Ordering::Relaxed);
+            self.wait_ends();
         }
         self.save(&fresh);
         let mut cache = self.cache.lock().unwrap_or_else(|p| p.into_inner());
