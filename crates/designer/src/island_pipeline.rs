@@ -22,12 +22,12 @@
 //! one-batch loop's too.
 
 use crate::chromosome::{Chromosome, EvalKey};
-use crate::designer::{advance, Scores, Scoring};
 use crate::evaluator::{EvalError, Evaluation, Evaluator, FitnessCache};
 use crate::generation::GenerationState;
 use crate::genes::GeneSpace;
 use crate::islands::{breed_island, migrant_from, migrates};
 use crate::observer::Observer;
+use crate::scoring::{advance, Scores, Scoring};
 use crate::settings::GaSettings;
 use ftw_workspace::EstimatorSettings;
 use std::collections::{BTreeMap, HashMap, HashSet};

@@ -59,6 +59,7 @@ pub mod polish;
 pub mod refine;
 pub mod rerank;
 pub mod rng;
+mod scoring;
 pub mod seed_study;
 pub mod seeding;
 pub mod settings;

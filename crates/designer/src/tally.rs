@@ -11,7 +11,9 @@ use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::time::Instant;
 
 /// `inner`, counting by fidelity of `plan` (settings outside the plan count
-/// as the search's).
+/// as the search's). It offers no overlapping batches
+/// ([`Evaluator::concurrent`]), whatever `inner` does: its wall times are
+/// those of one batch at a time.
 #[derive(Debug)]
 pub struct Tallied<E> {
     inner: E,
