@@ -10,6 +10,9 @@
 //!                                                 # (FTW_TEST_POSTGRES_URL: README "Set-up")
 //! FTW_BENCH_BIN=/path/to/ftw cargo bench ...       # the same, another build
 //! FTW_BENCH_RUNS=1 cargo bench ... -- remote      # fewer runs (default 5)
+//! cargo bench -p ftw --bench farm -- remote-islands  # case 2's island job, direct and
+//!                                                 # at 50 ms, against embedded (only when
+//!                                                 # named; FTW_BENCH_JOB another job)
 //! ```
 //!
 //! Real processes (`ftw design`, `ftw coordinator`, `ftw worker`) on
@@ -64,6 +67,11 @@ fn rt() -> tokio::runtime::Runtime {
 }
 
 fn embedded_seconds(job: &Path) -> f64 {
+    embedded_run(job).0
+}
+
+/// `ftw design` of `job`: its seconds and its result.json.
+fn embedded_run(job: &Path) -> (f64, Vec<u8>) {
     let dir = tempfile::tempdir().unwrap();
     let t = Instant::now();
     let st = Command::new(bin())
@@ -73,7 +81,11 @@ fn embedded_seconds(job: &Path) -> f64 {
         .status()
         .unwrap();
     assert!(st.success());
-    t.elapsed().as_secs_f64()
+    let seconds = t.elapsed().as_secs_f64();
+    (
+        seconds,
+        std::fs::read(dir.path().join("result.json")).unwrap(),
+    )
 }
 
 fn wait_healthy(url: &str) {
@@ -119,6 +131,16 @@ fn farm_seconds_via(
     workers: &[(usize, Option<usize>)],
     one_way: Option<Duration>,
 ) -> f64 {
+    farm_run_via(job, workers, one_way).0
+}
+
+/// As [`farm_seconds_via`], with the job's result.json (fetched after the
+/// clock stopped).
+fn farm_run_via(
+    job: &Path,
+    workers: &[(usize, Option<usize>)],
+    one_way: Option<Duration>,
+) -> (f64, Vec<u8>) {
     let dir = tempfile::tempdir().unwrap();
     let port = free_port();
     let url = format!("http://127.0.0.1:{port}");
@@ -176,10 +198,22 @@ fn farm_seconds_via(
         loop {
             let j = client.job(&id).await.unwrap();
             if j.state == Some(JobState::Succeeded) {
-                return t.elapsed().as_secs_f64();
+                let seconds = t.elapsed().as_secs_f64();
+                let files = client.fetch_result(&id).await.unwrap().files;
+                let result = files
+                    .into_iter()
+                    .find(|f| f.name == "result.json")
+                    .expect("a result.json")
+                    .content;
+                return (seconds, result);
             }
             assert!(!j.is_final(), "job ended {j:?}");
-            tokio::time::sleep(Duration::from_millis(5)).await;
+            // A poll every 1% of the time so far, 5 ms to 100 ms apart:
+            // the clock's error stays under 1%, and a long job is not
+            // slowed by 200 status calls a second on its coordinator.
+            let pause =
+                (t.elapsed() / 100).clamp(Duration::from_millis(5), Duration::from_millis(100));
+            tokio::time::sleep(pause).await;
         }
     })
 }
@@ -457,6 +491,67 @@ fn remote() {
     }
 }
 
+/// An island job (by default case 2's, `examples/jobs/case2-spatial4-islands.toml`;
+/// `FTW_BENCH_JOB` another) on one worker of capacity 2, reaching the
+/// coordinator directly and through the proxy at a 50 ms round trip,
+/// interleaved (`FTW_BENCH_RUNS`, default 1), against the embedded run
+/// once (or the result.json `FTW_BENCH_REFERENCE` names, written by an
+/// earlier `ftw design` of the job): every run's result.json must be the
+/// embedded one's byte for byte
+/// (the islands advance on their own on the farm, one batch at a time
+/// embedded).
+fn remote_islands() {
+    let job = std::env::var("FTW_BENCH_JOB").map_or_else(
+        |_| root().join("examples/jobs/case2-spatial4-islands.toml"),
+        PathBuf::from,
+    );
+    let runs = std::env::var("FTW_BENCH_RUNS")
+        .ok()
+        .and_then(|r| r.parse().ok())
+        .unwrap_or(1);
+    // The embedded run's result.json: `FTW_BENCH_REFERENCE` (a file an
+    // earlier `ftw design` of the job wrote, of any build), else this
+    // build's run now.
+    let (reference, embedded) = match std::env::var("FTW_BENCH_REFERENCE") {
+        Ok(path) => (std::fs::read(&path).unwrap(), format!("reference {path}")),
+        Err(_) => {
+            let (seconds, reference) = embedded_run(&job);
+            (reference, format!("embedded {seconds:.2} s"))
+        }
+    };
+    let links: [(&str, Option<Duration>); 2] = [
+        ("direct", None),
+        ("50 ms round trip", Some(Duration::from_millis(25))),
+    ];
+    let mut times: Vec<Vec<f64>> = vec![Vec::new(); links.len()];
+    let mut same = true;
+    for _ in 0..runs {
+        for (i, (_, one_way)) in links.iter().enumerate() {
+            let (seconds, result) = farm_run_via(&job, &[(2, None)], *one_way);
+            same &= result == reference;
+            times[i].push(seconds);
+        }
+    }
+    println!(
+        "remote-islands: job {}, 1 worker of capacity 2, {runs} runs each, interleaved; {embedded}",
+        job.display()
+    );
+    let direct = median(times[0].clone());
+    for (i, (name, _)) in links.iter().enumerate() {
+        let m = median(times[i].clone());
+        println!(
+            "  {name:>17}: median {m:.2} s {:.2?} ({:+.1}% against direct)",
+            times[i],
+            100.0 * (m / direct - 1.0)
+        );
+    }
+    println!(
+        "  result.json of every farm run the embedded one byte for byte: {}",
+        if same { "yes" } else { "NO" }
+    );
+    assert!(same, "a farm run's result.json is not the embedded run's");
+}
+
 fn main() {
     // `cargo bench` passes `--bench`; the first other argument picks one.
     let which: Vec<String> = std::env::args()
@@ -475,6 +570,10 @@ fn main() {
     }
     if run("remote") {
         remote();
+    }
+    // Only when asked: a run of case 2's island job takes about ten minutes.
+    if which.iter().any(|w| w == "remote-islands") {
+        remote_islands();
     }
     // Only when asked: it needs a PostgreSQL server.
     if which.iter().any(|w| w == "stores") {
