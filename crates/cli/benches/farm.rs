@@ -245,10 +245,7 @@ fn overhead() {
 fn stores() {
     let job = root().join("crates/cli/benches/jobs/overhead.toml");
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let runs: usize = std::env::var("FTW_BENCH_RUNS")
-        .ok()
-        .and_then(|r| r.parse().ok())
-        .unwrap_or(5);
+    let runs = bench_runs(5);
     let (mut embedded, mut sqlite, mut postgres) = (Vec::new(), Vec::new(), Vec::new());
     for _ in 0..runs {
         embedded.push(embedded_seconds(&job));
@@ -455,16 +452,34 @@ fn round_trips() {
     );
 }
 
+/// `FTW_BENCH_RUNS`, else `default`.
+fn bench_runs(default: usize) -> usize {
+    std::env::var("FTW_BENCH_RUNS")
+        .ok()
+        .and_then(|r| r.parse().ok())
+        .unwrap_or(default)
+}
+
+/// Each link's median seconds and runs, the first link's median the base.
+fn print_against_direct(links: &[(&str, Option<Duration>)], times: &[Vec<f64>]) {
+    let direct = median(times[0].clone());
+    for (i, (name, _)) in links.iter().enumerate() {
+        let m = median(times[i].clone());
+        println!(
+            "  {name:>17}: median {m:.2} s {:.2?} ({:+.1}% against direct)",
+            times[i],
+            100.0 * (m / direct - 1.0)
+        );
+    }
+}
+
 /// One worker of capacity 2 on this host, reaching the coordinator directly,
 /// through the proxy with no delay, and through it at 10 ms and 50 ms round
 /// trips; runs interleaved so that a drift of the machine's load hits all
 /// alike.
 fn remote() {
     let job = root().join("crates/cli/benches/jobs/remote.toml");
-    let runs = std::env::var("FTW_BENCH_RUNS")
-        .ok()
-        .and_then(|r| r.parse().ok())
-        .unwrap_or(5);
+    let runs = bench_runs(5);
     let links: [(&str, Option<Duration>); 4] = [
         ("direct", None),
         ("proxy, no delay", Some(Duration::ZERO)),
@@ -480,15 +495,7 @@ fn remote() {
     println!(
         "remote: job crates/cli/benches/jobs/remote.toml, 1 worker of capacity 2, {runs} runs each, interleaved"
     );
-    let direct = median(times[0].clone());
-    for (i, (name, _)) in links.iter().enumerate() {
-        let m = median(times[i].clone());
-        println!(
-            "  {name:>17}: median {m:.2} s {:.2?} ({:+.1}% against direct)",
-            times[i],
-            100.0 * (m / direct - 1.0)
-        );
-    }
+    print_against_direct(&links, &times);
 }
 
 /// An island job (by default case 2's, `examples/jobs/case2-spatial4-islands.toml`;
@@ -497,18 +504,14 @@ fn remote() {
 /// interleaved (`FTW_BENCH_RUNS`, default 1), against the embedded run
 /// once (or the result.json `FTW_BENCH_REFERENCE` names, written by an
 /// earlier `ftw design` of the job): every run's result.json must be the
-/// embedded one's byte for byte
-/// (the islands advance on their own on the farm, one batch at a time
-/// embedded).
+/// embedded one's byte for byte (the islands advance on their own on the
+/// farm, one batch at a time embedded).
 fn remote_islands() {
     let job = std::env::var("FTW_BENCH_JOB").map_or_else(
         |_| root().join("examples/jobs/case2-spatial4-islands.toml"),
         PathBuf::from,
     );
-    let runs = std::env::var("FTW_BENCH_RUNS")
-        .ok()
-        .and_then(|r| r.parse().ok())
-        .unwrap_or(1);
+    let runs = bench_runs(1);
     // The embedded run's result.json: `FTW_BENCH_REFERENCE` (a file an
     // earlier `ftw design` of the job wrote, of any build), else this
     // build's run now.
@@ -536,15 +539,7 @@ fn remote_islands() {
         "remote-islands: job {}, 1 worker of capacity 2, {runs} runs each, interleaved; {embedded}",
         job.display()
     );
-    let direct = median(times[0].clone());
-    for (i, (name, _)) in links.iter().enumerate() {
-        let m = median(times[i].clone());
-        println!(
-            "  {name:>17}: median {m:.2} s {:.2?} ({:+.1}% against direct)",
-            times[i],
-            100.0 * (m / direct - 1.0)
-        );
-    }
+    print_against_direct(&links, &times);
     println!(
         "  result.json of every farm run the embedded one byte for byte: {}",
         if same { "yes" } else { "NO" }
