@@ -320,6 +320,7 @@ impl Designer {
                     space: &self.space,
                     settings: &self.settings,
                     seed: self.seed,
+                    seeder: self.seeder.as_ref(),
                     scoring: &scoring,
                     islands: &islands,
                     shift,
@@ -334,17 +335,18 @@ impl Designer {
                 }
                 continue;
             }
-            let pop = next_islands(
+            let (pop, island_restart) = next_islands(
                 &self.space,
-                &state.population,
-                &state.fitnesses,
+                (&state.population, &state.fitnesses),
                 &self.settings,
                 self.seed,
                 state.generation,
+                (self.seeder.as_ref(), state.island_restarts.last().copied()),
             );
             let generation = state.generation + 1;
             let evals = score(&mut cache, generation, &pop, false);
             state = advance(Some(state), generation, pop, evals, shift);
+            state.island_restarts.extend(island_restart);
             if observer.generation(&state).is_break() {
                 break StopReason::Cancelled;
             }

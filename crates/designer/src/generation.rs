@@ -65,4 +65,19 @@ pub struct GenerationState {
     /// The fitness of each design of `archive`.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub archive_fitnesses: Vec<f64>,
+    /// The islands that started again from a fresh population
+    /// (`ga.island_restart_interval`), in order; empty without them (and
+    /// then not written).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub island_restarts: Vec<IslandRestart>,
+}
+
+/// One island started again from a fresh seeded population
+/// (`ga.island_restart_interval`, [`crate::islands::restarted_island`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct IslandRestart {
+    /// The generation whose island `island` is the fresh population.
+    pub generation: u64,
+    /// The island (0-based, in population order).
+    pub island: usize,
 }

@@ -23,11 +23,15 @@
 
 use crate::chromosome::{Chromosome, EvalKey};
 use crate::evaluator::{EvalError, Evaluation, Evaluator, FitnessCache};
-use crate::generation::GenerationState;
+use crate::generation::{GenerationState, IslandRestart};
 use crate::genes::GeneSpace;
-use crate::islands::{breed_island, migrant_from, migrates};
+use crate::islands::{
+    breed_island, island_restart_after, migrant_from, migrates, receives_migrant, restarted_island,
+    restarts_island,
+};
 use crate::observer::Observer;
 use crate::scoring::{advance, Scores, Scoring};
+use crate::seeding::Seeder;
 use crate::settings::GaSettings;
 use ftw_workspace::EstimatorSettings;
 use std::collections::{BTreeMap, HashMap, HashSet};
@@ -47,6 +51,8 @@ pub(crate) struct IslandRun<'a> {
     pub(crate) space: &'a GeneSpace,
     pub(crate) settings: &'a GaSettings,
     pub(crate) seed: u64,
+    /// The job's seeder, for the islands that restart.
+    pub(crate) seeder: &'a (dyn Seeder + Sync),
     pub(crate) scoring: &'a Scoring<'a>,
     pub(crate) islands: &'a [Range<usize>],
     /// `ga.shift_grid`: how the run's best follows its champions.
@@ -114,14 +120,37 @@ pub(crate) fn advance_islands(
         let mut busy = vec![false; k];
         let mut in_flight = 0usize;
         let mut stop: Option<bool> = None;
+        // The island restarts decided for generations not yet applied
+        // (only ever the next one: a restart reads a whole generation).
+        let mut restarts: BTreeMap<u64, IslandRestart> = BTreeMap::new();
         loop {
             if stop.is_none() {
+                if restarts_island(run.settings, c) && !restarts.contains_key(&(c + 1)) {
+                    let last = state.island_restarts.last().copied();
+                    let islands = scored.get(&c).expect("the last applied generation");
+                    let fitnesses: Vec<f64> = islands
+                        .iter()
+                        .flat_map(|s| s.as_ref().expect("applied").scores.fitnesses.clone())
+                        .collect();
+                    if let Some(r) =
+                        island_restart_after(run.settings, run.islands, &fitnesses, c, last)
+                    {
+                        restarts.insert(c + 1, r);
+                    }
+                }
+                let latest = |g: u64| {
+                    restarts
+                        .range(..=g)
+                        .next_back()
+                        .map(|(_, r)| *r)
+                        .or(state.island_restarts.last().copied())
+                };
                 for i in 0..k {
                     if busy[i] {
                         continue;
                     }
                     let g = launched[i] + 1;
-                    let Some(population) = breed(run, &scored, c, i, g) else {
+                    let Some(population) = breed(run, &scored, c, i, g, latest(g)) else {
                         continue;
                     };
                     if tasks[i]
@@ -165,6 +194,7 @@ pub(crate) fn advance_islands(
             {
                 let whole = scored.get_mut(&(c + 1)).expect("checked");
                 state = apply(run, &shared, state, c + 1, whole);
+                state.island_restarts.extend(restarts.remove(&(c + 1)));
                 c += 1;
                 scored.retain(|&t, _| t >= c);
                 if observer.generation(&state).is_break() {
@@ -216,25 +246,42 @@ fn islands_of(islands: &[Range<usize>], state: &GenerationState) -> Vec<Option<S
 /// generation after the last applied one `c` (checked by the caller, or
 /// after the generation applied last, by [`IslandRun::breeds_next`]), or
 /// up to [`LOOKAHEAD`] beyond it where it is a search generation before the
-/// cap; its own generation `g - 1` is scored; and at a migration, so is the
-/// island before it.
+/// cap and restarts no island (a restart reads the whole generation before
+/// it); its own generation `g - 1` is scored; and at a migration, so is the
+/// island before it, unless `i` is the island restarted last (`latest`, the
+/// latest island restart up to `g`), which then gets no migrant, or the
+/// island that restarts in `g`, which is a fresh population.
 fn breed(
     run: &IslandRun<'_>,
     scored: &BTreeMap<u64, Vec<Option<Scored>>>,
     c: u64,
     i: usize,
     g: u64,
+    latest: Option<IslandRestart>,
 ) -> Option<Vec<Chromosome>> {
     let ahead = g > c + 1;
+    let restarts = restarts_island(run.settings, g - 1);
     if g > c + 1 + LOOKAHEAD
-        || (ahead && (g <= run.scoring.screening || g >= run.settings.max_generations as u64))
+        || (ahead
+            && (restarts || g <= run.scoring.screening || g >= run.settings.max_generations as u64))
     {
         return None;
     }
     let k = run.islands.len();
+    if restarts && latest.is_some_and(|r| r.generation == g && r.island == i) {
+        let len = run.islands[i].len();
+        return Some(restarted_island(
+            run.space,
+            run.settings,
+            run.seed,
+            g,
+            len,
+            run.seeder,
+        ));
+    }
     let before = scored.get(&(g - 1))?;
     let own = before[i].as_ref()?;
-    let migrant = match migrates(run.settings, g - 1) {
+    let migrant = match migrates(run.settings, g - 1) && receives_migrant(i, latest) {
         true => {
             let from = before[(i + k - 1) % k].as_ref()?;
             Some(migrant_from(&from.population, &from.scores.fitnesses))

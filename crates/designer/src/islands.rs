@@ -19,6 +19,7 @@
 //! is reproducible, resumable and identical on the farm.
 
 use crate::chromosome::Chromosome;
+use crate::generation::IslandRestart;
 use crate::genes::GeneSpace;
 use crate::operators::{next_generation, ranking};
 use crate::rng::splitmix64;
@@ -184,30 +185,128 @@ pub fn breed_island(
     next_generation(space, &pop, &fit, &island, island_seed(seed, i), generation)
 }
 
-/// The generation after `generation`: migration when [`migrates`], then each
-/// island's [`next_generation`] from its own seed, concatenated. Each island
-/// starts with its elites, best first. Island by island ([`breed_island`]),
-/// which is [`migrate`] since every migrant and every worst is chosen on
-/// the population before any is placed.
-pub fn next_islands(
+/// Whether generation `generation + 1` restarts an island
+/// (`ga.island_restart_interval = r`): with more than one island and `r > 0`,
+/// when `generation + 1` is a multiple of `r`.
+pub fn restarts_island(settings: &GaSettings, generation: u64) -> bool {
+    let r = settings.island_restart_interval as u64;
+    settings.islands > 1 && r > 0 && (generation + 1).is_multiple_of(r)
+}
+
+/// The island that starts again in the generation after an evaluated one
+/// (`fitnesses`, islands `ranges`): of the islands other than `spared` (the
+/// one restarted last), the one whose best fitness is lowest, the latest on
+/// ties. A converged ring's islands share one best, and island 0 keeps it.
+///
+/// # Panics
+/// With fewer than two islands.
+pub fn weakest_island(ranges: &[Range<usize>], fitnesses: &[f64], spared: Option<usize>) -> usize {
+    assert!(ranges.len() > 1, "a restart needs two islands");
+    let best = |r: &Range<usize>| {
+        fitnesses[r.clone()]
+            .iter()
+            .copied()
+            .fold(f64::MIN, f64::max)
+    };
+    let mut weakest: Option<(usize, f64)> = None;
+    for (i, r) in ranges.iter().enumerate() {
+        if Some(i) == spared {
+            continue;
+        }
+        let b = best(r);
+        if weakest.is_none_or(|(_, w)| b <= w) {
+            weakest = Some((i, b));
+        }
+    }
+    weakest.expect("two islands, one spared at most").0
+}
+
+/// The seed of the fresh population of the island restarted in generation
+/// `generation`: `splitmix64(splitmix64(job_seed) ^ splitmix64(TAG +
+/// generation))`, a stream of its own, neither an island's nor a run
+/// restart's ([`restart_seed`]).
+pub fn island_restart_seed(job_seed: u64, generation: u64) -> u64 {
+    /// "isl rst" in ASCII, apart from the run restarts' tag.
+    const ISLAND_RESTART_TAG: u64 = 0x6973_6c20_7273_7400;
+    splitmix64(splitmix64(job_seed) ^ splitmix64(ISLAND_RESTART_TAG.wrapping_add(generation)))
+}
+
+/// The fresh population of `len` chromosomes of the island restarted in
+/// generation `generation`: [`initial_population`] of that size from
+/// [`island_restart_seed`]`(seed, generation)` with the job's seeder.
+pub fn restarted_island(
     space: &GeneSpace,
-    population: &[Chromosome],
-    fitnesses: &[f64],
     settings: &GaSettings,
     seed: u64,
     generation: u64,
+    len: usize,
+    seeder: &dyn Seeder,
 ) -> Vec<Chromosome> {
+    initial_population(
+        space,
+        &island_settings(settings, len),
+        island_restart_seed(seed, generation),
+        seeder,
+    )
+}
+
+/// The island restart of generation `generation + 1`, if it restarts one
+/// ([`restarts_island`]): the [`weakest_island`] of the evaluated
+/// generation `generation`, sparing `last`'s island.
+pub fn island_restart_after(
+    settings: &GaSettings,
+    ranges: &[Range<usize>],
+    fitnesses: &[f64],
+    generation: u64,
+    last: Option<IslandRestart>,
+) -> Option<IslandRestart> {
+    restarts_island(settings, generation).then(|| IslandRestart {
+        generation: generation + 1,
+        island: weakest_island(ranges, fitnesses, last.map(|l| l.island)),
+    })
+}
+
+/// Whether island `i` receives its migrant in the generation bred after a
+/// migration: not when it is the island restarted last (`latest`, this
+/// generation's restart included), which breeds apart until another island
+/// restarts.
+pub fn receives_migrant(i: usize, latest: Option<IslandRestart>) -> bool {
+    latest.is_none_or(|l| l.island != i)
+}
+
+/// The generation after `generation`: migration when [`migrates`], then each
+/// island's [`next_generation`] from its own seed, concatenated; with island
+/// restarts, the island [`island_restart_after`] chooses (sparing `last`,
+/// the run's latest island restart) is a fresh population instead and the
+/// restart is returned. Each island starts with its elites, best first.
+/// Island by island ([`breed_island`]), which is [`migrate`] since every
+/// migrant and every worst is chosen on the population before any is
+/// placed.
+pub fn next_islands(
+    space: &GeneSpace,
+    (population, fitnesses): (&[Chromosome], &[f64]),
+    settings: &GaSettings,
+    seed: u64,
+    generation: u64,
+    (seeder, last): (&dyn Seeder, Option<IslandRestart>),
+) -> (Vec<Chromosome>, Option<IslandRestart>) {
     let ranges = island_ranges(population.len(), settings.islands);
     if ranges.len() == 1 {
-        return next_generation(space, population, fitnesses, settings, seed, generation);
+        let next = next_generation(space, population, fitnesses, settings, seed, generation);
+        return (next, None);
     }
     let k = ranges.len();
     let migrating = migrates(settings, generation);
-    ranges
+    let restart = island_restart_after(settings, &ranges, fitnesses, generation, last);
+    let latest = restart.or(last);
+    let next = ranges
         .iter()
         .enumerate()
         .flat_map(|(i, r)| {
-            let migrant = migrating.then(|| {
+            if restart.is_some_and(|x| x.island == i) {
+                return restarted_island(space, settings, seed, generation + 1, r.len(), seeder);
+            }
+            let migrant = (migrating && receives_migrant(i, latest)).then(|| {
                 let from = ranges[(i + k - 1) % k].clone();
                 migrant_from(&population[from.clone()], &fitnesses[from])
             });
@@ -221,7 +320,8 @@ pub fn next_islands(
                 generation,
             )
         })
-        .collect()
+        .collect();
+    (next, restart)
 }
 
 #[cfg(test)]

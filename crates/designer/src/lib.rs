@@ -73,7 +73,7 @@ pub use evaluator::{
     Evaluator, FitnessCache, FitnessRecord, RayonEvaluator,
 };
 pub use fidelity::{Fidelity, FidelityPlan, VERIFICATION_COST};
-pub use generation::{GenerationState, GenerationStats, Scored};
+pub use generation::{GenerationState, GenerationStats, IslandRestart, Scored};
 pub use genes::{Gene, GeneError, GeneRole, GeneSpace};
 pub use islands::restart_seed;
 pub use manifold_seeder::{ManifoldSeeder, StoppableManifoldSeeder};

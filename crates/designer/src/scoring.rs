@@ -183,11 +183,12 @@ pub(crate) fn advance(
         best: fitnesses[top],
         mean,
     };
-    let (restarted_at, archive, archive_fitnesses) = match &mut previous {
+    let (restarted_at, archive, archive_fitnesses, island_restarts) = match &mut previous {
         Some(p) => (
             std::mem::take(&mut p.restarted_at),
             std::mem::take(&mut p.archive),
             std::mem::take(&mut p.archive_fitnesses),
+            std::mem::take(&mut p.island_restarts),
         ),
         None => Default::default(),
     };
@@ -215,5 +216,6 @@ pub(crate) fn advance(
         restarted_at,
         archive,
         archive_fitnesses,
+        island_restarts,
     }
 }

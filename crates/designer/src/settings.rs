@@ -60,6 +60,12 @@ pub struct GaSettings {
     /// each island is copied into the next one in place of its worst (10;
     /// 0: never, the islands are independent starts).
     pub migration_interval: usize,
+    /// With more than one island, every this many generations the weakest
+    /// island (the lowest best fitness, the latest on ties; never the one
+    /// restarted last) starts again from a fresh seeded population, and
+    /// the island restarted last receives no migrant (0: never; see
+    /// [`crate::islands::restarted_island`]).
+    pub island_restart_interval: usize,
     /// Score generation `t` on a grid whose sample points are moved inside
     /// their cells by [`crate::generation_shift`] (false: the cell centres
     /// throughout; see [`crate::shifted_grid`]). Refinement and
@@ -138,6 +144,7 @@ impl Default for GaSettings {
             screening_generations: 0,
             promoted_fraction: 1.0,
             islands: 1,
+            island_restart_interval: 0,
             migration_interval: 10,
             shift_grid: false,
             shift_interval: 10,
@@ -182,6 +189,14 @@ pub enum SettingsError {
     RestartsWithShiftedGrid {
         /// The value.
         restarts: usize,
+    },
+    /// Island restarts every generation, or without several islands.
+    #[error("ga.island_restart_interval: must be 0 (off) or at least 2, with ga.islands at least 2 (one island of several restarts); got {interval} with {islands} island(s)")]
+    IslandRestartInterval {
+        /// The value.
+        interval: usize,
+        /// `ga.islands`.
+        islands: usize,
     },
     /// More islands than the population has pairs.
     #[error(
@@ -282,6 +297,14 @@ impl GaSettings {
                 field: "islands",
                 min: 1,
                 got: self.islands,
+            });
+        }
+        if self.island_restart_interval > 0
+            && (self.island_restart_interval < 2 || self.islands < 2)
+        {
+            return Err(SettingsError::IslandRestartInterval {
+                interval: self.island_restart_interval,
+                islands: self.islands,
             });
         }
         if n / self.islands < 2 {

@@ -634,12 +634,13 @@ fn islands_are_independent_runs_joined_by_ring_migration() {
         states[2].population,
         ftw_designer::islands::next_islands(
             &space,
-            &states[1].population,
-            &states[1].fitnesses,
+            (&states[1].population, &states[1].fitnesses),
             &three,
             5,
-            1
+            1,
+            (&ftw_designer::UniformSeeder, None),
         )
+        .0
     );
     // Each island's best of generation 2 is an elite of the next island
     // there, where it beats that island's own best.
@@ -659,6 +660,160 @@ fn islands_are_independent_runs_joined_by_ring_migration() {
             ControlFlow::Continue(())
         });
     assert_eq!(bits(&resumed), bits(&full), "resumed");
+}
+
+/// Island restarts (`ga.island_restart_interval = r`): after every r-th
+/// generation the weakest island (the lowest best, the latest on ties;
+/// never the one restarted last) is a fresh population from its own stream,
+/// the other islands breed as without it, and the island restarted last
+/// gets no migrant until another one restarts. With the setting off nothing
+/// changes and nothing is written.
+#[test]
+fn the_weakest_island_restarts_from_a_fresh_population() {
+    use ftw_designer::islands::{
+        breed_island, island_ranges, migrant_from, restarted_island, weakest_island,
+    };
+    use ftw_designer::IslandRestart;
+    let space = lengths_job();
+    let off = GaSettings {
+        population: Some(60),
+        islands: 3,
+        migration_interval: 2,
+        rerank: 0,
+        refine_max_evaluations: 0,
+        ..small(13)
+    };
+    let on = GaSettings {
+        island_restart_interval: 4,
+        ..off
+    };
+    let states = |settings: GaSettings| {
+        let mut states: Vec<GenerationState> = Vec::new();
+        let designer = Designer::new(space.clone(), settings, 5).unwrap();
+        let r = designer.run(
+            &RayonEvaluator::new(space.clone(), coarse()),
+            &mut |s: &GenerationState| {
+                states.push(s.clone());
+                ControlFlow::Continue(())
+            },
+        );
+        (r, states)
+    };
+    let (plain, without) = states(off);
+    let (r, with) = states(on);
+    assert!(plain.last.island_restarts.is_empty());
+    assert!(!serde_json::to_string(&plain.last)
+        .unwrap()
+        .contains("island_restarts"));
+    // Up to the first restart the runs are one.
+    for g in 0..4 {
+        assert_eq!(with[g], without[g], "generation {g}");
+    }
+    let ranges = island_ranges(60, 3);
+    let restarts = r.last.island_restarts.clone();
+    assert_eq!(
+        restarts.iter().map(|x| x.generation).collect::<Vec<_>>(),
+        vec![4, 8, 12]
+    );
+    let mut last: Option<IslandRestart> = None;
+    let mut checked = 0;
+    for x in &restarts {
+        let g = x.generation as usize;
+        let before = &with[g - 1];
+        let spared = last.map(|l| l.island);
+        assert_ne!(
+            Some(x.island),
+            spared,
+            "restart {x:?} hit the island restarted last"
+        );
+        assert_eq!(
+            x.island,
+            weakest_island(&ranges, &before.fitnesses, spared),
+            "restart {x:?}"
+        );
+        // The weakest: no other candidate island has a lower best.
+        let best = |i: usize| {
+            before.fitnesses[ranges[i].clone()]
+                .iter()
+                .copied()
+                .fold(f64::MIN, f64::max)
+        };
+        for i in (0..3).filter(|&i| Some(i) != spared) {
+            assert!(
+                best(i) >= best(x.island),
+                "restart {x:?}: island {i} is weaker"
+            );
+        }
+        let range = ranges[x.island].clone();
+        assert_eq!(
+            with[g].population[range.clone()],
+            restarted_island(
+                &space,
+                &on,
+                5,
+                x.generation,
+                range.len(),
+                &ftw_designer::UniformSeeder
+            )[..],
+            "restart {x:?}: not the island's fresh population"
+        );
+        // The others bred from their own island and, after generation 3, 7
+        // or 11 (a migration), their migrant: the island restarted before
+        // gets one again once another has restarted.
+        for (i, r) in ranges.iter().enumerate().filter(|&(i, _)| i != x.island) {
+            let from = ranges[(i + 2) % 3].clone();
+            let migrant = Some(migrant_from(
+                &before.population[from.clone()],
+                &before.fitnesses[from],
+            ));
+            assert_eq!(
+                with[g].population[r.clone()],
+                breed_island(
+                    &space,
+                    &on,
+                    5,
+                    i,
+                    (&before.population[r.clone()], &before.fitnesses[r.clone()]),
+                    migrant,
+                    g as u64 - 1,
+                )[..],
+                "restart {x:?}: island {i}"
+            );
+        }
+        // Two generations later (a migration), the fresh island still gets
+        // no migrant.
+        if let (Some(a), Some(b)) = (with.get(g + 1), with.get(g + 2)) {
+            let own = (&a.population[range.clone()], &a.fitnesses[range.clone()]);
+            assert_eq!(
+                b.population[range.clone()],
+                breed_island(&space, &on, 5, x.island, own, None, g as u64 + 1)[..],
+                "restart {x:?}: the fresh island got a migrant"
+            );
+            checked += 1;
+        }
+        last = Some(*x);
+    }
+    assert_eq!(checked, 2, "fresh islands checked for migrants");
+    // Resumed at a restart and just after one: the uninterrupted run.
+    for at in [4, 5, 9] {
+        let resumed = Designer::new(space.clone(), on, 5)
+            .unwrap()
+            .resume(with[at].clone())
+            .unwrap()
+            .run(
+                &RayonEvaluator::new(space.clone(), coarse()),
+                &mut |_: &GenerationState| ControlFlow::Continue(()),
+            );
+        assert_eq!(bits(&resumed), bits(&r), "resumed at {at}");
+        assert_eq!(resumed.last, r.last, "resumed at {at}");
+    }
+    // One island restarts nothing: refused, naming the field.
+    let one = GaSettings { islands: 1, ..on };
+    let e = match Designer::new(space.clone(), one, 5) {
+        Ok(_) => panic!("one island with island restarts was accepted"),
+        Err(e) => e.to_string(),
+    };
+    assert!(e.contains("ga.island_restart_interval"), "{e}");
 }
 
 /// Every chromosome of `state` has the fitness `evaluator` gives it, bit
@@ -1166,6 +1321,17 @@ fn islands_that_advance_on_their_own_are_the_one_batch_run_bit_for_bit() {
                 ..base
             },
         ),
+        (
+            "island restarts, halving, a shifted grid",
+            GaSettings {
+                island_restart_interval: 4,
+                migration_interval: 2,
+                promoted_fraction: 0.5,
+                shift_grid: true,
+                shift_interval: 3,
+                ..base
+            },
+        ),
     ];
     for (name, settings) in jobs {
         let designer = || Designer::new(space.clone(), settings, 3).unwrap();
@@ -1202,8 +1368,11 @@ fn islands_that_advance_on_their_own_are_the_one_batch_run_bit_for_bit() {
             overlapping.most_at_once.load(SeqCst) > 1,
             "{name}: no two batches at once"
         );
-        if name.contains("restarts") {
+        if name.contains("halving, screening, restarts") {
             assert!(!r.last.restarted_at.is_empty(), "{name}: no restart ran");
+        }
+        if name.contains("island restarts") {
+            assert_eq!(r.last.island_restarts.len(), 3, "{name}: island restarts");
         }
 
         // Cancelled after generation 5, and resumed from it.

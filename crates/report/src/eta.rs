@@ -283,6 +283,7 @@ mod tests {
             restarted_at: Vec::new(),
             archive: Vec::new(),
             archive_fitnesses: Vec::new(),
+            island_restarts: Vec::new(),
         }
     }
 

@@ -62,6 +62,11 @@ pub struct GaEntry {
     /// best (10; 0: never).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub migration_interval: Option<usize>,
+    /// With islands, generations between restarts of the weakest island
+    /// from a fresh seeded population (0: never; else at least 2,
+    /// with at least 2 islands).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub island_restart_interval: Option<usize>,
     /// Score each generation on a grid whose sample points are moved inside
     /// their cells (false: the cell centres throughout).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -212,6 +217,9 @@ impl GaEntry {
         if let Some(v) = g.migration_interval {
             s.migration_interval = v;
         }
+        if let Some(v) = g.island_restart_interval {
+            s.island_restart_interval = v;
+        }
         if let Some(v) = g.shift_grid {
             s.shift_grid = v;
         }
@@ -283,7 +291,8 @@ impl From<&GaSettings> for GaEntry {
     /// The entries that give `s`: every field, except `population` when it
     /// is the default (20 x the free genes, which this table does not know;
     /// see `DesignJob::ga_entry`), `shift_grid` and `shift_interval` when
-    /// the grid does not shift, `shift_orientations` when false, `restarts` when 0 and the `polish` entries
+    /// the grid does not shift, `shift_orientations` when false, `restarts` and
+    /// `island_restart_interval` when 0 and the `polish` entries
     /// when it is off
     /// (they change nothing then, and result files stay as they were
     /// before the setting existed).
@@ -304,6 +313,8 @@ impl From<&GaSettings> for GaEntry {
             promoted_fraction: Some(s.promoted_fraction),
             islands: Some(s.islands),
             migration_interval: Some(s.migration_interval),
+            island_restart_interval: (s.island_restart_interval > 0)
+                .then_some(s.island_restart_interval),
             shift_grid: s.shift_grid.then_some(true),
             shift_interval: s.shift_grid.then_some(s.shift_interval),
             shift_orientations: s.shift_orientations.then_some(true),
@@ -352,6 +363,12 @@ mod tests {
                 restarts: 3,
                 ..GaSettings::default()
             },
+            GaSettings {
+                islands: 4,
+                island_restart_interval: 30,
+                shift_grid: true,
+                ..GaSettings::default()
+            },
         ] {
             assert_eq!(GaEntry::from(&s).settings(free).unwrap(), s);
         }
@@ -360,5 +377,6 @@ mod tests {
         assert_eq!(entry.shift_orientations, None);
         assert_eq!((entry.polish, entry.polish_starts), (None, None));
         assert_eq!(entry.restarts, None);
+        assert_eq!(entry.island_restart_interval, None);
     }
 }

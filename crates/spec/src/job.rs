@@ -561,6 +561,16 @@ mod tests {
             "ga.restarts: must be 0 with ga.shift_grid = true, got 2"
         );
         assert_eq!(
+            e(&format!("{P3}[ga]\nisland_restart_interval = 30\n")),
+            "ga.island_restart_interval: must be 0 (off) or at least 2, with ga.islands at least 2 (one island of several restarts); got 30 with 1 island(s)"
+        );
+        assert_eq!(
+            e(&format!(
+                "{P3}[ga]\nislands = 4\nisland_restart_interval = 1\n"
+            )),
+            "ga.island_restart_interval: must be 0 (off) or at least 2, with ga.islands at least 2 (one island of several restarts); got 1 with 4 island(s)"
+        );
+        assert_eq!(
             e(&format!("{P3}[ga]\nshift_orientations = true\n")),
             "ga.shift_orientations: needs ga.shift_grid = true (the orientations move with the lattice)"
         );

@@ -30,6 +30,7 @@ fn state(generation: u64) -> GenerationState {
         restarted_at: Vec::new(),
         archive: Vec::new(),
         archive_fitnesses: Vec::new(),
+        island_restarts: Vec::new(),
     }
 }
 
