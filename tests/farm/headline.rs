@@ -241,6 +241,28 @@ fn islands_give_the_embedded_result_on_the_farm_and_across_a_restart() {
     );
 }
 
+/// Island restarts (issue 39, `ga.island_restart_interval`) with islands
+/// that advance on their own: a restart generation waits for every island,
+/// the fresh island's tasks go to the workers like any, and the result
+/// (its `island_restarts` included) is the embedded run's, byte for byte,
+/// also with a coordinator killed after the first island restart and
+/// restarted.
+#[test]
+fn island_restarts_give_the_embedded_result_on_the_farm_and_across_a_restart() {
+    farm_equals_embedded_across_a_kill_after(
+        "islands = 3\nmigration_interval = 2\nisland_restart_interval = 3\npromoted_fraction = 0.25",
+        |r| {
+            assert_eq!(r["ga"]["island_restart_interval"], 3);
+            let restarts = r["island_restarts"].as_array().expect("islands restarted");
+            // Generations 3, 6 and 9 of 12.
+            assert_eq!(restarts.len(), 3, "{restarts:?}");
+        },
+        |_| {},
+        // After the first restart: the stored state carries it.
+        |_| 4,
+    );
+}
+
 /// Restarts after a stall (issue 39, `ga.restarts`): the new populations
 /// go to the workers like any generation, and the result is the embedded
 /// run's, byte for byte, also with a coordinator killed after the first

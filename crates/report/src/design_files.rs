@@ -17,7 +17,7 @@
 use crate::convergence_chart::convergence_svg;
 use crate::measure::Measure;
 use crate::workspace_plot::workspace_svg;
-use ftw_designer::{DesignResult, GenerationStats, Reranking, StopReason};
+use ftw_designer::{DesignResult, GenerationStats, IslandRestart, Reranking, StopReason};
 use ftw_spec::{DesignJob, EstimatorEntry, GaEntry, RobotFile};
 use ftw_workspace::EstimatorSettings;
 use serde::Serialize;
@@ -108,6 +108,10 @@ struct ResultFile<'a> {
     /// not written when there were none, as before restarts existed).
     #[serde(skip_serializing_if = "<[u64]>::is_empty")]
     restarted_at: &'a [u64],
+    /// The islands that started again from a fresh population
+    /// (`ga.island_restart_interval`; not written when there were none).
+    #[serde(skip_serializing_if = "<[IslandRestart]>::is_empty")]
+    island_restarts: &'a [IslandRestart],
     refinement_candidates: usize,
     ga: GaEntry,
     history: &'a [GenerationStats],
@@ -226,6 +230,7 @@ pub fn render_design(
         stop: result.stop,
         generations: result.history.len(),
         restarted_at: &result.last.restarted_at,
+        island_restarts: &result.last.island_restarts,
         refinement_candidates: result.refinement_candidates,
         ga: job.ga_entry(),
         history: &result.history,
