@@ -2,7 +2,10 @@
 //! that breed apart, each from its own random streams, with the best of each
 //! island copied into the next one every `ga.migration_interval` generations
 //! (a ring). With one island this is the plain GA of DESIGN.md section 4,
-//! bit for bit.
+//! bit for bit. With `ga.island_restart_interval`, the weakest island starts
+//! again from a fresh seeded population every so many generations
+//! ([`island_restart_after`], [`restarted_island`]) and breeds apart until
+//! another one does.
 //!
 //! Why: the basin a run ends in depends more on its seed than on any
 //! fidelity policy (case 2 of docs/designer.md ends between 16.8% and 24.9%
