@@ -8,7 +8,9 @@
 //! keep the workers busy.
 //!
 //! The run stays the island model of [`crate::islands::next_islands`] bit
-//! for bit. An island's next generation is a pure function of its own
+//! for bit. A generation that restarts an island (`ga.island_restart_interval`)
+//! reads every island's generation before it (the weakest is chosen among
+//! all), so there every island waits for the slowest. An island's next generation is a pure function of its own
 //! scored generation and of its migrant ([`breed_island`]), so the order in
 //! which islands finish changes no chromosome. What is global (the run's
 //! best and its stall count, the stop rule, a restart, the switch from the
