@@ -199,7 +199,8 @@ pub fn restarts_island(settings: &GaSettings, generation: u64) -> bool {
 /// The island that starts again in the generation after an evaluated one
 /// (`fitnesses`, islands `ranges`): of the islands other than `spared` (the
 /// one restarted last), the one whose best fitness is lowest, the latest on
-/// ties. A converged ring's islands share one best, and island 0 keeps it.
+/// ties. A converged ring's islands share one best, and island 0 keeps it
+/// (unless two islands are all and island 1 is spared).
 ///
 /// # Panics
 /// With fewer than two islands.
