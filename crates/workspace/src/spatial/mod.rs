@@ -44,6 +44,8 @@
 //! - `graph.rs`: linking the roots of consecutive rows into curves (turning
 //!   points, folds) and the self-motion manifolds;
 //! - `extremes.rs`: the projections, with extremes refined on the curve;
+//! - `held.rs`: C1 where a solved joint is held by a zero-width limit
+//!   (`DOR = 1`);
 //! - `climb.rs`: the `DOR >= 2` climbs on the pre-image surface.
 //!
 //! This file holds what they share: the solver and pre-image types, the
@@ -54,6 +56,7 @@ mod cross;
 mod early;
 mod extremes;
 mod graph;
+mod held;
 mod rows;
 mod solver;
 
@@ -259,6 +262,9 @@ impl SpatialPreimage<'_> {
         if !self.solver.outer.is_empty() {
             self.climb_base_angles(&mut t, &extremes, &margin, need_range);
         } else if !fills_c1(&t, a1) {
+            // A solved joint held by a zero-width limit meets its margin 0
+            // at isolated points of the curve only ([`held`]).
+            self.insert_held_crossings(&mut t);
             // A feasible stretch between two infeasible vertices: where the
             // margin has a local maximum just below 0 on the graph, its
             // maximum on the curve is located (golden-section search in the

@@ -6,7 +6,9 @@
 //! The choice keeps the best conditioned sub-problem (`kappa` and `|w_xy|`
 //! farthest from 0 over every row), since a degenerate row loses roots;
 //! a zero-width limit on a solved joint all but rules a choice out, since a
-//! joint held still before a failure must be swept, not solved. Of the swept
+//! joint held still before a failure must be swept, not solved (with `DOR =
+//! 1` it may be solved where every sweep of it is posed a thousand times
+//! worse: `held.rs` finds C1 there). Of the swept
 //! joints the widest is swept exactly (rows at [`ROWS_PER_TURN`] per turn),
 //! the others are sampled ([`OUTER_ROWS_PER_TURN`]).
 
@@ -26,7 +28,8 @@ impl SpatialSolver {
     /// The solver for a spatial positioning robot. The swept joints are chosen
     /// so that the 3R sub-problem is well posed (`kappa` and `|w_xy|` away
     /// from 0 on every row), preferring zero-width limits among the swept ones
-    /// (a joint held still before a failure must be swept, not solved).
+    /// (a joint held still before a failure must be swept, not solved; with
+    /// `DOR = 1` solved where sweeping it is posed a thousand times worse).
     pub fn new(robot: &Robot) -> Result<SpatialSolver, SpatialError> {
         let n = robot.dof();
         if n > MAX_JOINTS {
@@ -91,9 +94,19 @@ impl SpatialSolver {
             // between the sampled rows alone, which loses the projections.
             // (With DOR = 1 there is no other joint to sweep.)
             let score = s.conditioning() * quality[inner] * solved_conditioning(robot, [0, a, b]);
-            // A zero-width limit on a solved joint is a defect of the choice.
+            // A zero-width limit on a solved joint all but rules the choice
+            // out: with DOR >= 2 nothing finds C1's configurations then; with
+            // DOR = 1 the curve's crossings of the held angle do (`held.rs`),
+            // so a choice whose rows are posed a thousand times better wins
+            // (a near-coaxial pair among the joints the held one's sweep
+            // would solve).
             let narrow_solved = solved.iter().any(|&j| limits[j].width() < 1e-9);
-            let score = if narrow_solved { score * 1e-6 } else { score };
+            let penalty = if dor == 1 { 1e-3 } else { 1e-6 };
+            let score = if narrow_solved {
+                score * penalty
+            } else {
+                score
+            };
             candidates.push((score, s));
         }
         let mut best: Option<usize> = None;

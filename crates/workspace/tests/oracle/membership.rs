@@ -41,6 +41,10 @@ pub(crate) struct Effort {
     /// `1e-4` m) the damped iteration from random starts stalls where the
     /// continuation does not.
     homotopy_steps: usize,
+    /// Whether C1 is also searched with the limits as boxes
+    /// ([`Param::boxed`]) where the search with [`Param::inside`] finds no
+    /// configuration: another iteration, so it only adds certificates.
+    boxed_c1: bool,
 }
 
 /// The oracle's first pass: 40 C1 starts, 24 restarts, `q` every 0.5 degrees.
@@ -49,6 +53,7 @@ pub(crate) const QUICK: Effort = Effort {
     c2_restarts: 24,
     c2_step: PI / 360.0,
     homotopy_steps: 0,
+    boxed_c1: false,
 };
 
 /// The pass that settles a disagreement with the estimator: ten times the
@@ -61,6 +66,7 @@ pub(crate) const THOROUGH: Effort = Effort {
     c2_restarts: 100,
     c2_step: PI / 1800.0,
     homotopy_steps: 2000,
+    boxed_c1: true,
 };
 
 /// The brute-force verdict at one task point, with configurations of type `C`.
@@ -106,8 +112,7 @@ pub(crate) fn brute_member<I: ManyStartIk>(
     rng: &mut ChaCha8Rng,
 ) -> Verdict<I::Config> {
     // C1: a configuration with every joint inside its limits.
-    let inside: Vec<Param> = robot.limits().iter().map(|&a| Param::inside(a)).collect();
-    let c1_theta = ik.find(&inside, None, effort.c1_starts, rng);
+    let c1_theta = c1_search(robot, ik, effort, rng);
     let mut verdict = Verdict {
         c1_theta: c1_theta.clone(),
         c2_failure: None,
@@ -124,6 +129,25 @@ pub(crate) fn brute_member<I: ManyStartIk>(
         }
     }
     verdict
+}
+
+/// A configuration with every joint inside its limits (the certificate of
+/// C1): `effort.c1_starts` starts with the limits as [`Param::inside`], then,
+/// with `effort.boxed_c1`, as many with them as [`Param::boxed`].
+fn c1_search<I: ManyStartIk>(
+    robot: &Robot,
+    ik: &I,
+    effort: Effort,
+    rng: &mut ChaCha8Rng,
+) -> Option<I::Config> {
+    let inside: Vec<Param> = robot.limits().iter().map(|&a| Param::inside(a)).collect();
+    ik.find(&inside, None, effort.c1_starts, rng).or_else(|| {
+        if !effort.boxed_c1 {
+            return None;
+        }
+        let boxed: Vec<Param> = robot.limits().iter().map(|&a| Param::boxed(a)).collect();
+        ik.find(&boxed, None, effort.c1_starts, rng)
+    })
 }
 
 /// The first locked value of joint `i` (sampled over `A_i` every
@@ -227,8 +251,7 @@ pub(crate) fn brute_per_joint<I: ManyStartIk>(
     rng: &mut ChaCha8Rng,
 ) -> JointVerdicts<I::Config> {
     let effort = if thorough { THOROUGH } else { QUICK };
-    let inside: Vec<Param> = robot.limits().iter().map(|&a| Param::inside(a)).collect();
-    let c1_theta = ik.find(&inside, None, effort.c1_starts, rng);
+    let c1_theta = c1_search(robot, ik, effort, rng);
     let c2_failure = (0..robot.dof())
         .map(|i| {
             let mut warm = c1_theta.clone();

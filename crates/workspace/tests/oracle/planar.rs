@@ -76,7 +76,12 @@ impl ManyStartIk for Ik<'_> {
                     continue;
                 };
                 let du = j.transpose() * y;
-                let u_new: Vec<f64> = u.iter().zip(du.iter()).map(|(a, d)| a - d).collect();
+                let u_new: Vec<f64> = u
+                    .iter()
+                    .zip(du.iter())
+                    .zip(params)
+                    .map(|((a, d), p)| p.project(a - d))
+                    .collect();
                 let theta_new = Self::config(params, &u_new);
                 let e_new = self.residual(&theta_new);
                 let c_new = e_new.norm_squared();

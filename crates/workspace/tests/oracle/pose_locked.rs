@@ -95,7 +95,7 @@ impl ManyStartIk for PoseIk<'_> {
                 let du = j.transpose() * y;
                 let mut u_new = [0.0; MAX_N];
                 for k in 0..n {
-                    u_new[k] = u[k] + du[k];
+                    u_new[k] = params[k].project(u[k] + du[k]);
                 }
                 let theta_new = Self::config(params, &u_new[..n]);
                 let (e_new, j_new) = self.error_and_jacobian(&theta_new[..n]);

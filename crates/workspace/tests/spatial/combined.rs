@@ -997,3 +997,154 @@ fn fuzz64_c1_ends_where_the_pre_image_leaves_the_limits() {
     );
     assert!(!reached(arc.start() - 1e-4, &mut rng));
 }
+
+/// Points of T1 arms with a near-coaxial pair and a held joint (zero-width
+/// limit) where the estimator had C1 false, since the held joint was solved
+/// (its margin 0 at isolated points of the curve only) or swept on rows
+/// that the near-coaxial pair posed badly: `(arm, r, z, beta, joint)`, each
+/// in `W_F` for `joint` alone by the oracle's thorough pass (run of
+/// 2026-12-25, docs/validation.md).
+const HELD_SOLVED_C1: [(&str, f64, f64, f64, usize); 5] = [
+    (
+        "t1:near-coax12-1deg+zero-width3",
+        1.210636907711391,
+        -1.7367493421730458,
+        -2.221863833154767,
+        1,
+    ),
+    (
+        "t1:near-coax12-1deg+zero-width3",
+        1.8972029357720919,
+        -0.5834830902289432,
+        1.4058067696672165,
+        2,
+    ),
+    (
+        "t1:near-coax12-0.1deg+zero-width3",
+        1.0383746806535417,
+        -1.709763263618298,
+        -2.8505250543366314,
+        3,
+    ),
+    (
+        "t1:near-coax12-0.1deg+zero-width3",
+        2.2201023007545975,
+        -0.896230634765488,
+        1.734329217129123,
+        1,
+    ),
+    (
+        "t1:near-coax23-0.1deg+zero-width4",
+        2.0268866868883535,
+        0.9585820726755212,
+        -1.45253982569957,
+        2,
+    ),
+];
+
+/// [`HELD_SOLVED_C1`]: the estimator puts each point in `W_F` for its joint
+/// alone, and the oracle agrees (C1's certificate within the limits, C2 for
+/// the joint at every sampled locked value).
+#[test]
+fn held_joint_next_to_a_near_coaxial_pair_keeps_c1() {
+    use crate::oracle::membership::brute_per_joint;
+    use crate::oracle::spatial::{Arm, Ik};
+    use ftw_workspace::TaskPointSolver;
+    use nalgebra::UnitQuaternion;
+    use rand::SeedableRng;
+    let family = combinations().arms;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3536);
+    for &(name, r, z, beta, joint) in &HELD_SOLVED_C1 {
+        let robot = &family
+            .iter()
+            .find(|m| m.name == name)
+            .unwrap_or_else(|| panic!("{name} in the family"))
+            .robot;
+        let solver = TaskPointSolver::new(robot).expect("handled");
+        let (_, b) = solver.classify(r, z, 0.0, &UnitQuaternion::identity(), &[vec![joint - 1]]);
+        assert!(
+            b[0].contains(beta),
+            "{name}: ({r}, {z}) at azimuth {beta} not in W_F for joint {joint}: {:?}",
+            b[0].arcs()
+        );
+        let arm = Arm::new(robot.kinematics());
+        let ik = Ik {
+            arm: &arm,
+            target: super::cases::rotated_target(r, z, beta),
+        };
+        let v = brute_per_joint(robot, &ik, true, &mut rng);
+        assert!(
+            v.c1_theta.is_some(),
+            "{name}: the oracle finds no C1 configuration"
+        );
+        assert_eq!(
+            v.c2_failure[joint - 1],
+            None,
+            "{name}: the oracle's C2 of joint {joint}"
+        );
+    }
+}
+
+/// The oracle's C1 search with the limits as boxes ([`Param::boxed`]) finds
+/// configurations that its sine parametrisation missed from 400 starts:
+/// points of T1 arms with a near-coaxial pair and a held joint that the
+/// estimator put in `W_F` (33 such pairs before, docs/validation.md), each
+/// reached within the limits by scipy's bounded least squares with a miss
+/// below 3e-15 m. Every configuration found is checked here by forward
+/// kinematics.
+#[test]
+fn boxed_c1_search_finds_what_the_sine_parametrisation_missed() {
+    use crate::oracle::ik::{ManyStartIk, REACH_TOL};
+    use crate::oracle::param::Param;
+    use crate::oracle::spatial::{Arm, Ik};
+    use rand::SeedableRng;
+    let points: [(&str, f64, f64, f64); 4] = [
+        (
+            "t1:near-coax23-0.01deg+zero-width4",
+            0.980849562749159,
+            -1.5962853889758306,
+            -1.128166818712588,
+        ),
+        (
+            "t1:near-coax34-0.01deg+zero-width1",
+            1.5224012395902655,
+            -0.2595015815613363,
+            -0.9441991087688829,
+        ),
+        (
+            "t1:near-coax34-0.01deg+zero-width2",
+            1.3114265930400377,
+            -1.7468124687171935,
+            2.3340223142601517,
+        ),
+        (
+            "t1:near-coax12-0.01deg+zero-width4",
+            1.9949491273720588,
+            0.8767510002727211,
+            1.008130100972148,
+        ),
+    ];
+    let family = combinations().arms;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3537);
+    for (name, r, z, beta) in points {
+        let robot = &family.iter().find(|m| m.name == name).expect(name).robot;
+        let arm = Arm::new(robot.kinematics());
+        let target = super::cases::rotated_target(r, z, beta);
+        let ik = Ik { arm: &arm, target };
+        let boxed: Vec<Param> = robot.limits().iter().map(|&a| Param::boxed(a)).collect();
+        let theta = ik
+            .find(&boxed, None, 400, &mut rng)
+            .unwrap_or_else(|| panic!("{name}: no configuration within the limits"));
+        let n = robot.dof();
+        for (k, a) in robot.limits().iter().enumerate() {
+            assert!(
+                a.margin(theta[k]) >= -1e-12,
+                "{name}: joint {} at {}",
+                k + 1,
+                theta[k]
+            );
+        }
+        let miss = (arm.position(&theta[..n]) - target).norm();
+        assert!(miss < REACH_TOL, "{name}: miss {miss}");
+    }
+}

@@ -63,7 +63,7 @@ impl ManyStartIk for Ik<'_> {
                 let du = j.transpose() * (inv * e);
                 let mut u_new = [0.0; MAX_N];
                 for k in 0..n {
-                    u_new[k] = u[k] - du[k];
+                    u_new[k] = params[k].project(u[k] - du[k]);
                 }
                 let theta_new = Self::config(params, &u_new[..n]);
                 let e_new = self.arm.position(&theta_new[..n]) - self.target;
