@@ -327,8 +327,16 @@ impl SpatialPreimage<'_> {
                 if t.contains(v[0]) {
                     continue;
                 }
-                let (m, best) = self.climb(v, &|p: &Joints| margin(p));
-                if m >= 0.0 {
+                let (m, mut best) = self.climb(v, &|p: &Joints| margin(p));
+                let mut found = m >= 0.0;
+                if !found {
+                    // Next to a fold no coordinate move may stay on the
+                    // sheet: steps in joint space instead (`patch.rs`).
+                    if let Some(q) = self.feasible_by_null_space(v) {
+                        (best, found) = (q, margin(&q) >= 0.0);
+                    }
+                }
+                if found {
                     t.insert(Arc::point(best[0]));
                     windows.push(best);
                     if !need_range {

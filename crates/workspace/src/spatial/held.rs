@@ -44,11 +44,14 @@ const NEWTON_STEPS: usize = 12;
 const MAX_PIECE_MOVE: f64 = 1.0;
 
 /// A joint's axis `z_{i-1}` and a point on it, `o_{i-1}` (base frame).
-type JointAxis = (Vector3<f64>, Vector3<f64>);
+pub(super) type JointAxis = (Vector3<f64>, Vector3<f64>);
 
 /// The position of the chain `Rz(theta_1) K_1 ... Rz(theta_n) K_n` at the
 /// origin of its last frame, and the joints' axes.
-fn chain_position(consts: &[Isometry3<f64>], theta: &Joints) -> (Vector3<f64>, Vec<JointAxis>) {
+pub(super) fn chain_position(
+    consts: &[Isometry3<f64>],
+    theta: &Joints,
+) -> (Vector3<f64>, Vec<JointAxis>) {
     let mut frame = Isometry3::identity();
     let mut axes = Vec::with_capacity(consts.len());
     for (k, c) in consts.iter().enumerate() {

@@ -46,6 +46,8 @@
 //! - `extremes.rs`: the projections, with extremes refined on the curve;
 //! - `held.rs`: C1 where a solved joint is held by a zero-width limit
 //!   (`DOR = 1`);
+//! - `patch.rs`: a feasible patch of C1 next to a fold, by steps in joint
+//!   space (`DOR >= 2`);
 //! - `climb.rs`: the `DOR >= 2` climbs on the pre-image surface.
 //!
 //! This file holds what they share: the solver and pre-image types, the
@@ -57,6 +59,7 @@ mod early;
 mod extremes;
 mod graph;
 mod held;
+mod patch;
 mod rows;
 mod solver;
 

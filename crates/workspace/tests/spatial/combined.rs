@@ -525,6 +525,65 @@ fn fuzzed_arm_64_has_no_false_positive() {
     assert_family(&r, true);
 }
 
+/// fuzz12 of the fuzzer (DOR 2): at these points `(r, z, beta)` the
+/// configurations with every joint inside its limits form a patch about 1.5
+/// degrees deep next to a fold of the pre-image surface over the swept
+/// coordinates, which no climb along them reached, so `T` was empty and the
+/// points out of `W_F` for every failure set (20 oracle-only pairs on the
+/// arm, 91.67%); steps in joint space find it (`spatial/patch.rs`). The
+/// oracle's thorough pass puts both in `W_F` for all joints; scipy's bounded
+/// least squares reaches the first within the limits from 417 of 2,000
+/// starts.
+#[test]
+fn c1_patch_next_to_a_fold_is_found() {
+    use crate::oracle::membership::brute_per_joint;
+    use crate::oracle::spatial::{Arm, Ik};
+    use ftw_workspace::TaskPointSolver;
+    use nalgebra::UnitQuaternion;
+    use rand::SeedableRng;
+    let robot = fuzzed_arms(FUZZ_ARMS, FUZZ_SEED)
+        .arms
+        .into_iter()
+        .find(|m| m.name.starts_with("fuzz12:"))
+        .expect("fuzz12")
+        .robot;
+    let all: Vec<usize> = (0..robot.dof()).collect();
+    let solver = TaskPointSolver::new(&robot).expect("handled");
+    let arm = Arm::new(robot.kinematics());
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3538);
+    for (r, z, beta) in [
+        (0.5349257617910671, -0.8313491397787885, 3.8196372877761458),
+        (0.6845024595273729, -0.4359093415908717, 3.797856225428608),
+    ] {
+        let (_, b) = solver.classify(
+            r,
+            z,
+            0.0,
+            &UnitQuaternion::identity(),
+            std::slice::from_ref(&all),
+        );
+        assert!(
+            b[0].contains(beta),
+            "({r}, {z}) at {beta} not in W_F: {:?}",
+            b[0].arcs()
+        );
+        let ik = Ik {
+            arm: &arm,
+            target: super::cases::rotated_target(r, z, beta),
+        };
+        let v = brute_per_joint(&robot, &ik, true, &mut rng);
+        assert!(
+            v.c1_theta.is_some(),
+            "({r}, {z}): the oracle finds no C1 configuration"
+        );
+        assert!(
+            v.c2_failure.iter().all(Option::is_none),
+            "({r}, {z}): {:?}",
+            v.c2_failure
+        );
+    }
+}
+
 /// The KUKA LBR iiwa 7 R800 (`examples/arms/`): spherical shoulder (joints
 /// 1-3) and wrist (5-7).
 const IIWA7: [(f64, f64, f64, f64, f64); 7] = [
