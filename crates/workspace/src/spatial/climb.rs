@@ -26,6 +26,11 @@ const CLIMB_REACH: f64 = 0.3;
 /// Infeasible vertices whose base angle is this near (radians) the known
 /// base angles are not climbed for a window (they sit at its edge).
 const CLIMB_KNOWN: f64 = 0.05;
+/// Vertices this far below the limits (radians), beyond `C1_WINDOW_MARGIN`,
+/// are candidates of C1's window for the descent in joint space alone
+/// (`patch.rs`): a patch between two outer samples can lie that far from
+/// both (fuzz12: 0.154 rad).
+const DESCENT_MARGIN: f64 = 0.3;
 /// Climbs at each gap edge, from the starts nearest the edge.
 const CLIMB_STARTS: usize = 3;
 /// Slack (radians) for a start point at an edge.
@@ -318,16 +323,21 @@ impl SpatialPreimage<'_> {
                 .iter()
                 .enumerate()
                 .filter(|&(v, p)| {
-                    top[v] && (-C1_WINDOW_MARGIN..-ANGLE_TOL).contains(&m[v]) && !known(p[0])
+                    top[v] && (-DESCENT_MARGIN..-ANGLE_TOL).contains(&m[v]) && !known(p[0])
                 })
                 .map(|(v, p)| (m[v], p))
                 .collect();
             near.sort_by(|a, b| b.0.total_cmp(&a.0));
-            for &(_, v) in near.iter().take(C1_WINDOW_CANDIDATES) {
+            for &(mv, v) in near.iter().take(C1_WINDOW_CANDIDATES) {
                 if t.contains(v[0]) {
                     continue;
                 }
-                let (m, mut best) = self.climb(v, &|p: &Joints| margin(p));
+                // A vertex below -C1_WINDOW_MARGIN is only descended from.
+                let (m, mut best) = if mv >= -C1_WINDOW_MARGIN {
+                    self.climb(v, &|p: &Joints| margin(p))
+                } else {
+                    (mv, *v)
+                };
                 let mut found = m >= 0.0;
                 if !found {
                     // Next to a fold no coordinate move may stay on the

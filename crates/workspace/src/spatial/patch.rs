@@ -23,6 +23,12 @@
 //! within [`HELD_TOL`]` R` is a configuration with every joint but the base
 //! inside its limit: its base angle is in `T` (a certificate, so `T` stays an
 //! inner bound). No path is claimed between the start and that point.
+//!
+//! It starts from the candidates of C1's window search (local maxima of the
+//! smallest margin over the graph's vertices) where the climb ends below 0,
+//! and from those between `-C1_WINDOW_MARGIN` and `-DESCENT_MARGIN`, which
+//! the climb does not try: a patch between two outer samples can lie 0.154
+//! rad below the limits at the nearest vertex (fuzz12).
 
 use super::held::{chain_position, HELD_TOL};
 use super::SpatialPreimage;

@@ -531,9 +531,9 @@ fn fuzzed_arm_64_has_no_false_positive() {
 /// coordinates, which no climb along them reached, so `T` was empty and the
 /// points out of `W_F` for every failure set (20 oracle-only pairs on the
 /// arm, 91.67%); steps in joint space find it (`spatial/patch.rs`). The
-/// oracle's thorough pass puts both in `W_F` for all joints; scipy's bounded
-/// least squares reaches the first within the limits from 417 of 2,000
-/// starts.
+/// oracle's thorough pass puts the first two in `W_F` for all joints and
+/// the third for joint 2; scipy's bounded least squares reaches the first
+/// within the limits from 417 of 2,000 starts, the third from 309.
 #[test]
 fn c1_patch_next_to_a_fold_is_found() {
     use crate::oracle::membership::brute_per_joint;
@@ -551,20 +551,38 @@ fn c1_patch_next_to_a_fold_is_found() {
     let solver = TaskPointSolver::new(&robot).expect("handled");
     let arm = Arm::new(robot.kinematics());
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3538);
-    for (r, z, beta) in [
-        (0.5349257617910671, -0.8313491397787885, 3.8196372877761458),
-        (0.6845024595273729, -0.4359093415908717, 3.797856225428608),
+    // The third point's patch lies 0.154 rad below the limits at the
+    // nearest vertex, beyond the coordinate climb's 0.1.
+    for (r, z, beta, set) in [
+        (
+            0.5349257617910671,
+            -0.8313491397787885,
+            3.8196372877761458,
+            all.clone(),
+        ),
+        (
+            0.6845024595273729,
+            -0.4359093415908717,
+            3.797856225428608,
+            all.clone(),
+        ),
+        (
+            0.6463229963784929,
+            -0.5865721985851351,
+            -0.791506715436299,
+            vec![1],
+        ),
     ] {
         let (_, b) = solver.classify(
             r,
             z,
             0.0,
             &UnitQuaternion::identity(),
-            std::slice::from_ref(&all),
+            std::slice::from_ref(&set),
         );
         assert!(
             b[0].contains(beta),
-            "({r}, {z}) at {beta} not in W_F: {:?}",
+            "({r}, {z}) at {beta} not in W_F for {set:?}: {:?}",
             b[0].arcs()
         );
         let ik = Ik {
@@ -577,7 +595,7 @@ fn c1_patch_next_to_a_fold_is_found() {
             "({r}, {z}): the oracle finds no C1 configuration"
         );
         assert!(
-            v.c2_failure.iter().all(Option::is_none),
+            set.iter().all(|&i| v.c2_failure[i].is_none()),
             "({r}, {z}): {:?}",
             v.c2_failure
         );
