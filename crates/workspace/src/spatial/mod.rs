@@ -83,8 +83,15 @@ pub const ROWS_PER_TURN: usize = 48;
 /// (and 500/500 on the DOR-2 brute-force membership test).
 pub const OUTER_ROWS_PER_TURN: usize = 30;
 /// A limit arc whose uncovered part by the graph's projection is narrower
-/// than this (radians) makes the projection's extremes be refined.
+/// than this (radians) makes the projection's extremes be refined
+/// (`DOR = 1`).
 const REFINE_GAP: f64 = 0.2;
+/// [`REFINE_GAP`] for `DOR >= 2`, whose projections are unions over slices
+/// [`OUTER_ROWS_PER_TURN`] apart in the outer joints (0.21 rad): between two
+/// slices a joint can reach farther than that, and the climbs at the gap's
+/// edges that close it ran only below 0.2 (fuzz54: a gap of 0.29 rad of
+/// `P_5` between slices, which the climbs close).
+const OUTER_REFINE_GAP: f64 = 0.4;
 /// Margin (radians) below 0 within which an infeasible vertex may sit next to
 /// a feasible window of condition C1 that the rows (or, for `DOR >= 2`, the
 /// samples of the outer joints) step over.
@@ -208,7 +215,12 @@ impl TaskPreimage for SpatialPreimage<'_> {
         // change a decision: for joint 1 always (its arcs enter B), for the
         // others when the limits are not yet covered but nearly are.
         let limit = self.solver.limits[joint];
-        let needs = joint == 0 || nearly_covered(&coarse, limit, REFINE_GAP);
+        let gap = if self.solver.outer.is_empty() {
+            REFINE_GAP
+        } else {
+            OUTER_REFINE_GAP
+        };
+        let needs = joint == 0 || nearly_covered(&coarse, limit, gap);
         if !needs {
             return coarse;
         }

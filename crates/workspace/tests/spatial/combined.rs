@@ -602,6 +602,48 @@ fn c1_patch_next_to_a_fold_is_found() {
     }
 }
 
+/// fuzz54 of the fuzzer (DOR 2): at `(r, z) = (0.8299, -0.0544)` the graph's
+/// `P_5` (a union over slices 12 degrees apart in the outer joint 2) had a
+/// gap of 0.29 rad inside `A_5`, wider than the 0.2 below which its edges
+/// were climbed, so C2 of joint 5 failed there; the oracle finds a
+/// configuration at every sampled locked value of joint 5. Gaps below 0.4
+/// rad are now climbed for `DOR >= 2`, which closes it.
+#[test]
+fn projection_gap_between_outer_slices_is_climbed() {
+    use crate::oracle::membership::brute_per_joint;
+    use crate::oracle::spatial::{Arm, Ik};
+    use ftw_workspace::TaskPointSolver;
+    use nalgebra::UnitQuaternion;
+    use rand::SeedableRng;
+    let robot = fuzzed_arms(FUZZ_ARMS, FUZZ_SEED)
+        .arms
+        .into_iter()
+        .find(|m| m.name.starts_with("fuzz54:"))
+        .expect("fuzz54")
+        .robot;
+    let (r, z, beta) = (
+        0.8299094357825443,
+        -0.054365632726647795,
+        0.1632284292650831,
+    );
+    let solver = TaskPointSolver::new(&robot).expect("handled");
+    let (_, b) = solver.classify(r, z, 0.0, &UnitQuaternion::identity(), &[vec![4]]);
+    assert!(
+        b[0].contains(beta),
+        "({r}, {z}) at {beta} not in W_F for joint 5: {:?}",
+        b[0].arcs()
+    );
+    let arm = Arm::new(robot.kinematics());
+    let ik = Ik {
+        arm: &arm,
+        target: super::cases::rotated_target(r, z, beta),
+    };
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3539);
+    let v = brute_per_joint(&robot, &ik, true, &mut rng);
+    assert!(v.c1_theta.is_some(), "the oracle finds no C1 configuration");
+    assert_eq!(v.c2_failure[4], None, "the oracle's C2 of joint 5");
+}
+
 /// The KUKA LBR iiwa 7 R800 (`examples/arms/`): spherical shoulder (joints
 /// 1-3) and wrist (5-7).
 const IIWA7: [(f64, f64, f64, f64, f64); 7] = [
