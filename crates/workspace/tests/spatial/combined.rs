@@ -939,24 +939,52 @@ fn locking_either_member_of_a_coaxial_pair_gives_the_same_s_f() {
 }
 
 /// S5 written with a negative `l_5` (49.170 m^3 for joint 5 alone) and as the
-/// positive length with a 180-degree offset (49.177): the same arm, so now
-/// the same estimator input and the same sizes to the bit; and S5 with a
-/// sixth row that moves nothing was 0.65% below S5 and 30 times slower: now
-/// it is S5, to the bit.
+/// positive length with a 180-degree offset (49.177): the same arm. The
+/// negative length is turned into the offset form (`reduction.rs`: the limit
+/// `A_5 + pi`), so an offset form whose limit is that arc is the same
+/// estimator input and gives the same sizes to the bit. The offset form
+/// written in degrees, `[60, 300]`, differs from it in the last bit of the
+/// limit's start and width (`deg(-120) + pi` against `deg(60)`), and DOR-2
+/// sizes move with the last bit of a limit (docs/validation.md section 7,
+/// known limits): until the C1 patch descent of 2026-12-25 the two gave the
+/// same bits, since then 49.03450 against 49.03284 (3.4e-5 relative), so that
+/// pair is held to 1e-4. And S5 with a sixth row that moves nothing was 0.65%
+/// below S5 and 30 times slower: now it is S5, to the bit.
 #[test]
 fn equivalent_tables_give_the_same_sizes() {
     let mut negative: Rows = S5.to_vec();
     negative[4].1 = -0.4;
+    let negative = prone(&spatial(&negative), &[5]);
     let mut offset: Rows = S5.to_vec();
     (offset[4].3, offset[4].4) = (60.0, 300.0);
-    let (a, b) = (
-        s_f(&prone(&spatial(&negative), &[5]), 0.04),
-        s_f(&prone(&spatial(&offset), &[5]), 0.04),
+    let offset = prone(&spatial(&offset), &[5]);
+    // The offset form with the limit the conversion gives.
+    let mut limits = offset.limits().to_vec();
+    let a5 = negative.limits()[4];
+    limits[4] = ftw_workspace::Arc::from_start_width(a5.start() + std::f64::consts::PI, a5.width());
+    let converted = Robot::new(
+        offset.kinematics().clone(),
+        offset.task(),
+        limits,
+        offset.failure_prone().to_vec(),
+    )
+    .expect("valid robot");
+    let (a, b, c) = (
+        s_f(&negative, 0.04),
+        s_f(&converted, 0.04),
+        s_f(&offset, 0.04),
     );
     assert_eq!(
         (a.s_f.to_bits(), a.s_0max.to_bits()),
         (b.s_f.to_bits(), b.s_0max.to_bits()),
         "{a:?} {b:?}"
+    );
+    assert_eq!(a.s_0max.to_bits(), c.s_0max.to_bits());
+    assert!(
+        (a.s_f - c.s_f).abs() <= 1e-4 * a.s_f,
+        "{} against {}",
+        a.s_f,
+        c.s_f
     );
     let mut six: Rows = S5.to_vec();
     six.push((30.0, 0.0, 0.0, -90.0, 90.0));
