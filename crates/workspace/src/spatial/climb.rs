@@ -18,7 +18,8 @@ const CLIMB_GOLDEN_STEPS: usize = 8;
 const CLIMB_SWEEPS: usize = 4;
 /// Candidates for a feasible window of condition C1 (`DOR >= 2`): the
 /// vertices of highest limit margin, at most this many, each at least
-/// `-C1_WINDOW_MARGIN` (radians).
+/// `-C1_WINDOW_MARGIN` (radians) to be climbed, at least `-DESCENT_MARGIN`
+/// to be descended from (`patch.rs`).
 const C1_WINDOW_CANDIDATES: usize = 4;
 /// Points of a projection's arcs within this (radians) of a gap edge start a
 /// climb towards it.
