@@ -19,52 +19,31 @@
 //! `J_S(theta) d theta_S = x - p(theta)`,
 //!
 //! `p(theta) = Rz(theta_1) K_1 ... Rz(theta_4) K_4 0` (the chain of the rows,
-//! [`chain_position`]) and `J_S` the position Jacobian's columns of the
+//! `newton.rs`) and `J_S` the position Jacobian's columns of the
 //! joints other than `j`, `z_{i-1} x (p - o_{i-1})`. A configuration that
 //! reaches the point within [`HELD_TOL`]` R` with every margin `>= 0` is a
 //! certificate: its base angle is in `T`. The set `T` stays an inner bound.
 
+use super::newton::onto_preimage;
 use super::{SpatialPreimage, SpatialSolver};
 use crate::arc::{Arc, ArcSet};
 use crate::conditions::limit_margin;
 use crate::curve::{signed_diff, Joints};
-use nalgebra::{Isometry3, Matrix3, Vector3};
+use nalgebra::{Isometry3, Vector3};
 
 /// Residual (in units of the reach `R`) within which a configuration with the
 /// held joint at its angle exactly counts as reaching the point: a hundred
 /// times below the `1e-7 R` of a row's verification.
 pub(crate) const HELD_TOL: f64 = 1e-9;
 
-/// Newton steps of [`hold_exactly`].
-const NEWTON_STEPS: usize = 12;
-
 /// A piece whose held joint moves more than this (radians) between its ends
 /// is not searched: the sign change is the wrap of the angle, not a
 /// crossing of the held angle.
 const MAX_PIECE_MOVE: f64 = 1.0;
 
-/// A joint's axis `z_{i-1}` and a point on it, `o_{i-1}` (base frame).
-pub(super) type JointAxis = (Vector3<f64>, Vector3<f64>);
-
-/// The position of the chain `Rz(theta_1) K_1 ... Rz(theta_n) K_n` at the
-/// origin of its last frame, and the joints' axes.
-pub(super) fn chain_position(
-    consts: &[Isometry3<f64>],
-    theta: &Joints,
-) -> (Vector3<f64>, Vec<JointAxis>) {
-    let mut frame = Isometry3::identity();
-    let mut axes = Vec::with_capacity(consts.len());
-    for (k, c) in consts.iter().enumerate() {
-        axes.push((frame.rotation * Vector3::z(), frame.translation.vector));
-        frame = frame * Isometry3::rotation(Vector3::z() * theta[k]) * c;
-    }
-    (frame.translation.vector, axes)
-}
-
 /// The configuration near `theta` with joint `j` at `h` exactly that reaches
 /// `target` within `tol` (Newton's method on the other joints, module
-/// notes), or `None` where it does not converge. Only for 4-joint chains
-/// (three joints left for three equations).
+/// notes), or `None` where it does not converge.
 pub(crate) fn hold_exactly(
     consts: &[Isometry3<f64>],
     theta: &Joints,
@@ -73,30 +52,9 @@ pub(crate) fn hold_exactly(
     target: &Vector3<f64>,
     tol: f64,
 ) -> Option<Joints> {
-    if consts.len() != 4 {
-        return None;
-    }
-    let free: Vec<usize> = (0..4).filter(|&k| k != j).collect();
     let mut q = *theta;
     q[j] = h;
-    for _ in 0..NEWTON_STEPS {
-        let (p, axes) = chain_position(consts, &q);
-        let e = target - p;
-        if e.norm() <= tol {
-            return Some(q);
-        }
-        let cols: Vec<Vector3<f64>> = free
-            .iter()
-            .map(|&k| axes[k].0.cross(&(p - axes[k].1)))
-            .collect();
-        let jac = Matrix3::from_columns(&cols);
-        let step = jac.lu().solve(&e)?;
-        for (&k, d) in free.iter().zip(step.iter()) {
-            q[k] += d;
-        }
-    }
-    let (p, _) = chain_position(consts, &q);
-    ((target - p).norm() <= tol).then_some(q)
+    onto_preimage(consts, &q, target, tol, Some(j))
 }
 
 impl SpatialPreimage<'_> {
@@ -152,14 +110,14 @@ mod tests {
 
     /// T1's rows (alpha deg, l, d), joints 1-2 a tenth of a degree from
     /// coaxial.
-    fn consts() -> Vec<Isometry3<f64>> {
+    fn robot() -> DhRobot {
         let rows = [
             (0.1f64, 0.0, -0.29),
             (-53.0, 0.48, 0.0),
             (-89.0, 0.76, 0.05),
             (68.0, 0.95, 1.0),
         ];
-        let robot = DhRobot::new(
+        DhRobot::new(
             rows.iter()
                 .map(|&(a, l, d)| DhJoint {
                     alpha: a.to_radians(),
@@ -167,33 +125,7 @@ mod tests {
                     d,
                 })
                 .collect(),
-        );
-        robot.joints().iter().map(|j| j.transform(0.0)).collect()
-    }
-
-    #[test]
-    fn the_chain_position_is_the_forward_kinematics() {
-        let c = consts();
-        let mut q = [0.0; MAX_JOINTS];
-        q[..4].copy_from_slice(&[0.3, -1.2, 0.7, 2.1]);
-        let robot = DhRobot::new(
-            [
-                (0.1f64, 0.0, -0.29),
-                (-53.0, 0.48, 0.0),
-                (-89.0, 0.76, 0.05),
-                (68.0, 0.95, 1.0),
-            ]
-            .iter()
-            .map(|&(a, l, d)| DhJoint {
-                alpha: a.to_radians(),
-                l,
-                d,
-            })
-            .collect(),
-        );
-        let fk = robot.forward(&q[..4]).translation.vector;
-        let (p, _) = chain_position(&c, &q);
-        assert!((p - fk).norm() < 1e-14, "{p} against {fk}");
+        )
     }
 
     /// From a configuration 1e-9 rad off the held angle, Newton lands on one
@@ -201,17 +133,18 @@ mod tests {
     /// the held arm cannot reach it finds nothing.
     #[test]
     fn holding_a_joint_exactly_reaches_the_point_or_nothing() {
-        let c = consts();
+        let robot = robot();
+        let c: Vec<Isometry3<f64>> = robot.joints().iter().map(|j| j.transform(0.0)).collect();
+        let position = |q: &Joints| robot.forward(&q[..4]).translation.vector;
         let mut q = [0.0; MAX_JOINTS];
         q[..4].copy_from_slice(&[0.3, -1.2, 0.7, 2.1]);
-        let (x, _) = chain_position(&c, &q);
+        let x = position(&q);
         let mut near = q;
         near[2] += 1e-9;
         near[0] -= 2e-9;
         let held = hold_exactly(&c, &near, 2, 0.7, &x, 1e-12).expect("converges");
         assert_eq!(held[2], 0.7);
-        let (p, _) = chain_position(&c, &held);
-        assert!((p - x).norm() <= 1e-12);
+        assert!((position(&held) - x).norm() <= 1e-12);
         // Farther than the arm reaches: no configuration.
         let far = x * 3.0;
         assert!(hold_exactly(&c, &q, 2, 0.7, &far, 1e-12).is_none());

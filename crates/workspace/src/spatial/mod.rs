@@ -48,6 +48,7 @@
 //!   (`DOR = 1`);
 //! - `patch.rs`: a feasible patch of C1 next to a fold, by steps in joint
 //!   space (`DOR >= 2`);
+//! - `newton.rs`: Newton's method onto the pre-image, for those two;
 //! - `climb.rs`: the `DOR >= 2` climbs on the pre-image surface.
 //!
 //! This file holds what they share: the solver and pre-image types, the
@@ -59,6 +60,7 @@ mod early;
 mod extremes;
 mod graph;
 mod held;
+mod newton;
 mod patch;
 mod rows;
 mod solver;

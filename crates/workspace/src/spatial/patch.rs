@@ -18,7 +18,7 @@
 //! `d = -(I - J^T (J J^T)^-1 J) grad V`,
 //!
 //! followed by Newton's minimal-norm correction back onto the pre-image,
-//! `theta <- theta + J^T (J J^T)^-1 (x - p(theta))` ([`onto_preimage`]),
+//! `theta <- theta + J^T (J J^T)^-1 (x - p(theta))` (`newton.rs`),
 //! halved until `V` falls. A point with `V = 0` that reaches the target
 //! within [`HELD_TOL`]` R` is a configuration with every joint but the base
 //! inside its limit: its base angle is in `T` (a certificate, so `T` stays an
@@ -30,10 +30,11 @@
 //! the climb does not try: a patch between two outer samples can lie 0.154
 //! rad below the limits at the nearest vertex (fuzz12).
 
-use super::held::{chain_position, HELD_TOL};
+use super::held::HELD_TOL;
+use super::newton::{jacobian, min_norm, onto_preimage};
 use super::SpatialPreimage;
 use crate::curve::Joints;
-use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, Vector3};
+use nalgebra::{DVector, Vector3};
 
 /// Descent steps of [`SpatialPreimage::feasible_by_null_space`].
 const DESCENT_STEPS: usize = 40;
@@ -41,54 +42,6 @@ const DESCENT_STEPS: usize = 40;
 const HALVINGS: usize = 12;
 /// The longest step (radians, joint space).
 const MAX_STEP: f64 = 0.1;
-/// Newton steps of [`onto_preimage`].
-const NEWTON_STEPS: usize = 12;
-
-/// The `3 x n` position Jacobian of the chain at `theta` and its position.
-fn jacobian(consts: &[Isometry3<f64>], theta: &Joints) -> (Vector3<f64>, DMatrix<f64>) {
-    let (p, axes) = chain_position(consts, theta);
-    let n = consts.len();
-    let mut jac = DMatrix::zeros(3, n);
-    for (k, (z, o)) in axes.iter().enumerate() {
-        let c = z.cross(&(p - o));
-        jac.set_column(k, &DVector::from_column_slice(c.as_slice()));
-    }
-    (p, jac)
-}
-
-/// `J^T (J J^T)^-1 v`, or `None` where `J J^T` is singular.
-fn min_norm(jac: &DMatrix<f64>, v: &Vector3<f64>) -> Option<DVector<f64>> {
-    let jjt = jac * jac.transpose();
-    let m = Matrix3::from_iterator(jjt.iter().copied());
-    let y = m.lu().solve(v)?;
-    Some(jac.transpose() * DVector::from_column_slice(y.as_slice()))
-}
-
-/// The configuration near `theta` on the pre-image of `target` (Newton's
-/// minimal-norm steps), within `tol`, or `None`.
-pub(super) fn onto_preimage(
-    consts: &[Isometry3<f64>],
-    theta: &Joints,
-    target: &Vector3<f64>,
-    tol: f64,
-) -> Option<Joints> {
-    let n = consts.len();
-    let mut q = *theta;
-    for _ in 0..NEWTON_STEPS {
-        let (p, jac) = jacobian(consts, &q);
-        let e = target - p;
-        if e.norm() <= tol {
-            return Some(q);
-        }
-        let step = min_norm(&jac, &e)?;
-        for k in 0..n {
-            q[k] += step[k];
-        }
-    }
-    let (p, _) = chain_position(consts, &q);
-    ((target - p).norm() <= tol).then_some(q)
-}
-
 impl SpatialPreimage<'_> {
     /// The limit violation `V` of joints `2..n` (module notes), radians.
     fn violation(&self, theta: &Joints) -> f64 {
@@ -108,7 +61,7 @@ impl SpatialPreimage<'_> {
         let n = s.consts.len();
         let target = Vector3::new(self.r, 0.0, self.z);
         let tol = HELD_TOL * s.reach;
-        let mut q = onto_preimage(&s.consts, start, &target, tol)?;
+        let mut q = onto_preimage(&s.consts, start, &target, tol, None)?;
         let mut v = self.violation(&q);
         for _ in 0..DESCENT_STEPS {
             if v == 0.0 {
@@ -123,7 +76,7 @@ impl SpatialPreimage<'_> {
                 b[k] -= h;
                 grad[k] = (self.violation(&a) - self.violation(&b)) / (2.0 * h);
             }
-            let (_, jac) = jacobian(&s.consts, &q);
+            let (_, jac) = jacobian(&s.consts, &q, None);
             let jg = &jac * &grad;
             let along = min_norm(&jac, &Vector3::new(jg[0], jg[1], jg[2]))?;
             let d = -(grad - along);
@@ -139,7 +92,7 @@ impl SpatialPreimage<'_> {
                 for k in 0..n {
                     trial[k] += alpha * d[k];
                 }
-                if let Some(c) = onto_preimage(&s.consts, &trial, &target, tol) {
+                if let Some(c) = onto_preimage(&s.consts, &trial, &target, tol, None) {
                     let vc = self.violation(&c);
                     if vc < v - 1e-15 {
                         (q, v, moved) = (c, vc, true);
